@@ -1,0 +1,15 @@
+"""`tagcast segment` — being built (see the issue tracker)."""
+
+from __future__ import annotations
+
+from ..errors import TagcastError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("segment", help="(not available yet)")
+    p.add_argument("rest", nargs="*")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    raise TagcastError("'tagcast segment' is not available in this build yet")

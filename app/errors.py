@@ -1,0 +1,22 @@
+"""The one exception type that the CLI turns into a clean one-line error.
+
+Every user-facing failure (bad file, bad option, bad LUT, GL limits) raises ``TagcastError``
+with a message that names the file (if any), says what is wrong and what to do.  The CLI prints
+``tagcast: error: <message>`` on stderr and exits with status 2; no traceback unless ``--debug``.
+"""
+
+from __future__ import annotations
+
+
+class TagcastError(Exception):
+    """A user-facing error; ``str(err)`` is a single line fit for ``tagcast: error: ...``."""
+
+    def __init__(self, message: str, *, path: object | None = None):
+        message = " ".join(str(message).split())  # always one line
+        if path is not None:
+            message = f"{path}: {message}"
+        super().__init__(message)
+
+
+class CancelledError(TagcastError):
+    """A long operation (segmentation, loading) was cancelled by the user."""
