@@ -1,0 +1,31 @@
+"""Shared fixtures: one headless EGL context for all GL tests, and the shared real-data folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+TOTALSEG = REPO.parent / "shared" / "data" / "totalseg"
+
+
+@pytest.fixture(scope="session")
+def gl_ctx():
+    """A standalone moderngl context on EGL (Mesa llvmpipe here); skips, saying why, if none."""
+    try:
+        import moderngl
+
+        ctx = moderngl.create_standalone_context(backend="egl")
+    except Exception as err:  # noqa: BLE001 - any failure means "no headless GL here"
+        pytest.skip(f"no headless EGL OpenGL context could be created: {err}")
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture(scope="session")
+def totalseg_dir() -> Path:
+    """../shared/data/totalseg, or skip when this checkout has no shared data beside it."""
+    if not (TOTALSEG / "example_ct_sm.nii.gz").exists():
+        pytest.skip(f"real-data tests need {TOTALSEG} (the shared TotalSegmentator examples), absent here")
+    return TOTALSEG
