@@ -1,0 +1,326 @@
+"""DICOM: a series given as a folder, or one (multi-frame) file, via pydicom.
+
+A series is assembled the way scanners define it: slices ordered by ImagePositionPatient
+projected on the slice normal (the cross product of the ImageOrientationPatient cosines), not by
+file name or InstanceNumber.  RescaleSlope/Intercept are applied per slice (CT → Hounsfield
+units).  Uneven steps, gaps (missing slices) and duplicate positions are reported as warnings;
+the data is not resampled.  A folder holding several series loads the one with most slices and
+says so, unless a SeriesInstanceUID is given.
+
+Geometry: DICOM's patient coordinates are LPS.  Pixel (row r, column c) of a slice at position
+P lies at ``P + c·Δc·row_cosine + r·Δr·col_cosine`` with ``PixelSpacing = [Δr, Δc]``; the array is
+built in (column, row, slice) order so these are the affine's first two columns.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+from .geometry import LPS_TO_RAS
+from .validation import RawImage, wrap_read_errors
+
+_MAX_FILES = 20000
+
+
+@dataclass
+class _Frame:
+    position: np.ndarray | None  # LPS mm of the first pixel
+    pixels: object               # 2D array or a callable returning one
+    slope: float
+    intercept: float
+    instance: int
+
+
+def is_dicom_file(path: Path) -> bool:
+    """True when the file has the 'DICM' marker of a DICOM Part 10 file."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(132)
+    except OSError:
+        return False
+    return len(head) == 132 and head[128:132] == b"DICM"
+
+
+def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
+    """Assemble one series from the DICOM files in ``folder`` (searched recursively)."""
+    import pydicom
+
+    files = _candidate_files(folder)
+    series: dict[str, list] = {}
+    for f in files:
+        try:
+            ds = pydicom.dcmread(str(f), stop_before_pixels=True)
+        except Exception:  # noqa: BLE001 - not DICOM (or unreadable): skip, like any viewer
+            continue
+        if "Rows" not in ds or "Columns" not in ds:
+            continue  # DICOMDIR, structured reports, RT structures … carry no image
+        uid = str(ds.get("SeriesInstanceUID", "unknown"))
+        series.setdefault(uid, []).append((f, ds))
+    if not series:
+        raise TagcastError(f"no DICOM images found in this folder ({len(files)} files looked at); "
+                           "point to the folder that holds the series' .dcm files", path=folder)
+    warnings = []
+    if series_uid is not None:
+        if series_uid not in series:
+            raise TagcastError(f"no series with SeriesInstanceUID {series_uid} here; present: "
+                               f"{_series_list(series)}", path=folder)
+        chosen = series_uid
+    else:
+        chosen = max(series, key=lambda u: len(series[u]))
+        if len(series) > 1:
+            warnings.append(f"{len(series)} series in this folder; loaded the largest, "
+                            f"{_describe(chosen, series[chosen])}; others: "
+                            f"{_series_list({u: v for u, v in series.items() if u != chosen})}; "
+                            "choose one with its SeriesInstanceUID")
+    members = series[chosen]
+    first = members[0][1]
+    if int(first.get("NumberOfFrames", 1) or 1) > 1:
+        if len(members) > 1:
+            warnings.append(f"the series holds {len(members)} multi-frame files; loaded the first")
+        raw = read_file(Path(members[0][0]))
+        raw.warnings[:0] = warnings
+        return raw
+
+    def loader(f):
+        def load():
+            with wrap_read_errors(f, "DICOM"):
+                return pydicom.dcmread(str(f)).pixel_array
+        return load
+
+    frames = [_Frame(position=_vec(ds, "ImagePositionPatient"), pixels=loader(f),
+                     slope=float(ds.get("RescaleSlope", 1) or 1),
+                     intercept=float(ds.get("RescaleIntercept", 0) or 0),
+                     instance=int(ds.get("InstanceNumber", 0) or 0))
+             for f, ds in members]
+    with wrap_read_errors(folder, "DICOM"):
+        raw = _assemble(folder, first, frames, _vec(first, "ImageOrientationPatient"),
+                        _pixel_spacing(first), warnings)
+    raw.metadata["series_uid"] = chosen
+    raw.metadata["n_files"] = len(members)
+    return raw
+
+
+def read_file(path: Path) -> RawImage:
+    """Read one DICOM file: a multi-frame image, or a single slice as a one-slice volume."""
+    import pydicom
+
+    with wrap_read_errors(path, "DICOM"):
+        ds = pydicom.dcmread(str(path))
+        if "PixelData" not in ds:
+            raise TagcastError("this DICOM file holds no image (no PixelData)", path=path)
+        n = int(ds.get("NumberOfFrames", 1) or 1)
+        pixels = ds.pixel_array
+        if n == 1:
+            pixels = pixels[None]
+        if pixels.ndim != 3 or pixels.shape[0] != n:
+            raise TagcastError(f"pixel data of shape {pixels.shape} is not {n} grey frames "
+                               "(colour DICOM is not supported)", path=path)
+        shared = _first(ds, "SharedFunctionalGroupsSequence")
+        per_frame = ds.get("PerFrameFunctionalGroupsSequence", None)
+        orientation = _group_vec(shared, "PlaneOrientationSequence", "ImageOrientationPatient")
+        spacing = _group_ps(shared)
+        frames = []
+        for i in range(n):
+            group = per_frame[i] if per_frame is not None and i < len(per_frame) else None
+            pos = _group_vec(group, "PlanePositionSequence", "ImagePositionPatient")
+            orientation = orientation if orientation is not None else \
+                _group_vec(group, "PlaneOrientationSequence", "ImageOrientationPatient")
+            spacing = spacing if spacing is not None else _group_ps(group)
+            slope, intercept = _group_rescale(group) or _group_rescale(shared) or \
+                (float(ds.get("RescaleSlope", 1) or 1), float(ds.get("RescaleIntercept", 0) or 0))
+            frames.append(_Frame(position=pos, pixels=pixels[i], slope=slope,
+                                 intercept=intercept, instance=i))
+        if orientation is None:
+            orientation = _vec(ds, "ImageOrientationPatient")
+        if spacing is None:
+            spacing = _pixel_spacing(ds)
+        warnings: list[str] = []
+        if all(f.position is None for f in frames) and "ImagePositionPatient" in ds and n >= 1:
+            # legacy multi-frame (NM, US): one position + a constant step along the normal
+            origin = _vec(ds, "ImagePositionPatient")
+            step = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
+            normal = _normal(orientation) if orientation is not None else np.array([0, 0, 1.0])
+            for i, f in enumerate(frames):
+                f.position = origin + i * step * normal
+        raw = _assemble(path, ds, frames, orientation, spacing, warnings)
+    raw.metadata["series_uid"] = str(ds.get("SeriesInstanceUID", ""))
+    return raw
+
+
+def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
+              warnings: list[str]) -> RawImage:
+    """Sort frames along the slice normal, stack, rescale and build the RAS affine."""
+    if orientation is None or len(orientation) != 6:
+        orientation = np.array([1.0, 0, 0, 0, 1, 0])
+        warnings.append("no ImageOrientationPatient; assumed axial slices")
+    row_cos, col_cos = np.asarray(orientation[:3], float), np.asarray(orientation[3:], float)
+    if np.linalg.norm(row_cos) < 1e-6 or np.linalg.norm(col_cos) < 1e-6:
+        raise TagcastError("ImageOrientationPatient has a zero direction cosine", path=where)
+    row_cos, col_cos = row_cos / np.linalg.norm(row_cos), col_cos / np.linalg.norm(col_cos)
+    normal = np.cross(row_cos, col_cos)
+    if pixel_spacing is None:
+        pixel_spacing = (1.0, 1.0)
+        warnings.append("no PixelSpacing; assumed 1 mm pixels")
+    d_row, d_col = (float(v) for v in pixel_spacing)
+
+    if any(f.position is None for f in frames):
+        frames = sorted(frames, key=lambda f: f.instance)
+        step = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
+        warnings.append("slices lack ImagePositionPatient; ordered by InstanceNumber with "
+                        f"{step:g} mm steps")
+        origin = np.zeros(3)
+        slice_vec = normal * step
+    else:
+        frames = sorted(frames, key=lambda f: float(f.position @ normal))
+        proj = np.array([float(f.position @ normal) for f in frames])
+        keep = np.concatenate([[True], np.diff(proj) > 1e-3])
+        if not keep.all():
+            warnings.append(f"{int((~keep).sum())} slices share a position with another "
+                            "(several echoes or phases?); kept the first at each position")
+            frames = [f for f, k in zip(frames, keep) if k]
+            proj = proj[keep]
+        origin = frames[0].position
+        if len(frames) > 1:
+            warnings.extend(_spacing_warnings(proj))
+            slice_vec = (frames[-1].position - frames[0].position) / (len(frames) - 1)
+        else:
+            thick = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
+            slice_vec = normal * thick
+
+    slices = [f.pixels() if callable(f.pixels) else f.pixels for f in frames]
+    shapes = {s.shape for s in slices}
+    if len(shapes) != 1:
+        raise TagcastError(f"slices of different sizes in one series: {sorted(shapes)}", path=where)
+    stack = np.stack(slices, axis=-1)  # (rows, cols, slices)
+    stack = np.transpose(stack, (1, 0, 2))  # (cols, rows, slices)
+    slopes = np.array([f.slope for f in frames])
+    intercepts = np.array([f.intercept for f in frames])
+    data, rescaled = _rescale(stack, slopes, intercepts)
+
+    lps = np.eye(4)
+    lps[:3, 0] = row_cos * d_col
+    lps[:3, 1] = col_cos * d_row
+    lps[:3, 2] = slice_vec
+    lps[:3, 3] = origin
+    modality = str(ds.get("Modality", "")) or None
+    meta = {"format": "DICOM", "source_dtype": str(stack.dtype), "modality": modality,
+            "n_slices": len(frames)}
+    if rescaled:
+        meta["rescale_slope"] = float(slopes[0])
+        meta["rescale_intercept"] = float(intercepts[0])
+    if modality == "CT" and (rescaled or "RescaleIntercept" in ds):
+        meta["units"] = "HU"
+    for key, tag in (("series_description", "SeriesDescription"), ("patient_id", "PatientID")):
+        if tag in ds:
+            meta[key] = str(ds.get(tag))
+    return RawImage(data=data, affine=LPS_TO_RAS @ lps, metadata=meta, warnings=warnings)
+
+
+def _rescale(stack: np.ndarray, slopes: np.ndarray, intercepts: np.ndarray):
+    """Apply per-slice slope/intercept; keep an integer dtype when the result is integral."""
+    if np.all(slopes == 1) and np.all(intercepts == 0):
+        return stack, False
+    if np.all(slopes == np.round(slopes)) and np.all(intercepts == np.round(intercepts)):
+        out = stack.astype(np.int64) * slopes.astype(np.int64) + intercepts.astype(np.int64)
+        lo, hi = out.min(), out.max()
+        for dtype in (np.int16, np.int32):
+            if np.iinfo(dtype).min <= lo and hi <= np.iinfo(dtype).max:
+                return out.astype(dtype), True
+        return out, True
+    out = stack.astype(np.float32) * slopes.astype(np.float32) + intercepts.astype(np.float32)
+    return out, True
+
+
+def _spacing_warnings(proj: np.ndarray) -> list[str]:
+    steps = np.diff(proj)
+    med = float(np.median(steps))
+    if np.all(np.abs(steps - med) <= 0.01 * med + 1e-3):
+        return []
+    gaps = [(i, s) for i, s in enumerate(steps) if s > 1.5 * med]
+    out = []
+    if gaps:
+        n_missing = sum(int(round(s / med)) - 1 for _, s in gaps)
+        where = ", ".join(f"{proj[i]:.1f}–{proj[i + 1]:.1f} mm" for i, _ in gaps[:3])
+        out.append(f"about {max(n_missing, 1)} slice(s) appear to be missing (gaps at {where} "
+                   f"along the slice normal; usual step {med:.3g} mm); the volume is not resampled")
+    others = [s for s in steps if s <= 1.5 * med]
+    if others and (max(others) - min(others)) > 0.01 * med + 1e-3:
+        out.append(f"uneven slice spacing: steps from {min(others):.3g} to {max(others):.3g} mm "
+                   f"(median {med:.3g} mm); the volume assumes an even step")
+    return out
+
+
+def _candidate_files(folder: Path) -> list[Path]:
+    out = []
+    for root, dirs, names in os.walk(folder):
+        dirs.sort()
+        for name in sorted(names):
+            if name.startswith("."):
+                continue
+            p = Path(root) / name
+            if p.is_file() and p.stat().st_size > 0:
+                out.append(p)
+                if len(out) > _MAX_FILES:
+                    raise TagcastError(f"more than {_MAX_FILES} files under this folder; point to "
+                                       "the folder of one series", path=folder)
+    return out
+
+
+def _describe(uid: str, members) -> str:
+    ds = members[0][1]
+    desc = str(ds.get("SeriesDescription", "")).strip()
+    return f"{uid} ({len(members)} files{', ' + desc if desc else ''})"
+
+
+def _series_list(series: dict) -> str:
+    return "; ".join(_describe(u, m) for u, m in series.items())
+
+
+def _vec(ds, tag: str):
+    if ds is None or tag not in ds or ds.get(tag) is None:
+        return None
+    try:
+        v = np.array([float(x) for x in ds.get(tag)], float)
+    except (TypeError, ValueError):
+        return None
+    return v if np.all(np.isfinite(v)) else None
+
+
+def _pixel_spacing(ds):
+    ps = _vec(ds, "PixelSpacing")
+    if ps is None:
+        ps = _vec(ds, "ImagerPixelSpacing")
+    return ps if ps is not None and len(ps) == 2 and np.all(ps > 0) else None
+
+
+def _first(ds, seq: str):
+    if ds is None or seq not in ds:
+        return None
+    items = ds.get(seq)
+    return items[0] if items is not None and len(items) else None
+
+
+def _group_vec(group, seq: str, tag: str):
+    return _vec(_first(group, seq), tag)
+
+
+def _group_ps(group):
+    return _pixel_spacing(_first(group, "PixelMeasuresSequence"))
+
+
+def _group_rescale(group):
+    item = _first(group, "PixelValueTransformationSequence")
+    if item is None or "RescaleSlope" not in item:
+        return None
+    return float(item.RescaleSlope), float(item.get("RescaleIntercept", 0) or 0)
+
+
+def _normal(orientation) -> np.ndarray:
+    o = np.asarray(orientation, float)
+    n = np.cross(o[:3], o[3:])
+    return n / max(np.linalg.norm(n), 1e-12)

@@ -1,0 +1,167 @@
+"""``load_volume`` / ``load_labels``: pick the reader, validate, put the data in RAS+.
+
+Format is decided by the name (``.nii``, ``.nii.gz``, ``.nrrd``, ``.nhdr``, ``.dcm``, ``.tif``,
+``.npy``, ``.npz``, ``.png``, ``.jpg`` …; a folder is a DICOM series) and, for other names, by the
+file's first bytes.  Every failure is a one-line :class:`TagcastError` naming the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+from ..labels import LabelVolume, labels_from_array
+from ..volume import Volume
+from .geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
+from .validation import RawImage, check_finite, check_path, squeeze_to_spatial
+
+SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), DICOM (a series folder or a .dcm file), "
+             "TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
+_SUFFIX_FORMAT = {".nii": "nifti", ".nii.gz": "nifti", ".nrrd": "nrrd", ".nhdr": "nrrd",
+                  ".dcm": "dicom", ".dicom": "dicom", ".ima": "dicom", ".tif": "tiff",
+                  ".tiff": "tiff", ".npy": "numpy", ".npz": "numpy", ".png": "image",
+                  ".jpg": "image", ".jpeg": "image", ".bmp": "image"}
+
+
+def detect_format(path: Path) -> str:
+    """One of "dicom-folder", "dicom", "nifti", "nrrd", "tiff", "numpy", "image"."""
+    if path.is_dir():
+        return "dicom-folder"
+    name = path.name.lower()
+    for suffix in sorted(_SUFFIX_FORMAT, key=len, reverse=True):
+        if name.endswith(suffix):
+            return _SUFFIX_FORMAT[suffix]
+    with open(path, "rb") as fh:
+        head = fh.read(352)
+    if len(head) >= 132 and head[128:132] == b"DICM":
+        return "dicom"
+    if head.startswith(b"NRRD000"):
+        return "nrrd"
+    if len(head) >= 348 and head[344:348] in (b"n+1\0", b"ni1\0", b"n+2\0"):
+        return "nifti"
+    if head.startswith(b"\x93NUMPY") or head.startswith(b"PK\x03\x04"):
+        return "numpy"
+    if head[:4] in (b"II*\0", b"MM\0*", b"II+\0", b"MM\0+"):
+        return "tiff"
+    if head.startswith(b"\x89PNG") or head.startswith(b"\xff\xd8\xff") or head.startswith(b"BM"):
+        return "image"
+    raise TagcastError(f"unrecognised file type; tagcast reads {SUPPORTED}", path=path)
+
+
+def read_raw(path, *, series_uid: str | None = None) -> RawImage:
+    """Read any supported file into a :class:`RawImage` (file axis order, RAS affine)."""
+    p = check_path(path)
+    fmt = detect_format(p)
+    if series_uid is not None and fmt not in ("dicom-folder", "dicom"):
+        raise TagcastError("a SeriesInstanceUID only applies to DICOM folders", path=p)
+    if fmt == "dicom-folder":
+        from .dicom import read_folder
+        return read_folder(p, series_uid=series_uid)
+    if fmt == "dicom":
+        from .dicom import read_file
+        raw = read_file(p)
+        if series_uid is not None and raw.metadata.get("series_uid") != series_uid:
+            raise TagcastError(f"this file belongs to series {raw.metadata.get('series_uid')}, "
+                               f"not {series_uid}", path=p)
+        return raw
+    if fmt == "nifti":
+        from .nifti import read
+    elif fmt == "nrrd":
+        from .nrrd_io import read
+    elif fmt == "tiff":
+        from .tiff import read
+    elif fmt == "numpy":
+        from .numpy_io import read
+    else:
+        from .image2d import read
+    return read(p)
+
+
+def load_volume(path, *, series_uid: str | None = None) -> Volume:
+    """Load a 3D volume (RAS+, x-y-z axes) or a 2D image from any supported format.
+
+    Integer data keeps its dtype (after any DICOM/NIfTI rescale that stays integral); float data
+    becomes float32.  ``metadata["warnings"]`` lists what the caller should tell the user
+    (assumed geometry, uneven slices, the series chosen…); the library prints nothing.
+
+    >>> vol = load_volume("ct.nii.gz")          # doctest: +SKIP
+    >>> vol.data.shape, vol.spacing, vol.source_orientation  # doctest: +SKIP
+    ((512, 512, 120), (0.7, 0.7, 2.5), 'LPS')
+    """
+    raw = read_raw(path, series_uid=series_uid)
+    p = Path(path)
+    data = raw.data
+    if raw.is_2d:
+        check_finite(data, p)
+        meta = dict(raw.metadata, warnings=list(raw.warnings))
+        return Volume(data=data, spacing=tuple(float(s) for s in raw.spacing_2d), affine=raw.affine,
+                      source_orientation="", path=str(p), metadata=meta)
+    data = squeeze_to_spatial(np.asarray(data), p)
+    if data.dtype == bool:
+        data = data.astype(np.uint8)
+    elif data.dtype.kind == "f" and data.dtype != np.float32:
+        check_finite(data, p)
+        data = data.astype(np.float32)
+    elif data.dtype.kind not in "iuf":
+        raise TagcastError(f"voxel type {data.dtype} is not supported (need integers or floats)", path=p)
+    check_finite(data, p)
+    source = raw.source_orientation or orientation_code(raw.affine)
+    data, affine = to_canonical(data, raw.affine)
+    meta = dict(raw.metadata, warnings=list(raw.warnings))
+    return Volume(data=data, spacing=spacing_from_affine(affine), affine=affine,
+                  source_orientation=source, path=str(p), metadata=meta)
+
+
+def load_labels(path, *, like: Volume | None = None) -> LabelVolume:
+    """Load integer labels on the grid of ``like`` (shape and affine must agree).
+
+    Any integer dtype (and floats with integral values) is accepted and mapped to compact IDs by
+    :func:`app.labels.labels_from_array`; ``metadata["source_dtype"]`` keeps the file's dtype.
+    """
+    raw = read_raw(path)
+    p = Path(path)
+    data = np.asarray(raw.data)
+    source_dtype = str(raw.metadata.get("source_dtype", data.dtype))
+    if raw.is_2d:
+        if data.ndim != 2:
+            raise TagcastError("labels must be a grey (one-channel) image, not colour", path=p)
+        if np.dtype(source_dtype).kind in "iu" and data.dtype.kind == "f":
+            data = data.astype(source_dtype)  # to_2d_image widened 16-bit ints to float32
+        affine, spacing = raw.affine, raw.spacing_2d
+    else:
+        data = squeeze_to_spatial(data, p)
+    check_finite(data, p)
+    if data.dtype.kind == "f" and not np.all(data == np.round(data)):
+        raise TagcastError(f"labels must be integers, but this {data.dtype} file has fractional "
+                           "values; is it an intensity volume rather than labels?", path=p)
+    if not raw.is_2d:
+        data, affine = to_canonical(data, raw.affine)
+        spacing = spacing_from_affine(affine)
+    if like is not None:
+        _check_same_grid(p, data.shape, affine, like)
+    meta = dict(raw.metadata, warnings=list(raw.warnings))
+    meta.pop("source_dtype", None)
+    if data.dtype.kind not in "iu":
+        meta["file_dtype"] = source_dtype
+    try:
+        return labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta)
+    except TagcastError as err:
+        raise TagcastError(str(err), path=p) from err
+
+
+def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:
+    like_shape = like.spatial_shape
+    ok = tuple(shape) == tuple(like_shape) if like.is_2d else \
+        grids_match(shape, affine, like_shape, like.affine)
+    if not ok:
+        ref = like.path or "the volume"
+        raise TagcastError(
+            f"labels grid does not match {ref}: labels shape {_fmt(shape)} affine "
+            f"{format_affine(affine)} vs volume shape {_fmt(like_shape)} affine "
+            f"{format_affine(like.affine)}; resample the labels onto the volume's grid", path=path)
+
+
+def _fmt(shape) -> str:
+    return "×".join(str(int(s)) for s in shape)

@@ -1,0 +1,74 @@
+"""NIfTI-1/2 (.nii, .nii.gz) via nibabel: read with the header's affine, write canonically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+from .validation import RawImage, check_claimed_size, wrap_read_errors
+
+_UNIT_TO_MM = {"mm": 1.0, "unknown": 1.0, "micron": 1e-3, "meter": 1e3}
+
+
+def is_nifti_name(path) -> bool:
+    """True for ``.nii`` and ``.nii.gz`` file names."""
+    name = Path(path).name.lower()
+    return name.endswith(".nii") or name.endswith(".nii.gz")
+
+
+def read(path: Path) -> RawImage:
+    """Read a NIfTI file: data as stored (scaled by scl_slope/inter when set), affine RAS mm."""
+    import nibabel as nib
+
+    compressed = _is_gzip(path)
+    with wrap_read_errors(path, "NIfTI"):
+        img = nib.load(str(path), mmap=False)
+        if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
+            raise TagcastError(f"nibabel read this as {type(img).__name__}, not NIfTI", path=path)
+        header = img.header
+        shape = tuple(int(s) for s in img.shape)
+        dtype = img.get_data_dtype()
+        nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        size = path.stat().st_size
+        offset = int(header.get_data_offset())
+        check_claimed_size(path, nbytes, size if compressed else size - offset, compressed=compressed)
+        data = np.asanyarray(img.dataobj)
+        affine = np.array(img.affine, dtype=float)
+        space_unit = header.get_xyzt_units()[0]
+        qcode, scode = int(header["qform_code"]), int(header["sform_code"])
+
+    warnings = []
+    if qcode == 0 and scode == 0:
+        warnings.append("the NIfTI header has no qform/sform orientation; nibabel's fallback "
+                        "affine (voxel sizes only, LAS) was used")
+    scale = _UNIT_TO_MM.get(space_unit, 1.0)
+    if scale != 1.0:
+        affine[:3, :] *= scale
+        warnings.append(f"spatial units were {space_unit}; converted to mm")
+    if data.ndim == 2:  # a single slice stored as a 2D NIfTI: keep it a one-slice volume
+        data = data[:, :, None]
+    meta = {"format": "NIfTI", "source_dtype": str(dtype)}
+    descrip = bytes(header["descrip"]).split(b"\0")[0].decode("latin-1").strip()
+    if descrip:
+        meta["description"] = descrip
+    return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
+
+
+def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
+    """Write ``data`` with ``affine`` (RAS) as NIfTI-1; sform and qform both "scanner"."""
+    import nibabel as nib
+
+    img = nib.Nifti1Image(np.asarray(data), np.asarray(affine, float))
+    img.set_data_dtype(np.asarray(data).dtype)
+    img.header.set_xyzt_units("mm")
+    img.set_sform(img.affine, code=1)
+    img.set_qform(img.affine, code=1)
+    nib.save(img, str(tmp_path))
+
+
+def _is_gzip(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        return fh.read(2) == b"\x1f\x8b"
+

@@ -1,0 +1,139 @@
+"""NRRD (.nrrd attached, .nhdr detached) via pynrrd.
+
+Geometry comes from ``space`` + ``space directions`` + ``space origin``; LPS and LAS spaces are
+converted to RAS.  Files without a space fall back to ``spacings`` (else 1 mm, with a warning).
+Written files use space "right-anterior-superior" with gzip encoding.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+from .validation import RawImage, check_claimed_size, wrap_read_errors
+
+# sign flips that turn coordinates of each NRRD space into RAS
+_SPACE_TO_RAS = {
+    "right-anterior-superior": (1, 1, 1), "ras": (1, 1, 1),
+    "left-anterior-superior": (-1, 1, 1), "las": (-1, 1, 1),
+    "left-posterior-superior": (-1, -1, 1), "lps": (-1, -1, 1),
+}
+_ASSUMED_RAS = ("scanner-xyz", "3d-right-handed")
+_LENGTH_TO_MM = {"mm": 1.0, "millimeter": 1.0, "millimeters": 1.0, "cm": 10.0, "m": 1000.0,
+                 "um": 1e-3, "µm": 1e-3, "micron": 1e-3, "microns": 1e-3, "nm": 1e-6, "": 1.0}
+
+
+def read(path: Path) -> RawImage:
+    """Read an NRRD file into file axis order (index_order='F') with a RAS affine."""
+    import nrrd
+    import nrrd.reader
+
+    with wrap_read_errors(path, "NRRD"):
+        header = nrrd.read_header(str(path))
+        _check_size(path, header, nrrd.reader)
+        data, header = nrrd.read(str(path), index_order="F")
+    warnings: list[str] = []
+    data, directions = _spatial_axes(path, data, header)
+    space = str(header.get("space", "")).lower()
+    units = [str(u).lower() for u in header.get("space units", [])]
+    scale = _LENGTH_TO_MM.get(units[0], None) if units else 1.0
+    if scale is None:
+        warnings.append(f"unknown space unit {units[0]!r}; assumed mm")
+        scale = 1.0
+    if directions is not None and space:
+        if space in _SPACE_TO_RAS:
+            flip = np.array(_SPACE_TO_RAS[space], float)
+        elif space in _ASSUMED_RAS:
+            flip = np.ones(3)
+            warnings.append(f"NRRD space {space!r} has no anatomical meaning; assumed RAS")
+        else:
+            raise TagcastError(f"unsupported NRRD space {space!r}; use right-anterior-superior "
+                               "or left-posterior-superior", path=path)
+        origin = np.asarray(header.get("space origin", np.zeros(3)), float)
+        if origin.shape != (3,) or not np.all(np.isfinite(origin)):
+            origin = np.zeros(3)
+        affine = np.eye(4)
+        affine[:3, :3] = (directions * flip[None, :]).T * scale
+        affine[:3, 3] = origin * flip * scale
+    else:
+        spacings = np.asarray(header.get("spacings", [np.nan] * data.ndim), float)[: data.ndim]
+        if spacings.size != data.ndim or not np.all(np.isfinite(spacings)) or np.any(spacings <= 0):
+            spacings = np.ones(data.ndim)
+            warnings.append("the NRRD header has no space directions or spacings; assumed 1 mm "
+                            "voxels in RAS order")
+        else:
+            warnings.append("the NRRD header has no space; assumed RAS axes with its spacings")
+        affine = np.diag(list(spacings * scale) + [1.0] * (4 - data.ndim))
+    if data.ndim == 2:
+        data = data[:, :, None]
+    meta = {"format": "NRRD", "source_dtype": str(data.dtype), "nrrd_space": space or None}
+    return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
+
+
+def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
+    """Write ``data`` (3D, RAS grid) as gzip NRRD in space right-anterior-superior."""
+    import nrrd
+
+    aff = np.asarray(affine, float)
+    header = {
+        "space": "right-anterior-superior",
+        "space directions": aff[:3, :3].T.copy(),
+        "space origin": aff[:3, 3].copy(),
+        "kinds": ["domain"] * 3,
+        "space units": ["mm", "mm", "mm"],
+        "encoding": "gzip",
+    }
+    nrrd.write(str(tmp_path), np.asarray(data), header, index_order="F")
+
+
+def _check_size(path: Path, header: dict, reader) -> None:
+    sizes = np.asarray(header.get("sizes", []), dtype=np.int64)
+    if sizes.size == 0 or np.any(sizes <= 0):
+        raise TagcastError(f"the NRRD header has invalid sizes {sizes.tolist()}", path=path)
+    itemsize = reader._determine_datatype(header).itemsize
+    nbytes = int(np.prod(sizes)) * itemsize
+    data_path = path
+    if "data file" in header or "datafile" in header:
+        name = str(header.get("data file", header.get("datafile")))
+        data_path = Path(name) if Path(name).is_absolute() else path.parent / name
+        if not data_path.exists():
+            raise TagcastError(f"the detached data file {data_path.name} it names is missing",
+                               path=path)
+    encoding = str(header.get("encoding", "raw")).lower()
+    compressed = encoding not in ("raw",)
+    if encoding in ("raw", "gzip", "gz", "bzip2", "bz2"):
+        check_claimed_size(path, nbytes, data_path.stat().st_size, compressed=compressed)
+
+
+def _spatial_axes(path: Path, data: np.ndarray, header: dict):
+    """Return (data, directions) with non-spatial singleton axes dropped.
+
+    ``directions`` is (ndim_spatial, 3) or None when the header has no space directions.
+    """
+    raw = header.get("space directions")
+    if raw is None:
+        return data, None
+    dirs = np.asarray(raw, float)
+    if dirs.ndim != 2 or dirs.shape[0] != data.ndim:
+        raise TagcastError(f"'space directions' has {dirs.shape[0] if dirs.ndim == 2 else 0} rows "
+                           f"for {data.ndim} axes", path=path)
+    spatial = ~np.all(np.isnan(dirs), axis=1)
+    for axis in np.flatnonzero(~spatial)[::-1]:
+        if data.shape[axis] != 1:
+            raise TagcastError(f"axis {axis} is a non-spatial axis of size {data.shape[axis]} "
+                               "(vector, colour or time); tagcast needs one scalar 3D volume",
+                               path=path)
+        data = np.take(data, 0, axis=axis)
+    dirs = dirs[spatial]
+    if dirs.shape[1] != 3:
+        if dirs.shape[1] == 2 and dirs.shape[0] == 2:  # a 2D image in a 2D space
+            dirs = np.hstack([dirs, np.zeros((2, 1))])
+        else:
+            raise TagcastError(f"space dimension {dirs.shape[1]} is not supported (need 3)", path=path)
+    if data.ndim == 2:
+        dirs = np.vstack([dirs, np.cross(dirs[0], dirs[1]) / max(np.linalg.norm(dirs[0]), 1e-12)])
+    if not np.all(np.isfinite(dirs)) or abs(np.linalg.det(dirs)) < 1e-12:
+        raise TagcastError("'space directions' are degenerate (zero or parallel axes)", path=path)
+    return data, dirs

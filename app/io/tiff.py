@@ -1,0 +1,100 @@
+"""TIFF stacks (and 2D TIFF images) via tifffile.
+
+A multi-page TIFF is a 3D stack in (page, row, column) order; it becomes (column, row, page) =
+(x, y, z) with an axis-aligned affine — microscopy stacks carry no patient orientation, so RAS is
+assumed.  Voxel size: x/y from the XResolution/YResolution tags (inch or centimetre units, or
+ImageJ's ``unit``), z from ImageJ's ``spacing``; without them 1 mm with a warning.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+from .image2d import to_2d_image
+from .validation import RawImage, wrap_read_errors
+
+_UNIT_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "m": 1000.0,
+            "um": 1e-3, "µm": 1e-3, "\u00b5m": 1e-3, "\\u00b5m": 1e-3, "micron": 1e-3,
+            "microns": 1e-3, "micrometer": 1e-3, "nm": 1e-6, "nanometer": 1e-6,
+            "inch": 25.4, "in": 25.4}
+_PAGE_AXES = "ZQITC"  # any single one of these beside Y and X is taken as the slice axis
+
+
+def read(path: Path) -> RawImage:
+    """Read a TIFF: 3D stacks → (x, y, z) volume; single pages → 2D image."""
+    import tifffile
+
+    with wrap_read_errors(path, "TIFF"):
+        with tifffile.TiffFile(str(path)) as tf:
+            if not tf.series:
+                raise TagcastError("the TIFF holds no image series", path=path)
+            series = tf.series[0]
+            axes = series.axes
+            data = series.asarray()
+            ij = tf.imagej_metadata or {}
+            page = tf.pages[0]
+            xy = _xy_spacing(page, ij)
+    keep = [i for i, s in enumerate(data.shape) if s != 1 or axes[i] in "YX"]
+    data = data.reshape([data.shape[i] for i in keep])
+    axes = "".join(axes[i] for i in keep)
+    if axes in ("YX", "YXS"):
+        raw = to_2d_image(path, data)
+        if xy is not None:
+            raw.spacing_2d = (xy[1], xy[0])
+            raw.affine = np.diag([xy[0], xy[1], 1.0, 1.0])
+        return raw
+    if len(axes) != 3 or axes[1:] != "YX" or axes[0] not in _PAGE_AXES:
+        raise TagcastError(f"TIFF axes {axes!r} (shape {data.shape}) are not a grey 3D stack; "
+                           "save one channel/time point as a single Z stack", path=path)
+    warnings = []
+    if axes[0] in "CT":
+        warnings.append(f"the TIFF's {axes[0]} axis ({data.shape[0]} planes) was taken as slices")
+    unit_scale = _UNIT_MM.get(str(ij.get("unit", "")).lower())
+    z = ij.get("spacing")
+    if xy is None:
+        warnings.append("the TIFF stores no voxel size; assumed 1 mm voxels")
+        sx = sy = sz = 1.0
+    else:
+        sx, sy = xy
+        if z is not None and float(z) > 0:
+            sz = float(z) * (unit_scale if unit_scale is not None else 1.0)
+        else:
+            sz = sx
+            warnings.append(f"the TIFF stores no slice spacing; assumed {sz:g} mm "
+                            "(equal to the pixel size)")
+    volume = np.ascontiguousarray(np.transpose(data, (2, 1, 0)))
+    affine = np.diag([sx, sy, sz, 1.0])
+    meta = {"format": "TIFF", "source_dtype": str(data.dtype)}
+    if ij.get("unit"):
+        meta["length_unit"] = str(ij.get("unit"))
+    return RawImage(data=volume, affine=affine, source_orientation="RAS", metadata=meta,
+                    warnings=warnings)
+
+
+def _xy_spacing(page, ij: dict):
+    """(x, y) pixel size in mm from the resolution tags, or None when not stored."""
+    tags = page.tags
+    if "XResolution" not in tags or "YResolution" not in tags:
+        return None
+    unit = int(tags["ResolutionUnit"].value) if "ResolutionUnit" in tags else 2
+    if unit == 2:
+        per = 25.4
+    elif unit == 3:
+        per = 10.0
+    else:
+        per = _UNIT_MM.get(str(ij.get("unit", "")).lower())
+        if per is None:
+            return None
+    out = []
+    for name in ("XResolution", "YResolution"):
+        num, den = tags[name].value
+        if not num or not den:
+            return None
+        pixels_per_unit = num / den
+        out.append(per / pixels_per_unit)
+    if unit == 2 and out == [25.4, 25.4]:
+        return None  # tifffile/PIL default 1 dpi: not a real measurement
+    return out[0], out[1]

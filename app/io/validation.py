@@ -1,0 +1,121 @@
+"""Checks every loader runs, so bad input becomes one clear :class:`TagcastError` line.
+
+The messages always name the file, say what is wrong and what to do.  ``wrap_read_errors``
+turns whatever a format library raises (nibabel, pydicom, pynrrd, tifffile, PIL, zlib,
+EOFError, struct/Value errors from a corrupt header …) into such a line, keeping the original
+exception as ``__cause__`` so ``--debug`` still shows the traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TagcastError
+
+#: gzip cannot expand data by more than ~1032×; a header claiming more is corrupt.
+MAX_GZIP_RATIO = 1100
+
+
+@dataclass
+class RawImage:
+    """What a format reader hands back before canonicalisation.
+
+    ``data`` is in the file's axis order (3D) or image order (2D: rows, cols[, channels]);
+    ``affine`` maps those indices to RAS mm (for 2D images: the plane affine).
+    """
+
+    data: np.ndarray
+    affine: np.ndarray
+    source_orientation: str | None = None  # None: derive from the affine
+    is_2d: bool = False
+    spacing_2d: tuple[float, float] | None = None
+    metadata: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def check_path(path) -> Path:
+    """The path as a Path; TagcastError when it is missing or an empty file."""
+    p = Path(path).expanduser()
+    if not p.exists():
+        hint = " (is the path right? relative paths start from the current folder)"
+        raise TagcastError(f"no such file or folder{hint}", path=p)
+    if p.is_file() and p.stat().st_size == 0:
+        raise TagcastError("the file is empty (0 bytes); was the download or export cut short?", path=p)
+    return p
+
+
+@contextlib.contextmanager
+def wrap_read_errors(path, what: str):
+    """Re-raise any exception from a format library as a one-line TagcastError."""
+    try:
+        yield
+    except TagcastError:
+        raise
+    except MemoryError as err:
+        raise TagcastError(f"not enough memory to read this {what} file (the header may be corrupt, "
+                           "or the volume is too large; crop or downsample it)", path=path) from err
+    except FileNotFoundError as err:
+        missing = err.filename or "a file it refers to"
+        raise TagcastError(f"cannot read this {what} file: {missing} is missing", path=path) from err
+    except Exception as err:  # noqa: BLE001 - libraries raise anything on corrupt bytes
+        reason = " ".join(str(err).split()) or type(err).__name__
+        if len(reason) > 200:
+            reason = reason[:200] + "…"
+        raise TagcastError(f"cannot read this as a {what} file ({type(err).__name__}: {reason}); "
+                           "the file is corrupt, truncated or not in this format", path=path) from err
+
+
+def check_claimed_size(path, nbytes: int, available: int, *, compressed: bool) -> None:
+    """Refuse a header that claims more voxel bytes than the file can possibly hold.
+
+    Runs before the data is read, so a corrupt header cannot trigger a giant allocation.
+    """
+    if compressed:
+        if nbytes > MAX_GZIP_RATIO * max(available, 1) + 4096:
+            raise TagcastError(f"the header claims {nbytes} bytes of voxel data, more than a "
+                               f"{available}-byte compressed file can hold; the file is corrupt",
+                               path=path)
+    elif nbytes > available:
+        raise TagcastError(f"truncated: the header says {nbytes} bytes of voxel data but only "
+                           f"{max(available, 0)} are there; re-export or re-download the file",
+                           path=path)
+
+
+def squeeze_to_spatial(data: np.ndarray, path, *, allow_2d: bool = False) -> np.ndarray:
+    """Drop singleton axes beyond the third; reject 1D, and 4D+ with a real 4th axis.
+
+    With ``allow_2d`` a 2D array passes unchanged; otherwise it is an error too.
+    """
+    while data.ndim > 3 and data.shape[-1] == 1:
+        data = data[..., 0]
+    if data.ndim > 3:
+        raise TagcastError(f"the data has {data.ndim} dimensions (shape {_shape(data.shape)}); "
+                           "tagcast shows one 3D volume: extract a single time point, echo or "
+                           "channel first", path=path)
+    if data.ndim < 2 or (data.ndim == 2 and not allow_2d):
+        raise TagcastError(f"the data is {data.ndim}D (shape {_shape(data.shape)}); "
+                           "a 3D volume (or a 2D image) is needed", path=path)
+    if 0 in data.shape:
+        raise TagcastError(f"the data has an empty axis (shape {_shape(data.shape)})", path=path)
+    return data
+
+
+def check_finite(data: np.ndarray, path) -> None:
+    """TagcastError when floating-point data holds NaN or ±Inf (they would poison the rendering)."""
+    if data.dtype.kind not in "fc":
+        return
+    finite = np.isfinite(data)
+    if not finite.all():
+        n_nan = int(np.isnan(data).sum())
+        n_inf = int(finite.size - finite.sum()) - n_nan
+        raise TagcastError(f"the data contains {n_nan} NaN and {n_inf} infinite voxels; replace "
+                           "them with a finite value (e.g. numpy.nan_to_num) and save again",
+                           path=path)
+
+
+def _shape(shape) -> str:
+    return "×".join(str(int(s)) for s in shape)
