@@ -1,0 +1,189 @@
+"""The embedded demo: the procedural torso phantom as a Volume + LabelVolume + LookupTable.
+
+``load_demo()`` is what ``tagcast`` with no arguments shows.  Generating the phantom takes about a
+second at 192³ on a slow machine, so the arrays are cached per (generator version, size, seed) as
+an uncompressed ``.npz`` in the user cache folder (``$XDG_CACHE_HOME/tagcast`` or
+``~/.cache/tagcast``; ``$TAGCAST_CACHE_DIR`` overrides it).  The cache file is written to a
+temporary name and renamed, so a crash never leaves a half-written file behind; an unreadable
+or stale cache file is regenerated, and an unwritable cache folder just means no cache.
+
+The LUT presets live beside this module as JSON in our LUT format (:mod:`app.lut_files`):
+``demo_lut.json`` (the phantom's organs), ``figure17_lut.json`` (the paper's Figure 17 table) and
+``totalseg_names.json`` + ``totalseg_colours.json`` (TotalSegmentator "total" task classes).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from app.labels import LabelVolume, labels_from_array
+from app.lut import LookupTable, LutEntry, default_colour
+from app.volume import Volume
+
+from . import phantom
+
+ASSETS = Path(__file__).resolve().parent
+DEFAULT_SIZE = 192
+
+
+# ---------------------------------------------------------------------------------------------
+# the demo volume
+# ---------------------------------------------------------------------------------------------
+def load_demo(size: int = DEFAULT_SIZE, *, seed: int = 0, cache: bool = True
+              ) -> tuple[Volume, LabelVolume, LookupTable]:
+    """The demo torso: CT-like volume in HU, its ground-truth labels and the demo LUT.
+
+    Parameters
+    ----------
+    size : int
+        Voxels per axis (192 by default; the field of view is fixed, so this sets the spacing).
+    seed : int
+        Noise / vessel seed of the phantom (keyword-only).
+    cache : bool
+        Read and write the on-disk cache (keyword-only; ``False`` always regenerates).
+
+    Returns
+    -------
+    (Volume, LabelVolume, LookupTable)
+        The volume is centred on the origin (RAS mm), ``source_orientation`` "RAS", ``path`` None,
+        ``metadata`` with ``demo: True``, ``modality`` "CT", ``units`` "HU" and ``label_names``.
+
+    Examples
+    --------
+    >>> vol, labels, lut = load_demo(48, cache=False)
+    >>> vol.data.shape, labels.ids.shape, lut.entry(14).name
+    ((48, 48, 48), (48, 48, 48), 'liver')
+    """
+    hu, labels, spacing, names = demo_arrays(size, seed=seed, cache=cache)
+    affine = demo_affine(hu.shape, spacing)
+    meta = {"demo": True, "modality": "CT", "units": "HU", "label_names": dict(names),
+            "generator": phantom.GENERATOR_VERSION, "seed": int(seed)}
+    vol = Volume(data=hu, spacing=tuple(spacing), affine=affine, source_orientation="RAS",
+                 path=None, metadata=meta)
+    lab = labels_from_array(labels, affine=affine, spacing=spacing, path=None,
+                            metadata={"demo": True, "label_names": dict(names)})
+    return vol, lab, demo_lut()
+
+
+def demo_affine(shape, spacing) -> np.ndarray:
+    """Voxel index → RAS mm for a grid of ``shape`` and ``spacing`` centred on the origin."""
+    sp = np.asarray(spacing, float)
+    affine = np.diag([*sp, 1.0])
+    affine[:3, 3] = -(np.asarray(shape[:3], float) - 1.0) / 2.0 * sp
+    return affine
+
+
+def demo_arrays(size: int = DEFAULT_SIZE, *, seed: int = 0, cache: bool = True):
+    """``(hu, labels, spacing, label_names)`` of the phantom, from the cache when possible."""
+    size = int(size)
+    path = cache_path(size, seed) if cache else None
+    if path is not None:
+        got = _read_cache(path, size)
+        if got is not None:
+            return got
+    hu, labels, spacing, names = phantom.make_torso_phantom(size, seed=seed)
+    if path is not None:
+        _write_cache(path, hu, labels, spacing, names)
+    return hu, labels, spacing, names
+
+
+def cache_dir() -> Path:
+    """Where cached phantoms live: $TAGCAST_CACHE_DIR, else $XDG_CACHE_HOME/tagcast, else ~/.cache/tagcast."""
+    if os.environ.get("TAGCAST_CACHE_DIR"):
+        return Path(os.environ["TAGCAST_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "tagcast"
+
+
+def cache_path(size: int, seed: int = 0) -> Path:
+    """The cache file of one phantom (keyed by the generator version, size and seed)."""
+    return cache_dir() / f"demo-{phantom.GENERATOR_VERSION}-{int(size)}-seed{int(seed)}.npz"
+
+
+def _read_cache(path: Path, size: int):
+    """The cached arrays, or None when absent, unreadable, stale or of the wrong shape."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["version"]) != phantom.GENERATOR_VERSION:
+                return None
+            hu, labels = z["hu"], z["labels"]
+            spacing = tuple(float(s) for s in z["spacing"])
+            names = json.loads(str(z["names"]))
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    shape = (size,) * 3
+    if hu.shape != shape or labels.shape != shape or hu.dtype != np.float32 or labels.dtype != np.uint8:
+        return None
+    return hu, labels, spacing, {int(k): str(v) for k, v in names.items()}
+
+
+def _write_cache(path: Path, hu, labels, spacing, names) -> bool:
+    """Write atomically (temporary file in the same folder, then rename); False if impossible."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, hu=hu, labels=labels, spacing=np.asarray(spacing, float),
+                     version=np.array(phantom.GENERATOR_VERSION),
+                     names=np.array(json.dumps({str(k): v for k, v in names.items()})))
+        os.replace(tmp, path)
+        return True
+    except OSError:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        return False
+
+
+# ---------------------------------------------------------------------------------------------
+# LUT presets
+# ---------------------------------------------------------------------------------------------
+def _preset(filename: str) -> LookupTable:
+    with open(ASSETS / filename, encoding="utf-8") as f:
+        return LookupTable.from_dict(json.load(f))
+
+
+def demo_lut() -> LookupTable:
+    """The demo phantom's LUT: named organs; skin and fat faint, bone opaque, organs in between."""
+    return _preset("demo_lut.json")
+
+
+def figure17_lut() -> LookupTable:
+    """The paper's Figure 17 texture-assignment table: IDs 1–5, RGB/255, alphas 0.2–0.7."""
+    return _preset("figure17_lut.json")
+
+
+def totalseg_names() -> dict[int, str]:
+    """TotalSegmentator v2 "total" task class names, label value → name (1..117)."""
+    with open(ASSETS / "totalseg_names.json", encoding="utf-8") as f:
+        return {int(k): str(v) for k, v in json.load(f).items()}
+
+
+def totalseg_lut(values=None) -> LookupTable:
+    """A LUT for TotalSegmentator "total" labels with their names and anatomical colours.
+
+    ``values``: the label values to include (e.g. ``LabelVolume.values``; 0 is skipped);
+    ``None`` gives all 117 classes.  Values outside the class map get "label N" and a default colour.
+    """
+    names = totalseg_names()
+    with open(ASSETS / "totalseg_colours.json", encoding="utf-8") as f:
+        colours = {int(k): tuple(v) for k, v in json.load(f).items()}
+    if values is None:
+        values = sorted(names)
+    lut = LookupTable(name="TotalSegmentator total")
+    for v in np.asarray(values).ravel().tolist():
+        v = int(v)
+        if v == 0:
+            continue
+        rgba = colours.get(v, default_colour(v))
+        lut.entries[v] = LutEntry(v, names.get(v, f"label {v}"), rgba)
+    return lut
