@@ -1,17 +1,25 @@
 """The tagged volume renderer: Volume + labels + LUT + camera + settings → a frame.
 
 The same :class:`VolumeRenderer` draws into the glfw window (``ctx.screen``) and into a headless
-EGL framebuffer (:func:`render_image`), so screenshot tests exercise the real shaders.
+EGL framebuffer (:func:`render_image`), so screenshot tests exercise the real shaders
+(``shaders/raymarch.frag.glsl`` explains the technique).
 
 Per frame the renderer compares the LUT model's per-compact-ID arrays with what it uploaded
 last and re-uploads only what changed (the LUT model has no events): a colour edit uploads only the
-LUT texture; a focus or alpha change the LUT and the brick-visibility texture; a mode/ramp edit the
-small per-object texture.  The ID volume is uploaded only by :meth:`VolumeRenderer.set_labels`
+``lut`` texture; a focus or alpha change the ``lut`` and the ``bricks`` texture; a mode/ramp edit
+the small ``objects`` texture.  The ID volume is uploaded only by :meth:`VolumeRenderer.set_labels`
 (optionally just a region), the intensity volume only by :meth:`VolumeRenderer.set_volume`.
+
+Each frame is raymarched into an offscreen target (colour + an RGBA32UI "info" attachment holding
+first visible ID, samples, samples inside objects, samples skipped per pixel) and then stretched
+into the caller's framebuffer; that is what makes picking, the cost figures and
+``resolution_scale`` possible without touching the caller's framebuffer format.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,8 +28,13 @@ from .camera import OrbitCamera
 from .errors import TagcastError
 from .labels import LabelVolume
 from .lut import LookupTable
-from .render_settings import RenderSettings
+from .render_settings import RenderSettings, transfer_function_for_range
+from .shader_source import shader_source
 from .volume import Volume
+
+TF_SIZE = 256
+UNITS = {"intensity": 0, "ids": 1, "lut": 2, "objects": 3, "bricks": 4, "tf": 5}
+_SAMPLERS = {"u_intensity": 0, "u_ids": 1, "u_lut": 2, "u_objects": 3, "u_bricks": 4, "u_tf": 5}
 
 
 @dataclass
@@ -44,39 +57,350 @@ class FrameStats:
     samples_in_objects: int | None = None
 
 
+def transfer_table(points, lo: float, hi: float, n: int = TF_SIZE) -> np.ndarray:
+    """(n, 4) float32 table of the piecewise-linear TF ``points`` over normalised intensity.
+
+    ``points`` are ``(value, r, g, b, a)`` in data units; entry i is the TF at the data value
+    ``lo + i/(n-1) · (hi - lo)`` (the intensity texture stores data mapped to [0, 1] the same way).
+    """
+    pts = np.asarray(points, np.float64)
+    xs = lo + np.linspace(0.0, 1.0, n) * ((hi - lo) if hi > lo else 1.0)
+    out = np.empty((n, 4), np.float32)
+    for c in range(4):
+        out[:, c] = np.interp(xs, pts[:, 0], pts[:, c + 1])
+    return out
+
+
+def _mat(m: np.ndarray) -> bytes:
+    """Row-major numpy matrix → column-major float32 bytes for a GLSL mat uniform."""
+    return np.ascontiguousarray(np.asarray(m, np.float32).T).tobytes()
+
+
 class VolumeRenderer:
     """GPU resources and the raymarch pass for one volume (+ optional labels).
 
     ``upload_counts`` maps texture name (``intensity``, ``ids``, ``lut``, ``objects``,
     ``bricks``, ``tf``) to ``{"bytes": int, "calls": int}`` since creation.
+    Set ``measure_samples = True`` to have :meth:`render` read the per-pixel sample counts back
+    (a full-frame integer readback; off by default for the window).
     """
 
-    def __init__(self, ctx):
-        raise NotImplementedError
+    def __init__(self, ctx, *, brick_size: int = 16):
+        from .gpu.textures import VolumeTextures
 
+        self.ctx = ctx
+        self.brick_size = int(brick_size)
+        self.textures = VolumeTextures(ctx)
+        self.upload_counts = self.textures.upload_counts
+        self.measure_samples = False
+        self.volume: Volume | None = None
+        self.labels: LabelVolume | None = None
+        self._occupancy = None
+        self._range = (0.0, 1.0)
+        self._programs: dict = {}
+        self._upscale = None
+        self._vaos: dict = {}
+        self._target = None          # (fbo, colour tex, info tex, (w, h))
+        self._last_focus = None
+        self._last_vis_key = None
+        self._last_view = None       # (viewport, internal size) of the last render, for pick()
+        self._released = False
+
+    # ---- data ----------------------------------------------------------------------------
     def set_volume(self, volume: Volume, labels: LabelVolume | None = None) -> None:
         """Upload a new intensity volume (and labels, if given); replaces and releases old textures."""
-        raise NotImplementedError
+        if volume.is_2d or np.asarray(volume.data).ndim != 3:
+            raise TagcastError(f"the renderer needs a 3D scalar volume, got shape {np.shape(volume.data)}",
+                               path=volume.path)
+        lo, hi = volume.value_range()
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise TagcastError("the volume holds NaN or infinite values; fix or mask them first",
+                               path=volume.path)
+        self._range = (lo, hi if hi > lo else lo + 1.0)
+        self.textures.set_intensity(volume.data, *self._range)
+        self.volume = volume
+        self.textures.forget("objects")  # ramps are normalised by the range
+        self.textures.forget("tf")
+        if labels is not None:
+            self.set_labels(labels)
+        elif self.labels is not None and self.labels.ids.shape != volume.data.shape:
+            self.labels = None
+            self._occupancy = None
 
     def set_labels(self, labels: LabelVolume, region: tuple[slice, slice, slice] | None = None) -> None:
-        """Upload labels; with ``region`` only that (x, y, z) block of the ID texture is written."""
-        raise NotImplementedError
+        """Upload labels; with ``region`` only that (x, y, z) block of the ID texture is written.
 
+        ``labels.ids`` must already hold the edit; ``region`` tells which block changed (the brick
+        occupancy of the touching bricks is recomputed too).
+        """
+        from .gpu.bricks import BrickOccupancy
+
+        if self.volume is None:
+            raise TagcastError("set_volume must come before set_labels")
+        ids = np.asarray(labels.ids)
+        if ids.shape != self.volume.data.shape:
+            raise TagcastError(f"labels are {ids.shape} but the volume is {self.volume.data.shape}; "
+                               "they must be on the same voxel grid", path=labels.path)
+        if region is not None and len(region) != 3:
+            raise TagcastError(f"a label region needs 3 slices (x, y, z), got {region!r}")
+        partial = (region is not None and self.labels is not None and self._occupancy is not None
+                   and self.labels.ids.shape == ids.shape and self.labels.ids.dtype == ids.dtype)
+        self.textures.set_ids(ids, region if partial else None)
+        if partial:
+            self._occupancy.update(ids, region)
+        else:
+            self._occupancy = BrickOccupancy(ids, self.brick_size, n_ids=labels.n_ids)
+        self.labels = labels
+        self._last_vis_key = None  # occupancy changed: recompute visibility next frame
+        self.textures.forget("bricks") if not partial else None
+
+    # ---- per-frame uploads -----------------------------------------------------------------
+    def _sync_tables(self, lut: LookupTable, settings: RenderSettings, tagged: bool):
+        lo, hi = self._range
+        focus = None
+        if self.labels is not None:
+            values = self.labels.values
+            rgba = lut.rgba_array(values)
+            focus = lut.focus_array(values)
+            rgba[~focus, 3] = 0.0          # focus travels in the LUT alpha
+            self.textures.set_table("lut", rgba)
+            props = np.zeros((len(values), 4), np.float32)
+            props[:, 0] = lut.mode_array(values)
+            ramps = lut.ramp_array(values)
+            has = ramps[:, 1] > ramps[:, 0]
+            props[:, 1] = (ramps[:, 0] - lo) / (hi - lo)
+            props[:, 2] = (ramps[:, 1] - lo) / (hi - lo)
+            props[:, 3] = has
+            props[~has, 1:3] = 0.0
+            self.textures.set_table("objects", props)
+        else:
+            self.textures.set_table("lut", np.zeros((1, 4), np.float32))
+            self.textures.set_table("objects", np.zeros((1, 4), np.float32))
+        if not tagged or settings.context:
+            tf = settings.transfer_function or transfer_function_for_range(lo, hi)
+            self.textures.set_tf(transfer_table(tf, lo, hi))
+        elif "tf" not in self.textures.tex:
+            self.textures.set_tf(np.zeros((TF_SIZE, 4), np.float32))
+        skip = tagged and settings.skip and not settings.context and self._occupancy is not None
+        if skip:
+            key = focus.tobytes()
+            if key != self._last_vis_key:
+                self.textures.set_bricks(self._occupancy.visibility(focus))
+                self._last_vis_key = key
+        elif "bricks" not in self.textures.tex:
+            self.textures.set_bricks(np.ones((1, 1, 1), np.uint8))
+        return skip
+
+    # ---- GL objects --------------------------------------------------------------------------
+    def _program(self, defines: tuple):
+        prog = self._programs.get(defines)
+        if prog is None:
+            try:
+                prog = self.ctx.program(vertex_shader=shader_source("fullscreen.vert.glsl"),
+                                        fragment_shader=shader_source("raymarch.frag.glsl", dict(defines)))
+            except Exception as err:  # a driver compile error is a bug, but say which variant
+                raise TagcastError(f"the raymarch shader failed to compile for {dict(defines)}: "
+                                   f"{' '.join(str(err).split())[:400]}") from None
+            for name, unit in _SAMPLERS.items():
+                if name in prog:
+                    prog[name].value = unit
+            self._programs[defines] = prog
+            self._vaos[defines] = self.ctx.vertex_array(prog, [])
+        return prog, self._vaos[defines]
+
+    def _upscale_pass(self):
+        if self._upscale is None:
+            prog = self.ctx.program(vertex_shader=shader_source("fullscreen.vert.glsl"),
+                                    fragment_shader=shader_source("upscale.frag.glsl"))
+            prog["u_image"].value = 0
+            self._upscale = (prog, self.ctx.vertex_array(prog, []))
+        return self._upscale
+
+    def _offscreen(self, w: int, h: int):
+        if self._target is not None and self._target[3] == (w, h):
+            return self._target
+        self._release_target()
+        colour = self.ctx.texture((w, h), 4, dtype="f1")
+        colour.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        colour.repeat_x = colour.repeat_y = False
+        info = self.ctx.texture((w, h), 4, dtype="u4")
+        info.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        fbo = self.ctx.framebuffer(color_attachments=[colour, info])
+        self._target = (fbo, colour, info, (w, h))
+        return self._target
+
+    def _release_target(self):
+        if self._target is not None:
+            for obj in self._target[:3]:
+                obj.release()
+            self._target = None
+
+    # ---- the frame ---------------------------------------------------------------------------
     def render(self, fbo, viewport: tuple[int, int, int, int], camera: OrbitCamera, lut: LookupTable,
                settings: RenderSettings) -> FrameStats:
-        """Draw one frame into ``fbo`` at ``viewport`` (x, y, w, h; GL bottom-left origin)."""
-        raise NotImplementedError
+        """Draw one frame into ``fbo`` at ``viewport`` (x, y, w, h; GL bottom-left origin).
 
+        Returns the frame's :class:`FrameStats`; timing includes ``glFinish``.
+        """
+        if self._released:
+            raise TagcastError("this renderer was released")
+        if self.volume is None:
+            raise TagcastError("no volume: call set_volume before render")
+        tagged = settings.mode != "baseline"
+        if tagged and self.labels is None:
+            raise TagcastError(f"render mode {settings.mode!r} needs labels; load labels "
+                               "(or use mode 'baseline')")
+        vx, vy, vw, vh = (int(v) for v in viewport)
+        if vw < 1 or vh < 1:
+            raise TagcastError(f"viewport must be at least 1×1 pixels, got {vw}×{vh}")
+        iw = max(1, int(round(vw * settings.resolution_scale)))
+        ih = max(1, int(round(vh * settings.resolution_scale)))
+
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        skip = self._sync_tables(lut, settings, tagged)
+        defines = (
+            (f"MODE_{settings.mode.upper()}", True),
+            ("SHADING", settings.shading),
+            ("SKIP", skip),
+            ("CONTEXT", settings.context and tagged),
+            ("COST_VIEW", settings.cost_view),
+            ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
+            ("BRICK", self.brick_size),
+        )
+        prog, vao = self._program(defines)
+        self._set_uniforms(prog, camera, settings, iw, ih)
+
+        target_fbo, colour, info, _ = self._offscreen(iw, ih)
+        ctx = self.ctx
+        ctx.disable(ctx.BLEND | ctx.DEPTH_TEST | ctx.CULL_FACE)
+        target_fbo.use()
+        ctx.viewport = (0, 0, iw, ih)
+        self.textures.use(UNITS)
+        vao.render(ctx.TRIANGLES, vertices=3)
+
+        up_prog, up_vao = self._upscale_pass()
+        fbo.use()
+        ctx.viewport = (vx, vy, vw, vh)
+        colour.use(location=0)
+        up_vao.render(ctx.TRIANGLES, vertices=3)
+        samples = inside = skipped_fraction = None
+        if self.measure_samples:
+            counts = np.frombuffer(info.read(), np.uint32).reshape(-1, 4).astype(np.int64)
+            samples, inside, skipped = (int(v) for v in counts[:, 1:].sum(0))
+            skipped_fraction = skipped / (samples + skipped) if samples + skipped else 0.0
+        ctx.finish()
+        cpu_ms = (time.process_time() - cpu0) * 1e3
+        wall_ms = (time.perf_counter() - wall0) * 1e3
+        self._last_view = ((vx, vy, vw, vh), (iw, ih))
+        return FrameStats(wall_ms, cpu_ms, samples, skipped_fraction, (iw, ih), inside)
+
+    def _set_uniforms(self, prog, camera: OrbitCamera, settings: RenderSettings, iw: int, ih: int):
+        vol = self.volume
+        shape = np.array(vol.data.shape)
+        affine = np.asarray(vol.affine, float)
+        view = camera.view_matrix()
+        proj = camera.projection_matrix(iw / ih)
+        w2v = np.linalg.inv(affine)
+        voxel_mm = np.linalg.norm(affine[:3, :3], axis=0)
+        step_mm = settings.step * float(voxel_mm.min())
+        light = np.asarray(settings.light_dir, float)
+        lo_box = np.asarray(settings.clip_min) * shape - 0.5
+        hi_box = np.asarray(settings.clip_max) * shape - 0.5
+        values = {
+            "u_shape": tuple(int(v) for v in shape),
+            "u_table_width": int(min(max(self.labels.n_ids if self.labels is not None else 1, 1), 4096)),
+            "u_brick_grid": tuple(-(-int(n) // self.brick_size) for n in shape),
+            "u_viewport": (0.0, 0.0, float(iw), float(ih)),
+            "u_step_mm": step_mm,
+            "u_step_rel": float(settings.step),
+            "u_box_lo": tuple(float(v) for v in lo_box),
+            "u_box_hi": tuple(float(v) for v in hi_box),
+            "u_ert": float(settings.ert_threshold),
+            "u_background": tuple(float(v) for v in settings.background),
+            "u_context_opacity": float(settings.context_opacity),
+            "u_cost_scale": float(np.linalg.norm(shape) / settings.step),
+            "u_light_eye": tuple(float(v) for v in light / np.linalg.norm(light)),
+            "u_phong": (settings.ambient, settings.diffuse, settings.specular, settings.shininess),
+        }
+        for name, v in values.items():
+            if name in prog:
+                prog[name].value = v
+        mats = {
+            "u_inv_view_proj": np.linalg.inv(proj @ view),
+            "u_world_to_vox": w2v,
+            "u_world_to_eye": view[:3, :3],
+            "u_normal_to_eye": view[:3, :3] @ w2v[:3, :3].T,
+        }
+        for name, m in mats.items():
+            if name in prog:
+                prog[name].write(_mat(m))
+
+    # ---- picking -----------------------------------------------------------------------------
     def pick(self, x: int, y: int) -> int | None:
-        """FILE label value under pixel (x, y) of the last render's viewport (top-left origin)."""
-        raise NotImplementedError
+        """FILE label value under pixel (x, y) of the last render's viewport (top-left origin).
+
+        ``None`` when nothing visible is there (background, context, outside the viewport, or no
+        render yet).
+        """
+        if self._last_view is None or self._target is None or self.labels is None:
+            return None
+        (vx, vy, vw, vh), (iw, ih) = self._last_view
+        if not (0 <= x < vw and 0 <= y < vh):
+            return None
+        ix = min(int(x * iw / vw), iw - 1)
+        iy = min(int((vh - 1 - y) * ih / vh), ih - 1)
+        raw = self._target[2].read()  # small RGBA32UI texture; a 1-pixel fbo read is not faster here
+        info = np.frombuffer(raw, np.uint32).reshape(ih, iw, 4)
+        cid = int(info[iy, ix, 0])
+        if cid == 0 or cid >= self.labels.n_ids:
+            return None
+        return int(self.labels.values[cid])
 
     def release(self) -> None:
-        """Release every GL object this renderer owns."""
-        raise NotImplementedError
+        """Release every GL object this renderer owns (textures, programs, targets)."""
+        if self._released:
+            return
+        self.textures.release()
+        self._release_target()
+        for vao in self._vaos.values():
+            vao.release()
+        for prog in self._programs.values():
+            prog.release()
+        if self._upscale is not None:
+            for obj in self._upscale[::-1]:
+                obj.release()
+        self._programs.clear()
+        self._vaos.clear()
+        self._upscale = None
+        self._released = True
+
 
 
 def render_image(volume: Volume, labels: LabelVolume | None, lut: LookupTable, camera: OrbitCamera,
                  settings: RenderSettings, size=(512, 512), *, ctx=None) -> np.ndarray:
-    """Render one frame headlessly; returns (H, W, 4) uint8 RGBA with row 0 the TOP of the picture."""
-    raise NotImplementedError
+    """Render one frame headlessly; returns (H, W, 4) uint8 RGBA with row 0 the TOP of the picture.
+
+    ``size`` is (width, height).  Without ``ctx`` the process-wide headless EGL context is used.
+    A fresh renderer is made for each call (uploads included); keep a :class:`VolumeRenderer`
+    for repeated frames.
+    """
+    from .gpu.context import headless_context
+
+    ctx = ctx or headless_context()
+    w, h = (int(v) for v in size)
+    if w < 1 or h < 1 or w > 16384 or h > 16384:
+        raise TagcastError(f"image size must be between 1×1 and 16384×16384, got {w}×{h}")
+    renderer = VolumeRenderer(ctx)
+    colour = ctx.renderbuffer((w, h), 4, dtype="f1")
+    fbo = ctx.framebuffer(color_attachments=[colour])
+    try:
+        renderer.set_volume(volume, labels)
+        fbo.use()
+        fbo.clear(*settings.background)
+        renderer.render(fbo, (0, 0, w, h), camera, lut, settings)
+        img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
+        return img[::-1].copy()
+    finally:
+        fbo.release()
+        colour.release()
+        renderer.release()

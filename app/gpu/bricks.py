@@ -1,0 +1,156 @@
+"""Brick occupancy for exact ID-based space skipping (pure numpy, no GL).
+
+The volume is cut into bricks of ``B³`` voxels (16³ by default).  For every brick we keep the set
+of compact IDs its sampling *footprint* can see: the brick's voxels dilated by one voxel on every
+side, because a trilinear/ID-trilinear sample anywhere in the brick reads the 8 corners of its
+cell, and those reach one voxel past the brick's upper faces (the lower side is included too, so
+clamp-to-edge rounding can never escape the set).  The sets are stored sparsely as sorted
+``(brick, id)`` pairs — a few per brick in practice — so 65,535 IDs cost nothing extra.
+
+When focus or alpha changes, :meth:`BrickOccupancy.visibility` turns the pairs into one flag per
+brick ("holds a visible object") in a millisecond or two; that small array is all that goes to the
+GPU.  A sample in a brick whose flag is 0 can only see unfocused IDs, which the shader treats as
+anonymous, so jumping over the brick changes nothing in the picture: skipping is exact.
+
+Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) is
+``floor(clamp(p, 0, n - 1) / B)`` per axis — the shader uses the same rule.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import TagcastError
+
+DEFAULT_BRICK = 16
+_DENSE_LIMIT = 1 << 26  # n_bricks * n_ids up to this: mark a dense bool table (fast); else np.unique
+
+
+def brick_grid(shape, brick: int = DEFAULT_BRICK) -> tuple[int, int, int]:
+    """Number of bricks per axis for a volume ``shape`` (ceil division)."""
+    return tuple(-(-int(n) // brick) for n in shape)  # type: ignore[return-value]
+
+
+def _axis_options(lo_vox: int, hi_vox: int, b0: int, b1: int, brick: int):
+    """For voxels [lo_vox, hi_vox) of one axis: (voxel slice, brick index per voxel) options.
+
+    Each voxel belongs to its own brick and, when it sits on a brick's first or last layer, also
+    to the neighbouring brick (the one-voxel dilation).  Only bricks in [b0, b1) are kept.
+    """
+    x = np.arange(lo_vox, hi_vox)
+    own = x // brick
+    opts = []
+    for extra in (0, +1, -1):
+        if extra == 0:
+            sel = np.ones(len(x), bool)
+        elif extra == +1:
+            sel = (x % brick) == brick - 1   # last layer of a brick → also the next brick's footprint
+        else:
+            sel = (x % brick) == 0           # first layer → also the previous brick's footprint
+        b = own + extra
+        sel &= (b >= b0) & (b < b1)
+        if sel.any():
+            idx = np.nonzero(sel)[0]
+            opts.append((idx, b[idx]))
+    return opts
+
+
+def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0, 0), bricks_hi=None,
+                    n_ids: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique ``(brick_flat_index, id)`` pairs for bricks in the box [bricks_lo, bricks_hi).
+
+    ``brick_flat_index`` is the C-order index into :func:`brick_grid` (x slowest).  Only voxels
+    that can reach those bricks are read, so a region update costs a region's worth of work.
+    """
+    ids = np.asarray(ids)
+    if ids.ndim != 3:
+        raise TagcastError(f"brick occupancy needs a 3D ID array, got shape {ids.shape}")
+    grid = brick_grid(ids.shape, brick)
+    hi = grid if bricks_hi is None else tuple(bricks_hi)
+    lo = tuple(bricks_lo)
+    n_ids = int(ids.max()) + 1 if n_ids is None and ids.size else int(n_ids or 1)
+    per_axis = []
+    for a in range(3):
+        v0 = max(lo[a] * brick - 1, 0)
+        v1 = min(hi[a] * brick + 1, ids.shape[a])
+        per_axis.append((v0, _axis_options(v0, v1, lo[a], hi[a], brick)))
+    n_bricks = grid[0] * grid[1] * grid[2]
+    dense = n_bricks * n_ids <= _DENSE_LIMIT
+    table = np.zeros(n_bricks * n_ids, bool) if dense else None
+    keys_list = []
+    (x0, ox), (y0, oy), (z0, oz) = per_axis
+    for ix, bx in ox:
+        sub_x = ids[x0 + ix]
+        for iy, by in oy:
+            sub_xy = sub_x[:, y0 + iy]
+            bxy = (bx[:, None] * grid[1] + by[None, :]) * grid[2]
+            for iz, bz in oz:
+                block = sub_xy[:, :, z0 + iz]
+                bidx = bxy[:, :, None] + bz[None, None, :]
+                keys = bidx.astype(np.int64) * n_ids + block
+                if dense:
+                    table[keys.ravel()] = True
+                else:
+                    keys_list.append(np.unique(keys))
+    keys = np.nonzero(table)[0] if dense else np.unique(np.concatenate(keys_list)) if keys_list \
+        else np.zeros(0, np.int64)
+    return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
+
+
+class BrickOccupancy:
+    """Per-brick ID sets of a label volume, and the per-brick visibility derived from a focus mask.
+
+    >>> ids = np.zeros((32, 16, 16), np.uint8); ids[20:, :, :] = 2
+    >>> occ = BrickOccupancy(ids, brick=16)
+    >>> occ.visibility(np.array([False, False, True])).ravel().tolist()
+    [1, 1]
+    >>> occ.visibility(np.array([False, True, False])).ravel().tolist()
+    [0, 0]
+    """
+
+    def __init__(self, ids: np.ndarray, brick: int = DEFAULT_BRICK, n_ids: int | None = None):
+        if brick < 2:
+            raise TagcastError(f"brick size must be at least 2, got {brick}")
+        self.brick = int(brick)
+        self.shape = tuple(ids.shape)
+        self.grid = brick_grid(self.shape, self.brick)
+        self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
+        self.bricks, self.ids = footprint_pairs(ids, self.brick, n_ids=self.n_ids)
+
+    def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
+        """Recompute the sets of every brick whose footprint touches ``region`` (voxel slices)."""
+        if tuple(ids.shape) != self.shape:
+            raise TagcastError(f"brick occupancy: labels changed shape {self.shape} -> {ids.shape}")
+        n_new = int(ids[region].max()) + 1 if ids[region].size else 0
+        if n_new > self.n_ids:
+            self.n_ids = n_new
+        lo, hi = [], []
+        for a, s in enumerate(region):
+            start, stop, _ = s.indices(self.shape[a])
+            # voxel v lies in the footprint of bricks floor((v-1)/B) .. floor((v+1)/B)
+            lo.append(max((start - 1) // self.brick, 0))
+            hi.append(min((stop - 1 + 1) // self.brick + 1, self.grid[a]))
+        b, i = footprint_pairs(ids, self.brick, lo, hi, n_ids=self.n_ids)
+        gx, gy, gz = np.unravel_index(self.bricks, self.grid)
+        inside = ((gx >= lo[0]) & (gx < hi[0]) & (gy >= lo[1]) & (gy < hi[1])
+                  & (gz >= lo[2]) & (gz < hi[2]))
+        keys = np.concatenate([self.bricks[~inside] * self.n_ids + self.ids[~inside], b * self.n_ids + i])
+        keys = np.unique(keys)
+        self.bricks, self.ids = keys // self.n_ids, keys % self.n_ids
+
+    def visibility(self, focus: np.ndarray) -> np.ndarray:
+        """(bx, by, bz) uint8: 1 where the brick's footprint holds an ID with ``focus[id]`` true.
+
+        IDs beyond ``len(focus)`` count as unfocused; ``focus[0]`` is ignored (anonymous).
+        """
+        f = np.zeros(max(self.n_ids, len(focus)), bool)
+        f[:len(focus)] = np.asarray(focus, bool)
+        f[0] = False
+        vis = np.zeros(self.grid[0] * self.grid[1] * self.grid[2], np.uint8)
+        vis[self.bricks[f[self.ids]]] = 1
+        return vis.reshape(self.grid)
+
+    def brick_id_set(self, bx: int, by: int, bz: int) -> set[int]:
+        """The compact IDs brick (bx, by, bz)'s footprint holds (for tests and debugging)."""
+        flat = (bx * self.grid[1] + by) * self.grid[2] + bz
+        return set(self.ids[self.bricks == flat].tolist())

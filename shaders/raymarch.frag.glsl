@@ -1,0 +1,257 @@
+// raymarch.frag.glsl — tagged direct volume rendering by ray casting (one loop, #defined modes).
+//
+// Every pixel casts a ray from the eye through its centre.  The ray is built in patient space
+// (RAS millimetres) from the inverse view-projection matrix and carried into voxel space by the
+// inverse affine, so voxel spacing and orientation are honoured: a sphere in millimetres looks
+// round whatever the voxel size.  The ray is clipped to the volume's box (voxel centres at
+// integer coordinates, faces at -0.5 and n - 0.5) intersected with the crop box, and sampled at
+// t = k · Δs for integer k — a step grid anchored at the ray's origin, in millimetres, so that
+// jumping over empty bricks can land back on exactly the same samples.
+//
+// At each sample one of the sampling rules (ids.glsl) is applied, chosen at compile time:
+//   MODE_BASELINE    standard ray casting: trilinear intensity through one global 1D transfer
+//                    function (the paper's comparator and the context renderer)
+//   MODE_RGBA        interpolate the 8 corners' LUT colours (what standard ray casting of a label
+//                    volume does — it produces colours that belong to no object)
+//   MODE_NEAREST / MODE_SNAP / MODE_MEMBERSHIP   an ID first, and only then the LUT: crisp
+//                    boundaries and no blended colour bands.
+//
+// Two-level compositing (Hauser 2001; the paper's Fig. 15): outside objects the global pass does
+// nothing (or, with CONTEXT, draws anonymous/unfocused voxels faintly through the baseline transfer
+// function).  When the ray enters an object a local buffer starts and accumulates with that
+// object's own mode — dvr (front to back with its RGBA), mip (maximum intensity inside the
+// object), iso (first hit: an opaque shaded surface), contour (silhouette-weighted) — and on
+// leaving the object the local result is composited ONCE into the global buffer.
+//
+// Opacity is defined per voxel-length step and corrected for the actual step,
+// α' = 1 − (1 − α)^(Δs/Δs₀), so the picture does not change when the step does.  Rays stop when
+// the accumulated alpha passes u_ert (early ray termination).
+//
+// SKIP: exact ID-based space skipping.  u_bricks holds one flag per B³ brick, 1 where the
+// brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick whose
+// flag is 0 can only see out-of-focus IDs, which count as anonymous, so all samples up to the
+// ray's exit from that brick are skipped and marching resumes at the next k on the grid: the image
+// with skipping equals the image without.
+//
+// Outputs: colour (premultiplied front-to-back result over the background) and an integer
+// target (first visible compact ID, samples taken, samples inside visible objects, samples
+// skipped) for picking, the cost view and the benchmark.  COST_VIEW paints samples per pixel as a
+// heat map instead of the picture.
+#version 330 core
+
+#include "ids.glsl"
+#include "shading.glsl"
+
+uniform usampler3D u_bricks;
+uniform ivec3 u_brick_grid;
+uniform mat4 u_inv_view_proj;   // clip -> world (mm)
+uniform mat4 u_world_to_vox;
+uniform mat3 u_world_to_eye;    // rotation part of the view matrix (directions)
+uniform vec4 u_viewport;        // x, y, w, h of this pass's target
+uniform float u_step_mm;        // Δs in millimetres
+uniform float u_step_rel;       // Δs / Δs₀ (step in reference voxels): the opacity exponent
+uniform vec3 u_box_lo;          // crop box in voxel coordinates
+uniform vec3 u_box_hi;
+uniform float u_ert;
+uniform vec4 u_background;
+uniform float u_context_opacity;
+uniform float u_cost_scale;     // samples that map to the top of the heat map
+
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out uvec4 f_info;
+
+float correct_alpha(float a) {
+    return 1.0 - pow(max(1.0 - a, 0.0), u_step_rel);
+}
+
+// ---- two-level compositing state ------------------------------------------------------------
+vec4 g_acc = vec4(0.0);      // global buffer (premultiplied)
+uint g_seg = 0u;             // object of the open local segment, 0 = none
+int g_seg_mode = 0;
+vec4 g_loc = vec4(0.0);      // local buffer (premultiplied)
+float g_loc_max = 0.0;       // mip: max intensity so far
+bool g_loc_done = false;     // iso: surface already hit
+vec3 g_seg_normal = vec3(0.0, 0.0, 1.0);
+vec4 g_seg_rgba = vec4(0.0);
+vec4 g_seg_props = vec4(0.0);
+uint g_first_id = 0u;
+
+float ramp_factor(vec4 props, float v) {
+    if (props.w < 0.5) return 1.0;
+    return clamp((v - props.y) / max(props.z - props.y, 1e-6), 0.0, 1.0);
+}
+
+void end_segment() {
+    if (g_seg == 0u) return;
+    if (g_seg_mode == 1) {   // mip: the object's colour at its maximum intensity, once
+        float b = (g_seg_props.w > 0.5) ? ramp_factor(g_seg_props, g_loc_max) : g_loc_max;
+        float a = g_seg_rgba.a * b;
+        g_loc = vec4(g_seg_rgba.rgb * a, a);
+    }
+    g_acc += (1.0 - g_acc.a) * g_loc;
+    g_seg = 0u;
+}
+
+vec3 object_normal(vec3 p, uint id) {
+#ifdef NORMALS_INTENSITY
+    return intensity_gradient(p);
+#else
+    return membership_gradient(p, id);
+#endif
+}
+
+void begin_segment(uint id, vec3 p, vec3 view_eye) {
+    g_seg = id;
+    g_seg_rgba = lut_rgba(id);
+    g_seg_props = object_props(id);
+    g_seg_mode = int(g_seg_props.x + 0.5);
+    g_loc = vec4(0.0);
+    g_loc_max = 0.0;
+    g_loc_done = false;
+    if (g_first_id == 0u) g_first_id = id;
+#ifdef SHADING
+    // dvr shades the whole segment with the normal where the ray entered the object (its
+    // surface); inside a uniform object the membership gradient is zero anyway.
+    g_seg_normal = eye_normal(object_normal(p, id), view_eye);
+#endif
+}
+
+vec3 shade(vec3 colour, vec3 n, vec3 view_eye) {
+#ifdef SHADING
+    return phong(colour, n, view_eye);
+#else
+    return colour;
+#endif
+}
+
+void object_sample(vec3 p, vec3 view_eye) {
+    vec4 c = g_seg_rgba;
+    if (g_seg_mode == 0) {            // dvr
+        float a = correct_alpha(c.a);
+        if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
+        g_loc += (1.0 - g_loc.a) * vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
+    } else if (g_seg_mode == 1) {     // mip
+        g_loc_max = max(g_loc_max, intensity_at(p));
+    } else if (g_seg_mode == 2) {     // iso: first hit is an opaque (alpha = LUT alpha) surface
+        if (!g_loc_done) {
+            float a = c.a;
+            if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
+            g_loc = vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
+            g_loc_done = a > 0.0;
+        }
+    } else {                          // contour: opacity weighted by how edge-on the surface is
+        vec3 n = eye_normal(object_normal(p, g_seg), view_eye);
+        float edge = 1.0 - abs(dot(n, view_eye));
+        float a = correct_alpha(c.a) * edge * edge * edge;
+        g_loc += (1.0 - g_loc.a) * vec4(c.rgb * a, a);
+    }
+}
+
+void context_sample(vec3 p, float opacity, vec3 view_eye) {
+    float v = intensity_at(p);
+    vec4 tf = transfer(v);
+    float a = correct_alpha(tf.a) * opacity;
+    if (a <= 0.0) return;
+    vec3 col = tf.rgb;
+#if defined(SHADING) && defined(MODE_BASELINE)
+    col = phong(col, eye_normal(intensity_gradient(p), view_eye), view_eye);
+#endif
+    g_acc += (1.0 - g_acc.a) * vec4(col * a, a);
+}
+
+void main() {
+    vec2 ndc = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw * 2.0 - 1.0;
+    vec4 a = u_inv_view_proj * vec4(ndc, -1.0, 1.0);
+    vec4 b = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
+    vec3 start_w = a.xyz / a.w;
+    vec3 dir_w = normalize(b.xyz / b.w - start_w);
+    vec3 view_eye = -normalize(u_world_to_eye * dir_w);
+    vec3 o = (u_world_to_vox * vec4(start_w, 1.0)).xyz;
+    vec3 d = mat3(u_world_to_vox) * dir_w;           // voxels per millimetre of ray
+    d = mix(d, vec3(1e-12), lessThan(abs(d), vec3(1e-12)));
+    vec3 inv_d = 1.0 / d;
+
+    vec3 t0 = (u_box_lo - o) * inv_d, t1 = (u_box_hi - o) * inv_d;
+    vec3 tmin = min(t0, t1), tmax = max(t0, t1);
+    float t_near = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
+    float t_far = min(min(tmax.x, tmax.y), tmax.z);
+
+    uint n_samples = 0u, n_inside = 0u, n_skipped = 0u;
+    if (t_near < t_far) {
+        int k = int(ceil(t_near / u_step_mm));
+        int k_end = int(floor(t_far / u_step_mm));
+        vec3 n_minus_1 = vec3(u_shape - 1);
+        while (k <= k_end) {
+            vec3 p = o + (float(k) * u_step_mm) * d;
+#ifdef SKIP
+            ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), n_minus_1) / float(BRICK))), u_brick_grid - 1);
+            if (texelFetch(u_bricks, bi, 0).r == 0u) {
+                end_segment();
+                // the brick as a box in p-space; the outer bricks extend past the grid because
+                // clamp-to-edge maps those samples into them
+                vec3 lo = mix(vec3(bi * BRICK), vec3(-1e9), equal(bi, ivec3(0)));
+                vec3 hi = mix(vec3((bi + 1) * BRICK), vec3(1e9), equal(bi, u_brick_grid - 1));
+                vec3 te = max((lo - o) * inv_d, (hi - o) * inv_d);
+                float t_exit = min(min(te.x, te.y), te.z);
+                // conservative by 1e-3 steps: a sample right at the exit is evaluated, never skipped
+                int k_next = max(int(ceil(t_exit / u_step_mm - 1e-3)), k + 1);
+                k_next = min(k_next, k_end + 1);
+                n_skipped += uint(k_next - k);
+                k = k_next;
+                continue;
+            }
+#endif
+            n_samples += 1u;
+#if defined(MODE_BASELINE)
+            context_sample(p, 1.0, view_eye);
+            if (g_acc.a >= u_ert) break;
+#elif defined(MODE_RGBA)
+            vec4 c = sample_rgba(p);
+            if (c.a > 0.0) {
+                n_inside += 1u;
+                if (g_first_id == 0u) g_first_id = sample_nearest(p);
+                float al = correct_alpha(c.a);
+                vec3 col = c.rgb;   // the interpolated (straight) colour, as GL_LINEAR gives it
+#ifdef SHADING
+                col = phong(col, eye_normal(intensity_gradient(p), view_eye), view_eye);
+#endif
+                g_acc += (1.0 - g_acc.a) * vec4(col * al, al);
+            }
+#ifdef CONTEXT
+            else context_sample(p, u_context_opacity, view_eye);
+#endif
+            if (g_acc.a >= u_ert) break;
+#else
+#if defined(MODE_NEAREST)
+            uint id = sample_nearest(p);
+#elif defined(MODE_SNAP)
+            uint id = sample_snap(p);
+#else
+            uint id = sample_membership(p);
+#endif
+            if (id != g_seg) {
+                end_segment();
+                if (id != 0u) begin_segment(id, p, view_eye);
+            }
+            if (id != 0u) {
+                n_inside += 1u;
+                object_sample(p, view_eye);
+                if (g_acc.a + (1.0 - g_acc.a) * g_loc.a >= u_ert) break;
+            } else {
+#ifdef CONTEXT
+                context_sample(p, u_context_opacity, view_eye);
+                if (g_acc.a >= u_ert) break;
+#endif
+            }
+#endif
+            k += 1;
+        }
+        end_segment();
+    }
+#ifdef COST_VIEW
+    f_color = vec4(heat(float(n_samples) / u_cost_scale), 1.0);
+#else
+    f_color = g_acc + (1.0 - g_acc.a) * vec4(u_background.rgb * u_background.a, u_background.a);
+#endif
+    f_info = uvec4(g_first_id, n_samples, n_inside, n_skipped);
+}

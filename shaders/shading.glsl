@@ -1,0 +1,59 @@
+// shading.glsl — Phong lighting in eye space, normals, the transfer function, the cost heat map.
+//
+// Normals are gradients taken by central differences (h = 1 voxel) in voxel space and carried to
+// eye space by u_normal_to_eye = mat3(view) · transpose(world_to_voxel), which is right for any
+// affine, anisotropic spacing included.  For an object the gradient is that of its smoothed
+// membership (the trilinear interpolation of its 0/1 indicator) — raw ID differences would give
+// blocky facets; for the baseline/context it is the intensity gradient.  Lighting is two-sided
+// (the normal is turned towards the viewer) because a membership gradient has no reliable sign
+// at thin structures.
+
+uniform sampler3D u_intensity;  // normalised to [0, 1], LINEAR
+uniform sampler2D u_tf;         // 256 x 1 RGBA over normalised intensity
+uniform mat3 u_normal_to_eye;
+uniform vec3 u_light_eye;       // normalised light direction, eye space (towards the light)
+uniform vec4 u_phong;           // ambient, diffuse, specular, shininess
+
+float intensity_at(vec3 p) {
+    return texture(u_intensity, (p + 0.5) / vec3(u_shape)).r;
+}
+
+vec4 transfer(float v) {
+    return texture(u_tf, vec2(v * (255.0 / 256.0) + 0.5 / 256.0, 0.5));
+}
+
+vec3 intensity_gradient(vec3 p) {
+    return vec3(intensity_at(p + vec3(1, 0, 0)) - intensity_at(p - vec3(1, 0, 0)),
+                intensity_at(p + vec3(0, 1, 0)) - intensity_at(p - vec3(0, 1, 0)),
+                intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
+}
+
+vec3 membership_gradient(vec3 p, uint id) {
+    return vec3(membership_of(p + vec3(1, 0, 0), id) - membership_of(p - vec3(1, 0, 0), id),
+                membership_of(p + vec3(0, 1, 0), id) - membership_of(p - vec3(0, 1, 0), id),
+                membership_of(p + vec3(0, 0, 1), id) - membership_of(p - vec3(0, 0, 1), id)) * 0.5;
+}
+
+// Eye-space unit normal facing the viewer (view_eye points from the sample to the eye).
+// A zero gradient (inside a uniform region) gives the view direction itself: fully lit, flat.
+vec3 eye_normal(vec3 grad_vox, vec3 view_eye) {
+    vec3 n = u_normal_to_eye * (-grad_vox);
+    float len = length(n);
+    if (len < 1e-6) return view_eye;
+    n /= len;
+    return dot(n, view_eye) < 0.0 ? -n : n;
+}
+
+vec3 phong(vec3 colour, vec3 n, vec3 view_eye) {
+    float diff = max(dot(n, u_light_eye), 0.0);
+    vec3 r = reflect(-u_light_eye, n);
+    float spec = pow(max(dot(r, view_eye), 0.0), u_phong.w);
+    return colour * (u_phong.x + u_phong.y * diff) + vec3(u_phong.z * spec);
+}
+
+// blue → cyan → green → yellow → red over t in [0, 1]
+vec3 heat(float t) {
+    t = clamp(t, 0.0, 1.0);
+    return clamp(vec3(1.5 - abs(4.0 * t - 3.0), 1.5 - abs(4.0 * t - 2.0), 1.5 - abs(4.0 * t - 1.0)),
+                 0.0, 1.0);
+}
