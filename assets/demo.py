@@ -9,7 +9,8 @@ or stale cache file is regenerated, and an unwritable cache folder just means no
 
 The LUT presets live beside this module as JSON in our LUT format (:mod:`app.lut_files`):
 ``demo_lut.json`` (the phantom's organs), ``figure17_lut.json`` (the paper's Figure 17 table) and
-``totalseg_names.json`` + ``totalseg_colours.json`` (TotalSegmentator "total" task classes).
+``totalseg_names.json`` (TotalSegmentator "total" task class names; their colours are rules in
+:func:`totalseg_colour`).
 """
 
 from __future__ import annotations
@@ -165,7 +166,70 @@ def figure17_lut() -> LookupTable:
 def totalseg_names() -> dict[int, str]:
     """TotalSegmentator v2 "total" task class names, label value → name (1..117)."""
     with open(ASSETS / "totalseg_names.json", encoding="utf-8") as f:
-        return {int(k): str(v) for k, v in json.load(f).items()}
+        return {int(k): str(v) for k, v in json.load(f)["names"].items()}
+
+
+# (name prefix or substring, RGBA): the first rule whose pattern occurs in the class name wins.
+# Bones ivory and nearly opaque, arteries red, veins blue, lungs faint blue, muscles faint red,
+# solid organs in their textbook colours at mid opacity.
+_TOTALSEG_RULES: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
+    ("kidney_cyst", (0.95, 0.92, 0.55, 0.6)),
+    ("kidney", (0.84, 0.50, 0.24, 0.55)),
+    ("spleen", (0.60, 0.24, 0.55, 0.5)),
+    ("gallbladder", (0.35, 0.66, 0.26, 0.55)),
+    ("liver", (0.64, 0.30, 0.19, 0.45)),
+    ("stomach", (0.90, 0.72, 0.50, 0.4)),
+    ("pancreas", (0.95, 0.80, 0.42, 0.5)),
+    ("adrenal", (0.96, 0.62, 0.30, 0.6)),
+    ("lung_", (0.55, 0.74, 0.95, 0.12)),
+    ("esophagus", (0.86, 0.56, 0.55, 0.5)),
+    ("trachea", (0.40, 0.86, 0.90, 0.5)),
+    ("thyroid", (0.76, 0.44, 0.62, 0.55)),
+    ("small_bowel", (0.95, 0.70, 0.60, 0.35)),
+    ("duodenum", (0.90, 0.64, 0.48, 0.4)),
+    ("colon", (0.80, 0.60, 0.38, 0.35)),
+    ("urinary_bladder", (0.95, 0.90, 0.40, 0.45)),
+    ("prostate", (0.80, 0.50, 0.66, 0.5)),
+    ("costal_cartilage", (0.70, 0.86, 0.90, 0.6)),
+    ("spinal_cord", (0.96, 0.86, 0.45, 0.7)),
+    ("heart", (0.86, 0.20, 0.22, 0.5)),
+    ("atrial_appendage", (0.80, 0.30, 0.36, 0.5)),
+    ("pulmonary_vein", (0.62, 0.30, 0.75, 0.6)),
+    ("vein", (0.22, 0.36, 0.86, 0.6)),
+    ("vena", (0.22, 0.36, 0.86, 0.6)),
+    ("aorta", (0.92, 0.16, 0.16, 0.65)),
+    ("artery", (0.92, 0.22, 0.20, 0.65)),
+    ("brachiocephalic_trunk", (0.92, 0.22, 0.20, 0.65)),
+    ("gluteus", (0.74, 0.30, 0.26, 0.2)),
+    ("autochthon", (0.72, 0.28, 0.24, 0.2)),
+    ("iliopsoas", (0.78, 0.32, 0.28, 0.2)),
+    ("brain", (0.95, 0.76, 0.76, 0.4)),
+    ("vertebrae", (0.97, 0.94, 0.84, 0.9)),
+    ("sacrum", (0.95, 0.92, 0.80, 0.9)),
+    ("rib_", (0.96, 0.93, 0.82, 0.9)),
+    ("sternum", (0.93, 0.90, 0.80, 0.9)),
+    ("", (0.94, 0.90, 0.78, 0.9)),  # remaining classes are bones: skull, humerus, femur, hip, ...
+)
+
+
+def totalseg_colour(name: str, value: int = 0) -> tuple[float, float, float, float]:
+    """Anatomical RGBA for a TotalSegmentator class name.
+
+    Paired structures differ slightly (right a little lighter than left) and neighbouring
+    vertebrae / ribs alternate in brightness so that adjacent bones stay distinguishable.
+    """
+    for pattern, rgba in _TOTALSEG_RULES:
+        if pattern in name:
+            break
+    r, g, b, a = rgba
+    shade = 1.0
+    if name.endswith("_right"):
+        shade = 1.06
+    if name.startswith(("vertebrae", "rib_")) and value % 2:
+        shade *= 0.9
+    if name.startswith("lung_"):   # lobes: alternate the blue a little
+        shade *= (0.88, 1.0, 1.08)[value % 3]
+    return (min(r * shade, 1.0), min(g * shade, 1.0), min(b * shade, 1.0), a)
 
 
 def totalseg_lut(values=None) -> LookupTable:
@@ -173,10 +237,12 @@ def totalseg_lut(values=None) -> LookupTable:
 
     ``values``: the label values to include (e.g. ``LabelVolume.values``; 0 is skipped);
     ``None`` gives all 117 classes.  Values outside the class map get "label N" and a default colour.
+
+    >>> lut = totalseg_lut([0, 1, 5])
+    >>> sorted(lut.entries), lut.entry(5).name
+    ([1, 5], 'liver')
     """
     names = totalseg_names()
-    with open(ASSETS / "totalseg_colours.json", encoding="utf-8") as f:
-        colours = {int(k): tuple(v) for k, v in json.load(f).items()}
     if values is None:
         values = sorted(names)
     lut = LookupTable(name="TotalSegmentator total")
@@ -184,6 +250,8 @@ def totalseg_lut(values=None) -> LookupTable:
         v = int(v)
         if v == 0:
             continue
-        rgba = colours.get(v, default_colour(v))
-        lut.entries[v] = LutEntry(v, names.get(v, f"label {v}"), rgba)
+        if v in names:
+            lut.entries[v] = LutEntry(v, names[v], totalseg_colour(names[v], v))
+        else:
+            lut.entries[v] = LutEntry(v, f"label {v}", default_colour(v))
     return lut
