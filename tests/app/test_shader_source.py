@@ -19,7 +19,7 @@ def test_include_replaces_the_line_and_recurses():
 
 def test_file_included_twice_is_inserted_once():
     load = files(b_glsl="B", c_glsl='#include "b.glsl"\nC')
-    assert resolve_includes('#include "b.glsl"\n#include "c.glsl"', load) == "B\n\nC"
+    assert resolve_includes('#include "b.glsl"\n#include "c.glsl"', load) == "B\nC"
 
 
 def test_include_cycle_and_missing_file_are_clean_errors():
