@@ -1,0 +1,23 @@
+"""tagcast's segmentation backend: the paper's K-means-based hybrid segmentation (§3.1, Fig. 5).
+
+Plain arrays in, plain arrays and small dataclasses out; no dependency on the viewer.
+
+>>> import numpy as np
+>>> from segmentation import segment
+>>> img = np.zeros((32, 32)); img[8:24, 8:24] = 1.0
+>>> res = segment(img, k=2)
+>>> [o.voxel_count for o in res.objects]
+[256]
+
+Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod:`.som` (1.2),
+:mod:`.kmeans` and :mod:`.busyness` (1.3), :mod:`.fisher` (1.4), :mod:`.edges` (1.5),
+:mod:`.recombine` and :mod:`.split` (1.6), :mod:`.objects` (2.1); :mod:`.pipeline` chains them.
+"""
+
+from .errors import Cancelled, SegmentationError
+from .objects import ObjectInfo, object_table
+from .params import SegmentParams
+from .pipeline import PHASES, SegmentReport, SegmentResult, segment
+
+__all__ = ["segment", "SegmentParams", "SegmentResult", "SegmentReport", "ObjectInfo",
+           "SegmentationError", "Cancelled", "PHASES", "object_table"]

@@ -1,0 +1,195 @@
+"""``SegmentParams``: every knob of the pipeline in one dataclass with a strict JSON round trip.
+
+The defaults are the ones the quality benchmark (``benchmarks/segment_quality.py``) picked; the
+evidence is in ``docs/segmentation.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, fields
+
+from .errors import SegmentationError
+
+_CHOICES = {
+    "equalize": ("none", "global", "adaptive"),
+    "lowpass": ("none", "gaussian", "median"),
+    "centres": ("weighted_kmeans", "ward", "even"),
+    "fisher": ("off", "sum_sq", "sum"),
+    "fisher_scope": ("all", "ambiguous"),
+    "background": ("darkest", "largest", "none"),
+}
+
+
+@dataclass
+class SegmentParams:
+    """Parameters of :func:`segmentation.segment` (phase numbers follow the paper's Fig. 5).
+
+    Attributes
+    ----------
+    seed : int
+        Seeds the SOM sample and any other random choice: same input + params → same labels.
+    clip_percentiles : (float, float)
+        Intensities are clipped to these percentiles before scaling to [-1, 1] (0, 100 = the
+        paper's min/max; the default ignores a few outliers such as metal).
+    equalize : {"none", "global", "adaptive"}
+        1.1 histogram equalisation (global, or CLAHE with ``clahe_clip``).
+    lowpass : {"none", "gaussian", "median"}
+        1.1 low-pass filter; ``lowpass_sigma`` (Gaussian) or ``median_size``.
+    highpass_amount : float
+        1.1 high-pass: unsharp masking ``x + amount·(x − gauss(x, highpass_sigma))``; 0 = off.
+    som_rows, som_cols : int
+        1.2 map size.  ``som_steps`` training samples in stage 1 and ``som_refine_steps`` in
+        stage 2 (eq. 1 schedule), drawn at random from the (masked) voxels.
+    centres : {"weighted_kmeans", "ward", "even"}
+        1.2 how the trained codebook gives k centres: hit-weighted k-means over the nodes with
+        hits, Ward clustering of those nodes, or k nodes evenly spaced along the map.
+    hit_power : float
+        Node weight = hits ** hit_power for the codebook clustering (1 = plain hit weighting;
+        smaller values give rare tissue — lesions — more say).
+    kmeans_rounds : int
+        1.3 "few rounds" of k-means (0 = keep the SOM's centres' assignment).
+    busyness_weight : float
+        1.3 weight of the diagonal busyness factor (eq. 3) as an extra feature; 0 = off.
+    fisher : {"off", "sum_sq", "sum"}
+        1.4 Fisher refinement with the variance term read as Σ v_f² (``sum_sq``, eq. 4 as
+        printed) or Σ v_f (``sum``); ``fisher_sweeps`` at most, stop when J gains < ``fisher_tol``
+        (relative) over a sweep.  ``fisher_min_fraction`` is the guard: no cluster is drained below
+        that fraction of its size before refinement.  ``fisher_scope="ambiguous"`` only lets voxels
+        whose nearest/second-nearest centre distance ratio exceeds ``fisher_ambiguity`` move.
+    edges : bool
+        1.5 protect Sobel edge voxels from the vote.  Thin edges (non-maximum suppression) above
+        ``edge_threshold`` × the Otsu threshold of the magnitude; pieces closer than
+        ``edge_gap`` voxels are aggregated, and aggregated edges shorter than
+        ``edge_min_length`` voxels are dropped.
+    vote_iterations : int
+        1.6 majority-vote passes (8 neighbours in 2D, 26 in 3D); 0 = off.  ``vote_min`` is the
+        least number of neighbour votes needed to change a voxel.
+    epsilon_mm : float or None
+        1.6 epsilon split: parts of one cluster farther apart than this (bounding-box gap, mm)
+        become separate objects, if they hold at least ``split_min_fraction`` of the cluster and
+        ``split_min_voxels`` voxels.  None = off.
+    background : {"darkest", "largest", "none"}
+        Which cluster becomes the anonymous ID 0 (the darkest = air in CT).
+    auto_k_max : int
+        Largest k the map may propose when ``segment(k=None)``.
+    """
+
+    seed: int = 0
+    clip_percentiles: tuple = (0.05, 99.95)
+    equalize: str = "none"
+    clahe_clip: float = 0.01
+    lowpass: str = "none"
+    lowpass_sigma: float = 1.0
+    median_size: int = 3
+    highpass_amount: float = 0.0
+    highpass_sigma: float = 2.0
+    som_rows: int = 8
+    som_cols: int = 8
+    som_steps: int = 20000
+    som_refine_steps: int = 10000
+    centres: str = "weighted_kmeans"
+    hit_power: float = 0.5
+    kmeans_rounds: int = 3
+    busyness_weight: float = 0.0
+    fisher: str = "off"
+    fisher_sweeps: int = 3
+    fisher_tol: float = 1e-4
+    fisher_min_fraction: float = 0.5
+    fisher_scope: str = "all"
+    fisher_ambiguity: float = 0.8
+    edges: bool = True
+    edge_threshold: float = 1.0
+    edge_gap: int = 1
+    edge_min_length: int = 10
+    vote_iterations: int = 2
+    vote_min: int = 0
+    epsilon_mm: float | None = 20.0
+    split_min_fraction: float = 0.05
+    split_min_voxels: int = 20
+    background: str = "darkest"
+    auto_k_max: int = 10
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`SegmentationError` naming the first bad field."""
+        for name, choices in _CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} is not one "
+                                        f"of {', '.join(choices)}")
+        lo, hi = (float(v) for v in self.clip_percentiles)
+        if not 0.0 <= lo < hi <= 100.0:
+            raise SegmentationError(f"SegmentParams.clip_percentiles={self.clip_percentiles!r} "
+                                    "must be two percentiles 0 <= low < high <= 100")
+        self.clip_percentiles = (lo, hi)
+        ints_ge = {"som_rows": 1, "som_cols": 1, "som_steps": 1, "som_refine_steps": 0,
+                   "kmeans_rounds": 0, "fisher_sweeps": 0, "edge_gap": 0, "edge_min_length": 1,
+                   "vote_iterations": 0, "vote_min": 0, "split_min_voxels": 1, "median_size": 1,
+                   "auto_k_max": 2}
+        for name, least in ints_ge.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < least:
+                raise SegmentationError(f"SegmentParams.{name}={v!r} must be an integer >= {least}")
+        if self.som_rows * self.som_cols < 2:
+            raise SegmentationError("SegmentParams.som_rows × som_cols must be at least 2 nodes")
+        nonneg = ("clahe_clip", "lowpass_sigma", "highpass_amount", "highpass_sigma",
+                  "hit_power", "busyness_weight", "fisher_tol", "fisher_min_fraction",
+                  "edge_threshold", "split_min_fraction")
+        for name in nonneg:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+                raise SegmentationError(f"SegmentParams.{name}={v!r} must be a number >= 0")
+        if not 0.0 < float(self.fisher_ambiguity) <= 1.0:
+            raise SegmentationError(f"SegmentParams.fisher_ambiguity={self.fisher_ambiguity!r} "
+                                    "must be in (0, 1]")
+        if self.epsilon_mm is not None and not (isinstance(self.epsilon_mm, (int, float))
+                                                and self.epsilon_mm > 0):
+            raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
+                                    "positive number of millimetres or null")
+        if not isinstance(self.edges, bool):
+            raise SegmentationError(f"SegmentParams.edges={self.edges!r} must be true or false")
+
+    def replace(self, **changes) -> "SegmentParams":
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain dict (JSON types only)."""
+        d = dataclasses.asdict(self)
+        d["clip_percentiles"] = list(d["clip_percentiles"])
+        return d
+
+    def to_json(self) -> str:
+        """JSON text; ``SegmentParams.from_json(p.to_json()) == p``."""
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SegmentParams":
+        """Build from a dict; unknown keys are an error (a typo must not be silently ignored)."""
+        if not isinstance(data, dict):
+            raise SegmentationError(f"segmentation parameters must be a JSON object, got "
+                                    f"{type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SegmentationError(f"unknown segmentation parameter(s): {', '.join(unknown)} "
+                                    f"(known: {', '.join(sorted(known))})")
+        data = dict(data)
+        if "clip_percentiles" in data and isinstance(data["clip_percentiles"], list):
+            data["clip_percentiles"] = tuple(data["clip_percentiles"])
+        try:
+            return cls(**data)
+        except TypeError as err:
+            raise SegmentationError(f"bad segmentation parameters: {err}") from None
+
+    @classmethod
+    def from_json(cls, text: str) -> "SegmentParams":
+        """Parse JSON text (see :meth:`from_dict`)."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise SegmentationError(f"segmentation parameters are not valid JSON: {err}") from None
+        return cls.from_dict(data)

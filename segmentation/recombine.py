@@ -1,0 +1,66 @@
+"""Phase 1.6a: majority-vote recombination (paper §3.1.6, Fig. 11)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _kernels
+from .errors import Cancelled, SegmentationError
+
+
+def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0,
+                  invalid: int | None = None, cancel=None, return_changes: bool = False):
+    """Replace each label by its neighbours' plurality label, leaving edge voxels alone.
+
+    Neighbours: the 8-neighbourhood in 2D, 26 in 3D (the centre does not vote; neighbours
+    outside the array or equal to ``invalid`` do not vote).  A voxel keeps its label when that
+    label ties with the plurality or when the plurality has fewer than ``min_votes`` votes.
+    Passes are Jacobi style (each reads the previous pass), so the result does not depend on
+    the scan order.
+
+    Parameters
+    ----------
+    labels : integer ndarray, 2D or 3D (uint8 or uint16)
+    edges : bool ndarray of the same shape or None — protected voxels (they still vote).
+    iterations : int
+    min_votes : int
+    invalid : int or None — a label that is outside the region (never changed, never votes).
+    cancel : callable or None — checked after each pass.
+    return_changes : bool — also return the list of changed-voxel counts per pass.
+
+    Examples
+    --------
+    The 3×3 case of Fig. 11: the centre is surrounded mostly by cluster 4 and becomes 4.
+
+    >>> lab = np.array([[4, 4, 2], [4, 1, 4], [3, 4, 4]], np.uint8)
+    >>> int(majority_vote(lab)[1, 1])
+    4
+    """
+    lab = np.asarray(labels)
+    if lab.ndim not in (2, 3) or lab.dtype.kind not in "iu" or lab.size == 0:
+        raise SegmentationError(f"majority_vote: expected a non-empty 2D or 3D integer label "
+                                f"array, got shape {lab.shape} dtype {lab.dtype}")
+    if edges is not None and np.asarray(edges).shape != lab.shape:
+        raise SegmentationError(f"majority_vote: edges shape {np.asarray(edges).shape} differs "
+                                f"from labels shape {lab.shape}")
+    dtype = np.uint8 if lab.max(initial=0) < 255 and (invalid is None or invalid <= 255) else np.uint16
+    inv = np.iinfo(dtype).max if invalid is None else int(invalid)
+    shape3 = (1,) * (3 - lab.ndim) + lab.shape
+    cur = np.ascontiguousarray(lab, dtype).reshape(shape3)
+    nlab = int(cur[cur != inv].max(initial=0)) + 1 if invalid is not None else int(cur.max()) + 1
+    prot = (np.zeros((0, 0, 0), np.bool_) if edges is None
+            else np.ascontiguousarray(edges, np.bool_).reshape(shape3))
+    changes = []
+    out = np.empty_like(cur)
+    for _ in range(iterations):
+        n = _kernels.majority_vote(cur, prot, out, nlab, inv, int(min_votes))
+        changes.append(int(n))
+        cur, out = out, cur
+        if cancel is not None and cancel():
+            raise Cancelled("segmentation cancelled during majority vote")
+        if n == 0:
+            break
+    result = cur.reshape(lab.shape)
+    if np.shares_memory(result, lab):
+        result = result.copy()
+    return (result, changes) if return_changes else result
