@@ -239,12 +239,12 @@ def sample_rgba(ids, points, table, focus=None, *, associated: bool = False) -> 
     return col
 
 
-def match_lut_colour(rgba, table, focus=None, *, atol: float = 1.0 / 512) -> np.ndarray:
+def match_lut_colour(rgba, table, focus=None, *, atol: float = 1.0 / 255) -> np.ndarray:
     """(N,) compact ID whose LUT colour equals ``rgba`` (all 4 channels within ``atol``), else -1.
 
     Only focused IDs and row 0 (anonymous) are candidates; when several rows match, the smallest
-    ID is returned.  ``atol`` defaults to half an 8-bit step, right for colours read back from an
-    RGBA8 framebuffer.
+    ID is returned.  ``atol`` defaults to one 8-bit step: a colour read back from an RGBA8
+    framebuffer is off by up to half a step, so a tighter tolerance would miss exact LUT colours.
     """
     tab = _check_table(table)
     col = np.asarray(rgba, dtype=np.float64).reshape(-1, 4)
@@ -258,7 +258,7 @@ def match_lut_colour(rgba, table, focus=None, *, atol: float = 1.0 / 512) -> np.
     return out
 
 
-def is_lut_colour(rgba, table, focus=None, *, atol: float = 1.0 / 512) -> np.ndarray:
+def is_lut_colour(rgba, table, focus=None, *, atol: float = 1.0 / 255) -> np.ndarray:
     """(N,) bool: the colour is some object's LUT colour (or the anonymous row 0)."""
     return match_lut_colour(rgba, table, focus, atol=atol) >= 0
 
