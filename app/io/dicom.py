@@ -140,6 +140,9 @@ def read_file(path: Path) -> RawImage:
         if spacing is None:
             spacing = _pixel_spacing(ds)
         warnings: list[str] = []
+        if n == 1:
+            warnings.append("this is a single DICOM slice (a one-slice volume); give its folder "
+                            "to load the whole series")
         if all(f.position is None for f in frames) and "ImagePositionPatient" in ds and n >= 1:
             # legacy multi-frame (NM, US): one position + a constant step along the normal
             origin = _vec(ds, "ImagePositionPatient")

@@ -40,6 +40,8 @@ def read(path: Path) -> RawImage:
     keep = [i for i, s in enumerate(data.shape) if s != 1 or axes[i] in "YX"]
     data = data.reshape([data.shape[i] for i in keep])
     axes = "".join(axes[i] for i in keep)
+    if axes == "SYX" and data.shape[0] in (3, 4):  # planar RGB(A) page
+        data, axes = np.moveaxis(data, 0, -1), "YXS"
     if axes in ("YX", "YXS"):
         raw = to_2d_image(path, data)
         if xy is not None:
