@@ -60,8 +60,8 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
     """Write ``data`` with ``affine`` (RAS) as NIfTI-1; sform and qform both "scanner"."""
     import nibabel as nib
 
-    img = nib.Nifti1Image(np.asarray(data), np.asarray(affine, float))
-    img.set_data_dtype(np.asarray(data).dtype)
+    arr = np.asarray(data)
+    img = nib.Nifti1Image(arr, np.asarray(affine, float), dtype=arr.dtype)
     img.header.set_xyzt_units("mm")
     img.set_sform(img.affine, code=1)
     img.set_qform(img.affine, code=1)
