@@ -179,21 +179,73 @@ class LookupTable:
 
     @classmethod
     def from_dict(cls, data: dict) -> "LookupTable":
+        """Build a table from :meth:`to_dict` output; every malformed field is a TagcastError.
+
+        Errors name the offending object by its position (``object #3``) and label; duplicate
+        labels are refused rather than silently merged.
+        """
         if not isinstance(data, dict) or data.get("format") != "tagcast-lut":
             raise TagcastError("not a tagcast LUT (expected an object with \"format\": \"tagcast-lut\")")
         lut = cls(name=str(data.get("name", "")))
         objs = data.get("objects")
         if not isinstance(objs, list):
             raise TagcastError("tagcast LUT: \"objects\" must be a list")
-        for o in objs:
-            if not isinstance(o, dict) or "label" not in o or "rgba" not in o:
-                raise TagcastError(f"tagcast LUT: each object needs \"label\" and \"rgba\", got {o!r}")
-            try:
-                label = int(o["label"])
-            except (TypeError, ValueError):
-                raise TagcastError(f"tagcast LUT: label must be an integer, got {o['label']!r}") from None
-            ramp = o.get("ramp")
-            lut.entries[label] = LutEntry(label, str(o.get("name", f"label {label}")), tuple(o["rgba"]),
-                                          bool(o.get("visible", True)), str(o.get("mode", "dvr")),
-                                          tuple(ramp) if ramp else None)
+        for k, o in enumerate(objs, start=1):
+            entry = _entry_from_dict(o, k)
+            if entry.value in lut.entries:
+                raise TagcastError(f"tagcast LUT: object #{k}: label {entry.value} appears twice")
+            lut.entries[entry.value] = entry
         return lut
+
+
+def _entry_from_dict(o, k: int) -> LutEntry:
+    """One ``objects`` item of our JSON format → LutEntry (``k`` is its 1-based position)."""
+    where = f"tagcast LUT: object #{k}"
+    if not isinstance(o, dict) or "label" not in o or "rgba" not in o:
+        raise TagcastError(f"{where}: each object needs \"label\" and \"rgba\", got {_short(o)}")
+    label = _as_label(o["label"])
+    if label is None:
+        raise TagcastError(f"{where}: label must be an integer, got {_short(o['label'])}")
+    where = f"{where} (label {label})"
+    rgba = o["rgba"]
+    if not isinstance(rgba, list) or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                                             for c in rgba):
+        raise TagcastError(f"{where}: rgba must be a list of 3 or 4 numbers in [0, 1], got {_short(rgba)}")
+    name = o.get("name", f"label {label}")
+    if not isinstance(name, str):
+        raise TagcastError(f"{where}: name must be a string, got {_short(name)}")
+    visible = o.get("visible", True)
+    if not isinstance(visible, bool):
+        raise TagcastError(f"{where}: visible must be true or false, got {_short(visible)}")
+    mode = o.get("mode", "dvr")
+    if not isinstance(mode, str):
+        raise TagcastError(f"{where}: mode must be a string, got {_short(mode)}")
+    ramp = o.get("ramp")
+    if ramp is not None and (not isinstance(ramp, list) or len(ramp) != 2 or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in ramp)):
+        raise TagcastError(f"{where}: ramp must be [low, high] numbers, got {_short(ramp)}")
+    try:
+        return LutEntry(label, name, tuple(rgba), visible, mode, tuple(ramp) if ramp else None)
+    except TagcastError as err:
+        raise TagcastError(f"{where}: {err}") from None
+
+
+def _as_label(v) -> int | None:
+    """An integer label from an int, an integral float or a decimal string; None otherwise."""
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, int):
+        return v
+    if isinstance(v, float):
+        return int(v) if np.isfinite(v) and v == int(v) else None
+    if isinstance(v, str):
+        try:
+            return int(v.strip())
+        except ValueError:
+            return None
+    return None
+
+
+def _short(obj, n: int = 60) -> str:
+    text = repr(obj)
+    return text if len(text) <= n else text[: n - 1] + "…"
