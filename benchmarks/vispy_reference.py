@@ -147,6 +147,26 @@ def _render_session(data, *, size, azimuths, elevation, clim, cmap, relative_ste
             "gl_renderer": renderer}
 
 
+def transfer_function_table(points, clim, n: int = 256) -> np.ndarray:
+    """Our 1D transfer function as (n, 4) RGBA rows evenly spaced over ``clim`` (vispy's cmap).
+
+    ``points`` are ``(value, r, g, b, a)`` in data units, as in
+    ``RenderSettings.transfer_function`` / ``transfer_function_for_range``; between points the
+    colour is linear, outside them constant.  Our ``a`` is opacity per voxel-length step and
+    vispy applies the colormap alpha once per sample, so the two agree at
+    ``relative_step_size=1`` (one voxel per step).
+
+    >>> transfer_function_table([(0, 0, 0, 0, 0), (1, 1, 1, 1, 1)], (0, 1), n=3)[:, 3].tolist()
+    [0.0, 0.5, 1.0]
+    """
+    pts = np.asarray(points, float)
+    if pts.ndim != 2 or pts.shape[1] != 5 or len(pts) < 1:
+        raise ValueError(f"transfer function points must be (value, r, g, b, a) rows, got {pts.shape}")
+    lo, hi = float(clim[0]), float(clim[1])
+    xs = np.linspace(lo, hi, int(n))
+    return np.stack([np.interp(xs, pts[:, 0], pts[:, 1 + c]) for c in range(4)], axis=1)
+
+
 def _colormap(cmap):
     """A vispy colormap from a name or from (n, 4) RGBA rows in [0, 1] (a 1D transfer function).
 
