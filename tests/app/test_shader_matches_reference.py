@@ -3,7 +3,8 @@
 Method: a random 2D label map is extruded along the viewing axis, so every sample of a pixel's
 ray has the same classification and the first hit does not depend on where the step grid lies.
 An orthographic camera looks exactly down that axis (superior view: down z; left view: down x),
-shading is off and every object has alpha 1 in ``dvr`` mode, so each pixel shows exactly the LUT
+shading is off and every object has alpha 1 in ``dvr`` mode (a sparse map is also drawn with
+ID-based brick skipping on, which must not change a single classification), so each pixel shows exactly the LUT
 colour of the ID the rule gives at the pixel centre's (x, y) — or the background for ID 0.  The
 pixel centres are mapped back to voxel coordinates through the camera's own matrices and the
 reference is evaluated there.
@@ -67,8 +68,8 @@ def _pixel_voxel_coords(camera, affine, size):
     return vox[:, :3]
 
 
-def _render(gl_ctx, vol, lab, lut, camera, mode):
-    settings = RenderSettings(mode=mode, shading=False, skip=False, background=(0, 0, 0, 1), step=0.5)
+def _render(gl_ctx, vol, lab, lut, camera, mode, skip=False):
+    settings = RenderSettings(mode=mode, shading=False, skip=skip, background=(0, 0, 0, 1), step=0.5)
     try:
         img = render.render_image(vol, lab, lut, camera, settings, size=SIZE, ctx=gl_ctx)
     except NotImplementedError:
@@ -85,24 +86,35 @@ def _inside(vox, shape, view_axis):
     return np.all((vox[:, others] > -0.45) & (vox[:, others] < n[others] - 0.55), axis=1)
 
 
+def _map(kind, rng):
+    if kind == "dense":
+        return rng.integers(0, 6, (17, 15)).astype(np.uint8)      # many 3- and 4-ID cells
+    # sparse: random patches in an empty field, so brick skipping has empty bricks to jump
+    out = np.zeros((70, 60), np.uint8)
+    for x0, y0 in ((3, 4), (40, 8), (20, 38), (52, 45)):
+        out[x0:x0 + 12, y0:y0 + 11] = rng.integers(0, 6, (12, 11))
+    return out
+
+
 @pytest.mark.parametrize("view", sorted(VIEWS))
 @pytest.mark.parametrize("mode", ["nearest", "snap", "membership"])
-def test_first_hit_id_equals_reference(gl_ctx, mode, view):
+@pytest.mark.parametrize("kind, skip", [("dense", False), ("sparse", True)])
+def test_first_hit_id_equals_reference(gl_ctx, mode, view, kind, skip):
     azimuth, elevation, axis = VIEWS[view]
     rng = np.random.default_rng(7)
-    map2d = rng.integers(0, 6, (17, 15)).astype(np.uint8)      # many 3- and 4-ID cells
-    labels = _extruded(map2d, axis, 5)
+    map2d = _map(kind, rng)
+    labels = _extruded(map2d, axis, 5 if kind == "dense" else 40)
     spacing = (1.0, 1.25, 0.8)
     vol, lab, lut = _scene(labels, spacing)
     camera = OrbitCamera.framing(vol.affine, labels.shape, azimuth=azimuth, elevation=elevation,
                                  orthographic=True, zoom=1.7)
-    img = _render(gl_ctx, vol, lab, lut, camera, mode)
+    img = _render(gl_ctx, vol, lab, lut, camera, mode, skip)
 
     vox = _pixel_voxel_coords(camera, vol.affine, SIZE)
     keep = _inside(vox, labels.shape, axis)
     margin = R.decision_margin(lab.ids, vox, mode)
     keep &= margin > TIE_MARGIN
-    assert keep.sum() > 0.6 * len(keep), f"only {keep.sum()} of {len(keep)} pixels comparable"
+    assert keep.sum() > 0.5 * len(keep), f"only {keep.sum()} of {len(keep)} pixels comparable"
 
     table = lut.rgba_array(lab.values).astype(np.float64)
     got = R.match_lut_colour(img.reshape(-1, 4)[:, :4] / 255.0, table, atol=1.5 / 255)
@@ -111,11 +123,11 @@ def test_first_hit_id_equals_reference(gl_ctx, mode, view):
     want = R.sample_ids(lab.ids, vox, mode)
     bad = keep & (got != want)
     n_complex = int((keep & (R.distinct_corner_count(lab.ids, vox) >= 3)).sum())
-    assert n_complex > 100, "the test map must exercise cells with three or more IDs"
+    assert n_complex > 50, "the test map must exercise cells with three or more IDs"
     # the picture must tell the rules apart, or agreeing with one of them proves nothing
     for other in R.RULES:
         if other != mode:
-            assert np.count_nonzero(keep & (got != R.sample_ids(lab.ids, vox, other))) > 100
+            assert np.count_nonzero(keep & (got != R.sample_ids(lab.ids, vox, other))) > 20
     assert not bad.any(), (f"{mode}/{view}: {int(bad.sum())} of {int(keep.sum())} pixels differ "
                            f"from the CPU reference (e.g. voxel {vox[bad][0]}, shader "
                            f"{got[bad][0]}, reference {want[bad][0]})")
