@@ -57,11 +57,23 @@ def test_object_stats_counts_and_millilitres():
 
 def test_effective_settings_reduce_resolution_only_while_dragging():
     state = ViewerState()
-    assert state.effective_settings().resolution_scale == 1.0
+    actions.load_scene(state, *synthetic_scene())
+    full = state.effective_settings()
+    assert (full.resolution_scale, full.step, full.shading) == (1.0, 1.0, True)
     actions.begin_drag(state)
-    assert state.effective_settings().resolution_scale == state.drag_scale < 1.0
+    drag = state.effective_settings()
+    assert drag.resolution_scale == state.drag_scale < 1.0
+    assert drag.step == state.drag_step > 1.0 and drag.shading is False
+    assert state.settings.resolution_scale == 1.0          # the user's settings are untouched
     actions.end_drag(state)
-    assert state.effective_settings().resolution_scale == 1.0
+    assert state.effective_settings() == full
+
+
+def test_without_labels_the_3d_view_uses_the_baseline_mode():
+    state = ViewerState()
+    vol, _, _ = synthetic_scene()
+    actions.load_scene(state, vol)
+    assert state.settings.mode == "snap" and state.effective_settings().mode == "baseline"
 
 
 def test_recent_files_round_trip_and_survive_a_corrupt_file(tmp_path):

@@ -1,0 +1,156 @@
+"""The whole viewer UI drawn headless into an EGL framebuffer — for tests, screenshots, benchmarks.
+
+ImGui is drawn by imgui-bundle's programmable OpenGL renderer (PyOpenGL), which must talk to the
+same EGL context as moderngl, so ``PYOPENGL_PLATFORM=egl`` is set before PyOpenGL is first
+imported (this module does it; import it before anything imports ``OpenGL``).  The frame itself
+is :class:`app.viewer_frame.ViewerFrame`, the same code the glfw window runs; only the event source
+differs: tests push mouse and key events with :meth:`HeadlessUI.mouse`, :meth:`HeadlessUI.click`,
+:meth:`HeadlessUI.drag`, :meth:`HeadlessUI.key`.
+
+>>> ui = HeadlessUI(state, size=(960, 640))       # doctest: +SKIP
+>>> rgba = ui.frame()                             # (640, 960, 4) uint8, row 0 at the top
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import numpy as np  # noqa: E402
+
+from .errors import TagcastError  # noqa: E402
+from .state import ViewerState  # noqa: E402
+from .viewer_frame import FrameClock, ViewerFrame  # noqa: E402
+
+
+class HeadlessUI:
+    """An offscreen viewer: an ImGui context + ViewerFrame + a framebuffer of ``size`` pixels."""
+
+    def __init__(self, state: ViewerState, size=(960, 640), *, ctx=None, fb_scale: float = 1.0):
+        import moderngl
+
+        if os.environ.get("PYOPENGL_PLATFORM") != "egl":
+            raise TagcastError("the headless UI needs PYOPENGL_PLATFORM=egl before PyOpenGL is imported")
+        self.own_ctx = ctx is None
+        try:
+            self.ctx = ctx or moderngl.create_standalone_context(backend="egl")
+        except Exception as err:  # noqa: BLE001
+            raise TagcastError(f"no headless EGL OpenGL context: {err}") from None
+        from imgui_bundle import imgui
+        from imgui_bundle.python_backends.opengl_backend_programmable import ProgrammablePipelineRenderer
+
+        self.imgui = imgui
+        self.state = state
+        self.size = (int(size[0]), int(size[1]))
+        self.fb_scale = float(fb_scale)
+        self.imgui_ctx = imgui.create_context()
+        imgui.set_current_context(self.imgui_ctx)
+        self.io = imgui.get_io()
+        self.io.set_ini_filename("")  # no imgui.ini in the working folder
+        self.io.display_size = imgui.ImVec2(*self.size)
+        self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
+        self.renderer = ProgrammablePipelineRenderer()
+        fb = (round(self.size[0] * self.fb_scale), round(self.size[1] * self.fb_scale))
+        self.fbo = self.ctx.simple_framebuffer(fb, components=4)
+        self.frame_ui = ViewerFrame(self.ctx, state)
+        self.clock = FrameClock()
+        self.time = 0.0
+
+    # ---- events ------------------------------------------------------------------------------
+    def mouse(self, x: float, y: float, button: int | None = None, down: bool | None = None) -> None:
+        self.io.add_mouse_pos_event(float(x), float(y))
+        if button is not None and down is not None:
+            self.io.add_mouse_button_event(int(button), bool(down))
+
+    def wheel(self, dy: float) -> None:
+        self.io.add_mouse_wheel_event(0.0, float(dy))
+
+    def click(self, x: float, y: float, button: int = 0) -> np.ndarray:
+        """Move, press, release (three frames, as ImGui needs them); returns the last frame."""
+        self.mouse(x, y)
+        self.frame()
+        self.mouse(x, y, button, True)
+        self.frame()
+        self.mouse(x, y, button, False)
+        return self.frame()
+
+    def drag(self, x0: float, y0: float, x1: float, y1: float, steps: int = 5, button: int = 0):
+        """Press at (x0, y0), move in ``steps`` frames to (x1, y1), release."""
+        self.mouse(x0, y0)
+        self.frame()
+        self.mouse(x0, y0, button, True)
+        self.frame()
+        for t in np.linspace(0, 1, steps + 1)[1:]:
+            self.mouse(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
+            self.frame()
+        self.mouse(x1, y1, button, False)
+        return self.frame()
+
+    def key(self, name: str, ctrl: bool = False) -> np.ndarray:
+        """Press and release a key (imgui.Key attribute name, e.g. 'z', '_1', 'home')."""
+        imgui = self.imgui
+        k = getattr(imgui.Key, name)
+        if ctrl:
+            self.io.add_key_event(imgui.Key.mod_ctrl, True)
+            self.io.add_key_event(imgui.Key.left_ctrl, True)
+        self.io.add_key_event(k, True)
+        self.frame()
+        self.io.add_key_event(k, False)
+        if ctrl:
+            self.io.add_key_event(imgui.Key.mod_ctrl, False)
+            self.io.add_key_event(imgui.Key.left_ctrl, False)
+        return self.frame()
+
+    def type_text(self, text: str) -> None:
+        for ch in text:
+            self.io.add_input_character(ord(ch))
+
+    def click_widget(self, name: str) -> np.ndarray:
+        """Click the centre of a panel widget recorded in ``Panel.rects`` (draws a frame first if
+        the widget is not known yet)."""
+        rects = self.frame_ui.panel.rects
+        if name not in rects:
+            self.frame()
+        x0, y0, x1, y1 = rects[name]
+        return self.click((x0 + x1) / 2, (y0 + y1) / 2)
+
+    # ---- frames ------------------------------------------------------------------------------
+    def frame(self, dt: float = 1 / 30) -> np.ndarray:
+        """Draw one frame; returns the picture (H, W, 4) uint8, row 0 at the top."""
+        imgui = self.imgui
+        imgui.set_current_context(self.imgui_ctx)
+        self.clock.start()
+        renders_before = self.frame_ui.renders
+        self.io.delta_time = dt
+        self.time += dt
+        self.io.display_size = imgui.ImVec2(*self.size)
+        self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
+        imgui.new_frame()
+        self.frame_ui.draw(self.size, (self.fb_scale, self.fb_scale))
+        imgui.render()
+        self.fbo.use()
+        bg = self.state.settings.background
+        self.fbo.clear(*bg)
+        _ = self.ctx.error  # moderngl may leave a harmless pending error; PyOpenGL would raise it
+        self.renderer.render(imgui.get_draw_data())
+        pixels = self.read()
+        self.clock.stop(dragging=self.state.interacting, rendered=self.frame_ui.renders > renders_before)
+        return pixels
+
+    def read(self) -> np.ndarray:
+        w, h = self.fbo.size
+        data = np.frombuffer(self.fbo.read(components=4), np.uint8).reshape(h, w, 4)
+        return data[::-1].copy()
+
+    def release(self) -> None:
+        imgui = self.imgui
+        imgui.set_current_context(self.imgui_ctx)
+        _ = self.ctx.error
+        self.renderer.shutdown()
+        imgui.destroy_context(self.imgui_ctx)
+        self.frame_ui.panel.release()
+        self.frame_ui.release()
+        self.fbo.release()
+        if self.own_ctx:
+            self.ctx.release()
