@@ -111,6 +111,11 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+_STYLE = {"nearest": dict(marker="s"), "rgba": dict(marker="^"),
+          "snap": dict(marker="o", linestyle="--", markersize=8, fillstyle="none"),
+          "membership": dict(marker=".")}
+
+
 def write_figure(result: dict, path: str) -> str:
     """Error vs number of points, one panel per cell class; returns a message for the user."""
     try:
@@ -125,8 +130,10 @@ def write_figure(result: dict, path: str) -> str:
         for rule in result["rules"]:
             xs = [r["n"] for r in rows if r["error"][rule] is not None]
             ys = [100 * r["error"][rule] for r in rows if r["error"][rule] is not None]
-            ax.plot(xs, ys, marker="o", label=rule)
+            # snap coincides with membership in two-ID cells: dashed, so both stay visible
+            ax.plot(xs, ys, label=rule, **_STYLE.get(rule, {}))
         ax.set_xscale("log")
+        ax.set_ylim(bottom=0)
         ax.set_title(f"cells with {cls} ID{'s' if cls != '1' else ''}" if cls != "all" else "all cells")
         ax.set_xlabel("sample points")
     axes[0].set_ylabel("classification error (%)")
