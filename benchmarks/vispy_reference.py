@@ -15,8 +15,10 @@ Process isolation
     Both functions run vispy in a child Python process by default (``in_process=False``): vispy
     and moderngl each keep an EGL context, and vispy makes its own current on every
     ``canvas.render()`` while moderngl never re-binds, so sharing a process risks moderngl
-    drawing into vispy's context.  (Measured here: moderngl first, then vispy, then moderngl
-    again gave correct pixels in one process — but nothing guarantees it.)  The child costs
+    drawing into vispy's context.  (Checked here, Mesa llvmpipe: moderngl, then vispy, then
+    moderngl again in one process gave correct pixels, and ``render_image`` gave the identical
+    frame before and after an in-process vispy run — but nothing guarantees it elsewhere, so
+    ``in_process=True`` is opt-in.)  The child costs
     ~1–2 s of start-up, outside the timed frames.  The volume is passed through a temporary
     ``.npy`` file; the child's CPU time includes llvmpipe's threads.
 
@@ -29,7 +31,9 @@ Camera correspondence (ours: :class:`app.camera.OrbitCamera`)
     towards +z), ``fov`` is the vertical field of view in both, ``center = our target`` and
     ``distance = our OrbitCamera.distance`` (radius / sin(fov/2) / zoom), computed here by
     :func:`turntable_parameters` from the same framing our ``OrbitCamera.framing`` uses.
-    ``tests/test_vispy_reference.py``-style checks compare where a bright blob lands on screen.
+    ``tests/test_vispy_reference.py`` checks where an off-centre blob lands on screen (within
+    a pixel of our projection, anisotropic spacing) and that our ``baseline`` and vispy draw the
+    demo alike.  Orthographic views are not mapped (vispy: ``fov=0``); ``pan`` is ignored.
 """
 
 from __future__ import annotations
