@@ -158,6 +158,7 @@ class VolumeRenderer:
     def _sync_tables(self, lut: LookupTable, settings: RenderSettings, tagged: bool):
         lo, hi = self._range
         focus = None
+        self._mode_defines = {}
         if self.labels is not None:
             values = self.labels.values
             rgba = lut.rgba_array(values)
@@ -173,6 +174,11 @@ class VolumeRenderer:
             props[:, 3] = has
             props[~has, 1:3] = 0.0
             self.textures.set_table("objects", props)
+            used = set(props[focus, 0].astype(int).tolist())
+            from .lut import OBJECT_MODES
+
+            self._mode_defines = {f"HAS_{m.upper()}": (i in used) for i, m in enumerate(OBJECT_MODES)}
+            self._mode_defines["HAS_RAMP"] = bool((has & focus).any())
         else:
             self.textures.set_table("lut", np.zeros((1, 4), np.float32))
             self.textures.set_table("objects", np.zeros((1, 4), np.float32))
@@ -266,7 +272,7 @@ class VolumeRenderer:
             ("COST_VIEW", settings.cost_view),
             ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
             ("BRICK", self.brick_size),
-        )
+        ) + tuple(sorted(self._mode_defines.items()))
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
 

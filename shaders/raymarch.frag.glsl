@@ -74,6 +74,7 @@ bool g_loc_done = false;     // iso: surface already hit
 vec3 g_seg_normal = vec3(0.0, 0.0, 1.0);
 vec4 g_seg_rgba = vec4(0.0);
 vec4 g_seg_props = vec4(0.0);
+float g_seg_alpha = 0.0;     // the object's step-corrected alpha (constant along the segment)
 uint g_first_id = 0u;
 
 float ramp_factor(vec4 props, float v) {
@@ -83,11 +84,13 @@ float ramp_factor(vec4 props, float v) {
 
 void end_segment() {
     if (g_seg == 0u) return;
+#ifdef HAS_MIP
     if (g_seg_mode == 1) {   // mip: the object's colour at its maximum intensity, once
         float b = (g_seg_props.w > 0.5) ? ramp_factor(g_seg_props, g_loc_max) : g_loc_max;
         float a = g_seg_rgba.a * b;
         g_loc = vec4(g_seg_rgba.rgb * a, a);
     }
+#endif
     g_acc += (1.0 - g_acc.a) * g_loc;
     g_seg = 0u;
 }
@@ -105,14 +108,15 @@ void begin_segment(uint id, vec3 p, vec3 view_eye) {
     g_seg_rgba = lut_rgba(id);
     g_seg_props = object_props(id);
     g_seg_mode = int(g_seg_props.x + 0.5);
+    g_seg_alpha = correct_alpha(g_seg_rgba.a);
     g_loc = vec4(0.0);
     g_loc_max = 0.0;
     g_loc_done = false;
     if (g_first_id == 0u) g_first_id = id;
-#ifdef SHADING
-    // dvr shades the whole segment with the normal where the ray entered the object (its
-    // surface); inside a uniform object the membership gradient is zero anyway.
-    g_seg_normal = eye_normal(object_normal(p, id), view_eye);
+#if defined(SHADING) && (defined(HAS_DVR) || defined(HAS_ISO))
+    // dvr and iso shade the whole segment with the normal where the ray entered the object
+    // (its surface); inside a uniform object the membership gradient is zero anyway.
+    if (g_seg_mode == 0 || g_seg_mode == 2) g_seg_normal = eye_normal(object_normal(p, id), view_eye);
 #endif
 }
 
@@ -124,27 +128,42 @@ vec3 shade(vec3 colour, vec3 n, vec3 view_eye) {
 #endif
 }
 
+// Only the object modes some in-focus object uses are compiled in (HAS_DVR, HAS_MIP, HAS_ISO,
+// HAS_CONTOUR, HAS_RAMP): on a CPU rasteriser every branch a SIMD group enters costs all lanes.
 void object_sample(vec3 p, vec3 view_eye) {
     vec4 c = g_seg_rgba;
+#ifdef HAS_DVR
     if (g_seg_mode == 0) {            // dvr
-        float a = correct_alpha(c.a);
+        float a = g_seg_alpha;
+#ifdef HAS_RAMP
         if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
+#endif
         g_loc += (1.0 - g_loc.a) * vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
-    } else if (g_seg_mode == 1) {     // mip
+    }
+#endif
+#ifdef HAS_MIP
+    if (g_seg_mode == 1) {            // mip
         g_loc_max = max(g_loc_max, intensity_at(p));
-    } else if (g_seg_mode == 2) {     // iso: first hit is an opaque (alpha = LUT alpha) surface
-        if (!g_loc_done) {
-            float a = c.a;
-            if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
-            g_loc = vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
-            g_loc_done = a > 0.0;
-        }
-    } else {                          // contour: opacity weighted by how edge-on the surface is
+    }
+#endif
+#ifdef HAS_ISO
+    if (g_seg_mode == 2 && !g_loc_done) {  // iso: first hit is a surface with the LUT alpha
+        float a = c.a;
+#ifdef HAS_RAMP
+        if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
+#endif
+        g_loc = vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
+        g_loc_done = a > 0.0;
+    }
+#endif
+#ifdef HAS_CONTOUR
+    if (g_seg_mode == 3) {            // contour: opacity weighted by how edge-on the surface is
         vec3 n = eye_normal(object_normal(p, g_seg), view_eye);
         float edge = 1.0 - abs(dot(n, view_eye));
-        float a = correct_alpha(c.a) * edge * edge * edge;
+        float a = g_seg_alpha * edge * edge * edge;
         g_loc += (1.0 - g_loc.a) * vec4(c.rgb * a, a);
     }
+#endif
 }
 
 void context_sample(vec3 p, float opacity, vec3 view_eye) {
