@@ -25,7 +25,7 @@ import numpy as np
 from scipy import ndimage as ndi
 
 #: Bump whenever the generator's output changes; cached phantoms are keyed by it.
-GENERATOR_VERSION = "torso-1"
+GENERATOR_VERSION = "torso-2"
 
 #: Field of view in mm along x, y, z (the spacing is FOV / size).
 FOV_MM = (350.0, 350.0, 420.0)
@@ -50,6 +50,7 @@ LABEL_NAMES: dict[int, str] = {
     16: "stomach",
     17: "left kidney",
     18: "right kidney",
+    19: "costal cartilage",
 }
 
 # Internal tissue classes: name -> (HU, label value).  Several classes may share a label (a bone's
@@ -62,6 +63,7 @@ _CLASSES = [
     ("muscle", 50.0, 3),
     ("rib_cortex", 900.0, 4),
     ("rib_marrow", 300.0, 4),
+    ("cartilage", 120.0, 19),
     ("sternum_cortex", 850.0, 5),
     ("sternum_marrow", 300.0, 5),
     ("spine_cortex", 950.0, 6),
@@ -95,6 +97,7 @@ _WALL_MM = 22.0          # skin + fat + outer muscle: where the body cavity star
 _RIB_PITCH_MM = 20.0
 _RIB_TOP_MM = 132.0      # posterior end of the first rib
 _N_RIBS = 12
+_RIB_REACH = (2.72, 2.35, 1.75)  # angle from posterior where true (1-7), false (8-10), floating ribs end
 
 
 def make_torso_phantom(size: int = 192, *, seed: int = 0):
@@ -480,7 +483,7 @@ def _paint_ribs(cv: _Canvas):
         radius = np.where(idx < 2, 4.0, 5.0)
         r2 = radial * radial + (0.9 * dz) ** 2
         # how far round each rib reaches: true ribs nearly to the sternum, false ones less, floating short
-        reach = np.select([idx <= 6, idx <= 9], [2.72, 2.35], 1.75)
+        reach = np.select([idx <= 6, idx <= 9], _RIB_REACH[:2], _RIB_REACH[2])
         valid = near & (idx >= 0) & (idx < _N_RIBS) & (alpha > 0.32) & (alpha < reach)
         cv.paint(C["rib_cortex"], valid & (r2 <= radius * radius), sl)
         cv.paint(C["rib_marrow"], valid & (r2 <= (radius - 2.0) ** 2), sl)
@@ -513,12 +516,49 @@ def _point_at_depth(side, alpha, z, depth):
     return (float(pts[k, 0]), float(pts[k, 1]), float(z))
 
 
+_STERNUM_Z = np.array([-42.0, -24.0, -10.0, 40.0, 88.0, 94.0, 108.0, 124.0, 130.0])
+_STERNUM_HW = np.array([3.0, 7.0, 15.0, 14.0, 11.0, 19.0, 25.0, 20.0, 14.0])   # half width (mm)
+
+
+def _sternum_half_width(z):
+    return np.interp(z, _STERNUM_Z, _STERNUM_HW)
+
+
 def _paint_sternum(cv: _Canvas):
-    sl, (x, y, z) = cv.box((-30.0, 40.0, -40.0), (30.0, _TORSO_AY, 135.0))
+    """Xiphoid, body and manubrium: a rounded bar in the anterior wall whose width varies with z;
+    the costal cartilages of the seven true ribs join its edges."""
+    _paint_costal_cartilages(cv)
+    sl, (x, y, z) = cv.box((-30.0, 40.0, _STERNUM_Z[0]), (30.0, _TORSO_AY, _STERNUM_Z[-1]))
     d = cv.depth[sl]
-    half_width = np.where(z > 95.0, 24.0, 14.0)          # manubrium wider than the body
-    zlo = -22.0
-    shape = (np.abs(x) < half_width) & (d > 14.0) & (d < 25.0) & (z > zlo) & (z < 128.0)
-    inner = (np.abs(x) < half_width - 2.0) & (d > 16.0) & (d < 23.0) & (z > zlo + 2.0) & (z < 126.0)
-    cv.paint(C["sternum_cortex"], shape, sl)
-    cv.paint(C["sternum_marrow"], inner, sl)
+    hw = _sternum_half_width(z.ravel()).astype(np.float32).reshape(z.shape)
+    half_thick = np.where(z < -24.0, 3.0, 5.5)             # the xiphoid is thin
+    q = (np.abs(x) / hw) ** 4 + ((d - 19.5) / half_thick) ** 2
+    inner = (np.abs(x) / np.maximum(hw - 2.0, 0.5)) ** 4 + ((d - 19.5) / np.maximum(half_thick - 2.0, 0.5)) ** 2
+    cv.paint(C["sternum_cortex"], q <= 1.0, sl)
+    cv.paint(C["sternum_marrow"], inner <= 1.0, sl)
+
+
+def _paint_costal_cartilages(cv: _Canvas):
+    """Tubes from the front end of each true rib (1-7) curving up to the edge of the sternum."""
+    a_end = _RIB_REACH[0]
+    frac = (a_end - 0.3) / (np.pi - 0.3)
+    for i in range(7):
+        z_end = _RIB_TOP_MM - _RIB_PITCH_MM * i - float(_rib_drop(i)) * frac
+        z_att = 116.0 - 19.0 * i
+        for side in (-1.0, 1.0):
+            p0 = _point_at_depth(side, a_end, z_end, float(_rib_depth(a_end)))
+            x_att = side * max(float(_sternum_half_width(z_att)) - 2.0, 3.0)
+            p2 = _point_on_ray(x_att, 1.0, z_att, 19.5)
+            a_mid = 0.5 * (a_end + float(np.arctan2(abs(p2[0]), -p2[1])))
+            p1 = _point_at_depth(side, a_mid, z_end + 0.3 * (z_att - z_end), float(_rib_depth(a_mid)))
+            r = 3.5 if i < 2 else 4.5
+            _tube(cv, [p0, p1, p2], [r, r, r - 0.5], C["cartilage"],
+                  keep=[C["rib_cortex"], C["rib_marrow"]])
+
+
+def _point_on_ray(x, y_dir, z, depth):
+    """The point (x, y, z) whose body depth is ``depth``, searching y from 0 towards ``y_dir``."""
+    ys = np.linspace(0.0, 200.0 * y_dir, 2001)
+    d = _body_depth(np.full(len(ys), x), ys, np.full(len(ys), z))
+    k = int(np.argmin(np.abs(d - depth) + (d < 0) * 1e3))
+    return (float(x), float(ys[k]), float(z))

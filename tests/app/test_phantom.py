@@ -58,7 +58,7 @@ def test_deterministic_per_seed_and_labels_are_noise_free():
 
 REQUIRED = ["skin", "subcutaneous fat", "muscle", "ribs", "sternum", "spine", "spinal canal",
             "left lung", "right lung", "airway", "myocardium", "heart blood pool", "aorta", "liver",
-            "spleen", "stomach", "left kidney", "right kidney"]
+            "spleen", "stomach", "left kidney", "right kidney", "costal cartilage"]
 
 
 def test_every_organ_is_present_with_a_plausible_volume(torso):
@@ -70,7 +70,7 @@ def test_every_organ_is_present_with_a_plausible_volume(torso):
         "spleen": (60, 500), "left kidney": (60, 350), "right kidney": (60, 350),
         "heart blood pool": (150, 900), "myocardium": (100, 600), "aorta": (40, 400),
         "airway": (10, 120), "stomach": (100, 700), "spine": (100, 900), "ribs": (80, 800),
-        "sternum": (15, 150), "spinal canal": (15, 150),
+        "sternum": (15, 150), "spinal canal": (15, 150), "costal cartilage": (5, 100),
     }
     for name in REQUIRED:
         assert volume_ml[name] > 0, f"{name} missing"
@@ -95,6 +95,7 @@ def test_hounsfield_units_per_tissue(torso):
     assert 30 <= mean["muscle"] <= 80
     assert -130 <= mean["subcutaneous fat"] <= -60
     assert mean["airway"] < -400
+    assert 60 <= mean["costal cartilage"] <= 250
     outside = labels == 0
     corner = hu[:8, :8, :8]
     assert abs(float(corner.mean()) + 1000) < 10          # air outside the body
