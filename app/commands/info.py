@@ -1,6 +1,7 @@
 """`tagcast info` — what a file holds: shape, dtype, spacing, orientation, value range, labels.
 
-``tagcast info PATH [--labels] [--json] [--series-uid UID]`` or ``tagcast info --demo``.
+``tagcast info PATH [--labels] [--like VOLUME] [--json] [--series-uid UID]`` or
+``tagcast info --demo``.  ``--like`` checks that label file PATH lies on VOLUME's grid.
 A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
@@ -29,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("--demo", action="store_true", help="describe the embedded demo phantom")
     p.add_argument("--labels", action="store_true",
                    help="treat the file as labels even without a seg/label/mask name hint")
+    p.add_argument("--like", metavar="VOLUME", default=None,
+                   help="check that the labels in PATH lie on VOLUME's grid (implies --labels)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--series-uid", metavar="UID", default=None,
                    help="DICOM folder with several series: the SeriesInstanceUID to load")
@@ -45,8 +48,17 @@ def run(args) -> int:
         from ..io import load_volume
 
         volume = load_volume(args.path, series_uid=args.series_uid)
-        as_labels = args.labels or looks_like_labels(volume)
-        report = describe(volume, as_labels=as_labels)
+        if args.like:
+            from ..io import load_labels
+
+            reference = load_volume(args.like)
+            labels = load_labels(args.path, like=reference)  # raises when the grids differ
+            report = describe(volume, labels=labels)
+            report["kind"] = "labels"
+            report["like"] = str(args.like)
+        else:
+            as_labels = args.labels or looks_like_labels(volume)
+            report = describe(volume, as_labels=as_labels)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:

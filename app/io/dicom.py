@@ -52,19 +52,24 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
 
     files = _candidate_files(folder)
     series: dict[str, list] = {}
+    unreadable = 0
     for f in files:
         try:
             ds = pydicom.dcmread(str(f), stop_before_pixels=True)
-        except Exception:  # noqa: BLE001 - not DICOM (or unreadable): skip, like any viewer
+            if "Rows" not in ds or "Columns" not in ds:
+                continue  # DICOMDIR, structured reports, RT structures … carry no image
+            uid = str(ds.get("SeriesInstanceUID", "unknown"))
+            _describe(uid, [(f, ds)])  # parse the elements we use now, not lazily later
+        except Exception:  # noqa: BLE001 - not DICOM, or a corrupt header: skip it
+            unreadable += is_dicom_file(f)
             continue
-        if "Rows" not in ds or "Columns" not in ds:
-            continue  # DICOMDIR, structured reports, RT structures … carry no image
-        uid = str(ds.get("SeriesInstanceUID", "unknown"))
         series.setdefault(uid, []).append((f, ds))
     if not series:
         raise TagcastError(f"no DICOM images found in this folder ({len(files)} files looked at); "
                            "point to the folder that holds the series' .dcm files", path=folder)
     warnings = []
+    if unreadable:
+        warnings.append(f"{unreadable} DICOM file(s) with a corrupt header were skipped")
     if series_uid is not None:
         if series_uid not in series:
             raise TagcastError(f"no series with SeriesInstanceUID {series_uid} here; present: "
@@ -79,7 +84,9 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                             "choose one with its SeriesInstanceUID")
     members = series[chosen]
     first = members[0][1]
-    if int(first.get("NumberOfFrames", 1) or 1) > 1:
+    with wrap_read_errors(members[0][0], "DICOM"):
+        multi_frame = int(first.get("NumberOfFrames", 1) or 1) > 1
+    if multi_frame:
         if len(members) > 1:
             warnings.append(f"the series holds {len(members)} multi-frame files; loaded the first")
         raw = read_file(Path(members[0][0]))
@@ -92,12 +99,12 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                 return pydicom.dcmread(str(f)).pixel_array
         return load
 
-    frames = [_Frame(position=_vec(ds, "ImagePositionPatient"), pixels=loader(f),
-                     slope=float(ds.get("RescaleSlope", 1) or 1),
-                     intercept=float(ds.get("RescaleIntercept", 0) or 0),
-                     instance=int(ds.get("InstanceNumber", 0) or 0))
-             for f, ds in members]
     with wrap_read_errors(folder, "DICOM"):
+        frames = [_Frame(position=_vec(ds, "ImagePositionPatient"), pixels=loader(f),
+                         slope=float(ds.get("RescaleSlope", 1) or 1),
+                         intercept=float(ds.get("RescaleIntercept", 0) or 0),
+                         instance=int(ds.get("InstanceNumber", 0) or 0))
+                 for f, ds in members]
         raw = _assemble(folder, first, frames, _vec(first, "ImageOrientationPatient"),
                         _pixel_spacing(first), warnings)
     raw.metadata["series_uid"] = chosen
@@ -151,7 +158,7 @@ def read_file(path: Path) -> RawImage:
             for i, f in enumerate(frames):
                 f.position = origin + i * step * normal
         raw = _assemble(path, ds, frames, orientation, spacing, warnings)
-    raw.metadata["series_uid"] = str(ds.get("SeriesInstanceUID", ""))
+        raw.metadata["series_uid"] = str(ds.get("SeriesInstanceUID", ""))
     return raw
 
 

@@ -15,7 +15,7 @@ from ..errors import TagcastError
 from ..labels import LabelVolume, labels_from_array
 from ..volume import Volume
 from .geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
-from .validation import RawImage, check_finite, check_path, squeeze_to_spatial
+from .validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
 
 SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), DICOM (a series folder or a .dcm file), "
              "TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
@@ -52,6 +52,11 @@ def detect_format(path: Path) -> str:
 
 def read_raw(path, *, series_uid: str | None = None) -> RawImage:
     """Read any supported file into a :class:`RawImage` (file axis order, RAS affine)."""
+    with quiet_libraries():
+        return _read_raw(path, series_uid)
+
+
+def _read_raw(path, series_uid: str | None) -> RawImage:
     p = check_path(path)
     fmt = detect_format(p)
     if series_uid is not None and fmt not in ("dicom-folder", "dicom"):
@@ -103,10 +108,12 @@ def load_volume(path, *, series_uid: str | None = None) -> Volume:
         data = data.astype(np.uint8)
     elif data.dtype.kind == "f" and data.dtype != np.float32:
         check_finite(data, p)
-        data = data.astype(np.float32)
+        with np.errstate(over="ignore"):  # values beyond float32 become inf: caught just below
+            data = data.astype(np.float32)
     elif data.dtype.kind not in "iuf":
         raise TagcastError(f"voxel type {data.dtype} is not supported (need integers or floats)", path=p)
     check_finite(data, p)
+    check_affine(raw.affine, p)
     source = raw.source_orientation or orientation_code(raw.affine)
     data, affine = to_canonical(data, raw.affine)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
@@ -133,10 +140,15 @@ def load_labels(path, *, like: Volume | None = None) -> LabelVolume:
     else:
         data = squeeze_to_spatial(data, p)
     check_finite(data, p)
-    if data.dtype.kind == "f" and not np.all(data == np.round(data)):
-        raise TagcastError(f"labels must be integers, but this {data.dtype} file has fractional "
-                           "values; is it an intensity volume rather than labels?", path=p)
+    if data.dtype.kind == "f":
+        if not np.all(data == np.round(data)):
+            raise TagcastError(f"labels must be integers, but this {data.dtype} file has fractional "
+                               "values; is it an intensity volume rather than labels?", path=p)
+        if data.size and np.abs(data).max() > 2.0 ** 53:
+            raise TagcastError("label values beyond ±2^53 cannot be exact in a float file; store "
+                               "labels as integers", path=p)
     if not raw.is_2d:
+        check_affine(raw.affine, p)
         data, affine = to_canonical(data, raw.affine)
         spacing = spacing_from_affine(affine)
     if like is not None:

@@ -37,6 +37,10 @@ def read(path: Path) -> RawImage:
             ij = tf.imagej_metadata or {}
             page = tf.pages[0]
             xy = _xy_spacing(page, ij)
+            z = float(ij["spacing"]) if ij.get("spacing") is not None else None
+    if data.ndim != len(axes) or data.size == 0:
+        raise TagcastError(f"the TIFF's image data is unreadable (got shape {data.shape} for axes "
+                           f"{axes!r}); the file is corrupt or truncated", path=path)
     keep = [i for i, s in enumerate(data.shape) if s != 1 or axes[i] in "YX"]
     data = data.reshape([data.shape[i] for i in keep])
     axes = "".join(axes[i] for i in keep)
@@ -55,14 +59,13 @@ def read(path: Path) -> RawImage:
     if axes[0] in "CT":
         warnings.append(f"the TIFF's {axes[0]} axis ({data.shape[0]} planes) was taken as slices")
     unit_scale = _UNIT_MM.get(str(ij.get("unit", "")).lower())
-    z = ij.get("spacing")
     if xy is None:
         warnings.append("the TIFF stores no voxel size; assumed 1 mm voxels")
         sx = sy = sz = 1.0
     else:
         sx, sy = xy
-        if z is not None and float(z) > 0:
-            sz = float(z) * (unit_scale if unit_scale is not None else 1.0)
+        if z is not None and np.isfinite(z) and z > 0:
+            sz = z * (unit_scale if unit_scale is not None else 1.0)
         else:
             sz = sx
             warnings.append(f"the TIFF stores no slice spacing; assumed {sz:g} mm "

@@ -9,6 +9,8 @@ exception as ``__cause__`` so ``--debug`` still shows the traceback.
 from __future__ import annotations
 
 import contextlib
+import logging
+import warnings as _pywarnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +71,31 @@ def wrap_read_errors(path, what: str):
                            "the file is corrupt, truncated or not in this format", path=path) from err
 
 
+_LIBRARY_LOGGERS = ("tifffile", "pydicom", "nibabel", "nrrd", "PIL")
+
+
+@contextlib.contextmanager
+def quiet_libraries():
+    """Silence format libraries' own warnings and log records while reading.
+
+    tifffile and pydicom log/warn about every odd tag; on a corrupt file that is a screenful on
+    stderr before our one-line error.  What matters reaches the user as a TagcastError or as an
+    entry in ``metadata["warnings"]``.
+    """
+    saved = []
+    for name in _LIBRARY_LOGGERS:
+        logger = logging.getLogger(name)
+        saved.append((logger, logger.level))
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        with _pywarnings.catch_warnings():
+            _pywarnings.simplefilter("ignore")
+            yield
+    finally:
+        for logger, level in saved:
+            logger.setLevel(level)
+
+
 def check_claimed_size(path, nbytes: int, available: int, *, compressed: bool) -> None:
     """Refuse a header that claims more voxel bytes than the file can possibly hold.
 
@@ -102,6 +129,18 @@ def squeeze_to_spatial(data: np.ndarray, path, *, allow_2d: bool = False) -> np.
     if 0 in data.shape:
         raise TagcastError(f"the data has an empty axis (shape {_shape(data.shape)})", path=path)
     return data
+
+
+def check_affine(affine: np.ndarray, path) -> None:
+    """TagcastError unless the voxel→mm affine is finite and invertible (no zero voxel size)."""
+    aff = np.asarray(affine, float)
+    if aff.shape != (4, 4) or not np.all(np.isfinite(aff)):
+        raise TagcastError("the file's voxel-to-world transform is not finite (corrupt header); "
+                           "fix its spacing/orientation fields", path=path)
+    lengths = np.sqrt((aff[:3, :3] ** 2).sum(axis=0))
+    if np.any(lengths < 1e-9) or abs(np.linalg.det(aff[:3, :3])) < 1e-12 * np.prod(lengths):
+        raise TagcastError("the file's voxel-to-world transform is degenerate (a zero voxel size or "
+                           "parallel axes); fix its spacing/orientation fields", path=path)
 
 
 def check_finite(data: np.ndarray, path) -> None:
