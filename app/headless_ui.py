@@ -24,14 +24,21 @@ from .state import ViewerState  # noqa: E402
 from .viewer_frame import FrameClock, ViewerFrame  # noqa: E402
 
 
+def _pyopengl_on_egl() -> bool:
+    import OpenGL.platform
+
+    return type(OpenGL.platform.PLATFORM).__name__ == "EGLPlatform"
+
+
 class HeadlessUI:
     """An offscreen viewer: an ImGui context + ViewerFrame + a framebuffer of ``size`` pixels."""
 
     def __init__(self, state: ViewerState, size=(960, 640), *, ctx=None, fb_scale: float = 1.0):
         import moderngl
 
-        if os.environ.get("PYOPENGL_PLATFORM") != "egl":
-            raise TagcastError("the headless UI needs PYOPENGL_PLATFORM=egl before PyOpenGL is imported")
+        if not _pyopengl_on_egl():
+            raise TagcastError("the headless UI needs PyOpenGL on EGL: set PYOPENGL_PLATFORM=egl "
+                               "before anything imports OpenGL")
         self.own_ctx = ctx is None
         try:
             self.ctx = ctx or moderngl.create_standalone_context(backend="egl")
@@ -42,6 +49,7 @@ class HeadlessUI:
 
         self.imgui = imgui
         self.state = state
+        self._make_current()
         self.size = (int(size[0]), int(size[1]))
         self.fb_scale = float(fb_scale)
         self.imgui_ctx = imgui.create_context()
@@ -56,6 +64,15 @@ class HeadlessUI:
         self.frame_ui = ViewerFrame(self.ctx, state)
         self.clock = FrameClock()
         self.time = 0.0
+
+    def _make_current(self) -> None:
+        """Make our EGL context current (PyOpenGL draws into whatever context is current).
+
+        Deliberately ``__enter__`` without ``__exit__``: on a standalone EGL context moderngl's
+        ``__exit__`` restores the context that was current before — none — after which every GL
+        call (reads included) silently does nothing.  A standalone context is expected to stay
+        current, so we leave it so."""
+        self.ctx.__enter__()
 
     # ---- events ------------------------------------------------------------------------------
     def mouse(self, x: float, y: float, button: int | None = None, down: bool | None = None) -> None:
@@ -106,18 +123,18 @@ class HeadlessUI:
         for ch in text:
             self.io.add_input_character(ord(ch))
 
-    def click_widget(self, name: str) -> np.ndarray:
-        """Click the centre of a panel widget recorded in ``Panel.rects`` (draws a frame first if
-        the widget is not known yet)."""
-        rects = self.frame_ui.panel.rects
-        if name not in rects:
+    def click_widget(self, name: str, at=(0.5, 0.5)) -> np.ndarray:
+        """Click a panel widget recorded in ``Panel.rects`` at fraction ``at`` of its rectangle
+        (the centre by default); draws a frame first if the widget is not known yet."""
+        if name not in self.frame_ui.panel.rects:
             self.frame()
-        x0, y0, x1, y1 = rects[name]
-        return self.click((x0 + x1) / 2, (y0 + y1) / 2)
+        x0, y0, x1, y1 = self.frame_ui.panel.rects[name]
+        return self.click(x0 + (x1 - x0) * at[0], y0 + (y1 - y0) * at[1])
 
     # ---- frames ------------------------------------------------------------------------------
     def frame(self, dt: float = 1 / 30) -> np.ndarray:
         """Draw one frame; returns the picture (H, W, 4) uint8, row 0 at the top."""
+        self._make_current()
         imgui = self.imgui
         imgui.set_current_context(self.imgui_ctx)
         self.clock.start()
@@ -143,14 +160,25 @@ class HeadlessUI:
         data = np.frombuffer(self.fbo.read(components=4), np.uint8).reshape(h, w, 4)
         return data[::-1].copy()
 
+    def __enter__(self) -> "HeadlessUI":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
     def release(self) -> None:
+        """Free the ImGui context and every GL object (the context too, if this UI made it)."""
+        if self.fbo is None:
+            return
         imgui = self.imgui
         imgui.set_current_context(self.imgui_ctx)
+        self._make_current()
         _ = self.ctx.error
         self.renderer.shutdown()
         imgui.destroy_context(self.imgui_ctx)
         self.frame_ui.panel.release()
         self.frame_ui.release()
         self.fbo.release()
+        self.fbo = None
         if self.own_ctx:
             self.ctx.release()

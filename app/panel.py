@@ -82,7 +82,6 @@ class Panel:
     def draw(self, st: ViewerState, frame, rect) -> None:
         from imgui_bundle import imgui
 
-        self.rects = {}
         if rect.w < 1 or rect.h < 1:
             return
         imgui.set_next_window_pos(imgui.ImVec2(rect.x, rect.y))

@@ -5,13 +5,13 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`app.window
 
 1. lays the screen out (:func:`layout`): the 3D view, the three slice views under it, the panel
    on the right;
-2. turns mouse and keys over the 3D view into :mod:`app.actions` (orbit, pan, zoom, pick,
+2. draws the panel (:mod:`app.panel`) first, so an edit shows in the same frame;
+3. turns mouse and keys over the 3D view into :mod:`app.actions` (orbit, pan, zoom, pick,
    shortcuts), drags switching the state to reduced resolution;
-3. raymarches the 3D view into an offscreen texture — only when something it depends on changed
-   (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
-   llvmpipe — and draws it as the ImGui background;
 4. refreshes the slice textures when their inputs changed and draws the slice views;
-5. draws the panel (:mod:`app.panel`).
+5. raymarches the 3D view into an offscreen texture — only when something it depends on changed
+   (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
+   llvmpipe — and draws it as the ImGui background.
 
 GL objects come from the moderngl context the owner gives; nothing here creates a window.
 ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
@@ -207,7 +207,14 @@ class ViewerFrame:
         rects = layout(*display_size, panel_visible=st.panel_visible, show_slices=st.show_slices)
         self.view3d_rect = rects["view3d"]
         self._handle_keys(imgui)
+        self.panel.rects = {}
+        # the panel first, so that an edit made in this frame is already in this frame's pictures
+        if st.panel_visible:
+            self.panel.draw(st, self, rects["panel"])
+        self.panel.draw_popups(st)
         self._handle_3d_mouse(imgui, rects["view3d"])
+        if st.show_slices:
+            self._draw_slices(imgui, rects["slices"])
         v = rects["view3d"]
         self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])))
         dl = imgui.get_background_draw_list()
@@ -219,11 +226,6 @@ class ViewerFrame:
         if st.volume is None and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,
                         "Open a volume: File tab, drag and drop a file, or 'tagcast view FILE'")
-        if st.show_slices:
-            self._draw_slices(imgui, rects["slices"])
-        if st.panel_visible:
-            self.panel.draw(st, self, rects["panel"])
-        self.panel.draw_popups(st)
 
     # ---- input -------------------------------------------------------------------------------
     def _handle_keys(self, imgui) -> None:

@@ -1,0 +1,232 @@
+"""The whole UI drawn headless (ImGui into an EGL framebuffer): panel pixels, widget clicks become
+state changes, and the 3D view answers (hide → colour gone, recolour → new colour, pick, drag)."""
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import numpy as np
+import pytest
+
+from app import actions
+from app.state import ViewerState
+from tests.app.test_actions import synthetic_scene
+
+SIZE = (800, 500)
+
+
+@pytest.fixture
+def ui(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from app.errors import TagcastError
+    from app.headless_ui import HeadlessUI
+
+    state = ViewerState()
+    actions.load_scene(state, *synthetic_scene())
+    actions.set_setting(state, shading=False)      # flat colours: exact pixel checks
+    try:
+        h = HeadlessUI(state, SIZE, ctx=gl_ctx)
+    except TagcastError as err:
+        pytest.skip(str(err))
+    h.frame()
+    yield h
+    h.release()
+
+
+def _share(img, rgb, tol=40):
+    """Fraction of pixels close to an RGB colour."""
+    d = np.abs(img[..., :3].astype(int) - np.array(rgb)).max(axis=-1)
+    return float((d <= tol).mean())
+
+
+def _view3d(ui):
+    return ui.frame_ui.view3d_pixels()
+
+
+def test_the_panel_and_the_views_are_drawn(ui):
+    img = ui.frame()
+    assert img.shape == (SIZE[1], SIZE[0], 4)
+    panel = ui.frame_ui.panel.rects
+    for name in ("undo", "filter", "visible:3", "visible:7", "colour:7", "tab:Render"):
+        assert name in panel
+    x0, y0, x1, y1 = (int(v) for v in panel["filter"])
+    assert x0 >= SIZE[0] - 460                          # the panel is on the right
+    region = img[:, SIZE[0] - 400:]
+    assert len(np.unique(region[..., :3].reshape(-1, 3), axis=0)) > 20   # text and widgets
+    # slice strip: the axial slice shows grey tissue
+    r = ui.frame_ui.slice_rects["axial"]
+    tile = img[int(r.y):int(r.y + r.h), int(r.x):int(r.x + r.w)]
+    assert _share(tile, (128, 128, 128), tol=10) > 0.1
+
+
+def test_the_3d_view_shows_both_objects(ui):
+    v = _view3d(ui)
+    assert _share(v, (255, 0, 0)) > 0.01 and _share(v, (0, 255, 0)) > 0.003
+
+
+def test_clicking_visible_hides_the_object_in_3d_and_ctrl_z_brings_it_back(ui):
+    assert _share(_view3d(ui), (0, 255, 0)) > 0.003
+    ui.click_widget("visible:7")
+    assert ui.state.lut.entry(7).visible is False
+    assert _share(_view3d(ui), (0, 255, 0)) == 0.0
+    ui.key("z", ctrl=True)
+    assert ui.state.lut.entry(7).visible is True
+    ui.frame()
+    assert _share(_view3d(ui), (0, 255, 0)) > 0.003
+
+
+def test_a_colour_edit_shows_next_frame_and_uploads_only_the_lut(ui):
+    r = ui.frame_ui.renderer
+    before = {k: dict(v) for k, v in r.upload_counts.items()}
+    actions.set_colour(ui.state, 3, (0.0, 0.0, 1.0))
+    ui.frame()
+    v = _view3d(ui)
+    assert _share(v, (0, 0, 255)) > 0.01 and _share(v, (255, 0, 0)) == 0.0
+    after = r.upload_counts
+    assert after["lut"]["calls"] > before["lut"]["calls"]
+    for name in ("intensity", "ids"):
+        assert after[name] == before[name], name
+
+
+def test_solo_and_filter_widgets_change_the_state(ui):
+    ui.click_widget("solo:3")
+    assert [ui.state.lut.entry(v).visible for v in (3, 7)] == [True, False]
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["filter"]
+    ui.click((x0 + x1) / 2, (y0 + y1) / 2)
+    ui.type_text("les")
+    ui.frame()
+    ui.frame()
+    assert ui.state.filter_text == "les"
+    assert "visible:3" not in ui.frame_ui.panel.rects and "visible:7" in ui.frame_ui.panel.rects
+
+
+def test_clicking_a_row_selects_it_and_centre_moves_the_camera(ui):
+    ui.click_widget("row:7", at=(0.02, 0.5))          # on the id, left of the row's widgets
+    assert ui.state.selection == {7}
+    ui.click_widget("centre")
+    assert np.allclose(ui.state.camera.target, [64, 60, 72])
+
+
+def test_pick_in_the_3d_view_selects_the_object_under_the_mouse(ui):
+    v = _view3d(ui)
+    ys, xs = np.nonzero(np.all(v[..., :3] == (0, 255, 0), axis=-1))
+    assert len(xs)
+    y, x = int(np.median(ys)), int(np.median(xs))
+    ui.click(x, y)
+    assert ui.state.selection == {7}
+    ys, xs = np.nonzero(np.all(v[..., :3] == (0, 0, 0), axis=-1))
+    ui.click(int(xs[0]), int(ys[0]))
+    assert ui.state.selection == set()
+
+
+def test_a_drag_turns_the_view_at_reduced_resolution_and_refines_after(ui):
+    before = _view3d(ui).copy()
+    rect = ui.frame_ui.view3d_rect
+    cx, cy = rect.x + rect.w / 2, rect.y + rect.h / 2
+    az = ui.state.camera.azimuth
+    ui.mouse(cx, cy)
+    ui.frame()
+    ui.mouse(cx, cy, 0, True)
+    ui.frame()
+    ui.mouse(cx + 60, cy)
+    ui.frame()
+    assert ui.state.interacting
+    drag_size = ui.frame_ui.last_render_stats.size
+    ui.mouse(cx + 120, cy)
+    ui.frame()
+    ui.mouse(cx + 120, cy, 0, False)
+    ui.frame()
+    assert not ui.state.interacting
+    assert ui.state.camera.azimuth == pytest.approx(az - 120 * actions.ORBIT_DEG_PER_PX)
+    full_size = ui.frame_ui.last_render_stats.size
+    assert drag_size[0] < full_size[0] and drag_size[1] < full_size[1]
+    after = _view3d(ui)
+    assert np.mean(np.any(after != before, axis=-1)) > 0.01       # the picture turned
+
+
+def test_idle_frames_do_not_raymarch_again(ui):
+    n = ui.frame_ui.renders
+    for _ in range(3):
+        ui.frame()
+    assert ui.frame_ui.renders == n
+    actions.set_opacity(ui.state, 3, 0.5)
+    ui.frame()
+    assert ui.frame_ui.renders == n + 1
+
+
+def test_keys_switch_views_and_hide_the_panel(ui):
+    ui.key("_5")
+    assert ui.state.camera.elevation == 90.0
+    ui.key("tab")
+    assert not ui.state.panel_visible
+    img = ui.frame()
+    assert ui.frame_ui.view3d_rect.w == SIZE[0]
+    assert "filter" not in ui.frame_ui.panel.rects
+    assert img.shape[1] == SIZE[0]
+
+
+def test_click_in_a_slice_moves_the_crosshair_and_selects(ui):
+    from app import slices
+
+    st = ui.state
+    actions.set_cursor(st, (32, 30, 24))
+    ui.frame()
+    r = ui.frame_ui.slice_rects["axial"]
+    row, col = slices.voxel_to_slice("axial", (33, 31, 24), st.volume.data.shape)
+    rows, cols = slices.shape_of(st.volume.data.shape, "axial")
+    ui.click(r.x + (col + 0.5) * r.w / cols, r.y + (row + 0.5) * r.h / rows)
+    assert st.selection == {7}
+    assert st.cursor.tolist() == [33, 31, 24]
+    ui.mouse(r.x + 5, r.y + 5)
+    ui.frame()
+    ui.wheel(1)
+    ui.frame()
+    assert st.cursor[2] == 25                                  # scrolled one axial plane
+
+
+def test_the_error_popup_shows_and_ok_closes_it(ui):
+    ui.state.error = "bad.nii: not a NIfTI file"
+    ui.frame()
+    ui.frame()
+    assert "error_ok" in ui.frame_ui.panel.rects
+    ui.click_widget("error_ok")
+    ui.frame()
+    assert ui.state.error is None
+
+
+def test_render_tab_widgets_change_settings(ui):
+    ui.frame_ui.panel.tab = "Render"
+    ui.frame()
+    ui.frame()
+    assert not ui.state.settings.cost_view
+    ui.click_widget("cost_view")
+    assert ui.state.settings.cost_view
+    ui.click_widget("preset:bone")
+    assert (ui.state.window, ui.state.level) == (1800.0, 400.0) and ui.state.settings.context
+    assert "tf_point:0" in ui.frame_ui.panel.rects
+
+
+def test_hidpi_renders_the_3d_view_at_framebuffer_resolution(gl_ctx):
+    from app.headless_ui import HeadlessUI
+
+    state = ViewerState()
+    actions.load_scene(state, *synthetic_scene())
+    with HeadlessUI(state, (400, 300), ctx=gl_ctx, fb_scale=2.0) as h:
+        img = h.frame()
+        assert img.shape == (600, 800, 4)
+        r = h.frame_ui.view3d_rect
+        assert h.frame_ui.view3d_pixels().shape[:2] == (round(r.h * 2), round(r.w * 2))
+
+
+def test_a_zero_sized_window_draws_nothing_and_does_not_crash(gl_ctx):
+    from app.headless_ui import HeadlessUI
+    from app.viewer_frame import layout
+
+    rects = layout(0, 0)
+    assert all(r.w == 0 and r.h == 0 for r in rects.values())
+    state = ViewerState()
+    actions.load_scene(state, *synthetic_scene())
+    with HeadlessUI(state, (64, 64), ctx=gl_ctx) as h:
+        h.size = (0, 0)
+        h.frame()
+        assert h.frame_ui.renders == 0
