@@ -462,31 +462,34 @@ def _paint_spine(cv: _Canvas):
 
 
 def _paint_ribs(cv: _Canvas):
-    """All ribs in one pass: a rib is a tube around the curve z = z_i - drop(alpha) at the rib depth.
+    """All ribs at once: rib i is a tube around the curve z = z_i - drop_i * f(alpha) at the rib depth.
 
-    For each voxel the coordinate u = z + drop(alpha) is constant along every rib, so the nearest
-    rib index is round((top - u) / pitch) and the tube test needs no loop over ribs.
+    Only voxels in the thin shell around the rib depth are evaluated (as 1D arrays).  For each the
+    nearest rib under the mean drop is found, then it and its two neighbours are tested with their
+    own drop (upper ribs descend little from back to front, lower ribs much more).
     """
     z_lo = _RIB_TOP_MM - _RIB_PITCH_MM * (_N_RIBS - 1) - float(_rib_drop(_N_RIBS)) - 8.0
     sl, (x, y, z) = cv.box((-_TORSO_AX, -_TORSO_AY, z_lo), (_TORSO_AX, _TORSO_AY, _RIB_TOP_MM + 15.0))
-    d = cv.depth[sl]
-    alpha = _polar(x, y)
-    radial = d - _rib_depth(alpha)
-    near = np.abs(radial) < 7.0
+    alpha2d = _polar(x, y)                                   # (nx, ny, 1)
+    radial = cv.depth[sl] - _rib_depth(alpha2d)
+    shell = np.nonzero(np.abs(radial) < 7.0)
+    radial = radial[shell]
+    alpha = alpha2d[shell[0], shell[1], 0]
+    zz = z[0, 0, shell[2]]
     frac = np.clip((alpha - 0.3) / (np.pi - 0.3), 0.0, 1.0)
-    # upper ribs descend little from back to front, lower ribs much more; the nearest rib under
-    # the mean drop is found first, then it and its two neighbours are tested with their own drop
-    guess = np.rint((_RIB_TOP_MM - z - _rib_drop(5.5) * frac) / _RIB_PITCH_MM)
+    guess = np.rint((_RIB_TOP_MM - zz - _rib_drop(5.5) * frac) / _RIB_PITCH_MM)
+    view = cv.cls[sl]
     for offset in (-1, 0, 1):
         idx = guess + offset
-        dz = z + _rib_drop(idx) * frac - (_RIB_TOP_MM - _RIB_PITCH_MM * idx)
+        dz = zz + _rib_drop(idx) * frac - (_RIB_TOP_MM - _RIB_PITCH_MM * idx)
         radius = np.where(idx < 2, 4.0, 5.0)
         r2 = radial * radial + (0.9 * dz) ** 2
         # how far round each rib reaches: true ribs nearly to the sternum, false ones less, floating short
         reach = np.select([idx <= 6, idx <= 9], _RIB_REACH[:2], _RIB_REACH[2])
-        valid = near & (idx >= 0) & (idx < _N_RIBS) & (alpha > 0.32) & (alpha < reach)
-        cv.paint(C["rib_cortex"], valid & (r2 <= radius * radius), sl)
-        cv.paint(C["rib_marrow"], valid & (r2 <= (radius - 2.0) ** 2), sl)
+        valid = (idx >= 0) & (idx < _N_RIBS) & (alpha > 0.32) & (alpha < reach)
+        for cls, rr in ((C["rib_cortex"], radius), (C["rib_marrow"], radius - 2.0)):
+            hit = valid & (r2 <= rr * rr)
+            view[shell[0][hit], shell[1][hit], shell[2][hit]] = cls
     # rib necks: short tubes from the posterior end of each rib to its vertebra's transverse process
     for i in range(_N_RIBS):
         zi = _RIB_TOP_MM - _RIB_PITCH_MM * i
