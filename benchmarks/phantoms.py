@@ -9,7 +9,7 @@ shell, and a few small bright lesions, degraded the way real scans are:
 * additive Gaussian noise.
 
 Classes (label value → tissue): 0 air/background, 1 soft tissue (body), 2 organ A, 3 organ B
-(intensity between 1 and 2, overlapping both), 4 bone shell (bright), 5 lesions (small, bright,
+(intensity between 1 and 2, overlapping both), 4 bone shell (bright), 5 lesions (small, the brightest,
 inside organ A; about 0.1 % of the voxels).  Everything is deterministic for a given ``seed``.
 
 >>> img, truth = make_phantom(24, setting="easy", seed=0)
@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 #: class means in arbitrary "CT-like" units; 3 sits between 1 and 2 so distributions overlap.
-CLASS_MEANS = {0: 0.0, 1: 100.0, 2: 160.0, 3: 130.0, 4: 230.0, 5: 205.0}
+CLASS_MEANS = {0: 0.0, 1: 100.0, 2: 170.0, 3: 135.0, 4: 240.0, 5: 320.0}
 CLASS_NAMES = {0: "air", 1: "soft tissue", 2: "organ A", 3: "organ B", 4: "bone", 5: "lesion"}
 
 #: difficulty settings: noise SD (units), bias amplitude (fraction), within-class texture SD.

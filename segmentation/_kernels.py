@@ -261,7 +261,7 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
     moves = 0
     use_cand = cand.shape[0] == n
     for i in range(lo, hi):
-        a = labels[i]
+        a = np.int64(labels[i])
         if a == invalid or (use_cand and not cand[i]):
             continue
         if cnt[a] - 1.0 < min_size[a] or cnt[a] < 2.0:
@@ -320,7 +320,7 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
             mean[a, f] = S[a, f] / cnt[a]
             mean[b, f] = S[b, f] / cnt[b]
             M[f] += mean[a, f] + mean[b, f]
-        for c in (a, b):
+        for c in (a, np.int64(b)):
             v = Q[c] / cnt[c] - mean[c] * mean[c]
             gv[c] = _g(v, reading)
             mm[c] = (mean[c] * mean[c]).sum()

@@ -45,6 +45,9 @@ class SegmentParams:
     centres : {"weighted_kmeans", "ward", "even"}
         1.2 how the trained codebook gives k centres: hit-weighted k-means over the nodes with
         hits, Ward clustering of those nodes, or k nodes evenly spaced along the map.
+    background_first : bool
+        1.2 spend exactly one centre on the dominant dark mode (air) and the other k − 1 on the
+        rest of the map (see :func:`segmentation.som.codebook_centres`).
     hit_power : float
         Node weight = hits ** hit_power for the codebook clustering (1 = plain hit weighting;
         smaller values give rare tissue — lesions — more say).
@@ -89,8 +92,9 @@ class SegmentParams:
     som_cols: int = 8
     som_steps: int = 20000
     som_refine_steps: int = 10000
-    centres: str = "weighted_kmeans"
+    centres: str = "even"
     hit_power: float = 0.5
+    background_first: bool = True
     kmeans_rounds: int = 3
     busyness_weight: float = 0.0
     fisher: str = "off"
@@ -99,7 +103,7 @@ class SegmentParams:
     fisher_min_fraction: float = 0.5
     fisher_scope: str = "all"
     fisher_ambiguity: float = 0.8
-    edges: bool = True
+    edges: bool = False
     edge_threshold: float = 1.0
     edge_gap: int = 1
     edge_min_length: int = 10
@@ -149,8 +153,10 @@ class SegmentParams:
                                                 and self.epsilon_mm > 0):
             raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
                                     "positive number of millimetres or null")
-        if not isinstance(self.edges, bool):
-            raise SegmentationError(f"SegmentParams.edges={self.edges!r} must be true or false")
+        for name in ("edges", "background_first"):
+            if not isinstance(getattr(self, name), bool):
+                raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} must be "
+                                        "true or false")
 
     def replace(self, **changes) -> "SegmentParams":
         """A copy with some fields changed (validated)."""

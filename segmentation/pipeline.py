@@ -323,7 +323,8 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         centres = distinct[np.argsort(distinct[:, :n_ch].mean(1), kind="stable")].astype(np.float64)
     else:
         centres = codebook_centres(codebook, hits, k_eff, method=params.centres,
-                                   hit_power=params.hit_power, n_colour=n_ch)
+                                   hit_power=params.hit_power, n_colour=n_ch,
+                                   background_first=params.background_first)
         if len(centres) < k_eff:  # fewer nodes with hits than k: top up from the data sample
             extra = distinct[np.linspace(0, len(distinct) - 1, k_eff).astype(int)]
             centres = np.unique(np.concatenate([centres, extra]), axis=0)[:k_eff]

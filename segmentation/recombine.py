@@ -46,7 +46,7 @@ def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0
     dtype = np.uint8 if lab.max(initial=0) < 255 and (invalid is None or invalid <= 255) else np.uint16
     inv = np.iinfo(dtype).max if invalid is None else int(invalid)
     shape3 = (1,) * (3 - lab.ndim) + lab.shape
-    cur = np.ascontiguousarray(lab, dtype).reshape(shape3)
+    cur = np.array(lab, dtype, order="C", copy=True).reshape(shape3)  # never write the input
     nlab = int(cur[cur != inv].max(initial=0)) + 1 if invalid is not None else int(cur.max()) + 1
     prot = (np.zeros((0, 0, 0), np.bool_) if edges is None
             else np.ascontiguousarray(edges, np.bool_).reshape(shape3))
@@ -61,6 +61,4 @@ def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0
         if n == 0:
             break
     result = cur.reshape(lab.shape)
-    if np.shares_memory(result, lab):
-        result = result.copy()
     return (result, changes) if return_changes else result

@@ -105,7 +105,8 @@ def _weighted_kmeans(nodes, w, init, iters=100):
 
 
 def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
-                     hit_power: float = 1.0, n_colour: int | None = None) -> np.ndarray:
+                     hit_power: float = 1.0, n_colour: int | None = None,
+                     background_first: bool = False) -> np.ndarray:
     """k cluster centres (k, d) from a trained map, sorted by brightness.
 
     Nodes without hits are dropped.  ``"weighted_kmeans"``: k-means over the nodes weighted by
@@ -113,6 +114,12 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     brightness (the mean of the colour features); ``"ward"``: Ward linkage of the nodes, then
     the hit-weighted mean of each group; ``"even"``: k nodes evenly spaced in the
     brightness-sorted node list.  If fewer than k nodes have hits, all of them are returned.
+
+    ``background_first=True`` spends exactly one centre on the dominant dark mode: a
+    hit-weighted 2-means over the nodes separates the darkest group (air in CT, the backdrop of
+    a photo); its hit-weighted mean is the first centre and the other k − 1 centres come from the
+    remaining nodes by ``method``.  Without it, a background holding most voxels draws several
+    centres (dense nodes dominate), and the foreground loses classes.
 
     >>> cb = np.array([[[-1.0], [-0.9], [0.0], [0.9]]])
     >>> codebook_centres(cb, np.array([[10, 10, 0, 5]]), 2, hit_power=1.0).ravel().tolist()
@@ -135,6 +142,23 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     nodes, h, bright = nodes[order], h[order], bright[order]
     if len(nodes) <= k:
         return nodes.astype(np.float32)
+    if background_first and k >= 2:
+        # 2-means on brightness, hit-weighted, from the extremes
+        c0, c1 = bright[0], bright[-1]
+        for _ in range(100):
+            dark = np.abs(bright - c0) <= np.abs(bright - c1)
+            n0, n1 = (h[dark] * bright[dark]).sum() / h[dark].sum(), \
+                (h[~dark] * bright[~dark]).sum() / h[~dark].sum()
+            if n0 == c0 and n1 == c1:
+                break
+            c0, c1 = n0, n1
+        rest = ~dark
+        if rest.sum() >= k - 1 and dark.sum() >= 1:
+            bg = (nodes[dark] * h[dark, None]).sum(0) / h[dark].sum()
+            others = codebook_centres(nodes[rest][None].astype(np.float32), h[rest][None], k - 1,
+                                      method=method, hit_power=hit_power, n_colour=nc)
+            cen = np.vstack([bg[None], others.astype(np.float64)])
+            return cen[np.argsort(cen[:, :nc].mean(1), kind="stable")].astype(np.float32)
     w = h ** hit_power
     if method == "even":
         idx = np.round(np.linspace(0, len(nodes) - 1, k)).astype(int)

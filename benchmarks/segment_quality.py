@@ -1,0 +1,263 @@
+"""Accuracy of the segmentation pipeline against known labels and standard baselines.
+
+Synthetic phantoms (``benchmarks/phantoms.py``; three difficulty settings) with six classes —
+air, soft tissue, two organs of overlapping intensity, bone, small bright lesions — under a
+bias field, noise and partial volume.  For each setting it prints Dice per class
+(Hungarian-matched: clusters ↔ classes by ``scipy.optimize.linear_sum_assignment`` on the Dice
+matrix) and the foreground adjusted Rand index (voxels whose true class is not air) for
+
+* the default pipeline, and the pipeline with each phase switched off in turn;
+* Fisher variants (both variance readings, all voxels / ambiguous voxels only);
+* scikit-learn ``KMeans`` (Lloyd, converged) and multi-Otsu on the intensities, each alone and
+  followed by the same majority vote (2 passes, 26 neighbours).
+
+Object IDs are mapped back to their intensity cluster (``ObjectInfo.cluster``) so the epsilon
+split does not count as an error against class labels.  Then the real CT
+(``../shared/data/totalseg/example_ct_sm.nii.gz`` + ``example_seg.nii.gz``): per organ group,
+the cluster holding most of its voxels, that cluster's Dice with the organ and the purity.
+
+    python3 benchmarks/segment_quality.py            # n=96 phantoms, three settings
+    python3 benchmarks/segment_quality.py --quick    # tiny smoke run
+    python3 benchmarks/segment_quality.py --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from benchmarks.phantoms import CLASS_NAMES, SETTINGS, make_phantom  # noqa: E402
+from segmentation import SegmentParams, segment  # noqa: E402
+from segmentation.recombine import majority_vote  # noqa: E402
+
+TOTALSEG = REPO.parent / "shared" / "data" / "totalseg"
+# TotalSegmentator "total" class IDs (v2) grouped into the tissues a CT clustering can separate
+ORGANS = {
+    "bone": list(range(25, 51)) + list(range(69, 79)) + list(range(91, 117)),
+    "lung": [10, 11, 12, 13, 14],
+    "liver": [5],
+    "kidneys": [2, 3],
+    "spleen": [1],
+    "fat+muscle (unlabelled body)": None,  # not in the label file; left out
+}
+
+
+# ---------------------------------------------------------------------------- metrics
+
+def contingency(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Counts table ``C[i, j] = #(a == i and b == j)`` for non-negative integer arrays."""
+    a = np.asarray(a, np.int64).ravel()
+    b = np.asarray(b, np.int64).ravel()
+    nb = int(b.max(initial=0)) + 1
+    return np.bincount(a * nb + b, minlength=(int(a.max(initial=0)) + 1) * nb).reshape(-1, nb)
+
+
+def adjusted_rand_index(a, b) -> float:
+    """Hubert–Arabie ARI from the contingency table (no sklearn)."""
+    c = contingency(a, b).astype(np.float64)
+    n = c.sum()
+    if n < 2:
+        return 1.0
+    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
+    sum_ij = comb(c).sum()
+    sa = comb(c.sum(1)).sum()
+    sb = comb(c.sum(0)).sum()
+    expected = sa * sb / comb(n)
+    max_index = 0.5 * (sa + sb)
+    if max_index == expected:
+        return 1.0
+    return float((sum_ij - expected) / (max_index - expected))
+
+
+def matched_dice(truth, pred, n_classes: int) -> np.ndarray:
+    """Dice per true class after a Hungarian matching of predicted labels to classes."""
+    from scipy.optimize import linear_sum_assignment
+
+    c = contingency(truth, pred).astype(np.float64)
+    if c.shape[0] < n_classes:
+        c = np.vstack([c, np.zeros((n_classes - c.shape[0], c.shape[1]))])
+    t = c.sum(1, keepdims=True)
+    p = c.sum(0, keepdims=True)
+    dice = np.where(t + p > 0, 2 * c / np.maximum(t + p, 1), 0.0)
+    rows, cols = linear_sum_assignment(-dice)
+    out = np.zeros(n_classes)
+    for r, col in zip(rows, cols):
+        if r < n_classes:
+            out[r] = dice[r, col]
+    return out
+
+
+def score(truth, pred, n_classes):
+    fg = truth > 0
+    return matched_dice(truth, pred, n_classes), adjusted_rand_index(truth[fg], pred[fg])
+
+
+# ---------------------------------------------------------------------------- methods
+
+def cluster_labels(res) -> np.ndarray:
+    """Object IDs → their intensity cluster (ID 0 = the background cluster 0), undoing the split."""
+    lut = np.zeros(int(res.labels.max()) + 1, np.int64)
+    for o in res.objects:
+        lut[o.id] = o.cluster
+    return lut[res.labels]
+
+
+def variants(quick: bool):
+    base = SegmentParams()
+    v = {
+        "default": base,
+        "weighted k-means centres": base.replace(centres="weighted_kmeans"),
+        "no background-first": base.replace(background_first=False),
+        "no k-means rounds": base.replace(kmeans_rounds=0),
+        "+edges": base.replace(edges=True),
+        "+edges thr 2": base.replace(edges=True, edge_threshold=2.0),
+        "no vote": base.replace(vote_iterations=0),
+        "+busyness 0.5": base.replace(busyness_weight=0.5),
+        "+fisher sum_sq": base.replace(fisher="sum_sq"),
+        "+fisher sum": base.replace(fisher="sum"),
+        "+fisher sum ambig.": base.replace(fisher="sum", fisher_scope="ambiguous"),
+        "+gauss lowpass": base.replace(lowpass="gaussian"),
+    }
+    if not quick:
+        v.update({
+            "+fisher sum_sq ambig.": base.replace(fisher="sum_sq", fisher_scope="ambiguous"),
+            "+fisher sum guard 0.1": base.replace(fisher="sum", fisher_min_fraction=0.1),
+            "hit_power 1": base.replace(hit_power=1.0),
+            "ward centres": base.replace(centres="ward"),
+            "kmeans 10 rounds": base.replace(kmeans_rounds=10),
+            "kmeans 5 rounds": base.replace(kmeans_rounds=5),
+            "vote 1 pass": base.replace(vote_iterations=1),
+            "+equalize global": base.replace(equalize="global"),
+        })
+    return v
+
+
+def baselines(img, k):
+    from skimage.filters import threshold_multiotsu
+    from sklearn.cluster import KMeans
+
+    out = {}
+    x = img.reshape(-1, 1).astype(np.float32)
+    km = KMeans(n_clusters=k, n_init=1, algorithm="lloyd", random_state=0).fit(x)
+    out["sklearn KMeans"] = km.labels_.reshape(img.shape).astype(np.uint8)
+    thr = threshold_multiotsu(img, classes=k, nbins=128)
+    out["multi-Otsu"] = np.digitize(img, thr).astype(np.uint8)
+    for name in list(out):
+        out[name + " + vote"] = majority_vote(out[name], iterations=2)
+    return out
+
+
+# ---------------------------------------------------------------------------- runs
+
+def run_phantoms(n: int, settings, quick: bool):
+    k = len(CLASS_NAMES)
+    rows = []
+    for setting in settings:
+        img, truth = make_phantom(n, setting=setting, seed=1)
+        results = {}
+        for name, params in variants(quick).items():
+            t0 = time.perf_counter()
+            res = segment(img, k=k, params=params)
+            dt = time.perf_counter() - t0
+            results[name] = (cluster_labels(res), dt, res.report)
+        for name, lab in baselines(img, k).items():
+            results[name] = (lab, float("nan"), None)
+        for name, (lab, dt, rep) in results.items():
+            dice, ari = score(truth, lab, k)
+            extra = {}
+            if rep is not None and rep.j_before is not None:
+                extra = {"j_before": rep.j_before, "j_after": rep.j_after,
+                         "moves": rep.fisher_moves}
+            rows.append({"setting": setting, "method": name, "fg_ari": ari,
+                         "dice": dict(zip([CLASS_NAMES[i] for i in range(k)], dice.round(4))),
+                         "seconds": dt, **extra})
+    return rows
+
+
+def print_phantom_table(rows, n):
+    names = list(CLASS_NAMES.values())
+    for setting in dict.fromkeys(r["setting"] for r in rows):
+        cfg = SETTINGS[setting]
+        print(f"\n### phantom {n}³, setting '{setting}' (noise {cfg['noise']}, bias "
+              f"±{cfg['bias']:.0%}, texture {cfg['texture']})\n")
+        print("| method | fg ARI | " + " | ".join(f"Dice {c}" for c in names) + " | notes |")
+        print("|---|---|" + "---|" * len(names) + "---|")
+        sub = [r for r in rows if r["setting"] == setting]
+        best_base = max(r["fg_ari"] for r in sub if r["method"].startswith(("sklearn", "multi")))
+        for r in sub:
+            note = ""
+            if "j_before" in r:
+                note = f"J {r['j_before']:.3g}→{r['j_after']:.3g}, {r['moves']} moves"
+            print(f"| {r['method']} | {r['fg_ari']:.3f} | "
+                  + " | ".join(f"{r['dice'][c]:.3f}" for c in names) + f" | {note} |")
+        d = next(r for r in sub if r["method"] == "default")
+        verdict = "beats" if d["fg_ari"] > best_base else "DOES NOT beat"
+        print(f"\ndefault fg ARI {d['fg_ari']:.3f} {verdict} the best baseline {best_base:.3f}")
+
+
+def run_ct(k: int = 5):
+    import nibabel as nib
+
+    ct_path, seg_path = TOTALSEG / "example_ct_sm.nii.gz", TOTALSEG / "example_seg.nii.gz"
+    if not ct_path.exists():
+        print(f"\n(real CT skipped: {ct_path} not found)")
+        return None
+    ct = np.asarray(nib.load(ct_path).dataobj).astype(np.float32)
+    seg = np.asarray(nib.load(seg_path).dataobj).astype(np.int64)
+    res = segment(ct, k=k, spacing=(3.0, 3.0, 3.0))
+    clus = cluster_labels(res)  # 0 = air cluster, 1.. = clusters by brightness
+    n_cl = int(clus.max()) + 1
+    out = []
+    print(f"\n### real CT example_ct_sm (122×101×30, 3 mm), k={k}: organ ↔ cluster agreement\n")
+    means = [float(ct[clus == c].mean()) if np.any(clus == c) else float("nan")
+             for c in range(n_cl)]
+    print("clusters (mean HU): " + ", ".join(f"{c}: {m:.0f}" for c, m in enumerate(means)))
+    print("\n| organ | voxels | best cluster (mean HU) | purity | Dice |")
+    print("|---|---|---|---|---|")
+    for organ, ids in ORGANS.items():
+        if ids is None:
+            continue
+        m = np.isin(seg, ids)
+        if not m.any():
+            continue
+        counts = np.bincount(clus[m], minlength=n_cl)
+        best = int(np.argmax(counts))
+        purity = counts[best] / m.sum()
+        in_best = clus == best
+        dice = 2 * np.count_nonzero(in_best & m) / (np.count_nonzero(in_best) + m.sum())
+        out.append({"organ": organ, "voxels": int(m.sum()), "cluster": best,
+                    "cluster_mean_hu": means[best], "purity": float(purity), "dice": float(dice)})
+        print(f"| {organ} | {int(m.sum())} | {best} ({means[best]:.0f}) | {purity:.3f} | {dice:.3f} |")
+    print(f"\n{len(res.objects)} objects after the epsilon split; pipeline {res.report.total_seconds:.2f} s")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="tiny smoke run (n=24, one setting)")
+    ap.add_argument("--n", type=int, default=96, help="phantom size per axis (default 96)")
+    ap.add_argument("--json", help="also write all numbers to this JSON file")
+    args = ap.parse_args(argv)
+    n = 24 if args.quick else args.n
+    settings = ["medium"] if args.quick else list(SETTINGS)
+    t0 = time.perf_counter()
+    rows = run_phantoms(n, settings, args.quick)
+    print_phantom_table(rows, n)
+    ct = None if args.quick else run_ct()
+    print(f"\n(total {time.perf_counter() - t0:.1f} s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"phantom": rows, "ct": ct}, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
