@@ -96,7 +96,7 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
     def loader(f):
         def load():
             with wrap_read_errors(f, "DICOM"):
-                return pydicom.dcmread(str(f)).pixel_array
+                return _pixels(pydicom.dcmread(str(f)), f)
         return load
 
     with wrap_read_errors(folder, "DICOM"):
@@ -121,7 +121,7 @@ def read_file(path: Path) -> RawImage:
         if "PixelData" not in ds:
             raise TagcastError("this DICOM file holds no image (no PixelData)", path=path)
         n = int(ds.get("NumberOfFrames", 1) or 1)
-        pixels = ds.pixel_array
+        pixels = _pixels(ds, path)
         if n == 1:
             pixels = pixels[None]
         if pixels.ndim != 3 or pixels.shape[0] != n:
@@ -160,6 +160,20 @@ def read_file(path: Path) -> RawImage:
         raw = _assemble(path, ds, frames, orientation, spacing, warnings)
         raw.metadata["series_uid"] = str(ds.get("SeriesInstanceUID", ""))
     return raw
+
+
+def _pixels(ds, path: Path) -> np.ndarray:
+    """``ds.pixel_array``, with a clear message when a compressed syntax cannot be decoded."""
+    try:
+        return ds.pixel_array
+    except Exception as err:  # noqa: BLE001 - pydicom raises RuntimeError/NotImplementedError/…
+        syntax = getattr(getattr(ds, "file_meta", None), "TransferSyntaxUID", None)
+        if syntax is not None and getattr(syntax, "is_compressed", False):
+            reason = " ".join(str(err).split())[:160]
+            raise TagcastError(f"cannot decode its {syntax.name} pixel data ({reason}); install "
+                               "pylibjpeg with its openjpeg/libjpeg plugins (or gdcm), or convert "
+                               "the series to uncompressed DICOM", path=path) from err
+        raise
 
 
 def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,

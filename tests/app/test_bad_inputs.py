@@ -96,6 +96,8 @@ def _build_corpus(d: Path) -> dict[str, tuple[list[str], str]]:
     files[1].write_bytes(files[1].read_bytes()[:-100])  # one slice's pixel data cut short
     add("DICOM series with a truncated slice", series)
 
+    add("undecodable compressed DICOM", _jpeg2000_slice(d / "j2k"))
+
     ct = _nii(d / "ct.nii.gz", np.zeros((6, 5, 4), np.int16))
     seg = _nii(d / "seg.nii.gz", np.zeros((6, 5, 3), np.uint8))
     add("labels grid mismatch", seg, "--like", ct)
@@ -104,14 +106,30 @@ def _build_corpus(d: Path) -> dict[str, tuple[list[str], str]]:
     return corpus
 
 
+def _jpeg2000_slice(folder: Path) -> Path:
+    """A one-slice series whose pixel data claims JPEG 2000 but is not decodable."""
+    import pydicom
+    from pydicom.encaps import encapsulate
+    from pydicom.uid import JPEG2000Lossless
+
+    path = write_dicom_series(folder, coronal_geometry(n_slices=1))[0]
+    ds = pydicom.dcmread(str(path))
+    ds.file_meta.TransferSyntaxUID = JPEG2000Lossless
+    ds.PixelData = encapsulate([b"\xff\x4f\xff\x51" + bytes(40)])
+    ds["PixelData"].VR = "OB"
+    ds.save_as(str(path))
+    return folder
+
+
 _CORPUS_DIR = Path(tempfile.mkdtemp(prefix="tagcast-bad-"))
 CORPUS = _build_corpus(_CORPUS_DIR)
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _cleanup_corpus():
+def _cleanup_temporary_files():
     yield
     shutil.rmtree(_CORPUS_DIR, ignore_errors=True)
+    shutil.rmtree(_SAMPLE_DIR, ignore_errors=True)
 
 
 @pytest.mark.parametrize("name", sorted(CORPUS))

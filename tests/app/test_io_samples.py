@@ -204,9 +204,15 @@ def test_ramp_samples_load_to_the_same_volume(samples, name):
     assert vol.spacing == pytest.approx((1.5, 2.0, 2.5))
 
 
-@pytest.mark.parametrize("name", ["series", "slice.dcm", "multiframe.dcm", "stack.tif", "vol.npy",
-                                  "grey.png", "rgb.jpg"])
-def test_other_samples_load(samples, name):
+@pytest.mark.parametrize("name,shape", [("series", (4, 3, 3)), ("slice.dcm", (4, 1, 3)),
+                                        ("multiframe.dcm", (4, 3, 3)), ("stack.tif", (4, 5, 6)),
+                                        ("vol.npy", (4, 5, 6)), ("grey.png", (12, 10)),
+                                        ("rgb.jpg", (12, 10, 3))])
+def test_other_samples_load(samples, name, shape):
     vol = load_volume(samples[name])
-    assert vol.data.size > 0
-    assert np.all(np.isfinite(vol.data.astype(float)))
+    assert vol.data.shape == shape
+    if name == "stack.tif":  # the ramp, stored as (z, y, x) pages
+        ref = np.arange(4 * 5 * 6).reshape(4, 5, 6) * 7 - 50
+        np.testing.assert_array_equal(vol.data, ref.astype(np.uint16))
+    if name in ("series", "multiframe.dcm"):
+        assert vol.metadata["units"] == "HU"
