@@ -1,6 +1,6 @@
 """`tagcast info` — what a file holds: shape, dtype, spacing, orientation, value range, labels.
 
-``tagcast info PATH [--labels] [--like VOLUME] [--json] [--series-uid UID]`` or
+``tagcast info PATH [--labels | --volume] [--like VOLUME] [--json] [--series-uid UID]`` or
 ``tagcast info --demo``.  ``--like`` checks that label file PATH lies on VOLUME's grid.
 A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
@@ -30,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("--demo", action="store_true", help="describe the embedded demo phantom")
     p.add_argument("--labels", action="store_true",
                    help="treat the file as labels even without a seg/label/mask name hint")
+    p.add_argument("--volume", action="store_true",
+                   help="treat the file as an intensity volume even if its name suggests labels")
     p.add_argument("--like", metavar="VOLUME", default=None,
                    help="check that the labels in PATH lie on VOLUME's grid (implies --labels)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -42,6 +44,8 @@ def run(args) -> int:
     """Load, describe, print; returns 0 (errors are raised as TagcastError)."""
     if args.demo == bool(args.path):
         raise TagcastError("give either a PATH or --demo (not both, not neither)")
+    if args.labels and args.volume:
+        raise TagcastError("--labels and --volume contradict each other; give one")
     if args.demo:
         report = demo_report()
     else:
@@ -57,7 +61,7 @@ def run(args) -> int:
             report["kind"] = "labels"
             report["like"] = str(args.like)
         else:
-            as_labels = args.labels or looks_like_labels(volume)
+            as_labels = args.labels or (not args.volume and looks_like_labels(volume))
             report = describe(volume, as_labels=as_labels)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")

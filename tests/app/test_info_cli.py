@@ -64,6 +64,22 @@ def test_labels_flag_forces_a_label_table(tmp_path, capsys):
     assert forced["background_voxels"] == 64 - 10
 
 
+def test_volume_flag_overrides_the_name_hint(totalseg_dir, capsys):
+    report, _ = _info_json(capsys, totalseg_dir / "example_seg.nii.gz", "--volume")
+    assert report["kind"] == "volume" and "labels" not in report
+    assert main(["info", str(totalseg_dir / "example_seg.nii.gz"), "--labels", "--volume"]) == 2
+
+
+def test_like_checks_the_labels_grid(totalseg_dir, capsys):
+    report, _ = _info_json(capsys, totalseg_dir / "example_seg.nii.gz", "--like",
+                           totalseg_dir / "example_ct_sm.nii.gz")
+    assert report["kind"] == "labels" and len(report["labels"]) == 41
+    assert main(["info", str(totalseg_dir / "example_seg.nii.gz"), "--like",
+                 str(totalseg_dir / "example_mr_sm.nii.gz")]) == 2
+    err = capsys.readouterr().err
+    assert "labels grid does not match" in err and "example_mr_sm.nii.gz" in err
+
+
 def test_labels_flag_on_float_data_is_a_clean_error(tmp_path, capsys):
     np.save(tmp_path / "f.npy", np.full((3, 3, 3), 0.5))
     assert main(["info", str(tmp_path / "f.npy"), "--labels"]) == 2
