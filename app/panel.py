@@ -530,30 +530,39 @@ class Panel:
         _, self.force_overwrite = imgui.checkbox("overwrite existing files", self.force_overwrite)
 
     def _param_widgets(self, imgui, params) -> None:
-        """Generic widgets for the SegmentParams dataclass fields (bool, int, float, choice)."""
+        """Widgets for the SegmentParams fields: choices as combos, bool, int, float; an edit that
+        fails the params' own validation is undone and shown under the widgets."""
+        try:
+            from segmentation.params import _CHOICES as choices
+        except ImportError:
+            choices = {}
+        if not imgui.collapsing_header("parameters"):
+            return
         for f in dc_fields(params):
             v = getattr(params, f.name)
-            if isinstance(v, bool):
+            if f.name in choices:
+                opts = list(choices[f.name])
+                changed, i = imgui.combo(f.name, opts.index(v) if v in opts else 0, opts)
+                nv = opts[i]
+            elif isinstance(v, bool):
                 changed, nv = imgui.checkbox(f.name, v)
             elif isinstance(v, int):
                 changed, nv = imgui.input_int(f.name, v)
             elif isinstance(v, float):
                 changed, nv = imgui.input_float(f.name, v, 0.0, 0.0, "%.4g")
-            elif isinstance(v, str):
-                changed, nv = imgui.input_text(f.name, v)
             else:
                 imgui.text_disabled(f"{f.name}: {v!r}")
                 continue
             if changed:
+                setattr(params, f.name, nv)
                 try:
-                    setattr(params, f.name, nv)
-                except Exception:  # noqa: BLE001 - frozen or validated params: rebuild
-                    from dataclasses import replace
-
-                    try:
-                        self.seg_params = replace(params, **{f.name: nv})
-                    except Exception as err:  # noqa: BLE001
-                        self.job_error = str(err)
+                    params.validate()
+                    self.param_error = None
+                except Exception as err:  # noqa: BLE001 - SegmentationError: keep the old value
+                    setattr(params, f.name, v)
+                    self.param_error = str(err)
+        if getattr(self, "param_error", None):
+            imgui.text_wrapped(self.param_error)
 
     def _preview(self, st: ViewerState) -> None:
         from . import slices

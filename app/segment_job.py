@@ -87,8 +87,13 @@ class SegmentJob:
         except TagcastError as err:
             self.error = str(err)
         except Exception as err:  # noqa: BLE001 - shown in the panel, the viewer keeps running
-            self.error = f"segmentation failed: {type(err).__name__}: {err}"
-            self.traceback = traceback.format_exc()
+            if type(err).__name__ == "Cancelled":  # segmentation.Cancelled (no app import there)
+                self.cancelled = True
+            elif type(err).__name__ == "SegmentationError":
+                self.error = f"segmentation: {err}"
+            else:
+                self.error = f"segmentation failed: {type(err).__name__}: {err}"
+                self.traceback = traceback.format_exc()
         finally:
             self.finished = time.monotonic()
 
