@@ -60,6 +60,24 @@ def test_nifti_scaling_is_applied(tmp_path):
     assert vol.value_range() == (-10.0, 36.0)
 
 
+def test_nifti_in_microns_is_converted_to_mm(tmp_path):
+    img = nib.Nifti1Image(np.zeros((3, 4, 5), np.uint16), np.diag([200.0, 200.0, 1000.0, 1.0]))
+    img.header.set_xyzt_units("micron")
+    nib.save(img, str(tmp_path / "um.nii"))
+    vol = load_volume(tmp_path / "um.nii")
+    assert vol.spacing == pytest.approx((0.2, 0.2, 1.0))
+    assert any("micron" in w for w in vol.metadata["warnings"])
+
+
+def test_nifti_without_orientation_says_so(tmp_path):
+    img = nib.Nifti1Image(np.zeros((3, 4, 5), np.uint8), None)
+    img.header.set_qform(None, code=0)
+    img.header.set_sform(None, code=0)
+    nib.save(img, str(tmp_path / "bare.nii"))
+    vol = load_volume(tmp_path / "bare.nii")
+    assert any("no qform/sform" in w for w in vol.metadata["warnings"])
+
+
 # ---- NRRD ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("space", ["left-posterior-superior", "right-anterior-superior"])
 def test_nrrd_both_spaces_load_to_the_same_geometry(tmp_path, space):
