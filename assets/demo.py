@@ -2,7 +2,7 @@
 
 ``load_demo()`` is what ``tagcast`` with no arguments shows.  Generating the phantom takes about a
 second at 192³ on a slow machine, so the arrays are cached per (generator version, size, seed) as
-an uncompressed ``.npz`` in the user cache folder (``$XDG_CACHE_HOME/tagcast`` or
+an uncompressed ``.npz`` (keyed by :func:`cache_key`) in the user cache folder (``$XDG_CACHE_HOME/tagcast`` or
 ``~/.cache/tagcast``; ``$TAGCAST_CACHE_DIR`` overrides it).  The cache file is written to a
 temporary name and renamed, so a crash never leaves a half-written file behind; an unreadable
 or stale cache file is regenerated, and an unwritable cache folder just means no cache.
@@ -15,10 +15,10 @@ The LUT presets live beside this module as JSON in our LUT format (:mod:`app.lut
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -102,21 +102,28 @@ def cache_dir() -> Path:
     return Path(base) / "tagcast"
 
 
+def cache_key() -> str:
+    """The generator version plus a digest of the generator's source, so that any edit of
+    assets/phantom.py invalidates old cache files even if nobody bumped the version."""
+    digest = hashlib.sha1(Path(phantom.__file__).read_bytes()).hexdigest()[:10]
+    return f"{phantom.GENERATOR_VERSION}-{digest}"
+
+
 def cache_path(size: int, seed: int = 0) -> Path:
-    """The cache file of one phantom (keyed by the generator version, size and seed)."""
-    return cache_dir() / f"demo-{phantom.GENERATOR_VERSION}-{int(size)}-seed{int(seed)}.npz"
+    """The cache file of one phantom (keyed by :func:`cache_key`, size and seed)."""
+    return cache_dir() / f"demo-{cache_key()}-{int(size)}-seed{int(seed)}.npz"
 
 
 def _read_cache(path: Path, size: int):
     """The cached arrays, or None when absent, unreadable, stale or of the wrong shape."""
     try:
         with np.load(path, allow_pickle=False) as z:
-            if str(z["version"]) != phantom.GENERATOR_VERSION:
+            if str(z["version"]) != cache_key():
                 return None
             hu, labels = z["hu"], z["labels"]
             spacing = tuple(float(s) for s in z["spacing"])
             names = json.loads(str(z["names"]))
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+    except Exception:  # noqa: BLE001 - the cache is only a shortcut: anything wrong → regenerate
         return None
     shape = (size,) * 3
     if hu.shape != shape or labels.shape != shape or hu.dtype != np.float32 or labels.dtype != np.uint8:
@@ -132,7 +139,7 @@ def _write_cache(path: Path, hu, labels, spacing, names) -> bool:
         fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as f:
             np.savez(f, hu=hu, labels=labels, spacing=np.asarray(spacing, float),
-                     version=np.array(phantom.GENERATOR_VERSION),
+                     version=np.array(cache_key()),
                      names=np.array(json.dumps({str(k): v for k, v in names.items()})))
         os.replace(tmp, path)
         return True

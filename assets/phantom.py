@@ -5,8 +5,9 @@ centre of the field of view at the origin): an elliptic torso with rounded shoul
 a skin rim, a subcutaneous fat layer and a muscle wall laid out by an approximate distance to the
 body surface; a rib cage of curved tubes that follow that wall, a sternum, a spine of vertebral
 bodies, discs, arches and a canal; two lungs under the rib cage resting on diaphragm domes, with
-branching vessels; trachea and main bronchi; heart (myocardium shell + blood pool + septum) and
-aorta; liver, spleen, stomach and two kidneys below the diaphragm.
+branching vessels; trachea and main bronchi, esophagus; heart (myocardium shell + blood pool +
+septum), aorta and inferior vena cava; liver with gallbladder, spleen, stomach, pancreas and two
+kidneys below the diaphragm.
 
 Each tissue is painted into an internal *class* array inside its own bounding box (so a small organ
 costs little); later paints override earlier ones.  The class array gives the labels (the ground
@@ -24,8 +25,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
-#: Bump whenever the generator's output changes; cached phantoms are keyed by it.
-GENERATOR_VERSION = "torso-2"
+#: Bump whenever the generator's output changes (cached phantoms are keyed by it and by a digest
+#: of this file, see assets.demo.cache_key).
+GENERATOR_VERSION = "torso-3"
 
 #: Field of view in mm along x, y, z (the spacing is FOV / size).
 FOV_MM = (350.0, 350.0, 420.0)
@@ -51,6 +53,10 @@ LABEL_NAMES: dict[int, str] = {
     17: "left kidney",
     18: "right kidney",
     19: "costal cartilage",
+    20: "inferior vena cava",
+    21: "esophagus",
+    22: "gallbladder",
+    23: "pancreas",
 }
 
 # Internal tissue classes: name -> (HU, label value).  Several classes may share a label (a bone's
@@ -86,6 +92,10 @@ _CLASSES = [
     ("stomach_air", -1000.0, 16),
     ("kidney_left", 33.0, 17),
     ("kidney_right", 33.0, 18),
+    ("ivc", 38.0, 20),
+    ("esophagus", 45.0, 21),
+    ("gallbladder", 8.0, 22),
+    ("pancreas", 42.0, 23),
 ]
 C = {name: i for i, (name, _, _) in enumerate(_CLASSES)}
 _CLASS_HU = np.array([hu for _, hu, _ in _CLASSES], np.float32)
@@ -318,7 +328,7 @@ def _dome(x, y, side):
 def _paint_thorax(cv: _Canvas, rng: np.random.Generator):
     # lungs: ellipsoids inside the rib cage, above the domes
     for side, name in ((1.0, "right"), (-1.0, "left")):
-        sl, (x, y, z), q = _ellipsoid(cv, (side * 72.0, -8.0, -5.0), (68.0, 95.0, 146.0))
+        sl, (x, y, z), q = _ellipsoid(cv, (side * 72.0, -8.0, -35.0), (68.0, 95.0, 160.0))
         d = cv.depth[sl]
         cavity = d > _rib_depth(_polar(x, y)) + 8.0
         mask = (q <= 1.0) & cavity & (z > _dome(x, y, side) + 3.0) & (side * x > 6.0)
@@ -349,6 +359,12 @@ def _paint_thorax(cv: _Canvas, rng: np.random.Generator):
     # airway: trachea from the neck to the carina, then the two main bronchi (the left one longer)
     trachea = [(0.0, 12.0, 240.0), (0.0, 10.0, 120.0), (0.0, 8.0, 62.0)]
     _tube(cv, trachea, [9.0, 9.0, 8.5], C["airway_lumen"], wall=2.0, wall_cls=C["airway_wall"])
+    # esophagus: behind the trachea, a little left, down through the diaphragm into the stomach
+    pts = [(-4.0, -10.0, 240.0), (-6.0, -12.0, 100.0), (-8.0, -14.0, 30.0), (-16.0, -8.0, -12.0),
+           (-34.0, 10.0, -28.0)]
+    _tube(cv, pts, [7.5, 7.5, 8.0, 8.0, 8.0], C["esophagus"],
+          only=[C["visceral_fat"], C["lung_left"], C["lung_right"], C["vessel_left"], C["vessel_right"],
+                C["muscle"]])
     for p_end, r in (((34.0, 4.0, 36.0), 6.5), ((-44.0, 2.0, 30.0), 6.0)):
         _tube(cv, [(0.0, 8.0, 62.0), p_end], [7.5, r], C["airway_lumen"], wall=1.8,
               wall_cls=C["airway_wall"], keep=[C["airway_lumen"]])
@@ -381,13 +397,17 @@ def _paint_vessel_tree(cv, rng, side, vessel_cls, lung_cls):
 # ---------------------------------------------------------------------------------------------
 # abdomen: liver, spleen, stomach, kidneys
 # ---------------------------------------------------------------------------------------------
+def _in_cavity(cv: _Canvas, sl, x, y):
+    """Inside the ribs (or, below them, inside the abdominal wall at the same depth)."""
+    return cv.depth[sl] > _rib_depth(_polar(x, y)) + 6.5
+
+
 def _paint_abdomen(cv: _Canvas):
-    inner = _WALL_MM + 2.0
     only = [C["visceral_fat"]]
 
     # stomach under the left dome, anterior; an air cap at its anterior (up, patient supine) side
     sl, (x, y, z), q = _ellipsoid(cv, (-52.0, 30.0, -52.0), (42.0, 34.0, 46.0))
-    ok = (cv.depth[sl] > inner) & (z < _dome(x, y, -1.0) - 4.0)
+    ok = _in_cavity(cv, sl, x, y) & (z < _dome(x, y, -1.0) - 4.0)
     cv.paint(C["stomach_wall"], (q <= 1.0) & ok, sl, only=only)
     q_in = _ellipsoid_q((x, y, z), (-52.0, 30.0, -52.0), (37.0, 29.0, 41.0))
     inside = (q_in <= 1.0) & ok
@@ -399,12 +419,12 @@ def _paint_abdomen(cv: _Canvas):
     for centre, semi in (((62.0, 8.0, -48.0), (92.0, 92.0, 72.0)), ((-12.0, 48.0, -30.0), (52.0, 40.0, 26.0))):
         sl, (x, y, z), q = _ellipsoid(cv, centre, semi)
         dome = np.minimum(_dome(x, y, 1.0), np.maximum(_dome(x, y, -1.0), _dome(x, y, 1.0) - 10.0))
-        cv.paint(C["liver"], (q <= 1.0) & (cv.depth[sl] > inner) & (z < dome - 4.0), sl, only=only)
+        cv.paint(C["liver"], (q <= 1.0) & _in_cavity(cv, sl, x, y) & (z < dome - 4.0), sl, only=only)
 
     # spleen: posterior-lateral on the left, tilted along the ribs
     rot = _rotation((0.45, 1.0, 0.35))
     sl, (x, y, z), q = _ellipsoid(cv, (-96.0, -42.0, -45.0), (50.0, 28.0, 20.0), rot)
-    cv.paint(C["spleen"], (q <= 1.0) & (cv.depth[sl] > inner) & (z < _dome(x, y, -1.0) - 4.0), sl,
+    cv.paint(C["spleen"], (q <= 1.0) & _in_cavity(cv, sl, x, y) & (z < _dome(x, y, -1.0) - 4.0), sl,
              only=[C["visceral_fat"]])
 
     # kidneys: tilted beans (upper poles medial), a medial notch at the hilum; the right one lower
@@ -414,6 +434,19 @@ def _paint_abdomen(cv: _Canvas):
         sl, (x, y, z), q = _ellipsoid(cv, centre, (54.0, 28.0, 21.0), rot)
         notch = (x - (centre[0] - side * 30.0)) ** 2 + (y - centre[1] - 6.0) ** 2 + (z - zc) ** 2 < 17.0 ** 2
         cv.paint(C[f"kidney_{name}"], (q <= 1.0) & ~notch, sl, only=[C["visceral_fat"], C["liver"], C["spleen"]])
+
+    # gallbladder: a fluid-filled pear in the liver's fossa, fundus pointing down and forward
+    rot = _rotation((0.25, 0.45, -1.0))
+    sl, (x, y, z), q = _ellipsoid(cv, (46.0, 48.0, -92.0), (34.0, 15.0, 15.0), rot)
+    cv.paint(C["gallbladder"], q <= 1.0, sl, only=[C["liver"], C["visceral_fat"]])
+
+    # pancreas: head by the duodenum on the right, body in front of the aorta, tail at the spleen
+    pts = [(34.0, 20.0, -108.0), (2.0, 20.0, -96.0), (-38.0, 10.0, -86.0), (-78.0, -14.0, -72.0)]
+    _tube(cv, pts, [15.0, 11.0, 10.0, 8.0], C["pancreas"], only=[C["visceral_fat"]])
+
+    # inferior vena cava: right of the aorta, through the back of the liver into the right atrium
+    pts = [(24.0, -6.0, -230.0), (25.0, -4.0, -120.0), (22.0, 2.0, -40.0), (16.0, 10.0, 8.0)]
+    _tube(cv, pts, [11.0, 12.0, 12.0, 12.0], C["ivc"], only=[C["visceral_fat"], C["liver"], C["muscle"]])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -58,7 +58,8 @@ def test_deterministic_per_seed_and_labels_are_noise_free():
 
 REQUIRED = ["skin", "subcutaneous fat", "muscle", "ribs", "sternum", "spine", "spinal canal",
             "left lung", "right lung", "airway", "myocardium", "heart blood pool", "aorta", "liver",
-            "spleen", "stomach", "left kidney", "right kidney", "costal cartilage"]
+            "spleen", "stomach", "left kidney", "right kidney", "costal cartilage", "inferior vena cava",
+            "esophagus", "gallbladder", "pancreas"]
 
 
 def test_every_organ_is_present_with_a_plausible_volume(torso):
@@ -71,6 +72,7 @@ def test_every_organ_is_present_with_a_plausible_volume(torso):
         "heart blood pool": (150, 900), "myocardium": (100, 600), "aorta": (40, 400),
         "airway": (10, 120), "stomach": (100, 700), "spine": (100, 900), "ribs": (80, 800),
         "sternum": (15, 150), "spinal canal": (15, 150), "costal cartilage": (5, 100),
+        "inferior vena cava": (20, 200), "esophagus": (10, 100), "gallbladder": (10, 100), "pancreas": (10, 150),
     }
     for name in REQUIRED:
         assert volume_ml[name] > 0, f"{name} missing"
@@ -84,7 +86,8 @@ def test_hounsfield_units_per_tissue(torso):
     hu, labels, spacing, _ = torso
     mean = {n: float(hu[labels == BY_NAME[n]].mean()) for n in REQUIRED}
     # soft tissue: inside the label (one voxel in from its boundary), away from partial volume
-    for n in ("liver", "left kidney", "right kidney", "heart blood pool", "aorta", "muscle"):
+    for n in ("liver", "left kidney", "right kidney", "heart blood pool", "aorta", "muscle",
+              "inferior vena cava", "pancreas", "gallbladder"):
         mean[n] = float(hu[ndi.binary_erosion(labels == BY_NAME[n])].mean())
     assert mean["left lung"] < -700 and mean["right lung"] < -700
     for bone in ("ribs", "spine", "sternum"):
@@ -96,6 +99,8 @@ def test_hounsfield_units_per_tissue(torso):
     assert -130 <= mean["subcutaneous fat"] <= -60
     assert mean["airway"] < -400
     assert 60 <= mean["costal cartilage"] <= 250
+    assert 20 <= mean["inferior vena cava"] <= 60 and 20 <= mean["pancreas"] <= 60
+    assert -10 <= mean["gallbladder"] <= 25                 # bile, darker than the liver around it
     outside = labels == 0
     corner = hu[:8, :8, :8]
     assert abs(float(corner.mean()) + 1000) < 10          # air outside the body
@@ -121,9 +126,11 @@ def test_anatomical_sides_ras(torso):
     x, y, z = 0, 1, 2
     assert heart[x] < -5                                   # heart on the patient's left
     assert c["liver"][x] > 20                              # liver on the right
-    assert c["spleen"][x] < -40 and c["stomach"][x] < -20
+    assert c["spleen"][x] < -40 and c["stomach"][x] < -20 and c["aorta"][x] < -5
     assert c["left lung"][x] < -30 < 30 < c["right lung"][x]
     assert c["left kidney"][x] < -30 < 30 < c["right kidney"][x]
+    assert c["inferior vena cava"][x] > 10 and c["gallbladder"][x] > 20                 # right side
+    assert c["esophagus"][y] < c["airway"][y]                                            # behind the trachea
     assert c["spine"][y] < -20 and c["spinal canal"][y] < c["spine"][y] + 5   # posterior
     assert c["sternum"][y] > 50                                               # anterior
     assert c["airway"][z] > c["heart blood pool"][z] > c["liver"][z] > c["left kidney"][z]
@@ -184,7 +191,8 @@ def test_load_demo_contract(cache):
 def test_cache_makes_the_second_load_skip_generation(cache, monkeypatch):
     vol1, _, _ = load_demo(40)
     files = os.listdir(cache)
-    assert files == [f"demo-{phantom.GENERATOR_VERSION}-40-seed0.npz"]   # no temp file left
+    assert files == [f"demo-{demo.cache_key()}-40-seed0.npz"]   # no temp file left
+    assert demo.cache_key().startswith(phantom.GENERATOR_VERSION)
 
     def boom(*a, **k):
         raise AssertionError("generated again although cached")
