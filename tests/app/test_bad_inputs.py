@@ -8,6 +8,7 @@ escape the loaders.
 
 from __future__ import annotations
 
+import atexit
 import gzip
 import os
 import shutil
@@ -121,15 +122,10 @@ def _jpeg2000_slice(folder: Path) -> Path:
     return folder
 
 
+# Built at import because the parametrisation needs the names; removed when the process exits.
 _CORPUS_DIR = Path(tempfile.mkdtemp(prefix="tagcast-bad-"))
+atexit.register(shutil.rmtree, _CORPUS_DIR, ignore_errors=True)
 CORPUS = _build_corpus(_CORPUS_DIR)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _cleanup_temporary_files():
-    yield
-    shutil.rmtree(_CORPUS_DIR, ignore_errors=True)
-    shutil.rmtree(_SAMPLE_DIR, ignore_errors=True)
 
 
 @pytest.mark.parametrize("name", sorted(CORPUS))
@@ -148,6 +144,7 @@ def test_bad_input_gives_one_clean_error_line(name):
 
 # ---- fuzzing ---------------------------------------------------------------------------------
 _SAMPLE_DIR = Path(tempfile.mkdtemp(prefix="tagcast-fuzz-"))
+atexit.register(shutil.rmtree, _SAMPLE_DIR, ignore_errors=True)
 SAMPLES = write_samples(_SAMPLE_DIR / "ok")
 FUZZ_TARGETS = [n for n in SAMPLES if n != "series"]
 
