@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.errors import TagcastError
 from app.labels import LabelVolume, labels_from_array
 from app.lut import LookupTable, LutEntry, default_colour
 from app.volume import Volume
@@ -31,6 +32,7 @@ from . import phantom
 
 ASSETS = Path(__file__).resolve().parent
 DEFAULT_SIZE = 192
+MIN_SIZE, MAX_SIZE = 16, 512   # below 16 the organs vanish; above 512 generation needs many GB
 
 
 # ---------------------------------------------------------------------------------------------
@@ -61,7 +63,9 @@ def load_demo(size: int = DEFAULT_SIZE, *, seed: int = 0, cache: bool = True
     >>> vol.data.shape, labels.ids.shape, lut.entry(14).name
     ((48, 48, 48), (48, 48, 48), 'liver')
     """
-    hu, labels, spacing, names = demo_arrays(size, seed=seed, cache=cache)
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not MIN_SIZE <= size <= MAX_SIZE:
+        raise TagcastError(f"demo size must be an integer from {MIN_SIZE} to {MAX_SIZE} voxels, got {size!r}")
+    hu, labels, spacing, names = demo_arrays(int(size), seed=seed, cache=cache)
     affine = demo_affine(hu.shape, spacing)
     meta = {"demo": True, "modality": "CT", "units": "HU", "label_names": dict(names),
             "generator": phantom.GENERATOR_VERSION, "seed": int(seed)}

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
+from app.errors import TagcastError
 from assets import demo, phantom
 from assets.demo import demo_lut, figure17_lut, load_demo, totalseg_lut, totalseg_names
 from assets.phantom import LABEL_NAMES, make_torso_phantom
@@ -160,6 +161,9 @@ def test_generation_time_is_reported():
 def test_bad_size():
     with pytest.raises(ValueError):
         make_torso_phantom(4)
+    for size in (8, 4096, 64.5, "64", True):
+        with pytest.raises(TagcastError, match="demo size"):
+            load_demo(size, cache=False)
 
 
 # ---- load_demo ------------------------------------------------------------------------------
