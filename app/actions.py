@@ -360,6 +360,42 @@ def load_lut_file(state: ViewerState, path) -> None:
     _remember(state, path)
 
 
+LUT_PRESETS = ("demo", "figure17", "totalseg")
+
+
+def preset_lut(name: str, values=None) -> LookupTable:
+    """A built-in LUT: ``demo`` (the phantom's organs), ``figure17`` (the paper's Fig. 17 table),
+    ``totalseg`` (TotalSegmentator "total" class names and anatomical colours)."""
+    from assets import demo
+
+    if name == "demo":
+        return demo.demo_lut()
+    if name == "figure17":
+        return demo.figure17_lut()
+    if name == "totalseg":
+        return demo.totalseg_lut(values)
+    raise TagcastError(f"unknown LUT preset {name!r}; use one of {', '.join(LUT_PRESETS)} or a LUT file")
+
+
+def apply_lut_preset(state: ViewerState, name: str) -> None:
+    """Replace the table's look with a built-in preset (undoable; labels it lacks keep theirs)."""
+    values = state.labels.values if state.labels is not None else None
+    lut = preset_lut(name, values)
+    new = {int(v): replace(e) for v, e in lut.entries.items()}
+    before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
+    _apply_entries(state, new)
+    state.history.push(Edit("lut", f"preset {name}", before, new))
+
+
+def load_lut_arg(arg: str, values=None) -> LookupTable:
+    """``--lut`` on the command line: a preset name (demo, figure17, totalseg) or a LUT file."""
+    if arg in LUT_PRESETS and not os.path.exists(arg):
+        return preset_lut(arg, values)
+    from .lut_files import load_lut
+
+    return load_lut(arg)
+
+
 def save_lut_file(state: ViewerState, path, force: bool = False) -> None:
     """Save the LUT (format from the suffix); refuses to overwrite unless ``force``."""
     from .lut_files import save_lut
@@ -389,7 +425,10 @@ def open_path(state: ViewerState, path) -> None:
     from .io import load_volume
 
     vol = load_volume(p)
-    if (state.volume is not None and not vol.is_2d and vol.data.shape == state.volume.data.shape
+    same_file = state.volume is not None and state.volume.path is not None and \
+        os.path.abspath(state.volume.path) == os.path.abspath(p)
+    if (state.volume is not None and not same_file and not vol.is_2d
+            and vol.data.shape == state.volume.data.shape
             and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)):
         open_labels(state, p)
         return
@@ -398,8 +437,9 @@ def open_path(state: ViewerState, path) -> None:
 
 
 def _looks_like_labels(data: np.ndarray) -> bool:
+    """Integer, non-negative, at most 512 distinct values (a subsample): labels, not a CT/MR."""
     sample = data.ravel()[:: max(1, data.size // 100_000)]
-    return len(np.unique(sample)) <= 512
+    return bool(sample.min() >= 0) and len(np.unique(sample)) <= 512
 
 
 # ---- camera --------------------------------------------------------------------------------------

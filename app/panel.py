@@ -278,6 +278,12 @@ class Panel:
                 self._save_dialog("save_lut", "Save the lookup table")
         self._rect(imgui, "save_lut")
         imgui.text_disabled(".json = tagcast, .ctbl/.txt = Slicer, .label = ITK-SNAP")
+        imgui.text("presets:")
+        for name in actions.LUT_PRESETS:
+            imgui.same_line()
+            if imgui.small_button(f"{name}##lutpreset"):
+                actions.report(st, actions.apply_lut_preset, name)
+            self._rect(imgui, f"lut_preset:{name}")
 
     # ---- Render ------------------------------------------------------------------------------
     def _tab_render(self, imgui, st: ViewerState, frame) -> None:
@@ -571,7 +577,8 @@ class Panel:
         k_index = int(st.cursor[2])
         img = slices.extract(st.volume.data, "axial", k_index).astype(np.float32)
         try:
-            res = preview_slice(img, self.k, self._params(), spacing=st.volume.spacing[:2])
+            res = preview_slice(img, self.k, self._params(),
+                                spacing=slices.pixel_spacing(st.volume.spacing, "axial"))
         except Exception as err:  # noqa: BLE001 - a failed preview is a message, not a crash
             st.error = f"preview failed: {err}"
             return

@@ -25,7 +25,8 @@ def register(sub) -> None:
                        description="Open a volume (and its labels) in the interactive viewer.")
     p.add_argument("file", nargs="?", help="volume: NIfTI, NRRD, DICOM folder, TIFF stack, NumPy")
     p.add_argument("--labels", metavar="L", help="label volume on the same grid")
-    p.add_argument("--lut", metavar="F", help="lookup table (tagcast JSON, Slicer .ctbl/.txt, ITK-SNAP .label)")
+    p.add_argument("--lut", metavar="F", help="lookup table (tagcast JSON, Slicer .ctbl/.txt, "
+                   "ITK-SNAP .label) or a preset: demo, figure17, totalseg")
     p.add_argument("--demo", action="store_true", help="the embedded procedural torso phantom")
     p.add_argument("--demo-size", type=int, default=None, metavar="N",
                    help="voxels per axis of the demo (default: the demo's own)")
@@ -63,11 +64,8 @@ def run(args) -> int:
 
         vol = load_volume(args.file)
         labels = load_labels(args.labels, like=vol) if args.labels else None
-        lut = None
-        if args.lut:
-            from ..lut_files import load_lut
-
-            lut = load_lut(args.lut)
+        lut = actions.load_lut_arg(args.lut, labels.values if labels is not None else None) \
+            if args.lut else None
         actions.load_scene(state, vol, labels, lut)
         state.recent = RecentFiles().add(args.file)
     else:
@@ -75,9 +73,7 @@ def run(args) -> int:
 
         vol, labels, lut = load_demo(args.demo_size) if args.demo_size else load_demo()
         if args.lut:
-            from ..lut_files import load_lut
-
-            lut = load_lut(args.lut)
+            lut = actions.load_lut_arg(args.lut, labels.values)
         actions.load_scene(state, vol, labels, lut)
     state.panel_visible = not args.no_panel
 

@@ -242,3 +242,92 @@ def test_2d_image_is_refused():
     img = Volume(np.zeros((8, 8)), (1.0, 1.0), np.eye(4))
     with pytest.raises(TagcastError, match="2D"):
         actions.load_scene(ViewerState(), img)
+
+
+# ---- files: open, save, drop, recent (real loaders and writers) ------------------------------
+@pytest.fixture
+def files(tmp_path):
+    io = pytest.importorskip("app.io")
+    if not hasattr(io, "write_labels"):
+        pytest.skip("app.io writers are not in this checkout yet")
+    vol, labels, _ = synthetic_scene()
+    io.write_volume(vol, tmp_path / "ct.nii.gz")
+    io.write_labels(labels, tmp_path / "seg.nii.gz")
+    return tmp_path
+
+
+def test_open_volume_and_labels_and_recent_files(state, files):
+    actions.open_volume(state, files / "ct.nii.gz")
+    assert state.labels is None and state.volume.data.shape == (48, 48, 48)
+    actions.open_labels(state, files / "seg.nii.gz")
+    assert state.object_values() == [3, 7]
+    actions.undo(state)                                   # opening labels is undoable
+    assert state.labels is None
+    assert state.recent[:2] == [str(files / "seg.nii.gz"), str(files / "ct.nii.gz")]
+
+
+def test_dropping_files_opens_by_kind(state, files):
+    actions.open_path(state, files / "ct.nii.gz")        # a new volume
+    assert state.labels is None
+    actions.open_path(state, files / "seg.nii.gz")       # integer ≥ 0, same grid: its labels
+    assert state.object_values() == [3, 7]
+    actions.set_colour(state, 7, (0.0, 0.0, 1.0))
+    actions.save_lut_file(state, files / "mine.json")
+    actions.set_colour(state, 7, (1.0, 1.0, 1.0))
+    actions.open_path(state, files / "mine.json")        # a LUT
+    assert state.lut.entry(7).rgba == (0.0, 0.0, 1.0, 1.0)
+
+
+def test_save_labels_refuses_to_overwrite_and_errors_become_the_popup(state, files):
+    target = files / "out.nii.gz"
+    actions.save_labels_file(state, target)
+    assert target.exists()
+    before = target.read_bytes()
+    actions.report(state, actions.save_labels_file, target)
+    assert state.error and "out.nii.gz" in state.error and "overwrite" in state.error
+    assert target.read_bytes() == before
+    actions.save_labels_file(state, target, force=True)
+    (files / "bad.nii.gz").write_bytes(b"not a nifti")
+    state.error = None
+    actions.report(state, actions.open_path, files / "bad.nii.gz")
+    assert state.error and "bad.nii.gz" in state.error
+    assert state.volume.data.shape == (48, 48, 48)       # still showing the old scene
+
+
+def test_lut_round_trip_in_the_three_formats(state, tmp_path):
+    pytest.importorskip("app.lut_files")
+    actions.rename(state, 7, "lesionA")      # Slicer tables cannot hold spaces in names
+    actions.set_colour(state, 7, (0.2, 0.4, 0.6, 0.8))
+    for name in ("t.json", "t.ctbl", "t.label"):
+        actions.save_lut_file(state, tmp_path / name)
+        actions.set_colour(state, 7, (1.0, 1.0, 1.0, 1.0))
+        actions.load_lut_file(state, tmp_path / name)
+        r, g, b, a = state.lut.entry(7).rgba
+        assert (round(r * 255), round(g * 255), round(b * 255)) == (51, 102, 153), name
+        assert state.lut.entry(7).name == "lesionA"
+        actions.undo(state)                               # loading a LUT is one undo step
+        assert state.lut.entry(7).rgba == (1.0, 1.0, 1.0, 1.0)
+        actions.redo(state)
+
+
+def test_lut_presets(state):
+    actions.apply_lut_preset(state, "figure17")
+    assert state.lut.entry(3).rgba != (1.0, 0.0, 0.0, 1.0)
+    actions.undo(state)
+    assert state.lut.entry(3).rgba == (1.0, 0.0, 0.0, 1.0)
+    lut = actions.load_lut_arg("totalseg", np.array([0, 5]))
+    assert lut.entry(5).name == "liver"
+    with pytest.raises(TagcastError):
+        actions.preset_lut("rainbow")
+
+
+def test_real_ct_with_its_labels(totalseg_dir):
+    s = ViewerState()
+    actions.open_volume(s, totalseg_dir / "example_ct_sm.nii.gz",
+                        labels_path=totalseg_dir / "example_seg.nii.gz")
+    assert len(s.object_values()) == 41
+    stats = s.object_stats()
+    liver = s.labels.compact_of(5)
+    assert stats.ml[liver] == pytest.approx(stats.counts[liver] * 27 / 1000)
+    img = actions.slice_image(s, "axial")
+    assert img.shape == (101, 122, 4)                  # rows = y, cols = x

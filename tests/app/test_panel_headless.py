@@ -230,3 +230,16 @@ def test_a_zero_sized_window_draws_nothing_and_does_not_crash(gl_ctx):
         h.size = (0, 0)
         h.frame()
         assert h.frame_ui.renders == 0
+
+
+def test_wheel_zooms_and_right_drag_pans_the_3d_view(ui):
+    rect = ui.frame_ui.view3d_rect
+    cx, cy = rect.x + rect.w / 2, rect.y + rect.h / 2
+    ui.mouse(cx, cy)
+    ui.frame()
+    ui.wheel(2)
+    ui.frame()
+    assert ui.state.camera.zoom == pytest.approx(1.21)
+    ui.drag(cx, cy, cx + 40, cy, button=1)
+    assert ui.state.camera.pan[0] < 0                   # the scene follows the mouse to the right
+    assert not ui.state.interacting
