@@ -300,7 +300,7 @@ def _paint_body(cv: _Canvas):
     view[d > _WALL_MM + fat - _FAT_MM] = C["visceral_fat"]
     # paraspinal muscles along the back, psoas muscles in the abdomen
     for side in (-1.0, 1.0):
-        sl2, (x2, y2, z2), q = _ellipsoid(cv, (side * 35.0, -80.0, 0.0), (28.0, 22.0, 400.0))
+        sl2, _, q = _ellipsoid(cv, (side * 35.0, -80.0, 0.0), (28.0, 22.0, 400.0))
         cv.paint(C["muscle"], (q <= 1.0) & (cv.depth[sl2] > _SKIN_MM + 8.0), sl2)
         top, bottom = -75.0, -215.0
         _tube(cv, [(side * 34.0, -26.0, top), (side * 46.0, -22.0, bottom)], [9.0, 24.0], C["muscle"])
