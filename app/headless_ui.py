@@ -125,9 +125,8 @@ class HeadlessUI:
 
     def click_widget(self, name: str, at=(0.5, 0.5)) -> np.ndarray:
         """Click a panel widget recorded in ``Panel.rects`` at fraction ``at`` of its rectangle
-        (the centre by default); draws a frame first if the widget is not known yet."""
-        if name not in self.frame_ui.panel.rects:
-            self.frame()
+        (the centre by default), as laid out in a fresh frame."""
+        self.frame()
         x0, y0, x1, y1 = self.frame_ui.panel.rects[name]
         return self.click(x0 + (x1 - x0) * at[0], y0 + (y1 - y0) * at[1])
 

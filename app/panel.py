@@ -167,7 +167,9 @@ class Panel:
         stats = st.object_stats()
         table_flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v
                        | imgui.TableFlags_.scroll_y | imgui.TableFlags_.sizing_fixed_fit)
-        height = max(120.0, imgui.get_content_region_avail().y - 70)
+        # leave room under the table for the count, the LUT file row, its hint and the presets
+        footer = 4 * imgui.get_frame_height_with_spacing() + 4
+        height = max(120.0, imgui.get_content_region_avail().y - footer)
         imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
         if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
             for name, w in (("id", 24), ("col", 18), ("alpha", 42), ("name", 0), ("vis", 18),
