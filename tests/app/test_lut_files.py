@@ -222,6 +222,17 @@ def test_random_text_gives_a_table_or_a_clean_error(tmp_path, text, ext):
         assert isinstance(lut, LookupTable) and lut.entries
 
 
+@_FUZZ
+@given(data=st.binary(max_size=300), ext=st.sampled_from([".json", ".ctbl", ".label"]))
+def test_random_bytes_give_a_table_or_a_clean_error(tmp_path, data, ext):
+    p = tmp_path / f"bytes{ext}"
+    p.write_bytes(data)
+    try:
+        load_lut(p)
+    except TagcastError as err:
+        assert "\n" not in str(err) and str(p) in str(err)
+
+
 _LINE = st.one_of(
     st.builds(lambda *f: " ".join(map(str, f)), st.integers(-2, 70000), st.sampled_from(["a", "'b'", "(none)", "x y"]),
               st.integers(-5, 300), st.integers(0, 255), st.integers(0, 255), st.integers(0, 256)),
