@@ -420,7 +420,7 @@ class Panel:
         hovered = (p0.x <= io.mouse_pos.x < p0.x + size.x and p0.y <= io.mouse_pos.y < p0.y + size.y)
         if hovered and imgui.is_mouse_double_clicked(0):
             actions.add_tf_point(st, lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo))
-        imgui.text_disabled(f"{lo:.0f} … {hi:.0f}; drag points, double-click adds, right-click removes")
+        imgui.text_disabled(f"{lo:.0f} to {hi:.0f}; drag points, double-click adds, right-click removes")
         for i, p in enumerate(st.settings.transfer_function):
             imgui.push_id(f"tfc{i}")
             changed, col = imgui.color_edit4(f"{p[0]:.0f}", list(p[1:]), imgui.ColorEditFlags_.no_inputs)

@@ -61,3 +61,48 @@ def test_view_demo_runs_frames_and_saves_a_screenshot_of_the_volume(xvfb_display
     assert s["frames"] == 5 and len(s["cpu_ms"]) == 5 and len(s["wall_ms"]) == 5
     assert s["framebuffer_size"] == [960, 640]
     assert not list(tmp_path.glob("*.ini"))  # the imgui.ini file is disabled
+
+
+RESIZE_SCRIPT = r"""
+import json, sys
+import glfw
+from app import actions
+from app.state import ViewerState
+from app.window import ViewerWindow
+from tests.app.test_actions import synthetic_scene
+
+st = ViewerState()
+actions.load_scene(st, *synthetic_scene())
+w = ViewerWindow(st, (640, 400))
+w._scripted = True
+seen = []
+def frames(n):
+    for _ in range(n):
+        assert w.frame()
+    seen.append([list(w.sizes()[1]), list(w.frame_ui.view3d_pixels().shape[:2])])
+frames(3)
+glfw.set_window_size(w.window, 900, 520)
+frames(4)
+glfw.iconify_window(w.window)
+frames(3)
+glfw.restore_window(w.window)
+glfw.set_window_size(w.window, 500, 300)
+frames(4)
+w.close()
+print(json.dumps(seen))
+"""
+
+
+def test_resizing_and_minimising_the_window_never_crash(xvfb_display, tmp_path):
+    env = dict(os.environ, DISPLAY=xvfb_display, XDG_CONFIG_HOME=str(tmp_path / "cfg"),
+               PYTHONPATH=str(REPO))
+    env.pop("PYOPENGL_PLATFORM", None)
+    res = subprocess.run([sys.executable, "-c", RESIZE_SCRIPT], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    seen = json.loads(res.stdout.strip().splitlines()[-1])
+    assert seen[0][0] == [640, 400]
+    assert seen[1][0] == [900, 520]
+    fb, view = seen[1]
+    assert view[1] == 900 - 460 and view[0] == round(520 - 520 / 3)   # the 3D view followed
+    assert seen[-1][0] == [500, 300]
