@@ -164,6 +164,10 @@ class VolumeRenderer:
             rgba = lut.rgba_array(values)
             focus = lut.focus_array(values)
             rgba[~focus, 3] = 0.0          # focus travels in the LUT alpha
+            if settings.mode != "rgba":
+                # alpha per voxel-length step → per actual step, once here instead of per sample
+                rgba[:, 3] = 1.0 - np.power(1.0 - np.clip(rgba[:, 3], 0, 1), settings.step)
+                rgba[focus & (rgba[:, 3] <= 0), 3] = np.float32(1e-7)  # tiny, still "in focus"
             self.textures.set_table("lut", rgba)
             props = np.zeros((len(values), 4), np.float32)
             props[:, 0] = lut.mode_array(values)
@@ -179,22 +183,27 @@ class VolumeRenderer:
 
             self._mode_defines = {f"HAS_{m.upper()}": (i in used) for i, m in enumerate(OBJECT_MODES)}
             self._mode_defines["HAS_RAMP"] = bool((has & focus).any())
+            present = np.zeros(len(values), bool)
+            present[np.asarray(self._occupancy.ids) if self._occupancy is not None else []] = True
+            self._mode_defines["FOCUS_MAP"] = bool((present[1:] & ~focus[1:]).any())
         else:
             self.textures.set_table("lut", np.zeros((1, 4), np.float32))
             self.textures.set_table("objects", np.zeros((1, 4), np.float32))
         if not tagged or settings.context:
             tf = settings.transfer_function or transfer_function_for_range(lo, hi)
-            self.textures.set_tf(transfer_table(tf, lo, hi))
+            table = transfer_table(tf, lo, hi)
+            table[:, 3] = 1.0 - np.power(1.0 - np.clip(table[:, 3], 0, 1), settings.step)
+            self.textures.set_tf(table)
         elif "tf" not in self.textures.tex:
             self.textures.set_tf(np.zeros((TF_SIZE, 4), np.float32))
         skip = tagged and settings.skip and not settings.context and self._occupancy is not None
         if skip:
             key = focus.tobytes()
             if key != self._last_vis_key:
-                self.textures.set_bricks(self._occupancy.visibility(focus))
+                self.textures.set_bricks(self._occupancy.codes(focus))
                 self._last_vis_key = key
         elif "bricks" not in self.textures.tex:
-            self.textures.set_bricks(np.ones((1, 1, 1), np.uint8))
+            self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))
         return skip
 
     # ---- GL objects --------------------------------------------------------------------------
@@ -314,7 +323,6 @@ class VolumeRenderer:
         hi_box = np.asarray(settings.clip_max) * shape - 0.5
         values = {
             "u_shape": tuple(int(v) for v in shape),
-            "u_table_width": int(min(max(self.labels.n_ids if self.labels is not None else 1, 1), 4096)),
             "u_brick_grid": tuple(-(-int(n) // self.brick_size) for n in shape),
             "u_viewport": (0.0, 0.0, float(iw), float(ih)),
             "u_step_mm": step_mm,

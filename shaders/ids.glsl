@@ -19,11 +19,10 @@ uniform usampler3D u_ids;
 uniform sampler2D u_lut;       // rgba per compact ID; a = 0 means out of focus
 uniform sampler2D u_objects;   // (mode, ramp low, ramp high, has ramp) per compact ID
 uniform ivec3 u_shape;
-uniform int u_table_width;
-
+// Per-ID tables are N x 1, or wrapped to 4096 columns beyond 4096 IDs.  Bit operations, not
+// % and /: integer division has no SIMD instruction on a CPU rasteriser and costs per lane.
 ivec2 table_texel(uint id) {
-    int i = int(id);
-    return ivec2(i % u_table_width, i / u_table_width);
+    return ivec2(int(id & 4095u), int(id >> 12));
 }
 
 vec4 lut_rgba(uint id) { return texelFetch(u_lut, table_texel(id), 0); }
@@ -31,81 +30,113 @@ vec4 object_props(uint id) { return texelFetch(u_objects, table_texel(id), 0); }
 
 uint raw_id(ivec3 c) { return texelFetch(u_ids, clamp(c, ivec3(0), u_shape - 1), 0).r; }
 
-uint focus_id(uint id) { return (id != 0u && lut_rgba(id).a > 0.0) ? id : 0u; }
+// False while the ray is in a brick whose IDs are all in focus (or 0): the focus look-ups are
+// then the identity and are left out (set per brick by the raymarch loop when SKIP is on).
+bool g_need_focus = true;
+
+// FOCUS_MAP is defined only when some object present in the labels is out of focus; otherwise
+// the map is the identity and not compiled in at all.
+uint focus_id(uint id) {
+#ifdef FOCUS_MAP
+    if (!g_need_focus) return id;
+    return (id != 0u && lut_rgba(id).a > 0.0) ? id : 0u;
+#else
+    return id;
+#endif
+}
 
 uint sample_nearest(vec3 p) {
     return focus_id(raw_id(ivec3(floor(p + 0.5))));
 }
 
-// The 8 corners (raw IDs) and trilinear weights of p's clamp-to-edge cell.
-void cell_corners(vec3 p, out uint c[8], out float w[8]) {
+// The 8 corners (raw IDs) and trilinear weights of p's clamp-to-edge cell, corner k in
+// component k of (lo, hi): k = dx + 2dy + 4dz.  Written out without arrays or loops on purpose —
+// a CPU rasteriser (llvmpipe) turns indexed arrays it cannot unroll into slow scratch memory.
+void cell_corners(vec3 p, out uvec4 clo, out uvec4 chi, out vec4 wlo, out vec4 whi) {
     vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
-    ivec3 i0 = ivec3(floor(q));
-    ivec3 i1 = min(i0 + 1, u_shape - 1);
-    vec3 t = q - vec3(i0);
-    for (int k = 0; k < 8; ++k) {
-        bvec3 d = bvec3((k & 1) != 0, (k & 2) != 0, (k & 4) != 0);
-        ivec3 ix = ivec3(d.x ? i1.x : i0.x, d.y ? i1.y : i0.y, d.z ? i1.z : i0.z);
-        c[k] = texelFetch(u_ids, ix, 0).r;
-        w[k] = (d.x ? t.x : 1.0 - t.x) * (d.y ? t.y : 1.0 - t.y) * (d.z ? t.z : 1.0 - t.z);
-    }
+    ivec3 a = ivec3(floor(q));
+    ivec3 b = min(a + 1, u_shape - 1);
+    vec3 t = q - vec3(a);
+    clo = uvec4(texelFetch(u_ids, ivec3(a.x, a.y, a.z), 0).r, texelFetch(u_ids, ivec3(b.x, a.y, a.z), 0).r,
+                texelFetch(u_ids, ivec3(a.x, b.y, a.z), 0).r, texelFetch(u_ids, ivec3(b.x, b.y, a.z), 0).r);
+    chi = uvec4(texelFetch(u_ids, ivec3(a.x, a.y, b.z), 0).r, texelFetch(u_ids, ivec3(b.x, a.y, b.z), 0).r,
+                texelFetch(u_ids, ivec3(a.x, b.y, b.z), 0).r, texelFetch(u_ids, ivec3(b.x, b.y, b.z), 0).r);
+    vec4 wxy = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
+    wlo = wxy * (1.0 - t.z);
+    whi = wxy * t.z;
 }
 
-// true when all 8 corners hold the same raw ID (a "simple" cell: no interpolation needed)
-bool simple_cell(uint c[8]) {
-    for (int k = 1; k < 8; ++k) if (c[k] != c[0]) return false;
-    return true;
+// true when all 8 corners hold the same ID (a "simple" cell: no interpolation needed)
+bool simple_cell(uvec4 clo, uvec4 chi) {
+    uvec4 first = uvec4(clo.x);
+    return all(equal(clo, first)) && all(equal(chi, first));
 }
 
-void focus_corners(inout uint c[8]) {
-    for (int k = 0; k < 8; ++k) c[k] = focus_id(c[k]);
+uvec4 focus4(uvec4 c) {
+    return uvec4(focus_id(c.x), focus_id(c.y), focus_id(c.z), focus_id(c.w));
 }
 
 uint sample_snap(vec3 p) {
-    uint c[8]; float w[8];
-    cell_corners(p, c, w);
-    if (simple_cell(c)) return focus_id(c[0]);
-    focus_corners(c);
-    uint mn = c[0], mx = c[0];
-    for (int k = 1; k < 8; ++k) { mn = min(mn, c[k]); mx = max(mx, c[k]); }
+    uvec4 clo, chi; vec4 wlo, whi;
+    cell_corners(p, clo, chi, wlo, whi);
+    if (simple_cell(clo, chi)) return focus_id(clo.x);
+#ifdef FOCUS_MAP
+    if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
+#endif
+    uvec4 m4 = min(clo, chi), x4 = max(clo, chi);
+    uint mn = min(min(m4.x, m4.y), min(m4.z, m4.w));
+    uint mx = max(max(x4.x, x4.y), max(x4.z, x4.w));
     if (mn == mx) return mn;
     float span = float(mx - mn);
-    float s = 0.0;
-    for (int k = 0; k < 8; ++k) s += w[k] * (float(c[k] - mn) / span);
+    // Σ w_k (c_k − mn) / (mx − mn), from the differences (exact for IDs up to 65535)
+    float s = dot(wlo, vec4(clo - uvec4(mn)) / span) + dot(whi, vec4(chi - uvec4(mn)) / span);
     return s > 0.5 ? mx : mn;
 }
 
+// summed weight of the corners holding `id`
+float weight_of(uint id, uvec4 clo, uvec4 chi, vec4 wlo, vec4 whi) {
+    return dot(wlo, vec4(equal(clo, uvec4(id)))) + dot(whi, vec4(equal(chi, uvec4(id))));
+}
+
+void consider(uint id, uvec4 clo, uvec4 chi, vec4 wlo, vec4 whi, inout float best, inout uint best_id) {
+    float s = weight_of(id, clo, chi, wlo, whi);
+    if (s > best || (s == best && id < best_id)) { best = s; best_id = id; }
+}
+
 uint sample_membership(vec3 p) {
-    uint c[8]; float w[8];
-    cell_corners(p, c, w);
-    if (simple_cell(c)) return focus_id(c[0]);
-    focus_corners(c);
+    uvec4 clo, chi; vec4 wlo, whi;
+    cell_corners(p, clo, chi, wlo, whi);
+    if (simple_cell(clo, chi)) return focus_id(clo.x);
+#ifdef FOCUS_MAP
+    if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
+#endif
     float best = -1.0;
     uint best_id = 0u;
-    for (int k = 0; k < 8; ++k) {
-        float s = 0.0;
-        for (int j = 0; j < 8; ++j) s += (c[j] == c[k]) ? w[j] : 0.0;
-        if (s > best || (s == best && c[k] < best_id)) { best = s; best_id = c[k]; }
-    }
+    consider(clo.x, clo, chi, wlo, whi, best, best_id);
+    consider(clo.y, clo, chi, wlo, whi, best, best_id);
+    consider(clo.z, clo, chi, wlo, whi, best, best_id);
+    consider(clo.w, clo, chi, wlo, whi, best, best_id);
+    consider(chi.x, clo, chi, wlo, whi, best, best_id);
+    consider(chi.y, clo, chi, wlo, whi, best, best_id);
+    consider(chi.z, clo, chi, wlo, whi, best, best_id);
+    consider(chi.w, clo, chi, wlo, whi, best, best_id);
     return best_id;
 }
 
 vec4 sample_rgba(vec3 p) {
-    uint c[8]; float w[8];
-    cell_corners(p, c, w);
-    vec4 col = vec4(0.0);
-    for (int k = 0; k < 8; ++k) {
-        uint f = focus_id(c[k]);
-        col += w[k] * lut_rgba(f);   // row 0 (anonymous) is transparent black
-    }
-    return col;
+    uvec4 clo, chi; vec4 wlo, whi;
+    cell_corners(p, clo, chi, wlo, whi);
+#ifdef FOCUS_MAP
+    if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
+#endif
+    // row 0 (anonymous) is transparent black
+    return wlo.x * lut_rgba(clo.x) + wlo.y * lut_rgba(clo.y) + wlo.z * lut_rgba(clo.z) + wlo.w * lut_rgba(clo.w)
+         + whi.x * lut_rgba(chi.x) + whi.y * lut_rgba(chi.y) + whi.z * lut_rgba(chi.z) + whi.w * lut_rgba(chi.w);
 }
 
 // Trilinear membership of object `id` at p (the smoothed indicator its normals come from).
 float membership_of(vec3 p, uint id) {
-    uint c[8]; float w[8];
-    cell_corners(p, c, w);
-    float m = 0.0;
-    for (int k = 0; k < 8; ++k) m += (c[k] == id) ? w[k] : 0.0;
-    return m;
+    uvec4 clo, chi; vec4 wlo, whi;
+    cell_corners(p, clo, chi, wlo, whi);
+    return weight_of(id, clo, chi, wlo, whi);
 }

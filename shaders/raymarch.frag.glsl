@@ -31,7 +31,10 @@
 // brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick whose
 // flag is 0 can only see out-of-focus IDs, which count as anonymous, so all samples up to the
 // ray's exit from that brick are skipped and marching resumes at the next k on the grid: the image
-// with skipping equals the image without.
+// with skipping equals the image without.  The same per-brick code also says whether the brick
+// holds an out-of-focus ID (if not, the per-corner focus look-ups are skipped) and, when its
+// footprint holds a single ID, which one — every rule returns that ID there, so samples in such
+// a brick read neither the ID texture nor the LUT's focus.
 //
 // Outputs: colour (premultiplied front-to-back result over the background) and an integer
 // target (first visible compact ID, samples taken, samples inside visible objects, samples
@@ -64,6 +67,12 @@ float correct_alpha(float a) {
     return 1.0 - pow(max(1.0 - a, 0.0), u_step_rel);
 }
 
+// The LUT and the transfer function arrive already step-corrected (done once on the CPU, not
+// per sample); surfaces (iso) and mip want the object's alpha as the user set it.
+float uncorrect_alpha(float a) {
+    return 1.0 - pow(max(1.0 - a, 0.0), 1.0 / u_step_rel);
+}
+
 // ---- two-level compositing state ------------------------------------------------------------
 vec4 g_acc = vec4(0.0);      // global buffer (premultiplied)
 uint g_seg = 0u;             // object of the open local segment, 0 = none
@@ -87,7 +96,7 @@ void end_segment() {
 #ifdef HAS_MIP
     if (g_seg_mode == 1) {   // mip: the object's colour at its maximum intensity, once
         float b = (g_seg_props.w > 0.5) ? ramp_factor(g_seg_props, g_loc_max) : g_loc_max;
-        float a = g_seg_rgba.a * b;
+        float a = uncorrect_alpha(g_seg_rgba.a) * b;
         g_loc = vec4(g_seg_rgba.rgb * a, a);
     }
 #endif
@@ -106,9 +115,13 @@ vec3 object_normal(vec3 p, uint id) {
 void begin_segment(uint id, vec3 p, vec3 view_eye) {
     g_seg = id;
     g_seg_rgba = lut_rgba(id);
+#if defined(HAS_MIP) || defined(HAS_ISO) || defined(HAS_CONTOUR) || defined(HAS_RAMP)
     g_seg_props = object_props(id);
     g_seg_mode = int(g_seg_props.x + 0.5);
-    g_seg_alpha = correct_alpha(g_seg_rgba.a);
+#else
+    g_seg_mode = 0;  // every object in focus is dvr without a ramp
+#endif
+    g_seg_alpha = g_seg_rgba.a;
     g_loc = vec4(0.0);
     g_loc_max = 0.0;
     g_loc_done = false;
@@ -148,7 +161,7 @@ void object_sample(vec3 p, vec3 view_eye) {
 #endif
 #ifdef HAS_ISO
     if (g_seg_mode == 2 && !g_loc_done) {  // iso: first hit is a surface with the LUT alpha
-        float a = c.a;
+        float a = uncorrect_alpha(c.a);
 #ifdef HAS_RAMP
         if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
 #endif
@@ -169,7 +182,7 @@ void object_sample(vec3 p, vec3 view_eye) {
 void context_sample(vec3 p, float opacity, vec3 view_eye) {
     float v = intensity_at(p);
     vec4 tf = transfer(v);
-    float a = correct_alpha(tf.a) * opacity;
+    float a = tf.a * opacity;   // tf.a is already step-corrected
     if (a <= 0.0) return;
     vec3 col = tf.rgb;
 #if defined(SHADING) && defined(MODE_BASELINE)
@@ -204,7 +217,8 @@ void main() {
             vec3 p = o + (float(k) * u_step_mm) * d;
 #ifdef SKIP
             ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), n_minus_1) / float(BRICK))), u_brick_grid - 1);
-            if (texelFetch(u_bricks, bi, 0).r == 0u) {
+            uint code = texelFetch(u_bricks, bi, 0).r;
+            if (code == 0u) {
                 end_segment();
                 // the brick as a box in p-space; the outer bricks extend past the grid because
                 // clamp-to-edge maps those samples into them
@@ -219,13 +233,18 @@ void main() {
                 k = k_next;
                 continue;
             }
+            g_need_focus = (code & 2u) != 0u;
+            uint uniform_id = code >> 2;
+#else
+            const uint uniform_id = 0u;
 #endif
             n_samples += 1u;
 #if defined(MODE_BASELINE)
             context_sample(p, 1.0, view_eye);
             if (g_acc.a >= u_ert) break;
 #elif defined(MODE_RGBA)
-            vec4 c = sample_rgba(p);
+            vec4 c;
+            if (uniform_id != 0u) c = lut_rgba(uniform_id); else c = sample_rgba(p);
             if (c.a > 0.0) {
                 n_inside += 1u;
                 if (g_first_id == 0u) g_first_id = sample_nearest(p);
@@ -241,13 +260,16 @@ void main() {
 #endif
             if (g_acc.a >= u_ert) break;
 #else
+            uint id = uniform_id;
+            if (id == 0u) {
 #if defined(MODE_NEAREST)
-            uint id = sample_nearest(p);
+                id = sample_nearest(p);
 #elif defined(MODE_SNAP)
-            uint id = sample_snap(p);
+                id = sample_snap(p);
 #else
-            uint id = sample_membership(p);
+                id = sample_membership(p);
 #endif
+            }
             if (id != g_seg) {
                 end_segment();
                 if (id != 0u) begin_segment(id, p, view_eye);

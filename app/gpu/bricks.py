@@ -7,9 +7,11 @@ cell, and those reach one voxel past the brick's upper faces (the lower side is 
 clamp-to-edge rounding can never escape the set).  The sets are stored sparsely as sorted
 ``(brick, id)`` pairs — a few per brick in practice — so 65,535 IDs cost nothing extra.
 
-When focus or alpha changes, :meth:`BrickOccupancy.visibility` turns the pairs into one flag per
-brick ("holds a visible object") in a millisecond or two; that small array is all that goes to the
-GPU.  A sample in a brick whose flag is 0 can only see unfocused IDs, which the shader treats as
+When focus or alpha changes, :meth:`BrickOccupancy.codes` turns the pairs into one code per
+brick in a few milliseconds; that small array is all that goes to the GPU.  The code says whether
+the brick holds a visible object at all (else it is skipped), whether it holds an out-of-focus
+object (else the shader can skip the focus look-ups), and which single ID it holds if it holds
+only one (then no sample in it needs to read the ID texture: all rules agree on a uniform cell).  A sample in a brick whose flag is 0 can only see unfocused IDs, which the shader treats as
 anonymous, so jumping over the brick changes nothing in the picture: skipping is exact.
 
 Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) is
@@ -149,6 +151,30 @@ class BrickOccupancy:
         vis = np.zeros(self.grid[0] * self.grid[1] * self.grid[2], np.uint8)
         vis[self.bricks[f[self.ids]]] = 1
         return vis.reshape(self.grid)
+
+    def codes(self, focus: np.ndarray) -> np.ndarray:
+        """(bx, by, bz) uint32 per-brick codes for the shader (``u_bricks``).
+
+        0 = invisible (skip).  Otherwise bit 0 = 1, bit 1 = the footprint holds a non-zero ID
+        that is out of focus (so corner IDs must go through the focus map), bits 2.. = the single
+        ID the footprint holds when it holds exactly one (every sampling rule then returns it
+        without reading the ID texture), else 0.
+        """
+        f = np.zeros(max(self.n_ids, len(focus)), bool)
+        f[:len(focus)] = np.asarray(focus, bool)
+        f[0] = False
+        n_bricks = self.grid[0] * self.grid[1] * self.grid[2]
+        focused = f[self.ids]
+        vis = np.zeros(n_bricks, bool)
+        vis[self.bricks[focused]] = True
+        needs = np.zeros(n_bricks, bool)
+        needs[self.bricks[(~focused) & (self.ids != 0)]] = True
+        count = np.bincount(self.bricks, minlength=n_bricks)
+        single = np.zeros(n_bricks, np.uint32)
+        one = count[self.bricks] == 1
+        single[self.bricks[one]] = self.ids[one]
+        code = np.where(vis, 1 | (needs.astype(np.uint32) << 1) | (single << 2), 0).astype(np.uint32)
+        return code.reshape(self.grid)
 
     def brick_id_set(self, bx: int, by: int, bz: int) -> set[int]:
         """The compact IDs brick (bx, by, bz)'s footprint holds (for tests and debugging)."""

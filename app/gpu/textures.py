@@ -9,7 +9,8 @@ name           format                  content
 ``lut``        2D RGBA32F, W×H         per compact ID colour; alpha forced to 0 where the object is
                                        out of focus (hidden), which is how the shader knows focus
 ``objects``    2D RGBA32F, W×H         per compact ID (mode code, ramp low, ramp high, has ramp)
-``bricks``     3D R8UI                 1 per brick that holds a visible object (skipping)
+``bricks``     3D R32UI                per brick: 0 = no visible object (skipped), else flags and
+                                       the single ID it holds (see app.gpu.bricks)
 ``tf``         2D RGBA32F 256×1        baseline/context transfer function over normalised intensity
 =============  ======================  ==============================================================
 
@@ -128,8 +129,8 @@ class VolumeTextures:
         self._count("ids", ids.nbytes)
 
     def set_bricks(self, vis: np.ndarray) -> bool:
-        """Upload the per-brick visibility flags (bx, by, bz) uint8 if they changed."""
-        vis = np.ascontiguousarray(vis, np.uint8)
+        """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""
+        vis = np.ascontiguousarray(vis, np.uint32)
         last = self._last.get("bricks")
         if last is not None and last.shape == vis.shape and np.array_equal(last, vis):
             return False
@@ -138,7 +139,7 @@ class VolumeTextures:
             old.write(_gl_order(vis), alignment=1)
         else:
             self._replace("bricks", self._nearest(self.ctx.texture3d(vis.shape, 1, _gl_order(vis),
-                                                                      dtype="u1", alignment=1)))
+                                                                      dtype="u4", alignment=1)))
         self._last["bricks"] = vis.copy()
         self._count("bricks", vis.nbytes)
         return True
