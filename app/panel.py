@@ -43,6 +43,7 @@ class Panel:
         self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": ""}
         self.force_overwrite = False
         self._dialog = None                   # (purpose, pfd object)
+        self.dialog_message = None
         self.job = None                       # SegmentJob
         self.k = 5
         self.seg_params = None
@@ -104,6 +105,8 @@ class Panel:
             imgui.text_disabled(f"3D {stats.cpu_ms:.0f} ms cpu {stats.size[0]}x{stats.size[1]}")
         if st.status:
             imgui.text_wrapped(st.status)
+        if self.dialog_message:
+            st.status, self.dialog_message = self.dialog_message, None
         self._poll_dialog(st)
         self._poll_job(st)
         if imgui.begin_tab_bar("tabs"):
@@ -663,23 +666,35 @@ class Panel:
                 imgui.set_tooltip(p)
 
     # ---- dialogs -----------------------------------------------------------------------------
-    def _open_dialog(self, purpose: str, title: str, filters) -> None:
-        try:
-            from imgui_bundle import portable_file_dialogs as pfd
+    DIALOG_HELPERS = ("zenity", "kdialog", "matedialog", "qarma", "yad")
 
-            self._dialog = (purpose, pfd.open_file(title, os.getcwd(), filters))
-        except Exception as err:  # noqa: BLE001 - no dialog helper on this system
-            self._dialog = None
-            self._dialog_error = f"no file dialog available ({err}); type a path instead"
+    def _dialog_available(self) -> bool:
+        """portable_file_dialogs drives one of these programs on Linux; without one it silently
+        returns nothing, so we say so instead (macOS and Windows have native dialogs)."""
+        import shutil
+        import sys
+
+        if not sys.platform.startswith("linux"):
+            return True
+        ok = any(shutil.which(h) for h in self.DIALOG_HELPERS)
+        if not ok:
+            self.dialog_message = ("no file dialog on this system (install zenity or kdialog); "
+                                   "type the path in the box and press the button again")
+        return ok
+
+    def _open_dialog(self, purpose: str, title: str, filters) -> None:
+        if not self._dialog_available():
+            return
+        from imgui_bundle import portable_file_dialogs as pfd
+
+        self._dialog = (purpose, pfd.open_file(title, os.getcwd(), filters))
 
     def _save_dialog(self, purpose: str, title: str) -> None:
-        try:
-            from imgui_bundle import portable_file_dialogs as pfd
+        if not self._dialog_available():
+            return
+        from imgui_bundle import portable_file_dialogs as pfd
 
-            self._dialog = (purpose, pfd.save_file(title, os.getcwd()))
-        except Exception as err:  # noqa: BLE001
-            self._dialog = None
-            self._dialog_error = f"no file dialog available ({err}); type a path instead"
+        self._dialog = (purpose, pfd.save_file(title, os.getcwd()))
 
     def _poll_dialog(self, st: ViewerState) -> None:
         if self._dialog is None:

@@ -90,6 +90,8 @@ class ViewerFrame:
         self.slice_rects: dict[str, Rect] = {}
         self.fb_scale = (1.0, 1.0)
         self._press = None               # (button, x, y, dragged)
+        self._wheel_until = None         # wheel zoom counts as interaction until this time
+        self.idle_refine_s = 0.3
         if panel is None:
             from .panel import Panel
 
@@ -252,10 +254,19 @@ class ViewerFrame:
                 if over and imgui.is_mouse_clicked(button):
                     self._press = [button, mx, my, False]
                     break
+            now = time.monotonic()
             if over and io.mouse_wheel:
                 actions.zoom(st, io.mouse_wheel)
+                # a wheel burst renders at drag quality and refines once the wheel rests
+                if not st.interacting:
+                    actions.begin_drag(st)
+                self._wheel_until = now + self.idle_refine_s
+            elif self._wheel_until is not None and now >= self._wheel_until:
+                self._wheel_until = None
+                actions.end_drag(st)
             return
         button, x0, y0, dragged = self._press
+        self._wheel_until = None
         if imgui.is_mouse_down(button):
             dx, dy = io.mouse_delta.x, io.mouse_delta.y
             if not dragged and abs(mx - x0) + abs(my - y0) > 3:

@@ -237,9 +237,33 @@ def test_wheel_zooms_and_right_drag_pans_the_3d_view(ui):
     cx, cy = rect.x + rect.w / 2, rect.y + rect.h / 2
     ui.mouse(cx, cy)
     ui.frame()
+    ui.frame_ui.idle_refine_s = 0.0                      # refine on the first frame without wheel
     ui.wheel(2)
     ui.frame()
     assert ui.state.camera.zoom == pytest.approx(1.21)
+    assert ui.state.interacting                          # a wheel burst renders at drag quality…
+    ui.frame()
+    assert not ui.state.interacting                      # …and refines when the wheel rests
     ui.drag(cx, cy, cx + 40, cy, button=1)
     assert ui.state.camera.pan[0] < 0                   # the scene follows the mouse to the right
     assert not ui.state.interacting
+
+
+def test_file_tab_opens_a_typed_path_and_a_bad_one_shows_the_error(ui, tmp_path):
+    io = pytest.importorskip("app.io")
+    vol, labels, _ = synthetic_scene()
+    io.write_labels(labels, tmp_path / "seg.nii.gz")
+    (tmp_path / "broken.nii.gz").write_bytes(b"garbage")
+    panel = ui.frame_ui.panel
+    panel.tab = "File"
+    ui.frame()
+    panel.paths["labels"] = str(tmp_path / "seg.nii.gz")
+    ui.click_widget("open_labels")
+    assert ui.state.labels.path == str(tmp_path / "seg.nii.gz") and ui.state.history.can_undo
+    panel.paths["volume"] = str(tmp_path / "broken.nii.gz")
+    ui.click_widget("open_volume")
+    assert ui.state.error and "broken.nii.gz" in ui.state.error
+    ui.frame()
+    assert "error_ok" in panel.rects                       # the popup, and the app goes on
+    ui.click_widget("error_ok")
+    assert ui.state.error is None and ui.state.volume is not None
