@@ -85,7 +85,7 @@ def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             labels = labels.astype(np.int64)
         else:
             raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
-    if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2:
+    if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
         # fast path (10x faster than np.unique at 256³): presence by bincount, remap by table
         present = np.flatnonzero(np.bincount(labels.ravel(), minlength=1))
         values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
