@@ -81,7 +81,7 @@ def _bias(n: int, ndim: int, amplitude: float, rng: np.random.Generator) -> np.n
 
 
 def make_phantom(n: int = 96, *, setting: str = "medium", ndim: int = 3,
-                 seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                 seed: int = 0, supersample: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(image float32, truth uint8)`` of shape ``(n,)*ndim``.
 
     Parameters
@@ -92,6 +92,9 @@ def make_phantom(n: int = 96, *, setting: str = "medium", ndim: int = 3,
         Noise, bias-field amplitude and within-class texture (see ``SETTINGS``).
     ndim : {2, 3}
     seed : int
+    supersample : int
+        Partial-volume factor (the scene is drawn at ``supersample × n`` and block-averaged);
+        1 = no partial volume (cheap: the speed benchmark uses it at 256³).
     """
     if setting not in SETTINGS:
         raise ValueError(f"unknown phantom setting {setting!r}; choose one of {sorted(SETTINGS)}")
@@ -99,19 +102,24 @@ def make_phantom(n: int = 96, *, setting: str = "medium", ndim: int = 3,
         raise ValueError(f"phantom needs ndim 2 or 3 and n >= 8, got ndim={ndim}, n={n}")
     cfg = SETTINGS[setting]
     rng = np.random.default_rng(seed)
-    fine = _scene(2 * n, ndim, rng)
+    f = int(supersample)
+    fine = _scene(f * n, ndim, rng)
     means = np.array([CLASS_MEANS[i] for i in range(6)], np.float32)
     fine_img = means[fine]
     # within-class texture: smooth-ish random field, scaled per class
     tex = rng.normal(0.0, cfg["texture"], fine.shape).astype(np.float32)
     fine_img += np.where(fine > 0, tex, 0.0).astype(np.float32)
-    # partial volume: 2× block average; truth = the majority class of each block
-    shape = (n, 2) * ndim
-    img = fine_img.reshape(shape).mean(axis=tuple(range(1, 2 * ndim, 2)))
-    blocks = fine.reshape(shape).transpose(tuple(range(0, 2 * ndim, 2)) + tuple(range(1, 2 * ndim, 2)))
-    blocks = blocks.reshape((n,) * ndim + (-1,))
-    counts = np.stack([(blocks == c).sum(-1) for c in range(6)], axis=-1)
-    truth = counts.argmax(-1).astype(np.uint8)
+    if f == 1:
+        img, truth = fine_img, fine
+    else:
+        # partial volume: f× block average; truth = the majority class of each block
+        shape = (n, f) * ndim
+        img = fine_img.reshape(shape).mean(axis=tuple(range(1, 2 * ndim, 2)))
+        blocks = fine.reshape(shape).transpose(tuple(range(0, 2 * ndim, 2))
+                                               + tuple(range(1, 2 * ndim, 2)))
+        blocks = blocks.reshape((n,) * ndim + (-1,))
+        counts = np.stack([(blocks == c).sum(-1) for c in range(6)], axis=-1)
+        truth = counts.argmax(-1).astype(np.uint8)
     img = img * _bias(n, ndim, cfg["bias"], rng)
     img = img + rng.normal(0.0, cfg["noise"], img.shape).astype(np.float32)
     return img.astype(np.float32), truth

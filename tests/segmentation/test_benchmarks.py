@@ -1,0 +1,50 @@
+"""The two benchmark scripts run (``--quick``) and print their tables: they must not rot."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _run(script, tmp_path):
+    out = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), "--quick",
+                          "--json", str(tmp_path / "out.json")],
+                         capture_output=True, text=True, timeout=240, cwd=REPO)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert (tmp_path / "out.json").stat().st_size > 0
+    return out.stdout
+
+
+def test_segment_bench_quick(tmp_path):
+    pytest.importorskip("sklearn")
+    text = _run("segment_bench.py", tmp_path)
+    assert "| 32×32×32 |" in text and "| 128×128 |" in text and "wall ratio" in text
+
+
+def test_segment_quality_quick(tmp_path):
+    pytest.importorskip("sklearn")
+    text = _run("segment_quality.py", tmp_path)
+    assert "| default |" in text and "| multi-Otsu + vote |" in text and "fg ARI" in text
+
+
+def test_phantom_is_small_and_labelled():
+    sys.path.insert(0, str(REPO))
+    from benchmarks.phantoms import make_phantom
+
+    img, truth = make_phantom(16, setting="hard", ndim=2, seed=3)
+    assert img.shape == truth.shape == (16, 16) and img.dtype == np.float32
+    assert set(np.unique(truth).tolist()) <= set(range(6)) and truth.max() >= 4
+
+
+def test_ari_and_dice_metrics():
+    sys.path.insert(0, str(REPO))
+    from benchmarks.segment_quality import adjusted_rand_index, matched_dice
+
+    a = np.array([0, 0, 1, 1, 2, 2])
+    assert adjusted_rand_index(a, a[::-1] * 0 + np.array([5, 5, 3, 3, 4, 4])) == 1.0
+    assert adjusted_rand_index(a, np.array([0, 1, 0, 1, 0, 1])) < 0.1
+    np.testing.assert_allclose(matched_dice(a, np.array([2, 2, 0, 0, 1, 1]), 3), [1, 1, 1])
