@@ -98,10 +98,11 @@ def ct_transfer_function(lo: float = -1024.0, hi: float = 1500.0):
     return [tuple(float(v) for v in p) for p in pts]
 
 
-def contact_point(labels, a_values, b_values) -> np.ndarray | None:
-    """RAS mm of the centre of voxels where an object in ``a_values`` touches one in ``b_values``.
+def contact_voxel(labels, a_values, b_values) -> np.ndarray | None:
+    """Voxel index (float, x y z) of the centre of voxels where an object in ``a_values``
+    touches one in ``b_values`` (6-neighbourhood); None when they never touch.
 
-    Used to aim a magnified camera at a boundary between objects.  None when they never touch.
+    Used to aim a magnified, cut-away camera at a boundary between objects.
     """
     from scipy import ndimage as ndi
 
@@ -111,8 +112,15 @@ def contact_point(labels, a_values, b_values) -> np.ndarray | None:
     touch = a & ndi.binary_dilation(b, iterations=1)
     if not touch.any():
         return None
-    idx = np.argwhere(touch).mean(0)
-    return (np.asarray(labels.affine, float) @ np.r_[idx, 1.0])[:3]
+    pts = np.argwhere(touch)
+    # the touching voxel nearest to the centre of all touching voxels (the mean may lie outside)
+    centre = pts.mean(0)
+    return pts[np.argmin(((pts - centre) ** 2).sum(1))].astype(float)
+
+
+def voxel_to_ras(labels_or_volume, ijk) -> np.ndarray:
+    """RAS mm of a voxel index through the object's affine."""
+    return (np.asarray(labels_or_volume.affine, float) @ np.r_[np.asarray(ijk, float), 1.0])[:3]
 
 
 # ---------------------------------------------------------------------------- saving

@@ -6,8 +6,8 @@ TotalSegmentator's test files) and for the embedded demo phantom, one figure eac
 * columns: ``baseline`` (trilinear intensity through one global CT transfer function — standard
   ray casting), ``rgba`` (interpolated LUT colours: standard ray casting of the label volume),
   ``nearest``, ``snap`` (the paper) and ``membership``;
-* rows: all objects / full view, all objects / magnified (a zoomed camera aimed at voxels where
-  two organs touch), focus subset (liver + kidneys) / full, focus subset / magnified.  In the focus
+* rows: all objects / full view, all objects / magnified (an anterior camera zoomed on a voxel where two
+  organs touch, with the volume in front of that voxel cut away by the clip box), focus subset (liver + kidneys) / full, focus subset / magnified.  In the focus
   rows the ``baseline`` column uses a soft-tissue window TF — the best a global TF can do to
   isolate those organs.
 
@@ -60,14 +60,14 @@ def scenes(quick: bool):
 
 
 def aim(labels, pairs):
-    """RAS point where the first touching pair of objects meets (None: the volume centre)."""
+    """Voxel index where the first touching pair of objects meets (None: no pair touches)."""
     present = set(int(v) for v in labels.values[1:])
     for a, b in pairs:
         if b is None:
             b = [v for v in present if v not in a]
         if not set(a) & present or not set(b) & present:
             continue
-        p = F.contact_point(labels, a, b)
+        p = F.contact_voxel(labels, a, b)
         if p is not None:
             return p
     return None
@@ -85,10 +85,15 @@ def run(quick: bool, out_dir: str) -> dict:
         ct_tf = F.ct_transfer_function(lo, hi)
         st_tf = soft_tissue_tf(lo, hi)
         full = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=20.0, elevation=25.0)
+        # magnified: anterior camera zoomed on the contact voxel, volume cut away in front of it
+        # (clip box), so the cut face shows the organs where they touch
         contact = aim(lab, pairs)
-        close = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=20.0, elevation=25.0, zoom=zoom)
+        close = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=0.0, elevation=0.0, zoom=zoom)
+        cut = {}
         if contact is not None:
-            close.target = np.asarray(contact, float)
+            close.target = F.voxel_to_ras(lab, contact)
+            ny = vol.data.shape[1]
+            cut = {"clip_max": (1.0, min((contact[1] + 0.5) / ny, 1.0), 1.0)}
         focus_lut = lut.copy()
         focus_lut.set_focus([v for v in focus if v in lut.entries])
         for v in focus:
@@ -101,10 +106,10 @@ def run(quick: bool, out_dir: str) -> dict:
         panels, table = [], {}
         try:
             for row, (row_lut, tf) in rows.items():
-                for view, cam in (("full", full), ("magnified", close)):
+                for view, cam, clip in (("full", full, {}), ("magnified", close, cut)):
                     imgs, ms = {}, {}
                     for mode in MODES:
-                        s = RenderSettings(mode=mode, transfer_function=tf if mode == "baseline" else None)
+                        s = RenderSettings(mode=mode, transfer_function=tf if mode == "baseline" else None, **clip)
                         r.frame(cam, row_lut, s)  # warm-up (program compile, uploads)
                         imgs[mode] = r.frame(cam, row_lut, s)
                         ms[mode] = r.last_stats.cpu_ms
@@ -123,10 +128,12 @@ def run(quick: bool, out_dir: str) -> dict:
             r.release()
         fig = F.image_grid(panels, ncols=len(MODES), title=f"Standard ray casting vs tagged rendering — {title}",
                            footnote=f"{size[0]}×{size[1]} px per panel, step 1 voxel, shading on; magnified = "
-                                    f"camera zoom {zoom:g} aimed where two focus organs touch; {list(rows)[1]}",
+                                    f"anterior camera, zoom {zoom:g}, on a voxel where two focus organs touch, volume "
+                                    f"cut away in front of it; {list(rows)[1]}",
                            panel_inches=2.4)
         path = F.save_png(fig, f"{out_dir}/raycast_vs_tagged_{name}.png", dpi=120)
         results["datasets"][name] = {"title": title, "shape": list(vol.data.shape), "rows": table,
+                                     "contact_voxel": None if contact is None else [int(v) for v in contact],
                                      "figure": str(path)}
         print(f"\n### {title}, {size[0]}×{size[1]} px → {path}\n")
         print(F.markdown_table(
