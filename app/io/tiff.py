@@ -2,8 +2,9 @@
 
 A multi-page TIFF is a 3D stack in (page, row, column) order; it becomes (column, row, page) =
 (x, y, z) with an axis-aligned affine — microscopy stacks carry no patient orientation, so RAS is
-assumed.  Voxel size: x/y from the XResolution/YResolution tags (inch or centimetre units, or
-ImageJ's ``unit``), z from ImageJ's ``spacing``; without them 1 mm with a warning.
+assumed.  Voxel size: OME-XML PhysicalSizeX/Y/Z when present; else x/y from the
+XResolution/YResolution tags (inch or centimetre units, or ImageJ's ``unit``) and z from ImageJ's
+``spacing``; without them 1 mm with a warning.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ def read(path: Path) -> RawImage:
             page = tf.pages[0]
             xy = _xy_spacing(page, ij)
             z = float(ij["spacing"]) if ij.get("spacing") is not None else None
+            ome = _ome_spacing(tf.ome_metadata) if tf.is_ome else None
     if data.ndim != len(axes) or data.size == 0:
         raise TagcastError(f"the TIFF's image data is unreadable (got shape {data.shape} for axes "
                            f"{axes!r}); the file is corrupt or truncated", path=path)
@@ -59,6 +61,8 @@ def read(path: Path) -> RawImage:
     if axes[0] in "CT":
         warnings.append(f"the TIFF's {axes[0]} axis ({data.shape[0]} planes) was taken as slices")
     unit_scale = _UNIT_MM.get(str(ij.get("unit", "")).lower())
+    if ome is not None and all(v is not None for v in ome):
+        xy, z, unit_scale = ome[:2], ome[2], 1.0
     if xy is None:
         warnings.append("the TIFF stores no voxel size; assumed 1 mm voxels")
         sx = sy = sz = 1.0
@@ -77,6 +81,31 @@ def read(path: Path) -> RawImage:
         meta["length_unit"] = str(ij.get("unit"))
     return RawImage(data=volume, affine=affine, source_orientation="RAS", metadata=meta,
                     warnings=warnings)
+
+
+def _ome_spacing(xml: str | None):
+    """(x, y, z) in mm from OME-XML PhysicalSize* (default unit µm); None entries when absent."""
+    import xml.etree.ElementTree as ET
+
+    if not xml:
+        return None
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return None
+    pixels = next((el for el in root.iter() if el.tag.endswith("Pixels")), None)
+    if pixels is None:
+        return None
+    out = []
+    for axis in "XYZ":
+        size = pixels.get(f"PhysicalSize{axis}")
+        scale = _UNIT_MM.get(pixels.get(f"PhysicalSize{axis}Unit", "µm").lower())
+        try:
+            value = float(size) * scale if size is not None and scale is not None else None
+        except ValueError:
+            value = None
+        out.append(value if value is not None and np.isfinite(value) and value > 0 else None)
+    return tuple(out)
 
 
 def _xy_spacing(page, ij: dict):

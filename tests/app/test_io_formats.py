@@ -129,6 +129,16 @@ def test_tiff_stack_with_imagej_spacing(tmp_path):
     assert vol.metadata["warnings"] == []
 
 
+def test_ome_tiff_physical_sizes(tmp_path):
+    tifffile.imwrite(str(tmp_path / "s.ome.tif"), np.zeros((5, 6, 7), np.uint16),
+                     metadata={"axes": "ZYX", "PhysicalSizeX": 0.3, "PhysicalSizeY": 0.4,
+                               "PhysicalSizeZ": 2.0, "PhysicalSizeZUnit": "mm"})
+    vol = load_volume(tmp_path / "s.ome.tif")
+    assert vol.data.shape == (7, 6, 5)
+    assert vol.spacing == pytest.approx((0.3e-3, 0.4e-3, 2.0))  # x, y default µm; z in mm
+    assert vol.metadata["warnings"] == []
+
+
 def test_tiff_stack_with_resolution_tags_in_cm(tmp_path):
     zyx = np.zeros((3, 4, 5), np.uint8)
     tifffile.imwrite(str(tmp_path / "cm.tif"), zyx, photometric="minisblack", resolution=(20, 20),
