@@ -174,6 +174,11 @@ def write_samples(folder: Path) -> dict[str, Path]:
     tifffile.imwrite(str(folder / "stack.tif"), np.transpose(vol, (2, 1, 0)).astype(np.uint16),
                      imagej=True, resolution=(1 / 0.5, 1 / 0.5), metadata={"spacing": 2.0, "unit": "um", "axes": "ZYX"})
     out["stack.tif"] = folder / "stack.tif"
+    tifffile.imwrite(str(folder / "stack.ome.tif"), np.transpose(vol, (2, 1, 0)).astype(np.int16),
+                     metadata={"axes": "ZYX", "PhysicalSizeX": 1.5, "PhysicalSizeY": 2.0,
+                               "PhysicalSizeZ": 2.5, "PhysicalSizeXUnit": "mm",
+                               "PhysicalSizeYUnit": "mm", "PhysicalSizeZUnit": "mm"})
+    out["stack.ome.tif"] = folder / "stack.ome.tif"
     np.save(folder / "vol.npy", vol)
     out["vol.npy"] = folder / "vol.npy"
     np.savez_compressed(folder / "vol.npz", data=vol, spacing=np.array([1.5, 2.0, 2.5]))
@@ -192,7 +197,8 @@ def samples(tmp_path_factory):
     return write_samples(tmp_path_factory.mktemp("samples"))
 
 
-@pytest.mark.parametrize("name", ["vol.nii", "vol.nii.gz", "vol.nrrd", "raw.nrrd", "vol.npz"])
+@pytest.mark.parametrize("name", ["vol.nii", "vol.nii.gz", "vol.nrrd", "raw.nrrd", "vol.npz",
+                                  "stack.ome.tif"])
 def test_ramp_samples_load_to_the_same_volume(samples, name):
     vol = load_volume(samples[name])
     ref = np.arange(4 * 5 * 6, dtype=np.int16).reshape(4, 5, 6) * 7 - 50
