@@ -18,7 +18,7 @@
    colours = codebook features mapped back from [-1, 1]) with each node's hit count, and the
    camera's grey map.
 
-    python3 -m benchmarks.eval_segmentation_figures            # phantom table at n=64
+    python3 -m benchmarks.eval_segmentation_figures            # phantom table at n=96
     python3 -m benchmarks.eval_segmentation_figures --quick    # n=24, images 64×64
 """
 
@@ -242,7 +242,7 @@ def som_map(quick: bool, out_dir: str) -> dict:
 
 def main(argv=None) -> int:
     ap = F.parser("eval_segmentation_figures", __doc__)
-    ap.add_argument("--phantom-n", type=int, default=64, help="phantom size for the table (default 64)")
+    ap.add_argument("--phantom-n", type=int, default=96, help="phantom size for the table (default 96, as segment_quality.py)")
     ap.add_argument("--quality-json", metavar="FILE", help="read the phantom table from segment_quality.py --json")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
