@@ -175,6 +175,7 @@ def write_samples(folder: Path) -> dict[str, Path]:
                      imagej=True, resolution=(1 / 0.5, 1 / 0.5), metadata={"spacing": 2.0, "unit": "um", "axes": "ZYX"})
     out["stack.tif"] = folder / "stack.tif"
     tifffile.imwrite(str(folder / "stack.ome.tif"), np.transpose(vol, (2, 1, 0)).astype(np.int16),
+                     photometric="minisblack",
                      metadata={"axes": "ZYX", "PhysicalSizeX": 1.5, "PhysicalSizeY": 2.0,
                                "PhysicalSizeZ": 2.5, "PhysicalSizeXUnit": "mm",
                                "PhysicalSizeYUnit": "mm", "PhysicalSizeZUnit": "mm"})
