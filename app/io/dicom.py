@@ -65,8 +65,10 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
             continue
         series.setdefault(uid, []).append((f, ds))
     if not series:
-        raise TagcastError(f"no DICOM images found in this folder ({len(files)} files looked at); "
-                           "point to the folder that holds the series' .dcm files", path=folder)
+        corrupt = f", {unreadable} of them DICOM files with unreadable headers" if unreadable else ""
+        raise TagcastError(f"no DICOM images found in this folder ({len(files)} files looked at"
+                           f"{corrupt}); point to the folder that holds the series' .dcm files",
+                           path=folder)
     warnings = []
     if unreadable:
         warnings.append(f"{unreadable} DICOM file(s) with a corrupt header were skipped")
