@@ -33,8 +33,8 @@ from .shader_source import shader_source
 from .volume import Volume
 
 TF_SIZE = 256
-UNITS = {"intensity": 0, "ids": 1, "lut": 2, "objects": 3, "bricks": 4, "tf": 5}
-_SAMPLERS = {"u_intensity": 0, "u_ids": 1, "u_lut": 2, "u_objects": 3, "u_bricks": 4, "u_tf": 5}
+UNITS = {"intensity": 0, "ids": 1, "lut": 2, "objects": 3, "bricks": 4, "tf": 5, "normals": 6}
+_SAMPLERS = {f"u_{name}": unit for name, unit in UNITS.items()}
 
 
 @dataclass
@@ -104,6 +104,7 @@ class VolumeRenderer:
         self._last_focus = None
         self._last_vis_key = None
         self._last_view = None       # (viewport, internal size) of the last render, for pick()
+        self._normals_dirty = True   # True: rebuild all; list: regions to rebuild; False: current
         self._released = False
 
     # ---- data ----------------------------------------------------------------------------
@@ -152,7 +153,28 @@ class VolumeRenderer:
             self._occupancy = BrickOccupancy(ids, self.brick_size, n_ids=labels.n_ids)
         self.labels = labels
         self._last_vis_key = None  # occupancy changed: recompute visibility next frame
-        self.textures.forget("bricks") if not partial else None
+        if not partial:
+            self.textures.forget("bricks")
+            self._normals_dirty = True
+        elif self._normals_dirty is not True:
+            # the Sobel footprint reaches one voxel past the edited block
+            grown = tuple(slice(max(s.indices(n)[0] - 1, 0), min(s.indices(n)[1] + 1, n))
+                          for s, n in zip(region, ids.shape))
+            self._normals_dirty = (self._normals_dirty or []) + [grown]
+
+    def _sync_normals(self):
+        """Build (or patch) the membership-normal texture; lazily, only when shading needs it."""
+        from .gpu.normals import membership_normals
+
+        if self._normals_dirty is False or self.labels is None:
+            return
+        ids = self.labels.ids
+        if self._normals_dirty is True or "normals" not in self.textures.tex:
+            self.textures.set_normals(membership_normals(ids))
+        else:
+            for region in self._normals_dirty:
+                self.textures.set_normals(membership_normals(ids, region), region, shape=ids.shape)
+        self._normals_dirty = False
 
     # ---- per-frame uploads -----------------------------------------------------------------
     def _sync_tables(self, lut: LookupTable, settings: RenderSettings, tagged: bool):
@@ -273,6 +295,11 @@ class VolumeRenderer:
 
         cpu0, wall0 = time.process_time(), time.perf_counter()
         skip = self._sync_tables(lut, settings, tagged)
+        needs_normals = settings.shading or self._mode_defines.get("HAS_CONTOUR", False)
+        if tagged and needs_normals and settings.normals_from == "membership":
+            self._sync_normals()
+        elif "normals" not in self.textures.tex:
+            self.textures.set_normals(np.zeros((1, 1, 1, 3), np.uint8))
         defines = (
             (f"MODE_{settings.mode.upper()}", True),
             ("SHADING", settings.shading),

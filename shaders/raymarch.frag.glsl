@@ -81,6 +81,7 @@ vec4 g_loc = vec4(0.0);      // local buffer (premultiplied)
 float g_loc_max = 0.0;       // mip: max intensity so far
 bool g_loc_done = false;     // iso: surface already hit
 vec3 g_seg_normal = vec3(0.0, 0.0, 1.0);
+vec3 g_seg_colour = vec3(0.0);  // the object's colour shaded with the entry normal
 vec4 g_seg_rgba = vec4(0.0);
 vec4 g_seg_props = vec4(0.0);
 float g_seg_alpha = 0.0;     // the object's step-corrected alpha (constant along the segment)
@@ -108,7 +109,7 @@ vec3 object_normal(vec3 p, uint id) {
 #ifdef NORMALS_INTENSITY
     return intensity_gradient(p);
 #else
-    return membership_gradient(p, id);
+    return membership_normal(p);
 #endif
 }
 
@@ -130,14 +131,9 @@ void begin_segment(uint id, vec3 p, vec3 view_eye) {
     // dvr and iso shade the whole segment with the normal where the ray entered the object
     // (its surface); inside a uniform object the membership gradient is zero anyway.
     if (g_seg_mode == 0 || g_seg_mode == 2) g_seg_normal = eye_normal(object_normal(p, id), view_eye);
-#endif
-}
-
-vec3 shade(vec3 colour, vec3 n, vec3 view_eye) {
-#ifdef SHADING
-    return phong(colour, n, view_eye);
+    g_seg_colour = phong(g_seg_rgba.rgb, g_seg_normal, view_eye);
 #else
-    return colour;
+    g_seg_colour = g_seg_rgba.rgb;
 #endif
 }
 
@@ -151,7 +147,7 @@ void object_sample(vec3 p, vec3 view_eye) {
 #ifdef HAS_RAMP
         if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
 #endif
-        g_loc += (1.0 - g_loc.a) * vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
+        g_loc += (1.0 - g_loc.a) * vec4(g_seg_colour * a, a);
     }
 #endif
 #ifdef HAS_MIP
@@ -165,7 +161,7 @@ void object_sample(vec3 p, vec3 view_eye) {
 #ifdef HAS_RAMP
         if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
 #endif
-        g_loc = vec4(shade(c.rgb, g_seg_normal, view_eye) * a, a);
+        g_loc = vec4(g_seg_colour * a, a);
         g_loc_done = a > 0.0;
     }
 #endif

@@ -1,15 +1,19 @@
 // shading.glsl — Phong lighting in eye space, normals, the transfer function, the cost heat map.
 //
-// Normals are gradients taken by central differences (h = 1 voxel) in voxel space and carried to
-// eye space by u_normal_to_eye = mat3(view) · transpose(world_to_voxel), which is right for any
-// affine, anisotropic spacing included.  For an object the gradient is that of its smoothed
-// membership (the trilinear interpolation of its 0/1 indicator) — raw ID differences would give
-// blocky facets; for the baseline/context it is the intensity gradient.  Lighting is two-sided
+// Normals are gradients in voxel space carried to eye space by
+// u_normal_to_eye = mat3(view) · transpose(world_to_voxel), which is right for any affine,
+// anisotropic spacing included.  For an object the gradient is that of its smoothed membership:
+// a 3³ Sobel gradient of the nearest voxel's own-object indicator, precomputed per voxel on the
+// CPU (app/gpu/normals.py; raw ID differences would give blocky facets, and 48 fetches per object
+// entry are too slow on a CPU rasteriser).  membership_gradient() below is the same idea evaluated
+// live (central differences of the trilinear membership), kept for reference and tests.  For the
+// baseline/context, and with normals_from = intensity, it is the intensity gradient.  Lighting is two-sided
 // (the normal is turned towards the viewer) because a membership gradient has no reliable sign
 // at thin structures.
 
 uniform sampler3D u_intensity;  // normalised to [0, 1], LINEAR
 uniform sampler2D u_tf;         // 256 x 1 RGBA over normalised intensity
+uniform sampler3D u_normals;    // RGB8: n * 127/255 + 128/255 per voxel, 0 = no gradient
 uniform mat3 u_normal_to_eye;
 uniform vec3 u_light_eye;       // normalised light direction, eye space (towards the light)
 uniform vec4 u_phong;           // ambient, diffuse, specular, shininess
@@ -32,6 +36,12 @@ vec3 membership_gradient(vec3 p, uint id) {
     return vec3(membership_of(p + vec3(1, 0, 0), id) - membership_of(p - vec3(1, 0, 0), id),
                 membership_of(p + vec3(0, 1, 0), id) - membership_of(p - vec3(0, 1, 0), id),
                 membership_of(p + vec3(0, 0, 1), id) - membership_of(p - vec3(0, 0, 1), id)) * 0.5;
+}
+
+vec3 membership_normal(vec3 p) {
+    vec3 e = texelFetch(u_normals, clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1), 0).rgb;
+    if (e.r == 0.0) return vec3(0.0);               // inside an object: no gradient stored
+    return e * (255.0 / 127.0) - (128.0 / 127.0);
 }
 
 // Eye-space unit normal facing the viewer (view_eye points from the sample to the eye).

@@ -12,6 +12,8 @@ name           format                  content
 ``bricks``     3D R32UI                per brick: 0 = no visible object (skipped), else flags and
                                        the single ID it holds (see app.gpu.bricks)
 ``tf``         2D RGBA32F 256×1        baseline/context transfer function over normalised intensity
+``normals``    3D RGB8                 per voxel unit normal of its own object's smoothed
+                                       membership (app.gpu.normals); built only for shading
 =============  ======================  ==============================================================
 
 Per-ID tables are N×1 when N ≤ 4096, otherwise wrapped to 4096 columns (compact ID c sits at
@@ -31,7 +33,7 @@ from ..errors import TagcastError
 from .context import gl_limits
 
 TABLE_WIDTH = 4096
-TEXTURE_NAMES = ("intensity", "ids", "lut", "objects", "bricks", "tf")
+TEXTURE_NAMES = ("intensity", "ids", "lut", "objects", "bricks", "tf", "normals")
 
 
 def _gl_order(arr: np.ndarray) -> np.ndarray:
@@ -127,6 +129,24 @@ class VolumeTextures:
         tex = self._nearest(self.ctx.texture3d(ids.shape, 1, _gl_order(ids), dtype=dtype, alignment=1))
         self._replace("ids", tex)
         self._count("ids", ids.nbytes)
+
+    def set_normals(self, enc: np.ndarray, region: tuple[slice, slice, slice] | None = None,
+                    shape=None) -> None:
+        """Upload encoded normals (X, Y, Z, 3) uint8: the whole volume, or the block at ``region``."""
+        enc = np.asarray(enc, np.uint8)
+        old = self.tex.get("normals")
+        if region is not None and old is not None and tuple(old.size) == tuple(shape):
+            x, y, z = (s.start for s in region)
+            w, h, d = enc.shape[:3]
+            if enc.size:
+                old.write(np.ascontiguousarray(enc.transpose(2, 1, 0, 3)), viewport=(x, y, z, w, h, d),
+                          alignment=1)
+                self._count("normals", enc.nbytes)
+            return
+        tex = self._nearest(self.ctx.texture3d(enc.shape[:3], 3, np.ascontiguousarray(enc.transpose(2, 1, 0, 3)),
+                                               dtype="f1", alignment=1))
+        self._replace("normals", tex)
+        self._count("normals", enc.nbytes)
 
     def set_bricks(self, vis: np.ndarray) -> bool:
         """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""
