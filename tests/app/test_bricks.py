@@ -73,3 +73,19 @@ def test_visibility_of_a_256_cube_takes_milliseconds():
     vis = occ.visibility(focus)
     assert (time.perf_counter() - t) < 0.05
     assert vis.shape == (16, 16, 16) and 0 < vis.sum() < vis.size
+
+
+def test_codes_flag_visibility_focus_map_and_single_ids():
+    # bricks along x: b0 = [0, 16), b1 = [16, 32), b2 = [32, 48); footprints 0..16, 15..32, 31..47
+    ids = np.zeros((48, 16, 16), np.uint8)
+    ids[17:31] = 3
+    ids[31:48] = 4
+    occ = BrickOccupancy(ids, brick=16)
+    assert [occ.brick_id_set(b, 0, 0) for b in range(3)] == [{0}, {0, 3, 4}, {4}]
+    c = occ.codes(np.array([False, True, True, True, True])).ravel()
+    assert c[0] == 0                               # nothing visible: skipped
+    assert c[1] == 1                               # visible, all in focus, several IDs
+    assert c[2] == 1 | (4 << 2)                    # visible, single ID 4
+    c = occ.codes(np.array([False, True, True, True, False])).ravel()
+    assert c[1] == 1 | 2                           # 4 is out of focus here: the focus map is needed
+    assert c[2] == 0

@@ -1,0 +1,76 @@
+"""Membership normals (CPU, numba) and how shading uses them."""
+
+import numpy as np
+
+from app.gpu.normals import membership_normals
+from app.render import VolumeRenderer, render_image
+from app.render_settings import RenderSettings
+
+from .test_render_modes import camera_for, flat_lut, spheres
+
+
+def decode(enc):
+    return enc.astype(float) * (2 / 254) - 128 / 127
+
+
+def test_ball_normals_point_radially_and_interior_has_none():
+    n = 32
+    x, y, z = np.mgrid[:n, :n, :n]
+    c = 15.5
+    ids = (((x - c) ** 2 + (y - c) ** 2 + (z - c) ** 2) < 10 ** 2).astype(np.uint8)
+    enc = membership_normals(ids)
+    assert (enc[15, 15, 15] == 0).all()                   # deep inside: no gradient
+    surface = (ids == 1) & (enc[..., 0] > 0)
+    pts = np.argwhere(surface)
+    g = decode(enc[surface])
+    radial = (pts - c) / np.linalg.norm(pts - c, axis=1, keepdims=True)
+    cos = (g * radial).sum(1) / np.linalg.norm(g, axis=1)
+    assert np.median(cos) < -0.95                          # inwards, along the radius
+    assert np.percentile(cos, 95) < -0.8
+
+
+def test_region_result_equals_the_block_of_the_full_result():
+    rng = np.random.default_rng(2)
+    ids = (rng.random((20, 18, 16)) < 0.3).astype(np.uint8) * rng.integers(1, 4, (20, 18, 16)).astype(np.uint8)
+    region = (slice(3, 11), slice(0, 7), slice(9, 16))
+    assert np.array_equal(membership_normals(ids, region), membership_normals(ids)[region])
+
+
+def test_label_region_edit_patches_normals_only_there(gl_ctx):
+    vol, labels = spheres(32)
+    lut = flat_lut(labels)
+    cam = camera_for(vol)
+    r = VolumeRenderer(gl_ctx)
+    fbo = gl_ctx.simple_framebuffer((48, 48))
+    try:
+        r.set_volume(vol, labels)
+        fbo.use()
+        r.render(fbo, (0, 0, 48, 48), cam, lut, RenderSettings(shading=True))
+        full = r.upload_counts["normals"]["bytes"]
+        assert full == 32 ** 3 * 3
+        ids = labels.ids.copy()
+        ids[4:8, 4:8, 4:8] = 1
+        edited = type(labels)(ids=ids, values=labels.values, affine=labels.affine, spacing=labels.spacing)
+        r.set_labels(edited, region=(slice(4, 8), slice(4, 8), slice(4, 8)))
+        r.render(fbo, (0, 0, 48, 48), cam, lut, RenderSettings(shading=True))
+        assert r.upload_counts["normals"]["bytes"] - full == 6 ** 3 * 3  # block + 1-voxel margin
+    finally:
+        fbo.release()
+        r.release()
+
+
+def test_shading_changes_brightness_across_a_ball_but_not_its_outline(gl_ctx):
+    vol, labels = spheres(40)
+    lut = flat_lut(labels)
+    cam = camera_for(vol)
+    flat = render_image(vol, labels, lut, cam, RenderSettings(mode="snap", shading=False), (96, 96), ctx=gl_ctx)
+    lit = render_image(vol, labels, lut, cam, RenderSettings(mode="snap", shading=True), (96, 96), ctx=gl_ctx)
+    fg_flat = flat[..., :3].max(-1) > 0
+    fg_lit = lit[..., :3].max(-1) > 0
+    assert (fg_flat == fg_lit).mean() > 0.995
+    red = lit[fg_lit & (flat[..., 0] == 255)][:, 0].astype(int)
+    assert red.max() - red.min() > 80                       # lit and unlit sides
+    for nf in ("intensity",):
+        alt = render_image(vol, labels, lut, cam, RenderSettings(mode="snap", normals_from=nf), (96, 96),
+                           ctx=gl_ctx)
+        assert not np.array_equal(alt, lit)
