@@ -9,10 +9,8 @@ No GL, no ImGui.  Functions that can fail on user input (files) raise
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 

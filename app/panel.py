@@ -53,7 +53,6 @@ class Panel:
         self.som_rgba = None
         self._hist = None
         self._hist_key = None
-        self.ctx = None
 
     # ---- helpers -----------------------------------------------------------------------------
     def _rect(self, imgui, name: str) -> None:
@@ -175,7 +174,7 @@ class Panel:
         height = max(120.0, imgui.get_content_region_avail().y - footer)
         imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
         if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
-            for name, w in (("id", 24), ("col", 18), ("alpha", 42), ("name", 0), ("vis", 18),
+            for name, w in (("id", 24), ("##col", 18), ("alpha", 42), ("name", 0), ("##vis", 18),
                             ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
                 fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
                 imgui.table_setup_column(name, fl, float(w))
@@ -245,12 +244,21 @@ class Panel:
         self._rect(imgui, f"mode:{v}")
         if changed:
             actions.set_mode(st, v, OBJECT_MODES[idx])
-        c = st.labels.compact_of(v) if st.labels is not None and v in set(st.labels.values.tolist()) else None
+        c = self._compact(st, v)
         imgui.table_next_column()
         imgui.text(f"{int(stats.counts[c])}" if c is not None else "-")
         imgui.table_next_column()
         imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
         imgui.pop_id()
+
+    @staticmethod
+    def _compact(st: ViewerState, value: int) -> int | None:
+        """Compact ID of a label value in the current labels (None: not in the labels)."""
+        if st.labels is None:
+            return None
+        vals = st.labels.values
+        i = int(np.searchsorted(vals[1:], value)) + 1
+        return i if i < len(vals) and vals[i] == value else None
 
     @staticmethod
     def _combo(imgui, label, current: int, items) -> tuple[bool, int]:

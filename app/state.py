@@ -213,8 +213,8 @@ class ViewerState:
         return self._stats
 
     def object_values(self) -> list[int]:
-        """File label values that have a row in the table: the labels' values (not 0) ∪ LUT keys
-        present in the labels; LUT entries for absent labels are kept in the LUT but not listed."""
+        """File label values that get a row in the table: the labels' values except 0 (all LUT
+        keys when there are no labels).  LUT entries for absent labels stay in the LUT, unlisted."""
         if self.labels is None:
             return sorted(self.lut.entries)
         return [int(v) for v in self.labels.values[1:]]

@@ -92,6 +92,7 @@ class ViewerFrame:
         self._press = None               # (button, x, y, dragged)
         self._wheel_until = None         # wheel zoom counts as interaction until this time
         self.idle_refine_s = 0.3
+        self._editing = False            # a held panel widget is changing the picture
         if panel is None:
             from .panel import Panel
 
@@ -211,9 +212,11 @@ class ViewerFrame:
         self._handle_keys(imgui)
         self.panel.rects = {}
         # the panel first, so that an edit made in this frame is already in this frame's pictures
+        before = (id(st.lut), st.lut.revision, _settings_key(st.settings))
         if st.panel_visible:
             self.panel.draw(st, self, rects["panel"])
         self.panel.draw_popups(st)
+        self._edit_quality(imgui, before)
         self._handle_3d_mouse(imgui, rects["view3d"])
         if st.show_slices:
             self._draw_slices(imgui, rects["slices"])
@@ -286,6 +289,19 @@ class ViewerFrame:
             actions.end_drag(st)
         elif button == 0 and rect.contains(x0, y0):
             self.pick_3d(x0 - rect.x, y0 - rect.y, add=io.key_ctrl)
+
+    def _edit_quality(self, imgui, before) -> None:
+        """While a slider or colour picker is held and changes the picture, render at drag
+        quality; refine when it is released (a held widget re-renders every frame)."""
+        st = self.state
+        changed = before != (id(st.lut), st.lut.revision, _settings_key(st.settings))
+        held = imgui.is_any_item_active()
+        if changed and held and not self._editing and not st.interacting:
+            self._editing = True
+            actions.begin_drag(st)
+        elif self._editing and not held:
+            self._editing = False
+            actions.end_drag(st)
 
     def pick_3d(self, x: float, y: float, *, add: bool = False):
         """Pick at (x, y) window units inside the 3D view; selects the object's row."""

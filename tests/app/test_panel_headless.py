@@ -267,3 +267,25 @@ def test_file_tab_opens_a_typed_path_and_a_bad_one_shows_the_error(ui, tmp_path)
     assert "error_ok" in panel.rects                       # the popup, and the app goes on
     ui.click_widget("error_ok")
     assert ui.state.error is None and ui.state.volume is not None
+
+
+def test_dragging_an_opacity_slider_renders_at_drag_quality_then_refines(ui):
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["alpha:3"]
+    y = (y0 + y1) / 2
+    ui.mouse(x1 - 2, y)
+    ui.frame()
+    ui.mouse(x1 - 2, y, 0, True)
+    ui.frame()
+    ui.mouse(x0 + (x1 - x0) * 0.4, y)
+    ui.frame()
+    assert ui.state.lut.entry(3).rgba[3] < 0.8
+    assert ui.state.interacting
+    assert ui.frame_ui.last_render_stats.size[0] < ui.frame_ui.view3d_rect.w
+    ui.mouse(x0 + (x1 - x0) * 0.3, y)
+    ui.frame()
+    ui.mouse(x0 + (x1 - x0) * 0.3, y, 0, False)
+    ui.frame()
+    ui.frame()
+    assert not ui.state.interacting
+    assert ui.frame_ui.last_render_stats.size[0] == ui.frame_ui.view3d_rect.w
+    assert len(ui.state.history.undo_stack) == 1                    # one drag = one undo step
