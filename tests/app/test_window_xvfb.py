@@ -88,7 +88,10 @@ frames(3)
 glfw.restore_window(w.window)
 glfw.set_window_size(w.window, 500, 300)
 frames(4)
+glfw.set_window_should_close(w.window, True)   # the user closes the window
+assert w.frame() is False
 w.close()
+w.close()                                        # closing twice is harmless
 print(json.dumps(seen))
 """
 
