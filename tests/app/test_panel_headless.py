@@ -289,3 +289,48 @@ def test_dragging_an_opacity_slider_renders_at_drag_quality_then_refines(ui):
     assert not ui.state.interacting
     assert ui.frame_ui.last_render_stats.size[0] == ui.frame_ui.view3d_rect.w
     assert len(ui.state.history.undo_stack) == 1                    # one drag = one undo step
+
+
+@pytest.fixture
+def tall_ui(gl_ctx, tmp_path, monkeypatch):
+    """A taller screen: the Render tab's transfer-function editor is below 500 px."""
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from app.headless_ui import HeadlessUI
+
+    state = ViewerState()
+    actions.load_scene(state, *synthetic_scene())
+    with HeadlessUI(state, (900, 1000), ctx=gl_ctx) as h:
+        yield h
+
+
+def test_dragging_a_transfer_function_point_moves_it(tall_ui):
+    ui = tall_ui
+    panel = ui.frame_ui.panel
+    panel.tab = "Render"
+    ui.frame()
+    ui.frame()
+    assert panel.rects["tf_editor"][3] < 1000          # the editor is on screen
+    pts = ui.state.settings.transfer_function
+    i = len(pts) - 1                                   # the last point: top right of the ramp
+    x0, y0, x1, y1 = panel.rects[f"tf_point:{i}"]
+    ex0, ey0, ex1, ey1 = panel.rects["tf_editor"]
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    ui.drag(cx, cy, cx - (ex1 - ex0) * 0.2, ey0 + (ey1 - ey0) * 0.75, steps=3)
+    new = ui.state.settings.transfer_function
+    assert new[-1][0] < pts[-1][0]                     # moved left (lower value)…
+    assert new[-1][4] == pytest.approx(0.25, abs=0.06)  # …and down (opacity ≈ 1 − 0.75)
+
+
+def test_slices_tab_outline_and_window(ui):
+    panel = ui.frame_ui.panel
+    panel.tab = "Slices"
+    ui.frame()
+    ui.click_widget("outline")
+    assert ui.state.overlay_outline
+    img = ui.frame()
+    r = ui.frame_ui.slice_rects["axial"]
+    tile = img[int(r.y):int(r.y + r.h), int(r.x):int(r.x + r.w)]
+    # in outline mode the inside of the red box is grey again; only its border is red
+    assert 0 < _share(tile, (255, 0, 0), tol=100) < 0.05
+    ui.click_widget("overlay")
+    assert not ui.state.show_overlay
