@@ -28,7 +28,7 @@ from .camera import OrbitCamera
 from .errors import TagcastError
 from .labels import LabelVolume
 from .lut import LookupTable
-from .render_settings import RenderSettings, transfer_function_for_range
+from .render_settings import RenderSettings, default_transfer_function_for
 from .shader_source import shader_source
 from .volume import Volume
 
@@ -118,6 +118,7 @@ class VolumeRenderer:
             raise TagcastError("the volume holds NaN or infinite values; fix or mask them first",
                                path=volume.path)
         self._range = (lo, hi if hi > lo else lo + 1.0)
+        self._default_tf = default_transfer_function_for(volume)
         self.textures.set_intensity(volume.data, *self._range)
         self.volume = volume
         self.textures.forget("objects")  # ramps are normalised by the range
@@ -212,7 +213,7 @@ class VolumeRenderer:
             self.textures.set_table("lut", np.zeros((1, 4), np.float32))
             self.textures.set_table("objects", np.zeros((1, 4), np.float32))
         if not tagged or settings.context:
-            tf = settings.transfer_function or transfer_function_for_range(lo, hi)
+            tf = settings.transfer_function or self._default_tf
             table = transfer_table(tf, lo, hi)
             table[:, 3] = 1.0 - np.power(1.0 - np.clip(table[:, 3], 0, 1), settings.step)
             self.textures.set_tf(table)

@@ -27,6 +27,22 @@ def default_transfer_function() -> list[tuple[float, float, float, float, float]
             (1.0, 1.0, 1.0, 1.0, 0.6)]
 
 
+def ct_transfer_function() -> list[tuple[float, float, float, float, float]]:
+    """A CT preset in Hounsfield units: air and lung clear, soft tissue faint, bone opaque-ish."""
+    return [(-1000.0, 0.0, 0.0, 0.0, 0.0), (-300.0, 0.0, 0.0, 0.0, 0.0),
+            (-100.0, 0.75, 0.55, 0.45, 0.002), (40.0, 0.8, 0.35, 0.3, 0.02),
+            (150.0, 0.85, 0.5, 0.4, 0.05), (300.0, 0.95, 0.9, 0.8, 0.35), (1000.0, 1.0, 1.0, 1.0, 0.8),
+            (3000.0, 1.0, 1.0, 1.0, 0.9)]
+
+
+def default_transfer_function_for(volume) -> list[tuple[float, float, float, float, float]]:
+    """What ``transfer_function=None`` means for ``volume``: the CT preset for data in HU
+    (``metadata["units"] == "HU"``), else the grey ramp over the value range."""
+    if str(volume.metadata.get("units", "")).upper() == "HU":
+        return ct_transfer_function()
+    return transfer_function_for_range(*volume.value_range())
+
+
 def transfer_function_for_range(lo: float, hi: float) -> list[tuple[float, float, float, float, float]]:
     """The default grey ramp stretched over the data range ``[lo, hi]``."""
     span = (hi - lo) if hi > lo else 1.0
@@ -130,8 +146,9 @@ class RenderSettings:
         ID-based brick skipping (exact: the picture does not change).
     transfer_function
         Points ``(value, r, g, b, a)`` of the baseline/context transfer function, ``value`` in data
-        units, ``a`` the opacity per voxel-length step.  ``None`` (the default) means the default
-        grey ramp stretched over the volume's value range (:func:`transfer_function_for_range`).
+        units, ``a`` the opacity per voxel-length step.  ``None`` (the default) means
+        :func:`default_transfer_function_for` the volume: a CT preset for data in Hounsfield
+        units, otherwise the grey ramp stretched over the value range.
     context, context_opacity
         Draw anonymous/unfocused voxels faintly through the baseline transfer function.
     clip_min, clip_max
