@@ -158,7 +158,7 @@ class ViewerState:
     interacting : bool
         True while the user drags in the 3D view: it renders at ``drag_scale`` resolution, with
         steps of at least ``drag_step`` voxels and shading only if ``drag_shading`` (measured on
-        llvmpipe: that keeps a drag frame of the 192³ demo at 960×640 near 40 ms of CPU; the
+        llvmpipe: that keeps a drag frame of the 192³ demo at 960×640 near 35 ms of CPU; the
         picture refines to the full settings on the first frame after the drag).
     error : str or None
         A message for the error popup (the app keeps running).
@@ -181,7 +181,7 @@ class ViewerState:
     panel_visible: bool = True
     show_slices: bool = True
     interacting: bool = False
-    drag_scale: float = 0.3
+    drag_scale: float = 0.4
     drag_step: float = 2.0
     drag_shading: bool = False
     last_interaction: float = 0.0
