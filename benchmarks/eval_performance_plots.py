@@ -105,7 +105,7 @@ def segmentation_times(quick: bool) -> dict:
 
 def plot_render(res: dict, path: str):
     plt = F.pyplot()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
     colours = dict(zip(TAGGED, ("tab:red", "tab:green", "tab:blue", "tab:purple")))
     for mode in TAGGED:
         for skip in (False, True):
@@ -121,10 +121,11 @@ def plot_render(res: dict, path: str):
     ax.axhline(res["baseline_cpu_ms"], color="k", ls=":", label="baseline (intensity + TF)")
     ax.set_ylabel("CPU ms per frame")
     ax2.set_ylabel("raymarch samples per pixel")
-    ax.legend(fontsize=6, ncol=2)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7, frameon=False)
     fig.suptitle(f"Render cost on llvmpipe — demo {res['shape'][0]}³, {res['size'][0]}×{res['size'][1]} px, "
                  f"step 1 voxel, median of {res['frames']} frame(s)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
     return F.save_png(fig, path, dpi=110)
 
 

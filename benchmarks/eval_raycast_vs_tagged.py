@@ -11,6 +11,9 @@ TotalSegmentator's test files) and for the embedded demo phantom, one figure eac
   rows the ``baseline`` column uses a soft-tissue window TF — the best a global TF can do to
   isolate those organs.
 
+A third figure, ``beyond_the_paper.png``, shows what tagcast adds (context through the TF,
+per-object render modes, the cost heat map with and without brick skipping).
+
 It prints, per dataset and row, each mode's CPU ms per frame and the share of object pixels whose
 colour differs visibly (> 10/255 in a channel) from ``snap`` (where ``membership`` differs, 3-object cells decided differently).
 
@@ -141,7 +144,58 @@ def run(quick: bool, out_dir: str) -> dict:
             [[k] + [f"{v['cpu_ms'][m]:.0f}" for m in MODES]
              + [f"{v['pct_object_pixels_differing_from_snap'][m]:.2f}" for m in ("rgba", "nearest", "membership")]
              for k, v in table.items()]))
+    results["beyond"] = beyond_the_paper(quick, out_dir)
     return results
+
+
+def beyond_the_paper(quick: bool, out_dir: str) -> dict:
+    """What tagcast adds to the paper, on the demo: context, per-object modes, skipping's cost view.
+
+    Panels: focus subset alone (snap); the same with the anonymous tissue as faint context
+    through the CT transfer function; per-object modes (liver ``iso``, aorta ``mip``, kidneys
+    ``contour``, spine ``dvr``); the cost heat map (samples per pixel) without and with brick
+    skipping.  Prints CPU ms and samples per pixel with and without skipping.
+    """
+    from app.camera import OrbitCamera
+    from app.render_settings import RenderSettings
+    from assets.demo import load_demo
+
+    size = (64, 64) if quick else (320, 320)
+    vol, lab, lut = load_demo(32 if quick else 192)
+    lo, hi = vol.value_range()
+    cam = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=20.0, elevation=15.0)
+    focus = lut.copy()
+    focus.set_focus([14, 17, 18, 13, 6])
+    modes = focus.copy()
+    for v, m in ((14, "iso"), (13, "mip"), (17, "contour"), (18, "contour"), (6, "dvr")):
+        modes.update(v, mode=m)
+    r = F.OffscreenRenderer(vol, lab, size)
+    r.renderer.measure_samples = True
+    panels, out = [], {}
+    try:
+        jobs = (("liver, kidneys, aorta, spine (snap)", focus, {}),
+                ("+ context through the CT TF", focus, {"context": True, "context_opacity": 0.3,
+                                                        "transfer_function": F.ct_transfer_function(lo, hi)}),
+                ("per-object modes: liver iso, aorta mip,\nkidneys contour, spine dvr", modes, {}),
+                ("cost heat map, no skipping", focus, {"cost_view": True, "skip": False}),
+                ("cost heat map, brick skipping", focus, {"cost_view": True, "skip": True}))
+        for caption, lut_, kw in jobs:
+            s = RenderSettings(mode="snap", **kw)
+            r.frame(cam, lut_, s)
+            img = r.frame(cam, lut_, s)
+            st = r.last_stats
+            spp = st.samples / (size[0] * size[1])
+            out[caption.replace("\n", " ")] = {"cpu_ms": st.cpu_ms, "samples_per_pixel": spp}
+            panels.append((img[..., :3], f"{caption}\n{st.cpu_ms:.0f} ms CPU, {spp:.0f} samples/px"))
+    finally:
+        r.release()
+    fig = F.image_grid(panels, ncols=5, title=f"Beyond the paper — demo {vol.data.shape[0]}³, {size[0]}×{size[1]} px",
+                       panel_inches=2.4)
+    path = F.save_png(fig, f"{out_dir}/beyond_the_paper.png", dpi=120)
+    print(f"\n### beyond the paper (demo {vol.data.shape[0]}³, {size[0]}×{size[1]}) → {path}\n")
+    print(F.markdown_table(["panel", "CPU ms", "samples/pixel"],
+                           [[k, f"{v['cpu_ms']:.0f}", f"{v['samples_per_pixel']:.1f}"] for k, v in out.items()]))
+    return {"panels": out, "figure": str(path)}
 
 
 def main(argv=None) -> int:

@@ -104,10 +104,17 @@ def test_raycast_vs_tagged(tmp_path):
         assert len(rows) == 4                             # all/focus × full/magnified
         for row in rows.values():
             assert all(ms > 0 for ms in row["cpu_ms"].values())
-    for table in _tables(stdout):
+    tables = _tables(stdout)
+    for table in tables[:-1]:
         for row in table:
             assert len(row) == 9
             assert all(len(_numbers(c)) == 1 for c in row[1:])
+    _png(out / "beyond_the_paper.png")
+    beyond = res["beyond"]["panels"]
+    assert len(beyond) == 5 and len(tables[-1]) == 5
+    skip_on = next(v for k, v in beyond.items() if k.endswith("brick skipping"))
+    skip_off = next(v for k, v in beyond.items() if k.endswith("no skipping"))
+    assert skip_on["samples_per_pixel"] <= skip_off["samples_per_pixel"]
 
 
 def test_interpolation(tmp_path):
