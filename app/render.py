@@ -158,8 +158,8 @@ class VolumeRenderer:
             self.textures.forget("bricks")
             self._normals_dirty = True
         elif self._normals_dirty is not True:
-            # the Sobel footprint reaches one voxel past the edited block
-            grown = tuple(slice(max(s.indices(n)[0] - 1, 0), min(s.indices(n)[1] + 1, n))
+            # the normal kernel reaches two voxels past the edited block
+            grown = tuple(slice(max(s.indices(n)[0] - 2, 0), min(s.indices(n)[1] + 2, n))
                           for s, n in zip(region, ids.shape))
             self._normals_dirty = (self._normals_dirty or []) + [grown]
 

@@ -3,8 +3,8 @@
 // Normals are gradients in voxel space carried to eye space by
 // u_normal_to_eye = mat3(view) · transpose(world_to_voxel), which is right for any affine,
 // anisotropic spacing included.  For an object the gradient is that of its smoothed membership:
-// a 3³ Sobel gradient of the nearest voxel's own-object indicator, precomputed per voxel on the
-// CPU (app/gpu/normals.py; raw ID differences would give blocky facets, and 48 fetches per object
+// the Gaussian-smoothed (σ = 1 voxel) gradient of the nearest voxel's own-object indicator,
+// precomputed per boundary voxel on the CPU (app/gpu/normals.py; raw ID differences would give blocky facets, and 48 fetches per object
 // entry are too slow on a CPU rasteriser).  membership_gradient() below is the same idea evaluated
 // live (central differences of the trilinear membership), kept for reference and tests.  For the
 // baseline/context, and with normals_from = intensity, it is the intensity gradient.  Lighting is two-sided

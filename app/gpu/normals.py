@@ -1,8 +1,9 @@
 """Per-voxel shading normals from the smoothed membership of each voxel's own object (numba).
 
-For voxel v with label L the normal is the 3³ Sobel gradient of the indicator ``labels == L``
-at v — a derivative [-1, 0, 1] along one axis smoothed by [1, 2, 1] along the other two, i.e.
-central differences of a smoothed membership, not raw ID differences (which give blocky facets).
+For voxel v with label L the normal is the gradient of the indicator ``labels == L`` smoothed
+by a Gaussian (σ = 1 voxel, 5³ support: derivative-of-Gaussian along one axis, Gaussian along the
+other two), evaluated at v — the gradient of a smoothed membership, not raw ID differences (which
+give blocky facets).  Only boundary voxels (some 26-neighbour has another label) get a normal.
 It is stored as a unit vector in an RGB8 3D texture (``n · 0.5 + 0.5``; a zero gradient, deep
 inside an object, is stored as 0 and decoded as "no normal").
 
@@ -12,7 +13,7 @@ whole unshaded frame.  One texel fetch per sample instead keeps shading cheap.  
 the gradient of *the voxel's own* object; at a sample whose nearest voxel belongs to the
 neighbouring object the gradient points the other way, which two-sided lighting absorbs.  It
 depends only on the labels (not on focus), so it is rebuilt only when labels change — for a
-region edit only that region (plus the one-voxel Sobel margin).
+region edit only that region (plus the two-voxel kernel margin).
 """
 
 from __future__ import annotations
@@ -21,29 +22,48 @@ import numpy as np
 from numba import njit, prange
 
 
+_G = np.exp(-0.5 * np.arange(-2, 3, dtype=np.float64) ** 2)   # Gaussian, sigma = 1 voxel
+_D = np.arange(-2, 3, dtype=np.float64) * _G                   # its derivative (up to sign/scale)
+
+
 @njit(cache=True, parallel=True)
-def _sobel_own_label(ids, x0, x1, y0, y1, z0, z1, out):
+def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out):
     nx, ny, nz = ids.shape
-    s = (1.0, 2.0, 1.0)
     for i in prange(x0, x1):
         for j in range(y0, y1):
             for k in range(z0, z1):
                 lab = ids[i, j, k]
+                o = out[i - x0, j - y0, k - z0]
+                # only voxels on an object boundary (a 26-neighbour differs) get a normal; the
+                # raymarcher only asks for normals there, and it saves most of the work
+                edge = False
+                for a in range(-1, 2):
+                    ii = min(max(i + a, 0), nx - 1)
+                    for b in range(-1, 2):
+                        jj = min(max(j + b, 0), ny - 1)
+                        for c in range(-1, 2):
+                            kk = min(max(k + c, 0), nz - 1)
+                            if ids[ii, jj, kk] != lab:
+                                edge = True
+                if not edge:
+                    o[0] = 0
+                    o[1] = 0
+                    o[2] = 0
+                    continue
                 gx = 0.0
                 gy = 0.0
                 gz = 0.0
-                for a in range(3):
-                    ii = min(max(i + a - 1, 0), nx - 1)
-                    for b in range(3):
-                        jj = min(max(j + b - 1, 0), ny - 1)
-                        for c in range(3):
-                            kk = min(max(k + c - 1, 0), nz - 1)
+                for a in range(5):
+                    ii = min(max(i + a - 2, 0), nx - 1)
+                    for b in range(5):
+                        jj = min(max(j + b - 2, 0), ny - 1)
+                        for c in range(5):
+                            kk = min(max(k + c - 2, 0), nz - 1)
                             if ids[ii, jj, kk] == lab:
-                                gx += (a - 1) * s[b] * s[c]
-                                gy += (b - 1) * s[a] * s[c]
-                                gz += (c - 1) * s[a] * s[b]
+                                gx += d[a] * g[b] * g[c]
+                                gy += g[a] * d[b] * g[c]
+                                gz += g[a] * g[b] * d[c]
                 norm = (gx * gx + gy * gy + gz * gz) ** 0.5
-                o = out[i - x0, j - y0, k - z0]
                 if norm > 1e-6:
                     o[0] = np.uint8(min(max(round(gx / norm * 127.0 + 128.0), 1.0), 255.0))
                     o[1] = np.uint8(min(max(round(gy / norm * 127.0 + 128.0), 1.0), 255.0))
@@ -70,5 +90,5 @@ def membership_normals(ids: np.ndarray, region: tuple[slice, slice, slice] | Non
     (x0, x1, _), (y0, y1, _), (z0, z1, _) = (s.indices(n) for s, n in zip(region, ids.shape))
     out = np.empty((max(x1 - x0, 0), max(y1 - y0, 0), max(z1 - z0, 0), 3), np.uint8)
     if out.size:
-        _sobel_own_label(ids, x0, x1, y0, y1, z0, z1, out)
+        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out)
     return out

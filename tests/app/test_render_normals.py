@@ -53,7 +53,7 @@ def test_label_region_edit_patches_normals_only_there(gl_ctx):
         edited = type(labels)(ids=ids, values=labels.values, affine=labels.affine, spacing=labels.spacing)
         r.set_labels(edited, region=(slice(4, 8), slice(4, 8), slice(4, 8)))
         r.render(fbo, (0, 0, 48, 48), cam, lut, RenderSettings(shading=True))
-        assert r.upload_counts["normals"]["bytes"] - full == 6 ** 3 * 3  # block + 1-voxel margin
+        assert r.upload_counts["normals"]["bytes"] - full == 8 ** 3 * 3  # block + 2-voxel margin
     finally:
         fbo.release()
         r.release()
