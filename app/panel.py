@@ -177,7 +177,7 @@ class Panel:
             for name, w in (("id", 24), ("##col", 18), ("alpha", 42), ("name", 0), ("##vis", 18),
                             ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
                 fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
-                imgui.table_setup_column(name, fl, float(w))
+                imgui.table_setup_column(name, fl, float(w) * frame.ui_scale)
             imgui.table_setup_scroll_freeze(0, 1)
             imgui.table_headers_row()
             clipper = imgui.ListClipper()

@@ -89,6 +89,7 @@ class ViewerFrame:
         self.view3d_rect = Rect(0, 0, 0, 0)
         self.slice_rects: dict[str, Rect] = {}
         self.fb_scale = (1.0, 1.0)
+        self.ui_scale = 1.0              # HiDPI content scale of fonts/widgets (see app.window)
         self._press = None               # (button, x, y, dragged)
         self._wheel_until = None         # wheel zoom counts as interaction until this time
         self.idle_refine_s = 0.3
@@ -207,7 +208,8 @@ class ViewerFrame:
 
         st = self.state
         self.fb_scale = fb_scale
-        rects = layout(*display_size, panel_visible=st.panel_visible, show_slices=st.show_slices)
+        rects = layout(*display_size, panel_visible=st.panel_visible, show_slices=st.show_slices,
+                       panel_width=PANEL_WIDTH * self.ui_scale)
         self.view3d_rect = rects["view3d"]
         self._handle_keys(imgui)
         self.panel.rects = {}

@@ -54,6 +54,7 @@ class ViewerWindow:
         glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
         glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
         glfw.window_hint(glfw.VISIBLE, visible)
+        glfw.window_hint(glfw.SCALE_TO_MONITOR, True)  # Windows/X11 HiDPI: a window of sensible size
         self.window = glfw.create_window(int(size[0]), int(size[1]), title, None, None)
         if not self.window:
             glfw.terminate()
@@ -71,12 +72,29 @@ class ViewerWindow:
         self.imgui_ctx = imgui.create_context()
         imgui.get_io().set_ini_filename("")
         self.impl = GlfwRenderer(self.window)
+        self.ui_scale = self._apply_content_scale()
         self.state = state
         self.frame_ui = ViewerFrame(self.ctx, state)
+        self.frame_ui.ui_scale = self.ui_scale
         self.clock = FrameClock()
         self._drops: list[str] = []
         glfw.set_drop_callback(self.window, lambda _w, paths: self._drops.extend(paths))
         self._closed = False
+
+    def _apply_content_scale(self) -> float:
+        """HiDPI.  Where the framebuffer is larger than the window (macOS, Wayland) ImGui already
+        draws sharp at the right size through ``display_framebuffer_scale``.  Where window units
+        are pixels but the monitor asks for a content scale (Windows, X11 with Xft.dpi), fonts and
+        widgets are scaled by it, or they would be tiny."""
+        (ww, _), (fw, _) = self.sizes()
+        cx, _ = glfw.get_window_content_scale(self.window)
+        fb_scale = fw / ww if ww else 1.0
+        scale = float(cx) if cx > 1.01 and fb_scale < 1.01 else 1.0
+        if scale != 1.0:
+            style = self.imgui.get_style()
+            style.scale_all_sizes(scale)
+            style.font_scale_dpi = scale
+        return scale
 
     # ---- one frame -------------------------------------------------------------------------------
     def sizes(self):
