@@ -184,8 +184,7 @@ class VolumeRenderer:
         self._mode_defines = {}
         if self.labels is not None:
             values = self.labels.values
-            rgba = lut.rgba_array(values)
-            focus = lut.focus_array(values)
+            rgba, focus, modes, ramps = self._lut_arrays(lut, values)
             rgba[~focus, 3] = 0.0          # focus travels in the LUT alpha
             if settings.mode != "rgba":
                 # alpha per voxel-length step → per actual step, once here instead of per sample
@@ -193,8 +192,7 @@ class VolumeRenderer:
                 rgba[focus & (rgba[:, 3] <= 0), 3] = np.float32(1e-7)  # tiny, still "in focus"
             self.textures.set_table("lut", rgba)
             props = np.zeros((len(values), 4), np.float32)
-            props[:, 0] = lut.mode_array(values)
-            ramps = lut.ramp_array(values)
+            props[:, 0] = modes
             has = ramps[:, 1] > ramps[:, 0]
             props[:, 1] = (ramps[:, 0] - lo) / (hi - lo)
             props[:, 2] = (ramps[:, 1] - lo) / (hi - lo)
@@ -228,6 +226,21 @@ class VolumeRenderer:
         elif "bricks" not in self.textures.tex:
             self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))
         return skip
+
+    def _lut_arrays(self, lut: LookupTable, values):
+        """The LUT model's per-compact-ID arrays (copies).
+
+        Up to 4096 IDs they are rebuilt every frame (about a millisecond), so any edit is seen.
+        Beyond that, building them in Python costs tens of ms, so they are cached by
+        ``(lut, lut.revision, len(lut.entries))`` — edits through LookupTable's methods bump the
+        revision; code that mutates entries directly must bump it too.
+        """
+        key = (id(lut), lut.revision, len(lut.entries), id(values), len(values))
+        if len(values) <= 4096 or getattr(self, "_lut_key", None) != key:
+            self._lut_cache = (lut.rgba_array(values), lut.focus_array(values), lut.mode_array(values),
+                               lut.ramp_array(values))
+            self._lut_key = key
+        return tuple(a.copy() for a in self._lut_cache)
 
     # ---- GL objects --------------------------------------------------------------------------
     def _program(self, defines: tuple):

@@ -241,6 +241,9 @@ def run(args) -> int:
         raise TagcastError(f"--bench {args.bench}: give a number of frames in 1..10000")
     out = _check_output(args)
     vol, labels, lut = _load(args)
+    for obj in (vol, labels):
+        for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
+            sys.stderr.write(f"tagcast: warning: {warning}\n")
     from ..gpu.context import gl_limits, headless_context
     from ..io import check_gl_texture_size
 

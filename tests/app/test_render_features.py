@@ -196,3 +196,27 @@ def test_standard_views_put_the_right_side_right(gl_ctx, view):
         assert red.mean() < green.mean()
     else:
         assert red.mean() > green.mean()
+
+
+def test_an_oblique_affine_keeps_a_ball_round_and_centred(gl_ctx):
+    vol, labels = ball(n=40, spacing=(1.0, 1.0, 1.0), radius_mm=12.0)
+    t = np.radians(30)
+    rot = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+    aff = np.eye(4)
+    aff[:3, :3] = rot @ np.diag([0.8, 1.2, 1.0])     # oblique and anisotropic
+    aff[:3, 3] = (50.0, -20.0, 10.0)
+    vol.affine = aff
+    labels.affine = aff
+    x, y, z = np.mgrid[:40, :40, :40]
+    world = np.stack([x, y, z, np.ones_like(x)], -1) @ aff.T
+    centre = aff @ np.array([19.5, 19.5, 19.5, 1.0])
+    r = np.linalg.norm(world[..., :3] - centre[:3], axis=-1)
+    ids = (r < 12.0).astype(np.uint8)
+    labels = labels_from_array(ids * 3, affine=aff, spacing=(0.8, 1.2, 1.0))
+    cam = OrbitCamera.framing(aff, (40, 40, 40), orthographic=True)
+    img = render_image(vol, labels, flat_lut(labels), cam, RenderSettings(mode="snap", shading=False),
+                       (128, 128), ctx=gl_ctx)
+    h, w, fg = silhouette(img)
+    assert abs(h - w) <= 2, (h, w)
+    rows, cols = np.nonzero(fg)
+    assert abs(rows.mean() - 63.5) < 2 and abs(cols.mean() - 63.5) < 2
