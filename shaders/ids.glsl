@@ -133,10 +133,3 @@ vec4 sample_rgba(vec3 p) {
     return wlo.x * lut_rgba(clo.x) + wlo.y * lut_rgba(clo.y) + wlo.z * lut_rgba(clo.z) + wlo.w * lut_rgba(clo.w)
          + whi.x * lut_rgba(chi.x) + whi.y * lut_rgba(chi.y) + whi.z * lut_rgba(chi.z) + whi.w * lut_rgba(chi.w);
 }
-
-// Trilinear membership of object `id` at p (the smoothed indicator its normals come from).
-float membership_of(vec3 p, uint id) {
-    uvec4 clo, chi; vec4 wlo, whi;
-    cell_corners(p, clo, chi, wlo, whi);
-    return weight_of(id, clo, chi, wlo, whi);
-}

@@ -5,9 +5,8 @@
 // anisotropic spacing included.  For an object the gradient is that of its smoothed membership:
 // the Gaussian-smoothed (σ = 1 voxel) gradient of the nearest voxel's own-object indicator,
 // precomputed per boundary voxel on the CPU (app/gpu/normals.py; raw ID differences would give blocky facets, and 48 fetches per object
-// entry are too slow on a CPU rasteriser).  membership_gradient() below is the same idea evaluated
-// live (central differences of the trilinear membership), kept for reference and tests.  For the
-// baseline/context, and with normals_from = intensity, it is the intensity gradient.  Lighting is two-sided
+// entry are too slow on a CPU rasteriser).  For the baseline/context, and with
+// normals_from = intensity, it is the intensity gradient (central differences, h = 1 voxel).  Lighting is two-sided
 // (the normal is turned towards the viewer) because a membership gradient has no reliable sign
 // at thin structures.
 
@@ -30,12 +29,6 @@ vec3 intensity_gradient(vec3 p) {
     return vec3(intensity_at(p + vec3(1, 0, 0)) - intensity_at(p - vec3(1, 0, 0)),
                 intensity_at(p + vec3(0, 1, 0)) - intensity_at(p - vec3(0, 1, 0)),
                 intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
-}
-
-vec3 membership_gradient(vec3 p, uint id) {
-    return vec3(membership_of(p + vec3(1, 0, 0), id) - membership_of(p - vec3(1, 0, 0), id),
-                membership_of(p + vec3(0, 1, 0), id) - membership_of(p - vec3(0, 1, 0), id),
-                membership_of(p + vec3(0, 0, 1), id) - membership_of(p - vec3(0, 0, 1), id)) * 0.5;
 }
 
 vec3 membership_normal(vec3 p) {

@@ -108,11 +108,15 @@ def test_hidden_object_never_appears_and_equals_removing_it(gl_ctx, scene, mode)
 
 @pytest.mark.parametrize("mode", TAGGED + ("rgba",))
 @pytest.mark.parametrize("shading", [False, True])
-def test_skipping_is_exact(gl_ctx, scene, mode, shading):
+@pytest.mark.parametrize("object_modes", [False, True])
+def test_skipping_is_exact(gl_ctx, scene, mode, shading, object_modes):
     vol, labels, lut, cam = scene
     lut2 = lut.copy()
     lut2.update(int(labels.values[2]), visible=False)
     lut2.update(int(labels.values[1]), rgba=(1, 0, 0, 0.3))
+    if object_modes:
+        lut2.update(int(labels.values[1]), mode="contour")
+        lut2.update(int(labels.values[3]), mode="mip", ramp=(5.0, 40.0))
     r = VolumeRenderer(gl_ctx)
     r.measure_samples = True
     try:
