@@ -487,19 +487,31 @@ def end_drag(state: ViewerState, now: float | None = None) -> None:
     state.touch_interaction(now)
 
 
-def centre_on(state: ViewerState, value: int) -> None:
-    """Centre the 3D view and the crosshair on an object's centroid."""
+def object_anchor(state: ViewerState, value: int):
+    """(centroid ijk as floats, the object's voxel nearest to it) — the centroid of a curved
+    object can lie outside it, the anchor voxel never does.  None when the object is absent."""
     if state.labels is None:
-        return
+        return None
     c = state.labels.compact_of(int(value))
     idx = np.nonzero(state.labels.ids == c)
     if not len(idx[0]):
+        return None
+    pts = np.stack(idx, axis=1)
+    centroid = pts.mean(axis=0)
+    nearest = pts[np.argmin(((pts - centroid) ** 2).sum(axis=1))]
+    return centroid, nearest
+
+
+def centre_on(state: ViewerState, value: int) -> None:
+    """Centre the 3D view on an object's centroid and put the crosshair on the object."""
+    anchor = object_anchor(state, value)
+    if anchor is None:
         return
-    ijk = np.array([a.mean() for a in idx])
-    world = state.labels.affine @ np.append(ijk, 1.0)
+    centroid, nearest = anchor
+    world = state.labels.affine @ np.append(centroid, 1.0)
     state.camera.target = world[:3]
     state.camera.pan = np.zeros(2)
-    state.cursor = np.round(ijk).astype(int)
+    state.cursor = nearest.astype(int)
     state.camera_revision += 1
 
 
@@ -619,8 +631,32 @@ def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool =
 
 
 def pick_3d(state: ViewerState, value, *, add: bool = False) -> None:
-    """The renderer reported ``value`` under the mouse in the 3D view: select its row."""
+    """The renderer reported ``value`` under the mouse in the 3D view: select its row and move
+    the crosshair onto that object, so the slice views show it (the 3D and slice views stay
+    linked)."""
     select(state, None if value is None else int(value), add=add)
+    if value is not None:
+        anchor = object_anchor(state, value)
+        if anchor is not None:
+            state.cursor = anchor[1].astype(int)
+
+
+def cursor_world(state: ViewerState) -> np.ndarray | None:
+    """RAS millimetre position of the crosshair voxel (None without a volume)."""
+    if state.volume is None:
+        return None
+    return (np.asarray(state.volume.affine, float) @ np.append(state.cursor.astype(float), 1.0))[:3]
+
+
+def project(state: ViewerState, world, width: float, height: float):
+    """Screen position (x right, y down, in a ``width``×``height`` view) of a world point, or None
+    behind the camera."""
+    cam = state.camera
+    clip = cam.projection_matrix(width / max(height, 1e-6)) @ cam.view_matrix() @ np.append(world, 1.0)
+    if clip[3] <= 1e-9:
+        return None
+    ndc = clip[:3] / clip[3]
+    return (ndc[0] + 1) / 2 * width, (1 - ndc[1]) / 2 * height
 
 
 # ---- keys ----------------------------------------------------------------------------------------

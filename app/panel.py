@@ -26,6 +26,14 @@ from .state import ViewerState
 
 TABS = ("Objects", "Render", "Slices", "Segment", "File")
 
+HELP = """Mouse in the 3D view: left-drag orbits, right/middle or Shift+left drag pans,
+wheel zooms, click picks an object (Ctrl+click adds to the selection).
+Slice views: click moves the crosshair and picks, wheel scrolls the planes.
+Keys: 1-6 or A P L R S I standard views (anterior, posterior, left, right, superior,
+inferior), Home or 0 resets, C centres on the selection, F12 or F2 saves a screenshot,
+Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo.
+Drop a volume, label or LUT file on the window to open it."""
+
 
 def _rgba_u32(rgba) -> int:
     r, g, b, a = (int(max(0, min(1, c)) * 255 + 0.5) for c in rgba)
@@ -98,6 +106,10 @@ class Panel:
         self._rect(imgui, "redo")
         imgui.same_line()
         imgui.text_disabled(f"{len(st.history.undo_stack)}/{len(st.history.redo_stack)}")
+        imgui.same_line()
+        imgui.text_disabled("(?)")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(HELP)
         stats = frame.last_render_stats
         if stats is not None:
             imgui.same_line()

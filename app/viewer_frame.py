@@ -89,6 +89,7 @@ class ViewerFrame:
         self.view3d_rect = Rect(0, 0, 0, 0)
         self.slice_rects: dict[str, Rect] = {}
         self.fb_scale = (1.0, 1.0)
+        self.crosshair_3d = None         # screen position of the crosshair in the 3D view
         self.ui_scale = 1.0              # HiDPI content scale of fonts/widgets (see app.window)
         self._press = None               # (button, x, y, dragged)
         self._wheel_until = None         # wheel zoom counts as interaction until this time
@@ -228,11 +229,36 @@ class ViewerFrame:
         if self._tex3d is not None and v.w >= 1 and v.h >= 1 and st.volume is not None:
             dl.add_image(imgui.ImTextureRef(self._tex3d.glo), imgui.ImVec2(v.x, v.y),
                          imgui.ImVec2(v.x + v.w, v.y + v.h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
+        if st.show_crosshair and st.volume is not None and v.w >= 1 and v.h >= 1:
+            self._draw_3d_crosshair(imgui, dl, v)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
         if st.volume is None and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,
                         "Open a volume: File tab, drag and drop a file, or 'tagcast view FILE'")
+
+    def _draw_3d_crosshair(self, imgui, dl, v: Rect) -> None:
+        """The slice crosshair in the 3D view: three short lines through the cursor voxel along
+        the R, A and S axes, in the colours of the planes they cross (linked with the slices)."""
+        st = self.state
+        centre = actions.cursor_world(st)
+        p0 = actions.project(st, centre, v.w, v.h)
+        if p0 is None:
+            return
+        length = 0.08 * st.camera.radius
+        colours = {0: slices.VIEW_COLOURS["sagittal"], 1: slices.VIEW_COLOURS["coronal"],
+                   2: slices.VIEW_COLOURS["axial"]}
+        for axis, (r, g, b) in colours.items():
+            d = np.zeros(3)
+            d[axis] = length
+            a = actions.project(st, centre - d, v.w, v.h)
+            c = actions.project(st, centre + d, v.w, v.h)
+            if a is None or c is None:
+                continue
+            col = 0xFF000000 | (b << 16) | (g << 8) | r
+            dl.add_line(imgui.ImVec2(v.x + a[0], v.y + a[1]), imgui.ImVec2(v.x + c[0], v.y + c[1]),
+                        col, 2.0)
+        self.crosshair_3d = (v.x + p0[0], v.y + p0[1])
 
     # ---- input -------------------------------------------------------------------------------
     def _handle_keys(self, imgui) -> None:
@@ -240,8 +266,8 @@ class ViewerFrame:
         if io.want_text_input:
             return
         names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",
-                 imgui.Key.tab: "tab", imgui.Key.c: "c"}
-        for ch in "123456":
+                 imgui.Key.f2: "f2", imgui.Key.tab: "tab", imgui.Key.c: "c"}
+        for ch in "0123456":
             names[getattr(imgui.Key, f"_{ch}")] = ch
         for ch in "aplrsih":
             names[getattr(imgui.Key, ch)] = ch

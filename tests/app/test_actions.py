@@ -156,6 +156,32 @@ def test_centre_on_object_moves_camera_target_and_cursor(state):
     assert np.allclose(state.camera.target, [64, 60, 72])
 
 
+def test_centre_on_a_hollow_object_puts_the_crosshair_on_the_object(state):
+    ring = np.zeros((48, 48, 48), np.uint8)
+    i, j = np.meshgrid(np.arange(48), np.arange(48), indexing="ij")
+    r2 = (i - 24) ** 2 + (j - 24) ** 2
+    ring[(r2 > 100) & (r2 < 196), :] = 5                 # a tube: its centroid is in the hole
+    actions.replace_labels(state, labels_from_array(ring, affine=state.volume.affine,
+                                                    spacing=state.volume.spacing))
+    actions.centre_on(state, 5)
+    assert state.labels.ids[tuple(state.cursor)] != 0
+    assert np.allclose(state.camera.target[:2], [48, 48], atol=1)   # the view centres the tube
+
+
+def test_a_3d_pick_selects_and_moves_the_slices_to_the_object(state):
+    actions.pick_3d(state, 7)
+    assert state.selection == {7}
+    assert state.labels.original()[tuple(state.cursor)] == 7
+    actions.pick_3d(state, None)
+    assert state.selection == set()
+
+
+def test_the_crosshair_projects_to_the_view_centre_when_centred(state):
+    actions.centre_on(state, 7)
+    x, y = actions.project(state, actions.cursor_world(state), 400, 300)
+    assert (x, y) == pytest.approx((200, 150), abs=1.0)
+
+
 def test_keys_views_reset_undo_and_panel(state):
     actions.key(state, "5")
     assert (state.camera.azimuth, state.camera.elevation) == (180.0, 90.0)

@@ -334,3 +334,19 @@ def test_slices_tab_outline_and_window(ui):
     assert 0 < _share(tile, (255, 0, 0), tol=100) < 0.05
     ui.click_widget("overlay")
     assert not ui.state.show_overlay
+
+
+def test_the_crosshair_is_drawn_in_the_3d_view_too(ui):
+    from app import slices
+
+    actions.centre_on(ui.state, 7)
+    ui.state.camera.orbit(35, 25)           # oblique, so no axis points straight at the eye
+    img = ui.frame()
+    x, y = ui.frame_ui.crosshair_3d
+    patch = img[int(y) - 25:int(y) + 25, int(x) - 25:int(x) + 25]
+    for view in ("axial", "coronal", "sagittal"):
+        assert _share(patch, slices.VIEW_COLOURS[view], tol=30) > 0, view
+    ui.state.show_crosshair = False
+    img = ui.frame()
+    patch = img[int(y) - 25:int(y) + 25, int(x) - 25:int(x) + 25]
+    assert _share(patch, slices.VIEW_COLOURS["axial"], tol=30) == 0
