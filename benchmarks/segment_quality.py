@@ -111,31 +111,35 @@ def cluster_labels(res) -> np.ndarray:
     return lut[res.labels]
 
 
-def variants(quick: bool):
+def variants(quick: bool, k: int):
+    """The default and the default with one phase or option changed."""
     base = SegmentParams()
     v = {
         "default": base,
-        "weighted k-means centres": base.replace(centres="weighted_kmeans"),
+        "no SOM training (Fig. 8 init only)": base.replace(
+            som_rows=1, som_cols=k, som_steps=1, som_refine_steps=0, background_first=False),
         "no background-first": base.replace(background_first=False),
         "no k-means rounds": base.replace(kmeans_rounds=0),
+        "no Fisher": base.replace(fisher="off"),
+        "Fisher Σv (sum reading)": base.replace(fisher="sum"),
+        "Fisher ambiguous only": base.replace(fisher_scope="ambiguous"),
         "+edges": base.replace(edges=True),
-        "+edges thr 2": base.replace(edges=True, edge_threshold=2.0),
         "no vote": base.replace(vote_iterations=0),
-        "+busyness 0.5": base.replace(busyness_weight=0.5),
-        "+fisher sum_sq": base.replace(fisher="sum_sq"),
-        "+fisher sum": base.replace(fisher="sum"),
-        "+fisher sum ambig.": base.replace(fisher="sum", fisher_scope="ambiguous"),
-        "+gauss lowpass": base.replace(lowpass="gaussian"),
+        "+busyness 0.25": base.replace(busyness_weight=0.25),
+        "+gauss low-pass 0.7": base.replace(lowpass="gaussian", lowpass_sigma=0.7),
     }
     if not quick:
         v.update({
-            "+fisher sum_sq ambig.": base.replace(fisher="sum_sq", fisher_scope="ambiguous"),
-            "+fisher sum guard 0.1": base.replace(fisher="sum", fisher_min_fraction=0.1),
-            "hit_power 1": base.replace(hit_power=1.0),
+            "Fisher 1 sweep": base.replace(fisher_sweeps=1),
+            "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
+            "weighted k-means centres": base.replace(centres="weighted_kmeans"),
             "ward centres": base.replace(centres="ward"),
-            "kmeans 10 rounds": base.replace(kmeans_rounds=10),
-            "kmeans 5 rounds": base.replace(kmeans_rounds=5),
+            "k-means 10 rounds": base.replace(kmeans_rounds=10),
+            "+edges thr 2": base.replace(edges=True, edge_threshold=2.0),
             "vote 1 pass": base.replace(vote_iterations=1),
+            "vote 4 passes": base.replace(vote_iterations=4),
+            "vote gate 3": base.replace(vote_gate=3.0),
+            "+median 3": base.replace(lowpass="median"),
             "+equalize global": base.replace(equalize="global"),
         })
     return v
@@ -164,7 +168,7 @@ def run_phantoms(n: int, settings, quick: bool):
     for setting in settings:
         img, truth = make_phantom(n, setting=setting, seed=1)
         results = {}
-        for name, params in variants(quick).items():
+        for name, params in variants(quick, k).items():
             t0 = time.perf_counter()
             res = segment(img, k=k, params=params)
             dt = time.perf_counter() - t0

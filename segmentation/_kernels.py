@@ -336,8 +336,12 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
 # majority-vote recombination (paper §3.1.6, Fig. 11)
 
 @njit(cache=True, parallel=True)
-def majority_vote(lab, protect, out, nlab, invalid, min_votes):
+def majority_vote(lab, protect, out, nlab, invalid, min_votes, feats, centres, gate2):
     """One Jacobi pass: a voxel takes its neighbours' plurality label unless it is protected.
+
+    With ``gate2 > 0`` the change also needs feature evidence: the voxel's squared distance
+    (``feats[a, b, c]``, shape (A, B, C, d)) to the plurality label's centre must be at most
+    ``gate2`` times that to its own label's centre (``centres`` (nlab, d)).
 
     Neighbours are the 8 in-plane ones when ``lab.shape[0] == 1`` (2D), else the 26 of 3D.
     The centre keeps its label when it ties with the plurality or the plurality has fewer than
@@ -377,7 +381,16 @@ def majority_vote(lab, protect, out, nlab, invalid, min_votes):
                 if counts[u] > bestn:
                     bestn = counts[u]
                     best = u
-            if best != v and bestn >= min_votes:
+            ok = best != v and bestn >= min_votes
+            if ok and gate2 > 0:
+                d_own = 0.0
+                d_new = 0.0
+                for f in range(feats.shape[3]):
+                    x = feats[a, b, c, f]
+                    d_own += (x - centres[v, f]) ** 2
+                    d_new += (x - centres[best, f]) ** 2
+                ok = d_new <= gate2 * d_own
+            if ok:
                 out[a, b, c] = best
                 changed[t] += 1
             else:

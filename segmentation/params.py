@@ -15,7 +15,7 @@ from .errors import SegmentationError
 _CHOICES = {
     "equalize": ("none", "global", "adaptive"),
     "lowpass": ("none", "gaussian", "median"),
-    "centres": ("weighted_kmeans", "ward", "even"),
+    "centres": ("weighted_kmeans", "ward", "even", "even_mid"),
     "fisher": ("off", "sum_sq", "sum"),
     "fisher_scope": ("all", "ambiguous"),
     "background": ("darkest", "largest", "none"),
@@ -68,7 +68,9 @@ class SegmentParams:
         ``edge_min_length`` voxels are dropped.
     vote_iterations : int
         1.6 majority-vote passes (8 neighbours in 2D, 26 in 3D); 0 = off.  ``vote_min`` is the
-        least number of neighbour votes needed to change a voxel.
+        least number of neighbour votes needed to change a voxel.  ``vote_gate`` > 0 also asks
+        for feature evidence: the voxel must lie within ``vote_gate`` × its own-centre distance
+        of the new label's centre (0 = the paper's plain vote).
     epsilon_mm : float or None
         1.6 epsilon split: parts of one cluster farther apart than this (bounding-box gap, mm)
         become separate objects, if they hold at least ``split_min_fraction`` of the cluster and
@@ -97,7 +99,7 @@ class SegmentParams:
     background_first: bool = True
     kmeans_rounds: int = 3
     busyness_weight: float = 0.0
-    fisher: str = "off"
+    fisher: str = "sum_sq"
     fisher_sweeps: int = 3
     fisher_tol: float = 1e-4
     fisher_min_fraction: float = 0.5
@@ -109,6 +111,7 @@ class SegmentParams:
     edge_min_length: int = 10
     vote_iterations: int = 2
     vote_min: int = 0
+    vote_gate: float = 0.0
     epsilon_mm: float | None = 20.0
     split_min_fraction: float = 0.05
     split_min_voxels: int = 20
@@ -141,7 +144,7 @@ class SegmentParams:
             raise SegmentationError("SegmentParams.som_rows × som_cols must be at least 2 nodes")
         nonneg = ("clahe_clip", "lowpass_sigma", "highpass_amount", "highpass_sigma",
                   "hit_power", "busyness_weight", "fisher_tol", "fisher_min_fraction",
-                  "edge_threshold", "split_min_fraction")
+                  "edge_threshold", "split_min_fraction", "vote_gate")
         for name in nonneg:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:

@@ -367,7 +367,10 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         report.j_before, report.j_after = info["j_before"], info["j_after"]
         report.fisher_moves = info["moves"]
         counts = np.bincount(labels[labels != _INVALID], minlength=k_used)[:k_used]
-    del X
+        ok = labels != _INVALID
+        for f in range(d):  # centres of the refined clusters (the vote gate uses them)
+            sums = np.bincount(labels[ok], weights=X[ok, f], minlength=k_used)[:k_used]
+            centres[counts > 0, f] = sums[counts > 0] / counts[counts > 0]
     ph.end()
 
     labels = labels.reshape(sub_shape)
@@ -386,11 +389,14 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     # ---- 1.6 majority vote, then background → 0, then the epsilon split
     ph.start("recombine")
     if params.vote_iterations > 0:
+        gated = params.vote_gate > 0
         labels, changes = majority_vote(labels, edges=edges, iterations=params.vote_iterations,
                                         min_votes=params.vote_min, invalid=_INVALID,
-                                        cancel=cancel, return_changes=True)
+                                        features=X.reshape(sub_shape + (d,)) if gated else None,
+                                        centres=centres if gated else None,
+                                        gate=params.vote_gate, cancel=cancel, return_changes=True)
         report.vote_changes = changes
-    del edges
+    del edges, X
     counts = np.bincount(labels[labels != _INVALID].ravel(), minlength=k_used)[:k_used]
     if params.background == "darkest":
         bg = 0

@@ -9,7 +9,8 @@ from .errors import Cancelled, SegmentationError
 
 
 def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0,
-                  invalid: int | None = None, cancel=None, return_changes: bool = False):
+                  invalid: int | None = None, features=None, centres=None, gate: float = 0.0,
+                  cancel=None, return_changes: bool = False):
     """Replace each label by its neighbours' plurality label, leaving edge voxels alone.
 
     Neighbours: the 8-neighbourhood in 2D, 26 in 3D (the centre does not vote; neighbours
@@ -25,6 +26,12 @@ def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0
     iterations : int
     min_votes : int
     invalid : int or None — a label that is outside the region (never changed, never votes).
+    features, centres, gate : optional evidence gate.  ``features`` has the labels' shape plus
+      a trailing feature axis, ``centres[label]`` is each label's centre.  With ``gate > 0`` a
+      voxel only changes to the plurality label if its distance to that label's centre is at
+      most ``gate`` × its distance to its own label's centre — so a thin bright structure is
+      not voted away and a dark region does not grow into a bright one just because its own
+      neighbours' votes are split by noise.  0 = the paper's plain vote.
     cancel : callable or None — checked after each pass.
     return_changes : bool — also return the list of changed-voxel counts per pass.
 
@@ -50,10 +57,26 @@ def majority_vote(labels, *, edges=None, iterations: int = 1, min_votes: int = 0
     nlab = int(cur[cur != inv].max(initial=0)) + 1 if invalid is not None else int(cur.max()) + 1
     prot = (np.zeros((0, 0, 0), np.bool_) if edges is None
             else np.ascontiguousarray(edges, np.bool_).reshape(shape3))
+    if gate > 0:
+        if features is None or centres is None:
+            raise SegmentationError("majority_vote: gate > 0 needs features and centres")
+        feats = np.asarray(features, np.float32)
+        if feats.shape[:-1] != lab.shape:
+            raise SegmentationError(f"majority_vote: features shape {feats.shape} does not match "
+                                    f"labels shape {lab.shape} plus a feature axis")
+        feats = np.ascontiguousarray(feats).reshape(shape3 + feats.shape[-1:])
+        cen = np.ascontiguousarray(centres, np.float64)
+        if cen.ndim != 2 or cen.shape[1] != feats.shape[-1] or cen.shape[0] < nlab:
+            raise SegmentationError(f"majority_vote: centres shape {cen.shape} must be (labels, "
+                                    f"{feats.shape[-1]}) covering labels 0..{nlab - 1}")
+    else:
+        feats = np.zeros((1, 1, 1, 1), np.float32)
+        cen = np.zeros((1, 1))
     changes = []
     out = np.empty_like(cur)
     for _ in range(iterations):
-        n = _kernels.majority_vote(cur, prot, out, nlab, inv, int(min_votes))
+        n = _kernels.majority_vote(cur, prot, out, nlab, inv, int(min_votes), feats, cen,
+                                   float(gate) ** 2)
         changes.append(int(n))
         cur, out = out, cur
         if cancel is not None and cancel():

@@ -163,6 +163,9 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     if method == "even":
         idx = np.round(np.linspace(0, len(nodes) - 1, k)).astype(int)
         cen = nodes[idx]
+    elif method == "even_mid":
+        idx = np.floor((np.arange(k) + 0.5) * len(nodes) / k).astype(int)
+        cen = nodes[idx]
     elif method == "ward":
         from scipy.cluster.hierarchy import fcluster, linkage
 

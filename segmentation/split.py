@@ -66,10 +66,10 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
     boxes = ndi.find_objects(lab.astype(np.int64, copy=False) if lab.dtype == np.uint64 else lab)
     out = lab.astype(np.uint16, copy=True)  # downcast at the end if the IDs fit uint8
     created = 0
-    for c in range(n_clusters):
-        if c in skip or c >= len(boxes) or boxes[c] is None:
+    for c in range(1, n_clusters):  # label 0 is never split (find_objects skips it too)
+        if c in skip or c - 1 >= len(boxes) or boxes[c - 1] is None:
             continue
-        box = boxes[c]
+        box = boxes[c - 1]
         sub = lab[box] == c
         comp, n = ndi.label(sub, structure)
         if n < 2:

@@ -56,3 +56,18 @@ def test_uint16_labels():
 def test_shape_mismatch_is_an_error():
     with pytest.raises(SegmentationError, match=r"\(2, 2\).*\(3, 3\)"):
         majority_vote(FIG11, edges=np.zeros((2, 2), bool))
+
+
+def test_gate_needs_feature_evidence():
+    # a one-pixel-wide bright line (label 1) in a dark field (label 0): the plain vote erases
+    # it; with the gate its pixels stay, since they lie far from the dark centre
+    lab = np.zeros((7, 7), np.uint8)
+    lab[:, 3] = 1
+    feats = np.where(lab == 1, 1.0, 0.0)[..., None].astype(np.float32)
+    feats[:, 3] -= 0.05
+    centres = np.array([[0.0], [1.0]])
+    assert not majority_vote(lab).any()
+    gated = majority_vote(lab, features=feats, centres=centres, gate=3.0)
+    np.testing.assert_array_equal(gated, lab)
+    with pytest.raises(SegmentationError, match="features and centres"):
+        majority_vote(lab, gate=2.0)
