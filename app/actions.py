@@ -61,10 +61,11 @@ def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = 
     state.camera = OrbitCamera.framing(volume.affine, volume.data.shape)
     state.cursor = np.array(volume.data.shape[:3]) // 2
     state.window, state.level = default_window_level(volume)
-    from .render_settings import transfer_function_for_range
+    from .render_settings import ct_transfer_function, transfer_function_for_range
 
     lo, hi = volume.value_range()
-    state.settings = state.settings.replace(transfer_function=transfer_function_for_range(lo, hi))
+    tf = ct_transfer_function() if looks_like_ct(volume) else transfer_function_for_range(lo, hi)
+    state.settings = state.settings.replace(transfer_function=tf)
     state.selection = set()
     state.history.clear()
     state.volume_revision += 1
@@ -82,9 +83,19 @@ def _complete_lut(state: ViewerState) -> None:
         state.lut.revision += 1
 
 
+def looks_like_ct(volume: Volume) -> bool:
+    """CT in Hounsfield units: said so by the file (units HU / modality CT), or integer data that
+    reaches air (≤ −900) — NIfTI files rarely say what they hold."""
+    meta = volume.metadata
+    if str(meta.get("units", "")).upper() == "HU" or str(meta.get("modality", "")).upper() == "CT":
+        return True
+    lo, hi = volume.value_range()
+    return volume.data.dtype.kind in "iu" and lo <= -900 and hi >= 200
+
+
 def default_window_level(volume: Volume) -> tuple[float, float]:
     """Soft-tissue window for CT (HU), else the 1st–99th percentile range of the data."""
-    if str(volume.metadata.get("units", "")).upper() == "HU":
+    if looks_like_ct(volume):
         return 400.0, 40.0
     data = volume.data
     sample = data.ravel()[:: max(1, data.size // 200_000)]

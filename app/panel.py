@@ -401,7 +401,8 @@ class Panel:
 
     def _tf_editor(self, imgui, st: ViewerState) -> None:
         """Transfer-function points drawn over the log intensity histogram: drag a point to move
-        it (x = value, y = opacity), right-click a point to remove it, double-click to add one."""
+        it (x = value, between its neighbours; y = opacity), right-click a point to remove it,
+        double-click to add one."""
         hist = self._histogram(st)
         if hist is None:
             return
@@ -410,6 +411,7 @@ class Panel:
         width = imgui.get_content_region_avail().x
         size = imgui.ImVec2(width, 110)
         p0 = imgui.get_cursor_screen_pos()
+        imgui.set_next_item_allow_overlap()  # the point handles drawn over it must get the mouse
         imgui.plot_histogram("##hist", counts, graph_size=size)
         self._rect(imgui, "tf_editor")
         dl = imgui.get_window_draw_list()
@@ -432,6 +434,10 @@ class Panel:
             self._rect(imgui, f"tf_point:{i}")
             if imgui.is_item_active() and (io.mouse_delta.x or io.mouse_delta.y):
                 value = lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo)
+                # a point cannot pass its neighbours: the dragged point keeps its index
+                left = pts[i - 1][0] if i > 0 else -np.inf
+                right = pts[i + 1][0] if i + 1 < len(pts) else np.inf
+                value = float(np.clip(value, left, right))
                 alpha = 1.0 - (io.mouse_pos.y - p0.y) / size.y
                 actions.report(st, actions.set_tf_point, i,
                                (value, p[1], p[2], p[3], float(np.clip(alpha, 0, 1))))

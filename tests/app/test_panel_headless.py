@@ -311,14 +311,26 @@ def test_dragging_a_transfer_function_point_moves_it(tall_ui):
     ui.frame()
     assert panel.rects["tf_editor"][3] < 1000          # the editor is on screen
     pts = ui.state.settings.transfer_function
-    i = len(pts) - 1                                   # the last point: top right of the ramp
+    lo, hi = panel._hist[1][0], panel._hist[1][-1]
+    # a point that, with its left neighbour, lies inside the histogram's range (others are pinned
+    # to the editor's edges)
+    i = max(k for k in range(1, len(pts)) if lo <= pts[k - 1][0] and pts[k][0] <= hi)
     x0, y0, x1, y1 = panel.rects[f"tf_point:{i}"]
     ex0, ey0, ex1, ey1 = panel.rects["tf_editor"]
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    ui.drag(cx, cy, cx - (ex1 - ex0) * 0.2, ey0 + (ey1 - ey0) * 0.75, steps=3)
+    lx = (panel.rects[f"tf_point:{i - 1}"][0] + panel.rects[f"tf_point:{i - 1}"][2]) / 2
+    ty = ey0 + (ey1 - ey0) * 0.75
+    ui.drag(cx, cy, (lx + cx) / 2, ty, steps=3)       # halfway to the left neighbour, 3/4 down
     new = ui.state.settings.transfer_function
-    assert new[-1][0] < pts[-1][0]                     # moved left (lower value)…
-    assert new[-1][4] == pytest.approx(0.25, abs=0.06)  # …and down (opacity ≈ 1 − 0.75)
+    assert len(new) == len(pts)
+    assert [p for k, p in enumerate(new) if k != i] == [p for k, p in enumerate(pts) if k != i]
+    assert new[i][0] == pytest.approx((pts[i - 1][0] + pts[i][0]) / 2, rel=0.05, abs=5)
+    assert new[i][4] == pytest.approx(0.25, abs=0.06)  # 3/4 down the editor: opacity ≈ 0.25
+    # dragging far to the left stops at the neighbour: the point keeps its place
+    x0, y0, x1, y1 = panel.rects[f"tf_point:{i}"]
+    ui.drag((x0 + x1) / 2, (y0 + y1) / 2, ex0 + 1, ty, steps=3)
+    new2 = ui.state.settings.transfer_function
+    assert new2[i][0] == pytest.approx(pts[i - 1][0]) and new2[i - 1] == pts[i - 1]
 
 
 def test_slices_tab_outline_and_window(ui):
