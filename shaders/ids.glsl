@@ -98,11 +98,6 @@ float weight_of(uint id, uvec4 clo, uvec4 chi, vec4 wlo, vec4 whi) {
     return dot(wlo, vec4(equal(clo, uvec4(id)))) + dot(whi, vec4(equal(chi, uvec4(id))));
 }
 
-void consider(uint id, uvec4 clo, uvec4 chi, vec4 wlo, vec4 whi, inout float best, inout uint best_id) {
-    float s = weight_of(id, clo, chi, wlo, whi);
-    if (s > best || (s == best && id < best_id)) { best = s; best_id = id; }
-}
-
 uint sample_membership(vec3 p) {
     uvec4 clo, chi; vec4 wlo, whi;
     cell_corners(p, clo, chi, wlo, whi);
@@ -110,17 +105,26 @@ uint sample_membership(vec3 p) {
 #ifdef FOCUS_MAP
     if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
 #endif
-    float best = -1.0;
-    uint best_id = 0u;
-    consider(clo.x, clo, chi, wlo, whi, best, best_id);
-    consider(clo.y, clo, chi, wlo, whi, best, best_id);
-    consider(clo.z, clo, chi, wlo, whi, best, best_id);
-    consider(clo.w, clo, chi, wlo, whi, best, best_id);
-    consider(chi.x, clo, chi, wlo, whi, best, best_id);
-    consider(chi.y, clo, chi, wlo, whi, best, best_id);
-    consider(chi.z, clo, chi, wlo, whi, best, best_id);
-    consider(chi.w, clo, chi, wlo, whi, best, best_id);
-    return best_id;
+    // score of corner k = summed weight of all corners holding the same ID, from the 28 pairwise
+    // equalities computed as 10 vector compares over rotations (no loops, no arrays)
+    vec4 slo = wlo, shi = whi;
+    vec4 e1 = vec4(equal(clo, clo.yzwx)), e2 = vec4(equal(clo, clo.zwxy)), e3 = vec4(equal(clo, clo.wxyz));
+    slo += wlo.yzwx * e1 + wlo.zwxy * e2 + wlo.wxyz * e3;
+    vec4 f1 = vec4(equal(chi, chi.yzwx)), f2 = vec4(equal(chi, chi.zwxy)), f3 = vec4(equal(chi, chi.wxyz));
+    shi += whi.yzwx * f1 + whi.zwxy * f2 + whi.wxyz * f3;
+    // lo corner i vs hi corner i + r (mod 4); the same equalities seen from the hi side are
+    // the lo-side vectors rotated back by r
+    vec4 g0 = vec4(equal(clo, chi)), g1 = vec4(equal(clo, chi.yzwx));
+    vec4 g2 = vec4(equal(clo, chi.zwxy)), g3 = vec4(equal(clo, chi.wxyz));
+    slo += whi * g0 + whi.yzwx * g1 + whi.zwxy * g2 + whi.wxyz * g3;
+    shi += wlo * g0 + wlo.wxyz * g1.wxyz + wlo.zwxy * g2.zwxy + wlo.yzwx * g3.yzwx;
+    float best = max(max(max(slo.x, slo.y), max(slo.z, slo.w)), max(max(shi.x, shi.y), max(shi.z, shi.w)));
+    // tie → the smaller ID: among the corners with the best score take the minimum ID
+    // (IDs ≤ 65535 are exact in float; mix() over uvec4 would need GLSL 4.5)
+    vec4 lo_best = mix(vec4(1e9), vec4(clo), equal(slo, vec4(best)));
+    vec4 hi_best = mix(vec4(1e9), vec4(chi), equal(shi, vec4(best)));
+    vec4 m = min(lo_best, hi_best);
+    return uint(min(min(m.x, m.y), min(m.z, m.w)));
 }
 
 vec4 sample_rgba(vec3 p) {
