@@ -101,7 +101,6 @@ class VolumeRenderer:
         self._upscale = None
         self._vaos: dict = {}
         self._target = None          # (fbo, colour tex, info tex, (w, h))
-        self._last_focus = None
         self._last_vis_key = None
         self._last_view = None       # (viewport, internal size) of the last render, for pick()
         self._normals_dirty = True   # True: rebuild all; list: regions to rebuild; False: current
@@ -404,9 +403,9 @@ class VolumeRenderer:
             return None
         ix = min(int(x * iw / vw), iw - 1)
         iy = min(int((vh - 1 - y) * ih / vh), ih - 1)
-        raw = self._target[2].read()  # small RGBA32UI texture; a 1-pixel fbo read is not faster here
-        info = np.frombuffer(raw, np.uint32).reshape(ih, iw, 4)
-        cid = int(info[iy, ix, 0])
+        raw = self._target[0].read(viewport=(ix, iy, 1, 1), components=4, attachment=1, dtype="u4",
+                                   alignment=1)
+        cid = int(np.frombuffer(raw, np.uint32)[0])
         if cid == 0 or cid >= self.labels.n_ids:
             return None
         return int(self.labels.values[cid])
