@@ -118,8 +118,6 @@ class Panel:
             imgui.text_wrapped(st.status)
         if self.dialog_message:
             st.status, self.dialog_message = self.dialog_message, None
-        self._poll_dialog(st)
-        self._poll_job(st)
         if imgui.begin_tab_bar("tabs"):
             for name in TABS:
                 flag = imgui.TabItemFlags_.set_selected if self.tab == name else 0
@@ -131,6 +129,11 @@ class Panel:
             imgui.end_tab_bar()
         self.tab = None
         imgui.end()
+
+    def poll(self, st: ViewerState) -> None:
+        """Every frame, panel shown or not: a finished file dialog or segmentation run is applied."""
+        self._poll_dialog(st)
+        self._poll_job(st)
 
     def draw_popups(self, st: ViewerState) -> None:
         """The error popup: a bad file says what is wrong; OK closes it and the app goes on."""

@@ -216,6 +216,7 @@ class ViewerFrame:
         self.panel.rects = {}
         # the panel first, so that an edit made in this frame is already in this frame's pictures
         before = (id(st.lut), st.lut.revision, _settings_key(st.settings))
+        self.panel.poll(st)
         if st.panel_visible:
             self.panel.draw(st, self, rects["panel"])
         self.panel.draw_popups(st)

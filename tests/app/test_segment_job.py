@@ -118,3 +118,23 @@ def test_the_segment_tab_runs_in_the_background_and_shows_the_som(gl_ctx, tmp_pa
         assert "som" in ui.frame_ui.panel.rects
         ui.key("z", ctrl=True)
         assert state.labels is old
+
+
+def test_a_run_finishing_while_the_panel_is_hidden_still_replaces_the_labels(gl_ctx, tmp_path,
+                                                                              monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    from app.headless_ui import HeadlessUI
+
+    state = ViewerState()
+    actions.load_scene(state, *synthetic_scene())
+    with HeadlessUI(state, (800, 500), ctx=gl_ctx) as ui:
+        release = threading.Event()
+        panel = ui.frame_ui.panel
+        panel.job = SegmentJob(state.volume.data, 2, segment_fn=_fake_segment(release)).start()
+        state.panel_visible = False
+        ui.frame()
+        old = state.labels
+        release.set()
+        panel.job.wait(5)
+        ui.frame()
+        assert state.labels is not old and state.object_values() == [1]
