@@ -255,7 +255,8 @@ class Panel:
         self._rect(imgui, f"solo:{v}")
         imgui.table_next_column()
         imgui.set_next_item_width(-1)
-        changed, idx = self._combo(imgui, "##mode", OBJECT_MODES.index(e.mode), OBJECT_MODES)
+        changed, idx = self._combo(imgui, "##mode", OBJECT_MODES.index(e.mode), OBJECT_MODES,
+                                   f"mode:{v}")
         self._rect(imgui, f"mode:{v}")
         if changed:
             actions.set_mode(st, v, OBJECT_MODES[idx])
@@ -275,14 +276,16 @@ class Panel:
         i = int(np.searchsorted(vals[1:], value)) + 1
         return i if i < len(vals) and vals[i] == value else None
 
-    @staticmethod
-    def _combo(imgui, label, current: int, items) -> tuple[bool, int]:
-        """A compact combo without the arrow button (for table cells)."""
+    def _combo(self, imgui, label, current: int, items, name: str = "") -> tuple[bool, int]:
+        """A compact combo without the arrow button (for table cells); the open list's items are
+        recorded in ``rects`` as ``name=item``."""
         changed, new = False, current
         if imgui.begin_combo(label, items[current], imgui.ComboFlags_.no_arrow_button):
             for i, item in enumerate(items):
                 if imgui.selectable(item, i == current)[0] and i != current:
                     changed, new = True, i
+                if name:
+                    self._rect(imgui, f"{name}={item}")
             imgui.end_combo()
         return changed, new
 

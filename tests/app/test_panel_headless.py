@@ -362,3 +362,12 @@ def test_the_crosshair_is_drawn_in_the_3d_view_too(ui):
     img = ui.frame()
     patch = img[int(y) - 25:int(y) + 25, int(x) - 25:int(x) + 25]
     assert _share(patch, slices.VIEW_COLOURS["axial"], tol=30) == 0
+
+
+def test_choosing_a_render_mode_in_the_table(ui):
+    ui.click_widget("mode:7")                          # opens the list
+    assert "mode:7=iso" in ui.frame_ui.panel.rects
+    ui.click_widget("mode:7=iso")                      # (a popup settles its place in a frame)
+    assert ui.state.lut.entry(7).mode == "iso" and ui.state.lut.entry(3).mode == "dvr"
+    ui.key("z", ctrl=True)
+    assert ui.state.lut.entry(7).mode == "dvr"
