@@ -371,3 +371,15 @@ def test_choosing_a_render_mode_in_the_table(ui):
     assert ui.state.lut.entry(7).mode == "iso" and ui.state.lut.entry(3).mode == "dvr"
     ui.key("z", ctrl=True)
     assert ui.state.lut.entry(7).mode == "dvr"
+
+
+def test_renaming_in_the_table_is_one_undo_step(ui):
+    ui.click_widget("name:7")
+    ui.key("end")
+    ui.type_text("_b2")
+    ui.frame()
+    ui.frame()
+    assert ui.state.lut.entry(7).name == "lesion_b2"
+    ui.click_widget("row:3", at=(0.02, 0.5))           # leave the field
+    actions.undo(ui.state)
+    assert ui.state.lut.entry(7).name == "lesion"
