@@ -115,7 +115,8 @@ class ViewerWindow:
         while self._drops:
             actions.report(st, actions.open_path, self._drops.pop(0))
         (ww, wh), (fw, fh) = self.sizes()
-        if ww == 0 or wh == 0 or fw == 0 or fh == 0:  # minimised: nothing to draw
+        if ww == 0 or wh == 0 or fw == 0 or fh == 0:  # minimised: nothing to draw, do not spin
+            glfw.wait_events_timeout(0.05)
             self.clock.stop()
             return True
         self.impl.process_inputs()
@@ -132,7 +133,12 @@ class ViewerWindow:
         _ = self.ctx.error  # clear a pending error so PyOpenGL does not raise it in the ImGui pass
         self.impl.render(imgui.get_draw_data())
         while st.screenshot_requests:
-            self._screenshot(st.screenshot_requests.pop(0), (fw, fh))
+            try:
+                self._screenshot(st.screenshot_requests.pop(0), (fw, fh))
+            except OSError as err:
+                if self._scripted:
+                    raise TagcastError(f"cannot write the screenshot: {err}") from None
+                st.error = f"cannot write the screenshot: {err}"
         glfw.swap_buffers(self.window)
         self.clock.stop(dragging=st.interacting, rendered=self.frame_ui.renders > renders_before)
         return True

@@ -7,6 +7,8 @@ benchmark.  Without a display it says so in one line and points to ``tagcast ren
 
 from __future__ import annotations
 
+import os
+
 from ..errors import TagcastError
 
 
@@ -52,6 +54,11 @@ def run(args) -> int:
     if args.labels and not args.file:
         raise TagcastError("--labels needs a volume FILE")
     size = _size(args.size)
+    for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
+        if path:
+            parent = os.path.dirname(os.path.abspath(path))
+            if not os.path.isdir(parent):
+                raise TagcastError(f"{opt} {path}: the folder {parent} does not exist")
     if not has_display():
         raise TagcastError(NO_DISPLAY)
 

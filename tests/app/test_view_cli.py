@@ -55,3 +55,9 @@ def test_missing_file_is_a_one_line_error_with_a_display(tmp_path):
     assert res.returncode == 2
     line = res.stderr.strip()
     assert line.startswith("tagcast: error:") and "\n" not in line and "nope.nii.gz" in line
+
+
+def test_screenshot_into_a_missing_folder_is_refused_before_anything_runs(tmp_path):
+    res = _tagcast("view", "--demo", "--frames", "1", "--screenshot", str(tmp_path / "no" / "x.png"))
+    assert res.returncode == 2 and "does not exist" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
