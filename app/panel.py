@@ -644,7 +644,11 @@ class Panel:
     def _start_job(self, st: ViewerState) -> None:
         from .segment_job import SegmentJob
 
-        self.job = SegmentJob(st.volume.data, self.k, self._params(), spacing=st.volume.spacing).start()
+        import copy
+
+        # the run gets its own copy: the user may keep editing the parameters while it runs
+        params = copy.deepcopy(self._params())
+        self.job = SegmentJob(st.volume.data, self.k, params, spacing=st.volume.spacing).start()
 
     def _poll_job(self, st: ViewerState) -> None:
         job = self.job
