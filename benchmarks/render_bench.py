@@ -9,7 +9,11 @@ time, which is also printed).  All rows come from one run on one machine.
     python3 -m benchmarks.render_bench --quick     # a smoke run (64³, 128×128, 2 frames)
 
 Rows: ``baseline`` is standard ray casting (trilinear intensity + the global transfer function,
-early termination, no ID skipping) — the comparator; tagged modes use the demo LUT; vispy runs
+early termination, no ID skipping) — the comparator, with the CT preset transfer function (air
+and lung clear, soft tissue faint, bone opaque: it shows the anatomy the tagged pictures show);
+``baseline, grey-ramp TF`` is the same with the generic ramp over the value range, which turns
+the body opaque near the skin so early termination stops rays sooner (given for honesty: ratios
+depend on the comparator's transfer function); tagged modes use the demo LUT; vispy runs
 ``scene.visuals.Volume`` (method "translucent", relative_step_size 1) with the same transfer
 function, volume, camera and size, in a child process (benchmarks/vispy_reference.py).  Samples
 per frame are counted by the shader; "in objects" is the floor skipping could reach (samples that
@@ -32,7 +36,8 @@ TARGETS = [("nearest+skip", "baseline", 0.5), ("snap+skip", "baseline", 1.0),
 
 
 def _rows(shaded: bool):
-    rows = [("baseline", "baseline", False, False), ("rgba", "rgba", False, False),
+    rows = [("baseline", "baseline", False, False), ("baseline, grey-ramp TF", "baseline", False, False),
+            ("rgba", "rgba", False, False),
             ("nearest", "nearest", False, False), ("nearest+skip", "nearest", True, False),
             ("snap", "snap", False, False), ("snap+skip", "snap", True, False),
             ("membership", "membership", False, False), ("membership+skip", "membership", True, False)]
@@ -73,7 +78,7 @@ def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: 
     from app.camera import OrbitCamera
     from app.gpu.context import headless_context
     from app.render import VolumeRenderer
-    from app.render_settings import RenderSettings, default_transfer_function_for
+    from app.render_settings import RenderSettings, default_transfer_function_for, transfer_function_for_range
     from assets.demo import load_demo
 
     t0 = time.perf_counter()
@@ -89,7 +94,8 @@ def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: 
     results = {}
     try:
         for name, mode, skip, shading in _rows(shaded):
-            s = RenderSettings(mode=mode, skip=skip, shading=shading, step=1.0, transfer_function=tf)
+            row_tf = transfer_function_for_range(*vol.value_range()) if "grey-ramp" in name else tf
+            s = RenderSettings(mode=mode, skip=skip, shading=shading, step=1.0, transfer_function=row_tf)
             results[name] = measure(renderer, fbo, (size_px, size_px), cam, lut, s, frames)
             r = results[name]
             out.write(f"  {name:<24} cpu {r['cpu_ms']:8.1f} ms   wall {r['wall_ms']:8.1f} ms\n")
