@@ -51,6 +51,8 @@ def run(args) -> int:
         raise TagcastError("--screenshot, --stats and --simulate-drag need --frames N")
     if args.file and args.demo:
         raise TagcastError("give either FILE or --demo, not both")
+    if args.demo_size is not None and not 16 <= args.demo_size <= 512:
+        raise TagcastError(f"--demo-size {args.demo_size}: use 16…512 voxels per axis")
     if args.labels and not args.file:
         raise TagcastError("--labels needs a volume FILE")
     size = _size(args.size)
