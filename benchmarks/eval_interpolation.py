@@ -36,7 +36,7 @@ def plot(res: dict, path: str):
     plt = F.pyplot()
     classes = ("2", ">=3", "all")
     titles = {"2": "cells with 2 object IDs", ">=3": "cells with ≥3 object IDs", "all": "all cells"}
-    fig, axes = plt.subplots(1, len(classes), figsize=(10, 3.0))
+    fig, axes = plt.subplots(1, len(classes), figsize=(10, 3.3))
     for ax, cls in zip(axes, classes):
         rows = [r for r in res["rows"] if r["cell_class"] == cls]
         for rule in res["rules"]:
@@ -51,7 +51,7 @@ def plot(res: dict, path: str):
     axes[0].set_ylabel("wrong object (%)")
     axes[-1].legend(fontsize=7)
     fig.suptitle(f"Classification error vs analytic ground truth — grid {'×'.join(map(str, res['shape']))}, "
-                 f"majority of {res['supersample']}³ per voxel (in 1-ID cells every rule gives the same answer; its error is the downsampling's)")
+                 f"majority of {res['supersample']}³ per voxel\n(in 1-ID cells every rule gives the same answer; its error is the downsampling's)")
     fig.tight_layout()
     return F.save_png(fig, path, dpi=110)
 
