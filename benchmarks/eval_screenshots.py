@@ -63,16 +63,16 @@ def run(quick: bool, out_dir: str) -> dict:
     jobs = []
     if F.real_ct_available():
         vol, lab, lut = F.load_real_ct()
-        jobs.append(("screenshot_viewer_ct", (vol, lab, lut), None, 20.0, 20.0))
-        jobs.append(("screenshot_viewer_render_tab", (vol, lab, lut), "Render", 20.0, 20.0))
+        # the CT crop is a flat slab (30 slices of 3 mm): zoom in so it fills the view
+        jobs.append(("screenshot_viewer_ct", (vol, lab, lut), None, 20.0, 25.0, 1.7))
+        jobs.append(("screenshot_viewer_render_tab", (vol, lab, lut), "Render", 20.0, 25.0, 1.7))
     else:
         print(f"(real CT skipped: {F.CT_FILE} not found)")
-    jobs.append(("screenshot_viewer_demo", load_demo(32 if quick else 192), None, 20.0, 10.0))
-    for name, scene, tab, az, el in jobs:
+    jobs.append(("screenshot_viewer_demo", load_demo(32 if quick else 192), None, 20.0, 10.0, 1.0))
+    for name, (vol, lab, lut), tab, az, el, zoom in jobs:
         state = ViewerState()
-        actions.load_scene(state, *(x.copy() if hasattr(x, "copy") and not isinstance(x, np.ndarray) else x
-                                    for x in scene))
-        state.camera.azimuth, state.camera.elevation = az, el
+        actions.load_scene(state, vol, lab, lut.copy())  # the viewer edits its LUT in place
+        state.camera.azimuth, state.camera.elevation, state.camera.zoom = az, el, zoom
         state.camera_revision += 1
         img, stats = shoot(state, size, frames, tab)
         path = F.save_png(img[..., :3], f"{out_dir}/{name}.png")
