@@ -64,8 +64,8 @@ def run(quick: bool, out_dir: str) -> dict:
     if F.real_ct_available():
         vol, lab, lut = F.load_real_ct()
         # the CT crop is a flat slab (30 slices of 3 mm): zoom in so it fills the view
-        jobs.append(("screenshot_viewer_ct", (vol, lab, lut), None, 20.0, 25.0, 1.7))
-        jobs.append(("screenshot_viewer_render_tab", (vol, lab, lut), "Render", 20.0, 25.0, 1.7))
+        jobs.append(("screenshot_viewer_ct", (vol, lab, lut), None, 20.0, 25.0, 1.5))
+        jobs.append(("screenshot_viewer_render_tab", (vol, lab, lut), "Render", 20.0, 25.0, 1.5))
     else:
         print(f"(real CT skipped: {F.CT_FILE} not found)")
     jobs.append(("screenshot_viewer_demo", load_demo(32 if quick else 192), None, 20.0, 10.0, 1.0))
