@@ -14,7 +14,8 @@
    Gaussian noise σ = 12 grey levels), segmented without pre-processing, with global histogram
    equalisation, with CLAHE, and with CLAHE + median filter; it prints each one's adjusted Rand
    index against our segmentation of the clean image.
-4. ``segmentation_som_map.png`` — like Fig. 21: the trained SOM codebook of the coffee image (node
+4. ``segmentation_som_map.png`` — like Fig. 21: the trained 14×14 SOM codebook (the paper's map
+   size; the pipeline's default is 8×8) of the coffee image (node
    colours = codebook features mapped back from [-1, 1]) with each node's hit count, and the
    camera's grey map.
 
@@ -199,9 +200,10 @@ def som_map(quick: bool, out_dir: str) -> dict:
     import skimage.data as data
     from skimage.transform import resize
 
-    from segmentation import segment
+    from segmentation import SegmentParams, segment
 
     plt = F.pyplot()
+    params = SegmentParams(som_rows=14, som_cols=14)  # the paper's Fig. 21 map size
     coffee, camera = data.coffee(), data.camera()
     if quick:
         coffee = resize(coffee, (64, 96, 3), preserve_range=True, anti_aliasing=True).astype(np.uint8)
@@ -209,7 +211,7 @@ def som_map(quick: bool, out_dir: str) -> dict:
     fig, axes = plt.subplots(1, 3, figsize=(9.5, 3.3))
     out = {}
     for ax, (name, img, ca) in zip(axes[1:], (("coffee", coffee, -1), ("camera", camera, None))):
-        res = segment(img, k=5, channel_axis=ca)
+        res = segment(img, k=5, channel_axis=ca, params=params)
         book = np.asarray(res.som_codebook, np.float64)
         rgb = np.clip((book[..., :3] + 1) / 2, 0, 1)
         if rgb.shape[-1] == 1:
@@ -217,7 +219,7 @@ def som_map(quick: bool, out_dir: str) -> dict:
         ax.imshow(rgb, interpolation="nearest")
         hits = np.asarray(res.som_hits)
         for (i, j), h in np.ndenumerate(hits):
-            ax.text(j, i, str(int(h)), ha="center", va="center", fontsize=5.5,
+            ax.text(j, i, str(int(h)), ha="center", va="center", fontsize=4,
                     color="white" if rgb[i, j].mean() < 0.5 else "black")
         ax.set_xticks([])
         ax.set_yticks([])
