@@ -126,7 +126,7 @@ def variants(quick: bool, k: int):
         "+edges": base.replace(edges=True),
         "no vote": base.replace(vote_iterations=0),
         "+busyness 0.25": base.replace(busyness_weight=0.25),
-        "+gauss low-pass 0.7": base.replace(lowpass="gaussian", lowpass_sigma=0.7),
+        "no low-pass": base.replace(lowpass="none"),
     }
     if not quick:
         v.update({
@@ -139,7 +139,9 @@ def variants(quick: bool, k: int):
             "vote 1 pass": base.replace(vote_iterations=1),
             "vote 4 passes": base.replace(vote_iterations=4),
             "vote gate 3": base.replace(vote_gate=3.0),
-            "+median 3": base.replace(lowpass="median"),
+            "median low-pass 3³": base.replace(lowpass="median"),
+            "low-pass σ 0.6": base.replace(lowpass_sigma=0.6),
+            "low-pass σ 1.0": base.replace(lowpass_sigma=1.0),
             "+equalize global": base.replace(equalize="global"),
         })
     return v
@@ -162,11 +164,11 @@ def baselines(img, k):
 
 # ---------------------------------------------------------------------------- runs
 
-def run_phantoms(n: int, settings, quick: bool):
+def run_phantoms(n: int, settings, quick: bool, seed: int = 1):
     k = len(CLASS_NAMES)
     rows = []
     for setting in settings:
-        img, truth = make_phantom(n, setting=setting, seed=1)
+        img, truth = make_phantom(n, setting=setting, seed=seed)
         results = {}
         for name, params in variants(quick, k).items():
             t0 = time.perf_counter()
@@ -249,14 +251,17 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (n=24, one setting)")
     ap.add_argument("--n", type=int, default=96, help="phantom size per axis (default 96)")
+    ap.add_argument("--seed", type=int, default=1, help="phantom seed (default 1)")
+    ap.add_argument("--no-ct", action="store_true", help="skip the real-CT table")
     ap.add_argument("--json", help="also write all numbers to this JSON file")
     args = ap.parse_args(argv)
     n = 24 if args.quick else args.n
     settings = ["medium"] if args.quick else list(SETTINGS)
     t0 = time.perf_counter()
-    rows = run_phantoms(n, settings, args.quick)
+    rows = run_phantoms(n, settings, args.quick, args.seed)
+    print(f"phantom seed {args.seed}")
     print_phantom_table(rows, n)
-    ct = None if args.quick else run_ct()
+    ct = None if args.quick or args.no_ct else run_ct()
     print(f"\n(total {time.perf_counter() - t0:.1f} s)")
     if args.json:
         Path(args.json).write_text(json.dumps({"phantom": rows, "ct": ct}, indent=2, default=float))

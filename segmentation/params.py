@@ -85,8 +85,8 @@ class SegmentParams:
     clip_percentiles: tuple = (0.05, 99.95)
     equalize: str = "none"
     clahe_clip: float = 0.01
-    lowpass: str = "none"
-    lowpass_sigma: float = 1.0
+    lowpass: str = "gaussian"
+    lowpass_sigma: float = 0.7
     median_size: int = 3
     highpass_amount: float = 0.0
     highpass_sigma: float = 2.0
@@ -102,7 +102,7 @@ class SegmentParams:
     fisher: str = "sum_sq"
     fisher_sweeps: int = 3
     fisher_tol: float = 1e-4
-    fisher_min_fraction: float = 0.5
+    fisher_min_fraction: float = 0.9
     fisher_scope: str = "all"
     fisher_ambiguity: float = 0.8
     edges: bool = False

@@ -308,17 +308,22 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     report.som_nodes_with_hits = int(np.count_nonzero(hits))
     k_eff = propose_k(codebook, hits, k_max=params.auto_k_max, hit_power=params.hit_power) \
         if k is None else int(k)
-    distinct = np.unique(data, axis=0)
-    if len(distinct) < k_eff:
-        full = X if valid is None else X[valid]
-        distinct = np.unique(full, axis=0)
-        if len(distinct) < 2:
+    # k above the number of distinct INPUT values: lower k (pre-processing may have created
+    # new values, but clusters beyond the input's own values would only split noise)
+    raw_rows = arr[box].reshape(n, n_ch)
+    n_distinct = len(np.unique(raw_rows[idx], axis=0))
+    if n_distinct < k_eff:
+        n_distinct = len(np.unique(raw_rows if valid is None else raw_rows[valid], axis=0))
+        if n_distinct < 2:
             raise SegmentationError(f"image is constant inside the region (value {lo:g}); "
                                     "segmentation needs at least two distinct values")
+        if n_distinct < k_eff:
+            report.warnings.append(f"k={k_eff} is more than the {n_distinct} distinct values; "
+                                   f"using k={n_distinct}")
+            k_eff = n_distinct
+    del raw_rows
+    distinct = np.unique(data, axis=0)
     if len(distinct) <= k_eff:
-        if len(distinct) < k_eff:
-            report.warnings.append(f"k={k_eff} is more than the {len(distinct)} distinct values; "
-                                   f"using k={len(distinct)}")
         k_eff = len(distinct)
         centres = distinct[np.argsort(distinct[:, :n_ch].mean(1), kind="stable")].astype(np.float64)
     else:

@@ -21,10 +21,14 @@ def test_two_blobs_become_two_objects(ndim):
     assert res.labels.dtype == np.uint8 and res.labels.shape == (32,) * ndim
     assert sorted(np.unique(res.labels).tolist()) == [0, 1, 2]
     sizes = sorted(o.voxel_count for o in res.objects)
-    # the 26-neighbour vote erodes the edges and corners of a cube (an edge voxel of a cube
-    # has 11 inside and 15 outside neighbours), a square loses only its 4 corners per pass
-    assert sizes[0] == pytest.approx(8 ** ndim, rel=0.25 if ndim == 3 else 0.1)
-    assert sizes[1] == pytest.approx(10 ** ndim, rel=0.25 if ndim == 3 else 0.1)
+    # the default low-pass + 26-neighbour vote erode the edges and corners of a small cube (an
+    # edge voxel of a cube has 11 inside and 15 outside neighbours); a square loses its corners
+    assert sizes[0] == pytest.approx(8 ** ndim, rel=0.35 if ndim == 3 else 0.1)
+    assert sizes[1] == pytest.approx(10 ** ndim, rel=0.35 if ndim == 3 else 0.1)
+    # without the low-pass, Fisher and the vote the blobs come back voxel-exact
+    exact = segment(blobs(ndim), k=3, params=SegmentParams(lowpass="none", fisher="off",
+                                                           vote_iterations=0))
+    assert sorted(o.voxel_count for o in exact.objects) == [8 ** ndim, 10 ** ndim]
     means = sorted(o.mean_intensity for o in res.objects)
     assert means == pytest.approx([100, 200], abs=5)
     assert res.report.n_objects == 2 and res.report.k_used == 3
