@@ -189,6 +189,18 @@ def preprocessing(quick: bool, out_dir: str) -> dict:
     fig = F.image_grid(panels, ncols=4, title="Effect of pre-processing on a degraded image (cf. paper Fig. 22)",
                        footnote="skimage.data.camera (CC0, Lav Varshney); regions painted with the clean image's "
                                 "mean colour", panel_inches=2.3)
+    # the empty fourth slot: histograms before / after global equalisation, as in Fig. 22 (a), (c)
+    from segmentation.preprocess import equalize
+
+    ax = fig.axes[3]
+    ax.axis("on")
+    ax.hist(degraded.ravel() / 255.0, bins=64, range=(0, 1), alpha=0.6, label="degraded")
+    ax.hist(equalize(degraded, method="global").ravel(), bins=64, range=(0, 1), alpha=0.6,
+            label="after global equalisation")
+    ax.set_yticks([])
+    ax.set_xticks([])
+    ax.set_title("histograms (intensity 0 → 1)", fontsize=7)
+    ax.legend(fontsize=5)
     path = F.save_png(fig, f"{out_dir}/segmentation_preprocessing.png", dpi=110)
     print(f"\n### pre-processing on the degraded camera image (k={k}) → {path}\n")
     print(F.markdown_table(["variant", "objects", "ARI vs clean"],
