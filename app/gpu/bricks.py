@@ -21,11 +21,12 @@ Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) i
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
 from ..errors import TagcastError
 
 DEFAULT_BRICK = 16
-_DENSE_LIMIT = 1 << 26  # n_bricks * n_ids up to this: mark a dense bool table (fast); else np.unique
+_DENSE_LIMIT = 1 << 26  # n_bricks * n_ids up to this: a dense bool table marked by numba; else np.unique
 
 
 def brick_grid(shape, brick: int = DEFAULT_BRICK) -> tuple[int, int, int]:
@@ -57,6 +58,28 @@ def _axis_options(lo_vox: int, hi_vox: int, b0: int, b1: int, brick: int):
     return opts
 
 
+@njit(cache=True, parallel=True)
+def _mark_dense(ids, brick, lo, hi, grid, n_ids, table):
+    """table[brick_flat * n_ids + id] = True for every voxel in a brick footprint in [lo, hi)."""
+    nx, ny, nz = ids.shape
+    x0 = max(lo[0] * brick - 1, 0)
+    x1 = min(hi[0] * brick + 1, nx)
+    y0 = max(lo[1] * brick - 1, 0)
+    y1 = min(hi[1] * brick + 1, ny)
+    z0 = max(lo[2] * brick - 1, 0)
+    z1 = min(hi[2] * brick + 1, nz)
+    for i in prange(x0, x1):
+        # voxel i lies in the footprints [bB - 1, (b + 1)B] of bricks (i - 1)//B .. (i + 1)//B
+        for bx in range(max((i - 1) // brick, lo[0]), min((i + 1) // brick, hi[0] - 1) + 1):
+            for j in range(y0, y1):
+                for by in range(max((j - 1) // brick, lo[1]), min((j + 1) // brick, hi[1] - 1) + 1):
+                    base = (bx * grid[1] + by) * grid[2]
+                    for k in range(z0, z1):
+                        v = ids[i, j, k]
+                        for bz in range(max((k - 1) // brick, lo[2]), min((k + 1) // brick, hi[2] - 1) + 1):
+                            table[(base + bz) * n_ids + v] = True
+
+
 def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0, 0), bricks_hi=None,
                     n_ids: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Sorted unique ``(brick_flat_index, id)`` pairs for bricks in the box [bricks_lo, bricks_hi).
@@ -77,9 +100,13 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
         v1 = min(hi[a] * brick + 1, ids.shape[a])
         per_axis.append((v0, _axis_options(v0, v1, lo[a], hi[a], brick)))
     n_bricks = grid[0] * grid[1] * grid[2]
-    dense = n_bricks * n_ids <= _DENSE_LIMIT
-    table = np.zeros(n_bricks * n_ids, bool) if dense else None
-    keys_list = []
+    if n_bricks * n_ids <= _DENSE_LIMIT:  # the common case: a dense presence table, marked by numba
+        table = np.zeros(n_bricks * n_ids, np.bool_)
+        _mark_dense(np.ascontiguousarray(ids), brick, np.array(lo, np.int64), np.array(hi, np.int64),
+                    np.array(grid, np.int64), n_ids, table)
+        keys = np.nonzero(table)[0]
+        return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
+    keys_list = []  # many IDs: sparse keys per block, merged with np.unique
     (x0, ox), (y0, oy), (z0, oz) = per_axis
     for ix, bx in ox:
         sub_x = ids[x0 + ix]
@@ -89,13 +116,8 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
             for iz, bz in oz:
                 block = sub_xy[:, :, z0 + iz]
                 bidx = bxy[:, :, None] + bz[None, None, :]
-                keys = bidx.astype(np.int64) * n_ids + block
-                if dense:
-                    table[keys.ravel()] = True
-                else:
-                    keys_list.append(np.unique(keys))
-    keys = np.nonzero(table)[0] if dense else np.unique(np.concatenate(keys_list)) if keys_list \
-        else np.zeros(0, np.int64)
+                keys_list.append(np.unique(bidx.astype(np.int64) * n_ids + block))
+    keys = np.unique(np.concatenate(keys_list)) if keys_list else np.zeros(0, np.int64)
     return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
 
 

@@ -30,10 +30,19 @@ def test_sets_equal_brute_force_dilated_sets(shape, b):
         assert occ.brick_id_set(*key) == want, key
 
 
-def test_sparse_path_for_many_ids_matches_dense():
+@pytest.mark.parametrize("sparse", [False, True])
+def test_dense_and_sparse_paths_for_many_ids_match_brute_force(monkeypatch, sparse):
+    import app.gpu.bricks as bricks
+
+    if sparse:  # the np.unique path used when n_bricks × n_ids is too big for a dense table
+        monkeypatch.setattr(bricks, "_DENSE_LIMIT", 0)
     rng = np.random.default_rng(4)
     ids = rng.integers(0, 60000, (24, 24, 24)).astype(np.uint16)
-    occ = BrickOccupancy(ids, brick=8, n_ids=65536)  # 27 bricks × 65536 ids → sparse path
+    occ = BrickOccupancy(ids, brick=8, n_ids=65536)
+    for key, want in brute_sets(ids, 8).items():
+        assert occ.brick_id_set(*key) == want
+    ids[3:9, 0:2, 20:24] = 7
+    occ.update(ids, (slice(3, 9), slice(0, 2), slice(20, 24)))
     for key, want in brute_sets(ids, 8).items():
         assert occ.brick_id_set(*key) == want
 
