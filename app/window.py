@@ -120,7 +120,7 @@ class ViewerWindow:
             self.clock.stop()
             return True
         self.impl.process_inputs()
-        if self.simulate_drag:
+        if self.simulate_drag and self.clock.wall_ms:  # frame 0 is a normal full-quality one
             if not st.interacting:
                 actions.begin_drag(st)
             actions.orbit(st, 6.0, 0.0)
@@ -144,7 +144,7 @@ class ViewerWindow:
         return True
 
     _scripted = False
-    simulate_drag = False  # scripted runs: orbit 6 px per frame as if the mouse were dragging
+    simulate_drag = False  # scripted runs: from frame 1, orbit 6 px per frame as a mouse drag does
 
     def _screenshot(self, path, size) -> None:
         """Save the current back buffer as PNG (default name: tagcast-<time>.png in the cwd)."""

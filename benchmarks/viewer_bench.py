@@ -83,13 +83,13 @@ def window(demo_size: int, frames: int) -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "stats.json"
+        # frame 0: full quality (shader compile), frames 1..N: drag, the last frame: refine
         cmd = [sys.executable, "-m", "app", "view", "--demo", "--demo-size", str(demo_size),
-               "--size", "960x640", "--frames", str(frames + 1), "--simulate-drag", "--stats", str(out)]
+               "--size", "960x640", "--frames", str(frames + 2), "--simulate-drag", "--stats", str(out)]
         res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
         if res.returncode != 0:
             raise SystemExit(res.stderr.strip())
         s = json.loads(out.read_text())
-    # frame 0 includes shader compilation: leave it out
     drag = [x for x, d in zip(s["cpu_ms"][1:], s["dragging"][1:]) if d]
     drag_wall = [x for x, d in zip(s["wall_ms"][1:], s["dragging"][1:]) if d]
     return {"mode": "window", "screen": s["window_size"], "framebuffer": s["framebuffer_size"],
