@@ -383,3 +383,18 @@ def test_renaming_in_the_table_is_one_undo_step(ui):
     ui.click_widget("row:3", at=(0.02, 0.5))           # leave the field
     actions.undo(ui.state)
     assert ui.state.lut.entry(7).name == "lesion"
+
+
+def test_opening_labels_then_undo_back_to_no_labels_renders_each_step(ui):
+    st = ui.state
+    vol, labels, lut = synthetic_scene()
+    actions.load_scene(st, vol)                            # intensity only: baseline rendering
+    ui.frame()
+    assert _share(_view3d(ui), (0, 255, 0)) == 0.0
+    actions.replace_labels(st, labels, lut)
+    ui.frame()
+    assert _share(_view3d(ui), (0, 255, 0)) > 0.003         # tagged objects appear
+    actions.undo(st)
+    ui.frame()
+    assert st.labels is None and _share(_view3d(ui), (0, 255, 0)) == 0.0
+    assert st.error is None
