@@ -7,11 +7,12 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`app.window
    on the right;
 2. draws the panel (:mod:`app.panel`) first, so an edit shows in the same frame;
 3. turns mouse and keys over the 3D view into :mod:`app.actions` (orbit, pan, zoom, pick,
-   shortcuts), drags switching the state to reduced resolution;
+   shortcuts); a drag, a wheel burst or a held panel slider that changes the picture switch the
+   state to drag quality (``ViewerState.interacting``), and it refines when they end;
 4. refreshes the slice textures when their inputs changed and draws the slice views;
 5. raymarches the 3D view into an offscreen texture — only when something it depends on changed
    (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
-   llvmpipe — and draws it as the ImGui background.
+   llvmpipe — and draws it as the ImGui background, with the slice crosshair projected on it.
 
 GL objects come from the moderngl context the owner gives; nothing here creates a window.
 ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
