@@ -206,3 +206,42 @@ def test_three_hundred_ids_use_r16ui_end_to_end(gl_ctx):
         fbo.release()
     finally:
         r.release()
+
+
+def test_more_than_4096_ids_use_the_wrapped_table(gl_ctx):
+    # 5000 objects: one 2×2 column each through z; the LUT wraps to 4096 columns × 2 rows
+    lab = np.zeros((100, 100, 6), np.int32)
+    for k in range(5000):
+        i, j = divmod(k, 50)
+        lab[i, 2 * j:2 * j + 2, 1:5] = 10 + k  # columns of 1×2 voxels, 100 × 50 of them
+    aff = np.eye(4)
+    vol = Volume(lab.astype(np.float32), (1, 1, 1), aff)
+    labels = labels_from_array(lab, affine=aff, spacing=(1, 1, 1))
+    assert labels.n_ids == 5001
+    lut = LookupTable()
+    for v in labels.values[1:]:
+        k = int(v) - 10
+        lut.set_entry(LutEntry(int(v), "", ((k % 251) / 250.0, (k // 251) / 20.0, 1.0, 1.0)))
+    cam = OrbitCamera.framing(aff, lab.shape, elevation=90, azimuth=180, orthographic=True)
+    r = VolumeRenderer(gl_ctx)
+    try:
+        r.set_volume(vol, labels)
+        fbo = gl_ctx.simple_framebuffer((200, 200))
+        fbo.use()
+        r.render(fbo, (0, 0, 200, 200), cam, lut, RenderSettings(mode="nearest", shading=False))
+        img = np.frombuffer(fbo.read(components=3), np.uint8).reshape(200, 200, 3)[::-1]
+        hits = 0
+        for y in range(1, 200, 4):
+            for x in range(1, 200, 4):
+                v = r.pick(x, y)
+                if v is None:
+                    continue
+                k = v - 10
+                want = np.round(np.array([(k % 251) / 250.0, (k // 251) / 20.0, 1.0]) * 255)
+                assert np.abs(img[y, x].astype(int) - want).max() <= 1, (x, y, v)
+                hits += 1
+        assert hits > 1000
+        assert max(r.pick(x, y) or 0 for x in range(0, 200, 2) for y in range(0, 200, 2)) > 4106
+        fbo.release()
+    finally:
+        r.release()
