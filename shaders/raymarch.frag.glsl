@@ -24,12 +24,15 @@
 // leaving the object the local result is composited ONCE into the global buffer.
 //
 // Opacity is defined per voxel-length step and corrected for the actual step,
-// α' = 1 − (1 − α)^(Δs/Δs₀), so the picture does not change when the step does.  Rays stop when
-// the accumulated alpha passes u_ert (early ray termination).
+// α' = 1 − (1 − α)^(Δs/Δs₀), so the picture does not change when the step does (the renderer
+// uploads LUT and transfer-function alphas already corrected).  Rays stop when the accumulated
+// alpha passes u_ert (early ray termination).  With SHADING, dvr and iso objects are lit with the
+// normal where the ray entered them (a surface look; inside an object there is no gradient),
+// contour objects use the normal at every sample for their silhouette weight.
 //
-// SKIP: exact ID-based space skipping.  u_bricks holds one flag per B³ brick, 1 where the
+// SKIP: exact ID-based space skipping.  u_bricks holds one code per B³ brick, 0 unless the
 // brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick whose
-// flag is 0 can only see out-of-focus IDs, which count as anonymous, so all samples up to the
+// code is 0 can only see out-of-focus IDs, which count as anonymous, so all samples up to the
 // ray's exit from that brick are skipped and marching resumes at the next k on the grid: the image
 // with skipping equals the image without.  The same per-brick code also says whether the brick
 // holds an out-of-focus ID (if not, the per-corner focus look-ups are skipped) and, when its
