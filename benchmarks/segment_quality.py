@@ -130,7 +130,7 @@ def variants(quick: bool, k: int):
     }
     if not quick:
         v.update({
-            "Fisher 1 sweep": base.replace(fisher_sweeps=1),
+            "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
             "weighted k-means centres": base.replace(centres="weighted_kmeans"),
             "ward centres": base.replace(centres="ward"),

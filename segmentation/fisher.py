@@ -90,7 +90,8 @@ def fisher_refine(X, labels, *, k: int, reading: str = "sum_sq", sweeps: int = 3
     Returns
     -------
     labels : ndarray (n,) uint8 (a new array)
-    info : dict with ``j_before``, ``j_after``, ``moves`` (total), ``sweeps`` (done).
+    info : dict with ``j_before``, ``j_after``, ``moves`` (total), ``sweeps`` (done), and the
+      refined clusters' ``counts`` (k,) and ``centres`` (k, d).
 
     Examples
     --------
@@ -127,4 +128,8 @@ def fisher_refine(X, labels, *, k: int, reading: str = "sum_sq", sweeps: int = 3
         done += 1
         if j - j_start <= tol * abs(j_start):
             break
-    return out, {"j_before": j0, "j_after": float(j), "moves": total, "sweeps": done}
+    nz = cnt > 0
+    centres = np.zeros(S.shape)
+    centres[nz] = S[nz] / cnt[nz, None]
+    return out, {"j_before": j0, "j_after": float(j), "moves": total, "sweeps": done,
+                 "counts": cnt.astype(np.int64), "centres": centres}

@@ -100,7 +100,7 @@ class SegmentParams:
     kmeans_rounds: int = 3
     busyness_weight: float = 0.0
     fisher: str = "sum_sq"
-    fisher_sweeps: int = 3
+    fisher_sweeps: int = 1
     fisher_tol: float = 1e-4
     fisher_min_fraction: float = 0.9
     fisher_scope: str = "all"

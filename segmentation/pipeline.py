@@ -371,11 +371,8 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
                                      cancel=cancel, progress=ph.sub())
         report.j_before, report.j_after = info["j_before"], info["j_after"]
         report.fisher_moves = info["moves"]
-        counts = np.bincount(labels[labels != _INVALID], minlength=k_used)[:k_used]
-        ok = labels != _INVALID
-        for f in range(d):  # centres of the refined clusters (the vote gate uses them)
-            sums = np.bincount(labels[ok], weights=X[ok, f], minlength=k_used)[:k_used]
-            centres[counts > 0, f] = sums[counts > 0] / counts[counts > 0]
+        counts = info["counts"]
+        centres[counts > 0] = info["centres"][counts > 0]  # refined (the vote gate uses them)
     ph.end()
 
     labels = labels.reshape(sub_shape)
@@ -402,7 +399,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
                                         gate=params.vote_gate, cancel=cancel, return_changes=True)
         report.vote_changes = changes
     del edges, X
-    counts = np.bincount(labels[labels != _INVALID].ravel(), minlength=k_used)[:k_used]
+    counts = np.bincount(labels.ravel(), minlength=256)[:k_used]  # 255 (outside) is dropped
     if params.background == "darkest":
         bg = 0
     elif params.background == "largest":

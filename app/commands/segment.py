@@ -136,8 +136,6 @@ def run(args) -> int:
     try:
         res = seg.segment(vol.data, k=args.k or None, params=params, spacing=vol.spacing,
                           channel_axis=vol.channel_axis, mask=mask, progress=_Progress())
-    except seg.Cancelled:
-        raise
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.input) from None
 
