@@ -119,6 +119,10 @@ class VolumeRenderer:
         self._range = (lo, hi if hi > lo else lo + 1.0)
         self._default_tf = default_transfer_function_for(volume)
         self.textures.set_intensity(volume.data, *self._range)
+        from .gpu.bricks import intensity_ranges
+
+        self._intensity_ranges = intensity_ranges(volume.data, *self._range, brick=self.brick_size)
+        self._last_vis_key = None
         self.volume = volume
         self.textures.forget("objects")  # ramps are normalised by the range
         self.textures.forget("tf")
@@ -209,18 +213,31 @@ class VolumeRenderer:
         else:
             self.textures.set_table("lut", np.zeros((1, 4), np.float32))
             self.textures.set_table("objects", np.zeros((1, 4), np.float32))
+        tf_alpha = None
         if not tagged or settings.context:
             tf = settings.transfer_function or self._default_tf
             table = transfer_table(tf, lo, hi)
             table[:, 3] = 1.0 - np.power(1.0 - np.clip(table[:, 3], 0, 1), settings.step)
             self.textures.set_tf(table)
+            tf_alpha = table[:, 3] * (settings.context_opacity if tagged else 1.0)
         elif "tf" not in self.textures.tex:
             self.textures.set_tf(np.zeros((TF_SIZE, 4), np.float32))
-        skip = tagged and settings.skip and not settings.context and self._occupancy is not None
+        # Skipping: tagged modes skip bricks without a visible object (and, with context, where the
+        # transfer function is also transparent over the brick's intensity range); the baseline
+        # skips bricks where the transfer function is transparent (classic empty-space skipping).
+        skip = settings.skip and (self._occupancy is not None or not tagged)
         if skip:
-            key = focus.tobytes()
+            from .gpu.bricks import transfer_visible
+
+            tf_vis = None if tf_alpha is None else transfer_visible(self._intensity_ranges, tf_alpha)
+            key = (tagged, None if focus is None else focus.tobytes(),
+                   None if tf_vis is None else tf_vis.tobytes())
             if key != self._last_vis_key:
-                self.textures.set_bricks(self._occupancy.codes(focus))
+                if tagged:
+                    codes = self._occupancy.codes(focus, tf_vis)
+                else:
+                    codes = tf_vis.astype(np.uint32)
+                self.textures.set_bricks(codes)
                 self._last_vis_key = key
         elif "bricks" not in self.textures.tex:
             self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))

@@ -13,7 +13,9 @@ early termination, no ID skipping) — the comparator, with the CT preset transf
 and lung clear, soft tissue faint, bone opaque: it shows the anatomy the tagged pictures show);
 ``baseline, grey-ramp TF`` is the same with the generic ramp over the value range, which turns
 the body opaque near the skin so early termination stops rays sooner (given for honesty: ratios
-depend on the comparator's transfer function); tagged modes use the demo LUT; vispy runs
+depend on the comparator's transfer function); ``baseline+skip`` adds classic empty-space
+skipping (bricks where the transfer function is transparent over the brick's intensity range) —
+not part of the comparator, shown for completeness; tagged modes use the demo LUT; vispy runs
 ``scene.visuals.Volume`` (method "translucent", relative_step_size 1) with the same transfer
 function, volume, camera and size, in a child process (benchmarks/vispy_reference.py).  Samples
 per frame are counted by the shader; "in objects" is the floor skipping could reach (samples that
@@ -37,6 +39,7 @@ TARGETS = [("nearest+skip", "baseline", 0.5), ("snap+skip", "baseline", 1.0),
 
 def _rows(shaded: bool):
     rows = [("baseline", "baseline", False, False), ("baseline, grey-ramp TF", "baseline", False, False),
+            ("baseline+skip (TF-empty bricks)", "baseline", True, False),
             ("rgba", "rgba", False, False),
             ("nearest", "nearest", False, False), ("nearest+skip", "nearest", True, False),
             ("snap", "snap", False, False), ("snap+skip", "snap", True, False),

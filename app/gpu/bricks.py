@@ -121,6 +121,51 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
     return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
 
 
+@njit(cache=True, parallel=True)
+def _ranges(data, lo, scale, brick, grid, out):
+    nx, ny, nz = data.shape
+    for bx in prange(grid[0]):
+        for by in range(grid[1]):
+            for bz in range(grid[2]):
+                mn = np.inf
+                mx = -np.inf
+                for i in range(max(bx * brick - 1, 0), min((bx + 1) * brick + 1, nx)):
+                    for j in range(max(by * brick - 1, 0), min((by + 1) * brick + 1, ny)):
+                        for k in range(max(bz * brick - 1, 0), min((bz + 1) * brick + 1, nz)):
+                            v = data[i, j, k]
+                            if v < mn:
+                                mn = v
+                            if v > mx:
+                                mx = v
+                out[bx, by, bz, 0] = (mn - lo) * scale
+                out[bx, by, bz, 1] = (mx - lo) * scale
+
+
+def intensity_ranges(data: np.ndarray, lo: float, hi: float, brick: int = DEFAULT_BRICK) -> np.ndarray:
+    """(bx, by, bz, 2) float32 (min, max) of the data over each brick's footprint, mapped to [0, 1]
+    by ``(v - lo) / (hi - lo)`` as the intensity texture is.  Trilinear samples in a brick lie in
+    that range, so a transfer function that is transparent over it makes the brick skippable."""
+    grid = brick_grid(data.shape, brick)
+    out = np.empty(tuple(grid) + (2,), np.float32)
+    span = (hi - lo) if hi > lo else 1.0
+    _ranges(np.ascontiguousarray(data), float(lo), 1.0 / float(span), int(brick), np.array(grid, np.int64), out)
+    return out
+
+
+def transfer_visible(ranges: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """(bx, by, bz) bool: the transfer function's ``alpha`` table (n entries over [0, 1], read with
+    linear filtering) is non-zero somewhere in the brick's intensity range.
+
+    Conservative by one table entry and 1e-4 on each side (R16 rounding), so never wrongly False.
+    """
+    a = np.asarray(alpha, np.float64) > 0
+    n = len(a)
+    lo = np.clip(np.floor((ranges[..., 0] - 1e-4) * (n - 1)).astype(np.int64), 0, n - 1)
+    hi = np.clip(np.ceil((ranges[..., 1] + 1e-4) * (n - 1)).astype(np.int64), 0, n - 1)
+    cum = np.concatenate([[0], np.cumsum(a)])  # number of non-zero entries in [lo, hi]
+    return (cum[hi + 1] - cum[lo]) > 0
+
+
 class BrickOccupancy:
     """Per-brick ID sets of a label volume, and the per-brick visibility derived from a focus mask.
 
@@ -174,13 +219,14 @@ class BrickOccupancy:
         vis[self.bricks[f[self.ids]]] = 1
         return vis.reshape(self.grid)
 
-    def codes(self, focus: np.ndarray) -> np.ndarray:
+    def codes(self, focus: np.ndarray, also_visible: np.ndarray | None = None) -> np.ndarray:
         """(bx, by, bz) uint32 per-brick codes for the shader (``u_bricks``).
 
         0 = invisible (skip).  Otherwise bit 0 = 1, bit 1 = the footprint holds a non-zero ID
         that is out of focus (so corner IDs must go through the focus map), bits 2.. = the single
-        ID the footprint holds when it holds exactly one (every sampling rule then returns it
-        without reading the ID texture), else 0.
+        ID the footprint holds when it holds exactly one and that one is in focus (every sampling
+        rule then returns it without reading the ID texture), else 0.  ``also_visible`` (bool
+        per brick) marks bricks visible for another reason — the context transfer function.
         """
         f = np.zeros(max(self.n_ids, len(focus)), bool)
         f[:len(focus)] = np.asarray(focus, bool)
@@ -189,11 +235,13 @@ class BrickOccupancy:
         focused = f[self.ids]
         vis = np.zeros(n_bricks, bool)
         vis[self.bricks[focused]] = True
+        if also_visible is not None:
+            vis |= np.asarray(also_visible, bool).ravel()
         needs = np.zeros(n_bricks, bool)
         needs[self.bricks[(~focused) & (self.ids != 0)]] = True
         count = np.bincount(self.bricks, minlength=n_bricks)
         single = np.zeros(n_bricks, np.uint32)
-        one = count[self.bricks] == 1
+        one = (count[self.bricks] == 1) & focused
         single[self.bricks[one]] = self.ids[one]
         code = np.where(vis, 1 | (needs.astype(np.uint32) << 1) | (single << 2), 0).astype(np.uint32)
         return code.reshape(self.grid)

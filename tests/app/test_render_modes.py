@@ -245,3 +245,32 @@ def test_more_than_4096_ids_use_the_wrapped_table(gl_ctx):
         fbo.release()
     finally:
         r.release()
+
+
+@pytest.mark.parametrize("mode,context", [("baseline", False), ("snap", True), ("nearest", True),
+                                          ("membership", True), ("rgba", True)])
+@pytest.mark.parametrize("shading", [False, True])
+def test_transfer_function_skipping_is_exact(gl_ctx, scene, mode, context, shading):
+    """Baseline skips bricks where the TF is transparent; tagged modes with context skip bricks
+    where no visible object is and the context TF is transparent too."""
+    vol, labels, lut, cam = scene
+    lut2 = lut.copy()
+    lut2.update(int(labels.values[2]), visible=False)
+    r = VolumeRenderer(gl_ctx, brick_size=8)
+    r.measure_samples = True
+    fbo = gl_ctx.simple_framebuffer((96, 96))
+    try:
+        r.set_volume(vol, labels)
+        out = {}
+        for skip in (False, True):
+            fbo.use()
+            fbo.clear()
+            st = r.render(fbo, (0, 0, 96, 96), cam, lut2, RenderSettings(
+                mode=mode, skip=skip, shading=shading, context=context, context_opacity=0.3))
+            out[skip] = (np.frombuffer(fbo.read(components=4), np.uint8), st)
+        assert out[False][0].reshape(96, 96, 4)[..., :3].max() > 30
+        assert np.array_equal(out[False][0], out[True][0])
+        assert out[True][1].skipped_fraction > 0.2
+    finally:
+        fbo.release()
+        r.release()
