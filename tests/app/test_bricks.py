@@ -98,3 +98,23 @@ def test_codes_flag_visibility_focus_map_and_single_ids():
     c = occ.codes(np.array([False, True, True, True, False])).ravel()
     assert c[1] == 1 | 2                           # 4 is out of focus here: the focus map is needed
     assert c[2] == 0
+
+
+def test_intensity_ranges_cover_each_dilated_footprint_and_tf_visibility():
+    from app.gpu.bricks import intensity_ranges, transfer_visible
+
+    rng = np.random.default_rng(8)
+    data = rng.normal(0, 1, (20, 12, 9)).astype(np.float32)
+    r = intensity_ranges(data, -4.0, 4.0, brick=8)
+    for bx in range(3):
+        for by in range(2):
+            for bz in range(2):
+                sl = tuple(slice(max(g * 8 - 1, 0), min((g + 1) * 8 + 1, n))
+                           for g, n in zip((bx, by, bz), data.shape))
+                block = (data[sl] + 4.0) / 8.0
+                assert np.isclose(r[bx, by, bz, 0], block.min()) and np.isclose(r[bx, by, bz, 1], block.max())
+    alpha = np.zeros(256)
+    assert not transfer_visible(r, alpha).any()
+    alpha[255] = 0.1  # only values at the very top: visible only where a brick reaches them
+    vis = transfer_visible(r, alpha)
+    assert vis.sum() == (r[..., 1] >= 254 / 255 - 1e-4).sum()
