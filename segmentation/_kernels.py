@@ -360,6 +360,31 @@ def majority_vote(lab, protect, out, nlab, invalid, min_votes, feats, centres, g
             if v == invalid or (use_protect and protect[a, b, c]):
                 out[a, b, c] = v
                 continue
+            # fast path: inside a uniform region nothing can change
+            uniform = True
+            for da in range(-1, 2):
+                aa = a + da
+                if aa < 0 or aa >= A:
+                    continue
+                for db in range(-1, 2):
+                    bb = b + db
+                    if bb < 0 or bb >= B:
+                        continue
+                    for dc in range(-1, 2):
+                        cc = c + dc
+                        if cc < 0 or cc >= C:
+                            continue
+                        u = lab[aa, bb, cc]
+                        if u != v and u != invalid:
+                            uniform = False
+                            break
+                    if not uniform:
+                        break
+                if not uniform:
+                    break
+            if uniform:
+                out[a, b, c] = v
+                continue
             for da in range(-1, 2):
                 aa = a + da
                 if aa < 0 or aa >= A:
