@@ -36,10 +36,10 @@ def ct_transfer_function() -> list[tuple[float, float, float, float, float]]:
 
 
 def default_transfer_function_for(volume) -> list[tuple[float, float, float, float, float]]:
-    """What ``transfer_function=None`` means for ``volume``: the CT preset for data in HU
-    (``metadata["units"] == "HU"``), else the grey ramp over the value range."""
-    if str(volume.metadata.get("units", "")).upper() == "HU":
-        return ct_transfer_function()
+    """What ``transfer_function=None`` means for ``volume``: the grey ramp over its value range.
+
+    (For CT, :func:`ct_transfer_function` usually shows more; callers pick it explicitly.)
+    """
     return transfer_function_for_range(*volume.value_range())
 
 
@@ -146,9 +146,9 @@ class RenderSettings:
         ID-based brick skipping (exact: the picture does not change).
     transfer_function
         Points ``(value, r, g, b, a)`` of the baseline/context transfer function, ``value`` in data
-        units, ``a`` the opacity per voxel-length step.  ``None`` (the default) means
-        :func:`default_transfer_function_for` the volume: a CT preset for data in Hounsfield
-        units, otherwise the grey ramp stretched over the value range.
+        units, ``a`` the opacity per voxel-length step.  ``None`` (the default) means the grey
+        ramp stretched over the volume's value range (:func:`transfer_function_for_range`);
+        :func:`ct_transfer_function` is a preset for CT in Hounsfield units.
     context, context_opacity
         Draw anonymous/unfocused voxels faintly through the baseline transfer function.
     clip_min, clip_max

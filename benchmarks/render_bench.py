@@ -81,7 +81,7 @@ def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: 
     from app.camera import OrbitCamera
     from app.gpu.context import headless_context
     from app.render import VolumeRenderer
-    from app.render_settings import RenderSettings, default_transfer_function_for, transfer_function_for_range
+    from app.render_settings import RenderSettings, ct_transfer_function, transfer_function_for_range
     from assets.demo import load_demo
 
     t0 = time.perf_counter()
@@ -93,7 +93,7 @@ def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: 
     fbo = ctx.framebuffer(color_attachments=[colour])
     fbo.use()
     cam = OrbitCamera.framing(vol.affine, vol.data.shape)
-    tf = default_transfer_function_for(vol)
+    tf = ct_transfer_function()  # the demo is CT in HU
     results = {}
     try:
         for name, mode, skip, shading in _rows(shaded):

@@ -199,7 +199,7 @@ def _load(args):
 
 def _settings_and_camera(args, vol, labels, lut):
     from ..camera import OrbitCamera
-    from ..render_settings import RenderSettings
+    from ..render_settings import RenderSettings, ct_transfer_function
 
     mode = args.mode
     if labels is None and mode != "baseline":
@@ -215,9 +215,12 @@ def _settings_and_camera(args, vol, labels, lut):
     for v, m in parse_object_modes(args.object_mode).items():
         labels.compact_of(v)
         lut.update(v, mode=m)
+    # CT in Hounsfield units gets the CT preset for the baseline/context transfer function
+    is_ct = str(vol.metadata.get("units", "")).upper() == "HU"
     settings = RenderSettings(mode=mode, step=args.step, shading=args.shading == "on",
                               skip=not args.no_skip, context=args.context == "on",
-                              background=parse_background(args.background), cost_view=args.cost_view)
+                              background=parse_background(args.background), cost_view=args.cost_view,
+                              transfer_function=ct_transfer_function() if is_ct else None)
     cam = OrbitCamera.framing(vol.affine, vol.data.shape)
     if args.view:
         cam.set_view(args.view)
