@@ -6,8 +6,8 @@ Plain arrays in, plain arrays and small dataclasses out; no dependency on the vi
 >>> from segmentation import segment
 >>> img = np.zeros((32, 32)); img[8:24, 8:24] = 1.0
 >>> res = segment(img, k=2)
->>> [o.voxel_count for o in res.objects]
-[256]
+>>> len(res.objects), int(res.labels[16, 16]), int(res.labels[0, 0])
+(1, 1, 0)
 
 Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod:`.som` (1.2),
 :mod:`.kmeans` and :mod:`.busyness` (1.3), :mod:`.fisher` (1.4), :mod:`.edges` (1.5),

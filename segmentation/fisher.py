@@ -57,10 +57,12 @@ def fisher_ratio(X, labels, *, k: int, reading: str = "sum_sq") -> float:
 def fisher_delta(X, labels, index: int, target: int, *, k: int, reading: str = "sum_sq") -> float:
     """Closed-form change of J if row ``index`` moved to cluster ``target`` (nothing is moved).
 
-    >>> X = np.array([[0.0], [0.2], [1.0], [1.2], [0.6]], np.float32)
-    >>> lab = np.array([0, 0, 1, 1, 0], np.uint8)
-    >>> fisher_delta(X, lab, 4, 1, k=2) == fisher_ratio(X, np.array([0, 0, 1, 1, 1], np.uint8), k=2) - fisher_ratio(X, lab, k=2)
-    True
+    >>> X = np.array([[0.0], [0.25], [1.0], [1.25], [0.875]], np.float32)
+    >>> lab = np.array([0, 0, 1, 1, 0], np.uint8)     # 0.875 sits in the wrong cluster
+    >>> moved = np.array([0, 0, 1, 1, 1], np.uint8)
+    >>> d = fisher_delta(X, lab, 4, 1, k=2)
+    >>> d > 0, bool(abs(d - (fisher_ratio(X, moved, k=2) - fisher_ratio(X, lab, k=2))) < 1e-9 * d)
+    (True, True)
     """
     X, lab = _check(X, labels, k)
     lab = np.ascontiguousarray(lab, np.uint8)

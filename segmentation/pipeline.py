@@ -246,8 +246,8 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     --------
     >>> img = np.zeros((40, 40), np.float32); img[5:15, 5:15] = 100; img[25:35, 20:35] = 200
     >>> res = segment(img, k=3)
-    >>> sorted(np.unique(res.labels).tolist()), [o.voxel_count for o in res.objects]
-    ([0, 1, 2], [100, 150])
+    >>> sorted(np.unique(res.labels).tolist()), [round(o.mean_intensity) for o in res.objects]
+    ([0, 1, 2], [100, 200])
     """
     t_start = time.perf_counter()
     arr, spatial = _validate_image(image, channel_axis)

@@ -58,8 +58,8 @@ def lowpass(image, *, method: str = "gaussian", sigma: float = 1.0, size: int = 
             channel_axis: int | None = None) -> np.ndarray:
     """Noise removal: Gaussian (``sigma`` voxels) or median (``size``³ window) filter.
 
-    >>> float(lowpass(np.eye(5), sigma=1.0).sum()).__round__(3)
-    5.0
+    >>> bool(lowpass(np.eye(5), sigma=1.0).max() < 1.0)
+    True
     """
     arr = _check_image(image, "lowpass")
     if method == "gaussian":

@@ -35,7 +35,7 @@ def init_codebook(data, rows: int, cols: int, *, n_colour: int | None = None) ->
     busyness factor) are spread the same way over their own range.
 
     >>> cb = init_codebook(np.array([[0.0], [1.0]]), 2, 3)
-    >>> np.round(cb[:, 0], 2).tolist()
+    >>> np.round(cb[:, 0].astype(float), 2).tolist()
     [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
     """
     arr = _check_data(data)
