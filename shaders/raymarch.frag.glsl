@@ -112,7 +112,7 @@ vec3 object_normal(vec3 p, uint id) {
 #ifdef NORMALS_INTENSITY
     return intensity_gradient(p);
 #else
-    return membership_normal(p);
+    return membership_normal(p, id);
 #endif
 }
 

@@ -31,8 +31,28 @@ vec3 intensity_gradient(vec3 p) {
                 intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
 }
 
-vec3 membership_normal(vec3 p) {
-    vec3 e = texelFetch(u_normals, clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1), 0).rgb;
+// The stored normal of object `id` near p: that of the nearest voxel if it belongs to `id`,
+// otherwise of the heaviest corner of p's cell that does (snap/membership can give a sample an ID
+// its nearest voxel does not hold; that voxel's normal belongs to another object — often a
+// hidden one — and would light the surface with a wrong direction).
+vec3 membership_normal(vec3 p, uint id) {
+    ivec3 v = clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1);
+#ifndef MODE_NEAREST
+    if (texelFetch(u_ids, v, 0).r != id) {
+        vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
+        ivec3 a = ivec3(floor(q));
+        vec3 t = q - vec3(a);
+        float best = -1.0;
+        for (int k = 0; k < 8; ++k) {
+            ivec3 d = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+            ivec3 c = min(a + d, u_shape - 1);
+            vec3 wt = mix(1.0 - t, t, vec3(d));
+            float w = wt.x * wt.y * wt.z;
+            if (texelFetch(u_ids, c, 0).r == id && w > best) { best = w; v = c; }
+        }
+    }
+#endif
+    vec3 e = texelFetch(u_normals, v, 0).rgb;
     if (e.r == 0.0) return vec3(0.0);               // inside an object: no gradient stored
     return e * (255.0 / 127.0) - (128.0 / 127.0);
 }
