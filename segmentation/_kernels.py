@@ -226,12 +226,16 @@ def fisher_j(cnt, S, Q, reading):
 
 
 @njit(cache=True)
-def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo, hi):
+def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo, hi,
+                 nearest_only):
     """Sequential sweep over rows ``lo..hi-1``: move a row to the cluster that raises J most, if any raises it.
 
     ``cnt, S, Q`` are updated in place.  ``cand[i]`` False skips row ``i`` (an empty ``cand`` = all rows).  A move out of
     cluster c is refused when it would leave fewer than ``min_size[c]`` members (the guard without
-    which eq. 4 drains a cluster).  Returns (moves, J after the sweep).
+    which eq. 4 drains a cluster).  With ``nearest_only`` the only candidate target is the
+    cluster whose current mean is nearest to the row (other than its own): eq. 4 alone happily
+    dumps a bright outlier into the huge background cluster, whose statistics it barely moves.
+    Returns (moves, J after the sweep).
     """
     n, d = X.shape
     k = cnt.shape[0]
@@ -279,9 +283,24 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
         best_J = J * (1.0 + tol) if J > 0 else J + tol
         best_P = 0.0
         best_D = 0.0
+        only = -1
+        if nearest_only:
+            bestd = np.inf
+            for b in range(k):
+                if b == a or cnt[b] <= 0:
+                    continue
+                dist = 0.0
+                for f in range(d):
+                    diff = X[i, f] - mean[b, f]
+                    dist += diff * diff
+                if dist < bestd:
+                    bestd = dist
+                    only = b
         for b in range(k):
             if b == a or cnt[b] <= 0:
                 continue  # empty clusters stay empty: J is defined over the present clusters
+            if nearest_only and b != only:
+                continue
             nb = cnt[b] + 1.0
             mmb = 0.0
             for f in range(d):

@@ -73,7 +73,7 @@ def fisher_delta(X, labels, index: int, target: int, *, k: int, reading: str = "
 
 def fisher_refine(X, labels, *, k: int, reading: str = "sum_sq", sweeps: int = 3,
                   tol: float = 1e-4, min_fraction: float = 0.5, candidates=None,
-                  cancel=None, progress=None):
+                  nearest_only: bool = False, cancel=None, progress=None):
     """Move voxels between clusters while that raises J (eq. 4); returns (labels, info).
 
     Parameters
@@ -87,6 +87,8 @@ def fisher_refine(X, labels, *, k: int, reading: str = "sum_sq", sweeps: int = 3
     min_fraction : float — the guard: cluster i never drops below ``min_fraction · n_i``
       members (n_i before refinement), and never below 1.
     candidates : bool ndarray (n,) or None — only these rows may move (e.g. ambiguous voxels).
+    nearest_only : bool — a row may only move to the nearest other cluster (by current means);
+      without it eq. 4 moves bright outliers into the largest cluster, however far it is.
     cancel, progress : callables, checked/reported every 2²⁰ rows.
 
     Returns
@@ -121,7 +123,8 @@ def fisher_refine(X, labels, *, k: int, reading: str = "sum_sq", sweeps: int = 3
         j_start = j
         for lo in range(0, n, _CHUNK):
             hi = min(n, lo + _CHUNK)
-            moves, j = _kernels.fisher_sweep(X, out, cnt, S, Q, r, min_size, cand, 0.0, 255, lo, hi)
+            moves, j = _kernels.fisher_sweep(X, out, cnt, S, Q, r, min_size, cand, 0.0, 255, lo,
+                                             hi, bool(nearest_only))
             total += int(moves)
             if cancel is not None and cancel():
                 raise Cancelled("segmentation cancelled during Fisher refinement")

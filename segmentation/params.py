@@ -18,6 +18,7 @@ _CHOICES = {
     "centres": ("weighted_kmeans", "ward", "even", "even_mid"),
     "fisher": ("off", "sum_sq", "sum"),
     "fisher_scope": ("all", "ambiguous"),
+    "fisher_targets": ("nearest", "all"),
     "background": ("darkest", "largest", "none"),
 }
 
@@ -61,6 +62,9 @@ class SegmentParams:
         (relative) over a sweep.  ``fisher_min_fraction`` is the guard: no cluster is drained below
         that fraction of its size before refinement.  ``fisher_scope="ambiguous"`` only lets voxels
         whose nearest/second-nearest centre distance ratio exceeds ``fisher_ambiguity`` move.
+        ``fisher_targets="nearest"`` lets a voxel move only to the nearest other cluster; with
+        ``"all"`` (eq. 4 alone) the Σv² reading moved every lesion voxel of the phantom into
+        the air cluster.
     edges : bool
         1.5 protect Sobel edge voxels from the vote.  Thin edges (non-maximum suppression) above
         ``edge_threshold`` × the Otsu threshold of the magnitude; pieces closer than
@@ -104,6 +108,7 @@ class SegmentParams:
     fisher_tol: float = 1e-4
     fisher_min_fraction: float = 0.9
     fisher_scope: str = "all"
+    fisher_targets: str = "nearest"
     fisher_ambiguity: float = 0.8
     edges: bool = False
     edge_threshold: float = 1.0

@@ -368,6 +368,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         labels, info = fisher_refine(X, labels, k=k_used, reading=params.fisher,
                                      sweeps=params.fisher_sweeps, tol=params.fisher_tol,
                                      min_fraction=params.fisher_min_fraction, candidates=cand,
+                                     nearest_only=params.fisher_targets == "nearest",
                                      cancel=cancel, progress=ph.sub())
         report.j_before, report.j_after = info["j_before"], info["j_after"]
         report.fisher_moves = info["moves"]

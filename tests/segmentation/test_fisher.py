@@ -63,3 +63,18 @@ def test_masked_rows_never_move():
     lab = np.array([0, 0, 255, 1, 0], np.uint8)
     new, _ = fisher_refine(X, lab, k=2, reading="sum", min_fraction=0.0)
     assert new[2] == 255
+
+
+def test_nearest_only_keeps_bright_outliers_out_of_the_big_dark_cluster():
+    # a huge dark cluster, a mid one, a bright one with a few very bright outliers: eq. 4
+    # alone (Σv²) raises J by dumping the outliers into the far dark cluster
+    rng = np.random.default_rng(7)
+    parts = [rng.normal(-0.9, 0.05, 20000), rng.normal(0.0, 0.05, 3000),
+             rng.normal(0.5, 0.05, 2000), np.full(30, 1.0)]
+    X = np.concatenate(parts).astype(np.float32)[:, None]
+    lab = np.repeat(np.array([0, 1, 2, 2], np.uint8), [len(p) for p in parts])
+    free, _ = fisher_refine(X, lab, k=3, reading="sum_sq", min_fraction=0.9)
+    assert np.any(free[-30:] == 0)  # the pathology, measured (6 of the 30 here)
+    near, info = fisher_refine(X, lab, k=3, reading="sum_sq", min_fraction=0.9, nearest_only=True)
+    assert not np.any(near[-30:] == 0)
+    assert info["j_after"] >= info["j_before"]
