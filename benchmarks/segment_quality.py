@@ -123,6 +123,7 @@ def variants(quick: bool, k: int):
         "no Fisher": base.replace(fisher="off"),
         "Fisher Σv (sum reading)": base.replace(fisher="sum"),
         "Fisher ambiguous only": base.replace(fisher_scope="ambiguous"),
+        "Fisher to any cluster (eq. 4 alone)": base.replace(fisher_targets="all"),
         "+edges": base.replace(edges=True),
         "no vote": base.replace(vote_iterations=0),
         "+busyness 0.25": base.replace(busyness_weight=0.25),
@@ -170,11 +171,13 @@ def run_phantoms(n: int, settings, quick: bool, seed: int = 1):
     for setting in settings:
         img, truth = make_phantom(n, setting=setting, seed=seed)
         results = {}
+        lesion_lost = {}
         for name, params in variants(quick, k).items():
             t0 = time.perf_counter()
             res = segment(img, k=k, params=params)
             dt = time.perf_counter() - t0
             results[name] = (cluster_labels(res), dt, res.report)
+            lesion_lost[name] = int(np.count_nonzero((truth == 5) & (res.labels == 0)))
         for name, lab in baselines(img, k).items():
             results[name] = (lab, float("nan"), None)
         for name, (lab, dt, rep) in results.items():
@@ -183,6 +186,8 @@ def run_phantoms(n: int, settings, quick: bool, seed: int = 1):
             if rep is not None and rep.j_before is not None:
                 extra = {"j_before": rep.j_before, "j_after": rep.j_after,
                          "moves": rep.fisher_moves}
+            if name in lesion_lost:
+                extra["lesion_in_background"] = lesion_lost[name]
             rows.append({"setting": setting, "method": name, "fg_ari": ari,
                          "dice": dict(zip([CLASS_NAMES[i] for i in range(k)], dice.round(4))),
                          "seconds": dt, **extra})
@@ -203,6 +208,8 @@ def print_phantom_table(rows, n):
             note = ""
             if "j_before" in r:
                 note = f"J {r['j_before']:.3g}→{r['j_after']:.3g}, {r['moves']} moves"
+            if r.get("lesion_in_background"):
+                note += f"; {r['lesion_in_background']} lesion voxels → ID 0"
             print(f"| {r['method']} | {r['fg_ari']:.3f} | "
                   + " | ".join(f"{r['dice'][c]:.3f}" for c in names) + f" | {note} |")
         d = next(r for r in sub if r["method"] == "default")
