@@ -52,6 +52,12 @@ uint sample_nearest(vec3 p) {
 // The 8 corners (raw IDs) and trilinear weights of p's clamp-to-edge cell, corner k in
 // component k of (lo, hi): k = dx + 2dy + 4dz.  Written out without arrays or loops on purpose —
 // a CPU rasteriser (llvmpipe) turns indexed arrays it cannot unroll into slow scratch memory.
+// The last cell read (for picking a shading normal from a corner without fetching again).
+bool g_cell_ok = false;
+ivec3 g_cell_a = ivec3(0);
+uvec4 g_clo = uvec4(0u), g_chi = uvec4(0u);
+vec4 g_wlo = vec4(0.0), g_whi = vec4(0.0);
+
 void cell_corners(vec3 p, out uvec4 clo, out uvec4 chi, out vec4 wlo, out vec4 whi) {
     vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
     ivec3 a = ivec3(floor(q));
@@ -64,6 +70,9 @@ void cell_corners(vec3 p, out uvec4 clo, out uvec4 chi, out vec4 wlo, out vec4 w
     vec4 wxy = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
     wlo = wxy * (1.0 - t.z);
     whi = wxy * t.z;
+    g_cell_ok = true;
+    g_cell_a = a;
+    g_clo = clo; g_chi = chi; g_wlo = wlo; g_whi = whi;
 }
 
 // true when all 8 corners hold the same ID (a "simple" cell: no interpolation needed)

@@ -260,6 +260,7 @@ void main() {
             if (g_acc.a >= u_ert) break;
 #else
             uint id = uniform_id;
+            g_cell_ok = false;   // set by the cell rules when they read a cell at this sample
             if (id == 0u) {
 #if defined(MODE_NEAREST)
                 id = sample_nearest(p);

@@ -31,25 +31,21 @@ vec3 intensity_gradient(vec3 p) {
                 intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
 }
 
-// The stored normal of object `id` near p: that of the nearest voxel if it belongs to `id`,
-// otherwise of the heaviest corner of p's cell that does (snap/membership can give a sample an ID
-// its nearest voxel does not hold; that voxel's normal belongs to another object — often a
-// hidden one — and would light the surface with a wrong direction).
+// The stored normal of object `id` near p: that of the heaviest corner of p's cell that holds
+// `id` (the nearest voxel when it does).  snap/membership can give a sample an ID its nearest
+// voxel does not hold; that voxel's normal belongs to another object — often a hidden one — and
+// would light the surface with a wrong direction (dark speckles).  The cell is the one the
+// sampling rule just read (g_cell_*), so this costs no extra ID fetches.
 vec3 membership_normal(vec3 p, uint id) {
     ivec3 v = clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1);
 #ifndef MODE_NEAREST
-    if (texelFetch(u_ids, v, 0).r != id) {
-        vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
-        ivec3 a = ivec3(floor(q));
-        vec3 t = q - vec3(a);
-        float best = -1.0;
-        for (int k = 0; k < 8; ++k) {
-            ivec3 d = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
-            ivec3 c = min(a + d, u_shape - 1);
-            vec3 wt = mix(1.0 - t, t, vec3(d));
-            float w = wt.x * wt.y * wt.z;
-            if (texelFetch(u_ids, c, 0).r == id && w > best) { best = w; v = c; }
-        }
+    if (g_cell_ok) {
+        vec4 sl = mix(vec4(-1.0), g_wlo, equal(g_clo, uvec4(id)));
+        vec4 sh = mix(vec4(-1.0), g_whi, equal(g_chi, uvec4(id)));
+        float m = max(max(max(sl.x, sl.y), max(sl.z, sl.w)), max(max(sh.x, sh.y), max(sh.z, sh.w)));
+        int k = sl.x == m ? 0 : sl.y == m ? 1 : sl.z == m ? 2 : sl.w == m ? 3
+              : sh.x == m ? 4 : sh.y == m ? 5 : sh.z == m ? 6 : 7;
+        if (m >= 0.0) v = min(g_cell_a + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1), u_shape - 1);
     }
 #endif
     vec3 e = texelFetch(u_normals, v, 0).rgb;
