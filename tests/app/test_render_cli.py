@@ -116,3 +116,17 @@ def test_bench_prints_one_json_line(tmp_path, capsys, files):
     assert res["mode"] == "membership" and res["frames"] == 3 and res["size"] == [48, 48]
     assert res["samples_per_frame"] > 0 and 0 <= res["skipped_fraction"] < 1
     assert res["samples_in_objects_per_frame"] <= res["samples_per_frame"]
+
+
+def test_real_ct_with_labels_renders_the_liver_on_the_image_left(tmp_path, capsys, totalseg_dir):
+    """TotalSegmentator's example CT + labels (liver = 5): anterior view, radiological sides."""
+    ct, seg = totalseg_dir / "example_ct_sm.nii.gz", totalseg_dir / "example_seg.nii.gz"
+    out = tmp_path / "liver.png"
+    rc, _, err = run([ct, "--labels", seg, "--focus", "5", "--shading", "off", "--zoom", "2",
+                      "--size", "128x128", "-o", out], capsys)
+    assert rc == 0, err
+    img = png(out)
+    lit = img[..., :3].max(-1) > 0
+    cols = np.nonzero(lit)[1]
+    assert lit.sum() > 300
+    assert cols.mean() < 64  # the patient's right (liver) is on the image left in an anterior view
