@@ -143,7 +143,10 @@ class RenderSettings:
     step
         Raymarch step in voxels (of the finest axis).  Opacity is corrected for it.
     skip
-        ID-based brick skipping (exact: the picture does not change).
+        Exact brick skipping (the picture does not change): tagged modes jump over bricks without
+        an in-focus object (with ``context``, only where the context transfer function is also
+        transparent); ``baseline`` jumps over bricks where its transfer function is transparent.
+        The benchmark's standard-ray-casting comparator runs ``baseline`` with ``skip=False``.
     transfer_function
         Points ``(value, r, g, b, a)`` of the baseline/context transfer function, ``value`` in data
         units, ``a`` the opacity per voxel-length step.  ``None`` (the default) means the grey
