@@ -18,7 +18,8 @@ class ObjectInfo:
     ----------
     id : int — the label value in ``SegmentResult.labels`` (1..N; 0 is anonymous).
     voxel_count : int
-    volume_ml : float — voxel_count × voxel volume (mm³) / 1000.
+    volume_ml : float — voxel_count × voxel volume (mm³) / 1000.  For a 2D image a pixel
+      counts as 1 mm deep, so ``volume_ml * 1000`` is the area in mm².
     bbox : tuple of (lo, hi) index tuples — inclusive lower, exclusive upper corner per axis.
     centroid : tuple of float — mean voxel index per axis.
     mean_intensity : float — mean of the input image (grey, in input units) over the object.

@@ -125,6 +125,9 @@ def run(args) -> int:
     if overlay is not None and overlay.exists() and not args.force:
         raise TagcastError("already exists (the overlay beside OUT); use --force to overwrite "
                            "it", path=overlay)
+    if args.report and Path(args.report).expanduser().exists() and not args.force:
+        raise TagcastError("already exists (the --report file); use --force to overwrite it",
+                           path=Path(args.report).expanduser())
     for w in vol.metadata.get("warnings", []):
         sys.stderr.write(f"tagcast: warning: {w}\n")
     mask = None
@@ -159,8 +162,10 @@ def run(args) -> int:
     for w in rep.warnings:
         sys.stderr.write(f"tagcast: warning: {w}\n")
     for o in res.objects[:20]:
-        print(f"  id {o.id:3d}: {o.voxel_count:9d} voxels {o.volume_ml:10.2f} mL  "
-              f"mean {o.mean_intensity:9.1f}")
+        size = (f"{o.volume_ml * 1000:10.1f} mm²" if vol.is_2d  # 2D: area (1 mm deep pixels)
+                else f"{o.volume_ml:10.2f} mL ")
+        unit = "pixels" if vol.is_2d else "voxels"
+        print(f"  id {o.id:3d}: {o.voxel_count:9d} {unit} {size}  mean {o.mean_intensity:9.1f}")
     if len(res.objects) > 20:
         print(f"  … {len(res.objects) - 20} more (see --report)")
     return 0
