@@ -109,3 +109,13 @@ def test_shared_ct(totalseg_dir, tmp_path):
     assert img.shape == (122, 101, 30)
     np.testing.assert_allclose(img.affine, nib.load(str(totalseg_dir / "example_ct_sm.nii.gz")).affine)
     assert len(np.unique(np.asarray(img.dataobj))) >= 4
+
+
+def test_existing_report_refused_before_any_output(tmp_path, capsys):
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    rep = tmp_path / "rep.json"
+    rep.write_text("{}")
+    out = tmp_path / "seg.nii.gz"
+    assert main(["segment", str(src), "-o", str(out), "--report", str(rep)]) == 2
+    assert "rep.json" in capsys.readouterr().err
+    assert not out.exists() and rep.read_text() == "{}"
