@@ -18,7 +18,7 @@ from . import slices
 from .camera import OrbitCamera
 from .errors import TagcastError
 from .labels import LabelVolume
-from .lut import OBJECT_MODES, LookupTable, LutEntry
+from .lut import OBJECT_MODES, LookupTable
 from .state import Edit, RecentFiles, ViewerState
 from .volume import Volume
 

@@ -30,11 +30,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import tempfile
 from pathlib import Path
 
+from .atomic import atomic_write_text
 from .errors import TagcastError
 from .lut import LookupTable, LutEntry
 
@@ -91,7 +90,7 @@ def save_lut(lut: LookupTable, path, *, force: bool = False, format: str | None 
     if path.exists() and not force:
         raise TagcastError("already exists; refusing to overwrite it (use --force to replace it)", path=path)
     text = {"json": format_json, "slicer": format_slicer, "itksnap": format_itksnap}[fmt](lut)
-    _write_atomic(path, text)
+    atomic_write_text(path, text, force=force)
     return path
 
 
@@ -172,28 +171,6 @@ def _fmt_alpha(a: float) -> str:
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write to a temporary file beside ``path``, then rename it into place."""
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise TagcastError(f"the folder {str(folder)!r} does not exist", path=path)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-        tmp = None
-    except OSError as err:
-        raise TagcastError(f"cannot write the LUT: {err.strerror or err}", path=path) from None
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
 
 
 # ---------------------------------------------------------------------------------------------

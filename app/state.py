@@ -20,7 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_write_text
 from .camera import OrbitCamera
+from .errors import TagcastError
 from .labels import LabelVolume
 from .lut import LookupTable, LutEntry
 from .render_settings import RenderSettings
@@ -122,11 +124,9 @@ class RecentFiles:
         items = items[: self.limit]
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self.path.with_suffix(".json.tmp")
-            tmp.write_text(json.dumps({"recent": items}, indent=1))
-            os.replace(tmp, self.path)
-        except OSError:
-            pass
+            atomic_write_text(self.path, json.dumps({"recent": items}, indent=1), force=True)
+        except (OSError, TagcastError):
+            pass  # recent files are a convenience: an unwritable config folder loses nothing
         return items
 
 

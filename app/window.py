@@ -26,6 +26,7 @@ import glfw  # imported before imgui_bundle so the system glfw is the one used
 import numpy as np
 
 from . import actions
+from .atomic import atomic_write_text
 from .errors import TagcastError
 from .state import ViewerState
 from .viewer_frame import FrameClock, ViewerFrame
@@ -148,15 +149,13 @@ class ViewerWindow:
 
     def _screenshot(self, path, size) -> None:
         """Save the current back buffer as PNG (default name: tagcast-<time>.png in the cwd)."""
-        from PIL import Image
+        from .atomic import atomic_write_png
 
         if path is None:
             path = time.strftime("tagcast-%Y%m%d-%H%M%S.png")
         data = self.ctx.screen.read(viewport=(0, 0, size[0], size[1]), components=3)
         img = np.frombuffer(data, np.uint8).reshape(size[1], size[0], 3)[::-1]
-        tmp = f"{path}.tmp.png"
-        Image.fromarray(img).save(tmp)
-        os.replace(tmp, path)
+        atomic_write_png(path, img, force=True)
         self.state.status = f"screenshot saved: {path}"
 
     # ---- loops -----------------------------------------------------------------------------------
@@ -182,10 +181,7 @@ class ViewerWindow:
                 (ww, wh), (fw, fh) = self.sizes()
                 summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
                                renderer=self.ctx.info.get("GL_RENDERER", ""))
-                tmp = f"{stats}.tmp"
-                with open(tmp, "w") as fh_:
-                    json.dump(summary, fh_, indent=1)
-                os.replace(tmp, stats)
+                atomic_write_text(stats, json.dumps(summary, indent=1), force=True)
         finally:
             self.close()
         return 0

@@ -18,11 +18,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from app.atomic import atomic_write
 from app.errors import TagcastError
 from app.labels import LabelVolume, labels_from_array
 from app.lut import LookupTable, LutEntry, default_colour
@@ -136,25 +136,18 @@ def _read_cache(path: Path, size: int):
 
 
 def _write_cache(path: Path, hu, labels, spacing, names) -> bool:
-    """Write atomically (temporary file in the same folder, then rename); False if impossible."""
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "wb") as f:
+    """Write the cache atomically; False if impossible (the cache is only a shortcut)."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:
             np.savez(f, hu=hu, labels=labels, spacing=np.asarray(spacing, float),
                      version=np.array(cache_key()),
                      names=np.array(json.dumps({str(k): v for k, v in names.items()})))
-        os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, write, force=True)
         return True
-    except OSError:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+    except (OSError, TagcastError):
         return False
-
 
 # ---------------------------------------------------------------------------------------------
 # LUT presets

@@ -39,7 +39,6 @@ Camera correspondence (ours: :class:`app.camera.OrbitCamera`)
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys

@@ -14,9 +14,7 @@ frames with the camera turning and prints one JSON line (keys ``mode``, ``size``
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 from ..errors import TagcastError
@@ -128,22 +126,6 @@ def _check_output(args):
     if not out.parent.exists() if str(out.parent) else False:
         raise TagcastError(f"{out.parent}: the output folder does not exist")
     return out
-
-
-def write_png_atomic(img, out: Path) -> None:
-    """Write an (H, W, 4) uint8 image as PNG via a temporary file in the same folder + rename."""
-    from PIL import Image
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=str(out.parent or "."))
-    os.close(fd)
-    try:
-        Image.fromarray(img, "RGBA").save(tmp, format="PNG")
-        os.replace(tmp, out)
-    except OSError as err:
-        raise TagcastError(f"{out}: cannot write the image ({err.strerror or err})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 # ---- the command ------------------------------------------------------------------------------
@@ -261,7 +243,9 @@ def run(args) -> int:
 
         img = render_image(vol, labels, lut, cam, settings, size, ctx=ctx)
     if out is not None:
-        write_png_atomic(img, out)
+        from ..atomic import atomic_write_png
+
+        atomic_write_png(out, img, force=args.force)
     return 0
 
 

@@ -18,7 +18,7 @@ from .image2d import to_2d_image
 from .validation import RawImage, wrap_read_errors
 
 _UNIT_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "m": 1000.0,
-            "um": 1e-3, "µm": 1e-3, "\u00b5m": 1e-3, "\\u00b5m": 1e-3, "micron": 1e-3,
+            "um": 1e-3, "\u00b5m": 1e-3, "\u03bcm": 1e-3, "\\u00b5m": 1e-3, "micron": 1e-3,
             "microns": 1e-3, "micrometer": 1e-3, "nm": 1e-6, "nanometer": 1e-6,
             "inch": 25.4, "in": 25.4}
 _PAGE_AXES = "ZQITC"  # any single one of these beside Y and X is taken as the slice axis

@@ -8,13 +8,11 @@ An existing target is only replaced with ``force=True`` (the CLI's ``--force``).
 
 from __future__ import annotations
 
-import os
-import secrets
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
+from ..atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
 from ..errors import TagcastError
 from ..labels import LabelVolume
 from ..volume import Volume
@@ -43,33 +41,6 @@ def write_kind(path) -> str:
             return kind
     raise TagcastError("cannot tell the output format from the name; end it with .nii.gz, "
                        ".nii or .nrrd (or .png for 2D)", path=path)
-
-
-def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
-    """Call ``write(tmp_path)`` and move the result onto ``path`` atomically; return ``path``."""
-    target = Path(path).expanduser()
-    if target.is_dir():
-        raise TagcastError("is a folder; give a file name to write", path=target)
-    if not target.parent.is_dir():
-        raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
-    if target.exists() and not force:
-        raise TagcastError("already exists; use --force to overwrite it", path=target)
-    tmp = target.parent / f".tagcast-{secrets.token_hex(4)}-{target.name}"
-    try:
-        write(tmp)
-        os.replace(tmp, target)
-    except BaseException as err:
-        try:
-            tmp.unlink()
-        except FileNotFoundError:
-            pass
-        if isinstance(err, (KeyboardInterrupt, SystemExit)):
-            raise
-        reason = " ".join(str(err).split()) or type(err).__name__
-        raise TagcastError(f"could not write the file ({reason}); nothing was written"
-                           + (" and the existing file is unchanged" if target.exists() else ""),
-                           path=target) from err
-    return target
 
 
 def write_labels(labels: LabelVolume, path, *, force: bool = False) -> Path:
