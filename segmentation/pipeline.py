@@ -310,10 +310,11 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         if k is None else int(k)
     # k above the number of distinct INPUT values: lower k (pre-processing may have created
     # new values, but clusters beyond the input's own values would only split noise)
-    raw_rows = arr[box].reshape(n, n_ch)
-    n_distinct = len(np.unique(raw_rows[idx], axis=0))
-    if n_distinct < k_eff:
-        n_distinct = len(np.unique(raw_rows if valid is None else raw_rows[valid], axis=0))
+    raw = arr[box]  # a view; only the sample is gathered (no copy of the crop)
+    n_distinct = len(np.unique(raw[np.unravel_index(idx, sub_shape)], axis=0))
+    if n_distinct < k_eff:  # rare: then the exact count over the region is worth its cost
+        rows = raw.reshape(n, n_ch)
+        n_distinct = len(np.unique(rows if valid is None else rows[valid], axis=0))
         if n_distinct < 2:
             raise SegmentationError(f"image is constant inside the region (value {lo:g}); "
                                     "segmentation needs at least two distinct values")
@@ -321,7 +322,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
             report.warnings.append(f"k={k_eff} is more than the {n_distinct} distinct values; "
                                    f"using k={n_distinct}")
             k_eff = n_distinct
-    del raw_rows
+    del raw
     distinct = np.unique(data, axis=0)
     if len(distinct) <= k_eff:
         k_eff = len(distinct)
