@@ -96,7 +96,7 @@ def run(args) -> int:
 
 
     from .. import io as tio
-    from ..io.writers import atomic_write
+    from ..atomic import atomic_write_text
     from ..labels import labels_from_array
     from ..volume import Volume
 
@@ -153,7 +153,7 @@ def run(args) -> int:
         rpath = Path(args.report).expanduser()
         text = json.dumps({"input": str(args.input), "output": str(written), **res.to_dict()},
                           indent=2)
-        atomic_write(rpath, lambda tmp: tmp.write_text(text), force=args.force)
+        atomic_write_text(rpath, text, force=args.force)
     rep = res.report
     print(f"{written}: {len(res.objects)} objects from k={rep.k_used} clusters "
           f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s")
