@@ -31,7 +31,6 @@ import json
 import sys
 import time
 
-import numpy as np
 
 TARGETS = [("nearest+skip", "baseline", 0.5), ("snap+skip", "baseline", 1.0),
            ("membership+skip", "baseline", 1.0), ("baseline", "vispy", 0.8)]
@@ -50,37 +49,11 @@ def _rows(shaded: bool):
     return rows
 
 
-def measure(renderer, fbo, size, cam, lut, settings, frames: int) -> dict:
-    """Median CPU/wall ms over ``frames`` turning frames, then samples on the same views."""
-    w, h = size
-    az0 = cam.azimuth
-    renderer.measure_samples = False
-    renderer.render(fbo, (0, 0, w, h), cam, lut, settings)  # warm-up: compile + uploads
-    cpu, wall = [], []
-    for i in range(frames):
-        cam.azimuth = az0 + 360.0 * i / frames
-        st = renderer.render(fbo, (0, 0, w, h), cam, lut, settings)
-        cpu.append(st.cpu_ms)
-        wall.append(st.wall_ms)
-    renderer.measure_samples = True
-    samples, inside, skipped = [], [], []
-    for i in range(frames):
-        cam.azimuth = az0 + 360.0 * i / frames
-        st = renderer.render(fbo, (0, 0, w, h), cam, lut, settings)
-        samples.append(st.samples)
-        inside.append(st.samples_in_objects)
-        skipped.append(st.skipped_fraction)
-    renderer.measure_samples = False
-    cam.azimuth = az0
-    return {"cpu_ms": float(np.median(cpu)), "wall_ms": float(np.median(wall)),
-            "samples": float(np.median(samples)), "in_objects": float(np.median(inside)),
-            "skipped": float(np.median(skipped))}
-
-
 def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: bool, out=sys.stdout):
     from app.camera import OrbitCamera
     from app.gpu.context import headless_context
     from app.render import VolumeRenderer
+    from app.turntable import measure_turntable
     from app.render_settings import RenderSettings, ct_transfer_function, transfer_function_for_range
     from assets.demo import load_demo
 
@@ -99,7 +72,7 @@ def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: 
         for name, mode, skip, shading in _rows(shaded):
             row_tf = transfer_function_for_range(*vol.value_range()) if "grey-ramp" in name else tf
             s = RenderSettings(mode=mode, skip=skip, shading=shading, step=1.0, transfer_function=row_tf)
-            results[name] = measure(renderer, fbo, (size_px, size_px), cam, lut, s, frames)
+            results[name] = measure_turntable(renderer, fbo, (size_px, size_px), cam, lut, s, frames)
             r = results[name]
             out.write(f"  {name:<24} cpu {r['cpu_ms']:8.1f} ms   wall {r['wall_ms']:8.1f} ms\n")
             out.flush()

@@ -258,42 +258,27 @@ def bench(ctx, vol, labels, lut, cam, settings, size, frames: int):
     import numpy as np
 
     from ..render import VolumeRenderer
+    from ..turntable import measure_turntable
 
     w, h = size
     r = VolumeRenderer(ctx)
     colour = ctx.renderbuffer((w, h), 4, dtype="f1")
     fbo = ctx.framebuffer(color_attachments=[colour])
-    az0 = cam.azimuth
     try:
         r.set_volume(vol, labels)
         fbo.use()
-        r.render(fbo, (0, 0, w, h), cam, lut, settings)  # warm-up: compile + first uploads
-        wall, cpu = [], []
-        for i in range(frames):
-            cam.azimuth = az0 + 360.0 * i / frames
-            st = r.render(fbo, (0, 0, w, h), cam, lut, settings)
-            wall.append(st.wall_ms)
-            cpu.append(st.cpu_ms)
-        r.measure_samples = True
-        samples, inside, skipped = [], [], []
-        for i in range(frames):
-            cam.azimuth = az0 + 360.0 * i / frames
-            st = r.render(fbo, (0, 0, w, h), cam, lut, settings)
-            samples.append(st.samples)
-            inside.append(st.samples_in_objects)
-            skipped.append(st.skipped_fraction)
+        m = measure_turntable(r, fbo, (w, h), cam, lut, settings, frames)
         img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1].copy()
     finally:
-        cam.azimuth = az0
         fbo.release()
         colour.release()
         r.release()
     return {
         "mode": settings.mode, "size": [w, h], "frames": frames,
-        "wall_ms_median": round(float(np.median(wall)), 3),
-        "cpu_ms_median": round(float(np.median(cpu)), 3),
-        "samples_per_frame": int(np.median(samples)),
-        "samples_in_objects_per_frame": int(np.median(inside)),
-        "skipped_fraction": round(float(np.median(skipped)), 4),
+        "wall_ms_median": round(m["wall_ms"], 3),
+        "cpu_ms_median": round(m["cpu_ms"], 3),
+        "samples_per_frame": int(m["samples"]),
+        "samples_in_objects_per_frame": int(m["in_objects"]),
+        "skipped_fraction": round(m["skipped"], 4),
         "skip": settings.skip, "shading": settings.shading, "step": settings.step,
     }, img
