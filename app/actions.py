@@ -257,27 +257,25 @@ def select_invert(state: ViewerState) -> None:
 # ---- undo / redo ---------------------------------------------------------------------------------
 def undo(state: ViewerState) -> bool:
     """Undo the last table edit or label replacement; False when there is nothing to undo."""
-    h = state.history
-    if not h.undo_stack:
-        return False
-    edit = h.undo_stack.pop()
-    _restore(state, edit, edit.before)
-    h.redo_stack.append(edit)
-    h.seal()
-    state.status = f"undo: {edit.description}"
-    return True
+    return _step(state, "undo")
 
 
 def redo(state: ViewerState) -> bool:
     """Redo the last undone step; False when there is nothing to redo."""
+    return _step(state, "redo")
+
+
+def _step(state: ViewerState, verb: str) -> bool:
+    """Move one edit from the undo stack to the redo stack (or back) and apply that side."""
     h = state.history
-    if not h.redo_stack:
+    source, target = (h.undo_stack, h.redo_stack) if verb == "undo" else (h.redo_stack, h.undo_stack)
+    if not source:
         return False
-    edit = h.redo_stack.pop()
-    _restore(state, edit, edit.after)
-    h.undo_stack.append(edit)
+    edit = source.pop()
+    _restore(state, edit, edit.before if verb == "undo" else edit.after)
+    target.append(edit)
     h.seal()
-    state.status = f"redo: {edit.description}"
+    state.status = f"{verb}: {edit.description}"
     return True
 
 
