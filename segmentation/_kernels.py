@@ -588,3 +588,54 @@ def delta_j(cnt, S, Q, x, a, b, reading):
         Q2[a, f] -= x[f] * x[f]
         Q2[b, f] += x[f] * x[f]
     return fisher_j(cnt2, S2, Q2, reading) - fisher_j(cnt, S, Q, reading)
+
+
+# --------------------------------------------------------------------------------------------
+# thread safety of the parallel kernels
+#
+# numba's ``workqueue`` threading layer (the fallback when neither OpenMP nor TBB loads) is not
+# thread-safe: two Python threads inside parallel kernels at once abort the whole process
+# ("Terminating: Nested parallel kernel launch detected, the workqueue threading layer does not
+# supported nested parallelism" / a hard crash).  The viewer segments a slice preview while a
+# volume run may be going, so every parallel kernel goes through one lock under that layer.
+# OpenMP and TBB are safe and skip the lock.  The layer is only known after the first parallel
+# call; until then calls are serialised (two first calls at once are the dangerous case too).
+
+import functools  # noqa: E402
+import threading  # noqa: E402
+
+import numba  # noqa: E402
+
+PARALLEL_LOCK = threading.RLock()
+_layer: str | None = None
+
+
+def parallel_calls_need_lock() -> bool:
+    """True when parallel kernels must not run concurrently (workqueue layer, or not yet known)."""
+    global _layer
+    if _layer is None:
+        try:
+            _layer = numba.threading_layer()
+        except ValueError:  # no parallel kernel has run yet in this process
+            return True
+    return _layer == "workqueue"
+
+
+def _serialised(kernel):
+    @functools.wraps(kernel)
+    def call(*args):
+        if parallel_calls_need_lock():
+            with PARALLEL_LOCK:
+                return kernel(*args)
+        return kernel(*args)
+
+    call.kernel = kernel  # the numba dispatcher itself
+    return call
+
+
+busyness = _serialised(busyness)
+kmeans_assign = _serialised(kmeans_assign)
+ambiguity = _serialised(ambiguity)
+majority_vote = _serialised(majority_vote)
+sobel_gradient = _serialised(sobel_gradient)
+nonmax_edges = _serialised(nonmax_edges)
