@@ -10,7 +10,8 @@ shell, and a few small bright lesions, degraded the way real scans are:
 
 Classes (label value → tissue): 0 air/background, 1 soft tissue (body), 2 organ A, 3 organ B
 (intensity between 1 and 2, overlapping both), 4 bone shell (bright), 5 lesions (small, the brightest,
-inside organ A; about 0.1 % of the voxels).  Everything is deterministic for a given ``seed``.
+inside organ A; about 0.1 % of the voxels).  The seed draws the organ and lesion positions and
+sizes, the texture, the bias field and the noise; everything is deterministic for a given ``seed``.
 
 >>> img, truth = make_phantom(24, setting="easy", seed=0)
 >>> img.shape, truth.shape, int(truth.max())
@@ -43,8 +44,15 @@ def _ellipsoid(coords, centre, radii) -> np.ndarray:
     return r <= 1.0
 
 
+def _jitter(rng, centre, radii, shift=0.04, scale=0.1):
+    """Centre moved by up to ``shift`` per axis, radii scaled by 1 ± ``scale`` (seeded)."""
+    c = tuple(float(v) for v in np.asarray(centre) + rng.uniform(-shift, shift, len(centre)))
+    r = tuple(float(v) for v in np.asarray(radii) * rng.uniform(1 - scale, 1 + scale, len(radii)))
+    return c, r
+
+
 def _scene(n: int, ndim: int, rng: np.random.Generator) -> np.ndarray:
-    """Label scene at resolution n (per axis)."""
+    """Label scene at resolution n (per axis); the seed moves and resizes organs and lesions."""
     coords = _grid(n, ndim)
     lab = np.zeros((n,) * ndim, np.uint8)
     body_r = (0.85, 0.7, 0.8)[:ndim]
@@ -53,19 +61,23 @@ def _scene(n: int, ndim: int, rng: np.random.Generator) -> np.ndarray:
     # bone: a shell just inside the body surface, plus a "spine" rod
     inner = _ellipsoid(coords, (0.0,) * ndim, tuple(r - 0.07 for r in body_r))
     lab[outer & ~inner] = 4
-    spine = _ellipsoid(coords, (0.0, 0.45, 0.0)[:ndim], (0.1, 0.1, 0.9)[:ndim])
+    spine = _ellipsoid(coords, *_jitter(rng, (0.0, 0.45, 0.0)[:ndim], (0.1, 0.1, 0.9)[:ndim],
+                                        shift=0.03))
     lab[spine] = 4
-    organ_a = _ellipsoid(coords, (-0.3, -0.1, 0.1)[:ndim], (0.36, 0.32, 0.45)[:ndim])
+    a_c, a_r = _jitter(rng, (-0.3, -0.1, 0.1)[:ndim], (0.36, 0.32, 0.45)[:ndim])
+    organ_a = _ellipsoid(coords, a_c, a_r)
     lab[organ_a] = 2
-    organ_b = _ellipsoid(coords, (0.35, -0.05, -0.1)[:ndim], (0.22, 0.28, 0.35)[:ndim])
+    organ_b = _ellipsoid(coords, *_jitter(rng, (0.35, -0.05, -0.1)[:ndim],
+                                          (0.22, 0.28, 0.35)[:ndim]))
     lab[organ_b] = 3
     # second, spatially distant part of organ B (like a pair of kidneys)
-    organ_b2 = _ellipsoid(coords, (0.3, -0.35, 0.35)[:ndim], (0.12, 0.1, 0.15)[:ndim])
+    organ_b2 = _ellipsoid(coords, *_jitter(rng, (0.3, -0.35, 0.35)[:ndim],
+                                           (0.12, 0.1, 0.15)[:ndim], shift=0.03))
     lab[organ_b2] = 3
-    # lesions: small spheres inside organ A, radius ~0.06
-    centres = [(-0.35, -0.1, 0.1), (-0.2, 0.0, 0.3), (-0.4, -0.25, -0.1)]
-    for c in centres:
-        les = _ellipsoid(coords, c[:ndim], (0.09,) * ndim)
+    # lesions: three small spheres (radius 0.07-0.10) at random places well inside organ A
+    for _ in range(3):
+        c = np.asarray(a_c) + rng.uniform(-0.45, 0.45, ndim) * np.asarray(a_r)
+        les = _ellipsoid(coords, tuple(c), (float(rng.uniform(0.07, 0.10)),) * ndim)
         lab[les & organ_a] = 5
     return lab
 

@@ -591,6 +591,46 @@ def delta_j(cnt, S, Q, x, a, b, reading):
 
 
 # --------------------------------------------------------------------------------------------
+# 3×3 (2D) / 3×3×3 (3D) median filter, edge-clamped (= scipy's mode="nearest")
+#
+# scipy.ndimage.median_filter takes ~23 s at 256³; a per-voxel partial sort of the 27 values in
+# numba is ~1 s on two cores.
+
+@njit(cache=True, parallel=True)
+def median3(img, out, is2d):
+    """``out`` = median of each voxel's 3×3 (is2d, over the last two axes) or 3×3×3 window."""
+    A, B, C = img.shape
+    m = 9 if is2d else 27
+    half = m // 2
+    for t in prange(A * B):
+        a = t // B
+        b = t % B
+        buf = np.empty(m, img.dtype)
+        for c in range(C):
+            n = 0
+            for da in range(-1, 2):
+                if is2d and da != 0:
+                    continue
+                aa = min(max(a + da, 0), A - 1)
+                for db in range(-1, 2):
+                    bb = min(max(b + db, 0), B - 1)
+                    for dc in range(-1, 2):
+                        cc = min(max(c + dc, 0), C - 1)
+                        buf[n] = img[aa, bb, cc]
+                        n += 1
+            # insertion sort of the lower half + 1 (enough to know the median)
+            for i in range(half + 1):
+                jmin = i
+                for j in range(i + 1, m):
+                    if buf[j] < buf[jmin]:
+                        jmin = j
+                tmp = buf[i]
+                buf[i] = buf[jmin]
+                buf[jmin] = tmp
+            out[a, b, c] = buf[half]
+
+
+# --------------------------------------------------------------------------------------------
 # thread safety of the parallel kernels
 #
 # numba's ``workqueue`` threading layer (the fallback when neither OpenMP nor TBB loads) is not
@@ -639,3 +679,4 @@ ambiguity = _serialised(ambiguity)
 majority_vote = _serialised(majority_vote)
 sobel_gradient = _serialised(sobel_gradient)
 nonmax_edges = _serialised(nonmax_edges)
+median3 = _serialised(median3)

@@ -22,7 +22,8 @@ def _check(X, centres, valid):
     return (np.ascontiguousarray(X, np.float32), np.ascontiguousarray(c, np.float64))
 
 
-def kmeans_rounds(X, centres, *, rounds: int = 3, valid=None, cancel=None, progress=None):
+def kmeans_rounds(X, centres, *, rounds: int = 3, valid=None, fixed=None, cancel=None,
+                  progress=None):
     """Lloyd k-means for a fixed number of rounds (not to convergence).
 
     Each round assigns every valid row to its nearest centre, then moves each centre to the mean
@@ -34,6 +35,9 @@ def kmeans_rounds(X, centres, *, rounds: int = 3, valid=None, cancel=None, progr
     centres : ndarray (k, d)
     rounds : int
     valid : bool ndarray (n,) or None — rows outside get label 255 and do not count.
+    fixed : bool ndarray (k,) or None — centres that keep their position (rows are still
+      assigned to them); the pipeline anchors a rare bright mode's centre this way, because its
+      mean would otherwise be dragged into the tail of the big neighbouring class.
     cancel : callable or None — checked after each round; True raises :class:`Cancelled`.
     progress : callable(fraction) or None
 
@@ -62,6 +66,8 @@ def kmeans_rounds(X, centres, *, rounds: int = 3, valid=None, cancel=None, progr
         if r == rounds:
             break
         nz = counts > 0
+        if fixed is not None:
+            nz &= ~np.asarray(fixed, np.bool_)
         cen = cen.copy()
         cen[nz] = sums[nz] / counts[nz, None]
         if cancel is not None and cancel():

@@ -49,6 +49,9 @@ class SegmentParams:
     background_first : bool
         1.2 spend exactly one centre on the dominant dark mode (air) and the other k − 1 on the
         rest of the map (see :func:`segmentation.som.codebook_centres`).
+    bright_tail : bool
+        1.2 give a rare bright mode the trained map did not reach (a lesion) a centre of its own
+        (see :func:`segmentation.som.bright_tail_node`).
     hit_power : float
         Node weight = hits ** hit_power for the codebook clustering (1 = plain hit weighting;
         smaller values give rare tissue — lesions — more say).
@@ -89,7 +92,7 @@ class SegmentParams:
     clip_percentiles: tuple = (0.05, 99.95)
     equalize: str = "none"
     clahe_clip: float = 0.01
-    lowpass: str = "gaussian"
+    lowpass: str = "median"
     lowpass_sigma: float = 0.7
     median_size: int = 3
     highpass_amount: float = 0.0
@@ -101,12 +104,13 @@ class SegmentParams:
     centres: str = "even"
     hit_power: float = 0.5
     background_first: bool = True
+    bright_tail: bool = True
     kmeans_rounds: int = 3
     busyness_weight: float = 0.0
     fisher: str = "sum_sq"
     fisher_sweeps: int = 1
     fisher_tol: float = 1e-4
-    fisher_min_fraction: float = 0.9
+    fisher_min_fraction: float = 0.8
     fisher_scope: str = "all"
     fisher_targets: str = "nearest"
     fisher_ambiguity: float = 0.8
@@ -161,7 +165,7 @@ class SegmentParams:
                                                 and self.epsilon_mm > 0):
             raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
                                     "positive number of millimetres or null")
-        for name in ("edges", "background_first"):
+        for name in ("edges", "background_first", "bright_tail"):
             if not isinstance(getattr(self, name), bool):
                 raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} must be "
                                         "true or false")

@@ -24,7 +24,7 @@ from .objects import ObjectInfo, object_table
 from .params import SegmentParams
 from .preprocess import equalize, highpass, lowpass, unit_range
 from .recombine import majority_vote
-from .som import codebook_centres, propose_k, train_som
+from .som import bright_tail_node, codebook_centres, propose_k, train_som
 from .split import epsilon_split
 from . import _kernels
 
@@ -44,6 +44,7 @@ class SegmentReport:
     intensity_range: tuple = (0.0, 0.0)
     som_quantisation_error: float = 0.0
     som_nodes_with_hits: int = 0
+    bright_tail_voxels: int = 0  # SOM-sample voxels of a bright mode the map missed (0 = none)
     kmeans_inertia: list = field(default_factory=list)
     fisher_reading: str = "off"
     j_before: float | None = None
@@ -276,9 +277,22 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         work = highpass(work[..., 0] if n_ch == 1 else work, amount=params.highpass_amount,
                         sigma=params.highpass_sigma,
                         channel_axis=-1 if n_ch > 1 else None).reshape(sub_shape + (n_ch,))
-    feats, lo, hi = unit_range(work, percentiles=params.clip_percentiles,
-                               mask=None if mask_c is None else np.broadcast_to(
-                                   mask_c[..., None], work.shape), seed=params.seed)
+    try:
+        feats, lo, hi = unit_range(work, percentiles=params.clip_percentiles,
+                                   mask=None if mask_c is None else np.broadcast_to(
+                                       mask_c[..., None], work.shape), seed=params.seed)
+    except SegmentationError:
+        if params.lowpass == "none" and params.equalize == "none":
+            raise
+        # the input has at least two values (checked below on the raw image) but the filters
+        # flattened it: e.g. the 3×3 median removes objects one voxel wide
+        raw_values = np.unique(arr[box].reshape(-1, n_ch)[:1000], axis=0)
+        if len(raw_values) < 2 and len(np.unique(arr[box])) < 2:
+            raise
+        raise SegmentationError(
+            f"image of shape {np.asarray(image).shape} is constant after the low-pass / "
+            f"equalisation (lowpass={params.lowpass!r}: structures one voxel wide vanish); "
+            "use SegmentParams(lowpass='none')") from None
     del work
     report.intensity_range = (lo, hi)
     grey = feats[..., 0] if n_ch == 1 else np.ascontiguousarray(feats.mean(-1, dtype=np.float32))
@@ -328,9 +342,12 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         k_eff = len(distinct)
         centres = distinct[np.argsort(distinct[:, :n_ch].mean(1), kind="stable")].astype(np.float64)
     else:
+        tail = bright_tail_node(data, codebook, n_colour=n_ch) if params.bright_tail else None
+        report.bright_tail_voxels = 0 if tail is None else tail[1]
         centres = codebook_centres(codebook, hits, k_eff, method=params.centres,
                                    hit_power=params.hit_power, n_colour=n_ch,
-                                   background_first=params.background_first)
+                                   background_first=params.background_first,
+                                   tail=None if tail is None else tail[0])
         if len(centres) < k_eff:  # fewer nodes with hits than k: top up from the data sample
             extra = distinct[np.linspace(0, len(distinct) - 1, k_eff).astype(int)]
             centres = np.unique(np.concatenate([centres, extra]), axis=0)[:k_eff]
@@ -339,8 +356,14 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
 
     # ---- 1.3 few rounds of k-means
     ph.start("kmeans")
+    fixed = None
+    if report.bright_tail_voxels:  # anchor the tail centre (the brightest): a rare mode's mean
+        # is dragged into the big neighbouring class's tail and the lesion is lost
+        fixed = np.zeros(len(centres), np.bool_)
+        fixed[int(np.argmax(centres[:, :n_ch].mean(1)))] = True
     labels, centres, counts, inertia = kmeans_rounds(X, centres, rounds=params.kmeans_rounds,
-                                                     valid=valid, cancel=cancel, progress=ph.sub())
+                                                     valid=valid, fixed=fixed, cancel=cancel,
+                                                     progress=ph.sub())
     report.kmeans_inertia = inertia
     # drop empty clusters and order the rest by brightness
     present = np.flatnonzero(counts > 0)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
+from . import _kernels
 from .errors import SegmentationError
 
 
@@ -54,6 +55,15 @@ def equalize(image, *, method: str = "global", clip: float = 0.01, mask=None,
     return _per_channel(one, arr, channel_axis)
 
 
+def _median3(a):
+    """3×3 (2D) or 3×3×3 (3D) median, edge-clamped."""
+    a = np.ascontiguousarray(a, np.float32)
+    shape3 = (1,) * (3 - a.ndim) + a.shape
+    out = np.empty(shape3, np.float32)
+    _kernels.median3(a.reshape(shape3), out, a.ndim == 2)
+    return out.reshape(a.shape)
+
+
 def lowpass(image, *, method: str = "gaussian", sigma: float = 1.0, size: int = 3,
             channel_axis: int | None = None) -> np.ndarray:
     """Noise removal: Gaussian (``sigma`` voxels) or median (``size``³ window) filter.
@@ -64,6 +74,8 @@ def lowpass(image, *, method: str = "gaussian", sigma: float = 1.0, size: int = 
     arr = _check_image(image, "lowpass")
     if method == "gaussian":
         fn = lambda a: ndi.gaussian_filter(a.astype(np.float32), sigma, mode="nearest")  # noqa: E731
+    elif method == "median" and size == 3:
+        fn = _median3  # numba kernel, same result as ndi.median_filter(size=3, mode="nearest")
     elif method == "median":
         fn = lambda a: ndi.median_filter(a.astype(np.float32), size=size, mode="nearest")  # noqa: E731
     else:

@@ -104,9 +104,53 @@ def _weighted_kmeans(nodes, w, init, iters=100):
     return cen, lab
 
 
+def bright_tail_node(data, codebook, *, n_colour: int | None = None, gap: float = 2.0,
+                     min_fraction: float = 0.0005, min_count: int = 10):
+    """A node for a bright mode the trained map did not reach, or None.
+
+    Training pulls the map's extreme nodes towards the bulk of the data (Fig. 8 spans min..max,
+    eq. 1 then follows density), so a rare bright tissue — a lesion, 0.1 % of the voxels —
+    ends up with no node of its own and every codebook → centres rule merges it into the
+    brightest big class.  Here the brightness ``b`` of each sample is the mean of its colour
+    features; the samples nearest (in ``b``) to the brightest node give a robust spread
+    ``sd = 1.4826 · median |b − b_node|``, and the samples brighter than
+    ``b_node + gap · sd`` are the tail.  If they are at least ``min_fraction`` of the
+    samples and ``min_count`` in number, the tail's median (all features) is returned as a
+    node, with its count as its hits.
+
+    Returns
+    -------
+    (node (d,) float32, hits int) or None
+
+    >>> rng = np.random.default_rng(0)
+    >>> x = np.concatenate([rng.normal(0.0, 0.05, 5000), rng.normal(0.8, 0.02, 40)])[:, None]
+    >>> node, n = bright_tail_node(x, np.array([[-0.1], [0.0], [0.1]]))
+    >>> round(float(node[0]), 1), n > 30
+    (0.8, True)
+    >>> bright_tail_node(x[:5000], np.array([[-0.1], [0.0], [0.1]])) is None
+    True
+    """
+    arr = _check_data(data)
+    nodes = np.asarray(codebook, np.float64).reshape(-1, arr.shape[1])
+    nc = arr.shape[1] if n_colour is None else int(n_colour)
+    b = arr[:, :nc].mean(1, dtype=np.float64)
+    nb = np.sort(nodes[:, :nc].mean(1))
+    top = nb[-1]
+    lower = 0.5 * (nb[-2] + top) if len(nb) > 1 else -np.inf
+    near = b[b > lower]
+    if near.size == 0:
+        return None
+    sd = 1.4826 * float(np.median(np.abs(near - top)))
+    tail = b > top + gap * max(sd, 1e-6)
+    count = int(np.count_nonzero(tail))
+    if count < max(min_count, min_fraction * arr.shape[0]):
+        return None
+    return np.median(arr[tail], axis=0).astype(np.float32), count
+
+
 def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
                      hit_power: float = 1.0, n_colour: int | None = None,
-                     background_first: bool = False) -> np.ndarray:
+                     background_first: bool = False, tail=None) -> np.ndarray:
     """k cluster centres (k, d) from a trained map, sorted by brightness.
 
     Nodes without hits are dropped.  ``"weighted_kmeans"``: k-means over the nodes weighted by
@@ -120,6 +164,11 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     a photo); its hit-weighted mean is the first centre and the other k − 1 centres come from the
     remaining nodes by ``method``.  Without it, a background holding most voxels draws several
     centres (dense nodes dominate), and the foreground loses classes.
+
+    ``tail`` (a node from :func:`bright_tail_node`, or None) is a rare bright mode the map did
+    not reach: it gets a centre of its own, taken from the darkest foreground centre the map
+    would give (the partial-volume ramp between background and tissue); the other centres come
+    from the map as above (needs k >= 3 with ``background_first``, k >= 2 without).
 
     >>> cb = np.array([[[-1.0], [-0.9], [0.0], [0.9]]])
     >>> codebook_centres(cb, np.array([[10, 10, 0, 5]]), 2, hit_power=1.0).ravel().tolist()
@@ -140,6 +189,16 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     bright = nodes[:, :nc].mean(1)
     order = np.argsort(bright, kind="stable")
     nodes, h, bright = nodes[order], h[order], bright[order]
+    if tail is not None and k >= (3 if background_first else 2):
+        # the map's k centres, less its darkest foreground one: the "even" rule always puts
+        # that one on the sparse partial-volume ramp between the background and the tissue
+        others = codebook_centres(nodes[None].astype(np.float32), h[None], k, method=method,
+                                  hit_power=hit_power, n_colour=nc,
+                                  background_first=background_first)
+        others = np.delete(others, 1 if background_first else 0, axis=0)
+        t = np.asarray(tail, np.float64).reshape(1, d)
+        cen = np.vstack([others.astype(np.float64), t])
+        return cen[np.argsort(cen[:, :nc].mean(1), kind="stable")].astype(np.float32)
     if len(nodes) <= k:
         return nodes.astype(np.float32)
     if background_first and k >= 2:

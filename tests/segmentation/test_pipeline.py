@@ -99,9 +99,17 @@ def test_fisher_report_and_epsilon_split_counted():
 def test_many_objects_give_uint16():
     img = np.zeros((70, 70), np.float32)
     img[1::4, 1::4] = 100.0  # 18×18 = 324 separate single-pixel dots
-    p = SegmentParams(vote_iterations=0, split_min_voxels=1, split_min_fraction=0.0, epsilon_mm=1.0)
+    p = SegmentParams(vote_iterations=0, split_min_voxels=1, split_min_fraction=0.0, epsilon_mm=1.0,
+                      lowpass="none")
     res = segment(img, k=2, params=p)
     assert res.labels.dtype == np.uint16 and len(res.objects) == 324
+
+
+def test_median_default_removes_single_pixels_with_a_clear_error():
+    img = np.zeros((70, 70), np.float32)
+    img[1::4, 1::4] = 100.0  # single-pixel dots: the 3×3 median removes every one
+    with pytest.raises(SegmentationError, match="constant after the low-pass"):
+        segment(img, k=2)
 
 
 def test_auto_k():
