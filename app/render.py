@@ -112,6 +112,11 @@ class VolumeRenderer:
         if volume.is_2d or np.asarray(volume.data).ndim != 3:
             raise TagcastError(f"the renderer needs a 3D scalar volume, got shape {np.shape(volume.data)}",
                                path=volume.path)
+        from .gpu.context import gl_limits
+        from .io.gl_limits import check_gl_texture_size
+
+        # here, not in each caller: the window, the CLI and the API all reach the GPU through this
+        check_gl_texture_size(volume.data.shape, gl_limits(self.ctx)["max_3d"], path=volume.path)
         lo, hi = volume.value_range()
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise TagcastError("the volume holds NaN or infinite values; fix or mask them first",

@@ -127,3 +127,24 @@ def test_bad_use_gives_clean_errors(gl_ctx):
             r.set_labels(wrong)
     finally:
         r.release()
+
+
+def test_a_volume_over_the_gl_3d_texture_limit_is_a_clear_error(gl_ctx):
+    """The check sits in set_volume, so the window, the CLI and the API all get the same message."""
+    import numpy as np
+    import pytest
+
+    from app.errors import TagcastError
+    from app.render import VolumeRenderer
+    from app.volume import Volume
+
+    limit = int(gl_ctx.info["GL_MAX_3D_TEXTURE_SIZE"])
+    # a lazily-broadcast array: no memory is spent on the oversized axis
+    data = np.broadcast_to(np.float32(0), (limit + 1, 2, 2))
+    vol = Volume(data=data, spacing=(1.0, 1.0, 1.0), affine=np.eye(4), path="huge.nii.gz")
+    r = VolumeRenderer(gl_ctx)
+    try:
+        with pytest.raises(TagcastError, match=r"huge\.nii\.gz.*" + str(limit)):
+            r.set_volume(vol)
+    finally:
+        r.release()
