@@ -11,9 +11,9 @@
    sample photographs (``camera``: CC0, Lav Varshney; ``coffee``: CC0, Rachel Michetti — see
    ``skimage.data``).
 3. ``segmentation_preprocessing.png`` — like Fig. 22: the camera image degraded (contrast ×0.25 and
-   Gaussian noise σ = 12 grey levels), segmented without pre-processing, with global histogram
-   equalisation, with CLAHE, and with CLAHE + median filter; it prints each one's adjusted Rand
-   index against our segmentation of the clean image.
+   Gaussian noise σ = 12 grey levels), segmented with no filter at all, with the default 3³ median
+   low-pass, and with global histogram equalisation or CLAHE before it; it prints each one's
+   adjusted Rand index against our segmentation (default parameters) of the clean image.
 4. ``segmentation_som_map.png`` — like Fig. 21: the trained 14×14 SOM codebook (the paper's map
    size; the pipeline's default is 8×8) of the coffee image (node
    colours = codebook features mapped back from [-1, 1]) with each node's hit count, and the
@@ -89,7 +89,8 @@ def images(quick: bool):
         # axial slice, shown radiologically: rows = anterior→posterior, columns = patient right→left
         sl = np.asarray(vol.data[:, :, z], np.float64).T[::-1, :]
         sl = np.clip(sl, -200, 300)  # soft-tissue window, as a radiologist would segment it
-        out.append((f"real CT, axial slice {z}", to_uint8(sl), None, 5, F.ATTRIBUTION))
+        credit = F.ATTRIBUTION.replace("from ", "from\n")  # two lines: fits the panel
+        out.append((f"real CT, axial slice {z}", to_uint8(sl), None, 5, credit))
     out.append(("camera", data.camera(), None, 4, "skimage.data.camera (CC0, Lav Varshney)"))
     out.append(("coffee", data.coffee(), -1, 5, "skimage.data.coffee (CC0, Rachel Michetti)"))
     if quick:
@@ -172,14 +173,15 @@ def preprocessing(quick: bool, out_dir: str) -> dict:
     degraded = np.clip(clean * 0.25 + 96 + rng.normal(0, 12, clean.shape), 0, 255).astype(np.uint8)
     k = 4
     ref = segment(clean.astype(np.uint8), k=k).labels
+    # the pipeline's default already low-passes (3³ median); "none" switches every filter off
     variants = {
-        "no pre-processing": SegmentParams(),
-        "global equalisation": SegmentParams(equalize="global"),
-        "CLAHE": SegmentParams(equalize="adaptive"),
-        "CLAHE + median 3": SegmentParams(equalize="adaptive", lowpass="median", median_size=3),
+        "none": SegmentParams(lowpass="none"),
+        "median 3 (the default)": SegmentParams(),
+        "global equalisation + median": SegmentParams(equalize="global"),
+        "CLAHE + median": SegmentParams(equalize="adaptive"),
     }
     panels = [(clean.astype(np.uint8), "clean camera"), (degraded, "degraded: contrast ×0.25, noise σ 12"),
-              (paint(ref, clean), f"clean, no pre-processing (reference)"), (None, "")]
+              (paint(ref, clean), "clean, default parameters (reference)"), (None, "")]
     out = {}
     for name, params in variants.items():
         res = segment(degraded, k=k, params=params)

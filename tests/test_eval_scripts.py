@@ -138,7 +138,7 @@ def test_segmentation_figures(tmp_path):
     for d in ex.values():
         assert d["objects"] >= 2 and all(-1.0 <= v <= 1.0 for v in d["ari_vs"].values())
     pre = res["preprocessing"]["variants"]
-    assert set(pre) == {"no pre-processing", "global equalisation", "CLAHE", "CLAHE + median 3"}
+    assert set(pre) == {"none", "median 3 (the default)", "global equalisation + median", "CLAHE + median"}
     printed = {row[0]: float(row[2]) for row in _tables(stdout)[2]}
     assert printed == {k: pytest.approx(v["ari_vs_clean"], abs=1e-3) for k, v in pre.items()}
     maps = res["som_map"]["maps"]
