@@ -16,7 +16,8 @@ split does not count as an error against class labels.  Then the real CT
 (``../shared/data/totalseg/example_ct_sm.nii.gz`` + ``example_seg.nii.gz``): per organ group,
 the cluster holding most of its voxels, that cluster's Dice with the organ and the purity.
 
-    python3 benchmarks/segment_quality.py            # n=96 phantoms, three settings
+    python3 benchmarks/segment_quality.py            # n=96 phantoms, seeds 1,2,3, three settings
+    python3 benchmarks/segment_quality.py --seeds 4,5 --no-ct
     python3 benchmarks/segment_quality.py --quick    # tiny smoke run
     python3 benchmarks/segment_quality.py --json out.json
 """
@@ -128,11 +129,16 @@ def variants(quick: bool, k: int):
         "no vote": base.replace(vote_iterations=0),
         "+busyness 0.25": base.replace(busyness_weight=0.25),
         "no low-pass": base.replace(lowpass="none"),
+        "no bright-tail centre": base.replace(bright_tail=False),
+        "Gaussian low-pass σ 0.7 (old default)": base.replace(lowpass="gaussian"),
     }
     if not quick:
         v.update({
             "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
+            "Fisher guard 0.9": base.replace(fisher_min_fraction=0.9),
+            "old default (Gaussian σ 0.7, no tail, guard 0.9)": base.replace(
+                lowpass="gaussian", bright_tail=False, fisher_min_fraction=0.9),
             "weighted k-means centres": base.replace(centres="weighted_kmeans"),
             "ward centres": base.replace(centres="ward"),
             "k-means 10 rounds": base.replace(kmeans_rounds=10),
@@ -140,9 +146,10 @@ def variants(quick: bool, k: int):
             "vote 1 pass": base.replace(vote_iterations=1),
             "vote 4 passes": base.replace(vote_iterations=4),
             "vote gate 3": base.replace(vote_gate=3.0),
-            "median low-pass 3³": base.replace(lowpass="median"),
-            "low-pass σ 0.6": base.replace(lowpass_sigma=0.6),
-            "low-pass σ 1.0": base.replace(lowpass_sigma=1.0),
+            "Gaussian low-pass σ 0.6": base.replace(lowpass="gaussian", lowpass_sigma=0.6),
+            "Gaussian low-pass σ 1.0": base.replace(lowpass="gaussian", lowpass_sigma=1.0),
+            "pipeline seed 1": base.replace(seed=1),
+            "pipeline seed 2": base.replace(seed=2),
             "+equalize global": base.replace(equalize="global"),
         })
     return v
@@ -188,22 +195,28 @@ def run_phantoms(n: int, settings, quick: bool, seed: int = 1):
                          "moves": rep.fisher_moves}
             if name in lesion_lost:
                 extra["lesion_in_background"] = lesion_lost[name]
-            rows.append({"setting": setting, "method": name, "fg_ari": ari,
+            rows.append({"seed": seed, "setting": setting, "method": name, "fg_ari": ari,
                          "dice": dict(zip([CLASS_NAMES[i] for i in range(k)], dice.round(4))),
                          "seconds": dt, **extra})
     return rows
 
 
+def _is_baseline(name: str) -> bool:
+    return name.startswith(("sklearn", "multi"))
+
+
 def print_phantom_table(rows, n):
+    """Full table per setting for one seed's rows; returns {setting: (default, best baseline)}."""
     names = list(CLASS_NAMES.values())
+    out = {}
     for setting in dict.fromkeys(r["setting"] for r in rows):
         cfg = SETTINGS[setting]
-        print(f"\n### phantom {n}³, setting '{setting}' (noise {cfg['noise']}, bias "
-              f"±{cfg['bias']:.0%}, texture {cfg['texture']})\n")
+        print(f"\n### phantom {n}³, seed {rows[0]['seed']}, setting '{setting}' (noise "
+              f"{cfg['noise']}, bias ±{cfg['bias']:.0%}, texture {cfg['texture']})\n")
         print("| method | fg ARI | " + " | ".join(f"Dice {c}" for c in names) + " | notes |")
         print("|---|---|" + "---|" * len(names) + "---|")
         sub = [r for r in rows if r["setting"] == setting]
-        best_base = max(r["fg_ari"] for r in sub if r["method"].startswith(("sklearn", "multi")))
+        best = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
         for r in sub:
             note = ""
             if "j_before" in r:
@@ -213,8 +226,43 @@ def print_phantom_table(rows, n):
             print(f"| {r['method']} | {r['fg_ari']:.3f} | "
                   + " | ".join(f"{r['dice'][c]:.3f}" for c in names) + f" | {note} |")
         d = next(r for r in sub if r["method"] == "default")
-        verdict = "beats" if d["fg_ari"] > best_base else "DOES NOT beat"
-        print(f"\ndefault fg ARI {d['fg_ari']:.3f} {verdict} the best baseline {best_base:.3f}")
+        verdict = "beats" if d["fg_ari"] > best["fg_ari"] else "DOES NOT beat"
+        print(f"\ndefault fg ARI {d['fg_ari']:.3f} {verdict} the best baseline "
+              f"({best['method']}) {best['fg_ari']:.3f}: margin {d['fg_ari'] - best['fg_ari']:+.3f}")
+        out[setting] = (d, best)
+    return out
+
+
+def print_summary(rows):
+    """Default vs the best baseline per seed and setting, the worst margin, and per variant the
+    mean / worst foreground ARI and mean lesion Dice over every seed and setting."""
+    print("\n### summary over seeds and settings\n")
+    print("| seed | setting | default fg ARI | best baseline | its fg ARI | margin | "
+          "default Dice lesion |")
+    print("|---|---|---|---|---|---|---|")
+    margins = []
+    for seed in dict.fromkeys(r["seed"] for r in rows):
+        for setting in dict.fromkeys(r["setting"] for r in rows):
+            sub = [r for r in rows if r["seed"] == seed and r["setting"] == setting]
+            if not sub:
+                continue
+            d = next(r for r in sub if r["method"] == "default")
+            b = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
+            m = d["fg_ari"] - b["fg_ari"]
+            margins.append(m)
+            print(f"| {seed} | {setting} | {d['fg_ari']:.3f} | {b['method']} | {b['fg_ari']:.3f} "
+                  f"| {m:+.3f} | {d['dice']['lesion']:.3f} |")
+    worst = min(margins)
+    print(f"\nworst-case margin of the default over the best baseline: {worst:+.3f} "
+          f"(won {sum(m > 0 for m in margins)} of {len(margins)})")
+    print("\n| method | mean fg ARI | worst fg ARI | mean Dice lesion | runs |")
+    print("|---|---|---|---|---|")
+    for name in dict.fromkeys(r["method"] for r in rows):
+        sub = [r for r in rows if r["method"] == name]
+        a = [r["fg_ari"] for r in sub]
+        les = [r["dice"]["lesion"] for r in sub]
+        print(f"| {name} | {np.mean(a):.3f} | {min(a):.3f} | {np.mean(les):.3f} | {len(sub)} |")
+    return worst
 
 
 def run_ct(k: int = 5):
@@ -258,20 +306,32 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (n=24, one setting)")
     ap.add_argument("--n", type=int, default=96, help="phantom size per axis (default 96)")
-    ap.add_argument("--seed", type=int, default=1, help="phantom seed (default 1)")
+    ap.add_argument("--seeds", default="1,2,3",
+                    help="comma-separated phantom seeds (default 1,2,3); each draws new organ "
+                         "and lesion geometry, texture, bias field and noise")
     ap.add_argument("--no-ct", action="store_true", help="skip the real-CT table")
     ap.add_argument("--json", help="also write all numbers to this JSON file")
     args = ap.parse_args(argv)
+    try:
+        seeds = [int(v) for v in args.seeds.split(",") if v.strip()]
+    except ValueError:
+        ap.error(f"--seeds {args.seeds!r} must be comma-separated integers")
     n = 24 if args.quick else args.n
     settings = ["medium"] if args.quick else list(SETTINGS)
+    if args.quick:
+        seeds = seeds[:1]
     t0 = time.perf_counter()
-    rows = run_phantoms(n, settings, args.quick, args.seed)
-    print(f"phantom seed {args.seed}")
-    print_phantom_table(rows, n)
+    rows = []
+    for seed in seeds:
+        seed_rows = run_phantoms(n, settings, args.quick, seed)
+        print_phantom_table(seed_rows, n)
+        rows += seed_rows
+    worst = print_summary(rows)
     ct = None if args.quick or args.no_ct else run_ct()
     print(f"\n(total {time.perf_counter() - t0:.1f} s)")
     if args.json:
-        Path(args.json).write_text(json.dumps({"phantom": rows, "ct": ct}, indent=2, default=float))
+        Path(args.json).write_text(json.dumps({"phantom": rows, "worst_margin": worst, "ct": ct},
+                                              indent=2, default=float))
     return 0
 
 

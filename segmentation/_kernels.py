@@ -593,41 +593,72 @@ def delta_j(cnt, S, Q, x, a, b, reading):
 # --------------------------------------------------------------------------------------------
 # 3×3 (2D) / 3×3×3 (3D) median filter, edge-clamped (= scipy's mode="nearest")
 #
-# scipy.ndimage.median_filter takes ~23 s at 256³; a per-voxel partial sort of the 27 values in
-# numba is ~1 s on two cores.
+# scipy.ndimage.median_filter takes ~23 s at 256³, a per-voxel partial sort of the 27 values in
+# numba 6.4 s, the shared sorted planes below 1.8 s (two cores).
 
-@njit(cache=True, parallel=True)
-def median3(img, out, is2d):
-    """``out`` = median of each voxel's 3×3 (is2d, over the last two axes) or 3×3×3 window."""
+@njit(cache=True)
+def _plane_sorted(img, a, buf):
+    """buf[b, c] = the sorted 9 values of plane a's 3×3 window at (b, c), edge-clamped."""
     A, B, C = img.shape
-    m = 9 if is2d else 27
-    half = m // 2
-    for t in prange(A * B):
-        a = t // B
-        b = t % B
-        buf = np.empty(m, img.dtype)
+    for b in range(B):
         for c in range(C):
             n = 0
-            for da in range(-1, 2):
-                if is2d and da != 0:
-                    continue
-                aa = min(max(a + da, 0), A - 1)
-                for db in range(-1, 2):
-                    bb = min(max(b + db, 0), B - 1)
-                    for dc in range(-1, 2):
-                        cc = min(max(c + dc, 0), C - 1)
-                        buf[n] = img[aa, bb, cc]
-                        n += 1
-            # insertion sort of the lower half + 1 (enough to know the median)
-            for i in range(half + 1):
-                jmin = i
-                for j in range(i + 1, m):
-                    if buf[j] < buf[jmin]:
-                        jmin = j
-                tmp = buf[i]
-                buf[i] = buf[jmin]
-                buf[jmin] = tmp
-            out[a, b, c] = buf[half]
+            for db in range(-1, 2):
+                bb = min(max(b + db, 0), B - 1)
+                for dc in range(-1, 2):
+                    cc = min(max(c + dc, 0), C - 1)
+                    v = img[a, bb, cc]
+                    j = n
+                    while j > 0 and buf[b, c, j - 1] > v:
+                        buf[b, c, j] = buf[b, c, j - 1]
+                        j -= 1
+                    buf[b, c, j] = v
+                    n += 1
+
+@njit(cache=True, parallel=True)
+def median3(img, out, n_chunks):
+    """``out`` = the 3×3×3 median (edge-clamped, = scipy's mode="nearest"); a 2D image is
+    passed as (1, H, W) and then the 3×3 window of its one plane is used (clamping repeats it).
+
+    Each plane's 3×3 windows are sorted once (9 values) and shared by the three output planes
+    that use them; the median of 27 is the 14th smallest of three sorted lists of 9, found by a
+    13-step merge.  ``n_chunks`` ranges of the first axis run in parallel, each with its own
+    three-plane buffer (3·H·W·9 values).
+    """
+    A, B, C = img.shape
+    for ch in prange(n_chunks):
+        a0 = ch * A // n_chunks
+        a1 = (ch + 1) * A // n_chunks
+        if a1 <= a0:
+            continue
+        planes = np.empty((3, B, C, 9), img.dtype)
+        # slot of plane p is p % 3; fill a0-1, a0
+        _plane_sorted(img, max(a0 - 1, 0), planes[(a0 - 1 + 3) % 3])
+        _plane_sorted(img, a0, planes[a0 % 3])
+        for a in range(a0, a1):
+            _plane_sorted(img, min(a + 1, A - 1), planes[(a + 1) % 3])
+            L0 = planes[(a - 1 + 3) % 3]
+            L1 = planes[a % 3]
+            L2 = planes[(a + 1) % 3]
+            for b in range(B):
+                for c in range(C):
+                    i = 0
+                    j = 0
+                    k = 0
+                    for _ in range(13):
+                        x = L0[b, c, i] if i < 9 else np.inf
+                        y = L1[b, c, j] if j < 9 else np.inf
+                        z = L2[b, c, k] if k < 9 else np.inf
+                        if x <= y and x <= z:
+                            i += 1
+                        elif y <= z:
+                            j += 1
+                        else:
+                            k += 1
+                    x = L0[b, c, i] if i < 9 else np.inf
+                    y = L1[b, c, j] if j < 9 else np.inf
+                    z = L2[b, c, k] if k < 9 else np.inf
+                    out[a, b, c] = min(x, min(y, z))
 
 
 # --------------------------------------------------------------------------------------------

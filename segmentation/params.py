@@ -20,6 +20,7 @@ _CHOICES = {
     "fisher_scope": ("all", "ambiguous"),
     "fisher_targets": ("nearest", "all"),
     "background": ("darkest", "largest", "none"),
+    "tail_swap": ("least_useful", "darkest"),
 }
 
 
@@ -51,7 +52,12 @@ class SegmentParams:
         rest of the map (see :func:`segmentation.som.codebook_centres`).
     bright_tail : bool
         1.2 give a rare bright mode the trained map did not reach (a lesion) a centre of its own
-        (see :func:`segmentation.som.bright_tail_node`).
+        (see :func:`segmentation.som.bright_tail_node`); ``tail_swap`` says which of the map's
+        k centres it replaces: the least useful one on the SOM sample (``"least_useful"``) or
+        the darkest foreground one (``"darkest"``).  Its centre stays where the mode is
+        during the k-means rounds.  ``tail_protect`` > 0: members of that cluster with at least
+        this many neighbours (of 8 in 2D, 26 in 3D) in it too are left alone by the vote, so a
+        small compact lesion is not eroded; 0 = plain vote.
     hit_power : float
         Node weight = hits ** hit_power for the codebook clustering (1 = plain hit weighting;
         smaller values give rare tissue — lesions — more say).
@@ -101,14 +107,16 @@ class SegmentParams:
     som_cols: int = 8
     som_steps: int = 20000
     som_refine_steps: int = 10000
-    centres: str = "even"
+    centres: str = "weighted_kmeans"
     hit_power: float = 0.5
     background_first: bool = True
     bright_tail: bool = True
-    kmeans_rounds: int = 3
+    tail_protect: int = 6
+    tail_swap: str = "least_useful"
+    kmeans_rounds: int = 5
     busyness_weight: float = 0.0
     fisher: str = "sum_sq"
-    fisher_sweeps: int = 1
+    fisher_sweeps: int = 2
     fisher_tol: float = 1e-4
     fisher_min_fraction: float = 0.8
     fisher_scope: str = "all"
@@ -144,7 +152,7 @@ class SegmentParams:
         ints_ge = {"som_rows": 1, "som_cols": 1, "som_steps": 1, "som_refine_steps": 0,
                    "kmeans_rounds": 0, "fisher_sweeps": 0, "edge_gap": 0, "edge_min_length": 1,
                    "vote_iterations": 0, "vote_min": 0, "split_min_voxels": 1, "median_size": 1,
-                   "auto_k_max": 2}
+                   "auto_k_max": 2, "tail_protect": 0}
         for name, least in ints_ge.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < least:

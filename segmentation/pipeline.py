@@ -45,6 +45,7 @@ class SegmentReport:
     som_quantisation_error: float = 0.0
     som_nodes_with_hits: int = 0
     bright_tail_voxels: int = 0  # SOM-sample voxels of a bright mode the map missed (0 = none)
+    tail_protected: int = 0  # voxels of that mode's cluster the vote left alone
     kmeans_inertia: list = field(default_factory=list)
     fisher_reading: str = "off"
     j_before: float | None = None
@@ -213,6 +214,26 @@ def _sample(valid, n_rows, n, seed):
     return np.flatnonzero(valid)[rng.integers(0, n_valid, n)]
 
 
+def _compact_members(labels, cluster, least):
+    """Voxels of ``cluster`` with at least ``least`` neighbours (8 in 2D, 26 in 3D) of it too.
+
+    The bright-tail cluster (a lesion) is small: the plain vote erodes its whole surface layer
+    pass after pass.  Its members that sit inside a compact blob are protected from the vote;
+    isolated ones (noise in the tail of the bone intensities) are still voted away.
+    """
+    from scipy import ndimage as ndi
+
+    mine = labels == cluster
+    if not mine.any():
+        return mine
+    box = tuple(slice(max(int(i.min()) - 1, 0), int(i.max()) + 2) for i in np.nonzero(mine))
+    sub = mine[box].astype(np.float32)
+    n_nb = ndi.uniform_filter(sub, size=3, mode="constant") * np.float32(3 ** sub.ndim) - sub
+    out = np.zeros_like(mine)
+    out[box] = (sub > 0) & (n_nb >= least - 0.5)
+    return out
+
+
 def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, spacing=None,
             channel_axis: int | None = None, mask=None, progress=None, cancel=None) -> SegmentResult:
     """Segment a 2D grey, 2D colour or 3D image into objects (the paper's Phase 1).
@@ -342,12 +363,14 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         k_eff = len(distinct)
         centres = distinct[np.argsort(distinct[:, :n_ch].mean(1), kind="stable")].astype(np.float64)
     else:
-        tail = bright_tail_node(data, codebook, n_colour=n_ch) if params.bright_tail else None
+        tail = (bright_tail_node(data, codebook, hits, n_colour=n_ch) if params.bright_tail
+                else None)
         report.bright_tail_voxels = 0 if tail is None else tail[1]
         centres = codebook_centres(codebook, hits, k_eff, method=params.centres,
                                    hit_power=params.hit_power, n_colour=n_ch,
                                    background_first=params.background_first,
-                                   tail=None if tail is None else tail[0])
+                                   tail=None if tail is None else tail[0],
+                                   sample=data if params.tail_swap == "least_useful" else None)
         if len(centres) < k_eff:  # fewer nodes with hits than k: top up from the data sample
             extra = distinct[np.linspace(0, len(distinct) - 1, k_eff).astype(int)]
             centres = np.unique(np.concatenate([centres, extra]), axis=0)[:k_eff]
@@ -415,6 +438,10 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
 
     # ---- 1.6 majority vote, then background → 0, then the epsilon split
     ph.start("recombine")
+    if params.vote_iterations > 0 and report.bright_tail_voxels and params.tail_protect > 0:
+        keep = _compact_members(labels, k_used - 1, params.tail_protect)
+        report.tail_protected = int(np.count_nonzero(keep))
+        edges = keep if edges is None else (edges | keep)
     if params.vote_iterations > 0:
         gated = params.vote_gate > 0
         labels, changes = majority_vote(labels, edges=edges, iterations=params.vote_iterations,

@@ -60,7 +60,7 @@ def _median3(a):
     a = np.ascontiguousarray(a, np.float32)
     shape3 = (1,) * (3 - a.ndim) + a.shape
     out = np.empty(shape3, np.float32)
-    _kernels.median3(a.reshape(shape3), out, a.ndim == 2)
+    _kernels.median3(a.reshape(shape3), out, 8)
     return out.reshape(a.shape)
 
 

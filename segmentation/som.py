@@ -104,17 +104,22 @@ def _weighted_kmeans(nodes, w, init, iters=100):
     return cen, lab
 
 
-def bright_tail_node(data, codebook, *, n_colour: int | None = None, gap: float = 2.0,
-                     min_fraction: float = 0.0005, min_count: int = 10):
+def bright_tail_node(data, codebook, hits=None, *, n_colour: int | None = None, gap: float = 2.0,
+                     min_fraction: float = 0.0005, min_count: int = 10,
+                     node_share: float = 0.05, min_gap: float = 0.1):
     """A node for a bright mode the trained map did not reach, or None.
 
     Training pulls the map's extreme nodes towards the bulk of the data (Fig. 8 spans min..max,
     eq. 1 then follows density), so a rare bright tissue — a lesion, 0.1 % of the voxels —
     ends up with no node of its own and every codebook → centres rule merges it into the
     brightest big class.  Here the brightness ``b`` of each sample is the mean of its colour
-    features; the samples nearest (in ``b``) to the brightest node give a robust spread
+    features; the brightest node (among those with at least ``node_share`` × the largest hit
+    count, when ``hits`` is given: a stray node between two modes is no reference) and the
+    samples nearest to it (in ``b``) give a robust spread
     ``sd = 1.4826 · median |b − b_node|``, and the samples brighter than
-    ``b_node + gap · sd`` are the tail.  If they are at least ``min_fraction`` of the
+    ``b_node + max(gap · sd, min_gap)`` are the tail (``min_gap`` in feature units, where the
+    features span [-1, 1]: 0.1 = 5 % of the range, so a very tight class's own upper tail is
+    not taken for a mode).  If they are at least ``min_fraction`` of the
     samples and ``min_count`` in number, the tail's median (all features) is returned as a
     node, with its count as its hits.
 
@@ -134,23 +139,36 @@ def bright_tail_node(data, codebook, *, n_colour: int | None = None, gap: float 
     nodes = np.asarray(codebook, np.float64).reshape(-1, arr.shape[1])
     nc = arr.shape[1] if n_colour is None else int(n_colour)
     b = arr[:, :nc].mean(1, dtype=np.float64)
-    nb = np.sort(nodes[:, :nc].mean(1))
+    nb = nodes[:, :nc].mean(1)
+    if hits is not None:
+        h = np.asarray(hits, np.float64).reshape(-1)
+        nb = nb[h >= node_share * h.max()]
+    nb = np.sort(nb)
     top = nb[-1]
     lower = 0.5 * (nb[-2] + top) if len(nb) > 1 else -np.inf
     near = b[b > lower]
     if near.size == 0:
         return None
     sd = 1.4826 * float(np.median(np.abs(near - top)))
-    tail = b > top + gap * max(sd, 1e-6)
+    tail = b > top + max(gap * sd, min_gap)
     count = int(np.count_nonzero(tail))
     if count < max(min_count, min_fraction * arr.shape[0]):
         return None
     return np.median(arr[tail], axis=0).astype(np.float32), count
 
 
+def _removal_cost(sample, centres):
+    """Per centre: how much the sample's squared error grows if that centre is removed."""
+    d2 = ((sample[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
+    two = np.partition(d2, 1, axis=1)[:, :2] if centres.shape[0] > 1 else d2
+    nearest = d2.argmin(1)
+    gain = two[:, 1] - two[:, 0] if centres.shape[0] > 1 else two[:, 0]
+    return np.bincount(nearest, weights=gain, minlength=centres.shape[0])
+
+
 def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
                      hit_power: float = 1.0, n_colour: int | None = None,
-                     background_first: bool = False, tail=None) -> np.ndarray:
+                     background_first: bool = False, tail=None, sample=None) -> np.ndarray:
     """k cluster centres (k, d) from a trained map, sorted by brightness.
 
     Nodes without hits are dropped.  ``"weighted_kmeans"``: k-means over the nodes weighted by
@@ -166,9 +184,12 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     centres (dense nodes dominate), and the foreground loses classes.
 
     ``tail`` (a node from :func:`bright_tail_node`, or None) is a rare bright mode the map did
-    not reach: it gets a centre of its own, taken from the darkest foreground centre the map
-    would give (the partial-volume ramp between background and tissue); the other centres come
-    from the map as above (needs k >= 3 with ``background_first``, k >= 2 without).
+    not reach: it gets a centre of its own, and of the k centres the map gives, the least useful
+    one is given up — the one whose removal raises the squared error of ``sample`` (rows of
+    features, e.g. the map's training sample) least; without a sample, the darkest foreground
+    one (the "even" rule puts it on the partial-volume ramp between background and tissue).
+    The background centre is never given up (needs k >= 3 with ``background_first``, k >= 2
+    without).
 
     >>> cb = np.array([[[-1.0], [-0.9], [0.0], [0.9]]])
     >>> codebook_centres(cb, np.array([[10, 10, 0, 5]]), 2, hit_power=1.0).ravel().tolist()
@@ -190,12 +211,20 @@ def codebook_centres(codebook, hits, k: int, *, method: str = "weighted_kmeans",
     order = np.argsort(bright, kind="stable")
     nodes, h, bright = nodes[order], h[order], bright[order]
     if tail is not None and k >= (3 if background_first else 2):
-        # the map's k centres, less its darkest foreground one: the "even" rule always puts
-        # that one on the sparse partial-volume ramp between the background and the tissue
         others = codebook_centres(nodes[None].astype(np.float32), h[None], k, method=method,
                                   hit_power=hit_power, n_colour=nc,
-                                  background_first=background_first)
-        others = np.delete(others, 1 if background_first else 0, axis=0)
+                                  background_first=background_first).astype(np.float64)
+        first = 1 if background_first else 0  # the background centre is never given up
+        if len(others) <= first:  # the map gave no foreground centre to give up
+            drop = None
+        elif sample is None:  # the darkest foreground one: the "even" rule puts it on the
+            drop = first      # sparse partial-volume ramp between background and tissue
+        else:
+            drop = first + int(np.argmin(_removal_cost(np.asarray(sample, np.float64),
+                                                       np.vstack([others, np.reshape(tail, (1, d))]))
+                                         [first:len(others)]))
+        if drop is not None:
+            others = np.delete(others, drop, axis=0)
         t = np.asarray(tail, np.float64).reshape(1, d)
         cen = np.vstack([others.astype(np.float64), t])
         return cen[np.argsort(cen[:, :nc].mean(1), kind="stable")].astype(np.float32)
