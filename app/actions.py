@@ -18,6 +18,7 @@ from . import slices
 from .camera import OrbitCamera
 from .errors import TagcastError
 from .labels import LabelVolume
+from .lut_files import LUT_PRESETS, load_lut_arg, preset_lut  # noqa: F401 - used by panel/view
 from .lut import OBJECT_MODES, LookupTable
 from .state import Edit, RecentFiles, ViewerState
 from .volume import Volume
@@ -367,21 +368,6 @@ def load_lut_file(state: ViewerState, path) -> None:
     _remember(state, path)
 
 
-LUT_PRESETS = ("demo", "figure17", "totalseg")
-
-
-def preset_lut(name: str, values=None) -> LookupTable:
-    """A built-in LUT: ``demo`` (the phantom's organs), ``figure17`` (the paper's Fig. 17 table),
-    ``totalseg`` (TotalSegmentator "total" class names and anatomical colours)."""
-    from assets import demo
-
-    if name == "demo":
-        return demo.demo_lut()
-    if name == "figure17":
-        return demo.figure17_lut()
-    if name == "totalseg":
-        return demo.totalseg_lut(values)
-    raise TagcastError(f"unknown LUT preset {name!r}; use one of {', '.join(LUT_PRESETS)} or a LUT file")
 
 
 def apply_lut_preset(state: ViewerState, name: str) -> None:
@@ -392,15 +378,6 @@ def apply_lut_preset(state: ViewerState, name: str) -> None:
     before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
     _apply_entries(state, new)
     state.history.push(Edit("lut", f"preset {name}", before, new))
-
-
-def load_lut_arg(arg: str, values=None) -> LookupTable:
-    """``--lut`` on the command line: a preset name (demo, figure17, totalseg) or a LUT file."""
-    if arg in LUT_PRESETS and not os.path.exists(arg):
-        return preset_lut(arg, values)
-    from .lut_files import load_lut
-
-    return load_lut(arg)
 
 
 def save_lut_file(state: ViewerState, path, force: bool = False) -> None:

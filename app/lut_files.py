@@ -29,6 +29,7 @@ overwrite an existing file unless ``force=True``.  Every malformed file raises
 from __future__ import annotations
 
 import json
+import os
 import math
 import re
 from pathlib import Path
@@ -338,3 +339,29 @@ def _is_number(field: str) -> bool:
         return True
     except ValueError:
         return False
+
+
+# ---------------------------------------------------------------------------------------------
+# built-in presets (`--lut demo|figure17|totalseg` on every command, and the panel's buttons)
+LUT_PRESETS = ("demo", "figure17", "totalseg")
+
+
+def preset_lut(name: str, values=None) -> LookupTable:
+    """A built-in LUT: ``demo`` (the phantom's organs), ``figure17`` (the paper's Fig. 17 table),
+    ``totalseg`` (TotalSegmentator "total" class names and anatomical colours)."""
+    from assets import demo
+
+    if name == "demo":
+        return demo.demo_lut()
+    if name == "figure17":
+        return demo.figure17_lut()
+    if name == "totalseg":
+        return demo.totalseg_lut(values)
+    raise TagcastError(f"unknown LUT preset {name!r}; use one of {', '.join(LUT_PRESETS)} or a LUT file")
+
+
+def load_lut_arg(arg: str, values=None) -> LookupTable:
+    """``--lut`` on the command line: a preset name (demo, figure17, totalseg) or a LUT file."""
+    if arg in LUT_PRESETS and not os.path.exists(arg):
+        return preset_lut(arg, values)
+    return load_lut(arg)

@@ -33,7 +33,8 @@ def register(sub) -> None:
     src.add_argument("--segment", action="store_true", help="segment IN first (the paper's Phase 1)")
     src.add_argument("--demo", action="store_true", help="render the embedded demo phantom (no IN)")
     p.add_argument("--demo-size", type=int, default=192, metavar="N", help="demo grid size (default 192)")
-    p.add_argument("--lut", metavar="FILE", help="lookup table (tagcast JSON, Slicer .txt/.ctbl, ITK-SNAP)")
+    p.add_argument("--lut", metavar="FILE", help="lookup table (tagcast JSON, Slicer .txt/.ctbl, ITK-SNAP .label) "
+                   "or a preset: demo, figure17, totalseg")
     p.add_argument("--mode", choices=MODES, default="snap", help="sampling mode (default snap)")
     p.add_argument("--focus", metavar="V,V,…", help="label values to show; all others hidden")
     p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
@@ -166,9 +167,9 @@ def _load(args):
             labels = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing)
     if labels is not None:
         if args.lut:
-            from ..lut_files import load_lut
+            from ..lut_files import load_lut_arg
 
-            lut = load_lut(args.lut)
+            lut = load_lut_arg(args.lut, labels.values)
         elif lut is None:
             lut = LookupTable.for_values(labels.values)
         for v in labels.values[1:]:  # objects the LUT does not name get a default entry

@@ -130,3 +130,25 @@ def test_real_ct_with_labels_renders_the_liver_on_the_image_left(tmp_path, capsy
     cols = np.nonzero(lit)[1]
     assert lit.sum() > 300
     assert cols.mean() < 64  # the patient's right (liver) is on the image left in an anterior view
+
+
+def test_lut_presets_work_as_in_the_viewer(tmp_path):
+    """`--lut figure17` is the paper's Fig. 17 table: label 1 drawn in its RGB (140, 198, 255)."""
+    import subprocess
+    import sys
+
+    import numpy as np
+    from PIL import Image
+
+    from tests.conftest import REPO
+
+    out = tmp_path / "fig17.png"
+    res = subprocess.run([sys.executable, "-m", "app", "render", "--demo", "--demo-size", "32",
+                          "--lut", "figure17", "--focus", "1", "--shading", "off", "--size", "48x48",
+                          "-o", str(out)], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    img = np.asarray(Image.open(out).convert("RGB")).reshape(-1, 3).astype(int)
+    lit = img[img.sum(1) > 30]
+    assert len(lit) > 20
+    hue = lit / lit.max(1, keepdims=True)  # translucent light blue: same hue as (140, 198, 255)
+    np.testing.assert_allclose(np.median(hue, 0), np.array([140, 198, 255]) / 255, atol=0.08)
