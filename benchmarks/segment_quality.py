@@ -130,6 +130,8 @@ def variants(quick: bool, k: int):
         "+busyness 0.25": base.replace(busyness_weight=0.25),
         "no low-pass": base.replace(lowpass="none"),
         "no bright-tail centre": base.replace(bright_tail=False),
+        "tail: no vote protection": base.replace(tail_protect=0),
+        "tail replaces the darkest centre": base.replace(tail_swap="darkest"),
         "Gaussian low-pass σ 0.7 (old default)": base.replace(lowpass="gaussian"),
     }
     if not quick:
@@ -137,9 +139,12 @@ def variants(quick: bool, k: int):
             "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
             "Fisher guard 0.9": base.replace(fisher_min_fraction=0.9),
-            "old default (Gaussian σ 0.7, no tail, guard 0.9)": base.replace(
-                lowpass="gaussian", bright_tail=False, fisher_min_fraction=0.9),
-            "weighted k-means centres": base.replace(centres="weighted_kmeans"),
+            "old default (Gaussian σ 0.7, even centres, no tail, 3 rounds, 1 sweep, guard 0.9)":
+                base.replace(lowpass="gaussian", centres="even", bright_tail=False,
+                             kmeans_rounds=3, fisher_sweeps=1, fisher_min_fraction=0.9),
+            "Fisher 1 sweep": base.replace(fisher_sweeps=1),
+            "k-means 3 rounds": base.replace(kmeans_rounds=3),
+            "even centres": base.replace(centres="even"),
             "ward centres": base.replace(centres="ward"),
             "k-means 10 rounds": base.replace(kmeans_rounds=10),
             "+edges thr 2": base.replace(edges=True, edge_threshold=2.0),

@@ -661,6 +661,39 @@ def median3(img, out, n_chunks):
                     out[a, b, c] = min(x, min(y, z))
 
 
+@njit(cache=True, parallel=True)
+def median3_direct(img, out, is2d):
+    """Same result as :func:`median3`, per voxel with no buffer (2D images, thin volumes)."""
+    A, B, C = img.shape
+    m = 9 if is2d else 27
+    half = m // 2
+    for t in prange(A * B):
+        a = t // B
+        b = t % B
+        buf = np.empty(m, img.dtype)
+        for c in range(C):
+            n = 0
+            for da in range(-1, 2):
+                if is2d and da != 0:
+                    continue
+                aa = min(max(a + da, 0), A - 1)
+                for db in range(-1, 2):
+                    bb = min(max(b + db, 0), B - 1)
+                    for dc in range(-1, 2):
+                        cc = min(max(c + dc, 0), C - 1)
+                        buf[n] = img[aa, bb, cc]
+                        n += 1
+            for i in range(half + 1):  # selection sort up to the median
+                jmin = i
+                for j in range(i + 1, m):
+                    if buf[j] < buf[jmin]:
+                        jmin = j
+                tmp = buf[i]
+                buf[i] = buf[jmin]
+                buf[jmin] = tmp
+            out[a, b, c] = buf[half]
+
+
 # --------------------------------------------------------------------------------------------
 # thread safety of the parallel kernels
 #
@@ -711,3 +744,4 @@ majority_vote = _serialised(majority_vote)
 sobel_gradient = _serialised(sobel_gradient)
 nonmax_edges = _serialised(nonmax_edges)
 median3 = _serialised(median3)
+median3_direct = _serialised(median3_direct)

@@ -60,7 +60,10 @@ def _median3(a):
     a = np.ascontiguousarray(a, np.float32)
     shape3 = (1,) * (3 - a.ndim) + a.shape
     out = np.empty(shape3, np.float32)
-    _kernels.median3(a.reshape(shape3), out, 8)
+    if a.ndim == 2 or shape3[0] < 64:
+        _kernels.median3_direct(a.reshape(shape3), out, a.ndim == 2)
+    else:  # sorted-plane buffers: 3·9 floats per voxel of a plane, per chunk (≤ 1.7 B/voxel)
+        _kernels.median3(a.reshape(shape3), out, min(8, shape3[0] // 64))
     return out.reshape(a.shape)
 
 

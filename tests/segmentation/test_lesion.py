@@ -43,7 +43,7 @@ def test_fixed_centre_does_not_move():
     assert cen[1, 0] == 0.8 and cen[0, 0] != 0.0
 
 
-@pytest.mark.parametrize("shape", [(30, 31, 32), (40, 45), (1, 7, 3)])
+@pytest.mark.parametrize("shape", [(30, 31, 32), (130, 20, 9), (40, 45), (1, 7, 3)])
 def test_median_kernel_matches_scipy(shape):
     a = np.random.default_rng(0).normal(size=shape).astype(np.float32)
     np.testing.assert_array_equal(lowpass(a, method="median", size=3),
