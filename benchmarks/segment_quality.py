@@ -144,7 +144,7 @@ def variants(quick: bool, k: int):
                              kmeans_rounds=3, fisher_sweeps=1, fisher_min_fraction=0.9),
             "Fisher 1 sweep": base.replace(fisher_sweeps=1),
             "k-means 3 rounds": base.replace(kmeans_rounds=3),
-            "even centres": base.replace(centres="even"),
+            "weighted k-means centres": base.replace(centres="weighted_kmeans"),
             "ward centres": base.replace(centres="ward"),
             "k-means 10 rounds": base.replace(kmeans_rounds=10),
             "+edges thr 2": base.replace(edges=True, edge_threshold=2.0),

@@ -107,7 +107,7 @@ class SegmentParams:
     som_cols: int = 8
     som_steps: int = 20000
     som_refine_steps: int = 10000
-    centres: str = "weighted_kmeans"
+    centres: str = "even"
     hit_power: float = 0.5
     background_first: bool = True
     bright_tail: bool = True
