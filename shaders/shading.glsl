@@ -31,26 +31,32 @@ vec3 intensity_gradient(vec3 p) {
                 intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
 }
 
-// The stored normal of object `id` near p: that of the heaviest corner of p's cell that holds
-// `id` (the nearest voxel when it does).  snap/membership can give a sample an ID its nearest
-// voxel does not hold; that voxel's normal belongs to another object — often a hidden one — and
-// would light the surface with a wrong direction (dark speckles).  The cell is the one the
-// sampling rule just read (g_cell_*), so this costs no extra ID fetches.
-vec3 membership_normal(vec3 p, uint id) {
-    ivec3 v = clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1);
-#ifndef MODE_NEAREST
-    if (g_cell_ok) {
-        vec4 sl = mix(vec4(-1.0), g_wlo, equal(g_clo, uvec4(id)));
-        vec4 sh = mix(vec4(-1.0), g_whi, equal(g_chi, uvec4(id)));
-        float m = max(max(max(sl.x, sl.y), max(sl.z, sl.w)), max(max(sh.x, sh.y), max(sh.z, sh.w)));
-        int k = sl.x == m ? 0 : sl.y == m ? 1 : sl.z == m ? 2 : sl.w == m ? 3
-              : sh.x == m ? 4 : sh.y == m ? 5 : sh.z == m ? 6 : 7;
-        if (m >= 0.0) v = min(g_cell_a + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1), u_shape - 1);
-    }
-#endif
+vec3 decode_normal(ivec3 v) {
     vec3 e = texelFetch(u_normals, v, 0).rgb;
     if (e.r == 0.0) return vec3(0.0);               // inside an object: no gradient stored
     return e * (255.0 / 127.0) - (128.0 / 127.0);
+}
+
+// The normal of object `id` at p: the trilinear blend of the stored normals of those corners of
+// p's cell that hold `id`.  Blending across corners gives smooth shading (one stored normal per
+// voxel alone lights every voxel as a flat facet), and leaving out corners of other objects
+// keeps a hidden neighbour's normal — pointing the other way — from making dark speckles.  The
+// cell is the one the sampling rule just read (g_cell_*), so this costs no extra ID fetches;
+// it runs once per object segment (dvr, iso), not per sample.  `nearest` reads no cell and uses
+// the nearest voxel's normal.
+vec3 membership_normal(vec3 p, uint id) {
+#ifndef MODE_NEAREST
+    if (g_cell_ok) {
+        vec3 n = vec3(0.0);
+        for (int k = 0; k < 4; ++k) {
+            ivec3 off = ivec3(k & 1, (k >> 1) & 1, 0);
+            if (g_clo[k] == id) n += g_wlo[k] * decode_normal(min(g_cell_a + off, u_shape - 1));
+            if (g_chi[k] == id) n += g_whi[k] * decode_normal(min(g_cell_a + off + ivec3(0, 0, 1), u_shape - 1));
+        }
+        if (dot(n, n) > 1e-12) return n;
+    }
+#endif
+    return decode_normal(clamp(ivec3(floor(p + 0.5)), ivec3(0), u_shape - 1));
 }
 
 // Eye-space unit normal facing the viewer (view_eye points from the sample to the eye).

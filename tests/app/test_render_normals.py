@@ -74,3 +74,43 @@ def test_shading_changes_brightness_across_a_ball_but_not_its_outline(gl_ctx):
         alt = render_image(vol, labels, lut, cam, RenderSettings(mode="snap", normals_from=nf), (96, 96),
                            ctx=gl_ctx)
         assert not np.array_equal(alt, lit)
+
+
+def test_snap_and_membership_shade_smoothly_across_voxels(gl_ctx):
+    """A shaded voxelised sphere: snap/membership blend the corner normals of the hit object, so
+    the lit surface has far fewer creases (luminance second-difference spikes) than `nearest`,
+    which lights every voxel as a flat facet.  With one normal per voxel both looked the same
+    (crease fraction 0.078 vs 0.082 measured)."""
+    import numpy as np
+
+    from app.camera import OrbitCamera
+    from app.labels import labels_from_array
+    from app.lut import LookupTable
+    from app.render import render_image
+    from app.render_settings import RenderSettings
+    from app.volume import Volume
+
+    n = 20
+    g = np.indices((n, n, n)).transpose(1, 2, 3, 0) - 9.5
+    lab = ((g ** 2).sum(-1) < 7.3 ** 2).astype(np.uint8)
+    vol = Volume(data=lab.astype(np.float32) * 100, spacing=(1, 1, 1), affine=np.eye(4))
+    labels = labels_from_array(lab, affine=np.eye(4), spacing=(1, 1, 1))
+    lut = LookupTable.for_values(labels.values)
+    lut.update(1, rgba=(1.0, 0.5, 0.2, 1.0))
+    cam = OrbitCamera.framing(np.eye(4), lab.shape)
+    cam.zoom = 1.6
+
+    def crease_fraction(mode):
+        img = render_image(vol, labels, lut, cam, RenderSettings(mode=mode, step=0.25), (256, 256),
+                           ctx=gl_ctx).astype(float)
+        lum, inside = img[..., :3].mean(-1), img[..., 3] > 250
+        core = (inside[1:-1, 1:-1] & inside[2:, 1:-1] & inside[:-2, 1:-1]
+                & inside[1:-1, 2:] & inside[1:-1, :-2])
+        c = lum[1:-1, 1:-1]
+        d2 = np.abs(lum[2:, 1:-1] + lum[:-2, 1:-1] - 2 * c) + np.abs(lum[1:-1, 2:] + lum[1:-1, :-2] - 2 * c)
+        assert core.sum() > 10000, "the sphere should fill much of the picture"
+        return float((d2[core] > 6).mean())
+
+    facets = crease_fraction("nearest")
+    for mode in ("snap", "membership"):
+        assert crease_fraction(mode) < 0.7 * facets
