@@ -60,6 +60,15 @@ B = json.loads((run/'eval_colour_bands.json').read_text())['datasets']
 vals['RGBACT'] = f"{B['real CT']['rgba']['pct_object_pixels_no_object_colour']:.1f}"
 demo = [k for k in B if k.startswith('demo')][0]
 vals['RGBADEMO'] = f"{B[demo]['rgba']['pct_object_pixels_no_object_colour']:.1f}"
+R = json.loads((run/'eval_raycast_vs_tagged.json').read_text())
+panels = R['beyond']['panels']  # "beyond the paper" panels: CPU ms and samples per pixel
+def panel(prefix):
+    return next(v for k, v in panels.items() if k.startswith(prefix))
+vals['BEYOND_NOSKIP_SPP'] = f"{panel('cost heat map, no')['samples_per_pixel']:.1f}"
+vals['BEYOND_SKIP_SPP'] = f"{panel('cost heat map, brick')['samples_per_pixel']:.1f}"
+vals['BEYOND_NOSKIP_MS'] = f"{panel('cost heat map, no')['cpu_ms']:.0f}"
+vals['BEYOND_SKIP_MS'] = f"{panel('cost heat map, brick')['cpu_ms']:.0f}"
+vals['BEYOND_CONTEXT_MS'] = f"{panel('+ context')['cpu_ms']:.0f}"
 for k, v in vals.items():
     doc = doc.replace(f'@{k}@', v)
 if prose:
