@@ -131,7 +131,7 @@ def variants(quick: bool, k: int):
         "no low-pass": base.replace(lowpass="none"),
         "no bright-tail centre": base.replace(bright_tail=False),
         "tail: no vote protection": base.replace(tail_protect=0),
-        "tail replaces the darkest centre": base.replace(tail_swap="darkest"),
+        "tail replaces the least useful centre": base.replace(tail_swap="least_useful"),
         "Gaussian low-pass σ 0.7 (old default)": base.replace(lowpass="gaussian"),
     }
     if not quick:

@@ -53,8 +53,10 @@ class SegmentParams:
     bright_tail : bool
         1.2 give a rare bright mode the trained map did not reach (a lesion) a centre of its own
         (see :func:`segmentation.som.bright_tail_node`); ``tail_swap`` says which of the map's
-        k centres it replaces: the least useful one on the SOM sample (``"least_useful"``) or
-        the darkest foreground one (``"darkest"``).  Its centre stays where the mode is
+        k centres it replaces: the darkest foreground one (``"darkest"``, the default: the
+        partial-volume ramp between air and tissue; on a real CT the least-useful rule gave up
+        the bone-marrow centre and bone Dice fell from 0.63 to 0.09) or the least useful one on
+        the SOM sample (``"least_useful"``).  Its centre stays where the mode is
         during the k-means rounds.  ``tail_protect`` > 0: members of that cluster with at least
         this many neighbours (of 8 in 2D, 26 in 3D) in it too are left alone by the vote, so a
         small compact lesion is not eroded; 0 = plain vote.
@@ -112,7 +114,7 @@ class SegmentParams:
     background_first: bool = True
     bright_tail: bool = True
     tail_protect: int = 6
-    tail_swap: str = "least_useful"
+    tail_swap: str = "darkest"
     kmeans_rounds: int = 5
     busyness_weight: float = 0.0
     fisher: str = "sum_sq"
