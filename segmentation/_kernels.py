@@ -15,6 +15,26 @@ from numba import njit, prange
 _N_CHUNKS = 64  # k-means accumulates per chunk, then reduces: parallel without atomics
 
 
+@njit(cache=True, inline="always")
+def _nearest_row(X, i, centres):
+    """(index, squared distance) of the row of ``centres`` nearest to row ``i`` of ``X``.
+
+    One loop for the SOM's best-matching unit, its hit counts and the k-means assignment;
+    ``inline="always"`` keeps it as fast as the hand-written copies it replaced.
+    """
+    best = 0
+    bestd = np.inf
+    for j in range(centres.shape[0]):
+        dist = 0.0
+        for f in range(centres.shape[1]):
+            diff = X[i, f] - centres[j, f]
+            dist += diff * diff
+        if dist < bestd:
+            bestd = dist
+            best = j
+    return best, bestd
+
+
 # --------------------------------------------------------------------------------------------
 # busyness factor (paper eq. 3)
 
@@ -61,16 +81,7 @@ def som_train(data, codebook, rows, cols, order, n1, lr_start, lr_end, lr2, radi
     n_steps = order.shape[0]
     for s in range(n_steps):
         x = data[order[s]]
-        best = 0
-        bestd = np.inf
-        for j in range(n_nodes):
-            dist = 0.0
-            for f in range(d):
-                diff = x[f] - codebook[j, f]
-                dist += diff * diff
-            if dist < bestd:
-                bestd = dist
-                best = j
+        best, _ = _nearest_row(data, order[s], codebook)
         if s < n1:
             frac = s / max(n1 - 1, 1)
             lr = lr_start + (lr_end - lr_start) * frac
@@ -99,16 +110,7 @@ def som_hits(data, codebook):
     hits = np.zeros(n_nodes, np.int64)
     qe = 0.0
     for i in range(data.shape[0]):
-        best = 0
-        bestd = np.inf
-        for j in range(n_nodes):
-            dist = 0.0
-            for f in range(d):
-                diff = data[i, f] - codebook[j, f]
-                dist += diff * diff
-            if dist < bestd:
-                bestd = dist
-                best = j
+        best, bestd = _nearest_row(data, i, codebook)
         hits[best] += 1
         qe += np.sqrt(bestd)
     return hits, qe / max(data.shape[0], 1)
@@ -132,16 +134,7 @@ def kmeans_assign(X, valid, centres, labels):
         for i in range(lo, hi):
             if not valid[i]:
                 continue
-            best = 0
-            bestd = np.inf
-            for j in range(k):
-                dist = 0.0
-                for f in range(d):
-                    diff = X[i, f] - centres[j, f]
-                    dist += diff * diff
-                if dist < bestd:
-                    bestd = dist
-                    best = j
+            best, bestd = _nearest_row(X, i, centres)
             labels[i] = best
             counts[ch, best] += 1
             inert[ch] += bestd
