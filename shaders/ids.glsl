@@ -85,13 +85,22 @@ uvec4 focus4(uvec4 c) {
     return uvec4(focus_id(c.x), focus_id(c.y), focus_id(c.z), focus_id(c.w));
 }
 
-uint sample_snap(vec3 p) {
-    uvec4 clo, chi; vec4 wlo, whi;
+// Read p's cell.  A simple cell (all 8 corners agree) returns false with its (focus-mapped) ID
+// in `simple`; a complex one returns true with unfocused corner IDs already mapped to 0.
+bool read_complex_cell(vec3 p, out uvec4 clo, out uvec4 chi, out vec4 wlo, out vec4 whi,
+                       out uint simple) {
     cell_corners(p, clo, chi, wlo, whi);
-    if (simple_cell(clo, chi)) return focus_id(clo.x);
+    simple = 0u;
+    if (simple_cell(clo, chi)) { simple = focus_id(clo.x); return false; }
 #ifdef FOCUS_MAP
     if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
 #endif
+    return true;
+}
+
+uint sample_snap(vec3 p) {
+    uvec4 clo, chi; vec4 wlo, whi; uint simple;
+    if (!read_complex_cell(p, clo, chi, wlo, whi, simple)) return simple;
     uvec4 m4 = min(clo, chi), x4 = max(clo, chi);
     uint mn = min(min(m4.x, m4.y), min(m4.z, m4.w));
     uint mx = max(max(x4.x, x4.y), max(x4.z, x4.w));
@@ -108,12 +117,8 @@ float weight_of(uint id, uvec4 clo, uvec4 chi, vec4 wlo, vec4 whi) {
 }
 
 uint sample_membership(vec3 p) {
-    uvec4 clo, chi; vec4 wlo, whi;
-    cell_corners(p, clo, chi, wlo, whi);
-    if (simple_cell(clo, chi)) return focus_id(clo.x);
-#ifdef FOCUS_MAP
-    if (g_need_focus) { clo = focus4(clo); chi = focus4(chi); }
-#endif
+    uvec4 clo, chi; vec4 wlo, whi; uint simple;
+    if (!read_complex_cell(p, clo, chi, wlo, whi, simple)) return simple;
     // score of corner k = summed weight of all corners holding the same ID, from the 28 pairwise
     // equalities computed as 10 vector compares over rotations (no loops, no arrays)
     vec4 slo = wlo, shi = whi;
