@@ -452,31 +452,65 @@ class VolumeRenderer:
 
 
 
+class OffscreenRenderer:
+    """A :class:`VolumeRenderer` with its own RGBA8 framebuffer: many frames of one scene.
+
+    The headless path behind :func:`render_image`, ``tagcast render --bench`` and the figure
+    scripts; the volume is uploaded once.  ``frame()`` returns (H, W, 4) uint8, row 0 on top.
+    Use as a context manager (or call :meth:`release`) to free the GL objects.
+    """
+
+    def __init__(self, volume: Volume, labels: LabelVolume | None, size=(512, 512), *, ctx=None):
+        from .gpu.context import headless_context
+
+        w, h = (int(v) for v in size)
+        if w < 1 or h < 1 or w > 16384 or h > 16384:
+            raise TagcastError(f"image size must be between 1×1 and 16384×16384, got {w}×{h}")
+        self.ctx = ctx or headless_context()
+        self.size = (w, h)
+        self.renderer = VolumeRenderer(self.ctx)
+        self._colour = self.ctx.renderbuffer(self.size, 4, dtype="f1")
+        self.fbo = self.ctx.framebuffer(color_attachments=[self._colour])
+        self.last_stats: FrameStats | None = None
+        try:
+            self.renderer.set_volume(volume, labels)
+        except BaseException:
+            self.release()
+            raise
+
+    def frame(self, camera: OrbitCamera, lut: LookupTable, settings: RenderSettings) -> np.ndarray:
+        """Draw one frame; its :class:`FrameStats` is kept in ``last_stats``."""
+        w, h = self.size
+        self.fbo.use()
+        self.fbo.clear(*settings.background)
+        self.last_stats = self.renderer.render(self.fbo, (0, 0, w, h), camera, lut, settings)
+        return self.read()
+
+    def read(self) -> np.ndarray:
+        """The framebuffer as (H, W, 4) uint8 RGBA, row 0 the top of the picture."""
+        w, h = self.size
+        img = np.frombuffer(self.fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
+        return img[::-1].copy()
+
+    def release(self) -> None:
+        self.fbo.release()
+        self._colour.release()
+        self.renderer.release()
+
+    def __enter__(self) -> "OffscreenRenderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
 def render_image(volume: Volume, labels: LabelVolume | None, lut: LookupTable, camera: OrbitCamera,
                  settings: RenderSettings, size=(512, 512), *, ctx=None) -> np.ndarray:
     """Render one frame headlessly; returns (H, W, 4) uint8 RGBA with row 0 the TOP of the picture.
 
     ``size`` is (width, height).  Without ``ctx`` the process-wide headless EGL context is used.
-    A fresh renderer is made for each call (uploads included); keep a :class:`VolumeRenderer`
+    A fresh renderer is made for each call (uploads included); keep an :class:`OffscreenRenderer`
     for repeated frames.
     """
-    from .gpu.context import headless_context
-
-    ctx = ctx or headless_context()
-    w, h = (int(v) for v in size)
-    if w < 1 or h < 1 or w > 16384 or h > 16384:
-        raise TagcastError(f"image size must be between 1×1 and 16384×16384, got {w}×{h}")
-    renderer = VolumeRenderer(ctx)
-    colour = ctx.renderbuffer((w, h), 4, dtype="f1")
-    fbo = ctx.framebuffer(color_attachments=[colour])
-    try:
-        renderer.set_volume(volume, labels)
-        fbo.use()
-        fbo.clear(*settings.background)
-        renderer.render(fbo, (0, 0, w, h), camera, lut, settings)
-        img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
-        return img[::-1].copy()
-    finally:
-        fbo.release()
-        colour.release()
-        renderer.release()
+    with OffscreenRenderer(volume, labels, size, ctx=ctx) as off:
+        return off.frame(camera, lut, settings)

@@ -216,36 +216,5 @@ def markdown_table(header, rows) -> str:
 
 
 # ---------------------------------------------------------------------------- rendering
-class OffscreenRenderer:
-    """One :class:`app.render.VolumeRenderer` + an RGBA8 framebuffer, for many frames of one scene.
-
-    ``render_image`` re-uploads the volume per call; the figure scripts draw dozens of frames of
-    the same volume, so they keep the textures.  ``frame()`` returns (H, W, 4) uint8, row 0 on top.
-    """
-
-    def __init__(self, volume, labels, size=(256, 256), *, ctx=None):
-        from app.gpu.context import headless_context
-        from app.render import VolumeRenderer
-
-        self.ctx = ctx or headless_context()
-        self.size = (int(size[0]), int(size[1]))
-        self.renderer = VolumeRenderer(self.ctx)
-        self.renderer.set_volume(volume, labels)
-        self._rb = self.ctx.renderbuffer(self.size, 4, dtype="f1")
-        self.fbo = self.ctx.framebuffer(color_attachments=[self._rb])
-        self.last_stats = None
-
-    def frame(self, camera, lut, settings) -> np.ndarray:
-        """Draw one frame; its :class:`app.render.FrameStats` is kept in ``last_stats``."""
-        w, h = self.size
-        self.fbo.use()
-        self.fbo.clear(*settings.background)
-        self.last_stats = self.renderer.render(self.fbo, (0, 0, w, h), camera, lut, settings)
-        img = np.frombuffer(self.fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
-        return img[::-1].copy()
-
-    def release(self) -> None:
-        """Free the GL objects."""
-        self.fbo.release()
-        self._rb.release()
-        self.renderer.release()
+# One renderer + framebuffer for many frames of one scene (the app's own headless path).
+from app.render import OffscreenRenderer  # noqa: E402,F401 - re-exported for the eval scripts

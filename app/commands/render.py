@@ -256,24 +256,15 @@ def bench(ctx, vol, labels, lut, cam, settings, size, frames: int):
     Returns (JSON-ready dict, last image).  CPU time is this process's (llvmpipe's threads
     included), from the start of the draw to the end of ``glFinish``.
     """
-    import numpy as np
 
-    from ..render import VolumeRenderer
+    from ..render import OffscreenRenderer
     from ..turntable import measure_turntable
 
-    w, h = size
-    r = VolumeRenderer(ctx)
-    colour = ctx.renderbuffer((w, h), 4, dtype="f1")
-    fbo = ctx.framebuffer(color_attachments=[colour])
-    try:
-        r.set_volume(vol, labels)
-        fbo.use()
-        m = measure_turntable(r, fbo, (w, h), cam, lut, settings, frames)
-        img = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1].copy()
-    finally:
-        fbo.release()
-        colour.release()
-        r.release()
+    with OffscreenRenderer(vol, labels, size, ctx=ctx) as off:
+        off.fbo.use()
+        m = measure_turntable(off.renderer, off.fbo, off.size, cam, lut, settings, frames)
+        img = off.read()
+    w, h = off.size
     return {
         "mode": settings.mode, "size": [w, h], "frames": frames,
         "wall_ms_median": round(m["wall_ms"], 3),
