@@ -51,35 +51,27 @@ def _rows(shaded: bool):
 
 def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: bool, out=sys.stdout):
     from app.camera import OrbitCamera
-    from app.gpu.context import headless_context
-    from app.render import VolumeRenderer
+    from app.render import OffscreenRenderer
     from app.turntable import measure_turntable
     from app.render_settings import RenderSettings, ct_transfer_function, transfer_function_for_range
     from assets.demo import load_demo
 
     t0 = time.perf_counter()
     vol, labels, lut = load_demo(size_vox)
-    ctx = headless_context()
-    renderer = VolumeRenderer(ctx)
-    renderer.set_volume(vol, labels)
-    colour = ctx.renderbuffer((size_px, size_px), 4, dtype="f1")
-    fbo = ctx.framebuffer(color_attachments=[colour])
-    fbo.use()
+    off = OffscreenRenderer(vol, labels, (size_px, size_px))
+    ctx = off.ctx
+    off.fbo.use()
     cam = OrbitCamera.framing(vol.affine, vol.data.shape)
     tf = ct_transfer_function()  # the demo is CT in HU
     results = {}
-    try:
+    with off:
         for name, mode, skip, shading in _rows(shaded):
             row_tf = transfer_function_for_range(*vol.value_range()) if "grey-ramp" in name else tf
             s = RenderSettings(mode=mode, skip=skip, shading=shading, step=1.0, transfer_function=row_tf)
-            results[name] = measure_turntable(renderer, fbo, (size_px, size_px), cam, lut, s, frames)
+            results[name] = measure_turntable(off.renderer, off.fbo, off.size, cam, lut, s, frames)
             r = results[name]
             out.write(f"  {name:<24} cpu {r['cpu_ms']:8.1f} ms   wall {r['wall_ms']:8.1f} ms\n")
             out.flush()
-    finally:
-        fbo.release()
-        colour.release()
-        renderer.release()
     if vispy:
         from benchmarks.vispy_reference import transfer_function_table, vispy_available, vispy_frame_times
 
