@@ -12,12 +12,16 @@ matrix) and the foreground adjusted Rand index (voxels whose true class is not a
   followed by the same majority vote (2 passes, 26 neighbours).
 
 Object IDs are mapped back to their intensity cluster (``ObjectInfo.cluster``) so the epsilon
-split does not count as an error against class labels.  Then the real CT
-(``../shared/data/totalseg/example_ct_sm.nii.gz`` + ``example_seg.nii.gz``): per organ group,
-the cluster holding most of its voxels, that cluster's Dice with the organ and the purity.
+split does not count as an error against class labels.  The full variant table runs on the
+``--seeds`` phantoms; the ``--check-seeds`` phantoms run only the default against the four
+baselines (a robustness check over more geometry, bias and noise draws).  Then the real CT
+(``../shared/data/totalseg/example_ct_sm.nii.gz`` + ``example_seg.nii.gz``) and MR
+(``example_mr_sm.nii.gz`` + ``example_seg_mr.nii.gz``): per organ group, the cluster holding
+most of its voxels, that cluster's Dice with the organ and the purity.
 
-    python3 benchmarks/segment_quality.py            # n=96 phantoms, seeds 1,2,3, three settings
-    python3 benchmarks/segment_quality.py --seeds 4,5 --no-ct
+    python3 benchmarks/segment_quality.py            # n=96: every variant on seeds 1-3, then
+                                                     # default vs baselines on seeds 4-16
+    python3 benchmarks/segment_quality.py --seeds 4,5 --check-seeds none --no-ct
     python3 benchmarks/segment_quality.py --quick    # tiny smoke run
     python3 benchmarks/segment_quality.py --json out.json
 """
@@ -50,6 +54,8 @@ ORGANS = {
     "spleen": [1],
     "fat+muscle (unlabelled body)": None,  # not in the label file; left out
 }
+# TotalSegmentator "total_mr" class IDs (v2) for the same groups (19 = vertebrae)
+MR_ORGANS = {"liver": [5], "spleen": [1], "kidneys": [2, 3], "vertebrae": [19]}
 
 
 # ---------------------------------------------------------------------------- metrics
@@ -129,6 +135,9 @@ def variants(quick: bool, k: int):
         "no vote": base.replace(vote_iterations=0),
         "+busyness 0.25": base.replace(busyness_weight=0.25),
         "no low-pass": base.replace(lowpass="none"),
+        "no bias-field correction": base.replace(bias_degree=0),
+        "bias field from cluster ratios": base.replace(bias_method="clusters"),
+        "clip at 99.95 % (old)": base.replace(clip_percentiles=(0.05, 99.95)),
         "no bright-tail centre": base.replace(bright_tail=False),
         "tail: no vote protection": base.replace(tail_protect=0),
         "tail replaces the least useful centre": base.replace(tail_swap="least_useful"),
@@ -136,6 +145,10 @@ def variants(quick: bool, k: int):
     }
     if not quick:
         v.update({
+            "bias degree 2": base.replace(bias_degree=2),
+            "bias degree 2, cluster ratios": base.replace(bias_degree=2, bias_method="clusters"),
+            "no bias correction, clip 99.95 % (old)": base.replace(
+                bias_degree=0, clip_percentiles=(0.05, 99.95)),
             "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
             "Fisher guard 0.9": base.replace(fisher_min_fraction=0.9),
@@ -177,14 +190,18 @@ def baselines(img, k):
 
 # ---------------------------------------------------------------------------- runs
 
-def run_phantoms(n: int, settings, quick: bool, seed: int = 1):
+def run_phantoms(n: int, settings, quick: bool, seed: int = 1, default_only: bool = False):
+    """Rows of scores per setting: every variant (or only the default) and the baselines."""
     k = len(CLASS_NAMES)
     rows = []
+    todo = variants(quick, k)
+    if default_only:
+        todo = {"default": todo["default"]}
     for setting in settings:
         img, truth = make_phantom(n, setting=setting, seed=seed)
         results = {}
         lesion_lost = {}
-        for name, params in variants(quick, k).items():
+        for name, params in todo.items():
             t0 = time.perf_counter()
             res = segment(img, k=k, params=params)
             dt = time.perf_counter() - t0
@@ -270,26 +287,29 @@ def print_summary(rows):
     return worst
 
 
-def run_ct(k: int = 5):
+def organ_agreement(image_path, labels_path, organs, k: int, title: str):
+    """Per organ group: the cluster holding most of its voxels, its purity and Dice."""
     import nibabel as nib
 
-    ct_path, seg_path = TOTALSEG / "example_ct_sm.nii.gz", TOTALSEG / "example_seg.nii.gz"
-    if not ct_path.exists():
-        print(f"\n(real CT skipped: {ct_path} not found)")
+    if not image_path.exists():
+        print(f"\n({title} skipped: {image_path} not found)")
         return None
-    ct = np.asarray(nib.load(ct_path).dataobj).astype(np.float32)
-    seg = np.asarray(nib.load(seg_path).dataobj).astype(np.int64)
-    res = segment(ct, k=k, spacing=(3.0, 3.0, 3.0))
-    clus = cluster_labels(res)  # 0 = air cluster, 1.. = clusters by brightness
+    img = np.asarray(nib.load(image_path).dataobj).astype(np.float32)
+    seg = np.asarray(nib.load(labels_path).dataobj).astype(np.int64)
+    res = segment(img, k=k, spacing=(3.0, 3.0, 3.0))
+    clus = cluster_labels(res)  # 0 = background cluster, 1.. = clusters by brightness
     n_cl = int(clus.max()) + 1
     out = []
-    print(f"\n### real CT example_ct_sm (122×101×30, 3 mm), k={k}: organ ↔ cluster agreement\n")
-    means = [float(ct[clus == c].mean()) if np.any(clus == c) else float("nan")
+    print(f"\n### {title} ({'×'.join(map(str, img.shape))}, 3 mm), k={k}: organ ↔ cluster "
+          "agreement\n")
+    means = [float(img[clus == c].mean()) if np.any(clus == c) else float("nan")
              for c in range(n_cl)]
-    print("clusters (mean HU): " + ", ".join(f"{c}: {m:.0f}" for c, m in enumerate(means)))
-    print("\n| organ | voxels | best cluster (mean HU) | purity | Dice |")
+    print("clusters (mean intensity): " + ", ".join(f"{c}: {m:.0f}" for c, m in enumerate(means)))
+    field = res.report.bias_field_range
+    print("bias field: " + ("off" if field is None else f"{field[0]:.3f}–{field[1]:.3f}"))
+    print("\n| organ | voxels | best cluster (mean) | purity | Dice |")
     print("|---|---|---|---|---|")
-    for organ, ids in ORGANS.items():
+    for organ, ids in organs.items():
         if ids is None:
             continue
         m = np.isin(seg, ids)
@@ -301,9 +321,62 @@ def run_ct(k: int = 5):
         in_best = clus == best
         dice = 2 * np.count_nonzero(in_best & m) / (np.count_nonzero(in_best) + m.sum())
         out.append({"organ": organ, "voxels": int(m.sum()), "cluster": best,
-                    "cluster_mean_hu": means[best], "purity": float(purity), "dice": float(dice)})
+                    "cluster_mean": means[best], "purity": float(purity), "dice": float(dice)})
         print(f"| {organ} | {int(m.sum())} | {best} ({means[best]:.0f}) | {purity:.3f} | {dice:.3f} |")
     print(f"\n{len(res.objects)} objects after the epsilon split; pipeline {res.report.total_seconds:.2f} s")
+    return out
+
+
+def run_ct(k: int = 5):
+    """The real CT (TotalSegmentator's test crop, HU) against its organ labels at ``k``."""
+    return organ_agreement(TOTALSEG / "example_ct_sm.nii.gz", TOTALSEG / "example_seg.nii.gz",
+                           ORGANS, k, "real CT example_ct_sm")
+
+
+def run_mr(k: int = 5):
+    """The real MR (TotalSegmentator's test crop) against its organ labels."""
+    return organ_agreement(TOTALSEG / "example_mr_sm.nii.gz", TOTALSEG / "example_seg_mr.nii.gz",
+                           MR_ORGANS, k, "real MR example_mr_sm")
+
+
+def run_2d(n: int = 256, seeds=range(1, 7)):
+    """2D phantoms (a slice-like scene: the classes fill more of the image than in 3D, the
+    lesions are ~1.4 % of the pixels): the default against the best of the four baselines."""
+    k = len(CLASS_NAMES)
+    print(f"\n### 2D phantoms {n}², seeds {seeds[0]}-{seeds[-1]}: default vs the best baseline\n")
+    print("| setting | seed | default fg ARI | best baseline | its fg ARI | margin | rule kept |")
+    print("|---|---|---|---|---|---|---|")
+    out = []
+    for setting in SETTINGS:
+        for seed in seeds:
+            img, truth = make_phantom(n, setting=setting, ndim=2, seed=seed)
+            res = segment(img, k=k)
+            ari = score(truth, cluster_labels(res), k)[1]
+            name, best = max(((nm, score(truth, lab, k)[1]) for nm, lab in baselines(img, k).items()),
+                             key=lambda t: t[1])
+            out.append({"setting": setting, "seed": seed, "fg_ari": ari, "best_baseline": name,
+                        "baseline_fg_ari": best, "centre_rule": res.report.centre_rule})
+            print(f"| {setting} | {seed} | {ari:.3f} | {name} | {best:.3f} | {ari - best:+.3f} | "
+                  f"{res.report.centre_rule} |")
+    margins = [r["fg_ari"] - r["baseline_fg_ari"] for r in out]
+    print(f"\n2D: won {sum(m > 0 for m in margins)} of {len(margins)}, worst margin {min(margins):+.3f}")
+    return out
+
+
+def _seed_list(text: str, flag: str, ap) -> list[int]:
+    """'1,2,3' or '4-16' or 'none' → seeds."""
+    if text.strip().lower() in ("", "none"):
+        return []
+    out = []
+    try:
+        for part in text.split(","):
+            if "-" in part.strip()[1:]:
+                a, b = part.split("-", 1)
+                out += list(range(int(a), int(b) + 1))
+            elif part.strip():
+                out.append(int(part))
+    except ValueError:
+        ap.error(f"{flag} {text!r} must be comma-separated integers or ranges such as 4-16")
     return out
 
 
@@ -312,32 +385,61 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (n=24, one setting)")
     ap.add_argument("--n", type=int, default=96, help="phantom size per axis (default 96)")
     ap.add_argument("--seeds", default="1,2,3",
-                    help="comma-separated phantom seeds (default 1,2,3); each draws new organ "
-                         "and lesion geometry, texture, bias field and noise")
-    ap.add_argument("--no-ct", action="store_true", help="skip the real-CT table")
+                    help="comma-separated phantom seeds for the full variant table (default "
+                         "1,2,3); each draws new organ and lesion geometry, texture, bias field "
+                         "and noise")
+    ap.add_argument("--check-seeds", default="4-16",
+                    help="more seeds on which only the default and the baselines run "
+                         "(default 4-16; 'none' to skip)")
+    ap.add_argument("--no-ct", action="store_true", help="skip the real CT and MR tables")
     ap.add_argument("--json", help="also write all numbers to this JSON file")
     args = ap.parse_args(argv)
-    try:
-        seeds = [int(v) for v in args.seeds.split(",") if v.strip()]
-    except ValueError:
-        ap.error(f"--seeds {args.seeds!r} must be comma-separated integers")
+    seeds = _seed_list(args.seeds, "--seeds", ap)
+    check = _seed_list(args.check_seeds, "--check-seeds", ap)
     n = 24 if args.quick else args.n
     settings = ["medium"] if args.quick else list(SETTINGS)
     if args.quick:
-        seeds = seeds[:1]
+        seeds, check = seeds[:1], check[:1]
     t0 = time.perf_counter()
     rows = []
     for seed in seeds:
         seed_rows = run_phantoms(n, settings, args.quick, seed)
         print_phantom_table(seed_rows, n)
         rows += seed_rows
-    worst = print_summary(rows)
-    ct = None if args.quick or args.no_ct else run_ct()
+    worst = print_summary(rows) if rows else None
+    held = []
+    for seed in check:
+        held += run_phantoms(n, settings, args.quick, seed, default_only=True)
+    worst_held = None
+    if held:
+        print(f"\n## check seeds {args.check_seeds}: the default against the best baseline")
+        worst_held = print_summary(held)
+        print(f"\nall seeds: won {_wins(rows + held)} (seed, setting) runs")
+    flat = None if args.quick else run_2d()
+    ct = mr = None
+    if not (args.quick or args.no_ct):
+        ct = {k: run_ct(k) for k in (5, 6)}
+        mr = run_mr()
     print(f"\n(total {time.perf_counter() - t0:.1f} s)")
     if args.json:
-        Path(args.json).write_text(json.dumps({"phantom": rows, "worst_margin": worst, "ct": ct},
+        Path(args.json).write_text(json.dumps({"phantom": rows, "held_out": held,
+                                               "worst_margin": worst,
+                                               "worst_margin_held_out": worst_held,
+                                               "phantom_2d": flat, "ct": ct, "mr": mr},
                                               indent=2, default=float))
     return 0
+
+
+def _wins(rows) -> str:
+    """'W of N' over the (seed, setting) pairs of ``rows``."""
+    won = total = 0
+    for key in dict.fromkeys((r["seed"], r["setting"]) for r in rows):
+        sub = [r for r in rows if (r["seed"], r["setting"]) == key]
+        d = next(r for r in sub if r["method"] == "default")
+        b = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
+        won += d["fg_ari"] > b["fg_ari"]
+        total += 1
+    return f"{won} of {total}"
 
 
 if __name__ == "__main__":

@@ -15,12 +15,13 @@ from .errors import SegmentationError
 _CHOICES = {
     "equalize": ("none", "global", "adaptive"),
     "lowpass": ("none", "gaussian", "median"),
-    "centres": ("weighted_kmeans", "ward", "even", "even_mid"),
+    "centres": ("select", "weighted_kmeans", "ward", "even", "even_mid"),
     "fisher": ("off", "sum_sq", "sum"),
     "fisher_scope": ("all", "ambiguous"),
     "fisher_targets": ("nearest", "all"),
     "background": ("darkest", "largest", "none"),
     "tail_swap": ("least_useful", "darkest"),
+    "bias_method": ("sharpen", "clusters"),
 }
 
 
@@ -60,6 +61,13 @@ class SegmentParams:
         during the k-means rounds.  ``tail_protect`` > 0: members of that cluster with at least
         this many neighbours (of 8 in 2D, 26 in 3D) in it too are left alone by the vote, so a
         small compact lesion is not eroded; 0 = plain vote.
+    bias_degree : int
+        1.2 bias-field (shading) correction: 0 = off; otherwise the total degree of a Legendre
+        polynomial field (:mod:`segmentation.bias`) fitted on the SOM sample, after which
+        every voxel is divided by the field relative to the darkest clip level and the map is
+        retrained.  ``bias_method="sharpen"``: label-free, the field that makes the histogram
+        of the foreground's log intensities sharpest (N3); ``"clusters"``: the field through
+        each voxel's ratio to its cluster centre, ``bias_iterations`` times.
     hit_power : float
         Node weight = hits ** hit_power for the codebook clustering (1 = plain hit weighting;
         smaller values give rare tissue — lesions — more say).
@@ -109,8 +117,11 @@ class SegmentParams:
     som_cols: int = 8
     som_steps: int = 20000
     som_refine_steps: int = 10000
-    centres: str = "even"
+    centres: str = "select"
     hit_power: float = 0.5
+    bias_degree: int = 1
+    bias_method: str = "sharpen"
+    bias_iterations: int = 2
     background_first: bool = True
     bright_tail: bool = True
     tail_protect: int = 6
@@ -154,7 +165,8 @@ class SegmentParams:
         ints_ge = {"som_rows": 1, "som_cols": 1, "som_steps": 1, "som_refine_steps": 0,
                    "kmeans_rounds": 0, "fisher_sweeps": 0, "edge_gap": 0, "edge_min_length": 1,
                    "vote_iterations": 0, "vote_min": 0, "split_min_voxels": 1, "median_size": 1,
-                   "auto_k_max": 2, "tail_protect": 0}
+                   "auto_k_max": 2, "tail_protect": 0,
+                   "bias_degree": 0, "bias_iterations": 1}
         for name, least in ints_ge.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < least:

@@ -104,8 +104,11 @@ def highpass(image, *, amount: float = 1.0, sigma: float = 2.0,
 
 
 def unit_range(image, *, percentiles=(0.0, 100.0), mask=None, seed: int = 0,
-               sample: int = 200_000) -> tuple[np.ndarray, float, float]:
+               sample: int = 200_000, clip: bool = True) -> tuple[np.ndarray, float, float]:
     """Scale to [-1, 1] between two percentiles (clipping outside); returns (scaled, lo, hi).
+
+    ``clip=False`` leaves values beyond the percentiles outside [-1, 1] (the pipeline clips
+    after its bias-field correction, so the correction sees the unclipped intensities).
 
     All channels share one range, as in the paper's Fig. 8 (min and max over R, G and B).  The
     percentiles are estimated on a random sample of at most ``sample`` values (exact for small
@@ -133,5 +136,6 @@ def unit_range(image, *, percentiles=(0.0, 100.0), mask=None, seed: int = 0,
     out -= np.float32(lo)
     out *= scale
     out -= np.float32(1.0)
-    np.clip(out, -1.0, 1.0, out=out)
+    if clip:
+        np.clip(out, -1.0, 1.0, out=out)
     return out, lo, hi

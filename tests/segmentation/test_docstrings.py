@@ -8,7 +8,7 @@ import pytest
 MODULES = ["segmentation", "segmentation.preprocess", "segmentation.som", "segmentation.kmeans",
            "segmentation.busyness", "segmentation.fisher", "segmentation.edges",
            "segmentation.recombine", "segmentation.split", "segmentation.objects",
-           "segmentation.pipeline"]
+           "segmentation.pipeline", "segmentation.bias"]
 
 
 @pytest.mark.parametrize("name", MODULES)
