@@ -21,6 +21,7 @@ from numpy.polynomial import legendre
 from scipy import ndimage as ndi
 
 from .errors import SegmentationError
+from .kmeans import kmeans_rounds
 
 
 def _exponents(ndim: int, degree: int) -> list[tuple[int, ...]]:
@@ -236,3 +237,38 @@ def fit_log_field_sharpen(coords, values, *, degree: int = 2, iterations: int = 
         if np.sqrt(np.mean((A @ step) ** 2)) < tol:
             break
     return coef
+
+
+def fit_shading(data, centres, coords, *, degree: int, method: str, n_colour: int, tail: bool):
+    """Bias-field coefficients from the SOM sample, the range the field takes on the voxels
+    fitted (it bounds the field everywhere), and the field at every sample.
+
+    ``data`` (m, d) are the sample's features (unclipped), ``coords`` its positions per axis in
+    [-1, 1], ``centres`` the map's centres (the background first, the bright-tail one last if
+    ``tail``).
+
+    The sample is clustered with a few k-means rounds from ``centres``; the background cluster
+    (air: its intensity is noise over ~0) takes no part.  Brightness is relative to feature −1,
+    the darkest clip level.  ``"sharpen"`` fits the log field that sharpens the histogram of
+    the rest (no labels needed); ``"clusters"`` fits the field through each voxel's ratio to its
+    cluster's centre (not the bright-tail cluster: a few voxels with an anchored centre), on
+    the original features, so every fit is of the whole field.
+    """
+    clipped = np.clip(data, -1.0, 1.0)
+    lab, cen, _, _ = kmeans_rounds(clipped, centres, rounds=3)
+    b = data[:, :n_colour].mean(1, dtype=np.float64) + 1.0
+    cb = cen[:, :n_colour].mean(1) + 1.0
+    w = (lab != 0) & (cb[lab] > 0.05) & (b > 1e-3)
+    if method == "sharpen":
+        coef = fit_log_field_sharpen([c[w] for c in coords], b[w], degree=degree)
+        on_fitted = np.exp(bias_at(coef, [c[w] for c in coords], degree=degree))
+        field_s = np.exp(bias_at(coef, coords, degree=degree))
+    else:
+        if tail:
+            w &= lab != len(cen) - 1
+        ratio = np.where(w, b / np.maximum(cb[lab], 1e-6), 1.0)
+        coef = fit_bias_field(coords, ratio, degree=degree, weights=w.astype(np.float64))
+        on_fitted = bias_at(coef, [c[w] for c in coords], degree=degree)
+        field_s = bias_at(coef, coords, degree=degree)
+    bounds = (max(float(on_fitted.min()), 0.2), min(float(on_fitted.max()), 5.0))
+    return coef, bounds, np.clip(field_s, *bounds)

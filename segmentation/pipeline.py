@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .bias import bias_at, correct_bias, fit_bias_field, fit_log_field_sharpen, unit_coords
+from .bias import correct_bias, fit_shading, unit_coords
 from .busyness import busyness_factor
 from .edges import sobel_edges
 from .errors import Cancelled, SegmentationError
@@ -25,14 +25,14 @@ from .objects import ObjectInfo, object_table
 from .params import SegmentParams
 from .preprocess import equalize, highpass, lowpass, unit_range
 from .recombine import majority_vote
-from .som import bright_tail_node, codebook_centres, propose_k, train_som
+from .centres import map_centres
+from .som import propose_k, train_som
 from .split import epsilon_split
 from . import _kernels
 
 PHASES = ("preprocess", "som", "kmeans", "fisher", "edges", "recombine", "split", "objects")
 _INVALID = 255
 _SOM_SAMPLE = 60_000  # voxels the map is trained on and its hits are counted on
-_SELECT_ROUNDS = 30  # k-means rounds on the SOM sample per candidate when centres="select"
 _HU_AIR = -500.0  # an image with values below this is CT in HU: no bias-field correction
 
 
@@ -243,106 +243,6 @@ def _compact_members(labels, cluster, least):
     return out
 
 
-def _map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report, *, clip: bool):
-    """k centres from a trained map (with the bright-tail centre), topped up from the sample
-    (``clip``: the sample is still unclipped, before the bias-field correction).
-
-    ``centres="select"`` builds the "even" and the Ward centres, refines each with k-means on
-    the SOM sample (``_SELECT_ROUNDS`` rounds) and keeps the set with the lower
-    Davies–Bouldin index of the sample's foreground clusters (Vesanto & Alhoniemi 2000 choose
-    among codebook clusterings the same way).
-    """
-    data = np.clip(data, -1.0, 1.0) if clip else data
-    tail = (bright_tail_node(data, codebook, hits, n_colour=n_ch) if params.bright_tail
-            else None)
-    report.bright_tail_voxels = 0 if tail is None else tail[1]
-    methods = ("even", "ward") if params.centres == "select" else (params.centres,)
-    options = []
-    for method in methods:
-        centres = codebook_centres(codebook, hits, k_eff, method=method,
-                                   hit_power=params.hit_power, n_colour=n_ch,
-                                   background_first=params.background_first,
-                                   tail=None if tail is None else tail[0],
-                                   sample=data if params.tail_swap == "least_useful" else None)
-        if len(centres) < k_eff:  # fewer nodes with hits than k: top up from the data sample
-            extra = distinct[np.linspace(0, len(distinct) - 1, k_eff).astype(int)]
-            centres = np.unique(np.concatenate([centres, extra]), axis=0)[:k_eff]
-        options.append((method, centres))
-    if len(options) == 1:
-        return options[0][1]
-    scored = []
-    for method, centres in options:
-        fixed = None
-        if tail is not None:
-            fixed = np.zeros(len(centres), np.bool_)
-            fixed[int(np.argmax(centres[:, :n_ch].mean(1)))] = True
-        lab, cen, counts, _ = kmeans_rounds(data, centres, rounds=_SELECT_ROUNDS, fixed=fixed)
-        scored.append((davies_bouldin(data, lab, cen, counts, skip=(0,)), method, cen))
-    db, method, centres = min(scored, key=lambda t: t[0])
-    report.centre_rule = method
-    report.centre_scores = {m: float(v) for v, m, _ in scored}
-    return centres
-
-
-def davies_bouldin(X, labels, centres, counts, *, skip=()) -> float:
-    """Davies–Bouldin index (RMS scatter) of the clusters not in ``skip``; inf if one is empty.
-
-    Lower is better: compact clusters far apart.  Splitting one class into two close clusters
-    or merging two classes into one wide cluster both raise it.
-
-    >>> X = np.array([[0.0], [0.1], [1.0], [1.1]], np.float32)
-    >>> round(davies_bouldin(X, np.array([0, 0, 1, 1]), np.array([[0.05], [1.05]]), np.array([2, 2])), 3)
-    0.1
-    """
-    use = [c for c in range(len(centres)) if c not in skip]
-    if len(use) < 2:
-        return 0.0
-    if any(counts[c] == 0 for c in use):
-        return float("inf")
-    cen = np.asarray(centres, np.float64)
-    scatter = np.zeros(len(cen))
-    for c in use:
-        diff = np.asarray(X[labels == c], np.float64) - cen[c]
-        scatter[c] = np.sqrt(np.mean(np.sum(diff * diff, axis=1)))
-    worst = []
-    for i in use:
-        worst.append(max((scatter[i] + scatter[j]) / max(np.linalg.norm(cen[i] - cen[j]), 1e-12)
-                         for j in use if j != i))
-    return float(np.mean(worst))
-
-
-def _fit_shading(data, centres, coords, params, n_ch, *, tail: bool):
-    """Bias-field coefficients from the SOM sample, the range the field takes on the voxels
-    fitted (it bounds the field everywhere), and the field at every sample.
-
-    The sample is clustered with a few k-means rounds from ``centres``; the background cluster
-    (air: its intensity is noise over ~0) takes no part.  Brightness is relative to feature −1,
-    the darkest clip level.  ``"sharpen"`` fits the log field that sharpens the histogram of
-    the rest (no labels needed); ``"clusters"`` fits the field through each voxel's ratio to its
-    cluster's centre (not the bright-tail cluster: a few voxels with an anchored centre), on
-    the original features, so every fit is of the whole field.
-    """
-    clipped = np.clip(data, -1.0, 1.0)
-    lab, cen, _, _ = kmeans_rounds(clipped, centres, rounds=3)
-    b = data[:, :n_ch].mean(1, dtype=np.float64) + 1.0
-    cb = cen[:, :n_ch].mean(1) + 1.0
-    w = (lab != 0) & (cb[lab] > 0.05) & (b > 1e-3)
-    deg = params.bias_degree
-    if params.bias_method == "sharpen":
-        coef = fit_log_field_sharpen([c[w] for c in coords], b[w], degree=deg)
-        on_fitted = np.exp(bias_at(coef, [c[w] for c in coords], degree=deg))
-        field_s = np.exp(bias_at(coef, coords, degree=deg))
-    else:
-        if tail:
-            w &= lab != len(cen) - 1
-        ratio = np.where(w, b / np.maximum(cb[lab], 1e-6), 1.0)
-        coef = fit_bias_field(coords, ratio, degree=deg, weights=w.astype(np.float64))
-        on_fitted = bias_at(coef, [c[w] for c in coords], degree=deg)
-        field_s = bias_at(coef, coords, degree=deg)
-    bounds = (max(float(on_fitted.min()), 0.2), min(float(on_fitted.max()), 5.0))
-    return coef, bounds, np.clip(field_s, *bounds)
-
-
 def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, spacing=None,
             channel_axis: int | None = None, mask=None, progress=None, cancel=None) -> SegmentResult:
     """Segment a 2D grey, 2D colour or 3D image into objects (the paper's Phase 1).
@@ -454,11 +354,16 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     ph.start("som")
     idx = _sample(valid, n, _SOM_SAMPLE, params.seed)
     data = np.ascontiguousarray(X[idx])  # unclipped when the bias field is corrected below
-    codebook, hits, qe = train_som(np.clip(data, -1.0, 1.0) if shading else data, rows=params.som_rows, cols=params.som_cols,
-                                   steps=params.som_steps, refine_steps=params.som_refine_steps,
-                                   seed=params.seed, n_colour=n_ch)
-    report.som_quantisation_error = qe
-    report.som_nodes_with_hits = int(np.count_nonzero(hits))
+
+    def train(sample):
+        cb, h, qe = train_som(sample, rows=params.som_rows, cols=params.som_cols,
+                              steps=params.som_steps, refine_steps=params.som_refine_steps,
+                              seed=params.seed, n_colour=n_ch)
+        report.som_quantisation_error = qe
+        report.som_nodes_with_hits = int(np.count_nonzero(h))
+        return cb, h
+
+    codebook, hits = train(np.clip(data, -1.0, 1.0) if shading else data)
     k_eff = propose_k(codebook, hits, k_max=params.auto_k_max, hit_power=params.hit_power) \
         if k is None else int(k)
     # k above the number of distinct INPUT values: lower k (pre-processing may have created
@@ -483,25 +388,22 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         if shading:
             np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
     else:
-        centres = _map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report,
-                               clip=shading)
+        centres = map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report,
+                              clip=shading)
         if shading:
             coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape),
                                                         sub_shape)]
             rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
             for _ in range(rounds):
-                coef, bounds, field_s = _fit_shading(data, centres, coords, params, n_ch,
-                                                     tail=report.bright_tail_voxels > 0)
+                coef, bounds, field_s = fit_shading(
+                    data, centres, coords, degree=params.bias_degree, method=params.bias_method,
+                    n_colour=n_ch, tail=report.bright_tail_voxels > 0)
                 data_c = data.copy()
                 data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
                 np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
-                codebook, hits, qe = train_som(
-                    data_c, rows=params.som_rows, cols=params.som_cols, steps=params.som_steps,
-                    refine_steps=params.som_refine_steps, seed=params.seed, n_colour=n_ch)
-                report.som_quantisation_error = qe
-                report.som_nodes_with_hits = int(np.count_nonzero(hits))
-                centres = _map_centres(data_c, codebook, hits, np.unique(data_c, axis=0), k_eff,
-                                       params, n_ch, report, clip=False)
+                codebook, hits = train(data_c)  # the map again, on the corrected sample
+                centres = map_centres(data_c, codebook, hits, np.unique(data_c, axis=0), k_eff,
+                                      params, n_ch, report, clip=False)
             report.bias_field_range = correct_bias(
                 X.reshape(sub_shape + (d,)), coef, degree=params.bias_degree, reference=-1.0,
                 n_colour=n_ch, bounds=bounds, log_field=params.bias_method == "sharpen")

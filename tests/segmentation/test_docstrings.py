@@ -8,7 +8,8 @@ import pytest
 MODULES = ["segmentation", "segmentation.preprocess", "segmentation.som", "segmentation.kmeans",
            "segmentation.busyness", "segmentation.fisher", "segmentation.edges",
            "segmentation.recombine", "segmentation.split", "segmentation.objects",
-           "segmentation.pipeline", "segmentation.bias"]
+           "segmentation.pipeline", "segmentation.bias",
+           "segmentation.centres"]
 
 
 @pytest.mark.parametrize("name", MODULES)
