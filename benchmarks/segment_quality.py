@@ -137,7 +137,6 @@ def variants(quick: bool, k: int):
         "no low-pass": base.replace(lowpass="none"),
         "no bias-field correction": base.replace(bias_degree=0),
         "bias field from cluster ratios": base.replace(bias_method="clusters"),
-        "clip at 99.95 % (old)": base.replace(clip_percentiles=(0.05, 99.95)),
         "no bright-tail centre": base.replace(bright_tail=False),
         "tail: no vote protection": base.replace(tail_protect=0),
         "tail replaces the least useful centre": base.replace(tail_swap="least_useful"),
@@ -147,8 +146,7 @@ def variants(quick: bool, k: int):
         v.update({
             "bias degree 2": base.replace(bias_degree=2),
             "bias degree 2, cluster ratios": base.replace(bias_degree=2, bias_method="clusters"),
-            "no bias correction, clip 99.95 % (old)": base.replace(
-                bias_degree=0, clip_percentiles=(0.05, 99.95)),
+            "even centres (no Davies–Bouldin choice)": base.replace(centres="even"),
             "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
             "Fisher guard 0.9": base.replace(fisher_min_fraction=0.9),

@@ -105,7 +105,7 @@ def _weighted_kmeans(nodes, w, init, iters=100):
 
 
 def bright_tail_node(data, codebook, hits=None, *, n_colour: int | None = None, gap: float = 2.0,
-                     min_fraction: float = 0.0005, min_count: int = 10,
+                     min_fraction: float = 0.0003, min_count: int = 10,
                      node_share: float = 0.05, min_gap: float = 0.1):
     """A node for a bright mode the trained map did not reach, or None.
 
