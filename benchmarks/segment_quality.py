@@ -118,6 +118,11 @@ def cluster_labels(res) -> np.ndarray:
     return lut[res.labels]
 
 
+#: what the check seeds run besides the baselines: the default and the two choices that were
+#: made for robustness across draws (shading correction, Davies–Bouldin centre choice)
+CHECK_VARIANTS = ("default", "no bias-field correction", "even centres (no Davies–Bouldin choice)")
+
+
 def variants(quick: bool, k: int):
     """The default and the default with one phase or option changed."""
     base = SegmentParams()
@@ -137,6 +142,7 @@ def variants(quick: bool, k: int):
         "no low-pass": base.replace(lowpass="none"),
         "no bias-field correction": base.replace(bias_degree=0),
         "bias field from cluster ratios": base.replace(bias_method="clusters"),
+        "even centres (no Davies–Bouldin choice)": base.replace(centres="even"),
         "no bright-tail centre": base.replace(bright_tail=False),
         "tail: no vote protection": base.replace(tail_protect=0),
         "tail replaces the least useful centre": base.replace(tail_swap="least_useful"),
@@ -146,7 +152,6 @@ def variants(quick: bool, k: int):
         v.update({
             "bias degree 2": base.replace(bias_degree=2),
             "bias degree 2, cluster ratios": base.replace(bias_degree=2, bias_method="clusters"),
-            "even centres (no Davies–Bouldin choice)": base.replace(centres="even"),
             "Fisher 3 sweeps": base.replace(fisher_sweeps=3),
             "Fisher guard 0.1": base.replace(fisher_min_fraction=0.1),
             "Fisher guard 0.9": base.replace(fisher_min_fraction=0.9),
@@ -194,7 +199,7 @@ def run_phantoms(n: int, settings, quick: bool, seed: int = 1, default_only: boo
     rows = []
     todo = variants(quick, k)
     if default_only:
-        todo = {"default": todo["default"]}
+        todo = {name: todo[name] for name in CHECK_VARIANTS}
     for setting in settings:
         img, truth = make_phantom(n, setting=setting, seed=seed)
         results = {}
@@ -275,13 +280,22 @@ def print_summary(rows):
     worst = min(margins)
     print(f"\nworst-case margin of the default over the best baseline: {worst:+.3f} "
           f"(won {sum(m > 0 for m in margins)} of {len(margins)})")
-    print("\n| method | mean fg ARI | worst fg ARI | mean Dice lesion | runs |")
-    print("|---|---|---|---|---|")
+    best = {}
+    for r in rows:
+        if _is_baseline(r["method"]):
+            key = (r["seed"], r["setting"])
+            best[key] = max(best.get(key, -1.0), r["fg_ari"])
+    print("\n| method | mean fg ARI | worst fg ARI | mean Dice lesion | worst Dice lesion | "
+          "beats the best baseline | runs |")
+    print("|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["method"] for r in rows):
         sub = [r for r in rows if r["method"] == name]
         a = [r["fg_ari"] for r in sub]
         les = [r["dice"]["lesion"] for r in sub]
-        print(f"| {name} | {np.mean(a):.3f} | {min(a):.3f} | {np.mean(les):.3f} | {len(sub)} |")
+        won = "" if _is_baseline(name) else \
+            f"{sum(r['fg_ari'] > best[(r['seed'], r['setting'])] for r in sub)} of {len(sub)}"
+        print(f"| {name} | {np.mean(a):.3f} | {min(a):.3f} | {np.mean(les):.3f} | {min(les):.3f} "
+              f"| {won} | {len(sub)} |")
     return worst
 
 
@@ -342,22 +356,30 @@ def run_2d(n: int = 256, seeds=range(1, 7)):
     lesions are ~1.4 % of the pixels): the default against the best of the four baselines."""
     k = len(CLASS_NAMES)
     print(f"\n### 2D phantoms {n}², seeds {seeds[0]}-{seeds[-1]}: default vs the best baseline\n")
-    print("| setting | seed | default fg ARI | best baseline | its fg ARI | margin | rule kept |")
-    print("|---|---|---|---|---|---|---|")
+    print("| setting | seed | default fg ARI | rule kept | even centres | no bias correction | "
+          "best baseline | its fg ARI | margin |")
+    print("|---|---|---|---|---|---|---|---|---|")
     out = []
+    others = {"even": SegmentParams(centres="even"), "no_bias": SegmentParams(bias_degree=0)}
     for setting in SETTINGS:
         for seed in seeds:
             img, truth = make_phantom(n, setting=setting, ndim=2, seed=seed)
             res = segment(img, k=k)
             ari = score(truth, cluster_labels(res), k)[1]
+            alt = {nm: score(truth, cluster_labels(segment(img, k=k, params=p)), k)[1]
+                   for nm, p in others.items()}
             name, best = max(((nm, score(truth, lab, k)[1]) for nm, lab in baselines(img, k).items()),
                              key=lambda t: t[1])
             out.append({"setting": setting, "seed": seed, "fg_ari": ari, "best_baseline": name,
-                        "baseline_fg_ari": best, "centre_rule": res.report.centre_rule})
-            print(f"| {setting} | {seed} | {ari:.3f} | {name} | {best:.3f} | {ari - best:+.3f} | "
-                  f"{res.report.centre_rule} |")
-    margins = [r["fg_ari"] - r["baseline_fg_ari"] for r in out]
-    print(f"\n2D: won {sum(m > 0 for m in margins)} of {len(margins)}, worst margin {min(margins):+.3f}")
+                        "baseline_fg_ari": best, "centre_rule": res.report.centre_rule,
+                        **{f"fg_ari_{nm}": v for nm, v in alt.items()}})
+            print(f"| {setting} | {seed} | {ari:.3f} | {res.report.centre_rule} | {alt['even']:.3f} "
+                  f"| {alt['no_bias']:.3f} | {name} | {best:.3f} | {ari - best:+.3f} |")
+    for key, label in (("fg_ari", "default"), ("fg_ari_even", "even centres"),
+                       ("fg_ari_no_bias", "no bias correction")):
+        margins = [r[key] - r["baseline_fg_ari"] for r in out]
+        print(f"\n2D, {label}: won {sum(m > 0 for m in margins)} of {len(margins)}, worst margin "
+              f"{min(margins):+.3f}, mean fg ARI {np.mean([r[key] for r in out]):.3f}")
     return out
 
 
