@@ -227,11 +227,12 @@ def fit_log_field_sharpen(coords, values, *, degree: int = 2, iterations: int = 
                                 f"{v.size}")
     u = np.log(v)
     coef = np.zeros(A.shape[1])
+    solve = np.linalg.pinv(A)  # the design is the same every iteration: one SVD
     for _ in range(iterations):
         field = A @ coef
         y = u - field
         resid = y - sharpen_expectation(y, fwhm=fwhm)
-        step = np.linalg.lstsq(A, resid, rcond=None)[0]
+        step = solve @ resid
         coef += step
         coef[0] -= float(np.mean(A @ coef))  # the basis's constant term carries the mean
         if np.sqrt(np.mean((A @ step) ** 2)) < tol:

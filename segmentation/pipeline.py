@@ -223,6 +223,14 @@ def _sample(valid, n_rows, n, seed):
     return np.flatnonzero(valid)[rng.integers(0, n_valid, n)]
 
 
+def _distinct_rows(a):
+    """``np.unique(a, axis=0)``, with the fast 1-D path for grey features (60 000 rows: ~1 ms
+    instead of ~40 ms)."""
+    if a.shape[1] == 1:
+        return np.unique(a[:, 0])[:, None]
+    return np.unique(a, axis=0)
+
+
 def _compact_members(labels, cluster, least):
     """Voxels of ``cluster`` with at least ``least`` neighbours (8 in 2D, 26 in 3D) of it too.
 
@@ -381,7 +389,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
                                    f"using k={n_distinct}")
             k_eff = n_distinct
     del raw
-    distinct = np.unique(data, axis=0)
+    distinct = _distinct_rows(data)
     if len(distinct) <= k_eff:
         k_eff = len(distinct)
         centres = distinct[np.argsort(distinct[:, :n_ch].mean(1), kind="stable")].astype(np.float64)
@@ -402,7 +410,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
                 data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
                 np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
                 codebook, hits = train(data_c)  # the map again, on the corrected sample
-                centres = map_centres(data_c, codebook, hits, np.unique(data_c, axis=0), k_eff,
+                centres = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
                                       params, n_ch, report, clip=False)
             report.bias_field_range = correct_bias(
                 X.reshape(sub_shape + (d,)), coef, degree=params.bias_degree, reference=-1.0,
