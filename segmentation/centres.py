@@ -47,16 +47,24 @@ def map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report, *, 
         return options[0][1]
     scored = []
     for method, centres in options:
-        fixed = None
-        if tail is not None:
-            fixed = np.zeros(len(centres), np.bool_)
-            fixed[int(np.argmax(centres[:, :n_ch].mean(1)))] = True
-        lab, cen, counts, _ = kmeans_rounds(data, centres, rounds=SELECT_ROUNDS, fixed=fixed)
-        scored.append((davies_bouldin(data, lab, cen, counts, skip=(0,)), method, cen))
+        db, cen = sample_davies_bouldin(data, centres, tail=tail is not None, n_colour=n_ch)
+        scored.append((db, method, cen))
     db, method, centres = min(scored, key=lambda t: t[0])
     report.centre_rule = method
     report.centre_scores = {m: float(v) for v, m, _ in scored}
     return centres
+
+
+def sample_davies_bouldin(data, centres, *, tail: bool, n_colour: int):
+    """Davies–Bouldin index of the sample's foreground clusters after ``SELECT_ROUNDS`` k-means
+    rounds from ``centres`` (the brightest held fixed if it is the bright-tail centre), and the
+    refined centres."""
+    fixed = None
+    if tail:
+        fixed = np.zeros(len(centres), np.bool_)
+        fixed[int(np.argmax(np.asarray(centres)[:, :n_colour].mean(1)))] = True
+    lab, cen, counts, _ = kmeans_rounds(data, centres, rounds=SELECT_ROUNDS, fixed=fixed)
+    return davies_bouldin(data, lab, cen, counts, skip=(0,)), cen
 
 
 def davies_bouldin(X, labels, centres, counts, *, skip=()) -> float:

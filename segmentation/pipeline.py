@@ -25,7 +25,7 @@ from .objects import ObjectInfo, object_table
 from .params import SegmentParams
 from .preprocess import equalize, highpass, lowpass, unit_range
 from .recombine import majority_vote
-from .centres import map_centres
+from .centres import map_centres, sample_davies_bouldin
 from .som import propose_k, train_som
 from .split import epsilon_split
 from . import _kernels
@@ -401,6 +401,12 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         if shading:
             coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape),
                                                         sub_shape)]
+            before = (codebook, hits, centres, report.bright_tail_voxels,
+                      report.som_quantisation_error, report.som_nodes_with_hits,
+                      report.centre_rule, dict(report.centre_scores))
+            db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
+                                              tail=report.bright_tail_voxels > 0,
+                                              n_colour=n_ch)[0]
             rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
             for _ in range(rounds):
                 coef, bounds, field_s = fit_shading(
@@ -412,9 +418,21 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
                 codebook, hits = train(data_c)  # the map again, on the corrected sample
                 centres = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
                                       params, n_ch, report, clip=False)
-            report.bias_field_range = correct_bias(
-                X.reshape(sub_shape + (d,)), coef, degree=params.bias_degree, reference=-1.0,
-                n_colour=n_ch, bounds=bounds, log_field=params.bias_method == "sharpen")
+            db_after = sample_davies_bouldin(data_c, centres, tail=report.bright_tail_voxels > 0,
+                                             n_colour=n_ch)[0]
+            if db_after < db_before:
+                report.bias_field_range = correct_bias(
+                    X.reshape(sub_shape + (d,)), coef, degree=params.bias_degree,
+                    reference=-1.0, n_colour=n_ch, bounds=bounds,
+                    log_field=params.bias_method == "sharpen")
+            else:
+                # the field made the clusters less distinct (Davies–Bouldin index up): it took
+                # real contrast for shading — a photo's sky over its grass — so it is not used
+                (codebook, hits, centres, report.bright_tail_voxels, report.som_quantisation_error,
+                 report.som_nodes_with_hits, report.centre_rule, report.centre_scores) = before
+                report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
+                                    f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
+                                    f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
             np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
     del data
     ph.end()

@@ -102,12 +102,36 @@ def test_cluster_ratio_fit_is_trapped_where_the_shading_moved_a_tissue_across():
     assert _worst_dice(truth, res.labels, res) < 0.97
 
 
-def test_an_unshaded_image_gets_a_flat_field_and_the_same_labels():
+def test_an_unshaded_image_keeps_its_labels():
     img, truth = _shaded_two_tissues()
     flat = np.array([0.0, 100.0, 140.0], np.float32)[truth]
     flat += np.random.default_rng(0).normal(0, 6, flat.shape).astype(np.float32)
     res = segment(flat, k=3, params=SegmentParams(bias_degree=1))
-    lo, hi = res.report.bias_field_range
-    assert 0.97 < lo <= hi < 1.03
+    if res.report.bias_field_range is not None:  # applied: then it is flat
+        lo, hi = res.report.bias_field_range
+        assert 0.97 < lo <= hi < 1.03
+    else:
+        assert res.report.bias_note.startswith("rejected")
     ref = segment(flat, k=3, params=SegmentParams(bias_degree=0))
     assert np.mean(res.labels == ref.labels) > 0.999
+
+
+def test_a_field_that_merges_real_regions_is_rejected():
+    """A photograph's sky over its grass: the label-free fit would darken the top and brighten
+    the bottom (a ±25 % field) and so merge them; the Davies–Bouldin check refuses it and the
+    labels are those without correction."""
+    from skimage import data
+
+    img = data.camera().astype(np.float32)
+    res = segment(img, k=4)
+    assert res.report.bias_field_range is None
+    assert res.report.bias_note.startswith("rejected: the fitted field")
+    ref = segment(img, k=4, params=SegmentParams(bias_degree=0))
+    assert np.array_equal(res.labels, ref.labels)
+
+
+def test_ct_in_hounsfield_units_is_not_corrected():
+    img, truth = _shaded_two_tissues()
+    ct = img * 0 + np.array([-1000.0, 40.0, 300.0], np.float32)[truth]
+    res = segment(ct, k=3)
+    assert res.report.bias_field_range is None and "Hounsfield" in res.report.bias_note
