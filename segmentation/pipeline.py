@@ -251,6 +251,52 @@ def _compact_members(labels, cluster, least):
     return out
 
 
+def _correct_shading(features, data, idx, codebook, hits, centres, k_eff, params, n_ch, report,
+                     train):
+    """Phase 1.2b: fit the bias field on the SOM sample, retrain the map on the corrected sample,
+    and divide every voxel of ``features`` (spatial + (d,), in place) by the field — if the
+    field lowers the Davies–Bouldin index of the sample's clusters; otherwise keep the first map.
+    Either way the colour features are clipped to [-1, 1] at the end.  Returns the map's
+    (codebook, hits, centres) to go on with."""
+    sub_shape = features.shape[:-1]
+    X = features.reshape(-1, features.shape[-1])
+    coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape), sub_shape)]
+    before = (codebook, hits, centres, report.bright_tail_voxels,
+              report.som_quantisation_error, report.som_nodes_with_hits,
+              report.centre_rule, dict(report.centre_scores))
+    db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
+                                      tail=report.bright_tail_voxels > 0,
+                                      n_colour=n_ch)[0]
+    rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
+    for _ in range(rounds):
+        coef, bounds, field_s = fit_shading(
+            data, centres, coords, degree=params.bias_degree, method=params.bias_method,
+            n_colour=n_ch, tail=report.bright_tail_voxels > 0)
+        data_c = data.copy()
+        data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
+        np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
+        codebook, hits = train(data_c)  # the map again, on the corrected sample
+        centres = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
+                              params, n_ch, report, clip=False)
+    db_after = sample_davies_bouldin(data_c, centres, tail=report.bright_tail_voxels > 0,
+                                     n_colour=n_ch)[0]
+    if db_after < db_before:
+        report.bias_field_range = correct_bias(
+            features, coef, degree=params.bias_degree,
+            reference=-1.0, n_colour=n_ch, bounds=bounds,
+            log_field=params.bias_method == "sharpen")
+    else:
+        # the field made the clusters less distinct (Davies–Bouldin index up): it took
+        # real contrast for shading — a photo's sky over its grass — so it is not used
+        (codebook, hits, centres, report.bright_tail_voxels, report.som_quantisation_error,
+         report.som_nodes_with_hits, report.centre_rule, report.centre_scores) = before
+        report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
+                            f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
+                            f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
+    np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
+    return codebook, hits, centres
+
+
 def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, spacing=None,
             channel_axis: int | None = None, mask=None, progress=None, cancel=None) -> SegmentResult:
     """Segment a 2D grey, 2D colour or 3D image into objects (the paper's Phase 1).
@@ -399,41 +445,9 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         centres = map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report,
                               clip=shading)
         if shading:
-            coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape),
-                                                        sub_shape)]
-            before = (codebook, hits, centres, report.bright_tail_voxels,
-                      report.som_quantisation_error, report.som_nodes_with_hits,
-                      report.centre_rule, dict(report.centre_scores))
-            db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
-                                              tail=report.bright_tail_voxels > 0,
-                                              n_colour=n_ch)[0]
-            rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
-            for _ in range(rounds):
-                coef, bounds, field_s = fit_shading(
-                    data, centres, coords, degree=params.bias_degree, method=params.bias_method,
-                    n_colour=n_ch, tail=report.bright_tail_voxels > 0)
-                data_c = data.copy()
-                data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
-                np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
-                codebook, hits = train(data_c)  # the map again, on the corrected sample
-                centres = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
-                                      params, n_ch, report, clip=False)
-            db_after = sample_davies_bouldin(data_c, centres, tail=report.bright_tail_voxels > 0,
-                                             n_colour=n_ch)[0]
-            if db_after < db_before:
-                report.bias_field_range = correct_bias(
-                    X.reshape(sub_shape + (d,)), coef, degree=params.bias_degree,
-                    reference=-1.0, n_colour=n_ch, bounds=bounds,
-                    log_field=params.bias_method == "sharpen")
-            else:
-                # the field made the clusters less distinct (Davies–Bouldin index up): it took
-                # real contrast for shading — a photo's sky over its grass — so it is not used
-                (codebook, hits, centres, report.bright_tail_voxels, report.som_quantisation_error,
-                 report.som_nodes_with_hits, report.centre_rule, report.centre_scores) = before
-                report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
-                                    f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
-                                    f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
-            np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
+            codebook, hits, centres = _correct_shading(
+                X.reshape(sub_shape + (d,)), data, idx, codebook, hits, centres, k_eff, params,
+                n_ch, report, train)
     del data
     ph.end()
 
