@@ -9,7 +9,8 @@ Plain arrays in, plain arrays and small dataclasses out; no dependency on the vi
 >>> len(res.objects), int(res.labels[16, 16]), int(res.labels[0, 0])
 (1, 1, 0)
 
-Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod:`.som` (1.2),
+Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod:`.som` and
+:mod:`.centres` (1.2), :mod:`.bias` (1.2b, bias-field correction: ours, not the paper's),
 :mod:`.kmeans` and :mod:`.busyness` (1.3), :mod:`.fisher` (1.4), :mod:`.edges` (1.5),
 :mod:`.recombine` and :mod:`.split` (1.6), :mod:`.objects` (2.1); :mod:`.pipeline` chains them.
 """

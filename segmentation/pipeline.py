@@ -1,7 +1,8 @@
 """The pipeline: the paper's Phase 1 (Fig. 5) chained, timed, reported and cancellable.
 
-    1.1 preprocess → scale to [-1, 1] → 1.2 SOM centres → 1.3 k-means rounds (+ busyness)
-    → 1.4 Fisher (optional) → 1.5 edges → 1.6 majority vote + epsilon split → 2.1 object table
+    1.1 preprocess → scale to [-1, 1] → 1.2 SOM centres (→ 1.2b bias-field correction and
+    the map again, ours) → 1.3 k-means rounds (+ busyness) → 1.4 Fisher (optional) → 1.5 edges
+    → 1.6 majority vote + epsilon split → 2.1 object table
 
 The work is restricted to ``mask`` (cropped to its bounding box first, so a small region is
 cheap).  Everything outside the mask, and the background cluster, get the anonymous ID 0.
