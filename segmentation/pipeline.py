@@ -34,6 +34,9 @@ from . import _kernels
 PHASES = ("preprocess", "som", "kmeans", "fisher", "edges", "recombine", "split", "objects")
 _INVALID = 255
 _SOM_SAMPLE = 60_000  # voxels the map is trained on and its hits are counted on
+_SHADING_DB_TOLERANCE = 1.05  # a field may raise the sample's Davies–Bouldin index by ≤ 5 %
+# (camera photo: +47 %, coffee: +13 % — layout taken for shading; a phantom draw whose field
+# was right: +2 %)
 _HU_AIR = -500.0  # an image with values below this is CT in HU: no bias-field correction
 
 
@@ -255,8 +258,9 @@ def _compact_members(labels, cluster, least):
 def _correct_shading(features, data, idx, codebook, hits, centres, k_eff, params, n_ch, report,
                      train):
     """Phase 1.2b: fit the bias field on the SOM sample, retrain the map on the corrected sample,
-    and divide every voxel of ``features`` (spatial + (d,), in place) by the field — if the
-    field lowers the Davies–Bouldin index of the sample's clusters; otherwise keep the first map.
+    and divide every voxel of ``features`` (spatial + (d,), in place) by the field — unless the
+    field raises the Davies–Bouldin index of the sample's clusters by more than 5 %; then keep
+    the first map.
     Either way the colour features are clipped to [-1, 1] at the end.  Returns the map's
     (codebook, hits, centres) to go on with."""
     sub_shape = features.shape[:-1]
@@ -281,14 +285,15 @@ def _correct_shading(features, data, idx, codebook, hits, centres, k_eff, params
                               params, n_ch, report, clip=False)
     db_after = sample_davies_bouldin(data_c, centres, tail=report.bright_tail_voxels > 0,
                                      n_colour=n_ch)[0]
-    if db_after < db_before:
+    if db_after <= db_before * _SHADING_DB_TOLERANCE:
         report.bias_field_range = correct_bias(
             features, coef, degree=params.bias_degree,
             reference=-1.0, n_colour=n_ch, bounds=bounds,
             log_field=params.bias_method == "sharpen")
     else:
-        # the field made the clusters less distinct (Davies–Bouldin index up): it took
-        # real contrast for shading — a photo's sky over its grass — so it is not used
+        # the field made the clusters clearly less distinct (Davies–Bouldin index up by more
+        # than the tolerance): it took real contrast for shading — a photo's sky over its
+        # grass — so it is not used
         (codebook, hits, centres, report.bright_tail_voxels, report.som_quantisation_error,
          report.som_nodes_with_hits, report.centre_rule, report.centre_scores) = before
         report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
