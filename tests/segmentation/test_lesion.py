@@ -24,9 +24,13 @@ def _body_with_lesion(rng):
 @pytest.mark.parametrize("bright_tail", [True, False])
 def test_lesion_gets_its_own_object(bright_tail):
     vol, lesion = _body_with_lesion(np.random.default_rng(1))
-    res = segment(vol, k=4, params=SegmentParams(bright_tail=bright_tail))
+    # without the tail centre, "even" centres (k − 1 nodes along the brightness order) have no
+    # node up there and the lesion merges with the organ; (Ward, which centres="select" may
+    # keep, can give it a cluster of a third of its voxels even so)
+    params = SegmentParams(bright_tail=bright_tail, centres="select" if bright_tail else "even")
+    res = segment(vol, k=4, params=params)
     bright = [o for o in res.objects if o.mean_intensity > 250]
-    if not bright_tail:  # the trained map has no node up there: the lesion merges with the organ
+    if not bright_tail:
         assert res.report.bright_tail_voxels == 0 and not bright
         return
     assert res.report.bright_tail_voxels > 0 and len(bright) == 1
