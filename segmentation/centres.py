@@ -18,9 +18,13 @@ from .som import bright_tail_node, codebook_centres
 SELECT_ROUNDS = 30  # k-means rounds on the SOM sample per candidate when centres="select"
 
 
-def map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report, *, clip: bool):
+def map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, *, clip: bool):
     """k centres from a trained map (with the bright-tail centre), topped up from the sample
     (``clip``: the sample is still unclipped, before the bias-field correction).
+
+    Returns ``(centres, info)``; ``info`` holds the :class:`SegmentReport` fields this step
+    decides (``bright_tail_voxels``, ``centre_rule``, ``centre_scores``), for the caller to
+    record once it keeps this map.
 
     ``centres="select"`` builds the "even" and the Ward centres, refines each with k-means on
     the SOM sample (``SELECT_ROUNDS`` rounds) and keeps the set with the lower
@@ -30,7 +34,8 @@ def map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report, *, 
     data = np.clip(data, -1.0, 1.0) if clip else data
     tail = (bright_tail_node(data, codebook, hits, n_colour=n_ch) if params.bright_tail
             else None)
-    report.bright_tail_voxels = 0 if tail is None else tail[1]
+    info = {"bright_tail_voxels": 0 if tail is None else tail[1], "centre_rule": "",
+            "centre_scores": {}}
     methods = ("even", "ward") if params.centres == "select" else (params.centres,)
     options = []
     for method in methods:
@@ -44,15 +49,15 @@ def map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report, *, 
             centres = np.unique(np.concatenate([centres, extra]), axis=0)[:k_eff]
         options.append((method, centres))
     if len(options) == 1:
-        return options[0][1]
+        return options[0][1], info
     scored = []
     for method, centres in options:
         db, cen = sample_davies_bouldin(data, centres, tail=tail is not None, n_colour=n_ch)
         scored.append((db, method, cen))
     db, method, centres = min(scored, key=lambda t: t[0])
-    report.centre_rule = method
-    report.centre_scores = {m: float(v) for v, m, _ in scored}
-    return centres
+    info["centre_rule"] = method
+    info["centre_scores"] = {m: float(v) for v, m, _ in scored}
+    return centres, info
 
 
 def sample_davies_bouldin(data, centres, *, tail: bool, n_colour: int):

@@ -45,9 +45,11 @@ class SegmentParams:
     som_rows, som_cols : int
         1.2 map size.  ``som_steps`` training samples in stage 1 and ``som_refine_steps`` in
         stage 2 (eq. 1 schedule), drawn at random from the (masked) voxels.
-    centres : {"weighted_kmeans", "ward", "even"}
+    centres : {"select", "weighted_kmeans", "ward", "even", "even_mid"}
         1.2 how the trained codebook gives k centres: hit-weighted k-means over the nodes with
-        hits, Ward clustering of those nodes, or k nodes evenly spaced along the map.
+        hits, Ward clustering of those nodes, or k nodes evenly spaced along the map;
+        ``"select"`` (default) keeps whichever of "even" and Ward gives the SOM sample the
+        lower Davies–Bouldin index (:func:`segmentation.centres.map_centres`).
     background_first : bool
         1.2 spend exactly one centre on the dominant dark mode (air) and the other k − 1 on the
         rest of the map (see :func:`segmentation.som.codebook_centres`).

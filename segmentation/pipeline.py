@@ -255,52 +255,49 @@ def _compact_members(labels, cluster, least):
     return out
 
 
-def _correct_shading(features, data, idx, codebook, hits, centres, k_eff, params, n_ch, report,
-                     train):
+def _correct_shading(features, data, idx, first, k_eff, params, n_ch, report, train):
     """Phase 1.2b: fit the bias field on the SOM sample, retrain the map on the corrected sample,
     and divide every voxel of ``features`` (spatial + (d,), in place) by the field — unless the
-    field raises the Davies–Bouldin index of the sample's clusters by more than 5 %; then keep
-    the first map.
-    Either way the colour features are clipped to [-1, 1] at the end.  Returns the map's
-    (codebook, hits, centres) to go on with."""
+    field raises the Davies–Bouldin index of the sample's clusters by more than 5 %; then the
+    first map stays.  Either way the colour features are clipped to [-1, 1] at the end.
+
+    ``first`` and the return value are maps as ``(codebook, hits, qe, centres, info)`` (``info``
+    from :func:`segmentation.centres.map_centres`); only ``report.bias_*`` is written here.
+    """
     sub_shape = features.shape[:-1]
     X = features.reshape(-1, features.shape[-1])
     coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape), sub_shape)]
-    before = (codebook, hits, centres, report.bright_tail_voxels,
-              report.som_quantisation_error, report.som_nodes_with_hits,
-              report.centre_rule, dict(report.centre_scores))
+    centres, info = first[3], first[4]
     db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
-                                      tail=report.bright_tail_voxels > 0,
-                                      n_colour=n_ch)[0]
+                                      tail=info["bright_tail_voxels"] > 0, n_colour=n_ch)[0]
     rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
     for _ in range(rounds):
         coef, bounds, field_s = fit_shading(
             data, centres, coords, degree=params.bias_degree, method=params.bias_method,
-            n_colour=n_ch, tail=report.bright_tail_voxels > 0)
+            n_colour=n_ch, tail=info["bright_tail_voxels"] > 0)
         data_c = data.copy()
         data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
         np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
-        codebook, hits = train(data_c)  # the map again, on the corrected sample
-        centres = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
-                              params, n_ch, report, clip=False)
-    db_after = sample_davies_bouldin(data_c, centres, tail=report.bright_tail_voxels > 0,
+        codebook, hits, qe = train(data_c)  # the map again, on the corrected sample
+        centres, info = map_centres(data_c, codebook, hits, _distinct_rows(data_c), k_eff,
+                                    params, n_ch, clip=False)
+    db_after = sample_davies_bouldin(data_c, centres, tail=info["bright_tail_voxels"] > 0,
                                      n_colour=n_ch)[0]
+    kept = first
     if db_after <= db_before * _SHADING_DB_TOLERANCE:
         report.bias_field_range = correct_bias(
-            features, coef, degree=params.bias_degree,
-            reference=-1.0, n_colour=n_ch, bounds=bounds,
-            log_field=params.bias_method == "sharpen")
+            features, coef, degree=params.bias_degree, reference=-1.0, n_colour=n_ch,
+            bounds=bounds, log_field=params.bias_method == "sharpen")
+        kept = (codebook, hits, qe, centres, info)
     else:
         # the field made the clusters clearly less distinct (Davies–Bouldin index up by more
         # than the tolerance): it took real contrast for shading — a photo's sky over its
         # grass — so it is not used
-        (codebook, hits, centres, report.bright_tail_voxels, report.som_quantisation_error,
-         report.som_nodes_with_hits, report.centre_rule, report.centre_scores) = before
         report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
                             f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
                             f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
     np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
-    return codebook, hits, centres
+    return kept
 
 
 def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, spacing=None,
@@ -416,14 +413,11 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     data = np.ascontiguousarray(X[idx])  # unclipped when the bias field is corrected below
 
     def train(sample):
-        cb, h, qe = train_som(sample, rows=params.som_rows, cols=params.som_cols,
-                              steps=params.som_steps, refine_steps=params.som_refine_steps,
-                              seed=params.seed, n_colour=n_ch)
-        report.som_quantisation_error = qe
-        report.som_nodes_with_hits = int(np.count_nonzero(h))
-        return cb, h
+        return train_som(sample, rows=params.som_rows, cols=params.som_cols,
+                         steps=params.som_steps, refine_steps=params.som_refine_steps,
+                         seed=params.seed, n_colour=n_ch)
 
-    codebook, hits = train(np.clip(data, -1.0, 1.0) if shading else data)
+    codebook, hits, qe = train(np.clip(data, -1.0, 1.0) if shading else data)
     k_eff = propose_k(codebook, hits, k_max=params.auto_k_max, hit_power=params.hit_power) \
         if k is None else int(k)
     # k above the number of distinct INPUT values: lower k (pre-processing may have created
@@ -448,12 +442,16 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         if shading:
             np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
     else:
-        centres = map_centres(data, codebook, hits, distinct, k_eff, params, n_ch, report,
-                              clip=shading)
+        centres, info = map_centres(data, codebook, hits, distinct, k_eff, params, n_ch,
+                                    clip=shading)
         if shading:
-            codebook, hits, centres = _correct_shading(
-                X.reshape(sub_shape + (d,)), data, idx, codebook, hits, centres, k_eff, params,
-                n_ch, report, train)
+            codebook, hits, qe, centres, info = _correct_shading(
+                X.reshape(sub_shape + (d,)), data, idx, (codebook, hits, qe, centres, info),
+                k_eff, params, n_ch, report, train)
+        for name, value in info.items():  # bright_tail_voxels, centre_rule, centre_scores
+            setattr(report, name, value)
+    report.som_quantisation_error = qe
+    report.som_nodes_with_hits = int(np.count_nonzero(hits))
     del data
     ph.end()
 
