@@ -16,6 +16,16 @@ _N_CHUNKS = 64  # k-means accumulates per chunk, then reduces: parallel without 
 
 
 @njit(cache=True, inline="always")
+def _sqdist(X, i, C, j):
+    """Squared Euclidean distance between row ``i`` of ``X`` and row ``j`` of ``C``."""
+    dist = 0.0
+    for f in range(C.shape[1]):
+        diff = X[i, f] - C[j, f]
+        dist += diff * diff
+    return dist
+
+
+@njit(cache=True, inline="always")
 def _nearest_row(X, i, centres):
     """(index, squared distance) of the row of ``centres`` nearest to row ``i`` of ``X``.
 
@@ -25,10 +35,7 @@ def _nearest_row(X, i, centres):
     best = 0
     bestd = np.inf
     for j in range(centres.shape[0]):
-        dist = 0.0
-        for f in range(centres.shape[1]):
-            diff = X[i, f] - centres[j, f]
-            dist += diff * diff
+        dist = _sqdist(X, i, centres, j)
         if dist < bestd:
             bestd = dist
             best = j
@@ -146,7 +153,7 @@ def kmeans_assign(X, valid, centres, labels):
 @njit(cache=True, parallel=True)
 def ambiguity(X, valid, centres, out):
     """out[i] = d1 / d2: distance to the nearest centre over distance to the second nearest."""
-    n, d = X.shape
+    n = X.shape[0]
     k = centres.shape[0]
     for i in prange(n):
         if not valid[i]:
@@ -155,10 +162,7 @@ def ambiguity(X, valid, centres, out):
         d1 = np.inf
         d2 = np.inf
         for j in range(k):
-            dist = 0.0
-            for f in range(d):
-                diff = X[i, f] - centres[j, f]
-                dist += diff * diff
+            dist = _sqdist(X, i, centres, j)
             if dist < d1:
                 d2 = d1
                 d1 = dist
@@ -282,10 +286,7 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
             for b in range(k):
                 if b == a or cnt[b] <= 0:
                     continue
-                dist = 0.0
-                for f in range(d):
-                    diff = X[i, f] - mean[b, f]
-                    dist += diff * diff
+                dist = _sqdist(X, i, mean, b)
                 if dist < bestd:
                     bestd = dist
                     only = b
