@@ -230,6 +230,23 @@ def _is_baseline(name: str) -> bool:
     return name.startswith(("sklearn", "multi"))
 
 
+def best_baselines(rows) -> dict:
+    """{(seed, setting): the row of the best of the four baselines (highest fg ARI)}."""
+    best = {}
+    for r in rows:
+        key = (r["seed"], r["setting"])
+        if _is_baseline(r["method"]) and (key not in best or r["fg_ari"] > best[key]["fg_ari"]):
+            best[key] = r
+    return best
+
+
+def wins(rows, method: str = "default") -> tuple[int, int]:
+    """(runs where ``method`` beats the best baseline, runs of ``method``)."""
+    best = best_baselines(rows)
+    mine = [r for r in rows if r["method"] == method]
+    return sum(r["fg_ari"] > best[(r["seed"], r["setting"])]["fg_ari"] for r in mine), len(mine)
+
+
 def print_phantom_table(rows, n):
     """Full table per setting for one seed's rows; returns {setting: (default, best baseline)}."""
     names = list(CLASS_NAMES.values())
@@ -241,7 +258,7 @@ def print_phantom_table(rows, n):
         print("| method | fg ARI | " + " | ".join(f"Dice {c}" for c in names) + " | notes |")
         print("|---|---|" + "---|" * len(names) + "---|")
         sub = [r for r in rows if r["setting"] == setting]
-        best = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
+        best = best_baselines(sub)[(sub[0]["seed"], setting)]
         for r in sub:
             note = ""
             if "j_before" in r:
@@ -265,26 +282,17 @@ def print_summary(rows):
     print("| seed | setting | default fg ARI | best baseline | its fg ARI | margin | "
           "default Dice lesion |")
     print("|---|---|---|---|---|---|---|")
+    best = best_baselines(rows)
     margins = []
-    for seed in dict.fromkeys(r["seed"] for r in rows):
-        for setting in dict.fromkeys(r["setting"] for r in rows):
-            sub = [r for r in rows if r["seed"] == seed and r["setting"] == setting]
-            if not sub:
-                continue
-            d = next(r for r in sub if r["method"] == "default")
-            b = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
-            m = d["fg_ari"] - b["fg_ari"]
-            margins.append(m)
-            print(f"| {seed} | {setting} | {d['fg_ari']:.3f} | {b['method']} | {b['fg_ari']:.3f} "
-                  f"| {m:+.3f} | {d['dice']['lesion']:.3f} |")
+    for d in (r for r in rows if r["method"] == "default"):
+        b = best[(d["seed"], d["setting"])]
+        m = d["fg_ari"] - b["fg_ari"]
+        margins.append(m)
+        print(f"| {d['seed']} | {d['setting']} | {d['fg_ari']:.3f} | {b['method']} | "
+              f"{b['fg_ari']:.3f} | {m:+.3f} | {d['dice']['lesion']:.3f} |")
     worst = min(margins)
     print(f"\nworst-case margin of the default over the best baseline: {worst:+.3f} "
           f"(won {sum(m > 0 for m in margins)} of {len(margins)})")
-    best = {}
-    for r in rows:
-        if _is_baseline(r["method"]):
-            key = (r["seed"], r["setting"])
-            best[key] = max(best.get(key, -1.0), r["fg_ari"])
     print("\n| method | mean fg ARI | worst fg ARI | mean Dice lesion | worst Dice lesion | "
           "beats the best baseline | runs |")
     print("|---|---|---|---|---|---|---|")
@@ -292,8 +300,7 @@ def print_summary(rows):
         sub = [r for r in rows if r["method"] == name]
         a = [r["fg_ari"] for r in sub]
         les = [r["dice"]["lesion"] for r in sub]
-        won = "" if _is_baseline(name) else \
-            f"{sum(r['fg_ari'] > best[(r['seed'], r['setting'])] for r in sub)} of {len(sub)}"
+        won = "" if _is_baseline(name) else "{} of {}".format(*wins(rows, name))
         print(f"| {name} | {np.mean(a):.3f} | {min(a):.3f} | {np.mean(les):.3f} | {min(les):.3f} "
               f"| {won} | {len(sub)} |")
     return worst
@@ -434,7 +441,7 @@ def main(argv=None) -> int:
     if held:
         print(f"\n## check seeds {args.check_seeds}: the default against the best baseline")
         worst_held = print_summary(held)
-        print(f"\nall seeds: won {_wins(rows + held)} (seed, setting) runs")
+        print("\nall seeds: won {} of {} (seed, setting) runs".format(*wins(rows + held)))
     flat = None if args.quick else run_2d()
     ct = mr = None
     if not (args.quick or args.no_ct):
@@ -448,18 +455,6 @@ def main(argv=None) -> int:
                                                "phantom_2d": flat, "ct": ct, "mr": mr},
                                               indent=2, default=float))
     return 0
-
-
-def _wins(rows) -> str:
-    """'W of N' over the (seed, setting) pairs of ``rows``."""
-    won = total = 0
-    for key in dict.fromkeys((r["seed"], r["setting"]) for r in rows):
-        sub = [r for r in rows if (r["seed"], r["setting"]) == key]
-        d = next(r for r in sub if r["method"] == "default")
-        b = max((r for r in sub if _is_baseline(r["method"])), key=lambda r: r["fg_ari"])
-        won += d["fg_ari"] > b["fg_ari"]
-        total += 1
-    return f"{won} of {total}"
 
 
 if __name__ == "__main__":
