@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.atomic import atomic_write
-from app.errors import TagcastError
-from app.labels import LabelVolume, labels_from_array
-from app.lut import LookupTable, LutEntry, default_colour
-from app.volume import Volume
+from tagcast.io.atomic import atomic_write
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume, labels_from_array
+from tagcast.model.lut import LookupTable, LutEntry, default_colour
+from tagcast.model.volume import Volume
 
 from . import phantom
 

@@ -73,8 +73,8 @@ def real_ct_available() -> bool:
 
 def load_real_ct():
     """(Volume, LabelVolume, LookupTable) of example_ct_sm + example_seg with TotalSegmentator names."""
-    from app.io import load_labels, load_volume
-    from assets.demo import totalseg_lut
+    from tagcast.io import load_labels, load_volume
+    from tagcast.assets.demo import totalseg_lut
 
     vol = load_volume(str(CT_FILE))
     lab = load_labels(str(SEG_FILE), like=vol)
@@ -217,4 +217,4 @@ def markdown_table(header, rows) -> str:
 
 # ---------------------------------------------------------------------------- rendering
 # One renderer + framebuffer for many frames of one scene (the app's own headless path).
-from app.render import OffscreenRenderer  # noqa: E402,F401 - re-exported for the eval scripts
+from tagcast.renderer.renderer import OffscreenRenderer  # noqa: E402,F401 - re-exported for the eval scripts

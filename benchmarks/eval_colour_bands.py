@@ -54,7 +54,7 @@ def band_mask(img: np.ndarray, table: np.ndarray, atol: float = 1.0 / 255) -> tu
 
     ``atol``: per-channel tolerance of the colour comparison (default one 8-bit step).
     """
-    from app.sampling_reference import match_lut_colour
+    from tagcast.renderer.sampling_reference import match_lut_colour
 
     h, w = img.shape[:2]
     px = img.reshape(-1, 4).astype(np.float64) / 255.0
@@ -64,7 +64,7 @@ def band_mask(img: np.ndarray, table: np.ndarray, atol: float = 1.0 / 255) -> tu
 
 
 def datasets(quick: bool):
-    from assets.demo import load_demo
+    from tagcast.assets.demo import load_demo
 
     out = []
     if F.real_ct_available():
@@ -78,8 +78,8 @@ def datasets(quick: bool):
 
 
 def run(quick: bool, out_dir: str) -> dict:
-    from app.camera import OrbitCamera
-    from app.render_settings import RenderSettings
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings
 
     size = (64, 64) if quick else (256, 256)
     res = {"size": list(size), "views": [v[0] for v in VIEWS], "datasets": {}}

@@ -39,9 +39,9 @@ def object_counts(n_objects: int) -> list[int]:
 
 
 def render_costs(quick: bool) -> dict:
-    from app.camera import OrbitCamera
-    from app.render_settings import RenderSettings
-    from assets.demo import load_demo
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings
+    from tagcast.assets.demo import load_demo
 
     shape, size, frames = (32, (64, 64), 1) if quick else (192, (512, 512), 3)
     vol, lab, lut = load_demo(shape)
@@ -79,8 +79,8 @@ def render_costs(quick: bool) -> dict:
 
 
 def segmentation_times(quick: bool) -> dict:
-    from assets.demo import load_demo
-    from segmentation import segment
+    from tagcast.assets.demo import load_demo
+    from tagcast.segmentation import segment
 
     sizes = (16, 24) if quick else (32, 64, 96, 128, 192, 256)
     segment(np.random.default_rng(0).random((12, 12, 12)), k=3)  # numba kernels compiled / loaded
@@ -93,7 +93,7 @@ def segmentation_times(quick: bool) -> dict:
                      "phases": dict(res.report.phase_seconds), "objects": len(res.objects)})
     ct = None
     if F.real_ct_available() and not quick:
-        from app.io import load_volume
+        from tagcast.io import load_volume
 
         vol = load_volume(str(F.CT_FILE))
         t0 = time.perf_counter()

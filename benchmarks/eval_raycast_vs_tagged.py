@@ -47,7 +47,7 @@ def differs(a: np.ndarray, b: np.ndarray, tol: int = 10) -> np.ndarray:
 
 def scenes(quick: bool):
     """(name, title, volume, labels, lut, focus values, contact pairs) for each dataset present."""
-    from assets.demo import load_demo
+    from tagcast.assets.demo import load_demo
 
     out = []
     if F.real_ct_available():
@@ -77,8 +77,8 @@ def aim(labels, pairs):
 
 
 def run(quick: bool, out_dir: str) -> dict:
-    from app.camera import OrbitCamera
-    from app.render_settings import RenderSettings
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings
 
     size = (64, 64) if quick else (320, 320)
     zoom = 3.0 if quick else 4.0
@@ -156,9 +156,9 @@ def beyond_the_paper(quick: bool, out_dir: str) -> dict:
     ``contour``, spine ``dvr``); the cost heat map (samples per pixel) without and with brick
     skipping.  Prints CPU ms and samples per pixel with and without skipping.
     """
-    from app.camera import OrbitCamera
-    from app.render_settings import RenderSettings
-    from assets.demo import load_demo
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings
+    from tagcast.assets.demo import load_demo
 
     size = (64, 64) if quick else (320, 320)
     vol, lab, lut = load_demo(32 if quick else 192)

@@ -30,7 +30,7 @@ from benchmarks import _figures as F  # noqa: E402
 
 def shoot(state, size, frames: int, tab: str | None = None):
     """Draw ``frames`` frames (clicking ``tab`` first if given); (last frame, stats) of the UI."""
-    from app.headless_ui import HeadlessUI
+    from tagcast.viewer.headless_ui import HeadlessUI
 
     ui = HeadlessUI(state, size)
     try:
@@ -53,9 +53,9 @@ def shoot(state, size, frames: int, tab: str | None = None):
 
 
 def run(quick: bool, out_dir: str) -> dict:
-    from app import actions
-    from app.state import ViewerState
-    from assets.demo import load_demo
+    from tagcast.viewer import actions
+    from tagcast.model.state import ViewerState
+    from tagcast.assets.demo import load_demo
 
     size = (640, 400) if quick else (1280, 800)
     frames = 2 if quick else 4

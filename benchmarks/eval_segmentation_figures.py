@@ -82,7 +82,7 @@ def images(quick: bool):
 
     out = []
     if F.real_ct_available():
-        from app.io import load_volume
+        from tagcast.io import load_volume
 
         vol = load_volume(str(F.CT_FILE))
         z = vol.data.shape[2] // 2
@@ -137,7 +137,7 @@ def phantom_table(quick: bool, n: int, quality_json: str | None, out_dir: str) -
 
 
 def examples_2d(quick: bool, out_dir: str) -> dict:
-    from segmentation import segment
+    from tagcast.segmentation import segment
 
     panels, out = [], {}
     for name, img, ca, k, credit in images(quick):
@@ -164,7 +164,7 @@ def preprocessing(quick: bool, out_dir: str) -> dict:
     import skimage.data as data
     from skimage.transform import resize
 
-    from segmentation import SegmentParams, segment
+    from tagcast.segmentation import SegmentParams, segment
 
     clean = data.camera().astype(np.float64)
     if quick:
@@ -192,7 +192,7 @@ def preprocessing(quick: bool, out_dir: str) -> dict:
                        footnote="skimage.data.camera (CC0, Lav Varshney); regions painted with the clean image's "
                                 "mean colour", panel_inches=2.3)
     # the empty fourth slot: histograms before / after global equalisation, as in Fig. 22 (a), (c)
-    from segmentation.preprocess import equalize
+    from tagcast.segmentation.preprocess import equalize
 
     ax = fig.axes[3]
     ax.axis("on")
@@ -214,7 +214,7 @@ def som_map(quick: bool, out_dir: str) -> dict:
     import skimage.data as data
     from skimage.transform import resize
 
-    from segmentation import SegmentParams, segment
+    from tagcast.segmentation import SegmentParams, segment
 
     plt = F.pyplot()
     params = SegmentParams(som_rows=14, som_cols=14)  # the paper's Fig. 21 map size

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from app import sampling_reference as R
-from app.lut import default_colour
+from tagcast.renderer import sampling_reference as R
+from tagcast.model.lut import default_colour
 from benchmarks import analytic_phantom as P
 
 STUDY_RULES = ("nearest", "rgba", "snap", "membership")

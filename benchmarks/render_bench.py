@@ -50,11 +50,11 @@ def _rows(shaded: bool):
 
 
 def run_bench(size_vox: int, size_px: int, frames: int, *, vispy: bool, shaded: bool, out=sys.stdout):
-    from app.camera import OrbitCamera
-    from app.render import OffscreenRenderer
-    from app.turntable import measure_turntable
-    from app.render_settings import RenderSettings, ct_transfer_function, transfer_function_for_range
-    from assets.demo import load_demo
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.renderer.renderer import OffscreenRenderer
+    from tagcast.renderer.turntable import measure_turntable
+    from tagcast.model.render_settings import RenderSettings, ct_transfer_function, transfer_function_for_range
+    from tagcast.assets.demo import load_demo
 
     t0 = time.perf_counter()
     vol, labels, lut = load_demo(size_vox)

@@ -35,7 +35,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from benchmarks.phantoms import make_phantom  # noqa: E402
-from segmentation import PHASES, segment  # noqa: E402
+from tagcast.segmentation import PHASES, segment  # noqa: E402
 
 K = 5
 

@@ -41,8 +41,8 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from benchmarks.phantoms import CLASS_NAMES, SETTINGS, make_phantom  # noqa: E402
-from segmentation import SegmentParams, segment  # noqa: E402
-from segmentation.recombine import majority_vote  # noqa: E402
+from tagcast.segmentation import SegmentParams, segment  # noqa: E402
+from tagcast.segmentation.recombine import majority_vote  # noqa: E402
 
 TOTALSEG = REPO.parent / "shared" / "data" / "totalseg"
 # TotalSegmentator "total" class IDs (v2) grouped into the tissues a CT clustering can separate

@@ -34,10 +34,10 @@ def headless(demo_size: int, frames: int, screen=(960, 640), drag=None) -> dict:
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
     import numpy as np
 
-    from app import actions
-    from app.headless_ui import HeadlessUI
-    from app.state import ViewerState
-    from assets.demo import load_demo
+    from tagcast.viewer import actions
+    from tagcast.viewer.headless_ui import HeadlessUI
+    from tagcast.model.state import ViewerState
+    from tagcast.assets.demo import load_demo
 
     state = ViewerState()
     vol, labels, lut = load_demo(demo_size)

@@ -67,7 +67,7 @@ def turntable_parameters(shape, affine=None, *, azimuth=0.0, elevation=0.0, fov=
     Returns ``center``, ``distance``, ``azimuth`` (ours + 180), ``elevation``, ``fov``,
     ``scale_factor`` (only used by vispy for its clip planes when ``distance`` is set).
     """
-    from app.camera import OrbitCamera
+    from tagcast.model.camera import OrbitCamera
 
     aff = _affine(shape, affine, None)
     cam = OrbitCamera.framing(aff, shape, azimuth=azimuth, elevation=elevation, fov=fov, zoom=zoom)

@@ -29,7 +29,7 @@ def _blob_volume(shape, centre):
 
 @pytest.mark.parametrize("azimuth, elevation", [(0, 0), (90, 0), (30, 20), (180, 90)])
 def test_blob_lands_where_our_camera_projects_it(azimuth, elevation):
-    from app.camera import OrbitCamera
+    from tagcast.model.camera import OrbitCamera
 
     shape, centre = (48, 40, 32), (38, 12, 24)           # off-centre, anisotropic spacing
     affine = np.diag([1.0, 1.5, 2.0, 1.0])
@@ -59,19 +59,16 @@ def test_transfer_function_table_samples_our_tf_over_clim():
 
 def test_our_baseline_and_vispy_frame_the_demo_alike(gl_ctx):
     # same volume, view and transfer function: the two pictures must nearly coincide
-    render = pytest.importorskip("app.render", reason="app.render is not in this checkout")
-    from app.camera import OrbitCamera
-    from app.render_settings import RenderSettings, transfer_function_for_range
-    from assets.demo import load_demo
+    from tagcast.renderer import renderer as render
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings, transfer_function_for_range
+    from tagcast.assets.demo import load_demo
 
     vol, lab, lut = load_demo(48, cache=False)
     lo, hi = vol.value_range()
     cam = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=30, elevation=10, fov=30)
-    try:
-        ours = render.render_image(vol, lab, lut, cam, RenderSettings(mode="baseline", shading=False),
-                                   size=(64, 64), ctx=gl_ctx)
-    except NotImplementedError:
-        pytest.skip("app.render.render_image is not implemented yet")
+    ours = render.render_image(vol, lab, lut, cam, RenderSettings(mode="baseline", shading=False),
+                               size=(64, 64), ctx=gl_ctx)
     table = V.transfer_function_table(transfer_function_for_range(lo, hi), (lo, hi))
     theirs = V.vispy_image(vol.data, size=(64, 64), azimuth=30, elevation=10, clim=(lo, hi),
                            cmap=table, affine=vol.affine)

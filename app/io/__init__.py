@@ -14,10 +14,10 @@ Formats: NIfTI, NRRD, DICOM series folders and (multi-frame) files, TIFF stacks,
 atomic writers, ``geometry`` the RAS canonicalisation.
 """
 
-from .geometry import grids_match, orientation_code, spacing_from_affine, to_canonical
-from .gl_limits import DEFAULT_GL_LIMIT, check_gl_texture_size
-from .load import SUPPORTED, detect_format, load_labels, load_volume, read_raw
-from .writers import smallest_int_dtype, write_labels, write_volume
+from tagcast.io.geometry import grids_match, orientation_code, spacing_from_affine, to_canonical
+from tagcast.io.gl_limits import DEFAULT_GL_LIMIT, check_gl_texture_size
+from tagcast.io.load import SUPPORTED, detect_format, load_labels, load_volume, read_raw
+from tagcast.io.writers import smallest_int_dtype, write_labels, write_volume
 
 __all__ = [
     "load_volume", "load_labels", "write_labels", "write_volume", "check_gl_texture_size",

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .geometry import LPS_TO_RAS
-from .validation import RawImage, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.geometry import LPS_TO_RAS
+from tagcast.io.validation import RawImage, wrap_read_errors
 
 _MAX_FILES = 20000
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..errors import TagcastError
+from tagcast.errors import TagcastError
 
 #: GL_MAX_3D_TEXTURE_SIZE of Mesa llvmpipe and most desktop GPUs.
 DEFAULT_GL_LIMIT = 2048

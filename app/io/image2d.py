@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .validation import RawImage, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.validation import RawImage, wrap_read_errors
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
 

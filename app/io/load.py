@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from ..labels import LabelVolume, labels_from_array
-from ..volume import Volume
-from .geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
-from .validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume, labels_from_array
+from tagcast.model.volume import Volume
+from tagcast.io.geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
+from tagcast.io.validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
 
 SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), DICOM (a series folder or a .dcm file), "
              "TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
@@ -62,25 +62,25 @@ def _read_raw(path, series_uid: str | None) -> RawImage:
     if series_uid is not None and fmt not in ("dicom-folder", "dicom"):
         raise TagcastError("a SeriesInstanceUID only applies to DICOM folders", path=p)
     if fmt == "dicom-folder":
-        from .dicom import read_folder
+        from tagcast.io.dicom import read_folder
         return read_folder(p, series_uid=series_uid)
     if fmt == "dicom":
-        from .dicom import read_file
+        from tagcast.io.dicom import read_file
         raw = read_file(p)
         if series_uid is not None and raw.metadata.get("series_uid") != series_uid:
             raise TagcastError(f"this file belongs to series {raw.metadata.get('series_uid')}, "
                                f"not {series_uid}", path=p)
         return raw
     if fmt == "nifti":
-        from .nifti import read
+        from tagcast.io.nifti import read
     elif fmt == "nrrd":
-        from .nrrd_io import read
+        from tagcast.io.nrrd_io import read
     elif fmt == "tiff":
-        from .tiff import read
+        from tagcast.io.tiff import read
     elif fmt == "numpy":
-        from .numpy_io import read
+        from tagcast.io.numpy_io import read
     else:
-        from .image2d import read
+        from tagcast.io.image2d import read
     return read(p)
 
 

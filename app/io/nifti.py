@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .validation import RawImage, check_claimed_size, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.validation import RawImage, check_claimed_size, wrap_read_errors
 
 _UNIT_TO_MM = {"mm": 1.0, "unknown": 1.0, "micron": 1e-3, "meter": 1e3}
 

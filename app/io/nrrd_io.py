@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .validation import RawImage, check_claimed_size, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.validation import RawImage, check_claimed_size, wrap_read_errors
 
 # sign flips that turn coordinates of each NRRD space into RAS
 _SPACE_TO_RAS = {

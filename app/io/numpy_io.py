@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .image2d import to_2d_image
-from .validation import RawImage, check_claimed_size, squeeze_to_spatial, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.image2d import to_2d_image
+from tagcast.io.validation import RawImage, check_claimed_size, squeeze_to_spatial, wrap_read_errors
 
 _DATA_KEYS = ("data", "volume", "image", "labels", "arr_0")
 _GEOMETRY_WARNING = ("NumPy arrays carry no geometry: assumed axes x, y, z in RAS order and "

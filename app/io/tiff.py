@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
-from .image2d import to_2d_image
-from .validation import RawImage, wrap_read_errors
+from tagcast.errors import TagcastError
+from tagcast.io.image2d import to_2d_image
+from tagcast.io.validation import RawImage, wrap_read_errors
 
 _UNIT_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "m": 1000.0,
             "um": 1e-3, "\u00b5m": 1e-3, "\u03bcm": 1e-3, "\\u00b5m": 1e-3, "micron": 1e-3,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TagcastError
+from tagcast.errors import TagcastError
 
 #: gzip cannot expand data by more than ~1032×; a header claiming more is corrupt.
 MAX_GZIP_RATIO = 1100

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
-from ..errors import TagcastError
-from ..labels import LabelVolume
-from ..volume import Volume
+from tagcast.io.atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume
+from tagcast.model.volume import Volume
 
 WRITE_SUFFIXES = (".nii.gz", ".nii", ".nrrd", ".png")
 
@@ -59,7 +59,7 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False) -> Path:
         if dtype not in (np.uint8, np.uint16):
             raise TagcastError(f"label values {values.min()}..{values.max()} do not fit a 16-bit "
                                "PNG (0..65535)", path=path)
-        from .image2d import write_png
+        from tagcast.io.image2d import write_png
         return atomic_write(path, lambda tmp: write_png(data, tmp), force=force)
     return _write_3d(kind, data, labels.affine, path, force)
 
@@ -74,7 +74,7 @@ def write_volume(volume: Volume, path, *, force: bool = False) -> Path:
         if kind != "png" or not (data.dtype == np.uint8 or (data.dtype == np.uint16 and data.ndim == 2)):
             raise TagcastError(f"a 2D {data.dtype} image is written as PNG (uint8, or uint16 grey)",
                                path=path)
-        from .image2d import write_png
+        from tagcast.io.image2d import write_png
         return atomic_write(path, lambda tmp: write_png(data, tmp), force=force)
     return _write_3d(kind, data, volume.affine, path, force)
 
@@ -85,7 +85,7 @@ def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool) -> Path:
     if kind == "png":
         raise TagcastError("PNG holds 2D images only; use .nii.gz or .nrrd for 3D", path=path)
     if kind == "nifti":
-        from .nifti import write
+        from tagcast.io.nifti import write
     else:
-        from .nrrd_io import write
+        from tagcast.io.nrrd_io import write
     return atomic_write(path, lambda tmp: write(data, affine, tmp), force=force)

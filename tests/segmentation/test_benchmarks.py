@@ -20,13 +20,11 @@ def _run(script, tmp_path):
 
 
 def test_segment_bench_quick(tmp_path):
-    pytest.importorskip("sklearn")
     text = _run("segment_bench.py", tmp_path)
     assert "| 32×32×32 |" in text and "| 128×128 |" in text and "wall ratio" in text
 
 
 def test_segment_quality_quick(tmp_path):
-    pytest.importorskip("sklearn")
     text = _run("segment_quality.py", tmp_path)
     assert "| default |" in text and "| multi-Otsu + vote |" in text and "fg ARI" in text
 

@@ -4,8 +4,8 @@ segmentation of a shaded image whose classes overlap without it."""
 import numpy as np
 import pytest
 
-from segmentation import SegmentationError, SegmentParams, segment
-from segmentation.bias import bias_at, correct_bias, eval_bias_field, fit_bias_field, unit_coords
+from tagcast.segmentation import SegmentationError, SegmentParams, segment
+from tagcast.segmentation.bias import bias_at, correct_bias, eval_bias_field, fit_bias_field, unit_coords
 
 
 def _grid_coords(shape):

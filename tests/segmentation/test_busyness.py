@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from segmentation.busyness import busyness_factor
+from tagcast.segmentation.busyness import busyness_factor
 
 
 def test_2d_uses_the_four_diagonals_only():

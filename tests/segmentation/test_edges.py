@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from segmentation import SegmentationError
-from segmentation.edges import sobel_edges, sobel_magnitude
+from tagcast.segmentation import SegmentationError
+from tagcast.segmentation.edges import sobel_edges, sobel_magnitude
 
 
 @pytest.mark.parametrize("ndim", [2, 3])

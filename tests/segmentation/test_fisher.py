@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from segmentation.fisher import fisher_delta, fisher_ratio, fisher_refine
+from tagcast.segmentation.fisher import fisher_delta, fisher_ratio, fisher_refine
 
 
 def brute_j(X, labels, reading):

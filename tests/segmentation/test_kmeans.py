@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from segmentation import Cancelled, SegmentationError
-from segmentation.kmeans import kmeans_rounds
+from tagcast.segmentation import Cancelled, SegmentationError
+from tagcast.segmentation.kmeans import kmeans_rounds
 
 
 def test_rounds_move_centres_to_means():

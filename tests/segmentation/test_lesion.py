@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
-from segmentation import SegmentParams, segment
-from segmentation.kmeans import kmeans_rounds
-from segmentation.preprocess import lowpass
+from tagcast.segmentation import SegmentParams, segment
+from tagcast.segmentation.kmeans import kmeans_rounds
+from tagcast.segmentation.preprocess import lowpass
 
 
 def _body_with_lesion(rng):

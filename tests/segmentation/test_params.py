@@ -2,7 +2,7 @@
 
 import pytest
 
-from segmentation import SegmentationError, SegmentParams
+from tagcast.segmentation import SegmentationError, SegmentParams
 
 
 def test_json_round_trip():

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from segmentation import PHASES, Cancelled, SegmentationError, SegmentParams, segment
+from tagcast.segmentation import PHASES, Cancelled, SegmentationError, SegmentParams, segment
 
 
 def blobs(ndim, n=32):
@@ -175,7 +175,7 @@ def test_4d_without_channel_axis():
 # ----------------------------------------------------------------------------- real data
 
 def test_shared_ct_air_lung_bone(totalseg_dir):
-    nib = pytest.importorskip("nibabel")
+    import nibabel as nib
     ct = np.asarray(nib.load(totalseg_dir / "example_ct_sm.nii.gz").dataobj).astype(np.float32)
     seg = np.asarray(nib.load(totalseg_dir / "example_seg.nii.gz").dataobj)
     res = segment(ct, k=5, spacing=(3.0, 3.0, 3.0))

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from segmentation import SegmentationError
-from segmentation.objects import object_table
-from segmentation.preprocess import equalize, highpass, lowpass, unit_range
+from tagcast.segmentation import SegmentationError
+from tagcast.segmentation.objects import object_table
+from tagcast.segmentation.preprocess import equalize, highpass, lowpass, unit_range
 
 
 @pytest.mark.parametrize("ndim", [2, 3])

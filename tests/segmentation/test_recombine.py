@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from segmentation import SegmentationError
-from segmentation.recombine import majority_vote
+from tagcast.segmentation import SegmentationError
+from tagcast.segmentation.recombine import majority_vote
 
 FIG11 = np.array([[4, 4, 2], [4, 1, 4], [3, 4, 4]], np.uint8)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from segmentation import SegmentationError
-from segmentation.som import codebook_centres, init_codebook, propose_k, train_som
+from tagcast.segmentation import SegmentationError
+from tagcast.segmentation.som import codebook_centres, init_codebook, propose_k, train_som
 
 
 @pytest.mark.parametrize("rows,cols", [(4, 4), (2, 5)])

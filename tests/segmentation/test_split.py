@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from segmentation.split import epsilon_split
+from tagcast.segmentation.split import epsilon_split
 
 
 @pytest.mark.parametrize("ndim", [2, 3])

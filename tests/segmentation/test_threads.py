@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 SCRIPT = textwrap.dedent("""
     import threading, numpy as np, numba
-    from segmentation import segment
+    from tagcast.segmentation import segment
     rng = np.random.default_rng(0)
     vol = rng.normal(0, 10, (48, 48, 48)).astype(np.float32)
     vol[10:30, 10:30, 10:30] += 100; vol[30:44, 5:20, 25:45] += 200

@@ -1,0 +1,1 @@
+"""The command line: ``tagcast`` and its sub-commands (one module each in :mod:`.commands`)."""

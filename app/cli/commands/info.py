@@ -1,0 +1,201 @@
+"""`tagcast info` — what a file holds: shape, dtype, spacing, orientation, value range, labels.
+
+``tagcast info PATH [--labels | --volume] [--like VOLUME] [--json] [--series-uid UID]`` or
+``tagcast info --demo``.  ``--like`` checks that label file PATH lies on VOLUME's grid.
+A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
+"mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
+count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
+JSON object on stdout (keys: shape, dtype, spacing, source_orientation, min, max, warnings, and
+for labels ``labels`` {value: voxels}, ``volumes_ml`` {value: mL}).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+
+from tagcast.errors import TagcastError
+
+_LABEL_HINT = re.compile(r"seg|label|mask|annot|parc", re.IGNORECASE)
+MAX_LABELS = 65535
+
+
+def register(sub) -> None:
+    p = sub.add_parser("info", help="describe a volume or label file (shape, spacing, labels…)",
+                       description="Describe a volume, image or label file: shape, dtype, "
+                       "spacing, source orientation, value range; for label files every label "
+                       "value with its voxel count and volume in mL.")
+    p.add_argument("path", nargs="?", help="NIfTI, NRRD, DICOM folder/file, TIFF, .npy/.npz, PNG/JPEG")
+    p.add_argument("--demo", action="store_true", help="describe the embedded demo phantom")
+    p.add_argument("--labels", action="store_true",
+                   help="treat the file as labels even without a seg/label/mask name hint")
+    p.add_argument("--volume", action="store_true",
+                   help="treat the file as an intensity volume even if its name suggests labels")
+    p.add_argument("--like", metavar="VOLUME", default=None,
+                   help="check that the labels in PATH lie on VOLUME's grid (implies --labels)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--series-uid", metavar="UID", default=None,
+                   help="DICOM folder with several series: the SeriesInstanceUID to load")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Load, describe, print; returns 0 (errors are raised as TagcastError)."""
+    if args.demo == bool(args.path):
+        raise TagcastError("give either a PATH or --demo (not both, not neither)")
+    if args.labels and args.volume:
+        raise TagcastError("--labels and --volume contradict each other; give one")
+    if args.demo:
+        report = demo_report()
+    else:
+        from tagcast.io import load_volume
+
+        volume = load_volume(args.path, series_uid=args.series_uid)
+        if args.like:
+            from tagcast.io import load_labels
+
+            reference = load_volume(args.like)
+            labels = load_labels(args.path, like=reference)  # raises when the grids differ
+            report = describe(volume, labels=labels)
+            report["kind"] = "labels"
+            report["like"] = str(args.like)
+        else:
+            as_labels = args.labels or (not args.volume and looks_like_labels(volume))
+            report = describe(volume, as_labels=as_labels)
+    for warning in report["warnings"]:
+        sys.stderr.write(f"tagcast: warning: {warning}\n")
+    if args.json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+    else:
+        sys.stdout.write(format_text(report))
+    return 0
+
+
+def looks_like_labels(volume) -> bool:
+    """Integer data whose file name hints at labels (seg/label/mask…), with ≤ 65535 values."""
+    import numpy as np
+
+    from pathlib import Path
+
+    if volume.data.dtype.kind not in "iub" or volume.channel_axis is not None:
+        return False
+    if not volume.path or not _LABEL_HINT.search(Path(volume.path).name):
+        return False
+    return len(np.unique(volume.data)) <= MAX_LABELS + 1
+
+
+def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None = None) -> dict:
+    """The info report of a volume as a JSON-ready dict.
+
+    ``as_labels`` counts the volume's own values as labels; ``labels`` (a LabelVolume) reports
+    those labels beside the volume instead (the demo).  Raises TagcastError when ``as_labels``
+    is asked of non-integer data.
+    """
+    import numpy as np
+
+    from tagcast.io import check_gl_texture_size
+    from tagcast.model.labels import labels_from_array
+
+    meta = volume.metadata
+    lo, hi = volume.value_range()
+    integral = volume.data.dtype.kind in "iub"
+    report = {
+        "path": volume.path,
+        "format": meta.get("format"),
+        "kind": "image" if volume.is_2d else "volume",
+        "shape": [int(s) for s in volume.data.shape],
+        "dtype": str(meta.get("source_dtype", volume.data.dtype)),
+        "spacing": [round(float(s), 6) for s in volume.spacing],
+        "source_orientation": volume.source_orientation,
+        "min": int(lo) if integral else lo,
+        "max": int(hi) if integral else hi,
+        "affine": np.round(volume.affine, 6).tolist(),
+    }
+    for key in ("modality", "units", "series_uid", "series_description"):
+        if meta.get(key):
+            report[key] = meta[key]
+    warnings = list(meta.get("warnings", []))
+    if not volume.is_2d:
+        try:
+            check_gl_texture_size(volume.spatial_shape)
+        except TagcastError as err:
+            warnings.append(f"{err}; 'tagcast view' and 'tagcast render' will refuse it")
+    if as_labels and labels is None:
+        if volume.channel_axis is not None:
+            raise TagcastError("a colour image cannot be read as labels", path=volume.path)
+        try:
+            labels = labels_from_array(volume.data, affine=volume.affine, spacing=volume.spacing)
+        except TagcastError as err:
+            raise TagcastError(f"cannot be described as labels: {err}", path=volume.path) from err
+        report["kind"] = "labels"
+    if labels is not None:
+        report.update(_label_section(labels, names or {}))
+    report["warnings"] = warnings
+    return report
+
+
+def _label_section(labels, names: dict) -> dict:
+    import numpy as np
+
+    counts = labels.counts()
+    values = labels.values
+    voxel = float(np.prod(labels.spacing))
+    section = {"labels": {}, "background_voxels": int(counts[0])}
+    key = "volumes_ml" if len(labels.spacing) == 3 else "areas_mm2"
+    section[key] = {}
+    for c in range(1, len(values)):
+        v = str(int(values[c]))
+        section["labels"][v] = int(counts[c])
+        size = counts[c] * voxel
+        section[key][v] = round(float(size / 1000.0 if key == "volumes_ml" else size), 4)
+    if names:
+        section["label_names"] = {str(int(v)): names[int(v)] for v in values[1:] if int(v) in names}
+    return section
+
+
+def demo_report() -> dict:
+    """The report of the embedded demo volume together with its ground-truth labels."""
+    try:
+        from tagcast.assets.demo import load_demo
+    except ImportError as err:
+        raise TagcastError(f"the embedded demo is not available in this installation ({err})") from err
+    volume, labels, lut = load_demo()
+    names = {}
+    for v in labels.values[1:]:
+        try:
+            names[int(v)] = lut.entry(int(v)).name
+        except TagcastError:
+            pass
+    report = describe(volume, labels=labels, names=names)
+    report["path"] = None
+    report["kind"] = "demo"
+    report["format"] = "procedural phantom"
+    return report
+
+
+def format_text(report: dict) -> str:
+    """Human-readable form of :func:`describe`'s report."""
+    shape = " × ".join(str(s) for s in report["shape"])
+    axes = "rows, cols" if report["kind"] == "image" else "x, y, z in RAS+"
+    lines = [f"{report['path'] or 'demo phantom'}  ({report['format']}, {report['kind']})",
+             f"  shape        {shape}  ({axes})",
+             f"  dtype        {report['dtype']}",
+             f"  spacing      {' × '.join(f'{s:g}' for s in report['spacing'])} mm"]
+    if report["source_orientation"]:
+        lines.append(f"  orientation  {report['source_orientation']} (as stored; data shown in RAS+)")
+    unit = f" {report['units']}" if report.get("units") else ""
+    lines.append(f"  value range  {report['min']:g} … {report['max']:g}{unit}")
+    for key in ("modality", "series_uid", "series_description"):
+        if report.get(key):
+            lines.append(f"  {key.replace('_', ' '):<12} {report[key]}")
+    if "labels" in report:
+        sizes = report.get("volumes_ml", report.get("areas_mm2", {}))
+        size_head = "mL" if "volumes_ml" in report else "mm²"
+        names = report.get("label_names", {})
+        lines.append(f"  labels       {len(report['labels'])} values (file values), "
+                     f"{report['background_voxels']} background voxels")
+        lines.append(f"    {'value':>8} {'voxels':>12} {size_head:>12}  name")
+        for v, n in report["labels"].items():
+            lines.append(f"    {v:>8} {n:>12} {sizes[v]:>12.3f}  {names.get(v, '')}".rstrip())
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,276 @@
+"""`tagcast render` — one headless frame (or a timed turntable) of a volume and its labels.
+
+``tagcast render IN [--labels L | --segment | --demo] [--lut FILE] [--mode M] [--focus 1,5,7]
+[--object-mode 5=iso] [--shading on|off] [--view anterior|…] [--azimuth A --elevation E --zoom Z]
+[--size WxH] [--step S] [--no-skip] [--context on|off] [--background R,G,B] -o OUT.png [--force]``
+
+``--focus`` and ``--object-mode`` speak the label file's own values.  OUT is written atomically
+(temporary file + rename) and never overwritten unless ``--force``.  ``--bench N`` renders N
+frames with the camera turning and prints one JSON line (keys ``mode``, ``size``, ``frames``,
+``wall_ms_median``, ``cpu_ms_median``, ``samples_per_frame``, ``skipped_fraction``, plus
+``samples_in_objects_per_frame``); with ``--bench`` the ``-o`` image is optional.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from tagcast.errors import TagcastError
+
+MODES = ("baseline", "rgba", "nearest", "snap", "membership")
+VIEWS = ("anterior", "posterior", "left", "right", "superior", "inferior")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("render", help="render a volume and its labels to a PNG (headless)",
+                       description="Render one frame headlessly (EGL) to a PNG, or time a "
+                       "turntable with --bench.")
+    p.add_argument("path", nargs="?", metavar="IN", help="volume file or DICOM folder")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--labels", metavar="L", help="label file on the same grid as IN")
+    src.add_argument("--segment", action="store_true", help="segment IN first (the paper's Phase 1)")
+    src.add_argument("--demo", action="store_true", help="render the embedded demo phantom (no IN)")
+    p.add_argument("--demo-size", type=int, default=192, metavar="N", help="demo grid size (default 192)")
+    p.add_argument("--lut", metavar="FILE", help="lookup table (tagcast JSON, Slicer .txt/.ctbl, ITK-SNAP .label) "
+                   "or a preset: demo, figure17, totalseg")
+    p.add_argument("--mode", choices=MODES, default="snap", help="sampling mode (default snap)")
+    p.add_argument("--focus", metavar="V,V,…", help="label values to show; all others hidden")
+    p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
+                   help="per-object mode dvr|mip|iso|contour, e.g. 5=iso (repeatable or comma list)")
+    p.add_argument("--shading", choices=("on", "off"), default="on")
+    p.add_argument("--view", choices=VIEWS, default=None, help="standard anatomical view")
+    p.add_argument("--azimuth", type=float, default=None, metavar="A", help="degrees (0 = anterior)")
+    p.add_argument("--elevation", type=float, default=None, metavar="E", help="degrees (90 = from above)")
+    p.add_argument("--zoom", type=float, default=None, metavar="Z", help="1 frames the whole volume")
+    p.add_argument("--size", default="512x512", metavar="WxH", help="image size (default 512x512)")
+    p.add_argument("--step", type=float, default=1.0, metavar="S", help="step in voxels (default 1)")
+    p.add_argument("--no-skip", action="store_true", help="disable ID-based brick skipping")
+    p.add_argument("--context", choices=("on", "off"), default="off",
+                   help="draw anonymous/hidden voxels faintly through the baseline transfer function")
+    p.add_argument("--background", default="0,0,0", metavar="R,G,B",
+                   help="background colour, 0..1 floats or 0..255 integers (default black)")
+    p.add_argument("--cost-view", action="store_true", help="paint samples per pixel as a heat map")
+    p.add_argument("-o", "--output", metavar="OUT.png", help="output PNG")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.add_argument("--bench", type=int, default=None, metavar="N",
+                   help="render N frames turning the camera; print one JSON line of timings")
+    p.set_defaults(func=run)
+
+
+# ---- option parsing (pure; unit-tested through the CLI) ---------------------------------------
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise TagcastError(f"--size {text!r}: expected WxH, e.g. 512x512") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise TagcastError(f"--size {text!r}: width and height must be 1..16384")
+    return w, h
+
+
+def parse_values(text: str, option: str) -> list[int]:
+    try:
+        vals = [int(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise TagcastError(f"{option} {text!r}: expected comma-separated label values, e.g. 1,5,7") from None
+    if not vals:
+        raise TagcastError(f"{option}: give at least one label value")
+    return vals
+
+
+def parse_object_modes(items: list[str]) -> dict[int, str]:
+    from tagcast.model.lut import OBJECT_MODES
+
+    out = {}
+    for item in items:
+        for part in item.split(","):
+            if not part.strip():
+                continue
+            value, sep, mode = part.partition("=")
+            try:
+                v = int(value)
+            except ValueError:
+                v = None
+            if not sep or v is None or mode.strip() not in OBJECT_MODES:
+                raise TagcastError(f"--object-mode {part!r}: expected VALUE=MODE with MODE one of "
+                                   f"{', '.join(OBJECT_MODES)}, e.g. 5=iso")
+            out[v] = mode.strip()
+    return out
+
+
+def parse_background(text: str) -> tuple[float, float, float, float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (3, 4) or any(v < 0 for v in vals):
+        raise TagcastError(f"--background {text!r}: expected R,G,B as 0..1 floats or 0..255 integers")
+    if any(v > 1 for v in vals):
+        vals = [v / 255.0 for v in vals]
+    if any(v > 1 for v in vals):
+        raise TagcastError(f"--background {text!r}: components must be at most 255")
+    return tuple(vals + [1.0] * (4 - len(vals)))  # type: ignore[return-value]
+
+
+def _check_output(args):
+    if args.output is None:
+        if args.bench is None:
+            raise TagcastError("give the output image with -o OUT.png")
+        return None
+    out = Path(args.output)
+    if out.suffix.lower() != ".png":
+        raise TagcastError(f"{out}: the output must be a .png file")
+    if out.exists() and not args.force:
+        raise TagcastError(f"{out} exists; pass --force to overwrite it")
+    if not out.parent.exists() if str(out.parent) else False:
+        raise TagcastError(f"{out.parent}: the output folder does not exist")
+    return out
+
+
+# ---- the command ------------------------------------------------------------------------------
+def _load(args):
+    """(volume, labels, lut) from the arguments."""
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.lut import LookupTable
+
+    if args.demo:
+        if args.path:
+            raise TagcastError("give either IN or --demo, not both")
+        from tagcast.assets.demo import load_demo
+
+        if not 16 <= args.demo_size <= 512:
+            raise TagcastError(f"--demo-size {args.demo_size}: must be 16..512")
+        vol, labels, lut = load_demo(args.demo_size)
+    else:
+        if not args.path:
+            raise TagcastError("give a volume file IN (or --demo for the embedded phantom)")
+        from tagcast.io import load_volume
+
+        vol = load_volume(args.path)
+        if vol.is_2d:
+            raise TagcastError(f"{args.path}: is a 2D image; 'tagcast render' needs a 3D volume")
+        labels = None
+        lut = None
+        if args.labels:
+            from tagcast.io import load_labels
+
+            labels = load_labels(args.labels, like=vol)
+        elif args.segment:
+            from tagcast import segmentation
+
+            try:
+                res = segmentation.segment(vol.data, spacing=vol.spacing)
+            except segmentation.SegmentationError as err:
+                raise TagcastError(f"{args.path}: segmentation failed: {err}") from None
+            labels = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing)
+    if labels is not None:
+        if args.lut:
+            from tagcast.model.lut_files import load_lut_arg
+
+            lut = load_lut_arg(args.lut, labels.values)
+        elif lut is None:
+            lut = LookupTable.for_values(labels.values)
+        for v in labels.values[1:]:  # objects the LUT does not name get a default entry
+            if int(v) not in lut.entries:
+                lut.entries[int(v)] = LookupTable.for_values([int(v)]).entries[int(v)]
+    else:
+        lut = LookupTable()
+    return vol, labels, lut
+
+
+def _settings_and_camera(args, vol, labels, lut):
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.render_settings import RenderSettings, ct_transfer_function
+
+    mode = args.mode
+    if labels is None and mode != "baseline":
+        if args.focus or args.object_mode:
+            raise TagcastError("--focus/--object-mode need labels (--labels, --segment or --demo)")
+        mode = "baseline"  # no labels: standard ray casting is all there is
+        sys.stderr.write("tagcast: warning: no labels given; rendering in baseline mode\n")
+    if args.focus:
+        values = parse_values(args.focus, "--focus")
+        for v in values:
+            labels.compact_of(v)  # clean error naming the absent value
+        lut.set_focus(values)
+    for v, m in parse_object_modes(args.object_mode).items():
+        labels.compact_of(v)
+        lut.update(v, mode=m)
+    # CT in Hounsfield units gets the CT preset for the baseline/context transfer function
+    is_ct = str(vol.metadata.get("units", "")).upper() == "HU"
+    settings = RenderSettings(mode=mode, step=args.step, shading=args.shading == "on",
+                              skip=not args.no_skip, context=args.context == "on",
+                              background=parse_background(args.background), cost_view=args.cost_view,
+                              transfer_function=ct_transfer_function() if is_ct else None)
+    cam = OrbitCamera.framing(vol.affine, vol.data.shape)
+    if args.view:
+        cam.set_view(args.view)
+    if args.azimuth is not None:
+        cam.azimuth = args.azimuth
+    if args.elevation is not None:
+        if not -90 <= args.elevation <= 90:
+            raise TagcastError(f"--elevation {args.elevation}: must be in -90..90")
+        cam.elevation = args.elevation
+    if args.zoom is not None:
+        if not 0.05 <= args.zoom <= 50:
+            raise TagcastError(f"--zoom {args.zoom}: must be in 0.05..50")
+        cam.zoom = args.zoom
+    return settings, cam
+
+
+def run(args) -> int:
+    """Load, render, write (or time); returns 0.  Errors are TagcastError (exit 2)."""
+    size = parse_size(args.size)
+    if args.bench is not None and not 1 <= args.bench <= 10000:
+        raise TagcastError(f"--bench {args.bench}: give a number of frames in 1..10000")
+    out = _check_output(args)
+    vol, labels, lut = _load(args)
+    for obj in (vol, labels):
+        for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
+            sys.stderr.write(f"tagcast: warning: {warning}\n")
+    from tagcast.renderer.context import gl_limits, headless_context
+    from tagcast.io import check_gl_texture_size
+
+    ctx = headless_context()
+    check_gl_texture_size(vol.data.shape, gl_limits(ctx)["max_3d"], path=args.path)
+    settings, cam = _settings_and_camera(args, vol, labels, lut)
+    if args.bench is not None:
+        result, img = bench(ctx, vol, labels, lut, cam, settings, size, args.bench)
+        sys.stdout.write(json.dumps(result) + "\n")
+    else:
+        from tagcast.renderer.renderer import render_image
+
+        img = render_image(vol, labels, lut, cam, settings, size, ctx=ctx)
+    if out is not None:
+        from tagcast.io.atomic import atomic_write_png
+
+        atomic_write_png(out, img, force=args.force)
+    return 0
+
+
+def bench(ctx, vol, labels, lut, cam, settings, size, frames: int):
+    """Time ``frames`` frames turning the camera 360°/frames each; then measure samples on the same views.
+
+    Returns (JSON-ready dict, last image).  CPU time is this process's (llvmpipe's threads
+    included), from the start of the draw to the end of ``glFinish``.
+    """
+
+    from tagcast.renderer.renderer import OffscreenRenderer
+    from tagcast.renderer.turntable import measure_turntable
+
+    with OffscreenRenderer(vol, labels, size, ctx=ctx) as off:
+        off.fbo.use()
+        m = measure_turntable(off.renderer, off.fbo, off.size, cam, lut, settings, frames)
+        img = off.read()
+    w, h = off.size
+    return {
+        "mode": settings.mode, "size": [w, h], "frames": frames,
+        "wall_ms_median": round(m["wall_ms"], 3),
+        "cpu_ms_median": round(m["cpu_ms"], 3),
+        "samples_per_frame": int(m["samples"]),
+        "samples_in_objects_per_frame": int(m["in_objects"]),
+        "skipped_fraction": round(m["skipped"], 4),
+        "skip": settings.skip, "shading": settings.shading, "step": settings.step,
+    }, img

@@ -1,0 +1,171 @@
+"""`tagcast segment IN -o OUT` — the paper's hybrid segmentation from the command line.
+
+Reads any volume or 2D image ``app.io.load_volume`` reads, runs :func:`segmentation.segment`,
+writes the object IDs atomically with ``app.io.write_labels`` (NIfTI/NRRD for 3D, a PNG of
+labels for 2D; an existing OUT is kept unless ``--force``).  Beside a 2D OUT it also writes
+``<stem>_overlay.png``: the label colours blended over the image.  Progress goes to stderr:
+a live ``phase  NN%`` line on a terminal, one line per finished phase otherwise.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tagcast.errors import TagcastError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("segment", help="segment a volume or 2D image into object IDs",
+                       description="Segment a volume or a 2D image into object IDs with the "
+                       "paper's K-means-based hybrid segmentation (SOM centres, few k-means "
+                       "rounds, majority vote, epsilon split).  ID 0 is the background.")
+    p.add_argument("input", metavar="IN", help="volume (NIfTI, NRRD, DICOM, TIFF, .npy) or 2D "
+                   "image (PNG, JPEG)")
+    p.add_argument("-o", "--output", metavar="OUT", required=True,
+                   help="labels to write: .nii.gz/.nii/.nrrd for 3D, .png for 2D")
+    p.add_argument("--k", type=int, default=5, metavar="K",
+                   help="number of intensity clusters including the background (default 5; "
+                   "0 = let the self-organising map propose k)")
+    p.add_argument("--params", metavar="FILE.json", help="segmentation parameters (JSON object "
+                   "of SegmentParams fields; unknown keys are an error)")
+    p.add_argument("--report", metavar="FILE.json", help="also write the report (per-phase "
+                   "times, SOM error, Fisher J, objects) as JSON")
+    p.add_argument("--mask", metavar="FILE", help="labels on the same grid: only voxels with a "
+                   "non-zero label are segmented")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(func=run)
+
+
+class _Progress:
+    """Phase progress on stderr: a live line on a TTY, one line per finished phase otherwise."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.last = None
+
+    def __call__(self, phase: str, fraction: float) -> None:
+        if self.tty:
+            self.stream.write(f"\rsegment: {phase:<10s} {fraction * 100:3.0f}%\x1b[K")
+            if fraction >= 1.0:
+                self.stream.write("\n" if phase == "objects" else "")
+            self.stream.flush()
+        elif fraction >= 1.0 and phase != self.last:
+            self.last = phase
+            self.stream.write(f"segment: {phase} done\n")
+            self.stream.flush()
+
+
+def _palette(n: int):
+    import colorsys
+
+    import numpy as np
+
+    cols = np.zeros((n, 3), np.uint8)
+    for i in range(1, n):
+        h = (i * 0.618033988749895) % 1.0  # golden-ratio hues: neighbours in ID look different
+        cols[i] = [int(255 * c) for c in colorsys.hsv_to_rgb(h, 0.75, 1.0)]
+    return cols
+
+
+def overlay_rgb(image, labels, *, alpha: float = 0.45):
+    """RGB uint8: the image (grey or colour, scaled to 0..255) with label colours blended in."""
+    import numpy as np
+
+    img = np.asarray(image, np.float32)
+    lo, hi = float(np.percentile(img, 0.5)), float(np.percentile(img, 99.5))
+    base = np.clip((img - lo) / (hi - lo) if hi > lo else img * 0, 0, 1) * 255
+    if base.ndim == 2:
+        base = np.repeat(base[..., None], 3, axis=-1)
+    base = base[..., :3]
+    cols = _palette(int(labels.max()) + 1).astype(np.float32)
+    out = base.copy()
+    fg = labels > 0
+    out[fg] = (1 - alpha) * base[fg] + alpha * cols[labels[fg]]
+    return np.round(out).astype(np.uint8)
+
+
+def _overlay_path(out: Path) -> Path:
+    name = out.name[:-4] if out.name.lower().endswith(".png") else out.stem
+    return out.with_name(f"{name}_overlay.png")
+
+
+def run(args) -> int:
+    import json
+
+
+    from tagcast import io as tio
+    from tagcast.io.atomic import atomic_write_text
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.volume import Volume
+
+    import tagcast.segmentation as seg
+
+    out = Path(args.output).expanduser()
+    if out.exists() and not args.force:
+        raise TagcastError("already exists; use --force to overwrite it", path=out)
+    if args.k < 0 or args.k == 1:
+        raise TagcastError(f"--k {args.k}: give 2 or more clusters (or 0 to let the map choose)")
+    params = seg.SegmentParams()
+    if args.params:
+        ppath = Path(args.params).expanduser()
+        try:
+            params = seg.SegmentParams.from_json(ppath.read_text())
+        except OSError as err:
+            raise TagcastError(f"cannot read parameters: {err.strerror}", path=ppath) from None
+        except seg.SegmentationError as err:
+            raise TagcastError(str(err), path=ppath) from None
+
+    vol = tio.load_volume(args.input)
+    if vol.is_2d and not out.name.lower().endswith(".png"):
+        raise TagcastError("the input is a 2D image: its labels are written as PNG; use a .png "
+                           "name", path=out)
+    overlay = _overlay_path(out) if vol.is_2d else None
+    if overlay is not None and overlay.exists() and not args.force:
+        raise TagcastError("already exists (the overlay beside OUT); use --force to overwrite "
+                           "it", path=overlay)
+    if args.report and Path(args.report).expanduser().exists() and not args.force:
+        raise TagcastError("already exists (the --report file); use --force to overwrite it",
+                           path=Path(args.report).expanduser())
+    for w in vol.metadata.get("warnings", []):
+        sys.stderr.write(f"tagcast: warning: {w}\n")
+    mask = None
+    if args.mask:
+        mask = tio.load_labels(args.mask, like=vol).ids > 0
+        if not mask.any():
+            raise TagcastError("the mask has no non-zero voxels; nothing to segment",
+                               path=args.mask)
+    try:
+        res = seg.segment(vol.data, k=args.k or None, params=params, spacing=vol.spacing,
+                          channel_axis=vol.channel_axis, mask=mask, progress=_Progress())
+    except seg.SegmentationError as err:
+        raise TagcastError(str(err), path=args.input) from None
+
+    lv = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing,
+                           metadata={"source": "tagcast segment"})
+    written = tio.write_labels(lv, out, force=args.force)
+    if overlay is not None:
+        rgb = overlay_rgb(vol.data, res.labels)
+        tio.write_volume(Volume(data=rgb, spacing=vol.spacing, affine=vol.affine,
+                                source_orientation=""), overlay, force=args.force)
+    if args.report:
+        rpath = Path(args.report).expanduser()
+        text = json.dumps({"input": str(args.input), "output": str(written), **res.to_dict()},
+                          indent=2)
+        atomic_write_text(rpath, text, force=args.force)
+    rep = res.report
+    print(f"{written}: {len(res.objects)} objects from k={rep.k_used} clusters "
+          f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s")
+    if overlay is not None:
+        print(f"{overlay}: overlay")
+    for w in rep.warnings:
+        sys.stderr.write(f"tagcast: warning: {w}\n")
+    for o in res.objects[:20]:
+        size = (f"{o.volume_ml * 1000:10.1f} mm²" if vol.is_2d  # 2D: area (1 mm deep pixels)
+                else f"{o.volume_ml:10.2f} mL ")
+        unit = "pixels" if vol.is_2d else "voxels"
+        print(f"  id {o.id:3d}: {o.voxel_count:9d} {unit} {size}  mean {o.mean_intensity:9.1f}")
+    if len(res.objects) > 20:
+        print(f"  … {len(res.objects) - 20} more (see --report)")
+    return 0

@@ -1,0 +1,94 @@
+"""`tagcast view [FILE] [--labels L] [--lut F] [--demo]` — the interactive viewer.
+
+With ``--frames N`` it draws N frames and exits (``--screenshot OUT.png`` saves the last one,
+``--stats OUT.json`` writes per-frame wall and CPU milliseconds) — for scripts, CI and the
+benchmark.  Without a display it says so in one line and points to ``tagcast render``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from tagcast.errors import TagcastError
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise TagcastError(f"--size: expected WIDTHxHEIGHT like 1280x800, got {text!r}") from None
+    if not (64 <= w <= 16384 and 64 <= h <= 16384):
+        raise TagcastError(f"--size: {w}x{h} is outside 64…16384 pixels per side")
+    return w, h
+
+
+def register(sub) -> None:
+    p = sub.add_parser("view", help="the interactive viewer (the demo when no file is given)",
+                       description="Open a volume (and its labels) in the interactive viewer.")
+    p.add_argument("file", nargs="?", help="volume: NIfTI, NRRD, DICOM folder, TIFF stack, NumPy")
+    p.add_argument("--labels", metavar="L", help="label volume on the same grid")
+    p.add_argument("--lut", metavar="F", help="lookup table (tagcast JSON, Slicer .ctbl/.txt, "
+                   "ITK-SNAP .label) or a preset: demo, figure17, totalseg")
+    p.add_argument("--demo", action="store_true", help="the embedded procedural torso phantom")
+    p.add_argument("--demo-size", type=int, default=None, metavar="N",
+                   help="voxels per axis of the demo (default: the demo's own)")
+    p.add_argument("--size", default="1280x800", metavar="WxH", help="window size (default 1280x800)")
+    p.add_argument("--frames", type=int, metavar="N", help="draw N frames and exit")
+    p.add_argument("--screenshot", metavar="OUT.png", help="with --frames: save the last frame")
+    p.add_argument("--stats", metavar="OUT.json", help="with --frames: per-frame wall/CPU ms as JSON")
+    p.add_argument("--simulate-drag", action="store_true",
+                   help="with --frames: orbit as if the mouse were dragging (benchmarking)")
+    p.add_argument("--no-panel", action="store_true", help="start with the panel hidden")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from tagcast.viewer.window import NO_DISPLAY, has_display
+
+    if args.frames is not None and args.frames < 1:
+        raise TagcastError("--frames must be at least 1")
+    if (args.screenshot or args.stats or args.simulate_drag) and args.frames is None:
+        raise TagcastError("--screenshot, --stats and --simulate-drag need --frames N")
+    if args.file and args.demo:
+        raise TagcastError("give either FILE or --demo, not both")
+    if args.demo_size is not None and not 16 <= args.demo_size <= 512:
+        raise TagcastError(f"--demo-size {args.demo_size}: use 16…512 voxels per axis")
+    if args.labels and not args.file:
+        raise TagcastError("--labels needs a volume FILE")
+    size = _size(args.size)
+    for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
+        if path:
+            parent = os.path.dirname(os.path.abspath(path))
+            if not os.path.isdir(parent):
+                raise TagcastError(f"{opt} {path}: the folder {parent} does not exist")
+    if not has_display():
+        raise TagcastError(NO_DISPLAY)
+
+    from tagcast.viewer import actions
+    from tagcast.model.state import RecentFiles, ViewerState
+
+    state = ViewerState()
+    if args.file:
+        from tagcast.io import load_labels, load_volume
+
+        vol = load_volume(args.file)
+        labels = load_labels(args.labels, like=vol) if args.labels else None
+        lut = actions.load_lut_arg(args.lut, labels.values if labels is not None else None) \
+            if args.lut else None
+        actions.load_scene(state, vol, labels, lut)
+        state.recent = RecentFiles().add(args.file)
+    else:
+        from tagcast.assets.demo import load_demo
+
+        vol, labels, lut = load_demo(args.demo_size) if args.demo_size else load_demo()
+        if args.lut:
+            lut = actions.load_lut_arg(args.lut, labels.values)
+        actions.load_scene(state, vol, labels, lut)
+    state.panel_visible = not args.no_panel
+
+    from tagcast.viewer.window import ViewerWindow
+
+    win = ViewerWindow(state, size)
+    if args.simulate_drag:
+        win.simulate_drag = True
+    return win.run(args.frames, args.screenshot, args.stats)

@@ -1,0 +1,73 @@
+"""The ``tagcast`` command: sub-commands ``view`` (default), ``info``, ``render``, ``segment``.
+
+Each sub-command lives in ``app/commands/<name>.py`` with ``register(subparsers)`` (builds its
+parser, no heavy imports) and ``run(args) -> int``.  This module owns error reporting: a
+:class:`~app.errors.TagcastError` becomes ``tagcast: error: <message>`` on stderr and exit status 2;
+anything unexpected becomes a one-line internal error (exit 1).  ``--debug`` shows tracebacks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from tagcast import __version__
+from tagcast.errors import TagcastError
+
+COMMANDS = ("view", "info", "render", "segment")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors follow our one-line ``tagcast: error:`` form (exit 2)."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        self.print_usage(sys.stderr)
+        sys.stderr.write(f"tagcast: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="tagcast", description="Tagged volume rendering: see the objects "
+                     "inside a CT, MRI or microscopy volume one by one.")
+    parser.add_argument("--version", action="version", version=f"tagcast {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"tagcast.cli.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv or bool(os.environ.get("TAGCAST_DEBUG"))
+    parser = build_parser()
+    if not [a for a in argv if not a.startswith("-")] and not {"-h", "--help", "--version"} & set(argv):
+        argv = [a for a in argv if a != "--debug"] + ["view", "--demo"]  # plain `tagcast`: the demo
+        argv = (["--debug"] if debug else []) + argv
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except TagcastError as err:
+        if debug:
+            raise
+        sys.stderr.write(f"tagcast: error: {err}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("tagcast: interrupted\n")
+        return 130
+    except Exception as err:  # noqa: BLE001 - last line of defence: never a bare traceback
+        if debug:
+            raise
+        sys.stderr.write(f"tagcast: error: internal error ({type(err).__name__}: "
+                         f"{' '.join(str(err).split())}); rerun with --debug and report it\n")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""Label volumes: file label values ↔ the compact ID range the GPU uses.
+
+Label files hold any integers — uint32 instance labels from microscopy, sparse organ codes,
+negative values.  The renderer wants a compact range 0..N (R8UI when N ≤ 255, else R16UI).
+Compact ID 0 is always "anonymous" (context) and always stands for the file value 0, whether or
+not 0 occurs; every other distinct value gets 1..N in increasing order.  Everything a user
+touches (CLI ``--focus``, LUT files, the panel, written label files) speaks the file's own values;
+only the GPU and the hot loops see compact IDs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+MAX_COMPACT_IDS = 65535  # R16UI
+
+
+@dataclass
+class LabelVolume:
+    """Integer labels on a volume's grid.
+
+    Attributes
+    ----------
+    ids : ndarray of uint8 or uint16
+        Compact IDs, same spatial shape and axis order as the volume (RAS+ x, y, z for 3D).
+    values : ndarray of int64
+        ``values[c]`` is the file label value of compact ID ``c``; ``values[0] == 0``.
+    affine : ndarray (4, 4)
+        Voxel index → RAS mm (equal to the reference volume's within tolerance).
+    spacing : tuple of float
+    path : str or None
+    metadata : dict
+    """
+
+    ids: np.ndarray
+    values: np.ndarray
+    affine: np.ndarray
+    spacing: tuple[float, ...]
+    path: str | None = None
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n_ids(self) -> int:
+        """Number of compact IDs including 0."""
+        return int(len(self.values))
+
+    def compact_of(self, value: int) -> int:
+        """Compact ID of a file label value; raises TagcastError if the value is absent."""
+        idx = int(np.searchsorted(self.values[1:], value)) + 1
+        if value == 0:
+            return 0
+        if idx >= len(self.values) or self.values[idx] != value:
+            raise TagcastError(f"label {value} does not occur in the labels "
+                               f"(present: {_preview(self.values[1:])})", path=self.path)
+        return idx
+
+    def original(self) -> np.ndarray:
+        """The labels in file values (int64 unless they fit a smaller dtype of the source)."""
+        dtype = np.dtype(self.metadata.get("source_dtype", "int64"))
+        return self.values.astype(dtype)[self.ids]
+
+    def counts(self) -> np.ndarray:
+        """Voxel count per compact ID (length ``n_ids``)."""
+        return np.bincount(self.ids.ravel(), minlength=self.n_ids)
+
+
+def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Map integer labels to compact IDs.
+
+    Returns ``(ids, values)`` with ``values[0] == 0`` and ``values[ids] == labels``.
+
+    >>> ids, values = compact_labels(np.array([[0, 70000], [-3, 70000]]))
+    >>> ids.tolist(), values.tolist()
+    ([[0, 2], [1, 2]], [0, -3, 70000])
+    """
+    labels = np.asarray(labels)
+    if labels.dtype.kind == "b":
+        labels = labels.astype(np.uint8)
+    if labels.dtype.kind not in "iu":
+        if labels.dtype.kind == "f" and np.all(np.isfinite(labels)) and np.all(labels == np.round(labels)):
+            labels = labels.astype(np.int64)
+        else:
+            raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
+    if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
+        # fast path (10x faster than np.unique at 256³): presence by bincount, remap by table
+        present = np.flatnonzero(np.bincount(labels.ravel(), minlength=1))
+        values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
+        table = np.zeros(int(present[-1]) + 1, np.uint16)
+        table[values] = np.arange(len(values))
+        dtype = np.uint8 if len(values) <= 256 else np.uint16
+        return table.astype(dtype)[labels], values
+    uniq, inverse = np.unique(labels, return_inverse=True)
+    nonzero = uniq[uniq != 0]
+    values = np.concatenate([[0], nonzero]).astype(np.int64)
+    if len(values) - 1 > MAX_COMPACT_IDS:
+        raise TagcastError(f"{len(values) - 1} distinct labels; at most {MAX_COMPACT_IDS} are supported")
+    # position of each unique value in `values`
+    remap = np.searchsorted(nonzero, uniq) + 1
+    remap[uniq == 0] = 0
+    dtype = np.uint8 if len(values) <= 256 else np.uint16
+    ids = remap.astype(dtype)[inverse.reshape(labels.shape)]
+    return ids, values
+
+
+def labels_from_array(labels: np.ndarray, *, affine: np.ndarray, spacing, path=None,
+                      metadata: dict | None = None) -> LabelVolume:
+    """Build a LabelVolume from an integer array already on the canonical grid."""
+    arr = np.asarray(labels)
+    ids, values = compact_labels(arr)
+    meta = dict(metadata or {})
+    meta.setdefault("source_dtype", str(arr.dtype) if arr.dtype.kind in "iu" else "int64")
+    return LabelVolume(ids=ids, values=values, affine=np.asarray(affine, float),
+                       spacing=tuple(float(s) for s in spacing), path=path, metadata=meta)
+
+
+def _preview(values: np.ndarray, n: int = 8) -> str:
+    vals = [str(int(v)) for v in values[:n]]
+    return ", ".join(vals) + (", …" if len(values) > n else "") if vals else "none"

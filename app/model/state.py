@@ -1,0 +1,241 @@
+"""Everything the viewer shows, in one plain object, plus the undo/redo history.
+
+Pure Python + numpy, no GL, no ImGui.  The panel and the tests change a :class:`ViewerState`
+only through :mod:`app.actions`; the window and the headless UI read it every frame and upload
+what changed (the LUT's ``revision``, :attr:`ViewerState.labels_revision`, ...).
+
+Undo covers what a user would call "my edits": lookup-table edits (colour, opacity, name,
+visibility, mode, solo, bulk focus changes, loading a LUT file) and label replacements (a
+segmentation result, opening another label file).  Camera moves and render settings are not
+undoable, as in every volume viewer we compared with.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tagcast.io.atomic import atomic_write_text
+from tagcast.model.camera import OrbitCamera
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume
+from tagcast.model.lut import LookupTable, LutEntry
+from tagcast.model.render_settings import RenderSettings
+from tagcast.model.volume import Volume
+
+SLICE_AXES = ("axial", "coronal", "sagittal")  # fixed array axis: 2 (z), 1 (y), 0 (x)
+
+
+# ---- undo / redo -------------------------------------------------------------------------------
+@dataclass
+class Edit:
+    """One undoable step.
+
+    ``kind`` is ``"lut"`` (``before``/``after`` map label value → LutEntry, or None for "absent")
+    or ``"labels"`` (``before``/``after`` are ``(LabelVolume, LookupTable)`` pairs).
+    ``merge_key`` lets a slider drag collapse into one step: consecutive edits with the same key
+    merge until :meth:`History.seal` is called (the panel seals when a widget is released).
+    """
+
+    kind: str
+    description: str
+    before: object
+    after: object
+    merge_key: object = None
+
+
+class History:
+    """A linear undo/redo stack of :class:`Edit` records (bounded)."""
+
+    def __init__(self, limit: int = 200):
+        self.limit = limit
+        self.undo_stack: list[Edit] = []
+        self.redo_stack: list[Edit] = []
+        self._sealed = True
+
+    def push(self, edit: Edit) -> None:
+        """Record an edit already applied.  Merges into the top edit when keys match and unsealed."""
+        top = self.undo_stack[-1] if self.undo_stack else None
+        if (not self._sealed and top is not None and edit.merge_key is not None
+                and top.merge_key == edit.merge_key and top.kind == edit.kind == "lut"):
+            merged = dict(edit.after)
+            top.after = {**top.after, **merged}
+            for k, v in edit.before.items():
+                top.before.setdefault(k, v)
+        else:
+            self.undo_stack.append(edit)
+            if len(self.undo_stack) > self.limit:
+                del self.undo_stack[0]
+        self.redo_stack.clear()
+        self._sealed = edit.merge_key is None
+
+    def seal(self) -> None:
+        """End the current merge group (a slider was released)."""
+        self._sealed = True
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self.undo_stack)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self.redo_stack)
+
+    def clear(self) -> None:
+        self.undo_stack.clear()
+        self.redo_stack.clear()
+        self._sealed = True
+
+
+# ---- recent files ------------------------------------------------------------------------------
+def config_dir() -> Path:
+    """The user config folder: ``$XDG_CONFIG_HOME/tagcast`` or ``~/.config/tagcast``."""
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    return Path(base) / "tagcast"
+
+
+class RecentFiles:
+    """The last few opened files, kept in ``recent.json`` in the user config folder.
+
+    Reading never fails (a missing or corrupt file is an empty list); writing is atomic and a
+    failure to write (read-only home) is ignored — recent files are a convenience.
+    """
+
+    def __init__(self, path: Path | None = None, limit: int = 10):
+        self.path = Path(path) if path is not None else config_dir() / "recent.json"
+        self.limit = limit
+
+    def load(self) -> list[str]:
+        try:
+            data = json.loads(self.path.read_text())
+            return [str(p) for p in data.get("recent", []) if isinstance(p, str)][: self.limit]
+        except (OSError, ValueError, AttributeError):
+            return []
+
+    def add(self, path: str) -> list[str]:
+        """Put ``path`` (absolute) first; returns the new list."""
+        path = os.path.abspath(str(path))
+        items = [path] + [p for p in self.load() if p != path]
+        items = items[: self.limit]
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.path, json.dumps({"recent": items}, indent=1), force=True)
+        except (OSError, TagcastError):
+            pass  # recent files are a convenience: an unwritable config folder loses nothing
+        return items
+
+
+# ---- the state ---------------------------------------------------------------------------------
+@dataclass
+class ObjectStats:
+    """Per compact ID: voxel count and volume in mL (index 0 = anonymous)."""
+
+    counts: np.ndarray
+    ml: np.ndarray
+
+
+@dataclass
+class ViewerState:
+    """What the viewer shows and how.  Change it through :mod:`app.actions`.
+
+    Attributes (the main ones)
+    --------------------------
+    volume, labels, lut, camera, settings
+        The scene.  ``labels`` may be None (intensity only); ``lut`` is keyed by file label value.
+    selection : set of int
+        Selected object rows (file label values).
+    cursor : ndarray (3,) int
+        The crosshair voxel (i, j, k); the three slice views show the planes through it.
+    window, level : float
+        Grey window/level of the slice views (data units).
+    overlay_alpha, overlay_outline, show_overlay
+        Label overlay on the slice views.
+    interacting : bool
+        True while the user drags in the 3D view: it renders at ``drag_scale`` resolution, with
+        steps of at least ``drag_step`` voxels and shading only if ``drag_shading`` (measured on
+        llvmpipe: that keeps a drag frame of the 192³ demo at 960×640 near 35 ms of CPU; the
+        picture refines to the full settings on the first frame after the drag).
+    error : str or None
+        A message for the error popup (the app keeps running).
+    """
+
+    volume: Volume | None = None
+    labels: LabelVolume | None = None
+    lut: LookupTable = field(default_factory=LookupTable)
+    camera: OrbitCamera = field(default_factory=OrbitCamera)
+    settings: RenderSettings = field(default_factory=RenderSettings)
+    selection: set = field(default_factory=set)
+    filter_text: str = ""
+    cursor: np.ndarray = field(default_factory=lambda: np.zeros(3, int))
+    window: float = 400.0
+    level: float = 40.0
+    overlay_alpha: float = 0.45
+    overlay_outline: bool = False
+    show_overlay: bool = True
+    show_crosshair: bool = True
+    panel_visible: bool = True
+    show_slices: bool = True
+    interacting: bool = False
+    drag_scale: float = 0.4
+    drag_step: float = 2.0
+    drag_shading: bool = False
+    last_interaction: float = 0.0
+    history: History = field(default_factory=History)
+    recent: list = field(default_factory=list)
+    error: str | None = None
+    status: str = ""
+    labels_revision: int = 0
+    volume_revision: int = 0
+    camera_revision: int = 0
+    screenshot_requests: list = field(default_factory=list)
+    quit_requested: bool = False
+    _stats: ObjectStats | None = None
+    _stats_key: object = None
+
+    # ---- derived, cached ---------------------------------------------------------------------
+    def object_stats(self) -> ObjectStats:
+        """Voxel counts and mL per compact ID of the current labels (cached per labels revision)."""
+        key = (id(self.labels), self.labels_revision)
+        if self._stats is None or self._stats_key != key:
+            if self.labels is None:
+                counts = np.zeros(1, np.int64)
+                voxel_ml = 0.0
+            else:
+                counts = self.labels.counts()
+                voxel_ml = float(np.prod(self.labels.spacing)) / 1000.0
+            self._stats = ObjectStats(counts=counts, ml=counts * voxel_ml)
+            self._stats_key = key
+        return self._stats
+
+    def object_values(self) -> list[int]:
+        """File label values that get a row in the table: the labels' values except 0 (all LUT
+        keys when there are no labels).  LUT entries for absent labels stay in the LUT, unlisted."""
+        if self.labels is None:
+            return sorted(self.lut.entries)
+        return [int(v) for v in self.labels.values[1:]]
+
+    def entry(self, value: int) -> LutEntry:
+        """The LUT entry of a label value, created with a default colour if the LUT lacks it."""
+        if int(value) not in self.lut.entries:
+            self.lut.entries.update(LookupTable.for_values([int(value)]).entries)
+        return self.lut.entries[int(value)]
+
+    def effective_settings(self) -> RenderSettings:
+        """The settings the next 3D frame uses: reduced resolution while dragging, and the
+        baseline (intensity) mode when there are no labels to tag with."""
+        changes = {}
+        if self.interacting:
+            changes["resolution_scale"] = min(self.settings.resolution_scale, self.drag_scale)
+            changes["step"] = max(self.settings.step, self.drag_step)
+            changes["shading"] = self.settings.shading and self.drag_shading
+        if self.labels is None and self.settings.mode != "baseline":
+            changes["mode"] = "baseline"
+        return self.settings.replace(**changes) if changes else self.settings
+
+    def touch_interaction(self, now: float | None = None) -> None:
+        self.last_interaction = time.monotonic() if now is None else now

@@ -1,0 +1,252 @@
+"""Brick occupancy for exact ID-based space skipping (pure numpy, no GL).
+
+The volume is cut into bricks of ``B³`` voxels (16³ by default).  For every brick we keep the set
+of compact IDs its sampling *footprint* can see: the brick's voxels dilated by one voxel on every
+side, because a trilinear/ID-trilinear sample anywhere in the brick reads the 8 corners of its
+cell, and those reach one voxel past the brick's upper faces (the lower side is included too, so
+clamp-to-edge rounding can never escape the set).  The sets are stored sparsely as sorted
+``(brick, id)`` pairs — a few per brick in practice — so 65,535 IDs cost nothing extra.
+
+When focus or alpha changes, :meth:`BrickOccupancy.codes` turns the pairs into one code per
+brick in a few milliseconds; that small array is all that goes to the GPU.  The code says whether
+the brick holds a visible object at all (else it is skipped), whether it holds an out-of-focus
+object (else the shader can skip the focus look-ups), and which single ID it holds if it holds
+only one (then no sample in it needs to read the ID texture: all rules agree on a uniform cell).  A sample in a brick whose flag is 0 can only see unfocused IDs, which the shader treats as
+anonymous, so jumping over the brick changes nothing in the picture: skipping is exact.
+
+Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) is
+``floor(clamp(p, 0, n - 1) / B)`` per axis — the shader uses the same rule.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from tagcast.errors import TagcastError
+
+DEFAULT_BRICK = 16
+_DENSE_LIMIT = 1 << 26  # n_bricks * n_ids up to this: a dense bool table marked by numba; else np.unique
+
+
+def brick_grid(shape, brick: int = DEFAULT_BRICK) -> tuple[int, int, int]:
+    """Number of bricks per axis for a volume ``shape`` (ceil division)."""
+    return tuple(-(-int(n) // brick) for n in shape)  # type: ignore[return-value]
+
+
+def _axis_options(lo_vox: int, hi_vox: int, b0: int, b1: int, brick: int):
+    """For voxels [lo_vox, hi_vox) of one axis: (voxel slice, brick index per voxel) options.
+
+    Each voxel belongs to its own brick and, when it sits on a brick's first or last layer, also
+    to the neighbouring brick (the one-voxel dilation).  Only bricks in [b0, b1) are kept.
+    """
+    x = np.arange(lo_vox, hi_vox)
+    own = x // brick
+    opts = []
+    for extra in (0, +1, -1):
+        if extra == 0:
+            sel = np.ones(len(x), bool)
+        elif extra == +1:
+            sel = (x % brick) == brick - 1   # last layer of a brick → also the next brick's footprint
+        else:
+            sel = (x % brick) == 0           # first layer → also the previous brick's footprint
+        b = own + extra
+        sel &= (b >= b0) & (b < b1)
+        if sel.any():
+            idx = np.nonzero(sel)[0]
+            opts.append((idx, b[idx]))
+    return opts
+
+
+@njit(cache=True, parallel=True)
+def _mark_dense(ids, brick, lo, hi, grid, n_ids, table):
+    """table[brick_flat * n_ids + id] = True for every voxel in a brick footprint in [lo, hi)."""
+    nx, ny, nz = ids.shape
+    x0 = max(lo[0] * brick - 1, 0)
+    x1 = min(hi[0] * brick + 1, nx)
+    y0 = max(lo[1] * brick - 1, 0)
+    y1 = min(hi[1] * brick + 1, ny)
+    z0 = max(lo[2] * brick - 1, 0)
+    z1 = min(hi[2] * brick + 1, nz)
+    for i in prange(x0, x1):
+        # voxel i lies in the footprints [bB - 1, (b + 1)B] of bricks (i - 1)//B .. (i + 1)//B
+        for bx in range(max((i - 1) // brick, lo[0]), min((i + 1) // brick, hi[0] - 1) + 1):
+            for j in range(y0, y1):
+                for by in range(max((j - 1) // brick, lo[1]), min((j + 1) // brick, hi[1] - 1) + 1):
+                    base = (bx * grid[1] + by) * grid[2]
+                    for k in range(z0, z1):
+                        v = ids[i, j, k]
+                        for bz in range(max((k - 1) // brick, lo[2]), min((k + 1) // brick, hi[2] - 1) + 1):
+                            table[(base + bz) * n_ids + v] = True
+
+
+def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0, 0), bricks_hi=None,
+                    n_ids: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique ``(brick_flat_index, id)`` pairs for bricks in the box [bricks_lo, bricks_hi).
+
+    ``brick_flat_index`` is the C-order index into :func:`brick_grid` (x slowest).  Only voxels
+    that can reach those bricks are read, so a region update costs a region's worth of work.
+    """
+    ids = np.asarray(ids)
+    if ids.ndim != 3:
+        raise TagcastError(f"brick occupancy needs a 3D ID array, got shape {ids.shape}")
+    grid = brick_grid(ids.shape, brick)
+    hi = grid if bricks_hi is None else tuple(bricks_hi)
+    lo = tuple(bricks_lo)
+    n_ids = int(ids.max()) + 1 if n_ids is None and ids.size else int(n_ids or 1)
+    per_axis = []
+    for a in range(3):
+        v0 = max(lo[a] * brick - 1, 0)
+        v1 = min(hi[a] * brick + 1, ids.shape[a])
+        per_axis.append((v0, _axis_options(v0, v1, lo[a], hi[a], brick)))
+    n_bricks = grid[0] * grid[1] * grid[2]
+    if n_bricks * n_ids <= _DENSE_LIMIT:  # the common case: a dense presence table, marked by numba
+        table = np.zeros(n_bricks * n_ids, np.bool_)
+        _mark_dense(np.ascontiguousarray(ids), brick, np.array(lo, np.int64), np.array(hi, np.int64),
+                    np.array(grid, np.int64), n_ids, table)
+        keys = np.nonzero(table)[0]
+        return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
+    keys_list = []  # many IDs: sparse keys per block, merged with np.unique
+    (x0, ox), (y0, oy), (z0, oz) = per_axis
+    for ix, bx in ox:
+        sub_x = ids[x0 + ix]
+        for iy, by in oy:
+            sub_xy = sub_x[:, y0 + iy]
+            bxy = (bx[:, None] * grid[1] + by[None, :]) * grid[2]
+            for iz, bz in oz:
+                block = sub_xy[:, :, z0 + iz]
+                bidx = bxy[:, :, None] + bz[None, None, :]
+                keys_list.append(np.unique(bidx.astype(np.int64) * n_ids + block))
+    keys = np.unique(np.concatenate(keys_list)) if keys_list else np.zeros(0, np.int64)
+    return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
+
+
+@njit(cache=True, parallel=True)
+def _ranges(data, lo, scale, brick, grid, out):
+    nx, ny, nz = data.shape
+    for bx in prange(grid[0]):
+        for by in range(grid[1]):
+            for bz in range(grid[2]):
+                mn = np.inf
+                mx = -np.inf
+                for i in range(max(bx * brick - 1, 0), min((bx + 1) * brick + 1, nx)):
+                    for j in range(max(by * brick - 1, 0), min((by + 1) * brick + 1, ny)):
+                        for k in range(max(bz * brick - 1, 0), min((bz + 1) * brick + 1, nz)):
+                            v = data[i, j, k]
+                            if v < mn:
+                                mn = v
+                            if v > mx:
+                                mx = v
+                out[bx, by, bz, 0] = (mn - lo) * scale
+                out[bx, by, bz, 1] = (mx - lo) * scale
+
+
+def intensity_ranges(data: np.ndarray, lo: float, hi: float, brick: int = DEFAULT_BRICK) -> np.ndarray:
+    """(bx, by, bz, 2) float32 (min, max) of the data over each brick's footprint, mapped to [0, 1]
+    by ``(v - lo) / (hi - lo)`` as the intensity texture is.  Trilinear samples in a brick lie in
+    that range, so a transfer function that is transparent over it makes the brick skippable."""
+    grid = brick_grid(data.shape, brick)
+    out = np.empty(tuple(grid) + (2,), np.float32)
+    span = (hi - lo) if hi > lo else 1.0
+    _ranges(np.ascontiguousarray(data), float(lo), 1.0 / float(span), int(brick), np.array(grid, np.int64), out)
+    return out
+
+
+def transfer_visible(ranges: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """(bx, by, bz) bool: the transfer function's ``alpha`` table (n entries over [0, 1], read with
+    linear filtering) is non-zero somewhere in the brick's intensity range.
+
+    Conservative by one table entry and 1e-4 on each side (R16 rounding), so never wrongly False.
+    """
+    a = np.asarray(alpha, np.float64) > 0
+    n = len(a)
+    lo = np.clip(np.floor((ranges[..., 0] - 1e-4) * (n - 1)).astype(np.int64), 0, n - 1)
+    hi = np.clip(np.ceil((ranges[..., 1] + 1e-4) * (n - 1)).astype(np.int64), 0, n - 1)
+    cum = np.concatenate([[0], np.cumsum(a)])  # number of non-zero entries in [lo, hi]
+    return (cum[hi + 1] - cum[lo]) > 0
+
+
+class BrickOccupancy:
+    """Per-brick ID sets of a label volume, and the per-brick visibility derived from a focus mask.
+
+    >>> ids = np.zeros((32, 16, 16), np.uint8); ids[20:, :, :] = 2
+    >>> occ = BrickOccupancy(ids, brick=16)
+    >>> occ.visibility(np.array([False, False, True])).ravel().tolist()
+    [1, 1]
+    >>> occ.visibility(np.array([False, True, False])).ravel().tolist()
+    [0, 0]
+    """
+
+    def __init__(self, ids: np.ndarray, brick: int = DEFAULT_BRICK, n_ids: int | None = None):
+        if brick < 2:
+            raise TagcastError(f"brick size must be at least 2, got {brick}")
+        self.brick = int(brick)
+        self.shape = tuple(ids.shape)
+        self.grid = brick_grid(self.shape, self.brick)
+        self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
+        self.bricks, self.ids = footprint_pairs(ids, self.brick, n_ids=self.n_ids)
+
+    def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
+        """Recompute the sets of every brick whose footprint touches ``region`` (voxel slices)."""
+        if tuple(ids.shape) != self.shape:
+            raise TagcastError(f"brick occupancy: labels changed shape {self.shape} -> {ids.shape}")
+        n_new = int(ids[region].max()) + 1 if ids[region].size else 0
+        if n_new > self.n_ids:
+            self.n_ids = n_new
+        lo, hi = [], []
+        for a, s in enumerate(region):
+            start, stop, _ = s.indices(self.shape[a])
+            # voxel v lies in the footprint of bricks floor((v-1)/B) .. floor((v+1)/B)
+            lo.append(max((start - 1) // self.brick, 0))
+            hi.append(min((stop - 1 + 1) // self.brick + 1, self.grid[a]))
+        b, i = footprint_pairs(ids, self.brick, lo, hi, n_ids=self.n_ids)
+        gx, gy, gz = np.unravel_index(self.bricks, self.grid)
+        inside = ((gx >= lo[0]) & (gx < hi[0]) & (gy >= lo[1]) & (gy < hi[1])
+                  & (gz >= lo[2]) & (gz < hi[2]))
+        keys = np.concatenate([self.bricks[~inside] * self.n_ids + self.ids[~inside], b * self.n_ids + i])
+        keys = np.unique(keys)
+        self.bricks, self.ids = keys // self.n_ids, keys % self.n_ids
+
+    def visibility(self, focus: np.ndarray) -> np.ndarray:
+        """(bx, by, bz) uint8: 1 where the brick's footprint holds an ID with ``focus[id]`` true.
+
+        IDs beyond ``len(focus)`` count as unfocused; ``focus[0]`` is ignored (anonymous).
+        """
+        f = np.zeros(max(self.n_ids, len(focus)), bool)
+        f[:len(focus)] = np.asarray(focus, bool)
+        f[0] = False
+        vis = np.zeros(self.grid[0] * self.grid[1] * self.grid[2], np.uint8)
+        vis[self.bricks[f[self.ids]]] = 1
+        return vis.reshape(self.grid)
+
+    def codes(self, focus: np.ndarray, also_visible: np.ndarray | None = None) -> np.ndarray:
+        """(bx, by, bz) uint32 per-brick codes for the shader (``u_bricks``).
+
+        0 = invisible (skip).  Otherwise bit 0 = 1, bit 1 = the footprint holds a non-zero ID
+        that is out of focus (so corner IDs must go through the focus map), bits 2.. = the single
+        ID the footprint holds when it holds exactly one and that one is in focus (every sampling
+        rule then returns it without reading the ID texture), else 0.  ``also_visible`` (bool
+        per brick) marks bricks visible for another reason — the context transfer function.
+        """
+        f = np.zeros(max(self.n_ids, len(focus)), bool)
+        f[:len(focus)] = np.asarray(focus, bool)
+        f[0] = False
+        n_bricks = self.grid[0] * self.grid[1] * self.grid[2]
+        focused = f[self.ids]
+        vis = np.zeros(n_bricks, bool)
+        vis[self.bricks[focused]] = True
+        if also_visible is not None:
+            vis |= np.asarray(also_visible, bool).ravel()
+        needs = np.zeros(n_bricks, bool)
+        needs[self.bricks[(~focused) & (self.ids != 0)]] = True
+        count = np.bincount(self.bricks, minlength=n_bricks)
+        single = np.zeros(n_bricks, np.uint32)
+        one = (count[self.bricks] == 1) & focused
+        single[self.bricks[one]] = self.ids[one]
+        code = np.where(vis, 1 | (needs.astype(np.uint32) << 1) | (single << 2), 0).astype(np.uint32)
+        return code.reshape(self.grid)
+
+    def brick_id_set(self, bx: int, by: int, bz: int) -> set[int]:
+        """The compact IDs brick (bx, by, bz)'s footprint holds (for tests and debugging)."""
+        flat = (bx * self.grid[1] + by) * self.grid[2] + bz
+        return set(self.ids[self.bricks == flat].tolist())

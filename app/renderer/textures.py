@@ -1,0 +1,226 @@
+"""The renderer's GPU textures, each uploaded only when its content changes.
+
+=============  ======================  ==============================================================
+name           format                  content
+=============  ======================  ==============================================================
+``intensity``  3D R16 normalised       volume data mapped to [0, 1] over its value range; LINEAR
+``ids``        3D R8UI / R16UI         compact IDs (``usampler3D`` + ``texelFetch``; NEAREST — an
+                                       integer texture with LINEAR filtering silently reads 0)
+``lut``        2D RGBA32F, W×H         per compact ID colour; alpha forced to 0 where the object is
+                                       out of focus (hidden), which is how the shader knows focus
+``objects``    2D RGBA32F, W×H         per compact ID (mode code, ramp low, ramp high, has ramp)
+``bricks``     3D R32UI                per brick: 0 = no visible object (skipped), else flags and
+                                       the single ID it holds (see app.gpu.bricks)
+``tf``         2D RGBA32F 256×1        baseline/context transfer function over normalised intensity
+``normals``    3D RGB8                 per voxel unit normal of its own object's smoothed
+                                       membership (app.gpu.normals); built only for shading
+=============  ======================  ==============================================================
+
+Per-ID tables are N×1 when N ≤ 4096, otherwise wrapped to 4096 columns (compact ID c sits at
+``(c % W, c // W)``).  Our arrays are (X, Y, Z); GL wants (D, H, W)-ordered bytes for a
+``texture3d((W, H, D))``, so the transpose is uploaded and ``texelFetch(ivec3(x, y, z))`` returns
+``data[x, y, z]``.  Alignment is always 1 (odd widths).
+
+``upload_counts[name]`` counts bytes and calls since creation, so tests (and the viewer's debug
+panel) can check that an edit uploads only what it should.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.renderer.context import gl_limits
+
+TABLE_WIDTH = 4096
+TEXTURE_NAMES = ("intensity", "ids", "lut", "objects", "bricks", "tf", "normals")
+
+
+def _gl_order(arr: np.ndarray) -> np.ndarray:
+    """(X, Y, Z) array → C-contiguous (Z, Y, X): the byte order texture3d((X, Y, Z)) expects."""
+    return np.ascontiguousarray(np.asarray(arr).transpose(2, 1, 0))
+
+
+def table_shape(n: int) -> tuple[int, int]:
+    """(width, height) of a per-ID table texture holding ``n`` rows."""
+    n = max(int(n), 1)
+    w = min(n, TABLE_WIDTH)
+    return w, -(-n // w)
+
+
+class VolumeTextures:
+    """Owns the renderer's textures; every ``set_*`` skips the upload when nothing changed."""
+
+    def __init__(self, ctx):
+        import moderngl
+
+        self._mgl = moderngl
+        self.ctx = ctx
+        self.tex: dict[str, object] = {}
+        self._last: dict[str, np.ndarray] = {}
+        self.upload_counts = {n: {"bytes": 0, "calls": 0} for n in TEXTURE_NAMES}
+        self.released_count = 0  # textures replaced and released so far (for leak tests)
+
+    # ---- helpers ------------------------------------------------------------------------
+    def _count(self, name, nbytes):
+        c = self.upload_counts[name]
+        c["bytes"] += int(nbytes)
+        c["calls"] += 1
+
+    def _replace(self, name, tex):
+        old = self.tex.get(name)
+        if old is not None:
+            old.release()
+            self.released_count += 1
+        self.tex[name] = tex
+
+    def _nearest(self, tex):
+        tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
+        tex.repeat_x = tex.repeat_y = False
+        if hasattr(tex, "repeat_z"):
+            tex.repeat_z = False
+        return tex
+
+    def _check_3d(self, shape, what):
+        lim = gl_limits(self.ctx)["max_3d"]
+        if max(shape) > lim:
+            raise TagcastError(f"the {what} is {shape[0]}×{shape[1]}×{shape[2]} voxels but this OpenGL "
+                               f"allows at most {lim} per axis in a 3D texture; crop or downsample it")
+
+    # ---- volumes -------------------------------------------------------------------------
+    def set_intensity(self, data: np.ndarray, lo: float, hi: float) -> None:
+        """Upload ``data`` (X, Y, Z) mapped linearly from [lo, hi] to R16 [0, 1]."""
+        data = np.asarray(data)
+        if data.ndim != 3:
+            raise TagcastError(f"the renderer needs a 3D volume, got shape {data.shape}")
+        self._check_3d(data.shape, "volume")
+        span = (hi - lo) if hi > lo else 1.0
+        norm = np.empty(data.shape, np.uint16)
+        # chunked over x to keep the float scratch small on 512³ volumes
+        for a in range(0, data.shape[0], 32):
+            blk = (data[a:a + 32].astype(np.float32) - np.float32(lo)) * np.float32(65535.0 / span)
+            norm[a:a + 32] = np.clip(blk + 0.5, 0, 65535).astype(np.uint16)
+        tex = self.ctx.texture3d(data.shape, 1, _gl_order(norm), dtype="nu2", alignment=1)
+        tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+        tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        self._replace("intensity", tex)
+        self._count("intensity", norm.nbytes)
+
+    def set_ids(self, ids: np.ndarray, region: tuple[slice, slice, slice] | None = None) -> None:
+        """Upload compact IDs (uint8 → R8UI, uint16 → R16UI); with ``region`` only that block."""
+        ids = np.asarray(ids)
+        if ids.ndim != 3 or ids.dtype not in (np.uint8, np.uint16):
+            raise TagcastError(f"the renderer needs 3D uint8/uint16 compact IDs, got shape {ids.shape} "
+                               f"dtype {ids.dtype}")
+        dtype = "u1" if ids.dtype == np.uint8 else "u2"
+        old = self.tex.get("ids")
+        same = old is not None and tuple(old.size) == ids.shape and old.dtype == dtype
+        if region is not None and same:
+            sl = tuple(slice(*s.indices(n)[:2]) for s, n in zip(region, ids.shape))
+            block = ids[sl]
+            if block.size == 0:
+                return
+            x, y, z = (s.start for s in sl)
+            w, h, d = block.shape
+            old.write(_gl_order(block), viewport=(x, y, z, w, h, d), alignment=1)
+            self._count("ids", block.nbytes)
+            return
+        self._check_3d(ids.shape, "label volume")
+        tex = self._nearest(self.ctx.texture3d(ids.shape, 1, _gl_order(ids), dtype=dtype, alignment=1))
+        self._replace("ids", tex)
+        self._count("ids", ids.nbytes)
+
+    def set_normals(self, enc: np.ndarray, region: tuple[slice, slice, slice] | None = None,
+                    shape=None) -> None:
+        """Upload encoded normals (X, Y, Z, 3) uint8: the whole volume, or the block at ``region``."""
+        enc = np.asarray(enc, np.uint8)
+        old = self.tex.get("normals")
+        if region is not None and old is not None and tuple(old.size) == tuple(shape):
+            x, y, z = (s.start for s in region)
+            w, h, d = enc.shape[:3]
+            if enc.size:
+                old.write(np.ascontiguousarray(enc.transpose(2, 1, 0, 3)), viewport=(x, y, z, w, h, d),
+                          alignment=1)
+                self._count("normals", enc.nbytes)
+            return
+        tex = self._nearest(self.ctx.texture3d(enc.shape[:3], 3, np.ascontiguousarray(enc.transpose(2, 1, 0, 3)),
+                                               dtype="f1", alignment=1))
+        self._replace("normals", tex)
+        self._count("normals", enc.nbytes)
+
+    def set_bricks(self, vis: np.ndarray) -> bool:
+        """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""
+        vis = np.ascontiguousarray(vis, np.uint32)
+        last = self._last.get("bricks")
+        if last is not None and last.shape == vis.shape and np.array_equal(last, vis):
+            return False
+        old = self.tex.get("bricks")
+        if old is not None and tuple(old.size) == vis.shape:
+            old.write(_gl_order(vis), alignment=1)
+        else:
+            self._replace("bricks", self._nearest(self.ctx.texture3d(vis.shape, 1, _gl_order(vis),
+                                                                      dtype="u4", alignment=1)))
+        self._last["bricks"] = vis.copy()
+        self._count("bricks", vis.nbytes)
+        return True
+
+    # ---- per-ID tables --------------------------------------------------------------------
+    def set_table(self, name: str, rows: np.ndarray) -> bool:
+        """Upload an (N, 4) float32 per-ID table (``lut`` or ``objects``) if it changed."""
+        rows = np.ascontiguousarray(rows, np.float32)
+        last = self._last.get(name)
+        if last is not None and last.shape == rows.shape and np.array_equal(last, rows):
+            return False
+        w, h = table_shape(len(rows))
+        padded = np.zeros((w * h, 4), np.float32)
+        padded[:len(rows)] = rows
+        old = self.tex.get(name)
+        if old is not None and tuple(old.size) == (w, h):
+            old.write(padded.tobytes(), alignment=1)
+        else:
+            self._replace(name, self._nearest(self.ctx.texture((w, h), 4, padded.tobytes(), dtype="f4",
+                                                               alignment=1)))
+        self._last[name] = rows.copy()
+        self._count(name, padded.nbytes)
+        return True
+
+    def set_tf(self, table: np.ndarray) -> bool:
+        """Upload the (256, 4) transfer-function table if it changed (LINEAR filtered)."""
+        table = np.ascontiguousarray(table, np.float32)
+        last = self._last.get("tf")
+        if last is not None and np.array_equal(last, table):
+            return False
+        old = self.tex.get("tf")
+        if old is not None and tuple(old.size) == (len(table), 1):
+            old.write(table.tobytes(), alignment=1)
+        else:
+            tex = self.ctx.texture((len(table), 1), 4, table.tobytes(), dtype="f4", alignment=1)
+            tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            self._replace("tf", tex)
+        self._last["tf"] = table.copy()
+        self._count("tf", table.nbytes)
+        return True
+
+    def forget(self, name: str) -> None:
+        """Drop the cached copy so the next ``set_*`` uploads unconditionally."""
+        self._last.pop(name, None)
+
+    def use(self, units: dict[str, int]) -> None:
+        """Bind each named texture to its texture unit."""
+        for name, unit in units.items():
+            tex = self.tex.get(name)
+            if tex is not None:
+                tex.use(location=unit)
+
+    def live_textures(self) -> int:
+        """How many textures this object holds now."""
+        return sum(1 for t in self.tex.values() if t is not None)
+
+    def release(self) -> None:
+        """Release every texture."""
+        for t in self.tex.values():
+            if t is not None:
+                t.release()
+        self.tex.clear()
+        self._last.clear()

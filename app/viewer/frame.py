@@ -1,0 +1,425 @@
+"""One frame of the viewer UI, shared by the glfw window and the headless EGL UI.
+
+Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`app.window` or
+:mod:`app.headless_ui`) calls :meth:`ViewerFrame.draw`.  It
+
+1. lays the screen out (:func:`layout`): the 3D view, the three slice views under it, the panel
+   on the right;
+2. draws the panel (:mod:`app.panel`) first, so an edit shows in the same frame;
+3. turns mouse and keys over the 3D view into :mod:`app.actions` (orbit, pan, zoom, pick,
+   shortcuts); a drag, a wheel burst or a held panel slider that changes the picture switch the
+   state to drag quality (``ViewerState.interacting``), and it refines when they end;
+4. refreshes the slice textures when their inputs changed and draws the slice views;
+5. raymarches the 3D view into an offscreen texture — only when something it depends on changed
+   (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
+   llvmpipe — and draws it as the ImGui background, with the slice crosshair projected on it.
+
+GL objects come from the moderngl context the owner gives; nothing here creates a window.
+ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
+(``fb_scale`` × the rect), which is what keeps HiDPI screens sharp.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from tagcast.viewer import actions
+from tagcast.model import slices
+from tagcast.model.state import ViewerState
+
+PANEL_WIDTH = 460.0
+
+
+@dataclass(frozen=True)
+class Rect:
+    """x, y (top-left), w, h in window units."""
+
+    x: float
+    y: float
+    w: float
+    h: float
+
+    def contains(self, px: float, py: float) -> bool:
+        return self.x <= px < self.x + self.w and self.y <= py < self.y + self.h
+
+
+def layout(width: float, height: float, *, panel_visible: bool = True, show_slices: bool = True,
+           panel_width: float = PANEL_WIDTH) -> dict[str, Rect]:
+    """Screen regions: ``view3d``, ``slices`` (strip under the 3D view) and ``panel``.
+
+    Sizes never go negative (a 0×0 minimised window gives empty rects)."""
+    width, height = max(0.0, float(width)), max(0.0, float(height))
+    pw = min(panel_width, width * 0.6) if panel_visible else 0.0
+    main_w = width - pw
+    strip = round(height / 3) if show_slices else 0.0
+    return {
+        "view3d": Rect(0.0, 0.0, main_w, height - strip),
+        "slices": Rect(0.0, height - strip, main_w, strip),
+        "panel": Rect(main_w, 0.0, pw, height),
+    }
+
+
+def _camera_key(cam) -> tuple:
+    return (tuple(np.round(cam.target, 6)), cam.radius, cam.azimuth, cam.elevation, cam.zoom,
+            tuple(np.round(cam.pan, 6)), cam.fov, cam.orthographic)
+
+
+def _settings_key(s) -> tuple:
+    return tuple((f.name, tuple(map(tuple, v)) if f.name == "transfer_function" else v)
+                 for f in fields(s) for v in [getattr(s, f.name)])
+
+
+class ViewerFrame:
+    """GL resources of the viewer (renderer, 3D texture, slice textures) and the per-frame UI."""
+
+    def __init__(self, ctx, state: ViewerState, *, panel=None):
+        self.ctx = ctx
+        self.state = state
+        self.renderer = None
+        self.renderer_error: str | None = None
+        self._fbo = None
+        self._tex3d = None
+        self._key3d = None
+        self._uploaded = (None, None)  # (volume_revision, labels_revision) on the GPU
+        self._slice_tex: dict[str, object] = {}
+        self._slice_key: dict[str, tuple] = {}
+        self.last_render_stats = None
+        self.renders = 0                 # number of 3D raymarches (idle frames do none)
+        self.view3d_rect = Rect(0, 0, 0, 0)
+        self.slice_rects: dict[str, Rect] = {}
+        self.fb_scale = (1.0, 1.0)
+        self.crosshair_3d = None         # screen position of the crosshair in the 3D view
+        self.ui_scale = 1.0              # HiDPI content scale of fonts/widgets (see app.window)
+        self._press = None               # (button, x, y, dragged)
+        self._wheel_until = None         # wheel zoom counts as interaction until this time
+        self.idle_refine_s = 0.3
+        self._editing = False            # a held panel widget is changing the picture
+        if panel is None:
+            from tagcast.viewer.panel import Panel
+
+            panel = Panel()
+        self.panel = panel
+
+    # ---- GL resources ------------------------------------------------------------------------
+    def _ensure_renderer(self):
+        if self.renderer is None and self.renderer_error is None:
+            try:
+                from tagcast.renderer.renderer import VolumeRenderer
+
+                self.renderer = VolumeRenderer(self.ctx)
+            except NotImplementedError:
+                self.renderer_error = "the 3D renderer is not part of this build yet"
+            except Exception as err:  # noqa: BLE001 - shown in the 3D view, the UI keeps running
+                self.renderer_error = f"3D renderer failed: {type(err).__name__}: {err}"
+        return self.renderer
+
+    def _sync_scene(self) -> None:
+        """Upload the volume / labels when their revisions changed (the LUT the renderer diffs)."""
+        st = self.state
+        r = self._ensure_renderer()
+        if r is None or st.volume is None:
+            return
+        vol_rev, lab_rev = self._uploaded
+        if vol_rev != st.volume_revision:
+            r.set_volume(st.volume, st.labels)
+        elif lab_rev != st.labels_revision and st.labels is not None:
+            r.set_labels(st.labels)
+        elif lab_rev != st.labels_revision:
+            r.set_volume(st.volume, None)
+        self._uploaded = (st.volume_revision, st.labels_revision)
+
+    def render_3d(self, size_px: tuple[int, int], *, force: bool = False):
+        """Raymarch into the offscreen texture if anything changed; returns FrameStats or None."""
+        st = self.state
+        w, h = int(size_px[0]), int(size_px[1])
+        if w < 1 or h < 1 or st.volume is None:
+            return None
+        if self._ensure_renderer() is None:
+            return None
+        settings = st.effective_settings()
+        key = (_camera_key(st.camera), id(st.lut), st.lut.revision, _settings_key(settings),
+               st.labels_revision, st.volume_revision, w, h)
+        if not force and key == self._key3d:
+            return None
+        if self._tex3d is None or self._tex3d.size != (w, h):
+            for obj in (self._fbo, self._tex3d):
+                if obj is not None:
+                    obj.release()
+            self._tex3d = self.ctx.texture((w, h), 4)
+            self._fbo = self.ctx.framebuffer(color_attachments=[self._tex3d])
+        from tagcast.errors import TagcastError
+
+        self._key3d = key
+        try:
+            self._sync_scene()
+            self.last_render_stats = self.renderer.render(self._fbo, (0, 0, w, h), st.camera, st.lut,
+                                                          settings)
+        except TagcastError as err:  # e.g. a volume too big for this GPU: say so, keep running
+            st.error = str(err)
+            return None
+        self.renders += 1
+        return self.last_render_stats
+
+    def view3d_pixels(self) -> np.ndarray | None:
+        """The last 3D frame as (H, W, 4) uint8, row 0 at the top."""
+        if self._fbo is None:
+            return None
+        w, h = self._tex3d.size
+        return np.frombuffer(self._tex3d.read(), np.uint8).reshape(h, w, 4)[::-1]
+
+    def slice_texture(self, view: str):
+        """The moderngl texture of a slice view, refreshed when its inputs changed."""
+        st = self.state
+        if st.volume is None:
+            return None
+        key = (tuple(st.cursor), st.window, st.level, st.overlay_alpha, st.overlay_outline,
+               st.show_overlay, st.show_crosshair, id(st.lut), st.lut.revision, st.labels_revision,
+               st.volume_revision)
+        tex = self._slice_tex.get(view)
+        if tex is not None and self._slice_key.get(view) == key:
+            return tex
+        img = np.ascontiguousarray(actions.slice_image(st, view))
+        size = (img.shape[1], img.shape[0])
+        if tex is None or tex.size != size:
+            if tex is not None:
+                tex.release()
+            import moderngl
+
+            tex = self.ctx.texture(size, 4)
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._slice_tex[view] = tex
+        tex.write(img.tobytes())
+        self._slice_key[view] = key
+        return tex
+
+    def release(self) -> None:
+        for obj in [self._fbo, self._tex3d, *self._slice_tex.values()]:
+            if obj is not None:
+                obj.release()
+        self._slice_tex.clear()
+        if self.renderer is not None:
+            self.renderer.release()
+            self.renderer = None
+
+    # ---- the frame ---------------------------------------------------------------------------
+    def draw(self, display_size: tuple[float, float], fb_scale: tuple[float, float] = (1.0, 1.0)) -> None:
+        """Build this frame's UI (call between imgui.new_frame() and imgui.render())."""
+        from imgui_bundle import imgui
+
+        st = self.state
+        self.fb_scale = fb_scale
+        rects = layout(*display_size, panel_visible=st.panel_visible, show_slices=st.show_slices,
+                       panel_width=PANEL_WIDTH * self.ui_scale)
+        self.view3d_rect = rects["view3d"]
+        self._handle_keys(imgui)
+        self.panel.rects = {}
+        # the panel first, so that an edit made in this frame is already in this frame's pictures
+        before = (id(st.lut), st.lut.revision, _settings_key(st.settings))
+        self.panel.poll(st)
+        if st.panel_visible:
+            self.panel.draw(st, self, rects["panel"])
+        self.panel.draw_popups(st)
+        self._edit_quality(imgui, before)
+        self._handle_3d_mouse(imgui, rects["view3d"])
+        if st.show_slices:
+            self._draw_slices(imgui, rects["slices"])
+        v = rects["view3d"]
+        self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])))
+        dl = imgui.get_background_draw_list()
+        if self._tex3d is not None and v.w >= 1 and v.h >= 1 and st.volume is not None:
+            dl.add_image(imgui.ImTextureRef(self._tex3d.glo), imgui.ImVec2(v.x, v.y),
+                         imgui.ImVec2(v.x + v.w, v.y + v.h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
+        if st.show_crosshair and st.volume is not None and v.w >= 1 and v.h >= 1:
+            self._draw_3d_crosshair(imgui, dl, v)
+        if self.renderer_error and v.w > 0:
+            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
+        if st.volume is None and v.w > 0:
+            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,
+                        "Open a volume: File tab, drag and drop a file, or 'tagcast view FILE'")
+
+    def _draw_3d_crosshair(self, imgui, dl, v: Rect) -> None:
+        """The slice crosshair in the 3D view: three short lines through the cursor voxel along
+        the R, A and S axes, in the colours of the planes they cross (linked with the slices)."""
+        st = self.state
+        centre = actions.cursor_world(st)
+        p0 = actions.project(st, centre, v.w, v.h)
+        if p0 is None:
+            return
+        length = 0.08 * st.camera.radius
+        colours = {0: slices.VIEW_COLOURS["sagittal"], 1: slices.VIEW_COLOURS["coronal"],
+                   2: slices.VIEW_COLOURS["axial"]}
+        for axis, (r, g, b) in colours.items():
+            d = np.zeros(3)
+            d[axis] = length
+            a = actions.project(st, centre - d, v.w, v.h)
+            c = actions.project(st, centre + d, v.w, v.h)
+            if a is None or c is None:
+                continue
+            col = 0xFF000000 | (b << 16) | (g << 8) | r
+            dl.add_line(imgui.ImVec2(v.x + a[0], v.y + a[1]), imgui.ImVec2(v.x + c[0], v.y + c[1]),
+                        col, 2.0)
+        self.crosshair_3d = (v.x + p0[0], v.y + p0[1])
+
+    # ---- input -------------------------------------------------------------------------------
+    def _handle_keys(self, imgui) -> None:
+        io = imgui.get_io()
+        if io.want_text_input:
+            return
+        names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",
+                 imgui.Key.f2: "f2", imgui.Key.tab: "tab", imgui.Key.c: "c"}
+        for ch in "0123456":
+            names[getattr(imgui.Key, f"_{ch}")] = ch
+        for ch in "aplrsih":
+            names[getattr(imgui.Key, ch)] = ch
+        for k, name in names.items():
+            if imgui.is_key_pressed(k, False):
+                actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift)
+
+    def _handle_3d_mouse(self, imgui, rect: Rect) -> None:
+        io = imgui.get_io()
+        st = self.state
+        mx, my = io.mouse_pos.x, io.mouse_pos.y
+        over = rect.contains(mx, my) and not io.want_capture_mouse
+        if self._press is None:
+            for button in (0, 1, 2):
+                if over and imgui.is_mouse_clicked(button):
+                    self._press = [button, mx, my, False]
+                    break
+            now = time.monotonic()
+            if over and io.mouse_wheel:
+                actions.zoom(st, io.mouse_wheel)
+                # a wheel burst renders at drag quality and refines once the wheel rests
+                if not st.interacting:
+                    actions.begin_drag(st)
+                self._wheel_until = now + self.idle_refine_s
+            elif self._wheel_until is not None and now >= self._wheel_until:
+                self._wheel_until = None
+                actions.end_drag(st)
+            return
+        button, x0, y0, dragged = self._press
+        self._wheel_until = None
+        if imgui.is_mouse_down(button):
+            dx, dy = io.mouse_delta.x, io.mouse_delta.y
+            if not dragged and abs(mx - x0) + abs(my - y0) > 3:
+                dragged = self._press[3] = True
+                actions.begin_drag(st)
+                dx, dy = mx - x0, my - y0
+            if dragged and (dx or dy):
+                if button == 0 and not io.key_shift:
+                    actions.orbit(st, dx, dy)
+                else:
+                    actions.pan(st, dx, dy, rect.h)
+                st.touch_interaction()
+            return
+        # released
+        self._press = None
+        if dragged:
+            actions.end_drag(st)
+        elif button == 0 and rect.contains(x0, y0):
+            self.pick_3d(x0 - rect.x, y0 - rect.y, add=io.key_ctrl)
+
+    def _edit_quality(self, imgui, before) -> None:
+        """While a slider or colour picker is held and changes the picture, render at drag
+        quality; refine when it is released (a held widget re-renders every frame)."""
+        st = self.state
+        changed = before != (id(st.lut), st.lut.revision, _settings_key(st.settings))
+        held = imgui.is_any_item_active()
+        if changed and held and not self._editing and not st.interacting:
+            self._editing = True
+            actions.begin_drag(st)
+        elif self._editing and not held:
+            self._editing = False
+            actions.end_drag(st)
+
+    def pick_3d(self, x: float, y: float, *, add: bool = False):
+        """Pick at (x, y) window units inside the 3D view; selects the object's row."""
+        if self.renderer is None or self._fbo is None:
+            return None
+        px = int(x * self.fb_scale[0])
+        py = int(y * self.fb_scale[1])
+        value = self.renderer.pick(px, py)
+        actions.pick_3d(self.state, value, add=add)
+        if value is not None:
+            self.panel.scroll_to = int(value)
+        return value
+
+    # ---- slice views -------------------------------------------------------------------------
+    def _draw_slices(self, imgui, strip: Rect) -> None:
+        st = self.state
+        self.slice_rects = {}
+        if strip.w < 1 or strip.h < 1:
+            return
+        flags = (imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_move
+                 | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_scroll_with_mouse
+                 | imgui.WindowFlags_.no_bring_to_front_on_focus)
+        imgui.set_next_window_pos(imgui.ImVec2(strip.x, strip.y))
+        imgui.set_next_window_size(imgui.ImVec2(strip.w, strip.h))
+        imgui.push_style_var(imgui.StyleVar_.window_padding, imgui.ImVec2(2, 2))
+        imgui.begin("##slices", None, flags)
+        imgui.pop_style_var()
+        if st.volume is None:
+            imgui.text("no volume")
+            imgui.end()
+            return
+        shape = st.volume.data.shape[:3]
+        cell_w = strip.w / 3
+        for n, view in enumerate(slices.VIEWS):
+            box = (cell_w - 6, strip.h - 26)
+            w, h = slices.fit_size(shape, st.volume.spacing, view, box)
+            x0 = strip.x + n * cell_w + (cell_w - w) / 2
+            y0 = strip.y + 22 + (strip.h - 24 - h) / 2
+            imgui.set_cursor_screen_pos(imgui.ImVec2(strip.x + n * cell_w + 4, strip.y + 3))
+            axis = slices.FIXED_AXIS[view]
+            imgui.text(f"{view} {int(st.cursor[axis]) + 1}/{shape[axis]}")
+            tex = self.slice_texture(view)
+            if tex is None or w < 1 or h < 1:
+                continue
+            imgui.set_cursor_screen_pos(imgui.ImVec2(x0, y0))
+            imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(w, h))
+            self.slice_rects[view] = Rect(x0, y0, w, h)
+            if imgui.is_item_hovered():
+                io = imgui.get_io()
+                if io.mouse_wheel:
+                    actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
+                if imgui.is_mouse_clicked(0):
+                    u = (io.mouse_pos.x - x0) / w
+                    v = (io.mouse_pos.y - y0) / h
+                    value = actions.pick_slice(st, view, u, v, add=io.key_ctrl)
+                    if value is not None:
+                        self.panel.scroll_to = value
+        imgui.end()
+
+
+class FrameClock:
+    """Per-frame wall and CPU (process, all threads: llvmpipe renders on CPU threads) times."""
+
+    def __init__(self):
+        self.wall_ms: list[float] = []
+        self.cpu_ms: list[float] = []
+        self.dragging: list[bool] = []
+        self.rendered: list[bool] = []
+        self._t = None
+
+    def start(self) -> None:
+        self._t = (time.perf_counter(), time.process_time())
+
+    def stop(self, *, dragging: bool = False, rendered: bool = False) -> None:
+        w0, c0 = self._t
+        self.wall_ms.append((time.perf_counter() - w0) * 1000.0)
+        self.cpu_ms.append((time.process_time() - c0) * 1000.0)
+        self.dragging.append(bool(dragging))
+        self.rendered.append(bool(rendered))
+
+    def summary(self) -> dict:
+        def med(xs):
+            return float(np.median(xs)) if xs else None
+
+        drag_cpu = [c for c, d in zip(self.cpu_ms, self.dragging) if d]
+        return {"frames": len(self.wall_ms), "wall_ms": [round(x, 3) for x in self.wall_ms],
+                "cpu_ms": [round(x, 3) for x in self.cpu_ms], "dragging": self.dragging,
+                "rendered_3d": self.rendered,
+                "median_wall_ms": med(self.wall_ms), "median_cpu_ms": med(self.cpu_ms),
+                "median_drag_cpu_ms": med(drag_cpu)}

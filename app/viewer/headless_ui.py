@@ -1,0 +1,190 @@
+"""The whole viewer UI drawn headless into an EGL framebuffer — for tests, screenshots, benchmarks.
+
+ImGui is drawn by imgui-bundle's programmable OpenGL renderer (PyOpenGL), which must talk to the
+same EGL context as moderngl, so ``PYOPENGL_PLATFORM=egl`` is set before PyOpenGL is first
+imported (this module does it; import it before anything imports ``OpenGL``).  The frame itself
+is :class:`app.viewer_frame.ViewerFrame`, the same code the glfw window runs; only the event source
+differs: tests push mouse and key events with :meth:`HeadlessUI.mouse`, :meth:`HeadlessUI.click`,
+:meth:`HeadlessUI.drag`, :meth:`HeadlessUI.key`.
+
+>>> ui = HeadlessUI(state, size=(960, 640))       # doctest: +SKIP
+>>> rgba = ui.frame()                             # (640, 960, 4) uint8, row 0 at the top
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import numpy as np  # noqa: E402
+
+from tagcast.errors import TagcastError  # noqa: E402
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.viewer.frame import FrameClock, ViewerFrame  # noqa: E402
+
+
+def _pyopengl_sees(ctx) -> bool:
+    """Whether PyOpenGL draws into ``ctx``: the version string it reads through the current
+    context must be moderngl's.  A behaviour check, not a class name: PyOpenGL 4 renamed its
+    platform classes, and what matters is only that ImGui's GL calls reach our EGL context."""
+    from OpenGL import GL
+
+    try:
+        version = GL.glGetString(GL.GL_VERSION)
+    except Exception:  # noqa: BLE001 - any failure means PyOpenGL is bound elsewhere
+        return False
+    return version is not None and version.decode(errors="replace") == ctx.info["GL_VERSION"]
+
+
+class HeadlessUI:
+    """An offscreen viewer: an ImGui context + ViewerFrame + a framebuffer of ``size`` pixels."""
+
+    def __init__(self, state: ViewerState, size=(960, 640), *, ctx=None, fb_scale: float = 1.0):
+        import moderngl
+
+        self.own_ctx = ctx is None
+        try:
+            self.ctx = ctx or moderngl.create_standalone_context(backend="egl")
+        except Exception as err:  # noqa: BLE001
+            raise TagcastError(f"no headless EGL OpenGL context: {err}") from None
+        self._make_current()
+        if not _pyopengl_sees(self.ctx):
+            raise TagcastError("the headless UI needs PyOpenGL on EGL: set PYOPENGL_PLATFORM=egl "
+                               "before anything imports OpenGL")
+        from imgui_bundle import imgui
+        from imgui_bundle.python_backends.opengl_backend_programmable import ProgrammablePipelineRenderer
+
+        self.imgui = imgui
+        self.state = state
+        self.size = (int(size[0]), int(size[1]))
+        self.fb_scale = float(fb_scale)
+        self.imgui_ctx = imgui.create_context()
+        imgui.set_current_context(self.imgui_ctx)
+        self.io = imgui.get_io()
+        self.io.set_ini_filename("")  # no imgui.ini in the working folder
+        self.io.display_size = imgui.ImVec2(*self.size)
+        self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
+        self.renderer = ProgrammablePipelineRenderer()
+        fb = (round(self.size[0] * self.fb_scale), round(self.size[1] * self.fb_scale))
+        self.fbo = self.ctx.simple_framebuffer(fb, components=4)
+        self.frame_ui = ViewerFrame(self.ctx, state)
+        self.clock = FrameClock()
+        self.time = 0.0
+
+    def _make_current(self) -> None:
+        """Make our EGL context current (PyOpenGL draws into whatever context is current).
+
+        Deliberately ``__enter__`` without ``__exit__``: on a standalone EGL context moderngl's
+        ``__exit__`` restores the context that was current before — none — after which every GL
+        call (reads included) silently does nothing.  A standalone context is expected to stay
+        current, so we leave it so."""
+        self.ctx.__enter__()
+
+    # ---- events ------------------------------------------------------------------------------
+    def mouse(self, x: float, y: float, button: int | None = None, down: bool | None = None) -> None:
+        self.io.add_mouse_pos_event(float(x), float(y))
+        if button is not None and down is not None:
+            self.io.add_mouse_button_event(int(button), bool(down))
+
+    def wheel(self, dy: float) -> None:
+        self.io.add_mouse_wheel_event(0.0, float(dy))
+
+    def click(self, x: float, y: float, button: int = 0) -> np.ndarray:
+        """Move, press, release (three frames, as ImGui needs them); returns the last frame."""
+        self.mouse(x, y)
+        self.frame()
+        self.mouse(x, y, button, True)
+        self.frame()
+        self.mouse(x, y, button, False)
+        return self.frame()
+
+    def drag(self, x0: float, y0: float, x1: float, y1: float, steps: int = 5, button: int = 0):
+        """Press at (x0, y0), move in ``steps`` frames to (x1, y1), release."""
+        self.mouse(x0, y0)
+        self.frame()
+        self.mouse(x0, y0, button, True)
+        self.frame()
+        for t in np.linspace(0, 1, steps + 1)[1:]:
+            self.mouse(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
+            self.frame()
+        self.mouse(x1, y1, button, False)
+        return self.frame()
+
+    def key(self, name: str, ctrl: bool = False) -> np.ndarray:
+        """Press and release a key (imgui.Key attribute name, e.g. 'z', '_1', 'home')."""
+        imgui = self.imgui
+        k = getattr(imgui.Key, name)
+        if ctrl:
+            self.io.add_key_event(imgui.Key.mod_ctrl, True)
+            self.io.add_key_event(imgui.Key.left_ctrl, True)
+        self.io.add_key_event(k, True)
+        self.frame()
+        self.io.add_key_event(k, False)
+        if ctrl:
+            self.io.add_key_event(imgui.Key.mod_ctrl, False)
+            self.io.add_key_event(imgui.Key.left_ctrl, False)
+        return self.frame()
+
+    def type_text(self, text: str) -> None:
+        for ch in text:
+            self.io.add_input_character(ord(ch))
+
+    def click_widget(self, name: str, at=(0.5, 0.5)) -> np.ndarray:
+        """Click a panel widget recorded in ``Panel.rects`` at fraction ``at`` of its rectangle
+        (the centre by default), as laid out in a fresh frame."""
+        self.frame()
+        x0, y0, x1, y1 = self.frame_ui.panel.rects[name]
+        return self.click(x0 + (x1 - x0) * at[0], y0 + (y1 - y0) * at[1])
+
+    # ---- frames ------------------------------------------------------------------------------
+    def frame(self, dt: float = 1 / 30) -> np.ndarray:
+        """Draw one frame; returns the picture (H, W, 4) uint8, row 0 at the top."""
+        self._make_current()
+        imgui = self.imgui
+        imgui.set_current_context(self.imgui_ctx)
+        self.clock.start()
+        renders_before = self.frame_ui.renders
+        self.io.delta_time = dt
+        self.time += dt
+        self.io.display_size = imgui.ImVec2(*self.size)
+        self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
+        imgui.new_frame()
+        self.frame_ui.draw(self.size, (self.fb_scale, self.fb_scale))
+        imgui.render()
+        self.fbo.use()
+        bg = self.state.settings.background
+        self.fbo.clear(*bg)
+        _ = self.ctx.error  # moderngl may leave a harmless pending error; PyOpenGL would raise it
+        self.renderer.render(imgui.get_draw_data())
+        pixels = self.read()
+        self.clock.stop(dragging=self.state.interacting, rendered=self.frame_ui.renders > renders_before)
+        return pixels
+
+    def read(self) -> np.ndarray:
+        w, h = self.fbo.size
+        data = np.frombuffer(self.fbo.read(components=4), np.uint8).reshape(h, w, 4)
+        return data[::-1].copy()
+
+    def __enter__(self) -> "HeadlessUI":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    def release(self) -> None:
+        """Free the ImGui context and every GL object (the context too, if this UI made it)."""
+        if self.fbo is None:
+            return
+        imgui = self.imgui
+        imgui.set_current_context(self.imgui_ctx)
+        self._make_current()
+        _ = self.ctx.error
+        self.renderer.shutdown()
+        imgui.destroy_context(self.imgui_ctx)
+        self.frame_ui.panel.release()
+        self.frame_ui.release()
+        self.fbo.release()
+        self.fbo = None
+        if self.own_ctx:
+            self.ctx.release()
