@@ -1,4 +1,4 @@
-"""The ImGui side panel: widgets only.  Every widget change becomes a call in :mod:`app.actions`.
+"""The ImGui side panel: widgets only.  Every widget change becomes a call in :mod:`tagcast.viewer.actions`.
 
 Tabs: **Objects** (the LUT table: colour, opacity, name, visible, solo, mode, voxels, mL;
 filter; show/hide/invert; select all/none/invert; centre on selection; undo/redo; load/save LUT),
@@ -8,8 +8,8 @@ map, drag resolution), **Slices** (window/level, overlay alpha/outline, crosshai
 **Segment** (parameters, preview on this slice, run on the volume with per-phase progress and
 cancel, SOM map, save labels) and **File** (open volume/labels by path, file dialog, recent files).
 
-The Render, Slices and Segment tabs live in :mod:`app.panel_tabs` (mixed into :class:`Panel`).
-The panel records the screen rectangle of its main widgets in :attr:`Panel.rects` (name →
+Each tab is its own class in :mod:`tagcast.viewer.tabs`; the panel owns what they share (the
+typed paths, the overwrite switch, file dialogs, the error popup).  The panel records the screen rectangle of its main widgets in :attr:`Panel.rects` (name →
 (x0, y0, x1, y1)) so headless tests can click exactly where a user would.
 """
 
@@ -17,14 +17,11 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-
 from tagcast.viewer import actions
-from tagcast.model.lut import OBJECT_MODES
-from tagcast.viewer.panel_tabs import RenderTabs
 from tagcast.model.state import ViewerState
+from tagcast.viewer.tabs import TAB_CLASSES
 
-TABS = ("Objects", "Render", "Slices", "Segment", "File")
+TABS = tuple(cls.name for cls in TAB_CLASSES)
 
 HELP = """Mouse in the 3D view: left-drag orbits, right/middle or Shift+left drag pans,
 wheel zooms, click picks an object (Ctrl+click adds to the selection).
@@ -35,9 +32,10 @@ Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo.
 Drop a volume, label or LUT file on the window to open it."""
 
 
-class Panel(RenderTabs):
-    """Draws the panel; keeps only UI-side bits (pending dialogs, the running segmentation job,
-    text being typed, SOM texture) — the data lives in the ViewerState."""
+class Panel:
+    """Draws the panel; keeps only UI-side bits (typed paths, pending dialogs, the tabs and their
+    own state: the running segmentation job, SOM texture, histogram) — the data lives in the
+    ViewerState."""
 
     def __init__(self):
         self.rects: dict[str, tuple[float, float, float, float]] = {}
@@ -47,39 +45,19 @@ class Panel(RenderTabs):
         self.force_overwrite = False
         self._dialog = None                   # (purpose, pfd object)
         self.dialog_message = None
-        self.job = None                       # SegmentJob
-        self.k = 5
-        self.seg_params = None
-        self.preview = None                   # RGBA preview of the last slice segmentation
-        self._preview_tex = None
-        self._som_tex = None
-        self.som_rgba = None
-        self._hist = None
-        self._hist_key = None
+        self.tabs = {cls.name: cls(self) for cls in TAB_CLASSES}
 
-    # ---- helpers -----------------------------------------------------------------------------
-    def _rect(self, imgui, name: str) -> None:
+    def rect(self, imgui, name: str) -> None:
+        """Record the last widget's screen rectangle under ``name``."""
         a, b = imgui.get_item_rect_min(), imgui.get_item_rect_max()
         self.rects[name] = (a.x, a.y, b.x, b.y)
 
-    def _seal_if_released(self, imgui, st: ViewerState) -> None:
-        if imgui.is_item_deactivated():
-            actions.seal(st)
+    _rect = rect
 
-    def _texture(self, frame, attr: str, rgba: np.ndarray):
-        """(Re)upload an RGBA picture into a texture owned by the panel."""
-        import moderngl
-
-        tex = getattr(self, attr)
-        size = (rgba.shape[1], rgba.shape[0])
-        if tex is None or tex.size != size:
-            if tex is not None:
-                tex.release()
-            tex = frame.ctx.texture(size, 4)
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            setattr(self, attr, tex)
-        tex.write(np.ascontiguousarray(rgba).tobytes())
-        return tex
+    def busy(self) -> bool:
+        """Whether background work (a segmentation run) is going on: the window keeps drawing."""
+        job = self.tabs["Segment"].job
+        return job is not None and job.running
 
     # ---- the panel ---------------------------------------------------------------------------
     def draw(self, st: ViewerState, frame, rect) -> None:
@@ -119,7 +97,7 @@ class Panel(RenderTabs):
                 opened, _ = imgui.begin_tab_item(name, None, flag)
                 self._rect(imgui, f"tab:{name}")
                 if opened:
-                    getattr(self, f"_tab_{name.lower()}")(imgui, st, frame)
+                    self.tabs[name].draw(imgui, st, frame)
                     imgui.end_tab_item()
             imgui.end_tab_bar()
         self.tab = None
@@ -128,7 +106,8 @@ class Panel(RenderTabs):
     def poll(self, st: ViewerState) -> None:
         """Every frame, panel shown or not: a finished file dialog or segmentation run is applied."""
         self._poll_dialog(st)
-        self._poll_job(st)
+        for tab in self.tabs.values():
+            tab.poll(st)
 
     def draw_popups(self, st: ViewerState) -> None:
         """The error popup: a bad file says what is wrong; OK closes it and the app goes on."""
@@ -147,202 +126,6 @@ class Panel(RenderTabs):
             self._rect(imgui, "error_ok")
             imgui.end_popup()
 
-    # ---- Objects -----------------------------------------------------------------------------
-    def _tab_objects(self, imgui, st: ViewerState, frame) -> None:
-        imgui.set_next_item_width(-1)
-        changed, text = imgui.input_text_with_hint("##filter", "filter by name or label", st.filter_text)
-        self._rect(imgui, "filter")
-        if changed:
-            actions.set_filter(st, text)
-        imgui.text("show:")
-        for label, fn in (("all##show", actions.focus_all), ("none##show", actions.focus_none),
-                          ("invert##show", actions.focus_invert)):
-            imgui.same_line()
-            if imgui.small_button(label):
-                fn(st)
-            self._rect(imgui, "show_" + label.split("#")[0])
-        imgui.same_line()
-        imgui.text("  select:")
-        for label, fn in (("all##sel", actions.select_all), ("none##sel", actions.select_none),
-                          ("invert##sel", actions.select_invert)):
-            imgui.same_line()
-            if imgui.small_button(label):
-                fn(st)
-            self._rect(imgui, "select_" + label.split("#")[0])
-        if st.selection:
-            if imgui.button("Centre on selection"):
-                actions.centre_on(st, min(st.selection))
-            self._rect(imgui, "centre")
-            imgui.same_line()
-            imgui.text_disabled(", ".join(str(v) for v in sorted(st.selection)[:6]))
-        rows = actions.filtered_values(st)
-        stats = st.object_stats()
-        table_flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v
-                       | imgui.TableFlags_.scroll_y | imgui.TableFlags_.sizing_fixed_fit)
-        # leave room under the table for the count, the LUT file row, its hint and the presets
-        footer = 4 * imgui.get_frame_height_with_spacing() + 4
-        height = max(120.0, imgui.get_content_region_avail().y - footer)
-        imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
-        if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
-            for name, w in (("id", 24), ("##col", 18), ("alpha", 42), ("name", 0), ("##vis", 18),
-                            ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
-                fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
-                imgui.table_setup_column(name, fl, float(w) * frame.ui_scale)
-            imgui.table_setup_scroll_freeze(0, 1)
-            imgui.table_headers_row()
-            clipper = imgui.ListClipper()
-            clipper.begin(len(rows))
-            scroll_row = rows.index(self.scroll_to) if self.scroll_to in rows else None
-            if scroll_row is not None:
-                clipper.include_item_by_index(scroll_row)
-            while clipper.step():
-                for r in range(clipper.display_start, clipper.display_end):
-                    self._object_row(imgui, st, rows[r], stats, scroll_row == r)
-            imgui.end_table()
-        imgui.pop_style_var()
-        self.scroll_to = None
-        imgui.text(f"{len(rows)} of {len(st.object_values())} objects")
-        self._lut_files(imgui, st)
-
-    def _object_row(self, imgui, st: ViewerState, v: int, stats, scroll_here: bool) -> None:
-        e = st.entry(v)
-        imgui.table_next_row()
-        imgui.push_id(str(v))
-        imgui.table_next_column()
-        clicked, _ = imgui.selectable(str(v), v in st.selection,
-                                      imgui.SelectableFlags_.span_all_columns
-                                      | imgui.SelectableFlags_.allow_overlap)
-        self._rect(imgui, f"row:{v}")
-        if clicked:
-            actions.select(st, v, add=imgui.get_io().key_ctrl)
-        if scroll_here:
-            imgui.set_scroll_here_y(0.5)
-        imgui.table_next_column()
-        changed, col = imgui.color_edit4("##rgba", list(e.rgba),
-                                         imgui.ColorEditFlags_.no_inputs | imgui.ColorEditFlags_.no_label
-                                         | imgui.ColorEditFlags_.alpha_bar)
-        self._rect(imgui, f"colour:{v}")
-        if changed:
-            actions.set_colour(st, v, tuple(float(c) for c in col))
-        self._seal_if_released(imgui, st)
-        imgui.table_next_column()
-        imgui.set_next_item_width(-1)
-        changed, alpha = imgui.slider_float("##alpha", float(e.rgba[3]), 0.0, 1.0, "%.2f")
-        self._rect(imgui, f"alpha:{v}")
-        if changed:
-            actions.set_opacity(st, v, alpha)
-        self._seal_if_released(imgui, st)
-        imgui.table_next_column()
-        imgui.set_next_item_width(-1)
-        changed, name = imgui.input_text("##name", e.name)
-        self._rect(imgui, f"name:{v}")
-        if changed:
-            actions.rename(st, v, name)
-        self._seal_if_released(imgui, st)
-        imgui.table_next_column()
-        changed, vis = imgui.checkbox("##vis", e.visible)
-        self._rect(imgui, f"visible:{v}")
-        if changed:
-            actions.set_visible(st, v, vis)
-        imgui.table_next_column()
-        if imgui.small_button("solo"):
-            actions.solo(st, v)
-        self._rect(imgui, f"solo:{v}")
-        imgui.table_next_column()
-        imgui.set_next_item_width(-1)
-        changed, idx = self._combo(imgui, "##mode", OBJECT_MODES.index(e.mode), OBJECT_MODES,
-                                   f"mode:{v}")
-        self._rect(imgui, f"mode:{v}")
-        if changed:
-            actions.set_mode(st, v, OBJECT_MODES[idx])
-        c = self._compact(st, v)
-        imgui.table_next_column()
-        imgui.text(f"{int(stats.counts[c])}" if c is not None else "-")
-        imgui.table_next_column()
-        imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
-        imgui.pop_id()
-
-    @staticmethod
-    def _compact(st: ViewerState, value: int) -> int | None:
-        """Compact ID of a label value in the current labels (None: not in the labels)."""
-        if st.labels is None:
-            return None
-        vals = st.labels.values
-        i = int(np.searchsorted(vals[1:], value)) + 1
-        return i if i < len(vals) and vals[i] == value else None
-
-    def _combo(self, imgui, label, current: int, items, name: str = "") -> tuple[bool, int]:
-        """A compact combo without the arrow button (for table cells); the open list's items are
-        recorded in ``rects`` as ``name=item``."""
-        changed, new = False, current
-        if imgui.begin_combo(label, items[current], imgui.ComboFlags_.no_arrow_button):
-            for i, item in enumerate(items):
-                if imgui.selectable(item, i == current)[0] and i != current:
-                    changed, new = True, i
-                if name:
-                    self._rect(imgui, f"{name}={item}")
-            imgui.end_combo()
-        return changed, new
-
-    def _lut_files(self, imgui, st: ViewerState) -> None:
-        imgui.set_next_item_width(-150)
-        _, self.paths["lut"] = imgui.input_text("##lutpath", self.paths["lut"])
-        self._rect(imgui, "lut_path")
-        imgui.same_line()
-        if imgui.button("Load LUT"):
-            if self.paths["lut"]:
-                actions.report(st, actions.load_lut_file, self.paths["lut"])
-            else:
-                self._open_dialog("lut", "Load a lookup table",
-                                  ["LUT files", "*.json *.ctbl *.txt *.lut *.label", "All files", "*"])
-        self._rect(imgui, "load_lut")
-        imgui.same_line()
-        if imgui.button("Save LUT"):
-            if self.paths["lut"]:
-                actions.report(st, actions.save_lut_file, self.paths["lut"], force=self.force_overwrite)
-            else:
-                self._save_dialog("save_lut", "Save the lookup table")
-        self._rect(imgui, "save_lut")
-        imgui.text_disabled(".json = tagcast, .ctbl/.txt = Slicer, .label = ITK-SNAP")
-        imgui.text("presets:")
-        for name in actions.LUT_PRESETS:
-            imgui.same_line()
-            if imgui.small_button(f"{name}##lutpreset"):
-                actions.report(st, actions.apply_lut_preset, name)
-            self._rect(imgui, f"lut_preset:{name}")
-
-    # ---- File --------------------------------------------------------------------------------
-    def _tab_file(self, imgui, st: ViewerState, frame) -> None:
-        for kind, label in (("volume", "Open volume"), ("labels", "Open labels")):
-            imgui.set_next_item_width(-130)
-            _, self.paths[kind] = imgui.input_text(f"##{kind}path", self.paths[kind])
-            self._rect(imgui, f"{kind}_path")
-            imgui.same_line()
-            if imgui.button(label, imgui.ImVec2(-1, 0)):
-                if self.paths[kind]:
-                    fn = actions.open_volume if kind == "volume" else actions.open_labels
-                    actions.report(st, fn, self.paths[kind])
-                else:
-                    self._open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.npy *.npz "
-                                                    "*.tif *.tiff *.dcm", "All files", "*"])
-            self._rect(imgui, f"open_{kind}")
-        imgui.text_disabled("empty path: a file dialog; or drop files on the window")
-        if st.volume is not None:
-            v = st.volume
-            imgui.text_wrapped(f"{os.path.basename(v.path) if v.path else 'demo'}: {v.data.shape} "
-                               f"{v.data.dtype}, spacing {tuple(round(s, 3) for s in v.spacing)} mm, "
-                               f"stored {v.source_orientation}")
-        imgui.separator_text("recent files")
-        if not st.recent:
-            from tagcast.model.state import RecentFiles
-
-            st.recent = RecentFiles().load() or [""]
-        for i, p in enumerate(x for x in st.recent if x):
-            if imgui.selectable(f"{os.path.basename(p)}##recent{i}", False)[0]:
-                actions.report(st, actions.open_path, p)
-            if imgui.is_item_hovered():
-                imgui.set_tooltip(p)
-
     # ---- dialogs -----------------------------------------------------------------------------
     DIALOG_HELPERS = ("zenity", "kdialog", "matedialog", "qarma", "yad")
 
@@ -360,14 +143,14 @@ class Panel(RenderTabs):
                                    "type the path in the box and press the button again")
         return ok
 
-    def _open_dialog(self, purpose: str, title: str, filters) -> None:
+    def open_dialog(self, purpose: str, title: str, filters) -> None:
         if not self._dialog_available():
             return
         from imgui_bundle import portable_file_dialogs as pfd
 
         self._dialog = (purpose, pfd.open_file(title, os.getcwd(), filters))
 
-    def _save_dialog(self, purpose: str, title: str) -> None:
+    def save_dialog(self, purpose: str, title: str) -> None:
         if not self._dialog_available():
             return
         from imgui_bundle import portable_file_dialogs as pfd
@@ -395,8 +178,5 @@ class Panel(RenderTabs):
             actions.report(st, actions.save_labels_file, path, force=self.force_overwrite)
 
     def release(self) -> None:
-        for attr in ("_preview_tex", "_som_tex"):
-            tex = getattr(self, attr)
-            if tex is not None:
-                tex.release()
-                setattr(self, attr, None)
+        for tab in self.tabs.values():
+            tab.release()

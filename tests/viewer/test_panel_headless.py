@@ -307,7 +307,7 @@ def test_dragging_a_transfer_function_point_moves_it(tall_ui):
     ui.frame()
     assert panel.rects["tf_editor"][3] < 1000          # the editor is on screen
     pts = ui.state.settings.transfer_function
-    lo, hi = panel._hist[1][0], panel._hist[1][-1]
+    lo, hi = panel.tabs["Render"]._hist[1][0], panel.tabs["Render"]._hist[1][-1]
     # a point that, with its left neighbour, lies inside the histogram's range (others are pinned
     # to the editor's edges)
     i = max(k for k in range(1, len(pts)) if lo <= pts[k - 1][0] and pts[k][0] <= hi)

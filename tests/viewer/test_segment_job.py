@@ -100,7 +100,7 @@ def test_the_segment_tab_runs_in_the_background_and_shows_the_som(gl_ctx, tmp_pa
         ui.frame()
         ui.frame()
         ui.click_widget("seg_preview")
-        assert ui.frame_ui.panel.preview is not None
+        assert ui.frame_ui.panel.tabs["Segment"].preview is not None
         old = state.labels
         ui.click_widget("seg_run")
         t0 = time.monotonic()
@@ -108,7 +108,7 @@ def test_the_segment_tab_runs_in_the_background_and_shows_the_som(gl_ctx, tmp_pa
         while state.labels is old and time.monotonic() - t0 < 120:
             ui.frame()
             frames += 1
-        assert state.labels is not old, ui.frame_ui.panel.job.error
+        assert state.labels is not old, ui.frame_ui.panel.tabs["Segment"].job.error
         assert "segmentation" in state.status
         ui.frame()
         assert "som" in ui.frame_ui.panel.rects
@@ -126,11 +126,11 @@ def test_a_run_finishing_while_the_panel_is_hidden_still_replaces_the_labels(gl_
     with HeadlessUI(state, (800, 500), ctx=gl_ctx) as ui:
         release = threading.Event()
         panel = ui.frame_ui.panel
-        panel.job = SegmentJob(state.volume.data, 2, segment_fn=_fake_segment(release)).start()
+        panel.tabs["Segment"].job = SegmentJob(state.volume.data, 2, segment_fn=_fake_segment(release)).start()
         state.panel_visible = False
         ui.frame()
         old = state.labels
         release.set()
-        panel.job.wait(5)
+        panel.tabs["Segment"].job.wait(5)
         ui.frame()
         assert state.labels is not old and state.object_values() == [1]

@@ -1,0 +1,180 @@
+"""The Objects tab (ImGui widgets only; every change is a call in :mod:`tagcast.viewer.actions`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tagcast.model.lut import OBJECT_MODES
+from tagcast.viewer import actions
+from tagcast.viewer.tabs.base import Tab
+from tagcast.model.state import ViewerState
+
+
+class ObjectsTab(Tab):
+    """The Objects tab: the LUT table (colour, opacity, name, visible, solo, mode, voxels, mL), the
+    name filter, show/select all/none/invert, centre on the selection, LUT files and presets."""
+
+    name = "Objects"
+
+    def draw(self, imgui, st: ViewerState, frame) -> None:
+        imgui.set_next_item_width(-1)
+        changed, text = imgui.input_text_with_hint("##filter", "filter by name or label", st.filter_text)
+        self._rect(imgui, "filter")
+        if changed:
+            actions.set_filter(st, text)
+        imgui.text("show:")
+        for label, fn in (("all##show", actions.focus_all), ("none##show", actions.focus_none),
+                          ("invert##show", actions.focus_invert)):
+            imgui.same_line()
+            if imgui.small_button(label):
+                fn(st)
+            self._rect(imgui, "show_" + label.split("#")[0])
+        imgui.same_line()
+        imgui.text("  select:")
+        for label, fn in (("all##sel", actions.select_all), ("none##sel", actions.select_none),
+                          ("invert##sel", actions.select_invert)):
+            imgui.same_line()
+            if imgui.small_button(label):
+                fn(st)
+            self._rect(imgui, "select_" + label.split("#")[0])
+        if st.selection:
+            if imgui.button("Centre on selection"):
+                actions.centre_on(st, min(st.selection))
+            self._rect(imgui, "centre")
+            imgui.same_line()
+            imgui.text_disabled(", ".join(str(v) for v in sorted(st.selection)[:6]))
+        rows = actions.filtered_values(st)
+        stats = st.object_stats()
+        table_flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v
+                       | imgui.TableFlags_.scroll_y | imgui.TableFlags_.sizing_fixed_fit)
+        # leave room under the table for the count, the LUT file row, its hint and the presets
+        footer = 4 * imgui.get_frame_height_with_spacing() + 4
+        height = max(120.0, imgui.get_content_region_avail().y - footer)
+        imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
+        if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
+            for name, w in (("id", 24), ("##col", 18), ("alpha", 42), ("name", 0), ("##vis", 18),
+                            ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
+                fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
+                imgui.table_setup_column(name, fl, float(w) * frame.ui_scale)
+            imgui.table_setup_scroll_freeze(0, 1)
+            imgui.table_headers_row()
+            clipper = imgui.ListClipper()
+            clipper.begin(len(rows))
+            scroll_row = rows.index(self.panel.scroll_to) if self.panel.scroll_to in rows else None
+            if scroll_row is not None:
+                clipper.include_item_by_index(scroll_row)
+            while clipper.step():
+                for r in range(clipper.display_start, clipper.display_end):
+                    self._object_row(imgui, st, rows[r], stats, scroll_row == r)
+            imgui.end_table()
+        imgui.pop_style_var()
+        self.panel.scroll_to = None
+        imgui.text(f"{len(rows)} of {len(st.object_values())} objects")
+        self._lut_files(imgui, st)
+
+    def _object_row(self, imgui, st: ViewerState, v: int, stats, scroll_here: bool) -> None:
+        e = st.entry(v)
+        imgui.table_next_row()
+        imgui.push_id(str(v))
+        imgui.table_next_column()
+        clicked, _ = imgui.selectable(str(v), v in st.selection,
+                                      imgui.SelectableFlags_.span_all_columns
+                                      | imgui.SelectableFlags_.allow_overlap)
+        self._rect(imgui, f"row:{v}")
+        if clicked:
+            actions.select(st, v, add=imgui.get_io().key_ctrl)
+        if scroll_here:
+            imgui.set_scroll_here_y(0.5)
+        imgui.table_next_column()
+        changed, col = imgui.color_edit4("##rgba", list(e.rgba),
+                                         imgui.ColorEditFlags_.no_inputs | imgui.ColorEditFlags_.no_label
+                                         | imgui.ColorEditFlags_.alpha_bar)
+        self._rect(imgui, f"colour:{v}")
+        if changed:
+            actions.set_colour(st, v, tuple(float(c) for c in col))
+        self._seal_if_released(imgui, st)
+        imgui.table_next_column()
+        imgui.set_next_item_width(-1)
+        changed, alpha = imgui.slider_float("##alpha", float(e.rgba[3]), 0.0, 1.0, "%.2f")
+        self._rect(imgui, f"alpha:{v}")
+        if changed:
+            actions.set_opacity(st, v, alpha)
+        self._seal_if_released(imgui, st)
+        imgui.table_next_column()
+        imgui.set_next_item_width(-1)
+        changed, name = imgui.input_text("##name", e.name)
+        self._rect(imgui, f"name:{v}")
+        if changed:
+            actions.rename(st, v, name)
+        self._seal_if_released(imgui, st)
+        imgui.table_next_column()
+        changed, vis = imgui.checkbox("##vis", e.visible)
+        self._rect(imgui, f"visible:{v}")
+        if changed:
+            actions.set_visible(st, v, vis)
+        imgui.table_next_column()
+        if imgui.small_button("solo"):
+            actions.solo(st, v)
+        self._rect(imgui, f"solo:{v}")
+        imgui.table_next_column()
+        imgui.set_next_item_width(-1)
+        changed, idx = self._combo(imgui, "##mode", OBJECT_MODES.index(e.mode), OBJECT_MODES,
+                                   f"mode:{v}")
+        self._rect(imgui, f"mode:{v}")
+        if changed:
+            actions.set_mode(st, v, OBJECT_MODES[idx])
+        c = self._compact(st, v)
+        imgui.table_next_column()
+        imgui.text(f"{int(stats.counts[c])}" if c is not None else "-")
+        imgui.table_next_column()
+        imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
+        imgui.pop_id()
+
+    @staticmethod
+    def _compact(st: ViewerState, value: int) -> int | None:
+        """Compact ID of a label value in the current labels (None: not in the labels)."""
+        if st.labels is None:
+            return None
+        vals = st.labels.values
+        i = int(np.searchsorted(vals[1:], value)) + 1
+        return i if i < len(vals) and vals[i] == value else None
+
+    def _combo(self, imgui, label, current: int, items, name: str = "") -> tuple[bool, int]:
+        """A compact combo without the arrow button (for table cells); the open list's items are
+        recorded in ``rects`` as ``name=item``."""
+        changed, new = False, current
+        if imgui.begin_combo(label, items[current], imgui.ComboFlags_.no_arrow_button):
+            for i, item in enumerate(items):
+                if imgui.selectable(item, i == current)[0] and i != current:
+                    changed, new = True, i
+                if name:
+                    self._rect(imgui, f"{name}={item}")
+            imgui.end_combo()
+        return changed, new
+
+    def _lut_files(self, imgui, st: ViewerState) -> None:
+        imgui.set_next_item_width(-150)
+        _, self.panel.paths["lut"] = imgui.input_text("##lutpath", self.panel.paths["lut"])
+        self._rect(imgui, "lut_path")
+        imgui.same_line()
+        if imgui.button("Load LUT"):
+            if self.panel.paths["lut"]:
+                actions.report(st, actions.load_lut_file, self.panel.paths["lut"])
+            else:
+                self.panel.open_dialog("lut", "Load a lookup table",
+                                  ["LUT files", "*.json *.ctbl *.txt *.lut *.label", "All files", "*"])
+        self._rect(imgui, "load_lut")
+        imgui.same_line()
+        if imgui.button("Save LUT"):
+            if self.panel.paths["lut"]:
+                actions.report(st, actions.save_lut_file, self.panel.paths["lut"], force=self.panel.force_overwrite)
+            else:
+                self.panel.save_dialog("save_lut", "Save the lookup table")
+        self._rect(imgui, "save_lut")
+        imgui.text_disabled(".json = tagcast, .ctbl/.txt = Slicer, .label = ITK-SNAP")
+        imgui.text("presets:")
+        for name in actions.LUT_PRESETS:
+            imgui.same_line()
+            if imgui.small_button(f"{name}##lutpreset"):
+                actions.report(st, actions.apply_lut_preset, name)
+            self._rect(imgui, f"lut_preset:{name}")

@@ -1,0 +1,53 @@
+"""The Slices tab."""
+
+from __future__ import annotations
+
+
+from tagcast.viewer import actions
+from tagcast.viewer.tabs.base import Tab
+from tagcast.model.state import ViewerState
+
+
+class SlicesTab(Tab):
+    """The Slices tab: window/level, label overlay and outline, crosshair, the three planes."""
+
+    name = "Slices"
+
+    def draw(self, imgui, st: ViewerState, frame) -> None:
+        changed, v = imgui.checkbox("show slice views", st.show_slices)
+        if changed:
+            st.show_slices = v
+        changed, w = imgui.drag_float("window", st.window, max(1.0, st.window / 200), 1.0, 1e6, "%.0f")
+        self._rect(imgui, "window")
+        if changed:
+            actions.set_window_level(st, w, st.level)
+        changed, lvl = imgui.drag_float("level", st.level, max(1.0, st.window / 200), -1e6, 1e6, "%.0f")
+        if changed:
+            actions.set_window_level(st, st.window, lvl)
+        changed, v = imgui.checkbox("label overlay", st.show_overlay)
+        self._rect(imgui, "overlay")
+        if changed:
+            actions.set_overlay(st, show=v)
+        changed, v = imgui.checkbox("outline", st.overlay_outline)
+        self._rect(imgui, "outline")
+        if changed:
+            actions.set_overlay(st, outline=v)
+        changed, v = imgui.slider_float("overlay alpha", st.overlay_alpha, 0.0, 1.0)
+        if changed:
+            actions.set_overlay(st, alpha=v)
+        changed, v = imgui.checkbox("crosshair", st.show_crosshair)
+        if changed:
+            st.show_crosshair = v
+        if st.volume is not None:
+            shape = st.volume.data.shape
+            for view, axis in (("axial", 2), ("coronal", 1), ("sagittal", 0)):
+                changed, i = imgui.slider_int(view, int(st.cursor[axis]), 0, shape[axis] - 1)
+                self._rect(imgui, f"plane:{view}")
+                if changed:
+                    ijk = st.cursor.copy()
+                    ijk[axis] = i
+                    actions.set_cursor(st, ijk)
+            if st.labels is not None:
+                c = int(st.labels.ids[tuple(st.cursor)])
+                imgui.text(f"crosshair voxel {tuple(int(x) for x in st.cursor)}: label "
+                           f"{int(st.labels.values[c]) if c else '-'}")
