@@ -7,10 +7,8 @@ an uncompressed ``.npz`` (keyed by :func:`cache_key`) in the user cache folder (
 temporary name and renamed, so a crash never leaves a half-written file behind; an unreadable
 or stale cache file is regenerated, and an unwritable cache folder just means no cache.
 
-The LUT presets live beside this module as JSON in our LUT format (:mod:`app.lut_files`):
-``demo_lut.json`` (the phantom's organs), ``figure17_lut.json`` (the paper's Figure 17 table) and
-``totalseg_names.json`` (TotalSegmentator "total" task class names; their colours are rules in
-:func:`totalseg_colour`).
+The LUT presets' JSON tables (``demo_lut.json``, ``figure17_lut.json``, ``totalseg_names.json``)
+are package data beside this module; :mod:`tagcast.model.lut_presets` reads them.
 """
 
 from __future__ import annotations
@@ -25,7 +23,8 @@ import numpy as np
 from tagcast.io.atomic import atomic_write
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume, labels_from_array
-from tagcast.model.lut import LookupTable, LutEntry, default_colour
+from tagcast.model.lut import LookupTable
+from tagcast.model.lut_presets import demo_lut
 from tagcast.model.volume import Volume
 
 from . import phantom
@@ -148,114 +147,3 @@ def _write_cache(path: Path, hu, labels, spacing, names) -> bool:
         return True
     except (OSError, TagcastError):
         return False
-
-# ---------------------------------------------------------------------------------------------
-# LUT presets
-# ---------------------------------------------------------------------------------------------
-def _preset(filename: str) -> LookupTable:
-    with open(ASSETS / filename, encoding="utf-8") as f:
-        return LookupTable.from_dict(json.load(f))
-
-
-def demo_lut() -> LookupTable:
-    """The demo phantom's LUT: named organs; skin and fat faint, bone opaque, organs in between."""
-    return _preset("demo_lut.json")
-
-
-def figure17_lut() -> LookupTable:
-    """The paper's Figure 17 texture-assignment table: IDs 1–5, RGB/255, alphas 0.2–0.7."""
-    return _preset("figure17_lut.json")
-
-
-def totalseg_names() -> dict[int, str]:
-    """TotalSegmentator v2 "total" task class names, label value → name (1..117)."""
-    with open(ASSETS / "totalseg_names.json", encoding="utf-8") as f:
-        return {int(k): str(v) for k, v in json.load(f)["names"].items()}
-
-
-# (name prefix or substring, RGBA): the first rule whose pattern occurs in the class name wins.
-# Bones ivory and nearly opaque, arteries red, veins blue, lungs faint blue, muscles faint red,
-# solid organs in their textbook colours at mid opacity.
-_TOTALSEG_RULES: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
-    ("kidney_cyst", (0.95, 0.92, 0.55, 0.6)),
-    ("kidney", (0.84, 0.50, 0.24, 0.55)),
-    ("spleen", (0.60, 0.24, 0.55, 0.5)),
-    ("gallbladder", (0.35, 0.66, 0.26, 0.55)),
-    ("liver", (0.64, 0.30, 0.19, 0.45)),
-    ("stomach", (0.90, 0.72, 0.50, 0.4)),
-    ("pancreas", (0.95, 0.80, 0.42, 0.5)),
-    ("adrenal", (0.96, 0.62, 0.30, 0.6)),
-    ("lung_", (0.55, 0.74, 0.95, 0.12)),
-    ("esophagus", (0.86, 0.56, 0.55, 0.5)),
-    ("trachea", (0.40, 0.86, 0.90, 0.5)),
-    ("thyroid", (0.76, 0.44, 0.62, 0.55)),
-    ("small_bowel", (0.95, 0.70, 0.60, 0.35)),
-    ("duodenum", (0.90, 0.64, 0.48, 0.4)),
-    ("colon", (0.80, 0.60, 0.38, 0.35)),
-    ("urinary_bladder", (0.95, 0.90, 0.40, 0.45)),
-    ("prostate", (0.80, 0.50, 0.66, 0.5)),
-    ("costal_cartilage", (0.70, 0.86, 0.90, 0.6)),
-    ("spinal_cord", (0.96, 0.86, 0.45, 0.7)),
-    ("heart", (0.86, 0.20, 0.22, 0.5)),
-    ("atrial_appendage", (0.80, 0.30, 0.36, 0.5)),
-    ("pulmonary_vein", (0.62, 0.30, 0.75, 0.6)),
-    ("vein", (0.22, 0.36, 0.86, 0.6)),
-    ("vena", (0.22, 0.36, 0.86, 0.6)),
-    ("aorta", (0.92, 0.16, 0.16, 0.65)),
-    ("artery", (0.92, 0.22, 0.20, 0.65)),
-    ("brachiocephalic_trunk", (0.92, 0.22, 0.20, 0.65)),
-    ("gluteus", (0.74, 0.30, 0.26, 0.2)),
-    ("autochthon", (0.72, 0.28, 0.24, 0.2)),
-    ("iliopsoas", (0.78, 0.32, 0.28, 0.2)),
-    ("brain", (0.95, 0.76, 0.76, 0.4)),
-    ("vertebrae", (0.97, 0.94, 0.84, 0.9)),
-    ("sacrum", (0.95, 0.92, 0.80, 0.9)),
-    ("rib_", (0.96, 0.93, 0.82, 0.9)),
-    ("sternum", (0.93, 0.90, 0.80, 0.9)),
-    ("", (0.94, 0.90, 0.78, 0.9)),  # remaining classes are bones: skull, humerus, femur, hip, ...
-)
-
-
-def totalseg_colour(name: str, value: int = 0) -> tuple[float, float, float, float]:
-    """Anatomical RGBA for a TotalSegmentator class name.
-
-    Paired structures differ slightly (right a little lighter than left) and neighbouring
-    vertebrae / ribs alternate in brightness so that adjacent bones stay distinguishable.
-    """
-    for pattern, rgba in _TOTALSEG_RULES:
-        if pattern in name:
-            break
-    r, g, b, a = rgba
-    shade = 1.0
-    if name.endswith("_right"):
-        shade = 1.06
-    if name.startswith(("vertebrae", "rib_")) and value % 2:
-        shade *= 0.9
-    if name.startswith("lung_"):   # lobes: alternate the blue a little
-        shade *= (0.88, 1.0, 1.08)[value % 3]
-    return (min(r * shade, 1.0), min(g * shade, 1.0), min(b * shade, 1.0), a)
-
-
-def totalseg_lut(values=None) -> LookupTable:
-    """A LUT for TotalSegmentator "total" labels with their names and anatomical colours.
-
-    ``values``: the label values to include (e.g. ``LabelVolume.values``; 0 is skipped);
-    ``None`` gives all 117 classes.  Values outside the class map get "label N" and a default colour.
-
-    >>> lut = totalseg_lut([0, 1, 5])
-    >>> sorted(lut.entries), lut.entry(5).name
-    ([1, 5], 'liver')
-    """
-    names = totalseg_names()
-    if values is None:
-        values = sorted(names)
-    lut = LookupTable(name="TotalSegmentator total")
-    for v in np.asarray(values).ravel().tolist():
-        v = int(v)
-        if v == 0:
-            continue
-        if v in names:
-            lut.entries[v] = LutEntry(v, names[v], totalseg_colour(names[v], v))
-        else:
-            lut.entries[v] = LutEntry(v, f"label {v}", default_colour(v))
-    return lut

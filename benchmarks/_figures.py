@@ -74,7 +74,7 @@ def real_ct_available() -> bool:
 def load_real_ct():
     """(Volume, LabelVolume, LookupTable) of example_ct_sm + example_seg with TotalSegmentator names."""
     from tagcast.io import load_labels, load_volume
-    from tagcast.assets.demo import totalseg_lut
+    from tagcast.model.lut_presets import totalseg_lut
 
     vol = load_volume(str(CT_FILE))
     lab = load_labels(str(SEG_FILE), like=vol)

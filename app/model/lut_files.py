@@ -349,14 +349,14 @@ LUT_PRESETS = ("demo", "figure17", "totalseg")
 def preset_lut(name: str, values=None) -> LookupTable:
     """A built-in LUT: ``demo`` (the phantom's organs), ``figure17`` (the paper's Fig. 17 table),
     ``totalseg`` (TotalSegmentator "total" class names and anatomical colours)."""
-    from tagcast.assets import demo
+    from tagcast.model import lut_presets
 
     if name == "demo":
-        return demo.demo_lut()
+        return lut_presets.demo_lut()
     if name == "figure17":
-        return demo.figure17_lut()
+        return lut_presets.figure17_lut()
     if name == "totalseg":
-        return demo.totalseg_lut(values)
+        return lut_presets.totalseg_lut(values)
     raise TagcastError(f"unknown LUT preset {name!r}; use one of {', '.join(LUT_PRESETS)} or a LUT file")
 
 

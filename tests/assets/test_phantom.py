@@ -12,7 +12,8 @@ from scipy import ndimage as ndi
 from tagcast.errors import TagcastError
 from tagcast.assets import demo
 from tagcast.assets import phantom
-from tagcast.assets.demo import demo_lut, figure17_lut, load_demo, totalseg_lut, totalseg_names
+from tagcast.assets.demo import load_demo
+from tagcast.model.lut_presets import demo_lut, figure17_lut, totalseg_lut, totalseg_names
 from tagcast.assets.phantom import LABEL_NAMES, make_torso_phantom
 
 N = 128
