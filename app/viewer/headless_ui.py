@@ -2,10 +2,11 @@
 
 ImGui is drawn by imgui-bundle's programmable OpenGL renderer (PyOpenGL), which must talk to the
 same EGL context as moderngl, so ``PYOPENGL_PLATFORM=egl`` is set before PyOpenGL is first
-imported (this module does it; import it before anything imports ``OpenGL``).  The frame itself
-is :class:`app.viewer_frame.ViewerFrame`, the same code the glfw window runs; only the event source
-differs: tests push mouse and key events with :meth:`HeadlessUI.mouse`, :meth:`HeadlessUI.click`,
-:meth:`HeadlessUI.drag`, :meth:`HeadlessUI.key`.
+imported (this module does it; import it before anything imports ``OpenGL``).  The frame sequence
+is :class:`tagcast.viewer.host.ViewerHost`'s, the same code the glfw window runs; only the event
+source differs: tests push mouse and key events with :meth:`HeadlessUI.mouse`,
+:meth:`HeadlessUI.click`, :meth:`HeadlessUI.drag`, :meth:`HeadlessUI.key`.  ``tagcast view
+--frames N --screenshot OUT.png`` runs it when there is no display.
 
 >>> ui = HeadlessUI(state, size=(960, 640))       # doctest: +SKIP
 >>> rgba = ui.frame()                             # (640, 960, 4) uint8, row 0 at the top
@@ -22,6 +23,23 @@ import numpy as np  # noqa: E402
 from tagcast.errors import TagcastError  # noqa: E402
 from tagcast.model.state import ViewerState  # noqa: E402
 from tagcast.viewer.frame import FrameClock, ViewerFrame  # noqa: E402
+from tagcast.viewer.host import ViewerHost  # noqa: E402
+
+MAX_SIDE = 16384
+
+
+def _check_size(size, fb_scale) -> tuple[int, int]:
+    try:
+        w, h = int(size[0]), int(size[1])
+        scale = float(fb_scale)
+    except (TypeError, ValueError, IndexError):
+        raise TagcastError(f"headless UI size: expected (width, height), got {size!r}") from None
+    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+        raise TagcastError(f"headless UI size {w}x{h}: each side must be 1…{MAX_SIDE} pixels")
+    if not (0.25 <= scale <= 4.0) or not (round(w * scale) <= MAX_SIDE and round(h * scale) <= MAX_SIDE):
+        raise TagcastError(f"headless UI framebuffer scale {fb_scale!r}: use 0.25…4 with at most "
+                           f"{MAX_SIDE} pixels per side")
+    return w, h
 
 
 def _pyopengl_sees(ctx) -> bool:
@@ -37,12 +55,14 @@ def _pyopengl_sees(ctx) -> bool:
     return version is not None and version.decode(errors="replace") == ctx.info["GL_VERSION"]
 
 
-class HeadlessUI:
+class HeadlessUI(ViewerHost):
     """An offscreen viewer: an ImGui context + ViewerFrame + a framebuffer of ``size`` pixels."""
 
     def __init__(self, state: ViewerState, size=(960, 640), *, ctx=None, fb_scale: float = 1.0):
         import moderngl
 
+        size = _check_size(size, fb_scale)
+        self.fbo = None
         self.own_ctx = ctx is None
         try:
             self.ctx = ctx or moderngl.create_standalone_context(backend="egl")
@@ -62,10 +82,10 @@ class HeadlessUI:
         self.imgui_ctx = imgui.create_context()
         imgui.set_current_context(self.imgui_ctx)
         self.io = imgui.get_io()
-        self.io.set_ini_filename("")  # no imgui.ini in the working folder
+        self._configure_imgui()
         self.io.display_size = imgui.ImVec2(*self.size)
         self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
-        self.renderer = ProgrammablePipelineRenderer()
+        self.renderer = self.ui_renderer = ProgrammablePipelineRenderer()
         fb = (round(self.size[0] * self.fb_scale), round(self.size[1] * self.fb_scale))
         self.fbo = self.ctx.simple_framebuffer(fb, components=4)
         self.frame_ui = ViewerFrame(self.ctx, state)
@@ -149,17 +169,25 @@ class HeadlessUI:
         self.time += dt
         self.io.display_size = imgui.ImVec2(*self.size)
         self.io.display_framebuffer_scale = imgui.ImVec2(self.fb_scale, self.fb_scale)
-        imgui.new_frame()
-        self.frame_ui.draw(self.size, (self.fb_scale, self.fb_scale))
-        imgui.render()
-        self.fbo.use()
-        bg = self.state.settings.background
-        self.fbo.clear(*bg)
-        _ = self.ctx.error  # moderngl may leave a harmless pending error; PyOpenGL would raise it
-        self.renderer.render(imgui.get_draw_data())
+        self.draw_frame(self.size, (self.fb_scale, self.fb_scale), self.fbo.size)
         pixels = self.read()
         self.clock.stop(dragging=self.state.interacting, rendered=self.frame_ui.renders > renders_before)
         return pixels
+
+    def step(self) -> bool:
+        if self.state.quit_requested:
+            return False
+        self.frame()
+        return True
+
+    def frame_sizes(self):
+        return self.size, self.fbo.size
+
+    def _bind_target(self, fb_px) -> None:
+        self.fbo.use()
+
+    def _read_rgb(self, fb_px) -> np.ndarray:
+        return self.read()[..., :3]
 
     def read(self) -> np.ndarray:
         w, h = self.fbo.size
@@ -170,6 +198,9 @@ class HeadlessUI:
         return self
 
     def __exit__(self, *exc) -> None:
+        self.release()
+
+    def close(self) -> None:
         self.release()
 
     def release(self) -> None:

@@ -1,8 +1,9 @@
 """The interactive window: glfw + moderngl + imgui-bundle's GLFW backend, and the event loop.
 
 This is the ONE module that imports glfw and the ImGui platform backend.  Everything the user
-sees is drawn by :class:`app.viewer_frame.ViewerFrame` (the same code the headless UI runs); this
-module only owns the window, the GL context and the loop:
+sees is drawn by :class:`tagcast.viewer.frame.ViewerFrame` in the frame sequence of
+:class:`tagcast.viewer.host.ViewerHost` (the same code the headless UI runs); this module only
+owns the window, the GL context and the event wait:
 
 * moderngl is attached to the glfw context (``moderngl.create_context()``); ``ctx.screen`` and
   the viewport are re-bound every frame, because the ImGui renderer changes GL state behind
@@ -12,27 +13,25 @@ module only owns the window, the GL context and the loop:
 * the imgui.ini file is disabled (no stray files in the user's folder);
 * HiDPI: ImGui works in window units, GL in framebuffer pixels; the ratio is passed on;
 * a minimised (0×0) window draws nothing and waits for events instead of spinning;
-* files dropped on the window are opened through :func:`app.actions.open_path`;
+* files dropped on the window are opened through :func:`tagcast.viewer.actions.open_path`;
 * ``frames``/``screenshot``/``stats`` run a fixed number of frames and exit (scripting, tests).
 """
 
 from __future__ import annotations
 
-import json
 import os
-import time
 
 import glfw  # imported before imgui_bundle so the system glfw is the one used
 import numpy as np
 
-from tagcast.viewer import actions
-from tagcast.io.atomic import atomic_write_text
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
+from tagcast.viewer import actions
 from tagcast.viewer.frame import FrameClock, ViewerFrame
+from tagcast.viewer.host import ViewerHost
 
-NO_DISPLAY = ("no display available for the viewer; use 'tagcast render … -o out.png' "
-              "for headless pictures")
+NO_DISPLAY = ("no display available for the viewer; 'tagcast view … --frames N --screenshot "
+              "OUT.png' draws it headless, 'tagcast render --demo -o demo.png' draws the 3D view")
 
 
 def has_display() -> bool:
@@ -40,7 +39,7 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-class ViewerWindow:
+class ViewerWindow(ViewerHost):
     """A glfw window showing a :class:`ViewerState`."""
 
     def __init__(self, state: ViewerState, size=(1280, 800), title: str = "tagcast", *,
@@ -71,8 +70,8 @@ class ViewerWindow:
         self.imgui = imgui
         self.ctx = moderngl.create_context()
         self.imgui_ctx = imgui.create_context()
-        imgui.get_io().set_ini_filename("")
-        self.impl = GlfwRenderer(self.window)
+        self._configure_imgui()
+        self.impl = self.ui_renderer = GlfwRenderer(self.window)
         self.ui_scale = self._apply_content_scale()
         self.state = state
         self.frame_ui = ViewerFrame(self.ctx, state)
@@ -102,17 +101,18 @@ class ViewerWindow:
         """(window size in screen units, framebuffer size in pixels)."""
         return glfw.get_window_size(self.window), glfw.get_framebuffer_size(self.window)
 
+    frame_sizes = sizes
+
     def frame(self) -> bool:
         """Poll events and draw one frame; False when the window should close."""
-        imgui = self.imgui
         st = self.state
         if glfw.window_should_close(self.window) or st.quit_requested:
             return False
         self.clock.start()
         renders_before = self.frame_ui.renders
         # while dragging or with a job running we redraw continuously; otherwise wait for input
-        busy = st.interacting or (self.frame_ui.panel.busy())
-        glfw.poll_events() if busy or self._scripted else glfw.wait_events_timeout(0.1)
+        busy = st.interacting or self.frame_ui.panel.busy()
+        glfw.poll_events() if busy or self.scripted else glfw.wait_events_timeout(0.1)
         while self._drops:
             actions.report(st, actions.open_path, self._drops.pop(0))
         (ww, wh), (fw, fh) = self.sizes()
@@ -121,70 +121,21 @@ class ViewerWindow:
             self.clock.stop()
             return True
         self.impl.process_inputs()
-        if self.simulate_drag and self.clock.wall_ms:  # frame 0 is a normal full-quality one
-            if not st.interacting:
-                actions.begin_drag(st)
-            actions.orbit(st, 6.0, 0.0)
-        imgui.new_frame()
-        self.frame_ui.draw((ww, wh), (fw / ww, fh / wh))
-        imgui.render()
-        self.ctx.screen.use()
-        self.ctx.viewport = (0, 0, fw, fh)
-        self.ctx.clear(*st.settings.background)
-        _ = self.ctx.error  # clear a pending error so PyOpenGL does not raise it in the ImGui pass
-        self.impl.render(imgui.get_draw_data())
-        while st.screenshot_requests:
-            try:
-                self._screenshot(st.screenshot_requests.pop(0), (fw, fh))
-            except OSError as err:
-                if self._scripted:
-                    raise TagcastError(f"cannot write the screenshot: {err}") from None
-                st.error = f"cannot write the screenshot: {err}"
+        self.draw_frame((ww, wh), (fw / ww, fh / wh), (fw, fh))
         glfw.swap_buffers(self.window)
         self.clock.stop(dragging=st.interacting, rendered=self.frame_ui.renders > renders_before)
         return True
 
-    _scripted = False
-    simulate_drag = False  # scripted runs: from frame 1, orbit 6 px per frame as a mouse drag does
+    step = frame
 
-    def _screenshot(self, path, size) -> None:
-        """Save the current back buffer as PNG (default name: tagcast-<time>.png in the cwd)."""
-        from tagcast.io.atomic import atomic_write_png
+    def _bind_target(self, fb_px) -> None:
+        self.ctx.screen.use()
+        self.ctx.viewport = (0, 0, int(fb_px[0]), int(fb_px[1]))
 
-        if path is None:
-            path = time.strftime("tagcast-%Y%m%d-%H%M%S.png")
-        data = self.ctx.screen.read(viewport=(0, 0, size[0], size[1]), components=3)
-        img = np.frombuffer(data, np.uint8).reshape(size[1], size[0], 3)[::-1]
-        atomic_write_png(path, img, force=True)
-        self.state.status = f"screenshot saved: {path}"
-
-    # ---- loops -----------------------------------------------------------------------------------
-    def run(self, frames: int | None = None, screenshot: str | None = None,
-            stats: str | None = None) -> int:
-        """The event loop.  With ``frames`` it draws that many frames (a screenshot of the last),
-        writes ``stats`` JSON (per-frame wall and CPU ms) and returns; else it runs until closed."""
-        self._scripted = frames is not None
-        try:
-            n = 0
-            while frames is None or n < frames:
-                if frames is not None and n == frames - 1:
-                    if screenshot:
-                        self.state.screenshot_requests.append(screenshot)
-                    if self.simulate_drag:  # the last frame refines, as when the mouse is released
-                        self.simulate_drag = False
-                        actions.end_drag(self.state)
-                if not self.frame():
-                    break
-                n += 1
-            if stats:
-                summary = self.clock.summary()
-                (ww, wh), (fw, fh) = self.sizes()
-                summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
-                               renderer=self.ctx.info.get("GL_RENDERER", ""))
-                atomic_write_text(stats, json.dumps(summary, indent=1), force=True)
-        finally:
-            self.close()
-        return 0
+    def _read_rgb(self, fb_px) -> np.ndarray:
+        w, h = int(fb_px[0]), int(fb_px[1])
+        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
 
     def close(self) -> None:
         if self._closed:

@@ -132,7 +132,7 @@ CORPUS = _build_corpus(_CORPUS_DIR)
 def test_bad_input_gives_one_clean_error_line(name):
     args, file_name = CORPUS[name]
     env = {k: v for k, v in os.environ.items() if k != "TAGCAST_DEBUG"}
-    proc = subprocess.run([sys.executable, "-m", "app", "info", *args], cwd=REPO, env=env,
+    proc = subprocess.run([sys.executable, "-m", "tagcast", "info", *args], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, (name, proc.stderr)
     lines = proc.stderr.strip().splitlines()

@@ -7,7 +7,7 @@ from tests.conftest import REPO
 
 
 def _tagcast(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "app", *args], cwd=REPO, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "tagcast", *args], cwd=REPO, capture_output=True,
                           text=True, timeout=120, env=env)
 
 

@@ -143,7 +143,7 @@ def test_lut_presets_work_as_in_the_viewer(tmp_path):
     from tests.conftest import REPO
 
     out = tmp_path / "fig17.png"
-    res = subprocess.run([sys.executable, "-m", "app", "render", "--demo", "--demo-size", "32",
+    res = subprocess.run([sys.executable, "-m", "tagcast", "render", "--demo", "--demo-size", "32",
                           "--lut", "figure17", "--focus", "1", "--shading", "off", "--size", "48x48",
                           "-o", str(out)], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

@@ -394,3 +394,41 @@ def test_opening_labels_then_undo_back_to_no_labels_renders_each_step(ui):
     ui.frame()
     assert st.labels is None and _share(_view3d(ui), (0, 255, 0)) == 0.0
     assert st.error is None
+
+
+def test_an_exception_inside_a_frame_is_shown_and_later_frames_keep_working(ui, monkeypatch):
+    # a tab that fails half-way (inside its own child windows and IDs): ImGui's frame must still
+    # end, the error must reach the popup, and the next frames must draw normally
+    panel = ui.frame_ui.panel
+    tab = panel.tabs["Objects"]
+    calls = {"n": 0}
+    real_draw = tab.draw
+
+    def failing_draw(imgui, st, frame):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            imgui.begin_child("half-drawn")
+            imgui.push_id("x")
+            raise ValueError("boom")
+        real_draw(imgui, st, frame)
+
+    monkeypatch.setattr(tab, "draw", failing_draw)
+    ui.frame()
+    assert "ValueError: boom" in (ui.state.error or "")
+    ui.frame()                                   # the popup shows; no "Forgot to call Render()"
+    assert "error_ok" in panel.rects
+    ui.click_widget("error_ok")
+    assert ui.state.error is None
+    before = ui.frame()
+    actions.set_visible(ui.state, 7, False)
+    after = ui.frame()
+    assert (before != after).any()               # frames still draw what the state says
+
+
+def test_sizes_that_cannot_make_a_framebuffer_are_one_line_errors(gl_ctx):
+    from tagcast.errors import TagcastError
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    for size in ((0, 0), (0, 100), (100, 0), (-5, 100), (100000, 100)):
+        with pytest.raises(TagcastError, match="headless UI size"):
+            HeadlessUI(ViewerState(), size, ctx=gl_ctx)

@@ -43,7 +43,7 @@ def test_view_demo_runs_frames_and_saves_a_screenshot_of_the_volume(xvfb_display
     env = dict(os.environ, DISPLAY=xvfb_display, XDG_CONFIG_HOME=str(tmp_path / "cfg"))
     env.pop("WAYLAND_DISPLAY", None)
     env.pop("PYOPENGL_PLATFORM", None)
-    res = subprocess.run([sys.executable, "-m", "app", "view", "--demo", "--demo-size", "64",
+    res = subprocess.run([sys.executable, "-m", "tagcast", "view", "--demo", "--demo-size", "64",
                           "--frames", "5", "--size", "960x640", "--screenshot", str(out),
                           "--stats", str(stats)], cwd=tmp_path, env={**env, "PYTHONPATH": str(REPO)},
                          capture_output=True, text=True, timeout=300)

@@ -2,7 +2,8 @@
 
 With ``--frames N`` it draws N frames and exits (``--screenshot OUT.png`` saves the last one,
 ``--stats OUT.json`` writes per-frame wall and CPU milliseconds) — for scripts, CI and the
-benchmark.  Without a display it says so in one line and points to ``tagcast render``.
+benchmark.  With a display that is the real window; without one the same UI, panel included, is
+drawn headless on EGL.  An interactive run without a display says so in one line and exits 2.
 """
 
 from __future__ import annotations
@@ -20,6 +21,22 @@ def _size(text: str) -> tuple[int, int]:
     if not (64 <= w <= 16384 and 64 <= h <= 16384):
         raise TagcastError(f"--size: {w}x{h} is outside 64…16384 pixels per side")
     return w, h
+
+
+def _window(state, size, *, scripted: bool):
+    """The real window where a display can be opened; for a scripted run without one, the same
+    UI headless on EGL."""
+    from tagcast.viewer.window import ViewerWindow, has_display
+
+    if has_display():
+        try:
+            return ViewerWindow(state, size)
+        except TagcastError:
+            if not scripted:
+                raise
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    return HeadlessUI(state, size)
 
 
 def register(sub) -> None:
@@ -61,7 +78,7 @@ def run(args) -> int:
             parent = os.path.dirname(os.path.abspath(path))
             if not os.path.isdir(parent):
                 raise TagcastError(f"{opt} {path}: the folder {parent} does not exist")
-    if not has_display():
+    if not has_display() and args.frames is None:
         raise TagcastError(NO_DISPLAY)
 
     from tagcast.viewer import actions
@@ -86,9 +103,6 @@ def run(args) -> int:
         actions.load_scene(state, vol, labels, lut)
     state.panel_visible = not args.no_panel
 
-    from tagcast.viewer.window import ViewerWindow
-
-    win = ViewerWindow(state, size)
-    if args.simulate_drag:
-        win.simulate_drag = True
-    return win.run(args.frames, args.screenshot, args.stats)
+    host = _window(state, size, scripted=args.frames is not None)
+    host.simulate_drag = args.simulate_drag
+    return host.run(args.frames, args.screenshot, args.stats)

@@ -1,0 +1,145 @@
+"""The frame sequence shared by the glfw window and the headless EGL UI.
+
+A host owns a GL context, an ImGui context and its renderer, and a :class:`ViewerFrame`.  Each
+frame it runs the same steps, written once here:
+
+1. ``imgui.new_frame()``;
+2. :meth:`ViewerFrame.draw` — guarded: an exception inside it must not leave the ImGui frame
+   open (the next ``new_frame`` would assert "Forgot to call Render()" and every later frame would
+   fail).  ImGui's error recovery unwinds the windows, IDs and styles the frame left open, the
+   error is shown in the viewer's error popup, and the viewer goes on;
+3. ``imgui.render()``, bind and clear the host's target, draw the ImGui draw data into it;
+4. save the screenshots asked for (F12, the panel's button, scripted runs).
+
+:meth:`ViewerHost.run` is the scripted loop behind ``tagcast view --frames N --screenshot OUT.png
+--stats S.json``: the glfw window with a display, the headless UI without one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import traceback
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.io.atomic import atomic_write_png, atomic_write_text
+from tagcast.viewer import actions
+
+
+def report_frame_error(state, err: BaseException) -> None:
+    """A frame failed: say so in the viewer (and the traceback on stderr with TAGCAST_DEBUG)."""
+    if isinstance(err, TagcastError):
+        state.error = str(err)
+        return
+    state.error = (f"this frame failed ({type(err).__name__}: {err}); the viewer goes on — "
+                   "rerun with --debug and report it if it repeats")
+    if os.environ.get("TAGCAST_DEBUG"):
+        traceback.print_exception(err, file=sys.stderr)
+
+
+class ViewerHost:
+    """Base of :class:`~tagcast.viewer.window.ViewerWindow` and
+    :class:`~tagcast.viewer.headless_ui.HeadlessUI`.
+
+    Subclasses set ``imgui``, ``imgui_ctx``, ``ctx``, ``state``, ``frame_ui``, ``clock`` and
+    ``ui_renderer`` (the ImGui GL renderer), and implement :meth:`_bind_target` (make the
+    framebuffer to draw into current and set the viewport) and :meth:`_read_rgb`."""
+
+    scripted = False          # a fixed number of frames (errors writing outputs are fatal)
+    simulate_drag = False     # scripted runs: from frame 1, orbit 6 px per frame as a drag does
+
+    def _configure_imgui(self) -> None:
+        """No imgui.ini in the user's folder; error recovery without asserts (see module doc)."""
+        io = self.imgui.get_io()
+        io.set_ini_filename("")
+        io.config_error_recovery = True
+        io.config_error_recovery_enable_assert = False
+
+    # ---- one frame -----------------------------------------------------------------------------
+    def draw_frame(self, size, fb_scale, fb_px) -> None:
+        """Steps 1–4 of the module docstring for a window of ``size`` units, ``fb_px`` pixels."""
+        imgui = self.imgui
+        st = self.state
+        if self.simulate_drag and self.clock.wall_ms:  # frame 0 is a normal full-quality one
+            if not st.interacting:
+                actions.begin_drag(st)
+            actions.orbit(st, 6.0, 0.0)
+        imgui.new_frame()
+        recovery = imgui.internal.ErrorRecoveryState()
+        imgui.internal.error_recovery_store_state(recovery)
+        try:
+            self.frame_ui.draw(size, fb_scale)
+        except Exception as err:  # noqa: BLE001 - one bad frame must not take the viewer down
+            imgui.internal.error_recovery_try_to_recover_state(recovery)
+            report_frame_error(st, err)
+        imgui.render()
+        self._bind_target(fb_px)
+        self.ctx.clear(*st.settings.background)
+        _ = self.ctx.error  # moderngl may leave a harmless pending error; PyOpenGL would raise it
+        self.ui_renderer.render(imgui.get_draw_data())
+        while st.screenshot_requests:
+            self._save_screenshot(st.screenshot_requests.pop(0), fb_px)
+
+    def _bind_target(self, fb_px) -> None:
+        raise NotImplementedError
+
+    def _read_rgb(self, fb_px) -> np.ndarray:
+        """The target's pixels, (H, W, 3) uint8, row 0 at the top."""
+        raise NotImplementedError
+
+    def _save_screenshot(self, path, fb_px) -> None:
+        """Save the whole window as PNG (default name: tagcast-<time>.png in the cwd)."""
+        if path is None:
+            path = time.strftime("tagcast-%Y%m%d-%H%M%S.png")
+        try:
+            atomic_write_png(path, self._read_rgb(fb_px), force=True)
+        except (OSError, TagcastError) as err:
+            if self.scripted:
+                raise TagcastError(f"cannot write the screenshot {path}: {err}") from None
+            self.state.error = f"cannot write the screenshot {path}: {err}"
+            return
+        self.state.status = f"screenshot saved: {path}"
+
+    # ---- scripted runs -------------------------------------------------------------------------
+    def frame_sizes(self):
+        """(window size in units, framebuffer size in pixels) of the current frame."""
+        raise NotImplementedError
+
+    def step(self) -> bool:
+        """One frame of the loop; False when the viewer should close."""
+        raise NotImplementedError
+
+    def run(self, frames: int | None = None, screenshot: str | None = None,
+            stats: str | None = None) -> int:
+        """The loop.  With ``frames`` it draws that many frames (``screenshot`` saves the last),
+        writes ``stats`` JSON (per-frame wall and CPU ms) and returns; else it runs until closed."""
+        self.scripted = frames is not None
+        try:
+            n = 0
+            while frames is None or n < frames:
+                if frames is not None and n == frames - 1:
+                    if screenshot:
+                        self.state.screenshot_requests.append(screenshot)
+                    if self.simulate_drag:  # the last frame refines, as when the mouse is released
+                        self.simulate_drag = False
+                        actions.end_drag(self.state)
+                if not self.step():
+                    break
+                n += 1
+            if stats:
+                summary = self.clock.summary()
+                (ww, wh), (fw, fh) = self.frame_sizes()
+                summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
+                               renderer=self.ctx.info.get("GL_RENDERER", ""),
+                               host=type(self).__name__)
+                atomic_write_text(stats, json.dumps(summary, indent=1), force=True)
+        finally:
+            self.close()
+        return 0
+
+    def close(self) -> None:
+        raise NotImplementedError
