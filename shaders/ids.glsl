@@ -4,7 +4,7 @@
 // be filtered).  Voxel (i, j, k) has its centre at continuous voxel coordinate p = (i, j, k).
 // Focus comes first: an ID whose LUT alpha is 0 (hidden or transparent) counts as anonymous 0
 // BEFORE any interpolation, so hiding an object removes it without a halo.  The rules follow
-// app/sampling_reference.py exactly (clamp-to-edge cells, corner order k = dx + 2dy + 4dz,
+// app/renderer/sampling_reference.py exactly (clamp-to-edge cells, corner order k = dx + 2dy + 4dz,
 // ties to the smaller ID); the tests compare the two at sample points.
 //
 //   nearest     the ID of the nearest voxel (exact .5 rounds up, like GL_NEAREST)

@@ -39,6 +39,12 @@
 // footprint holds a single ID, which one — every rule returns that ID there, so samples in such
 // a brick read neither the ID texture nor the LUT's focus.
 //
+// Structure: main() reads build_ray → clip_ray → march → write_outputs.  march() walks the step
+// grid; per sample it asks skip_empty_brick (SKIP) whether to jump, then calls sample_step, which
+// is the mode's step function — baseline_step, rgba_step or id_step (ID rule, then the two-level
+// compositing through begin_segment / object_sample / end_segment) — returning true at early ray
+// termination.
+//
 // Outputs: colour (premultiplied front-to-back result over the background) and an integer
 // target (first visible compact ID, samples taken, samples inside visible objects, samples
 // skipped) for picking, the cost view and the benchmark.  COST_VIEW paints samples per pixel as a
@@ -190,109 +196,177 @@ void context_sample(vec3 p, float opacity, vec3 view_eye) {
     g_acc += (1.0 - g_acc.a) * vec4(col * a, a);
 }
 
-void main() {
+// ---- the ray ------------------------------------------------------------------------------------
+struct Ray {
+    vec3 o;         // origin in voxel coordinates (on the near plane)
+    vec3 d;         // voxels per millimetre of ray
+    vec3 inv_d;
+    vec3 view_eye;  // eye-space direction from a sample towards the eye
+};
+
+// The ray through this pixel's centre: built in patient space from the inverse view-projection,
+// carried into voxel space by the inverse affine.
+Ray build_ray() {
     vec2 ndc = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw * 2.0 - 1.0;
     vec4 a = u_inv_view_proj * vec4(ndc, -1.0, 1.0);
     vec4 b = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
     vec3 start_w = a.xyz / a.w;
     vec3 dir_w = normalize(b.xyz / b.w - start_w);
-    vec3 view_eye = -normalize(u_world_to_eye * dir_w);
-    vec3 o = (u_world_to_vox * vec4(start_w, 1.0)).xyz;
-    vec3 d = mat3(u_world_to_vox) * dir_w;           // voxels per millimetre of ray
-    d = mix(d, vec3(1e-12), lessThan(abs(d), vec3(1e-12)));
-    vec3 inv_d = 1.0 / d;
+    Ray r;
+    r.view_eye = -normalize(u_world_to_eye * dir_w);
+    r.o = (u_world_to_vox * vec4(start_w, 1.0)).xyz;
+    vec3 d = mat3(u_world_to_vox) * dir_w;
+    r.d = mix(d, vec3(1e-12), lessThan(abs(d), vec3(1e-12)));
+    r.inv_d = 1.0 / r.d;
+    return r;
+}
 
-    vec3 t0 = (u_box_lo - o) * inv_d, t1 = (u_box_hi - o) * inv_d;
+// Clip the ray to the volume box ∩ crop box; the samples k_first..k_last (t = k · Δs) lie inside.
+// False when the ray misses the box.
+bool clip_ray(Ray r, out int k_first, out int k_last) {
+    vec3 t0 = (u_box_lo - r.o) * r.inv_d, t1 = (u_box_hi - r.o) * r.inv_d;
     vec3 tmin = min(t0, t1), tmax = max(t0, t1);
     float t_near = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
     float t_far = min(min(tmax.x, tmax.y), tmax.z);
+    k_first = int(ceil(t_near / u_step_mm));
+    k_last = int(floor(t_far / u_step_mm));
+    return t_near < t_far;
+}
 
-    uint n_samples = 0u, n_inside = 0u, n_skipped = 0u;
-    if (t_near < t_far) {
-        int k = int(ceil(t_near / u_step_mm));
-        int k_end = int(floor(t_far / u_step_mm));
-        vec3 n_minus_1 = vec3(u_shape - 1);
-        while (k <= k_end) {
-            vec3 p = o + (float(k) * u_step_mm) * d;
-#ifdef SKIP
-            ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), n_minus_1) / float(BRICK))), u_brick_grid - 1);
-            uint code = texelFetch(u_bricks, bi, 0).r;
-            if (code == 0u) {
-                end_segment();
-                // the brick as a box in p-space; the outer bricks extend past the grid because
-                // clamp-to-edge maps those samples into them
-                vec3 lo = mix(vec3(bi * BRICK), vec3(-1e9), equal(bi, ivec3(0)));
-                vec3 hi = mix(vec3((bi + 1) * BRICK), vec3(1e9), equal(bi, u_brick_grid - 1));
-                vec3 te = max((lo - o) * inv_d, (hi - o) * inv_d);
-                float t_exit = min(min(te.x, te.y), te.z);
-                // conservative by 1e-3 steps: a sample right at the exit is evaluated, never skipped
-                int k_next = max(int(ceil(t_exit / u_step_mm - 1e-3)), k + 1);
-                k_next = min(k_next, k_end + 1);
-                n_skipped += uint(k_next - k);
-                k = k_next;
-                continue;
-            }
-            g_need_focus = (code & 2u) != 0u;
-            uint uniform_id = code >> 2;
-#else
-            const uint uniform_id = 0u;
-#endif
-            n_samples += 1u;
-#if defined(MODE_BASELINE)
-            context_sample(p, 1.0, view_eye);
-            if (g_acc.a >= u_ert) break;
-#elif defined(MODE_RGBA)
-            vec4 c;
-            if (uniform_id != 0u) c = lut_rgba(uniform_id); else c = sample_rgba(p);
-            if (c.a > 0.0) {
-                n_inside += 1u;
-                if (g_first_id == 0u) g_first_id = sample_nearest(p);
-                float al = correct_alpha(c.a);
-                vec3 col = c.rgb;   // the interpolated (straight) colour, as GL_LINEAR gives it
+// ---- per-mode sample steps: each returns true when the ray may stop (early ray termination) -----
+uint g_n_samples = 0u;   // samples evaluated
+uint g_n_inside = 0u;    // of those, inside a visible object
+uint g_n_skipped = 0u;   // samples jumped over by SKIP
+
+// MODE_BASELINE: standard ray casting through the global transfer function.
+bool baseline_step(vec3 p, vec3 view_eye) {
+    context_sample(p, 1.0, view_eye);
+    return g_acc.a >= u_ert;
+}
+
+// MODE_RGBA: the 8 corners' LUT colours interpolated (uniform_id != 0: the brick holds one ID).
+bool rgba_step(vec3 p, uint uniform_id, vec3 view_eye) {
+    vec4 c;
+    if (uniform_id != 0u) c = lut_rgba(uniform_id); else c = sample_rgba(p);
+    if (c.a > 0.0) {
+        g_n_inside += 1u;
+        if (g_first_id == 0u) g_first_id = sample_nearest(p);
+        float al = correct_alpha(c.a);
+        vec3 col = c.rgb;   // the interpolated (straight) colour, as GL_LINEAR gives it
 #ifdef SHADING
-                col = phong(col, eye_normal(intensity_gradient(p), view_eye), view_eye);
+        col = phong(col, eye_normal(intensity_gradient(p), view_eye), view_eye);
 #endif
-                g_acc += (1.0 - g_acc.a) * vec4(col * al, al);
-            }
-#ifdef CONTEXT
-            else context_sample(p, u_context_opacity, view_eye);
-#endif
-            if (g_acc.a >= u_ert) break;
-#else
-            uint id = uniform_id;
-            g_cell_ok = false;   // set by the cell rules when they read a cell at this sample
-            if (id == 0u) {
-#if defined(MODE_NEAREST)
-                id = sample_nearest(p);
-#elif defined(MODE_SNAP)
-                id = sample_snap(p);
-#else
-                id = sample_membership(p);
-#endif
-            }
-            if (id != g_seg) {
-                end_segment();
-                if (id != 0u) begin_segment(id, p, view_eye);
-            }
-            if (id != 0u) {
-                n_inside += 1u;
-                object_sample(p, view_eye);
-                if (g_acc.a + (1.0 - g_acc.a) * g_loc.a >= u_ert) break;
-            } else {
-#ifdef CONTEXT
-                context_sample(p, u_context_opacity, view_eye);
-                if (g_acc.a >= u_ert) break;
-#endif
-            }
-#endif
-            k += 1;
-        }
-        end_segment();
+        g_acc += (1.0 - g_acc.a) * vec4(col * al, al);
     }
+#ifdef CONTEXT
+    else context_sample(p, u_context_opacity, view_eye);
+#endif
+    return g_acc.a >= u_ert;
+}
+
+// The ID at p by this build's sampling rule (uniform_id != 0: the brick holds one ID).
+uint sample_id(vec3 p, uint uniform_id) {
+    if (uniform_id != 0u) return uniform_id;
+    g_cell_ok = false;   // set by the cell rules when they read a cell at this sample
+#if defined(MODE_NEAREST)
+    return sample_nearest(p);
+#elif defined(MODE_SNAP)
+    return sample_snap(p);
+#else
+    return sample_membership(p);
+#endif
+}
+
+// MODE_NEAREST / SNAP / MEMBERSHIP: an ID first, then two-level compositing — a change of ID
+// closes the open object segment and opens the next one.
+bool id_step(vec3 p, uint uniform_id, vec3 view_eye) {
+    uint id = sample_id(p, uniform_id);
+    if (id != g_seg) {
+        end_segment();
+        if (id != 0u) begin_segment(id, p, view_eye);
+    }
+    if (id != 0u) {
+        g_n_inside += 1u;
+        object_sample(p, view_eye);
+        return g_acc.a + (1.0 - g_acc.a) * g_loc.a >= u_ert;
+    }
+#ifdef CONTEXT
+    context_sample(p, u_context_opacity, view_eye);
+    return g_acc.a >= u_ert;
+#else
+    return false;
+#endif
+}
+
+bool sample_step(vec3 p, uint uniform_id, vec3 view_eye) {
+#if defined(MODE_BASELINE)
+    return baseline_step(p, view_eye);
+#elif defined(MODE_RGBA)
+    return rgba_step(p, uniform_id, view_eye);
+#else
+    return id_step(p, uniform_id, view_eye);
+#endif
+}
+
+// ---- space skipping -------------------------------------------------------------------------
+#ifdef SKIP
+// The brick code at sample k (position p).  Code 0 (no in-focus ID in the brick's footprint):
+// closes the open segment and returns the first k past the brick's exit (> k), counting the
+// samples jumped over.  Otherwise returns k itself, sets g_need_focus and the brick's single ID
+// in uniform_id (0 when it holds several).
+int skip_empty_brick(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
+    ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), vec3(u_shape - 1)) / float(BRICK))), u_brick_grid - 1);
+    uint code = texelFetch(u_bricks, bi, 0).r;
+    uniform_id = code >> 2;
+    if (code != 0u) {
+        g_need_focus = (code & 2u) != 0u;
+        return k;
+    }
+    end_segment();
+    // the brick as a box in p-space; the outer bricks extend past the grid because
+    // clamp-to-edge maps those samples into them
+    vec3 lo = mix(vec3(bi * BRICK), vec3(-1e9), equal(bi, ivec3(0)));
+    vec3 hi = mix(vec3((bi + 1) * BRICK), vec3(1e9), equal(bi, u_brick_grid - 1));
+    vec3 te = max((lo - r.o) * r.inv_d, (hi - r.o) * r.inv_d);
+    float t_exit = min(min(te.x, te.y), te.z);
+    // conservative by 1e-3 steps: a sample right at the exit is evaluated, never skipped
+    int k_next = max(int(ceil(t_exit / u_step_mm - 1e-3)), k + 1);
+    k_next = min(k_next, k_last + 1);
+    g_n_skipped += uint(k_next - k);
+    return k_next;
+}
+#endif
+
+// ---- march and write ------------------------------------------------------------------------
+// Samples k_first..k_last of the ray, front to back, until early ray termination.
+void march(Ray r, int k_first, int k_last) {
+    int k = k_first;
+    while (k <= k_last) {
+        vec3 p = r.o + (float(k) * u_step_mm) * r.d;
+        uint uniform_id = 0u;
+#ifdef SKIP
+        int k_next = skip_empty_brick(r, p, k, k_last, uniform_id);
+        if (k_next != k) { k = k_next; continue; }
+#endif
+        g_n_samples += 1u;
+        if (sample_step(p, uniform_id, r.view_eye)) break;
+        k += 1;
+    }
+    end_segment();
+}
+
+void write_outputs() {
 #ifdef COST_VIEW
-    f_color = vec4(heat(float(n_samples) / u_cost_scale), 1.0);
+    f_color = vec4(heat(float(g_n_samples) / u_cost_scale), 1.0);
 #else
     f_color = g_acc + (1.0 - g_acc.a) * vec4(u_background.rgb * u_background.a, u_background.a);
 #endif
-    f_info = uvec4(g_first_id, n_samples, n_inside, n_skipped);
+    f_info = uvec4(g_first_id, g_n_samples, g_n_inside, g_n_skipped);
+}
+
+void main() {
+    Ray ray = build_ray();
+    int k_first, k_last;
+    if (clip_ray(ray, k_first, k_last)) march(ray, k_first, k_last);
+    write_outputs();
 }

@@ -4,11 +4,13 @@
 // u_normal_to_eye = mat3(view) · transpose(world_to_voxel), which is right for any affine,
 // anisotropic spacing included.  For an object the gradient is that of its smoothed membership:
 // the Gaussian-smoothed (σ = 1 voxel) gradient of the nearest voxel's own-object indicator,
-// precomputed per boundary voxel on the CPU (app/gpu/normals.py).  Raw ID differences would give
+// precomputed per boundary voxel on the CPU (app/renderer/normals.py).  Raw ID differences would give
 // blocky facets, and 48 ID fetches per object entry are too slow on a CPU rasteriser.  For the
 // baseline/context, and with normals_from = intensity, it is the intensity gradient (central
 // differences, h = 1 voxel).  Lighting is two-sided (the normal is turned towards the viewer)
 // because the stored gradient belongs to the nearest voxel's object, which may be the neighbour.
+
+#include "ids.glsl"   // u_shape, and the cell the ID rule last read (g_cell_*) for membership_normal
 
 uniform sampler3D u_intensity;  // normalised to [0, 1], LINEAR
 uniform sampler2D u_tf;         // 256 x 1 RGBA over normalised intensity
