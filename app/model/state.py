@@ -194,6 +194,8 @@ class ViewerState:
     camera_revision: int = 0
     screenshot_requests: list = field(default_factory=list)
     quit_requested: bool = False
+    editor: object = None            # the Segment editor's tool, brush and seeds (viewer.editing)
+    label_regions: list = field(default_factory=list)  # (labels_revision, box) of region edits
     _stats: ObjectStats | None = None
     _stats_key: object = None
 
