@@ -4,12 +4,14 @@ Public API::
 
     load_volume(path, *, series_uid=None) -> Volume
     load_labels(path, *, like=None) -> LabelVolume
-    write_labels(labels, path, *, force=False) -> Path
+    write_labels(labels, path, *, force=False, lut=None) -> Path
     write_volume(volume, path, *, force=False) -> Path
     check_gl_texture_size(shape, limit=2048, *, path=None)
 
-Formats: NIfTI, NRRD, DICOM series folders and (multi-frame) files, TIFF stacks, NumPy
-.npy/.npz, PNG/JPEG/BMP and 2D TIFF.  One module per format family; ``load`` dispatches,
+Formats: NIfTI, NRRD, 3D Slicer segmentations (.seg.nrrd, with segment names and colours),
+MetaImage (.mha/.mhd), DICOM series folders and (multi-frame) files, folders of per-structure
+NIfTI masks (TotalSegmentator), TIFF stacks, NumPy .npy/.npz, PNG/JPEG/BMP and 2D TIFF.
+Label files that carry names and colours put them in ``LabelVolume.metadata["lut"]``.  One module per format family; ``load`` dispatches,
 ``validation`` holds the checks that turn bad input into one-line errors, ``writers`` the
 atomic writers, ``geometry`` the RAS canonicalisation.
 """

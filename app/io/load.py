@@ -17,18 +17,23 @@ from tagcast.model.volume import Volume
 from tagcast.io.geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
 from tagcast.io.validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
 
-SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), DICOM (a series folder or a .dcm file), "
-             "TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
+SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), 3D Slicer segmentations (.seg.nrrd), "
+             "MetaImage (.mha, .mhd), DICOM (a series folder or a .dcm file), a folder of "
+             "per-structure NIfTI masks (labels), TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
 _SUFFIX_FORMAT = {".nii": "nifti", ".nii.gz": "nifti", ".nrrd": "nrrd", ".nhdr": "nrrd",
+                  ".seg.nrrd": "seg-nrrd", ".mha": "metaimage", ".mhd": "metaimage",
                   ".dcm": "dicom", ".dicom": "dicom", ".ima": "dicom", ".tif": "tiff",
                   ".tiff": "tiff", ".npy": "numpy", ".npz": "numpy", ".png": "image",
                   ".jpg": "image", ".jpeg": "image", ".bmp": "image"}
 
 
 def detect_format(path: Path) -> str:
-    """One of "dicom-folder", "dicom", "nifti", "nrrd", "tiff", "numpy", "image"."""
+    """One of "dicom-folder", "mask-folder", "dicom", "nifti", "nrrd", "seg-nrrd", "metaimage",
+    "tiff", "numpy", "image"."""
     if path.is_dir():
-        return "dicom-folder"
+        from tagcast.io.mask_folder import is_mask_folder
+
+        return "mask-folder" if is_mask_folder(path) else "dicom-folder"
     name = path.name.lower()
     for suffix in sorted(_SUFFIX_FORMAT, key=len, reverse=True):
         if name.endswith(suffix):
@@ -38,7 +43,7 @@ def detect_format(path: Path) -> str:
     if len(head) >= 132 and head[128:132] == b"DICM":
         return "dicom"
     if head.startswith(b"NRRD000"):
-        return "nrrd"
+        return "seg-nrrd" if b"\nSegment0_" in _nrrd_header_bytes(path) else "nrrd"
     if len(head) >= 348 and head[344:348] in (b"n+1\0", b"ni1\0", b"n+2\0"):
         return "nifti"
     if head.startswith(b"\x93NUMPY") or head.startswith(b"PK\x03\x04"):
@@ -71,10 +76,16 @@ def _read_raw(path, series_uid: str | None) -> RawImage:
             raise TagcastError(f"this file belongs to series {raw.metadata.get('series_uid')}, "
                                f"not {series_uid}", path=p)
         return raw
-    if fmt == "nifti":
+    if fmt == "mask-folder":
+        from tagcast.io.mask_folder import read
+    elif fmt == "nifti":
         from tagcast.io.nifti import read
     elif fmt == "nrrd":
         from tagcast.io.nrrd_io import read
+    elif fmt == "seg-nrrd":
+        from tagcast.io.seg_nrrd import read
+    elif fmt == "metaimage":
+        from tagcast.io.metaimage import read
     elif fmt == "tiff":
         from tagcast.io.tiff import read
     elif fmt == "numpy":
@@ -152,6 +163,8 @@ def load_labels(path, *, like: Volume | None = None) -> LabelVolume:
         data, affine = to_canonical(data, raw.affine)
         spacing = spacing_from_affine(affine)
     if like is not None:
+        if "reference_extent_offset" in raw.metadata and not raw.is_2d:
+            data, affine = _place_on_grid(p, data, affine, like, raw.warnings)
         _check_same_grid(p, data.shape, affine, like)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
     meta.pop("source_dtype", None)
@@ -173,6 +186,37 @@ def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:
             f"labels grid does not match {ref}: labels shape {_fmt(shape)} affine "
             f"{format_affine(affine)} vs volume shape {_fmt(like_shape)} affine "
             f"{format_affine(like.affine)}; resample the labels onto the volume's grid", path=path)
+
+
+def _place_on_grid(path: Path, data: np.ndarray, affine, like: Volume, warnings: list):
+    """Put a cropped segmentation (Slicer saves only the segments' extent) into ``like``'s grid.
+
+    Only when the axes agree and the crop's first voxel sits on a voxel of the volume: the
+    labels are copied into place, never resampled.  Anything else goes to the grid check.
+    """
+    like_shape = tuple(like.spatial_shape)
+    if like.is_2d or tuple(data.shape) == like_shape:
+        return data, affine
+    ref = np.asarray(like.affine, float)
+    offset = np.linalg.solve(ref[:3, :3], np.asarray(affine, float)[:3, 3] - ref[:3, 3])
+    start = np.round(offset).astype(int)
+    end = start + np.array(data.shape)
+    spacing = min(spacing_from_affine(ref))
+    if (np.abs(offset - start).max() > 0.01 or np.any(start < 0) or np.any(end > like_shape)
+            or np.abs(np.asarray(affine)[:3, :3] - ref[:3, :3]).max() > max(1e-3, 0.01 * spacing)):
+        return data, affine
+    full = np.zeros(like_shape, data.dtype)
+    full[start[0]:end[0], start[1]:end[1], start[2]:end[2]] = data
+    warnings.append(f"the segmentation covers voxels {tuple(start.tolist())}..{tuple((end - 1).tolist())} of the volume's "
+                    f"{_fmt(like_shape)} grid (saved cropped); placed there, background elsewhere")
+    return full, ref.copy()
+
+
+def _nrrd_header_bytes(path: Path, limit: int = 1 << 20) -> bytes:
+    """The text header of an NRRD file (up to the blank line), at most ``limit`` bytes."""
+    with open(path, "rb") as fh:
+        head = fh.read(limit)
+    return head.split(b"\n\n", 1)[0]
 
 
 def _fmt(shape) -> str:

@@ -34,8 +34,23 @@ def read(path: Path) -> RawImage:
         header = nrrd.read_header(str(path))
         _check_size(path, header, nrrd.reader)
         data, header = nrrd.read(str(path), index_order="F")
-    warnings: list[str] = []
     data, directions = _spatial_axes(path, data, header)
+    affine, warnings = affine_from_header(path, header, directions, data.ndim)
+    if data.ndim == 2:
+        data = data[:, :, None]
+    space = str(header.get("space", "")).lower()
+    meta = {"format": "NRRD", "source_dtype": str(data.dtype), "nrrd_space": space or None}
+    return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
+
+
+def affine_from_header(path: Path, header: dict, directions, ndim: int) -> tuple[np.ndarray, list[str]]:
+    """RAS voxel→mm affine of the spatial axes from ``space``/``space directions``/``origin``.
+
+    ``directions`` is the (ndim, 3) block of the spatial axes' rows (None when the header has
+    none: then ``spacings``, else 1 mm, is assumed and a warning says so).  Also used by the
+    ``.seg.nrrd`` reader, whose 4D files carry a non-spatial "list" axis first.
+    """
+    warnings: list[str] = []
     space = str(header.get("space", "")).lower()
     units = [str(u).lower() for u in header.get("space units", [])]
     scale = _LENGTH_TO_MM.get(units[0], None) if units else 1.0
@@ -57,19 +72,15 @@ def read(path: Path) -> RawImage:
         affine = np.eye(4)
         affine[:3, :3] = (directions * flip[None, :]).T * scale
         affine[:3, 3] = origin * flip * scale
+        return affine, warnings
+    spacings = np.asarray(header.get("spacings", [np.nan] * ndim), float)[:ndim]
+    if spacings.size != ndim or not np.all(np.isfinite(spacings)) or np.any(spacings <= 0):
+        spacings = np.ones(ndim)
+        warnings.append("the NRRD header has no space directions or spacings; assumed 1 mm "
+                        "voxels in RAS order")
     else:
-        spacings = np.asarray(header.get("spacings", [np.nan] * data.ndim), float)[: data.ndim]
-        if spacings.size != data.ndim or not np.all(np.isfinite(spacings)) or np.any(spacings <= 0):
-            spacings = np.ones(data.ndim)
-            warnings.append("the NRRD header has no space directions or spacings; assumed 1 mm "
-                            "voxels in RAS order")
-        else:
-            warnings.append("the NRRD header has no space; assumed RAS axes with its spacings")
-        affine = np.diag(list(spacings * scale) + [1.0] * (4 - data.ndim))
-    if data.ndim == 2:
-        data = data[:, :, None]
-    meta = {"format": "NRRD", "source_dtype": str(data.dtype), "nrrd_space": space or None}
-    return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
+        warnings.append("the NRRD header has no space; assumed RAS axes with its spacings")
+    return np.diag(list(spacings * scale) + [1.0] * (4 - ndim)), warnings
 
 
 def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:

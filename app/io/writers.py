@@ -1,4 +1,4 @@
-"""Atomic writers for labels and volumes: NIfTI, NRRD (3D) and PNG (2D).
+"""Atomic writers for labels and volumes: NIfTI, NRRD, Slicer ``.seg.nrrd``, MetaImage (3D), PNG (2D).
 
 Nothing is ever half-written: the data goes to a hidden temporary file in the target folder,
 which replaces the target with ``os.replace`` only once it is complete (same folder, so the
@@ -8,6 +8,7 @@ An existing target is only replaced with ``force=True`` (the CLI's ``--force``).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,9 @@ from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume
 from tagcast.model.volume import Volume
 
-WRITE_SUFFIXES = (".nii.gz", ".nii", ".nrrd", ".png")
+WRITE_SUFFIXES = (".nii.gz", ".nii", ".seg.nrrd", ".nrrd", ".mha", ".mhd", ".png")
+_SUFFIX_KIND = ((".nii.gz", "nifti"), (".nii", "nifti"), (".seg.nrrd", "seg-nrrd"), (".nrrd", "nrrd"),
+                (".mha", "metaimage"), (".mhd", "metaimage"), (".png", "png"))
 
 
 def smallest_int_dtype(lo: int, hi: int) -> np.dtype:
@@ -34,22 +37,48 @@ def smallest_int_dtype(lo: int, hi: int) -> np.dtype:
 
 
 def write_kind(path) -> str:
-    """"nifti", "nrrd" or "png" from the file name; TagcastError for anything else."""
+    """"nifti", "nrrd", "seg-nrrd", "metaimage", "png" from the file name, "mask-folder" for a
+    name ending in ``/``; TagcastError otherwise."""
+    if str(path).endswith(("/", os.sep)):
+        return "mask-folder"
     name = Path(path).name.lower()
-    for suffix, kind in ((".nii.gz", "nifti"), (".nii", "nifti"), (".nrrd", "nrrd"), (".png", "png")):
+    for suffix, kind in _SUFFIX_KIND:
         if name.endswith(suffix):
             return kind
     raise TagcastError("cannot tell the output format from the name; end it with .nii.gz, "
-                       ".nii or .nrrd (or .png for 2D)", path=path)
+                       ".nii, .nrrd, .seg.nrrd, .mha or .mhd (or .png for 2D), or with / for a "
+                       "folder of masks", path=path)
 
 
-def write_labels(labels: LabelVolume, path, *, force: bool = False) -> Path:
+def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) -> Path:
     """Write labels in their FILE values (``labels.original()``), smallest fitting integer dtype.
 
-    3D labels → NIfTI (``.nii``/``.nii.gz``) or NRRD (``.nrrd``) with the labels' RAS affine;
-    2D labels → PNG (8 or 16 bit, non-negative values).  Returns the written path.
+    Parameters
+    ----------
+    labels : LabelVolume
+    path : str or Path
+        The format comes from the name: ``.nii``/``.nii.gz`` (NIfTI), ``.nrrd``, ``.seg.nrrd``
+        (3D Slicer segmentation, one layer), ``.mha``/``.mhd`` (MetaImage), ``.png`` (2D labels,
+        8 or 16 bit, non-negative values); a name ending in ``/`` is a folder of one binary
+        ``<name>.nii.gz`` mask per label (see :mod:`tagcast.io.mask_folder`).
+    force : bool
+        Replace an existing file (otherwise a TagcastError).
+    lut : LookupTable, optional
+        Names and colours written into a ``.seg.nrrd`` (``SegmentN_Name``/``_Color``); without
+        it the labels' own (``labels.metadata["lut"]``, e.g. read from a ``.seg.nrrd`` or a mask
+        folder) are used; a mask folder takes its file names from it.  Other formats carry no
+        names and ignore it.
+
+    Returns
+    -------
+    Path
+        The written file.
     """
     kind = write_kind(path)
+    if kind == "mask-folder":
+        from tagcast.io import mask_folder
+
+        return mask_folder.write(labels, path, force=force, lut=lut)
     values = np.asarray(labels.values, dtype=np.int64)
     dtype = smallest_int_dtype(int(values.min()), int(values.max()))
     data = values.astype(dtype)[labels.ids]
@@ -61,6 +90,14 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False) -> Path:
                                "PNG (0..65535)", path=path)
         from tagcast.io.image2d import write_png
         return atomic_write(path, lambda tmp: write_png(data, tmp), force=force)
+    if kind == "seg-nrrd":
+        from tagcast.io import seg_nrrd
+
+        _check_3d(data, path)
+        table = lut if lut is not None else labels.metadata.get("lut")
+        segments = labels.metadata.get("segments")
+        return atomic_write(path, lambda tmp: seg_nrrd.write(data, labels.affine, tmp, lut=table,
+                                                             segments=segments), force=force)
     return _write_3d(kind, data, labels.affine, path, force)
 
 
@@ -79,13 +116,26 @@ def write_volume(volume: Volume, path, *, force: bool = False) -> Path:
     return _write_3d(kind, data, volume.affine, path, force)
 
 
-def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool) -> Path:
+def _check_3d(data: np.ndarray, path) -> None:
     if data.ndim != 3:
         raise TagcastError(f"expected 3D data, got shape {data.shape}", path=path)
+
+
+def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool) -> Path:
+    _check_3d(data, path)
     if kind == "png":
         raise TagcastError("PNG holds 2D images only; use .nii.gz or .nrrd for 3D", path=path)
+    if kind in ("seg-nrrd", "mask-folder"):
+        raise TagcastError("a .seg.nrrd or a mask folder holds labels; write a volume as .nrrd, "
+                           ".nii.gz or .mha", path=path)
     if kind == "nifti":
         from tagcast.io.nifti import write
+    elif kind == "metaimage":
+        from tagcast.io import metaimage
+
+        if Path(path).name.lower().endswith(".mhd"):
+            return metaimage.write_detached(data, affine, path, force=force)
+        write = metaimage.write
     else:
         from tagcast.io.nrrd_io import write
     return atomic_write(path, lambda tmp: write(data, affine, tmp), force=force)

@@ -141,7 +141,7 @@ def test_failed_write_leaves_no_partial_file_and_keeps_the_old_one(tmp_path, mon
 def test_bad_output_names(tmp_path):
     labels = load_labels(_save(tmp_path / "a.nii", _labels_array("uint8", [0, 1])))
     with pytest.raises(TagcastError, match="end it with .nii.gz"):
-        write_labels(labels, tmp_path / "x.mha")
+        write_labels(labels, tmp_path / "x.vtk")
     with pytest.raises(TagcastError, match="does not exist; create it first"):
         write_labels(labels, tmp_path / "nowhere" / "x.nii")
 

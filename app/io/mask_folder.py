@@ -1,0 +1,214 @@
+"""A folder of per-structure binary masks (TotalSegmentator's default output) as one label volume.
+
+TotalSegmentator writes ``segmentations/<structure>.nii.gz``, one binary NIfTI per class, all on
+the scan's grid.  Each mask becomes one object named after its file (``liver.nii.gz`` →
+"liver").  Label values: when every name is a TotalSegmentator "total" class, its class ID
+(``liver`` → 5, the same values as TotalSegmentator's multi-label output, with its anatomical
+colours); otherwise 1…N in file-name order with default colours.  Empty masks (TotalSegmentator
+writes every class) add no object.  Masks on different grids, non-binary masks and overlapping
+masks are errors naming the files (and, for overlaps, the voxel count).
+
+:func:`write` does the reverse: one ``<name>.nii.gz`` per label, names from the LUT.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.io.geometry import format_affine, grids_match
+from tagcast.io.validation import RawImage
+from tagcast.model.lut import LookupTable, LutEntry, default_colour
+
+MASK_SUFFIXES = (".nii.gz", ".nii")
+_MAX_OVERLAPS_NAMED = 3
+
+
+def mask_files(folder: Path) -> list[Path]:
+    """The NIfTI files directly in ``folder`` (hidden files skipped), sorted by name."""
+    return sorted((p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")
+                   and p.name.lower().endswith(MASK_SUFFIXES)), key=lambda p: p.name.lower())
+
+
+def is_mask_folder(folder: Path) -> bool:
+    """True when a folder holds NIfTI files (a DICOM series folder holds none)."""
+    try:
+        return bool(mask_files(folder))
+    except OSError:
+        return False
+
+
+def structure_name(path: Path) -> str:
+    """The structure name from a mask's file name: ``liver.nii.gz`` → ``liver``."""
+    name = path.name
+    for suffix in MASK_SUFFIXES:
+        if name.lower().endswith(suffix):
+            return name[: -len(suffix)]
+    return name
+
+
+def read(folder: Path) -> RawImage:
+    """Read every mask in ``folder`` into one label array (file axis order) with a RAS affine.
+
+    ``metadata["lut"]`` holds the names (and colours); ``metadata["masks"]`` lists, per file,
+    its name, label value and voxel count.
+    """
+    from tagcast.io import nifti
+
+    files = mask_files(folder)
+    if not files:
+        raise TagcastError("holds no .nii/.nii.gz masks", path=folder)
+    names = [structure_name(p) for p in files]
+    _check_unique(names, files, folder)
+    values = _label_values(names)
+    first = nifti.read(files[0])
+    shape, affine = first.data.shape, first.affine
+    dtype = np.uint8 if max(values) <= 255 else np.uint16
+    labels = np.zeros(shape, dtype)
+    overlaps: dict[tuple[int, int], int] = {}
+    counts = []
+    for path, name, value in zip(files, names, values):
+        raw = first if path == files[0] else nifti.read(path)
+        _check_grid(raw, path, shape, affine, files[0])
+        mask = _binary(raw.data, path)
+        taken = mask & (labels != 0)
+        if taken.any():
+            for other, n in zip(*np.unique(labels[taken], return_counts=True)):
+                overlaps[(int(other), value)] = int(n)
+        labels[mask] = value
+        counts.append(int(np.count_nonzero(mask)))
+    if overlaps:
+        _raise_overlaps(overlaps, dict(zip(values, names)), folder)
+    meta = {"format": "mask folder", "source_dtype": str(labels.dtype),
+            "masks": [{"file": p.name, "name": n, "value": v, "voxels": c}
+                      for p, n, v, c in zip(files, names, values, counts)],
+            "lut": _lut_of(names, values, counts)}
+    warnings = list(first.warnings)
+    return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
+
+
+def _check_unique(names, files, folder) -> None:
+    seen: dict[str, Path] = {}
+    for name, path in zip(names, files):
+        key = name.lower()
+        if key in seen:
+            raise TagcastError(f"two masks are named {name!r}: {seen[key].name} and {path.name}; "
+                               "keep one", path=folder)
+        seen[key] = path
+
+
+def _label_values(names: list[str]) -> list[int]:
+    """TotalSegmentator class IDs when every name is a "total" class, else 1…N."""
+    from tagcast.model.lut_presets import totalseg_names
+
+    by_name = {n: int(v) for v, n in totalseg_names().items()}
+    if all(n in by_name for n in names):
+        return [by_name[n] for n in names]
+    if len(names) > 65535:
+        raise TagcastError(f"{len(names)} masks; at most 65535 objects are supported")
+    return list(range(1, len(names) + 1))
+
+
+def _check_grid(raw: RawImage, path: Path, shape, affine, first: Path) -> None:
+    if raw.data.ndim != 3 or not grids_match(raw.data.shape, raw.affine, shape, affine):
+        raise TagcastError(
+            f"is on a different grid from {first.name} (shape {_fmt(raw.data.shape)} affine "
+            f"{format_affine(raw.affine)} vs {_fmt(shape)} {format_affine(affine)}); every mask "
+            "of a folder must share the scan's grid: resample it or remove it", path=path)
+
+
+def _binary(data: np.ndarray, path: Path) -> np.ndarray:
+    """Voxels inside the mask; TagcastError if the file has more than one non-zero value."""
+    arr = np.asarray(data)
+    mask = arr != 0
+    if arr.dtype != bool and mask.any():
+        inside = arr[mask]
+        first = inside[0]
+        if np.any(inside != first):
+            extra = np.unique(inside)[:4].tolist()
+            raise TagcastError(f"is not a binary mask (non-zero values {extra}…); a mask folder "
+                               "holds one structure per file: open a multi-label file with "
+                               "--labels FILE instead", path=path)
+    return mask
+
+
+def _raise_overlaps(overlaps: dict, name_of: dict, folder: Path) -> None:
+    pairs = sorted(((n, name_of[a], name_of[b]) for (a, b), n in overlaps.items()), reverse=True)
+    named = "; ".join(f"{a!r} and {b!r} share {n} voxels" for n, a, b in pairs[:_MAX_OVERLAPS_NAMED])
+    more = f" (and {len(pairs) - _MAX_OVERLAPS_NAMED} more pairs)" if len(pairs) > _MAX_OVERLAPS_NAMED else ""
+    raise TagcastError(f"overlapping masks: {named}{more}; tagcast shows one object per voxel: "
+                       "remove the overlap from one of the masks", path=folder)
+
+
+def _lut_of(names, values, counts) -> LookupTable:
+    from tagcast.model.lut_presets import totalseg_colour, totalseg_names
+
+    classes = set(totalseg_names().values())
+    lut = LookupTable(name="mask folder")
+    for name, value, count in zip(names, values, counts):
+        if not count:
+            continue
+        rgba = totalseg_colour(name, value) if name in classes else default_colour(value)
+        lut.entries[value] = LutEntry(value, name, rgba)
+    return lut
+
+
+# ---- writing ---------------------------------------------------------------------------------
+_UNSAFE = re.compile(r"[^\w.+-]+")
+
+
+def mask_file_names(values, lut: LookupTable | None) -> dict[int, str]:
+    """``value → file name`` (``<name>.nii.gz``): the LUT's names made file-safe, unique."""
+    out: dict[int, str] = {}
+    used: set[str] = set()
+    for v in values:
+        v = int(v)
+        entry = lut.entries.get(v) if lut is not None else None
+        stem = _UNSAFE.sub("_", entry.name).strip("._") if entry is not None and entry.name else ""
+        stem = stem or f"label_{v}"
+        if stem.lower() in used:
+            stem = f"{stem}_{v}"
+        used.add(stem.lower())
+        out[v] = stem + ".nii.gz"
+    return out
+
+
+def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None) -> Path:
+    """Write one binary ``<name>.nii.gz`` (uint8 0/1) per label value into ``folder``.
+
+    The folder is created (its parent must exist); every target file is checked before the
+    first is written, and each is written atomically.  ``lut`` (else the labels' own
+    ``metadata["lut"]``) gives the names; labels without one are ``label_<value>``.
+    """
+    from tagcast.io import nifti
+    from tagcast.io.atomic import atomic_write
+
+    target = Path(folder).expanduser()
+    if target.exists() and not target.is_dir():
+        raise TagcastError("exists and is not a folder; give a folder name for the masks", path=target)
+    if not target.parent.is_dir():
+        raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
+    if labels.ids.ndim != 3:
+        raise TagcastError("a mask folder holds 3D masks; these labels are 2D", path=target)
+    table = lut if lut is not None else labels.metadata.get("lut")
+    names = mask_file_names(labels.values[1:], table)
+    if not force:
+        clash = [n for n in names.values() if (target / n).exists()]
+        if clash:
+            raise TagcastError(f"{clash[0]} already exists in it; use --force to overwrite",
+                               path=target)
+    target.mkdir(exist_ok=True)
+    for compact, value in enumerate(labels.values.tolist()):
+        if compact == 0:
+            continue
+        mask = (labels.ids == compact).astype(np.uint8)
+        atomic_write(target / names[int(value)],
+                     lambda tmp, m=mask: nifti.write(m, labels.affine, tmp), force=force)
+    return target
+
+
+def _fmt(shape) -> str:
+    return "×".join(str(int(s)) for s in shape)
