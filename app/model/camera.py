@@ -60,7 +60,7 @@ class OrbitCamera:
         """Jump to a standard anatomical view (also resets zoom and pan)."""
         try:
             self.azimuth, self.elevation = STANDARD_VIEWS[name]
-        except KeyError:
+        except (KeyError, TypeError):
             raise TagcastError(f"unknown view {name!r}; use one of {', '.join(STANDARD_VIEWS)}") from None
         self.zoom = 1.0
         self.pan = np.zeros(2)
@@ -93,7 +93,10 @@ class OrbitCamera:
         return m
 
     def projection_matrix(self, aspect: float) -> np.ndarray:
-        """4×4 eye→clip matrix for width/height ``aspect``."""
+        """4×4 eye→clip matrix for width/height ``aspect`` (a finite number above 0)."""
+        if not (isinstance(aspect, (int, float, np.number)) and math.isfinite(aspect) and aspect > 0):
+            raise TagcastError(f"camera: aspect ratio must be a positive number, got {aspect!r} "
+                               "(a view of zero width or height has no projection)")
         dist = self.distance
         near = max(dist - 2.5 * self.radius, dist * 1e-3)
         far = dist + 2.5 * self.radius

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tagcast.errors import TagcastError
+
 VIEWS = ("axial", "coronal", "sagittal")
 FIXED_AXIS = {"axial": 2, "coronal": 1, "sagittal": 0}
 IN_PLANE = {"axial": (0, 1), "coronal": (0, 2), "sagittal": (1, 2)}
@@ -27,8 +29,15 @@ VIEW_COLOURS = {"axial": (230, 60, 60), "coronal": (60, 200, 60), "sagittal": (2
 
 
 def _check_view(view: str) -> None:
-    if view not in FIXED_AXIS:
-        raise ValueError(f"unknown slice view {view!r}; use one of {', '.join(VIEWS)}")
+    if not isinstance(view, str) or view not in FIXED_AXIS:
+        raise TagcastError(f"unknown slice view {view!r}; use one of {', '.join(VIEWS)}")
+
+
+def fixed_axis(view: str) -> int:
+    """The array axis a view holds fixed (axial 2, coronal 1, sagittal 0); TagcastError for an
+    unknown view name."""
+    _check_view(view)
+    return FIXED_AXIS[view]
 
 
 def extract(data: np.ndarray, view: str, index: int) -> np.ndarray:
@@ -49,12 +58,14 @@ def extract(data: np.ndarray, view: str, index: int) -> np.ndarray:
 
 def shape_of(volume_shape, view: str) -> tuple[int, int]:
     """(rows, cols) of a view's image for a volume of ``volume_shape`` (X, Y, Z)."""
+    _check_view(view)
     a, b = IN_PLANE[view]
     return int(volume_shape[b]), int(volume_shape[a])
 
 
 def pixel_spacing(spacing, view: str) -> tuple[float, float]:
     """(mm per row, mm per column) of a view's image."""
+    _check_view(view)
     a, b = IN_PLANE[view]
     return float(spacing[b]), float(spacing[a])
 
@@ -159,7 +170,7 @@ def compose(data: np.ndarray, ids: np.ndarray | None, rgba_table: np.ndarray | N
             cursor, *, window: float, level: float, alpha: float = 0.45, outline: bool = False,
             crosshair: bool = True) -> np.ndarray:
     """The full slice picture of ``view`` through ``cursor``: grey + overlay + crosshair (RGBA)."""
-    index = int(cursor[FIXED_AXIS[view]])
+    index = int(cursor[fixed_axis(view)])
     grey = window_level(extract(data, view, index), window, level)
     sl_ids = extract(ids, view, index) if ids is not None else None
     img = overlay(grey, sl_ids, rgba_table, alpha, outline)

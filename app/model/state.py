@@ -50,13 +50,26 @@ class Edit:
 
 
 class History:
-    """A linear undo/redo stack of :class:`Edit` records (bounded)."""
+    """A linear undo/redo stack of :class:`Edit` records, bounded by count and by bytes.
 
-    def __init__(self, limit: int = 200):
+    Label replacements keep whole label volumes alive (a 512³ segmentation is 128 MB), so the
+    stacks are also bounded by ``max_bytes``: the label arrays and LUT copies they hold, counted
+    once each.  When a push goes over either bound the oldest steps are dropped (the newest
+    step always stays undoable); :attr:`dropped` counts them and :attr:`drop_note` says so for
+    the status line.
+    """
+
+    #: estimated bytes of one LUT entry in a kept copy (measured: ~0.5 kB per LutEntry deep copy)
+    LUT_ENTRY_BYTES = 512
+
+    def __init__(self, limit: int = 200, max_bytes: int = 512 * 2**20):
         self.limit = limit
+        self.max_bytes = int(max_bytes)
         self.undo_stack: list[Edit] = []
         self.redo_stack: list[Edit] = []
         self._sealed = True
+        self.dropped = 0
+        self.drop_note = ""
 
     def push(self, edit: Edit) -> None:
         """Record an edit already applied.  Merges into the top edit when keys match and unsealed."""
@@ -69,10 +82,37 @@ class History:
                 top.before.setdefault(k, v)
         else:
             self.undo_stack.append(edit)
-            if len(self.undo_stack) > self.limit:
-                del self.undo_stack[0]
         self.redo_stack.clear()
         self._sealed = edit.merge_key is None
+        self._enforce_bounds()
+
+    def _enforce_bounds(self) -> None:
+        dropped = 0
+        while len(self.undo_stack) > 1 and (len(self.undo_stack) > self.limit
+                                            or self.nbytes() > self.max_bytes):
+            del self.undo_stack[0]
+            dropped += 1
+        if dropped:
+            self.dropped += dropped
+            self.drop_note = (f"undo history full: the {self.dropped} oldest step"
+                              f"{'s' if self.dropped != 1 else ''} can no longer be undone "
+                              f"(limit {self.limit} steps, {self.max_bytes / 2**20:.0f} MB)")
+
+    def nbytes(self) -> int:
+        """Bytes of label arrays and LUT copies the stacks keep alive (each object once)."""
+        seen: set[int] = set()
+        total = 0
+        for edit in (*self.undo_stack, *self.redo_stack):
+            if edit.kind != "labels":
+                continue
+            for labels, lut in (edit.before, edit.after):
+                if labels is not None and id(labels) not in seen:
+                    seen.add(id(labels))
+                    total += int(labels.ids.nbytes)
+                if id(lut) not in seen:
+                    seen.add(id(lut))
+                    total += len(lut.entries) * self.LUT_ENTRY_BYTES
+        return total
 
     def seal(self) -> None:
         """End the current merge group (a slider was released)."""
@@ -90,6 +130,8 @@ class History:
         self.undo_stack.clear()
         self.redo_stack.clear()
         self._sealed = True
+        self.dropped = 0
+        self.drop_note = ""
 
 
 # ---- recent files ------------------------------------------------------------------------------
@@ -131,6 +173,19 @@ class RecentFiles:
 
 
 # ---- the state ---------------------------------------------------------------------------------
+def label_value(value) -> int:
+    """``value`` as an object's label value: a nonzero integer (TagcastError otherwise)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        if not (isinstance(value, (float, np.floating)) and float(value).is_integer()):
+            raise TagcastError(f"label value {value!r}: expected an integer")
+    value = int(value)
+    if value == 0:
+        raise TagcastError("label 0 is the anonymous context; it has no row in the lookup table")
+    if abs(value) >= 2**63:
+        raise TagcastError(f"label value {value}: out of the 64-bit range label files hold")
+    return value
+
+
 @dataclass
 class ObjectStats:
     """Per compact ID: voxel count and volume in mL (index 0 = anonymous)."""
@@ -221,11 +276,16 @@ class ViewerState:
             return sorted(self.lut.entries)
         return [int(v) for v in self.labels.values[1:]]
 
-    def entry(self, value: int) -> LutEntry:
-        """The LUT entry of a label value, created with a default colour if the LUT lacks it."""
-        if int(value) not in self.lut.entries:
-            self.lut.entries.update(LookupTable.for_values([int(value)]).entries)
-        return self.lut.entries[int(value)]
+    def entry(self, value) -> LutEntry:
+        """The LUT entry of a label value; a default-coloured one, *not stored*, when the LUT lacks
+        it (an edit stores it through the undo history, so undo removes it again).
+
+        Raises TagcastError for 0 (the anonymous context has no row) and for non-integers."""
+        value = label_value(value)
+        e = self.lut.entries.get(value)
+        if e is None:
+            e = LookupTable.for_values([value]).entries[value]
+        return e
 
     def effective_settings(self) -> RenderSettings:
         """The settings the next 3D frame uses: reduced resolution while dragging, and the

@@ -9,6 +9,7 @@ No GL, no ImGui.  Functions that can fail on user input (files) raise
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import replace
 
@@ -20,27 +21,32 @@ from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume
 from tagcast.model.lut_files import LUT_PRESETS, load_lut_arg, preset_lut  # noqa: F401 - used by panel/view
 from tagcast.model.lut import OBJECT_MODES, LookupTable
-from tagcast.model.state import Edit, RecentFiles, ViewerState
+from tagcast.model.state import Edit, RecentFiles, ViewerState, label_value
+from tagcast.model.transfer_functions import CT_PRESETS  # noqa: F401 - the panel's preset buttons
 from tagcast.model.volume import Volume
 
 LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
 
-# CT presets: (window, level) for the slices and a transfer function (HU, r, g, b, a) for the
-# baseline/context rendering.  Windows are the usual radiology ones.
-CT_PRESETS: dict[str, dict] = {
-    "bone": {"window": 1800.0, "level": 400.0,
-             "tf": [(-1024.0, 0, 0, 0, 0), (150.0, 0.0, 0.0, 0.0, 0.0), (300.0, 0.85, 0.75, 0.6, 0.25),
-                    (700.0, 0.95, 0.9, 0.8, 0.6), (2000.0, 1.0, 1.0, 1.0, 0.9)]},
-    "soft tissue": {"window": 400.0, "level": 40.0,
-                    "tf": [(-1024.0, 0, 0, 0, 0), (-150.0, 0.0, 0.0, 0.0, 0.0), (-50.0, 0.75, 0.55, 0.45, 0.03),
-                           (60.0, 0.85, 0.45, 0.4, 0.12), (200.0, 1.0, 0.85, 0.75, 0.2),
-                           (2000.0, 1.0, 1.0, 1.0, 0.3)]},
-    "lung": {"window": 1500.0, "level": -600.0,
-             "tf": [(-1024.0, 0, 0, 0, 0), (-950.0, 0.0, 0.0, 0.0, 0.0), (-800.0, 0.55, 0.65, 0.85, 0.08),
-                    (-500.0, 0.75, 0.75, 0.9, 0.04), (-300.0, 0.0, 0.0, 0.0, 0.0), (2000.0, 0, 0, 0, 0)]},
-}
-
 ORBIT_DEG_PER_PX = 0.4
+MAX_ZOOM_STEPS = 1000.0  # wheel steps per call; 1.1**1000 is far past the zoom clamp anyway
+
+
+def _finite(name: str, value) -> float:
+    """``value`` as a finite float, or TagcastError naming the argument."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise TagcastError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise TagcastError(f"{name}: expected a finite number, got {value!r}")
+    return v
+
+
+def _floats(name: str, values) -> tuple[float, ...]:
+    try:
+        return tuple(_finite(name, c) for c in values)
+    except TypeError:
+        raise TagcastError(f"{name}: expected a sequence of numbers, got {values!r}") from None
 
 
 # ---- scene ---------------------------------------------------------------------------------------
@@ -130,7 +136,7 @@ def _edit(state: ViewerState, description: str, new_entries: dict, merge_key=Non
 def set_colour(state: ViewerState, value: int, rgba, *, merge: bool = True) -> None:
     """Set an object's RGBA (3 or 4 floats in [0, 1])."""
     e = state.entry(value)
-    rgba = tuple(float(c) for c in rgba)
+    rgba = _floats("colour", rgba)
     if len(rgba) == 3:
         rgba = rgba + (e.rgba[3],)
     _edit(state, f"colour of {value}", {e.value: replace(e, rgba=rgba)},
@@ -140,7 +146,7 @@ def set_colour(state: ViewerState, value: int, rgba, *, merge: bool = True) -> N
 def set_opacity(state: ViewerState, value: int, alpha: float, *, merge: bool = True) -> None:
     """Set an object's opacity (alpha in [0, 1])."""
     e = state.entry(value)
-    _edit(state, f"opacity of {value}", {e.value: replace(e, rgba=e.rgba[:3] + (float(alpha),))},
+    _edit(state, f"opacity of {value}", {e.value: replace(e, rgba=e.rgba[:3] + (_finite("opacity", alpha),))},
           ("rgba", e.value) if merge else None)
 
 
@@ -168,7 +174,11 @@ def set_mode(state: ViewerState, value: int, mode: str) -> None:
 def set_ramp(state: ViewerState, value: int, ramp) -> None:
     """Per-object intensity ramp ``(low, high)`` or None (flat colour)."""
     e = state.entry(value)
-    _edit(state, f"ramp of {value}", {e.value: replace(e, ramp=None if ramp is None else tuple(ramp))})
+    if ramp is not None:
+        ramp = _floats("ramp", ramp)
+        if len(ramp) != 2:
+            raise TagcastError(f"ramp of {value}: expected (low, high), got {ramp!r}")
+    _edit(state, f"ramp of {value}", {e.value: replace(e, ramp=ramp)})
 
 
 def _set_visibility(state: ViewerState, description: str, visible_of) -> None:
@@ -185,6 +195,7 @@ def _set_visibility(state: ViewerState, description: str, visible_of) -> None:
 
 def solo(state: ViewerState, value: int) -> None:
     """Show only this object (all the others hidden); solo again on the sole object shows all."""
+    value = label_value(value)
     values = state.object_values()
     only = all(state.entry(v).visible == (v == int(value)) for v in values)
     if only:
@@ -236,7 +247,9 @@ def select(state: ViewerState, value: int | None, *, add: bool = False) -> None:
         if not add:
             state.selection = set()
         return
-    value = int(value)
+    value = label_value(value)
+    if value not in state.object_values():
+        raise TagcastError(f"no object with label {value} to select")
     if add:
         state.selection ^= {value}
     else:
@@ -283,6 +296,10 @@ def _step(state: ViewerState, verb: str) -> bool:
 def _restore(state: ViewerState, edit: Edit, side) -> None:
     if edit.kind == "lut":
         _apply_entries(state, side)
+    elif edit.kind == "region":
+        from tagcast.viewer.editing import restore_region
+
+        restore_region(state, side)  # a Segment-editor edit: only its box changes
     else:
         labels, lut = side
         old_revision = state.lut.revision
@@ -308,7 +325,10 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
     state.lut.revision = max(state.lut.revision, before[1].revision) + 1
     state.selection &= set(state.object_values())
     state.labels_revision += 1
+    dropped = state.history.dropped
     state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
+    if state.history.dropped != dropped:
+        state.status = state.history.drop_note
 
 
 # ---- files ---------------------------------------------------------------------------------------
@@ -444,20 +464,23 @@ def reset_view(state: ViewerState) -> None:
 
 def orbit(state: ViewerState, dx_px: float, dy_px: float) -> None:
     """Mouse drag by (dx, dy) screen pixels turns the view (right drag = turn right)."""
+    dx_px, dy_px = _finite("orbit dx", dx_px), _finite("orbit dy", dy_px)
     state.camera.orbit(-dx_px * ORBIT_DEG_PER_PX, dy_px * ORBIT_DEG_PER_PX)
     state.camera_revision += 1
 
 
 def pan(state: ViewerState, dx_px: float, dy_px: float, view_height_px: float) -> None:
     """Drag the scene with the mouse (moves with the cursor)."""
-    h = max(float(view_height_px), 1.0)
+    dx_px, dy_px = _finite("pan dx", dx_px), _finite("pan dy", dy_px)
+    h = max(_finite("view height", view_height_px), 1.0)
     state.camera.pan_by(-dx_px / h, dy_px / h)
     state.camera_revision += 1
 
 
 def zoom(state: ViewerState, wheel_steps: float) -> None:
     """Mouse wheel: one step = 10 % closer (positive) or further (negative)."""
-    state.camera.zoom_by(1.1 ** float(wheel_steps))
+    steps = min(max(_finite("zoom steps", wheel_steps), -MAX_ZOOM_STEPS), MAX_ZOOM_STEPS)
+    state.camera.zoom_by(1.1 ** steps)
     state.camera_revision += 1
 
 
@@ -476,9 +499,10 @@ def end_drag(state: ViewerState, now: float | None = None) -> None:
 def object_anchor(state: ViewerState, value: int):
     """(centroid ijk as floats, the object's voxel nearest to it) — the centroid of a curved
     object can lie outside it, the anchor voxel never does.  None when the object is absent."""
-    if state.labels is None:
+    value = label_value(value)
+    if state.labels is None or value not in state.labels.values[1:]:
         return None
-    c = state.labels.compact_of(int(value))
+    c = state.labels.compact_of(value)
     idx = np.nonzero(state.labels.ids == c)
     if not len(idx[0]):
         return None
@@ -503,8 +527,50 @@ def centre_on(state: ViewerState, value: int) -> None:
 
 # ---- render settings -----------------------------------------------------------------------------
 def set_setting(state: ViewerState, **changes) -> None:
-    """Change render settings (validated by RenderSettings; a bad value raises TagcastError)."""
+    """Change render settings (validated by RenderSettings; a bad value raises TagcastError).
+
+    ``transfer_function=None`` (the default ramp) becomes the ramp's points over the volume's
+    range, so the editor always has points to show and edit."""
+    if "transfer_function" in changes and changes["transfer_function"] is None and state.volume is not None:
+        from tagcast.model.render_settings import default_transfer_function_for
+
+        changes["transfer_function"] = default_transfer_function_for(state.volume)
     state.settings = state.settings.replace(**changes)
+
+
+def load_tf_file(state: ViewerState, path) -> None:
+    """Load a transfer-function JSON file (``{"points": [[value, r, g, b, a], …]}``) and show
+    the context it colours."""
+    from tagcast.model import transfer_functions
+
+    set_setting(state, transfer_function=transfer_functions.load_tf_file(path), context=True)
+    state.status = f"transfer function: {os.path.basename(str(path))}"
+
+
+def save_tf_file(state: ViewerState, path, force: bool = False) -> None:
+    """Save the transfer function as drawn (the default ramp's points when none was set)."""
+    from tagcast.model import transfer_functions
+
+    transfer_functions.save_tf_file(transfer_function_points(state), path, force=force)
+    state.status = f"saved {os.path.basename(str(path))}"
+
+
+def transfer_function_points(state: ViewerState) -> list[tuple]:
+    """The transfer function's points as drawn: the settings' own, or the default ramp (over the
+    volume's range, [0, 1] without a volume) when they are None."""
+    from tagcast.model.render_settings import default_transfer_function, default_transfer_function_for
+
+    pts = state.settings.transfer_function
+    if pts is not None:
+        return list(pts)
+    return default_transfer_function_for(state.volume) if state.volume is not None else default_transfer_function()
+
+
+def _tf_index(pts: list, index) -> int:
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not -len(pts) <= index < len(pts):
+        raise TagcastError(f"transfer function point {index!r} does not exist "
+                           f"(there are {len(pts)}: 0 to {len(pts) - 1})")
+    return int(index)
 
 
 def apply_ct_preset(state: ViewerState, name: str) -> None:
@@ -520,15 +586,19 @@ def apply_ct_preset(state: ViewerState, name: str) -> None:
 
 def set_tf_point(state: ViewerState, index: int, point) -> None:
     """Move/recolour transfer-function point ``index`` to ``(value, r, g, b, a)``; keeps order."""
-    pts = list(state.settings.transfer_function)
-    pts[index] = tuple(float(c) for c in point)
+    pts = transfer_function_points(state)
+    point = _floats("transfer function point", point)
+    if len(point) != 5:
+        raise TagcastError(f"transfer function point: expected (value, r, g, b, a), got {point!r}")
+    pts[_tf_index(pts, index)] = point
     pts.sort(key=lambda p: p[0])
     set_setting(state, transfer_function=pts)
 
 
 def add_tf_point(state: ViewerState, value: float) -> None:
     """Insert a point at ``value`` with the colour the transfer function has there."""
-    pts = list(state.settings.transfer_function)
+    value = _finite("transfer function value", value)
+    pts = transfer_function_points(state)
     xs = np.array([p[0] for p in pts])
     rgba = [float(np.interp(value, xs, [p[c] for p in pts])) for c in range(1, 5)]
     pts.append((float(value), *rgba))
@@ -537,7 +607,8 @@ def add_tf_point(state: ViewerState, value: float) -> None:
 
 
 def remove_tf_point(state: ViewerState, index: int) -> None:
-    pts = list(state.settings.transfer_function)
+    pts = transfer_function_points(state)
+    index = _tf_index(pts, index)
     if len(pts) > 1:
         del pts[index]
         set_setting(state, transfer_function=pts)
@@ -546,8 +617,10 @@ def remove_tf_point(state: ViewerState, index: int) -> None:
 def intensity_histogram(volume: Volume, bins: int = 128) -> tuple[np.ndarray, np.ndarray]:
     """(counts, edges) of a subsample of the data — the backdrop of the TF editor (log-scaled by
     the panel)."""
+    if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)) or not 1 <= bins <= 100_000:
+        raise TagcastError(f"histogram bins: expected an integer from 1 to 100000, got {bins!r}")
     data = volume.data.ravel()[:: max(1, volume.data.size // 500_000)]
-    return np.histogram(data, bins=bins)
+    return np.histogram(data, bins=int(bins))
 
 
 # ---- slices --------------------------------------------------------------------------------------
@@ -556,25 +629,30 @@ def set_cursor(state: ViewerState, ijk) -> None:
     if state.volume is None:
         return
     shape = np.array(state.volume.data.shape[:3])
-    state.cursor = np.clip(np.asarray(ijk, int), 0, shape - 1)
+    ijk = np.array(_floats("cursor", ijk))
+    if ijk.shape != (3,):
+        raise TagcastError(f"cursor: expected three voxel indices (i, j, k), got {ijk.tolist()}")
+    # clip as floats first: 2**70 or 1e300 must not overflow the integer conversion
+    state.cursor = np.clip(ijk, 0, shape - 1).astype(int)
 
 
 def scroll_slice(state: ViewerState, view: str, steps: int) -> None:
     """Mouse wheel over a slice view: move that view's plane by ``steps`` voxels."""
-    ijk = state.cursor.copy()
-    ijk[slices.FIXED_AXIS[view]] += int(steps)
+    axis = slices.fixed_axis(view)
+    ijk = state.cursor.astype(float)
+    ijk[axis] += _finite("slice steps", steps)
     set_cursor(state, ijk)
 
 
 def set_window_level(state: ViewerState, window: float, level: float) -> None:
-    state.window = max(float(window), 1e-3)
-    state.level = float(level)
+    state.window = max(_finite("window", window), 1e-3)
+    state.level = _finite("level", level)
 
 
 def set_overlay(state: ViewerState, *, alpha: float | None = None, outline: bool | None = None,
                 show: bool | None = None) -> None:
     if alpha is not None:
-        state.overlay_alpha = float(np.clip(alpha, 0.0, 1.0))
+        state.overlay_alpha = float(np.clip(_finite("overlay opacity", alpha), 0.0, 1.0))
     if outline is not None:
         state.overlay_outline = bool(outline)
     if show is not None:
@@ -602,10 +680,10 @@ def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool =
     if state.volume is None:
         return None
     shape = state.volume.data.shape[:3]
-    rc = slices.uv_to_pixel(view, u, v, shape)
+    rc = slices.uv_to_pixel(view, _finite("pick u", u), _finite("pick v", v), shape)
     if rc is None:
         return None
-    index = int(state.cursor[slices.FIXED_AXIS[view]])
+    index = int(state.cursor[slices.fixed_axis(view)])
     ijk = slices.slice_to_voxel(view, rc[0], rc[1], index, shape)
     set_cursor(state, ijk)
     value = None
@@ -637,8 +715,11 @@ def cursor_world(state: ViewerState) -> np.ndarray | None:
 def project(state: ViewerState, world, width: float, height: float):
     """Screen position (x right, y down, in a ``width``×``height`` view) of a world point, or None
     behind the camera."""
+    width, height = _finite("view width", width), _finite("view height", height)
+    if width <= 0 or height <= 0:
+        return None  # an empty view shows nothing
     cam = state.camera
-    clip = cam.projection_matrix(width / max(height, 1e-6)) @ cam.view_matrix() @ np.append(world, 1.0)
+    clip = cam.projection_matrix(width / height) @ cam.view_matrix() @ np.append(world, 1.0)
     if clip[3] <= 1e-9:
         return None
     ndc = clip[:3] / clip[3]
@@ -673,7 +754,8 @@ def key(state: ViewerState, name: str, *, ctrl: bool = False, shift: bool = Fals
     if name in ("tab", "h"):
         state.panel_visible = not state.panel_visible
         return True
-    if name == "c" and state.selection:
-        centre_on(state, min(state.selection))
+    present = sorted(state.selection & set(state.object_values())) if state.labels is not None else []
+    if name == "c" and present:
+        centre_on(state, present[0])
         return True
     return False

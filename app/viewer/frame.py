@@ -26,7 +26,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from tagcast.viewer import actions
+from tagcast.viewer import actions, editing
+from tagcast.viewer.edit_mouse import EditMouse
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 
@@ -68,7 +69,8 @@ def _camera_key(cam) -> tuple:
 
 
 def _settings_key(s) -> tuple:
-    return tuple((f.name, tuple(map(tuple, v)) if f.name == "transfer_function" else v)
+    # transfer_function is a list of points, or None (the default ramp): hashable either way
+    return tuple((f.name, tuple(map(tuple, v)) if f.name == "transfer_function" and v is not None else v)
                  for f in fields(s) for v in [getattr(s, f.name)])
 
 
@@ -97,6 +99,7 @@ class ViewerFrame:
         self._wheel_until = None         # wheel zoom counts as interaction until this time
         self.idle_refine_s = 0.3
         self._editing = False            # a held panel widget is changing the picture
+        self.edit_mouse = EditMouse()    # left button with an Edit tool: paint, not orbit
         if panel is None:
             from tagcast.viewer.panel import Panel
 
@@ -126,7 +129,10 @@ class ViewerFrame:
         if vol_rev != st.volume_revision:
             r.set_volume(st.volume, st.labels)
         elif lab_rev != st.labels_revision and st.labels is not None:
-            r.set_labels(st.labels)
+            # an editor stroke uploads only the boxes it changed (the renderer's region upload)
+            boxes = editing.regions_since(st, lab_rev) if r.labels is st.labels else None
+            for box in boxes if boxes is not None else [None]:
+                r.set_labels(st.labels, box)
         elif lab_rev != st.labels_revision:
             r.set_volume(st.volume, None)
         self._uploaded = (st.volume_revision, st.labels_revision)
@@ -177,11 +183,11 @@ class ViewerFrame:
             return None
         key = (tuple(st.cursor), st.window, st.level, st.overlay_alpha, st.overlay_outline,
                st.show_overlay, st.show_crosshair, id(st.lut), st.lut.revision, st.labels_revision,
-               st.volume_revision)
+               st.volume_revision, editing.overlay_key(st))
         tex = self._slice_tex.get(view)
         if tex is not None and self._slice_key.get(view) == key:
             return tex
-        img = np.ascontiguousarray(actions.slice_image(st, view))
+        img = editing.decorate_slice(st, view, np.ascontiguousarray(actions.slice_image(st, view)))
         size = (img.shape[1], img.shape[0])
         if tex is None or tex.size != size:
             if tex is not None:
@@ -274,15 +280,20 @@ class ViewerFrame:
             names[getattr(imgui.Key, f"_{ch}")] = ch
         for ch in "aplrsih":
             names[getattr(imgui.Key, ch)] = ch
+        names.update({imgui.Key.b: "b", imgui.Key.e: "e", imgui.Key.g: "g", imgui.Key.n: "n",
+                      imgui.Key.left_bracket: "[", imgui.Key.right_bracket: "]"})  # the editor's
         for k, name in names.items():
             if imgui.is_key_pressed(k, False):
-                actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift)
+                if not actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
+                    editing.key(self.state, name)
 
     def _handle_3d_mouse(self, imgui, rect: Rect) -> None:
         io = imgui.get_io()
         st = self.state
         mx, my = io.mouse_pos.x, io.mouse_pos.y
         over = rect.contains(mx, my) and not io.want_capture_mouse
+        if self.edit_mouse.view3d(imgui, st, rect, self._press is None):
+            return  # an Edit tool paints with the left button
         if self._press is None:
             for button in (0, 1, 2):
                 if over and imgui.is_mouse_clicked(button):
@@ -384,12 +395,14 @@ class ViewerFrame:
                 io = imgui.get_io()
                 if io.mouse_wheel:
                     actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
-                if imgui.is_mouse_clicked(0):
+                if imgui.is_mouse_clicked(0) and not self.edit_mouse.slice_press(imgui, st, view,
+                                                                                 self.slice_rects[view]):
                     u = (io.mouse_pos.x - x0) / w
                     v = (io.mouse_pos.y - y0) / h
                     value = actions.pick_slice(st, view, u, v, add=io.key_ctrl)
                     if value is not None:
                         self.panel.scroll_to = value
+        self.edit_mouse.slice_follow(imgui, st, self.slice_rects)
         imgui.end()
 
 
