@@ -19,6 +19,7 @@ into the caller's framebuffer; that is what makes picking, the cost figures and
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -179,7 +180,8 @@ class VolumeRenderer:
             return
         ids = self.labels.ids
         if self._normals_dirty is True or "normals" not in self.textures.tex:
-            self.textures.set_normals(membership_normals(ids))
+            uniform = None if self._occupancy is None else self._occupancy.uniform_bricks()
+            self.textures.set_normals_from_labels(ids, uniform=uniform, brick=self.brick_size)
         else:
             for region in self._normals_dirty:
                 self.textures.set_normals(membership_normals(ids, region), region, shape=ids.shape)
@@ -264,9 +266,16 @@ class VolumeRenderer:
         return tuple(a.copy() for a in self._lut_cache)
 
     # ---- GL objects --------------------------------------------------------------------------
+    #: raymarch program variants kept compiled, least recently used released first (issue 14's
+    #: stress test: 160 settings combinations built 144 programs of ~2.15 MB each on llvmpipe)
+    MAX_PROGRAMS = 16
+
     def _program(self, defines: tuple):
-        prog = self._programs.get(defines)
-        if prog is None:
+        prog = self._programs.pop(defines, None)
+        if prog is not None:
+            self._programs[defines] = prog  # most recently used goes last (dicts keep order)
+        else:
+            self._evict_programs(self.MAX_PROGRAMS - 1)
             try:
                 prog = self.ctx.program(vertex_shader=shader_source("fullscreen.vert.glsl"),
                                         fragment_shader=shader_source("raymarch.frag.glsl", dict(defines)))
@@ -279,6 +288,13 @@ class VolumeRenderer:
             self._programs[defines] = prog
             self._vaos[defines] = self.ctx.vertex_array(prog, [])
         return prog, self._vaos[defines]
+
+    def _evict_programs(self, keep: int) -> None:
+        """Release the least recently used programs (and their VAOs) until ``keep`` remain."""
+        while len(self._programs) > max(keep, 0):
+            oldest = next(iter(self._programs))
+            self._vaos.pop(oldest).release()
+            self._programs.pop(oldest).release()
 
     def _upscale_pass(self):
         if self._upscale is None:
@@ -413,7 +429,9 @@ class VolumeRenderer:
 
     # ---- picking -----------------------------------------------------------------------------
     def pick(self, x: int, y: int) -> int | None:
-        """FILE label value under pixel (x, y) of the last render's viewport (top-left origin).
+        """FILE label value under pixel (x, y) of the last render's viewport (top-left origin):
+        the object that contributes most opacity to that pixel, i.e. the one the user sees
+        (a faint skin in front of a kidney gives the kidney).
 
         ``None`` when nothing visible is there (background, context, outside the viewport, or no
         render yet).
@@ -450,6 +468,44 @@ class VolumeRenderer:
         self._upscale = None
         self._released = True
 
+
+
+#: bytes of the largest texture a frame may need.  Mesa llvmpipe refuses textures above 1 GiB
+#: (measured: a 8192² frame works, 11585² gives "framebuffer is not complete" after seconds);
+#: the pick-info attachment is the largest, 16 bytes per pixel.
+MAX_TARGET_BYTES = 2**30
+_TARGET_BYTES_PER_PIXEL = 16 + 4 + 4  # pick info (RGBA u32) + colour + the caller's RGBA8 frame
+
+
+def check_frame_size(ctx, width: int, height: int) -> None:
+    """Refuse, before any work, a frame size this context cannot render.
+
+    Checks the context's texture, viewport and framebuffer limits, the largest texture the
+    renderer allocates (:data:`MAX_TARGET_BYTES`) and half of the machine's memory (on
+    llvmpipe, GL memory is process memory).  Raises TagcastError naming the largest size that
+    fits."""
+    info = ctx.info
+    most = min(int(info.get("GL_MAX_TEXTURE_SIZE", 16384)), int(info.get("GL_MAX_RENDERBUFFER_SIZE", 16384)),
+               *(int(v) for v in tuple(info.get("GL_MAX_VIEWPORT_DIMS", (16384, 16384)))[:2]),
+               int(info.get("GL_MAX_FRAMEBUFFER_WIDTH", 16384)), int(info.get("GL_MAX_FRAMEBUFFER_HEIGHT", 16384)))
+    if width > most or height > most:
+        raise TagcastError(f"frame size {width}x{height}: this GL context draws at most {most} pixels "
+                           "per side; choose a smaller size")
+    pixels = int(width) * int(height)
+    if pixels * 16 > MAX_TARGET_BYTES:
+        side = int(math.sqrt(MAX_TARGET_BYTES // 16))
+        raise TagcastError(f"frame size {width}x{height}: {pixels / 1e6:.0f} million pixels need a "
+                           f"{pixels * 16 / 2**30:.1f} GiB render target, more than the "
+                           f"{MAX_TARGET_BYTES / 2**30:.0f} GiB a GL texture may take; at most "
+                           f"{side * side / 1e6:.0f} million pixels (e.g. {side}x{side})")
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        memory = None
+    if memory is not None and pixels * _TARGET_BYTES_PER_PIXEL > memory // 2:
+        raise TagcastError(f"frame size {width}x{height} needs "
+                           f"{pixels * _TARGET_BYTES_PER_PIXEL / 2**30:.1f} GiB of GL memory; this "
+                           f"machine has {memory / 2**30:.1f} GiB; choose a smaller size")
 
 
 class OffscreenRenderer:

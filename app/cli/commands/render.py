@@ -18,9 +18,11 @@ import sys
 from pathlib import Path
 
 from tagcast.errors import TagcastError
+from tagcast.model.scene import VIEWS
+from tagcast.model.transfer_functions import TF_PRESETS
 
 MODES = ("baseline", "rgba", "nearest", "snap", "membership")
-VIEWS = ("anterior", "posterior", "left", "right", "superior", "inferior")
+
 
 
 def register(sub) -> None:
@@ -36,7 +38,8 @@ def register(sub) -> None:
     p.add_argument("--lut", metavar="FILE", help="lookup table (tagcast JSON, Slicer .txt/.ctbl, ITK-SNAP .label) "
                    "or a preset: demo, figure17, totalseg")
     p.add_argument("--mode", choices=MODES, default="snap", help="sampling mode (default snap)")
-    p.add_argument("--focus", metavar="V,V,…", help="label values to show; all others hidden")
+    p.add_argument("--focus", metavar="V,V,…", help="label values or object names to show (e.g. "
+                   "1,5 or kidney_left,kidney_right); all others hidden")
     p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
                    help="per-object mode dvr|mip|iso|contour, e.g. 5=iso (repeatable or comma list)")
     p.add_argument("--shading", choices=("on", "off"), default="on")
@@ -49,6 +52,10 @@ def register(sub) -> None:
     p.add_argument("--no-skip", action="store_true", help="disable ID-based brick skipping")
     p.add_argument("--context", choices=("on", "off"), default="off",
                    help="draw anonymous/hidden voxels faintly through the baseline transfer function")
+    p.add_argument("--tf", metavar="PRESET|FILE", help="transfer function of the baseline/context "
+                   f"rendering: a preset ({', '.join(TF_PRESETS)}) or a JSON file "
+                   '{"points": [[value, r, g, b, a], ...]} (value in data units; default: ct for CT '
+                   "in HU, else grey)")
     p.add_argument("--background", default="0,0,0", metavar="R,G,B",
                    help="background colour, 0..1 floats or 0..255 integers (default black)")
     p.add_argument("--cost-view", action="store_true", help="paint samples per pixel as a heat map")
@@ -70,17 +77,16 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def parse_values(text: str, option: str) -> list[int]:
-    try:
-        vals = [int(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise TagcastError(f"{option} {text!r}: expected comma-separated label values, e.g. 1,5,7") from None
+def parse_values(text: str, option: str) -> list[int | str]:
+    """Comma-separated label values or object names (``1,5,7`` or ``kidney_left,kidney_right``)."""
+    vals = [v.strip() for v in text.split(",") if v.strip()]
     if not vals:
-        raise TagcastError(f"{option}: give at least one label value")
-    return vals
+        raise TagcastError(f"{option}: give at least one label value or object name, e.g. 1,5,7")
+    return [int(v) if v.lstrip("-").isdigit() else v for v in vals]
 
 
-def parse_object_modes(items: list[str]) -> dict[int, str]:
+def parse_object_modes(items: list[str]) -> dict[int | str, str]:
+    """``--object-mode 5=iso,liver=mip`` (repeatable): {label value or object name: mode}."""
     from tagcast.model.lut import OBJECT_MODES
 
     out = {}
@@ -88,15 +94,13 @@ def parse_object_modes(items: list[str]) -> dict[int, str]:
         for part in item.split(","):
             if not part.strip():
                 continue
-            value, sep, mode = part.partition("=")
-            try:
-                v = int(value)
-            except ValueError:
-                v = None
-            if not sep or v is None or mode.strip() not in OBJECT_MODES:
-                raise TagcastError(f"--object-mode {part!r}: expected VALUE=MODE with MODE one of "
-                                   f"{', '.join(OBJECT_MODES)}, e.g. 5=iso")
-            out[v] = mode.strip()
+            key, sep, mode = (x.strip() for x in part.partition("="))
+            if not sep or not key or mode not in OBJECT_MODES:
+                raise TagcastError(f"--object-mode {part!r}: expected VALUE=MODE (or NAME=MODE) with "
+                                   f"MODE one of {', '.join(OBJECT_MODES)}, e.g. 5=iso")
+            out[int(key) if key.lstrip("-").isdigit() else key] = mode
+    if items and not out:
+        raise TagcastError(f"--object-mode {','.join(items)!r}: no VALUE=MODE in it, e.g. 5=iso")
     return out
 
 
@@ -105,9 +109,12 @@ def parse_background(text: str) -> tuple[float, float, float, float]:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
         vals = []
-    if len(vals) not in (3, 4) or any(v < 0 for v in vals):
+    if len(vals) not in (3, 4) or not all(0 <= v < float("inf") for v in vals):
         raise TagcastError(f"--background {text!r}: expected R,G,B as 0..1 floats or 0..255 integers")
     if any(v > 1 for v in vals):
+        if not all(v == int(v) for v in vals):  # 0.5,0.5,0.5,2: which scale is meant?
+            raise TagcastError(f"--background {text!r}: give all components as 0..1 floats or all "
+                               "as 0..255 integers, not a mix")
         vals = [v / 255.0 for v in vals]
     if any(v > 1 for v in vals):
         raise TagcastError(f"--background {text!r}: components must be at most 255")
@@ -122,18 +129,15 @@ def _check_output(args):
     out = Path(args.output)
     if out.suffix.lower() != ".png":
         raise TagcastError(f"{out}: the output must be a .png file")
-    if out.exists() and not args.force:
-        raise TagcastError(f"{out} exists; pass --force to overwrite it")
-    if not out.parent.exists() if str(out.parent) else False:
-        raise TagcastError(f"{out.parent}: the output folder does not exist")
-    return out
+    from tagcast.io.atomic import check_writable
+
+    return check_writable(out, force=args.force)
 
 
 # ---- the command ------------------------------------------------------------------------------
 def _load(args):
     """(volume, labels, lut) from the arguments."""
     from tagcast.model.labels import labels_from_array
-    from tagcast.model.lut import LookupTable
 
     if args.demo:
         if args.path:
@@ -165,58 +169,25 @@ def _load(args):
             except segmentation.SegmentationError as err:
                 raise TagcastError(f"{args.path}: segmentation failed: {err}") from None
             labels = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing)
-    if labels is not None:
-        if args.lut:
-            from tagcast.model.lut_files import load_lut_arg
+    from tagcast.model.scene import scene_lut
 
-            lut = load_lut_arg(args.lut, labels.values)
-        elif lut is None:
-            lut = LookupTable.for_values(labels.values)
-        for v in labels.values[1:]:  # objects the LUT does not name get a default entry
-            if int(v) not in lut.entries:
-                lut.entries[int(v)] = LookupTable.for_values([int(v)]).entries[int(v)]
-    else:
-        lut = LookupTable()
+    lut = scene_lut(labels, args.lut if args.lut else lut)
     return vol, labels, lut
 
 
 def _settings_and_camera(args, vol, labels, lut):
-    from tagcast.model.camera import OrbitCamera
-    from tagcast.model.render_settings import RenderSettings, ct_transfer_function
+    """Settings and camera through :mod:`tagcast.model.scene`, as :func:`tagcast.render` does."""
+    from tagcast.model import scene
 
-    mode = args.mode
-    if labels is None and mode != "baseline":
-        if args.focus or args.object_mode:
-            raise TagcastError("--focus/--object-mode need labels (--labels, --segment or --demo)")
-        mode = "baseline"  # no labels: standard ray casting is all there is
-        sys.stderr.write("tagcast: warning: no labels given; rendering in baseline mode\n")
-    if args.focus:
-        values = parse_values(args.focus, "--focus")
-        for v in values:
-            labels.compact_of(v)  # clean error naming the absent value
-        lut.set_focus(values)
-    for v, m in parse_object_modes(args.object_mode).items():
-        labels.compact_of(v)
-        lut.update(v, mode=m)
-    # CT in Hounsfield units gets the CT preset for the baseline/context transfer function
-    is_ct = str(vol.metadata.get("units", "")).upper() == "HU"
-    settings = RenderSettings(mode=mode, step=args.step, shading=args.shading == "on",
-                              skip=not args.no_skip, context=args.context == "on",
-                              background=parse_background(args.background), cost_view=args.cost_view,
-                              transfer_function=ct_transfer_function() if is_ct else None)
-    cam = OrbitCamera.framing(vol.affine, vol.data.shape)
-    if args.view:
-        cam.set_view(args.view)
-    if args.azimuth is not None:
-        cam.azimuth = args.azimuth
-    if args.elevation is not None:
-        if not -90 <= args.elevation <= 90:
-            raise TagcastError(f"--elevation {args.elevation}: must be in -90..90")
-        cam.elevation = args.elevation
-    if args.zoom is not None:
-        if not 0.05 <= args.zoom <= 50:
-            raise TagcastError(f"--zoom {args.zoom}: must be in 0.05..50")
-        cam.zoom = args.zoom
+    focus = parse_values(args.focus, "--focus") if args.focus is not None else None  # '' is an error
+    scene.apply_focus(lut, labels, focus, parse_object_modes(args.object_mode), prefix="--")
+    settings = scene.scene_settings(
+        vol, labels, mode=args.mode, shading=args.shading == "on", step=args.step,
+        skip=not args.no_skip, context=args.context == "on",
+        background=parse_background(args.background), tf=args.tf, cost_view=args.cost_view,
+        warn=lambda msg: sys.stderr.write(f"tagcast: warning: {msg}\n"))
+    cam = scene.scene_camera(vol, view=args.view, azimuth=args.azimuth, elevation=args.elevation,
+                             zoom=args.zoom, prefix="--")
     return settings, cam
 
 
@@ -226,14 +197,17 @@ def run(args) -> int:
     if args.bench is not None and not 1 <= args.bench <= 10000:
         raise TagcastError(f"--bench {args.bench}: give a number of frames in 1..10000")
     out = _check_output(args)
+    from tagcast.renderer.context import gl_limits, headless_context
+    from tagcast.renderer.renderer import check_frame_size
+
+    ctx = headless_context()
+    check_frame_size(ctx, *size)  # before loading: a size the GPU cannot draw fails at once
     vol, labels, lut = _load(args)
     for obj in (vol, labels):
         for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
             sys.stderr.write(f"tagcast: warning: {warning}\n")
-    from tagcast.renderer.context import gl_limits, headless_context
     from tagcast.io import check_gl_texture_size
 
-    ctx = headless_context()
     check_gl_texture_size(vol.data.shape, gl_limits(ctx)["max_3d"], path=args.path)
     settings, cam = _settings_and_camera(args, vol, labels, lut)
     if args.bench is not None:
