@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import os
 from dataclasses import dataclass, fields
 
 from .errors import SegmentationError
@@ -23,6 +25,28 @@ _CHOICES = {
     "tail_swap": ("least_useful", "darkest"),
     "bias_method": ("sharpen", "clusters"),
 }
+
+# Integer fields: (least, most).  The upper bounds are sanity limits far above any setting the
+# quality benchmark uses (map 14×14, 2·10⁵ updates, 10 k-means rounds): past them a typo
+# (som_rows = 100000, som_steps = 1e12) would exhaust memory or run for days.
+_INT_RANGES = {"seed": (0, 2**63 - 1),
+               "som_rows": (1, 256), "som_cols": (1, 256),
+               "som_steps": (1, 10**7), "som_refine_steps": (0, 10**7),
+               "kmeans_rounds": (0, 1000), "fisher_sweeps": (0, 1000), "edge_gap": (0, 100),
+               "edge_min_length": (1, 10**6), "vote_iterations": (0, 1000), "vote_min": (0, 26),
+               "split_min_voxels": (1, 2**62), "median_size": (1, 15), "auto_k_max": (2, 255),
+               "tail_protect": (0, 26), "bias_degree": (0, 8), "bias_iterations": (1, 100)}
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 @dataclass
@@ -159,40 +183,48 @@ class SegmentParams:
             if getattr(self, name) not in choices:
                 raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} is not one "
                                         f"of {', '.join(choices)}")
-        lo, hi = (float(v) for v in self.clip_percentiles)
-        if not 0.0 <= lo < hi <= 100.0:
-            raise SegmentationError(f"SegmentParams.clip_percentiles={self.clip_percentiles!r} "
-                                    "must be two percentiles 0 <= low < high <= 100")
-        self.clip_percentiles = (lo, hi)
-        ints_ge = {"som_rows": 1, "som_cols": 1, "som_steps": 1, "som_refine_steps": 0,
-                   "kmeans_rounds": 0, "fisher_sweeps": 0, "edge_gap": 0, "edge_min_length": 1,
-                   "vote_iterations": 0, "vote_min": 0, "split_min_voxels": 1, "median_size": 1,
-                   "auto_k_max": 2, "tail_protect": 0,
-                   "bias_degree": 0, "bias_iterations": 1}
-        for name, least in ints_ge.items():
+        cp = self.clip_percentiles
+        if (isinstance(cp, (str, bytes)) or not isinstance(cp, (tuple, list)) or len(cp) != 2
+                or not all(_is_number(v) and math.isfinite(v) for v in cp)
+                or not 0.0 <= float(cp[0]) < float(cp[1]) <= 100.0):
+            raise SegmentationError(f"SegmentParams.clip_percentiles={cp!r} must be two "
+                                    "percentiles 0 <= low < high <= 100")
+        self.clip_percentiles = (float(cp[0]), float(cp[1]))
+        for name, (least, most) in _INT_RANGES.items():
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < least:
-                raise SegmentationError(f"SegmentParams.{name}={v!r} must be an integer >= {least}")
+            if isinstance(v, bool) or not isinstance(v, int) or not least <= v <= most:
+                raise SegmentationError(f"SegmentParams.{name}={v!r} must be an integer from "
+                                        f"{least} to {most}")
         if self.som_rows * self.som_cols < 2:
             raise SegmentationError("SegmentParams.som_rows × som_cols must be at least 2 nodes")
+        self._check_memory()
         nonneg = ("clahe_clip", "lowpass_sigma", "highpass_amount", "highpass_sigma",
                   "hit_power", "busyness_weight", "fisher_tol", "fisher_min_fraction",
                   "edge_threshold", "split_min_fraction", "vote_gate")
         for name in nonneg:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-                raise SegmentationError(f"SegmentParams.{name}={v!r} must be a number >= 0")
-        if not 0.0 < float(self.fisher_ambiguity) <= 1.0:
+            if not _is_number(v) or not 0 <= v < math.inf:
+                raise SegmentationError(f"SegmentParams.{name}={v!r} must be a finite number >= 0")
+        if not _is_number(self.fisher_ambiguity) or not 0.0 < float(self.fisher_ambiguity) <= 1.0:
             raise SegmentationError(f"SegmentParams.fisher_ambiguity={self.fisher_ambiguity!r} "
                                     "must be in (0, 1]")
-        if self.epsilon_mm is not None and not (isinstance(self.epsilon_mm, (int, float))
-                                                and self.epsilon_mm > 0):
+        if self.epsilon_mm is not None and not (_is_number(self.epsilon_mm)
+                                                and 0 < self.epsilon_mm < math.inf):
             raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
                                     "positive number of millimetres or null")
         for name in ("edges", "background_first", "bright_tail"):
             if not isinstance(getattr(self, name), bool):
                 raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} must be "
                                         "true or false")
+
+    def _check_memory(self) -> None:
+        """The SOM's sample order and codebook must fit in a quarter of the machine's memory."""
+        need = 8 * (self.som_steps + self.som_refine_steps) + 8 * 8 * self.som_rows * self.som_cols
+        total = _physical_memory()
+        if total is not None and need > total // 4:
+            raise SegmentationError(f"SegmentParams: the self-organising map needs about "
+                                    f"{need / 2**30:.1f} GiB (som_steps, som_refine_steps, "
+                                    f"som_rows × som_cols); this machine has {total / 2**30:.1f} GiB")
 
     def replace(self, **changes) -> "SegmentParams":
         """A copy with some fields changed (validated)."""
@@ -228,10 +260,20 @@ class SegmentParams:
             raise SegmentationError(f"bad segmentation parameters: {err}") from None
 
     @classmethod
-    def from_json(cls, text: str) -> "SegmentParams":
-        """Parse JSON text (see :meth:`from_dict`)."""
+    def from_json(cls, text) -> "SegmentParams":
+        """Parse JSON text, or UTF-8 bytes (see :meth:`from_dict`)."""
+        if isinstance(text, (bytes, bytearray)):
+            try:
+                text = bytes(text).decode("utf-8-sig")
+            except UnicodeDecodeError as err:
+                raise SegmentationError(f"segmentation parameters are not UTF-8 text (byte "
+                                        f"{err.start}); save the JSON file as UTF-8") from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as err:
             raise SegmentationError(f"segmentation parameters are not valid JSON: {err}") from None
+        except RecursionError:
+            raise SegmentationError("segmentation parameters: JSON nested too deeply") from None
+        except ValueError:  # an integer of more than 4300 digits
+            raise SegmentationError("segmentation parameters: a number has thousands of digits") from None
         return cls.from_dict(data)

@@ -5,17 +5,106 @@ The data goes to a hidden temporary file in the target folder, which replaces th
 temporary file is removed and an existing target is untouched.  An existing target is only
 replaced with ``force=True`` (the CLI's ``--force``).  Files get the usual permissions (umask),
 not the 0600 that ``tempfile.mkstemp`` would leave.
+
+A process killed mid-write (SIGKILL, power loss) cannot remove its temporary file, so the name
+carries the writer's process id — ``.tagcast-p<pid>-<hex>-NAME`` — and every write removes the
+temporaries of its folder whose writer is gone (or that are older than a day).  Commands call
+:func:`check_writable` on every output before they start work, so a bad output path fails in
+a second, not after a long computation.
 """
 
 from __future__ import annotations
 
+import errno
 import io
 import os
+import re
 import secrets
+import time
 from pathlib import Path
 from typing import Callable
 
 from tagcast.errors import TagcastError
+
+
+_TEMP_NAME = re.compile(r"^\.tagcast-(?:p(\d+)-)?[0-9a-f]{8}-.+$")
+STALE_AGE_S = 24 * 3600.0      # a temporary this old is stale whatever its process id says
+LEGACY_STALE_AGE_S = 3600.0    # names without a process id (older tagcast): stale after an hour
+
+
+def _temp_path(target: Path) -> Path:
+    return target.parent / f".tagcast-p{os.getpid()}-{secrets.token_hex(4)}-{target.name}"
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return pid < 2**31  # another user's process (or a nonsense id: not alive)
+    return True
+
+
+def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
+    """Remove our temporary files in ``folder`` left by writers that died; returns what went.
+
+    A temporary is stale when the process named in it no longer runs, when it is older than
+    :data:`STALE_AGE_S`, or (names without a process id) older than :data:`LEGACY_STALE_AGE_S`.
+    Failures (a read-only folder, a race with another cleaner) are ignored."""
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        m = _TEMP_NAME.match(name)
+        if m is None:
+            continue
+        path = Path(folder) / name
+        try:
+            age = now - path.lstat().st_mtime
+            pid = m.group(1)
+            if pid is None:
+                stale = age > LEGACY_STALE_AGE_S
+            else:
+                stale = age > STALE_AGE_S or (int(pid) != os.getpid() and not _process_alive(int(pid)))
+            if stale:
+                path.unlink()
+                removed.append(path)
+        except OSError:
+            continue
+    return removed
+
+
+def check_writable(path, *, force: bool = False, what: str = "") -> Path:
+    """Refuse, before any work, an output that :func:`atomic_write` could not write.
+
+    Checks that ``path`` is not a folder, that its folder exists and takes a new file (a probe
+    file is created and removed: catches read-only file systems and permissions), and that an
+    existing file is only replaced with ``force``.  ``what`` names the output in the message
+    (``"the --report file"``).  Returns the expanded path."""
+    target = Path(path).expanduser()
+    label = f" ({what})" if what else ""
+    if target.is_dir():
+        raise TagcastError(f"is a folder{label}; give a file name to write", path=target)
+    if not target.parent.is_dir():
+        raise TagcastError(f"the folder {target.parent} does not exist{label}; create it first",
+                           path=target)
+    if target.exists() and not force:
+        raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
+    probe = _temp_path(target)
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        why = ("the file system is read-only" if err.errno == errno.EROFS
+               else err.strerror or type(err).__name__)
+        raise TagcastError(f"cannot write in {target.parent}{label}: {why}; choose another folder",
+                           path=target) from None
+    return target
 
 
 def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
@@ -27,14 +116,15 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
         raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
     if target.exists() and not force:
         raise TagcastError("already exists; use --force to overwrite it", path=target)
-    tmp = target.parent / f".tagcast-{secrets.token_hex(4)}-{target.name}"
+    remove_stale_temporaries(target.parent)
+    tmp = _temp_path(target)
     try:
         write(tmp)
         os.replace(tmp, target)
     except BaseException as err:
         try:
             tmp.unlink()
-        except FileNotFoundError:
+        except OSError:  # never created, or a read-only file system (EROFS): nothing to remove
             pass
         if isinstance(err, (KeyboardInterrupt, SystemExit)):
             raise

@@ -36,12 +36,17 @@ from pathlib import Path
 
 from tagcast.io.atomic import atomic_write_text
 from tagcast.errors import TagcastError
+from tagcast.model.labels import MAX_COMPACT_IDS
 from tagcast.model.lut import LookupTable, LutEntry
 
 FORMATS = ("json", "slicer", "itksnap")
 _EXT_FORMAT = {".json": "json", ".ctbl": "slicer", ".txt": "slicer", ".label": "itksnap",
                ".lbl": "itksnap"}
 _MAX_BYTES = 64 * 1024 * 1024
+#: the most entries a LUT file may have: one per object a label volume can hold (R16UI IDs).
+#: Measured before this limit: a well-formed 10⁶-entry LUT took 11 s and 1 GB to load.
+MAX_LUT_ENTRIES = MAX_COMPACT_IDS
+_MAX_LABEL = 2 ** 63 - 1  # label files hold at most 64-bit integers
 _ITK_LINE = re.compile(r'^\s*(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+"(.*)"\s*$')
 
 
@@ -63,15 +68,32 @@ def load_lut(path) -> LookupTable:
     path = Path(path)
     text = _read_text(path)
     fmt = detect_format(text, path)
+    _check_entry_count(text, fmt, path)
     if fmt == "json":
         lut = _parse_json(text, path)
     elif fmt == "itksnap":
         lut = _parse_itksnap(text, path)
     else:
         lut = _parse_slicer(text, path)
+    big = next((v for v in lut.entries if abs(v) > _MAX_LABEL), None)
+    if big is not None:
+        raise TagcastError(f"label {str(big)[:40]}{'…' if len(str(big)) > 40 else ''} is outside the "
+                           "64-bit range label files can hold", path=path)
     if not lut.name:
         lut.name = path.stem
     return lut
+
+
+def _check_entry_count(text: str, fmt: str, path: Path) -> None:
+    """Refuse, before parsing, a LUT with more entries than :data:`MAX_LUT_ENTRIES` (a count of
+    ``"label"`` keys or of data lines — cheap, so a huge file fails in well under a second)."""
+    if fmt == "json":
+        n = len(re.findall(r'"label"\s*:', text))
+    else:
+        n = sum(1 for line in _lines(text) if line.strip() and not line.lstrip().startswith("#"))
+    if n > MAX_LUT_ENTRIES + 1:  # +1: the background / clear-label row
+        raise TagcastError(f"has {n} entries; a LUT may describe at most {MAX_LUT_ENTRIES} objects "
+                           "(the most a label volume can hold)", path=path)
 
 
 def save_lut(lut: LookupTable, path, *, force: bool = False, format: str | None = None) -> Path:
@@ -213,6 +235,9 @@ def _parse_json(text: str, path: Path) -> LookupTable:
         raise TagcastError(f"line {err.lineno}: invalid JSON ({err.msg})", path=path) from None
     except RecursionError:
         raise TagcastError("line 1: JSON nested too deeply", path=path) from None
+    except ValueError:  # json refuses integers of more than 4300 digits with a plain ValueError
+        raise TagcastError("a number in the file has thousands of digits; label values must be "
+                           f"integers of at most {len(str(_MAX_LABEL))} digits", path=path) from None
     try:
         return LookupTable.from_dict(data)
     except TagcastError as err:
@@ -299,6 +324,8 @@ def _parse_index(field: str, n: int, path: Path) -> int:
     if not re.fullmatch(r"\+?\d+", field):
         raise TagcastError(f"line {n}: label index must be a non-negative integer, got {field[:40]!r}",
                            path=path)
+    if len(field.lstrip("+").lstrip("0")) > 10:  # before int(): 5,000 digits would raise ValueError
+        raise TagcastError(f"line {n}: label index {field[:40]}… is too large", path=path)
     value = int(field)
     if value > 2 ** 31 - 1:
         raise TagcastError(f"line {n}: label index {field[:40]} is too large", path=path)

@@ -91,6 +91,26 @@ def _overlay_path(out: Path) -> Path:
     return out.with_name(f"{name}_overlay.png")
 
 
+def _write_all(writes) -> None:
+    """Run ``(path, write)`` pairs in order; if one fails, remove the files the earlier ones
+    created (files that existed before, replaced with --force, cannot be restored)."""
+    created = []
+    for path, write in writes:
+        existed = path.exists()
+        try:
+            write()
+        except TagcastError as err:
+            for done in created:
+                try:
+                    done.unlink()
+                except OSError:
+                    pass
+            note = f" (removed {', '.join(str(c) for c in created)})" if created else ""
+            raise TagcastError(f"{err}{note}") from None
+        if not existed:
+            created.append(path)
+
+
 def run(args) -> int:
     import json
 
@@ -102,16 +122,26 @@ def run(args) -> int:
 
     import tagcast.segmentation as seg
 
+    from tagcast.io.atomic import check_writable
+    from tagcast.io.writers import write_kind
+
+    # every output is checked before any work: a bad path fails now, not after segmenting
     out = Path(args.output).expanduser()
-    if out.exists() and not args.force:
-        raise TagcastError("already exists; use --force to overwrite it", path=out)
+    write_kind(out)
+    check_writable(out, force=args.force)
+    rpath = None
+    if args.report:
+        rpath = check_writable(args.report, force=args.force, what="the --report file")
+        if rpath.resolve() == out.resolve():
+            raise TagcastError("--report names the labels output; give the report its own file",
+                               path=rpath)
     if args.k < 0 or args.k == 1:
         raise TagcastError(f"--k {args.k}: give 2 or more clusters (or 0 to let the map choose)")
     params = seg.SegmentParams()
     if args.params:
         ppath = Path(args.params).expanduser()
         try:
-            params = seg.SegmentParams.from_json(ppath.read_text())
+            params = seg.SegmentParams.from_json(ppath.read_bytes())
         except OSError as err:
             raise TagcastError(f"cannot read parameters: {err.strerror}", path=ppath) from None
         except seg.SegmentationError as err:
@@ -122,12 +152,8 @@ def run(args) -> int:
         raise TagcastError("the input is a 2D image: its labels are written as PNG; use a .png "
                            "name", path=out)
     overlay = _overlay_path(out) if vol.is_2d else None
-    if overlay is not None and overlay.exists() and not args.force:
-        raise TagcastError("already exists (the overlay beside OUT); use --force to overwrite "
-                           "it", path=overlay)
-    if args.report and Path(args.report).expanduser().exists() and not args.force:
-        raise TagcastError("already exists (the --report file); use --force to overwrite it",
-                           path=Path(args.report).expanduser())
+    if overlay is not None:
+        check_writable(overlay, force=args.force, what="the overlay beside OUT")
     for w in vol.metadata.get("warnings", []):
         sys.stderr.write(f"tagcast: warning: {w}\n")
     mask = None
@@ -144,16 +170,19 @@ def run(args) -> int:
 
     lv = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing,
                            metadata={"source": "tagcast segment"})
-    written = tio.write_labels(lv, out, force=args.force)
+    # all outputs or none: build everything first, then write; a failed write removes the
+    # outputs this run already created
+    writes = [(out, lambda: tio.write_labels(lv, out, force=args.force))]
     if overlay is not None:
-        rgb = overlay_rgb(vol.data, res.labels)
-        tio.write_volume(Volume(data=rgb, spacing=vol.spacing, affine=vol.affine,
-                                source_orientation=""), overlay, force=args.force)
-    if args.report:
-        rpath = Path(args.report).expanduser()
-        text = json.dumps({"input": str(args.input), "output": str(written), **res.to_dict()},
+        rgb = Volume(data=overlay_rgb(vol.data, res.labels), spacing=vol.spacing,
+                     affine=vol.affine, source_orientation="")
+        writes.append((overlay, lambda: tio.write_volume(rgb, overlay, force=args.force)))
+    if rpath is not None:
+        text = json.dumps({"input": str(args.input), "output": str(out), **res.to_dict()},
                           indent=2)
-        atomic_write_text(rpath, text, force=args.force)
+        writes.append((rpath, lambda: atomic_write_text(rpath, text, force=args.force)))
+    _write_all(writes)
+    written = out
     rep = res.report
     print(f"{written}: {len(res.objects)} objects from k={rep.k_used} clusters "
           f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s")
