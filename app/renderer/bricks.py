@@ -21,7 +21,12 @@ Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) i
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+
+from tagcast.segmentation._numba_cache import ensure_cache_for
+
+ensure_cache_for(__file__)  # before the decorators: a read-only install must still import
+
+from numba import njit, prange  # noqa: E402
 
 from tagcast.errors import TagcastError
 
@@ -94,6 +99,13 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
     hi = grid if bricks_hi is None else tuple(bricks_hi)
     lo = tuple(bricks_lo)
     n_ids = int(ids.max()) + 1 if n_ids is None and ids.size else int(n_ids or 1)
+    if ids.flags.f_contiguous and not ids.flags.c_contiguous:
+        # Fortran order (a memory-mapped NIfTI): the footprint rule treats the axes alike, so
+        # work on the C-ordered transpose (no copy) and map its brick indices back
+        bt, it = footprint_pairs(ids.T, brick, lo[::-1], hi[::-1], n_ids)
+        bz, by, bx = np.unravel_index(bt, grid[::-1])
+        keys = np.sort(np.ravel_multi_index((bx, by, bz), grid).astype(np.int64) * n_ids + it)
+        return keys // n_ids, keys % n_ids
     per_axis = []
     for a in range(3):
         v0 = max(lo[a] * brick - 1, 0)
@@ -122,33 +134,53 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
 
 
 @njit(cache=True, parallel=True)
-def _ranges(data, lo, scale, brick, grid, out):
-    nx, ny, nz = data.shape
-    for bx in prange(grid[0]):
+def _ranges(data, lo, scale, brick, grid, out, x_off, nx_all, bx0):
+    """Ranges of bricks bx0 .. bx0 + out.shape[0] along axis 0; ``data`` holds global voxels
+    x_off .. x_off + data.shape[0] of an axis that has ``nx_all`` voxels."""
+    _, ny, nz = data.shape
+    for bo in prange(out.shape[0]):
+        bx = bx0 + bo
         for by in range(grid[1]):
             for bz in range(grid[2]):
                 mn = np.inf
                 mx = -np.inf
-                for i in range(max(bx * brick - 1, 0), min((bx + 1) * brick + 1, nx)):
+                for i in range(max(bx * brick - 1, 0), min((bx + 1) * brick + 1, nx_all)):
                     for j in range(max(by * brick - 1, 0), min((by + 1) * brick + 1, ny)):
                         for k in range(max(bz * brick - 1, 0), min((bz + 1) * brick + 1, nz)):
-                            v = data[i, j, k]
+                            v = data[i - x_off, j, k]
                             if v < mn:
                                 mn = v
                             if v > mx:
                                 mx = v
-                out[bx, by, bz, 0] = (mn - lo) * scale
-                out[bx, by, bz, 1] = (mx - lo) * scale
+                out[bo, by, bz, 0] = (mn - lo) * scale
+                out[bo, by, bz, 1] = (mx - lo) * scale
 
 
 def intensity_ranges(data: np.ndarray, lo: float, hi: float, brick: int = DEFAULT_BRICK) -> np.ndarray:
     """(bx, by, bz, 2) float32 (min, max) of the data over each brick's footprint, mapped to [0, 1]
     by ``(v - lo) / (hi - lo)`` as the intensity texture is.  Trilinear samples in a brick lie in
-    that range, so a transfer function that is transparent over it makes the brick skippable."""
+    that range, so a transfer function that is transparent over it makes the brick skippable.
+
+    A memory-mapped volume is read a slab of bricks at a time and its pages released after each.
+    """
+    from tagcast.model.volume import file_mapping, release_pages
+
+    if data.flags.f_contiguous and not data.flags.c_contiguous:  # see footprint_pairs
+        return intensity_ranges(data.T, lo, hi, brick).transpose(2, 1, 0, 3)
+    data = np.ascontiguousarray(data)
     grid = brick_grid(data.shape, brick)
     out = np.empty(tuple(grid) + (2,), np.float32)
     span = (hi - lo) if hi > lo else 1.0
-    _ranges(np.ascontiguousarray(data), float(lo), 1.0 / float(span), int(brick), np.array(grid, np.int64), out)
+    nx = data.shape[0]
+    per_slab = grid[0]
+    if file_mapping(data) is not None:
+        per_slab = max(1, (1 << 24) // max(1, data[0].size) // brick)
+    for b0 in range(0, grid[0], per_slab):
+        b1 = min(b0 + per_slab, grid[0])
+        v0, v1 = max(b0 * brick - 1, 0), min(b1 * brick + 1, nx)
+        _ranges(data[v0:v1], float(lo), 1.0 / float(span), int(brick), np.array(grid, np.int64),
+                out[b0:b1], v0, nx, b0)
+        release_pages(data)
     return out
 
 
@@ -164,6 +196,33 @@ def transfer_visible(ranges: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     hi = np.clip(np.ceil((ranges[..., 1] + 1e-4) * (n - 1)).astype(np.int64), 0, n - 1)
     cum = np.concatenate([[0], np.cumsum(a)])  # number of non-zero entries in [lo, hi]
     return (cum[hi + 1] - cum[lo]) > 0
+
+
+def _slow_axis(arr: np.ndarray) -> int:
+    """The axis with the largest stride (the one whose slabs are contiguous in memory)."""
+    return int(np.argmax(np.abs(arr.strides)))
+
+
+def _pairs_by_slabs(ids: np.ndarray, brick: int, grid, n_ids: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`footprint_pairs` of a memory-mapped volume, a slab of bricks at a time along its
+    slowest memory axis, releasing the file's pages after each slab (so the labels never become
+    resident as a whole).  In-memory arrays go in one call."""
+    from tagcast.model.volume import file_mapping, release_pages
+
+    n_bricks = int(np.prod(grid))
+    if file_mapping(ids) is None or n_bricks * n_ids > _DENSE_LIMIT // 16:
+        return footprint_pairs(ids, brick, n_ids=n_ids)
+    axis = _slow_axis(ids)
+    per_slab = max(1, (1 << 24) // max(1, ids.size // ids.shape[axis]) // brick)
+    keys = []
+    for b0 in range(0, grid[axis], per_slab):
+        lo, hi = [0, 0, 0], list(grid)
+        lo[axis], hi[axis] = b0, min(b0 + per_slab, grid[axis])
+        b, i = footprint_pairs(ids, brick, lo, hi, n_ids=n_ids)
+        keys.append(b * n_ids + i)
+        release_pages(ids)
+    allk = np.sort(np.concatenate(keys))
+    return allk // n_ids, allk % n_ids
 
 
 class BrickOccupancy:
@@ -184,7 +243,7 @@ class BrickOccupancy:
         self.shape = tuple(ids.shape)
         self.grid = brick_grid(self.shape, self.brick)
         self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
-        self.bricks, self.ids = footprint_pairs(ids, self.brick, n_ids=self.n_ids)
+        self.bricks, self.ids = _pairs_by_slabs(ids, self.brick, self.grid, self.n_ids)
 
     def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
         """Recompute the sets of every brick whose footprint touches ``region`` (voxel slices)."""
@@ -245,6 +304,11 @@ class BrickOccupancy:
         single[self.bricks[one]] = self.ids[one]
         code = np.where(vis, 1 | (needs.astype(np.uint32) << 1) | (single << 2), 0).astype(np.uint32)
         return code.reshape(self.grid)
+
+    def uniform_bricks(self) -> np.ndarray:
+        """(bx, by, bz) bool: the brick's footprint holds exactly one ID (no object boundary)."""
+        n_bricks = self.grid[0] * self.grid[1] * self.grid[2]
+        return (np.bincount(self.bricks, minlength=n_bricks) == 1).reshape(self.grid)
 
     def brick_id_set(self, bx: int, by: int, bz: int) -> set[int]:
         """The compact IDs brick (bx, by, bz)'s footprint holds (for tests and debugging)."""

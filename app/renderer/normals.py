@@ -19,7 +19,12 @@ region edit only that region (plus the two-voxel kernel margin).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+
+from tagcast.segmentation._numba_cache import ensure_cache_for
+
+ensure_cache_for(__file__)  # before the decorators: a read-only install must still import
+
+from numba import njit, prange  # noqa: E402
 
 
 _G = np.exp(-0.5 * np.arange(-2, 3, dtype=np.float64) ** 2)   # Gaussian, sigma = 1 voxel
@@ -27,13 +32,19 @@ _D = np.arange(-2, 3, dtype=np.float64) * _G                   # its derivative 
 
 
 @njit(cache=True, parallel=True)
-def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out):
+def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick):
     nx, ny, nz = ids.shape
     for i in prange(x0, x1):
         for j in range(y0, y1):
             for k in range(z0, z1):
                 lab = ids[i, j, k]
                 o = out[i - x0, j - y0, k - z0]
+                if uniform[i // brick, j // brick, k // brick]:
+                    # the brick's footprint (one voxel wider) holds one ID: no boundary here
+                    o[0] = 0
+                    o[1] = 0
+                    o[2] = 0
+                    continue
                 # only voxels on an object boundary (a 26-neighbour differs) get a normal; the
                 # raymarcher only asks for normals there, and it saves most of the work
                 edge = False
@@ -90,5 +101,42 @@ def membership_normals(ids: np.ndarray, region: tuple[slice, slice, slice] | Non
     (x0, x1, _), (y0, y1, _), (z0, z1, _) = (s.indices(n) for s, n in zip(region, ids.shape))
     out = np.empty((max(x1 - x0, 0), max(y1 - y0, 0), max(z1 - z0, 0), 3), np.uint8)
     if out.size:
-        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out)
+        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out, _NO_UNIFORM, _NO_BRICK)
     return out
+
+
+_NO_UNIFORM = np.zeros((1, 1, 1), np.uint8)
+_NO_BRICK = 1 << 30
+
+
+def membership_normal_slabs(ids: np.ndarray, *, uniform: np.ndarray | None = None, brick: int = 16,
+                            slab_voxels: int = 1 << 24):
+    """Yield ``(z0, z1, block)``: the encoded normals of z-slices z0:z1 in GL byte order.
+
+    ``block`` is (z1 - z0, Y, X, 3) uint8 — what ``texture3d.write`` wants for that z range — so
+    the whole (X, Y, Z, 3) array never exists at once.  ``uniform`` (bool per ``brick``³ brick,
+    grid of ``ids``) marks bricks whose one-voxel-dilated footprint holds a single ID: they have
+    no boundary voxel, their normals are 0 without running the kernel.  Same values as
+    :func:`membership_normals`.
+    """
+    from tagcast.model.volume import release_pages
+
+    ids = np.asarray(ids)
+    nx, ny, nz = ids.shape
+    uni = _NO_UNIFORM if uniform is None else np.ascontiguousarray(uniform, np.uint8)
+    b = _NO_BRICK if uniform is None else int(brick)
+    fortran = ids.flags.f_contiguous and not ids.flags.c_contiguous
+    step = max(1, slab_voxels // max(1, nx * ny))
+    for z0 in range(0, nz, step):
+        z1 = min(z0 + step, nz)
+        if fortran:  # run on the C-ordered transpose (z, y, x): the output is already GL order
+            out = np.empty((z1 - z0, ny, nx, 3), np.uint8)
+            _gradient_own_label(ids.T, z0, z1, 0, ny, 0, nx, _G, _D, out,
+                                np.ascontiguousarray(uni.transpose(2, 1, 0)), b)
+            block = out[..., ::-1]  # components came out (z, y, x)
+        else:
+            out = np.empty((nx, ny, z1 - z0, 3), np.uint8)
+            _gradient_own_label(np.ascontiguousarray(ids), 0, nx, 0, ny, z0, z1, _G, _D, out, uni, b)
+            block = out.transpose(2, 1, 0, 3)
+        release_pages(ids)
+        yield z0, z1, np.ascontiguousarray(block)
