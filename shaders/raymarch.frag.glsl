@@ -20,8 +20,8 @@
 // nothing (or, with CONTEXT, draws anonymous/unfocused voxels faintly through the baseline transfer
 // function).  When the ray enters an object a local buffer starts and accumulates with that
 // object's own mode — dvr (front to back with its RGBA), mip (maximum intensity inside the
-// object), iso (first hit: an opaque shaded surface), contour (silhouette-weighted) — and on
-// leaving the object the local result is composited ONCE into the global buffer.
+// object), iso (first hit: an opaque shaded surface, whatever the LUT alpha), contour
+// (silhouette-weighted) — and on leaving the object the local result is composited ONCE into the global buffer.
 //
 // Opacity is defined per voxel-length step and corrected for the actual step,
 // α' = 1 − (1 − α)^(Δs/Δs₀), so the picture does not change when the step does (the renderer
@@ -46,7 +46,7 @@
 // termination.
 //
 // Outputs: colour (premultiplied front-to-back result over the background) and an integer
-// target (first visible compact ID, samples taken, samples inside visible objects, samples
+// target (the compact ID contributing most opacity to the pixel, samples taken, samples inside visible objects, samples
 // skipped) for picking, the cost view and the benchmark.  COST_VIEW paints samples per pixel as a
 // heat map instead of the picture.
 #version 330 core
@@ -94,7 +94,14 @@ vec3 g_seg_colour = vec3(0.0);  // the object's colour shaded with the entry nor
 vec4 g_seg_rgba = vec4(0.0);
 vec4 g_seg_props = vec4(0.0);
 float g_seg_alpha = 0.0;     // the object's step-corrected alpha (constant along the segment)
-uint g_first_id = 0u;
+uint g_pick_id = 0u;         // the object contributing most to this pixel (picking)
+float g_pick_w = 0.0;        // its contribution: the share of the pixel's opacity it gave
+
+// Picking returns what the user sees: the object with the largest contribution, not the first
+// one the ray meets (a skin at alpha 0.03 in front of a kidney gives the kidney).
+void note_contribution(uint id, float w) {
+    if (id != 0u && w > g_pick_w) { g_pick_id = id; g_pick_w = w; }
+}
 
 float ramp_factor(vec4 props, float v) {
     if (props.w < 0.5) return 1.0;
@@ -110,6 +117,7 @@ void end_segment() {
         g_loc = vec4(g_seg_rgba.rgb * a, a);
     }
 #endif
+    note_contribution(g_seg, (1.0 - g_acc.a) * g_loc.a);
     g_acc += (1.0 - g_acc.a) * g_loc;
     g_seg = 0u;
 }
@@ -135,7 +143,6 @@ void begin_segment(uint id, vec3 p, vec3 view_eye) {
     g_loc = vec4(0.0);
     g_loc_max = 0.0;
     g_loc_done = false;
-    if (g_first_id == 0u) g_first_id = id;
 #if defined(SHADING) && (defined(HAS_DVR) || defined(HAS_ISO))
     // dvr and iso shade the whole segment with the normal where the ray entered the object
     // (its surface); inside a uniform object the membership gradient is zero anyway.
@@ -165,13 +172,15 @@ void object_sample(vec3 p, vec3 view_eye) {
     }
 #endif
 #ifdef HAS_ISO
-    if (g_seg_mode == 2 && !g_loc_done) {  // iso: first hit is a surface with the LUT alpha
-        float a = uncorrect_alpha(c.a);
+    if (g_seg_mode == 2 && !g_loc_done) {  // iso: the first hit is an opaque surface
+        // (the LUT alpha only says whether the object is shown: 0 takes it out of focus before
+        // it gets here); with a ramp the surface is the first sample past the ramp's low end
+        bool hit = true;
 #ifdef HAS_RAMP
-        if (g_seg_props.w > 0.5) a *= ramp_factor(g_seg_props, intensity_at(p));
+        if (g_seg_props.w > 0.5) hit = ramp_factor(g_seg_props, intensity_at(p)) > 0.0;
 #endif
-        g_loc = vec4(g_seg_colour * a, a);
-        g_loc_done = a > 0.0;
+        if (hit) g_loc = vec4(g_seg_colour, 1.0);
+        g_loc_done = hit;
     }
 #endif
 #ifdef HAS_CONTOUR
@@ -250,8 +259,10 @@ bool rgba_step(vec3 p, uint uniform_id, vec3 view_eye) {
     if (uniform_id != 0u) c = lut_rgba(uniform_id); else c = sample_rgba(p);
     if (c.a > 0.0) {
         g_n_inside += 1u;
-        if (g_first_id == 0u) g_first_id = sample_nearest(p);
         float al = correct_alpha(c.a);
+        // no segments here: the sample that adds most names the pick (its nearest voxel's ID)
+        float w = (1.0 - g_acc.a) * al;
+        if (w > g_pick_w) note_contribution(sample_nearest(p), w);
         vec3 col = c.rgb;   // the interpolated (straight) colour, as GL_LINEAR gives it
 #ifdef SHADING
         col = phong(col, eye_normal(intensity_gradient(p), view_eye), view_eye);
@@ -361,7 +372,7 @@ void write_outputs() {
 #else
     f_color = g_acc + (1.0 - g_acc.a) * vec4(u_background.rgb * u_background.a, u_background.a);
 #endif
-    f_info = uvec4(g_first_id, g_n_samples, g_n_inside, g_n_skipped);
+    f_info = uvec4(g_pick_id, g_n_samples, g_n_inside, g_n_skipped);
 }
 
 void main() {

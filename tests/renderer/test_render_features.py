@@ -55,9 +55,10 @@ def test_object_modes_iso_mip_contour_change_the_picture_as_described(gl_ctx):
         imgs[mode] = render_image(vol, labels, lut, cam, RenderSettings(**base), (96, 96), ctx=gl_ctx)
     c = 48
     centre = {m: float(imgs[m][c - 2:c + 2, c - 2:c + 2, 0].mean()) for m in imgs}
-    # iso: the first hit alone, with the LUT alpha (0.05): dimmer than dvr through the whole ball
-    assert centre["iso"] < centre["dvr"]
-    assert abs(centre["iso"] - 0.05 * 255) < 3
+    # iso: the first hit is an opaque surface whatever the LUT alpha (0.05): full white,
+    # brighter than dvr through the whole faint ball
+    assert centre["iso"] > centre["dvr"]
+    assert centre["iso"] > 250
     # mip: colour × max intensity along the ray inside the ball (≈ 1 at the centre) × alpha
     assert abs(centre["mip"] - 0.05 * 255) < 3
     edge_col = next(x for x in range(96) if imgs["mip"][c, x, 0] > 0)
