@@ -99,6 +99,17 @@ class LookupTable:
             lut.entries[v] = LutEntry(v, names.get(v, f"label {v}"), default_colour(v))
         return lut
 
+    @classmethod
+    def for_labels(cls, labels) -> "LookupTable":
+        """The table for a :class:`~tagcast.model.labels.LabelVolume`: the names and colours its
+        file carried (``labels.metadata["lut"]``: a ``.seg.nrrd``, a mask folder), and a default
+        entry for every other label value.  An explicit ``--lut`` replaces this table."""
+        own = labels.metadata.get("lut")
+        lut = own.copy() if isinstance(own, LookupTable) else cls()
+        missing = [int(v) for v in labels.values[1:] if int(v) not in lut.entries]
+        lut.entries.update(cls.for_values(missing).entries)
+        return lut
+
     def copy(self) -> "LookupTable":
         return copy.deepcopy(self)
 

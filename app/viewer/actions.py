@@ -63,7 +63,7 @@ def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = 
     state.volume = volume
     state.labels = labels
     state.lut = lut if lut is not None else (
-        LookupTable.for_values(labels.values) if labels is not None else LookupTable())
+        LookupTable.for_labels(labels) if labels is not None else LookupTable())
     _complete_lut(state)
     state.camera = OrbitCamera.framing(volume.affine, volume.data.shape)
     state.cursor = np.array(volume.data.shape[:3]) // 2
@@ -318,7 +318,7 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
         raise TagcastError(f"labels have shape {labels.ids.shape} but the volume has "
                            f"{state.volume.data.shape}; open labels made for this volume", path=labels.path)
     before = (state.labels, state.lut.copy())
-    new_lut = lut.copy() if lut is not None else LookupTable.for_values(labels.values)
+    new_lut = lut.copy() if lut is not None else LookupTable.for_labels(labels)
     state.labels = labels
     state.lut = new_lut
     _complete_lut(state)

@@ -57,12 +57,13 @@ def run(args) -> int:
 
             reference = load_volume(args.like)
             labels = load_labels(args.path, like=reference)  # raises when the grids differ
-            report = describe(volume, labels=labels)
+            report = describe(volume, labels=labels, names=_file_names(labels.metadata))
             report["kind"] = "labels"
             report["like"] = str(args.like)
         else:
             as_labels = args.labels or (not args.volume and looks_like_labels(volume))
-            report = describe(volume, as_labels=as_labels)
+            report = describe(volume, as_labels=as_labels,
+                              names=_file_names(volume.metadata) if as_labels else None)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:
@@ -70,6 +71,12 @@ def run(args) -> int:
     else:
         sys.stdout.write(format_text(report))
     return 0
+
+
+def _file_names(metadata: dict) -> dict:
+    """Label names a file carried (a .seg.nrrd's segments, a mask folder's file names)."""
+    lut = metadata.get("lut")
+    return {v: e.name for v, e in lut.entries.items()} if lut is not None else {}
 
 
 def looks_like_labels(volume) -> bool:
@@ -80,6 +87,8 @@ def looks_like_labels(volume) -> bool:
 
     if volume.data.dtype.kind not in "iub" or volume.channel_axis is not None:
         return False
+    if volume.metadata.get("lut") is not None:  # a .seg.nrrd or a mask folder: labels by format
+        return True
     if not volume.path or not _LABEL_HINT.search(Path(volume.path).name):
         return False
     return len(np.unique(volume.data)) <= MAX_LABELS + 1

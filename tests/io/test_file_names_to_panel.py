@@ -1,0 +1,77 @@
+"""Names and colours a label file carries reach the panel's table (and `tagcast info`) without a
+LUT file; an explicit LUT still wins.  One mechanism: ``LabelVolume.metadata["lut"]`` read by
+``LookupTable.for_labels``."""
+
+from __future__ import annotations
+
+import json
+
+import nibabel as nib
+import numpy as np
+
+from tagcast.cli.main import main
+from tagcast.io import load_labels, load_volume, write_labels
+from tagcast.model.labels import labels_from_array
+from tagcast.model.lut import LookupTable, LutEntry
+from tagcast.model.state import ViewerState
+from tagcast.viewer import actions
+
+AFFINE = np.diag([0.8, 0.8, 2.0, 1.0])
+
+
+def _scene(tmp_path):
+    ct = np.zeros((10, 9, 6), np.int16)
+    ct[2:6, 2:6, 1:4] = 60
+    nib.save(nib.Nifti1Image(ct, AFFINE), str(tmp_path / "ct.nii.gz"))
+    arr = np.zeros(ct.shape, np.uint8)
+    arr[2:6, 2:6, 1:4] = 5
+    arr[7:9, 1:3, 0:2] = 9
+    lut = LookupTable()
+    lut.entries[5] = LutEntry(5, "liver", (0.9, 0.4, 0.1, 1.0))
+    labels = labels_from_array(arr, affine=AFFINE, spacing=(0.8, 0.8, 2.0))
+    seg = write_labels(labels, tmp_path / "organs.seg.nrrd", lut=lut)
+    return tmp_path / "ct.nii.gz", seg
+
+
+def test_opening_a_seg_nrrd_fills_the_table_with_its_names_and_colours(tmp_path):
+    ct, seg = _scene(tmp_path)
+    state = ViewerState()
+    actions.open_volume(state, ct)
+    actions.open_labels(state, seg)
+    assert state.lut.entry(5).name == "liver"
+    assert state.lut.entry(5).rgba == (0.9, 0.4, 0.1, 1.0)
+    assert state.lut.entry(9).name == "label 9"   # the writer's name for an unnamed value
+    # the same through open_volume(labels_path=...) → load_scene
+    state2 = ViewerState()
+    actions.open_volume(state2, ct, labels_path=seg)
+    assert state2.lut.entry(5).name == "liver"
+
+
+def test_an_explicit_lut_still_wins(tmp_path):
+    ct, seg = _scene(tmp_path)
+    mine = LookupTable()
+    mine.entries[5] = LutEntry(5, "hepar", (0.1, 0.2, 0.3, 1.0))
+    state = ViewerState()
+    vol = load_volume(ct)
+    actions.load_scene(state, vol, load_labels(seg, like=vol), mine)
+    assert state.lut.entry(5).name == "hepar" and state.lut.entry(5).rgba == (0.1, 0.2, 0.3, 1.0)
+
+
+def test_for_labels_completes_the_files_table_and_leaves_it_untouched(tmp_path):
+    _, seg = _scene(tmp_path)
+    labels = load_labels(seg)
+    labels.metadata["lut"].entries.pop(9)
+    lut = LookupTable.for_labels(labels)
+    assert sorted(lut.entries) == [5, 9] and lut.entry(9).name == "label 9"
+    assert sorted(labels.metadata["lut"].entries) == [5]      # a copy: the file's table stays
+    plain = labels_from_array(np.array([[[0, 3]]]), affine=np.eye(4), spacing=(1, 1, 1))
+    assert LookupTable.for_labels(plain).entry(3).name == "label 3"
+
+
+def test_info_lists_the_names_from_the_file(tmp_path, capsys):
+    ct, seg = _scene(tmp_path)
+    assert main(["info", str(seg), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["kind"] == "labels" and report["label_names"]["5"] == "liver"
+    assert main(["info", str(seg), "--like", str(ct), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["label_names"]["5"] == "liver"
