@@ -414,7 +414,7 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
         raise TagcastError("there are no labels to save", path=path)
     from tagcast.io import write_labels
 
-    write_labels(state.labels, str(path), force=force)
+    write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: the table's names
     state.status = f"saved {os.path.basename(str(path))}"
 
 

@@ -75,3 +75,17 @@ def test_info_lists_the_names_from_the_file(tmp_path, capsys):
     assert report["kind"] == "labels" and report["label_names"]["5"] == "liver"
     assert main(["info", str(seg), "--like", str(ct), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["label_names"]["5"] == "liver"
+
+
+def test_saving_from_the_viewer_writes_the_tables_names_into_a_seg_nrrd(tmp_path):
+    import slicerio
+
+    ct, seg = _scene(tmp_path)
+    state = ViewerState()
+    actions.open_volume(state, ct, labels_path=seg)
+    state.lut.update(9, name="gallbladder", rgba=(0.2, 0.7, 0.3, 1.0))   # an edit in the panel
+    out = tmp_path / "edited.seg.nrrd"
+    actions.save_labels_file(state, out)
+    segments = {s["labelValue"]: s for s in slicerio.read_segmentation(str(out))["segments"]}
+    assert segments[9]["name"] == "gallbladder" and segments[9]["color"] == [0.2, 0.7, 0.3]
+    assert segments[5]["name"] == "liver"
