@@ -29,6 +29,8 @@ Slice views: click moves the crosshair and picks, wheel scrolls the planes.
 Keys: 1-6 or A P L R S I standard views (anterior, posterior, left, right, superior,
 inferior), Home or 0 resets, C centres on the selection, F12 or F2 saves a screenshot,
 Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo.
+Edit tab: B paint, E erase, G seeds, N navigate (left drag orbits again), [ and ] brush
+size; with a tool, left drag paints in a slice view (disc) or the 3D view (sphere).
 Drop a volume, label or LUT file on the window to open it."""
 
 
@@ -57,7 +59,8 @@ class Panel:
     def busy(self) -> bool:
         """Whether background work (a segmentation run) is going on: the window keeps drawing."""
         job = self.tabs["Segment"].job
-        return job is not None and job.running
+        edit = self.tabs.get("Edit")
+        return (job is not None and job.running) or (edit is not None and edit.busy())
 
     # ---- the panel ---------------------------------------------------------------------------
     def draw(self, st: ViewerState, frame, rect) -> None:

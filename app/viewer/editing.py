@@ -1,0 +1,681 @@
+"""The Segment editor's actions on a :class:`~tagcast.model.state.ViewerState`.
+
+Paint / erase with a brush (a disc in a slice view, a sphere in the 3D view; radius in mm;
+Slicer's editable-area rules and an intensity range), seed painting for the grow (its own
+layer, :mod:`tagcast.viewer.grow_preview` runs the grow and shows the preview), islands
+(split, keep largest, remove small, keep / remove the piece under the click), merge, create and
+delete objects.  The voxel work is :mod:`tagcast.model.label_edits`; this module adds what the
+viewer needs around it:
+
+* **undo / redo** — every edit is one ``Edit("region", …)`` step holding only the changed box
+  (before and after, in compact IDs), the label values and the LUT entries it touched; a whole
+  mouse drag is one step.  :func:`restore_region` is what undo/redo call.
+* **region uploads** — each edit bumps ``labels_revision`` and logs its box in
+  ``state.label_regions``; the frame asks :func:`regions_since` and uploads only those boxes
+  (the renderer's region upload), or everything when a step changed the compact IDs.
+
+The labels are edited in place.  That is safe with the linear history: an edit always applies
+to the labels that the last full replacement put there, and undo walks back over the in-place
+edits before it restores an older label volume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.model import label_edits as le
+from tagcast.model import slices
+from tagcast.model.labels import MAX_COMPACT_IDS, LabelVolume
+from tagcast.model.lut import LookupTable, LutEntry
+from tagcast.model.state import Edit, ViewerState, label_value
+
+TOOLS = ("navigate", "paint", "erase", "seeds", "islands")
+ISLAND_CLICK = ("keep", "remove")
+BACKGROUND_SEED = -1          # the seed layer's value for "background" seeds
+MAX_REGION_LOG = 256          # region log entries kept for the uploader
+
+
+@dataclass
+class EditorState:
+    """The Edit tab's settings and the layers it owns (seeds, the open stroke)."""
+
+    tool: str = "navigate"
+    value: int | None = None          # the object painted (file label value)
+    radius_mm: float = 5.0
+    rule: str = "everywhere"          # le.EDITABLE
+    over: int | None = None           # the object for rule "over"
+    intensity_range: tuple[float, float] | None = None
+    connectivity: int = 6
+    min_voxels: int = 100
+    island_click: str = "keep"
+    seed_value: int | None = None     # object value, or BACKGROUND_SEED
+    seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
+    seeds_revision: int = 0
+    live: bool = True                 # re-grow after each seed stroke while previewing
+    preview: object = None            # grow_preview.GrowPreview while one is shown
+    job: object = None                # grow_preview.GrowJob
+    grower: object = None             # the incremental SeedGrower of this volume
+    grower_key: object = None
+    volume_key: object = None         # id of the volume the layers belong to
+    _stroke: dict | None = None
+    _last: tuple | None = None        # last dab voxel of the open stroke
+
+
+@dataclass
+class RegionSide:
+    """One side (before or after) of a region edit."""
+
+    layer: str                         # "labels" or "seeds"
+    box: tuple
+    block: np.ndarray
+    values: np.ndarray | None = None   # labels.values on this side (labels layer)
+    lut: dict = field(default_factory=dict)   # value -> LutEntry or None (absent)
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.block.nbytes)
+
+
+def editor(state: ViewerState) -> EditorState:
+    """The state's editor settings (created on first use; a new volume clears its layers)."""
+    ed = state.editor
+    if ed is None:
+        ed = state.editor = EditorState()
+    if ed.volume_key != id(state.volume):
+        if ed.job is not None and ed.job.running:
+            ed.job.cancel()
+        ed.seeds, ed.preview, ed.job, ed.grower, ed._stroke = None, None, None, None, None
+        ed.volume_key = id(state.volume)
+        ed.seeds_revision += 1
+    return ed
+
+
+# ---- settings ---------------------------------------------------------------------------------
+def set_tool(state: ViewerState, tool: str) -> None:
+    """Choose what a left click/drag in the views does (``navigate`` gives it back to the camera)."""
+    if tool not in TOOLS:
+        raise TagcastError(f"unknown editor tool {tool!r}; use one of {', '.join(TOOLS)}")
+    ed = editor(state)
+    ed.tool = tool
+    if tool in ("paint", "erase") and ed.value is None and state.labels is not None:
+        vals = state.object_values()
+        ed.value = vals[0] if vals else None
+
+
+def set_brush(state: ViewerState, *, radius_mm=None, rule=None, over=None, intensity_range=False) -> None:
+    """Brush radius (mm, > 0), editable-area rule and object, intensity range (None: off)."""
+    ed = editor(state)
+    if radius_mm is not None:
+        r = float(radius_mm)
+        if not np.isfinite(r) or r <= 0 or r > 1000:
+            raise TagcastError(f"brush radius {radius_mm!r} mm: expected a number above 0 and up to 1000")
+        ed.radius_mm = r
+    if rule is not None:
+        if rule not in le.EDITABLE:
+            raise TagcastError(f"editable area {rule!r}: use one of {', '.join(le.EDITABLE)}")
+        ed.rule = rule
+    if over is not None:
+        ed.over = label_value(over)
+    if intensity_range is not False:
+        if intensity_range is not None:
+            lo, hi = (float(v) for v in intensity_range)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise TagcastError(f"intensity range {intensity_range!r}: expected low ≤ high")
+            intensity_range = (lo, hi)
+        ed.intensity_range = intensity_range
+
+
+def set_value(state: ViewerState, value: int) -> None:
+    """The object the brush paints (a file label value)."""
+    editor(state).value = label_value(value)
+
+
+def scale_radius(state: ViewerState, factor: float) -> None:
+    """``[`` / ``]``: brush radius × factor, kept within 0.5–500 mm."""
+    ed = editor(state)
+    ed.radius_mm = float(np.clip(ed.radius_mm * float(factor), 0.5, 500.0))
+    state.status = f"brush radius {ed.radius_mm:.1f} mm"
+
+
+# ---- the region log (for the uploader) ----------------------------------------------------------
+def _bump(state: ViewerState, box) -> None:
+    """Labels changed inside ``box`` (None: everywhere / the compact IDs changed)."""
+    state.labels_revision += 1
+    log = state.label_regions
+    log.append((state.labels_revision, box))
+    del log[:-MAX_REGION_LOG]
+
+
+def regions_since(state: ViewerState, revision) -> list | None:
+    """The boxes changed after labels ``revision``, or None when a full upload is needed (a step
+    without a box: a label replacement, new compact IDs, or a log that no longer reaches back)."""
+    if revision is None or revision > state.labels_revision:
+        return None
+    by_rev = dict(state.label_regions)
+    out = []
+    for rev in range(int(revision) + 1, state.labels_revision + 1):
+        box = by_rev.get(rev)
+        if box is None:
+            return None
+        out.append(box)
+    return out
+
+
+# ---- label values and LUT rows ----------------------------------------------------------------
+def _ensure_labels(state: ViewerState) -> LabelVolume:
+    """The labels to edit; an empty label volume on the volume's grid if there are none yet."""
+    if state.volume is None:
+        raise TagcastError("open a volume before editing labels")
+    if state.labels is None:
+        vol = state.volume
+        state.labels = LabelVolume(ids=np.zeros(vol.data.shape[:3], np.uint8),
+                                   values=np.zeros(1, np.int64), affine=np.asarray(vol.affine, float),
+                                   spacing=tuple(vol.spacing), metadata={"source": "editor"})
+        state.labels_revision += 1
+    return state.labels
+
+
+def _set_values(labels: LabelVolume, values: np.ndarray) -> bool:
+    """Give ``labels`` the value table ``values`` (sorted, values[0] == 0), remapping the compact
+    IDs of the values both tables hold.  Returns True when IDs were rewritten (full upload)."""
+    old = labels.values
+    values = np.asarray(values, np.int64)
+    if len(values) - 1 > MAX_COMPACT_IDS:
+        raise TagcastError(f"{len(values) - 1} objects; at most {MAX_COMPACT_IDS} are supported")
+    n = min(len(old), len(values))
+    rewrite = not np.array_equal(old[:n], values[:n])
+    if len(values) > 256 and labels.ids.dtype == np.uint8:
+        labels.ids = labels.ids.astype(np.uint16)
+        rewrite = True
+    if rewrite:
+        pos = np.searchsorted(values, old)
+        pos = np.minimum(pos, len(values) - 1)
+        table = np.where(values[pos] == old, pos, 0).astype(labels.ids.dtype)
+        labels.ids[...] = table[labels.ids]
+    labels.values = values
+    return rewrite
+
+
+def _add_value(state: ViewerState, value: int) -> int:
+    """Compact ID of ``value`` in the labels, adding it to the value table if it is new."""
+    lab = _ensure_labels(state)
+    value = int(value)
+    idx = int(np.searchsorted(lab.values, value))
+    if idx < len(lab.values) and lab.values[idx] == value:
+        return idx
+    if _set_values(lab, np.insert(lab.values, idx, value)):
+        _bump(state, None)      # compact IDs moved: the whole ID texture changes
+    return idx
+
+
+def _lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
+    e = state.lut.entries.get(int(value))
+    if e is None:
+        e = LookupTable.for_values([int(value)]).entries[int(value)]
+        if name:
+            e = replace(e, name=name)
+    return e
+
+
+def _apply_lut(state: ViewerState, entries: dict) -> None:
+    if not entries:
+        return
+    for v, e in entries.items():
+        if e is None:
+            state.lut.entries.pop(v, None)
+        else:
+            state.lut.entries[v] = replace(e)
+    state.lut.revision += 1
+
+
+# ---- committing and restoring a region edit ---------------------------------------------------
+class _Pending:
+    """Collects one undo step: the values/LUT before, the boxes changed, then :meth:`commit`."""
+
+    def __init__(self, state: ViewerState, layer: str = "labels"):
+        self.state = state
+        self.layer = layer
+        lab = state.labels
+        self.values = None if lab is None else lab.values.copy()
+        self.changes: list[le.LabelChange] = []
+        self.lut_before: dict = {}
+
+    def lut(self, value: int, entry: LutEntry | None) -> None:
+        """Set (or with None remove) a LUT row as part of this step."""
+        value = int(value)
+        self.lut_before.setdefault(value, (replace(self.state.lut.entries[value])
+                                           if value in self.state.lut.entries else None))
+        _apply_lut(self.state, {value: entry})
+
+    def add(self, change: le.LabelChange | None, *, upload: bool = True) -> None:
+        """Record a change made to the layer (its blocks are in the value table of *now*)."""
+        if change is None:
+            return
+        lab = self.state.labels
+        self.changes.append((change, None if self.layer != "labels" else lab.values))
+        if upload:
+            _bump(self.state, change.box)
+
+    def commit(self, description: str) -> Edit | None:
+        """Push the step (None when nothing changed).  The before block is rebuilt from the
+        current content with each change's old content laid back, newest first, every block
+        translated into the value table at the start of the step."""
+        st = self.state
+        array = self._array()
+        labels_layer = self.layer == "labels"
+        values_after = st.labels.values if labels_layer else None
+        values_changed = labels_layer and not np.array_equal(self.values, values_after)
+        if not self.changes and not values_changed and not self.lut_before:
+            return None
+        box = None
+        for ch, _ in self.changes:
+            box = le.union_box(box, ch.box)
+        if box is None:
+            box = tuple(slice(0, 0) for _ in array.shape)
+        after = array[box].copy()
+        before = _recompact(after, values_after, self.values) if values_changed else after.copy()
+        for ch, values_at in reversed(self.changes):
+            local = tuple(slice(c.start - b.start, c.stop - b.start) for c, b in zip(ch.box, box))
+            old = ch.before
+            if labels_layer and not np.array_equal(values_at, self.values):
+                old = _recompact(old, values_at, self.values)
+            before[local] = old
+        lut_after = {v: (replace(st.lut.entries[v]) if v in st.lut.entries else None)
+                     for v in self.lut_before}
+        edit = Edit("region", description,
+                    RegionSide(self.layer, box, before, self.values, dict(self.lut_before)),
+                    RegionSide(self.layer, box, after, values_after, lut_after))
+        st.history.push(edit)
+        if values_changed and not self.changes:
+            _bump(st, box)      # a new empty object: nothing to upload, but the table changed
+        if labels_layer:
+            st.selection &= set(st.object_values())
+        return edit
+
+    def _array(self) -> np.ndarray:
+        st = self.state
+        return st.labels.ids if self.layer == "labels" else editor(st).seeds
+
+
+def _recompact(block: np.ndarray, values_from: np.ndarray, values_to: np.ndarray) -> np.ndarray:
+    """A block of compact IDs of ``values_from`` in the compact IDs of ``values_to`` (a value
+    that ``values_to`` lacks becomes 0; such voxels are always rewritten by the block itself)."""
+    pos = np.minimum(np.searchsorted(values_to, values_from), len(values_to) - 1)
+    table = np.where(values_to[pos] == values_from, pos, 0)
+    dtype = np.uint8 if len(values_to) <= 256 else np.uint16
+    return table.astype(dtype)[block]
+
+
+def restore_region(state: ViewerState, side: RegionSide) -> None:
+    """Undo/redo of a region edit: put ``side`` back (block, value table, LUT rows)."""
+    from tagcast.viewer import grow_preview
+
+    if side.layer == "seeds":
+        ed = editor(state)
+        if ed.seeds is None:
+            ed.seeds = np.zeros(state.volume.data.shape[:3], np.int32)
+        ed.seeds[side.box] = side.block
+        ed.seeds_revision += 1
+        return
+    grow_preview.discard(state, quiet=True)  # an undo of labels ends a grow preview
+    lab = _ensure_labels(state)
+    full = _set_values(lab, side.values)
+    if side.block.dtype != lab.ids.dtype:
+        full = True
+    lab.ids[side.box] = side.block
+    _apply_lut(state, side.lut)
+    state.selection &= set(state.object_values())
+    _bump(state, None if full else side.box)
+
+
+# ---- brush strokes ----------------------------------------------------------------------------
+def begin_stroke(state: ViewerState) -> None:
+    """A mouse press with a brush tool: the dabs until :func:`end_stroke` are one undo step."""
+    ed = editor(state)
+    if ed.tool not in ("paint", "erase", "seeds"):
+        return
+    if ed.tool in ("paint", "erase"):
+        from tagcast.viewer import grow_preview
+
+        if grow_preview.active(state):
+            raise TagcastError("accept or discard the grow preview before painting labels")
+        _ensure_labels(state)
+        if ed.tool == "paint" and ed.value is None:
+            raise TagcastError("choose the object to paint (or create one) first")
+    if ed.tool == "seeds":
+        if ed.seed_value is None:
+            raise TagcastError("choose the object the seeds are for (or Background) first")
+        if ed.seeds is None:
+            ed.seeds = np.zeros(state.volume.data.shape[:3], np.int32)
+    pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
+    if ed.tool == "paint":
+        _add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
+        if ed.value not in state.lut.entries:
+            pending.lut(ed.value, _lut_row(state, ed.value))
+    ed._stroke = {"pending": pending}
+    ed._last = None
+
+
+def dab(state: ViewerState, ijk, *, plane_axis: int | None = None) -> None:
+    """One brush dab at voxel ``ijk`` (a disc in the plane of ``plane_axis``, else a sphere); the
+    segment from the previous dab of the stroke is filled so fast drags leave no gaps."""
+    ed = editor(state)
+    if ed._stroke is None:
+        begin_stroke(state)
+        if ed._stroke is None:
+            return
+    points = [tuple(ijk)] if ed._last is None else le.stroke_points(ed._last, ijk)[1:]
+    ed._last = tuple(int(v) for v in ijk)
+    pending: _Pending = ed._stroke["pending"]
+    spacing = state.volume.spacing
+    for p in points:
+        brush = le.brush_mask(state.volume.data.shape[:3], p, radius_mm=ed.radius_mm,
+                              spacing=spacing, plane_axis=plane_axis)
+        if ed.tool == "seeds":
+            val = ed.seed_value
+            ok = brush.mask
+            if ed.intensity_range is not None:
+                ok = ok & le.editable(ed.seeds[brush.box], image_block=state.volume.data[brush.box],
+                                      intensity_range=ed.intensity_range)
+            change = le.paint(ed.seeds, le.BrushMask(brush.box, ok), val)
+            if change is not None:
+                pending.add(change, upload=False)
+                ed.seeds_revision += 1
+            continue
+        pending.add(_label_dab(state, ed, brush))
+
+
+def _label_dab(state: ViewerState, ed: EditorState, brush: le.BrushMask):
+    """Paint (the brush's object) or erase (0) under ``brush`` by the editable-area rule."""
+    lab = state.labels
+    over = None
+    if ed.rule == "over":
+        if ed.over is None or ed.over not in lab.values[1:]:
+            return None  # painting over an absent object changes nothing
+        over = lab.compact_of(ed.over)
+    value = lab.compact_of(ed.value) if ed.tool == "paint" else 0
+    return le.paint(lab.ids, brush, value, rule=ed.rule, over=over, image=state.volume.data,
+                    intensity_range=ed.intensity_range)
+
+
+def end_stroke(state: ViewerState) -> Edit | None:
+    """Mouse released: the stroke becomes one undo step."""
+    ed = editor(state)
+    if ed._stroke is None:
+        return None
+    pending: _Pending = ed._stroke["pending"]
+    ed._stroke, ed._last = None, None
+    name = {"paint": "paint", "erase": "erase", "seeds": "seeds"}[ed.tool]
+    return pending.commit(name)
+
+
+def paint_stroke(state: ViewerState, points, *, plane_axis: int | None = None) -> Edit | None:
+    """A whole stroke through voxel ``points`` (what a drag does), one undo step."""
+    begin_stroke(state)
+    for p in points:
+        dab(state, p, plane_axis=plane_axis)
+    return end_stroke(state)
+
+
+# ---- objects: create, delete, merge -----------------------------------------------------------
+def create_object(state: ViewerState, name: str | None = None) -> int:
+    """A new, empty object (the next value above the largest), chosen as the brush's object."""
+    lab = _ensure_labels(state)
+    known = [int(v) for v in lab.values] + list(state.lut.entries)
+    value = max(known + [0]) + 1
+    pending = _Pending(state)
+    _add_value(state, value)
+    pending.lut(value, _lut_row(state, value, name or f"object {value}"))
+    pending.commit(f"create object {value}")
+    editor(state).value = value
+    state.status = f"created object {value}"
+    return value
+
+
+def delete_object(state: ViewerState, value: int) -> None:
+    """Delete an object: its voxels become 0 and its row goes."""
+    value = label_value(value)
+    lab = state.labels
+    if lab is None or value not in lab.values[1:]:
+        raise TagcastError(f"no object with label {value} to delete")
+    pending = _Pending(state)
+    c = lab.compact_of(value)
+    change = le.relabel(lab.ids, {c: 0})
+    pending.add(change, upload=False)
+    rewrite = _set_values(lab, lab.values[lab.values != value])
+    _bump(state, None if rewrite or change is None else change.box)
+    pending.lut(value, None)
+    pending.commit(f"delete object {value}")
+    ed = editor(state)
+    if ed.value == value:
+        ed.value = None
+
+
+def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
+    """Merge objects: every voxel of ``values`` becomes ``into`` (default: the smallest value);
+    the merged rows go.  Returns the value kept."""
+    vals = sorted({label_value(v) for v in values})
+    lab = state.labels
+    if lab is None or len(vals) < 2:
+        raise TagcastError("select two or more objects to merge")
+    missing = [v for v in vals if v not in lab.values[1:]]
+    if missing:
+        raise TagcastError(f"cannot merge: no object with label {missing[0]}")
+    into = vals[0] if into is None else label_value(into)
+    pending = _Pending(state)
+    target = _add_value(state, into)
+    change = le.relabel(lab.ids, {lab.compact_of(v): target for v in vals if v != into})
+    pending.add(change, upload=False)
+    rewrite = _set_values(lab, np.array([v for v in lab.values if int(v) not in vals or int(v) == into]))
+    _bump(state, None if rewrite or change is None else change.box)
+    for v in vals:
+        if v != into:
+            pending.lut(v, None)
+    pending.commit(f"merge {', '.join(map(str, vals))} into {into}")
+    state.selection = {into}
+    return into
+
+
+# ---- islands ----------------------------------------------------------------------------------
+def split_islands(state: ViewerState, value: int) -> list[tuple[int, int]]:
+    """Split an object into its pieces: the largest keeps the value, each further piece of at
+    least ``min_voxels`` becomes a new object "NAME 2", "NAME 3"…, smaller pieces become 0."""
+    value = label_value(value)
+    lab, ed = _object_labels(state, value)
+    _, _, sizes = le.islands(lab.ids, lab.compact_of(value), connectivity=ed.connectivity)
+    n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
+    pending = _Pending(state)
+    top = max([int(v) for v in lab.values] + list(state.lut.entries))
+    new_values = list(range(top + 1, top + 1 + n_new))
+    new_compact = [_add_value(state, v) for v in new_values]   # appended: no ID rewrite
+    change, made = le.split_islands(lab.ids, lab.compact_of(value), new_compact,
+                                    min_voxels=ed.min_voxels, connectivity=ed.connectivity)
+    pending.add(change)
+    base = _lut_row(state, value)
+    for n, (v, _) in enumerate(zip(new_values, made), start=2):
+        pending.lut(v, replace(_lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
+    pending.commit(f"split {value} into islands")
+    state.status = f"{base.name}: {1 + len(made)} pieces kept" if sizes.size else ""
+    return [(v, n) for v, (_, n) in zip(new_values, made)]
+
+
+def keep_largest(state: ViewerState, value: int) -> None:
+    """Only the largest piece of the object stays."""
+    value = label_value(value)
+    lab, ed = _object_labels(state, value)
+    pending = _Pending(state)
+    pending.add(le.keep_largest_island(lab.ids, lab.compact_of(value), connectivity=ed.connectivity))
+    pending.commit(f"keep the largest piece of {value}")
+
+
+def remove_small(state: ViewerState, value: int) -> None:
+    """Pieces of the object under ``min_voxels`` voxels become 0."""
+    value = label_value(value)
+    lab, ed = _object_labels(state, value)
+    pending = _Pending(state)
+    pending.add(le.remove_small_islands(lab.ids, lab.compact_of(value), ed.min_voxels,
+                                        connectivity=ed.connectivity))
+    pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
+
+
+def island_click(state: ViewerState, ijk) -> bool:
+    """The islands tool's click: keep (or remove) the piece under voxel ``ijk``."""
+    ed = editor(state)
+    lab = state.labels
+    if lab is None or not int(lab.ids[tuple(int(v) for v in ijk)]):
+        state.status = "no object under the click"
+        return False
+    fn = le.keep_island_at if ed.island_click == "keep" else le.remove_island_at
+    pending = _Pending(state)
+    pending.add(fn(lab.ids, ijk, connectivity=ed.connectivity))
+    return pending.commit(f"{ed.island_click} the piece at {tuple(int(v) for v in ijk)}") is not None
+
+
+def _object_labels(state: ViewerState, value: int):
+    from tagcast.viewer import grow_preview
+
+    if grow_preview.active(state):
+        raise TagcastError("accept or discard the grow preview first")
+    lab = state.labels
+    if lab is None or value not in lab.values[1:]:
+        raise TagcastError(f"no object with label {value}")
+    return lab, editor(state)
+
+
+# ---- mouse: slice views and the 3D view ---------------------------------------------------------
+def takes_mouse(state: ViewerState) -> bool:
+    """Whether a left click/drag in the views goes to the editor (a tool other than navigate)."""
+    return state.editor is not None and state.editor.tool != "navigate" and state.volume is not None
+
+
+def slice_voxel(state: ViewerState, view: str, u: float, v: float):
+    """The voxel under normalised (u, v) of a slice view's picture, or None outside it."""
+    shape = state.volume.data.shape[:3]
+    rc = slices.uv_to_pixel(view, float(u), float(v), shape)
+    if rc is None:
+        return None
+    index = int(state.cursor[slices.fixed_axis(view)])
+    return slices.slice_to_voxel(view, rc[0], rc[1], index, shape)
+
+
+def press(state: ViewerState, ijk, *, plane_axis: int | None) -> None:
+    """Mouse press at voxel ``ijk`` with the active tool (islands: one click; brushes: a stroke)."""
+    ed = editor(state)
+    if ijk is None:
+        return
+    if ed.tool == "islands":
+        island_click(state, ijk)
+        return
+    begin_stroke(state)
+    dab(state, ijk, plane_axis=plane_axis)
+
+
+def move(state: ViewerState, ijk, *, plane_axis: int | None) -> None:
+    """Mouse moved with the button held."""
+    ed = editor(state)
+    if ed._stroke is not None and ijk is not None:
+        dab(state, ijk, plane_axis=plane_axis)
+
+
+def pick_voxel_3d(state: ViewerState, x: float, y: float, width: float, height: float):
+    """The first voxel of a visible object along the ray under (x, y) of the 3D view (window
+    units, top-left origin), found on the CPU by stepping half a voxel; None when it hits none."""
+    if state.volume is None or state.labels is None or width <= 0 or height <= 0:
+        return None
+    cam = state.camera
+    m = cam.projection_matrix(width / height) @ cam.view_matrix()
+    inv = np.linalg.inv(m)
+    ndc = np.array([2 * x / width - 1, 1 - 2 * y / height])
+    ends = []
+    for z in (-1.0, 1.0):
+        p = inv @ np.array([ndc[0], ndc[1], z, 1.0])
+        ends.append(p[:3] / p[3])
+    to_vox = np.linalg.inv(np.asarray(state.labels.affine, float))
+    a, b = ((to_vox @ np.append(e, 1.0))[:3] for e in ends)
+    shape = np.array(state.labels.ids.shape)
+    # clip the segment to the volume's box, then step half a voxel
+    t0, t1 = 0.0, 1.0
+    d = b - a
+    for ax in range(3):
+        lo, hi = -0.5, shape[ax] - 0.5
+        if abs(d[ax]) < 1e-12:
+            if not lo <= a[ax] <= hi:
+                return None
+            continue
+        ta, tb = sorted(((lo - a[ax]) / d[ax], (hi - a[ax]) / d[ax]))
+        t0, t1 = max(t0, ta), min(t1, tb)
+    if t0 >= t1:
+        return None
+    n = int(np.ceil((t1 - t0) * np.linalg.norm(d) * 2)) + 1
+    pts = np.rint(a[None] + np.linspace(t0, t1, n)[:, None] * d[None]).astype(int)
+    pts = np.clip(pts, 0, shape - 1)
+    focus = state.lut.focus_array(state.labels.values)
+    hit = focus[state.labels.ids[pts[:, 0], pts[:, 1], pts[:, 2]]]
+    if not hit.any():
+        return None
+    return tuple(int(v) for v in pts[int(np.argmax(hit))])
+
+
+# ---- seeds ------------------------------------------------------------------------------------
+def set_seed_value(state: ViewerState, value) -> None:
+    """The object the seed brush paints for; ``BACKGROUND_SEED`` (-1) for background seeds."""
+    editor(state).seed_value = BACKGROUND_SEED if value == BACKGROUND_SEED else label_value(value)
+
+
+def clear_seeds(state: ViewerState) -> None:
+    """Remove every seed (one undo step)."""
+    ed = editor(state)
+    if ed.seeds is None or not ed.seeds.any():
+        return
+    pending = _Pending(state, "seeds")
+    box = le.bbox(ed.seeds != 0)
+    before = ed.seeds[box].copy()
+    ed.seeds[box] = 0
+    pending.add(le.LabelChange(box, before, ed.seeds[box].copy()), upload=False)
+    pending.commit("clear seeds")
+    ed.seeds_revision += 1
+
+
+def overlay_key(state: ViewerState) -> tuple:
+    """What the seed overlay of the slice views depends on (part of their texture key)."""
+    ed = state.editor
+    return (None,) if ed is None else (ed.seeds_revision, id(ed.seeds))
+
+
+def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray:
+    """Draw the seeds of this slice into the slice picture, opaque in their object's colour
+    (background seeds white)."""
+    ed = state.editor
+    if ed is None or ed.seeds is None:
+        return img
+    index = int(state.cursor[slices.fixed_axis(view)])
+    sl = slices.extract(ed.seeds, view, index)
+    if not sl.any():
+        return img
+    for v in np.unique(sl[sl != 0]):
+        if v == BACKGROUND_SEED:
+            rgb = (255, 255, 255)
+        else:
+            rgba = _lut_row(state, int(v)).rgba
+            rgb = tuple(int(c * 255 + 0.5) for c in rgba[:3])
+        img[sl == v, :3] = rgb
+    return img
+
+
+# ---- keys ------------------------------------------------------------------------------------
+KEYS = {"b": "paint", "e": "erase", "g": "seeds", "n": "navigate"}
+
+
+def key(state: ViewerState, name: str) -> bool:
+    """The editor's shortcuts: B paint, E erase, G seeds, N navigate, [ and ] brush size."""
+    if name in KEYS:
+        set_tool(state, KEYS[name])
+        state.status = f"edit tool: {KEYS[name]}"
+        return True
+    if name in ("[", "]"):
+        scale_radius(state, 1 / 1.25 if name == "[" else 1.25)
+        return True
+    return False

@@ -1,0 +1,251 @@
+"""Grow from seeds in the viewer: a background job, a live preview, then Accept or Discard.
+
+The seeds are the editor's own layer (:attr:`~tagcast.viewer.editing.EditorState.seeds`, file
+label values, ``BACKGROUND_SEED`` for background).  :func:`start` copies them and runs
+``SeedGrower.grow`` (:mod:`tagcast.segmentation.grow`; one grower per volume, so a re-grow after
+one more stroke is incremental) on a thread with progress and Cancel.  :func:`poll` (every
+frame) shows a finished result as a **preview**: ``state.labels`` becomes the grown labels, so
+the slice views and the 3D view show it, while the labels from before stay aside.
+:func:`accept` makes it one undoable step; :func:`discard` puts the labels back.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume, labels_from_array
+from tagcast.model.lut import LookupTable
+from tagcast.model.state import Edit, ViewerState
+
+
+@dataclass
+class GrowPreview:
+    """A grow result on show: ``labels`` is in ``state.labels``; ``original`` waits aside."""
+
+    original: LabelVolume | None
+    original_lut: LookupTable
+    labels: LabelVolume
+
+
+@dataclass
+class GrowJob:
+    """``fn(progress, cancel)`` on a thread: ``fraction`` so far, ``result`` or ``error``."""
+
+    fn: object
+    fraction: float = 0.0
+    result: object = None
+    error: str | None = None
+    cancelled: bool = False
+    finished: float | None = None
+    taken: bool = False
+    seeds_revision: int = -1
+    _cancel: threading.Event = field(default_factory=threading.Event)
+    _thread: threading.Thread | None = None
+
+    def start(self) -> "GrowJob":
+        self._thread = threading.Thread(target=self._run, name="tagcast-grow", daemon=True)
+        self._thread.start()
+        return self
+
+    def _progress(self, fraction) -> None:
+        self.fraction = float(min(max(float(fraction), 0.0), 1.0))
+
+    def _run(self) -> None:
+        try:
+            res = self.fn(self._progress, self._cancel.is_set)
+            if self._cancel.is_set():
+                self.cancelled = True
+            else:
+                self.result = res
+                self.fraction = 1.0
+        except Exception as err:  # noqa: BLE001 - shown in the tab, the viewer keeps running
+            if type(err).__name__ in ("Cancelled", "CancelledError"):
+                self.cancelled = True
+            elif isinstance(err, TagcastError) or type(err).__name__ == "SegmentationError":
+                self.error = f"grow: {err}"
+            else:
+                self.error = f"grow failed: {type(err).__name__}: {err}"
+        finally:
+            self.finished = time.monotonic()
+
+    def cancel(self) -> None:
+        self._cancel.set()
+
+    @property
+    def done(self) -> bool:
+        return self.finished is not None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and not self.done
+
+    def wait(self, timeout: float | None = None) -> bool:
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.done
+
+
+def _ed(state: ViewerState):
+    from tagcast.viewer import editing
+
+    return editing.editor(state)
+
+
+def active(state: ViewerState) -> bool:
+    """Whether a grow preview is on show (label edits wait for Accept or Discard)."""
+    return state.editor is not None and state.editor.preview is not None
+
+
+def backend_available() -> bool:
+    """Whether ``tagcast.segmentation.grow`` is part of this build."""
+    try:
+        from tagcast.segmentation.grow import SeedGrower  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _grower(state: ViewerState, factory=None):
+    """The SeedGrower of the current volume (made once per volume: its features are reused)."""
+    ed = _ed(state)
+    key = (id(state.volume), id(state.volume.data), factory)
+    if ed.grower is None or ed.grower_key != key:
+        if factory is None:
+            from tagcast.segmentation.grow import SeedGrower as factory
+        ed.grower = factory(state.volume.data, spacing=tuple(state.volume.spacing))
+        ed.grower_key = key
+    return ed.grower
+
+
+def grow_inputs(state: ViewerState):
+    """(seeds in label values, background value or None, existing labels in file values or None)
+    for the grower — the labels from before the preview, never the preview itself."""
+    from tagcast.viewer.editing import BACKGROUND_SEED
+
+    ed = _ed(state)
+    seeds = ed.seeds
+    if seeds is None or not np.any((seeds != 0) & (seeds != BACKGROUND_SEED)):
+        raise TagcastError("paint seeds for at least one object first (Seeds tool)")
+    base = ed.preview.original if ed.preview is not None else state.labels
+    known = [0] if base is None else [int(v) for v in base.values]
+    top = max(known + [int(seeds.max()), *state.lut.entries])
+    out = seeds.astype(np.int64 if top + 1 >= 2**31 else np.int32)
+    background = None
+    if np.any(seeds == BACKGROUND_SEED):
+        background = top + 1
+        out[seeds == BACKGROUND_SEED] = background
+    return out, background, (None if base is None else base.original())
+
+
+def start(state: ViewerState, *, factory=None) -> GrowJob:
+    """Start a grow from the current seeds on a thread (a running one is cancelled first).
+
+    ``factory`` builds the grower (``SeedGrower`` by default; tests pass a stand-in)."""
+    ed = _ed(state)
+    if state.volume is None:
+        raise TagcastError("open a volume before growing")
+    if ed.job is not None and ed.job.running:
+        ed.job.cancel()
+    seeds, background, labels = grow_inputs(state)
+    grower = _grower(state, factory)
+
+    def run(progress, cancel):
+        return grower.grow(seeds, background=background, labels=labels, progress=progress,
+                           cancel=cancel)
+
+    ed.job = GrowJob(run, seeds_revision=ed.seeds_revision).start()
+    state.status = "growing from the seeds…"
+    return ed.job
+
+
+def poll(state: ViewerState) -> bool:
+    """Every frame: show a finished grow as the preview (True when it did).  A preview whose
+    labels were replaced behind its back (undo, a file opened) is dropped."""
+    ed = state.editor
+    if ed is None:
+        return False
+    if ed.preview is not None and state.labels is not ed.preview.labels:
+        ed.preview = None
+        state.status = "grow preview dropped (the labels changed)"
+    job = ed.job
+    if job is None or not job.done or job.taken:
+        return False
+    job.taken = True
+    if job.error:
+        state.error = job.error
+        return False
+    if job.cancelled or job.result is None:
+        state.status = "grow cancelled"
+        return False
+    _show(state, np.asarray(job.result))
+    return True
+
+
+def _show(state: ViewerState, result: np.ndarray) -> None:
+    from tagcast.viewer.editing import _bump
+
+    ed = _ed(state)
+    vol = state.volume
+    if result.shape != tuple(vol.data.shape[:3]):
+        state.error = f"grow returned shape {result.shape}, the volume is {vol.data.shape[:3]}"
+        return
+    labels = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
+                               metadata={"source": "grow from seeds"})
+    if ed.preview is None:
+        ed.preview = GrowPreview(state.labels, state.lut.copy(), labels)
+    else:
+        ed.preview.labels = labels
+    state.labels = labels
+    missing = [int(v) for v in labels.values[1:] if int(v) not in state.lut.entries]
+    if missing:
+        state.lut.entries.update(LookupTable.for_values(missing).entries)
+    state.lut.revision += 1
+    _bump(state, None)
+    state.status = f"grow preview: {len(labels.values) - 1} objects — Accept or Discard"
+
+
+def accept(state: ViewerState) -> bool:
+    """Keep the preview: one undo step from the labels before it; the seeds are cleared."""
+    ed = state.editor
+    if ed is None or ed.preview is None:
+        return False
+    if ed.job is not None and ed.job.running:
+        ed.job.cancel()
+    p = ed.preview
+    ed.preview = None
+    state.history.push(Edit("labels", "grow from seeds", (p.original, p.original_lut),
+                            (p.labels, state.lut.copy())))
+    state.selection &= set(state.object_values())
+    ed.seeds = None
+    ed.seeds_revision += 1
+    state.status = "grow accepted (Ctrl+Z undoes)"
+    return True
+
+
+def discard(state: ViewerState, *, quiet: bool = False) -> bool:
+    """Drop the preview: the labels from before come back (the seeds stay, to edit and regrow)."""
+    from tagcast.viewer.editing import _bump
+
+    ed = state.editor
+    if ed is None:
+        return False
+    if ed.job is not None and ed.job.running:
+        ed.job.cancel()
+    if ed.preview is None:
+        return False
+    p = ed.preview
+    ed.preview = None
+    old_revision = state.lut.revision
+    state.labels = p.original
+    state.lut = p.original_lut.copy()
+    state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change
+    state.selection &= set(state.object_values())
+    _bump(state, None)
+    if not quiet:
+        state.status = "grow preview discarded"
+    return True
