@@ -103,6 +103,9 @@ class History:
         seen: set[int] = set()
         total = 0
         for edit in (*self.undo_stack, *self.redo_stack):
+            if edit.kind == "region":  # a Segment-editor step keeps only its box, both sides
+                total += edit.before.nbytes + edit.after.nbytes
+                continue
             if edit.kind != "labels":
                 continue
             for labels, lut in (edit.before, edit.after):

@@ -1,0 +1,532 @@
+"""The Segment editor: its actions on the state (voxels, rows, undo/redo, region uploads) and the
+headless panel (clicks and drags in the slice views and the 3D view, the Edit tab's buttons)."""
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import threading
+
+import numpy as np
+import pytest
+
+from tagcast.errors import TagcastError
+from tagcast.model import slices
+from tagcast.model.state import ViewerState
+from tagcast.viewer import actions, editing, grow_preview
+from tests.viewer.test_actions import synthetic_scene
+
+
+@pytest.fixture
+def state(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    s = ViewerState()
+    actions.load_scene(s, *synthetic_scene())
+    return s
+
+
+def _file(state):
+    return state.labels.original()
+
+
+def _undo_redo_exact(state, before, after):
+    """Undo gives back ``before`` exactly, redo ``after`` — voxels and rows."""
+    assert actions.undo(state)
+    assert (_file(state) == before[0]).all() and state.object_values() == before[1]
+    assert actions.redo(state)
+    assert (_file(state) == after[0]).all() and state.object_values() == after[1]
+
+
+def _snap(state):
+    return _file(state).copy(), list(state.object_values())
+
+
+# ---- brush ---------------------------------------------------------------------------------------
+def test_a_stroke_paints_a_disc_in_mm_and_is_one_undo_step(state):
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.set_brush(state, radius_mm=4.0)                 # spacing 2, 2, 3 mm
+    before = _snap(state)
+    n_undo = len(state.history.undo_stack)
+    editing.paint_stroke(state, [(40, 10, 20), (40, 14, 20), (40, 18, 20)], plane_axis=2)
+    after = _snap(state)
+    changed = before[0] != after[0]
+    assert len(state.history.undo_stack) == n_undo + 1       # the whole drag is one step
+    assert (after[0][changed] == 7).all()
+    assert set(np.nonzero(changed)[2]) == {20}               # a disc: one axial plane
+    i, j, _ = np.nonzero(changed)
+    assert i.min() == 38 and i.max() == 42                   # ±4 mm = ±2 voxels of 2 mm
+    _undo_redo_exact(state, before, after)
+
+
+def test_paint_a_new_object_then_undo_removes_its_row(state):
+    v = editing.create_object(state, "tumour")
+    assert v == 8 and state.entry(8).name == "tumour" and 8 in state.object_values()
+    editing.set_tool(state, "paint")
+    before = _snap(state)
+    editing.paint_stroke(state, [(5, 5, 5)])
+    assert _file(state)[5, 5, 5] == 8
+    after = _snap(state)
+    _undo_redo_exact(state, before, after)
+    actions.undo(state)
+    actions.undo(state)                                      # the creation
+    assert 8 not in state.object_values()
+
+
+def test_masking_rules_and_intensity_range(state):
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.set_brush(state, radius_mm=24.0, rule="empty")
+    orig = _file(state).copy()
+    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)   # centre inside the liver box
+    now = _file(state)
+    assert (now[orig == 3] == 3).all() and ((now == 7) & (orig == 0)).any()
+    actions.undo(state)
+    editing.set_brush(state, rule="over", over=3)
+    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
+    now = _file(state)
+    assert (now[orig == 0] == 0).all() and ((now == 7) & (orig == 3)).any()
+    actions.undo(state)
+    editing.set_brush(state, rule="everywhere", intensity_range=(30, 50))   # body (40), not liver
+    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
+    now = _file(state)
+    painted = (now == 7) & (orig != 7)
+    assert painted.any() and (state.volume.data[painted] == 40).all()
+
+
+def test_erase_only_over_one_object(state):
+    editing.set_tool(state, "erase")
+    editing.set_brush(state, radius_mm=100.0, rule="over", over=7)
+    editing.paint_stroke(state, [(32, 30, 24)])
+    assert 7 not in set(np.unique(_file(state))) and (_file(state) == 3).any()
+    assert 7 in state.object_values()                        # an emptied object keeps its row
+
+
+def test_bad_editor_input_is_one_line(state):
+    with pytest.raises(TagcastError):
+        editing.set_tool(state, "lasso")
+    with pytest.raises(TagcastError):
+        editing.set_brush(state, radius_mm=0)
+    with pytest.raises(TagcastError):
+        editing.set_brush(state, intensity_range=(5, 1))
+    editing.set_tool(state, "paint")
+    state.editor.value = None
+    with pytest.raises(TagcastError, match="choose the object"):
+        editing.begin_stroke(state)
+
+
+# ---- region uploads ------------------------------------------------------------------------------
+def test_edits_log_their_boxes_and_a_new_id_table_asks_for_a_full_upload(state):
+    rev = state.labels_revision
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.set_brush(state, radius_mm=2.0)
+    editing.paint_stroke(state, [(10, 10, 10)], plane_axis=2)
+    boxes = editing.regions_since(state, rev)
+    assert boxes and all(b[2] == slice(10, 11) for b in boxes)
+    rev = state.labels_revision
+    editing.delete_object(state, 3)            # 3 goes: 7's compact ID moves
+    assert editing.regions_since(state, rev) is None
+    assert 3 not in state.object_values() and not (_file(state) == 3).any()
+
+
+# ---- islands, merge, delete ----------------------------------------------------------------------
+def _two_piece_scene(state):
+    lab = _file(state).copy()
+    lab[40:44, 40:44, 40:44] = 3                   # a second, small piece of the liver
+    lab[2, 2, 2] = 3                               # and a single voxel
+    from tagcast.model.labels import labels_from_array
+
+    actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
+                                                    spacing=state.volume.spacing), state.lut)
+
+
+def test_split_islands_names_the_pieces_and_undo_restores(state):
+    _two_piece_scene(state)
+    ed = editing.editor(state)
+    ed.min_voxels = 2
+    before = _snap(state)
+    made = editing.split_islands(state, 3)
+    assert made == [(8, 64)]
+    assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
+    assert _file(state)[2, 2, 2] == 0
+    after = _snap(state)
+    _undo_redo_exact(state, before, after)
+
+
+def test_keep_largest_remove_small_and_click(state):
+    _two_piece_scene(state)
+    big = int((_file(state) == 3).sum()) - 65
+    editing.keep_largest(state, 3)
+    assert (_file(state) == 3).sum() == big
+    actions.undo(state)
+    editing.editor(state).min_voxels = 10
+    editing.remove_small(state, 3)
+    assert (_file(state) == 3).sum() == big + 64
+    actions.undo(state)
+    editing.editor(state).island_click = "remove"
+    assert editing.island_click(state, (41, 41, 41))
+    assert (_file(state) == 3).sum() == big + 1
+    actions.undo(state)
+    editing.editor(state).island_click = "keep"
+    editing.island_click(state, (41, 41, 41))
+    assert (_file(state) == 3).sum() == 64
+
+
+def test_merge_selected_and_delete(state):
+    before = _snap(state)
+    n = int(np.isin(before[0], [3, 7]).sum())
+    editing.merge_objects(state, [3, 7])
+    assert state.object_values() == [3] and (_file(state) == 3).sum() == n
+    after = _snap(state)
+    _undo_redo_exact(state, before, after)
+    with pytest.raises(TagcastError, match="two or more"):
+        editing.merge_objects(state, [3])
+
+
+def test_undo_all_then_redo_all_across_every_tool(state):
+    _two_piece_scene(state)
+    snaps = [_snap(state)]
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.paint_stroke(state, [(20, 20, 5), (25, 20, 5)], plane_axis=2)
+    snaps.append(_snap(state))
+    editing.set_tool(state, "erase")
+    editing.paint_stroke(state, [(16, 20, 20)])
+    snaps.append(_snap(state))
+    editing.create_object(state)
+    snaps.append(_snap(state))
+    editing.editor(state).min_voxels = 2
+    assert editing.split_islands(state, 3) == [(9, 64)]
+    snaps.append(_snap(state))
+    editing.merge_objects(state, [7, 9])
+    snaps.append(_snap(state))
+    editing.delete_object(state, 8)
+    snaps.append(_snap(state))
+    for want in reversed(snaps[:-1]):
+        assert actions.undo(state)
+        assert (_file(state) == want[0]).all() and state.object_values() == want[1]
+    for want in snaps[1:]:
+        assert actions.redo(state)
+        assert (_file(state) == want[0]).all() and state.object_values() == want[1]
+
+
+def test_region_steps_count_in_the_history_bytes(state):
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    n0 = state.history.nbytes()
+    editing.paint_stroke(state, [(10, 10, 10)])
+    assert state.history.nbytes() > n0
+
+
+# ---- 3D pick ---------------------------------------------------------------------------------------
+def test_the_3d_ray_finds_the_first_visible_voxel(state):
+    actions.set_view(state, "anterior")
+    w, h = 400, 300
+    # the centre of the view looks at the volume's centre: the ray meets the body-free box?
+    hit = editing.pick_voxel_3d(state, w / 2, h / 2, w, h)
+    assert hit is None or _file(state)[hit] != 0
+    lab = _file(state)
+    centre = np.argwhere(lab == 7).mean(axis=0)
+    world = state.volume.affine @ np.append(centre, 1)
+    x, y = actions.project(state, world[:3], w, h)
+    hit = editing.pick_voxel_3d(state, x, y, w, h)
+    assert hit is not None and lab[hit] == 7
+    actions.set_visible(state, 7, False)           # hidden objects are not hit
+    hit = editing.pick_voxel_3d(state, x, y, w, h)
+    assert hit is None or lab[hit] != 7
+
+
+# ---- seeds and grow preview ----------------------------------------------------------------------
+class StandInGrower:
+    """A stand-in for SeedGrower: each seeded object takes the voxels nearest its seeds within
+    the body (a nearest-seed fill), background seeds give 0; counts its calls."""
+
+    instances = 0
+
+    def __init__(self, image, *, spacing=None, mask=None):
+        StandInGrower.instances += 1
+        self.image = image
+        self.calls = 0
+        self.gate = None
+
+    def grow(self, seeds, *, background=None, labels=None, progress=None, cancel=None):
+        from scipy import ndimage as ndi
+
+        self.calls += 1
+        if self.gate is not None:
+            while not self.gate.wait(0.01):
+                if cancel is not None and cancel():
+                    raise grow_preview_cancelled()
+        progress and progress(0.5)
+        _, idx = ndi.distance_transform_edt(seeds == 0, return_indices=True)
+        out = seeds[tuple(idx)].astype(np.int64)
+        if background is not None:
+            out[out == background] = 0
+        out[self.image < 0] = 0
+        if labels is not None:  # voxels of objects without seeds keep their label
+            seeded = [v for v in np.unique(seeds) if v not in (0, background)]
+            keep = (labels != 0) & ~np.isin(labels, seeded)
+            out[keep] = labels[keep]
+        return out
+
+
+def grow_preview_cancelled():
+    class Cancelled(Exception):
+        pass
+
+    return Cancelled()
+
+
+def _seed(state, value, ijk):
+    editing.set_tool(state, "seeds")
+    editing.set_seed_value(state, value)
+    editing.set_brush(state, radius_mm=2.0)
+    editing.paint_stroke(state, [ijk], plane_axis=2)
+
+
+def test_seeds_are_a_layer_of_their_own_and_undoable(state):
+    before = _snap(state)
+    _seed(state, 7, (30, 30, 24))
+    ed = editing.editor(state)
+    assert (ed.seeds == 7).sum() > 0 and (_file(state) == before[0]).all()
+    actions.undo(state)
+    assert not ed.seeds.any()
+    actions.redo(state)
+    assert ed.seeds.any()
+    img = actions.slice_image(state, "axial")
+    state.cursor = np.array([30, 30, 24])
+    img = editing.decorate_slice(state, "axial", actions.slice_image(state, "axial"))
+    r, c = slices.voxel_to_slice("axial", (30, 30, 24), state.labels.ids.shape)
+    assert tuple(img[r, c, :3]) == (0, 255, 0)              # the seed in its object's colour
+
+
+def _grow_and_wait(state, **kw):
+    job = grow_preview.start(state, factory=StandInGrower, **kw)
+    assert job.wait(10)
+    assert grow_preview.poll(state)
+
+
+def test_grow_preview_then_accept_is_one_undo_step(state):
+    base = _snap(state)
+    _seed(state, 7, (30, 30, 24))
+    _seed(state, editing.BACKGROUND_SEED, (24, 24, 44))
+    _grow_and_wait(state)
+    assert grow_preview.active(state)
+    grown = _file(state)
+    assert (grown == 7).sum() > (base[0] == 7).sum()       # the preview is what the views show
+    assert (grown[base[0] == 3] == 3).all()                 # unseeded objects keep their voxels
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    with pytest.raises(TagcastError, match="grow preview"):
+        editing.paint_stroke(state, [(1, 1, 1)])
+    editing.editor(state).tool = "seeds"
+    assert grow_preview.accept(state)
+    assert not grow_preview.active(state) and editing.editor(state).seeds is None
+    assert (_file(state) == grown).all()
+    actions.undo(state)
+    assert (_file(state) == base[0]).all()
+    actions.redo(state)
+    assert (_file(state) == grown).all()
+
+
+def test_discard_brings_the_labels_back_and_keeps_the_seeds(state):
+    base = _snap(state)
+    _seed(state, 7, (30, 30, 24))
+    _grow_and_wait(state)
+    assert grow_preview.discard(state)
+    assert (_file(state) == base[0]).all() and editing.editor(state).seeds.any()
+
+
+def test_regrow_reuses_the_grower_and_grows_from_the_labels_before_the_preview(state):
+    StandInGrower.instances = 0
+    _seed(state, 7, (30, 30, 24))
+    _grow_and_wait(state)
+    _seed(state, 3, (16, 20, 20))
+    _grow_and_wait(state)
+    assert StandInGrower.instances == 1 and editing.editor(state).grower.calls == 2
+    assert grow_preview.active(state)
+
+
+def test_cancel_a_running_grow(state):
+    _seed(state, 7, (30, 30, 24))
+    StandInGrower.instances = 0
+    job = grow_preview.start(state, factory=StandInGrower)
+    job.cancel()
+    assert job.wait(10)
+    assert not grow_preview.poll(state) and not grow_preview.active(state)
+
+
+def test_grow_needs_object_seeds(state):
+    with pytest.raises(TagcastError, match="paint seeds"):
+        grow_preview.start(state, factory=StandInGrower)
+
+
+@pytest.mark.skipif(not grow_preview.backend_available(), reason="tagcast.segmentation.grow not in this build")
+def test_the_real_seed_grower_grows_the_ball(state):
+    base = _snap(state)
+    lab = base[0]
+    _seed(state, 7, (32, 30, 24))
+    _seed(state, 3, (16, 20, 20))
+    _seed(state, editing.BACKGROUND_SEED, (24, 40, 10))
+    job = grow_preview.start(state)
+    assert job.wait(120), "grow did not finish"
+    assert grow_preview.poll(state), job.error
+    grown = _file(state)
+    ball = lab == 7
+    dice = 2 * ((grown == 7) & ball).sum() / ((grown == 7).sum() + ball.sum())
+    assert dice > 0.8
+
+
+# ---- the headless panel -----------------------------------------------------------------------------
+SIZE = (900, 620)
+
+
+@pytest.fixture
+def ui(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    st = ViewerState()
+    actions.load_scene(st, *synthetic_scene())
+    actions.set_setting(st, shading=False)
+    h = HeadlessUI(st, SIZE, ctx=gl_ctx)
+    h.frame_ui.panel.tab = "Edit"
+    h.frame()
+    h.frame_ui.panel.tabs["Edit"].grower_factory = StandInGrower
+    yield h
+    h.release()
+
+
+def _open_edit(ui):
+    ui.frame_ui.panel.tab = "Edit"
+    ui.frame()
+
+
+def _slice_xy(ui, view, ijk):
+    """Window position of voxel ``ijk`` in a slice view (the plane must pass through it)."""
+    r = ui.frame_ui.slice_rects[view]
+    shape = ui.state.labels.ids.shape
+    row, col = slices.voxel_to_slice(view, ijk, shape)
+    rows, cols = slices.shape_of(shape, view)
+    return r.x + (col + 0.5) / cols * r.w, r.y + (row + 0.5) / rows * r.h
+
+
+def test_the_edit_tab_is_after_segment(ui):
+    from tagcast.viewer.panel import TABS
+
+    assert TABS.index("Edit") == TABS.index("Segment") + 1
+    ui.frame()
+    for name in ("edit:tool:paint", "edit:new", "edit:radius", "edit:grow", "edit:split"):
+        assert name in ui.frame_ui.panel.rects
+
+
+def test_clicking_paint_then_dragging_in_the_axial_view_paints_and_ctrl_z_undoes(ui):
+    st = ui.state
+    ui.state.cursor = np.array([24, 24, 20])
+    ui.click_widget("edit:tool:paint")
+    assert st.editor.tool == "paint"
+    editing.set_value(st, 7)
+    before = _file(st).copy()
+    uploads = dict(ui.frame_ui.renderer.upload_counts.get("ids", {}))
+    x0, y0 = _slice_xy(ui, "axial", (40, 8, 20))
+    x1, y1 = _slice_xy(ui, "axial", (40, 20, 20))
+    ui.drag(x0, y0, x1, y1, steps=6)
+    ui.frame()
+    now = _file(st)
+    painted = (now == 7) & (before != 7)
+    assert painted.sum() > 20 and set(np.nonzero(painted)[2]) == {20}
+    assert len(st.history.undo_stack) == 1
+    # only the stroke's boxes went to the GPU, not the whole ID volume
+    sent = ui.frame_ui.renderer.upload_counts["ids"]["bytes"] - uploads.get("bytes", 0)
+    assert 0 < sent < before.size // 4
+    # the slice picture shows the green stroke
+    img = ui.frame()
+    x, y = _slice_xy(ui, "axial", (40, 14, 20))
+    assert img[int(y), int(x), 1] > 120 and img[int(y), int(x), 0] < 120
+    ui.key("z", ctrl=True)
+    assert (_file(st) == before).all()
+
+
+def test_key_b_paints_and_n_gives_the_left_drag_back_to_the_camera(ui):
+    st = ui.state
+    ui.key("b")
+    assert st.editor.tool == "paint"
+    ui.key("right_bracket")
+    assert st.editor.radius_mm == pytest.approx(5.0 * 1.25)
+    ui.key("n")
+    az = st.camera.azimuth
+    v = ui.frame_ui.view3d_rect
+    ui.drag(v.x + v.w / 2, v.y + v.h / 2, v.x + v.w / 2 + 60, v.y + v.h / 2)
+    assert st.camera.azimuth != az and not st.history.undo_stack
+
+
+def test_a_3d_click_paints_a_sphere_on_the_surface(ui):
+    st = ui.state
+    ui.click_widget("edit:new")
+    new = st.editor.value
+    ui.click_widget("edit:tool:paint")
+    az = st.camera.azimuth
+    lab = _file(st)
+    centre = np.argwhere(lab == 7).mean(axis=0)
+    v = ui.frame_ui.view3d_rect
+    world = st.volume.affine @ np.append(centre, 1)
+    x, y = actions.project(st, world[:3], v.w, v.h)
+    ui.click(v.x + x, v.y + y)
+    now = _file(st)
+    sphere = now == new
+    assert sphere.sum() > 10 and st.camera.azimuth == az      # painted, did not orbit
+    i, j, k = np.nonzero(sphere)
+    assert len(set(k)) > 1                                     # a sphere, not a disc
+    ui.frame()
+    assert _share_colour(ui.frame_ui.view3d_pixels(), st.entry(new).rgba) > 0
+
+
+def _share_colour(img, rgba, tol=40):
+    rgb = np.array([int(c * 255) for c in rgba[:3]])
+    d = np.abs(img[..., :3].astype(int) - rgb).max(axis=-1)
+    return float((d <= tol).mean())
+
+
+def test_seeds_grow_accept_through_the_panel(ui):
+    st = ui.state
+    base = _file(st).copy()
+    st.cursor = np.array([30, 30, 24])
+    ui.click_widget("edit:tool:seeds")
+    editing.set_seed_value(st, 7)
+    x, y = _slice_xy(ui, "axial", (30, 30, 24))
+    ui.click(x, y)
+    assert st.editor.seeds.any()
+    ui.click_widget("edit:grow")
+    st.editor.job.wait(10)
+    ui.frame()
+    assert grow_preview.active(st)
+    ui.click_widget("edit:accept")
+    assert not grow_preview.active(st) and (_file(st) == 7).sum() > (base == 7).sum()
+    ui.key("z", ctrl=True)
+    assert (_file(st) == base).all()
+
+
+def test_islands_buttons_through_the_panel(ui):
+    st = ui.state
+    _two_piece_scene(st)
+    editing.set_value(st, 3)
+    st.editor.min_voxels = 10
+    n = (_file(st) == 3).sum()
+    ui.click_widget("edit:remove_small")
+    assert (_file(st) == 3).sum() == n - 1
+    ui.click_widget("edit:split")
+    assert 8 in st.object_values() and st.entry(8).name == "liver 2"
+    ui.click_widget("undo")
+    ui.click_widget("undo")
+    assert (_file(st) == 3).sum() == n
+
+
+def test_a_paint_error_is_a_popup_not_a_crash(ui):
+    st = ui.state
+    ui.click_widget("edit:tool:paint")
+    st.editor.value = None
+    st.cursor = np.array([24, 24, 20])
+    x, y = _slice_xy(ui, "axial", (24, 24, 20))
+    ui.click(x, y)
+    assert st.error and "choose the object" in st.error
