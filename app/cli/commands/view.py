@@ -46,6 +46,9 @@ def register(sub) -> None:
     p.add_argument("--labels", metavar="L", help="label volume on the same grid")
     p.add_argument("--lut", metavar="F", help="lookup table (tagcast JSON, Slicer .ctbl/.txt, "
                    "ITK-SNAP .label) or a preset: demo, figure17, totalseg")
+    p.add_argument("--tf", metavar="PRESET|FILE", help="transfer function of the baseline/context "
+                   "rendering: grey, ct, bone, soft-tissue, lung, or a JSON file "
+                   '{"points": [[value, r, g, b, a], ...]}')
     p.add_argument("--demo", action="store_true", help="the embedded procedural torso phantom")
     p.add_argument("--demo-size", type=int, default=None, metavar="N",
                    help="voxels per axis of the demo (default: the demo's own)")
@@ -101,6 +104,10 @@ def run(args) -> int:
         if args.lut:
             lut = actions.load_lut_arg(args.lut, labels.values)
         actions.load_scene(state, vol, labels, lut)
+    if args.tf:
+        from tagcast.model.transfer_functions import tf_arg
+
+        actions.set_setting(state, transfer_function=tf_arg(args.tf, vol))
     state.panel_visible = not args.no_panel
 
     host = _window(state, size, scripted=args.frames is not None)

@@ -102,6 +102,7 @@ class RenderTab(Tab):
                 actions.apply_ct_preset(st, name)
             self._rect(imgui, f"preset:{name}")
         self._tf_editor(imgui, st)
+        self._tf_files(imgui, st)
 
     def _histogram(self, st: ViewerState):
         key = st.volume_revision
@@ -171,3 +172,24 @@ class RenderTab(Tab):
             if i % 4 != 3:
                 imgui.same_line()
         imgui.new_line()
+
+    def _tf_files(self, imgui, st: ViewerState) -> None:
+        """Load / save the transfer function as JSON {"points": [[value, r, g, b, a], …]}."""
+        paths = self.panel.paths
+        imgui.set_next_item_width(-140)
+        _, paths["tf"] = imgui.input_text("##tfpath", paths["tf"])
+        self._rect(imgui, "tf_path")
+        imgui.same_line()
+        if imgui.button("Load TF"):
+            if paths["tf"]:
+                actions.report(st, actions.load_tf_file, paths["tf"])
+            else:
+                self.panel.open_dialog("tf", "Load a transfer function", ["JSON", "*.json", "All files", "*"])
+        self._rect(imgui, "load_tf")
+        imgui.same_line()
+        if imgui.button("Save TF"):
+            if paths["tf"]:
+                actions.report(st, actions.save_tf_file, paths["tf"], force=self.panel.force_overwrite)
+            else:
+                self.panel.save_dialog("save_tf", "Save the transfer function")
+        self._rect(imgui, "save_tf")
