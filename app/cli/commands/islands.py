@@ -1,0 +1,117 @@
+"""`tagcast islands LABELS -o OUT` — split objects into their connected pieces.
+
+``[--min-voxels N] [--connectivity 6|26] [--value V] [--lut L] [--force]``.  For each object
+(or only ``--value V``) the largest piece keeps its value, each further piece of at least N
+voxels gets a new value above the file's maximum, named "NAME 2", "NAME 3"… (names from
+``--lut``, else from the file — a ``.seg.nrrd`` carries them — else "label V"), and pieces
+under N voxels become 0.  OUT is written atomically in any label format ``tagcast.io``
+writes; a ``.seg.nrrd`` keeps the names and colours.  One line per object goes to stdout.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from tagcast.errors import TagcastError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("islands", help="split label objects into connected pieces; drop small ones",
+                       description="Split each object of a label file into its connected pieces: "
+                       "the largest keeps the value, each further piece of at least --min-voxels "
+                       "voxels gets a new value above the file's maximum (named 'NAME 2', "
+                       "'NAME 3', ...), smaller pieces become 0.")
+    p.add_argument("labels", metavar="LABELS", help="label file (NIfTI, NRRD, .seg.nrrd, …)")
+    p.add_argument("-o", "--output", metavar="OUT", required=True, help="labels to write")
+    p.add_argument("--min-voxels", type=_count, default=0, metavar="N",
+                   help="pieces with fewer voxels become 0 (default 0: keep every piece)")
+    p.add_argument("--connectivity", type=int, choices=(6, 26), default=6,
+                   help="6: pieces touch by faces; 26: also by edges and corners (default 6)")
+    p.add_argument("--value", type=int, metavar="V", default=None,
+                   help="only split this object (default: every object)")
+    p.add_argument("--lut", metavar="L", default=None,
+                   help="names and colours: a LUT file or a preset (demo, totalseg, …)")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(func=run)
+
+
+def _count(text: str) -> int:
+    import argparse
+
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of voxels, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected 0 or more voxels, got {n}")
+    return n
+
+
+def names_table(args, labels):
+    """The LUT giving the objects' names: ``--lut``, else the file's own, else defaults."""
+    from tagcast.model.lut import LookupTable
+
+    values = [int(v) for v in labels.values[1:]]
+    if args.lut:
+        from tagcast.model.lut_files import load_lut_arg
+
+        lut = load_lut_arg(args.lut, values)
+    else:
+        lut = labels.metadata.get("lut") or LookupTable()
+        lut = lut.copy()
+    for v in values:
+        if v not in lut.entries:
+            lut.entries.update(LookupTable.for_values([v]).entries)
+    return lut
+
+
+def write_result(args, labels, data, lut):
+    """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path."""
+    from tagcast import io as tio
+    from tagcast.model.labels import labels_from_array
+
+    meta = {k: v for k, v in labels.metadata.items() if k not in ("lut", "segments", "source_dtype")}
+    out = labels_from_array(data, affine=labels.affine, spacing=labels.spacing, metadata=meta)
+    return tio.write_labels(out, args.output, force=args.force, lut=lut)
+
+
+def run(args) -> int:
+    import numpy as np
+    from dataclasses import replace
+
+    from tagcast import io as tio
+    from tagcast.io.atomic import check_writable
+    from tagcast.model import label_edits as le
+    from tagcast.model.lut import LookupTable
+
+    check_writable(args.output, force=args.force)
+    labels = tio.load_labels(args.labels)
+    values = [int(v) for v in labels.values[1:]]
+    if args.value is not None and args.value not in values:
+        raise TagcastError(f"--value {args.value}: no such label in the file (present: "
+                           f"{', '.join(map(str, values[:12]))}{', …' if len(values) > 12 else ''})",
+                           path=args.labels)
+    if args.value == 0:
+        raise TagcastError("--value 0 is the background; give an object's label value")
+    lut = names_table(args, labels)
+    data = labels.original().astype(np.int64)
+    top = max(values + [0])
+    for v in ([args.value] if args.value is not None else values):
+        base = lut.entries[v]
+        _, _, sizes = le.islands(data, v, connectivity=args.connectivity)
+        n_new = int(np.sum(sizes[1:] >= args.min_voxels))
+        news = list(range(top + 1, top + 1 + n_new))
+        top += n_new
+        _, made = le.split_islands(data, v, news, min_voxels=args.min_voxels,
+                                   connectivity=args.connectivity)
+        for n, (nv, _) in enumerate(made, start=2):
+            lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=f"{base.name} {n}")
+        dropped = sizes[sizes < args.min_voxels]
+        kept = "" if not made else "; new: " + ", ".join(
+            f"{nv} '{lut.entries[nv].name}' ({c} voxels)" for nv, c in made)
+        sys.stdout.write(f"{v} '{base.name}': {len(sizes)} piece{'s' * (len(sizes) != 1)}, largest "
+                         f"{int(sizes[0]) if len(sizes) else 0} voxels{kept}"
+                         f"{f'; {len(dropped)} under {args.min_voxels} voxels removed ({int(dropped.sum())} voxels)' if len(dropped) else ''}\n")
+    path = write_result(args, labels, data, lut)
+    sys.stdout.write(f"wrote {path}\n")
+    return 0

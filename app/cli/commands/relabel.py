@@ -1,0 +1,72 @@
+"""`tagcast relabel LABELS -o OUT --map OLD:NEW,…` — merge, delete or renumber objects.
+
+``NEW`` 0 deletes an object (its voxels become background); several OLDs to one NEW merge them;
+a NEW that is not in the file renumbers the object (it keeps its name).  Every OLD must occur
+in the file.  Names and colours (``--lut``, else the file's own) follow the values into a
+``.seg.nrrd`` OUT; OUT is written atomically.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from tagcast.errors import TagcastError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("relabel", help="merge, delete or renumber label objects (--map OLD:NEW,…)",
+                       description="Change label values: --map 3:1,4:0 merges 3 into 1 and "
+                       "deletes 4 (0 is the background).")
+    p.add_argument("labels", metavar="LABELS", help="label file (NIfTI, NRRD, .seg.nrrd, …)")
+    p.add_argument("-o", "--output", metavar="OUT", required=True, help="labels to write")
+    p.add_argument("--map", required=True, metavar="OLD:NEW,…",
+                   help="comma-separated OLD:NEW pairs; NEW 0 deletes, a shared NEW merges")
+    p.add_argument("--lut", metavar="L", default=None,
+                   help="names and colours: a LUT file or a preset (demo, totalseg, …)")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    import numpy as np
+
+    from tagcast import io as tio
+    from tagcast.cli.commands.islands import names_table, write_result
+    from tagcast.io.atomic import check_writable
+    from tagcast.model import label_edits as le
+
+    mapping = le.parse_map(args.map)
+    if 0 in mapping:
+        raise TagcastError(f"--map 0:{mapping[0]}: 0 is the background, not an object; map "
+                           "objects only")
+    check_writable(args.output, force=args.force)
+    labels = tio.load_labels(args.labels)
+    values = [int(v) for v in labels.values[1:]]
+    absent = [o for o in mapping if o not in values]
+    if absent:
+        raise TagcastError(f"--map {absent[0]}:{mapping[absent[0]]}: label {absent[0]} does not occur "
+                           f"in the file (present: {', '.join(map(str, values[:12]))}"
+                           f"{', …' if len(values) > 12 else ''})", path=args.labels)
+    lut = names_table(args, labels)
+    data = labels.original().astype(np.int64)
+    counts = {v: int(c) for v, c in zip(labels.values, labels.counts())}
+    le.relabel(data, mapping)
+    out_lut = lut.copy()
+    for old in mapping:
+        out_lut.entries.pop(old, None)
+    for old, new in mapping.items():
+        stays = new in values and new not in mapping      # an object that is not moved itself
+        if new == 0:
+            what = "deleted"
+        elif stays:
+            what = f"merged into {new} '{lut.entries[new].name}'"
+        else:
+            what = f"now {new}"
+            out_lut.entries.setdefault(new, replace(lut.entries[old], value=new))
+        sys.stdout.write(f"{old} '{lut.entries[old].name}' ({counts[old]} voxels): {what}\n")
+    lut = out_lut
+    path = write_result(args, labels, data, lut)
+    sys.stdout.write(f"wrote {path}\n")
+    return 0
