@@ -19,12 +19,17 @@ def is_nifti_name(path) -> bool:
 
 
 def read(path: Path) -> RawImage:
-    """Read a NIfTI file: data as stored (scaled by scl_slope/inter when set), affine RAS mm."""
+    """Read a NIfTI file: data as stored (scaled by scl_slope/inter when set), affine RAS mm.
+
+    An uncompressed ``.nii`` whose values need no scaling is memory-mapped copy-on-write
+    (``mmap="c"``): nothing is read until a consumer touches the voxels, edits stay in memory,
+    the file is never written.  Compressed files and scaled data are read into memory.
+    """
     import nibabel as nib
 
     compressed = _is_gzip(path)
     with wrap_read_errors(path, "NIfTI"):
-        img = nib.load(str(path), mmap=False)
+        img = nib.load(str(path), mmap=False if compressed else "c")
         if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
             raise TagcastError(f"nibabel read this as {type(img).__name__}, not NIfTI", path=path)
         header = img.header

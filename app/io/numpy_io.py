@@ -23,12 +23,12 @@ _GEOMETRY_WARNING = ("NumPy arrays carry no geometry: assumed axes x, y, z in RA
 
 
 def read(path: Path) -> RawImage:
-    """Read ``.npy`` (memory-mapped first, so a lying header cannot allocate) or ``.npz``."""
+    """Read ``.npy`` (memory-mapped copy-on-write, so a lying header cannot allocate and a big
+    array is read only where it is used; edits stay in memory) or ``.npz`` (read whole)."""
     with wrap_read_errors(path, "NumPy"):
         if _is_zip(path):
             return _read_npz(path)
-        arr = np.load(str(path), mmap_mode="r", allow_pickle=False)
-        arr = np.array(arr)  # detach from the file
+        arr = np.load(str(path), mmap_mode="c", allow_pickle=False)
     return _from_array(path, arr, None, None)
 
 

@@ -13,8 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit, prange
 
 from tagcast.errors import TagcastError
+from tagcast.model.volume import file_mapping, release_pages
 
 MAX_COMPACT_IDS = 65535  # R16UI
 
@@ -86,13 +88,7 @@ def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         else:
             raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
     if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
-        # fast path (10x faster than np.unique at 256³): presence by bincount, remap by table
-        present = np.flatnonzero(np.bincount(labels.ravel(), minlength=1))
-        values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
-        table = np.zeros(int(present[-1]) + 1, np.uint16)
-        table[values] = np.arange(len(values))
-        dtype = np.uint8 if len(values) <= 256 else np.uint16
-        return table.astype(dtype)[labels], values
+        return _compact_small_unsigned(labels)
     uniq, inverse = np.unique(labels, return_inverse=True)
     nonzero = uniq[uniq != 0]
     values = np.concatenate([[0], nonzero]).astype(np.int64)
@@ -103,6 +99,60 @@ def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     remap[uniq == 0] = 0
     dtype = np.uint8 if len(values) <= 256 else np.uint16
     ids = remap.astype(dtype)[inverse.reshape(labels.shape)]
+    return ids, values
+
+
+#: elements per chunk of the chunked passes (bincount and remap work on 16 M voxels at a time,
+#: so their int64/uint16 scratch stays ~128 MB however big the volume is)
+_CHUNK = 1 << 24
+
+
+@njit(cache=True, parallel=True)
+def _histogram(flat, hits):
+    """hits[v] += number of elements equal to v (per-thread tables, summed)."""
+    n_threads = 8
+    part = np.zeros((n_threads, hits.shape[0]), np.int64)
+    size = flat.shape[0]
+    for t in prange(n_threads):
+        lo = size * t // n_threads
+        hi = size * (t + 1) // n_threads
+        for i in range(lo, hi):
+            part[t, flat[i]] += 1
+    for t in range(n_threads):
+        for v in range(hits.shape[0]):
+            hits[v] += part[t, v]
+
+
+def _flat_in_memory_order(arr: np.ndarray) -> np.ndarray:
+    """A 1-D view of ``arr`` in its memory order (C- or Fortran-contiguous); else a copy."""
+    return arr.ravel(order="K") if (arr.flags.c_contiguous or arr.flags.f_contiguous) else arr.ravel()
+
+
+def _compact_small_unsigned(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """uint8/uint16 labels: presence by a chunked bincount (one read of the data), remap by table.
+
+    When the values are already compact (0..N with every value present) and the dtype is the
+    one the GPU needs, the input itself is returned — no copy of a big (memory-mapped) volume.
+    Otherwise the remapped array keeps the input's memory layout (C or Fortran order).
+    """
+    flat = _flat_in_memory_order(labels)
+    hits = np.zeros(1 << (8 * labels.dtype.itemsize), np.int64)
+    for a in range(0, flat.size, _CHUNK):
+        _histogram(flat[a:a + _CHUNK], hits)  # np.bincount widens to int64 first: 8× the bytes
+        release_pages(labels)
+    present = np.flatnonzero(hits)
+    values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
+    dtype = np.uint8 if len(values) <= 256 else np.uint16
+    if np.array_equal(values, np.arange(len(values))) and labels.dtype == dtype \
+            and file_mapping(labels) is not None:
+        return labels, values  # a copy-on-write file map: edits never reach the file or a caller
+    table = np.zeros(int(present[-1]) + 1, dtype)
+    table[values] = np.arange(len(values))
+    ids = np.empty_like(labels, dtype=dtype, order="K")
+    out = _flat_in_memory_order(ids)
+    for a in range(0, flat.size, _CHUNK):
+        np.take(table, flat[a:a + _CHUNK], out=out[a:a + _CHUNK])
+        release_pages(labels)
     return ids, values
 
 

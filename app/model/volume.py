@@ -13,6 +13,8 @@ part is diagonal-dominant with positive diagonal).  DICOM's LPS is converted on 
 
 from __future__ import annotations
 
+import mmap
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,5 +65,104 @@ class Volume:
         return -1 if self.data.ndim > len(self.spacing) else None
 
     def value_range(self) -> tuple[float, float]:
-        """(min, max) of the data as Python floats."""
-        return float(np.min(self.data)), float(np.max(self.data))
+        """(min, max) of the data as Python floats.
+
+        Computed once per data array (a full read of a big memory-mapped volume costs seconds);
+        assigning a new ``data`` array recomputes it.  Code that edits ``data`` in place must
+        call :meth:`forget_value_range`.
+        """
+        cached = self.__dict__.get("_value_range")
+        if cached is not None and cached[0] is self.data:
+            return cached[1]
+        rng = data_range(self.data)
+        self.__dict__["_value_range"] = (self.data, rng)
+        return rng
+
+    def forget_value_range(self) -> None:
+        """Drop the cached :meth:`value_range` (after editing ``data`` in place)."""
+        self.__dict__.pop("_value_range", None)
+
+
+def data_range(data: np.ndarray, *, chunk_voxels: int = 1 << 24) -> tuple[float, float]:
+    """(min, max) of ``data`` in one pass over it, in chunks along the slowest memory axis.
+
+    Chunking keeps a memory-mapped file's pages from all staying resident: each chunk's pages
+    are released after it is read (:func:`release_pages`).
+    """
+    arr = np.asarray(data)
+    if arr.size == 0:
+        raise ValueError("empty data has no value range")
+    if arr.ndim != 3 or file_mapping(arr) is None:
+        return float(np.min(arr)), float(np.max(arr))
+    view = arr.T if (arr.flags.f_contiguous and not arr.flags.c_contiguous) else arr
+    step = max(1, chunk_voxels // max(1, int(np.prod(view.shape[1:]))))
+    lo, hi = np.inf, -np.inf
+    for a in range(0, view.shape[0], step):
+        block = view[a:a + step]
+        lo, hi = min(lo, float(block.min())), max(hi, float(block.max()))
+        release_pages(arr)
+    return lo, hi
+
+
+#: <linux/mman.h> MADV_PAGEOUT (Linux ≥ 5.4); CPython's mmap module does not always export it
+_LINUX_MADV_PAGEOUT = 21
+
+
+def file_mapping(arr) -> mmap.mmap | None:
+    """The ``mmap`` a (view of a) memory-mapped array reads from, or None for in-memory data."""
+    base = arr
+    while base is not None:
+        if isinstance(base, mmap.mmap):
+            return base
+        if isinstance(base, np.memmap) and getattr(base, "_mmap", None) is not None:
+            return base._mmap
+        base = getattr(base, "base", None)
+    return None
+
+
+def release_pages(arr) -> None:
+    """Let the OS drop the resident pages of a memory-mapped array (no-op for in-memory data).
+
+    Pages of a file map that were read count towards the process's RSS until released.  A
+    read-only map, or a copy-on-write map nothing was written to, gets MADV_DONTNEED: the pages
+    leave the process but stay in the page cache, so a later read is cheap.  A copy-on-write
+    map holding edits gets MADV_PAGEOUT (Linux ≥ 5.4), which keeps the edited pages (DONTNEED
+    would throw them away) but also drops clean pages from the page cache.  Elsewhere: nothing.
+    """
+    m = file_mapping(arr)
+    if m is None or not hasattr(m, "madvise") or not sys.platform.startswith("linux"):
+        return
+    try:
+        if not _has_private_pages(m):
+            m.madvise(mmap.MADV_DONTNEED)
+        else:
+            m.madvise(getattr(mmap, "MADV_PAGEOUT", _LINUX_MADV_PAGEOUT))
+    except (OSError, ValueError):
+        pass
+
+
+def _has_private_pages(m: mmap.mmap) -> bool:
+    """True when some page of map ``m`` is private (written copy-on-write) — or when unsure.
+
+    Reads the map's entries in ``/proc/self/pagemap``: bit 63 = present, bit 61 = file-backed
+    page; a present page without bit 61 is an anonymous copy made by a write.
+    """
+    if len(m) == 0:
+        return False
+    try:
+        addr = np.frombuffer(m, np.uint8).ctypes.data
+    except (TypeError, ValueError):
+        return True
+    page = mmap.PAGESIZE
+    first, n = addr // page, -(-(addr % page + len(m)) // page)
+    try:
+        with open("/proc/self/pagemap", "rb") as fh:
+            fh.seek(first * 8)
+            entries = np.frombuffer(fh.read(n * 8), np.uint64)
+    except OSError:
+        return True
+    if len(entries) != n:
+        return True
+    present = (entries >> np.uint64(63)) & np.uint64(1)
+    file_page = (entries >> np.uint64(61)) & np.uint64(1)
+    return bool(np.any((present == 1) & (file_page == 0)))

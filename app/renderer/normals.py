@@ -32,7 +32,7 @@ _D = np.arange(-2, 3, dtype=np.float64) * _G                   # its derivative 
 
 
 @njit(cache=True, parallel=True)
-def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick):
+def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick, reverse):
     nx, ny, nz = ids.shape
     for i in prange(x0, x1):
         for j in range(y0, y1):
@@ -56,6 +56,11 @@ def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick):
                             kk = min(max(k + c, 0), nz - 1)
                             if ids[ii, jj, kk] != lab:
                                 edge = True
+                                break
+                        if edge:
+                            break
+                    if edge:
+                        break
                 if not edge:
                     o[0] = 0
                     o[1] = 0
@@ -76,9 +81,11 @@ def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick):
                                 gz += g[a] * g[b] * d[c]
                 norm = (gx * gx + gy * gy + gz * gz) ** 0.5
                 if norm > 1e-6:
-                    o[0] = np.uint8(min(max(round(gx / norm * 127.0 + 128.0), 1.0), 255.0))
+                    # reverse: the caller passed a transposed (z, y, x) view and wants (x, y, z)
+                    c0, c2 = (2, 0) if reverse else (0, 2)
+                    o[c0] = np.uint8(min(max(round(gx / norm * 127.0 + 128.0), 1.0), 255.0))
                     o[1] = np.uint8(min(max(round(gy / norm * 127.0 + 128.0), 1.0), 255.0))
-                    o[2] = np.uint8(min(max(round(gz / norm * 127.0 + 128.0), 1.0), 255.0))
+                    o[c2] = np.uint8(min(max(round(gz / norm * 127.0 + 128.0), 1.0), 255.0))
                 else:
                     o[0] = 0
                     o[1] = 0
@@ -101,7 +108,7 @@ def membership_normals(ids: np.ndarray, region: tuple[slice, slice, slice] | Non
     (x0, x1, _), (y0, y1, _), (z0, z1, _) = (s.indices(n) for s, n in zip(region, ids.shape))
     out = np.empty((max(x1 - x0, 0), max(y1 - y0, 0), max(z1 - z0, 0), 3), np.uint8)
     if out.size:
-        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out, _NO_UNIFORM, _NO_BRICK)
+        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out, _NO_UNIFORM, _NO_BRICK, False)
     return out
 
 
@@ -132,11 +139,11 @@ def membership_normal_slabs(ids: np.ndarray, *, uniform: np.ndarray | None = Non
         if fortran:  # run on the C-ordered transpose (z, y, x): the output is already GL order
             out = np.empty((z1 - z0, ny, nx, 3), np.uint8)
             _gradient_own_label(ids.T, z0, z1, 0, ny, 0, nx, _G, _D, out,
-                                np.ascontiguousarray(uni.transpose(2, 1, 0)), b)
-            block = out[..., ::-1]  # components came out (z, y, x)
+                                np.ascontiguousarray(uni.transpose(2, 1, 0)), b, True)
+            block = out
         else:
             out = np.empty((nx, ny, z1 - z0, 3), np.uint8)
-            _gradient_own_label(np.ascontiguousarray(ids), 0, nx, 0, ny, z0, z1, _G, _D, out, uni, b)
+            _gradient_own_label(np.ascontiguousarray(ids), 0, nx, 0, ny, z0, z1, _G, _D, out, uni, b, False)
             block = out.transpose(2, 1, 0, 3)
         release_pages(ids)
         yield z0, z1, np.ascontiguousarray(block)

@@ -28,6 +28,7 @@ panel) can check that an edit uploads only what it should.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
 from tagcast.errors import TagcastError
 from tagcast.renderer.context import gl_limits
@@ -36,9 +37,52 @@ TABLE_WIDTH = 4096
 TEXTURE_NAMES = ("intensity", "ids", "lut", "objects", "bricks", "tf", "normals")
 
 
+#: voxels per slab of a slab-wise upload (16 M: the per-slab scratch stays ~64 MB)
+SLAB_VOXELS = 1 << 24
+
+
 def _gl_order(arr: np.ndarray) -> np.ndarray:
-    """(X, Y, Z) array → C-contiguous (Z, Y, X): the byte order texture3d((X, Y, Z)) expects."""
+    """(X, Y, Z) array → C-contiguous (Z, Y, X): the byte order texture3d((X, Y, Z)) expects.
+
+    Free (a view) for Fortran-ordered data such as a memory-mapped NIfTI file."""
     return np.ascontiguousarray(np.asarray(arr).transpose(2, 1, 0))
+
+
+@njit(cache=True, parallel=True)
+def _normalise_u16(slab, lo, scale, out):
+    """out = clip((slab - lo) · scale + 0.5, 0, 65535) as uint16, in float32 like numpy did."""
+    for i in prange(slab.shape[0]):
+        for j in range(slab.shape[1]):
+            for k in range(slab.shape[2]):
+                v = (np.float32(slab[i, j, k]) - lo) * scale + np.float32(0.5)
+                if v < 0:
+                    v = np.float32(0.0)
+                elif v > 65535:
+                    v = np.float32(65535.0)
+                out[i, j, k] = np.uint16(v)
+
+
+def z_slabs(shape, slab_voxels: int = SLAB_VOXELS):
+    """``(z0, z1)`` ranges of whole XY planes, about ``slab_voxels`` voxels each."""
+    nx, ny, nz = (int(v) for v in shape)
+    step = max(1, slab_voxels // max(1, nx * ny))
+    return [(z0, min(z0 + step, nz)) for z0 in range(0, nz, step)]
+
+
+def _write_slabs(tex, data: np.ndarray, convert) -> None:
+    """Fill 3D texture ``tex`` from (X, Y, Z) ``data`` one z-slab at a time.
+
+    ``convert`` maps a (Z, Y, X) slab to the texel array.  Nothing the size of the volume is
+    allocated on the CPU, and the pages of a memory-mapped source are released after each slab.
+    """
+    from tagcast.model.volume import release_pages
+
+    zyx = np.asarray(data).transpose(2, 1, 0)
+    nx, ny, _ = data.shape
+    for z0, z1 in z_slabs(data.shape):
+        block = np.ascontiguousarray(convert(zyx[z0:z1]))
+        tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
+        release_pages(data)
 
 
 def table_shape(n: int) -> tuple[int, int]:
@@ -95,16 +139,19 @@ class VolumeTextures:
             raise TagcastError(f"the renderer needs a 3D volume, got shape {data.shape}")
         self._check_3d(data.shape, "volume")
         span = (hi - lo) if hi > lo else 1.0
-        norm = np.empty(data.shape, np.uint16)
-        # chunked over x to keep the float scratch small on 512³ volumes
-        for a in range(0, data.shape[0], 32):
-            blk = (data[a:a + 32].astype(np.float32) - np.float32(lo)) * np.float32(65535.0 / span)
-            norm[a:a + 32] = np.clip(blk + 0.5, 0, 65535).astype(np.uint16)
-        tex = self.ctx.texture3d(data.shape, 1, _gl_order(norm), dtype="nu2", alignment=1)
+
+        def normalise(slab):
+            out = np.empty(slab.shape, np.uint16)
+            _normalise_u16(slab, np.float32(lo), np.float32(65535.0 / span), out)
+            return out
+
+        # slab by slab: no full-size uint16 copy (nor its transpose) beside the texture
+        tex = self.ctx.texture3d(data.shape, 1, None, dtype="nu2", alignment=1)
+        _write_slabs(tex, data, normalise)
         tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
         tex.repeat_x = tex.repeat_y = tex.repeat_z = False
         self._replace("intensity", tex)
-        self._count("intensity", norm.nbytes)
+        self._count("intensity", data.size * 2)
 
     def set_ids(self, ids: np.ndarray, region: tuple[slice, slice, slice] | None = None) -> None:
         """Upload compact IDs (uint8 → R8UI, uint16 → R16UI); with ``region`` only that block."""
@@ -126,7 +173,8 @@ class VolumeTextures:
             self._count("ids", block.nbytes)
             return
         self._check_3d(ids.shape, "label volume")
-        tex = self._nearest(self.ctx.texture3d(ids.shape, 1, _gl_order(ids), dtype=dtype, alignment=1))
+        tex = self._nearest(self.ctx.texture3d(ids.shape, 1, None, dtype=dtype, alignment=1))
+        _write_slabs(tex, ids, lambda slab: slab)
         self._replace("ids", tex)
         self._count("ids", ids.nbytes)
 
@@ -147,6 +195,24 @@ class VolumeTextures:
                                                dtype="f1", alignment=1))
         self._replace("normals", tex)
         self._count("normals", enc.nbytes)
+
+    def set_normals_from_labels(self, ids: np.ndarray, *, uniform: np.ndarray | None = None,
+                                brick: int = 16) -> None:
+        """Build the whole ``normals`` texture from compact IDs, one z-slab at a time.
+
+        Same texels as ``set_normals(membership_normals(ids))`` without the (X, Y, Z, 3) array;
+        ``uniform`` bricks (see :func:`~tagcast.renderer.normals.membership_normal_slabs`) are
+        skipped by the kernel.
+        """
+        from tagcast.renderer.normals import membership_normal_slabs
+
+        shape = tuple(int(v) for v in np.shape(ids))
+        tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
+        nx, ny, _ = shape
+        for z0, z1, block in membership_normal_slabs(ids, uniform=uniform, brick=brick):
+            tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
+        self._replace("normals", tex)
+        self._count("normals", int(np.prod(shape)) * 3)
 
     def set_bricks(self, vis: np.ndarray) -> bool:
         """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""

@@ -1,0 +1,203 @@
+"""Big volumes: first-picture time and peak RSS of ``tagcast render`` / ``tagcast info``, beside
+a plain full read of the same files in the same run.
+
+The inputs are generated deterministically (no randomness beyond a fixed seed, same bytes every
+run): an int16 CT-like volume (body ellipsoid, a spine and ribs of "bone", organs, a thin vessel)
+as uncompressed NIfTI, and its uint8 labels (0.5 × the CT's bytes).  Sizes: 0.25, 1 and 4 GB of
+CT (1 GB is the issue's 1024 × 734 × 672).  Each measured command runs in a child process;
+peak RSS is that child's ``ru_maxrss`` (``os.wait4``), time is wall clock from launch to exit.
+The reference is a child that reads both files completely into numpy arrays (``np.fromfile``
+of the voxel bytes) — what any viewer must at least do to show every voxel.
+
+    python3 -m benchmarks.bigvolume_bench --sizes 1 --folder /tmp/bigvol      # the 1 GB table
+    python3 -m benchmarks.bigvolume_bench --sizes 0.02 --folder /tmp/bv_smoke  # a smoke run
+
+Generated files are kept in ``--folder`` (re-used when present, 1.5× the size on disk).
+Targets (issue 12) for 1 GB NIfTI + 0.5 GB labels: first picture ≤ 3 × plain read + 5 s; peak
+RSS ≤ 1.2 × data + 0.5 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+#: the issue's 1 GB CT grid; other sizes scale every axis by (size / 1 GB)^(1/3)
+BASE_SHAPE = (1024, 734, 672)
+LABEL_NAMES = {1: "body", 2: "bone", 3: "liver", 4: "vessel"}
+
+
+def shape_for(size_gb: float) -> tuple[int, int, int]:
+    """Grid of an int16 volume of about ``size_gb`` GB (the 1 GB grid scaled isotropically)."""
+    base_bytes = 2 * np.prod(BASE_SHAPE, dtype=np.int64)
+    f = (size_gb * 1e9 / base_bytes) ** (1 / 3) if size_gb != 1 else 1.0
+    return tuple(max(int(round(n * f)), 8) for n in BASE_SHAPE)
+
+
+def _slab(shape, z0: int, z1: int, seed: int = 12):
+    """CT values (int16) and labels (uint8) of slices z0:z1 of the phantom (x, y, z order)."""
+    nx, ny, nz = shape
+    x = ((np.arange(nx, dtype=np.float32) + 0.5) / nx * 2 - 1)[:, None, None]
+    y = ((np.arange(ny, dtype=np.float32) + 0.5) / ny * 2 - 1)[None, :, None]
+    z = ((np.arange(z0, z1, dtype=np.float32) + 0.5) / nz * 2 - 1)[None, None, :]
+    body = (x / 0.85) ** 2 + (y / 0.65) ** 2 <= 1.0
+    spine = (x / 0.09) ** 2 + ((y + 0.42) / 0.09) ** 2 <= 1.0
+    ribs = np.abs(np.sqrt((x / 0.78) ** 2 + (y / 0.58) ** 2) - 0.93) < 0.025
+    ribs = ribs & (np.cos(z * 40.0) > 0.3)
+    liver = ((x - 0.35) / 0.3) ** 2 + ((y - 0.05) / 0.25) ** 2 + ((z + 0.2) / 0.45) ** 2 <= 1.0
+    # a vessel about 1.5 voxels across: thin objects must survive the pyramid
+    r_vessel = 1.5 / nx
+    vessel = (x + 0.3 + 0.1 * z) ** 2 + (y - 0.1) ** 2 <= r_vessel ** 2 * 4
+    labels = np.zeros((nx, ny, z1 - z0), np.uint8)
+    labels[np.broadcast_to(body, labels.shape)] = 1
+    labels[np.broadcast_to(liver, labels.shape) & (labels == 1)] = 3
+    labels[np.broadcast_to(spine | ribs, labels.shape) & (labels > 0)] = 2
+    labels[np.broadcast_to(vessel, labels.shape) & (labels > 0)] = 4
+    hu = np.array([-1000, 40, 700, 60, 200], np.int16)[labels]
+    rng = np.random.default_rng(seed * 100003 + z0)
+    hu += rng.integers(-20, 21, size=hu.shape, dtype=np.int16)
+    return hu, labels
+
+
+def _nifti_header(shape, dtype, spacing=(0.8, 0.8, 1.0)):
+    import nibabel as nib
+
+    hdr = nib.Nifti1Header()
+    hdr.set_data_shape(shape)
+    hdr.set_data_dtype(dtype)
+    hdr.set_zooms(spacing)
+    aff = np.diag(list(spacing) + [1.0])
+    aff[:3, 3] = [-s * n / 2 for s, n in zip(spacing, shape)]
+    hdr.set_sform(aff, code=1)
+    hdr.set_qform(aff, code=1)
+    hdr.set_xyzt_units("mm")
+    hdr["vox_offset"] = 352
+    return hdr
+
+
+def generate(folder: Path, size_gb: float) -> tuple[Path, Path]:
+    """(ct.nii, labels.nii) of about ``size_gb`` GB in ``folder``; re-used when already there."""
+    folder.mkdir(parents=True, exist_ok=True)
+    shape = shape_for(size_gb)
+    tag = "x".join(str(n) for n in shape)
+    ct, seg = folder / f"ct_{tag}.nii", folder / f"ct_{tag}_labels.nii"
+    if ct.exists() and seg.exists():
+        return ct, seg
+    hdr_ct, hdr_seg = np.int16, np.uint8
+    ct_tmp = ct.with_name(ct.name + ".part")
+    seg_tmp = seg.with_name(seg.name + ".part")
+    for p, dt in ((ct_tmp, hdr_ct), (seg_tmp, hdr_seg)):
+        hdr = _nifti_header(shape, dt)
+        with open(p, "wb") as fh:
+            fh.write(hdr.binaryblock)
+            fh.write(b"\0" * (352 - len(hdr.binaryblock)))
+    mm_ct = np.memmap(ct_tmp, dtype=np.int16, mode="r+", offset=352, shape=shape, order="F")
+    mm_seg = np.memmap(seg_tmp, dtype=np.uint8, mode="r+", offset=352, shape=shape, order="F")
+    step = 16
+    for z0 in range(0, shape[2], step):
+        z1 = min(z0 + step, shape[2])
+        hu, lab = _slab(shape, z0, z1)
+        mm_ct[:, :, z0:z1] = hu
+        mm_seg[:, :, z0:z1] = lab
+    mm_ct.flush()
+    mm_seg.flush()
+    del mm_ct, mm_seg
+    os.replace(ct_tmp, ct)
+    os.replace(seg_tmp, seg)
+    return ct, seg
+
+
+# ---- measuring child processes --------------------------------------------------------------
+_PLAIN_READ = """
+import sys, numpy as np
+total = 0
+for p in sys.argv[1:]:
+    a = np.fromfile(p, dtype=np.uint8, offset=352)
+    total += int(a[::4096].sum())
+    globals().setdefault('keep', []).append(a)   # hold both, like a viewer would
+print(total)
+"""
+
+
+def measure(cmd: list[str], *, env=None) -> dict:
+    """Run ``cmd``; wall seconds, CPU seconds (user+sys) and peak RSS (MB) of that child."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    out = proc.stdout.read().decode(errors="replace")
+    err = proc.stderr.read().decode(errors="replace")
+    proc.stdout.close()
+    proc.stderr.close()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return {"wall_s": round(wall, 2), "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
+            "peak_rss_mb": round(usage.ru_maxrss / 1024, 1), "rc": proc.returncode,
+            "stdout": out[-2000:], "stderr": err[-2000:]}
+
+
+def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str], out=sys.stdout) -> dict:
+    """Generate (or reuse) one size and measure plain read, info and render on it."""
+    t0 = time.perf_counter()
+    ct, seg = generate(folder, size_gb)
+    gen_s = time.perf_counter() - t0
+    data_mb = (ct.stat().st_size + seg.stat().st_size) / 1e6
+    py = sys.executable
+    png = folder / "bench_render.png"
+    rows = {
+        "plain full read (np.fromfile, CT + labels)": [py, "-c", _PLAIN_READ, str(ct), str(seg)],
+        "tagcast info CT": [py, "-m", "tagcast.cli.main", "info", str(ct), "--json"],
+        "tagcast render CT + labels": [py, "-m", "tagcast.cli.main", "render", str(ct), "--labels",
+                                       str(seg), "-o", str(png), "--force", "--size", render_size]
+        + extra,
+    }
+    results = {}
+    out.write(f"\n{ct.name} + labels: {data_mb:.0f} MB on disk (generated/reused in {gen_s:.1f} s)\n")
+    out.write(f"| command | wall s | CPU s | peak RSS MB | × plain read (wall) | rc |\n|---|---:|---:|---:|---:|---:|\n")
+    ref = None
+    for name, cmd in rows.items():
+        r = measure(cmd)
+        results[name] = r
+        if ref is None:
+            ref = r["wall_s"]
+        out.write(f"| {name} | {r['wall_s']:.2f} | {r['cpu_s']:.2f} | {r['peak_rss_mb']:.0f} | "
+                  f"{r['wall_s'] / max(ref, 1e-3):.1f} | {r['rc']} |\n")
+        if r["rc"] != 0:
+            out.write(f"    stderr: {r['stderr'].strip()[-400:]}\n")
+        out.flush()
+    render = results["tagcast render CT + labels"]
+    target_s = 3 * ref + 5
+    target_mb = 1.2 * data_mb + 500
+    out.write(f"targets: render wall {render['wall_s']:.1f} s vs ≤ {target_s:.1f} s "
+              f"({'met' if render['wall_s'] <= target_s else 'NOT met'}); peak RSS "
+              f"{render['peak_rss_mb']:.0f} MB vs ≤ {target_mb:.0f} MB "
+              f"({'met' if render['peak_rss_mb'] <= target_mb else 'NOT met'})\n")
+    return {"size_gb": size_gb, "shape": shape_for(size_gb), "data_mb": round(data_mb, 1),
+            "results": {k: {kk: vv for kk, vv in v.items() if kk not in ("stdout",)}
+                        for k, v in results.items()}}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", default="0.25,1", help="GB of CT per run, comma list (default 0.25,1)")
+    ap.add_argument("--folder", default="/tmp/tagcast_bigvol", help="where the generated files live")
+    ap.add_argument("--render-size", default="512x512")
+    ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
+    args = ap.parse_args(argv)
+    folder = Path(args.folder)
+    runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args)
+            for s in args.sizes.split(",")]
+    if args.json:
+        Path(args.json).write_text(json.dumps(runs, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
