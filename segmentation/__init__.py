@@ -16,9 +16,13 @@ Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod
 """
 
 from .errors import Cancelled, SegmentationError
+from .grow import DEFAULT_METHOD as GROW_DEFAULT_METHOD
+from .grow import METHODS as GROW_METHODS
+from .grow import SeedGrower, grow_from_seeds
 from .objects import ObjectInfo, object_table
 from .params import SegmentParams
 from .pipeline import PHASES, SegmentReport, SegmentResult, segment
 
 __all__ = ["segment", "SegmentParams", "SegmentResult", "SegmentReport", "ObjectInfo",
-           "SegmentationError", "Cancelled", "PHASES", "object_table"]
+           "SegmentationError", "Cancelled", "PHASES", "object_table",
+           "grow_from_seeds", "SeedGrower", "GROW_METHODS", "GROW_DEFAULT_METHOD"]

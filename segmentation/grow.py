@@ -1,0 +1,387 @@
+"""Grow from seeds: every painted seed value grows into the object with that value.
+
+Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.grow_kernels`):
+
+``"geodesic"`` (the default)
+    A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.5 voxel) in which
+    each object may only claim voxels whose texture looks like its seeds': per object, a band
+    of local standard deviation from its seed voxels (and optionally of smoothed intensity;
+    :mod:`.grow_features`).
+    Voxels no object may reach and no background seed claims stay 0.  The bands say *what* an
+    object looks like, the flood says *where* it can reach (the spatial prior).
+``"growcut"``
+    Slicer's FastGrowCut: the path cost is the sum of ``|I_p - I_q|`` alone.
+
+Both re-grow incrementally in :class:`SeedGrower`: after strokes are only added, the old
+distance map is kept and only the new seed voxels are pushed (the object bands stay as fitted;
+they are refitted, with a full grow, when an object's seed count has doubled since its fit or
+a new object value appears).  docs/grow.md has the measurements that chose the default.
+
+>>> import numpy as np
+>>> img = np.zeros((1, 20, 20)); img[0, :, 10:] = 100.0
+>>> seeds = np.zeros(img.shape, np.uint8); seeds[0, 5, 2] = 3; seeds[0, 5, 17] = 9
+>>> out = grow_from_seeds(img, seeds, background=9)
+>>> int(out[0, 15, 5]), int(out[0, 15, 15])
+(3, 0)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from . import grow_features as gf
+from . import grow_kernels as gk
+from .errors import Cancelled, SegmentationError
+
+METHODS = ("geodesic", "growcut")
+DEFAULT_METHOD = "geodesic"
+METHOD_HELP = {
+    "geodesic": "watershed flood on the gradient, each object kept to the texture band of "
+                "its seeds (default)",
+    "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
+}
+_SLICE_SECONDS = 0.2  # front work between progress / cancel checks
+_REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
+_RELIEF_SIGMA = 0.5   # voxels: the gradient scale of the flood (measured: docs/grow.md)
+
+
+def _as_grid(a):
+    return a[None] if a.ndim == 2 else a
+
+
+def _validate_image(image):
+    img = np.asarray(image)
+    if img.ndim not in (2, 3):
+        raise SegmentationError(f"image must be a 2D or 3D grey array, got shape {img.shape}")
+    if img.size == 0:
+        raise SegmentationError("image is empty")
+    if not (np.issubdtype(img.dtype, np.number) or img.dtype == bool):
+        raise SegmentationError(f"image must be numeric, got dtype {img.dtype}")
+    img = img.astype(np.float32, copy=False)
+    if not np.isfinite(img).all():
+        raise SegmentationError("image has NaN or infinite values; replace them first")
+    return img
+
+
+def _validate_like(name, arr, shape, *, integer):
+    a = np.asarray(arr)
+    if a.shape != tuple(shape):
+        raise SegmentationError(f"{name} shape {a.shape} differs from the image shape "
+                                f"{tuple(shape)}; they must be on the same grid")
+    if integer and not (np.issubdtype(a.dtype, np.integer) or a.dtype == bool):
+        raise SegmentationError(f"{name} must hold integer label values, got dtype {a.dtype}")
+    return a
+
+
+def _validate_spacing(spacing, ndim):
+    if spacing is None:
+        return np.ones(3)
+    sp = np.asarray(spacing, float).ravel()
+    if sp.size != ndim or not np.all(np.isfinite(sp)) or np.any(sp <= 0):
+        raise SegmentationError(f"spacing must be {ndim} positive numbers, got {spacing!r}")
+    return np.concatenate([[sp.min()], sp]) if ndim == 2 else sp
+
+
+def _seed_values(seeds, background):
+    values = np.unique(seeds)
+    values = values[values != 0]
+    if values.size == 0:
+        raise SegmentationError("seeds are empty: paint at least one stroke (non-zero value)")
+    if background is not None and background not in values:
+        raise SegmentationError(f"background value {background} is not among the seed values "
+                                f"({', '.join(str(int(v)) for v in values[:12])}); paint it or "
+                                "leave the background unset")
+    objects = [int(v) for v in values if background is None or v != background]
+    if not objects:
+        raise SegmentationError(f"seeds hold only the background value {background}: paint at "
+                                "least one object stroke")
+    return [int(v) for v in values]
+
+
+def _noise_scale(img):
+    """Median absolute step between neighbours along the last axis: the intensity unit."""
+    step = np.abs(np.diff(img[:: max(1, img.shape[0] // 16)], axis=-1)).ravel()
+    step = step[step > 0]
+    return float(np.median(step)) if step.size else 1.0
+
+
+class SeedGrower:
+    """Grow seeds on one image, re-using features and the last front between strokes.
+
+    Parameters
+    ----------
+    image : ndarray, 2D or 3D
+        Grey image; a 2D image is treated as one slice.
+    spacing : sequence of float, optional
+        Voxel size per axis (filter scales and path lengths honour it); default isotropic.
+    mask : ndarray of bool, optional
+        Where the objects may grow; outside it the result is 0 (or the ``labels`` value).
+    method : str
+        One of :data:`METHODS` (default :data:`DEFAULT_METHOD`).
+    texture_band, intensity_band : float or None
+        ``"geodesic"`` only: half-widths of an object's local-std and smoothed-intensity bands,
+        in robust standard deviations of its seed voxels; None switches a band off (defaults
+        :data:`.grow_features.TEXTURE_BAND`, :data:`.grow_features.INTENSITY_BAND`).
+
+    Notes
+    -----
+    Features are computed on the first :meth:`grow` (so that call can be cancelled).  Not
+    thread-safe: one grower per thread (the viewer keeps one per image, used by its job).
+    """
+
+    def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
+                 texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND):
+        if method not in METHODS:
+            raise SegmentationError(f"unknown grow method {method!r}; use one of "
+                                    f"{', '.join(METHODS)}")
+        img = _validate_image(image)
+        self.shape = img.shape
+        self.spacing = _validate_spacing(spacing, img.ndim)
+        self.mask = None
+        if mask is not None:
+            m = _validate_like("mask", mask, img.shape, integer=False).astype(bool)
+            if not m.any():
+                raise SegmentationError("mask has no voxels set: nothing to grow into")
+            self.mask = _as_grid(m)
+        for name, width in (("texture_band", texture_band), ("intensity_band", intensity_band)):
+            if width is not None and not width > 0:
+                raise SegmentationError(f"{name} must be positive or None, got {width!r}")
+        self.method = method
+        self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
+        self._img = _as_grid(img)
+        self._noise = None
+        self._image = self._relief = self._bins = self._centres = None
+        self._last = None
+
+    # ----------------------------------------------------------------------------------------
+    def _prepare(self, tick, check):
+        if self._noise is not None:
+            return
+        noise = _noise_scale(self._img)
+        n = self._img.size
+        if self.method == "growcut":
+            self._image = (self._img / noise).ravel().astype(np.float32)
+            self._relief = np.zeros(1, np.float32)
+            self._bins = np.zeros((0, n), np.uint8)
+            self._centres = np.zeros((0, gf.N_BINS))
+        else:
+            self._image = np.zeros(1, np.float32)
+            sig = gf.sigmas(self.spacing, _RELIEF_SIGMA)
+            relief = ndi.gaussian_gradient_magnitude(self._img, sig)
+            self._relief = (relief / noise).ravel().astype(np.float32)
+            tick(0.1)
+            check()
+            feats = gf.feature_stack(self._img, spacing=self.spacing, check=check)
+            tick(0.2)
+            check()
+            valid = None if self.mask is None else self.mask.ravel()
+            self._bins, self._centres = gf.quantise(feats, valid)
+        self._noise = noise
+        tick(0.25)
+
+    def grow(self, seeds, *, background=None, labels=None, progress=None, cancel=None):
+        """Grow the seeds; return labels in the seeds' values (background → 0).
+
+        Parameters
+        ----------
+        seeds : ndarray of int, the image's shape
+            Painted seeds; 0 is "not painted", every other value is one object.
+        background : int, optional
+            The seed value that marks background: it grows like an object and becomes 0.
+        labels : ndarray of int, optional
+            Existing labels: voxels with a value that no seed carries are kept and not grown
+            into; voxels of seeded objects are re-grown.
+        progress : callable(fraction), optional
+        cancel : callable() -> bool, optional
+            Checked at least every second; True raises :class:`Cancelled`.
+
+        Returns
+        -------
+        ndarray, the image's shape, of a dtype that holds the seed and label values.
+        """
+        seeds = _validate_like("seeds", seeds, self.shape, integer=True)
+        if background is not None:
+            background = int(background)
+        values = _seed_values(seeds, background)
+        existing = None
+        if labels is not None:
+            existing = _as_grid(_validate_like("labels", labels, self.shape, integer=True))
+        tick = (lambda f: progress(float(min(max(f, 0.0), 1.0)))) if progress else (lambda f: None)
+
+        def check():
+            if cancel is not None and cancel():
+                raise Cancelled("grow cancelled")
+
+        check()
+        self._prepare(tick, check)
+        locked = self._locked(existing, values)
+        run = self._plan(_as_grid(seeds), values, background, locked)
+        check()
+        self._last = None  # a cancelled front leaves half-updated arrays: never continue it
+        self._run_front(run, run["tables"], run["push"], tick, check)
+        self._last = run
+        label = self._fill_gaps(run, tick, check)
+        tick(1.0)
+        return self._compose(run, label, seeds, existing, background)
+
+    @property
+    def last_was_incremental(self) -> bool:
+        """Whether the last :meth:`grow` continued the previous front (added strokes only)."""
+        return bool(self._last is not None and self._last["incremental"])
+
+    # ----------------------------------------------------------------------------------------
+    def _locked(self, existing, values):
+        locked = np.zeros(self._img.shape, bool) if self.mask is None else ~self.mask
+        if existing is not None:
+            locked |= (existing != 0) & ~np.isin(existing, values)
+        return locked
+
+    def _plan(self, seeds, values, background, locked):
+        """The front's arrays: the last run's, continued, when only seeds were added."""
+        flat_seeds = seeds.ravel()
+        seed_index = np.flatnonzero((flat_seeds != 0) & ~locked.ravel())
+        seed_vals = flat_seeds[seed_index]
+        if background is not None and not np.any(seed_vals != background):
+            raise SegmentationError("no object seeds inside the mask (or outside the kept "
+                                    "labels): paint inside the area that may grow")
+        if seed_index.size == 0:
+            raise SegmentationError("no seeds inside the mask (or outside the kept labels)")
+        vals = np.asarray(values)
+        last = self._last
+        if last is not None and self._can_continue(last, seed_index, seed_vals, vals,
+                                                   background, locked):
+            new = seed_index[~np.isin(seed_index, last["seed_index"], assume_unique=True)]
+            last["dist"][new] = 0.0
+            last["label"][new] = np.searchsorted(vals, flat_seeds[new])
+            last["state"][new] = gk.SEED
+            last.update(seed_index=seed_index, seed_vals=seed_vals, push=new, incremental=True)
+            return last
+        lab_of_seed = np.searchsorted(vals, seed_vals).astype(np.int32)
+        n = self._img.size
+        state = np.where(locked.ravel(), gk.LOCKED, gk.FREE).astype(np.uint8)
+        state[seed_index] = gk.SEED
+        dist = np.full(n, np.inf, np.float32)
+        dist[seed_index] = 0.0
+        label = np.full(n, -1, np.int32)
+        label[seed_index] = lab_of_seed
+        n_feat = self._bins.shape[0]
+        at_seeds = np.stack([self._centres[f, self._bins[f, seed_index]]
+                             for f in range(n_feat)]) if n_feat else np.zeros((0, 0))
+        free = [int(np.searchsorted(vals, background))] if background is not None else []
+        tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres, self._noise,
+                                widths=self.widths[:n_feat], free=free)
+        index_type = np.int32 if n < 2**31 - 1 else np.int64
+        return dict(values=vals, background=background, locked=locked, state=state, dist=dist,
+                    label=label, tables=tables, seed_index=seed_index, seed_vals=seed_vals,
+                    push=seed_index, incremental=False,
+                    fit_counts=np.bincount(lab_of_seed, minlength=len(vals)),
+                    heap=np.empty(n, index_type), pos=np.full(n, -1, index_type))
+
+    def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
+        if background != last["background"] or not np.array_equal(vals, last["values"]):
+            return False
+        if not np.array_equal(locked, last["locked"]):
+            return False
+        old_index, old_vals = last["seed_index"], last["seed_vals"]
+        at = np.minimum(np.searchsorted(seed_index, old_index), seed_index.size - 1)
+        if not (np.array_equal(seed_index[at], old_index)
+                and np.array_equal(seed_vals[at], old_vals)):
+            return False  # a seed was erased or repainted: distances may only grow → full grow
+        counts = np.bincount(np.searchsorted(vals, seed_vals), minlength=len(vals))
+        return bool(np.all(counts <= _REFIT_GROWTH * last["fit_counts"]))
+
+    def _fill_gaps(self, run, tick, check):
+        """Labels with the voxels no band admitted (object rims, where the local spread
+        peaks) given to the neighbouring object by the plain flood; the banded front is kept
+        as it was for the next re-grow."""
+        label = run["label"]
+        gaps = (label < 0) & (run["state"] == gk.FREE)
+        if not gaps.any():
+            return label
+        grid = self._img.shape
+        border = ndi.binary_dilation(gaps.reshape(grid)).ravel() & (label >= 0)
+        fill = dict(run, label=label.copy(), dist=run["dist"].copy(),
+                    state=np.where(label >= 0, gk.SEED, run["state"]).astype(np.uint8))
+        fill["state"][gaps] = gk.FREE
+        self._run_front(fill, np.zeros_like(run["tables"]), np.flatnonzero(border), tick, check)
+        return fill["label"]
+
+    def _run_front(self, run, tables, push, tick, check):
+        shape = np.asarray(self._img.shape, np.int64)
+        steps = (self.spacing / self.spacing.min()).astype(np.float64)
+        minimax = self.method == "geodesic"
+        size = gk.push_seeds(run["heap"], run["pos"], run["dist"], 0, push)
+        total = max(int(np.count_nonzero(run["state"] == gk.FREE)), 1)
+        done_total, max_pops = 0, 100_000
+        while size > 0:
+            t0 = time.perf_counter()
+            size, done = gk.grow_front(shape, steps, self._image, self._relief, self._bins,
+                                       tables, run["state"], run["dist"], run["label"],
+                                       run["heap"], run["pos"], size, 1.0, 0.0, minimax,
+                                       max_pops)
+            done_total += done
+            elapsed = time.perf_counter() - t0
+            if elapsed < _SLICE_SECONDS / 2:
+                max_pops *= 2
+            elif elapsed > _SLICE_SECONDS * 2:
+                max_pops = max(max_pops // 2, 10_000)
+            tick(0.25 + 0.75 * min(done_total / total, 1.0))
+            check()
+
+    def _compose(self, run, label, seeds, existing, background):
+        vals = run["values"]
+        dtype = np.result_type(seeds.dtype, existing.dtype) if existing is not None \
+            else seeds.dtype
+        dtype = np.dtype(np.uint8) if dtype == bool else dtype
+        table = vals.astype(dtype)
+        if background is not None:
+            table[vals == background] = 0
+        out = np.where(label >= 0, table[np.maximum(label, 0)], 0).astype(dtype)
+        out = out.reshape(self._img.shape)
+        if existing is not None:
+            out[run["locked"]] = existing[run["locked"]]
+        return out.reshape(self.shape)
+
+
+def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, spacing=None,
+                    method=DEFAULT_METHOD, progress=None, cancel=None, **options):
+    """Grow every seed value of ``seeds`` into an object on ``image``; labels in seed values.
+
+    Parameters
+    ----------
+    image : ndarray, 2D or 3D grey
+    seeds : ndarray of int, same shape
+        0 = unpainted; each other value is the label of the object it grows.
+    background : int, optional
+        Seed value that marks the background; it becomes 0 in the result.
+    mask : ndarray of bool, optional
+        Restricts where objects grow (e.g. a crop box); outside it the result is 0 (or the
+        ``labels`` value).
+    labels : ndarray of int, optional
+        Existing labels; voxels of values no seed carries keep their label.
+    spacing : sequence of float, optional
+    method : str
+        One of :data:`METHODS`.
+    progress, cancel : callables, optional
+        See :meth:`SeedGrower.grow`.
+    **options
+        ``texture_band``, ``intensity_band`` (:class:`SeedGrower`).
+
+    Returns
+    -------
+    ndarray of the image's shape.
+
+    Examples
+    --------
+    >>> img = np.zeros((30, 30)); img[10:20, 10:20] = 50.0
+    >>> seeds = np.zeros((30, 30), np.int16); seeds[15, 15] = 4; seeds[2, 2] = 1
+    >>> out = grow_from_seeds(img, seeds, background=1)
+    >>> int(out[15, 15]), int(out[12, 17]), int(out[0, 0]), int(out[25, 5])
+    (4, 4, 0, 0)
+    """
+    grower = SeedGrower(image, spacing=spacing, mask=mask, method=method, **options)
+    return grower.grow(seeds, background=background, labels=labels, progress=progress,
+                       cancel=cancel)

@@ -1,0 +1,94 @@
+"""Features and per-object intensity bands for the seeded grow.
+
+Two filter responses at one scale — Gaussian-smoothed intensity and local standard deviation
+(the texture cue that separates touching objects of equal mean) — are quantised to ``N_BINS``
+bins each.  Every seeded object gets, per feature, the band ``median ± width · spread`` of its
+seed voxels (spread = 1.4826 · MAD, floored at half the image's noise step); the grow front
+(:mod:`.grow_kernels`) does not let an object claim a voxel outside its bands.  The background
+value has no band.  Encoded as tables ``(K, F, B)`` of 0 (inside) / −inf (outside) so the kernel
+looks them up like any per-label cost.
+
+Default widths (docs/grow.md has the sweep): texture 8; intensity off, because a few seed
+voxels at an object's brightest point (a nucleus centre, one side of a bias field) give a band
+that cuts the object's own rim (3D nuclei Dice 0.81 → 0.65 with it on).  Smoothed naive-Bayes
+histograms as a soft per-voxel cost were measured too and lost to the plain flood on the CT.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage as ndi
+
+N_BINS = 256
+FEATURES = ("smooth", "local_std")
+TEXTURE_BAND = 8.0      # local-std band half-width, robust standard deviations of the seeds
+INTENSITY_BAND = None   # smoothed-intensity band: off by default (see above)
+_FLOOR = 0.5      # spread floor, in units of the image's noise step
+
+
+def sigmas(spacing, scale):
+    """Gaussian σ per axis: ``scale`` voxels of the finest axis, in physical units."""
+    spacing = np.asarray(spacing, float)
+    return tuple(scale * spacing.min() / spacing)
+
+
+def feature_stack(image, *, spacing, scale=1.0, check=None):
+    """Float32 ``[smoothed intensity, local std]`` of a 3D ``image`` at σ = ``scale`` voxels.
+
+    ``check`` (a callable, may raise) runs between the filters so a caller can cancel.
+    """
+    img = np.asarray(image, np.float32)
+    sig = sigmas(spacing, scale)
+    smooth = ndi.gaussian_filter(img, sig)
+    if check is not None:
+        check()
+    sq = ndi.gaussian_filter(img * img, sig)
+    np.subtract(sq, smooth * smooth, out=sq)
+    np.maximum(sq, 0.0, out=sq)
+    return [smooth, np.sqrt(sq, out=sq)]
+
+
+def quantise(features, valid=None, *, n_bins=N_BINS):
+    """(bins ``(F, N)`` uint8, bin centres ``(F, B)``): each feature's 0.5–99.5 % range in bins.
+
+    The range is taken over ``valid`` (flat bool, optional); values beyond it go to the end bins.
+    """
+    bins = np.empty((len(features), features[0].size), np.uint8)
+    centres = np.empty((len(features), n_bins))
+    for f, feat in enumerate(features):
+        flat = feat.ravel()
+        sample = flat if valid is None else flat[valid]
+        if sample.size > 2_000_000:  # percentiles from a strided sample: same range, less time
+            sample = sample[:: sample.size // 1_000_000]
+        lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 1.0)
+        width = (float(hi - lo) if hi > lo else 1.0) / n_bins
+        idx = (flat - lo) / width
+        np.clip(idx, 0, n_bins - 1, out=idx)
+        bins[f] = idx.astype(np.uint8)
+        centres[f] = lo + (np.arange(n_bins) + 0.5) * width
+    return bins, centres
+
+
+def band_tables(features_at_seeds, seed_label, n_labels, centres, noise, *, widths, free=()):
+    """Tables ``(K, F, B)`` float32: 0 where bin ``b`` of feature ``f`` is in label ``k``'s band.
+
+    ``features_at_seeds`` is ``(F, S)`` (the seeds' feature values), ``seed_label`` their label
+    indices, ``widths`` one half-width per feature (None: no band); labels in ``free`` (the
+    background) get no band.
+    """
+    n_feat, n_bins = centres.shape
+    tables = np.zeros((n_labels, n_feat, n_bins), np.float32)
+    for lab in range(n_labels):
+        if lab in free:
+            continue
+        sel = seed_label == lab
+        for f in range(n_feat):
+            width = widths[f]
+            if width is None:
+                continue
+            vals = features_at_seeds[f, sel]
+            med = float(np.median(vals))
+            spread = max(1.4826 * float(np.median(np.abs(vals - med))), _FLOOR * noise)
+            outside = np.abs(centres[f] - med) > width * spread
+            tables[lab, f, outside] = -np.inf
+    return tables

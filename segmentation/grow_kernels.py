@@ -1,0 +1,162 @@
+"""numba kernels of the seeded grow: a competitive Dijkstra front on the voxel grid.
+
+Every seed is a source at distance 0 carrying its label; a voxel takes the label of the source
+with the cheapest path to it (Slicer's FastGrowCut is the special case with only the
+intensity-difference term).  The cost of the step ``p → q`` for the label ``l`` that ``p``
+carries is::
+
+    step_len(p, q) * (w_edge * |I_p - I_q| + w_len + cost_l(q))        (sum form, GrowCut)
+
+or, in the minimax form (a watershed flood), the highest ``relief(q) + cost_l(q)`` on the path.
+``cost_l(q)`` comes from per-label tables ``(F, B)`` indexed by the voxel's ``F`` feature bins
+(:mod:`.grow_features`: 0 inside the object's intensity bands, +inf outside, so an object
+cannot claim a voxel unlike its seeds).  Costs depend on the label, which is why the heap holds
+voxels with their tentative label rather than one distance per (voxel, label).
+
+The heap is an indexed binary min-heap (one slot per voxel, decrease-key), so memory is four
+arrays of N and the same state serves a first grow (all distances infinite) and a re-grow after
+added strokes (old distances kept, only the new seeds pushed).  Work is done in slices of
+``max_pops`` pops so the caller can report progress and honour ``cancel`` between them.
+
+Arrays are flat (C order) over a 3D grid ``(A, B, C)``; a 2D image is ``(1, H, W)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+LOCKED = np.uint8(0)   # voxel not grown into (outside the mask, or kept from existing labels)
+FREE = np.uint8(1)     # voxel the front may claim
+SEED = np.uint8(2)     # seed voxel: distance 0, label fixed
+
+
+@njit(cache=True, inline="always")
+def _less(dist, heap, i, j):
+    return dist[heap[i]] < dist[heap[j]]
+
+
+@njit(cache=True)
+def _sift_up(heap, pos, dist, i):
+    while i > 0:
+        parent = (i - 1) >> 1
+        if not _less(dist, heap, i, parent):
+            break
+        a = heap[i]
+        b = heap[parent]
+        heap[i] = b
+        heap[parent] = a
+        pos[b] = i
+        pos[a] = parent
+        i = parent
+
+
+@njit(cache=True)
+def _sift_down(heap, pos, dist, i, size):
+    while True:
+        left = 2 * i + 1
+        if left >= size:
+            break
+        small = left
+        right = left + 1
+        if right < size and _less(dist, heap, right, left):
+            small = right
+        if not _less(dist, heap, small, i):
+            break
+        a = heap[i]
+        b = heap[small]
+        heap[i] = b
+        heap[small] = a
+        pos[b] = i
+        pos[a] = small
+        i = small
+
+
+@njit(cache=True)
+def heap_push(heap, pos, dist, size, v):
+    """Insert voxel ``v`` (or move it up after its distance fell); return the new size."""
+    i = pos[v]
+    if i < 0:
+        heap[size] = v
+        pos[v] = size
+        i = size
+        size += 1
+    _sift_up(heap, pos, dist, i)
+    return size
+
+
+@njit(cache=True)
+def heap_pop(heap, pos, dist, size):
+    """Remove the nearest voxel; return (voxel, new size)."""
+    v = heap[0]
+    size -= 1
+    pos[v] = -1
+    if size > 0:
+        last = heap[size]
+        heap[0] = last
+        pos[last] = 0
+        _sift_down(heap, pos, dist, 0, size)
+    return v, size
+
+
+@njit(cache=True)
+def push_seeds(heap, pos, dist, size, seed_index):
+    """Push the seed voxels (their ``dist`` already 0); return the new heap size."""
+    for k in range(seed_index.shape[0]):
+        size = heap_push(heap, pos, dist, size, seed_index[k])
+    return size
+
+
+@njit(cache=True, inline="always")
+def _label_cost(bins, tables, lab, v):
+    s = 0.0
+    for f in range(bins.shape[0]):
+        s -= tables[lab, f, bins[f, v]]
+    return s
+
+
+@njit(cache=True)
+def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, heap, pos, size,
+               w_edge, w_len, minimax, max_pops):
+    """Run the front for at most ``max_pops`` pops; return (new heap size, pops done).
+
+    ``label`` holds label indices (0..K-1, -1 unknown) into ``tables``; ``state`` is LOCKED /
+    FREE / SEED per voxel; ``steps`` are the step lengths along the three axes (spacing / min
+    spacing).  With ``minimax`` the cost of a path is the highest ``relief[q] + cost_l(q)`` on it
+    (a watershed flood) plus ``w_len`` per unit length; otherwise it is the sum over its steps
+    of ``step * (w_edge * |I_p - I_q| + w_len + cost_l(q))``.  ``cost_l(q) = -Σ_f
+    tables[l, f, bins[f, q]]``; an infinite cost keeps label ``l`` out of ``q``.  ``relief`` may
+    be a single value (unused in the sum form).
+    """
+    A, B, C = shape[0], shape[1], shape[2]
+    strides = (B * C, C, 1)
+    done = 0
+    while size > 0 and done < max_pops:
+        p, size = heap_pop(heap, pos, dist, size)
+        done += 1
+        lp = label[p]
+        dp = dist[p]
+        a = p // (B * C)
+        b = (p // C) % B
+        c = p % C
+        ip = image[p]
+        for axis in range(3):
+            coord = a if axis == 0 else (b if axis == 1 else c)
+            extent = A if axis == 0 else (B if axis == 1 else C)
+            for sgn in (-1, 1):
+                nc = coord + sgn
+                if nc < 0 or nc >= extent:
+                    continue
+                q = p + sgn * strides[axis]
+                if state[q] != FREE:
+                    continue
+                u = _label_cost(bins, tables, lp, q)
+                if minimax:
+                    nd = max(dp, relief[q] + u) + steps[axis] * w_len
+                else:
+                    nd = dp + steps[axis] * (w_edge * abs(ip - image[q]) + w_len + u)
+                if nd < dist[q]:
+                    dist[q] = nd
+                    label[q] = lp
+                    size = heap_push(heap, pos, dist, size, q)
+    return size, done

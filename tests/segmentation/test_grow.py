@@ -1,0 +1,151 @@
+"""Grow from seeds as pure functions on arrays: objects, background, kept labels, mask, re-grow."""
+
+import numpy as np
+import pytest
+
+from tagcast.segmentation import (GROW_DEFAULT_METHOD, GROW_METHODS, Cancelled, SeedGrower,
+                                  SegmentationError, grow_from_seeds)
+
+
+def _two_halves(ndim, n=24):
+    shape = (n, n) if ndim == 2 else (8, n, n)
+    img = np.zeros(shape, np.float32)
+    img[..., n // 2:] = 100.0
+    img += np.random.default_rng(0).normal(0, 2, shape).astype(np.float32)
+    seeds = np.zeros(shape, np.int16)
+    seeds[..., 3, 3] = 7
+    seeds[..., 3, n - 4] = 2
+    return img, seeds
+
+
+def test_methods_are_listed():
+    assert GROW_DEFAULT_METHOD in GROW_METHODS and "growcut" in GROW_METHODS
+
+
+@pytest.mark.parametrize("ndim", [2, 3])
+@pytest.mark.parametrize("method", GROW_METHODS)
+def test_each_seed_value_grows_its_half(ndim, method):
+    img, seeds = _two_halves(ndim)
+    out = grow_from_seeds(img, seeds, method=method)
+    assert out.shape == img.shape and out.dtype == seeds.dtype
+    n = img.shape[-1]
+    assert np.mean(out[..., : n // 2] == 7) > 0.97
+    assert np.mean(out[..., n // 2:] == 2) > 0.97
+
+
+def test_background_value_becomes_zero():
+    img, seeds = _two_halves(3)
+    out = grow_from_seeds(img, seeds, background=2)
+    n = img.shape[-1]
+    assert set(np.unique(out).tolist()) == {0, 7}
+    assert np.all(out[..., n // 2 + 1:] == 0)
+
+
+def test_existing_labels_outside_seeded_objects_are_kept():
+    img, seeds = _two_halves(3)
+    labels = np.zeros(img.shape, np.uint16)
+    labels[:, 10:14, 0:6] = 40     # another object, not seeded: kept and not grown into
+    labels[:, 20:, 0:4] = 7        # an old extent of a seeded object: re-grown
+    out = grow_from_seeds(img, seeds, background=2, labels=labels)
+    assert np.all(out[labels == 40] == 40)
+    assert np.all(out[:, 20:, 0:4] == 7)  # the left half still belongs to 7 by the grow
+    assert out.dtype == np.result_type(seeds.dtype, labels.dtype)
+
+
+def test_mask_restricts_growth():
+    img, seeds = _two_halves(3)
+    mask = np.zeros(img.shape, bool)
+    mask[:, :12, :] = True
+    out = grow_from_seeds(img, seeds, mask=mask)
+    assert np.all(out[~mask] == 0) and np.all(out[mask] > 0)
+
+
+def test_texture_separates_touching_objects_of_equal_mean():
+    rng = np.random.default_rng(1)
+    img = np.full((12, 40, 40), 100.0, np.float32)
+    img[:, :, 20:] += rng.normal(0, 30, (12, 40, 20)).astype(np.float32)
+    img += rng.normal(0, 2, img.shape).astype(np.float32)
+    seeds = np.zeros(img.shape, np.int32)
+    seeds[6, 19:22, 4:7] = 1
+    seeds[6, 19:22, 33:36] = 2
+    out = grow_from_seeds(img, seeds)
+    assert np.mean(out[:, :, :18] == 1) > 0.9 and np.mean(out[:, :, 22:] == 2) > 0.9
+
+
+def test_regrow_after_added_stroke_is_incremental_and_equals_a_fresh_grow():
+    img, seeds = _two_halves(3, n=32)
+    img[:, 20:24, 4:12] = 100.0  # a bright island inside the dark half
+    grower = SeedGrower(img)
+    first = grower.grow(seeds, background=2)
+    more = seeds.copy()
+    more[4, 21:23, 6:8] = 5       # a new object would refit: use an existing value instead
+    more[4, 21:23, 6:8] = 7
+    again = grower.grow(more, background=2)
+    assert grower.last_was_incremental
+    fresh = grow_from_seeds(img, more, background=2)
+    np.testing.assert_array_equal(again, fresh)
+    assert first.shape == again.shape
+
+
+def test_erased_seed_triggers_a_full_grow():
+    img, seeds = _two_halves(3)
+    grower = SeedGrower(img)
+    grower.grow(seeds)
+    fewer = seeds.copy()
+    fewer[0, 3, 3] = 0
+    grower.grow(fewer)
+    assert not grower.last_was_incremental
+
+
+def test_progress_and_cancel():
+    img, seeds = _two_halves(3)
+    seen = []
+    grow_from_seeds(img, seeds, progress=seen.append)
+    assert seen[-1] == 1.0 and all(0 <= f <= 1 for f in seen)
+    assert seen == sorted(seen)
+    with pytest.raises(Cancelled):
+        grow_from_seeds(img, seeds, cancel=lambda: True)
+
+
+def test_cancelled_grow_is_not_continued():
+    img, seeds = _two_halves(3)
+    grower = SeedGrower(img)
+    with pytest.raises(Cancelled):
+        grower.grow(seeds, cancel=lambda: True)
+    out = grower.grow(seeds)
+    np.testing.assert_array_equal(out, grow_from_seeds(img, seeds))
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda img, s: dict(seeds=s[:, :5]), "differs from the image shape"),
+    (lambda img, s: dict(seeds=np.zeros_like(s)), "seeds are empty"),
+    (lambda img, s: dict(seeds=np.where(s == 2, 2, 0), background=2), "only the background"),
+    (lambda img, s: dict(seeds=s, background=9), "background value 9 is not among"),
+    (lambda img, s: dict(seeds=s.astype(float)), "integer label values"),
+    (lambda img, s: dict(seeds=s, mask=np.zeros(img.shape, bool)), "mask has no voxels"),
+    (lambda img, s: dict(seeds=s, labels=np.zeros((2, 2))), "labels shape"),
+    (lambda img, s: dict(seeds=s, method="magic"), "unknown grow method"),
+    (lambda img, s: dict(seeds=s, spacing=(1, 0, 1)), "spacing"),
+])
+def test_bad_input_is_one_clean_line(make, message):
+    img, seeds = _two_halves(3)
+    kw = make(img, seeds)
+    with pytest.raises(SegmentationError, match=message) as err:
+        grow_from_seeds(img, kw.pop("seeds"), **kw)
+    assert "\n" not in str(err.value)
+
+
+def test_nan_image_is_refused():
+    img, seeds = _two_halves(2)
+    img[0, 0] = np.nan
+    with pytest.raises(SegmentationError, match="NaN"):
+        grow_from_seeds(img, seeds)
+
+
+def test_docstring_examples():
+    import doctest
+
+    import tagcast.segmentation.grow as grow
+
+    result = doctest.testmod(grow, extraglobs={"np": np})
+    assert result.attempted > 0 and result.failed == 0
