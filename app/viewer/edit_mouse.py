@@ -20,12 +20,15 @@ class EditMouse:
         self.view: str | None = None
 
     def _send(self, st, phase: str, ijk, plane_axis) -> None:
+        # a stroke re-renders the 3D view every frame: drag quality until the button is let go
         if phase == "press":
+            actions.begin_drag(st)
             actions.report(st, editing.press, ijk, plane_axis=plane_axis)
         elif phase == "move":
             actions.report(st, editing.move, ijk, plane_axis=plane_axis)
         else:
             actions.report(st, editing.end_stroke)
+            actions.end_drag(st)
 
     # ---- 3D view ---------------------------------------------------------------------------
     def view3d(self, imgui, st, rect, idle: bool) -> bool:

@@ -161,7 +161,23 @@ def regions_since(state: ViewerState, revision) -> list | None:
         if box is None:
             return None
         out.append(box)
-    return out
+    return _merge_boxes(out)
+
+
+def _merge_boxes(boxes: list) -> list:
+    """One union box when it is not much bigger than the boxes themselves (each region upload
+    also refreshes the brick occupancy around it: measured ~30 ms per call at 256³, whatever
+    the box size — so a frame's 20 dabs are better sent as one box)."""
+    def size(b):
+        return int(np.prod([max(s.stop - s.start, 0) for s in b]))
+
+    if len(boxes) < 2:
+        return boxes
+    union = None
+    for b in boxes:
+        union = le.union_box(union, b)
+    total = sum(size(b) for b in boxes)
+    return [union] if size(union) <= max(8 * total, 64 ** 3) else boxes
 
 
 # ---- label values and LUT rows ----------------------------------------------------------------

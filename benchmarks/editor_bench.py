@@ -1,0 +1,136 @@
+"""What one Segment-editor edit costs at N³, next to the whole-volume way in the same run.
+
+Rows (CPU seconds of this process; the machine is shared, CPU time is the steadier figure):
+
+* **stroke**: a 20-dab paint stroke (radius 5 mm, 1 mm voxels) through ``editing.paint_stroke``
+  — brush masks, in-place paint, one region undo step — vs the reference: the same dabs on a
+  copy of the labels handed to ``actions.replace_labels`` (compaction + a whole-volume undo
+  step), which is what editing cost before the editor;
+* **upload**: the stroke's boxes through ``VolumeRenderer.set_labels(labels, box)`` vs a full
+  ``set_labels`` (headless EGL; bytes sent to the ID texture);
+* **undo memory**: bytes the history keeps for the stroke vs for the whole-volume step;
+* **islands**: ``split_islands`` / ``keep_largest`` on an object of ~N³/8 voxels in 40 pieces.
+
+    python3 benchmarks/editor_bench.py            # 256³
+    python3 benchmarks/editor_bench.py --n 64     # seconds
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import numpy as np  # noqa: E402
+
+
+def scene(n: int):
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.lut import LookupTable
+    from tagcast.model.state import ViewerState
+    from tagcast.model.volume import Volume
+    from tagcast.viewer import actions
+
+    rng = np.random.default_rng(0)
+    data = rng.normal(40, 20, (n, n, n)).astype(np.int16)
+    lab = np.zeros((n, n, n), np.uint8)
+    lab[: n // 2, : n // 2, : n // 2] = 1
+    g = n // 8
+    for c in rng.integers(g, n - g, (40, 3)):           # object 2: 40 scattered cubes
+        lab[c[0] - g // 4:c[0] + g // 4, c[1] - g // 4:c[1] + g // 4, c[2] - g // 4:c[2] + g // 4] = 2
+    affine = np.eye(4)
+    st = ViewerState()
+    labels = labels_from_array(lab, affine=affine, spacing=(1.0, 1.0, 1.0))
+    actions.load_scene(st, Volume(data, (1.0, 1.0, 1.0), affine), labels,
+                       LookupTable.for_values(labels.values))
+    return st
+
+
+def cpu(fn):
+    t0, w0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return time.process_time() - t0, time.perf_counter() - w0, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=256)
+    args = ap.parse_args()
+    n = args.n
+    from tagcast.model import label_edits as le
+    from tagcast.model.labels import labels_from_array
+    from tagcast.viewer import actions, editing
+
+    st = scene(n)
+    pts = [(n // 4 + i, n // 2, n // 2) for i in range(20)]
+    editing.set_tool(st, "paint")
+    editing.set_value(st, 1)
+    editing.set_brush(st, radius_mm=5.0)
+    rev = st.labels_revision
+    c_stroke, w_stroke, edit = cpu(lambda: editing.paint_stroke(st, pts, plane_axis=2))
+    boxes = editing.regions_since(st, rev)
+
+    def whole_volume_way():
+        arr = st.labels.original().copy()
+        for p in pts:
+            le.paint(arr, le.brush_mask(arr.shape, p, radius_mm=5.0, spacing=(1, 1, 1), plane_axis=2), 2)
+        new = labels_from_array(arr, affine=st.labels.affine, spacing=st.labels.spacing)
+        actions.replace_labels(st, new, st.lut, "paint (whole volume)")
+        return new
+
+    c_ref, w_ref, _ = cpu(whole_volume_way)
+    region_bytes = edit.before.nbytes + edit.after.nbytes
+    full_bytes = st.labels.ids.nbytes * 2
+    actions.undo(st)
+
+    rows = [("stroke, 20 dabs r=5 mm", c_stroke, w_stroke, c_ref, w_ref)]
+    up = upload_rows(st, boxes)
+    rows += up
+    for name, fn in (("split_islands (40 pieces)", lambda: editing.split_islands(st, 2)),
+                     ("keep_largest", lambda: (actions.undo(st), editing.keep_largest(st, 2)))):
+        c, w, _ = cpu(fn)
+        rows.append((name, c, w, None, None))
+    print(f"editor_bench at {n}³ ({st.labels.ids.nbytes / 2**20:.0f} MB of IDs)")
+    print(f"{'operation':34s} {'cpu s':>8s} {'wall s':>8s} {'ref cpu s':>10s} {'ref wall':>9s} {'cpu ratio':>9s}")
+    for name, c, w, rc, rw in rows:
+        ratio = f"{c / rc:9.3f}" if rc else f"{'':>9s}"
+        rcs = f"{rc:10.3f}" if rc is not None else f"{'':>10s}"
+        rws = f"{rw:9.3f}" if rw is not None else f"{'':>9s}"
+        print(f"{name:34s} {c:8.3f} {w:8.3f} {rcs} {rws} {ratio}")
+    print(f"undo memory of the stroke: {region_bytes / 1e3:.1f} kB (region step) vs "
+          f"{full_bytes / 1e6:.1f} MB (whole-volume step, before + after)")
+
+
+def upload_rows(st, boxes):
+    """Region upload of the stroke's boxes vs a full upload (None when there is no EGL)."""
+    try:
+        import moderngl
+
+        from tagcast.renderer.renderer import VolumeRenderer
+
+        ctx = moderngl.create_standalone_context(backend="egl")
+    except Exception as err:  # noqa: BLE001 - no GL here: the row says so
+        print(f"(no upload rows: {err})")
+        return []
+    r = VolumeRenderer(ctx)
+    r.set_volume(st.volume, st.labels)
+    r.set_labels(st.labels, boxes[0])      # warm-up: numba compiles the occupancy kernel once
+    r.set_labels(st.labels)
+    counts = r.upload_counts["ids"]
+    b0 = counts["bytes"]
+    c_reg, w_reg, _ = cpu(lambda: [r.set_labels(st.labels, b) for b in boxes])
+    b1 = counts["bytes"]
+    ctx.finish()
+    c_full, w_full, _ = cpu(lambda: r.set_labels(st.labels))
+    ctx.finish()
+    b2 = counts["bytes"]
+    print(f"ID texture bytes: region upload {b1 - b0:,} ({len(boxes)} boxes) vs full {b2 - b1:,}")
+    r.release()
+    ctx.release()
+    return [("upload: stroke boxes vs full", c_reg, w_reg, c_full, w_full)]
+
+
+if __name__ == "__main__":
+    main()
