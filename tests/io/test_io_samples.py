@@ -82,6 +82,15 @@ def _image_dataset(sop_class, rows, cols, *, series_uid, modality="CT"):
     return ds
 
 
+def save_dicom(ds, path) -> None:
+    """Write a conformant DICOM file with pydicom 3 (enforce_file_format) or 2.4 (the declared
+    lower bound, where the same is write_like_original=False)."""
+    try:
+        ds.save_as(str(path), enforce_file_format=True)
+    except TypeError:
+        ds.save_as(str(path), write_like_original=False)
+
+
 def write_dicom_series(folder: Path, geo: dict, *, series_uid="1.2.826.0.1.3680043.8.498.2",
                        slices=None, order=None, description="", modality="CT") -> list[Path]:
     """Write ``geo['stored']`` as one single-frame file per slice (file order ≠ slice order)."""
@@ -104,7 +113,7 @@ def write_dicom_series(folder: Path, geo: dict, *, series_uid="1.2.826.0.1.36800
             ds.SeriesDescription = description
         ds.PixelData = np.ascontiguousarray(stored[:, :, s].T).astype("<i2").tobytes()
         p = folder / f"IM{file_no:04d}.dcm"
-        ds.save_as(str(p), enforce_file_format=True)
+        save_dicom(ds, p)
         paths.append(p)
     return paths
 
@@ -140,7 +149,7 @@ def write_multiframe(path: Path, geo: dict) -> Path:
         frames.append(np.ascontiguousarray(stored[:, :, s].T))
     ds.PerFrameFunctionalGroupsSequence = Sequence(per_frame)
     ds.PixelData = np.stack(frames).astype("<i2").tobytes()
-    ds.save_as(str(path), enforce_file_format=True)
+    save_dicom(ds, path)
     return path
 
 
