@@ -1,0 +1,130 @@
+"""`tagcast grow IMAGE --seeds SEEDS -o OUT` — grow painted seeds into objects.
+
+Reads IMAGE with ``tagcast.io.load_volume`` and SEEDS (and ``--labels`` / ``--mask``) with
+``load_labels`` on IMAGE's grid (another grid is a one-line error), runs
+:func:`tagcast.segmentation.grow_from_seeds` and writes the labels atomically with
+``write_labels``: NIfTI, NRRD, ``.seg.nrrd`` (names and colours from ``--lut`` or from the
+``--labels`` file), MetaImage, or PNG for a 2D image.  Every path is checked before the grow.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tagcast.errors import TagcastError
+
+
+def register(sub) -> None:
+    from tagcast.segmentation.grow import DEFAULT_METHOD, METHOD_HELP, METHODS
+
+    p = sub.add_parser("grow", help="grow painted seeds into objects",
+                       description="Grow painted seeds into objects: every non-zero seed value "
+                       "is the label of the object it grows; --background names the value "
+                       "that marks background (0 in the result).")
+    p.add_argument("image", metavar="IMAGE", help="the volume or 2D image to grow on")
+    p.add_argument("--seeds", metavar="SEEDS", required=True,
+                   help="painted seeds on IMAGE's grid (any label file tagcast reads)")
+    p.add_argument("-o", "--output", metavar="OUT", required=True,
+                   help="labels to write: .nii.gz/.nii, .nrrd, .seg.nrrd, .mha (or .png for 2D)")
+    p.add_argument("--background", type=int, metavar="V",
+                   help="the seed value that marks background; it becomes 0")
+    p.add_argument("--labels", metavar="EXISTING", help="existing labels on the same grid: "
+                   "voxels of values no seed carries keep their label")
+    p.add_argument("--mask", metavar="M", help="labels on the same grid: grow only where it is "
+                   "non-zero")
+    methods = "; ".join(f"{m}: {METHOD_HELP[m]}" for m in METHODS)
+    p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD, metavar="NAME",
+                   help=f"grow method ({methods})")
+    p.add_argument("--lut", metavar="L", help="names and colours for a .seg.nrrd output: a "
+                   "preset (demo, figure17, totalseg) or a LUT file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing OUT")
+    p.set_defaults(func=run)
+
+
+class _Progress:
+    """A live percentage on a terminal, nothing otherwise (the summary line says it is done)."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, fraction: float) -> None:
+        if self.tty:
+            self.stream.write(f"\rgrow: {fraction * 100:3.0f}%\x1b[K" + ("\n" if fraction >= 1
+                                                                         else ""))
+            self.stream.flush()
+
+
+def _file_values(lv):
+    return lv.values[lv.ids]
+
+
+def _load_on_grid(tio, path, vol, what):
+    try:
+        return tio.load_labels(path, like=vol)
+    except TagcastError as err:
+        raise TagcastError(f"{what}: {err}") from None
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from tagcast import io as tio
+    from tagcast.io.writers import write_kind
+    from tagcast.model.labels import labels_from_array
+
+    import tagcast.segmentation as seg
+
+    out = Path(args.output).expanduser()
+    write_kind(out)  # an unknown output format is an error before any work
+    if out.exists() and not args.force:
+        raise TagcastError("already exists; use --force to overwrite it", path=out)
+    for name in ("image", "seeds", "labels", "mask", "lut"):
+        value = getattr(args, name)
+        if value is not None and Path(value).expanduser().resolve() == out.resolve():
+            raise TagcastError(f"OUT is the --{name} file; write the result to another name",
+                               path=out)
+    vol = tio.load_volume(args.image)
+    if vol.channel_axis is not None:
+        raise TagcastError("grow needs a grey image, not colour", path=args.image)
+    seeds_lv = _load_on_grid(tio, args.seeds, vol, "--seeds")
+    seeds = _file_values(seeds_lv)
+    if not seeds.any():
+        raise TagcastError("the seeds file has no painted voxels (all 0); paint at least one "
+                           "object stroke", path=args.seeds)
+    existing_lv = _load_on_grid(tio, args.labels, vol, "--labels") if args.labels else None
+    mask = None
+    if args.mask:
+        mask = _load_on_grid(tio, args.mask, vol, "--mask").ids > 0
+        if not mask.any():
+            raise TagcastError("the mask has no non-zero voxels; nothing to grow into",
+                               path=args.mask)
+    lut = None
+    if args.lut:
+        from tagcast.model.lut_files import load_lut_arg
+
+        lut = load_lut_arg(args.lut, np.unique(seeds))
+    elif existing_lv is not None:
+        lut = existing_lv.metadata.get("lut")
+    for w in vol.metadata.get("warnings", []):
+        sys.stderr.write(f"tagcast: warning: {w}\n")
+    try:
+        result = seg.grow_from_seeds(
+            vol.data, seeds, background=args.background, mask=mask,
+            labels=_file_values(existing_lv) if existing_lv is not None else None,
+            spacing=vol.spacing, method=args.method, progress=_Progress())
+    except seg.SegmentationError as err:
+        raise TagcastError(str(err), path=args.seeds) from None
+
+    lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
+                           metadata={"source": f"tagcast grow ({args.method})"})
+    written = tio.write_labels(lv, out, force=args.force, lut=lut)
+    values, counts = np.unique(result[result != 0], return_counts=True)
+    noun = "object" if len(values) == 1 else "objects"
+    print(f"{written}: {len(values)} {noun} grown from the seeds ({args.method})")
+    for v, c in list(zip(values, counts))[:20]:
+        print(f"  value {int(v):5d}: {int(c):9d} voxels")
+    if len(values) > 20:
+        print(f"  … {len(values) - 20} more")
+    return 0

@@ -1,0 +1,119 @@
+"""`tagcast grow`: NIfTI / NRRD / .seg.nrrd out, --background/--labels/--mask, clean errors."""
+
+import numpy as np
+import pytest
+
+from tagcast.cli.main import main
+
+
+def _nifti(path, data, spacing=(1.0, 1.0, 1.0)):
+    import nibabel as nib
+    nib.save(nib.Nifti1Image(data, np.diag(list(spacing) + [1.0])), str(path))
+    return str(path)
+
+
+def _read(path):
+    import nibabel as nib
+    return np.asarray(nib.load(str(path)).dataobj)
+
+
+@pytest.fixture
+def case(tmp_path):
+    img = np.zeros((20, 20, 20), np.int16)
+    img[:, :, 10:] = 100
+    seeds = np.zeros(img.shape, np.uint8)
+    seeds[5, 5, 3] = 3
+    seeds[5, 5, 16] = 9
+    return tmp_path, _nifti(tmp_path / "img.nii.gz", img), _nifti(tmp_path / "seeds.nii.gz", seeds)
+
+
+def test_grow_writes_objects_and_background_zero(case, capsys):
+    tmp, img, seeds = case
+    out = tmp / "out.nii.gz"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(out), "--background", "9"]) == 0
+    lab = _read(out)
+    assert lab.shape == (20, 20, 20) and set(np.unique(lab).tolist()) == {0, 3}
+    assert np.all(lab[:, :, :10] == 3) and np.all(lab[:, :, 10:] == 0)
+    assert "1 object grown" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("method", ["geodesic", "growcut"])
+def test_nrrd_output_and_method(case, method):
+    import nrrd
+    tmp, img, seeds = case
+    out = tmp / "out.nrrd"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(out), "--method", method]) == 0
+    data, _ = nrrd.read(str(out))
+    assert set(np.unique(data).tolist()) == {3, 9}
+
+
+def test_seg_nrrd_output_carries_lut_names(case):
+    tmp, img, seeds = case
+    out = tmp / "out.seg.nrrd"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(out), "--lut", "totalseg"]) == 0
+    text = out.read_bytes()[:4000].decode("latin-1")
+    assert "Segment0_Name" in text and "Segment1_Name" in text
+
+
+def test_existing_labels_kept_and_mask(case):
+    tmp, img, seeds = case
+    labels = np.zeros((20, 20, 20), np.uint8)
+    labels[15:, 15:, 0:5] = 44
+    mask = np.ones((20, 20, 20), np.uint8)
+    mask[:, :2, :] = 0
+    out = tmp / "out.nii.gz"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(out), "--background", "9",
+                 "--labels", _nifti(tmp / "lab.nii.gz", labels),
+                 "--mask", _nifti(tmp / "mask.nii.gz", mask)]) == 0
+    lab = _read(out)
+    assert np.all(lab[15:, 15:, 0:5] == 44) and np.all(lab[:, :2, :] == 0)
+    assert np.all(lab[:, 2:, :10][labels[:, 2:, :10] == 0] == 3)
+
+
+def _error(capsys, argv):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tagcast: error:") and "\n" not in err and "Traceback" not in err
+    return err
+
+
+def test_seeds_on_another_grid(case, capsys):
+    tmp, img, _ = case
+    bad = _nifti(tmp / "bad.nii.gz", np.ones((10, 20, 20), np.uint8))
+    err = _error(capsys, ["grow", img, "--seeds", bad, "-o", str(tmp / "o.nii.gz")])
+    assert "--seeds" in err and "grid does not match" in err
+    assert not (tmp / "o.nii.gz").exists()
+
+
+def test_empty_seeds_file(case, capsys):
+    tmp, img, _ = case
+    empty = _nifti(tmp / "empty.nii.gz", np.zeros((20, 20, 20), np.uint8))
+    err = _error(capsys, ["grow", img, "--seeds", empty, "-o", str(tmp / "o.nii.gz")])
+    assert "no painted voxels" in err
+
+
+def test_seeds_with_no_object_value(case, capsys):
+    tmp, img, _ = case
+    only_bg = np.zeros((20, 20, 20), np.uint8)
+    only_bg[2, 2, 2] = 9
+    path = _nifti(tmp / "bg.nii.gz", only_bg)
+    err = _error(capsys, ["grow", img, "--seeds", path, "-o", str(tmp / "o.nii.gz"),
+                          "--background", "9"])
+    assert "only the background value 9" in err
+
+
+def test_absent_background_value(case, capsys):
+    tmp, img, seeds = case
+    err = _error(capsys, ["grow", img, "--seeds", seeds, "-o", str(tmp / "o.nii.gz"),
+                          "--background", "7"])
+    assert "background value 7 is not among the seed values (3, 9)" in err
+
+
+def test_existing_output_kept_and_unknown_format(case, capsys):
+    tmp, img, seeds = case
+    out = tmp / "o.nii.gz"
+    out.write_bytes(b"keep")
+    assert "already exists" in _error(capsys, ["grow", img, "--seeds", seeds, "-o", str(out)])
+    assert out.read_bytes() == b"keep"
+    assert "output format" in _error(capsys, ["grow", img, "--seeds", seeds, "-o",
+                                              str(tmp / "o.xyz")])
