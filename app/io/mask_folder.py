@@ -67,19 +67,26 @@ def read(folder: Path) -> RawImage:
     first = nifti.read(files[0])
     shape, affine = first.data.shape, first.affine
     dtype = np.uint8 if max(values) <= 255 else np.uint16
-    labels = np.zeros(shape, dtype)
+    # Masks are small organs in a big grid: work on each mask's non-zero voxel indices only.
+    # Labels and masks share one memory layout (NIfTI: x fastest), so ravel(order="K") gives
+    # views whose flat indices agree, and nothing is copied.
+    labels = np.zeros(shape, dtype, order="F")
+    flat = labels.ravel(order="K")
     overlaps: dict[tuple[int, int], int] = {}
     counts = []
     for path, name, value in zip(files, names, values):
         raw = first if path == files[0] else nifti.read(path)
         _check_grid(raw, path, shape, affine, files[0])
-        mask = _binary(raw.data, path)
-        taken = mask & (labels != 0)
-        if taken.any():
-            for other, n in zip(*np.unique(labels[taken], return_counts=True)):
+        voxels = np.asfortranarray(raw.data).ravel(order="K")
+        idx = np.flatnonzero(voxels)
+        _check_binary(voxels[idx], path)
+        previous = flat[idx]
+        taken = previous[previous != 0]
+        if taken.size:
+            for other, n in zip(*np.unique(taken, return_counts=True)):
                 overlaps[(int(other), value)] = int(n)
-        labels[mask] = value
-        counts.append(int(np.count_nonzero(mask)))
+        flat[idx] = value
+        counts.append(int(idx.size))
     if overlaps:
         _raise_overlaps(overlaps, dict(zip(values, names)), folder)
     meta = {"format": "mask folder", "source_dtype": str(labels.dtype),
@@ -120,19 +127,13 @@ def _check_grid(raw: RawImage, path: Path, shape, affine, first: Path) -> None:
             "of a folder must share the scan's grid: resample it or remove it", path=path)
 
 
-def _binary(data: np.ndarray, path: Path) -> np.ndarray:
-    """Voxels inside the mask; TagcastError if the file has more than one non-zero value."""
-    arr = np.asarray(data)
-    mask = arr != 0
-    if arr.dtype != bool and mask.any():
-        inside = arr[mask]
-        first = inside[0]
-        if np.any(inside != first):
-            extra = np.unique(inside)[:4].tolist()
-            raise TagcastError(f"is not a binary mask (non-zero values {extra}…); a mask folder "
-                               "holds one structure per file: open a multi-label file with "
-                               "--labels FILE instead", path=path)
-    return mask
+def _check_binary(inside: np.ndarray, path: Path) -> None:
+    """TagcastError if a mask's non-zero voxels hold more than one value."""
+    if inside.size and inside.dtype != bool and np.any(inside != inside[0]):
+        extra = np.unique(inside)[:4].tolist()
+        raise TagcastError(f"is not a binary mask (non-zero values {extra}…); a mask folder "
+                           "holds one structure per file: open a multi-label file with "
+                           "--labels FILE instead", path=path)
 
 
 def _raise_overlaps(overlaps: dict, name_of: dict, folder: Path) -> None:

@@ -215,7 +215,8 @@ def merge_layers(layers: np.ndarray, segments: list[Segment], path=None):
     if single and any(v == 0 for v in values):
         values = [i + 1 for i in range(len(segments))]
     dtype = np.result_type(np.min_scalar_type(max(values)), np.min_scalar_type(min(values)))
-    labels = np.zeros(layers.shape[1:], dtype)
+    # the layout of pynrrd's arrays (x fastest): mixing layouts makes every pass strided
+    labels = np.zeros(layers.shape[1:], dtype, order="F" if layers[0].flags.f_contiguous else "C")
     name_of = {v: s.name for s, v in zip(segments, values)}
     overlaps: dict[tuple[int, int], int] = {}
     shared = np.zeros(labels.shape, bool)  # voxels claimed twice, for the total in the error
@@ -378,6 +379,10 @@ def _bounding_boxes(data: np.ndarray) -> dict[int, tuple[int, ...]]:
     from scipy import ndimage as ndi
 
     arr = np.asarray(data)
+    if arr.dtype.kind in "ub" and arr.dtype.itemsize <= 2:  # the usual labels: no ranking needed
+        boxes = ndi.find_objects(arr.view(np.uint8) if arr.dtype == bool else arr)
+        return {v: tuple(x for sl in box for x in (sl.start, sl.stop - 1))
+                for v, box in enumerate(boxes, start=1) if box is not None}
     values = np.unique(arr)
     values = values[values != 0]
     if values.size == 0:
