@@ -55,12 +55,13 @@ def as_labels(labels, volume: Volume) -> LabelVolume | None:
 
 
 def scene_lut(labels: LabelVolume | None, lut=None) -> LookupTable:
-    """The LUT for ``labels``: ``lut`` (a LookupTable, a preset name or a LUT file) or default
-    colours, with a default entry for every object the LUT does not name."""
+    """The LUT for ``labels``: ``lut`` (a LookupTable, a preset name or a LUT file), else the
+    names and colours the label file carried, else default colours; with a default entry for
+    every object the LUT does not name."""
     if labels is None:
         return LookupTable()
     if lut is None:
-        lut = LookupTable.for_values(labels.values)
+        lut = LookupTable.for_labels(labels)  # the names/colours a .seg.nrrd or mask folder carried
     elif not isinstance(lut, LookupTable):
         from tagcast.model.lut_files import load_lut_arg
 

@@ -89,3 +89,34 @@ def test_saving_from_the_viewer_writes_the_tables_names_into_a_seg_nrrd(tmp_path
     segments = {s["labelValue"]: s for s in slicerio.read_segmentation(str(out))["segments"]}
     assert segments[9]["name"] == "gallbladder" and segments[9]["color"] == [0.2, 0.7, 0.3]
     assert segments[5]["name"] == "liver"
+
+
+def test_render_draws_the_seg_nrrd_colours_and_an_explicit_lut_wins(tmp_path, capsys):
+    """`tagcast render` (headless EGL) paints the object in the colour the .seg.nrrd gives it."""
+    from PIL import Image
+
+    n = 24
+    x, y, z = np.mgrid[:n, :n, :n]
+    ball = (x - 12) ** 2 + (y - 12) ** 2 + (z - 12) ** 2 < 64
+    nib.save(nib.Nifti1Image(ball.astype(np.float32) * 100, np.eye(4)), str(tmp_path / "v.nii.gz"))
+    lut = LookupTable()
+    lut.entries[3] = LutEntry(3, "tumour", (0.0, 1.0, 0.0, 1.0))     # pure green
+    labels = labels_from_array(ball.astype(np.uint8) * 3, affine=np.eye(4), spacing=(1, 1, 1))
+    seg = write_labels(labels, tmp_path / "ball.seg.nrrd", lut=lut)
+    other = LookupTable()
+    other.entries[3] = LutEntry(3, "tumour", (1.0, 0.0, 0.0, 1.0))   # pure red
+    from tagcast.model.lut_files import save_lut
+
+    red = save_lut(other, tmp_path / "red.json")
+
+    def centre_rgb(extra, name):
+        out = tmp_path / name
+        args = ["render", str(tmp_path / "v.nii.gz"), "--labels", str(seg), "--shading", "off",
+                "--size", "32x32", "-o", str(out), *extra]
+        assert main(args) == 0, capsys.readouterr().err
+        return np.asarray(Image.open(out).convert("RGB"))[16, 16].astype(int)
+
+    r, g, b = centre_rgb([], "file.png")
+    assert g > 100 and r < 30 and b < 30
+    r, g, b = centre_rgb(["--lut", str(red)], "lut.png")
+    assert r > 100 and g < 30 and b < 30
