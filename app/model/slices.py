@@ -40,6 +40,17 @@ def fixed_axis(view: str) -> int:
     return FIXED_AXIS[view]
 
 
+def plane_number(view: str, cursor) -> int:
+    """The 1-based number of the plane through ``cursor`` that ``view`` shows (what the slice
+    header and the Slices tab's slider both display: plane index + 1)."""
+    return int(cursor[fixed_axis(view)]) + 1
+
+
+def plane_label(view: str, cursor, volume_shape) -> str:
+    """The slice view's header, e.g. ``"axial 42/192"`` (1-based, as the slider shows it)."""
+    return f"{view} {plane_number(view, cursor)}/{int(volume_shape[fixed_axis(view)])}"
+
+
 def extract(data: np.ndarray, view: str, index: int) -> np.ndarray:
     """The 2D image (rows, cols) of plane ``index`` of a 3D array, radiologically oriented.
 

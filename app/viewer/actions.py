@@ -400,10 +400,22 @@ def apply_lut_preset(state: ViewerState, name: str) -> None:
     state.history.push(Edit("lut", f"preset {name}", before, new))
 
 
+#: the panel's switch that allows replacing files (the GUI's --force)
+OVERWRITE_SWITCH = "overwrite existing files"
+
+
+def _refuse_overwrite(path, force: bool) -> None:
+    """The GUI's own words for an existing output file (the writers' say --force, a CLI option)."""
+    if not force and os.path.lexists(str(path)):
+        raise TagcastError(f"already exists; tick '{OVERWRITE_SWITCH}' (next to the Save button) "
+                           "to replace it, or choose another name", path=path)
+
+
 def save_lut_file(state: ViewerState, path, force: bool = False) -> None:
     """Save the LUT (format from the suffix); refuses to overwrite unless ``force``."""
     from tagcast.model.lut_files import save_lut
 
+    _refuse_overwrite(path, force)
     save_lut(state.lut, str(path), force=force)
     state.status = f"saved {os.path.basename(str(path))}"
 
@@ -412,6 +424,7 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     """Write the labels atomically (file values, the volume's grid); refuses to overwrite."""
     if state.labels is None:
         raise TagcastError("there are no labels to save", path=path)
+    _refuse_overwrite(path, force)
     from tagcast.io import write_labels
 
     write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: the table's names
@@ -551,6 +564,7 @@ def save_tf_file(state: ViewerState, path, force: bool = False) -> None:
     """Save the transfer function as drawn (the default ramp's points when none was set)."""
     from tagcast.model import transfer_functions
 
+    _refuse_overwrite(path, force)
     transfer_functions.save_tf_file(transfer_function_points(state), path, force=force)
     state.status = f"saved {os.path.basename(str(path))}"
 

@@ -92,6 +92,7 @@ class ViewerFrame:
         self.renders = 0                 # number of 3D raymarches (idle frames do none)
         self.view3d_rect = Rect(0, 0, 0, 0)
         self.slice_rects: dict[str, Rect] = {}
+        self.slice_headers: dict[str, str] = {}   # "axial 42/192" as drawn over each slice view
         self.fb_scale = (1.0, 1.0)
         self.crosshair_3d = None         # screen position of the crosshair in the 3D view
         self.ui_scale = 1.0              # HiDPI content scale of fonts/widgets (see app.window)
@@ -221,6 +222,7 @@ class ViewerFrame:
                        panel_width=PANEL_WIDTH * self.ui_scale)
         self.view3d_rect = rects["view3d"]
         self._handle_keys(imgui)
+        self._escape_closes_popups(imgui)
         self.panel.rects = {}
         # the panel first, so that an edit made in this frame is already in this frame's pictures
         before = (id(st.lut), st.lut.revision, _settings_key(st.settings))
@@ -286,6 +288,14 @@ class ViewerFrame:
             if imgui.is_key_pressed(k, False):
                 if not actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
                     editing.key(self.state, name)
+
+    @staticmethod
+    def _escape_closes_popups(imgui) -> None:
+        """Escape closes an open colour picker, combo or menu (ImGui does so only with keyboard
+        navigation on); the error popup handles its own Escape."""
+        if (imgui.is_key_pressed(imgui.Key.escape, False)
+                and imgui.is_popup_open("", imgui.PopupFlags_.any_popup_id)):
+            imgui.internal.close_popups_except_modals()
 
     def _handle_3d_mouse(self, imgui, rect: Rect) -> None:
         io = imgui.get_io()
@@ -383,8 +393,8 @@ class ViewerFrame:
             x0 = strip.x + n * cell_w + (cell_w - w) / 2
             y0 = strip.y + 22 + (strip.h - 24 - h) / 2
             imgui.set_cursor_screen_pos(imgui.ImVec2(strip.x + n * cell_w + 4, strip.y + 3))
-            axis = slices.FIXED_AXIS[view]
-            imgui.text(f"{view} {int(st.cursor[axis]) + 1}/{shape[axis]}")
+            self.slice_headers[view] = slices.plane_label(view, st.cursor, shape)
+            imgui.text(self.slice_headers[view])
             tex = self.slice_texture(view)
             if tex is None or w < 1 or h < 1:
                 continue

@@ -34,6 +34,20 @@ size; with a tool, left drag paints in a slice view (disc) or the 3D view (spher
 Drop a volume, label or LUT file on the window to open it."""
 
 
+def fit_text(text: str, width: float, measure) -> str:
+    """``text`` cut at the end with '…' so that ``measure(result) <= width`` (whole if it fits)."""
+    if measure(text) <= width:
+        return text
+    lo, hi = 0, len(text)
+    while lo < hi:  # the longest prefix that fits with the ellipsis
+        mid = (lo + hi + 1) // 2
+        if measure(text[:mid] + "…") <= width:
+            lo = mid
+        else:
+            hi = mid - 1
+    return text[:lo] + "…" if lo else ""
+
+
 class Panel:
     """Draws the panel; keeps only UI-side bits (typed paths, pending dialogs, the tabs and their
     own state: the running segmentation job, SOM texture, histogram) — the data lives in the
@@ -45,6 +59,7 @@ class Panel:
         self.tab: str | None = None           # force a tab open (tests, drag-and-drop)
         self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": ""}
         self.force_overwrite = False
+        self.status_shown = ""                # the status row as last drawn
         self._dialog = None                   # (purpose, pfd object)
         self.dialog_message = None
         self.tabs = {cls.name: cls(self) for cls in TAB_CLASSES}
@@ -55,6 +70,14 @@ class Panel:
         self.rects[name] = (a.x, a.y, b.x, b.y)
 
     _rect = rect
+
+    def overwrite_checkbox(self, imgui, where: str) -> None:
+        """The 'overwrite existing files' switch, drawn next to a Save button (``where`` tells
+        the copies apart; they share one switch)."""
+        _, self.force_overwrite = imgui.checkbox(f"overwrite##{where}", self.force_overwrite)
+        self.rect(imgui, f"overwrite:{where}")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(f"{actions.OVERWRITE_SWITCH}: Save replaces a file of the same name")
 
     def busy(self) -> bool:
         """Whether background work (a segmentation run) is going on: the window keeps drawing."""
@@ -90,8 +113,7 @@ class Panel:
         if stats is not None:
             imgui.same_line()
             imgui.text_disabled(f"3D {stats.cpu_ms:.0f} ms cpu {stats.size[0]}x{stats.size[1]}")
-        if st.status:
-            imgui.text_wrapped(st.status)
+        self._status_line(imgui, st.status)
         if self.dialog_message:
             st.status, self.dialog_message = self.dialog_message, None
         if imgui.begin_tab_bar("tabs"):
@@ -105,6 +127,18 @@ class Panel:
             imgui.end_tab_bar()
         self.tab = None
         imgui.end()
+
+    def _status_line(self, imgui, status: str | None) -> None:
+        """The status ("undo: …", "screenshot saved: …") on one row that is always there, so a
+        message never pushes the widgets under the mouse down; a long one is cut with '…' and
+        shown whole in a tooltip."""
+        text = " ".join(str(status or "").split())
+        shown = fit_text(text, imgui.get_content_region_avail().x, lambda t: imgui.calc_text_size(t).x)
+        imgui.text_disabled(shown or " ")
+        self.rect(imgui, "status")
+        self.status_shown = shown
+        if shown != text and imgui.is_item_hovered():
+            imgui.set_tooltip(text)
 
     def poll(self, st: ViewerState) -> None:
         """Every frame, panel shown or not: a finished file dialog or segmentation run is applied."""

@@ -12,6 +12,7 @@ class FileTab(Tab):
     """The File tab: open a volume or labels by path or file dialog, what is open, recent files."""
 
     name = "File"
+    recent_shown: list = []   # (path, name shown) of the last drawn recent-files list
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         for kind, label in (("volume", "Open volume"), ("labels", "Open labels")):
@@ -38,8 +39,31 @@ class FileTab(Tab):
             from tagcast.model.state import RecentFiles
 
             st.recent = RecentFiles().load() or [""]
-        for i, p in enumerate(x for x in st.recent if x):
-            if imgui.selectable(f"{os.path.basename(p)}##recent{i}", False)[0]:
+        self.recent_shown = recent_entries(st.recent)
+        for i, (p, shown) in enumerate(self.recent_shown):
+            if imgui.selectable(f"{shown}##recent{i}", False)[0]:
                 actions.report(st, actions.open_path, p)
+            self._rect(imgui, f"recent:{i}")
             if imgui.is_item_hovered():
                 imgui.set_tooltip(p)
+
+
+def recent_entries(paths) -> list[tuple[str, str]]:
+    """(path, name shown) for the recent-files list: each file once (the same file reached by
+    another spelling or a symlink counts once) and names that tell files apart — two
+    ``ct.nii.gz`` in different folders show as ``s01/ct.nii.gz`` and ``s02/ct.nii.gz``."""
+    seen, kept = set(), []
+    for p in paths:
+        if not p:
+            continue
+        key = os.path.realpath(p)
+        if key not in seen:
+            seen.add(key)
+            kept.append(p)
+    names = [os.path.basename(p) for p in kept]
+    shown = list(names)
+    for i, p in enumerate(kept):
+        if names.count(names[i]) > 1:
+            parent = os.path.basename(os.path.dirname(p))
+            shown[i] = f"{parent}/{os.path.basename(p)}" if parent else p
+    return list(zip(kept, shown))

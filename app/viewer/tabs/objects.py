@@ -153,7 +153,7 @@ class ObjectsTab(Tab):
         return changed, new
 
     def _lut_files(self, imgui, st: ViewerState) -> None:
-        imgui.set_next_item_width(-150)
+        imgui.set_next_item_width(-235)
         _, self.panel.paths["lut"] = imgui.input_text("##lutpath", self.panel.paths["lut"])
         self._rect(imgui, "lut_path")
         imgui.same_line()
@@ -171,6 +171,8 @@ class ObjectsTab(Tab):
             else:
                 self.panel.save_dialog("save_lut", "Save the lookup table")
         self._rect(imgui, "save_lut")
+        imgui.same_line()
+        self.panel.overwrite_checkbox(imgui, "lut")
         imgui.text_disabled(".json = tagcast, .ctbl/.txt = Slicer, .label = ITK-SNAP")
         imgui.text("presets:")
         for name in actions.LUT_PRESETS:

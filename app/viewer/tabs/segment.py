@@ -26,6 +26,8 @@ class SegmentTab(Tab):
         self._preview_tex = None
         self._som_tex = None
         self.som_rgba = None
+        self._volume_revision = None          # the volume the preview and the map belong to
+        self.cancel_requested = False         # Cancel pressed for the current job
 
     def _params(self):
         if self.seg_params is None:
@@ -56,17 +58,23 @@ class SegmentTab(Tab):
             self._start_job(st)
         self._rect(imgui, "seg_run")
         imgui.end_disabled()
+        # Cancel sits on the Run row, always drawn (disabled when idle): phase bars appearing
+        # under it never move it away from the mouse
+        imgui.same_line()
+        imgui.begin_disabled(not busy or self.cancel_requested)
+        if imgui.button("Cancel"):
+            self._cancel()
+        self._rect(imgui, "seg_cancel")
+        imgui.end_disabled()
         if self.job is not None:
-            for name, frac in self.job.snapshot():
-                imgui.progress_bar(frac, imgui.ImVec2(-1, 0), f"{name} {frac * 100:.0f}%")
-            if busy:
-                if imgui.button("Cancel"):
-                    self.job.cancel()
-                self._rect(imgui, "seg_cancel")
-            elif self.job.cancelled:
-                imgui.text("cancelled")
-            elif self.job.error:
-                imgui.text_wrapped(self.job.error)
+            if self.cancel_requested:
+                imgui.text("cancelled" if not busy else
+                           "cancelled (the running phase stops at its next check; nothing is applied)")
+            else:
+                for name, frac in self.job.snapshot():
+                    imgui.progress_bar(frac, imgui.ImVec2(-1, 0), f"{name} {frac * 100:.0f}%")
+                if self.job.error:
+                    imgui.text_wrapped(self.job.error)
         if self.preview is not None:
             tex = self._texture(frame, "_preview_tex", self.preview)
             imgui.text("slice preview")
@@ -79,8 +87,9 @@ class SegmentTab(Tab):
             imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(160, 160))
             self._rect(imgui, "som")
         imgui.separator_text("save labels")
-        imgui.set_next_item_width(-90)
+        imgui.set_next_item_width(-190)
         _, self.panel.paths["save_labels"] = imgui.input_text("##savelab", self.panel.paths["save_labels"])
+        self._rect(imgui, "save_labels_path")
         imgui.same_line()
         imgui.begin_disabled(st.labels is None)
         if imgui.button("Save"):
@@ -89,8 +98,10 @@ class SegmentTab(Tab):
                                force=self.panel.force_overwrite)
             else:
                 self.panel.save_dialog("save_labels", "Save the labels")
+        self._rect(imgui, "save_labels")
         imgui.end_disabled()
-        _, self.panel.force_overwrite = imgui.checkbox("overwrite existing files", self.panel.force_overwrite)
+        imgui.same_line()
+        self.panel.overwrite_checkbox(imgui, "seg")
 
     def _param_widgets(self, imgui, params) -> None:
         """Widgets for the SegmentParams fields: choices as combos, bool, int, float; an edit that
@@ -168,16 +179,33 @@ class SegmentTab(Tab):
 
         # the run gets its own copy: the user may keep editing the parameters while it runs
         params = copy.deepcopy(self._params())
+        self.cancel_requested = False
         self.job = SegmentJob(st.volume.data, self.k, params, spacing=st.volume.spacing).start()
 
+    def _cancel(self) -> None:
+        """Cancel at once as far as the user sees: the run's result will not be applied, the
+        panel says so in this frame; the worker thread stops at the pipeline's next check."""
+        self.job.cancel()
+        self.cancel_requested = True
+
     def poll(self, st: ViewerState) -> None:
+        self._forget_other_volume(st)
         self._poll_job(st)
+
+    def _forget_other_volume(self, st: ViewerState) -> None:
+        """A newly opened volume drops the previous one's slice preview and SOM map."""
+        if st.volume_revision != self._volume_revision:
+            self._volume_revision = st.volume_revision
+            self.preview = None
+            self.som_rgba = None
 
     def _poll_job(self, st: ViewerState) -> None:
         job = self.job
         if job is None or not job.done or getattr(job, "_taken", False):
             return
         job._taken = True
+        if self.cancel_requested:
+            return   # finished after Cancel: the result is dropped
         if job.result is not None:
             from tagcast.model.labels import labels_from_array
 

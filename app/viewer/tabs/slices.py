@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 
+from tagcast.model import slices
 from tagcast.viewer import actions
 from tagcast.viewer.tabs.base import Tab
 from tagcast.model.state import ViewerState
@@ -12,6 +13,10 @@ class SlicesTab(Tab):
     """The Slices tab: window/level, label overlay and outline, crosshair, the three planes."""
 
     name = "Slices"
+
+    def __init__(self, panel):
+        super().__init__(panel)
+        self.plane_numbers: dict[str, int] = {}   # the number each plane slider shows
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         changed, v = imgui.checkbox("show slice views", st.show_slices)
@@ -41,11 +46,14 @@ class SlicesTab(Tab):
         if st.volume is not None:
             shape = st.volume.data.shape
             for view, axis in (("axial", 2), ("coronal", 1), ("sagittal", 0)):
-                changed, i = imgui.slider_int(view, int(st.cursor[axis]), 0, shape[axis] - 1)
+                # 1-based like the slice view's header ("axial 42/192" over plane index 41)
+                number = slices.plane_number(view, st.cursor)
+                self.plane_numbers[view] = number
+                changed, i = imgui.slider_int(view, number, 1, shape[axis])
                 self._rect(imgui, f"plane:{view}")
                 if changed:
                     ijk = st.cursor.copy()
-                    ijk[axis] = i
+                    ijk[axis] = i - 1
                     actions.set_cursor(st, ijk)
             if st.labels is not None:
                 c = int(st.labels.ids[tuple(st.cursor)])
