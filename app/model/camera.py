@@ -123,7 +123,9 @@ class OrbitCamera:
     def pan_by(self, dx: float, dy: float) -> None:
         """Pan by a fraction of the view height (dx right, dy up)."""
         scale = 2 * self.radius / max(self.zoom, 1e-6)
-        self.pan = self.pan + np.array([dx, dy]) * scale
+        # further than 100 scene radii the scene is long out of view; the clamp keeps it finite
+        limit = 100.0 * self.radius
+        self.pan = np.clip(self.pan + np.clip(np.array([dx, dy], float), -1e6, 1e6) * scale, -limit, limit)
 
     def zoom_by(self, factor: float) -> None:
         self.zoom = float(np.clip(self.zoom * factor, 0.05, 50.0))

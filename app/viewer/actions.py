@@ -659,8 +659,9 @@ def scroll_slice(state: ViewerState, view: str, steps: int) -> None:
 
 
 def set_window_level(state: ViewerState, window: float, level: float) -> None:
-    state.window = max(_finite("window", window), 1e-3)
-    state.level = _finite("level", level)
+    # clamped to what any scanner's data can span: wider would only overflow the float32 slices
+    state.window = min(max(_finite("window", window), 1e-3), 1e12)
+    state.level = min(max(_finite("level", level), -1e12), 1e12)
 
 
 def set_overlay(state: ViewerState, *, alpha: float | None = None, outline: bool | None = None,
