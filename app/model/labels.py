@@ -66,8 +66,16 @@ class LabelVolume:
         return self.values.astype(dtype)[self.ids]
 
     def counts(self) -> np.ndarray:
-        """Voxel count per compact ID (length ``n_ids``)."""
-        return np.bincount(self.ids.ravel(), minlength=self.n_ids)
+        """Voxel count per compact ID (length ``n_ids``); one chunked pass, no copy of ``ids``."""
+        ids = np.asarray(self.ids)
+        if ids.dtype not in (np.uint8, np.uint16):
+            return np.bincount(ids.ravel(), minlength=self.n_ids)
+        flat = _flat_in_memory_order(ids)
+        hits = np.zeros(1 << (8 * ids.dtype.itemsize), np.int64)
+        for a in range(0, flat.size, _CHUNK):
+            _histogram(flat[a:a + _CHUNK], hits)
+            release_pages(ids)
+        return hits[:max(self.n_ids, int(np.flatnonzero(hits)[-1]) + 1 if hits.any() else 0)]
 
 
 def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,7 +1,7 @@
 """`tagcast info` — what a file holds: shape, dtype, spacing, orientation, value range, labels.
 
-``tagcast info PATH [--labels | --volume] [--like VOLUME] [--json] [--series-uid UID]`` or
-``tagcast info --demo``.  ``--like`` checks that label file PATH lies on VOLUME's grid.
+``tagcast info PATH [--labels | --volume] [--like VOLUME] [--lut FILE] [--json] [--series-uid UID]``
+or ``tagcast info --demo``.  ``--lut`` names the label values from a lookup table or preset.  ``--like`` checks that label file PATH lies on VOLUME's grid.
 A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
@@ -35,6 +35,12 @@ def register(sub) -> None:
     p.add_argument("--like", metavar="VOLUME", default=None,
                    help="check that the labels in PATH lie on VOLUME's grid (implies --labels)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--lut", metavar="FILE", default=None,
+                   help="name the labels from this lookup table (tagcast JSON, Slicer .txt/.ctbl, "
+                   "ITK-SNAP .label) or preset (demo, figure17, totalseg); its names win over the file's")
+    p.add_argument("--exact", action="store_true",
+                   help="read every voxel for the value range and label counts (big files are "
+                   "otherwise described from a sample of their slices)")
     p.add_argument("--series-uid", metavar="UID", default=None,
                    help="DICOM folder with several series: the SeriesInstanceUID to load")
     p.set_defaults(func=run)
@@ -57,13 +63,17 @@ def run(args) -> int:
 
             reference = load_volume(args.like)
             labels = load_labels(args.path, like=reference)  # raises when the grids differ
-            report = describe(volume, labels=labels, names=_file_names(labels.metadata))
+            report = describe(volume, labels=labels, names=_file_names(labels.metadata),
+                              exact=args.exact)
             report["kind"] = "labels"
             report["like"] = str(args.like)
         else:
-            as_labels = args.labels or (not args.volume and looks_like_labels(volume))
+            as_labels = args.labels or (not args.volume and looks_like_labels(volume, exact=args.exact))
             report = describe(volume, as_labels=as_labels,
-                              names=_file_names(volume.metadata) if as_labels else None)
+                              names=_file_names(volume.metadata) if as_labels else None,
+                              exact=args.exact)
+    if args.lut:
+        _name_from_lut(report, args.lut)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:
@@ -73,14 +83,32 @@ def run(args) -> int:
     return 0
 
 
+def _name_from_lut(report: dict, lut_arg: str) -> None:
+    """Put the names of ``--lut`` into the report's ``label_names`` (they win over the file's)."""
+    if "labels" not in report:
+        raise TagcastError(f"--lut {lut_arg}: {report['path'] or 'the input'} is not read as labels; "
+                           "add --labels to name its values")
+    from tagcast.model.lut_files import load_lut_arg
+
+    values = [int(v) for v in report["labels"]]
+    lut = load_lut_arg(lut_arg, values)
+    names = dict(report.get("label_names", {}))
+    for v in values:
+        entry = lut.entries.get(v)
+        if entry is not None and entry.name:
+            names[str(v)] = entry.name
+    report["label_names"] = {str(v): names[str(v)] for v in values if str(v) in names}
+
+
 def _file_names(metadata: dict) -> dict:
     """Label names a file carried (a .seg.nrrd's segments, a mask folder's file names)."""
     lut = metadata.get("lut")
     return {v: e.name for v, e in lut.entries.items()} if lut is not None else {}
 
 
-def looks_like_labels(volume) -> bool:
-    """Integer data whose file name hints at labels (seg/label/mask…), with ≤ 65535 values."""
+def looks_like_labels(volume, *, exact: bool = False) -> bool:
+    """Integer data whose file name hints at labels (seg/label/mask…), with ≤ 65535 values
+    (counted on a sample of the slices of a big file unless ``exact``)."""
     import numpy as np
 
     from pathlib import Path
@@ -91,15 +119,48 @@ def looks_like_labels(volume) -> bool:
         return True
     if not volume.path or not _LABEL_HINT.search(Path(volume.path).name):
         return False
-    return len(np.unique(volume.data)) <= MAX_LABELS + 1
+    if volume.data.dtype.itemsize <= 2:  # at most 65536 distinct values: no need to count them
+        return True
+    return len(np.unique(statistics_sample(volume, exact=exact)[0])) <= MAX_LABELS + 1
 
 
-def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None = None) -> dict:
+#: a volume with more voxels than this is described from a sample of its slices (unless --exact)
+SAMPLE_ABOVE = 1 << 26
+#: about this many voxels are read for the sample
+SAMPLE_VOXELS = 1 << 24
+
+
+def statistics_sample(volume, *, exact: bool = False):
+    """``(array, note)``: what the statistics are computed on, and how it was chosen.
+
+    Small volumes and ``exact``: the data itself, note None.  A big 3D volume: every k-th
+    plane along the axis slowest in memory (whole planes: few, contiguous reads of a
+    memory-mapped file), about :data:`SAMPLE_VOXELS` voxels; the note says so.
+    """
+    import numpy as np
+
+    data = volume.data
+    if exact or volume.is_2d or data.size <= SAMPLE_ABOVE:
+        return data, None
+    axis = int(np.argmax(np.abs(data.strides)))
+    every = -(-data.size // SAMPLE_VOXELS)
+    every = min(every, data.shape[axis])
+    index = [slice(None)] * data.ndim
+    index[axis] = slice(0, None, every)
+    sample = data[tuple(index)]
+    note = (f"estimated from 1 slice in {every} along axis {'xyz'[axis]} ({sample.size:,} of "
+            f"{data.size:,} voxels); --exact reads them all")
+    return sample, note
+
+
+def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None = None,
+             exact: bool = False) -> dict:
     """The info report of a volume as a JSON-ready dict.
 
     ``as_labels`` counts the volume's own values as labels; ``labels`` (a LabelVolume) reports
     those labels beside the volume instead (the demo).  Raises TagcastError when ``as_labels``
-    is asked of non-integer data.
+    is asked of non-integer data.  A big volume's value range and label counts are estimated
+    from a sample of its slices unless ``exact`` (``report["statistics"]`` says which).
     """
     import numpy as np
 
@@ -107,7 +168,8 @@ def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None
     from tagcast.model.labels import labels_from_array
 
     meta = volume.metadata
-    lo, hi = volume.value_range()
+    sample, note = statistics_sample(volume, exact=exact)
+    lo, hi = volume.value_range() if note is None else (float(sample.min()), float(sample.max()))
     integral = volume.data.dtype.kind in "iub"
     report = {
         "path": volume.path,
@@ -120,6 +182,7 @@ def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None
         "min": int(lo) if integral else lo,
         "max": int(hi) if integral else hi,
         "affine": np.round(volume.affine, 6).tolist(),
+        "statistics": note or "exact",
     }
     for key in ("modality", "units", "series_uid", "series_description"):
         if meta.get(key):
@@ -134,20 +197,22 @@ def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None
         if volume.channel_axis is not None:
             raise TagcastError("a colour image cannot be read as labels", path=volume.path)
         try:
-            labels = labels_from_array(volume.data, affine=volume.affine, spacing=volume.spacing)
+            labels = labels_from_array(sample, affine=volume.affine, spacing=volume.spacing)
         except TagcastError as err:
             raise TagcastError(f"cannot be described as labels: {err}", path=volume.path) from err
         report["kind"] = "labels"
     if labels is not None:
-        report.update(_label_section(labels, names or {}))
+        scale = 1.0 if labels.ids.size == volume.data.size else volume.data.size / labels.ids.size
+        report.update(_label_section(labels, names or {}, scale=scale))
     report["warnings"] = warnings
     return report
 
 
-def _label_section(labels, names: dict) -> dict:
+def _label_section(labels, names: dict, *, scale: float = 1.0) -> dict:
+    """Per-value voxel counts and sizes; ``scale`` > 1 when ``labels`` is a sample (estimates)."""
     import numpy as np
 
-    counts = labels.counts()
+    counts = np.rint(labels.counts() * scale).astype(np.int64)
     values = labels.values
     voxel = float(np.prod(labels.spacing))
     section = {"labels": {}, "background_voxels": int(counts[0])}
@@ -195,6 +260,8 @@ def format_text(report: dict) -> str:
         lines.append(f"  orientation  {report['source_orientation']} (as stored; data shown in RAS+)")
     unit = f" {report['units']}" if report.get("units") else ""
     lines.append(f"  value range  {report['min']:g} … {report['max']:g}{unit}")
+    if report.get("statistics", "exact") != "exact":
+        lines.append(f"  statistics   {report['statistics']}")
     for key in ("modality", "series_uid", "series_description"):
         if report.get(key):
             lines.append(f"  {key.replace('_', ' '):<12} {report[key]}")
