@@ -2,7 +2,7 @@
 
 Each sub-command lives in ``app/commands/<name>.py`` with ``register(subparsers)`` (builds its
 parser, no heavy imports) and ``run(args) -> int``.  This module owns error reporting: a
-:class:`~app.errors.TagcastError` becomes ``tagcast: error: <message>`` on stderr and exit status 2;
+:class:`~tagcast.errors.TagcastError` becomes ``tagcast: error: <message>`` on stderr and exit status 2;
 anything unexpected becomes a one-line internal error (exit 1).  ``--debug`` shows tracebacks.
 """
 

@@ -3,7 +3,7 @@
 Formats
 -------
 ``json``
-    Our own format, :meth:`app.lut.LookupTable.to_dict` written as JSON (one object per line).
+    Our own format, :meth:`tagcast.lut.LookupTable.to_dict` written as JSON (one object per line).
     Carries everything: name, RGBA as floats, visibility, render mode, intensity ramp.
 ``slicer``
     3D Slicer colour table (``.ctbl``, ``.txt``): ``#`` comment lines, then one line per colour
@@ -23,7 +23,7 @@ values (any non-negative integer, so uint16 IDs above 255 work).
 means ITK-SNAP; otherwise Slicer), ``save_lut`` from the extension or an explicit ``format``.
 Saving is atomic (temporary file in the same folder, then ``os.replace``) and refuses to
 overwrite an existing file unless ``force=True``.  Every malformed file raises
-:class:`~app.errors.TagcastError` naming the file and the line.
+:class:`~tagcast.errors.TagcastError` naming the file and the line.
 """
 
 from __future__ import annotations

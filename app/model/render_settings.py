@@ -2,7 +2,7 @@
 
 Pure Python, no GL.  The viewer's panel edits a :class:`RenderSettings`; the renderer reads it
 every frame.  Values are validated when the object is built and whenever a field is assigned, so a
-bad value raises :class:`~app.errors.TagcastError` at the point it is set (pygfx materials do the
+bad value raises :class:`~tagcast.errors.TagcastError` at the point it is set (pygfx materials do the
 same in their setters), never as a GL error three frames later.
 """
 

@@ -5,7 +5,7 @@ reaches the driver:
 
 * ``#include "file.glsl"`` on a line of its own is replaced by that file's (pre-processed) text;
   a file included twice is inserted once (include guards for free), a cycle or a missing file is
-  a :class:`~app.errors.TagcastError`.
+  a :class:`~tagcast.errors.TagcastError`.
 * ``#define NAME VALUE`` lines for the caller's ``defines`` are injected right after the
   ``#version`` line (GLSL requires ``#version`` first), so one raymarch loop serves every
   sampling mode through ``#if``/``#ifdef`` branches.

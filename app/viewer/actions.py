@@ -1,9 +1,9 @@
-"""Every user action of the viewer, as a function on a :class:`~app.state.ViewerState`.
+"""Every user action of the viewer, as a function on a :class:`~tagcast.state.ViewerState`.
 
 The panel turns widget changes into calls of these functions, the window turns mouse and keys
 into them, and the tests call them directly — so what a test does is what a click does.
 No GL, no ImGui.  Functions that can fail on user input (files) raise
-:class:`~app.errors.TagcastError`; the UI wrappers :func:`report` them into ``state.error``
+:class:`~tagcast.errors.TagcastError`; the UI wrappers :func:`report` them into ``state.error``
 (the error popup) instead of crashing.
 """
 

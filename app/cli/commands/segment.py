@@ -1,7 +1,7 @@
 """`tagcast segment IN -o OUT` — the paper's hybrid segmentation from the command line.
 
-Reads any volume or 2D image ``app.io.load_volume`` reads, runs :func:`segmentation.segment`,
-writes the object IDs atomically with ``app.io.write_labels`` (NIfTI/NRRD for 3D, a PNG of
+Reads any volume or 2D image ``tagcast.io.load_volume`` reads, runs :func:`segmentation.segment`,
+writes the object IDs atomically with ``tagcast.io.write_labels`` (NIfTI/NRRD for 3D, a PNG of
 labels for 2D; an existing OUT is kept unless ``--force``).  Beside a 2D OUT it also writes
 ``<stem>_overlay.png``: the label colours blended over the image.  Progress goes to stderr:
 a live ``phase  NN%`` line on a terminal, one line per finished phase otherwise.
