@@ -15,7 +15,7 @@ truth, before any blur or noise) and a piecewise-constant HU image, which then g
 blur (Gaussian, sigma 0.7 voxel) and Gaussian noise.  The field of view is fixed in millimetres,
 so ``size`` only changes the voxel spacing; the voxel count is ``size**3``.
 
-Orientation (see :mod:`tagcast.volume`): array axes are x, y, z; increasing x is the patient's Right,
+Orientation (see :mod:`tagcast.model.volume`): array axes are x, y, z; increasing x is the patient's Right,
 y Anterior, z Superior.  So the heart apex, the aorta's descending part, the stomach and the spleen
 lie at negative x (patient's left), the liver at positive x, the spine at negative y.
 """

@@ -25,7 +25,7 @@ background) give many cells whose 8 corners hold three or more distinct IDs.
 
 A grid voxel ``ids[i, j, k]`` has its centre at ``((i, j, k) + 0.5) * spacing`` mm, so the
 continuous voxel coordinate of a point x (mm) is ``x / spacing - 0.5`` — the convention of
-:mod:`tagcast.sampling_reference` (voxel centres at integer coordinates).
+:mod:`tagcast.renderer.sampling_reference` (voxel centres at integer coordinates).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Every object is drawn opaque (alpha 1) with shading off, so a correct tagged renderer can only
 produce the LUT colour of the first object a ray hits, or the background.  Each pixel is compared
 with all LUT colours and the background (all four channels within one 8-bit step,
-:func:`tagcast.sampling_reference.match_lut_colour`; a second column uses 10 steps, i.e. clearly
+:func:`tagcast.renderer.sampling_reference.match_lut_colour`; a second column uses 10 steps, i.e. clearly
 visible bands); a pixel that matches none is a colour band — a
 blend of neighbouring objects' colours, as interpolating RGBA (``rgba`` mode, what standard ray
 casting of a label volume does) produces at every boundary.

@@ -1,6 +1,6 @@
 """Screenshots of the viewer for the README and the user guide (the real UI, drawn headless).
 
-The whole viewer — 3D view, slice strip and ImGui panel — is drawn by :class:`tagcast.headless_ui.HeadlessUI`
+The whole viewer — 3D view, slice strip and ImGui panel — is drawn by :class:`tagcast.viewer.headless_ui.HeadlessUI`
 into an EGL framebuffer (the same frame code the glfw window runs), so no X server is needed.
 
 * ``screenshot_viewer_ct.png`` — the real CT example_ct_sm with its TotalSegmentator labels

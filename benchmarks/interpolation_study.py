@@ -3,7 +3,7 @@ sampling rule gives the wrong object at random points, against the analytic grou
 
 The analytic phantom (:mod:`benchmarks.analytic_phantom`) is downsampled to a label grid
 (majority of ``supersample``³ points per voxel).  Random points in continuous voxel coordinates
-are classified by each rule of :mod:`tagcast.sampling_reference` on that grid and compared with the
+are classified by each rule of :mod:`tagcast.renderer.sampling_reference` on that grid and compared with the
 phantom's exact label at the same point (mm).  ``rgba`` counts as correct only where the
 interpolated colour equals the true object's LUT colour (within half an 8-bit step), i.e. it is
 charged for blended colours.  Errors are split by the number of distinct IDs among the point's

@@ -22,7 +22,7 @@ Process isolation
     ~1–2 s of start-up, outside the timed frames.  The volume is passed through a temporary
     ``.npy`` file; the child's CPU time includes llvmpipe's threads.
 
-Camera correspondence (ours: :class:`tagcast.camera.OrbitCamera`)
+Camera correspondence (ours: :class:`tagcast.model.camera.OrbitCamera`)
     The volume is placed in the scene through the voxel→mm ``affine`` (default: spacing on the
     diagonal, voxel centres at ``index · spacing``), so scene units are mm like ours.  vispy's
     ``TurntableCamera`` with ``up="+z"`` points along +y at azimuth 0, elevation 0, i.e. it sits

@@ -1,4 +1,4 @@
-"""Volume and label I/O: every format → one canonical :class:`~tagcast.volume.Volume` (RAS+).
+"""Volume and label I/O: every format → one canonical :class:`~tagcast.model.volume.Volume` (RAS+).
 
 Public API::
 

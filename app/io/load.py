@@ -136,7 +136,7 @@ def load_labels(path, *, like: Volume | None = None) -> LabelVolume:
     """Load integer labels on the grid of ``like`` (shape and affine must agree).
 
     Any integer dtype (and floats with integral values) is accepted and mapped to compact IDs by
-    :func:`tagcast.labels.labels_from_array`; ``metadata["source_dtype"]`` keeps the file's dtype.
+    :func:`tagcast.model.labels.labels_from_array`; ``metadata["source_dtype"]`` keeps the file's dtype.
     """
     raw = read_raw(path)
     p = Path(path)

@@ -2,7 +2,7 @@
 
 Pure numpy, no GL.  The renderer turns it into textures with :meth:`LookupTable.rgba_array`,
 :meth:`LookupTable.focus_array` and :meth:`LookupTable.mode_array`, which are indexed by
-*compact* ID (see :mod:`tagcast.labels`): row ``c`` describes file value ``values[c]``.  The view
+*compact* ID (see :mod:`tagcast.model.labels`): row ``c`` describes file value ``values[c]``.  The view
 compares these arrays with what it uploaded last and re-uploads only what changed, so the model
 needs no event system; ``revision`` increases on every edit for cheap "did anything change" checks.
 

@@ -3,7 +3,7 @@
 Formats
 -------
 ``json``
-    Our own format, :meth:`tagcast.lut.LookupTable.to_dict` written as JSON (one object per line).
+    Our own format, :meth:`tagcast.model.lut.LookupTable.to_dict` written as JSON (one object per line).
     Carries everything: name, RGBA as floats, visibility, render mode, intensity ramp.
 ``slicer``
     3D Slicer colour table (``.ctbl``, ``.txt``): ``#`` comment lines, then one line per colour

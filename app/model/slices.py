@@ -1,6 +1,6 @@
 """Axial, coronal and sagittal slice images: extraction, window/level, label overlay, crosshair, pick.
 
-Pure numpy, no GL.  Volumes are RAS+ with array axes (x, y, z) (see :mod:`tagcast.volume`): i grows
+Pure numpy, no GL.  Volumes are RAS+ with array axes (x, y, z) (see :mod:`tagcast.model.volume`): i grows
 towards the patient's Right, j Anterior, k Superior.  Slices are shown in the radiological
 convention that scanners' consoles, 3D Slicer and ITK-SNAP use:
 

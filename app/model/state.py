@@ -1,7 +1,7 @@
 """Everything the viewer shows, in one plain object, plus the undo/redo history.
 
 Pure Python + numpy, no GL, no ImGui.  The panel and the tests change a :class:`ViewerState`
-only through :mod:`tagcast.actions`; the window and the headless UI read it every frame and upload
+only through :mod:`tagcast.viewer.actions`; the window and the headless UI read it every frame and upload
 what changed (the LUT's ``revision``, :attr:`ViewerState.labels_revision`, ...).
 
 Undo covers what a user would call "my edits": lookup-table edits (colour, opacity, name,
@@ -199,7 +199,7 @@ class ObjectStats:
 
 @dataclass
 class ViewerState:
-    """What the viewer shows and how.  Change it through :mod:`tagcast.actions`.
+    """What the viewer shows and how.  Change it through :mod:`tagcast.viewer.actions`.
 
     Attributes (the main ones)
     --------------------------

@@ -13,7 +13,7 @@ import numpy as np
 def measure_turntable(renderer, fbo, size, cam, lut, settings, frames: int) -> dict:
     """Median CPU/wall ms per frame over ``frames`` views turning 360°, then samples on them.
 
-    ``renderer`` is a :class:`tagcast.render.VolumeRenderer` with its volume set; ``fbo`` a
+    ``renderer`` is a :class:`tagcast.renderer.renderer.VolumeRenderer` with its volume set; ``fbo`` a
     framebuffer of ``size`` (w, h).  The camera's azimuth is restored afterwards.  Returns
     ``cpu_ms``, ``wall_ms``, ``samples``, ``in_objects`` and ``skipped`` (medians).
     """

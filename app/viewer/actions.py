@@ -1,4 +1,4 @@
-"""Every user action of the viewer, as a function on a :class:`~tagcast.state.ViewerState`.
+"""Every user action of the viewer, as a function on a :class:`~tagcast.model.state.ViewerState`.
 
 The panel turns widget changes into calls of these functions, the window turns mouse and keys
 into them, and the tests call them directly — so what a test does is what a click does.

@@ -1,12 +1,12 @@
 """One frame of the viewer UI, shared by the glfw window and the headless EGL UI.
 
-Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.window` or
-:mod:`tagcast.headless_ui`) calls :meth:`ViewerFrame.draw`.  It
+Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.viewer.window` or
+:mod:`tagcast.viewer.headless_ui`) calls :meth:`ViewerFrame.draw`.  It
 
 1. lays the screen out (:func:`layout`): the 3D view, the three slice views under it, the panel
    on the right;
-2. draws the panel (:mod:`tagcast.panel`) first, so an edit shows in the same frame;
-3. turns mouse and keys over the 3D view into :mod:`tagcast.actions` (orbit, pan, zoom, pick,
+2. draws the panel (:mod:`tagcast.viewer.panel`) first, so an edit shows in the same frame;
+3. turns mouse and keys over the 3D view into :mod:`tagcast.viewer.actions` (orbit, pan, zoom, pick,
    shortcuts); a drag, a wheel burst or a held panel slider that changes the picture switch the
    state to drag quality (``ViewerState.interacting``), and it refines when they end;
 4. refreshes the slice textures when their inputs changed and draws the slice views;
