@@ -3,7 +3,7 @@
 The Python API (documented in docs/api.md): :func:`load_volume`, :func:`load_labels`,
 :func:`load_lut`, :func:`segment`, :func:`render` (a headless frame as an RGBA array) and
 :func:`view` (the interactive window).  The package's layers: :mod:`tagcast.io`,
-:mod:`tagcast.model`, :mod:`tagcast.renderer`, :mod:`tagcast.viewer`, :mod:`tagcast.cli.main`, and
+:mod:`tagcast.model`, :mod:`tagcast.renderer`, :mod:`tagcast.viewer`, :mod:`tagcast.cli`, and
 the segmentation backend :mod:`tagcast.segmentation`.
 """
 

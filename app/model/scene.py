@@ -1,4 +1,4 @@
-"""What to draw, from plain options: the one place ``tagcast render`` and :func:`tagcast.renderer.renderer`
+"""What to draw, from plain options: the one place ``tagcast render`` and :func:`tagcast.render`
 turn their options into a volume, labels, LUT, render settings and camera — so the CLI and the
 Python API give the same picture for the same options.
 

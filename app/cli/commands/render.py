@@ -176,7 +176,7 @@ def _load(args):
 
 
 def _settings_and_camera(args, vol, labels, lut):
-    """Settings and camera through :mod:`tagcast.model.scene`, as :func:`tagcast.renderer.renderer` does."""
+    """Settings and camera through :mod:`tagcast.model.scene`, as :func:`tagcast.render` does."""
     from tagcast.model import scene
 
     focus = parse_values(args.focus, "--focus") if args.focus is not None else None  # '' is an error
