@@ -10,12 +10,7 @@ first run on a machine.
 from __future__ import annotations
 
 import numpy as np
-
-from ._numba_cache import ensure_cache_for
-
-ensure_cache_for(__file__)  # before the decorators: a read-only install must still import
-
-from numba import njit, prange  # noqa: E402
+from numba import njit, prange
 
 _N_CHUNKS = 64  # k-means accumulates per chunk, then reduces: parallel without atomics
 

@@ -21,12 +21,7 @@ Brick index of a continuous voxel coordinate ``p`` (voxel centres at integers) i
 from __future__ import annotations
 
 import numpy as np
-
-from tagcast.segmentation._numba_cache import ensure_cache_for
-
-ensure_cache_for(__file__)  # before the decorators: a read-only install must still import
-
-from numba import njit, prange  # noqa: E402
+from numba import njit, prange
 
 from tagcast.errors import TagcastError
 

@@ -19,12 +19,7 @@ region edit only that region (plus the two-voxel kernel margin).
 from __future__ import annotations
 
 import numpy as np
-
-from tagcast.segmentation._numba_cache import ensure_cache_for
-
-ensure_cache_for(__file__)  # before the decorators: a read-only install must still import
-
-from numba import njit, prange  # noqa: E402
+from numba import njit, prange
 
 
 _G = np.exp(-0.5 * np.arange(-2, 3, dtype=np.float64) ** 2)   # Gaussian, sigma = 1 voxel

@@ -1,0 +1,109 @@
+"""The one atomic writer: read-only file systems, killed writers and their stale temporaries,
+and the up-front output check (issue 14)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from tagcast.errors import TagcastError
+from tagcast.io import atomic
+from tagcast.io.atomic import atomic_write, atomic_write_text, check_writable, remove_stale_temporaries
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _temporaries(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith(".tagcast-"))
+
+
+def test_a_read_only_file_system_is_a_clean_error_and_leaves_nothing(tmp_path, monkeypatch):
+    """EROFS from the write *and* from the clean-up's unlink escaped as OSError (atomic.py:36)."""
+    def write(tmp: Path) -> None:
+        raise OSError(errno.EROFS, "Read-only file system", str(tmp))
+
+    real_unlink = Path.unlink
+
+    def unlink(self, *a, **kw):
+        if self.name.startswith(".tagcast-"):
+            raise OSError(errno.EROFS, "Read-only file system", str(self))
+        return real_unlink(self, *a, **kw)
+
+    monkeypatch.setattr(Path, "unlink", unlink)
+    with pytest.raises(TagcastError, match="Read-only file system.*nothing was written"):
+        atomic_write(tmp_path / "out.txt", write)
+    assert not (tmp_path / "out.txt").exists()
+
+
+def test_check_writable_names_a_read_only_file_system(tmp_path, monkeypatch):
+    def refuse(path, flags, mode=0o777):
+        raise OSError(errno.EROFS, "Read-only file system", path)
+
+    monkeypatch.setattr(atomic.os, "open", refuse)
+    with pytest.raises(TagcastError, match="read-only.*choose another folder"):
+        check_writable(tmp_path / "labels.nii.gz")
+
+
+def test_check_writable_refuses_what_atomic_write_would_refuse(tmp_path):
+    (tmp_path / "old.png").write_bytes(b"x")
+    with pytest.raises(TagcastError, match="does not exist"):
+        check_writable(tmp_path / "missing" / "a.png")
+    with pytest.raises(TagcastError, match="is a folder"):
+        check_writable(tmp_path, force=True)
+    with pytest.raises(TagcastError, match=r"already exists \(the --report file\)"):
+        check_writable(tmp_path / "old.png", what="the --report file")
+    assert check_writable(tmp_path / "old.png", force=True) == tmp_path / "old.png"
+    assert _temporaries(tmp_path) == []  # the probe file is gone
+
+
+def test_stale_temporaries_of_dead_writers_are_removed_on_the_next_write(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    pid = int(dead.stdout)
+    stale = tmp_path / f".tagcast-p{pid}-0badc0de-labels.nii.gz"
+    mine = tmp_path / f".tagcast-p{os.getpid()}-12345678-other.png"      # a live writer's
+    legacy_old = tmp_path / ".tagcast-deadbeef-old.json"                  # before pids: by age
+    legacy_new = tmp_path / ".tagcast-cafef00d-new.json"
+    unrelated = tmp_path / ".tagcast-notes"
+    for p in (stale, mine, legacy_old, legacy_new, unrelated):
+        p.write_bytes(b"partial")
+    hour_ago = time.time() - 2 * 3600
+    os.utime(legacy_old, (hour_ago, hour_ago))
+    atomic_write_text(tmp_path / "report.json", "{}")
+    assert _temporaries(tmp_path) == sorted([mine.name, legacy_new.name, unrelated.name])
+    day_later = time.time() + atomic.STALE_AGE_S + 60
+    assert set(remove_stale_temporaries(tmp_path, now=day_later)) == {mine, legacy_new}  # by age
+    assert _temporaries(tmp_path) == [unrelated.name]  # not our naming: never touched
+
+
+def test_a_writer_killed_mid_write_leaves_nothing_after_the_next_write(tmp_path):
+    """SIGKILL during the write left `.tagcast-<hex>-NAME` in 8 of 16 tries, never removed."""
+    script = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {str(REPO)!r})
+        from tagcast.io.atomic import atomic_write
+        def write(tmp):
+            tmp.write_bytes(b"half a file")
+            print("writing", flush=True)
+            time.sleep(60)
+        atomic_write({str(tmp_path / 'big.nii.gz')!r}, write)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        assert len(_temporaries(tmp_path)) == 1
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert not (tmp_path / "big.nii.gz").exists()
+    atomic_write_text(tmp_path / "next.txt", "ok")
+    assert _temporaries(tmp_path) == []
+    assert (tmp_path / "next.txt").read_text() == "ok"
