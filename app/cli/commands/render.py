@@ -1,10 +1,11 @@
 """`tagcast render` — one headless frame (or a timed turntable) of a volume and its labels.
 
 ``tagcast render IN [--labels L | --segment | --demo] [--lut FILE] [--mode M] [--focus 1,5,7]
-[--object-mode 5=iso] [--shading on|off] [--view anterior|…] [--azimuth A --elevation E --zoom Z]
+[--frame-focus] [--object-mode 5=iso] [--shading on|off] [--view anterior|…] [--azimuth A --elevation E --zoom Z]
 [--size WxH] [--step S] [--no-skip] [--context on|off] [--background R,G,B] -o OUT.png [--force]``
 
-``--focus`` and ``--object-mode`` speak the label file's own values.  OUT is written atomically
+``--focus`` and ``--object-mode`` speak the label file's own values or the LUT's object names;
+``--frame-focus`` aims the camera at the focused objects' bounding box.  OUT is written atomically
 (temporary file + rename) and never overwritten unless ``--force``.  ``--bench N`` renders N
 frames with the camera turning and prints one JSON line (keys ``mode``, ``size``, ``frames``,
 ``wall_ms_median``, ``cpu_ms_median``, ``samples_per_frame``, ``skipped_fraction``, plus
@@ -40,6 +41,9 @@ def register(sub) -> None:
     p.add_argument("--mode", choices=MODES, default="snap", help="sampling mode (default snap)")
     p.add_argument("--focus", metavar="V,V,…", help="label values or object names to show (e.g. "
                    "1,5 or kidney_left,kidney_right); all others hidden")
+    p.add_argument("--frame-focus", action="store_true",
+                   help="frame the camera on the --focus objects (their bounding box) instead of "
+                   "the whole volume")
     p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
                    help="per-object mode dvr|mip|iso|contour, e.g. 5=iso (repeatable or comma list)")
     p.add_argument("--shading", choices=("on", "off"), default="on")
@@ -188,7 +192,29 @@ def _settings_and_camera(args, vol, labels, lut):
         warn=lambda msg: sys.stderr.write(f"tagcast: warning: {msg}\n"))
     cam = scene.scene_camera(vol, view=args.view, azimuth=args.azimuth, elevation=args.elevation,
                              zoom=args.zoom, prefix="--")
+    if args.frame_focus:
+        if focus is None:
+            raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
+        frame_on_objects(cam, vol, labels, scene.resolve_objects(focus, labels, lut, "--focus"))
     return settings, cam
+
+
+def frame_on_objects(cam, vol, labels, values) -> None:
+    """Aim ``cam`` at the bounding box of the objects ``values`` (file label values) and set its
+    distance so that the box fills the view (the angles and zoom stay as given)."""
+    import numpy as np
+
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.measure import object_bounds
+
+    box = object_bounds(labels, values) if values else None
+    if box is None:
+        raise TagcastError("--frame-focus: the focused objects have no voxels to frame")
+    lo, hi = box
+    shift = np.eye(4)
+    shift[:3, 3] = lo
+    framed = OrbitCamera.framing(np.asarray(vol.affine, float) @ shift, hi - lo + 1)
+    cam.target, cam.radius = framed.target, framed.radius
 
 
 def run(args) -> int:
