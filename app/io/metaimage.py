@@ -135,11 +135,33 @@ def _voxels(path: Path, fields: dict, data_offset: int, nbytes: int, dtype) -> n
     check_claimed_size(path, nbytes, size - offset, compressed=compressed)
     if not compressed:
         return np.fromfile(source, dtype, count=nbytes // dtype.itemsize, offset=max(offset, 0))
+    raw = _inflate(source, max(offset, 0), nbytes)
+    return raw[: raw.size - raw.size % dtype.itemsize].view(dtype)
+
+
+def _inflate(source: Path, offset: int, nbytes: int, chunk: int = 1 << 22) -> np.ndarray:
+    """zlib-decompress at most ``nbytes`` into one preallocated array, 4 MB of input at a time.
+
+    Peak memory is the volume plus a chunk, not compressed + decompressed + a copy; and it stops
+    at ``nbytes``, so a corrupt stream cannot inflate without bound.
+    """
+    out = np.empty(nbytes, np.uint8)
+    pos = 0
+    inflater = zlib.decompressobj()
     with open(source, "rb") as fh:
-        fh.seek(max(offset, 0))
-        blob = fh.read()
-    out = zlib.decompressobj().decompress(blob, nbytes)  # stops at nbytes: no zip bomb
-    return np.frombuffer(out, dtype).copy()
+        fh.seek(offset)
+        pending = b""
+        while pos < nbytes:
+            pending = pending or fh.read(chunk)
+            if not pending:
+                break
+            piece = inflater.decompress(pending, min(nbytes - pos, 1 << 24))
+            pending = inflater.unconsumed_tail
+            out[pos:pos + len(piece)] = np.frombuffer(piece, np.uint8)
+            pos += len(piece)
+            if inflater.eof:
+                break
+    return out[:pos]  # shorter when the stream was truncated: the caller's size check names it
 
 
 def _ras_affine(matrix: np.ndarray, spacing, origin) -> np.ndarray:

@@ -25,6 +25,7 @@ left-posterior-superior as Slicer writes it; ``slicerio`` (the test dependency) 
 
 from __future__ import annotations
 
+import gzip
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,6 +88,7 @@ def read(path: Path) -> RawImage:
         header = nrrd.read_header(str(path))
         _check_size(path, header, nrrd.reader)
         data, header = nrrd.read(str(path), index_order="F")
+    header.update(utf8_custom_fields(path))
     layers, directions = _layers_and_directions(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, 3)
     segments = parse_segments(header, path)
@@ -109,6 +111,22 @@ def read(path: Path) -> RawImage:
     if segments:
         meta["lut"] = _lut_of(segments, values)
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
+
+
+def utf8_custom_fields(path: Path, limit: int = 1 << 22) -> dict[str, str]:
+    """The header's ``key:=value`` fields decoded as UTF-8.
+
+    pynrrd decodes headers as ASCII and drops other bytes, which would turn Slicer's "Läsion"
+    into "Lsion"; this re-reads the custom fields from the raw header bytes.
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(limit).split(b"\n\n", 1)[0]
+    fields = {}
+    for line in head.split(b"\n"):
+        key, sep, value = line.partition(b":=")
+        if sep and not line.startswith(b"#"):
+            fields[key.decode("utf-8", "replace").strip()] = value.decode("utf-8", "replace").rstrip("\r")
+    return fields
 
 
 def _layers_and_directions(path: Path, data: np.ndarray, header: dict):
@@ -215,6 +233,11 @@ def merge_layers(layers: np.ndarray, segments: list[Segment], path=None):
     if single and any(v == 0 for v in values):
         values = [i + 1 for i in range(len(segments))]
     dtype = np.result_type(np.min_scalar_type(max(values)), np.min_scalar_type(min(values)))
+    used = sorted({s.layer for s in segments})
+    if len(used) == 1 and n_layers == 1:  # the usual file: one layer, nothing to merge
+        out = _layer_labels(layers[0], list(zip(segments, values)), dtype)
+        dropped = int(np.count_nonzero(layers[0])) - int(np.count_nonzero(out))
+        return out, values, dropped
     # the layout of pynrrd's arrays (x fastest): mixing layouts makes every pass strided
     labels = np.zeros(layers.shape[1:], dtype, order="F" if layers[0].flags.f_contiguous else "C")
     name_of = {v: s.name for s, v in zip(segments, values)}
@@ -234,12 +257,17 @@ def merge_layers(layers: np.ndarray, segments: list[Segment], path=None):
 def _layer_labels(layer: np.ndarray, members, dtype) -> np.ndarray:
     """One layer's voxels as merged label values: each segment's label value inside its extent."""
     lookup = {s.label_value: v for s, v in members}
-    out = _remap(layer, lookup, dtype)
     boxes = _bounding_boxes(layer)
+    if all(lookup.get(k) == k for k in boxes) and layer.dtype == dtype:
+        out = layer  # every value present is its own segment's value: no remapping
+    else:
+        out = _remap(layer, lookup, dtype)
     for s, v in members:
         box = boxes.get(s.label_value)
         if s.extent is None or box is None or _inside(box, s.extent):
             continue  # the usual case: Slicer writes each segment's own bounding box
+        if out is layer:
+            out = layer.copy()
         out[(out == v) & ~_extent_mask(layer.shape, s.extent)] = 0
     return out
 
@@ -329,10 +357,48 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable
         The ``metadata["segments"]`` of labels read from a ``.seg.nrrd``: their IDs and tags are
         kept for the values they describe.
     """
-    import nrrd
+    arr = np.asarray(data)
+    header = segmentation_header(arr, affine, lut=lut, segments=segments)
+    with open(tmp_path, "wb") as fh:
+        fh.write(header_bytes(arr, header))
+        fh.write(gzip.compress(_le(arr).tobytes(order="F"), 6, mtime=0))
 
-    header = segmentation_header(data, affine, lut=lut, segments=segments)
-    nrrd.write(str(tmp_path), np.asarray(data), header, index_order="F")
+
+_NRRD_TYPES = {"i1": "signed char", "u1": "unsigned char", "i2": "short", "u2": "unsigned short",
+               "i4": "int", "u4": "unsigned int", "i8": "long long", "u8": "unsigned long long"}
+
+
+def header_bytes(data: np.ndarray, header: dict) -> bytes:
+    """The NRRD text header (ending in the blank line) for 3D ``data`` written x fastest, gzip.
+
+    Written here rather than by pynrrd because pynrrd encodes headers as ASCII only, while
+    Slicer writes segment names in UTF-8 (a "Läsion" must survive the round trip).
+    """
+    kind = np.dtype(data.dtype).str[1:]
+    if kind not in _NRRD_TYPES:
+        raise TagcastError(f"a segmentation holds integer labels, not {data.dtype}")
+    vec = lambda v: "(" + ",".join(f"{float(x):.17g}" for x in v) + ")"  # noqa: E731
+    lines = [
+        "NRRD0004",
+        "# Complete NRRD file format specification at:",
+        "# http://teem.sourceforge.net/nrrd/format.html",
+        f"type: {_NRRD_TYPES[kind]}",
+        "dimension: 3",
+        f"space: {header['space']}",
+        "sizes: " + " ".join(str(int(n)) for n in data.shape),
+        "space directions: " + " ".join(vec(row) for row in header["space directions"]),
+        "kinds: " + " ".join(header["kinds"]),
+        "endian: little",
+        "encoding: gzip",
+        "space origin: " + vec(header["space origin"]),
+    ]
+    standard = {"space", "space directions", "space origin", "kinds", "encoding"}
+    lines += [f"{k}:={v}" for k, v in header.items() if k not in standard]
+    return ("\n".join(lines) + "\n\n").encode("utf-8")
+
+
+def _le(arr: np.ndarray) -> np.ndarray:
+    return arr.astype(arr.dtype.newbyteorder("<"), copy=False)
 
 
 def segmentation_header(data: np.ndarray, affine: np.ndarray, *, lut: LookupTable | None = None,
@@ -380,8 +446,12 @@ def _bounding_boxes(data: np.ndarray) -> dict[int, tuple[int, ...]]:
 
     arr = np.asarray(data)
     if arr.dtype.kind in "ub" and arr.dtype.itemsize <= 2:  # the usual labels: no ranking needed
-        boxes = ndi.find_objects(arr.view(np.uint8) if arr.dtype == bool else arr)
-        return {v: tuple(x for sl in box for x in (sl.start, sl.stop - 1))
+        arr = arr.view(np.uint8) if arr.dtype == bool else arr
+        # find_objects walks C order; on pynrrd's x-fastest arrays give it the transposed view
+        # (10× faster) and turn its boxes back into x, y, z order
+        flip = arr.flags.f_contiguous and not arr.flags.c_contiguous
+        boxes = ndi.find_objects(arr.T if flip else arr)
+        return {v: tuple(x for sl in (box[::-1] if flip else box) for x in (sl.start, sl.stop - 1))
                 for v, box in enumerate(boxes, start=1) if box is not None}
     values = np.unique(arr)
     values = values[values != 0]

@@ -121,3 +121,21 @@ def test_missing_data_file_is_named(tmp_path):
     (tmp_path / "img.raw").unlink()
     with pytest.raises(TagcastError, match="the data file img.raw it names is missing"):
         load_volume(path)
+
+
+def test_truncated_compressed_data_is_named(tmp_path):
+    path = _itk_file(tmp_path, compressed=True)
+    blob = path.read_bytes()
+    path.write_bytes(blob[:-12])          # the zlib stream cut short
+    with pytest.raises(TagcastError, match="truncated"):
+        load_volume(path)
+
+
+def test_large_compressed_volume_inflates_in_chunks(tmp_path):
+    """A volume bigger than one 4 MB input chunk reads back exactly (the chunked inflater)."""
+    rng = np.random.default_rng(5)
+    data = rng.integers(-1000, 3000, size=(160, 150, 120)).astype(np.int16)   # 5.8 MB
+    ct = Volume(data=data, spacing=(1.0, 1.0, 1.0), affine=np.eye(4), source_orientation="RAS",
+                path=None)
+    back = load_volume(write_volume(ct, tmp_path / "big.mha"))
+    np.testing.assert_array_equal(back.data, data)

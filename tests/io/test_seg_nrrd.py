@@ -134,6 +134,29 @@ def test_writing_checks_before_work_and_never_overwrites(tmp_path):
     assert not (tmp_path / "v.seg.nrrd").exists()
 
 
+def test_non_ascii_names_survive_in_utf8_as_slicer_writes_them(tmp_path):
+    lut = _lut()
+    lut.entries[5] = LutEntry(5, "Läsion links | Ⅱ", (0.8, 0.3, 0.2, 1.0))
+    out = write_labels(_labels(), tmp_path / "u.seg.nrrd", lut=lut)
+    assert "Läsion links / Ⅱ".encode("utf-8") in out.read_bytes()   # '|' would split Slicer's tags
+    assert load_labels(out).metadata["lut"].entry(5).name == "Läsion links / Ⅱ"
+
+
+def test_slicer_file_rewritten_keeps_ids_terminology_and_status():
+    path = os.path.join(SLICER_DATA, "Segmentation.seg.nrrd")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = write_labels(load_labels(path), os.path.join(tmp, "again.seg.nrrd"))
+        before, after = slicerio.read_segmentation(path), slicerio.read_segmentation(str(out))
+    np.testing.assert_array_equal(before["voxels"], after["voxels"])
+    np.testing.assert_allclose(before["ijkToLPS"], after["ijkToLPS"])
+    for a, b in zip(before["segments"], after["segments"], strict=True):
+        assert (a["id"], a["name"], a["labelValue"]) == (b["id"], b["name"], b["labelValue"])
+        assert a["terminology"] == b["terminology"] and a["status"] == b["status"]
+        assert a["color"] == pytest.approx(b["color"], abs=1e-6)
+
+
 # ---- reading Slicer's own files --------------------------------------------------------------
 def test_reads_slicers_sample_segmentation_with_its_names_and_colours():
     path = os.path.join(SLICER_DATA, "Segmentation.seg.nrrd")
