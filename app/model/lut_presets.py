@@ -86,21 +86,47 @@ _TOTALSEG_RULES: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
 def totalseg_colour(name: str, value: int = 0) -> tuple[float, float, float, float]:
     """Anatomical RGBA for a TotalSegmentator class name.
 
-    Paired structures differ slightly (right a little lighter than left) and neighbouring
-    vertebrae / ribs alternate in brightness so that adjacent bones stay distinguishable.
+    Paired structures stay in their family's colour but are told apart at a glance: the left
+    one's hue turns one way and gets darker, the right one's the other way and lighter
+    (:func:`_side_colour`); neighbouring vertebrae / ribs alternate in brightness so that
+    adjacent bones stay distinguishable.
     """
     for pattern, rgba in _TOTALSEG_RULES:
         if pattern in name:
             break
     r, g, b, a = rgba
+    side = _side(name)
+    if side:
+        r, g, b = _side_colour((r, g, b), side)
     shade = 1.0
-    if name.endswith("_right"):
-        shade = 1.06
     if name.startswith(("vertebrae", "rib_")) and value % 2:
         shade *= 0.9
     if name.startswith("lung_"):   # lobes: alternate the blue a little
         shade *= (0.88, 1.0, 1.08)[value % 3]
     return (min(r * shade, 1.0), min(g * shade, 1.0), min(b * shade, 1.0), a)
+
+
+def _side(name: str) -> str:
+    """'left' / 'right' for a paired structure's class name (``kidney_left``, ``rib_left_3``,
+    ``humerus_right``), else ''."""
+    parts = name.split("_")
+    return next((p for p in parts if p in ("left", "right")), "")
+
+
+#: how far paired structures move apart: hue ± PAIR_HUE (fraction of the colour wheel, 0.03 is
+#: 11°) and HLS lightness ± PAIR_LIGHTNESS
+PAIR_HUE = 0.03
+PAIR_LIGHTNESS = 0.09
+
+
+def _side_colour(rgb, side: str) -> tuple[float, float, float]:
+    import colorsys
+
+    h, light, sat = colorsys.rgb_to_hls(*rgb)
+    sign = 1.0 if side == "right" else -1.0
+    h = (h + sign * PAIR_HUE) % 1.0
+    light = min(max(light + sign * PAIR_LIGHTNESS, 0.08), 0.92)
+    return colorsys.hls_to_rgb(h, light, sat)
 
 
 def totalseg_lut(values=None) -> LookupTable:
