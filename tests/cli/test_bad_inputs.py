@@ -1,7 +1,9 @@
 """Bad input never shows a traceback: the corpus through the real CLI, and fuzzed bytes.
 
 Each corpus entry runs ``python3 -m app info …`` in a subprocess and must exit 2 with exactly
-one stderr line ``tagcast: error: …`` that names the file.  The hypothesis test corrupts valid
+one stderr line ``tagcast: error: …`` that names the file.  The command corpus (issue 14) does
+the same for LUT files, ``segment --params``, ``render`` options and output paths, and checks
+that a refused run wrote none of its outputs.  The hypothesis test corrupts valid
 files of every format (truncation, overwritten bytes, inserted junk); only TagcastError may
 escape the loaders.
 """
@@ -204,3 +206,104 @@ def test_corrupted_slice_in_a_dicom_series_only_raises_tagcast_errors(how, which
     victim = sorted(folder.iterdir())[which]
     victim.write_bytes(corrupt(victim.read_bytes(), how))
     _load_everything(folder)
+
+
+# ---- issue 14: every command's bad input, through the real CLI --------------------------------
+def _build_command_corpus(d: Path) -> dict[str, tuple[list[str], str, list[Path]]]:
+    """name → (argv after ``tagcast``, text the error line must contain, paths that must not
+    exist afterwards: outputs of a refused run)."""
+    corpus: dict[str, tuple[list[str], str, list[Path]]] = {}
+    image = d / "scan.npy"
+    np.save(image, np.random.default_rng(3).normal(size=(12, 12, 12)).astype(np.float32))
+    out = d / "labels.nii.gz"
+
+    # LUT files with a label value of 5,000 digits, and one over the entry limit
+    digits = "9" * 5000
+    for name, text in (("huge.ctbl", f"{digits} big 1 2 3 255\n"),
+                       ("huge.label", f'{digits} 1 2 3 1 1 1 "big"\n'),
+                       ("huge.json", '{"format": "tagcast-lut", "objects": [{"label": ' + digits
+                        + ', "rgba": [1, 0, 0]}]}'),
+                       ("many.ctbl", "".join(f"{i} n{i} 1 2 3 255\n" for i in range(1, 70_002)))):
+        (d / name).write_text(text)
+        corpus[f"LUT {name}"] = (["info", "--demo", "--lut", str(d / name)], name, [])
+
+    # --params
+    def params(name, content, must):
+        path = d / name
+        path.write_bytes(content if isinstance(content, bytes) else content.encode())
+        corpus[f"--params {name}"] = (["segment", str(image), "-o", str(out), "--params", str(path)],
+                                      must, [out])
+
+    params("latin1.json", '{"seed": 1, "name": "Fran\xe7ois"}'.encode("latin-1"), "UTF-8")
+    params("clip_str.json", '{"clip_percentiles": "ab"}', "clip_percentiles")
+    params("clip_three.json", '{"clip_percentiles": [1, 2, 3]}', "clip_percentiles")
+    params("ambiguity.json", '{"fisher_ambiguity": "x"}', "fisher_ambiguity")
+    params("seed_str.json", '{"seed": "x"}', "seed")
+    params("seed_float.json", '{"seed": 1.5}', "seed")
+    params("seed_negative.json", '{"seed": -1}', "seed")
+    params("som_huge.json", '{"som_rows": 100000, "som_cols": 100000}', "som_rows")
+    params("som_steps.json", '{"som_steps": 1e12}', "som_steps")
+    params("nested.json", "[" * 100_000 + "]" * 100_000, "nested")
+
+    # render options
+    def render(name, *extra, must):
+        corpus[f"render {name}"] = (["render", "--demo", "--demo-size", "16", *extra, "-o",
+                                     str(d / "r.png")], must, [d / "r.png"])
+
+    render("--size 16384x16384", "--size", "16384x16384", must="16384x16384")
+    render("--azimuth inf", "--azimuth", "inf", must="--azimuth")
+    render("--azimuth nan", "--azimuth", "nan", must="--azimuth")
+    render("--focus ''", "--focus", "", must="--focus")
+    render("--focus 0", "--focus", "0", must="--focus")
+    render("--object-mode ,", "--object-mode", ",", must="--object-mode")
+    render("--background with alpha 2", "--background", "0.5,0.5,0.5,2", must="--background")
+
+    # outputs checked before the work starts, all outputs or none
+    (d / "a_folder").mkdir()
+    corpus["segment -o into a missing folder"] = (
+        ["segment", str(image), "-o", str(d / "nowhere" / "l.nii.gz")], "nowhere", [])
+    corpus["segment -o unknown format"] = (["segment", str(image), "-o", str(d / "l.xyz")], "l.xyz",
+                                           [d / "l.xyz"])
+    corpus["segment -o a folder --force"] = (["segment", str(image), "-o", str(d / "a_folder"),
+                                              "--force"], "a_folder", [])
+    corpus["segment --report into a missing folder"] = (
+        ["segment", str(image), "-o", str(out), "--report", str(d / "nowhere" / "r.json")],
+        "r.json", [out])
+    return corpus
+
+
+_COMMAND_DIR = Path(tempfile.mkdtemp(prefix="tagcast-bad-cmd-"))
+atexit.register(shutil.rmtree, _COMMAND_DIR, ignore_errors=True)
+COMMAND_CORPUS = _build_command_corpus(_COMMAND_DIR)
+
+
+@pytest.mark.parametrize("name", sorted(COMMAND_CORPUS))
+def test_bad_command_input_gives_one_clean_error_line_and_no_output(name):
+    argv, must, absent = COMMAND_CORPUS[name]
+    env = {k: v for k, v in os.environ.items() if k != "TAGCAST_DEBUG"}
+    proc = subprocess.run([sys.executable, "-m", "tagcast", *argv], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in proc.stderr.strip().splitlines() if not ln.startswith("tagcast: warning:")]
+    assert proc.returncode == 2, (name, proc.stderr[-2000:])
+    assert len(lines) == 1 and lines[0].startswith("tagcast: error: "), (name, proc.stderr[-2000:])
+    assert must in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr
+    for path in absent:
+        assert not path.exists(), f"{name}: {path} was written"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders: needs a normal user")
+def test_segment_into_a_read_only_folder_is_refused_before_the_work(tmp_path):
+    image = tmp_path / "scan.npy"
+    np.save(image, np.zeros((8, 8, 8), np.float32))
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "tagcast", "segment", str(image), "-o",
+                               str(folder / "l.nii.gz")], cwd=REPO, capture_output=True, text=True,
+                              timeout=120)
+    finally:
+        folder.chmod(0o755)
+    assert proc.returncode == 2 and "cannot write in" in proc.stderr
+    assert "segment:" not in proc.stderr  # no phase ran
