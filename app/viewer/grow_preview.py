@@ -159,7 +159,7 @@ def start(state: ViewerState, *, factory=None) -> GrowJob:
                            cancel=cancel)
 
     ed.job = GrowJob(run, seeds_revision=ed.seeds_revision).start()
-    state.status = "growing from the seeds…"
+    state.status = "growing from the seeds..."
     return ed.job
 
 
@@ -206,7 +206,7 @@ def _show(state: ViewerState, result: np.ndarray) -> None:
         state.lut.entries.update(LookupTable.for_values(missing).entries)
     state.lut.revision += 1
     _bump(state, None)
-    state.status = f"grow preview: {len(labels.values) - 1} objects — Accept or Discard"
+    state.status = f"grow preview: {len(labels.values) - 1} objects: Accept or Discard"
 
 
 def accept(state: ViewerState) -> bool:

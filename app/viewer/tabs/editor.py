@@ -205,7 +205,7 @@ class EditTab(Tab):
 
     def _save(self, imgui, st) -> None:
         imgui.separator_text("save labels")
-        imgui.set_next_item_width(-90)
+        imgui.set_next_item_width(-190)
         _, self.panel.paths["save_labels"] = imgui.input_text("##editsave", self.panel.paths["save_labels"])
         self._rect(imgui, "edit:save_path")
         imgui.same_line()
@@ -218,6 +218,8 @@ class EditTab(Tab):
                 self.panel.save_dialog("save_labels", "Save the labels")
         self._rect(imgui, "edit:save")
         imgui.end_disabled()
+        imgui.same_line()
+        self.panel.overwrite_checkbox(imgui, "edit")
 
     # ---- every frame -----------------------------------------------------------------------
     def poll(self, st: ViewerState) -> None:
