@@ -231,6 +231,13 @@ def focus_invert(state: ViewerState) -> None:
     _set_visibility(state, "invert", lambda v, e: (not e.visible) if v in rows else e.visible)
 
 
+def focus_only_filtered(state: ViewerState) -> None:
+    """Show exactly the objects that pass the filter, hide all others (one undo step: "find
+    kidney, show just those" in one click)."""
+    rows = set(filtered_values(state))
+    _set_visibility(state, "show only the filtered rows", lambda v, e: v in rows)
+
+
 def set_filter(state: ViewerState, text: str) -> None:
     state.filter_text = str(text)
 

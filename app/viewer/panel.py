@@ -60,6 +60,7 @@ class Panel:
         self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": ""}
         self.force_overwrite = False
         self.status_shown = ""                # the status row as last drawn
+        self.open_tab: str | None = None      # the tab drawn in the last frame
         self._dialog = None                   # (purpose, pfd object)
         self.dialog_message = None
         self.tabs = {cls.name: cls(self) for cls in TAB_CLASSES}
@@ -116,16 +117,18 @@ class Panel:
         self._status_line(imgui, st.status)
         if self.dialog_message:
             st.status, self.dialog_message = self.dialog_message, None
+        # taken before the tabs draw: a tab may ask for another one (self.tab) for the next frame
+        wanted, self.tab = self.tab, None
         if imgui.begin_tab_bar("tabs"):
             for name in TABS:
-                flag = imgui.TabItemFlags_.set_selected if self.tab == name else 0
+                flag = imgui.TabItemFlags_.set_selected if wanted == name else 0
                 opened, _ = imgui.begin_tab_item(name, None, flag)
                 self._rect(imgui, f"tab:{name}")
                 if opened:
+                    self.open_tab = name
                     self.tabs[name].draw(imgui, st, frame)
                     imgui.end_tab_item()
             imgui.end_tab_bar()
-        self.tab = None
         imgui.end()
 
     def _status_line(self, imgui, status: str | None) -> None:

@@ -10,11 +10,16 @@ from tagcast.viewer.tabs.base import Tab
 from tagcast.model.state import ViewerState
 
 
+ALPHA_WIDTH = 64          # px of the opacity cell (was 42: a 14 px drag spanned 0.45 → 0)
+ALPHA_PER_PIXEL = 0.01    # opacity change per pixel of drag
+
+
 class ObjectsTab(Tab):
     """The Objects tab: the LUT table (colour, opacity, name, visible, solo, mode, voxels, mL), the
     name filter, show/select all/none/invert, centre on the selection, LUT files and presets."""
 
     name = "Objects"
+    tooltip = ""              # the last tooltip shown (tests read it)
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         imgui.set_next_item_width(-1)
@@ -23,12 +28,17 @@ class ObjectsTab(Tab):
         if changed:
             actions.set_filter(st, text)
         imgui.text("show:")
-        for label, fn in (("all##show", actions.focus_all), ("none##show", actions.focus_none),
-                          ("invert##show", actions.focus_invert)):
+        for label, fn, tip in (("all##show", actions.focus_all, "show the rows listed"),
+                               ("none##show", actions.focus_none, "hide the rows listed"),
+                               ("invert##show", actions.focus_invert, "invert the rows listed"),
+                               ("only##show", actions.focus_only_filtered,
+                                "show only the rows listed (the filter's matches), hide all others")):
             imgui.same_line()
             if imgui.small_button(label):
                 fn(st)
             self._rect(imgui, "show_" + label.split("#")[0])
+            if imgui.is_item_hovered():
+                imgui.set_tooltip(tip)
         imgui.same_line()
         imgui.text("  select:")
         for label, fn in (("all##sel", actions.select_all), ("none##sel", actions.select_none),
@@ -43,6 +53,10 @@ class ObjectsTab(Tab):
             self._rect(imgui, "centre")
             imgui.same_line()
             imgui.text_disabled(", ".join(str(v) for v in sorted(st.selection)[:6]))
+        if not st.object_values():
+            self._no_objects_hint(imgui, st)
+            self._lut_files(imgui, st)
+            return
         rows = actions.filtered_values(st)
         stats = st.object_stats()
         table_flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v
@@ -52,7 +66,7 @@ class ObjectsTab(Tab):
         height = max(120.0, imgui.get_content_region_avail().y - footer)
         imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
         if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
-            for name, w in (("id", 24), ("##col", 18), ("alpha", 42), ("name", 0), ("##vis", 18),
+            for name, w in (("id", 24), ("##col", 18), ("alpha", ALPHA_WIDTH), ("name", 0), ("##vis", 18),
                             ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
                 fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
                 imgui.table_setup_column(name, fl, float(w) * frame.ui_scale)
@@ -95,8 +109,13 @@ class ObjectsTab(Tab):
         self._seal_if_released(imgui, st)
         imgui.table_next_column()
         imgui.set_next_item_width(-1)
-        changed, alpha = imgui.slider_float("##alpha", float(e.rgba[3]), 0.0, 1.0, "%.2f")
+        # a drag (0.01 per pixel, not the cell's width for the whole range) that Ctrl+click or
+        # a double-click turns into a typed value
+        changed, alpha = imgui.drag_float("##alpha", float(e.rgba[3]), ALPHA_PER_PIXEL, 0.0, 1.0, "%.2f",
+                                          imgui.SliderFlags_.always_clamp)
         self._rect(imgui, f"alpha:{v}")
+        if imgui.is_item_hovered() and not imgui.is_item_active():
+            self._tooltip(imgui, f"opacity of {e.name or v}: drag left/right, Ctrl+click to type")
         if changed:
             actions.set_opacity(st, v, alpha)
         self._seal_if_released(imgui, st)
@@ -104,6 +123,8 @@ class ObjectsTab(Tab):
         imgui.set_next_item_width(-1)
         changed, name = imgui.input_text("##name", e.name)
         self._rect(imgui, f"name:{v}")
+        if imgui.is_item_hovered() and not imgui.is_item_active():
+            self._tooltip(imgui, f"{v}: {e.name}")   # the whole name: the cell cuts long ones
         if changed:
             actions.rename(st, v, name)
         self._seal_if_released(imgui, st)
@@ -129,6 +150,26 @@ class ObjectsTab(Tab):
         imgui.table_next_column()
         imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
         imgui.pop_id()
+
+    def _tooltip(self, imgui, text: str) -> None:
+        imgui.set_tooltip(text)
+        self.tooltip = text
+
+    def _no_objects_hint(self, imgui, st: ViewerState) -> None:
+        """A volume without labels: say what to do next instead of an empty table."""
+        if st.volume is None:
+            imgui.text_wrapped("Open a volume (File tab, or drop a file on the window).")
+            return
+        imgui.text_wrapped("No objects yet: this volume has no labels. Make some:")
+        for label, tab, name in (("Segment automatically", "Segment", "hint:segment"),
+                                 ("Grow from strokes (Edit tab)", "Edit", "hint:edit"),
+                                 ("Open a label file", "File", "hint:file")):
+            if tab not in self.panel.tabs:
+                continue
+            if imgui.button(label):
+                self.panel.tab = tab
+            self._rect(imgui, name)
+        imgui.text_disabled("or drop a label file (.nii.gz, .nrrd, .seg.nrrd) on the window")
 
     @staticmethod
     def _compact(st: ViewerState, value: int) -> int | None:

@@ -212,7 +212,7 @@ class SegmentTab(Tab):
             res = job.result
             labels = labels_from_array(np.asarray(res.labels), affine=st.volume.affine,
                                        spacing=st.volume.spacing, metadata={"source": "segmentation"})
-            actions.report(st, actions.replace_labels, labels, None, "segmentation")
+            actions.report(st, actions.replace_labels, labels, see_through_lut(labels), "segmentation")
             cb = getattr(res, "som_codebook", None)
             if cb is not None:
                 self._set_som(cb)
@@ -226,3 +226,29 @@ class SegmentTab(Tab):
             if tex is not None:
                 tex.release()
                 setattr(self, attr, None)
+
+
+#: opacity of the smallest and of the largest automatic class (see :func:`see_through_lut`)
+SMALL_CLASS_ALPHA = 0.6
+LARGE_CLASS_ALPHA = 0.04
+
+
+def see_through_lut(labels):
+    """Default look of automatic classes: the default colours, with opacities that let the
+    user see in.  At alpha 1.0 the outer shell (skin, fat: the largest classes) hid everything
+    inside; here the opacity falls with the class's size, from SMALL_CLASS_ALPHA for the
+    smallest class to LARGE_CLASS_ALPHA for the largest (log-scaled in between)."""
+    from tagcast.model.lut import LookupTable
+
+    lut = LookupTable.for_values(labels.values)
+    counts = np.asarray(labels.counts(), np.float64)[1:]
+    if not len(counts):
+        return lut
+    logs = np.log(np.maximum(counts, 1.0))
+    span = logs.max() - logs.min()
+    for v, lc in zip(labels.values[1:], logs):
+        t = (lc - logs.min()) / span if span > 0 else 0.0
+        alpha = SMALL_CLASS_ALPHA * (LARGE_CLASS_ALPHA / SMALL_CLASS_ALPHA) ** t
+        e = lut.entry(int(v))
+        lut.update(int(v), rgba=tuple(e.rgba[:3]) + (float(alpha),))
+    return lut

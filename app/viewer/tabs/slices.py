@@ -17,6 +17,7 @@ class SlicesTab(Tab):
     def __init__(self, panel):
         super().__init__(panel)
         self.plane_numbers: dict[str, int] = {}   # the number each plane slider shows
+        self.readout = ""                           # the crosshair line as last drawn
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         changed, v = imgui.checkbox("show slice views", st.show_slices)
@@ -55,7 +56,25 @@ class SlicesTab(Tab):
                     ijk = st.cursor.copy()
                     ijk[axis] = i - 1
                     actions.set_cursor(st, ijk)
-            if st.labels is not None:
-                c = int(st.labels.ids[tuple(st.cursor)])
-                imgui.text(f"crosshair voxel {tuple(int(x) for x in st.cursor)}: label "
-                           f"{int(st.labels.values[c]) if c else '-'}")
+            self.readout = crosshair_readout(st)
+            imgui.text_wrapped(self.readout)
+            self._rect(imgui, "readout")
+
+
+def crosshair_readout(st: ViewerState) -> str:
+    """The crosshair line: voxel, intensity (with units) and the object there by number and name,
+    e.g. ``voxel (20, 31, 12): 54 HU, label 18 right kidney``."""
+    ijk = tuple(int(x) for x in st.cursor)
+    value = st.volume.data[ijk]
+    units = str((st.volume.metadata or {}).get("units", "") or "")
+    text = f"voxel {ijk}: {float(value):g}{' ' + units if units else ''}"
+    if st.labels is not None:
+        c = int(st.labels.ids[ijk])
+        if c:
+            v = int(st.labels.values[c])
+            entry = st.lut.entries.get(v)
+            name = entry.name if entry is not None and entry.name else ""
+            text += f", label {v}" + (f" {name}" if name else "")
+        else:
+            text += ", no object"
+    return text
