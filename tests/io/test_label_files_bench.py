@@ -5,6 +5,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # runs a benchmark script (CI's lower-bound step leaves it out)
+
 REPO = Path(__file__).resolve().parents[2]
 
 
