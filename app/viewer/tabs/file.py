@@ -25,8 +25,8 @@ class FileTab(Tab):
                     fn = actions.open_volume if kind == "volume" else actions.open_labels
                     actions.report(st, fn, self.panel.paths[kind])
                 else:
-                    self.panel.open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.npy *.npz "
-                                                    "*.tif *.tiff *.dcm", "All files", "*"])
+                    self.panel.open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.mha *.mhd "
+                                                    "*.npy *.npz *.tif *.tiff *.dcm", "All files", "*"])
             self._rect(imgui, f"open_{kind}")
         imgui.text_disabled("empty path: a file dialog; or drop files on the window")
         if st.volume is not None:
