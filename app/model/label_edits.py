@@ -236,9 +236,13 @@ def islands(labels: np.ndarray, value: int, *, connectivity: int = 6):
     return box, rank[piece], sizes[order]
 
 
-def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = 6) -> LabelChange | None:
-    """Every piece of ``value`` but the largest becomes 0."""
-    box, pieces, sizes = islands(labels, value, connectivity=connectivity)
+def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = 6,
+                        found=None) -> LabelChange | None:
+    """Every piece of ``value`` but the largest becomes 0.
+
+    ``found``: what :func:`islands` returned for this array and value, if it was already
+    computed (the viewer runs that part on a thread); the same for the functions below."""
+    box, pieces, sizes = found or islands(labels, value, connectivity=connectivity)
     if box is None or len(sizes) < 2:
         return None
     before = labels[box].copy()
@@ -247,10 +251,10 @@ def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = 6
 
 
 def remove_small_islands(labels: np.ndarray, value: int, min_voxels: int, *,
-                         connectivity: int = 6) -> LabelChange | None:
+                         connectivity: int = 6, found=None) -> LabelChange | None:
     """Pieces of ``value`` with fewer than ``min_voxels`` voxels become 0."""
     min_voxels = _check_min_voxels(min_voxels)
-    box, pieces, sizes = islands(labels, value, connectivity=connectivity)
+    box, pieces, sizes = found or islands(labels, value, connectivity=connectivity)
     if box is None:
         return None
     small = np.concatenate([[False], sizes < min_voxels])
@@ -262,7 +266,7 @@ def remove_small_islands(labels: np.ndarray, value: int, min_voxels: int, *,
 
 
 def split_islands(labels: np.ndarray, value: int, new_values, *, min_voxels: int = 0,
-                  connectivity: int = 6) -> tuple[LabelChange | None, list[tuple[int, int]]]:
+                  connectivity: int = 6, found=None) -> tuple[LabelChange | None, list[tuple[int, int]]]:
     """Split object ``value`` into its pieces: the largest keeps ``value``, the next ones take
     ``new_values`` in turn (largest first), pieces under ``min_voxels`` become 0.
 
@@ -270,7 +274,7 @@ def split_islands(labels: np.ndarray, value: int, new_values, *, min_voxels: int
     beyond the first).  Returns ``(change, [(new value, voxels), …])``.
     """
     min_voxels = _check_min_voxels(min_voxels)
-    box, pieces, sizes = islands(labels, value, connectivity=connectivity)
+    box, pieces, sizes = found or islands(labels, value, connectivity=connectivity)
     if box is None:
         return None, []
     kept = [i for i, s in enumerate(sizes) if s >= min_voxels]

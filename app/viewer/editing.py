@@ -59,6 +59,7 @@ class EditorState:
     job: object = None                # grow_preview.GrowJob
     grower: object = None             # the incremental SeedGrower of this volume
     grower_key: object = None
+    islands_job: tuple | None = None  # (job, op, value, labels, labels_revision) while it runs
     volume_key: object = None         # id of the volume the layers belong to
     _stroke: dict | None = None
     _last: tuple | None = None        # last dab voxel of the open stroke
@@ -87,7 +88,10 @@ def editor(state: ViewerState) -> EditorState:
     if ed.volume_key != id(state.volume):
         if ed.job is not None and ed.job.running:
             ed.job.cancel()
+        if ed.islands_job is not None:
+            ed.islands_job[0].cancel()
         ed.seeds, ed.preview, ed.job, ed.grower, ed._stroke = None, None, None, None, None
+        ed.islands_job = None
         ed.volume_key = id(state.volume)
         ed.seeds_revision += 1
     return ed
@@ -496,19 +500,94 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
 
 
 # ---- islands ----------------------------------------------------------------------------------
-def split_islands(state: ViewerState, value: int) -> list[tuple[int, int]]:
+ISLAND_OPS = ("split", "keep_largest", "remove_small")
+BACKGROUND_VOXELS = 8_000_000   # objects this big find their pieces on a thread (~1 s and more)
+
+
+def split_islands(state: ViewerState, value: int, *, background: bool | None = None):
     """Split an object into its pieces: the largest keeps the value, each further piece of at
-    least ``min_voxels`` becomes a new object "NAME 2", "NAME 3"…, smaller pieces become 0."""
+    least ``min_voxels`` becomes a new object "NAME 2", "NAME 3"…, smaller pieces become 0.
+    Returns ``[(new value, voxels), …]``, or the job when it runs in the background."""
+    return islands_op(state, "split", value, background=background)
+
+
+def keep_largest(state: ViewerState, value: int, *, background: bool | None = None):
+    """Only the largest piece of the object stays."""
+    return islands_op(state, "keep_largest", value, background=background)
+
+
+def remove_small(state: ViewerState, value: int, *, background: bool | None = None):
+    """Pieces of the object under ``min_voxels`` voxels become 0."""
+    return islands_op(state, "remove_small", value, background=background)
+
+
+def islands_op(state: ViewerState, op: str, value: int, *, background: bool | None = None):
+    """Run an islands operation on object ``value``.  Finding the pieces (the connected-component
+    labelling) is the long part: for objects of ``BACKGROUND_VOXELS`` or more (or with
+    ``background=True``) it runs on a thread with Cancel, and :func:`poll_islands` applies the
+    result if the labels did not change meanwhile; otherwise it happens here and now."""
+    from tagcast.viewer.grow_preview import GrowJob
+
+    if op not in ISLAND_OPS:
+        raise TagcastError(f"unknown islands operation {op!r}; use one of {', '.join(ISLAND_OPS)}")
     value = label_value(value)
     lab, ed = _object_labels(state, value)
-    _, _, sizes = le.islands(lab.ids, lab.compact_of(value), connectivity=ed.connectivity)
-    n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
+    if ed.islands_job is not None and ed.islands_job[0].running:
+        raise TagcastError("an islands operation is still running; wait for it or cancel it")
+    c = lab.compact_of(value)
+    conn = ed.connectivity
+    if background is None:
+        background = int(state.object_stats().counts[c]) >= BACKGROUND_VOXELS
+    if not background:
+        return _apply_islands(state, op, value, le.islands(lab.ids, c, connectivity=conn))
+
+    def run(progress, cancel):
+        progress(0.05)
+        return le.islands(lab.ids, c, connectivity=conn)
+
+    job = GrowJob(run).start()
+    ed.islands_job = (job, op, value, lab, state.labels_revision)
+    state.status = f"finding the pieces of {value}..."
+    return job
+
+
+def poll_islands(state: ViewerState) -> bool:
+    """Every frame: apply a finished background islands operation (True when it did)."""
+    ed = state.editor
+    if ed is None or ed.islands_job is None or not ed.islands_job[0].done:
+        return False
+    job, op, value, lab, revision = ed.islands_job
+    ed.islands_job = None
+    if job.cancelled:
+        state.status = "islands cancelled"
+    elif job.error:
+        state.error = job.error
+    elif state.labels is not lab or state.labels_revision != revision:
+        state.status = "islands result dropped: the labels changed while it ran"
+    else:
+        _apply_islands(state, op, value, job.result)
+        return True
+    return False
+
+
+def _apply_islands(state: ViewerState, op: str, value: int, found):
+    lab, ed = state.labels, editor(state)
+    c = lab.compact_of(value)
     pending = _Pending(state)
+    if op == "keep_largest":
+        pending.add(le.keep_largest_island(lab.ids, c, found=found))
+        pending.commit(f"keep the largest piece of {value}")
+        return None
+    if op == "remove_small":
+        pending.add(le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found))
+        pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
+        return None
+    sizes = found[2]
+    n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
     top = max([int(v) for v in lab.values] + list(state.lut.entries))
     new_values = list(range(top + 1, top + 1 + n_new))
     new_compact = [_add_value(state, v) for v in new_values]   # appended: no ID rewrite
-    change, made = le.split_islands(lab.ids, lab.compact_of(value), new_compact,
-                                    min_voxels=ed.min_voxels, connectivity=ed.connectivity)
+    change, made = le.split_islands(lab.ids, c, new_compact, min_voxels=ed.min_voxels, found=found)
     pending.add(change)
     base = _lut_row(state, value)
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
@@ -516,25 +595,6 @@ def split_islands(state: ViewerState, value: int) -> list[tuple[int, int]]:
     pending.commit(f"split {value} into islands")
     state.status = f"{base.name}: {1 + len(made)} pieces kept" if sizes.size else ""
     return [(v, n) for v, (_, n) in zip(new_values, made)]
-
-
-def keep_largest(state: ViewerState, value: int) -> None:
-    """Only the largest piece of the object stays."""
-    value = label_value(value)
-    lab, ed = _object_labels(state, value)
-    pending = _Pending(state)
-    pending.add(le.keep_largest_island(lab.ids, lab.compact_of(value), connectivity=ed.connectivity))
-    pending.commit(f"keep the largest piece of {value}")
-
-
-def remove_small(state: ViewerState, value: int) -> None:
-    """Pieces of the object under ``min_voxels`` voxels become 0."""
-    value = label_value(value)
-    lab, ed = _object_labels(state, value)
-    pending = _Pending(state)
-    pending.add(le.remove_small_islands(lab.ids, lab.compact_of(value), ed.min_voxels,
-                                        connectivity=ed.connectivity))
-    pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
 
 
 def island_click(state: ViewerState, ijk) -> bool:

@@ -530,3 +530,46 @@ def test_a_paint_error_is_a_popup_not_a_crash(ui):
     x, y = _slice_xy(ui, "axial", (24, 24, 20))
     ui.click(x, y)
     assert st.error and "choose the object" in st.error
+
+
+def test_big_islands_run_in_the_background_and_cancel(state):
+    _two_piece_scene(state)
+    editing.editor(state).min_voxels = 2
+    before = _snap(state)
+    job = editing.split_islands(state, 3, background=True)
+    assert job.wait(10)
+    assert editing.poll_islands(state)
+    assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
+    actions.undo(state)
+    assert (_file(state) == before[0]).all()
+    job = editing.keep_largest(state, 3, background=True)
+    job.cancel()
+    job.wait(10)
+    assert not editing.poll_islands(state) and (_file(state) == before[0]).all()
+    # an edit while it runs: the result is dropped, not applied to other labels
+    job = editing.keep_largest(state, 3, background=True)
+    job.wait(10)
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.paint_stroke(state, [(47, 0, 0)])
+    assert not editing.poll_islands(state) and "dropped" in state.status
+    assert (_file(state) == 3).sum() == (before[0] == 3).sum()
+
+
+def test_a_new_volume_clears_the_seed_layer(state):
+    _seed(state, 7, (30, 30, 24))
+    assert editing.editor(state).seeds is not None
+    actions.load_scene(state, *synthetic_scene())
+    assert editing.editor(state).seeds is None and not grow_preview.active(state)
+
+
+def test_editor_bench_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, str(repo / "benchmarks" / "editor_bench.py"), "--n", "48"],
+                         capture_output=True, text=True, timeout=240, cwd=repo)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "stroke, 20 dabs r=5 mm" in out.stdout and "undo memory of the stroke" in out.stdout

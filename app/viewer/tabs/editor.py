@@ -28,9 +28,10 @@ class EditTab(Tab):
         self.state: ViewerState | None = None
 
     def busy(self) -> bool:
-        """Whether a grow runs (the window keeps drawing to show its progress)."""
+        """Whether a grow or an islands job runs (the window keeps drawing to show progress)."""
         ed = self.state.editor if self.state is not None else None
-        return ed is not None and ed.job is not None and ed.job.running
+        return ed is not None and ((ed.job is not None and ed.job.running)
+                                   or ed.islands_job is not None)
 
     # ---- drawing ---------------------------------------------------------------------------
     def draw(self, imgui, st: ViewerState, frame) -> None:
@@ -196,6 +197,13 @@ class EditTab(Tab):
             actions.report(st, editing.remove_small, ed.value)
         self._rect(imgui, "edit:remove_small")
         imgui.end_disabled()
+        if ed.islands_job is not None:
+            job = ed.islands_job[0]
+            imgui.progress_bar(job.fraction, imgui.ImVec2(-90, 0), "finding the pieces")
+            imgui.same_line()
+            if imgui.button("Cancel##islands"):
+                job.cancel()
+            self._rect(imgui, "edit:cancel_islands")
         imgui.text("click (Islands tool):")
         for what in editing.ISLAND_CLICK:
             imgui.same_line()
@@ -230,6 +238,7 @@ class EditTab(Tab):
         if ed is None:
             return
         grow_preview.poll(st)
+        editing.poll_islands(st)
         job = ed.job
         if (ed.live and ed.preview is not None and job is not None and job.done
                 and ed._stroke is None and job.seeds_revision != ed.seeds_revision
