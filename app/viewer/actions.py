@@ -440,7 +440,7 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
 
 def open_path(state: ViewerState, path) -> None:
     """Open whatever was dropped on the window: a LUT (by suffix), labels for the current volume
-    (an integer file on the same grid), or a new volume."""
+    (a .seg.nrrd or mask folder, or an integer file on the same grid), or a new volume."""
     p = str(path)
     low = p.lower()
     if low.endswith(LUT_SUFFIXES):
@@ -451,9 +451,10 @@ def open_path(state: ViewerState, path) -> None:
     vol = load_volume(p)
     same_file = state.volume is not None and state.volume.path is not None and \
         os.path.abspath(state.volume.path) == os.path.abspath(p)
+    label_format = vol.metadata.get("lut") is not None  # a .seg.nrrd or a mask folder
     if (state.volume is not None and not same_file and not vol.is_2d
-            and vol.data.shape == state.volume.data.shape
-            and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)):
+            and (label_format or (vol.data.shape == state.volume.data.shape
+                                  and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)))):
         open_labels(state, p)
         return
     load_scene(state, vol)

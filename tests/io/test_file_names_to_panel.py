@@ -120,3 +120,27 @@ def test_render_draws_the_seg_nrrd_colours_and_an_explicit_lut_wins(tmp_path, ca
     assert g > 100 and r < 30 and b < 30
     r, g, b = centre_rgb(["--lut", str(red)], "lut.png")
     assert r > 100 and g < 30 and b < 30
+
+
+def test_dropping_a_cropped_seg_nrrd_opens_it_as_labels_on_the_volume(tmp_path):
+    """Slicer may save a segmentation cropped to its segments: a drop still means labels."""
+    import nrrd
+
+    ct, _ = _scene(tmp_path)
+    crop = np.zeros((3, 3, 2), np.uint8)
+    crop[1, 1, :] = 1
+    lps = np.diag([-1.0, -1.0, 1.0, 1.0]) @ AFFINE
+    origin = lps[:3, 3] + lps[:3, :3] @ [4, 3, 2]
+    header = {"space": "left-posterior-superior", "space directions": lps[:3, :3].T,
+              "space origin": origin, "kinds": ["domain"] * 3, "Segment0_ID": "s1",
+              "Segment0_Name": "nodule", "Segment0_Color": "0.1 0.9 0.1", "Segment0_LabelValue": "1",
+              "Segment0_Layer": "0", "Segment0_Extent": "1 1 1 1 0 1",
+              "Segmentation_ReferenceImageExtentOffset": "4 3 2"}
+    path = tmp_path / "nodule.seg.nrrd"
+    nrrd.write(str(path), crop, header, index_order="F")
+    state = ViewerState()
+    actions.open_volume(state, ct)
+    actions.open_path(state, path)
+    assert state.volume.path.endswith("ct.nii.gz")             # the scene stays
+    assert state.lut.entry(1).name == "nodule"
+    assert np.argwhere(state.labels.original() == 1).tolist() == [[5, 4, 2], [5, 4, 3]]
