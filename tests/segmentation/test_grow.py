@@ -149,3 +149,20 @@ def test_docstring_examples():
 
     result = doctest.testmod(grow, extraglobs={"np": np})
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_grow_bench_quick_prints_its_tables(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, str(repo / "benchmarks" / "grow_bench.py"), "--quick",
+                          "--no-random-walker", "--json", str(tmp_path / "g.json")],
+                         capture_output=True, text=True, timeout=300, cwd=repo)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| 3D nuclei | geodesic |" in out.stdout and "| 48³ |" in out.stdout
+    figures = json.loads((tmp_path / "g.json").read_text())
+    assert {r["method"] for r in figures["quality"]} == {"geodesic", "growcut", "watershed"}
+    assert figures["timing"]["regrow_incremental"] is True
