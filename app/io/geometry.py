@@ -39,16 +39,20 @@ def to_canonical(data: np.ndarray, affine: np.ndarray) -> tuple[np.ndarray, np.n
 
     Follows nibabel's ``as_closest_canonical``: the closest axis permutation and flips, never a
     resampling, so an oblique scan keeps its (now diagonal-dominant) rotation in the affine.
-    In-memory data comes back C-contiguous.  Memory-mapped data comes back as a *view* of the
-    file (transposes and flips copy nothing), so a big volume is never copied whole; it may be
-    non-contiguous (NIfTI data, x fastest, is Fortran-ordered) — consumers that need a layout
-    ask for it (see :func:`c_order_view`).
+    Memory-mapped data comes back as a *view* of the file (transposes and flips copy nothing),
+    so a big volume is never copied whole; it may be non-contiguous (NIfTI data, x fastest, is
+    Fortran-ordered) — consumers that need a layout ask for it (see :func:`c_order_view`).
+    In-memory data comes back C- or Fortran-contiguous (a flipped view is copied once).
     """
     from tagcast.model.volume import file_mapping
 
     aff = np.asarray(affine, float)
     ornt = _ornt.io_orientation(aff)
-    keep = (lambda a: a) if file_mapping(data) is not None else np.ascontiguousarray
+    # a contiguous view (C, or Fortran as a zarr read transposed to x, y, z gives) is kept as is
+    def keep(a):
+        if file_mapping(data) is not None or a.flags.c_contiguous or a.flags.f_contiguous:
+            return a
+        return np.ascontiguousarray(a)
     if np.array_equal(ornt, [[0, 1], [1, 1], [2, 1]]):
         return keep(data), aff.copy()
     out = _ornt.apply_orientation(data, ornt)

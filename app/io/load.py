@@ -17,7 +17,7 @@ from tagcast.model.volume import Volume
 from tagcast.io.geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
 from tagcast.io.validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
 
-SUPPORTED = ("NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), 3D Slicer segmentations (.seg.nrrd), "
+SUPPORTED = ("NIfTI (.nii, .nii.gz), OME-Zarr and zarr folders, NRRD (.nrrd, .nhdr), 3D Slicer segmentations (.seg.nrrd), "
              "MetaImage (.mha, .mhd), DICOM (a series folder or a .dcm file), a folder of "
              "per-structure NIfTI masks (labels), TIFF (.tif, .tiff), NumPy (.npy, .npz), PNG/JPEG/BMP")
 _SUFFIX_FORMAT = {".nii": "nifti", ".nii.gz": "nifti", ".nrrd": "nrrd", ".nhdr": "nrrd",
@@ -32,6 +32,10 @@ def detect_format(path: Path) -> str:
     "tiff", "numpy", "image"."""
     if path.is_dir():
         from tagcast.io.mask_folder import is_mask_folder
+        from tagcast.io.zarr_io import is_zarr_folder
+
+        if is_zarr_folder(path):
+            return "zarr"
 
         return "mask-folder" if is_mask_folder(path) else "dicom-folder"
     name = path.name.lower()
@@ -55,15 +59,23 @@ def detect_format(path: Path) -> str:
     raise TagcastError(f"unrecognised file type; tagcast reads {SUPPORTED}", path=path)
 
 
-def read_raw(path, *, series_uid: str | None = None) -> RawImage:
-    """Read any supported file into a :class:`RawImage` (file axis order, RAS affine)."""
+def read_raw(path, *, series_uid: str | None = None, level: int = 0) -> RawImage:
+    """Read any supported file into a :class:`RawImage` (file axis order, RAS affine).
+
+    ``level`` picks a resolution level of a multiscale OME-Zarr image (0 = full resolution)."""
     with quiet_libraries():
-        return _read_raw(path, series_uid)
+        return _read_raw(path, series_uid, level)
 
 
-def _read_raw(path, series_uid: str | None) -> RawImage:
+def _read_raw(path, series_uid: str | None, level: int = 0) -> RawImage:
     p = check_path(path)
     fmt = detect_format(p)
+    if level and fmt != "zarr":
+        raise TagcastError(f"resolution level {level} asked for, but only OME-Zarr images have "
+                           "levels", path=p)
+    if fmt == "zarr":
+        from tagcast.io.zarr_io import read as read_zarr
+        return read_zarr(p, level=level)
     if series_uid is not None and fmt not in ("dicom-folder", "dicom"):
         raise TagcastError("a SeriesInstanceUID only applies to DICOM folders", path=p)
     if fmt == "dicom-folder":
@@ -95,7 +107,7 @@ def _read_raw(path, series_uid: str | None) -> RawImage:
     return read(p)
 
 
-def load_volume(path, *, series_uid: str | None = None) -> Volume:
+def load_volume(path, *, series_uid: str | None = None, level: int = 0) -> Volume:
     """Load a 3D volume (RAS+, x-y-z axes) or a 2D image from any supported format.
 
     Integer data keeps its dtype (after any DICOM/NIfTI rescale that stays integral); float data
@@ -106,7 +118,7 @@ def load_volume(path, *, series_uid: str | None = None) -> Volume:
     >>> vol.data.shape, vol.spacing, vol.source_orientation  # doctest: +SKIP
     ((512, 512, 120), (0.7, 0.7, 2.5), 'LPS')
     """
-    raw = read_raw(path, series_uid=series_uid)
+    raw = read_raw(path, series_uid=series_uid, level=level)
     p = Path(path)
     data = raw.data
     if raw.is_2d:
@@ -132,13 +144,13 @@ def load_volume(path, *, series_uid: str | None = None) -> Volume:
                   source_orientation=source, path=str(p), metadata=meta)
 
 
-def load_labels(path, *, like: Volume | None = None) -> LabelVolume:
+def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVolume:
     """Load integer labels on the grid of ``like`` (shape and affine must agree).
 
     Any integer dtype (and floats with integral values) is accepted and mapped to compact IDs by
     :func:`tagcast.model.labels.labels_from_array`; ``metadata["source_dtype"]`` keeps the file's dtype.
     """
-    raw = read_raw(path)
+    raw = read_raw(path, level=level)
     p = Path(path)
     data = np.asarray(raw.data)
     source_dtype = str(raw.metadata.get("source_dtype", data.dtype))

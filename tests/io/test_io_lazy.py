@@ -57,7 +57,7 @@ def test_edits_of_a_mapped_volume_stay_in_memory_and_survive_page_release(ras_ni
 def test_gz_nifti_is_read_into_memory(tmp_path):
     data = np.arange(60, dtype=np.int16).reshape(3, 4, 5)
     vol = load_volume(_nifti(tmp_path / "a.nii.gz", data, np.eye(4)))
-    assert file_mapping(vol.data) is None and vol.data.flags.c_contiguous
+    assert file_mapping(vol.data) is None and (vol.data.flags.c_contiguous or vol.data.flags.f_contiguous)
 
 
 def test_npy_is_mapped(tmp_path):

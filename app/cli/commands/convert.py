@@ -1,0 +1,131 @@
+"""`tagcast convert` — write a volume (and its labels) as an OME-Zarr multiscale image.
+
+``tagcast convert IN [--labels L] -o OUT.ome.zarr [--chunks 128] [--levels N] [--force]``
+
+IN is anything tagcast reads (an uncompressed NIfTI is memory-mapped, so the volume is written
+chunk by chunk, never held whole).  OUT is an OME-Zarr (NGFF 0.5, zarr v3) folder: the image's
+levels (intensity averaged 2×2×2 per level), axes z, y, x in millimetres with each level's scale
+and translation from the volume's geometry, and with labels a ``labels/labels`` image (levels by
+the rarest-present rule, never averaged; ``image-label`` colours and names from the label file
+or ``--lut``).  Progress goes to stderr.  OUT is written into a temporary folder beside it and
+renamed when complete, so an interrupted run leaves no half-written OUT; an existing OUT is
+replaced only with ``--force``.  Needs the optional zarr support (``pip install 'tagcast[zarr]'``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from tagcast.errors import TagcastError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("convert", help="write a volume (+ labels) as an OME-Zarr multiscale image",
+                       description="Convert a volume and optional labels to an OME-Zarr "
+                       "multiscale image (NGFF 0.5) with a labels group.")
+    p.add_argument("path", metavar="IN", help="volume file or folder (any format tagcast reads)")
+    p.add_argument("--labels", metavar="L", help="label file on the same grid as IN")
+    p.add_argument("--lut", metavar="FILE", help="names and colours for the labels (any LUT tagcast reads)")
+    p.add_argument("-o", "--output", metavar="OUT.ome.zarr", required=True, help="output folder")
+    p.add_argument("--chunks", type=int, default=128, metavar="N", help="chunk edge in voxels (default 128)")
+    p.add_argument("--levels", type=int, default=None, metavar="N",
+                   help="number of resolution levels (default: halve until the volume is ~64 voxels)")
+    p.add_argument("--force", action="store_true", help="replace OUT if it exists")
+    p.set_defaults(func=run)
+
+
+def check_output(out: Path, *, force: bool) -> None:
+    """Refuse a bad OUT before any work starts."""
+    if not out.name.lower().endswith(".zarr"):
+        raise TagcastError(f"{out}: the output must be a .ome.zarr (or .zarr) folder")
+    if out.exists() and not force:
+        raise TagcastError(f"{out} exists; pass --force to replace it")
+    if out.exists() and not out.is_dir():
+        raise TagcastError(f"{out} exists and is a file, not a zarr folder; remove it first")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise TagcastError(f"{parent}: the output folder does not exist")
+    if not os.access(parent, os.W_OK):
+        raise TagcastError(f"{parent}: cannot write there (permission denied)")
+
+
+def run(args) -> int:
+    """Load IN (+ labels), write OUT atomically; returns 0 (errors are TagcastError)."""
+    from tagcast.io.zarr_io import _zarr
+
+    out = Path(args.output)
+    check_output(out, force=args.force)
+    if not 8 <= args.chunks <= 1024:
+        raise TagcastError(f"--chunks {args.chunks}: give a chunk edge of 8..1024 voxels")
+    if args.levels is not None and not 1 <= args.levels <= 12:
+        raise TagcastError(f"--levels {args.levels}: give 1..12 levels")
+    _zarr()  # the clean "pip install 'tagcast[zarr]'" error before loading anything
+    from tagcast.io import load_labels, load_volume
+
+    vol = load_volume(args.path)
+    if vol.is_2d:
+        raise TagcastError(f"{args.path}: is a 2D image; convert needs a 3D volume")
+    labels = load_labels(args.labels, like=vol) if args.labels else _labels_inside(args.path, vol)
+    lut = None
+    if labels is not None:
+        from tagcast.model.lut import LookupTable
+
+        if args.lut:
+            from tagcast.model.lut_files import load_lut_arg
+
+            lut = load_lut_arg(args.lut, labels.values)
+        else:
+            lut = LookupTable.for_labels(labels)
+    for obj in (vol, labels):
+        for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
+            sys.stderr.write(f"tagcast: warning: {warning}\n")
+    write_atomically(out, vol, labels, lut=lut, chunks=args.chunks, n_levels=args.levels,
+                     force=args.force)
+    from tagcast.io.zarr_io import level_count
+
+    shapes = level_count(out)
+    sys.stdout.write(f"wrote {out}: {len(shapes)} level{'s' if len(shapes) > 1 else ''} "
+                     f"({', '.join('×'.join(map(str, s)) for s in shapes)})"
+                     + (f", labels/labels with {labels.n_ids - 1} label values" if labels is not None else "")
+                     + "\n")
+    return 0
+
+
+def _labels_inside(path, vol):
+    """The first label image of an OME-Zarr IN (its labels/ group), else None."""
+    from tagcast.io.load import detect_format
+
+    if detect_format(Path(path)) != "zarr":
+        return None
+    from tagcast.io import load_labels
+    from tagcast.io.zarr_io import labels_path
+
+    lp = labels_path(path)
+    return None if lp is None else load_labels(lp, like=vol)
+
+
+def write_atomically(out: Path, vol, labels, *, lut, chunks: int, n_levels, force: bool) -> None:
+    """Write into ``.OUT.partial-PID`` beside OUT, then rename it into place."""
+    from dask.diagnostics import ProgressBar
+
+    from tagcast.io.zarr_io import write_ome_zarr
+
+    tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    try:
+        write_ome_zarr(tmp, vol, labels, lut=lut, chunks=chunks, n_levels=n_levels,
+                       progress=lambda: ProgressBar(out=sys.stderr, minimum=1.0))
+        if out.exists() and force:
+            old = out.with_name(f".{out.name}.old-{os.getpid()}")
+            os.replace(out, old)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
