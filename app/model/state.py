@@ -32,6 +32,27 @@ SLICE_AXES = ("axial", "coronal", "sagittal")  # fixed array axis: 2 (z), 1 (y),
 
 
 # ---- undo / redo -------------------------------------------------------------------------------
+def return_freed_memory() -> None:
+    """Hand memory freed by dropped label arrays back to the system (glibc ``malloc_trim``).
+
+    Measured: after 200 label replacements at 96³ and a new scene, every array was freed but RSS
+    stayed +171 MB (glibc keeps freed heap pages); after ``malloc_trim(0)`` it was back to the
+    start.  A no-op where there is no glibc."""
+    global _malloc_trim
+    if _malloc_trim is None:
+        try:
+            import ctypes
+
+            _malloc_trim = ctypes.CDLL("libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _malloc_trim = False
+    if _malloc_trim:
+        _malloc_trim(0)
+
+
+_malloc_trim = None
+
+
 @dataclass
 class Edit:
     """One undoable step.
@@ -62,7 +83,7 @@ class History:
     #: estimated bytes of one LUT entry in a kept copy (measured: ~0.5 kB per LutEntry deep copy)
     LUT_ENTRY_BYTES = 512
 
-    def __init__(self, limit: int = 200, max_bytes: int = 512 * 2**20):
+    def __init__(self, limit: int = 200, max_bytes: int = 256 * 2**20):
         self.limit = limit
         self.max_bytes = int(max_bytes)
         self.undo_stack: list[Edit] = []
@@ -93,6 +114,7 @@ class History:
             del self.undo_stack[0]
             dropped += 1
         if dropped:
+            return_freed_memory()
             self.dropped += dropped
             self.drop_note = (f"undo history full: the {self.dropped} oldest step"
                               f"{'s' if self.dropped != 1 else ''} can no longer be undone "
@@ -130,11 +152,14 @@ class History:
         return bool(self.redo_stack)
 
     def clear(self) -> None:
+        had_labels = any(e.kind == "labels" for e in (*self.undo_stack, *self.redo_stack))
         self.undo_stack.clear()
         self.redo_stack.clear()
         self._sealed = True
         self.dropped = 0
         self.drop_note = ""
+        if had_labels:
+            return_freed_memory()
 
 
 # ---- recent files ------------------------------------------------------------------------------
