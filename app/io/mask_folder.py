@@ -120,7 +120,10 @@ def _label_values(names: list[str]) -> list[int]:
 
 
 def _check_grid(raw: RawImage, path: Path, shape, affine, first: Path) -> None:
-    if raw.data.ndim != 3 or not grids_match(raw.data.shape, raw.affine, shape, affine):
+    if raw.data.ndim != 3:
+        raise TagcastError(f"is not a 3D mask (shape {_fmt(raw.data.shape)}); a mask folder holds "
+                           "one 3D binary NIfTI per structure", path=path)
+    if not grids_match(raw.data.shape, raw.affine, shape, affine):
         raise TagcastError(
             f"is on a different grid from {first.name} (shape {_fmt(raw.data.shape)} affine "
             f"{format_affine(raw.affine)} vs {_fmt(shape)} {format_affine(affine)}); every mask "

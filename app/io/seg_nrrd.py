@@ -13,9 +13,9 @@ voxels inside it belong to the segment), ``_Tags`` ("key:value|key:value|"),
 grid; the file's ``space origin`` is already that voxel's position).  Segments are numbered
 0, 1, 2 … without gaps, as Slicer reads them.
 
-Reading merges the layers into one label volume.  One layer keeps the segments' label values as
-the file values; several layers whose (layer, label value) pairs would collide are numbered 1…N
-in segment order.  A voxel claimed by two segments is an error that names the segments and the
+Reading merges the layers into one label volume.  The segments' label values become the file
+values when they are distinct (always so in one layer); when layers reuse values (each layer
+1, 2, … as Slicer writes them) the segments are numbered 1…N in segment order instead.  A voxel claimed by two segments is an error that names the segments and the
 voxel count (tagcast shows one object per voxel).  Names and colours go to
 ``metadata["lut"]`` (a :class:`~tagcast.model.lut.LookupTable`), the table the viewer shows.
 
@@ -228,10 +228,9 @@ def merge_layers(layers: np.ndarray, segments: list[Segment], path=None):
         names = [s.name for s in segments if (s.layer, s.label_value) == dup]
         raise TagcastError(f"segments {_quoted(names)} share label value {dup[1]} in layer {dup[0]}",
                            path=path)
-    single = len({s.layer for s in segments}) == 1
-    values = [s.label_value if single else i + 1 for i, s in enumerate(segments)]
-    if single and any(v == 0 for v in values):
-        values = [i + 1 for i in range(len(segments))]
+    values = [s.label_value for s in segments]
+    if len(set(values)) != len(values) or 0 in values:  # values repeat across layers: renumber
+        values = list(range(1, len(segments) + 1))
     dtype = np.result_type(np.min_scalar_type(max(values)), np.min_scalar_type(min(values)))
     used = sorted({s.layer for s in segments})
     if len(used) == 1 and n_layers == 1:  # the usual file: one layer, nothing to merge

@@ -121,6 +121,15 @@ def test_overlapping_masks_name_both_structures_and_the_voxel_count(tmp_path):
         load_labels(folder)
 
 
+def test_a_4d_file_in_the_folder_is_refused(tmp_path):
+    folder = tmp_path / "masks"
+    folder.mkdir()
+    _save(folder / "liver.nii.gz", _mask(np.s_[0:2, 0:2, 0:2]))
+    _save(folder / "series.nii.gz", np.zeros(SHAPE + (2,), np.uint8))
+    with pytest.raises(TagcastError, match=r"series\.nii\.gz: is not a 3D mask \(shape 9×8×5×2\)"):
+        load_labels(folder)
+
+
 def test_a_multilabel_file_in_the_folder_is_refused(tmp_path):
     folder = tmp_path / "masks"
     folder.mkdir()

@@ -205,6 +205,16 @@ def test_two_layers_that_do_not_overlap_read_as_one_label_volume(tmp_path):
     assert (got == 1).sum() == 8 and (got == 2).sum() == 8
 
 
+def test_distinct_label_values_across_layers_are_kept(tmp_path):
+    layers = np.zeros((2, 8, 7, 6), np.uint8)
+    layers[0, 1:3, 1:3, 1:3] = 5
+    layers[1, 5:7, 5:7, 4:6] = 1
+    fields = {**_segment(0, "liver", 5, 0), **_segment(1, "spleen", 1, 1)}
+    labels = load_labels(_write_raw(tmp_path / "kept.seg.nrrd", layers, fields))
+    assert labels.values.tolist() == [0, 1, 5]
+    assert labels.metadata["lut"].entry(5).name == "liver"
+
+
 def test_overlap_across_layers_names_both_segments_and_counts_voxels(tmp_path):
     layers = np.zeros((2, 8, 7, 6), np.uint8)
     layers[0, 0:4, 0:4, 0:2] = 1
