@@ -306,3 +306,27 @@ def test_viewer_model_survives_random_actions_with_frames(gl_ctx):
         max_examples=examples, stateful_step_count=40, deadline=None, derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
         database=None, phases=_phases()))
+
+
+def test_frames_of_an_empty_viewer_and_of_the_default_transfer_function(gl_ctx):
+    """HeadlessUI(ViewerState()).frame() with no scene raised TypeError in _settings_key on
+    every frame (transfer_function=None, the RenderSettings default); so did a scene whose
+    settings were reset to it."""
+    pytest.importorskip("imgui_bundle")
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    empty = ViewerState()
+    with HeadlessUI(empty, (320, 200), ctx=gl_ctx) as ui:
+        for _ in range(3):
+            rgba = ui.frame()
+            assert empty.error is None and rgba.shape == (200, 320, 4)
+    st_ = ViewerState()
+    actions.load_scene(st_, *_scene())
+    st_.settings = st_.settings.replace(transfer_function=None, context=True)
+    with HeadlessUI(st_, (320, 200), ctx=gl_ctx) as ui:
+        first = ui.frame()
+        assert st_.error is None
+        assert ui.frame_ui.renders == 1
+        # the 3D view (left of the panel) drew the scene: not a uniform background
+        view = first[: 130, : 100, :3].reshape(-1, 3)
+        assert len(np.unique(view, axis=0)) > 1
