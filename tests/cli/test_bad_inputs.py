@@ -307,3 +307,34 @@ def test_segment_into_a_read_only_folder_is_refused_before_the_work(tmp_path):
         folder.chmod(0o755)
     assert proc.returncode == 2 and "cannot write in" in proc.stderr
     assert "segment:" not in proc.stderr  # no phase ran
+
+
+def _read_only_mount_works(folder: Path) -> bool:
+    if shutil.which("unshare") is None:
+        return False
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", f"mount --bind '{folder}' '{folder}' && "
+                            f"mount -o remount,ro,bind '{folder}' && ! touch '{folder}/probe'"],
+                           capture_output=True, timeout=30)
+    return probe.returncode == 0
+
+
+@pytest.mark.parametrize("command", ["segment", "render"])
+def test_output_on_a_read_only_file_system_is_a_clean_error(tmp_path, command):
+    """EROFS: OSError escaped from the atomic writer's clean-up (atomic.py:36)."""
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if not _read_only_mount_works(ro):
+        pytest.skip("needs 'unshare -m' and bind mounts (root in a mount namespace) for a read-only folder")
+    image = tmp_path / "scan.npy"
+    np.save(image, np.zeros((8, 8, 8), np.float32))
+    argv = {"segment": ["segment", str(image), "-o", str(ro / "l.nii.gz")],
+            "render": ["render", "--demo", "--demo-size", "16", "-o", str(ro / "x.png")]}[command]
+    cli = " ".join(f"'{a}'" for a in [sys.executable, "-m", "tagcast", *argv])
+    proc = subprocess.run(["unshare", "-m", "sh", "-c", f"mount --bind '{ro}' '{ro}' && "
+                           f"mount -o remount,ro,bind '{ro}' && cd '{REPO}' && exec {cli}"],
+                          capture_output=True, text=True, timeout=300)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("tagcast: error: "), proc.stderr[-2000:]
+    assert "read-only" in lines[0] and "Traceback" not in proc.stderr
+    assert "segment:" not in proc.stderr  # refused before any work
