@@ -335,8 +335,7 @@ def restore_region(state: ViewerState, side: RegionSide) -> None:
 
     if side.layer == "seeds":
         ed = editor(state)
-        if ed.seeds is None:
-            ed.seeds = np.zeros(state.volume.data.shape[:3], np.int32)
+        _seed_layer(state, int(side.block.max(initial=0)))
         ed.seeds[side.box] = side.block
         ed.seeds_revision += 1
         return
@@ -349,6 +348,18 @@ def restore_region(state: ViewerState, side: RegionSide) -> None:
     _apply_lut(state, side.lut)
     state.selection &= set(state.object_values())
     _bump(state, None if full else side.box)
+
+
+def _seed_layer(state: ViewerState, value: int) -> np.ndarray:
+    """The seed layer, made (int16: half the memory of int32, 256 MB at 512³) or widened so it
+    holds label ``value``."""
+    ed = editor(state)
+    if ed.seeds is None:
+        ed.seeds = np.zeros(state.volume.data.shape[:3], np.int16)
+    if not np.iinfo(ed.seeds.dtype).min <= int(value) <= np.iinfo(ed.seeds.dtype).max:
+        ed.seeds = ed.seeds.astype(np.int64 if abs(int(value)) >= 2**31 else np.int32)
+        ed.seeds_revision += 1
+    return ed.seeds
 
 
 # ---- brush strokes ----------------------------------------------------------------------------
@@ -368,8 +379,7 @@ def begin_stroke(state: ViewerState) -> None:
     if ed.tool == "seeds":
         if ed.seed_value is None:
             raise TagcastError("choose the object the seeds are for (or Background) first")
-        if ed.seeds is None:
-            ed.seeds = np.zeros(state.volume.data.shape[:3], np.int32)
+        _seed_layer(state, ed.seed_value)
     pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
     if ed.tool == "paint":
         _add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
@@ -558,7 +568,7 @@ def poll_islands(state: ViewerState) -> bool:
         return False
     job, op, value, lab, revision = ed.islands_job
     ed.islands_job = None
-    if job.cancelled:
+    if job.stopped:
         state.status = "islands cancelled"
     elif job.error:
         state.error = job.error

@@ -77,6 +77,12 @@ class GrowJob:
         self._cancel.set()
 
     @property
+    def stopped(self) -> bool:
+        """Cancelled — also when Cancel came after the work finished but before its result was
+        taken (the result is dropped then too)."""
+        return self.cancelled or self._cancel.is_set()
+
+    @property
     def done(self) -> bool:
         return self.finished is not None
 
@@ -139,7 +145,14 @@ def grow_inputs(state: ViewerState):
     if np.any(seeds == BACKGROUND_SEED):
         background = top + 1
         out[seeds == BACKGROUND_SEED] = background
-    return out, background, (None if base is None else base.original())
+    labels = None
+    if base is not None and len(base.values) > 1:
+        from tagcast.io.writers import smallest_int_dtype
+
+        # file values in the smallest dtype (original() gives int64 for editor-made labels)
+        dtype = smallest_int_dtype(int(base.values.min()), int(base.values.max()))
+        labels = base.values.astype(dtype)[base.ids]
+    return out, background, labels
 
 
 def start(state: ViewerState, *, factory=None) -> GrowJob:
@@ -150,7 +163,10 @@ def start(state: ViewerState, *, factory=None) -> GrowJob:
     if state.volume is None:
         raise TagcastError("open a volume before growing")
     if ed.job is not None and ed.job.running:
+        # one grower, one thread: the old run stops at its next cancel check (≤ 1 s) first
         ed.job.cancel()
+        if not ed.job.wait(5.0):
+            raise TagcastError("the previous grow does not stop; try again in a moment")
     seeds, background, labels = grow_inputs(state)
     grower = _grower(state, factory)
 
@@ -179,7 +195,7 @@ def poll(state: ViewerState) -> bool:
     if job.error:
         state.error = job.error
         return False
-    if job.cancelled or job.result is None:
+    if job.stopped or job.result is None:
         state.status = "grow cancelled"
         return False
     _show(state, np.asarray(job.result))
