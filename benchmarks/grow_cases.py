@@ -76,7 +76,7 @@ def touching_case(n=64, seed=1):
     return img, truth, (1.0, 1.0, 1.0), None
 
 
-def lesion_case(n=64, seed=2):
+def lesion_case(n=64, seed=2, noise=10.0):
     """A lesion (mean 130) inside an organ (mean 100) in a darker body (40), noise 10."""
     rng = np.random.default_rng(seed)
     shape = (n, n, n)
@@ -84,7 +84,7 @@ def lesion_case(n=64, seed=2):
     lesion = _ball(shape, (n // 2 + n // 10, n // 2, n // 2), n * 0.12)
     truth = np.where(lesion, 2, np.where(organ, 1, 0)).astype(np.int32)
     img = np.choose(truth, [40.0, 100.0, 130.0]).astype(np.float32)
-    img = ndi.gaussian_filter(img, 1.0) + _noise(truth.shape, 10, rng)
+    img = ndi.gaussian_filter(img, 1.0) + _noise(truth.shape, noise, rng)
     return img, truth, (1.0, 1.0, 1.0), None
 
 
@@ -113,7 +113,7 @@ def nuclei_case(n=64, count=14, seed=3):
     return img.astype(np.float32), truth.astype(np.int32), (1.0, 1.0, 1.0), None
 
 
-def mr_bias_case(n=64, seed=4):
+def mr_bias_case(n=64, seed=4, noise=6.0):
     """Two MR-like tissues (grey 80 / white 110) in a head (CSF 40) under a smooth bias field."""
     rng = np.random.default_rng(seed)
     shape = (n, n, n)
@@ -129,7 +129,7 @@ def mr_bias_case(n=64, seed=4):
     img = np.where(truth == 2, 110.0, np.where(truth == 1, 80.0, np.where(head, 40.0, 0.0)))
     x = np.linspace(-1, 1, n)
     bias = 1.0 + 0.25 * x[:, None, None] + 0.15 * x[None, :, None] ** 2
-    img = ndi.gaussian_filter(img * bias, 0.8) + _noise(shape, 6, rng)
+    img = ndi.gaussian_filter(img * bias, 0.8) + _noise(shape, noise, rng)
     return img.astype(np.float32), truth, (1.0, 1.0, 1.0), head
 
 

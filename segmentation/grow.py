@@ -3,7 +3,7 @@
 Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.grow_kernels`):
 
 ``"geodesic"`` (the default)
-    A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.5 voxel) in which
+    A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.7 voxel) in which
     each object may only claim voxels whose texture looks like its seeds': per object, a band
     of local standard deviation from its seed voxels (and optionally of smoothed intensity;
     :mod:`.grow_features`).
@@ -45,7 +45,7 @@ METHOD_HELP = {
 }
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
-_RELIEF_SIGMA = 0.5   # voxels: the gradient scale of the flood (measured: docs/grow.md)
+_RELIEF_SIGMA = 0.7   # voxels: the gradient scale of the flood (measured: docs/grow.md)
 
 
 def _as_grid(a):
