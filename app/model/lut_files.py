@@ -47,6 +47,7 @@ _MAX_BYTES = 64 * 1024 * 1024
 #: Measured before this limit: a well-formed 10⁶-entry LUT took 11 s and 1 GB to load.
 MAX_LUT_ENTRIES = MAX_COMPACT_IDS
 _MAX_LABEL = 2 ** 63 - 1  # label files hold at most 64-bit integers
+_CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f]")  # control characters other than \t \n \v \f \r
 _ITK_LINE = re.compile(r'^\s*(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+"(.*)"\s*$')
 
 
@@ -221,7 +222,8 @@ def _read_text(path: Path) -> str:
     except UnicodeDecodeError as err:
         line = raw[: err.start].count(b"\n") + 1
         raise TagcastError(f"line {line}: not UTF-8 text (binary data?), not a LUT file", path=path) from None
-    bad = next((i for i, ch in enumerate(text) if ord(ch) < 32 and ch not in "\t\n\r\f\v"), None)
+    m = _CONTROL.search(text)  # a regex, not a Python loop: 20 MB of LUT took seconds
+    bad = m.start() if m else None
     if bad is not None:
         raise TagcastError(f"line {text.count(chr(10), 0, bad) + 1}: control characters; "
                            "this looks like binary data, not a LUT file", path=path)
