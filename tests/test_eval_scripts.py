@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
+
 REPO = Path(__file__).resolve().parents[1]
 HAS_CT = (REPO.parent / "shared" / "data" / "totalseg" / "example_ct_sm.nii.gz").exists()
 MAX_BYTES = 300 * 1024

@@ -8,6 +8,9 @@ import sys
 from pathlib import Path
 
 from benchmarks import interpolation_study as S
+import pytest
+
+pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
 REPO = Path(__file__).resolve().parents[1]
 

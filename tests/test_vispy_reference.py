@@ -7,8 +7,7 @@ import pytest
 
 from benchmarks import vispy_reference as V
 
-ok, why = V.vispy_available()
-pytestmark = pytest.mark.skipif(not ok, reason=why)
+pytestmark = pytest.mark.slow  # vispy is a test dependency (the bench extra): no skip when absent
 
 
 def test_frame_times_tiny():

@@ -20,6 +20,9 @@ import subprocess
 import sys
 import zipfile
 from pathlib import Path
+import pytest
+
+pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE_INPUTS = ("pyproject.toml", "README.md", "LICENSE", "app", "segmentation", "shaders", "assets")

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
+
 REPO = Path(__file__).resolve().parents[2]
 
 
