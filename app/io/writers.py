@@ -37,14 +37,16 @@ def smallest_int_dtype(lo: int, hi: int) -> np.dtype:
 
 
 def write_kind(path) -> str:
-    """"nifti", "nrrd", "seg-nrrd", "metaimage", "png" from the file name, "mask-folder" for a
-    name ending in ``/``; TagcastError otherwise."""
-    if str(path).endswith(("/", os.sep)):
-        return "mask-folder"
+    """"nifti", "nrrd", "seg-nrrd", "metaimage", "png" from the file name; "mask-folder" for a
+    name ending in ``/`` or an existing folder (``Path("out/")`` drops the slash); TagcastError
+    otherwise."""
     name = Path(path).name.lower()
+    folder = str(path).endswith(("/", os.sep)) or Path(path).expanduser().is_dir()
     for suffix, kind in _SUFFIX_KIND:
-        if name.endswith(suffix):
+        if name.endswith(suffix) and not folder:
             return kind
+    if folder and not name.endswith(".zarr"):  # a zarr store is a folder too, but not of masks
+        return "mask-folder"
     raise TagcastError("cannot tell the output format from the name; end it with .nii.gz, "
                        ".nii, .nrrd, .seg.nrrd, .mha or .mhd (or .png for 2D), or with / for a "
                        "folder of masks", path=path)
@@ -59,8 +61,8 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
     path : str or Path
         The format comes from the name: ``.nii``/``.nii.gz`` (NIfTI), ``.nrrd``, ``.seg.nrrd``
         (3D Slicer segmentation, one layer), ``.mha``/``.mhd`` (MetaImage), ``.png`` (2D labels,
-        8 or 16 bit, non-negative values); a name ending in ``/`` is a folder of one binary
-        ``<name>.nii.gz`` mask per label (see :mod:`tagcast.io.mask_folder`).
+        8 or 16 bit, non-negative values); a name ending in ``/`` or an existing folder gets
+        one binary ``<name>.nii.gz`` mask per label (see :mod:`tagcast.io.mask_folder`).
     force : bool
         Replace an existing file (otherwise a TagcastError).
     lut : LookupTable, optional

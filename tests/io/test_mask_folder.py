@@ -92,6 +92,10 @@ def test_write_then_read_round_trips_values_and_names(tmp_path):
     assert back.metadata["lut"].entry(5).name == "liver"
     with pytest.raises(TagcastError, match="already exists"):
         write_labels(labels, str(out) + "/")
+    into = tmp_path / "existing"
+    into.mkdir()
+    assert write_labels(labels, into) == into      # an existing folder (Path drops a "/")
+    assert sorted(p.name for p in into.iterdir()) == ["liver.nii.gz", "spleen.nii.gz"]
 
 
 def test_masks_on_mismatched_grids_are_a_one_line_error_naming_both(tmp_path, capsys):
