@@ -28,6 +28,18 @@ IN_PLANE = {"axial": (0, 1), "coronal": (0, 2), "sagittal": (1, 2)}
 VIEW_COLOURS = {"axial": (230, 60, 60), "coronal": (60, 200, 60), "sagittal": (230, 210, 60)}
 
 
+#: window/level presets for the slice views, (window, level) in HU — the usual radiology
+#: settings (e.g. Radiopaedia's "windowing (CT)" table)
+WL_PRESETS: dict[str, tuple[float, float]] = {
+    "brain": (80.0, 40.0),
+    "soft tissue": (400.0, 40.0),
+    "liver": (150.0, 30.0),
+    "mediastinum": (350.0, 50.0),
+    "lung": (1500.0, -600.0),
+    "bone": (1800.0, 400.0),
+}
+
+
 def _check_view(view: str) -> None:
     if not isinstance(view, str) or view not in FIXED_AXIS:
         raise TagcastError(f"unknown slice view {view!r}; use one of {', '.join(VIEWS)}")

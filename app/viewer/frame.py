@@ -9,7 +9,8 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.vi
 3. turns mouse and keys over the 3D view into :mod:`tagcast.viewer.actions` (orbit, pan, zoom, pick,
    shortcuts); a drag, a wheel burst or a held panel slider that changes the picture switch the
    state to drag quality (``ViewerState.interacting``), and it refines when they end;
-4. refreshes the slice textures when their inputs changed and draws the slice views;
+4. refreshes the slice textures when their inputs changed and draws the slice views (their
+   zoom, pan, maximised view, window/level drag and measuring tools: :mod:`tagcast.viewer.slice_tools`);
 5. raymarches the 3D view into an offscreen texture — only when something it depends on changed
    (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
    llvmpipe — and draws it as the ImGui background, with the slice crosshair projected on it.
@@ -28,6 +29,7 @@ import numpy as np
 
 from tagcast.viewer import actions, editing
 from tagcast.viewer.edit_mouse import EditMouse
+from tagcast.viewer.slice_tools import SliceViews
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 
@@ -101,6 +103,8 @@ class ViewerFrame:
         self.idle_refine_s = 0.3
         self._editing = False            # a held panel widget is changing the picture
         self.edit_mouse = EditMouse()    # left button with an Edit tool: paint, not orbit
+        self.slice_views = SliceViews()  # slice zoom/pan/maximise, W/L drag, measuring tools
+        self.slice_buttons: dict[str, Rect] = {}   # each slice view's maximise/restore button
         if panel is None:
             from tagcast.viewer.panel import Panel
 
@@ -220,6 +224,11 @@ class ViewerFrame:
         self.fb_scale = fb_scale
         rects = layout(*display_size, panel_visible=st.panel_visible, show_slices=st.show_slices,
                        panel_width=PANEL_WIDTH * self.ui_scale)
+        if self.slice_views.maximised and st.show_slices:
+            # a maximised slice view takes the 3D view's place too
+            v3, strip = rects["view3d"], rects["slices"]
+            rects["slices"] = Rect(v3.x, v3.y, v3.w, v3.h + strip.h)
+            rects["view3d"] = Rect(v3.x, v3.y, 0.0, 0.0)
         self.view3d_rect = rects["view3d"]
         self._handle_keys(imgui)
         self._escape_closes_popups(imgui)
@@ -242,6 +251,8 @@ class ViewerFrame:
                          imgui.ImVec2(v.x + v.w, v.y + v.h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
         if st.show_crosshair and st.volume is not None and v.w >= 1 and v.h >= 1:
             self._draw_3d_crosshair(imgui, dl, v)
+        if self.slice_views.ruler_3d and st.volume is not None and v.w >= 1 and v.h >= 1:
+            self.slice_views.draw_3d_marks(imgui, dl, st, v)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
         if st.volume is None and v.w > 0:
@@ -362,6 +373,8 @@ class ViewerFrame:
         px = int(x * self.fb_scale[0])
         py = int(y * self.fb_scale[1])
         value = self.renderer.pick(px, py)
+        if self.slice_views.click_3d(self.state, value, x, y, self.view3d_rect.w, self.view3d_rect.h):
+            return value   # a ruler end, not a selection
         actions.pick_3d(self.state, value, add=add)
         if value is not None:
             self.panel.scroll_to = int(value)
@@ -386,8 +399,11 @@ class ViewerFrame:
             imgui.end()
             return
         shape = st.volume.data.shape[:3]
-        cell_w = strip.w / 3
-        for n, view in enumerate(slices.VIEWS):
+        shown = (self.slice_views.maximised,) if self.slice_views.maximised else slices.VIEWS
+        cell_w = strip.w / len(shown)
+        fits, self.slice_buttons = {}, {}
+        io = imgui.get_io()
+        for n, view in enumerate(shown):
             box = (cell_w - 6, strip.h - 26)
             w, h = slices.fit_size(shape, st.volume.spacing, view, box)
             x0 = strip.x + n * cell_w + (cell_w - w) / 2
@@ -395,24 +411,37 @@ class ViewerFrame:
             imgui.set_cursor_screen_pos(imgui.ImVec2(strip.x + n * cell_w + 4, strip.y + 3))
             self.slice_headers[view] = slices.plane_label(view, st.cursor, shape)
             imgui.text(self.slice_headers[view])
+            imgui.same_line()
+            if imgui.small_button(("restore" if self.slice_views.maximised else "max") + f"##{view}"):
+                self.slice_views.toggle_maximised(view)
+            a, b = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+            self.slice_buttons[view] = Rect(a.x, a.y, b.x - a.x, b.y - a.y)
             tex = self.slice_texture(view)
             if tex is None or w < 1 or h < 1:
                 continue
-            imgui.set_cursor_screen_pos(imgui.ImVec2(x0, y0))
-            imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(w, h))
-            self.slice_rects[view] = Rect(x0, y0, w, h)
+            # zoom and pan move the whole picture's (virtual) rectangle, clipped to the cell
+            fits[view] = fit = Rect(x0, y0, w, h)
+            vx, vy, vw, vh = self.slice_views.image_rect(view, fit)
+            imgui.push_clip_rect(imgui.ImVec2(x0, y0), imgui.ImVec2(x0 + w, y0 + h), True)
+            imgui.set_cursor_screen_pos(imgui.ImVec2(vx, vy))
+            imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(vw, vh))
+            self.slice_rects[view] = Rect(vx, vy, vw, vh)
             if imgui.is_item_hovered():
-                io = imgui.get_io()
-                if io.mouse_wheel:
+                taken = self.slice_views.hovered(imgui, st, view, (vx, vy, vw, vh), fit)
+                if io.mouse_wheel and not io.key_ctrl:
                     actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
-                if imgui.is_mouse_clicked(0) and not self.edit_mouse.slice_press(imgui, st, view,
-                                                                                 self.slice_rects[view]):
-                    u = (io.mouse_pos.x - x0) / w
-                    v = (io.mouse_pos.y - y0) / h
+                if (imgui.is_mouse_clicked(0) and not taken
+                        and not self.edit_mouse.slice_press(imgui, st, view, self.slice_rects[view])):
+                    u = (io.mouse_pos.x - vx) / vw
+                    v = (io.mouse_pos.y - vy) / vh
                     value = actions.pick_slice(st, view, u, v, add=io.key_ctrl)
                     if value is not None:
                         self.panel.scroll_to = value
+            self.slice_views.draw_marks(imgui, imgui.get_window_draw_list(), st, view, (vx, vy, vw, vh))
+            imgui.pop_clip_rect()
         self.edit_mouse.slice_follow(imgui, st, self.slice_rects)
+        self.slice_views.follow(imgui, st, {k: (r.x, r.y, r.w, r.h) for k, r in self.slice_rects.items()},
+                                fits)
         imgui.end()
 
 

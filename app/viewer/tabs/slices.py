@@ -30,6 +30,7 @@ class SlicesTab(Tab):
         changed, lvl = imgui.drag_float("level", st.level, max(1.0, st.window / 200), -1e6, 1e6, "%.0f")
         if changed:
             actions.set_window_level(st, st.window, lvl)
+        self._wl_presets(imgui, st)
         changed, v = imgui.checkbox("label overlay", st.show_overlay)
         self._rect(imgui, "overlay")
         if changed:
@@ -59,6 +60,47 @@ class SlicesTab(Tab):
             self.readout = crosshair_readout(st)
             imgui.text_wrapped(self.readout)
             self._rect(imgui, "readout")
+            self._measure(imgui, st, frame)
+        imgui.text_disabled("slice views: right-drag window/level, Ctrl+wheel zoom, middle-drag pan")
+
+    def _wl_presets(self, imgui, st: ViewerState) -> None:
+        """Window/level presets (HU) and 'auto' (the data's 1st-99th percentiles)."""
+        imgui.text("W/L:")
+        for i, name in enumerate(("auto",) + tuple(slices.WL_PRESETS)):
+            if i % 4:
+                imgui.same_line()
+            if imgui.small_button(f"{name}##wl"):
+                if name == "auto" and st.volume is not None:
+                    actions.set_window_level(st, *actions.default_window_level(st.volume))
+                elif name != "auto":
+                    actions.set_window_level(st, *slices.WL_PRESETS[name])
+            self._rect(imgui, f"wl:{name}")
+
+    def _measure(self, imgui, st: ViewerState, frame) -> None:
+        """The measuring tools (drawn in the slice views; the ruler also takes two clicks on
+        surfaces in the 3D view) and their results; statistics of the selected object."""
+        tools = frame.slice_views
+        imgui.separator_text("measure")
+        for name in ("none", "ruler", "box", "circle"):
+            if name != "none":
+                imgui.same_line()
+            if imgui.radio_button(f"{name}##tool", tools.tool == name):
+                tools.tool = name
+            self._rect(imgui, f"tool:{name}")
+        for m in (tools.ruler, tools.region):
+            if m is not None and m.text:
+                imgui.text_wrapped(f"{m.kind} ({m.view} {m.index + 1}): {m.text}")
+        if tools.ruler_3d_mm is not None:
+            imgui.text(f"3D ruler: {tools.ruler_3d_mm:.1f} mm")
+        imgui.begin_disabled(not st.selection or st.labels is None)
+        if imgui.button("Statistics of the selected object"):
+            tools.measure_object(st, min(st.selection))
+        self._rect(imgui, "object_stats")
+        imgui.end_disabled()
+        if tools.object_stats is not None:
+            v, stats = tools.object_stats
+            entry = st.lut.entries.get(v)
+            imgui.text_wrapped(f"{v} {entry.name if entry else ''}: {stats.text()}")
 
 
 def crosshair_readout(st: ViewerState) -> str:
