@@ -18,6 +18,7 @@ stroke), and the watershed (Sobel included), with wall and CPU seconds, ratios a
     python3 benchmarks/grow_bench.py               # full: CT, 64³ synthetic, 256³ timing
     python3 benchmarks/grow_bench.py --quick       # 24³ synthetic, 48³ timing, no CT
     python3 benchmarks/grow_bench.py --json out.json
+    python3 benchmarks/grow_bench.py --sweep       # the geodesic's options, mean Dice per case
 """
 
 from __future__ import annotations
@@ -88,6 +89,32 @@ def quality(cases, methods):
     return rows
 
 
+SWEEP = [("default", {}), ("relief σ 0.5", dict(relief_sigma=0.5)),
+         ("relief σ 0.6", dict(relief_sigma=0.6)), ("relief σ 0.8", dict(relief_sigma=0.8)),
+         ("relief σ 1.0", dict(relief_sigma=1.0)), ("texture band off", dict(texture_band=None)),
+         ("texture band 5", dict(texture_band=5.0)), ("texture band 12", dict(texture_band=12.0)),
+         ("+ intensity band 8", dict(intensity_band=8.0)),
+         ("+ intensity band 5", dict(intensity_band=5.0))]
+
+
+def sweep(cases):
+    """Mean Dice of the geodesic grow per option variant (rows) and case (columns)."""
+    seeds = {name: gc.draw_seeds(c[1], occupied=c[3]) for name, c in cases.items()}
+    print("| variant | " + " | ".join(cases) + " |")
+    print("|---|" + "---|" * len(cases))
+    ws = [dice_per_object(run_method("watershed", c[0], seeds[k], c[2]), c[1]).mean()
+          for k, c in cases.items()]
+    print("| marker watershed | " + " | ".join(f"{d:.3f}" for d in ws) + " |")
+    table = {}
+    for label, options in SWEEP:
+        row = [dice_per_object(grow_from_seeds(c[0], seeds[k], background=gc.BACKGROUND,
+                                               spacing=c[2], **options), c[1]).mean()
+               for k, c in cases.items()]
+        table[label] = [round(float(d), 3) for d in row]
+        print(f"| {label} | " + " | ".join(f"{d:.3f}" for d in row) + " |")
+    return table
+
+
 def timing(n):
     from skimage.filters import sobel
     from skimage.segmentation import watershed
@@ -138,6 +165,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="small synthetic cases, no CT")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--no-random-walker", action="store_true", help="skip the random walker")
+    ap.add_argument("--sweep", action="store_true", help="only the option sweep of the geodesic "
+                    "grow (plus noisier lesion and MR cases)")
     args = ap.parse_args(argv)
     n = 24 if args.quick else 64
     # warm the numba kernels (cached on disk: a user pays this once per machine)
@@ -150,6 +179,14 @@ def main(argv=None) -> int:
         else:
             cases["CT organs"] = ct
     cases.update({name: make(n=n) for name, make in gc.SYNTHETIC.items()})
+    if args.sweep:
+        cases["lesion, noise 20"] = gc.lesion_case(n=n, noise=20.0)
+        cases["MR bias, noise 20"] = gc.mr_bias_case(n=n, noise=20.0)
+        table = sweep(cases)
+        if args.json:
+            Path(args.json).write_text(json.dumps({"sweep": table, "cases": list(cases)},
+                                                  indent=2))
+        return 0
     methods = [m for m in METHOD_ORDER if not (args.no_random_walker and m == "random walker")]
     rows = quality(cases, methods)
     time_row = timing(48 if args.quick else 256)

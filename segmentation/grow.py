@@ -45,7 +45,7 @@ METHOD_HELP = {
 }
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
-_RELIEF_SIGMA = 0.7   # voxels: the gradient scale of the flood (measured: docs/grow.md)
+RELIEF_SIGMA = 0.7    # voxels: the gradient scale of the flood (measured: docs/grow.md)
 
 
 def _as_grid(a):
@@ -125,6 +125,8 @@ class SeedGrower:
         ``"geodesic"`` only: half-widths of an object's local-std and smoothed-intensity bands,
         in robust standard deviations of its seed voxels; None switches a band off (defaults
         :data:`.grow_features.TEXTURE_BAND`, :data:`.grow_features.INTENSITY_BAND`).
+    relief_sigma : float
+        ``"geodesic"`` only: Gaussian σ (voxels of the finest axis) of the gradient it floods.
 
     Notes
     -----
@@ -133,7 +135,8 @@ class SeedGrower:
     """
 
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
-                 texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND):
+                 texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
+                 relief_sigma=RELIEF_SIGMA):
         if method not in METHODS:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
@@ -149,7 +152,10 @@ class SeedGrower:
         for name, width in (("texture_band", texture_band), ("intensity_band", intensity_band)):
             if width is not None and not width > 0:
                 raise SegmentationError(f"{name} must be positive or None, got {width!r}")
+        if not relief_sigma > 0:
+            raise SegmentationError(f"relief_sigma must be positive, got {relief_sigma!r}")
         self.method = method
+        self.relief_sigma = float(relief_sigma)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)
         self._noise = None
@@ -169,9 +175,11 @@ class SeedGrower:
             self._centres = np.zeros((0, gf.N_BINS))
         else:
             self._image = np.zeros(1, np.float32)
-            sig = gf.sigmas(self.spacing, _RELIEF_SIGMA)
-            relief = ndi.gaussian_gradient_magnitude(self._img, sig)
-            self._relief = (relief / noise).ravel().astype(np.float32)
+            sig = gf.sigmas(self.spacing, self.relief_sigma)
+            relief = gf.slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, sig), self._img,
+                                 sig[0], check=check)
+            relief /= noise
+            self._relief = relief.ravel()
             tick(0.1)
             check()
             feats = gf.feature_stack(self._img, spacing=self.spacing, check=check)
@@ -182,7 +190,8 @@ class SeedGrower:
         self._noise = noise
         tick(0.25)
 
-    def grow(self, seeds, *, background=None, labels=None, progress=None, cancel=None):
+    def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
+             cancel=None):
         """Grow the seeds; return labels in the seeds' values (background → 0).
 
         Parameters
@@ -194,6 +203,8 @@ class SeedGrower:
         labels : ndarray of int, optional
             Existing labels: voxels with a value that no seed carries are kept and not grown
             into; voxels of seeded objects are re-grown.
+        overwrite : bool
+            Grow over the other objects of ``labels`` too (they stay only outside the mask).
         progress : callable(fraction), optional
         cancel : callable() -> bool, optional
             Checked at least every second; True raises :class:`Cancelled`.
@@ -217,7 +228,7 @@ class SeedGrower:
 
         check()
         self._prepare(tick, check)
-        locked = self._locked(existing, values)
+        locked = self._locked(None if overwrite else existing, values)
         run = self._plan(_as_grid(seeds), values, background, locked)
         check()
         self._last = None  # a cancelled front leaves half-updated arrays: never continue it
@@ -346,8 +357,8 @@ class SeedGrower:
         return out.reshape(self.shape)
 
 
-def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, spacing=None,
-                    method=DEFAULT_METHOD, progress=None, cancel=None, **options):
+def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, overwrite=False,
+                    spacing=None, method=DEFAULT_METHOD, progress=None, cancel=None, **options):
     """Grow every seed value of ``seeds`` into an object on ``image``; labels in seed values.
 
     Parameters
@@ -362,13 +373,15 @@ def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, sp
         ``labels`` value).
     labels : ndarray of int, optional
         Existing labels; voxels of values no seed carries keep their label.
+    overwrite : bool
+        Grow over those other objects too (``labels`` then stays only outside the mask).
     spacing : sequence of float, optional
     method : str
         One of :data:`METHODS`.
     progress, cancel : callables, optional
         See :meth:`SeedGrower.grow`.
     **options
-        ``texture_band``, ``intensity_band`` (:class:`SeedGrower`).
+        ``texture_band``, ``intensity_band``, ``relief_sigma`` (:class:`SeedGrower`).
 
     Returns
     -------
@@ -383,5 +396,5 @@ def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, sp
     (4, 4, 0, 0)
     """
     grower = SeedGrower(image, spacing=spacing, mask=mask, method=method, **options)
-    return grower.grow(seeds, background=background, labels=labels, progress=progress,
-                       cancel=cancel)
+    return grower.grow(seeds, background=background, labels=labels, overwrite=overwrite,
+                       progress=progress, cancel=cancel)

@@ -32,17 +32,39 @@ def sigmas(spacing, scale):
     return tuple(scale * spacing.min() / spacing)
 
 
+_SLAB = 32      # slices per slab of the filters: a cancel check between slabs
+_TRUNCATE = 4.0  # scipy's default Gaussian truncation, in σ
+
+
+def slabwise(fn, image, sigma0, *, check=None, out_dtype=np.float32):
+    """``fn(image)`` computed in slabs along axis 0, with a halo of the Gaussian's reach.
+
+    Exact for separable Gaussian filters with scipy's truncation (the halo covers the kernel
+    radius), and ``check`` (a callable that may raise, e.g. on cancel) runs between slabs, so
+    a long filter on a big volume never blocks a cancel for more than one slab.
+    """
+    n = image.shape[0]
+    if n <= 2 * _SLAB or check is None:
+        return fn(image).astype(out_dtype, copy=False)
+    halo = int(_TRUNCATE * sigma0 + 0.5) + 1
+    out = np.empty(image.shape, out_dtype)
+    for lo in range(0, n, _SLAB):
+        hi = min(lo + _SLAB, n)
+        a, b = max(lo - halo, 0), min(hi + halo, n)
+        out[lo:hi] = fn(image[a:b])[lo - a:hi - a]
+        check()
+    return out
+
+
 def feature_stack(image, *, spacing, scale=1.0, check=None):
     """Float32 ``[smoothed intensity, local std]`` of a 3D ``image`` at σ = ``scale`` voxels.
 
-    ``check`` (a callable, may raise) runs between the filters so a caller can cancel.
+    ``check`` (a callable, may raise) runs between slabs so a caller can cancel.
     """
     img = np.asarray(image, np.float32)
     sig = sigmas(spacing, scale)
-    smooth = ndi.gaussian_filter(img, sig)
-    if check is not None:
-        check()
-    sq = ndi.gaussian_filter(img * img, sig)
+    smooth = slabwise(lambda a: ndi.gaussian_filter(a, sig), img, sig[0], check=check)
+    sq = slabwise(lambda a: ndi.gaussian_filter(a * a, sig), img, sig[0], check=check)
     np.subtract(sq, smooth * smooth, out=sq)
     np.maximum(sq, 0.0, out=sq)
     return [smooth, np.sqrt(sq, out=sq)]

@@ -166,3 +166,39 @@ def test_grow_bench_quick_prints_its_tables(tmp_path):
     figures = json.loads((tmp_path / "g.json").read_text())
     assert {r["method"] for r in figures["quality"]} == {"geodesic", "growcut", "watershed"}
     assert figures["timing"]["regrow_incremental"] is True
+
+
+def test_overwrite_grows_over_other_objects():
+    img, seeds = _two_halves(3)
+    labels = np.zeros(img.shape, np.uint16)
+    labels[:, 10:14, 0:6] = 40
+    out = grow_from_seeds(img, seeds, background=2, labels=labels, overwrite=True)
+    assert not np.any(out == 40) and np.all(out[labels == 40] == 7)
+
+
+def test_slabwise_filters_equal_the_whole_volume_and_check_between_slabs():
+    from scipy import ndimage as ndi
+
+    from tagcast.segmentation.grow_features import slabwise
+
+    img = np.random.default_rng(2).normal(0, 1, (100, 12, 10)).astype(np.float32)
+    calls = []
+    got = slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, 0.7), img, 0.7,
+                   check=lambda: calls.append(1))
+    np.testing.assert_allclose(got, ndi.gaussian_gradient_magnitude(img, 0.7), atol=1e-6)
+    assert len(calls) == 4  # 100 slices in slabs of 32
+
+
+def test_cancel_during_the_features_of_a_big_volume():
+    img = np.random.default_rng(3).normal(0, 1, (96, 16, 16)).astype(np.float32)
+    seeds = np.zeros(img.shape, np.int8)
+    seeds[5, 5, 5] = 1
+    asked = []
+
+    def cancel():
+        asked.append(1)
+        return len(asked) > 3  # after a few slabs
+
+    with pytest.raises(Cancelled):
+        grow_from_seeds(img, seeds, cancel=cancel)
+    assert len(asked) == 4
