@@ -62,7 +62,9 @@ class EditMouse:
         return True
 
     def slice_follow(self, imgui, st, rects: dict) -> None:
-        """Every frame after the slice views: continue or end a stroke begun in one of them."""
+        """Every frame after the slice views: draw the brush outline under the mouse, continue
+        or end a stroke begun in one of them."""
+        self.draw_brush(imgui, st, rects)
         if self.view is None or self.view == "3d":
             return
         view = self.view
@@ -71,6 +73,32 @@ class EditMouse:
         else:
             self.view = None
             self._send(st, "release", None, None)
+
+    def draw_brush(self, imgui, st, rects: dict):
+        """The brush's footprint (an ellipse of the radius in mm through the pixel spacing) around
+        the mouse over a slice view, in the colour it paints (white for erase)."""
+        ed = st.editor
+        if not editing.takes_mouse(st) or ed.tool not in ("paint", "erase", "seeds"):
+            return None
+        io = imgui.get_io()
+        mx, my = io.mouse_pos.x, io.mouse_pos.y
+        for view, r in rects.items():
+            if not r.contains(mx, my):
+                continue
+            a, b = slices.IN_PLANE[view]
+            shape, spacing = st.volume.data.shape, st.volume.spacing
+            rx = ed.radius_mm / spacing[a] * r.w / shape[a]
+            ry = ed.radius_mm / spacing[b] * r.h / shape[b]
+            colour = 0xFFFFFFFF
+            value = ed.value if ed.tool == "paint" else (ed.seed_value if ed.tool == "seeds" else None)
+            if value is not None and value != editing.BACKGROUND_SEED:
+                from tagcast.viewer.tabs.base import rgba_u32
+
+                colour = rgba_u32(st.entry(value).rgba[:3] + (1.0,))
+            imgui.get_foreground_draw_list().add_ellipse(imgui.ImVec2(mx, my), imgui.ImVec2(rx, ry),
+                                                         colour, 0.0, 32, 1.5)
+            return view
+        return None
 
     @staticmethod
     def _voxel(imgui, st, view, rect):

@@ -573,3 +573,18 @@ def test_editor_bench_runs(tmp_path):
                          capture_output=True, text=True, timeout=240, cwd=repo)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "stroke, 20 dabs r=5 mm" in out.stdout and "undo memory of the stroke" in out.stdout
+
+
+def test_the_brush_outline_follows_the_mouse_over_a_slice_view(ui):
+    st = ui.state
+    ui.click_widget("edit:tool:erase")
+    editing.set_brush(st, radius_mm=20.0)
+    x, y = _slice_xy(ui, "axial", (24, 24, int(st.cursor[2])))
+    ui.mouse(x, y)
+    ui.frame()
+    img = ui.frame()
+    r = ui.frame_ui.slice_rects["axial"]
+    px = 20.0 / 2.0 * r.w / 48                     # 20 mm at 2 mm voxels, in window pixels
+    ring = img[int(y), int(x + px) - 2:int(x + px) + 3, :3]
+    assert (ring.min(axis=1) > 230).any()            # the white outline at the radius
+    assert editing.editor(st).tool == "erase" and not st.history.undo_stack
