@@ -55,6 +55,8 @@ class EditorState:
     seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
     seeds_revision: int = 0
     live: bool = True                 # re-grow after each seed stroke while previewing
+    grow_method: str | None = None    # None: the grower's default
+    grow_overwrite: bool = False      # grow over the other objects too
     preview: object = None            # grow_preview.GrowPreview while one is shown
     job: object = None                # grow_preview.GrowJob
     grower: object = None             # the incremental SeedGrower of this volume

@@ -107,6 +107,15 @@ def active(state: ViewerState) -> bool:
     return state.editor is not None and state.editor.preview is not None
 
 
+def methods() -> tuple[tuple[str, ...], str | None]:
+    """(the grow methods, the default) of ``tagcast.segmentation.grow``; ((), None) without it."""
+    try:
+        from tagcast.segmentation import grow
+    except ImportError:
+        return (), None
+    return tuple(getattr(grow, "METHODS", ())), getattr(grow, "DEFAULT_METHOD", None)
+
+
 def backend_available() -> bool:
     """Whether ``tagcast.segmentation.grow`` is part of this build."""
     try:
@@ -119,11 +128,14 @@ def backend_available() -> bool:
 def _grower(state: ViewerState, factory=None):
     """The SeedGrower of the current volume (made once per volume: its features are reused)."""
     ed = _ed(state)
-    key = (id(state.volume), id(state.volume.data), factory)
+    key = (id(state.volume), id(state.volume.data), factory, ed.grow_method)
     if ed.grower is None or ed.grower_key != key:
+        kw = {}
         if factory is None:
             from tagcast.segmentation.grow import SeedGrower as factory
-        ed.grower = factory(state.volume.data, spacing=tuple(state.volume.spacing))
+        if ed.grow_method is not None:
+            kw["method"] = ed.grow_method
+        ed.grower = factory(state.volume.data, spacing=tuple(state.volume.spacing), **kw)
         ed.grower_key = key
     return ed.grower
 
@@ -170,9 +182,11 @@ def start(state: ViewerState, *, factory=None) -> GrowJob:
     seeds, background, labels = grow_inputs(state)
     grower = _grower(state, factory)
 
+    kw = {"overwrite": True} if ed.grow_overwrite else {}
+
     def run(progress, cancel):
         return grower.grow(seeds, background=background, labels=labels, progress=progress,
-                           cancel=cancel)
+                           cancel=cancel, **kw)
 
     ed.job = GrowJob(run, seeds_revision=ed.seeds_revision).start()
     state.status = "growing from the seeds..."

@@ -588,3 +588,22 @@ def test_the_brush_outline_follows_the_mouse_over_a_slice_view(ui):
     ring = img[int(y), int(x + px) - 2:int(x + px) + 3, :3]
     assert (ring.min(axis=1) > 230).any()            # the white outline at the radius
     assert editing.editor(st).tool == "erase" and not st.history.undo_stack
+
+
+@pytest.mark.skipif(not grow_preview.backend_available(), reason="tagcast.segmentation.grow not in this build")
+def test_every_grow_method_and_grow_over_other_objects(state):
+    names, default = grow_preview.methods()
+    assert default in names and len(names) >= 2
+    _seed(state, 7, (32, 30, 24))
+    _seed(state, editing.BACKGROUND_SEED, (24, 40, 10))
+    base = _file(state).copy()
+    for name in names:
+        editing.editor(state).grow_method = name
+        job = grow_preview.start(state)
+        assert job.wait(120) and grow_preview.poll(state), job.error
+        assert type(editing.editor(state).grower).__name__ == "SeedGrower"
+        assert (_file(state)[base == 3] == 3).all()           # the liver has no seeds: kept
+    editing.editor(state).grow_overwrite = True
+    job = grow_preview.start(state)
+    assert job.wait(120) and grow_preview.poll(state), job.error
+    assert not (_file(state)[base == 3] == 3).all()           # now the seeds may take it

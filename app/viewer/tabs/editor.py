@@ -140,6 +140,16 @@ class EditTab(Tab):
         if not grow_preview.backend_available() and self.grower_factory is None:
             imgui.text_wrapped("Grow from seeds is not part of this build (tagcast.segmentation.grow).")
             return
+        names, default = grow_preview.methods()
+        if names:
+            cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0
+            imgui.set_next_item_width(200)
+            changed, i = imgui.combo("method", cur, list(names))
+            self._rect(imgui, "edit:method")
+            if changed:
+                ed.grow_method = names[i]
+        _, ed.grow_overwrite = imgui.checkbox("grow over other objects", ed.grow_overwrite)
+        self._rect(imgui, "edit:overwrite_objects")
         job = ed.job
         running = job is not None and job.running
         imgui.begin_disabled(running or n_seeds == 0)
