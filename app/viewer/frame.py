@@ -174,6 +174,34 @@ class ViewerFrame:
         self.renders += 1
         return self.last_render_stats
 
+    def save_3d_view(self, path, size: tuple[int, int]) -> str:
+        """Render the 3D view alone (this camera, LUT and settings, no panel or crosshair) at
+        ``size`` = (w, h) pixels and write it as PNG (atomically; the caller checked overwrite).
+        Returns the path."""
+        from tagcast.io.atomic import atomic_write_png, check_writable
+        from tagcast.renderer.renderer import check_frame_size
+
+        st = self.state
+        w, h = int(size[0]), int(size[1])
+        if st.volume is None or self._ensure_renderer() is None:
+            from tagcast.errors import TagcastError
+
+            raise TagcastError("nothing to save: open a volume first")
+        check_frame_size(self.ctx, w, h)
+        check_writable(path, force=True)
+        self._sync_scene()
+        tex = self.ctx.texture((w, h), 4)
+        fbo = self.ctx.framebuffer(color_attachments=[tex])
+        try:
+            self.renderer.render(fbo, (0, 0, w, h), st.camera, st.lut, st.settings)
+            rgba = np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[::-1]
+        finally:
+            fbo.release()
+            tex.release()
+            self._key3d = None   # the renderer's last view is the screenshot's: draw the view again
+        atomic_write_png(path, rgba[..., :3], force=True)
+        return str(path)
+
     def view3d_pixels(self) -> np.ndarray | None:
         """The last 3D frame as (H, W, 4) uint8, row 0 at the top."""
         if self._fbo is None:
@@ -295,6 +323,8 @@ class ViewerFrame:
             names[getattr(imgui.Key, ch)] = ch
         names.update({imgui.Key.b: "b", imgui.Key.e: "e", imgui.Key.g: "g", imgui.Key.n: "n",
                       imgui.Key.left_bracket: "[", imgui.Key.right_bracket: "]"})  # the editor's
+        if imgui.is_key_pressed(imgui.Key.f1, False):
+            self.panel.windows.help_open = not self.panel.windows.help_open
         for k, name in names.items():
             if imgui.is_key_pressed(k, False):
                 if not actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:

@@ -19,15 +19,26 @@ import os
 
 from tagcast.viewer import actions
 from tagcast.model.state import ViewerState
+from tagcast.viewer.panel_windows import PanelWindows
 from tagcast.viewer.tabs import TAB_CLASSES
 
 TABS = tuple(cls.name for cls in TAB_CLASSES)
 
 HELP = """Mouse in the 3D view: left-drag orbits, right/middle or Shift+left drag pans,
-wheel zooms, click picks an object (Ctrl+click adds to the selection).
-Slice views: click moves the crosshair and picks, wheel scrolls the planes.
+wheel zooms, click picks the object you see (Ctrl+click adds to the selection).
+
+Slice views: click moves the crosshair and picks, wheel scrolls the planes, right-drag sets
+window (left/right) and level (up/down), Ctrl+wheel zooms, middle-drag pans, "max" fills the
+main area with one view ("restore" goes back). Slices tab: W/L presets; measure with the
+ruler (drag in a slice, or click two surface points in the 3D view), box or circle (drag in
+a slice: voxels, mL, mean ± SD, min, max); statistics of the selected object.
+
+Objects table: drag an opacity cell left/right (Ctrl+click to type a value); hover a name to
+read it whole; "show: only" shows just the rows the filter lists.
+
 Keys: 1-6 or A P L R S I standard views (anterior, posterior, left, right, superior,
-inferior), Home or 0 resets, C centres on the selection, F12 or F2 saves a screenshot,
+inferior), Home or 0 resets, C centres on the selection, F12 or F2 saves a screenshot of
+the window (the Screenshot button also saves the 3D view alone at any size), F1 this help,
 Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo.
 Edit tab: B paint, E erase, G seeds, N navigate (left drag orbits again), [ and ] brush
 size; with a tool, left drag paints in a slice view (disc) or the 3D view (sphere).
@@ -61,6 +72,8 @@ class Panel:
         self.force_overwrite = False
         self.status_shown = ""                # the status row as last drawn
         self.open_tab: str | None = None      # the tab drawn in the last frame
+        self.windows = PanelWindows()         # Screenshot and Keys-and-mouse windows
+        self.frame = None                     # the ViewerFrame that drew the panel last
         self._dialog = None                   # (purpose, pfd object)
         self.dialog_message = None
         self.tabs = {cls.name: cls(self) for cls in TAB_CLASSES}
@@ -97,6 +110,7 @@ class Panel:
         flags = (imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize
                  | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings)
         imgui.begin("tagcast", None, flags)
+        self.frame = frame
         if imgui.button("Undo"):
             actions.undo(st)
         self._rect(imgui, "undo")
@@ -107,9 +121,15 @@ class Panel:
         imgui.same_line()
         imgui.text_disabled(f"{len(st.history.undo_stack)}/{len(st.history.redo_stack)}")
         imgui.same_line()
-        imgui.text_disabled("(?)")
+        if imgui.small_button("?"):
+            self.windows.help_open = not self.windows.help_open
+        self._rect(imgui, "help")
         if imgui.is_item_hovered():
-            imgui.set_tooltip(HELP)
+            imgui.set_tooltip("keys and mouse (F1)")
+        imgui.same_line()
+        if imgui.small_button("Screenshot"):
+            self.windows.screenshot_open = not self.windows.screenshot_open
+        self._rect(imgui, "screenshot")
         stats = frame.last_render_stats
         if stats is not None:
             imgui.same_line()
@@ -150,8 +170,12 @@ class Panel:
             tab.poll(st)
 
     def draw_popups(self, st: ViewerState) -> None:
-        """The error popup: a bad file says what is wrong; OK closes it and the app goes on."""
+        """The Screenshot and help windows; the error popup: a bad file says what is wrong; OK
+        closes it and the app goes on."""
         from imgui_bundle import imgui
+
+        if self.frame is not None:
+            self.windows.draw(imgui, st, self, self.frame, HELP)
 
         if st.error and not imgui.is_popup_open("Error"):
             imgui.open_popup("Error")

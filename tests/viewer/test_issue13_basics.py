@@ -173,3 +173,63 @@ def test_the_ruler_in_3d_measures_between_two_surface_points(ui):
     for p in tools.ruler_3d:
         assert np.all(p >= lo - 3.5) and np.all(p <= hi + 3.5), p
     assert ui.state.selection == set()                       # the ruler does not select
+
+
+# ---- screenshot button and key-help window ---------------------------------------------------------
+def _png(path):
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def test_the_screenshot_button_saves_the_3d_view_alone_at_a_chosen_size(ui, tmp_path):
+    ui.click_widget("screenshot")
+    ui.frame()
+    windows = ui.frame_ui.panel.windows
+    assert windows.screenshot_open and "shot:save" in ui.frame_ui.panel.rects
+    windows.size = [320, 200]
+    windows.path = str(tmp_path / "view.png")
+    ui.click_widget("shot:save")
+    img = _png(tmp_path / "view.png")
+    assert img.shape == (200, 320, 3)
+    # the 3D picture only: the red and green objects on the black background, no panel widgets
+    red = (img[..., 0] > 200) & (img[..., 1] < 60)
+    green = (img[..., 1] > 200) & (img[..., 0] < 60)
+    assert red.mean() > 0.01 and green.mean() > 0.002
+    assert (img.max(-1) < 10).mean() > 0.5
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) < 600      # no text or widget shades
+    # saving again refuses to overwrite unless the switch is on
+    ui.click_widget("shot:save")
+    assert "overwrite" in ui.state.error
+    ui.click_widget("error_ok")
+    # and picking still maps the on-screen view (not the screenshot's size)
+    ui.frame()
+    assert ui.frame_ui.renderer._last_view[0][2:] == (int(ui.frame_ui.view3d_rect.w), int(ui.frame_ui.view3d_rect.h))
+
+
+def test_the_screenshot_window_saves_the_whole_window(ui, tmp_path):
+    ui.click_widget("screenshot")
+    windows = ui.frame_ui.panel.windows
+    ui.frame()
+    ui.click_widget("shot:window")
+    windows.path = str(tmp_path / "all.png")
+    ui.click_widget("shot:save")
+    ui.frame()
+    assert _png(tmp_path / "all.png").shape == (SIZE[1], SIZE[0], 3)
+
+
+def test_the_key_help_window_opens_stays_and_closes(ui):
+    ui.click_widget("help")
+    ui.frame()
+    rects = ui.frame_ui.panel.rects
+    assert "help_window" in rects
+    x0, y0, x1, y1 = rects["help_window"]
+    ui.mouse(5, 5)                                    # the mouse leaves: a tooltip would vanish
+    ui.frame()
+    assert "help_window" in ui.frame_ui.panel.rects
+    ui.click_widget("help_close")
+    ui.frame()
+    assert "help_window" not in ui.frame_ui.panel.rects
+    ui.key("f1")
+    ui.frame()
+    assert "help_window" in ui.frame_ui.panel.rects
