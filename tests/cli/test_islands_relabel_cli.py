@@ -101,11 +101,17 @@ def test_relabel_swaps(tmp_path):
     (["islands", "{tmp}/missing.nii.gz", "-o", "{out}"], "missing.nii.gz"),
     (["islands", "{src}", "-o", "{tmp}/no/such/dir/out.nii.gz"], "does not exist"),
     (["islands", "{src}", "-o", "{tmp}/out.xyz"], "output format"),
+    (["islands", "{src}", "-o", "{tmp}/out.png"], "PNG holds 2D labels only"),
+    (["relabel", "{png}", "-o", "{tmp}/out.seg.nrrd", "--map", "3:1"], "written as PNG"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, msg):
     src = _nifti(tmp_path / "lab.nii.gz", _labels())
+    png = tmp_path / "lab2d.png"
+    from PIL import Image
+
+    Image.fromarray(_labels()[:, :, 3]).save(png)
     out = tmp_path / "out.nii.gz"
-    argv = [a.format(src=src, out=out, tmp=tmp_path) for a in argv]
+    argv = [a.format(src=src, out=out, tmp=tmp_path, png=png) for a in argv]
     try:
         rc = main(argv)
     except SystemExit as stop:   # argparse's own checks (choices, types) exit from the parser
@@ -126,6 +132,20 @@ def test_an_existing_output_needs_force(tmp_path, capsys):
     assert "--force" in capsys.readouterr().err and out.read_bytes() == b"keep me"
     assert main(["islands", str(src), "-o", str(out), "--force"]) == 0
     assert _read(out).original().max() == 12                # 5's four pieces: 5, 10, 11, 12
+
+
+def test_islands_on_2d_png_labels(tmp_path):
+    from PIL import Image
+
+    a = np.zeros((40, 40), np.uint8)
+    a[2:10, 2:10] = 3
+    a[20:25, 20:25] = 3
+    a[30, 30] = 3
+    Image.fromarray(a).save(tmp_path / "lab.png")
+    out = tmp_path / "out.png"
+    assert main(["islands", str(tmp_path / "lab.png"), "-o", str(out), "--min-voxels", "2"]) == 0
+    b = np.array(Image.open(out))
+    assert {int(v): int((b == v).sum()) for v in np.unique(b)} == {0: 1511, 3: 64, 4: 25}
 
 
 @pytest.mark.skipif(not CT_SEG.exists(), reason="shared TotalSegmentator scans not present")

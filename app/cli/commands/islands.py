@@ -47,6 +47,27 @@ def _count(text: str) -> int:
     return n
 
 
+def check_output(args) -> str:
+    """The output's format from its name, and that it can be written — before any work."""
+    from tagcast.io.atomic import check_writable
+    from tagcast.io.writers import write_kind
+
+    kind = write_kind(args.output)
+    if kind != "mask-folder":          # a folder of masks is checked by its own writer
+        check_writable(args.output, force=args.force)
+    return kind
+
+
+def check_dims(kind: str, labels, path) -> None:
+    """2D labels go to PNG, 3D labels anywhere but PNG (said before the work starts)."""
+    if labels.ids.ndim == 2 and kind != "png":
+        raise TagcastError("these labels are 2D: they are written as PNG; use a .png name",
+                           path=path)
+    if labels.ids.ndim == 3 and kind == "png":
+        raise TagcastError("PNG holds 2D labels only; use .nii.gz, .nrrd or .seg.nrrd for 3D "
+                           "labels", path=path)
+
+
 def names_table(args, labels):
     """The LUT giving the objects' names: ``--lut``, else the file's own, else defaults."""
     from tagcast.model.lut import LookupTable
@@ -80,12 +101,12 @@ def run(args) -> int:
     from dataclasses import replace
 
     from tagcast import io as tio
-    from tagcast.io.atomic import check_writable
     from tagcast.model import label_edits as le
     from tagcast.model.lut import LookupTable
 
-    check_writable(args.output, force=args.force)
+    kind = check_output(args)
     labels = tio.load_labels(args.labels)
+    check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
     if args.value is not None and args.value not in values:
         raise TagcastError(f"--value {args.value}: no such label in the file (present: "

@@ -33,16 +33,16 @@ def run(args) -> int:
     import numpy as np
 
     from tagcast import io as tio
-    from tagcast.cli.commands.islands import names_table, write_result
-    from tagcast.io.atomic import check_writable
+    from tagcast.cli.commands.islands import check_dims, check_output, names_table, write_result
     from tagcast.model import label_edits as le
 
     mapping = le.parse_map(args.map)
     if 0 in mapping:
         raise TagcastError(f"--map 0:{mapping[0]}: 0 is the background, not an object; map "
                            "objects only")
-    check_writable(args.output, force=args.force)
+    kind = check_output(args)
     labels = tio.load_labels(args.labels)
+    check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
     absent = [o for o in mapping if o not in values]
     if absent:
