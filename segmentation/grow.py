@@ -232,7 +232,7 @@ class SeedGrower:
         run = self._plan(_as_grid(seeds), values, background, locked)
         check()
         self._last = None  # a cancelled front leaves half-updated arrays: never continue it
-        self._run_front(run, run["tables"], run["push"], tick, check)
+        self._run_front(run, run["tables"], run["push"], lambda f: tick(0.25 + 0.7 * f), check)
         self._last = run
         label = self._fill_gaps(run, tick, check)
         tick(1.0)
@@ -317,7 +317,8 @@ class SeedGrower:
         fill = dict(run, label=label.copy(), dist=run["dist"].copy(),
                     state=np.where(label >= 0, gk.SEED, run["state"]).astype(np.uint8))
         fill["state"][gaps] = gk.FREE
-        self._run_front(fill, np.zeros_like(run["tables"]), np.flatnonzero(border), tick, check)
+        self._run_front(fill, np.zeros_like(run["tables"]), np.flatnonzero(border),
+                        lambda f: tick(0.95 + 0.05 * f), check)
         return fill["label"]
 
     def _run_front(self, run, tables, push, tick, check):
@@ -339,7 +340,7 @@ class SeedGrower:
                 max_pops *= 2
             elif elapsed > _SLICE_SECONDS * 2:
                 max_pops = max(max_pops // 2, 10_000)
-            tick(0.25 + 0.75 * min(done_total / total, 1.0))
+            tick(min(done_total / total, 1.0))
             check()
 
     def _compose(self, run, label, seeds, existing, background):

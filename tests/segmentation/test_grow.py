@@ -202,3 +202,11 @@ def test_cancel_during_the_features_of_a_big_volume():
     with pytest.raises(Cancelled):
         grow_from_seeds(img, seeds, cancel=cancel)
     assert len(asked) == 4
+
+
+def test_progress_is_monotone_when_rims_are_filled():
+    img, seeds = _two_halves(2)  # the edge between the halves is outside both texture bands
+    seen = []
+    out = grow_from_seeds(img, seeds, progress=seen.append)
+    assert np.all(out > 0)
+    assert seen == sorted(seen) and seen[-1] == 1.0
