@@ -607,3 +607,31 @@ def test_every_grow_method_and_grow_over_other_objects(state):
     job = grow_preview.start(state)
     assert job.wait(120) and grow_preview.poll(state), job.error
     assert not (_file(state)[base == 3] == 3).all()           # now the seeds may take it
+
+
+def test_brush_and_islands_switches_through_the_panel(ui):
+    st = ui.state
+    ui.click_widget("edit:range")
+    lo, hi = st.editor.intensity_range
+    assert (lo, hi) == (st.level - st.window / 2, st.level + st.window / 2)
+    ui.click_widget("edit:range")
+    assert st.editor.intensity_range is None
+    ui.click_widget("edit:conn26")
+    assert st.editor.connectivity == 26
+    ui.click_widget("edit:click_remove")
+    assert st.editor.island_click == "remove"
+
+
+def test_the_islands_tool_removes_the_piece_under_a_slice_click(ui):
+    st = ui.state
+    _two_piece_scene(st)
+    ui.click_widget("edit:tool:islands")
+    ui.click_widget("edit:click_remove")
+    st.cursor = np.array([41, 41, 41])
+    ui.frame()
+    n = (_file(st) == 3).sum()
+    x, y = _slice_xy(ui, "axial", (41, 41, 41))
+    ui.click(x, y)
+    assert (_file(st) == 3).sum() == n - 64 and _file(st)[41, 41, 41] == 0
+    ui.key("z", ctrl=True)
+    assert (_file(st) == 3).sum() == n
