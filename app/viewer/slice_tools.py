@@ -23,7 +23,7 @@ TOOLS = ("none", "ruler", "box", "circle")
 MIN_ZOOM, MAX_ZOOM = 1.0, 16.0
 WINDOW_PER_PX = 1 / 150     # right-drag: window × e^(dx/150) (150 px to the right: × 2.7)
 LEVEL_PER_PX = 1 / 300      # right-drag: level + dy · window/300 (drag down: darker)
-MARK_COLOUR = 0xFF20E0FF    # ABGR: yellow
+MARK_COLOUR = 0xFFFFE040    # ABGR: cyan (the crosshair lines are red, green and yellow)
 
 
 @dataclass

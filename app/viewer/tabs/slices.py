@@ -61,7 +61,9 @@ class SlicesTab(Tab):
             imgui.text_wrapped(self.readout)
             self._rect(imgui, "readout")
             self._measure(imgui, st, frame)
-        imgui.text_disabled("slice views: right-drag window/level, Ctrl+wheel zoom, middle-drag pan")
+        imgui.push_style_color(imgui.Col_.text, imgui.get_style_color_vec4(imgui.Col_.text_disabled))
+        imgui.text_wrapped("slice views: right-drag window/level, Ctrl+wheel zoom, middle-drag pan")
+        imgui.pop_style_color()
 
     def _wl_presets(self, imgui, st: ViewerState) -> None:
         """Window/level presets (HU) and 'auto' (the data's 1st-99th percentiles)."""
