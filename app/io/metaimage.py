@@ -115,7 +115,7 @@ def read(path: Path) -> RawImage:
 def _voxels(path: Path, fields: dict, data_offset: int, nbytes: int, dtype) -> np.ndarray:
     """The voxels as a flat writable array, from the same file or the data file it names."""
     name = fields["ElementDataFile"]
-    if name.upper() == "LIST" or len(name.split()) > 1:
+    if name.upper() == "LIST" or ("%" in name and len(name.split()) >= 4):  # "img%03d.raw 1 9 1"
         raise TagcastError(f"ElementDataFile = {name!r} (one file per slice) is not supported; "
                            "save as one .mha", path=path)
     if name.upper() == "LOCAL":

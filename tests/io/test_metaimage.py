@@ -139,3 +139,13 @@ def test_large_compressed_volume_inflates_in_chunks(tmp_path):
                 path=None)
     back = load_volume(write_volume(ct, tmp_path / "big.mha"))
     np.testing.assert_array_equal(back.data, data)
+
+
+def test_data_file_names_may_hold_spaces_but_slice_patterns_are_refused(tmp_path):
+    path = _itk_file(tmp_path, detached=True)
+    (tmp_path / "img.raw").rename(tmp_path / "my scan.raw")
+    path.write_text(path.read_text().replace("ElementDataFile = img.raw", "ElementDataFile = my scan.raw"))
+    assert load_volume(path).data.shape == (3, 2, 4)
+    path.write_text(path.read_text().replace("my scan.raw", "slice%03d.raw 1 4 1"))
+    with pytest.raises(TagcastError, match="one file per slice"):
+        load_volume(path)
