@@ -308,6 +308,21 @@ def _lut_from_image_label(image_label):
     return lut if lut.entries else None
 
 
+def level_for_budget(path, budget_bytes: int, *, labels: bool, normals: bool,
+                     max_3d: int = 2048) -> int:
+    """The finest stored level of a zarr image whose textures fit ``budget_bytes`` (IDs
+    counted as 1 byte: the caller re-checks with the real dtype and coarsens further if
+    needed); the coarsest stored level when none fits."""
+    from tagcast.renderer.pyramid import texture_bytes
+
+    shapes = level_count(path)
+    for level, shape in enumerate(shapes):
+        if max(shape) <= max_3d and texture_bytes(shape, ids_dtype=np.uint8 if labels else None,
+                                                  normals=normals) <= budget_bytes:
+            return level
+    return len(shapes) - 1
+
+
 def labels_path(image_path, name: str | None = None) -> Path | None:
     """``IMAGE/labels/NAME`` (the first listed when ``name`` is None), or None without labels."""
     _, info = open_image(image_path)

@@ -57,6 +57,34 @@ def _blocks(a: np.ndarray) -> np.ndarray:
     return b.transpose(0, 2, 4, 1, 3, 5).reshape(nx // 2, ny // 2, nz // 2, 8)
 
 
+#: planes (of the slowest axis) per slab when a big array is halved slab by slab
+SLAB_PLANES = 32
+
+
+def _by_slabs(a: np.ndarray, halve, dtype) -> np.ndarray:
+    """Apply ``halve`` (2×2×2 reduction of an array) slab by slab along axis 0.
+
+    Slabs are an even number of planes thick, so every block lies in one slab and the result
+    is the same as one call; only a slab's worth of scratch exists at a time, and the pages of
+    a memory-mapped source are released after each slab.
+    """
+    from tagcast.model.volume import release_pages
+
+    out = np.empty(level_shape(a.shape, 1), dtype)
+    for s in range(0, a.shape[0], SLAB_PLANES):
+        out[s // 2:(s + SLAB_PLANES + 1) // 2] = halve(a[s:s + SLAB_PLANES])
+        release_pages(a)
+    return out
+
+
+def _mean_block(a: np.ndarray) -> np.ndarray:
+    m = _blocks(_pad_even(a)).astype(np.float32).mean(axis=-1)
+    if a.dtype.kind in "iu":
+        info = np.iinfo(a.dtype)
+        return np.clip(np.rint(m), info.min, info.max).astype(a.dtype)
+    return m.astype(a.dtype)
+
+
 def downsample_mean(data: np.ndarray) -> np.ndarray:
     """Halve every axis by averaging 2×2×2 blocks; integer data is rounded back to its dtype."""
     a = np.asarray(data)
@@ -64,11 +92,7 @@ def downsample_mean(data: np.ndarray) -> np.ndarray:
         raise TagcastError(f"the pyramid needs 3D data, got shape {a.shape}")
     if a.flags.f_contiguous and not a.flags.c_contiguous:  # axes are alike: work on the transpose
         return downsample_mean(a.T).T
-    m = _blocks(_pad_even(a)).astype(np.float32).mean(axis=-1)
-    if a.dtype.kind in "iu":
-        info = np.iinfo(a.dtype)
-        return np.clip(np.rint(m), info.min, info.max).astype(a.dtype)
-    return m.astype(a.dtype)
+    return _by_slabs(a, _mean_block, a.dtype)
 
 
 def label_priority(counts: np.ndarray) -> np.ndarray:
@@ -99,8 +123,12 @@ def downsample_labels(ids: np.ndarray, rank: np.ndarray) -> np.ndarray:
     rank = np.asarray(rank)
     inverse = np.zeros(int(rank.max()) + 1, a.dtype)
     inverse[rank] = np.arange(len(rank), dtype=a.dtype)
-    r = np.take(rank, _pad_even(a, fill=0))
-    return inverse[_blocks(r).max(axis=-1)]
+
+    def halve(slab):
+        r = np.take(rank, _pad_even(slab, fill=0))
+        return inverse[_blocks(r).max(axis=-1)]
+
+    return _by_slabs(a, halve, a.dtype)
 
 
 def downsample_levels(data: np.ndarray, n_levels: int, *, labels: bool = False, rank=None):
@@ -110,3 +138,82 @@ def downsample_levels(data: np.ndarray, n_levels: int, *, labels: bool = False, 
         prev = out[-1]
         out.append(downsample_labels(prev, rank) if labels else downsample_mean(prev))
     return out
+
+
+# ---- the finest level that fits a budget ---------------------------------------------------------
+def texture_bytes(shape, *, ids_dtype=None, normals: bool = False) -> int:
+    """GPU bytes of one level's textures: R16 intensity, R8UI/R16UI IDs, RGB8 normals.
+
+    (The per-ID tables and the brick texture are a few MB at most and not counted.)
+    """
+    n = int(np.prod([int(v) for v in shape], dtype=np.int64))
+    per = 2
+    if ids_dtype is not None:
+        per += np.dtype(ids_dtype).itemsize
+        if normals:
+            per += 3
+    return n * per
+
+
+def fit_level(shape, budget_bytes: int, *, ids_dtype=None, normals: bool = False,
+              max_3d: int = 2048, max_level: int = 12) -> int:
+    """The finest level whose textures fit ``budget_bytes`` and whose axes fit ``max_3d``.
+
+    Raises TagcastError when even ``max_level`` does not fit (a budget of a few kB).
+    """
+    for level in range(max_level + 1):
+        lshape = level_shape(shape, level)
+        if max(lshape) <= max_3d and texture_bytes(lshape, ids_dtype=ids_dtype,
+                                                    normals=normals) <= budget_bytes:
+            return level
+    raise TagcastError(f"no resolution level of a {'×'.join(map(str, shape))} volume fits a GPU "
+                       f"budget of {budget_bytes / 2**20:.1f} MB; raise --gpu-budget")
+
+
+def volume_at_level(volume, labels, level: int):
+    """``(volume, labels)`` at pyramid ``level`` (level 0: the same objects, untouched)."""
+    if level == 0:
+        return volume, labels
+    from dataclasses import replace
+
+    data = volume.data
+    for _ in range(level):
+        data = downsample_mean(data)
+    affine = level_affine(volume.affine, level)
+    spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
+    meta = dict(volume.metadata, pyramid_level=level)
+    coarse_vol = replace(volume, data=data, spacing=spacing, affine=affine, metadata=meta)
+    coarse_vol.forget_value_range()
+    coarse_lab = None
+    if labels is not None:
+        rank = label_priority(labels.counts())
+        ids = labels.ids
+        for _ in range(level):
+            ids = downsample_labels(ids, rank)
+        coarse_lab = replace(labels, ids=ids, affine=affine, spacing=spacing,
+                             metadata=dict(labels.metadata, pyramid_level=level))
+    return coarse_vol, coarse_lab
+
+
+def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: int = 2048):
+    """``(volume, labels, info)``: the finest level of the pair that fits the GPU budget.
+
+    ``info`` (JSON-ready): ``level`` (counted from the data given; a level already read from an
+    OME-Zarr pyramid adds its own, see ``metadata["zarr_level"]``), ``level_shape``,
+    ``full_shape``, ``gpu_budget_mb``, ``texture_mb`` (what the chosen level's textures take)
+    and ``full_texture_mb``.  Level 0 returns the very same objects (pixel-identical path).
+    """
+    ids_dtype = None if labels is None else labels.ids.dtype
+    shape = tuple(int(v) for v in volume.data.shape)
+    level = fit_level(shape, budget_bytes, ids_dtype=ids_dtype, normals=normals, max_3d=max_3d)
+    stored = int(volume.metadata.get("zarr_level", 0) or 0)
+    full = shape
+    if stored:
+        full = tuple(volume.metadata.get("zarr_levels", [shape])[0])
+    out_vol, out_lab = volume_at_level(volume, labels, level)
+    lshape = tuple(int(v) for v in out_vol.data.shape)
+    info = {"level": stored + level, "level_shape": list(lshape), "full_shape": list(full),
+            "gpu_budget_mb": round(budget_bytes / 2 ** 20, 1),
+            "texture_mb": round(texture_bytes(lshape, ids_dtype=ids_dtype, normals=normals) / 2 ** 20, 1),
+            "full_texture_mb": round(texture_bytes(full, ids_dtype=ids_dtype, normals=normals) / 2 ** 20, 1)}
+    return out_vol, out_lab, info

@@ -279,6 +279,18 @@ class VolumeTextures:
             if tex is not None:
                 tex.use(location=unit)
 
+    def gpu_bytes(self, names=None) -> int:
+        """Bytes the textures (or those in ``names``) hold on the GPU: texels × components × size."""
+        sizes = {"f1": 1, "u1": 1, "i1": 1, "nu1": 1, "f2": 2, "u2": 2, "i2": 2, "nu2": 2,
+                 "f4": 4, "u4": 4, "i4": 4}
+        total = 0
+        for name, tex in self.tex.items():
+            if tex is None or (names is not None and name not in names):
+                continue
+            texels = int(np.prod([int(v) for v in tex.size], dtype=np.int64))
+            total += texels * int(tex.components) * sizes.get(str(tex.dtype), 4)
+        return total
+
     def live_textures(self) -> int:
         """How many textures this object holds now."""
         return sum(1 for t in self.tex.values() if t is not None)

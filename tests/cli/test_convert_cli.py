@@ -66,3 +66,19 @@ def test_convert_checks_the_output_first_and_leaves_nothing_half_written(nifti_p
     assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
     assert main(["convert", str(ct), "--labels", str(seg), "-o", str(out), "--force", "--chunks", "16"]) == 0
     assert load_volume(out).data.shape == (30, 26, 18)
+
+
+def test_render_an_ome_zarr_within_a_budget_says_so(nifti_pair, tmp_path, capsys):
+    import json
+
+    ct, seg = nifti_pair
+    out = tmp_path / "r.ome.zarr"
+    assert main(["convert", str(ct), "--labels", str(seg), "-o", str(out), "--chunks", "16",
+                 "--levels", "2"]) == 0
+    capsys.readouterr()
+    assert main(["render", str(out), "--gpu-budget", "0.03", "--bench", "1", "--size", "32x32"]) == 0
+    res = capture = capsys.readouterr()
+    report = json.loads(res.out)
+    assert report["level"] == 1 and report["level_shape"] == [15, 13, 9]
+    assert report["texture_mb"] <= report["gpu_budget_mb"]
+    assert "using the image's labels" in capture.err and "rendered pyramid level 1" in capture.err

@@ -96,10 +96,12 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys, args, needle):
     assert not (tmp_path / "o.png").exists()
 
 
-def test_volume_beyond_the_gl_texture_limit_is_refused(tmp_path, capsys):
+def test_volume_beyond_the_gl_texture_limit_renders_a_coarser_level_and_says_so(tmp_path, capsys):
+    # issue 12: headless render draws the finest pyramid level that fits (GL limits included)
     np.save(tmp_path / "long.npy", np.zeros((2100, 2, 2), np.float32))
     rc, _, err = run([tmp_path / "long.npy", "-o", tmp_path / "o.png"], capsys)
-    assert rc == 2 and "limit" in err and not (tmp_path / "o.png").exists()
+    assert rc == 0 and "GL size limit" in err and "pyramid level 1 (1050×1×1)" in err
+    assert (tmp_path / "o.png").exists()
 
 
 def test_bench_prints_one_json_line(tmp_path, capsys, files):

@@ -54,6 +54,9 @@ def register(sub) -> None:
     p.add_argument("--size", default="512x512", metavar="WxH", help="image size (default 512x512)")
     p.add_argument("--step", type=float, default=1.0, metavar="S", help="step in voxels (default 1)")
     p.add_argument("--no-skip", action="store_true", help="disable ID-based brick skipping")
+    p.add_argument("--gpu-budget", type=float, default=None, metavar="MB",
+                   help="GPU texture budget; a volume that does not fit is drawn at the finest "
+                   "pyramid level that does (default: a quarter of free RAM on llvmpipe)")
     p.add_argument("--context", choices=("on", "off"), default="off",
                    help="draw anonymous/hidden voxels faintly through the baseline transfer function")
     p.add_argument("--tf", metavar="PRESET|FILE", help="transfer function of the baseline/context "
@@ -139,8 +142,11 @@ def _check_output(args):
 
 
 # ---- the command ------------------------------------------------------------------------------
-def _load(args):
-    """(volume, labels, lut) from the arguments."""
+def _load(args, budget: int | None = None):
+    """(volume, labels, lut) from the arguments.
+
+    An OME-Zarr IN is read at its finest stored level whose textures fit ``budget`` (bytes), and
+    its own ``labels/`` image is used when ``--labels`` is not given."""
     from tagcast.model.labels import labels_from_array
 
     if args.demo:
@@ -156,7 +162,8 @@ def _load(args):
             raise TagcastError("give a volume file IN (or --demo for the embedded phantom)")
         from tagcast.io import load_volume
 
-        vol = load_volume(args.path)
+        level = _stored_level(args, budget)
+        vol = load_volume(args.path, level=level)
         if vol.is_2d:
             raise TagcastError(f"{args.path}: is a 2D image; 'tagcast render' needs a 3D volume")
         labels = None
@@ -164,7 +171,14 @@ def _load(args):
         if args.labels:
             from tagcast.io import load_labels
 
-            labels = load_labels(args.labels, like=vol)
+            labels = load_labels(args.labels, like=vol, level=level)
+        elif not args.segment and vol.metadata.get("zarr_labels"):
+            from tagcast.io import load_labels
+            from tagcast.io.zarr_io import labels_path
+
+            found = labels_path(args.path)
+            sys.stderr.write(f"tagcast: note: using the image's labels {found}\n")
+            labels = load_labels(found, like=vol, level=level)
         elif args.segment:
             from tagcast import segmentation
 
@@ -177,6 +191,42 @@ def _load(args):
 
     lut = scene_lut(labels, args.lut if args.lut else lut)
     return vol, labels, lut
+
+
+def _stored_level(args, budget) -> int:
+    """The OME-Zarr level to read: 0 unless IN (and --labels, if given) are zarr images."""
+    from pathlib import Path
+
+    from tagcast.io.load import detect_format
+
+    def is_zarr(p):  # a missing path is load_volume's error to give
+        return Path(p).is_dir() and detect_format(Path(p)) == "zarr"
+
+    if budget is None or not args.path or not is_zarr(args.path):
+        return 0
+    if args.labels and not is_zarr(args.labels):
+        return 0
+    from tagcast.io.zarr_io import level_for_budget
+
+    return level_for_budget(args.path, budget, labels=not args.segment, normals=args.shading == "on")
+
+
+def _fit_budget(ctx, vol, labels, settings, budget: int):
+    """The finest level that fits ``budget``; says so on stderr when it is not full resolution."""
+    from tagcast.renderer.context import gl_limits
+    from tagcast.renderer.pyramid import fit_to_budget
+
+    normals = labels is not None and settings.shading and settings.mode != "baseline"
+    vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=normals,
+                                      max_3d=gl_limits(ctx)["max_3d"])
+    if info["level"] > 0:
+        sys.stderr.write(
+            f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} needs "
+            f"{info['full_texture_mb']:.0f} MB of GPU textures, more than the budget of "
+            f"{info['gpu_budget_mb']:.0f} MB (or the GL size limit): rendered pyramid level "
+            f"{info['level']} ({'×'.join(map(str, info['level_shape']))}) instead; raise "
+            "--gpu-budget for more detail\n")
+    return vol, labels, info
 
 
 def _settings_and_camera(args, vol, labels, lut):
@@ -228,16 +278,21 @@ def run(args) -> int:
 
     ctx = headless_context()
     check_frame_size(ctx, *size)  # before loading: a size the GPU cannot draw fails at once
-    vol, labels, lut = _load(args)
+    from tagcast.renderer.budget import budget_bytes
+
+    budget = budget_bytes(ctx, args.gpu_budget)
+    vol, labels, lut = _load(args, budget)
     for obj in (vol, labels):
         for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
             sys.stderr.write(f"tagcast: warning: {warning}\n")
     from tagcast.io import check_gl_texture_size
 
-    check_gl_texture_size(vol.data.shape, gl_limits(ctx)["max_3d"], path=args.path)
     settings, cam = _settings_and_camera(args, vol, labels, lut)
+    vol, labels, level_info = _fit_budget(ctx, vol, labels, settings, budget)
+    check_gl_texture_size(vol.data.shape, gl_limits(ctx)["max_3d"], path=args.path)
     if args.bench is not None:
         result, img = bench(ctx, vol, labels, lut, cam, settings, size, args.bench)
+        result.update(level_info)
         sys.stdout.write(json.dumps(result) + "\n")
     else:
         from tagcast.renderer.renderer import render_image

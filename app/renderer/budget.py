@@ -1,0 +1,72 @@
+"""How many bytes of GPU textures the renderer may use (``--gpu-budget MB``; a safe default).
+
+On Mesa's llvmpipe (and other software rasterisers) textures live in the process's own RAM, so
+the budget is a share of the memory available now (``MemAvailable``): a quarter, leaving room
+for the arrays the volume is read into and for everything else on the machine.  On a GPU the
+NVX/ATI memory-info extensions say how much video memory is free, when the driver offers them;
+a quarter of that, else 2 GiB.  Anchors: BigVolumeViewer caps its GPU tile cache (300 MB by
+default); neuroglancer sizes its chunk cache from a memory limit the user can change.
+"""
+
+from __future__ import annotations
+
+import os
+
+SHARE = 0.25
+FALLBACK_BYTES = 2 << 30
+_SOFTWARE = ("llvmpipe", "softpipe", "swrast", "lavapipe", "software")
+
+
+def is_software_renderer(ctx) -> bool:
+    """True when the GL renders on the CPU (its textures count as process memory)."""
+    name = str(getattr(ctx, "info", {}).get("GL_RENDERER", "")).lower()
+    return any(s in name for s in _SOFTWARE)
+
+
+def available_ram_bytes() -> int:
+    """MemAvailable from /proc/meminfo (Linux), else total physical memory."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return FALLBACK_BYTES * 4
+
+
+def _free_video_memory(ctx) -> int | None:
+    """Free video memory in bytes from GL_NVX_gpu_memory_info / GL_ATI_meminfo, or None."""
+    exts = getattr(ctx, "extensions", set()) or set()
+    try:
+        from OpenGL import GL  # PyOpenGL is a dependency (the ImGui backend needs it)
+
+        if "GL_NVX_gpu_memory_info" in exts:
+            return int(GL.glGetIntegerv(0x9049)) * 1024  # CURRENT_AVAILABLE_VIDMEM, kB
+        if "GL_ATI_meminfo" in exts:
+            return int(GL.glGetIntegerv(0x87FC)[0]) * 1024  # TEXTURE_FREE_MEMORY, kB
+    except Exception:  # noqa: BLE001 - no current context for PyOpenGL, old drivers …
+        return None
+    return None
+
+
+def default_budget_bytes(ctx) -> int:
+    """The default GPU texture budget for ``ctx`` (see the module docstring)."""
+    if ctx is None or is_software_renderer(ctx):
+        return int(SHARE * available_ram_bytes())
+    free = _free_video_memory(ctx)
+    return int(SHARE * free) if free else FALLBACK_BYTES
+
+
+def budget_bytes(ctx, megabytes: float | None) -> int:
+    """``megabytes`` (the ``--gpu-budget`` option) in bytes, or the default for ``ctx``."""
+    from tagcast.errors import TagcastError
+
+    if megabytes is None:
+        return default_budget_bytes(ctx)
+    if not (megabytes > 0) or megabytes > 1 << 24:
+        raise TagcastError(f"--gpu-budget {megabytes}: give a positive number of megabytes")
+    return int(megabytes * 2 ** 20)
