@@ -23,7 +23,7 @@ import time
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 
 def scene(n: int):
@@ -107,7 +107,6 @@ def upload_rows(st, boxes):
     """Region upload of the stroke's boxes vs a full upload (None when there is no EGL)."""
     try:
         import moderngl
-
         from tagcast.renderer.renderer import VolumeRenderer
 
         ctx = moderngl.create_standalone_context(backend="egl")

@@ -31,7 +31,7 @@ from pathlib import Path
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -52,10 +52,10 @@ def stroke_slices(mask: np.ndarray) -> list[tuple[int, tuple[int, int], tuple[in
     zs = np.nonzero(mask.any(axis=(0, 1)))[0]
     out = []
     for q in (0.25, 0.5, 0.75):
-        z = int(zs[int(round(q * (len(zs) - 1)))])
+        z = int(zs[round(q * (len(zs) - 1))])
         depth = ndi.distance_transform_edt(mask[:, :, z])
         i, j = np.unravel_index(int(np.argmax(depth)), depth.shape)
-        r = int(min(2, max(depth.max() - 1, 0)))
+        r = min(2, max(int(depth.max()) - 1, 0))
         out.append((z, (i - r, j), (i + r, j)))
     return out
 
@@ -87,7 +87,6 @@ def corrections(grown, truth, v, value, value_of):
     wrongly grown piece (a background dab, or one for the organ that is really there) and of
     its largest missed piece (a dab for ``value``).  Yields (z, (i, j), seed value)."""
     from scipy import ndimage as ndi
-
     from tagcast.viewer.editing import BACKGROUND_SEED
 
     mine = grown == value
@@ -136,8 +135,6 @@ def main() -> int:
         print("the shared TotalSegmentator scans are not here; nothing to do")
         return 0
     from tagcast.io import load_labels
-    from tagcast.model.labels import LabelVolume
-    from tagcast.model.lut import LookupTable
     from tagcast.model.state import ViewerState
     from tagcast.viewer import actions, editing, grow_preview
     from tagcast.viewer.headless_ui import HeadlessUI
@@ -145,10 +142,7 @@ def main() -> int:
     vol, truth_lab, ts_lut = load_real_ct()
     truth = truth_lab.original()
     st = ViewerState()
-    actions.load_scene(st, vol)
-    st.labels = LabelVolume(ids=np.zeros(vol.data.shape, np.uint8), values=np.zeros(1, np.int64),
-                            affine=vol.affine, spacing=vol.spacing)
-    st.lut = LookupTable()
+    actions.load_scene(st, vol)                    # the CT alone: New object makes the labels
     actions.set_setting(st, context=False)
     actions.set_view(st, "anterior")
     st.camera.orbit(25.0, 20.0)                    # a little from the left and above

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage as ndi
-
 from tagcast.errors import TagcastError
 
 EDITABLE = ("everywhere", "empty", "over")

@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import slices

@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume, labels_from_array
 from tagcast.model.lut import LookupTable
@@ -47,7 +46,7 @@ class GrowJob:
     _cancel: threading.Event = field(default_factory=threading.Event)
     _thread: threading.Thread | None = None
 
-    def start(self) -> "GrowJob":
+    def start(self) -> GrowJob:
         self._thread = threading.Thread(target=self._run, name="tagcast-grow", daemon=True)
         self._thread.start()
         return self

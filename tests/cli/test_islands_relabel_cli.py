@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from tagcast.cli.main import main
 
 CT_SEG = Path("/work/shared/data/totalseg/example_seg.nii.gz")

@@ -1,9 +1,10 @@
 """Label edits as pure functions on arrays: brush footprints in mm, masking rules, intensity
 range, islands, merge/relabel — each checked on the voxels and on the box it reports."""
 
+import itertools
+
 import numpy as np
 import pytest
-
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 
@@ -42,10 +43,10 @@ def test_brush_is_clipped_at_the_border_and_never_empty():
     assert tiny.mask.sum() == 1
 
 
-@pytest.mark.parametrize("bad", [dict(radius_mm=-1), dict(radius_mm=float("nan")),
-                                 dict(centre=(10, 0, 0)), dict(spacing=(1, 0, 1))])
+@pytest.mark.parametrize("bad", [{"radius_mm": -1}, {"radius_mm": float("nan")},
+                                 {"centre": (10, 0, 0)}, {"spacing": (1, 0, 1)}])
 def test_bad_brushes_are_one_line_errors(bad):
-    kw = dict(shape=(10, 10, 10), centre=(5, 5, 5), radius_mm=2.0, spacing=(1, 1, 1))
+    kw = {"shape": (10, 10, 10), "centre": (5, 5, 5), "radius_mm": 2.0, "spacing": (1, 1, 1)}
     kw.update(bad)
     with pytest.raises(TagcastError) as err:
         le.brush_mask(kw.pop("shape"), kw.pop("centre"), **kw)
@@ -117,7 +118,7 @@ def test_a_dab_that_changes_nothing_returns_none():
 def test_stroke_points_are_continuous():
     pts = le.stroke_points((0, 0, 0), (7, 3, 0))
     assert pts[0] == (0, 0, 0) and pts[-1] == (7, 3, 0) and len(pts) == 8
-    assert all(max(abs(a - b) for a, b in zip(p, q)) == 1 for p, q in zip(pts, pts[1:]))
+    assert all(max(abs(a - b) for a, b in zip(p, q)) == 1 for p, q in itertools.pairwise(pts))
 
 
 # ---- islands ------------------------------------------------------------------------------------
@@ -160,7 +161,7 @@ def test_remove_small_drops_pieces_under_n():
 def test_split_gives_new_values_largest_first_and_drops_small():
     lab = _pieces()
     sizes = le.islands(lab, 4)[2]
-    ch, made = le.split_islands(lab, 4, [9, 10, 11], min_voxels=2)
+    _, made = le.split_islands(lab, 4, [9, 10, 11], min_voxels=2)
     assert (lab == 4).sum() == sizes[0]
     assert made == [(9, int(sizes[1]))]
     assert (lab == 9).sum() == sizes[1] and not (lab == 10).any()

@@ -5,15 +5,14 @@ import os
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
-import threading
 
 import numpy as np
 import pytest
-
 from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 from tagcast.viewer import actions, editing, grow_preview
+
 from tests.viewer.test_actions import synthetic_scene
 
 
@@ -54,7 +53,7 @@ def test_a_stroke_paints_a_disc_in_mm_and_is_one_undo_step(state):
     assert len(state.history.undo_stack) == n_undo + 1       # the whole drag is one step
     assert (after[0][changed] == 7).all()
     assert set(np.nonzero(changed)[2]) == {20}               # a disc: one axial plane
-    i, j, _ = np.nonzero(changed)
+    i = np.nonzero(changed)[0]
     assert i.min() == 38 and i.max() == 42                   # ±4 mm = ±2 voxels of 2 mm
     _undo_redo_exact(state, before, after)
 
@@ -476,7 +475,7 @@ def test_a_3d_click_paints_a_sphere_on_the_surface(ui):
     now = _file(st)
     sphere = now == new
     assert sphere.sum() > 10 and st.camera.azimuth == az      # painted, did not orbit
-    i, j, k = np.nonzero(sphere)
+    k = np.nonzero(sphere)[2]
     assert len(set(k)) > 1                                     # a sphere, not a disc
     ui.frame()
     assert _share_colour(ui.frame_ui.view3d_pixels(), st.entry(new).rgba) > 0
@@ -570,7 +569,7 @@ def test_editor_bench_runs(tmp_path):
 
     repo = Path(__file__).resolve().parents[2]
     out = subprocess.run([sys.executable, str(repo / "benchmarks" / "editor_bench.py"), "--n", "48"],
-                         capture_output=True, text=True, timeout=240, cwd=repo)
+                         check=False, capture_output=True, text=True, timeout=240, cwd=repo)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "stroke, 20 dabs r=5 mm" in out.stdout and "undo memory of the stroke" in out.stdout
 

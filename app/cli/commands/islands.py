@@ -97,9 +97,9 @@ def write_result(args, labels, data, lut):
 
 
 def run(args) -> int:
-    import numpy as np
     from dataclasses import replace
 
+    import numpy as np
     from tagcast import io as tio
     from tagcast.model import label_edits as le
     from tagcast.model.lut import LookupTable

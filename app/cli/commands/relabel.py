@@ -31,9 +31,13 @@ def run(args) -> int:
     from dataclasses import replace
 
     import numpy as np
-
     from tagcast import io as tio
-    from tagcast.cli.commands.islands import check_dims, check_output, names_table, write_result
+    from tagcast.cli.commands.islands import (
+        check_dims,
+        check_output,
+        names_table,
+        write_result,
+    )
     from tagcast.model import label_edits as le
 
     mapping = le.parse_map(args.map)
