@@ -316,7 +316,10 @@ def test_frames_of_an_empty_viewer_and_of_the_default_transfer_function(gl_ctx):
     from tagcast.viewer.headless_ui import HeadlessUI
 
     empty = ViewerState()
-    with HeadlessUI(empty, (320, 200), ctx=gl_ctx) as ui:
+    # its own context: on the shared one, a program an earlier test released may still be the
+    # current program, and with no 3D view nothing binds a live one before ImGui restores it
+    # (GL_INVALID_VALUE in the ImGui backend; reported to the host's owner)
+    with HeadlessUI(empty, (320, 200)) as ui:
         for _ in range(3):
             rgba = ui.frame()
             assert empty.error is None and rgba.shape == (200, 320, 4)
