@@ -683,11 +683,13 @@ def pick_voxel_3d(state: ViewerState, x: float, y: float, width: float, height: 
     to_vox = np.linalg.inv(np.asarray(state.labels.affine, float))
     a, b = ((to_vox @ np.append(e, 1.0))[:3] for e in ends)
     shape = np.array(state.labels.ids.shape)
-    # clip the segment to the volume's box, then step half a voxel
+    # clip the segment to the render's clip box (the renderer's voxel bounds), step half a voxel
+    box_lo = np.asarray(state.settings.clip_min, float) * shape - 0.5
+    box_hi = np.asarray(state.settings.clip_max, float) * shape - 0.5
     t0, t1 = 0.0, 1.0
     d = b - a
     for ax in range(3):
-        lo, hi = -0.5, shape[ax] - 0.5
+        lo, hi = box_lo[ax], box_hi[ax]
         if abs(d[ax]) < 1e-12:
             if not lo <= a[ax] <= hi:
                 return None

@@ -634,3 +634,26 @@ def test_the_islands_tool_removes_the_piece_under_a_slice_click(ui):
     assert (_file(st) == 3).sum() == n - 64 and _file(st)[41, 41, 41] == 0
     ui.key("z", ctrl=True)
     assert (_file(st) == 3).sum() == n
+
+
+def test_the_3d_ray_respects_the_clip_box(state):
+    actions.set_view(state, "anterior")
+    w, h = 400, 300
+    lab = _file(state)
+    centre = np.argwhere(lab == 7).mean(axis=0)
+    world = state.volume.affine @ np.append(centre, 1)
+    x, y = actions.project(state, world[:3], w, h)
+    first = editing.pick_voxel_3d(state, x, y, w, h)
+    # cut the volume at the ball's centre along the viewing axis: the hit moves behind the cut
+    axis = int(np.argmax(np.abs(np.asarray(first) - centre)))
+    lo = [0.0, 0.0, 0.0]
+    hi = [1.0, 1.0, 1.0]
+    cut = (centre[axis] + 0.5) / lab.shape[axis]
+    if first[axis] < centre[axis]:
+        lo[axis] = cut
+    else:
+        hi[axis] = cut
+    actions.set_setting(state, clip_min=tuple(lo), clip_max=tuple(hi))
+    second = editing.pick_voxel_3d(state, x, y, w, h)
+    assert second is not None and lab[second] == 7
+    assert abs(second[axis] - centre[axis]) < abs(first[axis] - centre[axis])
