@@ -86,3 +86,35 @@ def test_frame_focus_without_focus_is_a_clear_error(two_kidneys, capsys):
     assert code == 2
     assert "--focus" in capsys.readouterr().err
     assert not (two_kidneys / "x.png").exists()
+
+
+def test_object_mode_takes_a_name(two_kidneys):
+    dvr = _render(two_kidneys, "--focus", "kidney_left,kidney_right", "--frame-focus")
+    contour = _render(two_kidneys, "--focus", "kidney_left,kidney_right", "--frame-focus",
+                      "--object-mode", "kidney_left=contour")
+    green = lambda img: (img[..., 1] > 200).sum()   # noqa: E731 - kidney_left is green
+    assert green(contour) < 0.7 * green(dvr)        # the face-on middle of a contour is faint
+    assert np.array_equal(dvr[..., 0] > 200, contour[..., 0] > 200)   # kidney_right unchanged
+
+
+def test_view_starts_with_the_focus_framed(two_kidneys, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    monkeypatch.setattr("tagcast.viewer.window.has_display", lambda: False)
+    shots = {}
+    for name, extra in (("all", []), ("kidneys", ["--focus", "kidney_left,kidney_right", "--frame-focus"])):
+        out = tmp_path / f"{name}.png"
+        assert main(["view", str(two_kidneys / "ct.nii.gz"), "--labels", str(two_kidneys / "seg.nii.gz"),
+                     "--lut", str(two_kidneys / "names.json"), "--size", "640x480", "--no-panel",
+                     "--frames", "2", "--screenshot", str(out), *extra]) == 0
+        from tests.cli.test_render_cli import png
+
+        shots[name] = png(out)[:320]                       # the 3D view (the slices are below)
+    blue = lambda img: ((img[..., 2] > 150) & (img[..., 0] < 80)).mean()   # noqa: E731 - the liver
+    red = lambda img: ((img[..., 0] > 150) & (img[..., 1] < 80)).mean()    # noqa: E731
+    assert blue(shots["all"]) > 0.01 and blue(shots["kidneys"]) == 0
+    assert red(shots["kidneys"]) > 3 * red(shots["all"]) > 0
+
+
+def test_view_frame_focus_without_focus_is_a_clear_error(two_kidneys, capsys):
+    assert main(["view", str(two_kidneys / "ct.nii.gz"), "--frame-focus", "--frames", "1"]) == 2
+    assert "--focus" in capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""`tagcast view [FILE] [--labels L] [--lut F] [--demo]` — the interactive viewer.
+"""`tagcast view [FILE] [--labels L] [--lut F] [--demo] [--focus V,… [--frame-focus]]` — the
+interactive viewer.
 
 With ``--frames N`` it draws N frames and exits (``--screenshot OUT.png`` saves the last one,
 ``--stats OUT.json`` writes per-frame wall and CPU milliseconds) — for scripts, CI and the
@@ -59,6 +60,12 @@ def register(sub) -> None:
     p.add_argument("--simulate-drag", action="store_true",
                    help="with --frames: orbit as if the mouse were dragging (benchmarking)")
     p.add_argument("--no-panel", action="store_true", help="start with the panel hidden")
+    p.add_argument("--focus", metavar="V,V,…", help="label values or object names to show (e.g. "
+                   "kidney_left,kidney_right with --lut totalseg); all others start hidden")
+    p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
+                   help="per-object mode dvr|mip|iso|contour, e.g. 5=iso or liver=iso")
+    p.add_argument("--frame-focus", action="store_true",
+                   help="start with the camera framing the --focus objects")
     p.set_defaults(func=run)
 
 
@@ -75,6 +82,8 @@ def run(args) -> int:
         raise TagcastError(f"--demo-size {args.demo_size}: use 16…512 voxels per axis")
     if args.labels and not args.file:
         raise TagcastError("--labels needs a volume FILE")
+    if args.frame_focus and args.focus is None:
+        raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
     size = _size(args.size)
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:
@@ -104,6 +113,7 @@ def run(args) -> int:
         if args.lut:
             lut = actions.load_lut_arg(args.lut, labels.values)
         actions.load_scene(state, vol, labels, lut)
+    _focus(args, state)
     if args.tf:
         from tagcast.model.transfer_functions import tf_arg
 
@@ -113,3 +123,18 @@ def run(args) -> int:
     host = _window(state, size, scripted=args.frames is not None)
     host.simulate_drag = args.simulate_drag
     return host.run(args.frames, args.screenshot, args.stats)
+
+
+def _focus(args, state) -> None:
+    """``--focus`` / ``--object-mode`` / ``--frame-focus``, parsed as ``tagcast render`` does."""
+    if args.focus is None and not args.object_mode:
+        return
+    from tagcast.cli.commands.render import frame_on_objects, parse_object_modes, parse_values
+    from tagcast.model import scene
+
+    focus = parse_values(args.focus, "--focus") if args.focus is not None else None
+    scene.apply_focus(state.lut, state.labels, focus, parse_object_modes(args.object_mode), prefix="--")
+    if args.frame_focus:
+        frame_on_objects(state.camera, state.volume, state.labels,
+                         scene.resolve_objects(focus, state.labels, state.lut, "--focus"))
+        state.camera_revision += 1
