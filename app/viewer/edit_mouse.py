@@ -90,7 +90,8 @@ class EditMouse:
             rx = ed.radius_mm / spacing[a] * r.w / shape[a]
             ry = ed.radius_mm / spacing[b] * r.h / shape[b]
             colour = 0xFFFFFFFF
-            value = ed.value if ed.tool == "paint" else (ed.seed_value if ed.tool == "seeds" else None)
+            value = ed.value if ed.tool == "paint" else (
+                ed.seed_value if ed.tool == "seeds" and not ed.seed_erase else None)
             if value is not None and value != editing.BACKGROUND_SEED:
                 from tagcast.viewer.tabs.base import rgba_u32
 

@@ -51,6 +51,7 @@ class EditorState:
     min_voxels: int = 100
     island_click: str = "keep"
     seed_value: int | None = None     # object value, or BACKGROUND_SEED
+    seed_erase: bool = False          # the Seeds tool removes seeds instead
     seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
     seeds_revision: int = 0
     live: bool = True                 # re-grow after each seed stroke while previewing
@@ -378,9 +379,9 @@ def begin_stroke(state: ViewerState) -> None:
         if ed.tool == "paint" and ed.value is None:
             raise TagcastError("choose the object to paint (or create one) first")
     if ed.tool == "seeds":
-        if ed.seed_value is None:
+        if ed.seed_value is None and not ed.seed_erase:
             raise TagcastError("choose the object the seeds are for (or Background) first")
-        _seed_layer(state, ed.seed_value)
+        _seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
     pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
     if ed.tool == "paint":
         _add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
@@ -406,7 +407,7 @@ def dab(state: ViewerState, ijk, *, plane_axis: int | None = None) -> None:
         brush = le.brush_mask(state.volume.data.shape[:3], p, radius_mm=ed.radius_mm,
                               spacing=spacing, plane_axis=plane_axis)
         if ed.tool == "seeds":
-            val = ed.seed_value
+            val = 0 if ed.seed_erase else ed.seed_value
             ok = brush.mask
             if ed.intensity_range is not None:
                 ok = ok & le.editable(ed.seeds[brush.box], image_block=state.volume.data[brush.box],

@@ -657,3 +657,20 @@ def test_the_3d_ray_respects_the_clip_box(state):
     second = editing.pick_voxel_3d(state, x, y, w, h)
     assert second is not None and lab[second] == 7
     assert abs(second[axis] - centre[axis]) < abs(first[axis] - centre[axis])
+
+
+def test_erase_seeds_through_the_panel(ui):
+    st = ui.state
+    st.cursor = np.array([30, 30, 24])
+    ui.click_widget("edit:tool:seeds")
+    editing.set_seed_value(st, 7)
+    x, y = _slice_xy(ui, "axial", (30, 30, 24))
+    ui.click(x, y)
+    n = int((st.editor.seeds != 0).sum())
+    assert n > 0
+    ui.click_widget("edit:seed_erase")
+    assert st.editor.seed_erase
+    ui.click(x, y)
+    assert not st.editor.seeds.any()
+    ui.key("z", ctrl=True)
+    assert int((st.editor.seeds != 0).sum()) == n

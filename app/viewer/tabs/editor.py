@@ -135,6 +135,9 @@ class EditTab(Tab):
         self._rect(imgui, "edit:seed_for")
         if changed and 0 <= i < len(keys):
             actions.report(st, editing.set_seed_value, keys[i])
+        imgui.same_line()
+        _, ed.seed_erase = imgui.checkbox("erase seeds", ed.seed_erase)
+        self._rect(imgui, "edit:seed_erase")
         n_seeds = 0 if ed.seeds is None else int((ed.seeds != 0).sum())
         imgui.text_disabled(f"{n_seeds} seed voxels")
         if not grow_preview.backend_available() and self.grower_factory is None:
