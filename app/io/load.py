@@ -201,26 +201,39 @@ def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:
 
 
 def _place_on_grid(path: Path, data: np.ndarray, affine, like: Volume, warnings: list):
-    """Put a cropped segmentation (Slicer saves only the segments' extent) into ``like``'s grid.
+    """Put a segmentation saved on a shifted sub- or super-grid into ``like``'s grid.
 
-    Only when the axes agree and the crop's first voxel sits on a voxel of the volume: the
-    labels are copied into place, never resampled.  Anything else goes to the grid check.
+    Slicer saves a segmentation cropped to its segments, or on the union of the segments and
+    the volume when a segment reaches outside it.  When the axes agree and the file's first
+    voxel sits on a voxel of the volume, the labels are copied into place, never resampled;
+    labelled voxels outside the volume are left out (and counted in a warning).  Anything else
+    goes to the grid check.
     """
-    like_shape = tuple(like.spatial_shape)
-    if like.is_2d or tuple(data.shape) == like_shape:
+    like_shape = np.array(like.spatial_shape)
+    if like.is_2d or grids_match(data.shape, affine, tuple(like_shape), like.affine):
         return data, affine
     ref = np.asarray(like.affine, float)
     offset = np.linalg.solve(ref[:3, :3], np.asarray(affine, float)[:3, 3] - ref[:3, 3])
     start = np.round(offset).astype(int)
-    end = start + np.array(data.shape)
     spacing = min(spacing_from_affine(ref))
-    if (np.abs(offset - start).max() > 0.01 or np.any(start < 0) or np.any(end > like_shape)
+    if (np.abs(offset - start).max() > 0.01
             or np.abs(np.asarray(affine)[:3, :3] - ref[:3, :3]).max() > max(1e-3, 0.01 * spacing)):
         return data, affine
-    full = np.zeros(like_shape, data.dtype)
-    full[start[0]:end[0], start[1]:end[1], start[2]:end[2]] = data
-    warnings.append(f"the segmentation covers voxels {tuple(start.tolist())}..{tuple((end - 1).tolist())} of the volume's "
-                    f"{_fmt(like_shape)} grid (saved cropped); placed there, background elsewhere")
+    lo = np.maximum(start, 0)
+    hi = np.minimum(start + np.array(data.shape), like_shape)
+    if np.any(hi <= lo):
+        return data, affine  # no voxel in common: the grid check says so
+    inside = data[tuple(slice(a - s, b - s) for a, b, s in zip(lo, hi, start))]
+    full = np.zeros(tuple(like_shape), data.dtype)
+    full[tuple(slice(a, b) for a, b in zip(lo, hi))] = inside
+    if np.any(start > 0) or np.any(start + np.array(data.shape) < like_shape):
+        warnings.append(f"the segmentation covers voxels {tuple(lo.tolist())}..{tuple((hi - 1).tolist())} "
+                        f"of the volume's {_fmt(like_shape)} grid (saved cropped); placed there, "
+                        "background elsewhere")
+    left_out = int(np.count_nonzero(data)) - int(np.count_nonzero(inside))
+    if left_out:
+        warnings.append(f"{left_out} labelled voxels lie outside the volume (the segmentation's grid "
+                        "reaches beyond it) and are left out")
     return full, ref.copy()
 
 

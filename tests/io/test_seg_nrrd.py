@@ -272,6 +272,22 @@ def test_a_cropped_segmentation_is_placed_on_the_volume_grid(tmp_path):
         load_labels(path, like=_volume(shape=(4, 4, 4)))
 
 
+def test_a_segmentation_reaching_beyond_the_volume_is_cut_to_it_with_a_warning(tmp_path):
+    # Slicer's default geometry is the union of the segments and the volume
+    big = np.zeros((10, 7, 6), np.uint8)
+    big[1:3, 1:3, 1:3] = 1        # file x 1..2 = volume x -1..0: half of these 8 lie outside
+    big[4:6, 2:4, 2:4] = 1        # 8 voxels inside
+    shifted = AFFINE.copy()
+    shifted[:3, 3] -= AFFINE[:3, :3] @ [2, 0, 0]
+    path = _write_raw(tmp_path / "big.seg.nrrd", big, _segment(0, "tumour", 1, 0, "1 5 1 3 1 3"),
+                      affine=shifted)
+    labels = load_labels(path, like=_volume())
+    assert labels.ids.shape == (8, 7, 6)
+    assert np.argwhere(labels.original() == 1).min(axis=0).tolist() == [0, 1, 1]
+    assert labels.counts()[1] == 8 + 4         # x = 2 (volume 0) is kept, x = 1 is outside
+    assert any("4 labelled voxels lie outside the volume" in w for w in labels.metadata["warnings"])
+
+
 # ---- malformed headers: one clean line each -------------------------------------------------
 @pytest.mark.parametrize("field,value,message", [
     ("Segment0_Color", "1 0", r"Segment0_Color '1 0': need 3 numbers"),
