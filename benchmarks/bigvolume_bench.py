@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -142,7 +143,8 @@ def measure(cmd: list[str], *, env=None) -> dict:
             "stdout": out[-2000:], "stderr": err[-2000:]}
 
 
-def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str], out=sys.stdout) -> dict:
+def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str],
+             with_zarr: bool = True, out=sys.stdout) -> dict:
     """Generate (or reuse) one size and measure plain read, info and render on it."""
     t0 = time.perf_counter()
     ct, seg = generate(folder, size_gb)
@@ -150,13 +152,24 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
     data_mb = (ct.stat().st_size + seg.stat().st_size) / 1e6
     py = sys.executable
     png = folder / "bench_render.png"
+    zarr_out = folder / f"{ct.name[:-4]}.ome.zarr"
+    tc = [py, "-m", "tagcast.cli.main"]
     rows = {
         "plain full read (np.fromfile, CT + labels)": [py, "-c", _PLAIN_READ, str(ct), str(seg)],
-        "tagcast info CT": [py, "-m", "tagcast.cli.main", "info", str(ct), "--json"],
-        "tagcast render CT + labels": [py, "-m", "tagcast.cli.main", "render", str(ct), "--labels",
-                                       str(seg), "-o", str(png), "--force", "--size", render_size]
-        + extra,
+        "tagcast info CT": tc + ["info", str(ct), "--json"],
+        "tagcast render CT + labels": tc + ["render", str(ct), "--labels", str(seg), "-o", str(png),
+                                            "--force", "--size", render_size] + extra,
     }
+    if shutil.which("xvfb-run"):
+        rows["tagcast view --frames 1 (Xvfb) CT + labels"] = [
+            "xvfb-run", "-a", "-s", "-screen 0 1280x800x24", *tc, "view", str(ct), "--labels",
+            str(seg), "--frames", "1", "--size", "1280x800"]
+    if with_zarr:
+        if not zarr_out.exists():
+            rows["tagcast convert → OME-Zarr (once)"] = tc + [
+                "convert", str(ct), "--labels", str(seg), "-o", str(zarr_out)]
+        rows["tagcast render OME-Zarr (+ its labels)"] = tc + [
+            "render", str(zarr_out), "-o", str(png), "--force", "--size", render_size] + extra
     results = {}
     out.write(f"\n{ct.name} + labels: {data_mb:.0f} MB on disk (generated/reused in {gen_s:.1f} s)\n")
     out.write(f"| command | wall s | CPU s | peak RSS MB | × plain read (wall) | rc |\n|---|---:|---:|---:|---:|---:|\n")
@@ -189,10 +202,12 @@ def main(argv=None) -> int:
     ap.add_argument("--folder", default="/tmp/tagcast_bigvol", help="where the generated files live")
     ap.add_argument("--render-size", default="512x512")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    ap.add_argument("--no-zarr", action="store_true", help="skip the OME-Zarr rows")
     ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
     args = ap.parse_args(argv)
     folder = Path(args.folder)
-    runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args)
+    runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args,
+                     with_zarr=not args.no_zarr)
             for s in args.sizes.split(",")]
     if args.json:
         Path(args.json).write_text(json.dumps(runs, indent=2))

@@ -30,11 +30,13 @@
 // normal where the ray entered them (a surface look; inside an object there is no gradient),
 // contour objects use the normal at every sample for their silhouette weight.
 //
-// SKIP: exact ID-based space skipping.  u_bricks holds one code per B³ brick, 0 unless the
-// brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick whose
-// code is 0 can only see out-of-focus IDs, which count as anonymous, so all samples up to the
-// ray's exit from that brick are skipped and marching resumes at the next k on the grid: the image
-// with skipping equals the image without.  The same per-brick code also says whether the brick
+// SKIP: exact ID-based space skipping.  u_bricks holds one code per B³ brick, bit 0 clear unless
+// the brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick
+// with bit 0 clear can only see out-of-focus IDs, which count as anonymous, so all samples up to
+// the ray's exit from the empty region are skipped and marching resumes at the next k on the
+// grid: the image with skipping equals the image without.  The empty region is hierarchical:
+// such a brick's code carries its chessboard distance d to the nearest visible brick, so the ray
+// leaves the whole empty (2d − 1)³-brick box around it in one jump (app/renderer/bricks.py).  The same per-brick code also says whether the brick
 // holds an out-of-focus ID (if not, the per-corner focus look-ups are skipped) and, when its
 // footprint holds a single ID, which one — every rule returns that ID there, so samples in such
 // a brick read neither the ID texture nor the LUT's focus.
@@ -328,16 +330,22 @@ bool sample_step(vec3 p, uint uniform_id, vec3 view_eye) {
 int skip_empty_brick(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
     ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), vec3(u_shape - 1)) / float(BRICK))), u_brick_grid - 1);
     uint code = texelFetch(u_bricks, bi, 0).r;
-    uniform_id = code >> 2;
-    if (code != 0u) {
+    if ((code & 1u) != 0u) {
+        uniform_id = code >> 2;
         g_need_focus = (code & 2u) != 0u;
         return k;
     }
+    uniform_id = 0u;
     end_segment();
-    // the brick as a box in p-space; the outer bricks extend past the grid because
-    // clamp-to-edge maps those samples into them
-    vec3 lo = mix(vec3(bi * BRICK), vec3(-1e9), equal(bi, ivec3(0)));
-    vec3 hi = mix(vec3((bi + 1) * BRICK), vec3(1e9), equal(bi, u_brick_grid - 1));
+    // hierarchical skip: an invisible brick's code holds its chessboard distance d (in bricks)
+    // to the nearest visible brick, so the box of bricks bi ± (d − 1) is empty: jump to its exit.
+    // The box in p-space; boxes touching the grid's faces extend past them because
+    // clamp-to-edge maps those samples into the outer bricks
+    ivec3 reach = ivec3(max(int(code >> 2), 1) - 1);
+    ivec3 blo = bi - reach;
+    ivec3 bhi = bi + reach;
+    vec3 lo = mix(vec3(blo * BRICK), vec3(-1e9), lessThanEqual(blo, ivec3(0)));
+    vec3 hi = mix(vec3((bhi + 1) * BRICK), vec3(1e9), greaterThanEqual(bhi, u_brick_grid - 1));
     vec3 te = max((lo - r.o) * r.inv_d, (hi - r.o) * r.inv_d);
     float t_exit = min(min(te.x, te.y), te.z);
     // conservative by 1e-3 steps: a sample right at the exit is evaluated, never skipped

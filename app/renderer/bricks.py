@@ -193,6 +193,37 @@ def transfer_visible(ranges: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return (cum[hi + 1] - cum[lo]) > 0
 
 
+#: largest empty-space distance stored in a code (bits 2..31 of an invisible brick's code)
+_MAX_DISTANCE = (1 << 29) - 1
+
+
+def with_empty_distance(codes: np.ndarray) -> np.ndarray:
+    """Codes for hierarchical skipping: each invisible brick (code 0) gets ``d << 2``, where
+    ``d`` ≥ 1 is the chessboard distance, in bricks, to the nearest visible brick (bit 0 set).
+
+    Every brick closer than ``d`` is then invisible too, so a ray in that brick may jump to the
+    exit of the (2d − 1)³-brick box around it instead of to the exit of the brick alone — the
+    empty-space analogue of skipping at the coarsest pyramid level that is empty.  Visible codes
+    are unchanged, so the pictures are unchanged (skipping stays exact).  A distance transform
+    of the brick grid (scipy), milliseconds: recomputed with every focus/alpha change, no
+    rebuild of the occupancy.
+    """
+    from scipy import ndimage as ndi
+
+    codes = np.asarray(codes, np.uint32)
+    visible = (codes & 1) != 0
+    if visible.all():
+        return codes
+    if not visible.any():
+        dist = np.full(codes.shape, max(codes.shape) + 1, np.int64)
+    else:
+        dist = ndi.distance_transform_cdt(~visible, metric="chessboard").astype(np.int64)
+    out = codes.copy()
+    empty = ~visible
+    out[empty] = (np.clip(dist[empty], 1, _MAX_DISTANCE).astype(np.uint32) << 2)
+    return out
+
+
 def _slow_axis(arr: np.ndarray) -> int:
     """The axis with the largest stride (the one whose slabs are contiguous in memory)."""
     return int(np.argmax(np.abs(arr.strides)))

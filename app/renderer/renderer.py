@@ -244,7 +244,9 @@ class VolumeRenderer:
                     codes = self._occupancy.codes(focus, tf_vis)
                 else:
                     codes = tf_vis.astype(np.uint32)
-                self.textures.set_bricks(codes)
+                from tagcast.renderer.bricks import with_empty_distance
+
+                self.textures.set_bricks(with_empty_distance(codes))
                 self._last_vis_key = key
         elif "bricks" not in self.textures.tex:
             self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))
