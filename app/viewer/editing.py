@@ -513,7 +513,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
 
 # ---- islands ----------------------------------------------------------------------------------
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
-BACKGROUND_VOXELS = 8_000_000   # objects this big find their pieces on a thread (~1 s and more)
+BACKGROUND_VOXELS = 8_000_000   # volumes this big find pieces on a thread (256³: 0.3-0.7 s CPU)
 
 
 def split_islands(state: ViewerState, value: int, *, background: bool | None = None):
@@ -535,7 +535,7 @@ def remove_small(state: ViewerState, value: int, *, background: bool | None = No
 
 def islands_op(state: ViewerState, op: str, value: int, *, background: bool | None = None):
     """Run an islands operation on object ``value``.  Finding the pieces (the connected-component
-    labelling) is the long part: for objects of ``BACKGROUND_VOXELS`` or more (or with
+    labelling) is the long part: in volumes of ``BACKGROUND_VOXELS`` or more (or with
     ``background=True``) it runs on a thread with Cancel, and :func:`poll_islands` applies the
     result if the labels did not change meanwhile; otherwise it happens here and now."""
     from tagcast.viewer.grow_preview import GrowJob
@@ -549,7 +549,8 @@ def islands_op(state: ViewerState, op: str, value: int, *, background: bool | No
     c = lab.compact_of(value)
     conn = ed.connectivity
     if background is None:
-        background = int(state.object_stats().counts[c]) >= BACKGROUND_VOXELS
+        # the labelling scans the object's bounding box, which can be the whole volume
+        background = int(lab.ids.size) >= BACKGROUND_VOXELS
     if not background:
         return _apply_islands(state, op, value, le.islands(lab.ids, c, connectivity=conn))
 
