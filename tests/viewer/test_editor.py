@@ -674,3 +674,26 @@ def test_erase_seeds_through_the_panel(ui):
     assert not st.editor.seeds.any()
     ui.key("z", ctrl=True)
     assert int((st.editor.seeds != 0).sum()) == n
+
+
+def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
+    base = _snap(state)
+    editing.set_tool(state, "paint")
+    editing.set_value(state, 7)
+    editing.paint_stroke(state, [(2, 2, 2)])
+    painted = _snap(state)
+    _seed(state, 7, (30, 30, 24))
+    _grow_and_wait(state)
+    rev = state.labels_revision
+    assert grow_preview.accept(state) and state.labels_revision == rev
+    actions.undo(state)                                   # the grow
+    assert (_file(state) == painted[0]).all() and editing.editor(state).seeds is None
+    _seed(state, 7, (30, 30, 24))
+    _grow_and_wait(state)
+    seeds_rev = editing.editor(state).seeds_revision
+    actions.undo(state)               # the seed stroke: the preview stays (live mode re-grows)
+    assert grow_preview.active(state) and editing.editor(state).seeds_revision != seeds_rev
+    actions.undo(state)               # the first seed stroke (from before the accepted grow)
+    assert grow_preview.active(state)
+    actions.undo(state)               # the paint stroke: a label undo ends the preview first
+    assert not grow_preview.active(state) and (_file(state) == base[0]).all()
