@@ -9,7 +9,8 @@ viewer needs around it:
 
 * **undo / redo** — every edit is one ``Edit("region", …)`` step holding only the changed box
   (before and after, in compact IDs), the label values and the LUT entries it touched; a whole
-  mouse drag is one step.  :func:`restore_region` is what undo/redo call.
+  mouse drag is one step (:mod:`tagcast.viewer.edit_history`; :func:`restore_region` is what
+  undo/redo call).
 * **region uploads** — each edit bumps ``labels_revision`` and logs its box in
   ``state.label_regions``; the frame asks :func:`regions_since` and uploads only those boxes
   (the renderer's region upload), or everything when a step changed the compact IDs.
@@ -21,20 +22,23 @@ edits before it restores an older label volume.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import slices
-from tagcast.model.labels import MAX_COMPACT_IDS, LabelVolume
+from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import Edit, ViewerState, label_value
+from tagcast.viewer.edit_history import PendingEdit as _Pending
+from tagcast.viewer.edit_history import mark_changed as _bump
+from tagcast.viewer.edit_history import regions_since, restore_region  # noqa: F401 - the frame's, undo's
+from tagcast.viewer.edit_history import set_values as _set_values
 
 TOOLS = ("navigate", "paint", "erase", "seeds", "islands")
 ISLAND_CLICK = ("keep", "remove")
 BACKGROUND_SEED = -1          # the seed layer's value for "background" seeds
-MAX_REGION_LOG = 256          # region log entries kept for the uploader
 
 
 @dataclass
@@ -65,21 +69,6 @@ class EditorState:
     volume_key: object = None         # id of the volume the layers belong to
     _stroke: dict | None = None
     _last: tuple | None = None        # last dab voxel of the open stroke
-
-
-@dataclass
-class RegionSide:
-    """One side (before or after) of a region edit."""
-
-    layer: str                         # "labels" or "seeds"
-    box: tuple
-    block: np.ndarray
-    values: np.ndarray | None = None   # labels.values on this side (labels layer)
-    lut: dict = field(default_factory=dict)   # value -> LutEntry or None (absent)
-
-    @property
-    def nbytes(self) -> int:
-        return int(self.block.nbytes)
 
 
 def editor(state: ViewerState) -> EditorState:
@@ -146,48 +135,8 @@ def scale_radius(state: ViewerState, factor: float) -> None:
     state.status = f"brush radius {ed.radius_mm:.1f} mm"
 
 
-# ---- the region log (for the uploader) ----------------------------------------------------------
-def _bump(state: ViewerState, box) -> None:
-    """Labels changed inside ``box`` (None: everywhere / the compact IDs changed)."""
-    state.labels_revision += 1
-    log = state.label_regions
-    log.append((state.labels_revision, box))
-    del log[:-MAX_REGION_LOG]
-
-
-def regions_since(state: ViewerState, revision) -> list | None:
-    """The boxes changed after labels ``revision``, or None when a full upload is needed (a step
-    without a box: a label replacement, new compact IDs, or a log that no longer reaches back)."""
-    if revision is None or revision > state.labels_revision:
-        return None
-    by_rev = dict(state.label_regions)
-    out = []
-    for rev in range(int(revision) + 1, state.labels_revision + 1):
-        box = by_rev.get(rev)
-        if box is None:
-            return None
-        out.append(box)
-    return _merge_boxes(out)
-
-
-def _merge_boxes(boxes: list) -> list:
-    """One union box when it is not much bigger than the boxes themselves (each region upload
-    also refreshes the brick occupancy around it: measured ~30 ms per call at 256³, whatever
-    the box size — so a frame's 20 dabs are better sent as one box)."""
-    def size(b):
-        return int(np.prod([max(s.stop - s.start, 0) for s in b]))
-
-    if len(boxes) < 2:
-        return boxes
-    union = None
-    for b in boxes:
-        union = le.union_box(union, b)
-    total = sum(size(b) for b in boxes)
-    return [union] if size(union) <= max(8 * total, 64 ** 3) else boxes
-
-
 # ---- label values and LUT rows ----------------------------------------------------------------
-def _ensure_labels(state: ViewerState) -> LabelVolume:
+def ensure_labels(state: ViewerState) -> LabelVolume:
     """The labels to edit; an empty label volume on the volume's grid if there are none yet."""
     if state.volume is None:
         raise TagcastError("open a volume before editing labels")
@@ -200,30 +149,9 @@ def _ensure_labels(state: ViewerState) -> LabelVolume:
     return state.labels
 
 
-def _set_values(labels: LabelVolume, values: np.ndarray) -> bool:
-    """Give ``labels`` the value table ``values`` (sorted, values[0] == 0), remapping the compact
-    IDs of the values both tables hold.  Returns True when IDs were rewritten (full upload)."""
-    old = labels.values
-    values = np.asarray(values, np.int64)
-    if len(values) - 1 > MAX_COMPACT_IDS:
-        raise TagcastError(f"{len(values) - 1} objects; at most {MAX_COMPACT_IDS} are supported")
-    n = min(len(old), len(values))
-    rewrite = not np.array_equal(old[:n], values[:n])
-    if len(values) > 256 and labels.ids.dtype == np.uint8:
-        labels.ids = labels.ids.astype(np.uint16)
-        rewrite = True
-    if rewrite:
-        pos = np.searchsorted(values, old)
-        pos = np.minimum(pos, len(values) - 1)
-        table = np.where(values[pos] == old, pos, 0).astype(labels.ids.dtype)
-        labels.ids[...] = table[labels.ids]
-    labels.values = values
-    return rewrite
-
-
 def _add_value(state: ViewerState, value: int) -> int:
     """Compact ID of ``value`` in the labels, adding it to the value table if it is new."""
-    lab = _ensure_labels(state)
+    lab = ensure_labels(state)
     value = int(value)
     idx = int(np.searchsorted(lab.values, value))
     if idx < len(lab.values) and lab.values[idx] == value:
@@ -242,117 +170,7 @@ def _lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntr
     return e
 
 
-def _apply_lut(state: ViewerState, entries: dict) -> None:
-    if not entries:
-        return
-    for v, e in entries.items():
-        if e is None:
-            state.lut.entries.pop(v, None)
-        else:
-            state.lut.entries[v] = replace(e)
-    state.lut.revision += 1
-
-
-# ---- committing and restoring a region edit ---------------------------------------------------
-class _Pending:
-    """Collects one undo step: the values/LUT before, the boxes changed, then :meth:`commit`."""
-
-    def __init__(self, state: ViewerState, layer: str = "labels"):
-        self.state = state
-        self.layer = layer
-        lab = state.labels
-        self.values = None if lab is None else lab.values.copy()
-        self.changes: list[le.LabelChange] = []
-        self.lut_before: dict = {}
-
-    def lut(self, value: int, entry: LutEntry | None) -> None:
-        """Set (or with None remove) a LUT row as part of this step."""
-        value = int(value)
-        self.lut_before.setdefault(value, (replace(self.state.lut.entries[value])
-                                           if value in self.state.lut.entries else None))
-        _apply_lut(self.state, {value: entry})
-
-    def add(self, change: le.LabelChange | None, *, upload: bool = True) -> None:
-        """Record a change made to the layer (its blocks are in the value table of *now*)."""
-        if change is None:
-            return
-        lab = self.state.labels
-        self.changes.append((change, None if self.layer != "labels" else lab.values))
-        if upload:
-            _bump(self.state, change.box)
-
-    def commit(self, description: str) -> Edit | None:
-        """Push the step (None when nothing changed).  The before block is rebuilt from the
-        current content with each change's old content laid back, newest first, every block
-        translated into the value table at the start of the step."""
-        st = self.state
-        array = self._array()
-        labels_layer = self.layer == "labels"
-        values_after = st.labels.values if labels_layer else None
-        values_changed = labels_layer and not np.array_equal(self.values, values_after)
-        if not self.changes and not values_changed and not self.lut_before:
-            return None
-        box = None
-        for ch, _ in self.changes:
-            box = le.union_box(box, ch.box)
-        if box is None:
-            box = tuple(slice(0, 0) for _ in array.shape)
-        after = array[box].copy()
-        before = _recompact(after, values_after, self.values) if values_changed else after.copy()
-        for ch, values_at in reversed(self.changes):
-            local = tuple(slice(c.start - b.start, c.stop - b.start) for c, b in zip(ch.box, box))
-            old = ch.before
-            if labels_layer and not np.array_equal(values_at, self.values):
-                old = _recompact(old, values_at, self.values)
-            before[local] = old
-        lut_after = {v: (replace(st.lut.entries[v]) if v in st.lut.entries else None)
-                     for v in self.lut_before}
-        edit = Edit("region", description,
-                    RegionSide(self.layer, box, before, self.values, dict(self.lut_before)),
-                    RegionSide(self.layer, box, after, values_after, lut_after))
-        st.history.push(edit)
-        if values_changed and not self.changes:
-            _bump(st, box)      # a new empty object: nothing to upload, but the table changed
-        if labels_layer:
-            st.selection &= set(st.object_values())
-        return edit
-
-    def _array(self) -> np.ndarray:
-        st = self.state
-        return st.labels.ids if self.layer == "labels" else editor(st).seeds
-
-
-def _recompact(block: np.ndarray, values_from: np.ndarray, values_to: np.ndarray) -> np.ndarray:
-    """A block of compact IDs of ``values_from`` in the compact IDs of ``values_to`` (a value
-    that ``values_to`` lacks becomes 0; such voxels are always rewritten by the block itself)."""
-    pos = np.minimum(np.searchsorted(values_to, values_from), len(values_to) - 1)
-    table = np.where(values_to[pos] == values_from, pos, 0)
-    dtype = np.uint8 if len(values_to) <= 256 else np.uint16
-    return table.astype(dtype)[block]
-
-
-def restore_region(state: ViewerState, side: RegionSide) -> None:
-    """Undo/redo of a region edit: put ``side`` back (block, value table, LUT rows)."""
-    from tagcast.viewer import grow_preview
-
-    if side.layer == "seeds":
-        ed = editor(state)
-        _seed_layer(state, int(side.block.max(initial=0)))
-        ed.seeds[side.box] = side.block
-        ed.seeds_revision += 1
-        return
-    grow_preview.discard(state, quiet=True)  # an undo of labels ends a grow preview
-    lab = _ensure_labels(state)
-    full = _set_values(lab, side.values)
-    if side.block.dtype != lab.ids.dtype:
-        full = True
-    lab.ids[side.box] = side.block
-    _apply_lut(state, side.lut)
-    state.selection &= set(state.object_values())
-    _bump(state, None if full else side.box)
-
-
-def _seed_layer(state: ViewerState, value: int) -> np.ndarray:
+def seed_layer(state: ViewerState, value: int) -> np.ndarray:
     """The seed layer, made (int16: half the memory of int32, 256 MB at 512³) or widened so it
     holds label ``value``."""
     ed = editor(state)
@@ -375,13 +193,13 @@ def begin_stroke(state: ViewerState) -> None:
 
         if grow_preview.active(state):
             raise TagcastError("accept or discard the grow preview before painting labels")
-        _ensure_labels(state)
+        ensure_labels(state)
         if ed.tool == "paint" and ed.value is None:
             raise TagcastError("choose the object to paint (or create one) first")
     if ed.tool == "seeds":
         if ed.seed_value is None and not ed.seed_erase:
             raise TagcastError("choose the object the seeds are for (or Background) first")
-        _seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
+        seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
     pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
     if ed.tool == "paint":
         _add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
@@ -455,7 +273,7 @@ def paint_stroke(state: ViewerState, points, *, plane_axis: int | None = None) -
 # ---- objects: create, delete, merge -----------------------------------------------------------
 def create_object(state: ViewerState, name: str | None = None) -> int:
     """A new, empty object (the next value above the largest), chosen as the brush's object."""
-    lab = _ensure_labels(state)
+    lab = ensure_labels(state)
     known = [int(v) for v in lab.values] + list(state.lut.entries)
     value = max(known + [0]) + 1
     pending = _Pending(state)

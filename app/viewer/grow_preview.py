@@ -216,7 +216,7 @@ def poll(state: ViewerState) -> bool:
 
 
 def _show(state: ViewerState, result: np.ndarray) -> None:
-    from tagcast.viewer.editing import _bump
+    from tagcast.viewer.edit_history import mark_changed
 
     ed = _ed(state)
     vol = state.volume
@@ -234,7 +234,7 @@ def _show(state: ViewerState, result: np.ndarray) -> None:
     if missing:
         state.lut.entries.update(LookupTable.for_values(missing).entries)
     state.lut.revision += 1
-    _bump(state, None)
+    mark_changed(state, None)
     state.status = f"grow preview: {len(labels.values) - 1} objects: Accept or Discard"
 
 
@@ -258,7 +258,7 @@ def accept(state: ViewerState) -> bool:
 
 def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     """Drop the preview: the labels from before come back (the seeds stay, to edit and regrow)."""
-    from tagcast.viewer.editing import _bump
+    from tagcast.viewer.edit_history import mark_changed
 
     ed = state.editor
     if ed is None:
@@ -274,7 +274,7 @@ def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     state.lut = p.original_lut.copy()
     state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change
     state.selection &= set(state.object_values())
-    _bump(state, None)
+    mark_changed(state, None)
     if not quiet:
         state.status = "grow preview discarded"
     return True
