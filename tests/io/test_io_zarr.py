@@ -23,9 +23,6 @@ def _scene(shape=(36, 28, 20)):
     lab = np.zeros(shape, np.uint16)
     lab[4:20, 5:15, 3:12] = 300
     lab[22:30, :, 8] = 7                    # one voxel thick
-    aff = np.array([[0.0, 0.0, 2.0, -30.0], [0.0, 0.7, 0.0, 10.0], [-0.5, 0.0, 0.0, 4.0], [0, 0, 0, 1]])
-    # a permuted, flipped affine: load through NIfTI-like canonicalisation is not involved here,
-    # the writer stores the RAS affine it is given
     aff = np.diag([0.5, 0.7, 2.0, 1.0])
     aff[:3, 3] = [-30.0, 10.0, 4.0]
     vol = Volume(data, (0.5, 0.7, 2.0), aff, path="ct.nii")
@@ -149,3 +146,14 @@ def test_without_the_extra_the_error_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_zarr)
     with pytest.raises(TagcastError, match=r"pip install 'tagcast\[zarr\]'"):
         load_volume(tmp_path / "x.zarr")
+
+
+def test_oblique_geometry_survives_the_round_trip(tmp_path):
+    vol, labels, _ = _scene((12, 10, 8))
+    c, s = np.cos(0.3), np.sin(0.3)
+    rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+    vol.affine = rot @ vol.affine
+    write_ome_zarr(tmp_path / "o.ome.zarr", vol, None, chunks=8, n_levels=1)
+    back = load_volume(tmp_path / "o.ome.zarr")
+    assert np.allclose(back.affine, vol.affine)
+    assert not any("no anatomical orientation" in w for w in back.metadata["warnings"])
