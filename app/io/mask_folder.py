@@ -14,6 +14,7 @@ masks are errors naming the files (and, for overlaps, the voxel count).
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -56,45 +57,61 @@ def read(folder: Path) -> RawImage:
     ``metadata["lut"]`` holds the names (and colours); ``metadata["masks"]`` lists, per file,
     its name, label value and voxel count.
     """
-    from tagcast.io import nifti
-
     files = mask_files(folder)
     if not files:
         raise TagcastError("holds no .nii/.nii.gz masks", path=folder)
     names = [structure_name(p) for p in files]
     _check_unique(names, files, folder)
     values = _label_values(names)
-    first = nifti.read(files[0])
-    shape, affine = first.data.shape, first.affine
     dtype = np.uint8 if max(values) <= 255 else np.uint16
-    # Masks are small organs in a big grid: work on each mask's non-zero voxel indices only.
-    # Labels and masks share one memory layout (NIfTI: x fastest), so ravel(order="K") gives
-    # views whose flat indices agree, and nothing is copied.
-    labels = np.zeros(shape, dtype, order="F")
-    flat = labels.ravel(order="K")
+    labels = flat = shape = affine = None
     overlaps: dict[tuple[int, int], int] = {}
     counts = []
-    for path, name, value in zip(files, names, values):
-        raw = first if path == files[0] else nifti.read(path)
-        _check_grid(raw, path, shape, affine, files[0])
-        voxels = np.asfortranarray(raw.data).ravel(order="K")
-        idx = np.flatnonzero(voxels)
-        _check_binary(voxels[idx], path)
-        previous = flat[idx]
+    for path, name, value, mask in zip(files, names, values, map(_load_mask, files)):
+        if labels is None:  # the first mask sets the grid
+            shape, affine, warnings = mask.shape, mask.affine, list(mask.warnings)
+            # x fastest, like the masks' own voxels: flat indices agree, nothing is copied
+            labels = np.zeros(shape, dtype, order="F")
+            flat = labels.ravel(order="K")
+        _check_grid(mask, path, shape, affine, files[0])
+        _check_binary(mask.inside, path)
+        previous = flat[mask.idx]
         taken = previous[previous != 0]
         if taken.size:
             for other, n in zip(*np.unique(taken, return_counts=True)):
                 overlaps[(int(other), value)] = int(n)
-        flat[idx] = value
-        counts.append(int(idx.size))
+        flat[mask.idx] = value
+        counts.append(int(mask.idx.size))
     if overlaps:
         _raise_overlaps(overlaps, dict(zip(values, names)), folder)
     meta = {"format": "mask folder", "source_dtype": str(labels.dtype),
             "masks": [{"file": p.name, "name": n, "value": v, "voxels": c}
                       for p, n, v, c in zip(files, names, values, counts)],
             "lut": _lut_of(names, values, counts)}
-    warnings = list(first.warnings)
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
+
+
+@dataclass
+class _Mask:
+    """One mask file reduced to what the merge needs: its grid and its non-zero voxels."""
+
+    shape: tuple
+    affine: np.ndarray
+    warnings: list
+    idx: np.ndarray       # flat indices (x fastest) of the non-zero voxels
+    inside: np.ndarray    # their values (a binary mask: all equal)
+
+
+def _load_mask(path: Path) -> _Mask:
+    """Read one mask; keep only its non-zero voxels (masks are small organs in a big grid)."""
+    from tagcast.io import nifti
+
+    raw = nifti.read(path)
+    if raw.data.ndim != 3:
+        return _Mask(raw.data.shape, raw.affine, raw.warnings, np.zeros(0, np.intp), np.zeros(0))
+    voxels = np.asfortranarray(raw.data).ravel(order="K")
+    idx = np.flatnonzero(voxels)
+    return _Mask(raw.data.shape, raw.affine, raw.warnings, idx, voxels[idx])
 
 
 def _check_unique(names, files, folder) -> None:
@@ -119,14 +136,14 @@ def _label_values(names: list[str]) -> list[int]:
     return list(range(1, len(names) + 1))
 
 
-def _check_grid(raw: RawImage, path: Path, shape, affine, first: Path) -> None:
-    if raw.data.ndim != 3:
-        raise TagcastError(f"is not a 3D mask (shape {_fmt(raw.data.shape)}); a mask folder holds "
+def _check_grid(mask: _Mask, path: Path, shape, affine, first: Path) -> None:
+    if len(mask.shape) != 3:
+        raise TagcastError(f"is not a 3D mask (shape {_fmt(mask.shape)}); a mask folder holds "
                            "one 3D binary NIfTI per structure", path=path)
-    if not grids_match(raw.data.shape, raw.affine, shape, affine):
+    if not grids_match(mask.shape, mask.affine, shape, affine):
         raise TagcastError(
-            f"is on a different grid from {first.name} (shape {_fmt(raw.data.shape)} affine "
-            f"{format_affine(raw.affine)} vs {_fmt(shape)} {format_affine(affine)}); every mask "
+            f"is on a different grid from {first.name} (shape {_fmt(mask.shape)} affine "
+            f"{format_affine(mask.affine)} vs {_fmt(shape)} {format_affine(affine)}); every mask "
             "of a folder must share the scan's grid: resample it or remove it", path=path)
 
 

@@ -50,7 +50,8 @@ def _world(labels) -> dict[int, np.ndarray]:
     for v in np.unique(data[data != 0]).tolist():
         idx = np.argwhere(data == v)
         pts = (labels.affine @ np.c_[idx, np.ones(len(idx))].T)[:3].T
-        out[v] = pts[np.lexsort(pts.T[::-1])]
+        key = np.round(pts, 6) + 0.0  # sort on rounded positions (1e-191 vs 0 must tie; -0 → 0)
+        out[v] = pts[np.lexsort(key.T[::-1])]
     return out
 
 
