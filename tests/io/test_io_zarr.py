@@ -149,7 +149,7 @@ def test_without_the_extra_the_error_says_how_to_install(tmp_path, monkeypatch):
 
 
 def test_oblique_geometry_survives_the_round_trip(tmp_path):
-    vol, labels, _ = _scene((12, 10, 8))
+    vol, labels, _ = _scene()
     c, s = np.cos(0.3), np.sin(0.3)
     rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
     vol.affine = rot @ vol.affine
