@@ -61,7 +61,7 @@ def main() -> None:
     n = args.n
     from tagcast.model import label_edits as le
     from tagcast.model.labels import labels_from_array
-    from tagcast.viewer import actions, editing
+    from tagcast.viewer import actions, edit_islands, editing
 
     st = scene(n)
     pts = [(n // 4 + i, n // 2, n // 2) for i in range(20)]
@@ -88,8 +88,8 @@ def main() -> None:
     rows = [("stroke, 20 dabs r=5 mm", c_stroke, w_stroke, c_ref, w_ref)]
     up = upload_rows(st, boxes)
     rows += up
-    for name, fn in (("split_islands (40 pieces)", lambda: editing.split_islands(st, 2)),
-                     ("keep_largest", lambda: (actions.undo(st), editing.keep_largest(st, 2)))):
+    for name, fn in (("split_islands (40 pieces)", lambda: edit_islands.split_islands(st, 2)),
+                     ("keep_largest", lambda: (actions.undo(st), edit_islands.keep_largest(st, 2)))):
         c, w, _ = cpu(fn)
         rows.append((name, c, w, None, None))
     print(f"editor_bench at {n}³ ({st.labels.ids.nbytes / 2**20:.0f} MB of IDs)")

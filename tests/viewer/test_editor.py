@@ -11,7 +11,7 @@ import pytest
 from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions, editing, grow_preview
+from tagcast.viewer import actions, edit_islands, editing, grow_preview
 
 from tests.viewer.test_actions import synthetic_scene
 
@@ -145,7 +145,7 @@ def test_split_islands_names_the_pieces_and_undo_restores(state):
     ed = editing.editor(state)
     ed.min_voxels = 2
     before = _snap(state)
-    made = editing.split_islands(state, 3)
+    made = edit_islands.split_islands(state, 3)
     assert made == [(8, 64)]
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
     assert _file(state)[2, 2, 2] == 0
@@ -156,19 +156,19 @@ def test_split_islands_names_the_pieces_and_undo_restores(state):
 def test_keep_largest_remove_small_and_click(state):
     _two_piece_scene(state)
     big = int((_file(state) == 3).sum()) - 65
-    editing.keep_largest(state, 3)
+    edit_islands.keep_largest(state, 3)
     assert (_file(state) == 3).sum() == big
     actions.undo(state)
     editing.editor(state).min_voxels = 10
-    editing.remove_small(state, 3)
+    edit_islands.remove_small(state, 3)
     assert (_file(state) == 3).sum() == big + 64
     actions.undo(state)
     editing.editor(state).island_click = "remove"
-    assert editing.island_click(state, (41, 41, 41))
+    assert edit_islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == big + 1
     actions.undo(state)
     editing.editor(state).island_click = "keep"
-    editing.island_click(state, (41, 41, 41))
+    edit_islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == 64
 
 
@@ -196,7 +196,7 @@ def test_undo_all_then_redo_all_across_every_tool(state):
     editing.create_object(state)
     snaps.append(_snap(state))
     editing.editor(state).min_voxels = 2
-    assert editing.split_islands(state, 3) == [(9, 64)]
+    assert edit_islands.split_islands(state, 3) == [(9, 64)]
     snaps.append(_snap(state))
     editing.merge_objects(state, [7, 9])
     snaps.append(_snap(state))
@@ -535,23 +535,23 @@ def test_big_islands_run_in_the_background_and_cancel(state):
     _two_piece_scene(state)
     editing.editor(state).min_voxels = 2
     before = _snap(state)
-    job = editing.split_islands(state, 3, background=True)
+    job = edit_islands.split_islands(state, 3, background=True)
     assert job.wait(10)
-    assert editing.poll_islands(state)
+    assert edit_islands.poll_islands(state)
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
     actions.undo(state)
     assert (_file(state) == before[0]).all()
-    job = editing.keep_largest(state, 3, background=True)
+    job = edit_islands.keep_largest(state, 3, background=True)
     job.cancel()
     job.wait(10)
-    assert not editing.poll_islands(state) and (_file(state) == before[0]).all()
+    assert not edit_islands.poll_islands(state) and (_file(state) == before[0]).all()
     # an edit while it runs: the result is dropped, not applied to other labels
-    job = editing.keep_largest(state, 3, background=True)
+    job = edit_islands.keep_largest(state, 3, background=True)
     job.wait(10)
     editing.set_tool(state, "paint")
     editing.set_value(state, 7)
     editing.paint_stroke(state, [(47, 0, 0)])
-    assert not editing.poll_islands(state) and "dropped" in state.status
+    assert not edit_islands.poll_islands(state) and "dropped" in state.status
     assert (_file(state) == 3).sum() == (before[0] == 3).sum()
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions, editing, grow_preview
+from tagcast.viewer import actions, edit_islands, editing, grow_preview
 from tagcast.viewer.tabs.base import Tab
 
 TOOL_LABELS = {"navigate": "Navigate", "paint": "Paint", "erase": "Erase", "seeds": "Seeds",
@@ -199,15 +199,15 @@ class EditTab(Tab):
         has = st.labels is not None and ed.value in st.object_values()
         imgui.begin_disabled(not has)
         if imgui.button("Split into objects"):
-            actions.report(st, editing.split_islands, ed.value)
+            actions.report(st, edit_islands.split_islands, ed.value)
         self._rect(imgui, "edit:split")
         imgui.same_line()
         if imgui.button("Keep largest"):
-            actions.report(st, editing.keep_largest, ed.value)
+            actions.report(st, edit_islands.keep_largest, ed.value)
         self._rect(imgui, "edit:keep_largest")
         imgui.same_line()
         if imgui.button("Remove small"):
-            actions.report(st, editing.remove_small, ed.value)
+            actions.report(st, edit_islands.remove_small, ed.value)
         self._rect(imgui, "edit:remove_small")
         imgui.end_disabled()
         if ed.islands_job is not None:
@@ -251,7 +251,7 @@ class EditTab(Tab):
         if ed is None:
             return
         grow_preview.poll(st)
-        editing.poll_islands(st)
+        edit_islands.poll_islands(st)
         job = ed.job
         if (ed.live and ed.preview is not None and job is not None and job.done
                 and ed._stroke is None and job.seeds_revision != ed.seeds_revision
