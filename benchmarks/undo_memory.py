@@ -1,6 +1,6 @@
 """RSS kept by the undo history of label replacements (issue 14), bounded vs unbounded.
 
-``python -m benchmarks.undo_memory [--size 96] [--steps 200]`` replaces the labels of an N³
+``python3 -m benchmarks.undo_memory [--size 96] [--steps 200]`` replaces the labels of an N³
 scene ``--steps`` times, then undoes everything, then opens a new scene, and prints one JSON line
 per run: the RSS growth after each stage, with the default byte bound and with no bound, side
 by side (same process start, same arrays).  Each run is its own subprocess, so one run's freed

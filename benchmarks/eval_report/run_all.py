@@ -1,6 +1,6 @@
 """Run the six evaluation scripts into a run folder that ``build.py`` turns into docs/evaluation.md.
 
-    python3 benchmarks/eval_report/run_all.py RUN [--only NAME ...]
+    python3 -m benchmarks.eval_report.run_all RUN [--only NAME ...]
 
 Figures go to docs/figures/ (each script's default); each script's stdout goes to
 ``RUN/<name>.log`` followed by a line ``<name> <seconds> s``, and its JSON to ``RUN/<name>.json``.
