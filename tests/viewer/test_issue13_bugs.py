@@ -210,3 +210,45 @@ def test_cancel_stays_under_the_mouse_and_takes_effect_at_once(ui, monkeypatch):
     ui.frame()
     ui.frame()
     assert ui.state.labels is labels_before                   # the cancelled run is not applied
+
+
+# ---- picking on the demo: the kidney behind the faint skin ---------------------------------------
+def test_clicking_a_kidney_behind_the_demo_skin_selects_the_kidney(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from tagcast.assets.demo import load_demo
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    state = ViewerState()
+    vol, labels, lut = load_demo(96)
+    actions.load_scene(state, vol, labels, lut)
+    actions.set_view(state, "posterior")              # the kidneys lie near the back
+    ui = HeadlessUI(state, SIZE, ctx=gl_ctx)
+    try:
+        ui.frame()
+        # where the kidneys are: the renderer's pick with everything but them hidden
+        shown = {v: state.lut.entry(v).visible for v in state.object_values()}
+        for v in shown:
+            state.lut.entries[v].visible = v in (17, 18)
+        state.lut.revision += 1
+        ui.frame()
+        r = ui.frame_ui.renderer
+        rect = ui.frame_ui.view3d_rect
+        hits = [(x, y) for y in range(0, int(rect.h), 6) for x in range(0, int(rect.w), 6)
+                if r.pick(x, y) in (17, 18)]
+        assert hits
+        for v, vis in shown.items():
+            state.lut.entries[v].visible = vis
+        state.lut.revision += 1
+        ui.frame()
+        # skin (alpha 0.03), fat and muscle lie in front of every kidney pixel; the first object
+        # met was skin everywhere — what is seen is the kidney, where no rib covers it
+        seen = [(x, y) for x, y in hits if r.pick(x, y) in (17, 18)]
+        assert len(seen) > 0.3 * len(hits), (len(seen), len(hits))
+        assert 1 not in {r.pick(x, y) for x, y in hits}
+        x, y = seen[len(seen) // 2]
+        ui.click(rect.x + x, rect.y + y)
+        assert state.selection & {17, 18}              # ... the click selects the kidney
+        assert int(state.labels.ids[tuple(state.cursor)]) in (state.labels.compact_of(17),
+                                                              state.labels.compact_of(18))
+    finally:
+        ui.release()
