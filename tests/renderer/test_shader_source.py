@@ -52,3 +52,17 @@ def test_the_shipped_shaders_load_and_every_file_explains_its_technique():
     assert "#include" not in full and "#define MODE_SNAP 1" in full
     with pytest.raises(TagcastError, match="missing"):
         load_shader("no_such.glsl")
+
+
+def test_shading_includes_what_it_uses_and_raymarch_gets_each_file_once():
+    from tagcast.renderer.shader_source import shader_source
+
+    shading = shader_source("shading.glsl")
+    assert "uniform ivec3 u_shape;" in shading and "bool g_cell_ok" in shading   # from ids.glsl
+    raymarch = shader_source("raymarch.frag.glsl", {"MODE_SNAP": True})
+    assert raymarch.count("uniform ivec3 u_shape;") == 1
+    assert raymarch.count("vec3 phong(") == 1
+    # main() reads build ray -> clip -> march -> write
+    body = raymarch[raymarch.index("void main()"):]
+    order = [body.index(name) for name in ("build_ray(", "clip_ray(", "march(", "write_outputs(")]
+    assert order == sorted(order)
