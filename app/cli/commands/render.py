@@ -74,13 +74,14 @@ def register(sub) -> None:
 
 
 # ---- option parsing (pure; unit-tested through the CLI) ---------------------------------------
-def parse_size(text: str) -> tuple[int, int]:
+def parse_size(text: str, *, minimum: int = 1) -> tuple[int, int]:
+    """``--size WxH`` (``render``: any picture from 1×1; ``view``: a window from 64×64)."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise TagcastError(f"--size {text!r}: expected WxH, e.g. 512x512") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise TagcastError(f"--size {text!r}: width and height must be 1..16384")
+    if not (minimum <= w <= 16384 and minimum <= h <= 16384):
+        raise TagcastError(f"--size {text!r}: width and height must be {minimum}..16384")
     return w, h
 
 

@@ -14,16 +14,6 @@ import os
 from tagcast.errors import TagcastError
 
 
-def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise TagcastError(f"--size: expected WIDTHxHEIGHT like 1280x800, got {text!r}") from None
-    if not (64 <= w <= 16384 and 64 <= h <= 16384):
-        raise TagcastError(f"--size: {w}x{h} is outside 64…16384 pixels per side")
-    return w, h
-
-
 def _window(state, size, *, scripted: bool):
     """The real window where a display can be opened; for a scripted run without one, the same
     UI headless on EGL."""
@@ -84,7 +74,9 @@ def run(args) -> int:
         raise TagcastError("--labels needs a volume FILE")
     if args.frame_focus and args.focus is None:
         raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
-    size = _size(args.size)
+    from tagcast.cli.commands.render import parse_size
+
+    size = parse_size(args.size, minimum=64)
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:
             parent = os.path.dirname(os.path.abspath(path))
