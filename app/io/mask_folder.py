@@ -214,6 +214,9 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
         raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
     if labels.ids.ndim != 3:
         raise TagcastError("a mask folder holds 3D masks; these labels are 2D", path=target)
+    if labels.n_ids < 2:
+        raise TagcastError("the labels hold no objects; a mask folder of no masks would not even "
+                           "keep the grid: write .nii.gz or .seg.nrrd instead", path=target)
     table = lut if lut is not None else labels.metadata.get("lut")
     names = mask_file_names(labels.values[1:], table)
     if not force:

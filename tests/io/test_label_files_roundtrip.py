@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import slicerio
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tagcast.io import load_labels, write_labels
@@ -87,6 +87,7 @@ def test_slicer_reads_the_same_voxels_at_the_same_lps_positions(arr, affine):
 @given(arr=label_arrays(), affine=grids())
 def test_mask_folder_round_trip(arr, affine):
     labels = labels_from_array(arr, affine=affine, spacing=(1, 1, 1))
+    assume(labels.n_ids >= 2)   # no objects: refused (test_mask_folder.py)
     with tempfile.TemporaryDirectory() as tmp:
         back = load_labels(write_labels(labels, tmp + "/masks/"))
     # mask folders number objects 1…N by name; names "label_<v>" sort as strings, so compare

@@ -98,6 +98,15 @@ def test_write_then_read_round_trips_values_and_names(tmp_path):
     assert sorted(p.name for p in into.iterdir()) == ["liver.nii.gz", "spleen.nii.gz"]
 
 
+def test_labels_without_objects_are_not_written_as_an_empty_folder(tmp_path):
+    from tagcast.model.labels import labels_from_array
+
+    empty = labels_from_array(np.zeros(SHAPE, np.uint8), affine=AFFINE, spacing=(1.5, 1.5, 3.0))
+    with pytest.raises(TagcastError, match="hold no objects"):
+        write_labels(empty, str(tmp_path / "none") + "/")
+    assert not (tmp_path / "none").exists()
+
+
 def test_masks_on_mismatched_grids_are_a_one_line_error_naming_both(tmp_path, capsys):
     folder = tmp_path / "masks"
     folder.mkdir()
