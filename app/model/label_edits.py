@@ -121,9 +121,28 @@ def _structure(ndim: int, connectivity: int) -> np.ndarray:
 def brush_mask(shape, centre, *, radius_mm: float, spacing, plane_axis: int | None = None) -> BrushMask:
     """The voxels within ``radius_mm`` of voxel ``centre`` (millimetres through ``spacing``).
 
-    ``plane_axis`` set: a disc one voxel thick in the plane of that fixed axis (a slice view);
-    None: a sphere (the 3D view).  The centre voxel is always inside, however small the radius.
-    The box is clipped to the array.
+    Parameters
+    ----------
+    shape : tuple of int
+        The label array's shape.
+    centre : sequence of int
+        The voxel under the mouse (inside ``shape``).
+    radius_mm : float
+        Brush radius in millimetres, ≥ 0; the centre voxel is always inside, however small.
+    spacing : sequence of float
+        Voxel size in mm per axis.
+    plane_axis : int, optional
+        A disc one voxel thick in the plane of that fixed axis (a slice view); None: a sphere
+        (the 3D view).
+
+    Returns
+    -------
+    BrushMask
+        The footprint's box (clipped to the array) and a bool mask over it.
+
+    >>> b = brush_mask((9, 9, 9), (4, 4, 4), radius_mm=2.0, spacing=(1, 1, 2), plane_axis=2)
+    >>> b.box, int(b.mask.sum())
+    ((slice(2, 7, None), slice(2, 7, None), slice(4, 5, None)), 13)
     """
     shape = tuple(int(n) for n in shape)
     spacing = np.asarray(spacing, float)[: len(shape)]
@@ -182,8 +201,24 @@ def paint(labels: np.ndarray, brush: BrushMask, value: int, *, rule: str = "ever
           erase_only: int | None = None) -> LabelChange | None:
     """Apply one brush dab: set the editable voxels under ``brush`` to ``value`` (in place).
 
-    Erasing is painting 0; ``erase_only`` restricts it to one object's voxels (Slicer erases
-    the selected segment only).  Returns the change (tight box) or None.
+    Parameters
+    ----------
+    labels : ndarray of int
+        Changed in place.
+    brush : BrushMask
+        From :func:`brush_mask`.
+    value : int
+        The value painted; 0 erases.
+    rule, over, intensity_range
+        The editable area (see :func:`editable`); ``image`` is the intensity volume on the
+        labels' grid, needed with ``intensity_range``.
+    erase_only : int, optional
+        Only voxels of this value may change (Slicer erases the selected segment only).
+
+    Returns
+    -------
+    LabelChange or None
+        The tight box of the voxels that changed, with its content before and after.
     """
     labels = _check_labels(labels)
     value = _check_value(labels, value)
@@ -219,9 +254,28 @@ def _object_box(labels: np.ndarray, value: int) -> Box | None:
 
 
 def islands(labels: np.ndarray, value: int, *, connectivity: int = 6):
-    """Connected pieces of object ``value``: ``(box, pieces, sizes)`` with ``pieces`` an int32
-    array over ``labels[box]`` (0 outside the object, 1..n the pieces, largest first) and
-    ``sizes`` their voxel counts (descending).  ``(None, None, [])`` when the object is absent."""
+    """Connected pieces of object ``value``.
+
+    Parameters
+    ----------
+    labels : ndarray of int (2D or 3D)
+    value : int
+    connectivity : {6, 26}
+        6: pieces touch by faces; 26: also by edges and corners (4 / 8 in 2D).
+
+    Returns
+    -------
+    box : tuple of slice or None
+        The object's bounding box (None when it is absent).
+    pieces : ndarray of int32 over ``labels[box]``
+        0 outside the object, 1..n the pieces, largest first (ties in scan order).
+    sizes : ndarray of int64
+        Voxel counts of the pieces, descending.
+
+    >>> lab = np.array([[1, 0, 1, 1], [0, 0, 0, 1]])
+    >>> islands(lab, 1)[2].tolist(), islands(lab, 1, connectivity=26)[2].tolist()
+    ([3, 1], [3, 1])
+    """
     labels = _check_labels(labels)
     value = _check_value(labels, value)
     box = _object_box(labels, value)
@@ -339,8 +393,23 @@ def _check_min_voxels(n) -> int:
 
 # ---- merge / relabel ---------------------------------------------------------------------------
 def relabel(labels: np.ndarray, mapping: dict) -> LabelChange | None:
-    """Replace values by ``mapping`` ``{old: new}`` in place (new 0 deletes an object; several
-    olds to one new merge them).  Values not in the mapping stay."""
+    """Replace values by ``mapping`` in place, all at once (so ``{1: 2, 2: 1}`` swaps).
+
+    Parameters
+    ----------
+    labels : ndarray of int
+    mapping : dict of int to int
+        ``{old: new}``; new 0 deletes an object, several olds to one new merge them; values not
+        in the mapping stay.
+
+    Returns
+    -------
+    LabelChange or None
+
+    >>> lab = np.array([[1, 2], [3, 2]])
+    >>> _ = relabel(lab, {2: 1, 3: 0}); lab.tolist()
+    [[1, 1], [0, 1]]
+    """
     labels = _check_labels(labels)
     mapping = {_check_value(labels, o, "old value"): _check_value(labels, n, "new value")
                for o, n in dict(mapping).items()}

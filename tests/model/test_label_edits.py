@@ -229,3 +229,10 @@ def test_parse_map_errors(text, msg):
 
 def test_parse_map():
     assert le.parse_map("3:1, 4:0,-2:5") == {3: 1, 4: 0, -2: 5}
+
+
+def test_the_docstring_examples_run():
+    import doctest
+
+    result = doctest.testmod(le, optionflags=doctest.ELLIPSIS)
+    assert result.attempted >= 4 and result.failed == 0
