@@ -48,6 +48,14 @@ def test_hovering_a_cut_name_shows_it_whole(ui):
     assert ui.frame_ui.panel.tabs["Objects"].tooltip == "3: lung_lower_lobe_right_with_a_long_name"
 
 
+def test_the_name_column_is_wide_and_ml_shows_voxels_on_hover(ui):
+    x0, _, x1, _ = ui.frame_ui.panel.rects["name:3"]
+    assert x1 - x0 >= 140                                    # 100 px with a voxels column too
+    _hover(ui, "ml:7")
+    n = int((ui.state.labels.ids == ui.state.labels.compact_of(7)).sum())
+    assert ui.frame_ui.panel.tabs["Objects"].tooltip.startswith(f"{n} voxels, ")
+
+
 def test_a_short_alpha_drag_changes_opacity_a_little(ui):
     actions.set_opacity(ui.state, 3, 0.45, merge=False)
     actions.seal(ui.state)

@@ -15,8 +15,9 @@ ALPHA_PER_PIXEL = 0.01    # opacity change per pixel of drag
 
 
 class ObjectsTab(Tab):
-    """The Objects tab: the LUT table (colour, opacity, name, visible, solo, mode, voxels, mL), the
-    name filter, show/select all/none/invert, centre on the selection, LUT files and presets."""
+    """The Objects tab: the LUT table (colour, opacity, name, visible, solo, mode, mL; voxels on
+    hover), the name filter, show/select all/none/invert/only, centre on the selection, LUT files
+    and presets."""
 
     name = "Objects"
     tooltip = ""              # the last tooltip shown (tests read it)
@@ -65,9 +66,9 @@ class ObjectsTab(Tab):
         footer = 4 * imgui.get_frame_height_with_spacing() + 4
         height = max(120.0, imgui.get_content_region_avail().y - footer)
         imgui.push_style_var(imgui.StyleVar_.cell_padding, imgui.ImVec2(2, 2))
-        if imgui.begin_table("objects", 9, table_flags, imgui.ImVec2(0, height)):
+        if imgui.begin_table("objects", 8, table_flags, imgui.ImVec2(0, height)):
             for name, w in (("id", 24), ("##col", 18), ("alpha", ALPHA_WIDTH), ("name", 0), ("##vis", 18),
-                            ("solo", 30), ("mode", 50), ("voxels", 48), ("mL", 42)):
+                            ("solo", 30), ("mode", 50), ("mL", 48)):
                 fl = imgui.TableColumnFlags_.width_stretch if w == 0 else imgui.TableColumnFlags_.width_fixed
                 imgui.table_setup_column(name, fl, float(w) * frame.ui_scale)
             imgui.table_setup_scroll_freeze(0, 1)
@@ -146,9 +147,11 @@ class ObjectsTab(Tab):
             actions.set_mode(st, v, OBJECT_MODES[idx])
         c = self._compact(st, v)
         imgui.table_next_column()
-        imgui.text(f"{int(stats.counts[c])}" if c is not None else "-")
-        imgui.table_next_column()
+        # mL in the table, the voxel count on hover: the name column keeps the width
         imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
+        self._rect(imgui, f"ml:{v}")
+        if c is not None and imgui.is_item_hovered():
+            self._tooltip(imgui, f"{int(stats.counts[c])} voxels, {stats.ml[c]:.2f} mL")
         imgui.pop_id()
 
     def _tooltip(self, imgui, text: str) -> None:
