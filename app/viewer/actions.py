@@ -552,6 +552,11 @@ def set_setting(state: ViewerState, **changes) -> None:
 
     ``transfer_function=None`` (the default ramp) becomes the ramp's points over the volume's
     range, so the editor always has points to show and edit."""
+    from dataclasses import fields as _fields
+
+    unknown = sorted(set(changes) - {f.name for f in _fields(state.settings)})
+    if unknown:
+        raise TagcastError(f"unknown render setting(s) {', '.join(unknown)}")
     if "transfer_function" in changes and changes["transfer_function"] is None and state.volume is not None:
         from tagcast.model.render_settings import default_transfer_function_for
 

@@ -11,8 +11,10 @@ asserts what issue 14's stress test found broken:
 * undo-all restores the lookup table and the labels exactly, and redo-all comes back;
 * GL objects (raymarch programs, slice textures) and the process's RSS stay bounded.
 
-Sized for CI (``TAGCAST_STATEFUL_EXAMPLES`` raises it for a longer local run): about a minute
-on two llvmpipe cores.
+Sized for CI: 8 examples of 40 steps, about 20 s on two llvmpipe cores, the same examples every
+run.  For a longer local run: ``TAGCAST_STATEFUL_EXAMPLES=200`` (more examples),
+``TAGCAST_STATEFUL_RANDOM=1`` (new ones each run), ``TAGCAST_STATEFUL_NOSHRINK=1`` (report the
+first failure without shrinking it).
 """
 
 from __future__ import annotations
@@ -235,6 +237,39 @@ class ViewerMachine(RuleBasedStateMachine):
     def histogram(self, bins):
         self._do(lambda s, b: actions.intensity_histogram(s.volume, b), bins)
 
+    # ---- the mouse over the 3D view and the slice strip (never the panel: its buttons open
+    # dialogs, write files and start segmentation jobs) ------------------------------------------
+    def _main_area(self, fx, fy):
+        from tagcast.viewer.frame import layout
+
+        rects = layout(*UI_SIZE, panel_visible=self.state.panel_visible,
+                       show_slices=self.state.show_slices)
+        v, sl = rects["view3d"], rects["slices"]
+        w = max(v.w, 1.0)
+        return fx * (w - 1), fy * (v.h + sl.h - 1)
+
+    def _ui(self, fn, *args, **kw):
+        self.state.error = None
+        fn(*args, **kw)
+        self.frames += 1
+        err = self.state.error or ""
+        assert not err.startswith("this frame failed"), err
+
+    @rule(fx=st.floats(0, 1), fy=st.floats(0, 1), button=st.sampled_from([0, 1]))
+    def mouse_click(self, fx, fy, button):
+        self._ui(self.ui.click, *self._main_area(fx, fy), button=button)
+
+    @rule(a=st.tuples(st.floats(0, 1), st.floats(0, 1)), b=st.tuples(st.floats(0, 1), st.floats(0, 1)),
+          button=st.sampled_from([0, 1]))
+    def mouse_drag(self, a, b, button):
+        self._ui(self.ui.drag, *self._main_area(*a), *self._main_area(*b), steps=3, button=button)
+
+    @rule(fx=st.floats(0, 1), fy=st.floats(0, 1), dy=st.sampled_from([-3.0, -1.0, 1.0, 40.0]))
+    def mouse_wheel(self, fx, fy, dy):
+        self.ui.mouse(*self._main_area(fx, fy))
+        self.ui.wheel(dy)
+        self._ui(self.ui.frame)
+
     # ---- label replacements, undo / redo -------------------------------------------------------
     @rule(old=st.sampled_from(PRESENT), new=st.sampled_from([0, 5, 7, 300, 70000]))
     def replace_labels(self, old, new):
@@ -259,15 +294,16 @@ class ViewerMachine(RuleBasedStateMachine):
         self._do(actions.redo)
 
     @rule()
-    def undo_all_restores_exactly_and_redo_all_comes_back(self):
+    def undo_all_restores_exactly_and_redo_comes_back(self):
         st_ = self.state
         lut_now, labels_now = _lut_state(st_), st_.labels
+        done = len(st_.history.undo_stack)   # redo only these: steps undone earlier stay undone
         while actions.undo(st_):
             pass
         assert st_.labels is self.base_labels
         assert _lut_state(st_) == self.base_lut
-        while actions.redo(st_):
-            pass
+        for _ in range(done):
+            assert actions.redo(st_)
         assert st_.labels is labels_now
         assert _lut_state(st_) == lut_now
         self._frame()
@@ -303,7 +339,8 @@ def test_viewer_model_survives_random_actions_with_frames(gl_ctx):
     ViewerMachine.gl_ctx = gl_ctx
     examples = int(os.environ.get("TAGCAST_STATEFUL_EXAMPLES", "8"))
     run_state_machine_as_test(ViewerMachine, settings=settings(
-        max_examples=examples, stateful_step_count=40, deadline=None, derandomize=True,
+        max_examples=examples, stateful_step_count=40, deadline=None,
+        derandomize=not os.environ.get("TAGCAST_STATEFUL_RANDOM"),
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
         database=None, phases=_phases()))
 
