@@ -118,10 +118,12 @@ def voxel_ml(spacing) -> float:
     return float(np.prod(np.asarray(spacing, float)[:3])) / 1000.0
 
 
-def object_statistics(volume, labels, value: int) -> RegionStats:
-    """Statistics of object ``value``'s voxels (its file label value) in ``volume``."""
+def object_statistics(volume, labels, value: int, *, units: str | None = None) -> RegionStats:
+    """Statistics of object ``value``'s voxels (its file label value) in ``volume``; ``units``
+    (default: the volume's metadata ``units``) labels the intensities."""
     mask = labels.ids == labels.compact_of(int(value))
-    return statistics(volume.data[mask], voxel_ml(volume.spacing), units=_units(volume))
+    return statistics(volume.data[mask], voxel_ml(volume.spacing),
+                      units=_units(volume) if units is None else units)
 
 
 def box_mask(image_shape, p0, p1) -> np.ndarray:
@@ -142,12 +144,15 @@ def circle_mask(image_shape, centre, edge, pixel_mm=(1.0, 1.0)) -> np.ndarray:
     return ((rows - centre[0]) * sr) ** 2 + ((cols - centre[1]) * sc) ** 2 <= radius ** 2 + 1e-9
 
 
-def slice_region_statistics(volume, view: str, index: int, mask2d: np.ndarray) -> RegionStats:
-    """Statistics of the pixels ``mask2d`` of plane ``index`` of ``view`` (a drawn box or circle)."""
+def slice_region_statistics(volume, view: str, index: int, mask2d: np.ndarray, *,
+                            units: str | None = None) -> RegionStats:
+    """Statistics of the pixels ``mask2d`` of plane ``index`` of ``view`` (a drawn box or circle);
+    ``units`` as for :func:`object_statistics`."""
     image = slices.extract(volume.data, view, int(index))
     if mask2d.shape != image.shape[:2]:
         raise TagcastError(f"region of {mask2d.shape} pixels on a {image.shape[:2]} {view} slice")
-    return statistics(image[mask2d], voxel_ml(volume.spacing), units=_units(volume))
+    return statistics(image[mask2d], voxel_ml(volume.spacing),
+                      units=_units(volume) if units is None else units)
 
 
 def object_bounds(labels, values) -> tuple[np.ndarray, np.ndarray] | None:

@@ -26,6 +26,13 @@ LEVEL_PER_PX = 1 / 300      # right-drag: level + dy · window/300 (drag down: d
 MARK_COLOUR = 0xFFFFE040    # ABGR: cyan (the crosshair lines are red, green and yellow)
 
 
+def display_units(volume) -> str:
+    """The intensity unit to print: the file's, or HU for data that looks like CT (NIfTI files
+    rarely say; :func:`tagcast.viewer.actions.looks_like_ct`)."""
+    units = str((volume.metadata or {}).get("units", "") or "")
+    return units or ("HU" if actions.looks_like_ct(volume) else "")
+
+
 @dataclass
 class Measurement:
     """A ruler or a drawn region on one slice plane: image positions (row, col) as floats."""
@@ -173,7 +180,7 @@ class SliceViews:
         else:
             mask = measure.circle_mask(image_shape, (r0, c0), (r1, c1),
                                        slices.pixel_spacing(vol.spacing, m.view))
-        m.stats = measure.slice_region_statistics(vol, m.view, m.index, mask)
+        m.stats = measure.slice_region_statistics(vol, m.view, m.index, mask, units=display_units(vol))
         m.text = m.stats.text()
 
     # ---- the 3D ruler ------------------------------------------------------------------------
@@ -202,7 +209,8 @@ class SliceViews:
 
     def measure_object(self, st, value: int) -> None:
         """Statistics of one object (its voxels in the volume)."""
-        self.object_stats = (int(value), measure.object_statistics(st.volume, st.labels, int(value)))
+        self.object_stats = (int(value), measure.object_statistics(st.volume, st.labels, int(value),
+                                                                   units=display_units(st.volume)))
 
     # ---- drawing -----------------------------------------------------------------------------
     def draw_marks(self, imgui, dl, st, view: str, rect) -> None:

@@ -156,3 +156,15 @@ def test_the_segment_tab_applies_see_through_opacities(ui, monkeypatch):
     ui.frame()
     alphas = [ui.state.lut.entry(v).rgba[3] for v in (1, 2, 3)]
     assert max(alphas[:2]) < 0.1 and alphas[2] == pytest.approx(0.6)
+
+
+def test_ct_without_a_unit_in_the_file_is_measured_in_hu():
+    from tagcast.model.volume import Volume
+    from tagcast.viewer.slice_tools import display_units
+
+    ct = np.full((8, 8, 8), -1000, np.int16)
+    ct[2:6, 2:6, 2:6] = 1200
+    assert display_units(Volume(ct, (1.0, 1.0, 1.0), np.eye(4))) == "HU"       # NIfTI: no unit
+    mr = np.linspace(0, 1, 512, dtype=np.float32).reshape(8, 8, 8)
+    assert display_units(Volume(mr, (1.0, 1.0, 1.0), np.eye(4))) == ""
+    assert display_units(Volume(mr, (1.0, 1.0, 1.0), np.eye(4), metadata={"units": "ms"})) == "ms"

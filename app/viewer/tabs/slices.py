@@ -18,6 +18,7 @@ class SlicesTab(Tab):
         super().__init__(panel)
         self.plane_numbers: dict[str, int] = {}   # the number each plane slider shows
         self.readout = ""                           # the crosshair line as last drawn
+        self._units = (None, "")                    # (volume revision, its intensity unit)
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         changed, v = imgui.checkbox("show slice views", st.show_slices)
@@ -57,7 +58,11 @@ class SlicesTab(Tab):
                     ijk = st.cursor.copy()
                     ijk[axis] = i - 1
                     actions.set_cursor(st, ijk)
-            self.readout = crosshair_readout(st)
+            if self._units[0] != st.volume_revision:   # looks_like_ct reads the value range
+                from tagcast.viewer.slice_tools import display_units
+
+                self._units = (st.volume_revision, display_units(st.volume))
+            self.readout = crosshair_readout(st, self._units[1])
             imgui.text_wrapped(self.readout)
             self._rect(imgui, "readout")
             self._measure(imgui, st, frame)
@@ -105,12 +110,13 @@ class SlicesTab(Tab):
             imgui.text_wrapped(f"{v} {entry.name if entry else ''}: {stats.text()}")
 
 
-def crosshair_readout(st: ViewerState) -> str:
+def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
     """The crosshair line: voxel, intensity (with units) and the object there by number and name,
     e.g. ``voxel (20, 31, 12): 54 HU, label 18 right kidney``."""
     ijk = tuple(int(x) for x in st.cursor)
     value = st.volume.data[ijk]
-    units = str((st.volume.metadata or {}).get("units", "") or "")
+    if units is None:
+        units = str((st.volume.metadata or {}).get("units", "") or "")
     text = f"voxel {ijk}: {float(value):g}{' ' + units if units else ''}"
     if st.labels is not None:
         c = int(st.labels.ids[ijk])
