@@ -8,8 +8,8 @@ mean Dice over the objects, how many objects reach Dice > 0.7 and the wall time:
 
 * ``geodesic`` and ``growcut``: :func:`tagcast.segmentation.grow_from_seeds`;
 * ``watershed``: ``skimage.segmentation.watershed(sobel(image), markers=seeds)``;
-* ``random walker``: ``skimage.segmentation.random_walker(image, seeds, mode="cg_j",
-  tol=1e-2)`` (its default tolerance took minutes on the nuclei cases).
+* ``random walker``: ``skimage.segmentation.random_walker(image, seeds, mode="cg_mg")``
+  (default β and tolerance; the multigrid mode needs pyamg, in the ``bench`` extra).
 
 Then the timing row on a 256³ nuclei volume: the first grow (features included), a re-grow
 after one added 3×3 stroke (a fresh :class:`SeedGrower` whose first grow is timed, then the
@@ -65,8 +65,8 @@ def run_method(name, img, seeds, spacing):
                                method=name)
     if name == "watershed":
         out = watershed(sobel(img), markers=seeds)
-    else:  # conjugate gradient, tolerance 1e-2: the defaults took minutes on 24³ nuclei
-        out = random_walker(img, seeds, mode="cg_j", tol=1e-2)
+    else:  # multigrid-preconditioned CG (pyamg, the bench extra): 'cg_j' took minutes on 24³
+        out = random_walker(img, seeds, mode="cg_mg")
     return np.where(out == gc.BACKGROUND, 0, out)
 
 
