@@ -44,7 +44,6 @@ class Features:
     shading: bool  # the bias-field correction runs (X is clipped to [-1, 1] only after it)
     edges: np.ndarray | None = None  # 1.5 voxels the vote leaves alone
     labels: np.ndarray | None = None  # cluster per voxel from 1.3, object ID from 1.6 on
-    feats: np.ndarray | None = None  # grey: the scaled crop X and grey are views of (kept)
 
     @property
     def n(self) -> int:
@@ -142,11 +141,10 @@ def preprocess(image, arr, spatial, mask, params, report) -> Features:
         if use_df:
             n_diag = 4 if len(sub_shape) == 2 else 8
             X[:, n_ch] = busyness_factor(grey).reshape(n) * np.float32(params.busyness_weight / n_diag)
-    if n_ch > 1:
-        del feats
+    del feats  # grey: X and grey are views of it, so it goes with them (1.5 and 1.6)
     valid = None if mask_c is None else np.ascontiguousarray(mask_c.reshape(n))
     return Features(box=box, shape=sub_shape, n_ch=n_ch, d=d, mask=mask_c, valid=valid, X=X,
-                    grey=grey, shading=shading, feats=feats if n_ch == 1 else None)
+                    grey=grey, shading=shading)
 
 
 def _sample(valid, n_rows, n, seed):
