@@ -11,7 +11,6 @@ Each run is its own subprocess (a fresh EGL context and heap).  Issue 14's stres
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 

@@ -10,7 +10,6 @@ heap does not hide the other's.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 
