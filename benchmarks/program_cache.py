@@ -1,6 +1,6 @@
 """RSS and compiled programs after many render-settings combinations, LRU cache vs unbounded.
 
-``python -m benchmarks.program_cache [--combos 160]`` renders one small frame per combination of
+``python3 -m benchmarks.program_cache [--combos 160]`` renders one small frame per combination of
 sampling mode × shading × skip × context × cost view × normals source × per-object modes (each a
 distinct raymarch shader variant) and prints one JSON line per run: programs alive at the end,
 programs compiled, and RSS growth, with the renderer's LRU bound and with no bound, side by side.

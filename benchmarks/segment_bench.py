@@ -12,8 +12,8 @@ and prints per-phase seconds, wall and CPU time for both, and the wall ratio.  P
 tracemalloc peak (numpy reports its buffers to tracemalloc) and the growth of the peak RSS, each
 in bytes per voxel.
 
-    python3 benchmarks/segment_bench.py            # 128³, 256³, 512², 2048²
-    python3 benchmarks/segment_bench.py --quick    # 32³ and 128², seconds
+    python3 -m benchmarks.segment_bench            # 128³, 256³, 512², 2048²
+    python3 -m benchmarks.segment_bench --quick    # 32³ and 128², seconds
 """
 
 from __future__ import annotations
@@ -21,11 +21,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -34,37 +32,20 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from benchmarks._metrics import peak_rss, timed  # noqa: E402
 from benchmarks.phantoms import make_phantom  # noqa: E402
 from tagcast.segmentation import PHASES, segment  # noqa: E402
 
 K = 5
 
 
-def _timed(fn):
-    w0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.perf_counter() - w0, time.process_time() - c0
-
-
 def _sklearn(img):
     from sklearn.cluster import KMeans
 
     x = img.reshape(-1, 1)
-    km, wall, cpu = _timed(lambda: KMeans(n_clusters=K, n_init=1, algorithm="lloyd",
+    km, wall, cpu = timed(lambda: KMeans(n_clusters=K, n_init=1, algorithm="lloyd",
                                           random_state=0).fit(x))
     return wall, cpu, int(km.n_iter_)
-
-
-def _peak_rss() -> int:
-    """Peak RSS of this process in bytes: VmHWM (ru_maxrss would carry the parent's peak
-    across fork/exec on Linux)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 def _memory(path: str) -> dict:
@@ -73,12 +54,12 @@ def _memory(path: str) -> dict:
 
     img = np.load(path)
     segment(img[:8, :8] if img.ndim == 2 else img[:8, :8, :8], k=K)  # JIT from the disk cache
-    rss0 = _peak_rss()
+    rss0 = peak_rss()
     tracemalloc.start()
     segment(img, k=K)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    rss1 = _peak_rss()
+    rss1 = peak_rss()
     return {"tracemalloc_peak": peak, "rss_growth": max(0, rss1 - rss0), "voxels": int(img.size)}
 
 
@@ -88,7 +69,7 @@ def bench(shape, *, memory=True, repeats=1) -> dict:
     segment(img[(slice(0, 8),) * ndim], k=K)  # warm the JIT (from the cache after the first run)
     best = None
     for _ in range(repeats):
-        res, wall, cpu = _timed(lambda: segment(img, k=K))
+        res, wall, cpu = timed(lambda: segment(img, k=K))
         if best is None or wall < best[1]:
             best = (res, wall, cpu)
     res, wall, cpu = best

@@ -19,11 +19,11 @@ baselines (a robustness check over more geometry, bias and noise draws).  Then t
 (``example_mr_sm.nii.gz`` + ``example_seg_mr.nii.gz``): per organ group, the cluster holding
 most of its voxels, that cluster's Dice with the organ and the purity.
 
-    python3 benchmarks/segment_quality.py            # n=96: every variant on seeds 1-3, then
+    python3 -m benchmarks.segment_quality            # n=96: every variant on seeds 1-3, then
                                                      # default vs baselines on seeds 4-16
-    python3 benchmarks/segment_quality.py --seeds 4,5 --check-seeds none --no-ct
-    python3 benchmarks/segment_quality.py --quick    # tiny smoke run
-    python3 benchmarks/segment_quality.py --json out.json
+    python3 -m benchmarks.segment_quality --seeds 4,5 --check-seeds none --no-ct
+    python3 -m benchmarks.segment_quality --quick    # tiny smoke run
+    python3 -m benchmarks.segment_quality --json out.json
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from benchmarks._metrics import adjusted_rand_index, matched_dice  # noqa: E402
 from benchmarks.phantoms import CLASS_NAMES, SETTINGS, make_phantom  # noqa: E402
 from tagcast.segmentation import SegmentParams, segment  # noqa: E402
 from tagcast.segmentation.recombine import majority_vote  # noqa: E402
@@ -59,49 +60,6 @@ MR_ORGANS = {"liver": [5], "spleen": [1], "kidneys": [2, 3], "vertebrae": [19]}
 
 
 # ---------------------------------------------------------------------------- metrics
-
-def contingency(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Counts table ``C[i, j] = #(a == i and b == j)`` for non-negative integer arrays."""
-    a = np.asarray(a, np.int64).ravel()
-    b = np.asarray(b, np.int64).ravel()
-    nb = int(b.max(initial=0)) + 1
-    return np.bincount(a * nb + b, minlength=(int(a.max(initial=0)) + 1) * nb).reshape(-1, nb)
-
-
-def adjusted_rand_index(a, b) -> float:
-    """Hubert–Arabie ARI from the contingency table (no sklearn)."""
-    c = contingency(a, b).astype(np.float64)
-    n = c.sum()
-    if n < 2:
-        return 1.0
-    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
-    sum_ij = comb(c).sum()
-    sa = comb(c.sum(1)).sum()
-    sb = comb(c.sum(0)).sum()
-    expected = sa * sb / comb(n)
-    max_index = 0.5 * (sa + sb)
-    if max_index == expected:
-        return 1.0
-    return float((sum_ij - expected) / (max_index - expected))
-
-
-def matched_dice(truth, pred, n_classes: int) -> np.ndarray:
-    """Dice per true class after a Hungarian matching of predicted labels to classes."""
-    from scipy.optimize import linear_sum_assignment
-
-    c = contingency(truth, pred).astype(np.float64)
-    if c.shape[0] < n_classes:
-        c = np.vstack([c, np.zeros((n_classes - c.shape[0], c.shape[1]))])
-    t = c.sum(1, keepdims=True)
-    p = c.sum(0, keepdims=True)
-    dice = np.where(t + p > 0, 2 * c / np.maximum(t + p, 1), 0.0)
-    rows, cols = linear_sum_assignment(-dice)
-    out = np.zeros(n_classes)
-    for r, col in zip(rows, cols):
-        if r < n_classes:
-            out[r] = dice[r, col]
-    return out
-
 
 def score(truth, pred, n_classes):
     fg = truth > 0
