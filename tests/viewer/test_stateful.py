@@ -40,6 +40,7 @@ N = 20                      # scene grid: 20³ keeps a frame near 50 ms on llvmp
 FRAME_EVERY = 5             # a headless frame after every 5th action
 UI_SIZE = (480, 320)
 RSS_GROWTH_LIMIT = 200 * 2**20
+TEXTURE_LIMIT = 12          # the renderer's named textures (volume, IDs, LUT, TF, bricks, ...)
 PROGRAM_LIMIT = 32          # compiled raymarch variants alive at once (~2 MB each on llvmpipe)
 
 PRESENT = (3, 7, 12)
@@ -122,6 +123,7 @@ class ViewerMachine(RuleBasedStateMachine):
         if fr.renderer is not None:
             assert len(fr.renderer._programs) <= min(fr.renderer.MAX_PROGRAMS, PROGRAM_LIMIT)
             assert len(fr.renderer._vaos) == len(fr.renderer._programs)
+            assert len(fr.renderer.textures.tex) <= TEXTURE_LIMIT
         assert len(fr._slice_tex) <= 3
 
     # ---- LUT edits ---------------------------------------------------------------------------
