@@ -75,7 +75,9 @@ def extract(data: np.ndarray, view: str, index: int) -> np.ndarray:
     _check_view(view)
     axis = FIXED_AXIS[view]
     index = int(np.clip(index, 0, data.shape[axis] - 1))
-    slab = np.take(data, index, axis=axis)  # axes (a, b)
+    # basic indexing: a view of one plane (np.take first copies a non-C-ordered array whole —
+    # a memory-mapped NIfTI is Fortran-ordered — which cost seconds per slice on 1 GB volumes)
+    slab = data[(slice(None),) * axis + (index,)]  # axes (a, b)
     return slab[::-1, ::-1].T
 
 
