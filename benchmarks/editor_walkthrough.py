@@ -143,7 +143,7 @@ def main() -> int:
     truth = truth_lab.original()
     st = ViewerState()
     actions.load_scene(st, vol)                    # the CT alone: New object makes the labels
-    actions.set_setting(st, context=False)
+    actions.set_setting(st, context=True)          # the CT faintly in 3D while seeding
     actions.set_view(st, "anterior")
     st.camera.orbit(25.0, 20.0)                    # a little from the left and above
     st.camera.zoom_by(1.8)
@@ -178,6 +178,7 @@ def main() -> int:
     actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
     shots = {"seeds": ui.frame()}
 
+    actions.set_setting(st, context=False)         # only the grown objects from here on
     t1 = time.perf_counter()
     ui.click_widget("edit:grow")
     job = st.editor.job
@@ -225,6 +226,7 @@ def main() -> int:
         pieces_removed += before - int((st.labels.original() == value).sum())
     t_islands = time.perf_counter() - t2
     after_islands = scores()
+    actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
     ui.frame()
     shots["islands"] = ui.frame()
 

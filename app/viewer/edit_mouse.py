@@ -18,17 +18,23 @@ class EditMouse:
 
     def __init__(self):
         self.view: str | None = None
+        self.dragging = False          # this stroke switched the 3D view to drag quality
 
     def _send(self, st, phase: str, ijk, plane_axis) -> None:
-        # a stroke re-renders the 3D view every frame: drag quality until the button is let go
+        # a label stroke re-renders the 3D view every frame: drag quality until the button is
+        # let go (seeds do not change the 3D picture, so they leave the quality alone)
         if phase == "press":
-            actions.begin_drag(st)
+            self.dragging = editing.editor(st).tool in ("paint", "erase")
+            if self.dragging:
+                actions.begin_drag(st)
             actions.report(st, editing.press, ijk, plane_axis=plane_axis)
         elif phase == "move":
             actions.report(st, editing.move, ijk, plane_axis=plane_axis)
         else:
             actions.report(st, editing.end_stroke)
-            actions.end_drag(st)
+            if self.dragging:
+                actions.end_drag(st)
+            self.dragging = False
 
     # ---- 3D view ---------------------------------------------------------------------------
     def view3d(self, imgui, st, rect, idle: bool) -> bool:
