@@ -151,7 +151,9 @@ def grow_inputs(state: ViewerState):
     base = ed.preview.original if ed.preview is not None else state.labels
     known = [0] if base is None else [int(v) for v in base.values]
     top = max(known + [int(seeds.max()), *state.lut.entries])
-    out = seeds.astype(np.int64 if top + 1 >= 2**31 else np.int32)
+    # a copy (background seeds get a real value) in the smallest dtype that holds every value
+    dtype = np.int16 if top + 1 < 2**15 else (np.int32 if top + 1 < 2**31 else np.int64)
+    out = seeds.astype(dtype)
     background = None
     if np.any(seeds == BACKGROUND_SEED):
         background = top + 1
