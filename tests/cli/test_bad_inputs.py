@@ -318,7 +318,7 @@ def _read_only_mount_works(folder: Path) -> bool:
     return probe.returncode == 0
 
 
-@pytest.mark.parametrize("command", ["segment", "render"])
+@pytest.mark.parametrize("command", ["segment", "render", "view"])
 def test_output_on_a_read_only_file_system_is_a_clean_error(tmp_path, command):
     """EROFS: OSError escaped from the atomic writer's clean-up (atomic.py:36)."""
     ro = tmp_path / "ro"
@@ -328,7 +328,8 @@ def test_output_on_a_read_only_file_system_is_a_clean_error(tmp_path, command):
     image = tmp_path / "scan.npy"
     np.save(image, np.zeros((8, 8, 8), np.float32))
     argv = {"segment": ["segment", str(image), "-o", str(ro / "l.nii.gz")],
-            "render": ["render", "--demo", "--demo-size", "16", "-o", str(ro / "x.png")]}[command]
+            "render": ["render", "--demo", "--demo-size", "16", "-o", str(ro / "x.png")],
+            "view": ["view", "--frames", "1", "--screenshot", str(ro / "s.png")]}[command]
     cli = " ".join(f"'{a}'" for a in [sys.executable, "-m", "tagcast", *argv])
     proc = subprocess.run(["unshare", "-m", "sh", "-c", f"mount --bind '{ro}' '{ro}' && "
                            f"mount -o remount,ro,bind '{ro}' && cd '{REPO}' && exec {cli}"],

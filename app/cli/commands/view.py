@@ -9,7 +9,6 @@ drawn headless on EGL.  An interactive run without a display says so in one line
 
 from __future__ import annotations
 
-import os
 
 from tagcast.errors import TagcastError
 
@@ -77,11 +76,11 @@ def run(args) -> int:
     from tagcast.cli.commands.render import parse_size
 
     size = parse_size(args.size, minimum=64)
+    from tagcast.io.atomic import check_writable
+
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
-        if path:
-            parent = os.path.dirname(os.path.abspath(path))
-            if not os.path.isdir(parent):
-                raise TagcastError(f"{opt} {path}: the folder {parent} does not exist")
+        if path:  # both are replaced when they exist; a folder or read-only place fails now
+            check_writable(path, force=True, what=opt)
     if not has_display() and args.frames is None:
         raise TagcastError(NO_DISPLAY)
 
