@@ -9,7 +9,6 @@ drawn headless on EGL.  An interactive run without a display says so in one line
 
 from __future__ import annotations
 
-
 from tagcast.errors import TagcastError
 
 
