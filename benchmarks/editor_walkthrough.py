@@ -128,6 +128,8 @@ def draw_stroke(ui, z, a, b):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=None, help="folder for the three screenshots")
+    ap.add_argument("--relief-sigma", type=float, default=None,
+                    help="pass this relief_sigma to SeedGrower (default: the grower's own)")
     args = ap.parse_args()
     from _figures import load_real_ct, real_ct_available, save_png
 
@@ -149,6 +151,13 @@ def main() -> int:
     st.camera.zoom_by(1.8)
     ui = HeadlessUI(st, SIZE)
     panel = ui.frame_ui.panel
+    if args.relief_sigma is not None:
+        import functools
+
+        from tagcast.segmentation.grow import SeedGrower
+
+        panel.tabs["Edit"].grower_factory = functools.partial(SeedGrower,
+                                                              relief_sigma=args.relief_sigma)
     panel.tab = "Edit"
     ui.frame()
     ui.frame()
