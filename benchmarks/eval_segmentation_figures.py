@@ -37,7 +37,7 @@ from benchmarks import _figures as F
 # ---------------------------------------------------------------------------- helpers
 def ari(a, b) -> float:
     """Adjusted Rand index of two label images (the benchmark's own implementation)."""
-    from benchmarks.segment_quality import adjusted_rand_index
+    from benchmarks._metrics import adjusted_rand_index
 
     return float(adjusted_rand_index(np.asarray(a).ravel(), np.asarray(b).ravel()))
 
