@@ -9,10 +9,13 @@ Rows (CPU seconds of this process; the machine is shared, CPU time is the steadi
 * **upload**: the stroke's boxes through ``VolumeRenderer.set_labels(labels, box)`` vs a full
   ``set_labels`` (headless EGL; bytes sent to the ID texture);
 * **undo memory**: bytes the history keeps for the stroke vs for the whole-volume step;
-* **islands**: ``split_islands`` / ``keep_largest`` on an object of ~N³/8 voxels in 40 pieces.
+* **islands**: ``split_islands`` / ``keep_largest`` on an object of ~N³/8 voxels in 40 pieces;
+* with ``--ui``: a paint drag through the headless UI, median CPU ms per frame, region upload
+  vs every frame forced to a full upload.
 
     python3 benchmarks/editor_bench.py            # 256³
     python3 benchmarks/editor_bench.py --n 64     # seconds
+    python3 benchmarks/editor_bench.py --ui       # + a paint drag through the headless UI
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ def cpu(fn):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=256)
+    ap.add_argument("--ui", action="store_true", help="also time a paint drag in the headless UI")
     args = ap.parse_args()
     n = args.n
     from tagcast.model import label_edits as le
@@ -88,8 +92,8 @@ def main() -> None:
     rows = [("stroke, 20 dabs r=5 mm", c_stroke, w_stroke, c_ref, w_ref)]
     up = upload_rows(st, boxes)
     rows += up
-    for name, fn in (("split_islands (40 pieces)", lambda: edit_islands.split_islands(st, 2)),
-                     ("keep_largest", lambda: (actions.undo(st), edit_islands.keep_largest(st, 2)))):
+    for name, fn in (("split_islands (40 pieces)", lambda: edit_islands.split_islands(st, 2, background=False)),
+                     ("keep_largest", lambda: (actions.undo(st), edit_islands.keep_largest(st, 2, background=False)))):
         c, w, _ = cpu(fn)
         rows.append((name, c, w, None, None))
     print(f"editor_bench at {n}³ ({st.labels.ids.nbytes / 2**20:.0f} MB of IDs)")
@@ -101,6 +105,53 @@ def main() -> None:
         print(f"{name:34s} {c:8.3f} {w:8.3f} {rcs} {rws} {ratio}")
     print(f"undo memory of the stroke: {region_bytes / 1e3:.1f} kB (region step) vs "
           f"{full_bytes / 1e6:.1f} MB (whole-volume step, before + after)")
+    if args.ui:
+        ui_rows(n)
+
+
+def ui_rows(n: int, frames: int = 12) -> None:
+    """Frames of a paint drag in the axial view of the headless UI (960×640): median CPU ms per
+    drag frame with the region upload, and with every frame forced to a full upload."""
+    from tagcast.viewer import editing
+
+    region = drag_cpu_ms(n, frames)
+    keep = editing.regions_since
+    editing.regions_since = lambda state, rev: None   # the frame then uploads everything
+    try:
+        full = drag_cpu_ms(n, frames)
+    finally:
+        editing.regions_since = keep
+    print(f"paint drag in the headless UI at {n}³, median CPU ms per frame: "
+          f"{region:.0f} (region upload) vs {full:.0f} (full upload)")
+
+
+def drag_cpu_ms(n: int, frames: int) -> float:
+    """Median CPU ms of the frames of one paint drag across the axial view."""
+    from tagcast.model import slices
+    from tagcast.viewer import actions, editing
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    st = scene(n)
+    actions.set_setting(st, shading=False)
+    ui = HeadlessUI(st, (960, 640))
+    try:
+        ui.frame()
+        editing.set_tool(st, "paint")
+        editing.set_value(st, 1)
+        ui.frame()
+        r = ui.frame_ui.slice_rects["axial"]
+        shape = st.labels.ids.shape
+        rows, cols = slices.shape_of(shape, "axial")
+        ends = []
+        for i in (n // 4, n // 2):
+            row, col = slices.voxel_to_slice("axial", (i, n // 2, int(st.cursor[2])), shape)
+            ends.append((r.x + (col + 0.5) / cols * r.w, r.y + (row + 0.5) / rows * r.h))
+        ui.clock = type(ui.clock)()
+        ui.drag(*ends[0], *ends[1], steps=frames)
+        summary = ui.clock.summary()
+        return summary["median_drag_cpu_ms"] or summary["median_cpu_ms"]
+    finally:
+        ui.release()
 
 
 def upload_rows(st, boxes):
