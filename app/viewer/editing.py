@@ -123,8 +123,13 @@ def set_brush(state: ViewerState, *, radius_mm=None, rule=None, over=None, inten
 
 
 def set_value(state: ViewerState, value: int) -> None:
-    """The object the brush paints (a file label value)."""
-    editor(state).value = label_value(value)
+    """The object the brush paints (a file label value).  The seeds follow it unless another
+    object (or Background) was chosen for them."""
+    ed = editor(state)
+    value = label_value(value)
+    if ed.seed_value is None or ed.seed_value == ed.value:
+        ed.seed_value = value
+    ed.value = value
 
 
 def scale_radius(state: ViewerState, factor: float) -> None:
@@ -279,7 +284,7 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     _add_value(state, value)
     pending.lut(value, _lut_row(state, value, name or f"object {value}"))
     pending.commit(f"create object {value}")
-    editor(state).value = value
+    set_value(state, value)
     state.status = f"created object {value}"
     return value
 

@@ -697,3 +697,13 @@ def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
     assert grow_preview.active(state)
     actions.undo(state)               # the paint stroke: a label undo ends the preview first
     assert not grow_preview.active(state) and (_file(state) == base[0]).all()
+
+
+def test_the_seeds_follow_the_chosen_object_until_another_is_chosen_for_them(state):
+    v = editing.create_object(state, "new")
+    assert editing.editor(state).seed_value == v
+    editing.set_value(state, 3)
+    assert editing.editor(state).seed_value == 3
+    editing.set_seed_value(state, editing.BACKGROUND_SEED)
+    editing.set_value(state, 7)
+    assert editing.editor(state).seed_value == editing.BACKGROUND_SEED
