@@ -117,3 +117,22 @@ def test_existing_output_kept_and_unknown_format(case, capsys):
     assert out.read_bytes() == b"keep"
     assert "output format" in _error(capsys, ["grow", img, "--seeds", seeds, "-o",
                                               str(tmp / "o.xyz")])
+
+
+def test_2d_png_in_and_out_and_a_3d_name_refused_before_the_grow(tmp_path, capsys):
+    from PIL import Image
+
+    img = np.zeros((40, 40), np.uint8)
+    img[:, 20:] = 200
+    seeds = np.zeros((40, 40), np.uint8)
+    seeds[5, 5], seeds[5, 35] = 1, 2
+    Image.fromarray(img).save(tmp_path / "i.png")
+    Image.fromarray(seeds).save(tmp_path / "s.png")
+    out = tmp_path / "o.png"
+    argv = ["grow", str(tmp_path / "i.png"), "--seeds", str(tmp_path / "s.png"),
+            "--background", "2"]
+    assert main(argv + ["-o", str(out)]) == 0
+    lab = np.array(Image.open(out))
+    assert lab[20, 5] == 1 and lab[20, 30] == 0
+    err = _error(capsys, argv + ["-o", str(tmp_path / "o.nii.gz")])
+    assert "use a .png name" in err and "grown" not in capsys.readouterr().out

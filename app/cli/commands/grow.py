@@ -77,7 +77,7 @@ def run(args) -> int:
     import tagcast.segmentation as seg
 
     out = Path(args.output).expanduser()
-    write_kind(out)  # an unknown output format is an error before any work
+    kind = write_kind(out)  # an unknown output format is an error before any work
     if out.exists() and not args.force:
         raise TagcastError("already exists; use --force to overwrite it", path=out)
     for name in ("image", "seeds", "labels", "mask", "lut"):
@@ -88,6 +88,9 @@ def run(args) -> int:
     vol = tio.load_volume(args.image)
     if vol.channel_axis is not None:
         raise TagcastError("grow needs a grey image, not colour", path=args.image)
+    if vol.is_2d and kind != "png":
+        raise TagcastError("IMAGE is 2D: its labels are written as PNG; use a .png name",
+                           path=out)
     seeds_lv = _load_on_grid(tio, args.seeds, vol, "--seeds")
     seeds = _file_values(seeds_lv)
     if not seeds.any():
