@@ -35,8 +35,9 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from benchmarks import grow_cases as gc  # noqa: E402
-from tagcast.segmentation import SeedGrower, grow_from_seeds  # noqa: E402
+from tagcast.segmentation import SeedGrower, grow_from_seeds
+
+from benchmarks import grow_cases as gc
 
 METHOD_ORDER = ("geodesic", "growcut", "watershed", "random walker")
 
@@ -81,20 +82,21 @@ def quality(cases, methods):
     for case, (img, truth, spacing, occupied) in cases.items():
         seeds = gc.draw_seeds(truth, occupied=occupied)
         for m in methods:
-            pred, wall, cpu = _timed(lambda: run_method(m, img, seeds, spacing))
+            pred, wall, cpu = _timed(lambda m=m, img=img, seeds=seeds, spacing=spacing:
+                                     run_method(m, img, seeds, spacing))
             d = dice_per_object(pred, truth)
-            rows.append(dict(case=case, method=m, mean_dice=round(float(d.mean()), 3),
-                             over_07=int((d > 0.7).sum()), objects=int(d.size),
-                             wall_s=round(wall, 2), cpu_s=round(cpu, 2)))
+            rows.append({"case": case, "method": m, "mean_dice": round(float(d.mean()), 3),
+                         "over_07": int((d > 0.7).sum()), "objects": int(d.size),
+                         "wall_s": round(wall, 2), "cpu_s": round(cpu, 2)})
     return rows
 
 
-SWEEP = [("default", {}), ("relief σ 0.5", dict(relief_sigma=0.5)),
-         ("relief σ 0.6", dict(relief_sigma=0.6)), ("relief σ 0.8", dict(relief_sigma=0.8)),
-         ("relief σ 1.0", dict(relief_sigma=1.0)), ("texture band off", dict(texture_band=None)),
-         ("texture band 5", dict(texture_band=5.0)), ("texture band 12", dict(texture_band=12.0)),
-         ("+ intensity band 8", dict(intensity_band=8.0)),
-         ("+ intensity band 5", dict(intensity_band=5.0))]
+SWEEP = [("default", {}), ("relief σ 0.5", {"relief_sigma": 0.5}),
+         ("relief σ 0.6", {"relief_sigma": 0.6}), ("relief σ 0.8", {"relief_sigma": 0.8}),
+         ("relief σ 1.0", {"relief_sigma": 1.0}), ("texture band off", {"texture_band": None}),
+         ("texture band 5", {"texture_band": 5.0}), ("texture band 12", {"texture_band": 12.0}),
+         ("+ intensity band 8", {"intensity_band": 8.0}),
+         ("+ intensity band 5", {"intensity_band": 5.0})]
 
 
 def sweep(cases):
@@ -128,12 +130,12 @@ def timing(n):
     z, y, x = np.argwhere(seeds == obj)[0]
     stroke[z, max(y - 4, 0):y - 1, x:x + 3] = obj  # a 3×3 stroke beside the object's first disc
     _, r_wall, r_cpu = _timed(lambda: grower.grow(stroke, background=gc.BACKGROUND))
-    return dict(size=f"{n}³", watershed_wall_s=round(ws_wall, 2), watershed_cpu_s=round(ws_cpu, 2),
-                grow_wall_s=round(g_wall, 2), grow_cpu_s=round(g_cpu, 2),
-                regrow_wall_s=round(r_wall, 3), regrow_cpu_s=round(r_cpu, 3),
-                regrow_incremental=grower.last_was_incremental,
-                grow_over_watershed=round(g_wall / ws_wall, 2),
-                regrow_over_grow=round(r_wall / g_wall, 3), peak_rss_mb=round(_peak_rss_mb()))
+    return {"size": f"{n}³", "watershed_wall_s": round(ws_wall, 2),
+            "watershed_cpu_s": round(ws_cpu, 2), "grow_wall_s": round(g_wall, 2),
+            "grow_cpu_s": round(g_cpu, 2), "regrow_wall_s": round(r_wall, 3),
+            "regrow_cpu_s": round(r_cpu, 3), "regrow_incremental": grower.last_was_incremental,
+            "grow_over_watershed": round(g_wall / ws_wall, 2),
+            "regrow_over_grow": round(r_wall / g_wall, 3), "peak_rss_mb": round(_peak_rss_mb())}
 
 
 def print_tables(rows, time_row):

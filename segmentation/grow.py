@@ -285,11 +285,11 @@ class SeedGrower:
         tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres, self._noise,
                                 widths=self.widths[:n_feat], free=free)
         index_type = np.int32 if n < 2**31 - 1 else np.int64
-        return dict(values=vals, background=background, locked=locked, state=state, dist=dist,
-                    label=label, tables=tables, seed_index=seed_index, seed_vals=seed_vals,
-                    push=seed_index, incremental=False,
-                    fit_counts=np.bincount(lab_of_seed, minlength=len(vals)),
-                    heap=np.empty(n, index_type), pos=np.full(n, -1, index_type))
+        return {"values": vals, "background": background, "locked": locked, "state": state,
+                "dist": dist, "label": label, "tables": tables, "seed_index": seed_index,
+                "seed_vals": seed_vals, "push": seed_index, "incremental": False,
+                "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
+                "heap": np.empty(n, index_type), "pos": np.full(n, -1, index_type)}
 
     def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
         if background != last["background"] or not np.array_equal(vals, last["values"]):

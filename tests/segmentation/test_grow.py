@@ -2,9 +2,14 @@
 
 import numpy as np
 import pytest
-
-from tagcast.segmentation import (GROW_DEFAULT_METHOD, GROW_METHODS, Cancelled, SeedGrower,
-                                  SegmentationError, grow_from_seeds)
+from tagcast.segmentation import (
+    GROW_DEFAULT_METHOD,
+    GROW_METHODS,
+    Cancelled,
+    SeedGrower,
+    SegmentationError,
+    grow_from_seeds,
+)
 
 
 def _two_halves(ndim, n=24):
@@ -117,15 +122,15 @@ def test_cancelled_grow_is_not_continued():
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda img, s: dict(seeds=s[:, :5]), "differs from the image shape"),
-    (lambda img, s: dict(seeds=np.zeros_like(s)), "seeds are empty"),
-    (lambda img, s: dict(seeds=np.where(s == 2, 2, 0), background=2), "only the background"),
-    (lambda img, s: dict(seeds=s, background=9), "background value 9 is not among"),
-    (lambda img, s: dict(seeds=s.astype(float)), "integer label values"),
-    (lambda img, s: dict(seeds=s, mask=np.zeros(img.shape, bool)), "mask has no voxels"),
-    (lambda img, s: dict(seeds=s, labels=np.zeros((2, 2))), "labels shape"),
-    (lambda img, s: dict(seeds=s, method="magic"), "unknown grow method"),
-    (lambda img, s: dict(seeds=s, spacing=(1, 0, 1)), "spacing"),
+    (lambda img, s: {"seeds": s[:, :5]}, "differs from the image shape"),
+    (lambda img, s: {"seeds": np.zeros_like(s)}, "seeds are empty"),
+    (lambda img, s: {"seeds": np.where(s == 2, 2, 0), "background": 2}, "only the background"),
+    (lambda img, s: {"seeds": s, "background": 9}, "background value 9 is not among"),
+    (lambda img, s: {"seeds": s.astype(float)}, "integer label values"),
+    (lambda img, s: {"seeds": s, "mask": np.zeros(img.shape, bool)}, "mask has no voxels"),
+    (lambda img, s: {"seeds": s, "labels": np.zeros((2, 2))}, "labels shape"),
+    (lambda img, s: {"seeds": s, "method": "magic"}, "unknown grow method"),
+    (lambda img, s: {"seeds": s, "spacing": (1, 0, 1)}, "spacing"),
 ])
 def test_bad_input_is_one_clean_line(make, message):
     img, seeds = _two_halves(3)
@@ -145,12 +150,13 @@ def test_nan_image_is_refused():
 def test_docstring_examples():
     import doctest
 
-    import tagcast.segmentation.grow as grow
+    from tagcast.segmentation import grow
 
     result = doctest.testmod(grow, extraglobs={"np": np})
     assert result.attempted > 0 and result.failed == 0
 
 
+@pytest.mark.slow  # a benchmark script: CI's lower-bound step runs the fast tests only
 def test_grow_bench_quick_prints_its_tables(tmp_path):
     import json
     import subprocess
@@ -160,7 +166,7 @@ def test_grow_bench_quick_prints_its_tables(tmp_path):
     repo = Path(__file__).resolve().parents[2]
     out = subprocess.run([sys.executable, str(repo / "benchmarks" / "grow_bench.py"), "--quick",
                           "--no-random-walker", "--json", str(tmp_path / "g.json")],
-                         capture_output=True, text=True, timeout=300, cwd=repo)
+                         capture_output=True, text=True, timeout=300, cwd=repo, check=False)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| 3D nuclei | geodesic |" in out.stdout and "| 48³ |" in out.stdout
     figures = json.loads((tmp_path / "g.json").read_text())
@@ -178,7 +184,6 @@ def test_overwrite_grows_over_other_objects():
 
 def test_slabwise_filters_equal_the_whole_volume_and_check_between_slabs():
     from scipy import ndimage as ndi
-
     from tagcast.segmentation.grow_features import slabwise
 
     img = np.random.default_rng(2).normal(0, 1, (100, 12, 10)).astype(np.float32)

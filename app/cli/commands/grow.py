@@ -69,12 +69,10 @@ def _load_on_grid(tio, path, vol, what):
 
 def run(args) -> int:
     import numpy as np
-
+    import tagcast.segmentation as seg
     from tagcast import io as tio
     from tagcast.io.writers import write_kind
     from tagcast.model.labels import labels_from_array
-
-    import tagcast.segmentation as seg
 
     out = Path(args.output).expanduser()
     kind = write_kind(out)  # an unknown output format is an error before any work
