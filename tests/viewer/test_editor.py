@@ -707,3 +707,49 @@ def test_the_seeds_follow_the_chosen_object_until_another_is_chosen_for_them(sta
     editing.set_seed_value(state, editing.BACKGROUND_SEED)
     editing.set_value(state, 7)
     assert editing.editor(state).seed_value == editing.BACKGROUND_SEED
+
+
+def test_the_256th_object_widens_the_ids_and_undo_is_exact(state):
+    from tagcast.model.labels import labels_from_array
+
+    lab = np.zeros((48, 48, 48), np.uint16)
+    flat = lab.reshape(-1)
+    flat[: 255 * 10] = np.repeat(np.arange(1, 256), 10)          # 255 objects of 10 voxels
+    actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
+                                                    spacing=state.volume.spacing))
+    assert state.labels.ids.dtype == np.uint8
+    before = _snap(state)
+    v = editing.create_object(state)
+    assert v == 256
+    editing.set_tool(state, "paint")
+    editing.paint_stroke(state, [(40, 40, 40)])
+    assert state.labels.ids.dtype == np.uint16 and _file(state)[40, 40, 40] == 256
+    after = _snap(state)
+    actions.undo(state)
+    actions.undo(state)
+    assert (_file(state) == before[0]).all() and state.object_values() == before[1]
+    actions.redo(state)
+    actions.redo(state)
+    assert (_file(state) == after[0]).all() and state.object_values() == after[1]
+
+
+def test_widening_the_ids_in_the_headless_ui_draws_the_new_object(ui):
+    from tagcast.model.labels import labels_from_array
+
+    st = ui.state
+    lab = st.labels.original().astype(np.uint16)
+    flat = lab.reshape(-1)
+    flat[:253] = np.arange(10, 263)                               # 253 more: 255 objects
+    actions.replace_labels(st, labels_from_array(lab, affine=st.volume.affine,
+                                                 spacing=st.volume.spacing), st.lut)
+    ui.frame()
+    assert st.labels.ids.dtype == np.uint8 and len(st.labels.values) == 256
+    v = editing.create_object(st)
+    actions.set_colour(st, v, (0.0, 0.0, 1.0), merge=False)
+    centre = np.argwhere(_file(st) == 7).mean(axis=0).astype(int)
+    editing.set_tool(st, "paint")
+    editing.set_brush(st, radius_mm=30.0)
+    editing.paint_stroke(st, [tuple(centre)])
+    assert st.labels.ids.dtype == np.uint16
+    ui.frame()
+    assert _share_colour(ui.frame_ui.view3d_pixels(), (0.0, 0.0, 1.0, 1.0)) > 0.005
