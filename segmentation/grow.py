@@ -157,7 +157,8 @@ class SeedGrower:
         self.method = method
         self.relief_sigma = float(relief_sigma)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
-        self._img = _as_grid(img)
+        self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
+        self._grid = self._img.shape
         self._noise = None
         self._image = self._relief = self._bins = self._centres = None
         self._last = None
@@ -188,6 +189,7 @@ class SeedGrower:
             valid = None if self.mask is None else self.mask.ravel()
             self._bins, self._centres = gf.quantise(feats, valid)
         self._noise = noise
+        self._img = None
         tick(0.25)
 
     def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
@@ -245,7 +247,7 @@ class SeedGrower:
 
     # ----------------------------------------------------------------------------------------
     def _locked(self, existing, values):
-        locked = np.zeros(self._img.shape, bool) if self.mask is None else ~self.mask
+        locked = np.zeros(self._grid, bool) if self.mask is None else ~self.mask
         if existing is not None:
             locked |= (existing != 0) & ~np.isin(existing, values)
         return locked
@@ -271,7 +273,7 @@ class SeedGrower:
             last.update(seed_index=seed_index, seed_vals=seed_vals, push=new, incremental=True)
             return last
         lab_of_seed = np.searchsorted(vals, seed_vals).astype(np.int32)
-        n = self._img.size
+        n = int(np.prod(self._grid))
         state = np.where(locked.ravel(), gk.LOCKED, gk.FREE).astype(np.uint8)
         state[seed_index] = gk.SEED
         dist = np.full(n, np.inf, np.float32)
@@ -312,7 +314,7 @@ class SeedGrower:
         gaps = (label < 0) & (run["state"] == gk.FREE)
         if not gaps.any():
             return label
-        grid = self._img.shape
+        grid = self._grid
         border = ndi.binary_dilation(gaps.reshape(grid)).ravel() & (label >= 0)
         fill = dict(run, label=label.copy(), dist=run["dist"].copy(),
                     state=np.where(label >= 0, gk.SEED, run["state"]).astype(np.uint8))
@@ -322,7 +324,7 @@ class SeedGrower:
         return fill["label"]
 
     def _run_front(self, run, tables, push, tick, check):
-        shape = np.asarray(self._img.shape, np.int64)
+        shape = np.asarray(self._grid, np.int64)
         steps = (self.spacing / self.spacing.min()).astype(np.float64)
         minimax = self.method == "geodesic"
         size = gk.push_seeds(run["heap"], run["pos"], run["dist"], 0, push)
@@ -352,7 +354,7 @@ class SeedGrower:
         if background is not None:
             table[vals == background] = 0
         out = np.where(label >= 0, table[np.maximum(label, 0)], 0).astype(dtype)
-        out = out.reshape(self._img.shape)
+        out = out.reshape(self._grid)
         if existing is not None:
             out[run["locked"]] = existing[run["locked"]]
         return out.reshape(self.shape)
