@@ -266,8 +266,8 @@ def test_totalseg_names_and_lut():
     assert r > 0.8 and g < 0.3 and b < 0.3
     r, g, b, a = lut.entry(63).rgba        # inferior vena cava blue
     assert b > 0.7 and r < 0.4
-    r, g, b, a = lut.entry(92).rgba        # rib ivory, nearly opaque
-    assert min(r, g, b) > 0.7 and a >= 0.8
+    r, g, b, a = lut.entry(92).rgba        # rib ivory (light, warm, low saturation), nearly opaque
+    assert min(r, g, b) > 0.6 and r >= g >= b and r - b < 0.3 and a >= 0.8
     assert len(totalseg_lut().entries) == 117
 
 
