@@ -14,7 +14,8 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState, label_value
-from tagcast.viewer.editing import _add_value, _lut_row, _Pending, editor
+from tagcast.viewer.edit_history import PendingEdit as _Pending
+from tagcast.viewer.editing import add_value, editor, lut_row
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
 BACKGROUND_VOXELS = 8_000_000   # volumes this big find pieces on a thread (256³: 0.3-0.7 s CPU)
@@ -103,12 +104,12 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
     top = max([int(v) for v in lab.values] + list(state.lut.entries))
     new_values = list(range(top + 1, top + 1 + n_new))
-    new_compact = [_add_value(state, v) for v in new_values]   # appended: no ID rewrite
+    new_compact = [add_value(state, v) for v in new_values]   # appended: no ID rewrite
     change, made = le.split_islands(lab.ids, c, new_compact, min_voxels=ed.min_voxels, found=found)
     pending.add(change)
-    base = _lut_row(state, value)
+    base = lut_row(state, value)
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
-        pending.lut(v, replace(_lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
+        pending.lut(v, replace(lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
     pending.commit(f"split {value} into islands")
     state.status = f"{base.name}: {1 + len(made)} pieces kept" if sizes.size else ""
     return [(v, n) for v, (_, n) in zip(new_values, made)]

@@ -153,7 +153,7 @@ def ensure_labels(state: ViewerState) -> LabelVolume:
     return state.labels
 
 
-def _add_value(state: ViewerState, value: int) -> int:
+def add_value(state: ViewerState, value: int) -> int:
     """Compact ID of ``value`` in the labels, adding it to the value table if it is new."""
     lab = ensure_labels(state)
     value = int(value)
@@ -165,7 +165,9 @@ def _add_value(state: ViewerState, value: int) -> int:
     return idx
 
 
-def _lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
+def lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
+    """The LUT row of ``value``: the table's own, or a default-coloured new one named ``name``
+    (not stored: the caller stores it as part of its undo step)."""
     e = state.lut.entries.get(int(value))
     if e is None:
         e = LookupTable.for_values([int(value)]).entries[int(value)]
@@ -206,9 +208,9 @@ def begin_stroke(state: ViewerState) -> None:
         seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
     pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
     if ed.tool == "paint":
-        _add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
+        add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
         if ed.value not in state.lut.entries:
-            pending.lut(ed.value, _lut_row(state, ed.value))
+            pending.lut(ed.value, lut_row(state, ed.value))
     ed._stroke = {"pending": pending}
     ed._last = None
 
@@ -281,8 +283,8 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     known = [int(v) for v in lab.values] + list(state.lut.entries)
     value = max(known + [0]) + 1
     pending = _Pending(state)
-    _add_value(state, value)
-    pending.lut(value, _lut_row(state, value, name or f"object {value}"))
+    add_value(state, value)
+    pending.lut(value, lut_row(state, value, name or f"object {value}"))
     pending.commit(f"create object {value}")
     set_value(state, value)
     state.status = f"created object {value}"
@@ -320,7 +322,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
         raise TagcastError(f"cannot merge: no object with label {missing[0]}")
     into = vals[0] if into is None else label_value(into)
     pending = _Pending(state)
-    target = _add_value(state, into)
+    target = add_value(state, into)
     change = le.relabel(lab.ids, {lab.compact_of(v): target for v in vals if v != into})
     pending.add(change, upload=False)
     rewrite = _set_values(lab, np.array([v for v in lab.values if int(v) not in vals or int(v) == into]))
@@ -451,7 +453,7 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
         if v == BACKGROUND_SEED:
             rgb = (255, 255, 255)
         else:
-            rgba = _lut_row(state, int(v)).rgba
+            rgba = lut_row(state, int(v)).rgba
             rgb = tuple(int(c * 255 + 0.5) for c in rgba[:3])
         img[sl == v, :3] = rgb
     return img
