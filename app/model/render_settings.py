@@ -208,5 +208,9 @@ class RenderSettings:
     def replace(self, **changes) -> "RenderSettings":
         """A validated copy with some fields changed."""
         kw = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = sorted(set(changes) - set(kw))
+        if unknown:
+            raise TagcastError(f"unknown render setting {', '.join(unknown)}; the settings are "
+                               f"{', '.join(kw)}")
         kw.update(changes)
         return RenderSettings(**kw)

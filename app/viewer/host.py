@@ -41,6 +41,15 @@ def report_frame_error(state, err: BaseException) -> None:
         traceback.print_exception(err, file=sys.stderr)
 
 
+def _unbind_program() -> None:
+    """No program current before the ImGui pass: its renderer restores the program it found, and
+    one a renderer has released since (a new scene, an evicted cache entry) is no longer a valid
+    name — restoring it raised GL_INVALID_VALUE in frames without a 3D view."""
+    from OpenGL import GL
+
+    GL.glUseProgram(0)
+
+
 class ViewerHost:
     """Base of :class:`~tagcast.viewer.window.ViewerWindow` and
     :class:`~tagcast.viewer.headless_ui.HeadlessUI`.
@@ -80,6 +89,7 @@ class ViewerHost:
         self._bind_target(fb_px)
         self.ctx.clear(*st.settings.background)
         _ = self.ctx.error  # moderngl may leave a harmless pending error; PyOpenGL would raise it
+        _unbind_program()
         self.ui_renderer.render(imgui.get_draw_data())
         while st.screenshot_requests:
             self._save_screenshot(st.screenshot_requests.pop(0), fb_px)

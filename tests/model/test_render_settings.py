@@ -45,3 +45,8 @@ def test_transfer_table_interpolates_in_data_units():
     assert tf[0][0] == -1000.0 and tf[-1][0] == 1000.0
     table = transfer_table([(0.0, 0, 0, 0, 0), (100.0, 1, 1, 1, 1)], 0.0, 200.0, n=5)
     assert np.allclose(table[:, 3], [0, 0.5, 1, 1, 1])
+
+
+def test_replace_with_an_unknown_setting_is_a_tagcast_error():
+    with pytest.raises(TagcastError, match="unknown render setting colour"):
+        RenderSettings().replace(colour=1)

@@ -407,6 +407,7 @@ def test_an_exception_inside_a_frame_is_shown_and_later_frames_keep_working(ui, 
     def failing_draw(imgui, st, frame):
         calls["n"] += 1
         if calls["n"] == 1:
+            imgui.begin_disabled(True)     # imgui-bundle < 1.92.600 could not recover from this
             imgui.begin_child("half-drawn")
             imgui.push_id("x")
             raise ValueError("boom")
@@ -432,3 +433,24 @@ def test_sizes_that_cannot_make_a_framebuffer_are_one_line_errors(gl_ctx):
     for size in ((0, 0), (0, 100), (100, 0), (-5, 100), (100000, 100)):
         with pytest.raises(TagcastError, match="headless UI size"):
             HeadlessUI(ViewerState(), size, ctx=gl_ctx)
+
+
+def test_render_tab_saves_and_loads_the_transfer_function(tall_ui, tmp_path):
+    ui = tall_ui
+    panel = ui.frame_ui.panel
+    panel.tab = "Render"
+    ui.frame()
+    path = tmp_path / "tf.json"
+    panel.paths["tf"] = str(path)
+    actions.apply_ct_preset(ui.state, "bone")
+    ui.frame()
+    assert panel.rects["save_tf"][3] < ui.size[1]        # on screen
+    saved = list(ui.state.settings.transfer_function)
+    ui.click_widget("save_tf")
+    assert path.exists() and ui.state.error is None, ui.state.error
+    actions.apply_ct_preset(ui.state, "lung")
+    assert ui.state.settings.transfer_function != saved
+    ui.click_widget("load_tf")
+    assert [tuple(p) for p in ui.state.settings.transfer_function] == [tuple(map(float, p)) for p in saved]
+    ui.click_widget("save_tf")                 # exists: the popup says so, in GUI terms
+    assert ui.state.error and "exists" in ui.state.error

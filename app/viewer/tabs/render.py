@@ -128,7 +128,7 @@ class RenderTab(Tab):
         imgui.plot_histogram("##hist", counts, graph_size=size)
         self._rect(imgui, "tf_editor")
         dl = imgui.get_window_draw_list()
-        pts = st.settings.transfer_function
+        pts = actions.transfer_function_points(st)  # the default ramp's points when None
 
         def to_screen(value, alpha):
             x = p0.x + (value - lo) / (hi - lo or 1.0) * size.x
@@ -138,7 +138,7 @@ class RenderTab(Tab):
         for a, b in zip(pts, pts[1:]):
             dl.add_line(to_screen(a[0], a[4]), to_screen(b[0], b[4]), 0xFFFFFFFF, 1.5)
         io = imgui.get_io()
-        for i, p in enumerate(pts):
+        for i, p in enumerate(actions.transfer_function_points(st)):  # as edited above
             c = to_screen(p[0], p[4])
             dl.add_circle_filled(c, 5.0, rgba_u32((p[1], p[2], p[3], 1.0)))
             dl.add_circle(c, 5.0, 0xFFFFFFFF)
@@ -163,7 +163,7 @@ class RenderTab(Tab):
         if hovered and imgui.is_mouse_double_clicked(0):
             actions.add_tf_point(st, lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo))
         imgui.text_disabled(f"{lo:.0f} to {hi:.0f}; drag points, double-click adds, right-click removes")
-        for i, p in enumerate(st.settings.transfer_function):
+        for i, p in enumerate(actions.transfer_function_points(st)):  # as edited above
             imgui.push_id(f"tfc{i}")
             changed, col = imgui.color_edit4(f"{p[0]:.0f}", list(p[1:]), imgui.ColorEditFlags_.no_inputs)
             if changed:
