@@ -68,7 +68,7 @@ class Panel:
         self.rects: dict[str, tuple[float, float, float, float]] = {}
         self.scroll_to: int | None = None
         self.tab: str | None = None           # force a tab open (tests, drag-and-drop)
-        self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": ""}
+        self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": "", "tf": ""}
         self.force_overwrite = False
         self.status_shown = ""                # the status row as last drawn
         self.open_tab: str | None = None      # the tab drawn in the last frame
@@ -233,11 +233,13 @@ class Panel:
         if not path:
             return
         fn = {"volume": actions.open_volume, "labels": actions.open_labels,
-              "lut": actions.load_lut_file}.get(purpose)
+              "lut": actions.load_lut_file, "tf": actions.load_tf_file}.get(purpose)
         if fn is not None:
             actions.report(st, fn, path)
         elif purpose == "save_lut":
             actions.report(st, actions.save_lut_file, path, force=self.force_overwrite)
+        elif purpose == "save_tf":
+            actions.report(st, actions.save_tf_file, path, force=self.force_overwrite)
         elif purpose == "save_labels":
             actions.report(st, actions.save_labels_file, path, force=self.force_overwrite)
 
