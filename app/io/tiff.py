@@ -34,12 +34,17 @@ def read(path: Path) -> RawImage:
                 raise TagcastError("the TIFF holds no image series", path=path)
             series = tf.series[0]
             axes = series.axes
-            data = series.asarray()
+            mappable = series.dataoffset is not None and len(series.shape) >= 3
+            data = None if mappable else series.asarray()
             ij = tf.imagej_metadata or {}
             page = tf.pages[0]
             xy = _xy_spacing(page, ij)
             z = float(ij["spacing"]) if ij.get("spacing") is not None else None
             ome = _ome_spacing(tf.ome_metadata) if tf.is_ome else None
+        if data is None:
+            # an uncompressed stack stored contiguously: memory-mapped copy-on-write, read only
+            # where it is used (the chunked path for big stacks; compressed ones are read whole)
+            data = tifffile.memmap(str(path), series=0, mode="c")
     if data.ndim != len(axes) or data.size == 0:
         raise TagcastError(f"the TIFF's image data is unreadable (got shape {data.shape} for axes "
                            f"{axes!r}); the file is corrupt or truncated", path=path)
@@ -74,7 +79,7 @@ def read(path: Path) -> RawImage:
             sz = sx
             warnings.append(f"the TIFF stores no slice spacing; assumed {sz:g} mm "
                             "(equal to the pixel size)")
-    volume = np.ascontiguousarray(np.transpose(data, (2, 1, 0)))
+    volume = np.transpose(data, (2, 1, 0))  # a view: (page, row, col) → (x, y, z), Fortran order
     affine = np.diag([sx, sy, sz, 1.0])
     meta = {"format": "TIFF", "source_dtype": str(data.dtype)}
     if ij.get("unit"):

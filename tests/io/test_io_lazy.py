@@ -85,3 +85,15 @@ def test_data_range_by_chunks_equals_numpy(ras_nii):
     path, data = ras_nii
     vol = load_volume(path)
     assert data_range(vol.data, chunk_voxels=50) == (float(data.min()), float(data.max()))
+
+
+def test_uncompressed_tiff_stack_is_mapped_and_compressed_is_read(tmp_path):
+    import tifffile
+
+    stack = np.arange(5 * 6 * 7, dtype=np.uint16).reshape(5, 6, 7)   # (page, row, col)
+    tifffile.imwrite(tmp_path / "s.tif", stack)
+    tifffile.imwrite(tmp_path / "z.tif", stack, compression="zlib")
+    for name, mapped in (("s.tif", True), ("z.tif", False)):
+        vol = load_volume(tmp_path / name)
+        assert (file_mapping(vol.data) is not None) == mapped, name
+        assert np.array_equal(vol.data, stack.transpose(2, 1, 0)), name
