@@ -82,3 +82,18 @@ def test_render_an_ome_zarr_within_a_budget_says_so(nifti_pair, tmp_path, capsys
     assert report["level"] == 1 and report["level_shape"] == [15, 13, 9]
     assert report["texture_mb"] <= report["gpu_budget_mb"]
     assert "using the image's labels" in capture.err and "rendered pyramid level 1" in capture.err
+
+
+def test_interrupted_convert_leaves_no_output(nifti_pair, tmp_path, capsys, monkeypatch):
+    import ome_zarr.writer as writer    # write_ome_zarr imports it at call time: patch it there
+
+    ct, seg = nifti_pair
+
+    def interrupted(*a, **kw):            # the image is written, then Ctrl-C during the labels
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(writer, "write_multiscale_labels", interrupted)
+    out = tmp_path / "c.ome.zarr"
+    assert main(["convert", str(ct), "--labels", str(seg), "-o", str(out), "--chunks", "16"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
