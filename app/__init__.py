@@ -11,7 +11,7 @@ __version__ = "0.2.0"
 
 from tagcast import _numba_cache  # noqa: E402
 
-_numba_cache.configure()  # before any numba kernel is compiled: a read-only install must import
+_numba_cache.configure(__version__)  # before any kernel compiles: a read-only install must import
 
 from tagcast.api import load_labels, load_lut, load_volume, render, segment, view  # noqa: E402
 from tagcast.errors import TagcastError  # noqa: E402

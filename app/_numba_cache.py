@@ -1,21 +1,21 @@
 """Where numba keeps its compiled-kernel cache: decided once, when ``tagcast`` is imported.
 
 Every numba kernel of tagcast is ``@njit(cache=True)`` (the first call after the first run is
-then cheap).  numba looks for a writable cache folder when each decorator runs — the
-``__pycache__`` beside the source, then the user-wide cache (``~/.cache/numba``) — and when
-neither is writable (an unprivileged user with no writable HOME and a read-only install, as in a
-container) it raises "cannot cache function …" at import.  ``tagcast/__init__.py`` calls
-:func:`configure` before any kernel module can be imported (every one of them lives inside the
-package, ``tagcast.segmentation`` included): if numba would find no folder, it points numba at a
-private folder under the system temporary directory (``NUMBA_CACHE_DIR``, inherited by worker
-processes), and if even that is not writable it turns caching off — the kernels are then
-compiled on each run: a slower start, the same results.  Standard library only, so
-``import tagcast`` stays cheap; numba is imported only in that last case.
+then cheap).  ``tagcast/__init__.py`` calls :func:`configure` before any kernel module can be
+imported (every one of them lives inside the package, ``tagcast.segmentation`` included).  Unless
+the user set ``NUMBA_CACHE_DIR`` to a writable folder, numba is pointed (``NUMBA_CACHE_DIR``,
+inherited by worker processes) at tagcast's own folder for this release,
+``~/.cache/tagcast/numba-<version>`` — not numba's default ``__pycache__`` beside the sources,
+where kernels cached under an older module layout are loaded again and fail (see
+:func:`_versioned_cache_dir`), and which a read-only install cannot write.  With no writable home
+(an unprivileged user in a container) it is a private folder under the system temporary
+directory; if even that is not writable caching is turned off — the kernels are then compiled on
+each run: a slower start, the same results.  Standard library only, so ``import tagcast`` stays
+cheap; numba is imported only in that last case.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 import tempfile
@@ -35,24 +35,6 @@ def _writable(folder: Path | None) -> bool:
         return True
     except OSError:
         return False
-
-
-def _package_folders() -> list[Path]:
-    """The folders of tagcast's modules (the segmentation backend may be mapped elsewhere)."""
-    roots = [Path(__file__).resolve().parent]
-    try:
-        spec = importlib.util.find_spec("tagcast.segmentation")
-        roots += [Path(p) for p in (spec.submodule_search_locations or [])] if spec else []
-    except (ImportError, ValueError):
-        pass
-    folders = []
-    for root in roots:
-        folders.append(root)
-        try:
-            folders += [p for p in root.iterdir() if p.is_dir() and (p / "__init__.py").exists()]
-        except OSError:
-            pass
-    return folders
 
 
 def _user_cache_dir() -> Path | None:
@@ -91,25 +73,41 @@ def _disable_caching() -> None:
     Dispatcher.enable_caching = lambda self: None
 
 
-def configure() -> str:
-    """Make sure numba can cache tagcast's kernels; returns the decision (see module docstring).
+def _versioned_cache_dir(version: str) -> Path | None:
+    """``<user cache>/tagcast/numba-<version>``: tagcast's own, one per release.
 
-    Nothing changes when numba's own locations work: ``NUMBA_CACHE_DIR`` if set and writable,
-    else the ``__pycache__`` folders beside the sources, else the user-wide cache."""
+    Kept apart from the ``__pycache__`` beside the sources on purpose: numba's index there is
+    keyed by the source file's time stamp only, and a kernel cached under another module name (the
+    backend was the top-level ``segmentation`` before it became ``tagcast.segmentation``) is
+    unpickled from it and fails with "No module named 'segmentation'" whenever the file itself did
+    not change.  A folder per version never holds kernels of another layout."""
+    user = _user_cache_dir()
+    return None if user is None else user.parent / "tagcast" / f"numba-{version}"
+
+
+def _use_folder(folder: Path) -> None:
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)  # numba reads it at import; workers inherit it
+    if "numba" in sys.modules:                   # imported before tagcast: tell it directly
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
+
+
+def configure(version: str = "dev") -> str:
+    """Give numba a writable cache folder for tagcast's kernels; returns the decision ("user",
+    "temporary", "uncached", or "default" when ``NUMBA_CACHE_DIR`` is set and writable)."""
     global decision
     configured = os.environ.get("NUMBA_CACHE_DIR")
-    if configured:
-        if _writable(Path(configured)):
-            return decision
-    elif all(_writable(f / "__pycache__") for f in _package_folders()) or _writable(_user_cache_dir()):
+    if configured and _writable(Path(configured)):
         return decision
-    folder = _private_temp_dir()
-    if folder is not None:
-        os.environ["NUMBA_CACHE_DIR"] = str(folder)  # numba reads it at import; workers inherit it
-        if "numba" in sys.modules:                   # imported before tagcast: tell it directly
-            sys.modules["numba"].config.CACHE_DIR = str(folder)
+    user = _versioned_cache_dir(version)
+    if user is not None and _writable(user):
+        _use_folder(user)
+        decision = "user"
+        return decision
+    temporary = _private_temp_dir()
+    if temporary is not None:
+        _use_folder(temporary)
         decision = "temporary"
-    else:
-        _disable_caching()
-        decision = "uncached"
+        return decision
+    _disable_caching()
+    decision = "uncached"
     return decision

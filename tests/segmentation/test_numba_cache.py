@@ -82,3 +82,19 @@ def test_kernels_run_uncached_when_no_folder_at_all_is_writable(unwritable_insta
     res = _run(code, env)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split()[0] == "uncached"
+
+
+def test_a_kernel_cached_under_the_old_module_layout_is_not_loaded(tmp_path):
+    # the backend was the top-level `segmentation` before it became `tagcast.segmentation`; numba's
+    # in-tree cache would load such kernels again (same file, same time stamp) and fail with "No
+    # module named 'segmentation'": tagcast's kernels go to a folder of their own per release
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    res = _run("import tagcast, numba; from tagcast import _numba_cache; "
+               "print(_numba_cache.decision, numba.config.CACHE_DIR, tagcast.__version__)", env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    decision, folder, version = res.stdout.split()
+    assert decision == "user" and Path(folder) == tmp_path / "cache" / "tagcast" / f"numba-{version}"
+    user_set = dict(env, NUMBA_CACHE_DIR=str(tmp_path / "mine"))
+    res = _run("import tagcast, numba; print(numba.config.CACHE_DIR)", user_set)
+    assert res.stdout.strip() == str(tmp_path / "mine")      # the user's own choice wins
