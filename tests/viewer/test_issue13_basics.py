@@ -9,29 +9,17 @@ import numpy as np
 import pytest
 
 from tagcast.model import measure, slices
-from tagcast.model.state import ViewerState
 from tagcast.viewer import actions
-from tests.viewer.test_actions import synthetic_scene
 
 SIZE = (900, 1000)   # tall: the Slices tab's measure section is on screen
 
 
 @pytest.fixture
-def ui(gl_ctx, tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    from tagcast.viewer.headless_ui import HeadlessUI
-
-    state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
-    actions.set_setting(state, shading=False)
-    h = HeadlessUI(state, SIZE, ctx=gl_ctx)
-    h.frame_ui.panel.tab = "Slices"
-    h.frame()
-    h.frame()
+def ui(make_ui):
+    h = make_ui(SIZE, tab="Slices")
     yield h
     h.frame()
     assert h.state.error is None        # no frame failed on the way (errors show in the popup)
-    h.release()
 
 
 def _at(ui, view, fu, fv):

@@ -17,17 +17,8 @@ SIZE = (800, 500)
 
 
 @pytest.fixture
-def ui(gl_ctx, tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    from tagcast.viewer.headless_ui import HeadlessUI
-
-    state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
-    actions.set_setting(state, shading=False)
-    h = HeadlessUI(state, SIZE, ctx=gl_ctx)
-    h.frame()
-    yield h
-    h.release()
+def ui(make_ui):
+    return make_ui(SIZE)
 
 
 def _open_tab(ui, name):

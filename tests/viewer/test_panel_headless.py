@@ -16,17 +16,8 @@ SIZE = (800, 500)
 
 
 @pytest.fixture
-def ui(gl_ctx, tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    from tagcast.viewer.headless_ui import HeadlessUI
-
-    state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
-    actions.set_setting(state, shading=False)      # flat colours: exact pixel checks
-    h = HeadlessUI(state, SIZE, ctx=gl_ctx)
-    h.frame()
-    yield h
-    h.release()
+def ui(make_ui):
+    return make_ui(SIZE)
 
 
 def _share(img, rgb, tol=40):
@@ -288,15 +279,9 @@ def test_dragging_an_opacity_slider_renders_at_drag_quality_then_refines(ui):
 
 
 @pytest.fixture
-def tall_ui(gl_ctx, tmp_path, monkeypatch):
+def tall_ui(make_ui):
     """A taller screen: the Render tab's transfer-function editor is below 500 px."""
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    from tagcast.viewer.headless_ui import HeadlessUI
-
-    state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
-    with HeadlessUI(state, (900, 1000), ctx=gl_ctx) as h:
-        yield h
+    return make_ui((900, 1000), shading=True)
 
 
 def test_dragging_a_transfer_function_point_moves_it(tall_ui):

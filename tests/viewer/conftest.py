@@ -1,0 +1,41 @@
+"""The headless viewer the panel tests click through: one factory, sizes and scenes per test file."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import pytest
+
+
+@pytest.fixture
+def make_ui(gl_ctx, tmp_path, monkeypatch):
+    """``make_ui(size, scene=None, shading=False, tab=None)``: a HeadlessUI on the shared EGL
+    context showing ``scene`` ((volume, labels, lut); the synthetic scene by default), with the
+    user's config folder in ``tmp_path`` (recent files do not leak between tests); released at
+    the end of the test."""
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer import actions
+    from tagcast.viewer.headless_ui import HeadlessUI
+    from tests.viewer.test_actions import synthetic_scene
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    made = []
+
+    def make(size=(800, 500), *, scene=None, shading: bool = False, tab: str | None = None):
+        state = ViewerState()
+        actions.load_scene(state, *(scene if scene is not None else synthetic_scene()))
+        if not shading:
+            actions.set_setting(state, shading=False)   # flat colours: exact pixel checks
+        ui = HeadlessUI(state, size, ctx=gl_ctx)
+        made.append(ui)
+        if tab is not None:
+            ui.frame_ui.panel.tab = tab
+            ui.frame()
+        ui.frame()
+        return ui
+
+    yield make
+    for ui in made:
+        ui.release()
