@@ -13,9 +13,9 @@ Rows (CPU seconds of this process; the machine is shared, CPU time is the steadi
 * with ``--ui``: a paint drag through the headless UI, median CPU ms per frame, region upload
   vs every frame forced to a full upload.
 
-    python3 benchmarks/editor_bench.py            # 256³
-    python3 benchmarks/editor_bench.py --n 64     # seconds
-    python3 benchmarks/editor_bench.py --ui       # + a paint drag through the headless UI
+    python3 -m benchmarks.editor_bench            # 256³
+    python3 -m benchmarks.editor_bench --n 64     # seconds
+    python3 -m benchmarks.editor_bench --ui       # + a paint drag through the headless UI
 """
 
 from __future__ import annotations

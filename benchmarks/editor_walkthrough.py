@@ -16,8 +16,8 @@ does in the Edit tab, with real mouse drags in the axial slice view:
 It prints the Dice of every organ (grown object vs. TotalSegmentator's mask) after the grow and
 after the clean-up, and the times, and writes three screenshots::
 
-    python3 benchmarks/editor_walkthrough.py --out docs/figures     # the user guide's figures
-    python3 benchmarks/editor_walkthrough.py                        # numbers only
+    python3 -m benchmarks.editor_walkthrough --out docs/figures     # the user guide's figures
+    python3 -m benchmarks.editor_walkthrough                        # numbers only
 """
 
 from __future__ import annotations
