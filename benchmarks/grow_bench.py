@@ -92,8 +92,10 @@ def quality(cases, methods):
 
 
 SWEEP = [("default", {}), ("relief σ 0.5", {"relief_sigma": 0.5}),
-         ("relief σ 0.6", {"relief_sigma": 0.6}), ("relief σ 0.8", {"relief_sigma": 0.8}),
-         ("relief σ 1.0", {"relief_sigma": 1.0}), ("texture band off", {"texture_band": None}),
+         ("relief σ 0.7", {"relief_sigma": 0.7}), ("relief σ 0.8", {"relief_sigma": 0.8}),
+         ("relief σ 1.0", {"relief_sigma": 1.0}),
+         ("relief σ 0.5 + 1.0", {"relief_sigma": (0.5, 1.0)}),
+         ("texture band off", {"texture_band": None}),
          ("texture band 5", {"texture_band": 5.0}), ("texture band 12", {"texture_band": 12.0}),
          ("+ intensity band 8", {"intensity_band": 8.0}),
          ("+ intensity band 5", {"intensity_band": 5.0})]

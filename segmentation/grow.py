@@ -3,7 +3,7 @@
 Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.grow_kernels`):
 
 ``"geodesic"`` (the default)
-    A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.7 voxel) in which
+    A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.6 voxel) in which
     each object may only claim voxels whose texture looks like its seeds': per object, a band
     of local standard deviation from its seed voxels (and optionally of smoothed intensity;
     :mod:`.grow_features`).
@@ -45,7 +45,7 @@ METHOD_HELP = {
 }
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
-RELIEF_SIGMA = 0.7    # voxels: the gradient scale of the flood (measured: docs/grow.md)
+RELIEF_SIGMA = 0.6    # voxels: the gradient scale of the flood (measured: docs/grow.md)
 
 
 def _as_grid(a):
@@ -125,8 +125,10 @@ class SeedGrower:
         ``"geodesic"`` only: half-widths of an object's local-std and smoothed-intensity bands,
         in robust standard deviations of its seed voxels; None switches a band off (defaults
         :data:`.grow_features.TEXTURE_BAND`, :data:`.grow_features.INTENSITY_BAND`).
-    relief_sigma : float
-        ``"geodesic"`` only: Gaussian σ (voxels of the finest axis) of the gradient it floods.
+    relief_sigma : float or sequence of float
+        ``"geodesic"`` only: Gaussian σ (voxels of the finest axis) of the gradient it floods;
+        several values flood the sum of their gradient magnitudes (``(0.5, 1.0)`` holds up
+        better on very noisy images, at some cost on the CT: docs/grow.md).
 
     Notes
     -----
@@ -152,10 +154,12 @@ class SeedGrower:
         for name, width in (("texture_band", texture_band), ("intensity_band", intensity_band)):
             if width is not None and not width > 0:
                 raise SegmentationError(f"{name} must be positive or None, got {width!r}")
-        if not relief_sigma > 0:
-            raise SegmentationError(f"relief_sigma must be positive, got {relief_sigma!r}")
+        scales = np.atleast_1d(np.asarray(relief_sigma, float))
+        if scales.ndim != 1 or scales.size == 0 or not np.all(scales > 0):
+            raise SegmentationError(f"relief_sigma must be positive (one value or several), got "
+                                    f"{relief_sigma!r}")
         self.method = method
-        self.relief_sigma = float(relief_sigma)
+        self.relief_sigma = tuple(float(v) for v in scales)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
@@ -176,9 +180,11 @@ class SeedGrower:
             self._centres = np.zeros((0, gf.N_BINS))
         else:
             self._image = np.zeros(1, np.float32)
-            sig = gf.sigmas(self.spacing, self.relief_sigma)
-            relief = gf.slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, sig), self._img,
-                                 sig[0], check=check)
+            relief = np.zeros(self._grid, np.float32)
+            for scale in self.relief_sigma:  # several scales: their gradient magnitudes summed
+                sig = gf.sigmas(self.spacing, scale)
+                relief += gf.slabwise(lambda a, sig=sig: ndi.gaussian_gradient_magnitude(a, sig),
+                                      self._img, sig[0], check=check)
             relief /= noise
             self._relief = relief.ravel()
             tick(0.1)
