@@ -125,9 +125,7 @@ class VolumeRenderer:
         self._range = (lo, hi if hi > lo else lo + 1.0)
         self._default_tf = default_transfer_function_for(volume)
         self.textures.set_intensity(volume.data, *self._range)
-        from tagcast.renderer.bricks import intensity_ranges
-
-        self._intensity_ranges = intensity_ranges(volume.data, *self._range, brick=self.brick_size)
+        self._intensity_ranges = None  # per-brick ranges: built on the first frame that needs them
         self._last_vis_key = None
         self.volume = volume
         self.textures.forget("objects")  # ramps are normalised by the range
@@ -236,7 +234,7 @@ class VolumeRenderer:
         if skip:
             from tagcast.renderer.bricks import transfer_visible
 
-            tf_vis = None if tf_alpha is None else transfer_visible(self._intensity_ranges, tf_alpha)
+            tf_vis = None if tf_alpha is None else transfer_visible(self._brick_ranges(), tf_alpha)
             key = (tagged, None if focus is None else focus.tobytes(),
                    None if tf_vis is None else tf_vis.tobytes())
             if key != self._last_vis_key:
@@ -251,6 +249,16 @@ class VolumeRenderer:
         elif "bricks" not in self.textures.tex:
             self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))
         return skip
+
+    def _brick_ranges(self):
+        """Per-brick intensity ranges (a full pass over the volume), only for the baseline and
+        the context — a tagged frame without context never needs them."""
+        if self._intensity_ranges is None:
+            from tagcast.renderer.bricks import intensity_ranges
+
+            self._intensity_ranges = intensity_ranges(self.volume.data, *self._range,
+                                                      brick=self.brick_size)
+        return self._intensity_ranges
 
     def _lut_arrays(self, lut: LookupTable, values):
         """The LUT model's per-compact-ID arrays (copies).
