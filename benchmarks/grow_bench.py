@@ -15,10 +15,10 @@ Then the timing row on a 256³ nuclei volume: the first grow (features included)
 after one added 3×3 stroke (a fresh :class:`SeedGrower` whose first grow is timed, then the
 stroke), and the watershed (Sobel included), with wall and CPU seconds, ratios and peak RSS.
 
-    python3 benchmarks/grow_bench.py               # full: CT, 64³ synthetic, 256³ timing
-    python3 benchmarks/grow_bench.py --quick       # 24³ synthetic, 48³ timing, no CT
-    python3 benchmarks/grow_bench.py --json out.json
-    python3 benchmarks/grow_bench.py --sweep       # the geodesic's options, mean Dice per case
+    python3 -m benchmarks.grow_bench               # full: CT, 64³ synthetic, 256³ timing
+    python3 -m benchmarks.grow_bench --quick       # 24³ synthetic, 48³ timing, no CT
+    python3 -m benchmarks.grow_bench --json out.json
+    python3 -m benchmarks.grow_bench --sweep       # the geodesic's options, mean Dice per case
 """
 
 from __future__ import annotations
