@@ -11,7 +11,7 @@ with 1 mm voxels, as the zarr ecosystem (napari, OME) orders axes; a warning say
 
 Writing (``write_ome_zarr``) uses ome-zarr-py's ``write_multiscale`` / ``write_multiscale_labels``
 on dask arrays, so a volume bigger than RAM is written a chunk at a time.  Levels come from
-:mod:`tagcast.renderer.pyramid` (intensity averaged; labels by the rarest-present rule).
+:mod:`tagcast.model.pyramid` (intensity averaged; labels by the rarest-present rule).
 
 Both need the optional ``zarr`` extra (``pip install 'tagcast[zarr]'``): zarr, numcodecs and
 ome-zarr-py pull in dask, fsspec and aiohttp, ~2 s of imports that a NIfTI user should not pay.
@@ -248,7 +248,7 @@ def read(path: Path, *, level: int = 0) -> RawImage:
 
 
 def _affine(info, level, shape, warnings) -> np.ndarray:
-    from tagcast.renderer.pyramid import level_affine, level_shape
+    from tagcast.model.pyramid import level_affine, level_shape
 
     levels = info["levels"]
     stored = info.get("tagcast_affine")
@@ -313,7 +313,7 @@ def level_for_budget(path, budget_bytes: int, *, labels: bool, normals: bool,
     """The finest stored level of a zarr image whose textures fit ``budget_bytes`` (IDs
     counted as 1 byte: the caller re-checks with the real dtype and coarsens further if
     needed); the coarsest stored level when none fits."""
-    from tagcast.renderer.pyramid import texture_bytes
+    from tagcast.model.pyramid import texture_bytes
 
     shapes = level_count(path)
     for level, shape in enumerate(shapes):
@@ -359,7 +359,7 @@ def write_ome_zarr(folder: Path, volume, labels=None, *, lut=None, chunks: int =
         from ome_zarr.writer import write_multiscale, write_multiscale_labels
     except ImportError:
         raise TagcastError(f"writing OME-Zarr needs tagcast's optional zarr support: {INSTALL_HINT}") from None
-    from tagcast.renderer.pyramid import downsample_labels, downsample_mean, label_priority, level_affine
+    from tagcast.model.pyramid import downsample_labels, downsample_mean, label_priority, level_affine
 
     shape = tuple(int(n) for n in volume.data.shape)
     if n_levels is None:

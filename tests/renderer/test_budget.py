@@ -8,7 +8,7 @@ import pytest
 from tagcast.errors import TagcastError
 from tagcast.model.render_settings import RenderSettings
 from tagcast.renderer.budget import budget_bytes, default_budget_bytes, is_software_renderer
-from tagcast.renderer.pyramid import fit_level, fit_to_budget, level_shape, texture_bytes
+from tagcast.model.pyramid import fit_level, fit_to_budget, level_shape, texture_bytes
 from tagcast.renderer.renderer import OffscreenRenderer
 
 from tests.renderer.test_render_modes import camera_for, flat_lut, spheres

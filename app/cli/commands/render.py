@@ -215,7 +215,7 @@ def _stored_level(args, budget) -> int:
 def _fit_budget(ctx, vol, labels, settings, budget: int):
     """The finest level that fits ``budget``; says so on stderr when it is not full resolution."""
     from tagcast.renderer.context import gl_limits
-    from tagcast.renderer.pyramid import fit_to_budget
+    from tagcast.model.pyramid import fit_to_budget
 
     normals = labels is not None and settings.shading and settings.mode != "baseline"
     vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=normals,

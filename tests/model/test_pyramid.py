@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tagcast.renderer.pyramid import (downsample_labels, downsample_levels, downsample_mean,
+from tagcast.model.pyramid import (downsample_labels, downsample_levels, downsample_mean,
                                       label_priority, level_affine, level_shape)
 
 
