@@ -149,7 +149,7 @@ def measure(cmd: list[str], *, env=None) -> dict:
 
 
 def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str],
-             with_zarr: bool = True, out=sys.stdout) -> dict:
+             with_zarr: bool = True, with_view: bool = True, out=sys.stdout) -> dict:
     """Generate (or reuse) one size and measure plain read, info and render on it."""
     t0 = time.perf_counter()
     ct, seg = generate(folder, size_gb)
@@ -165,7 +165,7 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
         "tagcast render CT + labels": tc + ["render", str(ct), "--labels", str(seg), "-o", str(png),
                                             "--force", "--size", render_size] + extra,
     }
-    if shutil.which("xvfb-run"):
+    if with_view and shutil.which("xvfb-run"):
         rows["tagcast view --frames 1 (Xvfb) CT + labels"] = [
             "xvfb-run", "-a", "-s", "-screen 0 1280x800x24", *tc, "view", str(ct), "--labels",
             str(seg), "--frames", "1", "--size", "1280x800"]
@@ -208,11 +208,13 @@ def main(argv=None) -> int:
     ap.add_argument("--render-size", default="512x512")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--no-zarr", action="store_true", help="skip the OME-Zarr rows")
+    ap.add_argument("--no-view", action="store_true",
+                    help="skip the viewer row (it has no GPU budget yet: a 4 GB volume goes up whole)")
     ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
     args = ap.parse_args(argv)
     folder = Path(args.folder)
     runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args,
-                     with_zarr=not args.no_zarr)
+                     with_zarr=not args.no_zarr, with_view=not args.no_view)
             for s in args.sizes.split(",")]
     if args.json:
         Path(args.json).write_text(json.dumps(runs, indent=2))
