@@ -152,7 +152,13 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
              with_zarr: bool = True, with_view: bool = True, out=sys.stdout) -> dict:
     """Generate (or reuse) one size and measure plain read, info and render on it."""
     t0 = time.perf_counter()
-    ct, seg = generate(folder, size_gb)
+    # generated in a child: a child's ru_maxrss includes its parent's peak RSS at fork (Linux
+    # carries the memory high-water mark across fork + exec), so the bench itself stays small
+    subprocess.run([sys.executable, "-c", "import sys; from pathlib import Path; "
+                    "from benchmarks.bigvolume_bench import generate; "
+                    "generate(Path(sys.argv[1]), float(sys.argv[2]))", str(folder), str(size_gb)],
+                   check=True)
+    ct, seg = generate(folder, size_gb)   # the files exist now: just their names
     gen_s = time.perf_counter() - t0
     data_mb = (ct.stat().st_size + seg.stat().st_size) / 1e6
     py = sys.executable
