@@ -380,7 +380,8 @@ def write_ome_zarr(folder: Path, volume, labels=None, *, lut=None, chunks: int =
         return out
 
     def pyramid(arr, fn):
-        zyx = da.from_array(np.asarray(arr).transpose(2, 1, 0), chunks=(chunks,) * 3)
+        zyx = da.from_array(_PageReleasing(np.asarray(arr).transpose(2, 1, 0)),
+                            chunks=(chunks,) * 3, asarray=False)
         levels = [zyx]
         for _ in range(1, n_levels):
             prev = levels[-1]
@@ -415,6 +416,22 @@ def write_ome_zarr(folder: Path, volume, labels=None, *, lut=None, chunks: int =
                                     coordinate_transformations=transforms(), storage_options=opts,
                                     label_metadata=_image_label(values, lut))
             store["labels"]["labels"].attrs["tagcast"] = {"affine": aff0.tolist(), "version": 1}
+
+
+class _PageReleasing:
+    """An array-like over a (memory-mapped) array whose reads copy the block out and release
+    the file's pages — else every chunk dask reads stays resident and a big volume ends up in
+    RAM whole while it is converted."""
+
+    def __init__(self, arr):
+        self.arr, self.shape, self.dtype, self.ndim = arr, arr.shape, arr.dtype, arr.ndim
+
+    def __getitem__(self, index):
+        from tagcast.model.volume import release_pages
+
+        block = np.array(self.arr[index])
+        release_pages(self.arr)
+        return block
 
 
 def _label_dtype(values: np.ndarray):
