@@ -84,7 +84,7 @@ def window(demo_size: int, frames: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "stats.json"
         # frame 0: full quality (shader compile), frames 1..N: drag, the last frame: refine
-        cmd = [sys.executable, "-m", "app", "view", "--demo", "--demo-size", str(demo_size),
+        cmd = [sys.executable, "-m", "tagcast", "view", "--demo", "--demo-size", str(demo_size),
                "--size", "960x640", "--frames", str(frames + 2), "--simulate-drag", "--stats", str(out)]
         res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
         if res.returncode != 0:
