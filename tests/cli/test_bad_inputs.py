@@ -1,6 +1,6 @@
 """Bad input never shows a traceback: the corpus through the real CLI, and fuzzed bytes.
 
-Each corpus entry runs ``python3 -m app info …`` in a subprocess and must exit 2 with exactly
+Each corpus entry runs ``python3 -m tagcast info …`` in a subprocess and must exit 2 with exactly
 one stderr line ``tagcast: error: …`` that names the file.  The command corpus (issue 14) does
 the same for LUT files, ``segment --params``, ``render`` options and output paths, and checks
 that a refused run wrote none of its outputs.  The hypothesis test corrupts valid
