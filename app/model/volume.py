@@ -83,6 +83,18 @@ class Volume:
         self.__dict__.pop("_value_range", None)
 
 
+def sample_voxels(data: np.ndarray, n: int) -> np.ndarray:
+    """About ``n`` voxels of ``data`` on a regular grid, as a flat array, without copying the
+    volume: every axis is strided (a view), only the sample is copied.  ``data.ravel()[::k]``
+    copies a whole memory-mapped or reoriented (non-C-ordered) volume first.
+
+    >>> sample_voxels(np.arange(1000).reshape(10, 10, 10), 125).size
+    125
+    """
+    step = max(1, int(round((data.size / max(int(n), 1)) ** (1.0 / max(data.ndim, 1)))))
+    return np.asarray(data[(slice(None, None, step),) * data.ndim]).ravel()
+
+
 def data_range(data: np.ndarray, *, chunk_voxels: int = 1 << 24) -> tuple[float, float]:
     """(min, max) of ``data`` in one pass over it, in chunks along the slowest memory axis.
 

@@ -23,7 +23,7 @@ from tagcast.model.lut_files import LUT_PRESETS, load_lut_arg, preset_lut  # noq
 from tagcast.model.lut import OBJECT_MODES, LookupTable
 from tagcast.model.state import Edit, RecentFiles, ViewerState, label_value
 from tagcast.model.transfer_functions import CT_PRESETS  # noqa: F401 - the panel's preset buttons
-from tagcast.model.volume import Volume
+from tagcast.model.volume import Volume, sample_voxels
 
 LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
 
@@ -105,7 +105,7 @@ def default_window_level(volume: Volume) -> tuple[float, float]:
     if looks_like_ct(volume):
         return 400.0, 40.0
     data = volume.data
-    sample = data.ravel()[:: max(1, data.size // 200_000)]
+    sample = sample_voxels(data, 200_000)
     lo, hi = (float(v) for v in np.percentile(sample, [1, 99]))
     if hi <= lo:
         lo, hi = volume.value_range()
@@ -463,7 +463,7 @@ def open_path(state: ViewerState, path) -> None:
 
 def _looks_like_labels(data: np.ndarray) -> bool:
     """Integer, non-negative, at most 512 distinct values (a subsample): labels, not a CT/MR."""
-    sample = data.ravel()[:: max(1, data.size // 100_000)]
+    sample = sample_voxels(data, 100_000)
     return bool(sample.min() >= 0) and len(np.unique(sample)) <= 512
 
 
@@ -646,7 +646,7 @@ def intensity_histogram(volume: Volume, bins: int = 128) -> tuple[np.ndarray, np
     the panel)."""
     if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)) or not 1 <= bins <= 100_000:
         raise TagcastError(f"histogram bins: expected an integer from 1 to 100000, got {bins!r}")
-    data = volume.data.ravel()[:: max(1, volume.data.size // 500_000)]
+    data = sample_voxels(volume.data, 500_000)
     return np.histogram(data, bins=int(bins))
 
 
