@@ -130,6 +130,18 @@ class LookupTable:
         self.entries[entry.value] = entry
         self.revision += 1
 
+    def apply_entries(self, entries: dict) -> None:
+        """Put ``{value: LutEntry or None}`` into the table (a copy of each entry; None removes
+        the value's row) and bump the revision once — how undo, redo and LUT edits change it."""
+        if not entries:
+            return
+        for v, e in entries.items():
+            if e is None:
+                self.entries.pop(v, None)
+            else:
+                self.entries[v] = replace(e)
+        self.revision += 1
+
     def set_focus(self, values) -> None:
         """Make exactly ``values`` visible; all other entries hidden."""
         keep = {int(v) for v in values}

@@ -115,12 +115,7 @@ def default_window_level(volume: Volume) -> tuple[float, float]:
 
 # ---- LUT edits (undoable) ------------------------------------------------------------------------
 def _apply_entries(state: ViewerState, entries: dict) -> None:
-    for v, e in entries.items():
-        if e is None:
-            state.lut.entries.pop(v, None)
-        else:
-            state.lut.entries[v] = replace(e)
-    state.lut.revision += 1
+    state.lut.apply_entries(entries)
 
 
 def _edit(state: ViewerState, description: str, new_entries: dict, merge_key=None) -> None:

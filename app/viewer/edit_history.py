@@ -104,14 +104,7 @@ def set_values(labels: LabelVolume, values: np.ndarray) -> bool:
 
 
 def apply_lut(state: ViewerState, entries: dict) -> None:
-    if not entries:
-        return
-    for v, e in entries.items():
-        if e is None:
-            state.lut.entries.pop(v, None)
-        else:
-            state.lut.entries[v] = replace(e)
-    state.lut.revision += 1
+    state.lut.apply_entries(entries)
 
 
 # ---- committing and restoring a region edit ---------------------------------------------------
