@@ -11,12 +11,13 @@ the slice views and the 3D view show it, while the labels from before stay aside
 
 from __future__ import annotations
 
-import threading
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+
 from tagcast.errors import TagcastError
+from tagcast.viewer.jobs import BackgroundJob
 from tagcast.model.labels import LabelVolume, labels_from_array
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
@@ -32,67 +33,24 @@ class GrowPreview:
 
 
 @dataclass
-class GrowJob:
-    """``fn(progress, cancel)`` on a thread: ``fraction`` so far, ``result`` or ``error``."""
+class GrowJob(BackgroundJob):
+    """``fn(progress, cancel)`` on a thread (the grow, or a big islands operation): ``fraction``
+    so far, then ``result`` or ``error``."""
 
+    what: ClassVar[str] = "grow"
     fn: object
     fraction: float = 0.0
-    result: object = None
-    error: str | None = None
-    cancelled: bool = False
-    finished: float | None = None
     taken: bool = False
     seeds_revision: int = -1
-    _cancel: threading.Event = field(default_factory=threading.Event)
-    _thread: threading.Thread | None = None
-
-    def start(self) -> GrowJob:
-        self._thread = threading.Thread(target=self._run, name="tagcast-grow", daemon=True)
-        self._thread.start()
-        return self
 
     def _progress(self, fraction) -> None:
         self.fraction = float(min(max(float(fraction), 0.0), 1.0))
 
-    def _run(self) -> None:
-        try:
-            res = self.fn(self._progress, self._cancel.is_set)
-            if self._cancel.is_set():
-                self.cancelled = True
-            else:
-                self.result = res
-                self.fraction = 1.0
-        except Exception as err:  # noqa: BLE001 - shown in the tab, the viewer keeps running
-            if type(err).__name__ in ("Cancelled", "CancelledError"):
-                self.cancelled = True
-            elif isinstance(err, TagcastError) or type(err).__name__ == "SegmentationError":
-                self.error = f"grow: {err}"
-            else:
-                self.error = f"grow failed: {type(err).__name__}: {err}"
-        finally:
-            self.finished = time.monotonic()
+    def _work(self):
+        return self.fn(self._progress, self._cancel.is_set)
 
-    def cancel(self) -> None:
-        self._cancel.set()
-
-    @property
-    def stopped(self) -> bool:
-        """Cancelled — also when Cancel came after the work finished but before its result was
-        taken (the result is dropped then too)."""
-        return self.cancelled or self._cancel.is_set()
-
-    @property
-    def done(self) -> bool:
-        return self.finished is not None
-
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and not self.done
-
-    def wait(self, timeout: float | None = None) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-        return self.done
+    def _succeeded(self) -> None:
+        self.fraction = 1.0
 
 
 def _ed(state: ViewerState):

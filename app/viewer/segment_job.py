@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import threading
 import time
-import traceback
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from tagcast.errors import CancelledError, TagcastError
+from tagcast.errors import TagcastError
+from tagcast.viewer.jobs import BackgroundJob
 
 
 @dataclass
@@ -30,13 +31,14 @@ class JobPhase:
 
 
 @dataclass
-class SegmentJob:
-    """One run of ``segmentation.segment`` on a thread.
+class SegmentJob(BackgroundJob):
+    """One run of ``segmentation.segment`` on a thread, with per-phase progress.
 
     ``segment_fn`` defaults to :func:`segmentation.segment`; tests pass a small fake to check
     the threading, progress and cancel plumbing without the real pipeline.
     """
 
+    what: ClassVar[str] = "segmentation"
     image: np.ndarray
     k: int
     params: object = None
@@ -44,20 +46,7 @@ class SegmentJob:
     mask: np.ndarray | None = None
     segment_fn: object = None
     phases: list = field(default_factory=list)
-    result: object = None
-    error: str | None = None
-    cancelled: bool = False
-    started: float = 0.0
-    finished: float | None = None
-    _cancel: threading.Event = field(default_factory=threading.Event)
-    _thread: threading.Thread | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def start(self) -> "SegmentJob":
-        self.started = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name="tagcast-segment", daemon=True)
-        self._thread.start()
-        return self
 
     def _progress(self, phase: str, fraction: float) -> None:
         with self._lock:
@@ -67,57 +56,23 @@ class SegmentJob:
                 self.phases.append(JobPhase(str(phase), 0.0, time.monotonic()))
             self.phases[-1].fraction = float(min(max(fraction, 0.0), 1.0))
 
-    def _run(self) -> None:
+    def _work(self):
         fn = self.segment_fn
-        try:
-            if fn is None:
-                from tagcast.segmentation import segment as fn
-            kw = dict(k=self.k, params=self.params, spacing=self.spacing, mask=self.mask,
-                      progress=self._progress, cancel=self._cancel.is_set)
-            res = fn(self.image, **{k: v for k, v in kw.items() if v is not None})
-            if self._cancel.is_set():
-                self.cancelled = True
-            else:
-                self.result = res
-                with self._lock:
-                    if self.phases:
-                        self.phases[-1].fraction = 1.0
-        except CancelledError:
-            self.cancelled = True
-        except TagcastError as err:
-            self.error = str(err)
-        except Exception as err:  # noqa: BLE001 - shown in the panel, the viewer keeps running
-            if type(err).__name__ == "Cancelled":  # segmentation.Cancelled (no app import there)
-                self.cancelled = True
-            elif type(err).__name__ == "SegmentationError":
-                self.error = f"segmentation: {err}"
-            else:
-                self.error = f"segmentation failed: {type(err).__name__}: {err}"
-                self.traceback = traceback.format_exc()
-        finally:
-            self.finished = time.monotonic()
+        if fn is None:
+            from tagcast.segmentation import segment as fn
+        kw = dict(k=self.k, params=self.params, spacing=self.spacing, mask=self.mask,
+                  progress=self._progress, cancel=self._cancel.is_set)
+        return fn(self.image, **{k: v for k, v in kw.items() if v is not None})
 
-    def cancel(self) -> None:
-        """Ask the pipeline to stop at its next check."""
-        self._cancel.set()
-
-    @property
-    def done(self) -> bool:
-        return self.finished is not None
-
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and not self.done
+    def _succeeded(self) -> None:
+        with self._lock:
+            if self.phases:
+                self.phases[-1].fraction = 1.0
 
     def snapshot(self) -> list[tuple[str, float]]:
         """(phase name, fraction) so far, safe to read from the UI thread."""
         with self._lock:
             return [(p.name, p.fraction) for p in self.phases]
-
-    def wait(self, timeout: float | None = None) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-        return self.done
 
 
 def preview_slice(image2d: np.ndarray, k: int, params=None, *, spacing=None, segment_fn=None):
