@@ -258,13 +258,19 @@ def _json_object_line(text: str, k: int) -> int | None:
     return None
 
 
+def _content_lines(text: str):
+    """(line number, stripped line) of the lines that are neither blank nor a '#' comment —
+    what both text formats (Slicer, ITK-SNAP) parse."""
+    for n, line in enumerate(_lines(text), start=1):
+        s = line.strip()
+        if s and not s.startswith("#"):
+            yield n, s
+
+
 def _parse_slicer(text: str, path: Path) -> LookupTable:
     lut = LookupTable()
     seen: dict[int, int] = {}
-    for n, line in enumerate(_lines(text), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
+    for n, s in _content_lines(text):
         fields = s.split()
         if len(fields) < 5:
             raise TagcastError(f"line {n}: expected 'index name R G B A' (Slicer colour table), "
@@ -289,10 +295,7 @@ def _parse_slicer(text: str, path: Path) -> LookupTable:
 def _parse_itksnap(text: str, path: Path) -> LookupTable:
     lut = LookupTable()
     seen: dict[int, int] = {}
-    for n, line in enumerate(_lines(text), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
+    for n, s in _content_lines(text):
         m = _ITK_LINE.match(s)
         if m is None:
             cols = len(s.split())
