@@ -85,6 +85,22 @@ def _write_slabs(tex, data: np.ndarray, convert) -> None:
         release_pages(data)
 
 
+def write_rgba_picture(ctx, tex, rgba: np.ndarray):
+    """Show an (H, W, 4) uint8 picture in a NEAREST-filtered texture: ``tex`` when it has that
+    size, else a new one (``tex`` released).  Returns the texture to keep — the viewer's slice
+    views and the panel's previews draw through it."""
+    import moderngl
+
+    size = (rgba.shape[1], rgba.shape[0])
+    if tex is None or tex.size != size:
+        if tex is not None:
+            tex.release()
+        tex = ctx.texture(size, 4)
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    tex.write(np.ascontiguousarray(rgba).tobytes())
+    return tex
+
+
 def table_shape(n: int) -> tuple[int, int]:
     """(width, height) of a per-ID table texture holding ``n`` rows."""
     n = max(int(n), 1)

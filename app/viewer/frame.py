@@ -221,16 +221,9 @@ class ViewerFrame:
         if tex is not None and self._slice_key.get(view) == key:
             return tex
         img = editing.decorate_slice(st, view, np.ascontiguousarray(actions.slice_image(st, view)))
-        size = (img.shape[1], img.shape[0])
-        if tex is None or tex.size != size:
-            if tex is not None:
-                tex.release()
-            import moderngl
+        from tagcast.renderer.textures import write_rgba_picture
 
-            tex = self.ctx.texture(size, 4)
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self._slice_tex[view] = tex
-        tex.write(img.tobytes())
+        tex = self._slice_tex[view] = write_rgba_picture(self.ctx, tex, img)
         self._slice_key[view] = key
         return tex
 

@@ -44,15 +44,8 @@ class Tab:
 
     def _texture(self, frame, attr: str, rgba: np.ndarray):
         """(Re)upload an RGBA picture into a texture owned by this tab, kept in ``self.<attr>``."""
-        import moderngl
+        from tagcast.renderer.textures import write_rgba_picture
 
-        tex = getattr(self, attr)
-        size = (rgba.shape[1], rgba.shape[0])
-        if tex is None or tex.size != size:
-            if tex is not None:
-                tex.release()
-            tex = frame.ctx.texture(size, 4)
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            setattr(self, attr, tex)
-        tex.write(np.ascontiguousarray(rgba).tobytes())
+        tex = write_rgba_picture(frame.ctx, getattr(self, attr), rgba)
+        setattr(self, attr, tex)
         return tex
