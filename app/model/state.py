@@ -299,10 +299,13 @@ class ViewerState:
 
     def object_values(self) -> list[int]:
         """File label values that get a row in the table: the labels' values except 0 (all LUT
-        keys when there are no labels).  LUT entries for absent labels stay in the LUT, unlisted."""
+        keys when there are no labels).  LUT entries for absent labels stay in the LUT, unlisted,
+        and so do the editor's unused slots (``labels.metadata["unused_values"]``: objects it
+        deleted or merged away, whose compact IDs it keeps so that no other ID moves)."""
         if self.labels is None:
             return sorted(self.lut.entries)
-        return [int(v) for v in self.labels.values[1:]]
+        unused = self.labels.metadata.get("unused_values", ())
+        return [int(v) for v in self.labels.values[1:] if int(v) not in unused]
 
     def entry(self, value) -> LutEntry:
         """The LUT entry of a label value; a default-coloured one, *not stored*, when the LUT lacks

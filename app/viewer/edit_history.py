@@ -10,6 +10,13 @@ after: the box's content in the value table of that side, the value table, the L
 Every change also bumps ``labels_revision`` and logs its box in ``state.label_regions``
 (:func:`mark_changed`); the frame asks :func:`regions_since` which boxes to upload, or whether
 the whole ID texture must go (a step that moved compact IDs logs no box).
+
+Deleting or merging objects keeps the compact IDs where they are: the gone values stay in the
+value table as **unused slots** (``labels.metadata["unused_values"]``, see :func:`unused`), not
+listed as objects, not written as segments.  Taking a value out of the table would move every
+higher compact ID, i.e. rewrite the whole ID array and upload the whole ID texture; with the slot
+left, only the deleted/merged object's box changes.  A slot is taken again when its value is
+painted or created again, and the slots are dropped when the table must grow past 256 IDs anyway.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from tagcast.model.lut import LutEntry
 from tagcast.model.state import Edit, ViewerState
 
 MAX_REGION_LOG = 256          # region log entries kept for the uploader
+UNUSED_KEY = "unused_values"  # labels.metadata: values kept only as compact-ID slots
 
 
 @dataclass
@@ -35,6 +43,7 @@ class RegionSide:
     block: np.ndarray
     values: np.ndarray | None = None   # labels.values on this side (labels layer)
     lut: dict = field(default_factory=dict)   # value -> LutEntry or None (absent)
+    unused: frozenset = frozenset()    # the unused slots of ``values`` on this side
 
     @property
     def nbytes(self) -> int:
@@ -81,7 +90,29 @@ def _merge_boxes(boxes: list) -> list:
     return [union] if size(union) <= max(8 * total, 64 ** 3) else boxes
 
 
-# ---- value tables and LUT rows ------------------------------------------------------------------
+# ---- value tables, unused slots and LUT rows -----------------------------------------------------
+def unused(labels: LabelVolume | None) -> frozenset:
+    """Values of ``labels.values`` that are only slots (deleted or merged objects, no voxels)."""
+    if labels is None:
+        return frozenset()
+    return frozenset(labels.metadata.get(UNUSED_KEY, ()))
+
+
+def set_unused(labels: LabelVolume, values) -> None:
+    """Record the unused slots of ``labels`` (only values of its table count)."""
+    keep = frozenset(int(v) for v in values) & frozenset(int(v) for v in labels.values[1:])
+    if keep:
+        labels.metadata[UNUSED_KEY] = keep
+    else:
+        labels.metadata.pop(UNUSED_KEY, None)
+
+
+def has_object(labels: LabelVolume | None, value: int) -> bool:
+    """Whether ``value`` is an object of ``labels`` (in the table and not an unused slot)."""
+    return (labels is not None and int(value) in labels.values[1:]
+            and int(value) not in unused(labels))
+
+
 def set_values(labels: LabelVolume, values: np.ndarray) -> bool:
     """Give ``labels`` the value table ``values`` (sorted, values[0] == 0), remapping the compact
     IDs of the values both tables hold.  Returns True when IDs were rewritten (full upload)."""
@@ -118,6 +149,7 @@ class PendingEdit:
         self.layer = layer
         lab = state.labels
         self.values = None if lab is None else lab.values.copy()
+        self.unused = unused(lab)
         self.changes: list[le.LabelChange] = []
         self.lut_before: dict = {}
 
@@ -145,8 +177,10 @@ class PendingEdit:
         array = self._array()
         labels_layer = self.layer == "labels"
         values_after = st.labels.values if labels_layer else None
+        unused_after = unused(st.labels) if labels_layer else frozenset()
         values_changed = labels_layer and not np.array_equal(self.values, values_after)
-        if not self.changes and not values_changed and not self.lut_before:
+        slots_changed = labels_layer and unused_after != self.unused
+        if not self.changes and not values_changed and not slots_changed and not self.lut_before:
             return None
         box = None
         for ch, _ in self.changes:
@@ -164,11 +198,12 @@ class PendingEdit:
         lut_after = {v: (replace(st.lut.entries[v]) if v in st.lut.entries else None)
                      for v in self.lut_before}
         edit = Edit("region", description,
-                    RegionSide(self.layer, box, before, self.values, dict(self.lut_before)),
-                    RegionSide(self.layer, box, after, values_after, lut_after))
+                    RegionSide(self.layer, box, before, self.values, dict(self.lut_before),
+                               self.unused),
+                    RegionSide(self.layer, box, after, values_after, lut_after, unused_after))
         st.history.push(edit)
-        if values_changed and not self.changes:
-            mark_changed(st, box)      # a new empty object: nothing to upload, but the table changed
+        if (values_changed or slots_changed) and not self.changes:
+            mark_changed(st, box)      # a new or deleted empty object: nothing to upload
         if labels_layer:
             st.selection &= set(st.object_values())
         return edit
@@ -203,6 +238,7 @@ def restore_region(state: ViewerState, side: RegionSide) -> None:
     if side.block.dtype != lab.ids.dtype:
         full = True
     lab.ids[side.box] = side.block
+    set_unused(lab, side.unused)
     apply_lut(state, side.lut)
     state.selection &= set(state.object_values())
     mark_changed(state, None if full else side.box)

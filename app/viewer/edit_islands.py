@@ -15,6 +15,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer.edit_history import PendingEdit as _Pending
+from tagcast.viewer.edit_history import has_object
 from tagcast.viewer.editing import add_value, editor, lut_row
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
@@ -105,6 +106,7 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     top = max([int(v) for v in lab.values] + list(state.lut.entries))
     new_values = list(range(top + 1, top + 1 + n_new))
     new_compact = [add_value(state, v) for v in new_values]   # appended: no ID rewrite
+    c = lab.compact_of(value)     # (unless unused slots were dropped to make room)
     change, made = le.split_islands(lab.ids, c, new_compact, min_voxels=ed.min_voxels, found=found)
     pending.add(change)
     base = lut_row(state, value)
@@ -134,6 +136,6 @@ def _object_labels(state: ViewerState, value: int):
     if grow_preview.active(state):
         raise TagcastError("accept or discard the grow preview first")
     lab = state.labels
-    if lab is None or value not in lab.values[1:]:
+    if not has_object(lab, value):
         raise TagcastError(f"no object with label {value}")
     return lab, editor(state)

@@ -30,7 +30,9 @@ from tagcast.model import slices
 from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import Edit, ViewerState, label_value
+from tagcast.viewer import edit_history as _history
 from tagcast.viewer.edit_history import PendingEdit as _Pending
+from tagcast.viewer.edit_history import has_object
 from tagcast.viewer.edit_history import mark_changed as _bump
 from tagcast.viewer.edit_history import regions_since, restore_region  # noqa: F401 - the frame's, undo's
 from tagcast.viewer.edit_history import set_values as _set_values
@@ -157,12 +159,21 @@ def add_value(state: ViewerState, value: int) -> int:
     """Compact ID of ``value`` in the labels, adding it to the value table if it is new."""
     lab = ensure_labels(state)
     value = int(value)
+    slots = _history.unused(lab)
     idx = int(np.searchsorted(lab.values, value))
     if idx < len(lab.values) and lab.values[idx] == value:
+        if value in slots:                     # a deleted object's slot is taken again
+            _history.set_unused(lab, slots - {value})
         return idx
-    if _set_values(lab, np.insert(lab.values, idx, value)):
+    values = lab.values
+    if len(values) >= 256 and slots:
+        # the table outgrows uint8 IDs (a rewrite anyway): drop the unused slots first
+        values = values[~np.isin(values, list(slots))]
+        _history.set_unused(lab, ())
+    values = np.insert(values, int(np.searchsorted(values, value)), value)
+    if _set_values(lab, values):
         _bump(state, None)      # compact IDs moved: the whole ID texture changes
-    return idx
+    return lab.compact_of(value)
 
 
 def lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
@@ -249,7 +260,7 @@ def _label_dab(state: ViewerState, ed: EditorState, brush: le.BrushMask):
     lab = state.labels
     over = None
     if ed.rule == "over":
-        if ed.over is None or ed.over not in lab.values[1:]:
+        if ed.over is None or not has_object(lab, ed.over):
             return None  # painting over an absent object changes nothing
         over = lab.compact_of(ed.over)
     value = lab.compact_of(ed.value) if ed.tool == "paint" else 0
@@ -295,14 +306,13 @@ def delete_object(state: ViewerState, value: int) -> None:
     """Delete an object: its voxels become 0 and its row goes."""
     value = label_value(value)
     lab = state.labels
-    if lab is None or value not in lab.values[1:]:
+    if not has_object(lab, value):
         raise TagcastError(f"no object with label {value} to delete")
     pending = _Pending(state)
-    c = lab.compact_of(value)
-    change = le.relabel(lab.ids, {c: 0})
-    pending.add(change, upload=False)
-    rewrite = _set_values(lab, lab.values[lab.values != value])
-    _bump(state, None if rewrite or change is None else change.box)
+    # its voxels become 0; its compact ID stays as an unused slot, so no other ID moves and
+    # only the object's box is uploaded
+    pending.add(le.relabel(lab.ids, {lab.compact_of(value): 0}))
+    _history.set_unused(lab, _history.unused(lab) | {value})
     pending.lut(value, None)
     pending.commit(f"delete object {value}")
     ed = editor(state)
@@ -317,16 +327,15 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     lab = state.labels
     if lab is None or len(vals) < 2:
         raise TagcastError("select two or more objects to merge")
-    missing = [v for v in vals if v not in lab.values[1:]]
+    missing = [v for v in vals if not has_object(lab, v)]
     if missing:
         raise TagcastError(f"cannot merge: no object with label {missing[0]}")
     into = vals[0] if into is None else label_value(into)
     pending = _Pending(state)
     target = add_value(state, into)
-    change = le.relabel(lab.ids, {lab.compact_of(v): target for v in vals if v != into})
-    pending.add(change, upload=False)
-    rewrite = _set_values(lab, np.array([v for v in lab.values if int(v) not in vals or int(v) == into]))
-    _bump(state, None if rewrite or change is None else change.box)
+    # the merged objects' voxels take the kept ID; their IDs stay as unused slots (see delete)
+    pending.add(le.relabel(lab.ids, {lab.compact_of(v): target for v in vals if v != into}))
+    _history.set_unused(lab, _history.unused(lab) | {v for v in vals if v != into})
     for v in vals:
         if v != into:
             pending.lut(v, None)

@@ -124,9 +124,13 @@ def test_edits_log_their_boxes_and_a_new_id_table_asks_for_a_full_upload(state):
     boxes = editing.regions_since(state, rev)
     assert boxes and all(b[2] == slice(10, 11) for b in boxes)
     rev = state.labels_revision
-    editing.delete_object(state, 3)            # 3 goes: 7's compact ID moves
-    assert editing.regions_since(state, rev) is None
+    editing.delete_object(state, 3)            # 3 goes; its ID stays as a slot: 7's does not move
+    assert editing.regions_since(state, rev) == [(slice(8, 24), slice(10, 30), slice(10, 38))]
     assert 3 not in state.object_values() and not (_file(state) == 3).any()
+    rev = state.labels_revision
+    editing.set_value(state, 5)                # a value between two IDs: the table is rewritten
+    editing.paint_stroke(state, [(30, 30, 30)])
+    assert editing.regions_since(state, rev) is None
 
 
 # ---- islands, merge, delete ----------------------------------------------------------------------
