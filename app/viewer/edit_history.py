@@ -81,6 +81,7 @@ def _merge_boxes(boxes: list) -> list:
     def size(b):
         return int(np.prod([max(s.stop - s.start, 0) for s in b]))
 
+    boxes = [b for b in boxes if size(b) > 0]     # a table-only step (an empty object) logs ()
     if len(boxes) < 2:
         return boxes
     union = None

@@ -302,9 +302,17 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     return value
 
 
+def _no_preview(state: ViewerState) -> None:
+    from tagcast.viewer import grow_preview
+
+    if grow_preview.active(state):
+        raise TagcastError("accept or discard the grow preview first")
+
+
 def delete_object(state: ViewerState, value: int) -> None:
     """Delete an object: its voxels become 0 and its row goes."""
     value = label_value(value)
+    _no_preview(state)
     lab = state.labels
     if not has_object(lab, value):
         raise TagcastError(f"no object with label {value} to delete")
@@ -324,6 +332,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     """Merge objects: every voxel of ``values`` becomes ``into`` (default: the smallest value);
     the merged rows go.  Returns the value kept."""
     vals = sorted({label_value(v) for v in values})
+    _no_preview(state)
     lab = state.labels
     if lab is None or len(vals) < 2:
         raise TagcastError("select two or more objects to merge")

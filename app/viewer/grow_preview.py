@@ -4,30 +4,33 @@ The seeds are the editor's own layer (:attr:`~tagcast.viewer.editing.EditorState
 label values, ``BACKGROUND_SEED`` for background).  :func:`start` copies them and runs
 ``SeedGrower.grow`` (:mod:`tagcast.segmentation.grow`; one grower per volume, so a re-grow after
 one more stroke is incremental) on a thread with progress and Cancel.  :func:`poll` (every
-frame) shows a finished result as a **preview**: ``state.labels`` becomes the grown labels, so
-the slice views and the 3D view show it, while the labels from before stay aside.
-:func:`accept` makes it one undoable step; :func:`discard` puts the labels back.
+frame) shows a finished result as a **preview**: the grown labels are written into
+``state.labels`` in place — only the box where they differ from what is shown, so the frame
+uploads only that box (the renderer's region upload) — while a copy of the labels from before
+waits aside.  :func:`accept` makes the preview one undoable region step (nothing to upload);
+:func:`discard` writes the labels from before back into the box that differs.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
 
 from tagcast.errors import TagcastError
 from tagcast.viewer.jobs import BackgroundJob
-from tagcast.model.labels import LabelVolume, labels_from_array
+from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
 
 
 @dataclass
 class GrowPreview:
-    """A grow result on show: ``labels`` is in ``state.labels``; ``original`` waits aside."""
+    """A grow result on show in ``labels`` (= ``state.labels``, edited in place); ``original``
+    is a copy of the labels from before (IDs, value table, unused slots)."""
 
-    original: LabelVolume | None
+    original: LabelVolume
     original_lut: LookupTable
     labels: LabelVolume
 
@@ -176,30 +179,71 @@ def poll(state: ViewerState) -> bool:
 
 
 def _show(state: ViewerState, result: np.ndarray) -> None:
-    from tagcast.viewer.edit_history import mark_changed
+    from tagcast.viewer import edit_history as eh
+    from tagcast.viewer.editing import ensure_labels
 
     ed = _ed(state)
     vol = state.volume
     if result.shape != tuple(vol.data.shape[:3]):
         state.error = f"grow returned shape {result.shape}, the volume is {vol.data.shape[:3]}"
         return
-    labels = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
-                               metadata={"source": "grow from seeds"})
+    lab = ensure_labels(state)
     if ed.preview is None:
-        ed.preview = GrowPreview(state.labels, state.lut.copy(), labels)
-    else:
-        ed.preview.labels = labels
-    state.labels = labels
-    missing = [int(v) for v in labels.values[1:] if int(v) not in state.lut.entries]
+        original = LabelVolume(ids=lab.ids.copy(), values=lab.values.copy(), affine=lab.affine,
+                               spacing=lab.spacing, path=lab.path, metadata=dict(lab.metadata))
+        ed.preview = GrowPreview(original, state.lut.copy(), lab)
+    present = _present_values(result)
+    slots = eh.unused(lab)
+    table = np.union1d(lab.values, present)
+    rewrite = eh.set_values(lab, table)            # new values between old ones move IDs
+    eh.set_unused(lab, slots - set(present.tolist()))
+    box = _write_changed(lab.ids, _compact(result, lab.values, lab.ids.dtype))
+    missing = [int(v) for v in present[1:] if int(v) not in state.lut.entries]
     if missing:
         state.lut.entries.update(LookupTable.for_values(missing).entries)
     state.lut.revision += 1
-    mark_changed(state, None)
-    state.status = f"grow preview: {len(labels.values) - 1} objects: Accept or Discard"
+    if rewrite or box is not None:
+        eh.mark_changed(state, None if rewrite else box)
+    state.status = f"grow preview: {len(present) - 1} objects: Accept or Discard"
+
+
+def _present_values(result: np.ndarray) -> np.ndarray:
+    """The sorted values in a grow result, 0 first (a bincount when they are small and
+    non-negative: ~10× faster than np.unique's sort at 256³)."""
+    lo, hi = int(result.min(initial=0)), int(result.max(initial=0))
+    if lo >= 0 and hi < 1 << 22:
+        found = np.flatnonzero(np.bincount(result.ravel(), minlength=1))
+    else:
+        found = np.unique(result)
+    return np.union1d([0], found).astype(np.int64)
+
+
+def _compact(result: np.ndarray, values: np.ndarray, dtype) -> np.ndarray:
+    """``result`` (file values, all in ``values``) in the compact IDs of ``values``."""
+    hi = int(values[-1])
+    if int(values[0]) >= 0 and hi < 1 << 22 and result.min(initial=0) >= 0:
+        table = np.zeros(hi + 1, dtype)
+        table[values] = np.arange(len(values), dtype=dtype)
+        return table[result]
+    return np.searchsorted(values, result).astype(dtype)
+
+
+def _write_changed(ids: np.ndarray, new: np.ndarray):
+    """Write ``new`` into ``ids`` where they differ; returns the box written (None: no change)."""
+    from tagcast.model.label_edits import bbox
+
+    box = bbox(ids != new)
+    if box is not None:
+        ids[box] = new[box]
+    return box
 
 
 def accept(state: ViewerState) -> bool:
-    """Keep the preview: one undo step from the labels before it; the seeds are cleared."""
+    """Keep the preview: one undo step (a region step over the box where the preview differs
+    from the labels before it); the seeds are cleared.  Nothing is uploaded: the views already
+    show it."""
+    from tagcast.viewer import edit_history as eh
+
     ed = state.editor
     if ed is None or ed.preview is None:
         return False
@@ -207,8 +251,18 @@ def accept(state: ViewerState) -> bool:
         ed.job.cancel()
     p = ed.preview
     ed.preview = None
-    state.history.push(Edit("labels", "grow from seeds", (p.original, p.original_lut),
-                            (p.labels, state.lut.copy())))
+    lab, orig = p.labels, p.original
+    same_table = np.array_equal(orig.values, lab.values)
+    then = orig.ids if same_table else eh.recompact(orig.ids, orig.values, lab.values)
+    box = _changed_box(lab.ids, then)
+    rows = _changed_rows(p.original_lut, state.lut)
+    lut_before = {v: _row_copy(p.original_lut, v) for v in rows}
+    lut_after = {v: _row_copy(state.lut, v) for v in rows}
+    state.history.push(Edit("region", "grow from seeds",
+                            eh.RegionSide("labels", box, orig.ids[box].copy(), orig.values.copy(),
+                                          lut_before, eh.unused(orig)),
+                            eh.RegionSide("labels", box, lab.ids[box].copy(), lab.values.copy(),
+                                          lut_after, eh.unused(lab))))
     state.selection &= set(state.object_values())
     ed.seeds = None
     ed.seeds_revision += 1
@@ -216,9 +270,27 @@ def accept(state: ViewerState) -> bool:
     return True
 
 
+def _changed_box(ids: np.ndarray, other: np.ndarray) -> tuple:
+    from tagcast.model.label_edits import bbox
+
+    box = bbox(ids != other)
+    return box if box is not None else tuple(slice(0, 0) for _ in ids.shape)
+
+
+def _row_copy(lut: LookupTable, value: int):
+    e = lut.entries.get(value)
+    return None if e is None else replace(e)
+
+
+def _changed_rows(before: LookupTable, after: LookupTable) -> list[int]:
+    """LUT values whose row differs (added, removed or changed) between two tables."""
+    keys = set(before.entries) | set(after.entries)
+    return sorted(v for v in keys if before.entries.get(v) != after.entries.get(v))
+
+
 def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     """Drop the preview: the labels from before come back (the seeds stay, to edit and regrow)."""
-    from tagcast.viewer.edit_history import mark_changed
+    from tagcast.viewer import edit_history as eh
 
     ed = state.editor
     if ed is None:
@@ -230,11 +302,16 @@ def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     p = ed.preview
     ed.preview = None
     old_revision = state.lut.revision
-    state.labels = p.original
     state.lut = p.original_lut.copy()
     state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change
+    if state.labels is p.labels:
+        lab, orig = p.labels, p.original
+        rewrite = eh.set_values(lab, orig.values)
+        eh.set_unused(lab, eh.unused(orig))
+        box = _write_changed(lab.ids, orig.ids.astype(lab.ids.dtype, copy=False))
+        if rewrite or box is not None:
+            eh.mark_changed(state, None if rewrite else box)
     state.selection &= set(state.object_values())
-    mark_changed(state, None)
     if not quiet:
         state.status = "grow preview discarded"
     return True

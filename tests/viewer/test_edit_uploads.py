@@ -104,3 +104,79 @@ def test_unused_slots_make_room_before_the_ids_widen(state):
     actions.redo(state)
     actions.redo(state)
     assert (_file(state) == after[0]).all() and state.object_values() == after[1]
+
+
+def _grow(st):
+    job = grow_preview.start(st, factory=StandInGrower)
+    assert job.wait(10)
+    assert grow_preview.poll(st)
+
+
+def _changed_box(a, b):
+    idx = np.argwhere(a != b)
+    return tuple(slice(int(lo), int(hi) + 1) for lo, hi in zip(idx.min(0), idx.max(0)))
+
+
+def test_the_grow_preview_and_discard_upload_only_the_box_that_changed(ui):
+    st = ui.state
+    ui.frame()
+    base = _file(st).copy()
+    _seed(st, 7, (30, 30, 24))
+    _seed(st, editing.BACKGROUND_SEED, (24, 24, 44))
+    _seed(st, editing.BACKGROUND_SEED, (24, 24, 4))
+    bytes0, calls0 = _ids_sent(ui)
+    _grow(st)
+    ui.frame()
+    grown = _file(st).copy()
+    box = _changed_box(base, grown)
+    assert _box_voxels(box) < base.size                          # not the whole volume
+    assert _ids_sent(ui) == (bytes0 + _box_voxels(box), calls0 + 1)
+    assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
+    # a re-grow after one more stroke uploads only where the new preview differs from the last
+    _seed(st, 3, (16, 20, 20))
+    bytes1, _ = _ids_sent(ui)
+    _grow(st)
+    ui.frame()
+    regrown = _file(st).copy()
+    assert _ids_sent(ui)[0] - bytes1 == _box_voxels(_changed_box(grown, regrown))
+    assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
+    bytes2, _ = _ids_sent(ui)
+    assert grow_preview.discard(st)
+    ui.frame()
+    assert (_file(st) == base).all()
+    assert _ids_sent(ui)[0] - bytes2 == _box_voxels(_changed_box(regrown, base))
+    assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
+
+
+def test_accept_is_a_region_step_that_undoes_and_redoes_exactly(ui):
+    st = ui.state
+    base = _snap(st)
+    editing.create_object(st, "new")             # an empty object the grow fills
+    new = st.editor.value
+    _seed(st, new, (16, 40, 24))
+    _grow(st)
+    grown = _snap(st)
+    assert new in grown[1] and (grown[0] == new).sum() > 0
+    bytes0, _ = _ids_sent(ui)
+    assert grow_preview.accept(st)
+    ui.frame()
+    assert _ids_sent(ui)[0] - bytes0 == _box_voxels(_changed_box(base[0], grown[0]))  # the grow's
+    edit = st.history.undo_stack[-1]
+    assert edit.kind == "region" and edit.before.block.size < base[0].size
+    bytes1, _ = _ids_sent(ui)
+    actions.undo(st)
+    ui.frame()
+    assert (_file(st) == base[0]).all() and new in st.object_values()   # the create stays
+    assert _ids_sent(ui)[0] - bytes1 == _box_voxels(_changed_box(base[0], grown[0]))
+    actions.redo(st)
+    ui.frame()
+    assert (_file(st) == grown[0]).all() and st.object_values() == grown[1]
+    assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
+
+
+def test_delete_and_merge_wait_for_the_preview(state):
+    _seed(state, 7, (30, 30, 24))
+    _grow(state)
+    for fn, arg in ((editing.delete_object, 3), (editing.merge_objects, [3, 7])):
+        with pytest.raises(Exception, match="grow preview first"):
+            fn(state, arg)
