@@ -247,6 +247,70 @@ def read(path: Path, *, level: int = 0) -> RawImage:
     return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
 
 
+class LevelReader:
+    """Blocks of one level of a zarr image, read chunk by chunk, in tagcast's (x, y, z) order.
+
+    What the viewer's refinement streams from: only the chunks a block touches are read and
+    decompressed, so a level is never held whole unless the caller keeps the blocks.
+    ``shape`` and ``chunks`` are (x, y, z); ``affine`` is the level's voxel → mm affine (as
+    :func:`read` gives it); ``warnings`` what the metadata made us assume.
+
+    >>> r = LevelReader("ct.ome.zarr", level=1)          # doctest: +SKIP
+    >>> r.read((slice(0, 64), slice(0, 64), slice(0, 64))).shape   # doctest: +SKIP
+    (64, 64, 64)
+    """
+
+    def __init__(self, path, *, level: int = 0):
+        node, info = open_image(path)
+        levels = info["levels"]
+        if not 0 <= level < len(levels):
+            raise TagcastError(f"level {level} does not exist: this image has levels "
+                               f"0..{len(levels) - 1}", path=path)
+        lev = levels[level]
+        self.path = Path(path)
+        self.level = int(level)
+        self.array = node if lev["path"] is None else node[lev["path"]]
+        self.spatial = tuple(info["spatial"])
+        others = [n for i, n in enumerate(self.array.shape) if i not in self.spatial]
+        if any(n != 1 for n in others):
+            raise TagcastError(f"the image has shape {_fmt(self.array.shape)}: more than one time "
+                               "point or channel; tagcast shows one 3D volume", path=path)
+        self.shape = tuple(int(self.array.shape[a]) for a in self.spatial)
+        chunks = getattr(self.array, "chunks", None) or self.array.shape
+        self.chunks = tuple(int(chunks[a]) for a in self.spatial)
+        self.dtype = np.dtype(self.array.dtype)
+        self.warnings = list(info["warnings"])
+        self.affine = _affine(info, level, self.shape, self.warnings)
+        self.image_label = info.get("image_label")
+        self.blocks_read = 0
+
+    def read(self, region) -> np.ndarray:
+        """The (x, y, z) block at ``region`` (three slices in x, y, z), as a new numpy array."""
+        index = [0] * self.array.ndim
+        for a, s in zip(self.spatial, region):
+            index[a] = s
+        try:
+            block = np.asarray(self.array[tuple(index)])
+        except Exception as err:  # noqa: BLE001 - codec errors, truncated chunks
+            raise TagcastError(f"cannot read level {self.level} ({type(err).__name__}: "
+                               f"{' '.join(str(err).split())[:200]}); a chunk is corrupt",
+                               path=self.path) from err
+        kept = [a for a in range(self.array.ndim) if a in self.spatial]
+        self.blocks_read += 1
+        return np.ascontiguousarray(block.transpose([kept.index(a) for a in self.spatial]))
+
+
+def level_shapes_and_affines(path) -> list[tuple[tuple[int, int, int], np.ndarray]]:
+    """``[(shape, affine), …]`` of every level of a zarr image, finest first, (x, y, z)."""
+    _, info = open_image(path)
+    warnings = list(info["warnings"])
+    out = []
+    for level, lev in enumerate(info["levels"]):
+        shape = tuple(int(lev["shape"][a]) for a in info["spatial"])
+        out.append((shape, _affine(info, level, shape, warnings)))
+    return out
+
+
 def _affine(info, level, shape, warnings) -> np.ndarray:
     from tagcast.model.pyramid import level_affine, level_shape
 

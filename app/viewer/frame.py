@@ -88,6 +88,8 @@ class ViewerFrame:
         self._tex3d = None
         self._key3d = None
         self._uploaded = (None, None)  # (volume_revision, labels_revision) on the GPU
+        self.refinement = None           # coarse-first refinement in progress (viewer.refining)
+        self.refinement_text = ""        # its level indicator as last drawn
         self._slice_tex: dict[str, object] = {}
         self._slice_key: dict[str, tuple] = {}
         self.last_render_stats = None
@@ -130,6 +132,9 @@ class ViewerFrame:
         r = self._ensure_renderer()
         if r is None or st.volume is None:
             return
+        from tagcast.viewer.refining import stop_if_scene_changed
+
+        stop_if_scene_changed(self)
         vol_rev, lab_rev = self._uploaded
         if vol_rev != st.volume_revision:
             r.set_volume(st.volume, st.labels)
@@ -150,9 +155,12 @@ class ViewerFrame:
             return None
         if self._ensure_renderer() is None:
             return None
+        from tagcast.viewer.refining import step as refine_step
+
+        refined = refine_step(self)  # new blocks on the GPU change the picture too
         settings = st.effective_settings()
         key = (_camera_key(st.camera), id(st.lut), st.lut.revision, _settings_key(settings),
-               st.labels_revision, st.volume_revision, w, h)
+               st.labels_revision, st.volume_revision, w, h, refined)
         if not force and key == self._key3d:
             return None
         if self._tex3d is None or self._tex3d.size != (w, h):
@@ -227,7 +235,14 @@ class ViewerFrame:
         self._slice_key[view] = key
         return tex
 
+    @property
+    def refining(self) -> bool:
+        """True while a coarse-first refinement still has blocks to bring in."""
+        return self.refinement is not None and self.refinement.active
+
     def release(self) -> None:
+        if self.refinement is not None:
+            self.refinement.cancel()
         for obj in [self._fbo, self._tex3d, *self._slice_tex.values()]:
             if obj is not None:
                 obj.release()
@@ -265,7 +280,11 @@ class ViewerFrame:
         if st.show_slices:
             self._draw_slices(imgui, rects["slices"])
         v = rects["view3d"]
-        self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])))
+        from tagcast.viewer import edit_seeds3d
+
+        self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])),
+                       force=edit_seeds3d.changed(self))
+        edit_seeds3d.draw(self)          # the grow seeds over the 3D view, while they are shown
         dl = imgui.get_background_draw_list()
         if self._tex3d is not None and v.w >= 1 and v.h >= 1 and st.volume is not None:
             dl.add_image(imgui.ImTextureRef(self._tex3d.glo), imgui.ImVec2(v.x, v.y),
@@ -276,6 +295,9 @@ class ViewerFrame:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
+        if self.refinement is not None and v.w > 0 and v.h > 0:   # the level indicator
+            self.refinement_text = self.refinement.status_text()
+            dl.add_text(imgui.ImVec2(v.x + 10, v.y + v.h - 24), 0xFFFFFFFF, self.refinement_text)
         if st.volume is None and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,
                         "Open a volume: File tab, drag and drop a file, or 'tagcast view FILE'")

@@ -111,7 +111,7 @@ class ViewerWindow(ViewerHost):
         self.clock.start()
         renders_before = self.frame_ui.renders
         # while dragging or with a job running we redraw continuously; otherwise wait for input
-        busy = st.interacting or self.frame_ui.panel.busy()
+        busy = st.interacting or self.frame_ui.panel.busy() or self.frame_ui.refining
         glfw.poll_events() if busy or self.scripted else glfw.wait_events_timeout(0.1)
         while self._drops:
             actions.report(st, actions.open_path, self._drops.pop(0))

@@ -54,6 +54,10 @@ def register(sub) -> None:
                    help="per-object mode dvr|mip|iso|contour, e.g. 5=iso or liver=iso")
     p.add_argument("--frame-focus", action="store_true",
                    help="start with the camera framing the --focus objects")
+    p.add_argument("--gpu-budget", type=float, default=None, metavar="MB",
+                   help="GPU texture budget: a multiscale OME-Zarr shows its coarse level at once "
+                   "and refines to the finest level that fits; other files that do not fit are "
+                   "shown at the finest pyramid level that does (default: a share of free RAM)")
     p.set_defaults(func=run)
 
 
@@ -87,14 +91,16 @@ def run(args) -> int:
     from tagcast.model.state import RecentFiles, ViewerState
 
     state = ViewerState()
+    refinement = None
     if args.file:
-        from tagcast.io import load_labels, load_volume
+        from tagcast.viewer.refining import open_scene
 
-        vol = load_volume(args.file)
-        labels = load_labels(args.labels, like=vol) if args.labels else None
+        opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
+        vol, labels, refinement = opened.volume, opened.labels, opened.refinement
         lut = actions.load_lut_arg(args.lut, labels.values if labels is not None else None) \
             if args.lut else None
         actions.load_scene(state, vol, labels, lut)
+        state.status = opened.note
         state.recent = RecentFiles().add(args.file)
     else:
         from tagcast.assets.demo import load_demo
@@ -111,6 +117,7 @@ def run(args) -> int:
     state.panel_visible = not args.no_panel
 
     host = _window(state, size, scripted=args.frames is not None)
+    host.frame_ui.refinement = refinement
     host.simulate_drag = args.simulate_drag
     return host.run(args.frames, args.screenshot, args.stats)
 

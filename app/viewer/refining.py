@@ -1,0 +1,159 @@
+"""The viewer's side of coarse-first refinement (:mod:`tagcast.renderer.refine`).
+
+:func:`open_scene` reads what ``tagcast view FILE [--labels L] [--gpu-budget MB]`` shows first:
+
+* a multiscale OME-Zarr whose full resolution does not fit the GPU budget: its coarsest quick
+  level at once, plus a :class:`~tagcast.renderer.refine.Refinement` that the frame pumps
+  (:func:`step`) until the renderer holds the finest level that fits; then :func:`adopt` makes
+  that level the state's volume (slices, picking, editing all see it);
+* anything else that does not fit: the finest pyramid level that does (as ``tagcast render``);
+* what fits: the file as today (the same path, the same picture).
+
+The budget is decided before the window exists, so it follows the llvmpipe rule (a share of
+the RAM available, :mod:`tagcast.renderer.budget`) unless ``--gpu-budget`` says otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+
+@dataclass
+class OpenedScene:
+    """What :func:`open_scene` read: the first level to show and, if any, its refinement."""
+
+    volume: object
+    labels: object
+    refinement: object = None
+    note: str = ""          # one line for the status (the level shown when it is not level 0)
+
+
+def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
+               quick_voxels: int | None = None) -> OpenedScene:
+    """Read ``path`` (and labels) for the viewer within the GPU budget (see the module doc).
+
+    ``quick_voxels``: the most voxels of the level shown first (default
+    :data:`tagcast.renderer.refine.QUICK_VOXELS`)."""
+    from tagcast.io import load_labels, load_volume
+    from tagcast.io.load import detect_format, check_path
+    from tagcast.renderer.budget import budget_bytes
+
+    budget = budget_bytes(None, budget_mb)
+    if detect_format(check_path(path)) == "zarr":
+        return _open_zarr(path, labels_path, budget, quick_voxels)
+    vol = load_volume(path)
+    labels = load_labels(labels_path, like=vol) if labels_path else None
+    from tagcast.model.pyramid import fit_to_budget
+
+    vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=labels is not None)
+    note = ""
+    if info["level"] > 0:
+        note = (f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}): full resolution "
+                f"needs {info['full_texture_mb']:.0f} MB of GPU textures, the budget is "
+                f"{info['gpu_budget_mb']:.0f} MB (--gpu-budget)")
+    return OpenedScene(vol, labels, None, note)
+
+
+def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene:
+    from tagcast.io import load_labels, load_volume
+    from tagcast.io.zarr_io import labels_path as zarr_labels, level_shapes_and_affines
+    from tagcast.renderer.refine import QUICK_VOXELS, Refinement, plan_refinement
+
+    if labels_path is None:
+        labels_path = zarr_labels(path)
+    levels = level_shapes_and_affines(path)
+    plan = plan_refinement([s for s, _ in levels], budget,
+                           ids_dtype=np.uint8 if labels_path is not None else None,
+                           quick_voxels=QUICK_VOXELS if quick_voxels is None else quick_voxels)
+    vol = load_volume(path, level=plan.coarse)
+    labels = load_labels(labels_path, like=vol, level=plan.coarse) if labels_path is not None else None
+    # refinement writes the file's blocks where they lie: only when reading did not reorient
+    same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
+                 and np.allclose(vol.affine, levels[plan.coarse][1]))
+    if plan.refines and same_grid and _labels_are_zarr(labels_path):
+        return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
+    if plan.refines:   # a reoriented or non-zarr pair: the target level, read whole
+        vol = load_volume(path, level=plan.target)
+        labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
+    note = "" if plan.target == 0 else (f"level {plan.target} of 0–{len(levels) - 1}: the finest "
+                                        "that fits the GPU budget (--gpu-budget)")
+    return OpenedScene(vol, labels, None, note)
+
+
+def _labels_are_zarr(labels_path) -> bool:
+    if labels_path is None:
+        return True
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    return is_zarr_folder(labels_path)
+
+
+def adopt(state, refinement) -> None:
+    """Make the refined target level the state's volume and labels (the renderer holds it
+    already); the crosshair keeps its place, the LUT gets rows for values new at this level."""
+    from tagcast.model.lut import LookupTable
+
+    old = np.array(state.volume.data.shape[:3], float)
+    new = np.array(refinement.volume.data.shape[:3])
+    cursor = np.asarray(state.cursor, float)
+    state.cursor = np.minimum(((cursor + 0.5) * new / old).astype(int), new - 1)
+    state.volume = refinement.volume
+    state.labels = refinement.labels
+    if state.labels is not None:
+        missing = [int(v) for v in state.labels.values[1:] if int(v) not in state.lut.entries]
+        if missing:
+            state.lut.entries.update(LookupTable.for_values(missing).entries)
+            state.lut.revision += 1
+    state.volume_revision += 1
+    state.labels_revision += 1
+
+
+def step(frame) -> int | None:
+    """One frame of ``frame.refinement`` (called by ViewerFrame.render_3d before it decides
+    whether to draw); returns a revision that changes whenever the picture may have."""
+    ref = frame.refinement
+    st = frame.state
+    r = frame.renderer
+    if ref is None or not ref.active or r is None or r.volume is None:
+        return None if ref is None else ref.revision
+    if frame._uploaded != (st.volume_revision, st.labels_revision):
+        return ref.revision   # the scene changed under it: _sync_scene stops it
+    from tagcast.viewer.frame import _camera_key
+
+    view = (_camera_key(st.camera), id(st.lut), st.lut.revision)
+    if ref.uploaded and view != getattr(frame, "_refine_view", None):
+        ref.reorder(r, st.camera, st.lut)   # a camera move or focus edit re-orders what is left
+    frame._refine_view = view
+    try:
+        ref.pump(r, st.camera, st.lut)
+    except TagcastError as err:
+        ref.error = str(err)
+    if ref.error:
+        st.error = f"refinement stopped: {ref.error}"
+        ref.cancel()
+    elif ref.done:
+        adopt(st, ref)
+        frame._uploaded = (st.volume_revision, st.labels_revision)
+        if ref.warning:
+            st.error = ref.warning
+    return ref.revision
+
+
+def stop_if_scene_changed(frame) -> None:
+    """The user opened another scene or edited labels while refining: stop, and let the frame
+    upload the state's scene plainly (the renderer's partial target level is dropped)."""
+    ref = frame.refinement
+    st = frame.state
+    if ref is None or not ref.active:
+        return
+    if ref.reader_started:
+        changed = frame._uploaded != (st.volume_revision, st.labels_revision)
+    else:   # not started yet: the frame has still to upload the coarse level it was made for
+        changed = st.volume is not ref.coarse_volume or st.labels is not ref.coarse_labels
+    if changed:
+        ref.cancel()
+        frame._uploaded = (None, None)

@@ -1,0 +1,220 @@
+"""The viewer's coarse-first refinement of a multiscale OME-Zarr (tagcast.viewer.refining):
+the coarse frame first, convergence to a fresh render of the target level, the budget, closing
+while loading, the indicator, and a label edit or a new scene stopping it cleanly."""
+
+from __future__ import annotations
+
+import copy
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.io import load_labels, load_volume  # noqa: E402
+from tagcast.io.zarr_io import labels_path, write_ome_zarr  # noqa: E402
+from tagcast.model.labels import labels_from_array  # noqa: E402
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.model.volume import Volume  # noqa: E402
+from tagcast.viewer import actions  # noqa: E402
+from tagcast.viewer.frame import ViewerFrame  # noqa: E402
+from tagcast.viewer.refining import open_scene  # noqa: E402
+
+SHAPE = (96, 80, 64)
+SIZE = (96, 96)
+
+
+def _write(folder, *, chunks=32):
+    x, y, z = np.meshgrid(*[np.linspace(-1, 1, n) for n in SHAPE], indexing="ij")
+    lab = np.zeros(SHAPE, np.uint8)
+    lab[x ** 2 + y ** 2 + z ** 2 < 0.6] = 3
+    lab[(x - 0.3) ** 2 + y ** 2 < 0.02] = 9               # a thin rod through the ball
+    lab[(x + 0.6) ** 2 + (y + 0.5) ** 2 + z ** 2 < 0.03] = 5
+    data = (lab.astype(np.int16) * 200 + (x * 300).astype(np.int16) + (z * 40).astype(np.int16))
+    data[60:70, 10:20, 5:9] = 2500                         # a bright spot coarse levels average away
+    aff = np.diag([0.8, 0.8, 1.0, 1.0])
+    aff[:3, 3] = [-30.0, -20.0, 5.0]
+    vol = Volume(data, (0.8, 0.8, 1.0), aff, path="ct.nii")
+    labels = labels_from_array(lab, affine=aff, spacing=(0.8, 0.8, 1.0))
+    write_ome_zarr(folder, vol, labels, chunks=chunks, n_levels=3)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def zarr_image(tmp_path_factory):
+    return _write(tmp_path_factory.mktemp("refine") / "img.ome.zarr")
+
+
+def _frame(gl_ctx, opened, *, shading=False, mode=None):
+    st = ViewerState()
+    actions.load_scene(st, opened.volume, opened.labels, None)
+    actions.set_setting(st, shading=shading)
+    if mode:
+        actions.set_setting(st, mode=mode)
+    frame = ViewerFrame(gl_ctx, st)
+    frame.refinement = opened.refinement
+    return frame, st
+
+
+def _run_until_done(frame, limit_s=60.0):
+    t0 = time.monotonic()
+    seen = []
+    while frame.refinement.active and time.monotonic() - t0 < limit_s:
+        frame.render_3d(SIZE)
+        seen.append(frame.renderer.textures.gpu_bytes())
+        time.sleep(0.002)
+    frame.render_3d(SIZE)
+    return seen
+
+
+def _fresh_pixels(gl_ctx, path, level, like_state):
+    vol = load_volume(path, level=level)
+    lab = load_labels(labels_path(path), like=vol, level=level)
+    st = ViewerState()
+    actions.load_scene(st, vol, lab, copy.deepcopy(like_state.lut))
+    st.settings = like_state.settings
+    st.camera = copy.deepcopy(like_state.camera)
+    frame = ViewerFrame(gl_ctx, st)
+    try:
+        frame.render_3d(SIZE)
+        return frame.view3d_pixels().copy()
+    finally:
+        frame.release()
+
+
+def _budget_mb(level_voxels, factor=1.3):
+    return level_voxels * 6 * factor / 2 ** 20
+
+
+@pytest.mark.parametrize("shading,mode", [(False, None), (True, None), (False, "snap"),
+                                          (False, "baseline")])
+def test_refinement_converges_to_a_fresh_render_of_the_target_level(gl_ctx, zarr_image, shading, mode):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    assert ref is not None and (ref.plan.coarse, ref.plan.target) == (2, 0)
+    frame, st = _frame(gl_ctx, opened, shading=shading, mode=mode)
+    try:
+        frame.render_3d(SIZE)
+        coarse = frame.view3d_pixels().copy()
+        _run_until_done(frame)
+        assert ref.done and ref.error is None
+        assert st.volume.data.shape == SHAPE and st.labels.ids.shape == SHAPE   # the state adopted it
+        refined = frame.view3d_pixels().copy()
+        fresh = _fresh_pixels(gl_ctx, zarr_image, 0, st)
+        assert np.array_equal(refined, fresh)
+        assert not np.array_equal(coarse, fresh)          # refining changed the picture
+    finally:
+        frame.release()
+
+
+def test_a_coarser_target_when_the_budget_is_smaller(gl_ctx, zarr_image):
+    level1 = int(np.prod([48, 40, 32]))
+    budget = _budget_mb(level1, 1.5)
+    opened = open_scene(zarr_image, budget_mb=budget, quick_voxels=20_000)
+    ref = opened.refinement
+    assert (ref.plan.coarse, ref.plan.target) == (2, 1)
+    frame, st = _frame(gl_ctx, opened, shading=True)
+    try:
+        seen = _run_until_done(frame)
+        assert ref.done
+        assert max(seen) <= budget * 2 ** 20               # GL memory, counted on the textures
+        assert frame.renderer.textures.gpu_bytes(("intensity", "ids", "normals")) == level1 * 6
+        assert np.array_equal(frame.view3d_pixels(), _fresh_pixels(gl_ctx, zarr_image, 1, st))
+        assert "level 1 of 0–2" in ref.status_text()
+    finally:
+        frame.release()
+
+
+def test_the_coarse_frame_comes_before_the_target_is_read(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        frame.render_3d(SIZE)
+        assert frame.renders == 1 and frame.view3d_pixels()[..., :3].any()
+        assert ref.reader.blocks_read == 0 and not ref.reader_started   # nothing of level 0 read
+        assert frame.renderer.volume.data.shape == (24, 20, 16)
+        assert "level 2 of 0–2 · 0 %" in ref.status_text()
+    finally:
+        frame.release()
+
+
+def test_closing_while_loading_stops_the_reader(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened)
+    frame.render_3d(SIZE)
+    frame.render_3d(SIZE)        # the reader starts
+    assert ref.reader_started
+    frame.release()
+    assert not ref.reader_alive and not ref.done
+    assert frame.renderer is None
+
+
+def test_a_label_edit_while_refining_stops_it_and_shows_the_state(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        for _ in range(3):
+            frame.render_3d(SIZE)
+        st.labels.ids[...] = 0                   # an edit of the (coarse) state's labels
+        st.labels_revision += 1
+        frame.render_3d(SIZE)
+        assert not ref.active and not ref.reader_alive
+        assert frame.renderer.labels.ids.shape == st.labels.ids.shape == (24, 20, 16)
+        assert not frame.view3d_pixels()[..., :3].any()    # what the state holds: nothing
+    finally:
+        frame.release()
+
+
+def test_a_camera_move_reorders_the_blocks_near_to_far(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        while not ref.uploaded:
+            frame.render_3d(SIZE)
+            time.sleep(0.002)
+        first = list(ref._order)
+        st.camera.orbit(180.0, 0.0)
+        frame.render_3d(SIZE)
+        assert list(ref._order) != first
+        eye = st.camera.eye()
+        centres = (ref.boxes[:, ::2] + ref.boxes[:, 1::2] - 1) / 2
+        world = np.c_[centres, np.ones(len(centres))] @ ref.volume.affine.T
+        d = np.linalg.norm(world[:, :3] - eye, axis=1)
+        vis = [i for i in ref._order if ref.visible[i]]
+        assert np.all(np.diff(d[vis]) >= -1e-9)          # visible blocks nearest first
+    finally:
+        frame.release()
+
+
+def test_the_indicator_is_drawn_in_the_headless_ui(gl_ctx, zarr_image, tmp_path, monkeypatch):
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    st = ViewerState()
+    actions.load_scene(st, opened.volume, opened.labels, None)
+    ui = HeadlessUI(st, (640, 400), ctx=gl_ctx)
+    ui.frame_ui.refinement = opened.refinement
+    try:
+        ui.frame()
+        assert ui.frame_ui.refinement_text.startswith("level 2 of 0–2")
+        t0 = time.monotonic()
+        while opened.refinement.active and time.monotonic() - t0 < 60:
+            ui.frame()
+        ui.frame()
+        assert ui.frame_ui.refinement_text == "level 0 of 0–2 (full resolution)"
+        assert st.volume.data.shape == SHAPE
+    finally:
+        ui.release()
+
+
+def test_a_volume_that_fits_opens_as_today(zarr_image):
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)))
+    assert opened.refinement is None and opened.note == ""
+    assert np.array_equal(opened.volume.data, load_volume(zarr_image).data)
