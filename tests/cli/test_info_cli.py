@@ -80,6 +80,20 @@ def test_like_checks_the_labels_grid(totalseg_dir, capsys):
     assert "labels grid does not match" in err and "example_mr_sm.nii.gz" in err
 
 
+def test_labels_file_after_the_volume_reads_as_in_view_and_render(totalseg_dir, capsys):
+    """``info CT --labels SEG`` (how view and render spell it) describes SEG on CT's grid."""
+    ct, seg = totalseg_dir / "example_ct_sm.nii.gz", totalseg_dir / "example_seg.nii.gz"
+    report, _ = _info_json(capsys, ct, "--labels", seg)
+    assert report["kind"] == "labels" and report["path"].endswith("example_seg.nii.gz")
+    assert report["like"] == str(ct) and len(report["labels"]) == 41
+    before, _ = _info_json(capsys, "--labels", seg)  # the flag before the path: as before
+    assert before["kind"] == "labels" and before["labels"] == report["labels"]
+    assert main(["info", str(totalseg_dir / "example_ct.nii.gz"), "--labels", str(seg)]) == 2
+    assert "labels grid does not match" in capsys.readouterr().err
+    assert main(["info", str(ct), "--labels", str(seg), "--like", str(ct)]) == 2
+    assert "give the volume once" in capsys.readouterr().err
+
+
 def test_labels_flag_on_float_data_is_a_clean_error(tmp_path, capsys):
     np.save(tmp_path / "f.npy", np.full((3, 3, 3), 0.5))
     assert main(["info", str(tmp_path / "f.npy"), "--labels"]) == 2

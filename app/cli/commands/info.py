@@ -1,7 +1,7 @@
 """`tagcast info` — what a file holds: shape, dtype, spacing, orientation, value range, labels.
 
-``tagcast info PATH [--labels | --volume] [--like VOLUME] [--lut FILE] [--json] [--series-uid UID]``
-or ``tagcast info --demo``.  ``--lut`` names the label values from a lookup table or preset.  ``--like`` checks that label file PATH lies on VOLUME's grid.
+``tagcast info PATH [--labels [LABELS] | --volume] [--like VOLUME] [--lut FILE] [--json] [--series-uid UID]``
+or ``tagcast info --demo``; ``info VOLUME --labels LABELS`` is ``info LABELS --like VOLUME``.  ``--lut`` names the label values from a lookup table or preset.  ``--like`` checks that label file PATH lies on VOLUME's grid.
 A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
@@ -28,8 +28,10 @@ def register(sub) -> None:
                        "value with its voxel count and volume in mL.")
     p.add_argument("path", nargs="?", help="NIfTI, NRRD, DICOM folder/file, TIFF, .npy/.npz, PNG/JPEG")
     p.add_argument("--demo", action="store_true", help="describe the embedded demo phantom")
-    p.add_argument("--labels", action="store_true",
-                   help="treat the file as labels even without a seg/label/mask name hint")
+    p.add_argument("--labels", nargs="?", const=True, default=False, metavar="LABELS",
+                   help="alone: treat PATH as labels even without a seg/label/mask name hint; "
+                   "with a file (as in 'view' and 'render'): describe LABELS on PATH's grid, "
+                   "the same as 'info LABELS --like PATH'")
     p.add_argument("--volume", action="store_true",
                    help="treat the file as an intensity volume even if its name suggests labels")
     p.add_argument("--like", metavar="VOLUME", default=None,
@@ -46,8 +48,23 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _labels_file_as_like(args) -> None:
+    """``info VOLUME --labels LABELS`` (the spelling of view/render) is ``info LABELS --like
+    VOLUME``; ``info --labels LABELS`` (the flag before the path) is ``info LABELS --labels``."""
+    if not isinstance(args.labels, str):
+        return
+    if args.path is None:
+        args.path, args.labels = args.labels, True
+        return
+    if args.like:
+        raise TagcastError("give the volume once: either 'info VOLUME --labels LABELS' or "
+                           "'info LABELS --like VOLUME'")
+    args.path, args.like, args.labels = args.labels, args.path, True
+
+
 def run(args) -> int:
     """Load, describe, print; returns 0 (errors are raised as TagcastError)."""
+    _labels_file_as_like(args)
     if args.demo == bool(args.path):
         raise TagcastError("give either a PATH or --demo (not both, not neither)")
     if args.labels and args.volume:
