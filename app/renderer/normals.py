@@ -142,3 +142,88 @@ def membership_normal_slabs(ids: np.ndarray, *, uniform: np.ndarray | None = Non
             block = out.transpose(2, 1, 0, 3)
         release_pages(ids)
         yield z0, z1, np.ascontiguousarray(block)
+
+
+# ---- the same normals by a GL pass -----------------------------------------------------------
+#: texels of the 2D target one GPU pass renders (several z layers stacked): 16 M = 64 MB RGBA8
+GPU_PASS_TEXELS = 1 << 24
+
+
+class GpuNormalPass:
+    """Membership normals by a fragment pass (``shaders/normals.frag.glsl``) on a GL context.
+
+    The CPU kernel's rule and encoding, computed from the renderer's ID texture: each pass draws
+    a 2D RGBA8 target that stacks several z layers (row r = voxel row ``r % ny`` of layer
+    ``z0 + r // ny``), reads it into a GL buffer and writes that buffer into the layers of the
+    RGB8 3D normals texture — the normals never pass through Python or numpy.  Components agree
+    with :func:`membership_normals` within one code step (float32 sums here, float64 there).
+    The program is compiled once per object; :meth:`release` frees it.
+    """
+
+    def __init__(self, ctx):
+        from tagcast.renderer.shader_source import shader_source
+
+        self.ctx = ctx
+        self.program = ctx.program(vertex_shader=shader_source("fullscreen.vert.glsl"),
+                                   fragment_shader=shader_source("normals.frag.glsl"))
+        self.vao = ctx.vertex_array(self.program, [])
+        self.program["u_g"].value = tuple(float(v) for v in _G.astype(np.float32))
+        self.program["u_d"].value = tuple(float(v) for v in _D.astype(np.float32))
+
+    def build(self, ids_tex, shape, *, uniform: np.ndarray | None = None, brick: int = 16,
+              pass_texels: int = GPU_PASS_TEXELS):
+        """A new (X, Y, Z) RGB8 ``Texture3D`` of encoded normals from ``ids_tex`` (usampler3D).
+
+        ``uniform`` (bool per ``brick``³ brick) marks bricks whose footprint holds one ID; their
+        voxels are written 0 without running the boundary test (as on the CPU).
+        """
+        import moderngl
+
+        ctx = self.ctx
+        nx, ny, nz = (int(v) for v in shape)
+        out = ctx.texture3d((nx, ny, nz), 3, None, dtype="f1", alignment=1)
+        out.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        out.repeat_x = out.repeat_y = out.repeat_z = False
+        max_rows = min(int(ctx.info["GL_MAX_TEXTURE_SIZE"]), int(ctx.info["GL_MAX_VIEWPORT_DIMS"][1]))
+        layers = max(1, min(nz, pass_texels // max(1, nx * ny), max_rows // ny))
+        uni_tex = None
+        if uniform is not None:
+            uni = np.ascontiguousarray(np.asarray(uniform, np.uint8).transpose(2, 1, 0))
+            uni_tex = ctx.texture3d(tuple(int(v) for v in np.shape(uniform)), 1, uni, dtype="u1", alignment=1)
+            uni_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.program["u_has_uniform"].value = uni_tex is not None
+        self.program["u_brick"].value = int(brick)
+        self.program["u_reach"].value = 1
+        self.program["u_size"].value = (nx, ny, nz)
+        self.program["u_ids"].value = 0
+        self.program["u_uniform"].value = 1
+        colour = ctx.texture((nx, ny * layers), 4, None, dtype="f1")
+        fbo = ctx.framebuffer(color_attachments=[colour])
+        pbo = ctx.buffer(reserve=nx * ny * layers * 3)
+        previous = ctx.fbo
+        try:
+            # the renderer's own state rule (it disables these before every frame too)
+            ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            fbo.use()
+            ids_tex.use(location=0)
+            if uni_tex is not None:
+                uni_tex.use(location=1)
+            for z0 in range(0, nz, layers):
+                k = min(layers, nz - z0)
+                fbo.viewport = (0, 0, nx, ny * k)
+                self.program["u_z0"].value = z0
+                self.vao.render(moderngl.TRIANGLES, vertices=3)
+                fbo.read_into(pbo, viewport=(0, 0, nx, ny * k), components=3, alignment=1)
+                out.write(pbo, viewport=(0, 0, z0, nx, ny, k), alignment=1)
+        finally:
+            if previous is not None and not isinstance(previous.mglo, moderngl.InvalidObject):
+                previous.use()   # the caller's framebuffer back (not one released since)
+            for obj in (pbo, fbo, colour, uni_tex):
+                if obj is not None:
+                    obj.release()
+        return out
+
+    def release(self) -> None:
+        """Free the program and its vertex array."""
+        self.vao.release()
+        self.program.release()

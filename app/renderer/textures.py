@@ -27,6 +27,8 @@ panel) can check that an edit uploads only what it should.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numba import njit, prange
 
@@ -101,6 +103,16 @@ def write_rgba_picture(ctx, tex, rgba: np.ndarray):
     return tex
 
 
+#: GL_RENDERER substrings of software rasterisers (shaders run on the CPU cores)
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe", "swiftshader", "software")
+
+
+def is_software_gl(ctx) -> bool:
+    """True when ``ctx`` renders on the CPU (Mesa llvmpipe and the like)."""
+    name = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(s in name for s in SOFTWARE_RENDERERS)
+
+
 def table_shape(n: int) -> tuple[int, int]:
     """(width, height) of a per-ID table texture holding ``n`` rows."""
     n = max(int(n), 1)
@@ -120,6 +132,8 @@ class VolumeTextures:
         self._last: dict[str, np.ndarray] = {}
         self.upload_counts = {n: {"bytes": 0, "calls": 0} for n in TEXTURE_NAMES}
         self.released_count = 0  # textures replaced and released so far (for leak tests)
+        self._normal_pass = None  # the GL normals program, compiled on first use
+        self.normals_built_on = None  # "gpu" or "cpu": where the last full normals build ran
 
     # ---- helpers ------------------------------------------------------------------------
     def _count(self, name, nbytes):
@@ -213,22 +227,48 @@ class VolumeTextures:
         self._count("normals", enc.nbytes)
 
     def set_normals_from_labels(self, ids: np.ndarray, *, uniform: np.ndarray | None = None,
-                                brick: int = 16) -> None:
-        """Build the whole ``normals`` texture from compact IDs, one z-slab at a time.
+                                brick: int = 16, method: str = "auto") -> None:
+        """Build the whole ``normals`` texture from compact IDs.
 
-        Same texels as ``set_normals(membership_normals(ids))`` without the (X, Y, Z, 3) array;
+        ``method``: ``"gpu"`` runs the GL pass (:class:`~tagcast.renderer.normals.GpuNormalPass`)
+        on the ``ids`` texture already uploaded (it must hold ``ids``); ``"cpu"`` runs the numba
+        kernel one z-slab at a time (no (X, Y, Z, 3) array); ``"auto"`` picks the GPU on a hardware
+        driver and the CPU kernel on a software rasteriser (llvmpipe), where the GL pass runs on
+        the same cores ~10× slower (docs/performance.md).  Both give the texels of
+        ``set_normals(membership_normals(ids))``, the GPU within one code step per component.
         ``uniform`` bricks (see :func:`~tagcast.renderer.normals.membership_normal_slabs`) are
-        skipped by the kernel.
+        skipped either way.
         """
+        shape = tuple(int(v) for v in np.shape(ids))
+        if method not in ("auto", "gpu", "cpu"):
+            raise TagcastError(f"normals method must be auto, gpu or cpu, got {method!r}")
+        if method == "auto":  # TAGCAST_NORMALS=gpu|cpu overrides the choice (benchmarks, tests)
+            method = os.environ.get("TAGCAST_NORMALS", "auto").strip().lower() or "auto"
+            if method not in ("auto", "gpu", "cpu"):
+                raise TagcastError(f"TAGCAST_NORMALS must be auto, gpu or cpu, got {method!r}")
+        ids_tex = self.tex.get("ids")
+        on_gpu = method == "gpu" or (method == "auto" and not is_software_gl(self.ctx))
+        if on_gpu and ids_tex is not None and tuple(ids_tex.size) == shape:
+            from tagcast.renderer.normals import GpuNormalPass
+
+            if self._normal_pass is None:
+                self._normal_pass = GpuNormalPass(self.ctx)
+            tex = self._normal_pass.build(ids_tex, shape, uniform=uniform, brick=brick)
+            self._replace("normals", tex)
+            self._count("normals", int(np.prod(shape)) * 3)   # texel bytes written (on the GPU)
+            self.normals_built_on = "gpu"
+            return
+        if method == "gpu":
+            raise TagcastError("GPU normals need the ID texture of the same labels uploaded first")
         from tagcast.renderer.normals import membership_normal_slabs
 
-        shape = tuple(int(v) for v in np.shape(ids))
         tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
         nx, ny, _ = shape
         for z0, z1, block in membership_normal_slabs(ids, uniform=uniform, brick=brick):
             tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
         self._replace("normals", tex)
         self._count("normals", int(np.prod(shape)) * 3)
+        self.normals_built_on = "cpu"
 
     def set_bricks(self, vis: np.ndarray) -> bool:
         """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""
@@ -312,7 +352,10 @@ class VolumeTextures:
         return sum(1 for t in self.tex.values() if t is not None)
 
     def release(self) -> None:
-        """Release every texture."""
+        """Release every texture (and the normals program)."""
+        if self._normal_pass is not None:
+            self._normal_pass.release()
+            self._normal_pass = None
         for t in self.tex.values():
             if t is not None:
                 t.release()
