@@ -59,6 +59,7 @@ class EditorState:
     seed_erase: bool = False          # the Seeds tool removes seeds instead
     seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
     seeds_revision: int = 0
+    seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
     live: bool = True                 # re-grow after each seed stroke while previewing
     grow_method: str | None = None    # None: the grower's default
     grow_overwrite: bool = False      # grow over the other objects too
@@ -217,6 +218,7 @@ def begin_stroke(state: ViewerState) -> None:
         if ed.seed_value is None and not ed.seed_erase:
             raise TagcastError("choose the object the seeds are for (or Background) first")
         seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
+        ed.seeds_in_3d = True
     pending = _Pending(state, "seeds" if ed.tool == "seeds" else "labels")
     if ed.tool == "paint":
         add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once

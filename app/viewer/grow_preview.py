@@ -266,6 +266,7 @@ def accept(state: ViewerState) -> bool:
     state.selection &= set(state.object_values())
     ed.seeds = None
     ed.seeds_revision += 1
+    ed.seeds_in_3d = False
     state.status = "grow accepted (Ctrl+Z undoes)"
     return True
 
@@ -301,6 +302,8 @@ def discard(state: ViewerState, *, quiet: bool = False) -> bool:
         return False
     p = ed.preview
     ed.preview = None
+    if not quiet:
+        ed.seeds_in_3d = False    # the seeds stay, shown in the slices; painting shows them again
     old_revision = state.lut.revision
     state.lut = p.original_lut.copy()
     state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change

@@ -1,0 +1,84 @@
+"""Seeds are drawn in the 3D view in their object's colour while they are painted and while the
+grow preview is on show; Accept and Discard hide them again (pixels of the headless frame)."""
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import numpy as np
+from tagcast.viewer import actions, editing, grow_preview
+
+from tests.viewer.test_editor import StandInGrower, ui  # noqa: F401
+
+BLUE = (0.0, 0.0, 1.0)
+SPOT = (36, 12, 40)          # in the body, outside both objects, away from the 3D crosshair
+
+
+def _seed(st, value, ijk=SPOT):
+    editing.set_tool(st, "seeds")
+    editing.set_seed_value(st, value)
+    editing.set_brush(st, radius_mm=5.0)
+    editing.paint_stroke(st, [ijk], plane_axis=2)
+
+
+def _blue_in_3d(ui) -> int:
+    """Pure-blue pixels inside the 3D view of the whole headless window picture."""
+    img = ui.frame()
+    v = ui.frame_ui.view3d_rect
+    part = img[int(v.y):int(v.y + v.h), int(v.x):int(v.x + v.w), :3].astype(int)
+    return int(((part[..., 2] > 200) & (part[..., 0] < 60) & (part[..., 1] < 60)).sum())
+
+
+def _blue_object(st) -> int:
+    v = editing.create_object(st, "seeded")
+    actions.set_colour(st, v, BLUE, merge=False)
+    return v
+
+
+def test_seeds_show_in_3d_in_their_colour_and_accept_hides_them(ui):
+    st = ui.state
+    v = _blue_object(st)
+    assert _blue_in_3d(ui) == 0                     # an empty object: nothing blue yet
+    _seed(st, v)
+    assert _blue_in_3d(ui) > 20
+    job = grow_preview.start(st, factory=StandInGrower)
+    assert job.wait(10) and grow_preview.poll(st)
+    assert _blue_in_3d(ui) > 20                     # the preview (and the seeds) in blue
+    with_seeds = ui.frame_ui.view3d_pixels().copy()
+    assert grow_preview.accept(st)                  # the same labels, the seeds cleared
+    ui.frame()
+    accepted = ui.frame_ui.view3d_pixels().copy()
+    assert not np.array_equal(accepted, with_seeds)          # the seed squares are gone
+    ui.frame_ui._key3d = None                                 # a fresh raymarch is the same
+    ui.frame()
+    assert np.array_equal(ui.frame_ui.view3d_pixels(), accepted)
+
+
+def test_discard_hides_the_seeds_and_erasing_one_removes_it_from_the_picture(ui):
+    st = ui.state
+    v = _blue_object(st)
+    _seed(st, v)
+    assert _blue_in_3d(ui) > 20
+    job = grow_preview.start(st, factory=StandInGrower)
+    assert job.wait(10) and grow_preview.poll(st)
+    # the preview covers the body in blue; Discard brings the old labels back, seeds hidden
+    assert grow_preview.discard(st)
+    assert _blue_in_3d(ui) == 0 and st.editor.seeds.any()
+    _seed(st, v)                      # painting again shows them again
+    assert _blue_in_3d(ui) > 20
+    actions.undo(st)                                # that stroke is undone ...
+    actions.undo(st)                                # ... and the first: no seeds left
+    assert not st.editor.seeds.any()
+    assert _blue_in_3d(ui) == 0                     # the old squares were raymarched away
+
+
+def test_background_seeds_are_white_in_3d(ui):
+    st = ui.state
+    ui.frame()
+    before = ui.frame()
+    _seed(st, editing.BACKGROUND_SEED)
+    after = ui.frame()
+    v = ui.frame_ui.view3d_rect
+    sl = (slice(int(v.y), int(v.y + v.h)), slice(int(v.x), int(v.x + v.w)))
+    white = lambda im: (im[sl][..., :3].min(axis=-1) > 240).sum()   # noqa: E731
+    assert white(after) > white(before) + 20
