@@ -17,8 +17,13 @@ when /work/shared/data/totalseg is absent):
    seeds), and every voxel whose path cost exceeds a level ``c`` given to the background.
 4. **The random walker on windowed HU** (clipped to −200…300 so that air does not set β's
    scale), β 130 and 1000.
+5. **Hessian terms on the flood's relief**, on the CT and the four synthetic cases: the
+   geodesic grow with ``w_v · max(λ₁, 0) + w_r · max(−λ₃, 0)`` added to its gradient relief
+   (Hessian eigenvalues at σ 1 voxel, λ₁ ≥ λ₂ ≥ λ₃, times σ², in noise units): dark valleys and
+   bright ridges become walls, as the gaps between touching nuclei and the thin fat planes
+   between organs are.
 
-    python3 -m benchmarks.grow_explore          # about 2 CPU minutes
+    python3 -m benchmarks.grow_explore          # about 1.5 CPU minutes
 """
 
 from __future__ import annotations
@@ -124,6 +129,39 @@ def random_walker_windowed(img, truth, seeds):
              dice_per_object(np.where(out == gc.BACKGROUND, 0, out), truth))
 
 
+def hessian_relief():
+    from skimage.feature import hessian_matrix, hessian_matrix_eigvals
+
+    cases = {"CT organs": gc.ct_case()}
+    cases.update({name: make(n=64) for name, make in gc.SYNTHETIC.items()})
+    cases = {name: case for name, case in cases.items() if case is not None}
+    print()
+    print("| Hessian relief terms (w_v, w_r) | " + " | ".join(cases) + " |")
+    print("|---|" + "---|" * len(cases))
+    prepared = {}
+    for name, (img, truth, spacing, occupied) in cases.items():
+        seeds = gc.draw_seeds(truth, occupied=occupied)
+        grower = grow_module.SeedGrower(img, spacing=spacing)
+        grower._prepare(lambda f: None, lambda: None)
+        eig = hessian_matrix_eigvals(hessian_matrix(img.astype(np.float32), sigma=1.0,
+                                                    order="rc", use_gaussian_derivatives=True))
+        terms = (np.maximum(eig[0], 0).ravel() / grower._noise,
+                 np.maximum(-eig[-1], 0).ravel() / grower._noise)
+        prepared[name] = (grower, seeds, truth, grower._relief.copy(), terms)
+        ws = dice_per_object(run_method("watershed", img, seeds, spacing), truth).mean()
+        prepared[name] += (ws,)
+    print("| marker watershed | " + " | ".join(f"{p[-1]:.3f}" for p in prepared.values()) + " |")
+    for w_valley, w_ridge in ((0, 0), (0.5, 0), (1, 0), (0, 1), (0.5, 1)):
+        row = []
+        for grower, seeds, truth, relief, (valley, ridge), _ in prepared.values():
+            grower._relief = (relief + w_valley * valley + w_ridge * ridge).astype(np.float32)
+            grower._last = None
+            row.append(dice_per_object(grower.grow(seeds, background=gc.BACKGROUND),
+                                       truth).mean())
+        print(f"| geodesic + ({w_valley}, {w_ridge}) | " + " | ".join(f"{d:.3f}" for d in row)
+              + " |")
+
+
 def main(argv=None) -> int:
     case = gc.ct_case()
     if case is None:
@@ -137,6 +175,7 @@ def main(argv=None) -> int:
     pixel_classifier(img, truth, seeds)
     soft_costs(img, truth, spacing, seeds)
     random_walker_windowed(img, truth, seeds)
+    hessian_relief()
     return 0
 
 
