@@ -229,7 +229,13 @@ def read(path: Path, *, level: int = 0) -> RawImage:
                            f"{', '.join(map(str, info['axes']))}: more than one time point or "
                            "channel; tagcast shows one 3D volume", path=path)
     try:
-        data = np.asarray(arr[tuple(index)])
+        nbytes = np.prod([arr.shape[a] for a in info["spatial"]], dtype=np.int64) * arr.dtype.itemsize
+        if nbytes > SPILL_BYTES:
+            data = _read_into_scratch(arr, index, info["spatial"])
+        else:
+            data = np.asarray(arr[tuple(index)])
+    except TagcastError:
+        raise
     except Exception as err:  # noqa: BLE001 - codec errors, truncated chunks
         raise TagcastError(f"cannot read level {level} ({type(err).__name__}: "
                            f"{' '.join(str(err).split())[:200]}); a chunk is corrupt", path=path) from err
@@ -282,6 +288,8 @@ class LevelReader:
         self.warnings = list(info["warnings"])
         self.affine = _affine(info, level, self.shape, self.warnings)
         self.image_label = info.get("image_label")
+        if self.image_label is None:   # absent label chunks are background: normal
+            _warn_missing_chunks(self.array, level, self.warnings)
         self.blocks_read = 0
 
     def read(self, region) -> np.ndarray:
@@ -309,6 +317,43 @@ def level_shapes_and_affines(path) -> list[tuple[tuple[int, int, int], np.ndarra
         shape = tuple(int(lev["shape"][a]) for a in info["spatial"])
         out.append((shape, _affine(info, level, shape, warnings)))
     return out
+
+
+#: a level of more bytes than this is decompressed into a memory-mapped scratch file, not RAM
+SPILL_BYTES = 256 << 20
+
+
+def _read_into_scratch(arr, index, spatial) -> np.ndarray:
+    """Decompress the (spatial) array ``arr[index]`` chunk-slab by chunk-slab into an anonymous
+    temporary file and map it copy-on-write, as an uncompressed NIfTI is mapped.
+
+    Only one slab of chunks (along the slowest stored axis) is in RAM at a time; the texture
+    upload, the value range and the brick occupancy then read the map slab by slab and release
+    its pages (:func:`tagcast.model.volume.release_pages`), so a level the renderer needs only
+    for its textures is never held whole in numpy.  The file has no name (``TemporaryFile``):
+    it disappears with the map, whatever happens to the process.
+    """
+    import tempfile
+
+    first = min(spatial)
+    kept = [a for a in range(arr.ndim) if a in spatial]
+    shape = tuple(int(arr.shape[a]) for a in kept)
+    step = max(1, int((getattr(arr, "chunks", None) or arr.shape)[first]))
+    fh = tempfile.TemporaryFile(prefix="tagcast-level-")
+    try:
+        for s0 in range(0, arr.shape[first], step):
+            sub = list(index)
+            sub[first] = slice(s0, min(s0 + step, arr.shape[first]))
+            fh.write(np.ascontiguousarray(np.asarray(arr[tuple(sub)])).tobytes())
+        fh.flush()
+    except OSError as err:
+        fh.close()
+        raise TagcastError(f"no room for a {np.prod(shape, dtype=np.int64) * arr.dtype.itemsize / 2**20:.0f} "
+                           f"MB scratch copy of this level in {tempfile.gettempdir()} ({err.strerror}); "
+                           "set TMPDIR to a folder with space") from None
+    mapped = np.memmap(fh, dtype=arr.dtype, mode="c", shape=shape)
+    fh.close()   # the map keeps the (nameless) file open
+    return mapped
 
 
 def _affine(info, level, shape, warnings) -> np.ndarray:

@@ -235,6 +235,8 @@ class Refinement:
         self.revision = 0
         self._range = [np.inf, -np.inf]
         self._unknown = 0
+        #: what the file's metadata made the reader assume or notice (absent chunks …)
+        self.notes = [w for w in self.reader.warnings if "absent" in w]
 
     # ---- state -----------------------------------------------------------------------------------
     @property

@@ -128,6 +128,8 @@ def step(frame) -> int | None:
     if ref.uploaded and view != getattr(frame, "_refine_view", None):
         ref.reorder(r, st.camera, st.lut)   # a camera move or focus edit re-orders what is left
     frame._refine_view = view
+    if ref.notes and not ref.reader_started:
+        st.status = f"refining level {ref.plan.target}: {'; '.join(ref.notes)}"
     try:
         ref.pump(r, st.camera, st.lut)
     except TagcastError as err:

@@ -157,3 +157,66 @@ def test_oblique_geometry_survives_the_round_trip(tmp_path):
     back = load_volume(tmp_path / "o.ome.zarr")
     assert np.allclose(back.affine, vol.affine)
     assert not any("no anatomical orientation" in w for w in back.metadata["warnings"])
+
+
+# ---- blocks for the viewer's refinement, and big levels read without holding them in RAM ------
+def test_level_reader_blocks_are_the_level_read_whole(tmp_path):
+    from tagcast.io.zarr_io import LevelReader
+
+    vol, labels, lab = _scene((40, 28, 20))
+    out = tmp_path / "r.ome.zarr"
+    write_ome_zarr(out, vol, labels, chunks=16, n_levels=2)
+    for level in (0, 1):
+        whole = load_volume(out, level=level)
+        reader = LevelReader(out, level=level)
+        assert reader.shape == whole.data.shape and reader.chunks == (16, 16, 16)
+        assert np.allclose(reader.affine, whole.affine)
+        region = (slice(3, 19), slice(0, 11), slice(5, 9))
+        assert np.array_equal(reader.read(region), whole.data[region])
+        assert reader.blocks_read == 1
+    lr = LevelReader(out / "labels" / "labels", level=0)
+    assert np.array_equal(lr.read((slice(0, 40), slice(0, 28), slice(0, 20))), lab)
+    with pytest.raises(TagcastError, match="level 2 does not exist"):
+        LevelReader(out, level=2)
+
+
+def test_level_reader_warns_about_absent_chunks(tmp_path):
+    from tagcast.io.zarr_io import LevelReader
+
+    _ngff04(tmp_path / "m.zarr", np.full((16, 16, 16), 5, np.int16))
+    for chunk in (tmp_path / "m.zarr" / "0").glob("0.*"):
+        chunk.unlink()
+    reader = LevelReader(tmp_path / "m.zarr")
+    assert any("4 of 8 chunks are absent" in w for w in reader.warnings)
+    assert (reader.read((slice(0, 16),) * 3) == 0).sum() == 8 * 16 * 16
+
+
+def test_a_corrupt_chunk_is_a_clean_error_when_read_by_blocks(tmp_path):
+    from tagcast.io.zarr_io import LevelReader
+
+    _ngff04(tmp_path / "c.zarr", np.full((16, 16, 16), 5, np.int16))
+    next((tmp_path / "c.zarr" / "0").glob("1.*")).write_bytes(b"not a chunk")
+    reader = LevelReader(tmp_path / "c.zarr")
+    assert np.array_equal(reader.read((slice(0, 8), slice(0, 8), slice(0, 8))), np.full((8, 8, 8), 5))
+    with pytest.raises(TagcastError, match="a chunk is corrupt"):
+        reader.read((slice(0, 16),) * 3)
+
+
+def test_a_big_level_is_read_into_a_mapped_scratch_file(tmp_path, monkeypatch):
+    from tagcast.io import zarr_io
+    from tagcast.model.volume import file_mapping
+
+    vol, labels, lab = _scene((36, 28, 20))
+    out = tmp_path / "s.ome.zarr"
+    write_ome_zarr(out, vol, labels, chunks=8)
+    in_ram = load_volume(out)
+    in_ram_labels = load_labels(out / "labels" / "labels", like=in_ram)
+    assert file_mapping(in_ram.data) is None
+    monkeypatch.setattr(zarr_io, "SPILL_BYTES", 1000)
+    mapped = load_volume(out)
+    assert file_mapping(mapped.data) is not None            # a map, not an array in RAM
+    assert np.array_equal(mapped.data, in_ram.data) and np.allclose(mapped.affine, in_ram.affine)
+    mapped_labels = load_labels(out / "labels" / "labels", like=mapped)
+    assert np.array_equal(mapped_labels.original(), in_ram_labels.original())
+    mapped.data[0, 0, 0] += 1                                 # copy-on-write: the file is not touched
+    assert np.array_equal(load_volume(out).data, in_ram.data)

@@ -218,3 +218,47 @@ def test_a_volume_that_fits_opens_as_today(zarr_image):
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)))
     assert opened.refinement is None and opened.note == ""
     assert np.array_equal(opened.volume.data, load_volume(zarr_image).data)
+
+
+def _damaged_copy(src, dst, how):
+    import shutil
+
+    shutil.copytree(src, dst)
+    chunks = sorted(p for p in (dst / "s0" / "c").rglob("*") if p.is_file())
+    victim = chunks[len(chunks) // 2]
+    if how == "corrupt":
+        victim.write_bytes(b"not a chunk")
+    else:
+        victim.unlink()
+    return dst
+
+
+def test_a_corrupt_chunk_stops_the_refinement_with_one_clear_line(gl_ctx, zarr_image, tmp_path):
+    path = _damaged_copy(zarr_image, tmp_path / "bad.ome.zarr", "corrupt")
+    opened = open_scene(path, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        t0 = time.monotonic()
+        while opened.refinement.active and time.monotonic() - t0 < 60:
+            frame.render_3d(SIZE)
+        assert st.error.startswith("refinement stopped: ") and "a chunk is corrupt" in st.error
+        assert "\n" not in st.error and not opened.refinement.reader_alive
+        assert "stopped" in opened.refinement.status_text()
+        st.camera.orbit(30.0, 0.0)
+        assert frame.render_3d(SIZE) is not None          # the viewer goes on drawing
+    finally:
+        frame.release()
+
+
+def test_absent_chunks_are_said_in_the_status(gl_ctx, zarr_image, tmp_path):
+    path = _damaged_copy(zarr_image, tmp_path / "holes.ome.zarr", "missing")
+    opened = open_scene(path, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        for _ in range(3):
+            frame.render_3d(SIZE)
+        assert "chunks are absent" in st.status
+        _run_until_done(frame)
+        assert opened.refinement.done and st.error is None
+    finally:
+        frame.release()
