@@ -183,9 +183,14 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
     if data.dtype.kind not in "iu":
         meta["file_dtype"] = source_dtype
     try:
-        return labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta)
+        labels = labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta)
     except TagcastError as err:
         raise TagcastError(str(err), path=p) from err
+    if "empty_values" in meta:       # a .seg.nrrd's empty segments stay objects
+        from tagcast.io.seg_nrrd import with_empty_segments
+
+        labels = with_empty_segments(labels)
+    return labels
 
 
 def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:

@@ -110,7 +110,33 @@ def read(path: Path) -> RawImage:
             "reference_extent_offset": _extent_offset(header, path)}
     if segments:
         meta["lut"] = _lut_of(segments, values)
+        # Slicer keeps empty segments (Extent "0 -1 0 -1 0 -1"): so do we, as objects
+        # without voxels (load_labels puts them into the value table: with_empty_segments)
+        empty = sorted({int(v) for s, v in zip(segments, values) if _is_empty(s.extent)})
+        if empty:
+            meta["empty_values"] = empty
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
+
+
+def _is_empty(extent) -> bool:
+    return extent is not None and any(extent[2 * a + 1] < extent[2 * a] for a in range(3))
+
+
+def with_empty_segments(labels):
+    """Put the values of the file's empty segments (``labels.metadata["empty_values"]``) into
+    ``labels``' value table (in place; the compact IDs are renumbered when they fall between),
+    so that each stays an object — name, colour and value — with no voxels."""
+    empty = np.asarray(labels.metadata.pop("empty_values", []), np.int64)
+    extra = np.setdiff1d(empty, labels.values)
+    if not extra.size:
+        return labels
+    values = np.union1d(labels.values, extra)
+    if len(values) > 256 and labels.ids.dtype == np.uint8:
+        labels.ids = labels.ids.astype(np.uint16)
+    table = np.searchsorted(values, labels.values).astype(labels.ids.dtype)
+    labels.ids = table[labels.ids]
+    labels.values = values
+    return labels
 
 
 def utf8_custom_fields(path: Path, limit: int = 1 << 22) -> dict[str, str]:
@@ -338,7 +364,7 @@ def _extent_offset(header: dict, path) -> list[int]:
 
 # ---- writing ---------------------------------------------------------------------------------
 def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable | None = None,
-          segments: list[dict] | None = None) -> None:
+          segments: list[dict] | None = None, empty_values=()) -> None:
     """Write labels (3D, file values, RAS grid) as a one-layer ``.seg.nrrd`` Slicer opens.
 
     Parameters
@@ -355,9 +381,12 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable
     segments : list of dict, optional
         The ``metadata["segments"]`` of labels read from a ``.seg.nrrd``: their IDs and tags are
         kept for the values they describe.
+    empty_values : sequence of int
+        Objects with no voxels, written as empty segments (extent ``0 -1 0 -1 0 -1``, as
+        Slicer writes them) so that their names, colours and values survive.
     """
     arr = np.asarray(data)
-    header = segmentation_header(arr, affine, lut=lut, segments=segments)
+    header = segmentation_header(arr, affine, lut=lut, segments=segments, empty_values=empty_values)
     with open(tmp_path, "wb") as fh:
         fh.write(header_bytes(arr, header))
         fh.write(gzip.compress(_le(arr).tobytes(order="F"), 6, mtime=0))
@@ -401,7 +430,7 @@ def _le(arr: np.ndarray) -> np.ndarray:
 
 
 def segmentation_header(data: np.ndarray, affine: np.ndarray, *, lut: LookupTable | None = None,
-                        segments: list[dict] | None = None) -> dict:
+                        segments: list[dict] | None = None, empty_values=()) -> dict:
     """The NRRD header (geometry + ``Segment*``/``Segmentation_*`` fields) for :func:`write`."""
     lps = LPS_TO_RAS @ np.asarray(affine, float)  # the same flip turns RAS into LPS
     header = {
@@ -413,6 +442,8 @@ def segmentation_header(data: np.ndarray, affine: np.ndarray, *, lut: LookupTabl
     }
     known = {int(s["value"]): s for s in (segments or []) if "value" in s}
     boxes = _bounding_boxes(data)
+    for v in empty_values:
+        boxes.setdefault(int(v), _EMPTY_EXTENT)
     for n, (value, extent) in enumerate(sorted(boxes.items())):
         entry = lut.entries.get(value) if lut is not None else None
         old = known.get(value, {})

@@ -98,9 +98,25 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
         _check_3d(data, path)
         table = lut if lut is not None else labels.metadata.get("lut")
         segments = labels.metadata.get("segments")
+        empty = empty_objects(labels)
         return atomic_write(path, lambda tmp: seg_nrrd.write(data, labels.affine, tmp, lut=table,
-                                                             segments=segments), force=force)
+                                                             segments=segments, empty_values=empty),
+                            force=force)
     return _write_3d(kind, data, labels.affine, path, force)
+
+
+def empty_objects(labels: LabelVolume) -> list[int]:
+    """Values of the labels' table with no voxels: objects made but not painted yet (the
+    editor's create, an empty segment read from Slicer).  The viewer's unused slots
+    (``metadata["unused_values"]``: objects deleted or merged away) are not objects."""
+    values = np.asarray(labels.values)
+    if len(values) < 2:
+        return []
+    counts = labels.counts()
+    counts = np.pad(counts, (0, max(len(values) - len(counts), 0)))
+    unused = set(labels.metadata.get("unused_values", ()))
+    return [int(v) for c, v in zip(counts[1:len(values)], values[1:])
+            if c == 0 and int(v) not in unused]
 
 
 def write_volume(volume: Volume, path, *, force: bool = False) -> Path:

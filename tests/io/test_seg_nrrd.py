@@ -324,3 +324,57 @@ def test_a_plain_labelmap_under_a_seg_name_still_reads(tmp_path):
     path = _write_raw(tmp_path / "plain.seg.nrrd", _organs(), {})
     labels = load_labels(path)
     assert labels.values.tolist() == [0, 1, 5, 117] and "lut" not in labels.metadata
+
+
+# ---- empty segments: a named object with no voxels survives, as in Slicer ---------------------
+def _with_empty_object(value=9, name="planned lesion"):
+    """The organs plus object ``value`` in the value table with no voxels (what the editor's
+    New object makes), and a LUT naming it."""
+    lab = _labels()
+    lab.values = np.append(lab.values, value)          # above 117: no compact ID moves
+    lut = _lut()
+    lut.entries[value] = LutEntry(value, name, (0.1, 0.2, 0.9, 1.0))
+    return lab, lut
+
+
+def test_an_empty_object_is_written_as_an_empty_segment_slicer_reads(tmp_path):
+    lab, lut = _with_empty_object(value=200)
+    out = write_labels(lab, tmp_path / "e.seg.nrrd", lut=lut)
+    seg = slicerio.read_segmentation(str(out))
+    by_value = {s["labelValue"]: s for s in seg["segments"]}
+    assert sorted(by_value) == [1, 5, 117, 200]
+    empty = by_value[200]
+    assert empty["name"] == "planned lesion" and empty["color"] == [0.1, 0.2, 0.9]
+    assert empty["extent"] == [0, -1, 0, -1, 0, -1]          # Slicer's extent of an empty segment
+    assert not (seg["voxels"] == 200).any()
+    np.testing.assert_array_equal(seg["voxels"], _organs())
+
+
+def test_an_empty_segment_survives_save_then_load_with_name_colour_and_value(tmp_path):
+    lab, lut = _with_empty_object(value=200)
+    out = write_labels(lab, tmp_path / "e.seg.nrrd", lut=lut)
+    back = load_labels(out, like=_volume())
+    assert back.values.tolist() == [0, 1, 5, 117, 200]       # an object, with no voxels
+    np.testing.assert_array_equal(back.original(), _organs())
+    entry = back.metadata["lut"].entry(200)
+    assert entry.name == "planned lesion" and entry.rgba == (0.1, 0.2, 0.9, 1.0)
+    # and once more: still there
+    again = load_labels(write_labels(back, tmp_path / "f.seg.nrrd"), like=_volume())
+    assert again.values.tolist() == [0, 1, 5, 117, 200]
+
+
+def test_an_empty_segment_between_values_renumbers_the_ids_exactly(tmp_path):
+    lab, lut = _with_empty_object(value=3)
+    lab.values = np.sort(lab.values)                     # 3 between 1 and 5: IDs must move
+    lab.ids = np.searchsorted(lab.values, _organs()).astype(np.uint8)
+    out = write_labels(lab, tmp_path / "e.seg.nrrd", lut=lut)
+    back = load_labels(out, like=_volume())
+    assert back.values.tolist() == [0, 1, 3, 5, 117]
+    np.testing.assert_array_equal(back.original(), _organs())
+
+
+def test_the_viewers_unused_slots_are_not_written_as_segments(tmp_path):
+    lab, lut = _with_empty_object(value=200)
+    lab.metadata["unused_values"] = frozenset({200})    # deleted in the viewer: not an object
+    seg = slicerio.read_segmentation(str(write_labels(lab, tmp_path / "u.seg.nrrd", lut=lut)))
+    assert sorted(s["labelValue"] for s in seg["segments"]) == [1, 5, 117]
