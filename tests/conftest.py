@@ -29,3 +29,18 @@ def totalseg_dir() -> Path:
     if not (TOTALSEG / "example_ct_sm.nii.gz").exists():
         pytest.skip(f"real-data tests need {TOTALSEG} (the shared TotalSegmentator examples), absent here")
     return TOTALSEG
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_pyramid_cache(tmp_path_factory):
+    """Tests (and the CLI runs they start) never write into the user's pyramid cache."""
+    import os
+
+    folder = tmp_path_factory.mktemp("pyramid_cache")
+    old = os.environ.get("TAGCAST_PYRAMID_CACHE")
+    os.environ["TAGCAST_PYRAMID_CACHE"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("TAGCAST_PYRAMID_CACHE", None)
+    else:
+        os.environ["TAGCAST_PYRAMID_CACHE"] = old

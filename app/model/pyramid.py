@@ -23,6 +23,10 @@ import numpy as np
 
 from tagcast.errors import TagcastError
 
+#: version of the level-building rules below; part of every pyramid cache key
+#: (:mod:`tagcast.io.pyramid_cache`), so changing a rule must bump it
+PYRAMID_RULE_VERSION = 1
+
 
 def level_shape(shape, level: int) -> tuple[int, ...]:
     """Shape of pyramid ``level`` of a volume of ``shape`` (ceil-halving per level)."""
@@ -170,15 +174,59 @@ def fit_level(shape, budget_bytes: int, *, ids_dtype=None, normals: bool = False
                        f"budget of {budget_bytes / 2**20:.1f} MB; raise --gpu-budget")
 
 
-def volume_at_level(volume, labels, level: int):
-    """``(volume, labels)`` at pyramid ``level`` (level 0: the same objects, untouched)."""
+def _digest(arr) -> str:
+    import hashlib
+
+    return hashlib.sha1(np.ascontiguousarray(arr).tobytes()).hexdigest()[:16]
+
+
+def intensity_cache_key(cache, volume):
+    """The pyramid cache key of ``volume``'s intensity levels (None: not from a file)."""
+    data = volume.data
+    return cache.key(volume.path, kind="intensity", shape=list(data.shape), dtype=str(data.dtype),
+                     affine=_digest(np.asarray(volume.affine, float)))
+
+
+def labels_cache_key(cache, labels):
+    """The pyramid cache key of ``labels``' levels: the file plus what loading made of it (its
+    grid, dtype, affine and compact-ID → value table)."""
+    ids = labels.ids
+    return cache.key(labels.path, kind="labels", shape=list(ids.shape), dtype=str(ids.dtype),
+                     affine=_digest(np.asarray(labels.affine, float)), values=_digest(labels.values))
+
+
+def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None) -> np.ndarray:
+    """``data`` at pyramid ``level``: each level from the one before (``halve``), read from
+    ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) where an entry ``key`` holds
+    it, and stored there when built.  Level 0 is ``data`` itself."""
+    start, arr = 0, data
+    if cache is not None and key is not None:
+        for lv in range(int(level), 0, -1):  # the finest cached level at or below the target
+            got = cache.load(key, lv, shape=level_shape(data.shape, lv), dtype=data.dtype)
+            if got is not None:
+                start, arr = lv, got
+                break
+    for lv in range(start + 1, int(level) + 1):
+        arr = halve(arr)
+        if cache is not None and key is not None:
+            cache.store(key, lv, arr, describe={"level0_shape": list(data.shape), "dtype": str(data.dtype)})
+    return arr
+
+
+def volume_at_level(volume, labels, level: int, *, cache=None):
+    """``(volume, labels)`` at pyramid ``level`` (level 0: the same objects, untouched).
+
+    With ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) levels of data read from
+    a file are taken from it when there and stored when built, so the next call maps them from
+    disk instead of downsampling the whole file again.  The cache keys by the file: data
+    changed in memory since loading (an edit) must not be passed with a cache.
+    """
     if level == 0:
         return volume, labels
     from dataclasses import replace
 
-    data = volume.data
-    for _ in range(level):
-        data = downsample_mean(data)
+    vkey = intensity_cache_key(cache, volume) if cache is not None else None
+    data = cached_level(volume.data, level, downsample_mean, cache=cache, key=vkey)
     affine = level_affine(volume.affine, level)
     spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
     meta = dict(volume.metadata, pyramid_level=level)
@@ -186,22 +234,28 @@ def volume_at_level(volume, labels, level: int):
     coarse_vol.forget_value_range()
     coarse_lab = None
     if labels is not None:
-        rank = label_priority(labels.counts())
-        ids = labels.ids
-        for _ in range(level):
-            ids = downsample_labels(ids, rank)
+        rank = []   # from the full-resolution counts, only when a level must be built
+
+        def halve(ids):
+            if not rank:
+                rank.append(label_priority(labels.counts()))
+            return downsample_labels(ids, rank[0])
+
+        lkey = labels_cache_key(cache, labels) if cache is not None else None
+        ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey)
         coarse_lab = replace(labels, ids=ids, affine=affine, spacing=spacing,
                              metadata=dict(labels.metadata, pyramid_level=level))
     return coarse_vol, coarse_lab
 
 
-def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: int = 2048):
+def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: int = 2048, cache=None):
     """``(volume, labels, info)``: the finest level of the pair that fits the GPU budget.
 
     ``info`` (JSON-ready): ``level`` (counted from the data given; a level already read from an
     OME-Zarr pyramid adds its own, see ``metadata["zarr_level"]``), ``level_shape``,
     ``full_shape``, ``gpu_budget_mb``, ``texture_mb`` (what the chosen level's textures take)
     and ``full_texture_mb``.  Level 0 returns the very same objects (pixel-identical path).
+    ``cache``: see :func:`volume_at_level`.
     """
     ids_dtype = None if labels is None else labels.ids.dtype
     shape = tuple(int(v) for v in volume.data.shape)
@@ -210,7 +264,7 @@ def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: i
     full = shape
     if stored:
         full = tuple(volume.metadata.get("zarr_levels", [shape])[0])
-    out_vol, out_lab = volume_at_level(volume, labels, level)
+    out_vol, out_lab = volume_at_level(volume, labels, level, cache=cache)
     lshape = tuple(int(v) for v in out_vol.data.shape)
     info = {"level": stored + level, "level_shape": list(lshape), "full_shape": list(full),
             "gpu_budget_mb": round(budget_bytes / 2 ** 20, 1),

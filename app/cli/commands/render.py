@@ -214,12 +214,14 @@ def _stored_level(args, budget) -> int:
 
 def _fit_budget(ctx, vol, labels, settings, budget: int):
     """The finest level that fits ``budget``; says so on stderr when it is not full resolution."""
+    from tagcast.io.pyramid_cache import default_cache
     from tagcast.renderer.context import gl_limits
     from tagcast.model.pyramid import fit_to_budget
 
     normals = labels is not None and settings.shading and settings.mode != "baseline"
+    # coarse levels of files come from (and go to) the user's pyramid cache
     vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=normals,
-                                      max_3d=gl_limits(ctx)["max_3d"])
+                                      max_3d=gl_limits(ctx)["max_3d"], cache=default_cache())
     if info["level"] > 0:
         sys.stderr.write(
             f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} needs "

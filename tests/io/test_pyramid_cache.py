@@ -1,0 +1,173 @@
+"""The on-disk pyramid cache: hit, miss, a changed file, corrupt entries, eviction, the folder rule."""
+
+from __future__ import annotations
+
+import os
+
+import nibabel as nib
+import numpy as np
+import pytest
+
+from tagcast.io.pyramid_cache import PyramidCache, cache_root, default_cache
+from tagcast.model import pyramid
+
+
+def _nifti(path, arr):
+    img = nib.Nifti1Image(arr, np.eye(4))
+    img.set_sform(np.eye(4), code=1)
+    nib.save(img, str(path))
+    return path
+
+
+def _pair(tmp_path):
+    from tagcast.io.load import load_labels, load_volume
+
+    x, y, z = np.mgrid[:40, :36, :30]
+    lab = ((x - 20) ** 2 + (y - 18) ** 2 + (z - 15) ** 2 < 120).astype(np.uint8)
+    lab[5:35, 17, 15] = 2                                       # a thin rod
+    data = (lab.astype(np.int16) * 400 - 200 + (x % 7)).astype(np.int16)
+    v = load_volume(_nifti(tmp_path / "v.nii", data))
+    return v, load_labels(_nifti(tmp_path / "l.nii", lab), like=v)
+
+
+def test_miss_then_hit_gives_the_same_levels_without_downsampling(tmp_path, monkeypatch):
+    vol, lab = _pair(tmp_path)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    plain_v, plain_l = pyramid.volume_at_level(vol, lab, 2)
+    first_v, first_l = pyramid.volume_at_level(vol, lab, 2, cache=cache)
+    assert cache.hits == 0 and len(cache.entries()) == 2          # intensity + labels entries
+    # the second call must not downsample anything, nor count the labels for the priority
+    for name in ("downsample_mean", "downsample_labels", "label_priority"):
+        monkeypatch.setattr(pyramid, name, lambda *a, **k: pytest.fail("rebuilt a cached level"))
+    monkeypatch.setattr(type(lab), "counts", lambda self: pytest.fail("counted labels on a hit"))
+    again_v, again_l = pyramid.volume_at_level(vol, lab, 2, cache=cache)
+    assert cache.hits == 2
+    for got in (first_v.data, again_v.data):
+        assert np.array_equal(got, plain_v.data) and got.dtype == plain_v.data.dtype
+    for got in (first_l.ids, again_l.ids):
+        assert np.array_equal(got, plain_l.ids)
+    assert np.allclose(again_v.affine, plain_v.affine) and again_v.spacing == plain_v.spacing
+    assert isinstance(again_v.data, np.memmap)                   # mapped from disk, not read
+
+
+def test_a_finer_cached_level_is_the_start_of_a_coarser_one(tmp_path):
+    vol, lab = _pair(tmp_path)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    pyramid.volume_at_level(vol, None, 1, cache=cache)
+    key = pyramid.intensity_cache_key(cache, vol)
+    files = sorted(p.name for p in (tmp_path / "cache" / key).iterdir())
+    assert files == ["entry.json", "level1.npy"]
+    coarse, _ = pyramid.volume_at_level(vol, None, 3, cache=cache)
+    assert cache.hits == 1                                       # level 1 read, 2 and 3 built
+    assert np.array_equal(coarse.data, pyramid.volume_at_level(vol, None, 3)[0].data)
+    assert {"level2.npy", "level3.npy"} <= {p.name for p in (tmp_path / "cache" / key).iterdir()}
+
+
+def test_a_changed_file_is_a_miss(tmp_path):
+    from tagcast.io.load import load_volume
+
+    vol, _ = _pair(tmp_path)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    pyramid.volume_at_level(vol, None, 1, cache=cache)
+    data = np.asarray(vol.data).copy()
+    data[:4] = 999
+    _nifti(tmp_path / "v.nii", data)
+    st = (tmp_path / "v.nii").stat()
+    os.utime(tmp_path / "v.nii", ns=(st.st_atime_ns, st.st_mtime_ns + 10 ** 9))
+    changed = load_volume(tmp_path / "v.nii")
+    coarse, _ = pyramid.volume_at_level(changed, None, 1, cache=cache)
+    assert cache.hits == 0
+    assert np.array_equal(coarse.data, pyramid.volume_at_level(changed, None, 1)[0].data)
+    assert len(cache.entries()) == 2                             # the old entry stays until evicted
+
+
+def test_in_memory_data_and_folders_are_not_cached(tmp_path):
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30)
+    assert cache.key(None, kind="intensity") is None
+    assert cache.key(tmp_path, kind="intensity") is None         # a folder (DICOM, zarr)
+    assert cache.key(tmp_path / "missing.nii", kind="intensity") is None
+    assert cache.store(None, 1, np.zeros(3)) is False and not (tmp_path / "cache").exists()
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "wrong_shape"])
+def test_a_corrupt_entry_is_a_warning_and_is_rebuilt(tmp_path, damage):
+    vol, _ = _pair(tmp_path)
+    warnings = []
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=warnings.append)
+    good = pyramid.volume_at_level(vol, None, 1, cache=cache)[0].data.copy()
+    f = tmp_path / "cache" / pyramid.intensity_cache_key(cache, vol) / "level1.npy"
+    if damage == "truncated":
+        f.write_bytes(f.read_bytes()[:200])
+    elif damage == "garbage":
+        f.write_bytes(b"not a numpy file at all")
+    else:
+        np.save(f, np.zeros((3, 3, 3), good.dtype))
+    again = pyramid.volume_at_level(vol, None, 1, cache=cache)[0].data
+    assert np.array_equal(again, good)
+    assert len(warnings) == 1 and "unreadable" in warnings[0] and "built again" in warnings[0]
+    assert str(f) in warnings[0]
+    # rebuilt and stored again: the next call is a clean hit
+    warnings.clear()
+    hits = cache.hits
+    assert np.array_equal(pyramid.volume_at_level(vol, None, 1, cache=cache)[0].data, good)
+    assert cache.hits == hits + 1 and not warnings
+
+
+def test_least_recently_used_entries_are_evicted_to_the_cap(tmp_path):
+    files = [_nifti(tmp_path / f"f{i}.nii", np.full((32, 32, 32), i, np.int16)) for i in range(3)]
+    level = np.zeros((16, 16, 16), np.int16)                     # 8 kB + header per entry
+    cache = PyramidCache(tmp_path / "cache", max_bytes=3 * level.nbytes, warn=pytest.fail)
+    keys = [cache.key(f, kind="intensity") for f in files]
+    for i, k in enumerate(keys[:2]):
+        assert cache.store(k, 1, level + i)
+        os.utime(tmp_path / "cache" / k / "entry.json", (1000 + i, 1000 + i))
+    assert cache.load(keys[0], 1, shape=level.shape, dtype=level.dtype) is not None   # 0 used last
+    assert cache.store(keys[2], 1, level + 2)                    # over the cap: evict the LRU (1)
+    names = {p.name for p in (tmp_path / "cache").iterdir()}
+    assert names == {keys[0], keys[2]}
+    assert cache.total_bytes() <= cache.max_bytes
+    assert cache.load(keys[1], 1, shape=level.shape, dtype=level.dtype) is None
+    # an array bigger than the whole cap is not stored at all
+    assert cache.store(keys[1], 1, np.zeros((64, 64, 64), np.int16)) is False
+
+
+def test_an_unwritable_cache_is_one_warning_and_the_work_goes_on(tmp_path):
+    vol, _ = _pair(tmp_path)
+    (tmp_path / "blocked").write_text("a file where the cache folder should be")
+    warnings = []
+    cache = PyramidCache(tmp_path / "blocked" / "cache", max_bytes=1 << 30, warn=warnings.append)
+    a = pyramid.volume_at_level(vol, None, 2, cache=cache)[0].data
+    assert np.array_equal(a, pyramid.volume_at_level(vol, None, 2)[0].data)
+    assert len(warnings) == 1 and "cannot be written" in warnings[0]
+
+
+def test_the_folder_follows_xdg_and_the_cap_can_turn_it_off(tmp_path, monkeypatch):
+    monkeypatch.delenv("TAGCAST_PYRAMID_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_root() == tmp_path / "xdg" / "tagcast" / "pyramids"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_root() == tmp_path / "home" / ".cache" / "tagcast" / "pyramids"
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "own"))
+    assert cache_root() == tmp_path / "own"
+    monkeypatch.setenv("TAGCAST_CACHE_MB", "0")
+    assert default_cache() is None
+    monkeypatch.setenv("TAGCAST_CACHE_MB", "12")
+    assert default_cache().max_bytes == 12 * 2 ** 20
+
+
+def test_render_twice_at_a_coarse_level_reads_the_cache(tmp_path, monkeypatch, capsys):
+    from tagcast.cli.main import main
+
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    _pair(tmp_path)
+    base = ["render", str(tmp_path / "v.nii"), "--labels", str(tmp_path / "l.nii"), "--size", "48x48",
+            "--force", "--gpu-budget", "0.1"]
+    assert main(base + ["-o", str(tmp_path / "a.png")]) == 0
+    assert len(list((tmp_path / "cache").iterdir())) == 2
+    # the second render must not downsample: every rule that builds a level fails if called
+    for name in ("downsample_mean", "downsample_labels", "label_priority"):
+        monkeypatch.setattr(pyramid, name, lambda *a, **k: pytest.fail("rebuilt a cached level"))
+    assert main(base + ["-o", str(tmp_path / "b.png")]) == 0
+    assert "rendered pyramid level 1" in capsys.readouterr().err
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
