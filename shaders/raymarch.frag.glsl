@@ -30,19 +30,24 @@
 // normal where the ray entered them (a surface look; inside an object there is no gradient),
 // contour objects use the normal at every sample for their silhouette weight.
 //
-// SKIP: exact ID-based space skipping.  u_bricks holds one code per B³ brick, bit 0 clear unless
-// the brick's footprint (its voxels dilated by one) holds an in-focus ID.  A sample in a brick
-// with bit 0 clear can only see out-of-focus IDs, which count as anonymous, so all samples up to
-// the ray's exit from the empty region are skipped and marching resumes at the next k on the
-// grid: the image with skipping equals the image without.  The empty region is hierarchical:
-// such a brick's code carries its chessboard distance d to the nearest visible brick, so the ray
-// leaves the whole empty (2d − 1)³-brick box around it in one jump (app/renderer/bricks.py).  The same per-brick code also says whether the brick
-// holds an out-of-focus ID (if not, the per-corner focus look-ups are skipped) and, when its
-// footprint holds a single ID, which one — every rule returns that ID there, so samples in such
-// a brick read neither the ID texture nor the LUT's focus.
+// SKIP: exact ID-based space skipping on a fine grid of SKIP_CELL³-voxel cells (2³ at 256³;
+// app/renderer/skip_cells.py).  u_bricks holds one code per cell, bit 0 clear unless the cell's
+// footprint holds an in-focus ID.  The footprint is exact: a sample whose clamped position q lies
+// in cell c reads voxels floor(q) and floor(q) + 1 (nearest reads one of them), i.e. voxels
+// c·C .. (c + 1)·C per axis — with C a power of two, q / C is exact, so no rounding escapes it.
+// A sample in a cell with bit 0 clear can only see out-of-focus IDs, which count as anonymous, so
+// all samples up to the ray's exit from the empty region are skipped and marching resumes at the
+// next k on the grid: the image with skipping equals the image without.  The empty region is
+// hierarchical: such a cell's code carries its chessboard distance d to the nearest visible cell,
+// so the ray leaves the whole empty (2d − 1)³-cell box around it in one jump — far from objects
+// a few jumps cross the volume, near them the ray lands within one cell of a visible surface.
+// The same per-cell code also says whether the cell holds an out-of-focus ID (if not, the
+// per-corner focus look-ups are skipped) and, when its footprint holds a single ID, which one —
+// every rule returns that ID there, so samples in such a cell read neither the ID texture nor the
+// LUT's focus.
 //
 // Structure: main() reads build_ray → clip_ray → march → write_outputs.  march() walks the step
-// grid; per sample it asks skip_empty_brick (SKIP) whether to jump, then calls sample_step, which
+// grid; per sample it asks skip_empty_cells (SKIP) whether to jump, then calls sample_step, which
 // is the mode's step function — baseline_step, rgba_step or id_step (ID rule, then the two-level
 // compositing through begin_segment / object_sample / end_segment) — returning true at early ray
 // termination.
@@ -57,7 +62,7 @@
 #include "shading.glsl"
 
 uniform usampler3D u_bricks;
-uniform ivec3 u_brick_grid;
+uniform ivec3 u_skip_grid;    // cells per axis (SKIP)
 uniform mat4 u_inv_view_proj;   // clip -> world (mm)
 uniform mat4 u_world_to_vox;
 uniform mat3 u_world_to_eye;    // rotation part of the view matrix (directions)
@@ -277,9 +282,30 @@ bool rgba_step(vec3 p, uint uniform_id, vec3 view_eye) {
     return g_acc.a >= u_ert;
 }
 
-// The ID at p by this build's sampling rule (uniform_id != 0: the brick holds one ID).
+#if defined(SKIP) && !defined(MODE_NEAREST) && (defined(SHADING) || defined(HAS_CONTOUR))
+// What the cell rules would have left in g_cell_* at p when all 8 corners hold `id` (a cell whose
+// skip code says its footprint holds only `id`): membership_normal weighs the corners' normals
+// by them, so the shortcut must not change the normal — the same expressions as cell_corners,
+// no texture fetch.
+void uniform_cell(vec3 p, uint id) {
+    vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
+    ivec3 a = ivec3(floor(q));
+    vec3 t = q - vec3(a);
+    vec4 wxy = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
+    g_wlo = wxy * (1.0 - t.z);
+    g_whi = wxy * t.z;
+    g_cell_ok = true;
+    g_cell_a = a;
+    g_clo = uvec4(id); g_chi = uvec4(id);
+}
+#define UNIFORM_CELL(p, id) uniform_cell(p, id)
+#else
+#define UNIFORM_CELL(p, id)
+#endif
+
+// The ID at p by this build's sampling rule (uniform_id != 0: the skip cell holds one ID).
 uint sample_id(vec3 p, uint uniform_id) {
-    if (uniform_id != 0u) return uniform_id;
+    if (uniform_id != 0u) { UNIFORM_CELL(p, uniform_id); return uniform_id; }
     g_cell_ok = false;   // set by the cell rules when they read a cell at this sample
 #if defined(MODE_NEAREST)
     return sample_nearest(p);
@@ -323,29 +349,12 @@ bool sample_step(vec3 p, uint uniform_id, vec3 view_eye) {
 
 // ---- space skipping -------------------------------------------------------------------------
 #ifdef SKIP
-// The brick code at sample k (position p).  Code 0 (no in-focus ID in the brick's footprint):
-// closes the open segment and returns the first k past the brick's exit (> k), counting the
-// samples jumped over.  Otherwise returns k itself, sets g_need_focus and the brick's single ID
-// in uniform_id (0 when it holds several).
-int skip_empty_brick(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
-    ivec3 bi = min(ivec3(floor(clamp(p, vec3(0.0), vec3(u_shape - 1)) / float(BRICK))), u_brick_grid - 1);
-    uint code = texelFetch(u_bricks, bi, 0).r;
-    if ((code & 1u) != 0u) {
-        uniform_id = code >> 2;
-        g_need_focus = (code & 2u) != 0u;
-        return k;
-    }
-    uniform_id = 0u;
-    end_segment();
-    // hierarchical skip: an invisible brick's code holds its chessboard distance d (in bricks)
-    // to the nearest visible brick, so the box of bricks bi ± (d − 1) is empty: jump to its exit.
-    // The box in p-space; boxes touching the grid's faces extend past them because
-    // clamp-to-edge maps those samples into the outer bricks
-    ivec3 reach = ivec3(max(int(code >> 2), 1) - 1);
-    ivec3 blo = bi - reach;
-    ivec3 bhi = bi + reach;
-    vec3 lo = mix(vec3(blo * BRICK), vec3(-1e9), lessThanEqual(blo, ivec3(0)));
-    vec3 hi = mix(vec3((bhi + 1) * BRICK), vec3(1e9), greaterThanEqual(bhi, u_brick_grid - 1));
+// The first sample past the exit of the box of grid units blo..bhi (each `size` voxels, `last`
+// the grid's last unit per axis), counting the samples jumped over.  Boxes touching the grid's
+// faces extend past them because clamp-to-edge maps those samples into the outer units.
+int jump_out_of(Ray r, ivec3 blo, ivec3 bhi, int size, ivec3 last, int k, int k_last) {
+    vec3 lo = mix(vec3(blo * size), vec3(-1e9), lessThanEqual(blo, ivec3(0)));
+    vec3 hi = mix(vec3((bhi + 1) * size), vec3(1e9), greaterThanEqual(bhi, last));
     vec3 te = max((lo - r.o) * r.inv_d, (hi - r.o) * r.inv_d);
     float t_exit = min(min(te.x, te.y), te.z);
     // conservative by 1e-3 steps: a sample right at the exit is evaluated, never skipped
@@ -353,6 +362,38 @@ int skip_empty_brick(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
     k_next = min(k_next, k_last + 1);
     g_n_skipped += uint(k_next - k);
     return k_next;
+}
+
+// The cell code at sample k (position p).  Code 0 (no in-focus ID in the cell's footprint), or
+// a visible cell whose half-size sub-cell at p holds none: closes the open segment and returns
+// the first k past the exit of the empty box (> k).  Otherwise returns k itself, sets
+// g_need_focus and the cell's single ID in uniform_id (0 when it holds several).
+int skip_empty_cells(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
+    vec3 q = clamp(p, vec3(0.0), vec3(u_shape - 1));
+    ivec3 bi = min(ivec3(floor(q / float(SKIP_CELL))), u_skip_grid - 1);
+    uint code = texelFetch(u_bricks, bi, 0).r;
+    uniform_id = 0u;
+    if ((code & 1u) != 0u) {
+#if SKIP_CELL > 1
+        // bits 24..31: which of the cell's 8 half-size sub-cells hold an in-focus ID (their own
+        // exact footprints), so rays pass a surface cell's empty half without sampling it
+        ivec3 si = ivec3(floor(q / float(SKIP_CELL / 2)));
+        ivec3 sb = si - 2 * bi;
+        if (((code >> 24) & (1u << uint(sb.x + 2 * sb.y + 4 * sb.z))) == 0u) {
+            end_segment();
+            ivec3 last = ivec3(floor(vec3(u_shape - 1) / float(SKIP_CELL / 2)));
+            return jump_out_of(r, si, si, SKIP_CELL / 2, last, k, k_last);
+        }
+#endif
+        uniform_id = (code >> 2) & 0xFFFFu;
+        g_need_focus = (code & 2u) != 0u;
+        return k;
+    }
+    end_segment();
+    // hierarchical skip: an invisible cell's code holds its chessboard distance d (in cells)
+    // to the nearest visible cell, so the box of cells bi ± (d − 1) is empty: jump to its exit
+    ivec3 reach = ivec3(max(int(code >> 2), 1) - 1);
+    return jump_out_of(r, bi - reach, bi + reach, SKIP_CELL, u_skip_grid - 1, k, k_last);
 }
 #endif
 
@@ -364,7 +405,7 @@ void march(Ray r, int k_first, int k_last) {
         vec3 p = r.o + (float(k) * u_step_mm) * r.d;
         uint uniform_id = 0u;
 #ifdef SKIP
-        int k_next = skip_empty_brick(r, p, k, k_last, uniform_id);
+        int k_next = skip_empty_cells(r, p, k, k_last, uniform_id);
         if (k_next != k) { k = k_next; continue; }
 #endif
         g_n_samples += 1u;

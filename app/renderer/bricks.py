@@ -197,31 +197,43 @@ def transfer_visible(ranges: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 _MAX_DISTANCE = (1 << 29) - 1
 
 
+@njit(cache=True, parallel=True)
+def _distance_codes(codes, dist, out):
+    """out = codes where visible (bit 0), else clip(dist, 1, _MAX_DISTANCE) << 2 (flat arrays)."""
+    for i in prange(len(codes)):
+        c = codes[i]
+        if c & 1:
+            out[i] = c
+        else:
+            d = min(max(dist[i], 1), _MAX_DISTANCE)
+            out[i] = np.uint32(d) << np.uint32(2)
+
+
 def with_empty_distance(codes: np.ndarray) -> np.ndarray:
-    """Codes for hierarchical skipping: each invisible brick (code 0) gets ``d << 2``, where
-    ``d`` ≥ 1 is the chessboard distance, in bricks, to the nearest visible brick (bit 0 set).
+    """Codes for hierarchical skipping: each invisible brick or cell (code 0) gets ``d << 2``,
+    where ``d`` ≥ 1 is the chessboard distance, in grid units, to the nearest visible one
+    (bit 0 set).
 
     Every brick closer than ``d`` is then invisible too, so a ray in that brick may jump to the
     exit of the (2d − 1)³-brick box around it instead of to the exit of the brick alone — the
     empty-space analogue of skipping at the coarsest pyramid level that is empty.  Visible codes
     are unchanged, so the pictures are unchanged (skipping stays exact).  A distance transform
-    of the brick grid (scipy), milliseconds: recomputed with every focus/alpha change, no
-    rebuild of the occupancy.
+    of the grid (scipy's chamfer ``distance_transform_cdt``, exact for the chessboard metric):
+    recomputed with every focus/alpha change, no rebuild of the occupancy.
     """
     from scipy import ndimage as ndi
 
-    codes = np.asarray(codes, np.uint32)
+    codes = np.ascontiguousarray(codes, np.uint32)
     visible = (codes & 1) != 0
     if visible.all():
-        return codes
+        return codes.copy()
     if not visible.any():
-        dist = np.full(codes.shape, max(codes.shape) + 1, np.int64)
+        dist = np.full(codes.shape, max(codes.shape) + 1, np.int32)
     else:
-        dist = ndi.distance_transform_cdt(~visible, metric="chessboard").astype(np.int64)
-    out = codes.copy()
-    empty = ~visible
-    out[empty] = (np.clip(dist[empty], 1, _MAX_DISTANCE).astype(np.uint32) << 2)
-    return out
+        dist = ndi.distance_transform_cdt(~visible, metric="chessboard")
+    out = np.empty(codes.size, np.uint32)
+    _distance_codes(codes.reshape(-1), np.ascontiguousarray(dist).reshape(-1), out)
+    return out.reshape(codes.shape)
 
 
 def _slow_axis(arr: np.ndarray) -> int:

@@ -86,11 +86,19 @@ class VolumeRenderer:
     (a full-frame integer readback; off by default for the window).
     """
 
-    def __init__(self, ctx, *, brick_size: int = 16):
+    def __init__(self, ctx, *, brick_size: int = 16, skip_cell: int | None = None):
         from tagcast.renderer.textures import VolumeTextures
 
         self.ctx = ctx
         self.brick_size = int(brick_size)
+        # empty-space skipping walks a finer grid of cells (tagcast.renderer.skip_cells); None:
+        # chosen per volume by skip_cell_size
+        if skip_cell is not None and (skip_cell < 1 or skip_cell & (skip_cell - 1) or self.brick_size % skip_cell):
+            raise TagcastError(f"skip_cell must be a power of two that divides the brick size "
+                               f"{self.brick_size}, got {skip_cell}")
+        self._skip_cell_request = skip_cell
+        self.skip_cell = None
+        self._cells = None
         self.textures = VolumeTextures(ctx)
         self.upload_counts = self.textures.upload_counts
         self.measure_samples = False
@@ -125,6 +133,7 @@ class VolumeRenderer:
         self._range = (lo, hi if hi > lo else lo + 1.0)
         self._default_tf = default_transfer_function_for(volume)
         self.textures.set_intensity(volume.data, *self._range)
+        self._set_skip_cell(volume.data.shape)
         self._intensity_ranges = None  # per-brick ranges: built on the first frame that needs them
         self._last_vis_key = None
         self.volume = volume
@@ -135,6 +144,7 @@ class VolumeRenderer:
         elif self.labels is not None and self.labels.ids.shape != volume.data.shape:
             self.labels = None
             self._occupancy = None
+            self._cells = None
 
     def set_labels(self, labels: LabelVolume, region: tuple[slice, slice, slice] | None = None) -> None:
         """Upload labels; with ``region`` only that (x, y, z) block of the ID texture is written.
@@ -157,8 +167,12 @@ class VolumeRenderer:
         self.textures.set_ids(ids, region if partial else None)
         if partial:
             self._occupancy.update(ids, region)
+            self._cells.update(ids, region)
         else:
+            from tagcast.renderer.skip_cells import SkipCells
+
             self._occupancy = BrickOccupancy(ids, self.brick_size, n_ids=labels.n_ids)
+            self._cells = SkipCells(ids, self.skip_cell, n_ids=labels.n_ids)
         self.labels = labels
         self._last_vis_key = None  # occupancy changed: recompute visibility next frame
         if not partial:
@@ -238,17 +252,37 @@ class VolumeRenderer:
             key = (tagged, None if focus is None else focus.tobytes(),
                    None if tf_vis is None else tf_vis.tobytes())
             if key != self._last_vis_key:
-                if tagged:
-                    codes = self._occupancy.codes(focus, tf_vis)
-                else:
-                    codes = tf_vis.astype(np.uint32)
                 from tagcast.renderer.bricks import with_empty_distance
 
-                self.textures.set_bricks(with_empty_distance(codes))
+                self.textures.set_bricks(with_empty_distance(self._skip_codes(tagged, focus, tf_vis)))
                 self._last_vis_key = key
         elif "bricks" not in self.textures.tex:
             self.textures.set_bricks(np.ones((1, 1, 1), np.uint32))
         return skip
+
+    def _set_skip_cell(self, shape) -> None:
+        from tagcast.renderer.skip_cells import skip_cell_size
+
+        cell = self._skip_cell_request or skip_cell_size(shape, self.brick_size)
+        if cell != self.skip_cell:
+            self.skip_cell = int(cell)
+            self._cells = None
+            self._last_vis_key = None
+
+    def _skip_codes(self, tagged: bool, focus, tf_vis) -> np.ndarray:
+        """Per-cell skip codes (before the distance coding): the visible IDs of each cell's
+        footprint, or the brick-level transfer-function visibility spread over the cells."""
+        from tagcast.renderer.skip_cells import bricks_to_cells, cell_grid, visible_codes
+
+        grid = cell_grid(self.volume.data.shape, self.skip_cell)
+        also = None if tf_vis is None else bricks_to_cells(tf_vis, self.brick_size, self.skip_cell, grid)
+        if not tagged:
+            return visible_codes(also)
+        if self._cells is None:
+            from tagcast.renderer.skip_cells import SkipCells
+
+            self._cells = SkipCells(self.labels.ids, self.skip_cell, n_ids=self.labels.n_ids)
+        return self._cells.codes(focus, also)
 
     def _brick_ranges(self):
         """Per-brick intensity ranges (a full pass over the volume), only for the baseline and
@@ -368,7 +402,7 @@ class VolumeRenderer:
             ("CONTEXT", settings.context and tagged),
             ("COST_VIEW", settings.cost_view),
             ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
-            ("BRICK", self.brick_size),
+            ("SKIP_CELL", self.skip_cell),
         ) + tuple(sorted(self._mode_defines.items()))
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
@@ -411,7 +445,7 @@ class VolumeRenderer:
         hi_box = np.asarray(settings.clip_max) * shape - 0.5
         values = {
             "u_shape": tuple(int(v) for v in shape),
-            "u_brick_grid": tuple(-(-int(n) // self.brick_size) for n in shape),
+            "u_skip_grid": tuple(-(-int(n) // self.skip_cell) for n in shape),
             "u_viewport": (0.0, 0.0, float(iw), float(ih)),
             "u_step_mm": step_mm,
             "u_step_rel": float(settings.step),

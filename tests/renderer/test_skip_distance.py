@@ -1,4 +1,4 @@
-"""Hierarchical empty-space skipping: distance-coded bricks, exact pictures, LUT edits."""
+"""Hierarchical empty-space skipping: distance-coded bricks and cells, exact pictures, LUT edits."""
 
 from __future__ import annotations
 
@@ -59,15 +59,19 @@ def test_skip_is_exact_and_hiding_updates_the_distances_without_a_rebuild(gl_ctx
                 assert np.array_equal(on, off), (az, mode)
                 if mode != "baseline":        # the shader reads the distance codes as empty
                     assert s_on.skipped_fraction > 0.5
-        codes = r.textures._last["bricks"]
-        assert (codes >> 2)[(codes & 1) == 0].max() >= 4           # far jumps are available
+        codes = r.textures._last["bricks"]                         # per skip cell
+        empty = (codes & 1) == 0
+        assert (codes[empty] >> 2).max() >= 4                      # far jumps are available
         lut.set_focus([int(labels.values[1])])                     # hide object 2
         cam = camera_for(vol, azimuth=37, elevation=25)
         on, _ = _frame(r, fbo, cam, lut, mode="membership", skip=True)
         off, _ = _frame(r, fbo, cam, lut, mode="membership", skip=False)
         assert np.array_equal(on, off)
         assert r._occupancy is occupancy                           # no rebuild, codes only
-        assert (r.textures._last["bricks"] >> 2).max() > (codes >> 2).max() - 1
+        after = r.textures._last["bricks"]
+        # hiding an object empties cells: distances can only grow, and some did
+        assert ((after & 1) == 0)[empty].all() and (after[empty] >> 2 >= codes[empty] >> 2).all()
+        assert ((after & 1) == 0).sum() > empty.sum()
     finally:
         fbo.release()
         r.release()

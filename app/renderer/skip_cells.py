@@ -1,0 +1,364 @@
+"""Fine empty-space skipping cells: exact per-cell ID sets and the per-cell skip codes (no GL).
+
+The 16³ bricks of :mod:`tagcast.renderer.bricks` are too coarse to skip by: a ray takes every
+sample inside a visible brick's footprint, so samples per frame were 33× (every object visible)
+and 67× (bone only) the samples that land in a visible object.  This module keeps the same
+information on a fine grid of ``C³`` voxel *cells* (C = 2 at 256³, a power of two chosen so the
+grid stays near 4 M cells; :func:`skip_cell_size`), and the shader walks the per-cell codes with
+distance-coded jumps (:func:`tagcast.renderer.bricks.with_empty_distance`): a ray in empty space
+leaves the whole empty box of cells around it in one jump and lands within one cell of a visible
+surface.
+
+Exact footprint.  The shader takes cell index ``floor(clamp(p, 0, n - 1) / C)`` of a sample at
+continuous voxel position ``p``; every sampling rule reads voxels ``floor(q)`` and
+``floor(q) + 1`` (clamped) of ``q = clamp(p, 0, n - 1)`` along each axis, and nearest reads
+``floor(p + 0.5)`` (clamped), which lies between them.  With C a power of two, ``q / C`` is exact
+in floating point, so a cell ``c`` can only ever read voxels ``[c·C, min((c + 1)·C, n - 1)]`` per
+axis: the cell plus one layer on its *upper* side (``C + 1`` voxels).  The bricks' extra lower
+layer is not needed here, which matters at C = 2 (3 voxels per axis instead of 4).
+
+Sub-cells.  A cell on an object's surface is visible, but usually only part of it is: the code of
+a visible cell also carries, in bits 24..31, which of its 8 half-size sub-cells hold an in-focus
+ID in their own exact footprints (``C/2 + 1`` voxels per axis), and the shader jumps over an empty
+sub-cell without sampling it.  So the visibility resolution is C/2 (one voxel at 256³) while the
+grid, its texture (4 bytes per cell) and its distance transform stay at C: on the shared chest CT
+(membership, 256², 4 views) samples taken fell from 32.7× / 67.0× the samples inside visible
+objects (16³ bricks) to 2.6× / 3.1× (every object / bone only).
+
+Storage.  Most cells hold one ID; ``single`` keeps it per cell (``MULTI`` where the footprint
+holds several), and the several-ID cells keep sorted ``(cell · 8 + sub-cell) · n_ids + id`` keys
+of their sub-cells' IDs (a cell's set is the union of its sub-cells').  A focus or alpha change
+turns these into one uint32 code per cell (:meth:`SkipCells.codes`, numba, the encoding of the
+brick codes plus the sub-cell bits: bit 0 visible, bit 1 holds an out-of-focus ID, bits 2..17
+the single focused ID) without touching the labels; a label edit recomputes only the cells its
+region reaches (:meth:`SkipCells.update`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from tagcast.errors import TagcastError
+
+#: ``single`` value of a cell whose footprint holds more than one ID
+MULTI = np.uint32(0xFFFFFFFF)
+#: the automatic cell size keeps the cell grid at about this many cells (update time, texture size)
+MAX_CELLS = 1 << 22
+
+
+def skip_cell_size(shape, brick: int = 16, max_cells: int = MAX_CELLS) -> int:
+    """The skipping cell size for a volume ``shape``: the smallest power of two ≥ 2 whose grid
+    has at most ``max_cells`` cells, capped by the largest power of two dividing ``brick`` (the
+    transfer-function visibility comes per brick and is spread over its cells).
+
+    >>> skip_cell_size((256, 256, 256)), skip_cell_size((512, 512, 512)), skip_cell_size((8, 8, 8), 4)
+    (2, 4, 2)
+    """
+    limit = int(brick) & -int(brick)  # largest power of two dividing brick
+    cell = 2
+    while cell < limit and np.prod([-(-int(n) // cell) for n in shape], dtype=np.int64) > max_cells:
+        cell *= 2
+    return max(1, min(cell, limit))
+
+
+def cell_grid(shape, cell: int) -> tuple[int, int, int]:
+    """Cells per axis (ceil division): cell index of voxel coordinate p is floor(p / cell)."""
+    return tuple(-(-int(n) // cell) for n in shape)  # type: ignore[return-value]
+
+
+@njit(cache=True)
+def _scan_box(ids, x0, x1, y0, y1, z0, z1, scratch):
+    """Sorted distinct IDs of voxels [x0, x1] × [y0, y1] × [z0, z1] (inclusive, clamped to the
+    volume) into scratch[:n]; returns n (0 for a box beyond the volume)."""
+    nx, ny, nz = ids.shape
+    n = 0
+    for i in range(x0, min(x1, nx - 1) + 1):
+        for j in range(y0, min(y1, ny - 1) + 1):
+            for k in range(z0, min(z1, nz - 1) + 1):
+                v = ids[i, j, k]
+                pos = n  # insertion into the small sorted list (a few IDs at most in practice)
+                found = False
+                for q in range(n):
+                    if scratch[q] == v:
+                        found = True
+                        break
+                    if scratch[q] > v:
+                        pos = q
+                        break
+                if found:
+                    continue
+                for q in range(n, pos, -1):
+                    scratch[q] = scratch[q - 1]
+                scratch[pos] = v
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def _scan_cell(ids, cell, cx, cy, cz, scratch):
+    """Sorted distinct IDs of cell (cx, cy, cz)'s footprint (voxels c·C .. (c + 1)·C per axis)."""
+    return _scan_box(ids, cx * cell, (cx + 1) * cell, cy * cell, (cy + 1) * cell,
+                     cz * cell, (cz + 1) * cell, scratch)
+
+
+@njit(cache=True)
+def _scan_sub(ids, cell, cx, cy, cz, s, scratch):
+    """Sorted distinct IDs of sub-cell s (bit 0: upper half in x, bit 1: y, bit 2: z) of cell
+    (cx, cy, cz): the half-size cell's own exact footprint, h = C / 2 voxels plus one upper
+    layer.  A 1-voxel cell has no halves: every s gives the cell's footprint."""
+    h = cell // 2
+    if h == 0:
+        return _scan_cell(ids, cell, cx, cy, cz, scratch)
+    x0 = cx * cell + (s & 1) * h
+    y0 = cy * cell + ((s >> 1) & 1) * h
+    z0 = cz * cell + ((s >> 2) & 1) * h
+    return _scan_box(ids, x0, x0 + h, y0, y0 + h, z0, z0 + h, scratch)
+
+
+@njit(cache=True, parallel=True)
+def _singles(ids, cell, lo, hi, grid, single, count):
+    """single[c] = the footprint's ID or MULTI, count[c] = number of distinct IDs, for the cells
+    of the box [lo, hi) (grid-shaped outputs)."""
+    size = (cell + 1) ** 3
+    for cx in prange(lo[0], hi[0]):
+        scratch = np.empty(size, np.int64)
+        for cy in range(lo[1], hi[1]):
+            for cz in range(lo[2], hi[2]):
+                n = _scan_cell(ids, cell, cx, cy, cz, scratch)
+                count[cx, cy, cz] = n
+                single[cx, cy, cz] = scratch[0] if n == 1 else 0xFFFFFFFF
+
+
+@njit(cache=True, parallel=True)
+def _sub_keys(ids, cell, grid, flat, offsets, n_ids, keys, counting):
+    """For each multi cell flat[m]: counting → offsets[m + 1] = number of (sub-cell, ID) pairs of
+    its 8 sub-cells; else keys[offsets[m]:offsets[m + 1]] = (flat[m] · 8 + s) · n_ids + id."""
+    size = (cell + 1) ** 3
+    for m in prange(len(flat)):
+        scratch = np.empty(size, np.int64)
+        f = flat[m]
+        cz = f % grid[2]
+        cy = (f // grid[2]) % grid[1]
+        cx = f // (grid[1] * grid[2])
+        total = 0
+        for s in range(8):
+            n = _scan_sub(ids, cell, cx, cy, cz, s, scratch)
+            if not counting:
+                for q in range(n):
+                    keys[offsets[m] + total + q] = (f * 8 + s) * n_ids + scratch[q]
+            total += n
+        if counting:
+            offsets[m + 1] = total
+
+
+_ALL_SUBS = np.uint32(0xFF << 24)
+
+
+@njit(cache=True, parallel=True)
+def _single_codes(single, focus, also, out):
+    """Codes of the single-ID cells (multi cells get 0 here): focused ID s → 1 | s << 2 with all
+    8 sub-cells visible; an unfocused non-zero ID made visible by ``also`` → 1 | 2; ID 0 → 1."""
+    nf = len(focus)
+    for c in prange(len(single)):
+        s = single[c]
+        code = np.uint32(0)
+        if s != 0xFFFFFFFF:
+            if s < nf and focus[s]:
+                code = np.uint32(1) | (np.uint32(s) << np.uint32(2)) | _ALL_SUBS
+            elif also[c]:
+                code = np.uint32(1) | (np.uint32(2) if s != 0 else np.uint32(0)) | _ALL_SUBS
+        out[c] = code
+
+
+@njit(cache=True)
+def _multi_codes(keys, n_ids, focus, also, out):
+    """Codes of the several-ID cells from their sorted sub-cell keys: bits 24..31 = the sub-cells
+    holding an in-focus ID (all 8 where ``also``), bit 0 if any, bit 1 if a non-zero ID is out
+    of focus."""
+    nf = len(focus)
+    m = 0
+    while m < len(keys):
+        c = keys[m] // (8 * n_ids)
+        mask = np.uint32(0xFF) if also[c] else np.uint32(0)
+        needs = False
+        while m < len(keys) and keys[m] // (8 * n_ids) == c:
+            sc = keys[m] // n_ids
+            i = keys[m] % n_ids
+            if i < nf and focus[i]:
+                mask |= np.uint32(1) << np.uint32(sc % 8)
+            elif i != 0:
+                needs = True
+            m += 1
+        if mask != 0:
+            out[c] = np.uint32(1) | (np.uint32(2) if needs else np.uint32(0)) | (mask << np.uint32(24))
+        else:
+            out[c] = np.uint32(0)
+
+
+def _c_order(ids: np.ndarray):
+    """(array to scan, transposed?): a Fortran-ordered (memory-mapped NIfTI) volume is scanned
+    as its C-ordered transpose — the footprint rule treats the axes alike."""
+    if ids.flags.f_contiguous and not ids.flags.c_contiguous:
+        return ids.T, True
+    return np.ascontiguousarray(ids), False
+
+
+class SkipCells:
+    """Per-cell ID sets of a label volume (exact sampling footprint), and the skip codes.
+
+    >>> ids = np.zeros((4, 2, 2), np.uint8); ids[3] = 5
+    >>> sc = SkipCells(ids, cell=2, n_ids=6)
+    >>> sc.cell_id_set(0, 0, 0), sc.cell_id_set(1, 0, 0)   # cell 0 reads voxels 0..2 only
+    ({0}, {0, 5})
+    >>> (sc.codes(np.array([False] * 5 + [True])).ravel() & 1).tolist()
+    [0, 1]
+    """
+
+    def __init__(self, ids: np.ndarray, cell: int, n_ids: int | None = None):
+        ids = np.asarray(ids)
+        if ids.ndim != 3:
+            raise TagcastError(f"skip cells need a 3D ID array, got shape {ids.shape}")
+        if cell < 1 or cell & (cell - 1):
+            raise TagcastError(f"the skip cell size must be a power of two, got {cell}")
+        self.cell = int(cell)
+        self.shape = tuple(ids.shape)
+        self.grid = cell_grid(self.shape, self.cell)
+        self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
+        self.single = np.empty(self.grid, np.uint32)
+        self.keys = np.zeros(0, np.int64)
+        self._scan(ids, (0, 0, 0), self.grid)
+
+    # ---- building -------------------------------------------------------------------------
+    def _scan(self, ids: np.ndarray, lo, hi) -> np.ndarray:
+        """(Re)compute the cells of box [lo, hi): ``single`` in place; returns the box's keys
+        and stores them (replacing the box's old keys)."""
+        from tagcast.model.volume import file_mapping, release_pages
+
+        arr, flipped = _c_order(ids)
+        grid = self.grid[::-1] if flipped else self.grid
+        lo = tuple(lo)[::-1] if flipped else tuple(lo)
+        hi = tuple(hi)[::-1] if flipped else tuple(hi)
+        single = np.empty(grid, np.uint32)
+        count = np.zeros(grid, np.uint16)
+        mapped = file_mapping(arr) is not None
+        # a memory-mapped volume is scanned a slab of cells at a time and its pages released
+        per_slab = max(1, (1 << 24) // max(1, arr[0].size) // self.cell) if mapped else grid[0]
+        g = np.array(grid, np.int64)
+        keys = []
+        for c0 in range(lo[0], hi[0], per_slab):
+            c1 = min(c0 + per_slab, hi[0])
+            box_lo, box_hi = np.array((c0, lo[1], lo[2]), np.int64), np.array((c1, hi[1], hi[2]), np.int64)
+            _singles(arr, self.cell, box_lo, box_hi, g, single, count)
+            sub = count[c0:c1, lo[1]:hi[1], lo[2]:hi[2]]
+            multi = np.argwhere(sub > 1)
+            if len(multi):
+                flat = np.ravel_multi_index(tuple((multi + box_lo).T), grid).astype(np.int64)
+                offsets = np.zeros(len(flat) + 1, np.int64)
+                _sub_keys(arr, self.cell, g, flat, offsets, self.n_ids, offsets[:0], True)
+                offsets = np.cumsum(offsets)
+                k = np.empty(int(offsets[-1]), np.int64)
+                _sub_keys(arr, self.cell, g, flat, offsets, self.n_ids, k, False)
+                keys.append(k)
+            if mapped:
+                release_pages(arr)
+        new = np.concatenate(keys) if keys else np.zeros(0, np.int64)
+        box = tuple(slice(a, b) for a, b in zip(lo, hi))
+        if flipped:  # back to the volume's axes: cell indices and the sub-cell bits both swap
+            sub, i = new // self.n_ids, new % self.n_ids
+            cz, cy, cx = np.unravel_index(sub // 8, grid)
+            s = sub % 8
+            s = ((s & 1) << 2) | (s & 2) | ((s >> 2) & 1)
+            cells = np.ravel_multi_index((cx, cy, cz), self.grid).astype(np.int64)
+            new = np.sort((cells * 8 + s) * self.n_ids + i)
+            self.single[box[::-1]] = single[box].T
+        else:
+            self.single[box] = single[box]
+        self._replace_keys(tuple(lo[::-1]) if flipped else lo, tuple(hi[::-1]) if flipped else hi, new)
+        return new
+
+    def _replace_keys(self, lo, hi, new: np.ndarray) -> None:
+        if len(self.keys):
+            cx, cy, cz = np.unravel_index(self.keys // (8 * self.n_ids), self.grid)
+            inside = ((cx >= lo[0]) & (cx < hi[0]) & (cy >= lo[1]) & (cy < hi[1])
+                      & (cz >= lo[2]) & (cz < hi[2]))
+            old = self.keys[~inside]
+        else:
+            old = self.keys
+        self.keys = np.sort(np.concatenate([old, new])) if len(old) else new
+
+    def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
+        """Recompute every cell whose footprint touches ``region`` (voxel slices) after an edit."""
+        if tuple(ids.shape) != self.shape:
+            raise TagcastError(f"skip cells: labels changed shape {self.shape} -> {tuple(ids.shape)}")
+        sub = np.asarray(ids[region])
+        n_new = int(sub.max()) + 1 if sub.size else 0
+        if n_new > self.n_ids:  # keys are sub-cell · n_ids + id: re-key with the larger n_ids
+            cells, i = self.keys // self.n_ids, self.keys % self.n_ids
+            self.n_ids = n_new
+            self.keys = cells * self.n_ids + i
+        lo, hi = [], []
+        for a, s in enumerate(region):
+            start, stop, _ = s.indices(self.shape[a])
+            # voxel v lies in the footprint of cells ceil(v / C) - 1 .. floor(v / C)
+            lo.append(max(start // self.cell - 1, 0))
+            hi.append(min((stop - 1) // self.cell + 1, self.grid[a]))
+        if all(h > l for l, h in zip(lo, hi)):
+            self._scan(ids, lo, hi)
+
+    # ---- per focus / alpha change ------------------------------------------------------------
+    def codes(self, focus: np.ndarray, also_visible: np.ndarray | None = None) -> np.ndarray:
+        """(cx, cy, cz) uint32 per-cell codes for the shader: 0 = nothing visible (skip); else
+        bit 0, bit 1 = an out-of-focus non-zero ID, bits 2..17 = the single focused ID (as
+        :meth:`tagcast.renderer.bricks.BrickOccupancy.codes`), bits 24..31 = the sub-cells
+        holding a visible ID.
+
+        ``focus`` is a bool per compact ID (``focus[0]`` ignored; IDs beyond it count as
+        unfocused); ``also_visible`` (bool per cell) marks cells visible for another reason —
+        the context transfer function.
+        """
+        f = np.zeros(max(self.n_ids, len(focus)), np.bool_)
+        f[:len(focus)] = np.asarray(focus, bool)
+        f[0] = False
+        n = self.single.size
+        also = (np.zeros(n, np.bool_) if also_visible is None
+                else np.ascontiguousarray(also_visible, np.bool_).reshape(-1))
+        out = np.empty(n, np.uint32)
+        _single_codes(self.single.reshape(-1), f, also, out)
+        _multi_codes(self.keys, np.int64(self.n_ids), f, also, out)
+        return out.reshape(self.grid)
+
+    def present_ids(self) -> np.ndarray:
+        """Sorted compact IDs present anywhere in the labels."""
+        s = self.single[self.single != MULTI]
+        return np.union1d(np.unique(s).astype(np.int64), np.unique(self.keys % self.n_ids))
+
+    def cell_id_set(self, cx: int, cy: int, cz: int, sub: int | None = None) -> set[int]:
+        """The compact IDs cell (cx, cy, cz)'s footprint holds, or its sub-cell ``sub``'s (bit 0
+        the upper half in x, bit 1 in y, bit 2 in z), for tests and debugging."""
+        s = int(self.single[cx, cy, cz])
+        if s != int(MULTI):
+            return {s}
+        flat = (cx * self.grid[1] + cy) * self.grid[2] + cz
+        sc = self.keys // self.n_ids
+        pick = (sc // 8 == flat) if sub is None else (sc == flat * 8 + sub)
+        return set((self.keys[pick] % self.n_ids).tolist())
+
+
+def visible_codes(visible: np.ndarray) -> np.ndarray:
+    """Skip codes of cells visible for a reason other than IDs (the baseline's transfer
+    function): 1 with every sub-cell visible where ``visible``, else 0."""
+    return np.where(np.asarray(visible, bool), np.uint32(1) | _ALL_SUBS, np.uint32(0)).astype(np.uint32)
+
+
+def bricks_to_cells(per_brick: np.ndarray, brick: int, cell: int, grid) -> np.ndarray:
+    """Spread a per-brick bool (e.g. transfer-function visibility) over the cell ``grid``: cell c
+    lies in brick ``c·cell // brick``, whose footprint holds the cell's, so the result stays
+    conservative (never False where a sample could be visible)."""
+    if brick % cell:
+        raise TagcastError(f"skip cells of {cell} voxels do not tile bricks of {brick}")
+    r = brick // cell
+    out = np.asarray(per_brick, bool)
+    for axis in range(3):
+        out = np.repeat(out, r, axis=axis)
+    return np.ascontiguousarray(out[:grid[0], :grid[1], :grid[2]])
