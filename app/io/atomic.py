@@ -6,6 +6,10 @@ temporary file is removed and an existing target is untouched.  An existing targ
 replaced with ``force=True`` (the CLI's ``--force``).  Files get the usual permissions (umask),
 not the 0600 that ``tempfile.mkstemp`` would leave.
 
+A folder (a mask folder: one file per object) is written the same way by
+:func:`atomic_write_folder`: filled under a hidden temporary name beside the target, then renamed
+onto it, so a reader never sees half of the masks.
+
 A process killed mid-write (SIGKILL, power loss) cannot remove its temporary file, so the name
 carries the writer's process id — ``.tagcast-p<pid>-<hex>-NAME`` — and every write removes the
 temporaries of its folder whose writer is gone (or that are older than a day).  Commands call
@@ -20,6 +24,7 @@ import io
 import os
 import re
 import secrets
+import shutil
 import time
 from pathlib import Path
 from typing import Callable
@@ -71,7 +76,10 @@ def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
             else:
                 stale = age > STALE_AGE_S or (int(pid) != os.getpid() and not _process_alive(int(pid)))
             if stale:
-                path.unlink()
+                if path.is_dir() and not path.is_symlink():   # a folder write's temporary
+                    shutil.rmtree(path)
+                else:
+                    path.unlink()
                 removed.append(path)
         except OSError:
             continue
@@ -104,6 +112,87 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
                else err.strerror or type(err).__name__)
         raise TagcastError(f"cannot write in {target.parent}{label}: {why}; choose another folder",
                            path=target) from None
+    return target
+
+
+def _probe_folder(target: Path, label: str) -> None:
+    """TagcastError unless a new entry can be made beside ``target``."""
+    probe = _temp_path(target)
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        why = ("the file system is read-only" if err.errno == errno.EROFS
+               else err.strerror or type(err).__name__)
+        raise TagcastError(f"cannot write in {target.parent}{label}: {why}; choose another folder",
+                           path=target) from None
+
+
+FOLDER_FILE_SUFFIXES = (".nii.gz", ".nii")   # what a folder replaced with force may hold
+
+
+def check_writable_folder(path, *, force: bool = False, what: str = "") -> Path:
+    """Refuse, before any work, a folder output that :func:`atomic_write_folder` could not write.
+
+    The parent folder must exist and take new entries; ``path`` must not be a file; an existing
+    folder is replaced only when it is empty, or with ``force`` when it holds nothing but mask
+    files (``.nii``/``.nii.gz``) — never a folder of other things (``-o ~/Desktop/ --force``
+    must not delete a desktop).  Returns the expanded path."""
+    target = Path(os.path.expanduser(str(path)).rstrip("/" + os.sep) or "/")
+    label = f" ({what})" if what else ""
+    if target.exists() and not target.is_dir():
+        raise TagcastError(f"exists and is not a folder{label}; give a folder name for the masks",
+                           path=target)
+    if not target.parent.is_dir():
+        raise TagcastError(f"the folder {target.parent} does not exist{label}; create it first",
+                           path=target)
+    if target.is_dir():
+        entries = sorted(os.listdir(target))
+        others = [n for n in entries if not n.lower().endswith(FOLDER_FILE_SUFFIXES)
+                  or (target / n).is_dir()]
+        if others:
+            raise TagcastError(f"already exists and holds {others[0]!r}, which is not a mask "
+                               f"file{label}; give a new folder name (an existing folder is "
+                               "only replaced when it holds nothing but .nii/.nii.gz masks)",
+                               path=target)
+        if entries and not force:
+            raise TagcastError(f"already exists{label}; use --force to replace its masks",
+                               path=target)
+    _probe_folder(target, label)
+    return target
+
+
+def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
+    """Call ``write(tmp_folder)`` to fill a new folder, then rename it onto ``path``.
+
+    An existing target (see :func:`check_writable_folder`) is moved aside, the new folder
+    renamed into place, then the old one removed: readers see the old masks or the new ones,
+    never a mix.  On failure the temporary folder is removed and the target is untouched."""
+    target = check_writable_folder(path, force=force)
+    remove_stale_temporaries(target.parent)
+    tmp = _temp_path(target)
+    old = None
+    try:
+        tmp.mkdir()
+        write(tmp)
+        if target.is_dir() and os.listdir(target):
+            old = _temp_path(target)
+            os.rename(target, old)
+        os.replace(tmp, target)      # onto a missing or empty folder: one rename
+    except BaseException as err:
+        if old is not None and not target.exists():
+            os.rename(old, target)   # put the old masks back
+            old = None
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, (KeyboardInterrupt, SystemExit)):
+            raise
+        reason = " ".join(str(err).split()) or type(err).__name__
+        raise TagcastError(f"could not write the folder ({reason}); nothing was written"
+                           + (" and the existing folder is unchanged" if target.exists() else ""),
+                           path=target) from err
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
     return target
 
 

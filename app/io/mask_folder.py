@@ -198,40 +198,44 @@ def mask_file_names(values, lut: LookupTable | None) -> dict[int, str]:
 
 
 def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None) -> Path:
-    """Write one binary ``<name>.nii.gz`` (uint8 0/1) per label value into ``folder``.
+    """Write one binary ``<name>.nii.gz`` (uint8 0/1) per object into the folder ``folder``.
 
-    The folder is created (its parent must exist); every target file is checked before the
-    first is written, and each is written atomically.  ``lut`` (else the labels' own
-    ``metadata["lut"]``) gives the names; labels without one are ``label_<value>``.
+    The masks are written into a temporary folder beside it, which is then renamed onto
+    ``folder`` (:func:`tagcast.io.atomic.atomic_write_folder`: readers never see half of the
+    masks; an existing folder of masks is replaced only with ``force``, one holding other
+    files never).  ``lut`` (else the labels' own ``metadata["lut"]``) gives the names; labels
+    without one are ``label_<value>``.  An object with no voxels gets an empty mask (as
+    TotalSegmentator writes them; the reader skips empty masks); the viewer's unused slots
+    (deleted objects) get none.
     """
     from tagcast.io import nifti
-    from tagcast.io.atomic import atomic_write
+    from tagcast.io.atomic import atomic_write_folder, check_writable_folder
 
-    target = Path(folder).expanduser()
-    if target.exists() and not target.is_dir():
-        raise TagcastError("exists and is not a folder; give a folder name for the masks", path=target)
-    if not target.parent.is_dir():
-        raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
+    target = check_writable_folder(folder, force=force)
+    values = mask_values(labels, target)
+    table = lut if lut is not None else labels.metadata.get("lut")
+    names = mask_file_names([v for _, v in values], table)
+
+    def write_masks(tmp: Path) -> None:
+        for compact, value in values:
+            mask = (labels.ids == compact).astype(np.uint8)
+            nifti.write(mask, labels.affine, tmp / names[value])
+
+    return atomic_write_folder(target, write_masks, force=force)
+
+
+def mask_values(labels, target) -> list[tuple[int, int]]:
+    """``[(compact ID, value), …]`` of the objects a mask folder of ``labels`` holds; one-line
+    errors for 2D labels and labels without objects (checked before anything is written)."""
     if labels.ids.ndim != 3:
         raise TagcastError("a mask folder holds 3D masks; these labels are 2D", path=target)
-    if labels.n_ids < 2:
+    unused = set(labels.metadata.get("unused_values", ()))
+    values = [(c, int(v)) for c, v in enumerate(labels.values.tolist())
+              if c and int(v) not in unused]
+    if not values:
         raise TagcastError("the labels hold no objects; a mask folder of no masks would not even "
                            "keep the grid: write .nii.gz or .seg.nrrd instead", path=target)
-    table = lut if lut is not None else labels.metadata.get("lut")
-    names = mask_file_names(labels.values[1:], table)
-    if not force:
-        clash = [n for n in names.values() if (target / n).exists()]
-        if clash:
-            raise TagcastError(f"{clash[0]} already exists in it; use --force to overwrite",
-                               path=target)
-    target.mkdir(exist_ok=True)
-    for compact, value in enumerate(labels.values.tolist()):
-        if compact == 0:
-            continue
-        mask = (labels.ids == compact).astype(np.uint8)
-        atomic_write(target / names[int(value)],
-                     lambda tmp, m=mask: nifti.write(m, labels.affine, tmp), force=force)
-    return target
+    return values
 
 
 def _fmt(shape) -> str:

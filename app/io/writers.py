@@ -52,6 +52,20 @@ def write_kind(path) -> str:
                        "folder of masks", path=path)
 
 
+def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[str, Path]:
+    """``(kind, expanded path)`` of a labels output, refused (TagcastError) before any work
+    when it could not be written: an unknown format, a missing or read-only folder, an existing
+    file without ``force``; for a mask folder (a name ending in ``/`` or an existing folder)
+    also one that holds other files (:func:`tagcast.io.atomic.check_writable_folder`).  Pass
+    the original name (with its ``/``) to :func:`write_labels` afterwards."""
+    from tagcast.io.atomic import check_writable, check_writable_folder
+
+    kind = write_kind(path)
+    if kind == "mask-folder":
+        return kind, check_writable_folder(path, force=force, what=what)
+    return kind, check_writable(path, force=force, what=what)
+
+
 def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) -> Path:
     """Write labels in their FILE values (``labels.original()``), smallest fitting integer dtype.
 

@@ -135,3 +135,60 @@ def test_2d_png_in_and_out_and_a_3d_name_refused_before_the_grow(tmp_path, capsy
     assert lab[20, 5] == 1 and lab[20, 30] == 0
     err = _error(capsys, argv + ["-o", str(tmp_path / "o.nii.gz")])
     assert "use a .png name" in err and "grown" not in capsys.readouterr().out
+
+
+# ---- a mask folder out: one NIfTI per object, what the mask-folder reader reads --------------
+def test_mask_folder_output_round_trips_through_the_reader(case, capsys):
+    from tagcast.io import load_labels, load_volume
+
+    tmp, img, seeds = case
+    ref = tmp / "ref.nii.gz"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(ref), "--lut", "totalseg"]) == 0
+    out = str(tmp / "masks") + "/"
+    assert main(["grow", img, "--seeds", seeds, "-o", out, "--lut", "totalseg"]) == 0
+    from tagcast.model.lut_presets import totalseg_names
+
+    names = totalseg_names()
+    files = sorted(p.name for p in (tmp / "masks").iterdir())
+    assert files == sorted(f"{names[v]}.nii.gz" for v in (3, 9))
+    assert not [p for p in tmp.iterdir() if p.name.startswith(".tagcast-")]   # no temporaries
+    back = load_labels(tmp / "masks", like=load_volume(img))
+    np.testing.assert_array_equal(back.original(), _read(ref))       # the same values, voxels
+    assert back.metadata["lut"].entry(3).name == names[3]
+
+
+def _no_grow(monkeypatch):
+    import tagcast.segmentation as seg
+
+    def fail(*a, **k):
+        raise AssertionError("the grow ran before the output was checked")
+
+    monkeypatch.setattr(seg, "grow_from_seeds", fail)
+
+
+def test_a_mask_folder_output_is_checked_before_the_grow(case, capsys, monkeypatch):
+    tmp, img, seeds = case
+    _no_grow(monkeypatch)
+    other = tmp / "desktop"
+    other.mkdir()
+    (other / "notes.txt").write_text("keep me")
+    assert main(["grow", img, "--seeds", seeds, "-o", str(other) + "/", "--force"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "notes.txt" in err and "not a mask file" in err
+    assert (other / "notes.txt").read_text() == "keep me"
+    assert main(["grow", img, "--seeds", seeds, "-o", str(tmp / "no" / "masks") + "/"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp / "masks").mkdir()
+    (tmp / "masks" / "old.nii.gz").write_bytes(b"")
+    assert main(["grow", img, "--seeds", seeds, "-o", str(tmp / "masks") + "/"]) == 2
+    assert "use --force" in capsys.readouterr().err
+
+
+def test_force_replaces_a_mask_folder_whole(case):
+    tmp, img, seeds = case
+    masks = tmp / "masks"
+    masks.mkdir()
+    (masks / "stale_structure.nii.gz").write_bytes(b"old")
+    assert main(["grow", img, "--seeds", seeds, "-o", str(masks) + "/", "--force"]) == 0
+    assert sorted(p.name for p in masks.iterdir()) == ["label_3.nii.gz", "label_9.nii.gz"]
+    assert not [p for p in tmp.iterdir() if p.name.startswith(".tagcast-")]

@@ -119,3 +119,24 @@ def test_existing_report_refused_before_any_output(tmp_path, capsys):
     assert main(["segment", str(src), "-o", str(out), "--report", str(rep)]) == 2
     assert "rep.json" in capsys.readouterr().err
     assert not out.exists() and rep.read_text() == "{}"
+
+
+def test_mask_folder_output_has_one_mask_per_object_and_reads_back(tmp_path, capsys):
+    from tagcast.io import load_labels, load_volume
+
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    ref = tmp_path / "seg.nii.gz"
+    assert main(["segment", str(src), "-o", str(ref), "--k", "3"]) == 0
+    out = tmp_path / "masks"
+    assert main(["segment", str(src), "-o", str(out) + "/", "--k", "3"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["label_1.nii.gz", "label_2.nii.gz"]
+    back = load_labels(out, like=load_volume(src))
+    import nibabel as nib
+    np.testing.assert_array_equal(back.original(), np.asarray(nib.load(str(ref)).dataobj))
+
+
+def test_a_report_inside_the_mask_folder_is_refused_before_work(tmp_path, capsys):
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    out = tmp_path / "masks"
+    assert main(["segment", str(src), "-o", str(out) + "/", "--report", str(out / "r.json")]) == 2
+    assert "inside the mask folder" in capsys.readouterr().err and not out.exists()

@@ -164,3 +164,37 @@ def test_the_labels_must_lie_on_the_volume_grid(tmp_path):
 def test_a_folder_without_masks_is_still_a_dicom_folder(tmp_path):
     (tmp_path / "notes.txt").write_text("x")
     assert detect_format(tmp_path) == "dicom-folder"
+
+
+def test_a_failed_folder_write_leaves_the_old_masks_and_no_temporary(tmp_path, monkeypatch):
+    from tagcast.io import nifti
+
+    folder = _totalseg_folder(tmp_path)
+    labels = load_labels(folder)
+    out = tmp_path / "out"
+    write_labels(labels, str(out) + "/")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = []
+
+    def fail_second(data, affine, path):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(data, affine, path)
+
+    real = nifti.write
+    monkeypatch.setattr(nifti, "write", fail_second)
+    with pytest.raises(TagcastError, match="No space left.*existing folder is unchanged"):
+        write_labels(labels, str(out) + "/", force=True)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tagcast-")]
+
+
+def test_a_dead_writers_temporary_folder_is_removed_by_the_next_write(tmp_path):
+    folder = _totalseg_folder(tmp_path)
+    labels = load_labels(folder)
+    stale = tmp_path / ".tagcast-p999999999-0123abcd-out"      # no such process
+    stale.mkdir()
+    (stale / "liver.nii.gz").write_bytes(b"half")
+    write_labels(labels, str(tmp_path / "out") + "/")
+    assert not stale.exists() and (tmp_path / "out" / "liver.nii.gz").exists()

@@ -4,11 +4,14 @@ Reads IMAGE with ``tagcast.io.load_volume`` and SEEDS (and ``--labels`` / ``--ma
 ``load_labels`` on IMAGE's grid (another grid is a one-line error), runs
 :func:`tagcast.segmentation.grow_from_seeds` and writes the labels atomically with
 ``write_labels``: NIfTI, NRRD, ``.seg.nrrd`` (names and colours from ``--lut`` or from the
-``--labels`` file), MetaImage, or PNG for a 2D image.  Every path is checked before the grow.
+``--labels`` file), MetaImage, a mask folder (``OUT/``: one NIfTI per object, named from the
+LUT, as the mask-folder reader reads it), or PNG for a 2D image.  Every path is checked before
+the grow.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -26,7 +29,8 @@ def register(sub) -> None:
     p.add_argument("--seeds", metavar="SEEDS", required=True,
                    help="painted seeds on IMAGE's grid (any label file tagcast reads)")
     p.add_argument("-o", "--output", metavar="OUT", required=True,
-                   help="labels to write: .nii.gz/.nii, .nrrd, .seg.nrrd, .mha (or .png for 2D)")
+                   help="labels to write: .nii.gz/.nii, .nrrd, .seg.nrrd, .mha, a folder name "
+                   "ending in / for one NIfTI mask per object (or .png for 2D)")
     p.add_argument("--background", type=int, metavar="V",
                    help="the seed value that marks background; it becomes 0")
     p.add_argument("--labels", metavar="EXISTING", help="existing labels on the same grid: "
@@ -71,13 +75,12 @@ def run(args) -> int:
     import numpy as np
     import tagcast.segmentation as seg
     from tagcast import io as tio
-    from tagcast.io.writers import write_kind
+    from tagcast.io.writers import check_labels_output
     from tagcast.model.labels import labels_from_array
 
-    out = Path(args.output).expanduser()
-    kind = write_kind(out)  # an unknown output format is an error before any work
-    if out.exists() and not args.force:
-        raise TagcastError("already exists; use --force to overwrite it", path=out)
+    # OUT is checked before any work: format, folder, permissions, an existing file or folder
+    kind, out = check_labels_output(args.output, force=args.force)
+    out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
     for name in ("image", "seeds", "labels", "mask", "lut"):
         value = getattr(args, name)
         if value is not None and Path(value).expanduser().resolve() == out.resolve():
@@ -120,7 +123,7 @@ def run(args) -> int:
 
     lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
                            metadata={"source": f"tagcast grow ({args.method})"})
-    written = tio.write_labels(lv, out, force=args.force, lut=lut)
+    written = tio.write_labels(lv, out_name, force=args.force, lut=lut)
     values, counts = np.unique(result[result != 0], return_counts=True)
     noun = "object" if len(values) == 1 else "objects"
     print(f"{written}: {len(values)} {noun} grown from the seeds ({args.method})")

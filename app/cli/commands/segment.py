@@ -1,14 +1,17 @@
 """`tagcast segment IN -o OUT` — the paper's hybrid segmentation from the command line.
 
 Reads any volume or 2D image ``tagcast.io.load_volume`` reads, runs :func:`segmentation.segment`,
-writes the object IDs atomically with ``tagcast.io.write_labels`` (NIfTI/NRRD for 3D, a PNG of
-labels for 2D; an existing OUT is kept unless ``--force``).  Beside a 2D OUT it also writes
+writes the object IDs atomically with ``tagcast.io.write_labels`` (NIfTI/NRRD/``.seg.nrrd``/
+MetaImage or a mask folder — ``OUT/``, one NIfTI per object — for 3D, a PNG of labels for 2D;
+an existing OUT is kept unless ``--force``).  Beside a 2D OUT it also writes
 ``<stem>_overlay.png``: the label colours blended over the image.  Progress goes to stderr:
 a live ``phase  NN%`` line on a terminal, one line per finished phase otherwise.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -23,7 +26,8 @@ def register(sub) -> None:
     p.add_argument("input", metavar="IN", help="volume (NIfTI, NRRD, DICOM, TIFF, .npy) or 2D "
                    "image (PNG, JPEG)")
     p.add_argument("-o", "--output", metavar="OUT", required=True,
-                   help="labels to write: .nii.gz/.nii/.nrrd for 3D, .png for 2D")
+                   help="labels to write: .nii.gz/.nii/.nrrd/.seg.nrrd/.mha for 3D, or a folder "
+                   "name ending in / for one NIfTI mask per object; .png for 2D")
     p.add_argument("--k", type=int, default=5, metavar="K",
                    help="number of intensity clusters including the background (default 5; "
                    "0 = let the self-organising map propose k)")
@@ -102,7 +106,10 @@ def _write_all(writes) -> None:
         except TagcastError as err:
             for done in created:
                 try:
-                    done.unlink()
+                    if done.is_dir():            # a mask folder
+                        shutil.rmtree(done)
+                    else:
+                        done.unlink()
                 except OSError:
                     pass
             note = f" (removed {', '.join(str(c) for c in created)})" if created else ""
@@ -123,14 +130,16 @@ def run(args) -> int:
     import tagcast.segmentation as seg
 
     from tagcast.io.atomic import check_writable
-    from tagcast.io.writers import write_kind
+    from tagcast.io.writers import check_labels_output
 
     # every output is checked before any work: a bad path fails now, not after segmenting
-    out = Path(args.output).expanduser()
-    write_kind(out)
-    check_writable(out, force=args.force)
+    kind, out = check_labels_output(args.output, force=args.force)
+    out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
     rpath = None
     if args.report:
+        if kind == "mask-folder" and Path(args.report).expanduser().resolve().parent == out.resolve():
+            raise TagcastError("--report is inside the mask folder OUT, which holds masks only; "
+                               "write the report beside it", path=args.report)
         rpath = check_writable(args.report, force=args.force, what="the --report file")
         if rpath.resolve() == out.resolve():
             raise TagcastError("--report names the labels output; give the report its own file",
@@ -172,7 +181,7 @@ def run(args) -> int:
                            metadata={"source": "tagcast segment"})
     # all outputs or none: build everything first, then write; a failed write removes the
     # outputs this run already created
-    writes = [(out, lambda: tio.write_labels(lv, out, force=args.force))]
+    writes = [(out, lambda: tio.write_labels(lv, out_name, force=args.force))]
     if overlay is not None:
         rgb = Volume(data=overlay_rgb(vol.data, res.labels), spacing=vol.spacing,
                      affine=vol.affine, source_orientation="")
