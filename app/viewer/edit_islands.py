@@ -2,8 +2,9 @@
 keep or remove the piece under a click — each one undo step of the object's box.
 
 Finding the pieces (scipy's connected-component labelling of the object's bounding box) is the
-long part; in volumes of :data:`BACKGROUND_VOXELS` or more it runs on a thread with Cancel and
-:func:`poll_islands` (every frame) applies the result, unless the labels changed meanwhile.
+long part; in volumes of :data:`BACKGROUND_VOXELS` or more it runs on a thread with progress and
+Cancel — the buttons and the click alike — and :func:`poll_islands` (every frame) applies the
+result, unless the labels changed meanwhile.
 """
 
 from __future__ import annotations
@@ -19,7 +20,12 @@ from tagcast.viewer.edit_history import has_object
 from tagcast.viewer.editing import add_value, editor, lut_row
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
-BACKGROUND_VOXELS = 8_000_000   # volumes this big find pieces on a thread (256³: 0.3-0.7 s CPU)
+# Volumes this big find the pieces on a thread.  Measured on the UI thread (2 shared cores, load
+# ~4.6; /tmp-free script in the editor's report): the worst case — one object over the whole
+# box, broken into ~10⁵ pieces — took 0.39-0.51 s CPU at 199³ (just under the old 8 M
+# threshold: a visible freeze) and 0.03-0.06 s at 100³; so 1 M voxels (100³) and up go to the
+# background, what stays on the UI thread takes at most ~0.06 s.
+BACKGROUND_VOXELS = 1_000_000
 
 
 def split_islands(state: ViewerState, value: int, *, background: bool | None = None):
@@ -44,8 +50,6 @@ def islands_op(state: ViewerState, op: str, value: int, *, background: bool | No
     labelling) is the long part: in volumes of ``BACKGROUND_VOXELS`` or more (or with
     ``background=True``) it runs on a thread with Cancel, and :func:`poll_islands` applies the
     result if the labels did not change meanwhile; otherwise it happens here and now."""
-    from tagcast.viewer.grow_preview import GrowJob
-
     if op not in ISLAND_OPS:
         raise TagcastError(f"unknown islands operation {op!r}; use one of {', '.join(ISLAND_OPS)}")
     value = label_value(value)
@@ -59,13 +63,18 @@ def islands_op(state: ViewerState, op: str, value: int, *, background: bool | No
         background = int(lab.ids.size) >= BACKGROUND_VOXELS
     if not background:
         return _apply_islands(state, op, value, le.islands(lab.ids, c, connectivity=conn))
+    return _start(state, op, value, lab, c, conn)
+
+
+def _start(state: ViewerState, op: str, value: int, lab, c: int, conn: int, ijk=None):
+    from tagcast.viewer.grow_preview import GrowJob
 
     def run(progress, cancel):
         progress(0.05)
         return le.islands(lab.ids, c, connectivity=conn)
 
     job = GrowJob(run).start()
-    ed.islands_job = (job, op, value, lab, state.labels_revision)
+    state.editor.islands_job = (job, op, value, lab, state.labels_revision, ijk)
     state.status = f"finding the pieces of {value}..."
     return job
 
@@ -75,7 +84,7 @@ def poll_islands(state: ViewerState) -> bool:
     ed = state.editor
     if ed is None or ed.islands_job is None or not ed.islands_job[0].done:
         return False
-    job, op, value, lab, revision = ed.islands_job
+    job, op, value, lab, revision, ijk = ed.islands_job
     ed.islands_job = None
     if job.stopped:
         state.status = "islands cancelled"
@@ -83,6 +92,9 @@ def poll_islands(state: ViewerState) -> bool:
         state.error = job.error
     elif state.labels is not lab or state.labels_revision != revision:
         state.status = "islands result dropped: the labels changed while it ran"
+    elif ijk is not None:
+        _apply_click(state, op, value, ijk, job.result)
+        return True
     else:
         _apply_islands(state, op, value, job.result)
         return True
@@ -117,17 +129,46 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     return [(v, n) for v, (_, n) in zip(new_values, made)]
 
 
-def island_click(state: ViewerState, ijk) -> bool:
-    """The islands tool's click: keep (or remove) the piece under voxel ``ijk``."""
+def island_click(state: ViewerState, ijk, *, background: bool | None = None):
+    """The islands tool's click: keep (or remove) the piece under voxel ``ijk``.  Returns
+    whether it changed the labels, or the job when it runs in the background (volumes of
+    ``BACKGROUND_VOXELS`` or more, as the buttons)."""
     ed = editor(state)
     lab = state.labels
-    if lab is None or not int(lab.ids[tuple(int(v) for v in ijk)]):
+    ijk = tuple(int(v) for v in ijk)
+    if lab is None or not int(lab.ids[ijk]):
         state.status = "no object under the click"
         return False
-    fn = le.keep_island_at if ed.island_click == "keep" else le.remove_island_at
+    value = int(lab.values[int(lab.ids[ijk])])
+    lab, ed = _object_labels(state, value)
+    if ed.islands_job is not None and ed.islands_job[0].running:
+        raise TagcastError("an islands operation is still running; wait for it or cancel it")
+    c = lab.compact_of(value)
+    if background is None:
+        background = int(lab.ids.size) >= BACKGROUND_VOXELS
+    if background:
+        return _start(state, f"click_{ed.island_click}", value, lab, c, ed.connectivity, ijk)
+    return _apply_click(state, f"click_{ed.island_click}", value, ijk,
+                        le.islands(lab.ids, c, connectivity=ed.connectivity))
+
+
+def _apply_click(state: ViewerState, op: str, value: int, ijk, found) -> bool:
+    """Keep (``click_keep``) or remove (``click_remove``) the piece of ``found`` under ``ijk``."""
+    lab = state.labels
+    c = lab.compact_of(value)
+    box, pieces, _ = found
+    local = tuple(i - s.start for i, s in zip(ijk, box))
+    piece = pieces == pieces[local]
+    before = lab.ids[box].copy()
+    if op == "click_keep":
+        lab.ids[box][(before == c) & ~piece] = 0
+    else:
+        lab.ids[box][piece] = 0
     pending = _Pending(state)
-    pending.add(fn(lab.ids, ijk, connectivity=ed.connectivity))
-    return pending.commit(f"{ed.island_click} the piece at {tuple(int(v) for v in ijk)}") is not None
+    if not np.array_equal(before, lab.ids[box]):
+        pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
+    what = op.split("_", 1)[1]
+    return pending.commit(f"{what} the piece at {ijk}") is not None
 
 
 def _object_labels(state: ViewerState, value: int):

@@ -67,7 +67,7 @@ class EditorState:
     job: object = None                # grow_preview.GrowJob
     grower: object = None             # the incremental SeedGrower of this volume
     grower_key: object = None
-    islands_job: tuple | None = None  # (job, op, value, labels, labels_revision) while it runs
+    islands_job: tuple | None = None  # (job, op, value, labels, labels_revision, click ijk | None)
     volume_key: object = None         # id of the volume the layers belong to
     _stroke: dict | None = None
     _last: tuple | None = None        # last dab voxel of the open stroke
