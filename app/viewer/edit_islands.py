@@ -20,11 +20,11 @@ from tagcast.viewer.edit_history import has_object
 from tagcast.viewer.editing import add_value, editor, lut_row
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
-# Volumes this big find the pieces on a thread.  Measured on the UI thread (2 shared cores, load
-# ~4.6; /tmp-free script in the editor's report): the worst case — one object over the whole
-# box, broken into ~10⁵ pieces — took 0.39-0.51 s CPU at 199³ (just under the old 8 M
-# threshold: a visible freeze) and 0.03-0.06 s at 100³; so 1 M voxels (100³) and up go to the
-# background, what stays on the UI thread takes at most ~0.06 s.
+# Volumes this big find the pieces on a thread.  `python3 -m benchmarks.islands_ui_bench`
+# (2 shared cores, load ~4.7): the worst case — one object over the whole box in ~10^5
+# pieces — keeps the UI thread 0.33-0.49 s CPU at 199³ (just under the old 8 M threshold: a
+# visible freeze) and 0.03-0.09 s at 99³; so from 1 M voxels (100³) on every operation goes to
+# the background, and what stays on the UI thread takes at most ~0.1 s.
 BACKGROUND_VOXELS = 1_000_000
 
 

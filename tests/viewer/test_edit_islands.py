@@ -79,3 +79,11 @@ def test_a_click_waits_for_the_grow_preview(state):
     assert job.wait(10) and grow_preview.poll(state)
     with pytest.raises(Exception, match="grow preview first"):
         edit_islands.island_click(state, (30, 30, 24))
+
+
+def test_islands_ui_bench_runs(capsys):
+    from benchmarks.islands_ui_bench import main
+
+    assert main(["--sizes", "12"]) == 0
+    out = capsys.readouterr().out
+    assert "12" in out and "UI thread" in out and out.count("/") >= 10
