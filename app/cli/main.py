@@ -51,8 +51,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    from tagcast.io.progress import StderrProgress, reporting
+
     try:
-        return int(args.func(args) or 0)
+        with reporting(StderrProgress()):   # a compressed file read for over a second says how far
+            return int(args.func(args) or 0)
     except TagcastError as err:
         if debug:
             raise

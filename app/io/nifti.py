@@ -27,9 +27,16 @@ def read(path: Path) -> RawImage:
     """
     import nibabel as nib
 
+    from tagcast.io.progress import current_hook
+
     compressed = _is_gzip(path)
+    hook = current_hook() if compressed else None
+    stream = None
     with wrap_read_errors(path, "NIfTI"):
-        img = nib.load(str(path), mmap=False if compressed else "c")
+        if hook is not None:   # decompressed once, through a reader that reports progress
+            stream, img = _open_gzip_with_progress(path, hook)
+        else:
+            img = nib.load(str(path), mmap=False if compressed else "c")
         if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
             raise TagcastError(f"nibabel read this as {type(img).__name__}, not NIfTI", path=path)
         header = img.header
@@ -39,7 +46,14 @@ def read(path: Path) -> RawImage:
         size = path.stat().st_size
         offset = int(header.get_data_offset())
         check_claimed_size(path, nbytes, size if compressed else size - offset, compressed=compressed)
-        data = np.asanyarray(img.dataobj)
+        try:
+            data = np.asanyarray(img.dataobj)
+            if stream is not None:
+                stream[1].finish()
+        finally:
+            if stream is not None:   # the gzip stream, then the file under it
+                stream[0].close()
+                stream[1].close()
         affine = np.array(img.affine, dtype=float)
         space_unit = header.get_xyzt_units()[0]
         qcode, scode = int(header["qform_code"]), int(header["sform_code"])
@@ -71,6 +85,30 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
     img.set_sform(img.affine, code=1)
     img.set_qform(img.affine, code=1)
     nib.save(img, str(tmp_path))
+
+
+def _open_gzip_with_progress(path: Path, hook):
+    """``((gzip file, progress reader), image)``: a .nii.gz opened by nibabel from a gzip stream
+    over a :class:`~tagcast.io.progress.ProgressReader`, so reading the voxels reports how much
+    of the compressed file is consumed."""
+    import gzip
+
+    import nibabel as nib
+
+    from tagcast.io.progress import ProgressReader
+
+    raw = ProgressReader(open(path, "rb"), path, hook)
+    gz = gzip.GzipFile(fileobj=raw, mode="rb")
+    try:
+        head = gz.read(4)
+        gz.seek(0)
+        sizeof_hdr = {int.from_bytes(head, "little"), int.from_bytes(head, "big")}
+        klass = nib.Nifti2Image if 540 in sizeof_hdr else nib.Nifti1Image
+        return (gz, raw), klass.from_stream(gz)
+    except BaseException:
+        gz.close()
+        raw.close()
+        raise
 
 
 def _is_gzip(path: Path) -> bool:

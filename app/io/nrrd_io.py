@@ -30,10 +30,23 @@ def read(path: Path) -> RawImage:
     import nrrd
     import nrrd.reader
 
+    from tagcast.io.progress import ProgressReader, current_hook
+
     with wrap_read_errors(path, "NRRD"):
         header = nrrd.read_header(str(path))
         _check_size(path, header, nrrd.reader)
-        data, header = nrrd.read(str(path), index_order="F")
+        hook = current_hook()
+        compressed = str(header.get("encoding", "")).lower() in ("gzip", "gz", "bzip2", "bz2")
+        if hook is not None and compressed and "data file" not in header and "datafile" not in header:
+            # attached compressed data: decompressed chunk by chunk through a progress reader
+            import io
+
+            with ProgressReader(open(path, "rb"), path, hook) as raw, io.BufferedReader(raw, 1 << 16) as fh:
+                header = nrrd.read_header(fh)
+                data = nrrd.read_data(header, fh, str(path), index_order="F")
+                raw.finish()
+        else:
+            data, header = nrrd.read(str(path), index_order="F")
     data, directions = _spatial_axes(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, data.ndim)
     if data.ndim == 2:

@@ -24,6 +24,26 @@ _UNIT_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "m": 1
 _PAGE_AXES = "ZQITC"  # any single one of these beside Y and X is taken as the slice axis
 
 
+def _read_series(path: Path, series) -> np.ndarray:
+    """The series read into memory; a stack of whole pages page by page, reporting progress
+    (and honouring Cancel) to the hook of :mod:`tagcast.io.progress` when one is set."""
+    from tagcast.io.progress import current_hook
+
+    hook = current_hook()
+    pages = list(series.pages) if hook is not None else []
+    shape = tuple(series.shape)
+    if (hook is None or len(shape) < 3 or len(pages) != shape[0] or len(pages) < 2
+            or any(p is None or tuple(p.shape) != shape[1:] for p in pages)):
+        return series.asarray()
+    out = np.empty(shape, series.dtype)
+    total = len(pages)
+    hook(str(path), 0, total)
+    for i, page in enumerate(pages):
+        out[i] = page.asarray()
+        hook(str(path), i + 1, total)
+    return out
+
+
 def read(path: Path) -> RawImage:
     """Read a TIFF: 3D stacks → (x, y, z) volume; single pages → 2D image."""
     import tifffile
@@ -35,7 +55,7 @@ def read(path: Path) -> RawImage:
             series = tf.series[0]
             axes = series.axes
             mappable = series.dataoffset is not None and len(series.shape) >= 3
-            data = None if mappable else series.asarray()
+            data = None if mappable else _read_series(path, series)
             ij = tf.imagej_metadata or {}
             page = tf.pages[0]
             xy = _xy_spacing(page, ij)

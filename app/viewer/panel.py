@@ -97,7 +97,8 @@ class Panel:
         """Whether background work (a segmentation run) is going on: the window keeps drawing."""
         job = self.tabs["Segment"].job
         edit = self.tabs.get("Edit")
-        return (job is not None and job.running) or (edit is not None and edit.busy())
+        return ((job is not None and job.running) or (edit is not None and edit.busy())
+                or self.tabs["File"].busy())
 
     # ---- the panel ---------------------------------------------------------------------------
     def draw(self, st: ViewerState, frame, rect) -> None:
@@ -232,8 +233,10 @@ class Panel:
         path = res[0] if isinstance(res, list) and res else (res if isinstance(res, str) else "")
         if not path:
             return
-        fn = {"volume": actions.open_volume, "labels": actions.open_labels,
-              "lut": actions.load_lut_file, "tf": actions.load_tf_file}.get(purpose)
+        if purpose in ("volume", "labels"):   # read in the background, with progress and Cancel
+            self.tabs["File"].open(st, purpose, path)
+            return
+        fn = {"lut": actions.load_lut_file, "tf": actions.load_tf_file}.get(purpose)
         if fn is not None:
             actions.report(st, fn, path)
         elif purpose == "save_lut":

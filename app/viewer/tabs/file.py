@@ -9,25 +9,88 @@ from tagcast.model.state import ViewerState
 
 
 class FileTab(Tab):
-    """The File tab: open a volume or labels by path or file dialog, what is open, recent files."""
+    """The File tab: open a volume or labels by path or file dialog, what is open, recent files.
+
+    Opening reads the file in the background (:mod:`tagcast.viewer.loading`): a progress bar
+    and Cancel while it reads; the scene changes only when the file is read and checked.
+    """
 
     name = "File"
     recent_shown: list = []   # (path, name shown) of the last drawn recent-files list
+    #: a file read within this many seconds is shown at once, without a progress bar flashing
+    QUICK_S = 0.25
+
+    def __init__(self, panel):
+        super().__init__(panel)
+        self.job = None            # LoadJob being read (or finished, not yet applied)
+        self.cancel_requested = False
+
+    def busy(self) -> bool:
+        """A file is being read (the window keeps drawing for its progress bar)."""
+        return self.job is not None and self.job.running
+
+    def open(self, st: ViewerState, kind: str, path: str) -> None:
+        """Start reading ``path`` as the volume or the labels; applied by :meth:`poll`."""
+        from tagcast.viewer.loading import start_load
+
+        if self.busy():
+            return
+        job = actions.report(st, start_load, kind, path)
+        if job is None:
+            return
+        self.job, self.cancel_requested = job, False
+        job.wait(self.QUICK_S)
+        self.poll(st)
+
+    def cancel(self, st: ViewerState) -> None:
+        """Stop the read: its result is never applied, the open scene stays."""
+        if self.job is not None and not self.cancel_requested:
+            self.job.cancel()
+            self.cancel_requested = True
+            st.status = f"open {os.path.basename(self.job.path)} cancelled"
+
+    def wait(self, st: ViewerState, timeout: float | None = None) -> bool:
+        """Wait for the read to finish and apply it (scripts and tests); True when done."""
+        if self.job is not None:
+            self.job.wait(timeout)
+        self.poll(st)
+        return self.job is None
+
+    def poll(self, st: ViewerState) -> None:
+        from tagcast.viewer.loading import apply_loaded
+
+        job = self.job
+        if job is None or not job.done:
+            return
+        self.job = None
+        if not self.cancel_requested:
+            apply_loaded(st, job)
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
+        busy = self.busy()
         for kind, label in (("volume", "Open volume"), ("labels", "Open labels")):
             imgui.set_next_item_width(-130)
             _, self.panel.paths[kind] = imgui.input_text(f"##{kind}path", self.panel.paths[kind])
             self._rect(imgui, f"{kind}_path")
             imgui.same_line()
+            imgui.begin_disabled(busy)
             if imgui.button(label, imgui.ImVec2(-1, 0)):
                 if self.panel.paths[kind]:
-                    fn = actions.open_volume if kind == "volume" else actions.open_labels
-                    actions.report(st, fn, self.panel.paths[kind])
+                    self.open(st, kind, self.panel.paths[kind])
                 else:
                     self.panel.open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.mha *.mhd "
                                                     "*.npy *.npz *.tif *.tiff *.dcm", "All files", "*"])
+            imgui.end_disabled()
             self._rect(imgui, f"open_{kind}")
+        if self.job is not None and self.busy():
+            imgui.progress_bar(self.job.fraction, imgui.ImVec2(-90, 0), self.job.label)
+            self._rect(imgui, "open_progress")
+            imgui.same_line()
+            imgui.begin_disabled(self.cancel_requested)
+            if imgui.button("Cancel##open", imgui.ImVec2(-1, 0)):
+                self.cancel(st)
+            imgui.end_disabled()
+            self._rect(imgui, "open_cancel")
         imgui.text_disabled("empty path: a file dialog; or drop files on the window")
         if st.volume is not None:
             v = st.volume

@@ -1,0 +1,96 @@
+"""Opening a file from the panel in the background: progress, Cancel, the old scene kept.
+
+:class:`LoadJob` reads a volume or labels on a :class:`~tagcast.viewer.jobs.BackgroundJob`
+thread with a :mod:`tagcast.io.progress` hook: the panel shows how much of the file is read, and
+Cancel makes the hook raise :class:`~tagcast.io.progress.Cancelled` at the reader's next chunk.
+Nothing touches the viewer's state until :func:`apply_loaded` runs on the UI thread with the
+finished job, so a cancelled or failed open leaves the scene as it was.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import ClassVar
+
+from tagcast.io.progress import Cancelled, reporting
+from tagcast.model.state import ViewerState
+from tagcast.viewer.jobs import BackgroundJob
+
+
+@dataclass(kw_only=True)
+class LoadJob(BackgroundJob):
+    """Read ``path`` as a ``kind`` ("volume" or "labels"; labels on ``like``'s grid)."""
+
+    what: ClassVar[str] = "open"
+    kind: str = "volume"
+    path: str = ""
+    like: object = None
+    fraction: float = 0.0          # of the file read so far (0 until a reader reports)
+
+    def _progress(self, path: str, done: int, total: int) -> None:
+        if self._cancel.is_set():
+            raise Cancelled()
+        self.fraction = max(self.fraction, min(done / total, 1.0) if total > 0 else 1.0)
+
+    def _work(self):
+        from tagcast.io import load_labels, load_volume
+
+        try:
+            with reporting(self._progress):
+                if self.kind == "labels":
+                    return load_labels(self.path, like=self.like)
+                return load_volume(self.path)
+        except Cancelled:
+            return None      # _run sees the Cancel flag and marks the job cancelled
+
+    def _succeeded(self) -> None:
+        self.fraction = 1.0
+
+    @property
+    def label(self) -> str:
+        """What the progress bar says."""
+        return f"reading {os.path.basename(self.path)} {self.fraction * 100:.0f} %"
+
+
+def start_load(st: ViewerState, kind: str, path: str) -> LoadJob:
+    """Start reading ``path`` for the current scene (labels need an open volume)."""
+    from tagcast.errors import TagcastError
+
+    if kind == "labels" and st.volume is None:
+        raise TagcastError("open a volume before its labels", path=path)
+    return LoadJob(kind=kind, path=str(path), like=st.volume if kind == "labels" else None).start()
+
+
+def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
+    """Put a finished job's result into the scene (UI thread); True when it did.
+
+    A cancelled job changes nothing; a failed one shows its one-line error.  Labels read for a
+    volume that is no longer open are dropped (they were checked against the old grid).
+    """
+    from tagcast.errors import TagcastError
+    from tagcast.model.state import RecentFiles
+    from tagcast.viewer import actions
+
+    if not job.done or job.stopped:
+        return False
+    if job.error:
+        st.error = job.error
+        return False
+    if job.result is None:
+        return False
+    name = os.path.basename(job.path)
+    try:
+        if job.kind == "labels":
+            if st.volume is not job.like:
+                st.status = f"{name}: not applied, another volume was opened meanwhile"
+                return False
+            actions.replace_labels(st, job.result, description=f"open {name}")
+        else:
+            actions.load_scene(st, job.result)   # checks first (a 2D image is refused), then sets
+            st.status = f"opened {name}"
+    except TagcastError as err:
+        st.error = str(err)
+        return False
+    st.recent = RecentFiles().add(job.path)
+    return True

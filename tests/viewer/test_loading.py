@@ -1,0 +1,139 @@
+"""Opening files from the File tab in the background: progress, Cancel keeps the old scene."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import nibabel as nib
+import numpy as np
+import pytest
+
+from tagcast.model.state import ViewerState
+from tagcast.viewer import actions, loading
+from tests.viewer.test_actions import synthetic_scene
+
+
+def _ct_gz(tmp_path, name="other.nii.gz", n=(80, 70, 60)):
+    rng = np.random.default_rng(5)
+    arr = rng.integers(-1000, 1000, n).astype(np.int16)
+    img = nib.Nifti1Image(arr, np.diag([1.0, 1.0, 2.0, 1.0]))
+    img.set_sform(img.affine, code=1)
+    nib.save(img, str(tmp_path / name))
+    return tmp_path / name
+
+
+@pytest.fixture
+def gate(monkeypatch):
+    """Holds every read at its first progress report until ``gate.open.set()``; records the
+    fractions the job showed."""
+
+    class Gate:
+        reached = threading.Event()
+        open = threading.Event()
+        fractions: list = []
+
+    g = Gate()
+    real = loading.LoadJob._progress
+
+    def held(job, path, done, total):
+        g.reached.set()
+        g.open.wait(10)
+        real(job, path, done, total)
+        g.fractions.append(job.fraction)
+
+    monkeypatch.setattr(loading.LoadJob, "_progress", held)
+    yield g
+    g.open.set()
+
+
+def _scene_state():
+    st = ViewerState()
+    actions.load_scene(st, *synthetic_scene())
+    return st
+
+
+def test_a_job_reads_with_monotone_progress_and_then_applies(tmp_path, gate, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    path = _ct_gz(tmp_path)
+    st = _scene_state()
+    old, revision = st.volume, st.volume_revision
+    job = loading.start_load(st, "volume", str(path))
+    assert gate.reached.wait(10)
+    assert not loading.apply_loaded(st, job) and st.volume is old    # still reading: nothing yet
+    gate.open.set()
+    assert job.wait(30) and job.result is not None
+    assert len(gate.fractions) > 5 and gate.fractions[-1] == 1.0
+    assert all(b >= a for a, b in zip(gate.fractions, gate.fractions[1:]))
+    assert loading.apply_loaded(st, job)
+    assert st.volume.path == str(path) and st.volume_revision == revision + 1
+    assert np.array_equal(st.volume.data, nib.load(str(path)).get_fdata().astype(np.int16))
+    assert st.recent[0] == str(path)
+
+
+def test_cancel_stops_the_read_and_leaves_the_old_scene(tmp_path, gate):
+    path = _ct_gz(tmp_path)
+    st = _scene_state()
+    old_volume, old_labels, revision = st.volume, st.labels, st.volume_revision
+    job = loading.start_load(st, "volume", str(path))
+    assert gate.reached.wait(10)
+    job.cancel()
+    gate.open.set()
+    assert job.wait(30)
+    assert job.cancelled and job.result is None and job.error is None
+    assert len(gate.fractions) <= 1                    # stopped at the next chunk, not read through
+    assert not loading.apply_loaded(st, job)
+    assert st.volume is old_volume and st.labels is old_labels and st.volume_revision == revision
+    assert not st.history.can_undo and st.error is None
+
+
+def test_labels_for_a_volume_closed_meanwhile_are_dropped_and_errors_are_one_line(tmp_path):
+    from tagcast import io
+
+    st = _scene_state()
+    io.write_labels(st.labels, tmp_path / "seg.nii.gz")
+    job = loading.start_load(st, "labels", str(tmp_path / "seg.nii.gz"))
+    assert job.wait(30) and job.result is not None
+    actions.load_scene(st, *synthetic_scene())         # another volume opened meanwhile
+    labels = st.labels
+    assert not loading.apply_loaded(st, job) and st.labels is labels
+    assert "not applied" in st.status
+    (tmp_path / "broken.nii.gz").write_bytes(b"garbage")
+    bad = loading.start_load(st, "volume", str(tmp_path / "broken.nii.gz"))
+    assert bad.wait(30) and not loading.apply_loaded(st, bad)
+    assert st.error.startswith("open: ") and "broken.nii.gz" in st.error and "\n" not in st.error
+
+
+def test_the_file_tab_shows_progress_and_cancel_keeps_the_scene(make_ui, tmp_path, gate):
+    ui = make_ui((800, 500), tab="File")
+    panel = ui.frame_ui.panel
+    tab = panel.tabs["File"]
+    old_volume, revision = ui.state.volume, ui.state.volume_revision
+    panel.paths["volume"] = str(_ct_gz(tmp_path))
+    ui.click_widget("open_volume")
+    assert gate.reached.wait(10) and tab.busy() and panel.busy()
+    ui.frame()
+    assert "open_progress" in panel.rects and "open_cancel" in panel.rects
+    ui.click_widget("open_cancel")
+    assert tab.cancel_requested and "cancelled" in ui.state.status
+    gate.open.set()
+    assert tab.wait(ui.state, 30)
+    ui.frame()
+    assert ui.state.volume is old_volume and ui.state.volume_revision == revision
+    assert "open_cancel" not in panel.rects or not tab.busy()
+
+
+def test_the_file_tab_applies_a_finished_read_on_a_later_frame(make_ui, tmp_path, gate):
+    ui = make_ui((800, 500), tab="File")
+    panel = ui.frame_ui.panel
+    path = _ct_gz(tmp_path)
+    panel.paths["volume"] = str(path)
+    ui.click_widget("open_volume")
+    assert gate.reached.wait(10)
+    gate.open.set()
+    panel.tabs["File"].job.wait(30)
+    ui.frame()                                          # the frame's poll applies it
+    assert ui.state.volume.path == str(path)
+    assert ui.state.volume.data.shape == (80, 70, 60)
