@@ -218,8 +218,9 @@ def with_empty_distance(codes: np.ndarray) -> np.ndarray:
     exit of the (2d − 1)³-brick box around it instead of to the exit of the brick alone — the
     empty-space analogue of skipping at the coarsest pyramid level that is empty.  Visible codes
     are unchanged, so the pictures are unchanged (skipping stays exact).  A distance transform
-    of the grid (scipy's chamfer ``distance_transform_cdt``, exact for the chessboard metric):
-    recomputed with every focus/alpha change, no rebuild of the occupancy.
+    of the grid (scipy's chamfer ``distance_transform_cdt``, exact for the chessboard metric;
+    a numba separable L∞ transform was measured no faster): recomputed with every focus/alpha
+    change, no rebuild of the occupancy.
     """
     from scipy import ndimage as ndi
 

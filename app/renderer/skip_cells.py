@@ -26,7 +26,7 @@ grid, its texture (4 bytes per cell) and its distance transform stay at C: on th
 objects (16³ bricks) to 2.6× / 3.1× (every object / bone only).
 
 Storage.  Most cells hold one ID; ``single`` keeps it per cell (``MULTI`` where the footprint
-holds several), and the several-ID cells keep sorted ``(cell · 8 + sub-cell) · n_ids + id`` keys
+holds several), and the several-ID cells keep sorted ``(cell · 8 + sub-cell) << 32 | id`` keys
 of their sub-cells' IDs (a cell's set is the union of its sub-cells').  A focus or alpha change
 turns these into one uint32 code per cell (:meth:`SkipCells.codes`, numba, the encoding of the
 brick codes plus the sub-cell bits: bit 0 visible, bit 1 holds an out-of-focus ID, bits 2..17
@@ -117,23 +117,23 @@ def _scan_sub(ids, cell, cx, cy, cz, s, scratch):
 
 
 @njit(cache=True, parallel=True)
-def _singles(ids, cell, lo, hi, grid, single, count):
-    """single[c] = the footprint's ID or MULTI, count[c] = number of distinct IDs, for the cells
-    of the box [lo, hi) (grid-shaped outputs)."""
+def _singles(ids, cell, lo, hi, org, single, count):
+    """single[c - org] = the footprint's ID or MULTI, count[c - org] = number of distinct IDs,
+    for the cells c of the box [lo, hi)."""
     size = (cell + 1) ** 3
     for cx in prange(lo[0], hi[0]):
         scratch = np.empty(size, np.int64)
         for cy in range(lo[1], hi[1]):
             for cz in range(lo[2], hi[2]):
                 n = _scan_cell(ids, cell, cx, cy, cz, scratch)
-                count[cx, cy, cz] = n
-                single[cx, cy, cz] = scratch[0] if n == 1 else 0xFFFFFFFF
+                count[cx - org[0], cy - org[1], cz - org[2]] = n
+                single[cx - org[0], cy - org[1], cz - org[2]] = scratch[0] if n == 1 else 0xFFFFFFFF
 
 
 @njit(cache=True, parallel=True)
-def _sub_keys(ids, cell, grid, flat, offsets, n_ids, keys, counting):
+def _sub_keys(ids, cell, grid, flat, offsets, keys, counting):
     """For each multi cell flat[m]: counting → offsets[m + 1] = number of (sub-cell, ID) pairs of
-    its 8 sub-cells; else keys[offsets[m]:offsets[m + 1]] = (flat[m] · 8 + s) · n_ids + id."""
+    its 8 sub-cells; else keys[offsets[m]:offsets[m + 1]] = (flat[m] · 8 + s) << 32 | id."""
     size = (cell + 1) ** 3
     for m in prange(len(flat)):
         scratch = np.empty(size, np.int64)
@@ -146,7 +146,7 @@ def _sub_keys(ids, cell, grid, flat, offsets, n_ids, keys, counting):
             n = _scan_sub(ids, cell, cx, cy, cz, s, scratch)
             if not counting:
                 for q in range(n):
-                    keys[offsets[m] + total + q] = (f * 8 + s) * n_ids + scratch[q]
+                    keys[offsets[m] + total + q] = ((f * 8 + s) << 32) | scratch[q]
             total += n
         if counting:
             offsets[m + 1] = total
@@ -172,19 +172,19 @@ def _single_codes(single, focus, also, out):
 
 
 @njit(cache=True)
-def _multi_codes(keys, n_ids, focus, also, out):
+def _multi_codes(keys, focus, also, out):
     """Codes of the several-ID cells from their sorted sub-cell keys: bits 24..31 = the sub-cells
     holding an in-focus ID (all 8 where ``also``), bit 0 if any, bit 1 if a non-zero ID is out
     of focus."""
     nf = len(focus)
     m = 0
     while m < len(keys):
-        c = keys[m] // (8 * n_ids)
+        c = keys[m] >> 35
         mask = np.uint32(0xFF) if also[c] else np.uint32(0)
         needs = False
-        while m < len(keys) and keys[m] // (8 * n_ids) == c:
-            sc = keys[m] // n_ids
-            i = keys[m] % n_ids
+        while m < len(keys) and keys[m] >> 35 == c:
+            sc = keys[m] >> 32
+            i = keys[m] & 0xFFFFFFFF
             if i < nf and focus[i]:
                 mask |= np.uint32(1) << np.uint32(sc % 8)
             elif i != 0:
@@ -239,8 +239,10 @@ class SkipCells:
         grid = self.grid[::-1] if flipped else self.grid
         lo = tuple(lo)[::-1] if flipped else tuple(lo)
         hi = tuple(hi)[::-1] if flipped else tuple(hi)
-        single = np.empty(grid, np.uint32)
-        count = np.zeros(grid, np.uint16)
+        shape = tuple(b - a for a, b in zip(lo, hi))
+        single = np.empty(shape, np.uint32)   # the box's cells, relative to lo
+        count = np.zeros(shape, np.uint16)
+        org = np.array(lo, np.int64)
         mapped = file_mapping(arr) is not None
         # a memory-mapped volume is scanned a slab of cells at a time and its pages released
         per_slab = max(1, (1 << 24) // max(1, arr[0].size) // self.cell) if mapped else grid[0]
@@ -249,43 +251,53 @@ class SkipCells:
         for c0 in range(lo[0], hi[0], per_slab):
             c1 = min(c0 + per_slab, hi[0])
             box_lo, box_hi = np.array((c0, lo[1], lo[2]), np.int64), np.array((c1, hi[1], hi[2]), np.int64)
-            _singles(arr, self.cell, box_lo, box_hi, g, single, count)
-            sub = count[c0:c1, lo[1]:hi[1], lo[2]:hi[2]]
+            _singles(arr, self.cell, box_lo, box_hi, org, single, count)
+            sub = count[c0 - lo[0]:c1 - lo[0]]
             multi = np.argwhere(sub > 1)
             if len(multi):
                 flat = np.ravel_multi_index(tuple((multi + box_lo).T), grid).astype(np.int64)
                 offsets = np.zeros(len(flat) + 1, np.int64)
-                _sub_keys(arr, self.cell, g, flat, offsets, self.n_ids, offsets[:0], True)
+                _sub_keys(arr, self.cell, g, flat, offsets, offsets[:0], True)
                 offsets = np.cumsum(offsets)
                 k = np.empty(int(offsets[-1]), np.int64)
-                _sub_keys(arr, self.cell, g, flat, offsets, self.n_ids, k, False)
+                _sub_keys(arr, self.cell, g, flat, offsets, k, False)
                 keys.append(k)
             if mapped:
                 release_pages(arr)
         new = np.concatenate(keys) if keys else np.zeros(0, np.int64)
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
         if flipped:  # back to the volume's axes: cell indices and the sub-cell bits both swap
-            sub, i = new // self.n_ids, new % self.n_ids
+            sub, i = new >> 32, new & 0xFFFFFFFF
             cz, cy, cx = np.unravel_index(sub // 8, grid)
             s = sub % 8
             s = ((s & 1) << 2) | (s & 2) | ((s >> 2) & 1)
             cells = np.ravel_multi_index((cx, cy, cz), self.grid).astype(np.int64)
-            new = np.sort((cells * 8 + s) * self.n_ids + i)
-            self.single[box[::-1]] = single[box].T
+            new = np.sort(((cells * 8 + s) << 32) | i)
+            self.single[box[::-1]] = single.T
         else:
-            self.single[box] = single[box]
+            self.single[box] = single
         self._replace_keys(tuple(lo[::-1]) if flipped else lo, tuple(hi[::-1]) if flipped else hi, new)
         return new
 
     def _replace_keys(self, lo, hi, new: np.ndarray) -> None:
-        if len(self.keys):
-            cx, cy, cz = np.unravel_index(self.keys // (8 * self.n_ids), self.grid)
-            inside = ((cx >= lo[0]) & (cx < hi[0]) & (cy >= lo[1]) & (cy < hi[1])
-                      & (cz >= lo[2]) & (cz < hi[2]))
-            old = self.keys[~inside]
-        else:
-            old = self.keys
-        self.keys = np.sort(np.concatenate([old, new])) if len(old) else new
+        """Replace the keys of the cells in box [lo, hi) by ``new`` (sorted, all in the box).
+        Keys are sorted by cell, so each (x, y) row of the box is one contiguous run of keys:
+        found by binary search and spliced, no pass over — or sort of — the whole list."""
+        if not len(self.keys):
+            self.keys = new
+            return
+        _, gy, gz = self.grid
+        cx, cy = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
+        row = (cx.ravel().astype(np.int64) * gy + cy.ravel()) * gz
+        start, end = ((row + lo[2]) * 8) << 32, ((row + hi[2]) * 8) << 32
+        a, b = np.searchsorted(self.keys, start), np.searchsorted(self.keys, end)
+        na, nb = np.searchsorted(new, start), np.searchsorted(new, end)
+        pieces, prev = [], 0
+        for i in range(len(row)):
+            pieces += [self.keys[prev:a[i]], new[na[i]:nb[i]]]
+            prev = b[i]
+        pieces.append(self.keys[prev:])
+        self.keys = np.concatenate(pieces)
 
     def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
         """Recompute every cell whose footprint touches ``region`` (voxel slices) after an edit."""
@@ -293,10 +305,7 @@ class SkipCells:
             raise TagcastError(f"skip cells: labels changed shape {self.shape} -> {tuple(ids.shape)}")
         sub = np.asarray(ids[region])
         n_new = int(sub.max()) + 1 if sub.size else 0
-        if n_new > self.n_ids:  # keys are sub-cell · n_ids + id: re-key with the larger n_ids
-            cells, i = self.keys // self.n_ids, self.keys % self.n_ids
-            self.n_ids = n_new
-            self.keys = cells * self.n_ids + i
+        self.n_ids = max(self.n_ids, n_new)
         lo, hi = [], []
         for a, s in enumerate(region):
             start, stop, _ = s.indices(self.shape[a])
@@ -325,13 +334,13 @@ class SkipCells:
                 else np.ascontiguousarray(also_visible, np.bool_).reshape(-1))
         out = np.empty(n, np.uint32)
         _single_codes(self.single.reshape(-1), f, also, out)
-        _multi_codes(self.keys, np.int64(self.n_ids), f, also, out)
+        _multi_codes(self.keys, f, also, out)
         return out.reshape(self.grid)
 
     def present_ids(self) -> np.ndarray:
         """Sorted compact IDs present anywhere in the labels."""
         s = self.single[self.single != MULTI]
-        return np.union1d(np.unique(s).astype(np.int64), np.unique(self.keys % self.n_ids))
+        return np.union1d(np.unique(s).astype(np.int64), np.unique(self.keys & 0xFFFFFFFF))
 
     def cell_id_set(self, cx: int, cy: int, cz: int, sub: int | None = None) -> set[int]:
         """The compact IDs cell (cx, cy, cz)'s footprint holds, or its sub-cell ``sub``'s (bit 0
@@ -340,9 +349,9 @@ class SkipCells:
         if s != int(MULTI):
             return {s}
         flat = (cx * self.grid[1] + cy) * self.grid[2] + cz
-        sc = self.keys // self.n_ids
+        sc = self.keys >> 32
         pick = (sc // 8 == flat) if sub is None else (sc == flat * 8 + sub)
-        return set((self.keys[pick] % self.n_ids).tolist())
+        return set((self.keys[pick] & 0xFFFFFFFF).tolist())
 
 
 def visible_codes(visible: np.ndarray) -> np.ndarray:
