@@ -39,8 +39,10 @@ TABLE_WIDTH = 4096
 TEXTURE_NAMES = ("intensity", "ids", "lut", "objects", "bricks", "tf", "normals")
 
 
-#: voxels per slab of a slab-wise upload (16 M: the per-slab scratch stays ~64 MB)
-SLAB_VOXELS = 1 << 24
+#: voxels per slab of a slab-wise upload.  4 M: the per-slab scratch (converted texels, the
+#: driver's staging copy, the mapped file's pages until released) stays ~16-50 MB; 16 M slabs
+#: added ~90 MB to the peak RSS of each upload at 0.25 GB on llvmpipe for no speed gain
+SLAB_VOXELS = 1 << 22
 
 
 def _gl_order(arr: np.ndarray) -> np.ndarray:
@@ -264,7 +266,8 @@ class VolumeTextures:
 
         tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
         nx, ny, _ = shape
-        for z0, z1, block in membership_normal_slabs(ids, uniform=uniform, brick=brick):
+        for z0, z1, block in membership_normal_slabs(ids, uniform=uniform, brick=brick,
+                                                     slab_voxels=SLAB_VOXELS):
             tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
         self._replace("normals", tex)
         self._count("normals", int(np.prod(shape)) * 3)
