@@ -22,8 +22,11 @@ when /work/shared/data/totalseg is absent):
    (Hessian eigenvalues at σ 1 voxel, λ₁ ≥ λ₂ ≥ λ₃, times σ², in noise units): dark valleys and
    bright ridges become walls, as the gaps between touching nuclei and the thin fat planes
    between organs are.
+6. **Ensembles on the CT**: a voxel-wise majority vote of the geodesic grown at relief σ 0.5,
+   0.6, 0.7 × intensity band off, 5, 8 (nine grows), and — as an upper bound that peeks at the
+   truth — the best of those nine per organ.
 
-    python3 -m benchmarks.grow_explore          # about 1.5 CPU minutes
+    python3 -m benchmarks.grow_explore          # about 50 CPU seconds
 """
 
 from __future__ import annotations
@@ -162,6 +165,22 @@ def hessian_relief():
               + " |")
 
 
+def ensembles(img, truth, spacing, seeds):
+    grown = [grow_module.grow_from_seeds(img, seeds, background=gc.BACKGROUND, spacing=spacing,
+                                         relief_sigma=sigma, intensity_band=band)
+             for sigma in (0.5, 0.6, 0.7) for band in (None, 5.0, 8.0)]
+    stack = np.stack(grown).astype(np.int32)
+    values = np.unique(stack)
+    votes = np.stack([(stack == v).sum(0) for v in values])
+    print()
+    print("| ensemble (shared CT) | mean Dice | organs > 0.7 |")
+    print("|---|---|---|")
+    _row("majority vote of 9 geodesic grows (σ 0.5/0.6/0.7 × band off/5/8)",
+         dice_per_object(values[np.argmax(votes, 0)], truth))
+    per_organ = np.stack([dice_per_object(g, truth) for g in grown]).max(0)
+    _row("best of the 9 per organ (peeks at the truth: an upper bound)", per_organ)
+
+
 def main(argv=None) -> int:
     case = gc.ct_case()
     if case is None:
@@ -175,6 +194,7 @@ def main(argv=None) -> int:
     pixel_classifier(img, truth, seeds)
     soft_costs(img, truth, spacing, seeds)
     random_walker_windowed(img, truth, seeds)
+    ensembles(img, truth, spacing, seeds)
     hessian_relief()
     return 0
 
