@@ -12,9 +12,16 @@ of the voxel bytes) — what any viewer must at least do to show every voxel.
     python3 -m benchmarks.bigvolume_bench --sizes 1 --folder /tmp/bigvol      # the 1 GB table
     python3 -m benchmarks.bigvolume_bench --sizes 0.02 --folder /tmp/bv_smoke  # a smoke run
 
-Generated files are kept in ``--folder`` (re-used when present, 1.5× the size on disk).
+    python3 -m benchmarks.bigvolume_bench --sizes 4 --only OME-Zarr   # the 4 GB OME-Zarr rows
+
+Generated files are kept in ``--folder`` (re-used when present, 1.5× the size on disk; the 4 GB
+case also converts to an OME-Zarr once: minutes, ~8 GB of disk in all).
 Targets (issue 12) for 1 GB NIfTI + 0.5 GB labels: first picture ≤ 3 × plain read + 5 s; peak
-RSS ≤ 1.2 × data + 0.5 GB.
+RSS ≤ 1.2 × data + 0.5 GB.  For the 4 GB OME-Zarr with labels: ``render`` peak RSS ≤ 2 GB with
+the default budget; the viewer's first (coarse) frame ≤ 5 s after launch (``view --frames 1
+--stats``: ``first_frame_since_launch_s``, headless EGL).  A further viewer row draws frames
+until the coarse-first refinement reaches the finest level that fits the budget and prints when
+that happened and the frame times meanwhile.
 """
 
 from __future__ import annotations
@@ -127,6 +134,46 @@ print(total)
 """
 
 
+#: the viewer opened headless on an OME-Zarr, frames drawn until the coarse-first refinement is
+#: done (or 600 s): when the first frame and the refined one came, frame times meanwhile
+_REFINE = """
+import json, sys, time
+import numpy as np
+from tagcast.model.state import ViewerState
+from tagcast.viewer import actions
+from tagcast.viewer.headless_ui import HeadlessUI
+from tagcast.viewer.host import seconds_since_launch
+from tagcast.viewer.refining import open_scene
+
+opened = open_scene(sys.argv[1], budget_mb=None if sys.argv[2] == "-" else float(sys.argv[2]))
+st = ViewerState()
+actions.load_scene(st, opened.volume, opened.labels, None)
+ui = HeadlessUI(st, (1280, 800))
+ui.frame_ui.refinement = ref = opened.refinement
+ui.frame()
+first = seconds_since_launch()
+walls, t0 = [], time.perf_counter()
+while ref is not None and ref.active and time.perf_counter() - t0 < 600:
+    a = time.perf_counter()
+    ui.frame()
+    walls.append(time.perf_counter() - a)
+print(json.dumps({"first_frame_s": first, "refined_s": seconds_since_launch(), "frames": len(walls),
+                  "median_frame_ms": round(1000 * float(np.median(walls)), 1) if walls else None,
+                  "max_frame_ms": round(1000 * max(walls), 1) if walls else None,
+                  "indicator": ui.frame_ui.refinement_text, "error": st.error,
+                  "gpu_mb": round(ui.frame_ui.renderer.textures.gpu_bytes() / 2 ** 20, 1)}))
+ui.release()
+"""
+
+
+def _headless_env() -> dict:
+    """The environment without a display: the viewer draws headless on EGL."""
+    env = dict(os.environ)
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    return env
+
+
 def measure(cmd: list[str], *, env=None) -> dict:
     """Run ``cmd``; wall seconds, CPU seconds (user+sys) and peak RSS (MB) of that child."""
     import tempfile
@@ -148,8 +195,26 @@ def measure(cmd: list[str], *, env=None) -> dict:
             "stdout": out[-2000:], "stderr": err[-2000:]}
 
 
+def _viewer_figures(r: dict, stats: Path | None) -> dict:
+    """The viewer rows' own figures: first frame since launch (and refinement) in one line."""
+    try:
+        if stats is not None:
+            d = json.loads(Path(stats).read_text())
+            return {"first_frame_s": d.get("first_frame_since_launch_s"),
+                    "viewer": f"first frame {d.get('first_frame_since_launch_s')} s after launch "
+                              f"(target ≤ 5 s); indicator: {d.get('refinement')}"}
+        d = json.loads(r["stdout"].strip().splitlines()[-1])
+    except (OSError, ValueError, IndexError):
+        return {}
+    return {"refine": d, "viewer": (
+        f"first frame {d['first_frame_s']} s, refined {d['refined_s']} s after launch; "
+        f"{d['frames']} frames meanwhile, median {d['median_frame_ms']} ms, max {d['max_frame_ms']} ms; "
+        f"GPU textures {d['gpu_mb']} MB; indicator: {d['indicator']}; error: {d['error']}")}
+
+
 def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str],
-             with_zarr: bool = True, with_view: bool = True, out=sys.stdout) -> dict:
+             with_zarr: bool = True, with_view: bool = True, only=(), coarse_budget: float = 300.0,
+             out=sys.stdout) -> dict:
     """Generate (or reuse) one size and measure plain read, info and render on it."""
     t0 = time.perf_counter()
     # generated in a child: a child's ru_maxrss includes its parent's peak RSS at fork (Linux
@@ -171,6 +236,15 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
         "tagcast render CT + labels": tc + ["render", str(ct), "--labels", str(seg), "-o", str(png),
                                             "--force", "--size", render_size] + extra,
     }
+    # a budget the full resolution does not fit: the pyramid level is built (cold cache), then
+    # mapped from the pyramid cache (warm) — a private cache folder, emptied first
+    coarse = tc + ["render", str(ct), "--labels", str(seg), "-o", str(png), "--force", "--size",
+                   render_size, "--gpu-budget", f"{coarse_budget:g}"] + extra
+    rows[f"render, --gpu-budget {coarse_budget:g} (pyramid cache cold)"] = coarse
+    rows[f"render, --gpu-budget {coarse_budget:g} (pyramid cache warm)"] = coarse
+    cache_dir = folder / "pyramid_cache"
+    shutil.rmtree(cache_dir, ignore_errors=True)
+    env = dict(os.environ, TAGCAST_PYRAMID_CACHE=str(cache_dir))
     if with_view and shutil.which("xvfb-run"):
         rows["tagcast view --frames 1 (Xvfb) CT + labels"] = [
             "xvfb-run", "-a", "-s", "-screen 0 1280x800x24", *tc, "view", str(ct), "--labels",
@@ -181,12 +255,28 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
                 "convert", str(ct), "--labels", str(seg), "-o", str(zarr_out)]
         rows["tagcast render OME-Zarr (+ its labels)"] = tc + [
             "render", str(zarr_out), "-o", str(png), "--force", "--size", render_size] + extra
+        if with_view:
+            stats = folder / "bench_view_stats.json"
+            rows["tagcast view OME-Zarr --frames 1 (headless EGL): first coarse frame"] = (
+                tc + ["view", str(zarr_out), "--frames", "1", "--size", "1280x800", "--stats", str(stats)],
+                stats)
+            rows["viewer on the OME-Zarr, frames until refined (headless EGL)"] = (
+                [py, "-c", _REFINE, str(zarr_out), "-"], None)
+    if only:   # the reference row always runs: every figure is read beside it
+        ref_name = next(iter(rows))
+        rows = {k: v for k, v in rows.items() if k == ref_name or any(o in k for o in only)}
     results = {}
     out.write(f"\n{ct.name} + labels: {data_mb:.0f} MB on disk (generated/reused in {gen_s:.1f} s)\n")
     out.write(f"| command | wall s | CPU s | peak RSS MB | × plain read (wall) | rc |\n|---|---:|---:|---:|---:|---:|\n")
     ref = None
     for name, cmd in rows.items():
-        r = measure(cmd)
+        stats = None
+        if isinstance(cmd, tuple):   # a viewer row: headless, and what its stats/stdout say
+            cmd, stats = cmd
+            r = measure(cmd, env=_headless_env())
+            r.update(_viewer_figures(r, stats))
+        else:
+            r = measure(cmd, env=env)
         results[name] = r
         if ref is None:
             ref = r["wall_s"]
@@ -194,8 +284,22 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
                   f"{r['wall_s'] / max(ref, 1e-3):.1f} | {r['rc']} |\n")
         if r["rc"] != 0:
             out.write(f"    stderr: {r['stderr'].strip()[-400:]}\n")
+        if r.get("viewer"):
+            out.write(f"    {r['viewer']}\n")
         out.flush()
-    render = results["tagcast render CT + labels"]
+    zr = results.get("tagcast render OME-Zarr (+ its labels)")
+    if zr is not None:
+        out.write(f"target: OME-Zarr render peak RSS {zr['peak_rss_mb']:.0f} MB vs ≤ 2000 MB "
+                  f"({'met' if zr['peak_rss_mb'] <= 2000 else 'NOT met'})\n")
+    first = [r["first_frame_s"] for r in results.values() if r.get("first_frame_s") is not None]
+    if first:
+        out.write(f"target: viewer's first (coarse) frame {first[0]:.1f} s after launch vs ≤ 5 s "
+                  f"({'met' if first[0] <= 5 else 'NOT met'})\n")
+    render = results.get("tagcast render CT + labels")
+    if render is None:
+        return {"size_gb": size_gb, "shape": shape_for(size_gb), "data_mb": round(data_mb, 1),
+                "results": {k: {kk: vv for kk, vv in v.items() if kk != "stdout"}
+                            for k, v in results.items()}}
     target_s = 3 * ref + 5
     target_mb = 1.2 * data_mb + 500
     out.write(f"targets: render wall {render['wall_s']:.1f} s vs ≤ {target_s:.1f} s "
@@ -214,13 +318,18 @@ def main(argv=None) -> int:
     ap.add_argument("--render-size", default="512x512")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--no-zarr", action="store_true", help="skip the OME-Zarr rows")
-    ap.add_argument("--no-view", action="store_true",
-                    help="skip the viewer row (it has no GPU budget yet: a 4 GB volume goes up whole)")
+    ap.add_argument("--no-view", action="store_true", help="skip the viewer rows")
+    ap.add_argument("--only", default="", metavar="WORDS",
+                    help="comma list: run only the rows whose name holds one of these (and the "
+                    "plain-read reference), e.g. --only OME-Zarr")
+    ap.add_argument("--coarse-budget", type=float, default=300.0,
+                    help="--gpu-budget MB of the pyramid-cache rows (default 300)")
     ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
     args = ap.parse_args(argv)
     folder = Path(args.folder)
     runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args,
-                     with_zarr=not args.no_zarr, with_view=not args.no_view)
+                     with_zarr=not args.no_zarr, with_view=not args.no_view,
+                     only=tuple(w for w in args.only.split(",") if w), coarse_budget=args.coarse_budget)
             for s in args.sizes.split(",")]
     if args.json:
         Path(args.json).write_text(json.dumps(runs, indent=2))

@@ -140,17 +140,29 @@ def near_to_far(boxes: np.ndarray, affine, eye_mm, visible: np.ndarray) -> np.nd
 
 
 # ---- pre-filling the target from the coarse level -------------------------------------------------
-def upsample_nearest(coarse: np.ndarray, factor: int, shape) -> np.ndarray:
+def upsample_nearest(coarse: np.ndarray, factor: int, shape, *, order: str = "F") -> np.ndarray:
     """``coarse`` replicated ``factor``× per axis and cropped to ``shape``: voxel i of the finer
-    level takes coarse voxel i // factor, the block that covers it (ceil-halving levels)."""
+    level takes coarse voxel i // factor, the block that covers it (ceil-halving levels).
+
+    ``order`` "F" (the default) gives what a mapped NIfTI or a read OME-Zarr level is: its
+    (z, y, x) transpose is C-contiguous, which the renderer's slab upload walks fastest (at
+    250 M voxels the intensity upload took 15 s from a C-ordered array, 3 s from this).  The
+    labels want "C": the region patch of the membership normals copies a non-C-ordered ID
+    array whole for every block."""
     nx, ny, nz = (int(n) for n in shape)
     ix = (np.arange(nx) // factor)[:, None, None]
     iy = (np.arange(ny) // factor)[None, :, None]
-    out = np.empty((nx, ny, nz), np.asarray(coarse).dtype)
-    step = max(1, (1 << 24) // max(nx * ny, 1))
-    for z0 in range(0, nz, step):   # slab by slab: no index array the size of the volume
-        iz = (np.arange(z0, min(z0 + step, nz)) // factor)[None, None, :]
-        out[:, :, z0:z0 + step] = coarse[ix, iy, iz]
+    out = np.empty((nx, ny, nz), np.asarray(coarse).dtype, order=order)
+    if order == "F":
+        step = max(1, (1 << 24) // max(nx * ny, 1))
+        for z0 in range(0, nz, step):   # slab by slab: no index array the size of the volume
+            iz = (np.arange(z0, min(z0 + step, nz)) // factor)[None, None, :]
+            out[:, :, z0:z0 + step] = coarse[ix, iy, iz]
+        return out
+    iz = (np.arange(nz) // factor)[None, None, :]
+    step = max(1, (1 << 24) // max(ny * nz, 1))
+    for x0 in range(0, nx, step):
+        out[x0:x0 + step] = coarse[ix[x0:x0 + step], iy, iz]
     return out
 
 
@@ -192,7 +204,7 @@ class Refinement:
     """
 
     def __init__(self, image_path, labels_path, plan: RefinePlan, coarse_volume, coarse_labels=None,
-                 *, block=None, apply_ms: float = APPLY_MS, queue_blocks: int = 4):
+                 *, block=None, apply_ms: float = APPLY_MS, queue_blocks: int = 8):
         from tagcast.io.zarr_io import LevelReader
 
         if not plan.refines:
@@ -319,7 +331,7 @@ class Refinement:
             values = label_values(lab.values, self.label_reader.image_label)
             dtype = np.uint8 if len(values) <= 256 else np.uint16
             remap = np.searchsorted(values, lab.values).astype(dtype)
-            ids = upsample_nearest(remap[np.asarray(lab.ids)], self.factor, self.shape)
+            ids = upsample_nearest(remap[np.asarray(lab.ids)], self.factor, self.shape, order="C")
             labels = replace(lab, ids=ids, values=values, affine=target.affine, spacing=spacing,
                              metadata=dict(lab.metadata, zarr_level=self.plan.target))
         return target, labels
@@ -339,13 +351,18 @@ class Refinement:
         with self._lock:
             self._order = [int(i) for i in order]
 
-    def pump(self, renderer, camera=None, lut=None) -> bool:
-        """One frame's refinement work on the GL thread; True when the renderer changed."""
+    def pump(self, renderer, camera=None, lut=None, *, apply_ms: float | None = None) -> bool:
+        """One frame's refinement work on the GL thread; True when the renderer changed.
+
+        Received blocks are written for up to ``apply_ms`` (default: the constructor's); the
+        viewer passes its last frame's render time, so writing never takes more of a frame than
+        drawing it does (on llvmpipe a full-quality frame of a big level takes a second)."""
         if not self.active:
             return False
         self.start()
         changed = False
-        t_end = time.perf_counter() + self.apply_ms / 1000.0
+        ms = self.apply_ms if apply_ms is None else max(float(apply_ms), self.apply_ms)
+        t_end = time.perf_counter() + ms / 1000.0
         while self.active:
             timeout = 0.0 if changed else 0.002
             try:

@@ -50,6 +50,18 @@ def _unbind_program() -> None:
     GL.glUseProgram(0)
 
 
+def seconds_since_launch() -> float | None:
+    """Wall seconds since this process started (Linux: /proc), or None where that is unknown —
+    what "the first frame within 5 s of launch" is measured with (``--stats``)."""
+    try:
+        with open("/proc/self/stat") as fh:
+            start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
+        # the start time counts clock ticks since boot, as CLOCK_BOOTTIME does
+        return round(time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / os.sysconf("SC_CLK_TCK"), 3)
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
 class ViewerHost:
     """Base of :class:`~tagcast.viewer.window.ViewerWindow` and
     :class:`~tagcast.viewer.headless_ui.HeadlessUI`.
@@ -128,6 +140,7 @@ class ViewerHost:
         """The loop.  With ``frames`` it draws that many frames (``screenshot`` saves the last),
         writes ``stats`` JSON (per-frame wall and CPU ms) and returns; else it runs until closed."""
         self.scripted = frames is not None
+        first_frame_s = None
         try:
             n = 0
             while frames is None or n < frames:
@@ -139,10 +152,14 @@ class ViewerHost:
                         actions.end_drag(self.state)
                 if not self.step():
                     break
+                if n == 0:
+                    first_frame_s = seconds_since_launch()
                 n += 1
             if stats:
                 summary = self.clock.summary()
                 (ww, wh), (fw, fh) = self.frame_sizes()
+                summary.update(first_frame_since_launch_s=first_frame_s,
+                               refinement=self.frame_ui.refinement_text or None)
                 summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
                                renderer=self.ctx.info.get("GL_RENDERER", ""),
                                host=type(self).__name__)

@@ -131,7 +131,8 @@ def step(frame) -> int | None:
     if ref.notes and not ref.reader_started:
         st.status = f"refining level {ref.plan.target}: {'; '.join(ref.notes)}"
     try:
-        ref.pump(r, st.camera, st.lut)
+        last = frame.last_render_stats
+        ref.pump(r, st.camera, st.lut, apply_ms=None if last is None else last.wall_ms)
     except TagcastError as err:
         ref.error = str(err)
     if ref.error:

@@ -68,11 +68,13 @@ def test_near_to_far_puts_visible_blocks_first_nearest_first():
 
 
 @pytest.mark.parametrize("shape,factor", [((7, 5, 3), 2), ((9, 8, 13), 4)])
-def test_replication_gives_each_voxel_the_coarse_block_covering_it(shape, factor):
+@pytest.mark.parametrize("order", ["F", "C"])
+def test_replication_gives_each_voxel_the_coarse_block_covering_it(shape, factor, order):
     levels = int(np.log2(factor))
     coarse_shape = level_shape(shape, levels)
     coarse = np.arange(np.prod(coarse_shape), dtype=np.int32).reshape(coarse_shape)
-    fine = upsample_nearest(coarse, factor, shape)
+    fine = upsample_nearest(coarse, factor, shape, order=order)
+    assert fine.flags[order + "_CONTIGUOUS"]
     assert fine.shape == shape and fine.dtype == coarse.dtype
     i, j, k = (np.array(v) for v in np.unravel_index(np.arange(np.prod(shape)), shape))
     assert np.array_equal(fine.ravel(), coarse[i // factor, j // factor, k // factor])
