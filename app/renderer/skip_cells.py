@@ -72,6 +72,24 @@ def _scan_box(ids, x0, x1, y0, y1, z0, z1, scratch):
     """Sorted distinct IDs of voxels [x0, x1] × [y0, y1] × [z0, z1] (inclusive, clamped to the
     volume) into scratch[:n]; returns n (0 for a box beyond the volume)."""
     nx, ny, nz = ids.shape
+    x1, y1, z1 = min(x1, nx - 1), min(y1, ny - 1), min(z1, nz - 1)
+    if x0 > x1 or y0 > y1 or z0 > z1:
+        return 0
+    v0 = ids[x0, y0, z0]  # the common case first: a box of one ID, compares only
+    same = True
+    for i in range(x0, x1 + 1):
+        for j in range(y0, y1 + 1):
+            for k in range(z0, z1 + 1):
+                if ids[i, j, k] != v0:
+                    same = False
+                    break
+            if not same:
+                break
+        if not same:
+            break
+    if same:
+        scratch[0] = v0
+        return 1
     n = 0
     for i in range(x0, min(x1, nx - 1) + 1):
         for j in range(y0, min(y1, ny - 1) + 1):
@@ -117,17 +135,31 @@ def _scan_sub(ids, cell, cx, cy, cz, s, scratch):
 
 
 @njit(cache=True, parallel=True)
-def _singles(ids, cell, lo, hi, org, single, count):
-    """single[c - org] = the footprint's ID or MULTI, count[c - org] = number of distinct IDs,
-    for the cells c of the box [lo, hi)."""
-    size = (cell + 1) ** 3
+def _singles(ids, cell, lo, hi, org, single):
+    """single[c - org] = the ID of cell c's footprint, or MULTI where it holds several, for the
+    cells c of the box [lo, hi).  A compare-only scan that stops at the first other ID (most
+    cells hold one ID; the several-ID ones get their sets from _sub_keys)."""
+    nx, ny, nz = ids.shape
     for cx in prange(lo[0], hi[0]):
-        scratch = np.empty(size, np.int64)
+        i1 = min((cx + 1) * cell, nx - 1) + 1
         for cy in range(lo[1], hi[1]):
+            j1 = min((cy + 1) * cell, ny - 1) + 1
             for cz in range(lo[2], hi[2]):
-                n = _scan_cell(ids, cell, cx, cy, cz, scratch)
-                count[cx - org[0], cy - org[1], cz - org[2]] = n
-                single[cx - org[0], cy - org[1], cz - org[2]] = scratch[0] if n == 1 else 0xFFFFFFFF
+                k0 = cz * cell
+                k1 = min((cz + 1) * cell, nz - 1) + 1
+                v = ids[cx * cell, cy * cell, k0]
+                same = True
+                for i in range(cx * cell, i1):
+                    for j in range(cy * cell, j1):
+                        for k in range(k0, k1):
+                            if ids[i, j, k] != v:
+                                same = False
+                                break
+                        if not same:
+                            break
+                    if not same:
+                        break
+                single[cx - org[0], cy - org[1], cz - org[2]] = v if same else 0xFFFFFFFF
 
 
 @njit(cache=True, parallel=True)
@@ -135,21 +167,24 @@ def _sub_keys(ids, cell, grid, flat, offsets, keys, counting):
     """For each multi cell flat[m]: counting → offsets[m + 1] = number of (sub-cell, ID) pairs of
     its 8 sub-cells; else keys[offsets[m]:offsets[m + 1]] = (flat[m] · 8 + s) << 32 | id."""
     size = (cell + 1) ** 3
-    for m in prange(len(flat)):
+    n_chunks = 256  # one scratch list per chunk of cells, not per cell
+    step = -(-len(flat) // n_chunks)
+    for ch in prange(n_chunks):
         scratch = np.empty(size, np.int64)
-        f = flat[m]
-        cz = f % grid[2]
-        cy = (f // grid[2]) % grid[1]
-        cx = f // (grid[1] * grid[2])
-        total = 0
-        for s in range(8):
-            n = _scan_sub(ids, cell, cx, cy, cz, s, scratch)
-            if not counting:
-                for q in range(n):
-                    keys[offsets[m] + total + q] = ((f * 8 + s) << 32) | scratch[q]
-            total += n
-        if counting:
-            offsets[m + 1] = total
+        for m in range(ch * step, min((ch + 1) * step, len(flat))):
+            f = flat[m]
+            cz = f % grid[2]
+            cy = (f // grid[2]) % grid[1]
+            cx = f // (grid[1] * grid[2])
+            total = 0
+            for s in range(8):
+                n = _scan_sub(ids, cell, cx, cy, cz, s, scratch)
+                if not counting:
+                    for q in range(n):
+                        keys[offsets[m] + total + q] = ((f * 8 + s) << 32) | scratch[q]
+                total += n
+            if counting:
+                offsets[m + 1] = total
 
 
 _ALL_SUBS = np.uint32(0xFF << 24)
@@ -241,7 +276,6 @@ class SkipCells:
         hi = tuple(hi)[::-1] if flipped else tuple(hi)
         shape = tuple(b - a for a, b in zip(lo, hi))
         single = np.empty(shape, np.uint32)   # the box's cells, relative to lo
-        count = np.zeros(shape, np.uint16)
         org = np.array(lo, np.int64)
         mapped = file_mapping(arr) is not None
         # a memory-mapped volume is scanned a slab of cells at a time and its pages released
@@ -251,9 +285,8 @@ class SkipCells:
         for c0 in range(lo[0], hi[0], per_slab):
             c1 = min(c0 + per_slab, hi[0])
             box_lo, box_hi = np.array((c0, lo[1], lo[2]), np.int64), np.array((c1, hi[1], hi[2]), np.int64)
-            _singles(arr, self.cell, box_lo, box_hi, org, single, count)
-            sub = count[c0 - lo[0]:c1 - lo[0]]
-            multi = np.argwhere(sub > 1)
+            _singles(arr, self.cell, box_lo, box_hi, org, single)
+            multi = np.argwhere(single[c0 - lo[0]:c1 - lo[0]] == MULTI)
             if len(multi):
                 flat = np.ravel_multi_index(tuple((multi + box_lo).T), grid).astype(np.int64)
                 offsets = np.zeros(len(flat) + 1, np.int64)
