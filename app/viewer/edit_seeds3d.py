@@ -10,7 +10,10 @@ seeds lie inside the objects they grow, and the grown preview of the same colour
 otherwise hide them.  The points are drawn into the 3D
 view's offscreen framebuffer after the raymarch (:func:`draw`, every frame; drawing the same
 opaque points twice gives the same pixels), and :func:`changed` asks for a new raymarch when
-the seeds or their colours changed, so erased seeds do not linger.
+seeds may have gone (erased, undone, cleared) or their colours changed, so they do not linger;
+a stroke that only adds seeds needs none (measured: 5 seed drags on the shared CT in a
+1280×820 headless UI took 2.07 s CPU with a raymarch per drag frame, 0.87 s without the 3D
+seeds at all).
 """
 
 from __future__ import annotations
@@ -58,6 +61,15 @@ def overlay_key(state: ViewerState) -> tuple:
         return (False,)
     ed = state.editor
     return (True, ed.seeds_revision, id(ed.seeds), id(state.lut), state.lut.revision)
+
+
+def wipe_key(state: ViewerState) -> tuple:
+    """What, when it changes, needs a fresh raymarch under the points: seeds hidden, gone
+    (erased, undone, cleared, a new layer) or recoloured — not seeds added."""
+    if not shown(state):
+        return (False,)
+    ed = state.editor
+    return (True, ed.seeds_wiped, id(ed.seeds), id(state.lut), state.lut.revision)
 
 
 def seed_points(state: ViewerState) -> tuple[np.ndarray, np.ndarray]:
@@ -152,7 +164,7 @@ def _overlay(frame) -> Seeds3D:
 def changed(frame) -> bool:
     """True when the 3D view must be raymarched again because the seed points changed (a
     removed seed must disappear from the picture, not only stop being drawn)."""
-    key = overlay_key(frame.state)
+    key = wipe_key(frame.state)
     if key == getattr(frame, "_seeds3d_drawn", None):
         return False
     if key == (False,) and getattr(frame, "_seeds3d_drawn", None) is None:

@@ -60,6 +60,7 @@ class EditorState:
     seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
     seeds_revision: int = 0
     seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
+    seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
     live: bool = True                 # re-grow after each seed stroke while previewing
     grow_method: str | None = None    # None: the grower's default
     grow_overwrite: bool = False      # grow over the other objects too
@@ -253,6 +254,7 @@ def dab(state: ViewerState, ijk, *, plane_axis: int | None = None) -> None:
             if change is not None:
                 pending.add(change, upload=False)
                 ed.seeds_revision += 1
+                ed.seeds_wiped += val == 0       # painting only adds points over the picture
             continue
         pending.add(_label_dab(state, ed, brush))
 
@@ -451,6 +453,7 @@ def clear_seeds(state: ViewerState) -> None:
     pending.add(le.LabelChange(box, before, ed.seeds[box].copy()), upload=False)
     pending.commit("clear seeds")
     ed.seeds_revision += 1
+    ed.seeds_wiped += 1
 
 
 def overlay_key(state: ViewerState) -> tuple:

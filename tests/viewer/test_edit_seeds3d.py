@@ -82,3 +82,18 @@ def test_background_seeds_are_white_in_3d(ui):
     sl = (slice(int(v.y), int(v.y + v.h)), slice(int(v.x), int(v.x + v.w)))
     white = lambda im: (im[sl][..., :3].min(axis=-1) > 240).sum()   # noqa: E731
     assert white(after) > white(before) + 20
+
+
+def test_painting_seeds_adds_points_without_a_raymarch_and_erasing_them_redraws(ui):
+    st = ui.state
+    v = _blue_object(st)
+    _seed(st, v)
+    ui.frame()
+    renders = ui.frame_ui.renders
+    _seed(st, v, (36, 20, 40))                      # a second stroke: points added on top
+    assert _blue_in_3d(ui) > 40 and ui.frame_ui.renders == renders
+    editing.editor(st).seed_erase = True
+    _seed(st, v)                                    # erase both strokes' spots
+    _seed(st, v, (36, 20, 40))
+    assert not st.editor.seeds.any()
+    assert _blue_in_3d(ui) == 0 and ui.frame_ui.renders > renders
