@@ -195,6 +195,18 @@ def labels_cache_key(cache, labels):
                      affine=_digest(np.asarray(labels.affine, float)), values=_digest(labels.values))
 
 
+class CacheSlot:
+    """Where a level's labels live in a pyramid cache: ``cache``, entry ``key``, ``level``, and
+    the very array (``ids``) read or built there — data derived from that level (its brick
+    occupancy, :mod:`tagcast.renderer.occupancy_cache`) is stored beside it."""
+
+    def __init__(self, cache, key: str, level: int, ids):
+        self.cache, self.key, self.level, self.ids = cache, key, int(level), ids
+
+    def __repr__(self) -> str:
+        return f"CacheSlot(level={self.level}, key={self.key[:8]}…)"
+
+
 def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None) -> np.ndarray:
     """``data`` at pyramid ``level``: each level from the one before (``halve``), read from
     ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) where an entry ``key`` holds
@@ -243,8 +255,10 @@ def volume_at_level(volume, labels, level: int, *, cache=None):
 
         lkey = labels_cache_key(cache, labels) if cache is not None else None
         ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey)
-        coarse_lab = replace(labels, ids=ids, affine=affine, spacing=spacing,
-                             metadata=dict(labels.metadata, pyramid_level=level))
+        meta = dict(labels.metadata, pyramid_level=level)
+        if lkey is not None:
+            meta["pyramid_cache"] = CacheSlot(cache, lkey, level, ids)
+        coarse_lab = replace(labels, ids=ids, affine=affine, spacing=spacing, metadata=meta)
     return coarse_vol, coarse_lab
 
 

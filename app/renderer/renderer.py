@@ -152,8 +152,6 @@ class VolumeRenderer:
         ``labels.ids`` must already hold the edit; ``region`` tells which block changed (the brick
         occupancy of the touching bricks is recomputed too).
         """
-        from tagcast.renderer.bricks import BrickOccupancy
-
         if self.volume is None:
             raise TagcastError("set_volume must come before set_labels")
         ids = np.asarray(labels.ids)
@@ -169,9 +167,10 @@ class VolumeRenderer:
             self._occupancy.update(ids, region)
             self._cells.update(ids, region)
         else:
+            from tagcast.renderer.occupancy_cache import brick_occupancy
             from tagcast.renderer.skip_cells import SkipCells
 
-            self._occupancy = BrickOccupancy(ids, self.brick_size, n_ids=labels.n_ids)
+            self._occupancy = brick_occupancy(labels, ids, self.brick_size)   # cached per level
             self._cells = SkipCells(ids, self.skip_cell, n_ids=labels.n_ids)
         self.labels = labels
         self._last_vis_key = None  # occupancy changed: recompute visibility next frame

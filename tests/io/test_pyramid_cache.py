@@ -165,9 +165,45 @@ def test_render_twice_at_a_coarse_level_reads_the_cache(tmp_path, monkeypatch, c
             "--force", "--gpu-budget", "0.1"]
     assert main(base + ["-o", str(tmp_path / "a.png")]) == 0
     assert len(list((tmp_path / "cache").iterdir())) == 2
+    stored = {p.name for p in (tmp_path / "cache").glob("*/*")}
+    assert {"level1.npy", "level1.occupancy16.npz"} <= stored   # the labels' level and its bricks
     # the second render must not downsample: every rule that builds a level fails if called
     for name in ("downsample_mean", "downsample_labels", "label_priority"):
         monkeypatch.setattr(pyramid, name, lambda *a, **k: pytest.fail("rebuilt a cached level"))
+    from tagcast.renderer import bricks
+
+    monkeypatch.setattr(bricks.BrickOccupancy, "__init__", lambda *a, **k: pytest.fail("walked the level"))
     assert main(base + ["-o", str(tmp_path / "b.png")]) == 0
     assert "rendered pyramid level 1" in capsys.readouterr().err
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+def test_brick_occupancy_of_a_level_is_stored_with_it_and_read_back(tmp_path, monkeypatch):
+    from tagcast.renderer import bricks, occupancy_cache
+
+    vol, lab = _pair(tmp_path)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    _, coarse = pyramid.volume_at_level(vol, lab, 1, cache=cache)
+    built = occupancy_cache.brick_occupancy(coarse, coarse.ids, 8)      # built, then stored
+    key = pyramid.labels_cache_key(cache, lab)
+    assert (tmp_path / "cache" / key / "level1.occupancy8.npz").is_file()
+    fresh = bricks.BrickOccupancy(coarse.ids, 8, n_ids=coarse.n_ids)
+    assert np.array_equal(built.bricks, fresh.bricks) and np.array_equal(built.ids, fresh.ids)
+    # a second run: the level is mapped from the cache and its occupancy read, not walked
+    _, again = pyramid.volume_at_level(vol, lab, 1, cache=cache)
+    monkeypatch.setattr(bricks.BrickOccupancy, "__init__", lambda *a, **k: pytest.fail("walked the level"))
+    got = occupancy_cache.brick_occupancy(again, again.ids, 8)
+    assert np.array_equal(got.bricks, fresh.bricks) and np.array_equal(got.ids, fresh.ids)
+    focus = np.array([False, True, True])
+    assert np.array_equal(got.codes(focus), fresh.codes(focus))
+    assert got.brick_id_set(1, 1, 1) == fresh.brick_id_set(1, 1, 1)
+
+
+def test_labels_not_from_the_cache_get_a_fresh_occupancy(tmp_path):
+    from tagcast.renderer import occupancy_cache
+
+    vol, lab = _pair(tmp_path)
+    _, coarse = pyramid.volume_at_level(vol, lab, 1)                    # no cache: no slot
+    assert "pyramid_cache" not in coarse.metadata
+    occ = occupancy_cache.brick_occupancy(coarse, coarse.ids, 8)
+    assert occ.n_ids == coarse.n_ids and len(occ.bricks) > 0
