@@ -320,7 +320,8 @@ def level_shapes_and_affines(path) -> list[tuple[tuple[int, int, int], np.ndarra
 
 
 #: a level of more bytes than this is decompressed into a memory-mapped scratch file, not RAM
-SPILL_BYTES = 256 << 20
+#: (64 MB: a smaller level costs little RAM, and its scratch file would cost a write)
+SPILL_BYTES = 64 << 20
 
 
 def _read_into_scratch(arr, index, spatial) -> np.ndarray:

@@ -393,6 +393,8 @@ class Refinement:
         # normalised with the replicated coarse level's value range for now (texels outside it
         # clip until the last block is in; then the exact range is written, see _finish)
         renderer.set_volume(volume, labels)
+        if labels is not None:
+            _defer_normals(renderer)
         self.uploaded = True
 
     def _apply_block(self, renderer, i, data, ids) -> None:
@@ -456,3 +458,22 @@ def _write_intensity_block(renderer, data: np.ndarray, region) -> None:
     renderer.textures.tex["intensity"].write(out, viewport=(x, y, z, w, h, d), alignment=1)
     renderer.textures._count("intensity", out.nbytes)
     renderer._intensity_ranges = None   # per-brick ranges are rebuilt when next needed
+
+
+def _defer_normals(renderer) -> None:
+    """Give the renderer a zero ("no gradient") normal texture of the target shape, instead of
+    letting its first shaded frame build the membership normals of the whole pre-filled level on
+    the GL thread (measured: 22 s at 250 M voxels on llvmpipe, the viewer frozen).  Every
+    block's region upload marks its normals (grown by the kernel's reach) for rebuilding, so
+    once the last block is in every texel holds the true normal; until then unrefined parts
+    are lit without a gradient (flat)."""
+    shape = tuple(int(n) for n in renderer.labels.ids.shape)
+    nx, ny, nz = shape
+    tex = renderer.textures._nearest(renderer.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
+    step = max(1, (1 << 24) // max(nx * ny, 1))
+    zeros = np.zeros((min(step, nz), ny, nx, 3), np.uint8)   # GL order, one slab reused
+    for z0 in range(0, nz, step):
+        d = min(step, nz - z0)
+        tex.write(zeros[:d], viewport=(0, 0, z0, nx, ny, d), alignment=1)
+    renderer.textures._replace("normals", tex)
+    renderer._normals_dirty = False   # patched region by region from here on
