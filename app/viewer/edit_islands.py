@@ -105,15 +105,23 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     lab, ed = state.labels, editor(state)
     c = lab.compact_of(value)
     pending = _Pending(state)
+    sizes = found[2]
+    name = lut_row(state, value).name
     if op == "keep_largest":
         pending.add(le.keep_largest_island(lab.ids, c, found=found))
         pending.commit(f"keep the largest piece of {value}")
+        state.status = (f"{name}: one piece, nothing removed" if len(sizes) < 2 else
+                        f"{name}: kept the largest piece, removed {len(sizes) - 1} pieces "
+                        f"({int(sizes[1:].sum())} voxels)")
         return None
     if op == "remove_small":
         pending.add(le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found))
         pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
+        small = sizes[sizes < ed.min_voxels]
+        state.status = (f"{name}: no piece under {ed.min_voxels} voxels" if not small.size else
+                        f"{name}: removed {small.size} pieces under {ed.min_voxels} voxels "
+                        f"({int(small.sum())} voxels)")
         return None
-    sizes = found[2]
     n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
     top = max([int(v) for v in lab.values] + list(state.lut.entries))
     new_values = list(range(top + 1, top + 1 + n_new))

@@ -325,8 +325,10 @@ def delete_object(state: ViewerState, value: int) -> None:
     # only the object's box is uploaded
     pending.add(le.relabel(lab.ids, {lab.compact_of(value): 0}))
     _history.set_unused(lab, _history.unused(lab) | {value})
+    name = lut_row(state, value).name
     pending.lut(value, None)
     pending.commit(f"delete object {value}")
+    state.status = f"deleted {value}: {name} (Ctrl+Z undoes)"
     ed = editor(state)
     if ed.value == value:
         ed.value = None
@@ -353,6 +355,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
         if v != into:
             pending.lut(v, None)
     pending.commit(f"merge {', '.join(map(str, vals))} into {into}")
+    state.status = f"merged {', '.join(map(str, vals))} into {into}: {lut_row(state, into).name}"
     state.selection = {into}
     return into
 

@@ -7,6 +7,8 @@ views get the mouse through :mod:`tagcast.viewer.edit_mouse` while a tool other 
 
 from __future__ import annotations
 
+import numpy as np
+
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState
 from tagcast.viewer import actions, edit_islands, editing, grow_preview
@@ -75,18 +77,22 @@ class EditTab(Tab):
             actions.report(st, editing.create_object)
         self._rect(imgui, "edit:new")
         imgui.same_line()
-        imgui.begin_disabled(ed.value not in values)
+        previewing = grow_preview.active(st)   # the preview's labels are not edited
+        imgui.begin_disabled(ed.value not in values or previewing)
         if imgui.button("Delete object"):
             actions.report(st, editing.delete_object, ed.value)
         self._rect(imgui, "edit:delete")
         imgui.end_disabled()
         imgui.same_line()
         selected = sorted(st.selection & set(values))
-        imgui.begin_disabled(len(selected) < 2)
+        imgui.begin_disabled(len(selected) < 2 or previewing)
         if imgui.button(f"Merge selected ({len(selected)})"):
             actions.report(st, editing.merge_objects, selected)
         self._rect(imgui, "edit:merge")
         imgui.end_disabled()
+        if previewing:
+            imgui.text_disabled("Accept or Discard the grow preview to edit objects")
+            self._rect(imgui, "edit:preview_hint")
 
     def _brush(self, imgui, st, ed) -> None:
         imgui.set_next_item_width(200)
@@ -138,7 +144,7 @@ class EditTab(Tab):
         imgui.same_line()
         _, ed.seed_erase = imgui.checkbox("erase seeds", ed.seed_erase)
         self._rect(imgui, "edit:seed_erase")
-        n_seeds = 0 if ed.seeds is None else int((ed.seeds != 0).sum())
+        n_seeds = self._seed_count(ed)
         imgui.text_disabled(f"{n_seeds} seed voxels")
         if not grow_preview.backend_available() and self.grower_factory is None:
             imgui.text_wrapped("Grow from seeds is not part of this build (tagcast.segmentation.grow).")
@@ -185,6 +191,15 @@ class EditTab(Tab):
         self._rect(imgui, "edit:clear_seeds")
         imgui.end_disabled()
 
+    def _seed_count(self, ed) -> int:
+        """Seed voxels, counted once per change of the layer (a whole-volume pass: at 512³
+        every frame it would cost the UI ~0.1 s)."""
+        key = (id(ed.seeds), ed.seeds_revision)
+        if getattr(self, "_seeds_counted", (None, 0))[0] != key:
+            n = 0 if ed.seeds is None else int(np.count_nonzero(ed.seeds))
+            self._seeds_counted = (key, n)
+        return self._seeds_counted[1]
+
     def _islands(self, imgui, st, ed) -> None:
         for conn in le.CONNECTIVITY:
             if imgui.radio_button(f"{conn}-connected", ed.connectivity == conn):
@@ -197,7 +212,7 @@ class EditTab(Tab):
         if changed:
             ed.min_voxels = max(0, int(n))
         has = st.labels is not None and ed.value in st.object_values()
-        imgui.begin_disabled(not has)
+        imgui.begin_disabled(not has or grow_preview.active(st) or ed.islands_job is not None)
         if imgui.button("Split into objects"):
             actions.report(st, edit_islands.split_islands, ed.value)
         self._rect(imgui, "edit:split")
