@@ -83,7 +83,10 @@ class VolumeRenderer:
     ``upload_counts`` maps texture name (``intensity``, ``ids``, ``lut``, ``objects``,
     ``bricks``, ``tf``) to ``{"bytes": int, "calls": int}`` since creation.
     Set ``measure_samples = True`` to have :meth:`render` read the per-pixel sample counts back
-    (a full-frame integer readback; off by default for the window).
+    (a full-frame integer readback; off by default for the window).  ``brick_size``: the bricks
+    of the intensity ranges and the normals' uniform-brick test; ``skip_cell``: the edge of the
+    empty-space skipping cells (a power of two dividing ``brick_size``; None: chosen per volume,
+    :func:`tagcast.renderer.skip_cells.skip_cell_size`).
     """
 
     def __init__(self, ctx, *, brick_size: int = 16, skip_cell: int | None = None):

@@ -9,8 +9,9 @@ name           format                  content
 ``lut``        2D RGBA32F, W×H         per compact ID colour; alpha forced to 0 where the object is
                                        out of focus (hidden), which is how the shader knows focus
 ``objects``    2D RGBA32F, W×H         per compact ID (mode code, ramp low, ramp high, has ramp)
-``bricks``     3D R32UI                per brick: 0 = no visible object (skipped), else flags and
-                                       the single ID it holds (see app.gpu.bricks)
+``bricks``     3D R32UI                per skip cell (tagcast.renderer.skip_cells): the distance
+                                       to the nearest visible cell where none is visible, else
+                                       flags, the single ID it holds and its visible sub-cells
 ``tf``         2D RGBA32F 256×1        baseline/context transfer function over normalised intensity
 ``normals``    3D RGB8                 per voxel unit normal of its own object's smoothed
                                        membership (app.gpu.normals); built only for shading
@@ -274,7 +275,7 @@ class VolumeTextures:
         self.normals_built_on = "cpu"
 
     def set_bricks(self, vis: np.ndarray) -> bool:
-        """Upload the per-brick codes (bx, by, bz) uint32 if they changed."""
+        """Upload the per-cell skip codes (cx, cy, cz) uint32 if they changed."""
         vis = np.ascontiguousarray(vis, np.uint32)
         last = self._last.get("bricks")
         if last is not None and last.shape == vis.shape and np.array_equal(last, vis):

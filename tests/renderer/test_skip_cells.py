@@ -268,3 +268,23 @@ def test_distance_codes_on_the_cell_grid_keep_visible_codes():
     vis = (codes & 1) != 0
     assert np.array_equal(coded[vis], codes[vis])
     assert ((coded[~vis] >> 2) >= 1).all() and (coded[~vis] >> 2).max() >= 4
+
+
+def test_skip_bench_old_brick_codes_draw_the_same_picture_with_more_samples(gl_ctx):
+    from benchmarks.skip_bench import legacy_renderer
+
+    vol, labels = sparse_scene(48)
+    lut = flat_lut(labels, alpha=0.4)
+    cam = camera_for(vol, azimuth=50, elevation=15)
+    got = []
+    for make in (legacy_renderer, VolumeRenderer):
+        r = make(gl_ctx)
+        r.set_volume(vol, labels)
+        r.measure_samples = True
+        try:
+            got.append(assert_exact(r, cam, lut, mode="membership", shading=True)[1])
+        finally:
+            r.release()
+    old, new = got
+    assert old.samples_in_objects == new.samples_in_objects
+    assert new.samples < 0.5 * old.samples
