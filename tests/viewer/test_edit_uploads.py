@@ -180,3 +180,14 @@ def test_delete_and_merge_wait_for_the_preview(state):
     for fn, arg in ((editing.delete_object, 3), (editing.merge_objects, [3, 7])):
         with pytest.raises(Exception, match="grow preview first"):
             fn(state, arg)
+
+
+def test_edit_upload_bench_runs(capsys, gl_ctx):
+    from benchmarks.edit_upload_bench import main
+
+    assert main(["--n", "32"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[2:]}
+    assert set(rows) == {"delete", "merge", "re-grow"}
+    for cells in rows.values():            # fewer ID bytes now than the whole texture before
+        assert int(cells[2].replace(",", "")) < int(cells[4].replace(",", "")) == 32 ** 3
