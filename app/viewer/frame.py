@@ -247,6 +247,10 @@ class ViewerFrame:
             if obj is not None:
                 obj.release()
         self._slice_tex.clear()
+        seeds3d = getattr(self, "_seeds3d", None)   # the Edit tab's seed points (edit_seeds3d)
+        if seeds3d is not None:
+            seeds3d.release()
+            self._seeds3d = None
         if self.renderer is not None:
             self.renderer.release()
             self.renderer = None
