@@ -168,7 +168,8 @@ class VolumeRenderer:
         self.textures.set_ids(ids, region if partial else None)
         if partial:
             self._occupancy.update(ids, region)
-            self._cells.update(ids, region)
+            if self._cells is not None:  # else built from the edited labels on the next frame
+                self._cells.update(ids, region)
         else:
             from tagcast.renderer.occupancy_cache import brick_occupancy
             from tagcast.renderer.skip_cells import SkipCells
