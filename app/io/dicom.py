@@ -50,10 +50,24 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
     """Assemble one series from the DICOM files in ``folder`` (searched recursively)."""
     import pydicom
 
+    from tagcast.io.progress import current_hook
+
     files = _candidate_files(folder)
     series: dict[str, list] = {}
     unreadable = 0
+    hook = current_hook()
+    # progress in files: one step per header read, one per slice's pixels read (then the total)
+    steps = [0, 2 * len(files)]
+
+    def tick():
+        if hook is not None:
+            steps[0] = min(steps[0] + 1, steps[1])
+            hook(str(folder), steps[0], steps[1])
+
+    if hook is not None:
+        hook(str(folder), 0, steps[1])
     for f in files:
+        tick()
         try:
             ds = pydicom.dcmread(str(f), stop_before_pixels=True)
             if "Rows" not in ds or "Columns" not in ds:
@@ -85,6 +99,7 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                             f"{_series_list({u: v for u, v in series.items() if u != chosen})}; "
                             "choose one with its SeriesInstanceUID")
     members = series[chosen]
+    steps[1] = len(files) + len(members)
     first = members[0][1]
     with wrap_read_errors(members[0][0], "DICOM"):
         multi_frame = int(first.get("NumberOfFrames", 1) or 1) > 1
@@ -98,7 +113,9 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
     def loader(f):
         def load():
             with wrap_read_errors(f, "DICOM"):
-                return _pixels(pydicom.dcmread(str(f)), f)
+                pixels = _pixels(pydicom.dcmread(str(f)), f)
+            tick()
+            return pixels
         return load
 
     with wrap_read_errors(folder, "DICOM"):
@@ -111,6 +128,8 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                         _pixel_spacing(first), warnings)
     raw.metadata["series_uid"] = chosen
     raw.metadata["n_files"] = len(members)
+    if hook is not None and steps[0] < steps[1]:   # slices dropped as duplicates: done all the same
+        hook(str(folder), steps[1], steps[1])
     return raw
 
 

@@ -128,3 +128,26 @@ def test_the_cli_shows_reading_progress_on_stderr(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr(StderrProgress, "DELAY", 1.0)
     assert main(["info", str(path)]) == 0
     assert "reading" not in capsys.readouterr().err    # a quick read says nothing
+
+
+def test_a_dicom_folder_reports_headers_then_slices_and_cancels(tmp_path):
+    from tests.io.test_io_samples import coronal_geometry, write_dicom_series
+
+    write_dicom_series(tmp_path / "series", coronal_geometry())
+    n_files = len(list((tmp_path / "series").iterdir()))
+    calls = []
+    with reporting(lambda p, done, total: calls.append((done, total))):
+        got = load_volume(tmp_path / "series")
+    assert np.array_equal(got.data, load_volume(tmp_path / "series").data)
+    done = [d for d, _ in calls]
+    assert done[0] == 0 and all(b >= a for a, b in zip(done, done[1:]))
+    assert calls[-1][0] == calls[-1][1] == 2 * n_files      # every header, then every slice
+    assert len(calls) >= 2 * n_files
+
+    def stop(p, done, total):
+        if done > n_files:                                 # headers read, a slice or two in
+            raise Cancelled()
+
+    with pytest.raises(Cancelled):
+        with reporting(stop):
+            load_volume(tmp_path / "series")
