@@ -90,6 +90,7 @@ class ViewerFrame:
         self._uploaded = (None, None)  # (volume_revision, labels_revision) on the GPU
         self.refinement = None           # coarse-first refinement in progress (viewer.refining)
         self.refinement_text = ""        # its level indicator as last drawn
+        self.level_indicator = None      # (volume, text): a big volume opened at a fixed coarser level
         self._slice_tex: dict[str, object] = {}
         self._slice_key: dict[str, tuple] = {}
         self.last_render_stats = None
@@ -299,8 +300,10 @@ class ViewerFrame:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
-        if self.refinement is not None and v.w > 0 and v.h > 0:   # the level indicator
-            self.refinement_text = self.refinement.status_text()
+        from tagcast.viewer.refining import indicator
+
+        self.refinement_text = indicator(self)   # the level indicator of a big volume
+        if self.refinement_text and v.w > 0 and v.h > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + v.h - 24), 0xFFFFFFFF, self.refinement_text)
         if st.volume is None and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,

@@ -30,6 +30,7 @@ class OpenedScene:
     labels: object
     refinement: object = None
     note: str = ""          # one line for the status (the level shown when it is not level 0)
+    indicator: str = ""     # the 3D view's level indicator for a fixed coarser level
 
 
 def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
@@ -50,12 +51,13 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     from tagcast.model.pyramid import fit_to_budget
 
     vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=labels is not None)
-    note = ""
+    note = indicator = ""
     if info["level"] > 0:
         note = (f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}): full resolution "
                 f"needs {info['full_texture_mb']:.0f} MB of GPU textures, the budget is "
                 f"{info['gpu_budget_mb']:.0f} MB (--gpu-budget)")
-    return OpenedScene(vol, labels, None, note)
+        indicator = f"level {info['level']} (the finest that fits the GPU budget)"
+    return OpenedScene(vol, labels, None, note, indicator)
 
 
 def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene:
@@ -79,9 +81,11 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
     if plan.refines:   # a reoriented or non-zarr pair: the target level, read whole
         vol = load_volume(path, level=plan.target)
         labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
-    note = "" if plan.target == 0 else (f"level {plan.target} of 0–{len(levels) - 1}: the finest "
-                                        "that fits the GPU budget (--gpu-budget)")
-    return OpenedScene(vol, labels, None, note)
+    note = indicator = ""
+    if plan.target > 0:
+        indicator = f"level {plan.target} of 0–{len(levels) - 1} (the finest that fits the GPU budget)"
+        note = f"{indicator}; raise --gpu-budget for more detail"
+    return OpenedScene(vol, labels, None, note, indicator)
 
 
 def _labels_are_zarr(labels_path) -> bool:
@@ -160,3 +164,16 @@ def stop_if_scene_changed(frame) -> None:
     if changed:
         ref.cancel()
         frame._uploaded = (None, None)
+
+
+def indicator(frame) -> str:
+    """The 3D view's level indicator: the refinement's progress, or the fixed level a big
+    volume was opened at — only while the state still shows that scene."""
+    st = frame.state
+    ref = frame.refinement
+    if ref is not None and any(st.volume is v for v in (ref.coarse_volume, ref.volume)):
+        return ref.status_text()
+    fixed = frame.level_indicator
+    if fixed is not None and fixed[0] is st.volume:
+        return fixed[1]
+    return ""

@@ -262,3 +262,46 @@ def test_absent_chunks_are_said_in_the_status(gl_ctx, zarr_image, tmp_path):
         assert opened.refinement.done and st.error is None
     finally:
         frame.release()
+
+
+def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    stats = tmp_path / "s.json"
+    budget = f"{_budget_mb(np.prod([48, 40, 32]), 1.5):.3f}"
+    res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", budget,
+                          "--frames", "3", "--size", "640x400", "--stats", str(stats)],
+                         cwd=REPO, capture_output=True, text=True, timeout=180, env=env)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(stats.read_text())
+    assert 0 < d["first_frame_since_launch_s"] < 120
+    assert d["refinement"] == "level 1 of 0–2 (the finest that fits the GPU budget)"
+    bad = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", "0",
+                          "--frames", "1"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+    assert bad.returncode == 2 and bad.stderr.strip().startswith("tagcast: error:")
+    assert "--gpu-budget" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
+    from tagcast.viewer.refining import indicator
+    from tests.viewer.test_actions import synthetic_scene
+
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        frame.render_3d(SIZE)
+        frame.render_3d(SIZE)
+        assert indicator(frame).startswith("level 2")
+        actions.load_scene(st, *synthetic_scene())
+        frame.render_3d(SIZE)
+        assert indicator(frame) == "" and not opened.refinement.reader_alive
+        frame.level_indicator = (st.volume, "level 1 (the finest that fits the GPU budget)")
+        assert indicator(frame).startswith("level 1")
+    finally:
+        frame.release()

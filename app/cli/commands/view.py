@@ -91,12 +91,13 @@ def run(args) -> int:
     from tagcast.model.state import RecentFiles, ViewerState
 
     state = ViewerState()
-    refinement = None
+    refinement, indicator = None, ""
     if args.file:
         from tagcast.viewer.refining import open_scene
 
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
         vol, labels, refinement = opened.volume, opened.labels, opened.refinement
+        indicator = opened.indicator
         lut = actions.load_lut_arg(args.lut, labels.values if labels is not None else None) \
             if args.lut else None
         actions.load_scene(state, vol, labels, lut)
@@ -118,6 +119,7 @@ def run(args) -> int:
 
     host = _window(state, size, scripted=args.frames is not None)
     host.frame_ui.refinement = refinement
+    host.frame_ui.level_indicator = (state.volume, indicator) if indicator else None
     host.simulate_drag = args.simulate_drag
     return host.run(args.frames, args.screenshot, args.stats)
 
