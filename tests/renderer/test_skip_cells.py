@@ -180,6 +180,25 @@ def test_pictures_equal_at_the_volume_edges_with_a_clip_box_and_context(gl_ctx, 
         r.release()
 
 
+@pytest.mark.parametrize("cell", [1, 4, 8, 16])
+def test_pictures_equal_with_every_cell_size(gl_ctx, cell):
+    vol, labels = edge_scene()
+    r = VolumeRenderer(gl_ctx, skip_cell=cell)
+    r.set_volume(vol, labels)
+    r.measure_samples = True
+    lut = flat_lut(labels, alpha=0.6)
+    try:
+        assert r.skip_cell == cell
+        for az, el in ((0, 0), (33, 61)):
+            cam = camera_for(vol, azimuth=az, elevation=el)
+            for mode in ("nearest", "membership", "rgba"):
+                assert_exact(r, cam, lut, mode=mode, shading=True)
+    finally:
+        r.release()
+    with pytest.raises(TagcastError, match="power of two"):
+        VolumeRenderer(gl_ctx, skip_cell=3)
+
+
 @pytest.mark.parametrize("mode", ["nearest", "membership"])
 def test_hiding_and_showing_objects_and_editing_labels_keep_pictures_exact(gl_ctx, mode):
     vol, labels = edge_scene()
