@@ -48,6 +48,9 @@ def _pyopengl_sees(ctx) -> bool:
     platform classes, and what matters is only that ImGui's GL calls reach our EGL context."""
     from OpenGL import GL
 
+    # moderngl's glGetError first: after some earlier moderngl work on the same context (seen
+    # in the suite after the refinement tests) PyOpenGL's first call raised GL_INVALID_OPERATION
+    _ = ctx.error
     try:
         version = GL.glGetString(GL.GL_VERSION)
     except Exception:  # noqa: BLE001 - any failure means PyOpenGL is bound elsewhere
