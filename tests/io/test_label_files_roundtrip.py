@@ -56,10 +56,21 @@ def _world(labels) -> dict[int, np.ndarray]:
 
 
 def _same_world(a, b) -> None:
+    """Every labelled voxel of ``a`` has one of ``b`` at the same place (1e-6 mm + 1e-7 of the
+    coordinate: a float32 file affine), value for value, one to one.
+
+    Matched as nearest neighbours, not by sorting the points: two float32 copies of one point
+    can round to either side of a 6th decimal, and the sort then pairs different voxels (found
+    by hypothesis: y = -0.6122555 vs -0.6122554 put two points of a mask folder apart)."""
+    from scipy.spatial import cKDTree
+
     wa, wb = _world(a), _world(b)
     assert sorted(wa) == sorted(wb)
     for v in wa:
-        np.testing.assert_allclose(wa[v], wb[v], atol=1e-6)
+        assert len(wa[v]) == len(wb[v]), v
+        _, idx = cKDTree(wb[v]).query(wa[v])
+        assert len(set(idx.tolist())) == len(idx), v
+        np.testing.assert_allclose(wa[v], wb[v][idx], atol=1e-6)   # (and rtol 1e-7) as before
 
 
 @_SETTINGS
