@@ -2,9 +2,15 @@
 
 On Mesa's llvmpipe (and other software rasterisers) textures live in the process's own RAM, so
 the budget is a share of the memory available now (``MemAvailable``): a quarter, leaving room
-for the arrays the volume is read into and for everything else on the machine.  On a GPU the
-NVX/ATI memory-info extensions say how much video memory is free, when the driver offers them;
-a quarter of that, else 2 GiB.  Anchors: BigVolumeViewer caps its GPU tile cache (300 MB by
+for the arrays the volume is read into and for everything else on the machine — and at most
+:data:`SOFTWARE_CAP_BYTES` (1 GiB).  The cap, because on a CPU rasteriser both the memory and the
+time a level costs grow with it while the screen does not get more pixels (measured on the 4 GB
+OME-Zarr of ``benchmarks/bigvolume_bench.py``, 2 shared cores: with a quarter of RAM, level 1's
+1.45 GB of textures gave ``render`` a peak RSS of 2.2 GB and the viewer a 23 s freeze and 200 s
+to refine; capped, level 2 renders in ~0.7 GB and the viewer refines in 22 s; the 1 GB NIfTI
+renders at level 1 in 11 s / 756 MB instead of full resolution in 24 s / 1774 MB).
+``--gpu-budget`` lifts it.  On a GPU the NVX/ATI memory-info extensions say how much video
+memory is free, when the driver offers them; a quarter of that, else 2 GiB.  Anchors: BigVolumeViewer caps its GPU tile cache (300 MB by
 default); neuroglancer sizes its chunk cache from a memory limit the user can change.
 """
 
@@ -13,6 +19,8 @@ from __future__ import annotations
 import os
 
 SHARE = 0.25
+#: the most a software rasteriser's default budget gives (see the module docstring)
+SOFTWARE_CAP_BYTES = 1 << 30
 FALLBACK_BYTES = 2 << 30
 _SOFTWARE = ("llvmpipe", "softpipe", "swrast", "lavapipe", "software")
 
@@ -56,7 +64,7 @@ def _free_video_memory(ctx) -> int | None:
 def default_budget_bytes(ctx) -> int:
     """The default GPU texture budget for ``ctx`` (see the module docstring)."""
     if ctx is None or is_software_renderer(ctx):
-        return int(SHARE * available_ram_bytes())
+        return min(int(SHARE * available_ram_bytes()), SOFTWARE_CAP_BYTES)
     free = _free_video_memory(ctx)
     return int(SHARE * free) if free else FALLBACK_BYTES
 

@@ -47,3 +47,17 @@ def test_budget_option_and_default(gl_ctx):
         budget_bytes(gl_ctx, 0)
     assert default_budget_bytes(gl_ctx) > 0
     assert is_software_renderer(gl_ctx) == ("llvmpipe" in gl_ctx.info["GL_RENDERER"].lower())
+
+
+def test_a_software_rasteriser_gets_a_quarter_of_free_ram_at_most_one_gib(monkeypatch):
+    from tagcast.renderer import budget
+
+    class Soft:
+        info = {"GL_RENDERER": "llvmpipe (LLVM 15.0.6, 256 bits)"}
+
+    monkeypatch.setattr(budget, "available_ram_bytes", lambda: 2 << 30)
+    assert default_budget_bytes(Soft()) == int(0.25 * (2 << 30))     # a small machine: the share
+    monkeypatch.setattr(budget, "available_ram_bytes", lambda: 64 << 30)
+    assert default_budget_bytes(Soft()) == budget.SOFTWARE_CAP_BYTES  # a big one: the cap
+    assert default_budget_bytes(None) == budget.SOFTWARE_CAP_BYTES    # no context yet: the same rule
+    assert budget_bytes(Soft(), 4000) == 4000 * 2 ** 20              # --gpu-budget lifts it
