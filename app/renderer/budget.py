@@ -2,16 +2,20 @@
 
 On Mesa's llvmpipe (and other software rasterisers) textures live in the process's own RAM, so
 the budget is a share of the memory available now (``MemAvailable``): a quarter, leaving room
-for the arrays the volume is read into and for everything else on the machine — and at most
-:data:`SOFTWARE_CAP_BYTES` (1 GiB).  The cap, because on a CPU rasteriser both the memory and the
-time a level costs grow with it while the screen does not get more pixels (measured on the 4 GB
-OME-Zarr of ``benchmarks/bigvolume_bench.py``, 2 shared cores: with a quarter of RAM, level 1's
-1.45 GB of textures gave ``render`` a peak RSS of 2.2 GB and the viewer a 23 s freeze and 200 s
-to refine; capped, level 2 renders in ~0.7 GB and the viewer refines in 22 s; the 1 GB NIfTI
-renders at level 1 in 11 s / 756 MB instead of full resolution in 24 s / 1774 MB).
-``--gpu-budget`` lifts it.  On a GPU the NVX/ATI memory-info extensions say how much video
-memory is free, when the driver offers them; a quarter of that, else 2 GiB.  Anchors: BigVolumeViewer caps its GPU tile cache (300 MB by
-default); neuroglancer sizes its chunk cache from a memory limit the user can change.
+for the arrays the volume is read into and for everything else on the machine.  For a source
+that *stores* coarser levels (a multiscale OME-Zarr) it is also at most
+:data:`SOFTWARE_CAP_BYTES` (1 GiB): there a coarser level costs nothing to get, and on a CPU
+rasteriser both the memory and the time a level costs grow with it while the screen does not
+get more pixels.  Measured on the 4 GB OME-Zarr of ``benchmarks/bigvolume_bench.py`` (2 shared
+cores): with a quarter of RAM, level 1's 1.45 GB of textures gave ``render`` a peak RSS of
+2.2 GB and the viewer a 23 s freeze and 200 s to refine; capped, level 2 renders at 0.8 GB and
+the viewer refines in 17 s.  A single-resolution file (NIfTI …) is not capped: its coarser
+level is a full downsampling pass (the 1 GB NIfTI at level 1: 21.5 CPU s cold, against 18 CPU s
+for full resolution), not worth paying to save memory that fits.  ``--gpu-budget`` overrides
+both.  On a GPU the NVX/ATI memory-info extensions say how much video memory is free, when the
+driver offers them; a quarter of that, else 2 GiB.  Anchors: BigVolumeViewer caps its GPU tile
+cache (300 MB by default); neuroglancer sizes its chunk cache from a memory limit the user can
+change.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from __future__ import annotations
 import os
 
 SHARE = 0.25
-#: the most a software rasteriser's default budget gives (see the module docstring)
+#: the most a software rasteriser's default budget gives a multiscale source (module docstring)
 SOFTWARE_CAP_BYTES = 1 << 30
 FALLBACK_BYTES = 2 << 30
 _SOFTWARE = ("llvmpipe", "softpipe", "swrast", "lavapipe", "software")
@@ -61,20 +65,23 @@ def _free_video_memory(ctx) -> int | None:
     return None
 
 
-def default_budget_bytes(ctx) -> int:
-    """The default GPU texture budget for ``ctx`` (see the module docstring)."""
+def default_budget_bytes(ctx, *, multiscale: bool = False) -> int:
+    """The default GPU texture budget for ``ctx``; ``multiscale``: the source stores coarser
+    levels (see the module docstring)."""
     if ctx is None or is_software_renderer(ctx):
-        return min(int(SHARE * available_ram_bytes()), SOFTWARE_CAP_BYTES)
+        share = int(SHARE * available_ram_bytes())
+        return min(share, SOFTWARE_CAP_BYTES) if multiscale else share
     free = _free_video_memory(ctx)
     return int(SHARE * free) if free else FALLBACK_BYTES
 
 
-def budget_bytes(ctx, megabytes: float | None) -> int:
-    """``megabytes`` (the ``--gpu-budget`` option) in bytes, or the default for ``ctx``."""
+def budget_bytes(ctx, megabytes: float | None, *, multiscale: bool = False) -> int:
+    """``megabytes`` (the ``--gpu-budget`` option) in bytes, or the default for ``ctx`` (and a
+    ``multiscale`` source)."""
     from tagcast.errors import TagcastError
 
     if megabytes is None:
-        return default_budget_bytes(ctx)
+        return default_budget_bytes(ctx, multiscale=multiscale)
     if not (megabytes > 0) or megabytes > 1 << 24:
         raise TagcastError(f"--gpu-budget {megabytes}: give a positive number of megabytes")
     return int(megabytes * 2 ** 20)

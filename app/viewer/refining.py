@@ -10,7 +10,8 @@
 * what fits: the file as today (the same path, the same picture).
 
 The budget is decided before the window exists, so it follows the llvmpipe rule (a share of
-the RAM available, :mod:`tagcast.renderer.budget`) unless ``--gpu-budget`` says otherwise.
+the RAM available, capped for an OME-Zarr: :mod:`tagcast.renderer.budget`) unless
+``--gpu-budget`` says otherwise.
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     from tagcast.io.load import detect_format, check_path
     from tagcast.renderer.budget import budget_bytes
 
-    budget = budget_bytes(None, budget_mb)
     if detect_format(check_path(path)) == "zarr":
+        budget = budget_bytes(None, budget_mb, multiscale=True)
         return _open_zarr(path, labels_path, budget, quick_voxels)
+    budget = budget_bytes(None, budget_mb)
     vol = load_volume(path)
     labels = load_labels(labels_path, like=vol) if labels_path else None
     from tagcast.model.pyramid import fit_to_budget

@@ -49,15 +49,16 @@ def test_budget_option_and_default(gl_ctx):
     assert is_software_renderer(gl_ctx) == ("llvmpipe" in gl_ctx.info["GL_RENDERER"].lower())
 
 
-def test_a_software_rasteriser_gets_a_quarter_of_free_ram_at_most_one_gib(monkeypatch):
+def test_a_software_rasteriser_gets_a_quarter_of_free_ram_capped_for_multiscale(monkeypatch):
     from tagcast.renderer import budget
 
     class Soft:
         info = {"GL_RENDERER": "llvmpipe (LLVM 15.0.6, 256 bits)"}
 
-    monkeypatch.setattr(budget, "available_ram_bytes", lambda: 2 << 30)
-    assert default_budget_bytes(Soft()) == int(0.25 * (2 << 30))     # a small machine: the share
     monkeypatch.setattr(budget, "available_ram_bytes", lambda: 64 << 30)
-    assert default_budget_bytes(Soft()) == budget.SOFTWARE_CAP_BYTES  # a big one: the cap
-    assert default_budget_bytes(None) == budget.SOFTWARE_CAP_BYTES    # no context yet: the same rule
-    assert budget_bytes(Soft(), 4000) == 4000 * 2 ** 20              # --gpu-budget lifts it
+    assert default_budget_bytes(Soft()) == 16 << 30                     # a single-resolution file
+    assert default_budget_bytes(Soft(), multiscale=True) == budget.SOFTWARE_CAP_BYTES
+    assert default_budget_bytes(None, multiscale=True) == budget.SOFTWARE_CAP_BYTES
+    monkeypatch.setattr(budget, "available_ram_bytes", lambda: 2 << 30)
+    assert default_budget_bytes(Soft(), multiscale=True) == 512 << 20   # a small machine: the share
+    assert budget_bytes(Soft(), 4000, multiscale=True) == 4000 * 2 ** 20   # --gpu-budget overrides

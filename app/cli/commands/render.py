@@ -283,7 +283,11 @@ def run(args) -> int:
     check_frame_size(ctx, *size)  # before loading: a size the GPU cannot draw fails at once
     from tagcast.renderer.budget import budget_bytes
 
-    budget = budget_bytes(ctx, args.gpu_budget)
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    # an OME-Zarr stores its coarser levels: on llvmpipe its default budget is capped (budget.py)
+    multiscale = bool(args.path) and not args.demo and is_zarr_folder(args.path)
+    budget = budget_bytes(ctx, args.gpu_budget, multiscale=multiscale)
     vol, labels, lut = _load(args, budget)
     for obj in (vol, labels):
         for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
