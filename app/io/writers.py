@@ -57,11 +57,18 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
     when it could not be written: an unknown format, a missing or read-only folder, an existing
     file without ``force``; for a mask folder (a name ending in ``/`` or an existing folder)
     also one that holds other files (:func:`tagcast.io.atomic.check_writable_folder`).  Pass
-    the original name (with its ``/``) to :func:`write_labels` afterwards."""
+    the original name (with its ``/``) to :func:`write_labels` afterwards.
+
+    Unlike :func:`write_kind`, a command line names a mask folder only with the ``/``: an
+    existing folder given without it is more likely a mistyped file name than a request to
+    fill it with masks, so it is refused with a line saying how to ask for that."""
     from tagcast.io.atomic import check_writable, check_writable_folder
 
     kind = write_kind(path)
     if kind == "mask-folder":
+        if not str(path).endswith(("/", os.sep)):
+            raise TagcastError("is a folder; give a file name for the labels, or end the name "
+                               "with / to write one NIfTI mask per object into it", path=path)
         return kind, check_writable_folder(path, force=force, what=what)
     return kind, check_writable(path, force=force, what=what)
 

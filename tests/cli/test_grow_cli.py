@@ -192,3 +192,13 @@ def test_force_replaces_a_mask_folder_whole(case):
     assert main(["grow", img, "--seeds", seeds, "-o", str(masks) + "/", "--force"]) == 0
     assert sorted(p.name for p in masks.iterdir()) == ["label_3.nii.gz", "label_9.nii.gz"]
     assert not [p for p in tmp.iterdir() if p.name.startswith(".tagcast-")]
+
+
+def test_an_existing_folder_without_the_slash_is_refused(case, capsys, monkeypatch):
+    tmp, img, seeds = case
+    _no_grow(monkeypatch)
+    (tmp / "out").mkdir()
+    assert main(["grow", img, "--seeds", seeds, "-o", str(tmp / "out"), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "end the name with /" in err
+    assert not list((tmp / "out").iterdir())
