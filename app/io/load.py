@@ -174,6 +174,7 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         check_affine(raw.affine, p)
         data, affine = to_canonical(data, raw.affine)
         spacing = spacing_from_affine(affine)
+    as_read = data
     if like is not None:
         if "reference_extent_offset" in raw.metadata and not raw.is_2d:
             data, affine = _place_on_grid(p, data, affine, like, raw.warnings)
@@ -182,8 +183,12 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
     meta.pop("source_dtype", None)
     if data.dtype.kind not in "iu":
         meta["file_dtype"] = source_dtype
+    # the file's value histogram, kept per file: a big label file that is already compact is then
+    # not read at all here (placed on another grid, the values may differ: counted afresh)
+    histogram = _label_histogram(p, data) if data is as_read else None
     try:
-        labels = labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta)
+        labels = labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta,
+                                   histogram=histogram)
     except TagcastError as err:
         raise TagcastError(str(err), path=p) from err
     if "empty_values" in meta:       # a .seg.nrrd's empty segments stay objects
@@ -191,6 +196,30 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
 
         labels = with_empty_segments(labels)
     return labels
+
+
+def _label_histogram(path: Path, data: np.ndarray):
+    """The value histogram of uint8/uint16 labels read from file ``path``: from the pyramid
+    cache (:mod:`tagcast.io.pyramid_cache`, keyed by the file) when there, else counted and
+    stored there.  None for other dtypes (compaction counts them its own way)."""
+    if data.dtype not in (np.uint8, np.uint16) or not data.size:
+        return None
+    from tagcast.io.pyramid_cache import default_cache
+    from tagcast.model.labels import label_histogram
+
+    cache = default_cache()
+    key = None if cache is None else cache.key(path, kind="label-histogram", dtype=str(data.dtype),
+                                                 shape=list(data.shape))
+    size = 1 << (8 * data.dtype.itemsize)
+    if key is not None:
+        got = cache.load_arrays(key, 0, "histogram")
+        if got is not None and got.get("hits") is not None and got["hits"].shape == (size,) \
+                and int(got["hits"].sum()) == data.size:
+            return got["hits"].astype(np.int64)
+    hits = label_histogram(data)
+    if key is not None:
+        cache.store_arrays(key, 0, "histogram", {"hits": hits})
+    return hits
 
 
 def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:

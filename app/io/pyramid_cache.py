@@ -6,7 +6,8 @@ rule, so it is kept in the user's cache folder and the next render maps it from 
 
 Layout: ``$XDG_CACHE_HOME/tagcast/pyramids/`` (``~/.cache/...`` when XDG_CACHE_HOME is unset;
 ``TAGCAST_PYRAMID_CACHE`` overrides the folder),
-one folder per entry, named by a hash of the key: the file's resolved path, size and mtime (ns),
+one folder per entry, named by a hash of the key: the file's resolved path, size and mtime (ns; a
+file modified in the last :data:`RACY_S` seconds is not cached),
 what was built from it (``kind`` plus the caller's details, e.g. the loaded shape and dtype) and
 :data:`tagcast.model.pyramid.PYRAMID_RULE_VERSION`.  A changed file, a changed rule or another
 reading of the file gives another key; stale entries are never read, only evicted.  In an entry:
@@ -31,6 +32,7 @@ import json
 import os
 import shutil
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -38,6 +40,12 @@ import numpy as np
 
 #: default size cap of the whole cache, MB
 DEFAULT_MAX_MB = 8192
+
+#: a file modified less than this many seconds ago is not cached (nor read from the cache): file
+#: times are only as fine as the kernel's clock tick, so a same-size rewrite within one tick
+#: would keep the key of what was computed from the old content ("racy" timestamps, as git
+#: calls them); once the file is older, a rewrite always moves its mtime
+RACY_S = 2.0
 
 
 def cache_root() -> Path:
@@ -100,7 +108,7 @@ class PyramidCache:
         from tagcast.model.pyramid import PYRAMID_RULE_VERSION
 
         ident = file_identity(path)
-        if ident is None:
+        if ident is None or time.time() - ident["mtime_ns"] / 1e9 < RACY_S:
             return None
         doc = dict(ident, kind=str(kind), rule=PYRAMID_RULE_VERSION, **details)
         text = json.dumps(doc, sort_keys=True, default=str)

@@ -78,10 +78,13 @@ class LabelVolume:
         return hits[:max(self.n_ids, int(np.flatnonzero(hits)[-1]) + 1 if hits.any() else 0)]
 
 
-def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Map integer labels to compact IDs.
 
     Returns ``(ids, values)`` with ``values[0] == 0`` and ``values[ids] == labels``.
+    ``histogram`` (uint8/uint16 labels only): the voxel count of every value 0 … 2^bits − 1, as
+    :func:`label_histogram` returns it — known from an earlier read of the same file, it saves
+    the pass over the data (a big file that is already compact is then not read at all).
 
     >>> ids, values = compact_labels(np.array([[0, 70000], [-3, 70000]]))
     >>> ids.tolist(), values.tolist()
@@ -96,7 +99,7 @@ def compact_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         else:
             raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
     if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
-        return _compact_small_unsigned(labels)
+        return _compact_small_unsigned(labels, histogram)
     uniq, inverse = np.unique(labels, return_inverse=True)
     nonzero = uniq[uniq != 0]
     values = np.concatenate([[0], nonzero]).astype(np.int64)
@@ -136,18 +139,29 @@ def _flat_in_memory_order(arr: np.ndarray) -> np.ndarray:
     return arr.ravel(order="K") if (arr.flags.c_contiguous or arr.flags.f_contiguous) else arr.ravel()
 
 
-def _compact_small_unsigned(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """uint8/uint16 labels: presence by a chunked bincount (one read of the data), remap by table.
-
-    When the values are already compact (0..N with every value present) and the dtype is the
-    one the GPU needs, the input itself is returned — no copy of a big (memory-mapped) volume.
-    Otherwise the remapped array keeps the input's memory layout (C or Fortran order).
-    """
+def label_histogram(labels: np.ndarray) -> np.ndarray:
+    """Voxel count of every value of uint8/uint16 ``labels`` (length 2^bits): one chunked pass,
+    the pages of a memory-mapped file released as it goes."""
     flat = _flat_in_memory_order(labels)
     hits = np.zeros(1 << (8 * labels.dtype.itemsize), np.int64)
     for a in range(0, flat.size, _CHUNK):
         _histogram(flat[a:a + _CHUNK], hits)  # np.bincount widens to int64 first: 8× the bytes
         release_pages(labels)
+    return hits
+
+
+def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """uint8/uint16 labels: presence by a chunked bincount (one read of the data), remap by table.
+
+    When the values are already compact (0..N with every value present) and the dtype is the
+    one the GPU needs, the input itself is returned — no copy of a big (memory-mapped) volume.
+    Otherwise the remapped array keeps the input's memory layout (C or Fortran order).
+    ``hits``: the histogram, when already known (then the data is read only to remap).
+    """
+    size = 1 << (8 * labels.dtype.itemsize)
+    if hits is None or len(hits) != size:
+        hits = label_histogram(labels)
+    flat = _flat_in_memory_order(labels)
     present = np.flatnonzero(hits)
     values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
     dtype = np.uint8 if len(values) <= 256 else np.uint16
@@ -165,10 +179,13 @@ def _compact_small_unsigned(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def labels_from_array(labels: np.ndarray, *, affine: np.ndarray, spacing, path=None,
-                      metadata: dict | None = None) -> LabelVolume:
-    """Build a LabelVolume from an integer array already on the canonical grid."""
+                      metadata: dict | None = None, histogram: np.ndarray | None = None) -> LabelVolume:
+    """Build a LabelVolume from an integer array already on the canonical grid.
+
+    ``histogram``: see :func:`compact_labels` (a known histogram of uint8/uint16 ``labels``).
+    """
     arr = np.asarray(labels)
-    ids, values = compact_labels(arr)
+    ids, values = compact_labels(arr, histogram=histogram)
     meta = dict(metadata or {})
     meta.setdefault("source_dtype", str(arr.dtype) if arr.dtype.kind in "iu" else "int64")
     return LabelVolume(ids=ids, values=values, affine=np.asarray(affine, float),

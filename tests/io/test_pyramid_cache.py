@@ -12,11 +12,20 @@ from tagcast.io.pyramid_cache import PyramidCache, cache_root, default_cache
 from tagcast.model import pyramid
 
 
+def _age(path, seconds=60):
+    """Date ``path`` back: files written in the last RACY_S seconds are not cached."""
+    import time
+
+    t = time.time() - seconds
+    os.utime(path, (t, t))
+    return path
+
+
 def _nifti(path, arr):
     img = nib.Nifti1Image(arr, np.eye(4))
     img.set_sform(np.eye(4), code=1)
     nib.save(img, str(path))
-    return path
+    return _age(path)
 
 
 def _pair(tmp_path):
@@ -164,7 +173,7 @@ def test_render_twice_at_a_coarse_level_reads_the_cache(tmp_path, monkeypatch, c
     base = ["render", str(tmp_path / "v.nii"), "--labels", str(tmp_path / "l.nii"), "--size", "48x48",
             "--force", "--gpu-budget", "0.1"]
     assert main(base + ["-o", str(tmp_path / "a.png")]) == 0
-    assert len(list((tmp_path / "cache").iterdir())) == 2
+    assert len(list((tmp_path / "cache").iterdir())) == 3     # intensity, labels, label histogram
     stored = {p.name for p in (tmp_path / "cache").glob("*/*")}
     assert {"level1.npy", "level1.occupancy16.npz"} <= stored   # the labels' level and its bricks
     # the second render must not downsample: every rule that builds a level fails if called
@@ -207,3 +216,36 @@ def test_labels_not_from_the_cache_get_a_fresh_occupancy(tmp_path):
     assert "pyramid_cache" not in coarse.metadata
     occ = occupancy_cache.brick_occupancy(coarse, coarse.ids, 8)
     assert occ.n_ids == coarse.n_ids and len(occ.bricks) > 0
+
+
+def test_a_file_written_just_now_is_not_cached(tmp_path):
+    from tagcast.io.pyramid_cache import RACY_S
+
+    f = tmp_path / "fresh.nii"
+    f.write_bytes(b"x" * 400)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30)
+    assert cache.key(f, kind="intensity") is None        # its mtime may not move on a rewrite yet
+    _age(f, RACY_S + 1)
+    assert cache.key(f, kind="intensity") is not None
+
+
+def test_the_label_histogram_of_a_file_is_counted_once(tmp_path, monkeypatch):
+    from tagcast.io.load import load_labels
+    from tagcast.model import labels as labels_mod
+
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    lab = np.zeros((30, 20, 10), np.uint8)
+    lab[5:10] = 3
+    lab[12:20, 4:9] = 9                                  # not compact: 0, 3, 9
+    f = _nifti(tmp_path / "l.nii", lab)
+    first = load_labels(f)
+    assert list((tmp_path / "cache").glob("*/level0.histogram.npz"))
+    monkeypatch.setattr(labels_mod, "label_histogram", lambda *a: pytest.fail("counted again"))
+    again = load_labels(f)
+    assert np.array_equal(again.ids, first.ids) and again.values.tolist() == [0, 3, 9]
+    # a damaged histogram (counts that do not add up to the voxels) is not trusted
+    hist = next((tmp_path / "cache").glob("*/level0.histogram.npz"))
+    np.savez(hist, hits=np.ones(256, np.int64))
+    monkeypatch.undo()
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    assert load_labels(f).values.tolist() == [0, 3, 9]
