@@ -56,7 +56,8 @@ def register(sub) -> None:
     p.add_argument("--no-skip", action="store_true", help="disable ID-based brick skipping")
     p.add_argument("--gpu-budget", type=float, default=None, metavar="MB",
                    help="GPU texture budget; a volume that does not fit is drawn at the finest "
-                   "pyramid level that does (default: a quarter of free RAM on llvmpipe)")
+                   "pyramid level that does (default: a quarter of free RAM on llvmpipe, at most 1 GiB "
+                   "for an OME-Zarr)")
     p.add_argument("--context", choices=("on", "off"), default="off",
                    help="draw anonymous/hidden voxels faintly through the baseline transfer function")
     p.add_argument("--tf", metavar="PRESET|FILE", help="transfer function of the baseline/context "
