@@ -245,7 +245,6 @@ class Refinement:
         self.error: str | None = None
         self.warning: str | None = None
         self.revision = 0
-        self._range = [np.inf, -np.inf]
         self._unknown = 0
         #: what the file's metadata made the reader assume or notice (absent chunks …)
         self.notes = [w for w in self.reader.warnings if "absent" in w]
@@ -400,9 +399,6 @@ class Refinement:
     def _apply_block(self, renderer, i, data, ids) -> None:
         region = box_slices(self.boxes[i])
         self.volume.data[region] = data
-        if data.size:
-            self._range[0] = min(self._range[0], float(data.min()))
-            self._range[1] = max(self._range[1], float(data.max()))
         _write_intensity_block(renderer, data, region)
         if ids is not None and self.labels is not None:
             compact, unknown = compact_block(ids, self.labels.values, self.labels.ids.dtype)

@@ -44,7 +44,9 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     from tagcast.io.load import detect_format, check_path
     from tagcast.renderer.budget import budget_bytes
 
-    if detect_format(check_path(path)) == "zarr":
+    # an OME-Zarr's stored levels are used only with its own (or zarr) labels: labels in another
+    # format exist at full resolution only, so the pair is opened as a single-resolution one
+    if detect_format(check_path(path)) == "zarr" and _labels_are_zarr(labels_path):
         budget = budget_bytes(None, budget_mb, multiscale=True)
         return _open_zarr(path, labels_path, budget, quick_voxels)
     budget = budget_bytes(None, budget_mb)
@@ -78,9 +80,9 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
     # refinement writes the file's blocks where they lie: only when reading did not reorient
     same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
                  and np.allclose(vol.affine, levels[plan.coarse][1]))
-    if plan.refines and same_grid and _labels_are_zarr(labels_path):
+    if plan.refines and same_grid:
         return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
-    if plan.refines:   # a reoriented or non-zarr pair: the target level, read whole
+    if plan.refines:   # reading reoriented the grid: the target level, read whole
         vol = load_volume(path, level=plan.target)
         labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
     note = indicator = ""
@@ -91,6 +93,7 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
 
 
 def _labels_are_zarr(labels_path) -> bool:
+    """No labels given (the image's own are used), or a zarr label image."""
     if labels_path is None:
         return True
     from tagcast.io.zarr_io import is_zarr_folder

@@ -305,3 +305,31 @@ def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
         assert indicator(frame).startswith("level 1")
     finally:
         frame.release()
+
+
+def test_labels_in_another_format_open_the_pair_at_full_resolution(zarr_image, tmp_path):
+    from tagcast.io.writers import write_labels
+
+    full = load_labels(labels_path(zarr_image), like=load_volume(zarr_image))
+    nii = write_labels(full, tmp_path / "seg.nii.gz")
+    opened = open_scene(zarr_image, nii, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    assert opened.refinement is None and opened.volume.data.shape == SHAPE
+    assert np.array_equal(opened.labels.original(), full.original())
+    small = open_scene(zarr_image, nii, budget_mb=_budget_mb(np.prod([48, 40, 32]), 1.5))
+    assert small.volume.data.shape == (48, 40, 32) and "level 1" in small.indicator
+
+
+def test_labels_whose_levels_disagree_with_the_image_fail_cleanly(zarr_image, tmp_path):
+    import shutil
+
+    import zarr
+
+    from tagcast.errors import TagcastError
+
+    bad = tmp_path / "mixed.ome.zarr"
+    shutil.copytree(zarr_image, bad)
+    lab = zarr.open_group(str(bad / "labels" / "labels"), mode="r+")
+    del lab["s0"]
+    lab.create_array("s0", shape=(64, 80, 90), dtype="u1", chunks=(32, 32, 32))   # not the image's
+    with pytest.raises(TagcastError, match="levels of inconsistent shape"):
+        open_scene(bad, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
