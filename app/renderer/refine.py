@@ -324,6 +324,7 @@ class Refinement:
         target = replace(vol, data=data, spacing=spacing, affine=np.asarray(self.reader.affine, float),
                          metadata=meta)
         target.forget_value_range()
+        target.value_range()   # cached for set_volume: one pass less on the GL thread
         labels = None
         if self.coarse_labels is not None:
             lab = self.coarse_labels
