@@ -260,17 +260,18 @@ class Refinement:
         return int((self.resident & self.visible).sum()), int(self.visible.sum())
 
     def status_text(self) -> str:
-        """The viewer's indicator, e.g. ``level 2 → 1 of 0–3 · 62 % of visible bricks``."""
+        """The viewer's indicator, e.g. ``level 2 -> 1 of 0-3, 62 % of visible bricks`` (ASCII: the
+        viewer's font has no dashes or arrows)."""
         top = len(self.plan.shapes) - 1
         if self.done:
             what = "full resolution" if self.plan.target == 0 else "the finest that fits the GPU budget"
-            return f"level {self.plan.target} of 0–{top} ({what})"
+            return f"level {self.plan.target} of 0-{top} ({what})"
         have, want = self.progress()
         pct = 100.0 * have / want if want else 100.0
-        shown = self.plan.coarse if not self.uploaded else f"{self.plan.coarse} → {self.plan.target}"
-        text = f"level {shown} of 0–{top} · {pct:.0f} % of visible bricks"
+        shown = self.plan.coarse if not self.uploaded else f"{self.plan.coarse} -> {self.plan.target}"
+        text = f"level {shown} of 0-{top}, {pct:.0f} % of visible bricks"
         if self.error:
-            text += " · stopped"
+            text += ", stopped"
         return text
 
     # ---- the reader thread ----------------------------------------------------------------------

@@ -87,7 +87,7 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
         labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
     note = indicator = ""
     if plan.target > 0:
-        indicator = f"level {plan.target} of 0–{len(levels) - 1} (the finest that fits the GPU budget)"
+        indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
         note = f"{indicator}; raise --gpu-budget for more detail"
     return OpenedScene(vol, labels, None, note, indicator)
 

@@ -122,7 +122,7 @@ def test_a_coarser_target_when_the_budget_is_smaller(gl_ctx, zarr_image):
         assert max(seen) <= budget * 2 ** 20               # GL memory, counted on the textures
         assert frame.renderer.textures.gpu_bytes(("intensity", "ids", "normals")) == level1 * 6
         assert np.array_equal(frame.view3d_pixels(), _fresh_pixels(gl_ctx, zarr_image, 1, st))
-        assert "level 1 of 0–2" in ref.status_text()
+        assert "level 1 of 0-2" in ref.status_text()
     finally:
         frame.release()
 
@@ -136,7 +136,7 @@ def test_the_coarse_frame_comes_before_the_target_is_read(gl_ctx, zarr_image):
         assert frame.renders == 1 and frame.view3d_pixels()[..., :3].any()
         assert ref.reader.blocks_read == 0 and not ref.reader_started   # nothing of level 0 read
         assert frame.renderer.volume.data.shape == (24, 20, 16)
-        assert "level 2 of 0–2 · 0 %" in ref.status_text()
+        assert "level 2 of 0-2, 0 %" in ref.status_text()
     finally:
         frame.release()
 
@@ -203,12 +203,12 @@ def test_the_indicator_is_drawn_in_the_headless_ui(gl_ctx, zarr_image, tmp_path,
     ui.frame_ui.refinement = opened.refinement
     try:
         ui.frame()
-        assert ui.frame_ui.refinement_text.startswith("level 2 of 0–2")
+        assert ui.frame_ui.refinement_text.startswith("level 2 of 0-2")
         t0 = time.monotonic()
         while opened.refinement.active and time.monotonic() - t0 < 60:
             ui.frame()
         ui.frame()
-        assert ui.frame_ui.refinement_text == "level 0 of 0–2 (full resolution)"
+        assert ui.frame_ui.refinement_text == "level 0 of 0-2 (full resolution)"
         assert st.volume.data.shape == SHAPE
     finally:
         ui.release()
@@ -281,7 +281,7 @@ def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
     assert res.returncode == 0, res.stderr
     d = json.loads(stats.read_text())
     assert 0 < d["first_frame_since_launch_s"] < 120
-    assert d["refinement"] == "level 1 of 0–2 (the finest that fits the GPU budget)"
+    assert d["refinement"] == "level 1 of 0-2 (the finest that fits the GPU budget)"
     bad = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", "0",
                           "--frames", "1"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
     assert bad.returncode == 2 and bad.stderr.strip().startswith("tagcast: error:")
