@@ -122,7 +122,21 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
         grown = _file(st).copy()
         for organ, value in organs.items():
             assert (grown == value).sum() > 100, f"organ {organ} did not grow"
+        # a correction with the brush: erase a bit of the liver on one slice, paint it back
         editing.set_value(st, organs[5])
+        m = _file(st) == organs[5]
+        z = int(np.median(np.nonzero(m.any(axis=(0, 1)))[0]))
+        i, j = np.argwhere(m[:, :, z]).mean(axis=0).astype(int)
+        grown_liver = int(m.sum())
+        ui.click_widget("edit:tool:erase")
+        _stroke(ui, (i, j - 3, z), (i, j + 3, z))
+        assert st.history.undo_stack[-1].description == "erase"
+        assert not _file(st)[i, j - 3:j + 4, z].any()
+        ui.click_widget("edit:tool:paint")
+        _stroke(ui, (i, j - 3, z), (i, j + 3, z))
+        assert st.history.undo_stack[-1].description == "paint"
+        assert (_file(st)[i, j - 3:j + 4, z] == organs[5]).all()
+        assert (_file(st) == organs[5]).sum() >= grown_liver - 200
         ui.click_widget("edit:keep_largest")
         assert st.status.startswith("object ")              # said what it did
         st.selection = set(organs.values())
