@@ -162,6 +162,7 @@ def poll(state: ViewerState) -> bool:
     if ed is None:
         return False
     if ed.preview is not None and state.labels is not ed.preview.labels:
+        _put_back(ed.preview)     # the replaced labels may come back through undo/redo
         ed.preview = None
         state.status = "grow preview dropped (the labels changed)"
     job = ed.job
@@ -289,6 +290,17 @@ def _changed_rows(before: LookupTable, after: LookupTable) -> list[int]:
     return sorted(v for v in keys if before.entries.get(v) != after.entries.get(v))
 
 
+def _put_back(p: GrowPreview):
+    """Write the labels from before the preview back into ``p.labels`` (in place: the same
+    object may sit in the undo history); returns (IDs renumbered, box written or None)."""
+    from tagcast.viewer import edit_history as eh
+
+    lab, orig = p.labels, p.original
+    rewrite = eh.set_values(lab, orig.values)
+    eh.set_unused(lab, eh.unused(orig))
+    return rewrite, _write_changed(lab.ids, orig.ids.astype(lab.ids.dtype, copy=False))
+
+
 def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     """Drop the preview: the labels from before come back (the seeds stay, to edit and regrow)."""
     from tagcast.viewer import edit_history as eh
@@ -304,16 +316,15 @@ def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     ed.preview = None
     if not quiet:
         ed.seeds_in_3d = False    # the seeds stay, shown in the slices; painting shows them again
+    if state.labels is not p.labels:  # labels opened over the preview: they and their table stay
+        _put_back(p)
+        return True
     old_revision = state.lut.revision
     state.lut = p.original_lut.copy()
     state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change
-    if state.labels is p.labels:
-        lab, orig = p.labels, p.original
-        rewrite = eh.set_values(lab, orig.values)
-        eh.set_unused(lab, eh.unused(orig))
-        box = _write_changed(lab.ids, orig.ids.astype(lab.ids.dtype, copy=False))
-        if rewrite or box is not None:
-            eh.mark_changed(state, None if rewrite else box)
+    rewrite, box = _put_back(p)
+    if rewrite or box is not None:
+        eh.mark_changed(state, None if rewrite else box)
     state.selection &= set(state.object_values())
     if not quiet:
         state.status = "grow preview discarded"

@@ -191,3 +191,22 @@ def test_edit_upload_bench_runs(capsys, gl_ctx):
     assert set(rows) == {"delete", "merge", "re-grow"}
     for cells in rows.values():            # fewer ID bytes now than the whole texture before
         assert int(cells[2].replace(",", "")) < int(cells[4].replace(",", "")) == 32 ** 3
+
+
+def test_labels_opened_over_a_preview_come_back_unpreviewed_through_undo_redo(state):
+    """The preview is written into the shown labels in place; labels replaced under it (a file
+    opened) must not keep the preview when undo/redo brings them back."""
+    from tagcast.model.labels import labels_from_array
+
+    shown = state.labels
+    base = _file(state).copy()
+    _seed(state, 7, (30, 30, 24))
+    _grow(state)
+    assert not (_file(state) == base).all()
+    other = labels_from_array(np.zeros_like(base), affine=state.volume.affine,
+                              spacing=state.volume.spacing)
+    actions.replace_labels(state, other, state.lut)
+    grow_preview.poll(state)                     # the frame's poll drops the preview
+    assert not grow_preview.active(state) and "dropped" in state.status
+    actions.undo(state)                          # the labels from before the file came back
+    assert state.labels is shown and (_file(state) == base).all()
