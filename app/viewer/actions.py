@@ -433,27 +433,43 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     state.status = f"saved {os.path.basename(str(path))}"
 
 
+def read_path(current: Volume | None, path) -> tuple[str, object]:
+    """Read what :func:`open_path` opens, without touching any state (a background thread may
+    call it): ``("lut", path)`` for a LUT file (by suffix; read when applied), ``("labels",
+    LabelVolume)`` for labels on ``current``'s grid (a .seg.nrrd or mask folder, or an integer
+    file on the same grid), else ``("volume", Volume)``."""
+    p = str(path)
+    if p.lower().endswith(LUT_SUFFIXES):
+        return "lut", p
+    from tagcast.io import load_labels, load_volume
+
+    vol = load_volume(p)
+    same_file = current is not None and current.path is not None and \
+        os.path.abspath(current.path) == os.path.abspath(p)
+    label_format = vol.metadata.get("lut") is not None  # a .seg.nrrd or a mask folder
+    if (current is not None and not same_file and not vol.is_2d
+            and (label_format or (vol.data.shape == current.data.shape
+                                  and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)))):
+        return "labels", load_labels(p, like=current)
+    return "volume", vol
+
+
+def apply_read_path(state: ViewerState, path, kind: str, obj) -> None:
+    """Put what :func:`read_path` read into the scene (labels: undoable)."""
+    if kind == "lut":
+        load_lut_file(state, obj)
+        return
+    if kind == "labels":
+        replace_labels(state, obj, description=f"open {os.path.basename(str(path))}")
+    else:
+        load_scene(state, obj)
+    _remember(state, path)
+
+
 def open_path(state: ViewerState, path) -> None:
     """Open whatever was dropped on the window: a LUT (by suffix), labels for the current volume
     (a .seg.nrrd or mask folder, or an integer file on the same grid), or a new volume."""
-    p = str(path)
-    low = p.lower()
-    if low.endswith(LUT_SUFFIXES):
-        load_lut_file(state, p)
-        return
-    from tagcast.io import load_volume
-
-    vol = load_volume(p)
-    same_file = state.volume is not None and state.volume.path is not None and \
-        os.path.abspath(state.volume.path) == os.path.abspath(p)
-    label_format = vol.metadata.get("lut") is not None  # a .seg.nrrd or a mask folder
-    if (state.volume is not None and not same_file and not vol.is_2d
-            and (label_format or (vol.data.shape == state.volume.data.shape
-                                  and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)))):
-        open_labels(state, p)
-        return
-    load_scene(state, vol)
-    _remember(state, p)
+    apply_read_path(state, path, *read_path(state.volume, path))
 
 
 def _looks_like_labels(data: np.ndarray) -> bool:

@@ -20,7 +20,8 @@ from tagcast.viewer.jobs import BackgroundJob
 
 @dataclass(kw_only=True)
 class LoadJob(BackgroundJob):
-    """Read ``path`` as a ``kind`` ("volume" or "labels"; labels on ``like``'s grid)."""
+    """Read ``path`` as a ``kind``: "volume", "labels" (on ``like``'s grid) or "path" (what
+    :func:`tagcast.viewer.actions.read_path` decides: a LUT, labels for ``like``, or a volume)."""
 
     what: ClassVar[str] = "open"
     kind: str = "volume"
@@ -38,6 +39,10 @@ class LoadJob(BackgroundJob):
 
         try:
             with reporting(self._progress):
+                if self.kind == "path":
+                    from tagcast.viewer.actions import read_path
+
+                    return read_path(self.like, self.path)
                 if self.kind == "labels":
                     return load_labels(self.path, like=self.like)
                 return load_volume(self.path)
@@ -59,7 +64,7 @@ def start_load(st: ViewerState, kind: str, path: str) -> LoadJob:
 
     if kind == "labels" and st.volume is None:
         raise TagcastError("open a volume before its labels", path=path)
-    return LoadJob(kind=kind, path=str(path), like=st.volume if kind == "labels" else None).start()
+    return LoadJob(kind=kind, path=str(path), like=st.volume if kind in ("labels", "path") else None).start()
 
 
 def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
@@ -80,17 +85,24 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
     if job.result is None:
         return False
     name = os.path.basename(job.path)
+    kind, result = (job.result if job.kind == "path" else (job.kind, job.result))
     try:
-        if job.kind == "labels":
+        if job.kind == "path" and kind == "lut":
+            actions.load_lut_file(st, result)          # a small table: read here (remembered)
+            return True
+        if kind == "labels":
             if st.volume is not job.like:
                 st.status = f"{name}: not applied, another volume was opened meanwhile"
                 return False
-            actions.replace_labels(st, job.result, description=f"open {name}")
+            actions.replace_labels(st, result, description=f"open {name}")
         else:
-            actions.load_scene(st, job.result)   # checks first (a 2D image is refused), then sets
+            actions.load_scene(st, result)   # checks first (a 2D image is refused), then sets
             st.status = f"opened {name}"
     except TagcastError as err:
         st.error = str(err)
+        return False
+    except OSError as err:
+        st.error = f"{getattr(err, 'filename', '') or ''}: {err.strerror or err}".lstrip(": ")
         return False
     st.recent = RecentFiles().add(job.path)
     return True

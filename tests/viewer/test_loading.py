@@ -137,3 +137,41 @@ def test_the_file_tab_applies_a_finished_read_on_a_later_frame(make_ui, tmp_path
     ui.frame()                                          # the frame's poll applies it
     assert ui.state.volume.path == str(path)
     assert ui.state.volume.data.shape == (80, 70, 60)
+
+
+def test_a_recent_file_opens_in_the_background_as_what_it_is(make_ui, tmp_path, monkeypatch):
+    from tagcast import io
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    ui = make_ui((800, 500), tab="File")
+    panel, st = ui.frame_ui.panel, ui.state
+    tab = panel.tabs["File"]
+    seg = tmp_path / "seg.nii.gz"
+    io.write_labels(st.labels, seg)                       # labels on the open volume's grid
+    other = _ct_gz(tmp_path)
+    for path, expect in ((seg, "labels"), (other, "volume")):
+        st.recent = [str(path)]
+        ui.frame()
+        before_volume, before_labels = st.volume, st.labels
+        ui.click_widget("recent:0")
+        assert tab.wait(st, 30)
+        if expect == "labels":
+            assert st.volume is before_volume and st.labels is not before_labels
+            assert st.labels.path == str(seg) and st.history.can_undo
+        else:
+            assert st.volume.path == str(other) and st.volume.data.shape == (80, 70, 60)
+
+
+def test_read_path_decides_without_touching_the_state(tmp_path):
+    from tagcast import io
+
+    st = _scene_state()
+    io.write_labels(st.labels, tmp_path / "seg.nii.gz")
+    (tmp_path / "t.json").write_text("{}")
+    revision = st.labels_revision
+    assert actions.read_path(st.volume, tmp_path / "t.json") == ("lut", str(tmp_path / "t.json"))
+    kind, labels = actions.read_path(st.volume, tmp_path / "seg.nii.gz")
+    assert kind == "labels" and np.array_equal(labels.original(), st.labels.original())
+    kind, vol = actions.read_path(None, tmp_path / "seg.nii.gz")      # nothing open: a volume
+    assert kind == "volume" and vol.data.shape == st.volume.data.shape
+    assert st.labels_revision == revision

@@ -104,8 +104,8 @@ class FileTab(Tab):
             st.recent = RecentFiles().load() or [""]
         self.recent_shown = recent_entries(st.recent)
         for i, (p, shown) in enumerate(self.recent_shown):
-            if imgui.selectable(f"{shown}##recent{i}", False)[0]:
-                actions.report(st, actions.open_path, p)
+            if imgui.selectable(f"{shown}##recent{i}", False)[0] and not busy:
+                self.open(st, "path", p)   # a volume, labels for it, or a LUT: in the background
             self._rect(imgui, f"recent:{i}")
             if imgui.is_item_hovered():
                 imgui.set_tooltip(p)
