@@ -164,3 +164,19 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
     seg = slicerio.read_segmentation(str(out))
     names = {s["labelValue"]: s["name"] for s in seg["segments"]}
     assert names[empty] == "to do" and len(names) == 2
+
+
+def test_merge_the_object_into_another_from_the_edit_tab(ui):
+    """No trip to the Objects tab to select rows: choose the target here and merge."""
+    st = ui.state
+    before = _file(st).copy()
+    editing.set_value(st, 7)                          # the lesion ...
+    tab = ui.frame_ui.panel.tabs["Edit"]
+    ui.frame()
+    assert "edit:merge_target" in ui.frame_ui.panel.rects
+    tab.merge_target = 3                              # ... into the liver (as the combo sets it)
+    ui.click_widget("edit:merge_into")
+    assert st.object_values() == [3] and (_file(st) == 3).sum() == np.isin(before, [3, 7]).sum()
+    assert st.editor.value == 3 and st.status == "merged 3, 7 into 3: liver"
+    ui.click_widget("undo")
+    assert (_file(st) == before).all() and st.object_values() == [3, 7]

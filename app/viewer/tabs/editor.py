@@ -27,6 +27,7 @@ class EditTab(Tab):
     def __init__(self, panel):
         super().__init__(panel)
         self.grower_factory = None        # None: tagcast.segmentation.grow.SeedGrower
+        self.merge_target = None          # the object "Merge object into this" merges into
         self.state: ViewerState | None = None
 
     def busy(self) -> bool:
@@ -90,9 +91,33 @@ class EditTab(Tab):
             actions.report(st, editing.merge_objects, selected)
         self._rect(imgui, "edit:merge")
         imgui.end_disabled()
+        self._merge_into(imgui, st, ed, values, previewing)
         if previewing:
             imgui.text_disabled("Accept or Discard the grow preview to edit objects")
             self._rect(imgui, "edit:preview_hint")
+
+    def _merge_into(self, imgui, st, ed, values, previewing) -> None:
+        """Merge the brush's object into another chosen here, without going to the Objects tab
+        to select rows (Slicer's Logical operators → Add, then delete the source)."""
+        others = [v for v in values if v != ed.value]
+        if self.merge_target not in others:
+            self.merge_target = None
+        imgui.set_next_item_width(200)
+        cur = others.index(self.merge_target) if self.merge_target in others else -1
+        changed, i = imgui.combo("##mergeinto", cur, [f"{v}: {st.entry(v).name}" for v in others])
+        self._rect(imgui, "edit:merge_target")
+        if changed and 0 <= i < len(others):
+            self.merge_target = others[i]
+        imgui.same_line()
+        imgui.begin_disabled(ed.value not in values or self.merge_target is None or previewing)
+        label = f"Merge {ed.value} into this" if ed.value in values else "Merge into this"
+        if imgui.button(f"{label}##mergeinto"):
+            actions.report(st, editing.merge_objects, [ed.value, self.merge_target],
+                           into=self.merge_target)
+            if ed.value not in st.object_values():
+                editing.set_value(st, self.merge_target)   # the brush goes on with the kept one
+        self._rect(imgui, "edit:merge_into")
+        imgui.end_disabled()
 
     def _brush(self, imgui, st, ed) -> None:
         imgui.set_next_item_width(200)
