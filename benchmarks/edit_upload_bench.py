@@ -37,9 +37,9 @@ def objects(n: int) -> np.ndarray:
     return lab
 
 
-def timed(ctx, fn) -> float:
+def timed(ctx, fn, *args) -> float:
     c0 = time.process_time()
-    fn()
+    fn(*args)
     ctx.finish()
     return time.process_time() - c0
 
@@ -56,34 +56,48 @@ def setup(ctx, lab):
     return lv, r
 
 
-def row_delete(ctx, lab, merge: bool):
+def delete_edit(way: str, lv, r, gone: int, target: int) -> None:
+    """Value ``gone`` becomes compact ID ``target`` (0: deleted), then the upload."""
     from tagcast.model import label_edits as le
     from tagcast.viewer.edit_history import set_values
 
+    change = le.relabel(lv.ids, {lv.compact_of(gone): target})
+    if way == "now":
+        r.set_labels(lv, change.box)
+    else:
+        set_values(lv, lv.values[lv.values != gone])
+        r.set_labels(lv, None)
+
+
+def row_delete(ctx, lab, merge: bool):
     out = {}
     for way in ("now", "before"):
         lv, r = setup(ctx, lab)
         sent0 = r.upload_counts["ids"]["bytes"]
         target = lv.compact_of(5) if merge else 0
         gone = 6 if merge else 5
-
-        def edit():
-            change = le.relabel(lv.ids, {lv.compact_of(gone): target})
-            if way == "now":
-                r.set_labels(lv, change.box)
-            else:
-                set_values(lv, lv.values[lv.values != gone])
-                r.set_labels(lv, None)
-
-        out[way] = (timed(ctx, edit), r.upload_counts["ids"]["bytes"] - sent0)
+        out[way] = (timed(ctx, delete_edit, way, lv, r, gone, target),
+                    r.upload_counts["ids"]["bytes"] - sent0)
         r.release()
     return out
 
 
-def row_regrow(ctx, lab):
+def regrow_edit(way: str, st, r, new: np.ndarray, rev: int) -> None:
+    """Show ``new`` as the preview (now: in place, its changed box; before: new labels)."""
     from tagcast.model.labels import labels_from_array
-    from tagcast.model.state import ViewerState
     from tagcast.viewer import editing, grow_preview
+
+    if way == "now":
+        grow_preview._show(st, new)
+        for box in editing.regions_since(st, rev) or [None]:
+            r.set_labels(st.labels, box)
+    else:
+        r.set_labels(labels_from_array(new, affine=np.eye(4), spacing=(1, 1, 1)), None)
+
+
+def row_regrow(ctx, lab):
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer import editing
 
     n = lab.shape[0]
     shown = lab.copy()
@@ -96,17 +110,8 @@ def row_regrow(ctx, lab):
         st.volume, st.labels = r.volume, lv
         editing.editor(st)
         sent0 = r.upload_counts["ids"]["bytes"]
-        rev = st.labels_revision
-
-        def edit():
-            if way == "now":
-                grow_preview._show(st, new)
-                for box in editing.regions_since(st, rev) or [None]:
-                    r.set_labels(st.labels, box)
-            else:
-                r.set_labels(labels_from_array(new, affine=np.eye(4), spacing=(1, 1, 1)), None)
-
-        out[way] = (timed(ctx, edit), r.upload_counts["ids"]["bytes"] - sent0)
+        out[way] = (timed(ctx, regrow_edit, way, st, r, new, st.labels_revision),
+                    r.upload_counts["ids"]["bytes"] - sent0)
         r.release()
     return out
 

@@ -53,9 +53,9 @@ def run_op(st, op: str) -> tuple[float, float]:
     if op.startswith("click"):
         ed.island_click = op.split("_")[1]
         ijk = tuple(int(v) for v in np.argwhere(st.labels.ids == 1)[0])
-        fn = lambda: edit_islands.island_click(st, ijk, background=False)  # noqa: E731
+        fn = lambda: edit_islands.island_click(st, ijk, background=False)
     else:
-        fn = lambda: edit_islands.islands_op(st, op, 1, background=False)  # noqa: E731
+        fn = lambda: edit_islands.islands_op(st, op, 1, background=False)
     c0, w0 = time.process_time(), time.perf_counter()
     fn()
     return time.process_time() - c0, time.perf_counter() - w0

@@ -19,7 +19,6 @@ seeds at all).
 from __future__ import annotations
 
 import numpy as np
-
 from tagcast.model.state import ViewerState
 
 _VERT = """

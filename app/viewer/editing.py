@@ -32,9 +32,8 @@ from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import Edit, ViewerState, label_value
 from tagcast.viewer import edit_history as _history
 from tagcast.viewer.edit_history import PendingEdit as _Pending
-from tagcast.viewer.edit_history import has_object
+from tagcast.viewer.edit_history import has_object, regions_since, restore_region  # noqa: F401 - the frame's, undo's
 from tagcast.viewer.edit_history import mark_changed as _bump
-from tagcast.viewer.edit_history import regions_since, restore_region  # noqa: F401 - the frame's, undo's
 from tagcast.viewer.edit_history import set_values as _set_values
 
 TOOLS = ("navigate", "paint", "erase", "seeds", "islands")

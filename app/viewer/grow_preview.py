@@ -17,12 +17,11 @@ from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
-
 from tagcast.errors import TagcastError
-from tagcast.viewer.jobs import BackgroundJob
 from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
+from tagcast.viewer.jobs import BackgroundJob
 
 
 @dataclass

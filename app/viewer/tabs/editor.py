@@ -8,7 +8,6 @@ views get the mouse through :mod:`tagcast.viewer.edit_mouse` while a tool other 
 from __future__ import annotations
 
 import numpy as np
-
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState
 from tagcast.viewer import actions, edit_islands, editing, grow_preview
