@@ -231,7 +231,7 @@ def restore_region(state: ViewerState, side: RegionSide) -> None:
         ed = editing.editor(state)
         editing.seed_layer(state, int(side.block.max(initial=0)))
         ed.seeds[side.box] = side.block
-        ed.seeds_revision += 1
+        editing.seeds_touched(ed, side.box)
         ed.seeds_wiped += 1
         return
     grow_preview.discard(state, quiet=True)  # an undo of labels ends a grow preview

@@ -71,15 +71,33 @@ def wipe_key(state: ViewerState) -> tuple:
     return (True, ed.seeds_wiped, id(ed.seeds), id(state.lut), state.lut.revision)
 
 
-def seed_points(state: ViewerState) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3) world positions (mm, RAS) and (N, 3) colours 0..1 of the seed voxels."""
+def seed_voxels(seeds: np.ndarray, box=None) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) voxel indices and (N,) values of the seeds in ``box`` (None: everywhere)."""
+    if box is None:
+        ijk = np.argwhere(seeds != 0)
+    else:
+        ijk = np.argwhere(seeds[box] != 0) + np.array([s.start for s in box])
+    return ijk, seeds[tuple(ijk.T)]
+
+
+def update_voxels(seeds, ijk, vals, boxes) -> tuple[np.ndarray, np.ndarray]:
+    """The seed voxels after the layer changed inside ``boxes``: the points in each box are
+    read again, the others kept — O(points + box), not a scan of the layer (np.argwhere over a
+    512³ layer takes ~0.7 s: every frame of a drag)."""
+    for box in boxes:
+        lo = np.array([s.start for s in box])
+        hi = np.array([s.stop for s in box])
+        keep = ~np.all((ijk >= lo) & (ijk < hi), axis=1)
+        new_ijk, new_vals = seed_voxels(seeds, box)
+        ijk = np.concatenate([ijk[keep], new_ijk])
+        vals = np.concatenate([vals[keep], new_vals])
+    return ijk, vals
+
+
+def seed_points(state: ViewerState, ijk: np.ndarray, vals: np.ndarray):
+    """(N, 3) world positions (mm, RAS) and (N, 3) colours 0..1 of seed voxels ``ijk``."""
     from tagcast.viewer.editing import BACKGROUND_SEED, lut_row
 
-    seeds = state.editor.seeds
-    ijk = np.argwhere(seeds != 0)
-    if not len(ijk):
-        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32)
-    vals = seeds[tuple(ijk.T)]
     affine = np.asarray(state.volume.affine, float)
     pos = ijk @ affine[:3, :3].T + affine[:3, 3]
     rgb = np.ones((len(vals), 3), np.float32)                 # background seeds white
@@ -99,6 +117,7 @@ class Seeds3D:
         self.vao = None
         self.count = 0
         self.key = None          # overlay_key of the points in the buffer
+        self.voxels = None       # (layer id, ijk, values) the buffer was made from
 
     def points(self, state: ViewerState) -> int:
         """Refresh the point buffer when the seeds changed; returns the number of points."""
@@ -107,9 +126,17 @@ class Seeds3D:
             return self.count
         self.key = key
         self.release_buffer()
+        ed = state.editor
         if not key[0]:
+            self.voxels = None
             return 0
-        pos, rgb = seed_points(state)
+        boxes, ed.seed_boxes[:] = list(ed.seed_boxes), []
+        if self.voxels is None or self.voxels[0] != id(ed.seeds) or None in boxes:
+            ijk, vals = seed_voxels(ed.seeds)
+        else:
+            ijk, vals = update_voxels(ed.seeds, self.voxels[1], self.voxels[2], boxes)
+        self.voxels = (id(ed.seeds), ijk, vals)
+        pos, rgb = seed_points(state, ijk, vals)
         self.count = len(pos)
         if self.count:
             data = np.hstack([pos, rgb]).astype("f4")

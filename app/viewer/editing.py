@@ -21,7 +21,7 @@ edits before it restores an older label volume.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from tagcast.errors import TagcastError
@@ -60,6 +60,7 @@ class EditorState:
     seeds_revision: int = 0
     seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
     seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
+    seed_boxes: list = field(default_factory=list)  # boxes changed since the 3D points took them
     live: bool = True                 # re-grow after each seed stroke while previewing
     grow_method: str | None = None    # None: the grower's default
     grow_overwrite: bool = False      # grow over the other objects too
@@ -194,9 +195,10 @@ def seed_layer(state: ViewerState, value: int) -> np.ndarray:
     ed = editor(state)
     if ed.seeds is None:
         ed.seeds = np.zeros(state.volume.data.shape[:3], np.int16)
+        seeds_touched(ed, None)
     if not np.iinfo(ed.seeds.dtype).min <= int(value) <= np.iinfo(ed.seeds.dtype).max:
         ed.seeds = ed.seeds.astype(np.int64 if abs(int(value)) >= 2**31 else np.int32)
-        ed.seeds_revision += 1
+        seeds_touched(ed, None)
     return ed.seeds
 
 
@@ -252,7 +254,7 @@ def dab(state: ViewerState, ijk, *, plane_axis: int | None = None) -> None:
             change = le.paint(ed.seeds, le.BrushMask(brush.box, ok), val)
             if change is not None:
                 pending.add(change, upload=False)
-                ed.seeds_revision += 1
+                seeds_touched(ed, change.box)
                 ed.seeds_wiped += val == 0       # painting only adds points over the picture
             continue
         pending.add(_label_dab(state, ed, brush))
@@ -454,8 +456,21 @@ def clear_seeds(state: ViewerState) -> None:
     ed.seeds[box] = 0
     pending.add(le.LabelChange(box, before, ed.seeds[box].copy()), upload=False)
     pending.commit("clear seeds")
-    ed.seeds_revision += 1
+    seeds_touched(ed, box)
     ed.seeds_wiped += 1
+
+
+MAX_SEED_BOXES = 64
+
+
+def seeds_touched(ed: EditorState, box) -> None:
+    """The seed layer changed inside ``box`` (None: anywhere): a new revision, and the box for
+    the 3D points (:mod:`tagcast.viewer.edit_seeds3d` re-reads only these boxes)."""
+    ed.seeds_revision += 1
+    if box is None or len(ed.seed_boxes) >= MAX_SEED_BOXES:
+        ed.seed_boxes[:] = [None]
+    elif ed.seed_boxes[:1] != [None]:
+        ed.seed_boxes.append(box)
 
 
 def overlay_key(state: ViewerState) -> tuple:

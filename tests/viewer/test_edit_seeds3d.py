@@ -97,3 +97,44 @@ def test_painting_seeds_adds_points_without_a_raymarch_and_erasing_them_redraws(
     _seed(st, v, (36, 20, 40))
     assert not st.editor.seeds.any()
     assert _blue_in_3d(ui) == 0 and ui.frame_ui.renders > renders
+
+
+def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
+    """Each change re-reads only its box (a full scan of a 512³ layer takes ~0.7 s, every
+    frame of a drag); after paint, erase, undo, redo and clear the points are the layer's."""
+    from tagcast.viewer import edit_seeds3d
+
+    st = ui.state
+    v = _blue_object(st)
+
+    def same_as_full():
+        ui.frame()
+        ov = ui.frame_ui._seeds3d
+        ijk, vals = edit_seeds3d.seed_voxels(st.editor.seeds)
+        got = sorted(zip(map(tuple, ov.voxels[1].tolist()), ov.voxels[2].tolist()))
+        assert got == sorted(zip(map(tuple, ijk.tolist()), vals.tolist()))
+        assert ov.count == len(ijk)
+
+    _seed(st, v)
+    same_as_full()
+    _seed(st, 3, (36, 14, 40))                      # overlaps the first: values replaced
+    same_as_full()
+    editing.editor(st).seed_erase = True
+    _seed(st, v, (36, 16, 40))
+    same_as_full()
+    actions.undo(st)
+    same_as_full()
+    actions.redo(st)
+    same_as_full()
+    calls = []
+    real = edit_seeds3d.seed_voxels
+    edit_seeds3d.seed_voxels = lambda seeds, box=None: calls.append(box) or real(seeds, box)
+    try:
+        editing.editor(st).seed_erase = False
+        _seed(st, v, (30, 10, 40))
+        ui.frame()
+    finally:
+        edit_seeds3d.seed_voxels = real
+    assert calls and all(b is not None for b in calls)   # box reads only, no full scan
+    editing.clear_seeds(st)
+    same_as_full()
