@@ -145,12 +145,24 @@ def release_pages(arr) -> None:
     if m is None or not hasattr(m, "madvise") or not sys.platform.startswith("linux"):
         return
     try:
-        if not _has_private_pages(m):
+        # only a copy-on-write map can hold private (edited) pages: a read-only one (a pyramid
+        # cache level) skips the /proc/self/pagemap scan, ~20 ms per call on a 4 GB map
+        if _map_mode(arr) in ("r", "r+") or not _has_private_pages(m):
             m.madvise(mmap.MADV_DONTNEED)
         else:
             m.madvise(getattr(mmap, "MADV_PAGEOUT", _LINUX_MADV_PAGEOUT))
     except (OSError, ValueError):
         pass
+
+
+def _map_mode(arr) -> str | None:
+    """The ``np.memmap`` mode ("r", "r+", "c", …) behind a (view of a) mapped array, or None."""
+    base = arr
+    while base is not None:
+        if isinstance(base, np.memmap) and getattr(base, "_mmap", None) is not None:
+            return str(base.mode)
+        base = getattr(base, "base", None)
+    return None
 
 
 def _has_private_pages(m: mmap.mmap) -> bool:

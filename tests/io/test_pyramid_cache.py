@@ -249,3 +249,17 @@ def test_the_label_histogram_of_a_file_is_counted_once(tmp_path, monkeypatch):
     monkeypatch.undo()
     monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
     assert load_labels(f).values.tolist() == [0, 3, 9]
+
+
+def test_pages_of_a_read_only_level_are_released_without_the_pagemap_scan(tmp_path, monkeypatch):
+    from tagcast.model import volume as volume_mod
+
+    vol, _ = _pair(tmp_path)
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    pyramid.volume_at_level(vol, None, 1, cache=cache)
+    level = pyramid.volume_at_level(vol, None, 1, cache=cache)[0].data      # mapped read-only
+    assert volume_mod._map_mode(level) == "r"
+    monkeypatch.setattr(volume_mod, "_has_private_pages", lambda m: pytest.fail("scanned a read-only map"))
+    float(level.sum())
+    volume_mod.release_pages(level)
+    assert volume_mod._map_mode(vol.data) == "c"       # the NIfTI itself: copy-on-write, scanned
