@@ -52,9 +52,12 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     budget = budget_bytes(None, budget_mb)
     vol = load_volume(path)
     labels = load_labels(labels_path, like=vol) if labels_path else None
+    from tagcast.io.pyramid_cache import default_cache
     from tagcast.model.pyramid import fit_to_budget
 
-    vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=labels is not None)
+    # a coarser level of the file comes from the pyramid cache (copy-on-write: edits stay here)
+    vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=labels is not None,
+                                      cache=default_cache(), writable=True)
     note = indicator = ""
     if info["level"] > 0:
         note = (f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}): full resolution "
@@ -72,11 +75,15 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
     if labels_path is None:
         labels_path = zarr_labels(path)
     levels = level_shapes_and_affines(path)
-    plan = plan_refinement([s for s, _ in levels], budget,
-                           ids_dtype=np.uint8 if labels_path is not None else None,
-                           quick_voxels=QUICK_VOXELS if quick_voxels is None else quick_voxels)
-    vol = load_volume(path, level=plan.coarse)
-    labels = load_labels(labels_path, like=vol, level=plan.coarse) if labels_path is not None else None
+    quick = QUICK_VOXELS if quick_voxels is None else quick_voxels
+    ids_dtype = np.uint8 if labels_path is not None else None
+    while True:   # planned with 1-byte IDs; again with 2 when the labels turn out to need them
+        plan = plan_refinement([s for s, _ in levels], budget, ids_dtype=ids_dtype, quick_voxels=quick)
+        vol = load_volume(path, level=plan.coarse)
+        labels = load_labels(labels_path, like=vol, level=plan.coarse) if labels_path is not None else None
+        if labels is None or ids_dtype == np.uint16 or _n_label_values(labels, labels_path) <= 256:
+            break
+        ids_dtype = np.uint16
     # refinement writes the file's blocks where they lie: only when reading did not reorient
     same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
                  and np.allclose(vol.affine, levels[plan.coarse][1]))
@@ -90,6 +97,15 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
         indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
         note = f"{indicator}; raise --gpu-budget for more detail"
     return OpenedScene(vol, labels, None, note, indicator)
+
+
+def _n_label_values(labels, labels_path) -> int:
+    """How many compact IDs the target level may need: the coarse level's values and those the
+    label image's metadata lists (what the refinement compacts with)."""
+    from tagcast.io.zarr_io import open_image
+    from tagcast.renderer.refine import label_values
+
+    return len(label_values(labels.values, open_image(labels_path)[1].get("image_label")))
 
 
 def _labels_are_zarr(labels_path) -> bool:

@@ -333,3 +333,23 @@ def test_labels_whose_levels_disagree_with_the_image_fail_cleanly(zarr_image, tm
     lab.create_array("s0", shape=(64, 80, 90), dtype="u1", chunks=(32, 32, 32))   # not the image's
     with pytest.raises(TagcastError, match="levels of inconsistent shape"):
         open_scene(bad, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+
+
+def test_many_labels_are_planned_with_two_byte_ids(gl_ctx, tmp_path):
+    shape = (64, 48, 32)
+    lab = (np.arange(np.prod(shape)).reshape(shape) // 97 % 300).astype(np.uint16)   # 300 objects
+    aff = np.eye(4)
+    vol = Volume(lab.astype(np.int16), (1.0, 1.0, 1.0), aff, path="ct.nii")
+    write_ome_zarr(tmp_path / "many.ome.zarr", vol, labels_from_array(lab, affine=aff, spacing=(1, 1, 1)),
+                   chunks=16, n_levels=3)
+    budget = int(np.prod(shape)) * 6.5      # level 0 fits with 1-byte IDs (6 B/voxel), not with 2 (7)
+    opened = open_scene(tmp_path / "many.ome.zarr", budget_mb=budget / 2 ** 20, quick_voxels=5000)
+    plan = opened.refinement.plan if opened.refinement is not None else None
+    assert plan is not None and plan.target == 1     # with 1-byte IDs level 0 would have "fitted"
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        seen = _run_until_done(frame)
+        assert opened.refinement.done and frame.renderer.labels.ids.dtype == np.uint16
+        assert max(seen) <= budget
+    finally:
+        frame.release()
