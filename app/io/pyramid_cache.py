@@ -118,9 +118,10 @@ class PyramidCache:
         return self.root / key
 
     # ---- levels ----------------------------------------------------------------------------
-    def load(self, key: str | None, level: int, *, shape, dtype) -> np.ndarray | None:
-        """Level ``level`` of entry ``key`` memory-mapped read-only, or None (not there, or
-        unreadable: then it is removed with a warning)."""
+    def load(self, key: str | None, level: int, *, shape, dtype, writable: bool = False) -> np.ndarray | None:
+        """Level ``level`` of entry ``key`` memory-mapped — read-only, or copy-on-write with
+        ``writable`` (edits stay in memory, the cache file never changes) — or None (not
+        there, or unreadable: then it is removed with a warning)."""
         if key is None:
             return None
         f = self._entry(key) / f"level{int(level)}.npy"
@@ -128,7 +129,7 @@ class PyramidCache:
             self.misses += 1
             return None
         try:
-            arr = np.load(f, mmap_mode="r", allow_pickle=False)
+            arr = np.load(f, mmap_mode="c" if writable else "r", allow_pickle=False)
             if tuple(arr.shape) != tuple(int(v) for v in shape) or arr.dtype != np.dtype(dtype):
                 raise ValueError(f"holds {arr.dtype} {tuple(arr.shape)}, expected {np.dtype(dtype)} "
                                  f"{tuple(shape)}")

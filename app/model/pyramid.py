@@ -207,14 +207,17 @@ class CacheSlot:
         return f"CacheSlot(level={self.level}, key={self.key[:8]}…)"
 
 
-def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None) -> np.ndarray:
+def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None,
+                 writable: bool = False) -> np.ndarray:
     """``data`` at pyramid ``level``: each level from the one before (``halve``), read from
     ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) where an entry ``key`` holds
-    it, and stored there when built.  Level 0 is ``data`` itself."""
+    it (``writable``: mapped copy-on-write, else read-only), and stored there when built.
+    Level 0 is ``data`` itself."""
     start, arr = 0, data
     if cache is not None and key is not None:
         for lv in range(int(level), 0, -1):  # the finest cached level at or below the target
-            got = cache.load(key, lv, shape=level_shape(data.shape, lv), dtype=data.dtype)
+            got = cache.load(key, lv, shape=level_shape(data.shape, lv), dtype=data.dtype,
+                             writable=writable)
             if got is not None:
                 start, arr = lv, got
                 break
@@ -225,20 +228,23 @@ def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None) -
     return arr
 
 
-def volume_at_level(volume, labels, level: int, *, cache=None):
+def volume_at_level(volume, labels, level: int, *, cache=None, writable: bool = False):
     """``(volume, labels)`` at pyramid ``level`` (level 0: the same objects, untouched).
 
     With ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) levels of data read from
     a file are taken from it when there and stored when built, so the next call maps them from
     disk instead of downsampling the whole file again.  The cache keys by the file: data
-    changed in memory since loading (an edit) must not be passed with a cache.
+    changed in memory since loading (an edit) must not be passed with a cache.  Cached levels
+    are read-only maps, and the labels carry a :class:`CacheSlot` (their brick occupancy is
+    cached too); with ``writable`` (the viewer, whose labels are edited) they are copy-on-write
+    maps — edits stay in memory — and carry no slot.
     """
     if level == 0:
         return volume, labels
     from dataclasses import replace
 
     vkey = intensity_cache_key(cache, volume) if cache is not None else None
-    data = cached_level(volume.data, level, downsample_mean, cache=cache, key=vkey)
+    data = cached_level(volume.data, level, downsample_mean, cache=cache, key=vkey, writable=writable)
     affine = level_affine(volume.affine, level)
     spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
     meta = dict(volume.metadata, pyramid_level=level)
@@ -254,22 +260,23 @@ def volume_at_level(volume, labels, level: int, *, cache=None):
             return downsample_labels(ids, rank[0])
 
         lkey = labels_cache_key(cache, labels) if cache is not None else None
-        ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey)
+        ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey, writable=writable)
         meta = dict(labels.metadata, pyramid_level=level)
-        if lkey is not None:
+        if lkey is not None and not writable:
             meta["pyramid_cache"] = CacheSlot(cache, lkey, level, ids)
         coarse_lab = replace(labels, ids=ids, affine=affine, spacing=spacing, metadata=meta)
     return coarse_vol, coarse_lab
 
 
-def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: int = 2048, cache=None):
+def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: int = 2048, cache=None,
+                  writable: bool = False):
     """``(volume, labels, info)``: the finest level of the pair that fits the GPU budget.
 
     ``info`` (JSON-ready): ``level`` (counted from the data given; a level already read from an
     OME-Zarr pyramid adds its own, see ``metadata["zarr_level"]``), ``level_shape``,
     ``full_shape``, ``gpu_budget_mb``, ``texture_mb`` (what the chosen level's textures take)
     and ``full_texture_mb``.  Level 0 returns the very same objects (pixel-identical path).
-    ``cache``: see :func:`volume_at_level`.
+    ``cache``, ``writable``: see :func:`volume_at_level`.
     """
     ids_dtype = None if labels is None else labels.ids.dtype
     shape = tuple(int(v) for v in volume.data.shape)
@@ -278,7 +285,7 @@ def fit_to_budget(volume, labels, *, budget_bytes: int, normals: bool, max_3d: i
     full = shape
     if stored:
         full = tuple(volume.metadata.get("zarr_levels", [shape])[0])
-    out_vol, out_lab = volume_at_level(volume, labels, level, cache=cache)
+    out_vol, out_lab = volume_at_level(volume, labels, level, cache=cache, writable=writable)
     lshape = tuple(int(v) for v in out_vol.data.shape)
     info = {"level": stored + level, "level_shape": list(lshape), "full_shape": list(full),
             "gpu_budget_mb": round(budget_bytes / 2 ** 20, 1),

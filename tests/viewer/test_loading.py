@@ -175,3 +175,35 @@ def test_read_path_decides_without_touching_the_state(tmp_path):
     kind, vol = actions.read_path(None, tmp_path / "seg.nii.gz")      # nothing open: a volume
     assert kind == "volume" and vol.data.shape == st.volume.data.shape
     assert st.labels_revision == revision
+
+
+def test_the_viewer_maps_a_cached_coarse_level_copy_on_write(tmp_path, monkeypatch):
+    import time
+
+    from tagcast.model import pyramid
+    from tagcast.viewer.refining import open_scene
+
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    x, y, z = np.mgrid[:40, :36, :30]
+    lab = ((x - 20) ** 2 + (y - 18) ** 2 + (z - 15) ** 2 < 120).astype(np.uint8)
+    paths = []
+    for name, arr in (("v.nii", lab.astype(np.int16) * 400 - 200), ("l.nii", lab)):
+        img = nib.Nifti1Image(arr, np.eye(4))
+        img.set_sform(np.eye(4), code=1)
+        nib.save(img, str(tmp_path / name))
+        old = time.time() - 60                       # the cache skips files written just now
+        os.utime(tmp_path / name, (old, old))
+        paths.append(str(tmp_path / name))
+    first = open_scene(*paths, budget_mb=0.1)
+    assert first.volume.data.shape == (20, 18, 15)
+    for name in ("downsample_mean", "downsample_labels", "label_priority"):
+        monkeypatch.setattr(pyramid, name, lambda *a, **k: pytest.fail("rebuilt a cached level"))
+    again = open_scene(*paths, budget_mb=0.1)
+    assert np.array_equal(again.labels.ids, first.labels.ids)
+    assert np.array_equal(again.volume.data, first.volume.data)
+    ids = again.labels.ids
+    assert isinstance(ids, np.memmap) and ids.flags.writeable            # the editor can paint
+    assert "pyramid_cache" not in again.labels.metadata                  # no cached occupancy
+    ids[0, 0, 0] = 1                                                     # an edit stays here
+    third = open_scene(*paths, budget_mb=0.1)
+    assert third.labels.ids[0, 0, 0] == first.labels.ids[0, 0, 0] == 0
