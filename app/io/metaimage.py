@@ -139,16 +139,23 @@ def _voxels(path: Path, fields: dict, data_offset: int, nbytes: int, dtype) -> n
     return raw[: raw.size - raw.size % dtype.itemsize].view(dtype)
 
 
-def _inflate(source: Path, offset: int, nbytes: int, chunk: int = 1 << 22) -> np.ndarray:
+#: compressed bytes read per step of :func:`_inflate` (also the step of its reading progress)
+INFLATE_CHUNK = 1 << 22
+
+
+def _inflate(source: Path, offset: int, nbytes: int, chunk: int | None = None) -> np.ndarray:
     """zlib-decompress at most ``nbytes`` into one preallocated array, 4 MB of input at a time.
 
     Peak memory is the volume plus a chunk, not compressed + decompressed + a copy; and it stops
     at ``nbytes``, so a corrupt stream cannot inflate without bound.
     """
+    from tagcast.io.progress import ProgressReader, open_for_reading
+
+    chunk = int(chunk or INFLATE_CHUNK)
     out = np.empty(nbytes, np.uint8)
     pos = 0
     inflater = zlib.decompressobj()
-    with open(source, "rb") as fh:
+    with open_for_reading(source) as fh:   # reports progress while a hook is set
         fh.seek(offset)
         pending = b""
         while pos < nbytes:
@@ -161,6 +168,8 @@ def _inflate(source: Path, offset: int, nbytes: int, chunk: int = 1 << 22) -> np
             pos += len(piece)
             if inflater.eof:
                 break
+        if isinstance(fh, ProgressReader):
+            fh.finish()
     return out[:pos]  # shorter when the stream was truncated: the caller's size check names it
 
 

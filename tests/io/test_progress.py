@@ -32,11 +32,18 @@ def _files(tmp_path):
                                    "space directions": np.eye(3), "space origin": [0, 0, 0]}, index_order="F")
     tif = tmp_path / "ct.tif"
     tifffile.imwrite(str(tif), np.ascontiguousarray(arr.transpose(2, 1, 0)), compression="zlib")
-    return {"nifti": gz, "nrrd": nrrd_gz, "tiff": tif}
+    from tagcast.io.metaimage import write as write_mha
+
+    mha = tmp_path / "ct.mha"
+    write_mha(arr, np.eye(4), mha)                     # zlib-compressed, one file
+    return {"nifti": gz, "nrrd": nrrd_gz, "tiff": tif, "metaimage": mha}
 
 
-@pytest.mark.parametrize("fmt", ["nifti", "nrrd", "tiff"])
-def test_compressed_files_report_monotone_progress_to_the_end(tmp_path, fmt):
+@pytest.mark.parametrize("fmt", ["nifti", "nrrd", "tiff", "metaimage"])
+def test_compressed_files_report_monotone_progress_to_the_end(tmp_path, fmt, monkeypatch):
+    from tagcast.io import metaimage
+
+    monkeypatch.setattr(metaimage, "INFLATE_CHUNK", 1 << 16)   # a small file in several steps
     path = _files(tmp_path)[fmt]
     calls = []
     with reporting(lambda p, done, total: calls.append((p, done, total))):
@@ -67,8 +74,11 @@ def test_without_a_hook_nothing_is_reported_and_uncompressed_files_stay_mapped(t
     assert file_mapping(vol.data) is not None
 
 
-@pytest.mark.parametrize("fmt", ["nifti", "nrrd", "tiff"])
-def test_the_hook_cancels_a_read_half_way(tmp_path, fmt):
+@pytest.mark.parametrize("fmt", ["nifti", "nrrd", "tiff", "metaimage"])
+def test_the_hook_cancels_a_read_half_way(tmp_path, fmt, monkeypatch):
+    from tagcast.io import metaimage
+
+    monkeypatch.setattr(metaimage, "INFLATE_CHUNK", 1 << 16)
     path = _files(tmp_path)[fmt]
     seen = []
 
