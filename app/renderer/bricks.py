@@ -284,6 +284,19 @@ class BrickOccupancy:
         self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
         self.bricks, self.ids = _pairs_by_slabs(ids, self.brick, self.grid, self.n_ids)
 
+    @classmethod
+    def from_pairs(cls, shape, brick: int, n_ids: int, bricks: np.ndarray, ids: np.ndarray) -> "BrickOccupancy":
+        """The occupancy whose sorted ``(brick, id)`` pairs are known (stored beside a pyramid
+        level, :mod:`tagcast.renderer.occupancy_cache`): what ``__init__`` would compute."""
+        occ = cls.__new__(cls)
+        occ.brick = int(brick)
+        occ.shape = tuple(int(v) for v in shape)
+        occ.grid = brick_grid(occ.shape, occ.brick)
+        occ.n_ids = int(n_ids)
+        occ.bricks = np.asarray(bricks, np.int64)
+        occ.ids = np.asarray(ids, np.int64)
+        return occ
+
     def update(self, ids: np.ndarray, region: tuple[slice, slice, slice]) -> None:
         """Recompute the sets of every brick whose footprint touches ``region`` (voxel slices)."""
         if tuple(ids.shape) != self.shape:

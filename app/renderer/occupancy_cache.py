@@ -12,18 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tagcast.renderer.bricks import BrickOccupancy, brick_grid
-
-
-def _from_pairs(shape, brick: int, n_ids: int, bricks: np.ndarray, ids: np.ndarray) -> BrickOccupancy:
-    occ = BrickOccupancy.__new__(BrickOccupancy)   # the state __init__ would compute, given
-    occ.brick = int(brick)
-    occ.shape = tuple(int(v) for v in shape)
-    occ.grid = brick_grid(occ.shape, occ.brick)
-    occ.n_ids = int(n_ids)
-    occ.bricks = np.asarray(bricks, np.int64)
-    occ.ids = np.asarray(ids, np.int64)
-    return occ
+from tagcast.renderer.bricks import BrickOccupancy
 
 
 def brick_occupancy(labels, ids: np.ndarray, brick: int) -> BrickOccupancy:
@@ -38,7 +27,7 @@ def brick_occupancy(labels, ids: np.ndarray, brick: int) -> BrickOccupancy:
         try:
             meta = got["meta"].astype(np.int64).tolist()
             if meta == [*ids.shape, int(brick), int(labels.n_ids)]:
-                return _from_pairs(ids.shape, brick, labels.n_ids, got["bricks"], got["ids"])
+                return BrickOccupancy.from_pairs(ids.shape, brick, labels.n_ids, got["bricks"], got["ids"])
         except (KeyError, ValueError):
             pass
         slot.cache.warn(f"pyramid cache: the brick occupancy of level {slot.level} does not match "
