@@ -158,3 +158,30 @@ def test_islands_on_the_real_ct_labels(tmp_path, capsys):
     moved = (res != src) & (res != 0)
     assert (res[moved] > src.max()).all()
     assert ((src != 0) & (res == 0)).sum() < 0.05 * (src != 0).sum()
+
+
+def test_islands_and_relabel_write_a_mask_folder_checked_before_the_work(tmp_path, capsys):
+    src = _nifti(tmp_path / "lab.nii.gz", _labels())
+    out = tmp_path / "masks"
+    assert main(["islands", str(src), "-o", f"{out}/", "--min-voxels", "2"]) == 0
+    back = _read(f"{out}/")   # file names (spaces as _) and voxels survive, not the values
+    names = {e.name: int((back.original() == v).sum())
+             for v, e in back.metadata["lut"].entries.items()}
+    assert names == {"label_5": 125, "label_9": 24, "label_5_2": 27}, sorted(
+        p.name for p in out.iterdir())
+    capsys.readouterr()
+    # an existing folder without the trailing / and a folder holding other files are refused
+    # before the labels are read (a missing input would otherwise be the first error)
+    missing = tmp_path / "absent.nii.gz"
+    for cmd in (["islands", str(missing), "-o", str(out)],
+                ["relabel", str(missing), "-o", str(out), "--map", "5:9"]):
+        assert main(cmd) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("tagcast: error:") and "end the name" in err and "absent" not in err
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "readme.txt").write_text("keep me")
+    assert main(["relabel", str(missing), "-o", f"{tmp_path / 'notes'}/", "--map", "5:9",
+                 "--force"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tagcast: error:") and "absent" not in err
+    assert (tmp_path / "notes" / "readme.txt").read_text() == "keep me"

@@ -48,13 +48,11 @@ def _count(text: str) -> int:
 
 
 def check_output(args) -> str:
-    """The output's format from its name, and that it can be written — before any work."""
-    from tagcast.io.atomic import check_writable
-    from tagcast.io.writers import write_kind
+    """The output's format from its name, and that it can be written — before any work (a mask
+    folder too: named with a trailing ``/``, holding nothing but masks unless ``--force``)."""
+    from tagcast.io.writers import check_labels_output
 
-    kind = write_kind(args.output)
-    if kind != "mask-folder":          # a folder of masks is checked by its own writer
-        check_writable(args.output, force=args.force)
+    kind, _ = check_labels_output(args.output, force=args.force)
     return kind
 
 
