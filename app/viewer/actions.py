@@ -429,8 +429,12 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     _refuse_overwrite(path, force)
     from tagcast.io import write_labels
 
-    write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: the table's names
-    state.status = f"saved {os.path.basename(str(path))}"
+    written = write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: names
+    name = os.path.basename(os.path.normpath(str(written)))
+    if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
+        masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
+        name = f"{name}/ ({masks} masks)"
+    state.status = f"saved {name}"
 
 
 def read_path(current: Volume | None, path) -> tuple[str, object]:

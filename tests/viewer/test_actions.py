@@ -316,6 +316,14 @@ def test_save_labels_refuses_to_overwrite_and_errors_become_the_popup(state, fil
     assert state.volume.data.shape == (48, 48, 48)       # still showing the old scene
 
 
+def test_save_labels_as_a_mask_folder_says_what_it_wrote(state, files):
+    actions.save_labels_file(state, f"{files / 'masks'}/")
+    assert state.status == f"saved masks/ ({len(state.object_values())} masks)"
+    assert len(list((files / "masks").glob("*.nii.gz"))) == len(state.object_values())
+    actions.save_labels_file(state, files / "one.seg.nrrd")
+    assert state.status == "saved one.seg.nrrd"
+
+
 def test_lut_round_trip_in_the_three_formats(state, tmp_path):
     actions.rename(state, 7, "lesionA")      # Slicer tables cannot hold spaces in names
     actions.set_colour(state, 7, (0.2, 0.4, 0.6, 0.8))
