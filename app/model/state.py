@@ -279,6 +279,8 @@ class ViewerState:
     quit_requested: bool = False
     editor: object = None            # the Segment editor's tool, brush and seeds (viewer.editing)
     label_regions: list = field(default_factory=list)  # (labels_revision, box) of region edits
+    gpu_budget_mb: float | None = None   # `tagcast view --gpu-budget` (None: the default rule)
+    opened_scene: object = None      # viewer.refining.OpenedScene the File tab applied, for the frame
     _stats: ObjectStats | None = None
     _stats_key: object = None
 

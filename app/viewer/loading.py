@@ -5,6 +5,12 @@ thread with a :mod:`tagcast.io.progress` hook: the panel shows how much of the f
 Cancel makes the hook raise :class:`~tagcast.io.progress.Cancelled` at the reader's next chunk.
 Nothing touches the viewer's state until :func:`apply_loaded` runs on the UI thread with the
 finished job, so a cancelled or failed open leaves the scene as it was.
+
+A new volume is read the way ``tagcast view FILE`` reads it
+(:func:`tagcast.viewer.refining.open_scene`, within the budget ``--gpu-budget`` started the
+viewer with): a multiscale OME-Zarr over the budget comes as its coarse level plus a
+refinement, another big file at the finest pyramid level that fits.  :func:`apply_loaded` puts
+that into ``state.opened_scene`` and the frame takes it (:func:`tagcast.viewer.refining.take_opened`).
 """
 
 from __future__ import annotations
@@ -27,6 +33,8 @@ class LoadJob(BackgroundJob):
     kind: str = "volume"
     path: str = ""
     like: object = None
+    budget_mb: float | None = None     # the GPU budget (None: the default rule)
+    quick_voxels: int | None = None    # the most voxels of a refinement's first level (None: default)
     fraction: float = 0.0          # of the file read so far (0 until a reader reports)
 
     def _progress(self, path: str, done: int, total: int) -> None:
@@ -35,17 +43,17 @@ class LoadJob(BackgroundJob):
         self.fraction = max(self.fraction, min(done / total, 1.0) if total > 0 else 1.0)
 
     def _work(self):
-        from tagcast.io import load_labels, load_volume
+        from tagcast.io import load_labels
+        from tagcast.viewer.refining import open_scene
 
         try:
             with reporting(self._progress):
                 if self.kind == "path":
-                    from tagcast.viewer.actions import read_path
-
-                    return read_path(self.like, self.path)
+                    return read_scene_path(self.like, self.path, budget_mb=self.budget_mb,
+                                           quick_voxels=self.quick_voxels)
                 if self.kind == "labels":
                     return load_labels(self.path, like=self.like)
-                return load_volume(self.path)
+                return open_scene(self.path, budget_mb=self.budget_mb, quick_voxels=self.quick_voxels)
         except Cancelled:
             return None      # _run sees the Cancel flag and marks the job cancelled
 
@@ -58,13 +66,42 @@ class LoadJob(BackgroundJob):
         return f"reading {os.path.basename(self.path)} {self.fraction * 100:.0f} %"
 
 
-def start_load(st: ViewerState, kind: str, path: str) -> LoadJob:
-    """Start reading ``path`` for the current scene (labels need an open volume)."""
+def read_scene_path(current, path, *, budget_mb: float | None = None,
+                    quick_voxels: int | None = None) -> tuple[str, object]:
+    """What :func:`tagcast.viewer.actions.read_path` reads (a LUT, labels for ``current``, or a
+    volume), with a volume read as :func:`~tagcast.viewer.refining.open_scene` reads it:
+    ``("volume", OpenedScene)``.  An OME-Zarr image is not read whole to decide: it is a volume,
+    unless it is a label image and a volume is open."""
+    from tagcast.io.load import check_path, detect_format
+    from tagcast.viewer.actions import LUT_SUFFIXES, read_path
+    from tagcast.viewer.refining import open_scene, scene_for_volume
+
+    p = str(path)
+    if not p.lower().endswith(LUT_SUFFIXES) and detect_format(check_path(p)) == "zarr" \
+            and not (current is not None and _is_label_image(p)):
+        return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels)
+    kind, obj = read_path(current, p)
+    if kind == "volume":
+        obj = scene_for_volume(obj, budget_mb=budget_mb)
+    return kind, obj
+
+
+def _is_label_image(path) -> bool:
+    """An OME-Zarr whose metadata says it is a label image (``image-label``)."""
+    from tagcast.io.zarr_io import open_image
+
+    return open_image(path)[1].get("image_label") is not None
+
+
+def start_load(st: ViewerState, kind: str, path: str, *, quick_voxels: int | None = None) -> LoadJob:
+    """Start reading ``path`` for the current scene (labels need an open volume), within the
+    state's GPU budget (``state.gpu_budget_mb``)."""
     from tagcast.errors import TagcastError
 
     if kind == "labels" and st.volume is None:
         raise TagcastError("open a volume before its labels", path=path)
-    return LoadJob(kind=kind, path=str(path), like=st.volume if kind in ("labels", "path") else None).start()
+    return LoadJob(kind=kind, path=str(path), like=st.volume if kind in ("labels", "path") else None,
+                   budget_mb=st.gpu_budget_mb, quick_voxels=quick_voxels).start()
 
 
 def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
@@ -95,9 +132,10 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
                 st.status = f"{name}: not applied, another volume was opened meanwhile"
                 return False
             actions.replace_labels(st, result, description=f"open {name}")
-        else:
-            actions.load_scene(st, result)   # checks first (a 2D image is refused), then sets
-            st.status = f"opened {name}"
+        else:   # an OpenedScene: the level to show first, and its refinement if any
+            actions.load_scene(st, result.volume, result.labels)   # checks first (2D is refused)
+            st.opened_scene = result           # the frame takes the refinement and the indicator
+            st.status = result.note or f"opened {name}"
     except TagcastError as err:
         st.error = str(err)
         return False

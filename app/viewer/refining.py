@@ -49,12 +49,19 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     if detect_format(check_path(path)) == "zarr" and _labels_are_zarr(labels_path):
         budget = budget_bytes(None, budget_mb, multiscale=True)
         return _open_zarr(path, labels_path, budget, quick_voxels)
-    budget = budget_bytes(None, budget_mb)
     vol = load_volume(path)
     labels = load_labels(labels_path, like=vol) if labels_path else None
+    return scene_for_volume(vol, labels, budget_mb=budget_mb)
+
+
+def scene_for_volume(vol, labels=None, *, budget_mb: float | None = None) -> OpenedScene:
+    """A single-resolution volume (and labels) already read, at the finest pyramid level that
+    fits the GPU budget; the very same objects when it fits (the picture of today's path)."""
     from tagcast.io.pyramid_cache import default_cache
     from tagcast.model.pyramid import fit_to_budget
+    from tagcast.renderer.budget import budget_bytes
 
+    budget = budget_bytes(None, budget_mb)
     # a coarser level of the file comes from the pyramid cache (copy-on-write: edits stay here)
     vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=labels is not None,
                                       cache=default_cache(), writable=True)
@@ -137,9 +144,24 @@ def adopt(state, refinement) -> None:
     state.labels_revision += 1
 
 
+def take_opened(frame) -> None:
+    """Hand a scene the File tab opened (``state.opened_scene``) to the frame: its refinement
+    replaces the one running (whose reader is stopped and joined), its level indicator the old."""
+    st = frame.state
+    opened, st.opened_scene = st.opened_scene, None
+    if opened is None or opened.volume is not st.volume:
+        return          # nothing new, or already replaced by another scene
+    old = frame.refinement
+    if old is not None and old is not opened.refinement:
+        old.cancel()
+    frame.refinement = opened.refinement
+    frame.level_indicator = (opened.volume, opened.indicator) if opened.indicator else None
+
+
 def step(frame) -> int | None:
     """One frame of ``frame.refinement`` (called by ViewerFrame.render_3d before it decides
     whether to draw); returns a revision that changes whenever the picture may have."""
+    take_opened(frame)
     ref = frame.refinement
     st = frame.state
     r = frame.renderer

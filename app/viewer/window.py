@@ -13,7 +13,8 @@ owns the window, the GL context and the event wait:
 * the imgui.ini file is disabled (no stray files in the user's folder);
 * HiDPI: ImGui works in window units, GL in framebuffer pixels; the ratio is passed on;
 * a minimised (0×0) window draws nothing and waits for events instead of spinning;
-* files dropped on the window are opened through :func:`tagcast.viewer.actions.open_path`;
+* files dropped on the window go to the File tab (:meth:`tagcast.viewer.tabs.file.FileTab.drop`),
+  which reads them in the background one after another, with its progress bar and Cancel;
 * ``frames``/``screenshot``/``stats`` run a fixed number of frames and exit (scripting, tests).
 """
 
@@ -26,7 +27,6 @@ import numpy as np
 
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
 from tagcast.viewer.frame import FrameClock, ViewerFrame
 from tagcast.viewer.host import ViewerHost
 
@@ -77,8 +77,7 @@ class ViewerWindow(ViewerHost):
         self.frame_ui = ViewerFrame(self.ctx, state)
         self.frame_ui.ui_scale = self.ui_scale
         self.clock = FrameClock()
-        self._drops: list[str] = []
-        glfw.set_drop_callback(self.window, lambda _w, paths: self._drops.extend(paths))
+        glfw.set_drop_callback(self.window, lambda _w, paths: self.drop_files(paths))
         self._closed = False
 
     def _apply_content_scale(self) -> float:
@@ -113,8 +112,6 @@ class ViewerWindow(ViewerHost):
         # while dragging or with a job running we redraw continuously; otherwise wait for input
         busy = st.interacting or self.frame_ui.panel.busy() or self.frame_ui.refining
         glfw.poll_events() if busy or self.scripted else glfw.wait_events_timeout(0.1)
-        while self._drops:
-            actions.report(st, actions.open_path, self._drops.pop(0))
         (ww, wh), (fw, fh) = self.sizes()
         if ww == 0 or wh == 0 or fw == 0 or fh == 0:  # minimised: nothing to draw, do not spin
             glfw.wait_events_timeout(0.05)
@@ -127,6 +124,10 @@ class ViewerWindow(ViewerHost):
         return True
 
     step = frame
+
+    def drop_files(self, paths) -> None:
+        """The glfw drop callback: the File tab reads the files in the background (its poll)."""
+        self.frame_ui.panel.tabs["File"].drop(paths)
 
     def _bind_target(self, fb_px) -> None:
         self.ctx.screen.use()

@@ -91,6 +91,7 @@ def run(args) -> int:
     from tagcast.model.state import RecentFiles, ViewerState
 
     state = ViewerState()
+    state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
     refinement, indicator = None, ""
     if args.file:
         from tagcast.viewer.refining import open_scene

@@ -12,7 +12,10 @@ class FileTab(Tab):
     """The File tab: open a volume or labels by path or file dialog, what is open, recent files.
 
     Opening reads the file in the background (:mod:`tagcast.viewer.loading`): a progress bar
-    and Cancel while it reads; the scene changes only when the file is read and checked.
+    and Cancel while it reads; the scene changes only when the file is read and checked.  A big
+    volume opens as ``tagcast view FILE`` opens it (coarse first, or the finest level that fits
+    the GPU budget).  Files dropped on the window (:meth:`drop`) are opened the same way, one
+    after another.
     """
 
     name = "File"
@@ -24,10 +27,16 @@ class FileTab(Tab):
         super().__init__(panel)
         self.job = None            # LoadJob being read (or finished, not yet applied)
         self.cancel_requested = False
+        self.dropped: list[str] = []   # files dropped on the window, not read yet
 
     def busy(self) -> bool:
         """A file is being read (the window keeps drawing for its progress bar)."""
         return self.job is not None and self.job.running
+
+    def drop(self, paths) -> None:
+        """Files dropped on the window (the glfw drop callback): each is read in the background
+        by :meth:`poll`, in order, as a recent file is (a LUT, labels for the volume, a volume)."""
+        self.dropped.extend(str(p) for p in paths)
 
     def open(self, st: ViewerState, kind: str, path: str) -> None:
         """Start reading ``path`` as the volume or the labels; applied by :meth:`poll`."""
@@ -35,6 +44,7 @@ class FileTab(Tab):
 
         if self.busy():
             return
+        self._apply_finished(st)   # a read that finished since the last frame goes first
         job = actions.report(st, start_load, kind, path)
         if job is None:
             return
@@ -43,28 +53,36 @@ class FileTab(Tab):
         self.poll(st)
 
     def cancel(self, st: ViewerState) -> None:
-        """Stop the read: its result is never applied, the open scene stays."""
+        """Stop the read: its result is never applied, the open scene stays; dropped files not
+        read yet are not opened either."""
         if self.job is not None and not self.cancel_requested:
             self.job.cancel()
             self.cancel_requested = True
             st.status = f"open {os.path.basename(self.job.path)} cancelled"
+            if self.dropped:
+                st.status += f" (and {len(self.dropped)} more dropped file(s))"
+                self.dropped.clear()
 
     def wait(self, st: ViewerState, timeout: float | None = None) -> bool:
         """Wait for the read to finish and apply it (scripts and tests); True when done."""
-        if self.job is not None:
-            self.job.wait(timeout)
         self.poll(st)
+        while self.job is not None and self.job.wait(timeout):
+            self.poll(st)      # applies it, and starts the next dropped file if any
         return self.job is None
 
     def poll(self, st: ViewerState) -> None:
+        self._apply_finished(st)
+        if self.job is None and self.dropped:
+            self.open(st, "path", self.dropped.pop(0))
+
+    def _apply_finished(self, st: ViewerState) -> None:
         from tagcast.viewer.loading import apply_loaded
 
         job = self.job
-        if job is None or not job.done:
-            return
-        self.job = None
-        if not self.cancel_requested:
-            apply_loaded(st, job)
+        if job is not None and job.done:
+            self.job = None
+            if not self.cancel_requested:
+                apply_loaded(st, job)
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         busy = self.busy()
