@@ -15,13 +15,16 @@ import pytest
 pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
 pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
 
-from tagcast.io import load_labels, load_volume  # noqa: E402
-from tagcast.io.zarr_io import labels_path  # noqa: E402
-from tagcast.viewer import loading  # noqa: E402
-from tests.viewer.test_loading import _ct_gz, gate  # noqa: E402,F401 - gate is a fixture
-from tests.viewer.test_refine_viewer import SHAPE, _budget_mb, _write  # noqa: E402
-from tests.viewer.test_window_xvfb import xvfb_display  # noqa: E402,F401 - a fixture
+from tagcast.io import load_labels, load_volume
+from tagcast.io.zarr_io import labels_path
+from tagcast.viewer import loading
 
+from tests.viewer import test_loading, test_window_xvfb
+from tests.viewer.test_loading import _ct_gz
+from tests.viewer.test_refine_viewer import SHAPE, _budget_mb, _write
+
+gate = test_loading.gate                    # fixtures shared with those modules
+xvfb_display = test_window_xvfb.xvfb_display
 UI_SIZE = (640, 400)
 LEVEL1 = (48, 40, 32)
 LEVEL2 = (24, 20, 16)
@@ -209,7 +212,7 @@ def test_dropped_files_are_read_in_the_background_one_after_another(make_ui, tmp
     ui.frame()
     assert st.volume.path == str(ct) and st.labels is not None
     assert st.labels.path == str(tmp_path / "dropped_labels.nii.gz")
-    assert set(int(v) for v in st.labels.values) == {0, 4} and not tab.dropped
+    assert {int(v) for v in st.labels.values} == {0, 4} and not tab.dropped
 
 
 def test_cancel_also_drops_the_files_not_read_yet(make_ui, tmp_path, gate):
@@ -268,7 +271,26 @@ def test_a_file_dropped_on_the_real_window_is_read_by_the_job(xvfb_display, tmp_
     env.pop("WAYLAND_DISPLAY", None)
     env.pop("PYOPENGL_PLATFORM", None)
     res = subprocess.run([sys.executable, "-c", DROP_SCRIPT, str(path)], cwd=REPO, env=env,
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=300, check=False)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out == {"read_on": ["tagcast-open"], "path": str(path), "shape": [40, 36, 30], "error": None}
+
+
+def test_view_keeps_its_gpu_budget_for_files_opened_later(monkeypatch, tmp_path):
+    from types import SimpleNamespace
+
+    from tagcast.cli import main as cli
+    from tagcast.cli.commands import view
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "cfg"))
+    kept = []
+
+    def fake_window(state, size, *, scripted):
+        kept.append(state.gpu_budget_mb)
+        return SimpleNamespace(frame_ui=SimpleNamespace(), run=lambda *a: 0)
+
+    monkeypatch.setattr(view, "_window", fake_window)
+    assert cli.main(["view", "--demo", "--demo-size", "16", "--frames", "1", "--gpu-budget", "37"]) == 0
+    assert cli.main(["view", "--demo", "--demo-size", "16", "--frames", "1"]) == 0
+    assert kept == [37.0, None]
