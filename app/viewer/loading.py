@@ -52,7 +52,7 @@ class LoadJob(BackgroundJob):
                     return read_scene_path(self.like, self.path, budget_mb=self.budget_mb,
                                            quick_voxels=self.quick_voxels)
                 if self.kind == "labels":
-                    return load_labels(self.path, like=self.like)
+                    return load_labels(self.path, like=self.like, level=_shown_level(self.like, self.path))
                 return open_scene(self.path, budget_mb=self.budget_mb, quick_voxels=self.quick_voxels)
         except Cancelled:
             return None      # _run sees the Cancel flag and marks the job cancelled
@@ -84,6 +84,16 @@ def read_scene_path(current, path, *, budget_mb: float | None = None,
     if kind == "volume":
         obj = scene_for_volume(obj, budget_mb=budget_mb)
     return kind, obj
+
+
+def _shown_level(volume, labels_path) -> int:
+    """The stored level to read zarr labels at: the level of the OME-Zarr volume shown (a coarse
+    or refined one), so that they fall on its grid; 0 for any other pair."""
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    if volume is None or not is_zarr_folder(labels_path):
+        return 0
+    return int(volume.metadata.get("zarr_level", 0) or 0)
 
 
 def _is_label_image(path) -> bool:

@@ -294,3 +294,19 @@ def test_view_keeps_its_gpu_budget_for_files_opened_later(monkeypatch, tmp_path)
     assert cli.main(["view", "--demo", "--demo-size", "16", "--frames", "1", "--gpu-budget", "37"]) == 0
     assert cli.main(["view", "--demo", "--demo-size", "16", "--frames", "1"]) == 0
     assert kept == [37.0, None]
+
+
+def test_zarr_labels_opened_for_a_coarse_level_are_read_at_that_level(make_ui, zarr_image,
+                                                                      small_quick_level):
+    ui = make_ui(UI_SIZE, tab="File")
+    st = ui.state
+    st.gpu_budget_mb = _level1_budget()
+    _open_from_file_tab(ui, zarr_image)
+    ui.frame()
+    assert st.volume.data.shape == LEVEL2
+    _open_from_file_tab(ui, labels_path(zarr_image), kind="labels")
+    assert st.labels.ids.shape == LEVEL2 and st.labels.metadata.get("zarr_level") == 2
+    expected = load_labels(labels_path(zarr_image), like=st.volume, level=2)
+    assert np.array_equal(st.labels.ids, expected.ids)
+    ui.frame()
+    assert not ui.frame_ui.refining         # a label change stops the refinement, the scene stays
