@@ -43,7 +43,6 @@ class LoadJob(BackgroundJob):
         self.fraction = max(self.fraction, min(done / total, 1.0) if total > 0 else 1.0)
 
     def _work(self):
-        from tagcast.io import load_labels
         from tagcast.viewer.refining import open_scene
 
         try:
@@ -52,7 +51,7 @@ class LoadJob(BackgroundJob):
                     return read_scene_path(self.like, self.path, budget_mb=self.budget_mb,
                                            quick_voxels=self.quick_voxels)
                 if self.kind == "labels":
-                    return load_labels(self.path, like=self.like, level=_shown_level(self.like, self.path))
+                    return read_labels_for(self.like, self.path)
                 return open_scene(self.path, budget_mb=self.budget_mb, quick_voxels=self.quick_voxels)
         except Cancelled:
             return None      # _run sees the Cancel flag and marks the job cancelled
@@ -80,10 +79,44 @@ def read_scene_path(current, path, *, budget_mb: float | None = None,
     if not p.lower().endswith(LUT_SUFFIXES) and detect_format(check_path(p)) == "zarr" \
             and not (current is not None and _is_label_image(p)):
         return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels)
-    kind, obj = read_path(current, p)
+    full, level = _full_resolution(current)
+    # a volume shown at a pyramid level: labels are recognised on, and read for, its full grid
+    kind, obj = read_path(current if full is None else full, p)
     if kind == "volume":
         obj = scene_for_volume(obj, budget_mb=budget_mb)
+    elif kind == "labels" and full is not None:
+        obj = _labels_at_level(obj, full, level)
     return kind, obj
+
+
+def read_labels_for(volume, path):
+    """Labels for the ``volume`` shown: read at its stored level for an OME-Zarr pair, brought
+    to its pyramid level (the label-preserving rule) for a big file shown coarser."""
+    from tagcast.io import load_labels
+
+    full, level = _full_resolution(volume)
+    if full is None:
+        return load_labels(path, like=volume, level=_shown_level(volume, path))
+    return _labels_at_level(load_labels(path, like=full), full, level)
+
+
+def _full_resolution(volume):
+    """``(full-resolution volume, level)`` for a volume shown at a pyramid level of its file
+    (:func:`tagcast.model.pyramid.fit_to_budget`), else ``(None, 0)``."""
+    level = int(volume.metadata.get("pyramid_level", 0) or 0) if volume is not None else 0
+    if level == 0 or not volume.path:
+        return None, 0
+    from tagcast.io import load_volume
+
+    return load_volume(volume.path), level
+
+
+def _labels_at_level(labels, full, level: int):
+    """Full-resolution ``labels`` of ``full`` at pyramid ``level`` (the cache serves both)."""
+    from tagcast.io.pyramid_cache import default_cache
+    from tagcast.model.pyramid import volume_at_level
+
+    return volume_at_level(full, labels, level, cache=default_cache(), writable=True)[1]
 
 
 def _shown_level(volume, labels_path) -> int:

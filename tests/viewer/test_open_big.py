@@ -310,3 +310,35 @@ def test_zarr_labels_opened_for_a_coarse_level_are_read_at_that_level(make_ui, z
     assert np.array_equal(st.labels.ids, expected.ids)
     ui.frame()
     assert not ui.frame_ui.refining         # a label change stops the refinement, the scene stays
+
+
+@pytest.mark.parametrize("how", ["open labels", "drop"])
+def test_labels_for_a_big_file_shown_coarser_come_at_its_level(make_ui, tmp_path, how):
+    from tagcast.model.pyramid import volume_at_level
+
+    path = _ct_gz(tmp_path, "big.nii.gz", n=(64, 64, 64))
+    lab = np.zeros((64, 64, 64), np.uint8)
+    lab[10:40, 12:30, 20:50] = 2
+    lab[30, 30, :] = 7                                   # a one-voxel rod the rule keeps
+    img = nib.Nifti1Image(lab, nib.load(str(path)).affine)
+    img.set_sform(img.affine, code=1)
+    lab_path = tmp_path / "big_labels.nii.gz"
+    nib.save(img, str(lab_path))
+    ui = make_ui(UI_SIZE, tab="File")
+    st = ui.state
+    st.gpu_budget_mb = 64 ** 3 * 2 / 2 ** 20 / 2
+    _open_from_file_tab(ui, path)
+    assert st.volume.data.shape == (32, 32, 32)
+    if how == "drop":
+        tab = ui.frame_ui.panel.tabs["File"]
+        tab.drop([str(lab_path)])
+        ui.frame()
+        assert tab.wait(st, 30) and st.error is None, st.error
+    else:
+        _open_from_file_tab(ui, lab_path, kind="labels")
+    full = load_volume(str(path))
+    expected = volume_at_level(full, load_labels(str(lab_path), like=full), 1)[1]
+    assert st.labels.ids.shape == (32, 32, 32) and np.array_equal(st.labels.ids, expected.ids)
+    assert 7 in {int(v) for v in st.labels.values}
+    ui.frame()
+    assert ui.frame_ui.renderer.labels is st.labels
