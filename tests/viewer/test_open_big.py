@@ -342,3 +342,24 @@ def test_labels_for_a_big_file_shown_coarser_come_at_its_level(make_ui, tmp_path
     assert 7 in {int(v) for v in st.labels.values}
     ui.frame()
     assert ui.frame_ui.renderer.labels is st.labels
+
+
+def test_a_bad_file_opened_while_refining_leaves_the_scene_and_its_refinement(make_ui, zarr_image,
+                                                                              tmp_path, small_quick_level):
+    bad = tmp_path / "bad.ome.zarr"
+    bad.mkdir()
+    (bad / "zarr.json").write_text("{ not json")
+    ui = make_ui(UI_SIZE, tab="File")
+    st = ui.state
+    st.gpu_budget_mb = _level1_budget()
+    _open_from_file_tab(ui, zarr_image)
+    ui.frame()
+    ref, shown = ui.frame_ui.refinement, st.volume
+    tab = ui.frame_ui.panel.tabs["File"]
+    tab.open(st, "volume", str(bad))
+    assert tab.wait(st, 30)
+    assert st.error is not None and "bad.ome.zarr" in st.error and "\n" not in st.error
+    assert st.volume is shown and ui.frame_ui.refinement is ref
+    st.error = None
+    _refine_to_the_end(ui, ref)                 # the refinement goes on to its level
+    assert st.volume.data.shape == LEVEL1
