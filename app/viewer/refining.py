@@ -86,8 +86,11 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
     ids_dtype = np.uint8 if labels_path is not None else None
     while True:   # planned with 1-byte IDs; again with 2 when the labels turn out to need them
         plan = plan_refinement([s for s, _ in levels], budget, ids_dtype=ids_dtype, quick_voxels=quick)
+        _report_step(path, 0)
         vol = load_volume(path, level=plan.coarse)
+        _report_step(path, 1 if labels_path is not None else 2)
         labels = load_labels(labels_path, like=vol, level=plan.coarse) if labels_path is not None else None
+        _report_step(path, 2)
         if labels is None or ids_dtype == np.uint16 or _n_label_values(labels, labels_path) <= 256:
             break
         ids_dtype = np.uint16
@@ -98,12 +101,23 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
         return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
     if plan.refines:   # reading reoriented the grid: the target level, read whole
         vol = load_volume(path, level=plan.target)
+        _report_step(path, 2)
         labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
     note = indicator = ""
     if plan.target > 0:
         indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
         note = f"{indicator}; raise --gpu-budget for more detail"
     return OpenedScene(vol, labels, None, note, indicator)
+
+
+def _report_step(path, done: int, total: int = 2) -> None:
+    """Tell the reading-progress hook, if any, how far the zarr open got (image, labels): zarr
+    levels are read without progress of their own, and the File tab's Cancel is honoured here."""
+    from tagcast.io.progress import current_hook
+
+    hook = current_hook()
+    if hook is not None:
+        hook(str(path), done, total)
 
 
 def _n_label_values(labels, labels_path) -> int:

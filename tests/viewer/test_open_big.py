@@ -363,3 +363,22 @@ def test_a_bad_file_opened_while_refining_leaves_the_scene_and_its_refinement(ma
     st.error = None
     _refine_to_the_end(ui, ref)                 # the refinement goes on to its level
     assert st.volume.data.shape == LEVEL1
+
+
+def test_cancel_while_an_ome_zarr_is_read_keeps_the_old_scene(make_ui, zarr_image, gate,
+                                                               small_quick_level):
+    ui = make_ui(UI_SIZE, tab="File")
+    st = ui.state
+    st.gpu_budget_mb = _level1_budget()
+    old_volume, revision = st.volume, st.volume_revision
+    tab = ui.frame_ui.panel.tabs["File"]
+    tab.open(st, "volume", str(zarr_image))
+    assert gate.reached.wait(10) and tab.busy()       # held at the zarr open's first step
+    ui.frame()
+    assert "open_progress" in ui.frame_ui.panel.rects
+    tab.cancel(st)
+    gate.open.set()
+    assert tab.wait(st, 30) and tab.job is None
+    ui.frame()
+    assert st.volume is old_volume and st.volume_revision == revision and st.error is None
+    assert ui.frame_ui.refinement is None and ui.frame_ui.refinement_text == ""
