@@ -382,3 +382,14 @@ def test_cancel_while_an_ome_zarr_is_read_keeps_the_old_scene(make_ui, zarr_imag
     ui.frame()
     assert st.volume is old_volume and st.volume_revision == revision and st.error is None
     assert ui.frame_ui.refinement is None and ui.frame_ui.refinement_text == ""
+
+
+def test_a_zarr_picked_by_its_metadata_file_opens_the_folder(make_ui, zarr_image, small_quick_level):
+    meta = next(p for p in (zarr_image / n for n in ("zarr.json", ".zgroup")) if p.is_file())
+    ui = make_ui(UI_SIZE, tab="File")
+    st = ui.state
+    st.gpu_budget_mb = _level1_budget()
+    _open_from_file_tab(ui, meta)                  # what a file dialog returns
+    ui.frame()
+    assert st.volume.data.shape == LEVEL2 and st.volume.path == str(zarr_image)
+    assert st.recent[0] == str(zarr_image) and ui.frame_ui.refinement is not None

@@ -45,7 +45,7 @@ class FileTab(Tab):
         if self.busy():
             return
         self._apply_finished(st)   # a read that finished since the last frame goes first
-        job = actions.report(st, start_load, kind, path)
+        job = actions.report(st, start_load, kind, zarr_folder_of(path))
         if job is None:
             return
         self.job, self.cancel_requested = job, False
@@ -97,7 +97,8 @@ class FileTab(Tab):
                     self.open(st, kind, self.panel.paths[kind])
                 else:
                     self.panel.open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.mha *.mhd "
-                                                    "*.npy *.npz *.tif *.tiff *.dcm", "All files", "*"])
+                                                    "*.npy *.npz *.tif *.tiff *.dcm zarr.json .zgroup",
+                                                    "All files", "*"])
             imgui.end_disabled()
             self._rect(imgui, f"open_{kind}")
         if self.job is not None and self.busy():
@@ -127,6 +128,17 @@ class FileTab(Tab):
             self._rect(imgui, f"recent:{i}")
             if imgui.is_item_hovered():
                 imgui.set_tooltip(p)
+
+
+def zarr_folder_of(path) -> str:
+    """A zarr folder's own metadata file (``zarr.json``, ``.zgroup``, ``.zarray``) stands for
+    the folder: a file dialog picks files, and an OME-Zarr image is a folder."""
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    p = str(path)
+    if os.path.basename(p) in ("zarr.json", ".zgroup", ".zarray") and is_zarr_folder(os.path.dirname(p)):
+        return os.path.dirname(p)
+    return p
 
 
 def recent_entries(paths) -> list[tuple[str, str]]:
