@@ -34,7 +34,6 @@ class LoadJob(BackgroundJob):
     path: str = ""
     like: object = None
     budget_mb: float | None = None     # the GPU budget (None: the default rule)
-    quick_voxels: int | None = None    # the most voxels of a refinement's first level (None: default)
     fraction: float = 0.0          # of the file read so far (0 until a reader reports)
 
     def _progress(self, path: str, done: int, total: int) -> None:
@@ -48,11 +47,10 @@ class LoadJob(BackgroundJob):
         try:
             with reporting(self._progress):
                 if self.kind == "path":
-                    return read_scene_path(self.like, self.path, budget_mb=self.budget_mb,
-                                           quick_voxels=self.quick_voxels)
+                    return read_scene_path(self.like, self.path, budget_mb=self.budget_mb)
                 if self.kind == "labels":
                     return read_labels_for(self.like, self.path)
-                return open_scene(self.path, budget_mb=self.budget_mb, quick_voxels=self.quick_voxels)
+                return open_scene(self.path, budget_mb=self.budget_mb)
         except Cancelled:
             return None      # _run sees the Cancel flag and marks the job cancelled
 
@@ -136,7 +134,7 @@ def _is_label_image(path) -> bool:
     return open_image(path)[1].get("image_label") is not None
 
 
-def start_load(st: ViewerState, kind: str, path: str, *, quick_voxels: int | None = None) -> LoadJob:
+def start_load(st: ViewerState, kind: str, path: str) -> LoadJob:
     """Start reading ``path`` for the current scene (labels need an open volume), within the
     state's GPU budget (``state.gpu_budget_mb``)."""
     from tagcast.errors import TagcastError
@@ -144,7 +142,7 @@ def start_load(st: ViewerState, kind: str, path: str, *, quick_voxels: int | Non
     if kind == "labels" and st.volume is None:
         raise TagcastError("open a volume before its labels", path=path)
     return LoadJob(kind=kind, path=str(path), like=st.volume if kind in ("labels", "path") else None,
-                   budget_mb=st.gpu_budget_mb, quick_voxels=quick_voxels).start()
+                   budget_mb=st.gpu_budget_mb).start()
 
 
 def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
