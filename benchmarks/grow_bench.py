@@ -6,7 +6,7 @@ two MR-like tissues under a bias field), all seeded by :func:`grow_cases.draw_se
 3×3 discs per object, sparse background dots far from every object), it prints per method the
 mean Dice over the objects, how many objects reach Dice > 0.7 and the wall time:
 
-* ``geodesic`` and ``growcut``: :func:`tagcast.segmentation.grow_from_seeds`;
+* ``geodesic``, ``growcut`` and ``blobs``: :func:`tagcast.segmentation.grow_from_seeds`;
 * ``watershed``: ``skimage.segmentation.watershed(sobel(image), markers=seeds)``;
 * ``random walker``: ``skimage.segmentation.random_walker(image, seeds, mode="cg_mg")``
   (default β and tolerance; the multigrid mode needs pyamg, in the ``bench`` extra).
@@ -39,7 +39,7 @@ from tagcast.segmentation import SeedGrower, grow_from_seeds
 
 from benchmarks import grow_cases as gc
 
-METHOD_ORDER = ("geodesic", "growcut", "watershed", "random walker")
+METHOD_ORDER = ("geodesic", "growcut", "blobs", "watershed", "random walker")
 
 
 def _timed(fn):
@@ -61,7 +61,7 @@ def run_method(name, img, seeds, spacing):
     from skimage.filters import sobel
     from skimage.segmentation import random_walker, watershed
 
-    if name in ("geodesic", "growcut"):
+    if name in ("geodesic", "growcut", "blobs"):
         return grow_from_seeds(img, seeds, background=gc.BACKGROUND, spacing=spacing,
                                method=name)
     if name == "watershed":

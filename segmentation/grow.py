@@ -11,6 +11,11 @@ Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.gr
     object looks like, the flood says *where* it can reach (the spatial prior).
 ``"growcut"``
     Slicer's FastGrowCut: the path cost is the sum of ``|I_p - I_q|`` alone.
+``"blobs"``
+    The geodesic flood with dark valleys made walls as well: the relief also holds the depth of
+    the valley a voxel lies in (the Hessian's largest eigenvalue, σ 1 voxel), which is where
+    bright touching blobs (nuclei, cells) meet.  For bright objects on a darker background;
+    on the CT it loses to the default (docs/grow.md).
 
 Both re-grow incrementally in :class:`SeedGrower`: after strokes are only added, the old
 distance map is kept and only the new seed voxels are pushed (the object bands stay as fitted;
@@ -36,13 +41,16 @@ from . import grow_features as gf
 from . import grow_kernels as gk
 from .errors import Cancelled, SegmentationError
 
-METHODS = ("geodesic", "growcut")
+METHODS = ("geodesic", "growcut", "blobs")
 DEFAULT_METHOD = "geodesic"
 METHOD_HELP = {
     "geodesic": "watershed flood on the gradient, each object kept to the texture band of "
                 "its seeds (default)",
     "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
+    "blobs": "geodesic, with the dim valleys between bright touching blobs as walls (nuclei, "
+             "cells)",
 }
+VALLEY_WEIGHT = 1.0   # "blobs": weight of the valley depth in the relief (docs/grow.md)
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
 RELIEF_SIGMA = 0.6    # voxels: the gradient scale of the flood (measured: docs/grow.md)
@@ -122,13 +130,14 @@ class SeedGrower:
     method : str
         One of :data:`METHODS` (default :data:`DEFAULT_METHOD`).
     texture_band, intensity_band : float or None
-        ``"geodesic"`` only: half-widths of an object's local-std and smoothed-intensity bands,
-        in robust standard deviations of its seed voxels; None switches a band off (defaults
-        :data:`.grow_features.TEXTURE_BAND`, :data:`.grow_features.INTENSITY_BAND`).
+        ``"geodesic"`` and ``"blobs"``: half-widths of an object's local-std and
+        smoothed-intensity bands, in robust standard deviations of its seed voxels; None
+        switches a band off (defaults :data:`.grow_features.TEXTURE_BAND`,
+        :data:`.grow_features.INTENSITY_BAND`).
     relief_sigma : float or sequence of float
-        ``"geodesic"`` only: Gaussian σ (voxels of the finest axis) of the gradient it floods;
-        several values flood the sum of their gradient magnitudes (``(0.5, 1.0)`` holds up
-        better on very noisy images, at some cost on the CT: docs/grow.md).
+        ``"geodesic"`` and ``"blobs"``: Gaussian σ (voxels of the finest axis) of the gradient
+        it floods; several values flood the sum of their gradient magnitudes (``(0.5, 1.0)``
+        holds up better on very noisy images, at some cost on the CT: docs/grow.md).
 
     Notes
     -----
@@ -185,6 +194,9 @@ class SeedGrower:
                 sig = gf.sigmas(self.spacing, scale)
                 relief += gf.slabwise(lambda a, sig=sig: ndi.gaussian_gradient_magnitude(a, sig),
                                       self._img, sig[0], check=check)
+            if self.method == "blobs":
+                relief += VALLEY_WEIGHT * gf.valley_depth(self._img, spacing=self.spacing,
+                                                          check=check)
             relief /= noise
             self._relief = relief.ravel()
             tick(0.1)
@@ -332,7 +344,7 @@ class SeedGrower:
     def _run_front(self, run, tables, push, tick, check):
         shape = np.asarray(self._grid, np.int64)
         steps = (self.spacing / self.spacing.min()).astype(np.float64)
-        minimax = self.method == "geodesic"
+        minimax = self.method != "growcut"
         size = gk.push_seeds(run["heap"], run["pos"], run["dist"], 0, push)
         total = max(int(np.count_nonzero(run["state"] == gk.FREE)), 1)
         done_total, max_pops = 0, 100_000

@@ -70,6 +70,36 @@ def feature_stack(image, *, spacing, scale=1.0, check=None):
     return [smooth, np.sqrt(sq, out=sq)]
 
 
+def valley_depth(image, *, spacing, scale=1.0, check=None):
+    """Float32 ``max(λ₁, 0) · σ²``: how much a voxel lies in a dark valley (intensity units).
+
+    λ₁ is the largest eigenvalue of the Hessian at Gaussian σ = ``scale`` voxels of the finest
+    axis (second derivatives in physical units, so anisotropic voxels see the same curvature).
+    It is large in the dim saddles where bright blobs touch — which no gradient marks, since
+    the intensity is flat there — and ≈ 0 on edges and inside objects.  Slab-wise like
+    :func:`slabwise`; ``check`` runs between slabs.
+    """
+    img = np.asarray(image, np.float32)
+    sig = sigmas(spacing, scale)
+    step = np.asarray(spacing, float)
+    sigma_phys = scale * float(step.min())
+    pairs = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+
+    def depth(a):
+        h = np.empty(a.shape + (3, 3), np.float32)
+        for i, j in pairs:
+            order = [0, 0, 0]
+            order[i] += 1
+            order[j] += 1
+            d = ndi.gaussian_filter(a, sig, order=order) / (step[i] * step[j])
+            h[..., i, j] = d
+            h[..., j, i] = d
+        top = np.linalg.eigvalsh(h)[..., -1]
+        return np.maximum(top, 0.0) * sigma_phys ** 2
+
+    return slabwise(depth, img, sig[0], check=check)
+
+
 def quantise(features, valid=None, *, n_bins=N_BINS):
     """(bins ``(F, N)`` uint8, bin centres ``(F, B)``): each feature's 0.5–99.5 % range in bins.
 

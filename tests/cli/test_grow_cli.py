@@ -36,7 +36,7 @@ def test_grow_writes_objects_and_background_zero(case, capsys):
     assert "1 object grown" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("method", ["geodesic", "growcut"])
+@pytest.mark.parametrize("method", ["geodesic", "growcut", "blobs"])
 def test_nrrd_output_and_method(case, method):
     import nrrd
     tmp, img, seeds = case

@@ -170,7 +170,8 @@ def test_grow_bench_quick_prints_its_tables(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| 3D nuclei | geodesic |" in out.stdout and "| 48³ |" in out.stdout
     figures = json.loads((tmp_path / "g.json").read_text())
-    assert {r["method"] for r in figures["quality"]} == {"geodesic", "growcut", "watershed"}
+    methods = {r["method"] for r in figures["quality"]}
+    assert methods == {"geodesic", "growcut", "blobs", "watershed"}
     assert figures["timing"]["regrow_incremental"] is True
 
 
@@ -223,3 +224,37 @@ def test_relief_at_several_scales_and_a_bad_scale():
     assert np.mean(out[..., :12] == 7) > 0.97 and np.mean(out[..., 12:] == 2) > 0.97
     with pytest.raises(SegmentationError, match="relief_sigma must be positive"):
         grow_from_seeds(img, seeds, relief_sigma=(0.5, 0.0))
+
+
+
+def test_blobs_separates_touching_nuclei_better_than_the_default():
+    """The grow bench's instance-nuclei volume at 40³ (touching bright blobs, noise 12): the
+    valley walls of 'blobs' split them where the gradient flood lets one nucleus take its
+    neighbour's half (measured 0.90 vs 0.77 mean Dice), and the valley depth is what marks
+    the dim saddles between them."""
+    from scipy import ndimage as ndi
+
+    from benchmarks import grow_cases as gc
+    from tagcast.segmentation.grow_features import valley_depth
+
+    img, truth, _, _ = gc.nuclei_case(n=40)
+    seeds = gc.draw_seeds(truth)
+
+    def mean_dice(method):
+        out = grow_from_seeds(img, seeds, background=gc.BACKGROUND, method=method)
+        return np.mean([2 * np.sum((out == i) & (truth == i))
+                        / (np.sum(out == i) + np.sum(truth == i))
+                        for i in np.unique(truth[truth > 0])])
+
+    assert mean_dice("blobs") > mean_dice("geodesic") + 0.08
+    # the valley depth: high where two nuclei touch, zero in their cores
+    depth = valley_depth(img, spacing=(1, 1, 1))
+    between = np.zeros(truth.shape, bool)
+    for axis in range(3):
+        a, b = np.swapaxes(truth, 0, axis), np.swapaxes(between, 0, axis)
+        touch = (a[1:] > 0) & (a[:-1] > 0) & (a[1:] != a[:-1])
+        b[1:] |= touch
+        b[:-1] |= touch
+    core = ndi.binary_erosion(truth > 0, iterations=2) & ~ndi.binary_dilation(between, iterations=2)
+    assert between.sum() > 100 and core.sum() > 100
+    assert depth[between].mean() > 1.0 and depth[core].mean() < 0.1
