@@ -8,6 +8,12 @@ file consumed so far (pages, for a TIFF stack) — never decreasing, ending with
 :class:`Cancelled` to stop the read; the exception goes up through the reader untouched
 (nothing is kept, nothing was written).
 
+Work after the read reports to the same hook under a *stage* (:func:`stage`, read by the hook
+with :func:`current_stage`; "reading" by default): building a coarser pyramid level of a big
+file (:func:`tagcast.model.pyramid.cached_level`) reports the voxels halved so far as
+``"building level 2 of"`` the file, so the user sees that step rather than a read stuck at
+100 %, and its Cancel is honoured between slabs.  Each (stage, path) goes from 0 to ``total``.
+
 :class:`StderrProgress` is the CLI's hook: silent for reads under a second, then one line on
 stderr that updates in place on a terminal (every 25 % as separate lines otherwise).
 """
@@ -25,6 +31,11 @@ from typing import Callable
 Hook = Callable[[str, int, int], None]
 
 _HOOK: contextvars.ContextVar[Hook | None] = contextvars.ContextVar("tagcast_read_progress", default=None)
+
+#: what the reports are of, when no :func:`stage` says otherwise
+READING = "reading"
+
+_STAGE: contextvars.ContextVar[str] = contextvars.ContextVar("tagcast_progress_stage", default=READING)
 
 
 class Cancelled(BaseException):
@@ -47,6 +58,22 @@ def reporting(hook: Hook | None):
 def current_hook() -> Hook | None:
     """The hook set by :func:`reporting` here, or None."""
     return _HOOK.get()
+
+
+@contextmanager
+def stage(what: str):
+    """Within the block, reports to the hook are of ``what`` (e.g. ``"building level 1 of"``),
+    which a hook shows before the file's name (:func:`current_stage`)."""
+    token = _STAGE.set(str(what))
+    try:
+        yield
+    finally:
+        _STAGE.reset(token)
+
+
+def current_stage() -> str:
+    """What the reports made here are of: :data:`READING`, or what :func:`stage` set."""
+    return _STAGE.get()
 
 
 class ProgressReader(io.RawIOBase):
@@ -125,7 +152,8 @@ def open_for_reading(path, hook: Hook | None = None):
 
 
 class StderrProgress:
-    """The CLI's progress hook: ``tagcast: reading NAME  42 %`` on stderr after ``delay`` s.
+    """The CLI's progress hook: ``tagcast: reading NAME  42 %`` on stderr after ``delay`` s
+    (``building level 1 of NAME`` and so on for a :func:`stage` after the read).
 
     On a terminal the line is rewritten in place (at most 10 times a second) and ended when the
     file is read; elsewhere (a log) a line is written at each 25 % step.  Reads that finish
@@ -140,14 +168,17 @@ class StderrProgress:
         self.delay = float(self.DELAY if delay is None else delay)
         self.clock = clock
         self._path = None
+        self._stage = None
         self._start = 0.0
         self._shown = False
         self._last = -1.0
         self._step = -1
 
     def __call__(self, path: str, done: int, total: int) -> None:
-        if path != self._path or done == 0:
-            self._path, self._start, self._shown, self._last, self._step = path, self.clock(), False, -1.0, -1
+        what = current_stage()
+        if path != self._path or what != self._stage or done == 0:   # a new file or step
+            self._path, self._stage = path, what
+            self._start, self._shown, self._last, self._step = self.clock(), False, -1.0, -1
         now = self.clock()
         if now - self._start < self.delay:
             return
@@ -157,7 +188,7 @@ class StderrProgress:
         if tty:
             if done < total and now - self._last < 0.1:
                 return
-            self.stream.write(f"\rtagcast: reading {name} {frac * 100:3.0f} %")
+            self.stream.write(f"\rtagcast: {what} {name} {frac * 100:3.0f} %")
             if done >= total:
                 self.stream.write("\n")
         else:
@@ -165,7 +196,7 @@ class StderrProgress:
             if step <= self._step:
                 return
             self._step = step
-            self.stream.write(f"tagcast: reading {name} {frac * 100:.0f} %\n")
+            self.stream.write(f"tagcast: {what} {name} {frac * 100:.0f} %\n")
         self._shown = True
         self._last = now
         self.stream.flush()

@@ -65,19 +65,23 @@ def _blocks(a: np.ndarray) -> np.ndarray:
 SLAB_PLANES = 32
 
 
-def _by_slabs(a: np.ndarray, halve, dtype) -> np.ndarray:
+def _by_slabs(a: np.ndarray, halve, dtype, progress=None) -> np.ndarray:
     """Apply ``halve`` (2×2×2 reduction of an array) slab by slab along axis 0.
 
     Slabs are an even number of planes thick, so every block lies in one slab and the result
     is the same as one call; only a slab's worth of scratch exists at a time, and the pages of
-    a memory-mapped source are released after each slab.
+    a memory-mapped source are released after each slab.  ``progress(voxels)``, if given, is
+    called after each slab with the source voxels it covered (it may raise to stop).
     """
     from tagcast.model.volume import release_pages
 
     out = np.empty(level_shape(a.shape, 1), dtype)
     for s in range(0, a.shape[0], SLAB_PLANES):
-        out[s // 2:(s + SLAB_PLANES + 1) // 2] = halve(a[s:s + SLAB_PLANES])
+        slab = a[s:s + SLAB_PLANES]
+        out[s // 2:(s + SLAB_PLANES + 1) // 2] = halve(slab)
         release_pages(a)
+        if progress is not None:
+            progress(slab.size)
     return out
 
 
@@ -89,14 +93,16 @@ def _mean_block(a: np.ndarray) -> np.ndarray:
     return m.astype(a.dtype)
 
 
-def downsample_mean(data: np.ndarray) -> np.ndarray:
-    """Halve every axis by averaging 2×2×2 blocks; integer data is rounded back to its dtype."""
+def downsample_mean(data: np.ndarray, *, progress=None) -> np.ndarray:
+    """Halve every axis by averaging 2×2×2 blocks; integer data is rounded back to its dtype.
+
+    ``progress(voxels)``: called after each slab with the voxels of ``data`` it covered."""
     a = np.asarray(data)
     if a.ndim != 3:
         raise TagcastError(f"the pyramid needs 3D data, got shape {a.shape}")
     if a.flags.f_contiguous and not a.flags.c_contiguous:  # axes are alike: work on the transpose
-        return downsample_mean(a.T).T
-    return _by_slabs(a, _mean_block, a.dtype)
+        return downsample_mean(a.T, progress=progress).T
+    return _by_slabs(a, _mean_block, a.dtype, progress)
 
 
 def label_priority(counts: np.ndarray) -> np.ndarray:
@@ -113,17 +119,17 @@ def label_priority(counts: np.ndarray) -> np.ndarray:
     return rank.astype(np.uint16) if n <= 65536 else rank
 
 
-def downsample_labels(ids: np.ndarray, rank: np.ndarray) -> np.ndarray:
+def downsample_labels(ids: np.ndarray, rank: np.ndarray, *, progress=None) -> np.ndarray:
     """Halve every axis of compact IDs: each 2×2×2 block keeps its highest-``rank`` ID.
 
     The result holds only IDs present in the corresponding block (never an invented or an
-    averaged ID), in the dtype of ``ids``.
+    averaged ID), in the dtype of ``ids``.  ``progress``: as for :func:`downsample_mean`.
     """
     a = np.asarray(ids)
     if a.ndim != 3:
         raise TagcastError(f"the pyramid needs 3D labels, got shape {a.shape}")
     if a.flags.f_contiguous and not a.flags.c_contiguous:
-        return downsample_labels(a.T, rank).T
+        return downsample_labels(a.T, rank, progress=progress).T
     rank = np.asarray(rank)
     inverse = np.zeros(int(rank.max()) + 1, a.dtype)
     inverse[rank] = np.arange(len(rank), dtype=a.dtype)
@@ -132,7 +138,7 @@ def downsample_labels(ids: np.ndarray, rank: np.ndarray) -> np.ndarray:
         r = np.take(rank, _pad_even(slab, fill=0))
         return inverse[_blocks(r).max(axis=-1)]
 
-    return _by_slabs(a, halve, a.dtype)
+    return _by_slabs(a, halve, a.dtype, progress)
 
 
 def downsample_levels(data: np.ndarray, n_levels: int, *, labels: bool = False, rank=None):
@@ -207,12 +213,47 @@ class CacheSlot:
         return f"CacheSlot(level={self.level}, key={self.key[:8]}…)"
 
 
+class _BuildProgress:
+    """Reports the building of a level to the :mod:`tagcast.io.progress` hook, if one is set:
+    ``hook(path, voxels halved so far, voxels to halve)`` under the stage ``building level L
+    of``, from 0 to the total.  The hook may raise :class:`~tagcast.io.progress.Cancelled`
+    (the viewer's Cancel): the build stops between two slabs."""
+
+    def __init__(self, path, level: int, total: int):
+        from tagcast.io.progress import current_hook
+
+        self.hook = current_hook()
+        self.path = str(path) if path else "the volume"
+        self.what = f"building level {int(level)} of"
+        self.total, self.done = max(int(total), 1), 0
+
+    def _report(self) -> None:
+        from tagcast.io.progress import stage
+
+        with stage(self.what):
+            self.hook(self.path, min(self.done, self.total), self.total)
+
+    def start(self) -> None:
+        if self.hook is not None:
+            self._report()
+
+    def __call__(self, voxels: int) -> None:
+        self.done += int(voxels)
+        if self.hook is not None:
+            self._report()
+
+
 def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None,
-                 writable: bool = False) -> np.ndarray:
-    """``data`` at pyramid ``level``: each level from the one before (``halve``), read from
-    ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) where an entry ``key`` holds
-    it (``writable``: mapped copy-on-write, else read-only), and stored there when built.
-    Level 0 is ``data`` itself."""
+                 writable: bool = False, path=None) -> np.ndarray:
+    """``data`` at pyramid ``level``: each level from the one before (``halve(arr, progress=)``),
+    read from ``cache`` (a :class:`~tagcast.io.pyramid_cache.PyramidCache`) where an entry
+    ``key`` holds it (``writable``: mapped copy-on-write, else read-only), and stored there when
+    built.  Level 0 is ``data`` itself.
+
+    Levels built here report to the progress hook (:mod:`tagcast.io.progress`), as ``building
+    level L of`` ``path``, slab by slab, monotone to 100 %.  A Cancel raised by the hook stops
+    between slabs: the level being built is dropped unstored (each stored level is a whole file,
+    written atomically), finer levels already stored stay cached."""
     start, arr = 0, data
     if cache is not None and key is not None:
         for lv in range(int(level), 0, -1):  # the finest cached level at or below the target
@@ -221,8 +262,13 @@ def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None,
             if got is not None:
                 start, arr = lv, got
                 break
+    if start >= int(level):
+        return arr
+    todo = sum(int(np.prod(level_shape(data.shape, lv), dtype=np.int64)) for lv in range(start, int(level)))
+    progress = _BuildProgress(path, level, todo)
+    progress.start()
     for lv in range(start + 1, int(level) + 1):
-        arr = halve(arr)
+        arr = halve(arr, progress=progress)
         if cache is not None and key is not None:
             cache.store(key, lv, arr, describe={"level0_shape": list(data.shape), "dtype": str(data.dtype)})
     return arr
@@ -244,7 +290,8 @@ def volume_at_level(volume, labels, level: int, *, cache=None, writable: bool = 
     from dataclasses import replace
 
     vkey = intensity_cache_key(cache, volume) if cache is not None else None
-    data = cached_level(volume.data, level, downsample_mean, cache=cache, key=vkey, writable=writable)
+    data = cached_level(volume.data, level, downsample_mean, cache=cache, key=vkey, writable=writable,
+                        path=volume.path)
     affine = level_affine(volume.affine, level)
     spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
     meta = dict(volume.metadata, pyramid_level=level)
@@ -254,13 +301,14 @@ def volume_at_level(volume, labels, level: int, *, cache=None, writable: bool = 
     if labels is not None:
         rank = []   # from the full-resolution counts, only when a level must be built
 
-        def halve(ids):
+        def halve(ids, *, progress=None):
             if not rank:
                 rank.append(label_priority(labels.counts()))
-            return downsample_labels(ids, rank[0])
+            return downsample_labels(ids, rank[0], progress=progress)
 
         lkey = labels_cache_key(cache, labels) if cache is not None else None
-        ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey, writable=writable)
+        ids = cached_level(labels.ids, level, halve, cache=cache, key=lkey, writable=writable,
+                           path=labels.path)
         meta = dict(labels.metadata, pyramid_level=level)
         if lkey is not None and not writable:
             meta["pyramid_cache"] = CacheSlot(cache, lkey, level, ids)

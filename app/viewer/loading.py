@@ -19,7 +19,7 @@ import os
 from dataclasses import dataclass
 from typing import ClassVar
 
-from tagcast.io.progress import Cancelled, reporting
+from tagcast.io.progress import READING, Cancelled, current_stage, reporting
 from tagcast.model.state import ViewerState
 from tagcast.viewer.jobs import BackgroundJob
 
@@ -34,12 +34,19 @@ class LoadJob(BackgroundJob):
     path: str = ""
     like: object = None
     budget_mb: float | None = None     # the GPU budget (None: the default rule)
-    fraction: float = 0.0          # of the file read so far (0 until a reader reports)
+    fraction: float = 0.0          # of the current step so far (0 until a reader reports)
+    step: str = READING            # what is reported: the read, then e.g. "building level 1 of"
+    step_path: str = ""            # the file that step works on (the labels' file, say)
 
     def _progress(self, path: str, done: int, total: int) -> None:
         if self._cancel.is_set():
             raise Cancelled()
-        self.fraction = max(self.fraction, min(done / total, 1.0) if total > 0 else 1.0)
+        frac = min(done / total, 1.0) if total > 0 else 1.0
+        what = current_stage()
+        if (what, path) != (self.step, self.step_path or self.path):   # the next step starts
+            self.step, self.step_path, self.fraction = what, path, frac
+        else:                     # monotone within a step (a header read twice never moves it back)
+            self.fraction = max(self.fraction, frac)
 
     def _work(self):
         from tagcast.viewer.refining import open_scene
@@ -59,8 +66,9 @@ class LoadJob(BackgroundJob):
 
     @property
     def label(self) -> str:
-        """What the progress bar says."""
-        return f"reading {os.path.basename(self.path)} {self.fraction * 100:.0f} %"
+        """What the progress bar says: ``reading ct.nii.gz 42 %``, then, for a big file shown
+        coarser, ``building level 1 of ct.nii.gz 42 %`` (:func:`tagcast.model.pyramid.cached_level`)."""
+        return f"{self.step} {os.path.basename(self.step_path or self.path)} {self.fraction * 100:.0f} %"
 
 
 def read_scene_path(current, path, *, budget_mb: float | None = None,

@@ -161,3 +161,56 @@ def test_a_dicom_folder_reports_headers_then_slices_and_cancels(tmp_path):
     with pytest.raises(Cancelled):
         with reporting(stop):
             load_volume(tmp_path / "series")
+
+
+def test_stderr_progress_names_the_step_and_times_each_step_on_its_own():
+    from tagcast.io.progress import current_stage, stage
+
+    now = [0.0]
+    out = io.StringIO()
+    show = StderrProgress(out, delay=1.0, clock=lambda: now[0])
+    show("/d/ct.nii", 0, 100)
+    now[0] = 0.5
+    show("/d/ct.nii", 100, 100)                        # a quick read: nothing
+    assert current_stage() == "reading"
+    with stage("building level 1 of"):
+        assert current_stage() == "building level 1 of"
+        show("/d/ct.nii", 0, 1000)                     # same file, next step: its own second
+        for i in range(1, 11):
+            now[0] = 0.5 + 0.3 * i
+            show("/d/ct.nii", 100 * i, 1000)
+    assert current_stage() == "reading"
+    assert out.getvalue().splitlines() == ["tagcast: building level 1 of ct.nii 40 %",
+                                           "tagcast: building level 1 of ct.nii 50 %",
+                                           "tagcast: building level 1 of ct.nii 80 %",
+                                           "tagcast: building level 1 of ct.nii 100 %"]
+
+
+def test_a_big_zarr_level_reports_each_chunk_slab_and_cancels_between_them(tmp_path, monkeypatch):
+    from tagcast.io import zarr_io
+    from tagcast.io.progress import current_stage
+
+    vol = load_volume(_files(tmp_path)["nifti"])
+    folder = tmp_path / "ct.ome.zarr"
+    zarr_io.write_ome_zarr(folder, vol, chunks=16, n_levels=1)
+    monkeypatch.setattr(zarr_io, "SPILL_BYTES", 0)        # every level goes through the scratch file
+    seen = []
+
+    def hook(path, done, total):
+        seen.append((current_stage(), path, done, total))
+
+    with reporting(hook):
+        got = load_volume(folder)
+    assert np.array_equal(got.data, vol.data)
+    total = vol.data.size * 2
+    assert {s[:2] for s in seen} == {("reading level 0 of", str(folder))}
+    done = [s[2] for s in seen]
+    assert all(s[3] == total for s in seen) and done[0] == 0 and done[-1] == total
+    assert len(done) == 1 + 4 and all(b > a for a, b in zip(done, done[1:]))   # 60 z planes / 16
+
+    def cancel_at_the_second_slab(path, done, total):
+        if done > total // 3:
+            raise Cancelled()
+
+    with pytest.raises(Cancelled), reporting(cancel_at_the_second_slab):
+        load_volume(folder)

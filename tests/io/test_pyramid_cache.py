@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 
 import nibabel as nib
@@ -263,3 +264,95 @@ def test_pages_of_a_read_only_level_are_released_without_the_pagemap_scan(tmp_pa
     float(level.sum())
     volume_mod.release_pages(level)
     assert volume_mod._map_mode(vol.data) == "c"       # the NIfTI itself: copy-on-write, scanned
+
+
+# ---- progress and Cancel while a level is built ---------------------------------------------------
+def _recorder(stop_after=None, *, stop_past=None):
+    """A progress hook recording ``(stage, file name, done, total)``; raises Cancelled (the
+    viewer's Cancel, between two slabs) at report number ``stop_after``, or at the first report
+    past ``stop_past`` voxels done."""
+    from tagcast.io.progress import Cancelled, current_stage
+
+    seen = []
+
+    def hook(path, done, total):
+        seen.append((current_stage(), os.path.basename(path), done, total))
+        if (stop_after is not None and len(seen) >= stop_after) or \
+                (stop_past is not None and done > stop_past):
+            raise Cancelled()
+
+    return seen, hook
+
+
+def test_building_a_level_reports_monotone_progress_to_the_end(tmp_path, monkeypatch):
+    from tagcast.io.progress import reporting
+
+    vol, lab = _pair(tmp_path)
+    plain_v, plain_l = pyramid.volume_at_level(vol, lab, 2)
+    monkeypatch.setattr(pyramid, "SLAB_PLANES", 4)              # many slabs on a small volume
+    cache = PyramidCache(tmp_path / "cache", max_bytes=1 << 30, warn=pytest.fail)
+    seen, hook = _recorder()
+    with reporting(hook):
+        got_v, got_l = pyramid.volume_at_level(vol, lab, 2, cache=cache)
+    assert np.array_equal(got_v.data, plain_v.data) and np.array_equal(got_l.ids, plain_l.ids)
+    assert [name for name in dict.fromkeys(s[1] for s in seen)] == ["v.nii", "l.nii"]
+    for name in ("v.nii", "l.nii"):
+        mine = [s for s in seen if s[1] == name]
+        assert {s[0] for s in mine} == {"building level 2 of"}
+        done = [s[2] for s in mine]
+        total = 40 * 36 * 30 + 20 * 18 * 15                     # the voxels of levels 0 and 1
+        assert all(s[3] == total for s in mine) and done[0] == 0 and done[-1] == total
+        # one report per slab of 4 planes (along z: NIfTI data is in Fortran order) and one at 0
+        assert all(b > a for a, b in itertools.pairwise(done)) and len(done) == 1 + 8 + 4
+    seen.clear()
+    with reporting(hook):
+        pyramid.volume_at_level(vol, lab, 2, cache=cache)       # cached: nothing to build or say
+    assert seen == []
+
+
+def test_cancel_while_building_stores_nothing_of_that_level(tmp_path, monkeypatch):
+    from tagcast.io.progress import Cancelled, reporting
+
+    vol, lab = _pair(tmp_path)
+    monkeypatch.setattr(pyramid, "SLAB_PLANES", 4)
+    root = tmp_path / "cache"
+    cache = PyramidCache(root, max_bytes=1 << 30, warn=pytest.fail)
+    seen, hook = _recorder(stop_after=4)                       # the 3rd of level 1's 8 slabs
+    with pytest.raises(Cancelled), reporting(hook):
+        pyramid.volume_at_level(vol, lab, 1, cache=cache)
+    assert len(seen) == 4 and 0 < seen[-1][2] < seen[-1][3]
+    assert not root.exists() or list(root.rglob("*")) == []    # no entry, no temporary file
+    # Cancel while level 2 is built: level 1 was stored whole before, level 2 is not there
+    seen, hook = _recorder(stop_past=40 * 36 * 30)
+    with pytest.raises(Cancelled), reporting(hook):
+        pyramid.volume_at_level(vol, None, 2, cache=cache)
+    assert seen[-1][2] < seen[-1][3]                           # stopped before level 2's end
+    key = pyramid.intensity_cache_key(cache, vol)
+    assert sorted(p.name for p in (root / key).iterdir()) == ["entry.json", "level1.npy"]
+    again, _ = pyramid.volume_at_level(vol, None, 2, cache=cache)      # finishes from level 1
+    assert cache.hits == 1
+    assert np.array_equal(again.data, pyramid.volume_at_level(vol, None, 2)[0].data)
+
+
+def test_the_cli_says_it_is_building_a_level_on_stderr(tmp_path, monkeypatch, capsys):
+    from tagcast.cli.main import main
+    from tagcast.io.progress import StderrProgress
+
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    _pair(tmp_path)
+    base = ["render", str(tmp_path / "v.nii"), "--labels", str(tmp_path / "l.nii"), "--size", "48x48",
+            "--force", "--gpu-budget", "0.1"]
+    ticks = iter(range(0, 10 ** 6, 5))                 # a fake clock: 5 s per look, every step is slow
+    real_init = StderrProgress.__init__
+
+    def with_slow_clock(self, stream=None, *, delay=None, clock=None):
+        real_init(self, stream, delay=delay, clock=lambda: float(next(ticks)))
+
+    monkeypatch.setattr(StderrProgress, "__init__", with_slow_clock)
+    assert main(base + ["-o", str(tmp_path / "a.png")]) == 0
+    lines = capsys.readouterr().err.splitlines()
+    for name in ("v.nii", "l.nii"):
+        mine = [ln for ln in lines if ln.startswith(f"tagcast: building level 1 of {name} ")]
+        assert mine and mine[-1] == f"tagcast: building level 1 of {name} 100 %", lines
+    assert main(base + ["-o", str(tmp_path / "b.png")]) == 0          # cached: no build, no line
+    assert "building" not in capsys.readouterr().err

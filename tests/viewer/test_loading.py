@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 
@@ -207,3 +208,99 @@ def test_the_viewer_maps_a_cached_coarse_level_copy_on_write(tmp_path, monkeypat
     ids[0, 0, 0] = 1                                                     # an edit stays here
     third = open_scene(*paths, budget_mb=0.1)
     assert third.labels.ids[0, 0, 0] == first.labels.ids[0, 0, 0] == 0
+
+
+def _big_nii(tmp_path, monkeypatch, name="v.nii"):
+    """A 64³ CT (uncompressed: the read reports nothing) that a 0.1 MB budget shows at level 1;
+    the pyramid cache in its own folder, slabs of 4 planes (16 of them)."""
+    import time
+
+    from tagcast.model import pyramid
+
+    monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(pyramid, "SLAB_PLANES", 4)
+    arr = np.random.default_rng(2).integers(-1000, 1000, (64, 64, 64)).astype(np.int16)
+    img = nib.Nifti1Image(arr, np.eye(4))
+    img.set_sform(np.eye(4), code=1)
+    nib.save(img, str(tmp_path / name))
+    old = time.time() - 60                           # the cache skips files written just now
+    os.utime(tmp_path / name, (old, old))
+    return tmp_path / name
+
+
+def test_building_a_coarser_level_shows_its_own_progress_to_the_end(tmp_path, monkeypatch):
+    path = _big_nii(tmp_path, monkeypatch)
+    shown = []
+    real = loading.LoadJob._progress
+
+    def watched(job, *report):
+        real(job, *report)
+        shown.append((job.label, job.fraction))
+
+    monkeypatch.setattr(loading.LoadJob, "_progress", watched)
+    st = _scene_state()
+    st.gpu_budget_mb = 0.1
+    job = loading.start_load(st, "volume", str(path))
+    assert job.wait(30) and job.error is None
+    building = [f for label, f in shown if label.startswith("building level 1 of v.nii ")]
+    assert len(building) == len(shown) == 1 + 16     # 0, then one report per slab
+    assert building[0] == 0.0 and building[-1] == 1.0
+    assert all(b > a for a, b in itertools.pairwise(building))
+    assert shown[-1][0] == "building level 1 of v.nii 100 %"
+    assert loading.apply_loaded(st, job) and st.volume.data.shape == (32, 32, 32)
+    assert "level 1" in st.status
+
+
+def test_cancel_while_a_level_is_built_keeps_the_scene_and_caches_nothing(tmp_path, monkeypatch):
+    path = _big_nii(tmp_path, monkeypatch)
+    real = loading.LoadJob._progress
+    reports = []
+
+    def cancel_at_the_third(job, *report):
+        reports.append(report)
+        if len(reports) == 3:
+            job.cancel()                              # the user's Cancel, between two slabs
+        real(job, *report)
+
+    monkeypatch.setattr(loading.LoadJob, "_progress", cancel_at_the_third)
+    st = _scene_state()
+    st.gpu_budget_mb = 0.1
+    old_volume, revision = st.volume, st.volume_revision
+    job = loading.start_load(st, "volume", str(path))
+    assert job.wait(30)
+    assert job.cancelled and job.result is None and job.error is None
+    assert len(reports) == 3                          # stopped there: 2 of 16 slabs built
+    assert not loading.apply_loaded(st, job)
+    assert st.volume is old_volume and st.volume_revision == revision
+    cache = tmp_path / "cache"
+    assert not cache.exists() or list(cache.rglob("*")) == []     # no entry, no temporary
+
+
+def test_the_file_tab_shows_the_level_build_and_cancels_it(make_ui, tmp_path, monkeypatch):
+    path = _big_nii(tmp_path, monkeypatch)
+    reached, go_on, fractions = threading.Event(), threading.Event(), []
+    real = loading.LoadJob._progress
+
+    def held_after_the_first_report(job, *report):
+        real(job, *report)                            # raises Cancelled once Cancel was clicked
+        fractions.append(job.fraction)
+        reached.set()
+        go_on.wait(10)
+
+    monkeypatch.setattr(loading.LoadJob, "_progress", held_after_the_first_report)
+    ui = make_ui((800, 500), tab="File")
+    ui.state.gpu_budget_mb = 0.1
+    panel = ui.frame_ui.panel
+    tab = panel.tabs["File"]
+    old_volume, revision = ui.state.volume, ui.state.volume_revision
+    panel.paths["volume"] = str(path)
+    ui.click_widget("open_volume")
+    assert reached.wait(10) and tab.busy()            # held at the build's first report
+    ui.frame()
+    assert "open_progress" in panel.rects and tab.job.label == "building level 1 of v.nii 0 %"
+    ui.click_widget("open_cancel")
+    go_on.set()
+    assert tab.wait(ui.state, 30)
+    ui.frame()
+    assert ui.state.volume is old_volume and ui.state.volume_revision == revision
+    assert fractions == [0.0] and not (tmp_path / "cache").exists()
