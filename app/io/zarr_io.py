@@ -231,7 +231,7 @@ def read(path: Path, *, level: int = 0) -> RawImage:
     try:
         nbytes = np.prod([arr.shape[a] for a in info["spatial"]], dtype=np.int64) * arr.dtype.itemsize
         if nbytes > SPILL_BYTES:
-            data = _read_into_scratch(arr, index, info["spatial"])
+            data = _read_into_scratch(arr, index, info["spatial"], path=path, level=level)
         else:
             data = np.asarray(arr[tuple(index)])
     except TagcastError:
@@ -324,9 +324,13 @@ def level_shapes_and_affines(path) -> list[tuple[tuple[int, int, int], np.ndarra
 SPILL_BYTES = 64 << 20
 
 
-def _read_into_scratch(arr, index, spatial) -> np.ndarray:
+def _read_into_scratch(arr, index, spatial, *, path=None, level: int = 0) -> np.ndarray:
     """Decompress the (spatial) array ``arr[index]`` chunk-slab by chunk-slab into an anonymous
     temporary file and map it copy-on-write, as an uncompressed NIfTI is mapped.
+
+    With a progress hook set (:mod:`tagcast.io.progress`), each slab is reported as ``reading
+    level L of`` ``path`` (bytes written of the level's bytes) and the hook's Cancel stops
+    between two slabs (the scratch file goes with it).
 
     Only one slab of chunks (along the slowest stored axis) is in RAM at a time; the texture
     upload, the value range and the brick occupancy then read the map slab by slab and release
@@ -340,21 +344,44 @@ def _read_into_scratch(arr, index, spatial) -> np.ndarray:
     kept = [a for a in range(arr.ndim) if a in spatial]
     shape = tuple(int(arr.shape[a]) for a in kept)
     step = max(1, int((getattr(arr, "chunks", None) or arr.shape)[first]))
+    total = int(np.prod(shape, dtype=np.int64)) * arr.dtype.itemsize
+    report = _slab_reporter(path, level, total)
     fh = tempfile.TemporaryFile(prefix="tagcast-level-")
     try:
+        report(0)
         for s0 in range(0, arr.shape[first], step):
             sub = list(index)
             sub[first] = slice(s0, min(s0 + step, arr.shape[first]))
             fh.write(np.ascontiguousarray(np.asarray(arr[tuple(sub)])).tobytes())
+            report(fh.tell())
         fh.flush()
     except OSError as err:
         fh.close()
         raise TagcastError(f"no room for a {np.prod(shape, dtype=np.int64) * arr.dtype.itemsize / 2**20:.0f} "
                            f"MB scratch copy of this level in {tempfile.gettempdir()} ({err.strerror}); "
                            "set TMPDIR to a folder with space") from None
+    except BaseException:      # a Cancel (a BaseException) or a bad chunk: the scratch file goes now
+        fh.close()
+        raise
     mapped = np.memmap(fh, dtype=arr.dtype, mode="c", shape=shape)
     fh.close()   # the map keeps the (nameless) file open
     return mapped
+
+
+def _slab_reporter(path, level: int, total: int):
+    """``report(done)`` for the spill loop: ``hook(path, done, total)`` under the stage
+    ``reading level L of``, or nothing when no progress hook is set."""
+    from tagcast.io.progress import current_hook, stage
+
+    hook = current_hook()
+    if hook is None:
+        return lambda done: None
+
+    def report(done: int) -> None:
+        with stage(f"reading level {int(level)} of"):
+            hook(str(path), min(int(done), total), total)
+
+    return report
 
 
 def _affine(info, level, shape, warnings) -> np.ndarray:
