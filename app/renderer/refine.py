@@ -241,6 +241,8 @@ class Refinement:
         self.volume = None        # the target Volume / LabelVolume (arrays filled as blocks come)
         self.labels = None
         self.uploaded = False     # the renderer holds the target-shaped textures
+        self._stage = None        # the target-shaped textures being filled (a StagedVolume)
+        self._final = None        # the exact-range intensity being filled, when the budget allows
         self.done = False
         self.error: str | None = None
         self.warning: str | None = None
@@ -254,6 +256,14 @@ class Refinement:
     def active(self) -> bool:
         """True while there is still work (not done, not stopped)."""
         return not self.done and self.error is None and not self._cancel.is_set()
+
+    @property
+    def staging(self) -> str | None:
+        """What is being filled slab by slab over frames: ``"target"`` (the pre-filled target
+        level, the coarse one drawing meanwhile), ``"exact range"`` (the final intensity), None."""
+        if self._stage is not None:
+            return "target"
+        return "exact range" if self._final is not None else None
 
     def progress(self) -> tuple[int, int]:
         """(resident visible blocks, visible blocks)."""
@@ -326,7 +336,7 @@ class Refinement:
                          metadata=meta)
         target.forget_value_range()
         target.value_range()   # cached for set_volume: one pass less on the GL thread
-        labels = None
+        labels = occupancy = cells = None
         if self.coarse_labels is not None:
             lab = self.coarse_labels
             values = label_values(lab.values, self.label_reader.image_label)
@@ -335,7 +345,8 @@ class Refinement:
             ids = upsample_nearest(remap[np.asarray(lab.ids)], self.factor, self.shape, order="C")
             labels = replace(lab, ids=ids, values=values, affine=target.affine, spacing=spacing,
                              metadata=dict(lab.metadata, zarr_level=self.plan.target))
-        return target, labels
+            occupancy, cells = _label_tables(labels)
+        return target, labels, occupancy, cells
 
     # ---- the GL side ---------------------------------------------------------------------------------
     def reorder(self, renderer, camera, lut=None) -> None:
@@ -364,7 +375,12 @@ class Refinement:
         changed = False
         ms = self.apply_ms if apply_ms is None else max(float(apply_ms), self.apply_ms)
         t_end = time.perf_counter() + ms / 1000.0
-        while self.active:
+        if self._stage is not None:   # the pre-filled level, slab by slab, the coarse one drawing
+            if not self._stage.step(ms):
+                return False
+            self._commit_prefill(renderer, camera, lut)
+            changed = True
+        while self.active and self._stage is None:
             timeout = 0.0 if changed else 0.002
             try:
                 kind, payload = self._queue.get(timeout=timeout) if timeout else self._queue.get_nowait()
@@ -374,29 +390,39 @@ class Refinement:
                 self.error = payload
                 break
             if kind == "prefill":
-                self._upload_prefill(renderer, *payload)
-                if camera is not None:
-                    self.reorder(renderer, camera, lut)
+                self._stage_prefill(renderer, *payload)
+                if not self._stage.step(max(0.0, 1000.0 * (t_end - time.perf_counter()))):
+                    break
+                self._commit_prefill(renderer, camera, lut)
             else:
                 self._apply_block(renderer, *payload)
             changed = True
             if time.perf_counter() >= t_end:
                 break
         if self.uploaded and not self.done and self.resident.all():
-            self._finish(renderer)
-            changed = True
+            changed = self._finish(renderer, max(0.0, 1000.0 * (t_end - time.perf_counter()))) or changed
         if changed:
             self.revision += 1
         return changed
 
-    def _upload_prefill(self, renderer, volume, labels) -> None:
+    def _stage_prefill(self, renderer, volume, labels, occupancy=None, cells=None) -> None:
+        """Begin filling the target-shaped textures (the coarse level keeps drawing): normalised
+        with the replicated coarse level's value range for now (texels outside it clip until the
+        last block is in; then the exact range is written, see _finish), with a zero normal
+        texture: a full membership-normal build of the pre-filled level on the GL thread took
+        22 s at 250 M voxels on llvmpipe; every block's region upload marks its normals (grown
+        by the kernel's reach) for rebuilding, so once the last block is in every texel holds
+        the true normal, and until then unrefined parts are lit without a gradient (flat)."""
         self.volume, self.labels = volume, labels
-        # normalised with the replicated coarse level's value range for now (texels outside it
-        # clip until the last block is in; then the exact range is written, see _finish)
-        renderer.set_volume(volume, labels)
-        if labels is not None:
-            _defer_normals(renderer)
+        self._stage = renderer.stage_volume(volume, labels, occupancy=occupancy, cells=cells,
+                                            zero_normals=labels is not None)
+
+    def _commit_prefill(self, renderer, camera, lut) -> None:
+        self._stage.commit()
+        self._stage = None
         self.uploaded = True
+        if camera is not None:
+            self.reorder(renderer, camera, lut)
 
     def _apply_block(self, renderer, i, data, ids) -> None:
         region = box_slices(self.boxes[i])
@@ -409,14 +435,32 @@ class Refinement:
             renderer.set_labels(self.labels, region)
         self.resident[i] = True
 
-    def _finish(self, renderer) -> None:
+    def _finish(self, renderer, ms: float) -> bool:
         """Every block is in: the intensity once more with the level's own value range, so the
-        renderer holds exactly what ``set_volume`` of the target level uploads."""
-        self.volume.forget_value_range()
-        old = renderer.textures.tex.pop("intensity", None)
-        if old is not None:   # released first: the budget never holds two intensity textures
-            old.release()
-        renderer.set_volume(self.volume)
+        renderer holds exactly what ``set_volume`` of the target level uploads.  Staged over
+        frames (``ms`` per call) when a second intensity texture fits the budget beside the
+        target's textures; else in this call, the old texture released first.  True when the
+        renderer changed."""
+        if self._final is None:
+            self.volume.forget_value_range()
+            spare = self.plan.budget_bytes - renderer.textures.gpu_bytes()
+            if 2 * int(np.prod(self.shape, dtype=np.int64)) <= spare:
+                self._final = renderer.stage_volume(self.volume)
+            else:
+                old = renderer.textures.tex.pop("intensity", None)
+                if old is not None:   # released first: two intensity textures do not fit
+                    old.release()
+                renderer.set_volume(self.volume)
+                self._done()
+                return True
+        if not self._final.step(ms):
+            return False
+        self._final.commit()
+        self._final = None
+        self._done()
+        return True
+
+    def _done(self) -> None:
         if self._unknown:
             self.warning = (f"{self._unknown} voxels of level {self.plan.target} hold label values "
                             "that neither the coarse level nor the image-label metadata lists; "
@@ -424,8 +468,13 @@ class Refinement:
         self.done = True
 
     def cancel(self, timeout: float = 5.0) -> None:
-        """Stop the reader thread and wait for it (the renderer keeps what it has)."""
+        """Stop the reader thread and wait for it (the renderer keeps what it has; textures
+        still being filled are released — call it on the GL thread)."""
         self._cancel.set()
+        for staged in (self._stage, self._final):
+            if staged is not None:
+                staged.discard()
+        self._stage = self._final = None
         t = self._thread
         if t is not None and t.is_alive():
             t.join(timeout)
@@ -458,20 +507,13 @@ def _write_intensity_block(renderer, data: np.ndarray, region) -> None:
     renderer._intensity_ranges = None   # per-brick ranges are rebuilt when next needed
 
 
-def _defer_normals(renderer) -> None:
-    """Give the renderer a zero ("no gradient") normal texture of the target shape, instead of
-    letting its first shaded frame build the membership normals of the whole pre-filled level on
-    the GL thread (measured: 22 s at 250 M voxels on llvmpipe, the viewer frozen).  Every
-    block's region upload marks its normals (grown by the kernel's reach) for rebuilding, so
-    once the last block is in every texel holds the true normal; until then unrefined parts
-    are lit without a gradient (flat)."""
-    shape = tuple(int(n) for n in renderer.labels.ids.shape)
-    nx, ny, nz = shape
-    tex = renderer.textures._nearest(renderer.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
-    step = max(1, (1 << 24) // max(nx * ny, 1))
-    zeros = np.zeros((min(step, nz), ny, nx, 3), np.uint8)   # GL order, one slab reused
-    for z0 in range(0, nz, step):
-        d = min(step, nz - z0)
-        tex.write(zeros[:d], viewport=(0, 0, z0, nx, ny, d), alignment=1)
-    renderer.textures._replace("normals", tex)
-    renderer._normals_dirty = False   # patched region by region from here on
+def _label_tables(labels, brick: int = 16):
+    """The brick occupancy and skip cells the renderer (default brick size) builds for
+    ``labels``: built here, on the reader thread, not in the GL thread's frames (0.8 s at 31 M
+    voxels); the staged upload builds them itself when its renderer's sizes differ."""
+    from tagcast.renderer.bricks import BrickOccupancy
+    from tagcast.renderer.skip_cells import SkipCells, skip_cell_size
+
+    ids = labels.ids
+    return (BrickOccupancy(ids, brick, n_ids=labels.n_ids),
+            SkipCells(ids, skip_cell_size(ids.shape, brick), n_ids=labels.n_ids))

@@ -119,8 +119,11 @@ class VolumeRenderer:
         self._released = False
 
     # ---- data ----------------------------------------------------------------------------
-    def set_volume(self, volume: Volume, labels: LabelVolume | None = None) -> None:
-        """Upload a new intensity volume (and labels, if given); replaces and releases old textures."""
+    def set_volume(self, volume: Volume, labels: LabelVolume | None = None, *, staged=None) -> None:
+        """Upload a new intensity volume (and labels, if given); replaces and releases old textures.
+
+        ``staged``: the complete :class:`~tagcast.renderer.staging.StagedVolume` of these
+        (from :meth:`stage_volume`), whose textures are installed instead of uploaded."""
         if volume.is_2d or np.asarray(volume.data).ndim != 3:
             raise TagcastError(f"the renderer needs a 3D scalar volume, got shape {np.shape(volume.data)}",
                                path=volume.path)
@@ -135,7 +138,10 @@ class VolumeRenderer:
                                path=volume.path)
         self._range = (lo, hi if hi > lo else lo + 1.0)
         self._default_tf = default_transfer_function_for(volume)
-        self.textures.set_intensity(volume.data, *self._range)
+        if staged is not None:
+            self.textures.install("intensity")
+        else:
+            self.textures.set_intensity(volume.data, *self._range)
         self._set_skip_cell(volume.data.shape)
         self._intensity_ranges = None  # per-brick ranges: built on the first frame that needs them
         self._last_vis_key = None
@@ -143,17 +149,35 @@ class VolumeRenderer:
         self.textures.forget("objects")  # ramps are normalised by the range
         self.textures.forget("tf")
         if labels is not None:
-            self.set_labels(labels)
+            self.set_labels(labels, staged=staged)
         elif self.labels is not None and self.labels.ids.shape != volume.data.shape:
             self.labels = None
             self._occupancy = None
             self._cells = None
 
-    def set_labels(self, labels: LabelVolume, region: tuple[slice, slice, slice] | None = None) -> None:
+    def stage_volume(self, volume: Volume, labels: LabelVolume | None = None, *, occupancy=None,
+                     cells=None, zero_normals: bool = False):
+        """Begin a :meth:`set_volume` of ``volume`` (and ``labels``) spread over frames.
+
+        Returns a :class:`~tagcast.renderer.staging.StagedVolume`: call its ``step(ms)`` once
+        per frame (it fills the new textures slab by slab for about that long while the
+        textures held now keep drawing — both sets are on the GPU meanwhile), then its
+        ``commit()``, after which the renderer holds exactly what ``set_volume(volume, labels)``
+        gives.  ``occupancy`` / ``cells``: the labels' brick occupancy and skip cells if already
+        built (off the GL thread); ``zero_normals``: install an all-zero normal texture and mark
+        nothing for rebuilding (regions are patched later by ``set_labels(region)``).
+        """
+        from tagcast.renderer.staging import StagedVolume
+
+        return StagedVolume(self, volume, labels, occupancy=occupancy, cells=cells,
+                            zero_normals=zero_normals)
+
+    def set_labels(self, labels: LabelVolume, region: tuple[slice, slice, slice] | None = None,
+                   *, staged=None) -> None:
         """Upload labels; with ``region`` only that (x, y, z) block of the ID texture is written.
 
         ``labels.ids`` must already hold the edit; ``region`` tells which block changed (the brick
-        occupancy of the touching bricks is recomputed too).
+        occupancy of the touching bricks is recomputed too).  ``staged``: see :meth:`set_volume`.
         """
         if self.volume is None:
             raise TagcastError("set_volume must come before set_labels")
@@ -165,8 +189,13 @@ class VolumeRenderer:
             raise TagcastError(f"a label region needs 3 slices (x, y, z), got {region!r}")
         partial = (region is not None and self.labels is not None and self._occupancy is not None
                    and self.labels.ids.shape == ids.shape and self.labels.ids.dtype == ids.dtype)
-        self.textures.set_ids(ids, region if partial else None)
-        if partial:
+        if staged is not None:
+            self.textures.install("ids")
+        else:
+            self.textures.set_ids(ids, region if partial else None)
+        if staged is not None:
+            self._occupancy, self._cells = staged.occupancy, staged.cells
+        elif partial:
             self._occupancy.update(ids, region)
             if self._cells is not None:  # else built from the edited labels on the next frame
                 self._cells.update(ids, region)
@@ -178,7 +207,11 @@ class VolumeRenderer:
             self._cells = SkipCells(ids, self.skip_cell, n_ids=labels.n_ids)
         self.labels = labels
         self._last_vis_key = None  # occupancy changed: recompute visibility next frame
-        if not partial:
+        if staged is not None and "normals" in self.textures.staged:
+            self.textures.forget("bricks")
+            self.textures.install("normals")
+            self._normals_dirty = False   # zero normals: patched region by region from here on
+        elif not partial or staged is not None:
             self.textures.forget("bricks")
             self._normals_dirty = True
         elif self._normals_dirty is not True:

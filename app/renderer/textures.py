@@ -90,6 +90,74 @@ def _write_slabs(tex, data: np.ndarray, convert) -> None:
         release_pages(data)
 
 
+def _intensity_texels(lo: float, hi: float):
+    """The slab converter of the intensity upload: (Z, Y, X) data → R16 texels over [lo, hi]."""
+    span = (hi - lo) if hi > lo else 1.0
+
+    def normalise(slab):
+        out = np.empty(slab.shape, np.uint16)
+        _normalise_u16(slab, np.float32(lo), np.float32(65535.0 / span), out)
+        return out
+    return normalise
+
+
+#: voxels per slab of a staged upload: small, so one slab is a small share of a frame (1 M
+#: texels: ~10-25 ms of conversion and driver copy on llvmpipe)
+STAGE_SLAB_VOXELS = 1 << 20
+
+
+class StagedTexture:
+    """A 3D texture being filled z-slab by z-slab over several calls (frames), not yet shown.
+
+    ``data`` (X, Y, Z) — or None for an all-zero texture — is converted per slab by ``convert``
+    (as :func:`_write_slabs` does), so the finished texture holds the texels of the one-shot
+    upload.  :meth:`step` writes slabs until a deadline; ``done`` once every slab is written.
+    """
+
+    def __init__(self, tex, data, convert, *, components: int = 1, texel_dtype=None,
+                 slab_voxels: int | None = None):
+        self.tex = tex
+        self.shape = tuple(int(v) for v in tex.size)
+        self._data, self._convert = data, convert
+        self._components, self._texel_dtype = int(components), texel_dtype
+        self._slabs = z_slabs(self.shape, STAGE_SLAB_VOXELS if slab_voxels is None else slab_voxels)
+        self._next = 0
+
+    @property
+    def done(self) -> bool:
+        """True once every slab is written."""
+        return self._next >= len(self._slabs)
+
+    @property
+    def slabs_left(self) -> int:
+        """Slabs still to write."""
+        return len(self._slabs) - self._next
+
+    def step(self, deadline: float | None = None) -> bool:
+        """Write slabs until ``time.perf_counter()`` passes ``deadline`` (at least one; None:
+        all of them); True when the texture is complete."""
+        import time
+
+        from tagcast.model.volume import release_pages
+
+        nx, ny, _ = self.shape
+        while not self.done:
+            z0, z1 = self._slabs[self._next]
+            if self._data is None:
+                block = np.zeros((z1 - z0, ny, nx, self._components) if self._components > 1
+                                 else (z1 - z0, ny, nx), self._texel_dtype)
+            else:
+                zyx = np.asarray(self._data).transpose(2, 1, 0)
+                block = np.ascontiguousarray(self._convert(zyx[z0:z1]))
+            self.tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
+            if self._data is not None:
+                release_pages(self._data)
+            self._next += 1
+            if deadline is not None and time.perf_counter() >= deadline:
+                break
+        return self.done
+
+
 def write_rgba_picture(ctx, tex, rgba: np.ndarray):
     """Show an (H, W, 4) uint8 picture in a NEAREST-filtered texture: ``tex`` when it has that
     size, else a new one (``tex`` released).  Returns the texture to keep — the viewer's slice
@@ -137,6 +205,7 @@ class VolumeTextures:
         self.released_count = 0  # textures replaced and released so far (for leak tests)
         self._normal_pass = None  # the GL normals program, compiled on first use
         self.normals_built_on = None  # "gpu" or "cpu": where the last full normals build ran
+        self.staged: dict[str, StagedTexture] = {}   # being filled, not drawn yet (stage())
 
     # ---- helpers ------------------------------------------------------------------------
     def _count(self, name, nbytes):
@@ -171,20 +240,69 @@ class VolumeTextures:
         if data.ndim != 3:
             raise TagcastError(f"the renderer needs a 3D volume, got shape {data.shape}")
         self._check_3d(data.shape, "volume")
-        span = (hi - lo) if hi > lo else 1.0
-
-        def normalise(slab):
-            out = np.empty(slab.shape, np.uint16)
-            _normalise_u16(slab, np.float32(lo), np.float32(65535.0 / span), out)
-            return out
-
         # slab by slab: no full-size uint16 copy (nor its transpose) beside the texture
-        tex = self.ctx.texture3d(data.shape, 1, None, dtype="nu2", alignment=1)
-        _write_slabs(tex, data, normalise)
-        tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
-        tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        tex = self._intensity_texture(data.shape)
+        _write_slabs(tex, data, _intensity_texels(lo, hi))
         self._replace("intensity", tex)
         self._count("intensity", data.size * 2)
+
+    def _intensity_texture(self, shape):
+        tex = self.ctx.texture3d(tuple(shape), 1, None, dtype="nu2", alignment=1)
+        tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+        tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        return tex
+
+    # ---- staged uploads (filled over several frames, then installed) -------------------------
+    def stage(self, name: str, data: np.ndarray | None, *, lo: float = 0.0, hi: float = 1.0,
+              shape=None) -> StagedTexture:
+        """Allocate the texture ``name`` would get from its ``set_*`` upload of ``data`` and
+        return it to be filled slab by slab (:meth:`StagedTexture.step`), then made current by
+        :meth:`install`; the current texture keeps drawing meanwhile (both are on the GPU, and
+        :meth:`gpu_bytes` counts both).  ``"intensity"`` normalises over [lo, hi] like
+        :meth:`set_intensity`, ``"ids"`` uploads like :meth:`set_ids`, ``"normals"`` with
+        ``data`` None is the all-zero ("no gradient") normal texture of ``shape``."""
+        if name in self.staged:
+            self.discard(name)
+        if name == "intensity":
+            data = np.asarray(data)
+            self._check_3d(data.shape, "volume")
+            st = StagedTexture(self._intensity_texture(data.shape), data, _intensity_texels(lo, hi))
+        elif name == "ids":
+            ids = np.asarray(data)
+            if ids.ndim != 3 or ids.dtype not in (np.uint8, np.uint16):
+                raise TagcastError(f"the renderer needs 3D uint8/uint16 compact IDs, got shape "
+                                   f"{ids.shape} dtype {ids.dtype}")
+            self._check_3d(ids.shape, "label volume")
+            dtype = "u1" if ids.dtype == np.uint8 else "u2"
+            tex = self._nearest(self.ctx.texture3d(ids.shape, 1, None, dtype=dtype, alignment=1))
+            st = StagedTexture(tex, ids, lambda slab: slab)
+        elif name == "normals" and data is None:
+            shape = tuple(int(v) for v in shape)
+            tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
+            st = StagedTexture(tex, None, None, components=3, texel_dtype=np.uint8)
+        else:
+            raise TagcastError(f"no staged upload for the {name!r} texture")
+        self.staged[name] = st
+        return st
+
+    def install(self, name: str) -> None:
+        """Make the completed staged texture ``name`` current (the old one is released)."""
+        st = self.staged[name]
+        if not st.done:
+            raise TagcastError(f"the staged {name} texture is not complete "
+                               f"({st.slabs_left} slabs left)")
+        del self.staged[name]
+        self._replace(name, st.tex)
+        shape = st.shape
+        self._count(name, int(np.prod(shape, dtype=np.int64)) * st.tex.components
+                    * (2 if str(st.tex.dtype) in ("nu2", "u2") else 1))
+
+    def discard(self, name: str | None = None) -> None:
+        """Release the staged texture ``name`` (None: all of them) without installing it."""
+        for key in ([name] if name is not None else list(self.staged)):
+            st = self.staged.pop(key, None)
+            if st is not None:
+                st.tex.release()
 
     def set_ids(self, ids: np.ndarray, region: tuple[slice, slice, slice] | None = None) -> None:
         """Upload compact IDs (uint8 → R8UI, uint16 → R16UI); with ``region`` only that block."""
@@ -340,11 +458,13 @@ class VolumeTextures:
                 tex.use(location=unit)
 
     def gpu_bytes(self, names=None) -> int:
-        """Bytes the textures (or those in ``names``) hold on the GPU: texels × components × size."""
+        """Bytes the textures (or those in ``names``) hold on the GPU: texels × components × size;
+        the total (``names`` None) includes the staged textures not installed yet."""
         sizes = {"f1": 1, "u1": 1, "i1": 1, "nu1": 1, "f2": 2, "u2": 2, "i2": 2, "nu2": 2,
                  "f4": 4, "u4": 4, "i4": 4}
         total = 0
-        for name, tex in self.tex.items():
+        staged = [] if names is not None else [(f"staged {k}", st.tex) for k, st in self.staged.items()]
+        for name, tex in [*self.tex.items(), *staged]:
             if tex is None or (names is not None and name not in names):
                 continue
             texels = int(np.prod([int(v) for v in tex.size], dtype=np.int64))
@@ -360,6 +480,7 @@ class VolumeTextures:
         if self._normal_pass is not None:
             self._normal_pass.release()
             self._normal_pass = None
+        self.discard()
         for t in self.tex.values():
             if t is not None:
                 t.release()

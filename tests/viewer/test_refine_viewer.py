@@ -353,3 +353,63 @@ def test_many_labels_are_planned_with_two_byte_ids(gl_ctx, tmp_path):
         assert max(seen) <= budget
     finally:
         frame.release()
+
+
+@pytest.mark.parametrize("factor,final_staged", [(2.0, True), (1.3, False)])
+def test_the_switch_of_level_is_staged_over_frames_within_the_budget(gl_ctx, zarr_image, monkeypatch,
+                                                                      factor, final_staged):
+    """The target-shaped textures are filled slab by slab over frames while the coarse level
+    keeps drawing (one slab a frame here); the exact-range intensity is staged too when a second
+    intensity texture fits the budget, else written at once; the GPU budget holds at every
+    frame and the picture ends equal to a fresh render."""
+    from tagcast.renderer import staging, textures
+
+    monkeypatch.setattr(textures, "STAGE_SLAB_VOXELS", SHAPE[0] * SHAPE[1] * 8)   # 8 slabs a texture
+    one_slab = staging.StagedVolume.step
+    monkeypatch.setattr(staging.StagedVolume, "step", lambda self, ms=None: one_slab(self, 0.0))
+    budget = _budget_mb(np.prod(SHAPE), factor)
+    opened = open_scene(zarr_image, budget_mb=budget, quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened, shading=True)
+    stages, seen = [], []
+    try:
+        t0 = time.monotonic()
+        while ref.active and time.monotonic() - t0 < 60:
+            frame.render_3d(SIZE)
+            stages.append(ref.staging)
+            seen.append(frame.renderer.textures.gpu_bytes())
+            if ref.staging == "target":       # the coarse level is what is drawn meanwhile
+                assert frame.renderer.volume is opened.volume and not ref.uploaded
+            time.sleep(0.002)
+        frame.render_3d(SIZE)
+        assert ref.done and ref.error is None
+        assert stages.count("target") >= 6              # 8 slabs: the first and last share frames
+        assert (stages.count("exact range") >= 6) is final_staged
+        assert max(seen) <= budget * 2 ** 20
+        assert not frame.renderer.textures.staged
+        assert np.array_equal(frame.view3d_pixels(), _fresh_pixels(gl_ctx, zarr_image, 0, st))
+    finally:
+        frame.release()
+
+
+def test_closing_while_staging_frees_the_staged_textures(gl_ctx, zarr_image, monkeypatch):
+    from tagcast.renderer import staging, textures
+
+    monkeypatch.setattr(textures, "STAGE_SLAB_VOXELS", SHAPE[0] * SHAPE[1] * 4)
+    one_slab = staging.StagedVolume.step
+    monkeypatch.setattr(staging.StagedVolume, "step", lambda self, ms=None: one_slab(self, 0.0))
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        t0 = time.monotonic()
+        while ref.staging != "target" and time.monotonic() - t0 < 30:
+            frame.render_3d(SIZE)
+            time.sleep(0.002)
+        held = frame.renderer.textures.gpu_bytes()
+        assert ref.staging == "target" and frame.renderer.textures.staged
+        ref.cancel()
+        assert not frame.renderer.textures.staged and ref.staging is None
+        assert frame.renderer.textures.gpu_bytes() < held and not ref.reader_alive
+    finally:
+        frame.release()
