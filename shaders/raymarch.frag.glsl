@@ -44,7 +44,8 @@
 // The same per-cell code also says whether the cell holds an out-of-focus ID (if not, the
 // per-corner focus look-ups are skipped) and, when its footprint holds a single ID, which one —
 // every rule returns that ID there, so samples in such a cell read neither the ID texture nor the
-// LUT's focus.
+// LUT's focus.  MODE_BASELINE skips on the bricks of intensity ranges instead (SKIP_CELL = the
+// brick size, bit 0 set where the transfer function is visible over the brick's range).
 //
 // Structure: main() reads build_ray → clip_ray → march → write_outputs.  march() walks the step
 // grid; per sample it asks skip_empty_cells (SKIP) whether to jump, then calls sample_step, which
@@ -374,7 +375,7 @@ int skip_empty_cells(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
     uint code = texelFetch(u_bricks, bi, 0).r;
     uniform_id = 0u;
     if ((code & 1u) != 0u) {
-#if SKIP_CELL > 1
+#if SKIP_CELL > 1 && !defined(MODE_BASELINE)   // the baseline walks bricks, no sub-cell bits
         // bits 24..31: which of the cell's 8 half-size sub-cells hold an in-focus ID (their own
         // exact footprints), so rays pass a surface cell's empty half without sampling it
         ivec3 si = ivec3(floor(q / float(SKIP_CELL / 2)));

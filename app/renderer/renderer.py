@@ -305,15 +305,23 @@ class VolumeRenderer:
             self._cells = None
             self._last_vis_key = None
 
+    def _skip_unit(self, tagged: bool) -> int:
+        """Edge in voxels of the skip grid a frame walks: the fine cells for the tagged modes,
+        the bricks of intensity ranges for the baseline.  The baseline's visibility is known per
+        brick only: spread over the cells it gave the same samples but shorter jumps, a larger
+        code texture and the sub-cell test at every sample (A/B at 256³: 239 vs 212 ms CPU)."""
+        return self.skip_cell if tagged else self.brick_size
+
     def _skip_codes(self, tagged: bool, focus, tf_vis) -> np.ndarray:
         """Per-cell skip codes (before the distance coding): the visible IDs of each cell's
-        footprint, or the brick-level transfer-function visibility spread over the cells."""
+        footprint, with the context the brick-level transfer-function visibility spread over
+        the cells; for the baseline the transfer-function visibility on the brick grid itself."""
         from tagcast.renderer.skip_cells import bricks_to_cells, cell_grid, visible_codes
 
+        if not tagged:
+            return visible_codes(tf_vis)
         grid = cell_grid(self.volume.data.shape, self.skip_cell)
         also = None if tf_vis is None else bricks_to_cells(tf_vis, self.brick_size, self.skip_cell, grid)
-        if not tagged:
-            return visible_codes(also)
         if self._cells is None:
             from tagcast.renderer.skip_cells import SkipCells
 
@@ -438,7 +446,7 @@ class VolumeRenderer:
             ("CONTEXT", settings.context and tagged),
             ("COST_VIEW", settings.cost_view),
             ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
-            ("SKIP_CELL", self.skip_cell),
+            ("SKIP_CELL", self._skip_unit(tagged)),
         ) + tuple(sorted(self._mode_defines.items()))
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
@@ -479,9 +487,10 @@ class VolumeRenderer:
         light = np.asarray(settings.light_dir, float)
         lo_box = np.asarray(settings.clip_min) * shape - 0.5
         hi_box = np.asarray(settings.clip_max) * shape - 0.5
+        unit = self._skip_unit(settings.mode != "baseline")
         values = {
             "u_shape": tuple(int(v) for v in shape),
-            "u_skip_grid": tuple(-(-int(n) // self.skip_cell) for n in shape),
+            "u_skip_grid": tuple(-(-int(n) // unit) for n in shape),
             "u_viewport": (0.0, 0.0, float(iw), float(ih)),
             "u_step_mm": step_mm,
             "u_step_rel": float(settings.step),

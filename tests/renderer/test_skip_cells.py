@@ -307,3 +307,28 @@ def test_skip_bench_old_brick_codes_draw_the_same_picture_with_more_samples(gl_c
     old, new = got
     assert old.samples_in_objects == new.samples_in_objects
     assert new.samples < 0.5 * old.samples
+
+
+def test_baseline_skips_on_the_brick_grid_and_alternating_modes_stay_exact(gl_ctx):
+    """The baseline's transfer-function visibility is known per brick, so it jumps on the brick
+    grid (fine cells only cost it jumps); the tagged modes keep the fine cells on the same
+    renderer, and switching back and forth keeps every picture exact."""
+    vol, labels = edge_scene()
+    r = VolumeRenderer(gl_ctx, brick_size=8)
+    r.set_volume(vol, labels)
+    r.measure_samples = True
+    lut = flat_lut(labels, alpha=0.6)
+    # clear below the value of label 2 (80), so most bricks are transparent to the baseline
+    tf = [(0.0, 0, 0, 0, 0.0), (60.0, 0, 0, 0, 0.0), (100.0, 1.0, 0.6, 0.3, 0.4), (200.0, 1, 1, 1, 0.9)]
+    try:
+        assert r.skip_cell == 2
+        for az, el in ((0, 0), (33, 61), (210, -40)):
+            cam = camera_for(vol, azimuth=az, elevation=el)
+            for mode in ("baseline", "membership", "baseline"):
+                s_off, s_on = assert_exact(r, cam, lut, mode=mode, shading=True, transfer_function=tf)
+                grid = cell_grid(vol.data.shape, 8 if mode == "baseline" else 2)
+                assert tuple(r.textures.tex["bricks"].size) == tuple(int(g) for g in grid)
+                if mode == "baseline":
+                    assert s_on.samples < 0.8 * s_off.samples   # the transparent bricks were jumped
+    finally:
+        r.release()

@@ -53,7 +53,8 @@ def test_skip_is_exact_and_hiding_updates_the_distances_without_a_rebuild(gl_ctx
     try:
         for az in (0, 37, 100):
             cam = camera_for(vol, azimuth=az, elevation=25)
-            for mode in ("nearest", "membership", "baseline"):
+            # the baseline first: it skips on the brick grid, the tagged modes on the cells
+            for mode in ("baseline", "nearest", "membership"):
                 on, s_on = _frame(r, fbo, cam, lut, mode=mode, skip=True, shading=mode != "baseline")
                 off, _ = _frame(r, fbo, cam, lut, mode=mode, skip=False, shading=mode != "baseline")
                 assert np.array_equal(on, off), (az, mode)
