@@ -363,12 +363,17 @@ class Refinement:
         with self._lock:
             self._order = [int(i) for i in order]
 
-    def pump(self, renderer, camera=None, lut=None, *, apply_ms: float | None = None) -> bool:
+    def pump(self, renderer, camera=None, lut=None, *, apply_ms: float | None = None,
+             normals: bool = False) -> bool:
         """One frame's refinement work on the GL thread; True when the renderer changed.
 
-        Received blocks are written for up to ``apply_ms`` (default: the constructor's); the
-        viewer passes its last frame's render time, so writing never takes more of a frame than
-        drawing it does (on llvmpipe a full-quality frame of a big level takes a second)."""
+        Received blocks are written (and the target's textures staged, see
+        :meth:`~tagcast.renderer.renderer.VolumeRenderer.stage_volume`) for up to ``apply_ms``
+        (default: the constructor's); the viewer passes its last frame's render time, so this
+        never takes much more of a frame than drawing it does (on llvmpipe a full-quality frame
+        of a big level takes a second).  ``normals``: the frame draws shaded membership normals —
+        each block's normals are then rebuilt here, inside this budget, not by the next draw
+        (whose longer time would have grown the next budget, and so on: frames of 2-3 s)."""
         if not self.active:
             return False
         self.start()
@@ -381,6 +386,8 @@ class Refinement:
             self._commit_prefill(renderer, camera, lut)
             changed = True
         while self.active and self._stage is None:
+            if changed and time.perf_counter() >= t_end:   # the staging's commit spent it
+                break
             timeout = 0.0 if changed else 0.002
             try:
                 kind, payload = self._queue.get(timeout=timeout) if timeout else self._queue.get_nowait()
@@ -396,6 +403,8 @@ class Refinement:
                 self._commit_prefill(renderer, camera, lut)
             else:
                 self._apply_block(renderer, *payload)
+                if normals:
+                    renderer._sync_normals()
             changed = True
             if time.perf_counter() >= t_end:
                 break

@@ -193,7 +193,9 @@ def step(frame) -> int | None:
         st.status = f"refining level {ref.plan.target}: {'; '.join(ref.notes)}"
     try:
         last = frame.last_render_stats
-        ref.pump(r, st.camera, st.lut, apply_ms=None if last is None else last.wall_ms)
+        shaded = (st.settings.shading and st.settings.mode != "baseline"
+                  and st.settings.normals_from == "membership")
+        ref.pump(r, st.camera, st.lut, apply_ms=None if last is None else last.wall_ms, normals=shaded)
     except TagcastError as err:
         ref.error = str(err)
     if ref.error:

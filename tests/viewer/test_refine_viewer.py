@@ -413,3 +413,30 @@ def test_closing_while_staging_frees_the_staged_textures(gl_ctx, zarr_image, mon
         assert frame.renderer.textures.gpu_bytes() < held and not ref.reader_alive
     finally:
         frame.release()
+
+
+def test_a_shaded_frame_rebuilds_each_blocks_normals_in_the_pump(gl_ctx, zarr_image):
+    """With shading the pump rebuilds the normals of the blocks it wrote (inside its time
+    budget), so the next draw does not — its time, the next frame's budget, stays the draw's."""
+    opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
+    ref = opened.refinement
+    frame, st = _frame(gl_ctx, opened, shading=True)
+    try:
+        t0 = time.monotonic()
+        while not ref.uploaded and time.monotonic() - t0 < 30:
+            frame.render_3d(SIZE)
+            time.sleep(0.002)
+        r = frame.renderer
+        flags = []
+        while ref.active and not ref.resident.all() and time.monotonic() - t0 < 60:
+            before = int(ref.resident.sum())
+            shaded = bool(len(flags) % 2)
+            ref.pump(r, st.camera, st.lut, normals=shaded)
+            if int(ref.resident.sum()) > before and not ref.done:
+                flags.append((shaded, r._normals_dirty))
+                r._sync_normals()
+            time.sleep(0.01)
+        assert any(s for s, _ in flags) and any(not s for s, _ in flags)
+        assert all((dirty is False) == shaded for shaded, dirty in flags), flags
+    finally:
+        frame.release()
