@@ -196,8 +196,8 @@ class Refinement:
 
     Construct with the coarse level already shown (``coarse_volume``/``coarse_labels``, as the
     viewer's state holds them); call :meth:`pump` once per frame from the GL thread — it starts
-    the reader thread, uploads the pre-filled target, writes received blocks within
-    :data:`APPLY_MS`, and finishes.  :meth:`reorder` re-sorts the blocks not read yet (the
+    the reader thread, stages the pre-filled target over frames (the coarse level drawing
+    meanwhile), writes received blocks within the frame's budget, and finishes.  :meth:`reorder` re-sorts the blocks not read yet (the
     viewer calls it when the camera or the focus changed), :meth:`cancel` stops the reader
     (closing the viewer, a new scene, a label edit).  ``revision`` grows with every change of
     what the renderer holds; ``done`` is True once it holds the whole target level.
