@@ -197,10 +197,17 @@ class GpuNormalPass:
         self.program["u_size"].value = (nx, ny, nz)
         self.program["u_ids"].value = 0
         self.program["u_uniform"].value = 1
+        previous = ctx.fbo
+        if previous is None or isinstance(previous.mglo, moderngl.InvalidObject):
+            # nothing live is bound (a fresh context, or the caller's framebuffer was released):
+            # bind and later restore what GL has bound now (0).  moderngl re-binds its last
+            # used framebuffer after creating one, so a dead one there (ours after release, or
+            # the caller's) gives GL_INVALID_OPERATION, which PyOpenGL 3.1.7 raised later
+            previous = ctx.detect_framebuffer()
+            previous.use()
         colour = ctx.texture((nx, ny * layers), 4, None, dtype="f1")
         fbo = ctx.framebuffer(color_attachments=[colour])
         pbo = ctx.buffer(reserve=nx * ny * layers * 3)
-        previous = ctx.fbo
         try:
             # the renderer's own state rule (it disables these before every frame too)
             ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST | moderngl.CULL_FACE)

@@ -169,7 +169,9 @@ def test_level_reader_blocks_are_the_level_read_whole(tmp_path):
     for level in (0, 1):
         whole = load_volume(out, level=level)
         reader = LevelReader(out, level=level)
-        assert reader.shape == whole.data.shape and reader.chunks == (16, 16, 16)
+        assert reader.shape == whole.data.shape
+        # the writer's 16³ chunks, or (ome-zarr 0.12) clipped to a smaller level's extent
+        assert all(c == 16 or c == n for c, n in zip(reader.chunks, reader.shape)), reader.chunks
         assert np.allclose(reader.affine, whole.affine)
         region = (slice(3, 19), slice(0, 11), slice(5, 9))
         assert np.array_equal(reader.read(region), whole.data[region])

@@ -172,3 +172,15 @@ def test_shaded_picture_with_gpu_normals_matches_the_cpu_one(gl_ctx, monkeypatch
     assert pictures["cpu"][..., :3].max() > 0
     assert diff.max() <= 3                    # a one-step normal difference moves a shade by a few levels
     assert (diff > 0).mean() < 0.01
+
+
+def test_passes_in_a_row_leave_no_gl_error(gl_ctx):
+    """Each pass releases its framebuffer: the binding it restores must be a live one, or the
+    next pass's ``ctx.framebuffer()`` re-binds the dead name (GL_INVALID_OPERATION, which
+    PyOpenGL 3.1.7 then raised from the next unrelated call)."""
+    ids = np.zeros((16, 16, 16), np.uint8)
+    ids[:6] = 1
+    _ = gl_ctx.error                                   # start clean
+    for _ in range(3):
+        assert gpu_normals(gl_ctx, ids).any()
+        assert gl_ctx.error == "GL_NO_ERROR"

@@ -220,11 +220,20 @@ def test_a_volume_that_fits_opens_as_today(zarr_image):
     assert np.array_equal(opened.volume.data, load_volume(zarr_image).data)
 
 
+def _level0_path(group) -> str:
+    """The folder name of a multiscale group's finest level ("s0"; "0" from ome-zarr 0.12)."""
+    import zarr
+
+    attrs = dict(zarr.open_group(str(group), mode="r").attrs)
+    return attrs.get("ome", attrs)["multiscales"][0]["datasets"][0]["path"]
+
+
 def _damaged_copy(src, dst, how):
     import shutil
 
     shutil.copytree(src, dst)
-    chunks = sorted(p for p in (dst / "s0" / "c").rglob("*") if p.is_file())
+    chunks = sorted(p for p in (dst / _level0_path(dst)).rglob("*")
+                    if p.is_file() and p.name not in ("zarr.json", ".zarray", ".zattrs"))
     victim = chunks[len(chunks) // 2]
     if how == "corrupt":
         victim.write_bytes(b"not a chunk")
@@ -329,8 +338,9 @@ def test_labels_whose_levels_disagree_with_the_image_fail_cleanly(zarr_image, tm
     bad = tmp_path / "mixed.ome.zarr"
     shutil.copytree(zarr_image, bad)
     lab = zarr.open_group(str(bad / "labels" / "labels"), mode="r+")
-    del lab["s0"]
-    lab.create_array("s0", shape=(64, 80, 90), dtype="u1", chunks=(32, 32, 32))   # not the image's
+    level0 = _level0_path(bad / "labels" / "labels")
+    del lab[level0]
+    lab.create_array(level0, shape=(64, 80, 90), dtype="u1", chunks=(32, 32, 32))   # not the image's
     with pytest.raises(TagcastError, match="levels of inconsistent shape"):
         open_scene(bad, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
 
