@@ -144,6 +144,9 @@ def test_gpu_method_without_the_id_texture_is_a_clear_error(gl_ctx):
 def test_the_pass_gives_back_the_callers_framebuffer(gl_ctx):
     from OpenGL import GL
 
+    # an error another test left pending on the shared context would make PyOpenGL 3.1.7 raise
+    # from the binding query below (it checks glGetError after every call)
+    _ = gl_ctx.error
     colour = gl_ctx.texture((8, 8), 4)
     fbo = gl_ctx.framebuffer(color_attachments=[colour])
     try:
