@@ -430,6 +430,7 @@ def test_a_shaded_frame_rebuilds_each_blocks_normals_in_the_pump(gl_ctx, zarr_im
     budget), so the next draw does not — its time, the next frame's budget, stays the draw's."""
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
     ref = opened.refinement
+    ref.apply_ms = 0.0   # one block per pump, however fast the machine: several pumps write
     frame, st = _frame(gl_ctx, opened, shading=True)
     try:
         t0 = time.monotonic()
