@@ -102,16 +102,7 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
                            path=target)
     if target.exists() and not force:
         raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
-    probe = _temp_path(target)
-    try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        why = ("the file system is read-only" if err.errno == errno.EROFS
-               else err.strerror or type(err).__name__)
-        raise TagcastError(f"cannot write in {target.parent}{label}: {why}; choose another folder",
-                           path=target) from None
+    _probe_folder(target, label)
     return target
 
 

@@ -67,6 +67,19 @@ def cell_grid(shape, cell: int) -> tuple[int, int, int]:
     return tuple(-(-int(n) // cell) for n in shape)  # type: ignore[return-value]
 
 
+@njit(cache=True, inline="always")
+def _one_id(ids, x0, x1, y0, y1, z0, z1):
+    """The ID of voxels [x0, x1] × [y0, y1] × [z0, z1] (inclusive, inside the volume) when they
+    all hold one, else MULTI; stops at the first other ID."""
+    v0 = ids[x0, y0, z0]
+    for i in range(x0, x1 + 1):
+        for j in range(y0, y1 + 1):
+            for k in range(z0, z1 + 1):
+                if ids[i, j, k] != v0:
+                    return MULTI
+    return np.uint32(v0)
+
+
 @njit(cache=True)
 def _scan_box(ids, x0, x1, y0, y1, z0, z1, scratch):
     """Sorted distinct IDs of voxels [x0, x1] × [y0, y1] × [z0, z1] (inclusive, clamped to the
@@ -75,19 +88,8 @@ def _scan_box(ids, x0, x1, y0, y1, z0, z1, scratch):
     x1, y1, z1 = min(x1, nx - 1), min(y1, ny - 1), min(z1, nz - 1)
     if x0 > x1 or y0 > y1 or z0 > z1:
         return 0
-    v0 = ids[x0, y0, z0]  # the common case first: a box of one ID, compares only
-    same = True
-    for i in range(x0, x1 + 1):
-        for j in range(y0, y1 + 1):
-            for k in range(z0, z1 + 1):
-                if ids[i, j, k] != v0:
-                    same = False
-                    break
-            if not same:
-                break
-        if not same:
-            break
-    if same:
+    v0 = _one_id(ids, x0, x1, y0, y1, z0, z1)  # the common case first: compares only
+    if v0 != MULTI:
         scratch[0] = v0
         return 1
     n = 0
@@ -141,25 +143,13 @@ def _singles(ids, cell, lo, hi, org, single):
     cells hold one ID; the several-ID ones get their sets from _sub_keys)."""
     nx, ny, nz = ids.shape
     for cx in prange(lo[0], hi[0]):
-        i1 = min((cx + 1) * cell, nx - 1) + 1
+        i1 = min((cx + 1) * cell, nx - 1)
         for cy in range(lo[1], hi[1]):
-            j1 = min((cy + 1) * cell, ny - 1) + 1
+            j1 = min((cy + 1) * cell, ny - 1)
             for cz in range(lo[2], hi[2]):
-                k0 = cz * cell
-                k1 = min((cz + 1) * cell, nz - 1) + 1
-                v = ids[cx * cell, cy * cell, k0]
-                same = True
-                for i in range(cx * cell, i1):
-                    for j in range(cy * cell, j1):
-                        for k in range(k0, k1):
-                            if ids[i, j, k] != v:
-                                same = False
-                                break
-                        if not same:
-                            break
-                    if not same:
-                        break
-                single[cx - org[0], cy - org[1], cz - org[2]] = v if same else 0xFFFFFFFF
+                k1 = min((cz + 1) * cell, nz - 1)
+                single[cx - org[0], cy - org[1], cz - org[2]] = _one_id(
+                    ids, cx * cell, i1, cy * cell, j1, cz * cell, k1)
 
 
 @njit(cache=True, parallel=True)
