@@ -13,7 +13,6 @@ on the GPU: :meth:`~tagcast.renderer.textures.VolumeTextures.gpu_bytes` counts b
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -67,14 +66,21 @@ class StagedVolume:
         return all(p.done for p in self._parts) and (self.labels is None or (
             self.occupancy is not None and self.cells is not None))
 
+    @property
+    def slabs_left(self) -> int:
+        """Texture slabs still to write (the tables, when still to build, come after them)."""
+        return sum(p.slabs_left for p in self._parts)
+
     def step(self, ms: float | None = None) -> bool:
         """Fill slabs for about ``ms`` milliseconds (at least one slab; None: everything);
         True when :attr:`done`."""
-        deadline = None if ms is None else time.perf_counter() + float(ms) / 1000.0
+        from tagcast.renderer import textures
+
+        deadline = None if ms is None else textures.clock() + float(ms) / 1000.0
         for part in self._parts:
             if not part.done:
                 part.step(deadline)
-                if deadline is not None and time.perf_counter() >= deadline:
+                if deadline is not None and textures.clock() >= deadline:
                     return self.done
         if self.labels is not None and (self.occupancy is None or self.cells is None):
             self._build_tables()

@@ -29,6 +29,7 @@ panel) can check that an edit uploads only what it should.
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 from numba import njit, prange
@@ -105,6 +106,10 @@ def _intensity_texels(lo: float, hi: float):
 #: texels: ~10-25 ms of conversion and driver copy on llvmpipe)
 STAGE_SLAB_VOXELS = 1 << 20
 
+#: the clock staged uploads keep their time slices by (seconds); a test replaces it with a fake
+#: that advances per call, so how a step splits its work is checked without timing anything
+clock = time.perf_counter
+
 
 class StagedTexture:
     """A 3D texture being filled z-slab by z-slab over several calls (frames), not yet shown.
@@ -134,10 +139,8 @@ class StagedTexture:
         return len(self._slabs) - self._next
 
     def step(self, deadline: float | None = None) -> bool:
-        """Write slabs until ``time.perf_counter()`` passes ``deadline`` (at least one; None:
-        all of them); True when the texture is complete."""
-        import time
-
+        """Write slabs until :data:`clock` passes ``deadline`` (at least one; None: all of
+        them); True when the texture is complete."""
         from tagcast.model.volume import release_pages
 
         nx, ny, _ = self.shape
@@ -153,7 +156,7 @@ class StagedTexture:
             if self._data is not None:
                 release_pages(self._data)
             self._next += 1
-            if deadline is not None and time.perf_counter() >= deadline:
+            if deadline is not None and clock() >= deadline:
                 break
         return self.done
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 import pytest
@@ -22,9 +21,7 @@ BY_NAME = {n: v for v, n in LABEL_NAMES.items()}
 
 @pytest.fixture(scope="module")
 def torso():
-    t0 = time.perf_counter()
     hu, labels, spacing, names = make_torso_phantom(N)
-    print(f"\nphantom {N}^3 generated in {time.perf_counter() - t0:.2f} s")  # shown with -s; not asserted
     return hu, labels, spacing, names
 
 
@@ -154,10 +151,10 @@ def test_ribs_form_a_cage_of_separate_curved_tubes(torso):
     assert ndi.label(ribs[:, :, k])[1] >= 6
 
 
-def test_generation_time_is_reported():
-    t0 = time.perf_counter()
-    make_torso_phantom(96)
-    print(f"\nphantom 96^3: {time.perf_counter() - t0:.2f} s")  # informative only
+def test_generation_is_deterministic():
+    """Two calls give the same phantom (its generation time is in benchmarks, not here)."""
+    a, b = make_torso_phantom(48), make_torso_phantom(48)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[2] == b[2]
 
 
 def test_bad_size():

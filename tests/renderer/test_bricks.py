@@ -70,18 +70,26 @@ def test_visibility_follows_focus_and_ignores_anonymous():
     assert occ.visibility(np.array([False, True])).ravel().tolist() == [1, 0]  # short mask: rest hidden
 
 
-def test_visibility_of_a_256_cube_takes_milliseconds():
-    import time
-
+def test_visibility_of_a_256_cube_reads_only_the_pairs():
+    """A focus change costs the (brick, id) pairs, not a pass over the voxels: after the
+    occupancy is built the labels can change (here: are wiped) and visibility still answers
+    from the pairs — the same as a brute-force per-brick check of the original labels."""
     ids = np.zeros((256, 256, 256), np.uint8)
     ids[40:200, 50:210, 60:220] = np.arange(160, dtype=np.uint8)[None, None, :] % 20 + 1
+    want_sets = {}
     occ = BrickOccupancy(ids)
     focus = np.zeros(21, bool)
     focus[::3] = True
-    t = time.perf_counter()
+    for b in ((0, 0, 0), (3, 4, 5), (8, 8, 8), (12, 12, 13), (15, 15, 15)):
+        box = tuple(slice(max(v * 16 - 1, 0), (v + 1) * 16 + 1) for v in b)
+        present = np.unique(ids[box])
+        want_sets[b] = bool(focus[present[present != 0]].any())
+    ids[:] = 0
     vis = occ.visibility(focus)
-    assert (time.perf_counter() - t) < 0.05
     assert vis.shape == (16, 16, 16) and 0 < vis.sum() < vis.size
+    assert len(occ.bricks) < ids.size // 500             # a few pairs per brick, not voxels
+    for b, want in want_sets.items():
+        assert bool(vis[b]) == want, b
 
 
 def test_codes_flag_visibility_focus_map_and_single_ids():

@@ -4,7 +4,7 @@ textures, tables and pixels of a one-shot set_volume; each step keeps to its tim
 
 from __future__ import annotations
 
-import time
+import itertools
 
 import numpy as np
 import pytest
@@ -79,29 +79,29 @@ def test_a_staged_upload_equals_a_one_shot_upload(gl_ctx, monkeypatch, zero_norm
 
 
 def test_each_step_keeps_to_its_slice(gl_ctx, monkeypatch):
-    """A step writes slabs until its slice is spent: with a slab far smaller than the one-shot
-    upload, the longest step is a small share of it (behaviour: the work is split, not timed
-    against a fixed figure on a shared machine)."""
-    monkeypatch.setattr(textures_mod, "STAGE_SLAB_VOXELS", 1 << 16)
-    vol, labels = _scene((160, 128, 96))
+    """A step writes slabs until its time slice is spent, then returns.  The clock is a fake
+    that advances one unit per reading, so the split is checked by counting slabs (no timing on
+    a shared machine): a step of 4 units writes at most 4 slabs, at least one, and the steps together
+    write every slab once."""
+    monkeypatch.setattr(textures_mod, "STAGE_SLAB_VOXELS", 40 * 36 * 2)   # 15 slabs a texture
+    ticks = itertools.count()
+    monkeypatch.setattr(textures_mod, "clock", lambda: float(next(ticks)))   # whole "seconds": exact
+    vol, labels = _scene((40, 36, 30))
     small_vol, small_lab = _scene((16, 16, 16))
     with OffscreenRenderer(small_vol, small_lab, SIZE, ctx=gl_ctx) as off:
-        t = time.perf_counter()
-        off.renderer.set_volume(vol, labels)      # the one-shot upload (tables built too)
-        one_shot_ms = 1000 * (time.perf_counter() - t)
-        off.renderer.set_volume(small_vol, small_lab)
-        slice_ms = one_shot_ms / 20
         staged = off.renderer.stage_volume(vol, labels)
-        walls = []
-        done = False
+        total = left = staged.slabs_left
+        written, done = [], False
         while not done:
-            t = time.perf_counter()
-            done = staged.step(slice_ms)
-            walls.append(1000 * (time.perf_counter() - t))
+            done = staged.step(4000.0)
+            written.append(left - staged.slabs_left)
+            left = staged.slabs_left
         staged.commit()
-    assert len(walls) >= 5
-    # the tables (occupancy, skip cells) are one step of their own when not built beforehand
-    assert max(walls[:-1]) <= max(2.5 * slice_ms, one_shot_ms / 4), (walls, one_shot_ms)
+        assert off.renderer.volume is vol
+    assert total == 30 and sum(written) == total
+    # the last step may only build the tables (occupancy, skip cells): no slab left to write
+    assert all(1 <= w <= 4 for w in written[:-1]) and 0 <= written[-1] <= 4, str(written)
+    assert len(written) >= total // 4 and written.count(4) >= len(written) - 3, written   # short: a texture's last
 
 
 def test_commit_before_the_last_slab_is_refused_and_discard_frees_the_textures(gl_ctx, monkeypatch):
