@@ -14,6 +14,7 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume, labels_from_array
 from tagcast.model.volume import Volume
+from tagcast.io.source_grid import grid_of_raw
 from tagcast.io.geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
 from tagcast.io.validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
 
@@ -140,6 +141,7 @@ def load_volume(path, *, series_uid: str | None = None, level: int = 0) -> Volum
     source = raw.source_orientation or orientation_code(raw.affine)
     data, affine = to_canonical(data, raw.affine)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
+    meta["source_grid"] = grid_of_raw(raw, data.shape, affine)   # label outputs go back onto it
     return Volume(data=data, spacing=spacing_from_affine(affine), affine=affine,
                   source_orientation=source, path=str(p), metadata=meta)
 
@@ -174,12 +176,16 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         check_affine(raw.affine, p)
         data, affine = to_canonical(data, raw.affine)
         spacing = spacing_from_affine(affine)
+        source_grid = grid_of_raw(raw, data.shape, affine)
     as_read = data
     if like is not None:
         if "reference_extent_offset" in raw.metadata and not raw.is_2d:
             data, affine = _place_on_grid(p, data, affine, like, raw.warnings)
         _check_same_grid(p, data.shape, affine, like)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
+    if not raw.is_2d:   # written back on the stored grid: the volume's when placed on it
+        meta["source_grid"] = (like.metadata.get("source_grid") if like is not None
+                               and data is not as_read else None) or source_grid
     meta.pop("source_dtype", None)
     if data.dtype.kind not in "iu":
         meta["file_dtype"] = source_dtype

@@ -216,10 +216,14 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
     table = lut if lut is not None else labels.metadata.get("lut")
     names = mask_file_names([v for _, v in values], table)
 
+    from tagcast.io.source_grid import on_source_grid
+
     def write_masks(tmp: Path) -> None:
         for compact, value in values:
             mask = (labels.ids == compact).astype(np.uint8)
-            nifti.write(mask, labels.affine, tmp / names[value])
+            # each mask on the input's own grid (as TotalSegmentator writes them)
+            mask, affine, grid = on_source_grid(mask, labels.affine, labels.metadata)
+            nifti.write(mask, affine, tmp / names[value], grid=grid)
 
     return atomic_write_folder(target, write_masks, force=force)
 

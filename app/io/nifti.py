@@ -57,6 +57,9 @@ def read(path: Path) -> RawImage:
         affine = np.array(img.affine, dtype=float)
         space_unit = header.get_xyzt_units()[0]
         qcode, scode = int(header["qform_code"]), int(header["sform_code"])
+        stored = {"nifti_qform": header.get_qform(), "nifti_sform": header.get_sform(),
+                  "nifti_qform_code": qcode, "nifti_sform_code": scode,
+                  "nifti_xyz_unit": space_unit}   # so labels are written back on this grid
 
     warnings = []
     if qcode == 0 and scode == 0:
@@ -68,22 +71,33 @@ def read(path: Path) -> RawImage:
         warnings.append(f"spatial units were {space_unit}; converted to mm")
     if data.ndim == 2:  # a single slice stored as a 2D NIfTI: keep it a one-slice volume
         data = data[:, :, None]
-    meta = {"format": "NIfTI", "source_dtype": str(dtype)}
+    meta = {"format": "NIfTI", "source_dtype": str(dtype), **stored}
     descrip = bytes(header["descrip"]).split(b"\0")[0].decode("latin-1").strip()
     if descrip:
         meta["description"] = descrip
     return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
 
 
-def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
-    """Write ``data`` with ``affine`` (RAS) as NIfTI-1; sform and qform both "scanner"."""
+def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) -> None:
+    """Write ``data`` with ``affine`` (RAS) as NIfTI-1; sform and qform both "scanner".
+
+    ``grid`` (a :class:`~tagcast.io.source_grid.SourceGrid` read from a NIfTI): its stored
+    qform/sform matrices, codes and unit are written instead, so the output's header matches
+    the input's (``data``/``affine`` are then on that stored grid)."""
     import nibabel as nib
 
     arr = np.asarray(data)
     img = nib.Nifti1Image(arr, np.asarray(affine, float), dtype=arr.dtype)
-    img.header.set_xyzt_units("mm")
-    img.set_sform(img.affine, code=1)
-    img.set_qform(img.affine, code=1)
+    head = grid.header if grid is not None else {}
+    if "nifti_qform_code" in head and (head["nifti_qform_code"] or head["nifti_sform_code"]):
+        img.header.set_xyzt_units(head.get("nifti_xyz_unit") or "mm")
+        qcode, scode = head["nifti_qform_code"], head["nifti_sform_code"]
+        img.set_sform(head["nifti_sform"], code=scode)
+        img.set_qform(head["nifti_qform"], code=qcode)
+    else:
+        img.header.set_xyzt_units("mm")
+        img.set_sform(img.affine, code=1)
+        img.set_qform(img.affine, code=1)
     nib.save(img, str(tmp_path))
 
 

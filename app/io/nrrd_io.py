@@ -96,15 +96,23 @@ def affine_from_header(path: Path, header: dict, directions, ndim: int) -> tuple
     return np.diag(list(spacings * scale) + [1.0] * (4 - ndim)), warnings
 
 
-def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path) -> None:
-    """Write ``data`` (3D, RAS grid) as gzip NRRD in space right-anterior-superior."""
+def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) -> None:
+    """Write ``data`` (3D, RAS grid) as gzip NRRD in space right-anterior-superior — or in the
+    space of ``grid`` (a :class:`~tagcast.io.source_grid.SourceGrid` read from an LPS/LAS NRRD),
+    so the output's space directions equal the input's."""
     import nrrd
 
     aff = np.asarray(affine, float)
+    space = (grid.header.get("nrrd_space") if grid is not None else None) or ""
+    space = {"ras": "right-anterior-superior", "las": "left-anterior-superior",
+             "lps": "left-posterior-superior"}.get(space, space)
+    if space not in _SPACE_TO_RAS:
+        space = "right-anterior-superior"
+    flip = np.array(_SPACE_TO_RAS[space], float)   # its own inverse: RAS -> that space
     header = {
-        "space": "right-anterior-superior",
-        "space directions": aff[:3, :3].T.copy(),
-        "space origin": aff[:3, 3].copy(),
+        "space": space,
+        "space directions": (aff[:3, :3] * flip[:, None]).T.copy(),
+        "space origin": aff[:3, 3] * flip,
         "kinds": ["domain"] * 3,
         "space units": ["mm", "mm", "mm"],
         "encoding": "gzip",

@@ -9,12 +9,14 @@ An existing target is only replaced with ``force=True`` (the CLI's ``--force``).
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from tagcast.io.atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
 from tagcast.errors import TagcastError
+from tagcast.io.source_grid import SourceGrid, on_source_grid
 from tagcast.model.labels import LabelVolume
 from tagcast.model.volume import Volume
 
@@ -73,8 +75,14 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
     return kind, check_writable(path, force=force, what=what)
 
 
-def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) -> Path:
+def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
+                 like: Volume | None = None) -> Path:
     """Write labels in their FILE values (``labels.original()``), smallest fitting integer dtype.
+
+    Labels that carry the grid they were read from (``metadata["source_grid"]``, set by
+    ``load_volume``/``load_labels``; commands copy the input volume's) and still lie on it are
+    written on that stored grid: the input's shape, array order, affine, NIfTI qform/sform
+    codes or NRRD space — not tagcast's canonical RAS+ order.
 
     Parameters
     ----------
@@ -91,6 +99,9 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
         it the labels' own (``labels.metadata["lut"]``, e.g. read from a ``.seg.nrrd`` or a mask
         folder) are used; a mask folder takes its file names from it.  Other formats carry no
         names and ignore it.
+    like : Volume, optional
+        The image the labels belong to: labels that carry no stored grid of their own (made in
+        the viewer or by segmentation) are written on this image's stored grid.
 
     Returns
     -------
@@ -98,6 +109,10 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
         The written file.
     """
     kind = write_kind(path)
+    if like is not None and not isinstance(labels.metadata.get("source_grid"), SourceGrid) \
+            and like.metadata.get("source_grid") is not None:
+        labels = replace(labels, metadata=dict(labels.metadata,
+                                               source_grid=like.metadata["source_grid"]))
     if kind == "mask-folder":
         from tagcast.io import mask_folder
 
@@ -105,6 +120,8 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
     values = np.asarray(labels.values, dtype=np.int64)
     dtype = smallest_int_dtype(int(values.min()), int(values.max()))
     data = values.astype(dtype)[labels.ids]
+    # back on the input's own grid (array order, affine, header codes) when read from one
+    data, affine, grid = on_source_grid(data, labels.affine, labels.metadata)
     if labels.ids.ndim == 2:
         if kind != "png":
             raise TagcastError("2D labels are written as PNG; use a .png name", path=path)
@@ -120,10 +137,10 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None) ->
         table = lut if lut is not None else labels.metadata.get("lut")
         segments = labels.metadata.get("segments")
         empty = empty_objects(labels)
-        return atomic_write(path, lambda tmp: seg_nrrd.write(data, labels.affine, tmp, lut=table,
+        return atomic_write(path, lambda tmp: seg_nrrd.write(data, affine, tmp, lut=table,
                                                              segments=segments, empty_values=empty),
                             force=force)
-    return _write_3d(kind, data, labels.affine, path, force)
+    return _write_3d(kind, data, affine, path, force, grid=grid)
 
 
 def empty_objects(labels: LabelVolume) -> list[int]:
@@ -160,7 +177,7 @@ def _check_3d(data: np.ndarray, path) -> None:
         raise TagcastError(f"expected 3D data, got shape {data.shape}", path=path)
 
 
-def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool) -> Path:
+def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool, grid=None) -> Path:
     _check_3d(data, path)
     if kind == "png":
         raise TagcastError("PNG holds 2D images only; use .nii.gz or .nrrd for 3D", path=path)
@@ -177,4 +194,8 @@ def _write_3d(kind: str, data: np.ndarray, affine, path, force: bool) -> Path:
         write = metaimage.write
     else:
         from tagcast.io.nrrd_io import write
+    header = grid.header if grid is not None else {}
+    if (kind == "nifti" and "nifti_qform_code" in header) or (kind == "nrrd" and "nrrd_space" in header):
+        # the input's own header: its qform/sform codes, its NRRD space
+        return atomic_write(path, lambda tmp: write(data, affine, tmp, grid=grid), force=force)
     return atomic_write(path, lambda tmp: write(data, affine, tmp), force=force)

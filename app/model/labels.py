@@ -100,9 +100,13 @@ def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None) -
             raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
     if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
         return _compact_small_unsigned(labels, histogram)
+    if labels.dtype == np.uint64 and labels.size and int(labels.max()) > np.iinfo(np.int64).max:
+        raise TagcastError(f"label value {int(labels.max())} is above 2^63 - 1, the largest label "
+                           "value tagcast keeps exactly; renumber the labels")
     uniq, inverse = np.unique(labels, return_inverse=True)
     nonzero = uniq[uniq != 0]
-    values = np.concatenate([[0], nonzero]).astype(np.int64)
+    # [0] of the values' own dtype: a Python 0 with uint64 values would make float64 (2^53+1 -> 2^53)
+    values = np.concatenate([np.zeros(1, nonzero.dtype), nonzero]).astype(np.int64)
     if len(values) - 1 > MAX_COMPACT_IDS:
         raise TagcastError(f"{len(values) - 1} distinct labels; at most {MAX_COMPACT_IDS} are supported")
     # position of each unique value in `values`
@@ -170,7 +174,10 @@ def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) 
         return labels, values  # a copy-on-write file map: edits never reach the file or a caller
     table = np.zeros(int(present[-1]) + 1, dtype)
     table[values] = np.arange(len(values))
-    ids = np.empty_like(labels, dtype=dtype, order="K")
+    # the same element order as `flat`: a flipped/permuted view (a non-RAS file map) is read in
+    # C order, so the IDs are made in C order too (order "K" would follow its strides)
+    contiguous = labels.flags.c_contiguous or labels.flags.f_contiguous
+    ids = np.empty_like(labels, dtype=dtype, order="K" if contiguous else "C")
     out = _flat_in_memory_order(ids)
     for a in range(0, flat.size, _CHUNK):
         np.take(table, flat[a:a + _CHUNK], out=out[a:a + _CHUNK])

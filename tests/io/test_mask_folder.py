@@ -176,11 +176,11 @@ def test_a_failed_folder_write_leaves_the_old_masks_and_no_temporary(tmp_path, m
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     calls = []
 
-    def fail_second(data, affine, path):
+    def fail_second(data, affine, path, **kw):
         calls.append(path)
         if len(calls) == 2:
             raise OSError(28, "No space left on device")
-        return real(data, affine, path)
+        return real(data, affine, path, **kw)
 
     real = nifti.write
     monkeypatch.setattr(nifti, "write", fail_second)

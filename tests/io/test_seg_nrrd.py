@@ -118,7 +118,10 @@ def test_geometry_of_an_lps_volume_survives_the_round_trip(tmp_path):
     labels = load_labels(src, like=vol)
     out = write_labels(labels, tmp_path / "lab.seg.nrrd")
     seg = slicerio.read_segmentation(str(out))
-    np.testing.assert_allclose(seg["ijkToLPS"], LPS_FLIP @ labels.affine, atol=1e-9)
+    # written on the input's own grid (its array order and affine), as Slicer writes it
+    np.testing.assert_allclose(seg["ijkToLPS"], LPS_FLIP @ lps_affine, atol=1e-9)
+    voxels = np.asarray(seg["voxels"])
+    np.testing.assert_array_equal(voxels.reshape(_organs().shape), _organs())
     back = load_labels(out, like=vol)
     np.testing.assert_array_equal(back.original(), labels.original())
 

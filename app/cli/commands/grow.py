@@ -122,7 +122,8 @@ def run(args) -> int:
         raise TagcastError(str(err), path=args.seeds) from None
 
     lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
-                           metadata={"source": f"tagcast grow ({args.method})"})
+                           metadata={"source": f"tagcast grow ({args.method})",
+                                     "source_grid": vol.metadata.get("source_grid")})
     written = tio.write_labels(lv, out_name, force=args.force, lut=lut)
     values, counts = np.unique(result[result != 0], return_counts=True)
     noun = "object" if len(values) == 1 else "objects"

@@ -178,7 +178,8 @@ def run(args) -> int:
         raise TagcastError(str(err), path=args.input) from None
 
     lv = labels_from_array(res.labels, affine=vol.affine, spacing=vol.spacing,
-                           metadata={"source": "tagcast segment"})
+                           metadata={"source": "tagcast segment",   # written on the input's grid
+                                     "source_grid": vol.metadata.get("source_grid")})
     # all outputs or none: build everything first, then write; a failed write removes the
     # outputs this run already created
     writes = [(out, lambda: tio.write_labels(lv, out_name, force=args.force))]
