@@ -102,12 +102,15 @@ def fit_bias_field(coords, ratio, *, degree: int = 3, weights=None) -> np.ndarra
     return coef
 
 
-def eval_bias_field(coef, shape, *, degree: int = 3, slab=None) -> np.ndarray:
-    """The field on the voxel grid ``shape`` (or on rows ``slab`` of the first axis), float32."""
+def eval_bias_field(coef, shape, *, degree: int = 3, slab=None, box=None) -> np.ndarray:
+    """The field on the voxel grid ``shape`` (or on rows ``slab`` of the first axis, or on the
+    sub-box ``box``, one slice per axis: a block of the chunked engine), float32."""
     exps = _exponents(len(shape), degree)
     axes = [_axis_basis(unit_coords(np.arange(s), s), degree) for s in shape]
     if slab is not None:
         axes[0] = axes[0][slab]
+    if box is not None:
+        axes = [a[s] for a, s in zip(axes, box)]
     out_shape = tuple(a.shape[0] for a in axes)
     field = np.zeros(out_shape, np.float64)
     # group the terms by their first-axis exponent: one full-size add per first-axis degree
