@@ -141,3 +141,52 @@ def timing_volume(n=256, seed=5):
     """A ``n³`` nuclei-like volume for the timing row (image, seeds)."""
     img, truth, _, _ = nuclei_case(n=n, count=40, seed=seed)
     return img, draw_seeds(truth, step=16, zstep=16)
+
+
+# ---------------------------------------------------------------------------------------------
+# A second generator of a different kind: a warped Voronoi tessellation ("organs" packed in a
+# body) instead of analytic shapes.  Objects are irregular, touch on long faces, and their means
+# are drawn from one overlapping range, so neighbours may differ by a few noise steps only;
+# texture is correlated noise whose strength differs per object, and the scan is blurred
+# (partial volume) and bias-modulated like a real one.
+
+
+def voronoi_case(n=56, cells=9, seed=11, noise=8.0, contrast=(12.0, 40.0)):
+    """Warped Voronoi cells in an ellipsoidal body: touching irregular objects, low contrast.
+
+    Every cell is an object except one, left unlabelled (tissue no stroke names, as the CT's
+    fat and muscle), so the background is not only outside the body.
+    """
+    rng = np.random.default_rng(seed)
+    shape = (n, n, max(n * 3 // 4, 8))
+    grid = np.stack(np.meshgrid(*[np.arange(s, dtype=np.float32) for s in shape],
+                                indexing="ij"))
+    warp = np.stack([ndi.gaussian_filter(rng.normal(0, 1, shape), n / 8) for _ in range(3)])
+    warp *= (n / 10) / (warp.std() + 1e-9)
+    pts = grid + warp
+    centres = rng.uniform(0.2, 0.8, (cells + 1, 3)) * np.array(shape)
+    d2 = np.stack([sum((pts[i] - c[i]) ** 2 for i in range(3)) for c in centres])
+    cell = np.argmin(d2, axis=0)
+    rel = (grid - (np.array(shape)[:, None, None, None] - 1) / 2) \
+        / (0.45 * np.array(shape)[:, None, None, None])
+    body = np.sum(rel ** 2, axis=0) <= 1.0
+    truth = np.where(body, cell + 1, 0).astype(np.int32)
+    truth[truth == cells + 1] = 0  # the unlabelled tissue cell
+    means = 100.0 + np.cumsum(rng.uniform(*contrast, cells + 1)) * rng.choice([-1, 1], cells + 1)
+    means = 100.0 + (means - means.mean()) * 0.5
+    tex_sd = rng.uniform(0.0, 1.5, cells + 1) * noise
+    img = np.where(body, means[cell], 0.0).astype(np.float32)
+    tex = ndi.gaussian_filter(rng.normal(0, 1, shape), 1.0)
+    tex /= tex.std() + 1e-9
+    img += np.where(body, tex_sd[cell], 0.0).astype(np.float32) * tex.astype(np.float32)
+    x = np.linspace(-1, 1, shape[0], dtype=np.float32)
+    img *= (1.0 + 0.15 * x)[:, None, None]
+    img = ndi.gaussian_filter(img, 0.7) + _noise(shape, noise, rng)
+    present = np.unique(truth[truth > 0])
+    remap = np.zeros(cells + 2, np.int32)
+    remap[present] = np.arange(1, present.size + 1)
+    return img.astype(np.float32), remap[truth], (1.0, 1.0, 1.0), None
+
+
+VORONOI = {"voronoi cells A": lambda n=56: voronoi_case(n=n, seed=11),
+           "voronoi cells B": lambda n=56: voronoi_case(n=n, cells=12, seed=12, noise=12.0)}

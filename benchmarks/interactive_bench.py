@@ -1,0 +1,407 @@
+"""Correction benchmark of grow from seeds: Dice after 0…5 rounds of corrective discs, peers alike.
+
+The protocol of issue 18 (the interactive-segmentation literature's): initial seeds as
+:func:`grow_cases.draw_seeds` draws them (three small discs per object at 25/50/75 % of its
+extent along the last, axial axis, plus sparse background dots far from every object); then
+rounds of corrections: every object gets one disc of ~3 mm radius in the axial slice where its
+largest 3D-connected error component (false positive or false negative) is widest, centred on
+that component's deepest point in the slice (the in-plane distance-transform maximum), valued
+with the truth there (the object, a neighbour, or background) and painted only on unpainted
+voxels of that truth value; then every method re-grows.  Printed per case and method: mean Dice
+after every round, the rounds needed to reach mean Dice 0.85 / 0.90 (NoC, capped at 10: rounds
+go on past R while a method is under 0.90), whether any seed voxel changed label or a round
+lowered the mean Dice, and the CPU seconds of the first grow and of the median re-grow.
+
+Methods, all on the same seeds in the same run: tagcast's grow methods
+(:data:`tagcast.segmentation.GROW_METHODS`, each through one :class:`SeedGrower` so re-grows
+are incremental where the method allows), skimage's marker watershed on the Sobel gradient,
+ITK's ``FastGrowCut`` (PyPI ``itk-growcut``, the algorithm of 3D Slicer's Grow from seeds, in
+the ``bench`` extra) and skimage's random walker (``cg_mg``; skipped on volumes over
+``--rw-max-voxels`` and never run past R rounds: it takes ~50 CPU s per grow on the CT).
+
+Cases: the *tuning* subset — on which the default's parameters were chosen — is the shared CT
+and MR organs and grow_cases' four synthetic volumes; the *held-out* subset, printed as its own
+table, is the real labelled volumes of :mod:`benchmarks.real_scans` fetched from PyPI packages
+(lung CT lesion, brain MR lesion, 3D nuclei, MNI T1 grey/white) and two volumes of a second,
+differently built generator (:func:`grow_cases.voronoi_case`).  Then a timing row at 256³: first
+grow and re-grow after one stroke, CPU seconds, next to the watershed and FastGrowCut.
+
+    python3 -m benchmarks.interactive_bench                 # everything (~25 min CPU here)
+    python3 -m benchmarks.interactive_bench --quick         # tiny synthetic cases, 2 rounds
+    python3 -m benchmarks.interactive_bench --cases "shared CT organs" --methods adaptive,watershed
+    python3 -m benchmarks.interactive_bench --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage as ndi
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from tagcast.segmentation import GROW_DEFAULT_METHOD, GROW_METHODS, SeedGrower  # noqa: E402
+
+from benchmarks import grow_cases as gc  # noqa: E402
+from benchmarks import real_scans  # noqa: E402
+
+BG = gc.BACKGROUND
+PEERS = ("watershed", "FastGrowCut", "random walker")
+TUNING_REAL = ("shared CT organs", "shared MR organs")
+HELD_OUT_REAL = ("lung CT lesion", "brain MR lesion", "3D nuclei", "MNI T1 grey/white")
+DISC_MM = 3.0
+NOC_CAP = 10
+NOC_LEVELS = (0.85, 0.90)
+
+
+# ---------------------------------------------------------------------------------------------
+# the methods: each is a factory(image, spacing) -> grow(seeds) -> labels (background → 0)
+
+
+def _tagcast(method):
+    def make(img, spacing):
+        grower = SeedGrower(img, spacing=spacing, method=method)
+        return lambda seeds: grower.grow(seeds, background=BG if (seeds == BG).any() else None)
+    return make
+
+
+def _watershed(img, spacing):
+    from skimage.filters import sobel
+    from skimage.segmentation import watershed
+
+    relief = {}
+
+    def grow(seeds):
+        if "r" not in relief:  # the Sobel gradient once, counted in the first grow
+            relief["r"] = sobel(img)
+        out = watershed(relief["r"], markers=seeds)
+        return np.where(out == BG, 0, out)
+    return grow
+
+
+def _fastgrowcut(img, spacing):
+    import itk
+
+    image = itk.image_from_array(np.ascontiguousarray(img, np.float32))
+    image.SetSpacing([float(s) for s in spacing[::-1]])  # itk indexes the array reversed
+
+    def grow(seeds):
+        kind = itk.UC if seeds.max() < 256 else itk.US
+        dtype = np.uint8 if kind is itk.UC else np.uint16
+        seed_img = itk.image_from_array(np.ascontiguousarray(seeds, dtype))
+        seed_img.CopyInformation(image)
+        flt = itk.FastGrowCut[itk.Image[itk.F, 3], itk.Image[kind, 3]].New()
+        flt.SetInput(image)
+        flt.SetSeedImage(seed_img)
+        flt.Update()
+        out = itk.array_from_image(flt.GetOutput()).astype(np.int32)
+        return np.where(out == BG, 0, out)
+    return grow
+
+
+def _random_walker(img, spacing):
+    from skimage.segmentation import random_walker
+
+    def grow(seeds):
+        out = random_walker(img, seeds, mode="cg_mg", spacing=spacing)
+        return np.where(out == BG, 0, out)
+    return grow
+
+
+def method_factories(names=None):
+    """name → factory; tagcast's methods first (the default first of them), then the peers."""
+    ours = [GROW_DEFAULT_METHOD] + [m for m in GROW_METHODS if m != GROW_DEFAULT_METHOD]
+    out = {m: _tagcast(m) for m in ours}
+    out.update({"watershed": _watershed, "FastGrowCut": _fastgrowcut,
+                "random walker": _random_walker})
+    if names:
+        unknown = [n for n in names if n not in out]
+        if unknown:
+            raise SystemExit(f"interactive_bench: error: unknown method(s) {unknown}; "
+                             f"known: {', '.join(out)}")
+        out = {n: out[n] for n in names}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the protocol
+
+
+def dice_per_object(pred, truth, ids):
+    out = []
+    for i in ids:
+        p, t = pred == i, truth == i
+        out.append(2.0 * np.count_nonzero(p & t) / max(np.count_nonzero(p) + np.count_nonzero(t),
+                                                      1))
+    return np.array(out)
+
+
+def _disc_offsets(spacing, mm=DISC_MM):
+    rx, ry = int(mm // spacing[0]), int(mm // spacing[1])
+    return [(dx, dy) for dx in range(-rx, rx + 1) for dy in range(-ry, ry + 1)
+            if (dx * spacing[0]) ** 2 + (dy * spacing[1]) ** 2 <= mm ** 2]
+
+
+def corrective_disc(pred, truth, obj, spacing):
+    """((x, y, z), seed value, truth value) of the object's correction; None: no error.
+
+    The largest 3D-connected component of ``(pred == obj) != (truth == obj)``; the axial slice
+    (last axis) where it has the most voxels; the component's in-plane distance-transform
+    maximum there; the truth value at that point (0 → the background seed value).
+    """
+    err = (pred == obj) != (truth == obj)
+    if not err.any():
+        return None
+    comps, n = ndi.label(err)
+    sizes = np.bincount(comps.ravel())[1:]
+    comp = comps == (int(np.argmax(sizes)) + 1)
+    z = int(np.argmax(comp.sum(axis=(0, 1))))
+    sl = comp[:, :, z]
+    depth = ndi.distance_transform_edt(sl, sampling=spacing[:2])
+    x, y = np.unravel_index(int(np.argmax(depth)), sl.shape)
+    value = int(truth[x, y, z])
+    return (x, y, z), (value if value != 0 else BG), value
+
+
+def add_corrections(seeds, pred, truth, ids, spacing, offsets):
+    """Seeds plus one corrective disc per object with an error; returns (seeds, discs added)."""
+    out = seeds.copy()
+    added = 0
+    for obj in ids:
+        found = corrective_disc(pred, truth, obj, spacing)
+        if found is None:
+            continue
+        (x, y, z), seed_value, truth_value = found
+        for dx, dy in offsets:
+            a, b = x + dx, y + dy
+            if 0 <= a < truth.shape[0] and 0 <= b < truth.shape[1] \
+                    and truth[a, b, z] == truth_value and out[a, b, z] == 0:
+                out[a, b, z] = seed_value
+        added += 1
+    return out, added
+
+
+def _seed_changes(pred, seeds):
+    at = seeds != 0
+    want = np.where(seeds[at] == BG, 0, seeds[at])
+    return int(np.count_nonzero(pred[at] != want))
+
+
+def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
+    """Dice per round (round 0 = the initial seeds), NoC, seed changes and CPU times."""
+    img, truth, spacing, occupied = case
+    ids = [int(i) for i in np.unique(truth) if i != 0]
+    offsets = _disc_offsets(spacing)
+    seeds = gc.draw_seeds(truth, occupied=occupied)
+    c0 = time.process_time()
+    grow = factory(img, spacing)
+    pred = grow(seeds)
+    first_cpu = time.process_time() - c0
+    dice = [float(dice_per_object(pred, truth, ids).mean())]
+    regrow_cpu, changed = [], _seed_changes(pred, seeds)
+    r = 0
+    while r < rounds or (extend and r < noc_cap and dice[-1] < NOC_LEVELS[-1]):
+        seeds, added = add_corrections(seeds, pred, truth, ids, spacing, offsets)
+        if added == 0:
+            dice.append(dice[-1])
+        else:
+            c0 = time.process_time()
+            pred = grow(seeds)
+            regrow_cpu.append(time.process_time() - c0)
+            dice.append(float(dice_per_object(pred, truth, ids).mean()))
+            changed += _seed_changes(pred, seeds)
+        r += 1
+    noc = {lvl: next((k for k, d in enumerate(dice) if d >= lvl), None) for lvl in NOC_LEVELS}
+    noc = {lvl: (v if v is not None and v <= noc_cap else (noc_cap if extend else None))
+           for lvl, v in noc.items()}
+    drops = sum(1 for a, b in zip(dice, dice[1:]) if b < a - 1e-9)
+    return {"dice": [round(d, 4) for d in dice], "noc": noc, "seed_changes": changed,
+            "drops": drops, "first_cpu_s": round(first_cpu, 3),
+            "regrow_cpu_s": round(float(np.median(regrow_cpu)), 3) if regrow_cpu else None,
+            "objects": len(ids), "voxels": int(truth.size)}
+
+
+# ---------------------------------------------------------------------------------------------
+# cases
+
+
+def cases(quick=False, names=None, report=print):
+    """(tuning, held-out): dicts of name → (image, truth, spacing, occupied), provenance dict."""
+    tuning, held, prov = {}, {}, {}
+    n = 20 if quick else 48
+    if not quick:
+        for name, case in real_scans.load(TUNING_REAL + HELD_OUT_REAL, report=report).items():
+            (tuning if name in TUNING_REAL else held)[name] = case.as_tuple()
+            prov[name] = case.provenance
+    for name, make in gc.SYNTHETIC.items():
+        tuning[f"synthetic: {name}"] = make(n=n)
+        prov[f"synthetic: {name}"] = f"benchmarks/grow_cases.py {make.__name__}(n={n})"
+    for name, make in gc.VORONOI.items():
+        held[f"synthetic: {name}"] = make(n=24 if quick else 56)
+        prov[f"synthetic: {name}"] = "benchmarks/grow_cases.py voronoi_case (second generator)"
+    if names:
+        tuning = {k: v for k, v in tuning.items() if k in names}
+        held = {k: v for k, v in held.items() if k in names}
+    return tuning, held, prov
+
+
+def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
+    results = {}
+    for cname, case in case_set.items():
+        results[cname] = {}
+        for mname, factory in factories.items():
+            if mname == "random walker" and case[1].size > rw_max_voxels:
+                log(f"  ({cname}: random walker skipped, {case[1].size} voxels > "
+                    f"--rw-max-voxels {rw_max_voxels})")
+                continue
+            res = run_protocol(factory, case, rounds=rounds, noc_cap=noc_cap,
+                               extend=mname != "random walker")
+            results[cname][mname] = res
+            log(f"  {cname} / {mname}: " + " → ".join(f"{d:.3f}" for d in res["dice"])
+                + f"  first {res['first_cpu_s']} s, re-grow {res['regrow_cpu_s']} s CPU")
+    return results
+
+
+# ---------------------------------------------------------------------------------------------
+# tables
+
+
+def _fmt_noc(v):
+    return "—" if v is None else str(v)
+
+
+def _fmt_cpu(v):
+    return "—" if v is None else f"{v:.3f}"
+
+
+def print_table(title, results, rounds):
+    print(f"\n### {title}\n")
+    print("| case | method | Dice after rounds 0…" + str(rounds) + " | NoC 0.85 | NoC 0.90 | "
+          "seed changes | drops | first grow CPU s | re-grow CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for cname, by in results.items():
+        for mname, r in by.items():
+            d = " → ".join(f"{v:.3f}" for v in r["dice"][:rounds + 1])
+            print(f"| {cname} | {mname} | {d} | {_fmt_noc(r['noc'][0.85])} | "
+                  f"{_fmt_noc(r['noc'][0.9])} | {r['seed_changes']} | {r['drops']} | "
+                  f"{r['first_cpu_s']:.2f} | {_fmt_cpu(r['regrow_cpu_s'])} |")
+
+
+def print_summary(title, results, rounds, default):
+    """Per case: the default's Dice at 0 and R against the best peer's, and the margins."""
+    print(f"\n### {title}: {default} against the best peer\n")
+    print(f"| case | {default} 0 → {rounds} | best peer 0 | best peer {rounds} | margin 0 | "
+          f"margin {rounds} (target ≥ +0.03) | first grow CPU ÷ watershed | ÷ FastGrowCut |")
+    print("|---|---|---|---|---|---|---|---|")
+    for cname, by in results.items():
+        if default not in by:
+            continue
+        ours = by[default]["dice"]
+        peers = {m: r for m, r in by.items() if m in PEERS}
+        if not peers:
+            continue
+        b0 = max(peers, key=lambda m: peers[m]["dice"][0])
+        br = max(peers, key=lambda m: peers[m]["dice"][min(rounds, len(peers[m]["dice"]) - 1)])
+        p0 = peers[b0]["dice"][0]
+        pr = peers[br]["dice"][min(rounds, len(peers[br]["dice"]) - 1)]
+        o_r = ours[min(rounds, len(ours) - 1)]
+        cpu = by[default]["first_cpu_s"]
+        ws = peers.get("watershed", {}).get("first_cpu_s")
+        fg = peers.get("FastGrowCut", {}).get("first_cpu_s")
+        print(f"| {cname} | {ours[0]:.3f} → {o_r:.3f} | {p0:.3f} ({b0}) | {pr:.3f} ({br}) | "
+              f"{ours[0] - p0:+.3f} | {o_r - pr:+.3f} | "
+              f"{cpu / ws if ws else float('nan'):.2f} | {cpu / fg if fg else float('nan'):.2f} |")
+
+
+# ---------------------------------------------------------------------------------------------
+# timing at 256³
+
+
+def timing(n, factories):
+    """CPU s of the first grow and of a re-grow after one added stroke, per method, at n³."""
+    img, seeds = gc.timing_volume(n)
+    stroke = seeds.copy()
+    obj = seeds[(seeds > 0) & (seeds != BG)][0]
+    x, y, z = np.argwhere(seeds == obj)[0]
+    stroke[x, max(y - 4, 0):y - 1, z:z + 3] = obj
+    row = {}
+    for name, factory in factories.items():
+        if name == "random walker":
+            continue
+        c0 = time.process_time()
+        grow = factory(img, (1.0, 1.0, 1.0))
+        grow(seeds)
+        first = time.process_time() - c0
+        c0 = time.process_time()
+        grow(stroke)
+        row[name] = {"first_cpu_s": round(first, 2),
+                     "regrow_cpu_s": round(time.process_time() - c0, 3)}
+    return row
+
+
+def print_timing(n, row, default):
+    print(f"\n### First grow and re-grow at {n}³ (CPU s, same process)\n")
+    print("| method | first grow | re-grow after one stroke | re-grow ÷ first | "
+          "first ÷ watershed | first ÷ FastGrowCut |")
+    print("|---|---|---|---|---|---|")
+    ws = row.get("watershed", {}).get("first_cpu_s")
+    fg = row.get("FastGrowCut", {}).get("first_cpu_s")
+    for name, r in row.items():
+        f = r["first_cpu_s"]
+        print(f"| {name} | {f:.2f} | {r['regrow_cpu_s']:.3f} | "
+              f"{r['regrow_cpu_s'] / f if f else float('nan'):.3f} | "
+              f"{f / ws if ws else float('nan'):.2f} | {f / fg if fg else float('nan'):.2f} |")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="tiny synthetic cases, 2 rounds, "
+                    "32³ timing, no real scans")
+    ap.add_argument("--rounds", type=int, default=None, help="R (default 5; --quick 2)")
+    ap.add_argument("--noc-cap", type=int, default=NOC_CAP)
+    ap.add_argument("--cases", help="comma-separated case names (default all)")
+    ap.add_argument("--methods", help="comma-separated methods (default all)")
+    ap.add_argument("--rw-max-voxels", type=int, default=400_000)
+    ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "
+                    "--quick 32; 0 skips)")
+    ap.add_argument("--json", metavar="FILE")
+    args = ap.parse_args(argv)
+    rounds = args.rounds if args.rounds is not None else (2 if args.quick else 5)
+    noc_cap = min(args.noc_cap, 3) if args.quick else args.noc_cap
+    edge = args.timing if args.timing is not None else (32 if args.quick else 256)
+    factories = method_factories(args.methods.split(",") if args.methods else None)
+    names = [c.strip() for c in args.cases.split(",")] if args.cases else None
+    tuning, held, prov = cases(args.quick, names)
+    print("Cases and provenance:")
+    for k, v in prov.items():
+        if k in tuning or k in held:
+            print(f"- {k} ({'tuning' if k in tuning else 'held out'}): {v}")
+    print("\nRuns (mean Dice after each round):")
+    res_t = run_all(tuning, factories, rounds=rounds, noc_cap=noc_cap,
+                    rw_max_voxels=args.rw_max_voxels)
+    res_h = run_all(held, factories, rounds=rounds, noc_cap=noc_cap,
+                    rw_max_voxels=args.rw_max_voxels)
+    default = GROW_DEFAULT_METHOD if GROW_DEFAULT_METHOD in factories else next(iter(factories))
+    print_table("Tuning subset", res_t, rounds)
+    print_table("Held-out cases", res_h, rounds)
+    print_summary("Tuning subset", res_t, rounds, default)
+    print_summary("Held-out cases", res_h, rounds, default)
+    row = timing(edge, factories) if edge else {}
+    if row:
+        print_timing(edge, row, default)
+    if args.json:
+        Path(args.json).write_text(json.dumps(
+            {"rounds": rounds, "tuning": res_t, "held_out": res_h, "timing": row,
+             "provenance": prov}, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

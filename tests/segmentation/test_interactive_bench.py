@@ -1,0 +1,81 @@
+"""The correction benchmark's protocol (benchmarks/interactive_bench.py) and the real-scan
+loaders' label-preserving downsampling, on small arrays; the script itself on --quick."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+from benchmarks import interactive_bench as ib  # noqa: E402
+from benchmarks import real_scans  # noqa: E402
+
+
+def test_corrective_disc_sits_at_the_deepest_point_of_the_largest_error_in_its_widest_slice():
+    truth = np.zeros((30, 30, 6), np.int32)
+    truth[5:25, 5:25, :] = 1
+    pred = truth.copy()
+    pred[10:20, 8:18, 2:5] = 0          # a big false-negative block, widest in slices 2–4
+    pred[2, 2, 0] = 1                   # a one-voxel false positive: not the largest
+    (x, y, z), seed_value, truth_value = ib.corrective_disc(pred, truth, 1, (1.0, 1.0, 1.0))
+    assert 2 <= z <= 4 and (x, y) in {(14, 12), (15, 12), (14, 13), (15, 13)}
+    assert seed_value == 1 and truth_value == 1
+    seeds, added = ib.add_corrections(np.zeros_like(truth), pred, truth, [1], (1.0, 1.0, 1.0),
+                                      ib._disc_offsets((1.0, 1.0, 1.0)))
+    assert added == 1 and np.count_nonzero(seeds) == 29  # a 3 mm disc at 1 mm voxels
+    assert np.all(truth[seeds > 0] == 1)
+
+
+def test_false_positive_in_background_gets_a_background_disc():
+    truth = np.zeros((20, 20, 4), np.int32)
+    truth[2:8, 2:8, :] = 1
+    pred = truth.copy()
+    pred[10:18, 10:18, 1] = 1
+    (x, y, z), seed_value, truth_value = ib.corrective_disc(pred, truth, 1, (3.0, 3.0, 3.0))
+    assert z == 1 and seed_value == ib.BG and truth_value == 0
+
+
+def test_protocol_counts_rounds_noc_and_never_changed_seeds():
+    img, truth, spacing, occupied = ib.gc.touching_case(n=20)
+    res = ib.run_protocol(ib.method_factories(["watershed"])["watershed"],
+                          (img, truth, spacing, occupied), rounds=2, noc_cap=3)
+    assert len(res["dice"]) >= 3 and res["seed_changes"] == 0
+    assert res["noc"][0.9] is not None and res["noc"][0.9] <= 3
+
+
+def test_downsample_keeps_labels_by_majority():
+    img = np.arange(4 * 4 * 2, dtype=np.float32).reshape(4, 4, 2)
+    lab = np.zeros((4, 4, 2), np.int32)
+    lab[:2, :2, :] = 7
+    lab[0, 0, 0] = 3                   # outvoted in its block
+    out_img, out_lab = real_scans.downsample(img, lab, (2, 2, 2))
+    assert out_lab.shape == (2, 2, 1) and out_lab[0, 0, 0] == 7 and set(np.unique(out_lab)) == {0, 7}
+    assert out_img[0, 0, 0] == pytest.approx(img[:2, :2, :].mean())
+
+
+def test_unavailable_package_is_a_clear_skip(tmp_path, monkeypatch):
+    monkeypatch.setattr(real_scans, "CACHE", tmp_path)
+    monkeypatch.setattr(real_scans, "PYRADIOMICS", "no-such-package-tagcast==0.0.1")
+    messages = []
+    assert real_scans.load(["lung CT lesion"], report=messages.append) == {}
+    assert messages and messages[0].startswith("(skipped lung CT lesion: pip download")
+
+
+@pytest.mark.slow  # a benchmark script: CI's lower-bound step runs the fast tests only
+def test_interactive_bench_quick_prints_both_tables(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "benchmarks.interactive_bench", "--quick",
+                          "--json", str(tmp_path / "i.json")], capture_output=True, text=True,
+                         timeout=600, cwd=REPO, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "### Tuning subset" in out.stdout and "### Held-out cases" in out.stdout
+    figures = json.loads((tmp_path / "i.json").read_text())
+    assert "synthetic: voronoi cells A" in figures["held_out"]
+    row = figures["tuning"]["synthetic: lesion in organ"]
+    assert {"watershed", "FastGrowCut", "random walker"} <= set(row)
+    assert all(len(r["dice"]) >= 3 for r in row.values())
+    assert set(figures["timing"]) >= {"watershed", "FastGrowCut"}
