@@ -85,6 +85,8 @@ class LookupTable:
     entries: dict[int, LutEntry] = field(default_factory=dict)
     name: str = ""
     revision: int = 0
+    #: what the table's maker noticed (a preset whose names do not fit the labels); not saved
+    warnings: list[str] = field(default_factory=list)
 
     # ---- construction -------------------------------------------------------------------
     @classmethod

@@ -380,7 +380,11 @@ LUT_PRESETS = ("demo", "figure17", "totalseg")
 
 def preset_lut(name: str, values=None) -> LookupTable:
     """A built-in LUT: ``demo`` (the phantom's organs), ``figure17`` (the paper's Fig. 17 table),
-    ``totalseg`` (TotalSegmentator "total" class names and anatomical colours)."""
+    ``totalseg`` (TotalSegmentator class names and anatomical colours).
+
+    ``values``: label values to limit the preset to, or the LabelVolume itself: then ``totalseg``
+    picks TotalSegmentator's CT or MR name table by what fits the labels, and ``lut.warnings``
+    says when neither does."""
     from tagcast.model import lut_presets
 
     if name == "demo":
@@ -388,12 +392,15 @@ def preset_lut(name: str, values=None) -> LookupTable:
     if name == "figure17":
         return lut_presets.figure17_lut()
     if name == "totalseg":
+        if hasattr(values, "ids"):
+            return lut_presets.totalseg_lut_for(values)
         return lut_presets.totalseg_lut(values)
     raise TagcastError(f"unknown LUT preset {name!r}; use one of {', '.join(LUT_PRESETS)} or a LUT file")
 
 
 def load_lut_arg(arg: str, values=None) -> LookupTable:
-    """``--lut`` on the command line: a preset name (demo, figure17, totalseg) or a LUT file."""
+    """``--lut`` on the command line: a preset name (demo, figure17, totalseg) or a LUT file;
+    ``values`` as for :func:`preset_lut` (pass the LabelVolume so ``totalseg`` fits it)."""
     if arg in LUT_PRESETS and not os.path.exists(arg):
         return preset_lut(arg, values)
     return load_lut(arg)

@@ -1,8 +1,10 @@
 """The built-in LUT presets (``--lut demo|figure17|totalseg`` and the panel's preset buttons).
 
 ``demo`` names the embedded phantom's organs, ``figure17`` is the paper's Figure 17 table, and
-``totalseg`` gives TotalSegmentator "total" class names (from ``tagcast/assets/
-totalseg_names.json``) anatomical colours by rule.  The JSON tables are package data in
+``totalseg`` gives TotalSegmentator class names anatomical colours by rule: the CT task
+"total" (``tagcast/assets/totalseg_names.json``) or the MR task "total_mr"
+(``totalseg_mr_names.json``; its numbering differs), chosen per label volume by
+:func:`tagcast.model.totalseg_fit.choose_task`.  The JSON tables are package data in
 :mod:`tagcast.assets`; this module only reads them, so the model never imports the demo code.
 """
 
@@ -13,6 +15,7 @@ from importlib import resources
 
 import numpy as np
 
+from tagcast.errors import TagcastError
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
 
 
@@ -35,9 +38,30 @@ def figure17_lut() -> LookupTable:
     return _preset("figure17_lut.json")
 
 
-def totalseg_names() -> dict[int, str]:
-    """TotalSegmentator v2 "total" task class names, label value → name (1..117)."""
-    return {int(k): str(v) for k, v in _asset_json("totalseg_names.json")["names"].items()}
+#: TotalSegmentator task → its class-name table (package data), CT task first
+TOTALSEG_TASKS = {"total": "totalseg_names.json", "total_mr": "totalseg_mr_names.json"}
+_TASK_TITLES = {"total": "TotalSegmentator total", "total_mr": "TotalSegmentator total_mr (MR)"}
+
+
+def totalseg_names(task: str = "total") -> dict[int, str]:
+    """TotalSegmentator v2 class names, label value → name: the CT task ``"total"`` (1..117) or
+    the MR task ``"total_mr"`` (1..50)."""
+    if task not in TOTALSEG_TASKS:
+        raise TagcastError(f"unknown TotalSegmentator task {task!r}; use one of "
+                           f"{', '.join(TOTALSEG_TASKS)}")
+    return {int(k): str(v) for k, v in _asset_json(TOTALSEG_TASKS[task])["names"].items()}
+
+
+def totalseg_lut_for(labels) -> LookupTable:
+    """The ``totalseg`` preset for a LabelVolume: the CT or MR name table, whichever fits its
+    values (see :func:`tagcast.model.totalseg_fit.choose_task`); ``lut.warnings`` says when
+    neither fits."""
+    from tagcast.model.totalseg_fit import choose_task
+
+    task, warnings = choose_task(labels, {t: totalseg_names(t) for t in TOTALSEG_TASKS})
+    lut = totalseg_lut(labels.values, task=task)
+    lut.warnings = warnings
+    return lut
 
 
 # (name prefix or substring, RGBA): the first rule whose pattern occurs in the class name wins.
@@ -129,20 +153,20 @@ def _side_colour(rgb, side: str) -> tuple[float, float, float]:
     return colorsys.hls_to_rgb(h, light, sat)
 
 
-def totalseg_lut(values=None) -> LookupTable:
-    """A LUT for TotalSegmentator "total" labels with their names and anatomical colours.
+def totalseg_lut(values=None, *, task: str = "total") -> LookupTable:
+    """A LUT for TotalSegmentator labels with their names and anatomical colours.
 
     ``values``: the label values to include (e.g. ``LabelVolume.values``; 0 is skipped);
-    ``None`` gives all 117 classes.  Values outside the class map get "label N" and a default colour.
+    ``None`` gives all classes of ``task`` ("total": 117 CT classes, "total_mr": 50 MR ones).  Values outside the class map get "label N" and a default colour.
 
     >>> lut = totalseg_lut([0, 1, 5])
     >>> sorted(lut.entries), lut.entry(5).name
     ([1, 5], 'liver')
     """
-    names = totalseg_names()
+    names = totalseg_names(task)
     if values is None:
         values = sorted(names)
-    lut = LookupTable(name="TotalSegmentator total")
+    lut = LookupTable(name=_TASK_TITLES[task])
     for v in np.asarray(values).ravel().tolist():
         v = int(v)
         if v == 0:

@@ -76,7 +76,9 @@ def run(args) -> int:
         if args.lut:
             from tagcast.model.lut_files import load_lut_arg
 
-            lut = load_lut_arg(args.lut, labels.values)
+            lut = load_lut_arg(args.lut, labels)
+            for warning in lut.warnings:
+                sys.stderr.write(f"tagcast: warning: {warning}\n")
         else:
             lut = LookupTable.for_labels(labels)
     for obj in (vol, labels):

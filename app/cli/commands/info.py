@@ -90,7 +90,8 @@ def run(args) -> int:
                               names=_file_names(volume.metadata) if as_labels else None,
                               exact=args.exact)
     if args.lut:
-        _name_from_lut(report, args.lut)
+        named = labels if args.like else None if args.demo else _as_labels(volume, report)
+        _name_from_lut(report, args.lut, named)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:
@@ -100,15 +101,28 @@ def run(args) -> int:
     return 0
 
 
-def _name_from_lut(report: dict, lut_arg: str) -> None:
-    """Put the names of ``--lut`` into the report's ``label_names`` (they win over the file's)."""
+def _as_labels(volume, report: dict):
+    """The volume as a LabelVolume when the report reads it as 3D labels (so ``--lut totalseg``
+    can tell TotalSegmentator's CT numbering from its MR one), else None."""
+    if "labels" not in report or volume.data.ndim != 3:
+        return None
+    from tagcast.model.labels import labels_from_array
+
+    return labels_from_array(volume.data, affine=volume.affine, spacing=volume.spacing,
+                             path=volume.path, metadata=dict(volume.metadata))
+
+
+def _name_from_lut(report: dict, lut_arg: str, labels=None) -> None:
+    """Put the names of ``--lut`` into the report's ``label_names`` (they win over the file's);
+    ``labels`` (a LabelVolume) lets the ``totalseg`` preset pick the name table that fits."""
     if "labels" not in report:
         raise TagcastError(f"--lut {lut_arg}: {report['path'] or 'the input'} is not read as labels; "
                            "add --labels to name its values")
     from tagcast.model.lut_files import load_lut_arg
 
     values = [int(v) for v in report["labels"]]
-    lut = load_lut_arg(lut_arg, values)
+    lut = load_lut_arg(lut_arg, labels if labels is not None else values)
+    report["warnings"].extend(lut.warnings)
     names = dict(report.get("label_names", {}))
     for v in values:
         entry = lut.entries.get(v)

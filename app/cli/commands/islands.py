@@ -74,7 +74,9 @@ def names_table(args, labels):
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
 
-        lut = load_lut_arg(args.lut, values)
+        lut = load_lut_arg(args.lut, labels)
+        for warning in lut.warnings:
+            sys.stderr.write(f"tagcast: warning: {warning}\n")
     else:
         lut = labels.metadata.get("lut") or LookupTable()
         lut = lut.copy()

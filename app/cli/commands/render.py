@@ -192,6 +192,8 @@ def _load(args, budget: int | None = None):
     from tagcast.model.scene import scene_lut
 
     lut = scene_lut(labels, args.lut if args.lut else lut)
+    for warning in lut.warnings:
+        sys.stderr.write(f"tagcast: warning: {warning}\n")
     return vol, labels, lut
 
 

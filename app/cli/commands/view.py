@@ -99,18 +99,18 @@ def run(args) -> int:
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
         vol, labels, refinement = opened.volume, opened.labels, opened.refinement
         indicator = opened.indicator
-        lut = actions.load_lut_arg(args.lut, labels.values if labels is not None else None) \
-            if args.lut else None
+        lut = actions.load_lut_arg(args.lut, labels) if args.lut else None
         actions.load_scene(state, vol, labels, lut)
-        state.status = opened.note
+        state.status = _lut_warning(lut) or opened.note
         state.recent = RecentFiles().add(args.file)
     else:
         from tagcast.assets.demo import load_demo
 
         vol, labels, lut = load_demo(args.demo_size) if args.demo_size else load_demo()
         if args.lut:
-            lut = actions.load_lut_arg(args.lut, labels.values)
+            lut = actions.load_lut_arg(args.lut, labels)
         actions.load_scene(state, vol, labels, lut)
+        state.status = _lut_warning(lut) or state.status
     _focus(args, state)
     if args.tf:
         from tagcast.model.transfer_functions import tf_arg
@@ -123,6 +123,17 @@ def run(args) -> int:
     host.frame_ui.level_indicator = (state.volume, indicator) if indicator else None
     host.simulate_drag = args.simulate_drag
     return host.run(args.frames, args.screenshot, args.stats)
+
+
+def _lut_warning(lut) -> str:
+    """What the LUT preset noticed (names that do not fit the labels): written to stderr and
+    returned for the status line ('' when nothing)."""
+    import sys
+
+    warnings = list(getattr(lut, "warnings", None) or [])
+    for warning in warnings:
+        sys.stderr.write(f"tagcast: warning: {warning}\n")
+    return "; ".join(warnings)
 
 
 def _focus(args, state) -> None:
