@@ -1,0 +1,158 @@
+"""The chunk grid, the scratch stores between phases, and running block tasks with progress.
+
+Every phase of the chunked engine is a set of tasks, one per block of the chunk grid, that read
+their block (with a halo where the phase needs one) from a scratch zarr store, run the
+in-memory phase's kernel on it and write their block to the next store or return small
+statistics that the client reduces in block order (so sums do not depend on which worker
+finished first: the result is deterministic for a given seed).  Stores are uncompressed: they
+live only for one run, and decompression would cost more CPU than the disk reads.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import Cancelled
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A 3D array's chunk grid: ``shape`` and ``chunks`` (one chunk edge per axis)."""
+
+    shape: tuple
+    chunks: tuple
+
+    @property
+    def counts(self) -> tuple:
+        """Blocks per axis."""
+        return tuple(math.ceil(s / c) for s, c in zip(self.shape, self.chunks))
+
+    @property
+    def n_blocks(self) -> int:
+        return int(np.prod(self.counts))
+
+    def index(self, ijk) -> int:
+        """Linear (C-order) number of block ``ijk``."""
+        return int(np.ravel_multi_index(ijk, self.counts))
+
+    def blocks(self):
+        """``(ijk, region)`` of every block in C order; ``region`` is a tuple of slices."""
+        for ijk in itertools.product(*(range(n) for n in self.counts)):
+            yield ijk, self.region(ijk)
+
+    def region(self, ijk) -> tuple:
+        return tuple(slice(i * c, min((i + 1) * c, s))
+                     for i, c, s in zip(ijk, self.chunks, self.shape))
+
+
+class Store:
+    """A scratch zarr array on a path every worker can open (picklable: it holds the path)."""
+
+    def __init__(self, path, grid: Grid, dtype, *, create: bool = True):
+        self.path, self.grid, self.dtype = str(path), grid, np.dtype(dtype)
+        self._arr = None
+        if create:
+            import zarr
+
+            zarr.create_array(store=self.path, shape=grid.shape, chunks=grid.chunks,
+                              dtype=self.dtype, fill_value=0, compressors=None, overwrite=True)
+
+    def __getstate__(self):
+        return {"path": self.path, "grid": self.grid, "dtype": self.dtype}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state, _arr=None)
+
+    @property
+    def array(self):
+        if self._arr is None:
+            import zarr
+
+            self._arr = zarr.open_array(store=self.path, mode="r+")
+        return self._arr
+
+    def read(self, region) -> np.ndarray:
+        return np.asarray(self.array[tuple(region)])
+
+    def write(self, region, data) -> None:
+        self.array[tuple(region)] = data
+
+    def read_padded(self, region, depth: int, *, edge: bool = False):
+        """The block ``region`` grown by ``depth`` voxels per side, clipped to the array;
+        ``edge=True`` pads the clipped sides by repeating the border (a filter's "nearest"
+        mode).  Returns ``(block, inner)``: ``block[inner]`` is ``region``."""
+        lo = [max(s.start - depth, 0) for s in region]
+        hi = [min(s.stop + depth, n) for s, n in zip(region, self.grid.shape)]
+        block = self.read(tuple(slice(a, b) for a, b in zip(lo, hi)))
+        inner = tuple(slice(s.start - a, s.stop - a) for s, a in zip(region, lo))
+        if edge:
+            pad = [(depth - (s.start - a), depth - (b - s.stop)) for s, a, b in zip(region, lo, hi)]
+            block = np.pad(block, pad, mode="edge")
+            inner = tuple(slice(depth, depth + s.stop - s.start) for s in region)
+        return block, inner
+
+
+def _client():
+    """The dask.distributed client of this run, or None (then tasks run in this process)."""
+    try:
+        from distributed import get_client
+    except ImportError:
+        return None
+    try:
+        return get_client()
+    except ValueError:
+        return None
+
+
+def run_tasks(tasks, tick=None, cancel=None):
+    """Compute ``dask.delayed`` tasks (on the cluster when a client is active); returns their
+    results in the order given.  ``tick(fraction)`` after each finished task; ``cancel()`` is
+    polled between them (True cancels the rest and raises :class:`Cancelled`)."""
+    import dask
+
+    tasks = list(tasks)
+    if not tasks:
+        return []
+    client = _client()
+    if client is None:
+        out = []
+        for i, t in enumerate(tasks):
+            out.append(dask.compute(t, scheduler="sync")[0])
+            if tick is not None:
+                tick((i + 1) / len(tasks))
+            if cancel is not None and cancel():
+                raise Cancelled("segmentation cancelled")
+        return out
+    from distributed import as_completed
+
+    futures = client.compute(tasks)
+    where = {f.key: i for i, f in enumerate(futures)}
+    results = [None] * len(tasks)
+    done = 0
+    try:
+        for fut in as_completed(futures):
+            results[where[fut.key]] = fut.result()
+            done += 1
+            if tick is not None:
+                tick(done / len(tasks))
+            if cancel is not None and cancel():
+                raise Cancelled("segmentation cancelled")
+    except BaseException:
+        client.cancel(futures)
+        raise
+    return results
+
+
+def ordered_sum(parts):
+    """Sum a list of equally shaped arrays (or tuples of them) in list order."""
+    first = parts[0]
+    if isinstance(first, tuple):
+        return tuple(ordered_sum([p[i] for p in parts]) for i in range(len(first)))
+    total = np.array(first, copy=True)
+    for p in parts[1:]:
+        total = total + p
+    return total

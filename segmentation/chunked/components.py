@@ -1,0 +1,255 @@
+"""The epsilon split (1.6) and the object table (2.1), chunked.
+
+The split needs each ID's connected components over the whole volume (26-connectivity), their
+sizes and bounding boxes.  Each block labels its own components (``scipy.ndimage.label`` per ID,
+as ``split.epsilon_split`` does) into a scratch store of local numbers; a component's global
+number is ``block number × stride + local number``.  Components that meet across a block face
+are joined by comparing the two voxel planes on either side of every block boundary, over the
+whole cross-section, at the 9 offsets 26-connectivity allows (so blocks that touch only along
+an edge or at a corner are joined too).  The client merges those equivalences (a sparse
+graph's connected components), sums sizes and joins bounding boxes, and then groups the dense
+components exactly as ``epsilon_split`` does — the same rule, order and new IDs.  Components
+inside one block that are smaller than ``split_min_voxels`` can neither be dense nor meet
+another block, so only their count is kept: the table stays small.  This is our own merge of
+face equivalences rather than dask-image's ``ndmeasure.label``, whose global equivalence graph
+runs out of memory near 2500³ (dask-image#391) and which knows nothing of the split's rule.
+
+The final pass writes the object IDs and measures them per block
+(``_kernels.object_stats``); the client adds the blocks' counts and sums.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from .. import _kernels
+from ..errors import SegmentationError
+from ..objects import ObjectInfo
+from ..split import _box_gap_mm
+from ._blocks import Store, ordered_sum, run_tasks
+
+_STRUCTURE = ndi.generate_binary_structure(3, 3)
+
+
+def _stride(grid) -> int:
+    return int(np.prod(grid.chunks)) + 1
+
+
+def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interior_faces):
+    """Label the block's components per ID; store the local numbers; return the table rows
+    of the components worth keeping: (local, id, size, lo(3), hi(3), first flat index)."""
+    ids = id_of[voted.read(region)]
+    local = np.zeros(ids.shape, np.int32)
+    offset = np.array([s.start for s in region])
+    shape = np.array(local.shape)
+    full = voted.grid.shape
+    rows = []
+    nxt = 0
+    for c in np.unique(ids):
+        if c == 0:
+            continue
+        comp, n = ndi.label(ids == c, _STRUCTURE)
+        sel = comp > 0
+        local[sel] = comp[sel] + nxt
+        sizes = np.bincount(comp.ravel(), minlength=n + 1)[1:]
+        boxes = ndi.find_objects(comp)
+        flat = np.flatnonzero(comp)
+        _, first_pos = np.unique(comp.ravel()[flat], return_index=True)
+        first_xyz = np.stack(np.unravel_index(flat[first_pos], comp.shape), 1) + offset
+        first = np.ravel_multi_index(first_xyz.T, full)
+        for i in range(n):
+            lo = np.array([s.start for s in boxes[i]])
+            hi = np.array([s.stop for s in boxes[i]])
+            touches = any((lo[a] == 0 and interior_faces[a][0])
+                          or (hi[a] == shape[a] and interior_faces[a][1]) for a in range(3))
+            if sizes[i] < min_voxels and not touches:
+                continue
+            rows.append((nxt + i + 1, int(c), int(sizes[i]), *(lo + offset), *(hi + offset),
+                         int(first[i])))
+        nxt += n
+    local_store.write(region, local)
+    return np.array(rows, np.int64).reshape(-1, 10)
+
+
+def _global(local, start, axis, grid):
+    """Global component numbers of a slab of local numbers that starts at ``start``."""
+    idx = np.indices(local.shape)
+    for a in range(3):
+        idx[a] += start[a]
+        idx[a] //= grid.chunks[a]
+    block = np.ravel_multi_index(tuple(idx), grid.counts)
+    return np.where(local > 0, block.astype(np.int64) * _stride(grid) + local, 0)
+
+
+def _face_pairs(local_store: Store, axis, p):
+    """Pairs of global component numbers 26-adjacent across the plane between ``p-1`` and
+    ``p`` along ``axis``."""
+    grid = local_store.grid
+    region = [slice(0, n) for n in grid.shape]
+    region[axis] = slice(p - 1, p + 1)
+    slab = local_store.read(tuple(region))
+    start = [0, 0, 0]
+    start[axis] = p - 1
+    g = np.moveaxis(_global(slab, start, axis, grid), axis, 0)
+    u_all, v_all = g[0], g[1]
+    out = []
+    n1, n2 = u_all.shape
+    for d1 in (-1, 0, 1):
+        for d2 in (-1, 0, 1):
+            u = u_all[max(0, -d1):n1 - max(0, d1), max(0, -d2):n2 - max(0, d2)]
+            v = v_all[max(0, d1):n1 - max(0, -d1), max(0, d2):n2 - max(0, -d2)]
+            m = (u > 0) & (v > 0)
+            if m.any():
+                out.append(np.unique(np.stack([u[m], v[m]], 1), axis=0))
+    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+
+
+def _groups(dense, boxes, sizes, spacing, epsilon_mm):
+    """``epsilon_split``'s grouping of one cluster's dense components (given in label order):
+    union when the bounding-box gap is within epsilon; groups largest first."""
+    root = {i: i for i in dense}
+
+    def find(i):
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for ia, a in enumerate(dense):
+        for b in dense[ia + 1:]:
+            if _box_gap_mm(boxes[a], boxes[b], spacing) <= epsilon_mm:
+                root[find(a)] = find(b)
+    groups = {}
+    for i in dense:
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values(), key=lambda g: -sum(sizes[i] for i in g))
+
+
+def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
+    """The epsilon split over the blocks.  Returns ``(moves, parent, n_ids)``: ``moves[block]``
+    = (local numbers, new IDs) of the components that become new objects, ``parent[id]`` the
+    ID each object came from, ``n_ids`` the number of IDs (0 included)."""
+    import dask
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    grid = voted.grid
+    n_clusters = int(np.flatnonzero(id_counts)[-1]) + 1 if id_counts.any() else 1
+    parent = list(range(n_clusters))
+    tasks = []
+    for ijk, region in grid.blocks():
+        interior = [(ijk[a] > 0, ijk[a] < grid.counts[a] - 1) for a in range(3)]
+        tasks.append(dask.delayed(_components_block, pure=False)(
+            voted, local_store, ijk, region, id_of, params.split_min_voxels, interior))
+    rows_per_block = run_tasks(tasks, lambda f: ph.tick(0.6 * f), ph.cancel)
+    stride = _stride(grid)
+    table = np.concatenate([np.column_stack([np.full(len(r), grid.index(ijk), np.int64) * stride
+                                             + r[:, 0], r[:, 1:]])
+                            for (ijk, _), r in zip(grid.blocks(), rows_per_block)])
+    pair_tasks = [dask.delayed(_face_pairs, pure=False)(local_store, a, i * grid.chunks[a])
+                  for a in range(3) for i in range(1, grid.counts[a])]
+    pairs = run_tasks(pair_tasks, lambda f: ph.tick(0.6 + 0.3 * f), ph.cancel)
+    pairs = np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
+    order = np.argsort(table[:, 0])
+    table = table[order]
+    n = len(table)
+    if len(pairs):
+        a = np.searchsorted(table[:, 0], pairs[:, 0])
+        b = np.searchsorted(table[:, 0], pairs[:, 1])
+        same = table[a, 1] == table[b, 1]
+        a, b = a[same], b[same]
+    else:
+        a = b = np.zeros(0, np.int64)
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n))
+    n_roots, root = connected_components(graph, directed=False)
+    size = np.bincount(root, weights=table[:, 2], minlength=n_roots).astype(np.int64)
+    lo = np.full((n_roots, 3), np.iinfo(np.int64).max, np.int64)
+    hi = np.zeros((n_roots, 3), np.int64)
+    first = np.full(n_roots, np.iinfo(np.int64).max, np.int64)
+    np.minimum.at(lo, root, table[:, 3:6])
+    np.maximum.at(hi, root, table[:, 6:9])
+    np.minimum.at(first, root, table[:, 9])
+    cluster = np.zeros(n_roots, np.int64)
+    cluster[root] = table[:, 1]
+    new_id = np.zeros(n_roots, np.int64)
+    created = 0
+    for c in range(1, n_clusters):
+        mine = np.flatnonzero(cluster == c)
+        if len(mine) < 2 or id_counts[c] == 0:
+            continue
+        total = int(id_counts[c])
+        dense = mine[(size[mine] >= params.split_min_voxels)
+                     & (size[mine] >= params.split_min_fraction * total)]
+        if len(dense) < 2:
+            continue
+        dense = [int(i) for i in dense[np.argsort(first[dense], kind="stable")]]
+        boxes = {i: tuple(slice(int(x), int(y)) for x, y in zip(lo[i], hi[i])) for i in dense}
+        ordered = _groups(dense, boxes, size, spacing, params.epsilon_mm)
+        if len(ordered) < 2:
+            continue
+        for g in ordered[1:]:
+            if n_clusters + created > 65535:
+                raise SegmentationError("epsilon_split: more than 65535 objects; raise "
+                                        "epsilon_mm or split_min_voxels")
+            new_id[g] = n_clusters + created
+            parent.append(c)
+            created += 1
+    report.split_created = created
+    row_new = new_id[root]
+    moved = row_new > 0
+    blocks_of = table[moved, 0] // stride
+    moves = {}
+    for blk in np.unique(blocks_of):
+        sel = blocks_of == blk
+        moves[int(blk)] = (table[moved, 0][sel] % stride, row_new[moved][sel])
+    return moves, parent, n_clusters + created
+
+
+def _final_block(voted, local_store, out, ijk, region, id_of, move, raw, n_ids):
+    ids = id_of[voted.read(region)]
+    lab = ids.astype(out.dtype)
+    if move is not None:
+        local = local_store.read(region)
+        lut = np.zeros(int(local.max()) + 1, out.dtype)
+        lut[move[0]] = move[1]
+        moved = lut[local]
+        lab = np.where(moved > 0, moved, lab)
+    out.write(region, lab)
+    cnt, csum, isum, lo, hi = _kernels.object_stats(
+        np.ascontiguousarray(lab), np.ascontiguousarray(np.asarray(raw), np.float32), n_ids)
+    offset = np.array([s.start for s in region], np.int64)
+    csum = csum + cnt[:, None] * offset
+    present = cnt > 0
+    lo = np.where(present[:, None], lo + offset, np.iinfo(np.int64).max)
+    hi = np.where(present[:, None], hi + offset, -1)
+    return cnt, csum, isum, lo, hi
+
+
+def final_labels(voted, local_store, out: Store, image, id_of, moves, n_ids, cluster_of,
+                 spacing, ph):
+    """Write the object IDs into ``out`` and return the object table (``object_table``'s rows)."""
+    import dask
+
+    raw_blocks = image.to_delayed()
+    grid = voted.grid
+    parts = run_tasks([dask.delayed(_final_block, pure=False)(
+        voted, local_store, out, ijk, region, id_of, moves.get(grid.index(ijk)),
+        raw_blocks[ijk], n_ids) for ijk, region in grid.blocks()], ph.tick, ph.cancel)
+    cnt = ordered_sum([p[0] for p in parts])
+    csum = ordered_sum([p[1] for p in parts])
+    isum = ordered_sum([p[2] for p in parts])
+    lo = np.min(np.stack([p[3] for p in parts]), axis=0)
+    hi = np.max(np.stack([p[4] for p in parts]), axis=0)
+    voxel_ml = float(np.prod(spacing)) / 1000.0
+    objects = []
+    for i in range(1, n_ids):
+        n = int(cnt[i])
+        if n == 0:
+            continue
+        objects.append(ObjectInfo(
+            id=i, voxel_count=n, volume_ml=n * voxel_ml,
+            bbox=(tuple(int(v) for v in lo[i]), tuple(int(v) + 1 for v in hi[i])),
+            centroid=tuple(float(v) / n for v in csum[i]), mean_intensity=float(isum[i]) / n,
+            cluster=int(cluster_of[i])))
+    return objects

@@ -1,0 +1,284 @@
+"""``segment_chunked``: the pipeline of :func:`segmentation.segment` on a chunked (dask) volume.
+
+The phases and the report are the in-memory ones (``pipeline.PHASES``); each phase is a pass of
+block tasks over scratch zarr stores in ``scratch`` (a folder every worker can reach), and the
+client keeps only small things: the samples (260 000 voxels), the centres, per-block sums and the
+component table.  See the modules of this package for how each phase is chunked and where it
+can differ from memory (k-means float sums; Fisher's visiting order).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from .. import phases_features as pf
+from ..errors import SegmentationError
+from ..params import SegmentParams
+from ..pipeline import SegmentReport, _Phases
+from . import components, labels as lab
+from .centres import som_centres
+from .features import PERCENTILE_SAMPLE, FeatureMap, field_range, filtered, gather, stage
+from ._blocks import Grid, Store, run_tasks
+
+#: What the chunked engine does differently from memory, for the report.
+DIFFERENCES = ("k-means: per-block float sums added in block order (last bits of the centres); "
+               "Fisher: each sweep visits the voxels block by block (memory: raster order; the "
+               "same when the chunks span axes 1 and 2 whole); every other phase is exact")
+
+# Fields the chunked engine supports only at these values (why in the error).
+_ONLY = {
+    "equalize": (("none",), "histogram equalisation needs the whole volume's histogram"),
+    "edges": ((False,), "the edge phase follows edges across the whole volume"),
+    "busyness_weight": ((0, 0.0), "the busyness feature is not chunked yet"),
+    "vote_gate": ((0, 0.0), "the gated vote is not chunked yet"),
+    "spatial_prior": (("vote",), "the Potts field (mrf) is not chunked yet"),
+    "inner_background": ((False,), "the inner background is not chunked yet"),
+    "necks": ((False,), "the neck split (a watershed of the distance map) is not chunked"),
+}
+#: Every SegmentParams field this engine knows; a newer field must be off (or absent).
+KNOWN = {"seed", "clip_percentiles", "equalize", "clahe_clip", "lowpass", "lowpass_sigma",
+         "median_size", "highpass_amount", "highpass_sigma", "som_rows", "som_cols",
+         "som_steps", "som_refine_steps", "centres", "hit_power", "bias_degree", "bias_method",
+         "bias_iterations", "background_first", "bright_tail", "tail_protect", "tail_swap",
+         "kmeans_rounds", "busyness_weight", "fisher", "fisher_sweeps", "fisher_tol",
+         "fisher_min_fraction", "fisher_scope", "fisher_targets", "fisher_ambiguity", "edges",
+         "edge_threshold", "edge_gap", "edge_min_length", "vote_iterations", "vote_min",
+         "vote_gate", "epsilon_mm", "split_min_fraction", "split_min_voxels", "background",
+         "auto_k_max", "modality", "spatial_prior", "mrf_beta", "mrf_iterations",
+         "centre_init", "inner_background", "necks", "neck_depth_mm"}
+
+
+@dataclass
+class ChunkedResult:
+    """Output of :func:`segment_chunked`: like ``SegmentResult``, but the labels stay in a
+    store (``labels.read(...)``, or ``labels_array()`` for a dask array of them)."""
+
+    labels: Store
+    objects: list
+    report: SegmentReport
+    som_codebook: np.ndarray
+    som_hits: np.ndarray
+    centres: np.ndarray
+    params: SegmentParams
+    engine: dict
+
+    def labels_array(self):
+        """The labels as a dask array (read from the store)."""
+        import dask.array as da
+
+        return da.from_zarr(self.labels.path)
+
+    def to_dict(self) -> dict:
+        return {"report": self.report.to_dict(), "params": self.params.to_dict(),
+                "objects": [o.to_dict() for o in self.objects], "engine": dict(self.engine)}
+
+
+def check_params(params: SegmentParams) -> None:
+    """Raise SegmentationError naming the first field the chunked engine cannot run."""
+    for f in fields(params):
+        v = getattr(params, f.name)
+        if f.name in _ONLY:
+            allowed, why = _ONLY[f.name]
+            if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
+                raise SegmentationError(
+                    f"the dask engine runs SegmentParams.{f.name} = {allowed[0]!r} only, not "
+                    f"{v!r} ({why}); set \"{f.name}\": {_json(allowed[0])} in --params or use "
+                    "--engine memory")
+        elif f.name not in KNOWN and v not in (None, False, 0, 0.0, "off", "none"):
+            raise SegmentationError(
+                f"the dask engine does not know SegmentParams.{f.name} (newer than the engine); "
+                f"switch it off in --params or use --engine memory")
+
+
+def _json(v) -> str:
+    return {True: "true", False: "false", None: "null"}.get(v, repr(v).replace("'", '"')) \
+        if not isinstance(v, (int, float)) or isinstance(v, bool) else repr(v)
+
+
+def _resolve(params, image, spacing, report):
+    """The modality's defaults for the fields left at None (as ``pipeline.segment``), detected
+    from the volume's minimum (one reduction) — all that ``detect_modality`` reads of a 3D
+    grey volume."""
+    if not hasattr(params, "modality"):
+        return params
+    from ..modality import detect_modality, resolve_params
+
+    if params.modality == "auto":
+        lo = image.min().compute()
+        proxy = np.full((1, 1, 1, 1), lo, dtype=image.dtype)
+        report.modality, report.modality_reason = detect_modality(proxy, spacing=spacing)
+    else:
+        report.modality, report.modality_reason = params.modality, "set in params"
+    return resolve_params(params, report.modality)
+
+
+def _validate(image, k, params, spacing):
+    if image.ndim != 3:
+        raise SegmentationError(f"the dask engine segments 3D grey volumes; got shape "
+                                f"{image.shape} (use the in-memory engine for 2D or colour)")
+    if np.dtype(image.dtype).kind not in "biuf":
+        raise SegmentationError(f"image must be numeric, got dtype {image.dtype}")
+    if int(np.prod(image.shape)) < 2:
+        raise SegmentationError(f"image of shape {image.shape} has fewer than two voxels")
+    if params is None:
+        params = SegmentParams()
+    elif not isinstance(params, SegmentParams):
+        raise SegmentationError(f"params must be a SegmentParams, got {type(params).__name__}")
+    params.validate()
+    if k is not None and (isinstance(k, bool) or not isinstance(k, (int, np.integer))
+                          or not 2 <= k <= 254):
+        raise SegmentationError(f"k={k!r} must be an integer in 2..254 (or None)")
+    spacing = (1.0,) * 3 if spacing is None else tuple(float(s) for s in np.ravel(spacing))
+    if len(spacing) != 3 or not all(math.isfinite(s) and s > 0 for s in spacing):
+        raise SegmentationError(f"spacing {spacing} must hold 3 positive numbers")
+    return params, spacing
+
+
+def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = None,
+                    spacing=None, scratch, progress=None, cancel=None) -> ChunkedResult:
+    """Segment a 3D grey dask array as :func:`segmentation.segment` does, chunk by chunk.
+
+    Parameters
+    ----------
+    image : dask.array.Array (X, Y, Z), numeric; its chunks are the engine's blocks (regular
+        chunks, each at least as deep as the largest halo: 4·sigma of a Gaussian, the vote's
+        passes).
+    k, params, spacing, progress, cancel : as :func:`segmentation.segment`; the parameters
+        must be ones this engine runs (:func:`check_params`).
+    scratch : folder for the scratch stores (must be reachable by every worker; removed by
+        the caller).  The labels end up in ``scratch/labels.zarr``.
+
+    Tasks run on the active dask.distributed client, else in this process.
+
+    Returns
+    -------
+    ChunkedResult
+    """
+    t_start = time.perf_counter()
+    params, spacing = _validate(image, k, params, spacing)
+    report = SegmentReport(k_requested=None if k is None else int(k))
+    params = _resolve(params, image, spacing, report)
+    check_params(params)
+    chunks = tuple(int(c[0]) for c in image.chunks)
+    if any(len(set(c[:-1])) > 1 or c[-1] > c[0] for c in image.chunks):
+        raise SegmentationError(f"the dask engine needs regular chunks, got {image.chunks}")
+    grid = Grid(tuple(int(s) for s in image.shape), chunks)
+    scratch = Path(scratch)
+    scratch.mkdir(parents=True, exist_ok=True)
+    ph = _Phases(report, progress, cancel)
+    tasks_run = 0
+
+    with ph.phase("preprocess"):
+        shading = _shading_runs(params, image, report)
+        filt = Store(scratch / "filtered.zarr", grid,
+                     np.float32 if (params.lowpass != "none" or params.highpass_amount > 0)
+                     else image.dtype)
+        stage(filtered(image, params), filt, lambda f: ph.tick(0.7 * f), ph.cancel)
+        n = grid.n_blocks
+        rng = np.random.default_rng(params.seed)
+        total = int(np.prod(grid.shape))
+        pct_idx = rng.integers(0, total, PERCENTILE_SAMPLE) if total > PERCENTILE_SAMPLE \
+            else np.arange(total)
+        som_idx = pf._sample(None, total, pf._SOM_SAMPLE, params.seed)
+        pct_vals, som_vals, som_raw = gather(filt, [pct_idx, som_idx], raw=image,
+                                             tick=lambda f: ph.tick(0.7 + 0.3 * f),
+                                             cancel=ph.cancel)
+        lo, hi = _percentiles(pct_vals, params, filt, image)
+        report.intensity_range = (lo, hi)
+        fmap = FeatureMap(lo=lo, hi=hi, shape=grid.shape, shading=shading)
+        tasks_run += 2 * n
+    with ph.phase("som"):
+        data = fmap.scaled(som_vals).reshape(-1, 1)
+        centres, k_eff, codebook, hits = som_centres(
+            data, som_raw, som_idx, fmap, k, params, report,
+            count_distinct=lambda: _count_distinct(image))
+        if fmap.coef is not None:
+            report.bias_field_range = field_range(fmap, grid, ph.tick, ph.cancel)
+            tasks_run += n
+    with ph.phase("kmeans"):
+        centres, cen, remap, stats = lab.kmeans(filt, fmap, centres, params, report, ph)
+        tasks_run += n * (params.kmeans_rounds + 1)
+    stores = [Store(scratch / "labels_a.zarr", grid, np.uint8),
+              Store(scratch / "labels_b.zarr", grid, np.uint8)]
+    with ph.phase("fisher"):
+        src = lab.fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph)
+        tasks_run += n * max(1, params.fisher_sweeps)
+    with ph.phase("edges"):
+        pass  # check_params refuses params.edges: nothing to find
+    with ph.phase("recombine"):
+        voted_out = stores[1] if src is stores[0] else stores[0]
+        voted, counts = lab.vote(src, voted_out, params, report, ph)
+        id_of, cluster_of = lab.background_to_zero(counts, report.k_used, params)
+        id_counts = np.bincount(id_of[:report.k_used], weights=counts[:report.k_used],
+                                minlength=int(id_of.max()) + 1).astype(np.int64)
+        id_counts[0] = 0
+        tasks_run += n
+    with ph.phase("split"):
+        moves, n_ids = {}, len(cluster_of)
+        local_store = None
+        if params.epsilon_mm is not None:
+            local_store = Store(scratch / "components.zarr", grid, np.int32)
+            moves, parent, n_ids = components.split(voted, local_store, id_of, id_counts,
+                                                    spacing, params, report, ph)
+            cluster_of = [cluster_of[int(p)] for p in parent]
+            tasks_run += n + sum(c - 1 for c in grid.counts)
+    with ph.phase("objects"):
+        out = Store(scratch / "labels.zarr", grid, np.uint8 if n_ids <= 256 else np.uint16)
+        objects = components.final_labels(voted, local_store, out, image, id_of, moves, n_ids,
+                                          cluster_of, spacing, ph)
+        report.n_objects = len(objects)
+        tasks_run += n
+    report.total_seconds = time.perf_counter() - t_start
+    engine = {"name": "dask", "chunks": list(chunks), "blocks": grid.n_blocks,
+              "tasks": int(tasks_run), "differences": DIFFERENCES}
+    return ChunkedResult(labels=out, objects=objects, report=report, som_codebook=codebook,
+                         som_hits=hits, centres=np.asarray(centres, np.float32), params=params,
+                         engine=engine)
+
+
+def _shading_runs(params, image, report) -> bool:
+    """``phases_features._skip_shading``: no bias field for CT in HU (minimum below -500)."""
+    shading = params.bias_degree > 0
+    if shading and float(image.min().compute()) < pf._HU_AIR:
+        shading = False
+        report.bias_note = ("skipped: the image holds values below -500 (CT in Hounsfield "
+                            "units has no multiplicative shading)")
+    return shading
+
+
+def _percentiles(flat, params, filt, image):
+    """``preprocess.unit_range``'s (lo, hi) from its sample of the filtered volume."""
+    plo, phi = params.clip_percentiles
+    lo = float(np.percentile(flat, plo)) if plo > 0 else float(flat.min())
+    hi = float(np.percentile(flat, phi)) if phi < 100 else float(flat.max())
+    if not hi > lo:
+        import dask.array as da
+
+        whole = da.from_zarr(filt.path)
+        lo, hi = (float(v) for v in da.compute(whole.min(), whole.max()))
+    if not hi > lo:
+        raw_lo, raw_hi = (float(v) for v in
+                          __import__("dask").compute(image.min(), image.max()))
+        if raw_hi > raw_lo and (params.lowpass != "none" or params.highpass_amount > 0):
+            raise SegmentationError(
+                f"image of shape {image.shape} is constant after the low-pass "
+                f"(lowpass={params.lowpass!r}: structures one voxel wide vanish); use "
+                "SegmentParams(lowpass='none')")
+        raise SegmentationError(f"image is constant (every value is {lo:g}); segmentation needs "
+                                "at least two distinct values")
+    return lo, hi
+
+
+def _count_distinct(image) -> int:
+    import dask
+
+    def uniq(block):
+        return np.unique(np.asarray(block))
+
+    parts = run_tasks([dask.delayed(uniq, pure=False)(b) for b in image.to_delayed().ravel()])
+    return len(np.unique(np.concatenate(parts)))

@@ -1,0 +1,199 @@
+"""Phase 1.1 chunked: the filters with halos, the samples drawn across chunks, the features.
+
+The in-memory pipeline filters the whole image, scales it to [-1, 1] between two percentiles of
+a random sample, and (1.2b) divides it by a fitted shading field.  Here the filters run per
+block through ``dask.array.map_overlap`` with a halo as deep as the filter's reach and the
+``nearest`` boundary (the filters' own edge mode), so every block is exactly what the whole-image
+filter gives there; the result goes to a scratch store.  The samples use the in-memory
+pipeline's own random indices over the flattened volume (same seed, same draws) and gather
+those voxels from the blocks that hold them, so the percentiles and the SOM's training sample
+are the in-memory ones.  The scaling and the field are applied per block when a phase reads
+its features (:class:`FeatureMap`), never stored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..bias import eval_bias_field
+from ..preprocess import highpass, lowpass
+from ._blocks import Store, run_tasks
+
+PERCENTILE_SAMPLE = 200_000  # ``preprocess.unit_range``'s default sample
+
+
+def _gauss_reach(sigma: float) -> int:
+    """Voxels a ``scipy.ndimage.gaussian_filter`` (truncate 4) reaches from the centre."""
+    return int(4.0 * float(sigma) + 0.5)
+
+
+def filter_depths(params) -> list:
+    """``[(name, depth)]`` of the filters ``params`` asks for, in the pipeline's order."""
+    out = []
+    if params.lowpass == "gaussian":
+        out.append(("lowpass", _gauss_reach(params.lowpass_sigma)))
+    elif params.lowpass == "median":
+        out.append(("lowpass", params.median_size // 2))
+    if params.highpass_amount > 0:
+        out.append(("highpass", _gauss_reach(params.highpass_sigma)))
+    return out
+
+
+def _lowpass_block(block, params):
+    return lowpass(block, method=params.lowpass, sigma=params.lowpass_sigma,
+                   size=params.median_size)
+
+
+def _highpass_block(block, params):
+    return highpass(block, amount=params.highpass_amount, sigma=params.highpass_sigma)
+
+
+def filtered(image, params):
+    """The lazily filtered image (dask array): the in-memory 1.1 filters, block by block with
+    halos (``map_overlap``, depth = the filter's reach, boundary = edge repeat).  Unfiltered
+    input keeps its dtype, as in memory."""
+    out = image
+    for name, depth in filter_depths(params):
+        fn = _lowpass_block if name == "lowpass" else _highpass_block
+        if any(depth > min(c) for c in out.chunks):
+            raise ValueError(f"the {name} filter reaches {depth} voxels, more than the smallest "
+                             "chunk; use larger chunks")
+        out = out.map_overlap(fn, depth=depth, boundary="nearest", dtype=np.float32,
+                              params=params)
+    return out
+
+
+def _store_block(store, region, block):
+    store.write(region, np.asarray(block, store.dtype))
+    return None
+
+
+def stage(array, store: Store, tick=None, cancel=None):
+    """Compute a dask array block by block into ``store`` (chunks must match the grid)."""
+    import dask
+
+    blocks = array.to_delayed()
+    tasks = [dask.delayed(_store_block, pure=False)(store, region, blocks[ijk])
+             for ijk, region in store.grid.blocks()]
+    run_tasks(tasks, tick, cancel)
+
+
+def _take(store, region, local_flat, raw_block=None):
+    """Values of ``store`` (and of ``raw_block``) at flat indices inside one block."""
+    block = store.read(region)
+    vals = block.reshape(-1)[local_flat]
+    raw = None if raw_block is None else np.asarray(raw_block).reshape(-1)[local_flat]
+    return vals, raw
+
+
+def gather(store: Store, flat_sets, raw=None, tick=None, cancel=None):
+    """The voxels at global flat (C-order) indices from ``store``, one array per index set in
+    ``flat_sets``, in the order given; with ``raw`` (a dask array on the same grid) also
+    ``raw``'s values at the last set.  One task per block that holds any index."""
+    import dask
+
+    grid = store.grid
+    chunks = np.array(grid.chunks)
+    sizes = [len(s) for s in flat_sets]
+    allidx = np.concatenate([np.asarray(s, np.int64) for s in flat_sets])
+    which = np.repeat(np.arange(len(flat_sets)), sizes)
+    coords = np.stack(np.unravel_index(allidx, grid.shape), axis=1)
+    block_of = coords // chunks
+    block_lin = np.ravel_multi_index(block_of.T, grid.counts)
+    order = np.argsort(block_lin, kind="stable")
+    raw_blocks = None if raw is None else raw.to_delayed()
+    tasks, spans = [], []
+    for b in np.unique(block_lin):
+        sel = order[np.searchsorted(block_lin[order], b):np.searchsorted(block_lin[order], b,
+                                                                          side="right")]
+        ijk = tuple(int(v) for v in np.unravel_index(int(b), grid.counts))
+        region = grid.region(ijk)
+        local = coords[sel] - chunks * np.array(ijk)
+        local_shape = [s.stop - s.start for s in region]
+        local_flat = np.ravel_multi_index(local.T, local_shape)
+        rb = None if raw_blocks is None else raw_blocks[ijk]
+        tasks.append(dask.delayed(_take, pure=False)(store, region, local_flat, rb))
+        spans.append(sel)
+    results = run_tasks(tasks, tick, cancel)
+    vals = np.empty(len(allidx), store.dtype)
+    raw_vals = None
+    for sel, (v, r) in zip(spans, results):
+        vals[sel] = v
+        if r is not None:
+            if raw_vals is None:
+                raw_vals = np.empty(len(allidx), r.dtype)
+            raw_vals[sel] = r
+    out = [vals[which == i] for i in range(len(flat_sets))]
+    if raw is not None:
+        out.append(raw_vals[which == len(flat_sets) - 1])
+    return out
+
+
+@dataclass
+class FeatureMap:
+    """Filtered values → the pipeline's features, per block: scale to [-1, 1] between ``lo``
+    and ``hi`` (float32 steps of ``preprocess.unit_range``), divide by the shading field when
+    one was accepted (``correct_bias``'s steps on the block's part of the grid), clip."""
+
+    lo: float
+    hi: float
+    shape: tuple  # the whole grid (the field's coordinates)
+    shading: bool = False  # the bias-field correction was asked for (values unclipped)
+    coef: np.ndarray | None = None  # the accepted field's coefficients, or None
+    degree: int = 0
+    bounds: tuple = (0.2, 5.0)
+    log_field: bool = False
+
+    def scaled(self, values) -> np.ndarray:
+        """``unit_range``'s scaling of filtered values (clipped unless the shading runs)."""
+        out = np.asarray(values).astype(np.float32)
+        out -= np.float32(self.lo)
+        out *= np.float32(2.0 / (self.hi - self.lo))
+        out -= np.float32(1.0)
+        if not self.shading:
+            np.clip(out, -1.0, 1.0, out=out)
+        return out
+
+    def field(self, region) -> np.ndarray:
+        """The clamped shading field on ``region`` of the grid (float32)."""
+        f = eval_bias_field(self.coef, self.shape, degree=self.degree, box=region)
+        if self.log_field:
+            f = np.exp(f)
+        return np.clip(f, np.float32(self.bounds[0]), np.float32(self.bounds[1]))
+
+    def __call__(self, values, region) -> np.ndarray:
+        """Features (n, 1) float32 of a block of filtered values at ``region``."""
+        out = self.scaled(values)
+        if self.shading:
+            if self.coef is not None:
+                ref = np.float32(-1.0)
+                out -= ref
+                out /= self.field(region)
+                out += ref
+            np.clip(out, -1.0, 1.0, out=out)
+        return out.reshape(-1, 1)
+
+
+def field_range(fmap: FeatureMap, grid, tick=None, cancel=None):
+    """(min, max) of the clamped field over the whole grid (the report's ``bias_field_range``)."""
+    import dask
+
+    def one(region):
+        f = fmap.field(region)
+        return float(f.min()), float(f.max())
+
+    parts = run_tasks([dask.delayed(one, pure=False)(r) for _, r in grid.blocks()], tick, cancel)
+    return min(p[0] for p in parts), max(p[1] for p in parts)
+
+
+def check_depth(grid, depth: int, what: str) -> None:
+    """A halo deeper than a chunk would make dask pull whole neighbour chains (dask#3671)."""
+    if depth > min(grid.chunks):
+        raise ValueError(f"the {what} needs a halo of {depth} voxels, more than the chunk size "
+                         f"{min(grid.chunks)}; use larger chunks")
+
+
+__all__ = ["FeatureMap", "filtered", "stage", "gather", "filter_depths", "field_range",
+           "check_depth", "PERCENTILE_SAMPLE"]

@@ -1,0 +1,247 @@
+"""Phases 1.3, 1.4 and the vote of 1.6, chunked, on the in-memory kernels.
+
+* k-means (1.3): each round is one task per block running ``_kernels.kmeans_assign`` on the
+  block's features; the client adds the blocks' sums and counts in block order and moves the
+  centres exactly as ``kmeans.kmeans_rounds`` does.  Differs from memory only in the order the
+  float sums are added (last bits of the centres).
+* Fisher (1.4): ``_kernels.fisher_sweep`` is sequential by design (every move changes the
+  statistics the next voxel sees), so each sweep is a chain of block tasks in block order that
+  hands the global counts, sums and sums of squares (a few hundred bytes) from block to block;
+  J is the global criterion throughout and the guard is global.  The only difference from
+  memory is the visiting order: memory sweeps the volume in raster order, the chain block by
+  block (identical order when the chunks span the last two axes whole).
+* Majority vote (1.6): Jacobi passes, so a halo as deep as the passes (+1 for the bright-tail
+  protection's neighbour count) makes every block exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _kernels
+from ..fisher import READINGS
+from ..phases_labels import _INVALID, _compact_members
+from ..recombine import majority_vote
+from ._blocks import Store, ordered_sum, run_tasks
+
+
+def _features(filt: Store, region, fmap):
+    return fmap(filt.read(region), region)
+
+
+def _assign(X, cen):
+    labels = np.full(X.shape[0], _INVALID, np.uint8)
+    sums, counts, inert = _kernels.kmeans_assign(X, np.ones(X.shape[0], np.bool_), cen, labels)
+    return labels, sums, counts, float(inert)
+
+
+def _round_block(filt, region, fmap, cen, final):
+    X = _features(filt, region, fmap)
+    labels, sums, counts, inert = _assign(X, cen)
+    if not final:
+        return sums, counts, inert
+    cnt, S, Q = _kernels.fisher_stats(X, labels, cen.shape[0], _INVALID)
+    return sums, counts, inert, cnt, S, Q
+
+
+def kmeans(filt, fmap, centres, params, report, ph):
+    """Phase 1.3 chunked (``phases_labels.kmeans`` + ``kmeans.kmeans_rounds``): returns
+    ``(centres in brightness order, cen (the final centres, assignment order), remap,
+    (cnt, S, Q) of the final assignment after the remap)``; fills ``report.k_used`` and
+    ``report.kmeans_inertia``."""
+    import dask
+
+    n_ch = 1
+    fixed = None
+    if report.bright_tail_voxels:
+        fixed = np.zeros(len(centres), np.bool_)
+        fixed[int(np.argmax(centres[:, :n_ch].mean(1)))] = True
+    cen = np.ascontiguousarray(centres, np.float64)
+    rounds = params.kmeans_rounds
+    inertia = []
+    for r in range(rounds + 1):
+        final = r == rounds
+        tasks = [dask.delayed(_round_block, pure=False)(filt, region, fmap, cen, final)
+                 for _, region in filt.grid.blocks()]
+        parts = run_tasks(tasks, lambda f, r=r: ph.tick((r + f) / (rounds + 1)), ph.cancel)
+        sums, counts = ordered_sum([p[0] for p in parts]), ordered_sum([p[1] for p in parts])
+        inertia.append(float(sum(p[2] for p in parts)))
+        if final:
+            stats = tuple(ordered_sum([p[i] for p in parts]) for i in (3, 4, 5))
+            break
+        nz = counts > 0
+        if fixed is not None:
+            nz &= ~fixed
+        cen = cen.copy()
+        cen[nz] = sums[nz] / counts[nz, None]
+    report.kmeans_inertia = inertia
+    present = np.flatnonzero(counts > 0)
+    order = present[np.argsort(cen[present, :n_ch].mean(1), kind="stable")]
+    remap = np.full(256, _INVALID, np.uint8)
+    remap[order] = np.arange(len(order), dtype=np.uint8)
+    k_used = len(order)
+    if k_used < len(centres):
+        report.warnings.append(f"{len(centres) - k_used} cluster(s) came out empty; using "
+                               f"k={k_used}")
+    report.k_used = k_used
+    cnt, S, Q = (a[order] for a in stats)
+    return cen[order], cen, remap, (cnt, S, Q)
+
+
+def _labels_block(filt, region, fmap, cen, remap, src):
+    """The block's labels: read from ``src`` (a Store), or the k-means assignment."""
+    if src is not None:
+        return src.read(region).reshape(-1)
+    return remap[_assign(_features(filt, region, fmap), cen)[0]]
+
+
+def _write_assignment(filt, region, fmap, cen, remap, out):
+    out.write(region, _labels_block(filt, region, fmap, cen, remap, None).reshape(
+        tuple(s.stop - s.start for s in region)))
+
+
+def assignment(filt, fmap, cen, remap, out: Store, ph):
+    """Write the final k-means labels (brightness order) into ``out``."""
+    import dask
+
+    run_tasks([dask.delayed(_write_assignment, pure=False)(filt, region, fmap, cen, remap, out)
+               for _, region in filt.grid.blocks()], ph.tick, ph.cancel)
+
+
+def _sweep_block(filt, region, fmap, cen, remap, src, out, carry, consts):
+    """One block of a Fisher sweep; ``carry`` = (cnt, S, Q, j) after the previous block."""
+    cnt, S, Q = (np.array(a, copy=True) for a in carry[:3])
+    reading, min_size, amb_centres, threshold, nearest = consts
+    X = _features(filt, region, fmap)
+    labels = np.ascontiguousarray(_labels_block(filt, region, fmap, cen, remap, src), np.uint8)
+    labels = labels.copy() if src is None else labels
+    cand = np.zeros(0, np.bool_)
+    if amb_centres is not None:  # fisher_scope="ambiguous"
+        amb = np.empty(X.shape[0], np.float32)
+        _kernels.ambiguity(X, np.ones(X.shape[0], np.bool_), amb_centres, amb)
+        cand = amb >= threshold
+    moves, j = _kernels.fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, 0.0,
+                                     _INVALID, 0, X.shape[0], nearest)
+    out.write(region, labels.reshape(tuple(s.stop - s.start for s in region)))
+    return cnt, S, Q, float(j), int(moves)
+
+
+def fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph):
+    """Phase 1.4 chunked (``phases_labels.fisher`` + ``fisher.fisher_refine``): sweeps as chains
+    of block tasks over ``stores`` (two scratch label stores, used in turn).  Returns the store
+    holding the labels; refines ``centres`` in place."""
+    import dask
+
+    k_used = report.k_used
+    report.fisher_reading = params.fisher
+    if params.fisher == "off" or k_used < 2 or params.fisher_sweeps == 0:
+        assignment(filt, fmap, cen, remap, stores[0], ph)
+        return stores[0]
+    r = READINGS[params.fisher]
+    cnt, S, Q = stats
+    j = float(_kernels.fisher_j(cnt, S, Q, r))
+    j0 = j
+    min_size = np.maximum(1.0, float(params.fisher_min_fraction) * cnt)
+    amb = np.ascontiguousarray(centres, np.float64) if params.fisher_scope == "ambiguous" else None
+    consts = (r, min_size, amb, np.float32(params.fisher_ambiguity),
+              params.fisher_targets == "nearest")
+    src, total = None, 0
+    sweeps = params.fisher_sweeps
+    for s in range(sweeps):
+        out = stores[s % 2]
+        j_start = j
+        carry = (cnt, S, Q, j)
+        tasks = []
+        for _, region in filt.grid.blocks():
+            carry = dask.delayed(_sweep_block, pure=False)(filt, region, fmap, cen, remap, src,
+                                                          out, carry, consts)
+            tasks.append(carry)
+        parts = run_tasks(tasks, lambda f, s=s: ph.tick((s + f) / sweeps), ph.cancel)
+        cnt, S, Q, j = parts[-1][:4]
+        total += sum(p[4] for p in parts)
+        src = out
+        if j - j_start <= params.fisher_tol * abs(j_start):
+            break
+    report.j_before, report.j_after, report.fisher_moves = j0, float(j), int(total)
+    nz = cnt > 0
+    centres[nz] = S[nz] / cnt[nz, None]
+    return src
+
+
+def _vote_block(src, out, region, depth, params, tail, k_used):
+    lab, inner = src.read_padded(region, depth)
+    keep = _compact_members(lab, k_used - 1, params.tail_protect) if tail else None
+    changes = []
+    for _ in range(params.vote_iterations):
+        new = majority_vote(lab, edges=keep, iterations=1, min_votes=params.vote_min,
+                            invalid=_INVALID)
+        changes.append(int(np.count_nonzero(new[inner] != lab[inner])))
+        lab = new
+    core = lab[inner]
+    out.write(region, core)
+    protected = 0 if keep is None else int(np.count_nonzero(keep[inner]))
+    return changes, protected, np.bincount(core.ravel(), minlength=256)
+
+
+def vote(src: Store, out: Store, params, report, ph):
+    """Phase 1.6's majority vote chunked (``phases_labels.recombine`` before the IDs): a halo
+    of ``vote_iterations`` (+1 for the tail protection) voxels.  Returns ``(store, counts)``:
+    the voted labels and their histogram (256 bins)."""
+    import dask
+
+    from .features import check_depth
+
+    k_used = report.k_used
+    tail = bool(params.vote_iterations > 0 and report.bright_tail_voxels
+                and params.tail_protect > 0)
+    if params.vote_iterations == 0:
+        counts = count_labels(src, ph)
+        return src, counts
+    depth = params.vote_iterations + int(tail)
+    check_depth(src.grid, depth, "majority vote")
+    parts = run_tasks([dask.delayed(_vote_block, pure=False)(src, out, region, depth, params,
+                                                             tail, k_used)
+                       for _, region in src.grid.blocks()], ph.tick, ph.cancel)
+    per_pass = ordered_sum([np.array(p[0], np.int64) for p in parts]).tolist()
+    changes = []
+    for n in per_pass:  # memory stops after the first pass that changed nothing
+        changes.append(int(n))
+        if n == 0:
+            break
+    report.vote_changes = changes
+    if tail:
+        report.tail_protected = int(sum(p[1] for p in parts))
+    return out, ordered_sum([p[2] for p in parts])
+
+
+def _count_block(src, region):
+    return np.bincount(src.read(region).ravel(), minlength=256)
+
+
+def count_labels(src: Store, ph=None):
+    """Histogram (256 bins) of a uint8 label store."""
+    import dask
+
+    return ordered_sum(run_tasks([dask.delayed(_count_block, pure=False)(src, region)
+                                  for _, region in src.grid.blocks()]))
+
+
+def background_to_zero(counts, k_used, params):
+    """``phases_labels._background_to_zero`` from the label histogram: ``(id_of, cluster_of)``."""
+    counts = np.asarray(counts)[:k_used]
+    if params.background == "darkest":
+        bg = 0
+    elif params.background == "largest":
+        bg = int(np.argmax(counts))
+    else:
+        bg = None
+    id_of = np.zeros(256, np.uint8)
+    cluster_of = [bg if bg is not None else -1]
+    nxt = 1
+    for c in range(k_used):
+        if c == bg:
+            continue
+        id_of[c] = nxt
+        cluster_of.append(c)
+        nxt += 1
+    return id_of, cluster_of
