@@ -23,8 +23,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors follow our one-line ``tagcast: error:`` form (exit 2)."""
 
     def error(self, message):  # noqa: D401 - argparse API
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"tagcast: error: {message}\n")
+        # one line, like every other error: the usage is one --help away
+        message = " ".join(str(message).split())
+        sys.stderr.write(f"tagcast: error: {message} (see '{self.prog} --help')\n")
         sys.exit(2)
 
 
@@ -51,25 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    from tagcast.io.progress import StderrProgress, reporting
+    from tagcast.cli.run_guard import guarded
 
-    try:
-        with reporting(StderrProgress()):   # a compressed file read for over a second says how far
-            return int(args.func(args) or 0)
-    except TagcastError as err:
-        if debug:
-            raise
-        sys.stderr.write(f"tagcast: error: {err}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write("tagcast: interrupted\n")
-        return 130
-    except Exception as err:  # noqa: BLE001 - last line of defence: never a bare traceback
-        if debug:
-            raise
-        sys.stderr.write(f"tagcast: error: internal error ({type(err).__name__}: "
-                         f"{' '.join(str(err).split())}); rerun with --debug and report it\n")
-        return 1
+    return guarded(args.func, args, debug=debug)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Callable
 
 from tagcast.errors import TagcastError
+from tagcast.io.output_claim import claim_output, release_output
 
 
 _TEMP_NAME = re.compile(r"^\.tagcast-(?:p(\d+)-)?[0-9a-f]{8}-.+$")
@@ -83,7 +84,9 @@ def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
                 removed.append(path)
         except OSError:
             continue
-    return removed
+    from tagcast.io.output_claim import remove_stale_claims
+
+    return removed + remove_stale_claims(folder)
 
 
 def check_writable(path, *, force: bool = False, what: str = "") -> Path:
@@ -102,8 +105,22 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
                            path=target)
     if target.exists() and not force:
         raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
+    _check_name_length(target, label)
     _probe_folder(target, label)
+    claim_output(target)   # a second tagcast writing it now is refused (tagcast.io.output_claim)
     return target
+
+
+#: longest output name: the file system's 255 bytes less the temporary's ``.tagcast-p<pid>-<hex>-``
+MAX_NAME_BYTES = 255 - 40
+
+
+def _check_name_length(target: Path, label: str) -> None:
+    size = len(os.fsencode(target.name))
+    if size > MAX_NAME_BYTES:
+        raise TagcastError(f"the file name is {size} bytes long{label}; file systems allow 255 "
+                           f"and tagcast needs room for its temporary name: use at most "
+                           f"{MAX_NAME_BYTES}", path=target.parent / (target.name[:40] + "…"))
 
 
 def _probe_folder(target: Path, label: str) -> None:
@@ -150,7 +167,9 @@ def check_writable_folder(path, *, force: bool = False, what: str = "") -> Path:
         if entries and not force:
             raise TagcastError(f"already exists{label}; use --force to replace its masks",
                                path=target)
+    _check_name_length(target, label)
     _probe_folder(target, label)
+    claim_output(target)
     return target
 
 
@@ -184,6 +203,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
                            path=target) from err
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+    release_output(target)
     return target
 
 
@@ -212,6 +232,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
         raise TagcastError(f"could not write the file ({reason}); nothing was written"
                            + (" and the existing file is unchanged" if target.exists() else ""),
                            path=target) from err
+    release_output(target)
     return target
 
 

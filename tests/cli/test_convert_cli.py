@@ -63,7 +63,7 @@ def test_convert_checks_the_output_first_and_leaves_nothing_half_written(nifti_p
     bad.write_bytes(b"not a nifti at all" * 30)
     assert main(["convert", str(bad), "-o", str(tmp_path / "b.ome.zarr")]) == 2
     assert not (tmp_path / "b.ome.zarr").exists()
-    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary, no claim
     assert main(["convert", str(ct), "--labels", str(seg), "-o", str(out), "--force", "--chunks", "16"]) == 0
     assert load_volume(out).data.shape == (30, 26, 18)
 
@@ -96,4 +96,4 @@ def test_interrupted_convert_leaves_no_output(nifti_pair, tmp_path, capsys, monk
     out = tmp_path / "c.ome.zarr"
     assert main(["convert", str(ct), "--labels", str(seg), "-o", str(out), "--chunks", "16"]) == 130
     assert "interrupted" in capsys.readouterr().err
-    assert not out.exists() and not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

@@ -61,7 +61,12 @@ def test_check_writable_refuses_what_atomic_write_would_refuse(tmp_path):
     with pytest.raises(TagcastError, match=r"already exists \(the --report file\)"):
         check_writable(tmp_path / "old.png", what="the --report file")
     assert check_writable(tmp_path / "old.png", force=True) == tmp_path / "old.png"
-    assert _temporaries(tmp_path) == []  # the probe file is gone
+    # the probe file is gone; the output is claimed until written (tagcast.io.output_claim)
+    assert _temporaries(tmp_path) == [".tagcast-claim-old.png"]
+    from tagcast.io.output_claim import release_output
+
+    release_output(tmp_path / "old.png")
+    assert _temporaries(tmp_path) == []
 
 
 def test_stale_temporaries_of_dead_writers_are_removed_on_the_next_write(tmp_path):

@@ -45,11 +45,43 @@ def check_output(out: Path, *, force: bool) -> None:
         raise TagcastError(f"{out} exists; pass --force to replace it")
     if out.exists() and not out.is_dir():
         raise TagcastError(f"{out} exists and is a file, not a zarr folder; remove it first")
+    if out.is_dir() and os.listdir(out):
+        _check_replaceable(out)
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise TagcastError(f"{parent}: the output folder does not exist")
     if not os.access(parent, os.W_OK):
         raise TagcastError(f"{parent}: cannot write there (permission denied)")
+    from tagcast.io.atomic import MAX_NAME_BYTES
+    from tagcast.io.output_claim import claim_output
+
+    if len(os.fsencode(out.name)) > MAX_NAME_BYTES:
+        raise TagcastError(f"the output name is {len(os.fsencode(out.name))} bytes long; file "
+                           f"systems allow 255 and tagcast needs room for its temporary name: "
+                           f"use at most {MAX_NAME_BYTES}")
+    claim_output(out)   # a second convert to OUT now is refused, not raced
+
+
+#: what a zarr store written by tagcast (or ome-zarr) holds at its top level
+_ZARR_TOP = {"zarr.json", ".zgroup", ".zattrs", ".zarray", ".zmetadata", "labels", "OME"}
+
+
+def _check_replaceable(out: Path) -> None:
+    """--force replaces a zarr store, never a folder that happens to end in .zarr and holds
+    other things (it would be deleted whole)."""
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    names = sorted(os.listdir(out))
+    if not is_zarr_folder(out):
+        raise TagcastError(f"{out} exists and is not a zarr store (it holds {names[0]!r}, no "
+                           "zarr.json/.zgroup); it is not replaced even with --force: choose "
+                           "another name")
+    others = [n for n in names if n not in _ZARR_TOP and not n.isdigit()
+              and not (n.startswith("s") and n[1:].isdigit())]
+    if others:
+        raise TagcastError(f"{out} holds {others[0]!r}, which is not part of an OME-Zarr image; "
+                           "it is not replaced even with --force: move it out or choose "
+                           "another name")
 
 
 def run(args) -> int:
@@ -109,20 +141,43 @@ def _labels_inside(path, vol):
     return None if lp is None else load_labels(lp, like=vol)
 
 
+def remove_stale_partials(out: Path) -> list[Path]:
+    """Remove ``.OUT.partial-PID`` / ``.OUT.old-PID`` folders (older tagcast's temporaries)
+    whose process is gone."""
+    from tagcast.io.atomic import _process_alive
+
+    removed = []
+    try:
+        names = os.listdir(out.parent)
+    except OSError:
+        return removed
+    for name in names:
+        for mark in (".partial-", ".old-"):
+            head = f".{out.name}{mark}"
+            pid = name[len(head):]
+            if name.startswith(head) and pid.isdigit() and not _process_alive(int(pid)):
+                shutil.rmtree(out.parent / name, ignore_errors=True)
+                removed.append(out.parent / name)
+    return removed
+
+
 def write_atomically(out: Path, vol, labels, *, lut, chunks: int, n_levels, force: bool) -> None:
-    """Write into ``.OUT.partial-PID`` beside OUT, then rename it into place."""
+    """Write into ``.tagcast-p<pid>-<hex>-OUT`` beside OUT, then rename it into place."""
     from dask.diagnostics import ProgressBar
 
     from tagcast.io.zarr_io import write_ome_zarr
 
-    tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
+    from tagcast.io.atomic import _temp_path, remove_stale_temporaries
+
+    remove_stale_partials(out)
+    remove_stale_temporaries(out.parent)
+    # .tagcast-p<pid>-<hex>-OUT: a run killed by SIGKILL leaves it, the next write removes it
+    tmp = _temp_path(out)
     try:
         write_ome_zarr(tmp, vol, labels, lut=lut, chunks=chunks, n_levels=n_levels,
                        progress=lambda: ProgressBar(out=sys.stderr, minimum=1.0))
         if out.exists() and force:
-            old = out.with_name(f".{out.name}.old-{os.getpid()}")
+            old = _temp_path(out)
             os.replace(out, old)
             os.replace(tmp, out)
             shutil.rmtree(old, ignore_errors=True)

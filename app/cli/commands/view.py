@@ -9,6 +9,8 @@ drawn headless on EGL.  An interactive run without a display says so in one line
 
 from __future__ import annotations
 
+import os
+
 from tagcast.errors import TagcastError
 
 
@@ -45,6 +47,8 @@ def register(sub) -> None:
     p.add_argument("--frames", type=int, metavar="N", help="draw N frames and exit")
     p.add_argument("--screenshot", metavar="OUT.png", help="with --frames: save the last frame")
     p.add_argument("--stats", metavar="OUT.json", help="with --frames: per-frame wall/CPU ms as JSON")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --screenshot or --stats file")
     p.add_argument("--simulate-drag", action="store_true",
                    help="with --frames: orbit as if the mouse were dragging (benchmarking)")
     p.add_argument("--no-panel", action="store_true", help="start with the panel hidden")
@@ -82,8 +86,11 @@ def run(args) -> int:
     from tagcast.io.atomic import check_writable
 
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
-        if path:  # both are replaced when they exist; a folder or read-only place fails now
-            check_writable(path, force=True, what=opt)
+        if path:  # an existing file only with --force; a folder or read-only place fails now
+            check_writable(path, force=args.force, what=f"the {opt} file")
+    if args.screenshot and args.stats and \
+            os.path.abspath(os.path.expanduser(args.screenshot)) == os.path.abspath(os.path.expanduser(args.stats)):
+        raise TagcastError("--screenshot and --stats name the same file; give two names")
     if not has_display() and args.frames is None:
         raise TagcastError(NO_DISPLAY)
 
