@@ -8,7 +8,7 @@ texture.
 * **delete** object 5 / **merge** 5 and 6: now the gone value keeps its compact ID as an unused
   slot and only the object's box is uploaded; before, the value left the table, every higher
   compact ID moved (a rewrite of the ID array) and the whole ID texture was uploaded — rebuilt
-  here with the same calls (``edit_history.set_values`` + a full ``set_labels``).
+  here with the same calls (``set_values`` + a full ``set_labels``).
 * **re-grow**: a new preview that differs from the one shown in one 20³ box; now
   ``grow_preview._show`` writes the box where they differ into the shown labels (region
   upload); before, the result became new labels (``labels_from_array``, a full upload).
@@ -59,7 +59,7 @@ def setup(ctx, lab):
 def delete_edit(way: str, lv, r, gone: int, target: int) -> None:
     """Value ``gone`` becomes compact ID ``target`` (0: deleted), then the upload."""
     from tagcast.model import label_edits as le
-    from tagcast.viewer.edit_history import set_values
+    from tagcast.model.labels import set_values
 
     change = le.relabel(lv.ids, {lv.compact_of(gone): target})
     if way == "now":
@@ -85,11 +85,11 @@ def row_delete(ctx, lab, merge: bool):
 def regrow_edit(way: str, st, r, new: np.ndarray, rev: int) -> None:
     """Show ``new`` as the preview (now: in place, its changed box; before: new labels)."""
     from tagcast.model.labels import labels_from_array
-    from tagcast.viewer import editing, grow_preview
+    from tagcast.viewer.editor import grow_preview, history
 
     if way == "now":
         grow_preview._show(st, new)
-        for box in editing.regions_since(st, rev) or [None]:
+        for box in history.regions_since(st, rev) or [None]:
             r.set_labels(st.labels, box)
     else:
         r.set_labels(labels_from_array(new, affine=np.eye(4), spacing=(1, 1, 1)), None)
@@ -97,7 +97,7 @@ def regrow_edit(way: str, st, r, new: np.ndarray, rev: int) -> None:
 
 def row_regrow(ctx, lab):
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import editing
+    from tagcast.viewer.editor import state as es
 
     n = lab.shape[0]
     shown = lab.copy()
@@ -108,7 +108,7 @@ def row_regrow(ctx, lab):
         lv, r = setup(ctx, shown)
         st = ViewerState()
         st.volume, st.labels = r.volume, lv
-        editing.editor(st)
+        es.editor(st)
         sent0 = r.upload_counts["ids"]["bytes"]
         out[way] = (timed(ctx, regrow_edit, way, st, r, new, st.labels_revision),
                     r.upload_counts["ids"]["bytes"] - sent0)

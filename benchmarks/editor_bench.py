@@ -2,7 +2,7 @@
 
 Rows (CPU seconds of this process; the machine is shared, CPU time is the steadier figure):
 
-* **stroke**: a 20-dab paint stroke (radius 5 mm, 1 mm voxels) through ``editing.paint_stroke``
+* **stroke**: a 20-dab paint stroke (radius 5 mm, 1 mm voxels) through ``tools.paint_stroke``
   — brush masks, in-place paint, one region undo step — vs the reference: the same dabs on a
   copy of the labels handed to ``actions.replace_labels`` (compaction + a whole-volume undo
   step), which is what editing cost before the editor;
@@ -65,16 +65,18 @@ def main() -> None:
     n = args.n
     from tagcast.model import label_edits as le
     from tagcast.model.labels import labels_from_array
-    from tagcast.viewer import actions, edit_islands, editing
+    from tagcast.viewer import actions
+    from tagcast.viewer.editor import history, islands, tools
+    from tagcast.viewer.editor import state as es
 
     st = scene(n)
     pts = [(n // 4 + i, n // 2, n // 2) for i in range(20)]
-    editing.set_tool(st, "paint")
-    editing.set_value(st, 1)
-    editing.set_brush(st, radius_mm=5.0)
+    tools.set_tool(st, "paint")
+    es.set_value(st, 1)
+    es.set_brush(st, radius_mm=5.0)
     rev = st.labels_revision
-    c_stroke, w_stroke, edit = cpu(lambda: editing.paint_stroke(st, pts, plane_axis=2))
-    boxes = editing.regions_since(st, rev)
+    c_stroke, w_stroke, edit = cpu(lambda: tools.paint_stroke(st, pts, plane_axis=2))
+    boxes = history.regions_since(st, rev)
 
     def whole_volume_way():
         arr = st.labels.original().copy()
@@ -92,8 +94,8 @@ def main() -> None:
     rows = [("stroke, 20 dabs r=5 mm", c_stroke, w_stroke, c_ref, w_ref)]
     up = upload_rows(st, boxes)
     rows += up
-    for name, fn in (("split_islands (40 pieces)", lambda: edit_islands.split_islands(st, 2, background=False)),
-                     ("keep_largest", lambda: (actions.undo(st), edit_islands.keep_largest(st, 2, background=False)))):
+    for name, fn in (("split_islands (40 pieces)", lambda: islands.split_islands(st, 2, background=False)),
+                     ("keep_largest", lambda: (actions.undo(st), islands.keep_largest(st, 2, background=False)))):
         c, w, _ = cpu(fn)
         rows.append((name, c, w, None, None))
     print(f"editor_bench at {n}³ ({st.labels.ids.nbytes / 2**20:.0f} MB of IDs)")
@@ -112,15 +114,15 @@ def main() -> None:
 def ui_rows(n: int, frames: int = 12) -> None:
     """Frames of a paint drag in the axial view of the headless UI (960×640): median CPU ms per
     drag frame with the region upload, and with every frame forced to a full upload."""
-    from tagcast.viewer import editing
+    from tagcast.viewer.editor import history
 
     region = drag_cpu_ms(n, frames)
-    keep = editing.regions_since
-    editing.regions_since = lambda state, rev: None   # the frame then uploads everything
+    keep = history.regions_since
+    history.regions_since = lambda state, rev: None   # the frame then uploads everything
     try:
         full = drag_cpu_ms(n, frames)
     finally:
-        editing.regions_since = keep
+        history.regions_since = keep
     print(f"paint drag in the headless UI at {n}³, median CPU ms per frame: "
           f"{region:.0f} (region upload) vs {full:.0f} (full upload)")
 
@@ -128,7 +130,9 @@ def ui_rows(n: int, frames: int = 12) -> None:
 def drag_cpu_ms(n: int, frames: int) -> float:
     """Median CPU ms of the frames of one paint drag across the axial view."""
     from tagcast.model import slices
-    from tagcast.viewer import actions, editing
+    from tagcast.viewer import actions
+    from tagcast.viewer.editor import tools
+    from tagcast.viewer.editor import state as es
     from tagcast.viewer.headless_ui import HeadlessUI
 
     st = scene(n)
@@ -136,8 +140,8 @@ def drag_cpu_ms(n: int, frames: int) -> float:
     ui = HeadlessUI(st, (960, 640))
     try:
         ui.frame()
-        editing.set_tool(st, "paint")
-        editing.set_value(st, 1)
+        tools.set_tool(st, "paint")
+        es.set_value(st, 1)
         ui.frame()
         r = ui.frame_ui.slice_rects["axial"]
         shape = st.labels.ids.shape

@@ -87,7 +87,7 @@ def corrections(grown, truth, v, value, value_of):
     wrongly grown piece (a background dab, or one for the organ that is really there) and of
     its largest missed piece (a dab for ``value``).  Yields (z, (i, j), seed value)."""
     from scipy import ndimage as ndi
-    from tagcast.viewer.editing import BACKGROUND_SEED
+    from tagcast.viewer.editor.state import BACKGROUND_SEED
 
     mine = grown == value
     for wrong, is_miss in (((mine & (truth != v)), False), ((~mine & (truth == v)), True)):
@@ -138,7 +138,9 @@ def main() -> int:
         return 0
     from tagcast.io import load_labels
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import actions, editing, grow_preview
+    from tagcast.viewer import actions
+    from tagcast.viewer.editor import grow_preview, seeds
+    from tagcast.viewer.editor import state as es
     from tagcast.viewer.headless_ui import HeadlessUI
 
     vol, truth_lab, ts_lut = load_real_ct()
@@ -163,7 +165,7 @@ def main() -> int:
     ui.frame()
     t0 = time.perf_counter()
     ui.click_widget("edit:tool:seeds")
-    editing.set_brush(st, radius_mm=4.5)            # a 3×3 disc at 3 mm voxels
+    es.set_brush(st, radius_mm=4.5)            # a 3×3 disc at 3 mm voxels
     n_strokes = 0
     for v, name in ORGANS.items():
         ui.click_widget("edit:new")
@@ -171,12 +173,12 @@ def main() -> int:
         e = ts_lut.entries[v]
         actions.rename(st, new, e.name, merge=False)
         actions.set_colour(st, new, e.rgba, merge=False)
-        editing.set_seed_value(st, new)
+        seeds.set_seed_value(st, new)
         for z, a, b in stroke_slices(truth == v):
             draw_stroke(ui, z, a, b)
             n_strokes += 1
     body = vol.data > -500
-    editing.set_seed_value(st, editing.BACKGROUND_SEED)
+    seeds.set_seed_value(st, es.BACKGROUND_SEED)
     for z, a, b in background_strokes(truth, body):
         draw_stroke(ui, z, a, b)
         n_strokes += 1
@@ -210,7 +212,7 @@ def main() -> int:
     for v in ORGANS:
         for z, ijk, seed in corrections(st.labels.original(), truth, v, organ_of[ts_lut.entries[v].name],
                                         {t: organ_of[ts_lut.entries[t].name] for t in ORGANS}):
-            editing.set_seed_value(st, seed)
+            seeds.set_seed_value(st, seed)
             draw_stroke(ui, z, ijk, ijk)
             n_fix[0] += 1
             ui.frame()                               # poll: starts the incremental re-grow
@@ -229,7 +231,7 @@ def main() -> int:
     t2 = time.perf_counter()
     pieces_removed = 0
     for name, value in organ_of.items():
-        editing.set_value(st, value)
+        es.set_value(st, value)
         before = int((st.labels.original() == value).sum())
         ui.click_widget("edit:keep_largest")
         pieces_removed += before - int((st.labels.original() == value).sum())

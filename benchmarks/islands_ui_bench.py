@@ -4,7 +4,7 @@ The worst case for the connected-component labelling is one object whose boundin
 whole volume, broken into very many pieces ("noise": 25 % of the voxels, below the percolation
 threshold, ~10⁵ pieces); "solid" is one big object plus 200 one-voxel specks.  Each operation
 runs through the viewer's own functions on this thread (``background=False``: what happens
-below ``edit_islands.BACKGROUND_VOXELS``), one fresh scene per row; CPU seconds of this process
+below ``islands.BACKGROUND_VOXELS``), one fresh scene per row; CPU seconds of this process
 (the machine is shared: CPU time is the steadier figure) and wall seconds.  The rows at the
 threshold are what the UI thread may take; the rows above it are why bigger volumes go to the
 background.
@@ -46,23 +46,24 @@ def scene(n: int, kind: str):
 
 
 def run_op(st, op: str) -> tuple[float, float]:
-    from tagcast.viewer import edit_islands, editing
+    from tagcast.viewer.editor import islands
+    from tagcast.viewer.editor import state as es
 
-    ed = editing.editor(st)
+    ed = es.editor(st)
     ed.min_voxels = 100
     if op.startswith("click"):
         ed.island_click = op.split("_")[1]
         ijk = tuple(int(v) for v in np.argwhere(st.labels.ids == 1)[0])
-        fn = lambda: edit_islands.island_click(st, ijk, background=False)
+        fn = lambda: islands.island_click(st, ijk, background=False)
     else:
-        fn = lambda: edit_islands.islands_op(st, op, 1, background=False)
+        fn = lambda: islands.islands_op(st, op, 1, background=False)
     c0, w0 = time.process_time(), time.perf_counter()
     fn()
     return time.process_time() - c0, time.perf_counter() - w0
 
 
 def main(argv=None) -> int:
-    from tagcast.viewer.edit_islands import BACKGROUND_VOXELS
+    from tagcast.viewer.editor.islands import BACKGROUND_VOXELS
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[99, 199])

@@ -4,7 +4,7 @@ Every function works on a plain integer array (file label values, or the viewer'
 the functions do not care) and changes it **in place**; it returns a :class:`LabelChange`: the
 bounding box of the voxels that changed with that box's content before and after, or ``None``
 when nothing changed.  The viewer uploads only that box to the GPU and keeps the change for
-undo (:mod:`tagcast.viewer.editing`); the CLI (``tagcast islands`` / ``relabel``) just writes
+undo (:mod:`tagcast.viewer.editor`); the CLI (``tagcast islands`` / ``relabel``) just writes
 the array.
 
 Masking rules follow 3D Slicer's Segment editor ("editable area"): a brush may paint

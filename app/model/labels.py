@@ -139,8 +139,11 @@ def _histogram(flat, hits):
 
 
 def _flat_in_memory_order(arr: np.ndarray) -> np.ndarray:
-    """A 1-D view of ``arr`` in its memory order (C- or Fortran-contiguous); else a copy."""
-    return arr.ravel(order="K") if (arr.flags.c_contiguous or arr.flags.f_contiguous) else arr.ravel()
+    """A 1-D view of ``arr`` in its memory order — also of a flipped or permuted view of a file
+    map (a non-RAS file): :func:`tagcast.model.layout.flat_in_memory_order`, no copy."""
+    from tagcast.model.layout import flat_in_memory_order
+
+    return flat_in_memory_order(arr)
 
 
 def label_histogram(labels: np.ndarray) -> np.ndarray:
@@ -174,10 +177,11 @@ def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) 
         return labels, values  # a copy-on-write file map: edits never reach the file or a caller
     table = np.zeros(int(present[-1]) + 1, dtype)
     table[values] = np.arange(len(values))
-    # the same element order as `flat`: a flipped/permuted view (a non-RAS file map) is read in
-    # C order, so the IDs are made in C order too (order "K" would follow its strides)
-    contiguous = labels.flags.c_contiguous or labels.flags.f_contiguous
-    ids = np.empty_like(labels, dtype=dtype, order="K" if contiguous else "C")
+    # laid out like the labels (the same axes reversed, for a flipped file map), so its flat
+    # memory-order view pairs with `flat` element for element
+    from tagcast.model.layout import empty_in_layout
+
+    ids = empty_in_layout(labels, dtype)
     out = _flat_in_memory_order(ids)
     for a in range(0, flat.size, _CHUNK):
         np.take(table, flat[a:a + _CHUNK], out=out[a:a + _CHUNK])
@@ -198,6 +202,68 @@ def labels_from_array(labels: np.ndarray, *, affine: np.ndarray, spacing, path=N
     return LabelVolume(ids=ids, values=values, affine=np.asarray(affine, float),
                        spacing=tuple(float(s) for s in spacing), path=path, metadata=meta)
 
+
+
+# ---- the value table: unused slots, a new table, recompacting a block ---------------------------
+# Deleting or merging objects in the editor keeps the compact IDs where they are: the gone values
+# stay in the value table as **unused slots** (``labels.metadata["unused_values"]``), not listed
+# as objects, not written as segments.  Taking a value out of the table would move every higher
+# compact ID, i.e. rewrite the whole ID array and upload the whole ID texture; with the slot
+# left, only the deleted/merged object's box changes.  A slot is taken again when its value is
+# painted or created again, and the slots are dropped when the table must grow past 256 IDs.
+UNUSED_KEY = "unused_values"  # labels.metadata: values kept only as compact-ID slots
+
+
+def unused(labels: LabelVolume | None) -> frozenset:
+    """Values of ``labels.values`` that are only slots (deleted or merged objects, no voxels)."""
+    if labels is None:
+        return frozenset()
+    return frozenset(labels.metadata.get(UNUSED_KEY, ()))
+
+
+def set_unused(labels: LabelVolume, values) -> None:
+    """Record the unused slots of ``labels`` (only values of its table count)."""
+    keep = frozenset(int(v) for v in values) & frozenset(int(v) for v in labels.values[1:])
+    if keep:
+        labels.metadata[UNUSED_KEY] = keep
+    else:
+        labels.metadata.pop(UNUSED_KEY, None)
+
+
+def has_object(labels: LabelVolume | None, value: int) -> bool:
+    """Whether ``value`` is an object of ``labels`` (in the table and not an unused slot)."""
+    return (labels is not None and int(value) in labels.values[1:]
+            and int(value) not in unused(labels))
+
+
+def set_values(labels: LabelVolume, values: np.ndarray) -> bool:
+    """Give ``labels`` the value table ``values`` (sorted, values[0] == 0), remapping the compact
+    IDs of the values both tables hold.  Returns True when IDs were rewritten (full upload)."""
+    old = labels.values
+    values = np.asarray(values, np.int64)
+    if len(values) - 1 > MAX_COMPACT_IDS:
+        raise TagcastError(f"{len(values) - 1} objects; at most {MAX_COMPACT_IDS} are supported")
+    n = min(len(old), len(values))
+    rewrite = not np.array_equal(old[:n], values[:n])
+    if len(values) > 256 and labels.ids.dtype == np.uint8:
+        labels.ids = labels.ids.astype(np.uint16)
+        rewrite = True
+    if rewrite:
+        pos = np.searchsorted(values, old)
+        pos = np.minimum(pos, len(values) - 1)
+        table = np.where(values[pos] == old, pos, 0).astype(labels.ids.dtype)
+        labels.ids[...] = table[labels.ids]
+    labels.values = values
+    return rewrite
+
+
+def recompact(block: np.ndarray, values_from: np.ndarray, values_to: np.ndarray) -> np.ndarray:
+    """A block of compact IDs of ``values_from`` in the compact IDs of ``values_to`` (a value
+    that ``values_to`` lacks becomes 0; such voxels are always rewritten by the block itself)."""
+    pos = np.minimum(np.searchsorted(values_to, values_from), len(values_to) - 1)
+    table = np.where(values_to[pos] == values_from, pos, 0)
+    dtype = np.uint8 if len(values_to) <= 256 else np.uint16
+    return table.astype(dtype)[block]
 
 def _preview(values: np.ndarray, n: int = 8) -> str:
     vals = [str(int(v)) for v in values[:n]]

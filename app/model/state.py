@@ -29,6 +29,7 @@ from tagcast.model.render_settings import RenderSettings
 from tagcast.model.volume import Volume
 
 SLICE_AXES = ("axial", "coronal", "sagittal")  # fixed array axis: 2 (z), 1 (y), 0 (x)
+MAX_REGION_LOG = 256          # region log entries kept for the uploader
 
 
 # ---- undo / redo -------------------------------------------------------------------------------
@@ -277,7 +278,7 @@ class ViewerState:
     camera_revision: int = 0
     screenshot_requests: list = field(default_factory=list)
     quit_requested: bool = False
-    editor: object = None            # the Segment editor's tool, brush and seeds (viewer.editing)
+    editor: object = None            # the Segment editor's EditorState (viewer.editor.state)
     label_regions: list = field(default_factory=list)  # (labels_revision, box) of region edits
     gpu_budget_mb: float | None = None   # `tagcast view --gpu-budget` (None: the default rule)
     opened_scene: object = None      # viewer.refining.OpenedScene the File tab applied, for the frame
@@ -334,3 +335,13 @@ class ViewerState:
 
     def touch_interaction(self, now: float | None = None) -> None:
         self.last_interaction = time.monotonic() if now is None else now
+
+    def labels_changed(self, box=None) -> None:
+        """Announce a label edit — the one way to: the labels changed inside ``box`` (a tuple of
+        slices), or everywhere / in their compact IDs (None: the frame uploads the whole ID
+        texture).  Bumps :attr:`labels_revision` and logs the box in :attr:`label_regions`,
+        which the frame reads back (``tagcast.viewer.editor.history.regions_since``)."""
+        self.labels_revision += 1
+        log = self.label_regions
+        log.append((self.labels_revision, box))
+        del log[:-MAX_REGION_LOG]

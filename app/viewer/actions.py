@@ -76,7 +76,7 @@ def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = 
     state.selection = set()
     state.history.clear()
     state.volume_revision += 1
-    state.labels_revision += 1
+    state.labels_changed(None)
     state.camera_revision += 1
 
 
@@ -299,9 +299,9 @@ def _restore(state: ViewerState, edit: Edit, side) -> None:
     if edit.kind == "lut":
         _apply_entries(state, side)
     elif edit.kind == "region":
-        from tagcast.viewer.editing import restore_region
+        from tagcast.viewer.editor.tools import restore
 
-        restore_region(state, side)  # a Segment-editor edit: only its box changes
+        restore(state, side)  # a Segment-editor edit: only its box changes
     else:
         labels, lut = side
         old_revision = state.lut.revision
@@ -310,7 +310,7 @@ def _restore(state: ViewerState, edit: Edit, side) -> None:
         # a restored LUT must look "changed" to the uploader, whatever revision it was saved with
         state.lut.revision = max(state.lut.revision, old_revision) + 1
         state.selection &= set(state.object_values())
-        state.labels_revision += 1
+        state.labels_changed(None)
 
 
 def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | None = None,
@@ -326,7 +326,7 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
     _complete_lut(state)
     state.lut.revision = max(state.lut.revision, before[1].revision) + 1
     state.selection &= set(state.object_values())
-    state.labels_revision += 1
+    state.labels_changed(None)
     dropped = state.history.dropped
     state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
     if state.history.dropped != dropped:

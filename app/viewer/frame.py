@@ -27,8 +27,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from tagcast.viewer import actions, editing
-from tagcast.viewer.edit_mouse import EditMouse
+from tagcast.viewer import actions
+from tagcast.viewer.editor import history, seeds, seeds3d, tools
+from tagcast.viewer.editor.mouse import EditMouse
 from tagcast.viewer.slice_tools import SliceViews
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
@@ -141,7 +142,7 @@ class ViewerFrame:
             r.set_volume(st.volume, st.labels)
         elif lab_rev != st.labels_revision and st.labels is not None:
             # an editor stroke uploads only the boxes it changed (the renderer's region upload)
-            boxes = editing.regions_since(st, lab_rev) if r.labels is st.labels else None
+            boxes = history.regions_since(st, lab_rev) if r.labels is st.labels else None
             for box in boxes if boxes is not None else [None]:
                 r.set_labels(st.labels, box)
         elif lab_rev != st.labels_revision:
@@ -225,11 +226,11 @@ class ViewerFrame:
             return None
         key = (tuple(st.cursor), st.window, st.level, st.overlay_alpha, st.overlay_outline,
                st.show_overlay, st.show_crosshair, id(st.lut), st.lut.revision, st.labels_revision,
-               st.volume_revision, editing.overlay_key(st))
+               st.volume_revision, seeds.overlay_key(st))
         tex = self._slice_tex.get(view)
         if tex is not None and self._slice_key.get(view) == key:
             return tex
-        img = editing.decorate_slice(st, view, np.ascontiguousarray(actions.slice_image(st, view)))
+        img = seeds.decorate_slice(st, view, np.ascontiguousarray(actions.slice_image(st, view)))
         from tagcast.renderer.textures import write_rgba_picture
 
         tex = self._slice_tex[view] = write_rgba_picture(self.ctx, tex, img)
@@ -248,9 +249,9 @@ class ViewerFrame:
             if obj is not None:
                 obj.release()
         self._slice_tex.clear()
-        seeds3d = getattr(self, "_seeds3d", None)   # the Edit tab's seed points (edit_seeds3d)
-        if seeds3d is not None:
-            seeds3d.release()
+        overlay = getattr(self, "_seeds3d", None)   # the Edit tab's seed points (editor.seeds3d)
+        if overlay is not None:
+            overlay.release()
             self._seeds3d = None
         if self.renderer is not None:
             self.renderer.release()
@@ -285,11 +286,10 @@ class ViewerFrame:
         if st.show_slices:
             self._draw_slices(imgui, rects["slices"])
         v = rects["view3d"]
-        from tagcast.viewer import edit_seeds3d
 
         self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])),
-                       force=edit_seeds3d.changed(self))
-        edit_seeds3d.draw(self)          # the grow seeds over the 3D view, while they are shown
+                       force=seeds3d.changed(self))
+        seeds3d.draw(self)          # the grow seeds over the 3D view, while they are shown
         dl = imgui.get_background_draw_list()
         if self._tex3d is not None and v.w >= 1 and v.h >= 1 and st.volume is not None:
             dl.add_image(imgui.ImTextureRef(self._tex3d.glo), imgui.ImVec2(v.x, v.y),
@@ -350,7 +350,7 @@ class ViewerFrame:
         for k, name in names.items():
             if imgui.is_key_pressed(k, False):
                 if not actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
-                    editing.key(self.state, name)
+                    tools.key(self.state, name)
 
     @staticmethod
     def _escape_closes_popups(imgui) -> None:

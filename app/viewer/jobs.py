@@ -1,7 +1,7 @@
 """Work on a background thread for the viewer: progress, Cancel, a result or a one-line error.
 
-:class:`BackgroundJob` is what the segmentation run, the grow preview and big islands
-operations share: ``start()`` runs :meth:`BackgroundJob._work` on a daemon thread; the UI thread
+:class:`BackgroundJob` is what the segmentation run, the file loads and the Segment editor's
+jobs share (the editor's through :class:`ProgressJob`: one progress fraction): ``start()`` runs :meth:`BackgroundJob._work` on a daemon thread; the UI thread
 polls ``done`` / ``result`` / ``error`` every frame (the heavy kernels are numpy/numba that release
 the GIL, so the UI stays responsive); ``cancel()`` sets the flag the work polls.  A result that
 arrives after Cancel is dropped.  Errors become one line for the panel: a TagcastError or the
@@ -93,3 +93,22 @@ class BackgroundJob:
         if self._thread is not None:
             self._thread.join(timeout)
         return self.done
+
+
+@dataclass(kw_only=True)
+class ProgressJob(BackgroundJob):
+    """``fn(progress, cancel)`` on a thread, reporting one ``fraction`` (0–1): the base of the
+    Segment editor's jobs (the grow, a big islands operation).  ``fn`` calls ``progress(f)`` as
+    it goes and polls ``cancel()``; the result is what ``fn`` returns."""
+
+    fn: object
+    fraction: float = 0.0
+
+    def _progress(self, fraction) -> None:
+        self.fraction = float(min(max(float(fraction), 0.0), 1.0))
+
+    def _work(self):
+        return self.fn(self._progress, self._cancel.is_set)
+
+    def _succeeded(self) -> None:
+        self.fraction = 1.0

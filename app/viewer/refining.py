@@ -155,7 +155,7 @@ def adopt(state, refinement) -> None:
             state.lut.entries.update(LookupTable.for_values(missing).entries)
             state.lut.revision += 1
     state.volume_revision += 1
-    state.labels_revision += 1
+    state.labels_changed(None)
 
 
 def take_opened(frame) -> None:

@@ -1,6 +1,6 @@
 """Islands operations the user can start — the three buttons and the click — run in the
 background with progress and Cancel from 1 M voxels on (below that they are fast: see
-edit_islands.BACKGROUND_VOXELS); the result is applied by the frame's poll."""
+islands.BACKGROUND_VOXELS); the result is applied by the frame's poll."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,9 @@ from tagcast.model.labels import labels_from_array
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import ViewerState
 from tagcast.model.volume import Volume
-from tagcast.viewer import actions, edit_islands, editing
+from tagcast.viewer import actions
+from tagcast.viewer.editor import islands
+from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import _file, _seed, _snap, _two_piece_scene, state  # noqa: F401
 from tests.viewer.test_editor import StandInGrower
@@ -28,57 +30,57 @@ def _big_state(n=100):
 
 def test_every_islands_operation_runs_in_the_background_from_the_threshold_on():
     st = _big_state()
-    assert st.labels.ids.size == edit_islands.BACKGROUND_VOXELS
+    assert st.labels.ids.size == islands.BACKGROUND_VOXELS
     big = int((_file(st) == 1).sum()) - 64
-    for op in edit_islands.ISLAND_OPS:
-        job = edit_islands.islands_op(st, op, 1)
-        assert job.wait(10) and edit_islands.poll_islands(st)
+    for op in islands.ISLAND_OPS:
+        job = islands.islands_op(st, op, 1)
+        assert job.wait(10) and islands.poll_islands(st)
         actions.undo(st)
-    editing.editor(st).island_click = "remove"
-    job = edit_islands.island_click(st, (81, 81, 81))
+    es.editor(st).island_click = "remove"
+    job = islands.island_click(st, (81, 81, 81))
     assert not isinstance(job, bool) and job.wait(10)
     assert (_file(st) == 1).sum() == big + 64                 # nothing yet: applied by the poll
-    assert edit_islands.poll_islands(st)
+    assert islands.poll_islands(st)
     assert (_file(st) == 1).sum() == big
     actions.undo(st)
     assert (_file(st) == 1).sum() == big + 64
-    editing.editor(st).island_click = "keep"
-    job = edit_islands.island_click(st, (81, 81, 81))
-    assert job.wait(10) and edit_islands.poll_islands(st)
+    es.editor(st).island_click = "keep"
+    job = islands.island_click(st, (81, 81, 81))
+    assert job.wait(10) and islands.poll_islands(st)
     assert (_file(st) == 1).sum() == 64
 
 
 def test_a_cancelled_click_changes_nothing():
     st = _big_state()
     before = _file(st).copy()
-    job = edit_islands.island_click(st, (81, 81, 81))
+    job = islands.island_click(st, (81, 81, 81))
     job.cancel()
     job.wait(10)
-    assert not edit_islands.poll_islands(st) and (_file(st) == before).all()
+    assert not islands.poll_islands(st) and (_file(st) == before).all()
     assert "cancelled" in st.status and not st.history.undo_stack
 
 
 def test_the_click_in_the_background_matches_the_click_here(state):
     _two_piece_scene(state)
     for how in ("keep", "remove"):
-        editing.editor(state).island_click = how
-        edit_islands.island_click(state, (41, 41, 41), background=False)
+        es.editor(state).island_click = how
+        islands.island_click(state, (41, 41, 41), background=False)
         here = _snap(state)
         actions.undo(state)
-        job = edit_islands.island_click(state, (41, 41, 41), background=True)
-        assert job.wait(10) and edit_islands.poll_islands(state)
+        job = islands.island_click(state, (41, 41, 41), background=True)
+        assert job.wait(10) and islands.poll_islands(state)
         assert (_file(state) == here[0]).all() and state.object_values() == here[1]
         actions.undo(state)
 
 
 def test_a_click_waits_for_the_grow_preview(state):
-    from tagcast.viewer import grow_preview
+    from tagcast.viewer.editor import grow_preview, islands
 
     _seed(state, 7, (30, 30, 24))
     job = grow_preview.start(state, factory=StandInGrower)
     assert job.wait(10) and grow_preview.poll(state)
     with pytest.raises(Exception, match="grow preview first"):
-        edit_islands.island_click(state, (30, 30, 24))
+        islands.island_click(state, (30, 30, 24))
 
 
 def test_islands_ui_bench_runs(capsys):

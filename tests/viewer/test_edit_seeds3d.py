@@ -6,7 +6,9 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
-from tagcast.viewer import actions, editing, grow_preview
+from tagcast.viewer import actions
+from tagcast.viewer.editor import grow_preview, objects, seeds, tools
+from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import StandInGrower, ui  # noqa: F401
 
@@ -15,10 +17,10 @@ SPOT = (36, 12, 40)          # in the body, outside both objects, away from the 
 
 
 def _seed(st, value, ijk=SPOT):
-    editing.set_tool(st, "seeds")
-    editing.set_seed_value(st, value)
-    editing.set_brush(st, radius_mm=5.0)
-    editing.paint_stroke(st, [ijk], plane_axis=2)
+    tools.set_tool(st, "seeds")
+    seeds.set_seed_value(st, value)
+    es.set_brush(st, radius_mm=5.0)
+    tools.paint_stroke(st, [ijk], plane_axis=2)
 
 
 def _blue_in_3d(ui) -> int:
@@ -30,7 +32,7 @@ def _blue_in_3d(ui) -> int:
 
 
 def _blue_object(st) -> int:
-    v = editing.create_object(st, "seeded")
+    v = objects.create_object(st, "seeded")
     actions.set_colour(st, v, BLUE, merge=False)
     return v
 
@@ -76,7 +78,7 @@ def test_background_seeds_are_white_in_3d(ui):
     st = ui.state
     ui.frame()
     before = ui.frame()
-    _seed(st, editing.BACKGROUND_SEED)
+    _seed(st, es.BACKGROUND_SEED)
     after = ui.frame()
     v = ui.frame_ui.view3d_rect
     sl = (slice(int(v.y), int(v.y + v.h)), slice(int(v.x), int(v.x + v.w)))
@@ -92,7 +94,7 @@ def test_painting_seeds_adds_points_without_a_raymarch_and_erasing_them_redraws(
     renders = ui.frame_ui.renders
     _seed(st, v, (36, 20, 40))                      # a second stroke: points added on top
     assert _blue_in_3d(ui) > 40 and ui.frame_ui.renders == renders
-    editing.editor(st).seed_erase = True
+    es.editor(st).seed_erase = True
     _seed(st, v)                                    # erase both strokes' spots
     _seed(st, v, (36, 20, 40))
     assert not st.editor.seeds.any()
@@ -102,7 +104,8 @@ def test_painting_seeds_adds_points_without_a_raymarch_and_erasing_them_redraws(
 def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
     """Each change re-reads only its box (a full scan of a 512³ layer takes ~0.7 s, every
     frame of a drag); after paint, erase, undo, redo and clear the points are the layer's."""
-    from tagcast.viewer import edit_seeds3d
+    from tagcast.viewer.editor import seeds, seeds3d
+    from tagcast.viewer.editor import state as es
 
     st = ui.state
     v = _blue_object(st)
@@ -110,7 +113,7 @@ def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
     def same_as_full():
         ui.frame()
         ov = ui.frame_ui._seeds3d
-        ijk, vals = edit_seeds3d.seed_voxels(st.editor.seeds)
+        ijk, vals = seeds3d.seed_voxels(st.editor.seeds)
         got = sorted(zip(map(tuple, ov.voxels[1].tolist()), ov.voxels[2].tolist()))
         assert got == sorted(zip(map(tuple, ijk.tolist()), vals.tolist()))
         assert ov.count == len(ijk)
@@ -119,7 +122,7 @@ def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
     same_as_full()
     _seed(st, 3, (36, 14, 40))                      # overlaps the first: values replaced
     same_as_full()
-    editing.editor(st).seed_erase = True
+    es.editor(st).seed_erase = True
     _seed(st, v, (36, 16, 40))
     same_as_full()
     actions.undo(st)
@@ -127,14 +130,14 @@ def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
     actions.redo(st)
     same_as_full()
     calls = []
-    real = edit_seeds3d.seed_voxels
-    edit_seeds3d.seed_voxels = lambda seeds, box=None: calls.append(box) or real(seeds, box)
+    real = seeds3d.seed_voxels
+    seeds3d.seed_voxels = lambda seeds, box=None: calls.append(box) or real(seeds, box)
     try:
-        editing.editor(st).seed_erase = False
+        es.editor(st).seed_erase = False
         _seed(st, v, (30, 10, 40))
         ui.frame()
     finally:
-        edit_seeds3d.seed_voxels = real
+        seeds3d.seed_voxels = real
     assert calls and all(b is not None for b in calls)   # box reads only, no full scan
-    editing.clear_seeds(st)
+    seeds.clear_seeds(st)
     same_as_full()

@@ -7,7 +7,9 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-from tagcast.viewer import actions, editing, grow_preview
+from tagcast.viewer import actions
+from tagcast.viewer.editor import grow_preview, objects, tools
+from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import (StandInGrower, _file, _seed, _share_colour, _snap,  # noqa: F401
                                      state, ui)
@@ -37,7 +39,7 @@ def test_delete_uploads_only_the_objects_box_and_draws_what_a_full_upload_draws(
     ui.frame()
     assert _share_colour(ui.frame_ui.view3d_pixels(), (1.0, 0.0, 0.0)) > 0.01    # the red liver
     bytes0, calls0 = _ids_sent(ui)
-    editing.delete_object(st, 3)
+    objects.delete_object(st, 3)
     ui.frame()
     bytes1, calls1 = _ids_sent(ui)
     assert (bytes1 - bytes0, calls1 - calls0) == (_box_voxels(LIVER_BOX), 1)   # uint8 IDs
@@ -52,7 +54,7 @@ def test_merge_uploads_only_the_merged_objects_box(ui):
     ui.frame()
     before = _file(st).copy()
     bytes0, _ = _ids_sent(ui)
-    editing.merge_objects(st, [3, 7])
+    objects.merge_objects(st, [3, 7])
     ui.frame()
     ball = np.argwhere(before == 7)
     box = tuple(slice(int(a), int(b) + 1) for a, b in zip(ball.min(0), ball.max(0)))
@@ -69,14 +71,14 @@ def test_merge_uploads_only_the_merged_objects_box(ui):
 
 
 def test_a_deleted_value_is_no_object_until_it_is_painted_again(state):
-    editing.delete_object(state, 3)
+    objects.delete_object(state, 3)
     assert state.object_values() == [7] and 3 in state.labels.values       # a slot, unlisted
     with pytest.raises(Exception, match="no object with label 3"):
-        editing.delete_object(state, 3)
+        objects.delete_object(state, 3)
     snaps = [_snap(state)]
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 3)
-    editing.paint_stroke(state, [(30, 10, 10)])
+    tools.set_tool(state, "paint")
+    es.set_value(state, 3)
+    tools.paint_stroke(state, [(30, 10, 10)])
     assert state.object_values() == [3, 7] and (_file(state) == 3).sum() > 0
     snaps.append(_snap(state))
     actions.undo(state)
@@ -93,8 +95,8 @@ def test_unused_slots_make_room_before_the_ids_widen(state):
     actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
                                                     spacing=state.volume.spacing))
     before = _snap(state)
-    editing.delete_object(state, 10)
-    v = editing.create_object(state)
+    objects.delete_object(state, 10)
+    v = objects.create_object(state)
     assert state.labels.ids.dtype == np.uint8 and 10 not in state.labels.values
     assert v in state.object_values() and 10 not in state.object_values()
     after = _snap(state)
@@ -122,8 +124,8 @@ def test_the_grow_preview_and_discard_upload_only_the_box_that_changed(ui):
     ui.frame()
     base = _file(st).copy()
     _seed(st, 7, (30, 30, 24))
-    _seed(st, editing.BACKGROUND_SEED, (24, 24, 44))
-    _seed(st, editing.BACKGROUND_SEED, (24, 24, 4))
+    _seed(st, es.BACKGROUND_SEED, (24, 24, 44))
+    _seed(st, es.BACKGROUND_SEED, (24, 24, 4))
     bytes0, calls0 = _ids_sent(ui)
     _grow(st)
     ui.frame()
@@ -151,7 +153,7 @@ def test_the_grow_preview_and_discard_upload_only_the_box_that_changed(ui):
 def test_accept_is_a_region_step_that_undoes_and_redoes_exactly(ui):
     st = ui.state
     base = _snap(st)
-    editing.create_object(st, "new")             # an empty object the grow fills
+    objects.create_object(st, "new")             # an empty object the grow fills
     new = st.editor.value
     _seed(st, new, (16, 40, 24))
     _grow(st)
@@ -177,7 +179,7 @@ def test_accept_is_a_region_step_that_undoes_and_redoes_exactly(ui):
 def test_delete_and_merge_wait_for_the_preview(state):
     _seed(state, 7, (30, 30, 24))
     _grow(state)
-    for fn, arg in ((editing.delete_object, 3), (editing.merge_objects, [3, 7])):
+    for fn, arg in ((objects.delete_object, 3), (objects.merge_objects, [3, 7])):
         with pytest.raises(Exception, match="grow preview first"):
             fn(state, arg)
 

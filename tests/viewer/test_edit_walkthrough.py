@@ -8,7 +8,9 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-from tagcast.viewer import actions, editing, grow_preview
+from tagcast.viewer import actions
+from tagcast.viewer.editor import grow_preview, objects, seeds
+from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import (StandInGrower, _file, _seed, _slice_xy,  # noqa: F401
                                       _two_piece_scene, ui)
@@ -27,7 +29,7 @@ def test_object_and_islands_buttons_are_disabled_during_the_preview(ui):
     """Clicking them would only give an error box; the tab says what to do instead."""
     st = ui.state
     _preview(ui)
-    editing.set_value(st, 3)
+    es.set_value(st, 3)
     st.selection = {3, 7}
     before = _file(st).copy()
     for name in ("edit:delete", "edit:merge", "edit:split", "edit:keep_largest",
@@ -44,12 +46,12 @@ def test_object_and_islands_buttons_are_disabled_during_the_preview(ui):
 def test_islands_buttons_say_what_they_did(ui):
     st = ui.state
     _two_piece_scene(st)
-    editing.set_value(st, 7)                   # the ball: one piece
+    es.set_value(st, 7)                   # the ball: one piece
     steps = len(st.history.undo_stack)
     ui.click_widget("edit:keep_largest")
     assert st.status == "lesion: one piece, nothing removed"
     assert len(st.history.undo_stack) == steps                 # and no empty undo step
-    editing.set_value(st, 3)
+    es.set_value(st, 3)
     st.editor.min_voxels = 10
     ui.click_widget("edit:remove_small")
     assert st.status == "liver: removed 1 pieces under 10 voxels (1 voxels)"
@@ -59,11 +61,11 @@ def test_islands_buttons_say_what_they_did(ui):
 
 def test_delete_and_merge_say_what_they_did(ui):
     st = ui.state
-    editing.create_object(st, "cyst")
+    objects.create_object(st, "cyst")
     st.selection = {3, 7}
     ui.click_widget("edit:merge")
     assert st.status == "merged 3, 7 into 3: liver"
-    editing.set_value(st, 8)
+    es.set_value(st, 8)
     ui.click_widget("edit:delete")
     assert st.status == "deleted 8: cyst (Ctrl+Z undoes)" and st.object_values() == [3]
 
@@ -100,14 +102,14 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
             ui.click_widget("edit:new")
             organs[organ] = st.editor.value
         ui.click_widget("edit:tool:seeds")
-        editing.set_brush(st, radius_mm=4.5)
+        es.set_brush(st, radius_mm=4.5)
         for organ, value in organs.items():
-            editing.set_seed_value(st, value)
+            seeds.set_seed_value(st, value)
             m = truth == organ
             z = int(np.median(np.nonzero(m.any(axis=(0, 1)))[0]))
             i, j = np.argwhere(m[:, :, z]).mean(axis=0).astype(int)
             _stroke(ui, (i - 2, j, z), (i + 2, j, z))
-        editing.set_seed_value(st, editing.BACKGROUND_SEED)
+        seeds.set_seed_value(st, es.BACKGROUND_SEED)
         body = vol.data > -500
         for z in (5, 15, 25):                              # soft tissue far from both organs
             far = body[:, :, z] & ~np.isin(truth[:, :, z], [1, 5])
@@ -123,7 +125,7 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
         for organ, value in organs.items():
             assert (grown == value).sum() > 100, f"organ {organ} did not grow"
         # a correction with the brush: erase a bit of the liver on one slice, paint it back
-        editing.set_value(st, organs[5])
+        es.set_value(st, organs[5])
         m = _file(st) == organs[5]
         z = int(np.median(np.nonzero(m.any(axis=(0, 1)))[0]))
         i, j = np.argwhere(m[:, :, z]).mean(axis=0).astype(int)
@@ -170,7 +172,7 @@ def test_merge_the_object_into_another_from_the_edit_tab(ui):
     """No trip to the Objects tab to select rows: choose the target here and merge."""
     st = ui.state
     before = _file(st).copy()
-    editing.set_value(st, 7)                          # the lesion ...
+    es.set_value(st, 7)                          # the lesion ...
     tab = ui.frame_ui.panel.tabs["Edit"]
     ui.frame()
     assert "edit:merge_target" in ui.frame_ui.panel.rects

@@ -11,7 +11,9 @@ import pytest
 from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions, edit_islands, editing, grow_preview
+from tagcast.viewer import actions
+from tagcast.viewer.editor import grow_preview, history, islands, mouse, objects, seeds, tools
+from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_actions import synthetic_scene
 
@@ -42,12 +44,12 @@ def _snap(state):
 
 # ---- brush ---------------------------------------------------------------------------------------
 def test_a_stroke_paints_a_disc_in_mm_and_is_one_undo_step(state):
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.set_brush(state, radius_mm=4.0)                 # spacing 2, 2, 3 mm
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    es.set_brush(state, radius_mm=4.0)                 # spacing 2, 2, 3 mm
     before = _snap(state)
     n_undo = len(state.history.undo_stack)
-    editing.paint_stroke(state, [(40, 10, 20), (40, 14, 20), (40, 18, 20)], plane_axis=2)
+    tools.paint_stroke(state, [(40, 10, 20), (40, 14, 20), (40, 18, 20)], plane_axis=2)
     after = _snap(state)
     changed = before[0] != after[0]
     assert len(state.history.undo_stack) == n_undo + 1       # the whole drag is one step
@@ -59,11 +61,11 @@ def test_a_stroke_paints_a_disc_in_mm_and_is_one_undo_step(state):
 
 
 def test_paint_a_new_object_then_undo_removes_its_row(state):
-    v = editing.create_object(state, "tumour")
+    v = objects.create_object(state, "tumour")
     assert v == 8 and state.entry(8).name == "tumour" and 8 in state.object_values()
-    editing.set_tool(state, "paint")
+    tools.set_tool(state, "paint")
     before = _snap(state)
-    editing.paint_stroke(state, [(5, 5, 5)])
+    tools.paint_stroke(state, [(5, 5, 5)])
     assert _file(state)[5, 5, 5] == 8
     after = _snap(state)
     _undo_redo_exact(state, before, after)
@@ -73,64 +75,64 @@ def test_paint_a_new_object_then_undo_removes_its_row(state):
 
 
 def test_masking_rules_and_intensity_range(state):
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.set_brush(state, radius_mm=24.0, rule="empty")
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    es.set_brush(state, radius_mm=24.0, rule="empty")
     orig = _file(state).copy()
-    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)   # centre inside the liver box
+    tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)   # centre inside the liver box
     now = _file(state)
     assert (now[orig == 3] == 3).all() and ((now == 7) & (orig == 0)).any()
     actions.undo(state)
-    editing.set_brush(state, rule="over", over=3)
-    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
+    es.set_brush(state, rule="over", over=3)
+    tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
     now = _file(state)
     assert (now[orig == 0] == 0).all() and ((now == 7) & (orig == 3)).any()
     actions.undo(state)
-    editing.set_brush(state, rule="everywhere", intensity_range=(30, 50))   # body (40), not liver
-    editing.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
+    es.set_brush(state, rule="everywhere", intensity_range=(30, 50))   # body (40), not liver
+    tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
     now = _file(state)
     painted = (now == 7) & (orig != 7)
     assert painted.any() and (state.volume.data[painted] == 40).all()
 
 
 def test_erase_only_over_one_object(state):
-    editing.set_tool(state, "erase")
-    editing.set_brush(state, radius_mm=100.0, rule="over", over=7)
-    editing.paint_stroke(state, [(32, 30, 24)])
+    tools.set_tool(state, "erase")
+    es.set_brush(state, radius_mm=100.0, rule="over", over=7)
+    tools.paint_stroke(state, [(32, 30, 24)])
     assert 7 not in set(np.unique(_file(state))) and (_file(state) == 3).any()
     assert 7 in state.object_values()                        # an emptied object keeps its row
 
 
 def test_bad_editor_input_is_one_line(state):
     with pytest.raises(TagcastError):
-        editing.set_tool(state, "lasso")
+        tools.set_tool(state, "lasso")
     with pytest.raises(TagcastError):
-        editing.set_brush(state, radius_mm=0)
+        es.set_brush(state, radius_mm=0)
     with pytest.raises(TagcastError):
-        editing.set_brush(state, intensity_range=(5, 1))
-    editing.set_tool(state, "paint")
+        es.set_brush(state, intensity_range=(5, 1))
+    tools.set_tool(state, "paint")
     state.editor.value = None
     with pytest.raises(TagcastError, match="choose the object"):
-        editing.begin_stroke(state)
+        tools.begin_stroke(state)
 
 
 # ---- region uploads ------------------------------------------------------------------------------
 def test_edits_log_their_boxes_and_a_new_id_table_asks_for_a_full_upload(state):
     rev = state.labels_revision
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.set_brush(state, radius_mm=2.0)
-    editing.paint_stroke(state, [(10, 10, 10)], plane_axis=2)
-    boxes = editing.regions_since(state, rev)
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    es.set_brush(state, radius_mm=2.0)
+    tools.paint_stroke(state, [(10, 10, 10)], plane_axis=2)
+    boxes = history.regions_since(state, rev)
     assert boxes and all(b[2] == slice(10, 11) for b in boxes)
     rev = state.labels_revision
-    editing.delete_object(state, 3)            # 3 goes; its ID stays as a slot: 7's does not move
-    assert editing.regions_since(state, rev) == [(slice(8, 24), slice(10, 30), slice(10, 38))]
+    objects.delete_object(state, 3)            # 3 goes; its ID stays as a slot: 7's does not move
+    assert history.regions_since(state, rev) == [(slice(8, 24), slice(10, 30), slice(10, 38))]
     assert 3 not in state.object_values() and not (_file(state) == 3).any()
     rev = state.labels_revision
-    editing.set_value(state, 5)                # a value between two IDs: the table is rewritten
-    editing.paint_stroke(state, [(30, 30, 30)])
-    assert editing.regions_since(state, rev) is None
+    es.set_value(state, 5)                # a value between two IDs: the table is rewritten
+    tools.paint_stroke(state, [(30, 30, 30)])
+    assert history.regions_since(state, rev) is None
 
 
 # ---- islands, merge, delete ----------------------------------------------------------------------
@@ -146,10 +148,10 @@ def _two_piece_scene(state):
 
 def test_split_islands_names_the_pieces_and_undo_restores(state):
     _two_piece_scene(state)
-    ed = editing.editor(state)
+    ed = es.editor(state)
     ed.min_voxels = 2
     before = _snap(state)
-    made = edit_islands.split_islands(state, 3)
+    made = islands.split_islands(state, 3)
     assert made == [(8, 64)]
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
     assert _file(state)[2, 2, 2] == 0
@@ -160,51 +162,51 @@ def test_split_islands_names_the_pieces_and_undo_restores(state):
 def test_keep_largest_remove_small_and_click(state):
     _two_piece_scene(state)
     big = int((_file(state) == 3).sum()) - 65
-    edit_islands.keep_largest(state, 3)
+    islands.keep_largest(state, 3)
     assert (_file(state) == 3).sum() == big
     actions.undo(state)
-    editing.editor(state).min_voxels = 10
-    edit_islands.remove_small(state, 3)
+    es.editor(state).min_voxels = 10
+    islands.remove_small(state, 3)
     assert (_file(state) == 3).sum() == big + 64
     actions.undo(state)
-    editing.editor(state).island_click = "remove"
-    assert edit_islands.island_click(state, (41, 41, 41))
+    es.editor(state).island_click = "remove"
+    assert islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == big + 1
     actions.undo(state)
-    editing.editor(state).island_click = "keep"
-    edit_islands.island_click(state, (41, 41, 41))
+    es.editor(state).island_click = "keep"
+    islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == 64
 
 
 def test_merge_selected_and_delete(state):
     before = _snap(state)
     n = int(np.isin(before[0], [3, 7]).sum())
-    editing.merge_objects(state, [3, 7])
+    objects.merge_objects(state, [3, 7])
     assert state.object_values() == [3] and (_file(state) == 3).sum() == n
     after = _snap(state)
     _undo_redo_exact(state, before, after)
     with pytest.raises(TagcastError, match="two or more"):
-        editing.merge_objects(state, [3])
+        objects.merge_objects(state, [3])
 
 
 def test_undo_all_then_redo_all_across_every_tool(state):
     _two_piece_scene(state)
     snaps = [_snap(state)]
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.paint_stroke(state, [(20, 20, 5), (25, 20, 5)], plane_axis=2)
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    tools.paint_stroke(state, [(20, 20, 5), (25, 20, 5)], plane_axis=2)
     snaps.append(_snap(state))
-    editing.set_tool(state, "erase")
-    editing.paint_stroke(state, [(16, 20, 20)])
+    tools.set_tool(state, "erase")
+    tools.paint_stroke(state, [(16, 20, 20)])
     snaps.append(_snap(state))
-    editing.create_object(state)
+    objects.create_object(state)
     snaps.append(_snap(state))
-    editing.editor(state).min_voxels = 2
-    assert edit_islands.split_islands(state, 3) == [(9, 64)]
+    es.editor(state).min_voxels = 2
+    assert islands.split_islands(state, 3) == [(9, 64)]
     snaps.append(_snap(state))
-    editing.merge_objects(state, [7, 9])
+    objects.merge_objects(state, [7, 9])
     snaps.append(_snap(state))
-    editing.delete_object(state, 8)
+    objects.delete_object(state, 8)
     snaps.append(_snap(state))
     for want in reversed(snaps[:-1]):
         assert actions.undo(state)
@@ -215,10 +217,10 @@ def test_undo_all_then_redo_all_across_every_tool(state):
 
 
 def test_region_steps_count_in_the_history_bytes(state):
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
     n0 = state.history.nbytes()
-    editing.paint_stroke(state, [(10, 10, 10)])
+    tools.paint_stroke(state, [(10, 10, 10)])
     assert state.history.nbytes() > n0
 
 
@@ -227,16 +229,16 @@ def test_the_3d_ray_finds_the_first_visible_voxel(state):
     actions.set_view(state, "anterior")
     w, h = 400, 300
     # the centre of the view looks at the volume's centre: the ray meets the body-free box?
-    hit = editing.pick_voxel_3d(state, w / 2, h / 2, w, h)
+    hit = mouse.pick_voxel_3d(state, w / 2, h / 2, w, h)
     assert hit is None or _file(state)[hit] != 0
     lab = _file(state)
     centre = np.argwhere(lab == 7).mean(axis=0)
     world = state.volume.affine @ np.append(centre, 1)
     x, y = actions.project(state, world[:3], w, h)
-    hit = editing.pick_voxel_3d(state, x, y, w, h)
+    hit = mouse.pick_voxel_3d(state, x, y, w, h)
     assert hit is not None and lab[hit] == 7
     actions.set_visible(state, 7, False)           # hidden objects are not hit
-    hit = editing.pick_voxel_3d(state, x, y, w, h)
+    hit = mouse.pick_voxel_3d(state, x, y, w, h)
     assert hit is None or lab[hit] != 7
 
 
@@ -282,16 +284,16 @@ def grow_preview_cancelled():
 
 
 def _seed(state, value, ijk):
-    editing.set_tool(state, "seeds")
-    editing.set_seed_value(state, value)
-    editing.set_brush(state, radius_mm=2.0)
-    editing.paint_stroke(state, [ijk], plane_axis=2)
+    tools.set_tool(state, "seeds")
+    seeds.set_seed_value(state, value)
+    es.set_brush(state, radius_mm=2.0)
+    tools.paint_stroke(state, [ijk], plane_axis=2)
 
 
 def test_seeds_are_a_layer_of_their_own_and_undoable(state):
     before = _snap(state)
     _seed(state, 7, (30, 30, 24))
-    ed = editing.editor(state)
+    ed = es.editor(state)
     assert (ed.seeds == 7).sum() > 0 and (_file(state) == before[0]).all()
     actions.undo(state)
     assert not ed.seeds.any()
@@ -299,7 +301,7 @@ def test_seeds_are_a_layer_of_their_own_and_undoable(state):
     assert ed.seeds.any()
     img = actions.slice_image(state, "axial")
     state.cursor = np.array([30, 30, 24])
-    img = editing.decorate_slice(state, "axial", actions.slice_image(state, "axial"))
+    img = seeds.decorate_slice(state, "axial", actions.slice_image(state, "axial"))
     r, c = slices.voxel_to_slice("axial", (30, 30, 24), state.labels.ids.shape)
     assert tuple(img[r, c, :3]) == (0, 255, 0)              # the seed in its object's colour
 
@@ -313,19 +315,19 @@ def _grow_and_wait(state, **kw):
 def test_grow_preview_then_accept_is_one_undo_step(state):
     base = _snap(state)
     _seed(state, 7, (30, 30, 24))
-    _seed(state, editing.BACKGROUND_SEED, (24, 24, 44))
+    _seed(state, es.BACKGROUND_SEED, (24, 24, 44))
     _grow_and_wait(state)
     assert grow_preview.active(state)
     grown = _file(state)
     assert (grown == 7).sum() > (base[0] == 7).sum()       # the preview is what the views show
     assert (grown[base[0] == 3] == 3).all()                 # unseeded objects keep their voxels
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
     with pytest.raises(TagcastError, match="grow preview"):
-        editing.paint_stroke(state, [(1, 1, 1)])
-    editing.editor(state).tool = "seeds"
+        tools.paint_stroke(state, [(1, 1, 1)])
+    es.editor(state).tool = "seeds"
     assert grow_preview.accept(state)
-    assert not grow_preview.active(state) and editing.editor(state).seeds is None
+    assert not grow_preview.active(state) and es.editor(state).seeds is None
     assert (_file(state) == grown).all()
     actions.undo(state)
     assert (_file(state) == base[0]).all()
@@ -338,7 +340,7 @@ def test_discard_brings_the_labels_back_and_keeps_the_seeds(state):
     _seed(state, 7, (30, 30, 24))
     _grow_and_wait(state)
     assert grow_preview.discard(state)
-    assert (_file(state) == base[0]).all() and editing.editor(state).seeds.any()
+    assert (_file(state) == base[0]).all() and es.editor(state).seeds.any()
 
 
 def test_regrow_reuses_the_grower_and_grows_from_the_labels_before_the_preview(state):
@@ -347,7 +349,7 @@ def test_regrow_reuses_the_grower_and_grows_from_the_labels_before_the_preview(s
     _grow_and_wait(state)
     _seed(state, 3, (16, 20, 20))
     _grow_and_wait(state)
-    assert StandInGrower.instances == 1 and editing.editor(state).grower.calls == 2
+    assert StandInGrower.instances == 1 and es.editor(state).grower.calls == 2
     assert grow_preview.active(state)
 
 
@@ -371,7 +373,7 @@ def test_the_real_seed_grower_grows_the_ball(state):
     lab = base[0]
     _seed(state, 7, (32, 30, 24))
     _seed(state, 3, (16, 20, 20))
-    _seed(state, editing.BACKGROUND_SEED, (24, 40, 10))
+    _seed(state, es.BACKGROUND_SEED, (24, 40, 10))
     job = grow_preview.start(state)
     assert job.wait(120), "grow did not finish"
     assert grow_preview.poll(state), job.error
@@ -429,7 +431,7 @@ def test_clicking_paint_then_dragging_in_the_axial_view_paints_and_ctrl_z_undoes
     ui.state.cursor = np.array([24, 24, 20])
     ui.click_widget("edit:tool:paint")
     assert st.editor.tool == "paint"
-    editing.set_value(st, 7)
+    es.set_value(st, 7)
     before = _file(st).copy()
     uploads = dict(ui.frame_ui.renderer.upload_counts.get("ids", {}))
     x0, y0 = _slice_xy(ui, "axial", (40, 8, 20))
@@ -496,7 +498,7 @@ def test_seeds_grow_accept_through_the_panel(ui):
     base = _file(st).copy()
     st.cursor = np.array([30, 30, 24])
     ui.click_widget("edit:tool:seeds")
-    editing.set_seed_value(st, 7)
+    seeds.set_seed_value(st, 7)
     x, y = _slice_xy(ui, "axial", (30, 30, 24))
     ui.click(x, y)
     assert st.editor.seeds.any()
@@ -513,7 +515,7 @@ def test_seeds_grow_accept_through_the_panel(ui):
 def test_islands_buttons_through_the_panel(ui):
     st = ui.state
     _two_piece_scene(st)
-    editing.set_value(st, 3)
+    es.set_value(st, 3)
     st.editor.min_voxels = 10
     n = (_file(st) == 3).sum()
     ui.click_widget("edit:remove_small")
@@ -537,33 +539,33 @@ def test_a_paint_error_is_a_popup_not_a_crash(ui):
 
 def test_big_islands_run_in_the_background_and_cancel(state):
     _two_piece_scene(state)
-    editing.editor(state).min_voxels = 2
+    es.editor(state).min_voxels = 2
     before = _snap(state)
-    job = edit_islands.split_islands(state, 3, background=True)
+    job = islands.split_islands(state, 3, background=True)
     assert job.wait(10)
-    assert edit_islands.poll_islands(state)
+    assert islands.poll_islands(state)
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
     actions.undo(state)
     assert (_file(state) == before[0]).all()
-    job = edit_islands.keep_largest(state, 3, background=True)
+    job = islands.keep_largest(state, 3, background=True)
     job.cancel()
     job.wait(10)
-    assert not edit_islands.poll_islands(state) and (_file(state) == before[0]).all()
+    assert not islands.poll_islands(state) and (_file(state) == before[0]).all()
     # an edit while it runs: the result is dropped, not applied to other labels
-    job = edit_islands.keep_largest(state, 3, background=True)
+    job = islands.keep_largest(state, 3, background=True)
     job.wait(10)
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.paint_stroke(state, [(47, 0, 0)])
-    assert not edit_islands.poll_islands(state) and "dropped" in state.status
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    tools.paint_stroke(state, [(47, 0, 0)])
+    assert not islands.poll_islands(state) and "dropped" in state.status
     assert (_file(state) == 3).sum() == (before[0] == 3).sum()
 
 
 def test_a_new_volume_clears_the_seed_layer(state):
     _seed(state, 7, (30, 30, 24))
-    assert editing.editor(state).seeds is not None
+    assert es.editor(state).seeds is not None
     actions.load_scene(state, *synthetic_scene())
-    assert editing.editor(state).seeds is None and not grow_preview.active(state)
+    assert es.editor(state).seeds is None and not grow_preview.active(state)
 
 
 def test_editor_bench_runs(tmp_path):
@@ -581,7 +583,7 @@ def test_editor_bench_runs(tmp_path):
 def test_the_brush_outline_follows_the_mouse_over_a_slice_view(ui):
     st = ui.state
     ui.click_widget("edit:tool:erase")
-    editing.set_brush(st, radius_mm=20.0)
+    es.set_brush(st, radius_mm=20.0)
     x, y = _slice_xy(ui, "axial", (24, 24, int(st.cursor[2])))
     ui.mouse(x, y)
     ui.frame()
@@ -590,7 +592,7 @@ def test_the_brush_outline_follows_the_mouse_over_a_slice_view(ui):
     px = 20.0 / 2.0 * r.w / 48                     # 20 mm at 2 mm voxels, in window pixels
     ring = img[int(y), int(x + px) - 2:int(x + px) + 3, :3]
     assert (ring.min(axis=1) > 230).any()            # the white outline at the radius
-    assert editing.editor(st).tool == "erase" and not st.history.undo_stack
+    assert es.editor(st).tool == "erase" and not st.history.undo_stack
 
 
 @pytest.mark.skipif(not grow_preview.backend_available(), reason="tagcast.segmentation.grow not in this build")
@@ -598,15 +600,15 @@ def test_every_grow_method_and_grow_over_other_objects(state):
     names, default = grow_preview.methods()
     assert default in names and len(names) >= 2
     _seed(state, 7, (32, 30, 24))
-    _seed(state, editing.BACKGROUND_SEED, (24, 40, 10))
+    _seed(state, es.BACKGROUND_SEED, (24, 40, 10))
     base = _file(state).copy()
     for name in names:
-        editing.editor(state).grow_method = name
+        es.editor(state).grow_method = name
         job = grow_preview.start(state)
         assert job.wait(120) and grow_preview.poll(state), job.error
-        assert type(editing.editor(state).grower).__name__ == "SeedGrower"
+        assert type(es.editor(state).grower).__name__ == "SeedGrower"
         assert (_file(state)[base == 3] == 3).all()           # the liver has no seeds: kept
-    editing.editor(state).grow_overwrite = True
+    es.editor(state).grow_overwrite = True
     job = grow_preview.start(state)
     assert job.wait(120) and grow_preview.poll(state), job.error
     assert not (_file(state)[base == 3] == 3).all()           # now the seeds may take it
@@ -647,7 +649,7 @@ def test_the_3d_ray_respects_the_clip_box(state):
     centre = np.argwhere(lab == 7).mean(axis=0)
     world = state.volume.affine @ np.append(centre, 1)
     x, y = actions.project(state, world[:3], w, h)
-    first = editing.pick_voxel_3d(state, x, y, w, h)
+    first = mouse.pick_voxel_3d(state, x, y, w, h)
     # cut the volume at the ball's centre along the viewing axis: the hit moves behind the cut
     axis = int(np.argmax(np.abs(np.asarray(first) - centre)))
     lo = [0.0, 0.0, 0.0]
@@ -658,7 +660,7 @@ def test_the_3d_ray_respects_the_clip_box(state):
     else:
         hi[axis] = cut
     actions.set_setting(state, clip_min=tuple(lo), clip_max=tuple(hi))
-    second = editing.pick_voxel_3d(state, x, y, w, h)
+    second = mouse.pick_voxel_3d(state, x, y, w, h)
     assert second is not None and lab[second] == 7
     assert abs(second[axis] - centre[axis]) < abs(first[axis] - centre[axis])
 
@@ -667,7 +669,7 @@ def test_erase_seeds_through_the_panel(ui):
     st = ui.state
     st.cursor = np.array([30, 30, 24])
     ui.click_widget("edit:tool:seeds")
-    editing.set_seed_value(st, 7)
+    seeds.set_seed_value(st, 7)
     x, y = _slice_xy(ui, "axial", (30, 30, 24))
     ui.click(x, y)
     n = int((st.editor.seeds != 0).sum())
@@ -682,21 +684,21 @@ def test_erase_seeds_through_the_panel(ui):
 
 def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
     base = _snap(state)
-    editing.set_tool(state, "paint")
-    editing.set_value(state, 7)
-    editing.paint_stroke(state, [(2, 2, 2)])
+    tools.set_tool(state, "paint")
+    es.set_value(state, 7)
+    tools.paint_stroke(state, [(2, 2, 2)])
     painted = _snap(state)
     _seed(state, 7, (30, 30, 24))
     _grow_and_wait(state)
     rev = state.labels_revision
     assert grow_preview.accept(state) and state.labels_revision == rev
     actions.undo(state)                                   # the grow
-    assert (_file(state) == painted[0]).all() and editing.editor(state).seeds is None
+    assert (_file(state) == painted[0]).all() and es.editor(state).seeds is None
     _seed(state, 7, (30, 30, 24))
     _grow_and_wait(state)
-    seeds_rev = editing.editor(state).seeds_revision
+    seeds_rev = es.editor(state).seeds_revision
     actions.undo(state)               # the seed stroke: the preview stays (live mode re-grows)
-    assert grow_preview.active(state) and editing.editor(state).seeds_revision != seeds_rev
+    assert grow_preview.active(state) and es.editor(state).seeds_revision != seeds_rev
     actions.undo(state)               # the first seed stroke (from before the accepted grow)
     assert grow_preview.active(state)
     actions.undo(state)               # the paint stroke: a label undo ends the preview first
@@ -704,13 +706,13 @@ def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
 
 
 def test_the_seeds_follow_the_chosen_object_until_another_is_chosen_for_them(state):
-    v = editing.create_object(state, "new")
-    assert editing.editor(state).seed_value == v
-    editing.set_value(state, 3)
-    assert editing.editor(state).seed_value == 3
-    editing.set_seed_value(state, editing.BACKGROUND_SEED)
-    editing.set_value(state, 7)
-    assert editing.editor(state).seed_value == editing.BACKGROUND_SEED
+    v = objects.create_object(state, "new")
+    assert es.editor(state).seed_value == v
+    es.set_value(state, 3)
+    assert es.editor(state).seed_value == 3
+    seeds.set_seed_value(state, es.BACKGROUND_SEED)
+    es.set_value(state, 7)
+    assert es.editor(state).seed_value == es.BACKGROUND_SEED
 
 
 def test_the_256th_object_widens_the_ids_and_undo_is_exact(state):
@@ -723,10 +725,10 @@ def test_the_256th_object_widens_the_ids_and_undo_is_exact(state):
                                                     spacing=state.volume.spacing))
     assert state.labels.ids.dtype == np.uint8
     before = _snap(state)
-    v = editing.create_object(state)
+    v = objects.create_object(state)
     assert v == 256
-    editing.set_tool(state, "paint")
-    editing.paint_stroke(state, [(40, 40, 40)])
+    tools.set_tool(state, "paint")
+    tools.paint_stroke(state, [(40, 40, 40)])
     assert state.labels.ids.dtype == np.uint16 and _file(state)[40, 40, 40] == 256
     after = _snap(state)
     actions.undo(state)
@@ -748,12 +750,12 @@ def test_widening_the_ids_in_the_headless_ui_draws_the_new_object(ui):
                                                  spacing=st.volume.spacing), st.lut)
     ui.frame()
     assert st.labels.ids.dtype == np.uint8 and len(st.labels.values) == 256
-    v = editing.create_object(st)
+    v = objects.create_object(st)
     actions.set_colour(st, v, (0.0, 0.0, 1.0), merge=False)
     centre = np.argwhere(_file(st) == 7).mean(axis=0).astype(int)
-    editing.set_tool(st, "paint")
-    editing.set_brush(st, radius_mm=30.0)
-    editing.paint_stroke(st, [tuple(centre)])
+    tools.set_tool(st, "paint")
+    es.set_brush(st, radius_mm=30.0)
+    tools.paint_stroke(st, [tuple(centre)])
     assert st.labels.ids.dtype == np.uint16
     ui.frame()
     assert _share_colour(ui.frame_ui.view3d_pixels(), (0.0, 0.0, 1.0, 1.0)) > 0.005

@@ -1,0 +1,282 @@
+"""Grow from seeds in the viewer: a background job, a live preview, then Accept or Discard.
+
+Part of the seeds effect (:mod:`tagcast.viewer.editor.seeds`).  The seeds are the editor's own
+layer (:attr:`~tagcast.viewer.editor.state.EditorState.seeds`, file label values,
+``BACKGROUND_SEED`` for background).  :func:`start` copies them and runs ``SeedGrower.grow``
+(:mod:`tagcast.segmentation.grow`; one grower per volume, so a re-grow after one more stroke is
+incremental) on a thread with progress and Cancel.  :func:`poll` (every frame) shows a finished
+result as a **preview**: the grown labels are written into ``state.labels`` in place — only the
+box where they differ from what is shown, so the frame uploads only that box (the renderer's
+region upload) — while a copy of the labels from before waits aside.  :func:`accept` makes the
+preview one undoable region step (nothing to upload); :func:`discard` writes the labels from
+before back into the box that differs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import labels as label_table
+from tagcast.model.label_edits import bbox
+from tagcast.model.labels import LabelVolume
+from tagcast.model.lut import LookupTable
+from tagcast.model.state import Edit, ViewerState
+from tagcast.viewer.editor.history import RegionSide
+from tagcast.viewer.editor.state import (BACKGROUND_SEED, GrowJob, GrowPreview, editor,
+                                         ensure_labels, previewing)
+
+
+def active(state: ViewerState) -> bool:
+    """Whether a grow preview is on show (label edits wait for Accept or Discard)."""
+    return previewing(state)
+
+
+def methods() -> tuple[tuple[str, ...], str | None]:
+    """(the grow methods, the default) of ``tagcast.segmentation.grow``; ((), None) without it."""
+    try:
+        from tagcast.segmentation import grow
+    except ImportError:
+        return (), None
+    return tuple(getattr(grow, "METHODS", ())), getattr(grow, "DEFAULT_METHOD", None)
+
+
+def backend_available() -> bool:
+    """Whether ``tagcast.segmentation.grow`` is part of this build."""
+    try:
+        from tagcast.segmentation.grow import SeedGrower  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _grower(state: ViewerState, factory=None):
+    """The SeedGrower of the current volume (made once per volume: its features are reused)."""
+    ed = editor(state)
+    key = (id(state.volume), id(state.volume.data), factory, ed.grow_method)
+    if ed.grower is None or ed.grower_key != key:
+        kw = {}
+        if factory is None:
+            from tagcast.segmentation.grow import SeedGrower as factory
+        if ed.grow_method is not None:
+            kw["method"] = ed.grow_method
+        ed.grower = factory(state.volume.data, spacing=tuple(state.volume.spacing), **kw)
+        ed.grower_key = key
+    return ed.grower
+
+
+def grow_inputs(state: ViewerState):
+    """(seeds in label values, background value or None, existing labels in file values or None)
+    for the grower — the labels from before the preview, never the preview itself."""
+    ed = editor(state)
+    seeds = ed.seeds
+    if seeds is None or not np.any((seeds != 0) & (seeds != BACKGROUND_SEED)):
+        raise TagcastError("paint seeds for at least one object first (Seeds tool)")
+    base = ed.preview.original if ed.preview is not None else state.labels
+    known = [0] if base is None else [int(v) for v in base.values]
+    top = max(known + [int(seeds.max()), *state.lut.entries])
+    # a copy (background seeds get a real value) in the smallest dtype that holds every value
+    dtype = np.int16 if top + 1 < 2**15 else (np.int32 if top + 1 < 2**31 else np.int64)
+    out = seeds.astype(dtype)
+    background = None
+    if np.any(seeds == BACKGROUND_SEED):
+        background = top + 1
+        out[seeds == BACKGROUND_SEED] = background
+    labels = None
+    if base is not None and len(base.values) > 1:
+        from tagcast.io.writers import smallest_int_dtype
+
+        # file values in the smallest dtype (original() gives int64 for editor-made labels)
+        dtype = smallest_int_dtype(int(base.values.min()), int(base.values.max()))
+        labels = base.values.astype(dtype)[base.ids]
+    return out, background, labels
+
+
+def start(state: ViewerState, *, factory=None) -> GrowJob:
+    """Start a grow from the current seeds on a thread (a running one is cancelled first).
+
+    ``factory`` builds the grower (``SeedGrower`` by default; tests pass a stand-in)."""
+    ed = editor(state)
+    if state.volume is None:
+        raise TagcastError("open a volume before growing")
+    if ed.job is not None and ed.job.running:
+        # one grower, one thread: the old run stops at its next cancel check (≤ 1 s) first
+        ed.job.cancel()
+        if not ed.job.wait(5.0):
+            raise TagcastError("the previous grow does not stop; try again in a moment")
+    seeds, background, labels = grow_inputs(state)
+    grower = _grower(state, factory)
+
+    kw = {"overwrite": True} if ed.grow_overwrite else {}
+
+    def run(progress, cancel):
+        return grower.grow(seeds, background=background, labels=labels, progress=progress,
+                           cancel=cancel, **kw)
+
+    ed.job = GrowJob(fn=run, seeds_revision=ed.seeds_revision).start()
+    state.status = "growing from the seeds..."
+    return ed.job
+
+
+def poll(state: ViewerState) -> bool:
+    """Every frame: show a finished grow as the preview (True when it did).  A preview whose
+    labels were replaced behind its back (undo, a file opened) is dropped."""
+    ed = state.editor
+    if ed is None:
+        return False
+    if ed.preview is not None and state.labels is not ed.preview.labels:
+        _put_back(ed.preview)     # the replaced labels may come back through undo/redo
+        ed.preview = None
+        state.status = "grow preview dropped (the labels changed)"
+    job = ed.job
+    if job is None or not job.done or job.taken:
+        return False
+    job.taken = True
+    if job.error:
+        state.error = job.error
+        return False
+    if job.stopped or job.result is None:
+        state.status = "grow cancelled"
+        return False
+    _show(state, np.asarray(job.result))
+    return True
+
+
+def _show(state: ViewerState, result: np.ndarray) -> None:
+    ed = editor(state)
+    vol = state.volume
+    if result.shape != tuple(vol.data.shape[:3]):
+        state.error = f"grow returned shape {result.shape}, the volume is {vol.data.shape[:3]}"
+        return
+    lab = ensure_labels(state)
+    if ed.preview is None:
+        original = LabelVolume(ids=lab.ids.copy(), values=lab.values.copy(), affine=lab.affine,
+                               spacing=lab.spacing, path=lab.path, metadata=dict(lab.metadata))
+        ed.preview = GrowPreview(original, state.lut.copy(), lab)
+    present = _present_values(result)
+    slots = label_table.unused(lab)
+    table = np.union1d(lab.values, present)
+    rewrite = label_table.set_values(lab, table)            # new values between old ones move IDs
+    label_table.set_unused(lab, slots - set(present.tolist()))
+    box = _write_changed(lab.ids, _compact(result, lab.values, lab.ids.dtype))
+    missing = [int(v) for v in present[1:] if int(v) not in state.lut.entries]
+    if missing:
+        state.lut.entries.update(LookupTable.for_values(missing).entries)
+    state.lut.revision += 1
+    if rewrite or box is not None:
+        state.labels_changed(None if rewrite else box)
+    state.status = f"grow preview: {len(present) - 1} objects: Accept or Discard"
+
+
+def _present_values(result: np.ndarray) -> np.ndarray:
+    """The sorted values in a grow result, 0 first (a bincount when they are small and
+    non-negative: ~10× faster than np.unique's sort at 256³)."""
+    lo, hi = int(result.min(initial=0)), int(result.max(initial=0))
+    if lo >= 0 and hi < 1 << 22:
+        found = np.flatnonzero(np.bincount(result.ravel(), minlength=1))
+    else:
+        found = np.unique(result)
+    return np.union1d([0], found).astype(np.int64)
+
+
+def _compact(result: np.ndarray, values: np.ndarray, dtype) -> np.ndarray:
+    """``result`` (file values, all in ``values``) in the compact IDs of ``values``."""
+    hi = int(values[-1])
+    if int(values[0]) >= 0 and hi < 1 << 22 and result.min(initial=0) >= 0:
+        table = np.zeros(hi + 1, dtype)
+        table[values] = np.arange(len(values), dtype=dtype)
+        return table[result]
+    return np.searchsorted(values, result).astype(dtype)
+
+
+def _write_changed(ids: np.ndarray, new: np.ndarray):
+    """Write ``new`` into ``ids`` where they differ; returns the box written (None: no change)."""
+    box = bbox(ids != new)
+    if box is not None:
+        ids[box] = new[box]
+    return box
+
+
+def accept(state: ViewerState) -> bool:
+    """Keep the preview: one undo step (a region step over the box where the preview differs
+    from the labels before it); the seeds are cleared.  Nothing is uploaded: the views already
+    show it."""
+    ed = state.editor
+    if ed is None or ed.preview is None:
+        return False
+    if ed.job is not None and ed.job.running:
+        ed.job.cancel()
+    p = ed.preview
+    ed.preview = None
+    lab, orig = p.labels, p.original
+    same_table = np.array_equal(orig.values, lab.values)
+    then = orig.ids if same_table else label_table.recompact(orig.ids, orig.values, lab.values)
+    box = _changed_box(lab.ids, then)
+    rows = _changed_rows(p.original_lut, state.lut)
+    lut_before = {v: _row_copy(p.original_lut, v) for v in rows}
+    lut_after = {v: _row_copy(state.lut, v) for v in rows}
+    state.history.push(Edit("region", "grow from seeds",
+                            RegionSide("labels", box, orig.ids[box].copy(), orig.values.copy(),
+                                          lut_before, label_table.unused(orig)),
+                            RegionSide("labels", box, lab.ids[box].copy(), lab.values.copy(),
+                                          lut_after, label_table.unused(lab))))
+    state.selection &= set(state.object_values())
+    ed.seeds = None
+    ed.seeds_revision += 1
+    ed.seeds_in_3d = False
+    state.status = "grow accepted (Ctrl+Z undoes)"
+    return True
+
+
+def _changed_box(ids: np.ndarray, other: np.ndarray) -> tuple:
+    box = bbox(ids != other)
+    return box if box is not None else tuple(slice(0, 0) for _ in ids.shape)
+
+
+def _row_copy(lut: LookupTable, value: int):
+    e = lut.entries.get(value)
+    return None if e is None else replace(e)
+
+
+def _changed_rows(before: LookupTable, after: LookupTable) -> list[int]:
+    """LUT values whose row differs (added, removed or changed) between two tables."""
+    keys = set(before.entries) | set(after.entries)
+    return sorted(v for v in keys if before.entries.get(v) != after.entries.get(v))
+
+
+def _put_back(p: GrowPreview):
+    """Write the labels from before the preview back into ``p.labels`` (in place: the same
+    object may sit in the undo history); returns (IDs renumbered, box written or None)."""
+    lab, orig = p.labels, p.original
+    rewrite = label_table.set_values(lab, orig.values)
+    label_table.set_unused(lab, label_table.unused(orig))
+    return rewrite, _write_changed(lab.ids, orig.ids.astype(lab.ids.dtype, copy=False))
+
+
+def discard(state: ViewerState, *, quiet: bool = False) -> bool:
+    """Drop the preview: the labels from before come back (the seeds stay, to edit and regrow)."""
+    ed = state.editor
+    if ed is None:
+        return False
+    if ed.job is not None and ed.job.running:
+        ed.job.cancel()
+    if ed.preview is None:
+        return False
+    p = ed.preview
+    ed.preview = None
+    if not quiet:
+        ed.seeds_in_3d = False    # the seeds stay, shown in the slices; painting shows them again
+    if state.labels is not p.labels:  # labels opened over the preview: they and their table stay
+        _put_back(p)
+        return True
+    old_revision = state.lut.revision
+    state.lut = p.original_lut.copy()
+    state.lut.revision = max(state.lut.revision, old_revision) + 1  # the uploader sees a change
+    rewrite, box = _put_back(p)
+    if rewrite or box is not None:
+        state.labels_changed(None if rewrite else box)
+    state.selection &= set(state.object_values())
+    if not quiet:
+        state.status = "grow preview discarded"
+    return True

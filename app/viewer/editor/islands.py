@@ -1,0 +1,268 @@
+"""The islands effect: split an object into its pieces, keep the largest, remove small ones,
+keep or remove the piece under a click — each one undo step of the object's box.
+
+Finding the pieces (scipy's connected-component labelling of the object's bounding box) is the
+long part; in volumes of :data:`BACKGROUND_VOXELS` or more it runs on a thread with progress and
+Cancel — the buttons and the click alike — as an :class:`~tagcast.viewer.editor.state.IslandsJob`,
+and :func:`poll_islands` (every frame) applies the result, unless the labels changed meanwhile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import label_edits as le
+from tagcast.model.labels import has_object
+from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer import actions
+from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor.state import (ISLAND_CLICK, EditorState, IslandsJob, Tool, add_value,
+                                         editor, lut_row, no_preview, previewing)
+
+ISLAND_OPS = ("split", "keep_largest", "remove_small")
+# Volumes this big find the pieces on a thread.  `python3 -m benchmarks.islands_ui_bench`
+# (2 shared cores, load ~4.7): the worst case — one object over the whole box in ~10^5
+# pieces — keeps the UI thread 0.33-0.49 s CPU at 199³ (just under the old 8 M threshold: a
+# visible freeze) and 0.03-0.09 s at 99³; so from 1 M voxels (100³) on every operation goes to
+# the background, and what stays on the UI thread takes at most ~0.1 s.
+BACKGROUND_VOXELS = 1_000_000
+
+
+def split_islands(state: ViewerState, value: int, *, background: bool | None = None):
+    """Split an object into its pieces: the largest keeps the value, each further piece of at
+    least ``min_voxels`` becomes a new object "NAME 2", "NAME 3"…, smaller pieces become 0.
+    Returns ``[(new value, voxels), …]``, or the job when it runs in the background."""
+    return islands_op(state, "split", value, background=background)
+
+
+def keep_largest(state: ViewerState, value: int, *, background: bool | None = None):
+    """Only the largest piece of the object stays."""
+    return islands_op(state, "keep_largest", value, background=background)
+
+
+def remove_small(state: ViewerState, value: int, *, background: bool | None = None):
+    """Pieces of the object under ``min_voxels`` voxels become 0."""
+    return islands_op(state, "remove_small", value, background=background)
+
+
+def islands_op(state: ViewerState, op: str, value: int, *, background: bool | None = None):
+    """Run an islands operation on object ``value``.  Finding the pieces (the connected-component
+    labelling) is the long part: in volumes of ``BACKGROUND_VOXELS`` or more (or with
+    ``background=True``) it runs on a thread with Cancel, and :func:`poll_islands` applies the
+    result if the labels did not change meanwhile; otherwise it happens here and now."""
+    if op not in ISLAND_OPS:
+        raise TagcastError(f"unknown islands operation {op!r}; use one of {', '.join(ISLAND_OPS)}")
+    value = label_value(value)
+    lab, ed = _object_labels(state, value)
+    if ed.islands_job is not None and ed.islands_job.running:
+        raise TagcastError("an islands operation is still running; wait for it or cancel it")
+    c = lab.compact_of(value)
+    conn = ed.connectivity
+    if background is None:
+        # the labelling scans the object's bounding box, which can be the whole volume
+        background = int(lab.ids.size) >= BACKGROUND_VOXELS
+    if not background:
+        return _apply_islands(state, op, value, le.islands(lab.ids, c, connectivity=conn))
+    return _start(state, op, value, lab, c, conn)
+
+
+def _start(state: ViewerState, op: str, value: int, lab, c: int, conn: int, ijk=None):
+    def run(progress, cancel):
+        progress(0.05)
+        return le.islands(lab.ids, c, connectivity=conn)
+
+    job = IslandsJob(fn=run, op=op, value=value, labels=lab,
+                     labels_revision=state.labels_revision, ijk=ijk).start()
+    state.editor.islands_job = job
+    state.status = f"finding the pieces of {value}..."
+    return job
+
+
+def poll_islands(state: ViewerState) -> bool:
+    """Every frame: apply a finished background islands operation (True when it did)."""
+    ed = state.editor
+    if ed is None or ed.islands_job is None or not ed.islands_job.done:
+        return False
+    job = ed.islands_job
+    ed.islands_job = None
+    if job.stopped:
+        state.status = "islands cancelled"
+    elif job.error:
+        state.error = job.error
+    elif state.labels is not job.labels or state.labels_revision != job.labels_revision:
+        state.status = "islands result dropped: the labels changed while it ran"
+    elif job.ijk is not None:
+        _apply_click(state, job.op, job.value, job.ijk, job.result)
+        return True
+    else:
+        _apply_islands(state, job.op, job.value, job.result)
+        return True
+    return False
+
+
+def _apply_islands(state: ViewerState, op: str, value: int, found):
+    lab, ed = state.labels, editor(state)
+    c = lab.compact_of(value)
+    pending = PendingEdit(state)
+    sizes = found[2]
+    name = lut_row(state, value).name
+    if op == "keep_largest":
+        pending.add(le.keep_largest_island(lab.ids, c, found=found))
+        pending.commit(f"keep the largest piece of {value}")
+        state.status = (f"{name}: one piece, nothing removed" if len(sizes) < 2 else
+                        f"{name}: kept the largest piece, removed {len(sizes) - 1} pieces "
+                        f"({int(sizes[1:].sum())} voxels)")
+        return None
+    if op == "remove_small":
+        pending.add(le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found))
+        pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
+        small = sizes[sizes < ed.min_voxels]
+        state.status = (f"{name}: no piece under {ed.min_voxels} voxels" if not small.size else
+                        f"{name}: removed {small.size} pieces under {ed.min_voxels} voxels "
+                        f"({int(small.sum())} voxels)")
+        return None
+    n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
+    top = max([int(v) for v in lab.values] + list(state.lut.entries))
+    new_values = list(range(top + 1, top + 1 + n_new))
+    new_compact = [add_value(state, v) for v in new_values]   # appended: no ID rewrite
+    c = lab.compact_of(value)     # (unless unused slots were dropped to make room)
+    change, made = le.split_islands(lab.ids, c, new_compact, min_voxels=ed.min_voxels, found=found)
+    pending.add(change)
+    base = lut_row(state, value)
+    for n, (v, _) in enumerate(zip(new_values, made), start=2):
+        pending.lut(v, replace(lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
+    pending.commit(f"split {value} into islands")
+    state.status = f"{base.name}: {1 + len(made)} pieces kept" if sizes.size else ""
+    return [(v, n) for v, (_, n) in zip(new_values, made)]
+
+
+def island_click(state: ViewerState, ijk, *, background: bool | None = None):
+    """The islands tool's click: keep (or remove) the piece under voxel ``ijk``.  Returns
+    whether it changed the labels, or the job when it runs in the background (volumes of
+    ``BACKGROUND_VOXELS`` or more, as the buttons)."""
+    ed = editor(state)
+    lab = state.labels
+    ijk = tuple(int(v) for v in ijk)
+    if lab is None or not int(lab.ids[ijk]):
+        state.status = "no object under the click"
+        return False
+    value = int(lab.values[int(lab.ids[ijk])])
+    lab, ed = _object_labels(state, value)
+    if ed.islands_job is not None and ed.islands_job.running:
+        raise TagcastError("an islands operation is still running; wait for it or cancel it")
+    c = lab.compact_of(value)
+    if background is None:
+        background = int(lab.ids.size) >= BACKGROUND_VOXELS
+    if background:
+        return _start(state, f"click_{ed.island_click}", value, lab, c, ed.connectivity, ijk)
+    return _apply_click(state, f"click_{ed.island_click}", value, ijk,
+                        le.islands(lab.ids, c, connectivity=ed.connectivity))
+
+
+def _apply_click(state: ViewerState, op: str, value: int, ijk, found) -> bool:
+    """Keep (``click_keep``) or remove (``click_remove``) the piece of ``found`` under ``ijk``."""
+    lab = state.labels
+    c = lab.compact_of(value)
+    box, pieces, _ = found
+    local = tuple(i - s.start for i, s in zip(ijk, box))
+    piece = pieces == pieces[local]
+    before = lab.ids[box].copy()
+    if op == "click_keep":
+        lab.ids[box][(before == c) & ~piece] = 0
+    else:
+        lab.ids[box][piece] = 0
+    pending = PendingEdit(state)
+    if not np.array_equal(before, lab.ids[box]):
+        pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
+    what = op.split("_", 1)[1]
+    return pending.commit(f"{what} the piece at {ijk}") is not None
+
+
+def _object_labels(state: ViewerState, value: int):
+    no_preview(state)
+    lab = state.labels
+    if not has_object(lab, value):
+        raise TagcastError(f"no object with label {value}")
+    return lab, editor(state)
+
+
+# ---- settings ------------------------------------------------------------------------------------
+def set_connectivity(state: ViewerState, connectivity: int) -> None:
+    """Which voxels touch: 6 (faces), 18 (and edges) or 26 (and corners)."""
+    if int(connectivity) not in le.CONNECTIVITY:
+        raise TagcastError(f"connectivity {connectivity!r}: use one of "
+                           f"{', '.join(map(str, le.CONNECTIVITY))}")
+    editor(state).connectivity = int(connectivity)
+
+
+def set_min_voxels(state: ViewerState, n: int) -> None:
+    """The smallest piece kept by Split and Remove small (negative counts as 0)."""
+    editor(state).min_voxels = max(0, int(n))
+
+
+def set_island_click(state: ViewerState, what: str) -> None:
+    """What the Islands tool's click does: ``keep`` or ``remove`` the piece under it."""
+    if what not in ISLAND_CLICK:
+        raise TagcastError(f"island click {what!r}: use one of {', '.join(ISLAND_CLICK)}")
+    editor(state).island_click = what
+
+
+# ---- the effect ----------------------------------------------------------------------------------
+class IslandsEffect(Effect):
+    """The Islands tool: a click keeps or removes the piece under it; the buttons of its section
+    split, keep the largest or remove small pieces of the brush's object."""
+
+    tool = Tool.ISLANDS
+    label = "Islands (click)"
+    section = "islands"
+
+    def press(self, state: ViewerState, ijk, *, plane_axis: int | None) -> None:
+        """The click is the apply step (one undo step, or a background job that makes it)."""
+        if ijk is not None:
+            island_click(state, ijk)
+
+    def poll(self, state: ViewerState, *, grower_factory=None) -> None:
+        poll_islands(state)
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        """Connectivity, min voxels, the three operations, the click's choice."""
+        for conn in le.CONNECTIVITY:
+            if imgui.radio_button(f"{conn}-connected", ed.connectivity == conn):
+                actions.report(st, set_connectivity, conn)
+            ui._rect(imgui, f"edit:conn{conn}")
+            imgui.same_line()
+        imgui.set_next_item_width(120)
+        changed, n = imgui.input_int("min voxels", ed.min_voxels)
+        ui._rect(imgui, "edit:min_voxels")
+        if changed:
+            actions.report(st, set_min_voxels, n)
+        has = st.labels is not None and ed.value in st.object_values()
+        imgui.begin_disabled(not has or previewing(st) or ed.islands_job is not None)
+        if imgui.button("Split into objects"):
+            actions.report(st, split_islands, ed.value)
+        ui._rect(imgui, "edit:split")
+        imgui.same_line()
+        if imgui.button("Keep largest"):
+            actions.report(st, keep_largest, ed.value)
+        ui._rect(imgui, "edit:keep_largest")
+        imgui.same_line()
+        if imgui.button("Remove small"):
+            actions.report(st, remove_small, ed.value)
+        ui._rect(imgui, "edit:remove_small")
+        imgui.end_disabled()
+        if ed.islands_job is not None:
+            job = ed.islands_job
+            imgui.progress_bar(job.fraction, imgui.ImVec2(-90, 0), "finding the pieces")
+            imgui.same_line()
+            if imgui.button("Cancel##islands"):
+                job.cancel()
+            ui._rect(imgui, "edit:cancel_islands")
+        imgui.text("click (Islands tool):")
+        for what in ISLAND_CLICK:
+            imgui.same_line()
+            if imgui.radio_button(f"{what} the piece", ed.island_click == what):
+                actions.report(st, set_island_click, what)
+            ui._rect(imgui, f"edit:click_{what}")

@@ -1,0 +1,126 @@
+"""The paint and erase effects: a brush of the chosen object (or 0) over the labels.
+
+Slicer's editable-area rules (everywhere, only where empty, only over one object) and an
+intensity range limit what a dab changes; the voxel work is :mod:`tagcast.model.label_edits`.
+The brush options (radius, editable area, intensity range) are this module's panel section; the
+seeds effect uses the same radius and range.
+"""
+
+from __future__ import annotations
+
+from tagcast.errors import TagcastError
+from tagcast.model import label_edits as le
+from tagcast.model.labels import has_object
+from tagcast.model.state import ViewerState
+from tagcast.viewer import actions
+from tagcast.viewer.editor.brush import BrushEffect
+from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor.state import (EditorState, Tool, add_value, ensure_labels, lut_row,
+                                         previewing, set_brush)
+
+RULE_LABELS = {"everywhere": "everywhere", "empty": "only where empty", "over": "only over object"}
+
+
+class PaintEffect(BrushEffect):
+    """Paint the brush's object (``ed.value``) where the editable-area rule allows."""
+
+    tool = Tool.PAINT
+    label = "Paint"
+    key = "b"
+    section = "brush"
+    redraws_3d = True
+
+    def chosen(self, state: ViewerState, ed: EditorState) -> None:
+        """Paint or erase chosen with no object: the first object becomes the brush's."""
+        if ed.value is None and state.labels is not None:
+            vals = state.object_values()
+            ed.value = vals[0] if vals else None
+
+    def start_stroke(self, state: ViewerState, ed: EditorState) -> PendingEdit:
+        if previewing(state):
+            raise TagcastError("accept or discard the grow preview before painting labels")
+        ensure_labels(state)
+        if self.tool is Tool.PAINT and ed.value is None:
+            raise TagcastError("choose the object to paint (or create one) first")
+        pending = PendingEdit(state, "labels")
+        if self.tool is Tool.PAINT:
+            add_value(state, ed.value)    # before the first dab: a rewrite of IDs happens once
+            if ed.value not in state.lut.entries:
+                pending.lut(ed.value, lut_row(state, ed.value))
+        return pending
+
+    def paint_value(self, state: ViewerState, ed: EditorState) -> int:
+        """The compact ID a dab writes."""
+        return state.labels.compact_of(ed.value)
+
+    def paint_dab(self, state, ed, brush, pending) -> None:
+        """Paint (the brush's object) or erase (0) under ``brush`` by the editable-area rule."""
+        lab = state.labels
+        over = None
+        if ed.rule == "over":
+            if ed.over is None or not has_object(lab, ed.over):
+                return  # painting over an absent object changes nothing
+            over = lab.compact_of(ed.over)
+        pending.add(le.paint(lab.ids, brush, self.paint_value(state, ed), rule=ed.rule, over=over,
+                             image=state.volume.data, intensity_range=ed.intensity_range))
+
+    def brush_value(self, ed: EditorState) -> int | None:
+        return ed.value
+
+    def draw_options(self, ui, imgui, st, ed) -> None:
+        """Radius, editable area (and its object), intensity range."""
+        imgui.set_next_item_width(200)
+        changed, r = imgui.slider_float("radius (mm)", ed.radius_mm, 0.5, 50.0, "%.1f",
+                                        imgui.SliderFlags_.logarithmic)
+        ui._rect(imgui, "edit:radius")
+        if changed:
+            actions.report(st, set_brush, radius_mm=r)
+        rules = list(RULE_LABELS)
+        imgui.set_next_item_width(200)
+        changed, i = imgui.combo("editable area", rules.index(ed.rule), list(RULE_LABELS.values()))
+        ui._rect(imgui, "edit:rule")
+        if changed:
+            actions.report(st, set_brush, rule=rules[i])
+        if ed.rule == "over" and st.labels is not None:
+            values = st.object_values()
+            cur = values.index(ed.over) if ed.over in values else -1
+            imgui.set_next_item_width(200)
+            changed, i = imgui.combo("over object", cur, [f"{v}: {st.entry(v).name}" for v in values])
+            ui._rect(imgui, "edit:over")
+            if changed and 0 <= i < len(values):
+                actions.report(st, set_brush, over=values[i])
+        on = ed.intensity_range is not None
+        changed, on2 = imgui.checkbox("intensity range", on)
+        ui._rect(imgui, "edit:range")
+        lo_v, hi_v = st.volume.value_range()
+        if changed:
+            actions.report(st, set_brush,
+                           intensity_range=((st.level - st.window / 2, st.level + st.window / 2)
+                                            if on2 else None))
+        if ed.intensity_range is not None:
+            lo, hi = ed.intensity_range
+            imgui.set_next_item_width(200)
+            changed, (lo, hi) = _drag_range(imgui, lo, hi, lo_v, hi_v)
+            ui._rect(imgui, "edit:range_values")
+            if changed and lo <= hi:
+                actions.report(st, set_brush, intensity_range=(lo, hi))
+
+
+class EraseEffect(PaintEffect):
+    """Erase (write 0) where the editable-area rule allows; shares the brush section."""
+
+    tool = Tool.ERASE
+    label = "Erase"
+    key = "e"
+
+    def paint_value(self, state, ed) -> int:
+        return 0
+
+    def brush_value(self, ed: EditorState) -> int | None:
+        return None
+
+
+def _drag_range(imgui, lo, hi, vmin, vmax):
+    speed = max((vmax - vmin) / 500.0, 1e-3)
+    changed, vals = imgui.drag_float2("low, high", [float(lo), float(hi)], speed, vmin, vmax, "%.0f")
+    return changed, (float(vals[0]), float(vals[1]))

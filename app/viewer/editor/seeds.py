@@ -1,0 +1,207 @@
+"""The seeds effect: paint grow seeds on their own layer, then grow a preview from them.
+
+The seed layer (:attr:`~tagcast.viewer.editor.state.EditorState.seeds`) holds file label
+values, ``BACKGROUND_SEED`` for background, 0 for none; a stroke is one undo step of that layer
+(it changes no labels, so nothing is uploaded).  The slice views draw the seeds
+(:func:`decorate_slice`), the 3D view draws them as points (:mod:`tagcast.viewer.editor.seeds3d`).
+The grow and its preview are :mod:`tagcast.viewer.editor.grow_preview`; this module's panel
+section holds both, and :meth:`SeedsEffect.poll` shows a finished grow and — with "update after
+each stroke" — starts the next (incremental) grow after a new stroke during the preview.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import label_edits as le
+from tagcast.model import slices
+from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer import actions
+from tagcast.viewer.editor import grow_preview
+from tagcast.viewer.editor.brush import BrushEffect
+from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor.state import (BACKGROUND_SEED, EditorState, Tool, editor, lut_row,
+                                         seed_layer, seeds_touched)
+
+
+class SeedsEffect(BrushEffect):
+    """The Seeds tool: the brush paints seeds for ``ed.seed_value`` (or erases seeds)."""
+
+    tool = Tool.SEEDS
+    label = "Seeds"
+    key = "g"
+    section = "seeds and grow"
+    layer = "seeds"
+
+    def start_stroke(self, state: ViewerState, ed: EditorState) -> PendingEdit:
+        if ed.seed_value is None and not ed.seed_erase:
+            raise TagcastError("choose the object the seeds are for (or Background) first")
+        seed_layer(state, 0 if ed.seed_erase else ed.seed_value)
+        ed.seeds_in_3d = True
+        return PendingEdit(state, "seeds")
+
+    def paint_dab(self, state, ed, brush, pending) -> None:
+        val = 0 if ed.seed_erase else ed.seed_value
+        ok = brush.mask
+        if ed.intensity_range is not None:
+            ok = ok & le.editable(ed.seeds[brush.box], image_block=state.volume.data[brush.box],
+                                  intensity_range=ed.intensity_range)
+        change = le.paint(ed.seeds, le.BrushMask(brush.box, ok), val)
+        if change is not None:
+            pending.add(change, upload=False)
+            seeds_touched(ed, change.box)
+            ed.seeds_wiped += val == 0       # painting only adds points over the picture
+
+    def brush_value(self, ed: EditorState) -> int | None:
+        return None if ed.seed_erase else ed.seed_value
+
+    def poll(self, state: ViewerState, *, grower_factory=None) -> None:
+        """A finished grow becomes the preview; with "update after each stroke" a new seed
+        stroke during the preview starts the next (incremental) grow."""
+        ed = state.editor
+        if ed is None:
+            return
+        grow_preview.poll(state)
+        job = ed.job
+        if (ed.live and ed.preview is not None and job is not None and job.done
+                and ed.stroke is None and job.seeds_revision != ed.seeds_revision
+                and ed.seeds is not None and ed.seeds.any()):
+            actions.report(state, grow_preview.start, factory=grower_factory)
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        """Seeds for which object, erase, the grow method, Grow/Cancel, Accept/Discard, Clear."""
+        values = st.object_values() if st.labels is not None else []
+        items = ["Background"] + [f"{v}: {st.entry(v).name}" for v in values]
+        keys = [BACKGROUND_SEED] + values
+        cur = keys.index(ed.seed_value) if ed.seed_value in keys else -1
+        imgui.set_next_item_width(200)
+        changed, i = imgui.combo("seeds for", cur, items)
+        ui._rect(imgui, "edit:seed_for")
+        if changed and 0 <= i < len(keys):
+            actions.report(st, set_seed_value, keys[i])
+        imgui.same_line()
+        changed, erase = imgui.checkbox("erase seeds", ed.seed_erase)
+        if changed:
+            set_seed_erase(st, erase)
+        ui._rect(imgui, "edit:seed_erase")
+        n_seeds = ui._seed_count(ed)
+        imgui.text_disabled(f"{n_seeds} seed voxels")
+        if not grow_preview.backend_available() and ui.grower_factory is None:
+            imgui.text_wrapped("Grow from seeds is not part of this build (tagcast.segmentation.grow).")
+            return
+        names, default = grow_preview.methods()
+        if names:
+            cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0
+            imgui.set_next_item_width(200)
+            changed, i = imgui.combo("method", cur, list(names))
+            ui._rect(imgui, "edit:method")
+            if changed:
+                actions.report(st, set_grow_method, names[i])
+        changed, over = imgui.checkbox("grow over other objects", ed.grow_overwrite)
+        if changed:
+            set_grow_overwrite(st, over)
+        ui._rect(imgui, "edit:overwrite_objects")
+        job = ed.job
+        running = job is not None and job.running
+        imgui.begin_disabled(running or n_seeds == 0)
+        if imgui.button("Grow"):
+            actions.report(st, grow_preview.start, factory=ui.grower_factory)
+        ui._rect(imgui, "edit:grow")
+        imgui.end_disabled()
+        imgui.same_line()
+        changed, live = imgui.checkbox("update after each stroke", ed.live)
+        if changed:
+            set_live(st, live)
+        ui._rect(imgui, "edit:live")
+        if job is not None and (running or not job.taken or ed.preview is not None):
+            imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0), f"grow {job.fraction * 100:.0f}%")
+        if running:
+            if imgui.button("Cancel"):
+                job.cancel()
+            ui._rect(imgui, "edit:cancel")
+        imgui.begin_disabled(ed.preview is None)
+        if imgui.button("Accept"):
+            actions.report(st, grow_preview.accept)
+        ui._rect(imgui, "edit:accept")
+        imgui.same_line()
+        if imgui.button("Discard"):
+            actions.report(st, grow_preview.discard)
+        ui._rect(imgui, "edit:discard")
+        imgui.end_disabled()
+        imgui.same_line()
+        imgui.begin_disabled(n_seeds == 0)
+        if imgui.button("Clear seeds"):
+            actions.report(st, clear_seeds)
+        ui._rect(imgui, "edit:clear_seeds")
+        imgui.end_disabled()
+
+
+# ---- settings ------------------------------------------------------------------------------------
+def set_seed_value(state: ViewerState, value) -> None:
+    """The object the seed brush paints for; ``BACKGROUND_SEED`` (-1) for background seeds."""
+    editor(state).seed_value = BACKGROUND_SEED if value == BACKGROUND_SEED else label_value(value)
+
+
+def set_seed_erase(state: ViewerState, erase: bool) -> None:
+    """The Seeds tool removes seeds (True) or paints them (False)."""
+    editor(state).seed_erase = bool(erase)
+
+
+def set_grow_method(state: ViewerState, method: str | None) -> None:
+    """The grow method (one of ``tagcast.segmentation.grow.METHODS``; None: the default)."""
+    names, _ = grow_preview.methods()
+    if method is not None and names and method not in names:
+        raise TagcastError(f"grow method {method!r}: use one of {', '.join(names)}")
+    editor(state).grow_method = method
+
+
+def set_grow_overwrite(state: ViewerState, overwrite: bool) -> None:
+    """Whether the grow may take voxels of the other objects too."""
+    editor(state).grow_overwrite = bool(overwrite)
+
+
+def set_live(state: ViewerState, live: bool) -> None:
+    """Re-grow after each seed stroke while a preview is on show."""
+    editor(state).live = bool(live)
+
+
+# ---- the layer -----------------------------------------------------------------------------------
+def clear_seeds(state: ViewerState) -> None:
+    """Remove every seed (one undo step)."""
+    ed = editor(state)
+    if ed.seeds is None or not ed.seeds.any():
+        return
+    pending = PendingEdit(state, "seeds")
+    box = le.bbox(ed.seeds != 0)
+    before = ed.seeds[box].copy()
+    ed.seeds[box] = 0
+    pending.add(le.LabelChange(box, before, ed.seeds[box].copy()), upload=False)
+    pending.commit("clear seeds")
+    seeds_touched(ed, box)
+    ed.seeds_wiped += 1
+
+
+def overlay_key(state: ViewerState) -> tuple:
+    """What the seed overlay of the slice views depends on (part of their texture key)."""
+    ed = state.editor
+    return (None,) if ed is None else (ed.seeds_revision, id(ed.seeds))
+
+
+def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray:
+    """Draw the seeds of this slice into the slice picture, opaque in their object's colour
+    (background seeds white)."""
+    ed = state.editor
+    if ed is None or ed.seeds is None:
+        return img
+    index = int(state.cursor[slices.fixed_axis(view)])
+    sl = slices.extract(ed.seeds, view, index)
+    if not sl.any():
+        return img
+    for v in np.unique(sl[sl != 0]):
+        if v == BACKGROUND_SEED:
+            rgb = (255, 255, 255)
+        else:
+            rgba = lut_row(state, int(v)).rgba
+            rgb = tuple(int(c * 255 + 0.5) for c in rgba[:3])
+        img[sl == v, :3] = rgb
+    return img

@@ -1,0 +1,256 @@
+"""The Segment editor's state: the tool, the brush and island settings, the seed layer, the
+grow preview and the background jobs — and the label table of the viewer state it edits.
+
+The bottom of :mod:`tagcast.viewer.editor`: it imports no other module of the package.  Every
+other editor module reads and writes an :class:`EditorState` (``state.editor``, made by
+:func:`editor`), and the label table through :func:`ensure_labels` / :func:`add_value` /
+:func:`lut_row`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import label_edits as le
+from tagcast.model import labels as label_table
+from tagcast.model.labels import LabelVolume
+from tagcast.model.lut import LookupTable, LutEntry
+from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer.jobs import ProgressJob
+
+if TYPE_CHECKING:
+    from tagcast.segmentation.grow import SeedGrower
+
+BACKGROUND_SEED = -1          # the seed layer's value for "background" seeds
+ISLAND_CLICK = ("keep", "remove")
+MAX_SEED_BOXES = 64
+
+
+class Tool(str, enum.Enum):
+    """What a left click/drag in the views does; each tool is one effect
+    (:data:`tagcast.viewer.editor.tools.EFFECTS`)."""
+
+    NAVIGATE = "navigate"
+    PAINT = "paint"
+    ERASE = "erase"
+    SEEDS = "seeds"
+    ISLANDS = "islands"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass
+class GrowPreview:
+    """A grow result on show in ``labels`` (= ``state.labels``, edited in place); ``original``
+    is a copy of the labels from before (IDs, value table, unused slots)."""
+
+    original: LabelVolume
+    original_lut: LookupTable
+    labels: LabelVolume
+
+
+@dataclass(kw_only=True)
+class GrowJob(ProgressJob):
+    """The grow from seeds on a thread; ``seeds_revision`` is the seed layer it grew from."""
+
+    what: ClassVar[str] = "grow"
+    taken: bool = False
+    seeds_revision: int = -1
+
+
+@dataclass(kw_only=True)
+class IslandsJob(ProgressJob):
+    """Finding the pieces of object ``value`` on a thread, for islands operation ``op`` (a click
+    at ``ijk`` for ``click_keep`` / ``click_remove``); applied only if ``labels`` is still the
+    state's labels at ``labels_revision``."""
+
+    what: ClassVar[str] = "islands"
+    op: str
+    value: int
+    labels: LabelVolume
+    labels_revision: int
+    ijk: tuple | None = None
+
+
+@dataclass
+class Stroke:
+    """An open brush stroke: its undo step so far and the last dab's voxel."""
+
+    pending: object                   # history.PendingEdit
+    last: tuple | None = None
+
+
+@dataclass
+class EditorState:
+    """The Edit tab's settings and the layers it owns (seeds, the open stroke)."""
+
+    tool: Tool = Tool.NAVIGATE
+    value: int | None = None          # the object painted (file label value)
+    radius_mm: float = 5.0
+    rule: str = "everywhere"          # le.EDITABLE
+    over: int | None = None           # the object for rule "over"
+    intensity_range: tuple[float, float] | None = None
+    connectivity: int = 6
+    min_voxels: int = 100
+    island_click: str = "keep"
+    seed_value: int | None = None     # object value, or BACKGROUND_SEED
+    seed_erase: bool = False          # the Seeds tool removes seeds instead
+    seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
+    seeds_revision: int = 0
+    seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
+    seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
+    seed_boxes: list = field(default_factory=list)  # boxes changed since the 3D points took them
+    live: bool = True                 # re-grow after each seed stroke while previewing
+    grow_method: str | None = None    # None: the grower's default
+    grow_overwrite: bool = False      # grow over the other objects too
+    preview: GrowPreview | None = None
+    job: GrowJob | None = None
+    grower: SeedGrower | None = None  # the incremental grower of this volume
+    grower_key: tuple | None = None
+    islands_job: IslandsJob | None = None
+    volume_key: int | None = None     # id of the volume the layers belong to
+    stroke: Stroke | None = None
+
+
+def editor(state: ViewerState) -> EditorState:
+    """The state's editor settings (created on first use; a new volume clears its layers)."""
+    ed = state.editor
+    if ed is None:
+        ed = state.editor = EditorState()
+    if ed.volume_key != id(state.volume):
+        if ed.job is not None and ed.job.running:
+            ed.job.cancel()
+        if ed.islands_job is not None:
+            ed.islands_job.cancel()
+        ed.seeds, ed.preview, ed.job, ed.grower, ed.stroke = None, None, None, None, None
+        ed.islands_job = None
+        ed.volume_key = id(state.volume)
+        ed.seeds_revision += 1
+    return ed
+
+
+def previewing(state: ViewerState) -> bool:
+    """Whether a grow preview is on show (label edits wait for Accept or Discard)."""
+    return state.editor is not None and state.editor.preview is not None
+
+
+def no_preview(state: ViewerState) -> None:
+    """Refuse a label edit while a grow preview is on show."""
+    if previewing(state):
+        raise TagcastError("accept or discard the grow preview first")
+
+
+# ---- brush settings ------------------------------------------------------------------------------
+def set_brush(state: ViewerState, *, radius_mm=None, rule=None, over=None, intensity_range=False) -> None:
+    """Brush radius (mm, > 0), editable-area rule and object, intensity range (None: off)."""
+    ed = editor(state)
+    if radius_mm is not None:
+        r = float(radius_mm)
+        if not np.isfinite(r) or r <= 0 or r > 1000:
+            raise TagcastError(f"brush radius {radius_mm!r} mm: expected a number above 0 and up to 1000")
+        ed.radius_mm = r
+    if rule is not None:
+        if rule not in le.EDITABLE:
+            raise TagcastError(f"editable area {rule!r}: use one of {', '.join(le.EDITABLE)}")
+        ed.rule = rule
+    if over is not None:
+        ed.over = label_value(over)
+    if intensity_range is not False:
+        if intensity_range is not None:
+            lo, hi = (float(v) for v in intensity_range)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise TagcastError(f"intensity range {intensity_range!r}: expected low ≤ high")
+            intensity_range = (lo, hi)
+        ed.intensity_range = intensity_range
+
+
+def set_value(state: ViewerState, value: int) -> None:
+    """The object the brush paints (a file label value).  The seeds follow it unless another
+    object (or Background) was chosen for them."""
+    ed = editor(state)
+    value = label_value(value)
+    if ed.seed_value is None or ed.seed_value == ed.value:
+        ed.seed_value = value
+    ed.value = value
+
+
+def scale_radius(state: ViewerState, factor: float) -> None:
+    """``[`` / ``]``: brush radius × factor, kept within 0.5–500 mm."""
+    ed = editor(state)
+    ed.radius_mm = float(np.clip(ed.radius_mm * float(factor), 0.5, 500.0))
+    state.status = f"brush radius {ed.radius_mm:.1f} mm"
+
+
+# ---- label values and LUT rows ----------------------------------------------------------------
+def ensure_labels(state: ViewerState) -> LabelVolume:
+    """The labels to edit; an empty label volume on the volume's grid if there are none yet."""
+    if state.volume is None:
+        raise TagcastError("open a volume before editing labels")
+    if state.labels is None:
+        vol = state.volume
+        state.labels = LabelVolume(ids=np.zeros(vol.data.shape[:3], np.uint8),
+                                   values=np.zeros(1, np.int64), affine=np.asarray(vol.affine, float),
+                                   spacing=tuple(vol.spacing), metadata={"source": "editor"})
+        state.labels_changed(None)
+    return state.labels
+
+
+def add_value(state: ViewerState, value: int) -> int:
+    """Compact ID of ``value`` in the labels, adding it to the value table if it is new."""
+    lab = ensure_labels(state)
+    value = int(value)
+    slots = label_table.unused(lab)
+    idx = int(np.searchsorted(lab.values, value))
+    if idx < len(lab.values) and lab.values[idx] == value:
+        if value in slots:                     # a deleted object's slot is taken again
+            label_table.set_unused(lab, slots - {value})
+        return idx
+    values = lab.values
+    if len(values) >= 256 and slots:
+        # the table outgrows uint8 IDs (a rewrite anyway): drop the unused slots first
+        values = values[~np.isin(values, list(slots))]
+        label_table.set_unused(lab, ())
+    values = np.insert(values, int(np.searchsorted(values, value)), value)
+    if label_table.set_values(lab, values):
+        state.labels_changed(None)      # compact IDs moved: the whole ID texture changes
+    return lab.compact_of(value)
+
+
+def lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
+    """The LUT row of ``value``: the table's own, or a default-coloured new one named ``name``
+    (not stored: the caller stores it as part of its undo step)."""
+    e = state.lut.entries.get(int(value))
+    if e is None:
+        e = LookupTable.for_values([int(value)]).entries[int(value)]
+        if name:
+            e = replace(e, name=name)
+    return e
+
+
+# ---- the seed layer ------------------------------------------------------------------------------
+def seed_layer(state: ViewerState, value: int) -> np.ndarray:
+    """The seed layer, made (int16: half the memory of int32, 256 MB at 512³) or widened so it
+    holds label ``value``."""
+    ed = editor(state)
+    if ed.seeds is None:
+        ed.seeds = np.zeros(state.volume.data.shape[:3], np.int16)
+        seeds_touched(ed, None)
+    if not np.iinfo(ed.seeds.dtype).min <= int(value) <= np.iinfo(ed.seeds.dtype).max:
+        ed.seeds = ed.seeds.astype(np.int64 if abs(int(value)) >= 2**31 else np.int32)
+        seeds_touched(ed, None)
+    return ed.seeds
+
+
+def seeds_touched(ed: EditorState, box) -> None:
+    """The seed layer changed inside ``box`` (None: anywhere): a new revision, and the box for
+    the 3D points (:mod:`tagcast.viewer.editor.seeds3d` re-reads only these boxes)."""
+    ed.seeds_revision += 1
+    if box is None or len(ed.seed_boxes) >= MAX_SEED_BOXES:
+        ed.seed_boxes[:] = [None]
+    elif ed.seed_boxes[:1] != [None]:
+        ed.seed_boxes.append(box)
