@@ -64,47 +64,74 @@ def totalseg_lut_for(labels) -> LookupTable:
     return lut
 
 
-# (name prefix or substring, RGBA): the first rule whose pattern occurs in the class name wins.
-# Bones ivory and nearly opaque, arteries red, veins blue, lungs faint blue, muscles faint red,
-# solid organs in their textbook colours at mid opacity.
+# (name substring, RGBA): the first rule whose pattern occurs in the class name wins.  Bones
+# ivory to grey and nearly opaque, arteries red, veins blue, lungs faint blue, muscles faint red,
+# solid organs in their textbook colours at mid opacity.  Organs that touch (measured on the
+# shared CT/MR label maps, plus the gut, vessel and bone neighbours of anatomy: the pairs in
+# tests/model/test_lut_presets_pairs.py) differ by at least 40/255 in one channel, so the
+# stomach, duodenum, small bowel, colon and pancreas no longer share one beige.
 _TOTALSEG_RULES: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
     ("kidney_cyst", (0.95, 0.92, 0.55, 0.6)),
     ("kidney", (0.84, 0.50, 0.24, 0.55)),
     ("spleen", (0.60, 0.24, 0.55, 0.5)),
     ("gallbladder", (0.35, 0.66, 0.26, 0.55)),
     ("liver", (0.64, 0.30, 0.19, 0.45)),
-    ("stomach", (0.90, 0.72, 0.50, 0.4)),
-    ("pancreas", (0.95, 0.80, 0.42, 0.5)),
-    ("adrenal", (0.96, 0.62, 0.30, 0.6)),
+    ("stomach", (0.93, 0.55, 0.65, 0.4)),        # rose
+    ("pancreas", (0.95, 0.80, 0.42, 0.5)),       # yellow
+    ("adrenal", (0.98, 0.86, 0.30, 0.6)),
+    ("lung_upper_lobe", (0.86, 0.76, 1.00, 0.12)),
+    ("lung_middle_lobe", (0.45, 0.92, 0.82, 0.12)),
+    ("lung_lower_lobe", (0.30, 0.45, 0.95, 0.12)),
     ("lung_", (0.55, 0.74, 0.95, 0.12)),
-    ("esophagus", (0.86, 0.56, 0.55, 0.5)),
+    ("esophagus", (0.75, 0.45, 0.40, 0.5)),
     ("trachea", (0.40, 0.86, 0.90, 0.5)),
     ("thyroid", (0.76, 0.44, 0.62, 0.55)),
-    ("small_bowel", (0.95, 0.70, 0.60, 0.35)),
-    ("duodenum", (0.90, 0.64, 0.48, 0.4)),
-    ("colon", (0.80, 0.60, 0.38, 0.35)),
+    ("small_bowel", (0.98, 0.78, 0.72, 0.35)),   # pale salmon
+    ("duodenum", (0.98, 0.66, 0.18, 0.4)),       # orange
+    ("colon", (0.58, 0.62, 0.30, 0.35)),         # olive
     ("urinary_bladder", (0.95, 0.90, 0.40, 0.45)),
     ("prostate", (0.80, 0.50, 0.66, 0.5)),
-    ("costal_cartilage", (0.70, 0.86, 0.90, 0.6)),
+    ("costal_cartilage", (0.45, 0.75, 0.90, 0.6)),
+    ("intervertebral_disc", (0.45, 0.75, 0.90, 0.6)),
     ("spinal_cord", (0.96, 0.86, 0.45, 0.7)),
-    ("heart", (0.86, 0.20, 0.22, 0.5)),
-    ("atrial_appendage", (0.80, 0.30, 0.36, 0.5)),
+    ("atrial_appendage", (0.95, 0.48, 0.58, 0.5)),
+    ("heart", (0.66, 0.22, 0.36, 0.5)),
     ("pulmonary_vein", (0.62, 0.30, 0.75, 0.6)),
-    ("vein", (0.22, 0.36, 0.86, 0.6)),
-    ("vena", (0.22, 0.36, 0.86, 0.6)),
-    ("aorta", (0.92, 0.16, 0.16, 0.65)),
-    ("artery", (0.92, 0.22, 0.20, 0.65)),
-    ("brachiocephalic_trunk", (0.92, 0.22, 0.20, 0.65)),
-    ("gluteus", (0.74, 0.30, 0.26, 0.2)),
+    ("portal_vein", (0.50, 0.38, 0.88, 0.6)),
+    ("brachiocephalic_vein", (0.42, 0.62, 0.98, 0.6)),   # branches lighter than the venae cavae
+    ("iliac_vena", (0.42, 0.62, 0.98, 0.6)),
+    ("vena", (0.20, 0.32, 0.82, 0.6)),
+    ("vein", (0.20, 0.32, 0.82, 0.6)),
+    ("aorta", (0.86, 0.08, 0.10, 0.65)),
+    ("artery", (1.00, 0.45, 0.40, 0.65)),        # branches brighter than the aorta
+    ("brachiocephalic_trunk", (1.00, 0.45, 0.40, 0.65)),
+    ("gluteus_maximus", (0.62, 0.22, 0.20, 0.2)),
+    ("gluteus_medius", (0.84, 0.38, 0.30, 0.2)),
+    ("gluteus_minimus", (0.92, 0.40, 0.56, 0.2)),
     ("autochthon", (0.72, 0.28, 0.24, 0.2)),
-    ("iliopsoas", (0.78, 0.32, 0.28, 0.2)),
-    ("brain", (0.95, 0.76, 0.76, 0.4)),
-    ("vertebrae", (0.97, 0.94, 0.84, 0.9)),
-    ("sacrum", (0.95, 0.92, 0.80, 0.9)),
-    ("rib_", (0.96, 0.93, 0.82, 0.9)),
-    ("sternum", (0.93, 0.90, 0.80, 0.9)),
-    ("", (0.94, 0.90, 0.78, 0.9)),  # remaining classes are bones: skull, humerus, femur, hip, ...
+    ("iliopsoas", (0.70, 0.22, 0.40, 0.2)),
+    ("brain", (0.95, 0.62, 0.66, 0.4)),
+    ("skull", (0.80, 0.84, 0.88, 0.9)),
+    ("vertebrae", (0.97, 0.92, 0.76, 0.9)),
+    ("sacrum", (0.66, 0.66, 0.70, 0.9)),
+    ("rib_", (0.96, 0.95, 0.93, 0.9)),
+    ("sternum", (0.80, 0.70, 0.52, 0.9)),
+    ("clavicula", (0.98, 0.90, 0.66, 0.9)),
+    ("scapula", (0.70, 0.70, 0.66, 0.9)),
+    ("humerus", (0.90, 0.88, 0.80, 0.9)),
+    ("hip_", (0.80, 0.70, 0.52, 0.9)),
+    ("femur", (0.92, 0.90, 0.80, 0.9)),
+    ("", (0.94, 0.90, 0.78, 0.9)),  # any other class: bone
 )
+#: every other vertebra (down the chain C1 … S1) and every other rib take the second tone, so
+#: neighbours in a column differ by at least 40/255; a right rib takes the tone its left partner
+#: does not (instead of the paired structures' lighter shade, which would bring it near the
+#: vertebrae's ivory)
+_VERTEBRA_ALT = (0.80, 0.70, 0.50)
+_RIB_ALT = (0.60, 0.60, 0.66)
+_SPINE_ORDER = [f"vertebrae_{c}{i}" for c, n in (("C", 7), ("T", 12), ("L", 5))
+                for i in range(1, n + 1)]
+_SPINE_ORDER.append("vertebrae_S1")
 
 
 def totalseg_colour(name: str, value: int = 0) -> tuple[float, float, float, float]:
@@ -112,22 +139,24 @@ def totalseg_colour(name: str, value: int = 0) -> tuple[float, float, float, flo
 
     Paired structures stay in their family's colour but are told apart at a glance: the left
     one's hue turns one way and gets darker, the right one's the other way and lighter
-    (:func:`_side_colour`); neighbouring vertebrae / ribs alternate in brightness so that
-    adjacent bones stay distinguishable.
+    (:func:`_side_colour`); neighbouring vertebrae and ribs alternate between two tones so
+    that adjacent bones stay distinguishable (and a rib's left and right take opposite tones).
+    ``value`` is unused (kept for callers).
     """
     for pattern, rgba in _TOTALSEG_RULES:
         if pattern in name:
             break
     r, g, b, a = rgba
+    if name in _SPINE_ORDER and _SPINE_ORDER.index(name) % 2:
+        r, g, b = _VERTEBRA_ALT
     side = _side(name)
+    if name.startswith("rib_") and name.split("_")[-1].isdigit():
+        if (int(name.split("_")[-1]) + (side == "right")) % 2 == 0:
+            r, g, b = _RIB_ALT
+        side = ""
     if side:
         r, g, b = _side_colour((r, g, b), side)
-    shade = 1.0
-    if name.startswith(("vertebrae", "rib_")) and value % 2:
-        shade *= 0.9
-    if name.startswith("lung_"):   # lobes: alternate the blue a little
-        shade *= (0.88, 1.0, 1.08)[value % 3]
-    return (min(r * shade, 1.0), min(g * shade, 1.0), min(b * shade, 1.0), a)
+    return (min(r, 1.0), min(g, 1.0), min(b, 1.0), a)
 
 
 def _side(name: str) -> str:
@@ -157,7 +186,8 @@ def totalseg_lut(values=None, *, task: str = "total") -> LookupTable:
     """A LUT for TotalSegmentator labels with their names and anatomical colours.
 
     ``values``: the label values to include (e.g. ``LabelVolume.values``; 0 is skipped);
-    ``None`` gives all classes of ``task`` ("total": 117 CT classes, "total_mr": 50 MR ones).  Values outside the class map get "label N" and a default colour.
+    ``None`` gives all classes of ``task`` ("total": 117 CT classes, "total_mr": 50 MR ones).
+    Values outside the class map get "label N" and a default colour.
 
     >>> lut = totalseg_lut([0, 1, 5])
     >>> sorted(lut.entries), lut.entry(5).name
