@@ -7,8 +7,9 @@ Between two drawn slices A and B of one object, the regions are paired (regions 
 belong together; what is left is paired by nearest centroid, and a region with no partner
 shrinks to its centroid), and the slice half-way gets the morphological median of each pair —
 the voxels nearer to A ∩ B than to the outside of A ∪ B (Serra's median, here with Euclidean
-distance transforms instead of iterated cross-shaped dilations).  A pair that does not overlap
-is first aligned on its centroids (Albu's heuristic alignment) and the median moved half-way.
+distance transforms instead of iterated cross-shaped dilations).  Each pair is first aligned on
+its centroids (Albu's heuristic alignment, so a region that moves sideways keeps its shape) and
+the median moved half-way back.
 The two halves are filled the same way, recursively, until every slice between is set.
 """
 
@@ -50,13 +51,13 @@ def _median(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _pair_median(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The median of one pair of regions; aligned on the centroids first when they do not meet."""
-    if (a & b).any():
-        return _median(a, b)
+    """The median of one pair of regions, aligned on their centroids first (Albu's heuristic
+    alignment: a region that moves sideways keeps its shape) and moved back half-way."""
     d = np.rint(_centroid(a) - _centroid(b)).astype(int)
     moved = _shift(b, d)
-    mid = _median(a, moved) if (a & moved).any() else a
-    return _shift(mid, np.rint(-d / 2.0).astype(int))
+    if (a & moved).any():
+        return _shift(_median(a, moved), np.rint(-d / 2.0).astype(int))
+    return _median(a, b) if (a & b).any() else _shift(a, np.rint(-d / 2.0).astype(int))
 
 
 def _point(shape, centre) -> np.ndarray:
