@@ -38,6 +38,20 @@ def register(sub) -> None:
     p.add_argument("--mask", metavar="FILE", help="labels on the same grid: only voxels with a "
                    "non-zero label are segmented")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    g = p.add_argument_group("out-of-core (docs/scale.md; needs tagcast[dask])")
+    g.add_argument("--engine", choices=("memory", "dask"), default="memory",
+                   help="memory (default): the whole volume in RAM; dask: chunk by chunk on a "
+                   "dask.distributed cluster, for volumes larger than memory")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler to use (e.g. "
+                   "tcp://host:8786); default: start a LocalCluster of --workers processes")
+    g.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="worker processes of the LocalCluster (default 2)")
+    g.add_argument("--memory-limit", metavar="SIZE", help="memory per LocalCluster worker, "
+                   "e.g. 1.5GB (default: the machine's memory shared out)")
+    g.add_argument("--chunks", default="128", metavar="N[,N,N]",
+                   help="block edge in voxels (default 128: 2 M voxels a task)")
+    g.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                   help="seconds to wait for --scheduler (default 5)")
     p.set_defaults(func=run)
 
 
@@ -132,6 +146,10 @@ def run(args) -> int:
     from tagcast.io.atomic import check_writable
     from tagcast.io.writers import check_labels_output
 
+    if getattr(args, "engine", "memory") == "dask":   # out-of-core: segment_dask.py
+        from tagcast.cli.commands.segment_dask import run_dask
+
+        return run_dask(args)
     # every output is checked before any work: a bad path fails now, not after segmenting
     kind, out = check_labels_output(args.output, force=args.force)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
@@ -188,8 +206,8 @@ def run(args) -> int:
                      affine=vol.affine, source_orientation="")
         writes.append((overlay, lambda: tio.write_volume(rgb, overlay, force=args.force)))
     if rpath is not None:
-        text = json.dumps({"input": str(args.input), "output": str(out), **res.to_dict()},
-                          indent=2)
+        text = json.dumps({"input": str(args.input), "output": str(out), **res.to_dict(),
+                           "engine": {"name": "memory"}}, indent=2)
         writes.append((rpath, lambda: atomic_write_text(rpath, text, force=args.force)))
     _write_all(writes)
     written = out

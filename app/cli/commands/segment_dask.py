@@ -1,0 +1,113 @@
+"""``tagcast segment IN -o OUT --engine dask``: the chunked segmentation on a dask cluster.
+
+Not a sub-command of its own: :mod:`tagcast.cli.commands.segment` hands over here when
+``--engine dask`` is given.  Without ``--scheduler`` a ``distributed.LocalCluster`` of
+``--workers`` processes (``--memory-limit`` each) runs the tasks; with it, that scheduler's
+workers do (they must have tagcast installed and see IN, OUT's folder and the scratch folder
+beside OUT).  OUT: an OME-Zarr label image (``.ome.zarr``) for any size, or a labels file
+(NIfTI, NRRD, …) when the labels fit in memory.  Progress goes to stderr as for the in-memory
+engine; ``--report`` says which engine ran, on which cluster, and what it did.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from tagcast.errors import TagcastError
+
+
+def chunk_shape(text) -> tuple:
+    """``--chunks``: one edge (``128``) or three (``64,256,256``), each 16..1024."""
+    try:
+        parts = [int(v) for v in str(text).split(",")]
+    except ValueError:
+        raise TagcastError(f"--chunks {text!r}: give one chunk edge in voxels (e.g. 128) or "
+                           "three (e.g. 64,256,256)") from None
+    if len(parts) == 1:
+        parts = parts * 3
+    if len(parts) != 3 or not all(16 <= v <= 1024 for v in parts):
+        raise TagcastError(f"--chunks {text!r}: each edge must be 16..1024 voxels (one or "
+                           "three of them)")
+    return tuple(parts)
+
+
+def _fit_chunks(chunks, shape) -> tuple:
+    return tuple(min(c, int(n)) for c, n in zip(chunks, shape))
+
+
+def _params(args):
+    import tagcast.segmentation as seg
+
+    if args.k < 0 or args.k == 1:
+        raise TagcastError(f"--k {args.k}: give 2 or more clusters (or 0 to let the map choose)")
+    if not args.params:
+        return seg.SegmentParams()
+    ppath = Path(args.params).expanduser()
+    try:
+        return seg.SegmentParams.from_json(ppath.read_bytes())
+    except OSError as err:
+        raise TagcastError(f"cannot read parameters: {err.strerror}", path=ppath) from None
+    except seg.SegmentationError as err:
+        raise TagcastError(str(err), path=ppath) from None
+
+
+def run_dask(args) -> int:
+    """The ``--engine dask`` path of ``tagcast segment``."""
+    from tagcast.cli.commands.segment import _Progress
+    from tagcast.dask_engine import (ClusterOptions, check_output, dask_client, describe,
+                                     parse_memory, run_chunked, scratch_beside, write_outputs)
+    from tagcast.io.atomic import atomic_write_text, check_writable
+    from tagcast.io.chunked import open_chunked
+
+    if args.mask:
+        raise TagcastError("--mask is not supported with --engine dask yet; crop the volume or "
+                           "use --engine memory")
+    chunks = chunk_shape(args.chunks)
+    params = _params(args)
+    kind, out = check_output(args.output, force=args.force)
+    rpath = None
+    if args.report:
+        rpath = check_writable(args.report, force=args.force, what="the --report file")
+    parse_memory(args.memory_limit)
+    opts = ClusterOptions(scheduler=args.scheduler, workers=args.workers,
+                          memory_limit=args.memory_limit, connect_timeout=args.connect_timeout)
+    scratch = scratch_beside(out)
+    progress = _Progress()
+    try:
+        with dask_client(opts) as client:
+            cluster = describe(client, opts)
+            scratch.mkdir(parents=True, exist_ok=True)
+            vol = open_chunked(args.input, chunks=chunks, scratch=scratch,
+                               progress=lambda f: progress("read", f))
+            if vol.data.chunks and _fit_chunks(chunks, vol.data.shape) != chunks:
+                vol.data = vol.data.rechunk(_fit_chunks(chunks, vol.data.shape))
+            for w in vol.metadata.get("warnings", []):
+                sys.stderr.write(f"tagcast: warning: {w}\n")
+            res = run_chunked(vol, k=args.k or None, params=params,
+                              chunks=chunks, scratch=scratch, progress=progress)
+            write_outputs(res, out, str(Path(args.output).expanduser()), kind=kind, volume=vol,
+                          force=args.force)
+            engine = dict(res.engine, **cluster, memory_limit=args.memory_limit,
+                          input_staged=vol.staged)
+            if rpath is not None:
+                text = json.dumps({"input": str(args.input), "output": str(out),
+                                   **res.to_dict(), "engine": engine}, indent=2)
+                atomic_write_text(rpath, text, force=args.force)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    rep = res.report
+    print(f"{out}: {len(res.objects)} objects from k={rep.k_used} clusters "
+          f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s "
+          f"(dask, {len(cluster['workers'])} workers, {res.engine['blocks']} blocks of "
+          f"{'×'.join(map(str, res.engine['chunks']))})")
+    for w in rep.warnings:
+        sys.stderr.write(f"tagcast: warning: {w}\n")
+    for o in res.objects[:20]:
+        print(f"  id {o.id:3d}: {o.voxel_count:9d} voxels {o.volume_ml:10.2f} mL   mean "
+              f"{o.mean_intensity:9.1f}")
+    if len(res.objects) > 20:
+        print(f"  … {len(res.objects) - 20} more (see --report)")
+    return 0

@@ -1,0 +1,202 @@
+"""The dask engine of ``tagcast segment --engine dask`` and ``tagcast.segment(engine="dask")``.
+
+Connects to a dask.distributed scheduler (``--scheduler ADDRESS``) or starts a
+``distributed.LocalCluster`` of worker processes, opens the input as a dask array
+(:mod:`tagcast.io.chunked`), runs :func:`tagcast.segmentation.chunked.segment_chunked` on it
+with its scratch stores beside the output, and writes the labels: always possible as an
+OME-Zarr label image, as NIfTI/NRRD/… when they fit in memory.  Every output goes to a
+temporary name first and is renamed into place only when the whole run succeeded, so a worker
+that dies or a scheduler that goes away leaves no half-written output.  Needs ``tagcast[dask]``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+INSTALL_HINT = "pip install 'tagcast[dask]'"
+#: a result up to this many bytes may be written to a one-file format (it is assembled in RAM)
+IN_MEMORY_OUTPUT_BYTES = 2 << 30
+
+
+@dataclass
+class ClusterOptions:
+    """Where the tasks run: ``scheduler`` address (None = a LocalCluster of ``workers``
+    processes with ``memory_limit`` each, e.g. "1.5GB"), ``connect_timeout`` in seconds."""
+
+    scheduler: str | None = None
+    workers: int = 2
+    memory_limit: str | None = None
+    connect_timeout: float = 5.0
+
+
+def _distributed():
+    try:
+        import dask  # noqa: F401
+        import distributed
+    except ImportError:
+        raise TagcastError(f"--engine dask needs tagcast's optional dask support: "
+                           f"{INSTALL_HINT}") from None
+    return distributed
+
+
+def parse_memory(size) -> int | None:
+    """Bytes of a size such as "1.5GB" / "800MiB" (None stays None); TagcastError if bad."""
+    if size is None:
+        return None
+    from dask.utils import parse_bytes
+
+    try:
+        n = int(parse_bytes(str(size)))
+    except (ValueError, TypeError):
+        raise TagcastError(f"--memory-limit {size!r} is not a size; write e.g. 1.5GB or "
+                           "800MiB") from None
+    if n < (64 << 20):
+        raise TagcastError(f"--memory-limit {size!r} is below 64 MB; a worker needs more")
+    return n
+
+
+@contextmanager
+def dask_client(opts: ClusterOptions):
+    """A connected ``distributed.Client`` (and the LocalCluster it started, closed after)."""
+    distributed = _distributed()
+    cluster = None
+    if opts.scheduler:
+        try:
+            client = distributed.Client(opts.scheduler, timeout=opts.connect_timeout,
+                                        set_as_default=True)
+        except (OSError, TimeoutError, ValueError) as err:
+            msg = " ".join(str(err).split())[:160]
+            raise TagcastError(f"cannot reach the dask scheduler at {opts.scheduler} within "
+                               f"{opts.connect_timeout:g} s ({msg}); start one with `dask "
+                               "scheduler` or check the address") from None
+    else:
+        if not 1 <= int(opts.workers) <= 512:
+            raise TagcastError(f"--workers {opts.workers}: give 1 to 512 worker processes")
+        limit = parse_memory(opts.memory_limit)
+        cluster = distributed.LocalCluster(
+            n_workers=int(opts.workers), threads_per_worker=1, processes=True,
+            memory_limit=limit if limit is not None else "auto", dashboard_address=None,
+            host="127.0.0.1", silence_logs=40)
+        client = distributed.Client(cluster, set_as_default=True)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def describe(client, opts: ClusterOptions) -> dict:
+    """The cluster as the report states it: scheduler, workers (threads, memory limit)."""
+    info = client.scheduler_info()
+    workers = [{"address": a, "threads": w.get("nthreads"),
+                "memory_limit": w.get("memory_limit")} for a, w in info["workers"].items()]
+    return {"scheduler": opts.scheduler or "LocalCluster", "address": info.get("address"),
+            "workers": workers}
+
+
+def scratch_beside(out: Path) -> Path:
+    """The run's scratch folder beside OUT (so it is on the same file system as OUT, which
+    remote workers must share)."""
+    return out.with_name(f".{out.name}.scratch-{os.getpid()}")
+
+
+def _failure(err) -> TagcastError | None:
+    """A one-line TagcastError for a cluster failure, or None for other exceptions."""
+    name = type(err).__name__
+    if name == "KilledWorker":
+        return TagcastError("a dask worker died while segmenting, and the task failed on the "
+                            "retries too (out of memory? raise --memory-limit or lower "
+                            f"--chunks); nothing was written ({' '.join(str(err).split())[:160]})")
+    if name in ("CommClosedError", "FutureCancelledError", "CancelledError") or isinstance(
+            err, (OSError, TimeoutError)):
+        return TagcastError(f"the dask cluster went away while segmenting ({name}: "
+                            f"{' '.join(str(err).split())[:160]}); nothing was written")
+    return None
+
+
+def run_chunked(volume, *, k, params, chunks, scratch: Path, progress=None, cancel=None):
+    """``segment_chunked`` on a :class:`~tagcast.io.chunked.ChunkedVolume`; SegmentationError
+    and cluster failures become TagcastError."""
+    from tagcast import segmentation as seg
+    from tagcast.segmentation.chunked import segment_chunked
+
+    try:
+        return segment_chunked(volume.data, k=k, params=params, spacing=volume.spacing,
+                               scratch=scratch, progress=progress, cancel=cancel)
+    except seg.SegmentationError as err:
+        raise TagcastError(str(err)) from None
+    except Exception as err:  # noqa: BLE001 - distributed raises many types
+        failure = _failure(err)
+        if failure is None:
+            raise
+        raise failure from None
+
+
+def write_outputs(result, out: Path, out_name: str, *, kind: str, volume, force: bool,
+                  progress=None) -> None:
+    """Write the labels to OUT: an OME-Zarr label image (``.zarr``), or any labels format
+    ``write_labels`` knows when they fit in memory; via a temporary name, then renamed."""
+    from tagcast.io.chunked import write_label_zarr
+
+    if out.name.lower().endswith(".zarr"):
+        tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            write_label_zarr(tmp, result.labels.path, affine=volume.affine,
+                             spacing=volume.spacing, progress=progress)
+            if out.exists() and force:
+                old = out.with_name(f".{out.name}.old-{os.getpid()}")
+                os.replace(out, old)
+                os.replace(tmp, out)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, out)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return
+    grid = result.labels.grid
+    nbytes = int(np.prod(grid.shape)) * result.labels.dtype.itemsize
+    if nbytes > IN_MEMORY_OUTPUT_BYTES:
+        raise TagcastError(f"the labels ({nbytes / 2**30:.1f} GiB) are too big to assemble in "
+                           f"memory for {kind}; write an OME-Zarr (OUT ending in .ome.zarr)",
+                           path=out)
+    from tagcast import io as tio
+    from tagcast.model.labels import labels_from_array
+
+    arr = result.labels.read(tuple(slice(0, n) for n in grid.shape))
+    lv = labels_from_array(arr, affine=volume.affine, spacing=volume.spacing,
+                           metadata={"source": "tagcast segment --engine dask",
+                                     "source_grid": volume.metadata.get("source_grid")})
+    tio.write_labels(lv, out_name, force=force)
+
+
+def check_output(path, *, force: bool):
+    """``(kind, out)`` for the dask engine's OUT, checked before any work: a ``.zarr`` folder
+    (OME-Zarr label image) or any labels file name ``check_labels_output`` accepts."""
+    from tagcast.io.writers import check_labels_output
+
+    p = Path(os.path.expanduser(str(path)))
+    if p.name.lower().endswith(".zarr"):
+        if p.exists() and not p.is_dir():
+            raise TagcastError("exists and is a file, not a zarr folder; remove it first", path=p)
+        if p.exists() and not force:
+            raise TagcastError("exists; pass --force to replace it", path=p)
+        parent = p.expanduser().resolve().parent
+        if not parent.is_dir() or not os.access(parent, os.W_OK):
+            raise TagcastError(f"the folder {parent} does not exist or is not writable", path=p)
+        return "ome-zarr", p
+    kind, out = check_labels_output(path, force=force)
+    if kind == "mask-folder":
+        raise TagcastError("--engine dask writes an OME-Zarr (.ome.zarr) or one labels file, "
+                           "not a mask folder", path=path)
+    return kind, out
