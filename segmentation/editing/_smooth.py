@@ -26,12 +26,15 @@ def _one(mask: np.ndarray, method: str, mm: float, spacing) -> np.ndarray:
     """The smoothed mask (``mask`` is already cropped with room for the kernel)."""
     if method == "median":
         return ndi.median_filter(mask.view(np.uint8), footprint=_footprint(mm, spacing),
-                                 mode="nearest") > 0
+                                 mode="mirror") > 0
     if method == "opening":
         return ndi.binary_opening(mask, structure=_footprint(mm, spacing), border_value=1) & mask
-    if method == "closing":
-        return ndi.binary_closing(mask, structure=_footprint(mm, spacing), border_value=0) | mask
-    return ndi.gaussian_filter(mask.astype(np.float32), _sigma(mm, spacing), mode="nearest") > 0.5
+    if method == "closing":   # padded: a closing must not erode from the array's edge
+        fp = _footprint(mm, spacing)
+        pad = [(n // 2 + 1,) * 2 for n in fp.shape]
+        closed = ndi.binary_closing(np.pad(mask, pad), structure=fp)
+        return closed[tuple(slice(p, p + n) for (p, _), n in zip(pad, mask.shape))] | mask
+    return ndi.gaussian_filter(mask.astype(np.float32), _sigma(mm, spacing), mode="mirror") > 0.5
 
 
 def _room(method: str, mm: float, spacing) -> list[int]:
@@ -44,12 +47,12 @@ def _joint(lab: np.ndarray, mm: float, spacing) -> np.ndarray:
     """Every voxel takes the label (background included) whose Gaussian-smoothed indicator is
     largest there: all objects at once, so no gaps and no overlaps appear between them."""
     sigma = _sigma(mm, spacing)
-    best = ndi.gaussian_filter((lab == 0).astype(np.float32), sigma, mode="nearest")
+    best = ndi.gaussian_filter((lab == 0).astype(np.float32), sigma, mode="mirror")
     out = np.zeros_like(lab)
     for val in v.object_values(lab):
         obj = lab == val
         box = v.bbox(obj, _room("joint", mm, spacing))
-        score = ndi.gaussian_filter(obj[box].astype(np.float32), sigma, mode="nearest")
+        score = ndi.gaussian_filter(obj[box].astype(np.float32), sigma, mode="mirror")
         win = score > best[box]
         best[box][win] = score[win]
         out[box][win] = val
