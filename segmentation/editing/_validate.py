@@ -67,9 +67,8 @@ def check_value(labels: np.ndarray, value, name: str = "value", *, present: bool
     v = int(value)
     if v == 0:
         raise EditingError(f"{name} 0 is the background, not an object")
-    info = np.iinfo(labels.dtype) if labels.dtype != bool else None
-    if info is not None and not info.min <= v <= info.max:
-        raise EditingError(f"{name} {v} does not fit the labels' dtype {labels.dtype}")
+    if not -2 ** 63 <= v < 2 ** 63:
+        raise EditingError(f"{name} {v} is out of range: label values are 64-bit integers")
     if present and not (labels == v).any():
         raise EditingError(f"{name} {v} does not occur in the labels")
     return v
