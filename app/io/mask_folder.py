@@ -2,13 +2,17 @@
 
 TotalSegmentator writes ``segmentations/<structure>.nii.gz``, one binary NIfTI per class, all on
 the scan's grid.  Each mask becomes one object named after its file (``liver.nii.gz`` →
-"liver").  Label values: when every name is a TotalSegmentator "total" class, its class ID
+"liver").  Label values: the value each mask's header keeps (``descrip`` = "tagcast label
+value N", written by :func:`write`, so a folder tagcast wrote reads back with the values it was
+written from); else, when every name is a TotalSegmentator "total" class, its class ID
 (``liver`` → 5, the same values as TotalSegmentator's multi-label output, with its anatomical
 colours); otherwise 1…N in file-name order with default colours.  Empty masks (TotalSegmentator
 writes every class) add no object.  Masks on different grids, non-binary masks and overlapping
 masks are errors naming the files (and, for overlaps, the voxel count).
 
-:func:`write` does the reverse: one ``<name>.nii.gz`` per label, names from the LUT.
+:func:`write` does the reverse: one ``<name>.nii.gz`` per label, names from the LUT, each
+mask keeping its label value in its header — or, with ``numbering="totalseg"``, none (the folder
+then reads back in TotalSegmentator's numbering, as its own folders do).
 """
 
 from __future__ import annotations
@@ -25,6 +29,11 @@ from tagcast.io.validation import RawImage
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
 
 MASK_SUFFIXES = (".nii.gz", ".nii")
+#: how a written mask's NIfTI ``descrip`` keeps its label value
+VALUE_NOTE = "tagcast label value {}"
+_VALUE_NOTE = re.compile(r"tagcast label value (-?\d{1,19})")
+#: ``write(numbering=…)``: keep the labels' values, or leave TotalSegmentator's class IDs to the reader
+MASK_NUMBERINGS = ("file", "totalseg")
 _MAX_OVERLAPS_NAMED = 3
 
 
@@ -62,8 +71,8 @@ def read(folder: Path) -> RawImage:
         raise TagcastError("holds no .nii/.nii.gz masks", path=folder)
     names = [structure_name(p) for p in files]
     _check_unique(names, files, folder)
-    values = _label_values(names)
-    dtype = np.uint8 if max(values) <= 255 else np.uint16
+    values = _stored_values(files) or _label_values(names)
+    dtype = _label_dtype(values)
     labels = flat = shape = affine = None
     overlaps: dict[tuple[int, int], int] = {}
     counts = []
@@ -122,6 +131,34 @@ def _check_unique(names, files, folder) -> None:
             raise TagcastError(f"two masks are named {name!r}: {seen[key].name} and {path.name}; "
                                "keep one", path=folder)
         seen[key] = path
+
+
+def _stored_values(files: list[Path]) -> list[int] | None:
+    """The label values the masks' headers keep (written by :func:`write`), or None unless every
+    mask keeps one and they are distinct and non-zero (then the names decide, as for
+    TotalSegmentator's own folders)."""
+    import nibabel as nib
+
+    values = []
+    for path in files:
+        try:
+            note = bytes(nib.load(str(path)).header["descrip"]).split(b"\0")[0].decode("latin-1")
+        except Exception:               # noqa: BLE001 - read properly (with its error) later
+            return None
+        m = _VALUE_NOTE.fullmatch(note.strip())
+        if m is None:
+            return None
+        values.append(int(m.group(1)))
+    if 0 in values or len(set(values)) != len(values) \
+            or not -2 ** 63 <= min(values) <= max(values) < 2 ** 63:
+        return None
+    return values
+
+
+def _label_dtype(values: list[int]) -> np.dtype:
+    from tagcast.io.writers import smallest_int_dtype
+
+    return np.dtype(smallest_int_dtype(min(0, min(values)), max(values)))
 
 
 def _label_values(names: list[str]) -> list[int]:
@@ -197,8 +234,15 @@ def mask_file_names(values, lut: LookupTable | None) -> dict[int, str]:
     return out
 
 
-def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None) -> Path:
+def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None,
+          numbering: str = "file") -> Path:
     """Write one binary ``<name>.nii.gz`` (uint8 0/1) per object into the folder ``folder``.
+
+    ``numbering="file"`` keeps each object's label value in its mask's header (``descrip``),
+    so the folder reads back with the same values (1 liver, 2 spleen stay 1, 2);
+    ``"totalseg"`` writes none, so the folder reads back in TotalSegmentator's class IDs (liver
+    5, spleen 1) — refused before anything is written unless every object's name is a
+    TotalSegmentator "total" class.
 
     The masks are written into a temporary folder beside it, which is then renamed onto
     ``folder`` (:func:`tagcast.io.atomic.atomic_write_folder`: readers never see half of the
@@ -215,6 +259,7 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
     values = mask_values(labels, target)
     table = lut if lut is not None else labels.metadata.get("lut")
     names = mask_file_names([v for _, v in values], table)
+    check_numbering(numbering, names, target)
 
     from tagcast.io.source_grid import on_source_grid
 
@@ -223,9 +268,28 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
             mask = (labels.ids == compact).astype(np.uint8)
             # each mask on the input's own grid (as TotalSegmentator writes them)
             mask, affine, grid = on_source_grid(mask, labels.affine, labels.metadata)
-            nifti.write(mask, affine, tmp / names[value], grid=grid)
+            note = VALUE_NOTE.format(value) if numbering == "file" else ""
+            nifti.write(mask, affine, tmp / names[value], grid=grid, description=note)
 
     return atomic_write_folder(target, write_masks, force=force)
+
+
+def check_numbering(numbering: str, file_names: dict[int, str], target) -> None:
+    """TagcastError unless ``numbering`` is one of :data:`MASK_NUMBERINGS` and, for
+    ``"totalseg"``, every mask's name is a TotalSegmentator "total" class."""
+    if numbering not in MASK_NUMBERINGS:
+        raise TagcastError(f"unknown mask numbering {numbering!r}; use one of "
+                           f"{', '.join(MASK_NUMBERINGS)}", path=target)
+    if numbering == "totalseg":
+        from tagcast.model.lut_presets import totalseg_names
+
+        classes = set(totalseg_names().values())
+        other = [n for n in file_names.values() if structure_name(Path(n)) not in classes]
+        if other:
+            raise TagcastError(
+                f"TotalSegmentator numbering needs every object named as one of its classes; "
+                f"{', '.join(other[:3])}{' …' if len(other) > 3 else ''} are not (name them "
+                "with --lut totalseg or a LUT file, or keep the labels' own values)", path=target)
 
 
 def mask_values(labels, target) -> list[tuple[int, int]]:

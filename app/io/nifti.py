@@ -78,12 +78,14 @@ def read(path: Path) -> RawImage:
     return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
 
 
-def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) -> None:
+def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None,
+          description: str = "") -> None:
     """Write ``data`` with ``affine`` (RAS) as NIfTI-1; sform and qform both "scanner".
 
     ``grid`` (a :class:`~tagcast.io.source_grid.SourceGrid` read from a NIfTI): its stored
     qform/sform matrices, codes and unit are written instead, so the output's header matches
-    the input's (``data``/``affine`` are then on that stored grid)."""
+    the input's (``data``/``affine`` are then on that stored grid).  ``description`` goes into
+    the header's 80-byte ``descrip`` field (a mask folder's masks keep their label value there)."""
     import nibabel as nib
 
     arr = np.asarray(data)
@@ -98,6 +100,8 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) ->
         img.header.set_xyzt_units("mm")
         img.set_sform(img.affine, code=1)
         img.set_qform(img.affine, code=1)
+    if description:
+        img.header["descrip"] = description.encode("ascii")[:80]
     nib.save(img, str(tmp_path))
 
 

@@ -76,7 +76,7 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
 
 
 def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
-                 like: Volume | None = None) -> Path:
+                 like: Volume | None = None, mask_numbering: str = "file") -> Path:
     """Write labels in their FILE values (``labels.original()``), smallest fitting integer dtype.
 
     Labels that carry the grid they were read from (``metadata["source_grid"]``, set by
@@ -102,6 +102,10 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
     like : Volume, optional
         The image the labels belong to: labels that carry no stored grid of their own (made in
         the viewer or by segmentation) are written on this image's stored grid.
+    mask_numbering : {"file", "totalseg"}
+        For a mask folder: keep the labels' values (each mask's header keeps its value; the
+        folder reads back with them), or TotalSegmentator's class IDs (no values kept; every
+        object must be named as a TotalSegmentator class).
 
     Returns
     -------
@@ -116,7 +120,7 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
     if kind == "mask-folder":
         from tagcast.io import mask_folder
 
-        return mask_folder.write(labels, path, force=force, lut=lut)
+        return mask_folder.write(labels, path, force=force, lut=lut, numbering=mask_numbering)
     values = np.asarray(labels.values, dtype=np.int64)
     dtype = smallest_int_dtype(int(values.min()), int(values.max()))
     data = values.astype(dtype)[labels.ids]

@@ -43,6 +43,9 @@ def register(sub) -> None:
     p.add_argument("--lut", metavar="L", help="names and colours for a .seg.nrrd output: a "
                    "preset (demo, figure17, totalseg) or a LUT file")
     p.add_argument("--force", action="store_true", help="overwrite an existing OUT")
+    from tagcast.cli.commands.islands import TOTALSEG_NUMBERING_HELP
+
+    p.add_argument("--totalseg-numbering", action="store_true", help=TOTALSEG_NUMBERING_HELP)
     p.set_defaults(func=run)
 
 
@@ -80,6 +83,9 @@ def run(args) -> int:
 
     # OUT is checked before any work: format, folder, permissions, an existing file or folder
     kind, out = check_labels_output(args.output, force=args.force)
+    from tagcast.cli.commands.islands import mask_numbering
+
+    numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
     for name in ("image", "seeds", "labels", "mask", "lut"):
         value = getattr(args, name)
@@ -111,6 +117,11 @@ def run(args) -> int:
         lut = load_lut_arg(args.lut, np.unique(seeds))
     elif existing_lv is not None:
         lut = existing_lv.metadata.get("lut")
+    if numbering == "totalseg":   # the objects' names decide: checked before the work
+        from tagcast.io.mask_folder import check_numbering, mask_file_names
+
+        grown = [int(v) for v in np.unique(seeds) if v and v != args.background]
+        check_numbering(numbering, mask_file_names(grown, lut), out)
     for w in vol.metadata.get("warnings", []):
         sys.stderr.write(f"tagcast: warning: {w}\n")
     try:
@@ -124,7 +135,7 @@ def run(args) -> int:
     lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
                            metadata={"source": f"tagcast grow ({args.method})",
                                      "source_grid": vol.metadata.get("source_grid")})
-    written = tio.write_labels(lv, out_name, force=args.force, lut=lut)
+    written = tio.write_labels(lv, out_name, force=args.force, lut=lut, mask_numbering=numbering)
     values, counts = np.unique(result[result != 0], return_counts=True)
     noun = "object" if len(values) == 1 else "objects"
     print(f"{written}: {len(values)} {noun} grown from the seeds ({args.method})")

@@ -47,6 +47,23 @@ def _count(text: str) -> int:
     return n
 
 
+TOTALSEG_NUMBERING_HELP = ("for a mask folder OUT/: leave the values to TotalSegmentator's "
+                           "class IDs (liver 5, spleen 1, …), as its own folders are read, "
+                           "instead of keeping the labels' values in the masks; every object "
+                           "must be named as a TotalSegmentator class")
+
+
+def mask_numbering(args, kind: str) -> str:
+    """``"totalseg"`` with ``--totalseg-numbering`` (refused unless OUT is a mask folder), else
+    ``"file"``: a mask folder keeps the labels' own values."""
+    if not getattr(args, "totalseg_numbering", False):
+        return "file"
+    if kind != "mask-folder":
+        raise TagcastError("--totalseg-numbering is for a mask folder; end OUT with / to write "
+                           "one mask per object", path=args.output)
+    return "totalseg"
+
+
 def check_output(args) -> str:
     """The output's format from its name, and that it can be written — before any work (a mask
     folder too: named with a trailing ``/``, holding nothing but masks unless ``--force``)."""
@@ -86,14 +103,15 @@ def names_table(args, labels):
     return lut
 
 
-def write_result(args, labels, data, lut):
-    """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path."""
+def write_result(args, labels, data, lut, numbering: str = "file"):
+    """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path
+    (``numbering``: a mask folder's, see :func:`mask_numbering`)."""
     from tagcast import io as tio
     from tagcast.model.labels import labels_from_array
 
     meta = {k: v for k, v in labels.metadata.items() if k not in ("lut", "segments", "source_dtype")}
     out = labels_from_array(data, affine=labels.affine, spacing=labels.spacing, metadata=meta)
-    return tio.write_labels(out, args.output, force=args.force, lut=lut)
+    return tio.write_labels(out, args.output, force=args.force, lut=lut, mask_numbering=numbering)
 
 
 def run(args) -> int:

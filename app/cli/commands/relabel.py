@@ -14,6 +14,8 @@ from tagcast.errors import TagcastError
 
 
 def register(sub) -> None:
+    from tagcast.cli.commands.islands import TOTALSEG_NUMBERING_HELP
+
     p = sub.add_parser("relabel", help="merge, delete or renumber label objects (--map OLD:NEW,…)",
                        description="Change label values: --map 3:1,4:0 merges 3 into 1 and "
                        "deletes 4 (0 is the background).")
@@ -24,6 +26,7 @@ def register(sub) -> None:
     p.add_argument("--lut", metavar="L", default=None,
                    help="names and colours: a LUT file or a preset (demo, totalseg, …)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.add_argument("--totalseg-numbering", action="store_true", help=TOTALSEG_NUMBERING_HELP)
     p.set_defaults(func=run)
 
 
@@ -35,6 +38,7 @@ def run(args) -> int:
     from tagcast.cli.commands.islands import (
         check_dims,
         check_output,
+        mask_numbering,
         names_table,
         write_result,
     )
@@ -45,6 +49,7 @@ def run(args) -> int:
         raise TagcastError(f"--map 0:{mapping[0]}: 0 is the background, not an object; map "
                            "objects only")
     kind = check_output(args)
+    numbering = mask_numbering(args, kind)
     labels = tio.load_labels(args.labels)
     check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
@@ -71,6 +76,6 @@ def run(args) -> int:
             out_lut.entries.setdefault(new, replace(lut.entries[old], value=new))
         sys.stdout.write(f"{old} '{lut.entries[old].name}' ({counts[old]} voxels): {what}\n")
     lut = out_lut
-    path = write_result(args, labels, data, lut)
+    path = write_result(args, labels, data, lut, numbering)
     sys.stdout.write(f"wrote {path}\n")
     return 0
