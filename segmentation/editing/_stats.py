@@ -16,8 +16,9 @@ COLUMNS = ("value", "voxels", "volume_ml", "mean", "sd", "min", "max", "surface_
 @dataclass(frozen=True)
 class ObjectStats:
     """One object's row.  Intensities are NaN without an image; ``surface_mm2`` is the area of
-    the marching-cubes surface of the object's mask (the smooth surface, as Slicer's closed
-    surface gives: a voxel-face count would overestimate a sphere by about 50 %)."""
+    the marching-cubes surface (level 0.5) of the object's mask, unsmoothed.  Measured on
+    digital balls of radius 6 and 12 voxels it reads 8 % above 4πr² (a voxel-face count: 49 %
+    above), on an 8×6×10 box 8 % below the exact area (edges and corners are cut)."""
 
     value: int
     voxels: int
