@@ -26,7 +26,8 @@ _LENGTH_TO_MM = {"mm": 1.0, "millimeter": 1.0, "millimeters": 1.0, "cm": 10.0, "
 
 
 def read(path: Path) -> RawImage:
-    """Read an NRRD file into file axis order (index_order='F') with a RAS affine."""
+    """Read an NRRD file into file axis order (index_order='F') with a RAS affine; attached raw
+    data is memory-mapped (:func:`_map_raw`), everything else read into memory."""
     import nrrd
     import nrrd.reader
 
@@ -46,7 +47,9 @@ def read(path: Path) -> RawImage:
                 data = nrrd.read_data(header, fh, str(path), index_order="F")
                 raw.finish()
         else:
-            data, header = nrrd.read(str(path), index_order="F")
+            data = _map_raw(path, header, nrrd.reader)
+            if data is None:
+                data, header = nrrd.read(str(path), index_order="F")
     data, directions = _spatial_axes(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, data.ndim)
     if data.ndim == 2:
@@ -118,6 +121,27 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) ->
         "encoding": "gzip",
     }
     nrrd.write(str(tmp_path), np.asarray(data), header, index_order="F")
+
+
+def _map_raw(path: Path, header: dict, reader):
+    """The voxels of an NRRD file with attached raw data, memory-mapped copy-on-write (as an
+    uncompressed NIfTI is: nothing is read until used, edits stay in memory), in file axis order
+    (x fastest: Fortran order); None for any other encoding or layout (read into memory)."""
+    if str(header.get("encoding", "")).lower() != "raw" or "data file" in header \
+            or "datafile" in header or int(header.get("line skip", 0) or 0) \
+            or int(header.get("byte skip", 0) or 0):
+        return None
+    sizes = tuple(int(v) for v in header["sizes"])
+    dtype = reader._determine_datatype(header)
+    if not dtype.isnative:     # the kernels want native byte order: read (and swapped) instead
+        return None
+    nbytes = int(np.prod(sizes, dtype=np.int64)) * dtype.itemsize
+    with open(path, "rb") as fh:
+        reader.read_header(fh)
+        offset = fh.tell()
+    if nbytes == 0 or offset + nbytes != path.stat().st_size:
+        return None
+    return np.memmap(path, dtype=dtype, mode="c", offset=offset, shape=sizes, order="F")
 
 
 def _check_size(path: Path, header: dict, reader) -> None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from tagcast.errors import TagcastError
+from tagcast.model.layout import memory_order
 
 #: version of the level-building rules below; part of every pyramid cache key
 #: (:mod:`tagcast.io.pyramid_cache`), so changing a rule must bump it
@@ -55,7 +56,8 @@ def _pad_even(a: np.ndarray, fill=None) -> np.ndarray:
 
 
 def _blocks(a: np.ndarray) -> np.ndarray:
-    """(nx/2, ny/2, nz/2, 8) view-or-copy of the 2×2×2 blocks of an even-shaped array."""
+    """(nx/2, ny/2, nz/2, 8) view-or-copy of the 2×2×2 blocks of an even-shaped array (a
+    slab: a non-contiguous one is copied, the slab only)."""
     nx, ny, nz = a.shape
     b = np.ascontiguousarray(a).reshape(nx // 2, 2, ny // 2, 2, nz // 2, 2)
     return b.transpose(0, 2, 4, 1, 3, 5).reshape(nx // 2, ny // 2, nz // 2, 8)
@@ -100,8 +102,9 @@ def downsample_mean(data: np.ndarray, *, progress=None) -> np.ndarray:
     a = np.asarray(data)
     if a.ndim != 3:
         raise TagcastError(f"the pyramid needs 3D data, got shape {a.shape}")
-    if a.flags.f_contiguous and not a.flags.c_contiguous:  # axes are alike: work on the transpose
-        return downsample_mean(a.T, progress=progress).T
+    view, perm = memory_order(a)
+    if perm != (0, 1, 2):  # axes are alike: work on the view whose slabs are contiguous, no copy
+        return downsample_mean(view, progress=progress).transpose(tuple(np.argsort(perm)))
     return _by_slabs(a, _mean_block, a.dtype, progress)
 
 
@@ -128,8 +131,9 @@ def downsample_labels(ids: np.ndarray, rank: np.ndarray, *, progress=None) -> np
     a = np.asarray(ids)
     if a.ndim != 3:
         raise TagcastError(f"the pyramid needs 3D labels, got shape {a.shape}")
-    if a.flags.f_contiguous and not a.flags.c_contiguous:
-        return downsample_labels(a.T, rank, progress=progress).T
+    view, perm = memory_order(a)
+    if perm != (0, 1, 2):  # as in downsample_mean (a flipped axis keeps its own index: no copy)
+        return downsample_labels(view, rank, progress=progress).transpose(tuple(np.argsort(perm)))
     rank = np.asarray(rank)
     inverse = np.zeros(int(rank.max()) + 1, a.dtype)
     inverse[rank] = np.arange(len(rank), dtype=a.dtype)

@@ -106,7 +106,9 @@ def data_range(data: np.ndarray, *, chunk_voxels: int = 1 << 24) -> tuple[float,
         raise ValueError("empty data has no value range")
     if arr.ndim != 3 or file_mapping(arr) is None:
         return float(np.min(arr)), float(np.max(arr))
-    view = arr.T if (arr.flags.f_contiguous and not arr.flags.c_contiguous) else arr
+    from tagcast.model.layout import dense_view
+
+    view = dense_view(arr)   # slabs along the slowest memory axis, also of a flipped file map
     step = max(1, chunk_voxels // max(1, int(np.prod(view.shape[1:]))))
     lo, hi = np.inf, -np.inf
     for a in range(0, view.shape[0], step):

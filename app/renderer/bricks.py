@@ -24,6 +24,8 @@ import numpy as np
 from numba import njit, prange
 
 from tagcast.errors import TagcastError
+from tagcast.model import layout
+from tagcast.model.layout import memory_order, slow_axis
 
 DEFAULT_BRICK = 16
 _DENSE_LIMIT = 1 << 26  # n_bricks * n_ids up to this: a dense bool table marked by numba; else np.unique
@@ -94,12 +96,17 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
     hi = grid if bricks_hi is None else tuple(bricks_hi)
     lo = tuple(bricks_lo)
     n_ids = int(ids.max()) + 1 if n_ids is None and ids.size else int(n_ids or 1)
-    if ids.flags.f_contiguous and not ids.flags.c_contiguous:
-        # Fortran order (a memory-mapped NIfTI): the footprint rule treats the axes alike, so
-        # work on the C-ordered transpose (no copy) and map its brick indices back
-        bt, it = footprint_pairs(ids.T, brick, lo[::-1], hi[::-1], n_ids)
-        bz, by, bx = np.unravel_index(bt, grid[::-1])
-        keys = np.sort(np.ravel_multi_index((bx, by, bz), grid).astype(np.int64) * n_ids + it)
+    view, perm = memory_order(ids)
+    if perm != (0, 1, 2):
+        # another memory order (a memory-mapped NIfTI is Fortran-ordered, a file stored with its
+        # axes permuted is anything): the footprint rule treats the axes alike, so work on the
+        # view whose axes run slowest-first (no copy) and map its brick indices back
+        bv, iv = footprint_pairs(view, brick, [lo[a] for a in perm], [hi[a] for a in perm], n_ids)
+        per_view = np.unravel_index(bv, [grid[a] for a in perm])
+        own = [None] * 3
+        for k, a in enumerate(perm):
+            own[a] = per_view[k]
+        keys = np.sort(np.ravel_multi_index(tuple(own), grid).astype(np.int64) * n_ids + iv)
         return keys // n_ids, keys % n_ids
     per_axis = []
     for a in range(3):
@@ -109,7 +116,8 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
     n_bricks = grid[0] * grid[1] * grid[2]
     if n_bricks * n_ids <= _DENSE_LIMIT:  # the common case: a dense presence table, marked by numba
         table = np.zeros(n_bricks * n_ids, np.bool_)
-        _mark_dense(np.ascontiguousarray(ids), brick, np.array(lo, np.int64), np.array(hi, np.int64),
+        # numba reads the array on its own strides (negative ones of a flipped file map too)
+        _mark_dense(ids, brick, np.array(lo, np.int64), np.array(hi, np.int64),
                     np.array(grid, np.int64), n_ids, table)
         keys = np.nonzero(table)[0]
         return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
@@ -160,16 +168,17 @@ def intensity_ranges(data: np.ndarray, lo: float, hi: float, brick: int = DEFAUL
     """
     from tagcast.model.volume import file_mapping, release_pages
 
-    if data.flags.f_contiguous and not data.flags.c_contiguous:  # see footprint_pairs
-        return intensity_ranges(data.T, lo, hi, brick).transpose(2, 1, 0, 3)
-    data = np.ascontiguousarray(data)
+    data = np.asarray(data)
+    view, perm = memory_order(data)
+    if perm != (0, 1, 2):  # see footprint_pairs: the view's axes run slowest-first, no copy
+        return intensity_ranges(view, lo, hi, brick).transpose(tuple(np.argsort(perm)) + (3,))
     grid = brick_grid(data.shape, brick)
     out = np.empty(tuple(grid) + (2,), np.float32)
     span = (hi - lo) if hi > lo else 1.0
     nx = data.shape[0]
     per_slab = grid[0]
     if file_mapping(data) is not None:
-        per_slab = max(1, (1 << 24) // max(1, data[0].size) // brick)
+        per_slab = max(1, layout.SLAB_VOXELS // max(1, data[0].size) // brick)
     for b0 in range(0, grid[0], per_slab):
         b1 = min(b0 + per_slab, grid[0])
         v0, v1 = max(b0 * brick - 1, 0), min(b1 * brick + 1, nx)
@@ -237,11 +246,6 @@ def with_empty_distance(codes: np.ndarray) -> np.ndarray:
     return out.reshape(codes.shape)
 
 
-def _slow_axis(arr: np.ndarray) -> int:
-    """The axis with the largest stride (the one whose slabs are contiguous in memory)."""
-    return int(np.argmax(np.abs(arr.strides)))
-
-
 def _pairs_by_slabs(ids: np.ndarray, brick: int, grid, n_ids: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`footprint_pairs` of a memory-mapped volume, a slab of bricks at a time along its
     slowest memory axis, releasing the file's pages after each slab (so the labels never become
@@ -251,8 +255,8 @@ def _pairs_by_slabs(ids: np.ndarray, brick: int, grid, n_ids: int) -> tuple[np.n
     n_bricks = int(np.prod(grid))
     if file_mapping(ids) is None or n_bricks * n_ids > _DENSE_LIMIT // 16:
         return footprint_pairs(ids, brick, n_ids=n_ids)
-    axis = _slow_axis(ids)
-    per_slab = max(1, (1 << 24) // max(1, ids.size // ids.shape[axis]) // brick)
+    axis = slow_axis(ids)
+    per_slab = max(1, layout.SLAB_VOXELS // max(1, ids.size // ids.shape[axis]) // brick)
     keys = []
     for b0 in range(0, grid[axis], per_slab):
         lo, hi = [0, 0, 0], list(grid)

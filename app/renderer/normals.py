@@ -27,7 +27,10 @@ _D = np.arange(-2, 3, dtype=np.float64) * _G                   # its derivative 
 
 
 @njit(cache=True, parallel=True)
-def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick, reverse):
+def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick, comp):
+    """Encoded normals of voxels [x0, x1) × [y0, y1) × [z0, z1) of ``ids`` (any strides) into
+    ``out``; the gradient along array axis a is stored in component ``comp[a]`` (the caller's
+    axis order when ``ids`` is a permuted view)."""
     nx, ny, nz = ids.shape
     for i in prange(x0, x1):
         for j in range(y0, y1):
@@ -76,11 +79,9 @@ def _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, g, d, out, uniform, brick, 
                                 gz += g[a] * g[b] * d[c]
                 norm = (gx * gx + gy * gy + gz * gz) ** 0.5
                 if norm > 1e-6:
-                    # reverse: the caller passed a transposed (z, y, x) view and wants (x, y, z)
-                    c0, c2 = (2, 0) if reverse else (0, 2)
-                    o[c0] = np.uint8(min(max(round(gx / norm * 127.0 + 128.0), 1.0), 255.0))
-                    o[1] = np.uint8(min(max(round(gy / norm * 127.0 + 128.0), 1.0), 255.0))
-                    o[c2] = np.uint8(min(max(round(gz / norm * 127.0 + 128.0), 1.0), 255.0))
+                    o[comp[0]] = np.uint8(min(max(round(gx / norm * 127.0 + 128.0), 1.0), 255.0))
+                    o[comp[1]] = np.uint8(min(max(round(gy / norm * 127.0 + 128.0), 1.0), 255.0))
+                    o[comp[2]] = np.uint8(min(max(round(gz / norm * 127.0 + 128.0), 1.0), 255.0))
                 else:
                     o[0] = 0
                     o[1] = 0
@@ -97,51 +98,55 @@ def membership_normals(ids: np.ndarray, region: tuple[slice, slice, slice] | Non
     >>> membership_normals(ids)[1, 1, 1].tolist()  # label 0 at x=1: its membership grows to -x
     [1, 128, 128]
     """
-    ids = np.ascontiguousarray(ids)
+    ids = np.asarray(ids)      # read on its own strides: a region never copies the volume
     if region is None:
         region = (slice(None),) * 3
     (x0, x1, _), (y0, y1, _), (z0, z1, _) = (s.indices(n) for s, n in zip(region, ids.shape))
     out = np.empty((max(x1 - x0, 0), max(y1 - y0, 0), max(z1 - z0, 0), 3), np.uint8)
     if out.size:
-        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out, _NO_UNIFORM, _NO_BRICK, False)
+        _gradient_own_label(ids, x0, x1, y0, y1, z0, z1, _G, _D, out, _NO_UNIFORM, _NO_BRICK, _XYZ)
     return out
 
 
 _NO_UNIFORM = np.zeros((1, 1, 1), np.uint8)
 _NO_BRICK = 1 << 30
+_XYZ = np.arange(3, dtype=np.int64)
 
 
 def membership_normal_slabs(ids: np.ndarray, *, uniform: np.ndarray | None = None, brick: int = 16,
-                            slab_voxels: int = 1 << 24):
-    """Yield ``(z0, z1, block)``: the encoded normals of z-slices z0:z1 in GL byte order.
+                            slab_voxels: int | None = None):
+    """Yield ``(origin, block)``: the encoded normals of one slab of ``ids`` in GL byte order.
 
-    ``block`` is (z1 - z0, Y, X, 3) uint8 — what ``texture3d.write`` wants for that z range — so
-    the whole (X, Y, Z, 3) array never exists at once.  ``uniform`` (bool per ``brick``³ brick,
-    grid of ``ids``) marks bricks whose one-voxel-dilated footprint holds a single ID: they have
-    no boundary voxel, their normals are 0 without running the kernel.  Same values as
-    :func:`membership_normals`.
+    The slabs are whole planes across the axis slowest in memory (z for a NIfTI file, x for a
+    C-ordered array), so each reads a contiguous part of a memory-mapped file, whose pages are
+    released after it; the kernel runs on the array's own strides (a flipped or permuted file
+    map is never copied).  ``origin`` is the slab's (x, y, z) first voxel and ``block`` its
+    (d, h, w, 3) uint8 normals — what ``texture3d.write(block, viewport=(*origin, w, h, d))``
+    wants — so the whole (X, Y, Z, 3) array never exists at once.  ``uniform`` (bool per
+    ``brick``³ brick, grid of ``ids``) marks bricks whose one-voxel-dilated footprint holds a
+    single ID: they have no boundary voxel, their normals are 0 without running the kernel.
+    Same values as :func:`membership_normals`.
     """
+    from tagcast.model import layout
     from tagcast.model.volume import release_pages
 
     ids = np.asarray(ids)
-    nx, ny, nz = ids.shape
-    uni = _NO_UNIFORM if uniform is None else np.ascontiguousarray(uniform, np.uint8)
+    view, perm = layout.memory_order(ids)
+    inv = tuple(int(v) for v in np.argsort(perm))
+    uni = _NO_UNIFORM if uniform is None else np.ascontiguousarray(np.asarray(uniform, np.uint8).transpose(perm))
     b = _NO_BRICK if uniform is None else int(brick)
-    fortran = ids.flags.f_contiguous and not ids.flags.c_contiguous
-    step = max(1, slab_voxels // max(1, nx * ny))
-    for z0 in range(0, nz, step):
-        z1 = min(z0 + step, nz)
-        if fortran:  # run on the C-ordered transpose (z, y, x): the output is already GL order
-            out = np.empty((z1 - z0, ny, nx, 3), np.uint8)
-            _gradient_own_label(ids.T, z0, z1, 0, ny, 0, nx, _G, _D, out,
-                                np.ascontiguousarray(uni.transpose(2, 1, 0)), b, True)
-            block = out
-        else:
-            out = np.empty((nx, ny, z1 - z0, 3), np.uint8)
-            _gradient_own_label(np.ascontiguousarray(ids), 0, nx, 0, ny, z0, z1, _G, _D, out, uni, b, False)
-            block = out.transpose(2, 1, 0, 3)
+    comp = np.array(perm, np.int64)           # view axis k is the volume's axis perm[k]
+    n0, n1, n2 = view.shape
+    step = max(1, (layout.SLAB_VOXELS if slab_voxels is None else int(slab_voxels)) // max(1, n1 * n2))
+    for a0 in range(0, n0, step):
+        a1 = min(a0 + step, n0)
+        out = np.empty((a1 - a0, n1, n2, 3), np.uint8)
+        _gradient_own_label(view, a0, a1, 0, n1, 0, n2, _G, _D, out, uni, b, comp)
+        origin = [0, 0, 0]
+        origin[perm[0]] = a0
         release_pages(ids)
-        yield z0, z1, np.ascontiguousarray(block)
+        # view axes → (x, y, z) → GL's (z, y, x): one slab's copy
+        yield tuple(origin), np.ascontiguousarray(out.transpose(inv + (3,)).transpose(2, 1, 0, 3))
 
 
 # ---- the same normals by a GL pass -----------------------------------------------------------

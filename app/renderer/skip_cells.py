@@ -40,6 +40,8 @@ import numpy as np
 from numba import njit, prange
 
 from tagcast.errors import TagcastError
+from tagcast.model import layout
+from tagcast.model.layout import memory_order
 
 #: ``single`` value of a cell whose footprint holds more than one ID
 MULTI = np.uint32(0xFFFFFFFF)
@@ -221,12 +223,24 @@ def _multi_codes(keys, focus, also, out):
             out[c] = np.uint32(0)
 
 
-def _c_order(ids: np.ndarray):
-    """(array to scan, transposed?): a Fortran-ordered (memory-mapped NIfTI) volume is scanned
-    as its C-ordered transpose — the footprint rule treats the axes alike."""
-    if ids.flags.f_contiguous and not ids.flags.c_contiguous:
-        return ids.T, True
-    return np.ascontiguousarray(ids), False
+@njit(cache=True)
+def _keys_to_own_axes(keys, grid_view, grid_own, perm):
+    """In place: keys of cells of a permuted view (view axis k = the volume's axis perm[k]) →
+    keys of the volume's own cells; the sub-cell bit of view axis k moves to bit perm[k]."""
+    cv = np.empty(3, np.int64)
+    own = np.empty(3, np.int64)
+    for m in range(len(keys)):
+        sub = keys[m] >> 32
+        c, sv = sub // 8, sub % 8
+        cv[2] = c % grid_view[2]
+        cv[1] = (c // grid_view[2]) % grid_view[1]
+        cv[0] = c // (grid_view[2] * grid_view[1])
+        so = 0
+        for k in range(3):
+            own[perm[k]] = cv[k]
+            so |= ((sv >> k) & 1) << perm[k]
+        cell = (own[0] * grid_own[1] + own[1]) * grid_own[2] + own[2]
+        keys[m] = ((cell * 8 + so) << 32) | (keys[m] & 0xFFFFFFFF)
 
 
 class SkipCells:
@@ -260,16 +274,19 @@ class SkipCells:
         and stores them (replacing the box's old keys)."""
         from tagcast.model.volume import file_mapping, release_pages
 
-        arr, flipped = _c_order(ids)
-        grid = self.grid[::-1] if flipped else self.grid
-        lo = tuple(lo)[::-1] if flipped else tuple(lo)
-        hi = tuple(hi)[::-1] if flipped else tuple(hi)
+        # scanned on the view whose axes run slowest-in-memory first (a Fortran-ordered NIfTI map
+        # is scanned as its transpose, a flipped one on its own negative strides): no copy
+        arr, perm = memory_order(np.asarray(ids))
+        permuted = perm != (0, 1, 2)
+        grid = tuple(self.grid[a] for a in perm)
+        lo = tuple(lo[a] for a in perm)
+        hi = tuple(hi[a] for a in perm)
         shape = tuple(b - a for a, b in zip(lo, hi))
         single = np.empty(shape, np.uint32)   # the box's cells, relative to lo
         org = np.array(lo, np.int64)
         mapped = file_mapping(arr) is not None
         # a memory-mapped volume is scanned a slab of cells at a time and its pages released
-        per_slab = max(1, (1 << 24) // max(1, arr[0].size) // self.cell) if mapped else grid[0]
+        per_slab = max(1, layout.SLAB_VOXELS // max(1, arr[0].size) // self.cell) if mapped else grid[0]
         g = np.array(grid, np.int64)
         keys = []
         for c0 in range(lo[0], hi[0], per_slab):
@@ -289,17 +306,16 @@ class SkipCells:
                 release_pages(arr)
         new = np.concatenate(keys) if keys else np.zeros(0, np.int64)
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
-        if flipped:  # back to the volume's axes: cell indices and the sub-cell bits both swap
-            sub, i = new >> 32, new & 0xFFFFFFFF
-            cz, cy, cx = np.unravel_index(sub // 8, grid)
-            s = sub % 8
-            s = ((s & 1) << 2) | (s & 2) | ((s >> 2) & 1)
-            cells = np.ravel_multi_index((cx, cy, cz), self.grid).astype(np.int64)
-            new = np.sort(((cells * 8 + s) << 32) | i)
-            self.single[box[::-1]] = single.T
+        if permuted:  # back to the volume's axes: cell indices and the sub-cell bits both move
+            inv = tuple(int(v) for v in np.argsort(perm))
+            _keys_to_own_axes(new, np.array(grid, np.int64), np.array(self.grid, np.int64),
+                              np.array(perm, np.int64))
+            new.sort()
+            lo, hi = tuple(lo[inv[a]] for a in range(3)), tuple(hi[inv[a]] for a in range(3))
+            self.single[tuple(slice(a, b) for a, b in zip(lo, hi))] = single.transpose(inv)
         else:
             self.single[box] = single
-        self._replace_keys(tuple(lo[::-1]) if flipped else lo, tuple(hi[::-1]) if flipped else hi, new)
+        self._replace_keys(lo, hi, new)
         return new
 
     def _replace_keys(self, lo, hi, new: np.ndarray) -> None:

@@ -68,26 +68,40 @@ def _normalise_u16(slab, lo, scale, out):
                 out[i, j, k] = np.uint16(v)
 
 
-def z_slabs(shape, slab_voxels: int = SLAB_VOXELS):
-    """``(z0, z1)`` ranges of whole XY planes, about ``slab_voxels`` voxels each."""
-    nx, ny, nz = (int(v) for v in shape)
-    step = max(1, slab_voxels // max(1, nx * ny))
-    return [(z0, min(z0 + step, nz)) for z0 in range(0, nz, step)]
+def upload_slabs(data, slab_voxels: int | None = None):
+    """Index boxes of whole planes across the axis of ``data`` slowest in memory (z for a NIfTI
+    map, x for a C-ordered array; z when ``data`` is a shape), about ``slab_voxels`` each: every
+    box reads a contiguous part of a memory-mapped file, whatever its orientation."""
+    from tagcast.model import layout
+
+    slab_voxels = SLAB_VOXELS if slab_voxels is None else int(slab_voxels)
+    if isinstance(data, np.ndarray):
+        return list(layout.slabs(data.shape, layout.slow_axis(data), slab_voxels))
+    return list(layout.slabs(tuple(data), 2, slab_voxels))
+
+
+def _write_box(tex, data: np.ndarray, box, convert) -> None:
+    """Write the texels of ``data[box]`` ((X, Y, Z) indices; converted by ``convert`` from a
+    (Z, Y, X) view of the block) at their place in 3D texture ``tex``: one block's copy."""
+    block = data[box]
+    texels = np.ascontiguousarray(convert(block.transpose(2, 1, 0)))
+    x0, y0, z0 = (s.indices(n)[0] for s, n in zip(box, data.shape))
+    w, h, d = block.shape
+    tex.write(texels, viewport=(x0, y0, z0, w, h, d), alignment=1)
 
 
 def _write_slabs(tex, data: np.ndarray, convert) -> None:
-    """Fill 3D texture ``tex`` from (X, Y, Z) ``data`` one z-slab at a time.
+    """Fill 3D texture ``tex`` from (X, Y, Z) ``data`` one slab (:func:`upload_slabs`) at a time.
 
-    ``convert`` maps a (Z, Y, X) slab to the texel array.  Nothing the size of the volume is
-    allocated on the CPU, and the pages of a memory-mapped source are released after each slab.
+    ``convert`` maps a (Z, Y, X) view of a slab to the texel array.  Nothing the size of the
+    volume is allocated on the CPU, a flipped or permuted view is read on its own strides, and
+    the pages of a memory-mapped source are released after each slab.
     """
     from tagcast.model.volume import release_pages
 
-    zyx = np.asarray(data).transpose(2, 1, 0)
-    nx, ny, _ = data.shape
-    for z0, z1 in z_slabs(data.shape):
-        block = np.ascontiguousarray(convert(zyx[z0:z1]))
-        tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
+    data = np.asarray(data)
+    for box in upload_slabs(data):
+        _write_box(tex, data, box, convert)
         release_pages(data)
 
 
@@ -125,7 +139,8 @@ class StagedTexture:
         self.shape = tuple(int(v) for v in tex.size)
         self._data, self._convert = data, convert
         self._components, self._texel_dtype = int(components), texel_dtype
-        self._slabs = z_slabs(self.shape, STAGE_SLAB_VOXELS if slab_voxels is None else slab_voxels)
+        per = STAGE_SLAB_VOXELS if slab_voxels is None else slab_voxels
+        self._slabs = upload_slabs(np.asarray(data) if data is not None else self.shape, per)
         self._next = 0
 
     @property
@@ -143,17 +158,17 @@ class StagedTexture:
         them); True when the texture is complete."""
         from tagcast.model.volume import release_pages
 
-        nx, ny, _ = self.shape
+        nx, ny, nz = self.shape
         while not self.done:
-            z0, z1 = self._slabs[self._next]
+            box = self._slabs[self._next]
             if self._data is None:
+                z0, z1, _ = box[2].indices(nz)
                 block = np.zeros((z1 - z0, ny, nx, self._components) if self._components > 1
                                  else (z1 - z0, ny, nx), self._texel_dtype)
+                self.tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
             else:
-                zyx = np.asarray(self._data).transpose(2, 1, 0)
-                block = np.ascontiguousarray(self._convert(zyx[z0:z1]))
-            self.tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
-            if self._data is not None:
+                data = np.asarray(self._data)
+                _write_box(self.tex, data, box, self._convert)
                 release_pages(self._data)
             self._next += 1
             if deadline is not None and clock() >= deadline:
@@ -387,10 +402,10 @@ class VolumeTextures:
         from tagcast.renderer.normals import membership_normal_slabs
 
         tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
-        nx, ny, _ = shape
-        for z0, z1, block in membership_normal_slabs(ids, uniform=uniform, brick=brick,
-                                                     slab_voxels=SLAB_VOXELS):
-            tex.write(block, viewport=(0, 0, z0, nx, ny, z1 - z0), alignment=1)
+        for (x0, y0, z0), block in membership_normal_slabs(ids, uniform=uniform, brick=brick,
+                                                           slab_voxels=SLAB_VOXELS):
+            d, h, w = block.shape[:3]
+            tex.write(block, viewport=(x0, y0, z0, w, h, d), alignment=1)
         self._replace("normals", tex)
         self._count("normals", int(np.prod(shape)) * 3)
         self.normals_built_on = "cpu"

@@ -55,7 +55,17 @@ def test_fortran_order_kernels_equal_c_order():
     ref = membership_normals(ids).transpose(2, 1, 0, 3)
     for arr, occ in ((ids, a), (f_ids, b)):
         for uniform in (None, occ.uniform_bricks()):
-            got = np.concatenate([blk for _, _, blk in membership_normal_slabs(
-                arr, uniform=uniform, brick=8, slab_voxels=3000)])
+            got = _assemble(membership_normal_slabs(arr, uniform=uniform, brick=8, slab_voxels=3000),
+                            ids.shape)
             assert np.array_equal(got, ref)
     assert a.uniform_bricks().any() and not a.uniform_bricks().all()
+
+
+def _assemble(slabs, shape):
+    """The (Z, Y, X, 3) normal texels that the slabs of membership_normal_slabs write."""
+    nx, ny, nz = shape
+    out = np.full((nz, ny, nx, 3), 7, np.uint8)       # 7: no slab wrote here
+    for (x0, y0, z0), blk in slabs:
+        d, h, w = blk.shape[:3]
+        out[z0:z0 + d, y0:y0 + h, x0:x0 + w] = blk
+    return out
