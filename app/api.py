@@ -47,11 +47,28 @@ def load_lut(path_or_preset, values=None):
     return load_lut_arg(str(path_or_preset), values)
 
 
-def segment(volume_or_array, *, k: int = 5, params=None, spacing=None, progress=None, cancel=None):
+def segment(volume_or_array, *, k: int = 5, params=None, spacing=None, progress=None, cancel=None,
+            engine: str = "memory", **dask_options):
     """The paper's automatic segmentation (:func:`tagcast.segmentation.segment`) on a Volume or
     an array; ``params`` is a :class:`~tagcast.segmentation.SegmentParams`, a dict of its
     fields, or None.  Returns the backend's ``SegmentResult`` (``.labels``, ``.objects``,
-    ``.report``)."""
+    ``.report``).
+
+    ``engine="dask"`` runs it chunk by chunk on a dask.distributed cluster (docs/scale.md;
+    ``tagcast[dask]``): ``volume_or_array`` may then also be a file path (read chunk by chunk),
+    and ``dask_options`` are ``scheduler`` (address; default a LocalCluster), ``workers``,
+    ``memory_limit``, ``chunks``, ``output`` (a path to write the labels to, e.g. an
+    ``.ome.zarr``), ``force``, ``scratch``; the result gains ``.engine`` (how it ran)."""
+    if engine == "dask":
+        from tagcast.dask_engine import segment_api
+
+        return segment_api(volume_or_array, k=k, params=params, spacing=spacing,
+                           progress=progress, cancel=cancel, **dask_options)
+    if engine != "memory" or dask_options:
+        from tagcast.errors import TagcastError
+
+        raise TagcastError(f"segment: engine must be 'memory' or 'dask' (got {engine!r}); "
+                           f"{', '.join(dask_options) or 'no'} option(s) need engine='dask'")
     from tagcast import segmentation
     from tagcast.errors import TagcastError
     from tagcast.model.volume import Volume
