@@ -11,12 +11,28 @@ Everything speaks label *values* (the numbers in the label file) or object names
 compact IDs the GPU uses; arrays are accepted wherever a :class:`~tagcast.model.volume.Volume`
 is (with ``spacing=`` in mm).  ``render`` gives the same picture as ``tagcast render`` with the
 same options — both go through :mod:`tagcast.model.scene` — and reuses one headless EGL context.
+The label-editing tools (:func:`grow`, :func:`fill_between_slices`, :func:`threshold`,
+:func:`scissors`, :func:`smooth`, :func:`margin`, :func:`hollow`, :func:`logical`,
+:func:`object_stats`) live in :mod:`tagcast.api_edit`.  Arguments of the wrong type raise
+:class:`~tagcast.errors.TagcastError` with a one-line message, never a bare TypeError.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tagcast.api_edit import (  # noqa: F401 - re-exported
+    fill_between_slices,
+    grow,
+    hollow,
+    logical,
+    margin,
+    object_stats,
+    scissors,
+    smooth,
+    threshold,
+)
+from tagcast.api_args import check_load_labels, check_load_lut, check_path, check_render
 from tagcast.model import scene
 
 
@@ -27,6 +43,7 @@ def load_volume(path, *, series_uid: str | None = None):
     :class:`~tagcast.errors.TagcastError` with a one-line reason."""
     from tagcast.io import load_volume as _load
 
+    check_path(path, "load_volume")
     return _load(path, series_uid=series_uid)
 
 
@@ -36,6 +53,8 @@ def load_labels(path, *, like=None):
     Returns a :class:`~tagcast.model.labels.LabelVolume` (file values in ``.values``)."""
     from tagcast.io import load_labels as _load
 
+    check_path(path, "load_labels")
+    check_load_labels(like)
     return _load(path, like=like)
 
 
@@ -44,7 +63,8 @@ def load_lut(path_or_preset, values=None):
     or a preset name (``demo``, ``figure17``, ``totalseg``; ``values`` limits the preset)."""
     from tagcast.model.lut_files import load_lut_arg
 
-    return load_lut_arg(str(path_or_preset), values)
+    check_path(path_or_preset, "load_lut")
+    return load_lut_arg(str(path_or_preset), check_load_lut(values))
 
 
 def segment(volume_or_array, *, k: int = 5, params=None, spacing=None, progress=None, cancel=None,
@@ -122,6 +142,9 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
     from tagcast.renderer.context import headless_context
     from tagcast.renderer.renderer import check_frame_size, render_image
 
+    focus, size = check_render(volume, focus=focus, object_modes=object_modes, size=size,
+                               spacing=spacing, azimuth=azimuth, elevation=elevation, zoom=zoom,
+                               mode=mode, background=background, step=step)
     vol = scene.as_volume(volume, spacing=spacing)
     lab = scene.as_labels(labels, vol)
     table = scene.scene_lut(lab, lut)

@@ -1,0 +1,174 @@
+"""The Python API's label-editing tools (re-exported as ``tagcast.<name>`` and from
+:mod:`tagcast.api`): Grow from seeds and the Segment Editor's core tools on arrays or loaded
+volumes.
+
+Labels go in and come out as label *values* (the numbers in the label file): a
+:class:`~tagcast.model.labels.LabelVolume` is read in its file values and its spacing; a bare
+array is on 1 mm voxels unless ``spacing=`` says otherwise.  Every function returns a new numpy
+array and never changes its input; other objects keep their voxels unless ``overwrite=True``.
+The operations themselves are :mod:`tagcast.segmentation.editing` (pure functions on arrays);
+this layer only unpacks volumes and turns their errors into :class:`~tagcast.errors.TagcastError`.
+
+>>> import numpy as np, tagcast
+>>> seg = np.zeros((20, 20, 20), np.uint8); seg[8:12, 8:12, 8:12] = 3
+>>> int((tagcast.margin(seg, 3, 2.0) == 3).sum()), int((tagcast.margin(seg, 3, -1.0) == 3).sum())
+(312, 8)
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+
+@contextmanager
+def _clean_errors():
+    """The backend's one-line errors as TagcastError."""
+    from tagcast.segmentation import SegmentationError
+
+    try:
+        yield
+    except SegmentationError as err:
+        raise TagcastError(str(err)) from None
+
+
+def _spacing_of(obj, spacing, what: str):
+    """The spacing a Volume/LabelVolume carries, or ``spacing`` for a bare array."""
+    carried = getattr(obj, "spacing", None)
+    if carried is not None and not isinstance(obj, np.ndarray):
+        if spacing is not None:
+            raise TagcastError(f"spacing= is for numpy arrays; the {what} carries its own spacing")
+        return tuple(float(s) for s in carried)
+    return spacing
+
+
+def _label_array(labels, what: str = "labels") -> np.ndarray:
+    """File label values from a LabelVolume, or an integer array as it is."""
+    from tagcast.model.labels import LabelVolume
+
+    if isinstance(labels, LabelVolume):
+        return labels.original()
+    if labels is None or isinstance(labels, (str, bytes)) or np.ndim(labels) == 0:
+        raise TagcastError(f"{what}: expected a LabelVolume or an integer array, got {labels!r:.60}")
+    return np.asarray(labels)
+
+
+def _image_array(image, what: str = "image") -> np.ndarray:
+    from tagcast.model.volume import Volume
+
+    if isinstance(image, Volume):
+        return np.asarray(image.data)
+    if image is None or isinstance(image, (str, bytes)) or np.ndim(image) == 0:
+        raise TagcastError(f"{what}: expected a Volume or a numeric array, got {image!r:.60}")
+    return np.asarray(image)
+
+
+def _labels_and_spacing(labels, spacing):
+    return _label_array(labels), _spacing_of(labels, spacing, "LabelVolume")
+
+
+def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndarray:
+    """Grow from seeds: every seed value of ``seeds`` grows into the object with that value on
+    ``image`` (:func:`tagcast.segmentation.grow_from_seeds`; ``method`` one of
+    ``tagcast.segmentation.GROW_METHODS``, None for the default).  ``background`` is the seed
+    value that marks background (it becomes 0).  Returns labels in seed values."""
+    from tagcast import segmentation
+
+    img = _image_array(image)
+    sp = _spacing_of(image, spacing, "Volume")
+    kw = {} if method is None else {"method": method}
+    if method is not None and method not in segmentation.GROW_METHODS:
+        raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
+    with _clean_errors():
+        return segmentation.grow_from_seeds(img, _label_array(seeds, "seeds"), background=background,
+                                            spacing=sp, **kw)
+
+
+def fill_between_slices(labels, values=None, axis=None, *, overwrite=False) -> np.ndarray:
+    """Objects drawn on a few slices filled in on the slices between (morphological contour
+    interpolation); ``values`` the objects (default all), ``axis`` the slice axis (default:
+    found per object)."""
+    from tagcast.segmentation.editing import fill_between_slices as _fill
+
+    with _clean_errors():
+        return _fill(_label_array(labels), values, axis=axis, overwrite=overwrite)
+
+
+def smooth(labels, value=None, method: str = "median", mm: float = 3.0, spacing=None) -> np.ndarray:
+    """Smooth object ``value`` (or every object): ``median``, ``opening``, ``closing`` (kernel
+    ``mm`` across), ``gaussian`` or ``joint`` (σ = ``mm``; joint smooths all objects together,
+    without gaps or overlaps)."""
+    from tagcast.segmentation.editing import smooth as _smooth
+
+    lab, sp = _labels_and_spacing(labels, spacing)
+    with _clean_errors():
+        return _smooth(lab, value, method=method, mm=mm, spacing=sp)
+
+
+def margin(labels, value, mm, *, spacing=None, overwrite=False) -> np.ndarray:
+    """Grow object ``value`` by ``mm`` (negative shrinks), Euclidean in mm; grows only into
+    background unless ``overwrite``."""
+    from tagcast.segmentation.editing import margin as _margin
+
+    lab, sp = _labels_and_spacing(labels, spacing)
+    with _clean_errors():
+        return _margin(lab, value, mm, spacing=sp, overwrite=overwrite)
+
+
+def hollow(labels, value, mm, *, spacing=None) -> np.ndarray:
+    """Object ``value`` reduced to a shell ``mm`` thick inside its surface."""
+    from tagcast.segmentation.editing import hollow as _hollow
+
+    lab, sp = _labels_and_spacing(labels, spacing)
+    with _clean_errors():
+        return _hollow(lab, value, mm, spacing=sp)
+
+
+def logical(op, labels, a, b=None, *, overwrite=False) -> np.ndarray:
+    """``copy``, ``add``, ``subtract``, ``intersect`` or ``invert`` object ``a`` with ``b``
+    (a label value or a boolean mask on the labels' grid)."""
+    from tagcast.segmentation.editing import logical as _logical
+
+    with _clean_errors():
+        return _logical(op, _label_array(labels), a, b, overwrite=overwrite)
+
+
+def threshold(image, low=None, high=None, *, labels=None, value=None, overwrite=False) -> np.ndarray:
+    """The voxels with ``low <= intensity <= high``: a boolean mask, or with ``labels`` and
+    ``value`` new labels where that range (over background) became ``value``."""
+    from tagcast.segmentation.editing import threshold as _threshold
+
+    lab = None if labels is None else _label_array(labels)
+    with _clean_errors():
+        return _threshold(_image_array(image), low, high, labels=lab, value=value, overwrite=overwrite)
+
+
+def scissors(labels, outline, *, value=None, operation: str = "erase_inside", axis=None, index=None,
+             projection=None, overwrite=False) -> np.ndarray:
+    """Erase or fill inside/outside a closed outline drawn in a slice view (``axis``, and
+    ``index`` for one slice) or in a 3D view (``projection``: voxel → screen matrix)."""
+    from tagcast.segmentation.editing import scissors as _scissors
+
+    with _clean_errors():
+        return _scissors(_label_array(labels), outline, value=value, operation=operation, axis=axis,
+                         index=index, projection=projection, overwrite=overwrite)
+
+
+def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> list:
+    """One row per object: value, voxels, volume_ml, mean/sd/min/max of ``image`` (NaN
+    without one), surface_mm2 (marching cubes).  Rows are
+    :class:`~tagcast.segmentation.editing.ObjectStats`;
+    :func:`tagcast.segmentation.editing.stats_csv` turns them into CSV."""
+    from tagcast.segmentation.editing import object_stats as _stats
+
+    lab, sp = _labels_and_spacing(labels, spacing)
+    img = None if image is None else _image_array(image)
+    with _clean_errors():
+        return _stats(lab, img, spacing=sp, surface=surface)
+
+
+EDIT_API = ["grow", "fill_between_slices", "threshold", "scissors", "smooth", "margin", "hollow",
+            "logical", "object_stats"]
