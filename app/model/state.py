@@ -92,6 +92,7 @@ class History:
         self._sealed = True
         self.dropped = 0
         self.drop_note = ""
+        self._saved_top: Edit | None = None   # the top undo step when the work was last saved
 
     def push(self, edit: Edit) -> None:
         """Record an edit already applied.  Merges into the top edit when keys match and unsealed."""
@@ -152,6 +153,20 @@ class History:
     def can_redo(self) -> bool:
         return bool(self.redo_stack)
 
+    def mark_saved(self) -> None:
+        """The work as it stands is saved (or freshly opened): :attr:`unsaved` is False until
+        the next step is recorded, undone or redone.  Seals the top step, so a later LUT drag
+        does not merge into the saved one."""
+        self._saved_top = self.undo_stack[-1] if self.undo_stack else None
+        self._sealed = True
+
+    @property
+    def unsaved(self) -> bool:
+        """Whether any step was recorded, undone or redone since :meth:`mark_saved` (or the
+        last :meth:`clear`): undoing back to the saved step counts as saved again."""
+        top = self.undo_stack[-1] if self.undo_stack else None
+        return top is not self._saved_top
+
     def clear(self) -> None:
         had_labels = any(e.kind == "labels" for e in (*self.undo_stack, *self.redo_stack))
         self.undo_stack.clear()
@@ -159,6 +174,7 @@ class History:
         self._sealed = True
         self.dropped = 0
         self.drop_note = ""
+        self._saved_top = None
         if had_labels:
             return_freed_memory()
 

@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 import pytest
-
-from tagcast.viewer import actions
 from tagcast.model.lut import LutEntry
 from tagcast.model.state import Edit, History, RecentFiles, ViewerState, config_dir
+from tagcast.viewer.actions import camera, scene
+
 from tests.viewer.test_actions import synthetic_scene
 
 
@@ -48,7 +48,7 @@ def test_history_is_bounded():
 def test_object_stats_counts_and_millilitres():
     state = ViewerState()
     vol, labels, lut = synthetic_scene()
-    actions.load_scene(state, vol, labels, lut)
+    scene.load_scene(state, vol, labels, lut)
     stats = state.object_stats()
     c = labels.compact_of(7)
     assert stats.counts[c] == np.count_nonzero(labels.original() == 7)
@@ -57,22 +57,22 @@ def test_object_stats_counts_and_millilitres():
 
 def test_effective_settings_reduce_resolution_only_while_dragging():
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene.load_scene(state, *synthetic_scene())
     full = state.effective_settings()
     assert (full.resolution_scale, full.step, full.shading) == (1.0, 1.0, True)
-    actions.begin_drag(state)
+    camera.begin_drag(state)
     drag = state.effective_settings()
     assert drag.resolution_scale == state.drag_scale < 1.0
     assert drag.step == state.drag_step > 1.0 and drag.shading is False
     assert state.settings.resolution_scale == 1.0          # the user's settings are untouched
-    actions.end_drag(state)
+    camera.end_drag(state)
     assert state.effective_settings() == full
 
 
 def test_without_labels_the_3d_view_uses_the_baseline_mode():
     state = ViewerState()
     vol, _, _ = synthetic_scene()
-    actions.load_scene(state, vol)
+    scene.load_scene(state, vol)
     assert state.settings.mode == "snap" and state.effective_settings().mode == "baseline"
 
 
@@ -91,3 +91,22 @@ def test_config_dir_follows_xdg(monkeypatch, tmp_path):
     assert config_dir() == tmp_path / "tagcast"
     RecentFiles().add("/x/y.nii")
     assert json.loads((tmp_path / "tagcast" / "recent.json").read_text())["recent"] == ["/x/y.nii"]
+
+
+def test_unsaved_work_follows_the_undo_history():
+    from tagcast.model.state import Edit, History
+
+    h = History()
+    assert not h.unsaved                              # nothing recorded yet
+    h.push(Edit("lut", "alpha", {1: None}, {1: None}))
+    assert h.unsaved
+    h.mark_saved()
+    assert not h.unsaved
+    h.push(Edit("lut", "colour", {1: None}, {1: None}))
+    assert h.unsaved
+    h.redo_stack.append(h.undo_stack.pop())          # what an undo does to the stacks
+    assert not h.unsaved                              # back at the saved step
+    h.undo_stack.append(h.redo_stack.pop())
+    assert h.unsaved
+    h.clear()                                         # a new scene starts clean
+    assert not h.unsaved
