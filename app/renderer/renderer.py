@@ -43,7 +43,9 @@ class FrameStats:
     """What one :meth:`VolumeRenderer.render` call cost.
 
     ``wall_ms``: wall-clock time of the draw incl. ``glFinish``; ``cpu_ms``: process CPU time of
-    the same span (llvmpipe renders on CPU threads, so this is the stable cost figure);
+    the same span (llvmpipe renders on CPU threads, so this is the stable cost figure) — both
+    without the lazy rebuild of the surface normals after a label change, which a frame may do
+    first: that is ``normals_wall_ms`` / ``normals_cpu_ms`` (None when the frame rebuilt none);
     ``samples``: total raymarch samples taken (None unless ``renderer.measure_samples``);
     ``samples_in_objects``: of those, samples that landed in a visible object (the floor skipping
     can approach); ``skipped_fraction``: share of the step grid jumped over by brick skipping
@@ -56,6 +58,8 @@ class FrameStats:
     skipped_fraction: float | None
     size: tuple[int, int]
     samples_in_objects: int | None = None
+    normals_wall_ms: float | None = None
+    normals_cpu_ms: float | None = None
 
 
 def transfer_table(points, lo: float, hi: float, n: int = TF_SIZE) -> np.ndarray:
@@ -435,8 +439,13 @@ class VolumeRenderer:
         cpu0, wall0 = time.process_time(), time.perf_counter()
         skip = self._sync_tables(lut, settings, tagged)
         needs_normals = settings.shading or self._mode_defines.get("HAS_CONTOUR", False)
+        normals_wall = normals_cpu = None
         if tagged and needs_normals and settings.normals_from == "membership":
-            self._sync_normals()
+            if self._normals_dirty is not False and self.labels is not None:
+                n_cpu0, n_wall0 = time.process_time(), time.perf_counter()
+                self._sync_normals()       # timed apart: a label edit's cost, not the draw's
+                normals_cpu = (time.process_time() - n_cpu0) * 1e3
+                normals_wall = (time.perf_counter() - n_wall0) * 1e3
         elif "normals" not in self.textures.tex:
             self.textures.set_normals(np.zeros((1, 1, 1, 3), np.uint8))
         defines = (
@@ -470,10 +479,11 @@ class VolumeRenderer:
             samples, inside, skipped = (int(v) for v in counts[:, 1:].sum(0))
             skipped_fraction = skipped / (samples + skipped) if samples + skipped else 0.0
         ctx.finish()
-        cpu_ms = (time.process_time() - cpu0) * 1e3
-        wall_ms = (time.perf_counter() - wall0) * 1e3
+        cpu_ms = (time.process_time() - cpu0) * 1e3 - (normals_cpu or 0.0)
+        wall_ms = (time.perf_counter() - wall0) * 1e3 - (normals_wall or 0.0)
         self._last_view = ((vx, vy, vw, vh), (iw, ih))
-        return FrameStats(wall_ms, cpu_ms, samples, skipped_fraction, (iw, ih), inside)
+        return FrameStats(wall_ms, cpu_ms, samples, skipped_fraction, (iw, ih), inside,
+                          normals_wall, normals_cpu)
 
     def _set_uniforms(self, prog, camera: OrbitCamera, settings: RenderSettings, iw: int, ih: int):
         vol = self.volume
