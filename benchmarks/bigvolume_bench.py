@@ -14,6 +14,10 @@ of the voxel bytes) — what any viewer must at least do to show every voxel.
 
     python3 -m benchmarks.bigvolume_bench --sizes 4 --only OME-Zarr   # the 4 GB OME-Zarr rows
 
+    # issue 19: a real CT stored LPS/LAS/oblique, C/F order, 4/300 labels, NIfTI/NRRD/OME-Zarr
+    python3 -m benchmarks.bigvolume_bench --matrix all --sizes 0.1 --folder /tmp/bv_matrix
+    python3 -m benchmarks.bigvolume_bench --matrix LPS-F-4-nifti,LPS-C-4-nifti --sizes 1
+
 Generated files are kept in ``--folder`` (re-used when present, 1.5× the size on disk; the 4 GB
 case also converts to an OME-Zarr once: minutes, ~8 GB of disk in all).
 Targets (issue 12) for 1 GB NIfTI + 0.5 GB labels: first picture ≤ 3 × plain read + 5 s; peak
@@ -311,6 +315,125 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
                         for k, v in results.items()}}
 
 
+# ---- stored orientations, axis orders, label counts and formats, from a real CT (issue 19) ----
+#: every case of the matrix: orientation as stored, disk axis order, labels, format
+ORIENTATIONS, ORDERS, LABEL_COUNTS, FORMATS = ("LPS", "LAS", "RASobl"), ("F", "C"), (4, 300), ("nifti", "nrrd")
+#: the issue's render: membership, unshaded, 512²
+MATRIX_RENDER = ["--mode", "membership", "--shading", "off", "--size", "512x512"]
+
+
+def matrix_cases(spec: str = "all") -> list[tuple[str, str, int, str]]:
+    """Cases named ``ORIENT-ORDER-LABELS-FORMAT`` (e.g. ``LPS-F-4-nifti``, ``LAS-C-300-nrrd``,
+    ``LPS-F-4-zarr``: the OME-Zarr that ``tagcast convert`` makes of that NIfTI), comma
+    separated; ``all``: every NIfTI and NRRD case and the OME-Zarr of each orientation."""
+    if spec == "all":
+        out = [(o, r, n, f) for f in FORMATS for o in ORIENTATIONS for r in ORDERS for n in LABEL_COUNTS]
+        return out + [(o, "F", n, "zarr") for o in ORIENTATIONS for n in LABEL_COUNTS]
+    cases = []
+    for name in spec.split(","):
+        o, r, n, f = name.strip().split("-")
+        cases.append((o, r, int(n), f))
+    return cases
+
+
+def _generate_case(folder: Path, shape, case) -> tuple[Path, Path]:
+    """The case's files, generated in a child process (the bench stays small)."""
+    o, r, n, f = case
+    code = ("import sys; from pathlib import Path; from benchmarks._bigvol_real import write_case; "
+            "c, l = write_case(Path(sys.argv[1]), tuple(map(int, sys.argv[2].split('x'))), sys.argv[3], "
+            "sys.argv[4], int(sys.argv[5]), sys.argv[6]); print(c); print(l)")
+    done = subprocess.run([sys.executable, "-c", code, str(folder), "x".join(map(str, shape)), o, r,
+                           str(n), "nifti" if f == "zarr" else f], check=True, capture_output=True, text=True)
+    ct, lab = done.stdout.split()[-2:]
+    return Path(ct), Path(lab)
+
+
+def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None, with_view: bool = False,
+               out=sys.stdout) -> list[dict]:
+    """One row per case: a plain read of its two files and ``tagcast render`` (membership,
+    unshaded, 512²) measured one after the other, with the targets of issue 19 item 4."""
+    from benchmarks._bigvol_real import PROVENANCE
+
+    shape = shape_for(size_gb)
+    py = sys.executable
+    tc = [py, "-m", "tagcast.cli.main"]
+    png = folder / "bench_matrix.png"
+    out.write(f"\nreal-CT cases at {'×'.join(map(str, shape))} (int16 CT; {PROVENANCE})\n")
+    out.write("| case | data MB | plain read wall s / CPU s | render wall s / CPU s | peak RSS MB | "
+              "first-picture target (2 × plain + 3) wall s / CPU s | met wall / CPU | RSS target MB | met |\n"
+              "|---|---:|---:|---:|---:|---:|---|---:|---|\n")
+    rows = []
+    for case in cases:
+        name = "-".join(map(str, case))
+        try:
+            ct, lab = _generate_case(folder, shape, case)
+        except subprocess.CalledProcessError as err:
+            out.write(f"| {name} | – | – | – | – | – | not run: {err.stderr.strip()[-200:]} | – | – |\n")
+            continue
+        files = [ct, lab]
+        render_in = [str(ct), "--labels", str(lab)]
+        extra = []
+        if case[3] == "zarr":
+            zarr = ct.with_name(f"{ct.stem}_labels{case[2]}.ome.zarr")
+            if not zarr.exists():
+                conv = measure(tc + ["convert", str(ct), "--labels", str(lab), "-o", str(zarr)])
+                out.write(f"    (convert → {zarr.name}: {conv['wall_s']:.1f} s, {conv['peak_rss_mb']:.0f} MB"
+                          f", rc {conv['rc']})\n")
+            files, render_in = [zarr], [str(zarr)]
+        data_mb = sum(_size(p) for p in files) / 1e6
+        plain = measure([py, "-c", _PLAIN_ANY, *map(str, files)])
+        if budget:
+            extra = ["--gpu-budget", budget]
+        r = measure(tc + ["render", *render_in, "-o", str(png), "--force", *MATRIX_RENDER, *extra])
+        t_s, t_mb = 2 * plain["wall_s"] + 3, 1.2 * data_mb + 500
+        t_cpu = 2 * plain["cpu_s"] + 3     # the same target on CPU time: fair on a loaded machine
+        if case[3] == "zarr":
+            t_mb = 1500.0     # item 4: the OME-Zarr render within 1.5 GB at the default budget
+        row = {"case": name, "data_mb": round(data_mb), "plain": plain, "render": r,
+               "target_s": round(t_s, 1), "target_cpu_s": round(t_cpu, 1), "target_mb": round(t_mb)}
+        rows.append(row)
+        ok_s = "yes" if r["wall_s"] <= t_s and r["rc"] == 0 else "NO"
+        ok_cpu = "yes" if r["cpu_s"] <= t_cpu and r["rc"] == 0 else "NO"
+        ok_mb = "yes" if r["peak_rss_mb"] <= t_mb and r["rc"] == 0 else "NO"
+        out.write(f"| {name} | {data_mb:.0f} | {plain['wall_s']:.2f} / {plain['cpu_s']:.2f} | "
+                  f"{r['wall_s']:.2f} / {r['cpu_s']:.2f} | {r['peak_rss_mb']:.0f} | {t_s:.1f} / {t_cpu:.1f} | "
+                  f"{ok_s} / {ok_cpu} | {t_mb:.0f} | {ok_mb} |\n")
+        if r["rc"] != 0:
+            out.write(f"    stderr: {r['stderr'].strip()[-300:]}\n")
+        if with_view and case[3] == "zarr":
+            stats = folder / "bench_matrix_view.json"
+            v = measure(tc + ["view", render_in[0], "--frames", "1", "--size", "1280x800", "--stats",
+                              str(stats)], env=_headless_env())
+            fig = _viewer_figures(v, stats)
+            out.write(f"    view --frames 1 (headless EGL): {v['wall_s']:.2f} s wall, {v['cpu_s']:.2f} CPU s, "
+                      f"peak RSS {v['peak_rss_mb']:.0f} MB (target ≤ 1500: "
+                      f"{'met' if v['peak_rss_mb'] <= 1500 and v['rc'] == 0 else 'NOT met'}), rc {v['rc']}; "
+                      f"{fig.get('viewer', '')}\n")
+            row["view"] = v
+        out.flush()
+    return rows
+
+
+def _size(path: Path) -> int:
+    if path.is_dir():
+        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return path.stat().st_size
+
+
+#: the plain read of any files or folders (an OME-Zarr: every chunk file), held like a viewer would
+_PLAIN_ANY = """
+import sys, numpy as np
+from pathlib import Path
+keep, total = [], 0
+for p in map(Path, sys.argv[1:]):
+    for f in ([p] if p.is_file() else sorted(q for q in p.rglob("*") if q.is_file())):
+        a = np.fromfile(f, dtype=np.uint8)
+        total += int(a[::4096].sum())
+        keep.append(a)
+print(total)
+"""
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="0.25,1", help="GB of CT per run, comma list (default 0.25,1)")
@@ -324,9 +447,19 @@ def main(argv=None) -> int:
                     "plain-read reference), e.g. --only OME-Zarr")
     ap.add_argument("--coarse-budget", type=float, default=300.0,
                     help="--gpu-budget MB of the pyramid-cache rows (default 300)")
+    ap.add_argument("--matrix", default="", metavar="CASES",
+                    help="issue 19's real-CT cases instead of the phantom: 'all' or a comma list "
+                    "like LPS-F-4-nifti,LAS-C-300-nrrd,LPS-F-4-zarr (see matrix_cases)")
+    ap.add_argument("--budget", default=None, help="--gpu-budget MB of the matrix renders (default: tagcast's)")
     ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
     args = ap.parse_args(argv)
     folder = Path(args.folder)
+    if args.matrix:
+        runs = [run_matrix(folder, float(s), matrix_cases(args.matrix), budget=args.budget,
+                           with_view=not args.no_view) for s in args.sizes.split(",")]
+        if args.json:
+            Path(args.json).write_text(json.dumps(runs, indent=2))
+        return 0
     runs = [run_size(folder, float(s), render_size=args.render_size, extra=args.render_args,
                      with_zarr=not args.no_zarr, with_view=not args.no_view,
                      only=tuple(w for w in args.only.split(",") if w), coarse_budget=args.coarse_budget)
