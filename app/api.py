@@ -162,7 +162,7 @@ def view(volume=None, labels=None, lut=None, *, spacing=None, size=(1280, 800)) 
     """Open the interactive viewer on a volume (array or Volume; the demo when None) and
     block until the window closes.  Needs a display."""
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import scene as scene_actions
     from tagcast.viewer.window import ViewerWindow
 
     state = ViewerState()
@@ -175,5 +175,5 @@ def view(volume=None, labels=None, lut=None, *, spacing=None, size=(1280, 800)) 
         vol = scene.as_volume(volume, spacing=spacing)
         lab = scene.as_labels(labels, vol)
         table = scene.scene_lut(lab, lut) if lab is not None else None
-    actions.load_scene(state, vol, lab, table)
+    scene_actions.load_scene(state, vol, lab, table)
     return ViewerWindow(state, size).run()

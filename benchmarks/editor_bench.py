@@ -4,7 +4,7 @@ Rows (CPU seconds of this process; the machine is shared, CPU time is the steadi
 
 * **stroke**: a 20-dab paint stroke (radius 5 mm, 1 mm voxels) through ``tools.paint_stroke``
   — brush masks, in-place paint, one region undo step — vs the reference: the same dabs on a
-  copy of the labels handed to ``actions.replace_labels`` (compaction + a whole-volume undo
+  copy of the labels handed to ``scene_actions.replace_labels`` (compaction + a whole-volume undo
   step), which is what editing cost before the editor;
 * **upload**: the stroke's boxes through ``VolumeRenderer.set_labels(labels, box)`` vs a full
   ``set_labels`` (headless EGL; bytes sent to the ID texture);
@@ -34,7 +34,7 @@ def scene(n: int):
     from tagcast.model.lut import LookupTable
     from tagcast.model.state import ViewerState
     from tagcast.model.volume import Volume
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import scene as scene_actions
 
     rng = np.random.default_rng(0)
     data = rng.normal(40, 20, (n, n, n)).astype(np.int16)
@@ -46,7 +46,7 @@ def scene(n: int):
     affine = np.eye(4)
     st = ViewerState()
     labels = labels_from_array(lab, affine=affine, spacing=(1.0, 1.0, 1.0))
-    actions.load_scene(st, Volume(data, (1.0, 1.0, 1.0), affine), labels,
+    scene_actions.load_scene(st, Volume(data, (1.0, 1.0, 1.0), affine), labels,
                        LookupTable.for_values(labels.values))
     return st
 
@@ -65,7 +65,8 @@ def main() -> None:
     n = args.n
     from tagcast.model import label_edits as le
     from tagcast.model.labels import labels_from_array
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import scene as scene_actions
+    from tagcast.viewer.actions import undo as undo_actions
     from tagcast.viewer.editor import history, islands, tools
     from tagcast.viewer.editor import state as es
 
@@ -83,19 +84,19 @@ def main() -> None:
         for p in pts:
             le.paint(arr, le.brush_mask(arr.shape, p, radius_mm=5.0, spacing=(1, 1, 1), plane_axis=2), 2)
         new = labels_from_array(arr, affine=st.labels.affine, spacing=st.labels.spacing)
-        actions.replace_labels(st, new, st.lut, "paint (whole volume)")
+        scene_actions.replace_labels(st, new, st.lut, "paint (whole volume)")
         return new
 
     c_ref, w_ref, _ = cpu(whole_volume_way)
     region_bytes = edit.before.nbytes + edit.after.nbytes
     full_bytes = st.labels.ids.nbytes * 2
-    actions.undo(st)
+    undo_actions.undo(st)
 
     rows = [("stroke, 20 dabs r=5 mm", c_stroke, w_stroke, c_ref, w_ref)]
     up = upload_rows(st, boxes)
     rows += up
     for name, fn in (("split_islands (40 pieces)", lambda: islands.split_islands(st, 2, background=False)),
-                     ("keep_largest", lambda: (actions.undo(st), islands.keep_largest(st, 2, background=False)))):
+                     ("keep_largest", lambda: (undo_actions.undo(st), islands.keep_largest(st, 2, background=False)))):
         c, w, _ = cpu(fn)
         rows.append((name, c, w, None, None))
     print(f"editor_bench at {n}³ ({st.labels.ids.nbytes / 2**20:.0f} MB of IDs)")
@@ -130,13 +131,13 @@ def ui_rows(n: int, frames: int = 12) -> None:
 def drag_cpu_ms(n: int, frames: int) -> float:
     """Median CPU ms of the frames of one paint drag across the axial view."""
     from tagcast.model import slices
-    from tagcast.viewer import actions
-    from tagcast.viewer.editor import tools
+    from tagcast.viewer.actions import render_settings
     from tagcast.viewer.editor import state as es
+    from tagcast.viewer.editor import tools
     from tagcast.viewer.headless_ui import HeadlessUI
 
     st = scene(n)
-    actions.set_setting(st, shading=False)
+    render_settings.set_setting(st, shading=False)
     ui = HeadlessUI(st, (960, 640))
     try:
         ui.frame()

@@ -116,9 +116,9 @@ def slice_xy(ui, view, ijk):
 
 def draw_stroke(ui, z, a, b):
     """Put the axial plane at ``z`` and drag from voxel ``a`` to ``b`` in the axial view."""
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import slices as slices_actions
 
-    actions.set_cursor(ui.state, (a[0], a[1], z))
+    slices_actions.set_cursor(ui.state, (a[0], a[1], z))
     ui.frame()
     x0, y0 = slice_xy(ui, "axial", (a[0], a[1], z))
     x1, y1 = slice_xy(ui, "axial", (b[0], b[1], z))
@@ -138,7 +138,9 @@ def main() -> int:
         return 0
     from tagcast.io import load_labels
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import camera, render_settings, scene
+    from tagcast.viewer.actions import lut as lut_actions
+    from tagcast.viewer.actions import slices as slices_actions
     from tagcast.viewer.editor import grow_preview, seeds
     from tagcast.viewer.editor import state as es
     from tagcast.viewer.headless_ui import HeadlessUI
@@ -146,9 +148,9 @@ def main() -> int:
     vol, truth_lab, ts_lut = load_real_ct()
     truth = truth_lab.original()
     st = ViewerState()
-    actions.load_scene(st, vol)                    # the CT alone: New object makes the labels
-    actions.set_setting(st, context=True)          # the CT faintly in 3D while seeding
-    actions.set_view(st, "anterior")
+    scene.load_scene(st, vol)                    # the CT alone: New object makes the labels
+    render_settings.set_setting(st, context=True)          # the CT faintly in 3D while seeding
+    camera.set_view(st, "anterior")
     st.camera.orbit(25.0, 20.0)                    # a little from the left and above
     st.camera.zoom_by(1.8)
     ui = HeadlessUI(st, SIZE)
@@ -171,8 +173,8 @@ def main() -> int:
         ui.click_widget("edit:new")
         new = st.editor.value
         e = ts_lut.entries[v]
-        actions.rename(st, new, e.name, merge=False)
-        actions.set_colour(st, new, e.rgba, merge=False)
+        lut_actions.rename(st, new, e.name, merge=False)
+        lut_actions.set_colour(st, new, e.rgba, merge=False)
         seeds.set_seed_value(st, new)
         for z, a, b in stroke_slices(truth == v):
             draw_stroke(ui, z, a, b)
@@ -186,10 +188,10 @@ def main() -> int:
     n_fix = [0]
     organ_of = {st.lut.entries[v].name: v for v in st.object_values()}
     mid = {v: int(np.median(np.nonzero((truth == v).any(axis=(0, 1)))[0])) for v in ORGANS}
-    actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
+    slices_actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
     shots = {"seeds": ui.frame()}
 
-    actions.set_setting(st, context=False)         # only the grown objects from here on
+    render_settings.set_setting(st, context=False)         # only the grown objects from here on
     t1 = time.perf_counter()
     ui.click_widget("edit:grow")
     job = st.editor.job
@@ -237,7 +239,7 @@ def main() -> int:
         pieces_removed += before - int((st.labels.original() == value).sum())
     t_islands = time.perf_counter() - t2
     after_islands = scores()
-    actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
+    slices_actions.set_cursor(st, (vol.data.shape[0] // 2, vol.data.shape[1] // 2, mid[5]))
     ui.frame()
     shots["islands"] = ui.frame()
 

@@ -53,9 +53,9 @@ def shoot(state, size, frames: int, tab: str | None = None):
 
 
 def run(quick: bool, out_dir: str) -> dict:
-    from tagcast.viewer import actions
-    from tagcast.model.state import ViewerState
     from tagcast.assets.demo import load_demo
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene as scene_actions
 
     size = (640, 400) if quick else (1280, 800)
     frames = 2 if quick else 4
@@ -71,7 +71,7 @@ def run(quick: bool, out_dir: str) -> dict:
     jobs.append(("screenshot_viewer_demo", load_demo(32 if quick else 192), None, 20.0, 10.0, 1.0))
     for name, (vol, lab, lut), tab, az, el, zoom in jobs:
         state = ViewerState()
-        actions.load_scene(state, vol, lab, lut.copy())  # the viewer edits its LUT in place
+        scene_actions.load_scene(state, vol, lab, lut.copy())  # the viewer edits its LUT in place
         state.camera.azimuth, state.camera.elevation, state.camera.zoom = az, el, zoom
         state.camera_revision += 1
         img, stats = shoot(state, size, frames, tab)

@@ -28,7 +28,7 @@ def scene(n: int, kind: str):
     from tagcast.model.lut import LookupTable
     from tagcast.model.state import ViewerState
     from tagcast.model.volume import Volume
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import scene as scene_actions
 
     rng = np.random.default_rng(0)
     lab = np.zeros((n, n, n), np.uint8)
@@ -41,7 +41,7 @@ def scene(n: int, kind: str):
     st = ViewerState()
     lv = labels_from_array(lab, affine=np.eye(4), spacing=(1, 1, 1))
     vol = Volume(np.zeros(lab.shape, np.int16), (1.0, 1.0, 1.0), np.eye(4))
-    actions.load_scene(st, vol, lv, LookupTable.for_values(lv.values))
+    scene_actions.load_scene(st, vol, lv, LookupTable.for_values(lv.values))
     return st
 
 

@@ -31,13 +31,13 @@ from benchmarks.bigvolume_bench import _headless_env, measure
 _CHILD = r"""
 import json, sys, time
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene as scene_actions
 from tagcast.viewer.headless_ui import HeadlessUI
 from tests.viewer.test_actions import synthetic_scene
 
 mode, path = sys.argv[1], sys.argv[2]
 st = ViewerState()
-actions.load_scene(st, *synthetic_scene())
+scene_actions.load_scene(st, *synthetic_scene())
 ui = HeadlessUI(st, (960, 640))
 ui.frame()
 out = {}
@@ -45,7 +45,7 @@ t0 = time.monotonic()
 if mode == "reference":
     from tagcast.io import load_volume
 
-    actions.load_scene(st, load_volume(path))
+    scene_actions.load_scene(st, load_volume(path))
     ui.frame()
     out["first_frame_s"] = round(time.monotonic() - t0, 2)
 else:

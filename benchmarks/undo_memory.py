@@ -19,7 +19,8 @@ import numpy as np
 from tagcast.model.labels import labels_from_array
 from tagcast.model.state import History, ViewerState
 from tagcast.model.volume import Volume
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene as scene_actions
+from tagcast.viewer.actions import undo as undo_actions
 
 def rss_mb():
     with open("/proc/self/statm") as f:
@@ -32,17 +33,17 @@ st = ViewerState()
 if not bounded:
     st.history = History(limit=10**9, max_bytes=2**60)
 base = np.random.default_rng(0).integers(0, 5, (n, n, n)).astype(np.uint8)
-actions.load_scene(st, vol, labels_from_array(base, affine=aff, spacing=(1, 1, 1)))
+scene_actions.load_scene(st, vol, labels_from_array(base, affine=aff, spacing=(1, 1, 1)))
 gc.collect(); r0 = rss_mb()
 for i in range(steps):
     new = np.where(base == 4, 5 + i % 250, base).astype(np.uint8)
-    actions.replace_labels(st, labels_from_array(new, affine=aff, spacing=(1, 1, 1)))
+    scene_actions.replace_labels(st, labels_from_array(new, affine=aff, spacing=(1, 1, 1)))
 gc.collect(); r1 = rss_mb()
 kept = len(st.history.undo_stack)
-while actions.undo(st):
+while undo_actions.undo(st):
     pass
 gc.collect(); r2 = rss_mb()
-actions.load_scene(st, vol, labels_from_array(base, affine=aff, spacing=(1, 1, 1)))
+scene_actions.load_scene(st, vol, labels_from_array(base, affine=aff, spacing=(1, 1, 1)))
 gc.collect(); r3 = rss_mb()
 print(json.dumps({"history": f"{st.history.max_bytes / 2**20:.0f} MB" if bounded else "unbounded",
                   "size": n, "steps": steps, "steps_kept": kept,

@@ -33,15 +33,15 @@ sys.path.insert(0, str(REPO))
 def headless(demo_size: int, frames: int, screen=(960, 640), drag=None) -> dict:
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
     import numpy as np
-
-    from tagcast.viewer import actions
-    from tagcast.viewer.headless_ui import HeadlessUI
-    from tagcast.model.state import ViewerState
     from tagcast.assets.demo import load_demo
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import camera as camera_actions
+    from tagcast.viewer.actions import scene
+    from tagcast.viewer.headless_ui import HeadlessUI
 
     state = ViewerState()
     vol, labels, lut = load_demo(demo_size)
-    actions.load_scene(state, vol, labels, lut)
+    scene.load_scene(state, vol, labels, lut)
     for name, value in (drag or {}).items():
         if value is not None:
             setattr(state, name, value)
@@ -51,11 +51,11 @@ def headless(demo_size: int, frames: int, screen=(960, 640), drag=None) -> dict:
         ui.clock.__init__()
         for _ in range(5):
             ui.frame()               # idle
-        actions.begin_drag(state)
+        camera_actions.begin_drag(state)
         for _ in range(frames):
-            actions.orbit(state, 6.0, 0.0)
+            camera_actions.orbit(state, 6.0, 0.0)
             ui.frame()
-        actions.end_drag(state)
+        camera_actions.end_drag(state)
         ui.frame()                   # refine
         c = ui.clock
         drag = [x for x, d in zip(c.cpu_ms, c.dragging) if d]

@@ -26,13 +26,14 @@ import time
 from dataclasses import dataclass, fields
 
 import numpy as np
-
-from tagcast.viewer import actions
+from tagcast.model import slices
+from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import camera as camera_actions
+from tagcast.viewer.actions import keys as keys_actions
+from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.editor import history, seeds, seeds3d, tools
 from tagcast.viewer.editor.mouse import EditMouse
 from tagcast.viewer.slice_tools import SliceViews
-from tagcast.model import slices
-from tagcast.model.state import ViewerState
 
 PANEL_WIDTH = 460.0
 
@@ -230,7 +231,7 @@ class ViewerFrame:
         tex = self._slice_tex.get(view)
         if tex is not None and self._slice_key.get(view) == key:
             return tex
-        img = seeds.decorate_slice(st, view, np.ascontiguousarray(actions.slice_image(st, view)))
+        img = seeds.decorate_slice(st, view, np.ascontiguousarray(slices_actions.slice_image(st, view)))
         from tagcast.renderer.textures import write_rgba_picture
 
         tex = self._slice_tex[view] = write_rgba_picture(self.ctx, tex, img)
@@ -313,8 +314,8 @@ class ViewerFrame:
         """The slice crosshair in the 3D view: three short lines through the cursor voxel along
         the R, A and S axes, in the colours of the planes they cross (linked with the slices)."""
         st = self.state
-        centre = actions.cursor_world(st)
-        p0 = actions.project(st, centre, v.w, v.h)
+        centre = slices_actions.cursor_world(st)
+        p0 = slices_actions.project(st, centre, v.w, v.h)
         if p0 is None:
             return
         length = 0.08 * st.camera.radius
@@ -323,8 +324,8 @@ class ViewerFrame:
         for axis, (r, g, b) in colours.items():
             d = np.zeros(3)
             d[axis] = length
-            a = actions.project(st, centre - d, v.w, v.h)
-            c = actions.project(st, centre + d, v.w, v.h)
+            a = slices_actions.project(st, centre - d, v.w, v.h)
+            c = slices_actions.project(st, centre + d, v.w, v.h)
             if a is None or c is None:
                 continue
             col = 0xFF000000 | (b << 16) | (g << 8) | r
@@ -349,7 +350,7 @@ class ViewerFrame:
             self.panel.windows.help_open = not self.panel.windows.help_open
         for k, name in names.items():
             if imgui.is_key_pressed(k, False):
-                if not actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
+                if not keys_actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
                     tools.key(self.state, name)
 
     @staticmethod
@@ -374,14 +375,14 @@ class ViewerFrame:
                     break
             now = time.monotonic()
             if over and io.mouse_wheel:
-                actions.zoom(st, io.mouse_wheel)
+                camera_actions.zoom(st, io.mouse_wheel)
                 # a wheel burst renders at drag quality and refines once the wheel rests
                 if not st.interacting:
-                    actions.begin_drag(st)
+                    camera_actions.begin_drag(st)
                 self._wheel_until = now + self.idle_refine_s
             elif self._wheel_until is not None and now >= self._wheel_until:
                 self._wheel_until = None
-                actions.end_drag(st)
+                camera_actions.end_drag(st)
             return
         button, x0, y0, dragged = self._press
         self._wheel_until = None
@@ -389,19 +390,19 @@ class ViewerFrame:
             dx, dy = io.mouse_delta.x, io.mouse_delta.y
             if not dragged and abs(mx - x0) + abs(my - y0) > 3:
                 dragged = self._press[3] = True
-                actions.begin_drag(st)
+                camera_actions.begin_drag(st)
                 dx, dy = mx - x0, my - y0
             if dragged and (dx or dy):
                 if button == 0 and not io.key_shift:
-                    actions.orbit(st, dx, dy)
+                    camera_actions.orbit(st, dx, dy)
                 else:
-                    actions.pan(st, dx, dy, rect.h)
+                    camera_actions.pan(st, dx, dy, rect.h)
                 st.touch_interaction()
             return
         # released
         self._press = None
         if dragged:
-            actions.end_drag(st)
+            camera_actions.end_drag(st)
         elif button == 0 and rect.contains(x0, y0):
             self.pick_3d(x0 - rect.x, y0 - rect.y, add=io.key_ctrl)
 
@@ -413,10 +414,10 @@ class ViewerFrame:
         held = imgui.is_any_item_active()
         if changed and held and not self._editing and not st.interacting:
             self._editing = True
-            actions.begin_drag(st)
+            camera_actions.begin_drag(st)
         elif self._editing and not held:
             self._editing = False
-            actions.end_drag(st)
+            camera_actions.end_drag(st)
 
     def pick_3d(self, x: float, y: float, *, add: bool = False):
         """Pick at (x, y) window units inside the 3D view; selects the object's row."""
@@ -427,7 +428,7 @@ class ViewerFrame:
         value = self.renderer.pick(px, py)
         if self.slice_views.click_3d(self.state, value, x, y, self.view3d_rect.w, self.view3d_rect.h):
             return value   # a ruler end, not a selection
-        actions.pick_3d(self.state, value, add=add)
+        slices_actions.pick_3d(self.state, value, add=add)
         if value is not None:
             self.panel.scroll_to = int(value)
         return value
@@ -481,12 +482,12 @@ class ViewerFrame:
             if imgui.is_item_hovered():
                 taken = self.slice_views.hovered(imgui, st, view, (vx, vy, vw, vh), fit)
                 if io.mouse_wheel and not io.key_ctrl:
-                    actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
+                    slices_actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
                 if (imgui.is_mouse_clicked(0) and not taken
                         and not self.edit_mouse.slice_press(imgui, st, view, self.slice_rects[view])):
                     u = (io.mouse_pos.x - vx) / vw
                     v = (io.mouse_pos.y - vy) / vh
-                    value = actions.pick_slice(st, view, u, v, add=io.key_ctrl)
+                    value = slices_actions.pick_slice(st, view, u, v, add=io.key_ctrl)
                     if value is not None:
                         self.panel.scroll_to = value
             self.slice_views.draw_marks(imgui, imgui.get_window_draw_list(), st, view, (vx, vy, vw, vh))

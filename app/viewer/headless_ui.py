@@ -19,7 +19,6 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import numpy as np  # noqa: E402
-
 from tagcast.errors import TagcastError  # noqa: E402
 from tagcast.model.state import ViewerState  # noqa: E402
 from tagcast.viewer.frame import FrameClock, ViewerFrame  # noqa: E402
@@ -76,7 +75,9 @@ class HeadlessUI(ViewerHost):
             raise TagcastError("the headless UI needs PyOpenGL on EGL: set PYOPENGL_PLATFORM=egl "
                                "before anything imports OpenGL")
         from imgui_bundle import imgui
-        from imgui_bundle.python_backends.opengl_backend_programmable import ProgrammablePipelineRenderer
+        from imgui_bundle.python_backends.opengl_backend_programmable import (
+            ProgrammablePipelineRenderer,
+        )
 
         self.imgui = imgui
         self.state = state

@@ -24,10 +24,9 @@ import time
 import traceback
 
 import numpy as np
-
 from tagcast.errors import TagcastError
 from tagcast.io.atomic import atomic_write_png, atomic_write_text
-from tagcast.viewer import actions
+from tagcast.viewer.actions import camera
 
 
 def report_frame_error(state, err: BaseException) -> None:
@@ -87,8 +86,8 @@ class ViewerHost:
         st = self.state
         if self.simulate_drag and self.clock.wall_ms:  # frame 0 is a normal full-quality one
             if not st.interacting:
-                actions.begin_drag(st)
-            actions.orbit(st, 6.0, 0.0)
+                camera.begin_drag(st)
+            camera.orbit(st, 6.0, 0.0)
         imgui.new_frame()
         recovery = imgui.internal.ErrorRecoveryState()
         imgui.internal.error_recovery_store_state(recovery)
@@ -149,7 +148,7 @@ class ViewerHost:
                         self.state.screenshot_requests.append(screenshot)
                     if self.simulate_drag:  # the last frame refines, as when the mouse is released
                         self.simulate_drag = False
-                        actions.end_drag(self.state)
+                        camera.end_drag(self.state)
                 if not self.step():
                     break
                 if n == 0:

@@ -27,7 +27,7 @@ from tagcast.viewer.jobs import BackgroundJob
 @dataclass(kw_only=True)
 class LoadJob(BackgroundJob):
     """Read ``path`` as a ``kind``: "volume", "labels" (on ``like``'s grid) or "path" (what
-    :func:`tagcast.viewer.actions.read_path` decides: a LUT, labels for ``like``, or a volume)."""
+    :func:`tagcast.viewer.actions.files.read_path` decides: a LUT, labels for ``like``, or a volume)."""
 
     what: ClassVar[str] = "open"
     kind: str = "volume"
@@ -73,12 +73,12 @@ class LoadJob(BackgroundJob):
 
 def read_scene_path(current, path, *, budget_mb: float | None = None,
                     quick_voxels: int | None = None) -> tuple[str, object]:
-    """What :func:`tagcast.viewer.actions.read_path` reads (a LUT, labels for ``current``, or a
+    """What :func:`tagcast.viewer.actions.files.read_path` reads (a LUT, labels for ``current``, or a
     volume), with a volume read as :func:`~tagcast.viewer.refining.open_scene` reads it:
     ``("volume", OpenedScene)``.  An OME-Zarr image is not read whole to decide: it is a volume,
     unless it is a label image and a volume is open."""
     from tagcast.io.load import check_path, detect_format
-    from tagcast.viewer.actions import LUT_SUFFIXES, read_path
+    from tagcast.viewer.actions.files import LUT_SUFFIXES, read_path
     from tagcast.viewer.refining import open_scene, scene_for_volume
 
     p = str(path)
@@ -161,7 +161,8 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
     """
     from tagcast.errors import TagcastError
     from tagcast.model.state import RecentFiles
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import files
+    from tagcast.viewer.actions import scene as scene_actions
 
     if not job.done or job.stopped:
         return False
@@ -174,15 +175,15 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
     kind, result = (job.result if job.kind == "path" else (job.kind, job.result))
     try:
         if job.kind == "path" and kind == "lut":
-            actions.load_lut_file(st, result)          # a small table: read here (remembered)
+            files.load_lut_file(st, result)          # a small table: read here (remembered)
             return True
         if kind == "labels":
             if st.volume is not job.like:
                 st.status = f"{name}: not applied, another volume was opened meanwhile"
                 return False
-            actions.replace_labels(st, result, description=f"open {name}")
+            scene_actions.replace_labels(st, result, description=f"open {name}")
         else:   # an OpenedScene: the level to show first, and its refinement if any
-            actions.load_scene(st, result.volume, result.labels)   # checks first (2D is refused)
+            scene_actions.load_scene(st, result.volume, result.labels)   # checks first (2D is refused)
             st.opened_scene = result           # the frame takes the refinement and the indicator
             st.status = result.note or f"opened {name}"
     except TagcastError as err:

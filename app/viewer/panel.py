@@ -17,8 +17,11 @@ from __future__ import annotations
 
 import os
 
-from tagcast.viewer import actions
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import files as files_actions
+from tagcast.viewer.actions import popup as popup_actions
+from tagcast.viewer.actions import render_settings
+from tagcast.viewer.actions import undo as undo_actions
 from tagcast.viewer.panel_windows import PanelWindows
 from tagcast.viewer.tabs import TAB_CLASSES
 
@@ -91,7 +94,7 @@ class Panel:
         _, self.force_overwrite = imgui.checkbox(f"overwrite##{where}", self.force_overwrite)
         self.rect(imgui, f"overwrite:{where}")
         if imgui.is_item_hovered():
-            imgui.set_tooltip(f"{actions.OVERWRITE_SWITCH}: Save replaces a file of the same name")
+            imgui.set_tooltip(f"{files_actions.OVERWRITE_SWITCH}: Save replaces a file of the same name")
 
     def busy(self) -> bool:
         """Whether background work (a segmentation run) is going on: the window keeps drawing."""
@@ -113,11 +116,11 @@ class Panel:
         imgui.begin("tagcast", None, flags)
         self.frame = frame
         if imgui.button("Undo"):
-            actions.undo(st)
+            undo_actions.undo(st)
         self._rect(imgui, "undo")
         imgui.same_line()
         if imgui.button("Redo"):
-            actions.redo(st)
+            undo_actions.redo(st)
         self._rect(imgui, "redo")
         imgui.same_line()
         imgui.text_disabled(f"{len(st.history.undo_stack)}/{len(st.history.redo_stack)}")
@@ -236,15 +239,15 @@ class Panel:
         if purpose in ("volume", "labels"):   # read in the background, with progress and Cancel
             self.tabs["File"].open(st, purpose, path)
             return
-        fn = {"lut": actions.load_lut_file, "tf": actions.load_tf_file}.get(purpose)
+        fn = {"lut": files_actions.load_lut_file, "tf": render_settings.load_tf_file}.get(purpose)
         if fn is not None:
-            actions.report(st, fn, path)
+            popup_actions.report(st, fn, path)
         elif purpose == "save_lut":
-            actions.report(st, actions.save_lut_file, path, force=self.force_overwrite)
+            popup_actions.report(st, files_actions.save_lut_file, path, force=self.force_overwrite)
         elif purpose == "save_tf":
-            actions.report(st, actions.save_tf_file, path, force=self.force_overwrite)
+            popup_actions.report(st, render_settings.save_tf_file, path, force=self.force_overwrite)
         elif purpose == "save_labels":
-            actions.report(st, actions.save_labels_file, path, force=self.force_overwrite)
+            popup_actions.report(st, files_actions.save_labels_file, path, force=self.force_overwrite)
 
     def release(self) -> None:
         for tab in self.tabs.values():

@@ -6,7 +6,8 @@ screenshot queue; errors go to the error popup."""
 
 from __future__ import annotations
 
-from tagcast.viewer import actions
+from tagcast.viewer.actions import files
+from tagcast.viewer.actions import popup as popup_actions
 
 MAX_SIDE = 8192   # the 3D view alone: at most this many pixels per side
 
@@ -85,7 +86,7 @@ class PanelWindows:
             st.error = f"{path or '(no name)'}: the screenshot must be a .png file"
             return
         try:
-            actions._refuse_overwrite(path, force)
+            files.refuse_overwrite(path, force)
         except Exception as err:  # noqa: BLE001 - TagcastError: shown in the error popup
             st.error = str(err)
             return
@@ -97,6 +98,6 @@ class PanelWindows:
         if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
             st.error = f"screenshot size {w}x{h}: each side must be 1…{MAX_SIDE} pixels"
             return
-        if actions.report(st, lambda _st: frame.save_3d_view(path, (w, h))) is not None:
+        if popup_actions.report(st, lambda _st: frame.save_3d_view(path, (w, h))) is not None:
             st.status = f"3D view saved: {path} ({w}x{h})"
             self.last_saved = path

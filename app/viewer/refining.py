@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from tagcast.errors import TagcastError
 
 
@@ -41,7 +40,7 @@ def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
     ``quick_voxels``: the most voxels of the level shown first (default
     :data:`tagcast.renderer.refine.QUICK_VOXELS`)."""
     from tagcast.io import load_labels, load_volume
-    from tagcast.io.load import detect_format, check_path
+    from tagcast.io.load import check_path, detect_format
     from tagcast.renderer.budget import budget_bytes
 
     # an OME-Zarr's stored levels are used only with its own (or zarr) labels: labels in another
@@ -76,7 +75,8 @@ def scene_for_volume(vol, labels=None, *, budget_mb: float | None = None) -> Ope
 
 def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene:
     from tagcast.io import load_labels, load_volume
-    from tagcast.io.zarr_io import labels_path as zarr_labels, level_shapes_and_affines
+    from tagcast.io.zarr_io import labels_path as zarr_labels
+    from tagcast.io.zarr_io import level_shapes_and_affines
     from tagcast.renderer.refine import QUICK_VOXELS, Refinement, plan_refinement
 
     if labels_path is None:

@@ -3,7 +3,7 @@
 The UI thread starts a :class:`SegmentJob`, polls :attr:`SegmentJob.phases` / :attr:`done`
 every frame (the UI stays responsive: the heavy kernels are numpy/numba that release the GIL),
 and, when it finished, takes :attr:`result` and hands it to
-:func:`tagcast.viewer.actions.replace_labels` (undoable).  ``cancel()`` sets a flag that the pipeline
+:func:`tagcast.viewer.actions.scene.replace_labels` (undoable).  ``cancel()`` sets a flag that the pipeline
 checks between phases and inside its long loops.
 
 :func:`preview_slice` is the fast 2D run on the current axial slice ("preview on this slice");
@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-
 from tagcast.errors import TagcastError
 from tagcast.viewer.jobs import BackgroundJob
 

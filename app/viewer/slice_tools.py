@@ -15,9 +15,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from tagcast.model import measure, slices
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene
+from tagcast.viewer.actions import slices as slices_actions
 
 TOOLS = ("none", "ruler", "box", "circle")
 MIN_ZOOM, MAX_ZOOM = 1.0, 16.0
@@ -28,9 +28,9 @@ MARK_COLOUR = 0xFFFFE040    # ABGR: cyan (the crosshair lines are red, green and
 
 def display_units(volume) -> str:
     """The intensity unit to print: the file's, or HU for data that looks like CT (NIfTI files
-    rarely say; :func:`tagcast.viewer.actions.looks_like_ct`)."""
+    rarely say; :func:`tagcast.viewer.actions.scene.looks_like_ct`)."""
     units = str((volume.metadata or {}).get("units", "") or "")
-    return units or ("HU" if actions.looks_like_ct(volume) else "")
+    return units or ("HU" if scene.looks_like_ct(volume) else "")
 
 
 @dataclass
@@ -143,7 +143,7 @@ class SliceViews:
         if button == 1:
             w0, l0 = extra
             dx, dy = mouse[0] - start[0], mouse[1] - start[1]
-            actions.set_window_level(st, w0 * math.exp(dx * WINDOW_PER_PX), l0 + dy * w0 * LEVEL_PER_PX)
+            slices_actions.set_window_level(st, w0 * math.exp(dx * WINDOW_PER_PX), l0 + dy * w0 * LEVEL_PER_PX)
         elif button == 2:
             d = io.mouse_delta
             if d.x or d.y:
@@ -238,7 +238,7 @@ class SliceViews:
 
     def draw_3d_marks(self, imgui, dl, st, v) -> None:
         """The 3D ruler's ends and line, projected into the 3D view ``v`` (a Rect)."""
-        pts = [actions.project(st, p, v.w, v.h) for p in self.ruler_3d]
+        pts = [slices_actions.project(st, p, v.w, v.h) for p in self.ruler_3d]
         pts = [imgui.ImVec2(v.x + p[0], v.y + p[1]) for p in pts if p is not None]
         for p in pts:
             dl.add_circle_filled(p, 4.0, MARK_COLOUR)

@@ -24,7 +24,6 @@ import os
 
 import glfw  # imported before imgui_bundle so the system glfw is the one used
 import numpy as np
-
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.viewer.frame import FrameClock, ViewerFrame

@@ -8,13 +8,15 @@ import json
 
 import nibabel as nib
 import numpy as np
-
 from tagcast.cli.main import main
 from tagcast.io import load_labels, load_volume, write_labels
 from tagcast.model.labels import labels_from_array
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import files
+from tagcast.viewer.actions import scene as scene_actions
+
+from tests.viewer.opening import open_file
 
 AFFINE = np.diag([0.8, 0.8, 2.0, 1.0])
 
@@ -36,14 +38,15 @@ def _scene(tmp_path):
 def test_opening_a_seg_nrrd_fills_the_table_with_its_names_and_colours(tmp_path):
     ct, seg = _scene(tmp_path)
     state = ViewerState()
-    actions.open_volume(state, ct)
-    actions.open_labels(state, seg)
+    open_file(state, ct, "volume")
+    open_file(state, seg, "labels")
     assert state.lut.entry(5).name == "liver"
     assert state.lut.entry(5).rgba == (0.9, 0.4, 0.1, 1.0)
     assert state.lut.entry(9).name == "label 9"   # the writer's name for an unnamed value
-    # the same through open_volume(labels_path=...) → load_scene
+    # the same when both come in at once (tagcast view CT --labels SEG) → load_scene
     state2 = ViewerState()
-    actions.open_volume(state2, ct, labels_path=seg)
+    vol = load_volume(str(ct))
+    scene_actions.load_scene(state2, vol, load_labels(str(seg), like=vol))
     assert state2.lut.entry(5).name == "liver"
 
 
@@ -53,7 +56,7 @@ def test_an_explicit_lut_still_wins(tmp_path):
     mine.entries[5] = LutEntry(5, "hepar", (0.1, 0.2, 0.3, 1.0))
     state = ViewerState()
     vol = load_volume(ct)
-    actions.load_scene(state, vol, load_labels(seg, like=vol), mine)
+    scene_actions.load_scene(state, vol, load_labels(seg, like=vol), mine)
     assert state.lut.entry(5).name == "hepar" and state.lut.entry(5).rgba == (0.1, 0.2, 0.3, 1.0)
 
 
@@ -82,10 +85,11 @@ def test_saving_from_the_viewer_writes_the_tables_names_into_a_seg_nrrd(tmp_path
 
     ct, seg = _scene(tmp_path)
     state = ViewerState()
-    actions.open_volume(state, ct, labels_path=seg)
+    open_file(state, ct, "volume")
+    open_file(state, seg, "labels")
     state.lut.update(9, name="gallbladder", rgba=(0.2, 0.7, 0.3, 1.0))   # an edit in the panel
     out = tmp_path / "edited.seg.nrrd"
-    actions.save_labels_file(state, out)
+    files.save_labels_file(state, out)
     segments = {s["labelValue"]: s for s in slicerio.read_segmentation(str(out))["segments"]}
     assert segments[9]["name"] == "gallbladder" and segments[9]["color"] == [0.2, 0.7, 0.3]
     assert segments[5]["name"] == "liver"
@@ -139,8 +143,8 @@ def test_dropping_a_cropped_seg_nrrd_opens_it_as_labels_on_the_volume(tmp_path):
     path = tmp_path / "nodule.seg.nrrd"
     nrrd.write(str(path), crop, header, index_order="F")
     state = ViewerState()
-    actions.open_volume(state, ct)
-    actions.open_path(state, path)
+    open_file(state, ct, "volume")
+    open_file(state, path)
     assert state.volume.path.endswith("ct.nii.gz")             # the scene stays
     assert state.lut.entry(1).name == "nodule"
     assert np.argwhere(state.labels.original() == 1).tolist() == [[5, 4, 2], [5, 4, 3]]

@@ -16,8 +16,10 @@ def make_ui(gl_ctx, tmp_path, monkeypatch):
     user's config folder in ``tmp_path`` (recent files do not leak between tests); released at
     the end of the test."""
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import actions
+    from tagcast.viewer.actions import render_settings
+    from tagcast.viewer.actions import scene as scene_actions
     from tagcast.viewer.headless_ui import HeadlessUI
+
     from tests.viewer.test_actions import synthetic_scene
 
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
@@ -25,9 +27,9 @@ def make_ui(gl_ctx, tmp_path, monkeypatch):
 
     def make(size=(800, 500), *, scene=None, shading: bool = False, tab: str | None = None):
         state = ViewerState()
-        actions.load_scene(state, *(scene if scene is not None else synthetic_scene()))
+        scene_actions.load_scene(state, *(scene if scene is not None else synthetic_scene()))
         if not shading:
-            actions.set_setting(state, shading=False)   # flat colours: exact pixel checks
+            render_settings.set_setting(state, shading=False)   # flat colours: exact pixel checks
         ui = HeadlessUI(state, size, ctx=gl_ctx)
         made.append(ui)
         if tab is not None:

@@ -10,13 +10,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.labels import labels_from_array
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import History, ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import camera as camera_actions
+from tagcast.viewer.actions import keys, render_settings, scene
+from tagcast.viewer.actions import lut as lut_actions
+from tagcast.viewer.actions import selection as selection_actions
+from tagcast.viewer.actions import slices as slices_actions
+from tagcast.viewer.actions import undo as undo_actions
+
 from tests.viewer.test_actions import synthetic_scene
 
 
@@ -24,7 +29,7 @@ from tests.viewer.test_actions import synthetic_scene
 def state(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     s = ViewerState()
-    actions.load_scene(s, *synthetic_scene())
+    scene.load_scene(s, *synthetic_scene())
     return s
 
 
@@ -33,7 +38,7 @@ def _lut_snapshot(st: ViewerState) -> dict:
 
 
 def _undo_all(st: ViewerState) -> None:
-    while actions.undo(st):
+    while undo_actions.undo(st):
         pass
 
 
@@ -41,7 +46,7 @@ def _undo_all(st: ViewerState) -> None:
 def test_editing_an_unknown_label_is_undone_with_its_entry(state):
     """set_visible(st, 99, True) left a LUT entry for 99 behind after undo-all."""
     before = _lut_snapshot(state)
-    actions.set_visible(state, 99, False)
+    lut_actions.set_visible(state, 99, False)
     assert 99 in state.lut.entries and state.lut.entries[99].visible is False
     _undo_all(state)
     assert _lut_snapshot(state) == before
@@ -51,23 +56,23 @@ def test_a_rejected_edit_of_an_unknown_label_leaves_no_entry(state):
     """A set_colour(st, 98, bad) that raised still created the entry for 98 (state.entry)."""
     before = _lut_snapshot(state)
     with pytest.raises(TagcastError):
-        actions.set_colour(state, 98, (2.0, 0.0, 0.0))
+        lut_actions.set_colour(state, 98, (2.0, 0.0, 0.0))
     with pytest.raises(TagcastError):
-        actions.set_colour(state, 98, ("red", 0, 0))
+        lut_actions.set_colour(state, 98, ("red", 0, 0))
     assert _lut_snapshot(state) == before and not state.history.can_undo
 
 
 def test_undo_redo_across_a_label_replacement_keeps_entries_of_unknown_labels(state):
     """Undo + redo across a label replacement dropped or kept entries made outside the history."""
-    actions.set_visible(state, 99, False)
+    lut_actions.set_visible(state, 99, False)
     after_edit = _lut_snapshot(state)
     new = labels_from_array(np.where(state.labels.original() == 7, 0, state.labels.original()),
                             affine=state.labels.affine, spacing=state.labels.spacing)
-    actions.replace_labels(state, new)
+    scene.replace_labels(state, new)
     after_replace = _lut_snapshot(state)
-    assert actions.undo(state)
+    assert undo_actions.undo(state)
     assert _lut_snapshot(state) == after_edit
-    assert actions.redo(state)
+    assert undo_actions.redo(state)
     assert _lut_snapshot(state) == after_replace
 
 
@@ -75,8 +80,8 @@ def test_undo_redo_across_a_label_replacement_keeps_entries_of_unknown_labels(st
 def test_label_zero_and_non_integers_are_a_clean_error(state, value):
     """Label 0 gave KeyError (state.entry) — the anonymous context has no row."""
     before = _lut_snapshot(state)
-    for fn, args in ((actions.set_visible, (False,)), (actions.set_opacity, (0.5,)),
-                     (actions.rename, ("x",)), (actions.set_mode, ("iso",)), (actions.solo, ())):
+    for fn, args in ((lut_actions.set_visible, (False,)), (lut_actions.set_opacity, (0.5,)),
+                     (lut_actions.rename, ("x",)), (lut_actions.set_mode, ("iso",)), (lut_actions.solo, ())):
         with pytest.raises(TagcastError):
             fn(state, value, *args)
     assert _lut_snapshot(state) == before
@@ -90,7 +95,7 @@ def test_reading_an_entry_does_not_store_it(state):
 # ---- the 'c' key with a selection the volume lacks -----------------------------------------------
 def test_selecting_a_label_the_volume_lacks_is_refused(state):
     with pytest.raises(TagcastError, match="no object with label 99"):
-        actions.select(state, 99)
+        selection_actions.select(state, 99)
     assert state.selection == set()
 
 
@@ -99,11 +104,11 @@ def test_key_c_ignores_selected_labels_that_vanished(state):
     (which broke every later frame)."""
     state.selection = {1, 7}          # 1 is not in the labels (as after an outside edit)
     target = state.camera.target.copy()
-    assert actions.key(state, "c")    # centres on 7, the present one
+    assert keys.key(state, "c")    # centres on 7, the present one
     assert not np.allclose(state.camera.target, target)
     state.selection = {99}
-    assert actions.key(state, "c") is False
-    assert actions.object_anchor(state, 99) is None
+    assert keys.key(state, "c") is False
+    assert camera_actions.object_anchor(state, 99) is None
 
 
 # ---- transfer_function=None (the RenderSettings default) ---------------------------------------
@@ -111,19 +116,19 @@ def test_tf_point_actions_work_on_the_default_transfer_function():
     """add/set/remove_tf_point raised TypeError on transfer_function=None."""
     st = ViewerState()
     assert st.settings.transfer_function is None
-    actions.add_tf_point(st, 0.5)
+    render_settings.add_tf_point(st, 0.5)
     assert len(st.settings.transfer_function) == 5
     st.settings = st.settings.replace(transfer_function=None)
-    actions.set_tf_point(st, 0, (0.0, 1.0, 0.0, 0.0, 0.5))
+    render_settings.set_tf_point(st, 0, (0.0, 1.0, 0.0, 0.0, 0.5))
     assert st.settings.transfer_function[0] == (0.0, 1.0, 0.0, 0.0, 0.5)
     st.settings = st.settings.replace(transfer_function=None)
-    actions.remove_tf_point(st, -1)
+    render_settings.remove_tf_point(st, -1)
     assert len(st.settings.transfer_function) == 3
 
 
 def test_setting_transfer_function_none_with_a_volume_gives_its_ramp(state):
     lo, hi = state.volume.value_range()
-    actions.set_setting(state, transfer_function=None)
+    render_settings.set_setting(state, transfer_function=None)
     pts = state.settings.transfer_function
     assert pts[0][0] == lo and pts[-1][0] == hi
 
@@ -147,40 +152,40 @@ def test_tf_point_index_out_of_range_is_a_clean_error(state, index):
     if isinstance(index, int) and index >= 0:
         index = n
     with pytest.raises(TagcastError):
-        actions.set_tf_point(state, index, (0.0, 0.0, 0.0, 0.0, 0.0))
+        render_settings.set_tf_point(state, index, (0.0, 0.0, 0.0, 0.0, 0.0))
     with pytest.raises(TagcastError):
-        actions.remove_tf_point(state, index)
+        render_settings.remove_tf_point(state, index)
 
 
 # ---- out-of-range numbers ------------------------------------------------------------------------
 def test_zoom_by_a_huge_or_infinite_number_of_steps(state):
     """zoom(1e4) raised OverflowError."""
-    actions.zoom(state, 1e4)
+    camera_actions.zoom(state, 1e4)
     assert state.camera.zoom == 50.0
-    actions.zoom(state, -1e300)
+    camera_actions.zoom(state, -1e300)
     assert state.camera.zoom == 0.05
     for bad in (float("inf"), float("nan"), "x"):
         with pytest.raises(TagcastError):
-            actions.zoom(state, bad)
+            camera_actions.zoom(state, bad)
 
 
 def test_cursor_far_outside_the_volume_is_clamped(state):
     """set_cursor((2**70, 0, 0)) raised OverflowError."""
-    actions.set_cursor(state, (2**70, -(2**70), 1e300))
+    slices_actions.set_cursor(state, (2**70, -(2**70), 1e300))
     shape = np.array(state.volume.data.shape)
     assert state.cursor.tolist() == [shape[0] - 1, 0, shape[2] - 1]
     for bad in ((1, 2), (np.nan, 0, 0), "abc"):
         with pytest.raises(TagcastError):
-            actions.set_cursor(state, bad)
+            slices_actions.set_cursor(state, bad)
 
 
 def test_scroll_slice_with_unknown_view_or_infinite_steps(state):
     """KeyError for an unknown view, OverflowError for infinite steps."""
     with pytest.raises(TagcastError, match="unknown slice view"):
-        actions.scroll_slice(state, "oblique", 1)
+        slices_actions.scroll_slice(state, "oblique", 1)
     with pytest.raises(TagcastError):
-        actions.scroll_slice(state, "axial", float("inf"))
-    actions.scroll_slice(state, "axial", 10**30)
+        slices_actions.scroll_slice(state, "axial", float("inf"))
+    slices_actions.scroll_slice(state, "axial", 10**30)
     assert state.cursor[2] == state.volume.data.shape[2] - 1
 
 
@@ -188,9 +193,9 @@ def test_scroll_slice_with_unknown_view_or_infinite_steps(state):
 def test_unknown_slice_view_names(state, view):
     """KeyError from slices.shape_of / compose."""
     with pytest.raises(TagcastError, match="unknown slice view"):
-        actions.slice_image(state, view)
+        slices_actions.slice_image(state, view)
     with pytest.raises(TagcastError):
-        actions.pick_slice(state, view, 0.5, 0.5)
+        slices_actions.pick_slice(state, view, 0.5, 0.5)
     with pytest.raises(TagcastError):
         slices.shape_of((4, 4, 4), view)
 
@@ -198,7 +203,7 @@ def test_unknown_slice_view_names(state, view):
 @pytest.mark.parametrize("w, h", [(0, 100), (100, 0), (0, 0), (-5, 10)])
 def test_project_into_an_empty_view_is_none(state, w, h):
     """ZeroDivisionError in the camera's projection matrix."""
-    assert actions.project(state, np.zeros(3), w, h) is None
+    assert slices_actions.project(state, np.zeros(3), w, h) is None
     with pytest.raises(TagcastError):
         state.camera.projection_matrix(0.0)
 
@@ -206,16 +211,16 @@ def test_project_into_an_empty_view_is_none(state, w, h):
 @pytest.mark.parametrize("bins", [0, -3, 2.5, True, 10**9])
 def test_histogram_bins_must_be_a_sane_positive_integer(state, bins):
     with pytest.raises(TagcastError, match="histogram bins"):
-        actions.intensity_histogram(state.volume, bins)
+        render_settings.intensity_histogram(state.volume, bins)
 
 
 def test_camera_and_window_level_refuse_non_finite_numbers(state):
     cam = (state.camera.azimuth, state.camera.elevation)
-    for fn, args in ((actions.orbit, (float("nan"), 0)), (actions.pan, (0, float("inf"), 100)),
-                     (actions.set_window_level, (float("nan"), 0)),
-                     (actions.set_overlay, ()), (actions.set_view, ("oblique",)),
-                     (actions.set_view, (["anterior"],))):
-        kwargs = {"alpha": float("nan")} if fn is actions.set_overlay else {}
+    for fn, args in ((camera_actions.orbit, (float("nan"), 0)), (camera_actions.pan, (0, float("inf"), 100)),
+                     (slices_actions.set_window_level, (float("nan"), 0)),
+                     (slices_actions.set_overlay, ()), (camera_actions.set_view, ("oblique",)),
+                     (camera_actions.set_view, (["anterior"],))):
+        kwargs = {"alpha": float("nan")} if fn is slices_actions.set_overlay else {}
         with pytest.raises(TagcastError):
             fn(state, *args, **kwargs)
     assert (state.camera.azimuth, state.camera.elevation) == cam
@@ -230,7 +235,7 @@ def test_label_history_is_bounded_by_bytes_and_says_so(state):
     for n in range(12):
         lab = labels_from_array(np.where(base == 3, 3 + n + 1, base), affine=state.labels.affine,
                                 spacing=state.labels.spacing)
-        actions.replace_labels(state, lab, description=f"step {n}")
+        scene.replace_labels(state, lab, description=f"step {n}")
     assert state.history.nbytes() <= 5 * step_bytes + 4096 * History.LUT_ENTRY_BYTES
     assert 1 <= len(state.history.undo_stack) < 12
     assert state.history.dropped == 12 - len(state.history.undo_stack)

@@ -8,12 +8,19 @@ from tagcast.model.labels import labels_from_array
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import ViewerState
 from tagcast.model.volume import Volume
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene as scene_actions
+from tagcast.viewer.actions import undo
 from tagcast.viewer.editor import islands
 from tagcast.viewer.editor import state as es
 
-from tests.viewer.test_editor import _file, _seed, _snap, _two_piece_scene, state  # noqa: F401
-from tests.viewer.test_editor import StandInGrower
+from tests.viewer.test_editor import (  # noqa: F401
+    StandInGrower,
+    _file,
+    _seed,
+    _snap,
+    _two_piece_scene,
+    state,
+)
 
 
 def _big_state(n=100):
@@ -24,7 +31,7 @@ def _big_state(n=100):
     st = ViewerState()
     vol = Volume(np.zeros(lab.shape, np.int16), (1.0, 1.0, 1.0), np.eye(4))
     lv = labels_from_array(lab, affine=np.eye(4), spacing=(1, 1, 1))
-    actions.load_scene(st, vol, lv, LookupTable.for_values(lv.values))
+    scene_actions.load_scene(st, vol, lv, LookupTable.for_values(lv.values))
     return st
 
 
@@ -35,14 +42,14 @@ def test_every_islands_operation_runs_in_the_background_from_the_threshold_on():
     for op in islands.ISLAND_OPS:
         job = islands.islands_op(st, op, 1)
         assert job.wait(10) and islands.poll_islands(st)
-        actions.undo(st)
+        undo.undo(st)
     es.editor(st).island_click = "remove"
     job = islands.island_click(st, (81, 81, 81))
     assert not isinstance(job, bool) and job.wait(10)
     assert (_file(st) == 1).sum() == big + 64                 # nothing yet: applied by the poll
     assert islands.poll_islands(st)
     assert (_file(st) == 1).sum() == big
-    actions.undo(st)
+    undo.undo(st)
     assert (_file(st) == 1).sum() == big + 64
     es.editor(st).island_click = "keep"
     job = islands.island_click(st, (81, 81, 81))
@@ -66,11 +73,11 @@ def test_the_click_in_the_background_matches_the_click_here(state):
         es.editor(state).island_click = how
         islands.island_click(state, (41, 41, 41), background=False)
         here = _snap(state)
-        actions.undo(state)
+        undo.undo(state)
         job = islands.island_click(state, (41, 41, 41), background=True)
         assert job.wait(10) and islands.poll_islands(state)
         assert (_file(state) == here[0]).all() and state.object_values() == here[1]
-        actions.undo(state)
+        undo.undo(state)
 
 
 def test_a_click_waits_for_the_grow_preview(state):

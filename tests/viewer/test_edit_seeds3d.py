@@ -6,7 +6,8 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
-from tagcast.viewer import actions
+from tagcast.viewer.actions import lut
+from tagcast.viewer.actions import undo as undo_actions
 from tagcast.viewer.editor import grow_preview, objects, seeds, tools
 from tagcast.viewer.editor import state as es
 
@@ -33,7 +34,7 @@ def _blue_in_3d(ui) -> int:
 
 def _blue_object(st) -> int:
     v = objects.create_object(st, "seeded")
-    actions.set_colour(st, v, BLUE, merge=False)
+    lut.set_colour(st, v, BLUE, merge=False)
     return v
 
 
@@ -68,8 +69,8 @@ def test_discard_hides_the_seeds_and_erasing_one_removes_it_from_the_picture(ui)
     assert _blue_in_3d(ui) == 0 and st.editor.seeds.any()
     _seed(st, v)                      # painting again shows them again
     assert _blue_in_3d(ui) > 20
-    actions.undo(st)                                # that stroke is undone ...
-    actions.undo(st)                                # ... and the first: no seeds left
+    undo_actions.undo(st)                                # that stroke is undone ...
+    undo_actions.undo(st)                                # ... and the first: no seeds left
     assert not st.editor.seeds.any()
     assert _blue_in_3d(ui) == 0                     # the old squares were raymarched away
 
@@ -125,9 +126,9 @@ def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
     es.editor(st).seed_erase = True
     _seed(st, v, (36, 16, 40))
     same_as_full()
-    actions.undo(st)
+    undo_actions.undo(st)
     same_as_full()
-    actions.redo(st)
+    undo_actions.redo(st)
     same_as_full()
     calls = []
     real = seeds3d.seed_voxels

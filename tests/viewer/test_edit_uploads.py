@@ -7,12 +7,20 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene
+from tagcast.viewer.actions import undo as undo_actions
 from tagcast.viewer.editor import grow_preview, objects, tools
 from tagcast.viewer.editor import state as es
 
-from tests.viewer.test_editor import (StandInGrower, _file, _seed, _share_colour, _snap,  # noqa: F401
-                                     state, ui)
+from tests.viewer.test_editor import (  # noqa: F401
+    StandInGrower,
+    _file,
+    _seed,
+    _share_colour,
+    _snap,
+    state,
+    ui,
+)
 
 LIVER_BOX = (slice(8, 24), slice(10, 30), slice(10, 38))     # label 3 of synthetic_scene
 
@@ -63,7 +71,7 @@ def test_merge_uploads_only_the_merged_objects_box(ui):
     assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
     # undo brings the ball back in green with a region upload too
     bytes1, _ = _ids_sent(ui)
-    actions.undo(st)
+    undo_actions.undo(st)
     ui.frame()
     assert _ids_sent(ui)[0] - bytes1 == _box_voxels(box)
     assert (_file(st) == before).all() and st.object_values() == [3, 7]
@@ -81,9 +89,9 @@ def test_a_deleted_value_is_no_object_until_it_is_painted_again(state):
     tools.paint_stroke(state, [(30, 10, 10)])
     assert state.object_values() == [3, 7] and (_file(state) == 3).sum() > 0
     snaps.append(_snap(state))
-    actions.undo(state)
+    undo_actions.undo(state)
     assert state.object_values() == snaps[0][1] and (_file(state) == snaps[0][0]).all()
-    actions.redo(state)
+    undo_actions.redo(state)
     assert state.object_values() == snaps[1][1] and (_file(state) == snaps[1][0]).all()
 
 
@@ -92,7 +100,7 @@ def test_unused_slots_make_room_before_the_ids_widen(state):
 
     lab = np.zeros((48, 48, 48), np.uint16)
     lab.reshape(-1)[: 255 * 10] = np.repeat(np.arange(1, 256), 10)      # 255 objects: uint8 full
-    actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
+    scene.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
                                                     spacing=state.volume.spacing))
     before = _snap(state)
     objects.delete_object(state, 10)
@@ -100,11 +108,11 @@ def test_unused_slots_make_room_before_the_ids_widen(state):
     assert state.labels.ids.dtype == np.uint8 and 10 not in state.labels.values
     assert v in state.object_values() and 10 not in state.object_values()
     after = _snap(state)
-    actions.undo(state)
-    actions.undo(state)
+    undo_actions.undo(state)
+    undo_actions.undo(state)
     assert (_file(state) == before[0]).all() and state.object_values() == before[1]
-    actions.redo(state)
-    actions.redo(state)
+    undo_actions.redo(state)
+    undo_actions.redo(state)
     assert (_file(state) == after[0]).all() and state.object_values() == after[1]
 
 
@@ -166,11 +174,11 @@ def test_accept_is_a_region_step_that_undoes_and_redoes_exactly(ui):
     edit = st.history.undo_stack[-1]
     assert edit.kind == "region" and edit.before.block.size < base[0].size
     bytes1, _ = _ids_sent(ui)
-    actions.undo(st)
+    undo_actions.undo(st)
     ui.frame()
     assert (_file(st) == base[0]).all() and new in st.object_values()   # the create stays
     assert _ids_sent(ui)[0] - bytes1 == _box_voxels(_changed_box(base[0], grown[0]))
-    actions.redo(st)
+    undo_actions.redo(st)
     ui.frame()
     assert (_file(st) == grown[0]).all() and st.object_values() == grown[1]
     assert np.array_equal(ui.frame_ui.view3d_pixels(), _full_upload_picture(ui))
@@ -207,8 +215,8 @@ def test_labels_opened_over_a_preview_come_back_unpreviewed_through_undo_redo(st
     assert not (_file(state) == base).all()
     other = labels_from_array(np.zeros_like(base), affine=state.volume.affine,
                               spacing=state.volume.spacing)
-    actions.replace_labels(state, other, state.lut)
+    scene.replace_labels(state, other, state.lut)
     grow_preview.poll(state)                     # the frame's poll drops the preview
     assert not grow_preview.active(state) and "dropped" in state.status
-    actions.undo(state)                          # the labels from before the file came back
+    undo_actions.undo(state)                          # the labels from before the file came back
     assert state.labels is shown and (_file(state) == base).all()

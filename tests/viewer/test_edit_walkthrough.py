@@ -8,12 +8,18 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-from tagcast.viewer import actions
+from tagcast.viewer.actions import lut, scene, slices
 from tagcast.viewer.editor import grow_preview, objects, seeds
 from tagcast.viewer.editor import state as es
 
-from tests.viewer.test_editor import (StandInGrower, _file, _seed, _slice_xy,  # noqa: F401
-                                      _two_piece_scene, ui)
+from tests.viewer.test_editor import (  # noqa: F401
+    StandInGrower,
+    _file,
+    _seed,
+    _slice_xy,
+    _two_piece_scene,
+    ui,
+)
 
 
 def _preview(ui):
@@ -71,7 +77,7 @@ def test_delete_and_merge_say_what_they_did(ui):
 
 
 def _stroke(ui, ijk_a, ijk_b):
-    actions.set_cursor(ui.state, ijk_a)
+    slices.set_cursor(ui.state, ijk_a)
     ui.frame()
     x0, y0 = _slice_xy(ui, "axial", ijk_a)
     x1, y1 = _slice_xy(ui, "axial", ijk_b)
@@ -92,7 +98,7 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
     vol = load_volume(totalseg_dir / "example_ct_sm.nii.gz")
     truth = load_labels(totalseg_dir / "example_seg.nii.gz", like=vol).original()
     st = ViewerState()
-    actions.load_scene(st, vol)
+    scene.load_scene(st, vol)
     ui = HeadlessUI(st, (1100, 720), ctx=gl_ctx)
     try:
         ui.frame_ui.panel.tab = "Edit"
@@ -145,7 +151,7 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
         ui.click_widget("edit:merge")
         ui.click_widget("edit:new")                         # an empty object, kept in the file
         empty = st.editor.value
-        actions.rename(st, empty, "to do", merge=False)
+        lut.rename(st, empty, "to do", merge=False)
         final = (_file(st).copy(), list(st.object_values()))
         n = len(st.history.undo_stack)
         for _ in range(n):

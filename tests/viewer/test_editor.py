@@ -11,8 +11,18 @@ import pytest
 from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
-from tagcast.viewer.editor import grow_preview, history, islands, mouse, objects, seeds, tools
+from tagcast.viewer.actions import camera, lut, render_settings, scene
+from tagcast.viewer.actions import slices as slices_actions
+from tagcast.viewer.actions import undo as undo_actions
+from tagcast.viewer.editor import (
+    grow_preview,
+    history,
+    islands,
+    mouse,
+    objects,
+    seeds,
+    tools,
+)
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_actions import synthetic_scene
@@ -22,7 +32,7 @@ from tests.viewer.test_actions import synthetic_scene
 def state(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     s = ViewerState()
-    actions.load_scene(s, *synthetic_scene())
+    scene.load_scene(s, *synthetic_scene())
     return s
 
 
@@ -32,9 +42,9 @@ def _file(state):
 
 def _undo_redo_exact(state, before, after):
     """Undo gives back ``before`` exactly, redo ``after`` — voxels and rows."""
-    assert actions.undo(state)
+    assert undo_actions.undo(state)
     assert (_file(state) == before[0]).all() and state.object_values() == before[1]
-    assert actions.redo(state)
+    assert undo_actions.redo(state)
     assert (_file(state) == after[0]).all() and state.object_values() == after[1]
 
 
@@ -69,8 +79,8 @@ def test_paint_a_new_object_then_undo_removes_its_row(state):
     assert _file(state)[5, 5, 5] == 8
     after = _snap(state)
     _undo_redo_exact(state, before, after)
-    actions.undo(state)
-    actions.undo(state)                                      # the creation
+    undo_actions.undo(state)
+    undo_actions.undo(state)                                      # the creation
     assert 8 not in state.object_values()
 
 
@@ -82,12 +92,12 @@ def test_masking_rules_and_intensity_range(state):
     tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)   # centre inside the liver box
     now = _file(state)
     assert (now[orig == 3] == 3).all() and ((now == 7) & (orig == 0)).any()
-    actions.undo(state)
+    undo_actions.undo(state)
     es.set_brush(state, rule="over", over=3)
     tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
     now = _file(state)
     assert (now[orig == 0] == 0).all() and ((now == 7) & (orig == 3)).any()
-    actions.undo(state)
+    undo_actions.undo(state)
     es.set_brush(state, rule="everywhere", intensity_range=(30, 50))   # body (40), not liver
     tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
     now = _file(state)
@@ -142,7 +152,7 @@ def _two_piece_scene(state):
     lab[2, 2, 2] = 3                               # and a single voxel
     from tagcast.model.labels import labels_from_array
 
-    actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
+    scene.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
                                                     spacing=state.volume.spacing), state.lut)
 
 
@@ -164,15 +174,15 @@ def test_keep_largest_remove_small_and_click(state):
     big = int((_file(state) == 3).sum()) - 65
     islands.keep_largest(state, 3)
     assert (_file(state) == 3).sum() == big
-    actions.undo(state)
+    undo_actions.undo(state)
     es.editor(state).min_voxels = 10
     islands.remove_small(state, 3)
     assert (_file(state) == 3).sum() == big + 64
-    actions.undo(state)
+    undo_actions.undo(state)
     es.editor(state).island_click = "remove"
     assert islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == big + 1
-    actions.undo(state)
+    undo_actions.undo(state)
     es.editor(state).island_click = "keep"
     islands.island_click(state, (41, 41, 41))
     assert (_file(state) == 3).sum() == 64
@@ -209,10 +219,10 @@ def test_undo_all_then_redo_all_across_every_tool(state):
     objects.delete_object(state, 8)
     snaps.append(_snap(state))
     for want in reversed(snaps[:-1]):
-        assert actions.undo(state)
+        assert undo_actions.undo(state)
         assert (_file(state) == want[0]).all() and state.object_values() == want[1]
     for want in snaps[1:]:
-        assert actions.redo(state)
+        assert undo_actions.redo(state)
         assert (_file(state) == want[0]).all() and state.object_values() == want[1]
 
 
@@ -226,7 +236,7 @@ def test_region_steps_count_in_the_history_bytes(state):
 
 # ---- 3D pick ---------------------------------------------------------------------------------------
 def test_the_3d_ray_finds_the_first_visible_voxel(state):
-    actions.set_view(state, "anterior")
+    camera.set_view(state, "anterior")
     w, h = 400, 300
     # the centre of the view looks at the volume's centre: the ray meets the body-free box?
     hit = mouse.pick_voxel_3d(state, w / 2, h / 2, w, h)
@@ -234,10 +244,10 @@ def test_the_3d_ray_finds_the_first_visible_voxel(state):
     lab = _file(state)
     centre = np.argwhere(lab == 7).mean(axis=0)
     world = state.volume.affine @ np.append(centre, 1)
-    x, y = actions.project(state, world[:3], w, h)
+    x, y = slices_actions.project(state, world[:3], w, h)
     hit = mouse.pick_voxel_3d(state, x, y, w, h)
     assert hit is not None and lab[hit] == 7
-    actions.set_visible(state, 7, False)           # hidden objects are not hit
+    lut.set_visible(state, 7, False)           # hidden objects are not hit
     hit = mouse.pick_voxel_3d(state, x, y, w, h)
     assert hit is None or lab[hit] != 7
 
@@ -295,13 +305,13 @@ def test_seeds_are_a_layer_of_their_own_and_undoable(state):
     _seed(state, 7, (30, 30, 24))
     ed = es.editor(state)
     assert (ed.seeds == 7).sum() > 0 and (_file(state) == before[0]).all()
-    actions.undo(state)
+    undo_actions.undo(state)
     assert not ed.seeds.any()
-    actions.redo(state)
+    undo_actions.redo(state)
     assert ed.seeds.any()
-    img = actions.slice_image(state, "axial")
+    img = slices_actions.slice_image(state, "axial")
     state.cursor = np.array([30, 30, 24])
-    img = seeds.decorate_slice(state, "axial", actions.slice_image(state, "axial"))
+    img = seeds.decorate_slice(state, "axial", slices_actions.slice_image(state, "axial"))
     r, c = slices.voxel_to_slice("axial", (30, 30, 24), state.labels.ids.shape)
     assert tuple(img[r, c, :3]) == (0, 255, 0)              # the seed in its object's colour
 
@@ -329,9 +339,9 @@ def test_grow_preview_then_accept_is_one_undo_step(state):
     assert grow_preview.accept(state)
     assert not grow_preview.active(state) and es.editor(state).seeds is None
     assert (_file(state) == grown).all()
-    actions.undo(state)
+    undo_actions.undo(state)
     assert (_file(state) == base[0]).all()
-    actions.redo(state)
+    undo_actions.redo(state)
     assert (_file(state) == grown).all()
 
 
@@ -393,8 +403,8 @@ def ui(gl_ctx, tmp_path, monkeypatch):
     from tagcast.viewer.headless_ui import HeadlessUI
 
     st = ViewerState()
-    actions.load_scene(st, *synthetic_scene())
-    actions.set_setting(st, shading=False)
+    scene.load_scene(st, *synthetic_scene())
+    render_settings.set_setting(st, shading=False)
     h = HeadlessUI(st, SIZE, ctx=gl_ctx)
     h.frame_ui.panel.tab = "Edit"
     h.frame()
@@ -476,7 +486,7 @@ def test_a_3d_click_paints_a_sphere_on_the_surface(ui):
     centre = np.argwhere(lab == 7).mean(axis=0)
     v = ui.frame_ui.view3d_rect
     world = st.volume.affine @ np.append(centre, 1)
-    x, y = actions.project(st, world[:3], v.w, v.h)
+    x, y = slices_actions.project(st, world[:3], v.w, v.h)
     ui.click(v.x + x, v.y + y)
     now = _file(st)
     sphere = now == new
@@ -545,7 +555,7 @@ def test_big_islands_run_in_the_background_and_cancel(state):
     assert job.wait(10)
     assert islands.poll_islands(state)
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
-    actions.undo(state)
+    undo_actions.undo(state)
     assert (_file(state) == before[0]).all()
     job = islands.keep_largest(state, 3, background=True)
     job.cancel()
@@ -564,7 +574,7 @@ def test_big_islands_run_in_the_background_and_cancel(state):
 def test_a_new_volume_clears_the_seed_layer(state):
     _seed(state, 7, (30, 30, 24))
     assert es.editor(state).seeds is not None
-    actions.load_scene(state, *synthetic_scene())
+    scene.load_scene(state, *synthetic_scene())
     assert es.editor(state).seeds is None and not grow_preview.active(state)
 
 
@@ -643,12 +653,12 @@ def test_the_islands_tool_removes_the_piece_under_a_slice_click(ui):
 
 
 def test_the_3d_ray_respects_the_clip_box(state):
-    actions.set_view(state, "anterior")
+    camera.set_view(state, "anterior")
     w, h = 400, 300
     lab = _file(state)
     centre = np.argwhere(lab == 7).mean(axis=0)
     world = state.volume.affine @ np.append(centre, 1)
-    x, y = actions.project(state, world[:3], w, h)
+    x, y = slices_actions.project(state, world[:3], w, h)
     first = mouse.pick_voxel_3d(state, x, y, w, h)
     # cut the volume at the ball's centre along the viewing axis: the hit moves behind the cut
     axis = int(np.argmax(np.abs(np.asarray(first) - centre)))
@@ -659,7 +669,7 @@ def test_the_3d_ray_respects_the_clip_box(state):
         lo[axis] = cut
     else:
         hi[axis] = cut
-    actions.set_setting(state, clip_min=tuple(lo), clip_max=tuple(hi))
+    render_settings.set_setting(state, clip_min=tuple(lo), clip_max=tuple(hi))
     second = mouse.pick_voxel_3d(state, x, y, w, h)
     assert second is not None and lab[second] == 7
     assert abs(second[axis] - centre[axis]) < abs(first[axis] - centre[axis])
@@ -692,16 +702,16 @@ def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
     _grow_and_wait(state)
     rev = state.labels_revision
     assert grow_preview.accept(state) and state.labels_revision == rev
-    actions.undo(state)                                   # the grow
+    undo_actions.undo(state)                                   # the grow
     assert (_file(state) == painted[0]).all() and es.editor(state).seeds is None
     _seed(state, 7, (30, 30, 24))
     _grow_and_wait(state)
     seeds_rev = es.editor(state).seeds_revision
-    actions.undo(state)               # the seed stroke: the preview stays (live mode re-grows)
+    undo_actions.undo(state)               # the seed stroke: the preview stays (live mode re-grows)
     assert grow_preview.active(state) and es.editor(state).seeds_revision != seeds_rev
-    actions.undo(state)               # the first seed stroke (from before the accepted grow)
+    undo_actions.undo(state)               # the first seed stroke (from before the accepted grow)
     assert grow_preview.active(state)
-    actions.undo(state)               # the paint stroke: a label undo ends the preview first
+    undo_actions.undo(state)               # the paint stroke: a label undo ends the preview first
     assert not grow_preview.active(state) and (_file(state) == base[0]).all()
 
 
@@ -721,7 +731,7 @@ def test_the_256th_object_widens_the_ids_and_undo_is_exact(state):
     lab = np.zeros((48, 48, 48), np.uint16)
     flat = lab.reshape(-1)
     flat[: 255 * 10] = np.repeat(np.arange(1, 256), 10)          # 255 objects of 10 voxels
-    actions.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
+    scene.replace_labels(state, labels_from_array(lab, affine=state.volume.affine,
                                                     spacing=state.volume.spacing))
     assert state.labels.ids.dtype == np.uint8
     before = _snap(state)
@@ -731,11 +741,11 @@ def test_the_256th_object_widens_the_ids_and_undo_is_exact(state):
     tools.paint_stroke(state, [(40, 40, 40)])
     assert state.labels.ids.dtype == np.uint16 and _file(state)[40, 40, 40] == 256
     after = _snap(state)
-    actions.undo(state)
-    actions.undo(state)
+    undo_actions.undo(state)
+    undo_actions.undo(state)
     assert (_file(state) == before[0]).all() and state.object_values() == before[1]
-    actions.redo(state)
-    actions.redo(state)
+    undo_actions.redo(state)
+    undo_actions.redo(state)
     assert (_file(state) == after[0]).all() and state.object_values() == after[1]
 
 
@@ -746,12 +756,12 @@ def test_widening_the_ids_in_the_headless_ui_draws_the_new_object(ui):
     lab = st.labels.original().astype(np.uint16)
     flat = lab.reshape(-1)
     flat[:253] = np.arange(10, 263)                               # 253 more: 255 objects
-    actions.replace_labels(st, labels_from_array(lab, affine=st.volume.affine,
+    scene.replace_labels(st, labels_from_array(lab, affine=st.volume.affine,
                                                  spacing=st.volume.spacing), st.lut)
     ui.frame()
     assert st.labels.ids.dtype == np.uint8 and len(st.labels.values) == 256
     v = objects.create_object(st)
-    actions.set_colour(st, v, (0.0, 0.0, 1.0), merge=False)
+    lut.set_colour(st, v, (0.0, 0.0, 1.0), merge=False)
     centre = np.argwhere(_file(st) == 7).mean(axis=0).astype(int)
     tools.set_tool(st, "paint")
     es.set_brush(st, radius_mm=30.0)

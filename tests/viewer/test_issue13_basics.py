@@ -7,9 +7,10 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-
 from tagcast.model import measure, slices
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene as scene_actions
+from tagcast.viewer.actions import selection
+from tagcast.viewer.actions import slices as slices_actions
 
 SIZE = (900, 1000)   # tall: the Slices tab's measure section is on screen
 
@@ -45,7 +46,7 @@ def test_window_level_presets(ui):
     ui.click_widget("wl:lung")
     assert (ui.state.window, ui.state.level) == (1500.0, -600.0)
     ui.click_widget("wl:auto")
-    assert (ui.state.window, ui.state.level) == actions.default_window_level(ui.state.volume)
+    assert (ui.state.window, ui.state.level) == scene_actions.default_window_level(ui.state.volume)
 
 
 def _ctrl_wheel(ui, x, y, steps):
@@ -71,7 +72,7 @@ def test_ctrl_wheel_zooms_about_the_mouse_and_clicks_still_land_on_the_voxel_sho
     after = ui.frame_ui.slice_rects["axial"]
     assert after.w == pytest.approx(before.w * 1.25 ** 2, rel=1e-3)
     assert int(ui.state.cursor[2]) == index                  # the wheel with Ctrl does not scroll
-    actions.set_cursor(ui.state, (0, 0, index))
+    slices_actions.set_cursor(ui.state, (0, 0, index))
     ui.click(x, y)                                           # the same screen point ...
     assert tuple(ui.state.cursor) == tuple(cursor)           # ... is the same voxel
 
@@ -134,7 +135,7 @@ def test_a_box_gives_the_statistics_of_the_pixels_inside(ui):
 
 
 def test_statistics_of_the_selected_object(ui):
-    actions.select(ui.state, 7)
+    selection.select(ui.state, 7)
     ui.frame()
     ui.click_widget("object_stats")
     value, stats = ui.frame_ui.slice_views.object_stats

@@ -8,9 +8,10 @@ import threading
 
 import numpy as np
 import pytest
-
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import camera, scene, slices
+
+from tests.viewer.opening import open_file
 from tests.viewer.test_actions import synthetic_scene
 
 SIZE = (800, 500)
@@ -65,7 +66,7 @@ def test_slice_header_and_plane_slider_show_the_same_number(ui):
     _open_tab(ui, "Slices")
     cur = ui.state.cursor.copy()
     cur[2] = 41
-    actions.set_cursor(ui.state, cur)
+    slices.set_cursor(ui.state, cur)
     ui.frame()
     ui.frame()
     tab = ui.frame_ui.panel.tabs["Slices"]
@@ -91,7 +92,7 @@ def test_opening_another_volume_drops_the_segment_preview(ui, monkeypatch):
     tab = ui.frame_ui.panel.tabs["Segment"]
     assert tab.preview is not None and tab.som_rgba is not None
     vol, labels, lut = synthetic_scene(32)
-    actions.load_scene(ui.state, vol, labels, lut)
+    scene.load_scene(ui.state, vol, labels, lut)
     ui.frame()
     assert tab.preview is None and tab.som_rgba is None
     assert seg_tab.SegmentTab is type(tab)
@@ -117,8 +118,8 @@ def test_the_file_tab_shows_a_file_opened_twice_once(ui, tmp_path):
     vol, labels, _ = synthetic_scene()
     io.write_labels(labels, tmp_path / "seg.nii.gz")
     os.symlink(tmp_path / "seg.nii.gz", tmp_path / "same.nii.gz")
-    actions.open_labels(ui.state, tmp_path / "seg.nii.gz")
-    actions.open_labels(ui.state, tmp_path / "same.nii.gz")
+    open_file(ui.state, tmp_path / "seg.nii.gz", "labels")
+    open_file(ui.state, tmp_path / "same.nii.gz", "labels")
     _open_tab(ui, "File")
     tab = ui.frame_ui.panel.tabs["File"]
     assert len(tab.recent_shown) == 1
@@ -211,8 +212,8 @@ def test_clicking_a_kidney_behind_the_demo_skin_selects_the_kidney(gl_ctx, tmp_p
 
     state = ViewerState()
     vol, labels, lut = load_demo(96)
-    actions.load_scene(state, vol, labels, lut)
-    actions.set_view(state, "posterior")              # the kidneys lie near the back
+    scene.load_scene(state, vol, labels, lut)
+    camera.set_view(state, "posterior")              # the kidneys lie near the back
     ui = HeadlessUI(state, SIZE, ctx=gl_ctx)
     try:
         ui.frame()

@@ -6,10 +6,11 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-
 from tagcast.model.labels import labels_from_array
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import lut as lut_actions
+from tagcast.viewer.actions import render_settings, scene, slices
+
 from tests.viewer.test_actions import synthetic_scene
 
 SIZE = (800, 500)
@@ -29,8 +30,8 @@ def ui(gl_ctx, tmp_path, monkeypatch):
     state = ViewerState()
     vol, labels, lut = synthetic_scene()
     lut.update(3, name="lung_lower_lobe_right_with_a_long_name")
-    actions.load_scene(state, vol, labels, lut)
-    actions.set_setting(state, shading=False)
+    scene.load_scene(state, vol, labels, lut)
+    render_settings.set_setting(state, shading=False)
     h = _ui(gl_ctx, state)
     yield h
     h.release()
@@ -57,8 +58,8 @@ def test_the_name_column_is_wide_and_ml_shows_voxels_on_hover(ui):
 
 
 def test_a_short_alpha_drag_changes_opacity_a_little(ui):
-    actions.set_opacity(ui.state, 3, 0.45, merge=False)
-    actions.seal(ui.state)
+    lut_actions.set_opacity(ui.state, 3, 0.45, merge=False)
+    lut_actions.seal(ui.state)
     x0, y0, x1, y1 = ui.frame_ui.panel.rects["alpha:3"]
     assert x1 - x0 >= 60                                     # was 36 px
     ui.drag((x0 + x1) / 2, (y0 + y1) / 2, (x0 + x1) / 2 - 14, (y0 + y1) / 2, steps=7)
@@ -69,7 +70,7 @@ def test_a_short_alpha_drag_changes_opacity_a_little(ui):
 
 
 def test_show_only_the_filtered_rows_is_one_click(ui):
-    actions.set_filter(ui.state, "lesion")
+    lut_actions.set_filter(ui.state, "lesion")
     ui.frame()
     ui.click_widget("show_only")
     assert ui.state.lut.entry(7).visible and not ui.state.lut.entry(3).visible
@@ -80,7 +81,7 @@ def test_show_only_the_filtered_rows_is_one_click(ui):
 def test_the_slice_readout_names_the_label(ui):
     ui.frame_ui.panel.tab = "Slices"
     ui.frame()
-    actions.set_cursor(ui.state, (32, 30, 24))               # inside the ball (label 7, "lesion")
+    slices.set_cursor(ui.state, (32, 30, 24))               # inside the ball (label 7, "lesion")
     ui.frame()
     readout = ui.frame_ui.panel.tabs["Slices"].readout
     assert "label 7 lesion" in readout and "HU" in readout
@@ -90,7 +91,7 @@ def test_a_volume_without_labels_says_what_to_do(gl_ctx, tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     state = ViewerState()
     vol, _, _ = synthetic_scene()
-    actions.load_scene(state, vol, None, None)
+    scene.load_scene(state, vol, None, None)
     ui = _ui(gl_ctx, state)
     try:
         ui.frame()
@@ -124,8 +125,8 @@ def test_automatic_classes_let_the_user_see_in(gl_ctx, tmp_path, monkeypatch):
         lut.update(v, rgba=(1.0, 0.0, 0.0, lut.entry(v).rgba[3]))
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     state = ViewerState()
-    actions.load_scene(state, Volume(lab.astype(np.float32), (1.0, 1.0, 1.0), np.eye(4)), labels, lut)
-    actions.set_setting(state, shading=False, mode="membership")
+    scene.load_scene(state, Volume(lab.astype(np.float32), (1.0, 1.0, 1.0), np.eye(4)), labels, lut)
+    render_settings.set_setting(state, shading=False, mode="membership")
     ui = _ui(gl_ctx, state)
     try:
         view = ui.frame_ui.view3d_pixels()

@@ -11,9 +11,11 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 import nibabel as nib
 import numpy as np
 import pytest
-
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions, loading
+from tagcast.viewer import loading
+from tagcast.viewer.actions import files as files_actions
+from tagcast.viewer.actions import scene as scene_actions
+
 from tests.viewer.test_actions import synthetic_scene
 
 
@@ -52,7 +54,7 @@ def gate(monkeypatch):
 
 def _scene_state():
     st = ViewerState()
-    actions.load_scene(st, *synthetic_scene())
+    scene_actions.load_scene(st, *synthetic_scene())
     return st
 
 
@@ -97,7 +99,7 @@ def test_labels_for_a_volume_closed_meanwhile_are_dropped_and_errors_are_one_lin
     io.write_labels(st.labels, tmp_path / "seg.nii.gz")
     job = loading.start_load(st, "labels", str(tmp_path / "seg.nii.gz"))
     assert job.wait(30) and job.result is not None
-    actions.load_scene(st, *synthetic_scene())         # another volume opened meanwhile
+    scene_actions.load_scene(st, *synthetic_scene())         # another volume opened meanwhile
     labels = st.labels
     assert not loading.apply_loaded(st, job) and st.labels is labels
     assert "not applied" in st.status
@@ -170,10 +172,10 @@ def test_read_path_decides_without_touching_the_state(tmp_path):
     io.write_labels(st.labels, tmp_path / "seg.nii.gz")
     (tmp_path / "t.json").write_text("{}")
     revision = st.labels_revision
-    assert actions.read_path(st.volume, tmp_path / "t.json") == ("lut", str(tmp_path / "t.json"))
-    kind, labels = actions.read_path(st.volume, tmp_path / "seg.nii.gz")
+    assert files_actions.read_path(st.volume, tmp_path / "t.json") == ("lut", str(tmp_path / "t.json"))
+    kind, labels = files_actions.read_path(st.volume, tmp_path / "seg.nii.gz")
     assert kind == "labels" and np.array_equal(labels.original(), st.labels.original())
-    kind, vol = actions.read_path(None, tmp_path / "seg.nii.gz")      # nothing open: a volume
+    kind, vol = files_actions.read_path(None, tmp_path / "seg.nii.gz")      # nothing open: a volume
     assert kind == "volume" and vol.data.shape == st.volume.data.shape
     assert st.labels_revision == revision
 

@@ -233,13 +233,14 @@ def test_cancel_also_drops_the_files_not_read_yet(make_ui, tmp_path, gate):
 
 DROP_SCRIPT = r"""
 import json, sys, threading, time
-from tagcast.viewer import actions, loading
+from tagcast.viewer import loading
+from tagcast.viewer.actions import scene as scene_actions
 from tagcast.model.state import ViewerState
 from tagcast.viewer.window import ViewerWindow
 from tests.viewer.test_actions import synthetic_scene
 
 st = ViewerState()
-actions.load_scene(st, *synthetic_scene())
+scene_actions.load_scene(st, *synthetic_scene())
 w = ViewerWindow(st, (640, 400), visible=False)
 threads = []                              # the threads the file is read on
 real_work = loading.LoadJob._work

@@ -7,9 +7,13 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np
 import pytest
-
-from tagcast.viewer import actions
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import camera, render_settings
+from tagcast.viewer.actions import lut as lut_actions
+from tagcast.viewer.actions import scene as scene_actions
+from tagcast.viewer.actions import slices as slices_actions
+from tagcast.viewer.actions import undo as undo_actions
+
 from tests.viewer.test_actions import synthetic_scene
 
 SIZE = (800, 500)
@@ -65,7 +69,7 @@ def test_clicking_visible_hides_the_object_in_3d_and_ctrl_z_brings_it_back(ui):
 def test_a_colour_edit_shows_next_frame_and_uploads_only_the_lut(ui):
     r = ui.frame_ui.renderer
     before = {k: dict(v) for k, v in r.upload_counts.items()}
-    actions.set_colour(ui.state, 3, (0.0, 0.0, 1.0))
+    lut_actions.set_colour(ui.state, 3, (0.0, 0.0, 1.0))
     ui.frame()
     v = _view3d(ui)
     assert _share(v, (0, 0, 255)) > 0.01 and _share(v, (255, 0, 0)) == 0.0
@@ -124,7 +128,7 @@ def test_a_drag_turns_the_view_at_reduced_resolution_and_refines_after(ui):
     ui.mouse(cx + 120, cy, 0, False)
     ui.frame()
     assert not ui.state.interacting
-    assert ui.state.camera.azimuth == pytest.approx(az - 120 * actions.ORBIT_DEG_PER_PX)
+    assert ui.state.camera.azimuth == pytest.approx(az - 120 * camera.ORBIT_DEG_PER_PX)
     full_size = ui.frame_ui.last_render_stats.size
     assert drag_size[0] < full_size[0] and drag_size[1] < full_size[1]
     after = _view3d(ui)
@@ -136,7 +140,7 @@ def test_idle_frames_do_not_raymarch_again(ui):
     for _ in range(3):
         ui.frame()
     assert ui.frame_ui.renders == n
-    actions.set_opacity(ui.state, 3, 0.5)
+    lut_actions.set_opacity(ui.state, 3, 0.5)
     ui.frame()
     assert ui.frame_ui.renders == n + 1
 
@@ -156,7 +160,7 @@ def test_click_in_a_slice_moves_the_crosshair_and_selects(ui):
     from tagcast.model import slices
 
     st = ui.state
-    actions.set_cursor(st, (32, 30, 24))
+    slices_actions.set_cursor(st, (32, 30, 24))
     ui.frame()
     r = ui.frame_ui.slice_rects["axial"]
     row, col = slices.voxel_to_slice("axial", (33, 31, 24), st.volume.data.shape)
@@ -197,7 +201,7 @@ def test_hidpi_renders_the_3d_view_at_framebuffer_resolution(gl_ctx):
     from tagcast.viewer.headless_ui import HeadlessUI
 
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene_actions.load_scene(state, *synthetic_scene())
     with HeadlessUI(state, (400, 300), ctx=gl_ctx, fb_scale=2.0) as h:
         img = h.frame()
         assert img.shape == (600, 800, 4)
@@ -206,13 +210,13 @@ def test_hidpi_renders_the_3d_view_at_framebuffer_resolution(gl_ctx):
 
 
 def test_a_zero_sized_window_draws_nothing_and_does_not_crash(gl_ctx):
-    from tagcast.viewer.headless_ui import HeadlessUI
     from tagcast.viewer.frame import layout
+    from tagcast.viewer.headless_ui import HeadlessUI
 
     rects = layout(0, 0)
     assert all(r.w == 0 and r.h == 0 for r in rects.values())
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene_actions.load_scene(state, *synthetic_scene())
     with HeadlessUI(state, (64, 64), ctx=gl_ctx) as h:
         h.size = (0, 0)
         h.frame()
@@ -334,7 +338,7 @@ def test_slices_tab_outline_and_window(ui):
 def test_the_crosshair_is_drawn_in_the_3d_view_too(ui):
     from tagcast.model import slices
 
-    actions.centre_on(ui.state, 7)
+    camera.centre_on(ui.state, 7)
     ui.state.camera.orbit(35, 25)           # oblique, so no axis points straight at the eye
     img = ui.frame()
     x, y = ui.frame_ui.crosshair_3d
@@ -364,20 +368,20 @@ def test_renaming_in_the_table_is_one_undo_step(ui):
     ui.frame()
     assert ui.state.lut.entry(7).name == "lesion_b2"
     ui.click_widget("row:3", at=(0.02, 0.5))           # leave the field
-    actions.undo(ui.state)
+    undo_actions.undo(ui.state)
     assert ui.state.lut.entry(7).name == "lesion"
 
 
 def test_opening_labels_then_undo_back_to_no_labels_renders_each_step(ui):
     st = ui.state
     vol, labels, lut = synthetic_scene()
-    actions.load_scene(st, vol)                            # intensity only: baseline rendering
+    scene_actions.load_scene(st, vol)                            # intensity only: baseline rendering
     ui.frame()
     assert _share(_view3d(ui), (0, 255, 0)) == 0.0
-    actions.replace_labels(st, labels, lut)
+    scene_actions.replace_labels(st, labels, lut)
     ui.frame()
     assert _share(_view3d(ui), (0, 255, 0)) > 0.003         # tagged objects appear
-    actions.undo(st)
+    undo_actions.undo(st)
     ui.frame()
     assert st.labels is None and _share(_view3d(ui), (0, 255, 0)) == 0.0
     assert st.error is None
@@ -408,7 +412,7 @@ def test_an_exception_inside_a_frame_is_shown_and_later_frames_keep_working(ui, 
     ui.click_widget("error_ok")
     assert ui.state.error is None
     before = ui.frame()
-    actions.set_visible(ui.state, 7, False)
+    lut_actions.set_visible(ui.state, 7, False)
     after = ui.frame()
     assert (before != after).any()               # frames still draw what the state says
 
@@ -429,13 +433,13 @@ def test_render_tab_saves_and_loads_the_transfer_function(tall_ui, tmp_path):
     ui.frame()
     path = tmp_path / "tf.json"
     panel.paths["tf"] = str(path)
-    actions.apply_ct_preset(ui.state, "bone")
+    render_settings.apply_ct_preset(ui.state, "bone")
     ui.frame()
     assert panel.rects["save_tf"][3] < ui.size[1]        # on screen
     saved = list(ui.state.settings.transfer_function)
     ui.click_widget("save_tf")
     assert path.exists() and ui.state.error is None, ui.state.error
-    actions.apply_ct_preset(ui.state, "lung")
+    render_settings.apply_ct_preset(ui.state, "lung")
     assert ui.state.settings.transfer_function != saved
     ui.click_widget("load_tf")
     assert [tuple(p) for p in ui.state.settings.transfer_function] == [tuple(map(float, p)) for p in saved]

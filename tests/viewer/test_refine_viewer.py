@@ -18,7 +18,8 @@ from tagcast.io.zarr_io import labels_path, write_ome_zarr  # noqa: E402
 from tagcast.model.labels import labels_from_array  # noqa: E402
 from tagcast.model.state import ViewerState  # noqa: E402
 from tagcast.model.volume import Volume  # noqa: E402
-from tagcast.viewer import actions  # noqa: E402
+from tagcast.viewer.actions import render_settings
+from tagcast.viewer.actions import scene as scene_actions
 from tagcast.viewer.frame import ViewerFrame  # noqa: E402
 from tagcast.viewer.refining import open_scene  # noqa: E402
 
@@ -49,10 +50,10 @@ def zarr_image(tmp_path_factory):
 
 def _frame(gl_ctx, opened, *, shading=False, mode=None):
     st = ViewerState()
-    actions.load_scene(st, opened.volume, opened.labels, None)
-    actions.set_setting(st, shading=shading)
+    scene_actions.load_scene(st, opened.volume, opened.labels, None)
+    render_settings.set_setting(st, shading=shading)
     if mode:
-        actions.set_setting(st, mode=mode)
+        render_settings.set_setting(st, mode=mode)
     frame = ViewerFrame(gl_ctx, st)
     frame.refinement = opened.refinement
     return frame, st
@@ -73,7 +74,7 @@ def _fresh_pixels(gl_ctx, path, level, like_state):
     vol = load_volume(path, level=level)
     lab = load_labels(labels_path(path), like=vol, level=level)
     st = ViewerState()
-    actions.load_scene(st, vol, lab, copy.deepcopy(like_state.lut))
+    scene_actions.load_scene(st, vol, lab, copy.deepcopy(like_state.lut))
     st.settings = like_state.settings
     st.camera = copy.deepcopy(like_state.camera)
     frame = ViewerFrame(gl_ctx, st)
@@ -198,7 +199,7 @@ def test_the_indicator_is_drawn_in_the_headless_ui(gl_ctx, zarr_image, tmp_path,
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
     st = ViewerState()
-    actions.load_scene(st, opened.volume, opened.labels, None)
+    scene_actions.load_scene(st, opened.volume, opened.labels, None)
     ui = HeadlessUI(st, (640, 400), ctx=gl_ctx)
     ui.frame_ui.refinement = opened.refinement
     try:
@@ -299,6 +300,7 @@ def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
 
 def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
     from tagcast.viewer.refining import indicator
+
     from tests.viewer.test_actions import synthetic_scene
 
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
@@ -307,7 +309,7 @@ def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
         frame.render_3d(SIZE)
         frame.render_3d(SIZE)
         assert indicator(frame).startswith("level 2")
-        actions.load_scene(st, *synthetic_scene())
+        scene_actions.load_scene(st, *synthetic_scene())
         frame.render_3d(SIZE)
         assert indicator(frame) == "" and not opened.refinement.reader_alive
         frame.level_indicator = (st.volume, "level 1 (the finest that fits the GPU budget)")
@@ -332,7 +334,6 @@ def test_labels_whose_levels_disagree_with_the_image_fail_cleanly(zarr_image, tm
     import shutil
 
     import zarr
-
     from tagcast.errors import TagcastError
 
     bad = tmp_path / "mixed.ome.zarr"

@@ -8,11 +8,11 @@ import threading
 import time
 
 import numpy as np
-import pytest
-
-from tagcast.viewer import actions
-from tagcast.viewer.segment_job import SegmentJob, preview_slice, som_image
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import scene
+from tagcast.viewer.actions import undo as undo_actions
+from tagcast.viewer.segment_job import SegmentJob, preview_slice, som_image
+
 from tests.viewer.test_actions import synthetic_scene
 
 
@@ -61,7 +61,7 @@ def test_a_failing_backend_becomes_a_message():
 
 def test_real_segmentation_of_the_synthetic_scene_replaces_labels_with_undo():
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene.load_scene(state, *synthetic_scene())
     old = state.labels
     job = SegmentJob(state.volume.data.astype(np.float32), 3, spacing=state.volume.spacing).start()
     assert job.wait(120) and job.error is None, job.error
@@ -70,13 +70,13 @@ def test_real_segmentation_of_the_synthetic_scene_replaces_labels_with_undo():
     from tagcast.model.labels import labels_from_array
 
     new = labels_from_array(job.result.labels, affine=state.volume.affine, spacing=state.volume.spacing)
-    actions.replace_labels(state, new, description="segmentation")
+    scene.replace_labels(state, new, description="segmentation")
     assert state.labels is new and new.n_ids >= 2
     # the bright ball (label 7 in the original) is mostly one non-anonymous object of the result
     ball_ids = new.ids[old.original() == 7]
     top = np.bincount(ball_ids).argmax()
     assert top != 0 and np.mean(ball_ids == top) > 0.9
-    actions.undo(state)
+    undo_actions.undo(state)
     assert state.labels is old
 
 
@@ -93,7 +93,7 @@ def test_the_segment_tab_runs_in_the_background_and_shows_the_som(gl_ctx, tmp_pa
     from tagcast.viewer.headless_ui import HeadlessUI
 
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene.load_scene(state, *synthetic_scene())
     ui = HeadlessUI(state, (800, 500), ctx=gl_ctx)
     with ui:
         ui.frame_ui.panel.tab = "Segment"
@@ -122,7 +122,7 @@ def test_a_run_finishing_while_the_panel_is_hidden_still_replaces_the_labels(gl_
     from tagcast.viewer.headless_ui import HeadlessUI
 
     state = ViewerState()
-    actions.load_scene(state, *synthetic_scene())
+    scene.load_scene(state, *synthetic_scene())
     with HeadlessUI(state, (800, 500), ctx=gl_ctx) as ui:
         release = threading.Event()
         panel = ui.frame_ui.panel

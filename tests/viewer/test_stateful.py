@@ -27,14 +27,26 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule, run_state_machine_as_test
-
+from hypothesis.stateful import (
+    RuleBasedStateMachine,
+    initialize,
+    invariant,
+    rule,
+    run_state_machine_as_test,
+)
 from tagcast.errors import TagcastError
 from tagcast.model.labels import labels_from_array
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import History, ViewerState
 from tagcast.model.volume import Volume
-from tagcast.viewer import actions
+from tagcast.viewer.actions import camera as camera_actions
+from tagcast.viewer.actions import files as files_actions
+from tagcast.viewer.actions import keys as keys_actions
+from tagcast.viewer.actions import lut, render_settings
+from tagcast.viewer.actions import scene as scene_actions
+from tagcast.viewer.actions import selection as selection_actions
+from tagcast.viewer.actions import slices as slices_actions
+from tagcast.viewer.actions import undo as undo_actions
 
 N = 20                      # scene grid: 20³ keeps a frame near 50 ms on llvmpipe
 FRAME_EVERY = 5             # a headless frame after every 5th action
@@ -86,7 +98,7 @@ class ViewerMachine(RuleBasedStateMachine):
         self.state = ViewerState()
         # the test undoes everything it did: keep every step (the byte bound is tested elsewhere)
         self.state.history = History(limit=10_000, max_bytes=2**40)
-        actions.load_scene(self.state, *_scene())
+        scene_actions.load_scene(self.state, *_scene())
         self.ui = HeadlessUI(self.state, UI_SIZE, ctx=self.gl_ctx)
         self.actions_done = 0
         self.rejected = 0
@@ -129,83 +141,83 @@ class ViewerMachine(RuleBasedStateMachine):
     # ---- LUT edits ---------------------------------------------------------------------------
     @rule(value=LABEL_ARGS, rgba=st.tuples(UNIT, UNIT, UNIT) | st.tuples(UNIT, UNIT, UNIT, UNIT))
     def set_colour(self, value, rgba):
-        self._do(actions.set_colour, value, rgba)
+        self._do(lut.set_colour, value, rgba)
 
     @rule(value=LABEL_ARGS, alpha=UNIT)
     def set_opacity(self, value, alpha):
-        self._do(actions.set_opacity, value, alpha)
+        self._do(lut.set_opacity, value, alpha)
 
     @rule(value=LABEL_ARGS, visible=st.booleans())
     def set_visible(self, value, visible):
-        self._do(actions.set_visible, value, visible)
+        self._do(lut.set_visible, value, visible)
 
     @rule(value=LABEL_ARGS, mode=st.sampled_from(["dvr", "mip", "iso", "contour", "glow", ""]))
     def set_mode(self, value, mode):
-        self._do(actions.set_mode, value, mode)
+        self._do(lut.set_mode, value, mode)
 
     @rule(value=LABEL_ARGS, ramp=st.one_of(st.none(), st.tuples(NUMBERS, NUMBERS), st.just((1, 2, 3))))
     def set_ramp(self, value, ramp):
-        self._do(actions.set_ramp, value, ramp)
+        self._do(lut.set_ramp, value, ramp)
 
     @rule(value=LABEL_ARGS, name=st.text(max_size=12))
     def rename(self, value, name):
-        self._do(actions.rename, value, name)
+        self._do(lut.rename, value, name)
 
     @rule(value=LABEL_ARGS)
     def solo(self, value):
-        self._do(actions.solo, value)
+        self._do(lut.solo, value)
 
-    @rule(which=st.sampled_from([actions.focus_all, actions.focus_none, actions.focus_invert]),
+    @rule(which=st.sampled_from([lut.focus_all, lut.focus_none, lut.focus_invert]),
           text=st.sampled_from(["", "b", "7", "zzz"]))
     def focus_bulk(self, which, text):
-        self._do(actions.set_filter, text)
+        self._do(lut.set_filter, text)
         self._do(which)
 
     @rule(name=st.sampled_from(["demo", "figure17", "totalseg", "nope"]))
     def lut_preset(self, name):
-        self._do(actions.apply_lut_preset, name)
+        self._do(files_actions.apply_lut_preset, name)
 
     @rule()
     def seal(self):
-        self._do(actions.seal)
+        self._do(lut.seal)
 
     # ---- selection and keys ------------------------------------------------------------------
     @rule(value=LABEL_ARGS, add=st.booleans())
     def select(self, value, add):
-        self._do(actions.select, value, add=add)
+        self._do(selection_actions.select, value, add=add)
 
     @rule(name=KEYS, ctrl=st.booleans(), shift=st.booleans())
     def key(self, name, ctrl, shift):
-        self._do(actions.key, name, ctrl=ctrl, shift=shift)
+        self._do(keys_actions.key, name, ctrl=ctrl, shift=shift)
 
     # ---- camera, slices, render settings -------------------------------------------------------
     @rule(dx=NUMBERS, dy=NUMBERS)
     def orbit(self, dx, dy):
-        self._do(actions.orbit, dx, dy)
+        self._do(camera_actions.orbit, dx, dy)
 
     @rule(dx=NUMBERS, dy=NUMBERS, h=NUMBERS)
     def pan(self, dx, dy, h):
-        self._do(actions.pan, dx, dy, h)
+        self._do(camera_actions.pan, dx, dy, h)
 
     @rule(steps=NUMBERS)
     def zoom(self, steps):
-        self._do(actions.zoom, steps)
+        self._do(camera_actions.zoom, steps)
 
     @rule(ijk=st.one_of(st.tuples(NUMBERS, NUMBERS, NUMBERS), st.just((1, 2)), st.just("abc")))
     def set_cursor(self, ijk):
-        self._do(actions.set_cursor, ijk)
+        self._do(slices_actions.set_cursor, ijk)
 
     @rule(view=VIEWS, steps=NUMBERS)
     def scroll_slice(self, view, steps):
-        self._do(actions.scroll_slice, view, steps)
+        self._do(slices_actions.scroll_slice, view, steps)
 
     @rule(view=VIEWS, u=NUMBERS, v=NUMBERS, add=st.booleans())
     def pick_slice(self, view, u, v, add):
-        self._do(actions.pick_slice, view, u, v, add=add)
+        self._do(slices_actions.pick_slice, view, u, v, add=add)
 
     @rule(window=NUMBERS, level=NUMBERS)
     def window_level(self, window, level):
-        self._do(actions.set_window_level, window, level)
+        self._do(slices_actions.set_window_level, window, level)
 
     @rule(change=st.sampled_from([
         {"mode": "baseline"}, {"mode": "nearest"}, {"mode": "snap"}, {"mode": "membership"},
@@ -217,27 +229,27 @@ class ViewerMachine(RuleBasedStateMachine):
         {"background": (0.1, 0.2, 0.3)}, {"background": (2.0, 0, 0)}, {"resolution_scale": 0.3},
         {"resolution_scale": 1.0}, {"nonexistent": 1}]))
     def set_setting(self, change):
-        self._do(actions.set_setting, **change)
+        self._do(render_settings.set_setting, **change)
 
     @rule()
     def default_transfer_function(self):
-        self._do(actions.set_setting, transfer_function=None)   # the RenderSettings default
+        self._do(render_settings.set_setting, transfer_function=None)   # the RenderSettings default
 
     @rule(index=st.one_of(st.integers(-12, 12), st.just(1.0)), point=st.tuples(NUMBERS, UNIT, UNIT, UNIT, UNIT))
     def set_tf_point(self, index, point):
-        self._do(actions.set_tf_point, index, point)
+        self._do(render_settings.set_tf_point, index, point)
 
     @rule(value=NUMBERS)
     def add_tf_point(self, value):
-        self._do(actions.add_tf_point, value)
+        self._do(render_settings.add_tf_point, value)
 
     @rule(index=st.integers(-12, 12))
     def remove_tf_point(self, index):
-        self._do(actions.remove_tf_point, index)
+        self._do(render_settings.remove_tf_point, index)
 
     @rule(bins=st.one_of(st.integers(-2, 300), st.just(2.5)))
     def histogram(self, bins):
-        self._do(lambda s, b: actions.intensity_histogram(s.volume, b), bins)
+        self._do(lambda s, b: render_settings.intensity_histogram(s.volume, b), bins)
 
     # ---- the mouse over the 3D view and the slice strip (never the panel: its buttons open
     # dialogs, write files and start segmentation jobs) ------------------------------------------
@@ -279,33 +291,33 @@ class ViewerMachine(RuleBasedStateMachine):
         lab = np.where(base == old, new, base)
         if not lab.any():
             lab[0, 0, 0] = 1
-        self._do(actions.replace_labels, labels_from_array(lab, affine=self.state.volume.affine,
+        self._do(scene_actions.replace_labels, labels_from_array(lab, affine=self.state.volume.affine,
                                                            spacing=self.state.volume.spacing))
 
     @rule()
     def replace_labels_wrong_grid(self):
         lab = labels_from_array(np.ones((N, N, N - 1), np.uint8), affine=np.eye(4), spacing=(1, 1, 1))
-        self._do(actions.replace_labels, lab)
+        self._do(scene_actions.replace_labels, lab)
 
     @rule()
     def undo(self):
-        self._do(actions.undo)
+        self._do(undo_actions.undo)
 
     @rule()
     def redo(self):
-        self._do(actions.redo)
+        self._do(undo_actions.redo)
 
     @rule()
     def undo_all_restores_exactly_and_redo_comes_back(self):
         st_ = self.state
         lut_now, labels_now = _lut_state(st_), st_.labels
         done = len(st_.history.undo_stack)   # redo only these: steps undone earlier stay undone
-        while actions.undo(st_):
+        while undo_actions.undo(st_):
             pass
         assert st_.labels is self.base_labels
         assert _lut_state(st_) == self.base_lut
         for _ in range(done):
-            assert actions.redo(st_)
+            assert undo_actions.redo(st_)
         assert st_.labels is labels_now
         assert _lut_state(st_) == lut_now
         self._frame()
@@ -363,7 +375,7 @@ def test_frames_of_an_empty_viewer_and_of_the_default_transfer_function(gl_ctx):
             rgba = ui.frame()
             assert empty.error is None and rgba.shape == (200, 320, 4)
     st_ = ViewerState()
-    actions.load_scene(st_, *_scene())
+    scene_actions.load_scene(st_, *_scene())
     st_.settings = st_.settings.replace(transfer_function=None, context=True)
     with HeadlessUI(st_, (320, 200), ctx=gl_ctx) as ui:
         first = ui.frame()

@@ -66,13 +66,13 @@ def test_view_demo_runs_frames_and_saves_a_screenshot_of_the_volume(xvfb_display
 RESIZE_SCRIPT = r"""
 import json, sys
 import glfw
-from tagcast.viewer import actions
+from tagcast.viewer.actions import scene
 from tagcast.model.state import ViewerState
 from tagcast.viewer.window import ViewerWindow
 from tests.viewer.test_actions import synthetic_scene
 
 st = ViewerState()
-actions.load_scene(st, *synthetic_scene())
+scene.load_scene(st, *synthetic_scene())
 w = ViewerWindow(st, (640, 400))
 w._scripted = True
 seen = []

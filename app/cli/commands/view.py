@@ -94,8 +94,10 @@ def run(args) -> int:
     if not has_display() and args.frames is None:
         raise TagcastError(NO_DISPLAY)
 
-    from tagcast.viewer import actions
+    from tagcast.model.lut_files import load_lut_arg
     from tagcast.model.state import RecentFiles, ViewerState
+    from tagcast.viewer.actions import render_settings
+    from tagcast.viewer.actions import scene as scene_actions
 
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
@@ -106,8 +108,8 @@ def run(args) -> int:
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
         vol, labels, refinement = opened.volume, opened.labels, opened.refinement
         indicator = opened.indicator
-        lut = actions.load_lut_arg(args.lut, labels) if args.lut else None
-        actions.load_scene(state, vol, labels, lut)
+        lut = load_lut_arg(args.lut, labels) if args.lut else None
+        scene_actions.load_scene(state, vol, labels, lut)
         state.status = _lut_warning(lut) or opened.note
         state.recent = RecentFiles().add(args.file)
     else:
@@ -115,14 +117,14 @@ def run(args) -> int:
 
         vol, labels, lut = load_demo(args.demo_size) if args.demo_size else load_demo()
         if args.lut:
-            lut = actions.load_lut_arg(args.lut, labels)
-        actions.load_scene(state, vol, labels, lut)
+            lut = load_lut_arg(args.lut, labels)
+        scene_actions.load_scene(state, vol, labels, lut)
         state.status = _lut_warning(lut) or state.status
     _focus(args, state)
     if args.tf:
         from tagcast.model.transfer_functions import tf_arg
 
-        actions.set_setting(state, transfer_function=tf_arg(args.tf, vol))
+        render_settings.set_setting(state, transfer_function=tf_arg(args.tf, vol))
     state.panel_visible = not args.no_panel
 
     host = _window(state, size, scripted=args.frames is not None)
@@ -147,7 +149,11 @@ def _focus(args, state) -> None:
     """``--focus`` / ``--object-mode`` / ``--frame-focus``, parsed as ``tagcast render`` does."""
     if args.focus is None and not args.object_mode:
         return
-    from tagcast.cli.commands.render import frame_on_objects, parse_object_modes, parse_values
+    from tagcast.cli.commands.render import (
+        frame_on_objects,
+        parse_object_modes,
+        parse_values,
+    )
     from tagcast.model import scene
 
     focus = parse_values(args.focus, "--focus") if args.focus is not None else None

@@ -24,8 +24,14 @@ from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.editor.history import RegionSide
-from tagcast.viewer.editor.state import (BACKGROUND_SEED, GrowJob, GrowPreview, editor,
-                                         ensure_labels, previewing)
+from tagcast.viewer.editor.state import (
+    BACKGROUND_SEED,
+    GrowJob,
+    GrowPreview,
+    editor,
+    ensure_labels,
+    previewing,
+)
 
 
 def active(state: ViewerState) -> bool:

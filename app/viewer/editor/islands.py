@@ -16,11 +16,20 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState, label_value
-from tagcast.viewer import actions
+from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.history import PendingEdit
-from tagcast.viewer.editor.state import (ISLAND_CLICK, EditorState, IslandsJob, Tool, add_value,
-                                         editor, lut_row, no_preview, previewing)
+from tagcast.viewer.editor.state import (
+    ISLAND_CLICK,
+    EditorState,
+    IslandsJob,
+    Tool,
+    add_value,
+    editor,
+    lut_row,
+    no_preview,
+    previewing,
+)
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
 # Volumes this big find the pieces on a thread.  `python3 -m benchmarks.islands_ui_bench`
@@ -231,26 +240,26 @@ class IslandsEffect(Effect):
         """Connectivity, min voxels, the three operations, the click's choice."""
         for conn in le.CONNECTIVITY:
             if imgui.radio_button(f"{conn}-connected", ed.connectivity == conn):
-                actions.report(st, set_connectivity, conn)
+                popup.report(st, set_connectivity, conn)
             ui._rect(imgui, f"edit:conn{conn}")
             imgui.same_line()
         imgui.set_next_item_width(120)
         changed, n = imgui.input_int("min voxels", ed.min_voxels)
         ui._rect(imgui, "edit:min_voxels")
         if changed:
-            actions.report(st, set_min_voxels, n)
+            popup.report(st, set_min_voxels, n)
         has = st.labels is not None and ed.value in st.object_values()
         imgui.begin_disabled(not has or previewing(st) or ed.islands_job is not None)
         if imgui.button("Split into objects"):
-            actions.report(st, split_islands, ed.value)
+            popup.report(st, split_islands, ed.value)
         ui._rect(imgui, "edit:split")
         imgui.same_line()
         if imgui.button("Keep largest"):
-            actions.report(st, keep_largest, ed.value)
+            popup.report(st, keep_largest, ed.value)
         ui._rect(imgui, "edit:keep_largest")
         imgui.same_line()
         if imgui.button("Remove small"):
-            actions.report(st, remove_small, ed.value)
+            popup.report(st, remove_small, ed.value)
         ui._rect(imgui, "edit:remove_small")
         imgui.end_disabled()
         if ed.islands_job is not None:
@@ -264,5 +273,5 @@ class IslandsEffect(Effect):
         for what in ISLAND_CLICK:
             imgui.same_line()
             if imgui.radio_button(f"{what} the piece", ed.island_click == what):
-                actions.report(st, set_island_click, what)
+                popup.report(st, set_island_click, what)
             ui._rect(imgui, f"edit:click_{what}")

@@ -5,7 +5,7 @@ left press and drag in a slice view goes to the active effect in that plane (a b
 an island click), and in the 3D view at the first visible voxel under the mouse
 (:func:`pick_voxel_3d`).  Shift+left and the right/middle buttons stay the camera's; the wheel
 still scrolls slices and zooms.  Errors (no object chosen, a grow preview waiting) go to the
-error popup through :func:`tagcast.viewer.actions.report`.
+error popup through :func:`tagcast.viewer.actions.popup.report`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import camera as camera_actions
+from tagcast.viewer.actions import popup as popup_actions
 from tagcast.viewer.editor import tools
 from tagcast.viewer.editor.state import BACKGROUND_SEED
 from tagcast.viewer.tabs.base import rgba_u32
@@ -32,14 +33,14 @@ class EditMouse:
         if phase == "press":
             self.dragging = tools.current(st).redraws_3d
             if self.dragging:
-                actions.begin_drag(st)
-            actions.report(st, tools.press, ijk, plane_axis=plane_axis)
+                camera_actions.begin_drag(st)
+            popup_actions.report(st, tools.press, ijk, plane_axis=plane_axis)
         elif phase == "move":
-            actions.report(st, tools.move, ijk, plane_axis=plane_axis)
+            popup_actions.report(st, tools.move, ijk, plane_axis=plane_axis)
         else:
-            actions.report(st, tools.end_stroke)
+            popup_actions.report(st, tools.end_stroke)
             if self.dragging:
-                actions.end_drag(st)
+                camera_actions.end_drag(st)
             self.dragging = False
 
     # ---- 3D view ---------------------------------------------------------------------------

@@ -12,8 +12,14 @@ from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
 from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer.editor.history import PendingEdit
-from tagcast.viewer.editor.state import (add_value, editor, ensure_labels, lut_row, no_preview,
-                                         set_value)
+from tagcast.viewer.editor.state import (
+    add_value,
+    editor,
+    ensure_labels,
+    lut_row,
+    no_preview,
+    set_value,
+)
 
 
 def create_object(state: ViewerState, name: str | None = None) -> int:

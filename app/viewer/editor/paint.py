@@ -12,11 +12,18 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.history import PendingEdit
-from tagcast.viewer.editor.state import (EditorState, Tool, add_value, ensure_labels, lut_row,
-                                         previewing, set_brush)
+from tagcast.viewer.editor.state import (
+    EditorState,
+    Tool,
+    add_value,
+    ensure_labels,
+    lut_row,
+    previewing,
+    set_brush,
+)
 
 RULE_LABELS = {"everywhere": "everywhere", "empty": "only where empty", "over": "only over object"}
 
@@ -74,13 +81,13 @@ class PaintEffect(BrushEffect):
                                         imgui.SliderFlags_.logarithmic)
         ui._rect(imgui, "edit:radius")
         if changed:
-            actions.report(st, set_brush, radius_mm=r)
+            popup.report(st, set_brush, radius_mm=r)
         rules = list(RULE_LABELS)
         imgui.set_next_item_width(200)
         changed, i = imgui.combo("editable area", rules.index(ed.rule), list(RULE_LABELS.values()))
         ui._rect(imgui, "edit:rule")
         if changed:
-            actions.report(st, set_brush, rule=rules[i])
+            popup.report(st, set_brush, rule=rules[i])
         if ed.rule == "over" and st.labels is not None:
             values = st.object_values()
             cur = values.index(ed.over) if ed.over in values else -1
@@ -88,13 +95,13 @@ class PaintEffect(BrushEffect):
             changed, i = imgui.combo("over object", cur, [f"{v}: {st.entry(v).name}" for v in values])
             ui._rect(imgui, "edit:over")
             if changed and 0 <= i < len(values):
-                actions.report(st, set_brush, over=values[i])
+                popup.report(st, set_brush, over=values[i])
         on = ed.intensity_range is not None
         changed, on2 = imgui.checkbox("intensity range", on)
         ui._rect(imgui, "edit:range")
         lo_v, hi_v = st.volume.value_range()
         if changed:
-            actions.report(st, set_brush,
+            popup.report(st, set_brush,
                            intensity_range=((st.level - st.window / 2, st.level + st.window / 2)
                                             if on2 else None))
         if ed.intensity_range is not None:
@@ -103,7 +110,7 @@ class PaintEffect(BrushEffect):
             changed, (lo, hi) = _drag_range(imgui, lo, hi, lo_v, hi_v)
             ui._rect(imgui, "edit:range_values")
             if changed and lo <= hi:
-                actions.report(st, set_brush, intensity_range=(lo, hi))
+                popup.report(st, set_brush, intensity_range=(lo, hi))
 
 
 class EraseEffect(PaintEffect):

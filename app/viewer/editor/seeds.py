@@ -16,12 +16,19 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import slices
 from tagcast.model.state import ViewerState, label_value
-from tagcast.viewer import actions
+from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import grow_preview
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.history import PendingEdit
-from tagcast.viewer.editor.state import (BACKGROUND_SEED, EditorState, Tool, editor, lut_row,
-                                         seed_layer, seeds_touched)
+from tagcast.viewer.editor.state import (
+    BACKGROUND_SEED,
+    EditorState,
+    Tool,
+    editor,
+    lut_row,
+    seed_layer,
+    seeds_touched,
+)
 
 
 class SeedsEffect(BrushEffect):
@@ -66,7 +73,7 @@ class SeedsEffect(BrushEffect):
         if (ed.live and ed.preview is not None and job is not None and job.done
                 and ed.stroke is None and job.seeds_revision != ed.seeds_revision
                 and ed.seeds is not None and ed.seeds.any()):
-            actions.report(state, grow_preview.start, factory=grower_factory)
+            popup.report(state, grow_preview.start, factory=grower_factory)
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         """Seeds for which object, erase, the grow method, Grow/Cancel, Accept/Discard, Clear."""
@@ -78,7 +85,7 @@ class SeedsEffect(BrushEffect):
         changed, i = imgui.combo("seeds for", cur, items)
         ui._rect(imgui, "edit:seed_for")
         if changed and 0 <= i < len(keys):
-            actions.report(st, set_seed_value, keys[i])
+            popup.report(st, set_seed_value, keys[i])
         imgui.same_line()
         changed, erase = imgui.checkbox("erase seeds", ed.seed_erase)
         if changed:
@@ -96,7 +103,7 @@ class SeedsEffect(BrushEffect):
             changed, i = imgui.combo("method", cur, list(names))
             ui._rect(imgui, "edit:method")
             if changed:
-                actions.report(st, set_grow_method, names[i])
+                popup.report(st, set_grow_method, names[i])
         changed, over = imgui.checkbox("grow over other objects", ed.grow_overwrite)
         if changed:
             set_grow_overwrite(st, over)
@@ -105,7 +112,7 @@ class SeedsEffect(BrushEffect):
         running = job is not None and job.running
         imgui.begin_disabled(running or n_seeds == 0)
         if imgui.button("Grow"):
-            actions.report(st, grow_preview.start, factory=ui.grower_factory)
+            popup.report(st, grow_preview.start, factory=ui.grower_factory)
         ui._rect(imgui, "edit:grow")
         imgui.end_disabled()
         imgui.same_line()
@@ -121,17 +128,17 @@ class SeedsEffect(BrushEffect):
             ui._rect(imgui, "edit:cancel")
         imgui.begin_disabled(ed.preview is None)
         if imgui.button("Accept"):
-            actions.report(st, grow_preview.accept)
+            popup.report(st, grow_preview.accept)
         ui._rect(imgui, "edit:accept")
         imgui.same_line()
         if imgui.button("Discard"):
-            actions.report(st, grow_preview.discard)
+            popup.report(st, grow_preview.discard)
         ui._rect(imgui, "edit:discard")
         imgui.end_disabled()
         imgui.same_line()
         imgui.begin_disabled(n_seeds == 0)
         if imgui.button("Clear seeds"):
-            actions.report(st, clear_seeds)
+            popup.report(st, clear_seeds)
         ui._rect(imgui, "edit:clear_seeds")
         imgui.end_disabled()
 

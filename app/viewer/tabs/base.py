@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
-from tagcast.viewer import actions
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import lut
 
 
 def rgba_u32(rgba) -> int:
@@ -40,7 +39,7 @@ class Tab:
     def _seal_if_released(self, imgui, st: ViewerState) -> None:
         """End an undo step when the user lets go of a drag (one step per drag, not per frame)."""
         if imgui.is_item_deactivated():
-            actions.seal(st)
+            lut.seal(st)
 
     def _texture(self, frame, attr: str, rgba: np.ndarray):
         """(Re)upload an RGBA picture into a texture owned by this tab, kept in ``self.<attr>``."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.viewer.actions import files, popup
 from tagcast.viewer.editor import objects, tools
 from tagcast.viewer.editor import state as editor_state
 from tagcast.viewer.editor.state import editor, set_value
@@ -53,7 +53,7 @@ class EditTab(Tab):
             if n:
                 imgui.same_line()
             if imgui.radio_button(effect.label, ed.tool == tool):
-                actions.report(st, tools.set_tool, tool)
+                popup.report(st, tools.set_tool, tool)
             self._rect(imgui, f"edit:tool:{tool.value}")
         imgui.text_disabled("B paint, E erase, G seeds, N navigate, [ ] brush size")
 
@@ -70,20 +70,20 @@ class EditTab(Tab):
             imgui.same_line()
             imgui.color_button("##objcolour", _vec4(imgui, st.entry(ed.value).rgba))
         if imgui.button("New object"):
-            actions.report(st, objects.create_object)
+            popup.report(st, objects.create_object)
         self._rect(imgui, "edit:new")
         imgui.same_line()
         previewing = editor_state.previewing(st)   # the preview's labels are not edited
         imgui.begin_disabled(ed.value not in values or previewing)
         if imgui.button("Delete object"):
-            actions.report(st, objects.delete_object, ed.value)
+            popup.report(st, objects.delete_object, ed.value)
         self._rect(imgui, "edit:delete")
         imgui.end_disabled()
         imgui.same_line()
         selected = sorted(st.selection & set(values))
         imgui.begin_disabled(len(selected) < 2 or previewing)
         if imgui.button(f"Merge selected ({len(selected)})"):
-            actions.report(st, objects.merge_objects, selected)
+            popup.report(st, objects.merge_objects, selected)
         self._rect(imgui, "edit:merge")
         imgui.end_disabled()
         self._merge_into(imgui, st, ed, values, previewing)
@@ -107,7 +107,7 @@ class EditTab(Tab):
         imgui.begin_disabled(ed.value not in values or self.merge_target is None or previewing)
         label = f"Merge {ed.value} into this" if ed.value in values else "Merge into this"
         if imgui.button(f"{label}##mergeinto"):
-            actions.report(st, objects.merge_objects, [ed.value, self.merge_target],
+            popup.report(st, objects.merge_objects, [ed.value, self.merge_target],
                            into=self.merge_target)
             if ed.value not in st.object_values():
                 set_value(st, self.merge_target)   # the brush goes on with the kept one
@@ -132,7 +132,7 @@ class EditTab(Tab):
         imgui.begin_disabled(st.labels is None or editor_state.previewing(st))
         if imgui.button("Save##edit"):
             if self.panel.paths["save_labels"]:
-                actions.report(st, actions.save_labels_file, self.panel.paths["save_labels"],
+                popup.report(st, files.save_labels_file, self.panel.paths["save_labels"],
                                force=self.panel.force_overwrite)
             else:
                 self.panel.save_dialog("save_labels", "Save the labels")

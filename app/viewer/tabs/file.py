@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
-from tagcast.viewer import actions
-from tagcast.viewer.tabs.base import Tab
+
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import popup
+from tagcast.viewer.tabs.base import Tab
 
 
 class FileTab(Tab):
@@ -45,7 +46,7 @@ class FileTab(Tab):
         if self.busy():
             return
         self._apply_finished(st)   # a read that finished since the last frame goes first
-        job = actions.report(st, start_load, kind, zarr_folder_of(path))
+        job = popup.report(st, start_load, kind, zarr_folder_of(path))
         if job is None:
             return
         self.job, self.cancel_requested = job, False

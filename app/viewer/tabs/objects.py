@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-
 from tagcast.model.lut import OBJECT_MODES
-from tagcast.viewer import actions
-from tagcast.viewer.tabs.base import Tab
+from tagcast.model.lut_files import LUT_PRESETS
 from tagcast.model.state import ViewerState
-
+from tagcast.viewer.actions import camera, popup
+from tagcast.viewer.actions import files as files_actions
+from tagcast.viewer.actions import lut as lut_actions
+from tagcast.viewer.actions import selection as selection_actions
+from tagcast.viewer.tabs.base import Tab
 
 ALPHA_WIDTH = 64          # px of the opacity cell (was 42: a 14 px drag spanned 0.45 → 0)
 ALPHA_PER_PIXEL = 0.01    # opacity change per pixel of drag
@@ -27,12 +29,12 @@ class ObjectsTab(Tab):
         changed, text = imgui.input_text_with_hint("##filter", "filter by name or label", st.filter_text)
         self._rect(imgui, "filter")
         if changed:
-            actions.set_filter(st, text)
+            lut_actions.set_filter(st, text)
         imgui.text("show:")
-        for label, fn, tip in (("all##show", actions.focus_all, "show the rows listed"),
-                               ("none##show", actions.focus_none, "hide the rows listed"),
-                               ("invert##show", actions.focus_invert, "invert the rows listed"),
-                               ("only##show", actions.focus_only_filtered,
+        for label, fn, tip in (("all##show", lut_actions.focus_all, "show the rows listed"),
+                               ("none##show", lut_actions.focus_none, "hide the rows listed"),
+                               ("invert##show", lut_actions.focus_invert, "invert the rows listed"),
+                               ("only##show", lut_actions.focus_only_filtered,
                                 "show only the rows listed (the filter's matches), hide all others")):
             imgui.same_line()
             if imgui.small_button(label):
@@ -42,15 +44,15 @@ class ObjectsTab(Tab):
                 imgui.set_tooltip(tip)
         imgui.same_line()
         imgui.text("  select:")
-        for label, fn in (("all##sel", actions.select_all), ("none##sel", actions.select_none),
-                          ("invert##sel", actions.select_invert)):
+        for label, fn in (("all##sel", selection_actions.select_all), ("none##sel", selection_actions.select_none),
+                          ("invert##sel", selection_actions.select_invert)):
             imgui.same_line()
             if imgui.small_button(label):
                 fn(st)
             self._rect(imgui, "select_" + label.split("#")[0])
         if st.selection:
             if imgui.button("Centre on selection"):
-                actions.centre_on(st, min(st.selection))
+                camera.centre_on(st, min(st.selection))
             self._rect(imgui, "centre")
             imgui.same_line()
             imgui.text_disabled(", ".join(str(v) for v in sorted(st.selection)[:6]))
@@ -58,7 +60,7 @@ class ObjectsTab(Tab):
             self._no_objects_hint(imgui, st)
             self._lut_files(imgui, st)
             return
-        rows = actions.filtered_values(st)
+        rows = lut_actions.filtered_values(st)
         stats = st.object_stats()
         table_flags = (imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v
                        | imgui.TableFlags_.scroll_y | imgui.TableFlags_.sizing_fixed_fit)
@@ -97,7 +99,7 @@ class ObjectsTab(Tab):
                                       | imgui.SelectableFlags_.allow_overlap)
         self._rect(imgui, f"row:{v}")
         if clicked:
-            actions.select(st, v, add=imgui.get_io().key_ctrl)
+            selection_actions.select(st, v, add=imgui.get_io().key_ctrl)
         if scroll_here:
             imgui.set_scroll_here_y(0.5)
         imgui.table_next_column()
@@ -106,7 +108,7 @@ class ObjectsTab(Tab):
                                          | imgui.ColorEditFlags_.alpha_bar)
         self._rect(imgui, f"colour:{v}")
         if changed:
-            actions.set_colour(st, v, tuple(float(c) for c in col))
+            lut_actions.set_colour(st, v, tuple(float(c) for c in col))
         self._seal_if_released(imgui, st)
         imgui.table_next_column()
         imgui.set_next_item_width(-1)
@@ -118,7 +120,7 @@ class ObjectsTab(Tab):
         if imgui.is_item_hovered() and not imgui.is_item_active():
             self._tooltip(imgui, f"opacity of {e.name or v}: drag left/right, Ctrl+click to type")
         if changed:
-            actions.set_opacity(st, v, alpha)
+            lut_actions.set_opacity(st, v, alpha)
         self._seal_if_released(imgui, st)
         imgui.table_next_column()
         imgui.set_next_item_width(-1)
@@ -127,16 +129,16 @@ class ObjectsTab(Tab):
         if imgui.is_item_hovered() and not imgui.is_item_active():
             self._tooltip(imgui, f"{v}: {e.name}")   # the whole name: the cell cuts long ones
         if changed:
-            actions.rename(st, v, name)
+            lut_actions.rename(st, v, name)
         self._seal_if_released(imgui, st)
         imgui.table_next_column()
         changed, vis = imgui.checkbox("##vis", e.visible)
         self._rect(imgui, f"visible:{v}")
         if changed:
-            actions.set_visible(st, v, vis)
+            lut_actions.set_visible(st, v, vis)
         imgui.table_next_column()
         if imgui.small_button("solo"):
-            actions.solo(st, v)
+            lut_actions.solo(st, v)
         self._rect(imgui, f"solo:{v}")
         imgui.table_next_column()
         imgui.set_next_item_width(-1)
@@ -144,7 +146,7 @@ class ObjectsTab(Tab):
                                    f"mode:{v}")
         self._rect(imgui, f"mode:{v}")
         if changed:
-            actions.set_mode(st, v, OBJECT_MODES[idx])
+            lut_actions.set_mode(st, v, OBJECT_MODES[idx])
         c = self._compact(st, v)
         imgui.table_next_column()
         # mL in the table, the voxel count on hover: the name column keeps the width
@@ -203,7 +205,7 @@ class ObjectsTab(Tab):
         imgui.same_line()
         if imgui.button("Load LUT"):
             if self.panel.paths["lut"]:
-                actions.report(st, actions.load_lut_file, self.panel.paths["lut"])
+                popup.report(st, files_actions.load_lut_file, self.panel.paths["lut"])
             else:
                 self.panel.open_dialog("lut", "Load a lookup table",
                                   ["LUT files", "*.json *.ctbl *.txt *.lut *.label", "All files", "*"])
@@ -211,7 +213,7 @@ class ObjectsTab(Tab):
         imgui.same_line()
         if imgui.button("Save LUT"):
             if self.panel.paths["lut"]:
-                actions.report(st, actions.save_lut_file, self.panel.paths["lut"], force=self.panel.force_overwrite)
+                popup.report(st, files_actions.save_lut_file, self.panel.paths["lut"], force=self.panel.force_overwrite)
             else:
                 self.panel.save_dialog("save_lut", "Save the lookup table")
         self._rect(imgui, "save_lut")
@@ -219,8 +221,8 @@ class ObjectsTab(Tab):
         self.panel.overwrite_checkbox(imgui, "lut")
         imgui.text_disabled(".json = tagcast, .ctbl/.txt = Slicer, .label = ITK-SNAP")
         imgui.text("presets:")
-        for name in actions.LUT_PRESETS:
+        for name in LUT_PRESETS:
             imgui.same_line()
             if imgui.small_button(f"{name}##lutpreset"):
-                actions.report(st, actions.apply_lut_preset, name)
+                popup.report(st, files_actions.apply_lut_preset, name)
             self._rect(imgui, f"lut_preset:{name}")

@@ -4,12 +4,11 @@ histogram; a dragged point stays between its neighbours."""
 from __future__ import annotations
 
 import numpy as np
-
 from tagcast.model.render_settings import NORMAL_SOURCES, SAMPLING_MODES
-from tagcast.viewer.tabs.base import rgba_u32
-from tagcast.viewer import actions
-from tagcast.viewer.tabs.base import Tab
 from tagcast.model.state import ViewerState
+from tagcast.model.transfer_functions import CT_PRESETS
+from tagcast.viewer.actions import popup, render_settings
+from tagcast.viewer.tabs.base import Tab, rgba_u32
 
 
 class RenderTab(Tab):
@@ -27,7 +26,7 @@ class RenderTab(Tab):
         s = st.settings
 
         def set_(**kw):
-            actions.report(st, lambda _st, **k: actions.set_setting(_st, **k), **kw)
+            popup.report(st, lambda _st, **k: render_settings.set_setting(_st, **k), **kw)
 
         changed, idx = imgui.combo("sampling", SAMPLING_MODES.index(s.mode), list(SAMPLING_MODES))
         self._rect(imgui, "sampling")
@@ -96,10 +95,10 @@ class RenderTab(Tab):
         if changed:
             set_(context_opacity=v)
         imgui.text("CT presets:")
-        for name in actions.CT_PRESETS:
+        for name in CT_PRESETS:
             imgui.same_line()
             if imgui.small_button(name):
-                actions.apply_ct_preset(st, name)
+                render_settings.apply_ct_preset(st, name)
             self._rect(imgui, f"preset:{name}")
         self._tf_editor(imgui, st)
         self._tf_files(imgui, st)
@@ -107,7 +106,7 @@ class RenderTab(Tab):
     def _histogram(self, st: ViewerState):
         key = st.volume_revision
         if self._hist_key != key and st.volume is not None:
-            counts, edges = actions.intensity_histogram(st.volume, 128)
+            counts, edges = render_settings.intensity_histogram(st.volume, 128)
             self._hist = (np.log1p(counts).astype(np.float32), edges)
             self._hist_key = key
         return self._hist
@@ -128,7 +127,7 @@ class RenderTab(Tab):
         imgui.plot_histogram("##hist", counts, graph_size=size)
         self._rect(imgui, "tf_editor")
         dl = imgui.get_window_draw_list()
-        pts = actions.transfer_function_points(st)  # the default ramp's points when None
+        pts = render_settings.transfer_function_points(st)  # the default ramp's points when None
 
         def to_screen(value, alpha):
             x = p0.x + (value - lo) / (hi - lo or 1.0) * size.x
@@ -138,7 +137,7 @@ class RenderTab(Tab):
         for a, b in zip(pts, pts[1:]):
             dl.add_line(to_screen(a[0], a[4]), to_screen(b[0], b[4]), 0xFFFFFFFF, 1.5)
         io = imgui.get_io()
-        for i, p in enumerate(actions.transfer_function_points(st)):  # as edited above
+        for i, p in enumerate(render_settings.transfer_function_points(st)):  # as edited above
             c = to_screen(p[0], p[4])
             dl.add_circle_filled(c, 5.0, rgba_u32((p[1], p[2], p[3], 1.0)))
             dl.add_circle(c, 5.0, 0xFFFFFFFF)
@@ -152,22 +151,22 @@ class RenderTab(Tab):
                 right = pts[i + 1][0] if i + 1 < len(pts) else np.inf
                 value = float(np.clip(value, left, right))
                 alpha = 1.0 - (io.mouse_pos.y - p0.y) / size.y
-                actions.report(st, actions.set_tf_point, i,
+                popup.report(st, render_settings.set_tf_point, i,
                                (value, p[1], p[2], p[3], float(np.clip(alpha, 0, 1))))
                 break
             if imgui.is_item_clicked(1):
-                actions.remove_tf_point(st, i)
+                render_settings.remove_tf_point(st, i)
                 break
         imgui.set_cursor_screen_pos(imgui.ImVec2(p0.x, p0.y + size.y + 4))
         hovered = (p0.x <= io.mouse_pos.x < p0.x + size.x and p0.y <= io.mouse_pos.y < p0.y + size.y)
         if hovered and imgui.is_mouse_double_clicked(0):
-            actions.add_tf_point(st, lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo))
+            render_settings.add_tf_point(st, lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo))
         imgui.text_disabled(f"{lo:.0f} to {hi:.0f}; drag points, double-click adds, right-click removes")
-        for i, p in enumerate(actions.transfer_function_points(st)):  # as edited above
+        for i, p in enumerate(render_settings.transfer_function_points(st)):  # as edited above
             imgui.push_id(f"tfc{i}")
             changed, col = imgui.color_edit4(f"{p[0]:.0f}", list(p[1:]), imgui.ColorEditFlags_.no_inputs)
             if changed:
-                actions.report(st, actions.set_tf_point, i, (p[0], *col))
+                popup.report(st, render_settings.set_tf_point, i, (p[0], *col))
             imgui.pop_id()
             if i % 4 != 3:
                 imgui.same_line()
@@ -182,14 +181,14 @@ class RenderTab(Tab):
         imgui.same_line()
         if imgui.button("Load TF"):
             if paths["tf"]:
-                actions.report(st, actions.load_tf_file, paths["tf"])
+                popup.report(st, render_settings.load_tf_file, paths["tf"])
             else:
                 self.panel.open_dialog("tf", "Load a transfer function", ["JSON", "*.json", "All files", "*"])
         self._rect(imgui, "load_tf")
         imgui.same_line()
         if imgui.button("Save TF"):
             if paths["tf"]:
-                actions.report(st, actions.save_tf_file, paths["tf"], force=self.panel.force_overwrite)
+                popup.report(st, render_settings.save_tf_file, paths["tf"], force=self.panel.force_overwrite)
             else:
                 self.panel.save_dialog("save_tf", "Save the transfer function")
         self._rect(imgui, "save_tf")

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import fields as dc_fields
 
 import numpy as np
-from tagcast.viewer import actions
-from tagcast.viewer.tabs.base import Tab
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import files, popup, scene
+from tagcast.viewer.tabs.base import Tab
 
 
 class SegmentTab(Tab):
@@ -94,7 +94,7 @@ class SegmentTab(Tab):
         imgui.begin_disabled(st.labels is None)
         if imgui.button("Save"):
             if self.panel.paths["save_labels"]:
-                actions.report(st, actions.save_labels_file, self.panel.paths["save_labels"],
+                popup.report(st, files.save_labels_file, self.panel.paths["save_labels"],
                                force=self.panel.force_overwrite)
             else:
                 self.panel.save_dialog("save_labels", "Save the labels")
@@ -173,9 +173,9 @@ class SegmentTab(Tab):
             self.som_rgba = None
 
     def _start_job(self, st: ViewerState) -> None:
-        from tagcast.viewer.segment_job import SegmentJob
-
         import copy
+
+        from tagcast.viewer.segment_job import SegmentJob
 
         # the run gets its own copy: the user may keep editing the parameters while it runs
         params = copy.deepcopy(self._params())
@@ -212,7 +212,7 @@ class SegmentTab(Tab):
             res = job.result
             labels = labels_from_array(np.asarray(res.labels), affine=st.volume.affine,
                                        spacing=st.volume.spacing, metadata={"source": "segmentation"})
-            actions.report(st, actions.replace_labels, labels, see_through_lut(labels), "segmentation")
+            popup.report(st, scene.replace_labels, labels, see_through_lut(labels), "segmentation")
             cb = getattr(res, "som_codebook", None)
             if cb is not None:
                 self._set_som(cb)

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-
 from tagcast.model import slices
-from tagcast.viewer import actions
-from tagcast.viewer.tabs.base import Tab
 from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import scene
+from tagcast.viewer.actions import slices as slices_actions
+from tagcast.viewer.tabs.base import Tab
 
 
 class SlicesTab(Tab):
@@ -27,22 +27,22 @@ class SlicesTab(Tab):
         changed, w = imgui.drag_float("window", st.window, max(1.0, st.window / 200), 1.0, 1e6, "%.0f")
         self._rect(imgui, "window")
         if changed:
-            actions.set_window_level(st, w, st.level)
+            slices_actions.set_window_level(st, w, st.level)
         changed, lvl = imgui.drag_float("level", st.level, max(1.0, st.window / 200), -1e6, 1e6, "%.0f")
         if changed:
-            actions.set_window_level(st, st.window, lvl)
+            slices_actions.set_window_level(st, st.window, lvl)
         self._wl_presets(imgui, st)
         changed, v = imgui.checkbox("label overlay", st.show_overlay)
         self._rect(imgui, "overlay")
         if changed:
-            actions.set_overlay(st, show=v)
+            slices_actions.set_overlay(st, show=v)
         changed, v = imgui.checkbox("outline", st.overlay_outline)
         self._rect(imgui, "outline")
         if changed:
-            actions.set_overlay(st, outline=v)
+            slices_actions.set_overlay(st, outline=v)
         changed, v = imgui.slider_float("overlay alpha", st.overlay_alpha, 0.0, 1.0)
         if changed:
-            actions.set_overlay(st, alpha=v)
+            slices_actions.set_overlay(st, alpha=v)
         changed, v = imgui.checkbox("crosshair", st.show_crosshair)
         if changed:
             st.show_crosshair = v
@@ -57,7 +57,7 @@ class SlicesTab(Tab):
                 if changed:
                     ijk = st.cursor.copy()
                     ijk[axis] = i - 1
-                    actions.set_cursor(st, ijk)
+                    slices_actions.set_cursor(st, ijk)
             if self._units[0] != st.volume_revision:   # looks_like_ct reads the value range
                 from tagcast.viewer.slice_tools import display_units
 
@@ -78,9 +78,9 @@ class SlicesTab(Tab):
                 imgui.same_line()
             if imgui.small_button(f"{name}##wl"):
                 if name == "auto" and st.volume is not None:
-                    actions.set_window_level(st, *actions.default_window_level(st.volume))
+                    slices_actions.set_window_level(st, *scene.default_window_level(st.volume))
                 elif name != "auto":
-                    actions.set_window_level(st, *slices.WL_PRESETS[name])
+                    slices_actions.set_window_level(st, *slices.WL_PRESETS[name])
             self._rect(imgui, f"wl:{name}")
 
     def _measure(self, imgui, st: ViewerState, frame) -> None:

@@ -1,0 +1,120 @@
+"""Files from the panel: LUT files and presets, saving LUT and labels (never over a file without
+the overwrite switch), reading a dropped or chosen path. (A section of the panel's actions:
+:mod:`tagcast.viewer.actions`.)"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model.lut_files import preset_lut
+from tagcast.model.state import Edit, RecentFiles, ViewerState
+from tagcast.model.volume import Volume, sample_voxels
+from tagcast.viewer.actions.lut import apply_entries
+from tagcast.viewer.actions.scene import load_scene, replace_labels
+
+LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
+
+
+def remember(state: ViewerState, path) -> None:
+    state.recent = RecentFiles().add(str(path))
+
+
+def load_lut_file(state: ViewerState, path) -> None:
+    """Load a LUT (our JSON, Slicer colour table, ITK-SNAP label file); undoable.
+
+    Entries for labels the file does not mention keep their current look."""
+    from tagcast.model.lut_files import load_lut
+
+    lut = load_lut(str(path))
+    new = {int(v): replace(e) for v, e in lut.entries.items()}
+    before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
+    apply_entries(state, new)
+    state.history.push(Edit("lut", f"load {os.path.basename(str(path))}", before, new))
+    remember(state, path)
+
+
+def apply_lut_preset(state: ViewerState, name: str) -> None:
+    """Replace the table's look with a built-in preset (undoable; labels it lacks keep theirs)."""
+    values = state.labels.values if state.labels is not None else None
+    lut = preset_lut(name, values)
+    new = {int(v): replace(e) for v, e in lut.entries.items()}
+    before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
+    apply_entries(state, new)
+    state.history.push(Edit("lut", f"preset {name}", before, new))
+
+
+#: the panel's switch that allows replacing files (the GUI's --force)
+OVERWRITE_SWITCH = "overwrite existing files"
+
+
+def refuse_overwrite(path, force: bool) -> None:
+    """The GUI's own words for an existing output file (the writers' say --force, a CLI option)."""
+    if not force and os.path.lexists(str(path)):
+        raise TagcastError(f"already exists; tick '{OVERWRITE_SWITCH}' (next to the Save button) "
+                           "to replace it, or choose another name", path=path)
+
+
+def save_lut_file(state: ViewerState, path, force: bool = False) -> None:
+    """Save the LUT (format from the suffix); refuses to overwrite unless ``force``."""
+    from tagcast.model.lut_files import save_lut
+
+    refuse_overwrite(path, force)
+    save_lut(state.lut, str(path), force=force)
+    state.status = f"saved {os.path.basename(str(path))}"
+
+
+def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
+    """Write the labels atomically (file values, the volume's grid); refuses to overwrite."""
+    if state.labels is None:
+        raise TagcastError("there are no labels to save", path=path)
+    refuse_overwrite(path, force)
+    from tagcast.io import write_labels
+
+    written = write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: names
+    name = os.path.basename(os.path.normpath(str(written)))
+    if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
+        masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
+        name = f"{name}/ ({masks} masks)"
+    state.status = f"saved {name}"
+
+
+def read_path(current: Volume | None, path) -> tuple[str, object]:
+    """Read what a dropped or chosen path opens, without touching any state (the loader calls it
+    on its thread): ``("lut", path)`` for a LUT file (by suffix; read when applied), ``("labels",
+    LabelVolume)`` for labels on ``current``'s grid (a .seg.nrrd or mask folder, or an integer
+    file on the same grid), else ``("volume", Volume)``."""
+    p = str(path)
+    if p.lower().endswith(LUT_SUFFIXES):
+        return "lut", p
+    from tagcast.io import load_labels, load_volume
+
+    vol = load_volume(p)
+    same_file = current is not None and current.path is not None and \
+        os.path.abspath(current.path) == os.path.abspath(p)
+    label_format = vol.metadata.get("lut") is not None  # a .seg.nrrd or a mask folder
+    if (current is not None and not same_file and not vol.is_2d
+            and (label_format or (vol.data.shape == current.data.shape
+                                  and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)))):
+        return "labels", load_labels(p, like=current)
+    return "volume", vol
+
+
+def apply_read_path(state: ViewerState, path, kind: str, obj) -> None:
+    """Put what :func:`read_path` read into the scene (labels: undoable)."""
+    if kind == "lut":
+        load_lut_file(state, obj)
+        return
+    if kind == "labels":
+        replace_labels(state, obj, description=f"open {os.path.basename(str(path))}")
+    else:
+        load_scene(state, obj)
+    remember(state, path)
+
+
+def _looks_like_labels(data: np.ndarray) -> bool:
+    """Integer, non-negative, at most 512 distinct values (a subsample): labels, not a CT/MR."""
+    sample = sample_voxels(data, 100_000)
+    return bool(sample.min() >= 0) and len(np.unique(sample)) <= 512

@@ -1,0 +1,99 @@
+"""Opening a scene in the viewer: a volume with its labels and LUT, its first window/level, camera
+and transfer function; replacing the labels (undoable). (A section of the panel's actions:
+:mod:`tagcast.viewer.actions`.)"""
+
+from __future__ import annotations
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model.camera import OrbitCamera
+from tagcast.model.labels import LabelVolume
+from tagcast.model.lut import LookupTable
+from tagcast.model.state import Edit, ViewerState
+from tagcast.model.volume import Volume, sample_voxels
+
+
+def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = None,
+               lut: LookupTable | None = None) -> None:
+    """Show a new volume (and labels/LUT): frames the camera, centres the crosshair, picks a
+    window/level, clears selection and history (a new file is not an undoable edit)."""
+    if volume.is_2d:
+        raise TagcastError("the viewer shows 3D volumes; this is a 2D image "
+                           "(use 'tagcast segment' for 2D images)", path=volume.path)
+    if labels is not None and tuple(labels.ids.shape) != tuple(volume.data.shape):
+        raise TagcastError(f"labels have shape {labels.ids.shape} but the volume has "
+                           f"{volume.data.shape}; open labels made for this volume", path=labels.path)
+    state.volume = volume
+    state.labels = labels
+    state.lut = lut if lut is not None else (
+        LookupTable.for_labels(labels) if labels is not None else LookupTable())
+    complete_lut(state)
+    state.camera = OrbitCamera.framing(volume.affine, volume.data.shape)
+    state.cursor = np.array(volume.data.shape[:3]) // 2
+    state.window, state.level = default_window_level(volume)
+    from tagcast.model.render_settings import (
+        ct_transfer_function,
+        transfer_function_for_range,
+    )
+
+    lo, hi = volume.value_range()
+    tf = ct_transfer_function() if looks_like_ct(volume) else transfer_function_for_range(lo, hi)
+    state.settings = state.settings.replace(transfer_function=tf)
+    state.selection = set()
+    state.history.clear()
+    state.volume_revision += 1
+    state.labels_changed(None)
+    state.camera_revision += 1
+
+
+def complete_lut(state: ViewerState) -> None:
+    """Give every label value a LUT row (default colour) so the table lists all objects."""
+    if state.labels is None:
+        return
+    missing = [int(v) for v in state.labels.values[1:] if int(v) not in state.lut.entries]
+    if missing:
+        state.lut.entries.update(LookupTable.for_values(missing).entries)
+        state.lut.revision += 1
+
+
+def looks_like_ct(volume: Volume) -> bool:
+    """CT in Hounsfield units: said so by the file (units HU / modality CT), or integer data that
+    reaches air (≤ −900) — NIfTI files rarely say what they hold."""
+    meta = volume.metadata
+    if str(meta.get("units", "")).upper() == "HU" or str(meta.get("modality", "")).upper() == "CT":
+        return True
+    lo, hi = volume.value_range()
+    return volume.data.dtype.kind in "iu" and lo <= -900 and hi >= 200
+
+
+def default_window_level(volume: Volume) -> tuple[float, float]:
+    """Soft-tissue window for CT (HU), else the 1st–99th percentile range of the data."""
+    if looks_like_ct(volume):
+        return 400.0, 40.0
+    data = volume.data
+    sample = sample_voxels(data, 200_000)
+    lo, hi = (float(v) for v in np.percentile(sample, [1, 99]))
+    if hi <= lo:
+        lo, hi = volume.value_range()
+        hi = hi if hi > lo else lo + 1
+    return hi - lo, (hi + lo) / 2
+
+
+def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | None = None,
+                   description: str = "replace labels") -> None:
+    """Replace the label volume (segmentation result, another label file); undoable."""
+    if state.volume is not None and tuple(labels.ids.shape) != tuple(state.volume.data.shape[:3]):
+        raise TagcastError(f"labels have shape {labels.ids.shape} but the volume has "
+                           f"{state.volume.data.shape}; open labels made for this volume", path=labels.path)
+    before = (state.labels, state.lut.copy())
+    new_lut = lut.copy() if lut is not None else LookupTable.for_labels(labels)
+    state.labels = labels
+    state.lut = new_lut
+    complete_lut(state)
+    state.lut.revision = max(state.lut.revision, before[1].revision) + 1
+    state.selection &= set(state.object_values())
+    state.labels_changed(None)
+    dropped = state.history.dropped
+    state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
+    if state.history.dropped != dropped:
+        state.status = state.history.drop_note

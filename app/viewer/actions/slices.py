@@ -1,0 +1,115 @@
+"""The slice views: crosshair, scrolling, window/level, the label overlay, picking in a slice and
+in the 3D view. (A section of the panel's actions: :mod:`tagcast.viewer.actions`.)"""
+
+from __future__ import annotations
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import slices
+from tagcast.model.state import ViewerState
+from tagcast.viewer.actions.camera import object_anchor
+from tagcast.viewer.actions.checks import finite, floats
+from tagcast.viewer.actions.selection import select
+
+
+def set_cursor(state: ViewerState, ijk) -> None:
+    """Move the crosshair to voxel ``ijk`` (clamped into the volume)."""
+    if state.volume is None:
+        return
+    shape = np.array(state.volume.data.shape[:3])
+    ijk = np.array(floats("cursor", ijk))
+    if ijk.shape != (3,):
+        raise TagcastError(f"cursor: expected three voxel indices (i, j, k), got {ijk.tolist()}")
+    # clip as floats first: 2**70 or 1e300 must not overflow the integer conversion
+    state.cursor = np.clip(ijk, 0, shape - 1).astype(int)
+
+
+def scroll_slice(state: ViewerState, view: str, steps: int) -> None:
+    """Mouse wheel over a slice view: move that view's plane by ``steps`` voxels."""
+    axis = slices.fixed_axis(view)
+    ijk = state.cursor.astype(float)
+    ijk[axis] += finite("slice steps", steps)
+    set_cursor(state, ijk)
+
+
+def set_window_level(state: ViewerState, window: float, level: float) -> None:
+    # clamped to what any scanner's data can span: wider would only overflow the float32 slices
+    state.window = min(max(finite("window", window), 1e-3), 1e12)
+    state.level = min(max(finite("level", level), -1e12), 1e12)
+
+
+def set_overlay(state: ViewerState, *, alpha: float | None = None, outline: bool | None = None,
+                show: bool | None = None) -> None:
+    if alpha is not None:
+        state.overlay_alpha = float(np.clip(finite("overlay opacity", alpha), 0.0, 1.0))
+    if outline is not None:
+        state.overlay_outline = bool(outline)
+    if show is not None:
+        state.show_overlay = bool(show)
+
+
+def slice_image(state: ViewerState, view: str) -> np.ndarray | None:
+    """The RGBA picture of one slice view for the current state (None without a volume)."""
+    if state.volume is None:
+        return None
+    ids = state.labels.ids if (state.labels is not None and state.show_overlay) else None
+    table = None
+    if ids is not None:
+        values = state.labels.values
+        table = state.lut.rgba_array(values)
+        table[~state.lut.focus_array(values)] = 0.0
+    return slices.compose(state.volume.data, ids, table, view, state.cursor, window=state.window,
+                          level=state.level, alpha=state.overlay_alpha, outline=state.overlay_outline,
+                          crosshair=state.show_crosshair)
+
+
+def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool = False):
+    """Click at normalised (u, v) in a slice image: moves the crosshair there and selects the
+    object under it (background clears the selection).  Returns the file label value or None."""
+    if state.volume is None:
+        return None
+    shape = state.volume.data.shape[:3]
+    rc = slices.uv_to_pixel(view, finite("pick u", u), finite("pick v", v), shape)
+    if rc is None:
+        return None
+    index = int(state.cursor[slices.fixed_axis(view)])
+    ijk = slices.slice_to_voxel(view, rc[0], rc[1], index, shape)
+    set_cursor(state, ijk)
+    value = None
+    if state.labels is not None:
+        c = int(state.labels.ids[ijk])
+        value = int(state.labels.values[c]) if c else None
+    select(state, value, add=add)
+    return value
+
+
+def pick_3d(state: ViewerState, value, *, add: bool = False) -> None:
+    """The renderer reported ``value`` under the mouse in the 3D view: select its row and move
+    the crosshair onto that object, so the slice views show it (the 3D and slice views stay
+    linked)."""
+    select(state, None if value is None else int(value), add=add)
+    if value is not None:
+        anchor = object_anchor(state, value)
+        if anchor is not None:
+            state.cursor = anchor[1].astype(int)
+
+
+def cursor_world(state: ViewerState) -> np.ndarray | None:
+    """RAS millimetre position of the crosshair voxel (None without a volume)."""
+    if state.volume is None:
+        return None
+    return (np.asarray(state.volume.affine, float) @ np.append(state.cursor.astype(float), 1.0))[:3]
+
+
+def project(state: ViewerState, world, width: float, height: float):
+    """Screen position (x right, y down, in a ``width``×``height`` view) of a world point, or None
+    behind the camera."""
+    width, height = finite("view width", width), finite("view height", height)
+    if width <= 0 or height <= 0:
+        return None  # an empty view shows nothing
+    cam = state.camera
+    clip = cam.projection_matrix(width / height) @ cam.view_matrix() @ np.append(world, 1.0)
+    if clip[3] <= 1e-9:
+        return None
+    ndc = clip[:3] / clip[3]
+    return (ndc[0] + 1) / 2 * width, (1 - ndc[1]) / 2 * height
