@@ -16,7 +16,7 @@ import sys
 from tagcast import __version__
 from tagcast.errors import TagcastError
 
-COMMANDS = ("view", "info", "render", "segment", "grow", "islands", "relabel", "convert")
+COMMANDS = ("view", "info", "render", "segment", "grow", "islands", "relabel", "convert", "stats")
 
 
 class _Parser(argparse.ArgumentParser):
