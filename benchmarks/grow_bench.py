@@ -6,7 +6,8 @@ two MR-like tissues under a bias field), all seeded by :func:`grow_cases.draw_se
 3×3 discs per object, sparse background dots far from every object), it prints per method the
 mean Dice over the objects, how many objects reach Dice > 0.7 and the wall time:
 
-* ``geodesic``, ``growcut`` and ``blobs``: :func:`tagcast.segmentation.grow_from_seeds`;
+* ``adaptive`` (the default), ``geodesic``, ``growcut`` and ``blobs``:
+  :func:`tagcast.segmentation.grow_from_seeds`;
 * ``watershed``: ``skimage.segmentation.watershed(sobel(image), markers=seeds)``;
 * ``random walker``: ``skimage.segmentation.random_walker(image, seeds, mode="cg_mg")``
   (default β and tolerance; the multigrid mode needs pyamg, in the ``bench`` extra).
@@ -35,11 +36,11 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from tagcast.segmentation import SeedGrower, grow_from_seeds
+from tagcast.segmentation import GROW_DEFAULT_METHOD, GROW_METHODS, SeedGrower, grow_from_seeds
 
 from benchmarks import grow_cases as gc
 
-METHOD_ORDER = ("geodesic", "growcut", "blobs", "watershed", "random walker")
+METHOD_ORDER = ("adaptive", "geodesic", "growcut", "blobs", "watershed", "random walker")
 
 
 def _timed(fn):
@@ -61,7 +62,7 @@ def run_method(name, img, seeds, spacing):
     from skimage.filters import sobel
     from skimage.segmentation import random_walker, watershed
 
-    if name in ("geodesic", "growcut", "blobs"):
+    if name in GROW_METHODS:
         return grow_from_seeds(img, seeds, background=gc.BACKGROUND, spacing=spacing,
                                method=name)
     if name == "watershed":
@@ -112,7 +113,8 @@ def sweep(cases):
     table = {}
     for label, options in SWEEP:
         row = [dice_per_object(grow_from_seeds(c[0], seeds[k], background=gc.BACKGROUND,
-                                               spacing=c[2], **options), c[1]).mean()
+                                               spacing=c[2], method="geodesic", **options),
+                               c[1]).mean()
                for k, c in cases.items()]
         table[label] = [round(float(d), 3) for d in row]
         print(f"| {label} | " + " | ".join(f"{d:.3f}" for d in row) + " |")
@@ -125,7 +127,7 @@ def timing(n):
 
     img, seeds = gc.timing_volume(n)
     _, ws_wall, ws_cpu = _timed(lambda: watershed(sobel(img), markers=seeds))
-    grower = SeedGrower(img, method="geodesic")
+    grower = SeedGrower(img, method=GROW_DEFAULT_METHOD)
     _, g_wall, g_cpu = _timed(lambda: grower.grow(seeds, background=gc.BACKGROUND))
     stroke = seeds.copy()
     obj = seeds[(seeds > 0) & (seeds != gc.BACKGROUND)][0]

@@ -39,13 +39,16 @@ from scipy import ndimage as ndi
 
 from . import grow_features as gf
 from . import grow_kernels as gk
+from . import grow_models as gm
 from .errors import Cancelled, SegmentationError
 
-METHODS = ("geodesic", "growcut", "blobs")
-DEFAULT_METHOD = "geodesic"
+METHODS = ("adaptive", "geodesic", "growcut", "blobs")
+DEFAULT_METHOD = "adaptive"
 METHOD_HELP = {
+    "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
+                "models refitted from every seed and correction (default)",
     "geodesic": "watershed flood on the gradient, each object kept to the texture band of "
-                "its seeds (default)",
+                "its seeds",
     "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
     "blobs": "geodesic, with the dim valleys between bright touching blobs as walls (nuclei, "
              "cells)",
@@ -54,6 +57,8 @@ VALLEY_WEIGHT = 1.0   # "blobs": weight of the valley depth in the relief (docs/
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
 RELIEF_SIGMA = 0.6    # voxels: the gradient scale of the flood (measured: docs/grow.md)
+PATH_WEIGHT = 0.05    # "adaptive": weight of the path sum against the highest ridge crossed
+_ADAPTIVE_REFIT = 1.5  # "adaptive": refit the models (full grow) once a seed count grew 1.5×
 
 
 def _as_grid(a):
@@ -187,6 +192,8 @@ class SeedGrower:
             self._relief = np.zeros(1, np.float32)
             self._bins = np.zeros((0, n), np.uint8)
             self._centres = np.zeros((0, gf.N_BINS))
+        elif self.method == "adaptive":
+            self._prepare_adaptive(noise, tick, check)
         else:
             self._image = np.zeros(1, np.float32)
             relief = np.zeros(self._grid, np.float32)
@@ -209,6 +216,26 @@ class SeedGrower:
         self._noise = noise
         self._img = None
         tick(0.25)
+
+    def _prepare_adaptive(self, noise, tick, check):
+        """Smoothed intensity (the path's |ΔI|), its gradient (the flood's ridges) and the
+        quantised [smoothed intensity, local std] the object models are fitted on."""
+        sig = gf.sigmas(self.spacing, self.relief_sigma[0])
+        smooth = gf.slabwise(lambda a: ndi.gaussian_filter(a, sig), self._img, sig[0],
+                             check=check)
+        relief = gf.slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, sig), self._img,
+                             sig[0], check=check)
+        relief /= noise
+        self._relief = relief.ravel()
+        tick(0.1)
+        check()
+        texture = gf.feature_stack(self._img, spacing=self.spacing, check=check)[1]
+        tick(0.2)
+        check()
+        valid = None if self.mask is None else self.mask.ravel()
+        self._bins, self._centres = gf.quantise([smooth, texture], valid)
+        smooth /= noise
+        self._image = smooth.ravel()
 
     def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
              cancel=None):
@@ -288,6 +315,8 @@ class SeedGrower:
             last["dist"][new] = 0.0
             last["label"][new] = np.searchsorted(vals, flat_seeds[new])
             last["state"][new] = gk.SEED
+            if last["ridge"] is not None:
+                last["ridge"][new] = 0.0
             last.update(seed_index=seed_index, seed_vals=seed_vals, push=new, incremental=True)
             return last
         lab_of_seed = np.searchsorted(vals, seed_vals).astype(np.int32)
@@ -302,13 +331,19 @@ class SeedGrower:
         at_seeds = np.stack([self._centres[f, self._bins[f, seed_index]]
                              for f in range(n_feat)]) if n_feat else np.zeros((0, 0))
         free = [int(np.searchsorted(vals, background))] if background is not None else []
-        tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres, self._noise,
-                                widths=self.widths[:n_feat], free=free)
+        if self.method == "adaptive":  # models refitted from all seeds, corrections included
+            at_bins = np.stack([self._bins[f, seed_index] for f in range(n_feat)])
+            tables = gm.margin_tables(at_bins, lab_of_seed, len(vals), self._centres,
+                                      self._noise, free=free)
+        else:
+            tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres,
+                                    self._noise, widths=self.widths[:n_feat], free=free)
         index_type = np.int32 if n < 2**31 - 1 else np.int64
         return {"values": vals, "background": background, "locked": locked, "state": state,
                 "dist": dist, "label": label, "tables": tables, "seed_index": seed_index,
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
+                "ridge": np.zeros(n, np.float32) if self.method == "adaptive" else None,
                 "heap": np.empty(n, index_type), "pos": np.full(n, -1, index_type)}
 
     def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
@@ -322,7 +357,8 @@ class SeedGrower:
                 and np.array_equal(seed_vals[at], old_vals)):
             return False  # a seed was erased or repainted: distances may only grow → full grow
         counts = np.bincount(np.searchsorted(vals, seed_vals), minlength=len(vals))
-        return bool(np.all(counts <= _REFIT_GROWTH * last["fit_counts"]))
+        growth = _ADAPTIVE_REFIT if self.method == "adaptive" else _REFIT_GROWTH
+        return bool(np.all(counts <= growth * last["fit_counts"]))
 
     def _fill_gaps(self, run, tick, check):
         """Labels with the voxels no band admitted (object rims, where the local spread
@@ -335,6 +371,7 @@ class SeedGrower:
         grid = self._grid
         border = ndi.binary_dilation(gaps.reshape(grid)).ravel() & (label >= 0)
         fill = dict(run, label=label.copy(), dist=run["dist"].copy(),
+                    ridge=None if run["ridge"] is None else run["ridge"].copy(),
                     state=np.where(label >= 0, gk.SEED, run["state"]).astype(np.uint8))
         fill["state"][gaps] = gk.FREE
         self._run_front(fill, np.zeros_like(run["tables"]), np.flatnonzero(border),
@@ -350,10 +387,17 @@ class SeedGrower:
         done_total, max_pops = 0, 100_000
         while size > 0:
             t0 = time.perf_counter()
-            size, done = gk.grow_front(shape, steps, self._image, self._relief, self._bins,
-                                       tables, run["state"], run["dist"], run["label"],
-                                       run["heap"], run["pos"], size, 1.0, 0.0, minimax,
-                                       max_pops)
+            if self.method == "adaptive":
+                size, done = gk.grow_front_mixed(shape, steps, self._image, self._relief,
+                                                 self._bins, tables, run["state"],
+                                                 run["dist"], run["ridge"], run["label"],
+                                                 run["heap"], run["pos"], size, PATH_WEIGHT,
+                                                 max_pops)
+            else:
+                size, done = gk.grow_front(shape, steps, self._image, self._relief,
+                                           self._bins, tables, run["state"], run["dist"],
+                                           run["label"], run["heap"], run["pos"], size, 1.0,
+                                           0.0, minimax, max_pops)
             done_total += done
             elapsed = time.perf_counter() - t0
             if elapsed < _SLICE_SECONDS / 2:

@@ -124,13 +124,14 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, he
     FREE / SEED per voxel; ``steps`` are the step lengths along the three axes (spacing / min
     spacing).  With ``minimax`` the cost of a path is the highest ``relief[q] + cost_l(q)`` on it
     (a watershed flood) plus ``w_len`` per unit length; otherwise it is the sum over its steps
-    of ``step * (w_edge * |I_p - I_q| + w_len + cost_l(q))``.  ``cost_l(q) = -Σ_f
+    of ``step * (w_edge * |I_p - I_q| + w_len + cost_l(q) + relief[q])``.  ``cost_l(q) = -Σ_f
     tables[l, f, bins[f, q]]``; an infinite cost keeps label ``l`` out of ``q``.  ``relief`` may
-    be a single value (unused in the sum form).
+    be a single value (then unused in the sum form).
     """
     A, B, C = shape[0], shape[1], shape[2]
     strides = (B * C, C, 1)
     done = 0
+    per_voxel = relief.shape[0] == state.shape[0]
     while size > 0 and done < max_pops:
         p, size = heap_pop(heap, pos, dist, size)
         done += 1
@@ -154,9 +155,59 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, he
                 if minimax:
                     nd = max(dp, relief[q] + u) + steps[axis] * w_len
                 else:
+                    if per_voxel:  # the relief adds to the step cost too
+                        u += relief[q]
                     nd = dp + steps[axis] * (w_edge * abs(ip - image[q]) + w_len + u)
                 if nd < dist[q]:
                     dist[q] = nd
+                    label[q] = lp
+                    size = heap_push(heap, pos, dist, size, q)
+    return size, done
+
+
+@njit(cache=True)
+def grow_front_mixed(shape, steps, image, relief, bins, tables, state, dist, ridge, label, heap,
+                     pos, size, alpha, max_pops):
+    """The ``"adaptive"`` front: path cost = highest relief crossed + ``alpha`` · path sum.
+
+    ``ridge[v]`` holds the highest ``relief`` on the best path to ``v`` found so far and
+    ``dist[v]`` its full cost, so the cost of stepping ``p → q`` with the label ``l`` of ``p``
+    is ``dist[p] + max(0, relief[q] - ridge[p]) + alpha · step · (|I_p - I_q| + cost_l(q))``:
+    a watershed flood (fronts wait at ridges) whose ties inside a basin are broken by the
+    GrowCut path over intensity differences and the per-object model cost (``tables`` as in
+    :func:`grow_front`, soft costs ≥ 0).  Non-decreasing along a path, so the front is a
+    Dijkstra front like the others.  Returns (new heap size, pops done).
+    """
+    A, B, C = shape[0], shape[1], shape[2]
+    strides = (B * C, C, 1)
+    done = 0
+    while size > 0 and done < max_pops:
+        p, size = heap_pop(heap, pos, dist, size)
+        done += 1
+        lp = label[p]
+        dp = dist[p]
+        rp = ridge[p]
+        a = p // (B * C)
+        b = (p // C) % B
+        c = p % C
+        ip = image[p]
+        for axis in range(3):
+            coord = a if axis == 0 else (b if axis == 1 else c)
+            extent = A if axis == 0 else (B if axis == 1 else C)
+            for sgn in (-1, 1):
+                nc = coord + sgn
+                if nc < 0 or nc >= extent:
+                    continue
+                q = p + sgn * strides[axis]
+                if state[q] != FREE:
+                    continue
+                u = _label_cost(bins, tables, lp, q)
+                rq = relief[q]
+                climb = rq - rp if rq > rp else 0.0
+                nd = dp + climb + alpha * steps[axis] * (abs(ip - image[q]) + u)
+                if nd < dist[q]:
+                    dist[q] = nd
+                    ridge[q] = rq if rq > rp else rp
                     label[q] = lp
                     size = heap_push(heap, pos, dist, size, q)
     return size, done

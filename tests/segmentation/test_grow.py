@@ -73,7 +73,9 @@ def test_texture_separates_touching_objects_of_equal_mean():
     seeds = np.zeros(img.shape, np.int32)
     seeds[6, 19:22, 4:7] = 1
     seeds[6, 19:22, 33:36] = 2
-    out = grow_from_seeds(img, seeds)
+    # the geodesic's texture band; "adaptive" (the default) weighs texture only softly and,
+    # from these two 3×3 strokes alone, gives the textured side 0.64 (docs/grow.md)
+    out = grow_from_seeds(img, seeds, method="geodesic")
     assert np.mean(out[:, :, :18] == 1) > 0.9 and np.mean(out[:, :, 22:] == 2) > 0.9
 
 
@@ -171,7 +173,7 @@ def test_grow_bench_quick_prints_its_tables(tmp_path):
     assert "| 3D nuclei | geodesic |" in out.stdout and "| 48³ |" in out.stdout
     figures = json.loads((tmp_path / "g.json").read_text())
     methods = {r["method"] for r in figures["quality"]}
-    assert methods == {"geodesic", "growcut", "blobs", "watershed"}
+    assert methods == {"adaptive", "geodesic", "growcut", "blobs", "watershed"}
     assert figures["timing"]["regrow_incremental"] is True
 
 

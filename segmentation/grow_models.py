@@ -1,0 +1,55 @@
+"""Per-object intensity/texture models of the ``"adaptive"`` grow, refitted from every seed.
+
+Each seeded object gets, per feature (smoothed intensity, local standard deviation: the
+quantised bins of :mod:`.grow_features`), a histogram of its seed voxels smoothed by a kernel
+of about one noise step, mixed with a small uniform floor.  The cost of label ``l`` at a voxel
+is its *margin*: how much worse ``l`` explains the voxel's bins than the best-explaining object,
+``-log p_l(b) + min_k log p_k(b)``, clipped to ``cap`` and summed over the features with their
+weights.  So the cost is 0 wherever the objects' models overlap (intensity cannot tell them
+apart; the flood's ridges and the path decide) and grows where the models separate — the flood
+cost is weighted by how well the objects' models separate, per voxel.  The background value
+has no model (its dots sit far from the objects, in air or empty space, and say nothing about
+the tissue next to an organ): its cost is 0.
+
+Encoded as tables ``(K, F, B)`` of ``-cost`` for :func:`.grow_kernels.grow_front_mixed`.
+docs/grow.md has the measurements that chose the weights.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage as ndi
+
+MODEL_WEIGHT = 1.0          # weight of the intensity margin (noise-step units of the path)
+TEXTURE_WEIGHT = 0.3        # weight of the local-std margin
+MARGIN_CAP = 8.0            # a voxel's margin is clipped here (≈ e^8 likelihood ratio)
+_FLOOR = 1e-3               # uniform mixture weight: a bin no seed has is unlikely, not impossible
+_KERNEL_NOISE = (1.0, 0.5)  # histogram smoothing per feature, in noise steps
+
+
+def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(),
+                  weights=(MODEL_WEIGHT, TEXTURE_WEIGHT), cap=MARGIN_CAP):
+    """Tables ``(K, F, B)`` float32 of ``-weight · margin`` from the seeds' feature bins.
+
+    ``bins_at_seeds`` is ``(F, S)`` (bin index of every seed voxel per feature),
+    ``seed_label`` their label indices ``0..K-1``; labels in ``free`` get no model (cost 0) and
+    do not count among the objects whose best fit sets the margin.
+    """
+    n_feat, n_bins = centres.shape
+    tables = np.zeros((n_labels, n_feat, n_bins), np.float32)
+    objects = [k for k in range(n_labels) if k not in free]
+    if not objects:
+        return tables
+    for f in range(n_feat):
+        width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
+        hist = np.zeros((n_labels, n_bins))
+        np.add.at(hist, (seed_label, bins_at_seeds[f]), 1.0)
+        kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
+        hist = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+        hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
+        nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
+        best = nll[objects].min(axis=0)
+        margin = np.clip(nll - best, 0.0, cap)
+        margin[list(free)] = 0.0
+        tables[:, f, :] = -weights[f] * margin
+    return tables
