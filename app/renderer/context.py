@@ -35,3 +35,27 @@ def headless_context():
 def gl_limits(ctx) -> dict:
     """The few limits the renderer checks: max 3D and 2D texture sizes."""
     return {"max_3d": int(ctx.info["GL_MAX_3D_TEXTURE_SIZE"]), "max_2d": int(ctx.info["GL_MAX_TEXTURE_SIZE"])}
+
+
+def release_framebuffer(fbo) -> None:
+    """Release a moderngl framebuffer and leave a live one bound when it was the bound one.
+
+    moderngl remembers the framebuffer it bound last and re-binds it after creating another
+    (``ctx.framebuffer()``) or after some reads; once that one is released its GL name is dead,
+    and the re-bind fails with GL_INVALID_OPERATION — harmless to moderngl, but PyOpenGL (the
+    ImGui renderer) raises it from its next call.  Deleting a bound framebuffer makes GL bind 0,
+    so binding what GL now has bound (``detect_framebuffer``) makes moderngl's memory live again.
+    """
+    ctx = fbo.ctx
+    bound = ctx.fbo
+    was_bound = bound is fbo or (bound is not None and not _is_released(bound)
+                                 and not _is_released(fbo) and bound.glo == fbo.glo)
+    fbo.release()
+    if was_bound or bound is None or _is_released(bound):
+        ctx.detect_framebuffer().use()
+
+
+def _is_released(obj) -> bool:
+    import moderngl
+
+    return isinstance(getattr(obj, "mglo", None), moderngl.InvalidObject)

@@ -411,7 +411,10 @@ class VolumeRenderer:
 
     def _release_target(self):
         if self._target is not None:
-            for obj in self._target[:3]:
+            from tagcast.renderer.context import release_framebuffer
+
+            release_framebuffer(self._target[0])   # a live framebuffer stays bound
+            for obj in self._target[1:3]:
                 obj.release()
             self._target = None
 
@@ -648,7 +651,9 @@ class OffscreenRenderer:
         return img[::-1].copy()
 
     def release(self) -> None:
-        self.fbo.release()
+        from tagcast.renderer.context import release_framebuffer
+
+        release_framebuffer(self.fbo)   # a live framebuffer stays bound (see there)
         self._colour.release()
         self.renderer.release()
 
