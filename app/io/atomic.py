@@ -195,6 +195,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
             os.rename(old, target)   # put the old masks back
             old = None
         shutil.rmtree(tmp, ignore_errors=True)
+        release_output(target)
         if isinstance(err, (KeyboardInterrupt, SystemExit)):
             raise
         reason = " ".join(str(err).split()) or type(err).__name__
@@ -226,6 +227,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
             tmp.unlink()
         except OSError:  # never created, or a read-only file system (EROFS): nothing to remove
             pass
+        release_output(target)
         if isinstance(err, (KeyboardInterrupt, SystemExit)):
             raise
         reason = " ".join(str(err).split()) or type(err).__name__

@@ -98,7 +98,7 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                             f"{_describe(chosen, series[chosen])}; others: "
                             f"{_series_list({u: v for u, v in series.items() if u != chosen})}; "
                             "choose one with its SeriesInstanceUID")
-    members = series[chosen]
+    members = _one_grid(series[chosen], warnings)
     steps[1] = len(files) + len(members)
     first = members[0][1]
     with wrap_read_errors(members[0][0], "DICOM"):
@@ -245,7 +245,10 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
     stack = np.transpose(stack, (1, 0, 2))  # (cols, rows, slices)
     slopes = np.array([f.slope for f in frames])
     intercepts = np.array([f.intercept for f in frames])
-    data, rescaled = _rescale(stack, slopes, intercepts)
+    try:
+        data, rescaled = _rescale(stack, slopes, intercepts)
+    except TagcastError as err:
+        raise TagcastError(str(err), path=where) from None
 
     lps = np.eye(4)
     lps[:3, 0] = row_cos * d_col
@@ -266,11 +269,48 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
     return RawImage(data=data, affine=LPS_TO_RAS @ lps, metadata=meta, warnings=warnings)
 
 
+def _one_grid(members: list, warnings: list) -> list:
+    """The slices of a series that share its commonest orientation and size.  A localiser or a
+    reformatted slice filed under the same SeriesInstanceUID would otherwise collapse the stack
+    (its position projects onto another slice's) under a warning about echoes or phases."""
+    def key(ds):
+        iop = ds.get("ImageOrientationPatient")
+        try:
+            iop = tuple(round(float(v), 3) for v in iop) if iop is not None else None
+        except (TypeError, ValueError):
+            iop = None
+        return iop, int(ds.get("Rows", 0) or 0), int(ds.get("Columns", 0) or 0)
+
+    groups: dict = {}
+    for f, ds in members:
+        groups.setdefault(key(ds), []).append((f, ds))
+    if len(groups) == 1:
+        return members
+    best = max(groups, key=lambda k: len(groups[k]))
+    left = len(members) - len(groups[best])
+    warnings.append(f"{left} slice(s) of this series have another orientation or size than "
+                    f"its other {len(groups[best])} ({best[1]}×{best[2]} pixels); left them out "
+                    "(a localiser or reformat filed under the same series?)")
+    return groups[best]
+
+
+#: the largest magnitude a rescaled voxel may take (float32's range, with room for arithmetic)
+_MAX_RESCALED = 1e30
+
+
 def _rescale(stack: np.ndarray, slopes: np.ndarray, intercepts: np.ndarray):
     """Apply per-slice slope/intercept; keep an integer dtype when the result is integral."""
     if np.all(slopes == 1) and np.all(intercepts == 0):
         return stack, False
-    if np.all(slopes == np.round(slopes)) and np.all(intercepts == np.round(intercepts)):
+    lo, hi = float(stack.min()), float(stack.max())
+    ends = np.concatenate([lo * slopes + intercepts, hi * slopes + intercepts])
+    if not np.all(np.isfinite(ends)) or np.abs(ends).max() > _MAX_RESCALED \
+            or not np.all(np.isfinite(slopes)) or not np.all(np.isfinite(intercepts)):
+        raise TagcastError(f"RescaleSlope {slopes[0]:g} / RescaleIntercept {intercepts[0]:g} turn "
+                           f"the stored values {lo:g}..{hi:g} into values beyond ±{_MAX_RESCALED:g}; "
+                           "the header is corrupt")
+    if np.all(slopes == np.round(slopes)) and np.all(intercepts == np.round(intercepts)) \
+            and np.abs(ends).max() < 2 ** 62:
         out = stack.astype(np.int64) * slopes.astype(np.int64) + intercepts.astype(np.int64)
         lo, hi = out.min(), out.max()
         for dtype in (np.int16, np.int32):

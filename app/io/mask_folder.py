@@ -38,17 +38,31 @@ _MAX_OVERLAPS_NAMED = 3
 
 
 def mask_files(folder: Path) -> list[Path]:
-    """The NIfTI files directly in ``folder`` (hidden files skipped), sorted by name."""
-    return sorted((p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")
-                   and p.name.lower().endswith(MASK_SUFFIXES)), key=lambda p: p.name.lower())
+    """The NIfTI files directly in ``folder`` (hidden files skipped), sorted by name.
+
+    A mask name that is a broken link or a link loop is an error, not a mask silently left out."""
+    names = [p for p in folder.iterdir() if not p.name.startswith(".")
+             and p.name.lower().endswith(MASK_SUFFIXES)]
+    for p in names:
+        if p.is_symlink() and not p.exists():
+            raise TagcastError(f"{p.name} is a broken link or a link loop; remove it or point it "
+                               "at its mask", path=folder)
+    return sorted((p for p in names if p.is_file()), key=lambda p: p.name.lower())
 
 
 def is_mask_folder(folder: Path) -> bool:
-    """True when a folder holds NIfTI files (a DICOM series folder holds none)."""
+    """True when a folder holds NIfTI files and no DICOM files (a DICOM series folder with a
+    stray .nii.gz beside its slices is a DICOM folder)."""
+    from tagcast.io.dicom import is_dicom_file
+
     try:
-        return bool(mask_files(folder))
+        if not mask_files(folder):
+            return False
+        others = [p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")
+                  and not p.name.lower().endswith(MASK_SUFFIXES)]
     except OSError:
         return False
+    return not any(is_dicom_file(p) for p in others[:64])
 
 
 def structure_name(path: Path) -> str:

@@ -76,7 +76,14 @@ def read(path: Path) -> RawImage:
     dims = _numbers(fields, "DimSize", ndim, path, int)
     if any(d <= 0 for d in dims):
         raise TagcastError(f"DimSize {fields['DimSize']!r} must be positive", path=path)
-    channels = int(fields.get("ElementNumberOfChannels", "1") or 1)
+    voxels = 1
+    for d in dims:            # Python ints: 4294967296² × 4 must not wrap around in int64
+        voxels *= d
+    if voxels > 2 ** 40:
+        raise TagcastError(f"DimSize {fields['DimSize']!r} claims {voxels} voxels; the header is "
+                           "corrupt", path=path)
+    channels = _int_field(fields, "ElementNumberOfChannels", path) \
+        if fields.get("ElementNumberOfChannels") else 1
     if channels != 1:
         raise TagcastError(f"ElementNumberOfChannels = {channels}: tagcast needs one scalar "
                            "channel; extract one first", path=path)
@@ -122,10 +129,13 @@ def _voxels(path: Path, fields: dict, data_offset: int, nbytes: int, dtype) -> n
         source, offset = path, data_offset
     else:
         source = Path(name) if Path(name).is_absolute() else path.parent / name
-        if not source.is_file():
+        if not source.exists():
             raise TagcastError(f"the data file {name} it names is missing", path=path)
+        if not source.is_file():   # /dev/zero, a FIFO, a folder: never a voxel file
+            raise TagcastError(f"the data file {name} it names is not a regular file (a device, "
+                               "pipe or folder)", path=path)
         offset = 0
-    header_size = int(fields.get("HeaderSize", "0") or 0)
+    header_size = _int_field(fields, "HeaderSize", path) if fields.get("HeaderSize") else 0
     compressed = _bool(fields.get("CompressedData", "False"))
     size = source.stat().st_size
     if header_size == -1 and not compressed:  # -1: the voxels are the last bytes of the file
@@ -266,11 +276,16 @@ def _numbers(fields: dict, key: str, n: int, path, kind, default=None) -> list:
         return list(default)
     parts = fields[key].split()
     try:
-        vals = [kind(float(p)) if kind is int else kind(p) for p in parts]
-    except ValueError:
+        if kind is int:   # whole numbers only, and of a sane length (no inf, 1e300, 5000 digits)
+            vals = [int(p) if len(p) <= 18 and p.lstrip("+-").isdigit() else None for p in parts]
+        else:
+            vals = [kind(p) for p in parts]
+    except (ValueError, OverflowError):
         vals = []
-    if len(vals) != n or not all(np.isfinite(vals)):
-        raise TagcastError(f"{key} = {fields[key]!r}: need {n} numbers", path=path)
+    if len(vals) != n or any(v is None for v in vals) or not all(np.isfinite(vals)):
+        shown = fields[key] if len(fields[key]) <= 60 else fields[key][:60] + "…"
+        whole = " (whole ones)" if kind is int else ""
+        raise TagcastError(f"{key} = {shown!r}: need {n} numbers{whole}", path=path)
     return vals
 
 

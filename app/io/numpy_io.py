@@ -88,4 +88,4 @@ def _from_array(path: Path, arr: np.ndarray, spacing, affine) -> RawImage:
 
 def _is_zip(path: Path) -> bool:
     with open(path, "rb") as fh:
-        return fh.read(4) == b"PK\x03\x04"
+        return fh.read(4) in (b"PK\x03\x04", b"PK\x05\x06")   # an empty archive: the latter

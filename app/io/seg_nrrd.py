@@ -37,7 +37,8 @@ from tagcast.io.geometry import LPS_TO_RAS
 from tagcast.io.validation import RawImage, wrap_read_errors
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
 
-_SEGMENT_KEY = re.compile(r"^Segment(\d+)_(\w+)$")
+_SEGMENT_KEY = re.compile(r"^Segment(\d{1,9})_(\w+)$")   # 1e9 segments: beyond any file
+_ANY_SEGMENT_KEY = re.compile(r"^Segment(\d+)_")
 _EMPTY_EXTENT = (0, -1, 0, -1, 0, -1)
 _MAX_OVERLAPS_NAMED = 3
 
@@ -189,6 +190,10 @@ def parse_segments(header: dict, path=None) -> list[Segment]:
     fields: dict[int, dict[str, str]] = {}
     for key, value in header.items():
         m = _SEGMENT_KEY.match(str(key))
+        if m is None and _ANY_SEGMENT_KEY.match(str(key)):
+            raise TagcastError(f"header field {str(key)[:40]}…: a segment number of "
+                               f"{len(_ANY_SEGMENT_KEY.match(str(key)).group(1))} digits; the "
+                               "header is corrupt", path=path)
         if m:
             fields.setdefault(int(m.group(1)), {})[m.group(2)] = str(value).strip()
     if not fields:
@@ -211,6 +216,13 @@ def _parse_segment(index: int, f: dict[str, str], path) -> Segment:
         if not all(0.0 <= c <= 1.0 for c in color):
             raise TagcastError(f"{where}_Color {f['Color']!r}: each of r g b must lie in 0–1", path=path)
     label_value = _int(f.get("LabelValue", "1"), f"{where}_LabelValue", path)
+    if label_value <= 0:
+        raise TagcastError(f"{where}_LabelValue {label_value}: 0 is the background and label "
+                           "values are positive; give the segment its own value (Slicer uses "
+                           "1, 2, …)", path=path)
+    if label_value > np.iinfo(np.int64).max:
+        raise TagcastError(f"{where}_LabelValue {label_value} does not fit a 64-bit integer; "
+                           "the header is corrupt", path=path)
     layer = _int(f.get("Layer", str(index)), f"{where}_Layer", path)
     if layer < 0:
         raise TagcastError(f"{where}_Layer {layer}: layers are numbered from 0", path=path)
@@ -511,8 +523,12 @@ def _reference_geometry(affine: np.ndarray, shape) -> str:
 
 # ---- small parsers ---------------------------------------------------------------------------
 def _int(text: str, what: str, path) -> int:
+    text = str(text).strip()
+    if len(text) > 40:    # also keeps clear of Python's 4,300-digit int() limit
+        raise TagcastError(f"{what} is a number of {len(text)} characters; the header is corrupt",
+                           path=path)
     try:
-        return int(str(text).strip())
+        return int(text)
     except ValueError:
         raise TagcastError(f"{what} {text!r} is not an integer", path=path) from None
 

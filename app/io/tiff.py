@@ -53,6 +53,10 @@ def read(path: Path) -> RawImage:
             if not tf.series:
                 raise TagcastError("the TIFF holds no image series", path=path)
             series = tf.series[0]
+            if np.dtype(series.dtype).kind not in "biuf":
+                raise TagcastError(f"voxel type {series.dtype} is not supported (need integers "
+                                   "or floats)", path=path)
+            others = [tuple(s.shape) for s in tf.series[1:]]
             axes = series.axes
             mappable = series.dataoffset is not None and len(series.shape) >= 3
             data = None if mappable else _read_series(path, series)
@@ -75,6 +79,7 @@ def read(path: Path) -> RawImage:
         data, axes = np.moveaxis(data, 0, -1), "YXS"
     if axes in ("YX", "YXS"):
         raw = to_2d_image(path, data)
+        raw.warnings.extend(_series_warning(others, data.shape))
         if xy is not None:
             raw.spacing_2d = (xy[1], xy[0])
             raw.affine = np.diag([xy[0], xy[1], 1.0, 1.0])
@@ -82,7 +87,7 @@ def read(path: Path) -> RawImage:
     if len(axes) != 3 or axes[1:] != "YX" or axes[0] not in _PAGE_AXES:
         raise TagcastError(f"TIFF axes {axes!r} (shape {data.shape}) are not a grey 3D stack; "
                            "save one channel/time point as a single Z stack", path=path)
-    warnings = []
+    warnings = _series_warning(others, data.shape)
     if axes[0] in "CT":
         warnings.append(f"the TIFF's {axes[0]} axis ({data.shape[0]} planes) was taken as slices")
     unit_scale = _UNIT_MM.get(str(ij.get("unit", "")).lower())
@@ -106,6 +111,16 @@ def read(path: Path) -> RawImage:
         meta["length_unit"] = str(ij.get("unit"))
     return RawImage(data=volume, affine=affine, source_orientation="RAS", metadata=meta,
                     warnings=warnings)
+
+
+def _series_warning(others: list, shape) -> list[str]:
+    """A warning when the TIFF holds more image series than the one read (tifffile's series:
+    pages of other sizes or types, a thumbnail, further images of a multi-image file)."""
+    if not others:
+        return []
+    listed = ", ".join("×".join(map(str, s)) for s in others[:3]) + (", …" if len(others) > 3 else "")
+    return [f"the TIFF holds {len(others) + 1} image series; only the first "
+            f"({'×'.join(map(str, shape))}) was read, not {listed}: save each image as its own file"]
 
 
 def _ome_spacing(xml: str | None):

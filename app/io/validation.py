@@ -45,6 +45,9 @@ def check_path(path) -> Path:
     if not p.exists():
         hint = " (is the path right? relative paths start from the current folder)"
         raise TagcastError(f"no such file or folder{hint}", path=p)
+    if not p.is_dir() and not p.is_file():    # a FIFO would block the read forever, a device never end
+        raise TagcastError("is not a regular file (a pipe, socket or device); give a file or "
+                           "folder", path=p)
     if p.is_file() and p.stat().st_size == 0:
         raise TagcastError("the file is empty (0 bytes); was the download or export cut short?", path=p)
     return p

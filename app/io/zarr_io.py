@@ -72,10 +72,19 @@ def open_image(path):
         raise TagcastError(f"cannot open this zarr folder ({type(err).__name__}: "
                            f"{' '.join(str(err).split())[:200]})", path=p) from err
     warnings: list[str] = []
-    if isinstance(node, zarr.Array):
-        info = _plain_array_info(node, warnings)
-    else:
-        info = _multiscale_info(node, p, warnings)
+    try:
+        if isinstance(node, zarr.Array):
+            info = _plain_array_info(node, warnings)
+        else:
+            info = _multiscale_info(node, p, warnings)
+    except TagcastError as err:
+        if str(p) in str(err):
+            raise
+        raise TagcastError(str(err), path=p) from err
+    except Exception as err:  # noqa: BLE001 - hand-edited or truncated metadata: any type
+        raise TagcastError(f"the OME-Zarr metadata is broken ({type(err).__name__}: "
+                           f"{' '.join(str(err).split())[:200]}); re-export the image",
+                           path=p) from err
     info["warnings"] = warnings
     return node, info
 
@@ -145,10 +154,22 @@ def _multiscale_info(group, path: Path, warnings: list) -> dict:
         hint = f" (arrays here: {', '.join(keys[:5])})" if keys else ""
         raise TagcastError(f"this zarr group has no OME-Zarr 'multiscales' metadata{hint}; "
                            "open the array folder itself or an OME-Zarr image", path=path)
+    if not isinstance(mss, list) or not isinstance(mss[0], dict):
+        raise TagcastError("'multiscales' is not a list of objects as NGFF requires; re-export "
+                           "the image", path=path)
     ms = mss[0]
     datasets = ms.get("datasets") or []
     if not datasets:
         raise TagcastError("the multiscales metadata lists no datasets (levels)", path=path)
+    for i, ds in enumerate(datasets):
+        where = ds.get("path") if isinstance(ds, dict) else None
+        if not isinstance(where, str) or not where or ".." in where.split("/") \
+                or where.startswith("/"):
+            raise TagcastError(f"level {i}: dataset path {where!r} is not a relative path inside "
+                               "the image folder; re-export the image", path=path)
+        if where not in group:
+            raise TagcastError(f"level {i} ({where!r}) is listed in the multiscales metadata but "
+                               "missing from the folder (deleted or not copied?)", path=path)
     first = group[datasets[0]["path"]]
     names, spatial, units = _axes(ms, first.ndim, warnings)
     unit = {units[i] for i in spatial} - {""}
@@ -183,8 +204,19 @@ def _multiscale_info(group, path: Path, warnings: list) -> dict:
         except Exception:  # noqa: BLE001 - a broken labels group must not hide the image
             warnings.append("the labels/ group could not be read; no labels were found")
     tagcast = dict(group.attrs).get("tagcast") or {}
+    if not isinstance(tagcast, dict) or not _is_affine(tagcast.get("affine", np.eye(4))):
+        raise TagcastError("the 'tagcast' attribute is not an object with a 4×4 numeric "
+                           "'affine'; remove the attribute to use the NGFF scales", path=path)
     return {"levels": levels, "axes": names, "spatial": spatial, "labels": labels,
             "image_label": attrs.get("image-label"), "tagcast_affine": tagcast.get("affine")}
+
+
+def _is_affine(value) -> bool:
+    try:
+        a = np.asarray(value, float)
+    except (TypeError, ValueError):
+        return False
+    return a.shape == (4, 4) and bool(np.all(np.isfinite(a)))
 
 
 def _check_level_shapes(levels, spatial, path) -> None:
@@ -247,7 +279,10 @@ def read(path: Path, *, level: int = 0) -> RawImage:
             "source_dtype": str(data.dtype), "zarr_level": level,
             "zarr_levels": [tuple(lv["shape"][a] for a in info["spatial"]) for lv in levels],
             "zarr_labels": info["labels"]}
-    lut = _lut_from_image_label(info.get("image_label"))
+    try:
+        lut = _lut_from_image_label(info.get("image_label"))
+    except TagcastError as err:
+        raise TagcastError(str(err), path=path) from err
     if lut is not None:
         meta["lut"] = lut
     return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
@@ -427,9 +462,16 @@ def _lut_from_image_label(image_label):
     from tagcast.model.lut import LookupTable, LutEntry
 
     names = {}
-    for prop in image_label.get("properties") or []:
+    props = image_label.get("properties") or []
+    if not isinstance(props, list) or not isinstance(image_label.get("colors") or [], list):
+        raise TagcastError("the image-label 'properties'/'colors' are not lists as NGFF requires")
+    for prop in props:
         if isinstance(prop, dict) and "label-value" in prop and prop.get("name"):
-            names[int(prop["label-value"])] = str(prop["name"])
+            value = prop["label-value"]
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise TagcastError(f"an image-label property has label-value {str(value)[:40]!r}, "
+                                   "not a whole number; fix or remove the labels' image-label")
+            names[value] = str(prop["name"])
     lut = LookupTable()
     for col in image_label.get("colors") or []:
         try:

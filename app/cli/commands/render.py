@@ -91,7 +91,15 @@ def parse_values(text: str, option: str) -> list[int | str]:
     vals = [v.strip() for v in text.split(",") if v.strip()]
     if not vals:
         raise TagcastError(f"{option}: give at least one label value or object name, e.g. 1,5,7")
-    return [int(v) if v.lstrip("-").isdigit() else v for v in vals]
+    return [_value(v, option) if v.lstrip("-").isdigit() else v for v in vals]
+
+
+def _value(text: str, option: str) -> int:
+    """A label value from the command line: at most 19 digits (int64; also clear of Python's
+    4,300-digit int() limit)."""
+    if len(text.lstrip("-")) > 19 or not -2 ** 63 <= int(text) < 2 ** 63:
+        raise TagcastError(f"{option}: {text[:24]}… is not a label value (at most 19 digits)")
+    return int(text)
 
 
 def parse_object_modes(items: list[str]) -> dict[int | str, str]:
@@ -107,7 +115,7 @@ def parse_object_modes(items: list[str]) -> dict[int | str, str]:
             if not sep or not key or mode not in OBJECT_MODES:
                 raise TagcastError(f"--object-mode {part!r}: expected VALUE=MODE (or NAME=MODE) with "
                                    f"MODE one of {', '.join(OBJECT_MODES)}, e.g. 5=iso")
-            out[int(key) if key.lstrip("-").isdigit() else key] = mode
+            out[_value(key, "--object-mode") if key.lstrip("-").isdigit() else key] = mode
     if items and not out:
         raise TagcastError(f"--object-mode {','.join(items)!r}: no VALUE=MODE in it, e.g. 5=iso")
     return out
