@@ -86,14 +86,36 @@ def _set_visibility(state: ViewerState, description: str, visible_of) -> None:
 
 
 def solo(state: ViewerState, value: int) -> None:
-    """Show only this object (all the others hidden); solo again on the sole object shows all."""
+    """Show only this object (all the others hidden); solo again on the sole object shows what
+    was shown before the solo (objects hidden then stay hidden), or all when that is unknown."""
     value = label_value(value)
     values = state.object_values()
     only = all(state.entry(v).visible == (v == int(value)) for v in values)
-    if only:
+    if not only:
+        _set_visibility(state, f"solo {value}", lambda v, e: v == int(value))
+        return
+    shown_before = _shown_before_solo(state, int(value))
+    if shown_before is None:
         _set_visibility(state, "show all", lambda v, e: True)
     else:
-        _set_visibility(state, f"solo {value}", lambda v, e: v == int(value))
+        _set_visibility(state, f"un-solo {value}", lambda v, e: shown_before.get(v, e.visible))
+
+
+def _shown_before_solo(state: ViewerState, value: int) -> dict | None:
+    """``{value: visible}`` of the objects the solo of ``value`` hid, when that solo is the last
+    step that changed any object's visibility (else None)."""
+    for edit in reversed(state.history.undo_stack):
+        if edit.kind != "lut":
+            continue
+        changed = any(before is None or after is None or before.visible != after.visible
+                      for before, after in ((edit.before.get(v), edit.after.get(v))
+                                            for v in edit.after))
+        if not changed:
+            continue                       # a colour or name edit since the solo
+        if edit.description != f"solo {value}":
+            return None
+        return {v: e.visible for v, e in edit.before.items() if e is not None}
+    return None
 
 
 def filtered_values(state: ViewerState) -> list[int]:
