@@ -111,3 +111,38 @@ def configure(version: str = "dev") -> str:
     _disable_caching()
     decision = "uncached"
     return decision
+
+
+_save_failed: list[str] = []
+
+
+def guard_cache_writes(warn=None) -> None:
+    """Make a failing cache write (a full disk, a folder turned read-only, a quota) a warning:
+    numba raises it from inside the compile, so every command that compiles a kernel failed.
+    The kernel is still compiled and used; caching stops for the rest of the run."""
+    import contextlib
+    import errno as _errno
+
+    from numba.core import caching
+
+    if getattr(caching.Cache, "_tagcast_guarded", False):
+        return
+    say = warn or (lambda text: sys.stderr.write(f"tagcast: warning: {text}\n"))
+
+    @contextlib.contextmanager
+    def guarded(self):
+        try:
+            yield
+        except OSError as err:
+            if not _save_failed:
+                _save_failed.append(str(err))
+                why = os.strerror(err.errno) if err.errno else str(err)
+                full = " (the disk is full)" if err.errno == _errno.ENOSPC else ""
+                say(f"numba's kernel cache {getattr(self, '_cache_path', '')} cannot be written: "
+                    f"{why}{full}; kernels are compiled on each run instead")
+            self.enable_caching = False
+            with contextlib.suppress(Exception):
+                self._impl.locator.ensure_cache_path = lambda: None
+
+    caching.Cache._guard_against_spurious_io_errors = guarded
+    caching.Cache._tagcast_guarded = True

@@ -50,6 +50,12 @@ def guarded(func, args, *, debug: bool = False) -> int:
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     logging.getLogger("asyncio").setLevel(logging.CRITICAL)
     try:
+        from tagcast._numba_cache import guard_cache_writes
+
+        guard_cache_writes()      # a full or read-only kernel cache is a warning, not a failure
+    except ImportError:
+        pass
+    try:
         with warnings.catch_warnings():
             if not debug:
                 warnings.simplefilter("ignore", RuntimeWarning)

@@ -219,13 +219,25 @@ def _label_histogram(path: Path, data: np.ndarray):
     size = 1 << (8 * data.dtype.itemsize)
     if key is not None:
         got = cache.load_arrays(key, 0, "histogram")
-        if got is not None and got.get("hits") is not None and got["hits"].shape == (size,) \
-                and int(got["hits"].sum()) == data.size:
-            return got["hits"].astype(np.int64)
+        hits = None if got is None else got.get("hits")
+        # an entry is used only when it is exactly what was stored: the right length and total,
+        # non-negative, and its digest matches (an edited or damaged entry would drop labels)
+        if hits is not None and hits.shape == (size,) and hits.dtype.kind in "iu" \
+                and int(hits.min()) >= 0 and int(hits.sum()) == data.size \
+                and got.get("digest") is not None \
+                and bytes(np.asarray(got["digest"], np.uint8)) == _digest(hits):
+            return hits.astype(np.int64)
     hits = label_histogram(data)
     if key is not None:
-        cache.store_arrays(key, 0, "histogram", {"hits": hits})
+        cache.store_arrays(key, 0, "histogram", {"hits": hits, "digest": np.frombuffer(
+            _digest(hits), np.uint8)})
     return hits
+
+
+def _digest(hits: np.ndarray) -> bytes:
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(hits, np.int64).tobytes()).digest()
 
 
 def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:

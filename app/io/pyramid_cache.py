@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shutil
 import sys
@@ -80,6 +81,23 @@ def file_identity(path) -> dict | None:
     return {"path": str(p.resolve()), "size": int(st.st_size), "mtime_ns": int(st.st_mtime_ns)}
 
 
+def cache_mb_from_env(warn: Callable[[str], None]) -> float:
+    """``TAGCAST_CACHE_MB`` as a size in MB; a value that is not a finite number ≥ 0 (``abc``,
+    ``nan``, ``inf``, ``-5``) is reported once through ``warn`` and the default is used."""
+    text = os.environ.get("TAGCAST_CACHE_MB", "").strip()
+    if not text:
+        return float(DEFAULT_MAX_MB)
+    try:
+        value = float(text) if len(text) < 40 else float("nan")
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value) or value < 0:
+        warn(f"TAGCAST_CACHE_MB={text[:40]!r} is not a size in MB (a number, 0 or more); "
+             f"the default {DEFAULT_MAX_MB} MB is used")
+        return float(DEFAULT_MAX_MB)
+    return value
+
+
 class PyramidCache:
     """Pyramid levels of files, stored under ``root`` within ``max_bytes``.
 
@@ -96,10 +114,10 @@ class PyramidCache:
     def __init__(self, root=None, *, max_bytes: int | None = None,
                  warn: Callable[[str], None] | None = None):
         self.root = Path(root) if root is not None else cache_root()
-        if max_bytes is None:
-            max_bytes = int(float(os.environ.get("TAGCAST_CACHE_MB", DEFAULT_MAX_MB)) * 2 ** 20)
-        self.max_bytes = int(max_bytes)
         self.warn = warn or _stderr_warning
+        if max_bytes is None:
+            max_bytes = int(cache_mb_from_env(self.warn) * 2 ** 20)
+        self.max_bytes = int(max_bytes)
         self.hits = 0
         self.misses = 0
         self._write_failed = False

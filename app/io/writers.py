@@ -72,7 +72,11 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
             raise TagcastError("is a folder; give a file name for the labels, or end the name "
                                "with / to write one NIfTI mask per object into it", path=path)
         return kind, check_writable_folder(path, force=force, what=what)
-    return kind, check_writable(path, force=force, what=what)
+    target = check_writable(path, force=force, what=what)
+    if kind == "metaimage" and target.name.lower().endswith(".mhd"):   # its voxels go beside it
+        check_writable(target.with_suffix(".zraw"), force=force,
+                       what=f"the voxel file of {target.name}")
+    return kind, target
 
 
 def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,

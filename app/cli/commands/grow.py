@@ -63,6 +63,26 @@ class _Progress:
             self.stream.flush()
 
 
+#: float intensities beyond this magnitude are rescaled before the grow: the grow's costs square
+#: intensity differences in float32, which overflow near 1e19 (values ~1e23 grew only the seeds)
+MAX_GROW_MAGNITUDE = 1e6
+
+
+def grow_intensity(data):
+    """``data``, or — for a float image with values beyond ±:data:`MAX_GROW_MAGNITUDE` — the same
+    image mapped linearly onto 0..1000 (the grow compares intensities relative to each other,
+    so a linear map keeps its result)."""
+    import numpy as np
+
+    if data.dtype.kind != "f" or not data.size:
+        return data
+    lo, hi = float(np.min(data)), float(np.max(data))
+    if max(abs(lo), abs(hi)) <= MAX_GROW_MAGNITUDE:
+        return data
+    scale = 1000.0 / (hi - lo) if hi > lo else 0.0
+    return ((np.asarray(data, np.float64) - lo) * scale).astype(np.float32)
+
+
 def _file_values(lv):
     return lv.values[lv.ids]
 
@@ -126,7 +146,7 @@ def run(args) -> int:
         sys.stderr.write(f"tagcast: warning: {w}\n")
     try:
         result = seg.grow_from_seeds(
-            vol.data, seeds, background=args.background, mask=mask,
+            grow_intensity(vol.data), seeds, background=args.background, mask=mask,
             labels=_file_values(existing_lv) if existing_lv is not None else None,
             spacing=vol.spacing, method=args.method, progress=_Progress())
     except seg.SegmentationError as err:

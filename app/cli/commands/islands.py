@@ -103,6 +103,17 @@ def names_table(args, labels):
     return lut
 
 
+def object_boxes(labels) -> dict:
+    """``{label value: bounding box (tuple of slices)}`` of every object, in one pass over the
+    compact IDs (``scipy.ndimage.find_objects``)."""
+    import numpy as np
+    from scipy import ndimage as ndi
+
+    found = ndi.find_objects(np.asarray(labels.ids))
+    return {int(labels.values[c]): box for c, box in enumerate(found, start=1)
+            if box is not None and c < len(labels.values)}
+
+
 def write_result(args, labels, data, lut, numbering: str = "file"):
     """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path
     (``numbering``: a mask folder's, see :func:`mask_numbering`)."""
@@ -135,14 +146,19 @@ def run(args) -> int:
     lut = names_table(args, labels)
     data = labels.original().astype(np.int64)
     top = max(values + [0])
+    boxes = object_boxes(labels)
     for v in ([args.value] if args.value is not None else values):
         base = lut.entries[v]
-        _, _, sizes = le.islands(data, v, connectivity=args.connectivity)
+        # each object is split inside its own bounding box (one pass found them all): the work
+        # grows with the voxels, not voxels × objects
+        part = data[boxes[v]] if v in boxes else data[:0]
+        found = le.islands(part, v, connectivity=args.connectivity)
+        sizes = found[2]
         n_new = int(np.sum(sizes[1:] >= args.min_voxels))
         news = list(range(top + 1, top + 1 + n_new))
         top += n_new
-        _, made = le.split_islands(data, v, news, min_voxels=args.min_voxels,
-                                   connectivity=args.connectivity)
+        _, made = le.split_islands(part, v, news, min_voxels=args.min_voxels,
+                                   connectivity=args.connectivity, found=found)
         for n, (nv, _) in enumerate(made, start=2):
             lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=f"{base.name} {n}")
         dropped = sizes[sizes < args.min_voxels]
