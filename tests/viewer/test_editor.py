@@ -337,12 +337,56 @@ def test_grow_preview_then_accept_is_one_undo_step(state):
         tools.paint_stroke(state, [(1, 1, 1)])
     es.editor(state).tool = "seeds"
     assert grow_preview.accept(state)
-    assert not grow_preview.active(state) and es.editor(state).seeds is None
+    ed = es.editor(state)
+    assert not grow_preview.active(state)
+    assert (ed.seeds == 7).any() and (ed.seeds == es.BACKGROUND_SEED).any()  # the layer stays
     assert (_file(state) == grown).all()
     undo_actions.undo(state)
     assert (_file(state) == base[0]).all()
     undo_actions.redo(state)
     assert (_file(state) == grown).all()
+
+
+class RecordingGrower(StandInGrower):
+    """The stand-in grower, keeping the seed array each grow was given."""
+
+    def grow(self, seeds, **kw):
+        self.seen = seeds.copy()
+        return super().grow(seeds, **kw)
+
+
+def test_seeds_survive_accept_and_the_next_object_competes_with_all_of_them(state):
+    _seed(state, 7, (30, 30, 24))
+    _seed(state, es.BACKGROUND_SEED, (24, 24, 44))
+    job = grow_preview.start(state, factory=RecordingGrower)
+    assert job.wait(10) and grow_preview.poll(state)
+    assert grow_preview.accept(state)
+    accepted = _file(state).copy()
+    new = objects.create_object(state, "next")
+    assert es.editor(state).seed_value == new          # New object is the seeds' target
+    _seed(state, new, (16, 20, 20))
+    job = grow_preview.start(state, factory=RecordingGrower)
+    assert job.wait(10) and grow_preview.poll(state)
+    seen = es.editor(state).grower.seen
+    values = set(np.unique(seen).tolist())
+    assert new in values and 7 not in values            # the accepted object is not re-grown
+    assert len(values - {0, new}) == 1                  # ... but the old background seeds compete
+    grown = _file(state)
+    assert (grown[accepted == 7] == 7).all()            # and it keeps every voxel it had
+    assert (grown == new).any()
+
+
+def test_a_grow_with_nothing_new_says_why(state):
+    with pytest.raises(TagcastError, match="nothing to grow"):
+        grow_preview.start(state, factory=StandInGrower)
+    _seed(state, 7, (30, 30, 24))
+    _grow_and_wait(state)
+    assert grow_preview.accept(state)
+    with pytest.raises(TagcastError, match="nothing new to grow"):
+        grow_preview.start(state, factory=StandInGrower)
+    _seed(state, 7, (28, 30, 24))                      # a correction stroke: it re-grows
+    _grow_and_wait(state)
+    assert grow_preview.active(state)
 
 
 def test_discard_brings_the_labels_back_and_keeps_the_seeds(state):
@@ -703,8 +747,8 @@ def test_undo_during_a_preview_ends_it_and_accept_uploads_nothing(state):
     rev = state.labels_revision
     assert grow_preview.accept(state) and state.labels_revision == rev
     undo_actions.undo(state)                                   # the grow
-    assert (_file(state) == painted[0]).all() and es.editor(state).seeds is None
-    _seed(state, 7, (30, 30, 24))
+    assert (_file(state) == painted[0]).all() and es.editor(state).seeds.any()  # seeds stay
+    _seed(state, 7, (26, 30, 24))          # one more stroke (the first one is still there)
     _grow_and_wait(state)
     seeds_rev = es.editor(state).seeds_revision
     undo_actions.undo(state)               # the seed stroke: the preview stays (live mode re-grows)

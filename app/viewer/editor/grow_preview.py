@@ -78,13 +78,22 @@ def grow_inputs(state: ViewerState):
     ed = editor(state)
     seeds = ed.seeds
     if seeds is None or not np.any((seeds != 0) & (seeds != BACKGROUND_SEED)):
-        raise TagcastError("paint seeds for at least one object first (Seeds tool)")
+        raise TagcastError("nothing to grow: paint seeds for at least one object first (Seeds "
+                           "tool, g), and background seeds around it")
     base = ed.preview.original if ed.preview is not None else state.labels
     known = [0] if base is None else [int(v) for v in base.values]
     top = max(known + [int(seeds.max()), *state.lut.entries])
     # a copy (background seeds get a real value) in the smallest dtype that holds every value
     dtype = np.int16 if top + 1 < 2**15 else (np.int32 if top + 1 < 2**31 else np.int64)
     out = seeds.astype(dtype)
+    # seeds of accepted objects with no new strokes since, all inside the object: it stays as
+    # accepted (its voxels are kept labels that wall the front in) instead of being re-grown
+    settled = _settled_values(state, seeds, base)
+    if settled:
+        out[np.isin(seeds, settled)] = 0
+    if not np.any((out != 0) & (seeds != BACKGROUND_SEED)):
+        raise TagcastError("nothing new to grow: every seeded object is accepted as it is; paint "
+                           "seeds for a new object, or correction seeds for one to re-grow")
     background = None
     if np.any(seeds == BACKGROUND_SEED):
         background = top + 1
@@ -97,6 +106,25 @@ def grow_inputs(state: ViewerState):
         dtype = smallest_int_dtype(int(base.values.min()), int(base.values.max()))
         labels = base.values.astype(dtype)[base.ids]
     return out, background, labels
+
+
+def _settled_values(state: ViewerState, seeds: np.ndarray, base) -> list[int]:
+    """Objects whose seeds need no grow: accepted from a grow that is still done (not undone)
+    and not touched by a seed stroke since (``regrow_values``).  They keep their voxels, paint
+    edits made after the Accept included."""
+    ed = editor(state)
+    if base is None or not ed.accepted:
+        return []
+    done = {id(e) for e in state.history.undo_stack}
+    return [v for v, edit in ed.accepted.items()
+            if id(edit) in done and v not in ed.regrow_values and v in base.values
+            and v in _object_seed_values(seeds)]
+
+
+def _object_seed_values(seeds: np.ndarray) -> set[int]:
+    """The object values painted in the seed layer (not background; seeds are sparse, so the
+    unique of the painted voxels is cheap)."""
+    return {int(v) for v in np.unique(seeds[seeds > 0])}
 
 
 def start(state: ViewerState, *, factory=None) -> GrowJob:
@@ -222,16 +250,21 @@ def accept(state: ViewerState) -> bool:
     rows = _changed_rows(p.original_lut, state.lut)
     lut_before = {v: _row_copy(p.original_lut, v) for v in rows}
     lut_after = {v: _row_copy(state.lut, v) for v in rows}
-    state.history.push(Edit("region", "grow from seeds",
-                            RegionSide("labels", box, orig.ids[box].copy(), orig.values.copy(),
-                                          lut_before, label_table.unused(orig)),
-                            RegionSide("labels", box, lab.ids[box].copy(), lab.values.copy(),
-                                          lut_after, label_table.unused(lab))))
+    edit = Edit("region", "grow from seeds",
+                RegionSide("labels", box, orig.ids[box].copy(), orig.values.copy(),
+                           lut_before, label_table.unused(orig)),
+                RegionSide("labels", box, lab.ids[box].copy(), lab.values.copy(),
+                           lut_after, label_table.unused(lab)))
+    state.history.push(edit)
+    if ed.seeds is not None:       # these objects are now as accepted (until undone or re-seeded)
+        ed.accepted.update({v: edit for v in _object_seed_values(ed.seeds)})
     state.selection &= set(state.object_values())
-    ed.seeds = None
+    # the seeds stay, a layer of their own: background seeds keep walling in the next object's
+    # grow, and correction strokes later re-grow the object they are for
+    ed.regrow_values.clear()
     ed.seeds_revision += 1
     ed.seeds_in_3d = False
-    state.status = "grow accepted (Ctrl+Z undoes)"
+    state.status = "grow accepted (Ctrl+Z undoes); the seeds stay for the next object"
     return True
 
 

@@ -32,6 +32,7 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     pending.lut(value, lut_row(state, value, name or f"object {value}"))
     pending.commit(f"create object {value}")
     set_value(state, value)
+    editor(state).seed_value = value      # the new object is what the seeds are for, too
     state.status = f"created object {value}"
     return value
 

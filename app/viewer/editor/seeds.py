@@ -55,6 +55,10 @@ class SeedsEffect(BrushEffect):
                                   intensity_range=ed.intensity_range)
         change = le.paint(ed.seeds, le.BrushMask(brush.box, ok), val)
         if change is not None:
+            # the objects whose seeds this dab changed re-grow at the next Grow
+            diff = change.before != change.after
+            touched = np.unique(np.concatenate([change.before[diff], change.after[diff]]))
+            ed.regrow_values.update(int(v) for v in touched if v not in (0, BACKGROUND_SEED))
             pending.add(change, upload=False)
             seeds_touched(ed, change.box)
             ed.seeds_wiped += val == 0       # painting only adds points over the picture
@@ -110,7 +114,7 @@ class SeedsEffect(BrushEffect):
         ui._rect(imgui, "edit:overwrite_objects")
         job = ed.job
         running = job is not None and job.running
-        imgui.begin_disabled(running or n_seeds == 0)
+        imgui.begin_disabled(running)     # a Grow that cannot run says why (the error popup)
         if imgui.button("Grow"):
             popup.report(st, grow_preview.start, factory=ui.grower_factory)
         ui._rect(imgui, "edit:grow")

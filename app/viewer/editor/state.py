@@ -39,6 +39,14 @@ class Tool(str, enum.Enum):
     ERASE = "erase"
     SEEDS = "seeds"
     ISLANDS = "islands"
+    SCISSORS = "scissors"
+    THRESHOLD = "threshold"
+    FILL_BETWEEN = "fill_between"
+    SMOOTHING = "smoothing"
+    MARGIN = "margin"
+    HOLLOW = "hollow"
+    LOGICAL = "logical"
+    STATISTICS = "statistics"
 
     def __str__(self) -> str:
         return self.value
@@ -102,6 +110,11 @@ class EditorState:
     seed_erase: bool = False          # the Seeds tool removes seeds instead
     seeds: np.ndarray | None = None   # int32, file label values, BACKGROUND_SEED, 0 = none
     seeds_revision: int = 0
+    # object values whose seeds changed since their last Accept: a Grow re-grows these (and
+    # never-accepted objects); accepted objects without new seeds stay as they are and wall the
+    # front in, with every background seed painted so far (the layer survives Accept)
+    regrow_values: set = field(default_factory=set)
+    accepted: dict = field(default_factory=dict)   # object value → the Edit that accepted it
     seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
     seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
     seed_boxes: list = field(default_factory=list)  # boxes changed since the 3D points took them
@@ -115,6 +128,7 @@ class EditorState:
     islands_job: IslandsJob | None = None
     volume_key: int | None = None     # id of the volume the layers belong to
     stroke: Stroke | None = None
+    options: dict = field(default_factory=dict)   # the label tools' settings, by Tool (label_tools)
 
 
 def editor(state: ViewerState) -> EditorState:
@@ -128,6 +142,7 @@ def editor(state: ViewerState) -> EditorState:
         if ed.islands_job is not None:
             ed.islands_job.cancel()
         ed.seeds, ed.preview, ed.job, ed.grower, ed.stroke = None, None, None, None, None
+        ed.regrow_values, ed.accepted = set(), {}
         ed.islands_job = None
         ed.volume_key = id(state.volume)
         ed.seeds_revision += 1
