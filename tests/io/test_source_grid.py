@@ -210,3 +210,23 @@ def test_uncompressed_non_ras_uint8_labels_are_read_in_place(tmp_path):
     src = _nifti(tmp_path / "lab.nii", arr, AFFINES["LPS"])
     labels = load_labels(src)
     np.testing.assert_array_equal(labels.original(), arr[::-1, ::-1, :])
+
+
+def test_the_viewers_save_writes_on_the_images_grid(tmp_path):
+    """The viewer's Save (actions.files.save_labels_file) with labels made in the viewer."""
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import files
+
+    vol = load_volume(_nifti(tmp_path / "img.nii.gz", _image(), AFFINES["oblique-permuted"], (0, 2)))
+    canonical = np.zeros(vol.data.shape, np.uint8)
+    canonical[vol.data > 50] = 4
+    state = ViewerState()
+    state.volume = vol
+    state.labels = labels_from_array(canonical, affine=vol.affine, spacing=vol.spacing)
+    out = tmp_path / "saved.nii.gz"
+    files.save_labels_file(state, out)
+    got = nib.load(str(out))
+    assert got.shape == SHAPE and int(got.header["sform_code"]) == 2
+    np.testing.assert_allclose(got.affine, AFFINES["oblique-permuted"], atol=1e-5)
+    data = np.asarray(got.dataobj)
+    assert np.all(data[:6] == 4) and not data[6:].any()

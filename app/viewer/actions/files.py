@@ -73,7 +73,8 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     refuse_overwrite(path, force)
     from tagcast.io import write_labels
 
-    written = write_labels(state.labels, str(path), force=force, lut=state.lut)  # .seg.nrrd: names
+    written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # .seg.nrrd: names
+                           like=state.volume)   # on the image's own grid (issue 23)
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
