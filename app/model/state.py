@@ -297,9 +297,11 @@ class ViewerState:
     editor: object = None            # the Segment editor's EditorState (viewer.editor.state)
     label_regions: list = field(default_factory=list)  # (labels_revision, box) of region edits
     gpu_budget_mb: float | None = None   # `tagcast view --gpu-budget` (None: the default rule)
-    opened_scene: object = None      # viewer.refining.OpenedScene the File tab applied, for the frame
+    opened_scene: object = None      # scene_open.OpenedScene handed to the frame (view CLI, File tab)
     _stats: ObjectStats | None = None
     _stats_key: object = None
+    _empty: bool = False
+    _empty_key: object = None
 
     # ---- derived, cached ---------------------------------------------------------------------
     def object_stats(self) -> ObjectStats:
@@ -345,9 +347,19 @@ class ViewerState:
             changes["resolution_scale"] = min(self.settings.resolution_scale, self.drag_scale)
             changes["step"] = max(self.settings.step, self.drag_step)
             changes["shading"] = self.settings.shading and self.drag_shading
-        if self.labels is None and self.settings.mode != "baseline":
+        if self.settings.mode != "baseline" and (self.labels is None or self.labels_empty()):
+            # no labelled voxel yet (e.g. the editor's first, empty object): the tagged modes
+            # would draw nothing at all, so the scan stays visible until an object has voxels
             changes["mode"] = "baseline"
         return self.settings.replace(**changes) if changes else self.settings
+
+    def labels_empty(self) -> bool:
+        """Whether the labels hold no object voxel (cached per labels revision)."""
+        key = (id(self.labels), self.labels_revision)
+        if self._empty_key != key:
+            self._empty = self.labels is not None and not self.labels.ids.any()
+            self._empty_key = key
+        return self._empty
 
     def touch_interaction(self, now: float | None = None) -> None:
         self.last_interaction = time.monotonic() if now is None else now

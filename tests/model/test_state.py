@@ -110,3 +110,19 @@ def test_unsaved_work_follows_the_undo_history():
     assert h.unsaved
     h.clear()                                         # a new scene starts clean
     assert not h.unsaved
+
+
+def test_empty_labels_show_the_scan_until_an_object_has_voxels():
+    """The editor's first object is empty: the tagged modes would draw nothing (a black 3D
+    view), so the frame keeps the intensity picture until some voxel is labelled."""
+    from tagcast.model.labels import LabelVolume
+
+    state = ViewerState()
+    state.settings = state.settings.replace(mode="membership")
+    state.labels = LabelVolume(ids=np.zeros((4, 4, 4), np.uint8), values=np.array([0, 5]),
+                               affine=np.eye(4), spacing=(1.0, 1.0, 1.0))
+    state.labels_changed(None)
+    assert state.effective_settings().mode == "baseline"
+    state.labels.ids[1, 2, 3] = 1
+    state.labels_changed(None)
+    assert state.effective_settings().mode == "membership"
