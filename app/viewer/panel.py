@@ -91,7 +91,8 @@ class Panel:
     def overwrite_checkbox(self, imgui, where: str) -> None:
         """The 'overwrite existing files' switch, drawn next to a Save button (``where`` tells
         the copies apart; they share one switch)."""
-        _, self.force_overwrite = imgui.checkbox(f"overwrite##{where}", self.force_overwrite)
+        _, self.force_overwrite = imgui.checkbox(f"{files_actions.OVERWRITE_LABEL}##{where}",
+                                                 self.force_overwrite)
         self.rect(imgui, f"overwrite:{where}")
         if imgui.is_item_hovered():
             imgui.set_tooltip(f"{files_actions.OVERWRITE_SWITCH}: Save replaces a file of the same name")

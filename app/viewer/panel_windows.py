@@ -82,6 +82,7 @@ class PanelWindows:
         """Save what the window is set to: the 3D view alone at ``size`` pixels, or the whole
         window (queued for the end of this frame, as F12 does)."""
         path = str(self.path).strip()
+        self.last_saved = None      # "saved …" speaks of this attempt only, not an earlier one
         if not path.lower().endswith(".png"):
             st.error = f"{path or '(no name)'}: the screenshot must be a .png file"
             return

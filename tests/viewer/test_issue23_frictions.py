@@ -42,3 +42,40 @@ def test_unsolo_brings_back_only_what_was_shown_before_the_solo(make_ui):
     ui.click_widget("visible:7")
     ui.click_widget("solo:3")                    # ... and the solo memory is not trusted
     assert _visible(ui) == {3: True, 7: True, 9: True}
+
+
+def test_the_voxel_readout_counts_from_1_like_the_sliders(make_ui):
+    ui = make_ui((1280, 800), shading=True, tab="Slices")
+    ui.state.cursor[:] = (20, 31, 12)
+    ui.frame()
+    tab = ui.frame_ui.panel.tabs["Slices"]
+    assert tab.readout.startswith("voxel (21, 32, 13):")
+    assert (tab.plane_numbers["sagittal"], tab.plane_numbers["coronal"],
+            tab.plane_numbers["axial"]) == (21, 32, 13)
+
+
+def test_the_overwrite_refusal_names_the_switch_as_its_checkbox_reads(make_ui, tmp_path):
+    from tagcast.viewer.actions import files
+
+    ui = make_ui((1280, 800), shading=True)
+    target = tmp_path / "table.json"
+    target.write_text("keep me")
+    ui.frame_ui.panel.paths["lut"] = str(target)
+    ui.click_widget("save_lut")
+    assert f"tick '{files.OVERWRITE_LABEL}' (next to the Save button)" in ui.state.error
+    assert files.OVERWRITE_LABEL == "overwrite"     # what the checkbox beside Save reads
+    ui.click_widget("error_ok")
+
+
+def test_the_screenshot_window_forgets_saved_after_a_refused_save(make_ui, tmp_path):
+    ui = make_ui((1280, 800), shading=True)
+    ui.click_widget("screenshot")
+    ui.frame()
+    windows = ui.frame_ui.panel.windows
+    windows.size = [64, 48]
+    windows.path = str(tmp_path / "view.png")
+    ui.click_widget("shot:save")
+    assert windows.last_saved == str(tmp_path / "view.png")
+    ui.click_widget("shot:save")                   # exists, overwrite off: refused
+    assert "already exists" in ui.state.error
+    assert windows.last_saved is None              # no "saved …" beside the refused Save

@@ -46,14 +46,17 @@ def apply_lut_preset(state: ViewerState, name: str) -> None:
     state.history.push(Edit("lut", f"preset {name}", before, new))
 
 
-#: the panel's switch that allows replacing files (the GUI's --force)
+#: the panel's switch that allows replacing files (the GUI's --force): its label, as drawn next
+#: to each Save button, and what its tooltip says it does
+OVERWRITE_LABEL = "overwrite"
 OVERWRITE_SWITCH = "overwrite existing files"
 
 
 def refuse_overwrite(path, force: bool) -> None:
-    """The GUI's own words for an existing output file (the writers' say --force, a CLI option)."""
+    """The GUI's own words for an existing output file (the writers' say --force, a CLI option);
+    the switch is named as its checkbox reads."""
     if not force and os.path.lexists(str(path)):
-        raise TagcastError(f"already exists; tick '{OVERWRITE_SWITCH}' (next to the Save button) "
+        raise TagcastError(f"already exists; tick '{OVERWRITE_LABEL}' (next to the Save button) "
                            "to replace it, or choose another name", path=path)
 
 

@@ -111,13 +111,15 @@ class SlicesTab(Tab):
 
 
 def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
-    """The crosshair line: voxel, intensity (with units) and the object there by number and name,
-    e.g. ``voxel (20, 31, 12): 54 HU, label 18 right kidney``."""
+    """The crosshair line: voxel (1-based, as the plane sliders and slice headers count),
+    intensity (with units) and the object there by number and name, e.g. ``voxel (21, 32, 13):
+    54 HU, label 18 right kidney`` for the voxel at index (20, 31, 12)."""
     ijk = tuple(int(x) for x in st.cursor)
     value = st.volume.data[ijk]
     if units is None:
         units = str((st.volume.metadata or {}).get("units", "") or "")
-    text = f"voxel {ijk}: {float(value):g}{' ' + units if units else ''}"
+    shown = "(" + ", ".join(str(i + 1) for i in ijk) + ")"
+    text = f"voxel {shown}: {float(value):g}{' ' + units if units else ''}"
     if st.labels is not None:
         c = int(st.labels.ids[ijk])
         if c:
