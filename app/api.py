@@ -155,6 +155,13 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
     ctx = headless_context()
     w, h = (int(v) for v in size)
     check_frame_size(ctx, w, h)
+    # a volume too big for the GPU budget: the finest pyramid level that fits, as tagcast render
+    from tagcast.renderer.context import gl_limits
+    from tagcast.scene_open import fit_scene, gpu_budget
+
+    normals = lab is not None and settings.shading and settings.mode != "baseline"
+    vol, lab, _ = fit_scene(vol, lab, gpu_budget(ctx, None), normals=normals,
+                            max_3d=gl_limits(ctx)["max_3d"])
     return render_image(vol, lab, table, cam, settings, (w, h), ctx=ctx)
 
 

@@ -83,6 +83,11 @@ class OrbitCamera:
         centre = self.target + right * self.pan[0] + up * self.pan[1]
         return centre + d * self.distance
 
+    def key(self) -> tuple:
+        """Everything the picture depends on, as a hashable tuple (equal keys: the same view)."""
+        return (tuple(np.round(self.target, 6)), self.radius, self.azimuth, self.elevation,
+                self.zoom, tuple(np.round(self.pan, 6)), self.fov, self.orthographic)
+
     def view_matrix(self) -> np.ndarray:
         """4×4 world→eye matrix."""
         d, up, right = self._basis()

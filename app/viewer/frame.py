@@ -31,8 +31,9 @@ from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import camera as camera_actions
 from tagcast.viewer.actions import keys as keys_actions
 from tagcast.viewer.actions import slices as slices_actions
-from tagcast.viewer.editor import history, seeds, seeds3d, tools
+from tagcast.viewer.editor import history, seeds3d, tools
 from tagcast.viewer.editor.mouse import EditMouse
+from tagcast.viewer.refining import Refiner
 from tagcast.viewer.slice_tools import SliceViews
 
 PANEL_WIDTH = 460.0
@@ -67,11 +68,6 @@ def layout(width: float, height: float, *, panel_visible: bool = True, show_slic
     }
 
 
-def _camera_key(cam) -> tuple:
-    return (tuple(np.round(cam.target, 6)), cam.radius, cam.azimuth, cam.elevation, cam.zoom,
-            tuple(np.round(cam.pan, 6)), cam.fov, cam.orthographic)
-
-
 def _settings_key(s) -> tuple:
     # transfer_function is a list of points, or None (the default ramp): hashable either way
     return tuple((f.name, tuple(map(tuple, v)) if f.name == "transfer_function" and v is not None else v)
@@ -90,9 +86,8 @@ class ViewerFrame:
         self._tex3d = None
         self._key3d = None
         self._uploaded = (None, None)  # (volume_revision, labels_revision) on the GPU
-        self.refinement = None           # coarse-first refinement in progress (viewer.refining)
+        self.refiner = Refiner()         # coarse-first refinement of a big scene (viewer.refining)
         self.refinement_text = ""        # its level indicator as last drawn
-        self.level_indicator = None      # (volume, text): a big volume opened at a fixed coarser level
         self._slice_tex: dict[str, object] = {}
         self._slice_key: dict[str, tuple] = {}
         self.last_render_stats = None
@@ -135,9 +130,7 @@ class ViewerFrame:
         r = self._ensure_renderer()
         if r is None or st.volume is None:
             return
-        from tagcast.viewer.refining import stop_if_scene_changed
-
-        stop_if_scene_changed(self)
+        self._uploaded = self.refiner.stop_if_scene_changed(st, self._uploaded)
         vol_rev, lab_rev = self._uploaded
         if vol_rev != st.volume_revision:
             r.set_volume(st.volume, st.labels)
@@ -158,11 +151,11 @@ class ViewerFrame:
             return None
         if self._ensure_renderer() is None:
             return None
-        from tagcast.viewer.refining import step as refine_step
-
-        refined = refine_step(self)  # new blocks on the GPU change the picture too
+        # new blocks on the GPU change the picture too
+        refined, self._uploaded = self.refiner.step(st, self.renderer, self._uploaded,
+                                                    self.last_render_stats)
         settings = st.effective_settings()
-        key = (_camera_key(st.camera), id(st.lut), st.lut.revision, _settings_key(settings),
+        key = (st.camera.key(), id(st.lut), st.lut.revision, _settings_key(settings),
                st.labels_revision, st.volume_revision, w, h, refined)
         if not force and key == self._key3d:
             return None
@@ -227,11 +220,11 @@ class ViewerFrame:
             return None
         key = (tuple(st.cursor), st.window, st.level, st.overlay_alpha, st.overlay_outline,
                st.show_overlay, st.show_crosshair, id(st.lut), st.lut.revision, st.labels_revision,
-               st.volume_revision, seeds.overlay_key(st))
+               st.volume_revision, tools.overlay_key(st))
         tex = self._slice_tex.get(view)
         if tex is not None and self._slice_key.get(view) == key:
             return tex
-        img = seeds.decorate_slice(st, view, np.ascontiguousarray(slices_actions.slice_image(st, view)))
+        img = tools.decorate_slice(st, view, np.ascontiguousarray(slices_actions.slice_image(st, view)))
         from tagcast.renderer.textures import write_rgba_picture
 
         tex = self._slice_tex[view] = write_rgba_picture(self.ctx, tex, img)
@@ -241,11 +234,15 @@ class ViewerFrame:
     @property
     def refining(self) -> bool:
         """True while a coarse-first refinement still has blocks to bring in."""
-        return self.refinement is not None and self.refinement.active
+        return self.refiner.active
+
+    @property
+    def refinement(self):
+        """The refinement the frame runs (``refiner.refinement``; None when none)."""
+        return self.refiner.refinement
 
     def release(self) -> None:
-        if self.refinement is not None:
-            self.refinement.cancel()
+        self.refiner.cancel()
         for obj in [self._fbo, self._tex3d, *self._slice_tex.values()]:
             if obj is not None:
                 obj.release()
@@ -301,9 +298,7 @@ class ViewerFrame:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
-        from tagcast.viewer.refining import indicator
-
-        self.refinement_text = indicator(self)   # the level indicator of a big volume
+        self.refinement_text = self.refiner.indicator(st)   # the level indicator of a big volume
         if self.refinement_text and v.w > 0 and v.h > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + v.h - 24), 0xFFFFFFFF, self.refinement_text)
         if st.volume is None and v.w > 0:

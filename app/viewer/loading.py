@@ -7,10 +7,11 @@ Nothing touches the viewer's state until :func:`apply_loaded` runs on the UI thr
 finished job, so a cancelled or failed open leaves the scene as it was.
 
 A new volume is read the way ``tagcast view FILE`` reads it
-(:func:`tagcast.viewer.refining.open_scene`, within the budget ``--gpu-budget`` started the
+(:func:`tagcast.scene_open.open_scene`, within the budget ``--gpu-budget`` started the
 viewer with): a multiscale OME-Zarr over the budget comes as its coarse level plus a
-refinement, another big file at the finest pyramid level that fits.  :func:`apply_loaded` puts
-that into ``state.opened_scene`` and the frame takes it (:func:`tagcast.viewer.refining.take_opened`).
+refinement, another big file at the finest pyramid level that fits.  :func:`apply_loaded` shows
+it (:func:`tagcast.viewer.actions.scene.show_opened`: into ``state.opened_scene``, where the
+frame's refiner takes it).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ class LoadJob(BackgroundJob):
             self.fraction = max(self.fraction, frac)
 
     def _work(self):
-        from tagcast.viewer.refining import open_scene
+        from tagcast.scene_open import open_scene
 
         try:
             with reporting(self._progress):
@@ -74,15 +75,14 @@ class LoadJob(BackgroundJob):
 def read_scene_path(current, path, *, budget_mb: float | None = None,
                     quick_voxels: int | None = None) -> tuple[str, object]:
     """What :func:`tagcast.viewer.actions.files.read_path` reads (a LUT, labels for ``current``, or a
-    volume), with a volume read as :func:`~tagcast.viewer.refining.open_scene` reads it:
+    volume), with a volume read as :func:`~tagcast.scene_open.open_scene` reads it:
     ``("volume", OpenedScene)``.  An OME-Zarr image is not read whole to decide: it is a volume,
     unless it is a label image and a volume is open."""
-    from tagcast.io.load import check_path, detect_format
+    from tagcast.scene_open import is_zarr, open_scene, scene_for_volume
     from tagcast.viewer.actions.files import LUT_SUFFIXES, read_path
-    from tagcast.viewer.refining import open_scene, scene_for_volume
 
     p = str(path)
-    if not p.lower().endswith(LUT_SUFFIXES) and detect_format(check_path(p)) == "zarr" \
+    if not p.lower().endswith(LUT_SUFFIXES) and is_zarr(p) \
             and not (current is not None and _is_label_image(p)):
         return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels)
     full, level = _full_resolution(current)
@@ -183,8 +183,7 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
                 return False
             scene_actions.replace_labels(st, result, description=f"open {name}")
         else:   # an OpenedScene: the level to show first, and its refinement if any
-            scene_actions.load_scene(st, result.volume, result.labels)   # checks first (2D is refused)
-            st.opened_scene = result           # the frame takes the refinement and the indicator
+            scene_actions.show_opened(st, result)
             st.status = result.note or f"opened {name}"
     except TagcastError as err:
         st.error = str(err)

@@ -184,7 +184,7 @@ def test_the_viewer_maps_a_cached_coarse_level_copy_on_write(tmp_path, monkeypat
     import time
 
     from tagcast.model import pyramid
-    from tagcast.viewer.refining import open_scene
+    from tagcast.scene_open import open_scene
 
     monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
     x, y, z = np.mgrid[:40, :36, :30]

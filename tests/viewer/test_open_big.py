@@ -94,7 +94,7 @@ def test_a_zarr_over_the_budget_opens_coarse_first_from_the_file_tab_and_converg
     assert np.array_equal(refined, fresh)
     assert not np.array_equal(coarse, fresh)
     # what the command line gives with that budget: the same level
-    from tagcast.viewer.refining import open_scene
+    from tagcast.scene_open import open_scene
 
     cli = open_scene(zarr_image, budget_mb=st.gpu_budget_mb, quick_voxels=20_000)
     assert (cli.refinement.plan.coarse, cli.refinement.plan.target) == (2, 1)

@@ -1,4 +1,4 @@
-"""The viewer's coarse-first refinement of a multiscale OME-Zarr (tagcast.viewer.refining):
+"""Coarse-first refinement of a multiscale OME-Zarr in the viewer (scene_open, viewer.refining):
 the coarse frame first, convergence to a fresh render of the target level, the budget, closing
 while loading, the indicator, and a label edit or a new scene stopping it cleanly."""
 
@@ -21,7 +21,7 @@ from tagcast.model.volume import Volume  # noqa: E402
 from tagcast.viewer.actions import render_settings
 from tagcast.viewer.actions import scene as scene_actions
 from tagcast.viewer.frame import ViewerFrame  # noqa: E402
-from tagcast.viewer.refining import open_scene  # noqa: E402
+from tagcast.scene_open import open_scene  # noqa: E402
 
 SHAPE = (96, 80, 64)
 SIZE = (96, 96)
@@ -50,12 +50,12 @@ def zarr_image(tmp_path_factory):
 
 def _frame(gl_ctx, opened, *, shading=False, mode=None):
     st = ViewerState()
-    scene_actions.load_scene(st, opened.volume, opened.labels, None)
+    scene_actions.show_opened(st, opened)          # as tagcast view and the File tab hand it over
     render_settings.set_setting(st, shading=shading)
     if mode:
         render_settings.set_setting(st, mode=mode)
     frame = ViewerFrame(gl_ctx, st)
-    frame.refinement = opened.refinement
+    frame.refiner.take_opened(st)                  # what the first frame does
     return frame, st
 
 
@@ -199,9 +199,8 @@ def test_the_indicator_is_drawn_in_the_headless_ui(gl_ctx, zarr_image, tmp_path,
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
     st = ViewerState()
-    scene_actions.load_scene(st, opened.volume, opened.labels, None)
+    scene_actions.show_opened(st, opened)
     ui = HeadlessUI(st, (640, 400), ctx=gl_ctx)
-    ui.frame_ui.refinement = opened.refinement
     try:
         ui.frame()
         assert ui.frame_ui.refinement_text.startswith("level 2 of 0-2")
@@ -299,8 +298,6 @@ def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
 
 
 def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
-    from tagcast.viewer.refining import indicator
-
     from tests.viewer.test_actions import synthetic_scene
 
     opened = open_scene(zarr_image, budget_mb=_budget_mb(np.prod(SHAPE)), quick_voxels=20_000)
@@ -308,12 +305,12 @@ def test_the_indicator_goes_when_another_scene_is_opened(gl_ctx, zarr_image):
     try:
         frame.render_3d(SIZE)
         frame.render_3d(SIZE)
-        assert indicator(frame).startswith("level 2")
+        assert frame.refiner.indicator(st).startswith("level 2")
         scene_actions.load_scene(st, *synthetic_scene())
         frame.render_3d(SIZE)
-        assert indicator(frame) == "" and not opened.refinement.reader_alive
-        frame.level_indicator = (st.volume, "level 1 (the finest that fits the GPU budget)")
-        assert indicator(frame).startswith("level 1")
+        assert frame.refiner.indicator(st) == "" and not opened.refinement.reader_alive
+        frame.refiner.level_indicator = (st.volume, "level 1 (the finest that fits the GPU budget)")
+        assert frame.refiner.indicator(st).startswith("level 1")
     finally:
         frame.release()
 

@@ -171,8 +171,10 @@ def _load(args, budget: int | None = None):
         if not args.path:
             raise TagcastError("give a volume file IN (or --demo for the embedded phantom)")
         from tagcast.io import load_volume
+        from tagcast.scene_open import stored_level
 
-        level = _stored_level(args, budget)
+        level = stored_level(args.path, args.labels, budget, labels=not args.segment,
+                             normals=args.shading == "on")
         vol = load_volume(args.path, level=level)
         if vol.is_2d:
             raise TagcastError(f"{args.path}: is a 2D image; 'tagcast render' needs a 3D volume")
@@ -205,34 +207,15 @@ def _load(args, budget: int | None = None):
     return vol, labels, lut
 
 
-def _stored_level(args, budget) -> int:
-    """The OME-Zarr level to read: 0 unless IN (and --labels, if given) are zarr images."""
-    from pathlib import Path
-
-    from tagcast.io.load import detect_format
-
-    def is_zarr(p):  # a missing path is load_volume's error to give
-        return Path(p).is_dir() and detect_format(Path(p)) == "zarr"
-
-    if budget is None or not args.path or not is_zarr(args.path):
-        return 0
-    if args.labels and not is_zarr(args.labels):
-        return 0
-    from tagcast.io.zarr_io import level_for_budget
-
-    return level_for_budget(args.path, budget, labels=not args.segment, normals=args.shading == "on")
-
-
 def _fit_budget(ctx, vol, labels, settings, budget: int):
-    """The finest level that fits ``budget``; says so on stderr when it is not full resolution."""
-    from tagcast.io.pyramid_cache import default_cache
+    """The finest level that fits ``budget`` (:func:`tagcast.scene_open.fit_scene`, as the viewer
+    opens a scene); says so on stderr when it is not full resolution."""
     from tagcast.renderer.context import gl_limits
-    from tagcast.model.pyramid import fit_to_budget
+    from tagcast.scene_open import fit_scene
 
     normals = labels is not None and settings.shading and settings.mode != "baseline"
-    # coarse levels of files come from (and go to) the user's pyramid cache
-    vol, labels, info = fit_to_budget(vol, labels, budget_bytes=budget, normals=normals,
-                                      max_3d=gl_limits(ctx)["max_3d"], cache=default_cache())
+    vol, labels, info = fit_scene(vol, labels, budget, normals=normals,
+                                  max_3d=gl_limits(ctx)["max_3d"])
     if info["level"] > 0:
         sys.stderr.write(
             f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} needs "
@@ -292,13 +275,11 @@ def run(args) -> int:
 
     ctx = headless_context()
     check_frame_size(ctx, *size)  # before loading: a size the GPU cannot draw fails at once
-    from tagcast.renderer.budget import budget_bytes
-
-    from tagcast.io.zarr_io import is_zarr_folder
+    from tagcast.scene_open import gpu_budget, is_zarr
 
     # an OME-Zarr stores its coarser levels: on llvmpipe its default budget is capped (budget.py)
-    multiscale = bool(args.path) and not args.demo and is_zarr_folder(args.path)
-    budget = budget_bytes(ctx, args.gpu_budget, multiscale=multiscale)
+    multiscale = bool(args.path) and not args.demo and is_zarr(args.path)
+    budget = gpu_budget(ctx, args.gpu_budget, multiscale=multiscale)
     vol, labels, lut = _load(args, budget)
     for obj in (vol, labels):
         for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):

@@ -101,15 +101,13 @@ def run(args) -> int:
 
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
-    refinement, indicator = None, ""
     if args.file:
-        from tagcast.viewer.refining import open_scene
+        from tagcast.scene_open import open_scene
 
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
-        vol, labels, refinement = opened.volume, opened.labels, opened.refinement
-        indicator = opened.indicator
-        lut = load_lut_arg(args.lut, labels) if args.lut else None
-        scene_actions.load_scene(state, vol, labels, lut)
+        vol = opened.volume
+        lut = load_lut_arg(args.lut, opened.labels) if args.lut else None
+        scene_actions.show_opened(state, opened, lut)   # as the File tab hands a scene over
         state.status = _lut_warning(lut) or opened.note
         state.recent = RecentFiles().add(args.file)
     else:
@@ -128,8 +126,6 @@ def run(args) -> int:
     state.panel_visible = not args.no_panel
 
     host = _window(state, size, scripted=args.frames is not None)
-    host.frame_ui.refinement = refinement
-    host.frame_ui.level_indicator = (state.volume, indicator) if indicator else None
     host.simulate_drag = args.simulate_drag
     return host.run(args.frames, args.screenshot, args.stats)
 

@@ -97,3 +97,11 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
     state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
     if state.history.dropped != dropped:
         state.status = state.history.drop_note
+
+
+def show_opened(state: ViewerState, opened, lut: LookupTable | None = None) -> None:
+    """Show an :class:`~tagcast.scene_open.OpenedScene` — ``tagcast view FILE`` and the File tab
+    alike: its first level becomes the scene (checked first: a 2D image is refused), and the
+    frame's refiner takes its refinement and level indicator from ``state.opened_scene``."""
+    load_scene(state, opened.volume, opened.labels, lut)
+    state.opened_scene = opened

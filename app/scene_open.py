@@ -1,0 +1,181 @@
+"""Opening a scene within the GPU texture budget — shared by ``tagcast view``, ``tagcast render``,
+:func:`tagcast.render` and the viewer's File tab (its load job).
+
+A layer of its own, between the renderer and its users (docs/architecture.md): it reads files
+(:mod:`tagcast.io`), sizes them to the budget (:mod:`tagcast.renderer.budget`,
+:func:`tagcast.model.pyramid.fit_to_budget`) and plans a coarse-first refinement
+(:mod:`tagcast.renderer.refine`), but draws nothing and knows no UI.
+
+:func:`open_scene` reads what ``tagcast view FILE [--labels L] [--gpu-budget MB]`` shows first:
+
+* a multiscale OME-Zarr whose full resolution does not fit the GPU budget: its coarsest quick
+  level at once, plus a :class:`~tagcast.renderer.refine.Refinement` that the viewer's frame
+  pumps (:class:`tagcast.viewer.refining.Refiner`) until the renderer holds the finest level
+  that fits;
+* anything else that does not fit: the finest pyramid level that does (:func:`fit_scene`, as
+  ``tagcast render``);
+* what fits: the file as it is (the same objects, the same picture).
+
+:func:`gpu_budget` is the budget choice: ``--gpu-budget`` when given, else the default for the
+GL context (a share of the RAM available on a software rasteriser, capped for a multiscale
+source).  The viewer decides it before its window exists (no context: the llvmpipe rule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class OpenedScene:
+    """What :func:`open_scene` read: the first level to show and, if any, its refinement."""
+
+    volume: object
+    labels: object
+    refinement: object = None
+    note: str = ""          # one line for the status (the level shown when it is not level 0)
+    indicator: str = ""     # the 3D view's level indicator for a fixed coarser level
+
+
+def gpu_budget(ctx, budget_mb: float | None, *, multiscale: bool = False) -> int:
+    """The GPU texture budget in bytes: ``budget_mb`` (``--gpu-budget``) or the default for
+    ``ctx`` (None: before any context exists) and a ``multiscale`` source (an OME-Zarr)."""
+    from tagcast.renderer.budget import budget_bytes
+
+    return budget_bytes(ctx, budget_mb, multiscale=multiscale)
+
+
+def is_zarr(path) -> bool:
+    """Whether ``path`` is an OME-Zarr folder — without the file checks the reader makes anyway
+    (a missing path is :func:`tagcast.io.load_volume`'s error to give)."""
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    p = None if path is None else Path(path).expanduser()
+    return p is not None and p.is_dir() and is_zarr_folder(p)
+
+
+def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
+               quick_voxels: int | None = None) -> OpenedScene:
+    """Read ``path`` (and labels) for the viewer within the GPU budget (see the module doc).
+
+    ``quick_voxels``: the most voxels of the level shown first (default
+    :data:`tagcast.renderer.refine.QUICK_VOXELS`)."""
+    from tagcast.io import load_labels, load_volume
+
+    # an OME-Zarr's stored levels are used only with its own (or zarr) labels: labels in another
+    # format exist at full resolution only, so the pair is opened as a single-resolution one
+    if is_zarr(path) and _labels_are_zarr(labels_path):
+        return _open_zarr(path, labels_path, gpu_budget(None, budget_mb, multiscale=True),
+                          quick_voxels)
+    vol = load_volume(path)
+    labels = load_labels(labels_path, like=vol) if labels_path else None
+    return scene_for_volume(vol, labels, budget_mb=budget_mb)
+
+
+def scene_for_volume(vol, labels=None, *, budget_mb: float | None = None) -> OpenedScene:
+    """A single-resolution volume (and labels) already read, at the finest pyramid level that
+    fits the GPU budget; the very same objects when it fits (the picture of today's path)."""
+    # a coarser level of the file comes from the pyramid cache (copy-on-write: edits stay here)
+    vol, labels, info = fit_scene(vol, labels, gpu_budget(None, budget_mb),
+                                  normals=labels is not None, writable=True)
+    note = indicator = ""
+    if info["level"] > 0:
+        note = (f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}): full resolution "
+                f"needs {info['full_texture_mb']:.0f} MB of GPU textures, the budget is "
+                f"{info['gpu_budget_mb']:.0f} MB (--gpu-budget)")
+        indicator = f"level {info['level']} (the finest that fits the GPU budget)"
+    return OpenedScene(vol, labels, None, note, indicator)
+
+
+def fit_scene(vol, labels, budget: int, *, normals: bool, max_3d: int | None = None,
+              writable: bool = False):
+    """``(volume, labels, info)`` at the finest pyramid level whose textures fit ``budget``
+    bytes (and ``max_3d`` texels a side, the GL limit); a file's coarser levels come from (and
+    go to) the user's pyramid cache.  ``info``: :func:`tagcast.model.pyramid.fit_to_budget`."""
+    from tagcast.io.pyramid_cache import default_cache
+    from tagcast.model.pyramid import fit_to_budget
+
+    kw = {} if max_3d is None else {"max_3d": max_3d}
+    return fit_to_budget(vol, labels, budget_bytes=budget, normals=normals, cache=default_cache(),
+                         writable=writable, **kw)
+
+
+def stored_level(path, labels_path, budget: int | None, *, labels: bool, normals: bool) -> int:
+    """The level of an OME-Zarr ``path`` to read whole (``tagcast render``): the finest stored
+    level whose textures fit ``budget``; 0 unless ``path`` (and ``labels_path``, if given) are
+    zarr images, or without a budget."""
+    if budget is None or not is_zarr(path):
+        return 0
+    if labels_path and not is_zarr(labels_path):
+        return 0
+    from tagcast.io.zarr_io import level_for_budget
+
+    return level_for_budget(path, budget, labels=labels, normals=normals)
+
+
+def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene:
+    from tagcast.io import load_labels, load_volume
+    from tagcast.io.zarr_io import labels_path as zarr_labels
+    from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.renderer.refine import QUICK_VOXELS, Refinement, plan_refinement
+
+    if labels_path is None:
+        labels_path = zarr_labels(path)
+    levels = level_shapes_and_affines(path)
+    quick = QUICK_VOXELS if quick_voxels is None else quick_voxels
+    ids_dtype = np.uint8 if labels_path is not None else None
+    while True:   # planned with 1-byte IDs; again with 2 when the labels turn out to need them
+        plan = plan_refinement([s for s, _ in levels], budget, ids_dtype=ids_dtype, quick_voxels=quick)
+        _report_step(path, 0)
+        vol = load_volume(path, level=plan.coarse)
+        _report_step(path, 1 if labels_path is not None else 2)
+        labels = load_labels(labels_path, like=vol, level=plan.coarse) if labels_path is not None else None
+        _report_step(path, 2)
+        if labels is None or ids_dtype == np.uint16 or _n_label_values(labels, labels_path) <= 256:
+            break
+        ids_dtype = np.uint16
+    # refinement writes the file's blocks where they lie: only when reading did not reorient
+    same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
+                 and np.allclose(vol.affine, levels[plan.coarse][1]))
+    if plan.refines and same_grid:
+        return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
+    if plan.refines:   # reading reoriented the grid: the target level, read whole
+        vol = load_volume(path, level=plan.target)
+        _report_step(path, 2)
+        labels = load_labels(labels_path, like=vol, level=plan.target) if labels_path is not None else None
+    note = indicator = ""
+    if plan.target > 0:
+        indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
+        note = f"{indicator}; raise --gpu-budget for more detail"
+    return OpenedScene(vol, labels, None, note, indicator)
+
+
+def _report_step(path, done: int, total: int = 2) -> None:
+    """Tell the reading-progress hook, if any, how far the zarr open got (image, labels): zarr
+    levels are read without progress of their own, and the File tab's Cancel is honoured here."""
+    from tagcast.io.progress import current_hook
+
+    hook = current_hook()
+    if hook is not None:
+        hook(str(path), done, total)
+
+
+def _n_label_values(labels, labels_path) -> int:
+    """How many compact IDs the target level may need: the coarse level's values and those the
+    label image's metadata lists (what the refinement compacts with)."""
+    from tagcast.io.zarr_io import open_image
+    from tagcast.renderer.refine import label_values
+
+    return len(label_values(labels.values, open_image(labels_path)[1].get("image_label")))
+
+
+def _labels_are_zarr(labels_path) -> bool:
+    """No labels given (the image's own are used), or a zarr label image."""
+    if labels_path is None:
+        return True
+    from tagcast.io.zarr_io import is_zarr_folder
+
+    return is_zarr_folder(labels_path)
