@@ -44,3 +44,9 @@ def _private_pyramid_cache(tmp_path_factory):
         os.environ.pop("TAGCAST_PYRAMID_CACHE", None)
     else:
         os.environ["TAGCAST_PYRAMID_CACHE"] = old
+
+
+@pytest.fixture(autouse=True)
+def _private_autosave(tmp_path, monkeypatch):
+    """Each test has its own viewer autosave folder (never the user's, never another test's)."""
+    monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
