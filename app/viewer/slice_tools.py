@@ -24,6 +24,9 @@ MIN_ZOOM, MAX_ZOOM = 1.0, 16.0
 WINDOW_PER_PX = 1 / 150     # right-drag: window × e^(dx/150) (150 px to the right: × 2.7)
 LEVEL_PER_PX = 1 / 300      # right-drag: level + dy · window/300 (drag down: darker)
 MARK_COLOUR = 0xFFFFE040    # ABGR: cyan (the crosshair lines are red, green and yellow)
+#: a tool's press becomes a new measurement only once the mouse moved this far (screen units):
+#: a stray click keeps the measurement shown
+MIN_DRAG = 3.0
 
 
 def display_units(volume) -> str:
@@ -121,14 +124,28 @@ class SliceViews:
         elif imgui.is_mouse_clicked(0) and self.tool != "none" and not io.key_shift:
             p = self._image_point(st, view, rect, mouse)
             index = int(st.cursor[slices.fixed_axis(view)])
-            m = Measurement(self.tool, view, index, p, p)
-            if self.tool == "ruler":
-                self.ruler = m
-            else:
-                self.region = m
-            self._drag = (0, view, mouse, m)
+            # pending until dragged (follow): a click alone does not replace the last one
+            self._drag = (0, view, mouse, Measurement(self.tool, view, index, p, p))
             return True
         return False
+
+    # ---- tool and measurements (the Slices tab's widgets) ------------------------------------
+    def set_tool(self, st, tool: str) -> None:
+        """Choose the measuring tool; switching the ruler off clears its status hint."""
+        self.tool = tool
+        if tool != "ruler" and st.status.startswith(("ruler:", "3D ruler:")):
+            st.status = ""
+
+    def delete(self, st, which: str) -> None:
+        """Delete a measurement: ``"ruler"``, ``"region"`` or ``"3d"`` (the 3D ruler)."""
+        if which == "ruler":
+            self.ruler = None
+        elif which == "region":
+            self.region = None
+        else:
+            self.ruler_3d, self.ruler_3d_mm = [], None
+            if st.status.startswith("3D ruler:"):
+                st.status = ""
 
     def follow(self, imgui, st, rects: dict, fits: dict) -> None:
         """Every frame after the slice views: continue or end a drag begun in one of them."""
@@ -148,9 +165,14 @@ class SliceViews:
             d = io.mouse_delta
             if d.x or d.y:
                 self.pan_by(view, d.x, d.y, fits[view])
-        else:
+        elif extra is self.ruler or extra is self.region \
+                or math.hypot(mouse[0] - start[0], mouse[1] - start[1]) >= MIN_DRAG:
             extra.p1 = self._image_point(st, view, rects[view], mouse)
             self._measure(st, extra)
+            if extra.kind == "ruler":
+                self.ruler = extra
+            else:
+                self.region = extra
         if not imgui.is_mouse_down(button):
             self._drag = None
 

@@ -79,3 +79,44 @@ def test_the_screenshot_window_forgets_saved_after_a_refused_save(make_ui, tmp_p
     ui.click_widget("shot:save")                   # exists, overwrite off: refused
     assert "already exists" in ui.state.error
     assert windows.last_saved is None              # no "saved …" beside the refused Save
+
+
+def _at(ui, view, fu, fv):
+    r = ui.frame_ui.slice_rects[view]
+    return r.x + fu * r.w, r.y + fv * r.h
+
+
+def test_a_stray_ruler_click_keeps_the_measurement_and_measurements_can_be_deleted(make_ui):
+    ui = make_ui((1280, 800), shading=True, tab="Slices")
+    ui.click_widget("tool:ruler")
+    x0, y = _at(ui, "axial", 0.25, 0.5)
+    x1, _ = _at(ui, "axial", 0.75, 0.5)
+    ui.drag(x0, y, x1, y, steps=6)
+    tools = ui.frame_ui.slice_views
+    ruler = tools.ruler
+    assert ruler.mm > 20
+    ui.click(*_at(ui, "axial", 0.4, 0.3))            # one stray click with the ruler
+    assert tools.ruler is ruler and tools.ruler.mm == ruler.mm      # not a "0.0 mm" ruler
+    ui.click_widget("measure:delete:ruler")
+    ui.frame()
+    assert tools.ruler is None and "measure:delete:ruler" not in ui.frame_ui.panel.rects
+    ui.click_widget("tool:box")
+    ui.drag(*_at(ui, "axial", 0.3, 0.3), *_at(ui, "axial", 0.6, 0.7), steps=6)
+    region = tools.region
+    assert region.stats.voxels > 50
+    ui.click(*_at(ui, "axial", 0.5, 0.5))
+    assert tools.region is region
+    ui.click_widget("measure:delete:region")
+    assert tools.region is None
+
+
+def test_the_ruler_hint_leaves_the_status_line_with_the_tool(make_ui):
+    ui = make_ui((1280, 800), shading=True, tab="Slices")
+    ui.click_widget("tool:ruler")
+    r = ui.frame_ui.view3d_rect
+    ui.click(r.x + 3, r.y + 3)                         # the black corner: no surface there
+    assert ui.state.status == "ruler: click on an object's surface"
+    ui.click_widget("tool:none")
+    assert ui.state.status == ""
+    ui.frame()
+    assert "ruler" not in ui.state.status

@@ -83,6 +83,15 @@ class SlicesTab(Tab):
                     slices_actions.set_window_level(st, *slices.WL_PRESETS[name])
             self._rect(imgui, f"wl:{name}")
 
+    def _delete_button(self, imgui, st: ViewerState, tools, which: str) -> None:
+        """A small "x" before a measurement's line: deletes it."""
+        if imgui.small_button(f"x##delete-{which}"):
+            tools.delete(st, which)
+        self._rect(imgui, f"measure:delete:{which}")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("delete this measurement")
+        imgui.same_line()
+
     def _measure(self, imgui, st: ViewerState, frame) -> None:
         """The measuring tools (drawn in the slice views; the ruler also takes two clicks on
         surfaces in the 3D view) and their results; statistics of the selected object."""
@@ -92,13 +101,16 @@ class SlicesTab(Tab):
             if name != "none":
                 imgui.same_line()
             if imgui.radio_button(f"{name}##tool", tools.tool == name):
-                tools.tool = name
+                tools.set_tool(st, name)
             self._rect(imgui, f"tool:{name}")
-        for m in (tools.ruler, tools.region):
+        for which, m in (("ruler", tools.ruler), ("region", tools.region)):
             if m is not None and m.text:
+                self._delete_button(imgui, st, tools, which)
                 imgui.text_wrapped(f"{m.kind} ({m.view} {m.index + 1}): {m.text}")
-        if tools.ruler_3d_mm is not None:
-            imgui.text(f"3D ruler: {tools.ruler_3d_mm:.1f} mm")
+        if tools.ruler_3d:
+            self._delete_button(imgui, st, tools, "3d")
+            imgui.text("3D ruler: " + (f"{tools.ruler_3d_mm:.1f} mm" if tools.ruler_3d_mm is not None
+                                       else "click a second surface point"))
         imgui.begin_disabled(not st.selection or st.labels is None)
         if imgui.button("Statistics of the selected object"):
             tools.measure_object(st, min(st.selection))
