@@ -84,7 +84,10 @@ def dask_client(opts: ClusterOptions):
         cluster = distributed.LocalCluster(
             n_workers=int(opts.workers), threads_per_worker=1, processes=True,
             memory_limit=limit if limit is not None else "auto", dashboard_address=None,
-            host="127.0.0.1", silence_logs=40)
+            host="127.0.0.1", silence_logs=40,
+            # one numba thread per worker: the workers are the parallelism, and a parallel
+            # kernel's launch costs ~25 ms on a loaded machine (×3 on a 2 M-voxel block)
+            env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
         client = distributed.Client(cluster, set_as_default=True)
     try:
         yield client
@@ -200,3 +203,70 @@ def check_output(path, *, force: bool):
         raise TagcastError("--engine dask writes an OME-Zarr (.ome.zarr) or one labels file, "
                            "not a mask folder", path=path)
     return kind, out
+
+
+def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel=None,
+                scheduler=None, workers: int = 2, memory_limit=None, chunks=128, output=None,
+                force: bool = False, scratch=None, connect_timeout: float = 5.0):
+    """``tagcast.segment(..., engine="dask")``: ``source`` is a path (read chunk by chunk),
+    a Volume or an array (copied into a scratch store).  Returns the backend's
+    ``SegmentResult`` with ``.engine`` (how it ran); ``.labels`` is in memory unless the labels
+    are bigger than :data:`IN_MEMORY_OUTPUT_BYTES` (then None: give ``output=``, e.g. an
+    ``.ome.zarr``, to keep them)."""
+    import tempfile
+
+    from tagcast import segmentation as seg
+    from tagcast.cli.commands.segment_dask import chunk_shape
+    from tagcast.io.chunked import ChunkedVolume, open_chunked, stage_array
+    from tagcast.model.volume import Volume
+
+    shape3 = chunk_shape(",".join(map(str, chunks)) if isinstance(chunks, (tuple, list))
+                         else chunks)
+    if isinstance(params, dict):
+        params = seg.SegmentParams(**params)
+    kind = out = None
+    if output is not None:
+        kind, out = check_output(output, force=force)
+    opts = ClusterOptions(scheduler=scheduler, workers=workers, memory_limit=memory_limit,
+                          connect_timeout=connect_timeout)
+    tmp = Path(scratch) if scratch is not None else Path(tempfile.mkdtemp(prefix="tagcast-dask-"))
+    work = tmp / f"run-{os.getpid()}"
+    try:
+        with dask_client(opts) as client:
+            cluster = describe(client, opts)
+            work.mkdir(parents=True, exist_ok=True)
+            if isinstance(source, (str, os.PathLike)):
+                vol = open_chunked(source, chunks=shape3, scratch=work)
+            else:
+                import dask.array as da
+
+                data = source.data if isinstance(source, Volume) else np.asarray(source)
+                sp = spacing or (source.spacing if isinstance(source, Volume) else (1.0,) * 3)
+                aff = source.affine if isinstance(source, Volume) else np.diag(list(sp) + [1.0])
+                if data.ndim != 3:
+                    raise TagcastError(f"engine='dask' segments 3D grey volumes, got shape "
+                                       f"{data.shape}; use engine='memory'")
+                fit = tuple(min(c, n) for c, n in zip(shape3, data.shape))
+                store = stage_array(data, work / "input.zarr", fit)
+                vol = ChunkedVolume(data=da.from_zarr(str(store)), affine=aff,
+                                    spacing=tuple(float(s) for s in sp), staged=True)
+            if spacing is not None:
+                vol.spacing = tuple(float(s) for s in spacing)
+            res = run_chunked(vol, k=k, params=params, chunks=shape3, scratch=work,
+                              progress=progress, cancel=cancel)
+            if out is not None:
+                write_outputs(res, out, str(output), kind=kind, volume=vol, force=force)
+            grid = res.labels.grid
+            fits = int(np.prod(grid.shape)) * res.labels.dtype.itemsize <= IN_MEMORY_OUTPUT_BYTES
+            labels = res.labels.read(tuple(slice(0, n) for n in grid.shape)) if fits else None
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+        if scratch is None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    from tagcast.segmentation.pipeline import SegmentResult
+
+    result = SegmentResult(labels=labels, objects=res.objects, report=res.report,
+                           som_codebook=res.som_codebook, som_hits=res.som_hits,
+                           centres=res.centres, params=res.params)
+    result.engine = dict(res.engine, **cluster, memory_limit=memory_limit)
+    return result

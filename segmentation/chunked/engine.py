@@ -27,8 +27,9 @@ from ._blocks import Grid, Store, run_tasks
 
 #: What the chunked engine does differently from memory, for the report.
 DIFFERENCES = ("k-means: per-block float sums added in block order (last bits of the centres); "
-               "Fisher: each sweep visits the voxels block by block (memory: raster order; the "
-               "same when the chunks span axes 1 and 2 whole); every other phase is exact")
+               "Fisher: the sweep restarts its running means at task boundaries (last bits), and "
+               "goes block by block instead of in raster order when a raster slab exceeds the "
+               "task budget (fisher_order); every other phase is exact")
 
 # Fields the chunked engine supports only at these values (why in the error).
 _ONLY = {
@@ -140,7 +141,8 @@ def _validate(image, k, params, spacing):
 
 
 def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = None,
-                    spacing=None, scratch, progress=None, cancel=None) -> ChunkedResult:
+                    spacing=None, scratch, progress=None, cancel=None,
+                    task_budget: int | None = None) -> ChunkedResult:
     """Segment a 3D grey dask array as :func:`segmentation.segment` does, chunk by chunk.
 
     Parameters
@@ -152,6 +154,8 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         must be ones this engine runs (:func:`check_params`).
     scratch : folder for the scratch stores (must be reachable by every worker; removed by
         the caller).  The labels end up in ``scratch/labels.zarr``.
+    task_budget : bytes one task may hold beyond its block (the Fisher chain's raster slabs);
+        default a third of the smallest worker's memory limit, or 1 GiB.
 
     Tasks run on the active dask.distributed client, else in this process.
 
@@ -172,6 +176,7 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     scratch.mkdir(parents=True, exist_ok=True)
     ph = _Phases(report, progress, cancel)
     tasks_run = 0
+    task_budget = int(task_budget) if task_budget is not None else _task_budget()
 
     with ph.phase("preprocess"):
         shading = _shading_runs(params, image, report)
@@ -206,8 +211,15 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     stores = [Store(scratch / "labels_a.zarr", grid, np.uint8),
               Store(scratch / "labels_b.zarr", grid, np.uint8)]
     with ph.phase("fisher"):
-        src = lab.fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph)
-        tasks_run += n * max(1, params.fisher_sweeps)
+        src, fisher_order = lab.fisher(filt, fmap, centres, cen, remap, stats, stores, params,
+                                       report, ph, budget_bytes=task_budget)
+        tasks_run += (grid.counts[0] if fisher_order == "raster" else n) * max(
+            1, params.fisher_sweeps)
+        if fisher_order == "blocks":
+            report.warnings.append("Fisher swept block by block (a raster slab of "
+                                   f"{grid.chunks[0]}×{grid.shape[1]}×{grid.shape[2]} voxels "
+                                   "exceeds the task budget): its result depends on the "
+                                   "order and differs from the in-memory engine's")
     with ph.phase("edges"):
         pass  # check_params refuses params.edges: nothing to find
     with ph.phase("recombine"):
@@ -235,10 +247,23 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         tasks_run += n
     report.total_seconds = time.perf_counter() - t_start
     engine = {"name": "dask", "chunks": list(chunks), "blocks": grid.n_blocks,
-              "tasks": int(tasks_run), "differences": DIFFERENCES}
+              "tasks": int(tasks_run), "fisher_order": fisher_order,
+              "task_budget_bytes": int(task_budget), "differences": DIFFERENCES}
     return ChunkedResult(labels=out, objects=objects, report=report, som_codebook=codebook,
                          som_hits=hits, centres=np.asarray(centres, np.float32), params=params,
                          engine=engine)
+
+
+def _task_budget() -> int:
+    """A third of the smallest worker's memory limit (1 GiB without a cluster or a limit)."""
+    from ._blocks import _client
+
+    client = _client()
+    limits = []
+    if client is not None:
+        limits = [w.get("memory_limit") or 0 for w in client.scheduler_info()["workers"].values()]
+    limits = [v for v in limits if v]
+    return min(limits) // 3 if limits else 1 << 30
 
 
 def _shading_runs(params, image, report) -> bool:

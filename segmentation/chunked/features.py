@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bias import eval_bias_field
+from ..errors import SegmentationError
 from ..preprocess import highpass, lowpass
 from ._blocks import Store, run_tasks
 
@@ -58,7 +59,7 @@ def filtered(image, params):
     for name, depth in filter_depths(params):
         fn = _lowpass_block if name == "lowpass" else _highpass_block
         if any(depth > min(c) for c in out.chunks):
-            raise ValueError(f"the {name} filter reaches {depth} voxels, more than the smallest "
+            raise SegmentationError(f"the {name} filter reaches {depth} voxels, more than the smallest "
                              "chunk; use larger chunks")
         out = out.map_overlap(fn, depth=depth, boundary="nearest", dtype=np.float32,
                               params=params)
@@ -191,7 +192,7 @@ def field_range(fmap: FeatureMap, grid, tick=None, cancel=None):
 def check_depth(grid, depth: int, what: str) -> None:
     """A halo deeper than a chunk would make dask pull whole neighbour chains (dask#3671)."""
     if depth > min(grid.chunks):
-        raise ValueError(f"the {what} needs a halo of {depth} voxels, more than the chunk size "
+        raise SegmentationError(f"the {what} needs a halo of {depth} voxels, more than the chunk size "
                          f"{min(grid.chunks)}; use larger chunks")
 
 

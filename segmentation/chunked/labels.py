@@ -5,11 +5,13 @@
   centres exactly as ``kmeans.kmeans_rounds`` does.  Differs from memory only in the order the
   float sums are added (last bits of the centres).
 * Fisher (1.4): ``_kernels.fisher_sweep`` is sequential by design (every move changes the
-  statistics the next voxel sees), so each sweep is a chain of block tasks in block order that
-  hands the global counts, sums and sums of squares (a few hundred bytes) from block to block;
-  J is the global criterion throughout and the guard is global.  The only difference from
-  memory is the visiting order: memory sweeps the volume in raster order, the chain block by
-  block (identical order when the chunks span the last two axes whole).
+  statistics the next voxel sees), so each sweep is a chain of tasks that hands the global
+  counts, sums and sums of squares (a few hundred bytes) from task to task; J is the global
+  criterion throughout and the guard is global.  The order matters a lot — the guard lets the
+  first 20 % of a cluster's voxels met be moved — so the chain runs over slabs one block thick
+  and the whole of axes 1 and 2, which visits the voxels in memory's raster order, whenever
+  such a slab fits the worker budget; only beyond that does it go block by block (on a 96³
+  phantom with a shading ramp that changed 4.7 % of the voxels: see docs/scale.md).
 * Majority vote (1.6): Jacobi passes, so a halo as deep as the passes (+1 for the bright-tail
   protection's neighbour count) makes every block exact.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _kernels
+from ..fisher import _CHUNK as _FISHER_CHUNK
 from ..fisher import READINGS
 from ..phases_labels import _INVALID, _compact_members
 from ..recombine import majority_vote
@@ -109,34 +112,79 @@ def assignment(filt, fmap, cen, remap, out: Store, ph):
 
 
 def _sweep_block(filt, region, fmap, cen, remap, src, out, carry, consts):
-    """One block of a Fisher sweep; ``carry`` = (cnt, S, Q, j) after the previous block."""
+    """One task of a Fisher sweep over ``region``; ``carry`` = (cnt, S, Q, j) after the
+    previous task.  The kernel runs on runs of rows cut where memory's sweep cuts them (every
+    2²⁰ rows of the raster order, ``fisher._CHUNK``) and at the region's ends; the features
+    are made run by run, so the task holds little beyond the filtered values and labels."""
     cnt, S, Q = (np.array(a, copy=True) for a in carry[:3])
     reading, min_size, amb_centres, threshold, nearest = consts
-    X = _features(filt, region, fmap)
-    labels = np.ascontiguousarray(_labels_block(filt, region, fmap, cen, remap, src), np.uint8)
-    labels = labels.copy() if src is None else labels
-    cand = np.zeros(0, np.bool_)
-    if amb_centres is not None:  # fisher_scope="ambiguous"
-        amb = np.empty(X.shape[0], np.float32)
-        _kernels.ambiguity(X, np.ones(X.shape[0], np.bool_), amb_centres, amb)
-        cand = amb >= threshold
-    moves, j = _kernels.fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, 0.0,
+    shape = tuple(s.stop - s.start for s in region)
+    values = filt.read(region)
+    if src is not None:
+        labels = np.ascontiguousarray(src.read(region).reshape(-1), np.uint8)
+    plane = int(np.prod(shape[1:]))
+    if src is None:  # the k-means assignment, a few planes at a time
+        labels = np.empty(values.size, np.uint8)
+        step = max(1, _FISHER_CHUNK // plane)
+        for p0 in range(0, shape[0], step):
+            p1 = min(p0 + step, shape[0])
+            sub = (slice(region[0].start + p0, region[0].start + p1),) + tuple(region[1:])
+            labels[p0 * plane:p1 * plane] = remap[_assign(fmap(values[p0:p1], sub), cen)[0]]
+    full_rows = region[1].stop - region[1].start == filt.grid.shape[1] and \
+        region[2].stop - region[2].start == filt.grid.shape[2]
+    start = region[0].start * plane if full_rows else 0  # global raster row of the first one
+    cuts = sorted({0, labels.size} | ({c - start for c in range(
+        (start // _FISHER_CHUNK + 1) * _FISHER_CHUNK, start + labels.size, _FISHER_CHUNK)}
+        if full_rows else set()))
+    moves, j = 0, carry[3]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        p0, p1 = a // plane, -(-b // plane)
+        sub = (slice(region[0].start + p0, region[0].start + p1),) + tuple(region[1:])
+        X = fmap(values[p0:p1], sub)[a - p0 * plane:b - p0 * plane]
+        X = np.ascontiguousarray(X)
+        cand = np.zeros(0, np.bool_)
+        if amb_centres is not None:  # fisher_scope="ambiguous"
+            amb = np.empty(X.shape[0], np.float32)
+            _kernels.ambiguity(X, np.ones(X.shape[0], np.bool_), amb_centres, amb)
+            cand = amb >= threshold
+        m, j = _kernels.fisher_sweep(X, labels[a:b], cnt, S, Q, reading, min_size, cand, 0.0,
                                      _INVALID, 0, X.shape[0], nearest)
-    out.write(region, labels.reshape(tuple(s.stop - s.start for s in region)))
+        moves += int(m)
+    out.write(region, labels.reshape(shape))
     return cnt, S, Q, float(j), int(moves)
 
 
-def fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph):
+#: bytes a Fisher task holds per voxel of its slab (filtered values and labels; the features
+#: are made 2²⁰ rows at a time)
+FISHER_BYTES_PER_VOXEL = 6
+
+
+def fisher_regions(grid, budget_bytes: int):
+    """``(order, regions)`` of the Fisher chain: ``"raster"`` — slabs one block thick and the
+    whole of axes 1 and 2, so the sweep visits the voxels in the in-memory raster order — when
+    such a slab fits in ``budget_bytes``; else ``"blocks"`` (the blocks in C order)."""
+    slab = grid.chunks[0] * grid.shape[1] * grid.shape[2] * FISHER_BYTES_PER_VOXEL
+    if slab <= budget_bytes:
+        return "raster", [(slice(i * grid.chunks[0], min((i + 1) * grid.chunks[0], grid.shape[0])),
+                           slice(0, grid.shape[1]), slice(0, grid.shape[2]))
+                          for i in range(grid.counts[0])]
+    return "blocks", [region for _, region in grid.blocks()]
+
+
+def fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph, *,
+           budget_bytes: int = 1 << 30):
     """Phase 1.4 chunked (``phases_labels.fisher`` + ``fisher.fisher_refine``): sweeps as chains
-    of block tasks over ``stores`` (two scratch label stores, used in turn).  Returns the store
-    holding the labels; refines ``centres`` in place."""
+    of tasks over ``stores`` (two scratch label stores, used in turn), on raster slabs when they
+    fit in ``budget_bytes`` (:func:`fisher_regions`).  Returns ``(store holding the labels,
+    order)``; refines ``centres`` in place."""
     import dask
 
     k_used = report.k_used
     report.fisher_reading = params.fisher
     if params.fisher == "off" or k_used < 2 or params.fisher_sweeps == 0:
         assignment(filt, fmap, cen, remap, stores[0], ph)
-        return stores[0]
+        return stores[0], "off"
+    order, regions = fisher_regions(filt.grid, budget_bytes)
     r = READINGS[params.fisher]
     cnt, S, Q = stats
     j = float(_kernels.fisher_j(cnt, S, Q, r))
@@ -152,7 +200,7 @@ def fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph):
         j_start = j
         carry = (cnt, S, Q, j)
         tasks = []
-        for _, region in filt.grid.blocks():
+        for region in regions:
             carry = dask.delayed(_sweep_block, pure=False)(filt, region, fmap, cen, remap, src,
                                                           out, carry, consts)
             tasks.append(carry)
@@ -165,7 +213,7 @@ def fisher(filt, fmap, centres, cen, remap, stats, stores, params, report, ph):
     report.j_before, report.j_after, report.fisher_moves = j0, float(j), int(total)
     nz = cnt > 0
     centres[nz] = S[nz] / cnt[nz, None]
-    return src
+    return src, order
 
 
 def _vote_block(src, out, region, depth, params, tail, k_used):

@@ -1,0 +1,249 @@
+"""Out-of-core segmentation on dask next to the in-memory pipeline, same run.
+
+Each case runs in a fresh subprocess (so its peak RSS is its own):
+
+* ``memory``: ``segmentation.segment`` on the whole volume (read from the same OME-Zarr);
+* ``dask``: ``tagcast segment --engine dask``'s path (``tagcast.dask_engine``) on a
+  ``distributed.LocalCluster`` of 1 or 2 worker processes, the input read by the workers from
+  the OME-Zarr, the output written as an OME-Zarr label image.
+
+Printed per case: wall and CPU seconds (the client's, and the workers' summed), the cluster's
+start-up apart, peak RSS of the client and of each worker, bytes the workers spilled to disk,
+whether a worker was killed (a worker's address changed), and the agreement of the labels with
+the in-memory ones (identical fraction, adjusted Rand index).  The ratios are the targets:
+dask local at 256³ ≤ 2.5× the in-memory wall time; with ``--big`` a generated OME-Zarr of
+≥ 1 GiB (float32) on 2 workers of 1.5 GB each (below the volume's size) keeps the client under
+1 GB with no worker killed, and the 1 → 2 worker scaling.
+
+    python3 -m benchmarks.dask_bench             # 256³: memory, dask 1 and 2 workers
+    python3 -m benchmarks.dask_bench --big       # + the ≥ 1 GiB volume (minutes)
+    python3 -m benchmarks.dask_bench --quick     # 64³ (the test suite's smoke run)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from benchmarks._metrics import adjusted_rand_index, peak_rss  # noqa: E402
+
+K = 5
+BIG_EDGE = 656  # float32 656³ = 1.13 GB ≥ 1 GiB
+
+
+# ------------------------------------------------------------------------- inputs
+def write_phantom_zarr(path: Path, n: int, chunks: int = 128) -> None:
+    """The segment_bench phantom (``make_phantom(n, supersample=1)``) as an OME-Zarr image."""
+    from benchmarks.phantoms import make_phantom
+    from tagcast.io.zarr_io import write_ome_zarr
+    from tagcast.model.volume import Volume
+
+    img, _ = make_phantom(n, setting="medium", supersample=1, seed=0)
+    vol = Volume(data=img, spacing=(1.0, 1.0, 1.0), affine=np.eye(4), source_orientation="RAS")
+    write_ome_zarr(path, vol, chunks=chunks, n_levels=1)
+
+
+def _big_block(block_id, edge, chunks):
+    """One chunk of the generated big volume: balls of 5 classes on a jittered lattice, a
+    smooth shading and noise (seeded by the chunk: the same volume on every run)."""
+    lo = [b * c for b, c in zip(block_id, chunks)]
+    hi = [min(a + c, edge) for a, c in zip(lo, chunks)]
+    x, y, z = np.meshgrid(*[np.arange(a, b, dtype=np.float32) for a, b in zip(lo, hi)],
+                          indexing="ij", sparse=True)
+    period, radius = 48.0, 17.0
+    cx, cy, cz = (np.floor(v / period) for v in (x, y, z))
+    cls = ((cx * 7 + cy * 13 + cz * 5) % 4 + 1).astype(np.int32)
+    d2 = ((x - (cx + 0.5) * period) ** 2 + (y - (cy + 0.5) * period) ** 2
+          + (z - (cz + 0.5) * period) ** 2)
+    means = np.array([100.0, 250.0, 400.0, 550.0, 700.0], np.float32)
+    img = np.where(d2 < radius ** 2, means[cls], means[0]).astype(np.float32)
+    img *= np.float32(1.0) + np.float32(0.1) * (x / edge)
+    rng = np.random.default_rng(abs(hash(tuple(block_id))) % 2**32)
+    img += rng.normal(0.0, 30.0, img.shape).astype(np.float32)
+    return img
+
+
+def write_big_zarr(path: Path, edge: int = BIG_EDGE, chunks: int = 128) -> None:
+    """A float32 OME-Zarr of ``edge``³ voxels written chunk by chunk (never whole in RAM)."""
+    import dask
+    import dask.array as da
+    import zarr
+    from ome_zarr.writer import write_multiscale
+
+    arr = da.map_blocks(lambda block_info=None: _big_block(
+        block_info[None]["chunk-location"], edge, (chunks,) * 3),
+        chunks=((chunks,) * (edge // chunks) + ((edge % chunks,) if edge % chunks else ()),) * 3,
+        dtype=np.float32)
+    group = zarr.open_group(str(path), mode="w-")
+    axes = [{"name": n, "type": "space", "unit": "millimeter"} for n in "zyx"]
+    with dask.config.set(scheduler="threads", num_workers=2):
+        write_multiscale([arr], group, axes=axes, storage_options={"chunks": (chunks,) * 3},
+                         coordinate_transformations=[[{"type": "scale", "scale": [1.0] * 3}]])
+
+
+# ------------------------------------------------------------------------- cases
+def _case_memory(spec) -> dict:
+    import dask.array as da
+
+    from tagcast.io.chunked import open_chunked
+    from tagcast.segmentation import segment
+
+    with tempfile.TemporaryDirectory() as tmp:
+        vol = open_chunked(spec["input"], chunks=(128,) * 3, scratch=Path(tmp))
+        with __import__("dask").config.set(scheduler="threads"):
+            img = vol.data.compute()
+    del da
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = segment(img, k=K, spacing=vol.spacing)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    np.save(spec["labels"], res.labels)
+    return {"wall_s": wall, "client_cpu_s": cpu, "client_peak_rss": peak_rss(),
+            "phases": res.report.phase_seconds, "objects": len(res.objects)}
+
+
+def _worker_stats(dask_worker=None):
+    import resource
+
+    spilled = getattr(getattr(dask_worker, "data", None), "spilled_total", None)
+    return {"peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+            "cpu_s": time.process_time(),
+            "spilled_bytes": int(getattr(spilled, "disk", 0) or 0) if spilled is not None else 0}
+
+
+def _case_dask(spec) -> dict:
+    from tagcast.dask_engine import ClusterOptions, dask_client, run_chunked, write_outputs
+    from tagcast.io.chunked import open_chunked
+
+    out = Path(spec["output"])
+    scratch = out.with_name(out.name + ".scratch")
+    t0 = time.perf_counter()
+    opts = ClusterOptions(workers=spec["workers"], memory_limit=spec.get("memory_limit"))
+    with dask_client(opts) as client:
+        t_up = time.perf_counter() - t0
+        before = set(client.scheduler_info()["workers"])
+        c0, t1 = time.process_time(), time.perf_counter()
+        vol = open_chunked(spec["input"], chunks=(spec["chunks"],) * 3, scratch=scratch)
+        res = run_chunked(vol, k=K, params=None, chunks=None, scratch=scratch)
+        t_seg = time.perf_counter() - t1
+        write_outputs(res, out, str(out), kind="ome-zarr", volume=vol, force=True)
+        wall = time.perf_counter() - t1
+        cpu = time.process_time() - c0
+        stats = client.run(_worker_stats)
+        after = set(client.scheduler_info()["workers"])
+        if spec.get("labels"):
+            np.save(spec["labels"], res.labels.read(tuple(slice(0, n) for n in
+                                                          res.labels.grid.shape)))
+    shutil.rmtree(scratch, ignore_errors=True)
+    return {"wall_s": wall, "segment_wall_s": t_seg, "startup_s": t_up, "client_cpu_s": cpu,
+            "client_peak_rss": peak_rss(), "workers": list(stats.values()),
+            "workers_killed": len(before - after), "phases": res.report.phase_seconds,
+            "objects": len(res.objects), "tasks": res.engine["tasks"],
+            "blocks": res.engine["blocks"]}
+
+
+def run_case(spec: dict) -> dict:
+    """Run one case in a fresh interpreter; returns its measurements."""
+    proc = subprocess.run([sys.executable, "-m", "benchmarks.dask_bench", "--case",
+                           json.dumps(spec)], cwd=REPO, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"case {spec['name']} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+# ------------------------------------------------------------------------- report
+def _mb(n) -> str:
+    return f"{n / 1e6:7.0f} MB"
+
+
+def _row(name, r, ref=None) -> str:
+    s = f"{name:<26s} wall {r['wall_s']:7.2f} s"
+    if "segment_wall_s" in r:
+        s += f" (segment {r['segment_wall_s']:6.2f} s, cluster start {r['startup_s']:4.1f} s)"
+    s += f"  client CPU {r['client_cpu_s']:6.2f} s  client RSS {_mb(r['client_peak_rss'])}"
+    if ref is not None:
+        s += f"  ×{r['wall_s'] / ref['wall_s']:.2f} of memory"
+    return s
+
+
+def _workers(r) -> str:
+    if "workers" not in r:
+        return ""
+    parts = [f"worker {i}: peak RSS {_mb(w['peak_rss'])}, CPU {w['cpu_s']:6.1f} s, spilled "
+             f"{_mb(w['spilled_bytes'])}" for i, w in enumerate(r["workers"])]
+    return "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
+        f"{r['blocks']} blocks"
+
+
+def _agreement(a_path, b_path) -> str:
+    a, b = np.load(a_path), np.load(b_path)
+    return (f"    labels vs memory: identical {np.mean(a == b) * 100:.4f} %, ARI "
+            f"{adjusted_rand_index(a, b):.5f}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="64³ only")
+    ap.add_argument("--big", action="store_true", help="also the ≥ 1 GiB OME-Zarr case")
+    ap.add_argument("--size", type=int, default=256)
+    ap.add_argument("--case", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.case:
+        spec = json.loads(args.case)
+        result = _case_memory(spec) if spec["kind"] == "memory" else _case_dask(spec)
+        print(json.dumps(result))
+        return 0
+    n = 64 if args.quick else args.size
+    chunks = 32 if args.quick else 128
+    with tempfile.TemporaryDirectory(prefix="dask_bench_") as tmp:
+        tmp = Path(tmp)
+        src = tmp / f"phantom{n}.ome.zarr"
+        write_phantom_zarr(src, n, chunks=chunks)
+        print(f"dask_bench: {n}³ phantom (make_phantom medium, float32 {n**3 * 4 / 1e6:.0f} MB), "
+              f"chunks {chunks}³, {os.cpu_count()} cores")
+        ref = run_case({"name": "memory", "kind": "memory", "input": str(src),
+                        "labels": str(tmp / "mem.npy")})
+        print(_row("in memory", ref))
+        for workers in (1, 2):
+            r = run_case({"name": f"dask{workers}", "kind": "dask", "input": str(src),
+                          "workers": workers, "chunks": chunks,
+                          "output": str(tmp / f"out{workers}.ome.zarr"),
+                          "labels": str(tmp / f"dask{workers}.npy")})
+            print(_row(f"dask local, {workers} worker{'s' * (workers > 1)}", r, ref))
+            print(_workers(r))
+            print(_agreement(tmp / "mem.npy", tmp / f"dask{workers}.npy"))
+        if args.big:
+            big = tmp / "big.ome.zarr"
+            t0 = time.perf_counter()
+            write_big_zarr(big)
+            size = BIG_EDGE ** 3 * 4
+            print(f"big: {BIG_EDGE}³ float32 = {size / 2**30:.2f} GiB OME-Zarr written in "
+                  f"{time.perf_counter() - t0:.0f} s")
+            rows = {}
+            for workers in (2, 1):
+                rows[workers] = run_case({"name": f"big{workers}", "kind": "dask",
+                                          "input": str(big), "workers": workers, "chunks": 128,
+                                          "memory_limit": "1.5GB",
+                                          "output": str(tmp / f"big{workers}.ome.zarr")})
+                print(_row(f"big, {workers} worker{'s' * (workers > 1)} of 1.5 GB",
+                           rows[workers]))
+                print(_workers(rows[workers]))
+            print(f"    scaling 1 → 2 workers: wall ×{rows[1]['wall_s'] / rows[2]['wall_s']:.2f} "
+                  f"faster (2 shared cores)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""The chunked engine (segmentation.chunked) against the in-memory pipeline, in this process.
+
+The real-cluster runs (scheduler and worker processes, the CLI) are in
+tests/cli/test_segment_dask.py; here the block tasks run synchronously, so each test is a few
+seconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+da = pytest.importorskip("dask.array")
+pytest.importorskip("zarr")
+
+from tagcast.segmentation import SegmentationError, SegmentParams, segment  # noqa: E402
+from tagcast.segmentation.chunked import check_params, segment_chunked  # noqa: E402
+from tagcast.segmentation.chunked import components  # noqa: E402
+from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
+
+
+def _ari(a, b) -> float:
+    a = np.asarray(a, np.int64).ravel()
+    b = np.asarray(b, np.int64).ravel()
+    nb = int(b.max()) + 1
+    c = np.bincount(a * nb + b).astype(float)
+    c = np.pad(c, (0, (-len(c)) % nb)).reshape(-1, nb)
+    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
+    s, sa, sb, n = comb(c).sum(), comb(c.sum(1)).sum(), comb(c.sum(0)).sum(), comb(c.sum())
+    exp = sa * sb / n
+    return float((s - exp) / (0.5 * (sa + sb) - exp))
+
+
+@pytest.fixture(scope="module")
+def phantom():
+    """96³: two far-apart balls of one class (the epsilon split makes two objects of them),
+    two other classes, a shading ramp (the bias field runs) and noise."""
+    n = 96
+    x, y, z = np.mgrid[:n, :n, :n]
+    img = np.full((n, n, n), 100.0, np.float32)
+    img[(x - 20) ** 2 + (y - 20) ** 2 + (z - 40) ** 2 < 12 ** 2] = 300
+    img[(x - 75) ** 2 + (y - 75) ** 2 + (z - 50) ** 2 < 12 ** 2] = 300
+    img[(x - 50) ** 2 + (y - 50) ** 2 + (z - 70) ** 2 < 10 ** 2] = 600
+    img[10:30, 60:90, 10:30] = 450
+    img *= (1.0 + 0.15 * x / n).astype(np.float32)
+    img += np.random.default_rng(1).normal(0, 25, img.shape).astype(np.float32)
+    return img
+
+
+@pytest.fixture(scope="module")
+def reference(phantom):
+    return segment(phantom, k=5)
+
+
+def _whole(store):
+    return store.read(tuple(slice(0, n) for n in store.grid.shape))
+
+
+def test_slab_chunks_give_the_in_memory_labels_exactly(phantom, reference, tmp_path):
+    # chunks spanning axes 1 and 2 whole: Fisher visits the voxels in raster order as in memory
+    res = segment_chunked(da.from_array(phantom, chunks=(32, 96, 96)), k=5, scratch=tmp_path)
+    assert reference.report.split_created == 1 and res.report.split_created == 1
+    np.testing.assert_array_equal(_whole(res.labels), reference.labels)
+    assert [(o.id, o.voxel_count, o.bbox, o.cluster) for o in res.objects] == \
+        [(o.id, o.voxel_count, o.bbox, o.cluster) for o in reference.objects]
+    for a, b in zip(res.objects, reference.objects):
+        assert a.mean_intensity == pytest.approx(b.mean_intensity, rel=1e-9)
+        assert a.centroid == pytest.approx(b.centroid, rel=1e-9)
+    assert res.report.vote_changes == reference.report.vote_changes
+    assert res.report.fisher_moves == reference.report.fisher_moves
+    assert res.report.bias_field_range == pytest.approx(reference.report.bias_field_range)
+    assert res.report.intensity_range == reference.report.intensity_range
+
+
+def test_cubic_chunks_give_the_in_memory_labels(phantom, reference, tmp_path):
+    # 8 blocks of 48³: the vote's halos, the split's joins across faces, edges and corners,
+    # and the Fisher chain over raster slabs reproduce memory; k-means sums differ in last bits
+    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, scratch=tmp_path)
+    np.testing.assert_array_equal(_whole(res.labels), reference.labels)
+    assert res.engine["fisher_order"] == "raster"
+    assert res.report.kmeans_inertia == pytest.approx(reference.report.kmeans_inertia, rel=1e-9)
+    assert res.report.j_after == pytest.approx(reference.report.j_after, rel=1e-9)
+
+
+def test_fisher_block_order_beyond_the_budget_is_reported(phantom, reference, tmp_path):
+    # a task budget below a raster slab: the sweep goes block by block and says so; on this
+    # phantom (Fisher moves ~10 % of the voxels, the guard's budget goes to the first ones met)
+    # the labels then differ from memory's — the measured gap is in docs/scale.md
+    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, scratch=tmp_path,
+                          task_budget=1 << 20)
+    assert res.engine["fisher_order"] == "blocks"
+    assert any("block by block" in w for w in res.report.warnings)
+    lab = _whole(res.labels)
+    assert 0.9 < np.mean(lab == reference.labels) < 1.0
+    assert res.report.fisher_moves > 0
+
+
+def test_same_seed_same_labels_any_order(phantom, tmp_path):
+    a = segment_chunked(da.from_array(phantom[:64, :64, :64], chunks=32), k=4,
+                        scratch=tmp_path / "a")
+    b = segment_chunked(da.from_array(phantom[:64, :64, :64], chunks=32), k=4,
+                        scratch=tmp_path / "b")
+    np.testing.assert_array_equal(_whole(a.labels), _whole(b.labels))
+
+
+def _voted_store(tmp_path, ids, chunks):
+    grid = Grid(ids.shape, chunks)
+    st = Store(tmp_path / "voted.zarr", grid, np.uint8)
+    st.write(tuple(slice(0, n) for n in ids.shape), ids)
+    return st, Store(tmp_path / "local.zarr", grid, np.int32)
+
+
+def test_components_join_across_a_block_corner_only(tmp_path):
+    # a chain of voxels that crosses from block (0,0,0) to (1,1,1) through the shared corner
+    # only is one component; a far blob of the same ID is split off as a new object
+    ids = np.zeros((32, 32, 32), np.uint8)
+    for i in range(10, 22):
+        ids[i, i, i] = 1
+    ids[2:6, 26:30, 2:6] = 1
+    voted, local = _voted_store(tmp_path, ids, (16, 16, 16))
+    params = SegmentParams(epsilon_mm=5.0, split_min_voxels=5, split_min_fraction=0.01)
+
+    class Ph:
+        cancel = None
+
+        def tick(self, f):
+            pass
+
+    class Rep:
+        split_created = 0
+
+    id_of = np.arange(256, dtype=np.uint8)
+    counts = np.bincount(ids.ravel(), minlength=2)
+    counts[0] = 0
+    rep = Rep()
+    moves, parent, n_ids = components.split(voted, local, id_of, counts, (1.0, 1.0, 1.0),
+                                            params, rep, Ph())
+    assert rep.split_created == 1
+    out = Store(tmp_path / "out.zarr", voted.grid, np.uint8)
+    img = da.from_array(np.ones(ids.shape, np.float32), chunks=16)
+    objs = components.final_labels(voted, local, out, img, id_of, moves, n_ids, parent,
+                                   (1.0, 1.0, 1.0), Ph())
+    lab = _whole(out)
+    assert n_ids == 3 and parent == [0, 1, 1]
+    assert len(np.unique(lab[ids == 1][lab[ids == 1] > 0])) == 2
+    diag = lab[np.arange(10, 22), np.arange(10, 22), np.arange(10, 22)]
+    assert len(set(diag.tolist())) == 1  # the diagonal chain stayed one object
+    assert sorted(o.voxel_count for o in objs) == [12, 64]
+
+
+@pytest.mark.parametrize("change, field", [({"edges": True}, "edges"),
+                                           ({"equalize": "global"}, "equalize"),
+                                           ({"vote_gate": 0.5}, "vote_gate")])
+def test_unsupported_parameters_are_refused_by_name(change, field):
+    with pytest.raises(SegmentationError, match=f"SegmentParams.{field}.*--engine memory"):
+        check_params(SegmentParams(**change))
+
+
+def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
+    with pytest.raises(SegmentationError, match="chunk"):
+        segment_chunked(da.from_array(phantom[:64, :64, :64], chunks=16), k=3,
+                        params=SegmentParams(lowpass="gaussian", lowpass_sigma=5.0),
+                        scratch=tmp_path)
