@@ -280,3 +280,17 @@ def test_islands_looks_at_each_object_inside_its_own_box(tmp_path, capsys, monke
     assert sum(seen) < lab.size            # was n × lab.size
     back = np.asarray(nib.load(str(out)).dataobj)
     assert len(np.unique(back)) == 2 * n + 1      # every second piece got its own value
+
+
+def test_a_level_chosen_for_the_gl_size_limit_does_not_blame_the_budget(tmp_path, capsys,
+                                                                       monkeypatch):
+    """The sweep read 'needs 0 MB … more than the budget of 5857 MB' when the GL 3D texture
+    limit, not the budget, made render choose a coarser level."""
+    import tagcast.renderer.context as context
+
+    real = context.gl_limits
+    monkeypatch.setattr(context, "gl_limits", lambda ctx: dict(real(ctx), max_3d=32))
+    img = _nii(tmp_path / "i.nii.gz", np.ones((48, 40, 40), np.int16))
+    assert main(["render", str(img), "-o", str(tmp_path / "r.png"), "--size", "64x64"]) == 0
+    err = capsys.readouterr().err
+    assert "3D texture limit of 32" in err and "more than the budget" not in err

@@ -214,9 +214,15 @@ def _fit_budget(ctx, vol, labels, settings, budget: int):
     from tagcast.scene_open import fit_scene
 
     normals = labels is not None and settings.shading and settings.mode != "baseline"
-    vol, labels, info = fit_scene(vol, labels, budget, normals=normals,
-                                  max_3d=gl_limits(ctx)["max_3d"])
-    if info["level"] > 0:
+    max_3d = gl_limits(ctx)["max_3d"]
+    vol, labels, info = fit_scene(vol, labels, budget, normals=normals, max_3d=max_3d)
+    if info["level"] > 0 and info["full_texture_mb"] <= info["gpu_budget_mb"]:
+        # the budget was not the reason (the sweep read "needs 0 MB … more than the budget")
+        sys.stderr.write(
+            f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} is larger "
+            f"than this GPU's 3D texture limit of {max_3d} voxels per axis: rendered pyramid "
+            f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}) instead\n")
+    elif info["level"] > 0:
         sys.stderr.write(
             f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} needs "
             f"{info['full_texture_mb']:.0f} MB of GPU textures, more than the budget of "
