@@ -5,9 +5,13 @@
 // (sigma = 1 voxel, 5^3 support, derivative-of-Gaussian along one axis, Gaussian along the other
 // two), clamp-to-edge at the volume borders.  Only voxels on an object boundary (some
 // 26-neighbour holds another ID) get one; everything else, and a vanishing gradient, is 0.
-// Encoding per component: round(n * 127 + 128) clamped to [1, 255], written as byte / 255 into
-// an RGBA8 target.  The sums run in float32 here (float64 on the CPU), so a component can differ
-// by one code step where the exact value sits on a rounding edge.
+// Encoding: octahedral in two bytes (the CPU kernel's _octahedral) — the unit vector projected
+// onto |x| + |y| + |z| = 1, the lower half folded over the upper (sign 0 counts as +), each
+// coordinate p * 127 + 128 rounded down or up (the pair that decodes closest), in [1, 255],
+// written as byte / 255 into the R and G of
+// an RGBA8 target.  The sums run in float32 here (float64 on the CPU), so a code can differ by
+// one step where the exact value sits on a rounding edge (and, at the fold, by more in code but
+// not in direction).
 //
 // The target is u_rows_per_layer * layers tall: pixel row r is voxel row y = r % ny of layer
 // z = u_z0 + r / ny, so the bytes read back are already the (z, y, x) order of a 3D texture
@@ -25,6 +29,13 @@ uniform float u_g[5];           // exp(-k^2 / 2), k = -2..2
 uniform float u_d[5];           // k * exp(-k^2 / 2)
 
 out vec4 frag;
+
+vec3 oct_decode(vec2 code) {
+    vec2 p = (code - 128.0) / 127.0;
+    vec3 n = vec3(p, 1.0 - abs(p.x) - abs(p.y));
+    if (n.z < 0.0) n.xy = (1.0 - abs(p.yx)) * vec2(p.x >= 0.0 ? 1.0 : -1.0, p.y >= 0.0 ? 1.0 : -1.0);
+    return normalize(n);
+}
 
 uint id_at(ivec3 p) {
     return texelFetch(u_ids, clamp(p, ivec3(0), u_size - 1), 0).r;
@@ -62,7 +73,18 @@ void main() {
     }
     float norm = length(g);
     if (norm > 1e-6) {
-        vec3 code = clamp(floor(g / norm * 127.0 + 128.5), 1.0, 255.0);
-        frag = vec4(code / 255.0, 0.0);
+        vec2 p = g.xy / (abs(g.x) + abs(g.y) + abs(g.z));
+        if (g.z < 0.0) p = (1.0 - abs(p.yx)) * vec2(p.x >= 0.0 ? 1.0 : -1.0, p.y >= 0.0 ? 1.0 : -1.0);
+        // of the 4 codes around p * 127 + 128, the one that decodes closest (the "precise" variant)
+        vec2 c0 = floor(p * 127.0 + 128.0);
+        vec3 n = g / norm;
+        vec2 best = clamp(c0, 1.0, 255.0);
+        float best_dot = -2.0;
+        for (int k = 0; k < 4; ++k) {
+            vec2 c = clamp(c0 + vec2(k & 1, k >> 1), 1.0, 255.0);
+            float d = dot(oct_decode(c), n);
+            if (d > best_dot) { best_dot = d; best = c; }
+        }
+        frag = vec4(best / 255.0, 0.0, 0.0);
     }
 }

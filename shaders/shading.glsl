@@ -14,7 +14,7 @@
 
 uniform sampler3D u_intensity;  // normalised to [0, 1], LINEAR
 uniform sampler2D u_tf;         // 256 x 1 RGBA over normalised intensity
-uniform sampler3D u_normals;    // RGB8: n * 127/255 + 128/255 per voxel, 0 = no gradient
+uniform sampler3D u_normals;    // RG8: octahedral codes (1..255)/255 per voxel, first 0 = no gradient
 uniform mat3 u_normal_to_eye;
 uniform vec3 u_light_eye;       // normalised light direction, eye space (towards the light)
 uniform vec4 u_phong;           // ambient, diffuse, specular, shininess
@@ -33,10 +33,15 @@ vec3 intensity_gradient(vec3 p) {
                 intensity_at(p + vec3(0, 0, 1)) - intensity_at(p - vec3(0, 0, 1))) * 0.5;
 }
 
+// The stored normal: two octahedral codes (app/renderer/normals.py, Cigolle et al. 2014) — the
+// unit vector's projection onto |x| + |y| + |z| = 1, the lower half folded over the upper.
 vec3 decode_normal(ivec3 v) {
-    vec3 e = texelFetch(u_normals, v, 0).rgb;
+    vec2 e = texelFetch(u_normals, v, 0).rg;
     if (e.r == 0.0) return vec3(0.0);               // inside an object: no gradient stored
-    return e * (255.0 / 127.0) - (128.0 / 127.0);
+    vec2 p = (floor(e * 255.0 + 0.5) - 128.0) / 127.0;
+    vec3 n = vec3(p, 1.0 - abs(p.x) - abs(p.y));
+    if (n.z < 0.0) n.xy = (1.0 - abs(n.yx)) * vec2(p.x >= 0.0 ? 1.0 : -1.0, p.y >= 0.0 ? 1.0 : -1.0);
+    return normalize(n);
 }
 
 // The normal of object `id` at p: the trilinear blend of the stored normals of those corners of

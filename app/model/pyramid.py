@@ -156,7 +156,8 @@ def downsample_levels(data: np.ndarray, n_levels: int, *, labels: bool = False, 
 
 # ---- the finest level that fits a budget ---------------------------------------------------------
 def texture_bytes(shape, *, ids_dtype=None, normals: bool = False) -> int:
-    """GPU bytes of one level's textures: R16 intensity, R8UI/R16UI IDs, RGB8 normals.
+    """GPU bytes of one level's textures: R16 intensity, R8UI/R16UI IDs, RG8 normals (2 bytes,
+    octahedral).
 
     (The per-ID tables and the brick texture are a few MB at most and not counted.)
     """
@@ -165,7 +166,7 @@ def texture_bytes(shape, *, ids_dtype=None, normals: bool = False) -> int:
     if ids_dtype is not None:
         per += np.dtype(ids_dtype).itemsize
         if normals:
-            per += 3
+            per += 2
     return n * per
 
 
@@ -218,13 +219,13 @@ class CacheSlot:
 
 
 class _BuildProgress:
-    """Reports the building of a level to the :mod:`tagcast.io.progress` hook, if one is set:
+    """Reports the building of a level to the :mod:`tagcast.progress` hook, if one is set:
     ``hook(path, voxels halved so far, voxels to halve)`` under the stage ``building level L
-    of``, from 0 to the total.  The hook may raise :class:`~tagcast.io.progress.Cancelled`
+    of``, from 0 to the total.  The hook may raise :class:`~tagcast.progress.Cancelled`
     (the viewer's Cancel): the build stops between two slabs."""
 
     def __init__(self, path, level: int, total: int):
-        from tagcast.io.progress import current_hook
+        from tagcast.progress import current_hook
 
         self.hook = current_hook()
         self.path = str(path) if path else "the volume"
@@ -232,7 +233,7 @@ class _BuildProgress:
         self.total, self.done = max(int(total), 1), 0
 
     def _report(self) -> None:
-        from tagcast.io.progress import stage
+        from tagcast.progress import stage
 
         with stage(self.what):
             self.hook(self.path, min(self.done, self.total), self.total)
@@ -254,7 +255,7 @@ def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None,
     ``key`` holds it (``writable``: mapped copy-on-write, else read-only), and stored there when
     built.  Level 0 is ``data`` itself.
 
-    Levels built here report to the progress hook (:mod:`tagcast.io.progress`), as ``building
+    Levels built here report to the progress hook (:mod:`tagcast.progress`), as ``building
     level L of`` ``path``, slab by slab, monotone to 100 %.  A Cancel raised by the hook stops
     between slabs: the level being built is dropped unstored (each stored level is a whole file,
     written atomically), finer levels already stored stay cached."""

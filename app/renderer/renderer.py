@@ -450,7 +450,7 @@ class VolumeRenderer:
                 normals_cpu = (time.process_time() - n_cpu0) * 1e3
                 normals_wall = (time.perf_counter() - n_wall0) * 1e3
         elif "normals" not in self.textures.tex:
-            self.textures.set_normals(np.zeros((1, 1, 1, 3), np.uint8))
+            self.textures.set_normals(np.zeros((1, 1, 1, 2), np.uint8))   # RG8: no normal
         defines = (
             (f"MODE_{settings.mode.upper()}", True),
             ("SHADING", settings.shading),

@@ -13,8 +13,9 @@ name           format                  content
                                        to the nearest visible cell where none is visible, else
                                        flags, the single ID it holds and its visible sub-cells
 ``tf``         2D RGBA32F 256×1        baseline/context transfer function over normalised intensity
-``normals``    3D RGB8                 per voxel unit normal of its own object's smoothed
-                                       membership (app.gpu.normals); built only for shading
+``normals``    3D RG8                  per voxel unit normal of its own object's smoothed
+                                       membership, octahedral in 2 bytes
+                                       (tagcast.renderer.normals); built only for shading
 =============  ======================  ==============================================================
 
 Per-ID tables are N×1 when N ≤ 4096, otherwise wrapped to 4096 columns (compact ID c sits at
@@ -296,8 +297,8 @@ class VolumeTextures:
             st = StagedTexture(tex, ids, lambda slab: slab)
         elif name == "normals" and data is None:
             shape = tuple(int(v) for v in shape)
-            tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
-            st = StagedTexture(tex, None, None, components=3, texel_dtype=np.uint8)
+            tex = self._nearest(self.ctx.texture3d(shape, 2, None, dtype="f1", alignment=1))
+            st = StagedTexture(tex, None, None, components=2, texel_dtype=np.uint8)
         else:
             raise TagcastError(f"no staged upload for the {name!r} texture")
         self.staged[name] = st
@@ -349,7 +350,7 @@ class VolumeTextures:
 
     def set_normals(self, enc: np.ndarray, region: tuple[slice, slice, slice] | None = None,
                     shape=None) -> None:
-        """Upload encoded normals (X, Y, Z, 3) uint8: the whole volume, or the block at ``region``."""
+        """Upload encoded normals (X, Y, Z, 2) uint8: the whole volume, or the block at ``region``."""
         enc = np.asarray(enc, np.uint8)
         old = self.tex.get("normals")
         if region is not None and old is not None and tuple(old.size) == tuple(shape):
@@ -360,7 +361,7 @@ class VolumeTextures:
                           alignment=1)
                 self._count("normals", enc.nbytes)
             return
-        tex = self._nearest(self.ctx.texture3d(enc.shape[:3], 3, np.ascontiguousarray(enc.transpose(2, 1, 0, 3)),
+        tex = self._nearest(self.ctx.texture3d(enc.shape[:3], 2, np.ascontiguousarray(enc.transpose(2, 1, 0, 3)),
                                                dtype="f1", alignment=1))
         self._replace("normals", tex)
         self._count("normals", enc.nbytes)
@@ -394,20 +395,20 @@ class VolumeTextures:
                 self._normal_pass = GpuNormalPass(self.ctx)
             tex = self._normal_pass.build(ids_tex, shape, uniform=uniform, brick=brick)
             self._replace("normals", tex)
-            self._count("normals", int(np.prod(shape)) * 3)   # texel bytes written (on the GPU)
+            self._count("normals", int(np.prod(shape)) * 2)   # texel bytes written (on the GPU)
             self.normals_built_on = "gpu"
             return
         if method == "gpu":
             raise TagcastError("GPU normals need the ID texture of the same labels uploaded first")
         from tagcast.renderer.normals import membership_normal_slabs
 
-        tex = self._nearest(self.ctx.texture3d(shape, 3, None, dtype="f1", alignment=1))
+        tex = self._nearest(self.ctx.texture3d(shape, 2, None, dtype="f1", alignment=1))
         for (x0, y0, z0), block in membership_normal_slabs(ids, uniform=uniform, brick=brick,
                                                            slab_voxels=SLAB_VOXELS):
             d, h, w = block.shape[:3]
             tex.write(block, viewport=(x0, y0, z0, w, h, d), alignment=1)
         self._replace("normals", tex)
-        self._count("normals", int(np.prod(shape)) * 3)
+        self._count("normals", int(np.prod(shape)) * 2)
         self.normals_built_on = "cpu"
 
     def set_bricks(self, vis: np.ndarray) -> bool:

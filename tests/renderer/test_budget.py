@@ -17,7 +17,7 @@ from tests.renderer.test_render_modes import camera_for, flat_lut, spheres
 def test_fit_level_picks_the_finest_that_fits():
     shape = (100, 80, 60)
     full = texture_bytes(shape, ids_dtype=np.uint8, normals=True)
-    assert full == 100 * 80 * 60 * 6
+    assert full == 100 * 80 * 60 * 5          # R16 + R8UI + RG8 (octahedral normals)
     assert fit_level(shape, full, ids_dtype=np.uint8, normals=True) == 0
     assert fit_level(shape, full - 1, ids_dtype=np.uint8, normals=True) == 1
     assert fit_level(shape, full, max_3d=64) == 1            # the GL axis limit counts too

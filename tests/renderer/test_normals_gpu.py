@@ -11,13 +11,13 @@ import pytest
 
 from tagcast.errors import TagcastError
 from tagcast.renderer.bricks import BrickOccupancy
-from tagcast.renderer.normals import GpuNormalPass, membership_normals
+from tagcast.renderer.normals import GpuNormalPass, decode_normals, membership_normals
 from tagcast.renderer.textures import VolumeTextures, is_software_gl
 
 
 def read_normals(tex):
     nx, ny, nz = tex.size
-    raw = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(nz, ny, nx, 3)
+    raw = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(nz, ny, nx, 2)
     return raw.transpose(2, 1, 0, 3)
 
 
@@ -40,12 +40,17 @@ def gpu_normals(ctx, ids, *, uniform=None, brick=16, pass_texels=1 << 24):
 
 
 def assert_close(got, ref, *, max_frac=None):
-    has_ref, has_got = ref.any(-1), got.any(-1)
+    """Same voxels have a normal; codes within one step — or, at the octahedral fold where one
+    step in direction can be far in code, directions within one step (0.8°)."""
+    has_ref, has_got = ref[..., 0] > 0, got[..., 0] > 0
     assert np.array_equal(has_ref, has_got), f"{(has_ref != has_got).sum()} texels differ in having a normal"
-    diff = np.abs(got.astype(int) - ref.astype(int))
-    assert diff.max() <= 1
+    diff = np.abs(got.astype(int) - ref.astype(int)).max(-1)
+    far = diff > 1
+    if far.any():
+        cos = (decode_normals(got[far]) * decode_normals(ref[far])).sum(-1)
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 1.0
     if max_frac is not None:
-        assert (diff > 0).any(-1).sum() <= max_frac * max(has_ref.sum(), 1)
+        assert (diff > 0).sum() <= max_frac * max(has_ref.sum(), 1)
 
 
 def test_real_labels_match_the_cpu_kernel(gl_ctx, totalseg_dir):
@@ -59,7 +64,8 @@ def test_real_labels_match_the_cpu_kernel(gl_ctx, totalseg_dir):
     assert uniform.any() and not uniform.all()
     # several passes (4 k texels each: about one layer per pass) and one pass; with/without bricks
     for kwargs in ({}, {"uniform": uniform}, {"uniform": uniform, "pass_texels": 4096}):
-        assert_close(gpu_normals(gl_ctx, ids, **kwargs), ref, max_frac=1e-3)
+        # the precise variant picks among near-tied codes: float32 here, float64 there (0.5 % differ)
+        assert_close(gpu_normals(gl_ctx, ids, **kwargs), ref, max_frac=1e-2)
 
 
 @pytest.mark.parametrize("case", ["border", "thin", "single_voxel", "one_id", "uint16", "odd_shape"])

@@ -62,9 +62,9 @@ def test_fortran_order_kernels_equal_c_order():
 
 
 def _assemble(slabs, shape):
-    """The (Z, Y, X, 3) normal texels that the slabs of membership_normal_slabs write."""
+    """The (Z, Y, X, 2) normal texels that the slabs of membership_normal_slabs write."""
     nx, ny, nz = shape
-    out = np.full((nz, ny, nx, 3), 7, np.uint8)       # 7: no slab wrote here
+    out = np.full((nz, ny, nx, 2), 7, np.uint8)       # 7: no slab wrote here
     for (x0, y0, z0), blk in slabs:
         d, h, w = blk.shape[:3]
         out[z0:z0 + d, y0:y0 + h, x0:x0 + w] = blk

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from tagcast.renderer.normals import membership_normals
+from tagcast.renderer.normals import decode_normals, membership_normals
 from tagcast.renderer.renderer import VolumeRenderer, render_image
 from tagcast.model.render_settings import RenderSettings
 
@@ -10,7 +10,7 @@ from tests.renderer.test_render_modes import camera_for, flat_lut, spheres
 
 
 def decode(enc):
-    return enc.astype(float) * (2 / 254) - 128 / 127
+    return decode_normals(enc)
 
 
 def test_ball_normals_point_radially_and_interior_has_none():
@@ -47,13 +47,13 @@ def test_label_region_edit_patches_normals_only_there(gl_ctx):
         fbo.use()
         r.render(fbo, (0, 0, 48, 48), cam, lut, RenderSettings(shading=True))
         full = r.upload_counts["normals"]["bytes"]
-        assert full == 32 ** 3 * 3
+        assert full == 32 ** 3 * 2                       # 2 bytes a voxel (octahedral)
         ids = labels.ids.copy()
         ids[4:8, 4:8, 4:8] = 1
         edited = type(labels)(ids=ids, values=labels.values, affine=labels.affine, spacing=labels.spacing)
         r.set_labels(edited, region=(slice(4, 8), slice(4, 8), slice(4, 8)))
         r.render(fbo, (0, 0, 48, 48), cam, lut, RenderSettings(shading=True))
-        assert r.upload_counts["normals"]["bytes"] - full == 8 ** 3 * 3  # block + 2-voxel margin
+        assert r.upload_counts["normals"]["bytes"] - full == 8 ** 3 * 2  # block + 2-voxel margin
     finally:
         fbo.release()
         r.release()
