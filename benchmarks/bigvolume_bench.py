@@ -144,16 +144,16 @@ _REFINE = """
 import json, sys, time
 import numpy as np
 from tagcast.model.state import ViewerState
-from tagcast.viewer import actions
+from tagcast.scene_open import open_scene
+from tagcast.viewer.actions import scene
 from tagcast.viewer.headless_ui import HeadlessUI
 from tagcast.viewer.host import seconds_since_launch
-from tagcast.viewer.refining import open_scene
 
 opened = open_scene(sys.argv[1], budget_mb=None if sys.argv[2] == "-" else float(sys.argv[2]))
 st = ViewerState()
-actions.load_scene(st, opened.volume, opened.labels, None)
+scene.show_opened(st, opened)
 ui = HeadlessUI(st, (1280, 800))
-ui.frame_ui.refinement = ref = opened.refinement
+ref = opened.refinement
 ui.frame()
 first = seconds_since_launch()
 walls, t0 = [], time.perf_counter()
