@@ -156,7 +156,7 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
 def _report_step(path, done: int, total: int = 2) -> None:
     """Tell the reading-progress hook, if any, how far the zarr open got (image, labels): zarr
     levels are read without progress of their own, and the File tab's Cancel is honoured here."""
-    from tagcast.io.progress import current_hook
+    from tagcast.progress import current_hook
 
     hook = current_hook()
     if hook is not None:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tagcast.io.atomic import atomic_write
+from tagcast.atomic import atomic_write
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume, labels_from_array
 from tagcast.model.lut import LookupTable

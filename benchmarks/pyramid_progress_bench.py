@@ -30,7 +30,7 @@ from pathlib import Path
 _CHILD = r"""
 import io, json, resource, sys, tempfile, time
 from tagcast.io import load_labels, load_volume
-from tagcast.io.progress import StderrProgress, reporting
+from tagcast.progress import StderrProgress, reporting
 from tagcast.io.pyramid_cache import PyramidCache
 from tagcast.model.pyramid import fit_to_budget
 
@@ -94,7 +94,7 @@ def _report_cost(n: int = 100_000) -> float:
     """CPU microseconds of one slab report through the CLI's hook."""
     import io
 
-    from tagcast.io.progress import StderrProgress, reporting
+    from tagcast.progress import StderrProgress, reporting
     from tagcast.model.pyramid import _BuildProgress
 
     with reporting(StderrProgress(io.StringIO())):
@@ -116,7 +116,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="also write the rows here")
     args = ap.parse_args(argv)
     if args.json:                       # a bad output path fails now, not after the runs
-        from tagcast.io.atomic import check_writable
+        from tagcast.atomic import check_writable
 
         check_writable(args.json, force=True, what="--json")
     with tempfile.TemporaryDirectory(prefix="tagcast-progress-bench-") as scratch:
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
     print(f"one report: {each:.2f} µs CPU; {reports} reports = {reports * each / 1e3:.2f} ms, "
           f"{100 * reports * each / 1e6 / (cpu['without'] / args.runs):.4f} % of the build")
     if args.json:
-        from tagcast.io.atomic import atomic_write_text
+        from tagcast.atomic import atomic_write_text
 
         atomic_write_text(args.json, json.dumps({"rows": rows, "report_us": each}, indent=1), force=True)
     return 0

@@ -10,7 +10,7 @@
   turned into an exception so that the atomic writers remove their temporaries on the way out;
 - anything else into a one-line internal error, exit 1 (``--debug`` shows the traceback).
 
-Claims on outputs (:mod:`tagcast.io.output_claim`) are released on every way out.  numpy's
+Claims on outputs (:mod:`tagcast.output_claim`) are released on every way out.  numpy's
 RuntimeWarnings and asyncio's "Task was destroyed" noise (zarr's event loop after an error) are
 kept off stderr: the one line says what matters.
 """
@@ -42,8 +42,8 @@ def _on_sigterm(signum, frame):  # noqa: ARG001 - signal handler signature
 
 def guarded(func, args, *, debug: bool = False) -> int:
     """Run ``func(args)`` and return the exit status (see the module docstring)."""
-    from tagcast.io.output_claim import _release_all
-    from tagcast.io.progress import StderrProgress, reporting
+    from tagcast.output_claim import _release_all
+    from tagcast.progress import StderrProgress, reporting
 
     old_term = None
     if threading.current_thread() is threading.main_thread():

@@ -50,7 +50,7 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
     """Assemble one series from the DICOM files in ``folder`` (searched recursively)."""
     import pydicom
 
-    from tagcast.io.progress import current_hook
+    from tagcast.progress import current_hook
 
     files = _candidate_files(folder)
     series: dict[str, list] = {}

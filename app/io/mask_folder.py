@@ -259,7 +259,7 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
     TotalSegmentator "total" class.
 
     The masks are written into a temporary folder beside it, which is then renamed onto
-    ``folder`` (:func:`tagcast.io.atomic.atomic_write_folder`: readers never see half of the
+    ``folder`` (:func:`tagcast.atomic.atomic_write_folder`: readers never see half of the
     masks; an existing folder of masks is replaced only with ``force``, one holding other
     files never).  ``lut`` (else the labels' own ``metadata["lut"]``) gives the names; labels
     without one are ``label_<value>``.  An object with no voxels gets an empty mask (as
@@ -267,7 +267,7 @@ def write(labels, folder, *, force: bool = False, lut: LookupTable | None = None
     (deleted objects) get none.
     """
     from tagcast.io import nifti
-    from tagcast.io.atomic import atomic_write_folder, check_writable_folder
+    from tagcast.atomic import atomic_write_folder, check_writable_folder
 
     target = check_writable_folder(folder, force=force)
     values = mask_values(labels, target)

@@ -159,7 +159,7 @@ def _inflate(source: Path, offset: int, nbytes: int, chunk: int | None = None) -
     Peak memory is the volume plus a chunk, not compressed + decompressed + a copy; and it stops
     at ``nbytes``, so a corrupt stream cannot inflate without bound.
     """
-    from tagcast.io.progress import ProgressReader, open_for_reading
+    from tagcast.progress import ProgressReader, open_for_reading
 
     chunk = int(chunk or INFLATE_CHUNK)
     out = np.empty(nbytes, np.uint8)
@@ -247,7 +247,7 @@ def write_detached(data: np.ndarray, affine: np.ndarray, path, *, force: bool = 
     Both targets are checked before anything is written; the data file goes first, so a
     header never names a file that is not there.
     """
-    from tagcast.io.atomic import atomic_write, atomic_write_text
+    from tagcast.atomic import atomic_write, atomic_write_text
 
     header_path = Path(path).expanduser()
     data_path = header_path.with_suffix(".zraw")

@@ -27,7 +27,7 @@ def read(path: Path) -> RawImage:
     """
     import nibabel as nib
 
-    from tagcast.io.progress import current_hook
+    from tagcast.progress import current_hook
 
     compressed = _is_gzip(path)
     hook = current_hook() if compressed else None
@@ -107,13 +107,13 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None,
 
 def _open_gzip_with_progress(path: Path, hook):
     """``((gzip file, progress reader), image)``: a .nii.gz opened by nibabel from a gzip stream
-    over a :class:`~tagcast.io.progress.ProgressReader`, so reading the voxels reports how much
+    over a :class:`~tagcast.progress.ProgressReader`, so reading the voxels reports how much
     of the compressed file is consumed."""
     import gzip
 
     import nibabel as nib
 
-    from tagcast.io.progress import ProgressReader
+    from tagcast.progress import ProgressReader
 
     raw = ProgressReader(open(path, "rb"), path, hook)
     gz = gzip.GzipFile(fileobj=raw, mode="rb")

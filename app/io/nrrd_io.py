@@ -31,7 +31,7 @@ def read(path: Path) -> RawImage:
     import nrrd
     import nrrd.reader
 
-    from tagcast.io.progress import ProgressReader, current_hook
+    from tagcast.progress import ProgressReader, current_hook
 
     with wrap_read_errors(path, "NRRD"):
         header = nrrd.read_header(str(path))

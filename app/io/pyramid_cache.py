@@ -13,9 +13,9 @@ what was built from it (``kind`` plus the caller's details, e.g. the loaded shap
 reading of the file gives another key; stale entries are never read, only evicted.  In an entry:
 ``entry.json`` (the key, for people), ``level<L>.npy`` per level, ``level<L>.<name>.npz`` for
 arrays stored beside a level (the brick occupancy).  Every file is written atomically
-(:mod:`tagcast.io.atomic`); a level is read memory-mapped.  A level is stored only once it is
+(:mod:`tagcast.atomic`); a level is read memory-mapped.  A level is stored only once it is
 built whole (:func:`tagcast.model.pyramid.cached_level`), so a Cancel during the build (the
-progress hook raising :class:`~tagcast.io.progress.Cancelled` between slabs) leaves nothing
+progress hook raising :class:`~tagcast.progress.Cancelled` between slabs) leaves nothing
 of that level, not even a temporary file; finer levels stored before it stay, complete.
 
 The cache is capped (``TAGCAST_CACHE_MB``, default 8192; 0 turns it off): after each store the
@@ -212,7 +212,7 @@ class PyramidCache:
     # ---- housekeeping ----------------------------------------------------------------------
     def _write(self, key: str, name: str, write, describe) -> bool:
         from tagcast.errors import TagcastError
-        from tagcast.io.atomic import atomic_write, atomic_write_text
+        from tagcast.atomic import atomic_write, atomic_write_text
 
         entry = self._entry(key)
         try:

@@ -26,8 +26,8 @@ _PAGE_AXES = "ZQITC"  # any single one of these beside Y and X is taken as the s
 
 def _read_series(path: Path, series) -> np.ndarray:
     """The series read into memory; a stack of whole pages page by page, reporting progress
-    (and honouring Cancel) to the hook of :mod:`tagcast.io.progress` when one is set."""
-    from tagcast.io.progress import current_hook
+    (and honouring Cancel) to the hook of :mod:`tagcast.progress` when one is set."""
+    from tagcast.progress import current_hook
 
     hook = current_hook()
     pages = list(series.pages) if hook is not None else []

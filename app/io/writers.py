@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tagcast.io.atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
+from tagcast.atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
 from tagcast.errors import TagcastError
 from tagcast.io.source_grid import SourceGrid, on_source_grid
 from tagcast.model.labels import LabelVolume
@@ -58,13 +58,13 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
     """``(kind, expanded path)`` of a labels output, refused (TagcastError) before any work
     when it could not be written: an unknown format, a missing or read-only folder, an existing
     file without ``force``; for a mask folder (a name ending in ``/`` or an existing folder)
-    also one that holds other files (:func:`tagcast.io.atomic.check_writable_folder`).  Pass
+    also one that holds other files (:func:`tagcast.atomic.check_writable_folder`).  Pass
     the original name (with its ``/``) to :func:`write_labels` afterwards.
 
     Unlike :func:`write_kind`, a command line names a mask folder only with the ``/``: an
     existing folder given without it is more likely a mistyped file name than a request to
     fill it with masks, so it is refused with a line saying how to ask for that."""
-    from tagcast.io.atomic import check_writable, check_writable_folder
+    from tagcast.atomic import check_writable, check_writable_folder
 
     kind = write_kind(path)
     if kind == "mask-folder":

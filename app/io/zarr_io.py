@@ -363,7 +363,7 @@ def _read_into_scratch(arr, index, spatial, *, path=None, level: int = 0) -> np.
     """Decompress the (spatial) array ``arr[index]`` chunk-slab by chunk-slab into an anonymous
     temporary file and map it copy-on-write, as an uncompressed NIfTI is mapped.
 
-    With a progress hook set (:mod:`tagcast.io.progress`), each slab is reported as ``reading
+    With a progress hook set (:mod:`tagcast.progress`), each slab is reported as ``reading
     level L of`` ``path`` (bytes written of the level's bytes) and the hook's Cancel stops
     between two slabs (the scratch file goes with it).
 
@@ -406,7 +406,7 @@ def _read_into_scratch(arr, index, spatial, *, path=None, level: int = 0) -> np.
 def _slab_reporter(path, level: int, total: int):
     """``report(done)`` for the spill loop: ``hook(path, done, total)`` under the stage
     ``reading level L of``, or nothing when no progress hook is set."""
-    from tagcast.io.progress import current_hook, stage
+    from tagcast.progress import current_hook, stage
 
     hook = current_hook()
     if hook is None:

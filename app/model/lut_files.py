@@ -34,7 +34,7 @@ import math
 import re
 from pathlib import Path
 
-from tagcast.io.atomic import atomic_write_text
+from tagcast.atomic import atomic_write_text
 from tagcast.errors import TagcastError
 from tagcast.model.labels import MAX_COMPACT_IDS
 from tagcast.model.lut import LookupTable, LutEntry

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tagcast.io.atomic import atomic_write_text
+from tagcast.atomic import atomic_write_text
 from tagcast.model.camera import OrbitCamera
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume

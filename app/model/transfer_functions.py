@@ -86,7 +86,7 @@ def load_tf_file(path) -> list[tuple[float, float, float, float, float]]:
 
 def save_tf_file(points, path, *, force: bool = False) -> Path:
     """Write ``points`` as a transfer-function JSON file (atomically; ``force`` to overwrite)."""
-    from tagcast.io.atomic import atomic_write_text
+    from tagcast.atomic import atomic_write_text
 
     points = RenderSettings(transfer_function=points).transfer_function
     if points is None:

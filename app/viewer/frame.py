@@ -99,6 +99,8 @@ class ViewerFrame:
         self.crosshair_3d = None         # screen position of the crosshair in the 3D view
         self.ui_scale = 1.0              # HiDPI content scale of fonts/widgets (see app.window)
         self._press = None               # (button, x, y, dragged)
+        self.key_presses = []            # keys pressed since the last frame (host's InputQueue)
+        self._slice_wheel = 0.0          # wheel notches over a slice view not yet turned into steps
         self._wheel_until = None         # wheel zoom counts as interaction until this time
         self.idle_refine_s = 0.3
         self._editing = False            # a held panel widget is changing the picture
@@ -160,9 +162,12 @@ class ViewerFrame:
         if not force and key == self._key3d:
             return None
         if self._tex3d is None or self._tex3d.size != (w, h):
-            for obj in (self._fbo, self._tex3d):
-                if obj is not None:
-                    obj.release()
+            from tagcast.renderer.context import release_framebuffer
+
+            if self._fbo is not None:
+                release_framebuffer(self._fbo)   # leaves a live framebuffer bound for moderngl
+            if self._tex3d is not None:
+                self._tex3d.release()
             self._tex3d = self.ctx.texture((w, h), 4)
             self._fbo = self.ctx.framebuffer(color_attachments=[self._tex3d])
         from tagcast.errors import TagcastError
@@ -182,7 +187,7 @@ class ViewerFrame:
         """Render the 3D view alone (this camera, LUT and settings, no panel or crosshair) at
         ``size`` = (w, h) pixels and write it as PNG (atomically; the caller checked overwrite).
         Returns the path."""
-        from tagcast.io.atomic import atomic_write_png, check_writable
+        from tagcast.atomic import atomic_write_png, check_writable
         from tagcast.renderer.renderer import check_frame_size
 
         st = self.state
@@ -200,7 +205,9 @@ class ViewerFrame:
             self.renderer.render(fbo, (0, 0, w, h), st.camera, st.lut, st.settings)
             rgba = np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[::-1]
         finally:
-            fbo.release()
+            from tagcast.renderer.context import release_framebuffer
+
+            release_framebuffer(fbo)
             tex.release()
             self._key3d = None   # the renderer's last view is the screenshot's: draw the view again
         atomic_write_png(path, rgba[..., :3], force=True)
@@ -243,7 +250,11 @@ class ViewerFrame:
 
     def release(self) -> None:
         self.refiner.cancel()
-        for obj in [self._fbo, self._tex3d, *self._slice_tex.values()]:
+        if self._fbo is not None:
+            from tagcast.renderer.context import release_framebuffer
+
+            release_framebuffer(self._fbo)
+        for obj in [self._tex3d, *self._slice_tex.values()]:
             if obj is not None:
                 obj.release()
         self._slice_tex.clear()
@@ -330,9 +341,18 @@ class ViewerFrame:
 
     # ---- input -------------------------------------------------------------------------------
     def _handle_keys(self, imgui) -> None:
+        """The viewer's shortcuts: every key pressed since the last frame, in order, with the
+        modifiers held at the press (the host's InputQueue), so quick keys never back up.  A
+        text field keeps its keys unless the user works in the 3D view or the slices (the mouse
+        there, no panel under it): then the field lets go and the keys are view keys."""
         io = imgui.get_io()
+        presses, self.key_presses = self.key_presses, []
         if io.want_text_input:
-            return
+            if not (presses or io.mouse_wheel or imgui.is_mouse_clicked(0)) \
+                    or not self._pointer_over_views(io):
+                return
+            imgui.internal.clear_active_id()      # the text field loses the keyboard ...
+            io.clear_input_keys()                 # ... and does not get this frame's characters
         names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",
                  imgui.Key.f2: "f2", imgui.Key.tab: "tab", imgui.Key.c: "c"}
         for ch in "0123456":
@@ -341,12 +361,23 @@ class ViewerFrame:
             names[getattr(imgui.Key, ch)] = ch
         names.update({imgui.Key.b: "b", imgui.Key.e: "e", imgui.Key.g: "g", imgui.Key.n: "n",
                       imgui.Key.left_bracket: "[", imgui.Key.right_bracket: "]"})  # the editor's
-        if imgui.is_key_pressed(imgui.Key.f1, False):
-            self.panel.windows.help_open = not self.panel.windows.help_open
-        for k, name in names.items():
-            if imgui.is_key_pressed(k, False):
-                if not keys_actions.key(self.state, name, ctrl=io.key_ctrl, shift=io.key_shift) and not io.key_ctrl:
-                    tools.key(self.state, name)
+        for press in presses:
+            if press.key == imgui.Key.f1:
+                self.panel.windows.help_open = not self.panel.windows.help_open
+            name = names.get(press.key)
+            if name is None:
+                continue
+            if not keys_actions.key(self.state, name, ctrl=press.ctrl, shift=press.shift) \
+                    and not press.ctrl:
+                tools.key(self.state, name)
+
+    def _pointer_over_views(self, io) -> bool:
+        """The mouse is over the 3D view or a slice view, and no panel window is under it."""
+        x, y = io.mouse_pos.x, io.mouse_pos.y
+        if io.want_capture_mouse and not self.view3d_rect.contains(x, y):
+            return any(r.contains(x, y) for r in self.slice_rects.values())
+        return self.view3d_rect.contains(x, y) or any(r.contains(x, y)
+                                                      for r in self.slice_rects.values())
 
     @staticmethod
     def _escape_closes_popups(imgui) -> None:
@@ -477,7 +508,13 @@ class ViewerFrame:
             if imgui.is_item_hovered():
                 taken = self.slice_views.hovered(imgui, st, view, (vx, vy, vw, vh), fit)
                 if io.mouse_wheel and not io.key_ctrl:
-                    slices_actions.scroll_slice(st, view, int(np.sign(io.mouse_wheel)))
+                    # every notch counts (ImGui sums a frame's wheel events): 10 quick notches
+                    # are 10 slices; a touchpad's fractions add up
+                    self._slice_wheel += io.mouse_wheel
+                    steps = int(self._slice_wheel)
+                    self._slice_wheel -= steps
+                    if steps:
+                        slices_actions.scroll_slice(st, view, steps)
                 if (imgui.is_mouse_clicked(0) and not taken
                         and not self.edit_mouse.slice_press(imgui, st, view, self.slice_rects[view])):
                     u = (io.mouse_pos.x - vx) / vw

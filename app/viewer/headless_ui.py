@@ -107,12 +107,13 @@ class HeadlessUI(ViewerHost):
 
     # ---- events ------------------------------------------------------------------------------
     def mouse(self, x: float, y: float, button: int | None = None, down: bool | None = None) -> None:
-        self.io.add_mouse_pos_event(float(x), float(y))
+        self.input.mouse_pos(x, y)
         if button is not None and down is not None:
-            self.io.add_mouse_button_event(int(button), bool(down))
+            self.input.mouse_button(button, down)
 
     def wheel(self, dy: float) -> None:
-        self.io.add_mouse_wheel_event(0.0, float(dy))
+        """One wheel event (a notch is 1); several before a frame all count in that frame."""
+        self.input.wheel(0.0, dy)
 
     def click(self, x: float, y: float, button: int = 0) -> np.ndarray:
         """Move, press, release (three frames, as ImGui needs them); returns the last frame."""
@@ -137,22 +138,36 @@ class HeadlessUI(ViewerHost):
 
     def key(self, name: str, ctrl: bool = False) -> np.ndarray:
         """Press and release a key (imgui.Key attribute name, e.g. 'z', '_1', 'home')."""
-        imgui = self.imgui
-        k = getattr(imgui.Key, name)
         if ctrl:
-            self.io.add_key_event(imgui.Key.mod_ctrl, True)
-            self.io.add_key_event(imgui.Key.left_ctrl, True)
-        self.io.add_key_event(k, True)
+            self.key_event("left_ctrl", True)
+        self.key_event(name, True)
         self.frame()
-        self.io.add_key_event(k, False)
+        self.key_event(name, False)
         if ctrl:
-            self.io.add_key_event(imgui.Key.mod_ctrl, False)
-            self.io.add_key_event(imgui.Key.left_ctrl, False)
+            self.key_event("left_ctrl", False)
         return self.frame()
 
-    def type_text(self, text: str) -> None:
+    def key_event(self, name: str, down: bool) -> None:
+        """One key going down or up, as a window reports it (no frame drawn): ``'a'``, ``'_3'``,
+        ``'left_ctrl'`` (which also sets ImGui's Ctrl modifier) …"""
+        imgui = self.imgui
+        self.input.key(getattr(imgui.Key, name), down)
+        for side in ("left_", "right_"):
+            for mod in ("ctrl", "shift", "alt", "super"):
+                if name == side + mod:
+                    self.input.key(getattr(imgui.Key, "mod_" + mod), down)
+
+    def type_text(self, text: str, *, keys: bool = False) -> None:
+        """Characters typed (no frame drawn); ``keys=True`` also sends each letter's or digit's
+        key down and up around it, as a window does (``a↓ 'a' a↑``)."""
         for ch in text:
-            self.io.add_input_character(ord(ch))
+            key = f"_{ch}" if ch.isdigit() else ch.lower()
+            has_key = keys and hasattr(self.imgui.Key, key)
+            if has_key:
+                self.key_event(key, True)
+            self.input.char(ord(ch))
+            if has_key:
+                self.key_event(key, False)
 
     def click_widget(self, name: str, at=(0.5, 0.5)) -> np.ndarray:
         """Click a panel widget recorded in ``Panel.rects`` at fraction ``at`` of its rectangle

@@ -25,7 +25,7 @@ import traceback
 
 import numpy as np
 from tagcast.errors import TagcastError
-from tagcast.io.atomic import atomic_write_png, atomic_write_text
+from tagcast.atomic import atomic_write_png, atomic_write_text
 from tagcast.viewer.actions import camera
 
 

@@ -1,8 +1,8 @@
 """Opening a file from the panel in the background: progress, Cancel, the old scene kept.
 
 :class:`LoadJob` reads a volume or labels on a :class:`~tagcast.viewer.jobs.BackgroundJob`
-thread with a :mod:`tagcast.io.progress` hook: the panel shows how much of the file is read, and
-Cancel makes the hook raise :class:`~tagcast.io.progress.Cancelled` at the reader's next chunk.
+thread with a :mod:`tagcast.progress` hook: the panel shows how much of the file is read, and
+Cancel makes the hook raise :class:`~tagcast.progress.Cancelled` at the reader's next chunk.
 Nothing touches the viewer's state until :func:`apply_loaded` runs on the UI thread with the
 finished job, so a cancelled or failed open leaves the scene as it was.
 
@@ -20,7 +20,7 @@ import os
 from dataclasses import dataclass
 from typing import ClassVar
 
-from tagcast.io.progress import READING, Cancelled, current_stage, reporting
+from tagcast.progress import READING, Cancelled, current_stage, reporting
 from tagcast.model.state import ViewerState
 from tagcast.viewer.jobs import BackgroundJob
 

@@ -70,7 +70,7 @@ class ViewerWindow(ViewerHost):
         self.ctx = moderngl.create_context()
         self.imgui_ctx = imgui.create_context()
         self._configure_imgui()
-        self.impl = self.ui_renderer = GlfwRenderer(self.window)
+        self.impl = self.ui_renderer = _queued_renderer(GlfwRenderer)(self.window, self.input)
         self.ui_scale = self._apply_content_scale()
         self.state = state
         self.frame_ui = ViewerFrame(self.ctx, state)
@@ -150,3 +150,43 @@ class ViewerWindow(ViewerHost):
         self.ctx.release()
         glfw.destroy_window(self.window)
         glfw.terminate()
+
+
+def _queued_renderer(base):
+    """imgui-bundle's GLFW renderer whose input callbacks push into the host's
+    :class:`~tagcast.viewer.input_queue.InputQueue` instead of ImGui's io (the queue hands a
+    frame all its events and records every key press for the viewer's shortcuts)."""
+
+    class QueuedGlfwRenderer(base):
+        def __init__(self, window, queue):
+            self.queue = queue
+            super().__init__(window)
+
+        def keyboard_callback(self, window, glfw_key, scancode, action, mods):
+            key = self.key_map.get(glfw_key)
+            if key is None:
+                return
+            down = action != glfw.RELEASE
+            self.queue.key(key, down)
+            imgui = self.queue.imgui
+            for mod in ("ctrl", "shift", "alt", "super"):   # ImGui's extra modifier keys
+                if key in (getattr(imgui.Key, f"left_{mod}"), getattr(imgui.Key, f"right_{mod}")):
+                    self.queue.key(getattr(imgui.Key, f"mod_{mod}"), down)
+
+        def char_callback(self, window, char):
+            if 0 < char < 0x10000:
+                self.queue.char(char)
+
+        def mouse_callback(self, *args, **kwargs):
+            if glfw.get_window_attrib(self.window, glfw.FOCUSED):
+                self.queue.mouse_pos(*glfw.get_cursor_pos(self.window))
+            else:
+                self.queue.mouse_pos(-1, -1)
+
+        def mouse_button_callback(self, window, button, action, mods):
+            self.queue.mouse_button(button, action == glfw.PRESS)
+
+        def scroll_callback(self, window, x_offset, y_offset):
+            self.queue.wheel(x_offset, y_offset)
+
+    return QueuedGlfwRenderer

@@ -23,7 +23,7 @@ def main() -> int:
     if not (ct.exists() and seg.exists()):
         sys.stderr.write(f"make_measure_figure: {DATA} lacks example_ct_sm/example_seg.nii.gz\n")
         return 2
-    from tagcast.io.atomic import atomic_write_png
+    from tagcast.atomic import atomic_write_png
     from tagcast.model.state import ViewerState
     from tagcast.viewer import actions
     from tagcast.viewer.headless_ui import HeadlessUI

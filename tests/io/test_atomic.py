@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from tagcast.errors import TagcastError
-from tagcast.io import atomic
-from tagcast.io.atomic import atomic_write, atomic_write_text, check_writable, remove_stale_temporaries
+from tagcast import atomic
+from tagcast.atomic import atomic_write, atomic_write_text, check_writable, remove_stale_temporaries
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -61,9 +61,9 @@ def test_check_writable_refuses_what_atomic_write_would_refuse(tmp_path):
     with pytest.raises(TagcastError, match=r"already exists \(the --report file\)"):
         check_writable(tmp_path / "old.png", what="the --report file")
     assert check_writable(tmp_path / "old.png", force=True) == tmp_path / "old.png"
-    # the probe file is gone; the output is claimed until written (tagcast.io.output_claim)
+    # the probe file is gone; the output is claimed until written (tagcast.output_claim)
     assert _temporaries(tmp_path) == [".tagcast-claim-old.png"]
-    from tagcast.io.output_claim import release_output
+    from tagcast.output_claim import release_output
 
     release_output(tmp_path / "old.png")
     assert _temporaries(tmp_path) == []
@@ -94,7 +94,7 @@ def test_a_writer_killed_mid_write_leaves_nothing_after_the_next_write(tmp_path)
     script = textwrap.dedent(f"""
         import sys, time
         sys.path.insert(0, {str(REPO)!r})
-        from tagcast.io.atomic import atomic_write
+        from tagcast.atomic import atomic_write
         def write(tmp):
             tmp.write_bytes(b"half a file")
             print("writing", flush=True)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tagcast.io.load import load_labels, load_volume
-from tagcast.io.progress import Cancelled, StderrProgress, reporting
+from tagcast.progress import Cancelled, StderrProgress, reporting
 
 
 def _volume():
@@ -164,7 +164,7 @@ def test_a_dicom_folder_reports_headers_then_slices_and_cancels(tmp_path):
 
 
 def test_stderr_progress_names_the_step_and_times_each_step_on_its_own():
-    from tagcast.io.progress import current_stage, stage
+    from tagcast.progress import current_stage, stage
 
     now = [0.0]
     out = io.StringIO()
@@ -188,7 +188,7 @@ def test_stderr_progress_names_the_step_and_times_each_step_on_its_own():
 
 def test_a_big_zarr_level_reports_each_chunk_slab_and_cancels_between_them(tmp_path, monkeypatch):
     from tagcast.io import zarr_io
-    from tagcast.io.progress import current_stage
+    from tagcast.progress import current_stage
 
     vol = load_volume(_files(tmp_path)["nifti"])
     folder = tmp_path / "ct.ome.zarr"

@@ -271,7 +271,7 @@ def _recorder(stop_after=None, *, stop_past=None):
     """A progress hook recording ``(stage, file name, done, total)``; raises Cancelled (the
     viewer's Cancel, between two slabs) at report number ``stop_after``, or at the first report
     past ``stop_past`` voxels done."""
-    from tagcast.io.progress import Cancelled, current_stage
+    from tagcast.progress import Cancelled, current_stage
 
     seen = []
 
@@ -285,7 +285,7 @@ def _recorder(stop_after=None, *, stop_past=None):
 
 
 def test_building_a_level_reports_monotone_progress_to_the_end(tmp_path, monkeypatch):
-    from tagcast.io.progress import reporting
+    from tagcast.progress import reporting
 
     vol, lab = _pair(tmp_path)
     plain_v, plain_l = pyramid.volume_at_level(vol, lab, 2)
@@ -311,7 +311,7 @@ def test_building_a_level_reports_monotone_progress_to_the_end(tmp_path, monkeyp
 
 
 def test_cancel_while_building_stores_nothing_of_that_level(tmp_path, monkeypatch):
-    from tagcast.io.progress import Cancelled, reporting
+    from tagcast.progress import Cancelled, reporting
 
     vol, lab = _pair(tmp_path)
     monkeypatch.setattr(pyramid, "SLAB_PLANES", 4)
@@ -336,7 +336,7 @@ def test_cancel_while_building_stores_nothing_of_that_level(tmp_path, monkeypatc
 
 def test_the_cli_says_it_is_building_a_level_on_stderr(tmp_path, monkeypatch, capsys):
     from tagcast.cli.main import main
-    from tagcast.io.progress import StderrProgress
+    from tagcast.progress import StderrProgress
 
     monkeypatch.setenv("TAGCAST_PYRAMID_CACHE", str(tmp_path / "cache"))
     _pair(tmp_path)

@@ -52,8 +52,8 @@ def check_output(out: Path, *, force: bool) -> None:
         raise TagcastError(f"{parent}: the output folder does not exist")
     if not os.access(parent, os.W_OK):
         raise TagcastError(f"{parent}: cannot write there (permission denied)")
-    from tagcast.io.atomic import MAX_NAME_BYTES
-    from tagcast.io.output_claim import claim_output
+    from tagcast.atomic import MAX_NAME_BYTES
+    from tagcast.output_claim import claim_output
 
     if len(os.fsencode(out.name)) > MAX_NAME_BYTES:
         raise TagcastError(f"the output name is {len(os.fsencode(out.name))} bytes long; file "
@@ -144,7 +144,7 @@ def _labels_inside(path, vol):
 def remove_stale_partials(out: Path) -> list[Path]:
     """Remove ``.OUT.partial-PID`` / ``.OUT.old-PID`` folders (older tagcast's temporaries)
     whose process is gone."""
-    from tagcast.io.atomic import _process_alive
+    from tagcast.atomic import _process_alive
 
     removed = []
     try:
@@ -167,7 +167,7 @@ def write_atomically(out: Path, vol, labels, *, lut, chunks: int, n_levels, forc
 
     from tagcast.io.zarr_io import write_ome_zarr
 
-    from tagcast.io.atomic import _temp_path, remove_stale_temporaries
+    from tagcast.atomic import _temp_path, remove_stale_temporaries
 
     remove_stale_partials(out)
     remove_stale_temporaries(out.parent)

@@ -146,7 +146,7 @@ def _check_output(args):
     out = Path(args.output)
     if out.suffix.lower() != ".png":
         raise TagcastError(f"{out}: the output must be a .png file")
-    from tagcast.io.atomic import check_writable
+    from tagcast.atomic import check_writable
 
     return check_writable(out, force=args.force)
 
@@ -304,7 +304,7 @@ def run(args) -> int:
 
         img = render_image(vol, labels, lut, cam, settings, size, ctx=ctx)
     if out is not None:
-        from tagcast.io.atomic import atomic_write_png
+        from tagcast.atomic import atomic_write_png
 
         atomic_write_png(out, img, force=args.force)
     return 0

@@ -137,13 +137,13 @@ def run(args) -> int:
 
 
     from tagcast import io as tio
-    from tagcast.io.atomic import atomic_write_text
+    from tagcast.atomic import atomic_write_text
     from tagcast.model.labels import labels_from_array
     from tagcast.model.volume import Volume
 
     import tagcast.segmentation as seg
 
-    from tagcast.io.atomic import check_writable
+    from tagcast.atomic import check_writable
     from tagcast.io.writers import check_labels_output
 
     if getattr(args, "engine", "memory") == "dask":   # out-of-core: segment_dask.py

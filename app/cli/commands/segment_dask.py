@@ -59,7 +59,7 @@ def run_dask(args) -> int:
     from tagcast.cli.commands.segment import _Progress
     from tagcast.dask_engine import (ClusterOptions, check_output, dask_client, describe,
                                      parse_memory, run_chunked, scratch_beside, write_outputs)
-    from tagcast.io.atomic import atomic_write_text, check_writable
+    from tagcast.atomic import atomic_write_text, check_writable
     from tagcast.io.chunked import open_chunked
 
     if args.mask:

@@ -44,7 +44,7 @@ def check_csv(args) -> None:
     """The CSV output is writable and is none of the inputs — before any work."""
     if args.csv is None:
         return
-    from tagcast.io.atomic import check_writable
+    from tagcast.atomic import check_writable
 
     for name, path in (("LABELS", args.labels), ("--image", args.image)):
         if path is not None and _same_file(args.csv, path):
@@ -74,7 +74,7 @@ def table_text(rows, names) -> str:
 def run(args) -> int:
     from tagcast import io as tio
     from tagcast.cli.commands.islands import names_table
-    from tagcast.io.atomic import atomic_write_text
+    from tagcast.atomic import atomic_write_text
     from tagcast.segmentation import SegmentationError
     from tagcast.segmentation.editing import object_stats, stats_csv
 

@@ -83,7 +83,7 @@ def run(args) -> int:
     from tagcast.cli.commands.render import parse_size
 
     size = parse_size(args.size, minimum=64)
-    from tagcast.io.atomic import check_writable
+    from tagcast.atomic import check_writable
 
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:  # an existing file only with --force; a folder or read-only place fails now

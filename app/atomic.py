@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Callable
 
 from tagcast.errors import TagcastError
-from tagcast.io.output_claim import claim_output, release_output
+from tagcast.output_claim import claim_output, release_output
 
 
 _TEMP_NAME = re.compile(r"^\.tagcast-(?:p(\d+)-)?[0-9a-f]{8}-.+$")
@@ -84,7 +84,7 @@ def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
                 removed.append(path)
         except OSError:
             continue
-    from tagcast.io.output_claim import remove_stale_claims
+    from tagcast.output_claim import remove_stale_claims
 
     return removed + remove_stale_claims(folder)
 
@@ -107,7 +107,7 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
         raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
     _check_name_length(target, label)
     _probe_folder(target, label)
-    claim_output(target)   # a second tagcast writing it now is refused (tagcast.io.output_claim)
+    claim_output(target)   # a second tagcast writing it now is refused (tagcast.output_claim)
     return target
 
 
