@@ -10,14 +10,22 @@ from __future__ import annotations
 
 from tagcast.errors import TagcastError
 from tagcast.model.state import Edit, ViewerState
-from tagcast.viewer.editor import grow_preview
+from tagcast.viewer.editor import grow_preview, scissors, seeds, threshold
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.fill_between import FillBetweenEffect
+from tagcast.viewer.editor.hollow import HollowEffect
 from tagcast.viewer.editor.history import RegionSide, restore_region
 from tagcast.viewer.editor.islands import IslandsEffect
+from tagcast.viewer.editor.logical import LogicalEffect
+from tagcast.viewer.editor.margin import MarginEffect
 from tagcast.viewer.editor.paint import EraseEffect, PaintEffect
+from tagcast.viewer.editor.scissors import ScissorsEffect
 from tagcast.viewer.editor.seeds import SeedsEffect
+from tagcast.viewer.editor.smoothing import SmoothingEffect
 from tagcast.viewer.editor.state import Tool, editor, scale_radius
+from tagcast.viewer.editor.statistics import StatisticsEffect
+from tagcast.viewer.editor.threshold import ThresholdEffect
 
 
 class NavigateEffect(Effect):
@@ -30,7 +38,9 @@ class NavigateEffect(Effect):
 
 
 EFFECTS: dict[Tool, Effect] = {e.tool: e for e in (
-    NavigateEffect(), PaintEffect(), EraseEffect(), SeedsEffect(), IslandsEffect())}
+    NavigateEffect(), PaintEffect(), EraseEffect(), SeedsEffect(), IslandsEffect(),
+    ScissorsEffect(), ThresholdEffect(), FillBetweenEffect(), SmoothingEffect(), MarginEffect(),
+    HollowEffect(), LogicalEffect(), StatisticsEffect())}
 KEYS = {e.key: e.tool for e in EFFECTS.values() if e.key}
 
 
@@ -39,10 +49,28 @@ def current(state: ViewerState) -> Effect:
     return EFFECTS[editor(state).tool]
 
 
-def sections() -> list[Effect]:
-    """The effects that draw an options section, one per section title, in table order."""
+def overlay_key(state: ViewerState) -> tuple:
+    """What the editor draws into the slice pictures depends on (part of their texture key):
+    the seeds, the Threshold preview, the Scissors outline being drawn."""
+    return (seeds.overlay_key(state), threshold.overlay_key(state), scissors.overlay_key(state))
+
+
+def decorate_slice(state: ViewerState, view: str, img):
+    """Draw the seeds, the Threshold preview and the Scissors outline into a slice picture."""
+    img = seeds.decorate_slice(state, view, img)
+    img = threshold.decorate_slice(state, view, img)
+    return scissors.decorate_slice(state, view, img)
+
+
+def sections(state: ViewerState | None = None) -> list[Effect]:
+    """The effects that draw an options section, one per section title, in table order; an
+    effect with ``options_when_chosen`` (the label tools) only while it is the chosen tool, as
+    Slicer shows the active effect's options — the tab stays short."""
+    chosen = state.editor.tool if state is not None and state.editor is not None else None
     seen, out = set(), []
     for e in EFFECTS.values():
+        if getattr(e, "options_when_chosen", False) and e.tool != chosen:
+            continue
         if e.section and e.section not in seen:
             seen.add(e.section)
             out.append(e)

@@ -43,15 +43,20 @@ class EditTab(Tab):
         ed = editor(st)
         self._tools(imgui, st, ed)
         self._objects(imgui, st, ed)
-        for effect in tools.sections():
+        for effect in tools.sections(st):
             if imgui.collapsing_header(effect.section, imgui.TreeNodeFlags_.default_open):
                 effect.draw_options(self, imgui, st, ed)
         self._save(imgui, st)
 
     def _tools(self, imgui, st, ed) -> None:
+        style = imgui.get_style()
         for n, (tool, effect) in enumerate(tools.EFFECTS.items()):
-            if n:
+            if n:                          # on the same row while the button fits the panel
                 imgui.same_line()
+                need = (imgui.calc_text_size(effect.label).x + imgui.get_frame_height()
+                        + style.item_inner_spacing.x)
+                if imgui.get_content_region_avail().x < need:
+                    imgui.new_line()
             if imgui.radio_button(effect.label, ed.tool == tool):
                 popup.report(st, tools.set_tool, tool)
             self._rect(imgui, f"edit:tool:{tool.value}")

@@ -1,0 +1,75 @@
+"""The Fill between slices effect: an object drawn on a few slices becomes a 3D object by
+morphological contour interpolation (:func:`tagcast.segmentation.editing.fill_between_slices`);
+only background is filled.  One undo step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tagcast.errors import TagcastError
+from tagcast.model.state import ViewerState
+from tagcast.segmentation.editing import fill_between_slices as fill_op
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.state import EditorState, Tool, previewing
+
+AXES = (None, 0, 1, 2)
+AXIS_LABELS = ("found per object", "x (sagittal slices)", "y (coronal slices)", "z (axial slices)")
+
+
+@dataclass
+class FillOptions:
+    axis: int | None = None
+    every_object: bool = False
+
+
+def set_fill(state: ViewerState, *, axis=False, every_object=None) -> None:
+    """The slice axis (None: the axis with the most empty slices inside each object) and
+    whether every object is filled instead of the Edit tab's one."""
+    o = lt.options(state, Tool.FILL_BETWEEN, FillOptions)
+    if axis is not False:
+        if axis not in AXES:
+            raise TagcastError(f"fill axis {axis!r}: use 0, 1, 2 or None")
+        o.axis = axis
+    if every_object is not None:
+        o.every_object = bool(every_object)
+
+
+def fill_between(state: ViewerState, value=None):
+    """Fill object ``value`` (or every object when that is set) between its drawn slices."""
+    o = lt.options(state, Tool.FILL_BETWEEN, FillOptions)
+    if state.labels is None:
+        raise TagcastError("no labels: draw an object on a few slices first")
+    targets = None if o.every_object else lt.object_id(state, value)
+    what = "fill between slices" + ("" if targets is None else f" of {lt.name(state, value)}")
+    return lt.apply(state, lambda ids, _: fill_op(ids, targets, axis=o.axis), what)
+
+
+class FillBetweenEffect(Effect):
+    """Fill between slices: the slice axis, one or every object, Fill."""
+
+    tool = Tool.FILL_BETWEEN
+    label = "Fill between"
+    section = "fill between slices"
+    options_when_chosen = True
+    takes_mouse = False
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        o = lt.options(st, self.tool, FillOptions)
+        imgui.set_next_item_width(200)
+        changed, i = imgui.combo("slices##fill", AXES.index(o.axis), list(AXIS_LABELS))
+        ui._rect(imgui, "edit:fill_axis")
+        if changed:
+            popup.report(st, set_fill, axis=AXES[i])
+        changed, v = imgui.checkbox("every object##fill", o.every_object)
+        ui._rect(imgui, "edit:fill_all")
+        if changed:
+            popup.report(st, set_fill, every_object=v)
+        imgui.same_line()
+        has = st.labels is not None and (o.every_object or ed.value in st.object_values())
+        imgui.begin_disabled(not has or previewing(st))
+        if imgui.button("Fill between slices"):
+            popup.report(st, fill_between, ed.value)
+        ui._rect(imgui, "edit:fill")
+        imgui.end_disabled()

@@ -1,0 +1,85 @@
+"""The Logical operators effect: copy, add, subtract, intersect or invert the chosen object
+with a modifier object (Slicer's Logical operators).  One label map holds one value per voxel:
+where the object takes voxels of the modifier, they move to it.  One undo step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tagcast.errors import TagcastError
+from tagcast.model.state import ViewerState, label_value
+from tagcast.segmentation.editing import LOGICAL_OPERATIONS
+from tagcast.segmentation.editing import logical as logical_op
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.state import EditorState, Tool, previewing
+
+OP_LABELS = {"copy": "copy (becomes the modifier)", "add": "add (union)",
+             "subtract": "subtract", "intersect": "intersect", "invert": "invert"}
+
+
+@dataclass
+class LogicalOptions:
+    op: str = "add"
+    modifier: int | None = None
+
+
+def set_logical(state: ViewerState, *, op=None, modifier=False) -> None:
+    """The operation and the modifier object (a label value)."""
+    o = lt.options(state, Tool.LOGICAL, LogicalOptions)
+    if op is not None:
+        if op not in LOGICAL_OPERATIONS:
+            raise TagcastError(f"logical operation {op!r}: use one of {', '.join(LOGICAL_OPERATIONS)}")
+        o.op = op
+    if modifier is not False:
+        o.modifier = None if modifier is None else label_value(modifier)
+
+
+def apply_logical(state: ViewerState, value, op: str | None = None, modifier=None):
+    """Object ``value`` ∘ ``modifier`` with operation ``op`` (defaults: the set ones)."""
+    o = lt.options(state, Tool.LOGICAL, LogicalOptions)
+    op = op or o.op
+    if op not in LOGICAL_OPERATIONS:
+        raise TagcastError(f"logical operation {op!r}: use one of {', '.join(LOGICAL_OPERATIONS)}")
+    modifier = o.modifier if modifier is None else modifier
+    a = lt.object_id(state, value)
+    b = None if op == "invert" else lt.object_id(state, modifier, "modifier object")
+    what = (f"invert {lt.name(state, value)}" if b is None else
+            f"{op} {lt.name(state, modifier)} to {lt.name(state, value)}" if op in ("add", "copy")
+            else f"{op} {lt.name(state, value)} with {lt.name(state, modifier)}")
+    return lt.apply(state, lambda ids, _: logical_op(op, ids, a, b), what)
+
+
+class LogicalEffect(Effect):
+    """Logical operators: operation, modifier object, Apply (to the Edit tab's object)."""
+
+    tool = Tool.LOGICAL
+    label = "Logical"
+    section = "logical operators"
+    options_when_chosen = True
+    takes_mouse = False
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        o = lt.options(st, self.tool, LogicalOptions)
+        ops = list(LOGICAL_OPERATIONS)
+        imgui.set_next_item_width(200)
+        changed, i = imgui.combo("operation##logical", ops.index(o.op), [OP_LABELS[p] for p in ops])
+        ui._rect(imgui, "edit:logical_op")
+        if changed:
+            popup.report(st, set_logical, op=ops[i])
+        values = st.object_values() if st.labels is not None else []
+        others = [v for v in values if v != ed.value]
+        if o.op != "invert":
+            cur = others.index(o.modifier) if o.modifier in others else -1
+            imgui.set_next_item_width(200)
+            changed, i = imgui.combo("modifier##logical", cur, [f"{v}: {st.entry(v).name}" for v in others])
+            ui._rect(imgui, "edit:logical_modifier")
+            if changed and 0 <= i < len(others):
+                popup.report(st, set_logical, modifier=others[i])
+        ready = ed.value in values and (o.op == "invert" or o.modifier in others)
+        imgui.begin_disabled(not ready or previewing(st))
+        if imgui.button("Apply##logical"):
+            popup.report(st, apply_logical, ed.value)
+        ui._rect(imgui, "edit:logical")
+        imgui.end_disabled()

@@ -1,0 +1,185 @@
+"""The Scissors effect: a freehand outline drawn with the left button in a slice view cuts the
+objects inside (or outside) it — erase, or fill with the chosen object — through every slice
+along the view's normal (Slicer's unlimited depth) or in the drawn slice only.  In the 3D view
+the outline is a list of window points cut through the camera
+(:func:`cut_through_camera`).  Letting go of the button applies: one undo step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from tagcast.errors import TagcastError
+from tagcast.model import slices
+from tagcast.model.state import Edit, ViewerState
+from tagcast.segmentation.editing import scissors as scissors_op
+from tagcast.segmentation.editing._scissors import OPERATIONS
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.state import EditorState, Tool, previewing
+
+OP_LABELS = {"erase_inside": "erase inside", "erase_outside": "erase outside",
+             "fill_inside": "fill inside", "fill_outside": "fill outside"}
+OUTLINE_RGB = (255, 255, 255)
+
+
+@dataclass
+class ScissorsOptions:
+    operation: str = "erase_inside"
+    slice_only: bool = False
+    every_object: bool = True      # erase: cut every object, not only the Edit tab's one
+    axis: int | None = None        # the outline being drawn: its view's fixed axis …
+    index: int = 0                 # … and slice
+    points: list = field(default_factory=list)
+
+
+def set_scissors(state: ViewerState, *, operation=None, slice_only=None, every_object=None) -> None:
+    """Erase/fill inside/outside, the drawn slice only or all slices, every object or the
+    chosen one (erase)."""
+    o = lt.options(state, Tool.SCISSORS, ScissorsOptions)
+    if operation is not None:
+        if operation not in OPERATIONS:
+            raise TagcastError(f"scissors operation {operation!r}: use one of {', '.join(OPERATIONS)}")
+        o.operation = operation
+    if slice_only is not None:
+        o.slice_only = bool(slice_only)
+    if every_object is not None:
+        o.every_object = bool(every_object)
+
+
+def _target(state, o):
+    """(erase value or None for every object, fill value or None)."""
+    value = state.editor.value
+    if o.operation.startswith("fill"):
+        if value is None:
+            raise TagcastError("choose the object to fill first (the Edit tab's object menu)")
+        return None, value
+    if o.every_object:
+        return None, None
+    return lt.object_id(state, value), None
+
+
+def _run(state, o, description, **where) -> Edit | None:
+    erase, fill = _target(state, o)
+    if state.labels is None and fill is None:
+        raise TagcastError("no labels to cut")
+    outline = where.pop("outline")
+
+    def op(ids, c):
+        return scissors_op(ids, outline, value=c if fill is not None else erase,
+                           operation=o.operation, **where)
+
+    return lt.apply(state, op, description, new_value=fill)
+
+
+def cut_in_slice(state: ViewerState, outline, axis: int, index: int | None = None) -> Edit | None:
+    """Cut with ``outline`` — (N, 2) voxel indices along the two axes other than ``axis``, in
+    order — through every slice along ``axis``, or slice ``index`` only: one undo step."""
+    o = lt.options(state, Tool.SCISSORS, ScissorsOptions)
+    where = "" if index is None else f" in slice {index + 1}"
+    return _run(state, o, f"scissors: {OP_LABELS[o.operation]}{where}", outline=outline,
+                axis=int(axis), index=index)
+
+
+def camera_projection(state: ViewerState, width: float, height: float) -> np.ndarray:
+    """Voxel (i, j, k, 1) → window pixels (x, y, w) of a 3D view ``width`` × ``height`` (top-left
+    origin, the camera's projection × view × the labels' affine)."""
+    cam = state.camera
+    mvp = cam.projection_matrix(width / height) @ cam.view_matrix() @ np.asarray(state.labels.affine, float)
+    to_px = np.array([[width / 2, 0, 0, width / 2], [0, -height / 2, 0, height / 2], [0, 0, 0, 1.0]])
+    return to_px @ mvp
+
+
+def cut_through_camera(state: ViewerState, points_px, width: float, height: float) -> Edit | None:
+    """Cut with an outline drawn in the 3D view (window pixels, top-left origin): every voxel
+    whose centre projects inside it, at any depth.  One undo step."""
+    o = lt.options(state, Tool.SCISSORS, ScissorsOptions)
+    if state.labels is None:
+        raise TagcastError("no labels to cut")
+    return _run(state, o, f"scissors: {OP_LABELS[o.operation]} through the 3D view",
+                outline=np.asarray(points_px, float), projection=camera_projection(state, width, height))
+
+
+def overlay_key(state: ViewerState) -> tuple:
+    o = lt.options(state, Tool.SCISSORS, ScissorsOptions) if state.editor is not None else None
+    return () if o is None or o.axis is None else (o.axis, o.index, len(o.points))
+
+
+def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray:
+    """The outline being drawn, in white, in the slice it is drawn in."""
+    if not overlay_key(state):
+        return img
+    o = lt.options(state, Tool.SCISSORS, ScissorsOptions)
+    if slices.fixed_axis(view) != o.axis or int(state.cursor[o.axis]) != o.index:
+        return img
+    shape = state.volume.data.shape[:3]
+    for p in o.points:
+        ijk = [0, 0, 0]
+        a, b = slices.IN_PLANE[view]
+        ijk[a], ijk[b], ijk[o.axis] = int(p[0]), int(p[1]), o.index
+        r, c = slices.voxel_to_slice(view, ijk, shape)
+        img[r, c, :3] = OUTLINE_RGB
+    return img
+
+
+class ScissorsEffect(Effect):
+    """Scissors: press, drag the outline, let go to cut (slice views)."""
+
+    tool = Tool.SCISSORS
+    label = "Scissors"
+    section = "scissors"
+    options_when_chosen = True
+    redraws_3d = True
+
+    def press(self, state: ViewerState, ijk, *, plane_axis: int | None) -> None:
+        o = lt.options(state, self.tool, ScissorsOptions)
+        if plane_axis is None:
+            o.axis, o.points = None, []
+            state.status = "scissors: draw the outline in a slice view"
+            return
+        o.axis, o.index, o.points = int(plane_axis), int(ijk[plane_axis]), []
+        self.move(state, ijk, plane_axis=plane_axis)
+
+    def move(self, state: ViewerState, ijk, *, plane_axis: int | None) -> None:
+        o = lt.options(state, self.tool, ScissorsOptions)
+        if o.axis is None or ijk is None or plane_axis != o.axis:
+            return
+        a, b = (ax for ax in range(3) if ax != o.axis)
+        p = (int(ijk[a]), int(ijk[b]))
+        if not o.points or o.points[-1] != p:
+            o.points.append(p)
+
+    def release(self, state: ViewerState) -> Edit | None:
+        o = lt.options(state, self.tool, ScissorsOptions)
+        axis, points = o.axis, o.points
+        o.axis, o.points = None, []
+        if axis is None:
+            return None
+        if len(points) < 3:
+            state.status = "scissors: draw a closed outline (at least three points)"
+            return None
+        return cut_in_slice(state, points, axis, o.index if o.slice_only else None)
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        o = lt.options(st, self.tool, ScissorsOptions)
+        ops = list(OPERATIONS)
+        imgui.set_next_item_width(160)
+        changed, i = imgui.combo("##scissors_op", ops.index(o.operation), [OP_LABELS[p] for p in ops])
+        ui._rect(imgui, "edit:scissors_op")
+        if changed:
+            popup.report(st, set_scissors, operation=ops[i])
+        imgui.same_line()
+        changed, v = imgui.checkbox("this slice only", o.slice_only)
+        ui._rect(imgui, "edit:scissors_slice")
+        if changed:
+            popup.report(st, set_scissors, slice_only=v)
+        if o.operation.startswith("erase"):
+            imgui.same_line()
+            changed, v = imgui.checkbox("every object##scissors", o.every_object)
+            ui._rect(imgui, "edit:scissors_all")
+            if changed:
+                popup.report(st, set_scissors, every_object=v)
+        imgui.begin_disabled(previewing(st))
+        imgui.text_disabled("choose Scissors, then drag an outline in a slice view")
+        imgui.end_disabled()

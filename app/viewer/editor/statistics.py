@@ -1,0 +1,112 @@
+"""The Segment statistics table: one row per object — voxels, mL, the image's mean / SD / min /
+max inside it, the surface area (marching cubes, mm²) — computed on demand (Compute) and
+exported as CSV (written atomically; an existing file only with the panel's overwrite box)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from tagcast.errors import TagcastError
+from tagcast.model.state import ViewerState
+from tagcast.segmentation.editing import object_stats, stats_csv
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer.editor.effect import Effect
+from tagcast.viewer.editor.state import EditorState, Tool
+
+HEADERS = ("value", "name", "voxels", "mL", "mean", "SD", "min", "max", "surface mm²")
+
+
+@dataclass
+class StatsOptions:
+    rows: list = field(default_factory=list)
+    labels_revision: int | None = None
+    path: str = ""
+
+
+def compute_stats(state: ViewerState) -> list:
+    """The statistics of every object of the labels (file values), kept for the table."""
+    lab = state.labels
+    if lab is None or lab.n_ids < 2:
+        raise TagcastError("no objects to measure")
+    image = state.volume.data if state.volume is not None and state.volume.data.ndim == 3 else None
+    rows = object_stats(lab.ids, image, spacing=lab.spacing)
+    rows = [replace(r, value=int(lab.values[r.value])) for r in rows]
+    o = lt.options(state, Tool.STATISTICS, StatsOptions)
+    o.rows, o.labels_revision = rows, state.labels_revision
+    state.status = f"statistics of {len(rows)} objects"
+    return rows
+
+
+def set_stats_path(state: ViewerState, path: str) -> None:
+    """The CSV file the Export button writes."""
+    lt.options(state, Tool.STATISTICS, StatsOptions).path = str(path)
+
+
+def export_csv(state: ViewerState, path: str, *, force: bool = False):
+    """Write the table (computed now if it is not up to date) as CSV; returns the path."""
+    from tagcast.atomic import atomic_write_text, check_writable
+
+    if not str(path).strip():
+        raise TagcastError("give a file name for the statistics CSV")
+    if not str(path).lower().endswith(".csv"):
+        raise TagcastError(f"{path}: give a file name ending in .csv")
+    check_writable(path, force=force, what="the statistics CSV")
+    o = lt.options(state, Tool.STATISTICS, StatsOptions)
+    if o.labels_revision != state.labels_revision or not o.rows:
+        compute_stats(state)
+    names = {r.value: lt.name(state, r.value) for r in o.rows}
+    out = atomic_write_text(path, stats_csv(o.rows, names), force=force)
+    state.status = f"saved the statistics of {len(o.rows)} objects to {out}"
+    return out
+
+
+def _cell(x) -> str:
+    if isinstance(x, float):
+        return "" if x != x else f"{x:.4g}"
+    return str(x)
+
+
+class StatisticsEffect(Effect):
+    """Statistics: Compute, the table, Export CSV."""
+
+    tool = Tool.STATISTICS
+    label = "Stats"
+    section = "statistics"
+    options_when_chosen = True
+    takes_mouse = False
+
+    def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
+        o = lt.options(st, self.tool, StatsOptions)
+        imgui.begin_disabled(st.labels is None)
+        if imgui.button("Compute##stats"):
+            popup.report(st, compute_stats)
+        ui._rect(imgui, "edit:stats_compute")
+        imgui.end_disabled()
+        if o.rows and o.labels_revision != st.labels_revision:
+            imgui.same_line()
+            imgui.text_disabled("(the labels changed since: Compute again)")
+        if o.rows and imgui.begin_table("##stats", len(HEADERS), imgui.TableFlags_.borders
+                                        | imgui.TableFlags_.row_bg):
+            for h in HEADERS:
+                imgui.table_setup_column(h)
+            imgui.table_headers_row()
+            for r in o.rows:
+                imgui.table_next_row()
+                cells = (r.value, lt.name(st, r.value), r.voxels, r.volume_ml, r.mean, r.sd,
+                         r.min, r.max, r.surface_mm2)
+                for c in cells:
+                    imgui.table_next_column()
+                    imgui.text(_cell(c))
+            imgui.end_table()
+        imgui.set_next_item_width(-150)
+        changed, path = imgui.input_text("##statscsv", o.path)
+        ui._rect(imgui, "edit:stats_path")
+        if changed:
+            popup.report(st, set_stats_path, path)
+        imgui.same_line()
+        imgui.begin_disabled(st.labels is None)
+        if imgui.button("Export CSV##stats"):
+            popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
+        ui._rect(imgui, "edit:stats_export")
+        imgui.end_disabled()
