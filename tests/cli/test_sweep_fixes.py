@@ -294,3 +294,21 @@ def test_a_level_chosen_for_the_gl_size_limit_does_not_blame_the_budget(tmp_path
     assert main(["render", str(img), "-o", str(tmp_path / "r.png"), "--size", "64x64"]) == 0
     err = capsys.readouterr().err
     assert "3D texture limit of 32" in err and "more than the budget" not in err
+
+
+def test_numpy_runtime_warnings_stay_off_stderr(capsys):
+    """The one line says what matters; 'RuntimeWarning: overflow encountered' lines leaked."""
+    from tagcast.cli.run_guard import guarded
+
+    def noisy(args):
+        with np.errstate(over="warn"):
+            np.float32(3e38) * np.float32(10)
+        return 0
+
+    import warnings
+
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("always")     # as a plain interpreter shows them
+        assert guarded(noisy, None) == 0
+    assert not [w for w in shown if issubclass(w.category, RuntimeWarning)]
+    assert capsys.readouterr().err == ""
