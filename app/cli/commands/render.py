@@ -219,8 +219,8 @@ def _fit_budget(ctx, vol, labels, settings, budget: int):
     if info["level"] > 0 and info["full_texture_mb"] <= info["gpu_budget_mb"]:
         # the budget was not the reason (the sweep read "needs 0 MB … more than the budget")
         sys.stderr.write(
-            f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} is larger "
-            f"than this GPU's 3D texture limit of {max_3d} voxels per axis: rendered pyramid "
+            f"tagcast: note: full resolution {'×'.join(map(str, info['full_shape']))} is beyond "
+            f"the GL size limit (3D texture limit of {max_3d} voxels per axis): rendered pyramid "
             f"level {info['level']} ({'×'.join(map(str, info['level_shape']))}) instead\n")
     elif info["level"] > 0:
         sys.stderr.write(
