@@ -121,7 +121,7 @@ def test_what_sigkill_leaves_is_removed_by_the_next_write(big, tmp_path, command
 def test_a_second_writer_of_one_output_is_refused_while_the_first_holds_it(big, tmp_path):
     out = tmp_path / "o.nii.gz"
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from tagcast.io.output_claim import "
+        [sys.executable, "-c", "import sys, time; from tagcast.output_claim import "
          "claim_output; claim_output(sys.argv[1]); print('held', flush=True); time.sleep(600)",
          str(out)], env=_env(), stdout=subprocess.PIPE, text=True)
     try:
