@@ -279,3 +279,31 @@ def test_scissors_drag_in_the_axial_view_cuts_through_all_slices(tall_ui):
     assert np.array_equal(cut & inner, (before != 0) & inner) and (cut & inner).any()
     assert not cut[outer].any()
     assert len(set(np.nonzero(cut)[2])) > 20        # not only the drawn slice
+
+
+def test_scissors_outline_in_the_3d_view_cuts_through_the_camera(tall_ui):
+    ui = tall_ui
+    st = ui.state
+    ui.click_widget("edit:tool:scissors")
+    ui.frame()
+    before = _file(st).copy()
+    v = ui.frame_ui.view3d_rect
+    cx, cy = v.x + v.w / 2, v.y + v.h / 2
+    pts = [(cx - 40, cy - 30), (cx + 40, cy - 30), (cx + 40, cy + 30), (cx - 40, cy + 30), (cx - 40, cy - 29)]
+    az = st.camera.azimuth
+    ui.mouse(*pts[0])
+    ui.frame()
+    ui.mouse(*pts[0], 0, True)
+    ui.frame()
+    for p in pts[1:]:
+        ui.mouse(*p)
+        ui.frame()
+    ui.mouse(*pts[-1], 0, False)
+    ui.frame()
+    assert len(st.history.undo_stack) == 1, st.error
+    assert st.camera.azimuth == az                    # the drag was the outline, not an orbit
+    outline = [(x - v.x, y - v.y) for x, y in pts]
+    want = editing.scissors(before, outline, projection=scissors.camera_projection(st, v.w, v.h))
+    assert np.array_equal(_file(st), want) and (want != before).sum() > 100
+    ui.key("z", ctrl=True)
+    assert np.array_equal(_file(st), before)

@@ -59,6 +59,11 @@ class EditMouse:
             phase = "move"
         else:
             self.view, phase = None, "release"
+        outline = getattr(tools.current(st), "screen_outline", None)
+        if outline is not None:   # an effect that draws in window pixels (Scissors)
+            popup_actions.report(st, outline, phase, (mx - rect.x, my - rect.y), (rect.w, rect.h))
+            tools.current(st).draw_screen_outline(imgui, st, rect)
+            return True
         ijk = None if phase == "release" else pick_voxel_3d(st, mx - rect.x, my - rect.y,
                                                                        rect.w, rect.h)
         self._send(st, phase, ijk, None)

@@ -1,8 +1,9 @@
 """The Scissors effect: a freehand outline drawn with the left button in a slice view cuts the
 objects inside (or outside) it — erase, or fill with the chosen object — through every slice
 along the view's normal (Slicer's unlimited depth) or in the drawn slice only.  In the 3D view
-the outline is a list of window points cut through the camera
-(:func:`cut_through_camera`).  Letting go of the button applies: one undo step."""
+the outline is drawn in window pixels and cuts every voxel whose centre the camera projects
+inside it, at any depth (:func:`cut_through_camera`).  Letting go of the button applies: one
+undo step."""
 
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ class ScissorsOptions:
     axis: int | None = None        # the outline being drawn: its view's fixed axis …
     index: int = 0                 # … and slice
     points: list = field(default_factory=list)
+    screen: list = field(default_factory=list)   # an outline drawn in the 3D view (pixels)
 
 
 def set_scissors(state: ViewerState, *, operation=None, slice_only=None, every_object=None) -> None:
@@ -134,9 +136,8 @@ class ScissorsEffect(Effect):
 
     def press(self, state: ViewerState, ijk, *, plane_axis: int | None) -> None:
         o = lt.options(state, self.tool, ScissorsOptions)
-        if plane_axis is None:
+        if plane_axis is None:             # the 3D view draws through screen_outline
             o.axis, o.points = None, []
-            state.status = "scissors: draw the outline in a slice view"
             return
         o.axis, o.index, o.points = int(plane_axis), int(ijk[plane_axis]), []
         self.move(state, ijk, plane_axis=plane_axis)
@@ -149,6 +150,32 @@ class ScissorsEffect(Effect):
         p = (int(ijk[a]), int(ijk[b]))
         if not o.points or o.points[-1] != p:
             o.points.append(p)
+
+    def screen_outline(self, state: ViewerState, phase: str, xy, size) -> Edit | None:
+        """The 3D view's left button (window pixels in the view, top-left origin): press
+        starts the outline, a drag adds to it, letting go cuts through the camera."""
+        o = lt.options(state, self.tool, ScissorsOptions)
+        if phase == "press":
+            o.axis, o.screen = None, [tuple(map(float, xy))]
+            return None
+        if phase == "move":
+            if o.screen and o.screen[-1] != tuple(map(float, xy)):
+                o.screen.append(tuple(map(float, xy)))
+            return None
+        points, o.screen = o.screen, []
+        if len(points) < 3:
+            state.status = "scissors: draw a closed outline (at least three points)"
+            return None
+        return cut_through_camera(state, points, *size)
+
+    def draw_screen_outline(self, imgui, state: ViewerState, rect) -> None:
+        """The outline being drawn in the 3D view, as a white line."""
+        pts = lt.options(state, self.tool, ScissorsOptions).screen
+        if len(pts) > 1:
+            draw = imgui.get_foreground_draw_list()
+            for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+                draw.add_line(imgui.ImVec2(rect.x + x0, rect.y + y0), imgui.ImVec2(rect.x + x1, rect.y + y1),
+                              0xFFFFFFFF, 1.5)
 
     def release(self, state: ViewerState) -> Edit | None:
         o = lt.options(state, self.tool, ScissorsOptions)
@@ -181,5 +208,5 @@ class ScissorsEffect(Effect):
             if changed:
                 popup.report(st, set_scissors, every_object=v)
         imgui.begin_disabled(previewing(st))
-        imgui.text_disabled("choose Scissors, then drag an outline in a slice view")
+        imgui.text_disabled("drag an outline in a slice view or the 3D view")
         imgui.end_disabled()
