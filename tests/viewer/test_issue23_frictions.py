@@ -120,3 +120,106 @@ def test_the_ruler_hint_leaves_the_status_line_with_the_tool(make_ui):
     assert ui.state.status == ""
     ui.frame()
     assert "ruler" not in ui.state.status
+
+
+def test_fast_wheel_notches_each_move_one_slice(make_ui):
+    ui = make_ui((1280, 800), shading=True)
+    ui.mouse(*_at(ui, "axial", 0.5, 0.5))
+    ui.frame()
+    ui.state.cursor[2] = 5                       # axial 6 of 48
+    for _ in range(10):                          # 10 notches 10 ms apart: one frame takes them all
+        ui.wheel(1)
+    ui.frame()
+    assert ui.state.cursor[2] == 15              # axial 16 (was 6 -> 7: one slice per frame)
+    for _ in range(40):
+        ui.wheel(-1)
+    ui.frame()
+    assert ui.state.cursor[2] == 0               # 40 fast notches from 16 stop at 1, not 6
+    for _ in range(3):                           # a touchpad's fractions add up to whole slices
+        ui.wheel(0.5)
+        ui.frame()
+    assert ui.state.cursor[2] == 1
+
+
+def test_27_quick_view_keys_are_all_handled_in_the_next_frame(make_ui):
+    from tagcast.viewer.actions import keys as keys_actions
+
+    ui = make_ui((1280, 800), shading=True)
+    ui.mouse(*(lambda r: (r.x + r.w / 2, r.y + r.h / 2))(ui.frame_ui.view3d_rect))
+    ui.frame()
+    seen = []
+    real = keys_actions.set_view
+
+    def counting(state, name):
+        seen.append(name)
+        real(state, name)
+
+    keys_actions.set_view = counting
+    try:
+        typed = ("123456" * 5)[:27]
+        for ch in typed:                          # down and up, before any frame is drawn
+            ui.key_event(f"_{ch}", True)
+            ui.key_event(f"_{ch}", False)
+        ui.frame()
+    finally:
+        keys_actions.set_view = real
+    assert len(seen) == 27                        # all of them in one frame (was 1 a frame)
+    assert seen[-1] == keys_actions.KEY_VIEWS[typed[-1]]
+
+
+def _filter_field(ui):
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["filter"]
+    ui.click((x0 + x1) / 2, (y0 + y1) / 2)
+
+
+def test_36_typed_characters_arrive_in_one_frame(make_ui):
+    ui = make_ui((1280, 800), shading=True)
+    _filter_field(ui)
+    text = "abcdefghijklmnopqrstuvwxyz0123456789"
+    ui.type_text(text, keys=True)                 # a↓ 'a' a↑ b↓ 'b' b↑ … as a window sends them
+    frames = 0
+    while ui.state.filter_text != text and frames < 60:
+        ui.frame()
+        frames += 1
+    assert ui.state.filter_text == text
+    assert frames <= 2                            # 36 frames before (one character a frame)
+
+
+def test_a_rolled_quick_ctrl_a_selects_all(make_ui):
+    ui = make_ui((1280, 800), shading=True)
+    _filter_field(ui)
+    ui.type_text("kidney")
+    ui.frame()
+    ui.key_event("left_ctrl", True)
+    ui.frame()                                    # Ctrl went down in the frame before
+    ui.key_event("a", True)
+    ui.key_event("left_ctrl", False)              # released before A, both in one frame
+    ui.key_event("a", False)
+    for _ in range(3):
+        ui.frame()
+    ui.type_text("x")
+    ui.frame()
+    ui.frame()
+    assert ui.state.filter_text == "x"            # was "kidneyx": the A came without Ctrl
+
+
+def test_view_keys_over_the_3d_view_leave_the_text_field(make_ui):
+    ui = make_ui((1280, 800), shading=True, tab="File")
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["volume_path"]
+    ui.click((x0 + x1) / 2, (y0 + y1) / 2)
+    ui.type_text("/data/ct.nii.gz", keys=True)
+    ui.frame()
+    ui.frame()
+    assert ui.frame_ui.panel.paths["volume"] == "/data/ct.nii.gz"
+    r = ui.frame_ui.view3d_rect
+    ui.mouse(r.x + r.w / 2, r.y + r.h / 2)        # the user moves to the 3D view ...
+    ui.frame()
+    azimuth = ui.state.camera.azimuth
+    ui.type_text("3", keys=True)                  # ... and presses 3: the left view
+    ui.frame()
+    ui.frame()
+    assert ui.frame_ui.panel.paths["volume"] == "/data/ct.nii.gz"   # nothing typed into it
+    assert ui.state.camera.azimuth != azimuth
+    ui.type_text("1", keys=True)                  # the field no longer has the keyboard
+    ui.frame()
+    assert ui.frame_ui.panel.paths["volume"] == "/data/ct.nii.gz"
