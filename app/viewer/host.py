@@ -27,6 +27,7 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.atomic import atomic_write_png, atomic_write_text
 from tagcast.viewer.actions import camera
+from tagcast.viewer.input_queue import InputQueue
 
 
 def report_frame_error(state, err: BaseException) -> None:
@@ -78,6 +79,10 @@ class ViewerHost:
         io.set_ini_filename("")
         io.config_error_recovery = True
         io.config_error_recovery_enable_assert = False
+        # the window's and the headless UI's events go through our queue: a frame takes all of
+        # them (ImGui's own trickling held typing back to one character a frame)
+        io.config_input_trickle_event_queue = False
+        self.input = InputQueue(self.imgui)
 
     # ---- one frame -----------------------------------------------------------------------------
     def draw_frame(self, size, fb_scale, fb_px) -> None:
@@ -88,6 +93,10 @@ class ViewerHost:
             if not st.interacting:
                 camera.begin_drag(st)
             camera.orbit(st, 6.0, 0.0)
+        queue = getattr(self, "input", None)
+        if queue is not None:            # this frame's events, and every key pressed since the last
+            queue.deliver(imgui.get_io())
+            self.frame_ui.key_presses = queue.take_presses()
         imgui.new_frame()
         recovery = imgui.internal.ErrorRecoveryState()
         imgui.internal.error_recovery_store_state(recovery)
