@@ -124,8 +124,11 @@ class Panel:
             undo_actions.redo(st)
         self._rect(imgui, "redo")
         imgui.same_line()
+        # the counts in a fixed width (up to 999/999), so "?" and Screenshot stay under the
+        # cursor when a count gains a digit
+        x0 = imgui.get_cursor_pos_x()
         imgui.text_disabled(f"{len(st.history.undo_stack)}/{len(st.history.redo_stack)}")
-        imgui.same_line()
+        imgui.same_line(x0 + imgui.calc_text_size("000/000").x + imgui.get_style().item_spacing.x)
         if imgui.small_button("?"):
             self.windows.help_open = not self.windows.help_open
         self._rect(imgui, "help")

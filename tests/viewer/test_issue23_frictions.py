@@ -223,3 +223,18 @@ def test_view_keys_over_the_3d_view_leave_the_text_field(make_ui):
     ui.type_text("1", keys=True)                  # the field no longer has the keyboard
     ui.frame()
     assert ui.frame_ui.panel.paths["volume"] == "/data/ct.nii.gz"
+
+
+def test_the_top_row_buttons_stay_put_when_the_undo_count_gains_digits(make_ui):
+    from tagcast.viewer.actions import lut as lut_actions
+
+    ui = make_ui((1280, 800), shading=True)
+    where = []
+    for count in (9, 10, 100):
+        while len(ui.state.history.undo_stack) < count:
+            n = len(ui.state.history.undo_stack)
+            lut_actions.set_opacity(ui.state, 3, 0.2 + 0.5 * (n % 2), merge=False)
+        ui.frame()
+        rects = ui.frame_ui.panel.rects
+        where.append((rects["help"], rects["screenshot"]))
+    assert where[0] == where[1] == where[2]
