@@ -81,8 +81,11 @@ def guarded(func, args, *, debug: bool = False) -> int:
                 raise
             return _internal(err)
         where = f"{err.filename}: " if err.filename else ""
-        return _say(f"{where}{_RESOURCE_ERRNOS[err.errno]} ({err.strerror or err}); nothing was "
-                    "written — free space or choose another place and run again", 2)
+        hint = {errno.ENOSPC: "; nothing was written — free some space or choose another place",
+                errno.EDQUOT: "; nothing was written — free some space or choose another place",
+                errno.ENAMETOOLONG: "; choose a shorter name",
+                errno.EMFILE: "; raise the limit (ulimit -n) or open fewer files"}.get(err.errno, "")
+        return _say(f"{where}{_RESOURCE_ERRNOS[err.errno]}{hint}", 2)
     except Exception as err:  # noqa: BLE001 - last line of defence: never a bare traceback
         if debug:
             raise

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import warnings as _pywarnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +49,9 @@ def check_path(path) -> Path:
     if not p.is_dir() and not p.is_file():    # a FIFO would block the read forever, a device never end
         raise TagcastError("is not a regular file (a pipe, socket or device); give a file or "
                            "folder", path=p)
+    if not os.access(p, os.R_OK):
+        raise TagcastError("cannot read it: permission denied (check its owner and mode, "
+                           "e.g. chmod u+r)", path=p)
     if p.is_file() and p.stat().st_size == 0:
         raise TagcastError("the file is empty (0 bytes); was the download or export cut short?", path=p)
     return p
