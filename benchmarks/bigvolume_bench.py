@@ -349,7 +349,7 @@ def _generate_case(folder: Path, shape, case) -> tuple[Path, Path]:
 
 
 def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None, with_view: bool = False,
-               out=sys.stdout) -> list[dict]:
+               before: str | None = None, out=sys.stdout) -> list[dict]:
     """One row per case: a plain read of its two files and ``tagcast render`` (membership,
     unshaded, 512²) measured one after the other, with the targets of issue 19 item 4."""
     from benchmarks._bigvol_real import PROVENANCE
@@ -400,6 +400,12 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
                   f"{ok_s} / {ok_cpu} | {t_mb:.0f} | {ok_mb} |\n")
         if r["rc"] != 0:
             out.write(f"    stderr: {r['stderr'].strip()[-300:]}\n")
+        if before:   # the same render by another tagcast (an older commit's package folder)
+            b = measure(tc + ["render", *render_in, "-o", str(png), "--force", *MATRIX_RENDER, *extra],
+                        env=dict(os.environ, PYTHONPATH=before))
+            out.write(f"    before ({before}): render {b['wall_s']:.2f} s wall / {b['cpu_s']:.2f} CPU s, "
+                      f"peak RSS {b['peak_rss_mb']:.0f} MB, rc {b['rc']}\n")
+            row["before"] = b
         if with_view and case[3] == "zarr":
             stats = folder / "bench_matrix_view.json"
             v = measure(tc + ["view", render_in[0], "--frames", "1", "--size", "1280x800", "--stats",
@@ -450,13 +456,15 @@ def main(argv=None) -> int:
     ap.add_argument("--matrix", default="", metavar="CASES",
                     help="issue 19's real-CT cases instead of the phantom: 'all' or a comma list "
                     "like LPS-F-4-nifti,LAS-C-300-nrrd,LPS-F-4-zarr (see matrix_cases)")
+    ap.add_argument("--before", default=None, metavar="DIR",
+                    help="also time each matrix render with the tagcast package in DIR (PYTHONPATH)")
     ap.add_argument("--budget", default=None, help="--gpu-budget MB of the matrix renders (default: tagcast's)")
     ap.add_argument("render_args", nargs="*", help="extra arguments for tagcast render (after --)")
     args = ap.parse_args(argv)
     folder = Path(args.folder)
     if args.matrix:
         runs = [run_matrix(folder, float(s), matrix_cases(args.matrix), budget=args.budget,
-                           with_view=not args.no_view) for s in args.sizes.split(",")]
+                           with_view=not args.no_view, before=args.before) for s in args.sizes.split(",")]
         if args.json:
             Path(args.json).write_text(json.dumps(runs, indent=2))
         return 0

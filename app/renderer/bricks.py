@@ -61,11 +61,13 @@ def _axis_options(lo_vox: int, hi_vox: int, b0: int, b1: int, brick: int):
 
 
 @njit(cache=True, parallel=True)
-def _mark_dense(ids, brick, lo, hi, grid, n_ids, table):
-    """table[brick_flat * n_ids + id] = True for every voxel in the footprint of each brick in
-    [lo, hi).  Brick by brick over its footprint [bB − 1, (b + 1)B] (no per-voxel divisions;
-    each voxel is read ~(B + 2)³/B³ times): 3× faster than voxel by voxel at 16³."""
+def _mark_dense(ids, brick, lo, hi, n_ids, table):
+    """table[box_flat * n_ids + id] = True for every voxel in the footprint of each brick in
+    [lo, hi) (``box_flat``: the brick's C-order index within that box, so the table is the
+    box's size, not the volume's).  Brick by brick over its footprint [bB − 1, (b + 1)B] (no
+    per-voxel divisions; each voxel is read ~(B + 2)³/B³ times): 3× faster than voxel by voxel."""
     nx, ny, nz = ids.shape
+    gy, gz = hi[1] - lo[1], hi[2] - lo[2]
     for bx in prange(lo[0], hi[0]):
         i0 = max(bx * brick - 1, 0)
         i1 = min((bx + 1) * brick + 1, nx)
@@ -75,7 +77,7 @@ def _mark_dense(ids, brick, lo, hi, grid, n_ids, table):
             for bz in range(lo[2], hi[2]):
                 k0 = max(bz * brick - 1, 0)
                 k1 = min((bz + 1) * brick + 1, nz)
-                base = ((bx * grid[1] + by) * grid[2] + bz) * n_ids
+                base = (((bx - lo[0]) * gy + (by - lo[1])) * gz + (bz - lo[2])) * n_ids
                 for i in range(i0, i1):
                     for j in range(j0, j1):
                         for k in range(k0, k1):
@@ -113,14 +115,16 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
         v0 = max(lo[a] * brick - 1, 0)
         v1 = min(hi[a] * brick + 1, ids.shape[a])
         per_axis.append((v0, _axis_options(v0, v1, lo[a], hi[a], brick)))
-    n_bricks = grid[0] * grid[1] * grid[2]
-    if n_bricks * n_ids <= _DENSE_LIMIT:  # the common case: a dense presence table, marked by numba
-        table = np.zeros(n_bricks * n_ids, np.bool_)
+    box = [max(h - l, 0) for l, h in zip(lo, hi)]
+    n_box = box[0] * box[1] * box[2]
+    if n_box * n_ids <= _DENSE_LIMIT:  # the common case: a dense presence table, marked by numba
+        table = np.zeros(n_box * n_ids, np.bool_)
         # numba reads the array on its own strides (negative ones of a flipped file map too)
-        _mark_dense(ids, brick, np.array(lo, np.int64), np.array(hi, np.int64),
-                    np.array(grid, np.int64), n_ids, table)
+        _mark_dense(ids, brick, np.array(lo, np.int64), np.array(hi, np.int64), n_ids, table)
         keys = np.nonzero(table)[0]
-        return (keys // n_ids).astype(np.int64), (keys % n_ids).astype(np.int64)
+        rel = np.unravel_index(keys // n_ids, box)
+        bricks = np.ravel_multi_index(tuple(r + l for r, l in zip(rel, lo)), grid).astype(np.int64)
+        return bricks, (keys % n_ids).astype(np.int64)
     keys_list = []  # many IDs: sparse keys per block, merged with np.unique
     (x0, ox), (y0, oy), (z0, oz) = per_axis
     for ix, bx in ox:
@@ -252,8 +256,7 @@ def _pairs_by_slabs(ids: np.ndarray, brick: int, grid, n_ids: int) -> tuple[np.n
     resident as a whole).  In-memory arrays go in one call."""
     from tagcast.model.volume import file_mapping, release_pages
 
-    n_bricks = int(np.prod(grid))
-    if file_mapping(ids) is None or n_bricks * n_ids > _DENSE_LIMIT // 16:
+    if file_mapping(ids) is None:
         return footprint_pairs(ids, brick, n_ids=n_ids)
     axis = slow_axis(ids)
     per_slab = max(1, layout.SLAB_VOXELS // max(1, ids.size // ids.shape[axis]) // brick)
