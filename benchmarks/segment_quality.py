@@ -40,7 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from benchmarks._metrics import adjusted_rand_index, matched_dice  # noqa: E402
+from benchmarks._metrics import adjusted_rand_index, contingency, matched_dice  # noqa: E402
 from benchmarks.phantoms import CLASS_NAMES, SETTINGS, make_phantom  # noqa: E402
 from tagcast.segmentation import SegmentParams, segment  # noqa: E402
 from tagcast.segmentation.recombine import majority_vote  # noqa: E402
@@ -348,6 +348,296 @@ def run_2d(n: int = 256, seeds=range(1, 7)):
     return out
 
 
+# ---------------------------------------------------------------------------- real-scan table
+
+def best_object_dice(truth, pred) -> dict:
+    """{object of ``truth``: the Dice of the best object of ``pred`` (ID 0 of ``pred`` is not
+    an object)}."""
+    t = np.asarray(truth, np.int64).ravel()
+    p = np.asarray(pred, np.int64).ravel()
+    c = contingency(t, p).astype(np.float64)
+    tsz, psz = c.sum(1), c.sum(0)
+    out = {}
+    for obj in np.flatnonzero(tsz[1:]) + 1:
+        d = 2 * c[obj] / (tsz[obj] + psz)
+        d[0] = 0.0
+        out[int(obj)] = float(d.max())
+    return out
+
+
+def majority_tissue_dice(truth, pred) -> dict:
+    """{tissue ≥ 1: Dice} with each predicted label (ID 0 included) given to the tissue it
+    overlaps most — the issue's "each output object matched to the tissue it overlaps most"."""
+    t = np.asarray(truth, np.int64).ravel()
+    c = contingency(t, np.asarray(pred, np.int64).ravel())
+    tissue_of = np.argmax(c, axis=0)
+    mapped = c.T.copy()  # per predicted label, its tissue's counts
+    out = {}
+    for tis in range(1, c.shape[0]):
+        mine = tissue_of == tis
+        inter = float(c[tis, mine].sum())
+        size_p = float(c[:, mine].sum())
+        size_t = float(c[tis].sum())
+        if size_t:
+            out[tis] = 2 * inter / (size_t + size_p) if size_t + size_p else 0.0
+    del mapped
+    return out
+
+
+def kmeans_mv3(img, k):
+    """The issue's baseline: scikit-learn KMeans(k) (Lloyd, n_init 1) on the raw intensities,
+    then 3 passes of the 26-neighbour majority vote; clusters in brightness order."""
+    from sklearn.cluster import KMeans
+
+    km = KMeans(n_clusters=k, n_init=1, algorithm="lloyd", random_state=0).fit(
+        img.reshape(-1, 1).astype(np.float32))
+    order = np.argsort(np.argsort(km.cluster_centers_[:, 0]))
+    lab = order[km.labels_].reshape(img.shape).astype(np.uint8)
+    return majority_vote(lab, iterations=3)
+
+
+def components(clusters):
+    """Objects of a cluster map: the 26-connected parts of every cluster but the darkest (0)."""
+    from scipy import ndimage as ndi
+
+    out = np.zeros(clusters.shape, np.int64)
+    nxt = 0
+    full = ndi.generate_binary_structure(clusters.ndim, clusters.ndim)
+    for c in range(1, int(clusters.max()) + 1):
+        comp, n = ndi.label(clusters == c, full)
+        out[comp > 0] = comp[comp > 0] + nxt
+        nxt += n
+    return out
+
+
+class Case:
+    """One row of the real-scan table: image, truth, spacing, k and how it is scored
+    (``"objects"``: best automatic object per truth object; ``"tissues"``: majority-matched
+    tissue Dice)."""
+
+    def __init__(self, name, image, truth, spacing, k, metric, real=True):
+        self.name, self.image, self.truth, self.spacing = name, image, truth, tuple(spacing)
+        self.k, self.metric, self.real = k, metric, real
+
+    def score(self, labels) -> tuple[float, dict]:
+        per = (best_object_dice if self.metric == "objects" else majority_tissue_dice)(
+            self.truth, labels)
+        return float(np.mean(list(per.values()))), per
+
+    def baseline(self):
+        """KMeans+MV3 scored the same way (its objects: the clusters' connected parts)."""
+        lab = kmeans_mv3(self.image, self.k)
+        return self.score(components(lab) if self.metric == "objects" else lab)
+
+
+def _real(report):
+    from benchmarks import real_scans
+
+    return real_scans.load(report=report)
+
+
+def table_cases(which: str, quick: bool = False, report=print) -> list:
+    """The tuning (``"tune"``) or held-out (``"held"``) cases; real scans first, then the
+    phantoms of the two generators.  Cases whose data is missing are reported and left out."""
+    from benchmarks.segment_cases import blob_phantom, degrade
+
+    scans = _real(report)
+    out = []
+
+    def add(scan, name, k, metric, degr=None):
+        if scan not in scans:
+            return
+        c = scans[scan]
+        img = c.image if degr is None else degrade(c.image, **degr)
+        truth = c.truth if metric == "objects" else c.truth
+        out.append(Case(name, img, truth, c.spacing, k, metric))
+
+    if which == "tune":
+        add("shared CT organs", "shared CT organs", 5, "objects")
+        add("shared CT organs", "shared CT + noise 20 HU", 5, "objects",
+            dict(kind="ct", noise=20, seed=1))
+        add("shared MR organs", "shared MR organs", 5, "objects")
+        add("shared MR organs", "shared MR, random bias ±20 %, noise 15", 5, "objects",
+            dict(kind="mr", bias="random", strength=0.2, noise=15, seed=2))
+        add("shared MR organs", "shared MR, coil bias ±30 %, noise 5", 5, "objects",
+            dict(kind="mr", bias="coil", strength=0.3, noise=5, seed=3))
+        phantom_seeds, blob_seeds = [(1, "medium"), (2, "hard")], [1, 2]
+    else:
+        add("lung CT lesion", "lung CT tumour", 5, "objects")
+        add("lung CT lesion", "lung CT tumour + noise 30 HU", 5, "objects",
+            dict(kind="ct", noise=30, seed=4))
+        add("brain MR lesion", "brain MR lesion", 5, "objects")
+        add("brain MR lesion", "brain MR lesion, poly bias ±20 %, noise 10", 5, "objects",
+            dict(kind="mr", bias="poly", strength=0.2, noise=10, seed=5))
+        add("3D nuclei", "3D nuclei (instances)", 3, "objects")
+        add("MNI T1 grey/white", "MNI T1 grey/white", 5, "tissues")
+        add("MNI T1 grey/white", "MNI T1, random bias ±20 %, noise 15 (issue 21)", 5, "tissues",
+            dict(kind="mr", bias="random", strength=0.2, noise=15, seed=6))
+        add("MNI T1 grey/white", "MNI T1, poly bias ±20 %, noise 5", 5, "tissues",
+            dict(kind="mr", bias="poly", strength=0.2, noise=5, seed=7))
+        add("MNI T1 grey/white", "MNI T1, coil bias ±30 %, noise 10", 5, "tissues",
+            dict(kind="mr", bias="coil", strength=0.3, noise=10, seed=8))
+        phantom_seeds, blob_seeds = [(3, "medium"), (4, "hard")], [3, 4]
+    n = 24 if quick else 64
+    for seed, setting in phantom_seeds[:1] if quick else phantom_seeds:
+        img, truth = make_phantom(n, setting=setting, seed=seed)
+        out.append(Case(f"phantom (body) seed {seed} {setting}", img, truth, (1, 1, 1),
+                        len(CLASS_NAMES), "tissues", real=False))
+    for seed in blob_seeds[:1] if quick else blob_seeds:
+        img, truth = blob_phantom(n, seed=seed)
+        out.append(Case(f"phantom (blobs) seed {seed}", img, truth + 1, (1, 1, 1), 5,
+                        "tissues", real=False))
+    if quick:
+        out = [c for c in out if not c.real][:1] + [c for c in out if c.real][:1]
+    return out
+
+
+def table_variants(quick: bool = False) -> dict:
+    """The default, the paper's phases without the modality defaults, and one change each."""
+    base = SegmentParams()
+    v = {"default": base,
+         "paper phases only (modality generic)": base.replace(modality="generic"),
+         "MRF (β 0.6) instead of the vote": base.replace(spatial_prior="mrf"),
+         "vote instead of MRF": base.replace(spatial_prior="vote"),
+         "no neck split": base.replace(necks=False),
+         "neck split on": base.replace(necks=True),
+         "no Fisher": base.replace(fisher="off"),
+         "no bias-field correction": base.replace(bias_degree=0),
+         }
+    if quick:
+        return v
+    v.update({
+        "MRF β 0.3": base.replace(spatial_prior="mrf", mrf_beta=0.3),
+        "MRF β 1.0": base.replace(spatial_prior="mrf", mrf_beta=1.0),
+        "MRF β 1.5": base.replace(spatial_prior="mrf", mrf_beta=1.5),
+        "neck depth 2 mm": base.replace(neck_depth_mm=2.0),
+        "neck depth 5 mm": base.replace(neck_depth_mm=5.0),
+        "inner background on": base.replace(inner_background=True),
+        "no inner background": base.replace(inner_background=False),
+        "SOM centres (no HU table)": base.replace(centre_init="som"),
+        "bias degree 2": base.replace(bias_degree=2),
+        "bias from cluster ratios": base.replace(bias_method="clusters"),
+        "no low-pass": base.replace(lowpass="none"),
+        "no bright-tail centre": base.replace(bright_tail=False),
+        "vote 3 passes": base.replace(vote_iterations=3),
+        "no vote": base.replace(vote_iterations=0, spatial_prior="vote"),
+        "no epsilon split": base.replace(epsilon_mm=None),
+        "even centres": base.replace(centres="even"),
+        "k-means 0 rounds": base.replace(kmeans_rounds=0),
+    })
+    return v
+
+
+def run_table(cases, variants) -> list:
+    """Rows ``{case, method, score, per, seconds, objects, modality}`` for every case × method,
+    and the KMeans+MV3 baseline."""
+    rows = []
+    for case in cases:
+        base, per = case.baseline()
+        rows.append({"case": case.name, "real": case.real, "method": BASELINE, "score": base,
+                     "per": per, "metric": case.metric})
+        for name, params in variants.items():
+            t0 = time.process_time()
+            res = segment(case.image, k=case.k, params=params, spacing=case.spacing)
+            sc, per = case.score(res.labels)
+            rows.append({"case": case.name, "real": case.real, "method": name, "score": sc,
+                         "per": per, "cpu_s": time.process_time() - t0, "metric": case.metric,
+                         "objects": len(res.objects), "modality": res.report.modality})
+        print(f"  ({case.name}: done)", file=sys.stderr, flush=True)
+    return rows
+
+
+BASELINE = "KMeans+MV3"
+
+
+def _get(rows, case, method):
+    return next(r for r in rows if r["case"] == case and r["method"] == method)
+
+
+def print_case_table(rows, title, columns=("default", "paper phases only (modality generic)",
+                                           "MRF (β 0.6) instead of the vote")):
+    """Per case: the default and a few variants against the baseline."""
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    cols = [c for c in columns if any(r["method"] == c for r in rows)]
+    print(f"\n### {title}\n")
+    print("| case | metric | modality | objects | " + " | ".join(cols) + f" | {BASELINE} | "
+          "default − baseline |")
+    print("|---|---|---|---|" + "---|" * len(cols) + "---|---|")
+    margins = []
+    for c in cases:
+        d = _get(rows, c, "default")
+        b = _get(rows, c, BASELINE)["score"]
+        margins.append((d["score"] - b, d["real"]))
+        metric = "best object" if d["metric"] == "objects" else "tissue"
+        print(f"| {c} | {metric} | {d['modality']} | {d['objects']} | "
+              + " | ".join(f"{_get(rows, c, m)['score']:.3f}" for m in cols)
+              + f" | {b:.3f} | {d['score'] - b:+.3f} |")
+    real = [m for m, r in margins if r]
+    allm = [m for m, _ in margins]
+    print(f"\ndefault − {BASELINE}: mean {np.mean(allm):+.3f}, worst {min(allm):+.3f}, "
+          f"won {sum(m > 0 for m in allm)} of {len(allm)}"
+          + (f"; real cases: mean {np.mean(real):+.3f}, worst {min(real):+.3f}, won "
+             f"{sum(m > 0 for m in real)} of {len(real)}" if real else ""))
+    return allm
+
+
+def print_variant_table(rows, title):
+    """Per method: mean and worst score and margin over the baseline across the cases."""
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    base = {c: _get(rows, c, BASELINE)["score"] for c in cases}
+    print(f"\n### {title}\n")
+    print("| method | mean score | worst score | mean − baseline | worst − baseline | real: "
+          "mean | real: worst − baseline | CPU s (sum) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for m in dict.fromkeys(r["method"] for r in rows):
+        sub = [r for r in rows if r["method"] == m]
+        sc = [r["score"] for r in sub]
+        mg = [r["score"] - base[r["case"]] for r in sub]
+        rs = [r["score"] for r in sub if r["real"]]
+        rm = [r["score"] - base[r["case"]] for r in sub if r["real"]]
+        cpu = sum(r.get("cpu_s", 0.0) for r in sub)
+        print(f"| {m} | {np.mean(sc):.3f} | {min(sc):.3f} | {np.mean(mg):+.3f} | {min(mg):+.3f} "
+              f"| {np.mean(rs) if rs else float('nan'):.3f} | "
+              f"{min(rm) if rm else float('nan'):+.3f} | {cpu:.1f} |")
+
+
+def print_organs(rows, case, names=None):
+    """Per organ of one case: the default's best object Dice and the baseline's."""
+    d, b = _get(rows, case, "default"), _get(rows, case, BASELINE)
+    print(f"\n#### {case}: best automatic object per organ (Dice)\n")
+    print("| organ ID | default | " + BASELINE + " |")
+    print("|---|---|---|")
+    for obj in d["per"]:
+        print(f"| {obj} | {d['per'][obj]:.3f} | {b['per'].get(obj, 0.0):.3f} |")
+    v = list(d["per"].values())
+    print(f"\nmean {np.mean(v):.3f}, organs > 0.7: {sum(x > 0.7 for x in v)} of {len(v)} "
+          f"(baseline mean {np.mean(list(b['per'].values())):.3f}, > 0.7: "
+          f"{sum(x > 0.7 for x in b['per'].values())})")
+
+
+def run_real_table(quick: bool = False, held_only: bool = False):
+    """The main table: tuning cases with every variant, then the held-out cases."""
+    out = {}
+    variants = table_variants(quick)
+    if not held_only:
+        tune = table_cases("tune", quick)
+        print("\n## Real-scan table, tuning cases (defaults chosen on these)")
+        rows = run_table(tune, variants)
+        print_case_table(rows, "tuning cases: default vs KMeans+MV3 (same run)")
+        print_variant_table(rows, "tuning cases: every variant, mean and worst")
+        for case in ("shared CT organs", "shared MR organs"):
+            if any(r["case"] == case for r in rows):
+                print_organs(rows, case)
+        out["tune"] = rows
+    held = table_cases("held", quick)
+    print("\n## Held-out cases (not used for any choice)")
+    rows = run_table(held, {k: variants[k] for k in list(variants)[:3]} if not quick else variants)
+    print_case_table(rows, "held-out cases: default vs KMeans+MV3 (same run)")
+    print_variant_table(rows, "held-out cases: the default and the two alternatives")
+    out["held"] = rows
+    return out
+
+
 def _seed_list(text: str, flag: str, ap) -> list[int]:
     """'1,2,3' or '4-16' or 'none' → seeds."""
     if text.strip().lower() in ("", "none"):
@@ -378,14 +668,30 @@ def main(argv=None) -> int:
                          "(default 4-16; 'none' to skip)")
     ap.add_argument("--no-ct", action="store_true", help="skip the real CT and MR tables")
     ap.add_argument("--json", help="also write all numbers to this JSON file")
+    ap.add_argument("--table", choices=("real", "phantoms", "all"), default="real",
+                    help="real (default): the real-scan table — tuning cases with every "
+                         "variant, then the held-out cases; phantoms: the earlier phantom "
+                         "variant tables (seeds, check seeds, 2D, CT/MR clusters); all: both "
+                         "(--quick runs both, tiny)")
+    ap.add_argument("--held-out-only", action="store_true",
+                    help="real table: only the held-out cases")
     args = ap.parse_args(argv)
+    table = "all" if args.quick else args.table
+    real_rows = None
+    t0 = time.perf_counter()
+    if table in ("real", "all"):
+        real_rows = run_real_table(args.quick, held_only=args.held_out_only)
+    if table == "real":
+        print(f"\n(total {time.perf_counter() - t0:.1f} s)")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"real": real_rows}, indent=2, default=float))
+        return 0
     seeds = _seed_list(args.seeds, "--seeds", ap)
     check = _seed_list(args.check_seeds, "--check-seeds", ap)
     n = 24 if args.quick else args.n
     settings = ["medium"] if args.quick else list(SETTINGS)
     if args.quick:
         seeds, check = seeds[:1], check[:1]
-    t0 = time.perf_counter()
     rows = []
     for seed in seeds:
         seed_rows = run_phantoms(n, settings, args.quick, seed)
@@ -410,7 +716,8 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps({"phantom": rows, "held_out": held,
                                                "worst_margin": worst,
                                                "worst_margin_held_out": worst_held,
-                                               "phantom_2d": flat, "ct": ct, "mr": mr},
+                                               "phantom_2d": flat, "ct": ct, "mr": mr,
+                                               "real": real_rows},
                                               indent=2, default=float))
     return 0
 

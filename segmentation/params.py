@@ -24,6 +24,15 @@ _CHOICES = {
     "background": ("darkest", "largest", "none"),
     "tail_swap": ("least_useful", "darkest"),
     "bias_method": ("sharpen", "clusters"),
+    "modality": ("auto", "ct", "mr", "microscopy", "photo", "generic"),
+}
+# Fields whose None means "the detected modality's default" (segmentation.modality); each
+# resolves to one of these
+_BY_MODALITY = {
+    "spatial_prior": ("vote", "mrf"),
+    "centre_init": ("som", "hu"),
+    "inner_background": (False, True),
+    "necks": (False, True),
 }
 
 # Integer fields: (least, most).  The upper bounds are sanity limits far above any setting the
@@ -35,7 +44,8 @@ _INT_RANGES = {"seed": (0, 2**63 - 1),
                "kmeans_rounds": (0, 1000), "fisher_sweeps": (0, 1000), "edge_gap": (0, 100),
                "edge_min_length": (1, 10**6), "vote_iterations": (0, 1000), "vote_min": (0, 26),
                "split_min_voxels": (1, 2**62), "median_size": (1, 15), "auto_k_max": (2, 255),
-               "tail_protect": (0, 26), "bias_degree": (0, 8), "bias_iterations": (1, 100)}
+               "tail_protect": (0, 26), "bias_degree": (0, 8), "bias_iterations": (1, 100),
+               "mrf_iterations": (1, 100)}
 
 
 def _physical_memory() -> int | None:
@@ -128,6 +138,27 @@ class SegmentParams:
         Which cluster becomes the anonymous ID 0 (the darkest = air in CT).
     auto_k_max : int
         Largest k the map may propose when ``segment(k=None)``.
+    modality : {"auto", "ct", "mr", "microscopy", "photo", "generic"}
+        Which kind of image this is (:mod:`segmentation.modality`); "auto" detects it from the
+        values, the channels, the dimension and the spacing (``report.modality`` says which
+        and why).  The fields below that are None take that modality's default; a value set
+        here always wins.
+    spatial_prior : {"vote", "mrf"} or None
+        1.6 spatial prior: the paper's majority vote (``vote_iterations`` passes), or a Potts
+        random field refined by ICM with re-estimated Gaussian clusters (:mod:`segmentation.mrf`,
+        ``mrf_beta`` per disagreeing neighbour, ``mrf_iterations`` passes).
+    centre_init : {"som", "hu"} or None
+        1.2 initial centres: from the self-organising map, or (CT) from tissue Hounsfield
+        ranges (air, fat, soft tissue, bone, ... — :data:`segmentation.modality.CT_TISSUES_HU`).
+    inner_background : bool or None
+        1.6 parts of the background cluster that reach at most one face of the image box (a
+        crop's cut plane) and not the mask's edge, and hold ``split_min_voxels`` voxels, become
+        a cluster of their own (CT: the lungs and bowel gas, told apart from the air outside
+        the body, which reaches several faces).
+    necks : bool or None
+        1.6 after the epsilon split, every object is cut where it narrows: a watershed of its
+        distance transform from the maxima deeper than ``neck_depth_mm`` (so organs of one
+        class that touch through a thin neck become separate objects).
     """
 
     seed: int = 0
@@ -173,6 +204,14 @@ class SegmentParams:
     split_min_voxels: int = 20
     background: str = "darkest"
     auto_k_max: int = 10
+    modality: str = "auto"
+    spatial_prior: str | None = None
+    mrf_beta: float = 0.6
+    mrf_iterations: int = 4
+    centre_init: str | None = None
+    inner_background: bool | None = None
+    necks: bool | None = None
+    neck_depth_mm: float = 3.0
 
     def __post_init__(self):
         self.validate()
@@ -200,7 +239,8 @@ class SegmentParams:
         self._check_memory()
         nonneg = ("clahe_clip", "lowpass_sigma", "highpass_amount", "highpass_sigma",
                   "hit_power", "busyness_weight", "fisher_tol", "fisher_min_fraction",
-                  "edge_threshold", "split_min_fraction", "vote_gate")
+                  "edge_threshold", "split_min_fraction", "vote_gate", "mrf_beta",
+                  "neck_depth_mm")
         for name in nonneg:
             v = getattr(self, name)
             if not _is_number(v) or not 0 <= v < math.inf:
@@ -212,6 +252,13 @@ class SegmentParams:
                                                 and 0 < self.epsilon_mm < math.inf):
             raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
                                     "positive number of millimetres or null")
+        for name, allowed in _BY_MODALITY.items():
+            v = getattr(self, name)
+            if v is not None and not any(v is a or (type(v) is type(a) and v == a)
+                                         for a in allowed):
+                raise SegmentationError(f"SegmentParams.{name}={v!r} must be one of "
+                                        f"{', '.join(map(repr, allowed))} or null (the "
+                                        "modality's default)")
         for name in ("edges", "background_first", "bright_tail"):
             if not isinstance(getattr(self, name), bool):
                 raise SegmentationError(f"SegmentParams.{name}={getattr(self, name)!r} must be "

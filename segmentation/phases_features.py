@@ -15,6 +15,7 @@ from .bias import correct_bias, fit_shading, unit_coords
 from .busyness import busyness_factor
 from .centres import map_centres, sample_davies_bouldin
 from .errors import SegmentationError
+from .modality import hu_centres
 from .preprocess import equalize, highpass, lowpass, unit_range
 from .som import propose_k, train_som
 
@@ -228,6 +229,15 @@ def som_centres(f: Features, arr, k, params, report):
                 k_eff, params, n_ch, report, train)
         for name, value in info.items():  # bright_tail_voxels, centre_rule, centre_scores
             setattr(report, name, value)
+        if params.centre_init == "hu" and n_ch == 1:
+            hu = hu_centres(k_eff, *report.intensity_range)
+            if hu is None:
+                report.warnings.append(f"centre_init='hu' has tissue values for k <= 8, not "
+                                       f"k={k_eff}: the map's centres are used")
+            else:  # tissue HU ranges instead of the map (CT is calibrated)
+                centres = hu
+                report.bright_tail_voxels = 0
+                report.centre_rule = "hu"
     report.som_quantisation_error = qe
     report.som_nodes_with_hits = int(np.count_nonzero(hits))
     del data

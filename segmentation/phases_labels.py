@@ -14,6 +14,8 @@ from . import _kernels
 from .edges import sobel_edges
 from .fisher import fisher_refine
 from .kmeans import kmeans_rounds
+from .mrf import potts_icm
+from .necks import inner_background, split_necks
 from .objects import ObjectInfo, object_table
 from .recombine import majority_vote
 from .split import epsilon_split
@@ -132,15 +134,23 @@ def _background_to_zero(labels, k_used, params):
 
 
 def recombine(f, centres, params, report, ph):
-    """Phase 1.6: majority vote on ``f.labels`` (edges and a compact bright tail left alone),
-    then clusters → object IDs with the background cluster → 0.  Drops ``f.edges`` and the
-    features ``f.X``; returns ``cluster_of`` (object ID → cluster)."""
+    """Phase 1.6: the spatial prior on ``f.labels`` — the majority vote, or the Potts field
+    (``params.spatial_prior``; edges and a compact bright tail left alone) — then the inner
+    background (``params.inner_background``) and clusters → object IDs with the background
+    cluster → 0.  Drops ``f.edges`` and the features ``f.X``; returns ``cluster_of`` (object
+    ID → cluster; an inner-background cluster is number 1, next to the background's 0, and
+    the others move up one, so the clusters stay in brightness order)."""
     k_used = report.k_used
     if params.vote_iterations > 0 and report.bright_tail_voxels and params.tail_protect > 0:
         keep = _compact_members(f.labels, k_used - 1, params.tail_protect)
         report.tail_protected = int(np.count_nonzero(keep))
         f.edges = keep if f.edges is None else (f.edges | keep)
-    if params.vote_iterations > 0:
+    if params.spatial_prior == "mrf" and k_used >= 2:
+        f.labels, info = potts_icm(f.X.reshape(f.shape + (f.d,)), f.labels, k=k_used,
+                                   beta=params.mrf_beta, iterations=params.mrf_iterations,
+                                   invalid=_INVALID, protect=f.edges, cancel=ph.cancel)
+        report.vote_changes = info["changes"]
+    elif params.vote_iterations > 0:
         gated = params.vote_gate > 0
         f.labels, changes = majority_vote(
             f.labels, edges=f.edges, iterations=params.vote_iterations,
@@ -150,9 +160,28 @@ def recombine(f, centres, params, report, ph):
             return_changes=True)
         report.vote_changes = changes
     f.edges = f.X = None
-    id_of, cluster_of = _background_to_zero(f.labels, k_used, params)
+    n_clusters = k_used
+    if params.inner_background and params.background == "darkest" and k_used >= 2:
+        inner = inner_background(f.labels, 0, min_voxels=params.split_min_voxels,
+                                 invalid=_INVALID if f.mask is not None else None)
+        report.inner_background_voxels = int(np.count_nonzero(inner))
+        if report.inner_background_voxels:  # it becomes cluster 1, the others move up one
+            shift = np.arange(256, dtype=np.uint8)
+            shift[1:k_used] += 1
+            f.labels = shift[f.labels]
+            f.labels[inner] = 1
+            n_clusters += 1
+    id_of, cluster_of = _background_to_zero(f.labels, n_clusters, params)
     f.labels = id_of[f.labels]
     return cluster_of
+
+
+def with_inner_background(centres, report):
+    """The centres with the inner background's (a copy of the background's) inserted as
+    cluster 1 when :func:`recombine` made that cluster."""
+    if report.inner_background_voxels:
+        return np.vstack([centres[:1], centres[:1], centres[1:]])
+    return centres
 
 
 def split(f, cluster_of, spacing, params, report, ph):
@@ -165,6 +194,13 @@ def split(f, cluster_of, spacing, params, report, ph):
             cancel=ph.cancel)
         report.split_created = created
         cluster_of = [cluster_of[int(p)] for p in parent]
+    if params.necks:
+        f.labels, source, created = split_necks(f.labels, spacing=spacing,
+                                                depth_mm=params.neck_depth_mm,
+                                                min_voxels=params.split_min_voxels,
+                                                cancel=ph.cancel)
+        report.neck_split_created = created
+        cluster_of = [cluster_of[int(p)] for p in source]
     return cluster_of
 
 

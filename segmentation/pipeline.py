@@ -23,6 +23,7 @@ import numpy as np
 from . import phases_features as feat
 from . import phases_labels as lab
 from .errors import Cancelled, SegmentationError
+from .modality import detect_modality, resolve_params
 from .params import SegmentParams
 
 PHASES = ("preprocess", "som", "kmeans", "fisher", "edges", "recombine", "split", "objects")
@@ -53,6 +54,10 @@ class SegmentReport:
     edge_fraction: float = 0.0
     vote_changes: list = field(default_factory=list)
     split_created: int = 0
+    modality: str = ""  # the modality whose defaults filled the unset fields (params.modality)
+    modality_reason: str = ""  # why: what the image showed, or "set in params"
+    inner_background_voxels: int = 0  # background voxels away from the border, own cluster
+    neck_split_created: int = 0  # objects the neck split added
     n_objects: int = 0
     warnings: list = field(default_factory=list)
 
@@ -236,6 +241,11 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
     arr, spatial = _validate_image(image, channel_axis)
     params, spacing, mask = _validate_rest(k, spacing, mask, spatial, params)
     report = SegmentReport(k_requested=None if k is None else int(k))
+    if params.modality == "auto":
+        report.modality, report.modality_reason = detect_modality(arr, spacing=spacing)
+    else:
+        report.modality, report.modality_reason = params.modality, "set in params"
+    params = resolve_params(params, report.modality)
     ph = _Phases(report, progress, cancel)
     # the phases share the feature bundle ``f``, which alone holds the big arrays (features,
     # edges, labels): each phase drops what it no longer needs
@@ -251,6 +261,7 @@ def segment(image, *, k: int | None = 5, params: SegmentParams | None = None, sp
         lab.edges(f, params, report)
     with ph.phase("recombine"):  # 1.6 majority vote, then background → 0
         cluster_of = lab.recombine(f, centres, params, report, ph)
+        centres = lab.with_inner_background(centres, report)
     with ph.phase("split"):  # 1.6 the epsilon split
         cluster_of = lab.split(f, cluster_of, spacing, params, report, ph)
     with ph.phase("objects"):  # 2.1 object table on the input intensities
