@@ -52,6 +52,58 @@ def surface_area(mask: np.ndarray, spacing) -> float:
     return float(measure.mesh_surface_area(verts, faces))
 
 
+_CHUNK = 1 << 22   # voxels per pass: the temporaries stay a few tens of MB at any volume size
+
+
+def _present(lab: np.ndarray) -> np.ndarray:
+    """The label values that occur, ascending (a histogram for 8/16-bit labels: no sort)."""
+    if lab.dtype in (np.uint8, np.uint16, np.bool_):
+        hits = np.zeros(1 << (8 * lab.dtype.itemsize), np.int64) if lab.dtype != np.bool_ else np.zeros(2, np.int64)
+        for part in _chunks(lab):
+            hits += np.bincount(part.view(np.uint8) if lab.dtype == np.bool_ else part,
+                                minlength=hits.size)
+        return np.flatnonzero(hits).astype(lab.dtype if lab.dtype != np.bool_ else np.uint8)
+    return np.unique(lab)
+
+
+def _chunks(a: np.ndarray):
+    flat = a.reshape(-1)   # a view for contiguous arrays; a copy only for strided ones
+    for start in range(0, flat.size, _CHUNK):
+        yield flat[start:start + _CHUNK]
+
+
+def _moments(lab: np.ndarray, img):
+    """Per present value: voxel count, and of ``img`` the mean, SD (ddof 0), min and max —
+    in chunks, merging each chunk's mean and sum of squared deviations (Chan et al.'s
+    pairwise update), so memory stays bounded and the SD keeps its precision."""
+    values = _present(lab)
+    k = values.size
+    counts = np.zeros(k, np.int64)
+    means, m2 = np.zeros(k), np.zeros(k)
+    lows, highs = np.full(k, np.inf), np.full(k, -np.inf)
+    parts = zip(_chunks(lab), _chunks(img)) if img is not None else ((p, None) for p in _chunks(lab))
+    for part, vals in parts:
+        idx = np.searchsorted(values, part)
+        n_c = np.bincount(idx, minlength=k)
+        if vals is not None:
+            x = vals.astype(np.float64)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean_c = np.bincount(idx, weights=x, minlength=k) / n_c
+            m2_c = np.bincount(idx, weights=(x - mean_c[idx]) ** 2, minlength=k)
+            seen = n_c > 0
+            total = counts + n_c
+            delta = np.where(seen, mean_c, 0.0) - means
+            with np.errstate(invalid="ignore", divide="ignore"):
+                share = np.where(seen, n_c / np.maximum(total, 1), 0.0)
+            means += delta * share
+            m2 += np.where(seen, m2_c, 0.0) + delta * delta * counts * share
+            np.minimum.at(lows, idx, x)
+            np.maximum.at(highs, idx, x)
+        counts += n_c
+    sds = np.sqrt(m2 / np.maximum(counts, 1))
+    return values, counts, means, sds, lows, highs
+
+
 def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[ObjectStats]:
     """One :class:`ObjectStats` per object of ``labels`` (ascending value).
 
@@ -80,19 +132,9 @@ def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[Obje
     """
     lab = v.check_labels(labels)
     sp = v.check_spacing(spacing, lab.ndim)
-    img = None if image is None else v.check_image(image, lab.shape).astype(np.float64, copy=False)
-    values, inverse, counts = np.unique(lab.ravel(), return_inverse=True, return_counts=True)
+    img = None if image is None else v.check_image(image, lab.shape)
+    values, counts, means, sds, lows, highs = _moments(lab, img)
     voxel_ml = math.prod(sp) / 1000.0
-    if img is not None:
-        flat = img.ravel()
-        sums = np.bincount(inverse, weights=flat, minlength=values.size)
-        means = sums / counts
-        sq = np.bincount(inverse, weights=(flat - means[inverse]) ** 2, minlength=values.size)
-        sds = np.sqrt(sq / counts)
-        lows = np.full(values.size, np.inf)
-        highs = np.full(values.size, -np.inf)
-        np.minimum.at(lows, inverse, flat)
-        np.maximum.at(highs, inverse, flat)
     rows = []
     for i, val in enumerate(values):
         if val == 0:
