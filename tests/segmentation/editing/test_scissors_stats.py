@@ -125,3 +125,20 @@ def test_csv_has_one_row_per_object():
 def test_stats_bad_arguments():
     with pytest.raises(EditingError, match=r"image shape \(2, 2, 2\) differs from the labels shape \(4, 4, 4\)"):
         object_stats(np.zeros((4, 4, 4), np.uint8), np.zeros((2, 2, 2)))
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int32, bool])
+def test_stats_in_chunks_equal_one_pass(monkeypatch, dtype):
+    from tagcast.segmentation.editing import _stats
+
+    rng = np.random.default_rng(5)
+    lab = rng.integers(0, 2 if dtype is bool else 6, (9, 10, 11)).astype(dtype)
+    lab = lab[::-1, :, ::-1]                        # a strided view, as a flipped scan gives
+    img = rng.normal(1e4, 3, lab.shape)             # large mean, small SD: precision matters
+    monkeypatch.setattr(_stats, "_CHUNK", 37)       # many chunks, boundaries mid-row
+    rows = object_stats(lab, img, surface=False)
+    for r in rows:
+        sel = img[lab == r.value]
+        assert r.voxels == sel.size
+        assert (r.mean, r.sd, r.min, r.max) == pytest.approx((sel.mean(), sel.std(), sel.min(), sel.max()),
+                                                             rel=1e-12, abs=1e-9)
