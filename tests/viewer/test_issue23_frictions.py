@@ -238,3 +238,28 @@ def test_the_top_row_buttons_stay_put_when_the_undo_count_gains_digits(make_ui):
         rects = ui.frame_ui.panel.rects
         where.append((rects["help"], rects["screenshot"]))
     assert where[0] == where[1] == where[2]
+
+
+def test_the_islands_click_and_split_say_what_they_did(tmp_path, monkeypatch):
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene as scene_actions
+    from tagcast.viewer.actions import undo
+    from tagcast.viewer.editor import islands
+    from tagcast.viewer.editor import state as es
+
+    from tests.viewer.test_editor import _two_piece_scene
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    st = ViewerState()
+    scene_actions.load_scene(st, *synthetic_scene())
+    _two_piece_scene(st)                    # the liver (3) in three pieces: box, 4³, one voxel
+    st.status = "deleted 7 lesion"          # what the last step said
+    es.editor(st).island_click = "remove"
+    islands.island_click(st, (41, 41, 41), background=False)
+    assert st.status == "liver: removed the piece at voxel (42, 42, 42) (64 voxels)"
+    undo.undo(st)
+    es.editor(st).min_voxels = 2
+    made = islands.split_islands(st, 3, background=False)
+    assert made == [(8, 64)]
+    assert st.status.startswith("liver split into 2 objects: 3 liver (")
+    assert "8 liver 2 (64)" in st.status and "1 pieces under 2 voxels removed" in st.status

@@ -144,8 +144,25 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
         pending.lut(v, replace(lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
     pending.commit(f"split {value} into islands")
-    state.status = f"{base.name}: {1 + len(made)} pieces kept" if sizes.size else ""
-    return [(v, n) for v, (_, n) in zip(new_values, made)]
+    result = [(v, n) for v, (_, n) in zip(new_values, made)]
+    state.status = _split_status(base.name, value, sizes, result, ed.min_voxels)
+    return result
+
+
+def _split_status(name: str, value: int, sizes, made, min_voxels: int) -> str:
+    """What Split did, with the new objects' values and names: "kidney_left split into 3
+    objects: 3 kidney_left (900 voxels), 8 kidney_left 2 (64), 9 kidney_left 3 (8)"."""
+    if not sizes.size:
+        return f"{name}: no voxels, nothing to split"
+    if not made:
+        return f"{name}: one piece, nothing split"
+    pieces = [f"{value} {name} ({int(sizes[0])} voxels)"]
+    pieces += [f"{v} {name} {n} ({count})" for n, (v, count) in enumerate(made, start=2)]
+    shown = ", ".join(pieces[:4]) + (f", and {len(pieces) - 4} more" if len(pieces) > 4 else "")
+    small = sizes[1:][sizes[1:] < min_voxels]
+    dropped = (f"; {small.size} pieces under {min_voxels} voxels removed ({int(small.sum())} "
+               "voxels)") if small.size else ""
+    return f"{name} split into {len(pieces)} objects: {shown}{dropped}"
 
 
 def island_click(state: ViewerState, ijk, *, background: bool | None = None):
@@ -187,7 +204,21 @@ def _apply_click(state: ViewerState, op: str, value: int, ijk, found) -> bool:
     if not np.array_equal(before, lab.ids[box]):
         pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
     what = op.split("_", 1)[1]
-    return pending.commit(f"{what} the piece at {ijk}") is not None
+    changed = pending.commit(f"{what} the piece at {ijk}") is not None
+    state.status = _click_status(lut_row(state, value).name, op, ijk, int(piece.sum()),
+                                 int(((before == c) & ~piece).sum()), changed)
+    return changed
+
+
+def _click_status(name: str, op: str, ijk, piece: int, others: int, changed: bool) -> str:
+    """The islands click's own status line (it replaced nothing before: the last delete's
+    line stayed).  Voxels 1-based, as the readout shows them."""
+    at = "(" + ", ".join(str(i + 1) for i in ijk) + ")"
+    if not changed:
+        return f"{name}: one piece, nothing removed"
+    if op == "click_keep":
+        return f"{name}: kept the piece at voxel {at} ({piece} voxels), removed {others} voxels"
+    return f"{name}: removed the piece at voxel {at} ({piece} voxels)"
 
 
 def _object_labels(state: ViewerState, value: int):
