@@ -173,6 +173,14 @@ def check_writable_folder(path, *, force: bool = False, what: str = "") -> Path:
     return target
 
 
+def _write_failure(err: BaseException) -> bool:
+    """Whether ``err`` is a failure to write (an OSError: no space, read-only, permission…, or
+    the writer's own one-line TagcastError), which becomes "could not write …; nothing was
+    written".  Anything else — a Cancel (:class:`tagcast.progress.Cancelled`), Ctrl+C, SIGTERM,
+    MemoryError, a bug — propagates as it is, after the clean-up."""
+    return isinstance(err, (OSError, TagcastError))
+
+
 def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
     """Call ``write(tmp_folder)`` to fill a new folder, then rename it onto ``path``.
 
@@ -196,7 +204,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
             old = None
         shutil.rmtree(tmp, ignore_errors=True)
         release_output(target)
-        if isinstance(err, (KeyboardInterrupt, SystemExit)):
+        if not _write_failure(err):
             raise
         reason = " ".join(str(err).split()) or type(err).__name__
         raise TagcastError(f"could not write the folder ({reason}); nothing was written"
@@ -228,7 +236,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
         except OSError:  # never created, or a read-only file system (EROFS): nothing to remove
             pass
         release_output(target)
-        if isinstance(err, (KeyboardInterrupt, SystemExit)):
+        if not _write_failure(err):
             raise
         reason = " ".join(str(err).split()) or type(err).__name__
         raise TagcastError(f"could not write the file ({reason}); nothing was written"

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from tagcast.errors import TagcastError
+from tagcast.progress import Cancelled
 from tagcast import atomic
 from tagcast.atomic import atomic_write, atomic_write_text, check_writable, remove_stale_temporaries
 
@@ -112,3 +113,43 @@ def test_a_writer_killed_mid_write_leaves_nothing_after_the_next_write(tmp_path)
     atomic_write_text(tmp_path / "next.txt", "ok")
     assert _temporaries(tmp_path) == []
     assert (tmp_path / "next.txt").read_text() == "ok"
+
+
+@pytest.mark.parametrize("error", [Cancelled(), RuntimeError("a bug in the writer")])
+def test_a_cancel_or_a_bug_during_the_write_propagates_and_leaves_the_old_file(tmp_path, error):
+    """Only a failure to write (OSError, the writer's TagcastError) becomes "could not write";
+    a Cancel from the progress hook (or a bug) propagates as it is, after the clean-up."""
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+
+    def write(tmp: Path) -> None:
+        tmp.write_text("half")
+        raise error
+
+    with pytest.raises(type(error)):
+        atomic_write(target, write, force=True)
+    assert target.read_text() == "old" and _temporaries(tmp_path) == []
+
+
+def test_a_cancel_while_writing_a_folder_propagates_and_leaves_the_old_masks(tmp_path):
+    target = tmp_path / "masks"
+    target.mkdir()
+    (target / "liver.nii.gz").write_bytes(b"old")
+
+    def write(tmp: Path) -> None:
+        (tmp / "liver.nii.gz").write_bytes(b"half")
+        raise Cancelled()
+
+    with pytest.raises(Cancelled):
+        atomic.atomic_write_folder(target, write, force=True)
+    assert [p.name for p in target.iterdir()] == ["liver.nii.gz"]
+    assert (target / "liver.nii.gz").read_bytes() == b"old" and _temporaries(tmp_path) == []
+
+
+def test_a_disk_full_error_is_still_one_line_saying_nothing_was_written(tmp_path):
+    def write(tmp: Path) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+
+    with pytest.raises(TagcastError, match="could not write the file .*No space left.*nothing was written"):
+        atomic_write(tmp_path / "out.txt", write)
+    assert not (tmp_path / "out.txt").exists() and _temporaries(tmp_path) == []
