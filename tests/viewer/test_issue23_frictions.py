@@ -263,3 +263,13 @@ def test_the_islands_click_and_split_say_what_they_did(tmp_path, monkeypatch):
     assert made == [(8, 64)]
     assert st.status.startswith("liver split into 2 objects: 3 liver (")
     assert "8 liver 2 (64)" in st.status and "1 pieces under 2 voxels removed" in st.status
+
+
+def test_the_transfer_function_hint_fits_the_panel(make_ui):
+    ui = make_ui((1280, 800), shading=True, tab="Render")
+    ui.frame()
+    rects = ui.frame_ui.panel.rects
+    x0, y0, x1, y1 = rects["tf_hint"]
+    panel = ui.frame_ui.panel.rects["tf_editor"]      # the histogram spans the panel's width
+    assert x1 <= panel[2] + 1                          # wrapped, not cut at the right edge
+    assert y1 - y0 > 20                                # (two lines at this width)

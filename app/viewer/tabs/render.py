@@ -161,7 +161,11 @@ class RenderTab(Tab):
         hovered = (p0.x <= io.mouse_pos.x < p0.x + size.x and p0.y <= io.mouse_pos.y < p0.y + size.y)
         if hovered and imgui.is_mouse_double_clicked(0):
             render_settings.add_tf_point(st, lo + (io.mouse_pos.x - p0.x) / size.x * (hi - lo))
-        imgui.text_disabled(f"{lo:.0f} to {hi:.0f}; drag points, double-click adds, right-click removes")
+        # wrapped in the panel's width: a one-line hint was cut at the right edge
+        imgui.push_style_color(imgui.Col_.text, imgui.get_style_color_vec4(imgui.Col_.text_disabled))
+        imgui.text_wrapped(f"{lo:.0f} to {hi:.0f}; drag points, double-click adds, right-click removes")
+        imgui.pop_style_color()
+        self._rect(imgui, "tf_hint")
         for i, p in enumerate(render_settings.transfer_function_points(st)):  # as edited above
             imgui.push_id(f"tfc{i}")
             changed, col = imgui.color_edit4(f"{p[0]:.0f}", list(p[1:]), imgui.ColorEditFlags_.no_inputs)
