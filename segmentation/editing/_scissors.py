@@ -51,10 +51,50 @@ def _slice_region(shape, pts, axis: int, index) -> np.ndarray:
     return region
 
 
+class _ScreenMask:
+    """Inside-the-outline tests for many points at once: the outline rasterised on a grid of
+    cells (:data:`GRID` across its larger side) answers for points in cells the outline does
+    not touch; points in the cells its edges pass through (and their neighbours) get the exact
+    point-in-polygon test.  The same answer as testing every point exactly, in about one
+    table lookup per point — a 512³ cut no longer runs the polygon test 134 M times."""
+
+    GRID = 512
+
+    def __init__(self, pts: np.ndarray):
+        from scipy import ndimage as ndi
+        from skimage.draw import line, polygon2mask
+
+        self.pts = pts
+        self.lo = pts.min(axis=0)
+        extent = float(np.max(pts.max(axis=0) - self.lo))
+        self.scale = self.GRID / extent if extent > 0 else 1.0
+        cells = np.floor((pts - self.lo) * self.scale).astype(int)
+        self.shape = tuple(int(n) + 2 for n in cells.max(axis=0))
+        # cell (r, c) covers [r, r+1) × [c, c+1) in scaled units: its centre is r + 0.5
+        self.inside = polygon2mask(self.shape, (pts - self.lo) * self.scale - 0.5)
+        edge = np.zeros(self.shape, bool)
+        for (r0, c0), (r1, c1) in zip(cells, np.roll(cells, -1, axis=0)):
+            rr, cc = line(r0, c0, r1, c1)
+            edge[rr, cc] = True
+        self.exact = ndi.binary_dilation(edge, np.ones((3, 3), bool))
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        from skimage.measure import points_in_poly
+
+        cell = np.floor((xy - self.lo) * self.scale).astype(np.int64)
+        ok = ((cell >= 0) & (cell < np.asarray(self.shape))).all(axis=1)
+        out = np.zeros(len(xy), bool)
+        r, c = cell[ok, 0], cell[ok, 1]
+        out[ok] = self.inside[r, c]
+        near = np.flatnonzero(ok)[self.exact[r, c]]
+        if near.size:
+            out[near] = points_in_poly(xy[near], self.pts)
+        return out
+
+
 def _projected_region(shape, pts, proj: np.ndarray) -> np.ndarray:
     """Voxels (3D) whose centre projects inside the outline (in front of the camera, w > 0)."""
-    from skimage.measure import points_in_poly
-
+    screen = _ScreenMask(pts)
     region = np.zeros(shape, bool)
     j, k = np.meshgrid(np.arange(shape[1]), np.arange(shape[2]), indexing="ij")
     ones = np.ones(j.size)
@@ -64,7 +104,7 @@ def _projected_region(shape, pts, proj: np.ndarray) -> np.ndarray:
         front = w > 1e-12
         inside = np.zeros(j.size, bool)
         if front.any():
-            inside[front] = points_in_poly(np.stack([x[front] / w[front], y[front] / w[front]], 1), pts)
+            inside[front] = screen.contains(np.stack([x[front] / w[front], y[front] / w[front]], 1))
         region[i] = inside.reshape(j.shape)
     return region
 
