@@ -1,4 +1,5 @@
-"""Issue 13's small viewer bugs, through the headless UI (clicks, keys) as a user meets them."""
+"""Saving, recent files, the slice header, popups and Cancel in the panel, through the headless UI
+(clicks, keys) as a user meets them (issue 13)."""
 
 import os
 

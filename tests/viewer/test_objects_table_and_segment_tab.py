@@ -1,4 +1,5 @@
-"""Issue 13's rough edges of the panel, through the headless UI."""
+"""The Objects table (names, opacity drags, filters) and the Segment tab's results, through the
+headless UI (issue 13)."""
 
 import os
 

@@ -1,4 +1,4 @@
-"""Issue 13's missing basics in the slice views and the 3D view, through the headless UI:
+"""The slice views' and the 3D view's tools, through the headless UI (issue 13):
 window/level drag and presets, zoom / pan / maximise, ruler (slice and 3D), region statistics."""
 
 import os
