@@ -142,3 +142,16 @@ def test_stats_in_chunks_equal_one_pass(monkeypatch, dtype):
         assert r.voxels == sel.size
         assert (r.mean, r.sd, r.min, r.max) == pytest.approx((sel.mean(), sel.std(), sel.min(), sel.max()),
                                                              rel=1e-12, abs=1e-9)
+
+
+def test_the_rasterised_outline_answers_as_the_exact_test():
+    from skimage.measure import points_in_poly
+    from tagcast.segmentation.editing._scissors import _ScreenMask
+
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 2 * np.pi, 150, endpoint=False)
+    rad = 1.0 + 0.3 * np.sin(7 * t) + rng.normal(0, 0.03, t.size)
+    pts = np.stack([rad * np.cos(t), rad * np.sin(t)], 1)      # NDC-sized: the grid scales
+    xy = rng.uniform(-1.5, 1.5, (100_000, 2))
+    xy[:500] = pts[rng.integers(0, len(pts), 500)]              # points on the outline's corners
+    assert np.array_equal(_ScreenMask(pts).contains(xy), points_in_poly(xy, pts))
