@@ -307,3 +307,12 @@ def test_scissors_outline_in_the_3d_view_cuts_through_the_camera(tall_ui):
     assert np.array_equal(_file(st), want) and (want != before).sum() > 100
     ui.key("z", ctrl=True)
     assert np.array_equal(_file(st), before)
+
+
+def test_an_object_without_voxels_is_named_not_its_compact_id(state):
+    logical.apply_logical(state, 3, "add", 7)             # 7's voxels move to 3: 7 is empty
+    assert 7 in state.object_values()
+    with pytest.raises(TagcastError, match="modifier object 7 'lesion' has no voxels"):
+        logical.apply_logical(state, 3, "subtract", 7)
+    with pytest.raises(TagcastError, match="object 7 'lesion' has no voxels"):
+        margin.grow_margin(state, 7, 2.0)

@@ -34,7 +34,10 @@ def object_id(state: ViewerState, value, what: str = "object") -> int:
     value = label_value(value)
     if not has_object(state.labels, value):
         raise TagcastError(f"no object with label {value}")
-    return state.labels.compact_of(value)
+    c = state.labels.compact_of(value)
+    if not (state.labels.ids == c).any():   # in the table, but every voxel was taken or erased
+        raise TagcastError(f"{what} {value} '{name(state, value)}' has no voxels")
+    return c
 
 
 def _changed_box(before: np.ndarray, after: np.ndarray):
