@@ -47,9 +47,6 @@ def _pyopengl_sees(ctx) -> bool:
     platform classes, and what matters is only that ImGui's GL calls reach our EGL context."""
     from OpenGL import GL
 
-    # moderngl's glGetError first: after some earlier moderngl work on the same context (seen
-    # in the suite after the refinement tests) PyOpenGL's first call raised GL_INVALID_OPERATION
-    _ = ctx.error
     try:
         version = GL.glGetString(GL.GL_VERSION)
     except Exception:  # noqa: BLE001 - any failure means PyOpenGL is bound elsewhere
@@ -194,7 +191,7 @@ class HeadlessUI(ViewerHost):
         return pixels
 
     def step(self) -> bool:
-        if self.state.quit_requested:
+        if self.state.quit_requested and self.may_close():
             return False
         self.frame()
         return True
@@ -226,6 +223,7 @@ class HeadlessUI(ViewerHost):
         """Free the ImGui context and every GL object (the context too, if this UI made it)."""
         if self.fbo is None:
             return
+        self.nothing_lost.closing(self.state)
         imgui = self.imgui
         imgui.set_current_context(self.imgui_ctx)
         self._make_current()
@@ -234,7 +232,9 @@ class HeadlessUI(ViewerHost):
         imgui.destroy_context(self.imgui_ctx)
         self.frame_ui.panel.release()
         self.frame_ui.release()
-        self.fbo.release()
+        from tagcast.renderer.context import release_framebuffer
+
+        release_framebuffer(self.fbo)    # a live framebuffer stays bound for the next user
         self.fbo = None
         if self.own_ctx:
             self.ctx.release()

@@ -28,6 +28,7 @@ from tagcast.errors import TagcastError
 from tagcast.atomic import atomic_write_png, atomic_write_text
 from tagcast.viewer.actions import camera
 from tagcast.viewer.input_queue import InputQueue
+from tagcast.viewer.close_prompt import NothingLost
 
 
 def report_frame_error(state, err: BaseException) -> None:
@@ -72,6 +73,22 @@ class ViewerHost:
 
     scripted = False          # a fixed number of frames (errors writing outputs are fatal)
     simulate_drag = False     # scripted runs: from frame 1, orbit 6 px per frame as a drag does
+    _nothing_lost: NothingLost | None = None
+
+    @property
+    def nothing_lost(self) -> NothingLost:
+        """The close prompt and the autosave (:mod:`tagcast.viewer.close_prompt`)."""
+        if self._nothing_lost is None:
+            self._nothing_lost = NothingLost()
+        return self._nothing_lost
+
+    def may_close(self) -> bool:
+        """Whether the viewer may close now: with unsaved work the prompt opens instead (and a
+        quit request waits for its answer).  Scripted runs never ask."""
+        if self.scripted or self.nothing_lost.may_close(self.state):
+            return True
+        self.state.quit_requested = False
+        return False
 
     def _configure_imgui(self) -> None:
         """No imgui.ini in the user's folder; error recovery without asserts (see module doc)."""
@@ -102,6 +119,8 @@ class ViewerHost:
         imgui.internal.error_recovery_store_state(recovery)
         try:
             self.frame_ui.draw(size, fb_scale)
+            self.nothing_lost.poll(st)
+            self.nothing_lost.draw(imgui, st, self.frame_ui.panel)
         except Exception as err:  # noqa: BLE001 - one bad frame must not take the viewer down
             imgui.internal.error_recovery_try_to_recover_state(recovery)
             report_frame_error(st, err)

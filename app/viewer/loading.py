@@ -182,6 +182,7 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
                 st.status = f"{name}: not applied, another volume was opened meanwhile"
                 return False
             scene_actions.replace_labels(st, result, description=f"open {name}")
+            st.history.mark_saved()   # what a file holds is saved work
         else:   # an OpenedScene: the level to show first, and its refinement if any
             scene_actions.show_opened(st, result)
             st.status = result.note or f"opened {name}"

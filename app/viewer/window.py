@@ -105,7 +105,9 @@ class ViewerWindow(ViewerHost):
         """Poll events and draw one frame; False when the window should close."""
         st = self.state
         if glfw.window_should_close(self.window) or st.quit_requested:
-            return False
+            if self.may_close():
+                return False
+            glfw.set_window_should_close(self.window, False)   # unsaved work: the prompt asks
         self.clock.start()
         renders_before = self.frame_ui.renders
         # while dragging or with a job running we redraw continuously; otherwise wait for input
@@ -141,6 +143,7 @@ class ViewerWindow(ViewerHost):
         if self._closed:
             return
         self._closed = True
+        self.nothing_lost.closing(self.state)
         imgui = self.imgui
         _ = self.ctx.error  # a pending moderngl error would make PyOpenGL raise in shutdown()
         self.impl.shutdown()

@@ -78,6 +78,7 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
 
     written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # .seg.nrrd: names
                            like=state.volume)   # on the image's own grid (issue 23)
+    state.history.mark_saved()        # closing no longer asks (tagcast.viewer.close_prompt)
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
@@ -113,6 +114,7 @@ def apply_read_path(state: ViewerState, path, kind: str, obj) -> None:
         return
     if kind == "labels":
         replace_labels(state, obj, description=f"open {os.path.basename(str(path))}")
+        state.history.mark_saved()    # what a file holds is saved work
     else:
         load_scene(state, obj)
     remember(state, path)

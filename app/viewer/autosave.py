@@ -1,0 +1,219 @@
+"""Nothing lost: the label layer and the seed layer autosaved while there is unsaved work, and
+offered back when the same volume is opened again after a crash.
+
+*Unsaved work* is any step recorded, undone or redone in the undo history since the scene was
+opened or last saved (:attr:`tagcast.model.state.History.unsaved`): label edits, grow results,
+LUT edits, seed strokes.  While there is some, :meth:`Autosave.poll` (every frame) writes a
+snapshot every :data:`INTERVAL_S` seconds into ``<cache>/autosave/<key>/`` — ``layers.npz``
+(the compact label IDs, their file values, the seed layer) and ``lut.json`` — on a thread, from
+copies taken on the UI thread (a memcpy: ~30 ms per 128 MB), each file written under a temporary
+name and renamed, ``manifest.json`` last, so a snapshot is whole or absent.  ``<key>`` is a
+digest of the volume's path, shape and file time, so a snapshot is only ever offered for the
+volume it was made on.  A clean end (saved, or the user chose Discard) removes the snapshot.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tagcast.assets.demo import cache_dir
+from tagcast.errors import TagcastError
+from tagcast.model.labels import LabelVolume
+from tagcast.model.state import ViewerState
+
+INTERVAL_S = 120.0          # "every few minutes": at most two minutes of work at risk
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """An autosave found on disk for the open volume."""
+
+    folder: Path
+    saved_at: float          # time.time() of the snapshot
+    n_objects: int
+    n_seed_voxels: int
+
+    def describe(self) -> str:
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
+        seeds = f", {self.n_seed_voxels} seed voxels" if self.n_seed_voxels else ""
+        return f"unsaved edits from {when} ({self.n_objects} objects{seeds})"
+
+
+def root() -> Path:
+    """$TAGCAST_AUTOSAVE_DIR, else ``<cache>/autosave`` ($TAGCAST_CACHE_DIR or ~/.cache/tagcast)."""
+    if os.environ.get("TAGCAST_AUTOSAVE_DIR"):
+        return Path(os.environ["TAGCAST_AUTOSAVE_DIR"])
+    return cache_dir() / "autosave"
+
+
+def volume_key(volume) -> str:
+    """The snapshot folder's name for ``volume``: its path, shape and file time (no path — the
+    demo or an array — : its shape and a digest of a few voxels)."""
+    parts = [str(tuple(volume.data.shape)), str(volume.data.dtype)]
+    path = getattr(volume, "path", None)
+    if path:
+        p = os.path.abspath(str(path))
+        try:
+            mtime = os.stat(p).st_mtime_ns
+        except OSError:
+            mtime = 0
+        parts += [p, str(mtime)]
+    else:
+        flat = np.asarray(volume.data).reshape(-1)
+        picks = flat[np.linspace(0, flat.size - 1, 64).astype(np.int64)]
+        parts.append(hashlib.sha1(np.ascontiguousarray(picks).tobytes()).hexdigest())
+    return hashlib.sha1("|".join(parts).encode()).hexdigest()[:20]
+
+
+def find(volume) -> Snapshot | None:
+    """The whole snapshot for ``volume``, or None (none, or one with a damaged manifest)."""
+    if volume is None:
+        return None
+    folder = root() / volume_key(volume)
+    try:
+        info = json.loads((folder / "manifest.json").read_text())
+        if info.get("format") != FORMAT or tuple(info["shape"]) != tuple(volume.data.shape[:3]):
+            return None
+        if not (folder / "layers.npz").is_file():
+            return None
+        return Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
+                        int(info["n_seed_voxels"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def remove(volume) -> None:
+    """Delete the snapshot of ``volume`` (a clean end: saved, or discarded by the user)."""
+    if volume is not None:
+        shutil.rmtree(root() / volume_key(volume), ignore_errors=True)
+
+
+def _atomic_replace(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_snapshot(folder: Path, shape, ids, values, seeds, lut) -> None:
+    """Write one snapshot into ``folder`` (the manifest last: a crash mid-way leaves the older
+    whole snapshot or none, never a half one that :func:`find` would offer)."""
+    from tagcast.model.lut_files import save_lut
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "manifest.json").unlink(missing_ok=True)
+    arrays = {"ids": ids, "values": values}
+    if seeds is not None:
+        arrays["seeds"] = seeds
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as fh:   # a file object: np.savez would append ".npz" to a name
+            np.savez(fh, **arrays)
+
+    _atomic_replace(folder / "layers.npz", write_npz)
+    save_lut(lut, folder / "lut.json", force=True)
+    n_seeds = 0 if seeds is None else int(np.count_nonzero(seeds))
+    info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
+            "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds}
+    _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
+
+
+def restore(state: ViewerState, snap: Snapshot) -> None:
+    """Put a snapshot's labels (one undo step) and seeds back into the open scene."""
+    from tagcast.model.lut_files import load_lut
+    from tagcast.viewer.actions.scene import replace_labels
+    from tagcast.viewer.editor.state import editor, seeds_touched
+
+    vol = state.volume
+    try:
+        with np.load(snap.folder / "layers.npz") as z:
+            ids, values = z["ids"], z["values"]
+            seeds = z["seeds"] if "seeds" in z.files else None
+        lut = load_lut(snap.folder / "lut.json")
+    except (OSError, ValueError, KeyError) as err:
+        raise TagcastError(f"the autosave cannot be read ({err}); it is left in place",
+                           path=snap.folder) from None
+    if tuple(ids.shape) != tuple(vol.data.shape[:3]):
+        raise TagcastError(f"the autosave has shape {ids.shape}, the volume {vol.data.shape}",
+                           path=snap.folder)
+    labels = LabelVolume(ids=ids, values=values.astype(np.int64), affine=np.asarray(vol.affine, float),
+                         spacing=tuple(vol.spacing), metadata={"source": "autosave"})
+    replace_labels(state, labels, lut, description="restore autosaved edits")
+    ed = editor(state)
+    ed.seeds = seeds
+    seeds_touched(ed, None)
+    ed.seeds_wiped += 1
+    state.status = f"restored {snap.describe()} (Ctrl+Z undoes; not saved to a file yet)"
+
+
+class Autosave:
+    """Every frame :meth:`poll`: snapshot unsaved work every ``interval_s`` seconds (on a
+    thread), and find a snapshot to offer when a volume is opened (:attr:`offer`)."""
+
+    def __init__(self, interval_s: float = INTERVAL_S, clock=time.monotonic):
+        self.interval_s = float(interval_s)
+        self.clock = clock
+        self.offer: Snapshot | None = None    # shown by the close prompt's "restore?" modal
+        self.written = 0                      # snapshots written (tests, the status line)
+        self.error: str | None = None
+        self._last = clock()
+        self._volume_revision = None
+        self._thread: threading.Thread | None = None
+
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def poll(self, state: ViewerState) -> None:
+        if state.volume is None:
+            return
+        if state.volume_revision != self._volume_revision:   # a volume was opened
+            self._volume_revision = state.volume_revision
+            self.offer = find(state.volume)
+            self._last = self.clock()
+            return
+        if not state.history.unsaved or self.offer is not None or self.busy():
+            return
+        if self.clock() - self._last >= self.interval_s:
+            self.save_now(state, wait=False)
+
+    def save_now(self, state: ViewerState, *, wait: bool = True) -> None:
+        """Snapshot the work now (copies taken here, written on a thread unless ``wait``)."""
+        self._last = self.clock()
+        lab, ed = state.labels, state.editor
+        seeds = getattr(ed, "seeds", None)
+        if lab is None and seeds is None:
+            return
+        shape = tuple(state.volume.data.shape[:3])
+        ids = np.zeros(shape, np.uint8) if lab is None else lab.ids.copy()
+        values = np.zeros(1, np.int64) if lab is None else np.asarray(lab.values).copy()
+        args = (root() / volume_key(state.volume), shape, ids, values,
+                None if seeds is None else seeds.copy(), state.lut.copy())
+
+        def run():
+            try:
+                write_snapshot(*args)
+                self.written += 1
+            except (OSError, TagcastError, ValueError) as err:   # a full disk: say so, go on
+                self.error = f"autosave failed: {err}"
+
+        if wait:
+            run()
+            return
+        self._thread = threading.Thread(target=run, name="tagcast-autosave", daemon=True)
+        self._thread.start()
+
+    def join(self, timeout: float | None = None) -> None:
+        if self._thread is not None:
+            self._thread.join(timeout)

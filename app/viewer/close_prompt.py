@@ -1,0 +1,174 @@
+"""Nothing lost, in the window: closing with unsaved work asks (Save / Discard / Cancel), and an
+autosave left by a crash is offered back when its volume is opened again.
+
+:class:`NothingLost` belongs to the host (:class:`tagcast.viewer.host.ViewerHost`): every frame
+:meth:`NothingLost.poll` runs the autosave (:mod:`tagcast.viewer.autosave`) and
+:meth:`NothingLost.draw` its two modals; the host asks :meth:`NothingLost.may_close` before it
+lets the window close (the window's close button, Esc/Ctrl+Q through ``state.quit_requested``).
+"""
+
+from __future__ import annotations
+
+import os
+
+from tagcast.errors import TagcastError
+from tagcast.model.state import ViewerState
+from tagcast.viewer import autosave
+from tagcast.viewer.actions import files
+
+UNSAVED = "Unsaved edits"
+RESTORE = "Restore autosave"
+
+
+def default_save_path(st: ViewerState) -> str:
+    """Where Save proposes to write: beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
+    segmentation keeps names and colours), with a number added while the name is taken."""
+    vol = st.volume
+    path = getattr(vol, "path", None) if vol is not None else None
+    folder = os.path.dirname(os.path.abspath(str(path))) if path else os.getcwd()
+    stem = os.path.basename(os.path.normpath(str(path))) if path else "tagcast"
+    for ext in (".nii.gz", ".nii", ".nrrd", ".mha", ".mhd", ".npy", ".npz", ".tif", ".tiff"):
+        if stem.lower().endswith(ext):
+            stem = stem[: -len(ext)]
+            break
+    candidate, n = os.path.join(folder, f"{stem}-labels.seg.nrrd"), 2
+    while os.path.lexists(candidate):
+        candidate, n = os.path.join(folder, f"{stem}-labels-{n}.seg.nrrd"), n + 1
+    return candidate
+
+
+class NothingLost:
+    """The close prompt and the autosave of one viewer."""
+
+    def __init__(self, keeper: autosave.Autosave | None = None):
+        self.autosave = keeper or autosave.Autosave()
+        self.asking = False           # the "Unsaved edits" modal is up
+        self.confirmed = False        # the user chose Save (and it worked) or Discard
+        self.path = ""
+        self.force = False
+        self.message = ""
+
+    # ---- the host's questions ------------------------------------------------------------------
+    def may_close(self, st: ViewerState) -> bool:
+        """True when the viewer may close now; otherwise the prompt opens and False."""
+        if self.confirmed or not self._unsaved(st):
+            return True
+        if not self.asking:
+            self.asking, self.message = True, ""
+            self.path = default_save_path(st)
+        return False
+
+    @staticmethod
+    def _unsaved(st: ViewerState) -> bool:
+        return st.volume is not None and st.history.unsaved
+
+    def poll(self, st: ViewerState) -> None:
+        """Every frame: the autosave (see :mod:`tagcast.viewer.autosave`)."""
+        self.autosave.poll(st)
+        if self.autosave.error:
+            st.status, self.autosave.error = self.autosave.error, None
+
+    def closing(self, st: ViewerState) -> None:
+        """The viewer closes: a clean end removes the autosave; unsaved work (a close the prompt
+        did not see, e.g. a signal) is snapshotted once more instead."""
+        self.autosave.join(10.0)
+        if st.volume is None:
+            return
+        if self._unsaved(st) and not self.confirmed:
+            self.autosave.save_now(st)
+        else:
+            autosave.remove(st.volume)
+
+    # ---- the user's answers ----------------------------------------------------------------------
+    def save(self, st: ViewerState, path: str, force: bool = False) -> bool:
+        """Save the labels to ``path``, then close; False (and the reason shown) if it failed."""
+        try:
+            files.save_labels_file(st, path, force=force)
+        except TagcastError as err:
+            self.message = str(err)
+            return False
+        st.history.mark_saved()
+        autosave.remove(st.volume)
+        self.asking, self.confirmed = False, True
+        st.quit_requested = True
+        return True
+
+    def discard(self, st: ViewerState) -> None:
+        """Close without saving (the autosave goes too: the user chose to drop the work)."""
+        autosave.remove(st.volume)
+        self.asking, self.confirmed = False, True
+        st.quit_requested = True
+
+    def cancel(self) -> None:
+        self.asking = False
+
+    def restore(self, st: ViewerState) -> None:
+        snap, self.autosave.offer = self.autosave.offer, None
+        if snap is not None:
+            autosave.restore(st, snap)
+
+    def drop_offer(self, st: ViewerState) -> None:
+        self.autosave.offer = None
+        autosave.remove(st.volume)
+
+    # ---- the modals ----------------------------------------------------------------------------
+    def draw(self, imgui, st: ViewerState, panel) -> None:
+        """The two modals (one at a time); ``panel`` records the buttons' rectangles."""
+        if self.asking:
+            self._draw_unsaved(imgui, st, panel)
+        elif self.autosave.offer is not None:
+            self._draw_restore(imgui, st, panel)
+
+    def _draw_unsaved(self, imgui, st: ViewerState, panel) -> None:
+        if not imgui.is_popup_open(UNSAVED):
+            imgui.open_popup(UNSAVED)
+        opened, _ = imgui.begin_popup_modal(UNSAVED, None, imgui.WindowFlags_.always_auto_resize)
+        if not opened:
+            return
+        imgui.text("The labels or seeds have edits that are not saved.")
+        imgui.set_next_item_width(420)
+        _, self.path = imgui.input_text("file##unsaved", self.path)
+        panel.rect(imgui, "unsaved:path")
+        _, self.force = imgui.checkbox("overwrite##unsaved", self.force)
+        panel.rect(imgui, "unsaved:overwrite")
+        if self.message:
+            imgui.push_text_wrap_pos(imgui.get_font_size() * 35)
+            imgui.text_wrapped(self.message)
+            imgui.pop_text_wrap_pos()
+        if imgui.button("Save", imgui.ImVec2(110, 0)):
+            if self.save(st, self.path.strip(), force=self.force):
+                imgui.close_current_popup()
+        panel.rect(imgui, "unsaved:save")
+        imgui.same_line()
+        if imgui.button("Discard", imgui.ImVec2(110, 0)):
+            self.discard(st)
+            imgui.close_current_popup()
+        panel.rect(imgui, "unsaved:discard")
+        imgui.same_line()
+        if imgui.button("Cancel", imgui.ImVec2(110, 0)) or imgui.is_key_pressed(imgui.Key.escape):
+            self.cancel()
+            imgui.close_current_popup()
+        panel.rect(imgui, "unsaved:cancel")
+        imgui.end_popup()
+
+    def _draw_restore(self, imgui, st: ViewerState, panel) -> None:
+        if not imgui.is_popup_open(RESTORE):
+            imgui.open_popup(RESTORE)
+        opened, _ = imgui.begin_popup_modal(RESTORE, None, imgui.WindowFlags_.always_auto_resize)
+        if not opened:
+            return
+        imgui.text(f"This volume has {self.autosave.offer.describe()}.")
+        imgui.text("They were kept when the viewer last closed without saving them.")
+        if imgui.button("Restore", imgui.ImVec2(110, 0)):
+            try:
+                self.restore(st)
+            except TagcastError as err:
+                st.error = str(err)
+            imgui.close_current_popup()
+        panel.rect(imgui, "restore:restore")
+        imgui.same_line()
+        if imgui.button("Discard##restore", imgui.ImVec2(110, 0)):
+            self.drop_offer(st)
+            imgui.close_current_popup()
+        panel.rect(imgui, "restore:discard")
+        imgui.end_popup()

@@ -1,0 +1,167 @@
+"""Nothing lost: closing with unsaved edits asks (Save / Discard / Cancel), the label and seed
+layers are autosaved while there is unsaved work, and offered back when the volume is opened
+again after a crash."""
+
+import dataclasses
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import numpy as np
+import pytest
+from tagcast.io import load_labels
+from tagcast.model.state import ViewerState
+from tagcast.viewer import autosave
+from tagcast.viewer.actions import scene
+from tagcast.viewer.close_prompt import NothingLost, default_save_path
+from tagcast.viewer.editor import objects, seeds, tools
+from tagcast.viewer.editor import state as es
+
+from tests.viewer.test_actions import synthetic_scene
+from tests.viewer.test_editor import SIZE
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def _state():
+    st = ViewerState()
+    scene.load_scene(st, *synthetic_scene())
+    return st
+
+
+def _paint(st, value=7, ijk=(10, 10, 10)):
+    tools.set_tool(st, "paint")
+    es.set_value(st, value)
+    tools.paint_stroke(st, [ijk], plane_axis=2)
+
+
+def _seed(st, value, ijk=(30, 30, 24)):
+    tools.set_tool(st, "seeds")
+    seeds.set_seed_value(st, value)
+    tools.paint_stroke(st, [ijk], plane_axis=2)
+
+
+def test_an_opened_scene_is_clean_and_an_edit_is_unsaved():
+    st = _state()
+    assert not st.history.unsaved
+    _paint(st)
+    assert st.history.unsaved
+
+
+def test_the_autosave_writes_after_the_interval_and_restores_labels_and_seeds():
+    st = _state()
+    clock = FakeClock()
+    keeper = autosave.Autosave(interval_s=120, clock=clock)
+    keeper.poll(st)                               # the volume is seen: nothing to offer
+    assert keeper.offer is None
+    _paint(st)
+    _seed(st, es.BACKGROUND_SEED)
+    clock.now = 119.0
+    keeper.poll(st)
+    assert keeper.written == 0                    # not yet
+    clock.now = 121.0
+    keeper.poll(st)
+    keeper.join(10)
+    assert keeper.written == 1
+    labels_then = st.labels.original().copy()
+    seeds_then = es.editor(st).seeds.copy()
+
+    fresh = _state()                              # "after a crash": the same volume again
+    later = autosave.Autosave(clock=clock)
+    later.poll(fresh)
+    assert later.offer is not None and later.offer.n_seed_voxels == int((seeds_then != 0).sum())
+    autosave.restore(fresh, later.offer)
+    assert np.array_equal(fresh.labels.original(), labels_then)
+    assert np.array_equal(es.editor(fresh).seeds, seeds_then)
+    assert fresh.history.unsaved                  # restored work is not in a file yet
+
+
+def test_a_clean_close_removes_the_autosave_and_an_unclean_one_keeps_it():
+    st = _state()
+    guard = NothingLost(autosave.Autosave(interval_s=0, clock=FakeClock()))
+    guard.poll(st)
+    _paint(st)
+    guard.closing(st)                             # closed with unsaved work (no prompt seen)
+    assert autosave.find(st.volume) is not None
+    guard.discard(st)
+    guard.closing(st)
+    assert autosave.find(st.volume) is None
+
+
+def test_a_damaged_snapshot_is_not_offered(tmp_path):
+    st = _state()
+    autosave.Autosave().save_now(st)
+    folder = autosave.root() / autosave.volume_key(st.volume)
+    (folder / "manifest.json").write_text("{not json")
+    assert autosave.find(st.volume) is None
+
+
+def test_the_prompt_asks_only_with_unsaved_work_and_save_writes_the_labels(tmp_path):
+    st = _state()
+    guard = NothingLost()
+    assert guard.may_close(st)                    # nothing edited: close at once
+    _paint(st)
+    assert not guard.may_close(st) and guard.asking
+    out = tmp_path / "work.seg.nrrd"
+    assert guard.save(st, str(out))
+    assert st.quit_requested and guard.may_close(st)
+    back = load_labels(str(out), like=st.volume)
+    assert np.array_equal(back.original() == 7, st.labels.original() == 7)
+
+
+def test_a_failed_save_keeps_the_prompt_open_with_the_reason(tmp_path):
+    st = _state()
+    guard = NothingLost()
+    _paint(st)
+    guard.may_close(st)
+    existing = tmp_path / "taken.nii.gz"
+    existing.write_bytes(b"not mine")
+    assert not guard.save(st, str(existing))
+    assert guard.asking and "already exists" in guard.message and not st.quit_requested
+    assert existing.read_bytes() == b"not mine"
+
+
+def test_the_proposed_name_never_replaces_a_file(tmp_path):
+    st = _state()
+    st.volume = dataclasses.replace(st.volume, path=str(tmp_path / "ct.nii.gz"))
+    first = default_save_path(st)
+    assert first == str(tmp_path / "ct-labels.seg.nrrd")
+    open(first, "w").close()
+    assert default_save_path(st) == str(tmp_path / "ct-labels-2.seg.nrrd")
+
+
+@pytest.fixture
+def ui(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    st = _state()
+    h = HeadlessUI(st, SIZE, ctx=gl_ctx)
+    h.frame()
+    yield h
+    h.release()
+
+
+def test_closing_the_window_with_edits_asks_and_cancel_keeps_it_open(ui):
+    st = ui.state
+    objects.create_object(st, "new")
+    _paint(st, value=8)
+    st.quit_requested = True
+    assert ui.step()                               # not closed: the prompt is up
+    ui.frame()
+    assert "unsaved:save" in ui.frame_ui.panel.rects
+    ui.click_widget("unsaved:cancel")
+    ui.frame()
+    assert not ui.nothing_lost.asking and ui.step()
+    st.quit_requested = True
+    ui.step()
+    ui.frame()
+    ui.click_widget("unsaved:discard")
+    ui.frame()
+    assert not ui.step()                           # Discard: it closes
