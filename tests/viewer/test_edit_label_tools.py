@@ -316,3 +316,39 @@ def test_an_object_without_voxels_is_named_not_its_compact_id(state):
         logical.apply_logical(state, 3, "subtract", 7)
     with pytest.raises(TagcastError, match="object 7 'lesion' has no voxels"):
         margin.grow_margin(state, 7, 2.0)
+
+
+def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
+    from tagcast.viewer.editor import label_tools
+
+    lab = _file(state).copy()
+    old = label_tools.BACKGROUND_VOXELS
+    label_tools.BACKGROUND_VOXELS = 1000                   # the 48³ scene counts as big
+    try:
+        job = margin.grow_margin(state, 3, 4.0)
+        assert isinstance(job, label_tools.LabelToolJob) and tools.busy(state)
+        with pytest.raises(TagcastError, match="still running"):
+            hollow.hollow_object(state, 7, 2.0)
+        assert job.wait(10)
+        assert np.array_equal(_file(state), lab) and not state.history.undo_stack   # not yet
+        tools.poll(state)
+        assert np.array_equal(_file(state), editing.margin(lab, 3, 4.0, spacing=SPACING))
+        assert len(state.history.undo_stack) == 1 and not tools.busy(state)
+        # labels edited while it runs: the result is dropped, nothing changes
+        before = _file(state).copy()
+        job = hollow.hollow_object(state, 7, 2.0)
+        job.wait(10)
+        state.labels_changed(None)                          # as a paint stroke would
+        tools.poll(state)
+        assert "dropped" in state.status and np.array_equal(_file(state), before)
+        job = hollow.hollow_object(state, 7, 2.0)
+        label_tools.cancel_job(state)
+        job.wait(10)
+        tools.poll(state)
+        assert "cancelled" in state.status and np.array_equal(_file(state), before)
+        # a new object is made in the foreground, the background is for existing ones
+        threshold.set_threshold(state, low=100, high=130)
+        assert not isinstance(threshold.apply_threshold(state, 12), label_tools.LabelToolJob)
+        assert 12 in state.object_values()
+    finally:
+        label_tools.BACKGROUND_VOXELS = old

@@ -11,7 +11,6 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import fill_between_slices as fill_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 AXES = (None, 0, 1, 2)
@@ -46,14 +45,12 @@ def fill_between(state: ViewerState, value=None):
     return lt.apply(state, lambda ids, _: fill_op(ids, targets, axis=o.axis), what)
 
 
-class FillBetweenEffect(Effect):
+class FillBetweenEffect(lt.LabelToolEffect):
     """Fill between slices: the slice axis, one or every object, Fill."""
 
     tool = Tool.FILL_BETWEEN
     label = "Fill between"
     section = "fill between slices"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, FillOptions)
@@ -73,3 +70,4 @@ class FillBetweenEffect(Effect):
             popup.report(st, fill_between, ed.value)
         ui._rect(imgui, "edit:fill")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

@@ -11,7 +11,6 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import hollow as hollow_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 
@@ -37,14 +36,12 @@ def hollow_object(state: ViewerState, value, mm: float | None = None):
                     f"hollow {lt.name(state, value)} to a {d:g} mm shell")
 
 
-class HollowEffect(Effect):
+class HollowEffect(lt.LabelToolEffect):
     """Hollow: shell thickness and a button for the Edit tab's object."""
 
     tool = Tool.HOLLOW
     label = "Hollow"
     section = "hollow"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, HollowOptions)
@@ -60,3 +57,4 @@ class HollowEffect(Effect):
             popup.report(st, hollow_object, ed.value)
         ui._rect(imgui, "edit:hollow")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

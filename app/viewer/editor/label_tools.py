@@ -4,19 +4,46 @@ margin, hollow, logical operators) share: each runs one pure operation of
 no copy in file values is made) and commits the voxels that changed as **one undo step**.
 
 The operations speak label values; here the object's compact ID stands in for its value, and a
-new object gets its value added to the table (and a LUT row) inside the same step.
+new object gets its value added to the table (and a LUT row) inside the same step.  In volumes
+of :data:`BACKGROUND_VOXELS` or more an operation on existing objects runs on a thread (a
+:class:`LabelToolJob`, with Cancel); :func:`poll_job` commits its result every frame, unless the
+labels changed meanwhile (then it is dropped and the status line says so).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
-from tagcast.model.labels import has_object
+from tagcast.model.labels import LabelVolume, has_object
 from tagcast.model.state import Edit, ViewerState, label_value
 from tagcast.segmentation.errors import SegmentationError
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import add_value, editor, ensure_labels, lut_row, no_preview
+from tagcast.viewer.jobs import ProgressJob
+
+# From 256³ voxels on, an operation runs on a thread.  `python3 /tmp/perf.py`-style timings at
+# 256³ (2 loaded cores): stats 0.6 s, joint smoothing 0.55 s, fill between slices of 20 objects
+# 0.4 s CPU — under that size every tool stays near or under a tenth of a second.
+BACKGROUND_VOXELS = 256 ** 3
+_JOB = "job"     # the key of the running job in EditorState.options
+
+
+@dataclass(kw_only=True)
+class LabelToolJob(ProgressJob):
+    """A label tool's operation on a thread; committed by :func:`poll_job` only if ``labels`` is
+    still the state's labels at ``labels_revision``."""
+
+    what: ClassVar[str] = "label tool"
+    description: str
+    labels: LabelVolume
+    labels_revision: int
+    status: str | None = None
 
 
 def options(state: ViewerState, tool, factory):
@@ -48,13 +75,26 @@ def _changed_box(before: np.ndarray, after: np.ndarray):
 
 
 def apply(state: ViewerState, operation, description: str, *, new_value: int | None = None,
-          status: str | None = None) -> Edit | None:
+          status: str | None = None, background: bool | None = None):
     """Run ``operation(ids, new_id)`` → new IDs (``new_id``: the compact ID of ``new_value``,
     added to the table first when it is new, or None) and commit what changed as one step.
 
-    Returns the Edit, or None (and says so in the status line) when nothing changed."""
+    Returns the Edit, or None (and says so in the status line) when nothing changed — or, in
+    the background (volumes of ``BACKGROUND_VOXELS`` or more, never for a new object), the job."""
     no_preview(state)
     lab = ensure_labels(state)
+    ed = editor(state)
+    if running(state):
+        raise TagcastError("a label tool is still running; wait for it or cancel it")
+    if background is None:
+        background = new_value is None and int(lab.ids.size) >= BACKGROUND_VOXELS
+    if background and new_value is None:
+        ids = lab.ids
+        job = LabelToolJob(fn=lambda progress, cancel: operation(ids, None), description=description,
+                           labels=lab, labels_revision=state.labels_revision, status=status).start()
+        ed.options[_JOB] = job
+        state.status = f"{description}..."
+        return job
     pending = PendingEdit(state)          # before a new value changes the table
     new_id = None
     if new_value is not None:
@@ -70,6 +110,12 @@ def apply(state: ViewerState, operation, description: str, *, new_value: int | N
     except SegmentationError as err:      # the backend's one-line EditingError
         pending.commit(description)       # a new empty object stays undoable
         raise TagcastError(str(err)) from None
+    return _commit(state, pending, out, description, status)
+
+
+def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, description: str,
+            status: str | None) -> Edit | None:
+    lab = state.labels
     box = _changed_box(lab.ids, out)
     if box is not None:
         before = lab.ids[box].copy()
@@ -82,6 +128,63 @@ def apply(state: ViewerState, operation, description: str, *, new_value: int | N
         n = int((before != lab.ids[box]).sum())
         state.status = status or f"{description}: {n} voxels changed"
     return edit
+
+
+def running(state: ViewerState) -> bool:
+    """Whether a label tool works in the background."""
+    ed = state.editor
+    job = None if ed is None else ed.options.get(_JOB)
+    return job is not None and not job.done
+
+
+def cancel_job(state: ViewerState) -> None:
+    """Cancel the running label tool (its result is dropped)."""
+    job = editor(state).options.get(_JOB)
+    if job is not None:
+        job.cancel()
+
+
+def poll_job(state: ViewerState) -> bool:
+    """Every frame: commit a finished background operation (True when it did)."""
+    ed = state.editor
+    job = None if ed is None else ed.options.get(_JOB)
+    if job is None or not job.done:
+        return False
+    del ed.options[_JOB]
+    if job.stopped:
+        state.status = f"{job.description}: cancelled"
+    elif job.error:
+        state.error = job.error
+    elif state.labels is not job.labels or state.labels_revision != job.labels_revision:
+        state.status = f"{job.description}: dropped, the labels changed while it ran"
+    else:
+        _commit(state, PendingEdit(state), job.result, job.description, job.status)
+        return True
+    return False
+
+
+class LabelToolEffect(Effect):
+    """The base of the label tools: options shown only while chosen, no mouse (Scissors takes
+    it), the background job committed by :meth:`poll` and shown (with Cancel) by
+    :meth:`draw_job`."""
+
+    options_when_chosen = True
+    takes_mouse = False
+
+    def poll(self, state: ViewerState, *, grower_factory=None) -> None:
+        poll_job(state)
+
+    @staticmethod
+    def draw_job(ui, imgui, st: ViewerState) -> None:
+        """A progress line and Cancel while a label tool runs in the background."""
+        job = st.editor.options.get(_JOB) if st.editor is not None else None
+        if job is None or job.done:
+            return
+        imgui.text(f"{job.description}...")
+        imgui.same_line()
+        if imgui.button("Cancel##labeltool"):
+            popup.report(st, cancel_job)
+        ui._rect(imgui, "edit:labeltool_cancel")
 
 
 def name(state: ViewerState, value) -> str:

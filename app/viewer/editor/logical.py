@@ -12,7 +12,6 @@ from tagcast.segmentation.editing import LOGICAL_OPERATIONS
 from tagcast.segmentation.editing import logical as logical_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 OP_LABELS = {"copy": "copy (becomes the modifier)", "add": "add (union)",
@@ -51,14 +50,12 @@ def apply_logical(state: ViewerState, value, op: str | None = None, modifier=Non
     return lt.apply(state, lambda ids, _: logical_op(op, ids, a, b), what)
 
 
-class LogicalEffect(Effect):
+class LogicalEffect(lt.LabelToolEffect):
     """Logical operators: operation, modifier object, Apply (to the Edit tab's object)."""
 
     tool = Tool.LOGICAL
     label = "Logical"
     section = "logical operators"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, LogicalOptions)
@@ -83,3 +80,4 @@ class LogicalEffect(Effect):
             popup.report(st, apply_logical, ed.value)
         ui._rect(imgui, "edit:logical")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

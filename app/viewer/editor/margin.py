@@ -12,7 +12,6 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import margin as margin_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 
@@ -46,14 +45,12 @@ def grow_margin(state: ViewerState, value, mm: float | None = None):
                                                     overwrite=o.overwrite), what)
 
 
-class MarginEffect(Effect):
+class MarginEffect(lt.LabelToolEffect):
     """Margin: Grow / Shrink buttons for the Edit tab's object."""
 
     tool = Tool.MARGIN
     label = "Margin"
     section = "margin"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, MarginOptions)
@@ -77,3 +74,4 @@ class MarginEffect(Effect):
             popup.report(st, grow_margin, ed.value, -o.mm)
         ui._rect(imgui, "edit:margin_shrink")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

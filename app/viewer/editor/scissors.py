@@ -17,7 +17,6 @@ from tagcast.segmentation.editing import scissors as scissors_op
 from tagcast.segmentation.editing._scissors import OPERATIONS
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 OP_LABELS = {"erase_inside": "erase inside", "erase_outside": "erase outside",
@@ -125,14 +124,14 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
     return img
 
 
-class ScissorsEffect(Effect):
+class ScissorsEffect(lt.LabelToolEffect):
     """Scissors: press, drag the outline, let go to cut (slice views)."""
 
     tool = Tool.SCISSORS
     label = "Scissors"
     section = "scissors"
-    options_when_chosen = True
     redraws_3d = True
+    takes_mouse = True
 
     def press(self, state: ViewerState, ijk, *, plane_axis: int | None) -> None:
         o = lt.options(state, self.tool, ScissorsOptions)
@@ -210,3 +209,4 @@ class ScissorsEffect(Effect):
         imgui.begin_disabled(previewing(st))
         imgui.text_disabled("drag an outline in a slice view or the 3D view")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

@@ -13,7 +13,6 @@ from tagcast.segmentation.editing import SMOOTH_METHODS
 from tagcast.segmentation.editing import smooth as smooth_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 METHOD_LABELS = {"median": "median (spikes and notches)", "opening": "opening (thin parts off)",
@@ -56,14 +55,12 @@ def smooth_object(state: ViewerState, value=None):
                                                     spacing=spacing), what)
 
 
-class SmoothingEffect(Effect):
+class SmoothingEffect(lt.LabelToolEffect):
     """Smoothing: method, kernel size, Apply."""
 
     tool = Tool.SMOOTHING
     label = "Smooth"
     section = "smoothing"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, SmoothOptions)
@@ -86,3 +83,4 @@ class SmoothingEffect(Effect):
             popup.report(st, smooth_object, ed.value)
         ui._rect(imgui, "edit:smooth")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

@@ -11,7 +11,6 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import object_stats, stats_csv
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool
 
 HEADERS = ("value", "name", "voxels", "mL", "mean", "SD", "min", "max", "surface mm²")
@@ -67,14 +66,12 @@ def _cell(x) -> str:
     return str(x)
 
 
-class StatisticsEffect(Effect):
+class StatisticsEffect(lt.LabelToolEffect):
     """Statistics: Compute, the table, Export CSV."""
 
     tool = Tool.STATISTICS
     label = "Stats"
     section = "statistics"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, StatsOptions)
@@ -110,3 +107,4 @@ class StatisticsEffect(Effect):
             popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
         ui._rect(imgui, "edit:stats_export")
         imgui.end_disabled()
+        self.draw_job(ui, imgui, st)

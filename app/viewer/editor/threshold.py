@@ -15,7 +15,6 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import threshold as threshold_op
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.state import EditorState, Tool, lut_row, previewing, set_brush
 
 PREVIEW_RGB = (255, 220, 0)     # the tint when no object is chosen
@@ -103,14 +102,12 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
     return img
 
 
-class ThresholdEffect(Effect):
+class ThresholdEffect(lt.LabelToolEffect):
     """Threshold: the range (with its preview in the slices), Apply, Use for the brush."""
 
     tool = Tool.THRESHOLD
     label = "Threshold"
     section = "threshold"
-    options_when_chosen = True
-    takes_mouse = False
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = _options(st)
@@ -139,3 +136,4 @@ class ThresholdEffect(Effect):
         if imgui.button("Use as the brush's range"):
             popup.report(st, use_as_brush_range)
         ui._rect(imgui, "edit:threshold_brush")
+        self.draw_job(ui, imgui, st)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from tagcast.errors import TagcastError
 from tagcast.model.state import Edit, ViewerState
-from tagcast.viewer.editor import grow_preview, scissors, seeds, threshold
+from tagcast.viewer.editor import grow_preview, label_tools, scissors, seeds, threshold
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.fill_between import FillBetweenEffect
@@ -152,10 +152,11 @@ def poll(state: ViewerState, *, grower_factory=None) -> None:
 
 
 def busy(state: ViewerState) -> bool:
-    """Whether a grow or an islands job runs (the window keeps drawing to show progress)."""
+    """Whether a grow, an islands or a label-tool job runs (the window keeps drawing to show
+    progress)."""
     ed = state.editor
     return ed is not None and ((ed.job is not None and ed.job.running)
-                               or ed.islands_job is not None)
+                               or ed.islands_job is not None or label_tools.running(state))
 
 
 def restore(state: ViewerState, side: RegionSide) -> None:
