@@ -273,3 +273,33 @@ def test_the_transfer_function_hint_fits_the_panel(make_ui):
     panel = ui.frame_ui.panel.rects["tf_editor"]      # the histogram spans the panel's width
     assert x1 <= panel[2] + 1                          # wrapped, not cut at the right edge
     assert y1 - y0 > 20                                # (two lines at this width)
+
+
+def test_a_released_headless_ui_leaves_no_gl_error_for_the_next_one(gl_ctx, tmp_path):
+    """Item 3: every framebuffer the viewer releases (its 3D view's on a resize, the "3D view
+    only" screenshot's, the UI's own) leaves a live one bound, so moderngl's re-bind after the
+    next ``ctx.framebuffer()`` is valid and PyOpenGL (ImGui) finds no error to raise — the
+    headless UI no longer reads moderngl's error before its PyOpenGL check."""
+    from OpenGL import GL
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene as scene_actions
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    _ = gl_ctx.error
+    st = ViewerState()
+    scene_actions.load_scene(st, *synthetic_scene())
+    ui = HeadlessUI(st, (640, 400), ctx=gl_ctx)
+    ui.frame()
+    ui.size = (700, 420)                 # the 3D view's framebuffer is replaced
+    ui.frame()
+    ui.frame_ui.save_3d_view(tmp_path / "view.png", (32, 24))
+    ui.frame()
+    ui.release()
+    tex = gl_ctx.texture((4, 4), 4)
+    fbo = gl_ctx.framebuffer(color_attachments=[tex])   # moderngl re-binds its last framebuffer
+    assert GL.glGetError() == GL.GL_NO_ERROR
+    fbo.release()
+    tex.release()
+    ui2 = HeadlessUI(ViewerState(), (64, 64), ctx=gl_ctx)   # its PyOpenGL check, unaided
+    ui2.frame()
+    ui2.release()
