@@ -10,6 +10,7 @@ can differ from memory (k-means float sums; Fisher's visiting order).
 from __future__ import annotations
 
 import math
+import shutil
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -22,7 +23,8 @@ from ..params import SegmentParams
 from ..pipeline import SegmentReport, _Phases
 from . import components, labels as lab
 from .centres import som_centres
-from .features import PERCENTILE_SAMPLE, FeatureMap, field_range, filtered, gather, stage
+from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filtered, gather, stage,
+                       stage_features)
 from ._blocks import Grid, Store, run_tasks
 
 #: What the chunked engine does differently from memory, for the report.
@@ -83,6 +85,8 @@ def check_params(params: SegmentParams) -> None:
     """Raise SegmentationError naming the first field the chunked engine cannot run."""
     for f in fields(params):
         v = getattr(params, f.name)
+        if f.name in _ONLY and v is None:
+            continue  # the modality's default, checked once resolved
         if f.name in _ONLY:
             allowed, why = _ONLY[f.name]
             if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
@@ -202,9 +206,11 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         centres, k_eff, codebook, hits = som_centres(
             data, som_raw, som_idx, fmap, k, params, report,
             count_distinct=lambda: _count_distinct(image))
-        if fmap.coef is not None:
-            report.bias_field_range = field_range(fmap, grid, ph.tick, ph.cancel)
-            tasks_run += n
+        feats = Store(scratch / "features.zarr", grid, np.float32)
+        report.bias_field_range = stage_features(filt, feats, fmap, ph.tick, ph.cancel)
+        tasks_run += n
+        shutil.rmtree(filt.path, ignore_errors=True)
+        filt, fmap = feats, StoredFeatures()
     with ph.phase("kmeans"):
         centres, cen, remap, stats = lab.kmeans(filt, fmap, centres, params, report, ph)
         tasks_run += n * (params.kmeans_rounds + 1)

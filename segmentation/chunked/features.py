@@ -177,15 +177,34 @@ class FeatureMap:
         return out.reshape(-1, 1)
 
 
-def field_range(fmap: FeatureMap, grid, tick=None, cancel=None):
-    """(min, max) of the clamped field over the whole grid (the report's ``bias_field_range``)."""
+class StoredFeatures:
+    """The features once they are in a store: a phase's block is read as is."""
+
+    shading = False
+
+    def __call__(self, values, region) -> np.ndarray:
+        return np.ascontiguousarray(values, np.float32).reshape(-1, 1)
+
+
+def _features_block(filt, out, region, fmap):
+    out.write(region, fmap(filt.read(region), region).reshape(
+        tuple(s.stop - s.start for s in region)))
+    if fmap.coef is None:
+        return None
+    f = fmap.field(region)
+    return float(f.min()), float(f.max())
+
+
+def stage_features(filt: Store, out: Store, fmap: FeatureMap, tick=None, cancel=None):
+    """Write every block's features into ``out`` (so the k-means rounds and the Fisher sweeps
+    read them instead of remaking them); returns the field's (min, max) over the grid (the
+    report's ``bias_field_range``) or None without a field."""
     import dask
 
-    def one(region):
-        f = fmap.field(region)
-        return float(f.min()), float(f.max())
-
-    parts = run_tasks([dask.delayed(one, pure=False)(r) for _, r in grid.blocks()], tick, cancel)
+    parts = run_tasks([dask.delayed(_features_block, pure=False)(filt, out, r, fmap)
+                       for _, r in filt.grid.blocks()], tick, cancel)
+    if fmap.coef is None:
+        return None
     return min(p[0] for p in parts), max(p[1] for p in parts)
 
 
@@ -196,5 +215,6 @@ def check_depth(grid, depth: int, what: str) -> None:
                          f"{min(grid.chunks)}; use larger chunks")
 
 
-__all__ = ["FeatureMap", "filtered", "stage", "gather", "filter_depths", "field_range",
+__all__ = ["FeatureMap", "StoredFeatures", "filtered", "stage", "gather", "filter_depths",
+           "stage_features",
            "check_depth", "PERCENTILE_SAMPLE"]

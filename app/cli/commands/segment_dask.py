@@ -19,21 +19,6 @@ from pathlib import Path
 from tagcast.errors import TagcastError
 
 
-def chunk_shape(text) -> tuple:
-    """``--chunks``: one edge (``128``) or three (``64,256,256``), each 16..1024."""
-    try:
-        parts = [int(v) for v in str(text).split(",")]
-    except ValueError:
-        raise TagcastError(f"--chunks {text!r}: give one chunk edge in voxels (e.g. 128) or "
-                           "three (e.g. 64,256,256)") from None
-    if len(parts) == 1:
-        parts = parts * 3
-    if len(parts) != 3 or not all(16 <= v <= 1024 for v in parts):
-        raise TagcastError(f"--chunks {text!r}: each edge must be 16..1024 voxels (one or "
-                           "three of them)")
-    return tuple(parts)
-
-
 def _fit_chunks(chunks, shape) -> tuple:
     return tuple(min(c, int(n)) for c, n in zip(chunks, shape))
 
@@ -56,7 +41,8 @@ def _params(args):
 
 def run_dask(args) -> int:
     """The ``--engine dask`` path of ``tagcast segment``."""
-    from tagcast.cli.commands.segment import _Progress
+    from tagcast.cli.options import PhaseProgress
+    from tagcast.dask_engine import chunk_shape
     from tagcast.dask_engine import (ClusterOptions, check_output, dask_client, describe,
                                      parse_memory, run_chunked, scratch_beside, write_outputs)
     from tagcast.atomic import atomic_write_text, check_writable
@@ -67,6 +53,15 @@ def run_dask(args) -> int:
                            "use --engine memory")
     chunks = chunk_shape(args.chunks)
     params = _params(args)
+    try:
+        from tagcast.segmentation.chunked import check_params
+    except ImportError:
+        raise TagcastError("--engine dask needs tagcast's optional dask support: "
+                           "pip install 'tagcast[dask]'") from None
+    try:
+        check_params(params)
+    except Exception as err:  # SegmentationError: a field this engine cannot run
+        raise TagcastError(str(err), path=args.params) from None
     kind, out = check_output(args.output, force=args.force)
     rpath = None
     if args.report:
@@ -75,7 +70,7 @@ def run_dask(args) -> int:
     opts = ClusterOptions(scheduler=args.scheduler, workers=args.workers,
                           memory_limit=args.memory_limit, connect_timeout=args.connect_timeout)
     scratch = scratch_beside(out)
-    progress = _Progress()
+    progress = PhaseProgress()
     try:
         with dask_client(opts) as client:
             cluster = describe(client, opts)
