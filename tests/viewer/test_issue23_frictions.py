@@ -303,3 +303,16 @@ def test_a_released_headless_ui_leaves_no_gl_error_for_the_next_one(gl_ctx, tmp_
     ui2 = HeadlessUI(ViewerState(), (64, 64), ctx=gl_ctx)   # its PyOpenGL check, unaided
     ui2.frame()
     ui2.release()
+
+
+def test_the_totalseg_preset_button_names_mr_labels_from_the_mr_table(make_ui, totalseg_dir):
+    from tagcast.io import load_labels, load_volume
+
+    vol = load_volume(totalseg_dir / "example_mr_sm.nii.gz")
+    labels = load_labels(totalseg_dir / "example_seg_mr.nii.gz", like=vol)
+    from tagcast.model.lut import LookupTable
+
+    ui = make_ui((1280, 800), scene=(vol, labels, LookupTable.for_labels(labels)), shading=True)
+    ui.click_widget("lut_preset:totalseg")
+    names = {v: ui.state.lut.entry(v).name for v in (21, 23, 46)}
+    assert names == {21: "spinal_cord", 23: "aorta", 46: "autochthon_left"}   # not bladder, cyst, C5

@@ -38,12 +38,14 @@ def load_lut_file(state: ViewerState, path) -> None:
 
 def apply_lut_preset(state: ViewerState, name: str) -> None:
     """Replace the table's look with a built-in preset (undoable; labels it lacks keep theirs)."""
-    values = state.labels.values if state.labels is not None else None
-    lut = preset_lut(name, values)
+    # the labels themselves: `totalseg` picks TotalSegmentator's CT or MR names by what fits
+    lut = preset_lut(name, state.labels)
     new = {int(v): replace(e) for v, e in lut.entries.items()}
     before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
     apply_entries(state, new)
     state.history.push(Edit("lut", f"preset {name}", before, new))
+    if lut.warnings:                 # names that do not fit the labels: said, not silent
+        state.status = "; ".join(lut.warnings)
 
 
 #: the panel's switch that allows replacing files (the GUI's --force): its label, as drawn next
@@ -76,8 +78,9 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     refuse_overwrite(path, force)
     from tagcast.io import write_labels
 
+    seeds = getattr(state.editor, "seeds", None)     # a .seg.nrrd keeps them (a layer of its own)
     written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # .seg.nrrd: names
-                           like=state.volume)   # on the image's own grid (issue 23)
+                           like=state.volume, seeds=seeds)   # on the image's own grid (issue 23)
     state.history.mark_saved()        # closing no longer asks (tagcast.viewer.close_prompt)
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
