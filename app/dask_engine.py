@@ -216,7 +216,6 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
     import tempfile
 
     from tagcast import segmentation as seg
-    from tagcast.cli.commands.segment_dask import chunk_shape
     from tagcast.io.chunked import ChunkedVolume, open_chunked, stage_array
     from tagcast.model.volume import Volume
 
@@ -270,3 +269,18 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
                            centres=res.centres, params=res.params)
     result.engine = dict(res.engine, **cluster, memory_limit=memory_limit)
     return result
+
+
+def chunk_shape(text) -> tuple:
+    """``--chunks``: one edge (``128``) or three (``64,256,256``), each 16..1024."""
+    try:
+        parts = [int(v) for v in str(text).split(",")]
+    except ValueError:
+        raise TagcastError(f"--chunks {text!r}: give one chunk edge in voxels (e.g. 128) or "
+                           "three (e.g. 64,256,256)") from None
+    if len(parts) == 1:
+        parts = parts * 3
+    if len(parts) != 3 or not all(16 <= v <= 1024 for v in parts):
+        raise TagcastError(f"--chunks {text!r}: each edge must be 16..1024 voxels (one or "
+                           "three of them)")
+    return tuple(parts)

@@ -183,6 +183,12 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
             data, affine = _place_on_grid(p, data, affine, like, raw.warnings)
         _check_same_grid(p, data.shape, affine, like)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
+    if "label_names" not in meta:   # a NIfTI label table (TotalSegmentator's names; header only)
+        from tagcast.io.nifti_labels import label_names
+
+        names = label_names(p)
+        if names:
+            meta["label_names"] = names
     if not raw.is_2d:   # written back on the stored grid: the volume's when placed on it
         meta["source_grid"] = (like.metadata.get("source_grid") if like is not None
                                and data is not as_read else None) or source_grid

@@ -170,7 +170,7 @@ def _stored_values(files: list[Path]) -> list[int] | None:
 
 
 def _label_dtype(values: list[int]) -> np.dtype:
-    from tagcast.io.writers import smallest_int_dtype
+    from tagcast.model.labels import smallest_int_dtype
 
     return np.dtype(smallest_int_dtype(min(0, min(values)), max(values)))
 

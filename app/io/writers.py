@@ -17,25 +17,12 @@ import numpy as np
 from tagcast.atomic import atomic_write  # noqa: F401 - re-exported (app.io.writers.atomic_write)
 from tagcast.errors import TagcastError
 from tagcast.io.source_grid import SourceGrid, on_source_grid
-from tagcast.model.labels import LabelVolume
+from tagcast.model.labels import LabelVolume, smallest_int_dtype  # noqa: F401 - re-exported
 from tagcast.model.volume import Volume
 
 WRITE_SUFFIXES = (".nii.gz", ".nii", ".seg.nrrd", ".nrrd", ".mha", ".mhd", ".png")
 _SUFFIX_KIND = ((".nii.gz", "nifti"), (".nii", "nifti"), (".seg.nrrd", "seg-nrrd"), (".nrrd", "nrrd"),
                 (".mha", "metaimage"), (".mhd", "metaimage"), (".png", "png"))
-
-
-def smallest_int_dtype(lo: int, hi: int) -> np.dtype:
-    """The smallest integer dtype holding every value in [lo, hi] (unsigned preferred).
-
-    >>> smallest_int_dtype(0, 300), smallest_int_dtype(-3, 70000)
-    (dtype('uint16'), dtype('int32'))
-    """
-    for name in ("uint8", "int8", "uint16", "int16", "uint32", "int32", "int64"):
-        info = np.iinfo(name)
-        if info.min <= lo and hi <= info.max:
-            return np.dtype(name)
-    raise TagcastError(f"label values {lo}..{hi} do not fit a 64-bit integer")
 
 
 def write_kind(path) -> str:

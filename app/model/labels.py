@@ -204,6 +204,19 @@ def labels_from_array(labels: np.ndarray, *, affine: np.ndarray, spacing, path=N
 
 
 
+def smallest_int_dtype(lo: int, hi: int) -> np.dtype:
+    """The smallest integer dtype holding every value in [lo, hi] (unsigned preferred).
+
+    >>> smallest_int_dtype(0, 300), smallest_int_dtype(-3, 70000)
+    (dtype('uint16'), dtype('int32'))
+    """
+    for name in ("uint8", "int8", "uint16", "int16", "uint32", "int32", "int64"):
+        info = np.iinfo(name)
+        if info.min <= lo and hi <= info.max:
+            return np.dtype(name)
+    raise TagcastError(f"label values {lo}..{hi} do not fit a 64-bit integer")
+
+
 # ---- the value table: unused slots, a new table, recompacting a block ---------------------------
 # Deleting or merging objects in the editor keeps the compact IDs where they are: the gone values
 # stay in the value table as **unused slots** (``labels.metadata["unused_values"]``), not listed

@@ -151,11 +151,7 @@ def carried_names(labels) -> dict[int, str]:
     """The names the label file itself gave its values: a NIfTI label table
     (``metadata["label_names"]``) or the segment names of a .seg.nrrd / mask folder
     (``metadata["lut"]``)."""
-    carried = labels.metadata.get("label_names")
-    if carried is None:
-        from tagcast.io.nifti_labels import label_names
-
-        carried = label_names(labels.path)
+    carried = labels.metadata.get("label_names") or {}   # read by tagcast.io.load_labels
     names = {int(v): str(n) for v, n in carried.items()}
     own = labels.metadata.get("lut")
     for v, entry in (getattr(own, "entries", None) or {}).items():

@@ -43,7 +43,7 @@ def register(sub) -> None:
     p.add_argument("--lut", metavar="L", help="names and colours for a .seg.nrrd output: a "
                    "preset (demo, figure17, totalseg) or a LUT file")
     p.add_argument("--force", action="store_true", help="overwrite an existing OUT")
-    from tagcast.cli.commands.islands import TOTALSEG_NUMBERING_HELP
+    from tagcast.cli.options import TOTALSEG_NUMBERING_HELP
 
     p.add_argument("--totalseg-numbering", action="store_true", help=TOTALSEG_NUMBERING_HELP)
     p.set_defaults(func=run)
@@ -103,7 +103,7 @@ def run(args) -> int:
 
     # OUT is checked before any work: format, folder, permissions, an existing file or folder
     kind, out = check_labels_output(args.output, force=args.force)
-    from tagcast.cli.commands.islands import mask_numbering
+    from tagcast.cli.options import mask_numbering
 
     numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder

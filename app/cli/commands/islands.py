@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 
+from tagcast.cli.options import check_dims, check_output, names_table, write_result
 from tagcast.errors import TagcastError
 
 
@@ -47,62 +48,6 @@ def _count(text: str) -> int:
     return n
 
 
-TOTALSEG_NUMBERING_HELP = ("for a mask folder OUT/: leave the values to TotalSegmentator's "
-                           "class IDs (liver 5, spleen 1, …), as its own folders are read, "
-                           "instead of keeping the labels' values in the masks; every object "
-                           "must be named as a TotalSegmentator class")
-
-
-def mask_numbering(args, kind: str) -> str:
-    """``"totalseg"`` with ``--totalseg-numbering`` (refused unless OUT is a mask folder), else
-    ``"file"``: a mask folder keeps the labels' own values."""
-    if not getattr(args, "totalseg_numbering", False):
-        return "file"
-    if kind != "mask-folder":
-        raise TagcastError("--totalseg-numbering is for a mask folder; end OUT with / to write "
-                           "one mask per object", path=args.output)
-    return "totalseg"
-
-
-def check_output(args) -> str:
-    """The output's format from its name, and that it can be written — before any work (a mask
-    folder too: named with a trailing ``/``, holding nothing but masks unless ``--force``)."""
-    from tagcast.io.writers import check_labels_output
-
-    kind, _ = check_labels_output(args.output, force=args.force)
-    return kind
-
-
-def check_dims(kind: str, labels, path) -> None:
-    """2D labels go to PNG, 3D labels anywhere but PNG (said before the work starts)."""
-    if labels.ids.ndim == 2 and kind != "png":
-        raise TagcastError("these labels are 2D: they are written as PNG; use a .png name",
-                           path=path)
-    if labels.ids.ndim == 3 and kind == "png":
-        raise TagcastError("PNG holds 2D labels only; use .nii.gz, .nrrd or .seg.nrrd for 3D "
-                           "labels", path=path)
-
-
-def names_table(args, labels):
-    """The LUT giving the objects' names: ``--lut``, else the file's own, else defaults."""
-    from tagcast.model.lut import LookupTable
-
-    values = [int(v) for v in labels.values[1:]]
-    if args.lut:
-        from tagcast.model.lut_files import load_lut_arg
-
-        lut = load_lut_arg(args.lut, labels)
-        for warning in lut.warnings:
-            sys.stderr.write(f"tagcast: warning: {warning}\n")
-    else:
-        lut = labels.metadata.get("lut") or LookupTable()
-        lut = lut.copy()
-    for v in values:
-        if v not in lut.entries:
-            lut.entries.update(LookupTable.for_values([v]).entries)
-    return lut
-
-
 def object_boxes(labels) -> dict:
     """``{label value: bounding box (tuple of slices)}`` of every object, in one pass over the
     compact IDs (``scipy.ndimage.find_objects``)."""
@@ -112,17 +57,6 @@ def object_boxes(labels) -> dict:
     found = ndi.find_objects(np.asarray(labels.ids))
     return {int(labels.values[c]): box for c, box in enumerate(found, start=1)
             if box is not None and c < len(labels.values)}
-
-
-def write_result(args, labels, data, lut, numbering: str = "file"):
-    """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path
-    (``numbering``: a mask folder's, see :func:`mask_numbering`)."""
-    from tagcast import io as tio
-    from tagcast.model.labels import labels_from_array
-
-    meta = {k: v for k, v in labels.metadata.items() if k not in ("lut", "segments", "source_dtype")}
-    out = labels_from_array(data, affine=labels.affine, spacing=labels.spacing, metadata=meta)
-    return tio.write_labels(out, args.output, force=args.force, lut=lut, mask_numbering=numbering)
 
 
 def run(args) -> int:

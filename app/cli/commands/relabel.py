@@ -14,7 +14,7 @@ from tagcast.errors import TagcastError
 
 
 def register(sub) -> None:
-    from tagcast.cli.commands.islands import TOTALSEG_NUMBERING_HELP
+    from tagcast.cli.options import TOTALSEG_NUMBERING_HELP
 
     p = sub.add_parser("relabel", help="merge, delete or renumber label objects (--map OLD:NEW,…)",
                        description="Change label values: --map 3:1,4:0 merges 3 into 1 and "
@@ -35,7 +35,7 @@ def run(args) -> int:
 
     import numpy as np
     from tagcast import io as tio
-    from tagcast.cli.commands.islands import (
+    from tagcast.cli.options import (
         check_dims,
         check_output,
         mask_numbering,

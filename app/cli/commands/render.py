@@ -18,12 +18,18 @@ import json
 import sys
 from pathlib import Path
 
+from tagcast.cli.options import (
+    frame_on_objects,
+    parse_background,
+    parse_object_modes,
+    parse_size,
+    parse_values,
+)
 from tagcast.errors import TagcastError
 from tagcast.model.scene import VIEWS
 from tagcast.model.transfer_functions import TF_PRESETS
 
 MODES = ("baseline", "rgba", "nearest", "snap", "membership")
-
 
 
 def register(sub) -> None:
@@ -72,70 +78,6 @@ def register(sub) -> None:
     p.add_argument("--bench", type=int, default=None, metavar="N",
                    help="render N frames turning the camera; print one JSON line of timings")
     p.set_defaults(func=run)
-
-
-# ---- option parsing (pure; unit-tested through the CLI) ---------------------------------------
-def parse_size(text: str, *, minimum: int = 1) -> tuple[int, int]:
-    """``--size WxH`` (``render``: any picture from 1×1; ``view``: a window from 64×64)."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise TagcastError(f"--size {text!r}: expected WxH, e.g. 512x512") from None
-    if not (minimum <= w <= 16384 and minimum <= h <= 16384):
-        raise TagcastError(f"--size {text!r}: width and height must be {minimum}..16384")
-    return w, h
-
-
-def parse_values(text: str, option: str) -> list[int | str]:
-    """Comma-separated label values or object names (``1,5,7`` or ``kidney_left,kidney_right``)."""
-    vals = [v.strip() for v in text.split(",") if v.strip()]
-    if not vals:
-        raise TagcastError(f"{option}: give at least one label value or object name, e.g. 1,5,7")
-    return [_value(v, option) if v.lstrip("-").isdigit() else v for v in vals]
-
-
-def _value(text: str, option: str) -> int:
-    """A label value from the command line: at most 19 digits (int64; also clear of Python's
-    4,300-digit int() limit)."""
-    if len(text.lstrip("-")) > 19 or not -2 ** 63 <= int(text) < 2 ** 63:
-        raise TagcastError(f"{option}: {text[:24]}… is not a label value (at most 19 digits)")
-    return int(text)
-
-
-def parse_object_modes(items: list[str]) -> dict[int | str, str]:
-    """``--object-mode 5=iso,liver=mip`` (repeatable): {label value or object name: mode}."""
-    from tagcast.model.lut import OBJECT_MODES
-
-    out = {}
-    for item in items:
-        for part in item.split(","):
-            if not part.strip():
-                continue
-            key, sep, mode = (x.strip() for x in part.partition("="))
-            if not sep or not key or mode not in OBJECT_MODES:
-                raise TagcastError(f"--object-mode {part!r}: expected VALUE=MODE (or NAME=MODE) with "
-                                   f"MODE one of {', '.join(OBJECT_MODES)}, e.g. 5=iso")
-            out[_value(key, "--object-mode") if key.lstrip("-").isdigit() else key] = mode
-    if items and not out:
-        raise TagcastError(f"--object-mode {','.join(items)!r}: no VALUE=MODE in it, e.g. 5=iso")
-    return out
-
-
-def parse_background(text: str) -> tuple[float, float, float, float]:
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) not in (3, 4) or not all(0 <= v < float("inf") for v in vals):
-        raise TagcastError(f"--background {text!r}: expected R,G,B as 0..1 floats or 0..255 integers")
-    if any(v > 1 for v in vals):
-        if not all(v == int(v) for v in vals):  # 0.5,0.5,0.5,2: which scale is meant?
-            raise TagcastError(f"--background {text!r}: give all components as 0..1 floats or all "
-                               "as 0..255 integers, not a mix")
-        vals = [v / 255.0 for v in vals]
-    if any(v > 1 for v in vals):
-        raise TagcastError(f"--background {text!r}: components must be at most 255")
-    return tuple(vals + [1.0] * (4 - len(vals)))  # type: ignore[return-value]
 
 
 def _check_output(args):
@@ -250,24 +192,6 @@ def _settings_and_camera(args, vol, labels, lut):
             raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
         frame_on_objects(cam, vol, labels, scene.resolve_objects(focus, labels, lut, "--focus"))
     return settings, cam
-
-
-def frame_on_objects(cam, vol, labels, values) -> None:
-    """Aim ``cam`` at the bounding box of the objects ``values`` (file label values) and set its
-    distance so that the box fills the view (the angles and zoom stay as given)."""
-    import numpy as np
-
-    from tagcast.model.camera import OrbitCamera
-    from tagcast.model.measure import object_bounds
-
-    box = object_bounds(labels, values) if values else None
-    if box is None:
-        raise TagcastError("--frame-focus: the focused objects have no voxels to frame")
-    lo, hi = box
-    shift = np.eye(4)
-    shift[:3, 3] = lo
-    framed = OrbitCamera.framing(np.asarray(vol.affine, float) @ shift, hi - lo + 1)
-    cam.target, cam.radius = framed.target, framed.radius
 
 
 def run(args) -> int:

@@ -15,6 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from tagcast.cli.options import PhaseProgress
 from tagcast.errors import TagcastError
 
 
@@ -53,26 +54,6 @@ def register(sub) -> None:
     g.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for --scheduler (default 5)")
     p.set_defaults(func=run)
-
-
-class _Progress:
-    """Phase progress on stderr: a live line on a TTY, one line per finished phase otherwise."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.last = None
-
-    def __call__(self, phase: str, fraction: float) -> None:
-        if self.tty:
-            self.stream.write(f"\rsegment: {phase:<10s} {fraction * 100:3.0f}%\x1b[K")
-            if fraction >= 1.0:
-                self.stream.write("\n" if phase == "objects" else "")
-            self.stream.flush()
-        elif fraction >= 1.0 and phase != self.last:
-            self.last = phase
-            self.stream.write(f"segment: {phase} done\n")
-            self.stream.flush()
 
 
 def _palette(n: int):
@@ -191,7 +172,7 @@ def run(args) -> int:
                                path=args.mask)
     try:
         res = seg.segment(vol.data, k=args.k or None, params=params, spacing=vol.spacing,
-                          channel_axis=vol.channel_axis, mask=mask, progress=_Progress())
+                          channel_axis=vol.channel_axis, mask=mask, progress=PhaseProgress())
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.input) from None
 

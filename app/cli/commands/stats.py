@@ -73,7 +73,7 @@ def table_text(rows, names) -> str:
 
 def run(args) -> int:
     from tagcast import io as tio
-    from tagcast.cli.commands.islands import names_table
+    from tagcast.cli.options import names_table
     from tagcast.atomic import atomic_write_text
     from tagcast.segmentation import SegmentationError
     from tagcast.segmentation.editing import object_stats, stats_csv

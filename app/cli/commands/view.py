@@ -80,7 +80,7 @@ def run(args) -> int:
         raise TagcastError("--labels needs a volume FILE")
     if args.frame_focus and args.focus is None:
         raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
-    from tagcast.cli.commands.render import parse_size
+    from tagcast.cli.options import parse_size
 
     size = parse_size(args.size, minimum=64)
     from tagcast.atomic import check_writable
@@ -145,7 +145,7 @@ def _focus(args, state) -> None:
     """``--focus`` / ``--object-mode`` / ``--frame-focus``, parsed as ``tagcast render`` does."""
     if args.focus is None and not args.object_mode:
         return
-    from tagcast.cli.commands.render import (
+    from tagcast.cli.options import (
         frame_on_objects,
         parse_object_modes,
         parse_values,
