@@ -1,8 +1,13 @@
 """Grow from seeds: every painted seed value grows into the object with that value.
 
-Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.grow_kernels`):
+Four methods (:data:`METHODS`), each a competitive shortest-path front on the voxel grid
+(:mod:`.grow_kernels`):
 
-``"geodesic"`` (the default)
+``"adaptive"`` (the default, :data:`DEFAULT_METHOD`)
+    The flood on the gradient with per-object intensity/texture models refitted from every seed
+    (:mod:`.grow_models`): the cost of a label is how much worse its model explains a voxel than
+    the best-explaining object's, so the models weigh in only where they separate the objects.
+``"geodesic"``
     A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.6 voxel) in which
     each object may only claim voxels whose texture looks like its seeds': per object, a band
     of local standard deviation from its seed voxels (and optionally of smoothed intensity;
@@ -17,7 +22,7 @@ Two methods, both a competitive shortest-path front on the voxel grid (:mod:`.gr
     bright touching blobs (nuclei, cells) meet.  For bright objects on a darker background;
     on the CT it loses to the default (docs/grow.md).
 
-Both re-grow incrementally in :class:`SeedGrower`: after strokes are only added, the old
+All re-grow incrementally in :class:`SeedGrower`: after strokes are only added, the old
 distance map is kept and only the new seed voxels are pushed (the object bands stay as fitted;
 they are refitted, with a full grow, when an object's seed count has doubled since its fit or
 a new object value appears).  docs/grow.md has the measurements that chose the default.
