@@ -4,10 +4,13 @@ Pure Python + numpy, no GL, no ImGui.  The panel and the tests change a :class:`
 only through :mod:`tagcast.viewer.actions`; the window and the headless UI read it every frame and upload
 what changed (the LUT's ``revision``, :attr:`ViewerState.labels_revision`, ...).
 
-Undo covers what a user would call "my edits": lookup-table edits (colour, opacity, name,
-visibility, mode, solo, bulk focus changes, loading a LUT file) and label replacements (a
-segmentation result, opening another label file).  Camera moves and render settings are not
-undoable, as in every volume viewer we compared with.
+Undo covers what a user would call "my edits", one :class:`Edit` each: lookup-table edits
+(``"lut"``: colour, opacity, name, visibility, mode, solo, bulk focus changes, loading a LUT
+file or preset), label replacements (``"labels"``: a segmentation result, opening another label
+file) and the Segment editor's steps (``"region"``: a paint, erase or seed stroke, clearing the
+seeds, an accepted grow, an islands operation, creating, deleting or merging objects — each
+holding only the box it changed; :mod:`tagcast.viewer.editor.history`).  Camera moves, slice
+positions and render settings are not undoable, as in every volume viewer we compared with.
 """
 
 from __future__ import annotations
