@@ -52,56 +52,34 @@ def surface_area(mask: np.ndarray, spacing) -> float:
     return float(measure.mesh_surface_area(verts, faces))
 
 
-_CHUNK = 1 << 22   # voxels per pass: the temporaries stay a few tens of MB at any volume size
+_CHUNK = 1 << 22   # voxels per bincount pass: its int64 copy stays at 32 MB
 
 
 def _present(lab: np.ndarray) -> np.ndarray:
     """The label values that occur, ascending (a histogram for 8/16-bit labels: no sort)."""
-    if lab.dtype in (np.uint8, np.uint16, np.bool_):
-        hits = np.zeros(1 << (8 * lab.dtype.itemsize), np.int64) if lab.dtype != np.bool_ else np.zeros(2, np.int64)
-        for part in _chunks(lab):
-            hits += np.bincount(part.view(np.uint8) if lab.dtype == np.bool_ else part,
-                                minlength=hits.size)
-        return np.flatnonzero(hits).astype(lab.dtype if lab.dtype != np.bool_ else np.uint8)
+    if lab.dtype == np.bool_:
+        lab = lab.view(np.uint8)
+    if lab.dtype in (np.uint8, np.uint16):
+        flat = lab.reshape(-1)
+        hits = np.zeros(1 << (8 * lab.dtype.itemsize), np.int64)
+        for start in range(0, flat.size, _CHUNK):   # bincount widens its input to int64
+            hits += np.bincount(flat[start:start + _CHUNK], minlength=hits.size)
+        return np.flatnonzero(hits)
     return np.unique(lab)
 
 
-def _chunks(a: np.ndarray):
-    flat = a.reshape(-1)   # a view for contiguous arrays; a copy only for strided ones
-    for start in range(0, flat.size, _CHUNK):
-        yield flat[start:start + _CHUNK]
+def _boxes(lab: np.ndarray, values: np.ndarray) -> list:
+    """The bounding box of each value of ``values`` (one pass of scipy's find_objects; values
+    too large for its table are numbered 1, 2, … first)."""
+    from scipy import ndimage as ndi
 
-
-def _moments(lab: np.ndarray, img):
-    """Per present value: voxel count, and of ``img`` the mean, SD (ddof 0), min and max —
-    in chunks, merging each chunk's mean and sum of squared deviations (Chan et al.'s
-    pairwise update), so memory stays bounded and the SD keeps its precision."""
-    values = _present(lab)
-    k = values.size
-    counts = np.zeros(k, np.int64)
-    means, m2 = np.zeros(k), np.zeros(k)
-    lows, highs = np.full(k, np.inf), np.full(k, -np.inf)
-    parts = zip(_chunks(lab), _chunks(img)) if img is not None else ((p, None) for p in _chunks(lab))
-    for part, vals in parts:
-        idx = np.searchsorted(values, part)
-        n_c = np.bincount(idx, minlength=k)
-        if vals is not None:
-            x = vals.astype(np.float64)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                mean_c = np.bincount(idx, weights=x, minlength=k) / n_c
-            m2_c = np.bincount(idx, weights=(x - mean_c[idx]) ** 2, minlength=k)
-            seen = n_c > 0
-            total = counts + n_c
-            delta = np.where(seen, mean_c, 0.0) - means
-            with np.errstate(invalid="ignore", divide="ignore"):
-                share = np.where(seen, n_c / np.maximum(total, 1), 0.0)
-            means += delta * share
-            m2 += np.where(seen, m2_c, 0.0) + delta * delta * counts * share
-            np.minimum.at(lows, idx, x)
-            np.maximum.at(highs, idx, x)
-        counts += n_c
-    sds = np.sqrt(m2 / np.maximum(counts, 1))
-    return values, counts, means, sds, lows, highs
+    if lab.dtype == np.bool_:
+        lab = lab.view(np.uint8)
+    if values.size and values[0] >= 0 and values[-1] < 1 << 20:
+        found = ndi.find_objects(lab)
+        return [found[int(v) - 1] if v > 0 else None for v in values]
+    ranks = np.searchsorted(values, lab).astype(np.int32) + 1
+    return ndi.find_objects(ranks)
 
 
 def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[ObjectStats]:
@@ -133,14 +111,22 @@ def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[Obje
     lab = v.check_labels(labels)
     sp = v.check_spacing(spacing, lab.ndim)
     img = None if image is None else v.check_image(image, lab.shape)
-    values, counts, means, sds, lows, highs = _moments(lab, img)
+    values = _present(lab)
     voxel_ml = math.prod(sp) / 1000.0
     rows = []
-    for i, val in enumerate(values):
-        if val == 0:
+    # each object within its bounding box only: one find_objects pass, then per-object work on
+    # the box (exact float64 statistics, no whole-volume temporaries)
+    for val, box in zip(values, _boxes(lab, values)):
+        if val == 0 or box is None:
             continue
-        stats = (means[i], sds[i], lows[i], highs[i]) if img is not None else (math.nan,) * 4
-        area = surface_area(lab == val, sp) if surface else math.nan
-        rows.append(ObjectStats(int(val), int(counts[i]), float(counts[i] * voxel_ml),
-                                *(float(s) for s in stats), area))
+        mask = lab[box] == val
+        count = int(mask.sum())
+        if img is not None:
+            sel = img[box][mask].astype(np.float64)
+            stats = (sel.mean(), sel.std(), sel.min(), sel.max())
+        else:
+            stats = (math.nan,) * 4
+        area = surface_area(mask, sp) if surface else math.nan
+        rows.append(ObjectStats(int(val), count, float(count * voxel_ml),
+                                *(float(x) for x in stats), area))
     return rows

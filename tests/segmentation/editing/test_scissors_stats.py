@@ -128,14 +128,14 @@ def test_stats_bad_arguments():
 
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.int32, bool])
-def test_stats_in_chunks_equal_one_pass(monkeypatch, dtype):
-    from tagcast.segmentation.editing import _stats
-
+def test_stats_per_box_equal_numpy_on_strided_input(dtype):
     rng = np.random.default_rng(5)
-    lab = rng.integers(0, 2 if dtype is bool else 6, (9, 10, 11)).astype(dtype)
+    top = {bool: 2, np.uint8: 6, np.int32: 2 ** 30}[dtype]     # values beyond find_objects' table
+    lab = rng.integers(0, top, (9, 10, 11)).astype(dtype)
+    if dtype is np.int32:
+        lab = np.where(lab % 3 == 0, 0, lab % 5 + 2 ** 29)
     lab = lab[::-1, :, ::-1]                        # a strided view, as a flipped scan gives
     img = rng.normal(1e4, 3, lab.shape)             # large mean, small SD: precision matters
-    monkeypatch.setattr(_stats, "_CHUNK", 37)       # many chunks, boundaries mid-row
     rows = object_stats(lab, img, surface=False)
     for r in rows:
         sel = img[lab == r.value]
