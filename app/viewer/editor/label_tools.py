@@ -27,9 +27,9 @@ from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import add_value, editor, ensure_labels, lut_row, no_preview
 from tagcast.viewer.jobs import ProgressJob
 
-# From 256³ voxels on, an operation runs on a thread.  `python3 /tmp/perf.py`-style timings at
-# 256³ (2 loaded cores): stats 0.6 s, joint smoothing 0.55 s, fill between slices of 20 objects
-# 0.4 s CPU — under that size every tool stays near or under a tenth of a second.
+# From 256³ voxels on, an operation runs on a thread: `python3 -m benchmarks.label_tools_bench`
+# (2 loaded cores) puts every tool at 256³ at 0.02-0.71 s CPU (joint smoothing the slowest),
+# at 128³ under 0.08 s — below 256³ they stay on the UI thread.
 BACKGROUND_VOXELS = 256 ** 3
 _JOB = "job"     # the key of the running job in EditorState.options
 
