@@ -207,6 +207,13 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         from tagcast.io.seg_nrrd import with_empty_segments
 
         labels = with_empty_segments(labels)
+    if like is not None and level == 0 and not raw.is_2d:
+        from tagcast.io.seg_nrrd import is_seg_nrrd_name, read_seeds
+
+        if is_seg_nrrd_name(p):      # grow seeds saved with the segmentation (header only if none)
+            seeds = read_seeds(p, like)
+            if seeds is not None:
+                labels.metadata["seeds"] = seeds
     return labels
 
 

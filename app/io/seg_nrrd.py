@@ -21,6 +21,12 @@ voxel count (tagcast shows one object per voxel).  Names and colours go to
 
 Writing produces one layer, ``SegmentN_LabelValue`` = the label value, space
 left-posterior-superior as Slicer writes it; ``slicerio`` (the test dependency) reads it back.
+
+Grow seeds travel in the same file: given a seed layer, :func:`write` adds a second layer whose
+segments ("liver seeds", "background seeds") carry the tag ``TagcastSeedsFor`` = the object's
+label value or ``background`` — ordinary segments to Slicer (whose Grow from seeds takes
+segments as seeds), left out of the label volume by :func:`read` and read back as the seed
+layer by :func:`read_seeds`.
 """
 
 from __future__ import annotations
@@ -40,6 +46,8 @@ from tagcast.model.lut import LookupTable, LutEntry, default_colour
 _SEGMENT_KEY = re.compile(r"^Segment(\d{1,9})_(\w+)$")   # 1e9 segments: beyond any file
 _ANY_SEGMENT_KEY = re.compile(r"^Segment(\d+)_")
 _EMPTY_EXTENT = (0, -1, 0, -1, 0, -1)
+SEEDS_TAG = "TagcastSeedsFor"   # a segment of grow seeds: the object's label value, or "background"
+BACKGROUND_SEED = -1            # background seeds in a seed layer (the viewer's convention)
 _MAX_OVERLAPS_NAMED = 3
 
 
@@ -93,6 +101,7 @@ def read(path: Path) -> RawImage:
     layers, directions = _layers_and_directions(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, 3)
     segments = parse_segments(header, path)
+    segments, layers = _without_seeds(segments, layers)
     if segments:
         labels, values, dropped = merge_layers(layers, segments, path)
         if dropped:
@@ -117,6 +126,60 @@ def read(path: Path) -> RawImage:
         if empty:
             meta["empty_values"] = empty
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
+
+
+def _without_seeds(segments: list[Segment], layers: np.ndarray):
+    """The object segments and their layers: seed segments (:data:`SEEDS_TAG`) are left out,
+    and so are layers that hold only seeds (their segments' layer numbers follow)."""
+    objects = [s for s in segments if SEEDS_TAG not in s.tags]
+    if len(objects) == len(segments):
+        return segments, layers
+    keep = sorted({s.layer for s in objects} | (set(range(layers.shape[0]))
+                                                - {s.layer for s in segments}))
+    if not keep:
+        keep = [0]
+    new_layer = {old: i for i, old in enumerate(keep)}
+    from dataclasses import replace
+
+    return [replace(s, layer=new_layer[s.layer]) for s in objects], layers[keep]
+
+
+def read_seeds(path, like) -> np.ndarray | None:
+    """The seed layer saved in a ``.seg.nrrd`` (see the module doc) on ``like``'s canonical
+    grid: int64, 0 = none, an object's label value, :data:`BACKGROUND_SEED` for background; None
+    when the file holds no seeds (only the header is read then)."""
+    import nrrd
+    import nrrd.reader
+
+    from tagcast.io.geometry import to_canonical
+    from tagcast.io.load import _check_same_grid, _place_on_grid
+    from tagcast.io.nrrd_io import _check_size, affine_from_header
+
+    path = Path(path)
+    with wrap_read_errors(path, "NRRD"):
+        header = nrrd.read_header(str(path))
+        header.update(utf8_custom_fields(path))
+        seed_segments = [s for s in parse_segments(header, path) if SEEDS_TAG in s.tags]
+        if not seed_segments:
+            return None
+        _check_size(path, header, nrrd.reader)
+        data, header = nrrd.read(str(path), index_order="F")
+    header.update(utf8_custom_fields(path))
+    layers, directions = _layers_and_directions(path, data, header)
+    affine, _ = affine_from_header(path, header, directions, 3)
+    seeds = np.zeros(layers.shape[1:], np.int64)
+    for s in seed_segments:
+        target = s.tags[SEEDS_TAG]
+        value = BACKGROUND_SEED if target == "background" else _int(target, f"Segment{s.index}_Tags "
+                                                                    f"{SEEDS_TAG}", path)
+        if s.layer >= layers.shape[0]:
+            raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
+                               f"{layers.shape[0]}", path=path)
+        seeds[layers[s.layer] == s.label_value] = value
+    seeds, affine = to_canonical(seeds, affine)
+    seeds, affine = _place_on_grid(path, seeds, affine, like, [])
+    _check_same_grid(path, seeds.shape, affine, like)
+    return np.ascontiguousarray(seeds)
 
 
 def _is_empty(extent) -> bool:
@@ -376,7 +439,7 @@ def _extent_offset(header: dict, path) -> list[int]:
 
 # ---- writing ---------------------------------------------------------------------------------
 def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable | None = None,
-          segments: list[dict] | None = None, empty_values=()) -> None:
+          segments: list[dict] | None = None, empty_values=(), seeds=None) -> None:
     """Write labels (3D, file values, RAS grid) as a one-layer ``.seg.nrrd`` Slicer opens.
 
     Parameters
@@ -396,12 +459,50 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable
     empty_values : sequence of int
         Objects with no voxels, written as empty segments (extent ``0 -1 0 -1 0 -1``, as
         Slicer writes them) so that their names, colours and values survive.
+    seeds : ndarray, optional
+        A seed layer on the same grid (0 none, a label value, :data:`BACKGROUND_SEED`): written
+        as a second layer of seed segments (see the module doc).
     """
     arr = np.asarray(data)
     header = segmentation_header(arr, affine, lut=lut, segments=segments, empty_values=empty_values)
+    if seeds is not None and np.any(seeds):
+        arr = _with_seed_layer(arr, np.asarray(seeds), header, lut)
     with open(tmp_path, "wb") as fh:
         fh.write(header_bytes(arr, header))
         fh.write(gzip.compress(_le(arr).tobytes(order="F"), 6, mtime=0))
+
+
+def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -> np.ndarray:
+    """(2, x, y, z): the labels and a layer of seed segments 1…K, whose header fields are added
+    after the object segments'."""
+    if seeds.shape != labels.shape:
+        raise TagcastError(f"the seed layer has shape {seeds.shape}, the labels {labels.shape}")
+    targets = [int(v) for v in np.unique(seeds) if v != 0]
+    dtype = np.result_type(labels.dtype, np.min_scalar_type(len(targets)))
+    layer = np.zeros(labels.shape, dtype)
+    n = sum(1 for k in header if k.endswith("_LabelValue"))
+    for k, target in enumerate(targets, start=1):
+        mask = seeds == target
+        layer[mask] = k
+        idx = np.nonzero(mask)
+        extent = [int(x) for a in idx for x in (a.min(), a.max())]
+        entry = lut.entries.get(target) if lut is not None and target > 0 else None
+        name = "background seeds" if target == BACKGROUND_SEED else \
+            f"{entry.name if entry is not None and entry.name else f'label {target}'} seeds"
+        rgb = (1.0, 1.0, 1.0) if target == BACKGROUND_SEED else (
+            entry.rgba[:3] if entry is not None else default_colour(target)[:3])
+        prefix = f"Segment{n}_"
+        header.update({
+            prefix + "ID": f"Seeds_{'background' if target == BACKGROUND_SEED else target}",
+            prefix + "Name": _one_line(name), prefix + "NameAutoGenerated": "0",
+            prefix + "Color": " ".join(f"{c:.6g}" for c in rgb), prefix + "ColorAutoGenerated": "0",
+            prefix + "LabelValue": str(k), prefix + "Layer": "1",
+            prefix + "Extent": " ".join(str(e) for e in extent),
+            prefix + "Tags": f"{SEEDS_TAG}:{'background' if target == BACKGROUND_SEED else target}|",
+        })
+        n += 1
+    header["kinds"] = ["list", "domain", "domain", "domain"]
+    return np.stack([labels.astype(dtype, copy=False), layer])
 
 
 _NRRD_TYPES = {"i1": "signed char", "u1": "unsigned char", "i2": "short", "u2": "unsigned short",
@@ -418,15 +519,17 @@ def header_bytes(data: np.ndarray, header: dict) -> bytes:
     if kind not in _NRRD_TYPES:
         raise TagcastError(f"a segmentation holds integer labels, not {data.dtype}")
     vec = lambda v: "(" + ",".join(f"{float(x):.17g}" for x in v) + ")"  # noqa: E731
+    layered = data.ndim == 4           # layers first ("list"): no direction for that axis
     lines = [
         "NRRD0004",
         "# Complete NRRD file format specification at:",
         "# http://teem.sourceforge.net/nrrd/format.html",
         f"type: {_NRRD_TYPES[kind]}",
-        "dimension: 3",
+        f"dimension: {data.ndim}",
         f"space: {header['space']}",
         "sizes: " + " ".join(str(int(n)) for n in data.shape),
-        "space directions: " + " ".join(vec(row) for row in header["space directions"]),
+        "space directions: " + ("none " if layered else "")
+        + " ".join(vec(row) for row in header["space directions"]),
         "kinds: " + " ".join(header["kinds"]),
         "endian: little",
         "encoding: gzip",

@@ -67,7 +67,7 @@ def check_labels_output(path, *, force: bool = False, what: str = "") -> tuple[s
 
 
 def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
-                 like: Volume | None = None, mask_numbering: str = "file") -> Path:
+                 like: Volume | None = None, mask_numbering: str = "file", seeds=None) -> Path:
     """Write labels in their FILE values (``labels.original()``), smallest fitting integer dtype.
 
     Labels that carry the grid they were read from (``metadata["source_grid"]``, set by
@@ -97,6 +97,11 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
         For a mask folder: keep the labels' values (each mask's header keeps its value; the
         folder reads back with them), or TotalSegmentator's class IDs (no values kept; every
         object must be named as a TotalSegmentator class).
+
+    seeds : ndarray, optional
+        The viewer's grow seeds on the labels' grid (0 none, a label value, -1 background): a
+        ``.seg.nrrd`` keeps them as a second layer of seed segments
+        (:func:`tagcast.io.seg_nrrd.read_seeds` reads them back); other formats leave them out.
 
     Returns
     -------
@@ -132,8 +137,11 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
         table = lut if lut is not None else labels.metadata.get("lut")
         segments = labels.metadata.get("segments")
         empty = empty_objects(labels)
+        if seeds is not None:     # the same way back to the stored grid as the labels
+            seeds = on_source_grid(np.asarray(seeds), labels.affine, labels.metadata)[0]
         return atomic_write(path, lambda tmp: seg_nrrd.write(data, affine, tmp, lut=table,
-                                                             segments=segments, empty_values=empty),
+                                                             segments=segments, empty_values=empty,
+                                                             seeds=seeds),
                             force=force)
     return _write_3d(kind, data, affine, path, force, grid=grid)
 

@@ -44,6 +44,21 @@ def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = 
     state.volume_revision += 1
     state.labels_changed(None)
     state.camera_revision += 1
+    take_saved_seeds(state, labels)
+
+
+def take_saved_seeds(state: ViewerState, labels: LabelVolume | None) -> None:
+    """Grow seeds saved with a segmentation (``labels.metadata["seeds"]``, a ``.seg.nrrd``'s
+    seed layer) become the editor's seed layer."""
+    seeds = None if labels is None else labels.metadata.pop("seeds", None)
+    if seeds is None or tuple(seeds.shape) != tuple(labels.ids.shape):
+        return
+    from tagcast.viewer.editor.state import editor, seeds_touched
+
+    ed = editor(state)
+    ed.seeds = seeds.astype(np.int32 if np.abs(seeds).max() < 2**31 else np.int64)
+    seeds_touched(ed, None)
+    ed.seeds_wiped += 1
 
 
 def complete_lut(state: ViewerState) -> None:
@@ -93,6 +108,7 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
     state.lut.revision = max(state.lut.revision, before[1].revision) + 1
     state.selection &= set(state.object_values())
     state.labels_changed(None)
+    take_saved_seeds(state, labels)
     dropped = state.history.dropped
     state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
     if state.history.dropped != dropped:
