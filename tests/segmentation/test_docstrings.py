@@ -5,11 +5,9 @@ import importlib
 
 import pytest
 
-MODULES = ["segmentation", "segmentation.preprocess", "segmentation.som", "segmentation.kmeans",
-           "segmentation.busyness", "segmentation.fisher", "segmentation.edges",
-           "segmentation.recombine", "segmentation.split", "segmentation.objects",
-           "segmentation.pipeline", "segmentation.bias",
-           "segmentation.centres"]
+MODULES = ["tagcast.segmentation", *(f"tagcast.segmentation.{name}" for name in (
+    "preprocess", "som", "kmeans", "busyness", "fisher", "edges", "recombine", "split", "objects",
+    "pipeline", "bias", "centres", "grow"))]
 
 
 @pytest.mark.parametrize("name", MODULES)
