@@ -1,7 +1,15 @@
-"""The ``tagcast`` command: sub-commands ``view`` (default), ``info``, ``render``, ``segment``.
+"""The ``tagcast`` command and its sub-commands (:data:`COMMANDS`):
 
-Each sub-command lives in ``app/commands/<name>.py`` with ``register(subparsers)`` (builds its
-parser, no heavy imports) and ``run(args) -> int``.  This module owns error reporting: a
+``view`` (the default; the demo without a file) the interactive viewer · ``info`` describe a
+volume or label file · ``render`` one picture to PNG · ``segment`` the paper's automatic
+segmentation · ``grow`` grow labels from seeds · ``islands`` split / keep-largest /
+remove-small pieces · ``relabel`` merge, delete or renumber objects · ``convert`` a volume (+
+labels) as an OME-Zarr multiscale image · ``stats`` statistics of every object (voxels, mL,
+intensities, surface).
+
+Each sub-command lives in ``app/cli/commands/<name>.py`` with ``register(subparsers)`` (builds
+its parser, no heavy imports) and ``run(args) -> int``; the helpers they share are
+:mod:`tagcast.cli.options`.  This module owns error reporting: a
 :class:`~tagcast.errors.TagcastError` becomes ``tagcast: error: <message>`` on stderr and exit status 2;
 anything unexpected becomes a one-line internal error (exit 1).  ``--debug`` shows tracebacks.
 """
