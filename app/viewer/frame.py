@@ -184,9 +184,12 @@ class ViewerFrame:
         return self.last_render_stats
 
     def save_3d_view(self, path, size: tuple[int, int]) -> str:
-        """Render the 3D view alone (this camera, LUT and settings, no panel or crosshair) at
-        ``size`` = (w, h) pixels and write it as PNG (atomically; the caller checked overwrite).
-        Returns the path."""
+        """Render the 3D view alone (this view, LUT and settings, no panel) at ``size`` = (w, h)
+        pixels, framed to that size and with the crosshair and the 3D ruler as on screen
+        (:mod:`tagcast.viewer.view_shot`), and write it as PNG (atomically; the caller checked
+        overwrite).  Returns the path."""
+        from tagcast.viewer import view_shot
+
         from tagcast.atomic import atomic_write_png, check_writable
         from tagcast.renderer.renderer import check_frame_size
 
@@ -201,8 +204,10 @@ class ViewerFrame:
         self._sync_scene()
         tex = self.ctx.texture((w, h), 4)
         fbo = self.ctx.framebuffer(color_attachments=[tex])
+        v = self.view3d_rect
+        cam = view_shot.framed_camera(st.camera, st.volume, (w, h), (v.w, v.h))
         try:
-            self.renderer.render(fbo, (0, 0, w, h), st.camera, st.lut, st.settings)
+            self.renderer.render(fbo, (0, 0, w, h), cam, st.lut, st.settings)
             rgba = np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[::-1]
         finally:
             from tagcast.renderer.context import release_framebuffer
@@ -210,7 +215,16 @@ class ViewerFrame:
             release_framebuffer(fbo)
             tex.release()
             self._key3d = None   # the renderer's last view is the screenshot's: draw the view again
-        atomic_write_png(path, rgba[..., :3], force=True)
+        cross = None
+        if st.show_crosshair:
+            cross = (slices_actions.cursor_world(st), 0.08 * st.camera.radius,
+                     {0: slices.VIEW_COLOURS["sagittal"], 1: slices.VIEW_COLOURS["coronal"],
+                      2: slices.VIEW_COLOURS["axial"]})
+        tools = self.slice_views
+        rgb = view_shot.draw_marks(rgba[..., :3], cam, crosshair=cross, ruler=tools.ruler_3d,
+                                   ruler_mm=tools.ruler_3d_mm,
+                                   line_px=max(2, round(2 * h / max(v.h, 1.0))))
+        atomic_write_png(path, rgb, force=True)
         return str(path)
 
     def view3d_pixels(self) -> np.ndarray | None:

@@ -316,3 +316,50 @@ def test_the_totalseg_preset_button_names_mr_labels_from_the_mr_table(make_ui, t
     ui.click_widget("lut_preset:totalseg")
     names = {v: ui.state.lut.entry(v).name for v in (21, 23, 46)}
     assert names == {21: "spinal_cord", 23: "aorta", 46: "autochthon_left"}   # not bladder, cyst, C5
+
+
+def _slab_scene():
+    """A thin slab, as a 30-slice crop is: 64 × 48 × 4 voxels of 3 mm, one blue object."""
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.lut import LookupTable
+    from tagcast.model.volume import Volume
+
+    lab = np.zeros((64, 48, 4), np.uint8)
+    lab[2:62, 2:46, :] = 5
+    affine = np.diag([3.0, 3.0, 3.0, 1.0])
+    vol = Volume(np.where(lab > 0, 100, -1000).astype(np.int16), (3.0, 3.0, 3.0), affine)
+    labels = labels_from_array(lab, affine=affine, spacing=(3.0, 3.0, 3.0))
+    lut = LookupTable.for_values(labels.values)
+    lut.update(5, rgba=(0.0, 0.0, 1.0, 1.0))
+    return vol, labels, lut
+
+
+def test_the_3d_view_only_picture_frames_the_slab_and_shows_crosshair_and_ruler(make_ui, tmp_path):
+    from PIL import Image
+    from tagcast.model import slices
+    from tagcast.viewer.actions import slices as slices_actions
+
+    ui = make_ui((1280, 800), scene=_slab_scene(), shading=True)
+    st = ui.state
+    tools = ui.frame_ui.slice_views
+    centre = slices_actions.cursor_world(st)
+    tools.ruler_3d = [centre - np.array([40.0, 0, 0]), centre + np.array([40.0, 20.0, 0])]
+    tools.ruler_3d_mm = float(np.linalg.norm(tools.ruler_3d[1] - tools.ruler_3d[0]))
+    st.camera.azimuth, st.camera.elevation = 30.0, 25.0   # oblique: all three lines show
+    ui.frame()
+    path = ui.frame_ui.save_3d_view(tmp_path / "slab.png", (384, 216))
+    img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    blue = (img[..., 2] > 150) & (img[..., 0] < 80) & (img[..., 1] < 80)
+    rows, cols = np.nonzero(blue)
+    # the slab fills the frame's limiting side (it sat small in the middle before)
+    assert max((cols.max() - cols.min()) / 384, (rows.max() - rows.min()) / 216) > 0.8
+    for colour in slices.VIEW_COLOURS.values():              # the crosshair's three lines
+        near = (np.abs(img - np.array(colour)).max(-1) <= 2).sum()
+        assert near >= 4, colour
+    cyan = (np.abs(img - np.array([0x40, 0xE0, 0xFF])).max(-1) <= 2).sum()
+    assert cyan > 50                                         # the ruler's line and ends
+    st.show_crosshair = False
+    path = ui.frame_ui.save_3d_view(tmp_path / "plain.png", (384, 216))
+    img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    axial = np.array(slices.VIEW_COLOURS["axial"])
+    assert (np.abs(img - axial).max(-1) <= 2).sum() == 0    # no crosshair when it is off
