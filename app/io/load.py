@@ -211,9 +211,12 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         from tagcast.io.seg_nrrd import is_seg_nrrd_name, read_seeds
 
         if is_seg_nrrd_name(p):      # grow seeds saved with the segmentation (header only if none)
-            seeds = read_seeds(p, like)
-            if seeds is not None:
-                labels.metadata["seeds"] = seeds
+            found = read_seeds(p)
+            if found is not None:
+                seeds, seed_affine = to_canonical(*found)
+                seeds, seed_affine = _place_on_grid(p, seeds, seed_affine, like, [])
+                _check_same_grid(p, seeds.shape, seed_affine, like)
+                labels.metadata["seeds"] = np.ascontiguousarray(seeds)
     return labels
 
 

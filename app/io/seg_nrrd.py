@@ -26,7 +26,7 @@ Grow seeds travel in the same file: given a seed layer, :func:`write` adds a sec
 segments ("liver seeds", "background seeds") carry the tag ``TagcastSeedsFor`` = the object's
 label value or ``background`` — ordinary segments to Slicer (whose Grow from seeds takes
 segments as seeds), left out of the label volume by :func:`read` and read back as the seed
-layer by :func:`read_seeds`.
+layer by :func:`read_seeds` (``load_labels`` puts them in ``metadata["seeds"]``).
 """
 
 from __future__ import annotations
@@ -144,15 +144,14 @@ def _without_seeds(segments: list[Segment], layers: np.ndarray):
     return [replace(s, layer=new_layer[s.layer]) for s in objects], layers[keep]
 
 
-def read_seeds(path, like) -> np.ndarray | None:
-    """The seed layer saved in a ``.seg.nrrd`` (see the module doc) on ``like``'s canonical
-    grid: int64, 0 = none, an object's label value, :data:`BACKGROUND_SEED` for background; None
-    when the file holds no seeds (only the header is read then)."""
+def read_seeds(path):
+    """The seed layer saved in a ``.seg.nrrd`` (see the module doc) in the file's axis order:
+    ``(seeds, affine)`` — int64, 0 = none, an object's label value, :data:`BACKGROUND_SEED` for
+    background — or None when the file holds no seeds (only the header is read then).
+    :func:`tagcast.io.load.load_labels` puts them on the volume's grid."""
     import nrrd
     import nrrd.reader
 
-    from tagcast.io.geometry import to_canonical
-    from tagcast.io.load import _check_same_grid, _place_on_grid
     from tagcast.io.nrrd_io import _check_size, affine_from_header
 
     path = Path(path)
@@ -176,10 +175,7 @@ def read_seeds(path, like) -> np.ndarray | None:
             raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
                                f"{layers.shape[0]}", path=path)
         seeds[layers[s.layer] == s.label_value] = value
-    seeds, affine = to_canonical(seeds, affine)
-    seeds, affine = _place_on_grid(path, seeds, affine, like, [])
-    _check_same_grid(path, seeds.shape, affine, like)
-    return np.ascontiguousarray(seeds)
+    return seeds, affine
 
 
 def _is_empty(extent) -> bool:

@@ -39,7 +39,6 @@ def test_seeds_round_trip_on_the_volumes_grid_and_stay_out_of_the_objects(tmp_pa
     assert np.array_equal(back.original(), lab.original())           # seeds are not objects
     assert sorted(int(v) for v in back.values) == [0, 5, 9]
     assert np.array_equal(back.metadata["seeds"], seeds)
-    assert np.array_equal(read_seeds(out, vol), seeds)
 
 
 def test_slicer_reads_the_seeds_as_segments_of_a_second_layer(tmp_path):
@@ -55,7 +54,7 @@ def test_slicer_reads_the_seeds_as_segments_of_a_second_layer(tmp_path):
 def test_without_seeds_the_file_stays_one_layer_and_reads_no_seeds(tmp_path):
     vol, lab, _ = _scene(tmp_path)
     out = write_labels(lab, str(tmp_path / "plain.seg.nrrd"), like=vol)
-    assert read_seeds(out, vol) is None
+    assert read_seeds(out) is None
     assert "seeds" not in load_labels(str(out), like=vol).metadata
 
 
