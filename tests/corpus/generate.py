@@ -465,6 +465,51 @@ def commands(b: _Builder) -> None:
                                             "-o", o / "r.png"], outputs=[o / "r.png"])
 
 
+def other_commands(b: _Builder) -> None:
+    """render / segment / view / info options out of range (refused before any GL or work)."""
+    o = b.out
+    render = ["render", b.img, "--labels", b.lab, "-o"]
+    for name, extra in {
+        "--size 0x0": ["--size", "0x0"], "--size abc": ["--size", "abc"],
+        "--size 100000x100000": ["--size", "100000x100000"], "--azimuth nan": ["--azimuth", "nan"],
+        "--elevation inf": ["--elevation", "inf"], "--zoom -1": ["--zoom", "-1"],
+        "--zoom 0": ["--zoom", "0"], "--step 0": ["--step", "0"], "--step -2": ["--step", "-2"],
+        "--gpu-budget -5": ["--gpu-budget", "-5"], "--gpu-budget nan": ["--gpu-budget", "nan"],
+        "--mode magic": ["--mode", "magic"], "--view sideways": ["--view", "sideways"],
+        "--object-mode 3=glow": ["--object-mode", "3=glow"], "--focus ,": ["--focus", ","],
+        "--focus absent value": ["--focus", "99"], "--tf missing file": ["--tf", b.d / "no_tf.json"],
+        "--demo-size 5 with --demo": ["--demo-size", "5"],
+    }.items():
+        out = o / f"render_{len(b.cases)}.png"
+        argv = render + [out] + extra
+        if name.startswith("--demo-size"):
+            argv = ["render", "--demo", "-o", out] + extra
+        b.add("render", name, argv, outputs=[out])
+    seg = ["segment", b.img, "-o"]
+    for name, extra in {
+        "--k -3": ["--k", "-3"], "--k 100000": ["--k", "100000"],
+        "--params missing": ["--params", b.d / "nope.json"],
+        "--params not JSON": ["--params", b.lab],
+        "--mask on another grid": ["--mask", b.d / "other_grid.nii.gz"],
+        "--report into a missing folder": ["--report", o / "no" / "r.json"],
+    }.items():
+        out = o / f"seg_{len(b.cases)}.nii.gz"
+        b.add("segment", name, seg + [out] + extra, outputs=[out])
+    for name, argv in {
+        "view --frames 0": ["view", "--demo", "--frames", "0"],
+        "view --demo-size 4": ["view", "--demo", "--demo-size", "4", "--frames", "1"],
+        "view --screenshot without --frames": ["view", "--demo", "--screenshot", o / "v.png"],
+        "view --size 10x10": ["view", "--demo", "--frames", "1", "--size", "10x10"],
+        "view FILE and --demo": ["view", b.img, "--demo", "--frames", "1"],
+        "info --series-uid on a NIfTI": ["info", b.img, "--series-uid", "1.2.3"],
+        "info --like on another grid": ["info", b.lab, "--labels", "--like", b.d / "other_grid.nii.gz"],
+        "info --lut on an intensity volume": ["info", b.img, "--volume", "--lut", "totalseg"],
+        "an unknown command": ["fly", b.img],
+        "an unknown option": ["info", b.img, "--colour", "red"],
+    }.items():
+        b.add("commands", name, argv, outputs=[o / "v.png"])
+
+
 def _png(path: Path) -> Path:
     from PIL import Image
 
@@ -519,7 +564,8 @@ def nifti_nrrd(b: _Builder) -> None:
         b.info("NIfTI/NRRD", name, p)
 
 
-FAMILIES = (nifti_nrrd, seg_nrrd, mask_folders, metaimage, ome_zarr, dicom, tiff_numpy_links, commands)
+FAMILIES = (nifti_nrrd, seg_nrrd, mask_folders, metaimage, ome_zarr, dicom, tiff_numpy_links, commands,
+            other_commands)
 
 
 def build(folder: Path) -> list[Case]:

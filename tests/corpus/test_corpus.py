@@ -33,8 +33,15 @@ def _on_alarm(signum, frame):  # noqa: ARG001
 
 
 def _leftovers(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob(".tagcast-*")} | \
-           {str(p.relative_to(root)) for p in root.rglob("*.partial-*")}
+    """Temporaries and claims anywhere in the corpus (zarr stores are not entered: writers put
+    their temporaries beside an output, never inside a store)."""
+    found = set()
+    for folder, dirs, files in os.walk(root):
+        for name in dirs + files:
+            if name.startswith(".tagcast-") or ".partial-" in name:
+                found.add(os.path.relpath(os.path.join(folder, name), root))
+        dirs[:] = [d for d in dirs if not d.endswith(".zarr")]
+    return found
 
 
 def run_case(case, root: Path) -> str:
