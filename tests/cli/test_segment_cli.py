@@ -140,3 +140,29 @@ def test_a_report_inside_the_mask_folder_is_refused_before_work(tmp_path, capsys
     out = tmp_path / "masks"
     assert main(["segment", str(src), "-o", str(out) + "/", "--report", str(out / "r.json")]) == 2
     assert "inside the mask folder" in capsys.readouterr().err and not out.exists()
+
+
+def test_modality_flag_reaches_the_report(tmp_path):
+    """--modality and --spatial-prior override the defaults; the report says which ran."""
+    import json as _json
+
+    import numpy as _np
+
+    from tagcast.cli.main import main as _main
+
+    vol = _np.full((24, 24, 24), -1000.0, _np.float32)
+    vol[4:20, 4:20, 4:20] = 40.0
+    vol[8:12, 8:12, 8:12] = 400.0
+    src = tmp_path / "ct.npy"
+    _np.save(src, vol)
+    rep = tmp_path / "r.json"
+    assert _main(["segment", str(src), "-o", str(tmp_path / "a.nii.gz"), "--k", "3",
+                  "--report", str(rep)]) == 0
+    d = _json.loads(rep.read_text())
+    assert d["report"]["modality"] == "ct" and d["params"]["centre_init"] == "hu"
+    assert _main(["segment", str(src), "-o", str(tmp_path / "b.nii.gz"), "--k", "3",
+                  "--modality", "generic", "--spatial-prior", "mrf", "--report",
+                  str(tmp_path / "r2.json")]) == 0
+    d = _json.loads((tmp_path / "r2.json").read_text())
+    assert d["report"]["modality"] == "generic" and d["params"]["spatial_prior"] == "mrf"
+    assert d["params"]["necks"] is False

@@ -39,6 +39,12 @@ def register(sub) -> None:
     p.add_argument("--mask", metavar="FILE", help="labels on the same grid: only voxels with a "
                    "non-zero label are segmented")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("--modality", choices=("auto", "ct", "mr", "microscopy", "photo", "generic"),
+                   help="which defaults to use (default auto: detected from the image and "
+                   "written to the report; overrides the --params file's value)")
+    p.add_argument("--spatial-prior", choices=("vote", "mrf"), dest="spatial_prior",
+                   help="phase 1.6: the paper's majority vote or a Potts MRF (default: the "
+                   "modality's choice)")
     g = p.add_argument_group("out-of-core (docs/scale.md; needs tagcast[dask])")
     g.add_argument("--engine", choices=("memory", "dask"), default="memory",
                    help="memory (default): the whole volume in RAM; dask: chunk by chunk on a "
@@ -154,6 +160,10 @@ def run(args) -> int:
             raise TagcastError(f"cannot read parameters: {err.strerror}", path=ppath) from None
         except seg.SegmentationError as err:
             raise TagcastError(str(err), path=ppath) from None
+    if getattr(args, "modality", None):
+        params = params.replace(modality=args.modality)
+    if getattr(args, "spatial_prior", None):
+        params = params.replace(spatial_prior=args.spatial_prior)
 
     vol = tio.load_volume(args.input)
     if vol.is_2d and not out.name.lower().endswith(".png"):
@@ -194,7 +204,9 @@ def run(args) -> int:
     written = out
     rep = res.report
     print(f"{written}: {len(res.objects)} objects from k={rep.k_used} clusters "
-          f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s")
+          f"({rep.split_created} added by the epsilon split, {rep.neck_split_created} by the "
+          f"neck split; modality {rep.modality}: {rep.modality_reason}) in "
+          f"{rep.total_seconds:.2f} s")
     if overlay is not None:
         print(f"{overlay}: overlay")
     for w in rep.warnings:
