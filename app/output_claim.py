@@ -108,7 +108,8 @@ def release_output(path) -> None:
 
 
 @atexit.register
-def _release_all() -> None:
+def release_all() -> None:
+    """Remove every claim this process holds (at exit, and on the CLI's way out)."""
     for claim in list(_HELD):
         if _holder(claim) == os.getpid():
             try:

@@ -1,11 +1,12 @@
-"""One entry point for the benchmark and evaluation scripts.
+"""One entry point for the speed and memory benchmarks (the paper's figures and the method
+studies are ``python3 -m evaluation``, which runs through the same code).
 
     python3 -m benchmarks                  # every script, one line each (from its docstring)
     python3 -m benchmarks NAME [ARGS...]   # run one, as python3 -m benchmarks.NAME ARGS... does
 
-A script is a module of this folder (or of ``eval_report/``) with an ``if __name__ ==
+A script is a module of this folder (or of a sub-folder) with an ``if __name__ ==
 "__main__":`` block or top-level code that reads ``sys.argv``; the others (``phantoms``,
-``_figures``, …) are helpers.  The list is read
+``_metrics``, …) are helpers.  The list is read
 from the files' source, nothing is imported, so it is instant and needs no GL or extras.
 ``benchmarks/README.md`` says what each script measures, its runtime and which doc it feeds.
 """
@@ -40,42 +41,44 @@ def _module_info(path: Path) -> tuple[bool, str]:
     return runnable, " ".join(doc.split())
 
 
-def scripts() -> dict[str, str]:
+def scripts(folder: Path = HERE) -> dict[str, str]:
     """Script name (``segment_bench``, ``eval_report.run_all``) → its one-line summary."""
     out = {}
-    for path in sorted(HERE.glob("*.py")) + sorted(HERE.glob("*/*.py")):
+    for path in sorted(folder.glob("*.py")) + sorted(folder.glob("*/*.py")):
         if path.name.startswith("__"):
             continue
         runnable, summary = _module_info(path)
         if runnable:
-            out[".".join(path.relative_to(HERE).with_suffix("").parts)] = summary
+            out[".".join(path.relative_to(folder).with_suffix("").parts)] = summary
     return out
 
 
-def print_list(found: dict[str, str]) -> None:
-    print("python3 -m benchmarks NAME [ARGS...] runs one of these (NAME --help: its options):\n")
+def print_list(found: dict[str, str], package: str = "benchmarks") -> None:
+    print(f"python3 -m {package} NAME [ARGS...] runs one of these (NAME --help: its options):\n")
     pad = max(len(name) for name in found) + 2
     for name, summary in found.items():
         line = textwrap.shorten(summary or "(no docstring)", width=WIDTH - pad, placeholder=" …")
         print(f"  {name:<{pad}}{line}")
-    print("\nWhat each measures, its command, runtime and the doc it feeds: benchmarks/README.md")
+    print(f"\nWhat each measures, its command, runtime and the doc it feeds: {package}/README.md")
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, package: str = "benchmarks",
+         folder: Path = HERE) -> int:
+    """List the scripts of ``package`` (the folder ``folder``) or run one by name."""
     argv = sys.argv[1:] if argv is None else argv
-    found = scripts()
+    found = scripts(folder)
     if not argv or argv[0] in ("-h", "--help", "list"):
-        print_list(found)
+        print_list(found, package)
         return 0
-    name = argv[0].removesuffix(".py").replace("/", ".").removeprefix("benchmarks.")
+    name = argv[0].removesuffix(".py").replace("/", ".").removeprefix(f"{package}.")
     if name not in found:
-        helper = (HERE / (name.replace(".", "/") + ".py")).exists()
+        helper = (folder / (name.replace(".", "/") + ".py")).exists()
         why = "is a helper module, not a script" if helper else "is not a script here"
-        print(f"benchmarks: error: {argv[0]!r} {why}; `python3 -m benchmarks` lists the scripts",
+        print(f"{package}: error: {argv[0]!r} {why}; `python3 -m {package}` lists the scripts",
               file=sys.stderr)
         return 2
-    sys.argv = [f"benchmarks.{name}", *argv[1:]]
-    runpy.run_module(f"benchmarks.{name}", run_name="__main__", alter_sys=True)
+    sys.argv = [f"{package}.{name}", *argv[1:]]
+    runpy.run_module(f"{package}.{name}", run_name="__main__", alter_sys=True)
     return 0
 
 

@@ -33,7 +33,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the repository: evaluation.figures
 
 ORGANS = {1: "spleen", 2: "kidney_right", 3: "kidney_left", 5: "liver", 6: "stomach"}
 SIZE = (1280, 820)
@@ -131,7 +131,7 @@ def main() -> int:
     ap.add_argument("--relief-sigma", type=float, default=None,
                     help="pass this relief_sigma to SeedGrower (default: the grower's own)")
     args = ap.parse_args()
-    from _figures import load_real_ct, real_ct_available, save_png
+    from evaluation.figures import load_real_ct, real_ct_available, save_png
 
     if not real_ct_available():
         print("the shared TotalSegmentator scans are not here; nothing to do")

@@ -95,10 +95,10 @@ def _report_cost(n: int = 100_000) -> float:
     import io
 
     from tagcast.progress import StderrProgress, reporting
-    from tagcast.model.pyramid import _BuildProgress
+    from tagcast.model.pyramid import BuildProgress
 
     with reporting(StderrProgress(io.StringIO())):
-        report = _BuildProgress("/tmp/x.nii", 1, 1 << 62)
+        report = BuildProgress("/tmp/x.nii", 1, 1 << 62)
         t = time.process_time()
         for _ in range(n):
             report(1)

@@ -1,6 +1,6 @@
-"""Every evaluation script (benchmarks/eval_*.py) runs on a tiny input and writes what it promises.
+"""Every evaluation script (evaluation/eval_*.py) runs on a tiny input and writes what it promises.
 
-Each script runs in its own process, as a user runs it (``python3 -m benchmarks.<name> --quick``),
+Each script runs in its own process, as a user runs it (``python3 -m evaluation.<name> --quick``),
 with figures and JSON going to a temporary folder.  The tests check the PNG files (valid, small,
 the promised size), that the printed Markdown tables hold numbers that agree with the JSON, and the
 few facts each study exists to show (e.g. tagged modes draw no colour that belongs to no object).
@@ -38,7 +38,7 @@ def _run(name: str, tmp_path: Path, *extra: str) -> tuple[str, dict, Path]:
     out = tmp_path / name
     js = tmp_path / f"{name}.json"
     env = dict(os.environ, PYTHONPATH=str(REPO), MPLBACKEND="Agg")
-    proc = subprocess.run([sys.executable, "-m", f"benchmarks.{name}", "--quick", "--out", str(out),
+    proc = subprocess.run([sys.executable, "-m", f"evaluation.{name}", "--quick", "--out", str(out),
                            "--json", str(js), *extra], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]

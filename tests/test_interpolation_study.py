@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from benchmarks import interpolation_study as S
+from evaluation import interpolation_study as S
 import pytest
 
 pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
@@ -34,7 +34,7 @@ def test_quick_json_has_every_rule_and_cell_class(capsys):
 
 
 def test_table_from_the_command_line():
-    proc = subprocess.run([sys.executable, "-m", "benchmarks.interpolation_study", "--quick"],
+    proc = subprocess.run([sys.executable, "-m", "evaluation.interpolation_study", "--quick"],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()

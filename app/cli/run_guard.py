@@ -42,7 +42,7 @@ def _on_sigterm(signum, frame):  # noqa: ARG001 - signal handler signature
 
 def guarded(func, args, *, debug: bool = False) -> int:
     """Run ``func(args)`` and return the exit status (see the module docstring)."""
-    from tagcast.output_claim import _release_all
+    from tagcast.output_claim import release_all
     from tagcast.progress import StderrProgress, reporting
 
     old_term = None
@@ -91,7 +91,7 @@ def guarded(func, args, *, debug: bool = False) -> int:
             raise
         return _internal(err)
     finally:
-        _release_all()
+        release_all()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
 

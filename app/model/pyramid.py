@@ -218,7 +218,7 @@ class CacheSlot:
         return f"CacheSlot(level={self.level}, key={self.key[:8]}…)"
 
 
-class _BuildProgress:
+class BuildProgress:
     """Reports the building of a level to the :mod:`tagcast.progress` hook, if one is set:
     ``hook(path, voxels halved so far, voxels to halve)`` under the stage ``building level L
     of``, from 0 to the total.  The hook may raise :class:`~tagcast.progress.Cancelled`
@@ -270,7 +270,7 @@ def cached_level(data: np.ndarray, level: int, halve, *, cache=None, key=None,
     if start >= int(level):
         return arr
     todo = sum(int(np.prod(level_shape(data.shape, lv), dtype=np.int64)) for lv in range(start, int(level)))
-    progress = _BuildProgress(path, level, todo)
+    progress = BuildProgress(path, level, todo)
     progress.start()
     for lv in range(start + 1, int(level) + 1):
         arr = halve(arr, progress=progress)

@@ -4,7 +4,7 @@ Pure numpy, vectorised, no GL.  Every function takes an ID volume ``ids`` of com
 shape (X, Y, Z) (the same array that goes to the R8UI/R16UI texture), an optional per-ID focus
 mask, and ``points`` of shape (N, 3) in *continuous voxel coordinates* (x, y, z) = array index
 order.  The tests compare the shader against these functions at sample points, and the
-boundary-error study (``benchmarks/interpolation_study.py``) measures them against an analytic
+boundary-error study (``evaluation/interpolation_study.py``) measures them against an analytic
 ground truth.
 
 Conventions (the GLSL must do exactly this)

@@ -1,7 +1,7 @@
 """Measured facts of the boundary-error study (analytic phantom, CPU reference of each rule).
 
 Numbers at 32³ (majority of 2³ per voxel), 200 000 random points, seed 0 — the study prints the
-same kind of table at larger sizes (``python3 -m benchmarks.interpolation_study``).
+same kind of table at larger sizes (``python3 -m evaluation.interpolation_study``).
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from tagcast.renderer import sampling_reference as R
-from benchmarks import analytic_phantom as P
-from benchmarks import interpolation_study as S
+from evaluation import analytic_phantom as P
+from evaluation import interpolation_study as S
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ when /work/shared/data/totalseg is absent):
    0.6, 0.7 × intensity band off, 5, 8 (nine grows), and — as an upper bound that peeks at the
    truth — the best of those nine per organ.
 
-    python3 -m benchmarks.grow_explore          # about 50 CPU seconds
+    python3 -m evaluation.grow_explore          # about 50 CPU seconds
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Shared helpers of the evaluation scripts (``benchmarks/eval_*.py``): arguments, data, saving.
+"""Shared helpers of the evaluation scripts (``evaluation/eval_*.py``): arguments, data, saving.
 
 matplotlib is a bench-only extra (it is not a runtime dependency of tagcast); every plotting
 function imports it lazily and selects the non-interactive ``Agg`` backend.
@@ -33,7 +33,7 @@ MAX_KB = 300
 # ---------------------------------------------------------------------------- arguments
 def parser(prog: str, doc: str) -> argparse.ArgumentParser:
     """The common options: ``--quick`` (tiny inputs, for the test), ``--out DIR``, ``--json FILE``."""
-    ap = argparse.ArgumentParser(prog=f"python3 -m benchmarks.{prog}",
+    ap = argparse.ArgumentParser(prog=f"python3 -m evaluation.{prog}",
                                  description=(doc or "").split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="tiny inputs (32³ demo, 64×64 images): seconds, for the test")

@@ -1,13 +1,13 @@
 """Interpolation study figure (the paper's Fig. 28 with a classification metric).
 
-A thin wrapper around the boundary-error study of :mod:`benchmarks.interpolation_study` (its
+A thin wrapper around the boundary-error study of :mod:`evaluation.interpolation_study` (its
 analytic 7-object phantom, downsampled by majority; random points classified by ``nearest``,
 ``rgba``, ``snap`` and ``membership`` and compared with the phantom's exact label): it runs the
 study and writes ``interpolation_error.png`` with its own plotting code, one panel per cell class
 (1, 2, ≥3 distinct corner IDs, all), and prints the table the figure shows.
 
-    python3 -m benchmarks.eval_interpolation            # 48³ grid, 4³ supersampling, 1e3…1e6 points
-    python3 -m benchmarks.eval_interpolation --quick    # 24³, 2³, 1e3 and 2e4 points
+    python3 -m evaluation.eval_interpolation            # 48³ grid, 4³ supersampling, 1e3…1e6 points
+    python3 -m evaluation.eval_interpolation --quick    # 24³, 2³, 1e3 and 2e4 points
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from __future__ import annotations
 import sys
 import time
 
-from benchmarks import _figures as F
+from evaluation import figures as F
 
 
 def run(quick: bool, out_dir: str) -> dict:
-    from benchmarks import interpolation_study as S
+    from evaluation import interpolation_study as S
 
     if quick:
         res = S.run_study(24, supersample=2, n_points=(1_000, 20_000))

@@ -17,8 +17,8 @@ per-object render modes, the cost heat map with and without brick skipping).
 It prints, per dataset and row, each mode's CPU ms per frame and the share of object pixels whose
 colour differs visibly (> 10/255 in a channel) from ``snap`` (where ``membership`` differs, 3-object cells decided differently).
 
-    python3 -m benchmarks.eval_raycast_vs_tagged            # 320×320 panels, demo 192³
-    python3 -m benchmarks.eval_raycast_vs_tagged --quick    # 64×64, demo 32³
+    python3 -m evaluation.eval_raycast_vs_tagged            # 320×320 panels, demo 192³
+    python3 -m evaluation.eval_raycast_vs_tagged --quick    # 64×64, demo 32³
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from benchmarks import _figures as F
+from evaluation import figures as F
 
 MODES = ("baseline", "rgba", "nearest", "snap", "membership")
 

@@ -19,8 +19,8 @@
    colours = codebook features mapped back from [-1, 1]) with each node's hit count, and the
    camera's grey map.
 
-    python3 -m benchmarks.eval_segmentation_figures            # phantom table at n=96
-    python3 -m benchmarks.eval_segmentation_figures --quick    # n=24, images 64×64
+    python3 -m evaluation.eval_segmentation_figures            # phantom table at n=96
+    python3 -m evaluation.eval_segmentation_figures --quick    # n=24, images 64×64
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from benchmarks import _figures as F
+from evaluation import figures as F
 
 
 # ---------------------------------------------------------------------------- helpers

@@ -11,8 +11,8 @@ into an EGL framebuffer (the same frame code the glfw window runs), so no X serv
 It prints, per screenshot, the frame size, the share of the 3D view that shows objects and the
 median frame time of the frames drawn.
 
-    python3 -m benchmarks.eval_screenshots            # 1280×800
-    python3 -m benchmarks.eval_screenshots --quick    # 640×400, demo 32³
+    python3 -m evaluation.eval_screenshots            # 1280×800
+    python3 -m evaluation.eval_screenshots --quick    # 640×400, demo 32³
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 
 import numpy as np  # noqa: E402
 
-from benchmarks import _figures as F  # noqa: E402
+from evaluation import figures as F  # noqa: E402
 
 
 def shoot(state, size, frames: int, tab: str | None = None):

@@ -1,7 +1,7 @@
 """Boundary-error study (paper Fig. 28, with a classification metric): how often each ID
 sampling rule gives the wrong object at random points, against the analytic ground truth.
 
-The analytic phantom (:mod:`benchmarks.analytic_phantom`) is downsampled to a label grid
+The analytic phantom (:mod:`evaluation.analytic_phantom`) is downsampled to a label grid
 (majority of ``supersample``³ points per voxel).  Random points in continuous voxel coordinates
 are classified by each rule of :mod:`tagcast.renderer.sampling_reference` on that grid and compared with the
 phantom's exact label at the same point (mm).  ``rgba`` counts as correct only where the
@@ -11,10 +11,10 @@ charged for blended colours.  Errors are split by the number of distinct IDs amo
 
 Usage::
 
-    python3 -m benchmarks.interpolation_study                  # table, 1e3 … 1e6 points
-    python3 -m benchmarks.interpolation_study --json           # one JSON document
-    python3 -m benchmarks.interpolation_study --quick          # tiny, for tests
-    python3 -m benchmarks.interpolation_study --figure docs/figures/interpolation_error.png
+    python3 -m evaluation.interpolation_study                  # table, 1e3 … 1e6 points
+    python3 -m evaluation.interpolation_study --json           # one JSON document
+    python3 -m evaluation.interpolation_study --quick          # tiny, for tests
+    python3 -m evaluation.interpolation_study --figure docs/figures/interpolation_error.png
 
 The point sets are nested (the first 1e3 of the 1e4 points, …) so the table shows how the
 estimate settles as the number of samples grows.
@@ -32,7 +32,7 @@ import numpy as np
 
 from tagcast.renderer import sampling_reference as R
 from tagcast.model.lut import default_colour
-from benchmarks import analytic_phantom as P
+from evaluation import analytic_phantom as P
 
 STUDY_RULES = ("nearest", "rgba", "snap", "membership")
 CLASSES = ("1", "2", ">=3", "all")
@@ -146,7 +146,7 @@ def write_figure(result: dict, path: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python3 -m benchmarks.interpolation_study",
+    ap = argparse.ArgumentParser(prog="python3 -m evaluation.interpolation_study",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--shape", type=int, default=48, help="grid size per axis (default 48)")
     ap.add_argument("--supersample", type=int, default=4, help="majority over k^3 points per voxel")

@@ -14,8 +14,8 @@ not background) with no object's colour (rays run until opaque: early terminatio
 magnified view; the demo with its body wall — skin, fat, muscle — hidden), and writes ``colour_bands.png`` (bars) and ``colour_bands_images.png`` (frames
 with the offending pixels painted magenta).
 
-    python3 -m benchmarks.eval_colour_bands             # 256×256, demo 128³
-    python3 -m benchmarks.eval_colour_bands --quick     # 64×64, demo 32³
+    python3 -m evaluation.eval_colour_bands             # 256×256, demo 128³
+    python3 -m evaluation.eval_colour_bands --quick     # 64×64, demo 32³
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from benchmarks import _figures as F
+from evaluation import figures as F
 
 MODES = ("rgba", "nearest", "snap", "membership")
 VIEWS = (("anterior", 0.0, 0.0, 1.0), ("left", 90.0, 0.0, 1.0), ("superior", 180.0, 90.0, 1.0),

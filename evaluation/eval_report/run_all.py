@@ -1,6 +1,6 @@
 """Run the six evaluation scripts into a run folder that ``build.py`` turns into docs/evaluation.md.
 
-    python3 -m benchmarks.eval_report.run_all RUN [--only NAME ...]
+    python3 -m evaluation.eval_report.run_all RUN [--only NAME ...]
 
 Figures go to docs/figures/ (each script's default); each script's stdout goes to
 ``RUN/<name>.log`` followed by a line ``<name> <seconds> s``, and its JSON to ``RUN/<name>.json``.
@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     args.run.mkdir(parents=True, exist_ok=True)
     for name in args.only:
         t0 = time.perf_counter()
-        res = subprocess.run([sys.executable, "-m", f"benchmarks.{name}", "--json",
+        res = subprocess.run([sys.executable, "-m", f"evaluation.{name}", "--json",
                               str(args.run / f"{name}.json")], cwd=REPO, capture_output=True, text=True)
         if res.returncode:
             sys.stderr.write(f"{name} failed ({res.returncode}):\n{res.stderr}")

@@ -13,8 +13,8 @@ Sizes: demo 192³ and 512×512 pixels, median of 3 frames after one warm-up fram
 64×64, 1 frame); segmentation at 32³…256³ (``--quick``: 16³ and 24³).  Run it on an otherwise
 quiet machine; it takes a few minutes on 2 cores.
 
-    python3 -m benchmarks.eval_performance_plots
-    python3 -m benchmarks.eval_performance_plots --quick
+    python3 -m evaluation.eval_performance_plots
+    python3 -m evaluation.eval_performance_plots --quick
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from benchmarks import _figures as F
+from evaluation import figures as F
 
 TAGGED = ("rgba", "nearest", "snap", "membership")
 

@@ -1,7 +1,7 @@
 """Assemble docs/evaluation.md from its templates and a run folder of the six eval scripts.
 
-    python3 -m benchmarks.eval_report.run_all RUN          # runs every eval script (~6 min)
-    python3 -m benchmarks.eval_report.build RUN docs/evaluation.md
+    python3 -m evaluation.eval_report.run_all RUN          # runs every eval script (~6 min)
+    python3 -m evaluation.eval_report.build RUN docs/evaluation.md
 
 RUN holds ``<script>.log`` (the script's stdout, then a line ``<script> <seconds> s``) and
 ``<script>.json``.  The tables are pasted verbatim from the logs; the numbers and verdicts in the
