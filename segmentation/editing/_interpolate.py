@@ -7,9 +7,9 @@ Between two drawn slices A and B of one object, the regions are paired (regions 
 belong together; what is left is paired by nearest centroid, and a region with no partner
 shrinks to its centroid), and the slice half-way gets the morphological median of each pair —
 the voxels nearer to A ∩ B than to the outside of A ∪ B (Serra's median, here with Euclidean
-distance transforms instead of iterated cross-shaped dilations).  Each pair is first aligned on
-its centroids (Albu's heuristic alignment, so a region that moves sideways keeps its shape) and
-the median moved half-way back.
+distance transforms instead of iterated cross-shaped dilations).  A pair is first aligned on
+its centroids when that makes the two overlap more (Albu's heuristic alignment, so a region
+that moves sideways keeps its shape), and the median moved half-way back.
 The two halves are filled the same way, recursively, until every slice between is set.
 """
 
@@ -50,12 +50,19 @@ def _median(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 0.0
+
+
 def _pair_median(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The median of one pair of regions, aligned on their centroids first (Albu's heuristic
-    alignment: a region that moves sideways keeps its shape) and moved back half-way."""
+    """The median of one pair of regions.  When moving ``b`` onto ``a``'s centroid makes them
+    overlap more (Albu's heuristic alignment: a region that moves sideways keeps its shape) the
+    median is taken aligned and moved back half-way; a region that turns in place (its
+    centroid wanders with its shape) is better left where it is."""
     d = np.rint(_centroid(a) - _centroid(b)).astype(int)
     moved = _shift(b, d)
-    if (a & moved).any():
+    if d.any() and _iou(a, moved) > _iou(a, b):
         return _shift(_median(a, moved), np.rint(-d / 2.0).astype(int))
     return _median(a, b) if (a & b).any() else _shift(a, np.rint(-d / 2.0).astype(int))
 
