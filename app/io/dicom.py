@@ -274,18 +274,25 @@ def _one_grid(members: list, warnings: list) -> list:
     reformatted slice filed under the same SeriesInstanceUID would otherwise collapse the stack
     (its position projects onto another slice's) under a warning about echoes or phases."""
     def key(ds):
-        iop = ds.get("ImageOrientationPatient")
         try:
+            iop = ds.get("ImageOrientationPatient")
             iop = tuple(round(float(v), 3) for v in iop) if iop is not None else None
-        except (TypeError, ValueError):
-            iop = None
-        return iop, int(ds.get("Rows", 0) or 0), int(ds.get("Columns", 0) or 0)
+            return iop, int(ds.get("Rows", 0) or 0), int(ds.get("Columns", 0) or 0)
+        except Exception:  # noqa: BLE001 - a corrupt element: the slice's own error comes later
+            return None, -1, -1
 
     groups: dict = {}
     for f, ds in members:
         groups.setdefault(key(ds), []).append((f, ds))
+    corrupt = groups.pop((None, -1, -1), [])
+    if corrupt:
+        warnings.append(f"{len(corrupt)} DICOM file(s) with a corrupt header were skipped "
+                        f"({', '.join(Path(f).name for f, _ in corrupt[:3])})")
+    if not groups:
+        raise TagcastError("every slice of the series has a corrupt header (Rows, Columns or "
+                           "ImageOrientationPatient unreadable)", path=Path(corrupt[0][0]).parent)
     if len(groups) == 1:
-        return members
+        return next(iter(groups.values()))
     best = max(groups, key=lambda k: len(groups[k]))
     left = len(members) - len(groups[best])
     warnings.append(f"{left} slice(s) of this series have another orientation or size than "
