@@ -134,25 +134,12 @@ def test_sphere_every_5th_slice_along_other_axes(axis):
     assert _dice(fill_between_slices(_every(truth, 5, axis)) == 1, truth) >= 0.95
 
 
-def _shapes(n=64):
-    z, y, x = np.mgrid[:n, :n, :n].astype(float)
-    ang, rad = np.arctan2(y - 32, x - 32), np.hypot(x - 32, y - 32)
-    c = 10 - z / 6
-    return {
-        "torus": ((np.hypot(x - 32, z - 32) - 18) ** 2 + (y - 32) ** 2) <= 49,   # 2 blobs → ring → 2
-        "twisted C": (rad > 10) & (rad < 20) & (np.cos(ang - z / 20) < 0.7) & (z > 8) & (z < 56),
-        "merging": ((((x - 32 - c) ** 2 + (y - 32) ** 2) < 64) | (((x - 32 + c) ** 2 + (y - 32) ** 2) < 64))
-        & (z > 4) & (z < 60),
-        "tilted": (((x - 12 - z * 0.6) ** 2 + (y - 32) ** 2) < 64) & (z > 4) & (z < 60),
-    }
-
-
-# measured (64³, every 5th axial slice; python3 on this machine): ours 0.971 / 0.995 / 0.980 /
-# 0.972, ITK's MorphologicalContourInterpolator on the same slices 0.962 / 0.989 / 0.979 / 0.955
+# measured by `python3 -m benchmarks.label_tools_bench --fill-quality` (64³, every 5th axial
+# slice): ours 0.971 / 0.995 / 0.980 / 0.972, ITK's MorphologicalContourInterpolator on the
+# same slices 0.962 / 0.989 / 0.979 / 0.955
 @pytest.mark.parametrize("name", ["torus", "twisted C", "merging", "tilted"])
 def test_shapes_that_split_turn_merge_and_move(name):
-    truth = _shapes()[name]
-    lab = _every(truth, 5, 0)
-    drawn = [k for k in range(0, truth.shape[0], 5) if truth[k].any()]
-    truth[:drawn[0]] = truth[drawn[-1] + 1:] = False           # nothing is drawn beyond them
+    from benchmarks.label_tools_bench import drawn_every, fill_shapes
+
+    lab, truth = drawn_every(fill_shapes()[name])
     assert _dice(fill_between_slices(lab, axis=0) == 1, truth) >= 0.95
