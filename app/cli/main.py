@@ -22,7 +22,6 @@ import os
 import sys
 
 from tagcast import __version__
-from tagcast.errors import TagcastError
 
 COMMANDS = ("view", "info", "render", "segment", "grow", "islands", "relabel", "convert", "stats")
 
