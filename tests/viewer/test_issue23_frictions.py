@@ -363,3 +363,52 @@ def test_the_3d_view_only_picture_frames_the_slab_and_shows_crosshair_and_ruler(
     img = np.asarray(Image.open(path).convert("RGB")).astype(int)
     axial = np.array(slices.VIEW_COLOURS["axial"])
     assert (np.abs(img - axial).max(-1) <= 2).sum() == 0    # no crosshair when it is off
+
+
+def test_the_edit_tab_buttons_stay_put_when_the_grow_preview_ends(ui_edit):
+    from tagcast.viewer.editor import grow_preview
+
+    from tests.viewer.test_editor import _seed
+
+    ui = ui_edit
+    names = ("edit:clear_seeds", "edit:accept", "edit:discard", "edit:grow")
+
+    def where():
+        ui.frame()
+        rects = ui.frame_ui.panel.rects
+        return {n: rects[n] for n in names if n in rects}, rects
+
+    before, _ = where()
+    _seed(ui.state, 7, (30, 30, 24))
+    ui.click_widget("edit:grow")
+    assert ui.state.editor.job.wait(10)
+    during, rects = where()
+    assert grow_preview.active(ui.state)
+    bottom = during["edit:clear_seeds"][3]
+    below = [n for n, r in rects.items() if n.startswith("edit:") and r[1] > bottom]
+    ui.click_widget("edit:discard")
+    after, rects_after = where()
+    assert not grow_preview.active(ui.state)
+    assert during == after == before                 # the progress bar's place is kept
+    for name in below:                               # and so is everything under it
+        if name in rects_after:
+            assert rects_after[name][1] == rects[name][1], name
+
+
+@pytest.fixture
+def ui_edit(gl_ctx, tmp_path, monkeypatch):
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    from tests.viewer.test_editor import StandInGrower
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    st = ViewerState()
+    scene.load_scene(st, *synthetic_scene())
+    h = HeadlessUI(st, (1280, 1000), ctx=gl_ctx)
+    h.frame_ui.panel.tab = "Edit"
+    h.frame()
+    h.frame_ui.panel.tabs["Edit"].grower_factory = StandInGrower
+    yield h
+    h.release()

@@ -124,12 +124,25 @@ class SeedsEffect(BrushEffect):
         if changed:
             set_live(st, live)
         ui._rect(imgui, "edit:live")
-        if job is not None and (running or not job.taken or ed.preview is not None):
-            imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0), f"grow {job.fraction * 100:.0f}%")
-        if running:
-            if imgui.button("Cancel"):
-                job.cancel()
-            ui._rect(imgui, "edit:cancel")
+        # one row that is always there — the bar while a grow runs, the preview's hint, or
+        # nothing — with Cancel at its end, so the buttons below do not jump under the cursor
+        # when a grow ends or is discarded
+        cancel_w = imgui.calc_text_size("Cancel").x + 2 * imgui.get_style().frame_padding.x
+        bar_w = imgui.get_content_region_avail().x - cancel_w - imgui.get_style().item_spacing.x
+        if job is not None and (running or not job.taken) and ed.preview is None:
+            imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0), f"grow {job.fraction * 100:.0f}%")
+        elif ed.preview is not None:
+            imgui.align_text_to_frame_padding()
+            imgui.text_disabled("preview: Accept or Discard it to edit objects")
+            ui._rect(imgui, "edit:preview_hint")
+        else:
+            imgui.dummy(imgui.ImVec2(bar_w, imgui.get_frame_height()))
+        imgui.same_line(imgui.get_cursor_start_pos().x + bar_w + imgui.get_style().item_spacing.x)
+        imgui.begin_disabled(not running)
+        if imgui.button("Cancel") and running:
+            job.cancel()
+        ui._rect(imgui, "edit:cancel")
+        imgui.end_disabled()
         imgui.begin_disabled(ed.preview is None)
         if imgui.button("Accept"):
             popup.report(st, grow_preview.accept)

@@ -92,9 +92,8 @@ class EditTab(Tab):
         self._rect(imgui, "edit:merge")
         imgui.end_disabled()
         self._merge_into(imgui, st, ed, values, previewing)
-        if previewing:
-            imgui.text_disabled("Accept or Discard the grow preview to edit objects")
-            self._rect(imgui, "edit:preview_hint")
+        # (while a grow preview is shown, the Grow row says to Accept or Discard it first: a
+        # line here that came and went moved every button below it)
 
     def _merge_into(self, imgui, st, ed, values, previewing) -> None:
         """Merge the brush's object into another chosen here, without going to the Objects tab
