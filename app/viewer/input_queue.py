@@ -106,7 +106,8 @@ class InputQueue:
                     # what came after a held-back modifier, button or non-character key press
                     # happened in another state: it waits too
                     down = event[2]
-                    blocked = modifier or kind == "button" or (down and event[1] not in self._char_keys)
+                    blocked = (modifier or kind == "button"
+                               or (down and event[1] not in self._char_keys))
                     continue
                 changed.add(ident)
                 if not modifier:

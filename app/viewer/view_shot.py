@@ -55,7 +55,7 @@ def framed_camera(camera, volume, size, shown_size):
     sw, sh = (float(v) for v in shown_size)
     if sw >= 1 and sh >= 1:
         shown = _box(camera, corners, sw, sh)
-        if shown is None or shown[0] < -1 or shown[1] < -1 or shown[2] > sw + 1 or shown[3] > sh + 1:
+        if shown is None or min(shown[0], shown[1]) < -1 or shown[2] > sw + 1 or shown[3] > sh + 1:
             return cam                       # zoomed in past the volume: the user's framing
     for _ in range(6):                       # zoom and pan converge in a few steps
         box = _box(cam, corners, w, h)

@@ -130,7 +130,8 @@ class SeedsEffect(BrushEffect):
         cancel_w = imgui.calc_text_size("Cancel").x + 2 * imgui.get_style().frame_padding.x
         bar_w = imgui.get_content_region_avail().x - cancel_w - imgui.get_style().item_spacing.x
         if job is not None and (running or not job.taken) and ed.preview is None:
-            imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0), f"grow {job.fraction * 100:.0f}%")
+            imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0),
+                               f"grow {job.fraction * 100:.0f}%")
         elif ed.preview is not None:
             imgui.align_text_to_frame_padding()
             imgui.text_disabled("preview: Accept or Discard it to edit objects")

@@ -1,5 +1,7 @@
-"""Issue 23: the walkthrough's frictions, each clicked, typed or scrolled through the headless UI
-(``make_ui`` in conftest.py: the whole viewer drawn into an EGL framebuffer)."""
+"""A busy clinician's walkthrough of the viewer (issue 23): fast wheel scrolling, un-solo,
+rulers, quick keys and typing, focus, buttons that stay put, status lines that say what happened,
+the 1-based readout, the "3D view only" picture — each clicked, typed or scrolled through the
+headless UI (``make_ui`` in conftest.py: the whole viewer drawn into an EGL framebuffer)."""
 
 from __future__ import annotations
 
@@ -315,7 +317,8 @@ def test_the_totalseg_preset_button_names_mr_labels_from_the_mr_table(make_ui, t
     ui = make_ui((1280, 800), scene=(vol, labels, LookupTable.for_labels(labels)), shading=True)
     ui.click_widget("lut_preset:totalseg")
     names = {v: ui.state.lut.entry(v).name for v in (21, 23, 46)}
-    assert names == {21: "spinal_cord", 23: "aorta", 46: "autochthon_left"}   # not bladder, cyst, C5
+    # (not urinary_bladder, kidney_cyst_left, vertebrae_C5 from the CT table)
+    assert names == {21: "spinal_cord", 23: "aorta", 46: "autochthon_left"}
 
 
 def _slab_scene():
