@@ -119,7 +119,21 @@ def _resolve(params, image, spacing, report):
         report.modality, report.modality_reason = detect_modality(proxy, spacing=spacing)
     else:
         report.modality, report.modality_reason = params.modality, "set in params"
-    return resolve_params(params, report.modality)
+    resolved = resolve_params(params, report.modality)
+    # a field left to the modality whose default this engine cannot run takes the value it can
+    # run, and the report says so (a value the caller set is refused by check_params instead)
+    own = {}
+    for name in (f.name for f in fields(params)):
+        if name in _ONLY and getattr(params, name) is None:
+            allowed, why = _ONLY[name]
+            value = getattr(resolved, name)
+            if not any(value is a or (type(value) is type(a) and value == a) for a in allowed):
+                own[name] = allowed[0]
+                report.warnings.append(
+                    f"the {report.modality} default {name}={_json(value)} is not run by the dask "
+                    f"engine ({why}): it ran {name}={_json(allowed[0])}; --engine memory "
+                    "applies the default")
+    return resolved.replace(**own) if own else resolved
 
 
 def _validate(image, k, params, spacing):

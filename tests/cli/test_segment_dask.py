@@ -49,6 +49,20 @@ def volume(tmp_path_factory):
     return path
 
 
+def _params():
+    from tests.segmentation.test_dask_engine import engine_params
+
+    return engine_params()
+
+
+@pytest.fixture(scope="module")
+def params_file(tmp_path_factory):
+    """The parameter set both engines run (see test_dask_engine.engine_params)."""
+    path = tmp_path_factory.mktemp("params") / "p.json"
+    path.write_text(_params().to_json())
+    return path
+
+
 def _tagcast(*args, timeout=240, **kw):
     return subprocess.run([sys.executable, "-m", "tagcast", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, **kw)
@@ -99,29 +113,30 @@ def _leftovers(folder: Path):
     return [p.name for p in folder.iterdir() if ".partial-" in p.name or ".scratch-" in p.name]
 
 
-def test_segment_through_a_scheduler_matches_memory(cluster, volume, tmp_path):
+def test_segment_through_a_scheduler_matches_memory(cluster, volume, params_file, tmp_path):
     address, _ = cluster
     out, report = tmp_path / "seg.ome.zarr", tmp_path / "seg.json"
     r = _tagcast("segment", volume, "-o", out, "--engine", "dask", "--scheduler", address,
-                 "--chunks", "20", "--report", report)
+                 "--chunks", "20", "--report", report, "--params", params_file)
     assert r.returncode == 0, r.stderr
     assert "segment: kmeans done" in r.stderr and "segment: objects done" in r.stderr
     rep = json.loads(report.read_text())
     assert rep["engine"]["name"] == "dask" and rep["engine"]["scheduler"] == address
     assert len(rep["engine"]["workers"]) == 2 and rep["engine"]["blocks"] == 8
     got = tagcast.load_labels(out)
-    ref = tagcast.segment(tagcast.load_volume(volume), k=5)
+    ref = tagcast.segment(tagcast.load_volume(volume), k=5, params=_params())
     assert rep["report"]["split_created"] == ref.report.split_created
     np.testing.assert_array_equal(got.original(), ref.labels)
     assert _leftovers(tmp_path) == []
 
 
-def test_a_worker_killed_mid_run_never_leaves_half_an_output(cluster, volume, tmp_path):
+def test_a_worker_killed_mid_run_never_leaves_half_an_output(cluster, volume, params_file,
+                                                            tmp_path):
     address, workers = cluster
     out = tmp_path / "seg.ome.zarr"
     proc = subprocess.Popen([sys.executable, "-m", "tagcast", "segment", str(volume), "-o",
                              str(out), "--engine", "dask", "--scheduler", address, "--chunks",
-                             "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "20", "--params", str(params_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     for line in proc.stderr:  # one line per finished phase (not a terminal)
         lines.append(line)
@@ -131,7 +146,7 @@ def test_a_worker_killed_mid_run_never_leaves_half_an_output(cluster, volume, tm
     _, rest = proc.communicate(timeout=240)
     err = "".join(lines) + rest
     if proc.returncode == 0:  # dask moved the lost tasks to the other worker
-        ref = tagcast.segment(tagcast.load_volume(volume), k=5)
+        ref = tagcast.segment(tagcast.load_volume(volume), k=5, params=_params())
         np.testing.assert_array_equal(tagcast.load_labels(out).original(), ref.labels)
     else:
         assert proc.returncode == 2
@@ -152,12 +167,13 @@ def test_unreachable_scheduler_is_one_clean_line(volume, tmp_path):
     assert not out.exists() and _leftovers(tmp_path) == []
 
 
-def test_local_cluster_writes_nifti_and_the_api_agrees(volume, tmp_path):
+def test_local_cluster_writes_nifti(volume, params_file, tmp_path):
     out, report = tmp_path / "seg.nii.gz", tmp_path / "r.json"
     r = _tagcast("segment", volume, "-o", out, "--engine", "dask", "--workers", "1",
-                 "--memory-limit", "1GB", "--chunks", "20", "--report", report, env=_env())
+                 "--memory-limit", "1GB", "--chunks", "20", "--report", report, "--params",
+                 params_file, env=_env())
     assert r.returncode == 0, r.stderr
-    ref = tagcast.segment(tagcast.load_volume(volume), k=5)
+    ref = tagcast.segment(tagcast.load_volume(volume), k=5, params=_params())
     np.testing.assert_array_equal(tagcast.load_labels(out).original(), ref.labels)
     eng = json.loads(report.read_text())["engine"]
     assert eng["scheduler"] == "LocalCluster" and eng["memory_limit"] == "1GB"
@@ -177,3 +193,16 @@ def test_bad_options_fail_before_any_work(volume, tmp_path):
                  "--params", params, "--workers", "1", env=_env())
     assert r.returncode == 2 and "SegmentParams.edges" in r.stderr
     assert not (tmp_path / "x.ome.zarr").exists() and _leftovers(tmp_path) == []
+
+
+def test_python_api_engine_dask(volume, tmp_path):
+    vol = tagcast.load_volume(volume)
+    res = tagcast.segment(vol, engine="dask", workers=1, memory_limit="1GB", chunks=20,
+                          output=tmp_path / "api.ome.zarr", params=_params())
+    ref = tagcast.segment(vol, k=5, params=_params())
+    np.testing.assert_array_equal(res.labels, ref.labels)
+    assert res.engine["name"] == "dask" and res.engine["blocks"] == 8
+    np.testing.assert_array_equal(tagcast.load_labels(tmp_path / "api.ome.zarr").original(),
+                                  ref.labels)
+    with pytest.raises(tagcast.TagcastError, match="engine"):
+        tagcast.segment(vol, engine="spark")

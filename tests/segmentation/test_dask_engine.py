@@ -7,6 +7,8 @@ seconds.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,14 @@ from tagcast.segmentation import SegmentationError, SegmentParams, segment  # no
 from tagcast.segmentation.chunked import check_params, segment_chunked  # noqa: E402
 from tagcast.segmentation.chunked import components  # noqa: E402
 from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
+
+
+def engine_params(**changes) -> SegmentParams:
+    """The parameter set both engines run: the modality defaults the dask engine does not
+    chunk (inner background, neck split) set off explicitly, so memory runs the same."""
+    names = {f.name for f in dataclasses.fields(SegmentParams)}
+    off = {n: False for n in ("inner_background", "necks") if n in names}
+    return SegmentParams(**off, **changes)
 
 
 def _ari(a, b) -> float:
@@ -49,7 +59,7 @@ def phantom():
 
 @pytest.fixture(scope="module")
 def reference(phantom):
-    return segment(phantom, k=5)
+    return segment(phantom, k=5, params=engine_params())
 
 
 def _whole(store):
@@ -58,7 +68,8 @@ def _whole(store):
 
 def test_slab_chunks_give_the_in_memory_labels_exactly(phantom, reference, tmp_path):
     # chunks spanning axes 1 and 2 whole: Fisher visits the voxels in raster order as in memory
-    res = segment_chunked(da.from_array(phantom, chunks=(32, 96, 96)), k=5, scratch=tmp_path)
+    res = segment_chunked(da.from_array(phantom, chunks=(32, 96, 96)), k=5,
+                          params=engine_params(), scratch=tmp_path)
     assert reference.report.split_created == 1 and res.report.split_created == 1
     np.testing.assert_array_equal(_whole(res.labels), reference.labels)
     assert [(o.id, o.voxel_count, o.bbox, o.cluster) for o in res.objects] == \
@@ -75,7 +86,8 @@ def test_slab_chunks_give_the_in_memory_labels_exactly(phantom, reference, tmp_p
 def test_cubic_chunks_give_the_in_memory_labels(phantom, reference, tmp_path):
     # 8 blocks of 48³: the vote's halos, the split's joins across faces, edges and corners,
     # and the Fisher chain over raster slabs reproduce memory; k-means sums differ in last bits
-    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, scratch=tmp_path)
+    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, params=engine_params(),
+                          scratch=tmp_path)
     np.testing.assert_array_equal(_whole(res.labels), reference.labels)
     assert res.engine["fisher_order"] == "raster"
     assert res.report.kmeans_inertia == pytest.approx(reference.report.kmeans_inertia, rel=1e-9)
@@ -86,8 +98,8 @@ def test_fisher_block_order_beyond_the_budget_is_reported(phantom, reference, tm
     # a task budget below a raster slab: the sweep goes block by block and says so; on this
     # phantom (Fisher moves ~10 % of the voxels, the guard's budget goes to the first ones met)
     # the labels then differ from memory's — the measured gap is in docs/scale.md
-    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, scratch=tmp_path,
-                          task_budget=1 << 20)
+    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, params=engine_params(),
+                          scratch=tmp_path, task_budget=1 << 20)
     assert res.engine["fisher_order"] == "blocks"
     assert any("block by block" in w for w in res.report.warnings)
     lab = _whole(res.labels)
@@ -159,5 +171,20 @@ def test_unsupported_parameters_are_refused_by_name(change, field):
 def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
     with pytest.raises(SegmentationError, match="chunk"):
         segment_chunked(da.from_array(phantom[:64, :64, :64], chunks=16), k=3,
-                        params=SegmentParams(lowpass="gaussian", lowpass_sigma=5.0),
+                        params=engine_params(lowpass="gaussian", lowpass_sigma=5.0),
                         scratch=tmp_path)
+
+
+def test_modality_defaults_it_cannot_run_are_replaced_and_said(tmp_path):
+    # left at None, a modality default the engine does not chunk (the MR/CT neck split, the
+    # inner background) is run off, with a warning; set explicitly, it is refused
+    img = np.random.default_rng(0).normal(100, 20, (40, 40, 40)).astype(np.float32)
+    img[10:20, 10:20, 10:20] = 400
+    res = segment_chunked(da.from_array(img, chunks=20), k=3, scratch=tmp_path)
+    unrun = [w for w in res.report.warnings if "not run by the dask engine" in w]
+    resolved = segment(img, k=3).params
+    expect = [n for n in ("inner_background", "necks") if getattr(resolved, n, False)]
+    assert len(unrun) == len(expect) and all(any(n in w for w in unrun) for n in expect)
+    if expect:
+        with pytest.raises(SegmentationError, match=f"SegmentParams.{expect[0]}"):
+            check_params(SegmentParams(**{expect[0]: True}))
