@@ -325,15 +325,29 @@ def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
     old = label_tools.BACKGROUND_VOXELS
     label_tools.BACKGROUND_VOXELS = 1000                   # the 48³ scene counts as big
     try:
-        job = margin.grow_margin(state, 3, 4.0)
+        import threading
+
+        gate = threading.Event()
+
+        def slow(ids, _):                                   # waits until the test lets it go
+            gate.wait(10)
+            return editing.margin(ids, 1, 4.0, spacing=SPACING)   # compact ID 1 is value 3
+
+        job = label_tools.apply(state, slow, "grow liver by 4 mm")
         assert isinstance(job, label_tools.LabelToolJob) and tools.busy(state)
         with pytest.raises(TagcastError, match="still running"):
             hollow.hollow_object(state, 7, 2.0)
+        gate.set()
         assert job.wait(10)
         assert np.array_equal(_file(state), lab) and not state.history.undo_stack   # not yet
         tools.poll(state)
         assert np.array_equal(_file(state), editing.margin(lab, 3, 4.0, spacing=SPACING))
         assert len(state.history.undo_stack) == 1 and not tools.busy(state)
+        assert isinstance(margin.grow_margin(state, 3, 4.0), label_tools.LabelToolJob)
+        state.editor.options["job"].wait(10)
+        tools.poll(state)
+        undo_steps = len(state.history.undo_stack)
+        assert undo_steps == 2
         # labels edited while it runs: the result is dropped, nothing changes
         before = _file(state).copy()
         job = hollow.hollow_object(state, 7, 2.0)
@@ -341,8 +355,10 @@ def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
         state.labels_changed(None)                          # as a paint stroke would
         tools.poll(state)
         assert "dropped" in state.status and np.array_equal(_file(state), before)
-        job = hollow.hollow_object(state, 7, 2.0)
+        gate.clear()
+        job = label_tools.apply(state, slow, "grow liver by 4 mm")
         label_tools.cancel_job(state)
+        gate.set()
         job.wait(10)
         tools.poll(state)
         assert "cancelled" in state.status and np.array_equal(_file(state), before)
@@ -352,3 +368,24 @@ def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
         assert 12 in state.object_values()
     finally:
         label_tools.BACKGROUND_VOXELS = old
+
+
+def test_the_brush_masking_limits_every_tool_as_in_slicer(state):
+    lab = _file(state).copy()
+    data = state.volume.data
+    margin.set_margin(state, mm=6.0, overwrite=True)
+    es.set_brush(state, rule="empty")                         # "outside all objects"
+    margin.grow_margin(state, 7)
+    want = editing.margin(lab, 7, 6.0, spacing=SPACING, overwrite=True)
+    assert np.array_equal(_file(state), np.where(lab == 0, want, lab))   # 3 keeps its voxels
+    from tagcast.viewer.actions import undo
+
+    undo.undo(state)
+    es.set_brush(state, rule="everywhere", intensity_range=(30, 50))      # the body (40), not air
+    margin.grow_margin(state, 7)
+    ok = (data >= 30) & (data <= 50)
+    assert np.array_equal(_file(state), np.where(ok, want, lab))
+    undo.undo(state)
+    es.set_brush(state, rule="over", over=3, intensity_range=None)   # only over the liver
+    margin.grow_margin(state, 7)
+    assert np.array_equal(_file(state), np.where(lab == 3, want, lab))

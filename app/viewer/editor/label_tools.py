@@ -7,7 +7,8 @@ The operations speak label values; here the object's compact ID stands in for it
 new object gets its value added to the table (and a LUT row) inside the same step.  In volumes
 of :data:`BACKGROUND_VOXELS` or more an operation on existing objects runs on a thread (a
 :class:`LabelToolJob`, with Cancel); :func:`poll_job` commits its result every frame, unless the
-labels changed meanwhile (then it is dropped and the status line says so).
+labels changed meanwhile (then it is dropped and the status line says so).  The brush's editable
+area and intensity range (the Edit tab's masking) limit every tool, as Slicer's masking does.
 """
 
 from __future__ import annotations
@@ -113,13 +114,34 @@ def apply(state: ViewerState, operation, description: str, *, new_value: int | N
     return _commit(state, pending, out, description, status)
 
 
+def _editable(state: ViewerState, box, before: np.ndarray) -> np.ndarray | None:
+    """Where the brush's editable area and intensity range (the Edit tab's masking, which
+    Slicer applies to every effect) let a tool change voxels; None: everywhere."""
+    ed = state.editor
+    if ed is None or (ed.rule == "everywhere" and ed.intensity_range is None):
+        return None
+    over = None
+    if ed.rule == "over":
+        if ed.over is None or not has_object(state.labels, ed.over):
+            return np.zeros(before.shape, bool)
+        over = state.labels.compact_of(ed.over)
+    image = state.volume.data[box] if ed.intensity_range is not None else None
+    return le.editable(before, rule=ed.rule, over=over, image_block=image,
+                       intensity_range=ed.intensity_range)
+
+
 def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, description: str,
             status: str | None) -> Edit | None:
     lab = state.labels
     box = _changed_box(lab.ids, out)
     if box is not None:
         before = lab.ids[box].copy()
-        lab.ids[box] = out[box]
+        ok = _editable(state, box, before)
+        after = out[box] if ok is None else np.where(ok, out[box], before)
+        if np.array_equal(after, before):
+            box = None
+    if box is not None:
+        lab.ids[box] = after
         pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
     edit = pending.commit(description)
     if box is None:
