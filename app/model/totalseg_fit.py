@@ -186,6 +186,7 @@ def choose_task(labels, tables: dict[str, dict[int, str]]) -> tuple[str, list[st
 def _warn(task: str, problems: list[str]) -> list[str]:
     if not problems:
         return []
-    shown = "; ".join(problems[:3]) + (f"; and {len(problems) - 3} more" if len(problems) > 3 else "")
+    more = f"; and {len(problems) - 3} more" if len(problems) > 3 else ""
+    shown = "; ".join(problems[:3]) + more
     return [f"the labels do not fit TotalSegmentator's {task!r} names ({shown}); check that they "
             "come from TotalSegmentator, or give a LUT file with --lut"]
