@@ -92,3 +92,23 @@ def test_relabel_keeps_the_values_in_a_mask_folder_unless_asked(tmp_path, capsys
     assert main(["relabel", str(src), "-o", str(tmp_path / "c.nii.gz"), "--map", "3:4",
                  "--totalseg-numbering"]) == 2
     assert "--totalseg-numbering is for a mask folder" in capsys.readouterr().err
+
+
+def test_grow_with_totalseg_numbering_refuses_unnamed_objects_before_growing(tmp_path, capsys,
+                                                                           monkeypatch):
+    from tagcast.cli.main import main
+    import tagcast.segmentation as seg
+
+    image = np.zeros((12, 12, 8), np.int16)
+    image[2:6] = 100
+    nib.save(nib.Nifti1Image(image, AFFINE), str(tmp_path / "ct.nii.gz"))
+    seeds = np.zeros(image.shape, np.uint8)
+    seeds[3, 3, 3], seeds[9, 9, 3] = 1, 2
+    nib.save(nib.Nifti1Image(seeds, AFFINE), str(tmp_path / "seeds.nii.gz"))
+    grown = []
+    monkeypatch.setattr(seg, "grow_from_seeds", lambda *a, **k: grown.append(1))
+    code = main(["grow", str(tmp_path / "ct.nii.gz"), "--seeds", str(tmp_path / "seeds.nii.gz"),
+                 "-o", str(tmp_path / "out") + "/", "--totalseg-numbering"])
+    assert code == 2 and not grown                       # refused before the work
+    assert "TotalSegmentator numbering needs every object named" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
