@@ -25,18 +25,20 @@ def main() -> int:
         return 2
     from tagcast.atomic import atomic_write_png
     from tagcast.model.state import ViewerState
-    from tagcast.viewer import actions
+    from tagcast.io import load_labels, load_volume
+    from tagcast.viewer.actions import files, scene, selection, slices
     from tagcast.viewer.headless_ui import HeadlessUI
 
     st = ViewerState()
-    actions.open_volume(st, ct, labels_path=seg)
-    actions.apply_lut_preset(st, "totalseg")
-    actions.set_window_level(st, 400, 40)
+    vol = load_volume(ct)
+    scene.load_scene(st, vol, load_labels(seg, like=vol))
+    files.apply_lut_preset(st, "totalseg")
+    slices.set_window_level(st, 400, 40)
     liver = 5
-    actions.select(st, liver)
+    selection.select(st, liver)
     lo, hi = (st.labels.ids == st.labels.compact_of(liver)).nonzero(), None
     k = int(sorted(lo[2])[len(lo[2]) // 2])          # the liver's middle axial plane
-    actions.set_cursor(st, (int(lo[0].mean()), int(lo[1].mean()), k))
+    slices.set_cursor(st, (int(lo[0].mean()), int(lo[1].mean()), k))
     ui = HeadlessUI(st, SIZE)
     try:
         ui.frame_ui.panel.tab = "Slices"
