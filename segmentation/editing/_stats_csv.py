@@ -15,8 +15,25 @@ def _cell(x) -> str:
     return str(x)
 
 
-def stats_csv(rows, names=None) -> str:
-    """CSV text of :func:`object_stats` rows; ``names`` ({value: name}) adds a ``name`` column.
+def columns(ndim: int = 3) -> list[str]:
+    """The column names for labels of ``ndim`` dimensions: 2D labels have an area (mm²) and a
+    perimeter (mm) where 3D ones have a volume (mL) and a surface (mm²)."""
+    if ndim == 2:
+        return ["value", "pixels", "area_mm2", "mean", "sd", "min", "max", "perimeter_mm"]
+    return list(COLUMNS)
+
+
+def cells(row, ndim: int = 3) -> list:
+    """One row's values in the order of :func:`columns` (2D: the area in mm², not mL)."""
+    out = list(row.row())
+    if ndim == 2:
+        out[2] = row.volume_ml * 1000.0
+    return out
+
+
+def stats_csv(rows, names=None, ndim: int = 3) -> str:
+    """CSV text of :func:`object_stats` rows; ``names`` ({value: name}) adds a ``name`` column;
+    ``ndim`` 2 names the columns for 2D labels (pixels, area_mm2, perimeter_mm).
 
     Examples
     --------
@@ -29,13 +46,13 @@ def stats_csv(rows, names=None) -> str:
     """
     buf = io.StringIO()
     out = csv.writer(buf, lineterminator="\n")
-    head = list(COLUMNS)
+    head = columns(ndim)
     if names is not None:
         head.insert(1, "name")
     out.writerow(head)
     for r in rows:
-        cells = [_cell(x) for x in r.row()]
+        line = [_cell(x) for x in cells(r, ndim)]
         if names is not None:
-            cells.insert(1, names.get(r.value, ""))
-        out.writerow(cells)
+            line.insert(1, names.get(r.value, ""))
+        out.writerow(line)
     return buf.getvalue()

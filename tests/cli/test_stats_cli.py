@@ -90,3 +90,17 @@ def test_bad_inputs_are_one_line_exit_2_and_write_nothing(tmp_path, scan):
     assert not (tmp_path / "a.csv").exists() and not (tmp_path / "s.txt").exists()
     res = _cli("stats", seg, "--csv", existing, "--force", "--no-surface")
     assert res.returncode == 0 and existing.read_text().startswith("value,name,voxels")
+
+
+def test_2d_labels_get_area_and_perimeter(tmp_path, capsys):
+    from PIL import Image
+
+    lab = np.zeros((20, 30), np.uint8)
+    lab[2:8, 3:9] = 1                                   # 6 × 6 pixels
+    Image.fromarray(lab).save(tmp_path / "lab.png")
+    out = tmp_path / "s.csv"
+    assert main(["stats", str(tmp_path / "lab.png"), "--csv", str(out)]) == 0
+    assert capsys.readouterr().out.split()[:4] == ["value", "name", "pixels", "area_mm2"]
+    (row,) = list(csv.DictReader(out.open()))
+    assert row["pixels"] == "36" and float(row["area_mm2"]) == pytest.approx(36.0)
+    assert 20 < float(row["perimeter_mm"]) < 24        # marching squares cuts the 4 corners

@@ -5,7 +5,8 @@ value, name (``--lut``, else the names the file carries, else "label V"), voxels
 mL, the mean / SD / min / max of IMAGE inside it (IMAGE must lie on the labels' grid), and the
 surface area in mm² (marching cubes on the object's mask; ``--no-surface`` skips it).  The
 table goes to stdout; ``--csv OUT`` also writes it as CSV, atomically (checked before the work
-starts; an existing file only with ``--force``, and never one of the inputs).
+starts; an existing file only with ``--force``, and never one of the inputs).  2D labels (a
+PNG) get pixels, area in mm² and perimeter in mm instead.
 """
 
 from __future__ import annotations
@@ -60,10 +61,16 @@ def _fmt(x, width: int) -> str:
     return str(x).rjust(width)
 
 
-def table_text(rows, names) -> str:
-    """The table as aligned text, one header line then one line per object."""
-    head = ["value", "name", "voxels", "volume_ml", "mean", "sd", "min", "max", "surface_mm2"]
-    cells = [[str(r.value), names.get(r.value, ""), *(_fmt(x, 0) for x in r.row()[1:])] for r in rows]
+def table_text(rows, names, ndim: int = 3) -> str:
+    """The table as aligned text, one header line then one line per object (2D labels: pixels,
+    area in mm², perimeter in mm)."""
+    from tagcast.segmentation.editing._stats_csv import cells as row_cells
+    from tagcast.segmentation.editing._stats_csv import columns
+
+    head = columns(ndim)
+    head.insert(1, "name")
+    cells = [[str(r.value), names.get(r.value, ""), *(_fmt(x, 0) for x in row_cells(r, ndim)[1:])]
+             for r in rows]
     widths = [max([len(h)] + [len(c[i]) for c in cells]) for i, h in enumerate(head)]
     lines = ["  ".join(h.ljust(w) if i == 1 else h.rjust(w) for i, (h, w) in enumerate(zip(head, widths)))]
     for c in cells:
@@ -93,8 +100,9 @@ def run(args) -> int:
                             spacing=labels.spacing, surface=not args.no_surface)
     except SegmentationError as err:
         raise TagcastError(str(err), path=args.labels) from None
-    sys.stdout.write(table_text(rows, names))
+    ndim = labels.ids.ndim
+    sys.stdout.write(table_text(rows, names, ndim))
     if args.csv is not None:
-        path = atomic_write_text(args.csv, stats_csv(rows, names), force=args.force)
+        path = atomic_write_text(args.csv, stats_csv(rows, names, ndim), force=args.force)
         sys.stdout.write(f"wrote {path}\n")
     return 0
