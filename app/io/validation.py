@@ -9,6 +9,7 @@ exception as ``__cause__`` so ``--debug`` still shows the traceback.
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import os
 import warnings as _pywarnings
@@ -71,11 +72,19 @@ def wrap_read_errors(path, what: str):
         missing = err.filename or "a file it refers to"
         raise TagcastError(f"cannot read this {what} file: {missing} is missing", path=path) from err
     except Exception as err:  # noqa: BLE001 - libraries raise anything on corrupt bytes
-        reason = " ".join(str(err).split()) or type(err).__name__
-        if len(reason) > 200:
-            reason = reason[:200] + "…"
-        raise TagcastError(f"cannot read this as a {what} file ({type(err).__name__}: {reason}); "
-                           "the file is corrupt, truncated or not in this format", path=path) from err
+        if isinstance(err, OSError) and err.errno == errno.ENOMEM:   # mapping failed: memory
+            raise TagcastError(f"not enough memory to map or read this {what} file (a memory "
+                               "limit such as ulimit -v, or the volume is too large); raise the "
+                               "limit or crop/downsample the volume", path=path) from err
+        raise _unreadable(path, what, err) from err
+
+
+def _unreadable(path, what: str, err: BaseException) -> TagcastError:
+    reason = " ".join(str(err).split()) or type(err).__name__
+    if len(reason) > 200:
+        reason = reason[:200] + "…"
+    return TagcastError(f"cannot read this as a {what} file ({type(err).__name__}: {reason}); "
+                        "the file is corrupt, truncated or not in this format", path=path)
 
 
 _LIBRARY_LOGGERS = ("tifffile", "pydicom", "nibabel", "nrrd", "PIL")

@@ -312,3 +312,18 @@ def test_numpy_runtime_warnings_stay_off_stderr(capsys):
         assert guarded(noisy, None) == 0
     assert not [w for w in shown if issubclass(w.category, RuntimeWarning)]
     assert capsys.readouterr().err == ""
+
+
+def test_a_file_that_cannot_be_mapped_for_memory_is_not_called_corrupt(tmp_path, monkeypatch):
+    """Under ulimit -v a memory map fails with ENOMEM: that said 'the file is corrupt'."""
+    import nibabel
+
+    src = _nii(tmp_path / "v.nii", np.ones((4, 4, 4), np.int16))
+
+    def no_memory(*a, **k):
+        raise OSError(errno.ENOMEM, "Cannot allocate memory")
+
+    monkeypatch.setattr(nibabel, "load", no_memory)
+    with pytest.raises(TagcastError, match="not enough memory") as err:
+        load_volume(src)
+    assert "corrupt" not in str(err.value)
