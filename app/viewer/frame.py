@@ -87,6 +87,7 @@ class ViewerFrame:
         self._key3d = None
         self._uploaded = (None, None)  # (volume_revision, labels_revision) on the GPU
         self.refiner = Refiner()         # coarse-first refinement of a big scene (viewer.refining)
+        self.seed_overlay = seeds3d.SeedOverlay()   # the Edit tab's seed points in the 3D view
         self.refinement_text = ""        # its level indicator as last drawn
         self._slice_tex: dict[str, object] = {}
         self._slice_key: dict[str, tuple] = {}
@@ -272,10 +273,7 @@ class ViewerFrame:
             if obj is not None:
                 obj.release()
         self._slice_tex.clear()
-        overlay = getattr(self, "_seeds3d", None)   # the Edit tab's seed points (editor.seeds3d)
-        if overlay is not None:
-            overlay.release()
-            self._seeds3d = None
+        self.seed_overlay.release()
         if self.renderer is not None:
             self.renderer.release()
             self.renderer = None
@@ -311,8 +309,10 @@ class ViewerFrame:
         v = rects["view3d"]
 
         self.render_3d((round(v.w * fb_scale[0]), round(v.h * fb_scale[1])),
-                       force=seeds3d.changed(self))
-        seeds3d.draw(self)          # the grow seeds over the 3D view, while they are shown
+                       force=self.seed_overlay.changed(st))
+        # the grow seeds over the 3D view, while they are shown
+        self.seed_overlay.draw(self.ctx, self._fbo, st,
+                               None if self._tex3d is None else self._tex3d.size)
         dl = imgui.get_background_draw_list()
         if self._tex3d is not None and v.w >= 1 and v.h >= 1 and st.volume is not None:
             dl.add_image(imgui.ImTextureRef(self._tex3d.glo), imgui.ImVec2(v.x, v.y),

@@ -113,7 +113,7 @@ def test_the_3d_points_are_updated_box_by_box_and_equal_a_full_read(ui):
 
     def same_as_full():
         ui.frame()
-        ov = ui.frame_ui._seeds3d
+        ov = ui.frame_ui.seed_overlay.points
         ijk, vals = seeds3d.seed_voxels(st.editor.seeds)
         got = sorted(zip(map(tuple, ov.voxels[1].tolist()), ov.voxels[2].tolist()))
         assert got == sorted(zip(map(tuple, ijk.tolist()), vals.tolist()))

@@ -8,8 +8,9 @@ Each seed voxel is one square GL point at its centre, sized to the voxel's proje
 least 4 pixels), with a darker rim, drawn *over* the raymarched picture without a depth test:
 seeds lie inside the objects they grow, and the grown preview of the same colour would
 otherwise hide them.  The points are drawn into the 3D
-view's offscreen framebuffer after the raymarch (:func:`draw`, every frame; drawing the same
-opaque points twice gives the same pixels), and :func:`changed` asks for a new raymarch when
+view's offscreen framebuffer after the raymarch (:meth:`SeedOverlay.draw`, every frame; drawing
+the same opaque points twice gives the same pixels), and :meth:`SeedOverlay.changed` asks for a
+new raymarch when
 seeds may have gone (erased, undone, cleared) or their colours changed, so they do not linger;
 a stroke that only adds seeds needs none (measured: 5 seed drags on the shared CT in a
 1280×820 headless UI took 2.07 s CPU with a raymarch per drag frame, 0.87 s without the 3D
@@ -179,27 +180,36 @@ class Seeds3D:
         self.prog.release()
 
 
-def _overlay(frame) -> Seeds3D:
-    ov = getattr(frame, "_seeds3d", None)
-    if ov is None:
-        ov = frame._seeds3d = Seeds3D(frame.ctx)
-    return ov
+class SeedOverlay:
+    """The seed points of one viewer frame (the frame owns one): whether the 3D view must be
+    raymarched again under them, and drawing them after the raymarch.  The GL objects
+    (:class:`Seeds3D`) are made on first use."""
 
+    def __init__(self):
+        self.points: Seeds3D | None = None
+        self._drawn = None          # wipe_key of what the 3D view shows
 
-def changed(frame) -> bool:
-    """True when the 3D view must be raymarched again because the seed points changed (a
-    removed seed must disappear from the picture, not only stop being drawn)."""
-    key = wipe_key(frame.state)
-    if key == getattr(frame, "_seeds3d_drawn", None):
-        return False
-    if key == (False,) and getattr(frame, "_seeds3d_drawn", None) is None:
-        return False        # no seeds ever shown: nothing to wipe
-    frame._seeds3d_drawn = key
-    return True
+    def changed(self, state: ViewerState) -> bool:
+        """True when the 3D view must be raymarched again because the seed points changed (a
+        removed seed must disappear from the picture, not only stop being drawn)."""
+        key = wipe_key(state)
+        if key == self._drawn:
+            return False
+        if key == (False,) and self._drawn is None:
+            return False        # no seeds ever shown: nothing to wipe
+        self._drawn = key
+        return True
 
+    def draw(self, ctx, fbo, state: ViewerState, size) -> int:
+        """Every frame, after the raymarch: the seed points over the 3D view's picture ``fbo``
+        (``size`` = (w, h)); 0 when none are shown."""
+        if not shown(state) or fbo is None:
+            return 0
+        if self.points is None:
+            self.points = Seeds3D(ctx)
+        return self.points.draw(fbo, state, size)
 
-def draw(frame) -> int:
-    """Every frame, after the raymarch: the seed points over the 3D view (0 when none)."""
-    if not shown(frame.state) or frame._fbo is None:
-        return 0
-    return _overlay(frame).draw(frame._fbo, frame.state, frame._tex3d.size)
+    def release(self) -> None:
+        if self.points is not None:
+            self.points.release()
+            self.points = None
