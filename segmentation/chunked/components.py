@@ -14,6 +14,10 @@ another block, so only their count is kept: the table stays small.  This is our 
 face equivalences rather than dask-image's ``ndmeasure.label``, whose global equivalence graph
 runs out of memory near 2500³ (dask-image#391) and which knows nothing of the split's rule.
 
+The inner background (``necks.inner_background``: parts of the background cluster that reach
+at most one face of the volume) uses the same machinery with 6-connectivity; a component's
+faces follow from its bounding box.
+
 The final pass writes the object IDs and measures them per block
 (``_kernels.object_stats``); the client adds the blocks' counts and sums.
 """
@@ -36,7 +40,12 @@ def _stride(grid) -> int:
     return int(np.prod(grid.chunks)) + 1
 
 
-def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interior_faces):
+_STRUCTURE_6 = ndi.generate_binary_structure(3, 1)
+_OFFSETS_26 = [(d1, d2) for d1 in (-1, 0, 1) for d2 in (-1, 0, 1)]
+
+
+def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interior_faces,
+                      structure=_STRUCTURE):
     """Label the block's components per ID; store the local numbers; return the table rows
     of the components worth keeping: (local, id, size, lo(3), hi(3), first flat index)."""
     ids = id_of[voted.read(region)]
@@ -49,7 +58,7 @@ def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interi
     for c in np.unique(ids):
         if c == 0:
             continue
-        comp, n = ndi.label(ids == c, _STRUCTURE)
+        comp, n = ndi.label(ids == c, structure)
         sel = comp > 0
         local[sel] = comp[sel] + nxt
         sizes = np.bincount(comp.ravel(), minlength=n + 1)[1:]
@@ -82,9 +91,9 @@ def _global(local, start, axis, grid):
     return np.where(local > 0, block.astype(np.int64) * _stride(grid) + local, 0)
 
 
-def _face_pairs(local_store: Store, axis, p):
-    """Pairs of global component numbers 26-adjacent across the plane between ``p-1`` and
-    ``p`` along ``axis``."""
+def _face_pairs(local_store: Store, axis, p, offsets=_OFFSETS_26):
+    """Pairs of global component numbers adjacent across the plane between ``p-1`` and ``p``
+    along ``axis``: at the in-plane ``offsets`` (all 9 for 26-connectivity, (0, 0) for 6)."""
     grid = local_store.grid
     region = [slice(0, n) for n in grid.shape]
     region[axis] = slice(p - 1, p + 1)
@@ -95,13 +104,12 @@ def _face_pairs(local_store: Store, axis, p):
     u_all, v_all = g[0], g[1]
     out = []
     n1, n2 = u_all.shape
-    for d1 in (-1, 0, 1):
-        for d2 in (-1, 0, 1):
-            u = u_all[max(0, -d1):n1 - max(0, d1), max(0, -d2):n2 - max(0, d2)]
-            v = v_all[max(0, d1):n1 - max(0, -d1), max(0, d2):n2 - max(0, -d2)]
-            m = (u > 0) & (v > 0)
-            if m.any():
-                out.append(np.unique(np.stack([u[m], v[m]], 1), axis=0))
+    for d1, d2 in offsets:
+        u = u_all[max(0, -d1):n1 - max(0, d1), max(0, -d2):n2 - max(0, d2)]
+        v = v_all[max(0, d1):n1 - max(0, -d1), max(0, d2):n2 - max(0, -d2)]
+        m = (u > 0) & (v > 0)
+        if m.any():
+            out.append(np.unique(np.stack([u[m], v[m]], 1), axis=0))
     return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
 
 
@@ -126,33 +134,31 @@ def _groups(dense, boxes, sizes, spacing, epsilon_mm):
     return sorted(groups.values(), key=lambda g: -sum(sizes[i] for i in g))
 
 
-def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
-    """The epsilon split over the blocks.  Returns ``(moves, parent, n_ids)``: ``moves[block]``
-    = (local numbers, new IDs) of the components that become new objects, ``parent[id]`` the
-    ID each object came from, ``n_ids`` the number of IDs (0 included)."""
+def _merged_components(voted, local_store, id_of, min_voxels, structure, offsets, ph):
+    """Components of the IDs ``id_of`` gives the voted labels, over all blocks: ``(table,
+    root, (size, lo, hi, first, id) per merged component)``; ``table`` rows are the
+    per-block components kept (global number first), ``root`` their merged component."""
     import dask
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     grid = voted.grid
-    n_clusters = int(np.flatnonzero(id_counts)[-1]) + 1 if id_counts.any() else 1
-    parent = list(range(n_clusters))
     tasks = []
     for ijk, region in grid.blocks():
         interior = [(ijk[a] > 0, ijk[a] < grid.counts[a] - 1) for a in range(3)]
         tasks.append(dask.delayed(_components_block, pure=False)(
-            voted, local_store, ijk, region, id_of, params.split_min_voxels, interior))
+            voted, local_store, ijk, region, id_of, min_voxels, interior, structure))
     rows_per_block = run_tasks(tasks, lambda f: ph.tick(0.6 * f), ph.cancel)
     stride = _stride(grid)
     table = np.concatenate([np.column_stack([np.full(len(r), grid.index(ijk), np.int64) * stride
                                              + r[:, 0], r[:, 1:]])
                             for (ijk, _), r in zip(grid.blocks(), rows_per_block)])
-    pair_tasks = [dask.delayed(_face_pairs, pure=False)(local_store, a, i * grid.chunks[a])
+    pair_tasks = [dask.delayed(_face_pairs, pure=False)(local_store, a, i * grid.chunks[a],
+                                                       offsets)
                   for a in range(3) for i in range(1, grid.counts[a])]
     pairs = run_tasks(pair_tasks, lambda f: ph.tick(0.6 + 0.3 * f), ph.cancel)
     pairs = np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
-    order = np.argsort(table[:, 0])
-    table = table[order]
+    table = table[np.argsort(table[:, 0])]
     n = len(table)
     if len(pairs):
         a = np.searchsorted(table[:, 0], pairs[:, 0])
@@ -172,6 +178,65 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
     np.minimum.at(first, root, table[:, 9])
     cluster = np.zeros(n_roots, np.int64)
     cluster[root] = table[:, 1]
+    return table, root, (size, lo, hi, first, cluster)
+
+
+def _moves(table, root, new_id, stride):
+    """Per block: (local numbers, new values) of the components whose merged component gets
+    ``new_id`` > 0."""
+    row_new = new_id[root]
+    moved = row_new > 0
+    blocks_of = table[moved, 0] // stride
+    moves = {}
+    for blk in np.unique(blocks_of):
+        sel = blocks_of == blk
+        moves[int(blk)] = (table[moved, 0][sel] % stride, row_new[moved][sel])
+    return moves
+
+
+def _inner_block(voted, local_store, region, move, value):
+    lab = voted.read(region)
+    local = local_store.read(region)
+    lut = np.zeros(int(local.max()) + 1, bool)
+    lut[move[0]] = True
+    inner = lut[local]
+    lab[inner] = value
+    voted.write(region, lab)
+    return int(np.count_nonzero(inner))
+
+
+def inner_background(voted, local_store, k_used, params, report, ph):
+    """``necks.inner_background`` chunked: parts of cluster 0 (6-connected, over all blocks)
+    that reach at most one face of the volume and hold ``split_min_voxels`` voxels become
+    cluster ``k_used`` in ``voted`` (rewritten in place); returns how many voxels."""
+    import dask
+
+    grid = voted.grid
+    only_bg = np.zeros(256, np.uint8)
+    only_bg[0] = 1
+    table, root, (size, lo, hi, _, _) = _merged_components(
+        voted, local_store, only_bg, params.split_min_voxels, _STRUCTURE_6, [(0, 0)], ph)
+    faces = (lo == 0).sum(1) + (hi == np.array(grid.shape)).sum(1)
+    inner = (faces < 2) & (size >= params.split_min_voxels)
+    moves = _moves(table, root, inner.astype(np.int64), _stride(grid))
+    counts = run_tasks([dask.delayed(_inner_block, pure=False)(
+        voted, local_store, region, moves[grid.index(ijk)], k_used)
+        for ijk, region in grid.blocks() if grid.index(ijk) in moves], None, ph.cancel)
+    report.inner_background_voxels = int(sum(counts))
+    return report.inner_background_voxels
+
+
+def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
+    """The epsilon split over the blocks.  Returns ``(moves, parent, n_ids)``: ``moves[block]``
+    = (local numbers, new IDs) of the components that become new objects, ``parent[id]`` the
+    ID each object came from, ``n_ids`` the number of IDs (0 included)."""
+    grid = voted.grid
+    n_clusters = int(np.flatnonzero(id_counts)[-1]) + 1 if id_counts.any() else 1
+    parent = list(range(n_clusters))
+    table, root, (size, lo, hi, first, cluster) = _merged_components(
+        voted, local_store, id_of, params.split_min_voxels, _STRUCTURE, _OFFSETS_26, ph)
+    n_roots = len(size)
+    stride = _stride(grid)
     new_id = np.zeros(n_roots, np.int64)
     created = 0
     for c in range(1, n_clusters):
@@ -196,13 +261,7 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
             parent.append(c)
             created += 1
     report.split_created = created
-    row_new = new_id[root]
-    moved = row_new > 0
-    blocks_of = table[moved, 0] // stride
-    moves = {}
-    for blk in np.unique(blocks_of):
-        sel = blocks_of == blk
-        moves[int(blk)] = (table[moved, 0][sel] % stride, row_new[moved][sel])
+    moves = _moves(table, root, new_id, stride)
     return moves, parent, n_clusters + created
 
 

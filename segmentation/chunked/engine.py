@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import phases_features as pf
+from .. import phases_labels as pf_labels
 from ..errors import SegmentationError
 from ..params import SegmentParams
 from ..pipeline import SegmentReport, _Phases
@@ -40,7 +41,6 @@ _ONLY = {
     "busyness_weight": ((0, 0.0), "the busyness feature is not chunked yet"),
     "vote_gate": ((0, 0.0), "the gated vote is not chunked yet"),
     "spatial_prior": (("vote",), "the Potts field (mrf) is not chunked yet"),
-    "inner_background": ((False,), "the inner background is not chunked yet"),
     "necks": ((False,), "the neck split (a watershed of the distance map) is not chunked"),
 }
 #: Every SegmentParams field this engine knows; a newer field must be off (or absent).
@@ -245,9 +245,32 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     with ph.phase("recombine"):
         voted_out = stores[1] if src is stores[0] else stores[0]
         voted, counts = lab.vote(src, voted_out, params, report, ph)
-        id_of, cluster_of = lab.background_to_zero(counts, report.k_used, params)
-        id_counts = np.bincount(id_of[:report.k_used], weights=counts[:report.k_used],
+        n_clusters = report.k_used
+        if getattr(params, "inner_background", False) and params.background == "darkest" \
+                and report.k_used >= 2:
+            bg_local = Store(scratch / "background.zarr", grid, np.int32)
+            inner = components.inner_background(voted, bg_local, report.k_used, params,
+                                                report, ph)
+            shutil.rmtree(bg_local.path, ignore_errors=True)
+            tasks_run += n + sum(c - 1 for c in grid.counts)
+            if inner:  # the store holds it as cluster k_used; memory numbers it 1 and moves
+                # the others up one (brightness order): the same permutation, applied on read
+                perm = np.arange(256)
+                perm[1:report.k_used] += 1
+                perm[report.k_used] = 1
+                counts = counts.copy()
+                counts[0] -= inner
+                counts[report.k_used] += inner
+                permuted = np.zeros_like(counts)
+                np.add.at(permuted, perm, counts)
+                counts = permuted
+                n_clusters += 1
+                centres = pf_labels.with_inner_background(centres, report)
+        id_of, cluster_of = lab.background_to_zero(counts, n_clusters, params)
+        id_counts = np.bincount(id_of[:n_clusters], weights=counts[:n_clusters],
                                 minlength=int(id_of.max()) + 1).astype(np.int64)
+        if n_clusters > report.k_used:
+            id_of = id_of[perm]  # stored cluster → ID
         id_counts[0] = 0
         tasks_run += n
     with ph.phase("split"):

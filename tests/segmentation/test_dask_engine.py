@@ -22,10 +22,10 @@ from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
 
 
 def engine_params(**changes) -> SegmentParams:
-    """The parameter set both engines run: the modality defaults the dask engine does not
-    chunk (inner background, neck split) set off explicitly, so memory runs the same."""
+    """The parameter set both engines run: the modality default the dask engine does not
+    chunk (the neck split) set off explicitly, so memory runs the same."""
     names = {f.name for f in dataclasses.fields(SegmentParams)}
-    off = {n: False for n in ("inner_background", "necks") if n in names}
+    off = {n: False for n in ("necks",) if n in names}
     return SegmentParams(**off, **changes)
 
 
@@ -176,15 +176,36 @@ def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
 
 
 def test_modality_defaults_it_cannot_run_are_replaced_and_said(tmp_path):
-    # left at None, a modality default the engine does not chunk (the MR/CT neck split, the
-    # inner background) is run off, with a warning; set explicitly, it is refused
+    # left at None, a modality default the engine does not chunk (the MR/CT neck split) is
+    # run off, with a warning; set explicitly, it is refused
     img = np.random.default_rng(0).normal(100, 20, (40, 40, 40)).astype(np.float32)
     img[10:20, 10:20, 10:20] = 400
     res = segment_chunked(da.from_array(img, chunks=20), k=3, scratch=tmp_path)
     unrun = [w for w in res.report.warnings if "not run by the dask engine" in w]
     resolved = segment(img, k=3).params
-    expect = [n for n in ("inner_background", "necks") if getattr(resolved, n, False)]
+    expect = [n for n in ("necks",) if getattr(resolved, n, False)]
     assert len(unrun) == len(expect) and all(any(n in w for w in unrun) for n in expect)
     if expect:
         with pytest.raises(SegmentationError, match=f"SegmentParams.{expect[0]}"):
             check_params(SegmentParams(**{expect[0]: True}))
+
+
+@pytest.mark.skipif("inner_background" not in {f.name for f in dataclasses.fields(SegmentParams)},
+                    reason="no inner background in this pipeline")
+def test_inner_background_across_blocks_as_in_memory(tmp_path):
+    # a dark cavity inside a bright body, crossing the block boundaries on all three axes:
+    # its 6-connected parts are joined across faces and it becomes cluster 1 as in memory
+    n = 64
+    x, y, z = np.mgrid[:n, :n, :n]
+    img = np.full((n, n, n), 20.0, np.float32)
+    img[(x - 32) ** 2 + (y - 32) ** 2 + (z - 32) ** 2 < 26 ** 2] = 300
+    img[(x - 30) ** 2 + (y - 32) ** 2 + (z - 32) ** 2 < 8 ** 2] = 20
+    img[(x - 44) ** 2 + (y - 44) ** 2 + (z - 30) ** 2 < 5 ** 2] = 600
+    img += np.random.default_rng(2).normal(0, 15, img.shape).astype(np.float32)
+    params = engine_params(inner_background=True)
+    ref = segment(img, k=3, params=params)
+    res = segment_chunked(da.from_array(img, chunks=32), k=3, params=params, scratch=tmp_path)
+    assert ref.report.inner_background_voxels > 1000
+    assert res.report.inner_background_voxels == ref.report.inner_background_voxels
+    np.testing.assert_array_equal(_whole(res.labels), ref.labels)
+    assert [(o.id, o.cluster) for o in res.objects] == [(o.id, o.cluster) for o in ref.objects]
