@@ -32,7 +32,13 @@ from tagcast.api_edit import (  # noqa: F401 - re-exported
     smooth,
     threshold,
 )
-from tagcast.api_args import check_load_labels, check_load_lut, check_path, check_render
+from tagcast.api_args import (
+    check_load_labels,
+    check_load_lut,
+    check_path,
+    check_render,
+    check_segment,
+)
 from tagcast.model import scene
 
 
@@ -93,12 +99,11 @@ def segment(volume_or_array, *, k: int = 5, params=None, spacing=None, progress=
     from tagcast.errors import TagcastError
     from tagcast.model.volume import Volume
 
+    params = check_segment(volume_or_array, params)
     if isinstance(volume_or_array, Volume):
         data, spacing = volume_or_array.data, spacing or volume_or_array.spacing
     else:
         data = np.asarray(volume_or_array)
-    if isinstance(params, dict):
-        params = segmentation.SegmentParams(**params)
     try:
         return segmentation.segment(data, k=k, params=params, spacing=spacing, progress=progress,
                                     cancel=cancel)
@@ -144,7 +149,8 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
 
     focus, size = check_render(volume, focus=focus, object_modes=object_modes, size=size,
                                spacing=spacing, azimuth=azimuth, elevation=elevation, zoom=zoom,
-                               mode=mode, background=background, step=step)
+                               mode=mode, background=background, step=step, labels=labels,
+                               lut=lut)
     vol = scene.as_volume(volume, spacing=spacing)
     lab = scene.as_labels(labels, vol)
     table = scene.scene_lut(lab, lut)

@@ -128,11 +128,50 @@ def _volume(volume):
         raise TagcastError(f"volume: the array is empty (shape {tuple(shape)}); give a 3D array with voxels")
 
 
+def check_segment(volume, params):
+    """:func:`tagcast.segment` (in memory): the volume is data, not a file name; ``params`` a
+    SegmentParams, None, or a dict of its fields (unknown names refused).  Returns the params."""
+    import dataclasses
+
+    from tagcast.segmentation import SegmentationError, SegmentParams
+
+    if isinstance(volume, (str, bytes, os.PathLike)):
+        raise TagcastError(f"segment: {_show(volume)} is a file name; load it first with "
+                           "tagcast.load_volume(path) (engine='dask' reads files itself)")
+    if not isinstance(params, Mapping):
+        return params
+    known = [f.name for f in dataclasses.fields(SegmentParams)]
+    unknown = [str(k) for k in params if k not in known]
+    if unknown:
+        import difflib
+
+        near = difflib.get_close_matches(unknown[0], known, 3)
+        hint = f"; did you mean {', '.join(near)}?" if near else ""
+        raise TagcastError(f"segment: params has no field {unknown[0]!r}{hint} (the fields of "
+                           "tagcast.segmentation.SegmentParams)")
+    try:
+        return SegmentParams(**params)
+    except (SegmentationError, TypeError, ValueError) as err:
+        raise TagcastError(f"segment: params: {' '.join(str(err).split())}") from None
+
+
+def _labels_arg(labels, lut):
+    from tagcast.model.lut import LookupTable
+
+    if isinstance(labels, (str, bytes, os.PathLike)):
+        raise TagcastError(f"labels {_show(labels)}: a file name; load it first with "
+                           "tagcast.load_labels(path, like=volume)")
+    if lut is not None and not isinstance(lut, (str, os.PathLike, LookupTable)):
+        raise TagcastError(f"lut={_show(lut)}: expected a preset name, a LUT file or a "
+                           "LookupTable (tagcast.load_lut)")
+
+
 def check_render(volume, *, focus, object_modes, size, spacing, azimuth, elevation, zoom, mode,
-                 background, step):
+                 background, step, labels=None, lut=None):
     """Check :func:`tagcast.render`'s arguments' types; returns ``(focus as a list or None,
     size as (width, height))``."""
     _volume(volume)
+    _labels_arg(labels, lut)
     focus = _objects(focus, "focus")
     if object_modes is not None and not isinstance(object_modes, Mapping):
         raise TagcastError(f"object_modes={_show(object_modes)}: expected a dict "

@@ -36,6 +36,10 @@ CASES = {
     "load_lut values=[1.5]": (lambda: tagcast.load_lut("totalseg", values=[1.5]), "must be integers"),
     "object_modes={1.5: 'iso'}": (lambda: tagcast.render(CT, SEG, object_modes={1.5: "iso"}), "1.5 is neither"),
     "margin(labels='x')": (lambda: tagcast.margin("x", 1, 2.0), "expected a LabelVolume or an integer array"),
+    "segment params={'nope': 1}": (lambda: tagcast.segment(CT, params={"nope": 1}), "no field 'nope'"),
+    "segment('ct.nii.gz')": (lambda: tagcast.segment("ct.nii.gz"), "load it first with tagcast.load_volume"),
+    "render labels='seg.nii.gz'": (lambda: tagcast.render(CT, "seg.nii.gz"), "tagcast.load_labels"),
+    "render lut=5": (lambda: tagcast.render(CT, SEG, lut=5), "lut=5: expected a preset name"),
 }
 
 
