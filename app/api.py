@@ -38,6 +38,7 @@ from tagcast.api_args import (
     check_path,
     check_render,
     check_segment,
+    check_view,
 )
 from tagcast.model import scene
 
@@ -174,6 +175,7 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
 def view(volume=None, labels=None, lut=None, *, spacing=None, size=(1280, 800)) -> int:
     """Open the interactive viewer on a volume (array or Volume; the demo when None) and
     block until the window closes.  Needs a display."""
+    check_view(volume, labels, lut, spacing=spacing, size=size)
     from tagcast.model.state import ViewerState
     from tagcast.viewer.actions import scene as scene_actions
     from tagcast.viewer.window import ViewerWindow

@@ -193,3 +193,12 @@ def check_render(volume, *, focus, object_modes, size, spacing, azimuth, elevati
             raise TagcastError(f"background={_show(background)}: expected (r, g, b) or (r, g, b, a) "
                                "in 0..1")
     return focus, _size(size)
+
+
+def check_view(volume, labels, lut, *, spacing, size) -> None:
+    """:func:`tagcast.view`'s arguments, checked before a window opens."""
+    if volume is not None:
+        _volume(volume)
+    _labels_arg(labels, lut)
+    _spacing(spacing)
+    _size(size)

@@ -40,6 +40,8 @@ CASES = {
     "segment('ct.nii.gz')": (lambda: tagcast.segment("ct.nii.gz"), "load it first with tagcast.load_volume"),
     "render labels='seg.nii.gz'": (lambda: tagcast.render(CT, "seg.nii.gz"), "tagcast.load_labels"),
     "render lut=5": (lambda: tagcast.render(CT, SEG, lut=5), "lut=5: expected a preset name"),
+    "view size=5": (lambda: tagcast.view(CT, SEG, size=5), r"size=5: expected \(width, height\)"),
+    "view spacing=2.0": (lambda: tagcast.view(CT, spacing=2.0), "spacing=2.0: expected three"),
 }
 
 
