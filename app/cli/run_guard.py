@@ -72,9 +72,11 @@ def guarded(func, args, *, debug: bool = False) -> int:
     except MemoryError:
         if debug:
             raise
+        hint = (" (render/view: a smaller --gpu-budget picks a coarser level)"
+                if getattr(args, "command", "") in ("render", "view") else "")
         return _say("out of memory: the data (or the work on it) needs more memory than this "
                     "machine or its limits (ulimit -v) allow; try a smaller file, a coarser "
-                    "level or a machine with more memory", 2)
+                    f"level{hint} or a machine with more memory", 2)
     except OSError as err:
         if debug or err.errno not in _RESOURCE_ERRNOS:
             if debug:
