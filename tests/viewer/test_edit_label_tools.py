@@ -223,9 +223,17 @@ def test_margin_button_is_one_undo_step_and_ctrl_z_undoes(tall_ui):
     es.set_value(st, 3)
     ui.click_widget("edit:tool:margin")
     before = _file(st).copy()
+    v = ui.frame_ui.view3d_rect
+    crop = (slice(int(v.y), int(v.y + v.h)), slice(int(v.x), int(v.x + v.w)))
+    pic_before = ui.frame()[crop].copy()
+    uploads = dict(ui.frame_ui.renderer.upload_counts.get("ids", {}))
     ui.click_widget("edit:margin_grow")
     assert np.array_equal(_file(st), editing.margin(before, 3, 3.0, spacing=SPACING))
     assert len(st.history.undo_stack) == 1 and not st.error
+    pic_after = ui.frame()[crop]
+    assert (pic_after != pic_before).any(axis=-1).sum() > 50          # the 3D view shows it
+    sent = ui.frame_ui.renderer.upload_counts["ids"]["bytes"] - uploads.get("bytes", 0)
+    assert 0 < sent < before.size                                      # the changed box only
     ui.key("z", ctrl=True)
     assert np.array_equal(_file(st), before)
 
