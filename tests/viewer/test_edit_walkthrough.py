@@ -170,8 +170,11 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
     assert back.values.tolist() == [0] + final[1]
     np.testing.assert_array_equal(back.original(), final[0])
     seg = slicerio.read_segmentation(str(out))
-    names = {s["labelValue"]: s["name"] for s in seg["segments"]}
+    objects = [s for s in seg["segments"] if "TagcastSeedsFor" not in str(s.get("tags", ""))]
+    names = {s["labelValue"]: s["name"] for s in objects}
     assert names[empty] == "to do" and len(names) == 2
+    seed_names = [s["name"] for s in seg["segments"] if s not in objects]   # the seeds came along
+    assert seed_names and all(name.endswith("seeds") for name in seed_names)
 
 
 def test_merge_the_object_into_another_from_the_edit_tab(ui):
