@@ -397,3 +397,28 @@ def test_the_brush_masking_limits_every_tool_as_in_slicer(state):
     es.set_brush(state, rule="over", over=3, intensity_range=None)   # only over the liver
     margin.grow_margin(state, 7)
     assert np.array_equal(_file(state), np.where(lab == 3, want, lab))
+
+
+def test_paint_on_three_axial_slices_then_fill_between_them(tall_ui):
+    """The Fill-between workflow: a new object painted as discs on axial slices 10, 15 and 20,
+    then one click fills slices 11–19 (one undo step)."""
+    from tagcast.viewer.editor import objects
+
+    ui = tall_ui
+    st = ui.state
+    objects.create_object(st)
+    value = st.editor.value
+    tools.set_tool(st, "paint")
+    es.set_brush(st, radius_mm=8.0)
+    for k in (10, 15, 20):
+        tools.paint_stroke(st, [(40, 40, k)], plane_axis=2)      # clear of the other objects
+    drawn = _file(st) == value
+    assert sorted(set(np.nonzero(drawn)[2])) == [10, 15, 20]
+    steps = len(st.history.undo_stack)
+    ui.click_widget("edit:tool:fill_between")
+    ui.click_widget("edit:fill")
+    filled = _file(st) == value
+    assert len(st.history.undo_stack) == steps + 1, st.error
+    assert sorted(set(np.nonzero(filled)[2])) == list(range(10, 21))
+    for k in range(11, 20):                               # each slice a disc like the drawn ones
+        assert abs(int(filled[:, :, k].sum()) - int(drawn[:, :, 10].sum())) <= 0.2 * drawn[:, :, 10].sum()
