@@ -119,11 +119,23 @@ class NothingLost:
         elif self.autosave.offer is not None:
             self._draw_restore(imgui, st, panel)
 
+    @staticmethod
+    def _begin_modal(imgui, name: str) -> bool:
+        """Open (once) and begin the modal ``name``; True while it is up."""
+        if not imgui.is_popup_open(name):
+            imgui.open_popup(name)
+        opened, _ = imgui.begin_popup_modal(name, None, imgui.WindowFlags_.always_auto_resize)
+        return opened
+
+    @staticmethod
+    def _button(imgui, panel, label: str, rect: str) -> bool:
+        """One of a modal's buttons, all one width, its rectangle recorded as ``rect``."""
+        clicked = imgui.button(label, imgui.ImVec2(110, 0))
+        panel.rect(imgui, rect)
+        return clicked
+
     def _draw_unsaved(self, imgui, st: ViewerState, panel) -> None:
-        if not imgui.is_popup_open(UNSAVED):
-            imgui.open_popup(UNSAVED)
-        opened, _ = imgui.begin_popup_modal(UNSAVED, None, imgui.WindowFlags_.always_auto_resize)
-        if not opened:
+        if not self._begin_modal(imgui, UNSAVED):
             return
         imgui.text("The labels or seeds have edits that are not saved.")
         imgui.set_next_item_width(420)
@@ -135,40 +147,33 @@ class NothingLost:
             imgui.push_text_wrap_pos(imgui.get_font_size() * 35)
             imgui.text_wrapped(self.message)
             imgui.pop_text_wrap_pos()
-        if imgui.button("Save", imgui.ImVec2(110, 0)):
+        if self._button(imgui, panel, "Save", "unsaved:save"):
             if self.save(st, self.path.strip(), force=self.force):
                 imgui.close_current_popup()
-        panel.rect(imgui, "unsaved:save")
         imgui.same_line()
-        if imgui.button("Discard", imgui.ImVec2(110, 0)):
+        if self._button(imgui, panel, "Discard", "unsaved:discard"):
             self.discard(st)
             imgui.close_current_popup()
-        panel.rect(imgui, "unsaved:discard")
         imgui.same_line()
-        if imgui.button("Cancel", imgui.ImVec2(110, 0)) or imgui.is_key_pressed(imgui.Key.escape):
+        if self._button(imgui, panel, "Cancel", "unsaved:cancel") \
+                or imgui.is_key_pressed(imgui.Key.escape):
             self.cancel()
             imgui.close_current_popup()
-        panel.rect(imgui, "unsaved:cancel")
         imgui.end_popup()
 
     def _draw_restore(self, imgui, st: ViewerState, panel) -> None:
-        if not imgui.is_popup_open(RESTORE):
-            imgui.open_popup(RESTORE)
-        opened, _ = imgui.begin_popup_modal(RESTORE, None, imgui.WindowFlags_.always_auto_resize)
-        if not opened:
+        if not self._begin_modal(imgui, RESTORE):
             return
         imgui.text(f"This volume has {self.autosave.offer.describe()}.")
         imgui.text("They were kept when the viewer last closed without saving them.")
-        if imgui.button("Restore", imgui.ImVec2(110, 0)):
+        if self._button(imgui, panel, "Restore", "restore:restore"):
             try:
                 self.restore(st)
             except TagcastError as err:
                 st.error = str(err)
             imgui.close_current_popup()
-        panel.rect(imgui, "restore:restore")
         imgui.same_line()
-        if imgui.button("Discard##restore", imgui.ImVec2(110, 0)):
+        if self._button(imgui, panel, "Discard##restore", "restore:discard"):
             self.drop_offer(st)
             imgui.close_current_popup()
-        panel.rect(imgui, "restore:discard")
         imgui.end_popup()

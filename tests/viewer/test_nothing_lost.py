@@ -165,3 +165,22 @@ def test_closing_the_window_with_edits_asks_and_cancel_keeps_it_open(ui):
     ui.click_widget("unsaved:discard")
     ui.frame()
     assert not ui.step()                           # Discard: it closes
+
+
+def test_opening_the_volume_again_offers_the_autosave_and_restore_brings_it_back(gl_ctx, tmp_path,
+                                                                                  monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    crashed = _state()
+    _paint(crashed)
+    autosave.Autosave().save_now(crashed)           # what the crashed viewer left behind
+    st = _state()                                    # the same volume, opened again
+    with HeadlessUI(st, SIZE, ctx=gl_ctx) as ui:
+        ui.frame()
+        ui.frame()
+        assert "restore:restore" in ui.frame_ui.panel.rects
+        ui.click_widget("restore:restore")
+        ui.frame()
+        assert np.array_equal(st.labels.original(), crashed.labels.original())
+        assert "restored" in st.status
