@@ -36,7 +36,7 @@ def main() -> int:
     slices.set_window_level(st, 400, 40)
     liver = 5
     selection.select(st, liver)
-    lo, hi = (st.labels.ids == st.labels.compact_of(liver)).nonzero(), None
+    lo = (st.labels.ids == st.labels.compact_of(liver)).nonzero()
     k = int(sorted(lo[2])[len(lo[2]) // 2])          # the liver's middle axial plane
     slices.set_cursor(st, (int(lo[0].mean()), int(lo[1].mean()), k))
     ui = HeadlessUI(st, SIZE)

@@ -10,9 +10,11 @@ prose are computed from the JSON, never typed, so the report cannot drift from w
 import json, re, sys
 from pathlib import Path
 HERE = Path(__file__).resolve().parent
-run = Path(sys.argv[1]); out = Path(sys.argv[2])
+run = Path(sys.argv[1])
+out = Path(sys.argv[2])
 prose = Path(sys.argv[3]) if len(sys.argv) > 3 else HERE / 'prose.txt'
-head = (HERE / 'head.md').read_text(); sec = (HERE / 'sections.md').read_text()
+head = (HERE / 'head.md').read_text()
+sec = (HERE / 'sections.md').read_text()
 doc = head.replace('@SECTIONS@', sec)
 times = {}
 logs = {}
@@ -21,7 +23,9 @@ for name in ['eval_raycast_vs_tagged','eval_interpolation','eval_colour_bands','
     lines = []
     for l in txt.splitlines():
         m = re.fullmatch(rf'{name} ([\d.]+) s', l)
-        if m: times[name] = float(m.group(1)); continue
+        if m:
+            times[name] = float(m.group(1))
+            continue
         lines.append(l.replace('/work/main/', '').replace(str(run) + '/', ''))
     logs[name] = '\n'.join(lines).strip()
 def sections(txt):
@@ -84,7 +88,8 @@ S = json.loads((run/'eval_segmentation_figures.json').read_text())
 pre = {k: v['ari_vs_clean'] for k, v in S['preprocessing']['variants'].items()}
 none, med, geq, cl = pre['none'], pre['median 3 (the default)'], pre['global equalisation + median'], pre['CLAHE + median']
 ex = S['examples_2d']['images']
-cof = ex['coffee']['ari_vs']; cam = ex['camera']['ari_vs']
+cof = ex['coffee']['ari_vs']
+cam = ex['camera']['ari_vs']
 doc = out.read_text()
 lp = ("raises it to" if med > none else "lowers it to")
 eq = (f"Histogram equalisation, the paper's example of pre-processing, helps further here: global equalisation before the median gives {geq:.3f}, the best of the four"

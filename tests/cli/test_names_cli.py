@@ -16,7 +16,6 @@ def two_kidneys(tmp_path):
     """A label file with two small 'kidneys' in a corner of a 64³ grid, a CT-like volume, a LUT."""
     from tagcast import io
     from tagcast.model.labels import labels_from_array
-    from tagcast.model.volume import Volume
 
     lab = np.zeros((64, 64, 64), np.uint8)
     lab[4:10, 4:12, 4:14] = 2
