@@ -393,7 +393,9 @@ def main(argv=None) -> int:
     print_table("Held-out cases", res_h, rounds)
     print_summary("Tuning subset", res_t, rounds, default)
     print_summary("Held-out cases", res_h, rounds, default)
-    row = timing(edge, factories) if edge else {}
+    timed = {k: v for k, v in factories.items()
+             if k in (default, "geodesic", "watershed", "FastGrowCut")}  # growcut/blobs: grow_bench
+    row = timing(edge, timed) if edge else {}
     if row:
         print_timing(edge, row, default)
     if args.json:

@@ -165,22 +165,38 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, he
     return size, done
 
 
+def neighbour_offsets(spacing, connectivity=26):
+    """(offsets ``(M, 3)`` int64, step lengths ``(M,)`` in units of the finest spacing).
+
+    ``connectivity`` 6 (faces), 18 (+ edges) or 26 (+ corners; Slicer's FastGrowCut uses 26):
+    diagonal steps let a front follow thin oblique structures (a grey-matter ribbon, a vessel)
+    that a 6-connected path only reaches in staircases, each stair paying |ΔI| again.
+    """
+    sp = np.asarray(spacing, float)
+    sp = sp / sp.min()
+    offs = [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+            if 0 < abs(i) + abs(j) + abs(k) <= {6: 1, 18: 2, 26: 3}[connectivity]]
+    offs = np.array(offs, np.int64)
+    return offs, np.sqrt(((offs * sp) ** 2).sum(axis=1))
+
+
 @njit(cache=True)
-def grow_front_mixed(shape, steps, image, relief, bins, tables, state, dist, ridge, label, heap,
-                     pos, size, alpha, max_pops):
+def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state, dist, ridge,
+                     label, heap, pos, size, alpha, max_pops):
     """The ``"adaptive"`` front: path cost = highest relief crossed + ``alpha`` · path sum.
 
     ``ridge[v]`` holds the highest ``relief`` on the best path to ``v`` found so far and
-    ``dist[v]`` its full cost, so the cost of stepping ``p → q`` with the label ``l`` of ``p``
-    is ``dist[p] + max(0, relief[q] - ridge[p]) + alpha · step · (|I_p - I_q| + cost_l(q))``:
-    a watershed flood (fronts wait at ridges) whose ties inside a basin are broken by the
-    GrowCut path over intensity differences and the per-object model cost (``tables`` as in
-    :func:`grow_front`, soft costs ≥ 0).  Non-decreasing along a path, so the front is a
-    Dijkstra front like the others.  Returns (new heap size, pops done).
+    ``dist[v]`` its full cost, so the cost of stepping ``p → q`` (one of ``offsets``, of length
+    ``lengths[k]``) with the label ``l`` of ``p`` is ``dist[p] + max(0, relief[q] - ridge[p])
+    + alpha · length · (|I_p - I_q| + cost_l(q))``: a watershed flood (fronts wait at ridges)
+    whose ties inside a basin are broken by the GrowCut path over intensity differences and
+    the per-object model cost (``tables`` as in :func:`grow_front`, soft costs ≥ 0).
+    Non-decreasing along a path, so the front is a Dijkstra front like the others.  Returns
+    (new heap size, pops done).
     """
     A, B, C = shape[0], shape[1], shape[2]
-    strides = (B * C, C, 1)
     done = 0
+    n_off = offsets.shape[0]
     while size > 0 and done < max_pops:
         p, size = heap_pop(heap, pos, dist, size)
         done += 1
@@ -191,23 +207,22 @@ def grow_front_mixed(shape, steps, image, relief, bins, tables, state, dist, rid
         b = (p // C) % B
         c = p % C
         ip = image[p]
-        for axis in range(3):
-            coord = a if axis == 0 else (b if axis == 1 else c)
-            extent = A if axis == 0 else (B if axis == 1 else C)
-            for sgn in (-1, 1):
-                nc = coord + sgn
-                if nc < 0 or nc >= extent:
-                    continue
-                q = p + sgn * strides[axis]
-                if state[q] != FREE:
-                    continue
-                u = _label_cost(bins, tables, lp, q)
-                rq = relief[q]
-                climb = rq - rp if rq > rp else 0.0
-                nd = dp + climb + alpha * steps[axis] * (abs(ip - image[q]) + u)
-                if nd < dist[q]:
-                    dist[q] = nd
-                    ridge[q] = rq if rq > rp else rp
-                    label[q] = lp
-                    size = heap_push(heap, pos, dist, size, q)
+        for k in range(n_off):
+            na = a + offsets[k, 0]
+            nb = b + offsets[k, 1]
+            nc = c + offsets[k, 2]
+            if na < 0 or na >= A or nb < 0 or nb >= B or nc < 0 or nc >= C:
+                continue
+            q = (na * B + nb) * C + nc
+            if state[q] != FREE:
+                continue
+            u = _label_cost(bins, tables, lp, q)
+            rq = relief[q]
+            climb = rq - rp if rq > rp else 0.0
+            nd = dp + climb + alpha * lengths[k] * (abs(ip - image[q]) + u)
+            if nd < dist[q]:
+                dist[q] = nd
+                ridge[q] = rq if rq > rp else rp
+                label[q] = lp
+                size = heap_push(heap, pos, dist, size, q)
     return size, done

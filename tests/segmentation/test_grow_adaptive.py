@@ -70,3 +70,21 @@ def test_beats_the_old_default_under_the_correction_protocol():
     # measured: 0.776 -> 0.863 against 0.707 -> 0.675
     assert new["dice"][-1] > old["dice"][-1] + 0.1 and new["dice"][0] > old["dice"][0]
     assert new["seed_changes"] == 0
+
+
+def test_neighbourhoods_and_a_26_connected_grow_keep_seeds(monkeypatch):
+    from tagcast.segmentation import grow as grow_module
+    from tagcast.segmentation import grow_kernels as gk
+
+    for conn, count in ((6, 6), (18, 18), (26, 26)):
+        offs, lens = gk.neighbour_offsets((1.0, 1.0, 2.0), conn)
+        assert offs.shape == (count, 3) and np.all(lens >= 1.0)
+    offs, lens = gk.neighbour_offsets((1.0, 1.0, 2.0), 26)
+    assert lens.max() == np.sqrt(1 + 1 + 4)            # a corner step across the 2 mm axis
+    img, seeds = _noisy_scene(2)
+    six = grow_from_seeds(img, seeds, background=4)
+    monkeypatch.setattr(grow_module, "CONNECTIVITY", 26)
+    more = grow_from_seeds(img, seeds, background=4)
+    at = seeds > 0
+    np.testing.assert_array_equal(more[at], six[at])     # seeds keep their label either way
+    assert np.mean(more == six) > 0.5 and not np.array_equal(more, six)  # measured 0.68
