@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Callable
 
 from tagcast.errors import TagcastError
-from tagcast.output_claim import claim_output, release_output
+from tagcast.output_claim import claim_output, process_alive, release_output, remove_stale_claims
 
 
 _TEMP_NAME = re.compile(r"^\.tagcast-(?:p(\d+)-)?[0-9a-f]{8}-.+$")
@@ -40,16 +40,6 @@ LEGACY_STALE_AGE_S = 3600.0    # names without a process id (older tagcast): sta
 
 def _temp_path(target: Path) -> Path:
     return target.parent / f".tagcast-p{os.getpid()}-{secrets.token_hex(4)}-{target.name}"
-
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError):
-        return pid < 2**31  # another user's process (or a nonsense id: not alive)
-    return True
 
 
 def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
@@ -75,7 +65,7 @@ def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
             if pid is None:
                 stale = age > LEGACY_STALE_AGE_S
             else:
-                stale = age > STALE_AGE_S or (int(pid) != os.getpid() and not _process_alive(int(pid)))
+                stale = age > STALE_AGE_S or (int(pid) != os.getpid() and not process_alive(int(pid)))
             if stale:
                 if path.is_dir() and not path.is_symlink():   # a folder write's temporary
                     shutil.rmtree(path)
@@ -84,8 +74,6 @@ def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:
                 removed.append(path)
         except OSError:
             continue
-    from tagcast.output_claim import remove_stale_claims
-
     return removed + remove_stale_claims(folder)
 
 

@@ -28,13 +28,17 @@ def claim_path(target: Path) -> Path:
     return target.parent / f"{CLAIM_PREFIX}{target.name}"
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` still runs (another user's process counts; 0, negative and
+    out-of-range ids do not — ``os.kill(0, 0)`` would signal our own process group)."""
+    if not 0 < pid < 2**31:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OverflowError, ValueError):
-        return 0 < pid < 2**31
+    except PermissionError:
+        return True      # another user's process
     return True
 
 
@@ -70,7 +74,7 @@ def claim_output(path) -> Path:
             if pid == os.getpid():
                 _HELD.add(claim)
                 return target
-            if (pid is not None and _alive(pid)) or (pid is None and _young(claim)):
+            if (pid is not None and process_alive(pid)) or (pid is None and _young(claim)):
                 raise TagcastError(f"another tagcast process (pid {pid or '?'}) is writing this output "
                                    "right now; wait for it to finish or choose another name",
                                    path=target) from None
@@ -130,7 +134,7 @@ def remove_stale_claims(folder) -> list[Path]:
         claim = Path(folder) / name
         pid = _holder(claim)
         if (pid is None and not _young(claim)) or (pid is not None and pid != os.getpid()
-                                                   and not _alive(pid)):
+                                                   and not process_alive(pid)):
             try:
                 claim.unlink()
                 removed.append(claim)

@@ -90,6 +90,16 @@ def test_stale_temporaries_of_dead_writers_are_removed_on_the_next_write(tmp_pat
     assert _temporaries(tmp_path) == [unrelated.name]  # not our naming: never touched
 
 
+def test_a_temporary_naming_process_0_is_stale_not_our_process_group(tmp_path):
+    # os.kill(0, 0) signals our own process group and succeeds: pid 0 must not read as alive
+    from tagcast.output_claim import process_alive
+
+    assert process_alive(os.getpid()) and not process_alive(0) and not process_alive(2**40)
+    zero = tmp_path / ".tagcast-p0-0badc0de-labels.nii.gz"
+    zero.write_bytes(b"partial")
+    assert remove_stale_temporaries(tmp_path) == [zero] and not zero.exists()
+
+
 def test_a_writer_killed_mid_write_leaves_nothing_after_the_next_write(tmp_path):
     """SIGKILL during the write left `.tagcast-<hex>-NAME` in 8 of 16 tries, never removed."""
     script = textwrap.dedent(f"""

@@ -144,7 +144,7 @@ def _labels_inside(path, vol):
 def remove_stale_partials(out: Path) -> list[Path]:
     """Remove ``.OUT.partial-PID`` / ``.OUT.old-PID`` folders (older tagcast's temporaries)
     whose process is gone."""
-    from tagcast.atomic import _process_alive
+    from tagcast.output_claim import process_alive
 
     removed = []
     try:
@@ -155,7 +155,7 @@ def remove_stale_partials(out: Path) -> list[Path]:
         for mark in (".partial-", ".old-"):
             head = f".{out.name}{mark}"
             pid = name[len(head):]
-            if name.startswith(head) and pid.isdigit() and not _process_alive(int(pid)):
+            if name.startswith(head) and pid.isdigit() and not process_alive(int(pid)):
                 shutil.rmtree(out.parent / name, ignore_errors=True)
                 removed.append(out.parent / name)
     return removed
