@@ -53,7 +53,7 @@ class HollowEffect(lt.LabelToolEffect):
         imgui.same_line()
         has = st.labels is not None and ed.value in st.object_values()
         imgui.begin_disabled(not has or previewing(st))
-        if imgui.button("Hollow"):
+        if imgui.button("Hollow##apply"):  # "Hollow" alone is the tool radio's ID
             popup.report(st, hollow_object, ed.value)
         ui._rect(imgui, "edit:hollow")
         imgui.end_disabled()
