@@ -69,16 +69,31 @@ def _normalise_u16(slab, lo, scale, out):
                 out[i, j, k] = np.uint16(v)
 
 
+#: the fewest texels a GL row of an upload box holds: a C-ordered volume is sliced across x,
+#: and a slab of whole x planes a few planes thick made the driver copy rows of 8 texels
+#: (llvmpipe: 1.4 of 3.4 CPU s of a 1 GB intensity upload); boxes 64 planes wide, split in y
+MIN_ROW_TEXELS = 64
+
+
 def upload_slabs(data, slab_voxels: int | None = None):
-    """Index boxes of whole planes across the axis of ``data`` slowest in memory (z for a NIfTI
-    map, x for a C-ordered array; z when ``data`` is a shape), about ``slab_voxels`` each: every
-    box reads a contiguous part of a memory-mapped file, whatever its orientation."""
+    """Index boxes, about ``slab_voxels`` each, covering ``data`` (an array, or a shape: then z
+    slabs): whole planes across the axis slowest in memory (z for a NIfTI map, y or x for
+    other layouts), so each box reads a contiguous part of a memory-mapped file whatever its
+    orientation.  When that axis is x the boxes are at least :data:`MIN_ROW_TEXELS` planes thick
+    and split along y instead (the GL rows stay long)."""
     from tagcast.model import layout
 
     slab_voxels = SLAB_VOXELS if slab_voxels is None else int(slab_voxels)
-    if isinstance(data, np.ndarray):
-        return list(layout.slabs(data.shape, layout.slow_axis(data), slab_voxels))
-    return list(layout.slabs(tuple(data), 2, slab_voxels))
+    if not isinstance(data, np.ndarray):
+        return list(layout.slabs(tuple(data), 2, slab_voxels))
+    axis = layout.slow_axis(data)
+    nx, ny, nz = data.shape
+    if axis != 0 or slab_voxels // max(1, ny * nz) >= min(MIN_ROW_TEXELS, nx):
+        return list(layout.slabs(data.shape, axis, slab_voxels))
+    width = min(MIN_ROW_TEXELS, nx)
+    rows = max(1, slab_voxels // max(1, width * nz))
+    return [(slice(x0, min(x0 + width, nx)), slice(y0, min(y0 + rows, ny)), slice(None))
+            for x0 in range(0, nx, width) for y0 in range(0, ny, rows)]
 
 
 def _write_box(tex, data: np.ndarray, box, convert) -> None:

@@ -83,7 +83,7 @@ def test_each_step_keeps_to_its_slice(gl_ctx, monkeypatch):
     that advances one unit per reading, so the split is checked by counting slabs (no timing on
     a shared machine): a step of 4 units writes at most 4 slabs, at least one, and the steps together
     write every slab once."""
-    monkeypatch.setattr(textures_mod, "STAGE_SLAB_VOXELS", 36 * 30 * 2)   # 2 x-planes: 20 slabs a texture
+    monkeypatch.setattr(textures_mod, "STAGE_SLAB_VOXELS", 36 * 30 * 2)   # 2 x-planes' worth
     ticks = itertools.count()
     monkeypatch.setattr(textures_mod, "clock", lambda: float(next(ticks)))   # whole "seconds": exact
     vol, labels = _scene((40, 36, 30))
@@ -98,7 +98,9 @@ def test_each_step_keeps_to_its_slice(gl_ctx, monkeypatch):
             left = staged.slabs_left
         staged.commit()
         assert off.renderer.volume is vol
-    assert total == 40 and sum(written) == total
+    # the C-ordered arrays are cut across x, in boxes MIN_ROW_TEXELS (here: all 40) planes wide
+    assert total == 2 * len(textures_mod.upload_slabs(vol.data, 36 * 30 * 2)) > 20
+    assert sum(written) == total
     # the last step may only build the tables (occupancy, skip cells): no slab left to write
     assert all(1 <= w <= 4 for w in written[:-1]) and 0 <= written[-1] <= 4, str(written)
     assert len(written) >= total // 4 and written.count(4) >= len(written) - 3, written   # short: a texture's last
