@@ -16,6 +16,12 @@
 //   rgba        (for comparison) interpolate the corners' LUT colours — gives colours of no object
 
 uniform usampler3D u_ids;
+#ifdef VIRTUAL_BRICKS
+#include "virtual_bricks.glsl"
+#define ID_FETCH(c) texelFetch(u_ids, vb_texel(c), 0).r
+#else
+#define ID_FETCH(c) texelFetch(u_ids, c, 0).r
+#endif
 uniform sampler2D u_lut;       // rgba per compact ID; a = 0 means out of focus
 uniform sampler2D u_objects;   // (mode, ramp low, ramp high, has ramp) per compact ID
 uniform ivec3 u_shape;
@@ -28,7 +34,7 @@ ivec2 table_texel(uint id) {
 vec4 lut_rgba(uint id) { return texelFetch(u_lut, table_texel(id), 0); }
 vec4 object_props(uint id) { return texelFetch(u_objects, table_texel(id), 0); }
 
-uint raw_id(ivec3 c) { return texelFetch(u_ids, clamp(c, ivec3(0), u_shape - 1), 0).r; }
+uint raw_id(ivec3 c) { return ID_FETCH(clamp(c, ivec3(0), u_shape - 1)); }
 
 // False while the ray is in a brick whose IDs are all in focus (or 0): the focus look-ups are
 // then the identity and are left out (set per brick by the raymarch loop when SKIP is on).
@@ -63,10 +69,10 @@ void cell_corners(vec3 p, out uvec4 clo, out uvec4 chi, out vec4 wlo, out vec4 w
     ivec3 a = ivec3(floor(q));
     ivec3 b = min(a + 1, u_shape - 1);
     vec3 t = q - vec3(a);
-    clo = uvec4(texelFetch(u_ids, ivec3(a.x, a.y, a.z), 0).r, texelFetch(u_ids, ivec3(b.x, a.y, a.z), 0).r,
-                texelFetch(u_ids, ivec3(a.x, b.y, a.z), 0).r, texelFetch(u_ids, ivec3(b.x, b.y, a.z), 0).r);
-    chi = uvec4(texelFetch(u_ids, ivec3(a.x, a.y, b.z), 0).r, texelFetch(u_ids, ivec3(b.x, a.y, b.z), 0).r,
-                texelFetch(u_ids, ivec3(a.x, b.y, b.z), 0).r, texelFetch(u_ids, ivec3(b.x, b.y, b.z), 0).r);
+    clo = uvec4(ID_FETCH(ivec3(a.x, a.y, a.z)), ID_FETCH(ivec3(b.x, a.y, a.z)),
+                ID_FETCH(ivec3(a.x, b.y, a.z)), ID_FETCH(ivec3(b.x, b.y, a.z)));
+    chi = uvec4(ID_FETCH(ivec3(a.x, a.y, b.z)), ID_FETCH(ivec3(b.x, a.y, b.z)),
+                ID_FETCH(ivec3(a.x, b.y, b.z)), ID_FETCH(ivec3(b.x, b.y, b.z)));
     vec4 wxy = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
     wlo = wxy * (1.0 - t.z);
     whi = wxy * t.z;

@@ -20,7 +20,11 @@ uniform vec3 u_light_eye;       // normalised light direction, eye space (toward
 uniform vec4 u_phong;           // ambient, diffuse, specular, shininess
 
 float intensity_at(vec3 p) {
+#ifdef VIRTUAL_BRICKS
+    return texture(u_intensity, vb_coord(p, u_shape, vec3(textureSize(u_intensity, 0)))).r;
+#else
     return texture(u_intensity, (p + 0.5) / vec3(u_shape)).r;
+#endif
 }
 
 vec4 transfer(float v) {
@@ -36,7 +40,11 @@ vec3 intensity_gradient(vec3 p) {
 // The stored normal: two octahedral codes (app/renderer/normals.py, Cigolle et al. 2014) — the
 // unit vector's projection onto |x| + |y| + |z| = 1, the lower half folded over the upper.
 vec3 decode_normal(ivec3 v) {
+#ifdef VIRTUAL_BRICKS
+    vec2 e = texelFetch(u_normals, vb_texel(v), 0).rg;
+#else
     vec2 e = texelFetch(u_normals, v, 0).rg;
+#endif
     if (e.r == 0.0) return vec3(0.0);               // inside an object: no gradient stored
     vec2 p = (floor(e * 255.0 + 0.5) - 128.0) / 127.0;
     vec3 n = vec3(p, 1.0 - abs(p.x) - abs(p.y));

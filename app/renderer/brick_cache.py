@@ -33,6 +33,9 @@ from tagcast.model.pyramid import level_shape
 
 #: texels of apron on each side of a stored brick, so trilinear reads inside it never leave it
 APRON = 1
+#: the page entry's level where nothing is resident: c >> 31 = 0, so every voxel of the brick reads
+#: texel (APRON, APRON, APRON) of atlas slot 0, which holds zeros
+NONE_LEVEL = 31
 
 
 # ---- the grid -------------------------------------------------------------------------------
@@ -310,16 +313,16 @@ class BrickCache:
 # ---- the page table -----------------------------------------------------------------------------
 class PageTable:
     """Per level-0 brick: (offset x, y, z, level) of the finest resident level covering it —
-    atlas texel = (c >> level) + offset for level-0 voxel c — or level = ``n_levels`` (no data:
-    the shader draws nothing there)."""
+    atlas texel = (c >> level) + offset for level-0 voxel c — or :data:`NONE_LEVEL` (nothing
+    resident: the all-zero slot 0, the shader draws nothing there)."""
 
     def __init__(self, grid: BrickGrid, layout: tuple[int, int, int]):
         self.grid = grid
         self.layout = tuple(int(v) for v in layout)
         self.slot_edge = grid.brick + 2 * APRON
         self._slot_of = [np.full(grid.grid(L), -1, np.int32) for L in range(grid.n_levels)]
-        self.entries = np.zeros(grid.grid(0) + (4,), np.int32)
-        self.entries[..., 3] = grid.n_levels
+        self.entries = np.full(grid.grid(0) + (4,), APRON, np.int32)
+        self.entries[..., 3] = NONE_LEVEL
         self.dirty: list[tuple] = []                 # level-0 brick boxes changed since taken
 
     def slot_origin(self, slot: int) -> np.ndarray:
@@ -339,8 +342,8 @@ class PageTable:
 
     def _refresh(self, lo, hi) -> None:
         f = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi)], indexing="ij"), -1)
-        ent = np.zeros(f.shape[:3] + (4,), np.int64)
-        ent[..., 3] = self.grid.n_levels
+        ent = np.full(f.shape[:3] + (4,), APRON, np.int64)
+        ent[..., 3] = NONE_LEVEL
         for level in range(self.grid.n_levels - 1, -1, -1):   # finer levels overwrite coarser
             b = f >> level
             s = self._slot_of[level][b[..., 0], b[..., 1], b[..., 2]]
@@ -365,7 +368,8 @@ class PageTable:
 
     def level_map(self) -> np.ndarray:
         """The level drawn per level-0 brick (``n_levels``: nothing resident)."""
-        return self.entries[..., 3].copy()
+        lv = self.entries[..., 3]
+        return np.where(lv == NONE_LEVEL, self.grid.n_levels, lv)
 
 
 # ---- brick contents ------------------------------------------------------------------------------

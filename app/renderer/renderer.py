@@ -36,6 +36,7 @@ from tagcast.model.volume import Volume
 TF_SIZE = 256
 UNITS = {"intensity": 0, "ids": 1, "lut": 2, "objects": 3, "bricks": 4, "tf": 5, "normals": 6}
 _SAMPLERS = {f"u_{name}": unit for name, unit in UNITS.items()}
+_SAMPLERS["u_page"] = 7   # the brick cache's page table (tagcast.renderer.virtual_bricks)
 
 
 @dataclass
@@ -120,6 +121,9 @@ class VolumeRenderer:
         self._last_vis_key = None
         self._last_view = None       # (viewport, internal size) of the last render, for pick()
         self._normals_dirty = True   # True: rebuild all; list: regions to rebuild; False: current
+        # a VirtualBricks (tagcast.renderer.virtual_bricks): when set, IDs, normals and intensity
+        # are read through its page table and atlases instead of the whole-volume textures
+        self.virtual = None
         self._released = False
 
     # ---- data ----------------------------------------------------------------------------
@@ -460,6 +464,8 @@ class VolumeRenderer:
             ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
             ("SKIP_CELL", self._skip_unit(tagged)),
         ) + tuple(sorted(self._mode_defines.items()))
+        if self.virtual is not None:
+            defines += self.virtual.defines()
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
 
@@ -469,6 +475,8 @@ class VolumeRenderer:
         target_fbo.use()
         ctx.viewport = (0, 0, iw, ih)
         self.textures.use(UNITS)
+        if self.virtual is not None:
+            self.virtual.use(UNITS)
         vao.render(ctx.TRIANGLES, vertices=3)
 
         up_prog, up_vao = self._upscale_pass()
