@@ -62,6 +62,7 @@ def test_the_viewer_saves_its_seeds_and_opening_the_file_brings_them_back(tmp_pa
     from tagcast.model.state import ViewerState
     from tagcast.viewer.actions import files, scene
     from tagcast.viewer.editor import state as es
+    from tests.viewer.opening import open_file
 
     vol, lab, seeds = _scene(tmp_path)
     st = ViewerState()
@@ -71,7 +72,6 @@ def test_the_viewer_saves_its_seeds_and_opening_the_file_brings_them_back(tmp_pa
     files.save_labels_file(st, str(path))
     other = ViewerState()
     scene.load_scene(other, vol)
-    kind, obj = files.read_path(vol, str(path))
-    files.apply_read_path(other, str(path), kind, obj)
+    open_file(other, path, "labels")             # the File tab's loader, as a user opens it
     assert np.array_equal(es.editor(other).seeds, seeds)
     assert np.array_equal(other.labels.original(), lab.original())

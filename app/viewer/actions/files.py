@@ -13,7 +13,6 @@ from tagcast.model.lut_files import preset_lut
 from tagcast.model.state import Edit, RecentFiles, ViewerState
 from tagcast.model.volume import Volume, sample_voxels
 from tagcast.viewer.actions.lut import apply_entries
-from tagcast.viewer.actions.scene import load_scene, replace_labels
 
 LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
 
@@ -108,19 +107,6 @@ def read_path(current: Volume | None, path) -> tuple[str, object]:
                                   and vol.data.dtype.kind in "iub" and _looks_like_labels(vol.data)))):
         return "labels", load_labels(p, like=current)
     return "volume", vol
-
-
-def apply_read_path(state: ViewerState, path, kind: str, obj) -> None:
-    """Put what :func:`read_path` read into the scene (labels: undoable)."""
-    if kind == "lut":
-        load_lut_file(state, obj)
-        return
-    if kind == "labels":
-        replace_labels(state, obj, description=f"open {os.path.basename(str(path))}")
-        state.history.mark_saved()    # what a file holds is saved work
-    else:
-        load_scene(state, obj)
-    remember(state, path)
 
 
 def _looks_like_labels(data: np.ndarray) -> bool:
