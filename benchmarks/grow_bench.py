@@ -68,7 +68,10 @@ def run_method(name, img, seeds, spacing):
     if name == "watershed":
         out = watershed(sobel(img), markers=seeds)
     else:  # multigrid-preconditioned CG (pyamg, the bench extra): 'cg_j' took minutes on 24³
-        out = random_walker(img, seeds, mode="cg_mg")
+        # skimage returns 1..K in the order of the sorted seed values: map back to the values
+        vals = np.unique(seeds[seeds != 0])
+        out = random_walker(img, np.searchsorted(vals, seeds) + (seeds != 0), mode="cg_mg")
+        out = np.concatenate([[0], vals])[np.clip(out, 0, vals.size)]
     return np.where(out == gc.BACKGROUND, 0, out)
 
 

@@ -112,7 +112,22 @@ def _random_walker(img, spacing):
     def grow(seeds):
         out = random_walker(img, seeds, mode="cg_mg", spacing=spacing)
         return np.where(out == BG, 0, out)
-    return grow
+    return lambda seeds: _seed_values(grow(_consecutive(seeds)), seeds)
+
+
+def _consecutive(seeds):
+    """skimage's random walker returns labels 1..K in the order of the sorted seed values
+    (not the values themselves): hand it 1..K and map back with :func:`_seed_values`."""
+    vals = np.unique(seeds[seeds != 0])
+    out = np.zeros(seeds.shape, np.int32)
+    out[seeds != 0] = np.searchsorted(vals, seeds[seeds != 0]) + 1
+    return out
+
+
+def _seed_values(labels, seeds):
+    vals = np.unique(seeds[seeds != 0])
+    table = np.concatenate([[0], np.where(vals == BG, 0, vals)])
+    return table[np.clip(labels, 0, vals.size)]
 
 
 def method_factories(names=None):

@@ -23,9 +23,10 @@ Four methods (:data:`METHODS`), each a competitive shortest-path front on the vo
     on the CT it loses to the default (docs/grow.md).
 
 All re-grow incrementally in :class:`SeedGrower`: after strokes are only added, the old
-distance map is kept and only the new seed voxels are pushed (the object bands stay as fitted;
-they are refitted, with a full grow, when an object's seed count has doubled since its fit or
-a new object value appears).  docs/grow.md has the measurements that chose the default.
+distance map is kept and only the new seed voxels are pushed (the object bands or models stay
+as fitted; they are refitted, with a full grow, when an object's seed count has doubled —
+``"adaptive"``: grown 1.5× — since its fit or a new object value appears).  docs/grow.md has
+the correction benchmark (``benchmarks/interactive_bench.py``) that chose the default.
 
 >>> import numpy as np
 >>> img = np.zeros((1, 20, 20)); img[0, :, 10:] = 100.0

@@ -79,3 +79,11 @@ def test_interactive_bench_quick_prints_both_tables(tmp_path):
     assert {"watershed", "FastGrowCut", "random walker"} <= set(row)
     assert all(len(r["dice"]) >= 3 for r in row.values())
     assert set(figures["timing"]) >= {"watershed", "FastGrowCut"}
+
+
+def test_random_walker_peer_returns_the_seed_values_not_skimage_indices():
+    img, truth, spacing, occupied = ib.gc.lesion_case(n=20)
+    seeds = ib.gc.draw_seeds(truth, occupied=occupied) * 3     # values 3, 6 (and 765 → not BG)
+    seeds[seeds == 3 * ib.BG] = ib.BG
+    out = ib.method_factories(["random walker"])["random walker"](img, spacing)(seeds)
+    assert set(np.unique(out)) <= {0, 3, 6} and ib._seed_changes(out, seeds) == 0
