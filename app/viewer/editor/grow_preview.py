@@ -105,20 +105,34 @@ def grow_inputs(state: ViewerState):
         # file values in the smallest dtype (original() gives int64 for editor-made labels)
         dtype = smallest_int_dtype(int(base.values.min()), int(base.values.max()))
         labels = base.values.astype(dtype)[base.ids]
+        # a seed on a kept voxel of another object (one without seeds, which the grower keeps
+        # locked) would be dropped: the voxel is the seed's, so it is freed for it
+        labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
     return out, background, labels
+
+
+def _seeds_on_others(seeds: np.ndarray, base) -> tuple[np.ndarray, set[int]]:
+    """(flat indices of the seed voxels that lie on another object's voxels, those objects'
+    values) — corrections painted over an object (seeds are sparse: only they are read)."""
+    at = np.flatnonzero(seeds)
+    under = base.values[base.ids.ravel()[at]]
+    wrong = (under != 0) & (under != seeds.ravel()[at])
+    return at[wrong], {int(v) for v in np.unique(under[wrong])}
 
 
 def _settled_values(state: ViewerState, seeds: np.ndarray, base) -> list[int]:
     """Objects whose seeds need no grow: accepted from a grow that is still done (not undone)
-    and not touched by a seed stroke since (``regrow_values``).  They keep their voxels, paint
-    edits made after the Accept included."""
+    and not touched by a seed stroke since (``regrow_values``), and no seed of another object or
+    of the background lies on their voxels.  They keep their voxels, paint edits made after the
+    Accept included."""
     ed = editor(state)
     if base is None or not ed.accepted:
         return []
     done = {id(e) for e in state.history.undo_stack}
+    corrected = _seeds_on_others(seeds, base)[1]   # another object's or background seeds on it
     return [v for v, edit in ed.accepted.items()
             if id(edit) in done and v not in ed.regrow_values and v in base.values
-            and v in _object_seed_values(seeds)]
+            and v in _object_seed_values(seeds) and v not in corrected]
 
 
 def _object_seed_values(seeds: np.ndarray) -> set[int]:
