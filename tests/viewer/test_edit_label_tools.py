@@ -422,3 +422,17 @@ def test_paint_on_three_axial_slices_then_fill_between_them(tall_ui):
     assert sorted(set(np.nonzero(filled)[2])) == list(range(10, 21))
     for k in range(11, 20):                               # each slice a disc like the drawn ones
         assert abs(int(filled[:, :, k].sum()) - int(drawn[:, :, 10].sum())) <= 0.2 * drawn[:, :, 10].sum()
+
+
+def test_stats_compute_and_export_buttons(tall_ui, tmp_path):
+    ui = tall_ui
+    st = ui.state
+    ui.click_widget("edit:tool:statistics")
+    ui.click_widget("edit:stats_compute")
+    assert "statistics of 2 objects" in st.status, st.error
+    out = tmp_path / "objects.csv"
+    statistics.set_stats_path(st, str(out))
+    ui.click_widget("edit:stats_export")
+    assert out.exists(), st.error
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("value,name,voxels") and len(lines) == 3
