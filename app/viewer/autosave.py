@@ -9,7 +9,9 @@ snapshot every :data:`INTERVAL_S` seconds into ``<cache>/autosave/<key>/`` — `
 copies taken on the UI thread (a memcpy: ~30 ms per 128 MB), each file written under a temporary
 name and renamed, ``manifest.json`` last, so a snapshot is whole or absent.  ``<key>`` is a
 digest of the volume's path, shape and file time, so a snapshot is only ever offered for the
-volume it was made on.  A clean end (saved, or the user chose Discard) removes the snapshot.
+volume it was made on.  A clean end (saved, or the user chose Discard) removes the snapshot this
+viewer made or restored; one left by a crash and not answered yet (a scripted run, a window
+closed while the offer was up) stays to be offered next time.
 """
 
 from __future__ import annotations
@@ -170,7 +172,17 @@ class Autosave:
         self.error: str | None = None
         self._last = clock()
         self._volume_revision = None
+        self._owned: set[str] = set()         # volume keys of the snapshots this viewer made or restored
         self._thread: threading.Thread | None = None
+
+    def owns(self, volume) -> bool:
+        """Whether the snapshot of ``volume`` is this viewer's (written or restored by it) — a
+        clean end removes only that one, never one left by a crashed viewer and not yet answered."""
+        return volume is not None and volume_key(volume) in self._owned
+
+    def adopt(self, volume) -> None:
+        """The snapshot of ``volume`` becomes this viewer's (it was restored)."""
+        self._owned.add(volume_key(volume))
 
     def busy(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
@@ -198,7 +210,9 @@ class Autosave:
         shape = tuple(state.volume.data.shape[:3])
         ids = np.zeros(shape, np.uint8) if lab is None else lab.ids.copy()
         values = np.zeros(1, np.int64) if lab is None else np.asarray(lab.values).copy()
-        args = (root() / volume_key(state.volume), shape, ids, values,
+        key = volume_key(state.volume)
+        self._owned.add(key)
+        args = (root() / key, shape, ids, values,
                 None if seeds is None else seeds.copy(), state.lut.copy())
 
         def run():

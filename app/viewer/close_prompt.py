@@ -69,14 +69,16 @@ class NothingLost:
             st.status, self.autosave.error = self.autosave.error, None
 
     def closing(self, st: ViewerState) -> None:
-        """The viewer closes: a clean end removes the autosave; unsaved work (a close the prompt
-        did not see, e.g. a signal) is snapshotted once more instead."""
+        """The viewer closes: a clean end removes this viewer's autosave; unsaved work (a close
+        the prompt did not see, e.g. a signal) is snapshotted once more instead.  A snapshot
+        left by a crash that was never answered (a scripted run on the same volume, a window
+        closed while the offer was up) is kept for the next opening."""
         self.autosave.join(10.0)
         if st.volume is None:
             return
         if self._unsaved(st) and not self.confirmed:
             self.autosave.save_now(st)
-        else:
+        elif self.autosave.owns(st.volume):
             autosave.remove(st.volume)
 
     # ---- the user's answers ----------------------------------------------------------------------
@@ -106,6 +108,7 @@ class NothingLost:
         snap, self.autosave.offer = self.autosave.offer, None
         if snap is not None:
             autosave.restore(st, snap)
+            self.autosave.adopt(st.volume)     # a clean end after this removes it
 
     def drop_offer(self, st: ViewerState) -> None:
         self.autosave.offer = None

@@ -94,6 +94,29 @@ def test_a_clean_close_removes_the_autosave_and_an_unclean_one_keeps_it():
     assert autosave.find(st.volume) is None
 
 
+def test_a_crash_snapshot_not_answered_yet_survives_a_clean_close():
+    # a scripted 'tagcast view VOL --frames 2 --screenshot' (or a window closed while the offer
+    # was up) ended cleanly and deleted the snapshot a crashed viewer had left for VOL
+    crashed = _state()
+    _paint(crashed)
+    autosave.Autosave().save_now(crashed)
+    st = _state()
+    guard = NothingLost(autosave.Autosave(clock=FakeClock()))
+    guard.poll(st)
+    assert guard.autosave.offer is not None
+    guard.closing(st)                             # nothing unsaved in this viewer
+    assert autosave.find(st.volume) is not None
+    unseen = NothingLost()                        # closed before its first frame
+    unseen.closing(_state())
+    assert autosave.find(st.volume) is not None
+    again = NothingLost(autosave.Autosave(clock=FakeClock()))
+    again.poll(st)
+    again.restore(st)                             # restored, then saved elsewhere: clean end
+    st.history.mark_saved()
+    again.closing(st)
+    assert autosave.find(st.volume) is None
+
+
 def test_a_damaged_snapshot_is_not_offered(tmp_path):
     st = _state()
     autosave.Autosave().save_now(st)
