@@ -119,8 +119,9 @@ class ViewerHost:
         imgui.internal.error_recovery_store_state(recovery)
         try:
             self.frame_ui.draw(size, fb_scale)
-            self.nothing_lost.poll(st)
-            self.nothing_lost.draw(imgui, st, self.frame_ui.panel)
+            if not self.scripted:   # a scripted picture shows the scene, not a Restore offer
+                self.nothing_lost.poll(st)
+                self.nothing_lost.draw(imgui, st, self.frame_ui.panel)
         except Exception as err:  # noqa: BLE001 - one bad frame must not take the viewer down
             imgui.internal.error_recovery_try_to_recover_state(recovery)
             report_frame_error(st, err)

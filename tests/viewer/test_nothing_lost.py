@@ -207,3 +207,19 @@ def test_opening_the_volume_again_offers_the_autosave_and_restore_brings_it_back
         ui.frame()
         assert np.array_equal(st.labels.original(), crashed.labels.original())
         assert "restored" in st.status
+
+
+def test_a_scripted_screenshot_shows_no_restore_offer_and_keeps_the_snapshot(gl_ctx, tmp_path,
+                                                                             monkeypatch):
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    crashed = _state()
+    _paint(crashed)
+    autosave.Autosave().save_now(crashed)
+    st = _state()
+    shot = tmp_path / "shot.png"
+    with HeadlessUI(st, SIZE, ctx=gl_ctx) as ui:
+        assert ui.run(frames=2, screenshot=str(shot)) == 0     # 'tagcast view VOL --frames 2 …'
+        assert "restore:restore" not in ui.frame_ui.panel.rects
+    assert shot.is_file() and autosave.find(st.volume) is not None
