@@ -124,6 +124,9 @@ class VolumeRenderer:
         # a VirtualBricks (tagcast.renderer.virtual_bricks): when set, IDs, normals and intensity
         # are read through its page table and atlases instead of the whole-volume textures
         self.virtual = None
+        # (level-0 shape, affine) when the cache's grid is not this renderer's volume's
+        # (tagcast.renderer.zoom_cache): rays march in it, without the coarse skip cells
+        self.virtual_geometry = None
         self._released = False
 
     # ---- data ----------------------------------------------------------------------------
@@ -466,6 +469,8 @@ class VolumeRenderer:
         ) + tuple(sorted(self._mode_defines.items()))
         if self.virtual is not None:
             defines += self.virtual.defines()
+            if self.virtual_geometry is not None:
+                defines += (("SKIP", False),)   # the last of a repeated name wins
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
 
@@ -500,6 +505,8 @@ class VolumeRenderer:
         vol = self.volume
         shape = np.array(vol.data.shape)
         affine = np.asarray(vol.affine, float)
+        if self.virtual is not None and self.virtual_geometry is not None:
+            shape, affine = np.array(self.virtual_geometry[0]), np.asarray(self.virtual_geometry[1], float)
         view = camera.view_matrix()
         proj = camera.projection_matrix(iw / ih)
         w2v = np.linalg.inv(affine)

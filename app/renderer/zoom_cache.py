@@ -1,0 +1,195 @@
+"""Resolution that follows the zoom: a multiscale OME-Zarr drawn through the brick cache.
+
+Each frame (:meth:`ZoomCache.frame`, on the GL thread before the draw) asks
+:func:`~tagcast.renderer.brick_cache.wanted_bricks` which brick of which level every visible part
+of the volume needs at the current zoom and viewport (the screen-space voxel footprint), nearest
+first; the LRU cache (:class:`~tagcast.renderer.brick_cache.BrickCache`) says which are missing
+and which slots may be reused; up to ``loads_per_frame`` missing bricks are read from their stored
+level (chunk-aligned reads through :class:`tagcast.io.zarr_io.LevelReader`), their normals built
+from the level's labels around them, and written into the atlases
+(:class:`~tagcast.renderer.virtual_bricks.VirtualBricks`).  Bricks not resident yet draw from the
+finest coarser level that is: the coarsest level is read whole at the start and pinned.  A brick
+whose labels are all 0 at some level is empty at every finer level too (the label pyramid keeps
+any object over background, :func:`tagcast.model.pyramid.label_priority`), so its finer bricks are
+never asked for.
+
+The renderer keeps its whole-volume textures of the coarse level (the viewer's state, picking,
+editing); with the cache attached the raymarcher reads the atlases instead, in the level-0 voxel
+grid, with space skipping off (the skip cells describe the coarse level only).  Once every wanted
+brick is resident at level 0 the picture is the full-resolution render's (tested).  The GPU bytes
+of the renderer's textures and the atlases together are checked against the budget every frame
+(``over_budget``).
+
+Label values are compacted with the coarse level's table (the renderer's LUT rows); a value found
+only at a finer level becomes 0 and is counted in ``unknown_voxels``.  Intensities are normalised
+with the coarse level's range (values outside it clamp).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+from tagcast.renderer.brick_cache import APRON, BrickGrid, ViewGeometry, brick_block, wanted_bricks
+
+#: voxels per brick edge (a power of two): 32³ bricks are ~190 KB of atlas each with the apron
+DEFAULT_BRICK = 32
+#: bricks read and uploaded per frame (count-based: a test counts them, the viewer keeps its pace)
+LOADS_PER_FRAME = 8
+#: normals need this many voxels of labels beyond the brick's apron (the σ = 1 kernel's radius)
+NORMAL_MARGIN = 2
+
+
+class _Blocks:
+    """``reader[x0:x1, y0:y1, z0:z1]`` for a LevelReader (what brick_block slices)."""
+
+    def __init__(self, reader):
+        self.reader, self.shape = reader, tuple(reader.shape)
+
+    def __getitem__(self, region):
+        return self.reader.read(region)
+
+
+class ZoomCache:
+    """The brick cache of one scene: level readers, the atlases, the per-frame requests.
+
+    ``renderer``: a :class:`~tagcast.renderer.renderer.VolumeRenderer` already holding the coarse
+    level (``coarse_labels``: its LabelVolume, whose values the file's labels are compacted to);
+    ``budget_bytes``: for the renderer's textures and the atlases together."""
+
+    def __init__(self, renderer, image_path, labels_path, budget_bytes: int, *, coarse_labels=None,
+                 brick: int = DEFAULT_BRICK, quality: float = 1.0,
+                 loads_per_frame: int = LOADS_PER_FRAME, normals: bool = True):
+        from tagcast.io.zarr_io import LevelReader, level_shapes_and_affines
+        from tagcast.renderer.virtual_bricks import VirtualBricks
+
+        levels = level_shapes_and_affines(image_path)
+        self.readers = [LevelReader(image_path, level=L) for L in range(len(levels))]
+        self.label_readers = (None if labels_path is None else
+                              [LevelReader(labels_path, level=L) for L in range(len(levels))])
+        self.grid = BrickGrid(levels[0][0], brick, len(levels))
+        for L, (shape, _) in enumerate(levels):
+            if tuple(shape) != self.grid.level_shape(L):
+                raise TagcastError(f"level {L} is {'×'.join(map(str, shape))}, not the halving of "
+                                   "level 0: the brick cache needs a ceil-halving pyramid "
+                                   "(rewrite it with tagcast convert)", path=image_path)
+        self.affine = np.asarray(levels[0][1], float)
+        self.shape = np.array(self.grid.shape)
+        self.renderer, self.budget_bytes = renderer, int(budget_bytes)
+        self.quality, self.loads_per_frame = float(quality), int(loads_per_frame)
+        self.values = None if coarse_labels is None else np.asarray(coarse_labels.values, np.int64)
+        ids_dtype = np.uint8 if coarse_labels is None else np.asarray(coarse_labels.ids).dtype
+        lo, hi = renderer._range
+        own = renderer.textures.gpu_bytes()
+        self.virtual = VirtualBricks(renderer.ctx, self.grid, self.budget_bytes - own, lo=lo, hi=hi,
+                                     ids_dtype=ids_dtype, normals=normals and labels_path is not None)
+        self.normals = normals and labels_path is not None
+        self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
+        self.unknown_voxels = 0
+        self.loaded = 0                 # bricks read and uploaded so far
+        self.last_plan = None
+        self.over_budget = False
+        top = self.grid.n_levels - 1
+        gx, gy, gz = self.grid.grid(top)
+        for key in [(top, i, j, k) for i in range(gx) for j in range(gy) for k in range(gz)]:
+            self._load(key, pin=True)     # the fallback: the coarsest level, always resident
+        self.virtual.sync()
+        renderer.virtual = self.virtual
+        renderer.virtual_geometry = (tuple(int(v) for v in self.shape), self.affine)
+
+    # ---- one brick --------------------------------------------------------------------------
+    def _ids_block(self, key):
+        """Compact IDs of brick ``key`` with apron (+ the normals' margin), and the normals."""
+        m = APRON + (NORMAL_MARGIN if self.normals else 0)
+        raw = brick_block(_Blocks(self.label_readers[key[0]]), self.grid, key, apron=m)
+        if self.values is not None:
+            idx = np.minimum(np.searchsorted(self.values, raw), len(self.values) - 1)
+            bad = self.values[idx] != raw
+            self.unknown_voxels += int(bad.sum())
+            idx[bad] = 0
+            ids = idx.astype(self.virtual.ids_dtype)
+        else:
+            ids = raw.astype(self.virtual.ids_dtype)
+        enc = None
+        if self.normals:
+            from tagcast.renderer.normals import membership_normals
+
+            enc = membership_normals(ids)[NORMAL_MARGIN:-NORMAL_MARGIN, NORMAL_MARGIN:-NORMAL_MARGIN,
+                                          NORMAL_MARGIN:-NORMAL_MARGIN]
+            ids = ids[NORMAL_MARGIN:-NORMAL_MARGIN, NORMAL_MARGIN:-NORMAL_MARGIN,
+                      NORMAL_MARGIN:-NORMAL_MARGIN]
+        return ids, enc
+
+    def _mark_empty(self, key) -> None:
+        """Brick ``key`` holds only background: so do all its finer bricks."""
+        level, idx = key[0], np.asarray(key[1:])
+        for L in range(level, -1, -1):
+            s = 1 << (level - L)
+            lo, hi = idx * s, (idx + 1) * s
+            self.empty[L][lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
+
+    def _load(self, key, *, pin: bool = False) -> None:
+        data = brick_block(_Blocks(self.readers[key[0]]), self.grid, key)
+        ids = enc = None
+        if self.label_readers is not None:
+            ids, enc = self._ids_block(key)
+            if not ids[APRON:-APRON, APRON:-APRON, APRON:-APRON].any():
+                self._mark_empty(key)
+        self.virtual.put(key, data, ids, enc, pin=pin)
+        self.loaded += 1
+
+    # ---- the frame --------------------------------------------------------------------------
+    def frame(self, camera, viewport, settings=None) -> None:
+        """Ask for this view's bricks and load up to ``loads_per_frame`` of the missing ones,
+        nearest first; update the page table; check the GPU bytes against the budget."""
+        view = ViewGeometry.of(camera, viewport)
+        clip = None
+        if settings is not None:
+            clip = (np.asarray(settings.clip_min) * self.shape - 0.5,
+                    np.asarray(settings.clip_max) * self.shape + 0.5)
+        occupied = None
+        if self.label_readers is not None:
+            occupied = [~e for e in self.empty]
+        wanted = wanted_bricks(self.grid, self.affine, view, occupied=occupied, clip_box=clip,
+                               quality=self.quality, max_bricks=self.virtual.cache.n_slots)
+        plan = self.virtual.cache.plan(wanted, max_loads=self.loads_per_frame)
+        for key in plan.loads:
+            if self.virtual.cache.can_insert():
+                self._load(key)
+        self.virtual.sync()
+        self.last_plan = self.virtual.cache.plan(wanted, max_loads=0)
+        self.over_budget = self.gpu_bytes() > self.budget_bytes
+
+    @property
+    def pending(self) -> int:
+        return 0 if self.last_plan is None else self.last_plan.pending
+
+    def gpu_bytes(self) -> int:
+        """GPU bytes held now: the renderer's textures and the atlases with the page table."""
+        return self.renderer.textures.gpu_bytes() + self.virtual.gpu_bytes()
+
+    def resident_levels(self) -> dict[int, int]:
+        """Resident bricks per level."""
+        out: dict[int, int] = {}
+        for key in self.virtual.cache.resident():
+            out[key[0]] = out.get(key[0], 0) + 1
+        return out
+
+    def status_text(self) -> str:
+        """The viewer's level indicator: what is resident, what is pending, the finest level."""
+        plan = self.last_plan
+        finest = "-" if plan is None or plan.finest is None else plan.finest
+        pending = 0 if plan is None else plan.pending
+        text = (f"bricks: {len(self.virtual.cache)} resident, {pending} pending, "
+                f"finest level {finest}")
+        if self.over_budget:
+            text += f" (over the GPU budget: {self.gpu_bytes() / 2**20:.0f} MB)"
+        return text
+
+    def detach(self) -> None:
+        """Stop drawing through the cache and release the atlases."""
+        if self.renderer.virtual is self.virtual:
+            self.renderer.virtual = None
+            self.renderer.virtual_geometry = None
+        self.virtual.release()
+

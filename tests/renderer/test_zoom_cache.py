@@ -1,0 +1,118 @@
+"""Resolution that follows the zoom on a multiscale OME-Zarr (generated here): zooming into a
+corner brings that corner's level-0 bricks into the cache within the budget while the far corner
+stays coarse; with every wanted brick at level 0 the picture is the full-resolution render's."""
+
+import numpy as np
+import pytest
+
+from tagcast.io import load_labels, load_volume
+from tagcast.io.zarr_io import labels_path as zarr_labels
+from tagcast.io.zarr_io import write_ome_zarr
+from tagcast.model.camera import OrbitCamera
+from tagcast.model.labels import labels_from_array
+from tagcast.model.render_settings import RenderSettings
+from tagcast.model.volume import Volume
+from tagcast.renderer.renderer import OffscreenRenderer
+from tagcast.renderer.zoom_cache import ZoomCache
+
+from tests.renderer.test_render_modes import flat_lut
+
+N, BRICK = 64, 16     # levels 64³, 32³, 16³: 4³, 2³ and 1 brick
+
+
+def _corners_volume():
+    """Two objects: a ball in the low corner and one in the high corner, the middle empty."""
+    x, y, z = np.mgrid[:N, :N, :N].astype(float)
+    lab = np.zeros((N, N, N), np.int32)
+    lab[(x - 10) ** 2 + (y - 10) ** 2 + (z - 12) ** 2 < 9 ** 2] = 3
+    lab[(x - 14) ** 2 + (y - 8) ** 2 + (z - 9) ** 2 < 4 ** 2] = 5
+    lab[(x - 52) ** 2 + (y - 53) ** 2 + (z - 51) ** 2 < 9 ** 2] = 8
+    data = (lab * 10 + np.random.default_rng(3).normal(0, 2, lab.shape)).astype(np.float32)
+    aff = np.eye(4)
+    return Volume(data, (1.0, 1.0, 1.0), aff), labels_from_array(lab, affine=aff, spacing=(1, 1, 1))
+
+
+@pytest.fixture(scope="module")
+def zarr_scene(tmp_path_factory):
+    vol, labels = _corners_volume()
+    path = tmp_path_factory.mktemp("zoom") / "corners.ome.zarr"
+    write_ome_zarr(path, vol, labels, chunks=BRICK, n_levels=3)
+    return path, zarr_labels(path), vol, labels
+
+
+def _coarse(path, lpath):
+    vol = load_volume(path, level=2)
+    return vol, load_labels(lpath, like=vol, level=2)
+
+
+def _corner_camera(vol):
+    cam = OrbitCamera.framing(vol.affine, vol.data.shape, azimuth=30, elevation=20)
+    cam.target = (np.asarray(vol.affine) @ [11.0, 10.0, 11.0, 1.0])[:3]
+    cam.zoom = 3.0
+    return cam
+
+
+def _run(zc, off, cam, lut, settings, size, frames=60):
+    for n in range(frames):
+        zc.frame(cam, size, settings)
+        off.frame(cam, lut, settings)
+        assert not zc.over_budget and zc.gpu_bytes() <= zc.budget_bytes
+        if zc.pending == 0:
+            return n + 1
+    raise AssertionError(f"still {zc.pending} bricks pending after {frames} frames")
+
+
+def test_zooming_into_a_corner_makes_its_bricks_finest_within_the_budget(gl_ctx, zarr_scene):
+    path, lpath, full_vol, _ = zarr_scene
+    vol, labels = _coarse(path, lpath)
+    lut = flat_lut(labels, alpha=0.8)
+    settings = RenderSettings(mode="membership", shading=True, background=(0, 0, 0, 1))
+    size = (96, 96)
+    budget = 700_000       # bytes: the coarse textures, the page table and ~22 bricks
+    with OffscreenRenderer(vol, labels, size, ctx=gl_ctx) as off:
+        zc = ZoomCache(off.renderer, path, lpath, budget, coarse_labels=labels, brick=BRICK,
+                       loads_per_frame=3)
+        try:
+            assert zc.virtual.n_slots - 1 < zc.grid.count(0)      # level 0 does not fit whole
+            assert zc.pending == 0 and zc.resident_levels() == {2: 1}
+            cam = OrbitCamera.framing(full_vol.affine, full_vol.data.shape, azimuth=30, elevation=20)
+            _run(zc, off, cam, lut, settings, (24, 24))        # framed small: coarse is enough
+            assert 0 not in zc.resident_levels()
+            cam = _corner_camera(full_vol)
+            frames = _run(zc, off, cam, lut, settings, size)
+            assert frames > 1                                  # it came over several frames
+            lv = zc.virtual.page.level_map()
+            assert lv[0, 0, 0] == 0                            # the zoomed corner: level 0
+            assert lv[3, 3, 3] > 0                             # the far corner: coarser
+            assert zc.loaded <= zc.virtual.n_slots + zc.virtual.cache.evictions
+            assert "pending" in zc.status_text() and "finest level 0" in zc.status_text()
+            img = off.read()
+        finally:
+            zc.detach()
+    assert img[..., :3].any()
+
+
+def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx, zarr_scene):
+    path, lpath, full_vol, full_labels = zarr_scene
+    vol, labels = _coarse(path, lpath)
+    lut = flat_lut(labels, alpha=0.8)
+    cam = _corner_camera(full_vol)
+    size = (80, 72)
+    for settings in (RenderSettings(mode="membership", shading=True, background=(0, 0, 0, 1)),
+                     RenderSettings(mode="nearest", shading=False, background=(0, 0, 0, 1))):
+        with OffscreenRenderer(full_vol, full_labels, size, ctx=gl_ctx) as ref:
+            want = ref.frame(cam, lut, settings).copy()
+        with OffscreenRenderer(vol, labels, size, ctx=gl_ctx) as off:
+            coarse = off.frame(cam, lut, settings).copy()     # the coarse level's own picture
+            zc = ZoomCache(off.renderer, path, lpath, 8 << 20, coarse_labels=labels, brick=BRICK,
+                           quality=64.0, loads_per_frame=16)
+            try:
+                _run(zc, off, cam, lut, settings, size)
+                assert set(zc.resident_levels()) == {0, 2}     # the wanted ones are all level 0
+                got = off.frame(cam, lut, settings).copy()
+                assert zc.unknown_voxels == 0
+            finally:
+                zc.detach()
+        assert want[..., :3].any()
+        assert not np.array_equal(coarse, want)
+        assert np.array_equal(got, want)
