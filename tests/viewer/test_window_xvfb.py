@@ -74,7 +74,7 @@ from tests.viewer.test_actions import synthetic_scene
 st = ViewerState()
 scene.load_scene(st, *synthetic_scene())
 w = ViewerWindow(st, (640, 400))
-w._scripted = True
+w.scripted = True     # poll events without waiting (ViewerHost.scripted)
 seen = []
 def frames(n):
     for _ in range(n):
