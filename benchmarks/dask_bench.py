@@ -182,10 +182,16 @@ def _row(name, r, ref=None) -> str:
 def _workers(r) -> str:
     if "workers" not in r:
         return ""
+    phases = ", ".join(f"{k} {v:.1f}" for k, v in r["phases"].items() if v >= 0.05)
     parts = [f"worker {i}: peak RSS {_mb(w['peak_rss'])}, CPU {w['cpu_s']:6.1f} s, spilled "
              f"{_mb(w['spilled_bytes'])}" for i, w in enumerate(r["workers"])]
     return "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
-        f"{r['blocks']} blocks"
+        f"{r['blocks']} blocks; total CPU {_cpu(r):.1f} s\n    phases (wall s): {phases}"
+
+
+def _cpu(r) -> float:
+    """Client + workers' CPU seconds."""
+    return r["client_cpu_s"] + sum(w["cpu_s"] for w in r.get("workers", []))
 
 
 def _agreement(a_path, b_path) -> str:
@@ -243,8 +249,8 @@ def main(argv=None) -> int:
                            rows[workers]))
                 print(_workers(rows[workers]))
             if 1 in rows:
-                print(f"    scaling 1 → 2 workers: wall ×{rows[1]['wall_s'] / rows[2]['wall_s']:.2f}"
-                      " faster (2 shared cores)")
+                print(f"    scaling 1 → 2 workers: wall(1) / wall(2) = {rows[1]['wall_s'] / rows[2]['wall_s']:.2f}"
+                      f", CPU(1) / CPU(2) = {_cpu(rows[1]) / _cpu(rows[2]):.2f} (2 shared cores)")
     return 0
 
 

@@ -114,7 +114,7 @@ def _resolve(params, image, spacing, report):
     from ..modality import detect_modality, resolve_params
 
     if params.modality == "auto":
-        lo = image.min().compute()
+        lo = _minimum(image)
         proxy = np.full((1, 1, 1, 1), lo, dtype=image.dtype)
         report.modality, report.modality_reason = detect_modality(proxy, spacing=spacing)
     else:
@@ -297,6 +297,16 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
                          engine=engine)
 
 
+def _minimum(image):
+    """The volume's minimum, computed once per array (the modality and the shading rule both
+    ask for it)."""
+    cache = _minimum.__dict__.setdefault("cache", {})
+    if image.name not in cache:
+        cache.clear()
+        cache[image.name] = image.min().compute()
+    return cache[image.name]
+
+
 def _task_budget() -> int:
     """A third of the smallest worker's memory limit (1 GiB without a cluster or a limit)."""
     from ._blocks import _client
@@ -312,7 +322,7 @@ def _task_budget() -> int:
 def _shading_runs(params, image, report) -> bool:
     """``phases_features._skip_shading``: no bias field for CT in HU (minimum below -500)."""
     shading = params.bias_degree > 0
-    if shading and float(image.min().compute()) < pf._HU_AIR:
+    if shading and float(_minimum(image)) < pf._HU_AIR:
         shading = False
         report.bias_note = ("skipped: the image holds values below -500 (CT in Hounsfield "
                             "units has no multiplicative shading)")

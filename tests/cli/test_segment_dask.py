@@ -25,6 +25,10 @@ nib = pytest.importorskip("nibabel")
 
 import tagcast  # noqa: E402
 
+# real processes (a scheduler, workers, the CLI): CI's main step runs them; its lower-bounds
+# step (dask/distributed 2023.1) leaves them out with the other slow tests
+pytestmark = pytest.mark.slow
+
 
 def _free_port() -> int:
     with socket.socket() as s:
