@@ -403,4 +403,7 @@ def load_lut_arg(arg: str, values=None) -> LookupTable:
     ``values`` as for :func:`preset_lut` (pass the LabelVolume so ``totalseg`` fits it)."""
     if arg in LUT_PRESETS and not os.path.exists(arg):
         return preset_lut(arg, values)
+    if not os.path.lexists(arg):
+        raise TagcastError("no such LUT file or preset; give a LUT file (.json, .ctbl, .txt, "
+                           f".label) or a preset: {', '.join(LUT_PRESETS)}", path=arg)
     return load_lut(arg)

@@ -281,3 +281,12 @@ def test_formatters_are_text_only_and_end_with_newline():
     for fmt in (format_slicer, format_itksnap):
         text = fmt(_sample_lut())
         assert text.endswith("\n") and "\x00" not in text
+
+
+def test_a_mistyped_lut_argument_names_the_presets(tmp_path):
+    # '--lut totalseq' said only "totalseq: no such file"
+    from tagcast.model.lut_files import load_lut_arg
+
+    with pytest.raises(TagcastError, match="no such LUT file or preset.*demo, figure17, totalseg") as info:
+        load_lut_arg("totalseq")
+    assert str(info.value).startswith("totalseq: ")
