@@ -133,6 +133,18 @@ def check_dims(kind: str, labels, path) -> None:
                            "labels", path=path)
 
 
+IMAGE_LIKE_VALUES = 256   # more distinct values than this, some negative: a scan, not labels
+
+
+def refuse_an_image(labels, path, what: str, fix: str) -> None:
+    """A scan given where labels go (arguments swapped: HU values below 0, hundreds of them)
+    would make one "object" per intensity; label maps, instances included, are non-negative."""
+    values = labels.values
+    if len(values) > IMAGE_LIKE_VALUES and int(values.min()) < 0:
+        raise TagcastError(f"{what} looks like an image, not labels ({len(values)} distinct "
+                           f"values from {int(values.min())}): {fix}", path=path)
+
+
 def names_table(args, labels):
     """The LUT giving the objects' names: ``--lut``, else the file's own, else defaults."""
     from tagcast.model.lut import LookupTable

@@ -25,3 +25,16 @@ def test_labels_with_many_objects_are_still_counted(tmp_path, capsys):
     path = _nifti(tmp_path / "instances.nii.gz", lab)
     assert main(["stats", str(path), "--no-surface"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 1 + 2999
+
+
+def test_grow_refuses_the_scan_given_as_seeds(tmp_path, capsys):
+    """`tagcast grow CT --seeds CT` made every voxel a seed and wrote the scan back as 1,711
+    'objects', exit 0."""
+    rng = np.random.default_rng(1)
+    ct = rng.integers(-1024, 1500, (16, 18, 20)).astype(np.int16)
+    path = _nifti(tmp_path / "ct.nii.gz", ct)
+    out = tmp_path / "grown.nii.gz"
+    assert main(["grow", str(path), "--seeds", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--seeds looks like an image" in err[0], err
+    assert not out.exists()

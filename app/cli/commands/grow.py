@@ -103,7 +103,7 @@ def run(args) -> int:
 
     # OUT is checked before any work: format, folder, permissions, an existing file or folder
     kind, out = check_labels_output(args.output, force=args.force)
-    from tagcast.cli.options import mask_numbering
+    from tagcast.cli.options import mask_numbering, refuse_an_image
 
     numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
@@ -119,6 +119,8 @@ def run(args) -> int:
         raise TagcastError("IMAGE is 2D: its labels are written as PNG; use a .png name",
                            path=out)
     seeds_lv = _load_on_grid(tio, args.seeds, vol, "--seeds")
+    refuse_an_image(seeds_lv, args.seeds, "--seeds",
+                    "paint the seeds on their own layer (a label file) and give the scan as IMAGE")
     seeds = _file_values(seeds_lv)
     if not seeds.any():
         raise TagcastError("the seeds file has no painted voxels (all 0); paint at least one "

@@ -55,19 +55,6 @@ def check_csv(args) -> None:
     check_writable(args.csv, force=args.force, what="the --csv file")
 
 
-IMAGE_LIKE_VALUES = 256   # more distinct values than this, some negative: a scan, not labels
-
-
-def _refuse_an_image(labels, path) -> None:
-    """A scan given as LABELS (HU values below 0 and hundreds of them) would print one "object"
-    per intensity; label maps (instances included) are non-negative."""
-    values = labels.values
-    if len(values) > IMAGE_LIKE_VALUES and int(values.min()) < 0:
-        raise TagcastError(f"this looks like an image, not labels ({len(values)} distinct values "
-                           f"from {int(values.min())}): give the label file first and the scan with "
-                           "--image", path=path)
-
-
 def _fmt(x, width: int) -> str:
     if isinstance(x, float):
         return ("" if math.isnan(x) else f"{x:.6g}").rjust(width)
@@ -93,7 +80,7 @@ def table_text(rows, names, ndim: int = 3) -> str:
 
 def run(args) -> int:
     from tagcast import io as tio
-    from tagcast.cli.options import names_table
+    from tagcast.cli.options import names_table, refuse_an_image
     from tagcast.atomic import atomic_write_text
     from tagcast.segmentation import SegmentationError
     from tagcast.segmentation.editing import object_stats, stats_csv
@@ -106,7 +93,8 @@ def run(args) -> int:
                            "a grey image on the labels' grid", path=args.image)
     if len(labels.values) < 2:
         raise TagcastError("the labels hold no object (every voxel is 0)", path=args.labels)
-    _refuse_an_image(labels, args.labels)
+    refuse_an_image(labels, args.labels, "LABELS",
+                    "give the label file first and the scan with --image")
     lut = names_table(args, labels)
     names = {v: e.name for v, e in lut.entries.items()}
     try:
