@@ -363,8 +363,9 @@ class ViewerFrame:
         presses, self.key_presses = self.key_presses, []
         if io.want_text_input:
             if not (presses or io.mouse_wheel or imgui.is_mouse_clicked(0)) \
+                    or imgui.internal.get_top_most_popup_modal() is not None \
                     or not self._pointer_over_views(io):
-                return
+                return     # (a modal's field, e.g. the close prompt's file name, keeps its keys)
             imgui.internal.clear_active_id()      # the text field loses the keyboard ...
             io.clear_input_keys()                 # ... and does not get this frame's characters
         names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",

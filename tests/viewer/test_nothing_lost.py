@@ -190,6 +190,26 @@ def test_closing_the_window_with_edits_asks_and_cancel_keeps_it_open(ui):
     assert not ui.step()                           # Discard: it closes
 
 
+def test_typing_a_file_name_in_the_prompt_over_the_3d_view_reaches_the_field(ui):
+    # the field lost the keyboard at each key (they became view keys) when the mouse was on
+    # the part of the modal that lies over the 3D view
+    st = ui.state
+    _paint(st)
+    st.quit_requested = True
+    ui.step()
+    ui.frame()
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["unsaved:path"]
+    view = ui.frame_ui.view3d_rect
+    x = x0 + 10
+    assert view.contains(x, (y0 + y1) / 2)        # the click lands where the 3D view is below
+    ui.click(x, (y0 + y1) / 2)
+    ui.key("end")
+    ui.type_text("xyz", keys=True)
+    ui.frame()
+    ui.frame()
+    assert ui.nothing_lost.path.endswith("xyz"), ui.nothing_lost.path
+
+
 def test_opening_the_volume_again_offers_the_autosave_and_restore_brings_it_back(gl_ctx, tmp_path,
                                                                                   monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
