@@ -58,18 +58,20 @@ def is_zarr(path) -> bool:
 
 
 def open_scene(path, labels_path=None, *, budget_mb: float | None = None,
-               quick_voxels: int | None = None) -> OpenedScene:
+               quick_voxels: int | None = None, brick_cache: bool = False) -> OpenedScene:
     """Read ``path`` (and labels) for the viewer within the GPU budget (see the module doc).
 
     ``quick_voxels``: the most voxels of the level shown first (default
-    :data:`tagcast.renderer.refine.QUICK_VOXELS`)."""
+    :data:`tagcast.renderer.refine.QUICK_VOXELS`); ``brick_cache``: a multiscale OME-Zarr that
+    refines is drawn through the zoom-following brick cache
+    (:class:`tagcast.renderer.zoom_cache.ZoomRefinement`) instead of refining to one level."""
     from tagcast.io import load_labels, load_volume
 
     # an OME-Zarr's stored levels are used only with its own (or zarr) labels: labels in another
     # format exist at full resolution only, so the pair is opened as a single-resolution one
     if is_zarr(path) and _labels_are_zarr(labels_path):
         return _open_zarr(path, labels_path, gpu_budget(None, budget_mb, multiscale=True),
-                          quick_voxels)
+                          quick_voxels, brick_cache)
     vol = load_volume(path)
     labels = load_labels(labels_path, like=vol) if labels_path else None
     return scene_for_volume(vol, labels, budget_mb=budget_mb)
@@ -116,7 +118,7 @@ def stored_level(path, labels_path, budget: int | None, *, labels: bool, normals
     return level_for_budget(path, budget, labels=labels, normals=normals)
 
 
-def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene:
+def _open_zarr(path, labels_path, budget: int, quick_voxels=None, brick_cache: bool = False) -> OpenedScene:
     from tagcast.io import load_labels, load_volume
     from tagcast.io.zarr_io import labels_path as zarr_labels
     from tagcast.io.zarr_io import level_shapes_and_affines
@@ -140,6 +142,10 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None) -> OpenedScene
     # refinement writes the file's blocks where they lie: only when reading did not reorient
     same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
                  and np.allclose(vol.affine, levels[plan.coarse][1]))
+    if plan.refines and same_grid and brick_cache:
+        from tagcast.renderer.zoom_cache import ZoomRefinement
+
+        return OpenedScene(vol, labels, ZoomRefinement(path, labels_path, budget, vol, labels))
     if plan.refines and same_grid:
         return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
     if plan.refines:   # reading reoriented the grid: the target level, read whole

@@ -191,8 +191,9 @@ def wanted_bricks(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None,
         dist = _nearest_distance(corners, view.eye)
         want = wanted_level(voxel_mm * view.px_per_mm(dist), grid.n_levels, quality)
         split = want < level
-        if max_bricks is not None and len(out) + len(cand) + 7 * int(split.sum()) > max_bricks:
-            split[:] = False
+        if max_bricks is not None:   # split the nearest first, while the list stays within bounds
+            order = np.flatnonzero(split)[np.argsort(dist[split], kind="stable")]
+            split[order[max(0, (max_bricks - len(out) - len(cand)) // 7):]] = False
         for b, d in zip(cand[~split], dist[~split]):
             out.append((float(d), (level, int(b[0]), int(b[1]), int(b[2]))))
         parents = cand[split]

@@ -150,8 +150,9 @@ class ZoomCache:
         occupied = None
         if self.label_readers is not None:
             occupied = [~e for e in self.empty]
+        room = self.virtual.cache.n_slots - len(self.virtual.cache.pinned)
         wanted = wanted_bricks(self.grid, self.affine, view, occupied=occupied, clip_box=clip,
-                               quality=self.quality, max_bricks=self.virtual.cache.n_slots)
+                               quality=self.quality, max_bricks=room)
         plan = self.virtual.cache.plan(wanted, max_loads=self.loads_per_frame)
         for key in plan.loads:
             if self.virtual.cache.can_insert():
@@ -193,3 +194,86 @@ class ZoomCache:
             self.renderer.virtual_geometry = None
         self.virtual.release()
 
+
+class ZoomRefinement:
+    """A :class:`ZoomCache` behind the interface the viewer's :class:`tagcast.viewer.refining.
+    Refiner` pumps (that of :class:`tagcast.renderer.refine.Refinement`): made by
+    :func:`tagcast.scene_open.open_scene` with the coarse level it reads, the cache itself is
+    built on the first :meth:`pump` (the GL thread, the coarse level uploaded).  ``active`` while
+    bricks are pending or the view changed since the last pump; it is never ``done`` (the state
+    keeps the coarse level for slices, picking and edits; a label edit stops it)."""
+
+    def __init__(self, image_path, labels_path, budget_bytes: int, coarse_volume, coarse_labels=None,
+                 **cache_options):
+        self.image_path, self.labels_path = image_path, labels_path
+        self.budget_bytes = int(budget_bytes)
+        self.coarse_volume, self.coarse_labels = coarse_volume, coarse_labels
+        self.options = cache_options
+        self.cache: ZoomCache | None = None
+        self.volume = self.labels = None
+        self.uploaded = True
+        self.done = False
+        self.error: str | None = None
+        self.warning: str | None = None
+        self.notes: list[str] = []
+        self.revision = 0
+        self._cancelled = False
+        self._camera = None
+        self._renderer = None
+        self._pumped_view = None
+        self._progress = True
+
+    def _view(self):
+        if self._camera is None:
+            return None
+        last = None if self._renderer is None else self._renderer._last_view
+        return self._camera.key(), None if last is None else last[1]
+
+    @property
+    def active(self) -> bool:
+        if self._cancelled or self.error is not None:
+            return False
+        if self.cache is None or self._view() != self._pumped_view:
+            return True
+        # bricks pending, and the last pump could load some (a view wanting more bricks than the
+        # budget holds stops asking until the view changes)
+        return self.cache.pending > 0 and self._progress
+
+    @property
+    def reader_started(self) -> bool:
+        return self.cache is not None
+
+    def reorder(self, renderer, camera, lut=None) -> None:
+        """Nothing to re-sort: every pump asks for the view's bricks afresh."""
+
+    def pump(self, renderer, camera=None, lut=None, *, apply_ms=None, normals: bool = True) -> None:
+        """One frame: build the cache on the first call, then load this view's missing bricks."""
+        if not self.active or camera is None:
+            return
+        self._camera, self._renderer = camera, renderer
+        if self.cache is None:
+            self.cache = ZoomCache(renderer, self.image_path, self.labels_path, self.budget_bytes,
+                                   coarse_labels=self.coarse_labels, **self.options)
+            self.revision += 1
+        size = (512, 512) if renderer._last_view is None else renderer._last_view[1]
+        before = self.cache.loaded
+        self.cache.frame(camera, size)
+        self._pumped_view = self._view()
+        self._progress = self.cache.loaded != before
+        if self._progress:
+            self.revision += 1
+        if self.cache.unknown_voxels and self.warning is None:
+            self.warning = (f"{self.cache.unknown_voxels} voxels hold label values the coarse level "
+                            "does not list: drawn as background")
+
+    def status_text(self) -> str:
+        if self._cancelled:
+            return ""
+        return "bricks: starting" if self.cache is None else self.cache.status_text()
+
+    def cancel(self, timeout: float = 5.0) -> None:
+        """Stop and release the atlases (the renderer draws its own textures again)."""
+        self._cancelled = True
+        if self.cache is not None:
+            self.cache.detach()
+            self.cache = None

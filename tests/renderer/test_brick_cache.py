@@ -145,3 +145,11 @@ def test_level_voxels_nest_with_the_page_arithmetic():
         assert lv[L].shape == BrickGrid(data.shape, 16, 3).level_shape(L)
         assert tuple(int(v) for v in (np.array([32, 19, 16]) >> L)) < lv[L].shape
     assert np.isclose(lv[1][16, 9, 8], data[32:34, 18:20, 16:18].mean())
+
+
+def test_a_bounded_list_refines_the_nearest_bricks_first():
+    full, _ = _levels(8.0, viewport=(128, 128))
+    bounded, view = _levels(8.0, viewport=(128, 128), max_bricks=300)
+    assert len(bounded) <= 300 < len(full)
+    assert bounded[0][0] == 0                          # the nearest still get level 0
+    assert max(k[0] for k in bounded) > max(k[0] for k in full) or len(bounded) < len(full)

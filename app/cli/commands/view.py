@@ -62,6 +62,9 @@ def register(sub) -> None:
                    help="GPU texture budget: a multiscale OME-Zarr shows its coarse level at once "
                    "and refines to the finest level that fits; other files that do not fit are "
                    "shown at the finest pyramid level that does (default: a share of free RAM)")
+    p.add_argument("--brick-cache", action="store_true",
+                   help="a multiscale OME-Zarr over the budget is drawn through a brick cache "
+                   "filled from all its levels: the level follows the zoom (experimental)")
     p.set_defaults(func=run)
 
 
@@ -104,7 +107,8 @@ def run(args) -> int:
     if args.file:
         from tagcast.scene_open import open_scene
 
-        opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget)
+        opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget,
+                            brick_cache=args.brick_cache)
         vol = opened.volume
         lut = load_lut_arg(args.lut, opened.labels) if args.lut else None
         scene_actions.show_opened(state, opened, lut)   # as the File tab hands a scene over

@@ -1,0 +1,93 @@
+"""``tagcast view --brick-cache`` on a multiscale OME-Zarr over the budget: the viewer frame pumps
+the zoom-following brick cache (scene_open → ZoomRefinement → Refiner), the indicator says what is
+resident and pending, zooming into a corner brings that corner's level-0 bricks within the budget,
+and a label edit stops it cleanly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.renderer.zoom_cache import ZoomRefinement  # noqa: E402
+from tagcast.scene_open import open_scene  # noqa: E402
+from tagcast.viewer.actions import scene as scene_actions  # noqa: E402
+from tagcast.viewer.frame import ViewerFrame  # noqa: E402
+
+from tests.viewer.test_refine_viewer import SHAPE, SIZE, _write  # noqa: E402
+
+BUDGET_MB = 2.0     # level 0 (96×80×64, ~2.9 MB of textures) does not fit
+
+
+@pytest.fixture(scope="module")
+def zarr_image(tmp_path_factory):
+    return _write(tmp_path_factory.mktemp("zoomcache") / "img.ome.zarr", chunks=16)
+
+
+def _frame(gl_ctx, opened):
+    st = ViewerState()
+    scene_actions.show_opened(st, opened)
+    frame = ViewerFrame(gl_ctx, st)
+    frame.refiner.take_opened(st)
+    return frame, st
+
+
+def _pump(frame, limit=80):
+    """Frames until the cache has nothing left to do; returns how many."""
+    for n in range(limit):
+        frame.render_3d(SIZE)
+        if not frame.refinement.active:
+            frame.render_3d(SIZE)
+            return n + 1
+    raise AssertionError("the brick cache is still busy")
+
+
+def test_zooming_in_the_viewer_brings_the_corner_to_level_0_within_the_budget(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=BUDGET_MB, quick_voxels=20_000, brick_cache=True)
+    ref = opened.refinement
+    assert isinstance(ref, ZoomRefinement)
+    ref.options.update(brick=16, loads_per_frame=4)
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        _pump(frame)
+        cache = ref.cache
+        budget = int(BUDGET_MB * 2**20)
+        assert cache.gpu_bytes() <= budget and not cache.over_budget
+        text = frame.refiner.indicator(st)
+        assert text.startswith("bricks: ") and "0 pending" in text
+        st.camera.target = (np.asarray(st.volume.affine) @ [2.0, 2.0, 2.0, 1.0])[:3]   # a corner
+        st.camera.zoom = 4.0
+        st.camera.azimuth, st.camera.elevation = 200.0, -25.0
+        assert frame.refinement.active                       # the view changed: new requests
+        frames = _pump(frame)
+        assert frames >= 2
+        lv = cache.virtual.page.level_map()
+        zoomed = lv[0, 0, 0]
+        far = lv[-1, -1, -1]
+        assert zoomed == 0 and far > 0
+        assert cache.gpu_bytes() <= budget
+        assert "finest level 0" in frame.refiner.indicator(st)
+        assert frame.renderer.virtual is cache.virtual
+    finally:
+        frame.release()
+
+
+def test_a_label_edit_stops_the_brick_cache_and_draws_the_state(gl_ctx, zarr_image):
+    opened = open_scene(zarr_image, budget_mb=BUDGET_MB, quick_voxels=20_000, brick_cache=True)
+    opened.refinement.options.update(brick=16)
+    frame, st = _frame(gl_ctx, opened)
+    try:
+        frame.render_3d(SIZE)                                # uploads the coarse level
+        frame.render_3d(SIZE)                                # builds the cache
+        assert frame.renderer.virtual is not None
+        st.labels.ids[:4, :4, :4] = 1
+        st.labels_changed((slice(0, 4), slice(0, 4), slice(0, 4)))
+        frame.render_3d(SIZE)
+        assert frame.renderer.virtual is None and not frame.refinement.active
+        assert frame.refiner.indicator(st) == ""
+        assert st.volume.data.shape != SHAPE                 # the coarse level stays the state's
+    finally:
+        frame.release()
