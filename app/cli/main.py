@@ -35,6 +35,29 @@ class _Parser(argparse.ArgumentParser):
         sys.stderr.write(f"tagcast: error: {message} (see '{self.prog} --help')\n")
         sys.exit(2)
 
+    def parse_args(self, args=None, namespace=None):
+        # argparse reports a command's unknown options from the top parser ("see 'tagcast
+        # --help'", a page without them): report them against the command, with a near option
+        ns, extra = self.parse_known_args(args, namespace)
+        command = self._command(getattr(ns, "command", None))
+        if extra and command is not None:
+            import difflib
+
+            known = [o for a in command._actions for o in a.option_strings]
+            near = [difflib.get_close_matches(x, known, 1, 0.6) for x in extra if x.startswith("-")]
+            hint = sorted({m[0] for m in near if m})
+            command.error(f"unrecognized arguments: {' '.join(extra)}"
+                          + (f"; did you mean {', '.join(hint)}?" if hint else ""))
+        if extra:
+            self.error(f"unrecognized arguments: {' '.join(extra)}")
+        return ns
+
+    def _command(self, name):
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and name in action.choices:
+                return action.choices[name]
+        return None
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tagcast", description="Tagged volume rendering: see the objects "
