@@ -364,7 +364,7 @@ class ViewerFrame:
         if io.want_text_input:
             if not (presses or io.mouse_wheel or imgui.is_mouse_clicked(0)) \
                     or imgui.internal.get_top_most_popup_modal() is not None \
-                    or not self._pointer_over_views(io):
+                    or not self._pointer_over_views(imgui, io):
                 return     # (a modal's field, e.g. the close prompt's file name, keeps its keys)
             imgui.internal.clear_active_id()      # the text field loses the keyboard ...
             io.clear_input_keys()                 # ... and does not get this frame's characters
@@ -386,13 +386,15 @@ class ViewerFrame:
                     and not press.ctrl:
                 tools.key(self.state, name)
 
-    def _pointer_over_views(self, io) -> bool:
-        """The mouse is over the 3D view or a slice view, and no panel window is under it."""
+    def _pointer_over_views(self, imgui, io) -> bool:
+        """The mouse is over the 3D view or a slice view, and no other window (the panel, the
+        Screenshot or help window floating over the 3D view) is under it."""
         x, y = io.mouse_pos.x, io.mouse_pos.y
-        if io.want_capture_mouse and not self.view3d_rect.contains(x, y):
-            return any(r.contains(x, y) for r in self.slice_rects.values())
-        return self.view3d_rect.contains(x, y) or any(r.contains(x, y)
-                                                      for r in self.slice_rects.values())
+        hovered = imgui.get_current_context().hovered_window
+        if hovered is None:          # the 3D view is drawn behind every window
+            return self.view3d_rect.contains(x, y)
+        return (hovered.root_window.name == "##slices"
+                and any(r.contains(x, y) for r in self.slice_rects.values()))
 
     @staticmethod
     def _escape_closes_popups(imgui) -> None:

@@ -227,6 +227,26 @@ def test_view_keys_over_the_3d_view_leave_the_text_field(make_ui):
     assert ui.frame_ui.panel.paths["volume"] == "/data/ct.nii.gz"
 
 
+def test_typing_in_a_window_over_the_3d_view_reaches_its_field(make_ui):
+    # the Screenshot window floats over the 3D view: its file field lost the keyboard at every
+    # key (they became view keys), so no file name could be typed there
+    ui = make_ui((1280, 800), shading=True)
+    ui.click_widget("screenshot")
+    ui.frame()
+    windows = ui.frame_ui.panel.windows
+    windows.path = "shot"
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["shot:path"]
+    x, y = x0 + 10, (y0 + y1) / 2
+    assert ui.frame_ui.view3d_rect.contains(x, y)
+    ui.click(x, y)
+    ui.key("end")
+    azimuth = ui.state.camera.azimuth
+    ui.type_text("3.png", keys=True)               # '3' is also the left-view key
+    ui.frame()
+    ui.frame()
+    assert windows.path == "shot3.png" and ui.state.camera.azimuth == azimuth
+
+
 def test_the_top_row_buttons_stay_put_when_the_undo_count_gains_digits(make_ui):
     from tagcast.viewer.actions import lut as lut_actions
 
