@@ -27,6 +27,8 @@ with the coarse level's range (values outside it clamp).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from tagcast.errors import TagcastError
@@ -40,14 +42,60 @@ LOADS_PER_FRAME = 8
 NORMAL_MARGIN = 2
 
 
-class _Blocks:
-    """``reader[x0:x1, y0:y1, z0:z1]`` for a LevelReader (what brick_block slices)."""
+#: bytes of decompressed file chunks kept for the brick reads (a brick with its apron touches up
+#: to 27 chunks of the file; neighbouring bricks share them)
+CHUNK_CACHE_BYTES = 96 << 20
 
-    def __init__(self, reader):
-        self.reader, self.shape = reader, tuple(reader.shape)
+
+class ChunkCache:
+    """Decompressed chunks of the levels' files, least recently used out past ``max_bytes``."""
+
+    def __init__(self, max_bytes: int = CHUNK_CACHE_BYTES):
+        self.max_bytes, self.nbytes = int(max_bytes), 0
+        self._chunks: OrderedDict = OrderedDict()
+        self.reads = 0                  # chunks read from the file (each decompressed once)
+
+    def get(self, reader, index) -> np.ndarray:
+        key = (id(reader), index)
+        arr = self._chunks.get(key)
+        if arr is not None:
+            self._chunks.move_to_end(key)
+            return arr
+        c = reader.chunks
+        region = tuple(slice(i * n, min((i + 1) * n, s)) for i, n, s in zip(index, c, reader.shape))
+        arr = reader.read(region)
+        self.reads += 1
+        self._chunks[key] = arr
+        self.nbytes += arr.nbytes
+        while self.nbytes > self.max_bytes and len(self._chunks) > 1:
+            _, old = self._chunks.popitem(last=False)
+            self.nbytes -= old.nbytes
+        return arr
+
+
+class _Blocks:
+    """``reader[x0:x1, y0:y1, z0:z1]`` for a LevelReader (what brick_block slices), assembled
+    from whole file chunks through a :class:`ChunkCache`."""
+
+    def __init__(self, reader, chunks: ChunkCache):
+        self.reader, self.shape, self.cache = reader, tuple(reader.shape), chunks
 
     def __getitem__(self, region):
-        return self.reader.read(region)
+        lo = [s.start for s in region]
+        hi = [s.stop for s in region]
+        out = np.empty([b - a for a, b in zip(lo, hi)], self.reader.dtype)
+        c = self.reader.chunks
+        ranges = [range(a // n, -(-b // n)) for a, b, n in zip(lo, hi, c)]
+        for i in ranges[0]:
+            for j in ranges[1]:
+                for k in ranges[2]:
+                    arr = self.cache.get(self.reader, (i, j, k))
+                    o = np.array([i, j, k]) * c
+                    a = np.maximum(lo, o)
+                    b = np.minimum(hi, o + np.array(arr.shape))
+                    out[a[0] - lo[0]:b[0] - lo[0], a[1] - lo[1]:b[1] - lo[1], a[2] - lo[2]:b[2] - lo[2]] = \
+                        arr[a[0] - o[0]:b[0] - o[0], a[1] - o[1]:b[1] - o[1], a[2] - o[2]:b[2] - o[2]]
+        return out
 
 
 class ZoomCache:
@@ -86,6 +134,7 @@ class ZoomCache:
         self.normals = normals and labels_path is not None
         self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
         self.unknown_voxels = 0
+        self.chunks = ChunkCache()
         self.loaded = 0                 # bricks read and uploaded so far
         self.last_plan = None
         self.over_budget = False
@@ -101,7 +150,7 @@ class ZoomCache:
     def _ids_block(self, key):
         """Compact IDs of brick ``key`` with apron (+ the normals' margin), and the normals."""
         m = APRON + (NORMAL_MARGIN if self.normals else 0)
-        raw = brick_block(_Blocks(self.label_readers[key[0]]), self.grid, key, apron=m)
+        raw = brick_block(_Blocks(self.label_readers[key[0]], self.chunks), self.grid, key, apron=m)
         if self.values is not None:
             idx = np.minimum(np.searchsorted(self.values, raw), len(self.values) - 1)
             bad = self.values[idx] != raw
@@ -129,7 +178,7 @@ class ZoomCache:
             self.empty[L][lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
 
     def _load(self, key, *, pin: bool = False) -> None:
-        data = brick_block(_Blocks(self.readers[key[0]]), self.grid, key)
+        data = brick_block(_Blocks(self.readers[key[0]], self.chunks), self.grid, key)
         ids = enc = None
         if self.label_readers is not None:
             ids, enc = self._ids_block(key)

@@ -116,3 +116,25 @@ def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx,
         assert want[..., :3].any()
         assert not np.array_equal(coarse, want)
         assert np.array_equal(got, want)
+
+
+def test_brick_reads_decompress_each_file_chunk_once(zarr_scene):
+    from tagcast.io.zarr_io import LevelReader
+    from tagcast.renderer.brick_cache import BrickGrid, brick_block
+    from tagcast.renderer.zoom_cache import ChunkCache, _Blocks
+
+    path, _, full_vol, _ = zarr_scene
+    reader = LevelReader(path, level=0)
+    chunks = ChunkCache()
+    blocks = _Blocks(reader, chunks)
+    grid = BrickGrid(reader.shape, BRICK, 3)
+    a = brick_block(blocks, grid, (0, 1, 1, 1))          # with its apron: 3 chunks per axis
+    assert chunks.reads == 27
+    assert np.array_equal(a, brick_block(np.asarray(full_vol.data), grid, (0, 1, 1, 1)).astype(a.dtype))
+    brick_block(blocks, grid, (0, 1, 1, 1))
+    assert chunks.reads == 27                            # the same brick again: no chunk read
+    brick_block(blocks, grid, (0, 2, 1, 1))
+    assert chunks.reads == 36                            # the neighbour: only its new x chunks
+    small = ChunkCache(max_bytes=1)
+    brick_block(_Blocks(reader, small), grid, (0, 1, 1, 1))
+    assert len(small._chunks) == 1 and small.reads == 27    # the bound holds (one chunk kept)

@@ -1,0 +1,162 @@
+"""The zoom-following brick cache on a big multiscale OME-Zarr (issue 19 item 2).
+
+Opens the file's quick coarse level in a headless renderer, attaches
+:class:`tagcast.renderer.zoom_cache.ZoomCache` within ``--budget`` MB, draws the framed view
+until nothing is pending, then zooms ``--zoom``× into the labels' centre and draws until nothing
+is pending (and says at which level the brick under the view centre ended).  Reports per phase the
+frames, CPU and wall seconds, bricks loaded, file chunks decompressed; the peak RSS; the GPU bytes
+(the renderer's textures + atlases + page table, from the textures) against the budget.  The
+reference measured in the same run: a plain read of the level-0 box the zoomed view ends up
+holding (LevelReader, the file's chunks), so the zoom's cost is a ratio to that read.
+
+    python3 -m benchmarks.zoom_cache_bench --zarr /tmp/bv4/real_1620x1161x1063_LPS_F_labels4.ome.zarr
+
+The machine is shared and loaded: read the CPU seconds and the ratios, not the wall times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class _Clock:
+    def __init__(self):
+        self.cpu, self.wall = time.process_time(), time.perf_counter()
+
+    def lap(self) -> tuple[float, float]:
+        return time.process_time() - self.cpu, time.perf_counter() - self.wall
+
+
+def _quick_level(path, quick_voxels: int) -> int:
+    from tagcast.io.zarr_io import level_shapes_and_affines
+
+    levels = level_shapes_and_affines(path)
+    for L, (shape, _) in enumerate(levels):
+        if int(np.prod(shape)) <= quick_voxels:
+            return L
+    return len(levels) - 1
+
+
+def _phase(zc, off, cam, lut, settings, size, max_frames, until=None) -> dict:
+    clock = _Clock()
+    loaded0, reads0 = zc.loaded, zc.chunks.reads
+    peak_gpu = 0
+    frames = 0
+    for frames in range(1, max_frames + 1):
+        zc.frame(cam, size, settings)
+        off.frame(cam, lut, settings)
+        peak_gpu = max(peak_gpu, zc.gpu_bytes())
+        if zc.pending == 0 and (until is None or until()):
+            break
+    cpu, wall = clock.lap()
+    return {"frames": frames, "cpu_s": round(cpu, 2), "wall_s": round(wall, 2),
+            "bricks_loaded": zc.loaded - loaded0, "chunks_read": zc.chunks.reads - reads0,
+            "pending": zc.pending, "resident_levels": dict(sorted(zc.resident_levels().items())),
+            "peak_gpu_mb": round(peak_gpu / 2**20, 1), "status": zc.status_text()}
+
+
+def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loads: int,
+        brick: int, mode: str, shading: bool, quick_voxels: int) -> dict:
+    import moderngl
+
+    from tagcast.io import load_labels, load_volume
+    from tagcast.io.zarr_io import LevelReader, labels_path
+    from tagcast.model.camera import OrbitCamera
+    from tagcast.model.lut import LookupTable
+    from tagcast.model.render_settings import RenderSettings
+    from tagcast.renderer.renderer import OffscreenRenderer
+    from tagcast.renderer.zoom_cache import ZoomCache
+
+    start = _Clock()
+    ctx = moderngl.create_standalone_context(backend="egl")
+    lpath = labels_path(path)
+    level = _quick_level(path, quick_voxels)
+    vol = load_volume(path, level=level)
+    labels = load_labels(lpath, like=vol, level=level) if lpath is not None else None
+    lut = LookupTable.for_labels(labels) if labels is not None else LookupTable()
+    settings = RenderSettings(mode=mode if labels is not None else "baseline", shading=shading,
+                              background=(0, 0, 0, 1))
+    budget = int(budget_mb * 2**20)
+    out: dict = {"file": str(path), "budget_mb": budget_mb, "size": list(size), "coarse_level": level,
+                 "brick": brick, "loads_per_frame": loads, "mode": settings.mode, "shading": shading}
+    with OffscreenRenderer(vol, labels, size, ctx=ctx) as off:
+        zc = ZoomCache(off.renderer, path, lpath, budget, coarse_labels=labels, brick=brick,
+                       loads_per_frame=loads)
+        out["levels"] = [list(zc.grid.level_shape(L)) for L in range(zc.grid.n_levels)]
+        out["atlas_slots"] = zc.virtual.n_slots
+        cam = OrbitCamera.framing(zc.affine, zc.grid.shape, azimuth=30, elevation=20)
+        zc.frame(cam, size, settings)
+        off.frame(cam, lut, settings)
+        cpu, wall = start.lap()
+        out["first_picture"] = {"cpu_s": round(cpu, 2), "wall_s": round(wall, 2)}
+        out["framed"] = _phase(zc, off, cam, lut, settings, size, max_frames)
+        # zoom into the labels' centre (the coarse level's objects), as a user zooms onto organs
+        ids = np.asarray(labels.ids) if labels is not None else np.asarray(vol.data)
+        where = np.argwhere(ids[::2, ::2, ::2] > 0) * 2 if labels is not None else None
+        centre_c = where.mean(0) if where is not None and len(where) else np.array(ids.shape) / 2
+        centre0 = (centre_c + 0.5) * (1 << level) - 0.5
+        cam.target = (zc.affine @ np.append(centre0, 1.0))[:3]
+        cam.zoom = zoom
+        target_brick = tuple(int(v) for v in np.clip(centre0 // brick, 0, np.array(zc.grid.grid(0)) - 1))
+        out["zoomed"] = _phase(zc, off, cam, lut, settings, size, max_frames)
+        out["zoomed"]["centre_brick_level"] = int(zc.virtual.page.level_map()[target_brick])
+        out["gpu_mb"] = round(zc.gpu_bytes() / 2**20, 1)
+        out["within_budget"] = bool(zc.gpu_bytes() <= budget)
+        out["unknown_voxels"] = zc.unknown_voxels
+        # the reference: a plain read of the level-0 box of the bricks resident now
+        keys = [k for k in zc.virtual.cache.resident() if k[0] == 0]
+        zc.detach()
+    if keys:
+        idx = np.array([k[1:] for k in keys])
+        lo, hi = idx.min(0) * brick, np.minimum((idx.max(0) + 1) * brick, zc.grid.shape)
+        clock = _Clock()
+        reader = LevelReader(path, level=0)
+        block = reader.read(tuple(slice(int(a), int(b)) for a, b in zip(lo, hi)))
+        if lpath is not None:
+            LevelReader(lpath, level=0).read(tuple(slice(int(a), int(b)) for a, b in zip(lo, hi)))
+        cpu, wall = clock.lap()
+        out["reference_plain_read"] = {"box": [list(map(int, lo)), list(map(int, hi))],
+                                       "mb": round(block.nbytes * 1.5 / 2**20, 1),
+                                       "cpu_s": round(cpu, 2), "wall_s": round(wall, 2)}
+        out["zoom_cpu_vs_plain_read"] = round(out["zoomed"]["cpu_s"] / max(cpu, 1e-3), 2)
+    out["peak_rss_mb"] = round(_rss_mb(), 1)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--zarr", type=Path, required=True, help="a multiscale OME-Zarr (with labels)")
+    ap.add_argument("--budget", type=float, default=1024.0, help="GPU budget, MB (default 1024)")
+    ap.add_argument("--size", default="256x256", help="viewport WxH (default 256x256)")
+    ap.add_argument("--zoom", type=float, default=6.0, help="zoom factor of the zoomed view")
+    ap.add_argument("--max-frames", type=int, default=200)
+    ap.add_argument("--loads", type=int, default=16, help="bricks loaded per frame")
+    ap.add_argument("--brick", type=int, default=32)
+    ap.add_argument("--mode", default="membership")
+    ap.add_argument("--shading", action="store_true")
+    ap.add_argument("--quick-voxels", type=int, default=1 << 23)
+    ap.add_argument("--json", type=Path, help="also write the figures here")
+    a = ap.parse_args(argv)
+    w, h = (int(v) for v in a.size.lower().split("x"))
+    res = run(a.zarr, budget_mb=a.budget, size=(w, h), zoom=a.zoom, max_frames=a.max_frames,
+              loads=a.loads, brick=a.brick, mode=a.mode, shading=a.shading, quick_voxels=a.quick_voxels)
+    text = json.dumps(res, indent=1)
+    print(text)
+    if a.json:
+        a.json.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
