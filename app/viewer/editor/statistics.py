@@ -45,11 +45,14 @@ def set_stats_path(state: ViewerState, path: str) -> None:
 def export_csv(state: ViewerState, path: str, *, force: bool = False):
     """Write the table (computed now if it is not up to date) as CSV; returns the path."""
     from tagcast.atomic import atomic_write_text, check_writable
+    from tagcast.viewer.actions.files import refuse_overwrite
 
+    state.status = "the statistics CSV is not saved"   # not an earlier "saved …" after a refusal
     if not str(path).strip():
         raise TagcastError("give a file name for the statistics CSV")
     if not str(path).lower().endswith(".csv"):
         raise TagcastError(f"{path}: give a file name ending in .csv")
+    refuse_overwrite(path, force)         # the switch's name, not the CLI's --force
     check_writable(path, force=force, what="the statistics CSV")
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
     if o.labels_revision != state.labels_revision or not o.rows:
@@ -107,4 +110,6 @@ class StatisticsEffect(lt.LabelToolEffect):
             popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
         ui._rect(imgui, "edit:stats_export")
         imgui.end_disabled()
+        imgui.same_line()
+        ui.panel.overwrite_checkbox(imgui, "stats")
         self.draw_job(ui, imgui, st)
