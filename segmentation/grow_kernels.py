@@ -140,7 +140,9 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, he
         a = p // (B * C)
         b = (p // C) % B
         c = p % C
-        ip = image[p]
+        # the minimax flood has no intensity term: its callers pass a 1-element image, so
+        # reading image[p] there read past the array (a segfault once in CI)
+        ip = image[p] if not minimax else 0.0
         for axis in range(3):
             coord = a if axis == 0 else (b if axis == 1 else c)
             extent = A if axis == 0 else (B if axis == 1 else C)
