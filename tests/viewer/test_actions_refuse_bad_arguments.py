@@ -23,14 +23,7 @@ from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.actions import undo as undo_actions
 
 from tests.viewer.test_actions import synthetic_scene
-
-
-@pytest.fixture
-def state(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    s = ViewerState()
-    scene.load_scene(s, *synthetic_scene())
-    return s
+from tests.viewer.test_editor import state  # noqa: F401 - the synthetic scene, config in tmp_path
 
 
 def _lut_snapshot(st: ViewerState) -> dict:
