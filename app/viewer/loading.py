@@ -184,8 +184,9 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
             scene_actions.replace_labels(st, result, description=f"open {name}")
             st.history.mark_saved()   # what a file holds is saved work
         else:   # an OpenedScene: the level to show first, and its refinement if any
+            kept = _keep_unsaved_work(st)
             scene_actions.show_opened(st, result)
-            st.status = result.note or f"opened {name}"
+            st.status = (result.note or f"opened {name}") + kept
     except TagcastError as err:
         st.error = str(err)
         return False
@@ -194,3 +195,19 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
         return False
     st.recent = RecentFiles().add(job.path)
     return True
+
+
+def _keep_unsaved_work(st: ViewerState) -> str:
+    """Another volume replaces one with unsaved edits: snapshot them into the autosave first
+    (:mod:`tagcast.viewer.autosave`), so they are offered back when that volume is opened
+    again; the status line's addition that says so, or ""."""
+    if st.volume is None or not st.history.unsaved:
+        return ""
+    from tagcast.viewer import autosave
+
+    keeper = autosave.Autosave()
+    keeper.save_now(st)                       # here, before the scene changes (a few ms)
+    if keeper.error:
+        return f"; the unsaved edits of the previous volume are lost ({keeper.error})"
+    return "; the previous volume's unsaved edits are kept: they are offered when it is opened again"
+

@@ -243,3 +243,25 @@ def test_a_scripted_screenshot_shows_no_restore_offer_and_keeps_the_snapshot(gl_
         assert ui.run(frames=2, screenshot=str(shot)) == 0     # 'tagcast view VOL --frames 2 …'
         assert "restore:restore" not in ui.frame_ui.panel.rects
     assert shot.is_file() and autosave.find(st.volume) is not None
+
+
+def test_opening_another_volume_over_unsaved_edits_keeps_them_in_the_autosave(tmp_path):
+    # the File tab (or a drop) replaced the scene and the edits were gone without a word
+    from tagcast.io import write_volume
+
+    from tests.viewer.opening import open_file
+
+    st = _state()
+    _paint(st)
+    edited = st.labels.original().copy()
+    other = tmp_path / "other.nii.gz"
+    write_volume(st.volume, str(other))
+    first = st.volume
+    open_file(st, other, "volume")
+    assert st.volume is not first and "unsaved edits are kept" in st.status
+    again = _state()                              # the first volume opened again
+    keeper = autosave.Autosave(clock=FakeClock())
+    keeper.poll(again)
+    assert keeper.offer is not None
+    autosave.restore(again, keeper.offer)
+    assert np.array_equal(again.labels.original(), edited)
