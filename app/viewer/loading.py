@@ -210,4 +210,3 @@ def _keep_unsaved_work(st: ViewerState) -> str:
     if keeper.error:
         return f"; the unsaved edits of the previous volume are lost ({keeper.error})"
     return "; the previous volume's unsaved edits are kept: they are offered when it is opened again"
-
