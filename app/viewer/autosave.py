@@ -160,6 +160,15 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     state.status = f"restored {snap.describe()} (Ctrl+Z undoes; not saved to a file yet)"
 
 
+def work_key(state: ViewerState) -> tuple:
+    """Counters that change with every edit a snapshot holds: the undo and redo steps, the
+    label and LUT revisions, the seed layer's revision."""
+    h, ed = state.history, state.editor
+    top = h.undo_stack[-1] if h.undo_stack else None
+    return (id(top), len(h.undo_stack), len(h.redo_stack), state.labels_revision,
+            state.lut.revision, getattr(ed, "seeds_revision", None), id(getattr(ed, "seeds", None)))
+
+
 class Autosave:
     """Every frame :meth:`poll`: snapshot unsaved work every ``interval_s`` seconds (on a
     thread), and find a snapshot to offer when a volume is opened (:attr:`offer`)."""
@@ -173,6 +182,7 @@ class Autosave:
         self._last = clock()
         self._volume_revision = None
         self._owned: set[str] = set()         # volume keys of the snapshots this viewer made or restored
+        self._written_work = None             # work_key() of the last snapshot
         self._thread: threading.Thread | None = None
 
     def owns(self, volume) -> bool:
@@ -198,11 +208,15 @@ class Autosave:
         if not state.history.unsaved or self.offer is not None or self.busy():
             return
         if self.clock() - self._last >= self.interval_s:
+            if work_key(state) == self._written_work:   # idle: the snapshot is the work as it is
+                self._last = self.clock()
+                return
             self.save_now(state, wait=False)
 
     def save_now(self, state: ViewerState, *, wait: bool = True) -> None:
         """Snapshot the work now (copies taken here, written on a thread unless ``wait``)."""
         self._last = self.clock()
+        self._written_work = work_key(state)
         lab, ed = state.labels, state.editor
         seeds = getattr(ed, "seeds", None)
         if lab is None and seeds is None:
