@@ -524,6 +524,10 @@ def table_variants(quick: bool = False) -> dict:
         "no epsilon split": base.replace(epsilon_mm=None),
         "even centres": base.replace(centres="even"),
         "k-means 0 rounds": base.replace(kmeans_rounds=0),
+        "no SOM training (Fig. 8 init only)": base.replace(
+            som_rows=1, som_cols=5, som_steps=1, som_refine_steps=0, background_first=False),
+        "no background-first": base.replace(background_first=False),
+        "+edges": base.replace(edges=True),
     })
     return v
 

@@ -12,7 +12,9 @@ Plain arrays in, plain arrays and small dataclasses out; no dependency on the vi
 Phases (each a pure function, usable on its own): :mod:`.preprocess` (1.1), :mod:`.som` and
 :mod:`.centres` (1.2), :mod:`.bias` (1.2b, bias-field correction: ours, not the paper's),
 :mod:`.kmeans` and :mod:`.busyness` (1.3), :mod:`.fisher` (1.4), :mod:`.edges` (1.5),
-:mod:`.recombine` and :mod:`.split` (1.6), :mod:`.objects` (2.1); :mod:`.pipeline` chains them.
+:mod:`.recombine` and :mod:`.split` (1.6; ours: :mod:`.mrf`, a Potts field instead of the vote,
+and :mod:`.necks`, the neck split and the inner background), :mod:`.objects` (2.1);
+:mod:`.modality` picks the defaults per kind of image; :mod:`.pipeline` chains them.
 """
 
 from .errors import Cancelled, SegmentationError

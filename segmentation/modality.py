@@ -25,8 +25,8 @@ MODALITIES = ("ct", "mr", "microscopy", "photo", "generic")
 DEFAULTS = {
     "ct": {"spatial_prior": "vote", "centre_init": "hu", "inner_background": True,
            "necks": True},
-    "mr": {"spatial_prior": "vote", "centre_init": "som", "inner_background": False,
-           "necks": False},
+    "mr": {"spatial_prior": "mrf", "centre_init": "som", "inner_background": True,
+           "necks": True},
     "microscopy": {"spatial_prior": "vote", "centre_init": "som", "inner_background": False,
                    "necks": False},
     "photo": {"spatial_prior": "vote", "centre_init": "som", "inner_background": False,

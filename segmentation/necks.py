@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage as ndi
 
-from .errors import Cancelled
+from .errors import Cancelled, SegmentationError
 
 
 # the 13 neighbours before a voxel in raster order (after it: their negatives)
@@ -156,11 +156,48 @@ def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
             size[best] += 1
 
 
+@njit(cache=True)
+def _is_root(basin, parent):
+    out = np.zeros(basin.shape[0], np.bool_)
+    for i in range(basin.shape[0]):
+        out[i] = basin[i] == i and parent[i] == i
+    return out
+
+
+@njit(cache=True)
+def _relabel(basin, parent, new_id, out):
+    """``out[i]`` = the new ID of voxel i's final basin (``new_id`` indexed by root voxel)."""
+    for i in range(basin.shape[0]):
+        out[i] = 0 if basin[i] < 0 else new_id[_find(parent, basin[i])]
+
+
+@njit(cache=True)
 def _order(lab, dist, step):
-    """Voxel indices of the objects in decreasing distance (a counting sort on ``step`` bins)."""
-    idx = np.flatnonzero(lab.ravel() > 0).astype(np.int64)
-    key = np.minimum(dist.ravel()[idx] / step, 65535).astype(np.uint16)
-    return idx[np.argsort(~key, kind="stable")]
+    """Voxel indices of the objects in decreasing distance: a counting sort on bins of
+    ``step`` mm (int32, no N-sized int64 temporaries)."""
+    flat_l = lab.ravel()
+    flat_d = dist.ravel()
+    top = 0
+    n_fg = 0
+    for i in range(flat_l.shape[0]):
+        if flat_l[i] > 0:
+            n_fg += 1
+            q = int(flat_d[i] / step)
+            if q > top:
+                top = q
+    count = np.zeros(top + 2, np.int64)
+    for i in range(flat_l.shape[0]):
+        if flat_l[i] > 0:
+            count[top - int(flat_d[i] / step) + 1] += 1
+    for b in range(1, top + 2):
+        count[b] += count[b - 1]
+    order = np.empty(n_fg, np.int32)
+    for i in range(flat_l.shape[0]):
+        if flat_l[i] > 0:
+            b = top - int(flat_d[i] / step)
+            order[count[b]] = i
+            count[b] += 1
+    return order
 
 
 def split_necks(labels, *, spacing, depth_mm: float = 3.0, min_voxels: int = 20,
@@ -189,56 +226,37 @@ def split_necks(labels, *, spacing, depth_mm: float = 3.0, min_voxels: int = 20,
     _chamfer(lab, sp, dist)
     order = _order(lab, dist, depth_mm / 8.0)
     n = lab.size
-    basin = np.full(n, -1, np.int64)
-    parent = np.zeros(n, np.int64)
-    size = np.zeros(n, np.int64)
-    group = np.zeros(n, np.int64)
+    if n >= 2**31:
+        raise SegmentationError(f"split_necks: {n} voxels is more than int32 indices hold; "
+                                "segment a crop or set necks=False")
+    basin = np.full(n, -1, np.int32)  # int32 throughout: 16 bytes per voxel for the flood
+    parent = np.zeros(n, np.int32)
+    size = np.zeros(n, np.int32)
+    group = np.zeros(n, np.int32)
     _flood(lab, dist, order, float(depth_mm), int(min_voxels), basin, parent, size, group)
     if cancel is not None and cancel():
         raise Cancelled("segmentation cancelled during the neck split")
     del order, dist
-    roots = np.flatnonzero((parent == np.arange(n)) & (basin == np.arange(n)))
-    root_of = basin.copy()
-    sel = root_of >= 0
-    # final root of every voxel's basin (path compression in numpy: a few rounds suffice)
-    r = parent[root_of[sel]]
-    while True:
-        nr = parent[r]
-        if np.array_equal(nr, r):
-            break
-        r = nr
-    root_of[sel] = r
-    del basin
-    grp = group[roots]
-    while True:
-        ng = group[grp]
-        if np.array_equal(ng, grp):
-            break
-        grp = ng
-    flat = lab.ravel()
-    obj = flat[roots].astype(np.int64)
-    sizes = size[roots]
-    # per (object, group) the largest piece keeps the object's ID; the others are new objects
+    roots = np.flatnonzero(_is_root(basin, parent))
+    grp = np.array([_find(group, int(r)) for r in roots], np.int64)
+    obj = lab.ravel()[roots].astype(np.int64)
+    sizes = size[roots].astype(np.int64)
+    # per (object, group of pieces that met) the largest piece keeps the object's ID
     keyed = np.lexsort((-sizes, grp, obj))
-    new_id = {}
+    new_ids = np.zeros(len(roots), np.int64)
     source = list(range(n_ids))
     seen = set()
     for t in keyed:
         key = (int(obj[t]), int(grp[t]))
-        if key not in seen:
+        if key not in seen or len(source) >= 65535:  # out of IDs: the piece stays with it
             seen.add(key)
-            new_id[int(roots[t])] = int(obj[t])
-        elif len(source) < 65535:
-            new_id[int(roots[t])] = len(source)
-            source.append(int(obj[t]))
+            new_ids[t] = obj[t]
         else:
-            new_id[int(roots[t])] = int(obj[t])  # out of IDs: the piece stays with its object
-    dtype = np.uint16 if len(source) > 256 else np.uint8
-    lut_keys = np.array(list(new_id), np.int64)
-    lut_vals = np.array([new_id[k] for k in lut_keys], np.int64)
-    out = np.zeros(n, dtype)
-    pos = np.searchsorted(lut_keys[np.argsort(lut_keys)], root_of[sel])
-    out[sel] = lut_vals[np.argsort(lut_keys)][pos].astype(dtype)
+            new_ids[t] = len(source)
+            source.append(int(obj[t]))
+    size[roots] = new_ids  # the size array becomes the root → new ID table
+    out = np.empty(n, np.uint16 if len(source) > 256 else np.uint8)
+    _relabel(basin, parent, size, out)
     return out.reshape(lab_in.shape), np.array(source, np.int64), len(source) - n_ids
 
 

@@ -29,6 +29,7 @@ def test_segment_bench_quick(tmp_path):
 def test_segment_quality_quick(tmp_path):
     text = _run("segment_quality.py", tmp_path)
     assert "| default |" in text and "| multi-Otsu + vote |" in text and "fg ARI" in text
+    assert "Held-out cases" in text and "| KMeans+MV3 |" in text
 
 
 def test_phantom_is_small_and_labelled():
