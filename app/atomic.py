@@ -86,6 +86,15 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
     (``"the --report file"``).  Returns the expanded path."""
     target = Path(path).expanduser()
     label = f" ({what})" if what else ""
+    _check_file_target(target, force, label)
+    _check_name_length(target, label)
+    _probe_folder(target, label)
+    claim_output(target)   # a second tagcast writing it now is refused (tagcast.output_claim)
+    return target
+
+
+def _check_file_target(target: Path, force: bool, label: str = "") -> None:
+    """TagcastError for a folder, a missing parent folder, or an existing file without force."""
     if target.is_dir():
         raise TagcastError(f"is a folder{label}; give a file name to write", path=target)
     if not target.parent.is_dir():
@@ -93,10 +102,6 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
                            path=target)
     if target.exists() and not force:
         raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
-    _check_name_length(target, label)
-    _probe_folder(target, label)
-    claim_output(target)   # a second tagcast writing it now is refused (tagcast.output_claim)
-    return target
 
 
 #: longest output name: the file system's 255 bytes less the temporary's ``.tagcast-p<pid>-<hex>-``
@@ -207,12 +212,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
 def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
     """Call ``write(tmp_path)`` and move the result onto ``path`` atomically; return ``path``."""
     target = Path(path).expanduser()
-    if target.is_dir():
-        raise TagcastError("is a folder; give a file name to write", path=target)
-    if not target.parent.is_dir():
-        raise TagcastError(f"the folder {target.parent} does not exist; create it first", path=target)
-    if target.exists() and not force:
-        raise TagcastError("already exists; use --force to overwrite it", path=target)
+    _check_file_target(target, force)
     remove_stale_temporaries(target.parent)
     tmp = _temp_path(target)
     try:
