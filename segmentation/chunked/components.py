@@ -55,6 +55,8 @@ def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interi
     full = voted.grid.shape
     rows = []
     nxt = 0
+    lo_open = np.array([f[0] for f in interior_faces])  # a low face shared with a block
+    hi_open = np.array([f[1] for f in interior_faces])
     for c in np.unique(ids):
         if c == 0:
             continue
@@ -63,22 +65,20 @@ def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interi
         local[sel] = comp[sel] + nxt
         sizes = np.bincount(comp.ravel(), minlength=n + 1)[1:]
         boxes = ndi.find_objects(comp)
+        lo = np.array([[s.start for s in b] for b in boxes], np.int64).reshape(-1, 3)
+        hi = np.array([[s.stop for s in b] for b in boxes], np.int64).reshape(-1, 3)
+        touches = ((lo == 0) & lo_open).any(1) | ((hi == shape) & hi_open).any(1)
+        keep = (sizes >= min_voxels) | touches
         flat = np.flatnonzero(comp)
         _, first_pos = np.unique(comp.ravel()[flat], return_index=True)
         first_xyz = np.stack(np.unravel_index(flat[first_pos], comp.shape), 1) + offset
         first = np.ravel_multi_index(first_xyz.T, full)
-        for i in range(n):
-            lo = np.array([s.start for s in boxes[i]])
-            hi = np.array([s.stop for s in boxes[i]])
-            touches = any((lo[a] == 0 and interior_faces[a][0])
-                          or (hi[a] == shape[a] and interior_faces[a][1]) for a in range(3))
-            if sizes[i] < min_voxels and not touches:
-                continue
-            rows.append((nxt + i + 1, int(c), int(sizes[i]), *(lo + offset), *(hi + offset),
-                         int(first[i])))
+        number = np.arange(1, n + 1, dtype=np.int64) + nxt
+        rows.append(np.column_stack([number, np.full(n, int(c)), sizes, lo + offset,
+                                     hi + offset, first])[keep])
         nxt += n
     local_store.write(region, local)
-    return np.array(rows, np.int64).reshape(-1, 10)
+    return np.concatenate(rows).astype(np.int64) if rows else np.zeros((0, 10), np.int64)
 
 
 def _global(local, start, axis, grid):

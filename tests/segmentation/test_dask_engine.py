@@ -22,11 +22,13 @@ from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
 
 
 def engine_params(**changes) -> SegmentParams:
-    """The parameter set both engines run: the modality default the dask engine does not
-    chunk (the neck split) set off explicitly, so memory runs the same."""
+    """The parameter set both engines run: the modality defaults the dask engine does not
+    chunk (the neck split, the Potts field) set explicitly to what it runs, so memory runs the
+    same whatever the modality's defaults are."""
     names = {f.name for f in dataclasses.fields(SegmentParams)}
-    off = {n: False for n in ("necks",) if n in names}
-    return SegmentParams(**off, **changes)
+    own = {n: v for n, v in (("necks", False), ("spatial_prior", "vote")) if n in names}
+    own.update(changes)
+    return SegmentParams(**own)
 
 
 def _ari(a, b) -> float:
@@ -176,18 +178,19 @@ def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
 
 
 def test_modality_defaults_it_cannot_run_are_replaced_and_said(tmp_path):
-    # left at None, a modality default the engine does not chunk (the MR/CT neck split) is
-    # run off, with a warning; set explicitly, it is refused
+    # left at None, a modality default the engine does not chunk (the neck split, the Potts
+    # field) is replaced by what it runs, with a warning; set explicitly, it is refused
     img = np.random.default_rng(0).normal(100, 20, (40, 40, 40)).astype(np.float32)
     img[10:20, 10:20, 10:20] = 400
     res = segment_chunked(da.from_array(img, chunks=20), k=3, scratch=tmp_path)
     unrun = [w for w in res.report.warnings if "not run by the dask engine" in w]
     resolved = segment(img, k=3).params
-    expect = [n for n in ("necks",) if getattr(resolved, n, False)]
+    expect = [n for n, v in (("necks", False), ("spatial_prior", "vote"))
+              if getattr(resolved, n, v) != v]
     assert len(unrun) == len(expect) and all(any(n in w for w in unrun) for n in expect)
-    if expect:
-        with pytest.raises(SegmentationError, match=f"SegmentParams.{expect[0]}"):
-            check_params(SegmentParams(**{expect[0]: True}))
+    for name in expect:
+        with pytest.raises(SegmentationError, match=f"SegmentParams.{name}"):
+            check_params(SegmentParams(**{name: getattr(resolved, name)}))
 
 
 @pytest.mark.skipif("inner_background" not in {f.name for f in dataclasses.fields(SegmentParams)},
