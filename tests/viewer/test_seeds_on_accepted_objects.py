@@ -69,3 +69,31 @@ def test_background_seeds_on_an_accepted_object_take_its_voxels_back(state):
     assert (grown[seeded & (np.indices(grown.shape)[2] == 14)] == first).all()
     _grow_and_accept(state)
     assert (_file(state)[seeded] == 0).all()
+
+
+def test_objects_opened_with_their_seeds_stay_as_saved_when_a_new_object_grows(state, tmp_path):
+    """Saved (.seg.nrrd keeps the seeds), opened again, a new object grown: the earlier object
+    was re-grown from its saved seeds and lost the corrections painted after its Accept (67
+    voxels of an erase came back); in the session that made it, it stays as accepted."""
+    from tagcast.viewer.actions import files
+    from tagcast.viewer.editor import tools
+
+    from tests.viewer.opening import open_file
+
+    first, _ = _accepted_box_object(state)
+    tools.set_tool(state, "erase")
+    es.set_brush(state, radius_mm=6.0)
+    tools.paint_stroke(state, [(16, 20, 30)], plane_axis=2)    # a correction after the Accept
+    corrected = _file(state) == first
+    out = tmp_path / "organs.seg.nrrd"
+    files.save_labels_file(state, out)
+
+    again = ViewerState()
+    scene.load_scene(again, state.volume)
+    open_file(again, out, "labels")
+    assert first in set(np.unique(es.editor(again).seeds))     # the seeds came back
+    second = objects.create_object(again, "ball")
+    _seed(again, second, (32, 30, 24))
+    _grow_and_accept(again)
+    assert np.array_equal(_file(again) == first, corrected)
+    assert (_file(again) == second).sum() > 50

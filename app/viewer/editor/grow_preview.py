@@ -26,6 +26,7 @@ from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.editor.history import RegionSide
 from tagcast.viewer.editor.state import (
     BACKGROUND_SEED,
+    OPENED,
     GrowJob,
     GrowPreview,
     editor,
@@ -131,7 +132,8 @@ def _settled_values(state: ViewerState, seeds: np.ndarray, base) -> list[int]:
     done = {id(e) for e in state.history.undo_stack}
     corrected = _seeds_on_others(seeds, base)[1]   # another object's or background seeds on it
     return [v for v, edit in ed.accepted.items()
-            if id(edit) in done and v not in ed.regrow_values and v in base.values
+            if (edit is OPENED or id(edit) in done) and v not in ed.regrow_values
+            and v in base.values
             and v in _object_seed_values(seeds) and v not in corrected]
 
 

@@ -114,7 +114,8 @@ class EditorState:
     # never-accepted objects); accepted objects without new seeds stay as they are and wall the
     # front in, with every background seed painted so far (the layer survives Accept)
     regrow_values: set = field(default_factory=set)
-    accepted: dict = field(default_factory=dict)   # object value → the Edit that accepted it
+    accepted: dict = field(default_factory=dict)   # object value → the Edit that accepted it,
+    #                                                 or OPENED (opened from a file with its seeds)
     seeds_in_3d: bool = False         # seeds drawn in the 3D view (painting; Accept/Discard hide)
     seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
     seed_boxes: list = field(default_factory=list)  # boxes changed since the 3D points took them
@@ -129,6 +130,11 @@ class EditorState:
     volume_key: int | None = None     # id of the volume the layers belong to
     stroke: Stroke | None = None
     options: dict = field(default_factory=dict)   # the label tools' settings, by Tool (label_tools)
+
+
+#: ``EditorState.accepted`` of an object opened with its seeds (a .seg.nrrd): as saved, it is
+#: not re-grown by the next object's Grow unless its seeds change
+OPENED = "opened"
 
 
 def editor(state: ViewerState) -> EditorState:
