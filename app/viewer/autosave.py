@@ -136,7 +136,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     """Put a snapshot's labels (one undo step) and seeds back into the open scene."""
     from tagcast.model.lut_files import load_lut
     from tagcast.viewer.actions.scene import replace_labels
-    from tagcast.viewer.editor.state import editor, seeds_touched
+    from tagcast.viewer.editor.state import editor, mark_opened, seeds_touched
 
     vol = state.volume
     try:
@@ -157,6 +157,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     ed.seeds = seeds
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
+    mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
     state.status = f"restored {snap.describe()} (Ctrl+Z undoes; not saved to a file yet)"
 
 

@@ -97,3 +97,24 @@ def test_objects_opened_with_their_seeds_stay_as_saved_when_a_new_object_grows(s
     _grow_and_accept(again)
     assert np.array_equal(_file(again) == first, corrected)
     assert (_file(again) == second).sum() > 50
+
+
+def test_objects_restored_from_the_autosave_stay_as_they_were_when_a_new_object_grows(state):
+    """The same after a crash: the restored objects keep their corrections."""
+    from tagcast.viewer import autosave
+    from tagcast.viewer.editor import tools
+
+    first, _ = _accepted_box_object(state)
+    tools.set_tool(state, "erase")
+    es.set_brush(state, radius_mm=6.0)
+    tools.paint_stroke(state, [(16, 20, 30)], plane_axis=2)
+    corrected = _file(state) == first
+    autosave.Autosave().save_now(state)
+
+    again = ViewerState()
+    scene.load_scene(again, state.volume)
+    autosave.restore(again, autosave.find(again.volume))
+    second = objects.create_object(again, "ball")
+    _seed(again, second, (32, 30, 24))
+    _grow_and_accept(again)
+    assert np.array_equal(_file(again) == first, corrected)

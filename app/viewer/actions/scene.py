@@ -53,17 +53,13 @@ def take_saved_seeds(state: ViewerState, labels: LabelVolume | None) -> None:
     seeds = None if labels is None else labels.metadata.pop("seeds", None)
     if seeds is None or tuple(seeds.shape) != tuple(labels.ids.shape):
         return
-    from tagcast.viewer.editor.state import OPENED, editor, seeds_touched
+    from tagcast.viewer.editor.state import editor, mark_opened, seeds_touched
 
     ed = editor(state)
     ed.seeds = seeds.astype(np.int32 if np.abs(seeds).max() < 2**31 else np.int64)
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
-    # the objects are as saved (corrections painted after their Accept included): the next
-    # object's Grow keeps them, as it would in the session that made them
-    seeded = set(np.unique(ed.seeds[ed.seeds > 0]).tolist())
-    ed.accepted = {int(v): OPENED for v in labels.values if v != 0 and int(v) in seeded}
-    ed.regrow_values = set()
+    mark_opened(ed, labels.values)      # the objects are as saved: the next Grow keeps them
 
 
 def complete_lut(state: ViewerState) -> None:

@@ -137,6 +137,15 @@ class EditorState:
 OPENED = "opened"
 
 
+def mark_opened(ed: EditorState, label_values) -> None:
+    """The objects of opened labels (``label_values``) that have seeds in ``ed.seeds`` are as
+    saved: accepted (corrections painted after their Accept included), not re-grown by the next
+    object's Grow, as in the session that made them."""
+    seeded = set() if ed.seeds is None else set(np.unique(ed.seeds[ed.seeds > 0]).tolist())
+    ed.accepted = {int(v): OPENED for v in label_values if v != 0 and int(v) in seeded}
+    ed.regrow_values = set()
+
+
 def editor(state: ViewerState) -> EditorState:
     """The state's editor settings (created on first use; a new volume clears its layers)."""
     ed = state.editor
