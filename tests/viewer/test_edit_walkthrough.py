@@ -7,7 +7,6 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
-import pytest
 from tagcast.viewer.actions import lut, scene, slices
 from tagcast.viewer.editor import grow_preview, objects, seeds
 from tagcast.viewer.editor import state as es
@@ -92,8 +91,6 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
     from tagcast.model.state import ViewerState
     from tagcast.viewer.headless_ui import HeadlessUI
 
-    if not grow_preview.backend_available():
-        pytest.skip("tagcast.segmentation.grow not in this build")
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     vol = load_volume(totalseg_dir / "example_ct_sm.nii.gz")
     truth = load_labels(totalseg_dir / "example_seg.nii.gz", like=vol).original()

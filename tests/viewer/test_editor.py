@@ -421,7 +421,6 @@ def test_grow_needs_object_seeds(state):
         grow_preview.start(state, factory=StandInGrower)
 
 
-@pytest.mark.skipif(not grow_preview.backend_available(), reason="tagcast.segmentation.grow not in this build")
 def test_the_real_seed_grower_grows_the_ball(state):
     base = _snap(state)
     lab = base[0]
@@ -649,7 +648,6 @@ def test_the_brush_outline_follows_the_mouse_over_a_slice_view(ui):
     assert es.editor(st).tool == "erase" and not st.history.undo_stack
 
 
-@pytest.mark.skipif(not grow_preview.backend_available(), reason="tagcast.segmentation.grow not in this build")
 def test_every_grow_method_and_grow_over_other_objects(state):
     names, default = grow_preview.methods()
     assert default in names and len(names) >= 2
