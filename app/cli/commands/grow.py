@@ -87,6 +87,23 @@ def _file_values(lv):
     return lv.values[lv.ids]
 
 
+VIEWER_BACKGROUND_SEED = -1   # the viewer's seed layer marks background seeds so
+
+
+def _seed_layer(args, seeds_lv):
+    """The seeds to grow: a viewer segmentation (.seg.nrrd with the seed layer it saves) gives
+    its seed layer — its objects are the last result, not seeds — else the file's values."""
+    layer = seeds_lv.metadata.get("seeds")
+    if layer is None:
+        return _file_values(seeds_lv)
+    if args.background is None and (layer == VIEWER_BACKGROUND_SEED).any():
+        args.background = VIEWER_BACKGROUND_SEED
+    sys.stderr.write("tagcast: note: --seeds holds the viewer's seed layer: growing those seeds"
+                     f"{' (-1: background)' if args.background == VIEWER_BACKGROUND_SEED else ''}"
+                     ", not its objects\n")
+    return layer
+
+
 def _load_on_grid(tio, path, vol, what):
     try:
         return tio.load_labels(path, like=vol)
@@ -121,7 +138,7 @@ def run(args) -> int:
     seeds_lv = _load_on_grid(tio, args.seeds, vol, "--seeds")
     refuse_an_image(seeds_lv, args.seeds, "--seeds",
                     "paint the seeds on their own layer (a label file) and give the scan as IMAGE")
-    seeds = _file_values(seeds_lv)
+    seeds = _seed_layer(args, seeds_lv)
     if not seeds.any():
         raise TagcastError("the seeds file has no painted voxels (all 0); paint at least one "
                            "object stroke", path=args.seeds)
