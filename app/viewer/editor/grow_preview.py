@@ -101,7 +101,7 @@ def grow_inputs(state: ViewerState):
         out[seeds == BACKGROUND_SEED] = background
     labels = None
     if base is not None and len(base.values) > 1:
-        from tagcast.io.writers import smallest_int_dtype
+        from tagcast.model.labels import smallest_int_dtype
 
         # file values in the smallest dtype (original() gives int64 for editor-made labels)
         dtype = smallest_int_dtype(int(base.values.min()), int(base.values.max()))
