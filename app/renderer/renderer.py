@@ -469,8 +469,8 @@ class VolumeRenderer:
         ) + tuple(sorted(self._mode_defines.items()))
         if self.virtual is not None:
             defines += self.virtual.defines()
-            if self.virtual_geometry is not None:
-                defines += (("SKIP", False),)   # the last of a repeated name wins
+            if self.virtual_geometry is not None:   # the last of a repeated name wins
+                defines += self.virtual.skip_defines(skip and tagged and not settings.context)
         prog, vao = self._program(defines)
         self._set_uniforms(prog, camera, settings, iw, ih)
 
@@ -531,6 +531,8 @@ class VolumeRenderer:
             "u_light_eye": tuple(float(v) for v in light / np.linalg.norm(light)),
             "u_phong": (settings.ambient, settings.diffuse, settings.specular, settings.shininess),
         }
+        if self.virtual is not None and self.virtual_geometry is not None:
+            values["u_skip_grid"] = self.virtual.skip_grid
         for name, v in values.items():
             if name in prog:
                 prog[name].value = v

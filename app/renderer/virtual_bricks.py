@@ -25,7 +25,7 @@ from tagcast.renderer.context import gl_limits
 
 PAGE_UNIT = 7   # texture unit of u_page (renderer._SAMPLERS)
 
-_DTYPE_BYTES = {"nu2": 2, "u1": 1, "u2": 2, "f1": 1, "i4": 4}
+_DTYPE_BYTES = {"nu2": 2, "u1": 1, "u2": 2, "f1": 1, "i4": 4, "u4": 4}
 
 
 def _texels(block: np.ndarray) -> np.ndarray:
@@ -50,7 +50,7 @@ class VirtualBricks:
         if self.ids_dtype not in (np.uint8, np.uint16):
             raise TagcastError(f"brick cache IDs must be uint8 or uint16, got {self.ids_dtype}")
         self.edge = grid.brick + 2 * APRON
-        page_bytes = int(np.prod(grid.grid(0))) * 16
+        page_bytes = int(np.prod(grid.grid(0))) * (16 + 4)     # page table + skip codes
         per = slot_bytes(grid.brick, ids_bytes=self.ids_dtype.itemsize, normals=normals)
         n = (int(budget_bytes) - page_bytes) // per
         if n < 2:
@@ -87,12 +87,46 @@ class VirtualBricks:
     def defines(self) -> tuple:
         return (("VIRTUAL_BRICKS", True), ("LOG2_BRICK", self.grid.log2_brick))
 
+    def skip_defines(self, allowed: bool) -> tuple:
+        """Space skipping on the level-0 brick grid when ``allowed`` (a tagged mode without
+        context) and skip codes were set (:meth:`set_skip`); otherwise off — the renderer's own
+        skip cells describe its coarse volume, not level 0.  (A repeated define: the last wins.)"""
+        if allowed and "skip" in self.tex:
+            return (("SKIP", True), ("SKIP_CELL", self.grid.brick))
+        return (("SKIP", False),)
+
+    @property
+    def skip_grid(self) -> tuple:
+        return tuple(int(v) for v in self.grid.grid(0))
+
+    def set_skip(self, visible: np.ndarray) -> None:
+        """Skip codes per level-0 brick from ``visible`` (False: nothing but background can be
+        sampled in the brick's footprint): visible bricks keep every sub-cell and ask for the
+        focus test, the others carry their distance to the nearest visible one."""
+        import moderngl
+
+        from tagcast.renderer.bricks import with_empty_distance
+
+        vis = np.asarray(visible, bool)
+        codes = np.where(vis, np.uint32(1 | 2 | (0xFF << 24)), np.uint32(0)).astype(np.uint32)
+        codes = with_empty_distance(codes).astype(np.uint32)
+        tex = self.tex.get("skip")
+        if tex is None:
+            tex = self.ctx.texture3d(vis.shape, 1, None, dtype="u4", alignment=1)
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+            self.tex["skip"] = tex
+        tex.write(_texels(codes), alignment=1)
+        self.uploaded_bytes += codes.nbytes
+
     def use(self, units: dict) -> None:
         """Bind the atlases in place of the whole-volume textures, and the page table."""
         for name in ("intensity", "ids", "normals"):
             if name in self.tex:
                 self.tex[name].use(location=units[name])
         self.tex["page"].use(location=PAGE_UNIT)
+        if "skip" in self.tex:
+            self.tex["skip"].use(location=units["bricks"])
 
     # ---- bricks -----------------------------------------------------------------------------
     def _write_slot(self, slot: int, intensity, ids, normals, *, convert: bool = True) -> None:

@@ -135,6 +135,7 @@ class ZoomCache:
         self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
         self.unknown_voxels = 0
         self.chunks = ChunkCache()
+        self._skip_dirty = labels_path is not None
         self.loaded = 0                 # bricks read and uploaded so far
         self.last_plan = None
         self.over_budget = False
@@ -143,6 +144,9 @@ class ZoomCache:
         for key in [(top, i, j, k) for i in range(gx) for j in range(gy) for k in range(gz)]:
             self._load(key, pin=True)     # the fallback: the coarsest level, always resident
         self.virtual.sync()
+        if self._skip_dirty:
+            self.virtual.set_skip(self.skip_visible())
+            self._skip_dirty = False
         renderer.virtual = self.virtual
         renderer.virtual_geometry = (tuple(int(v) for v in self.shape), self.affine)
 
@@ -176,6 +180,19 @@ class ZoomCache:
             s = 1 << (level - L)
             lo, hi = idx * s, (idx + 1) * s
             self.empty[L][lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
+        self._skip_dirty = True
+
+    def skip_visible(self) -> np.ndarray:
+        """Per level-0 brick: False where every sample's footprint holds only background — the
+        brick and its +1 neighbours on every axis are known empty (a sample in brick c reads
+        voxels up to (c + 1)·B, the first voxel of the next brick)."""
+        full = ~self.empty[0]
+        p = np.pad(full, [(0, 1)] * 3)
+        vis = np.zeros_like(full)
+        for d in range(8):
+            dx, dy, dz = d & 1, (d >> 1) & 1, (d >> 2) & 1
+            vis |= p[dx:dx + full.shape[0], dy:dy + full.shape[1], dz:dz + full.shape[2]]
+        return vis
 
     def _load(self, key, *, pin: bool = False) -> None:
         data = brick_block(_Blocks(self.readers[key[0]], self.chunks), self.grid, key)
@@ -207,6 +224,9 @@ class ZoomCache:
             if self.virtual.cache.can_insert():
                 self._load(key)
         self.virtual.sync()
+        if self._skip_dirty:
+            self.virtual.set_skip(self.skip_visible())
+            self._skip_dirty = False
         self.last_plan = self.virtual.cache.plan(wanted, max_loads=0)
         self.over_budget = self.gpu_bytes() > self.budget_bytes
 

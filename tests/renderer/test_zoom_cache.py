@@ -20,24 +20,34 @@ from tests.renderer.test_render_modes import flat_lut
 N, BRICK = 64, 16     # levels 64³, 32³, 16³: 4³, 2³ and 1 brick
 
 
-def _corners_volume():
+def _corners_volume(n=N):
     """Two objects: a ball in the low corner and one in the high corner, the middle empty."""
-    x, y, z = np.mgrid[:N, :N, :N].astype(float)
-    lab = np.zeros((N, N, N), np.int32)
+    x, y, z = np.mgrid[:n, :n, :n].astype(float)
+    lab = np.zeros((n, n, n), np.int32)
     lab[(x - 10) ** 2 + (y - 10) ** 2 + (z - 12) ** 2 < 9 ** 2] = 3
     lab[(x - 14) ** 2 + (y - 8) ** 2 + (z - 9) ** 2 < 4 ** 2] = 5
-    lab[(x - 52) ** 2 + (y - 53) ** 2 + (z - 51) ** 2 < 9 ** 2] = 8
+    lab[(x - n + 12) ** 2 + (y - n + 11) ** 2 + (z - n + 13) ** 2 < 9 ** 2] = 8
     data = (lab * 10 + np.random.default_rng(3).normal(0, 2, lab.shape)).astype(np.float32)
     aff = np.eye(4)
     return Volume(data, (1.0, 1.0, 1.0), aff), labels_from_array(lab, affine=aff, spacing=(1, 1, 1))
 
 
-@pytest.fixture(scope="module")
-def zarr_scene(tmp_path_factory):
-    vol, labels = _corners_volume()
+def _scene(tmp_path_factory, n):
+    vol, labels = _corners_volume(n)
     path = tmp_path_factory.mktemp("zoom") / "corners.ome.zarr"
     write_ome_zarr(path, vol, labels, chunks=BRICK, n_levels=3)
     return path, zarr_labels(path), vol, labels
+
+
+@pytest.fixture(scope="module")
+def zarr_scene(tmp_path_factory):
+    return _scene(tmp_path_factory, N)
+
+
+@pytest.fixture(scope="module")
+def sparse_scene(tmp_path_factory):
+    """96³: the middle bricks are empty with their neighbours, so the rays skip them."""
+    return _scene(tmp_path_factory, 96)
 
 
 def _coarse(path, lpath):
@@ -92,8 +102,8 @@ def test_zooming_into_a_corner_makes_its_bricks_finest_within_the_budget(gl_ctx,
     assert img[..., :3].any()
 
 
-def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx, zarr_scene):
-    path, lpath, full_vol, full_labels = zarr_scene
+def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx, sparse_scene):
+    path, lpath, full_vol, full_labels = sparse_scene
     vol, labels = _coarse(path, lpath)
     lut = flat_lut(labels, alpha=0.8)
     cam = _corner_camera(full_vol)
@@ -109,7 +119,9 @@ def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx,
             try:
                 _run(zc, off, cam, lut, settings, size)
                 assert set(zc.resident_levels()) == {0, 2}     # the wanted ones are all level 0
+                off.renderer.measure_samples = True
                 got = off.frame(cam, lut, settings).copy()
+                assert off.last_stats.skipped_fraction > 0.1   # empty bricks are skipped
                 assert zc.unknown_voxels == 0
             finally:
                 zc.detach()
