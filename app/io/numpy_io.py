@@ -28,8 +28,23 @@ def read(path: Path) -> RawImage:
     with wrap_read_errors(path, "NumPy"):
         if _is_zip(path):
             return _read_npz(path)
+        with open(path, "rb") as fh:
+            _refuse_objects(fh, "the array", path)   # a memory map cannot say why it fails
         arr = np.load(str(path), mmap_mode="c", allow_pickle=False)
     return _from_array(path, arr, None, None)
+
+
+def _refuse_objects(fh, what: str, path: Path) -> tuple:
+    """Read a ``.npy`` header from ``fh``; ``(shape, dtype)``, or TagcastError for an array of
+    Python objects (never unpickled)."""
+    version = np.lib.format.read_magic(fh)
+    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                   else np.lib.format.read_array_header_2_0)
+    shape, _, dtype = read_header(fh)
+    if dtype.hasobject:
+        raise TagcastError(f"{what} holds Python objects (dtype {dtype}), not numbers; save a "
+                           "numeric array", path=path)
+    return shape, dtype
 
 
 def _read_npz(path: Path) -> RawImage:
@@ -46,13 +61,7 @@ def _read_npz(path: Path) -> RawImage:
         arrays = {}
         for k in [key] + [g for g in ("spacing", "affine") if g in infos]:
             with zf.open(infos[k]) as fh:
-                version = np.lib.format.read_magic(fh)
-                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                               else np.lib.format.read_array_header_2_0)
-                shape, _, dtype = read_header(fh)
-                if dtype.hasobject:
-                    raise TagcastError(f"array {k!r} holds Python objects; save a numeric array",
-                                       path=path)
+                shape, dtype = _refuse_objects(fh, f"array {k!r}", path)
                 nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
                 check_claimed_size(path, nbytes, infos[k].file_size, compressed=False)
             with zf.open(infos[k]) as fh:

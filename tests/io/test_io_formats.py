@@ -180,6 +180,16 @@ def test_npy_is_ras_1mm_with_a_warning(tmp_path):
     assert any("no geometry" in w for w in vol.metadata["warnings"])
 
 
+@pytest.mark.parametrize("name", ["o.npy", "o.npz"])
+def test_an_array_of_python_objects_is_named_as_such_never_unpickled(tmp_path, name):
+    # the .npy said "cannot read this as a NumPy file (ValueError: Array can't be
+    # memory-mapped …); the file is corrupt", which it is not
+    arr = np.array([{"a": 1}, None], dtype=object)
+    (np.save if name.endswith(".npy") else lambda p, a: np.savez(p, data=a))(tmp_path / name, arr)
+    with pytest.raises(TagcastError, match="holds Python objects .*save a numeric array"):
+        load_volume(tmp_path / name)
+
+
 def test_npz_with_spacing_or_affine(tmp_path):
     arr = RNG.integers(0, 5, (3, 4, 5)).astype(np.uint8)
     np.savez(tmp_path / "s.npz", volume=arr, spacing=[0.5, 0.5, 3.0])
