@@ -78,10 +78,17 @@ def grow_inputs(state: ViewerState):
     for the grower — the labels from before the preview, never the preview itself."""
     ed = editor(state)
     seeds = ed.seeds
+    base = ed.preview.original if ed.preview is not None else state.labels
+    gone = label_table.unused(base)       # deleted or merged objects: their seeds do not grow
+    if seeds is not None and gone:
+        at = np.flatnonzero(seeds)                          # seeds are sparse: only they are read
+        drop = at[np.isin(seeds.ravel()[at], list(gone))]
+        if drop.size:
+            seeds = seeds.copy()
+            seeds.ravel()[drop] = 0
     if seeds is None or not np.any((seeds != 0) & (seeds != BACKGROUND_SEED)):
         raise TagcastError("nothing to grow: paint seeds for at least one object first (Seeds "
                            "tool, g), and background seeds around it")
-    base = ed.preview.original if ed.preview is not None else state.labels
     known = [0] if base is None else [int(v) for v in base.values]
     top = max(known + [int(seeds.max()), *state.lut.entries])
     # a copy (background seeds get a real value) in the smallest dtype that holds every value

@@ -56,6 +56,8 @@ def delete_object(state: ViewerState, value: int) -> None:
     ed = editor(state)
     if ed.value == value:
         ed.value = None
+    if ed.seed_value == value:    # its seeds stay in the layer but no longer grow (grow_inputs)
+        ed.seed_value = None
 
 
 def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
@@ -81,4 +83,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     pending.commit(f"merge {', '.join(map(str, vals))} into {into}")
     state.status = f"merged {', '.join(map(str, vals))} into {into}: {lut_row(state, into).name}"
     state.selection = {into}
+    ed = editor(state)
+    if ed.seed_value in vals:
+        ed.seed_value = into
     return into
