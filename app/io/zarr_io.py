@@ -559,8 +559,11 @@ def write_ome_zarr(folder: Path, volume, labels=None, *, lut=None, chunks: int =
         return out
 
     def pyramid(arr, fn):
+        # name=False: a random key.  By default dask names the array by a hash of its content,
+        # which pickled the whole volume — a full copy for a flipped (LPS) file map: 15 GB peak
+        # converting a 4 GB LPS CT + labels (a 0.1 GB LPS CT: 390 MB traced, 75 MB now)
         zyx = da.from_array(_PageReleasing(np.asarray(arr).transpose(2, 1, 0)),
-                            chunks=(chunks,) * 3, asarray=False)
+                            chunks=(chunks,) * 3, asarray=False, name=False)
         levels = [zyx]
         for _ in range(1, n_levels):
             prev = levels[-1]

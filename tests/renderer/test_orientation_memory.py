@@ -179,3 +179,18 @@ def test_flipped_and_permuted_files_render_like_ras_in_memory(gl_ctx, tmp_path, 
         b = render_image(vol, labels, lut, cam, settings, (64, 64), ctx=gl_ctx)
         assert a[..., :3].any()
         assert np.array_equal(a, b), settings.mode
+
+
+def test_converting_a_flipped_file_map_to_ome_zarr_copies_chunks_not_the_volume(tmp_path, canonical):
+    """dask named its array by a hash of the content, which pickled the whole (flipped, so
+    non-contiguous) volume: a full copy per converted array (15 GB peak at 4 GB + labels)."""
+    pytest.importorskip("dask")
+    pytest.importorskip("ome_zarr")
+    from tagcast.io.zarr_io import write_ome_zarr
+
+    ct, lab = canonical
+    vol, _ = _load(tmp_path, "LPS", "F", ct, lab)
+    assert vol.data.strides[0] < 0
+    write_ome_zarr(tmp_path / "warm.zarr", vol, None, chunks=32, n_levels=2)
+    _, peak = _peak(lambda: write_ome_zarr(tmp_path / "v.zarr", vol, None, chunks=32, n_levels=2))
+    assert peak < vol.data.nbytes, peak          # measured 1.05 MB; 6.7 MB with the hash
