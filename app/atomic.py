@@ -199,14 +199,19 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
         release_output(target)
         if not _write_failure(err):
             raise
-        reason = " ".join(str(err).split()) or type(err).__name__
-        raise TagcastError(f"could not write the folder ({reason}); nothing was written"
-                           + (" and the existing folder is unchanged" if target.exists() else ""),
-                           path=target) from err
+        raise _could_not_write(err, target, "folder") from err
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
     release_output(target)
     return target
+
+
+def _could_not_write(err: BaseException, target: Path, what: str) -> TagcastError:
+    """The one line for a failed write of ``target`` (a "file" or "folder"): nothing was written."""
+    reason = " ".join(str(err).split()) or type(err).__name__
+    return TagcastError(f"could not write the {what} ({reason}); nothing was written"
+                        + (f" and the existing {what} is unchanged" if target.exists() else ""),
+                        path=target)
 
 
 def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
@@ -226,10 +231,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
         release_output(target)
         if not _write_failure(err):
             raise
-        reason = " ".join(str(err).split()) or type(err).__name__
-        raise TagcastError(f"could not write the file ({reason}); nothing was written"
-                           + (" and the existing file is unchanged" if target.exists() else ""),
-                           path=target) from err
+        raise _could_not_write(err, target, "file") from err
     release_output(target)
     return target
 
