@@ -23,7 +23,9 @@ from tagcast.viewer.editor.state import (
 
 
 def create_object(state: ViewerState, name: str | None = None) -> int:
-    """A new, empty object (the next value above the largest), chosen as the brush's object."""
+    """A new, empty object (the next value above the largest), chosen as the brush's object.
+    Not during a grow preview: a Discard would drop it from the preview's labels."""
+    no_preview(state)
     lab = ensure_labels(state)
     known = [int(v) for v in lab.values] + list(state.lut.entries)
     value = max(known + [0]) + 1

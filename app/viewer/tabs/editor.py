@@ -74,11 +74,13 @@ class EditTab(Tab):
         if ed.value in values:
             imgui.same_line()
             imgui.color_button("##objcolour", _vec4(imgui, st.entry(ed.value).rgba))
+        previewing = editor_state.previewing(st)   # the preview's labels are not edited
+        imgui.begin_disabled(previewing)
         if imgui.button("New object"):
             popup.report(st, objects.create_object)
         self._rect(imgui, "edit:new")
+        imgui.end_disabled()
         imgui.same_line()
-        previewing = editor_state.previewing(st)   # the preview's labels are not edited
         imgui.begin_disabled(ed.value not in values or previewing)
         if imgui.button("Delete object"):
             popup.report(st, objects.delete_object, ed.value)
