@@ -55,10 +55,12 @@ def options(state: ViewerState, tool, factory):
     return store[tool]
 
 
-def object_id(state: ViewerState, value, what: str = "object") -> int:
-    """The compact ID of an existing object ``value`` (a one-line error when there is none)."""
+def object_id(state: ViewerState, value, what: str = "object",
+              where: str = "the Edit tab's object menu") -> int:
+    """The compact ID of an existing object ``value`` (a one-line error when there is none;
+    ``where`` says where the user chooses it)."""
     if value is None:
-        raise TagcastError(f"choose the {what} first (the Edit tab's object menu)")
+        raise TagcastError(f"choose the {what} first ({where})")
     value = label_value(value)
     if not has_object(state.labels, value):
         raise TagcastError(f"no object with label {value}")

@@ -43,7 +43,8 @@ def apply_logical(state: ViewerState, value, op: str | None = None, modifier=Non
         raise TagcastError(f"logical operation {op!r}: use one of {', '.join(LOGICAL_OPERATIONS)}")
     modifier = o.modifier if modifier is None else modifier
     a = lt.object_id(state, value)
-    b = None if op == "invert" else lt.object_id(state, modifier, "modifier object")
+    b = None if op == "invert" else lt.object_id(state, modifier, "modifier object",
+                                                 "the Logical section's modifier menu")
     what = (f"invert {lt.name(state, value)}" if b is None else
             f"{op} {lt.name(state, modifier)} to {lt.name(state, value)}" if op in ("add", "copy")
             else f"{op} {lt.name(state, value)} with {lt.name(state, modifier)}")
