@@ -142,10 +142,10 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None, brick_cache: b
     # refinement writes the file's blocks where they lie: only when reading did not reorient
     same_grid = (tuple(vol.data.shape) == levels[plan.coarse][0]
                  and np.allclose(vol.affine, levels[plan.coarse][1]))
-    if plan.refines and same_grid and brick_cache:
-        from tagcast.renderer.zoom_cache import ZoomRefinement
-
-        return OpenedScene(vol, labels, ZoomRefinement(path, labels_path, budget, vol, labels))
+    if brick_cache and plan.target > 0:
+        scene = _brick_cache_scene(path, labels_path, levels, budget, ids_dtype, plan.coarse)
+        if scene is not None:
+            return scene
     if plan.refines and same_grid:
         return OpenedScene(vol, labels, Refinement(path, labels_path, plan, vol, labels))
     if plan.refines:   # reading reoriented the grid: the target level, read whole
@@ -157,6 +157,32 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None, brick_cache: b
         indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
         note = f"{indicator}; raise --gpu-budget for more detail"
     return OpenedScene(vol, labels, None, note, indicator)
+
+
+#: the share of the budget the renderer's own (coarse-level) textures may take when the brick
+#: cache draws: the rest holds the atlases
+BRICK_CACHE_COARSE_SHARE = 8
+
+
+def _brick_cache_scene(path, labels_path, levels, budget: int, ids_dtype, finest: int):
+    """The scene drawn through the zoom-following brick cache (level 0 does not fit the budget):
+    the renderer holds the finest level, not finer than ``finest`` (the quick level), whose
+    textures take at most 1/8 of the budget; the atlases get the rest.  None when reading
+    reoriented the grid (the cache addresses the file's own voxels)."""
+    from tagcast.io import load_labels, load_volume
+    from tagcast.model.pyramid import texture_bytes
+    from tagcast.renderer.zoom_cache import ZoomRefinement
+
+    level = len(levels) - 1
+    for L in range(finest, len(levels)):
+        if texture_bytes(levels[L][0], ids_dtype=ids_dtype, normals=True) <= budget // BRICK_CACHE_COARSE_SHARE:
+            level = L
+            break
+    vol = load_volume(path, level=level)
+    labels = load_labels(labels_path, like=vol, level=level) if labels_path is not None else None
+    if tuple(vol.data.shape) != levels[level][0] or not np.allclose(vol.affine, levels[level][1]):
+        return None
+    return OpenedScene(vol, labels, ZoomRefinement(path, labels_path, budget, vol, labels))
 
 
 def _report_step(path, done: int, total: int = 2) -> None:

@@ -91,3 +91,28 @@ def test_a_label_edit_stops_the_brick_cache_and_draws_the_state(gl_ctx, zarr_ima
         assert st.volume.data.shape != SHAPE                 # the coarse level stays the state's
     finally:
         frame.release()
+
+
+def test_view_brick_cache_on_the_command_line(zarr_image, tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    stats = tmp_path / "s.json"
+    res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--brick-cache",
+                          "--gpu-budget", f"{BUDGET_MB}", "--frames", "4", "--size", "640x400",
+                          "--stats", str(stats)], cwd=REPO, capture_output=True, text=True,
+                         timeout=180, env=env)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(stats.read_text())
+    assert d["refinement"].startswith("bricks: ") and "resident" in d["refinement"]
+    # too small a budget for one brick next to the coarse textures: said in one line, no traceback
+    res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--brick-cache",
+                          "--gpu-budget", "0.06", "--frames", "2", "--size", "320x200",
+                          "--stats", str(tmp_path / "t.json")], cwd=REPO, capture_output=True,
+                         text=True, timeout=180, env=env)
+    assert "Traceback" not in res.stderr
