@@ -40,7 +40,6 @@ _ONLY = {
     "edges": ((False,), "the edge phase follows edges across the whole volume"),
     "busyness_weight": ((0, 0.0), "the busyness feature is not chunked yet"),
     "vote_gate": ((0, 0.0), "the gated vote is not chunked yet"),
-    "spatial_prior": (("vote",), "the Potts field (mrf) is not chunked yet"),
     "necks": ((False,), "the neck split (a watershed of the distance map) is not chunked"),
 }
 #: Every SegmentParams field this engine knows; a newer field must be off (or absent).
@@ -244,7 +243,11 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         pass  # check_params refuses params.edges: nothing to find
     with ph.phase("recombine"):
         voted_out = stores[1] if src is stores[0] else stores[0]
-        voted, counts = lab.vote(src, voted_out, params, report, ph)
+        if getattr(params, "spatial_prior", "vote") == "mrf" and report.k_used >= 2:
+            voted, counts = lab.potts(filt, src, voted_out, params, report, ph)
+            tasks_run += n * (params.mrf_iterations + 1)
+        else:
+            voted, counts = lab.vote(src, voted_out, params, report, ph)
         n_clusters = report.k_used
         if getattr(params, "inner_background", False) and params.background == "darkest" \
                 and report.k_used >= 2:

@@ -18,6 +18,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .. import _kernels
@@ -293,3 +295,95 @@ def background_to_zero(counts, k_used, params):
         cluster_of.append(c)
         nxt += 1
     return id_of, cluster_of
+
+
+def _mrf_model(cnt, S, Q):
+    """``mrf._model`` from summed class statistics (means, 1/(2σ²), Σ log σ)."""
+    from ..mrf import _VAR_FLOOR
+
+    n = np.maximum(cnt, 1)[:, None]
+    mu = S / n
+    var = np.maximum(Q / n - mu ** 2, _VAR_FLOOR)
+    empty = cnt == 0
+    if empty.any():
+        var[empty] = var[~empty].max(axis=0) if (~empty).any() else 1.0
+    return mu, 0.5 / var, 0.5 * np.log(var).sum(axis=1)
+
+
+def _stats_block(feats, src, region, k):
+    from ..mrf import _class_stats
+
+    X = np.ascontiguousarray(feats.read(region), np.float32)[..., None]
+    return _class_stats(X, np.ascontiguousarray(src.read(region)), _INVALID, k)
+
+
+def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_protect):
+    """One ICM pass (the 8 parity classes, in memory's order and by global parity) on the block
+    grown by ``depth`` = 8 (+1 for the tail protection): exact in the block."""
+    from ..mrf import _class_stats, _icm_colour_locked
+
+    lab, inner = src.read_padded(region, depth)
+    lab = np.ascontiguousarray(lab, np.uint8)
+    X = np.ascontiguousarray(feats.read_padded(region, depth)[0], np.float32)[..., None]
+    prot = np.zeros((0, 0, 0), np.bool_)
+    if tail:  # protected: compact members of the tail cluster before the field, as memory
+        prot = np.ascontiguousarray(_compact_members(base.read_padded(region, depth)[0], k - 1,
+                                                     tail_protect))
+    lo = [max(s.start - depth, 0) for s in region]
+    before = lab[inner].copy()
+    mu, inv2var, logsd = model
+    for pa in (0, 1):
+        for pb in (0, 1):
+            for pc in (0, 1):
+                _icm_colour_locked(X, lab, prot, _INVALID, mu, inv2var, logsd, float(beta),
+                                   (pa - lo[0]) % 2, (pb - lo[1]) % 2, (pc - lo[2]) % 2, 2)
+    core = np.ascontiguousarray(lab[inner])
+    out.write(region, core)
+    stats = _class_stats(np.ascontiguousarray(X[inner]), core, _INVALID, k)
+    return int(np.count_nonzero(core != before)), stats
+
+
+def potts(feats: Store, src: Store, spare: Store, params, report, ph):
+    """``spatial_prior="mrf"`` chunked (``mrf.potts_icm`` as ``phases_labels.recombine`` calls
+    it): each pass one task per block with a halo of 8 (one voxel per parity class), the
+    Gaussian model re-estimated from the blocks' summed statistics.  Returns ``(store,
+    counts)`` like :func:`vote`."""
+    import dask
+
+    from .features import check_depth
+
+    k = report.k_used
+    tail = bool(params.vote_iterations > 0 and report.bright_tail_voxels
+                and params.tail_protect > 0)
+    depth = 8 + int(tail)
+    check_depth(src.grid, depth, "Potts field")
+    blocks = [region for _, region in src.grid.blocks()]
+    parts = run_tasks([dask.delayed(_stats_block, pure=False)(feats, src, r, k) for r in blocks],
+                      None, ph.cancel)
+    model = _mrf_model(*(ordered_sum([p[i] for p in parts]) for i in range(3)))
+    if tail:
+        report.tail_protected = int(sum(
+            run_tasks([dask.delayed(_protected_block, pure=False)(src, r, k, params.tail_protect)
+                       for r in blocks], None, ph.cancel)))
+    # src keeps the labels before the field (the tail protection reads them every pass);
+    # the passes alternate between two other stores
+    outs = [spare, Store(Path(spare.path).with_name("labels_c.zarr"), src.grid, np.uint8)]
+    cur, changes = src, []
+    for i in range(params.mrf_iterations):
+        out = outs[i % 2]
+        parts = run_tasks([dask.delayed(_mrf_block, pure=False)(
+            feats, src, cur, out, r, depth, k, params.mrf_beta, model, tail, params.tail_protect)
+            for r in blocks], lambda f, i=i: ph.tick((i + f) / params.mrf_iterations), ph.cancel)
+        n = int(sum(p[0] for p in parts))
+        changes.append(n)
+        model = _mrf_model(*(ordered_sum([p[1][j] for p in parts]) for j in range(3)))
+        cur = out
+        if n == 0:
+            break
+    report.vote_changes = changes
+    return cur, count_labels(cur)
+
+
+def _protected_block(src, region, k, tail_protect):
+    lab, inner = src.read_padded(region, 1)
+    return int(np.count_nonzero(_compact_members(lab, k - 1, tail_protect)[inner]))

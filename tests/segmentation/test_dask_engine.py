@@ -22,11 +22,11 @@ from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
 
 
 def engine_params(**changes) -> SegmentParams:
-    """The parameter set both engines run: the modality defaults the dask engine does not
-    chunk (the neck split, the Potts field) set explicitly to what it runs, so memory runs the
-    same whatever the modality's defaults are."""
+    """The parameter set both engines run: the modality default the dask engine does not
+    chunk (the neck split) set explicitly off, so memory runs the same whatever the modality's
+    defaults are."""
     names = {f.name for f in dataclasses.fields(SegmentParams)}
-    own = {n: v for n, v in (("necks", False), ("spatial_prior", "vote")) if n in names}
+    own = {n: v for n, v in (("necks", False),) if n in names}
     own.update(changes)
     return SegmentParams(**own)
 
@@ -178,15 +178,14 @@ def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
 
 
 def test_modality_defaults_it_cannot_run_are_replaced_and_said(tmp_path):
-    # left at None, a modality default the engine does not chunk (the neck split, the Potts
-    # field) is replaced by what it runs, with a warning; set explicitly, it is refused
+    # left at None, a modality default the engine does not chunk (the neck split) is
+    # replaced by what it runs, with a warning; set explicitly, it is refused
     img = np.random.default_rng(0).normal(100, 20, (40, 40, 40)).astype(np.float32)
     img[10:20, 10:20, 10:20] = 400
     res = segment_chunked(da.from_array(img, chunks=20), k=3, scratch=tmp_path)
     unrun = [w for w in res.report.warnings if "not run by the dask engine" in w]
     resolved = segment(img, k=3).params
-    expect = [n for n, v in (("necks", False), ("spatial_prior", "vote"))
-              if getattr(resolved, n, v) != v]
+    expect = [n for n, v in (("necks", False),) if getattr(resolved, n, v) != v]
     assert len(unrun) == len(expect) and all(any(n in w for w in unrun) for n in expect)
     for name in expect:
         with pytest.raises(SegmentationError, match=f"SegmentParams.{name}"):
@@ -212,3 +211,23 @@ def test_inner_background_across_blocks_as_in_memory(tmp_path):
     assert res.report.inner_background_voxels == ref.report.inner_background_voxels
     np.testing.assert_array_equal(_whole(res.labels), ref.labels)
     assert [(o.id, o.cluster) for o in res.objects] == [(o.id, o.cluster) for o in ref.objects]
+
+
+@pytest.mark.skipif("spatial_prior" not in {f.name for f in dataclasses.fields(SegmentParams)},
+                    reason="no Potts field in this pipeline")
+def test_potts_field_with_halos_as_in_memory(tmp_path):
+    # spatial_prior="mrf": ICM passes over 8 parity classes, a halo of 8 voxels per pass and
+    # the model re-estimated from summed block statistics give memory's labels exactly
+    n = 64
+    x, y, z = np.mgrid[:n, :n, :n]
+    img = np.full((n, n, n), 100.0, np.float32)
+    img[(x - 20) ** 2 + (y - 20) ** 2 + (z - 30) ** 2 < 12 ** 2] = 300
+    img[(x - 40) ** 2 + (y - 20) ** 2 + (z - 45) ** 2 < 8 ** 2] = 600
+    img[30:50, 5:20, 5:20] = 450
+    img += np.random.default_rng(1).normal(0, 40, img.shape).astype(np.float32)
+    params = engine_params(spatial_prior="mrf")
+    ref = segment(img, k=5, params=params)
+    res = segment_chunked(da.from_array(img, chunks=32), k=5, params=params, scratch=tmp_path)
+    assert sum(ref.report.vote_changes) > 100
+    assert res.report.vote_changes == ref.report.vote_changes
+    np.testing.assert_array_equal(_whole(res.labels), ref.labels)
