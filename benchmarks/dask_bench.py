@@ -2,6 +2,8 @@
 
 Each case runs in a fresh subprocess (so its peak RSS is its own):
 
+Both engines run the default parameters with the neck split off (``bench_params``).
+
 * ``memory``: ``segmentation.segment`` on the whole volume (read from the same OME-Zarr);
 * ``dask``: ``tagcast segment --engine dask``'s path (``tagcast.dask_engine``) on a
   ``distributed.LocalCluster`` of 1 or 2 worker processes, the input read by the workers from
@@ -41,6 +43,17 @@ if str(REPO) not in sys.path:
 from benchmarks._metrics import adjusted_rand_index, peak_rss  # noqa: E402
 
 K = 5
+
+
+def bench_params():
+    """The parameters both engines run: the defaults with the neck split off (a modality
+    default for MR/CT the dask engine does not chunk; it would run it off with a warning)."""
+    import dataclasses
+
+    from tagcast.segmentation import SegmentParams
+
+    names = {f.name for f in dataclasses.fields(SegmentParams)}
+    return SegmentParams(**({"necks": False} if "necks" in names else {}))
 BIG_EDGE = 580  # float64 580³ = 1.56 GB: ≥ 1 GiB and above a worker's 1.5 GB
 
 
@@ -108,7 +121,7 @@ def _case_memory(spec) -> dict:
             img = vol.data.compute()
     del da
     t0, c0 = time.perf_counter(), time.process_time()
-    res = segment(img, k=K, spacing=vol.spacing)
+    res = segment(img, k=K, spacing=vol.spacing, params=bench_params())
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     np.save(spec["labels"], res.labels)
     return {"wall_s": wall, "client_cpu_s": cpu, "client_peak_rss": peak_rss(),
@@ -137,7 +150,7 @@ def _case_dask(spec) -> dict:
         before = set(client.scheduler_info()["workers"])
         c0, t1 = time.process_time(), time.perf_counter()
         vol = open_chunked(spec["input"], chunks=(spec["chunks"],) * 3, scratch=scratch)
-        res = run_chunked(vol, k=K, params=None, chunks=None, scratch=scratch)
+        res = run_chunked(vol, k=K, params=bench_params(), chunks=None, scratch=scratch)
         t_seg = time.perf_counter() - t1
         write_outputs(res, out, str(out), kind="ome-zarr", volume=vol, force=True)
         wall = time.perf_counter() - t1
