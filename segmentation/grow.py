@@ -292,6 +292,12 @@ class SeedGrower:
         tick(1.0)
         return self._compose(run, label, seeds, existing, background)
 
+    def reset_front(self) -> None:
+        """Make the next :meth:`grow` a full flood on the cached features — exactly what a
+        fresh grower gives for the same seeds (a continued front keeps the object models fitted
+        before the new strokes, and breaks ties in another order)."""
+        self._last = None
+
     @property
     def last_was_incremental(self) -> bool:
         """Whether the last :meth:`grow` continued the previous front (added strokes only)."""
@@ -420,7 +426,7 @@ class SeedGrower:
         vals = run["values"]
         dtype = np.result_type(seeds.dtype, existing.dtype) if existing is not None \
             else seeds.dtype
-        dtype = np.dtype(np.uint8) if dtype == bool else dtype
+        dtype = np.dtype(np.uint8) if np.dtype(dtype).kind == "b" else dtype
         table = vals.astype(dtype)
         if background is not None:
             table[vals == background] = 0

@@ -150,10 +150,14 @@ def _object_seed_values(seeds: np.ndarray) -> set[int]:
     return {int(v) for v in np.unique(seeds[seeds > 0])}
 
 
-def start(state: ViewerState, *, factory=None) -> GrowJob:
+def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     """Start a grow from the current seeds on a thread (a running one is cancelled first).
 
-    ``factory`` builds the grower (``SeedGrower`` by default; tests pass a stand-in)."""
+    ``exact`` (Grow): a full flood, the result a fresh grower gives for these seeds.  Without
+    it (the live re-grow after a stroke) the grower may continue its last front — fast, but
+    its object models are the ones fitted before the stroke — and :func:`needs_exact_follow_up`
+    then asks for the exact grow that replaces it.  ``factory`` builds the grower
+    (``SeedGrower`` by default; tests pass a stand-in)."""
     ed = editor(state)
     if state.volume is None:
         raise TagcastError("open a volume before growing")
@@ -167,13 +171,30 @@ def start(state: ViewerState, *, factory=None) -> GrowJob:
 
     kw = {"overwrite": True} if ed.grow_overwrite else {}
 
-    def run(progress, cancel):
-        return grower.grow(seeds, background=background, labels=labels, progress=progress,
-                           cancel=cancel, **kw)
+    job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact)
 
-    ed.job = GrowJob(fn=run, seeds_revision=ed.seeds_revision).start()
+    def run(progress, cancel):
+        if exact and hasattr(grower, "reset_front"):
+            grower.reset_front()
+        out = grower.grow(seeds, background=background, labels=labels, progress=progress,
+                          cancel=cancel, **kw)
+        job.incremental = bool(getattr(grower, "last_was_incremental", False))
+        return out
+
+    job.fn = run
+    ed.job = job.start()
     state.status = "growing from the seeds..."
     return ed.job
+
+
+def needs_exact_follow_up(state: ViewerState) -> bool:
+    """A live re-grow continued the grower's front and no stroke came since: the exact grow
+    must replace it, so that what stays on show is voxel for voxel what Grow gives."""
+    ed = state.editor
+    job = None if ed is None else ed.job
+    return bool(job is not None and job.done and job.taken and not job.exact and job.incremental
+                and ed.preview is not None and ed.stroke is None
+                and job.seeds_revision == ed.seeds_revision)
 
 
 def poll(state: ViewerState) -> bool:

@@ -68,7 +68,9 @@ class SeedsEffect(BrushEffect):
 
     def poll(self, state: ViewerState, *, grower_factory=None) -> None:
         """A finished grow becomes the preview; with "update after each stroke" a new seed
-        stroke during the preview starts the next (incremental) grow."""
+        stroke during the preview starts the next grow: a quick one that continues the last
+        front, then — once no stroke came meanwhile — the exact one, so what stays on show is
+        voxel for voxel what Grow gives for these seeds."""
         ed = state.editor
         if ed is None:
             return
@@ -77,7 +79,9 @@ class SeedsEffect(BrushEffect):
         if (ed.live and ed.preview is not None and job is not None and job.done
                 and ed.stroke is None and job.seeds_revision != ed.seeds_revision
                 and ed.seeds is not None and ed.seeds.any()):
-            popup.report(state, grow_preview.start, factory=grower_factory)
+            popup.report(state, grow_preview.start, factory=grower_factory, exact=False)
+        elif ed.live and grow_preview.needs_exact_follow_up(state):
+            popup.report(state, grow_preview.start, factory=grower_factory, exact=True)
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         """Seeds for which object, erase, the grow method, Grow/Cancel, Accept/Discard, Clear."""

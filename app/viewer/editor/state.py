@@ -69,6 +69,8 @@ class GrowJob(ProgressJob):
     what: ClassVar[str] = "grow"
     taken: bool = False
     seeds_revision: int = -1
+    exact: bool = False          # a full flood (Grow, or the live re-grow's follow-up)
+    incremental: bool = False    # the grower continued its last front (a quick live preview)
 
 
 @dataclass(kw_only=True)
