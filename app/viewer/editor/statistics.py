@@ -86,6 +86,25 @@ class StatisticsEffect(lt.LabelToolEffect):
         if o.rows and o.labels_revision != st.labels_revision:
             imgui.same_line()
             imgui.text_disabled("(the labels changed since: Compute again)")
+        # the export row before the table (41 rows push anything under it off the screen), the
+        # path as wide as leaves room for the button and the switch
+        style = imgui.get_style()
+        room = (imgui.calc_text_size("Export CSV").x + 2 * style.frame_padding.x
+                + imgui.get_frame_height() + style.item_inner_spacing.x
+                + imgui.calc_text_size("overwrite").x + 2 * style.item_spacing.x)
+        imgui.set_next_item_width(-room)
+        changed, path = imgui.input_text("##statscsv", o.path)
+        ui._rect(imgui, "edit:stats_path")
+        if changed:
+            popup.report(st, set_stats_path, path)
+        imgui.same_line()
+        imgui.begin_disabled(st.labels is None)
+        if imgui.button("Export CSV##stats"):
+            popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
+        ui._rect(imgui, "edit:stats_export")
+        imgui.end_disabled()
+        imgui.same_line()
+        ui.panel.overwrite_checkbox(imgui, "stats")
         if o.rows and imgui.begin_table("##stats", len(HEADERS), imgui.TableFlags_.borders
                                         | imgui.TableFlags_.row_bg):
             for h in HEADERS:
@@ -99,17 +118,4 @@ class StatisticsEffect(lt.LabelToolEffect):
                     imgui.table_next_column()
                     imgui.text(_cell(c))
             imgui.end_table()
-        imgui.set_next_item_width(-150)
-        changed, path = imgui.input_text("##statscsv", o.path)
-        ui._rect(imgui, "edit:stats_path")
-        if changed:
-            popup.report(st, set_stats_path, path)
-        imgui.same_line()
-        imgui.begin_disabled(st.labels is None)
-        if imgui.button("Export CSV##stats"):
-            popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
-        ui._rect(imgui, "edit:stats_export")
-        imgui.end_disabled()
-        imgui.same_line()
-        ui.panel.overwrite_checkbox(imgui, "stats")
         self.draw_job(ui, imgui, st)
