@@ -171,6 +171,10 @@ def read_seeds(path):
         target = s.tags[SEEDS_TAG]
         value = BACKGROUND_SEED if target == "background" else _int(target, f"Segment{s.index}_Tags "
                                                                     f"{SEEDS_TAG}", path)
+        if value != BACKGROUND_SEED and value < 1:   # seeds are for objects (1 or more) or background
+            raise TagcastError(f"Segment{s.index}_Tags {SEEDS_TAG} {value}: a seed segment is for "
+                               "an object's label value (1 or more) or 'background'; fix or "
+                               "remove the tag", path=path)
         if s.layer >= layers.shape[0]:
             raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
                                f"{layers.shape[0]}", path=path)

@@ -58,6 +58,21 @@ def test_without_seeds_the_file_stays_one_layer_and_reads_no_seeds(tmp_path):
     assert "seeds" not in load_labels(str(out), like=vol).metadata
 
 
+def test_a_seed_tag_for_no_object_is_refused_by_name(tmp_path):
+    # 'TagcastSeedsFor:-5' was read as seeds of an object -5 (grown as one)
+    from tagcast.errors import TagcastError
+
+    vol, lab, seeds = _scene(tmp_path)
+    out = write_labels(lab, str(tmp_path / "work.seg.nrrd"), like=vol, seeds=seeds)
+    raw = out.read_bytes()
+    assert raw.count(b"TagcastSeedsFor:5|") == 1
+    out.write_bytes(raw.replace(b"TagcastSeedsFor:5|", b"TagcastSeedsFor:-5|"))
+    with pytest.raises(TagcastError, match=r"TagcastSeedsFor -5: .*object's label value \(1 or more\) "
+                                           "or 'background'") as info:
+        load_labels(str(out), like=vol)
+    assert str(out) in str(info.value)
+
+
 def test_the_viewer_saves_its_seeds_and_opening_the_file_brings_them_back(tmp_path):
     from tagcast.model.state import ViewerState
     from tagcast.viewer.actions import files, scene
