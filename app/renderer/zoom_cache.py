@@ -4,9 +4,11 @@ Each frame (:meth:`ZoomCache.frame`, on the GL thread before the draw) asks
 :func:`~tagcast.renderer.brick_cache.wanted_bricks` which brick of which level every visible part
 of the volume needs at the current zoom and viewport (the screen-space voxel footprint), nearest
 first; the LRU cache (:class:`~tagcast.renderer.brick_cache.BrickCache`) says which are missing
-and which slots may be reused; up to ``loads_per_frame`` missing bricks are read from their stored
-level (chunk-aligned reads through :class:`tagcast.io.zarr_io.LevelReader`), their normals built
-from the level's labels around them, and written into the atlases
+and which slots may be reused; the missing bricks are read from their stored level (whole file
+chunks through :class:`tagcast.io.zarr_io.LevelReader` and a :class:`ChunkCache`), their labels
+compacted and their normals built from the level's labels around them — on the GL thread, or with
+``threaded`` (the viewer) in one reader thread — and up to ``loads_per_frame`` a frame written
+into the atlases
 (:class:`~tagcast.renderer.virtual_bricks.VirtualBricks`).  Bricks not resident yet draw from the
 finest coarser level that is: the coarsest level is read whole at the start and pinned.  A brick
 whose labels are all 0 at some level is empty at every finer level too (the label pyramid keeps
@@ -107,7 +109,8 @@ class ZoomCache:
 
     def __init__(self, renderer, image_path, labels_path, budget_bytes: int, *, coarse_labels=None,
                  brick: int = DEFAULT_BRICK, quality: float = 1.0,
-                 loads_per_frame: int = LOADS_PER_FRAME, normals: bool = True):
+                 loads_per_frame: int = LOADS_PER_FRAME, normals: bool = True,
+                 threaded: bool = False):
         from tagcast.io.zarr_io import LevelReader, level_shapes_and_affines
         from tagcast.renderer.virtual_bricks import VirtualBricks
 
@@ -137,6 +140,12 @@ class ZoomCache:
         self.chunks = ChunkCache()
         self._skip_dirty = labels_path is not None
         self.loaded = 0                 # bricks read and uploaded so far
+        self._inflight: dict = {}       # key -> Future of the reader thread
+        self._pool = None
+        if threaded:   # one reader: the chunk cache is not shared between threads
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tagcast-bricks")
         self.last_plan = None
         self.over_budget = False
         top = self.grid.n_levels - 1
@@ -194,15 +203,51 @@ class ZoomCache:
             vis |= p[dx:dx + full.shape[0], dy:dy + full.shape[1], dz:dz + full.shape[2]]
         return vis
 
-    def _load(self, key, *, pin: bool = False) -> None:
+    def _read(self, key):
+        """Brick ``key``'s intensity, compact IDs and normals (no GL: the reader thread's work)."""
         data = brick_block(_Blocks(self.readers[key[0]], self.chunks), self.grid, key)
         ids = enc = None
         if self.label_readers is not None:
             ids, enc = self._ids_block(key)
-            if not ids[APRON:-APRON, APRON:-APRON, APRON:-APRON].any():
-                self._mark_empty(key)
+        return key, data, ids, enc
+
+    def _apply(self, item, *, pin: bool = False) -> None:
+        key, data, ids, enc = item
+        if ids is not None and not ids[APRON:-APRON, APRON:-APRON, APRON:-APRON].any():
+            self._mark_empty(key)
         self.virtual.put(key, data, ids, enc, pin=pin)
         self.loaded += 1
+
+    def _load(self, key, *, pin: bool = False) -> None:
+        self._apply(self._read(key), pin=pin)
+
+    @property
+    def inflight(self) -> int:
+        """Bricks the reader thread is reading now (0 without one)."""
+        return len(self._inflight)
+
+    def wait_inflight(self) -> None:
+        """Block until the reader thread has read every brick asked of it (tests, benchmarks)."""
+        for fut in list(self._inflight.values()):
+            fut.result()
+
+    def _load_threaded(self, plan) -> None:
+        """Upload the bricks the reader thread finished (at most ``loads_per_frame``, still
+        wanted), then ask it for this frame's missing ones not already asked for."""
+        done = [k for k, f in self._inflight.items() if f.done()]
+        wanted = set(self.virtual.cache._protected)
+        applied = 0
+        for key in done:
+            fut = self._inflight.pop(key)
+            item = fut.result()           # a reading error is raised here, on the GL thread
+            if (key in wanted and key not in self.virtual.cache and applied < self.loads_per_frame
+                    and self.virtual.cache.can_insert()):
+                self._apply(item)
+                applied += 1
+        for key in plan.loads:
+            if (key not in self._inflight and key not in self.virtual.cache
+                    and len(self._inflight) < 2 * self.loads_per_frame):
+                self._inflight[key] = self._pool.submit(self._read, key)
 
     # ---- the frame --------------------------------------------------------------------------
     def frame(self, camera, viewport, settings=None) -> None:
@@ -220,9 +265,12 @@ class ZoomCache:
         wanted = wanted_bricks(self.grid, self.affine, view, occupied=occupied, clip_box=clip,
                                quality=self.quality, max_bricks=room)
         plan = self.virtual.cache.plan(wanted, max_loads=self.loads_per_frame)
-        for key in plan.loads:
-            if self.virtual.cache.can_insert():
-                self._load(key)
+        if self._pool is not None:
+            self._load_threaded(plan)
+        else:
+            for key in plan.loads:
+                if self.virtual.cache.can_insert():
+                    self._load(key)
         self.virtual.sync()
         if self._skip_dirty:
             self.virtual.set_skip(self.skip_visible())
@@ -257,7 +305,11 @@ class ZoomCache:
         return text
 
     def detach(self) -> None:
-        """Stop drawing through the cache and release the atlases."""
+        """Stop the reader thread, stop drawing through the cache and release the atlases."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+            self._inflight.clear()
         if self.renderer.virtual is self.virtual:
             self.renderer.virtual = None
             self.renderer.virtual_geometry = None
@@ -306,7 +358,7 @@ class ZoomRefinement:
             return True
         # bricks pending, and the last pump could load some (a view wanting more bricks than the
         # budget holds stops asking until the view changes)
-        return self.cache.pending > 0 and self._progress
+        return self.cache.pending > 0 and (self._progress or self.cache.inflight > 0)
 
     @property
     def reader_started(self) -> bool:
@@ -321,8 +373,9 @@ class ZoomRefinement:
             return
         self._camera, self._renderer = camera, renderer
         if self.cache is None:
+            options = {"threaded": True, **self.options}   # the viewer reads off the GL thread
             self.cache = ZoomCache(renderer, self.image_path, self.labels_path, self.budget_bytes,
-                                   coarse_labels=self.coarse_labels, **self.options)
+                                   coarse_labels=self.coarse_labels, **options)
             self.revision += 1
         size = (512, 512) if renderer._last_view is None else renderer._last_view[1]
         before = self.cache.loaded

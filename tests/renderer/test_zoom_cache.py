@@ -65,6 +65,7 @@ def _corner_camera(vol):
 def _run(zc, off, cam, lut, settings, size, frames=60):
     for n in range(frames):
         zc.frame(cam, size, settings)
+        zc.wait_inflight()             # threaded: the reader's bricks are uploaded next frame
         off.frame(cam, lut, settings)
         assert not zc.over_budget and zc.gpu_bytes() <= zc.budget_bytes
         if zc.pending == 0:
@@ -72,7 +73,8 @@ def _run(zc, off, cam, lut, settings, size, frames=60):
     raise AssertionError(f"still {zc.pending} bricks pending after {frames} frames")
 
 
-def test_zooming_into_a_corner_makes_its_bricks_finest_within_the_budget(gl_ctx, zarr_scene):
+@pytest.mark.parametrize("threaded", [False, True], ids=["gl-thread", "reader-thread"])
+def test_zooming_into_a_corner_makes_its_bricks_finest_within_the_budget(gl_ctx, zarr_scene, threaded):
     path, lpath, full_vol, _ = zarr_scene
     vol, labels = _coarse(path, lpath)
     lut = flat_lut(labels, alpha=0.8)
@@ -81,7 +83,7 @@ def test_zooming_into_a_corner_makes_its_bricks_finest_within_the_budget(gl_ctx,
     budget = 700_000       # bytes: the coarse textures, the page table and ~22 bricks
     with OffscreenRenderer(vol, labels, size, ctx=gl_ctx) as off:
         zc = ZoomCache(off.renderer, path, lpath, budget, coarse_labels=labels, brick=BRICK,
-                       loads_per_frame=3)
+                       loads_per_frame=3, threaded=threaded)
         try:
             assert zc.virtual.n_slots - 1 < zc.grid.count(0)      # level 0 does not fit whole
             assert zc.pending == 0 and zc.resident_levels() == {2: 1}

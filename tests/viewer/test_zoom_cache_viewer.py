@@ -39,6 +39,8 @@ def _pump(frame, limit=80):
     """Frames until the cache has nothing left to do; returns how many."""
     for n in range(limit):
         frame.render_3d(SIZE)
+        if frame.refinement.cache is not None:
+            frame.refinement.cache.wait_inflight()   # the reader thread's bricks, by count not time
         if not frame.refinement.active:
             frame.render_3d(SIZE)
             return n + 1
@@ -71,6 +73,7 @@ def test_zooming_in_the_viewer_brings_the_corner_to_level_0_within_the_budget(gl
         assert cache.gpu_bytes() <= budget
         assert "finest level 0" in frame.refiner.indicator(st)
         assert frame.renderer.virtual is cache.virtual
+        assert cache._pool is not None                      # the viewer reads off the GL thread
     finally:
         frame.release()
 
