@@ -8,10 +8,12 @@ labels) as an OME-Zarr multiscale image · ``stats`` statistics of every object 
 intensities, surface).
 
 Each sub-command lives in ``app/cli/commands/<name>.py`` with ``register(subparsers)`` (builds
-its parser, no heavy imports) and ``run(args) -> int``; the helpers they share are
-:mod:`tagcast.cli.options`.  This module owns error reporting: a
-:class:`~tagcast.errors.TagcastError` becomes ``tagcast: error: <message>`` on stderr and exit status 2;
-anything unexpected becomes a one-line internal error (exit 1).  ``--debug`` shows tracebacks.
+its parser) and ``run(args) -> int``; the helpers they share are :mod:`tagcast.cli.options`.
+This module builds the parser (usage errors in the same one-line form, exit 2) and runs the
+command through :func:`tagcast.cli.run_guard.guarded`, which turns a
+:class:`~tagcast.errors.TagcastError` into ``tagcast: error: <message>`` on stderr and exit
+status 2, a full disk / out of memory / SIGTERM into a line saying so, and anything unexpected
+into a one-line internal error (exit 1).  ``--debug`` shows tracebacks.
 """
 
 from __future__ import annotations
