@@ -262,6 +262,11 @@ class BrickCache:
     def resident(self) -> dict:
         return dict(self._lru)
 
+    @property
+    def wanted_now(self) -> frozenset:
+        """The bricks the last :meth:`plan` was asked for (kept from eviction this frame)."""
+        return frozenset(self._protected)
+
     def touch(self, key) -> None:
         if key in self._lru:
             self._lru.move_to_end(key)

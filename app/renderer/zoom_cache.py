@@ -235,7 +235,7 @@ class ZoomCache:
         """Upload the bricks the reader thread finished (at most ``loads_per_frame``, still
         wanted), then ask it for this frame's missing ones not already asked for."""
         done = [k for k, f in self._inflight.items() if f.done()]
-        wanted = set(self.virtual.cache._protected)
+        wanted = self.virtual.cache.wanted_now
         applied = 0
         for key in done:
             fut = self._inflight.pop(key)
