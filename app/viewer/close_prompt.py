@@ -27,7 +27,8 @@ def default_save_path(st: ViewerState) -> str:
     path = getattr(vol, "path", None) if vol is not None else None
     folder = os.path.dirname(os.path.abspath(str(path))) if path else os.getcwd()
     stem = os.path.basename(os.path.normpath(str(path))) if path else "tagcast"
-    for ext in (".nii.gz", ".nii", ".nrrd", ".mha", ".mhd", ".npy", ".npz", ".tif", ".tiff"):
+    for ext in (".nii.gz", ".nii", ".nrrd", ".mha", ".mhd", ".npy", ".npz", ".tif", ".tiff",
+                ".ome.zarr", ".zarr"):
         if stem.lower().endswith(ext):
             stem = stem[: -len(ext)]
             break

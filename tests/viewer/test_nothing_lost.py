@@ -157,6 +157,8 @@ def test_the_proposed_name_never_replaces_a_file(tmp_path):
     assert first == str(tmp_path / "ct-labels.seg.nrrd")
     open(first, "w").close()
     assert default_save_path(st) == str(tmp_path / "ct-labels-2.seg.nrrd")
+    st.volume = dataclasses.replace(st.volume, path=str(tmp_path / "big.ome.zarr") + "/")
+    assert default_save_path(st) == str(tmp_path / "big-labels.seg.nrrd")   # beside the folder
 
 
 @pytest.fixture
