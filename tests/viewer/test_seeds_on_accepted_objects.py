@@ -18,8 +18,6 @@ from tagcast.viewer.editor import state as es
 from tests.viewer.test_actions import synthetic_scene
 from tests.viewer.test_editor import _file, _seed
 
-pytestmark = pytest.mark.skipif(not grow_preview.backend_available(),
-                                reason="tagcast.segmentation.grow not in this build")
 
 
 def _grow_and_accept(state):
