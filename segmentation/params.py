@@ -199,8 +199,8 @@ class SegmentParams:
     vote_iterations: int = 2
     vote_min: int = 0
     vote_gate: float = 0.0
-    epsilon_mm: float | None = 20.0
-    split_min_fraction: float = 0.05
+    epsilon_mm: float | None = 5.0
+    split_min_fraction: float = 0.005
     split_min_voxels: int = 20
     background: str = "darkest"
     auto_k_max: int = 10
