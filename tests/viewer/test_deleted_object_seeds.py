@@ -25,7 +25,6 @@ def _grow(st):
     return _file(st).copy()
 
 
-@pytest.mark.skipif(not grow_preview.backend_available(), reason="no grow backend")
 def test_a_deleted_objects_seeds_do_not_bring_it_back(state):  # noqa: F811
     box = objects.create_object(state, "box")
     _seed(state, box, (16, 20, 20))

@@ -49,15 +49,6 @@ def methods() -> tuple[tuple[str, ...], str | None]:
     return tuple(getattr(grow, "METHODS", ())), getattr(grow, "DEFAULT_METHOD", None)
 
 
-def backend_available() -> bool:
-    """Whether ``tagcast.segmentation.grow`` is part of this build."""
-    try:
-        from tagcast.segmentation.grow import SeedGrower  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def _grower(state: ViewerState, factory=None):
     """The SeedGrower of the current volume (made once per volume: its features are reused)."""
     ed = editor(state)

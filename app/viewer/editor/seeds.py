@@ -101,9 +101,6 @@ class SeedsEffect(BrushEffect):
         ui._rect(imgui, "edit:seed_erase")
         n_seeds = ui._seed_count(ed)
         imgui.text_disabled(f"{n_seeds} seed voxels")
-        if not grow_preview.backend_available() and ui.grower_factory is None:
-            imgui.text_wrapped("Grow from seeds is not part of this build (tagcast.segmentation.grow).")
-            return
         names, default = grow_preview.methods()
         if names:
             cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0
