@@ -408,6 +408,7 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
             row["before"] = b
         if with_view and case[3] == "zarr":
             stats = folder / "bench_matrix_view.json"
+            stats.unlink(missing_ok=True)     # view refuses to overwrite its --stats file
             v = measure(tc + ["view", render_in[0], "--frames", "1", "--size", "1280x800", "--stats",
                               str(stats)], env=_headless_env())
             fig = _viewer_figures(v, stats)
