@@ -277,6 +277,8 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
         stats = None
         if isinstance(cmd, tuple):   # a viewer row: headless, and what its stats/stdout say
             cmd, stats = cmd
+            if stats is not None:
+                Path(stats).unlink(missing_ok=True)   # view refuses to overwrite its --stats file
             r = measure(cmd, env=_headless_env())
             r.update(_viewer_figures(r, stats))
         else:
