@@ -85,8 +85,11 @@ def _fresh_pixels(gl_ctx, path, level, like_state):
         frame.release()
 
 
+BYTES_PER_VOXEL = 5     # R16 intensity + R8UI IDs + RG8 (octahedral) normals
+
+
 def _budget_mb(level_voxels, factor=1.3):
-    return level_voxels * 6 * factor / 2 ** 20
+    return level_voxels * BYTES_PER_VOXEL * factor / 2 ** 20
 
 
 @pytest.mark.parametrize("shading,mode", [(False, None), (True, None), (False, "snap"),
@@ -121,7 +124,8 @@ def test_a_coarser_target_when_the_budget_is_smaller(gl_ctx, zarr_image):
         seen = _run_until_done(frame)
         assert ref.done
         assert max(seen) <= budget * 2 ** 20               # GL memory, counted on the textures
-        assert frame.renderer.textures.gpu_bytes(("intensity", "ids", "normals")) == level1 * 6
+        assert frame.renderer.textures.gpu_bytes(("intensity", "ids", "normals")) == \
+            level1 * BYTES_PER_VOXEL
         assert np.array_equal(frame.view3d_pixels(), _fresh_pixels(gl_ctx, zarr_image, 1, st))
         assert "level 1 of 0-2" in ref.status_text()
     finally:
@@ -166,7 +170,8 @@ def test_a_label_edit_while_refining_stops_it_and_shows_the_state(gl_ctx, zarr_i
         frame.render_3d(SIZE)
         assert not ref.active and not ref.reader_alive
         assert frame.renderer.labels.ids.shape == st.labels.ids.shape == (24, 20, 16)
-        assert not frame.view3d_pixels()[..., :3].any()    # what the state holds: nothing
+        # what the state holds: no labelled voxel, so the frame shows the scan untagged
+        assert st.effective_settings().mode == "baseline" and frame.view3d_pixels()[..., :3].any()
     finally:
         frame.release()
 
@@ -350,7 +355,7 @@ def test_many_labels_are_planned_with_two_byte_ids(gl_ctx, tmp_path):
     vol = Volume(lab.astype(np.int16), (1.0, 1.0, 1.0), aff, path="ct.nii")
     write_ome_zarr(tmp_path / "many.ome.zarr", vol, labels_from_array(lab, affine=aff, spacing=(1, 1, 1)),
                    chunks=16, n_levels=3)
-    budget = int(np.prod(shape)) * 6.5      # level 0 fits with 1-byte IDs (6 B/voxel), not with 2 (7)
+    budget = int(np.prod(shape)) * 5.5      # level 0 fits with 1-byte IDs (5 B/voxel), not with 2 (6)
     opened = open_scene(tmp_path / "many.ome.zarr", budget_mb=budget / 2 ** 20, quick_voxels=5000)
     plan = opened.refinement.plan if opened.refinement is not None else None
     assert plan is not None and plan.target == 1     # with 1-byte IDs level 0 would have "fitted"
