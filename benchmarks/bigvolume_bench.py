@@ -271,7 +271,7 @@ def run_size(folder: Path, size_gb: float, *, render_size: str, extra: list[str]
         rows = {k: v for k, v in rows.items() if k == ref_name or any(o in k for o in only)}
     results = {}
     out.write(f"\n{ct.name} + labels: {data_mb:.0f} MB on disk (generated/reused in {gen_s:.1f} s)\n")
-    out.write(f"| command | wall s | CPU s | peak RSS MB | × plain read (wall) | rc |\n|---|---:|---:|---:|---:|---:|\n")
+    out.write("| command | wall s | CPU s | peak RSS MB | × plain read (wall) | rc |\n|---|---:|---:|---:|---:|---:|\n")
     ref = None
     for name, cmd in rows.items():
         stats = None
