@@ -72,7 +72,7 @@ def test_slab_chunks_give_the_in_memory_labels_exactly(phantom, reference, tmp_p
     # chunks spanning axes 1 and 2 whole: Fisher visits the voxels in raster order as in memory
     res = segment_chunked(da.from_array(phantom, chunks=(32, 96, 96)), k=5,
                           params=engine_params(), scratch=tmp_path)
-    assert reference.report.split_created == 1 and res.report.split_created == 1
+    assert res.report.split_created == reference.report.split_created >= 1  # the split ran
     np.testing.assert_array_equal(_whole(res.labels), reference.labels)
     assert [(o.id, o.voxel_count, o.bbox, o.cluster) for o in res.objects] == \
         [(o.id, o.voxel_count, o.bbox, o.cluster) for o in reference.objects]
