@@ -371,7 +371,6 @@ def majority_tissue_dice(truth, pred) -> dict:
     t = np.asarray(truth, np.int64).ravel()
     c = contingency(t, np.asarray(pred, np.int64).ravel())
     tissue_of = np.argmax(c, axis=0)
-    mapped = c.T.copy()  # per predicted label, its tissue's counts
     out = {}
     for tis in range(1, c.shape[0]):
         mine = tissue_of == tis
@@ -380,7 +379,6 @@ def majority_tissue_dice(truth, pred) -> dict:
         size_t = float(c[tis].sum())
         if size_t:
             out[tis] = 2 * inter / (size_t + size_p) if size_t + size_p else 0.0
-    del mapped
     return out
 
 
@@ -449,8 +447,7 @@ def table_cases(which: str, quick: bool = False, report=print) -> list:
             return
         c = scans[scan]
         img = c.image if degr is None else degrade(c.image, **degr)
-        truth = c.truth if metric == "objects" else c.truth
-        out.append(Case(name, img, truth, c.spacing, k, metric))
+        out.append(Case(name, img, c.truth, c.spacing, k, metric))
 
     if which == "tune":
         add("shared CT organs", "shared CT organs", 5, "objects")
