@@ -19,6 +19,7 @@ a second, not after a long computation.
 
 from __future__ import annotations
 
+import atexit
 import errno
 import io
 import os
@@ -38,8 +39,42 @@ STALE_AGE_S = 24 * 3600.0      # a temporary this old is stale whatever its proc
 LEGACY_STALE_AGE_S = 3600.0    # names without a process id (older tagcast): stale after an hour
 
 
+_MADE: set[Path] = set()     # this process's temporaries (for remove_own_temporaries)
+
+
 def _temp_path(target: Path) -> Path:
-    return target.parent / f".tagcast-p{os.getpid()}-{secrets.token_hex(4)}-{target.name}"
+    tmp = target.parent / f".tagcast-p{os.getpid()}-{secrets.token_hex(4)}-{target.name}"
+    _MADE.add(tmp)
+    return tmp
+
+
+def remove_own_temporaries(settle_s: float = 5.0) -> list[Path]:
+    """Remove what is left of this process's temporaries (the last step of an interrupted
+    command).  A write interrupted in the main thread may still have worker threads (dask's,
+    writing zarr chunks) that recreate folders inside a temporary just removed, so each is
+    removed again until it stays gone, for at most ``settle_s`` seconds; and once more at exit,
+    after Python has joined those threads (``atexit`` runs after the thread pools finish)."""
+    left = []
+    end = time.monotonic() + settle_s
+    for tmp in sorted(_MADE):
+        while os.path.lexists(tmp):
+            if tmp.is_dir() and not tmp.is_symlink():
+                shutil.rmtree(tmp, ignore_errors=True)
+            else:
+                try:
+                    tmp.unlink()
+                except OSError:
+                    pass
+            if not os.path.lexists(tmp):
+                break
+            if time.monotonic() > end:
+                left.append(tmp)
+                break
+            time.sleep(0.05)
+    return left
+
+
+atexit.register(remove_own_temporaries, 0.0)
 
 
 def remove_stale_temporaries(folder, *, now: float | None = None) -> list[Path]:

@@ -93,6 +93,9 @@ def guarded(func, args, *, debug: bool = False) -> int:
             raise
         return _internal(err)
     finally:
+        from tagcast.atomic import remove_own_temporaries
+
+        remove_own_temporaries()   # threads of an interrupted write may have recreated one
         release_all()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import shutil
 import textwrap
 import time
 from pathlib import Path
@@ -163,3 +164,30 @@ def test_a_disk_full_error_is_still_one_line_saying_nothing_was_written(tmp_path
     with pytest.raises(TagcastError, match="could not write the file .*No space left.*nothing was written"):
         atomic_write(tmp_path / "out.txt", write)
     assert not (tmp_path / "out.txt").exists() and _temporaries(tmp_path) == []
+
+
+def test_an_interrupted_write_leaves_no_temporary_even_if_a_thread_writes_on(tmp_path):
+    """A worker thread of an interrupted write (dask's, writing zarr chunks) may recreate a
+    folder inside the temporary after the writer removed it; the command's last step removes
+    it again once the thread stops."""
+    import threading
+
+    from tagcast.atomic import _temp_path, remove_own_temporaries
+
+    tmp = _temp_path(tmp_path / "out.ome.zarr")
+    stop = threading.Event()
+
+    def chunk_writer():            # keeps writing chunks for a while after the interrupt
+        for i in range(20):
+            (tmp / "0" / str(i)).mkdir(parents=True, exist_ok=True)
+            time.sleep(0.01)
+        stop.set()
+
+    tmp.mkdir()
+    writer = threading.Thread(target=chunk_writer)
+    writer.start()
+    shutil.rmtree(tmp, ignore_errors=True)          # the writer's own clean-up, too early
+    assert remove_own_temporaries(settle_s=5.0) == []
+    writer.join()
+    remove_own_temporaries(settle_s=0.0)            # what runs at exit, after the threads
+    assert stop.is_set() and not tmp.exists()
