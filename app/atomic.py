@@ -241,6 +241,29 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
     return target
 
 
+def atomic_write_store(path, write: Callable[[Path], None], *, force: bool = False) -> Path:
+    """Fill a folder store (an OME-Zarr) by ``write(tmp)`` under ``.tagcast-p<pid>-<hex>-NAME``
+    beside ``path``, then rename it into place; an existing store (replaced only with ``force``,
+    which the caller has checked) is moved aside first and removed after.  A run killed by
+    SIGKILL leaves the temporary; the next write into the folder removes it."""
+    target = Path(path)
+    remove_stale_temporaries(target.parent)
+    tmp = _temp_path(target)
+    try:
+        write(tmp)
+        if target.exists() and force:
+            old = _temp_path(target)
+            os.replace(target, old)
+            os.replace(tmp, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return target
+
+
 def _could_not_write(err: BaseException, target: Path, what: str) -> TagcastError:
     """The one line for a failed write of ``target`` (a "file" or "folder"): nothing was written."""
     reason = " ".join(str(err).split()) or type(err).__name__

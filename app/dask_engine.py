@@ -151,21 +151,11 @@ def write_outputs(result, out: Path, out_name: str, *, kind: str, volume, force:
     from tagcast.io.chunked import write_label_zarr
 
     if out.name.lower().endswith(".zarr"):
-        tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
-        shutil.rmtree(tmp, ignore_errors=True)
-        try:
-            write_label_zarr(tmp, result.labels.path, affine=volume.affine,
-                             spacing=volume.spacing, progress=progress)
-            if out.exists() and force:
-                old = out.with_name(f".{out.name}.old-{os.getpid()}")
-                os.replace(out, old)
-                os.replace(tmp, out)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, out)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+        from tagcast.atomic import atomic_write_store
+
+        atomic_write_store(out, lambda tmp: write_label_zarr(
+            tmp, result.labels.path, affine=volume.affine, spacing=volume.spacing,
+            progress=progress), force=force)
         return
     grid = result.labels.grid
     nbytes = int(np.prod(grid.shape)) * result.labels.dtype.itemsize

@@ -114,7 +114,8 @@ def cluster():
 
 
 def _leftovers(folder: Path):
-    return [p.name for p in folder.iterdir() if ".partial-" in p.name or ".scratch-" in p.name]
+    return [p.name for p in folder.iterdir() if p.name.startswith(".tagcast-p") or ".partial-" in p.name
+            or ".scratch-" in p.name]
 
 
 def test_segment_through_a_scheduler_matches_memory(cluster, volume, params_file, tmp_path):

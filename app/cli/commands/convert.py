@@ -167,22 +167,9 @@ def write_atomically(out: Path, vol, labels, *, lut, chunks: int, n_levels, forc
 
     from tagcast.io.zarr_io import write_ome_zarr
 
-    from tagcast.atomic import _temp_path, remove_stale_temporaries
+    from tagcast.atomic import atomic_write_store
 
     remove_stale_partials(out)
-    remove_stale_temporaries(out.parent)
-    # .tagcast-p<pid>-<hex>-OUT: a run killed by SIGKILL leaves it, the next write removes it
-    tmp = _temp_path(out)
-    try:
-        write_ome_zarr(tmp, vol, labels, lut=lut, chunks=chunks, n_levels=n_levels,
-                       progress=lambda: ProgressBar(out=sys.stderr, minimum=1.0))
-        if out.exists() and force:
-            old = _temp_path(out)
-            os.replace(out, old)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    atomic_write_store(out, lambda tmp: write_ome_zarr(
+        tmp, vol, labels, lut=lut, chunks=chunks, n_levels=n_levels,
+        progress=lambda: ProgressBar(out=sys.stderr, minimum=1.0)), force=force)
