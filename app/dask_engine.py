@@ -227,7 +227,6 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
             if isinstance(source, (str, os.PathLike)):
                 vol = open_chunked(source, chunks=shape3, scratch=work)
             else:
-                import dask.array as da
 
                 data = source.data if isinstance(source, Volume) else np.asarray(source)
                 sp = spacing or (source.spacing if isinstance(source, Volume) else (1.0,) * 3)
@@ -237,7 +236,9 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
                                        f"{data.shape}; use engine='memory'")
                 fit = tuple(min(c, n) for c, n in zip(shape3, data.shape))
                 store = stage_array(data, work / "input.zarr", fit)
-                vol = ChunkedVolume(data=da.from_zarr(str(store)), affine=aff,
+                from tagcast.segmentation.chunked import from_zarr
+
+                vol = ChunkedVolume(data=from_zarr(store), affine=aff,
                                     spacing=tuple(float(s) for s in sp), staged=True)
             if spacing is not None:
                 vol.spacing = tuple(float(s) for s in spacing)

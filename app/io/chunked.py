@@ -109,8 +109,10 @@ def open_chunked(path, *, chunks: tuple, scratch: Path, progress=None) -> Chunke
         raise TagcastError(f"the dask engine segments 3D grey volumes; this is "
                            f"{'a 2D image' if vol.is_2d else 'a colour volume'}: use "
                            "--engine memory", path=p)
+    from tagcast.segmentation.chunked import from_zarr
+
     store = stage_array(vol.data, scratch / "input.zarr", chunks, progress=progress)
-    data = da.from_zarr(str(store))
+    data = from_zarr(store)
     return ChunkedVolume(data=data, affine=vol.affine, spacing=vol.spacing,
                          metadata=dict(vol.metadata), staged=True)
 
@@ -141,7 +143,6 @@ def write_label_zarr(folder: Path, labels_path: str, *, affine, spacing, lut=Non
     ``folder``: levels as ``tagcast convert`` writes labels (z, y, x axes in mm, per-level scale
     and translation, the RAS affine in ``attributes["tagcast"]``), ``image-label`` colours for
     every value present.  The pyramid is computed chunk by chunk on the active dask client."""
-    import dask.array as da
     import zarr
     from ome_zarr.writer import write_multiscale
 
@@ -151,7 +152,9 @@ def write_label_zarr(folder: Path, labels_path: str, *, affine, spacing, lut=Non
     src = zarr.open_array(store=str(labels_path), mode="r")
     chunks = tuple(int(c) for c in src.chunks)
     shape = tuple(int(n) for n in src.shape)
-    xyz = da.from_zarr(str(labels_path))
+    from tagcast.segmentation.chunked import from_zarr
+
+    xyz = from_zarr(labels_path)
     counts = _counts(xyz)
     values = np.flatnonzero(counts)
     if values.size == 0 or values[0] != 0:

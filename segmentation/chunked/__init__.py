@@ -6,6 +6,7 @@ on the active ``dask.distributed`` client (or in this process), calling the in-m
 on each block.  docs/scale.md says how each phase is chunked and what differs from memory.
 """
 
+from ._blocks import from_zarr
 from .engine import DIFFERENCES, ChunkedResult, check_params, segment_chunked
 
-__all__ = ["segment_chunked", "ChunkedResult", "check_params", "DIFFERENCES"]
+__all__ = ["segment_chunked", "ChunkedResult", "check_params", "DIFFERENCES", "from_zarr"]

@@ -156,3 +156,13 @@ def ordered_sum(parts):
     for p in parts[1:]:
         total = total + p
     return total
+
+
+def from_zarr(path):
+    """A dask array over the zarr array stored at ``path``, opened by zarr itself: dask's own
+    ``from_zarr(str)`` before 2024 builds the array with arguments zarr 3 no longer takes
+    (``zarr.Array(store, read_only=True)``), so the declared lower bounds failed on it."""
+    import dask.array as da
+    import zarr
+
+    return da.from_zarr(zarr.open_array(str(path), mode="r"))

@@ -26,7 +26,7 @@ from . import components, labels as lab
 from .centres import som_centres
 from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filtered, gather, stage,
                        stage_features)
-from ._blocks import Grid, Store, run_tasks
+from ._blocks import Grid, Store, from_zarr, run_tasks
 
 #: What the chunked engine does differently from memory, for the report.
 DIFFERENCES = ("k-means: per-block float sums added in block order (last bits of the centres); "
@@ -71,9 +71,7 @@ class ChunkedResult:
 
     def labels_array(self):
         """The labels as a dask array (read from the store)."""
-        import dask.array as da
-
-        return da.from_zarr(self.labels.path)
+        return from_zarr(self.labels.path)
 
     def to_dict(self) -> dict:
         return {"report": self.report.to_dict(), "params": self.params.to_dict(),
@@ -340,7 +338,7 @@ def _percentiles(flat, params, filt, image):
     if not hi > lo:
         import dask.array as da
 
-        whole = da.from_zarr(filt.path)
+        whole = from_zarr(filt.path)
         lo, hi = (float(v) for v in da.compute(whole.min(), whole.max()))
     if not hi > lo:
         raw_lo, raw_hi = (float(v) for v in

@@ -225,7 +225,10 @@ def ome_zarr(b: _Builder) -> None:
     def ms(doc):
         return doc["attributes"]["ome"]["multiscales"][0]
 
-    case("level-0 folder deleted", lambda z, doc: shutil.rmtree(z / "s0"))
+    def lv(doc, i):   # the level's folder as the writer named it ('s0' now, '0' in ome-zarr 0.12)
+        return ms(doc)["datasets"][i]["path"]
+
+    case("level-0 folder deleted", lambda z, doc: shutil.rmtree(z / lv(doc, 0)))
     case("zarr.json truncated", lambda z, doc: (z / "zarr.json").write_text(json.dumps(doc)[:120]))
     case("zarr.json not JSON", lambda z, doc: (z / "zarr.json").write_bytes(os.urandom(64)))
 
@@ -260,24 +263,24 @@ def ome_zarr(b: _Builder) -> None:
         axes=[{"name": "x", "type": "space"}] * 3)))
 
     def inconsistent(z, doc):   # level 1 claims to be bigger than level 0
-        arr = json.loads((z / "s1" / "zarr.json").read_text())
+        arr = json.loads((z / lv(doc, 1) / "zarr.json").read_text())
         arr["shape"] = [40, 40, 40]
-        _put(z, arr, "s1/zarr.json")
+        _put(z, arr, f"{lv(doc, 1)}/zarr.json")
     case("levels of inconsistent shape", inconsistent)
 
     def complex_dtype(z, doc):
-        arr = json.loads((z / "s0" / "zarr.json").read_text())
+        arr = json.loads((z / lv(doc, 0) / "zarr.json").read_text())
         arr["data_type"] = "complex64"
         arr["fill_value"] = [0.0, 0.0]
-        _put(z, arr, "s0/zarr.json")
+        _put(z, arr, f"{lv(doc, 0)}/zarr.json")
     case("complex dtype", complex_dtype)
 
     def array_json_broken(z, doc):
-        (z / "s0" / "zarr.json").write_text("{\"shape\": [")
+        (z / lv(doc, 0) / "zarr.json").write_text("{\"shape\": [")
     case("level array metadata truncated", array_json_broken)
 
     def corrupt_chunk(z, doc):
-        chunks = sorted(p for p in (z / "s0").rglob("*") if p.is_file() and p.name != "zarr.json")
+        chunks = sorted(p for p in (z / lv(doc, 0)).rglob("*") if p.is_file() and p.name != "zarr.json")
         for c in chunks:
             c.write_bytes(os.urandom(max(c.stat().st_size, 16)))
     case("every chunk corrupt", corrupt_chunk)
