@@ -20,6 +20,7 @@ from pathlib import Path
 import nibabel as nib
 import numpy as np
 import pytest
+from tests.waiting import HANG_S
 
 REPO = Path(__file__).resolve().parents[2]
 OUTCOMES: list[tuple[str, str]] = []
@@ -40,7 +41,7 @@ def _temporaries(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
 
 
-def _wait_for_temporary(proc, folder: Path, timeout=120.0) -> bool:
+def _wait_for_temporary(proc, folder: Path, timeout=HANG_S) -> bool:
     """True once the writer's ``.tagcast-p<pid>-`` temporary exists (False: it ended first)."""
     mark = f".tagcast-p{proc.pid}-"
     end = time.monotonic() + timeout

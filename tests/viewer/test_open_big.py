@@ -22,6 +22,7 @@ from tagcast.viewer import loading
 from tests.viewer import test_loading, test_window_xvfb
 from tests.viewer.test_loading import _ct_gz
 from tests.viewer.test_refine_viewer import SHAPE, _budget_mb, _write
+from tests.waiting import HANG_S
 
 gate = test_loading.gate                    # fixtures shared with those modules
 xvfb_display = test_window_xvfb.xvfb_display
@@ -54,7 +55,7 @@ def _open_from_file_tab(ui, path, kind="volume"):
     return tab
 
 
-def _refine_to_the_end(ui, ref, limit_s=60.0):
+def _refine_to_the_end(ui, ref, limit_s=HANG_S):
     t0 = time.monotonic()
     while ref.active and time.monotonic() - t0 < limit_s:
         ui.frame()
@@ -249,7 +250,7 @@ w.drop_files([sys.argv[1]])               # what the glfw drop callback calls
 tab = w.frame_ui.panel.tabs["File"]
 w.frame()
 t0 = time.monotonic()
-while (tab.job is not None or tab.dropped) and time.monotonic() - t0 < 60:
+while (tab.job is not None or tab.dropped) and time.monotonic() - t0 < 600:  # a hang guard
     w.frame()
 w.frame()
 print(json.dumps({"read_on": threads, "path": st.volume.path,

@@ -22,6 +22,7 @@ from tagcast.viewer.actions import render_settings
 from tagcast.viewer.actions import scene as scene_actions
 from tagcast.viewer.frame import ViewerFrame  # noqa: E402
 from tagcast.scene_open import open_scene  # noqa: E402
+from tests.waiting import HANG_S
 
 SHAPE = (96, 80, 64)
 SIZE = (96, 96)
@@ -59,7 +60,7 @@ def _frame(gl_ctx, opened, *, shading=False, mode=None):
     return frame, st
 
 
-def _run_until_done(frame, limit_s=60.0):
+def _run_until_done(frame, limit_s=HANG_S):
     t0 = time.monotonic()
     seen = []
     while frame.refinement.active and time.monotonic() - t0 < limit_s:
@@ -210,7 +211,7 @@ def test_the_indicator_is_drawn_in_the_headless_ui(gl_ctx, zarr_image, tmp_path,
         ui.frame()
         assert ui.frame_ui.refinement_text.startswith("level 2 of 0-2")
         t0 = time.monotonic()
-        while opened.refinement.active and time.monotonic() - t0 < 60:
+        while opened.refinement.active and time.monotonic() - t0 < HANG_S:
             ui.frame()
         ui.frame()
         assert ui.frame_ui.refinement_text == "level 0 of 0-2 (full resolution)"
@@ -253,7 +254,7 @@ def test_a_corrupt_chunk_stops_the_refinement_with_one_clear_line(gl_ctx, zarr_i
     frame, st = _frame(gl_ctx, opened)
     try:
         t0 = time.monotonic()
-        while opened.refinement.active and time.monotonic() - t0 < 60:
+        while opened.refinement.active and time.monotonic() - t0 < HANG_S:
             frame.render_3d(SIZE)
         assert st.error.startswith("refinement stopped: ") and "a chunk is corrupt" in st.error
         assert "\n" not in st.error and not opened.refinement.reader_alive
@@ -387,7 +388,7 @@ def test_the_switch_of_level_is_staged_over_frames_within_the_budget(gl_ctx, zar
     stages, seen = [], []
     try:
         t0 = time.monotonic()
-        while ref.active and time.monotonic() - t0 < 60:
+        while ref.active and time.monotonic() - t0 < HANG_S:
             frame.render_3d(SIZE)
             stages.append(ref.staging)
             seen.append(frame.renderer.textures.gpu_bytes())
@@ -416,7 +417,7 @@ def test_closing_while_staging_frees_the_staged_textures(gl_ctx, zarr_image, mon
     frame, st = _frame(gl_ctx, opened)
     try:
         t0 = time.monotonic()
-        while ref.staging != "target" and time.monotonic() - t0 < 30:
+        while ref.staging != "target" and time.monotonic() - t0 < HANG_S:
             frame.render_3d(SIZE)
             time.sleep(0.002)
         held = frame.renderer.textures.gpu_bytes()
@@ -437,12 +438,12 @@ def test_a_shaded_frame_rebuilds_each_blocks_normals_in_the_pump(gl_ctx, zarr_im
     frame, st = _frame(gl_ctx, opened, shading=True)
     try:
         t0 = time.monotonic()
-        while not ref.uploaded and time.monotonic() - t0 < 30:
+        while not ref.uploaded and time.monotonic() - t0 < HANG_S:
             frame.render_3d(SIZE)
             time.sleep(0.002)
         r = frame.renderer
         flags = []
-        while ref.active and not ref.resident.all() and time.monotonic() - t0 < 60:
+        while ref.active and not ref.resident.all() and time.monotonic() - t0 < HANG_S:
             before = int(ref.resident.sum())
             shaded = bool(len(flags) % 2)
             ref.pump(r, st.camera, st.lut, normals=shaded)

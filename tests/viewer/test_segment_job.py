@@ -14,6 +14,7 @@ from tagcast.viewer.actions import undo as undo_actions
 from tagcast.viewer.segment_job import SegmentJob, preview_slice, som_image
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 
 def _fake_segment(release: threading.Event):
@@ -35,11 +36,11 @@ def test_progress_is_reported_per_phase_while_the_caller_stays_free():
     release = threading.Event()
     job = SegmentJob(np.ones((4, 4, 4)), 2, segment_fn=_fake_segment(release)).start()
     t0 = time.monotonic()
-    while len(job.snapshot()) < 2 and time.monotonic() - t0 < 5:
+    while len(job.snapshot()) < 2 and time.monotonic() - t0 < HANG_S:
         time.sleep(0.005)
     assert job.running and job.snapshot() == [("som", 1.0), ("kmeans", 0.25)]
     release.set()
-    assert job.wait(5) and job.result is not None and not job.cancelled
+    assert job.wait(HANG_S) and job.result is not None and not job.cancelled
     assert job.snapshot()[-1] == ("kmeans", 1.0)
 
 
@@ -47,7 +48,7 @@ def test_cancel_stops_the_run_without_a_result():
     job = SegmentJob(np.ones((4, 4, 4)), 2, segment_fn=_fake_segment(threading.Event())).start()
     time.sleep(0.05)
     job.cancel()
-    assert job.wait(5)
+    assert job.wait(HANG_S)
     assert job.cancelled and job.result is None and job.error is None
 
 
@@ -55,7 +56,7 @@ def test_a_failing_backend_becomes_a_message():
     def boom(image, **kw):
         raise RuntimeError("out of cheese")
     job = SegmentJob(np.ones((2, 2, 2)), 2, segment_fn=boom).start()
-    job.wait(5)
+    job.wait(HANG_S)
     assert "out of cheese" in job.error and job.result is None
 
 
@@ -105,7 +106,7 @@ def test_the_segment_tab_runs_in_the_background_and_shows_the_som(gl_ctx, tmp_pa
         ui.click_widget("seg_run")
         t0 = time.monotonic()
         frames = 0
-        while state.labels is old and time.monotonic() - t0 < 120:
+        while state.labels is old and time.monotonic() - t0 < HANG_S:
             ui.frame()
             frames += 1
         assert state.labels is not old, ui.frame_ui.panel.tabs["Segment"].job.error
@@ -131,6 +132,6 @@ def test_a_run_finishing_while_the_panel_is_hidden_still_replaces_the_labels(gl_
         ui.frame()
         old = state.labels
         release.set()
-        panel.tabs["Segment"].job.wait(5)
+        panel.tabs["Segment"].job.wait(HANG_S)
         ui.frame()
         assert state.labels is not old and state.object_values() == [1]
