@@ -27,6 +27,7 @@ from tagcast.atomic import atomic_write_text
 from tagcast.model.camera import OrbitCamera
 from tagcast.errors import TagcastError
 from tagcast.model.labels import LabelVolume
+from tagcast.model.layout import slabs, slow_axis
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.render_settings import RenderSettings
 from tagcast.model.volume import Volume
@@ -242,6 +243,14 @@ class ObjectStats:
     ml: np.ndarray
 
 
+def _holds_no_voxel(ids: np.ndarray, slab_voxels: int = 1 << 22) -> bool:
+    """Whether ``ids`` are all 0, read slab by slab across the slowest memory axis and stopping
+    at the first labelled slab: a labelled scan answers after a few slabs, and a big
+    memory-mapped file is not paged in whole at every label edit (this runs once per labels
+    revision, i.e. after each stroke)."""
+    return not any(ids[box].any() for box in slabs(ids.shape, slow_axis(ids), slab_voxels))
+
+
 @dataclass
 class ViewerState:
     """What the viewer shows and how.  Change it through :mod:`tagcast.viewer.actions`.
@@ -360,7 +369,7 @@ class ViewerState:
         """Whether the labels hold no object voxel (cached per labels revision)."""
         key = (id(self.labels), self.labels_revision)
         if self._empty_key != key:
-            self._empty = self.labels is not None and not self.labels.ids.any()
+            self._empty = self.labels is not None and _holds_no_voxel(self.labels.ids)
             self._empty_key = key
         return self._empty
 
