@@ -129,10 +129,10 @@ def _settled_values(state: ViewerState, seeds: np.ndarray, base) -> list[int]:
         return []
     done = {id(e) for e in state.history.undo_stack}
     corrected = _seeds_on_others(seeds, base)[1]   # another object's or background seeds on it
+    painted = _object_seed_values(seeds)           # once: it reads the whole seed layer
     return [v for v, edit in ed.accepted.items()
             if (edit is OPENED or id(edit) in done) and v not in ed.regrow_values
-            and v in base.values
-            and v in _object_seed_values(seeds) and v not in corrected]
+            and v in base.values and v in painted and v not in corrected]
 
 
 def _object_seed_values(seeds: np.ndarray) -> set[int]:
