@@ -477,14 +477,15 @@ def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -
     after the object segments'."""
     if seeds.shape != labels.shape:
         raise TagcastError(f"the seed layer has shape {seeds.shape}, the labels {labels.shape}")
-    targets = [int(v) for v in np.unique(seeds) if v != 0]
+    where = np.nonzero(seeds)             # seeds are sparse: read the layer once (no ravel, which
+    painted = seeds[where]                # would copy a flipped view of the stored grid)
+    targets = [int(v) for v in np.unique(painted)]
     dtype = np.result_type(labels.dtype, np.min_scalar_type(len(targets)))
     layer = np.zeros(labels.shape, dtype)
     n = sum(1 for k in header if k.endswith("_LabelValue"))
     for k, target in enumerate(targets, start=1):
-        mask = seeds == target
-        layer[mask] = k
-        idx = np.nonzero(mask)
+        idx = tuple(a[painted == target] for a in where)
+        layer[idx] = k
         extent = [int(x) for a in idx for x in (a.min(), a.max())]
         entry = lut.entries.get(target) if lut is not None and target > 0 else None
         name = "background seeds" if target == BACKGROUND_SEED else \
