@@ -60,6 +60,43 @@ def _holder(claim: Path) -> int | None:
     return int(text) if text.isdigit() and len(text) < 12 else None
 
 
+def _create_with_pid(claim: Path) -> None:
+    """Create ``claim`` holding this process's id, or FileExistsError.
+
+    The id is written to a private file first and hard-linked onto the claim name (``link``
+    fails when the name exists, like ``O_EXCL``), so a claim never exists without its id: a run
+    killed between creating the claim and writing into it would otherwise leave an empty claim,
+    which has to be trusted as "being written this instant" for a minute.  File systems without
+    hard links fall back to ``O_EXCL`` and a write."""
+    pid = str(os.getpid())
+    private = claim.parent / f".tagcast-p{pid}-{os.urandom(4).hex()}-claim"  # a temporary's name
+    try:
+        fd = os.open(private, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except OSError:
+        private = None
+    if private is not None:
+        try:
+            os.write(fd, pid.encode("ascii"))
+            os.close(fd)
+            try:
+                os.link(private, claim)
+                return
+            except FileExistsError:
+                raise
+            except OSError as err:
+                if err.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV,
+                                     errno.EMLINK):
+                    raise
+        finally:
+            try:
+                os.unlink(private)
+            except OSError:
+                pass
+    fd = os.open(claim, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    with os.fdopen(fd, "w", encoding="ascii") as fh:
+        fh.write(pid)
+
+
 def claim_output(path) -> Path:
     """Claim ``path`` for this process; TagcastError when another live tagcast process holds it.
 
@@ -68,7 +105,7 @@ def claim_output(path) -> Path:
     claim = claim_path(target)
     for _ in range(3):
         try:
-            fd = os.open(claim, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            _create_with_pid(claim)
         except FileExistsError:
             pid = _holder(claim)
             if pid == os.getpid():
@@ -90,8 +127,6 @@ def claim_output(path) -> Path:
                 raise TagcastError("the file name is too long for the file system; choose a "
                                    "shorter name", path=target) from None
             return target   # read-only or missing folder: the writability check says so
-        with os.fdopen(fd, "w", encoding="ascii") as fh:
-            fh.write(str(os.getpid()))
         _HELD.add(claim)
         return target
     raise TagcastError("another tagcast process keeps claiming this output; try again",

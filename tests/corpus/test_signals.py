@@ -42,11 +42,14 @@ def _temporaries(folder: Path) -> list[str]:
 
 
 def _wait_for_temporary(proc, folder: Path, timeout=HANG_S) -> bool:
-    """True once the writer's ``.tagcast-p<pid>-`` temporary exists (False: it ended first)."""
+    """True once the writer's ``.tagcast-p<pid>-`` temporary folder exists (False: it ended
+    first).  Only a folder counts: the checks before the work make short-lived files of that
+    name (the writability probe, the claim's private file), and a signal then would land
+    before the write, not in it."""
     mark = f".tagcast-p{proc.pid}-"
     end = time.monotonic() + timeout
     while time.monotonic() < end and proc.poll() is None:
-        if any(n.startswith(mark) for n in os.listdir(folder)):
+        if any(n.startswith(mark) and (folder / n).is_dir() for n in os.listdir(folder)):
             return True
         time.sleep(0.01)
     return False

@@ -191,3 +191,27 @@ def test_an_interrupted_write_leaves_no_temporary_even_if_a_thread_writes_on(tmp
     writer.join()
     remove_own_temporaries(settle_s=0.0)            # what runs at exit, after the threads
     assert stop.is_set() and not tmp.exists()
+
+
+def test_a_claim_never_exists_without_its_process_id(tmp_path, monkeypatch):
+    """The claim is linked into place already holding the pid: a run killed while claiming leaves
+    no claim (or a whole one) — never an empty claim, which would block the output for a minute."""
+    import tagcast.output_claim as oc
+
+    target = tmp_path / "masks"
+
+    def killed(*_args):
+        raise KeyboardInterrupt   # stands in for a kill between writing the id and linking
+
+    monkeypatch.setattr(oc.os, "link", killed)
+    with pytest.raises(KeyboardInterrupt):
+        oc.claim_output(target)
+    assert not oc.claim_path(target).exists()
+    monkeypatch.undo()
+    oc.claim_output(target)
+    try:
+        assert oc.claim_path(target).read_text() == str(os.getpid())
+        assert _temporaries(tmp_path) == [".tagcast-claim-masks"]   # the private file is gone
+    finally:
+        oc.release_output(target)
+    assert _temporaries(tmp_path) == []
