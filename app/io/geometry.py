@@ -41,7 +41,7 @@ def to_canonical(data: np.ndarray, affine: np.ndarray) -> tuple[np.ndarray, np.n
     resampling, so an oblique scan keeps its (now diagonal-dominant) rotation in the affine.
     Memory-mapped data comes back as a *view* of the file (transposes and flips copy nothing),
     so a big volume is never copied whole; it may be non-contiguous (NIfTI data, x fastest, is
-    Fortran-ordered) — consumers that need a layout ask for it (see :func:`c_order_view`).
+    Fortran-ordered) — consumers that need a layout ask for it (see :mod:`tagcast.model.layout`).
     In-memory data comes back C- or Fortran-contiguous (a flipped view is copied once).
     """
     from tagcast.model.volume import file_mapping
@@ -58,21 +58,6 @@ def to_canonical(data: np.ndarray, affine: np.ndarray) -> tuple[np.ndarray, np.n
     out = _ornt.apply_orientation(data, ornt)
     new_aff = aff @ _ornt.inv_ornt_aff(ornt, data.shape[:3])
     return keep(out), new_aff
-
-
-def c_order_view(data: np.ndarray) -> tuple[np.ndarray, bool]:
-    """``(view, transposed)``: a C-contiguous view of ``data`` without copying when possible.
-
-    A C-contiguous array comes back as is (``transposed`` False); a Fortran-ordered one (NIfTI's
-    x-fastest layout) as its transpose, which is C-contiguous (``transposed`` True: axis order
-    reversed).  Anything else (flipped or permuted views) is copied once, in C order.
-    Kernels that treat the three axes alike run on the view and reverse their result's axes.
-    """
-    if data.flags.c_contiguous:
-        return data, False
-    if data.flags.f_contiguous:
-        return data.T, True
-    return np.ascontiguousarray(data), False
 
 
 def affine_from_axes(origin, axis_vectors) -> np.ndarray:
