@@ -125,6 +125,9 @@ def check_writable(path, *, force: bool = False, what: str = "") -> Path:
     _check_name_length(target, label)
     _probe_folder(target, label)
     claim_output(target)   # a second tagcast writing it now is refused (tagcast.output_claim)
+    if target.exists() and not force:   # written by another run between the check and the claim
+        release_output(target)
+        _check_file_target(target, force, label)
     return target
 
 

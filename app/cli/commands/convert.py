@@ -60,6 +60,11 @@ def check_output(out: Path, *, force: bool) -> None:
                            f"systems allow 255 and tagcast needs room for its temporary name: "
                            f"use at most {MAX_NAME_BYTES}")
     claim_output(out)   # a second convert to OUT now is refused, not raced
+    if out.exists() and not force:   # another run finished it between the check and the claim
+        from tagcast.output_claim import release_output
+
+        release_output(out)
+        raise TagcastError(f"{out} exists; pass --force to replace it")
 
 
 #: what a zarr store written by tagcast (or ome-zarr) holds at its top level
