@@ -160,16 +160,41 @@ def check_affine(affine: np.ndarray, path) -> None:
 
 
 def check_finite(data: np.ndarray, path) -> None:
-    """TagcastError when floating-point data holds NaN or ±Inf (they would poison the rendering)."""
+    """TagcastError when floating-point data holds NaN or ±Inf (they would poison the rendering).
+
+    Checked slab by slab across the slowest memory axis (:func:`tagcast.model.layout.slabs`),
+    stopping at the first slab with a non-finite value: the scratch is one slab's bool mask,
+    never a whole-volume one, and a memory-mapped file's pages are released after each slab
+    (a 1 GB float32 map cost +250 MB for ``np.isfinite`` of the whole array).  The message
+    names the first non-finite voxel found, in the array's own (file) order.
+    """
     if data.dtype.kind not in "fc":
         return
-    finite = np.isfinite(data)
-    if not finite.all():
-        n_nan = int(np.isnan(data).sum())
-        n_inf = int(finite.size - finite.sum()) - n_nan
-        raise TagcastError(f"the data contains {n_nan} NaN and {n_inf} infinite voxels; replace "
-                           "them with a finite value (e.g. numpy.nan_to_num) and save again",
-                           path=path)
+    from tagcast.model import layout
+    from tagcast.model.volume import file_mapping, release_pages
+
+    arr = np.asarray(data)
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    mapped = file_mapping(arr) is not None
+    for box in layout.slabs(arr.shape, layout.slow_axis(arr), layout.SLAB_VOXELS):
+        slab = arr[box]
+        finite = np.isfinite(slab)
+        if not finite.all():
+            where = np.unravel_index(int(np.argmin(finite.reshape(-1))), slab.shape)
+            _raise_not_finite(slab[where], tuple(int(b.start or 0) + int(i)
+                                                 for b, i in zip(box, where)), path)
+        del finite
+        if mapped:
+            release_pages(arr)
+
+
+def _raise_not_finite(value, index: tuple, path) -> None:
+    kind = "NaN" if np.isnan(value) else "an infinite value"
+    at = ", ".join(map(str, index))
+    raise TagcastError(f"the data contains {kind} (first found at voxel [{at}], 0-based, in the "
+                       "file's array order) and NaN/±Inf voxels cannot be shown; replace them "
+                       "with a finite value (e.g. numpy.nan_to_num) and save again", path=path)
 
 
 def _shape(shape) -> str:
