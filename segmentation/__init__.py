@@ -17,14 +17,35 @@ and :mod:`.necks`, the neck split and the inner background), :mod:`.objects` (2.
 :mod:`.modality` picks the defaults per kind of image; :mod:`.pipeline` chains them.
 """
 
+from importlib import import_module
+
 from .errors import Cancelled, SegmentationError
-from .grow import DEFAULT_METHOD as GROW_DEFAULT_METHOD
-from .grow import METHODS as GROW_METHODS
-from .grow import SeedGrower, grow_from_seeds
-from .objects import ObjectInfo, object_table
-from .params import SegmentParams
-from .pipeline import PHASES, SegmentReport, SegmentResult, segment
+from .grow_methods import DEFAULT_METHOD as GROW_DEFAULT_METHOD
+from .grow_methods import METHODS as GROW_METHODS
 
 __all__ = ["segment", "SegmentParams", "SegmentResult", "SegmentReport", "ObjectInfo",
            "SegmentationError", "Cancelled", "PHASES", "object_table",
            "grow_from_seeds", "SeedGrower", "GROW_METHODS", "GROW_DEFAULT_METHOD"]
+
+# The heavy names (scipy, numba kernels) are imported on first use (PEP 562), so importing a
+# light submodule — the CLI reads .grow_methods for every command — does not load the backend.
+_LAZY = {"SeedGrower": ".grow", "grow_from_seeds": ".grow", "ObjectInfo": ".objects",
+         "object_table": ".objects", "SegmentParams": ".params", "PHASES": ".pipeline",
+         "SegmentReport": ".pipeline", "SegmentResult": ".pipeline", "segment": ".pipeline"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    try:   # a submodule, as the eager imports used to leave them bound (``seg.pipeline``)
+        return import_module(f".{name}", __name__)
+    except ModuleNotFoundError as err:
+        if err.name != f"{__name__}.{name}":
+            raise
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

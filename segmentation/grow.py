@@ -47,18 +47,8 @@ from . import grow_features as gf
 from . import grow_kernels as gk
 from . import grow_models as gm
 from .errors import Cancelled, SegmentationError
+from .grow_methods import DEFAULT_METHOD, METHOD_HELP, METHODS  # noqa: F401 (re-exported)
 
-METHODS = ("adaptive", "geodesic", "growcut", "blobs")
-DEFAULT_METHOD = "adaptive"
-METHOD_HELP = {
-    "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
-                "models refitted from every seed and correction (default)",
-    "geodesic": "watershed flood on the gradient, each object kept to the texture band of "
-                "its seeds",
-    "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
-    "blobs": "geodesic, with the dim valleys between bright touching blobs as walls (nuclei, "
-             "cells)",
-}
 VALLEY_WEIGHT = 1.0   # "blobs": weight of the valley depth in the relief (docs/grow.md)
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled

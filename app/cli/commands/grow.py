@@ -19,7 +19,8 @@ from tagcast.errors import TagcastError
 
 
 def register(sub) -> None:
-    from tagcast.segmentation.grow import DEFAULT_METHOD, METHOD_HELP, METHODS
+    # names only: the grow code (scipy, numba kernels) is imported by run(), not by every command
+    from tagcast.segmentation.grow_methods import DEFAULT_METHOD, METHOD_HELP, METHODS
 
     p = sub.add_parser("grow", help="grow painted seeds into objects",
                        description="Grow painted seeds into objects: every non-zero seed value "
