@@ -11,12 +11,13 @@ from tagcast.viewer import autosave
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_nothing_lost import FakeClock, _paint, _seed, _state
+from tests.waiting import HANG_S
 
 
 def _tick(keeper, st, clock, seconds):
     clock.now += seconds
     keeper.poll(st)
-    keeper.join(10)
+    keeper.join(HANG_S)
 
 
 def test_idle_unsaved_work_is_written_once_and_new_work_again(tmp_path, monkeypatch):

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 
 def _three_objects():
@@ -404,7 +405,7 @@ def test_the_edit_tab_buttons_stay_put_when_the_grow_preview_ends(ui_edit):
     before, _ = where()
     _seed(ui.state, 7, (30, 30, 24))
     ui.click_widget("edit:grow")
-    assert ui.state.editor.job.wait(10)
+    assert ui.state.editor.job.wait(HANG_S)
     during, rects = where()
     assert grow_preview.active(ui.state)
     bottom = during["edit:clear_seeds"][3]

@@ -16,11 +16,12 @@ from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import _file, _seed
 from tests.viewer.test_seeds_on_accepted_objects import state  # noqa: F401
+from tests.waiting import HANG_S
 
 
 def _grow(st):
     job = grow_preview.start(st)
-    assert job.wait(120), "grow did not finish"
+    assert job.wait(HANG_S), "grow did not finish"
     assert grow_preview.poll(st), job.error
     return _file(st).copy()
 

@@ -21,6 +21,7 @@ from tests.viewer.test_editor import (  # noqa: F401
     _two_piece_scene,
     state,
 )
+from tests.waiting import HANG_S
 
 
 def _big_state(n=100):
@@ -41,11 +42,11 @@ def test_every_islands_operation_runs_in_the_background_from_the_threshold_on():
     big = int((_file(st) == 1).sum()) - 64
     for op in islands.ISLAND_OPS:
         job = islands.islands_op(st, op, 1)
-        assert job.wait(10) and islands.poll_islands(st)
+        assert job.wait(HANG_S) and islands.poll_islands(st)
         undo.undo(st)
     es.editor(st).island_click = "remove"
     job = islands.island_click(st, (81, 81, 81))
-    assert not isinstance(job, bool) and job.wait(10)
+    assert not isinstance(job, bool) and job.wait(HANG_S)
     assert (_file(st) == 1).sum() == big + 64                 # nothing yet: applied by the poll
     assert islands.poll_islands(st)
     assert (_file(st) == 1).sum() == big
@@ -53,7 +54,7 @@ def test_every_islands_operation_runs_in_the_background_from_the_threshold_on():
     assert (_file(st) == 1).sum() == big + 64
     es.editor(st).island_click = "keep"
     job = islands.island_click(st, (81, 81, 81))
-    assert job.wait(10) and islands.poll_islands(st)
+    assert job.wait(HANG_S) and islands.poll_islands(st)
     assert (_file(st) == 1).sum() == 64
 
 
@@ -62,7 +63,7 @@ def test_a_cancelled_click_changes_nothing():
     before = _file(st).copy()
     job = islands.island_click(st, (81, 81, 81))
     job.cancel()
-    job.wait(10)
+    job.wait(HANG_S)
     assert not islands.poll_islands(st) and (_file(st) == before).all()
     assert "cancelled" in st.status and not st.history.undo_stack
 
@@ -75,7 +76,7 @@ def test_the_click_in_the_background_matches_the_click_here(state):
         here = _snap(state)
         undo.undo(state)
         job = islands.island_click(state, (41, 41, 41), background=True)
-        assert job.wait(10) and islands.poll_islands(state)
+        assert job.wait(HANG_S) and islands.poll_islands(state)
         assert (_file(state) == here[0]).all() and state.object_values() == here[1]
         undo.undo(state)
 
@@ -85,7 +86,7 @@ def test_a_click_waits_for_the_grow_preview(state):
 
     _seed(state, 7, (30, 30, 24))
     job = grow_preview.start(state, factory=StandInGrower)
-    assert job.wait(10) and grow_preview.poll(state)
+    assert job.wait(HANG_S) and grow_preview.poll(state)
     with pytest.raises(Exception, match="grow preview first"):
         islands.island_click(state, (30, 30, 24))
 

@@ -35,6 +35,7 @@ from tests.viewer.test_editor import (  # noqa: F401
     state,
     ui,
 )
+from tests.waiting import HANG_S
 
 SPACING = (2.0, 2.0, 3.0)   # the synthetic scene's voxels
 
@@ -346,20 +347,20 @@ def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
         with pytest.raises(TagcastError, match="still running"):
             hollow.hollow_object(state, 7, 2.0)
         gate.set()
-        assert job.wait(10)
+        assert job.wait(HANG_S)
         assert np.array_equal(_file(state), lab) and not state.history.undo_stack   # not yet
         tools.poll(state)
         assert np.array_equal(_file(state), editing.margin(lab, 3, 4.0, spacing=SPACING))
         assert len(state.history.undo_stack) == 1 and not tools.busy(state)
         assert isinstance(margin.grow_margin(state, 3, 4.0), label_tools.LabelToolJob)
-        state.editor.options["job"].wait(10)
+        state.editor.options["job"].wait(HANG_S)
         tools.poll(state)
         undo_steps = len(state.history.undo_stack)
         assert undo_steps == 2
         # labels edited while it runs: the result is dropped, nothing changes
         before = _file(state).copy()
         job = hollow.hollow_object(state, 7, 2.0)
-        job.wait(10)
+        job.wait(HANG_S)
         state.labels_changed(None)                          # as a paint stroke would
         tools.poll(state)
         assert "dropped" in state.status and np.array_equal(_file(state), before)
@@ -367,7 +368,7 @@ def test_big_volumes_run_the_tool_in_the_background_and_commit_on_poll(state):
         job = label_tools.apply(state, slow, "grow liver by 4 mm")
         label_tools.cancel_job(state)
         gate.set()
-        job.wait(10)
+        job.wait(HANG_S)
         tools.poll(state)
         assert "cancelled" in state.status and np.array_equal(_file(state), before)
         # a new object is made in the foreground, the background is for existing ones

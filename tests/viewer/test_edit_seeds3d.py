@@ -12,6 +12,7 @@ from tagcast.viewer.editor import grow_preview, objects, seeds, tools
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_editor import StandInGrower, ui  # noqa: F401
+from tests.waiting import HANG_S
 
 BLUE = (0.0, 0.0, 1.0)
 SPOT = (36, 12, 40)          # in the body, outside both objects, away from the 3D crosshair
@@ -45,7 +46,7 @@ def test_seeds_show_in_3d_in_their_colour_and_accept_hides_them(ui):
     _seed(st, v)
     assert _blue_in_3d(ui) > 20
     job = grow_preview.start(st, factory=StandInGrower)
-    assert job.wait(10) and grow_preview.poll(st)
+    assert job.wait(HANG_S) and grow_preview.poll(st)
     assert _blue_in_3d(ui) > 20                     # the preview (and the seeds) in blue
     with_seeds = ui.frame_ui.view3d_pixels().copy()
     assert grow_preview.accept(st)                  # the same labels, the seeds cleared
@@ -63,7 +64,7 @@ def test_discard_hides_the_seeds_and_erasing_one_removes_it_from_the_picture(ui)
     _seed(st, v)
     assert _blue_in_3d(ui) > 20
     job = grow_preview.start(st, factory=StandInGrower)
-    assert job.wait(10) and grow_preview.poll(st)
+    assert job.wait(HANG_S) and grow_preview.poll(st)
     # the preview covers the body in blue; Discard brings the old labels back, seeds hidden
     assert grow_preview.discard(st)
     assert _blue_in_3d(ui) == 0 and st.editor.seeds.any()

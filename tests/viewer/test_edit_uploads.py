@@ -21,6 +21,7 @@ from tests.viewer.test_editor import (  # noqa: F401
     state,
     ui,
 )
+from tests.waiting import HANG_S
 
 LIVER_BOX = (slice(8, 24), slice(10, 30), slice(10, 38))     # label 3 of synthetic_scene
 
@@ -118,7 +119,7 @@ def test_unused_slots_make_room_before_the_ids_widen(state):
 
 def _grow(st):
     job = grow_preview.start(st, factory=StandInGrower)
-    assert job.wait(10)
+    assert job.wait(HANG_S)
     assert grow_preview.poll(st)
 
 

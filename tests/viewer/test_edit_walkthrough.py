@@ -19,13 +19,14 @@ from tests.viewer.test_editor import (  # noqa: F401
     _two_piece_scene,
     ui,
 )
+from tests.waiting import HANG_S
 
 
 def _preview(ui):
     st = ui.state
     _seed(st, 7, (30, 30, 24))
     ui.click_widget("edit:grow")
-    assert st.editor.job.wait(10)
+    assert st.editor.job.wait(HANG_S)
     ui.frame()
     assert grow_preview.active(st)
 
@@ -120,7 +121,7 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
             _stroke(ui, (i, j, z), (i, j + 1, z))
         assert st.editor.seeds.any() and st.labels is not None and not st.labels.ids.any()
         ui.click_widget("edit:grow")
-        assert st.editor.job.wait(120), "the grow did not finish"
+        assert st.editor.job.wait(HANG_S), "the grow did not finish"
         ui.frame()
         assert grow_preview.active(st), st.error
         ui.click_widget("edit:accept")

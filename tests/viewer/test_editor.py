@@ -26,6 +26,7 @@ from tagcast.viewer.editor import (
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 
 @pytest.fixture
@@ -318,7 +319,7 @@ def test_seeds_are_a_layer_of_their_own_and_undoable(state):
 
 def _grow_and_wait(state, **kw):
     job = grow_preview.start(state, factory=StandInGrower, **kw)
-    assert job.wait(10)
+    assert job.wait(HANG_S)
     assert grow_preview.poll(state)
 
 
@@ -359,14 +360,14 @@ def test_seeds_survive_accept_and_the_next_object_competes_with_all_of_them(stat
     _seed(state, 7, (30, 30, 24))
     _seed(state, es.BACKGROUND_SEED, (24, 24, 44))
     job = grow_preview.start(state, factory=RecordingGrower)
-    assert job.wait(10) and grow_preview.poll(state)
+    assert job.wait(HANG_S) and grow_preview.poll(state)
     assert grow_preview.accept(state)
     accepted = _file(state).copy()
     new = objects.create_object(state, "next")
     assert es.editor(state).seed_value == new          # New object is the seeds' target
     _seed(state, new, (16, 20, 20))
     job = grow_preview.start(state, factory=RecordingGrower)
-    assert job.wait(10) and grow_preview.poll(state)
+    assert job.wait(HANG_S) and grow_preview.poll(state)
     seen = es.editor(state).grower.seen
     values = set(np.unique(seen).tolist())
     assert new in values and 7 not in values            # the accepted object is not re-grown
@@ -412,7 +413,7 @@ def test_cancel_a_running_grow(state):
     StandInGrower.instances = 0
     job = grow_preview.start(state, factory=StandInGrower)
     job.cancel()
-    assert job.wait(10)
+    assert job.wait(HANG_S)
     assert not grow_preview.poll(state) and not grow_preview.active(state)
 
 
@@ -428,7 +429,7 @@ def test_the_real_seed_grower_grows_the_ball(state):
     _seed(state, 3, (16, 20, 20))
     _seed(state, es.BACKGROUND_SEED, (24, 40, 10))
     job = grow_preview.start(state)
-    assert job.wait(120), "grow did not finish"
+    assert job.wait(HANG_S), "grow did not finish"
     assert grow_preview.poll(state), job.error
     grown = _file(state)
     ball = lab == 7
@@ -556,7 +557,7 @@ def test_seeds_grow_accept_through_the_panel(ui):
     ui.click(x, y)
     assert st.editor.seeds.any()
     ui.click_widget("edit:grow")
-    st.editor.job.wait(10)
+    st.editor.job.wait(HANG_S)
     ui.frame()
     assert grow_preview.active(st)
     ui.click_widget("edit:accept")
@@ -595,18 +596,18 @@ def test_big_islands_run_in_the_background_and_cancel(state):
     es.editor(state).min_voxels = 2
     before = _snap(state)
     job = islands.split_islands(state, 3, background=True)
-    assert job.wait(10)
+    assert job.wait(HANG_S)
     assert islands.poll_islands(state)
     assert state.entry(8).name == "liver 2" and (_file(state) == 8).sum() == 64
     undo_actions.undo(state)
     assert (_file(state) == before[0]).all()
     job = islands.keep_largest(state, 3, background=True)
     job.cancel()
-    job.wait(10)
+    job.wait(HANG_S)
     assert not islands.poll_islands(state) and (_file(state) == before[0]).all()
     # an edit while it runs: the result is dropped, not applied to other labels
     job = islands.keep_largest(state, 3, background=True)
-    job.wait(10)
+    job.wait(HANG_S)
     tools.set_tool(state, "paint")
     es.set_value(state, 7)
     tools.paint_stroke(state, [(47, 0, 0)])
@@ -657,12 +658,12 @@ def test_every_grow_method_and_grow_over_other_objects(state):
     for name in names:
         es.editor(state).grow_method = name
         job = grow_preview.start(state)
-        assert job.wait(120) and grow_preview.poll(state), job.error
+        assert job.wait(HANG_S) and grow_preview.poll(state), job.error
         assert type(es.editor(state).grower).__name__ == "SeedGrower"
         assert (_file(state)[base == 3] == 3).all()           # the liver has no seeds: kept
     es.editor(state).grow_overwrite = True
     job = grow_preview.start(state)
-    assert job.wait(120) and grow_preview.poll(state), job.error
+    assert job.wait(HANG_S) and grow_preview.poll(state), job.error
     assert not (_file(state)[base == 3] == 3).all()           # now the seeds may take it
 
 

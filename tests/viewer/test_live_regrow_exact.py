@@ -12,6 +12,7 @@ from tagcast.viewer.actions import scene
 from tagcast.viewer.editor import grow_preview, seeds, tools
 from tagcast.viewer.editor import state as es
 from tagcast.viewer.editor.seeds import SeedsEffect
+from tests.waiting import HANG_S
 
 
 @pytest.fixture
@@ -35,7 +36,7 @@ def _settle(st):
     effect = SeedsEffect()
     for _ in range(20):
         job = st.editor.job
-        if job is not None and not job.wait(120):
+        if job is not None and not job.wait(HANG_S):
             raise AssertionError("grow did not finish")
         effect.poll(st)
         job = st.editor.job

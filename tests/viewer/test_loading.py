@@ -17,6 +17,7 @@ from tagcast.viewer.actions import files as files_actions
 from tagcast.viewer.actions import scene as scene_actions
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 
 def _ct_gz(tmp_path, name="other.nii.gz", n=(80, 70, 60)):
@@ -64,10 +65,10 @@ def test_a_job_reads_with_monotone_progress_and_then_applies(tmp_path, gate, mon
     st = _scene_state()
     old, revision = st.volume, st.volume_revision
     job = loading.start_load(st, "volume", str(path))
-    assert gate.reached.wait(10)
+    assert gate.reached.wait(HANG_S)
     assert not loading.apply_loaded(st, job) and st.volume is old    # still reading: nothing yet
     gate.open.set()
-    assert job.wait(30) and job.result is not None
+    assert job.wait(HANG_S) and job.result is not None
     assert len(gate.fractions) > 5 and gate.fractions[-1] == 1.0
     assert all(b >= a for a, b in zip(gate.fractions, gate.fractions[1:]))
     assert loading.apply_loaded(st, job)
@@ -81,10 +82,10 @@ def test_cancel_stops_the_read_and_leaves_the_old_scene(tmp_path, gate):
     st = _scene_state()
     old_volume, old_labels, revision = st.volume, st.labels, st.volume_revision
     job = loading.start_load(st, "volume", str(path))
-    assert gate.reached.wait(10)
+    assert gate.reached.wait(HANG_S)
     job.cancel()
     gate.open.set()
-    assert job.wait(30)
+    assert job.wait(HANG_S)
     assert job.cancelled and job.result is None and job.error is None
     assert len(gate.fractions) <= 1                    # stopped at the next chunk, not read through
     assert not loading.apply_loaded(st, job)
@@ -98,7 +99,7 @@ def test_labels_for_a_volume_closed_meanwhile_are_dropped_and_errors_are_one_lin
     st = _scene_state()
     io.write_labels(st.labels, tmp_path / "seg.nii.gz")
     job = loading.start_load(st, "labels", str(tmp_path / "seg.nii.gz"))
-    assert job.wait(30) and job.result is not None
+    assert job.wait(HANG_S) and job.result is not None
     scene_actions.load_scene(st, *synthetic_scene())         # another volume opened meanwhile
     labels = st.labels
     assert not loading.apply_loaded(st, job) and st.labels is labels
@@ -116,7 +117,7 @@ def test_the_file_tab_shows_progress_and_cancel_keeps_the_scene(make_ui, tmp_pat
     old_volume, revision = ui.state.volume, ui.state.volume_revision
     panel.paths["volume"] = str(_ct_gz(tmp_path))
     ui.click_widget("open_volume")
-    assert gate.reached.wait(10) and tab.busy() and panel.busy()
+    assert gate.reached.wait(HANG_S) and tab.busy() and panel.busy()
     ui.frame()
     assert "open_progress" in panel.rects and "open_cancel" in panel.rects
     ui.click_widget("open_cancel")
@@ -134,9 +135,9 @@ def test_the_file_tab_applies_a_finished_read_on_a_later_frame(make_ui, tmp_path
     path = _ct_gz(tmp_path)
     panel.paths["volume"] = str(path)
     ui.click_widget("open_volume")
-    assert gate.reached.wait(10)
+    assert gate.reached.wait(HANG_S)
     gate.open.set()
-    panel.tabs["File"].job.wait(30)
+    panel.tabs["File"].job.wait(HANG_S)
     ui.frame()                                          # the frame's poll applies it
     assert ui.state.volume.path == str(path)
     assert ui.state.volume.data.shape == (80, 70, 60)
@@ -157,7 +158,7 @@ def test_a_recent_file_opens_in_the_background_as_what_it_is(make_ui, tmp_path, 
         ui.frame()
         before_volume, before_labels = st.volume, st.labels
         ui.click_widget("recent:0")
-        assert tab.wait(st, 30)
+        assert tab.wait(st, HANG_S)
         if expect == "labels":
             assert st.volume is before_volume and st.labels is not before_labels
             assert st.labels.path == str(seg) and st.history.can_undo
@@ -243,7 +244,7 @@ def test_building_a_coarser_level_shows_its_own_progress_to_the_end(tmp_path, mo
     st = _scene_state()
     st.gpu_budget_mb = 0.1
     job = loading.start_load(st, "volume", str(path))
-    assert job.wait(30) and job.error is None
+    assert job.wait(HANG_S) and job.error is None
     building = [f for label, f in shown if label.startswith("building level 1 of v.nii ")]
     assert len(building) == len(shown) == 1 + 16     # 0, then one report per slab
     assert building[0] == 0.0 and building[-1] == 1.0
@@ -269,7 +270,7 @@ def test_cancel_while_a_level_is_built_keeps_the_scene_and_caches_nothing(tmp_pa
     st.gpu_budget_mb = 0.1
     old_volume, revision = st.volume, st.volume_revision
     job = loading.start_load(st, "volume", str(path))
-    assert job.wait(30)
+    assert job.wait(HANG_S)
     assert job.cancelled and job.result is None and job.error is None
     assert len(reports) == 3                          # stopped there: 2 of 16 slabs built
     assert not loading.apply_loaded(st, job)
@@ -297,7 +298,7 @@ def test_the_file_tab_shows_the_level_build_and_cancels_it(make_ui, tmp_path, mo
     old_volume, revision = ui.state.volume, ui.state.volume_revision
     panel.paths["volume"] = str(path)
     ui.click_widget("open_volume")
-    assert reached.wait(10) and tab.busy()            # held at the build's first report
+    assert reached.wait(HANG_S) and tab.busy()            # held at the build's first report
     ui.frame()
     assert "open_progress" in panel.rects and tab.job.label == "building level 1 of v.nii 0 %"
     ui.click_widget("open_cancel")

@@ -19,6 +19,7 @@ from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_actions import synthetic_scene
 from tests.viewer.test_editor import SIZE
+from tests.waiting import HANG_S
 
 
 class FakeClock:
@@ -67,7 +68,7 @@ def test_the_autosave_writes_after_the_interval_and_restores_labels_and_seeds():
     assert keeper.written == 0                    # not yet
     clock.now = 121.0
     keeper.poll(st)
-    keeper.join(10)
+    keeper.join(HANG_S)
     assert keeper.written == 1
     labels_then = st.labels.original().copy()
     seeds_then = es.editor(st).seeds.copy()

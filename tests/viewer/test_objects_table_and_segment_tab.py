@@ -13,6 +13,7 @@ from tagcast.viewer.actions import lut as lut_actions
 from tagcast.viewer.actions import render_settings, scene, slices
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 SIZE = (800, 500)
 
@@ -154,7 +155,7 @@ def test_the_segment_tab_applies_see_through_opacities(ui, monkeypatch):
     ui.frame_ui.panel.tab = "Segment"
     ui.frame()
     ui.click_widget("seg_run")
-    ui.frame_ui.panel.tabs["Segment"].job.wait(10)
+    ui.frame_ui.panel.tabs["Segment"].job.wait(HANG_S)
     ui.frame()
     alphas = [ui.state.lut.entry(v).rgba[3] for v in (1, 2, 3)]
     assert max(alphas[:2]) < 0.1 and alphas[2] == pytest.approx(0.6)

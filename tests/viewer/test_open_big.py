@@ -140,10 +140,10 @@ def test_cancel_mid_read_keeps_the_old_scene_and_its_look(make_ui, tmp_path, gat
     before = ui.frame_ui.view3d_pixels().copy()
     tab = ui.frame_ui.panel.tabs["File"]
     tab.open(st, "volume", str(_ct_gz(tmp_path, n=(64, 64, 64))))
-    assert gate.reached.wait(10) and tab.busy()
+    assert gate.reached.wait(HANG_S) and tab.busy()
     tab.cancel(st)
     gate.open.set()
-    assert tab.wait(st, 30)
+    assert tab.wait(st, HANG_S)
     ui.frame()
     assert st.volume is old_volume and st.volume_revision == revision and st.opened_scene is None
     assert ui.frame_ui.refinement is None and ui.frame_ui.refinement_text == ""
@@ -204,12 +204,12 @@ def test_dropped_files_are_read_in_the_background_one_after_another(make_ui, tmp
     tab = ui.frame_ui.panel.tabs["File"]
     tab.drop([str(ct), str(tmp_path / "dropped_labels.nii.gz")])   # what the glfw callback calls
     ui.frame()
-    assert gate.reached.wait(10)
+    assert gate.reached.wait(HANG_S)
     ui.frame()                           # the UI goes on drawing while the first file is read
     assert tab.busy() and st.volume is old_volume and tab.job.path == str(ct)
     assert "open_progress" in ui.frame_ui.panel.rects and "open_cancel" in ui.frame_ui.panel.rects
     gate.open.set()
-    assert tab.wait(st, 30)
+    assert tab.wait(st, HANG_S)
     ui.frame()
     assert st.volume.path == str(ct) and st.labels is not None
     assert st.labels.path == str(tmp_path / "dropped_labels.nii.gz")
@@ -223,11 +223,11 @@ def test_cancel_also_drops_the_files_not_read_yet(make_ui, tmp_path, gate):
     tab = ui.frame_ui.panel.tabs["File"]
     tab.drop([str(_ct_gz(tmp_path, "a.nii.gz")), str(_ct_gz(tmp_path, "b.nii.gz"))])
     ui.frame()
-    assert gate.reached.wait(10)
+    assert gate.reached.wait(HANG_S)
     tab.cancel(st)
     assert "1 more dropped" in st.status
     gate.open.set()
-    assert tab.wait(st, 30)
+    assert tab.wait(st, HANG_S)
     ui.frame()
     assert st.volume is old_volume and not tab.dropped
 
@@ -335,7 +335,7 @@ def test_labels_for_a_big_file_shown_coarser_come_at_its_level(make_ui, tmp_path
         tab = ui.frame_ui.panel.tabs["File"]
         tab.drop([str(lab_path)])
         ui.frame()
-        assert tab.wait(st, 30) and st.error is None, st.error
+        assert tab.wait(st, HANG_S) and st.error is None, st.error
     else:
         _open_from_file_tab(ui, lab_path, kind="labels")
     full = load_volume(str(path))
@@ -359,7 +359,7 @@ def test_a_bad_file_opened_while_refining_leaves_the_scene_and_its_refinement(ma
     ref, shown = ui.frame_ui.refinement, st.volume
     tab = ui.frame_ui.panel.tabs["File"]
     tab.open(st, "volume", str(bad))
-    assert tab.wait(st, 30)
+    assert tab.wait(st, HANG_S)
     assert st.error is not None and "bad.ome.zarr" in st.error and "\n" not in st.error
     assert st.volume is shown and ui.frame_ui.refinement is ref
     st.error = None
@@ -375,12 +375,12 @@ def test_cancel_while_an_ome_zarr_is_read_keeps_the_old_scene(make_ui, zarr_imag
     old_volume, revision = st.volume, st.volume_revision
     tab = ui.frame_ui.panel.tabs["File"]
     tab.open(st, "volume", str(zarr_image))
-    assert gate.reached.wait(10) and tab.busy()       # held at the zarr open's first step
+    assert gate.reached.wait(HANG_S) and tab.busy()       # held at the zarr open's first step
     ui.frame()
     assert "open_progress" in ui.frame_ui.panel.rects
     tab.cancel(st)
     gate.open.set()
-    assert tab.wait(st, 30) and tab.job is None
+    assert tab.wait(st, HANG_S) and tab.job is None
     ui.frame()
     assert st.volume is old_volume and st.volume_revision == revision and st.error is None
     assert ui.frame_ui.refinement is None and ui.frame_ui.refinement_text == ""

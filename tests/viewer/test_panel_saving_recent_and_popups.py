@@ -14,6 +14,7 @@ from tagcast.viewer.actions import camera, scene, slices
 
 from tests.viewer.opening import open_file
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 SIZE = (800, 500)
 
@@ -199,7 +200,7 @@ def test_cancel_stays_under_the_mouse_and_takes_effect_at_once(ui, monkeypatch):
     assert tab.cancel_requested                               # this frame, not at the phase's end
     assert not panel.busy() or tab.job.running
     release.set()
-    tab.job.wait(5)
+    tab.job.wait(HANG_S)
     ui.frame()
     ui.frame()
     assert ui.state.labels is labels_before                   # the cancelled run is not applied

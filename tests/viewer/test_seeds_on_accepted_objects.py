@@ -17,12 +17,13 @@ from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_actions import synthetic_scene
 from tests.viewer.test_editor import _file, _seed
+from tests.waiting import HANG_S
 
 
 
 def _grow_and_accept(state):
     job = grow_preview.start(state)
-    assert job.wait(120), "grow did not finish"
+    assert job.wait(HANG_S), "grow did not finish"
     assert grow_preview.poll(state), job.error
     assert grow_preview.accept(state)
     return _file(state).copy()

@@ -65,7 +65,7 @@ def test_real_segmentation_of_the_synthetic_scene_replaces_labels_with_undo():
     scene.load_scene(state, *synthetic_scene())
     old = state.labels
     job = SegmentJob(state.volume.data.astype(np.float32), 3, spacing=state.volume.spacing).start()
-    assert job.wait(120) and job.error is None, job.error
+    assert job.wait(HANG_S) and job.error is None, job.error
     names = [n for n, _ in job.snapshot()]
     assert "som" in names and "kmeans" in names
     from tagcast.model.labels import labels_from_array
