@@ -165,15 +165,17 @@ def names_table(args, labels):
     return lut
 
 
-def write_result(args, labels, data, lut, numbering: str = "file"):
+def write_result(args, labels, data, lut, numbering: str = "file", seeds=None):
     """Write ``data`` (file values) on the grid of ``labels`` atomically; returns the path
-    (``numbering``: a mask folder's, see :func:`mask_numbering`)."""
+    (``numbering``: a mask folder's, see :func:`mask_numbering`; ``seeds``: a seed layer on
+    that grid, kept by a ``.seg.nrrd``, see :mod:`tagcast.cli.seed_layer`)."""
     from tagcast import io as tio
     from tagcast.model.labels import labels_from_array
 
     meta = {k: v for k, v in labels.metadata.items() if k not in ("lut", "segments", "source_dtype")}
     out = labels_from_array(data, affine=labels.affine, spacing=labels.spacing, metadata=meta)
-    return tio.write_labels(out, args.output, force=args.force, lut=lut, mask_numbering=numbering)
+    return tio.write_labels(out, args.output, force=args.force, lut=lut, mask_numbering=numbering,
+                            seeds=seeds)
 
 
 # ---- progress ------------------------------------------------------------------------------------

@@ -6,7 +6,8 @@ A label file (integer data, ≤ 65535 distinct values and a name hint such as "s
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
 JSON object on stdout (keys: shape, dtype, spacing, source_orientation, min, max, warnings, and
-for labels ``labels`` {value: voxels}, ``volumes_ml`` {value: mL}).
+for labels ``labels`` {value: voxels}, ``volumes_ml`` {value: mL}; for a ``.seg.nrrd`` holding
+grow seeds ``seeds`` {"voxels": N, "targets": {value or "background": seed voxels}}).
 """
 
 from __future__ import annotations
@@ -92,6 +93,8 @@ def run(args) -> int:
     if args.lut:
         named = labels if args.like else None if args.demo else _as_labels(volume, report)
         _name_from_lut(report, args.lut, named)
+    if not args.demo:
+        _seed_section(report, args.path)
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:
@@ -129,6 +132,36 @@ def _name_from_lut(report: dict, lut_arg: str, labels=None) -> None:
         if entry is not None and entry.name:
             names[str(v)] = entry.name
     report["label_names"] = {str(v): names[str(v)] for v in values if str(v) in names}
+
+
+def _seed_section(report: dict, path) -> None:
+    """A ``.seg.nrrd``'s seed layer (the grow seeds the viewer saves, see
+    :mod:`tagcast.io.seg_nrrd`) as ``report["seeds"]``: how many seed voxels, for which objects."""
+    from tagcast.cli.seed_layer import seed_counts
+    from tagcast.io.seg_nrrd import BACKGROUND_SEED, is_seg_nrrd_name, read_seeds
+
+    if "labels" not in report or not is_seg_nrrd_name(path):
+        return
+    found = read_seeds(path)          # only the header when the file holds no seeds
+    if found is None:
+        return
+    counts = seed_counts(found[0])
+    report["seeds"] = {"voxels": sum(counts.values()),
+                       "targets": {("background" if t == BACKGROUND_SEED else str(t)): n
+                                   for t, n in counts.items()}}
+
+
+def _seed_lines(report: dict) -> list[str]:
+    seeds = report.get("seeds")
+    if not seeds:
+        return []
+    names = report.get("label_names", {})
+    lines = [f"  seeds        {seeds['voxels']} seed voxels (the grow seed layer), for "
+             f"{len(seeds['targets'])} target{'s' * (len(seeds['targets']) != 1)}",
+             f"    {'for':>8} {'voxels':>12}  name"]
+    for target, n in seeds["targets"].items():
+        lines.append(f"    {target:>8} {n:>12}  {names.get(target, '')}".rstrip())
+    return lines
 
 
 def _file_names(metadata: dict) -> dict:
@@ -305,4 +338,5 @@ def format_text(report: dict) -> str:
         lines.append(f"    {'value':>8} {'voxels':>12} {size_head:>12}  name")
         for v, n in report["labels"].items():
             lines.append(f"    {v:>8} {n:>12} {sizes[v]:>12.3f}  {names.get(v, '')}".rstrip())
+    lines.extend(_seed_lines(report))
     return "\n".join(lines) + "\n"

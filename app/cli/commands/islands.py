@@ -6,6 +6,10 @@ voxels gets a new value above the file's maximum, named "NAME 2", "NAME 3"… (n
 ``--lut``, else from the file — a ``.seg.nrrd`` carries them — else "label V"), and pieces
 under N voxels become 0.  OUT is written atomically in any label format ``tagcast.io``
 writes; a ``.seg.nrrd`` keeps the names and colours.  One line per object goes to stdout.
+
+A ``.seg.nrrd`` LABELS with grow seeds (its seed layer) keeps them in a ``.seg.nrrd`` OUT: seeds
+lying on a new piece are now that piece's, seeds of an object removed whole (every piece under
+N voxels) go, said on its line; any other OUT format warns that the seeds are left out.
 """
 
 from __future__ import annotations
@@ -64,6 +68,7 @@ def run(args) -> int:
 
     import numpy as np
     from tagcast import io as tio
+    from tagcast.cli import seed_layer
     from tagcast.model import label_edits as le
     from tagcast.model.lut import LookupTable
 
@@ -78,8 +83,10 @@ def run(args) -> int:
     if args.value == 0:
         raise TagcastError("--value 0 is the background; give an object's label value")
     lut = names_table(args, labels)
+    seeds = seed_layer.read_seed_layer(args.labels, labels, kind)
     data = labels.original().astype(np.int64)
     top = max(values + [0])
+    pieces, gone, lines = {}, set(), []
     boxes = object_boxes(labels)
     for v in ([args.value] if args.value is not None else values):
         base = lut.entries[v]
@@ -95,12 +102,19 @@ def run(args) -> int:
                                    connectivity=args.connectivity, found=found)
         for n, (nv, _) in enumerate(made, start=2):
             lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=f"{base.name} {n}")
+        pieces[v] = [nv for nv, _ in made]
+        if len(sizes) and sizes[0] < args.min_voxels:     # every piece removed
+            gone.add(v)
         dropped = sizes[sizes < args.min_voxels]
         kept = "" if not made else "; new: " + ", ".join(
             f"{nv} '{lut.entries[nv].name}' ({c} voxels)" for nv, c in made)
-        sys.stdout.write(f"{v} '{base.name}': {len(sizes)} piece{'s' * (len(sizes) != 1)}, largest "
-                         f"{int(sizes[0]) if len(sizes) else 0} voxels{kept}"
-                         f"{f'; {len(dropped)} under {args.min_voxels} voxels removed ({int(dropped.sum())} voxels)' if len(dropped) else ''}\n")
-    path = write_result(args, labels, data, lut)
+        lines.append((v, f"{v} '{base.name}': {len(sizes)} piece{'s' * (len(sizes) != 1)}, largest "
+                      f"{int(sizes[0]) if len(sizes) else 0} voxels{kept}"
+                      f"{f'; {len(dropped)} under {args.min_voxels} voxels removed ({int(dropped.sum())} voxels)' if len(dropped) else ''}"))
+    removed = seed_layer.follow_pieces(seeds, data, pieces, gone)
+    for v, line in lines:
+        seeds_gone = f"; its {removed[v]} seed voxels removed" if v in removed else ""
+        sys.stdout.write(f"{line}{seeds_gone}\n")
+    path = write_result(args, labels, data, lut, seeds=seeds)
     sys.stdout.write(f"wrote {path}\n")
     return 0

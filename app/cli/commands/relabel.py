@@ -3,7 +3,10 @@
 ``NEW`` 0 deletes an object (its voxels become background); several OLDs to one NEW merge them;
 a NEW that is not in the file renumbers the object (it keeps its name).  Every OLD must occur
 in the file.  Names and colours (``--lut``, else the file's own) follow the values into a
-``.seg.nrrd`` OUT; OUT is written atomically.
+``.seg.nrrd`` OUT; OUT is written atomically.  The grow seeds of a ``.seg.nrrd`` LABELS (its seed
+layer) follow the map too into a ``.seg.nrrd`` OUT: a merged object's seeds grow the object it
+went into, a renumbered one's its new value, a deleted one's go (said on its line); any other
+OUT format warns that the seeds are left out.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ def run(args) -> int:
         names_table,
         write_result,
     )
+    from tagcast.cli import seed_layer
     from tagcast.model import label_edits as le
 
     mapping = le.parse_map(args.map)
@@ -59,6 +63,8 @@ def run(args) -> int:
                            f"in the file (present: {', '.join(map(str, values[:12]))}"
                            f"{', …' if len(values) > 12 else ''})", path=args.labels)
     lut = names_table(args, labels)
+    seeds = seed_layer.read_seed_layer(args.labels, labels, kind)
+    removed = seed_layer.retarget(seeds, mapping)
     data = labels.original().astype(np.int64)
     counts = {v: int(c) for v, c in zip(labels.values, labels.counts())}
     le.relabel(data, mapping)
@@ -74,8 +80,10 @@ def run(args) -> int:
         else:
             what = f"now {new}"
             out_lut.entries.setdefault(new, replace(lut.entries[old], value=new))
+        if old in removed:
+            what += f"; its {removed[old]} seed voxels removed"
         sys.stdout.write(f"{old} '{lut.entries[old].name}' ({counts[old]} voxels): {what}\n")
     lut = out_lut
-    path = write_result(args, labels, data, lut, numbering)
+    path = write_result(args, labels, data, lut, numbering, seeds=seeds)
     sys.stdout.write(f"wrote {path}\n")
     return 0

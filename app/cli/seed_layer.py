@@ -1,0 +1,111 @@
+"""The grow seeds a ``.seg.nrrd`` carries (its second layer of ``TagcastSeedsFor`` segments, see
+:mod:`tagcast.io.seg_nrrd`) through the label commands: read on the labels' grid, their targets
+moved along with the objects, written back into a ``.seg.nrrd`` OUT — or one warning line when
+OUT's format cannot hold them.
+
+A seed layer is sparse (strokes on a volume), so every step here works on its painted voxels
+(``np.nonzero`` once), never a whole-volume pass per object.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+
+def read_seed_layer(path, labels, kind: str):
+    """The seed layer of label file ``path`` on the grid ``labels`` were read onto (canonical
+    RAS+ order, as ``labels.ids``), or None when it holds none.  ``kind`` is OUT's format
+    (:func:`tagcast.cli.options.check_output`): any but ``seg-nrrd`` cannot keep seeds, which
+    one ``tagcast: warning:`` line says (what is lost, and the name that keeps them)."""
+    from tagcast.io.geometry import to_canonical
+    from tagcast.io.seg_nrrd import is_seg_nrrd_name, read_seeds
+
+    if labels.ids.ndim != 3 or not is_seg_nrrd_name(path):
+        return None
+    found = read_seeds(path)
+    if found is None:
+        return None
+    seeds, _ = to_canonical(*found)
+    if seeds.shape != labels.ids.shape:
+        raise TagcastError(f"the seed layer has shape {seeds.shape}, the labels "
+                           f"{labels.ids.shape}; the file is inconsistent", path=path)
+    if kind != "seg-nrrd":
+        sys.stderr.write(f"tagcast: warning: {path} holds a seed layer ({describe(seed_counts(seeds))}); "
+                         "only a .seg.nrrd output keeps seeds: the output is written without "
+                         "them (name it .seg.nrrd to keep them)\n")
+        return None
+    return seeds
+
+
+def seed_counts(seeds) -> dict[int, int]:
+    """``{target: seed voxels}`` of a seed layer (-1 = background), targets in ascending order."""
+    painted = np.asarray(seeds)[np.nonzero(seeds)]
+    targets, counts = np.unique(painted, return_counts=True)
+    return {int(t): int(c) for t, c in zip(targets, counts)}
+
+
+def describe(counts: dict[int, int], names: dict | None = None) -> str:
+    """``"7 seed voxels: 3 for 5 'liver', 4 for background"`` of :func:`seed_counts`."""
+    from tagcast.io.seg_nrrd import BACKGROUND_SEED
+
+    names = names or {}
+    parts = []
+    for target, n in counts.items():
+        if target == BACKGROUND_SEED:
+            parts.append(f"{n} for background")
+        else:
+            name = names.get(target)
+            parts.append(f"{n} for {target}" + (f" '{name}'" if name else ""))
+    total = sum(counts.values())
+    return f"{total} seed voxel{'s' * (total != 1)}: " + ", ".join(parts)
+
+
+def retarget(seeds, mapping: dict[int, int]) -> dict[int, int]:
+    """Move seed targets in place along ``mapping`` ``{old value: new value}`` (relabel's map):
+    seeds of a merged object grow the object it went into, of a renumbered one its new value;
+    seeds of a deleted object (new value 0) go.  Background seeds stay.  Returns
+    ``{deleted value: seed voxels removed}``."""
+    if seeds is None or not mapping:
+        return {}
+    where = np.nonzero(seeds)
+    targets = seeds[where]
+    moved = targets.copy()
+    removed = {}
+    for old, new in mapping.items():
+        hit = targets == old
+        moved[hit] = new
+        if new == 0 and hit.any():
+            removed[old] = int(hit.sum())
+    seeds[where] = moved
+    return removed
+
+
+def follow_pieces(seeds, labels, pieces: dict[int, list[int]], gone: set[int]) -> dict[int, int]:
+    """Seed targets after islands split objects: ``pieces`` ``{value: [new piece values]}``.
+
+    A seed of an object lying on one of its new pieces now grows that piece (so a re-grow from
+    these seeds gives the same pieces back); other seeds of a surviving object stay its own.
+    Seeds of the objects in ``gone`` (every piece under ``--min-voxels``) go.  ``labels`` are
+    the split labels on the seeds' grid.  Returns ``{gone value: seed voxels removed}``."""
+    if seeds is None:
+        return {}
+    where = np.nonzero(seeds)
+    targets = seeds[where]
+    moved = targets.copy()
+    under = np.asarray(labels)[where]
+    for value, news in pieces.items():
+        if news:
+            hit = (targets == value) & np.isin(under, news)
+            moved[hit] = under[hit]
+    removed = {}
+    for value in gone:
+        hit = targets == value
+        if hit.any():
+            moved[hit] = 0
+            removed[value] = int(hit.sum())
+    seeds[where] = moved
+    return removed
