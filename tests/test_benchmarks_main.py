@@ -12,12 +12,13 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from benchmarks.__main__ import scripts  # noqa: E402
+from tests.waiting import HANG_S
 
 
 EVALUATION = REPO / "evaluation"
 
 
-def _run(*args, timeout=60, package="benchmarks"):
+def _run(*args, timeout=HANG_S, package="benchmarks"):
     return subprocess.run([sys.executable, "-m", package, *args], cwd=REPO,
                           capture_output=True, text=True, timeout=timeout)
 
@@ -47,7 +48,7 @@ def test_evaluation_lists_the_figures_and_studies_and_nothing_else():
 
 
 def test_runs_one_script_with_its_arguments():
-    out = _run("interpolation_study", "--quick", timeout=240, package="evaluation")
+    out = _run("interpolation_study", "--quick", timeout=HANG_S, package="evaluation")
     assert out.returncode == 0, out.stderr[-2000:]
     lines = out.stdout.splitlines()  # the same table as python3 -m evaluation.interpolation_study
     assert "membership" in lines[1] and "nearest" in lines[1]

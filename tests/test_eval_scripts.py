@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.waiting import HANG_S
 
 pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
@@ -40,7 +41,7 @@ def _run(name: str, tmp_path: Path, *extra: str) -> tuple[str, dict, Path]:
     env = dict(os.environ, PYTHONPATH=str(REPO), MPLBACKEND="Agg")
     proc = subprocess.run([sys.executable, "-m", f"evaluation.{name}", "--quick", "--out", str(out),
                            "--json", str(js), *extra], cwd=REPO, env=env, capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Traceback" not in proc.stderr
     return proc.stdout, json.loads(js.read_text()), out

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from evaluation import interpolation_study as S
 import pytest
+from tests.waiting import HANG_S
 
 pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
@@ -35,7 +36,7 @@ def test_quick_json_has_every_rule_and_cell_class(capsys):
 
 def test_table_from_the_command_line():
     proc = subprocess.run([sys.executable, "-m", "evaluation.interpolation_study", "--quick"],
-                          cwd=REPO, capture_output=True, text=True, timeout=120)
+                          cwd=REPO, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert "membership" in lines[1] and "nearest" in lines[1]

@@ -21,6 +21,7 @@ import sys
 import zipfile
 from pathlib import Path
 import pytest
+from tests.waiting import HANG_S
 
 pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
@@ -34,7 +35,7 @@ def _clean_env() -> dict:
     return env
 
 
-def _run(cmd, cwd, timeout=180):
+def _run(cmd, cwd, timeout=HANG_S):
     proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=_clean_env(), capture_output=True,
                           text=True, timeout=timeout)
     assert proc.returncode == 0, f"{' '.join(map(str, cmd))} failed ({proc.returncode}):\n" \
@@ -104,7 +105,7 @@ def test_wheel_installs_into_a_fresh_venv_and_runs_the_demo(tmp_path):
 
     script = venv / "bin" / "tagcast"
     assert script.read_text().splitlines()[0].startswith("#!") and str(venv) in script.read_text().splitlines()[0]
-    proc = _run([script, "info", "--demo", "--json"], cwd=elsewhere, timeout=240)
+    proc = _run([script, "info", "--demo", "--json"], cwd=elsewhere, timeout=HANG_S)
     report = json.loads(proc.stdout)
     assert report["kind"] == "demo" and len(report["shape"]) == 3
     assert report["labels"] and report["units"] == "HU"

@@ -12,6 +12,7 @@ from PIL import Image
 
 import tagcast
 from tagcast.errors import TagcastError
+from tests.waiting import HANG_S
 
 
 def _phantom():
@@ -27,7 +28,7 @@ def _phantom():
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "tagcast", *map(str, args)], capture_output=True,
-                          text=True, timeout=180)
+                          text=True, timeout=HANG_S)
 
 
 @pytest.fixture(scope="module")

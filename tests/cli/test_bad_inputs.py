@@ -29,6 +29,7 @@ from hypothesis import strategies as st
 from tagcast.errors import TagcastError
 from tagcast.io import load_labels, load_volume
 from tests.io.test_io_samples import coronal_geometry, write_dicom_series, write_samples
+from tests.waiting import HANG_S
 
 REPO = Path(__file__).resolve().parents[2]
 RANDOM = np.random.default_rng(1234).bytes(3000)
@@ -135,7 +136,7 @@ def test_bad_input_gives_one_clean_error_line(name):
     args, file_name = CORPUS[name]
     env = {k: v for k, v in os.environ.items() if k != "TAGCAST_DEBUG"}
     proc = subprocess.run([sys.executable, "-m", "tagcast", "info", *args], cwd=REPO, env=env,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 2, (name, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, (name, proc.stderr)
@@ -302,7 +303,7 @@ def test_segment_into_a_read_only_folder_is_refused_before_the_work(tmp_path):
     try:
         proc = subprocess.run([sys.executable, "-m", "tagcast", "segment", str(image), "-o",
                                str(folder / "l.nii.gz")], cwd=REPO, capture_output=True, text=True,
-                              timeout=120)
+                              timeout=HANG_S)
     finally:
         folder.chmod(0o755)
     assert proc.returncode == 2 and "cannot write in" in proc.stderr

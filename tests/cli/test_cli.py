@@ -4,11 +4,12 @@ import subprocess
 import sys
 
 from tests.conftest import REPO
+from tests.waiting import HANG_S
 
 
 def _tagcast(*args, env=None):
     return subprocess.run([sys.executable, "-m", "tagcast", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=120, env=env)
+                          text=True, timeout=HANG_S, env=env)
 
 
 def test_help_lists_the_commands():

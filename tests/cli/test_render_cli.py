@@ -7,6 +7,7 @@ import pytest
 from PIL import Image
 
 from tagcast.cli.main import main
+from tests.waiting import HANG_S
 
 
 @pytest.fixture(autouse=True)
@@ -147,7 +148,7 @@ def test_lut_presets_work_as_in_the_viewer(tmp_path):
     out = tmp_path / "fig17.png"
     res = subprocess.run([sys.executable, "-m", "tagcast", "render", "--demo", "--demo-size", "32",
                           "--lut", "figure17", "--focus", "1", "--shading", "off", "--size", "48x48",
-                          "-o", str(out)], cwd=REPO, capture_output=True, text=True, timeout=120)
+                          "-o", str(out)], cwd=REPO, capture_output=True, text=True, timeout=HANG_S)
     assert res.returncode == 0, res.stderr
     img = np.asarray(Image.open(out).convert("RGB")).reshape(-1, 3).astype(int)
     lit = img[img.sum(1) > 30]

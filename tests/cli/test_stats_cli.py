@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 from tagcast.cli.main import main
+from tests.waiting import HANG_S
 
 
 def _nifti(path, data, spacing=(2.0, 1.5, 1.0)):
@@ -62,7 +63,7 @@ def test_without_image_and_surface(scan, capsys):
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "tagcast", *map(str, args)], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=HANG_S)
 
 
 def test_bad_inputs_are_one_line_exit_2_and_write_nothing(tmp_path, scan):

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from tests.conftest import REPO
+from tests.waiting import HANG_S
 
 NO_DISPLAY = ("tagcast: error: no display available for the viewer; 'tagcast view … --frames N "
               "--screenshot OUT.png' draws it headless, 'tagcast render --demo -o demo.png' draws "
@@ -15,7 +16,7 @@ def _tagcast(*args, env_extra=None, drop=("DISPLAY", "WAYLAND_DISPLAY")):
     env = {k: v for k, v in os.environ.items() if k not in drop}
     env.update(env_extra or {})
     return subprocess.run([sys.executable, "-m", "tagcast", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=120, env=env)
+                          text=True, timeout=HANG_S, env=env)
 
 
 def test_without_a_display_view_says_so_in_one_line():

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from tests.waiting import HANG_S
 
 pytestmark = pytest.mark.slow  # runs a benchmark script (CI's lower-bound step leaves it out)
 
@@ -15,7 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 def test_label_files_bench_quick(tmp_path):
     out = subprocess.run([sys.executable, str(REPO / "benchmarks" / "label_files_bench.py"),
                           "--quick", "--json", str(tmp_path / "out.json")],
-                         capture_output=True, text=True, timeout=240, cwd=REPO)
+                         capture_output=True, text=True, timeout=HANG_S, cwd=REPO)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| MetaImage read, zlib |" in out.stdout and "| .seg.nrrd read (vs slicerio) |" in out.stdout
     rows = json.loads((tmp_path / "out.json").read_text())["rows"]

@@ -12,6 +12,7 @@ import pytest
 from tagcast.errors import TagcastError
 from tagcast.model import transfer_functions as T
 from tagcast.model.volume import Volume
+from tests.waiting import HANG_S
 
 
 def _vol(lo=-1000.0, hi=1000.0):
@@ -60,7 +61,7 @@ def test_render_tf_on_the_command_line(gl_ctx, tmp_path):
         out = tmp_path / f"r{len(list(tmp_path.iterdir()))}.png"
         res = subprocess.run([sys.executable, "-m", "tagcast", "render", "--demo", "--demo-size", "32",
                               "--mode", "baseline", "--size", "64x64", *extra, "-o", str(out)],
-                             capture_output=True, text=True, timeout=180)
+                             capture_output=True, text=True, timeout=HANG_S)
         return res, out
 
     res_bone, bone = render("--tf", "bone")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.waiting import HANG_S
 
 pytestmark = pytest.mark.slow  # CI's lower-bound step runs the fast tests only
 
@@ -15,7 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 def _run(script, tmp_path):
     out = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), "--quick",
                           "--json", str(tmp_path / "out.json")],
-                         capture_output=True, text=True, timeout=240, cwd=REPO)
+                         capture_output=True, text=True, timeout=HANG_S, cwd=REPO)
     assert out.returncode == 0, out.stderr[-2000:]
     assert (tmp_path / "out.json").stat().st_size > 0
     return out.stdout

@@ -12,6 +12,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from tests.waiting import HANG_S
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -42,7 +43,7 @@ def test_two_threads_segment_at_once(layer):
     if layer != "default":
         env["NUMBA_THREADING_LAYER"] = layer
     out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
-                         timeout=240, cwd=REPO, env=env)
+                         timeout=HANG_S, cwd=REPO, env=env)
     assert out.returncode == 0, (out.returncode, out.stderr[-1500:])
     assert "ok" in out.stdout
     if layer != "default":

@@ -629,7 +629,7 @@ def test_editor_bench_runs(tmp_path):
 
     repo = Path(__file__).resolve().parents[2]
     out = subprocess.run([sys.executable, str(repo / "benchmarks" / "editor_bench.py"), "--n", "48"],
-                         check=False, capture_output=True, text=True, timeout=240, cwd=repo)
+                         check=False, capture_output=True, text=True, timeout=HANG_S, cwd=repo)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "stroke, 20 dabs r=5 mm" in out.stdout and "undo memory of the stroke" in out.stdout
 

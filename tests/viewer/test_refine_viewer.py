@@ -292,13 +292,13 @@ def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
     budget = f"{_budget_mb(np.prod([48, 40, 32]), 1.5):.3f}"
     res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", budget,
                           "--frames", "3", "--size", "640x400", "--stats", str(stats)],
-                         cwd=REPO, capture_output=True, text=True, timeout=180, env=env)
+                         cwd=REPO, capture_output=True, text=True, timeout=HANG_S, env=env)
     assert res.returncode == 0, res.stderr
     d = json.loads(stats.read_text())
     assert d["first_frame_since_launch_s"] > 0             # reported (its size is a benchmark's business)
     assert d["refinement"] == "level 1 of 0-2 (the finest that fits the GPU budget)"
     bad = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", "0",
-                          "--frames", "1"], cwd=REPO, capture_output=True, text=True, timeout=120, env=env)
+                          "--frames", "1"], cwd=REPO, capture_output=True, text=True, timeout=HANG_S, env=env)
     assert bad.returncode == 2 and bad.stderr.strip().startswith("tagcast: error:")
     assert "--gpu-budget" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
