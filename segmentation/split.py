@@ -5,14 +5,25 @@ kidney, two lesions) into one cluster.  The paper: if a cluster's pixels are spr
 epsilon, the far pixels are identified and, "if their density is great enough", become another
 cluster.  Here: the cluster's connected components (8/26-connectivity) that are dense enough
 (at least ``min_fraction`` of the cluster and ``min_voxels``) are grouped so that components
-whose bounding boxes are within ``epsilon_mm`` of each other share a group; each group beyond the
-largest becomes a new object.  Small fragments stay with the cluster's main object.
+whose nearest voxels are within ``epsilon_mm`` of each other (centre to centre, in mm) share a
+group; each group beyond the largest becomes a new object.  Small fragments stay with the
+cluster's main object.
+
+Why voxel distance and not the bounding-box gap (the grouping before issue 21's second round,
+still ``distance="boxes"``): a part lying inside a larger part's box — a lesion in the brain, a
+nucleus among others, a kidney beside a C-shaped bowel loop — has box gap 0 to it and was always
+joined to it, however far its voxels were.  The distance is found without a full-size distance
+map: the box gap is a lower bound of the voxel distance, so only pairs whose boxes are within
+epsilon are examined, each by a k-d tree (``scipy.spatial.cKDTree``) on the parts' surface
+voxels (the nearest voxels of two disjoint parts are on their 6-connected surfaces) restricted
+to the other part's box grown by epsilon.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage as ndi
+from scipy.spatial import cKDTree
 
 from .errors import Cancelled, SegmentationError
 
@@ -23,19 +34,152 @@ def _box_gap_mm(b1, b2, spacing) -> float:
     return float(np.sqrt(np.sum(np.square(gap))))
 
 
+#: How parts are compared: nearest voxels (the default) or bounding boxes (the earlier rule).
+DISTANCES = ("voxels", "boxes")
+
+
+class _Parts:
+    """Union–find over a cluster's dense parts (component numbers)."""
+
+    def __init__(self, ids):
+        self.root = {int(i): int(i) for i in ids}
+
+    def find(self, i):
+        root = self.root
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    def join(self, a, b):
+        self.root[self.find(a)] = self.find(b)
+
+    def groups(self):
+        out = {}
+        for i in self.root:
+            out.setdefault(self.find(i), []).append(i)
+        return list(out.values())
+
+
+def _grown_box_mask(points, box, epsilon_mm, spacing):
+    """Which of ``points`` (mm, index × spacing) lie in ``box`` grown by epsilon on every
+    side."""
+    lo = np.array([s.start for s in box], float) * spacing - epsilon_mm
+    hi = np.array([s.stop - 1 for s in box], float) * spacing + epsilon_mm
+    return np.all((points >= lo) & (points <= hi), axis=1)
+
+
+def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm):
+    """Group parts whose nearest voxels are within ``epsilon_mm`` (single linkage).
+
+    Parameters
+    ----------
+    surfaces : dict part → (n, ndim) float array — each part's surface voxel centres in mm
+      (index × spacing, one common origin); any superset of the surface is also correct.
+    boxes : dict part → tuple of slices — each part's bounding box (index space).
+    spacing : sequence of float — mm per axis.
+    epsilon_mm : float — parts this close (voxel centre to voxel centre) share a group.
+
+    Returns
+    -------
+    list of lists of parts — the groups, in no particular order.
+
+    Examples
+    --------
+    >>> pts = {1: np.array([[0.0, 0.0]]), 2: np.array([[0.0, 3.0]]), 3: np.array([[0.0, 9.0]])}
+    >>> bx = {1: (slice(0, 1), slice(0, 1)), 2: (slice(0, 1), slice(3, 4)),
+    ...       3: (slice(0, 1), slice(9, 10))}
+    >>> sorted(sorted(g) for g in group_parts_by_voxel_distance(pts, bx, (1, 1), 4.0))
+    [[1, 2], [3]]
+    """
+    spacing = np.asarray(spacing, float)
+    parts = _Parts(surfaces)
+    ids = sorted(surfaces)
+    trees = {}
+    # a hair above epsilon: cKDTree's upper bound is strict, the rule is "within"
+    bound = epsilon_mm * (1 + 1e-9) + 1e-12
+    for a, b in _candidate_pairs(ids, boxes, spacing, epsilon_mm):
+        if parts.find(a) == parts.find(b):
+            continue
+        big, small = (a, b) if len(surfaces[a]) >= len(surfaces[b]) else (b, a)
+        query = surfaces[small][_grown_box_mask(surfaces[small], boxes[big], epsilon_mm,
+                                                spacing)]
+        if not len(query):
+            continue
+        near = surfaces[big][_grown_box_mask(surfaces[big], boxes[small], epsilon_mm,
+                                             spacing)]
+        if not len(near):
+            continue
+        if len(near) == len(surfaces[big]):  # the whole part: keep its tree for other pairs
+            if big not in trees:
+                trees[big] = cKDTree(surfaces[big])
+            tree = trees[big]
+        else:
+            tree = cKDTree(near)
+        dist, _ = tree.query(query, k=1, distance_upper_bound=bound)
+        if np.isfinite(dist).any():
+            parts.join(a, b)
+    return parts.groups()
+
+
+def _candidate_pairs(ids, boxes, spacing, epsilon_mm):
+    """Pairs of parts whose boxes could hold voxels within epsilon: the gap between the
+    nearest voxel centres two boxes could hold bounds the parts' distance from below."""
+    if len(ids) < 2:
+        return []
+    lo = np.array([[s.start for s in boxes[i]] for i in ids], float)
+    hi = np.array([[s.stop - 1 for s in boxes[i]] for i in ids], float)
+    gap = np.maximum(0.0, np.maximum(lo[None, :, :] - hi[:, None, :],
+                                     lo[:, None, :] - hi[None, :, :])) * spacing
+    near = np.sqrt(np.square(gap).sum(-1)) <= epsilon_mm
+    ia, ib = np.nonzero(np.triu(near, 1))
+    return [(ids[i], ids[j]) for i, j in zip(ia.tolist(), ib.tolist())]
+
+
+def _surface_points(comp, dense, structure_6, spacing, offset):
+    """Each dense part's 6-connected surface voxels as mm coordinates (index × spacing, in
+    the image's index space: ``offset`` is the box's corner)."""
+    inside = comp > 0
+    surface = inside & ~ndi.binary_erosion(inside, structure_6, border_value=0)
+    flat = np.flatnonzero(surface)
+    del surface, inside
+    part = comp.ravel()[flat]
+    keep = np.isin(part, dense)
+    flat, part = flat[keep], part[keep]
+    order = np.argsort(part, kind="stable")
+    flat, part = flat[order], part[order]
+    coords = np.stack(np.unravel_index(flat, comp.shape), 1).astype(float)
+    coords = (coords + np.asarray(offset, float)) * np.asarray(spacing, float)
+    cuts = np.searchsorted(part, dense)
+    ends = np.searchsorted(part, dense, side="right")
+    return {int(d): coords[s:e] for d, s, e in zip(dense, cuts, ends)}
+
+
+def _group_by_boxes(dense, cboxes, spacing, epsilon_mm):
+    parts = _Parts(dense)
+    for ia, a in enumerate(dense):
+        for b in dense[ia + 1:]:
+            if _box_gap_mm(cboxes[a - 1], cboxes[b - 1], spacing) <= epsilon_mm:
+                parts.join(int(a), int(b))
+    return parts.groups()
+
+
 def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: float = 0.05,
-                  min_voxels: int = 20, skip=(0,), cancel=None):
+                  min_voxels: int = 20, skip=(0,), cancel=None, distance: str = "voxels"):
     """Split spatially distant dense parts of each cluster into new objects.
 
     Parameters
     ----------
     labels : integer ndarray, 2D or 3D — cluster IDs.
-    epsilon_mm : float — parts whose bounding boxes are further apart than this are separated.
+    epsilon_mm : float — parts further apart than this are separated.
     spacing : sequence of float or None — mm per axis (default 1).
     min_fraction, min_voxels : a part must hold at least this share of its cluster and this many
       voxels to become an object of its own ("density great enough").
     skip : IDs never split (the anonymous background 0 by default).
     cancel : callable or None — checked after each cluster.
+    distance : {"voxels", "boxes"} — "voxels": the distance between two parts' nearest voxel
+      centres (mm); "boxes": the gap between their bounding boxes (the earlier rule: a part
+      inside another's box is always joined to it).
 
     Returns
     -------
@@ -60,9 +204,13 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
                                 f"labels of shape {lab.shape}")
     if not epsilon_mm > 0:
         raise SegmentationError(f"epsilon_split: epsilon_mm must be > 0, got {epsilon_mm}")
+    if distance not in DISTANCES:
+        raise SegmentationError(f"epsilon_split: distance must be one of {DISTANCES}, got "
+                                f"{distance!r}")
     n_clusters = int(lab.max()) + 1
     parent = list(range(n_clusters))
     structure = ndi.generate_binary_structure(lab.ndim, lab.ndim)
+    structure_6 = ndi.generate_binary_structure(lab.ndim, 1)
     boxes = ndi.find_objects(lab.astype(np.int64, copy=False) if lab.dtype == np.uint64 else lab)
     out = lab.astype(np.uint16, copy=True)  # downcast at the end if the IDs fit uint8
     created = 0
@@ -80,33 +228,30 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
         if len(dense) < 2:
             continue
         cboxes = ndi.find_objects(comp)
-        # union-find over dense components: join when the bounding-box gap is within epsilon
-        root = {i: i for i in dense}
-
-        def find(i):
-            while root[i] != i:
-                root[i] = root[root[i]]
-                i = root[i]
-            return i
-
-        for ia, a in enumerate(dense):
-            for b in dense[ia + 1:]:
-                if _box_gap_mm(cboxes[a - 1], cboxes[b - 1], spacing) <= epsilon_mm:
-                    root[find(a)] = find(b)
-        groups = {}
-        for i in dense:
-            groups.setdefault(find(i), []).append(i)
+        if distance == "boxes":
+            groups = _group_by_boxes(dense, cboxes, spacing, epsilon_mm)
+        else:
+            offset = [sl.start for sl in box]
+            surfaces = _surface_points(comp, dense, structure_6, spacing, offset)
+            boxes_of = {int(d): tuple(slice(sl.start + o, sl.stop + o)
+                                      for sl, o in zip(cboxes[d - 1], offset)) for d in dense}
+            groups = group_parts_by_voxel_distance(surfaces, boxes_of, spacing, epsilon_mm)
         if len(groups) < 2:
             continue
-        ordered = sorted(groups.values(), key=lambda g: -sizes[np.array(g) - 1].sum())
+        # largest first; equal sizes by their first component (label order), as before
+        ordered = sorted(groups, key=lambda g: (-sizes[np.array(g) - 1].sum(), min(g)))
+        if n_clusters + created + len(ordered) - 1 > 65536:
+            raise SegmentationError("epsilon_split: more than 65535 objects; raise "
+                                    "epsilon_mm or split_min_voxels")
+        new_id = np.zeros(n + 1, np.uint16)  # component number → its new ID (0 = stays c)
         for g in ordered[1:]:
-            if n_clusters + created > 65535:
-                raise SegmentationError("epsilon_split: more than 65535 objects; raise "
-                                        "epsilon_mm or split_min_voxels")
-            out[box][np.isin(comp, g)] = n_clusters + created
+            new_id[g] = n_clusters + created
             parent.append(c)
             created += 1
-        del comp
+        moved = new_id[comp]
+        region = out[box]
+        np.copyto(region, moved, where=moved > 0)  # one pass over the box for all groups
+        del comp, moved
         if cancel is not None and cancel():
             raise Cancelled("segmentation cancelled during the epsilon split")
     if n_clusters + created <= 256:

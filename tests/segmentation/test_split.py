@@ -43,3 +43,63 @@ def test_background_not_split():
     new, _, created = epsilon_split(lab, epsilon_mm=1, min_voxels=4)
     assert created == 1  # cluster 1 splits in two; the 0 pieces stay 0
     assert np.all(new[lab == 0] == 0)
+
+
+def _ring_with_core(ndim, gap):
+    """A square (2D) / cubic (3D) shell 2 voxels thick of cluster 1, 30 voxels across, and a
+    core of cluster 1 at its centre, ``gap`` empty voxels from the shell on every side."""
+    n = 30
+    lab = np.zeros((n,) * ndim, np.uint8)
+    lab[(slice(0, n),) * ndim] = 1
+    lab[(slice(2, n - 2),) * ndim] = 0
+    lab[(slice(2 + gap, n - 2 - gap),) * ndim] = 1
+    return lab
+
+
+@pytest.mark.parametrize("ndim", [2, 3])
+def test_part_inside_anothers_box_but_far_from_its_voxels_stays_separate(ndim):
+    lab = _ring_with_core(ndim, gap=8)  # nearest voxel centres 9 mm apart
+    new, parent, created = epsilon_split(lab, epsilon_mm=5, min_voxels=4, min_fraction=0)
+    assert created == 1 and parent.tolist() == [0, 1, 1]
+    core = (slice(10, 20),) * ndim
+    assert np.all(new[core] == 2) and np.count_nonzero(new == 2) == 10 ** ndim
+    # the earlier bounding-box rule joined them (box gap 0)
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, min_fraction=0,
+                         distance="boxes")[2] == 0
+
+
+@pytest.mark.parametrize("ndim", [2, 3])
+def test_parts_within_epsilon_of_each_others_voxels_join(ndim):
+    lab = _ring_with_core(ndim, gap=4)  # nearest voxel centres 5 mm apart
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, min_fraction=0)[2] == 0
+    assert epsilon_split(lab, epsilon_mm=4.9, min_voxels=4, min_fraction=0)[2] == 1
+    # in 2 mm voxels the same layout is 10 mm apart
+    sp = (2.0,) * ndim
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, min_fraction=0, spacing=sp)[2] == 1
+    assert epsilon_split(lab, epsilon_mm=10, min_voxels=4, min_fraction=0, spacing=sp)[2] == 0
+
+
+def test_diagonal_distance_is_euclidean_and_linkage_is_transitive():
+    lab = np.zeros((40, 40), np.uint8)
+    lab[0:4, 0:4] = 1
+    lab[7:11, 7:11] = 1      # corner to corner (3, 3) → (7, 7): 4·√2 = 5.66 mm
+    lab[7:11, 15:19] = 1     # 5 mm right of the second, 12 from the first's corner
+    assert epsilon_split(lab, epsilon_mm=5.5, min_voxels=4, min_fraction=0)[2] == 1
+    new, _, created = epsilon_split(lab, epsilon_mm=5.7, min_voxels=4, min_fraction=0)
+    assert created == 0 and np.all(new[lab > 0] == 1)  # a chain joins the far ends too
+
+
+def test_groups_are_numbered_largest_first():
+    lab = np.zeros((10, 60), np.uint8)
+    lab[2:8, 2:6] = 1     # 24 voxels
+    lab[2:8, 20:30] = 1   # 60: keeps ID 1
+    lab[2:8, 44:50] = 1   # 36 → ID 2; the first part → ID 3
+    new, parent, created = epsilon_split(lab, epsilon_mm=5, min_voxels=4)
+    assert created == 2 and parent.tolist() == [0, 1, 1, 1]
+    assert new[4, 25] == 1 and new[4, 46] == 2 and new[4, 3] == 3
+
+
+def test_unknown_distance_rule_is_refused():
+    from tagcast.segmentation import SegmentationError
+    with pytest.raises(SegmentationError, match="distance must be one of"):
+        epsilon_split(np.ones((4, 4), np.uint8), epsilon_mm=5, distance="centroids")
