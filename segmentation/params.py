@@ -132,8 +132,8 @@ class SegmentParams:
         of the new label's centre (0 = the paper's plain vote).
     epsilon_mm : float or None
         1.6 epsilon split: parts of one cluster farther apart than this (mm between their
-        nearest voxel centres) become separate objects, if they hold at least ``split_min_fraction`` of the cluster and
-        ``split_min_voxels`` voxels.  None = off.
+        nearest voxel centres) become separate objects, if they hold at least
+        ``split_min_fraction`` of the cluster and ``split_min_voxels`` voxels.  None = off.
     background : {"darkest", "largest", "none"}
         Which cluster becomes the anonymous ID 0 (the darkest = air in CT).
     auto_k_max : int
