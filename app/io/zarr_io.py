@@ -327,8 +327,10 @@ class LevelReader:
             _warn_missing_chunks(self.array, level, self.warnings)
         self.blocks_read = 0
 
-    def read(self, region) -> np.ndarray:
-        """The (x, y, z) block at ``region`` (three slices in x, y, z), as a new numpy array."""
+    def read(self, region, *, contiguous: bool = True) -> np.ndarray:
+        """The (x, y, z) block at ``region`` (three slices in x, y, z), as a new numpy array;
+        ``contiguous=False``: a transposed view of the decompressed block in its stored axis
+        order (no second copy; the brick cache slices small bricks out of whole chunks)."""
         index = [0] * self.array.ndim
         for a, s in zip(self.spatial, region):
             index[a] = s
@@ -340,7 +342,8 @@ class LevelReader:
                                path=self.path) from err
         kept = [a for a in range(self.array.ndim) if a in self.spatial]
         self.blocks_read += 1
-        return np.ascontiguousarray(block.transpose([kept.index(a) for a in self.spatial]))
+        view = block.transpose([kept.index(a) for a in self.spatial])
+        return np.ascontiguousarray(view) if contiguous else view
 
 
 def level_shapes_and_affines(path) -> list[tuple[tuple[int, int, int], np.ndarray]]:
