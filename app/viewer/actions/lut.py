@@ -43,10 +43,15 @@ def set_opacity(state: ViewerState, value: int, alpha: float, *, merge: bool = T
 
 
 def rename(state: ViewerState, value: int, name: str, *, merge: bool = True) -> None:
-    """Rename an object."""
+    """Rename an object.  A name another value carries is kept (values tell objects apart, as
+    in Slicer) and the status says so: two objects never share a name silently."""
+    from tagcast.viewer.editor.objects import name_clash
+
     e = state.entry(value)
     _edit(state, f"name of {value}", {e.value: replace(e, name=str(name))},
           ("name", e.value) if merge else None)
+    # the status always says the outcome, so a clash said for one keystroke does not linger
+    state.status = name_clash(state, e.value, str(name)) or f"{e.value}: named '{name}'"
 
 
 def set_visible(state: ViewerState, value: int, visible: bool) -> None:

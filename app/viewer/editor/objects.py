@@ -7,6 +7,8 @@ is uploaded.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
@@ -23,20 +25,76 @@ from tagcast.viewer.editor.state import (
 
 
 def create_object(state: ViewerState, name: str | None = None) -> int:
-    """A new, empty object (the next value above the largest), chosen as the brush's object.
+    """A new, empty object, chosen as the brush's and the seeds' object; its value is
+    :func:`new_object_value`'s (a colour table's next free class, e.g. the totalseg preset's,
+    else the next value above the largest).  A ``name`` another object already has is kept
+    (objects are told apart by their values, as in Slicer) and the status says so.
     Not during a grow preview: a Discard would drop it from the preview's labels."""
     no_preview(state)
-    lab = ensure_labels(state)
-    known = [int(v) for v in lab.values] + list(state.lut.entries)
-    value = max(known + [0]) + 1
+    ensure_labels(state)
+    value = new_object_value(state, name)
+    row = state.lut.entries.get(value)       # a colour table's free row keeps its colour
+    if row is None:
+        row = lut_row(state, value, name or f"object {value}")
+    elif name:
+        row = replace(row, name=name)
     pending = PendingEdit(state)
     add_value(state, value)
-    pending.lut(value, lut_row(state, value, name or f"object {value}"))
+    pending.lut(value, row)
     pending.commit(f"create object {value}")
     set_value(state, value)
     editor(state).seed_value = value      # the new object is what the seeds are for, too
-    state.status = f"created object {value}"
+    made = lut_row(state, value).name
+    clash = name_clash(state, value, made)
+    state.status = f"created object {value}: {made}" + (f" — {clash}" if clash else "")
     return value
+
+
+def _key(name) -> str:
+    return " ".join(str(name or "").split()).casefold()
+
+
+def new_object_value(state: ViewerState, name: str | None = None) -> int:
+    """The value New object takes.
+
+    The colour table's rows that are no object yet (a preset such as ``--lut totalseg`` names
+    117 classes; the labels hold a few) are offered first, so that a new object is never a
+    second "liver": the smallest free row whose name no object carries (``name`` given: only
+    the free row of that name).  Without such a row, the next value above every value and row.
+    Deleted objects' values (unused slots, which Ctrl+Z of the delete takes back) are skipped."""
+    lab = state.labels
+    present = {int(v) for v in lab.values} if lab is not None else {0}
+    slots = set(unused(lab))
+    taken = {_key(state.lut.entries[v].name) for v in present - slots - {0}
+             if v in state.lut.entries}
+    free = [(v, e) for v, e in sorted(state.lut.entries.items())
+            if v > 0 and v not in present and e.name]
+    if name:                 # a named object takes its own row, never another class's
+        free = [(v, e) for v, e in free if _key(e.name) == _key(name)]
+    for v, e in free:
+        if _key(e.name) not in taken:
+            return v
+    return max(list(present) + list(state.lut.entries) + [0]) + 1
+
+
+def name_clash(state: ViewerState, value: int, name: str) -> str | None:
+    """What else carries ``name`` (another object, or a colour-table row of a value that is no
+    object), said so that two objects never share a name silently; None when nothing does."""
+    key = _key(name)
+    if not key:
+        return None
+    objects = set(state.object_values())
+    others = [v for v, e in sorted(state.lut.entries.items())
+              if v != int(value) and _key(e.name) == key]
+    if not others:
+        return None
+    shown = [v for v in others if v in objects]
+    if shown:
+        return (f"object {shown[0]} is also named '{name}': two objects share the name, "
+                "told apart by their values; rename one to keep them distinct")
+    return (f"'{name}' is value {others[0]}'s name in the colour table, and this object keeps "
+            f"value {int(value)}: two values now carry the name (rename one to keep them "
+            "distinct)")
 
 
 def delete_object(state: ViewerState, value: int) -> None:
