@@ -30,6 +30,12 @@ grow and re-grow after one stroke, CPU seconds, next to the watershed and FastGr
     python3 -m benchmarks.interactive_bench --quick         # tiny synthetic cases, 2 rounds
     python3 -m benchmarks.interactive_bench --cases "shared CT organs" --methods adaptive,watershed
     python3 -m benchmarks.interactive_bench --json out.json
+    python3 -m benchmarks.interactive_bench --cases tuning --methods adaptive@6,adaptive@26
+    python3 -m benchmarks.interactive_bench --cases none --timing 256     # the timing row only
+    python3 -m benchmarks.interactive_bench --methods adaptive@6,adaptive@26,watershed,FastGrowCut
+
+A method ``NAME@K`` is tagcast's method NAME with K neighbours (6, 18 or 26; the
+``connectivity`` of :class:`SeedGrower`).
 """
 
 from __future__ import annotations
@@ -65,10 +71,18 @@ NOC_LEVELS = (0.85, 0.90)
 # the methods: each is a factory(image, spacing) -> grow(seeds) -> labels (background → 0)
 
 
-def _tagcast(method):
+def _tagcast(method, connectivity=None):
     def make(img, spacing):
-        grower = SeedGrower(img, spacing=spacing, method=method)
-        return lambda seeds: grower.grow(seeds, background=BG if (seeds == BG).any() else None)
+        grower = SeedGrower(img, spacing=spacing, method=method, connectivity=connectivity)
+
+        def grow(seeds):
+            return grower.grow(seeds, background=BG if (seeds == BG).any() else None)
+
+        def exact(seeds):  # the viewer's exact re-grow: a full flood on the cached features
+            grower.reset_front()
+            return grow(seeds)
+        grow.exact = exact
+        return grow
     return make
 
 
@@ -136,6 +150,10 @@ def method_factories(names=None):
     out = {m: _tagcast(m) for m in ours}
     out.update({"watershed": _watershed, "FastGrowCut": _fastgrowcut,
                 "random walker": _random_walker})
+    for name in names or ():   # "adaptive@26": a tagcast method with another neighbourhood
+        method, _, conn = name.partition("@")
+        if conn and method in GROW_METHODS and conn in ("6", "18", "26"):
+            out[name] = _tagcast(method, int(conn))
     if names:
         unknown = [n for n in names if n not in out]
         if unknown:
@@ -251,8 +269,9 @@ def cases(quick=False, names=None, report=print):
     """(tuning, held-out): dicts of name → (image, truth, spacing, occupied), provenance dict."""
     tuning, held, prov = {}, {}, {}
     n = 20 if quick else 48
-    if not quick:
-        for name, case in real_scans.load(TUNING_REAL + HELD_OUT_REAL, report=report).items():
+    real = [c for c in TUNING_REAL + HELD_OUT_REAL if names is None or c in names]
+    if not quick and real:
+        for name, case in real_scans.load(real, report=report).items():
             (tuning if name in TUNING_REAL else held)[name] = case.as_tuple()
             prov[name] = case.provenance
     for name, make in gc.SYNTHETIC.items():
@@ -358,20 +377,26 @@ def timing(n, factories):
         grow(stroke)
         row[name] = {"first_cpu_s": round(first, 2),
                      "regrow_cpu_s": round(time.process_time() - c0, 3)}
+        if hasattr(grow, "exact"):
+            c0 = time.process_time()
+            grow.exact(stroke)
+            row[name]["exact_regrow_cpu_s"] = round(time.process_time() - c0, 3)
     return row
 
 
 def print_timing(n, row, default):
     print(f"\n### First grow and re-grow at {n}³ (CPU s, same process)\n")
-    print("| method | first grow | re-grow after one stroke | re-grow ÷ first | "
-          "first ÷ watershed | first ÷ FastGrowCut |")
-    print("|---|---|---|---|---|---|")
+    print("| method | first grow | re-grow after one stroke | re-grow ÷ first | exact re-grow | "
+          "exact ÷ first | first ÷ watershed | first ÷ FastGrowCut |")
+    print("|---|---|---|---|---|---|---|---|")
     ws = row.get("watershed", {}).get("first_cpu_s")
     fg = row.get("FastGrowCut", {}).get("first_cpu_s")
     for name, r in row.items():
         f = r["first_cpu_s"]
+        ex = r.get("exact_regrow_cpu_s")
         print(f"| {name} | {f:.2f} | {r['regrow_cpu_s']:.3f} | "
-              f"{r['regrow_cpu_s'] / f if f else float('nan'):.3f} | "
+              f"{r['regrow_cpu_s'] / f if f else float('nan'):.3f} | {_fmt_cpu(ex)} | "
+              f"{'—' if ex is None or not f else f'{ex / f:.3f}'} | "
               f"{f / ws if ws else float('nan'):.2f} | {f / fg if fg else float('nan'):.2f} |")
 
 
@@ -393,6 +418,10 @@ def main(argv=None) -> int:
     edge = args.timing if args.timing is not None else (32 if args.quick else 256)
     factories = method_factories(args.methods.split(",") if args.methods else None)
     names = [c.strip() for c in args.cases.split(",")] if args.cases else None
+    if names == ["tuning"] or names == ["held-out"]:   # a whole subset by its name
+        every_t, every_h, _ = cases(True)
+        synthetic = every_t if names == ["tuning"] else every_h
+        names = list(TUNING_REAL if names == ["tuning"] else HELD_OUT_REAL) + list(synthetic)
     tuning, held, prov = cases(args.quick, names)
     print("Cases and provenance:")
     for k, v in prov.items():
@@ -403,13 +432,16 @@ def main(argv=None) -> int:
                     rw_max_voxels=args.rw_max_voxels)
     res_h = run_all(held, factories, rounds=rounds, noc_cap=noc_cap,
                     rw_max_voxels=args.rw_max_voxels)
-    default = GROW_DEFAULT_METHOD if GROW_DEFAULT_METHOD in factories else next(iter(factories))
+    default = GROW_DEFAULT_METHOD if any(m.partition("@")[0] == GROW_DEFAULT_METHOD
+                                         for m in factories) else next(iter(factories))
     print_table("Tuning subset", res_t, rounds)
     print_table("Held-out cases", res_h, rounds)
-    print_summary("Tuning subset", res_t, rounds, default)
-    print_summary("Held-out cases", res_h, rounds, default)
-    timed = {k: v for k, v in factories.items()
-             if k in (default, "geodesic", "watershed", "FastGrowCut")}  # growcut/blobs: grow_bench
+    ours = [m for m in factories if m == default or m.startswith(default + "@")] or [default]
+    for m in ours:   # the default, and its neighbourhood variants when asked for
+        print_summary("Tuning subset", res_t, rounds, m)
+        print_summary("Held-out cases", res_h, rounds, m)
+    timed = {k: v for k, v in factories.items()   # growcut/blobs: grow_bench
+             if k in (default, "geodesic", "watershed", "FastGrowCut") or "@" in k}
     row = timing(edge, timed) if edge else {}
     if row:
         print_timing(edge, row, default)

@@ -140,6 +140,9 @@ class SeedGrower:
         ``"geodesic"`` and ``"blobs"``: Gaussian σ (voxels of the finest axis) of the gradient
         it floods; several values flood the sum of their gradient magnitudes (``(0.5, 1.0)``
         holds up better on very noisy images, at some cost on the CT: docs/grow.md).
+    connectivity : {6, 18, 26}, optional
+        ``"adaptive"``: the neighbours of a voxel in the front (default :data:`CONNECTIVITY`);
+        the other methods are 6-connected.
 
     Notes
     -----
@@ -149,7 +152,7 @@ class SeedGrower:
 
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
                  texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
-                 relief_sigma=RELIEF_SIGMA):
+                 relief_sigma=RELIEF_SIGMA, connectivity=None):
         if method not in METHODS:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
@@ -169,7 +172,14 @@ class SeedGrower:
         if scales.ndim != 1 or scales.size == 0 or not np.all(scales > 0):
             raise SegmentationError(f"relief_sigma must be positive (one value or several), got "
                                     f"{relief_sigma!r}")
+        connectivity = CONNECTIVITY if connectivity is None else connectivity
+        if connectivity not in (6, 18, 26):
+            raise SegmentationError(f"connectivity must be 6, 18 or 26, got {connectivity!r}")
+        if img.size > gk.MAX_VOXELS:
+            raise SegmentationError(f"image has {img.size} voxels; grow takes at most "
+                                    f"{gk.MAX_VOXELS}: crop it or grow inside a mask's box")
         self.method = method
+        self.connectivity = int(connectivity)
         self.relief_sigma = tuple(float(v) for v in scales)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
@@ -187,7 +197,7 @@ class SeedGrower:
         if self.method == "growcut":
             self._image = (self._img / noise).ravel().astype(np.float32)
             self._relief = np.zeros(1, np.float32)
-            self._bins = np.zeros((0, n), np.uint8)
+            self._bins = np.zeros((n, 0), np.uint8).T
             self._centres = np.zeros((0, gf.N_BINS))
         elif self.method == "adaptive":
             self._prepare_adaptive(noise, tick, check)
@@ -326,8 +336,8 @@ class SeedGrower:
         n = int(np.prod(self._grid))
         state = np.where(locked.ravel(), gk.LOCKED, gk.FREE).astype(np.uint8)
         state[seed_index] = gk.SEED
-        dist = np.full(n, np.inf, np.float32)
-        dist[seed_index] = 0.0
+        dist = np.where(state == gk.FREE, np.float32(np.inf), np.float32(0.0))
+        # (a locked voxel at distance 0 is skipped by the front before its state is read)
         label = np.full(n, -1, np.int32)
         label[seed_index] = lab_of_seed
         n_feat = self._bins.shape[0]
@@ -341,13 +351,12 @@ class SeedGrower:
         else:
             tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres,
                                     self._noise, widths=self.widths[:n_feat], free=free)
-        index_type = np.int32 if n < 2**31 - 1 else np.int64
         return {"values": vals, "background": background, "locked": locked, "state": state,
                 "dist": dist, "label": label, "tables": tables, "seed_index": seed_index,
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
                 "ridge": np.zeros(n, np.float32) if self.method == "adaptive" else None,
-                "heap": np.empty(n, index_type), "pos": np.full(n, -1, index_type)}
+                "heap": None}
 
     def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
         if background != last["background"] or not np.array_equal(vals, last["values"]):
@@ -385,24 +394,28 @@ class SeedGrower:
         shape = np.asarray(self._grid, np.int64)
         steps = (self.spacing / self.spacing.min()).astype(np.float64)
         minimax = self.method != "growcut"
-        size = gk.push_seeds(run["heap"], run["pos"], run["dist"], 0, push)
+        dbits = run["dist"].view(np.uint32)  # the heap orders distances by their bits
+        if run["heap"] is None:
+            run["heap"] = gk.new_heap(dbits.size)
+        heap, pos = run["heap"]
+        heap, size = gk.push_seeds(heap, pos, dbits, 0, push)
+        run["heap"] = (heap, pos)
         total = max(int(np.count_nonzero(run["state"] == gk.FREE)), 1)
         done_total, max_pops = 0, 100_000
+        offsets, lengths = gk.neighbour_offsets(self.spacing, self.connectivity)
         while size > 0:
             t0 = time.perf_counter()
             if self.method == "adaptive":
-                offsets, lengths = gk.neighbour_offsets(self.spacing, CONNECTIVITY)
-                size, done = gk.grow_front_mixed(shape, offsets, lengths, self._image,
-                                                 self._relief,
-                                                 self._bins, tables, run["state"],
-                                                 run["dist"], run["ridge"], run["label"],
-                                                 run["heap"], run["pos"], size, PATH_WEIGHT,
-                                                 max_pops)
+                heap, size, done = gk.grow_front_mixed(
+                    shape, offsets, lengths, self._image, self._relief, self._bins.T, tables,
+                    run["state"], run["dist"], dbits, run["ridge"], run["label"], heap, pos,
+                    size, PATH_WEIGHT, max_pops)
             else:
-                size, done = gk.grow_front(shape, steps, self._image, self._relief,
-                                           self._bins, tables, run["state"], run["dist"],
-                                           run["label"], run["heap"], run["pos"], size, 1.0,
-                                           0.0, minimax, max_pops)
+                heap, size, done = gk.grow_front(
+                    shape, steps, self._image, self._relief, self._bins.T, tables, run["state"],
+                    run["dist"], dbits, run["label"], heap, pos, size, 1.0, 0.0, minimax,
+                    max_pops)
+            run["heap"] = (heap, pos)  # the heap array may have grown
             done_total += done
             elapsed = time.perf_counter() - t0
             if elapsed < _SLICE_SECONDS / 2:

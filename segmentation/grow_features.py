@@ -103,9 +103,12 @@ def valley_depth(image, *, spacing, scale=1.0, check=None):
 def quantise(features, valid=None, *, n_bins=N_BINS):
     """(bins ``(F, N)`` uint8, bin centres ``(F, B)``): each feature's 0.5–99.5 % range in bins.
 
+    ``bins`` is a view of voxel-major storage (``bins.T`` is C-contiguous ``(N, F)``).
+
     The range is taken over ``valid`` (flat bool, optional); values beyond it go to the end bins.
     """
-    bins = np.empty((len(features), features[0].size), np.uint8)
+    # (F, N) view of voxel-major (N, F) storage: the grow front reads a voxel's bins together
+    bins = np.empty((features[0].size, len(features)), np.uint8).T
     centres = np.empty((len(features), n_bins))
     for f, feat in enumerate(features):
         flat = feat.ravel()

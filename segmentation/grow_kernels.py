@@ -13,12 +13,23 @@ or, in the minimax form (a watershed flood), the highest ``relief(q) + cost_l(q)
 cannot claim a voxel unlike its seeds).  Costs depend on the label, which is why the heap holds
 voxels with their tentative label rather than one distance per (voxel, label).
 
-The heap is an indexed binary min-heap (one slot per voxel, decrease-key), so memory is four
-arrays of N and the same state serves a first grow (all distances infinite) and a re-grow after
-added strokes (old distances kept, only the new seeds pushed).  Work is done in slices of
-``max_pops`` pops so the caller can report progress and honour ``cancel`` between them.
+The priority queue is an indexed 4-ary min-heap of packed 64-bit entries, ``(distance bits <<
+32) | voxel`` (a position per voxel, decrease-key; the heap array holds the front only and grows): a float32 distance ≥ 0
+orders like its bit pattern read as uint32, so the heap compares plain integers held in one
+array, without reading the distance array, and ties are broken by the voxel index.  (A lazy
+heap — push again instead of decrease-key, skip stale entries — was measured too: faster with
+6 neighbours, 1.65× slower than the old binary heap with 26, where a voxel is improved several
+times; docs/grow.md.)  A popped voxel's neighbours that already hold a distance ≤ its own are
+skipped before their state or any cost is read (every step cost is ≥ 0; callers give locked and
+seed voxels distance 0), and voxels off the grid's border take their neighbours from flat
+offsets without bounds checks.
 
-Arrays are flat (C order) over a 3D grid ``(A, B, C)``; a 2D image is ``(1, H, W)``.
+The same state serves a first grow (all distances infinite) and a re-grow after added strokes
+(old distances kept, only the new seeds pushed).  Work is done in slices of ``max_pops`` pops so
+the caller can report progress and honour ``cancel`` between them.
+
+Arrays are flat (C order) over a 3D grid ``(A, B, C)`` of fewer than 2³² voxels; a 2D image is
+``(1, H, W)``.
 """
 
 from __future__ import annotations
@@ -30,118 +41,153 @@ LOCKED = np.uint8(0)   # voxel not grown into (outside the mask, or kept from ex
 FREE = np.uint8(1)     # voxel the front may claim
 SEED = np.uint8(2)     # seed voxel: distance 0, label fixed
 
+MAX_VOXELS = 2**32 - 1  # the voxel index is the low 32 bits of a heap entry
+_LOW = np.uint64(0xFFFFFFFF)
+_SHIFT = np.uint64(32)
+
+
+def new_heap(n_voxels):
+    """(heap, position) arrays of an empty heap over ``n_voxels`` voxels.  The heap holds only
+    the front, so it starts at 1/16 of the grid and doubles when full (:func:`heap_push`)."""
+    index_type = np.int32 if n_voxels < 2**31 - 1 else np.int64
+    return np.empty(max(n_voxels // 16, 1024), np.uint64), np.full(n_voxels, -1, index_type)
+
 
 @njit(cache=True, inline="always")
-def _less(dist, heap, i, j):
-    return dist[heap[i]] < dist[heap[j]]
+def _entry(bits, v):
+    return (np.uint64(bits) << _SHIFT) | np.uint64(v)
 
 
 @njit(cache=True)
-def _sift_up(heap, pos, dist, i):
+def _sift_up(heap, pos, i, e):
     while i > 0:
-        parent = (i - 1) >> 1
-        if not _less(dist, heap, i, parent):
+        parent = (i - 1) >> 2
+        up = heap[parent]
+        if up <= e:
             break
-        a = heap[i]
-        b = heap[parent]
-        heap[i] = b
-        heap[parent] = a
-        pos[b] = i
-        pos[a] = parent
+        heap[i] = up
+        pos[np.int64(up & _LOW)] = i
         i = parent
+    heap[i] = e
+    pos[np.int64(e & _LOW)] = i
 
 
 @njit(cache=True)
-def _sift_down(heap, pos, dist, i, size):
-    while True:
-        left = 2 * i + 1
-        if left >= size:
-            break
-        small = left
-        right = left + 1
-        if right < size and _less(dist, heap, right, left):
-            small = right
-        if not _less(dist, heap, small, i):
-            break
-        a = heap[i]
-        b = heap[small]
-        heap[i] = b
-        heap[small] = a
-        pos[b] = i
-        pos[a] = small
-        i = small
-
-
-@njit(cache=True)
-def heap_push(heap, pos, dist, size, v):
-    """Insert voxel ``v`` (or move it up after its distance fell); return the new size."""
+def heap_push(heap, pos, size, v, bits):
+    """Insert voxel ``v`` at distance bits ``bits``, or move it up (its distance fell);
+    return the new size.  The heap array must have room (:func:`_room`)."""
+    e = _entry(bits, v)
     i = pos[v]
     if i < 0:
-        heap[size] = v
-        pos[v] = size
         i = size
         size += 1
-    _sift_up(heap, pos, dist, i)
+    _sift_up(heap, pos, i, e)
     return size
 
 
 @njit(cache=True)
-def heap_pop(heap, pos, dist, size):
+def _room(heap, size, more):
+    """``heap``, or a copy twice as big when ``more`` entries would not fit."""
+    if size + more <= heap.shape[0]:
+        return heap
+    bigger = np.empty(max(2 * heap.shape[0], size + more), np.uint64)
+    bigger[:size] = heap[:size]
+    return bigger
+
+
+@njit(cache=True)
+def heap_pop(heap, pos, size):
     """Remove the nearest voxel; return (voxel, new size)."""
-    v = heap[0]
-    size -= 1
+    top = heap[0]
+    v = np.int64(top & _LOW)
     pos[v] = -1
+    size -= 1
     if size > 0:
-        last = heap[size]
-        heap[0] = last
-        pos[last] = 0
-        _sift_down(heap, pos, dist, 0, size)
+        e = heap[size]
+        i = 0
+        while True:
+            first = 4 * i + 1
+            if first >= size:
+                break
+            small = first
+            sv = heap[first]
+            last = min(first + 4, size)
+            for c in range(first + 1, last):
+                cv = heap[c]
+                if cv < sv:
+                    small = c
+                    sv = cv
+            if sv >= e:
+                break
+            heap[i] = sv
+            pos[np.int64(sv & _LOW)] = i
+            i = small
+        heap[i] = e
+        pos[np.int64(e & _LOW)] = i
     return v, size
 
 
 @njit(cache=True)
-def push_seeds(heap, pos, dist, size, seed_index):
-    """Push the seed voxels (their ``dist`` already 0); return the new heap size."""
+def push_seeds(heap, pos, dbits, size, seed_index):
+    """Push the voxels ``seed_index`` at their current distance; return (heap, new size)."""
+    heap = _room(heap, size, seed_index.shape[0])
     for k in range(seed_index.shape[0]):
-        size = heap_push(heap, pos, dist, size, seed_index[k])
-    return size
+        v = seed_index[k]
+        size = heap_push(heap, pos, size, v, dbits[v])
+    return heap, size
 
 
 @njit(cache=True, inline="always")
 def _label_cost(bins, tables, lab, v):
     s = 0.0
-    for f in range(bins.shape[0]):
-        s -= tables[lab, f, bins[f, v]]
+    for f in range(bins.shape[1]):
+        s -= tables[lab, f, bins[v, f]]
     return s
 
 
+@njit(cache=True, inline="always")
+def _interior(a, b, c, A, B, C):
+    return 0 < a < A - 1 and 0 < b < B - 1 and 0 < c < C - 1
+
+
 @njit(cache=True)
-def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, heap, pos, size,
-               w_edge, w_len, minimax, max_pops):
-    """Run the front for at most ``max_pops`` pops; return (new heap size, pops done).
+def _flat_offsets(offsets, B, C):
+    flat = np.empty(offsets.shape[0], np.int64)
+    for k in range(offsets.shape[0]):
+        flat[k] = (offsets[k, 0] * B + offsets[k, 1]) * C + offsets[k, 2]
+    return flat
+
+
+@njit(cache=True)
+def grow_front(shape, steps, image, relief, bins, tables, state, dist, dbits, label, heap,
+               pos, size, w_edge, w_len, minimax, max_pops):
+    """Run the front for at most ``max_pops`` pops; return (heap, new heap size, voxels done).
 
     ``label`` holds label indices (0..K-1, -1 unknown) into ``tables``; ``state`` is LOCKED /
-    FREE / SEED per voxel; ``steps`` are the step lengths along the three axes (spacing / min
-    spacing).  With ``minimax`` the cost of a path is the highest ``relief[q] + cost_l(q)`` on it
-    (a watershed flood) plus ``w_len`` per unit length; otherwise it is the sum over its steps
-    of ``step * (w_edge * |I_p - I_q| + w_len + cost_l(q) + relief[q])``.  ``cost_l(q) = -Σ_f
-    tables[l, f, bins[f, q]]``; an infinite cost keeps label ``l`` out of ``q``.  ``relief`` may
-    be a single value (then unused in the sum form).
+    FREE / SEED per voxel; ``dbits`` is ``dist`` viewed as uint32; ``steps`` are the step
+    lengths along the three axes (spacing / min spacing).  With ``minimax`` the cost of a path
+    is the highest ``relief[q] + cost_l(q)`` on it (a watershed flood) plus ``w_len`` per unit
+    length; otherwise it is the sum over its steps of ``step * (w_edge * |I_p - I_q| + w_len +
+    cost_l(q) + relief[q])``.  ``cost_l(q) = -Σ_f tables[l, f, bins[f, q]]``; an infinite cost
+    keeps label ``l`` out of ``q``.  ``relief`` may be a single value (then unused in the sum
+    form); ``image`` may be a single value in the minimax form (then never read).
     """
     A, B, C = shape[0], shape[1], shape[2]
     strides = (B * C, C, 1)
     done = 0
     per_voxel = relief.shape[0] == state.shape[0]
+    n_off = 6
     while size > 0 and done < max_pops:
-        p, size = heap_pop(heap, pos, dist, size)
+        if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
+            heap = _room(heap, size, n_off)
+        p, size = heap_pop(heap, pos, size)
         done += 1
         lp = label[p]
         dp = dist[p]
         a = p // (B * C)
         b = (p // C) % B
         c = p % C
-        # the minimax flood has no intensity term: its callers pass a 1-element image, so
-        # reading image[p] there read past the array (a segfault once in CI)
+        # the minimax flood has no intensity term: its callers pass a 1-element image
         ip = image[p] if not minimax else 0.0
         for axis in range(3):
             coord = a if axis == 0 else (b if axis == 1 else c)
@@ -151,20 +197,21 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, label, he
                 if nc < 0 or nc >= extent:
                     continue
                 q = p + sgn * strides[axis]
-                if state[q] != FREE:
-                    continue
+                dq = dist[q]
+                if dq <= dp or state[q] != FREE:
+                    continue  # every step costs ≥ 0: p cannot offer q less
                 u = _label_cost(bins, tables, lp, q)
                 if minimax:
-                    nd = max(dp, relief[q] + u) + steps[axis] * w_len
+                    nd = np.float32(max(dp, relief[q] + u) + steps[axis] * w_len)
                 else:
                     if per_voxel:  # the relief adds to the step cost too
                         u += relief[q]
-                    nd = dp + steps[axis] * (w_edge * abs(ip - image[q]) + w_len + u)
-                if nd < dist[q]:
+                    nd = np.float32(dp + steps[axis] * (w_edge * abs(ip - image[q]) + w_len + u))
+                if nd < dq:
                     dist[q] = nd
                     label[q] = lp
-                    size = heap_push(heap, pos, dist, size, q)
-    return size, done
+                    size = heap_push(heap, pos, size, q, dbits[q])
+    return heap, size, done
 
 
 def neighbour_offsets(spacing, connectivity=26):
@@ -183,24 +230,28 @@ def neighbour_offsets(spacing, connectivity=26):
 
 
 @njit(cache=True)
-def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state, dist, ridge,
-                     label, heap, pos, size, alpha, max_pops):
+def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state, dist, dbits,
+                     ridge, label, heap, pos, size, alpha, max_pops):
     """The ``"adaptive"`` front: path cost = highest relief crossed + ``alpha`` · path sum.
 
     ``ridge[v]`` holds the highest ``relief`` on the best path to ``v`` found so far and
-    ``dist[v]`` its full cost, so the cost of stepping ``p → q`` (one of ``offsets``, of length
-    ``lengths[k]``) with the label ``l`` of ``p`` is ``dist[p] + max(0, relief[q] - ridge[p])
-    + alpha · length · (|I_p - I_q| + cost_l(q))``: a watershed flood (fronts wait at ridges)
-    whose ties inside a basin are broken by the GrowCut path over intensity differences and
-    the per-object model cost (``tables`` as in :func:`grow_front`, soft costs ≥ 0).
-    Non-decreasing along a path, so the front is a Dijkstra front like the others.  Returns
-    (new heap size, pops done).
+    ``dist[v]`` its full cost (``dbits`` the same memory as uint32), so the cost of stepping
+    ``p → q`` (one of ``offsets``, of length ``lengths[k]``) with the label ``l`` of ``p`` is
+    ``dist[p] + max(0, relief[q] - ridge[p]) + alpha · length · (|I_p - I_q| + cost_l(q))``: a
+    watershed flood (fronts wait at ridges) whose ties inside a basin are broken by the GrowCut
+    path over intensity differences and the per-object model cost (``tables`` as in
+    :func:`grow_front`, soft costs ≥ 0).  Non-decreasing along a path, so the front is a
+    Dijkstra front like the others.  Returns (heap, new heap size, voxels done); the heap
+    array is a new one when it had to grow.
     """
     A, B, C = shape[0], shape[1], shape[2]
+    flat = _flat_offsets(offsets, B, C)
     done = 0
     n_off = offsets.shape[0]
     while size > 0 and done < max_pops:
-        p, size = heap_pop(heap, pos, dist, size)
+        if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
+            heap = _room(heap, size, n_off)
+        p, size = heap_pop(heap, pos, size)
         done += 1
         lp = label[p]
         dp = dist[p]
@@ -208,23 +259,28 @@ def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state
         a = p // (B * C)
         b = (p // C) % B
         c = p % C
+        inside = _interior(a, b, c, A, B, C)
         ip = image[p]
         for k in range(n_off):
-            na = a + offsets[k, 0]
-            nb = b + offsets[k, 1]
-            nc = c + offsets[k, 2]
-            if na < 0 or na >= A or nb < 0 or nb >= B or nc < 0 or nc >= C:
-                continue
-            q = (na * B + nb) * C + nc
-            if state[q] != FREE:
-                continue
-            u = _label_cost(bins, tables, lp, q)
+            if inside:
+                q = p + flat[k]
+            else:
+                na = a + offsets[k, 0]
+                nb = b + offsets[k, 1]
+                nc = c + offsets[k, 2]
+                if na < 0 or na >= A or nb < 0 or nb >= B or nc < 0 or nc >= C:
+                    continue
+                q = (na * B + nb) * C + nc
+            dq = dist[q]
+            if dq <= dp or state[q] != FREE:
+                continue  # every step costs ≥ 0: p cannot offer q less
             rq = relief[q]
             climb = rq - rp if rq > rp else 0.0
-            nd = dp + climb + alpha * lengths[k] * (abs(ip - image[q]) + u)
-            if nd < dist[q]:
+            nd = np.float32(dp + climb + alpha * lengths[k]
+                            * (abs(ip - image[q]) + _label_cost(bins, tables, lp, q)))
+            if nd < dq:
                 dist[q] = nd
                 ridge[q] = rq if rq > rp else rp
                 label[q] = lp
-                size = heap_push(heap, pos, dist, size, q)
-    return size, done
+                size = heap_push(heap, pos, size, q, dbits[q])
+    return heap, size, done
