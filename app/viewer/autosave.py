@@ -8,8 +8,12 @@ snapshot every :data:`INTERVAL_S` seconds into ``<cache>/autosave/<key>/`` — `
 (the compact label IDs, their file values, the seed layer) and ``lut.json`` — on a thread, from
 copies taken on the UI thread (a memcpy: ~30 ms per 128 MB), each file written under a temporary
 name and renamed, ``manifest.json`` last, so a snapshot is whole or absent.  ``<key>`` is a
-digest of the volume's path, shape and file time, so a snapshot is only ever offered for the
-volume it was made on.  A clean end (saved, or the user chose Discard) removes the snapshot this
+digest of the volume's path and file time (not its shape), so a snapshot is only ever offered for
+the file it was made on — at whatever level of it the viewer shows: a big OME-Zarr opens at a
+coarse level and refines, and work done at one level is offered at the other too.  The manifest
+keeps the shape and the level the work was made at; Restore of a snapshot made at another
+level of an OME-Zarr opens that level (:func:`restore`), and a snapshot no level of the open
+file can hold is offered with the reason it cannot be restored here, and kept.  A clean end (saved, or the user chose Discard) removes the snapshot this
 viewer made or restored; one left by a crash and not answered yet (a scripted run, a window
 closed while the offer was up) stays to be offered next time.
 """
@@ -22,7 +26,7 @@ import os
 import shutil
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,11 +47,27 @@ class Snapshot:
     saved_at: float          # time.time() of the snapshot
     n_objects: int
     n_seed_voxels: int
+    shape: tuple = ()        # the grid the work was made on
+    zarr_level: int | None = None    # the OME-Zarr level it was made at (None: not a zarr level)
+    #: why the open volume cannot take the work back ("" when it can, at its own level or by
+    #: opening the level it was made at: :attr:`level_to_open`)
+    unrestorable: str = ""
+    level_to_open: int | None = None
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
         seeds = f", {self.n_seed_voxels} seed voxels" if self.n_seed_voxels else ""
-        return f"unsaved edits from {when} ({self.n_objects} objects{seeds})"
+        text = f"unsaved edits from {when} ({self.n_objects} objects{seeds})"
+        if self.level_to_open is not None:
+            text += (f", made at level {self.level_to_open} ({_fmt(self.shape)}): Restore opens "
+                     "that level")
+        elif self.unrestorable:
+            text += f": {self.unrestorable}"
+        return text
+
+
+def _fmt(shape) -> str:
+    return "×".join(str(int(n)) for n in shape)
 
 
 def root() -> Path:
@@ -57,11 +77,14 @@ def root() -> Path:
     return cache_dir() / "autosave"
 
 
-def volume_key(volume) -> str:
-    """The snapshot folder's name for ``volume``: its path, shape and file time (no path — the
-    demo or an array — : its shape and a digest of a few voxels)."""
-    parts = [str(tuple(volume.data.shape)), str(volume.data.dtype)]
+def volume_key(volume, *, with_shape: bool = False) -> str:
+    """The snapshot folder's name for ``volume``: its path and file time, the same for every
+    level of the file (no path — the demo or an array — : its shape and a digest of a few
+    voxels).  ``with_shape``: the key snapshots had before they were kept across levels (still
+    looked up, so an older snapshot is not lost)."""
     path = getattr(volume, "path", None)
+    parts = [str(tuple(volume.data.shape)), str(volume.data.dtype)] if with_shape or not path \
+        else ["levels", str(volume.data.dtype)]
     if path:
         p = os.path.abspath(str(path))
         try:
@@ -77,26 +100,46 @@ def volume_key(volume) -> str:
 
 
 def find(volume) -> Snapshot | None:
-    """The whole snapshot for ``volume``, or None (none, or one with a damaged manifest)."""
+    """The whole snapshot for ``volume``'s file, or None (none, or one with a damaged manifest).
+    One made on another grid of the file says how it can be restored (:class:`Snapshot`)."""
     if volume is None:
         return None
-    folder = root() / volume_key(volume)
+    for key in dict.fromkeys((volume_key(volume), volume_key(volume, with_shape=True))):
+        snap = _read_manifest(root() / key, volume)
+        if snap is not None:
+            return snap
+    return None
+
+
+def _read_manifest(folder: Path, volume) -> Snapshot | None:
     try:
         info = json.loads((folder / "manifest.json").read_text())
-        if info.get("format") != FORMAT or tuple(info["shape"]) != tuple(volume.data.shape[:3]):
+        if info.get("format") != FORMAT or not (folder / "layers.npz").is_file():
             return None
-        if not (folder / "layers.npz").is_file():
-            return None
-        return Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
-                        int(info["n_seed_voxels"]))
+        shape = tuple(int(n) for n in info["shape"])
+        level = info.get("zarr_level")
+        snap = Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
+                        int(info["n_seed_voxels"]), shape, None if level is None else int(level))
     except (OSError, ValueError, KeyError, TypeError):
         return None
+    if shape == tuple(volume.data.shape[:3]):
+        return snap
+    levels = [tuple(int(n) for n in lv) for lv in volume.metadata.get("zarr_levels") or ()]
+    if snap.zarr_level is not None and snap.zarr_level < len(levels) \
+            and levels[snap.zarr_level] == shape:
+        return replace(snap, level_to_open=snap.zarr_level)
+    return replace(snap, unrestorable=(
+        f"they were made on a {_fmt(shape)} grid and this volume is shown at "
+        f"{_fmt(volume.data.shape[:3])}, which no level of this file matches, so they cannot be "
+        f"restored here; open the volume at that resolution (e.g. the same --gpu-budget as "
+        f"then) to restore them — they stay in {folder} until then or until Discard"))
 
 
 def remove(volume) -> None:
-    """Delete the snapshot of ``volume`` (a clean end: saved, or discarded by the user)."""
+    """Delete the snapshot of ``volume``'s file (a clean end: saved, or discarded by the user)."""
     if volume is not None:
-        shutil.rmtree(root() / volume_key(volume), ignore_errors=True)
+        for key in (volume_key(volume), volume_key(volume, with_shape=True)):
+            shutil.rmtree(root() / key, ignore_errors=True)
 
 
 def _atomic_replace(path: Path, write) -> None:
@@ -109,9 +152,10 @@ def _atomic_replace(path: Path, write) -> None:
             tmp.unlink()
 
 
-def write_snapshot(folder: Path, shape, ids, values, seeds, lut) -> None:
+def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int | None = None) -> None:
     """Write one snapshot into ``folder`` (the manifest last: a crash mid-way leaves the older
-    whole snapshot or none, never a half one that :func:`find` would offer)."""
+    whole snapshot or none, never a half one that :func:`find` would offer); ``zarr_level``:
+    the OME-Zarr level the work was made at (offered back at it from any level)."""
     from tagcast.model.lut_files import save_lut
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -128,16 +172,25 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut) -> None:
     save_lut(lut, folder / "lut.json", force=True)
     n_seeds = 0 if seeds is None else int(np.count_nonzero(seeds))
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
-            "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds}
+            "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds,
+            "zarr_level": zarr_level}
     _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
 
 
 def restore(state: ViewerState, snap: Snapshot) -> None:
-    """Put a snapshot's labels (one undo step) and seeds back into the open scene."""
+    """Put a snapshot's labels (one undo step) and seeds back into the open scene — first
+    opening the OME-Zarr level it was made at when the viewer shows another (a TagcastError
+    says why when no level can take it: the snapshot is left in place)."""
     from tagcast.model.lut_files import load_lut
     from tagcast.viewer.actions.scene import replace_labels
     from tagcast.viewer.editor.state import editor, mark_opened, seeds_touched
 
+    if snap.unrestorable:
+        raise TagcastError(f"the autosave is not restored: {snap.unrestorable}", path=snap.folder)
+    opened = ""
+    if snap.level_to_open is not None:
+        _open_level(state, snap.level_to_open)
+        opened = f"; opened level {snap.level_to_open}, where they were made"
     vol = state.volume
     try:
         with np.load(snap.folder / "layers.npz") as z:
@@ -158,7 +211,22 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
-    state.status = f"restored {snap.describe()} (Ctrl+Z undoes; not saved to a file yet)"
+    state.status = (f"restored {replace(snap, level_to_open=None).describe()}{opened} (Ctrl+Z "
+                    "undoes; not saved to a file yet)")
+
+
+def _open_level(state: ViewerState, level: int) -> None:
+    """Show stored ``level`` of the open OME-Zarr, fixed (any refinement running stops: the
+    frame's refiner takes the new scene)."""
+    from tagcast.io import load_volume
+    from tagcast.scene_open import OpenedScene
+    from tagcast.viewer.actions.scene import show_opened
+
+    path = state.volume.path
+    vol = load_volume(path, level=level)
+    show_opened(state, OpenedScene(vol, None, None, f"level {level} (the autosave's)",
+                                   f"level {level} (where the autosaved edits were made)"),
+                state.lut.copy())
 
 
 def work_key(state: ViewerState) -> tuple:
@@ -182,6 +250,7 @@ class Autosave:
         self.error: str | None = None
         self._last = clock()
         self._volume_revision = None
+        self._volume_key = None               # the file of the volume shown (any level)
         self._owned: set[str] = set()         # volume keys of the snapshots this viewer made or restored
         self._written_work = None             # work_key() of the last snapshot
         self._thread: threading.Thread | None = None
@@ -201,9 +270,14 @@ class Autosave:
     def poll(self, state: ViewerState) -> None:
         if state.volume is None:
             return
-        if state.volume_revision != self._volume_revision:   # a volume was opened
+        if state.volume_revision != self._volume_revision:   # a volume (or level) was opened
             self._volume_revision = state.volume_revision
-            self.offer = find(state.volume)
+            key, self._volume_key = self._volume_key, volume_key(state.volume)
+            # another level of the file whose work goes on here (a refinement adopted, the
+            # level a restore opened): its snapshot is this viewer's own, not one to offer.
+            # Otherwise an offer still up is found again at the new level, never dropped.
+            own = key == self._volume_key and self.owns(state.volume) and state.history.unsaved
+            self.offer = None if own else find(state.volume)
             self._last = self.clock()
             return
         if not state.history.unsaved or self.offer is not None or self.busy():
@@ -227,8 +301,10 @@ class Autosave:
         values = np.zeros(1, np.int64) if lab is None else np.asarray(lab.values).copy()
         key = volume_key(state.volume)
         self._owned.add(key)
+        level = state.volume.metadata.get("zarr_level")
         args = (root() / key, shape, ids, values,
-                None if seeds is None else seeds.copy(), state.lut.copy())
+                None if seeds is None else seeds.copy(), state.lut.copy(),
+                None if level is None else int(level))
 
         def run():
             try:

@@ -168,7 +168,9 @@ class NothingLost:
     def _draw_restore(self, imgui, st: ViewerState, panel) -> None:
         if not self._begin_modal(imgui, RESTORE):
             return
-        imgui.text(f"This volume has {self.autosave.offer.describe()}.")
+        imgui.push_text_wrap_pos(imgui.get_font_size() * 35)   # a reason it cannot be restored is long
+        imgui.text_wrapped(f"This volume has {self.autosave.offer.describe()}.")
+        imgui.pop_text_wrap_pos()
         imgui.text("They were kept when the viewer last closed without saving them.")
         if self._button(imgui, panel, "Restore", "restore:restore"):
             try:
