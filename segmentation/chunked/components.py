@@ -24,6 +24,8 @@ The final pass writes the object IDs and measures them per block
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage as ndi
 
@@ -31,9 +33,32 @@ from .. import _kernels
 from ..errors import SegmentationError
 from ..objects import ObjectInfo
 from ..split import _box_gap_mm
+from . import surfaces
 from ._blocks import Store, ordered_sum, run_tasks
 
 _STRUCTURE = ndi.generate_binary_structure(3, 3)
+
+
+@dataclass
+class Components:
+    """The merged components of :func:`split`: ``table`` rows (per-block components kept:
+    global number, ID, size, lo(3), hi(3), first flat index), ``root`` (each row's merged
+    component) and per merged component ``size``, ``lo``, ``hi`` (bounding box), ``first``
+    (flat index of its first voxel), ``cluster`` (its ID before the split), ``new_id`` (its
+    ID after the split, 0 = unchanged)."""
+
+    table: np.ndarray
+    root: np.ndarray
+    size: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    first: np.ndarray
+    cluster: np.ndarray
+    new_id: np.ndarray
+
+    def ids(self) -> np.ndarray:
+        """Each merged component's ID after the split."""
+        return np.where(self.new_id > 0, self.new_id, self.cluster)
 
 
 def _stride(grid) -> int:
@@ -226,10 +251,13 @@ def inner_background(voted, local_store, k_used, params, report, ph):
     return report.inner_background_voxels
 
 
-def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
-    """The epsilon split over the blocks.  Returns ``(moves, parent, n_ids)``: ``moves[block]``
-    = (local numbers, new IDs) of the components that become new objects, ``parent[id]`` the
-    ID each object came from, ``n_ids`` the number of IDs (0 included)."""
+def split(voted, local_store, id_of, id_counts, spacing, params, report, ph, *,
+          epsilon: bool = True):
+    """The epsilon split over the blocks.  Returns ``(moves, parent, n_ids, components)``:
+    ``moves[block]`` = (local numbers, new IDs) of the components that become new objects,
+    ``parent[id]`` the ID each object came from, ``n_ids`` the largest ID + 1 (0 included; as
+    ``epsilon_split``'s), ``components`` the merged :class:`Components` (the neck split's
+    input).  ``epsilon=False`` only finds the components (no split)."""
     grid = voted.grid
     n_clusters = int(np.flatnonzero(id_counts)[-1]) + 1 if id_counts.any() else 1
     parent = list(range(n_clusters))
@@ -238,19 +266,33 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
     n_roots = len(size)
     stride = _stride(grid)
     new_id = np.zeros(n_roots, np.int64)
+    comps = Components(table, root, size, lo, hi, first, cluster, new_id)
     created = 0
-    for c in range(1, n_clusters):
+    dense_of = {}
+    for c in range(1, n_clusters if epsilon else 1):
         mine = np.flatnonzero(cluster == c)
         if len(mine) < 2 or id_counts[c] == 0:
             continue
         total = int(id_counts[c])
         dense = mine[(size[mine] >= params.split_min_voxels)
                      & (size[mine] >= params.split_min_fraction * total)]
-        if len(dense) < 2:
-            continue
-        dense = [int(i) for i in dense[np.argsort(first[dense], kind="stable")]]
-        boxes = {i: tuple(slice(int(x), int(y)) for x, y in zip(lo[i], hi[i])) for i in dense}
-        ordered = _groups(dense, boxes, size, spacing, params.epsilon_mm)
+        if len(dense) >= 2:
+            dense_of[c] = [int(i) for i in dense[np.argsort(first[dense], kind="stable")]]
+    rule = surfaces.distance_rule(params)
+    surf = {}
+    if rule == "voxels" and dense_of:
+        wanted = set()
+        for dense in dense_of.values():
+            wanted |= surfaces.near_pairs(dense, comps, spacing, params.epsilon_mm)
+        if wanted:
+            surf = surfaces.surfaces(voted, local_store, id_of, comps, wanted, spacing, ph)
+    for c, dense in dense_of.items():
+        if rule == "voxels":
+            ordered = surfaces.group(dense, comps, surf, spacing, params.epsilon_mm)
+        else:
+            boxes = {i: tuple(slice(int(x), int(y)) for x, y in zip(lo[i], hi[i]))
+                     for i in dense}
+            ordered = _groups(dense, boxes, size, spacing, params.epsilon_mm)
         if len(ordered) < 2:
             continue
         for g in ordered[1:]:
@@ -260,12 +302,13 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph):
             new_id[g] = n_clusters + created
             parent.append(c)
             created += 1
-    report.split_created = created
+    if epsilon:
+        report.split_created = created
     moves = _moves(table, root, new_id, stride)
-    return moves, parent, n_clusters + created
+    return moves, parent, n_clusters + created, comps
 
 
-def _final_block(voted, local_store, out, ijk, region, id_of, move, raw, n_ids):
+def _final_block(voted, local_store, out, ijk, region, id_of, move, raw, n_ids, cuts=()):
     ids = id_of[voted.read(region)]
     lab = ids.astype(out.dtype)
     if move is not None:
@@ -274,6 +317,9 @@ def _final_block(voted, local_store, out, ijk, region, id_of, move, raw, n_ids):
         lut[move[0]] = move[1]
         moved = lut[local]
         lab = np.where(moved > 0, moved, lab)
+    for store, part, sub, lut in cuts:  # the neck split's new pieces (chunked.necks)
+        new = lut.astype(out.dtype)[store.read(part)]
+        lab[sub] = np.where(new > 0, new, lab[sub])
     out.write(region, lab)
     cnt, csum, isum, lo, hi = _kernels.object_stats(
         np.ascontiguousarray(lab), np.ascontiguousarray(np.asarray(raw), np.float32), n_ids)
@@ -286,15 +332,17 @@ def _final_block(voted, local_store, out, ijk, region, id_of, move, raw, n_ids):
 
 
 def final_labels(voted, local_store, out: Store, image, id_of, moves, n_ids, cluster_of,
-                 spacing, ph):
-    """Write the object IDs into ``out`` and return the object table (``object_table``'s rows)."""
+                 spacing, ph, necks=None):
+    """Write the object IDs into ``out`` and return the object table (``object_table``'s rows);
+    ``necks``: the neck split's :class:`~.necks.NeckResult`, or None."""
     import dask
 
     raw_blocks = image.to_delayed()
     grid = voted.grid
     parts = run_tasks([dask.delayed(_final_block, pure=False)(
         voted, local_store, out, ijk, region, id_of, moves.get(grid.index(ijk)),
-        raw_blocks[ijk], n_ids) for ijk, region in grid.blocks()], ph.tick, ph.cancel)
+        raw_blocks[ijk], n_ids, () if necks is None else necks.entries(grid, ijk, region))
+        for ijk, region in grid.blocks()], ph.tick, ph.cancel)
     cnt = ordered_sum([p[0] for p in parts])
     csum = ordered_sum([p[1] for p in parts])
     isum = ordered_sum([p[2] for p in parts])

@@ -23,6 +23,7 @@ from ..errors import SegmentationError
 from ..params import SegmentParams
 from ..pipeline import SegmentReport, _Phases
 from . import components, labels as lab
+from . import necks as chunked_necks
 from .centres import som_centres
 from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filtered, gather, stage,
                        stage_features)
@@ -40,7 +41,6 @@ _ONLY = {
     "edges": ((False,), "the edge phase follows edges across the whole volume"),
     "busyness_weight": ((0, 0.0), "the busyness feature is not chunked yet"),
     "vote_gate": ((0, 0.0), "the gated vote is not chunked yet"),
-    "necks": ((False,), "the neck split (a watershed of the distance map) is not chunked"),
 }
 #: Every SegmentParams field this engine knows; a newer field must be off (or absent).
 KNOWN = {"seed", "clip_percentiles", "equalize", "clahe_clip", "lowpass", "lowpass_sigma",
@@ -276,17 +276,27 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         tasks_run += n
     with ph.phase("split"):
         moves, n_ids = {}, len(cluster_of)
-        local_store = None
-        if params.epsilon_mm is not None:
+        local_store = cuts = None
+        necks = bool(getattr(params, "necks", False))
+        if params.epsilon_mm is not None or necks:
             local_store = Store(scratch / "components.zarr", grid, np.int32)
-            moves, parent, n_ids = components.split(voted, local_store, id_of, id_counts,
-                                                    spacing, params, report, ph)
-            cluster_of = [cluster_of[int(p)] for p in parent]
+            moves, parent, n_split, comps = components.split(
+                voted, local_store, id_of, id_counts, spacing, params, report, ph,
+                epsilon=params.epsilon_mm is not None)
             tasks_run += n + sum(c - 1 for c in grid.counts)
+            if params.epsilon_mm is not None:
+                cluster_of = [cluster_of[int(p)] for p in parent]
+                n_ids = n_split
+            if necks:
+                cuts, source, n_ids = chunked_necks.split(
+                    local_store, comps, comps.ids(), n_split, scratch, spacing, params, report,
+                    ph, budget_bytes=task_budget)
+                cluster_of = [cluster_of[int(p)] for p in source]
+                tasks_run += cuts.tasks
     with ph.phase("objects"):
         out = Store(scratch / "labels.zarr", grid, np.uint8 if n_ids <= 256 else np.uint16)
         objects = components.final_labels(voted, local_store, out, image, id_of, moves, n_ids,
-                                          cluster_of, spacing, ph)
+                                          cluster_of, spacing, ph, necks=cuts)
         report.n_objects = len(objects)
         tasks_run += n
     report.total_seconds = time.perf_counter() - t_start

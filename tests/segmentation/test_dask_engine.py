@@ -22,13 +22,8 @@ from tagcast.segmentation.chunked._blocks import Grid, Store  # noqa: E402
 
 
 def engine_params(**changes) -> SegmentParams:
-    """The parameter set both engines run: the modality default the dask engine does not
-    chunk (the neck split) set explicitly off, so memory runs the same whatever the modality's
-    defaults are."""
-    names = {f.name for f in dataclasses.fields(SegmentParams)}
-    own = {n: v for n, v in (("necks", False),) if n in names}
-    own.update(changes)
-    return SegmentParams(**own)
+    """The defaults (the modality's, resolved by both engines alike) with ``changes``."""
+    return SegmentParams(**changes)
 
 
 def _ari(a, b) -> float:
@@ -99,13 +94,15 @@ def test_cubic_chunks_give_the_in_memory_labels(phantom, reference, tmp_path):
 def test_fisher_block_order_beyond_the_budget_is_reported(phantom, reference, tmp_path):
     # a task budget below a raster slab: the sweep goes block by block and says so; on this
     # phantom (Fisher moves ~10 % of the voxels, the guard's budget goes to the first ones met)
-    # the labels then differ from memory's — the measured gap is in docs/scale.md
-    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, params=engine_params(),
+    # the labels then differ from memory's — the measured gap is in docs/scale.md (the neck
+    # split off in both: a budget this small also leaves its spanning components whole)
+    params = engine_params(necks=False)
+    res = segment_chunked(da.from_array(phantom, chunks=48), k=5, params=params,
                           scratch=tmp_path, task_budget=1 << 20)
     assert res.engine["fisher_order"] == "blocks"
     assert any("block by block" in w for w in res.report.warnings)
     lab = _whole(res.labels)
-    assert 0.9 < np.mean(lab == reference.labels) < 1.0
+    assert 0.9 < np.mean(lab == segment(phantom, k=5, params=params).labels) < 1.0
     assert res.report.fisher_moves > 0
 
 
@@ -147,8 +144,8 @@ def test_components_join_across_a_block_corner_only(tmp_path):
     counts = np.bincount(ids.ravel(), minlength=2)
     counts[0] = 0
     rep = Rep()
-    moves, parent, n_ids = components.split(voted, local, id_of, counts, (1.0, 1.0, 1.0),
-                                            params, rep, Ph())
+    moves, parent, n_ids, _ = components.split(voted, local, id_of, counts, (1.0, 1.0, 1.0),
+                                               params, rep, Ph())
     assert rep.split_created == 1
     out = Store(tmp_path / "out.zarr", voted.grid, np.uint8)
     img = da.from_array(np.ones(ids.shape, np.float32), chunks=16)
@@ -177,19 +174,17 @@ def test_halo_deeper_than_a_chunk_is_refused(phantom, tmp_path):
                         scratch=tmp_path)
 
 
-def test_modality_defaults_it_cannot_run_are_replaced_and_said(tmp_path):
-    # left at None, a modality default the engine does not chunk (the neck split) is
-    # replaced by what it runs, with a warning; set explicitly, it is refused
+def test_every_modality_default_is_run_not_replaced(tmp_path):
+    # the engine runs the modality's defaults (the neck split included) as memory does:
+    # nothing is switched off with a warning, and an explicit necks=true is accepted
     img = np.random.default_rng(0).normal(100, 20, (40, 40, 40)).astype(np.float32)
     img[10:20, 10:20, 10:20] = 400
     res = segment_chunked(da.from_array(img, chunks=20), k=3, scratch=tmp_path)
-    unrun = [w for w in res.report.warnings if "not run by the dask engine" in w]
-    resolved = segment(img, k=3).params
-    expect = [n for n, v in (("necks", False),) if getattr(resolved, n, v) != v]
-    assert len(unrun) == len(expect) and all(any(n in w for w in unrun) for n in expect)
-    for name in expect:
-        with pytest.raises(SegmentationError, match=f"SegmentParams.{name}"):
-            check_params(SegmentParams(**{name: getattr(resolved, name)}))
+    ref = segment(img, k=3)
+    assert not [w for w in res.report.warnings if "not run by the dask engine" in w]
+    assert res.params == ref.params
+    np.testing.assert_array_equal(_whole(res.labels), ref.labels)
+    check_params(SegmentParams(necks=True))
 
 
 @pytest.mark.skipif("inner_background" not in {f.name for f in dataclasses.fields(SegmentParams)},
@@ -231,3 +226,103 @@ def test_potts_field_with_halos_as_in_memory(tmp_path):
     assert sum(ref.report.vote_changes) > 100
     assert res.report.vote_changes == ref.report.vote_changes
     np.testing.assert_array_equal(_whole(res.labels), ref.labels)
+
+
+class _Ph:
+    cancel = None
+
+    def tick(self, f):
+        pass
+
+
+def _dumbbells(n=64):
+    """ID 1: a dumbbell whose neck crosses the block faces at 32 on every axis, and one inside
+    block (0, 0, 1); ID 2: a dumbbell inside block (0, 0, 0) and a plain ball."""
+    g = np.ogrid[:n, :n, :n]
+
+    def ball(c, r):
+        return sum((gi - ci) ** 2 for gi, ci in zip(g, c)) <= r * r
+
+    ids = np.zeros((n, n, n), np.uint8)
+    for a, b, r, rod, v in (((22, 30, 30), (42, 34, 34), 8, 2, 1),
+                            ((8, 8, 40), (8, 8, 56), 5, 1, 1),
+                            ((8, 8, 6), (8, 22, 6), 5, 1, 2)):
+        ids[ball(a, r) | ball(b, r)] = v
+        for t in np.linspace(0, 1, 80):
+            p = [round(x + t * (y - x)) for x, y in zip(a, b)]
+            ids[tuple(slice(q - rod, q + rod + 1) for q in p)] = v
+    ids[ball((50, 12, 50), 6)] = 2
+    return ids
+
+
+@pytest.mark.parametrize("budget", [1 << 30, 1 << 16])
+def test_neck_split_across_blocks_as_in_memory(tmp_path, budget):
+    # the chunked neck split cuts each component on its own box (the in-block ones by block
+    # tasks, the spanning one by a task of its own) and numbers the pieces as split_necks does;
+    # a spanning component whose box exceeds the task budget is left whole, with a warning
+    from tagcast.segmentation.chunked import necks as chunked_necks
+    from tagcast.segmentation.necks import split_necks
+    from tagcast.segmentation.pipeline import SegmentReport
+    from tagcast.segmentation.split import epsilon_split
+
+    ids = _dumbbells()
+    sp = (1.0, 1.2, 0.8)
+    p = SegmentParams(epsilon_mm=5.0, split_min_voxels=20, split_min_fraction=0.005,
+                      neck_depth_mm=2.0)
+    eps, _, _ = epsilon_split(ids, epsilon_mm=p.epsilon_mm, spacing=sp,
+                              min_fraction=p.split_min_fraction, min_voxels=p.split_min_voxels)
+    expected, source, created = split_necks(eps, spacing=sp, depth_mm=p.neck_depth_mm,
+                                            min_voxels=p.split_min_voxels)
+    assert created >= 3  # both ID-1 dumbbells and the ID-2 one are cut
+    voted, local = _voted_store(tmp_path, ids, (32, 32, 32))
+    id_of = np.arange(256, dtype=np.uint8)
+    counts = np.bincount(ids.ravel(), minlength=3)
+    counts[0] = 0
+    rep = SegmentReport()
+    moves, parent, n_split, comps = components.split(voted, local, id_of, counts, sp, p, rep,
+                                                     _Ph())
+    cuts, src, n_ids = chunked_necks.split(local, comps, comps.ids(), n_split, tmp_path, sp, p,
+                                           rep, _Ph(), budget_bytes=budget)
+    out = Store(tmp_path / "out.zarr", voted.grid, np.uint8)
+    img = da.from_array(np.ones(ids.shape, np.float32), chunks=32)
+    components.final_labels(voted, local, out, img, id_of, moves, n_ids,
+                            [parent[s] for s in src], sp, _Ph(), necks=cuts)
+    lab = _whole(out)
+    spanning = (slice(12, 52), slice(20, 44), slice(20, 44))
+    if budget > 1 << 20:
+        assert rep.neck_split_created == created and src.tolist() == source.tolist()
+        np.testing.assert_array_equal(lab, expected)
+        assert not rep.warnings
+    else:
+        assert rep.neck_split_created == created - 1
+        assert any("left 1 component(s) whole" in w for w in rep.warnings)
+        assert len(np.unique(lab[spanning][ids[spanning] == 1])) == 1  # not cut
+        outside = np.ones(ids.shape, bool)
+        outside[spanning] = False
+        assert len(np.unique(lab[outside & (ids > 0)])) == len(np.unique(expected[outside & (ids > 0)]))
+
+
+def _crop(path, box):
+    nib = pytest.importorskip("nibabel")
+    return np.asarray(nib.load(path).dataobj)[box].astype(np.float32)
+
+
+@pytest.mark.parametrize("name, box, chunks", [
+    ("example_ct.nii.gz", (slice(13, 109), slice(5, 101), slice(8, 104)), 48),
+    ("example_mr_sm.nii.gz", (slice(10, 106), slice(0, 91), slice(0, 20)), (32, 32, 20))])
+def test_real_scan_crops_at_default_parameters_as_in_memory(totalseg_dir, name, box, chunks,
+                                                            tmp_path):
+    # issue 22 item 3 at the defaults: the CT crop (96³; HU centres, vote, inner background,
+    # epsilon split, neck split) and the MR crop (96×91×20, its whole depth; Potts field, ...)
+    # give the in-memory engine's labels and objects exactly
+    img = _crop(totalseg_dir / name, box)
+    ref = segment(img, k=5, spacing=(3.0, 3.0, 3.0))
+    res = segment_chunked(da.from_array(img, chunks=chunks), k=5, spacing=(3.0, 3.0, 3.0),
+                          scratch=tmp_path)
+    assert ref.params.necks and ref.report.neck_split_created > 0
+    assert res.params == ref.params and not res.report.warnings
+    assert res.report.neck_split_created == ref.report.neck_split_created
+    assert res.report.split_created == ref.report.split_created
+    np.testing.assert_array_equal(_whole(res.labels), ref.labels)
+    assert [(o.id, o.voxel_count, o.bbox, o.cluster) for o in res.objects] == \
+        [(o.id, o.voxel_count, o.bbox, o.cluster) for o in ref.objects]
