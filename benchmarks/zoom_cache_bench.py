@@ -66,8 +66,67 @@ def _phase(zc, off, cam, lut, settings, size, max_frames, until=None) -> dict:
             "peak_gpu_mb": round(peak_gpu / 2**20, 1), "status": zc.status_text()}
 
 
+def _read_before(zc, key):
+    """The brick preparation of the first version (243c0dd..c04cc20), for the ratio in the same
+    run (on today's chunk reads): a per-voxel searchsorted over the coarse values, the normals
+    of the whole block with its margin and the intensity conversion, numba on all threads."""
+    from tagcast.renderer.brick_cache import APRON, brick_block
+    from tagcast.renderer.normals import membership_normals
+    from tagcast.renderer.virtual_bricks import _texels
+    from tagcast.renderer.zoom_cache import NORMAL_MARGIN, _Blocks
+
+    data = brick_block(_Blocks(zc.readers[key[0]], zc.chunks), zc.grid, key)
+    m = APRON + NORMAL_MARGIN
+    raw = brick_block(_Blocks(zc.label_readers[key[0]], zc.chunks), zc.grid, key, apron=m)
+    idx = np.minimum(np.searchsorted(zc.values, raw), len(zc.values) - 1)
+    bad = zc.values[idx] != raw
+    idx[bad] = 0
+    ids = idx.astype(zc.virtual.ids_dtype)
+    n = NORMAL_MARGIN
+    enc = membership_normals(ids)[n:-n, n:-n, n:-n]
+    return (key, zc.virtual._to_intensity(_texels(data)), _texels(ids[n:-n, n:-n, n:-n]), _texels(enc))
+
+
+def _plain_bricks(zc, key):
+    """Only the file reads of a brick (intensity with its apron, labels with apron + margin)."""
+    from tagcast.renderer.brick_cache import APRON, brick_block
+    from tagcast.renderer.zoom_cache import NORMAL_MARGIN, _Blocks
+
+    data = brick_block(_Blocks(zc.readers[key[0]], zc.chunks), zc.grid, key)
+    raw = brick_block(_Blocks(zc.label_readers[key[0]], zc.chunks), zc.grid, key, apron=APRON + NORMAL_MARGIN)
+    return key, data, raw, None
+
+
+def per_brick_costs(zc, keys) -> dict:
+    """CPU seconds to prepare ``keys`` (level-0 bricks) three ways, each from a cold chunk cache,
+    in the same run: the plain reads of their voxels (the reference), the cache's preparation now
+    (reads + compaction + normals, :meth:`ZoomCache._read`) and the first version's."""
+    from tagcast.renderer.zoom_cache import ChunkCache
+
+    if not keys or zc.label_readers is None:
+        return {}
+    zc._read(keys[0])            # numba kernels compiled before the clocks start
+    _read_before(zc, keys[0])
+    out = {"bricks": len(keys)}
+    for name, fn in (("plain_read", _plain_bricks), ("now", ZoomCache_read), ("before", _read_before),
+                     ("plain_read_again", _plain_bricks)):
+        zc.chunks = ChunkCache()
+        clock = _Clock()
+        for key in keys:
+            fn(zc, key)
+        out[name + "_cpu_s"] = round(clock.lap()[0], 3)
+    ref = (out["plain_read_cpu_s"] + out["plain_read_again_cpu_s"]) / 2
+    out["now_vs_plain_read"] = round(out["now_cpu_s"] / max(ref, 1e-3), 2)
+    out["before_vs_plain_read"] = round(out["before_cpu_s"] / max(ref, 1e-3), 2)
+    return out
+
+
+def ZoomCache_read(zc, key):   # noqa: N802 - the method under its class's name in the table
+    return zc._read(key)
+
+
 def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loads: int,
-        brick: int, mode: str, shading: bool, quick_voxels: int) -> dict:
+        brick: int, mode: str, shading: bool, quick_voxels: int, per_brick_keys: int = 300) -> dict:
     import moderngl
 
     from tagcast.io import load_labels, load_volume
@@ -114,8 +173,13 @@ def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loa
         out["gpu_mb"] = round(zc.gpu_bytes() / 2**20, 1)
         out["within_budget"] = bool(zc.gpu_bytes() <= budget)
         out["unknown_voxels"] = zc.unknown_voxels
+        out["atlas_layers"] = [zc.virtual.layers, int(zc.virtual.layout[2])]
+        out["atlas_growths"] = zc.virtual.growths
+        out["atlas_mb_allocated_of_max"] = [round(zc.virtual.gpu_bytes() / 2**20, 1),
+                                            round(zc.virtual.max_gpu_bytes() / 2**20, 1)]
         # the reference: a plain read of the level-0 box of the bricks resident now
         keys = [k for k in zc.virtual.cache.resident() if k[0] == 0]
+        out["per_brick"] = per_brick_costs(zc, keys[:per_brick_keys])
         zc.detach()
     if keys:
         idx = np.array([k[1:] for k in keys])

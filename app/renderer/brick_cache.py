@@ -213,17 +213,23 @@ def slot_bytes(brick: int, *, ids_bytes: int = 1, normals: bool = True, intensit
 
 
 def atlas_layout(n_slots: int, slot_edge: int, max_3d: int = 2048) -> tuple[int, int, int]:
-    """Slots per axis of an atlas holding at most ``n_slots`` slots of ``slot_edge`` texels, each
-    axis within ``max_3d`` texels (never more slots than asked: the budget holds)."""
+    """Slots per axis (sx, sy, sz) of an atlas holding at most ``n_slots`` slots of
+    ``slot_edge`` texels, each axis within ``max_3d`` texels (never more slots than asked: the
+    budget holds).  As many z layers as the limit allows, so one layer of sx · sy slots — the
+    step the atlases grow by (:mod:`tagcast.renderer.virtual_bricks`) — is small."""
     if n_slots < 1:
         raise TagcastError("the brick cache's budget holds no brick; raise --gpu-budget")
     cap = max(1, max_3d // slot_edge)
-    sx = min(cap, max(1, int(round(n_slots ** (1 / 3)))))
-    while sx > 1 and sx ** 3 > n_slots:
-        sx -= 1
-    sy = min(cap, max(1, int(math.isqrt(n_slots // sx))))
-    sz = min(cap, max(1, n_slots // (sx * sy)))
-    return sx, sy, sz
+    best = (1, 1, 1)
+    for sz in range(min(cap, n_slots), 0, -1):   # the tallest layout that keeps most of the slots
+        per_layer = n_slots // sz
+        sy = min(cap, max(1, math.isqrt(per_layer)))
+        sx = min(cap, max(1, per_layer // sy))
+        if sx * sy * sz > best[0] * best[1] * best[2]:
+            best = (sx, sy, sz)
+        if sx * sy * sz >= 0.95 * n_slots or sz * cap * cap < 0.95 * n_slots:
+            break
+    return best
 
 
 @dataclass

@@ -1,12 +1,21 @@
-"""The brick cache's GPU side: atlas textures of fixed slot count and the page table.
+"""The brick cache's GPU side: atlas textures that grow as bricks arrive, and the page table.
 
 :class:`VirtualBricks` owns one atlas 3D texture per channel — intensity (R16, LINEAR), compact
-IDs (R8UI/R16UI), membership normals (RG8) — of ``layout`` slots of (brick + 2)³ texels (a
-1-texel apron per side, :data:`~tagcast.renderer.brick_cache.APRON`), sized from the byte budget,
-and the page table (RGBA32I, one texel per level-0 brick).  Slot 0 stays all zero: the page
-entries of bricks with nothing resident point there.  The CPU bookkeeping (which brick is in
-which slot, least recently used out, the finest resident level per brick) is
-:mod:`tagcast.renderer.brick_cache`; the shader side is ``shaders/virtual_bricks.glsl``.
+IDs (R8UI/R16UI), membership normals (RG8) — of at most ``layout`` slots of (brick + 2)³ texels
+(a 1-texel apron per side, :data:`~tagcast.renderer.brick_cache.APRON`), the most the byte
+budget holds, and the page table (RGBA32I, one texel per level-0 brick).  Slot 0 stays all zero:
+the page entries of bricks with nothing resident point there.
+
+The atlases are allocated a few z layers of slots at a time (slot s lives in layer
+s // (sx · sy), and slots are handed out in order), doubling when a brick needs a layer not
+allocated yet, up to the budget's ``layout``: on a software rasteriser (llvmpipe) every texel of a
+texture is process memory from the moment it is allocated, so a cache allocated whole would cost
+the whole budget of RAM before its first brick.  A growth copies the old texture into the bigger
+one on the GPU (``glCopyImageSubData``, GL 4.3), one channel after the other, so at most one
+channel's old texture exists beside the new ones; the x/y layout never changes, so the page
+table's offsets stay valid.  The CPU bookkeeping (which brick is in which slot, least recently
+used out, the finest resident level per brick) is :mod:`tagcast.renderer.brick_cache`; the
+shader side is ``shaders/virtual_bricks.glsl``.
 
 Use: ``renderer.virtual = VirtualBricks(ctx, grid, budget, lo=.., hi=..)``, then
 :meth:`put` bricks (each brick's intensity, IDs and normals of its level, with the apron: see
@@ -15,6 +24,8 @@ drawing.  The caller releases it (:meth:`release`).
 """
 
 from __future__ import annotations
+
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -26,6 +37,21 @@ from tagcast.renderer.context import gl_limits
 PAGE_UNIT = 7   # texture unit of u_page (renderer._SAMPLERS)
 
 _DTYPE_BYTES = {"nu2": 2, "u1": 1, "u2": 2, "f1": 1, "i4": 4, "u4": 4}
+
+
+@contextmanager
+def serial_numba():
+    """numba's parallel kernels on one thread in this block (numba's thread count is per
+    thread).  A brick is ~40 k voxels: on the loaded 2-core machine a parallel launch for it cost
+    12 ms of CPU (the idle workers spinning) against 0.007 ms on the calling thread alone."""
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def _texels(block: np.ndarray) -> np.ndarray:
@@ -61,29 +87,62 @@ class VirtualBricks:
         self.cache = BrickCache(self.n_slots - 1)          # cache slot s is atlas slot s + 1
         self.page = PageTable(grid, self.layout)
         self._to_intensity = _intensity_texels(lo, hi if hi > lo else lo + 1.0)
-        size = tuple(int(s) * self.edge for s in self.layout)
-
-        def texture(components, dtype, linear=False):
-            tex = ctx.texture3d(size, components, None, dtype=dtype, alignment=1)
-            f = moderngl.LINEAR if linear else moderngl.NEAREST
-            tex.filter = (f, f)
-            tex.repeat_x = tex.repeat_y = tex.repeat_z = False
-            return tex
-
-        self.tex = {"intensity": texture(1, "nu2", linear=True),
-                    "ids": texture(1, "u1" if self.ids_dtype == np.uint8 else "u2")}
+        self._channels = {"intensity": (1, "nu2", True),
+                          "ids": (1, "u1" if self.ids_dtype == np.uint8 else "u2", False)}
         if normals:
-            self.tex["normals"] = texture(2, "f1")
+            self._channels["normals"] = (2, "f1", False)
+        self.layers = 0              # z layers of slots allocated so far (of self.layout[2])
+        self.growths = 0             # times the atlases were enlarged
+        self.tex = {}
         page = ctx.texture3d(grid.grid(0), 4, None, dtype="i4", alignment=1)
         page.filter = (moderngl.NEAREST, moderngl.NEAREST)
         page.repeat_x = page.repeat_y = page.repeat_z = False
         self.tex["page"] = page
         self.uploaded_bytes = 0
-        self._write_slot(0, np.zeros((self.edge,) * 3, np.float32), np.zeros((self.edge,) * 3, self.ids_dtype),
-                         np.zeros((self.edge,) * 3 + (2,), np.uint8) if normals else None, convert=False)
+        self._ensure_layers(1)
+        self._write_slot(0, self.texels(np.zeros((self.edge,) * 3, np.float32),
+                                        np.zeros((self.edge,) * 3, self.ids_dtype),
+                                        np.zeros((self.edge,) * 3 + (2,), np.uint8) if normals else None,
+                                        convert=False))
         self._upload_page(((0, 0, 0), grid.grid(0)))
 
-    # ---- shader ---------------------------------------------------------------------------
+    # ---- growing atlases ------------------------------------------------------------------
+    def _atlas_texture(self, name: str, layers: int):
+        import moderngl
+
+        components, dtype, linear = self._channels[name]
+        sx, sy, _ = self.layout
+        tex = self.ctx.texture3d((sx * self.edge, sy * self.edge, layers * self.edge), components, None,
+                                 dtype=dtype, alignment=1)
+        f = moderngl.LINEAR if linear else moderngl.NEAREST
+        tex.filter = (f, f)
+        tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        return tex
+
+    def _ensure_layers(self, needed: int) -> None:
+        """Allocate at least ``needed`` z layers of slots: double the layers (at most the
+        layout's), copying what the atlases hold; channel by channel, so only one old texture
+        exists beside the new ones at a time."""
+        if needed <= self.layers:
+            return
+        layers = min(int(self.layout[2]), max(int(needed), 2 * self.layers))
+        for name in self._channels:
+            new = self._atlas_texture(name, layers)
+            old = self.tex.get(name)
+            if old is not None:
+                _copy_texture(self.ctx, old, new)
+                old.release()
+            self.tex[name] = new
+        if self.layers:
+            self.growths += 1
+        self.layers = layers
+
+    def allocated_slots(self) -> int:
+        """Atlas slots the allocated layers hold (slot 0, the zeros, included)."""
+        sx, sy, _ = self.layout
+        return sx * sy * self.layers
+
+        # ---- shader ---------------------------------------------------------------------------
     def defines(self) -> tuple:
         return (("VIRTUAL_BRICKS", True), ("LOG2_BRICK", self.grid.log2_brick))
 
@@ -129,22 +188,32 @@ class VirtualBricks:
             self.tex["skip"].use(location=units["bricks"])
 
     # ---- bricks -----------------------------------------------------------------------------
-    def _write_slot(self, slot: int, intensity, ids, normals, *, convert: bool = True) -> None:
+    def texels(self, intensity, ids=None, normals=None, *, convert: bool = True) -> dict:
+        """One brick's channels as the bytes the atlases take (GL order, converted): no GL, so a
+        reader thread can do it.  Blocks are (B + 2)³[, 2] with the apron."""
+        out = {}
+        with serial_numba():
+            for name, block in (("intensity", intensity), ("ids", ids), ("normals", normals)):
+                if block is None or name not in self._channels:
+                    continue
+                if tuple(block.shape[:3]) != (self.edge,) * 3:
+                    raise TagcastError(f"a {name} brick must be {self.edge}³ (apron included), "
+                                       f"got {block.shape}")
+                if name == "intensity":
+                    out[name] = (self._to_intensity(_texels(block)) if convert
+                                 else np.zeros(block.shape, np.uint16))
+                elif name == "ids":
+                    out[name] = _texels(np.asarray(block, self.ids_dtype))
+                else:
+                    out[name] = _texels(np.asarray(block, np.uint8))
+        return out
+
+    def _write_slot(self, slot: int, texels: dict) -> None:
+        sx, sy, _ = self.layout
+        self._ensure_layers(slot // (sx * sy) + 1)
         o = self.page.slot_origin(slot)
         vp = (int(o[0]), int(o[1]), int(o[2]), self.edge, self.edge, self.edge)
-        for name, block in (("intensity", intensity), ("ids", ids), ("normals", normals)):
-            if block is None or name not in self.tex:
-                continue
-            if tuple(block.shape[:3]) != (self.edge,) * 3:
-                raise TagcastError(f"a {name} brick must be {self.edge}³ (apron included), "
-                                   f"got {block.shape}")
-            if name == "intensity":
-                data = (self._to_intensity(_texels(block)) if convert
-                        else np.zeros(block.shape, np.uint16))
-            elif name == "ids":
-                data = _texels(np.asarray(block, self.ids_dtype))
-            else:
-                data = _texels(np.asarray(block, np.uint8))
+        for name, data in texels.items():
             self.tex[name].write(data, viewport=vp, alignment=1)
             self.uploaded_bytes += data.nbytes
 
@@ -153,10 +222,14 @@ class VirtualBricks:
         """Store brick ``key`` = (level, i, j, k) — its (B + 2)³ intensity (raw values), compact IDs
         and (B + 2)³ × 2 encoded normals of its level — in a slot (the least recently used one if
         none is free); returns the atlas slot.  ``pin``: never evicted (the coarsest level)."""
+        return self.put_texels(key, self.texels(intensity, ids, normals), pin=pin)
+
+    def put_texels(self, key, texels: dict, *, pin: bool = False) -> int:
+        """:meth:`put` of a brick already converted by :meth:`texels`."""
         slot, evicted = self.cache.insert(tuple(key), pin=pin)
         if evicted is not None:
             self.page.set(evicted, None)
-        self._write_slot(slot + 1, intensity, ids, normals)
+        self._write_slot(slot + 1, texels)
         self.page.set(tuple(key), slot + 1)
         return slot + 1
 
@@ -174,8 +247,19 @@ class VirtualBricks:
             self._upload_page(box)
 
     # ---- memory -----------------------------------------------------------------------------
+    def max_gpu_bytes(self) -> int:
+        """Bytes the atlases and the page table would hold grown to the whole layout."""
+        texels = int(np.prod(self.layout, dtype=np.int64)) * self.edge ** 3
+        total = sum(texels * c * _DTYPE_BYTES[d] for c, d, _ in self._channels.values())
+        for name in ("page", "skip"):
+            if name in self.tex:
+                tex = self.tex[name]
+                total += int(np.prod([int(v) for v in tex.size])) * int(tex.components) * _DTYPE_BYTES[str(tex.dtype)]
+        return total
+
     def gpu_bytes(self) -> int:
-        """Bytes the atlases and the page table hold on the GPU (from the textures themselves)."""
+        """Bytes the atlases and the page table hold on the GPU now (from the textures
+        themselves: the layers allocated so far)."""
         total = 0
         for tex in self.tex.values():
             texels = int(np.prod([int(v) for v in tex.size], dtype=np.int64))
@@ -186,3 +270,23 @@ class VirtualBricks:
         for tex in self.tex.values():
             tex.release()
         self.tex.clear()
+
+
+_GL_TEXTURE_3D = 0x806F
+
+
+def _copy_texture(ctx, old, new) -> None:
+    """``old``'s texels into the same place of ``new`` (at least as big on every axis): on the
+    GPU with glCopyImageSubData (GL 4.3 / ARB_copy_image, through PyOpenGL — a dependency: the
+    ImGui backend needs it), else through a read-back of ``old`` (one extra copy of it, in RAM)."""
+    w, h, d = (int(v) for v in old.size)
+    if ctx.version_code >= 430 or "GL_ARB_copy_image" in ctx.extensions:
+        try:
+            from OpenGL import GL
+
+            GL.glCopyImageSubData(old.glo, _GL_TEXTURE_3D, 0, 0, 0, 0,
+                                  new.glo, _GL_TEXTURE_3D, 0, 0, 0, 0, w, h, d)
+            return
+        except Exception:  # noqa: BLE001 - no PyOpenGL entry point for this context: read back
+            pass
+    new.write(old.read(alignment=1), viewport=(0, 0, 0, w, h, d), alignment=1)

@@ -65,7 +65,7 @@ class ChunkCache:
             return arr
         c = reader.chunks
         region = tuple(slice(i * n, min((i + 1) * n, s)) for i, n, s in zip(index, c, reader.shape))
-        arr = reader.read(region)
+        arr = reader.read(region, contiguous=False)   # a view in the stored order: no copy
         self.reads += 1
         self._chunks[key] = arr
         self.nbytes += arr.nbytes
@@ -73,6 +73,22 @@ class ChunkCache:
             _, old = self._chunks.popitem(last=False)
             self.nbytes -= old.nbytes
         return arr
+
+
+def compaction_table(values: np.ndarray, raw_dtype, ids_dtype):
+    """``(ids, unknown)`` lookup tables over every value of a 1- or 2-byte label dtype (indexed
+    by the value's unsigned bits): the compact ID of each of the sorted ``values`` and whether a
+    value is not among them (drawn as 0); None for wider dtypes (searched per voxel instead)."""
+    raw_dtype = np.dtype(raw_dtype)
+    if raw_dtype.itemsize > 2 or raw_dtype.kind not in "iub":
+        return None
+    n = 1 << (8 * raw_dtype.itemsize)
+    bits = np.arange(n, dtype=np.dtype(f"u{raw_dtype.itemsize}")).view(raw_dtype)   # value of each index
+    values = np.asarray(values, np.int64)
+    pos = np.minimum(np.searchsorted(values, bits.astype(np.int64)), len(values) - 1)
+    known = values[pos] == bits.astype(np.int64)
+    ids = np.where(known, pos, 0).astype(ids_dtype)
+    return ids, ~known
 
 
 class _Blocks:
@@ -137,6 +153,7 @@ class ZoomCache:
         self.normals = normals and labels_path is not None
         self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
         self.unknown_voxels = 0
+        self._table = None              # (raw dtype, compaction_table) of the labels' dtype
         self.chunks = ChunkCache()
         self._skip_dirty = labels_path is not None
         self.loaded = 0                 # bricks read and uploaded so far
@@ -160,26 +177,40 @@ class ZoomCache:
         renderer.virtual_geometry = (tuple(int(v) for v in self.shape), self.affine)
 
     # ---- one brick --------------------------------------------------------------------------
+    def _compact(self, raw: np.ndarray) -> np.ndarray:
+        """Compact IDs of raw label values (the coarse level's table; values it lacks → 0, counted)."""
+        if self.values is None:
+            return raw.astype(self.virtual.ids_dtype)
+        if self._table is None or self._table[0] != raw.dtype:
+            self._table = (raw.dtype, compaction_table(self.values, raw.dtype, self.virtual.ids_dtype))
+        table = self._table[1]
+        if table is not None:       # 1- and 2-byte labels: one lookup per voxel
+            ids, unknown = table
+            key = raw.view(np.dtype(f"u{raw.dtype.itemsize}"))
+            self.unknown_voxels += int(np.count_nonzero(unknown[key]))
+            return ids[key]
+        idx = np.minimum(np.searchsorted(self.values, raw), len(self.values) - 1)
+        bad = self.values[idx] != raw
+        self.unknown_voxels += int(bad.sum())
+        idx[bad] = 0
+        return idx.astype(self.virtual.ids_dtype)
+
     def _ids_block(self, key):
-        """Compact IDs of brick ``key`` with apron (+ the normals' margin), and the normals."""
+        """Compact IDs of brick ``key`` with its apron, and its normals (0 in the apron: the
+        shader reads a brick's IDs and normals only inside it, through its own page entry)."""
         m = APRON + (NORMAL_MARGIN if self.normals else 0)
-        raw = brick_block(_Blocks(self.label_readers[key[0]], self.chunks), self.grid, key, apron=m)
-        if self.values is not None:
-            idx = np.minimum(np.searchsorted(self.values, raw), len(self.values) - 1)
-            bad = self.values[idx] != raw
-            self.unknown_voxels += int(bad.sum())
-            idx[bad] = 0
-            ids = idx.astype(self.virtual.ids_dtype)
-        else:
-            ids = raw.astype(self.virtual.ids_dtype)
+        ids = self._compact(brick_block(_Blocks(self.label_readers[key[0]], self.chunks), self.grid,
+                                        key, apron=m))
         enc = None
         if self.normals:
-            from tagcast.renderer.normals import membership_normals
+            enc = np.zeros((self.virtual.edge,) * 3 + (2,), np.uint8)
+            if ids.min() != ids.max():   # one ID all over the brick's reach: no boundary, no normal
+                from tagcast.renderer.normals import membership_normals
 
-            enc = membership_normals(ids)[NORMAL_MARGIN:-NORMAL_MARGIN, NORMAL_MARGIN:-NORMAL_MARGIN,
-                                          NORMAL_MARGIN:-NORMAL_MARGIN]
-            ids = ids[NORMAL_MARGIN:-NORMAL_MARGIN, NORMAL_MARGIN:-NORMAL_MARGIN,
-                      NORMAL_MARGIN:-NORMAL_MARGIN]
+                inner = (slice(m, -m),) * 3
+                enc[APRON:-APRON, APRON:-APRON, APRON:-APRON] = membership_normals(ids, inner)
+            n = NORMAL_MARGIN
+            ids = ids[n:-n, n:-n, n:-n]
         return ids, enc
 
     def _mark_empty(self, key) -> None:
@@ -204,18 +235,23 @@ class ZoomCache:
         return vis
 
     def _read(self, key):
-        """Brick ``key``'s intensity, compact IDs and normals (no GL: the reader thread's work)."""
-        data = brick_block(_Blocks(self.readers[key[0]], self.chunks), self.grid, key)
-        ids = enc = None
-        if self.label_readers is not None:
-            ids, enc = self._ids_block(key)
-        return key, data, ids, enc
+        """Brick ``key``'s atlas texels — intensity, compact IDs, normals — and whether its labels
+        are all background (no GL: the reader thread's work; numba on this thread alone)."""
+        from tagcast.renderer.virtual_bricks import serial_numba
+
+        with serial_numba():
+            data = brick_block(_Blocks(self.readers[key[0]], self.chunks), self.grid, key)
+            ids = enc = None
+            if self.label_readers is not None:
+                ids, enc = self._ids_block(key)
+            empty = ids is not None and not ids[APRON:-APRON, APRON:-APRON, APRON:-APRON].any()
+            return key, self.virtual.texels(data, ids, enc), empty
 
     def _apply(self, item, *, pin: bool = False) -> None:
-        key, data, ids, enc = item
-        if ids is not None and not ids[APRON:-APRON, APRON:-APRON, APRON:-APRON].any():
+        key, texels, empty = item
+        if empty:
             self._mark_empty(key)
-        self.virtual.put(key, data, ids, enc, pin=pin)
+        self.virtual.put_texels(key, texels, pin=pin)
         self.loaded += 1
 
     def _load(self, key, *, pin: bool = False) -> None:

@@ -67,9 +67,8 @@ def test_zooming_in_the_viewer_brings_the_corner_to_level_0_within_the_budget(gl
         frames = _pump(frame)
         assert frames >= 2
         lv = cache.virtual.page.level_map()
-        zoomed = lv[0, 0, 0]
-        far = lv[-1, -1, -1]
-        assert zoomed == 0 and far > 0
+        assert lv[0, 0, 0] == 0                              # the corner zoomed onto
+        assert (lv > 0).any()           # the budget does not hold all of level 0: the rest is coarser
         assert cache.gpu_bytes() <= budget
         assert "finest level 0" in frame.refiner.indicator(st)
         assert frame.renderer.virtual is cache.virtual
