@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import fill_between_slices as fill_op
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor import rows
+from tagcast.viewer.editor.state import EditorState, Tool
 
 AXES = (None, 0, 1, 2)
 AXIS_LABELS = ("found per object", "x (sagittal slices)", "y (coronal slices)", "z (axial slices)")
@@ -54,20 +54,12 @@ class FillBetweenEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, FillOptions)
-        imgui.set_next_item_width(200)
-        changed, i = imgui.combo("slices##fill", AXES.index(o.axis), list(AXIS_LABELS))
-        ui._rect(imgui, "edit:fill_axis")
-        if changed:
-            popup.report(st, set_fill, axis=AXES[i])
-        changed, v = imgui.checkbox("every object##fill", o.every_object)
-        ui._rect(imgui, "edit:fill_all")
-        if changed:
-            popup.report(st, set_fill, every_object=v)
+        rows.choice(ui, imgui, st, "slices##fill", AXES, o.axis, AXIS_LABELS, "edit:fill_axis",
+                    set_fill, "axis")
+        rows.switch(ui, imgui, st, "every object##fill", o.every_object, "edit:fill_all",
+                    set_fill, "every_object")
         imgui.same_line()
-        has = st.labels is not None and (o.every_object or ed.value in st.object_values())
-        imgui.begin_disabled(not has or previewing(st))
-        if imgui.button("Fill between slices"):
-            popup.report(st, fill_between, ed.value)
-        ui._rect(imgui, "edit:fill")
-        imgui.end_disabled()
+        ready = st.labels is not None and (o.every_object or rows.has_object(st, ed))
+        rows.apply_button(ui, imgui, st, "Fill between slices", "edit:fill", ready, fill_between,
+                          ed.value)
         self.draw_job(ui, imgui, st)

@@ -5,13 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import hollow as hollow_op
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor import rows
+from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
 
 
 @dataclass
@@ -21,10 +19,7 @@ class HollowOptions:
 
 def set_shell(state: ViewerState, mm) -> None:
     """The shell thickness in mm (> 0)."""
-    d = float(mm)
-    if not np.isfinite(d) or d <= 0 or d > 1000:
-        raise TagcastError(f"shell thickness {mm!r} mm: expected a number above 0 and up to 1000")
-    lt.options(state, Tool.HOLLOW, HollowOptions).mm = d
+    lt.options(state, Tool.HOLLOW, HollowOptions).mm = checked_mm(mm, "shell thickness")
 
 
 def hollow_object(state: ViewerState, value, mm: float | None = None):
@@ -45,16 +40,9 @@ class HollowEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, HollowOptions)
-        imgui.set_next_item_width(120)
-        changed, mm = imgui.input_float("shell (mm)", o.mm, 0.5, 2.0, "%.1f")
-        ui._rect(imgui, "edit:hollow_mm")
-        if changed:
-            popup.report(st, set_shell, mm)
+        rows.millimetres(ui, imgui, st, "shell (mm)", o.mm, "edit:hollow_mm", set_shell, "mm")
         imgui.same_line()
-        has = st.labels is not None and ed.value in st.object_values()
-        imgui.begin_disabled(not has or previewing(st))
-        if imgui.button("Hollow##apply"):  # "Hollow" alone is the tool radio's ID
-            popup.report(st, hollow_object, ed.value)
-        ui._rect(imgui, "edit:hollow")
-        imgui.end_disabled()
+        # "Hollow" alone is the tool radio's ID
+        rows.apply_button(ui, imgui, st, "Hollow##apply", "edit:hollow", rows.has_object(st, ed),
+                          hollow_object, ed.value)
         self.draw_job(ui, imgui, st)

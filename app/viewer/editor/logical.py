@@ -10,9 +10,9 @@ from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState, label_value
 from tagcast.segmentation.editing import LOGICAL_OPERATIONS
 from tagcast.segmentation.editing import logical as logical_op
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor import rows
+from tagcast.viewer.editor.state import EditorState, Tool
 
 OP_LABELS = {"copy": "copy (becomes the modifier)", "add": "add (union)",
              "subtract": "subtract", "intersect": "intersect", "invert": "invert"}
@@ -60,25 +60,15 @@ class LogicalEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, LogicalOptions)
-        ops = list(LOGICAL_OPERATIONS)
-        imgui.set_next_item_width(200)
-        changed, i = imgui.combo("operation##logical", ops.index(o.op), [OP_LABELS[p] for p in ops])
-        ui._rect(imgui, "edit:logical_op")
-        if changed:
-            popup.report(st, set_logical, op=ops[i])
+        rows.choice(ui, imgui, st, "operation##logical", LOGICAL_OPERATIONS, o.op,
+                    [OP_LABELS[p] for p in LOGICAL_OPERATIONS], "edit:logical_op", set_logical, "op")
         values = st.object_values() if st.labels is not None else []
         others = [v for v in values if v != ed.value]
         if o.op != "invert":
-            cur = others.index(o.modifier) if o.modifier in others else -1
-            imgui.set_next_item_width(200)
-            changed, i = imgui.combo("modifier##logical", cur, [f"{v}: {st.entry(v).name}" for v in others])
-            ui._rect(imgui, "edit:logical_modifier")
-            if changed and 0 <= i < len(others):
-                popup.report(st, set_logical, modifier=others[i])
+            rows.choice(ui, imgui, st, "modifier##logical", others, o.modifier,
+                        [f"{v}: {st.entry(v).name}" for v in others], "edit:logical_modifier",
+                        set_logical, "modifier")
         ready = ed.value in values and (o.op == "invert" or o.modifier in others)
-        imgui.begin_disabled(not ready or previewing(st))
-        if imgui.button("Apply##logical"):
-            popup.report(st, apply_logical, ed.value)
-        ui._rect(imgui, "edit:logical")
-        imgui.end_disabled()
+        rows.apply_button(ui, imgui, st, "Apply##logical", "edit:logical", ready, apply_logical,
+                          ed.value)
         self.draw_job(ui, imgui, st)

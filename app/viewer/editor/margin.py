@@ -6,13 +6,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import margin as margin_op
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor import rows
+from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
 
 
 @dataclass
@@ -26,10 +24,7 @@ def set_margin(state: ViewerState, *, mm=None, overwrite=None) -> None:
     other objects' voxels."""
     o = lt.options(state, Tool.MARGIN, MarginOptions)
     if mm is not None:
-        d = float(mm)
-        if not np.isfinite(d) or d <= 0 or d > 1000:
-            raise TagcastError(f"margin {mm!r} mm: expected a number above 0 and up to 1000")
-        o.mm = d
+        o.mm = checked_mm(mm, "margin")
     if overwrite is not None:
         o.overwrite = bool(overwrite)
 
@@ -54,24 +49,14 @@ class MarginEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, MarginOptions)
-        imgui.set_next_item_width(120)
-        changed, mm = imgui.input_float("margin (mm)", o.mm, 0.5, 2.0, "%.1f")
-        ui._rect(imgui, "edit:margin_mm")
-        if changed:
-            popup.report(st, set_margin, mm=mm)
+        rows.millimetres(ui, imgui, st, "margin (mm)", o.mm, "edit:margin_mm", set_margin, "mm")
         imgui.same_line()
-        changed, v = imgui.checkbox("over other objects##margin", o.overwrite)
-        ui._rect(imgui, "edit:margin_overwrite")
-        if changed:
-            popup.report(st, set_margin, overwrite=v)
-        has = st.labels is not None and ed.value in st.object_values()
-        imgui.begin_disabled(not has or previewing(st))
-        if imgui.button("Grow##margin"):
-            popup.report(st, grow_margin, ed.value, o.mm)
-        ui._rect(imgui, "edit:margin_grow")
+        rows.switch(ui, imgui, st, "over other objects##margin", o.overwrite,
+                    "edit:margin_overwrite", set_margin, "overwrite")
+        has = rows.has_object(st, ed)
+        rows.apply_button(ui, imgui, st, "Grow##margin", "edit:margin_grow", has, grow_margin,
+                          ed.value, o.mm)
         imgui.same_line()
-        if imgui.button("Shrink##margin"):
-            popup.report(st, grow_margin, ed.value, -o.mm)
-        ui._rect(imgui, "edit:margin_shrink")
-        imgui.end_disabled()
+        rows.apply_button(ui, imgui, st, "Shrink##margin", "edit:margin_shrink", has,
+                          grow_margin, ed.value, -o.mm)
         self.draw_job(ui, imgui, st)

@@ -13,6 +13,7 @@ from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import (
@@ -82,20 +83,12 @@ class PaintEffect(BrushEffect):
         ui._rect(imgui, "edit:radius")
         if changed:
             popup.report(st, set_brush, radius_mm=r)
-        rules = list(RULE_LABELS)
-        imgui.set_next_item_width(200)
-        changed, i = imgui.combo("editable area", rules.index(ed.rule), list(RULE_LABELS.values()))
-        ui._rect(imgui, "edit:rule")
-        if changed:
-            popup.report(st, set_brush, rule=rules[i])
+        rows.choice(ui, imgui, st, "editable area", RULE_LABELS, ed.rule, RULE_LABELS.values(),
+                    "edit:rule", set_brush, "rule")
         if ed.rule == "over" and st.labels is not None:
             values = st.object_values()
-            cur = values.index(ed.over) if ed.over in values else -1
-            imgui.set_next_item_width(200)
-            changed, i = imgui.combo("over object", cur, [f"{v}: {st.entry(v).name}" for v in values])
-            ui._rect(imgui, "edit:over")
-            if changed and 0 <= i < len(values):
-                popup.report(st, set_brush, over=values[i])
+            rows.choice(ui, imgui, st, "over object", values, ed.over,
+                        [f"{v}: {st.entry(v).name}" for v in values], "edit:over", set_brush, "over")
         on = ed.intensity_range is not None
         changed, on2 = imgui.checkbox("intensity range", on)
         ui._rect(imgui, "edit:range")

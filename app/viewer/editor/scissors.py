@@ -15,8 +15,8 @@ from tagcast.model import slices
 from tagcast.model.state import Edit, ViewerState
 from tagcast.segmentation.editing import scissors as scissors_op
 from tagcast.segmentation.editing._scissors import OPERATIONS
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool, previewing
 
 OP_LABELS = {"erase_inside": "erase inside", "erase_outside": "erase outside",
@@ -189,23 +189,16 @@ class ScissorsEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, ScissorsOptions)
-        ops = list(OPERATIONS)
-        imgui.set_next_item_width(160)
-        changed, i = imgui.combo("##scissors_op", ops.index(o.operation), [OP_LABELS[p] for p in ops])
-        ui._rect(imgui, "edit:scissors_op")
-        if changed:
-            popup.report(st, set_scissors, operation=ops[i])
+        rows.choice(ui, imgui, st, "##scissors_op", OPERATIONS, o.operation,
+                    [OP_LABELS[p] for p in OPERATIONS], "edit:scissors_op", set_scissors,
+                    "operation", width=160)
         imgui.same_line()
-        changed, v = imgui.checkbox("this slice only", o.slice_only)
-        ui._rect(imgui, "edit:scissors_slice")
-        if changed:
-            popup.report(st, set_scissors, slice_only=v)
+        rows.switch(ui, imgui, st, "this slice only", o.slice_only, "edit:scissors_slice",
+                    set_scissors, "slice_only")
         if o.operation.startswith("erase"):
             imgui.same_line()
-            changed, v = imgui.checkbox("every object##scissors", o.every_object)
-            ui._rect(imgui, "edit:scissors_all")
-            if changed:
-                popup.report(st, set_scissors, every_object=v)
+            rows.switch(ui, imgui, st, "every object##scissors", o.every_object,
+                        "edit:scissors_all", set_scissors, "every_object")
         imgui.begin_disabled(previewing(st))
         imgui.text_disabled("drag an outline in a slice view or the 3D view")
         imgui.end_disabled()

@@ -6,14 +6,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import SMOOTH_METHODS
 from tagcast.segmentation.editing import smooth as smooth_op
-from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor import rows
+from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
 
 METHOD_LABELS = {"median": "median (spikes and notches)", "opening": "opening (thin parts off)",
                  "closing": "closing (gaps and holes filled)", "gaussian": "Gaussian",
@@ -35,10 +34,7 @@ def set_smoothing(state: ViewerState, *, method=None, mm=None) -> None:
             raise TagcastError(f"smoothing method {method!r}: use one of {', '.join(SMOOTH_METHODS)}")
         o.method = method
     if mm is not None:
-        d = float(mm)
-        if not np.isfinite(d) or d <= 0 or d > 200:
-            raise TagcastError(f"kernel size {mm!r} mm: expected a number above 0 and up to 200")
-        o.mm = d
+        o.mm = checked_mm(mm, "kernel size", most=200.0)
 
 
 def smooth_object(state: ViewerState, value=None):
@@ -64,23 +60,12 @@ class SmoothingEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, SmoothOptions)
-        methods = list(SMOOTH_METHODS)
-        imgui.set_next_item_width(220)
-        changed, i = imgui.combo("method##smooth", methods.index(o.method),
-                                 [METHOD_LABELS[m] for m in methods])
-        ui._rect(imgui, "edit:smooth_method")
-        if changed:
-            popup.report(st, set_smoothing, method=methods[i])
-        imgui.set_next_item_width(120)
-        changed, mm = imgui.input_float("kernel (mm)", o.mm, 0.5, 2.0, "%.1f")
-        ui._rect(imgui, "edit:smooth_mm")
-        if changed:
-            popup.report(st, set_smoothing, mm=mm)
+        rows.choice(ui, imgui, st, "method##smooth", SMOOTH_METHODS, o.method,
+                    [METHOD_LABELS[m] for m in SMOOTH_METHODS], "edit:smooth_method",
+                    set_smoothing, "method", width=220)
+        rows.millimetres(ui, imgui, st, "kernel (mm)", o.mm, "edit:smooth_mm", set_smoothing, "mm")
         imgui.same_line()
-        has = st.labels is not None and (o.method == "joint" or ed.value in st.object_values())
-        imgui.begin_disabled(not has or previewing(st))
-        if imgui.button("Apply##smooth"):
-            popup.report(st, smooth_object, ed.value)
-        ui._rect(imgui, "edit:smooth")
-        imgui.end_disabled()
+        ready = st.labels is not None and (o.method == "joint" or rows.has_object(st, ed))
+        rows.apply_button(ui, imgui, st, "Apply##smooth", "edit:smooth", ready, smooth_object,
+                          ed.value)
         self.draw_job(ui, imgui, st)

@@ -178,14 +178,20 @@ def no_preview(state: ViewerState) -> None:
 
 
 # ---- brush settings ------------------------------------------------------------------------------
+def checked_mm(mm, what: str, most: float = 1000.0) -> float:
+    """A length the user typed, in mm: a number above 0 and up to ``most`` (TagcastError naming
+    ``what`` otherwise) — the brush radius and the label tools' sizes."""
+    d = float(mm)
+    if not np.isfinite(d) or d <= 0 or d > most:
+        raise TagcastError(f"{what} {mm!r} mm: expected a number above 0 and up to {most:g}")
+    return d
+
+
 def set_brush(state: ViewerState, *, radius_mm=None, rule=None, over=None, intensity_range=False) -> None:
     """Brush radius (mm, > 0), editable-area rule and object, intensity range (None: off)."""
     ed = editor(state)
     if radius_mm is not None:
-        r = float(radius_mm)
-        if not np.isfinite(r) or r <= 0 or r > 1000:
-            raise TagcastError(f"brush radius {radius_mm!r} mm: expected a number above 0 and up to 1000")
-        ed.radius_mm = r
+        ed.radius_mm = checked_mm(radius_mm, "brush radius")
     if rule is not None:
         if rule not in le.EDITABLE:
             raise TagcastError(f"editable area {rule!r}: use one of {', '.join(le.EDITABLE)}")

@@ -1,0 +1,62 @@
+"""The rows of the effects' options panels, drawn one way.
+
+Each row is a labelled ImGui widget whose rectangle is recorded for the headless tests
+(``ui._rect(imgui, name)``) and whose change goes through the effect's own setter by
+:func:`tagcast.viewer.actions.popup.report` — the setter validates (a bad value becomes the
+error popup) and the option is named by keyword (``set_margin(state, mm=…)``).  An apply
+button is greyed out until its effect can run and while a grow preview is on show.
+"""
+
+from __future__ import annotations
+
+from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor.state import EditorState, previewing
+
+
+def millimetres(ui, imgui, st: ViewerState, label: str, value: float, rect: str, setter,
+                option: str, *, width: float = 120) -> None:
+    """A millimetre field (steps of 0.5 mm, 2 mm with Ctrl) for ``setter(st, option=mm)``."""
+    imgui.set_next_item_width(width)
+    changed, mm = imgui.input_float(label, float(value), 0.5, 2.0, "%.1f")
+    ui._rect(imgui, rect)
+    if changed:
+        popup.report(st, setter, **{option: mm})
+
+
+def choice(ui, imgui, st: ViewerState, label: str, choices, current, names, rect: str, setter,
+           option: str, *, width: float = 200) -> None:
+    """A menu of ``choices`` shown as ``names`` (``current`` none of them: nothing shown) for
+    ``setter(st, option=choice)``."""
+    choices = list(choices)
+    imgui.set_next_item_width(width)
+    at = choices.index(current) if current in choices else -1
+    changed, i = imgui.combo(label, at, list(names))
+    ui._rect(imgui, rect)
+    if changed and 0 <= i < len(choices):
+        popup.report(st, setter, **{option: choices[i]})
+
+
+def switch(ui, imgui, st: ViewerState, label: str, value: bool, rect: str, setter,
+           option: str) -> None:
+    """A checkbox for ``setter(st, option=on)``."""
+    changed, on = imgui.checkbox(label, bool(value))
+    ui._rect(imgui, rect)
+    if changed:
+        popup.report(st, setter, **{option: on})
+
+
+def apply_button(ui, imgui, st: ViewerState, label: str, rect: str, ready: bool, action,
+                 *args) -> None:
+    """A button running ``action(st, *args)``: greyed out unless ``ready``, and while a grow
+    preview is on show (its labels are not the ones edited)."""
+    imgui.begin_disabled(not ready or previewing(st))
+    if imgui.button(label):
+        popup.report(st, action, *args)
+    ui._rect(imgui, rect)
+    imgui.end_disabled()
+
+
+def has_object(st: ViewerState, ed: EditorState) -> bool:
+    """Whether the Edit tab's object is one of the labels' objects."""
+    return st.labels is not None and ed.value in st.object_values()
