@@ -119,6 +119,11 @@ def _failure(err) -> TagcastError | None:
         return TagcastError("a dask worker died while segmenting, and the task failed on the "
                             "retries too (out of memory? raise --memory-limit or lower "
                             f"--chunks); nothing was written ({' '.join(str(err).split())[:160]})")
+    if name in ("ClusterLost", "NoValidWorkerError"):
+        return TagcastError(f"the dask cluster lost its workers while segmenting ("
+                            f"{' '.join(str(err).split())[:160]}); nothing was written — start "
+                            "workers again, or wait longer with DASK_TAGCAST__NO_WORKERS_TIMEOUT="
+                            "<seconds>")
     if name in ("CommClosedError", "FutureCancelledError", "CancelledError") or isinstance(
             err, (OSError, TimeoutError)):
         return TagcastError(f"the dask cluster went away while segmenting ({name}: "

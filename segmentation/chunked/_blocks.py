@@ -127,24 +127,76 @@ def run_tasks(tasks, tick=None, cancel=None):
             if cancel is not None and cancel():
                 raise Cancelled("segmentation cancelled")
         return out
-    from distributed import as_completed
+    from distributed import wait
 
     futures = client.compute(tasks)
     where = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(tasks)
     done = 0
+    pending = list(futures)
+    watch = _WorkerWatch(client)
     try:
-        for fut in as_completed(futures):
-            results[where[fut.key]] = fut.result()
-            done += 1
-            if tick is not None:
-                tick(done / len(tasks))
-            if cancel is not None and cancel():
-                raise Cancelled("segmentation cancelled")
+        while pending:
+            try:
+                finished, rest = wait(pending, timeout=_POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                watch.check()  # raises ClusterLost when the cluster stays without workers
+                continue
+            for fut in finished:
+                results[where[fut.key]] = fut.result()  # a task's error (KilledWorker) raises
+                done += 1
+                if tick is not None:
+                    tick(done / len(tasks))
+                if cancel is not None and cancel():
+                    raise Cancelled("segmentation cancelled")
+            pending = list(rest)
+            watch.check()
     except BaseException:
         client.cancel(futures)
         raise
     return results
+
+
+_POLL_S = 1.0  # how often the client looks at the cluster while no task finishes
+
+
+class ClusterLost(RuntimeError):
+    """The cluster had no worker for longer than ``tagcast.no-workers-timeout`` (dask config,
+    seconds; default 120) while tasks were waiting: every worker died and none came back."""
+
+
+class _WorkerWatch:
+    """Raises :class:`ClusterLost` once the scheduler has reported no worker for longer than
+    the ``tagcast.no-workers-timeout`` config (env ``DASK_TAGCAST__NO_WORKERS_TIMEOUT``).
+    Without it a run whose workers all died would wait for ever: the scheduler keeps such
+    tasks queued for workers that may still join (an adaptive or queued cluster)."""
+
+    def __init__(self, client):
+        import dask
+
+        self.client = client
+        self.limit = float(dask.config.get("tagcast.no-workers-timeout", 120))
+        self.since = None
+
+    def check(self):
+        import time
+
+        if self.client.status not in ("running", "connecting", "newly-created"):
+            raise ClusterLost(f"the client lost its scheduler (status {self.client.status!r})")
+        try:
+            info = self.client.scheduler_info(n_workers=1)
+        except TypeError:  # distributed before 2025 sends every worker anyway
+            info = self.client.scheduler_info()
+        n = info.get("n_workers", len(info.get("workers", {})))
+        if n:
+            self.since = None
+            return
+        now = time.monotonic()
+        if self.since is None:
+            self.since = now
+        elif now - self.since > self.limit:
+            raise ClusterLost(f"no dask worker for {self.limit:g} s while tasks were waiting "
+                              "(every worker died or left)")
 
 
 def ordered_sum(parts):

@@ -314,7 +314,7 @@ def _minimum(image):
     cache = _minimum.__dict__.setdefault("cache", {})
     if image.name not in cache:
         cache.clear()
-        cache[image.name] = image.min().compute()
+        cache[image.name] = run_tasks([image.min()])[0]  # watched: see run_tasks
     return cache[image.name]
 
 
@@ -346,13 +346,10 @@ def _percentiles(flat, params, filt, image):
     lo = float(np.percentile(flat, plo)) if plo > 0 else float(flat.min())
     hi = float(np.percentile(flat, phi)) if phi < 100 else float(flat.max())
     if not hi > lo:
-        import dask.array as da
-
         whole = from_zarr(filt.path)
-        lo, hi = (float(v) for v in da.compute(whole.min(), whole.max()))
+        lo, hi = (float(v) for v in run_tasks([whole.min(), whole.max()]))
     if not hi > lo:
-        raw_lo, raw_hi = (float(v) for v in
-                          __import__("dask").compute(image.min(), image.max()))
+        raw_lo, raw_hi = (float(v) for v in run_tasks([image.min(), image.max()]))
         if raw_hi > raw_lo and (params.lowpass != "none" or params.highpass_amount > 0):
             raise SegmentationError(
                 f"image of shape {image.shape} is constant after the low-pass "

@@ -161,6 +161,66 @@ def test_a_worker_killed_mid_run_never_leaves_half_an_output(cluster, volume, pa
     assert _leftovers(tmp_path) == []
 
 
+def test_every_worker_killed_mid_run_is_one_clean_error(cluster, volume, params_file,
+                                                        tmp_path):
+    # both workers die after the first phase: the scheduler would keep the tasks queued for
+    # workers that never come; the engine gives up after tagcast.no-workers-timeout (3 s
+    # here) with one line, exit 2, and leaves neither the output nor its scratch
+    from tests.waiting import HANG_S
+
+    address, workers = cluster
+    out = tmp_path / "seg.ome.zarr"
+    env = dict(_env(), DASK_TAGCAST__NO_WORKERS_TIMEOUT="3")
+    proc = subprocess.Popen([sys.executable, "-m", "tagcast", "segment", str(volume), "-o",
+                             str(out), "--engine", "dask", "--scheduler", address, "--chunks",
+                             "20", "--params", str(params_file)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if "preprocess done" in line:
+            for w in workers:
+                os.killpg(w.pid, signal.SIGKILL)
+            break
+    _, rest = proc.communicate(timeout=HANG_S)
+    err = ("".join(lines) + rest).splitlines()
+    assert proc.returncode == 2, err
+    errors = [ln for ln in err if ln.startswith("tagcast: error:")]
+    assert len(errors) == 1 and "lost its workers" in errors[0] and "nothing was written" in \
+        errors[0]
+    assert not [ln for ln in err if "Traceback" in ln]
+    assert not out.exists() and _leftovers(tmp_path) == []
+
+
+def test_a_task_that_kills_its_worker_fails_after_the_allowed_retries(tmp_path):
+    # a task that takes its worker down every time (the out-of-memory case) is retried by
+    # dask on restarted workers, allowed-failures + 1 attempts in all, then fails as
+    # KilledWorker, which the engine turns into one line
+    import dask
+    from distributed import Client, LocalCluster
+
+    from tagcast.dask_engine import _failure
+    from tagcast.segmentation.chunked._blocks import run_tasks
+
+    attempts = tmp_path / "attempts.txt"
+
+    def crash(path):
+        with open(path, "a") as f:
+            f.write("x\n")
+        os._exit(1)
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                          dashboard_address=None, host="127.0.0.1", silence_logs=50) as lc, \
+                Client(lc, set_as_default=True):
+            with pytest.raises(Exception) as info:
+                run_tasks([dask.delayed(crash, pure=False)(str(attempts))])
+    assert type(info.value).__name__ == "KilledWorker"
+    assert attempts.read_text().count("x") == 2  # allowed-failures (1) + 1
+    msg = str(_failure(info.value))
+    assert "\n" not in msg and "nothing was written" in msg and "--memory-limit" in msg
+
+
 def test_unreachable_scheduler_is_one_clean_line(volume, tmp_path):
     out = tmp_path / "seg.ome.zarr"
     r = _tagcast("segment", volume, "-o", out, "--engine", "dask", "--scheduler",
