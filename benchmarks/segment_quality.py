@@ -500,6 +500,7 @@ def table_variants(quick: bool = False) -> dict:
          "neck split on": base.replace(necks=True),
          "no Fisher": base.replace(fisher="off"),
          "no bias-field correction": base.replace(bias_degree=0),
+         SPLIT_BOXES: SplitRule(distance="boxes"),
          }
     if quick:
         return v
@@ -525,13 +526,48 @@ def table_variants(quick: bool = False) -> dict:
             som_rows=1, som_cols=5, som_steps=1, som_refine_steps=0, background_first=False),
         "no background-first": base.replace(background_first=False),
         "+edges": base.replace(edges=True),
+        "epsilon 3 mm": base.replace(epsilon_mm=3.0),
+        "epsilon 8 mm": base.replace(epsilon_mm=8.0),
+        "epsilon 12 mm": base.replace(epsilon_mm=12.0),
     })
     return v
 
 
+class SplitRule:
+    """A variant of the default that differs only in the epsilon split's arguments (which are
+    not SegmentParams fields, e.g. ``distance="boxes"``, the bounding-box rule before issue
+    21's second round): the pipeline runs without its split, then the epsilon split and the
+    neck split run here exactly as phase 1.6's end does."""
+
+    def __init__(self, params=None, **split_kwargs):
+        self.params = SegmentParams() if params is None else params
+        self.split_kwargs = split_kwargs
+
+    def run(self, case):
+        """``(labels, number of objects, modality)`` for one case."""
+        from tagcast.segmentation.modality import resolve_params
+        from tagcast.segmentation.necks import split_necks
+        from tagcast.segmentation.split import epsilon_split
+
+        p = self.params
+        res = segment(case.image, k=case.k, params=p.replace(epsilon_mm=None, necks=False),
+                      spacing=case.spacing)
+        full = resolve_params(p, res.report.modality)
+        lab = res.labels
+        if full.epsilon_mm is not None:
+            lab = epsilon_split(lab, epsilon_mm=full.epsilon_mm, spacing=case.spacing,
+                                min_fraction=full.split_min_fraction,
+                                min_voxels=full.split_min_voxels, **self.split_kwargs)[0]
+        if full.necks:
+            lab = split_necks(lab, spacing=case.spacing, depth_mm=full.neck_depth_mm,
+                              min_voxels=full.split_min_voxels)[0]
+        return lab, len(np.unique(lab)) - (1 if (lab == 0).any() else 0), res.report.modality
+
+
 def run_table(cases, variants) -> list:
     """Rows ``{case, method, score, per, seconds, objects, modality}`` for every case × method,
-    and the KMeans+MV3 baseline."""
+    and the KMeans+MV3 baseline.  A variant is a :class:`SegmentParams` or a
+    :class:`SplitRule`."""
     rows = []
     for case in cases:
         base, per = case.baseline()
@@ -539,16 +575,22 @@ def run_table(cases, variants) -> list:
                      "per": per, "metric": case.metric})
         for name, params in variants.items():
             t0 = time.process_time()
-            res = segment(case.image, k=case.k, params=params, spacing=case.spacing)
-            sc, per = case.score(res.labels)
+            if isinstance(params, SplitRule):
+                labels, n_objects, modality = params.run(case)
+            else:
+                res = segment(case.image, k=case.k, params=params, spacing=case.spacing)
+                labels, n_objects, modality = res.labels, len(res.objects), res.report.modality
+            sc, per = case.score(labels)
             rows.append({"case": case.name, "real": case.real, "method": name, "score": sc,
                          "per": per, "cpu_s": time.process_time() - t0, "metric": case.metric,
-                         "objects": len(res.objects), "modality": res.report.modality})
+                         "objects": n_objects, "modality": modality})
         print(f"  ({case.name}: done)", file=sys.stderr, flush=True)
     return rows
 
 
 BASELINE = "KMeans+MV3"
+#: the epsilon split's earlier rule, kept in the table to show the change (docs/segmentation.md)
+SPLIT_BOXES = "epsilon split by bounding-box gap (before)"
 
 
 def _get(rows, case, method):
@@ -624,7 +666,9 @@ def run_real_table(quick: bool = False, held_only: bool = False):
         tune = table_cases("tune", quick)
         print("\n## Real-scan table, tuning cases (defaults chosen on these)")
         rows = run_table(tune, variants)
-        print_case_table(rows, "tuning cases: default vs KMeans+MV3 (same run)")
+        print_case_table(rows, "tuning cases: default vs KMeans+MV3 (same run)",
+                         columns=("default", "paper phases only (modality generic)",
+                                  "MRF (β 0.6) instead of the vote", SPLIT_BOXES))
         print_variant_table(rows, "tuning cases: every variant, mean and worst")
         for case in ("shared CT organs", "shared MR organs"):
             if any(r["case"] == case for r in rows):
@@ -632,9 +676,11 @@ def run_real_table(quick: bool = False, held_only: bool = False):
         out["tune"] = rows
     held = table_cases("held", quick)
     print("\n## Held-out cases (not used for any choice)")
-    rows = run_table(held, {k: variants[k] for k in list(variants)[:3]} if not quick else variants)
-    print_case_table(rows, "held-out cases: default vs KMeans+MV3 (same run)")
-    print_variant_table(rows, "held-out cases: the default and the two alternatives")
+    shown = list(variants)[:3] + [SPLIT_BOXES]
+    rows = run_table(held, {k: variants[k] for k in shown} if not quick else variants)
+    print_case_table(rows, "held-out cases: default vs KMeans+MV3 (same run)",
+                     columns=tuple(shown))
+    print_variant_table(rows, "held-out cases: the default and three alternatives")
     out["held"] = rows
     return out
 

@@ -50,3 +50,23 @@ def test_ari_and_dice_metrics():
     assert adjusted_rand_index(a, a[::-1] * 0 + np.array([5, 5, 3, 3, 4, 4])) == 1.0
     assert adjusted_rand_index(a, np.array([0, 1, 0, 1, 0, 1])) < 0.1
     np.testing.assert_allclose(matched_dice(a, np.array([2, 2, 0, 0, 1, 1]), 3), [1, 1, 1])
+
+
+@pytest.mark.parametrize("modality", ["mr", "ct"])
+def test_split_rule_variant_reproduces_the_pipelines_split(modality):
+    """The table's split-rule variants rerun phase 1.6's end outside the pipeline: with the
+    default rule they must give the pipeline's own labels, or their rows compare nothing."""
+    sys.path.insert(0, str(REPO))
+    from benchmarks.segment_cases import blob_phantom
+    from benchmarks.segment_quality import Case, SplitRule
+    from tagcast.segmentation import segment
+
+    img, truth = blob_phantom(32, seed=1)
+    if modality == "ct":
+        img = (img - img.min()) * 4.0 - 1000.0  # Hounsfield-like: air at −1000
+    case = Case("blobs", img, truth + 1, (1, 1, 1), 5, "tissues", real=False)
+    labels, n_objects, got = SplitRule(distance="voxels").run(case)
+    res = segment(img, k=5, spacing=(1, 1, 1))
+    assert got == res.report.modality == modality
+    np.testing.assert_array_equal(labels, res.labels)
+    assert n_objects == len(res.objects) and res.report.split_created >= 1
