@@ -21,7 +21,6 @@ with the offending pixels painted magenta).
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 
@@ -145,12 +144,7 @@ def run(quick: bool, out_dir: str) -> dict:
 
 def main(argv=None) -> int:
     args = F.parser("eval_colour_bands", __doc__).parse_args(argv)
-    t0 = time.perf_counter()
-    res = run(args.quick, args.out)
-    res["seconds"] = round(time.perf_counter() - t0, 1)
-    print(f"(total {res['seconds']} s)")
-    F.write_json(args.json, res)
-    return 0
+    return F.timed_main(args, lambda: run(args.quick, args.out))
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ study and writes ``interpolation_error.png`` with its own plotting code, one pan
 from __future__ import annotations
 
 import sys
-import time
 
 from evaluation import figures as F
 
@@ -58,11 +57,7 @@ def plot(res: dict, path: str):
 
 def main(argv=None) -> int:
     args = F.parser("eval_interpolation", __doc__).parse_args(argv)
-    t0 = time.perf_counter()
-    res = run(args.quick, args.out)
-    res["seconds_total"] = round(time.perf_counter() - t0, 1)
-    F.write_json(args.json, res)
-    return 0
+    return F.timed_main(args, lambda: run(args.quick, args.out), key="seconds_total")
 
 
 if __name__ == "__main__":

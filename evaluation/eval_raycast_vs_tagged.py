@@ -24,7 +24,6 @@ colour differs visibly (> 10/255 in a channel) from ``snap`` (where ``membership
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 
@@ -200,12 +199,7 @@ def beyond_the_paper(quick: bool, out_dir: str) -> dict:
 
 def main(argv=None) -> int:
     args = F.parser("eval_raycast_vs_tagged", __doc__).parse_args(argv)
-    t0 = time.perf_counter()
-    res = run(args.quick, args.out)
-    res["seconds"] = round(time.perf_counter() - t0, 1)
-    print(f"\n(total {res['seconds']} s)")
-    F.write_json(args.json, res)
-    return 0
+    return F.timed_main(args, lambda: run(args.quick, args.out))
 
 
 if __name__ == "__main__":

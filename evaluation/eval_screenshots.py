@@ -87,11 +87,7 @@ def run(quick: bool, out_dir: str) -> dict:
 
 def main(argv=None) -> int:
     args = F.parser("eval_screenshots", __doc__).parse_args(argv)
-    t0 = time.perf_counter()
-    res = {"screenshots": run(args.quick, args.out), "seconds": round(time.perf_counter() - t0, 1)}
-    print(f"\n(total {res['seconds']} s)")
-    F.write_json(args.json, res)
-    return 0
+    return F.timed_main(args, lambda: {"screenshots": run(args.quick, args.out)})
 
 
 if __name__ == "__main__":

@@ -261,16 +261,12 @@ def main(argv=None) -> int:
     ap.add_argument("--phantom-n", type=int, default=96, help="phantom size for the table (default 96, as segment_quality.py)")
     ap.add_argument("--quality-json", metavar="FILE", help="read the phantom table from segment_quality.py --json")
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    res = {"phantom_table": phantom_table(args.quick, 24 if args.quick else args.phantom_n,
-                                          args.quality_json, args.out),
-           "examples_2d": examples_2d(args.quick, args.out),
-           "preprocessing": preprocessing(args.quick, args.out),
-           "som_map": som_map(args.quick, args.out)}
-    res["seconds"] = round(time.perf_counter() - t0, 1)
-    print(f"\n(total {res['seconds']} s)")
-    F.write_json(args.json, res)
-    return 0
+    return F.timed_main(args, lambda: {
+        "phantom_table": phantom_table(args.quick, 24 if args.quick else args.phantom_n,
+                                       args.quality_json, args.out),
+        "examples_2d": examples_2d(args.quick, args.out),
+        "preprocessing": preprocessing(args.quick, args.out),
+        "som_map": som_map(args.quick, args.out)})
 
 
 if __name__ == "__main__":

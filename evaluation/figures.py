@@ -43,6 +43,19 @@ def parser(prog: str, doc: str) -> argparse.ArgumentParser:
     return ap
 
 
+def timed_main(args, work, *, key: str = "seconds") -> int:
+    """The end every figure script's ``main`` shares: ``work()`` returns the results dict, its
+    wall time goes in as ``res[key]`` (and is printed), the whole is written to ``--json``."""
+    import time
+
+    t0 = time.perf_counter()
+    res = work()
+    res[key] = round(time.perf_counter() - t0, 1)
+    print(f"\n(total {res[key]} s)")
+    write_json(args.json, res)
+    return 0
+
+
 def write_json(path: str | None, data: dict) -> None:
     """Write ``data`` as JSON (NaN → null) when ``path`` is given."""
     if not path:
