@@ -512,6 +512,10 @@ class VolumeRenderer:
         w2v = np.linalg.inv(affine)
         voxel_mm = np.linalg.norm(affine[:3, :3], axis=0)
         step_mm = settings.step * float(voxel_mm.min())
+        if self.virtual is not None and self.virtual_geometry is not None:
+            # march at the finest level the brick cache draws this frame (level-L voxels are 2^L
+            # level-0 voxels): no more samples than that data has; 1 once level 0 is drawn
+            step_mm *= 2.0 ** getattr(self.virtual, "step_level", 0)
         light = np.asarray(settings.light_dir, float)
         lo_box = np.asarray(settings.clip_min) * shape - 0.5
         hi_box = np.asarray(settings.clip_max) * shape - 0.5
