@@ -91,6 +91,9 @@ class VirtualBricks:
                           "ids": (1, "u1" if self.ids_dtype == np.uint8 else "u2", False)}
         if normals:
             self._channels["normals"] = (2, "f1", False)
+        #: the level whose voxel the raymarch steps by (the finest drawn; set each frame by the
+        #: caller, :class:`tagcast.renderer.zoom_cache.ZoomCache`): 0 draws at level-0 steps
+        self.step_level = 0
         self.layers = 0              # z layers of slots allocated so far (of self.layout[2])
         self.growths = 0             # times the atlases were enlarged
         self.tex = {}

@@ -312,6 +312,9 @@ class ZoomCache:
             self.virtual.set_skip(self.skip_visible())
             self._skip_dirty = False
         self.last_plan = self.virtual.cache.plan(wanted, max_loads=0)
+        # the raymarch steps at the finest level drawn for this view (renderer._set_uniforms)
+        self.virtual.step_level = min((k[0] for k in wanted if k in self.virtual.cache),
+                                      default=self.grid.n_levels - 1)
         self.over_budget = self.gpu_bytes() > self.budget_bytes
 
     @property
