@@ -2,7 +2,8 @@
 
 Each case runs in a fresh subprocess (so its peak RSS is its own):
 
-Both engines run the default parameters with the neck split off (``bench_params``).
+Both engines run the default parameters (the modality's: the phantoms are "mr", so the Potts
+field, the inner background, the epsilon split and the neck split run).
 
 * ``memory``: ``segmentation.segment`` on the whole volume (read from the same OME-Zarr);
 * ``dask``: ``tagcast segment --engine dask``'s path (``tagcast.dask_engine``) on a
@@ -46,14 +47,10 @@ K = 5
 
 
 def bench_params():
-    """The parameters both engines run: the defaults with the neck split off (a modality
-    default for MR/CT the dask engine does not chunk; it would run it off with a warning)."""
-    import dataclasses
-
+    """The parameters both engines run: the defaults (resolved per modality by each)."""
     from tagcast.segmentation import SegmentParams
 
-    names = {f.name for f in dataclasses.fields(SegmentParams)}
-    return SegmentParams(**({"necks": False} if "necks" in names else {}))
+    return SegmentParams()
 BIG_EDGE = 580  # float64 580³ = 1.56 GB: ≥ 1 GiB and above a worker's 1.5 GB
 
 
@@ -165,7 +162,8 @@ def _case_dask(spec) -> dict:
             "client_peak_rss": peak_rss(), "workers": list(stats.values()),
             "workers_killed": len(before - after), "phases": res.report.phase_seconds,
             "objects": len(res.objects), "tasks": res.engine["tasks"],
-            "blocks": res.engine["blocks"]}
+            "blocks": res.engine["blocks"], "neck_split": res.engine.get("neck_split"),
+            "warnings": list(res.report.warnings)}
 
 
 def run_case(spec: dict) -> dict:
@@ -198,8 +196,17 @@ def _workers(r) -> str:
     phases = ", ".join(f"{k} {v:.1f}" for k, v in r["phases"].items() if v >= 0.05)
     parts = [f"worker {i}: peak RSS {_mb(w['peak_rss'])}, CPU {w['cpu_s']:6.1f} s, spilled "
              f"{_mb(w['spilled_bytes'])}" for i, w in enumerate(r["workers"])]
-    return "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
+    text = "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
         f"{r['blocks']} blocks; total CPU {_cpu(r):.1f} s\n    phases (wall s): {phases}"
+    necks = r.get("neck_split")
+    if necks:
+        text += (f"\n    neck split: {necks['block_tasks']} block tasks, "
+                 f"{necks['spanning_tasks']} spanning-component tasks, largest box "
+                 f"{necks['largest_box_voxels']} voxels (~{_mb(necks['largest_box_bytes'])} "
+                 f"held), left whole {necks['left_whole']}")
+    for w in r.get("warnings") or []:
+        text += f"\n    warning: {w}"
+    return text
 
 
 def _cpu(r) -> float:

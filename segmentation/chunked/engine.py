@@ -33,7 +33,8 @@ from ._blocks import Grid, Store, from_zarr, run_tasks
 DIFFERENCES = ("k-means: per-block float sums added in block order (last bits of the centres); "
                "Fisher: the sweep restarts its running means at task boundaries (last bits), and "
                "goes block by block instead of in raster order when a raster slab exceeds the "
-               "task budget (fisher_order); every other phase is exact")
+               "task budget (fisher_order); neck split: a component whose box exceeds the task "
+               "budget is left whole (neck_split.left_whole); every other phase is exact")
 
 # Fields the chunked engine supports only at these values (why in the error).
 _ONLY = {
@@ -303,6 +304,8 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     engine = {"name": "dask", "chunks": list(chunks), "blocks": grid.n_blocks,
               "tasks": int(tasks_run), "fisher_order": fisher_order,
               "task_budget_bytes": int(task_budget), "differences": DIFFERENCES}
+    if cuts is not None:
+        engine["neck_split"] = dict(cuts.stats)
     return ChunkedResult(labels=out, objects=objects, report=report, som_codebook=codebook,
                          som_hits=hits, centres=np.asarray(centres, np.float32), params=params,
                          engine=engine)

@@ -162,6 +162,7 @@ class NeckResult:
     block_luts: dict = field(default_factory=dict)
     spanning: list = field(default_factory=list)
     tasks: int = 0
+    stats: dict = field(default_factory=dict)
 
     def entries(self, grid, ijk, region):
         """``(store, store region, block sub-region, lut)`` to apply to block ``ijk``."""
@@ -214,13 +215,16 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
             local_store, pieces, region, cands.tolist(), spacing, depth, min_voxels))
         block_jobs.append(int(blk))
     spanning = []
+    largest = 0
     order = np.argsort(root, kind="stable")
     starts = np.searchsorted(root[order], np.arange(len(comps.size) + 1))
     for c in np.flatnonzero(cand & (n_rows >= 2)):
         lo, hi = comps.lo[c], comps.hi[c]
-        if int(np.prod(hi - lo + 2)) * BYTES_PER_VOXEL > budget_bytes:
+        box_voxels = int(np.prod(hi - lo + 2))
+        if box_voxels * BYTES_PER_VOXEL > budget_bytes:
             skipped += 1
             continue
+        largest = max(largest, box_voxels)
         numbers = np.sort(table[order[starts[c]:starts[c + 1]], 0])
         path = str(scratch / f"necks-{int(c)}.zarr")
         tasks.append(dask.delayed(_component_task, pure=False)(
@@ -235,6 +239,9 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
             "per voxel); the labels differ from the in-memory engine's there")
     source, res, created = _number(results, block_jobs, spanning, obj_of, n_ids, pieces)
     res.tasks = len(tasks)
+    res.stats = {"block_tasks": len(block_jobs), "spanning_tasks": len(spanning),
+                 "largest_box_voxels": largest,
+                 "largest_box_bytes": largest * BYTES_PER_VOXEL, "left_whole": skipped}
     report.neck_split_created = created
     return res, source, n_ids + created
 
