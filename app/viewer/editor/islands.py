@@ -25,6 +25,7 @@ from tagcast.viewer.editor.state import (
     IslandsJob,
     Tool,
     add_value,
+    checked_choice,
     editor,
     lut_row,
     no_preview,
@@ -245,9 +246,7 @@ def set_min_voxels(state: ViewerState, n: int) -> None:
 
 def set_island_click(state: ViewerState, what: str) -> None:
     """What the Islands tool's click does: ``keep`` or ``remove`` the piece under it."""
-    if what not in ISLAND_CLICK:
-        raise TagcastError(f"island click {what!r}: use one of {', '.join(ISLAND_CLICK)}")
-    editor(state).island_click = what
+    editor(state).island_click = checked_choice(what, ISLAND_CLICK, "island click")
 
 
 # ---- the effect ----------------------------------------------------------------------------------

@@ -6,13 +6,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState, label_value
 from tagcast.segmentation.editing import LOGICAL_OPERATIONS
 from tagcast.segmentation.editing import logical as logical_op
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor import rows
-from tagcast.viewer.editor.state import EditorState, Tool
+from tagcast.viewer.editor.state import EditorState, Tool, checked_choice
 
 OP_LABELS = {"copy": "copy (becomes the modifier)", "add": "add (union)",
              "subtract": "subtract", "intersect": "intersect", "invert": "invert"}
@@ -28,9 +27,7 @@ def set_logical(state: ViewerState, *, op=None, modifier=False) -> None:
     """The operation and the modifier object (a label value)."""
     o = lt.options(state, Tool.LOGICAL, LogicalOptions)
     if op is not None:
-        if op not in LOGICAL_OPERATIONS:
-            raise TagcastError(f"logical operation {op!r}: use one of {', '.join(LOGICAL_OPERATIONS)}")
-        o.op = op
+        o.op = checked_choice(op, LOGICAL_OPERATIONS, "logical operation")
     if modifier is not False:
         o.modifier = None if modifier is None else label_value(modifier)
 
@@ -38,9 +35,7 @@ def set_logical(state: ViewerState, *, op=None, modifier=False) -> None:
 def apply_logical(state: ViewerState, value, op: str | None = None, modifier=None):
     """Object ``value`` ∘ ``modifier`` with operation ``op`` (defaults: the set ones)."""
     o = lt.options(state, Tool.LOGICAL, LogicalOptions)
-    op = op or o.op
-    if op not in LOGICAL_OPERATIONS:
-        raise TagcastError(f"logical operation {op!r}: use one of {', '.join(LOGICAL_OPERATIONS)}")
+    op = checked_choice(op or o.op, LOGICAL_OPERATIONS, "logical operation")
     modifier = o.modifier if modifier is None else modifier
     a = lt.object_id(state, value)
     b = None if op == "invert" else lt.object_id(state, modifier, "modifier object",

@@ -17,7 +17,7 @@ from tagcast.segmentation.editing import scissors as scissors_op
 from tagcast.segmentation.editing._scissors import OPERATIONS
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor import rows
-from tagcast.viewer.editor.state import EditorState, Tool, previewing
+from tagcast.viewer.editor.state import EditorState, Tool, checked_choice, previewing
 
 OP_LABELS = {"erase_inside": "erase inside", "erase_outside": "erase outside",
              "fill_inside": "fill inside", "fill_outside": "fill outside"}
@@ -40,9 +40,7 @@ def set_scissors(state: ViewerState, *, operation=None, slice_only=None, every_o
     chosen one (erase)."""
     o = lt.options(state, Tool.SCISSORS, ScissorsOptions)
     if operation is not None:
-        if operation not in OPERATIONS:
-            raise TagcastError(f"scissors operation {operation!r}: use one of {', '.join(OPERATIONS)}")
-        o.operation = operation
+        o.operation = checked_choice(operation, OPERATIONS, "scissors operation")
     if slice_only is not None:
         o.slice_only = bool(slice_only)
     if every_object is not None:

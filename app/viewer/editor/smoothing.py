@@ -12,7 +12,7 @@ from tagcast.segmentation.editing import SMOOTH_METHODS
 from tagcast.segmentation.editing import smooth as smooth_op
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor import rows
-from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
+from tagcast.viewer.editor.state import EditorState, Tool, checked_choice, checked_mm
 
 METHOD_LABELS = {"median": "median (spikes and notches)", "opening": "opening (thin parts off)",
                  "closing": "closing (gaps and holes filled)", "gaussian": "Gaussian",
@@ -30,9 +30,7 @@ def set_smoothing(state: ViewerState, *, method=None, mm=None) -> None:
     (the diameter; the Gaussian's σ for gaussian and joint)."""
     o = lt.options(state, Tool.SMOOTHING, SmoothOptions)
     if method is not None:
-        if method not in SMOOTH_METHODS:
-            raise TagcastError(f"smoothing method {method!r}: use one of {', '.join(SMOOTH_METHODS)}")
-        o.method = method
+        o.method = checked_choice(method, SMOOTH_METHODS, "smoothing method")
     if mm is not None:
         o.mm = checked_mm(mm, "kernel size", most=200.0)
 

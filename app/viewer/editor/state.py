@@ -187,15 +187,21 @@ def checked_mm(mm, what: str, most: float = 1000.0) -> float:
     return d
 
 
+def checked_choice(value, choices, what: str):
+    """``value`` when it is one of ``choices``, else a TagcastError naming ``what`` and listing
+    the choices — the editor's option menus set from the API."""
+    if value not in choices:
+        raise TagcastError(f"{what} {value!r}: use one of {', '.join(map(str, choices))}")
+    return value
+
+
 def set_brush(state: ViewerState, *, radius_mm=None, rule=None, over=None, intensity_range=False) -> None:
     """Brush radius (mm, > 0), editable-area rule and object, intensity range (None: off)."""
     ed = editor(state)
     if radius_mm is not None:
         ed.radius_mm = checked_mm(radius_mm, "brush radius")
     if rule is not None:
-        if rule not in le.EDITABLE:
-            raise TagcastError(f"editable area {rule!r}: use one of {', '.join(le.EDITABLE)}")
-        ed.rule = rule
+        ed.rule = checked_choice(rule, le.EDITABLE, "editable area")
     if over is not None:
         ed.over = label_value(over)
     if intensity_range is not False:
