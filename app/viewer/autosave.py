@@ -92,6 +92,9 @@ def volume_key(volume, *, with_shape: bool = False) -> str:
         except OSError:
             mtime = 0
         parts += [p, str(mtime)]
+        series = getattr(volume, "metadata", {}).get("series_uid")
+        if series and not with_shape:     # one DICOM folder holds several volumes
+            parts.append(str(series))
     else:
         flat = np.asarray(volume.data).reshape(-1)
         picks = flat[np.linspace(0, flat.size - 1, 64).astype(np.int64)]
@@ -99,19 +102,20 @@ def volume_key(volume, *, with_shape: bool = False) -> str:
     return hashlib.sha1("|".join(parts).encode()).hexdigest()[:20]
 
 
-def find(volume) -> Snapshot | None:
+def find(volume, budget_mb: float | None = None) -> Snapshot | None:
     """The whole snapshot for ``volume``'s file, or None (none, or one with a damaged manifest).
-    One made on another grid of the file says how it can be restored (:class:`Snapshot`)."""
+    One made on another grid of the file says how it can be restored (:class:`Snapshot`);
+    ``budget_mb``: the viewer's GPU budget (``--gpu-budget``), which the level to open must fit."""
     if volume is None:
         return None
     for key in dict.fromkeys((volume_key(volume), volume_key(volume, with_shape=True))):
-        snap = _read_manifest(root() / key, volume)
+        snap = _read_manifest(root() / key, volume, budget_mb)
         if snap is not None:
             return snap
     return None
 
 
-def _read_manifest(folder: Path, volume) -> Snapshot | None:
+def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snapshot | None:
     try:
         info = json.loads((folder / "manifest.json").read_text())
         if info.get("format") != FORMAT or not (folder / "layers.npz").is_file():
@@ -127,12 +131,31 @@ def _read_manifest(folder: Path, volume) -> Snapshot | None:
     levels = [tuple(int(n) for n in lv) for lv in volume.metadata.get("zarr_levels") or ()]
     if snap.zarr_level is not None and snap.zarr_level < len(levels) \
             and levels[snap.zarr_level] == shape:
+        over = _over_budget(shape, snap.n_objects, budget_mb)
+        if over:
+            return replace(snap, unrestorable=f"they were made at level {snap.zarr_level} "
+                           f"({_fmt(shape)}), {over}; they stay in {folder} until then or until "
+                           "Discard")
         return replace(snap, level_to_open=snap.zarr_level)
     return replace(snap, unrestorable=(
         f"they were made on a {_fmt(shape)} grid and this volume is shown at "
         f"{_fmt(volume.data.shape[:3])}, which no level of this file matches, so they cannot be "
         f"restored here; open the volume at that resolution (e.g. the same --gpu-budget as "
         f"then) to restore them — they stay in {folder} until then or until Discard"))
+
+
+def _over_budget(shape, n_objects: int, budget_mb: float | None) -> str:
+    """Why a level of ``shape`` cannot be shown within the GPU budget ("" when it can)."""
+    from tagcast.model.pyramid import texture_bytes
+    from tagcast.scene_open import gpu_budget
+
+    need = texture_bytes(shape, ids_dtype=np.uint8 if n_objects < 255 else np.uint16, normals=True)
+    budget = gpu_budget(None, budget_mb, multiscale=True)
+    if need <= budget:
+        return ""
+    return (f"whose textures need {need / 2**20:.0f} MB of GPU memory, more than the budget of "
+            f"{budget / 2**20:.0f} MB: open the volume with --gpu-budget {int(need / 2**20) + 1} "
+            "to restore them")
 
 
 def remove(volume) -> None:
@@ -277,7 +300,7 @@ class Autosave:
             # level a restore opened): its snapshot is this viewer's own, not one to offer.
             # Otherwise an offer still up is found again at the new level, never dropped.
             own = key == self._volume_key and self.owns(state.volume) and state.history.unsaved
-            self.offer = None if own else find(state.volume)
+            self.offer = None if own else find(state.volume, state.gpu_budget_mb)
             self._last = self.clock()
             return
         if not state.history.unsaved or self.offer is not None or self.busy():

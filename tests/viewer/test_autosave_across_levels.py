@@ -103,3 +103,24 @@ def test_a_snapshot_kept_under_the_older_per_shape_name_is_still_offered(store):
     assert snap is not None and snap.folder == old and not snap.unrestorable
     autosave.remove(vol)
     assert not old.exists()
+
+
+def test_a_level_over_the_gpu_budget_is_not_opened_and_the_offer_says_which_budget(store):
+    st = _viewer(store, 0)                           # made at level 0: 96×80×64, 2.3 MB of textures
+    _paint(st, 7, (40, 40, 30))
+    autosave.Autosave().save_now(st)
+    small = _viewer(store, 2)
+    small.gpu_budget_mb = 1.0                        # `tagcast view --gpu-budget 1`
+    prompt = NothingLost(autosave.Autosave())
+    prompt.poll(small)
+    offer = prompt.autosave.offer
+    assert offer is not None and offer.level_to_open is None
+    assert "made at level 0 (96×80×64), whose textures need 2 MB of GPU memory, more than the " \
+           "budget of 1 MB: open the volume with --gpu-budget 3 to restore them" in offer.describe()
+    with pytest.raises(TagcastError, match="--gpu-budget 3"):
+        prompt.restore(small)
+    assert small.volume.data.shape == LEVEL2        # nothing opened
+    roomy = _viewer(store, 2)
+    prompt = NothingLost(autosave.Autosave())
+    prompt.poll(roomy)
+    assert prompt.autosave.offer.level_to_open == 0
