@@ -116,3 +116,19 @@ def test_info_of_a_segmentation_without_seeds_shows_none(work, tmp_path, capsys)
     plain = write_labels(load_labels(str(src), like=vol), str(tmp_path / "plain.seg.nrrd"), like=vol)
     assert main(["info", str(plain), "--json"]) == 0
     assert "seeds" not in json.loads(capsys.readouterr().out)
+
+
+def test_info_describes_the_objects_when_the_seed_layer_is_broken(work, capsys):
+    _, _, src = work
+    raw = src.read_bytes()
+    src.write_bytes(raw.replace(b"TagcastSeedsFor:9|", b"TagcastSeedsFor:-9|"))
+    assert main(["info", str(src), "--json"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert report["labels"] == {"5": 128, "9": 4} and "seeds" not in report
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tagcast: warning: its seed layer cannot be read: ")
+    assert "TagcastSeedsFor -9" in err[0]
+    out = src.with_name("out.seg.nrrd")              # a command that would drop them refuses
+    assert main(["relabel", str(src), "-o", str(out), "--map", "9:5"]) == 2
+    assert not out.exists()

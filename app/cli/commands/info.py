@@ -142,7 +142,11 @@ def _seed_section(report: dict, path) -> None:
 
     if "labels" not in report or not is_seg_nrrd_name(path):
         return
-    found = read_seeds(path)          # only the header when the file holds no seeds
+    try:
+        found = read_seeds(path)      # only the header when the file holds no seeds
+    except TagcastError as err:       # the objects are still described; the seeds said to be bad
+        report["warnings"].append(f"its seed layer cannot be read: {err}")
+        return
     if found is None:
         return
     counts = seed_counts(found[0])
