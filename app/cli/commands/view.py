@@ -9,6 +9,7 @@ drawn headless on EGL.  An interactive run without a display says so in one line
 
 from __future__ import annotations
 
+import argparse
 import os
 
 from tagcast.errors import TagcastError
@@ -60,11 +61,14 @@ def register(sub) -> None:
                    help="start with the camera framing the --focus objects")
     p.add_argument("--gpu-budget", type=float, default=None, metavar="MB",
                    help="GPU texture budget: a multiscale OME-Zarr shows its coarse level at once "
-                   "and refines to the finest level that fits; other files that do not fit are "
-                   "shown at the finest pyramid level that does (default: a share of free RAM)")
-    p.add_argument("--brick-cache", action="store_true",
-                   help="a multiscale OME-Zarr over the budget is drawn through a brick cache "
-                   "filled from all its levels: the level follows the zoom (experimental)")
+                   "and then the finer bricks the zoom needs (see --brick-cache); other files that "
+                   "do not fit are shown at the finest pyramid level that does (default: a share "
+                   "of free RAM)")
+    p.add_argument("--brick-cache", action=argparse.BooleanOptionalAction, default=True,
+                   help="a multiscale OME-Zarr whose full resolution does not fit the budget is "
+                   "drawn through a GPU brick cache filled from all its levels, so the level "
+                   "follows the zoom (the default); --no-brick-cache refines to the one finest "
+                   "level that fits instead (slices, picking and edits then use that level)")
     p.set_defaults(func=run)
 
 
