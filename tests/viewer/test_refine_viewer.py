@@ -291,7 +291,7 @@ def test_view_on_the_command_line_honours_gpu_budget(zarr_image, tmp_path):
     stats = tmp_path / "s.json"
     budget = f"{_budget_mb(np.prod([48, 40, 32]), 1.5):.3f}"
     res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--gpu-budget", budget,
-                          "--frames", "3", "--size", "640x400", "--stats", str(stats)],
+                          "--no-brick-cache", "--frames", "3", "--size", "640x400", "--stats", str(stats)],
                          cwd=REPO, capture_output=True, text=True, timeout=HANG_S, env=env)
     assert res.returncode == 0, res.stderr
     d = json.loads(stats.read_text())
