@@ -95,26 +95,32 @@ def test_a_label_edit_stops_the_brick_cache_and_draws_the_state(gl_ctx, zarr_ima
         frame.release()
 
 
-def test_view_brick_cache_on_the_command_line(zarr_image, tmp_path):
+def test_view_draws_through_the_brick_cache_by_default_and_not_with_the_flag_off(zarr_image, tmp_path):
     import json
     import os
     import subprocess
     import sys
 
     from tests.conftest import REPO
+    from tests.waiting import HANG_S
 
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    stats = tmp_path / "s.json"
-    res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--brick-cache",
-                          "--gpu-budget", f"{BUDGET_MB}", "--frames", "4", "--size", "640x400",
-                          "--stats", str(stats)], cwd=REPO, capture_output=True, text=True,
-                         timeout=180, env=env)
+
+    def view(*extra, name="s.json"):
+        stats = tmp_path / name
+        stats.unlink(missing_ok=True)
+        res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), *extra,
+                              "--frames", "4", "--size", "640x400", "--stats", str(stats)],
+                             cwd=REPO, capture_output=True, text=True, timeout=HANG_S, env=env)
+        return res, (json.loads(stats.read_text()) if stats.exists() else None)
+
+    for extra in ((), ("--brick-cache",)):          # the default, and the flag kept for scripts
+        res, d = view("--gpu-budget", f"{BUDGET_MB}", *extra)
+        assert res.returncode == 0, res.stderr
+        assert d["refinement"].startswith("bricks: ") and "resident" in d["refinement"]
+    res, d = view("--gpu-budget", f"{BUDGET_MB}", "--no-brick-cache")
     assert res.returncode == 0, res.stderr
-    d = json.loads(stats.read_text())
-    assert d["refinement"].startswith("bricks: ") and "resident" in d["refinement"]
+    assert d["refinement"].startswith("level "), d["refinement"]   # the one-level refinement
     # too small a budget for one brick next to the coarse textures: said in one line, no traceback
-    res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(zarr_image), "--brick-cache",
-                          "--gpu-budget", "0.06", "--frames", "2", "--size", "320x200",
-                          "--stats", str(tmp_path / "t.json")], cwd=REPO, capture_output=True,
-                         text=True, timeout=180, env=env)
+    res, _ = view("--gpu-budget", "0.06", name="t.json")
     assert "Traceback" not in res.stderr
