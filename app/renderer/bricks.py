@@ -222,6 +222,45 @@ def _distance_codes(codes, dist, out):
             out[i] = np.uint32(d) << np.uint32(2)
 
 
+@njit(cache=True)
+def _chessboard_distance(feature):
+    """(X, Y, Z) int32 chessboard distance of every cell to the nearest True cell of
+    ``feature`` (0 on those; at least one must be True): the two-pass chamfer with all 26
+    neighbours at distance 1 (Rosenfeld & Pfaltz 1966), exact for this metric — a forward raster
+    pass over the 13 neighbours already visited, then a backward pass over the other 13."""
+    nx, ny, nz = feature.shape
+    far = np.int32(nx + ny + nz)
+    d = np.empty((nx, ny, nz), np.int32)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                d[i, j, k] = 0 if feature[i, j, k] else far
+    for sweep in range(2):
+        s = 1 if sweep == 0 else -1
+        for i0 in range(nx):
+            i = i0 if s == 1 else nx - 1 - i0
+            for j0 in range(ny):
+                j = j0 if s == 1 else ny - 1 - j0
+                for k0 in range(nz):
+                    k = k0 if s == 1 else nz - 1 - k0
+                    best = d[i, j, k]
+                    if best == 0:
+                        continue
+                    # the neighbours before (i, j, k) in this sweep's raster order
+                    for a in range(-1, 2):
+                        for b in range(-1, 2):
+                            for c in range(-1, 2):
+                                if a * 9 + b * 3 + c >= 0:
+                                    continue
+                                ii, jj, kk = i + s * a, j + s * b, k + s * c
+                                if 0 <= ii < nx and 0 <= jj < ny and 0 <= kk < nz:
+                                    v = d[ii, jj, kk] + 1
+                                    if v < best:
+                                        best = v
+                    d[i, j, k] = best
+    return d
+
+
 def with_empty_distance(codes: np.ndarray) -> np.ndarray:
     """Codes for hierarchical skipping: each invisible brick or cell (code 0) gets ``d << 2``,
     where ``d`` ≥ 1 is the chessboard distance, in grid units, to the nearest visible one
@@ -231,12 +270,11 @@ def with_empty_distance(codes: np.ndarray) -> np.ndarray:
     exit of the (2d − 1)³-brick box around it instead of to the exit of the brick alone — the
     empty-space analogue of skipping at the coarsest pyramid level that is empty.  Visible codes
     are unchanged, so the pictures are unchanged (skipping stays exact).  A distance transform
-    of the grid (scipy's chamfer ``distance_transform_cdt``, exact for the chessboard metric;
-    a numba separable L∞ transform was measured no faster): recomputed with every focus/alpha
+    of the grid (:func:`_chessboard_distance`, the two-pass chamfer of scipy's
+    ``distance_transform_cdt``, exact for the chessboard metric — in numba, so a render does not
+    import scipy.ndimage: 0.14 CPU s and 16 MB of RSS): recomputed with every focus/alpha
     change, no rebuild of the occupancy.
     """
-    from scipy import ndimage as ndi
-
     codes = np.ascontiguousarray(codes, np.uint32)
     visible = (codes & 1) != 0
     if visible.all():
@@ -244,7 +282,7 @@ def with_empty_distance(codes: np.ndarray) -> np.ndarray:
     if not visible.any():
         dist = np.full(codes.shape, max(codes.shape) + 1, np.int32)
     else:
-        dist = ndi.distance_transform_cdt(~visible, metric="chessboard")
+        dist = _chessboard_distance(visible)
     out = np.empty(codes.size, np.uint32)
     _distance_codes(codes.reshape(-1), np.ascontiguousarray(dist).reshape(-1), out)
     return out.reshape(codes.shape)
