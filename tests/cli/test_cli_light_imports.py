@@ -1,4 +1,5 @@
-"""The CLI's parser and `tagcast render` do not import the segmentation backend (issue 19 item 4).
+"""The CLI's parser and `tagcast render` do not import the segmentation backend or
+scipy.ndimage (issue 19 items 3 and 4).
 
 The grow command's ``--method`` choices come from ``tagcast.segmentation.grow_methods`` (names
 only); the grow code — scipy.ndimage, the numba grow kernels, the segmentation pipeline — was
@@ -51,6 +52,8 @@ def test_render_imports_no_segmentation_backend(tmp_path, gl_ctx):
     mods = _modules_after(code, tmp_path)
     assert (tmp_path / "o.png").stat().st_size > 0
     assert not mods & set(BACKEND), sorted(mods & set(BACKEND))
+    # the skip codes' distance transform is numba's (bricks._chessboard_distance), not scipy's
+    assert "scipy.ndimage" not in mods
 
 
 def test_grow_method_choices_are_the_backends(capsys):
