@@ -362,15 +362,16 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
     png = folder / "bench_matrix.png"
     out.write(f"\nreal-CT cases at {'×'.join(map(str, shape))} (int16 CT; {PROVENANCE})\n")
     out.write("| case | data MB | plain read wall s / CPU s | render wall s / CPU s | peak RSS MB | "
-              "first-picture target (2 × plain + 3) wall s / CPU s | met wall / CPU | RSS target MB | met |\n"
-              "|---|---:|---:|---:|---:|---:|---|---:|---|\n")
+              "first-picture target (2 × plain + 3) wall s / CPU s | met wall / CPU | RSS target MB | met | "
+              "render ÷ plain read wall / CPU |\n"
+              "|---|---:|---:|---:|---:|---:|---|---:|---|---:|\n")
     rows = []
     for case in cases:
         name = "-".join(map(str, case))
         try:
             ct, lab = _generate_case(folder, shape, case)
         except subprocess.CalledProcessError as err:
-            out.write(f"| {name} | – | – | – | – | – | not run: {err.stderr.strip()[-200:]} | – | – |\n")
+            out.write(f"| {name} | – | – | – | – | – | not run: {err.stderr.strip()[-200:]} | – | – | – |\n")
             continue
         files = [ct, lab]
         render_in = [str(ct), "--labels", str(lab)]
@@ -399,7 +400,8 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
         ok_mb = "yes" if r["peak_rss_mb"] <= t_mb and r["rc"] == 0 else "NO"
         out.write(f"| {name} | {data_mb:.0f} | {plain['wall_s']:.2f} / {plain['cpu_s']:.2f} | "
                   f"{r['wall_s']:.2f} / {r['cpu_s']:.2f} | {r['peak_rss_mb']:.0f} | {t_s:.1f} / {t_cpu:.1f} | "
-                  f"{ok_s} / {ok_cpu} | {t_mb:.0f} | {ok_mb} |\n")
+                  f"{ok_s} / {ok_cpu} | {t_mb:.0f} | {ok_mb} | "
+                  f"{r['wall_s'] / max(plain['wall_s'], 1e-3):.1f} / {r['cpu_s'] / max(plain['cpu_s'], 1e-3):.1f} |\n")
         if r["rc"] != 0:
             out.write(f"    stderr: {r['stderr'].strip()[-300:]}\n")
         if before:   # the same render by another tagcast (an older commit's package folder)
