@@ -185,7 +185,7 @@ class SeedGrower:
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
         self._noise = None
-        self._image = self._relief = self._bins = self._centres = None
+        self._image = self._relief = self._ir = self._bins = self._centres = None
         self._last = None
 
     # ----------------------------------------------------------------------------------------
@@ -232,8 +232,6 @@ class SeedGrower:
                              check=check)
         relief = gf.slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, sig), self._img,
                              sig[0], check=check)
-        relief /= noise
-        self._relief = relief.ravel()
         tick(0.1)
         check()
         texture = gf.feature_stack(self._img, spacing=self.spacing, check=check)[1]
@@ -241,8 +239,11 @@ class SeedGrower:
         check()
         valid = None if self.mask is None else self.mask.ravel()
         self._bins, self._centres = gf.quantise([smooth, texture], valid)
-        smooth /= noise
-        self._image = smooth.ravel()
+        del texture
+        # intensity and relief side by side, in noise steps: the front reads both per neighbour
+        self._ir = np.empty((smooth.size, 2), np.float32)
+        np.divide(smooth.ravel(), noise, out=self._ir[:, 0])
+        np.divide(relief.ravel(), noise, out=self._ir[:, 1])
 
     def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
              cancel=None):
@@ -377,6 +378,10 @@ class SeedGrower:
         peaks) given to the neighbouring object by the plain flood; the banded front is kept
         as it was for the next re-grow."""
         label = run["label"]
+        if self.method == "adaptive":
+            # soft costs only: every free voxel next to a labelled one was claimed, so no gap
+            # touches a label (and the mixed front's distance-0 rule would not hold here)
+            return label
         gaps = (label < 0) & (run["state"] == gk.FREE)
         if not gaps.any():
             return label
@@ -407,9 +412,8 @@ class SeedGrower:
             t0 = time.perf_counter()
             if self.method == "adaptive":
                 heap, size, done = gk.grow_front_mixed(
-                    shape, offsets, lengths, self._image, self._relief, self._bins.T, tables,
-                    run["state"], run["dist"], dbits, run["ridge"], run["label"], heap, pos,
-                    size, PATH_WEIGHT, max_pops)
+                    shape, offsets, lengths, self._ir, self._bins.T, tables, run["dist"],
+                    dbits, run["ridge"], run["label"], heap, pos, size, PATH_WEIGHT, max_pops)
             else:
                 heap, size, done = gk.grow_front(
                     shape, steps, self._image, self._relief, self._bins.T, tables, run["state"],

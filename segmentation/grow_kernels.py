@@ -230,10 +230,13 @@ def neighbour_offsets(spacing, connectivity=26):
 
 
 @njit(cache=True)
-def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state, dist, dbits,
-                     ridge, label, heap, pos, size, alpha, max_pops):
+def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, ridge, label, heap,
+                     pos, size, alpha, max_pops):
     """The ``"adaptive"`` front: path cost = highest relief crossed + ``alpha`` · path sum.
 
+    ``ir`` is ``(N, 2)`` float32: per voxel the smoothed intensity ``I`` and the ``relief``
+    (side by side: one cache line per neighbour).  There is no state array: every voxel the
+    front may not claim (seeds, locked voxels) must hold distance 0, which no step undercuts.
     ``ridge[v]`` holds the highest ``relief`` on the best path to ``v`` found so far and
     ``dist[v]`` its full cost (``dbits`` the same memory as uint32), so the cost of stepping
     ``p → q`` (one of ``offsets``, of length ``lengths[k]``) with the label ``l`` of ``p`` is
@@ -260,7 +263,7 @@ def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state
         b = (p // C) % B
         c = p % C
         inside = _interior(a, b, c, A, B, C)
-        ip = image[p]
+        ip = ir[p, 0]
         for k in range(n_off):
             if inside:
                 q = p + flat[k]
@@ -272,12 +275,12 @@ def grow_front_mixed(shape, offsets, lengths, image, relief, bins, tables, state
                     continue
                 q = (na * B + nb) * C + nc
             dq = dist[q]
-            if dq <= dp or state[q] != FREE:
+            if dq <= dp:
                 continue  # every step costs ≥ 0: p cannot offer q less
-            rq = relief[q]
+            rq = ir[q, 1]
             climb = rq - rp if rq > rp else 0.0
             nd = np.float32(dp + climb + alpha * lengths[k]
-                            * (abs(ip - image[q]) + _label_cost(bins, tables, lp, q)))
+                            * (abs(ip - ir[q, 0]) + _label_cost(bins, tables, lp, q)))
             if nd < dq:
                 dist[q] = nd
                 ridge[q] = rq if rq > rp else rp

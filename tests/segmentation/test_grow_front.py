@@ -70,11 +70,12 @@ def test_the_front_equals_a_textbook_dijkstra(connectivity, shape, n_seeds):
     dbits = dist.view(np.uint32)
     heap, size = gk.push_seeds(heap, pos, dbits, 0, seeds)
     ridge = np.zeros(dist.size, np.float32)
+    ir = np.stack([image, relief], axis=1)   # locked and seed voxels hold distance 0
     pops, most = 0, 0
     while size > 0:   # in slices of 50 pops, as the grower runs it between cancel checks
         heap, size, done = gk.grow_front_mixed(np.array(shape, np.int64), offsets, lengths,
-                                               image, relief, bins, tables, state, dist, dbits,
-                                               ridge, label, heap, pos, size, 0.05, 50)
+                                               ir, bins, tables, dist, dbits, ridge, label,
+                                               heap, pos, size, 0.05, 50)
         pops += done
         most = max(most, heap.shape[0])
     np.testing.assert_array_equal(label, want_label)
