@@ -157,3 +157,60 @@ def test_the_atlases_keep_to_the_budget_and_count_their_uploads(gl_ctx, scene):
         assert (lv == 0).sum() == sum(1 for k in vb.cache.resident() if k[0] == 0)
     finally:
         vb.release()
+
+
+def _texture_bytes(vb):
+    """GPU bytes of the textures as allocated (size × components × bytes per component)."""
+    per = {"nu2": 2, "u1": 1, "u2": 2, "f1": 1, "i4": 4, "u4": 4}
+    return sum(int(np.prod(t.size)) * t.components * per[str(t.dtype)] for t in vb.tex.values())
+
+
+def test_the_atlases_grow_as_bricks_arrive_within_the_budget(gl_ctx, scene):
+    vol, labels, _, _ = scene
+    grid = BrickGrid(vol.data.shape, BRICK, 3)
+    budget = 8 << 20
+    vb = VirtualBricks(gl_ctx, grid, budget, ids_dtype=labels.ids.dtype)
+    try:
+        sx, sy, sz = vb.layout
+        assert vb.layers == 1 and sz > 1                  # one layer of slots to start with
+        assert vb.gpu_bytes() == _texture_bytes(vb) < vb.max_gpu_bytes() <= budget
+        levels = _levels(vol, labels, 3)
+        _fill(vb, levels, 2, pin=True)
+        _fill(vb, levels, 0)
+        used = len(vb.cache) + 1                          # + slot 0, the zeros
+        assert vb.growths >= 2
+        # grown by doubling, only as far as the bricks needed: less than twice their layers
+        assert used <= vb.allocated_slots() < 2 * used + sx * sy
+        assert vb.gpu_bytes() == _texture_bytes(vb) < vb.max_gpu_bytes() <= budget
+    finally:
+        vb.release()
+
+
+@pytest.mark.parametrize("copy", ["gpu", "read-back"])
+def test_a_growth_keeps_every_brick_in_its_place(gl_ctx, scene, copy, monkeypatch):
+    vol, labels, lut, cam = scene
+    settings = RenderSettings(mode="membership", shading=True, background=(0, 0, 0, 1))
+    levels = _levels(vol, labels, 3)
+    with OffscreenRenderer(vol, labels, (96, 80), ctx=gl_ctx) as off:
+        vb = VirtualBricks(gl_ctx, BrickGrid(vol.data.shape, BRICK, 3), 8 << 20,
+                           lo=off.renderer._range[0], hi=off.renderer._range[1], ids_dtype=labels.ids.dtype)
+        try:
+            _fill(vb, levels, 2, pin=True)
+            _fill(vb, levels, 1)
+            off.renderer.virtual = vb
+            before = _render(off, cam, lut, settings)
+            if copy == "read-back":                       # no GL 4.3 copy: through the CPU
+                import OpenGL.GL
+
+                def refuse(*_):
+                    raise RuntimeError("no glCopyImageSubData here")
+                monkeypatch.setattr(OpenGL.GL, "glCopyImageSubData", refuse)
+            layers, growths = vb.layers, vb.growths
+            vb._ensure_layers(vb.layout[2])
+            assert vb.layers > layers and vb.growths == growths + 1
+            after = _render(off, cam, lut, settings)
+            off.renderer.virtual = None
+        finally:
+            vb.release()
+    assert before[..., :3].any()
+    assert np.array_equal(after, before)

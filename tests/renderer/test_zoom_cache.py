@@ -152,3 +152,52 @@ def test_brick_reads_decompress_each_file_chunk_once(zarr_scene):
     small = ChunkCache(max_bytes=1)
     brick_block(_Blocks(reader, small), grid, (0, 1, 1, 1))
     assert len(small._chunks) == 1 and small.reads == 27    # the bound holds (one chunk kept)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int16, np.uint16])
+def test_the_compaction_table_gives_each_value_its_compact_id_and_flags_the_rest(dtype):
+    from tagcast.renderer.zoom_cache import compaction_table
+
+    values = np.array([0, 3, 7, 100] if dtype == np.uint8 else [-5, 0, 3, 7, 1000], np.int64)
+    ids, unknown = compaction_table(values, dtype, np.uint8)
+    raw = np.random.default_rng(1).choice(np.append(values, [5, 101]), size=(9, 8, 7)).astype(dtype)
+    key = raw.view(np.dtype(f"u{np.dtype(dtype).itemsize}"))
+    got, bad = ids[key], unknown[key]
+    # the per-voxel search it replaces: the index in the sorted values, 0 for values not there
+    idx = np.minimum(np.searchsorted(values, raw.astype(np.int64)), len(values) - 1)
+    miss = values[idx] != raw
+    assert np.array_equal(bad, miss) and miss.any()
+    assert np.array_equal(got, np.where(miss, 0, idx))
+    assert compaction_table(values, np.uint32, np.uint8) is None     # wide labels: searched
+
+
+def test_the_atlases_grow_with_the_bricks_and_one_id_bricks_run_no_normal_kernel(gl_ctx, zarr_scene,
+                                                                                 monkeypatch):
+    import tagcast.renderer.normals as normals
+
+    calls = []
+    real = normals.membership_normals
+
+    def counted(ids, region=None):
+        calls.append(ids.shape)
+        return real(ids, region)
+    monkeypatch.setattr(normals, "membership_normals", counted)
+    path, lpath, full_vol, _ = zarr_scene
+    vol, labels = _coarse(path, lpath)
+    lut = flat_lut(labels, alpha=0.8)
+    settings = RenderSettings(mode="membership", shading=True, background=(0, 0, 0, 1))
+    with OffscreenRenderer(vol, labels, (64, 64), ctx=gl_ctx) as off:
+        zc = ZoomCache(off.renderer, path, lpath, 4 << 20, coarse_labels=labels, brick=BRICK,
+                       quality=64.0, loads_per_frame=16)
+        try:
+            vb = zc.virtual
+            start = vb.gpu_bytes()
+            assert zc.gpu_bytes() <= off.renderer.textures.gpu_bytes() + vb.max_gpu_bytes() <= zc.budget_bytes
+            _run(zc, off, _corner_camera(full_vol), lut, settings, (64, 64))
+            assert vb.growths >= 1 and vb.gpu_bytes() > start
+            assert vb.gpu_bytes() <= vb.max_gpu_bytes()
+            # one ID (background or an object's inside) over a brick's reach: no boundary there
+            assert 0 < len(calls) < zc.loaded
+            assert zc.unknown_voxels == 0
+        finally:
+            zc.detach()
