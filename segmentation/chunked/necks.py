@@ -33,7 +33,9 @@ from .. import necks as _necks
 from ._blocks import Grid, Store, run_tasks
 
 #: Bytes a component task holds per voxel of its (padded) box: labels 1, distance 4, the
-#: flood's basin/parent/size/group 16, the order ≤ 4, the piece numbers 4, reading ~1.
+#: flood's basin/parent/size/group 16, the order ≤ 4, the piece numbers 4, reading ~1 (the
+#: cut alone peaked at 22.3 B per box voxel under tracemalloc on a 216³ box, a dumbbell of
+#: 1.7 M voxels; this budget is the bound with every array at once).
 BYTES_PER_VOXEL = 30
 
 
