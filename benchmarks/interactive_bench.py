@@ -369,6 +369,9 @@ def timing(n, factories):
     for name, factory in factories.items():
         if name == "random walker":
             continue
+        if hasattr(factory(img[:8], (1.0, 1.0, 1.0)), "exact"):  # tagcast: compile the kernels
+            crop = slice(max(x - 8, 0), x + 8)           # (numba's one-time JIT) before timing
+            factory(img[crop], (1.0, 1.0, 1.0))(seeds[crop])
         c0 = time.process_time()
         grow = factory(img, (1.0, 1.0, 1.0))
         grow(seeds)

@@ -54,7 +54,7 @@ _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
 _REFIT_GROWTH = 2.0   # refit an object's bands (full grow) once its seed count has doubled
 RELIEF_SIGMA = 0.6    # voxels: the gradient scale of the flood (measured: docs/grow.md)
 PATH_WEIGHT = 0.05    # "adaptive": weight of the path sum against the highest ridge crossed
-CONNECTIVITY = 6      # "adaptive": neighbours of a voxel (6 / 18 / 26; 26 is ~1.8x the front time: docs/grow.md)
+CONNECTIVITY = 26     # "adaptive": neighbours of a voxel (6 / 18 / 26; chosen on the tuning cases: docs/grow.md)
 _ADAPTIVE_REFIT = 1.5  # "adaptive": refit the models (full grow) once a seed count grew 1.5×
 
 

@@ -14,15 +14,17 @@ cannot claim a voxel unlike its seeds).  Costs depend on the label, which is why
 voxels with their tentative label rather than one distance per (voxel, label).
 
 The priority queue is an indexed 4-ary min-heap of packed 64-bit entries, ``(distance bits <<
-32) | voxel`` (a position per voxel, decrease-key; the heap array holds the front only and grows): a float32 distance ≥ 0
-orders like its bit pattern read as uint32, so the heap compares plain integers held in one
-array, without reading the distance array, and ties are broken by the voxel index.  (A lazy
-heap — push again instead of decrease-key, skip stale entries — was measured too: faster with
-6 neighbours, 1.65× slower than the old binary heap with 26, where a voxel is improved several
-times; docs/grow.md.)  A popped voxel's neighbours that already hold a distance ≤ its own are
-skipped before their state or any cost is read (every step cost is ≥ 0; callers give locked and
-seed voxels distance 0), and voxels off the grid's border take their neighbours from flat
-offsets without bounds checks.
+32) | voxel`` (a position per voxel for decrease-key; the heap array holds only the front and
+grows by doubling): a float32 distance ≥ 0 orders like its bit pattern read as uint32, so the
+heap compares plain integers held in one array, never reading the distance array, and ties are
+broken by the voxel index.  A pop walks the hole down to a leaf along the smallest children and
+lets the last entry rise from there (Floyd's bottom-up deletion).  A popped voxel's neighbours
+are skipped before any cost is read when they already hold a distance ≤ its own (every step
+costs ≥ 0; seeds and locked voxels hold distance 0) or when the climb alone reaches their
+distance; voxels off the grid's border take their neighbours from flat offsets without bounds
+checks.  (A lazy heap — push again instead of decrease-key, skip stale entries — and a radix
+heap were measured too and lost with 26 neighbours, where a voxel is improved ~3 times:
+docs/grow.md.)
 
 The same state serves a first grow (all distances infinite) and a re-grow after added strokes
 (old distances kept, only the new seeds pushed).  Work is done in slices of ``max_pops`` pops so
@@ -105,7 +107,7 @@ def heap_pop(heap, pos, size):
     if size > 0:
         e = heap[size]
         i = 0
-        while True:
+        while True:   # the hole goes down along the smallest children to a leaf
             first = 4 * i + 1
             if first >= size:
                 break
@@ -117,13 +119,10 @@ def heap_pop(heap, pos, size):
                 if cv < sv:
                     small = c
                     sv = cv
-            if sv >= e:
-                break
             heap[i] = sv
             pos[np.int64(sv & _LOW)] = i
             i = small
-        heap[i] = e
-        pos[np.int64(e & _LOW)] = i
+        _sift_up(heap, pos, i, e)   # then the last entry rises from there (usually not far)
     return v, size
 
 
@@ -279,6 +278,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                 continue  # every step costs ≥ 0: p cannot offer q less
             rq = ir[q, 1]
             climb = rq - rp if rq > rp else 0.0
+            if dp + climb >= dq:
+                continue
             nd = np.float32(dp + climb + alpha * lengths[k]
                             * (abs(ip - ir[q, 0]) + _label_cost(bins, tables, lp, q)))
             if nd < dq:

@@ -74,7 +74,7 @@ def test_texture_separates_touching_objects_of_equal_mean():
     seeds[6, 19:22, 4:7] = 1
     seeds[6, 19:22, 33:36] = 2
     # the geodesic's texture band; "adaptive" (the default) weighs texture only softly and,
-    # from these two 3×3 strokes alone, gives the textured side 0.64 (docs/grow.md)
+    # from these two 3×3 strokes alone, gives the textured side 0.71 (26 neighbours; docs/grow.md)
     out = grow_from_seeds(img, seeds, method="geodesic")
     assert np.mean(out[:, :, :18] == 1) > 0.9 and np.mean(out[:, :, 22:] == 2) > 0.9
 

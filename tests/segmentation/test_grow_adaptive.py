@@ -67,7 +67,7 @@ def test_beats_the_old_default_under_the_correction_protocol():
     case = gc.touching_case(n=32)
     new = ib.run_protocol(ib._tagcast("adaptive"), case, rounds=3, noc_cap=3, extend=False)
     old = ib.run_protocol(ib._tagcast("geodesic"), case, rounds=3, noc_cap=3, extend=False)
-    # measured: 0.776 -> 0.863 against 0.707 -> 0.675
+    # measured (26 neighbours): 0.761 -> 0.937 against 0.707 -> 0.675
     assert new["dice"][-1] > old["dice"][-1] + 0.1 and new["dice"][0] > old["dice"][0]
     assert new["seed_changes"] == 0
 
@@ -82,9 +82,11 @@ def test_neighbourhoods_and_a_26_connected_grow_keep_seeds(monkeypatch):
     offs, lens = gk.neighbour_offsets((1.0, 1.0, 2.0), 26)
     assert lens.max() == np.sqrt(1 + 1 + 4)            # a corner step across the 2 mm axis
     img, seeds = _noisy_scene(2)
-    six = grow_from_seeds(img, seeds, background=4)
-    monkeypatch.setattr(grow_module, "CONNECTIVITY", 26)
+    assert grow_module.CONNECTIVITY == 26       # the default since the faster front
     more = grow_from_seeds(img, seeds, background=4)
+    monkeypatch.setattr(grow_module, "CONNECTIVITY", 6)
+    six = grow_from_seeds(img, seeds, background=4)
+    np.testing.assert_array_equal(SeedGrower(img, connectivity=6).grow(seeds, background=4), six)
     at = seeds > 0
     np.testing.assert_array_equal(more[at], six[at])     # seeds keep their label either way
     assert np.mean(more == six) > 0.5 and not np.array_equal(more, six)  # measured 0.68
