@@ -88,11 +88,12 @@ def heap_push(heap, pos, size, v, bits):
 
 
 @njit(cache=True)
-def _room(heap, size, more):
-    """``heap``, or a copy twice as big when ``more`` entries would not fit."""
-    if size + more <= heap.shape[0]:
+def _room(heap, size, more, limit):
+    """``heap``, or a copy twice as big (at most ``limit``, the voxel count: no voxel is in the
+    heap twice) when ``more`` entries might not fit."""
+    if size + more <= heap.shape[0] or heap.shape[0] >= limit:
         return heap
-    bigger = np.empty(max(2 * heap.shape[0], size + more), np.uint64)
+    bigger = np.empty(min(max(2 * heap.shape[0], size + more), limit), np.uint64)
     bigger[:size] = heap[:size]
     return bigger
 
@@ -129,7 +130,7 @@ def heap_pop(heap, pos, size):
 @njit(cache=True)
 def push_seeds(heap, pos, dbits, size, seed_index):
     """Push the voxels ``seed_index`` at their current distance; return (heap, new size)."""
-    heap = _room(heap, size, seed_index.shape[0])
+    heap = _room(heap, size, seed_index.shape[0], pos.shape[0])
     for k in range(seed_index.shape[0]):
         v = seed_index[k]
         size = heap_push(heap, pos, size, v, dbits[v])
@@ -178,7 +179,7 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, dbits, la
     n_off = 6
     while size > 0 and done < max_pops:
         if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
-            heap = _room(heap, size, n_off)
+            heap = _room(heap, size, n_off, pos.shape[0])
         p, size = heap_pop(heap, pos, size)
         done += 1
         lp = label[p]
@@ -252,7 +253,7 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
     n_off = offsets.shape[0]
     while size > 0 and done < max_pops:
         if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
-            heap = _room(heap, size, n_off)
+            heap = _room(heap, size, n_off, pos.shape[0])
         p, size = heap_pop(heap, pos, size)
         done += 1
         lp = label[p]
