@@ -282,8 +282,8 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         if params.epsilon_mm is not None or necks:
             local_store = Store(scratch / "components.zarr", grid, np.int32)
             moves, parent, n_split, comps = components.split(
-                voted, local_store, id_of, id_counts, spacing, params, report, ph,
-                epsilon=params.epsilon_mm is not None)
+                voted, local_store, id_of, id_counts, spacing, params, report,
+                _Share(ph, 0.0, 0.5 if necks else 1.0), epsilon=params.epsilon_mm is not None)
             tasks_run += n + sum(c - 1 for c in grid.counts)
             if params.epsilon_mm is not None:
                 cluster_of = [cluster_of[int(p)] for p in parent]
@@ -291,7 +291,7 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
             if necks:
                 cuts, source, n_ids = chunked_necks.split(
                     local_store, comps, comps.ids(), n_split, scratch, spacing, params, report,
-                    ph, budget_bytes=task_budget)
+                    _Share(ph, 0.5, 1.0), budget_bytes=task_budget)
                 cluster_of = [cluster_of[int(p)] for p in source]
                 tasks_run += cuts.tasks
     with ph.phase("objects"):
@@ -309,6 +309,17 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     return ChunkedResult(labels=out, objects=objects, report=report, som_codebook=codebook,
                          som_hits=hits, centres=np.asarray(centres, np.float32), params=params,
                          engine=engine)
+
+
+class _Share:
+    """A phase's progress and cancel for a part of it: ticks 0..1 map to ``lo``..``hi``."""
+
+    def __init__(self, ph, lo, hi):
+        self.ph, self.lo, self.hi = ph, lo, hi
+        self.cancel = ph.cancel
+
+    def tick(self, fraction):
+        self.ph.tick(self.lo + (self.hi - self.lo) * fraction)
 
 
 def _minimum(image):
