@@ -121,12 +121,46 @@ def per_brick_costs(zc, keys) -> dict:
     return out
 
 
+def fill_cache(zc, off, cam, lut, settings, size, centre0, level: int = 1) -> dict:
+    """Load ``level`` bricks nearest ``centre0`` until every atlas slot holds a brick (no frames
+    meanwhile), then draw one frame: the memory of a whole cache, which a long session reaches."""
+    g = np.array(zc.grid.grid(level))
+    idx = np.stack(np.meshgrid(*[np.arange(n) for n in g], indexing="ij"), -1).reshape(-1, 3)
+    order = np.argsort((((idx + 0.5) * (zc.grid.brick << level) - centre0) ** 2).sum(1), kind="stable")
+    clock, n = _Clock(), 0
+    cache = zc.virtual.cache
+    for b in idx[order]:
+        if len(cache) >= cache.n_slots:
+            break
+        key = (level, int(b[0]), int(b[1]), int(b[2]))
+        if key not in cache:
+            zc._load(key)
+            n += 1
+    zc.virtual.sync()
+    zc.frame(cam, size, settings)
+    off.frame(cam, lut, settings)
+    cpu, wall = clock.lap()
+    return {"bricks_loaded": n, "resident": len(cache), "slots": cache.n_slots, "cpu_s": round(cpu, 2),
+            "atlas_mb": round(zc.virtual.gpu_bytes() / 2**20, 1), "gpu_mb": round(zc.gpu_bytes() / 2**20, 1),
+            "within_budget": bool(zc.gpu_bytes() + zc.ram_reserve <= zc.budget_bytes),
+            "rss_mb_now": round(_rss_now_mb(), 1), "peak_rss_mb_so_far": round(_rss_mb(), 1)}
+
+
+def _rss_now_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
 def ZoomCache_read(zc, key):   # noqa: N802 - the method under its class's name in the table
     return zc._read(key)
 
 
 def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loads: int,
-        brick: int, mode: str, shading: bool, quick_voxels: int, per_brick_keys: int = 300) -> dict:
+        brick: int, mode: str, shading: bool, quick_voxels: int, per_brick_keys: int = 300,
+        fill: bool = False) -> dict:
     import moderngl
 
     from tagcast.io import load_labels, load_volume
@@ -180,6 +214,8 @@ def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loa
         # the reference: a plain read of the level-0 box of the bricks resident now
         keys = [k for k in zc.virtual.cache.resident() if k[0] == 0]
         out["per_brick"] = per_brick_costs(zc, keys[:per_brick_keys])
+        if fill:
+            out["filled"] = fill_cache(zc, off, cam, lut, settings, size, centre0)
         zc.detach()
     if keys:
         idx = np.array([k[1:] for k in keys])
@@ -210,11 +246,14 @@ def main(argv=None) -> int:
     ap.add_argument("--mode", default="membership")
     ap.add_argument("--shading", action="store_true")
     ap.add_argument("--quick-voxels", type=int, default=1 << 23)
+    ap.add_argument("--fill", action="store_true",
+                    help="after the zoom, fill every atlas slot (level-1 bricks) and report the RSS")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     a = ap.parse_args(argv)
     w, h = (int(v) for v in a.size.lower().split("x"))
     res = run(a.zarr, budget_mb=a.budget, size=(w, h), zoom=a.zoom, max_frames=a.max_frames,
-              loads=a.loads, brick=a.brick, mode=a.mode, shading=a.shading, quick_voxels=a.quick_voxels)
+              loads=a.loads, brick=a.brick, mode=a.mode, shading=a.shading, quick_voxels=a.quick_voxels,
+              fill=a.fill)
     text = json.dumps(res, indent=1)
     print(text)
     if a.json:

@@ -124,12 +124,14 @@ class VirtualBricks:
 
     def _ensure_layers(self, needed: int) -> None:
         """Allocate at least ``needed`` z layers of slots: double the layers (at most the
-        layout's), copying what the atlases hold; channel by channel, so only one old texture
-        exists beside the new ones at a time."""
+        layout's), copying what the atlases hold; channel by channel, largest first, so at most
+        one old texture exists beside the new ones (the last, smallest: the IDs)."""
         if needed <= self.layers:
             return
         layers = min(int(self.layout[2]), max(int(needed), 2 * self.layers))
-        for name in self._channels:
+        # the peak is the new atlases + the old texture of the channel copied last: the smallest
+        order = sorted(self._channels, key=lambda n: -self._channels[n][0] * _DTYPE_BYTES[self._channels[n][1]])
+        for name in order:
             new = self._atlas_texture(name, layers)
             old = self.tex.get(name)
             if old is not None:

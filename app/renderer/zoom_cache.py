@@ -49,6 +49,25 @@ NORMAL_MARGIN = 2
 CHUNK_CACHE_BYTES = 96 << 20
 
 
+#: on a software rasteriser (llvmpipe: textures are process memory) the atlases leave this share
+#: of the budget to the rest of the brick path — the chunk cache, zarr's decompression, the
+#: growth copy's old texture.  Measured on the 4 GB OME-Zarr at the default 1 GiB: with the atlases
+#: at the whole budget, a full cache held 1503 MB of RSS (1751 MB peak during the last growth);
+#: the process beside them takes ~0.58 GB, so 3/4 of the budget keeps a full cache near 1.4 GB
+SOFTWARE_RESERVE_SHARE = 0.25
+
+
+def software_reserve(budget_bytes: int) -> int:
+    """Bytes of the budget not given to the atlases on a software rasteriser."""
+    return int(SOFTWARE_RESERVE_SHARE * int(budget_bytes))
+
+
+def _software(ctx) -> bool:
+    from tagcast.renderer.budget import is_software_renderer
+
+    return is_software_renderer(ctx)
+
+
 class ChunkCache:
     """Decompressed chunks of the levels' files, least recently used out past ``max_bytes``."""
 
@@ -121,7 +140,8 @@ class ZoomCache:
 
     ``renderer``: a :class:`~tagcast.renderer.renderer.VolumeRenderer` already holding the coarse
     level (``coarse_labels``: its LabelVolume, whose values the file's labels are compacted to);
-    ``budget_bytes``: for the renderer's textures and the atlases together."""
+    ``budget_bytes``: for the renderer's textures and the atlases together (on a software
+    rasteriser less :func:`software_reserve`: RAM for the rest of the brick path)."""
 
     def __init__(self, renderer, image_path, labels_path, budget_bytes: int, *, coarse_labels=None,
                  brick: int = DEFAULT_BRICK, quality: float = 1.0,
@@ -148,13 +168,16 @@ class ZoomCache:
         ids_dtype = np.uint8 if coarse_labels is None else np.asarray(coarse_labels.ids).dtype
         lo, hi = renderer._range
         own = renderer.textures.gpu_bytes()
-        self.virtual = VirtualBricks(renderer.ctx, self.grid, self.budget_bytes - own, lo=lo, hi=hi,
+        # on a software rasteriser the budget is RAM, and the process needs some beside the atlases
+        self.ram_reserve = software_reserve(self.budget_bytes) if _software(renderer.ctx) else 0
+        self.virtual = VirtualBricks(renderer.ctx, self.grid, self.budget_bytes - own - self.ram_reserve,
+                                     lo=lo, hi=hi,
                                      ids_dtype=ids_dtype, normals=normals and labels_path is not None)
         self.normals = normals and labels_path is not None
         self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
         self.unknown_voxels = 0
         self._table = None              # (raw dtype, compaction_table) of the labels' dtype
-        self.chunks = ChunkCache()
+        self.chunks = ChunkCache(CHUNK_CACHE_BYTES)
         self._skip_dirty = labels_path is not None
         self.loaded = 0                 # bricks read and uploaded so far
         self._inflight: dict = {}       # key -> Future of the reader thread
