@@ -234,6 +234,28 @@ def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loa
     return out
 
 
+def view_rows(path: Path, frames: list[int], size: str = "640x400") -> list[dict]:
+    """``tagcast view FILE --frames N`` with the brick cache (the default) and with
+    ``--no-brick-cache``, each in a child on headless EGL (peak RSS from ``wait4``, CPU seconds),
+    one after the other; the indicator at the end from ``--stats``."""
+    import tempfile
+
+    from benchmarks.bigvolume_bench import _headless_env, measure
+
+    rows = []
+    for n in frames:
+        for extra in ([], ["--no-brick-cache"]):
+            with tempfile.TemporaryDirectory() as tmp:
+                stats = Path(tmp) / "s.json"
+                r = measure([sys.executable, "-m", "tagcast.cli.main", "view", str(path), *extra,
+                             "--frames", str(n), "--size", size, "--stats", str(stats)], env=_headless_env())
+                st = json.loads(stats.read_text()) if stats.exists() else {}
+            rows.append({"command": " ".join(["view", *extra]), "frames": n, "cpu_s": r["cpu_s"],
+                         "wall_s": r["wall_s"], "peak_rss_mb": r["peak_rss_mb"], "rc": r["rc"],
+                         "indicator": st.get("refinement", "")})
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--zarr", type=Path, required=True, help="a multiscale OME-Zarr (with labels)")
@@ -248,8 +270,19 @@ def main(argv=None) -> int:
     ap.add_argument("--quick-voxels", type=int, default=1 << 23)
     ap.add_argument("--fill", action="store_true",
                     help="after the zoom, fill every atlas slot (level-1 bricks) and report the RSS")
+    ap.add_argument("--view-frames", default="", metavar="N,N",
+                    help="instead: tagcast view with and without --no-brick-cache for N frames each")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     a = ap.parse_args(argv)
+    if a.view_frames:
+        rows = view_rows(a.zarr, [int(v) for v in a.view_frames.split(",")], a.size)
+        print("| command | frames | CPU s | wall s | peak RSS MB | indicator at the end |\n|---|---:|---:|---:|---:|---|")
+        for r in rows:
+            print(f"| {r['command']} | {r['frames']} | {r['cpu_s']:.2f} | {r['wall_s']:.1f} | "
+                  f"{r['peak_rss_mb']:.0f} | {r['indicator']} |")
+        if a.json:
+            a.json.write_text(json.dumps(rows, indent=1))
+        return 0
     w, h = (int(v) for v in a.size.lower().split("x"))
     res = run(a.zarr, budget_mb=a.budget, size=(w, h), zoom=a.zoom, max_frames=a.max_frames,
               loads=a.loads, brick=a.brick, mode=a.mode, shading=a.shading, quick_voxels=a.quick_voxels,

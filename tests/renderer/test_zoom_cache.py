@@ -112,8 +112,10 @@ def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx,
     size = (80, 72)
     for settings in (RenderSettings(mode="membership", shading=True, background=(0, 0, 0, 1)),
                      RenderSettings(mode="nearest", shading=False, background=(0, 0, 0, 1))):
+        pixels = [(x, y) for x in range(0, size[0], 7) for y in range(0, size[1], 7)]
         with OffscreenRenderer(full_vol, full_labels, size, ctx=gl_ctx) as ref:
             want = ref.frame(cam, lut, settings).copy()
+            want_picks = [ref.renderer.pick(x, y) for x, y in pixels]
         with OffscreenRenderer(vol, labels, size, ctx=gl_ctx) as off:
             coarse = off.frame(cam, lut, settings).copy()     # the coarse level's own picture
             zc = ZoomCache(off.renderer, path, lpath, 8 << 20, coarse_labels=labels, brick=BRICK,
@@ -123,6 +125,8 @@ def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx,
                 assert set(zc.resident_levels()) == {0, 2}     # the wanted ones are all level 0
                 off.renderer.measure_samples = True
                 got = off.frame(cam, lut, settings).copy()
+                # 3D picking reads the ID buffer the raymarch drew: it picks what the cache shows
+                got_picks = [off.renderer.pick(x, y) for x, y in pixels]
                 assert off.last_stats.skipped_fraction > 0.1   # empty bricks are skipped
                 assert zc.unknown_voxels == 0
             finally:
@@ -130,6 +134,7 @@ def test_every_wanted_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx,
         assert want[..., :3].any()
         assert not np.array_equal(coarse, want)
         assert np.array_equal(got, want)
+        assert got_picks == want_picks and any(v is not None for v in want_picks)
 
 
 def test_brick_reads_decompress_each_file_chunk_once(zarr_scene):
