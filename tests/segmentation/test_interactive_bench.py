@@ -87,3 +87,16 @@ def test_random_walker_peer_returns_the_seed_values_not_skimage_indices():
     seeds[seeds == 3 * ib.BG] = ib.BG
     out = ib.method_factories(["random walker"])["random walker"](img, spacing)(seeds)
     assert set(np.unique(out)) <= {0, 3, 6} and ib._seed_changes(out, seeds) == 0
+
+
+def test_a_method_with_another_neighbourhood_and_the_exact_regrow():
+    img, truth, spacing, occupied = ib.gc.lesion_case(n=20)
+    seeds = ib.gc.draw_seeds(truth, occupied=occupied)
+    made = ib.method_factories(["adaptive@6", "adaptive", "watershed"])
+    assert list(made) == ["adaptive@6", "adaptive", "watershed"]
+    six, default = made["adaptive@6"](img, spacing), made["adaptive"](img, spacing)
+    a, b = six(seeds), default(seeds)
+    assert not np.array_equal(a, b)                    # 6 vs the default's 26 neighbours
+    np.testing.assert_array_equal(six.exact(seeds), a)  # a full flood: the same labels again
+    with pytest.raises(SystemExit, match="unknown method"):
+        ib.method_factories(["adaptive@7"])
