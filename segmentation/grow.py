@@ -7,6 +7,7 @@ Four methods (:data:`METHODS`), each a competitive shortest-path front on the vo
     The flood on the gradient with per-object intensity/texture models refitted from every seed
     (:mod:`.grow_models`): the cost of a label is how much worse its model explains a voxel than
     the best-explaining object's, so the models weigh in only where they separate the objects.
+    26-connected by default (:data:`CONNECTIVITY`; 6 and 18 are options).
 ``"geodesic"``
     A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.6 voxel) in which
     each object may only claim voxels whose texture looks like its seeds': per object, a band
