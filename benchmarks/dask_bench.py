@@ -200,7 +200,8 @@ def _workers(r) -> str:
         f"{r['blocks']} blocks; total CPU {_cpu(r):.1f} s\n    phases (wall s): {phases}"
     necks = r.get("neck_split")
     if necks:
-        text += (f"\n    neck split: {necks['block_tasks']} block tasks, "
+        text += (f"\n    neck split: {necks['block_tasks']} block tasks "
+                 f"({necks.get('in_block_components', '?')} components), "
                  f"{necks['spanning_tasks']} spanning-component tasks, largest box "
                  f"{necks['largest_box_voxels']} voxels (~{_mb(necks['largest_box_bytes'])} "
                  f"held), left whole {necks['left_whole']}")

@@ -102,7 +102,7 @@ def _block_task(local_store: Store, pieces: Store, region, cands, spacing, depth
     out = None
     rows = []
     code = 0
-    for comp, number, *box in cands:
+    for comp, number, *box in cands.tolist():  # an int64 array in the graph: 72 B a row
         lo, hi = np.array(box[:3]), np.array(box[3:])
         sub = tuple(slice(a, b) for a, b in zip(lo, hi))
         mine = local[sub] == number
@@ -206,6 +206,7 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
     tasks, skipped = [], 0
     pieces = Store(scratch / "necks.zarr", grid, np.int32)
     block_jobs = []
+    n_in_block = 0
     for blk in np.unique(blocks_of[row_ok]):
         sel = row_ok & (blocks_of == blk)
         ijk = np.unravel_index(int(blk), grid.counts)
@@ -214,7 +215,8 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
         cands = np.column_stack([root[sel], table[sel, 0] % stride, table[sel, 3:6] - off,
                                  table[sel, 6:9] - off])
         tasks.append(dask.delayed(_block_task, pure=False)(
-            local_store, pieces, region, cands.tolist(), spacing, depth, min_voxels))
+            local_store, pieces, region, cands.astype(np.int64), spacing, depth, min_voxels))
+        n_in_block += len(cands)
         block_jobs.append(int(blk))
     spanning = []
     largest = 0
@@ -241,7 +243,8 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
             "per voxel); the labels differ from the in-memory engine's there")
     source, res, created = _number(results, block_jobs, spanning, obj_of, n_ids, pieces)
     res.tasks = len(tasks)
-    res.stats = {"block_tasks": len(block_jobs), "spanning_tasks": len(spanning),
+    res.stats = {"block_tasks": len(block_jobs), "in_block_components": n_in_block,
+                 "spanning_tasks": len(spanning),
                  "largest_box_voxels": largest,
                  "largest_box_bytes": largest * BYTES_PER_VOXEL, "left_whole": skipped}
     report.neck_split_created = created
