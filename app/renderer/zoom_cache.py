@@ -44,6 +44,9 @@ LOADS_PER_FRAME = 8
 NORMAL_MARGIN = 2
 
 
+#: the viewer redraws while bricks arrive once they add this share to the bricks last drawn
+REDRAW_SHARE = 0.5
+
 #: bytes of decompressed file chunks kept for the brick reads (a brick with its apron touches up
 #: to 27 chunks of the file; neighbouring bricks share them)
 CHUNK_CACHE_BYTES = 96 << 20
@@ -405,6 +408,7 @@ class ZoomRefinement:
         self._renderer = None
         self._pumped_view = None
         self._progress = True
+        self._shown = 0              # bricks loaded when the picture was last redrawn
 
     def _view(self):
         if self._camera is None:
@@ -422,6 +426,19 @@ class ZoomRefinement:
         # budget holds stops asking until the view changes)
         return self.cache.pending > 0 and (self._progress or self.cache.inflight > 0)
 
+    def _redraw_due(self) -> bool:
+        """Whether the bricks loaded since the picture was last redrawn are worth a redraw: all
+        that is wanted is in, or they are at least :data:`REDRAW_SHARE` of the bricks shown then
+        (each redraw shows ≥ 1.5 × the bricks of the last).  A redraw of a zoomed 1280×800 view
+        costs ~1.6 s of CPU on llvmpipe; a redraw per batch of 8 bricks took 434 CPU s over 300
+        frames of ``view --focus 3 --frame-focus`` on the 4 GB file, against 12 s refining."""
+        new = self.cache.loaded - self._shown
+        if new <= 0:
+            return False
+        # nothing more is coming: all wanted bricks are in, or none can be loaded (budget full)
+        idle = self.cache.inflight == 0 and (self.cache.pending == 0 or not self._progress)
+        return idle or new >= max(self.cache.loads_per_frame, REDRAW_SHARE * self._shown)
+
     @property
     def reader_started(self) -> bool:
         return self.cache is not None
@@ -438,13 +455,15 @@ class ZoomRefinement:
             options = {"threaded": True, **self.options}   # the viewer reads off the GL thread
             self.cache = ZoomCache(renderer, self.image_path, self.labels_path, self.budget_bytes,
                                    coarse_labels=self.coarse_labels, **options)
+            self._shown = self.cache.loaded          # the coarsest level: drawn with this revision
             self.revision += 1
         size = (512, 512) if renderer._last_view is None else renderer._last_view[1]
         before = self.cache.loaded
         self.cache.frame(camera, size)
         self._pumped_view = self._view()
         self._progress = self.cache.loaded != before
-        if self._progress:
+        if self._redraw_due():
+            self._shown = self.cache.loaded
             self.revision += 1
         if self.cache.unknown_voxels and self.warning is None:
             self.warning = (f"{self.cache.unknown_voxels} voxels hold label values the coarse level "

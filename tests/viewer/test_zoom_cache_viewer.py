@@ -64,8 +64,13 @@ def test_zooming_in_the_viewer_brings_the_corner_to_level_0_within_the_budget(gl
         st.camera.zoom = 4.0
         st.camera.azimuth, st.camera.elevation = 200.0, -25.0
         assert frame.refinement.active                       # the view changed: new requests
+        rev0, loaded0 = ref.revision, cache.loaded
         frames = _pump(frame)
         assert frames >= 2
+        # the picture is redrawn when the new bricks are worth it, not after every batch of 4
+        batches = -(-(cache.loaded - loaded0) // 4)
+        redraws = ref.revision - rev0
+        assert batches >= 3 and 1 <= redraws < batches
         lv = cache.virtual.page.level_map()
         assert lv[0, 0, 0] == 0                              # the corner zoomed onto
         assert (lv > 0).any()           # the budget does not hold all of level 0: the rest is coarser
