@@ -234,7 +234,7 @@ def run(path: Path, *, budget_mb: float, size, zoom: float, max_frames: int, loa
     return out
 
 
-def view_rows(path: Path, frames: list[int], size: str = "640x400") -> list[dict]:
+def view_rows(path: Path, frames: list[int], size: str = "640x400", view_args: str = "") -> list[dict]:
     """``tagcast view FILE --frames N`` with the brick cache (the default) and with
     ``--no-brick-cache``, each in a child on headless EGL (peak RSS from ``wait4``, CPU seconds),
     one after the other; the indicator at the end from ``--stats``."""
@@ -247,10 +247,10 @@ def view_rows(path: Path, frames: list[int], size: str = "640x400") -> list[dict
         for extra in ([], ["--no-brick-cache"]):
             with tempfile.TemporaryDirectory() as tmp:
                 stats = Path(tmp) / "s.json"
-                r = measure([sys.executable, "-m", "tagcast.cli.main", "view", str(path), *extra,
+                r = measure([sys.executable, "-m", "tagcast.cli.main", "view", str(path), *extra, *view_args.split(),
                              "--frames", str(n), "--size", size, "--stats", str(stats)], env=_headless_env())
                 st = json.loads(stats.read_text()) if stats.exists() else {}
-            rows.append({"command": " ".join(["view", *extra]), "frames": n, "cpu_s": r["cpu_s"],
+            rows.append({"command": " ".join(["view", *extra, *view_args.split()]), "frames": n, "cpu_s": r["cpu_s"],
                          "wall_s": r["wall_s"], "peak_rss_mb": r["peak_rss_mb"], "rc": r["rc"],
                          "indicator": st.get("refinement", "")})
     return rows
@@ -272,10 +272,12 @@ def main(argv=None) -> int:
                     help="after the zoom, fill every atlas slot (level-1 bricks) and report the RSS")
     ap.add_argument("--view-frames", default="", metavar="N,N",
                     help="instead: tagcast view with and without --no-brick-cache for N frames each")
+    ap.add_argument("--view-args", default="", metavar="ARGS",
+                    help="with --view-frames: more view options, e.g. '--focus 3 --frame-focus'")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     a = ap.parse_args(argv)
     if a.view_frames:
-        rows = view_rows(a.zarr, [int(v) for v in a.view_frames.split(",")], a.size)
+        rows = view_rows(a.zarr, [int(v) for v in a.view_frames.split(",")], a.size, a.view_args)
         print("| command | frames | CPU s | wall s | peak RSS MB | indicator at the end |\n|---|---:|---:|---:|---:|---|")
         for r in rows:
             print(f"| {r['command']} | {r['frames']} | {r['cpu_s']:.2f} | {r['wall_s']:.1f} | "
