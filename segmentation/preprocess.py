@@ -9,6 +9,7 @@ import numpy as np
 from scipy import ndimage as ndi
 
 from . import _kernels
+from ._median27 import median27
 from .errors import SegmentationError
 
 
@@ -55,15 +56,15 @@ def equalize(image, *, method: str = "global", clip: float = 0.01, mask=None,
     return _per_channel(one, arr, channel_axis)
 
 
+_median27_locked = _kernels._serialised(median27)
+
+
 def _median3(a):
-    """3×3 (2D) or 3×3×3 (3D) median, edge-clamped."""
+    """3×3 (2D) or 3×3×3 (3D) median, edge-clamped (the selection network of ``_median27``)."""
     a = np.ascontiguousarray(a, np.float32)
     shape3 = (1,) * (3 - a.ndim) + a.shape
     out = np.empty(shape3, np.float32)
-    if a.ndim == 2 or shape3[0] < 64:
-        _kernels.median3_direct(a.reshape(shape3), out, a.ndim == 2)
-    else:  # sorted-plane buffers: 3·9 floats per voxel of a plane, per chunk (≤ 1.7 B/voxel)
-        _kernels.median3(a.reshape(shape3), out, min(8, shape3[0] // 64))
+    _median27_locked(a.reshape(shape3), out)
     return out.reshape(a.shape)
 
 
