@@ -111,7 +111,10 @@ class Refiner:
         Returns the revisions the frame should consider uploaded."""
         ref = self.refinement
         st = state
-        if ref is None or not ref.active:
+        # a brick cache that has every brick it wants is idle, not done: it still draws the
+        # picture from its own atlases, so an edit must stop it as it would while loading
+        attached = getattr(ref, "cache", None) is not None
+        if ref is None or not (ref.active or attached):
             return uploaded
         if ref.reader_started:
             changed = uploaded != (st.volume_revision, st.labels_revision)
