@@ -127,36 +127,44 @@ def run_tasks(tasks, tick=None, cancel=None):
             if cancel is not None and cancel():
                 raise Cancelled("segmentation cancelled")
         return out
-    from distributed import wait
+    import time
+
+    from distributed import as_completed
 
     futures = client.compute(tasks)
     where = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(tasks)
     done = 0
-    pending = list(futures)
+    # as_completed polled without blocking (distributed.wait(..., FIRST_COMPLETED) in a loop
+    # leaves a waiter per pending future behind at every call: 400 MB more client RSS on the
+    # 580³ run), and the cluster looked at whenever no task finished for a while
+    finished = as_completed(futures)
     watch = _WorkerWatch(client)
+    quiet_since = time.monotonic()
     try:
-        while pending:
-            try:
-                finished, rest = wait(pending, timeout=_POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                watch.check()  # raises ClusterLost when the cluster stays without workers
+        while done < len(tasks):
+            batch = finished.next_batch(block=False)
+            if not batch:
+                time.sleep(_SLEEP_S)
+                if time.monotonic() - quiet_since > _POLL_S:
+                    watch.check()  # raises ClusterLost when the cluster stays without workers
+                    quiet_since = time.monotonic()
                 continue
-            for fut in finished:
+            quiet_since = time.monotonic()
+            for fut in batch:
                 results[where[fut.key]] = fut.result()  # a task's error (KilledWorker) raises
                 done += 1
                 if tick is not None:
                     tick(done / len(tasks))
                 if cancel is not None and cancel():
                     raise Cancelled("segmentation cancelled")
-            pending = list(rest)
-            watch.check()
     except BaseException:
         client.cancel(futures)
         raise
     return results
 
 
+_SLEEP_S = 0.02  # the client's poll of finished tasks
 _POLL_S = 1.0  # how often the client looks at the cluster while no task finishes
 
 
