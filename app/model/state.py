@@ -309,6 +309,7 @@ class ViewerState:
     editor: object = None            # the Segment editor's EditorState (viewer.editor.state)
     label_regions: list = field(default_factory=list)  # (labels_revision, box) of region edits
     gpu_budget_mb: float | None = None   # `tagcast view --gpu-budget` (None: the default rule)
+    brick_cache: bool = False        # `tagcast view`: big OME-Zarr files through the brick cache
     opened_scene: object = None      # scene_open.OpenedScene handed to the frame (view CLI, File tab)
     _stats: ObjectStats | None = None
     _stats_key: object = None

@@ -35,6 +35,7 @@ class LoadJob(BackgroundJob):
     path: str = ""
     like: object = None
     budget_mb: float | None = None     # the GPU budget (None: the default rule)
+    brick_cache: bool = False          # a big OME-Zarr through the brick cache (scene_open)
     fraction: float = 0.0          # of the current step so far (0 until a reader reports)
     step: str = READING            # what is reported: the read, then e.g. "building level 1 of"
     step_path: str = ""            # the file that step works on (the labels' file, say)
@@ -55,10 +56,11 @@ class LoadJob(BackgroundJob):
         try:
             with reporting(self._progress):
                 if self.kind == "path":
-                    return read_scene_path(self.like, self.path, budget_mb=self.budget_mb)
+                    return read_scene_path(self.like, self.path, budget_mb=self.budget_mb,
+                                           brick_cache=self.brick_cache)
                 if self.kind == "labels":
                     return read_labels_for(self.like, self.path)
-                return open_scene(self.path, budget_mb=self.budget_mb)
+                return open_scene(self.path, budget_mb=self.budget_mb, brick_cache=self.brick_cache)
         except Cancelled:
             return None      # _run sees the Cancel flag and marks the job cancelled
 
@@ -73,7 +75,7 @@ class LoadJob(BackgroundJob):
 
 
 def read_scene_path(current, path, *, budget_mb: float | None = None,
-                    quick_voxels: int | None = None) -> tuple[str, object]:
+                    quick_voxels: int | None = None, brick_cache: bool = False) -> tuple[str, object]:
     """What :func:`tagcast.viewer.actions.files.read_path` reads (a LUT, labels for ``current``, or a
     volume), with a volume read as :func:`~tagcast.scene_open.open_scene` reads it:
     ``("volume", OpenedScene)``.  An OME-Zarr image is not read whole to decide: it is a volume,
@@ -84,7 +86,8 @@ def read_scene_path(current, path, *, budget_mb: float | None = None,
     p = str(path)
     if not p.lower().endswith(LUT_SUFFIXES) and is_zarr(p) \
             and not (current is not None and _is_label_image(p)):
-        return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels)
+        return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels,
+                                    brick_cache=brick_cache)
     full, level = _full_resolution(current)
     # a volume shown at a pyramid level: labels are recognised on, and read for, its full grid
     kind, obj = read_path(current if full is None else full, p)
@@ -150,7 +153,7 @@ def start_load(st: ViewerState, kind: str, path: str) -> LoadJob:
     if kind == "labels" and st.volume is None:
         raise TagcastError("open a volume before its labels", path=path)
     return LoadJob(kind=kind, path=str(path), like=st.volume if kind in ("labels", "path") else None,
-                   budget_mb=st.gpu_budget_mb).start()
+                   budget_mb=st.gpu_budget_mb, brick_cache=st.brick_cache).start()
 
 
 def apply_loaded(st: ViewerState, job: LoadJob) -> bool:

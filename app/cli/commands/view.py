@@ -108,6 +108,7 @@ def run(args) -> int:
 
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
+    state.brick_cache = args.brick_cache    # and to --no-brick-cache
     if args.file:
         from tagcast.scene_open import open_scene
 
