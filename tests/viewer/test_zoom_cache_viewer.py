@@ -129,3 +129,21 @@ def test_view_draws_through_the_brick_cache_by_default_and_not_with_the_flag_off
     # too small a budget for one brick next to the coarse textures: said in one line, no traceback
     res, _ = view("--gpu-budget", "0.06", name="t.json")
     assert "Traceback" not in res.stderr
+
+
+def test_the_file_tab_opens_through_the_brick_cache_as_the_command_line_did(zarr_image):
+    from tagcast.viewer.loading import LoadJob
+
+    st = ViewerState()
+    st.gpu_budget_mb = BUDGET_MB
+    for brick_cache, kind in ((True, ZoomRefinement), (False, None)):
+        st.brick_cache = brick_cache      # `tagcast view` sets it from --brick-cache / --no-brick-cache
+        for job_kind in ("volume", "path"):
+            job = LoadJob(kind=job_kind, path=str(zarr_image), budget_mb=st.gpu_budget_mb,
+                          brick_cache=st.brick_cache)
+            out = job._work()
+            opened = out[1] if job_kind == "path" else out
+            if kind is None:            # one level: the finest that fits, or its refinement
+                assert not isinstance(opened.refinement, ZoomRefinement)
+            else:
+                assert isinstance(opened.refinement, kind)
