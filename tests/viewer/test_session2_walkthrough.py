@@ -107,3 +107,19 @@ def test_an_edit_after_the_brick_cache_settled_is_drawn_in_3d(gl_ctx, zarr_image
         np.testing.assert_array_equal(shown, expected)    # and drawn as the state holds it
     finally:
         frame.release()
+
+
+def test_the_user_guide_names_the_grow_default_the_cli_uses():
+    """The guide's `tagcast grow --method` row said `geodesic (default…)` after the default
+    became `adaptive` (26-connected): a user reading it picked the old method by name."""
+    import re
+
+    from tagcast.segmentation.grow_methods import DEFAULT_METHOD, METHODS
+
+    from tests.conftest import REPO
+
+    guide = (REPO / "docs" / "user-guide.md").read_text(encoding="utf-8")
+    row = next(line for line in guide.splitlines() if line.startswith("| `--method NAME`"))
+    assert re.search(rf"`{DEFAULT_METHOD}` \(default", row), row
+    assert all(f"`{m}`" in row for m in METHODS)
+    assert "clears the seeds" not in guide       # Accept keeps them (the status line says so)
