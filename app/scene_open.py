@@ -11,7 +11,8 @@ A layer of its own, between the renderer and its users (docs/architecture.md): i
 * a multiscale OME-Zarr whose full resolution does not fit the GPU budget: its coarsest quick
   level at once, plus a :class:`~tagcast.renderer.refine.Refinement` that the viewer's frame
   pumps (:class:`tagcast.viewer.refining.Refiner`) until the renderer holds the finest level
-  that fits;
+  that fits — or, with ``brick_cache`` (``tagcast view``'s default), a coarse level plus a
+  :class:`~tagcast.renderer.zoom_cache.ZoomRefinement`: bricks of every level as the zoom needs;
 * anything else that does not fit: the finest pyramid level that does (:func:`fit_scene`, as
   ``tagcast render``);
 * what fits: the file as it is (the same objects, the same picture).
