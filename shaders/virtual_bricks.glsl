@@ -12,7 +12,9 @@
 // resident point into slot 0, which is all zero (level 31: c >> 31 = 0).
 //
 // Integer fetches (IDs, normals) translate each voxel on its own, so with every brick resident at
-// level 0 they read exactly the texels of the whole-volume textures: the picture is the same.
+// level 0 they read exactly the texels of the whole-volume textures: the picture is the same.  They
+// never read a brick's apron (a voxel's own page entry maps it inside its brick), so the normals
+// are stored 0 there (app/renderer/zoom_cache.py computes them only inside the brick).
 // Trilinear intensity picks the brick of p's nearest voxel; its 8-texel footprint at that level
 // stays inside the brick and its apron, so the hardware filter never reads a neighbour slot.
 
