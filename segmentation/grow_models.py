@@ -25,10 +25,17 @@ TEXTURE_WEIGHT = 0.3        # weight of the local-std margin
 MARGIN_CAP = 8.0            # a voxel's margin is clipped here (≈ e^8 likelihood ratio)
 _FLOOR = 1e-3               # uniform mixture weight: a bin no seed has is unlikely, not impossible
 _KERNEL_NOISE = (1.0, 0.5)  # histogram smoothing per feature, in noise steps
+# Variants measured against the drops of correction rounds (docs/grow.md, "Why rounds drop";
+# neither holds up, so both are off): the margin against the pooled histogram of all objects'
+# seeds instead of the best-explaining object (a refit of one object then moves only its own
+# costs), and a prior of PRIOR_COUNT seed voxels' worth of that pooled histogram mixed into each
+# object's (a few new seeds move a model less).
+REFERENCE = "best"          # "best" or "pooled"
+PRIOR_COUNT = 0.0
 
 
 def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(),
-                  weights=(MODEL_WEIGHT, TEXTURE_WEIGHT), cap=MARGIN_CAP):
+                  weights=None, cap=None):
     """Tables ``(K, F, B)`` float32 of ``-weight · margin`` from the seeds' feature bins.
 
     ``bins_at_seeds`` is ``(F, S)`` (bin index of every seed voxel per feature),
@@ -36,6 +43,8 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
     do not count among the objects whose best fit sets the margin.
     """
     n_feat, n_bins = centres.shape
+    weights = (MODEL_WEIGHT, TEXTURE_WEIGHT) if weights is None else weights
+    cap = MARGIN_CAP if cap is None else cap
     tables = np.zeros((n_labels, n_feat, n_bins), np.float32)
     objects = [k for k in range(n_labels) if k not in free]
     if not objects:
@@ -46,9 +55,16 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
         np.add.at(hist, (seed_label, bins_at_seeds[f]), 1.0)
         kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
         hist = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+        pooled = hist[objects].sum(axis=0)
+        pooled /= max(pooled.sum(), 1e-12)
+        if PRIOR_COUNT > 0:
+            hist = hist + PRIOR_COUNT * pooled
         hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
         nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
-        best = nll[objects].min(axis=0)
+        if REFERENCE == "pooled":
+            best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)
+        else:
+            best = nll[objects].min(axis=0)
         margin = np.clip(nll - best, 0.0, cap)
         margin[list(free)] = 0.0
         tables[:, f, :] = -weights[f] * margin
