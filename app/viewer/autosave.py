@@ -56,14 +56,19 @@ class Snapshot:
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
-        seeds = f", {self.n_seed_voxels} seed voxels" if self.n_seed_voxels else ""
-        text = f"unsaved edits from {when} ({self.n_objects} objects{seeds})"
+        seeds = f", {_count(self.n_seed_voxels, 'seed voxel')}" if self.n_seed_voxels else ""
+        text = f"unsaved edits from {when} ({_count(self.n_objects, 'object')}{seeds})"
         if self.level_to_open is not None:
             text += (f", made at level {self.level_to_open} ({_fmt(self.shape)}): Restore opens "
                      "that level")
         elif self.unrestorable:
             text += f": {self.unrestorable}"
         return text
+
+
+def _count(n: int, noun: str) -> str:
+    """'1 object', '2 objects'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _fmt(shape) -> str:
