@@ -123,3 +123,21 @@ def test_the_user_guide_names_the_grow_default_the_cli_uses():
     assert re.search(rf"`{DEFAULT_METHOD}` \(default", row), row
     assert all(f"`{m}`" in row for m in METHODS)
     assert "clears the seeds" not in guide       # Accept keeps them (the status line says so)
+
+
+def test_the_restore_offer_counts_one_object_in_the_singular(tmp_path, monkeypatch):
+    """The Restore autosave window read 'unsaved edits from … (1 objects)'."""
+    from tagcast.io import load_volume
+
+    from tests.viewer.test_nothing_lost import _paint
+
+    monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    st = ViewerState()
+    scene_actions.load_scene(st, load_volume(str(_write(tmp_path / "img.ome.zarr")), level=2))
+    _paint(st, 7, (10, 10, 8))
+    autosave.Autosave().save_now(st)
+    text = autosave.find(st.volume).describe()
+    assert "(1 object)" in text, text
+    _paint(st, 8, (4, 4, 4))
+    autosave.Autosave().save_now(st)
+    assert "(2 objects)" in autosave.find(st.volume).describe()
