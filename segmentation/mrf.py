@@ -39,6 +39,115 @@ _VAR_FLOOR = 1e-4  # (0.01 of the [-1, 1] feature range)²: a near-constant clus
 # claim every voxel that lands exactly on its centre with an unbounded data term
 
 
+@njit(cache=True)
+def _best_label(X, a, b, c, v, counts, n_nb, mu, inv2var, logsd, beta):
+    """The label of least energy at (a, b, c) given its neighbours' label counts (ties keep v)."""
+    k, d = mu.shape
+    best = v
+    best_e = 1e300
+    for j in range(k):
+        e = logsd[j] + beta * (n_nb - counts[j])
+        for f in range(d):
+            r = X[a, b, c, f] - mu[j, f]
+            e += r * r * inv2var[j, f]
+        if j == v:
+            e -= 1e-9  # a tie keeps the current label
+        if e < best_e:
+            best_e = e
+            best = j
+    return best
+
+
+@njit(cache=True)
+def _count_clamped(lab, a, b, c, invalid, k, counts):
+    """counts[u] = neighbours of (a, b, c) labelled u < k (none outside the array or invalid);
+    returns their total."""
+    A, B, C = lab.shape
+    for j in range(k):
+        counts[j] = 0
+    n_nb = 0
+    for da in range(-1, 2):
+        aa = a + da
+        if aa < 0 or aa >= A:
+            continue
+        for db in range(-1, 2):
+            bb = b + db
+            if bb < 0 or bb >= B:
+                continue
+            for dc in range(-1, 2):
+                cc = c + dc
+                if cc < 0 or cc >= C or (da == 0 and db == 0 and dc == 0):
+                    continue
+                u = lab[aa, bb, cc]
+                if u != invalid and u < k:
+                    counts[u] += 1
+                    n_nb += 1
+    return n_nb
+
+
+# Up to _ROW_MAX_K labels a class is updated row by row with loops over the whole row that LLVM
+# vectorises: per label, the neighbour counts of the 3×3 columns (planes a±1, rows b±1), then
+# every voxel's count (three columns, less itself) and energy, and only the voxels of the class
+# are written.  The counts are the same integers and each energy the same float64 expression in
+# the same order as in the voxel-by-voxel update (kept for more labels), so the labels are the
+# same; the other half of the row's energies are computed and dropped (cheaper than a gather).
+_ROW_MAX_K = 16
+
+
+@njit(cache=True)
+def _column_counts(lab, a, b, invalid, cols):
+    """cols[j, c + 1] = voxels labelled j (≠ invalid) in column c of the 3×3 rows around (a, b)
+    (rows outside the array do not count); cols[:, 0] and cols[:, C + 1] stay 0."""
+    A, B, C = lab.shape
+    k = cols.shape[0]
+    cols[:] = 0
+    for aa in range(max(a - 1, 0), min(a + 2, A)):
+        for bb in range(max(b - 1, 0), min(b + 2, B)):
+            row = lab[aa, bb]
+            for j in range(k):
+                if j == invalid:
+                    continue
+                cj = cols[j]
+                for c in range(C):
+                    cj[c + 1] += 1 if row[c] == j else 0
+
+
+@njit(cache=True)
+def _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best, best_e, e):
+    """best[c] = the label of least energy of voxel (a, b, c), for every c of the row (each
+    loop runs along the row so that it vectorises; the energy's terms add in the voxel
+    update's order)."""
+    C = lab.shape[2]
+    k, d = mu.shape
+    own = lab[a, b]
+    x = X[a, b]
+    for c in range(C):
+        n_nb[c] = 0 - (1 if (own[c] < k and own[c] != invalid) else 0)
+        best[c] = own[c]
+        best_e[c] = 1e300
+    for j in range(k):
+        cj = cols[j]
+        for c in range(C):
+            n_nb[c] += cj[c] + cj[c + 1] + cj[c + 2]
+    for j in range(k):
+        cj = cols[j]
+        lj = logsd[j]
+        for c in range(C):
+            cnt = np.int64(cj[c] + cj[c + 1] + cj[c + 2]) - (1 if own[c] == j else 0)
+            e[c] = lj + beta * (n_nb[c] - cnt)
+        for f in range(d):
+            m = mu[j, f]
+            w = inv2var[j, f]
+            for c in range(C):
+                r = x[c, f] - m
+                e[c] += r * r * w
+        for c in range(C):
+            ec = e[c] - 1e-9 if own[c] == j else e[c]  # a tie keeps the current label
+            take = ec < best_e[c]
+            best_e[c] = ec if take else best_e[c]
+            best[c] = j if take else best[c]
+
+
 @njit(cache=True, parallel=True)
 def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, step_a):
     """Update every voxel of one parity class (pa, pb, pc) in place; returns changes."""
@@ -47,49 +156,35 @@ def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, 
     use_protect = protect.shape[0] == A
     rows_a = (A - pa + step_a - 1) // step_a
     rows_b = (B - pb + 1) // 2
-    changed = np.zeros(max(rows_a * rows_b, 1), np.int64)
-    for t in prange(rows_a * rows_b):
-        a = pa + step_a * (t // rows_b)
-        b = pb + 2 * (t % rows_b)
-        counts = np.zeros(k, np.int32)
-        for c in range(pc, C, 2):
-            v = lab[a, b, c]
-            if v == invalid or (use_protect and protect[a, b, c]):
-                continue
-            for j in range(k):
-                counts[j] = 0
-            n_nb = 0
-            for da in range(-1, 2):
-                aa = a + da
-                if aa < 0 or aa >= A:
+    n_rows = rows_a * rows_b
+    n_tasks = min(n_rows, 256)
+    changed = np.zeros(max(n_tasks, 1), np.int64)
+    for task in prange(n_tasks):
+        counts = np.zeros(k, np.int64)
+        cols = np.zeros((min(k, _ROW_MAX_K), C + 2), np.int32)
+        n_nb = np.empty(C, np.int64)
+        best = np.empty(C, np.uint8)
+        best_e = np.empty(C, np.float64)
+        e = np.empty(C, np.float64)
+        for t in range(task * n_rows // n_tasks, (task + 1) * n_rows // n_tasks):
+            a = pa + step_a * (t // rows_b)
+            b = pb + 2 * (t % rows_b)
+            if k <= _ROW_MAX_K:
+                _column_counts(lab, a, b, invalid, cols)
+                _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best,
+                          best_e, e)
+            for c in range(pc, C, 2):
+                v = lab[a, b, c]
+                if v == invalid or (use_protect and protect[a, b, c]):
                     continue
-                for db in range(-1, 2):
-                    bb = b + db
-                    if bb < 0 or bb >= B:
-                        continue
-                    for dc in range(-1, 2):
-                        cc = c + dc
-                        if cc < 0 or cc >= C or (da == 0 and db == 0 and dc == 0):
-                            continue
-                        u = lab[aa, bb, cc]
-                        if u != invalid and u < k:
-                            counts[u] += 1
-                            n_nb += 1
-            best = v
-            best_e = 1e300
-            for j in range(k):
-                e = logsd[j] + beta * (n_nb - counts[j])
-                for f in range(d):
-                    r = X[a, b, c, f] - mu[j, f]
-                    e += r * r * inv2var[j, f]
-                if j == v:
-                    e -= 1e-9  # a tie keeps the current label
-                if e < best_e:
-                    best_e = e
-                    best = j
-            if best != v:
-                lab[a, b, c] = best
-                changed[t] += 1
+                if k <= _ROW_MAX_K:
+                    new = best[c]
+                else:
+                    n = _count_clamped(lab, a, b, c, invalid, k, counts)
+                    new = _best_label(X, a, b, c, v, counts, n, mu, inv2var, logsd, beta)
+                if new != v:
+                    lab[a, b, c] = new
+                    changed[task] += 1
     return changed.sum()
 
 
