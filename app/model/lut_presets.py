@@ -52,6 +52,12 @@ def totalseg_names(task: str = "total") -> dict[int, str]:
     return {int(k): str(v) for k, v in _asset_json(TOTALSEG_TASKS[task])["names"].items()}
 
 
+def totalseg_task_of(lut: LookupTable) -> str | None:
+    """The TotalSegmentator task ("total", "total_mr") whose preset ``lut`` is, by its name;
+    None for any other table."""
+    return next((task for task, title in _TASK_TITLES.items() if lut.name == title), None)
+
+
 def totalseg_lut_for(labels) -> LookupTable:
     """The ``totalseg`` preset for a LabelVolume: the CT or MR name table, whichever fits its
     values (see :func:`tagcast.model.totalseg_fit.choose_task`); ``lut.warnings`` says when

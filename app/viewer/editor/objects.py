@@ -33,7 +33,7 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     no_preview(state)
     ensure_labels(state)
     value = new_object_value(state, name)
-    row = state.lut.entries.get(value)       # a colour table's free row keeps its colour
+    row = _table_rows(state).get(value)      # a colour table's free row keeps its colour
     if row is None:
         row = lut_row(state, value, name or f"object {value}")
     elif name:
@@ -67,14 +67,28 @@ def new_object_value(state: ViewerState, name: str | None = None) -> int:
     slots = set(unused(lab))
     taken = {_key(state.lut.entries[v].name) for v in present - slots - {0}
              if v in state.lut.entries}
-    free = [(v, e) for v, e in sorted(state.lut.entries.items())
-            if v > 0 and v not in present and e.name]
+    rows = _table_rows(state)
+    free = [(v, e) for v, e in sorted(rows.items()) if v > 0 and v not in present and e.name]
     if name:                 # a named object takes its own row, never another class's
         free = [(v, e) for v, e in free if _key(e.name) == _key(name)]
     for v, e in free:
         if _key(e.name) not in taken:
             return v
-    return max(list(present) + list(state.lut.entries) + [0]) + 1
+    return max(list(present) + list(rows) + [0]) + 1
+
+
+def _table_rows(state: ViewerState) -> dict:
+    """The colour table's rows by value: the LUT's own and, for a TotalSegmentator preset that
+    was limited to a label file's values (``--lut totalseg`` with ``--labels``), every class of
+    its task too — so New object still offers the classes the file lacks."""
+    from tagcast.model import lut_presets
+
+    rows = dict(state.lut.entries)
+    task = lut_presets.totalseg_task_of(state.lut)
+    if task is not None:
+        for v, e in lut_presets.totalseg_lut(task=task).entries.items():
+            rows.setdefault(v, e)
+    return rows
 
 
 def name_clash(state: ViewerState, value: int, name: str) -> str | None:
