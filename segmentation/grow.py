@@ -349,7 +349,8 @@ class SeedGrower:
         if self.method == "adaptive":  # models refitted from all seeds, corrections included
             at_bins = np.stack([self._bins[f, seed_index] for f in range(n_feat)])
             tables = gm.margin_tables(at_bins, lab_of_seed, len(vals), self._centres,
-                                      self._noise, free=free)
+                                      self._noise, free=free,
+                                      seed_weight=gm.seed_weights(self._ir[seed_index, 1]))
         else:
             tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres,
                                     self._noise, widths=self.widths[:n_feat], free=free)

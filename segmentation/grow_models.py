@@ -11,6 +11,9 @@ cost is weighted by how well the objects' models separate, per voxel.  The backg
 has no model (its dots sit far from the objects, in air or empty space, and say nothing about
 the tissue next to an organ): its cost is 0.
 
+Seed voxels on edges count less (:func:`seed_weights`): their smoothed features are a mixture
+of both sides.
+
 Encoded as tables ``(K, F, B)`` of ``-cost`` for :func:`.grow_kernels.grow_front_mixed`.
 docs/grow.md has the measurements that chose the weights.
 """
@@ -32,10 +35,25 @@ _KERNEL_NOISE = (1.0, 0.5)  # histogram smoothing per feature, in noise steps
 # object's (a few new seeds move a model less).
 REFERENCE = "best"          # "best" or "pooled"
 PRIOR_COUNT = 0.0
+# A seed voxel counts 1 / (1 + (relief / EDGE_SCALE)²) in its object's model (relief in noise
+# steps; 0 = every seed counts 1): corrective discs sit on errors, i.e. near edges, where the
+# smoothed features mix both sides, and a model refitted on them moved boundaries far from the
+# disc.  10 chosen on the tuning cases: correction rounds that lowered the mean Dice 7 → 4 of 44,
+# held out 10 → 5 of 60 (docs/grow.md, "Why rounds drop").
+EDGE_SCALE = 10.0
+
+
+def seed_weights(relief_at_seeds):
+    """How much each seed voxel counts in its object's model: 1, or less where the relief (in
+    noise steps) is high — there the voxel's smoothed features mix both sides of an edge."""
+    r = np.asarray(relief_at_seeds, float)
+    if EDGE_SCALE <= 0:
+        return np.ones(r.shape)
+    return 1.0 / (1.0 + (r / EDGE_SCALE) ** 2)
 
 
 def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(),
-                  weights=None, cap=None):
+                  weights=None, cap=None, seed_weight=None):
     """Tables ``(K, F, B)`` float32 of ``-weight · margin`` from the seeds' feature bins.
 
     ``bins_at_seeds`` is ``(F, S)`` (bin index of every seed voxel per feature),
@@ -52,7 +70,8 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
     for f in range(n_feat):
         width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
         hist = np.zeros((n_labels, n_bins))
-        np.add.at(hist, (seed_label, bins_at_seeds[f]), 1.0)
+        np.add.at(hist, (seed_label, bins_at_seeds[f]),
+                  1.0 if seed_weight is None else seed_weight)
         kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
         hist = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
         pooled = hist[objects].sum(axis=0)

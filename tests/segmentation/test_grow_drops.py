@@ -25,7 +25,10 @@ def test_frozen_tables_of_the_same_seeds_give_the_fresh_grow():
     np.testing.assert_array_equal(gd._grow(grower, seeds, tables), fresh)
 
 
-def test_round_two_of_the_touching_case_drops_through_the_refit_far_from_its_disc():
+def test_round_two_of_the_touching_case_drops_through_the_refit_far_from_its_disc(monkeypatch):
+    from tagcast.segmentation import grow_models as gm
+
+    monkeypatch.setattr(gm, "EDGE_SCALE", 0.0)   # every seed counts 1: the old models
     rows = gd.diagnose(gc.touching_case(n=48), rounds=2, noc_cap=2)
     assert [r["round"] for r in rows] == [1, 2]
     assert rows[0]["E_prev"] == rows[0]["before"]       # round 0 is a fresh grow
@@ -36,6 +39,24 @@ def test_round_two_of_the_touching_case_drops_through_the_refit_far_from_its_dis
     assert r2.get("drop") and r2["E_frozen"] > r2["E_prev"] > r2["E_new"] + 0.005
     lost, bins = r2["lost_refit"]                       # right→wrong voxels of the refit
     assert lost > 1000 and bins[2] > lost / 2           # most > 20 mm from the new disc
+
+
+def test_with_edge_seeds_down_weighted_no_round_of_the_touching_case_drops():
+    rows = gd.diagnose(gc.touching_case(n=48), rounds=5, noc_cap=5)
+    # measured: 0.8187 → 0.8517 → 0.8638 → 0.9079 → 0.9168 → 0.9303 (every seed counting 1:
+    # 0.8236 → 0.8744 → 0.8661 → 0.9045 → 0.9206 → 0.9298, round 2 drops)
+    dice = [rows[0]["before"]] + [r["after"] for r in rows]
+    assert all(b >= a for a, b in zip(dice, dice[1:])), dice
+    assert dice[-1] > 0.925 and all(r["seed_changes"] == 0 for r in rows)
+
+
+def test_seed_weights_fall_with_the_relief(monkeypatch):
+    from tagcast.segmentation import grow_models as gm
+
+    w = gm.seed_weights([0.0, gm.EDGE_SCALE, 3 * gm.EDGE_SCALE])
+    np.testing.assert_allclose(w, [1.0, 0.5, 0.1])
+    monkeypatch.setattr(gm, "EDGE_SCALE", 0.0)
+    assert np.all(gm.seed_weights([0.0, 50.0]) == 1.0)
 
 
 def test_the_experiment_knobs_of_the_models_change_the_margins(monkeypatch):
