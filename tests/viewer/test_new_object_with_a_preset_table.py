@@ -77,7 +77,8 @@ def test_naming_an_object_after_a_table_row_says_which_value_has_it(ct):
 
 def test_a_second_liver_is_kept_but_said(organs):
     v = objects.create_object(organs, "liver")              # liver = 5 is an object already
-    assert v == 6 and organs.entry(v).name == "liver"      # a fresh value
+    # a fresh value above the whole table (6 would be TotalSegmentator's stomach)
+    assert v == 118 and organs.entry(v).name == "liver"
     assert "object 5 is also named 'liver'" in organs.status
     w = objects.create_object(organs)
     lut.rename(organs, w, "liver", merge=False)

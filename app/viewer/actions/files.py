@@ -42,6 +42,9 @@ def apply_lut_preset(state: ViewerState, name: str) -> None:
     new = {int(v): replace(e) for v, e in lut.entries.items()}
     before = {v: (replace(state.lut.entries[v]) if v in state.lut.entries else None) for v in new}
     apply_entries(state, new)
+    # the table is now that preset's (its name says so: New object offers a TotalSegmentator
+    # preset's classes the labels lack, as after `--lut totalseg`)
+    state.lut.name = lut.name or state.lut.name
     state.history.push(Edit("lut", f"preset {name}", before, new))
     if lut.warnings:                 # names that do not fit the labels: said, not silent
         state.status = "; ".join(lut.warnings)
