@@ -143,20 +143,28 @@ def test_the_restore_offer_counts_one_object_in_the_singular(tmp_path, monkeypat
     assert "(2 objects)" in autosave.find(st.volume).describe()
 
 
+@pytest.mark.parametrize("how", ["--lut totalseg", "presets: totalseg"])
 def test_new_object_over_totalsegmentator_labels_takes_a_class_the_file_lacks(gl_ctx, totalseg_dir,
-                                                                               tmp_path, monkeypatch):
-    """`tagcast view CT --labels SEG --lut totalseg` (41 organs), Edit tab → New object: it made
-    '118: object 118' — the preset had been cut to the file's values, so it had no free class —
-    though the file lacks e.g. 12 lung_upper_lobe_right.  Now it takes that class, its colour."""
+                                                                               tmp_path, monkeypatch,
+                                                                               how):
+    """`tagcast view CT --labels SEG --lut totalseg` (41 organs), or the Objects tab's totalseg
+    preset, then Edit tab → New object: it made '118: object 118' — the preset had been cut to
+    the file's values, so it had no free class — though the file lacks e.g. 12
+    lung_upper_lobe_right.  Now it takes that class, with its colour."""
     from tagcast.io import load_labels, load_volume
     from tagcast.model.lut_files import load_lut_arg, preset_lut
+    from tagcast.viewer.actions import files
     from tagcast.viewer.headless_ui import HeadlessUI
 
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
     vol = load_volume(totalseg_dir / "example_ct_sm.nii.gz")
     lab = load_labels(totalseg_dir / "example_seg.nii.gz", like=vol)
     st = ViewerState()
-    scene_actions.load_scene(st, vol, lab, load_lut_arg("totalseg", lab))   # as view loads it
+    if how == "--lut totalseg":
+        scene_actions.load_scene(st, vol, lab, load_lut_arg("totalseg", lab))   # as view loads it
+    else:
+        scene_actions.load_scene(st, vol, lab)
+        files.apply_lut_preset(st, "totalseg")          # the preset button's action
     table = preset_lut("totalseg")
     first_free = min(v for v in table.entries if v not in set(lab.values.tolist()))
     ui = HeadlessUI(st, (1100, 720), ctx=gl_ctx)
