@@ -285,7 +285,8 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph, *,
         for dense in dense_of.values():
             wanted |= surfaces.near_pairs(dense, comps, spacing, params.epsilon_mm)
         if wanted:
-            surf = surfaces.surfaces(voted, local_store, id_of, comps, wanted, spacing, ph)
+            surf = surfaces.surfaces(voted, local_store, id_of, comps, wanted, spacing, ph,
+                                     stride=stride)
     for c, dense in dense_of.items():
         if rule == "voxels":
             ordered = surfaces.group(dense, comps, surf, spacing, params.epsilon_mm)

@@ -58,15 +58,12 @@ def _surface_block(voted, local_store, region, id_of, numbers, parts):
     return part, np.ravel_multi_index(tuple(xyz.T), voted.grid.shape)
 
 
-def surfaces(voted, local_store, id_of, comps, wanted, spacing, ph):
+def surfaces(voted, local_store, id_of, comps, wanted, spacing, ph, *, stride):
     """``{component: (n, 3) mm coordinates (index × spacing)}`` of the ``wanted`` merged
-    components' surface voxels."""
+    components' surface voxels (``stride``: the component store's block stride)."""
     import dask
 
-    from .components import _stride
-
     grid = voted.grid
-    stride = _stride(grid)
     wanted = np.asarray(sorted(wanted), np.int64)
     rows = np.isin(comps.root, wanted)
     blocks_of = comps.table[rows, 0] // stride
