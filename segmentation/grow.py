@@ -247,7 +247,7 @@ class SeedGrower:
         np.divide(relief.ravel(), noise, out=self._ir[:, 1])
 
     def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
-             cancel=None):
+             cancel=None, model_only=()):
         """Grow the seeds; return labels in the seeds' values (background → 0).
 
         Parameters
@@ -264,6 +264,11 @@ class SeedGrower:
         progress : callable(fraction), optional
         cancel : callable() -> bool, optional
             Checked at least every second; True raises :class:`Cancelled`.
+        model_only : iterable of int
+            ``"adaptive"``: seed values that do not grow but whose seeds still count for the
+            object models (an accepted object: its voxels in ``labels`` stay locked as they
+            are, and the other objects' costs still know what it looks like).  Their seeds are
+            never pushed; without ``labels`` their voxels are free for the others.
 
         Returns
         -------
@@ -284,8 +289,10 @@ class SeedGrower:
 
         check()
         self._prepare(tick, check)
-        locked = self._locked(None if overwrite else existing, values)
-        run = self._plan(_as_grid(seeds), values, background, locked)
+        model_only = tuple(sorted({int(v) for v in model_only} & set(values) - {background}))
+        growing = [v for v in values if v not in model_only]
+        locked = self._locked(None if overwrite else existing, growing)
+        run = self._plan(_as_grid(seeds), values, background, locked, model_only)
         check()
         self._last = None  # a cancelled front leaves half-updated arrays: never continue it
         self._run_front(run, run["tables"], run["push"], lambda f: tick(0.25 + 0.7 * f), check)
@@ -312,10 +319,16 @@ class SeedGrower:
             locked |= (existing != 0) & ~np.isin(existing, values)
         return locked
 
-    def _plan(self, seeds, values, background, locked):
+    def _plan(self, seeds, values, background, locked, model_only=()):
         """The front's arrays: the last run's, continued, when only seeds were added."""
         flat_seeds = seeds.ravel()
-        seed_index = np.flatnonzero((flat_seeds != 0) & ~locked.ravel())
+        painted = flat_seeds != 0
+        fit_only = np.zeros(0, np.int64)
+        if model_only:
+            held = painted & np.isin(flat_seeds, model_only)
+            fit_only = np.flatnonzero(held)
+            painted &= ~held
+        seed_index = np.flatnonzero(painted & ~locked.ravel())
         seed_vals = flat_seeds[seed_index]
         if background is not None and not np.any(seed_vals != background):
             raise SegmentationError("no object seeds inside the mask (or outside the kept "
@@ -324,8 +337,8 @@ class SeedGrower:
             raise SegmentationError("no seeds inside the mask (or outside the kept labels)")
         vals = np.asarray(values)
         last = self._last
-        if last is not None and self._can_continue(last, seed_index, seed_vals, vals,
-                                                   background, locked):
+        if last is not None and last.get("model_only", ()) == model_only \
+                and self._can_continue(last, seed_index, seed_vals, vals, background, locked):
             new = seed_index[~np.isin(seed_index, last["seed_index"], assume_unique=True)]
             last["dist"][new] = 0.0
             last["label"][new] = np.searchsorted(vals, flat_seeds[new])
@@ -347,10 +360,12 @@ class SeedGrower:
                              for f in range(n_feat)]) if n_feat else np.zeros((0, 0))
         free = [int(np.searchsorted(vals, background))] if background is not None else []
         if self.method == "adaptive":  # models refitted from all seeds, corrections included
-            at_bins = np.stack([self._bins[f, seed_index] for f in range(n_feat)])
-            tables = gm.margin_tables(at_bins, lab_of_seed, len(vals), self._centres,
-                                      self._noise, free=free,
-                                      seed_weight=gm.seed_weights(self._ir[seed_index, 1]))
+            fit = np.concatenate([seed_index, fit_only])
+            fit_lab = np.concatenate([lab_of_seed, np.searchsorted(vals, flat_seeds[fit_only])])
+            at_bins = np.stack([self._bins[f, fit] for f in range(n_feat)])
+            tables = gm.margin_tables(at_bins, fit_lab.astype(np.int32), len(vals),
+                                      self._centres, self._noise, free=free,
+                                      seed_weight=gm.seed_weights(self._ir[fit, 1]))
         else:
             tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres,
                                     self._noise, widths=self.widths[:n_feat], free=free)
@@ -358,6 +373,7 @@ class SeedGrower:
                 "dist": dist, "label": label, "tables": tables, "seed_index": seed_index,
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
+                "model_only": model_only,
                 "ridge": np.zeros(n, np.float32) if self.method == "adaptive" else None,
                 "heap": None}
 

@@ -90,3 +90,33 @@ def test_neighbourhoods_and_a_26_connected_grow_keep_seeds(monkeypatch):
     at = seeds > 0
     np.testing.assert_array_equal(more[at], six[at])     # seeds keep their label either way
     assert np.mean(more == six) > 0.5 and not np.array_equal(more, six)  # measured 0.68
+
+
+def test_an_accepted_objects_seeds_still_feed_the_models_of_a_correction(totalseg_dir):
+    """Spleen and liver of the shared real CT grown, the spleen accepted (its voxels kept),
+    then one corrective liver disc: with the spleen's seeds as model-only seeds the liver is
+    grown against a spleen model, as a fresh Grow of every seed is; without them it leaks."""
+    from tagcast.io import load_labels, load_volume
+
+    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
+    full = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol).original()
+    truth = np.where(full == 1, 1, np.where(full == 5, 2, 0))     # spleen 1, liver 2
+    seeds = gc.draw_seeds(truth, occupied=full > 0)
+    def grower():
+        return SeedGrower(vol.data, spacing=tuple(vol.spacing))
+
+    first = grower().grow(seeds, background=gc.BACKGROUND)
+    corrected, added = ib.add_corrections(seeds, first, truth, [2], tuple(vol.spacing),
+                                          ib._disc_offsets(tuple(vol.spacing)))
+    assert added == 1
+    kept = np.where(first == 1, 1, 0).astype(np.int16)           # the accepted spleen
+    no_spleen = np.where(corrected == 1, 0, corrected)
+    old = grower().grow(no_spleen, background=gc.BACKGROUND, labels=kept)
+    new = grower().grow(corrected, background=gc.BACKGROUND, labels=kept, model_only=(1,))
+    fresh = grower().grow(corrected, background=gc.BACKGROUND)
+
+    def liver(out):
+        return float(ib.dice_per_object(out, truth, [2])[0])
+    np.testing.assert_array_equal(new == 1, first == 1)          # the spleen stays as accepted
+    assert np.all(new[corrected == 2] == 2)                      # no seed changes label
+    assert liver(new) >= liver(fresh) - 0.01 and liver(new) > liver(old) + 0.02

@@ -66,7 +66,25 @@ def _grower(state: ViewerState, factory=None):
 
 def grow_inputs(state: ViewerState):
     """(seeds in label values, background value or None, existing labels in file values or None)
-    for the grower — the labels from before the preview, never the preview itself."""
+    for the grower — the labels from before the preview, never the preview itself.  The seeds of
+    settled (accepted, untouched) objects are left out: :func:`grow_call` hands them to the
+    grower as model-only seeds instead."""
+    seeds, background, labels, settled = _inputs(state)
+    if settled:
+        seeds = np.where(np.isin(seeds, settled), 0, seeds).astype(seeds.dtype)
+    return seeds, background, labels
+
+
+def grow_call(state: ViewerState):
+    """(seeds, keyword arguments) of ``SeedGrower.grow`` for the current seeds: the settled
+    objects keep their voxels (locked as kept labels) while their seeds still count for the
+    object models (``model_only``), so a correction after Accept is grown against models that
+    know the accepted objects — as a fresh Grow of every seed would be."""
+    seeds, background, labels, settled = _inputs(state)
+    return seeds, {"background": background, "labels": labels, "model_only": tuple(settled)}
+
+
+def _inputs(state: ViewerState):
     ed = editor(state)
     seeds = ed.seeds
     base = ed.preview.original if ed.preview is not None else state.labels
@@ -88,9 +106,7 @@ def grow_inputs(state: ViewerState):
     # seeds of accepted objects with no new strokes since, all inside the object: it stays as
     # accepted (its voxels are kept labels that wall the front in) instead of being re-grown
     settled = _settled_values(state, seeds, base)
-    if settled:
-        out[np.isin(seeds, settled)] = 0
-    if not np.any((out != 0) & (seeds != BACKGROUND_SEED)):
+    if not np.any((out != 0) & (seeds != BACKGROUND_SEED) & ~np.isin(seeds, settled)):
         raise TagcastError("nothing new to grow: every seeded object is accepted as it is; paint "
                            "seeds for a new object, or correction seeds for one to re-grow")
     background = None
@@ -107,7 +123,7 @@ def grow_inputs(state: ViewerState):
         # a seed on a kept voxel of another object (one without seeds, which the grower keeps
         # locked) would be dropped: the voxel is the seed's, so it is freed for it
         labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
-    return out, background, labels
+    return out, background, labels, settled
 
 
 def _seeds_on_others(seeds: np.ndarray, base) -> tuple[np.ndarray, set[int]]:
@@ -157,10 +173,17 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
         ed.job.cancel()
         if not ed.job.wait(5.0):
             raise TagcastError("the previous grow does not stop; try again in a moment")
-    seeds, background, labels = grow_inputs(state)
     grower = _grower(state, factory)
+    from tagcast.segmentation.grow import SeedGrower
 
-    kw = {"overwrite": True} if ed.grow_overwrite else {}
+    if isinstance(grower, SeedGrower):   # settled objects' seeds feed the models, not the front
+        seeds, kw = grow_call(state)
+        background, labels = kw.pop("background"), kw.pop("labels")
+    else:                                # a stand-in (tests): the seeds without them
+        seeds, background, labels = grow_inputs(state)
+        kw = {}
+    if ed.grow_overwrite:
+        kw["overwrite"] = True
 
     job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact)
 
