@@ -273,16 +273,21 @@ def _number(results, block_jobs, spanning, obj_of, n_ids, pieces):
         else:
             new[t] = len(source)
             source.append(int(obj[t]))
+    def lut_of(task):
+        """Piece number → new ID (0: keeps its ID) for one task's pieces; None if none moves."""
+        sel = allr[:, 5] == task
+        if not (sel.any() and new[sel].any()):
+            return None
+        lut = np.zeros(int(allr[sel, 4].max()) + 1, np.int64)
+        lut[allr[sel, 4]] = new[sel]
+        return lut
+
     for t, blk in enumerate(block_jobs):
-        sel = allr[:, 5] == t
-        if sel.any() and new[sel].any():
-            lut = np.zeros(int(allr[sel, 4].max()) + 1, np.int64)
-            lut[allr[sel, 4]] = new[sel]
+        lut = lut_of(t)
+        if lut is not None:
             res.block_luts[blk] = lut
     for j, (c, path, lo, hi) in enumerate(spanning):
-        sel = allr[:, 5] == n_block + j
-        if sel.any() and new[sel].any():
-            lut = np.zeros(int(allr[sel, 4].max()) + 1, np.int64)
-            lut[allr[sel, 4]] = new[sel]
+        lut = lut_of(n_block + j)
+        if lut is not None:
             res.spanning.append((path, lo, hi, lut))
     return np.array(source, np.int64), res, len(source) - n_ids

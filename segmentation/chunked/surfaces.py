@@ -89,9 +89,14 @@ def surfaces(voted, local_store, id_of, comps, wanted, spacing, ph, *, stride):
     return out
 
 
+def _box(comps, p):
+    return tuple(slice(int(x), int(y)) for x, y in zip(comps.lo[p], comps.hi[p]))
+
+
 def near_pairs(dense, comps, spacing, epsilon_mm):
     """The parts of ``dense`` that have another part of it whose box is within epsilon
-    (voxel centre to centre): only these can be joined."""
+    (voxel centre to voxel centre: a lower bound of their voxels' distance, so no part that
+    can be joined is left out): only these can be joined."""
     out = set()
     for ia, a in enumerate(dense):
         for b in dense[ia + 1:]:
@@ -111,8 +116,7 @@ def group(dense, comps, surf, spacing, epsilon_mm):
     """``split.group_parts_by_voxel_distance`` on the parts ``dense`` (in label order):
     the groups, largest first, equal sizes by their first part (``epsilon_split``'s order)."""
     rank = {p: i for i, p in enumerate(dense)}
-    boxes = {p: tuple(slice(int(x), int(y)) for x, y in zip(comps.lo[p], comps.hi[p]))
-             for p in dense}
+    boxes = {p: _box(comps, p) for p in dense}
     pts = {p: surf.get(p, np.zeros((0, 3))) for p in dense}
     groups = _split.group_parts_by_voxel_distance(pts, boxes, spacing, epsilon_mm)
     return sorted(groups, key=lambda g: (-sum(int(comps.size[p]) for p in g),
