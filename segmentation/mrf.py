@@ -148,12 +148,48 @@ def _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best,
             best[c] = j if take else best[c]
 
 
+@njit(cache=True)
+def _update_row(X, lab, protect, invalid, mu, inv2var, logsd, beta, a, b, pc, counted, cols,
+                counts, n_nb, best, best_e, e):
+    """Update the voxels (a, b, c ≡ pc mod 2) of one row in place; returns changes.  With
+    ``counted`` ``cols`` already holds the row's column counts; they are kept current."""
+    A, B, C = lab.shape
+    k = mu.shape[0]
+    rows = k <= _ROW_MAX_K
+    use_protect = protect.shape[0] == A
+    if rows:
+        if not counted:
+            _column_counts(lab, a, b, invalid, cols)
+        _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best, best_e, e)
+    n = 0
+    for c in range(pc, C, 2):
+        v = lab[a, b, c]
+        if v == invalid or (use_protect and protect[a, b, c]):
+            continue
+        if rows:
+            new = best[c]
+        else:
+            m = _count_clamped(lab, a, b, c, invalid, k, counts)
+            new = _best_label(X, a, b, c, v, counts, m, mu, inv2var, logsd, beta)
+        if new != v:
+            lab[a, b, c] = new
+            n += 1
+            if rows:
+                if v < k:
+                    cols[v, c + 1] -= 1
+                if new != invalid:
+                    cols[new, c + 1] += 1
+    return n
+
+
 @njit(cache=True, parallel=True)
-def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, step_a):
-    """Update every voxel of one parity class (pa, pb, pc) in place; returns changes."""
+def _icm_classes(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pcs, step_a):
+    """Update the parity classes (pa, pb, pc) for pc in ``pcs`` (in that order) in place;
+    returns changes.  Two classes that differ only in pc can go row by row, one after the other
+    on the same row: a row's neighbour rows (a±1 or b±1) are in neither class, so the second
+    class sees the same labels as after the whole first class."""
     A, B, C = lab.shape
     k, d = mu.shape
-    use_protect = protect.shape[0] == A
     rows_a = (A - pa + step_a - 1) // step_a
     rows_b = (B - pb + 1) // 2
     n_rows = rows_a * rows_b
@@ -169,23 +205,17 @@ def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, 
         for t in range(task * n_rows // n_tasks, (task + 1) * n_rows // n_tasks):
             a = pa + step_a * (t // rows_b)
             b = pb + 2 * (t % rows_b)
-            if k <= _ROW_MAX_K:
-                _column_counts(lab, a, b, invalid, cols)
-                _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best,
-                          best_e, e)
-            for c in range(pc, C, 2):
-                v = lab[a, b, c]
-                if v == invalid or (use_protect and protect[a, b, c]):
-                    continue
-                if k <= _ROW_MAX_K:
-                    new = best[c]
-                else:
-                    n = _count_clamped(lab, a, b, c, invalid, k, counts)
-                    new = _best_label(X, a, b, c, v, counts, n, mu, inv2var, logsd, beta)
-                if new != v:
-                    lab[a, b, c] = new
-                    changed[task] += 1
+            for i in range(len(pcs)):
+                changed[task] += _update_row(X, lab, protect, invalid, mu, inv2var, logsd, beta,
+                                             a, b, pcs[i], i > 0, cols, counts, n_nb, best,
+                                             best_e, e)
     return changed.sum()
+
+
+def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, step_a):
+    """Update every voxel of one parity class (pa, pb, pc) in place; returns changes."""
+    return _icm_classes(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb,
+                        np.array([pc]), step_a)
 
 
 @njit(cache=True)
@@ -246,7 +276,19 @@ def _class_stats(X, lab, invalid, k):
     return cnt, S, Q
 
 
-_icm_colour_locked = _kernels._serialised(_icm_colour)
+_icm_colour_locked = _kernels._serialised(_icm_colour)  # one class (the dask engine's blocks)
+_icm_classes_locked = _kernels._serialised(_icm_classes)
+
+
+def _icm_pass(X, lab, prot, inv, mu, inv2var, logsd, beta, is2d):
+    """One ICM pass over the 8 (3D) / 4 (2D) parity classes, in the order (pa, pb, pc) with pc
+    fastest — the pair (pa, pb, 0), (pa, pb, 1) row by row in one call; returns changes."""
+    n = 0
+    for pa in ((0,) if is2d else (0, 1)):
+        for pb in (0, 1):
+            n += int(_icm_classes_locked(X, lab, prot, inv, mu, inv2var, logsd, beta, pa, pb,
+                                         np.array([0, 1]), 1 if is2d else 2))
+    return n
 
 
 def _model(X, lab, invalid, k, fixed_mu=None):
@@ -309,17 +351,12 @@ def potts_icm(features, labels, *, k: int, beta: float = 0.5, iterations: int = 
             else np.ascontiguousarray(protect, np.bool_).reshape(shape3))
     fixed = None if fixed_means is None else np.asarray(fixed_means, np.float64).reshape(k, -1)
     is2d = shape3[0] == 1
-    colours = [(0, pb, pc) for pb in (0, 1) for pc in (0, 1)] if is2d else \
-        [(pa, pb, pc) for pa in (0, 1) for pb in (0, 1) for pc in (0, 1)]
     energy, changes = [], []
     mu, inv2var, logsd, _ = _model(X, lab, inv, k, fixed)
     for _ in range(iterations):
         if track_energy:
             energy.append(float(_energy(X, lab, inv, mu, inv2var, logsd, float(beta))))
-        n = 0
-        for pa, pb, pc in colours:
-            n += int(_icm_colour_locked(X, lab, prot, inv, mu, inv2var, logsd, float(beta),
-                                        pa, pb, pc, 1 if is2d else 2))
+        n = _icm_pass(X, lab, prot, inv, mu, inv2var, logsd, float(beta), is2d)
         if track_energy:
             energy.append(float(_energy(X, lab, inv, mu, inv2var, logsd, float(beta))))
         changes.append(n)

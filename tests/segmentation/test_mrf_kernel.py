@@ -85,10 +85,21 @@ CROPS = [("example_mr_sm.nii.gz", (slice(10, 106), slice(0, 91), slice(0, 20))),
          ("example_ct.nii.gz", (slice(13, 109), slice(5, 101), slice(8, 72)))]
 
 
+def _oracle_pass(X, lab, prot, inv, mu, inv2var, logsd, beta, is2d):
+    """One pass as before: the 8 (4) parity classes one after the other, pc fastest."""
+    n = 0
+    for pa in ((0,) if is2d else (0, 1)):
+        for pb in (0, 1):
+            for pc in (0, 1):
+                n += _oracle_colour(X, lab, prot, inv, mu, inv2var, logsd, beta, pa, pb, pc,
+                                    1 if is2d else 2)
+    return n
+
+
 def _both(monkeypatch, x, start, **kw):
     new, info_new = mrf.potts_icm(x[..., None], start, **kw)
     with monkeypatch.context() as m:
-        m.setattr(mrf, "_icm_colour_locked", _oracle_colour)
+        m.setattr(mrf, "_icm_pass", _oracle_pass)
         old, info_old = mrf.potts_icm(x[..., None], start, **kw)
     return new, old, info_new["changes"], info_old["changes"]
 
@@ -102,6 +113,22 @@ def test_real_crops_give_the_previous_labels(totalseg_dir, monkeypatch, name, bo
     assert ch_old[0] > 1000  # the field really moves labels here
     assert ch_new == ch_old
     np.testing.assert_array_equal(new, old)
+
+
+@pytest.mark.parametrize("k", [5, 20])
+def test_one_class_update_as_the_dask_engine_calls_it(totalseg_dir, k):
+    # segmentation/chunked calls mrf._icm_colour_locked one parity class at a time
+    x = _scaled(_crop(totalseg_dir / CROPS[1][0], CROPS[1][1]))
+    lab = _start(x, k)
+    X = x[..., None]
+    mu, inv2var, logsd, _ = mrf._model(X, lab, 255, k)
+    prot = np.zeros((0, 0, 0), np.bool_)
+    ref = lab.copy()
+    for pa, pb, pc in [(0, 0, 0), (1, 0, 1), (0, 1, 1), (1, 1, 0)]:
+        n_new = mrf._icm_colour_locked(X, lab, prot, 255, mu, inv2var, logsd, 0.6, pa, pb, pc, 2)
+        n_old = _oracle_colour(X, ref, prot, 255, mu, inv2var, logsd, 0.6, pa, pb, pc, 2)
+        assert n_new == n_old > 100
+        np.testing.assert_array_equal(lab, ref)
 
 
 def test_invalid_and_protected_voxels_give_the_previous_labels(totalseg_dir, monkeypatch):
@@ -131,6 +158,6 @@ def test_default_pipeline_on_the_mr_crop_gives_the_previous_labels(totalseg_dir,
     img = _crop(totalseg_dir / CROPS[0][0], CROPS[0][1])
     res = segment(img, k=5, spacing=(3.0, 3.0, 3.0))
     assert res.report.modality == "mr" and res.params.spatial_prior == "mrf"
-    monkeypatch.setattr(mrf, "_icm_colour_locked", _oracle_colour)
+    monkeypatch.setattr(mrf, "_icm_pass", _oracle_pass)
     ref = segment(img, k=5, spacing=(3.0, 3.0, 3.0))
     np.testing.assert_array_equal(res.labels, ref.labels)
