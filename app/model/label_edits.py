@@ -28,6 +28,9 @@ from tagcast.errors import TagcastError
 
 EDITABLE = ("everywhere", "empty", "over")
 CONNECTIVITY = (6, 26)
+#: islands' default: 26, the neighbourhood grow from seeds floods with — a freshly grown organ
+#: touches itself by edges and corners too, and at 6 it fell apart into crumbs
+DEFAULT_CONNECTIVITY = 26
 Box = tuple  # a tuple of slices with concrete start/stop, one per axis
 
 
@@ -253,7 +256,7 @@ def _object_box(labels: np.ndarray, value: int) -> Box | None:
     return bbox(labels == value)
 
 
-def islands(labels: np.ndarray, value: int, *, connectivity: int = 6):
+def islands(labels: np.ndarray, value: int, *, connectivity: int = DEFAULT_CONNECTIVITY):
     """Connected pieces of object ``value``.
 
     Parameters
@@ -261,7 +264,8 @@ def islands(labels: np.ndarray, value: int, *, connectivity: int = 6):
     labels : ndarray of int (2D or 3D)
     value : int
     connectivity : {6, 26}
-        6: pieces touch by faces; 26: also by edges and corners (4 / 8 in 2D).
+        6: pieces touch by faces; 26 (the default, as grow from seeds floods): also by edges
+        and corners (4 / 8 in 2D).
 
     Returns
     -------
@@ -289,7 +293,7 @@ def islands(labels: np.ndarray, value: int, *, connectivity: int = 6):
     return box, rank[piece], sizes[order]
 
 
-def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = 6,
+def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = DEFAULT_CONNECTIVITY,
                         found=None) -> LabelChange | None:
     """Every piece of ``value`` but the largest becomes 0.
 
@@ -304,7 +308,7 @@ def keep_largest_island(labels: np.ndarray, value: int, *, connectivity: int = 6
 
 
 def remove_small_islands(labels: np.ndarray, value: int, min_voxels: int, *,
-                         connectivity: int = 6, found=None) -> LabelChange | None:
+                         connectivity: int = DEFAULT_CONNECTIVITY, found=None) -> LabelChange | None:
     """Pieces of ``value`` with fewer than ``min_voxels`` voxels become 0."""
     min_voxels = _check_min_voxels(min_voxels)
     box, pieces, sizes = found or islands(labels, value, connectivity=connectivity)
@@ -319,7 +323,7 @@ def remove_small_islands(labels: np.ndarray, value: int, min_voxels: int, *,
 
 
 def split_islands(labels: np.ndarray, value: int, new_values, *, min_voxels: int = 0,
-                  connectivity: int = 6, found=None) -> tuple[LabelChange | None, list[tuple[int, int]]]:
+                  connectivity: int = DEFAULT_CONNECTIVITY, found=None) -> tuple[LabelChange | None, list[tuple[int, int]]]:
     """Split object ``value`` into its pieces: the largest keeps ``value``, the next ones take
     ``new_values`` in turn (largest first), pieces under ``min_voxels`` become 0.
 
@@ -351,7 +355,7 @@ def split_islands(labels: np.ndarray, value: int, new_values, *, min_voxels: int
     return _change(labels, box, before), made
 
 
-def island_at(labels: np.ndarray, ijk, *, connectivity: int = 6) -> tuple[int, Box, np.ndarray] | None:
+def island_at(labels: np.ndarray, ijk, *, connectivity: int = DEFAULT_CONNECTIVITY) -> tuple[int, Box, np.ndarray] | None:
     """The piece under voxel ``ijk``: ``(value, box, mask over labels[box])``; None on background."""
     labels = _check_labels(labels)
     ijk = tuple(int(v) for v in ijk)
@@ -363,7 +367,7 @@ def island_at(labels: np.ndarray, ijk, *, connectivity: int = 6) -> tuple[int, B
     return value, box, pieces == pieces[local]
 
 
-def keep_island_at(labels: np.ndarray, ijk, *, connectivity: int = 6) -> LabelChange | None:
+def keep_island_at(labels: np.ndarray, ijk, *, connectivity: int = DEFAULT_CONNECTIVITY) -> LabelChange | None:
     """Keep only the piece under ``ijk`` of its object: the object's other pieces become 0."""
     hit = island_at(labels, ijk, connectivity=connectivity)
     if hit is None:
@@ -374,7 +378,7 @@ def keep_island_at(labels: np.ndarray, ijk, *, connectivity: int = 6) -> LabelCh
     return _change(labels, box, before)
 
 
-def remove_island_at(labels: np.ndarray, ijk, *, connectivity: int = 6) -> LabelChange | None:
+def remove_island_at(labels: np.ndarray, ijk, *, connectivity: int = DEFAULT_CONNECTIVITY) -> LabelChange | None:
     """The piece under ``ijk`` becomes 0."""
     hit = island_at(labels, ijk, connectivity=connectivity)
     if hit is None:

@@ -36,7 +36,8 @@ def _labels():
 def test_islands_splits_names_and_drops_small(tmp_path, capsys):
     src = _nifti(tmp_path / "lab.nii.gz", _labels())
     out = tmp_path / "out.seg.nrrd"
-    assert main(["islands", str(src), "-o", str(out), "--min-voxels", "2"]) == 0
+    assert main(["islands", str(src), "-o", str(out), "--min-voxels", "2",
+                 "--connectivity", "6"]) == 0
     res = _read(out)
     data = res.original()
     counts = {int(v): int((data == v).sum()) for v in np.unique(data) if v}
@@ -130,7 +131,8 @@ def test_an_existing_output_needs_force(tmp_path, capsys):
     assert main(["islands", str(src), "-o", str(out)]) == 2
     assert "--force" in capsys.readouterr().err and out.read_bytes() == b"keep me"
     assert main(["islands", str(src), "-o", str(out), "--force"]) == 0
-    assert _read(out).original().max() == 12                # 5's four pieces: 5, 10, 11, 12
+    # 5's pieces at the default 26 neighbours: 125, 27 and the corner-touching pair -> 5, 10, 11
+    assert _read(out).original().max() == 11
 
 
 def test_islands_on_2d_png_labels(tmp_path):
@@ -163,7 +165,8 @@ def test_islands_on_the_real_ct_labels(tmp_path, capsys):
 def test_islands_and_relabel_write_a_mask_folder_checked_before_the_work(tmp_path, capsys):
     src = _nifti(tmp_path / "lab.nii.gz", _labels())
     out = tmp_path / "masks"
-    assert main(["islands", str(src), "-o", f"{out}/", "--min-voxels", "2"]) == 0
+    assert main(["islands", str(src), "-o", f"{out}/", "--min-voxels", "2",
+                 "--connectivity", "6"]) == 0
     back = _read(f"{out}/")   # file names (spaces as _) and voxels survive, not the values
     names = {e.name: int((back.original() == v).sum())
              for v, e in back.metadata["lut"].entries.items()}

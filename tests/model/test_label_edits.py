@@ -160,8 +160,8 @@ def test_remove_small_drops_pieces_under_n():
 
 def test_split_gives_new_values_largest_first_and_drops_small():
     lab = _pieces()
-    sizes = le.islands(lab, 4)[2]
-    _, made = le.split_islands(lab, 4, [9, 10, 11], min_voxels=2)
+    sizes = le.islands(lab, 4, connectivity=6)[2]
+    _, made = le.split_islands(lab, 4, [9, 10, 11], min_voxels=2, connectivity=6)
     assert (lab == 4).sum() == sizes[0]
     assert made == [(9, int(sizes[1]))]
     assert (lab == 9).sum() == sizes[1] and not (lab == 10).any()
@@ -236,3 +236,12 @@ def test_the_docstring_examples_run():
 
     result = doctest.testmod(le, optionflags=doctest.ELLIPSIS)
     assert result.attempted >= 4 and result.failed == 0
+
+
+def test_islands_default_to_26_neighbours_as_grow_from_seeds_floods():
+    """A grown organ's voxels that touch it by an edge or a corner are part of it (the grow is
+    26-connected): by default they are not pieces of their own."""
+    lab = _pieces()
+    assert len(le.islands(lab, 4)[2]) == 3                  # the corner pair is one piece
+    assert len(le.islands(lab, 4, connectivity=6)[2]) == 4
+    assert le.DEFAULT_CONNECTIVITY == 26

@@ -30,8 +30,9 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="labels to write")
     p.add_argument("--min-voxels", type=_count, default=0, metavar="N",
                    help="pieces with fewer voxels become 0 (default 0: keep every piece)")
-    p.add_argument("--connectivity", type=int, choices=(6, 26), default=6,
-                   help="6: pieces touch by faces; 26: also by edges and corners (default 6)")
+    p.add_argument("--connectivity", type=int, choices=(6, 26), default=26,
+                   help="6: pieces touch by faces; 26: also by edges and corners (default 26, "
+                        "the neighbourhood grow from seeds uses)")
     p.add_argument("--value", type=int, metavar="V", default=None,
                    help="only split this object (default: every object)")
     p.add_argument("--lut", metavar="L", default=None,

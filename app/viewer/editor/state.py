@@ -105,7 +105,7 @@ class EditorState:
     rule: str = "everywhere"          # le.EDITABLE
     over: int | None = None           # the object for rule "over"
     intensity_range: tuple[float, float] | None = None
-    connectivity: int = 6
+    connectivity: int = 26           # islands: as grow from seeds floods
     min_voxels: int = 100
     island_click: str = "keep"
     seed_value: int | None = None     # object value, or BACKGROUND_SEED
