@@ -126,6 +126,23 @@ def som_hits(data, codebook):
 # --------------------------------------------------------------------------------------------
 # k-means
 
+@njit(cache=True)
+def _assign_chunk(X, valid, centres, labels, ch, step, sums, counts, inert):
+    """Rows ch·step .. (ch+1)·step − 1 of :func:`kmeans_assign`, accumulated into chunk ch."""
+    n, d = X.shape
+    lo = ch * step
+    hi = min(n, lo + step)
+    for i in range(lo, hi):
+        if not valid[i]:
+            continue
+        best, bestd = _nearest_row(X, i, centres)
+        labels[i] = best
+        counts[ch, best] += 1
+        inert[ch] += bestd
+        for f in range(d):
+            sums[ch, best, f] += X[i, f]
+
+
 @njit(cache=True, parallel=True)
 def kmeans_assign(X, valid, centres, labels):
     """Assign every valid row to its nearest centre; return (sums (k,d), counts (k,), inertia)."""
@@ -136,17 +153,26 @@ def kmeans_assign(X, valid, centres, labels):
     inert = np.zeros(_N_CHUNKS)
     step = (n + _N_CHUNKS - 1) // _N_CHUNKS
     for ch in prange(_N_CHUNKS):
-        lo = ch * step
-        hi = min(n, lo + step)
-        for i in range(lo, hi):
-            if not valid[i]:
-                continue
-            best, bestd = _nearest_row(X, i, centres)
-            labels[i] = best
-            counts[ch, best] += 1
-            inert[ch] += bestd
-            for f in range(d):
-                sums[ch, best, f] += X[i, f]
+        _assign_chunk(X, valid, centres, labels, ch, step, sums, counts, inert)
+    return sums.sum(axis=0), counts.sum(axis=0), inert.sum()
+
+
+@njit(cache=True)
+def kmeans_assign_serial(X, valid, centres, labels):
+    """:func:`kmeans_assign` on one thread: the same labels, sums and counts bit for bit (the
+    same chunks, summed in the same order); the inertia may differ in its last bits, as the
+    parallel kernel's own does between thread counts (numba turns its final ``inert.sum()``
+    into a per-thread reduction).  For samples, where starting the threads costs more than the
+    work: under load the SOM phase's 196 parallel calls on 60 000 rows took 34 ms of wall time
+    each where the work takes under 1 ms."""
+    n, d = X.shape
+    k = centres.shape[0]
+    sums = np.zeros((_N_CHUNKS, k, d))
+    counts = np.zeros((_N_CHUNKS, k), np.int64)
+    inert = np.zeros(_N_CHUNKS)
+    step = (n + _N_CHUNKS - 1) // _N_CHUNKS
+    for ch in range(_N_CHUNKS):
+        _assign_chunk(X, valid, centres, labels, ch, step, sums, counts, inert)
     return sums.sum(axis=0), counts.sum(axis=0), inert.sum()
 
 

@@ -8,6 +8,9 @@ from . import _kernels
 from .errors import Cancelled, SegmentationError
 
 
+_SERIAL_ROWS = 1 << 18  # up to this many rows one thread (same result; see kmeans_assign_serial)
+
+
 def _check(X, centres, valid):
     X = np.asarray(X)
     c = np.asarray(centres)
@@ -60,8 +63,9 @@ def kmeans_rounds(X, centres, *, rounds: int = 3, valid=None, fixed=None, cancel
     v = np.ones(n, np.bool_) if valid is None else np.ascontiguousarray(valid, np.bool_)
     labels = np.full(n, 255, np.uint8)
     inertia = []
+    assign = _kernels.kmeans_assign if n > _SERIAL_ROWS else _kernels.kmeans_assign_serial
     for r in range(rounds + 1):
-        sums, counts, inert = _kernels.kmeans_assign(X, v, cen, labels)
+        sums, counts, inert = assign(X, v, cen, labels)
         inertia.append(float(inert))
         if r == rounds:
             break
