@@ -157,6 +157,14 @@ def _nearest_distance(corners: np.ndarray, eye: np.ndarray) -> np.ndarray:
 
 def wanted_bricks(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None, clip_box=None,
                   quality: float = 1.0, max_bricks: int | None = None) -> list[tuple]:
+    """The bricks this frame wants (:func:`wanted_bricks_bounded` without whether it was cut)."""
+    return wanted_bricks_bounded(grid, affine, view, occupied=occupied, clip_box=clip_box,
+                                 quality=quality, max_bricks=max_bricks)[0]
+
+
+def wanted_bricks_bounded(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None,
+                          clip_box=None, quality: float = 1.0,
+                          max_bricks: int | None = None) -> tuple[list[tuple], bool]:
     """The bricks this frame wants, as ``(level, i, j, k)``, nearest the eye first.
 
     Walks from the coarsest level down: a brick in the frustum (and, with ``occupied`` — one
@@ -164,13 +172,14 @@ def wanted_bricks(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None,
     ``clip_box`` = (lo, hi) level-0 voxels) is split into its children while its level is coarser
     than :func:`wanted_level` at its nearest point, else requested.  Together the requested
     bricks tile the visible part of the volume once.  ``max_bricks``: stop splitting (keep the
-    coarser brick) once the list would grow past this."""
+    coarser brick) once the list would grow past this; the second value says whether it did."""
     affine = np.asarray(affine, float)
     voxel_mm = float(np.linalg.norm(affine[:3, :3], axis=0).min())
     top = grid.n_levels - 1
     gx, gy, gz = grid.grid(top)
     cand = np.stack(np.meshgrid(np.arange(gx), np.arange(gy), np.arange(gz), indexing="ij"), -1).reshape(-1, 3)
     out: list[tuple[float, tuple]] = []
+    cut = False
     for level in range(top, -1, -1):
         if not len(cand):
             break
@@ -193,7 +202,9 @@ def wanted_bricks(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None,
         split = want < level
         if max_bricks is not None:   # split the nearest first, while the list stays within bounds
             order = np.flatnonzero(split)[np.argsort(dist[split], kind="stable")]
-            split[order[max(0, (max_bricks - len(out) - len(cand)) // 7):]] = False
+            held = order[max(0, (max_bricks - len(out) - len(cand)) // 7):]
+            cut |= bool(len(held))
+            split[held] = False
         for b, d in zip(cand[~split], dist[~split]):
             out.append((float(d), (level, int(b[0]), int(b[1]), int(b[2]))))
         parents = cand[split]
@@ -201,7 +212,7 @@ def wanted_bricks(grid: BrickGrid, affine, view: ViewGeometry, *, occupied=None,
                                                     for i in range(8)])[None]).reshape(-1, 3)
         cand = kids
     out.sort(key=lambda t: t[0])
-    return [k for _, k in out]
+    return [k for _, k in out], cut
 
 
 # ---- the slots ----------------------------------------------------------------------------------
@@ -241,6 +252,13 @@ class FramePlan:
     pending: int = 0
     wanted: int = 0
     finest: int | None = None
+    #: slots free or evictable after this frame's loads: 0 with bricks pending = the budget is full
+    room: int = 0
+
+    @property
+    def limited(self) -> bool:
+        """Wanted bricks wait that no slot can take: the budget, not the reader, holds them back."""
+        return self.pending > len(self.loads) and self.room <= 0
 
 
 class BrickCache:
@@ -286,6 +304,12 @@ class BrickCache:
     def can_insert(self) -> bool:
         return bool(self._free) or self._victim() is not None
 
+    def room(self) -> int:
+        """Slots a new brick may take now: free ones and those of bricks neither pinned nor
+        wanted this frame (never the only cover of a visible region: the pinned coarsest level
+        covers every region, and a wanted brick is kept)."""
+        return len(self._free) + sum(1 for k in self._lru if k not in self.pinned and k not in self._protected)
+
     def insert(self, key, *, pin: bool = False) -> tuple[int, tuple | None]:
         """Give ``key`` a slot: a free one, else the least recently used evictable brick's.
         Returns (slot, evicted key or None)."""
@@ -300,7 +324,9 @@ class BrickCache:
         else:
             evicted = self._victim()
             if evicted is None:
-                raise TagcastError("the brick cache is full of bricks this frame needs")
+                # a caller bug, not a user's: plan() lists only the loads there is room for and
+                # ZoomCache pins the coarsest level only when it fits
+                raise TagcastError("no brick cache slot is free or evictable (insert without room)")
             slot = self._lru.pop(evicted)
             self.evictions += 1
         self._lru[key] = slot
@@ -316,10 +342,10 @@ class BrickCache:
         for key in reversed(wanted):                # nearest ends most recent
             self.touch(key)
         missing = [k for k in wanted if k not in self._lru]
-        room = len(self._free) + sum(1 for k in self._lru if k not in self.pinned and k not in self._protected)
+        room = self.room()
         n = min(len(missing), room, len(missing) if max_loads is None else max_loads)
         return FramePlan(loads=missing[:n], pending=len(missing), wanted=len(wanted),
-                         finest=min((k[0] for k in wanted), default=None))
+                         finest=min((k[0] for k in wanted), default=None), room=room - n)
 
 
 # ---- the page table -----------------------------------------------------------------------------

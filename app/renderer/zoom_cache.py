@@ -29,12 +29,15 @@ with the coarse level's range (values outside it clamp).
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import numpy as np
 
 from tagcast.errors import TagcastError
-from tagcast.renderer.brick_cache import APRON, BrickGrid, ViewGeometry, brick_block, wanted_bricks
+from tagcast.renderer.brick_cache import (APRON, BrickGrid, ViewGeometry, atlas_layout, brick_block,
+                                          slot_bytes, wanted_bricks, wanted_bricks_bounded)
 
 #: voxels per brick edge (a power of two): 32³ bricks are ~190 KB of atlas each with the apron
 DEFAULT_BRICK = 32
@@ -69,6 +72,80 @@ def _software(ctx) -> bool:
     from tagcast.renderer.budget import is_software_renderer
 
     return is_software_renderer(ctx)
+
+
+@dataclass(frozen=True)
+class CacheSizing:
+    """What sizes a scene's atlases for a budget: the grid, the renderer's own texture bytes, one
+    slot's channels, whether the budget is RAM (software rasteriser), the GL 3D-texture limit."""
+
+    grid: BrickGrid
+    own_bytes: int
+    ids_bytes: int
+    normals: bool
+    software: bool
+    max_3d: int = 2048
+    labels: bool = True
+
+    def slots(self, budget_bytes: int) -> int:
+        """Cache slots (atlas slots less the all-zero slot 0) a budget of ``budget_bytes`` holds."""
+        per = slot_bytes(self.grid.brick, ids_bytes=self.ids_bytes, normals=self.normals)
+        page = int(np.prod(self.grid.grid(0))) * (16 + 4)      # as VirtualBricks counts it
+        atlas = int(budget_bytes) - self.own_bytes - (software_reserve(budget_bytes) if self.software else 0)
+        n = (atlas - page) // per
+        if n < 2:
+            return 0
+        return int(np.prod(atlas_layout(n, self.grid.brick + 2 * APRON, self.max_3d))) - 1
+
+    def budget_mb(self, n_bricks: int) -> float:
+        """The smallest ``--gpu-budget`` (MB, in 0.1 steps) whose atlases hold ``n_bricks``."""
+        per = slot_bytes(self.grid.brick, ids_bytes=self.ids_bytes, normals=self.normals)
+        low = (self.own_bytes + (n_bricks + 1) * per) / (1 - SOFTWARE_RESERVE_SHARE if self.software else 1)
+        mb = math.ceil(low / 2**20 * 10) / 10
+        for _ in range(10_000):          # the layout keeps ≥ 95 % of the slots: a few steps
+            if self.slots(int(mb * 2**20)) >= n_bricks:
+                break
+            mb = round(mb + 0.1, 1)
+        return mb
+
+    def whole_level0_mb(self) -> float:
+        """The smallest ``--gpu-budget`` (MB, 0.1 steps) at which ``tagcast view`` draws level 0
+        whole, without the brick cache (:func:`tagcast.renderer.refine.plan_refinement`)."""
+        from tagcast.model.pyramid import texture_bytes
+        from tagcast.renderer.refine import plan_refinement
+
+        shapes = [self.grid.level_shape(L) for L in range(self.grid.n_levels)]
+        ids = np.dtype(f"u{self.ids_bytes}") if self.labels else None
+        mb = math.ceil(texture_bytes(shapes[0], ids_dtype=ids, normals=self.labels) / 2**20 * 10) / 10
+        for _ in range(10_000):
+            try:
+                if plan_refinement(shapes, int(mb * 2**20), ids_dtype=ids, max_3d=self.max_3d).target == 0:
+                    break
+            except TagcastError:
+                pass
+            mb = round(mb + 0.1, 1)
+        return mb
+
+
+class BrickBudgetFull(TagcastError):
+    """The budget's atlases cannot hold the coarsest level's bricks (the pinned fallback) and one
+    finer brick: the renderer's own coarse textures are drawn instead (``sizing`` for the hint)."""
+
+    def __init__(self, message: str, sizing: CacheSizing, affine):
+        super().__init__(message)
+        self.sizing, self.affine = sizing, np.asarray(affine, float)
+
+
+def budget_hint(sizing: CacheSizing, wanted: list, drawn: str) -> str:
+    """``budget full: showing level L here; --gpu-budget N would show level M`` — N the budget whose
+    atlases hold the coarsest level and every brick of ``wanted`` (the view's unbounded list)."""
+    top = sizing.grid.n_levels - 1
+    n = sizing.grid.count(top) + sum(1 for k in wanted if k[0] != top)
+    finest = min((k[0] for k in wanted), default=top)
+    mb = sizing.budget_mb(n)
+    if finest == 0:      # level 0 read whole may need less than its bricks beside the fallback
+        mb = min(mb, sizing.whole_level0_mb())
+    return f"budget full: showing level {drawn} here; --gpu-budget {mb:g} would show level {finest}"
 
 
 class ChunkCache:
@@ -172,10 +249,24 @@ class ZoomCache:
         lo, hi = renderer._range
         own = renderer.textures.gpu_bytes()
         # on a software rasteriser the budget is RAM, and the process needs some beside the atlases
-        self.ram_reserve = software_reserve(self.budget_bytes) if _software(renderer.ctx) else 0
+        software = _software(renderer.ctx)
+        self.ram_reserve = software_reserve(self.budget_bytes) if software else 0
+        from tagcast.renderer.context import gl_limits
+
+        self.sizing = CacheSizing(self.grid, own, np.dtype(ids_dtype).itemsize,
+                                  normals and labels_path is not None, software,
+                                  int(gl_limits(renderer.ctx)["max_3d"]), labels_path is not None)
+        top = self.grid.n_levels - 1
+        if self.sizing.slots(self.budget_bytes) <= self.grid.count(top):
+            # the pinned fallback and one finer brick do not fit: the caller draws its own textures
+            raise BrickBudgetFull(f"the brick cache's budget holds {self.sizing.slots(self.budget_bytes)} "
+                                  f"bricks, not the {self.grid.count(top)} of level {top} and one more",
+                                  self.sizing, self.affine)
         self.virtual = VirtualBricks(renderer.ctx, self.grid, self.budget_bytes - own - self.ram_reserve,
                                      lo=lo, hi=hi,
                                      ids_dtype=ids_dtype, normals=normals and labels_path is not None)
+        self.budget_note = ""           # the budget-full hint of the last frame ("" when it fits)
+        self._hint_key = None           # (view, loaded) the hint was computed for
         self.normals = normals and labels_path is not None
         self.empty = [np.zeros(self.grid.grid(L), bool) for L in range(self.grid.n_levels)]
         self.unknown_voxels = 0
@@ -191,7 +282,6 @@ class ZoomCache:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tagcast-bricks")
         self.last_plan = None
         self.over_budget = False
-        top = self.grid.n_levels - 1
         gx, gy, gz = self.grid.grid(top)
         for key in [(top, i, j, k) for i in range(gx) for j in range(gy) for k in range(gz)]:
             self._load(key, pin=True)     # the fallback: the coarsest level, always resident
@@ -324,8 +414,8 @@ class ZoomCache:
         if self.label_readers is not None:
             occupied = [~e for e in self.empty]
         room = self.virtual.cache.n_slots - len(self.virtual.cache.pinned)
-        wanted = wanted_bricks(self.grid, self.affine, view, occupied=occupied, clip_box=clip,
-                               quality=self.quality, max_bricks=room)
+        wanted, cut = wanted_bricks_bounded(self.grid, self.affine, view, occupied=occupied,
+                                            clip_box=clip, quality=self.quality, max_bricks=room)
         plan = self.virtual.cache.plan(wanted, max_loads=self.loads_per_frame)
         if self._pool is not None:
             self._load_threaded(plan)
@@ -342,6 +432,32 @@ class ZoomCache:
         self.virtual.step_level = min((k[0] for k in wanted if k in self.virtual.cache),
                                       default=self.grid.n_levels - 1)
         self.over_budget = self.gpu_bytes() > self.budget_bytes
+        self._update_budget_note(view, wanted, occupied, clip, cut)
+
+    def _update_budget_note(self, view, wanted, occupied, clip, cut: bool) -> None:
+        """Say when the budget, not the reader, keeps this view coarser than it wants: the list was
+        ``cut`` to the slots or its missing bricks have no slot.  The unbounded list is walked once
+        per view and loaded-brick count."""
+        plan = self.last_plan
+        if not (plan.limited or cut):
+            self.budget_note = ""
+            return
+        if plan.pending and not plan.limited:
+            return                      # still loading into free slots: said once it settles
+        key = (view.clip.tobytes(), view.eye.tobytes(), None if clip is None else
+               tuple(np.ravel(clip)), self.loaded)
+        if key == self._hint_key:
+            return
+        self._hint_key = key
+        full = wanted_bricks(self.grid, self.affine, view, occupied=occupied, clip_box=clip,
+                             quality=self.quality)
+        cache = self.virtual.cache
+        if all(k in cache for k in full):
+            self.budget_note = ""
+            return
+        drawn = sorted({k[0] for k in wanted if k in cache}) or [self.grid.n_levels - 1]
+        levels = f"{drawn[0]}" if drawn[0] == drawn[-1] else f"{drawn[0]}-{drawn[-1]}"
+        self.budget_note = budget_hint(self.sizing, full, levels)
 
     @property
     def pending(self) -> int:
@@ -365,6 +481,8 @@ class ZoomCache:
         pending = 0 if plan is None else plan.pending
         text = (f"bricks: {len(self.virtual.cache)} resident, {pending} pending, "
                 f"finest level {finest}")
+        if self.budget_note:
+            text += f" ({self.budget_note})"
         if self.over_budget:
             text += f" (over the GPU budget: {self.gpu_bytes() / 2**20:.0f} MB)"
         return text
@@ -409,6 +527,10 @@ class ZoomRefinement:
         self._pumped_view = None
         self._progress = True
         self._shown = 0              # bricks loaded when the picture was last redrawn
+        #: the budget cannot hold the coarsest level's bricks: the renderer's own textures (that
+        #: level) are drawn, and the indicator says what budget would show more
+        self.fallback: BrickBudgetFull | None = None
+        self.fallback_text = ""
 
     def _view(self):
         if self._camera is None:
@@ -420,8 +542,10 @@ class ZoomRefinement:
     def active(self) -> bool:
         if self._cancelled or self.error is not None:
             return False
-        if self.cache is None or self._view() != self._pumped_view:
-            return True
+        if self._view() != self._pumped_view:
+            return True          # a new view: new requests (or, in the fallback, a new hint)
+        if self.cache is None:
+            return self.fallback is None
         # bricks pending, and the last pump could load some (a view wanting more bricks than the
         # budget holds stops asking until the view changes)
         return self.cache.pending > 0 and (self._progress or self.cache.inflight > 0)
@@ -451,13 +575,20 @@ class ZoomRefinement:
         if not self.active or camera is None:
             return
         self._camera, self._renderer = camera, renderer
-        if self.cache is None:
-            options = {"threaded": True, **self.options}   # the viewer reads off the GL thread
-            self.cache = ZoomCache(renderer, self.image_path, self.labels_path, self.budget_bytes,
-                                   coarse_labels=self.coarse_labels, **options)
-            self._shown = self.cache.loaded          # the coarsest level: drawn with this revision
-            self.revision += 1
         size = (512, 512) if renderer._last_view is None else renderer._last_view[1]
+        if self.cache is None and self.fallback is None:
+            options = {"threaded": True, **self.options}   # the viewer reads off the GL thread
+            try:
+                self.cache = ZoomCache(renderer, self.image_path, self.labels_path, self.budget_bytes,
+                                       coarse_labels=self.coarse_labels, **options)
+            except BrickBudgetFull as full:
+                self.fallback = full
+            else:
+                self._shown = self.cache.loaded      # the coarsest level: drawn with this revision
+                self.revision += 1
+        if self.fallback is not None:
+            self._fallback_hint(camera, size)
+            return
         before = self.cache.loaded
         self.cache.frame(camera, size)
         self._pumped_view = self._view()
@@ -469,9 +600,22 @@ class ZoomRefinement:
             self.warning = (f"{self.cache.unknown_voxels} voxels hold label values the coarse level "
                             "does not list: drawn as background")
 
+    def _fallback_hint(self, camera, size) -> None:
+        """The indicator when the cache could not be built: the level drawn and the budget this
+        view's bricks need (every brick in view counted: which are empty is not known yet)."""
+        self._pumped_view = self._view()
+        sizing = self.fallback.sizing
+        grid, top = sizing.grid, sizing.grid.n_levels - 1
+        shape = tuple(self.coarse_volume.data.shape[:3])
+        drawn = next((L for L in range(grid.n_levels) if grid.level_shape(L) == shape), top)
+        wanted = wanted_bricks(grid, self.fallback.affine, ViewGeometry.of(camera, size))
+        self.fallback_text = f"level {drawn} of 0-{top} ({budget_hint(sizing, wanted, str(drawn))})"
+
     def status_text(self) -> str:
         if self._cancelled:
             return ""
+        if self.fallback is not None:
+            return self.fallback_text
         return "bricks: starting" if self.cache is None else self.cache.status_text()
 
     def cancel(self, timeout: float = 5.0) -> None:

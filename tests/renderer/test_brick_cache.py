@@ -153,3 +153,26 @@ def test_a_bounded_list_refines_the_nearest_bricks_first():
     assert len(bounded) <= 300 < len(full)
     assert bounded[0][0] == 0                          # the nearest still get level 0
     assert max(k[0] for k in bounded) > max(k[0] for k in full) or len(bounded) < len(full)
+
+
+def test_more_wanted_bricks_than_slots_loads_what_fits_and_never_raises():
+    cache = BrickCache(4)
+    cache.insert((1, 0, 0, 0), pin=True)               # the coarsest level: the fallback
+    wanted = [(0, i, 0, 0) for i in range(6)]          # six bricks wanted, three slots left
+    plan = cache.plan(wanted)
+    assert plan.loads == wanted[:3] and plan.pending == 6 and plan.room == 0 and plan.limited
+    for key in plan.loads:                             # every planned load finds a slot
+        cache.insert(key)
+    assert cache.evictions == 0 and len(cache) == 4
+    plan = cache.plan(wanted)
+    # the budget is full of pinned and wanted bricks: nothing more is planned, nothing evicted
+    assert plan.loads == [] and plan.pending == 3 and plan.limited and cache.room() == 0
+    assert all(k in cache for k in wanted[:3]) and (1, 0, 0, 0) in cache
+    # the view moves on: the bricks no longer wanted make room, the fallback stays
+    plan = cache.plan(wanted[3:])
+    assert plan.loads == wanted[3:] and not plan.limited
+    for key in plan.loads:
+        cache.insert(key)
+    assert cache.evictions == 3 and (1, 0, 0, 0) in cache
+    with pytest.raises(TagcastError):                  # inserting past the plan is a caller bug
+        cache.insert((0, 9, 0, 0))
