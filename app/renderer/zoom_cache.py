@@ -530,7 +530,7 @@ class ZoomRefinement:
         #: the budget cannot hold the coarsest level's bricks: the renderer's own textures (that
         #: level) are drawn, and the indicator says what budget would show more
         self.fallback: BrickBudgetFull | None = None
-        self.fallback_text = ""
+        self.fallback_text = self.fallback_note = ""
 
     def _view(self):
         if self._camera is None:
@@ -609,7 +609,18 @@ class ZoomRefinement:
         shape = tuple(self.coarse_volume.data.shape[:3])
         drawn = next((L for L in range(grid.n_levels) if grid.level_shape(L) == shape), top)
         wanted = wanted_bricks(grid, self.fallback.affine, ViewGeometry.of(camera, size))
-        self.fallback_text = f"level {drawn} of 0-{top} ({budget_hint(sizing, wanted, str(drawn))})"
+        self.fallback_note = budget_hint(sizing, wanted, str(drawn))
+        self.fallback_text = f"level {drawn} of 0-{top} ({self.fallback_note})"
+
+    @property
+    def budget_note(self) -> str:
+        """``budget full: showing level L here; --gpu-budget N would show level M`` while the
+        budget keeps this view coarser than it wants, else "" (the viewer's status line)."""
+        if self._cancelled:
+            return ""
+        if self.fallback is not None:
+            return self.fallback_note
+        return "" if self.cache is None else self.cache.budget_note
 
     def status_text(self) -> str:
         if self._cancelled:

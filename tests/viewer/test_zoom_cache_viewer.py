@@ -192,6 +192,7 @@ def test_a_budget_too_small_for_the_brick_cache_draws_the_coarse_level_and_says_
         m = re.search(r"budget full: showing level 1 here; --gpu-budget ([0-9.]+) would show level 0", text)
         assert m, text
         need = float(m.group(1))
+        assert st.status == m.group(0)                      # the status line says it too
     finally:
         frame.release()
     # the picture is level 1's, as the one-level path draws it at the same budget
@@ -239,6 +240,7 @@ def test_a_view_wanting_more_bricks_than_the_budget_holds_keeps_drawing_and_says
         assert (lv < cache.grid.n_levels).all()             # every brick still drawn from some level
         assert (lv > 0).any()                               # not all at level 0
         need = float(m.group(2))
+        assert st.status == m.group(0)
     finally:
         frame.release()
     # the budget the hint names holds every brick the same view wants
