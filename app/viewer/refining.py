@@ -47,6 +47,7 @@ class Refiner:
         self.refinement = None
         self.level_indicator = None
         self._view = None        # (camera key, LUT id, LUT revision) the order was made for
+        self._budget_note = ""   # the brick cache's budget-full hint last put in the status line
 
     @property
     def active(self) -> bool:
@@ -95,6 +96,10 @@ class Refiner:
                      apply_ms=None if last_stats is None else last_stats.wall_ms, normals=shaded)
         except TagcastError as err:
             ref.error = str(err)
+        note = getattr(ref, "budget_note", "")   # the brick cache: the budget, not the reader, limits
+        if note and note != self._budget_note:
+            st.status = note
+        self._budget_note = note
         if ref.error:
             st.error = f"refinement stopped: {ref.error}"
             ref.cancel()
