@@ -83,7 +83,11 @@ def dask_client(opts: ClusterOptions):
         limit = parse_memory(opts.memory_limit)
         cluster = distributed.LocalCluster(
             n_workers=int(opts.workers), threads_per_worker=1, processes=True,
-            memory_limit=limit if limit is not None else "auto", dashboard_address=None,
+            memory_limit=limit if limit is not None else "auto",
+            # the scheduler's HTTP server starts even without a dashboard; on the default port
+            # 8787, held by any other cluster, distributed prints a 4-line "Port 8787 is already
+            # in use" warning: a free local port instead
+            dashboard_address="127.0.0.1:0",
             host="127.0.0.1", silence_logs=40,
             # one numba thread per worker: the workers are the parallelism, and a parallel
             # kernel's launch costs ~25 ms on a loaded machine (×3 on a 2 M-voxel block)
