@@ -134,7 +134,7 @@ def file_mapping(arr) -> mmap.mmap | None:
     return None
 
 
-def release_pages(arr) -> None:
+def release_pages(arr, part=None) -> None:
     """Let the OS drop the resident pages of a memory-mapped array (no-op for in-memory data).
 
     Pages of a file map that were read count towards the process's RSS until released.  A
@@ -142,19 +142,57 @@ def release_pages(arr) -> None:
     leave the process but stay in the page cache, so a later read is cheap.  A copy-on-write
     map holding edits gets MADV_PAGEOUT (Linux ≥ 5.4), which keeps the edited pages (DONTNEED
     would throw them away) but also drops clean pages from the page cache.  Elsewhere: nothing.
+
+    ``part``: the slab of ``arr`` just read (a view of the same map) — only the pages it spans
+    are advised and searched for edits.  A slab-by-slab pass that released the whole map after
+    every slab read the whole map's ``/proc/self/pagemap`` each time: quadratic in the volume
+    (0.54 s of a 1 GB render).  Without ``part``, the pages ``arr`` spans.
     """
     m = file_mapping(arr)
     if m is None or not hasattr(m, "madvise") or not sys.platform.startswith("linux"):
         return
+    span = _page_span(m, arr if part is None else part)
+    if span is None:
+        return
+    start, length = span
     try:
         # only a copy-on-write map can hold private (edited) pages: a read-only one (a pyramid
-        # cache level) skips the /proc/self/pagemap scan, ~20 ms per call on a 4 GB map
-        if _map_mode(arr) in ("r", "r+") or not _has_private_pages(m):
-            m.madvise(mmap.MADV_DONTNEED)
+        # cache level) skips the /proc/self/pagemap scan
+        if _map_mode(arr) in ("r", "r+") or not _has_private_pages(m, start, length):
+            m.madvise(mmap.MADV_DONTNEED, start, length)
         else:
-            m.madvise(getattr(mmap, "MADV_PAGEOUT", _LINUX_MADV_PAGEOUT))
+            m.madvise(getattr(mmap, "MADV_PAGEOUT", _LINUX_MADV_PAGEOUT), start, length)
     except (OSError, ValueError):
         pass
+
+
+def _map_address(m: mmap.mmap) -> int | None:
+    try:
+        return np.frombuffer(m, np.uint8).ctypes.data
+    except (TypeError, ValueError):
+        return None
+
+
+def _page_span(m: mmap.mmap, view) -> tuple[int, int] | None:
+    """(page-aligned start, length) in map ``m`` of the bytes ``view`` spans (any strides, also
+    negative); the whole map when ``view`` does not lie in it; None when it is empty."""
+    if len(m) == 0:
+        return None
+    view = np.asarray(view)
+    if view.size == 0:
+        return None
+    addr = _map_address(m)
+    lo = hi = view.__array_interface__["data"][0]
+    for n, stride in zip(view.shape, view.strides):
+        if stride < 0:
+            lo += (n - 1) * stride
+        else:
+            hi += (n - 1) * stride
+    hi += view.itemsize
+    if addr is None or lo < addr or hi > addr + len(m):
+        return 0, len(m)
+    start = (lo - addr) // mmap.PAGESIZE * mmap.PAGESIZE
+    return start, hi - addr - start
 
 
 def _map_mode(arr) -> str | None:
@@ -167,20 +205,22 @@ def _map_mode(arr) -> str | None:
     return None
 
 
-def _has_private_pages(m: mmap.mmap) -> bool:
-    """True when some page of map ``m`` is private (written copy-on-write) — or when unsure.
+def _has_private_pages(m: mmap.mmap, start: int = 0, length: int | None = None) -> bool:
+    """True when some page of map ``m`` (of its bytes ``start`` … ``start + length``) is private
+    (written copy-on-write) — or when unsure.
 
     Reads the map's entries in ``/proc/self/pagemap``: bit 63 = present, bit 61 = file-backed
     page; a present page without bit 61 is an anonymous copy made by a write.
     """
-    if len(m) == 0:
+    length = len(m) - start if length is None else length
+    if len(m) == 0 or length <= 0:
         return False
-    try:
-        addr = np.frombuffer(m, np.uint8).ctypes.data
-    except (TypeError, ValueError):
+    addr = _map_address(m)
+    if addr is None:
         return True
+    addr += start
     page = mmap.PAGESIZE
-    first, n = addr // page, -(-(addr % page + len(m)) // page)
+    first, n = addr // page, -(-(addr % page + length) // page)
     try:
         with open("/proc/self/pagemap", "rb") as fh:
             fh.seek(first * 8)

@@ -304,7 +304,10 @@ def _pairs_by_slabs(ids: np.ndarray, brick: int, grid, n_ids: int) -> tuple[np.n
         lo[axis], hi[axis] = b0, min(b0 + per_slab, grid[axis])
         b, i = footprint_pairs(ids, brick, lo, hi, n_ids=n_ids)
         keys.append(b * n_ids + i)
-        release_pages(ids)
+        # the slab and the footprints' one-voxel rims (read again here after the last slab's release)
+        release_pages(ids, ids[tuple(slice(max(0, s0 * brick - 1), s1 * brick + 1)
+                                     for s0, s1 in zip(lo, hi))])
+    release_pages(ids)   # once whole: what fault-around mapped beside the slabs
     allk = np.sort(np.concatenate(keys))
     return allk // n_ids, allk % n_ids
 

@@ -218,9 +218,10 @@ def membership_normal_slabs(ids: np.ndarray, *, uniform: np.ndarray | None = Non
         _gradient_own_label(view, a0, a1, 0, n1, 0, n2, _G, _D, out, uni, b, comp)
         origin = [0, 0, 0]
         origin[perm[0]] = a0
-        release_pages(ids)
+        release_pages(ids, view[max(0, a0 - 2):a1 + 2])   # the slab and the planes its kernel read
         # view axes → (x, y, z) → GL's (z, y, x): one slab's copy
         yield tuple(origin), np.ascontiguousarray(out.transpose(inv + (3,)).transpose(2, 1, 0, 3))
+    release_pages(ids)   # once whole: what fault-around mapped beside the slabs
 
 
 # ---- the same normals by a GL pass -----------------------------------------------------------

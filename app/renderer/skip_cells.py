@@ -303,7 +303,9 @@ class SkipCells:
                 _sub_keys(arr, self.cell, g, flat, offsets, k, False)
                 keys.append(k)
             if mapped:
-                release_pages(arr)
+                release_pages(arr, arr[max(0, c0 * self.cell - 1):c1 * self.cell + 1])   # slab + rims
+        if mapped:
+            release_pages(arr)   # once whole: what fault-around mapped beside the slabs
         new = np.concatenate(keys) if keys else np.zeros(0, np.int64)
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
         if permuted:  # back to the volume's axes: cell indices and the sub-cell bits both move

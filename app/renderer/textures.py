@@ -118,7 +118,8 @@ def _write_slabs(tex, data: np.ndarray, convert) -> None:
     data = np.asarray(data)
     for box in upload_slabs(data):
         _write_box(tex, data, box, convert)
-        release_pages(data)
+        release_pages(data, data[box])
+    release_pages(data)   # once whole: what fault-around mapped beside the slabs
 
 
 def _intensity_texels(lo: float, hi: float):
