@@ -41,6 +41,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from benchmarks._metrics import adjusted_rand_index, contingency, matched_dice  # noqa: E402
+from benchmarks.nuclei_phantom import nuclei_phantom  # noqa: E402
 from benchmarks.phantoms import CLASS_NAMES, SETTINGS, make_phantom  # noqa: E402
 from tagcast.segmentation import SegmentParams, segment  # noqa: E402
 from tagcast.segmentation.recombine import majority_vote  # noqa: E402
@@ -442,12 +443,19 @@ def table_cases(which: str, quick: bool = False, report=print) -> list:
     scans = _real(report)
     out = []
 
-    def add(scan, name, k, metric, degr=None):
+    def add(scan, name, k, metric, degr=None, zoom=1):
         if scan not in scans:
             return
         c = scans[scan]
-        img = c.image if degr is None else degrade(c.image, **degr)
-        out.append(Case(name, img, c.truth, c.spacing, k, metric))
+        img, truth, spacing = c.image, c.truth, c.spacing
+        if zoom != 1:  # finer voxels: linear for the image, nearest for the labels
+            from scipy import ndimage as ndi
+
+            img = ndi.zoom(np.asarray(img, np.float32), zoom, order=1)
+            truth = ndi.zoom(truth, zoom, order=0)
+            spacing = tuple(s / zoom for s in spacing)
+        img = img if degr is None else degrade(img, **degr)
+        out.append(Case(name, img, truth, spacing, k, metric))
 
     if which == "tune":
         add("shared CT organs", "shared CT organs", 5, "objects")
@@ -458,7 +466,14 @@ def table_cases(which: str, quick: bool = False, report=print) -> list:
             dict(kind="mr", bias="random", strength=0.2, noise=15, seed=2))
         add("shared MR organs", "shared MR, coil bias ±30 %, noise 5", 5, "objects",
             dict(kind="mr", bias="coil", strength=0.3, noise=5, seed=3))
+        # the same organs at 1.5 mm voxels (×2, then noise at that scale): parts of one
+        # cluster can be 3 mm apart here, below epsilon (at 3 mm they are ≥ 6 mm apart)
+        add("shared CT organs", "shared CT at 1.5 mm (×2) + noise 20 HU", 5, "objects",
+            dict(kind="ct", noise=20, seed=9), zoom=2)
+        add("shared MR organs", "shared MR at 1.5 mm (×2), random bias ±20 %, noise 15", 5,
+            "objects", dict(kind="mr", bias="random", strength=0.2, noise=15, seed=10), zoom=2)
         phantom_seeds, blob_seeds = [(1, "medium"), (2, "hard")], [1, 2]
+        nuclei_seeds = [(1, 1.0), (2, 0.5)]
     else:
         add("lung CT lesion", "lung CT tumour", 5, "objects")
         add("lung CT lesion", "lung CT tumour + noise 30 HU", 5, "objects",
@@ -475,6 +490,7 @@ def table_cases(which: str, quick: bool = False, report=print) -> list:
         add("MNI T1 grey/white", "MNI T1, coil bias ±30 %, noise 10", 5, "tissues",
             dict(kind="mr", bias="coil", strength=0.3, noise=10, seed=8))
         phantom_seeds, blob_seeds = [(3, "medium"), (4, "hard")], [3, 4]
+        nuclei_seeds = [(3, 1.0)]
     n = 24 if quick else 64
     for seed, setting in phantom_seeds[:1] if quick else phantom_seeds:
         img, truth = make_phantom(n, setting=setting, seed=seed)
@@ -484,6 +500,10 @@ def table_cases(which: str, quick: bool = False, report=print) -> list:
         img, truth = blob_phantom(n, seed=seed)
         out.append(Case(f"phantom (blobs) seed {seed}", img, truth + 1, (1, 1, 1), 5,
                         "tissues", real=False))
+    for seed, mm in [] if quick else nuclei_seeds:
+        img, truth = nuclei_phantom(seed=seed)
+        out.append(Case(f"phantom (nuclei) seed {seed}, {mm:g} mm voxels", img, truth,
+                        (mm,) * 3, 3, "objects", real=False))
     if quick:
         out = [c for c in out if not c.real][:1] + [c for c in out if c.real][:1]
     return out
@@ -658,12 +678,36 @@ def print_organs(rows, case, names=None):
           f"{sum(x > 0.7 for x in b['per'].values())})")
 
 
-def run_real_table(quick: bool = False, held_only: bool = False):
+def pick_cases(cases, names):
+    """The cases whose name contains one of ``names`` (case-insensitive); all when None."""
+    if not names:
+        return cases
+    return [c for c in cases if any(n.lower() in c.name.lower() for n in names)]
+
+
+def run_split_rules(names=None, held_only: bool = False, tuning_only: bool = False):
+    """The epsilon split's rules (:mod:`benchmarks.split_rules`) on the tuning cases, then on
+    the held-out cases, as separate tables."""
+    from benchmarks.split_rules import print_rule_table, run_rules
+
+    out = {}
+    for which, title in (("tune", "Split rules, tuning cases (the rule is chosen on these)"),
+                         ("held", "Split rules, held-out cases (not used for the choice)")):
+        if (which == "tune" and held_only) or (which == "held" and tuning_only):
+            continue
+        rows = run_rules(pick_cases(table_cases(which), names))
+        if rows:
+            print_rule_table(rows, title)
+        out[which] = rows
+    return out
+
+
+def run_real_table(quick: bool = False, held_only: bool = False, names=None):
     """The main table: tuning cases with every variant, then the held-out cases."""
     out = {}
     variants = table_variants(quick)
     if not held_only:
-        tune = table_cases("tune", quick)
+        tune = pick_cases(table_cases("tune", quick), names)
         print("\n## Real-scan table, tuning cases (defaults chosen on these)")
         rows = run_table(tune, variants)
         print_case_table(rows, "tuning cases: default vs KMeans+MV3 (same run)",
@@ -674,7 +718,7 @@ def run_real_table(quick: bool = False, held_only: bool = False):
             if any(r["case"] == case for r in rows):
                 print_organs(rows, case)
         out["tune"] = rows
-    held = table_cases("held", quick)
+    held = pick_cases(table_cases("held", quick), names)
     print("\n## Held-out cases (not used for any choice)")
     shown = list(variants)[:3] + [SPLIT_BOXES]
     rows = run_table(held, {k: variants[k] for k in shown} if not quick else variants)
@@ -722,12 +766,30 @@ def main(argv=None) -> int:
                          "(--quick runs both, tiny)")
     ap.add_argument("--held-out-only", action="store_true",
                     help="real table: only the held-out cases")
+    ap.add_argument("--tuning-only", action="store_true",
+                    help="--split-rules: only the tuning cases (choose first, then run "
+                         "--held-out-only)")
+    ap.add_argument("--cases", help="real table / split rules: only the cases whose name "
+                                    "contains one of these comma-separated words (e.g. "
+                                    "'nuclei,shared CT')")
+    ap.add_argument("--split-rules", action="store_true",
+                    help="instead of the variant table: the epsilon split's rules "
+                         "(benchmarks/split_rules.py) on the tuning, then the held-out cases")
     args = ap.parse_args(argv)
+    names = [n.strip() for n in args.cases.split(",") if n.strip()] if args.cases else None
     table = "all" if args.quick else args.table
     real_rows = None
     t0 = time.perf_counter()
+    if args.split_rules:
+        rows = run_split_rules(names, held_only=args.held_out_only,
+                               tuning_only=args.tuning_only)
+        print(f"\n(total {time.perf_counter() - t0:.1f} s)")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"split_rules": rows}, indent=2,
+                                                  default=float))
+        return 0
     if table in ("real", "all"):
-        real_rows = run_real_table(args.quick, held_only=args.held_out_only)
+        real_rows = run_real_table(args.quick, held_only=args.held_out_only, names=names)
     if table == "real":
         print(f"\n(total {time.perf_counter() - t0:.1f} s)")
         if args.json:

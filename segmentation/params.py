@@ -134,6 +134,11 @@ class SegmentParams:
         1.6 epsilon split: parts of one cluster farther apart than this (mm between their
         nearest voxel centres) become separate objects, if they hold at least
         ``split_min_fraction`` of the cluster and ``split_min_voxels`` voxels.  None = off.
+    split_radius_fraction : float or None
+        1.6 epsilon split, relative to the parts' size: two parts join only when their nearest
+        voxels are also within this fraction of the smaller part's equivalent radius (the ball
+        of its volume, mm) — parts a few voxels apart that are small themselves (nuclei at a
+        fine spacing) stay separate objects.  None = ``epsilon_mm`` alone.
     background : {"darkest", "largest", "none"}
         Which cluster becomes the anonymous ID 0 (the darkest = air in CT).
     auto_k_max : int
@@ -200,6 +205,7 @@ class SegmentParams:
     vote_min: int = 0
     vote_gate: float = 0.0
     epsilon_mm: float | None = 5.0
+    split_radius_fraction: float | None = None
     split_min_fraction: float = 0.005
     split_min_voxels: int = 20
     background: str = "darkest"
@@ -252,6 +258,12 @@ class SegmentParams:
                                                 and 0 < self.epsilon_mm < math.inf):
             raise SegmentationError(f"SegmentParams.epsilon_mm={self.epsilon_mm!r} must be a "
                                     "positive number of millimetres or null")
+        if self.split_radius_fraction is not None and not (
+                _is_number(self.split_radius_fraction)
+                and 0 < self.split_radius_fraction < math.inf):
+            raise SegmentationError(f"SegmentParams.split_radius_fraction="
+                                    f"{self.split_radius_fraction!r} must be a positive number "
+                                    "or null")
         for name, allowed in _BY_MODALITY.items():
             v = getattr(self, name)
             if v is not None and not any(v is a or (type(v) is type(a) and v == a)

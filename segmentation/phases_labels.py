@@ -191,7 +191,7 @@ def split(f, cluster_of, spacing, params, report, ph):
         f.labels, parent, created = epsilon_split(
             f.labels, epsilon_mm=params.epsilon_mm, spacing=spacing,
             min_fraction=params.split_min_fraction, min_voxels=params.split_min_voxels,
-            cancel=ph.cancel)
+            cancel=ph.cancel, radius_fraction=params.split_radius_fraction)
         report.split_created = created
         cluster_of = [cluster_of[int(p)] for p in parent]
     if params.necks:

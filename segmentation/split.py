@@ -69,7 +69,24 @@ def _grown_box_mask(points, box, epsilon_mm, spacing):
     return np.all((points >= lo) & (points <= hi), axis=1)
 
 
-def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm):
+def equivalent_radius_mm(voxels, spacing) -> np.ndarray:
+    """The radius (mm) of the ball (3D) or disc (2D) with the volume of ``voxels`` voxels of
+    ``spacing`` (mm per axis)."""
+    v = np.asarray(voxels, float) * float(np.prod(spacing))
+    if len(spacing) == 2:
+        return np.sqrt(v / np.pi)
+    return np.cbrt(3.0 * v / (4.0 * np.pi))
+
+
+def reach_of_parts(sizes, spacing, radius_fraction):
+    """``{part: radius_fraction × its equivalent radius (mm)}`` for ``sizes`` {part: voxels}:
+    the per-part bound of :func:`group_parts_by_voxel_distance` under the relative rule."""
+    parts = list(sizes)
+    r = equivalent_radius_mm([sizes[p] for p in parts], spacing)
+    return {p: float(radius_fraction * x) for p, x in zip(parts, r)}
+
+
+def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm, reach=None):
     """Group parts whose nearest voxels are within ``epsilon_mm`` (single linkage).
 
     Parameters
@@ -79,6 +96,9 @@ def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm):
     boxes : dict part → tuple of slices — each part's bounding box (index space).
     spacing : sequence of float — mm per axis.
     epsilon_mm : float — parts this close (voxel centre to voxel centre) share a group.
+    reach : dict part → float (mm) or None — when given, a pair joins only when its distance is
+      also within the smaller ``reach`` of the two (:func:`reach_of_parts`: a fraction of the
+      part's equivalent radius), i.e. within ``min(epsilon_mm, reach[a], reach[b])``.
 
     Returns
     -------
@@ -96,18 +116,15 @@ def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm):
     parts = _Parts(surfaces)
     ids = sorted(surfaces)
     trees = {}
-    # a hair above epsilon: cKDTree's upper bound is strict, the rule is "within"
-    bound = epsilon_mm * (1 + 1e-9) + 1e-12
     for a, b in _candidate_pairs(ids, boxes, spacing, epsilon_mm):
         if parts.find(a) == parts.find(b):
             continue
+        limit = epsilon_mm if reach is None else min(epsilon_mm, reach[a], reach[b])
         big, small = (a, b) if len(surfaces[a]) >= len(surfaces[b]) else (b, a)
-        query = surfaces[small][_grown_box_mask(surfaces[small], boxes[big], epsilon_mm,
-                                                spacing)]
+        query = surfaces[small][_grown_box_mask(surfaces[small], boxes[big], limit, spacing)]
         if not len(query):
             continue
-        near = surfaces[big][_grown_box_mask(surfaces[big], boxes[small], epsilon_mm,
-                                             spacing)]
+        near = surfaces[big][_grown_box_mask(surfaces[big], boxes[small], limit, spacing)]
         if not len(near):
             continue
         if len(near) == len(surfaces[big]):  # the whole part: keep its tree for other pairs
@@ -116,7 +133,8 @@ def group_parts_by_voxel_distance(surfaces, boxes, spacing, epsilon_mm):
             tree = trees[big]
         else:
             tree = cKDTree(near)
-        dist, _ = tree.query(query, k=1, distance_upper_bound=bound)
+        # a hair above the limit: cKDTree's upper bound is strict, the rule is "within"
+        dist, _ = tree.query(query, k=1, distance_upper_bound=limit * (1 + 1e-9) + 1e-12)
         if np.isfinite(dist).any():
             parts.join(a, b)
     return parts.groups()
@@ -165,7 +183,8 @@ def _group_by_boxes(dense, cboxes, spacing, epsilon_mm):
 
 
 def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: float = 0.05,
-                  min_voxels: int = 20, skip=(0,), cancel=None, distance: str = "voxels"):
+                  min_voxels: int = 20, skip=(0,), cancel=None, distance: str = "voxels",
+                  radius_fraction: float | None = None):
     """Split spatially distant dense parts of each cluster into new objects.
 
     Parameters
@@ -180,6 +199,11 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
     distance : {"voxels", "boxes"} — "voxels": the distance between two parts' nearest voxel
       centres (mm); "boxes": the gap between their bounding boxes (the earlier rule: a part
       inside another's box is always joined to it).
+    radius_fraction : float or None — with ``distance="voxels"``, two parts join only when
+      they are also within this fraction of the smaller one's equivalent radius (mm; the ball
+      of its volume): a bound relative to the objects' own size, so nuclei a few voxels apart
+      stay apart at any spacing while a big organ's pieces still join within epsilon.  None =
+      epsilon alone.
 
     Returns
     -------
@@ -204,6 +228,9 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
                                 f"labels of shape {lab.shape}")
     if not epsilon_mm > 0:
         raise SegmentationError(f"epsilon_split: epsilon_mm must be > 0, got {epsilon_mm}")
+    if radius_fraction is not None and not radius_fraction > 0:
+        raise SegmentationError(f"epsilon_split: radius_fraction must be > 0 or None, got "
+                                f"{radius_fraction}")
     if distance not in DISTANCES:
         raise SegmentationError(f"epsilon_split: distance must be one of {DISTANCES}, got "
                                 f"{distance!r}")
@@ -235,7 +262,10 @@ def epsilon_split(labels, *, epsilon_mm: float, spacing=None, min_fraction: floa
             surfaces = _surface_points(comp, dense, structure_6, spacing, offset)
             boxes_of = {int(d): tuple(slice(sl.start + o, sl.stop + o)
                                       for sl, o in zip(cboxes[d - 1], offset)) for d in dense}
-            groups = group_parts_by_voxel_distance(surfaces, boxes_of, spacing, epsilon_mm)
+            reach = None if radius_fraction is None else reach_of_parts(
+                {int(d): int(sizes[d - 1]) for d in dense}, spacing, radius_fraction)
+            groups = group_parts_by_voxel_distance(surfaces, boxes_of, spacing, epsilon_mm,
+                                                   reach)
         if len(groups) < 2:
             continue
         # largest first; equal sizes by their first component (label order), as before

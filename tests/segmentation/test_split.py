@@ -103,3 +103,56 @@ def test_unknown_distance_rule_is_refused():
     from tagcast.segmentation import SegmentationError
     with pytest.raises(SegmentationError, match="distance must be one of"):
         epsilon_split(np.ones((4, 4), np.uint8), epsilon_mm=5, distance="centroids")
+
+
+def _two_cubes(side, gap_voxels):
+    """Two cubes of ``side`` voxels of cluster 1 along the last axis, ``gap_voxels`` background
+    voxels between them (nearest voxel centres gap + 1 voxels apart)."""
+    n = 2 * side + gap_voxels + 4
+    lab = np.zeros((side + 4, side + 4, n), np.uint8)
+    lab[2:2 + side, 2:2 + side, 2:2 + side] = 1
+    lab[2:2 + side, 2:2 + side, 2 + side + gap_voxels:2 + 2 * side + gap_voxels] = 1
+    return lab
+
+
+def test_relative_rule_keeps_small_parts_two_voxels_apart_separate():
+    # two 6³ parts (equivalent radius 3.7 mm at 1 mm) whose nearest voxels are 2 mm apart:
+    # epsilon 5 mm alone joins them; within half the smaller radius (1.86 mm) they stay apart
+    lab = _two_cubes(6, 1)
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4)[2] == 0
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, radius_fraction=0.5)[2] == 1
+    # a fraction whose reach covers 2 mm (0.6 × 3.72 = 2.23) joins them again
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, radius_fraction=0.6)[2] == 0
+
+
+def test_relative_rule_still_joins_large_parts_within_epsilon():
+    # 20³ parts (radius 12.4 mm): half of it (6.2 mm) exceeds epsilon, which decides alone
+    lab = _two_cubes(20, 1)
+    assert epsilon_split(lab, epsilon_mm=5, min_voxels=4, radius_fraction=0.5)[2] == 0
+    far = _two_cubes(20, 5)  # nearest voxels 6 mm apart: beyond epsilon
+    assert epsilon_split(far, epsilon_mm=5, min_voxels=4, radius_fraction=0.5)[2] == 1
+
+
+def test_relative_rule_is_the_same_at_any_spacing():
+    # scaled together, the parts' radii and their distance keep their ratio
+    lab = _two_cubes(6, 1)
+    for mm in (0.25, 0.5, 1.0):
+        got = epsilon_split(lab, epsilon_mm=5, min_voxels=4, spacing=(mm,) * 3,
+                            radius_fraction=0.5)[2]
+        assert got == 1, mm
+
+
+def test_group_parts_by_voxel_distance_honours_each_parts_reach():
+    from tagcast.segmentation.split import group_parts_by_voxel_distance
+
+    pts = {1: np.array([[0.0, 0.0]]), 2: np.array([[0.0, 3.0]])}
+    bx = {1: (slice(0, 1), slice(0, 1)), 2: (slice(0, 1), slice(3, 4))}
+    assert len(group_parts_by_voxel_distance(pts, bx, (1, 1), 4.0)) == 1
+    assert len(group_parts_by_voxel_distance(pts, bx, (1, 1), 4.0, {1: 9.0, 2: 2.9})) == 2
+    assert len(group_parts_by_voxel_distance(pts, bx, (1, 1), 4.0, {1: 9.0, 2: 3.0})) == 1
+
+
+def test_bad_radius_fraction_is_refused():
+    from tagcast.segmentation import SegmentationError
+    with pytest.raises(SegmentationError, match="radius_fraction"):
+        epsilon_split(np.ones((4, 4), np.uint8), epsilon_mm=5, radius_fraction=0)
