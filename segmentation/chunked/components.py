@@ -289,7 +289,8 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph, *,
                                      stride=stride)
     for c, dense in dense_of.items():
         if rule == "voxels":
-            ordered = surfaces.group(dense, comps, surf, spacing, params.epsilon_mm)
+            ordered = surfaces.group(dense, comps, surf, spacing, params.epsilon_mm,
+                                     getattr(params, "split_radius_fraction", None))
         else:
             boxes = {i: tuple(slice(int(x), int(y)) for x, y in zip(lo[i], hi[i]))
                      for i in dense}

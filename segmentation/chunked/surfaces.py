@@ -112,12 +112,16 @@ def _centre_gap(lo1, hi1, lo2, hi2, spacing) -> float:
     return float(np.sqrt(np.sum(np.square(gap))))
 
 
-def group(dense, comps, surf, spacing, epsilon_mm):
+def group(dense, comps, surf, spacing, epsilon_mm, radius_fraction=None):
     """``split.group_parts_by_voxel_distance`` on the parts ``dense`` (in label order):
-    the groups, largest first, equal sizes by their first part (``epsilon_split``'s order)."""
+    the groups, largest first, equal sizes by their first part (``epsilon_split``'s order);
+    ``radius_fraction``: ``epsilon_split``'s relative bound
+    (``SegmentParams.split_radius_fraction``)."""
     rank = {p: i for i, p in enumerate(dense)}
     boxes = {p: _box(comps, p) for p in dense}
     pts = {p: surf.get(p, np.zeros((0, 3))) for p in dense}
-    groups = _split.group_parts_by_voxel_distance(pts, boxes, spacing, epsilon_mm)
+    reach = None if radius_fraction is None else _split.reach_of_parts(
+        {p: int(comps.size[p]) for p in dense}, spacing, radius_fraction)
+    groups = _split.group_parts_by_voxel_distance(pts, boxes, spacing, epsilon_mm, reach)
     return sorted(groups, key=lambda g: (-sum(int(comps.size[p]) for p in g),
                                          min(rank[p] for p in g)))
