@@ -53,7 +53,7 @@ KNOWN = {"seed", "clip_percentiles", "equalize", "clahe_clip", "lowpass", "lowpa
          "edge_threshold", "edge_gap", "edge_min_length", "vote_iterations", "vote_min",
          "vote_gate", "epsilon_mm", "split_min_fraction", "split_min_voxels", "background",
          "auto_k_max", "modality", "spatial_prior", "mrf_beta", "mrf_iterations",
-         "centre_init", "inner_background", "necks", "neck_depth_mm"}
+         "centre_init", "inner_background", "necks", "neck_depth_mm", "split_radius_fraction"}
 
 
 @dataclass
