@@ -549,6 +549,8 @@ def table_variants(quick: bool = False) -> dict:
         "epsilon 3 mm": base.replace(epsilon_mm=3.0),
         "epsilon 8 mm": base.replace(epsilon_mm=8.0),
         "epsilon 12 mm": base.replace(epsilon_mm=12.0),
+        "epsilon 5 mm without the radius bound (before)": base.replace(
+            split_radius_fraction=None),
     })
     return v
 
@@ -575,9 +577,10 @@ class SplitRule:
         full = resolve_params(p, res.report.modality)
         lab = res.labels
         if full.epsilon_mm is not None:
+            kw = {"radius_fraction": full.split_radius_fraction, **self.split_kwargs}
             lab = epsilon_split(lab, epsilon_mm=full.epsilon_mm, spacing=case.spacing,
                                 min_fraction=full.split_min_fraction,
-                                min_voxels=full.split_min_voxels, **self.split_kwargs)[0]
+                                min_voxels=full.split_min_voxels, **kw)[0]
         if full.necks:
             lab = split_necks(lab, spacing=case.spacing, depth_mm=full.neck_depth_mm,
                               min_voxels=full.split_min_voxels)[0]

@@ -9,7 +9,8 @@ the split.  Rules:
 * ``ε min(5 mm, N voxels)`` — epsilon in voxels where N voxel spacings (the finest axis) are
   less than 5 mm;
 * ``ε 5 mm, ≤ F × radius`` — relative to the parts' own size: two parts join only when also
-  within F × the smaller part's equivalent radius (``split.epsilon_split(radius_fraction=F)``);
+  within F × the smaller part's equivalent radius (``split.epsilon_split(radius_fraction=F)``;
+  F = 0.2 is the default since this table, ``SegmentParams.split_radius_fraction``);
 * ``bounding boxes`` — the rule before the voxel distance; ``no split``.
 
     python3 -m benchmarks.segment_quality --split-rules              # tuning, then held out
@@ -35,6 +36,8 @@ RULES = {
     "ε min(5 mm, 1.5 voxels)": dict(epsilon_mm=5.0, epsilon_voxels=1.5),
     "ε min(5 mm, 2 voxels)": dict(epsilon_mm=5.0, epsilon_voxels=2.0),
     "ε min(5 mm, 3 voxels)": dict(epsilon_mm=5.0, epsilon_voxels=3.0),
+    "ε 5 mm, ≤ 0.1 × radius": dict(epsilon_mm=5.0, radius_fraction=0.1),
+    "ε 5 mm, ≤ 0.2 × radius (default since)": dict(epsilon_mm=5.0, radius_fraction=0.2),
     "ε 5 mm, ≤ 0.25 × radius": dict(epsilon_mm=5.0, radius_fraction=0.25),
     "ε 5 mm, ≤ 0.5 × radius": dict(epsilon_mm=5.0, radius_fraction=0.5),
     "ε 5 mm, ≤ 1 × radius": dict(epsilon_mm=5.0, radius_fraction=1.0),

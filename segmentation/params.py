@@ -138,7 +138,9 @@ class SegmentParams:
         1.6 epsilon split, relative to the parts' size: two parts join only when their nearest
         voxels are also within this fraction of the smaller part's equivalent radius (the ball
         of its volume, mm) — parts a few voxels apart that are small themselves (nuclei at a
-        fine spacing) stay separate objects.  None = ``epsilon_mm`` alone.
+        fine spacing) stay separate objects, while parts of 25 mm radius and more are grouped
+        within ``epsilon_mm`` as before.  **Default 0.2** (chosen on the real-scan table's
+        tuning cases, docs/segmentation.md); None = ``epsilon_mm`` alone (the rule before).
     background : {"darkest", "largest", "none"}
         Which cluster becomes the anonymous ID 0 (the darkest = air in CT).
     auto_k_max : int
@@ -205,7 +207,7 @@ class SegmentParams:
     vote_min: int = 0
     vote_gate: float = 0.0
     epsilon_mm: float | None = 5.0
-    split_radius_fraction: float | None = None
+    split_radius_fraction: float | None = 0.2
     split_min_fraction: float = 0.005
     split_min_voxels: int = 20
     background: str = "darkest"

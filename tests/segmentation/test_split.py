@@ -156,3 +156,21 @@ def test_bad_radius_fraction_is_refused():
     from tagcast.segmentation import SegmentationError
     with pytest.raises(SegmentationError, match="radius_fraction"):
         epsilon_split(np.ones((4, 4), np.uint8), epsilon_mm=5, radius_fraction=0)
+
+
+def test_pipeline_default_keeps_two_small_parts_three_voxels_apart_separate():
+    # two 8³ cubes (equivalent radius 5.0 mm at 1 mm) with 2 background voxels between them
+    # (nearest voxels 3 mm apart): the default relative bound (0.2 × 5.0 = 1.0 mm) keeps them two
+    # objects; the rule before (epsilon 5 mm alone, split_radius_fraction=None) joins them
+    from tagcast.segmentation import SegmentParams, segment
+
+    img = np.zeros((16, 16, 26), np.float32)
+    img[4:12, 4:12, 4:12] = 200.0
+    img[4:12, 4:12, 14:22] = 200.0
+    assert SegmentParams().split_radius_fraction == 0.2
+    new = segment(img, k=2, params=SegmentParams(modality="generic"))
+    old = segment(img, k=2, params=SegmentParams(modality="generic", split_radius_fraction=None))
+    a, b = (8, 8, 8), (8, 8, 18)  # the cubes' centres
+    assert new.labels[a] > 0 and new.labels[b] > 0 and new.labels[a] != new.labels[b]
+    assert new.report.split_created == 1
+    assert old.labels[a] == old.labels[b] > 0 and old.report.split_created == 0
