@@ -319,8 +319,10 @@ def _stats_block(feats, src, region, k):
 
 def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_protect):
     """One ICM pass (the 8 parity classes, in memory's order and by global parity) on the block
-    grown by ``depth`` = 8 (+1 for the tail protection): exact in the block."""
-    from ..mrf import _class_stats, _icm_colour_locked
+    grown by ``depth`` = 8 (+1 for the tail protection): exact in the block.  As
+    ``mrf._icm_pass``, the two classes (pa, pb, 0), (pa, pb, 1) go row by row in one call of
+    ``_icm_classes`` (the same labels as one class after the other, at about half the cost)."""
+    from ..mrf import _class_stats, _icm_classes_locked
 
     lab, inner = src.read_padded(region, depth)
     lab = np.ascontiguousarray(lab, np.uint8)
@@ -332,11 +334,11 @@ def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_
     lo = [max(s.start - depth, 0) for s in region]
     before = lab[inner].copy()
     mu, inv2var, logsd = model
+    pcs = np.array([(0 - lo[2]) % 2, (1 - lo[2]) % 2])  # global pc 0 then 1, in local parity
     for pa in (0, 1):
         for pb in (0, 1):
-            for pc in (0, 1):
-                _icm_colour_locked(X, lab, prot, _INVALID, mu, inv2var, logsd, float(beta),
-                                   (pa - lo[0]) % 2, (pb - lo[1]) % 2, (pc - lo[2]) % 2, 2)
+            _icm_classes_locked(X, lab, prot, _INVALID, mu, inv2var, logsd, float(beta),
+                                (pa - lo[0]) % 2, (pb - lo[1]) % 2, pcs, 2)
     core = np.ascontiguousarray(lab[inner])
     out.write(region, core)
     stats = _class_stats(np.ascontiguousarray(X[inner]), core, _INVALID, k)

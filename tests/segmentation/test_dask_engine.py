@@ -210,9 +210,12 @@ def test_inner_background_across_blocks_as_in_memory(tmp_path):
 
 @pytest.mark.skipif("spatial_prior" not in {f.name for f in dataclasses.fields(SegmentParams)},
                     reason="no Potts field in this pipeline")
-def test_potts_field_with_halos_as_in_memory(tmp_path):
+@pytest.mark.parametrize("chunks", [32, 27])
+def test_potts_field_with_halos_as_in_memory(tmp_path, chunks):
     # spatial_prior="mrf": ICM passes over 8 parity classes, a halo of 8 voxels per pass and
-    # the model re-estimated from summed block statistics give memory's labels exactly
+    # the model re-estimated from summed block statistics give memory's labels exactly; at
+    # chunks 27 the padded blocks start at odd voxels (19), so the class pairs' local parity
+    # order is (1, 0) there
     n = 64
     x, y, z = np.mgrid[:n, :n, :n]
     img = np.full((n, n, n), 100.0, np.float32)
@@ -222,7 +225,8 @@ def test_potts_field_with_halos_as_in_memory(tmp_path):
     img += np.random.default_rng(1).normal(0, 40, img.shape).astype(np.float32)
     params = engine_params(spatial_prior="mrf")
     ref = segment(img, k=5, params=params)
-    res = segment_chunked(da.from_array(img, chunks=32), k=5, params=params, scratch=tmp_path)
+    res = segment_chunked(da.from_array(img, chunks=chunks), k=5, params=params,
+                          scratch=tmp_path)
     assert sum(ref.report.vote_changes) > 100
     assert res.report.vote_changes == ref.report.vote_changes
     np.testing.assert_array_equal(_whole(res.labels), ref.labels)
