@@ -17,6 +17,14 @@ map: the box gap is a lower bound of the voxel distance, so only pairs whose box
 epsilon are examined, each by a k-d tree (``scipy.spatial.cKDTree``) on the parts' surface
 voxels (the nearest voxels of two disjoint parts are on their 6-connected surfaces) restricted
 to the other part's box grown by epsilon.
+
+Relative to the parts' size (``radius_fraction``, ``SegmentParams.split_radius_fraction``,
+default 0.2 since issue 21's third round): two parts join only when also within that fraction of
+the smaller one's equivalent radius.  At a fine spacing small objects a few voxels apart
+(nuclei) are not parts of one thing, and ε in mm cannot tell them from a big organ's pieces; the
+bound scales with the objects, so it is the same at any spacing, and parts of 25 mm radius and
+more are grouped within the full epsilon as before.  Chosen on the real-scan table's tuning
+cases (docs/segmentation.md, "The epsilon split's rule").
 """
 
 from __future__ import annotations
