@@ -55,6 +55,7 @@ class Store:
     def __init__(self, path, grid: Grid, dtype, *, create: bool = True):
         self.path, self.grid, self.dtype = str(path), grid, np.dtype(dtype)
         self._arr = None
+        self._raw = False  # not looked at yet (see _raw_layout)
         if create:
             import zarr
 
@@ -65,7 +66,7 @@ class Store:
         return {"path": self.path, "grid": self.grid, "dtype": self.dtype}
 
     def __setstate__(self, state):
-        self.__dict__.update(state, _arr=None)
+        self.__dict__.update(state, _arr=None, _raw=False)
 
     @property
     def array(self):
@@ -76,7 +77,20 @@ class Store:
         return self._arr
 
     def read(self, region) -> np.ndarray:
-        return np.asarray(self.array[tuple(region)])
+        region = tuple(region)
+        raw = self._raw_layout()
+        if raw is not None and _spans_chunks(region, self.grid):
+            out = _read_raw(self.path, raw, self.grid, self.dtype, region)
+            if out is not None:
+                return out
+        return np.asarray(self.array[region])
+
+    def _raw_layout(self):
+        """The chunk files' layout when they are raw C-order bytes (no codec but ``bytes``,
+        little-endian, ``c/i/j/k`` keys: how this class creates its stores), else None."""
+        if getattr(self, "_raw", False) is False:
+            self._raw = _raw_layout(self.path, self.grid, self.dtype)
+        return self._raw
 
     def write(self, region, data) -> None:
         self.array[tuple(region)] = data
@@ -94,6 +108,72 @@ class Store:
             block = np.pad(block, pad, mode="edge")
             inner = tuple(slice(depth, depth + s.stop - s.start) for s in region)
         return block, inner
+
+
+def _spans_chunks(region, grid) -> bool:
+    return any(s.start // c != (s.stop - 1) // c for s, c in zip(region, grid.chunks))
+
+
+def _raw_layout(path, grid, dtype):
+    """``"c/"`` when the zarr array at ``path`` keeps each chunk as raw little-endian C-order
+    bytes of the full chunk shape at ``c/i/j/k`` (zarr 3, codecs ``[bytes]``), and its shape,
+    chunks and dtype are ``grid``'s and ``dtype``; else None (read through zarr)."""
+    import json
+    import os
+
+    try:
+        with open(os.path.join(path, "zarr.json")) as f:
+            meta = json.load(f)
+    except (OSError, ValueError):
+        return None
+    codecs = meta.get("codecs") or []
+    key = meta.get("chunk_key_encoding") or {}
+    ok = (meta.get("zarr_format") == 3 and tuple(meta.get("shape", ())) == tuple(grid.shape)
+          and tuple(meta.get("chunk_grid", {}).get("configuration", {}).get("chunk_shape", ()))
+          == tuple(grid.chunks)
+          and len(codecs) == 1 and codecs[0].get("name") == "bytes"
+          and codecs[0].get("configuration", {}).get("endian", "little") == "little"
+          and key.get("name") == "default"
+          and key.get("configuration", {}).get("separator", "/") == "/"
+          and not meta.get("storage_transformers")
+          and meta.get("fill_value") in (0, 0.0, False)
+          and np.dtype(dtype).byteorder in "=<|")
+    try:
+        ok = ok and np.dtype(str(meta.get("data_type"))) == np.dtype(dtype)
+    except TypeError:
+        ok = False
+    return "c/" if ok else None
+
+
+def _read_raw(path, prefix, grid, dtype, region):
+    """``region`` assembled from the chunk files, each memory-mapped and only the part inside
+    ``region`` copied: a block read with a halo touches the neighbours' few planes instead of
+    decoding 8 whole chunks (zarr reads whole chunks: 6.7× the voxels for a 136³ box of 128³
+    chunks).  None if a chunk file is not the size expected (then zarr reads it)."""
+    import itertools
+    import os
+
+    dtype = np.dtype(dtype)
+    out = np.zeros(tuple(s.stop - s.start for s in region), dtype)  # fill value 0: absent
+    ranges = [range(s.start // c, (s.stop - 1) // c + 1) for s, c in zip(region, grid.chunks)]
+    nbytes = int(np.prod(grid.chunks)) * dtype.itemsize
+    for ijk in itertools.product(*ranges):
+        f = os.path.join(path, prefix + "/".join(str(i) for i in ijk))
+        try:
+            size = os.path.getsize(f)
+        except OSError:
+            continue  # never written: the fill value
+        if size != nbytes:
+            return None
+        src, dst = [], []
+        for i, s, c in zip(ijk, region, grid.chunks):
+            a, b = max(s.start, i * c), min(s.stop, (i + 1) * c)
+            src.append(slice(a - i * c, b - i * c))
+            dst.append(slice(a - s.start, b - s.start))
+        chunk = np.memmap(f, dtype=dtype, mode="r", shape=tuple(grid.chunks))
+        out[tuple(dst)] = chunk[tuple(src)]
+        del chunk
+    return out
 
 
 def _client():

@@ -330,3 +330,32 @@ def test_real_scan_crops_at_default_parameters_as_in_memory(totalseg_dir, name, 
     np.testing.assert_array_equal(_whole(res.labels), ref.labels)
     assert [(o.id, o.voxel_count, o.bbox, o.cluster) for o in res.objects] == \
         [(o.id, o.voxel_count, o.bbox, o.cluster) for o in ref.objects]
+
+
+def test_block_reads_across_chunks_equal_zarrs_own(tmp_path):
+    # Store.read assembles a region spanning chunks from the memory-mapped chunk files (a
+    # halo read then touches only the neighbours' planes): the same values as zarr's read,
+    # chunks never written read as 0, and a store of another layout is read by zarr
+    import zarr
+
+    rng = np.random.default_rng(3)
+    grid = Grid((50, 41, 23), (16, 16, 10))
+    for dtype in (np.float32, np.uint8, np.int32):
+        store = Store(tmp_path / f"s_{np.dtype(dtype).name}.zarr", grid, dtype)
+        full = rng.uniform(0, 100, grid.shape).astype(dtype)
+        store.write((slice(0, 32), slice(0, 41), slice(0, 23)), full[:32])
+        full[32:] = 0
+        assert store._raw_layout() == "c/"
+        for _ in range(100):
+            lo = [int(rng.integers(0, n)) for n in grid.shape]
+            region = tuple(slice(a, int(rng.integers(a + 1, n + 1)))
+                           for a, n in zip(lo, grid.shape))
+            got = store.read(region)
+            assert got.dtype == np.dtype(dtype)
+            np.testing.assert_array_equal(got, full[region])
+    zarr.create_array(store=str(tmp_path / "z.zarr"), shape=grid.shape, chunks=grid.chunks,
+                      dtype=np.float32, fill_value=0, overwrite=True)  # compressed (default)
+    other = Store(tmp_path / "z.zarr", grid, np.float32, create=False)
+    other.write((slice(0, 50), slice(0, 41), slice(0, 23)), np.ones(grid.shape, np.float32))
+    assert other._raw_layout() is None
+    assert other.read((slice(10, 40), slice(5, 30), slice(0, 23))).sum() == 30 * 25 * 23
