@@ -11,8 +11,11 @@
 - anything else into a one-line internal error, exit 1 (``--debug`` shows the traceback).
 
 Claims on outputs (:mod:`tagcast.output_claim`) are released on every way out.  numpy's
-RuntimeWarnings and asyncio's "Task was destroyed" noise (zarr's event loop after an error) are
-kept off stderr: the one line says what matters.
+RuntimeWarnings, libraries' deprecation notices (DeprecationWarning, PendingDeprecationWarning,
+FutureWarning: for the developers of the code that calls them, and nothing a user can act on —
+numcodecs forces its crc32c notice on with a ``once`` filter of its own, so they are dropped where
+warnings are shown, not by a filter) and asyncio's "Task was destroyed" noise (zarr's event loop
+after an error) are kept off stderr: the one line says what matters.  ``--debug`` shows them.
 """
 
 from __future__ import annotations
@@ -40,6 +43,17 @@ def _on_sigterm(signum, frame):  # noqa: ARG001 - signal handler signature
     raise Terminated()
 
 
+_NOTICES = (DeprecationWarning, PendingDeprecationWarning, FutureWarning)
+
+
+def _without_notices(show):
+    """``warnings.showwarning`` that drops deprecation notices and passes the rest to ``show``."""
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, _NOTICES):
+            show(message, category, filename, lineno, file, line)
+    return showwarning
+
+
 def guarded(func, args, *, debug: bool = False) -> int:
     """Run ``func(args)`` and return the exit status (see the module docstring)."""
     from tagcast.output_claim import release_all
@@ -59,6 +73,7 @@ def guarded(func, args, *, debug: bool = False) -> int:
         with warnings.catch_warnings():
             if not debug:
                 warnings.simplefilter("ignore", RuntimeWarning)
+                warnings.showwarning = _without_notices(warnings.showwarning)
             with reporting(StderrProgress()):   # a long read says how far it is
                 return int(func(args) or 0)
     except TagcastError as err:
