@@ -174,3 +174,15 @@ def test_pipeline_default_keeps_two_small_parts_three_voxels_apart_separate():
     assert new.labels[a] > 0 and new.labels[b] > 0 and new.labels[a] != new.labels[b]
     assert new.report.split_created == 1
     assert old.labels[a] == old.labels[b] > 0 and old.report.split_created == 0
+
+
+def test_default_fraction_two_voxels_apart_at_1mm_small_stay_apart_large_join():
+    # nearest voxels 2 mm apart at 1 mm: 6³ parts (radius 3.7 mm, 0.2 × = 0.74 mm) stay two
+    # objects; 20³ parts (radius 12.4 mm, 0.2 × = 2.48 mm) join, as epsilon alone joins both
+    from tagcast.segmentation import SegmentParams
+
+    f = SegmentParams().split_radius_fraction
+    small, large = _two_cubes(6, 1), _two_cubes(20, 1)
+    assert epsilon_split(small, epsilon_mm=5, min_voxels=4, radius_fraction=f)[2] == 1
+    assert epsilon_split(large, epsilon_mm=5, min_voxels=4, radius_fraction=f)[2] == 0
+    assert epsilon_split(small, epsilon_mm=5, min_voxels=4, radius_fraction=None)[2] == 0
