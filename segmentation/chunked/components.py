@@ -95,8 +95,11 @@ def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interi
         touches = ((lo == 0) & lo_open).any(1) | ((hi == shape) & hi_open).any(1)
         keep = (sizes >= min_voxels) | touches
         flat = np.flatnonzero(comp)
-        _, first_pos = np.unique(comp.ravel()[flat], return_index=True)
-        first_xyz = np.stack(np.unravel_index(flat[first_pos], comp.shape), 1) + offset
+        # each component's first voxel in raster order (ufunc.at, not np.unique's sort of
+        # every labelled voxel)
+        first_flat = np.full(n + 1, comp.size, np.int64)
+        np.minimum.at(first_flat, comp.ravel()[flat], flat)
+        first_xyz = np.stack(np.unravel_index(first_flat[1:], comp.shape), 1) + offset
         first = np.ravel_multi_index(first_xyz.T, full)
         number = np.arange(1, n + 1, dtype=np.int64) + nxt
         rows.append(np.column_stack([number, np.full(n, int(c)), sizes, lo + offset,
