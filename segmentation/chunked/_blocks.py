@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,7 +80,7 @@ class Store:
     def read(self, region) -> np.ndarray:
         region = tuple(region)
         raw = self._raw_layout()
-        if raw is not None and _spans_chunks(region, self.grid):
+        if raw is not None:
             out = _read_raw(self.path, raw, self.grid, self.dtype, region)
             if out is not None:
                 return out
@@ -93,7 +94,11 @@ class Store:
         return self._raw
 
     def write(self, region, data) -> None:
-        self.array[tuple(region)] = data
+        region = tuple(region)
+        raw = self._raw_layout()
+        if raw is not None and _write_raw(self.path, raw, self.grid, self.dtype, region, data):
+            return
+        self.array[region] = data
 
     def read_padded(self, region, depth: int, *, edge: bool = False):
         """The block ``region`` grown by ``depth`` voxels per side, clipped to the array;
@@ -120,6 +125,7 @@ def _raw_layout(path, grid, dtype):
     chunks and dtype are ``grid``'s and ``dtype``; else None (read through zarr)."""
     import json
     import os
+    import sys
 
     try:
         with open(os.path.join(path, "zarr.json")) as f:
@@ -137,7 +143,8 @@ def _raw_layout(path, grid, dtype):
           and key.get("configuration", {}).get("separator", "/") == "/"
           and not meta.get("storage_transformers")
           and meta.get("fill_value") in (0, 0.0, False)
-          and np.dtype(dtype).byteorder in "=<|")
+          and (np.dtype(dtype).byteorder in "<|"
+               or (np.dtype(dtype).byteorder == "=" and sys.byteorder == "little")))
     try:
         ok = ok and np.dtype(str(meta.get("data_type"))) == np.dtype(dtype)
     except TypeError:
@@ -174,6 +181,37 @@ def _read_raw(path, prefix, grid, dtype, region):
         out[tuple(dst)] = chunk[tuple(src)]
         del chunk
     return out
+
+
+def _write_raw(path, prefix, grid, dtype, region, data) -> bool:
+    """Write ``data`` over ``region`` as the raw chunk files zarr would write (full chunk
+    shape, the part beyond the array's edge 0), each to a temporary name then renamed; only
+    when ``region`` covers whole chunks (clipped at the array's edge): False otherwise (zarr
+    then writes it, reading the chunks it covers in part)."""
+    import itertools
+    import os
+
+    for s, c, n in zip(region, grid.chunks, grid.shape):
+        if s.start % c or (s.stop % c and s.stop != n) or s.stop <= s.start:
+            return False
+    dtype = np.dtype(dtype)
+    data = np.broadcast_to(np.asarray(data, dtype), tuple(s.stop - s.start for s in region))
+    ranges = [range(s.start // c, (s.stop - 1) // c + 1) for s, c in zip(region, grid.chunks)]
+    for ijk in itertools.product(*ranges):
+        part = tuple(slice(i * c - s.start, min((i + 1) * c, n) - s.start)
+                     for i, c, s, n in zip(ijk, grid.chunks, region, grid.shape))
+        block = data[part]
+        if block.shape != tuple(grid.chunks):
+            full = np.zeros(grid.chunks, dtype)
+            full[tuple(slice(0, m) for m in block.shape)] = block
+            block = full
+        f = os.path.join(path, prefix + "/".join(str(i) for i in ijk))
+        os.makedirs(os.path.dirname(f), exist_ok=True)
+        tmp = f"{f}.tmp-{os.getpid()}-{threading.get_ident()}"
+        with open(tmp, "wb") as fh:
+            fh.write(np.ascontiguousarray(block).tobytes())
+        os.replace(tmp, f)
+    return True
 
 
 def _client():

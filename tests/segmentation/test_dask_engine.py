@@ -332,10 +332,12 @@ def test_real_scan_crops_at_default_parameters_as_in_memory(totalseg_dir, name, 
         [(o.id, o.voxel_count, o.bbox, o.cluster) for o in ref.objects]
 
 
-def test_block_reads_across_chunks_equal_zarrs_own(tmp_path):
-    # Store.read assembles a region spanning chunks from the memory-mapped chunk files (a
-    # halo read then touches only the neighbours' planes): the same values as zarr's read,
-    # chunks never written read as 0, and a store of another layout is read by zarr
+def test_block_reads_and_writes_equal_zarrs_own(tmp_path):
+    # Store.read assembles a region from the memory-mapped chunk files (a halo read then
+    # touches only the neighbours' planes) and Store.write of whole chunks writes the files
+    # zarr would: zarr reads back what was written, Store.read gives zarr's values, chunks
+    # never written read as 0, a write of part of a chunk and a store of another layout go
+    # through zarr
     import zarr
 
     rng = np.random.default_rng(3)
@@ -343,9 +345,17 @@ def test_block_reads_across_chunks_equal_zarrs_own(tmp_path):
     for dtype in (np.float32, np.uint8, np.int32):
         store = Store(tmp_path / f"s_{np.dtype(dtype).name}.zarr", grid, dtype)
         full = rng.uniform(0, 100, grid.shape).astype(dtype)
-        store.write((slice(0, 32), slice(0, 41), slice(0, 23)), full[:32])
-        full[32:] = 0
+        store.write((slice(0, 32), slice(0, 41), slice(0, 23)), full[:32])  # whole chunks
+        store.write((slice(32, 48), slice(16, 32), slice(20, 23)), full[32:48, 16:32, 20:])
+        store.write((slice(33, 40), slice(0, 5), slice(0, 7)), full[33:40, :5, :7])  # part
+        expect = np.zeros_like(full)
+        expect[:32] = full[:32]
+        expect[32:48, 16:32, 20:] = full[32:48, 16:32, 20:]
+        expect[33:40, :5, :7] = full[33:40, :5, :7]
+        full = expect
         assert store._raw_layout() == "c/"
+        np.testing.assert_array_equal(np.asarray(zarr.open_array(store.path, mode="r")[...]),
+                                      full)
         for _ in range(100):
             lo = [int(rng.integers(0, n)) for n in grid.shape]
             region = tuple(slice(a, int(rng.integers(a + 1, n + 1)))
