@@ -169,7 +169,8 @@ def _case_dask(spec) -> dict:
 def run_case(spec: dict) -> dict:
     """Run one case in a fresh interpreter; returns its measurements."""
     proc = subprocess.run([sys.executable, "-m", "benchmarks.dask_bench", "--case",
-                           json.dumps(spec)], cwd=REPO, capture_output=True, text=True)
+                           json.dumps(spec)], cwd=REPO, capture_output=True, text=True,
+                          env={**os.environ, **spec.get("env", {})})
     if proc.returncode != 0:
         raise RuntimeError(f"case {spec['name']} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -245,12 +246,20 @@ def main(argv=None) -> int:
         ref = run_case({"name": "memory", "kind": "memory", "input": str(src),
                         "labels": str(tmp / "mem.npy")})
         print(_row("in memory", ref))
+        # the same on one thread: a 1-worker cluster has one (its numba kernels run serially),
+        # so this is its equal-core reference
+        ref1 = run_case({"name": "memory1", "kind": "memory", "input": str(src),
+                         "labels": str(tmp / "mem1.npy"),
+                         "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
+        print(_row("in memory, one thread", ref1, ref))
         for workers in (1, 2):
             r = run_case({"name": f"dask{workers}", "kind": "dask", "input": str(src),
                           "workers": workers, "chunks": chunks,
                           "output": str(tmp / f"out{workers}.ome.zarr"),
                           "labels": str(tmp / f"dask{workers}.npy")})
             print(_row(f"dask local, {workers} worker{'s' * (workers > 1)}", r, ref))
+            if workers == 1:
+                print(_row("  … against the one-thread memory run", r, ref1))
             print(_workers(r))
             print(_agreement(tmp / "mem.npy", tmp / f"dask{workers}.npy"))
         if args.big:
