@@ -223,6 +223,7 @@ def _energy(X, lab, invalid, mu, inv2var, logsd, beta):
     """Total Potts energy: data terms plus β per unordered pair of differing neighbours."""
     A, B, C = lab.shape
     k, d = mu.shape
+    counts = np.zeros(k, np.int64)
     data = 0.0
     pairs = 0
     for a in range(A):
@@ -236,21 +237,8 @@ def _energy(X, lab, invalid, mu, inv2var, logsd, beta):
                     r = X[a, b, c, f] - mu[v, f]
                     e += r * r * inv2var[v, f]
                 data += e
-                for da in range(-1, 2):
-                    aa = a + da
-                    if aa < 0 or aa >= A:
-                        continue
-                    for db in range(-1, 2):
-                        bb = b + db
-                        if bb < 0 or bb >= B:
-                            continue
-                        for dc in range(-1, 2):
-                            cc = c + dc
-                            if cc < 0 or cc >= C or (da == 0 and db == 0 and dc == 0):
-                                continue
-                            u = lab[aa, bb, cc]
-                            if u != invalid and u < k and u != v:
-                                pairs += 1
+                # valid neighbours with another label (the ICM update's own neighbour count)
+                pairs += _count_clamped(lab, a, b, c, invalid, k, counts) - counts[v]
     return data + beta * pairs / 2.0
 
 

@@ -161,3 +161,28 @@ def test_default_pipeline_on_the_mr_crop_gives_the_previous_labels(totalseg_dir,
     monkeypatch.setattr(mrf, "_icm_pass", _oracle_pass)
     ref = segment(img, k=5, spacing=(3.0, 3.0, 3.0))
     np.testing.assert_array_equal(res.labels, ref.labels)
+
+
+def test_the_energy_counts_each_differing_valid_neighbour_pair_once():
+    """mrf._energy against a brute-force sum (data terms + β per unordered pair of valid,
+    differently labelled 26-neighbours; invalid and out-of-range labels count for nothing)."""
+    from tagcast.segmentation import mrf
+
+    rng = np.random.default_rng(0)
+    A, B, C, k, d = 7, 6, 5, 4, 2
+    lab = rng.integers(0, k + 1, (A, B, C)).astype(np.int32)     # k: the invalid label
+    X, mu = rng.normal(size=(A, B, C, d)), rng.normal(size=(k, d))
+    inv2var, logsd = np.abs(rng.normal(size=(k, d))), rng.normal(size=k)
+    data, pairs = 0.0, 0
+    for a, b, c in np.ndindex(A, B, C):
+        v = lab[a, b, c]
+        if v >= k:
+            continue
+        data += logsd[v] + ((X[a, b, c] - mu[v]) ** 2 * inv2var[v]).sum()
+        for da, db, dc in np.ndindex(3, 3, 3):
+            aa, bb, cc = a + da - 1, b + db - 1, c + dc - 1
+            if (da, db, dc) != (1, 1, 1) and 0 <= aa < A and 0 <= bb < B and 0 <= cc < C:
+                u = lab[aa, bb, cc]
+                pairs += bool(u < k and u != v)
+    got = mrf._energy(X, lab, k, mu, inv2var, logsd, 0.7)
+    assert np.isclose(got, data + 0.7 * pairs / 2.0)

@@ -106,7 +106,7 @@ def test_labels_for_a_volume_closed_meanwhile_are_dropped_and_errors_are_one_lin
     assert "not applied" in st.status
     (tmp_path / "broken.nii.gz").write_bytes(b"garbage")
     bad = loading.start_load(st, "volume", str(tmp_path / "broken.nii.gz"))
-    assert bad.wait(30) and not loading.apply_loaded(st, bad)
+    assert bad.wait(HANG_S) and not loading.apply_loaded(st, bad)
     assert st.error.startswith("open: ") and "broken.nii.gz" in st.error and "\n" not in st.error
 
 
@@ -123,7 +123,7 @@ def test_the_file_tab_shows_progress_and_cancel_keeps_the_scene(make_ui, tmp_pat
     ui.click_widget("open_cancel")
     assert tab.cancel_requested and "cancelled" in ui.state.status
     gate.open.set()
-    assert tab.wait(ui.state, 30)
+    assert tab.wait(ui.state, HANG_S)
     ui.frame()
     assert ui.state.volume is old_volume and ui.state.volume_revision == revision
     assert "open_cancel" not in panel.rects or not tab.busy()
@@ -303,7 +303,7 @@ def test_the_file_tab_shows_the_level_build_and_cancels_it(make_ui, tmp_path, mo
     assert "open_progress" in panel.rects and tab.job.label == "building level 1 of v.nii 0 %"
     ui.click_widget("open_cancel")
     go_on.set()
-    assert tab.wait(ui.state, 30)
+    assert tab.wait(ui.state, HANG_S)
     ui.frame()
     assert ui.state.volume is old_volume and ui.state.volume_revision == revision
     assert fractions == [0.0] and not (tmp_path / "cache").exists()

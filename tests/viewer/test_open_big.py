@@ -51,7 +51,7 @@ def _level1_budget():
 def _open_from_file_tab(ui, path, kind="volume"):
     tab = ui.frame_ui.panel.tabs["File"]
     tab.open(ui.state, kind, str(path))
-    assert tab.wait(ui.state, 60) and ui.state.error is None, ui.state.error
+    assert tab.wait(ui.state, HANG_S) and ui.state.error is None, ui.state.error
     return tab
 
 

@@ -15,6 +15,7 @@ from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.actions import undo as undo_actions
 
 from tests.viewer.test_actions import synthetic_scene
+from tests.waiting import HANG_S
 
 SIZE = (800, 500)
 
@@ -250,11 +251,11 @@ def test_file_tab_opens_a_typed_path_and_a_bad_one_shows_the_error(ui, tmp_path)
     ui.frame()
     panel.paths["labels"] = str(tmp_path / "seg.nii.gz")
     ui.click_widget("open_labels")
-    panel.tabs["File"].wait(ui.state, 30)               # read in the background, then applied
+    panel.tabs["File"].wait(ui.state, HANG_S)               # read in the background, then applied
     assert ui.state.labels.path == str(tmp_path / "seg.nii.gz") and ui.state.history.can_undo
     panel.paths["volume"] = str(tmp_path / "broken.nii.gz")
     ui.click_widget("open_volume")
-    panel.tabs["File"].wait(ui.state, 30)
+    panel.tabs["File"].wait(ui.state, HANG_S)
     assert ui.state.error and "broken.nii.gz" in ui.state.error
     ui.frame()
     assert "error_ok" in panel.rects                       # the popup, and the app goes on
