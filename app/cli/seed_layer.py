@@ -14,6 +14,7 @@ import sys
 import numpy as np
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def read_seed_layer(path, labels, kind: str):
@@ -61,7 +62,7 @@ def describe(counts: dict[int, int], names: dict | None = None) -> str:
             name = names.get(target)
             parts.append(f"{n} for {target}" + (f" '{name}'" if name else ""))
     total = sum(counts.values())
-    return f"{total} seed voxel{'s' * (total != 1)}: " + ", ".join(parts)
+    return f"{count(total, 'seed voxel')}: " + ", ".join(parts)
 
 
 def retarget(seeds, mapping: dict[int, int]) -> dict[int, int]:

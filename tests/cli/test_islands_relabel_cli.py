@@ -45,7 +45,7 @@ def test_islands_splits_names_and_drops_small(tmp_path, capsys):
     lut = res.metadata["lut"]
     assert lut.entries[10].name == "label 5 2"
     text = capsys.readouterr().out
-    assert "new: 10 'label 5 2' (27 voxels)" in text and "2 under 2 voxels removed" in text
+    assert "new: 10 'label 5 2' (27 voxels)" in text and "2 pieces under 2 voxels removed" in text
 
 
 def test_islands_26_connectivity_and_one_value(tmp_path):

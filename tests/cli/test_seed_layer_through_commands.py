@@ -77,8 +77,8 @@ def test_islands_gives_a_new_piece_its_seeds_and_drops_a_removed_objects(work, t
     assert main(["islands", str(src), "-o", str(out), "--min-voxels", "5"]) == 0
     text = capsys.readouterr().out
     assert "new: 10 'liver 2' (8 voxels)" in text
-    assert "9 'label 9': 1 piece, largest 4 voxels; 1 under 5 voxels removed (4 voxels); " \
-           "its 1 seed voxels removed" in text
+    assert "9 'label 9': 1 piece, largest 4 voxels; 1 piece under 5 voxels removed (4 voxels); " \
+           "its 1 seed voxel removed" in text
     back = load_labels(str(out), like=vol)
     expected = seeds.copy()
     expected[12, 10, 8] = 10              # the small piece is object 10 now, and so are its seeds

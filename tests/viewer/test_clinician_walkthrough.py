@@ -285,7 +285,7 @@ def test_the_islands_click_and_split_say_what_they_did(tmp_path, monkeypatch):
     made = islands.split_islands(st, 3, background=False)
     assert made == [(8, 64)]
     assert st.status.startswith("liver split into 2 objects: 3 liver (")
-    assert "8 liver 2 (64)" in st.status and "1 pieces under 2 voxels removed" in st.status
+    assert "8 liver 2 (64)" in st.status and "1 piece under 2 voxels removed" in st.status
 
 
 def test_the_transfer_function_hint_fits_the_panel(make_ui):

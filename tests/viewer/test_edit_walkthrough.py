@@ -60,9 +60,9 @@ def test_islands_buttons_say_what_they_did(ui):
     es.set_value(st, 3)
     st.editor.min_voxels = 10
     ui.click_widget("edit:remove_small")
-    assert st.status == "liver: removed 1 pieces under 10 voxels (1 voxels)"
+    assert st.status == "liver: removed 1 piece under 10 voxels (1 voxel)"
     ui.click_widget("edit:keep_largest")
-    assert st.status == "liver: kept the largest piece, removed 1 pieces (64 voxels)"
+    assert st.status == "liver: kept the largest piece, removed 1 piece (64 voxels)"
 
 
 def test_delete_and_merge_say_what_they_did(ui):

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def register(sub) -> None:
@@ -126,9 +127,9 @@ def run(args) -> int:
     from tagcast.io.zarr_io import level_count
 
     shapes = level_count(out)
-    sys.stdout.write(f"wrote {out}: {len(shapes)} level{'s' if len(shapes) > 1 else ''} "
+    sys.stdout.write(f"wrote {out}: {count(len(shapes), 'level')} "
                      f"({', '.join('×'.join(map(str, s)) for s in shapes)})"
-                     + (f", labels/labels with {labels.n_ids - 1} label values" if labels is not None else "")
+                     + (f", labels/labels with {count(labels.n_ids - 1, 'label value')}" if labels is not None else "")
                      + "\n")
     return 0
 

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def register(sub) -> None:
@@ -177,10 +178,9 @@ def run(args) -> int:
                                      "source_grid": vol.metadata.get("source_grid")})
     written = tio.write_labels(lv, out_name, force=args.force, lut=lut, mask_numbering=numbering)
     values, counts = np.unique(result[result != 0], return_counts=True)
-    noun = "object" if len(values) == 1 else "objects"
-    print(f"{written}: {len(values)} {noun} grown from the seeds ({args.method})")
+    print(f"{written}: {count(len(values), 'object')} grown from the seeds ({args.method})")
     for v, c in list(zip(values, counts))[:20]:
-        print(f"  value {int(v):5d}: {int(c):9d} voxels")
+        print(f"  value {int(v):5d}: {count(int(c), 'voxel', spec='9d')}")
     if len(values) > 20:
         print(f"  … {len(values) - 20} more")
     return 0

@@ -17,6 +17,7 @@ import re
 import sys
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 _LABEL_HINT = re.compile(r"seg|label|mask|annot|parc", re.IGNORECASE)
 MAX_LABELS = 65535
@@ -160,8 +161,8 @@ def _seed_lines(report: dict) -> list[str]:
     if not seeds:
         return []
     names = report.get("label_names", {})
-    lines = [f"  seeds        {seeds['voxels']} seed voxels (the grow seed layer), for "
-             f"{len(seeds['targets'])} target{'s' * (len(seeds['targets']) != 1)}",
+    lines = [f"  seeds        {count(seeds['voxels'], 'seed voxel')} (the grow seed layer), for "
+             f"{count(len(seeds['targets']), 'target')}",
              f"    {'for':>8} {'voxels':>12}  name"]
     for target, n in seeds["targets"].items():
         lines.append(f"    {target:>8} {n:>12}  {names.get(target, '')}".rstrip())
@@ -217,7 +218,7 @@ def statistics_sample(volume, *, exact: bool = False):
     index[axis] = slice(0, None, every)
     sample = data[tuple(index)]
     note = (f"estimated from 1 slice in {every} along axis {'xyz'[axis]} ({sample.size:,} of "
-            f"{data.size:,} voxels); --exact reads them all")
+            f"{count(data.size, 'voxel', spec=',')}); --exact reads them all")
     return sample, note
 
 
@@ -337,8 +338,8 @@ def format_text(report: dict) -> str:
         sizes = report.get("volumes_ml", report.get("areas_mm2", {}))
         size_head = "mL" if "volumes_ml" in report else "mm²"
         names = report.get("label_names", {})
-        lines.append(f"  labels       {len(report['labels'])} values (file values), "
-                     f"{report['background_voxels']} background voxels")
+        lines.append(f"  labels       {count(len(report['labels']), 'value')} (file values), "
+                     f"{count(report['background_voxels'], 'background voxel')}")
         lines.append(f"    {'value':>8} {'voxels':>12} {size_head:>12}  name")
         for v, n in report["labels"].items():
             lines.append(f"    {v:>8} {n:>12} {sizes[v]:>12.3f}  {names.get(v, '')}".rstrip())

@@ -18,6 +18,7 @@ import sys
 
 from tagcast.cli.options import check_dims, check_output, names_table, write_result
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def register(sub) -> None:
@@ -64,6 +65,21 @@ def object_boxes(labels) -> dict:
             if box is not None and c < len(labels.values)}
 
 
+def _object_line(v, name, sizes, made, lut, min_voxels) -> str:
+    """One object's line: ``"5 'liver': 3 pieces, largest 900 voxels; new: 7 'liver 2' (12
+    voxels); 1 piece under 5 voxels removed (3 voxels)"``."""
+    dropped = sizes[sizes < min_voxels]
+    line = (f"{v} '{name}': {count(len(sizes), 'piece')}, largest "
+            f"{count(int(sizes[0]) if len(sizes) else 0, 'voxel')}")
+    if made:
+        line += "; new: " + ", ".join(f"{nv} '{lut.entries[nv].name}' ({count(c, 'voxel')})"
+                                      for nv, c in made)
+    if len(dropped):
+        line += (f"; {count(len(dropped), 'piece')} under {count(min_voxels, 'voxel')} removed "
+                 f"({count(int(dropped.sum()), 'voxel')})")
+    return line
+
+
 def run(args) -> int:
     from dataclasses import replace
 
@@ -106,15 +122,10 @@ def run(args) -> int:
         pieces[v] = [nv for nv, _ in made]
         if len(sizes) and sizes[0] < args.min_voxels:     # every piece removed
             gone.add(v)
-        dropped = sizes[sizes < args.min_voxels]
-        kept = "" if not made else "; new: " + ", ".join(
-            f"{nv} '{lut.entries[nv].name}' ({c} voxels)" for nv, c in made)
-        lines.append((v, f"{v} '{base.name}': {len(sizes)} piece{'s' * (len(sizes) != 1)}, largest "
-                      f"{int(sizes[0]) if len(sizes) else 0} voxels{kept}"
-                      f"{f'; {len(dropped)} under {args.min_voxels} voxels removed ({int(dropped.sum())} voxels)' if len(dropped) else ''}"))
+        lines.append((v, _object_line(v, base.name, sizes, made, lut, args.min_voxels)))
     removed = seed_layer.follow_pieces(seeds, data, pieces, gone)
     for v, line in lines:
-        seeds_gone = f"; its {removed[v]} seed voxels removed" if v in removed else ""
+        seeds_gone = f"; its {count(removed[v], 'seed voxel')} removed" if v in removed else ""
         sys.stdout.write(f"{line}{seeds_gone}\n")
     path = write_result(args, labels, data, lut, seeds=seeds)
     sys.stdout.write(f"wrote {path}\n")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import sys
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def register(sub) -> None:
@@ -81,8 +82,8 @@ def run(args) -> int:
             what = f"now {new}"
             out_lut.entries.setdefault(new, replace(lut.entries[old], value=new))
         if old in removed:
-            what += f"; its {removed[old]} seed voxels removed"
-        sys.stdout.write(f"{old} '{lut.entries[old].name}' ({counts[old]} voxels): {what}\n")
+            what += f"; its {count(removed[old], 'seed voxel')} removed"
+        sys.stdout.write(f"{old} '{lut.entries[old].name}' ({count(counts[old], 'voxel')}): {what}\n")
     lut = out_lut
     path = write_result(args, labels, data, lut, numbering, seeds=seeds)
     sys.stdout.write(f"wrote {path}\n")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from tagcast.cli.options import PhaseProgress
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def register(sub) -> None:
@@ -203,7 +204,7 @@ def run(args) -> int:
     _write_all(writes)
     written = out
     rep = res.report
-    print(f"{written}: {len(res.objects)} objects from k={rep.k_used} clusters "
+    print(f"{written}: {count(len(res.objects), 'object')} from k={rep.k_used} clusters "
           f"({rep.split_created} added by the epsilon split, {rep.neck_split_created} by the "
           f"neck split; modality {rep.modality}: {rep.modality_reason}) in "
           f"{rep.total_seconds:.2f} s")
@@ -214,8 +215,8 @@ def run(args) -> int:
     for o in res.objects[:20]:
         size = (f"{o.volume_ml * 1000:10.1f} mm²" if vol.is_2d  # 2D: area (1 mm deep pixels)
                 else f"{o.volume_ml:10.2f} mL ")
-        unit = "pixels" if vol.is_2d else "voxels"
-        print(f"  id {o.id:3d}: {o.voxel_count:9d} {unit} {size}  mean {o.mean_intensity:9.1f}")
+        voxels = count(o.voxel_count, "pixel" if vol.is_2d else "voxel", spec="9d")
+        print(f"  id {o.id:3d}: {voxels:<16} {size}  mean {o.mean_intensity:9.1f}")
     if len(res.objects) > 20:
         print(f"  … {len(res.objects) - 20} more (see --report)")
     return 0

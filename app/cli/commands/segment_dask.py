@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count
 
 
 def _fit_chunks(chunks, shape) -> tuple:
@@ -94,14 +95,14 @@ def run_dask(args) -> int:
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     rep = res.report
-    print(f"{out}: {len(res.objects)} objects from k={rep.k_used} clusters "
+    print(f"{out}: {count(len(res.objects), 'object')} from k={rep.k_used} clusters "
           f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s "
-          f"(dask, {len(cluster['workers'])} workers, {res.engine['blocks']} blocks of "
+          f"(dask, {count(len(cluster['workers']), 'worker')}, {count(res.engine['blocks'], 'block')} of "
           f"{'×'.join(map(str, res.engine['chunks']))})")
     for w in rep.warnings:
         sys.stderr.write(f"tagcast: warning: {w}\n")
     for o in res.objects[:20]:
-        print(f"  id {o.id:3d}: {o.voxel_count:9d} voxels {o.volume_ml:10.2f} mL   mean "
+        print(f"  id {o.id:3d}: {count(o.voxel_count, 'voxel', spec='9d'):<16} {o.volume_ml:10.2f} mL   mean "
               f"{o.mean_intensity:9.1f}")
     if len(res.objects) > 20:
         print(f"  … {len(res.objects) - 20} more (see --report)")

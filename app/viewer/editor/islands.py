@@ -31,6 +31,7 @@ from tagcast.viewer.editor.state import (
     no_preview,
     previewing,
 )
+from tagcast.wording import count
 
 ISLAND_OPS = ("split", "keep_largest", "remove_small")
 # Volumes this big find the pieces on a thread.  `python3 -m benchmarks.islands_ui_bench`
@@ -123,16 +124,16 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
         pending.add(le.keep_largest_island(lab.ids, c, found=found))
         pending.commit(f"keep the largest piece of {value}")
         state.status = (f"{name}: one piece, nothing removed" if len(sizes) < 2 else
-                        f"{name}: kept the largest piece, removed {len(sizes) - 1} pieces "
-                        f"({int(sizes[1:].sum())} voxels)")
+                        f"{name}: kept the largest piece, removed {count(len(sizes) - 1, 'piece')} "
+                        f"({count(int(sizes[1:].sum()), 'voxel')})")
         return None
     if op == "remove_small":
         pending.add(le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found))
         pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
         small = sizes[sizes < ed.min_voxels]
-        state.status = (f"{name}: no piece under {ed.min_voxels} voxels" if not small.size else
-                        f"{name}: removed {small.size} pieces under {ed.min_voxels} voxels "
-                        f"({int(small.sum())} voxels)")
+        state.status = (f"{name}: no piece under {count(ed.min_voxels, 'voxel')}" if not small.size else
+                        f"{name}: removed {count(small.size, 'piece')} under "
+                        f"{count(ed.min_voxels, 'voxel')} ({count(int(small.sum()), 'voxel')})")
         return None
     n_new = int(np.sum(sizes[1:] >= ed.min_voxels))
     top = max([int(v) for v in lab.values] + list(state.lut.entries))
@@ -157,12 +158,12 @@ def _split_status(name: str, value: int, sizes, made, min_voxels: int) -> str:
         return f"{name}: no voxels, nothing to split"
     if not made:
         return f"{name}: one piece, nothing split"
-    pieces = [f"{value} {name} ({int(sizes[0])} voxels)"]
-    pieces += [f"{v} {name} {n} ({count})" for n, (v, count) in enumerate(made, start=2)]
+    pieces = [f"{value} {name} ({count(int(sizes[0]), 'voxel')})"]
+    pieces += [f"{v} {name} {n} ({voxels})" for n, (v, voxels) in enumerate(made, start=2)]
     shown = ", ".join(pieces[:4]) + (f", and {len(pieces) - 4} more" if len(pieces) > 4 else "")
     small = sizes[1:][sizes[1:] < min_voxels]
-    dropped = (f"; {small.size} pieces under {min_voxels} voxels removed ({int(small.sum())} "
-               "voxels)") if small.size else ""
+    dropped = (f"; {count(small.size, 'piece')} under {count(min_voxels, 'voxel')} removed "
+               f"({count(int(small.sum()), 'voxel')})") if small.size else ""
     return f"{name} split into {len(pieces)} objects: {shown}{dropped}"
 
 
@@ -218,8 +219,9 @@ def _click_status(name: str, op: str, ijk, piece: int, others: int, changed: boo
     if not changed:
         return f"{name}: one piece, nothing removed"
     if op == "click_keep":
-        return f"{name}: kept the piece at voxel {at} ({piece} voxels), removed {others} voxels"
-    return f"{name}: removed the piece at voxel {at} ({piece} voxels)"
+        return (f"{name}: kept the piece at voxel {at} ({count(piece, 'voxel')}), removed "
+                f"{count(others, 'voxel')}")
+    return f"{name}: removed the piece at voxel {at} ({count(piece, 'voxel')})"
 
 
 def _object_labels(state: ViewerState, value: int):
