@@ -62,9 +62,9 @@ def test_new_object_takes_the_tables_next_free_class(ct):
 
 def test_a_named_new_object_takes_its_classes_value(ct):
     v = objects.create_object(ct, "Liver")                  # the table's 5, any case
-    assert v == 5 and ct.entry(5).name == "Liver"
+    assert v == 5 and ct.entry(5).name == "liver"           # the class keeps its spelling
     assert ct.entry(5).rgba == preset_lut("totalseg").entries[5].rgba
-    assert ct.status == "created object 5: Liver"
+    assert ct.status == "created object 5: liver"
     assert objects.create_object(ct) == 1                   # spleen is still free
 
 

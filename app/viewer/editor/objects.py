@@ -7,6 +7,7 @@ is uploaded.
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 from tagcast.errors import TagcastError
@@ -24,20 +25,22 @@ from tagcast.viewer.editor.state import (
 )
 
 
-def create_object(state: ViewerState, name: str | None = None) -> int:
-    """A new, empty object, chosen as the brush's and the seeds' object; its value is
-    :func:`new_object_value`'s (a colour table's next free class, e.g. the totalseg preset's,
-    else the next value above the largest).  A ``name`` another object already has is kept
-    (objects are told apart by their values, as in Slicer) and the status says so.
+def create_object(state: ViewerState, name: str | None = None, value=None) -> int:
+    """A new, empty object, chosen as the brush's and the seeds' object.  Its value is
+    ``value`` when given (a free label value: not another object's), else
+    :func:`new_object_value`'s (a colour table's next free class — ``name`` given: the free
+    class of that name, e.g. TotalSegmentator's 5 for "liver" — else the next value above the
+    largest).  A ``name`` another object already has is kept (objects are told apart by their
+    values, as in Slicer) and the status says so.  One undo step.
     Not during a grow preview: a Discard would drop it from the preview's labels."""
     no_preview(state)
     ensure_labels(state)
-    value = new_object_value(state, name)
+    value = new_object_value(state, name) if value is None else free_value(state, value)
     row = _table_rows(state).get(value)      # a colour table's free row keeps its colour
     if row is None:
         row = lut_row(state, value, name or f"object {value}")
-    elif name:
-        row = replace(row, name=name)
+    elif name and _key(name) != _key(row.name):
+        row = replace(row, name=name)     # (a class's name as typed keeps the table's spelling)
     pending = PendingEdit(state)
     add_value(state, value)
     pending.lut(value, row)
@@ -50,8 +53,37 @@ def create_object(state: ViewerState, name: str | None = None) -> int:
     return value
 
 
+def create_object_from_text(state: ViewerState, text: str) -> int:
+    """New object as the Edit tab's field asks: empty — the next free class; "5" — value 5
+    (its colour-table name, e.g. TotalSegmentator's liver); "liver" — the free class of that
+    name (any case; "kidney left" finds kidney_left); "5 liver" or "5: liver" — both."""
+    value, name = parse_choice(text)
+    return create_object(state, name, value)
+
+
+def parse_choice(text: str) -> tuple[int | None, str | None]:
+    """``(value, name)`` of the new-object field's text (None for what it leaves out)."""
+    text = " ".join(str(text or "").split())
+    m = re.fullmatch(r"(-?\d+)(?:(?:\s*:\s*|\s+)(.*))?", text)   # a number, then ":" or a space
+    if m:
+        return int(m.group(1)), (m.group(2) or None)
+    return None, (text or None)
+
+
+def free_value(state: ViewerState, value) -> int:
+    """``value`` checked as a new object's label value: an integer, not 0, no object yet."""
+    value = label_value(value)
+    lab = state.labels
+    if lab is not None and has_object(lab, value) and value not in unused(lab):
+        raise TagcastError(f"value {value} is already object {value} '{lut_row(state, value).name}'; "
+                           "give a free value, or leave the field empty for the next free class")
+    return value
+
+
 def _key(name) -> str:
-    return " ".join(str(name or "").split()).casefold()
+    """A name as compared: case, runs of spaces and underscores do not count ("Kidney left"
+    is TotalSegmentator's kidney_left)."""
+    return " ".join(str(name or "").replace("_", " ").split()).casefold()
 
 
 def new_object_value(state: ViewerState, name: str | None = None) -> int:
@@ -61,7 +93,8 @@ def new_object_value(state: ViewerState, name: str | None = None) -> int:
     117 classes; the labels hold a few) are offered first, so that a new object is never a
     second "liver": the smallest free row whose name no object carries (``name`` given: only
     the free row of that name).  Without such a row, the next value above every value and row.
-    Deleted objects' values (unused slots, which Ctrl+Z of the delete takes back) are skipped."""
+    Deleted objects' values (unused slots, which Ctrl+Z of the delete takes back) are skipped,
+    unless ``name`` asks for that class again."""
     lab = state.labels
     present = {int(v) for v in lab.values} if lab is not None else {0}
     slots = set(unused(lab))
@@ -69,8 +102,10 @@ def new_object_value(state: ViewerState, name: str | None = None) -> int:
              if v in state.lut.entries}
     rows = _table_rows(state)
     free = [(v, e) for v, e in sorted(rows.items()) if v > 0 and v not in present and e.name]
-    if name:                 # a named object takes its own row, never another class's
-        free = [(v, e) for v, e in free if _key(e.name) == _key(name)]
+    if name:                 # a named object takes its own row, never another class's —
+        # a deleted object's class too: a new "liver" after deleting the liver is 5 again
+        free = [(v, e) for v, e in sorted(rows.items()) if v > 0 and e.name
+                and (v not in present or v in slots) and _key(e.name) == _key(name)]
     for v, e in free:
         if _key(e.name) not in taken:
             return v

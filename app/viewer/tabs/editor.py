@@ -28,6 +28,7 @@ class EditTab(Tab):
         super().__init__(panel)
         self.grower_factory = None        # None: tagcast.segmentation.grow.SeedGrower
         self.merge_target = None          # the object "Merge object into this" merges into
+        self.new_object_text = ""         # New object's name or value field
         self.state: ViewerState | None = None
 
     def busy(self) -> bool:
@@ -77,10 +78,20 @@ class EditTab(Tab):
         previewing = editor_state.previewing(st)   # the preview's labels are not edited
         imgui.begin_disabled(previewing)
         if imgui.button("New object"):
-            popup.report(st, objects.create_object)
+            if popup.report(st, objects.create_object_from_text, self.new_object_text) is not None:
+                self.new_object_text = ""     # made: the next New object takes the next class
         self._rect(imgui, "edit:new")
         imgui.end_disabled()
         imgui.same_line()
+        # the new object's class: a colour table's name ("liver": TotalSegmentator's 5) or a
+        # value ("5", "5 liver"); empty: the table's next free class
+        imgui.set_next_item_width(160)
+        _, self.new_object_text = imgui.input_text_with_hint(
+            "##newobject", "name or value", self.new_object_text)
+        self._rect(imgui, "edit:new_name")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("New object takes this: a class name of the colour table (liver), "
+                              "a value (5) or both (5 liver); empty: the next free class")
         imgui.begin_disabled(ed.value not in values or previewing)
         if imgui.button("Delete object"):
             popup.report(st, objects.delete_object, ed.value)
