@@ -187,7 +187,9 @@ class ViewerHost:
                 summary = self.clock.summary()
                 (ww, wh), (fw, fh) = self.frame_sizes()
                 summary.update(first_frame_since_launch_s=first_frame_s,
-                               refinement=self.frame_ui.refinement_text or None)
+                               refinement=self.frame_ui.refinement_text or None,
+                               brick_cache=self.frame_ui.refiner.brick_cache_state(
+                                   self.state, self.frame_ui.renderer))
                 summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
                                renderer=self.ctx.info.get("GL_RENDERER", ""),
                                host=type(self).__name__)

@@ -130,6 +130,39 @@ class Refiner:
             return (None, None)
         return uploaded
 
+    def brick_cache_state(self, state, renderer=None) -> dict | None:
+        """The zoom-following brick cache's state as numbers (``tagcast view --stats``'
+        ``brick_cache``), or None when the state's scene is not drawn through one: bricks
+        resident (in all and per level), pending, the finest level drawn and the finest the view
+        wants, the GPU bytes held against the budget, the budget-full hint.  A budget too small
+        for the cache (``fallback``) draws the renderer's own coarse level: 0 bricks, that level,
+        the renderer's texture bytes (``renderer``, when given)."""
+        from tagcast.renderer.zoom_cache import ZoomRefinement
+
+        ref = self.refinement
+        if not isinstance(ref, ZoomRefinement) or not self.indicator(state):
+            return None
+        cache = ref.cache
+        out = {"fallback": ref.fallback is not None, "budget_bytes": ref.budget_bytes,
+               "budget_note": ref.budget_note or None}
+        if cache is None:       # the fallback (or not started): the coarse level, whole
+            levels = getattr(getattr(ref.fallback, "sizing", None), "grid", None)
+            drawn = next((L for L in range(levels.n_levels) if levels.level_shape(L)
+                          == tuple(ref.coarse_volume.data.shape[:3])), None) if levels else None
+            used = None if renderer is None else int(renderer.textures.gpu_bytes())
+            out.update(resident_bricks=0, resident_by_level={}, pending_bricks=0,
+                       finest_level_drawn=drawn, finest_level_wanted=None,
+                       budget_bytes_used=used, over_budget=False)
+            return out
+        plan = cache.last_plan
+        out.update(resident_bricks=len(cache.virtual.cache),
+                   resident_by_level={str(L): n for L, n in sorted(cache.resident_levels().items())},
+                   pending_bricks=int(cache.pending),
+                   finest_level_drawn=int(cache.virtual.step_level),
+                   finest_level_wanted=None if plan is None or plan.finest is None else int(plan.finest),
+                   budget_bytes_used=int(cache.gpu_bytes()), over_budget=bool(cache.over_budget))
+        return out
+
     def indicator(self, state) -> str:
         """The 3D view's level indicator: the refinement's progress, or the fixed level a big
         volume was opened at — only while the state still shows that scene."""
