@@ -1,18 +1,20 @@
 """The epsilon split (1.6) and the object table (2.1), chunked.
 
 The split needs each ID's connected components over the whole volume (26-connectivity), their
-sizes and bounding boxes.  Each block labels its own components (``scipy.ndimage.label`` per ID,
-as ``split.epsilon_split`` does) into a scratch store of local numbers; a component's global
-number is ``block number × stride + local number``.  Components that meet across a block face
-are joined by comparing the two voxel planes on either side of every block boundary, over the
-whole cross-section, at the 9 offsets 26-connectivity allows (so blocks that touch only along
-an edge or at a corner are joined too).  The client merges those equivalences (a sparse
-graph's connected components), sums sizes and joins bounding boxes, and then groups the dense
-components exactly as ``epsilon_split`` does — the same rule, order and new IDs.  Components
-inside one block that are smaller than ``split_min_voxels`` can neither be dense nor meet
-another block, so only their count is kept: the table stays small.  This is our own merge of
-face equivalences rather than dask-image's ``ndmeasure.label``, whose global equivalence graph
-runs out of memory near 2500³ (dask-image#391) and which knows nothing of the split's rule.
+sizes and bounding boxes.  Each block labels the components of all its IDs in one union–find
+pass (:func:`._ccl.label_ids`: the components ``scipy.ndimage.label`` gives per ID, as
+``split.epsilon_split`` finds them, with their sizes, boxes and first voxels) into a scratch
+store of local numbers; a component's global number is ``block number × stride + local
+number``.  Components that meet across a block face are joined by comparing the two voxel
+planes on either side of every block boundary, over the whole cross-section, at the 9 offsets
+26-connectivity allows (so blocks that touch only along an edge or at a corner are joined too;
+:func:`._ccl.plane_pairs`).  The client merges those equivalences (a sparse graph's connected
+components), sums sizes and joins bounding boxes, and then groups the dense components exactly
+as ``epsilon_split`` does — the same rule, order and new IDs.  Components inside one block that
+are smaller than ``split_min_voxels`` can neither be dense nor meet another block, so only
+their count is kept: the table stays small.  This is our own merge of face equivalences rather
+than dask-image's ``ndmeasure.label``, whose global equivalence graph runs out of memory near
+2500³ (dask-image#391) and which knows nothing of the split's rule.
 
 The inner background (``necks.inner_background``: parts of the background cluster that reach
 at most one face of the volume) uses the same machinery with 6-connectivity; a component's
@@ -27,16 +29,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage as ndi
 
 from .. import _kernels
 from ..errors import SegmentationError
 from ..objects import ObjectInfo
 from ..split import _box_gap_mm
-from . import surfaces
+from . import _ccl, surfaces
 from ._blocks import Store, ordered_sum, run_tasks
 
-_STRUCTURE = ndi.generate_binary_structure(3, 3)
 
 
 @dataclass
@@ -65,58 +65,29 @@ def _stride(grid) -> int:
     return int(np.prod(grid.chunks)) + 1
 
 
-_STRUCTURE_6 = ndi.generate_binary_structure(3, 1)
 _OFFSETS_26 = [(d1, d2) for d1 in (-1, 0, 1) for d2 in (-1, 0, 1)]
 
 
 def _components_block(voted, local_store, ijk, region, id_of, min_voxels, interior_faces,
-                      structure=_STRUCTURE):
-    """Label the block's components per ID; store the local numbers; return the table rows
-    of the components worth keeping: (local, id, size, lo(3), hi(3), first flat index)."""
+                      connectivity=26):
+    """Label the block's components of every ID (one pass, :func:`._ccl.label_ids`); store
+    the local numbers; return the table rows of the components worth keeping: (local, id,
+    size, lo(3), hi(3), first flat index)."""
     ids = id_of[voted.read(region)]
-    local = np.zeros(ids.shape, np.int32)
-    offset = np.array([s.start for s in region])
+    local, cid, sizes, lo, hi, first_local = _ccl.label_ids(ids, connectivity)
+    local_store.write(region, local)
+    offset = np.array([s.start for s in region], np.int64)
     shape = np.array(local.shape)
-    full = voted.grid.shape
-    rows = []
-    nxt = 0
     lo_open = np.array([f[0] for f in interior_faces])  # a low face shared with a block
     hi_open = np.array([f[1] for f in interior_faces])
-    for c in np.unique(ids):
-        if c == 0:
-            continue
-        comp, n = ndi.label(ids == c, structure)
-        sel = comp > 0
-        local[sel] = comp[sel] + nxt
-        sizes = np.bincount(comp.ravel(), minlength=n + 1)[1:]
-        boxes = ndi.find_objects(comp)
-        lo = np.array([[s.start for s in b] for b in boxes], np.int64).reshape(-1, 3)
-        hi = np.array([[s.stop for s in b] for b in boxes], np.int64).reshape(-1, 3)
-        touches = ((lo == 0) & lo_open).any(1) | ((hi == shape) & hi_open).any(1)
-        keep = (sizes >= min_voxels) | touches
-        flat = np.flatnonzero(comp)
-        # each component's first voxel in raster order (ufunc.at, not np.unique's sort of
-        # every labelled voxel)
-        first_flat = np.full(n + 1, comp.size, np.int64)
-        np.minimum.at(first_flat, comp.ravel()[flat], flat)
-        first_xyz = np.stack(np.unravel_index(first_flat[1:], comp.shape), 1) + offset
-        first = np.ravel_multi_index(first_xyz.T, full)
-        number = np.arange(1, n + 1, dtype=np.int64) + nxt
-        rows.append(np.column_stack([number, np.full(n, int(c)), sizes, lo + offset,
-                                     hi + offset, first])[keep])
-        nxt += n
-    local_store.write(region, local)
-    return np.concatenate(rows).astype(np.int64) if rows else np.zeros((0, 10), np.int64)
-
-
-def _global(local, start, axis, grid):
-    """Global component numbers of a slab of local numbers that starts at ``start``."""
-    idx = np.indices(local.shape)
-    for a in range(3):
-        idx[a] += start[a]
-        idx[a] //= grid.chunks[a]
-    block = np.ravel_multi_index(tuple(idx), grid.counts)
-    return np.where(local > 0, block.astype(np.int64) * _stride(grid) + local, 0)
+    touches = ((lo == 0) & lo_open).any(1) | ((hi == shape) & hi_open).any(1)
+    keep = (sizes >= min_voxels) | touches
+    first_xyz = np.stack(np.unravel_index(first_local[keep], local.shape), 1) + offset
+    first = np.ravel_multi_index(tuple(first_xyz.T), voted.grid.shape) if len(first_xyz) \
+        else np.zeros(0, np.int64)
+    number = np.flatnonzero(keep).astype(np.int64) + 1
+    return np.column_stack([number, cid[keep], sizes[keep], lo[keep] + offset,
+                            hi[keep] + offset, first]).astype(np.int64)
 
 
 def _face_pairs(local_store: Store, axis, p, offsets=_OFFSETS_26):
@@ -125,20 +96,16 @@ def _face_pairs(local_store: Store, axis, p, offsets=_OFFSETS_26):
     grid = local_store.grid
     region = [slice(0, n) for n in grid.shape]
     region[axis] = slice(p - 1, p + 1)
-    slab = local_store.read(tuple(region))
-    start = [0, 0, 0]
-    start[axis] = p - 1
-    g = np.moveaxis(_global(slab, start, axis, grid), axis, 0)
-    u_all, v_all = g[0], g[1]
-    out = []
-    n1, n2 = u_all.shape
-    for d1, d2 in offsets:
-        u = u_all[max(0, -d1):n1 - max(0, d1), max(0, -d2):n2 - max(0, d2)]
-        v = v_all[max(0, d1):n1 - max(0, -d1), max(0, d2):n2 - max(0, -d2)]
-        m = (u > 0) & (v > 0)
-        if m.any():
-            out.append(np.unique(np.stack([u[m], v[m]], 1), axis=0))
-    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+    slab = np.moveaxis(local_store.read(tuple(region)), axis, 0)
+    stride = _stride(grid)
+    # a block's global number offset: its C-order index (these strides) × the stride
+    per_block = np.array([grid.counts[1] * grid.counts[2], grid.counts[2], 1], np.int64) * stride
+    b, c = [x for x in range(3) if x != axis]
+    row = np.arange(grid.shape[b], dtype=np.int64) // grid.chunks[b] * per_block[b]
+    col = np.arange(grid.shape[c], dtype=np.int64) // grid.chunks[c] * per_block[c]
+    i = p // grid.chunks[axis]
+    return _ccl.plane_pairs(slab[0], slab[1], (i - 1) * per_block[axis], i * per_block[axis],
+                            row, col, offsets)
 
 
 def _groups(dense, boxes, sizes, spacing, epsilon_mm):
@@ -162,7 +129,7 @@ def _groups(dense, boxes, sizes, spacing, epsilon_mm):
     return sorted(groups.values(), key=lambda g: -sum(sizes[i] for i in g))
 
 
-def _merged_components(voted, local_store, id_of, min_voxels, structure, offsets, ph):
+def _merged_components(voted, local_store, id_of, min_voxels, connectivity, offsets, ph):
     """Components of the IDs ``id_of`` gives the voted labels, over all blocks: ``(table,
     root, (size, lo, hi, first, id) per merged component)``; ``table`` rows are the
     per-block components kept (global number first), ``root`` their merged component."""
@@ -175,7 +142,7 @@ def _merged_components(voted, local_store, id_of, min_voxels, structure, offsets
     for ijk, region in grid.blocks():
         interior = [(ijk[a] > 0, ijk[a] < grid.counts[a] - 1) for a in range(3)]
         tasks.append(dask.delayed(_components_block, pure=False)(
-            voted, local_store, ijk, region, id_of, min_voxels, interior, structure))
+            voted, local_store, ijk, region, id_of, min_voxels, interior, connectivity))
     rows_per_block = run_tasks(tasks, lambda f: ph.tick(0.6 * f), ph.cancel)
     stride = _stride(grid)
     table = np.concatenate([np.column_stack([np.full(len(r), grid.index(ijk), np.int64) * stride
@@ -243,7 +210,7 @@ def inner_background(voted, local_store, k_used, params, report, ph):
     only_bg = np.zeros(256, np.uint8)
     only_bg[0] = 1
     table, root, (size, lo, hi, _, _) = _merged_components(
-        voted, local_store, only_bg, params.split_min_voxels, _STRUCTURE_6, [(0, 0)], ph)
+        voted, local_store, only_bg, params.split_min_voxels, 6, [(0, 0)], ph)
     faces = (lo == 0).sum(1) + (hi == np.array(grid.shape)).sum(1)
     inner = (faces < 2) & (size >= params.split_min_voxels)
     moves = _moves(table, root, inner.astype(np.int64), _stride(grid))
@@ -265,7 +232,7 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph, *,
     n_clusters = int(np.flatnonzero(id_counts)[-1]) + 1 if id_counts.any() else 1
     parent = list(range(n_clusters))
     table, root, (size, lo, hi, first, cluster) = _merged_components(
-        voted, local_store, id_of, params.split_min_voxels, _STRUCTURE, _OFFSETS_26, ph)
+        voted, local_store, id_of, params.split_min_voxels, 26, _OFFSETS_26, ph)
     n_roots = len(size)
     stride = _stride(grid)
     new_id = np.zeros(n_roots, np.int64)

@@ -47,8 +47,24 @@ def _cut(mine, touches_lo, touches_hi, spacing, depth_mm, min_voxels):
     (1.., 0 outside; None when the component stays whole), the roots and groups as (a, b, c)
     crop coordinates, the piece sizes; pieces are numbered in the roots' raster order.
     """
+    lab, inner = _padded(mine.shape, touches_lo, touches_hi)
+    lab[inner] = mine
+    return _cut_padded(lab, inner, spacing, depth_mm, min_voxels)
+
+
+def _padded(shape, touches_lo, touches_hi):
+    """A zero uint8 array for a crop of ``shape`` with one voxel of background on every side
+    that is not the image border, and the crop's place in it."""
     pad = [(0 if lo else 1, 0 if hi else 1) for lo, hi in zip(touches_lo, touches_hi)]
-    lab = np.ascontiguousarray(np.pad(mine, pad).astype(np.uint8))
+    lab = np.zeros(tuple(int(n) + p[0] + p[1] for n, p in zip(shape, pad)), np.uint8)
+    return lab, tuple(slice(p[0], p[0] + int(n)) for p, n in zip(pad, shape))
+
+
+def _cut_padded(lab, inner, spacing, depth_mm, min_voxels):
+    """:func:`_cut` on the padded crop ``lab`` (uint8, 1 = the component; ``lab[inner]`` is
+    the crop).  Holds ~25 B per voxel of ``lab`` at its peak (the distance 4, the order ≤ 4,
+    the flood's four int32 arrays 16, ``lab`` 1); the piece numbers reuse the flood's group
+    array."""
     sp = np.array([float(s) for s in spacing])
     dist = np.empty(lab.shape, np.float32)
     _necks._chamfer(lab, sp, dist)
@@ -64,14 +80,13 @@ def _cut(mine, touches_lo, touches_hi, spacing, depth_mm, min_voxels):
     roots = np.flatnonzero(_necks._is_root(basin, parent))
     grp = np.array([_necks._find(group, int(r)) for r in roots], np.int64)
     sizes = size[roots].astype(np.int64)
-    inner = tuple(slice(p[0], s - p[1]) for p, s in zip(pad, lab.shape))
-    shift = np.array([p[0] for p in pad], np.int64)
+    shift = np.array([s.start for s in inner], np.int64)
     roots_xyz = np.stack(np.unravel_index(roots, lab.shape), 1) - shift
     grp_xyz = np.stack(np.unravel_index(grp, lab.shape), 1) - shift
     if len(roots) < 2:
         return None, roots_xyz, grp_xyz, sizes
     size[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)  # root voxel → piece number
-    out = np.empty(n, np.int32)
+    out = group  # read no more (the groups are in grp): the piece numbers go there
     _necks._relabel(basin, parent, size, out)
     return out.reshape(lab.shape)[inner], roots_xyz, grp_xyz, sizes
 
@@ -126,26 +141,33 @@ def _block_task(local_store: Store, pieces: Store, region, cands, spacing, depth
 def _component_task(local_store: Store, numbers, comp, lo, hi, path, spacing, depth_mm,
                     min_voxels):
     """Cut one component that spans blocks: its box ``lo:hi`` read block by block from the
-    component store (``numbers``: its per-block global numbers).  Writes its piece numbers to
-    a store of its own at ``path`` when it is cut; returns its piece rows (piece number last)."""
-    from .components import _global
-
+    component store (``numbers``: its per-block global numbers, sorted).  Writes its piece
+    numbers to a store of its own at ``path`` when it is cut; returns its piece rows (piece
+    number last)."""
     grid = local_store.grid
+    stride = int(np.prod(grid.chunks)) + 1
     lo, hi = np.asarray(lo, np.int64), np.asarray(hi, np.int64)
-    mine = np.zeros(tuple(hi - lo), bool)
-    box = Grid(grid.shape, grid.chunks)
+    numbers = np.asarray(numbers, np.int64)
+    lab, inner = _padded(hi - lo, lo == 0, hi == np.array(grid.shape))
+    crop = lab[inner]
     first = lo // np.array(grid.chunks)
     last = (hi - 1) // np.array(grid.chunks)
     for ijk in np.ndindex(*(last - first + 1)):
-        region = box.region(tuple(int(v) for v in first + ijk))
+        blk_ijk = tuple(int(v) for v in first + ijk)
+        blk = grid.index(blk_ijk)
+        mine = numbers[numbers // stride == blk] % stride  # its local numbers in this block
+        if not len(mine):
+            continue
+        region = grid.region(blk_ijk)
         part = tuple(slice(max(s.start, int(a)), min(s.stop, int(b)))
                      for s, a, b in zip(region, lo, hi))
         loc = local_store.read(part)
-        g = _global(loc, [s.start for s in part], None, grid)
-        mine[tuple(slice(s.start - int(a), s.stop - int(a)) for s, a in zip(part, lo))] = \
-            np.isin(g, numbers)
-    cut, r, g, s = _cut(mine, lo == 0, hi == np.array(grid.shape), spacing, depth_mm,
-                        min_voxels)
+        lut = np.zeros(max(int(loc.max(initial=0)), int(mine.max())) + 1, np.uint8)
+        lut[mine] = 1
+        crop[tuple(slice(s.start - int(a), s.stop - int(a)) for s, a in zip(part, lo))] = \
+            lut[loc]
+        del loc
+    cut, r, g, s = _cut_padded(lab, inner, spacing, depth_mm, min_voxels)
     if cut is not None:
         st = Store(path, Grid(tuple(int(v) for v in hi - lo),
                               tuple(min(c, int(n)) for c, n in zip(grid.chunks, hi - lo))),
