@@ -363,9 +363,15 @@ class SeedGrower:
             fit = np.concatenate([seed_index, fit_only])
             fit_lab = np.concatenate([lab_of_seed, np.searchsorted(vals, flat_seeds[fit_only])])
             at_bins = np.stack([self._bins[f, fit] for f in range(n_feat)])
+            weight = gm.seed_weights(self._ir[fit, 1])
+            pair = None
+            if gm.PAIR_FULL > 0:   # how well each pair's models tell their held-out seeds apart
+                folds = gm.seed_folds(np.unravel_index(fit, self._grid), fit_lab)
+                pair = gm.pair_reliability(at_bins, fit_lab, len(vals), self._centres,
+                                           self._noise, folds, free=free, seed_weight=weight)
             tables = gm.margin_tables(at_bins, fit_lab.astype(np.int32), len(vals),
                                       self._centres, self._noise, free=free,
-                                      seed_weight=gm.seed_weights(self._ir[fit, 1]))
+                                      seed_weight=weight, pair_weight=pair)
         else:
             tables = gf.band_tables(at_seeds, lab_of_seed, len(vals), self._centres,
                                     self._noise, widths=self.widths[:n_feat], free=free)

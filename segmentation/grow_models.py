@@ -12,7 +12,9 @@ has no model (its dots sit far from the objects, in air or empty space, and say 
 the tissue next to an organ): its cost is 0.
 
 Seed voxels on edges count less (:func:`seed_weights`): their smoothed features are a mixture
-of both sides.
+of both sides.  And a pair of objects whose models cannot tell their own held-out seeds apart
+(:func:`pair_reliability`, leave-one-fold-out on the seeds: no truth needed) weighs less in
+each other's margin: ``max_k R[l, k] · (-log p_l(b) + log p_k(b))⁺``.
 
 Encoded as tables ``(K, F, B)`` of ``-cost`` for :func:`.grow_kernels.grow_front_mixed`.
 docs/grow.md has the measurements that chose the weights.
@@ -41,6 +43,14 @@ PRIOR_COUNT = 0.0
 # disc.  10 chosen on the tuning cases: correction rounds that lowered the mean Dice 7 → 4 of 44,
 # held out 10 → 5 of 60 (docs/grow.md, "Why rounds drop").
 EDGE_SCALE = 10.0
+# How far the models of two objects are trusted to tell them apart: the held-out accuracy of
+# the two-way choice on their own seeds (:func:`pair_reliability`, N_FOLDS folds), 0 at chance,
+# full at PAIR_FULL of the way from chance to all right; each object's margin against the other
+# is scaled by it.  Three discs per object in a run of equal-looking nuclei gave models that
+# separated them by noise.  PAIR_FULL 0.7 chosen on the tuning cases (docs/grow.md, "How well
+# the models separate"); 0 switches the weighting off (every pair trusted).
+PAIR_FULL = 0.7
+N_FOLDS = 3
 
 
 def seed_weights(relief_at_seeds):
@@ -52,13 +62,85 @@ def seed_weights(relief_at_seeds):
     return 1.0 / (1.0 + (r / EDGE_SCALE) ** 2)
 
 
+def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight, f):
+    """Object ``f``-feature histograms (normalised, smoothed) from the given seeds."""
+    n_bins = centres.shape[1]
+    width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
+    hist = np.zeros((n_labels, n_bins))
+    np.add.at(hist, (seed_label, bins_at_seeds[f]), 1.0 if seed_weight is None else seed_weight)
+    kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
+    return ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+
+
+def seed_folds(coords, seed_label, n_folds=None):
+    """Fold (0..n_folds-1) of every seed voxel: per object, its seeds cut into ``n_folds``
+    runs along the axis on which they spread most (strokes drawn apart fall in different
+    folds, so a fold held out is a stroke the others must predict)."""
+    n_folds = N_FOLDS if n_folds is None else n_folds
+    coords = np.asarray(coords)
+    folds = np.zeros(seed_label.shape[0], np.int64)
+    for lab in np.unique(seed_label):
+        sel = np.flatnonzero(seed_label == lab)
+        c = coords[:, sel]
+        axis = int(np.argmax(c.max(axis=1) - c.min(axis=1)))
+        order = np.argsort(c[axis], kind="stable")
+        folds[sel[order]] = np.arange(sel.size) * n_folds // max(sel.size, 1)
+    return folds
+
+
+def pair_reliability(bins_at_seeds, seed_label, n_labels, centres, noise, folds, *, free=(),
+                     weights=None, seed_weight=None, full=None):
+    """``(K, K)``: how well the models of objects ``l`` and ``k`` tell their held-out seeds
+    apart.  Each fold's seeds are classified by models fitted on the other folds (the
+    histograms of :func:`margin_tables`, naive Bayes over the features); for a pair, the
+    balanced accuracy of the two-way choice rescaled so chance (0.5) is 0 and ``full`` of the
+    way to all right (default :data:`PAIR_FULL`) is 1.  Pairs with a label in ``free``, and
+    pairs whose objects have no held-out seeds, get 1."""
+    full = PAIR_FULL if full is None else full
+    weights = (MODEL_WEIGHT, TEXTURE_WEIGHT) if weights is None else weights
+    objects = np.array([k for k in range(n_labels) if k not in free], np.int64)
+    out = np.ones((n_labels, n_labels))
+    if objects.size < 2:
+        return out
+    sw = np.ones(seed_label.shape[0]) if seed_weight is None else np.asarray(seed_weight, float)
+    is_obj = np.isin(seed_label, objects)
+    right = np.zeros((n_labels, n_labels))   # right[l, k]: l's held-out seeds l explains better
+    total = np.zeros(n_labels)
+    n_bins = centres.shape[1]
+    for k in np.unique(folds[is_obj]):
+        test = np.flatnonzero(is_obj & (folds == k))
+        train = is_obj & (folds != k)
+        score = np.zeros((n_labels, test.size))
+        for f in range(centres.shape[0]):
+            hist = _histograms(bins_at_seeds[:, train], seed_label[train], n_labels, centres,
+                               noise, sw[train], f)
+            hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
+            nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
+            score += weights[f] * nll[:, bins_at_seeds[f, test]]
+        lab = seed_label[test]
+        own = score[lab, np.arange(test.size)]
+        wins = (own[None, :] < score) + 0.5 * (own[None, :] == score)   # (K, S)
+        np.add.at(right.T, lab, (sw[test][:, None] * wins.T))
+        np.add.at(total, lab, sw[test])
+    acc = right / np.maximum(total[:, None], 1e-12)
+    seen = total > 0
+    pair = np.where(seen[:, None] & seen[None, :], 0.5 * (acc + acc.T), 1.0)
+    rel = np.clip((2.0 * pair - 1.0) / max(full, 1e-12), 0.0, 1.0)
+    sub = np.ix_(objects, objects)
+    out[sub] = rel[sub]
+    return out
+
+
 def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(),
-                  weights=None, cap=None, seed_weight=None):
+                  weights=None, cap=None, seed_weight=None, pair_weight=None):
     """Tables ``(K, F, B)`` float32 of ``-weight · margin`` from the seeds' feature bins.
 
     ``bins_at_seeds`` is ``(F, S)`` (bin index of every seed voxel per feature),
     ``seed_label`` their label indices ``0..K-1``; labels in ``free`` get no model (cost 0) and
-    do not count among the objects whose best fit sets the margin.
+    do not count among the objects whose best fit sets the margin.  ``pair_weight`` ``(K, K)``
+    (:func:`pair_reliability`): the margin of ``l`` is then ``max_k pair_weight[l, k] ·
+    (nll_l - nll_k)⁺`` over the objects ``k`` — all ones give the plain margin (and
+    :data:`REFERENCE` is not used).
     """
     n_feat, n_bins = centres.shape
     weights = (MODEL_WEIGHT, TEXTURE_WEIGHT) if weights is None else weights
@@ -68,23 +150,25 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
     if not objects:
         return tables
     for f in range(n_feat):
-        width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
-        hist = np.zeros((n_labels, n_bins))
-        np.add.at(hist, (seed_label, bins_at_seeds[f]),
-                  1.0 if seed_weight is None else seed_weight)
-        kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
-        hist = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+        hist = _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight, f)
         pooled = hist[objects].sum(axis=0)
         pooled /= max(pooled.sum(), 1e-12)
         if PRIOR_COUNT > 0:
             hist = hist + PRIOR_COUNT * pooled
         hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
         nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
-        if REFERENCE == "pooled":
-            best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)
+        if pair_weight is not None:   # max over the other objects of R[l, k] · (nll_l - nll_k)+
+            margin = np.zeros_like(nll)
+            for lab in range(n_labels):   # one label at a time: memory K · B, not K² · B
+                diff = np.maximum(nll[lab] - nll[objects], 0.0)
+                margin[lab] = np.clip((pair_weight[lab, objects, None] * diff).max(axis=0),
+                                      0.0, cap)
         else:
-            best = nll[objects].min(axis=0)
-        margin = np.clip(nll - best, 0.0, cap)
+            if REFERENCE == "pooled":
+                best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)
+            else:
+                best = nll[objects].min(axis=0)
+            margin = np.clip(nll - best, 0.0, cap)
         margin[list(free)] = 0.0
         tables[:, f, :] = -weights[f] * margin
     return tables
