@@ -148,6 +148,7 @@ def write_label_zarr(folder: Path, labels_path: str, *, affine, spacing, lut=Non
 
     from tagcast.io.zarr_io import _image_label
     from tagcast.model.pyramid import downsample_labels, label_priority, level_affine
+    from tagcast.segmentation.chunked._blocks import run_tasks
 
     src = zarr.open_array(store=str(labels_path), mode="r")
     chunks = tuple(int(c) for c in src.chunks)
@@ -184,8 +185,13 @@ def write_label_zarr(folder: Path, labels_path: str, *, affine, spacing, lut=Non
     ctx = progress() if progress is not None else _Null()
     with ctx, _warnings.catch_warnings():
         _warnings.simplefilter("ignore", DeprecationWarning)
-        write_multiscale(levels, group, axes=axes, coordinate_transformations=transforms,
-                         storage_options={"chunks": chunks[::-1]}, name="labels")
+        writes = write_multiscale(levels, group, axes=axes, coordinate_transformations=transforms,
+                                  storage_options={"chunks": chunks[::-1]}, name="labels",
+                                  compute=False)
+        # through the engine's own waiting (not a plain dask.compute): a cluster whose every
+        # worker died raises ClusterLost after tagcast.no-workers-timeout instead of waiting
+        # for ever on tasks the scheduler keeps queued
+        run_tasks(writes)
     attrs = dict(group.attrs)
     meta = _image_label(values, lut)
     meta.pop("source", None)  # a label image of its own, not under an image's labels/
@@ -199,13 +205,16 @@ def write_label_zarr(folder: Path, labels_path: str, *, affine, spacing, lut=Non
 
 
 def _counts(xyz) -> np.ndarray:
-    """Histogram of a uint8/uint16 dask label array (one reduction over the blocks)."""
+    """Histogram of a uint8/uint16 dask label array (one reduction over the blocks, waited
+    for as the segmentation's tasks are: ``run_tasks``)."""
     import dask
+
+    from tagcast.segmentation.chunked._blocks import run_tasks
 
     n = 256 if xyz.dtype == np.uint8 else 65536
     parts = [dask.delayed(lambda b: np.bincount(np.asarray(b).ravel(), minlength=n))(blk)
              for blk in xyz.to_delayed().ravel()]
-    return np.sum(dask.compute(*parts), axis=0)
+    return np.sum(run_tasks(parts), axis=0)
 
 
 class _Null:
