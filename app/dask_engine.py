@@ -29,12 +29,16 @@ IN_MEMORY_OUTPUT_BYTES = 2 << 30
 @dataclass
 class ClusterOptions:
     """Where the tasks run: ``scheduler`` address (None = a LocalCluster of ``workers``
-    processes with ``memory_limit`` each, e.g. "1.5GB"), ``connect_timeout`` in seconds."""
+    processes with ``memory_limit`` each, e.g. "1.5GB", and ``threads_per_worker`` threads
+    each: None = the machine's cores shared out, as dask's own LocalCluster does),
+    ``connect_timeout`` in seconds.  A remote scheduler's workers keep the threads they were
+    started with."""
 
     scheduler: str | None = None
     workers: int = 2
     memory_limit: str | None = None
     connect_timeout: float = 5.0
+    threads_per_worker: int | None = None
 
 
 def _distributed():
@@ -81,17 +85,16 @@ def dask_client(opts: ClusterOptions):
         if not 1 <= int(opts.workers) <= 512:
             raise TagcastError(f"--workers {opts.workers}: give 1 to 512 worker processes")
         limit = parse_memory(opts.memory_limit)
+        threads = worker_threads(opts)
         cluster = distributed.LocalCluster(
-            n_workers=int(opts.workers), threads_per_worker=1, processes=True,
+            n_workers=int(opts.workers), threads_per_worker=threads, processes=True,
             memory_limit=limit if limit is not None else "auto",
             # the scheduler's HTTP server starts even without a dashboard; on the default port
             # 8787, held by any other cluster, distributed prints a 4-line "Port 8787 is already
             # in use" warning: a free local port instead
             dashboard_address="127.0.0.1:0",
             host="127.0.0.1", silence_logs=40,
-            # one numba thread per worker: the workers are the parallelism, and a parallel
-            # kernel's launch costs ~25 ms on a loaded machine (×3 on a 2 M-voxel block)
-            env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
+            env=_worker_env(threads))
         client = distributed.Client(cluster, set_as_default=True)
     try:
         yield client
@@ -99,6 +102,47 @@ def dask_client(opts: ClusterOptions):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def worker_threads(opts: ClusterOptions) -> int:
+    """Task threads per LocalCluster worker: ``opts.threads_per_worker``, else dask's own
+    default (``ceil(cores / workers)``, as ``distributed.LocalCluster`` does), so that one worker on
+    a 2-core machine runs two block tasks at once as the in-memory engine's kernels use both
+    cores.  One thread where numba has no thread-safe threading layer (below)."""
+    import math
+
+    from dask.system import CPU_COUNT
+
+    n = opts.threads_per_worker
+    if n is not None and not 1 <= int(n) <= 256:
+        raise TagcastError(f"--threads-per-worker {n}: give 1 to 256 threads")
+    threads = int(n) if n is not None else max(1, math.ceil(CPU_COUNT / max(1, int(opts.workers))))
+    return threads if threads == 1 or _threadsafe_numba() else 1
+
+
+def _threadsafe_numba() -> bool:
+    """numba has the OpenMP or TBB threading layer: two tasks of one worker may then launch
+    parallel kernels at once (its fallback, ``workqueue``, aborts the process when they do)."""
+    import importlib
+
+    for layer in ("tbbpool", "omppool"):
+        try:
+            importlib.import_module(f"numba.np.ufunc.{layer}")
+            return True
+        except (ImportError, OSError):
+            continue
+    return False
+
+
+def _worker_env(threads: int) -> dict:
+    """The LocalCluster workers' environment: one numba thread per task thread (the tasks
+    are the parallelism; a parallel kernel's launch costs ~25 ms on a loaded machine, ×3 on a
+    2 M-voxel block), and with several task threads a thread-safe numba layer; the kernels
+    the block tasks call are ``nogil``, so the threads run them side by side."""
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    if threads > 1:
+        env["NUMBA_THREADING_LAYER"] = "threadsafe"
+    return env
 
 
 def describe(client, opts: ClusterOptions) -> dict:
@@ -116,21 +160,22 @@ def scratch_beside(out: Path) -> Path:
     return out.with_name(f".{out.name}.scratch-{os.getpid()}")
 
 
-def _failure(err) -> TagcastError | None:
-    """A one-line TagcastError for a cluster failure, or None for other exceptions."""
+def _failure(err, doing: str = "segmenting") -> TagcastError | None:
+    """A one-line TagcastError for a cluster failure while ``doing`` ("segmenting", "writing
+    the output"), or None for other exceptions."""
     name = type(err).__name__
     if name == "KilledWorker":
-        return TagcastError("a dask worker died while segmenting, and the task failed on the "
+        return TagcastError(f"a dask worker died while {doing}, and the task failed on the "
                             "retries too (out of memory? raise --memory-limit or lower "
                             f"--chunks); nothing was written ({' '.join(str(err).split())[:160]})")
     if name in ("ClusterLost", "NoValidWorkerError"):
-        return TagcastError(f"the dask cluster lost its workers while segmenting ("
+        return TagcastError(f"the dask cluster lost its workers while {doing} ("
                             f"{' '.join(str(err).split())[:160]}); nothing was written — start "
                             "workers again, or wait longer with DASK_TAGCAST__NO_WORKERS_TIMEOUT="
                             "<seconds>")
     if name in ("CommClosedError", "FutureCancelledError", "CancelledError") or isinstance(
             err, (OSError, TimeoutError)):
-        return TagcastError(f"the dask cluster went away while segmenting ({name}: "
+        return TagcastError(f"the dask cluster went away while {doing} ({name}: "
                             f"{' '.join(str(err).split())[:160]}); nothing was written")
     return None
 
@@ -162,9 +207,17 @@ def write_outputs(result, out: Path, out_name: str, *, kind: str, volume, force:
     if out.name.lower().endswith(".zarr"):
         from tagcast.atomic import atomic_write_store
 
-        atomic_write_store(out, lambda tmp: write_label_zarr(
-            tmp, result.labels.path, affine=volume.affine, spacing=volume.spacing,
-            progress=progress), force=force)
+        try:  # the pyramid is computed on the cluster: its failures as the phases' are
+            atomic_write_store(out, lambda tmp: write_label_zarr(
+                tmp, result.labels.path, affine=volume.affine, spacing=volume.spacing,
+                progress=progress), force=force)
+        except TagcastError:
+            raise
+        except Exception as err:  # noqa: BLE001 - distributed raises many types
+            failure = _failure(err, "writing the output")
+            if failure is None:
+                raise
+            raise failure from None
         return
     grid = result.labels.grid
     nbytes = int(np.prod(grid.shape)) * result.labels.dtype.itemsize
@@ -206,7 +259,8 @@ def check_output(path, *, force: bool):
 
 def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel=None,
                 scheduler=None, workers: int = 2, memory_limit=None, chunks=128, output=None,
-                force: bool = False, scratch=None, connect_timeout: float = 5.0):
+                force: bool = False, scratch=None, connect_timeout: float = 5.0,
+                threads_per_worker: int | None = None):
     """``tagcast.segment(..., engine="dask")``: ``source`` is a path (read chunk by chunk),
     a Volume or an array (copied into a scratch store).  Returns the backend's
     ``SegmentResult`` with ``.engine`` (how it ran); ``.labels`` is in memory unless the labels
@@ -226,7 +280,7 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
     if output is not None:
         kind, out = check_output(output, force=force)
     opts = ClusterOptions(scheduler=scheduler, workers=workers, memory_limit=memory_limit,
-                          connect_timeout=connect_timeout)
+                          connect_timeout=connect_timeout, threads_per_worker=threads_per_worker)
     tmp = Path(scratch) if scratch is not None else Path(tempfile.mkdtemp(prefix="tagcast-dask-"))
     work = tmp / f"run-{os.getpid()}"
     try:

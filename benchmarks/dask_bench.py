@@ -6,9 +6,17 @@ Both engines run the default parameters (the modality's: the phantoms are "mr", 
 field, the inner background, the epsilon split and the neck split run).
 
 * ``memory``: ``segmentation.segment`` on the whole volume (read from the same OME-Zarr);
+* ``memory, one thread``: the same with ``NUMBA_NUM_THREADS=1`` (what a one-thread worker has);
 * ``dask``: ``tagcast segment --engine dask``'s path (``tagcast.dask_engine``) on a
-  ``distributed.LocalCluster`` of 1 or 2 worker processes, the input read by the workers from
-  the OME-Zarr, the output written as an OME-Zarr label image.
+  ``distributed.LocalCluster`` of 1 worker process with 1 or 2 task threads, and of 2 workers
+  with 1 thread each, the input read by the workers from the OME-Zarr, the output written as
+  an OME-Zarr label image.
+
+Every case first makes one untimed 64³ run in its own process (on its own cluster), so numba's
+kernels are loaded — or compiled, when a source file changed since the cache was written — and
+the imports done before the clock starts; then ``--repeat`` timed runs (default 3), of which
+the median (by wall time) is printed, every run's wall time beside it.  The workers' CPU is
+that run's alone.  The dask rows give their ratio to both in-memory rows.
 
 Printed per case: wall and CPU seconds (the client's, and the workers' summed), the cluster's
 start-up apart, peak RSS of the client and of each worker, bytes the workers spilled to disk,
@@ -18,7 +26,8 @@ dask local at 256³ ≤ 2.5× the in-memory wall time; with ``--big`` a generate
 ≥ 1 GiB (float64 580³, 1.56 GB) on 2 workers of 1.5 GB each (below the volume's size) keeps the client under
 1 GB with no worker killed, and the 1 → 2 worker scaling.
 
-    python3 -m benchmarks.dask_bench             # 256³: memory, dask 1 and 2 workers
+    python3 -m benchmarks.dask_bench             # 256³: memory, dask 1×1, 1×2, 2×1
+    python3 -m benchmarks.dask_bench --repeat 1 --shapes 1x2   # one shape, one timed run
     python3 -m benchmarks.dask_bench --big       # + the ≥ 1 GiB volume (minutes)
     python3 -m benchmarks.dask_bench --quick     # 64³ (the test suite's smoke run)
 """
@@ -52,6 +61,9 @@ def bench_params():
 
     return SegmentParams()
 BIG_EDGE = 580  # float64 580³ = 1.56 GB: ≥ 1 GiB and above a worker's 1.5 GB
+WARM_EDGE, WARM_CHUNKS = 64, 32  # every case's untimed warm-up run
+#: the LocalCluster shapes at 256³: (workers, threads per worker)
+SHAPES = ((1, 1), (1, 2), (2, 1))
 
 
 # ------------------------------------------------------------------------- inputs
@@ -106,9 +118,17 @@ def write_big_zarr(path: Path, edge: int = BIG_EDGE, chunks: int = 128) -> None:
 
 
 # ------------------------------------------------------------------------- cases
-def _case_memory(spec) -> dict:
-    import dask.array as da
+def _warm_memory() -> None:
+    """One small in-memory run first, so the timed runs compare warm engines (numba's kernels
+    loaded or compiled, the imports done) — what a second run in the same process sees."""
+    from benchmarks.phantoms import make_phantom
+    from tagcast.segmentation import segment
 
+    img, _ = make_phantom(WARM_EDGE, setting="medium", supersample=1, seed=0)
+    segment(img, k=K, spacing=(1.0, 1.0, 1.0), params=bench_params())
+
+
+def _case_memory(spec) -> dict:
     from tagcast.io.chunked import open_chunked
     from tagcast.segmentation import segment
 
@@ -116,13 +136,22 @@ def _case_memory(spec) -> dict:
         vol = open_chunked(spec["input"], chunks=(128,) * 3, scratch=Path(tmp))
         with __import__("dask").config.set(scheduler="threads"):
             img = vol.data.compute()
-    del da
-    t0, c0 = time.perf_counter(), time.process_time()
-    res = segment(img, k=K, spacing=vol.spacing, params=bench_params())
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    _warm_memory()
+    runs = []
+    for _ in range(spec["repeat"]):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = segment(img, k=K, spacing=vol.spacing, params=bench_params())
+        runs.append({"wall_s": time.perf_counter() - t0, "client_cpu_s": time.process_time() - c0,
+                     "phases": res.report.phase_seconds})
     np.save(spec["labels"], res.labels)
-    return {"wall_s": wall, "client_cpu_s": cpu, "client_peak_rss": peak_rss(),
-            "phases": res.report.phase_seconds, "objects": len(res.objects)}
+    return dict(_median_run(runs), client_peak_rss=peak_rss(), objects=len(res.objects))
+
+
+def _median_run(runs: list) -> dict:
+    """The run of median wall time (the lower middle one of an even count), with every run's
+    wall seconds beside it (``walls``)."""
+    order = sorted(range(len(runs)), key=lambda i: runs[i]["wall_s"])
+    return dict(runs[order[(len(runs) - 1) // 2]], walls=[r["wall_s"] for r in runs])
 
 
 def _worker_stats(dask_worker=None):
@@ -134,36 +163,58 @@ def _worker_stats(dask_worker=None):
             "spilled_bytes": int(getattr(spilled, "disk", 0) or 0) if spilled is not None else 0}
 
 
-def _case_dask(spec) -> dict:
-    from tagcast.dask_engine import ClusterOptions, dask_client, run_chunked, write_outputs
+def _dask_run(client, spec, src, chunks, out, scratch) -> tuple:
+    """One segmentation through the engine (read, segment, write the OME-Zarr); returns
+    ``(result, measurements)`` with the workers' CPU of this run alone."""
+    from tagcast.dask_engine import run_chunked, write_outputs
     from tagcast.io.chunked import open_chunked
+
+    cpu0 = {a: w["cpu_s"] for a, w in client.run(_worker_stats).items()}
+    c0, t1 = time.process_time(), time.perf_counter()
+    vol = open_chunked(src, chunks=(chunks,) * 3, scratch=scratch)
+    res = run_chunked(vol, k=K, params=bench_params(), chunks=None, scratch=scratch)
+    t_seg = time.perf_counter() - t1
+    write_outputs(res, out, str(out), kind="ome-zarr", volume=vol, force=True)
+    wall, cpu = time.perf_counter() - t1, time.process_time() - c0
+    cpus = {a: w["cpu_s"] - cpu0.get(a, 0.0) for a, w in client.run(_worker_stats).items()}
+    return res, {"wall_s": wall, "segment_wall_s": t_seg, "client_cpu_s": cpu,
+                 "worker_cpu_s": list(cpus.values()), "phases": res.report.phase_seconds}
+
+
+def _case_dask(spec) -> dict:
+    from tagcast.dask_engine import ClusterOptions, dask_client, describe
 
     out = Path(spec["output"])
     scratch = out.with_name(out.name + ".scratch")
     t0 = time.perf_counter()
-    opts = ClusterOptions(workers=spec["workers"], memory_limit=spec.get("memory_limit"))
+    opts = ClusterOptions(workers=spec["workers"], memory_limit=spec.get("memory_limit"),
+                          threads_per_worker=spec.get("threads"))
     with dask_client(opts) as client:
         t_up = time.perf_counter() - t0
+        threads = [w["threads"] for w in describe(client, opts)["workers"]]
         before = set(client.scheduler_info()["workers"])
-        c0, t1 = time.process_time(), time.perf_counter()
-        vol = open_chunked(spec["input"], chunks=(spec["chunks"],) * 3, scratch=scratch)
-        res = run_chunked(vol, k=K, params=bench_params(), chunks=None, scratch=scratch)
-        t_seg = time.perf_counter() - t1
-        write_outputs(res, out, str(out), kind="ome-zarr", volume=vol, force=True)
-        wall = time.perf_counter() - t1
-        cpu = time.process_time() - c0
+        if spec.get("warmup"):  # the same small run first: every worker's kernels loaded
+            warm = out.with_name(out.name + ".warm.ome.zarr")
+            _dask_run(client, spec, spec["warmup"], WARM_CHUNKS, warm, scratch)
+            shutil.rmtree(warm, ignore_errors=True)
+            shutil.rmtree(scratch, ignore_errors=True)
+        runs = []
+        for _ in range(spec.get("repeat", 1)):
+            res, run = _dask_run(client, spec, spec["input"], spec["chunks"], out, scratch)
+            runs.append(run)
         stats = client.run(_worker_stats)
         after = set(client.scheduler_info()["workers"])
         if spec.get("labels"):
             np.save(spec["labels"], res.labels.read(tuple(slice(0, n) for n in
                                                           res.labels.grid.shape)))
     shutil.rmtree(scratch, ignore_errors=True)
-    return {"wall_s": wall, "segment_wall_s": t_seg, "startup_s": t_up, "client_cpu_s": cpu,
-            "client_peak_rss": peak_rss(), "workers": list(stats.values()),
-            "workers_killed": len(before - after), "phases": res.report.phase_seconds,
-            "objects": len(res.objects), "tasks": res.engine["tasks"],
-            "blocks": res.engine["blocks"], "neck_split": res.engine.get("neck_split"),
-            "warnings": list(res.report.warnings)}
+    best = _median_run(runs)
+    workers = [dict(w, cpu_s=c) for w, c in zip(stats.values(), best["worker_cpu_s"])]
+    return dict(best, startup_s=t_up, client_peak_rss=peak_rss(), workers=workers,
+                threads=threads, workers_killed=len(before - after),
+                objects=len(res.objects), tasks=res.engine["tasks"],
+                blocks=res.engine["blocks"], neck_split=res.engine.get("neck_split"),
+                warnings=list(res.report.warnings))
 
 
 def run_case(spec: dict) -> dict:
@@ -181,13 +232,17 @@ def _mb(n) -> str:
     return f"{n / 1e6:7.0f} MB"
 
 
-def _row(name, r, ref=None) -> str:
-    s = f"{name:<26s} wall {r['wall_s']:7.2f} s"
+def _row(name, r, ref=None, ref1=None) -> str:
+    s = f"{name:<32s} wall {r['wall_s']:7.2f} s"
     if "segment_wall_s" in r:
         s += f" (segment {r['segment_wall_s']:6.2f} s, cluster start {r['startup_s']:4.1f} s)"
     s += f"  client CPU {r['client_cpu_s']:6.2f} s  client RSS {_mb(r['client_peak_rss'])}"
     if ref is not None:
         s += f"  ×{r['wall_s'] / ref['wall_s']:.2f} of memory"
+    if ref1 is not None:
+        s += f", ×{r['wall_s'] / ref1['wall_s']:.2f} of one thread"
+    if len(r.get("walls", ())) > 1:
+        s += "\n    runs (wall s): " + ", ".join(f"{w:.2f}" for w in r["walls"]) + " (median shown)"
     return s
 
 
@@ -195,8 +250,10 @@ def _workers(r) -> str:
     if "workers" not in r:
         return ""
     phases = ", ".join(f"{k} {v:.1f}" for k, v in r["phases"].items() if v >= 0.05)
-    parts = [f"worker {i}: peak RSS {_mb(w['peak_rss'])}, CPU {w['cpu_s']:6.1f} s, spilled "
-             f"{_mb(w['spilled_bytes'])}" for i, w in enumerate(r["workers"])]
+    threads = r.get("threads") or [None] * len(r["workers"])
+    parts = [f"worker {i}{f' ({t} thread' + 's' * (t > 1) + ')' if t else ''}: peak RSS {_mb(w['peak_rss'])}, CPU "
+             f"{w['cpu_s']:6.1f} s, spilled {_mb(w['spilled_bytes'])}"
+             for i, (w, t) in enumerate(zip(r["workers"], threads))]
     text = "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
         f"{r['blocks']} blocks; total CPU {_cpu(r):.1f} s\n    phases (wall s): {phases}"
     necks = r.get("neck_split")
@@ -228,6 +285,10 @@ def main(argv=None) -> int:
     ap.add_argument("--big", action="store_true", help="also the ≥ 1 GiB OME-Zarr case")
     ap.add_argument("--big-once", action="store_true", help="the big case on 2 workers only")
     ap.add_argument("--size", type=int, default=256)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timed runs per case after its warm-up (the median is shown)")
+    ap.add_argument("--shapes", nargs="*", metavar="WxT",
+                    help="only these LocalCluster shapes (workers x threads), e.g. 1x2 2x1")
     ap.add_argument("--case", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
@@ -243,25 +304,31 @@ def main(argv=None) -> int:
         write_phantom_zarr(src, n, chunks=chunks)
         print(f"dask_bench: {n}³ phantom (make_phantom medium, float32 {n**3 * 4 / 1e6:.0f} MB), "
               f"chunks {chunks}³, {os.cpu_count()} cores")
+        warm = tmp / f"warmup{WARM_EDGE}.ome.zarr"
+        write_phantom_zarr(warm, WARM_EDGE, chunks=WARM_CHUNKS)
+        print(f"every case: one untimed {WARM_EDGE}³ warm-up run in its process (on its "
+              f"cluster), then {args.repeat} timed run(s); the median run is shown")
         ref = run_case({"name": "memory", "kind": "memory", "input": str(src),
-                        "labels": str(tmp / "mem.npy")})
+                        "labels": str(tmp / "mem.npy"), "repeat": args.repeat})
         print(_row("in memory", ref))
-        # the same on one thread: a 1-worker cluster has one (its numba kernels run serially),
-        # so this is its equal-core reference
+        # the same on one thread: what one single-threaded worker has
         ref1 = run_case({"name": "memory1", "kind": "memory", "input": str(src),
-                         "labels": str(tmp / "mem1.npy"),
+                         "labels": str(tmp / "mem1.npy"), "repeat": args.repeat,
                          "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
         print(_row("in memory, one thread", ref1, ref))
-        for workers in (1, 2):
-            r = run_case({"name": f"dask{workers}", "kind": "dask", "input": str(src),
-                          "workers": workers, "chunks": chunks,
-                          "output": str(tmp / f"out{workers}.ome.zarr"),
-                          "labels": str(tmp / f"dask{workers}.npy")})
-            print(_row(f"dask local, {workers} worker{'s' * (workers > 1)}", r, ref))
-            if workers == 1:
-                print(_row("  … against the one-thread memory run", r, ref1))
+        shapes = [s for s in SHAPES if args.shapes is None or f"{s[0]}x{s[1]}" in args.shapes]
+        for workers, threads in shapes:
+            name = f"dask{workers}x{threads}"
+            r = run_case({"name": name, "kind": "dask", "input": str(src),
+                          "workers": workers, "threads": threads, "chunks": chunks,
+                          "warmup": str(warm), "repeat": args.repeat,
+                          "output": str(tmp / f"{name}.ome.zarr"),
+                          "labels": str(tmp / f"{name}.npy")})
+            label = (f"dask local, {workers} worker{'s' * (workers > 1)} × {threads} "
+                     f"thread{'s' * (threads > 1)}")
+            print(_row(label, r, ref, ref1))
             print(_workers(r))
-            print(_agreement(tmp / "mem.npy", tmp / f"dask{workers}.npy"))
+            print(_agreement(tmp / "mem.npy", tmp / f"{name}.npy"))
         if args.big:
             big = tmp / "big.ome.zarr"
             t0 = time.perf_counter()

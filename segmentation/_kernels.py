@@ -15,7 +15,7 @@ from numba import njit, prange
 _N_CHUNKS = 64  # k-means accumulates per chunk, then reduces: parallel without atomics
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _sqdist(X, i, C, j):
     """Squared Euclidean distance between row ``i`` of ``X`` and row ``j`` of ``C``."""
     dist = 0.0
@@ -25,7 +25,7 @@ def _sqdist(X, i, C, j):
     return dist
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _nearest_row(X, i, centres):
     """(index, squared distance) of the row of ``centres`` nearest to row ``i`` of ``X``.
 
@@ -45,7 +45,7 @@ def _nearest_row(X, i, centres):
 # --------------------------------------------------------------------------------------------
 # busyness factor (paper eq. 3)
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def busyness(img, out, is2d):
     """DF = Σ |C − x_i| over the diagonal neighbours (4 in 2D, 8 corners in 3D); edge-clamped."""
     A, B, C = img.shape
@@ -75,7 +75,7 @@ def busyness(img, out, is2d):
 # --------------------------------------------------------------------------------------------
 # self-organising map (paper eq. 1, two-stage schedule)
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def som_train(data, codebook, rows, cols, order, n1, lr_start, lr_end, lr2, radius0):
     """Train ``codebook`` (rows*cols, d) in place on ``data[order]``.
 
@@ -110,7 +110,7 @@ def som_train(data, codebook, rows, cols, order, n1, lr_start, lr_end, lr2, radi
                 codebook[j, f] += theta * lr * (x[f] - codebook[j, f])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def som_hits(data, codebook):
     """(hits per node, mean quantisation error) of ``data`` rows against ``codebook``."""
     n_nodes, d = codebook.shape
@@ -126,7 +126,7 @@ def som_hits(data, codebook):
 # --------------------------------------------------------------------------------------------
 # k-means
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _assign_chunk(X, valid, centres, labels, ch, step, sums, counts, inert):
     """Rows ch·step .. (ch+1)·step − 1 of :func:`kmeans_assign`, accumulated into chunk ch."""
     n, d = X.shape
@@ -143,7 +143,7 @@ def _assign_chunk(X, valid, centres, labels, ch, step, sums, counts, inert):
             sums[ch, best, f] += X[i, f]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def kmeans_assign(X, valid, centres, labels):
     """Assign every valid row to its nearest centre; return (sums (k,d), counts (k,), inertia)."""
     n, d = X.shape
@@ -157,7 +157,7 @@ def kmeans_assign(X, valid, centres, labels):
     return sums.sum(axis=0), counts.sum(axis=0), inert.sum()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kmeans_assign_serial(X, valid, centres, labels):
     """:func:`kmeans_assign` on one thread: the same labels, sums and counts bit for bit (the
     same chunks, summed in the same order); the inertia may differ in its last bits, as the
@@ -176,7 +176,7 @@ def kmeans_assign_serial(X, valid, centres, labels):
     return sums.sum(axis=0), counts.sum(axis=0), inert.sum()
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def ambiguity(X, valid, centres, out):
     """out[i] = d1 / d2: distance to the nearest centre over distance to the second nearest."""
     n = X.shape[0]
@@ -200,7 +200,7 @@ def ambiguity(X, valid, centres, out):
 # --------------------------------------------------------------------------------------------
 # Fisher discriminant refinement (paper eq. 4) with the closed-form ΔJ
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _g(var, reading):
     s = 0.0
     for f in range(var.shape[0]):
@@ -208,7 +208,7 @@ def _g(var, reading):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fisher_stats(X, labels, k, invalid):
     """Per-cluster counts n (k,), sums S (k,d) and sums of squares Q (k,d), float64."""
     n, d = X.shape
@@ -227,7 +227,7 @@ def fisher_stats(X, labels, k, invalid):
     return cnt, S, Q
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fisher_j(cnt, S, Q, reading):
     """J of eq. 4 from cluster statistics (empty clusters are left out)."""
     k, d = S.shape
@@ -248,7 +248,7 @@ def fisher_j(cnt, S, Q, reading):
     return num / D if D > 0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo, hi,
                  nearest_only):
     """Sequential sweep over rows ``lo..hi-1``: move a row to the cluster that raises J most, if any raises it.
@@ -374,7 +374,7 @@ def fisher_sweep(X, labels, cnt, S, Q, reading, min_size, cand, tol, invalid, lo
 # --------------------------------------------------------------------------------------------
 # majority-vote recombination (paper §3.1.6, Fig. 11)
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def majority_vote(lab, protect, out, nlab, invalid, min_votes, feats, centres, gate2):
     """One Jacobi pass: a voxel takes its neighbours' plurality label unless it is protected.
 
@@ -481,7 +481,7 @@ def majority_vote(lab, protect, out, nlab, invalid, min_votes, feats, centres, g
 # --------------------------------------------------------------------------------------------
 # Sobel gradient (paper eqs. 5–8) with direction codes for non-maximum suppression
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def sobel_gradient(img, mag, code, is2d):
     """Sobel magnitude ``G`` (eq. 7) and the gradient direction quantised to a neighbour offset.
 
@@ -529,7 +529,7 @@ def sobel_gradient(img, mag, code, is2d):
             code[a, b, c] = (da + 1) * 9 + (db + 1) * 3 + (dc + 1)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def nonmax_edges(mag, code, thr, out):
     """Thin edges: above ``thr`` and a maximum of ``mag`` along the quantised gradient direction."""
     A, B, C = mag.shape
@@ -558,7 +558,7 @@ def nonmax_edges(mag, code, thr, out):
 # --------------------------------------------------------------------------------------------
 # object table
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def object_stats(lab, img, nlab):
     """One pass: counts, coordinate sums (3), intensity sums, bbox min/max (3 each) per label."""
     A, B, C = lab.shape
@@ -593,7 +593,7 @@ def object_stats(lab, img, nlab):
     return cnt, csum, isum, lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def delta_j(cnt, S, Q, x, a, b, reading):
     """Closed-form J after moving one row ``x`` from cluster ``a`` to ``b`` (O(k·d))."""
     k, d = S.shape

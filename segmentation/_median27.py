@@ -40,7 +40,7 @@ COMPARATORS = [
 _ROWS = 32  # rows of the second axis per parallel task (a 2D image still spreads over threads)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _sort3(x, y, z):
     lo = x if x < y else y
     hi = y if x < y else x
@@ -51,7 +51,7 @@ def _sort3(x, y, z):
     return lo2, mid, hi2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _column_triples(img, a, b0, b1, T):
     """T[:, b - b0 + 1, c] = the sorted (img[a−1, b, c], img[a, b, c], img[a+1, b, c]) for
     b in b0−1 .. b1 (clamped to the volume)."""
@@ -67,7 +67,7 @@ def _column_triples(img, a, b0, b1, T):
             T[2, r, c] = hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row_grids(T, r, G):
     """G[i·3 + j, c + 1] = the j-th smallest of T[i, r−1 .. r+1, c]; columns 0 and C+1 repeat
     the edge (the clamp along the last axis)."""
@@ -83,7 +83,7 @@ def _row_grids(T, r, G):
         G[q, C + 1] = G[q, C]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row_medians(G, out, a, b):
     """out[a, b, :] = the medians of the 27 values G[:, c .. c+2] (the network below)."""
     C = out.shape[2]
@@ -264,7 +264,7 @@ def _row_medians(G, out, a, b):
         out[a, b, c] = s85
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def median27(img, out):
     """``out`` = the 3×3×3 median of ``img`` (both (A, B, C), same float dtype), edge-clamped;
     a 2D image passed as (1, H, W) gets its 3×3 median (the clamp repeats its one plane)."""

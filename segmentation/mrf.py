@@ -39,7 +39,7 @@ _VAR_FLOOR = 1e-4  # (0.01 of the [-1, 1] feature range)²: a near-constant clus
 # claim every voxel that lands exactly on its centre with an unbounded data term
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _best_label(X, a, b, c, v, counts, n_nb, mu, inv2var, logsd, beta):
     """The label of least energy at (a, b, c) given its neighbours' label counts (ties keep v)."""
     k, d = mu.shape
@@ -58,7 +58,7 @@ def _best_label(X, a, b, c, v, counts, n_nb, mu, inv2var, logsd, beta):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _count_clamped(lab, a, b, c, invalid, k, counts):
     """counts[u] = neighbours of (a, b, c) labelled u < k (none outside the array or invalid);
     returns their total."""
@@ -94,7 +94,7 @@ def _count_clamped(lab, a, b, c, invalid, k, counts):
 _ROW_MAX_K = 16
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _column_counts(lab, a, b, invalid, cols):
     """cols[j, c + 1] = voxels labelled j (≠ invalid) in column c of the 3×3 rows around (a, b)
     (rows outside the array do not count); cols[:, 0] and cols[:, C + 1] stay 0."""
@@ -112,7 +112,7 @@ def _column_counts(lab, a, b, invalid, cols):
                     cj[c + 1] += 1 if row[c] == j else 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best, best_e, e):
     """best[c] = the label of least energy of voxel (a, b, c), for every c of the row (each
     loop runs along the row so that it vectorises; the energy's terms add in the voxel
@@ -148,7 +148,7 @@ def _row_best(X, lab, a, b, invalid, mu, inv2var, logsd, beta, cols, n_nb, best,
             best[c] = j if take else best[c]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _update_row(X, lab, protect, invalid, mu, inv2var, logsd, beta, a, b, pc, counted, cols,
                 counts, n_nb, best, best_e, e):
     """Update the voxels (a, b, c ≡ pc mod 2) of one row in place; returns changes.  With
@@ -182,7 +182,7 @@ def _update_row(X, lab, protect, invalid, mu, inv2var, logsd, beta, a, b, pc, co
     return n
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def _icm_classes(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pcs, step_a):
     """Update the parity classes (pa, pb, pc) for pc in ``pcs`` (in that order) in place;
     returns changes.  Two classes that differ only in pc can go row by row, one after the other
@@ -218,7 +218,7 @@ def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, 
                         np.array([pc]), step_a)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _energy(X, lab, invalid, mu, inv2var, logsd, beta):
     """Total Potts energy: data terms plus β per unordered pair of differing neighbours."""
     A, B, C = lab.shape
@@ -242,7 +242,7 @@ def _energy(X, lab, invalid, mu, inv2var, logsd, beta):
     return data + beta * pairs / 2.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _class_stats(X, lab, invalid, k):
     """Per-label voxel count, sum and sum of squares of the features."""
     A, B, C = lab.shape

@@ -32,7 +32,7 @@ _BEFORE = np.array([(da, db, dc) for da in (-1, 0, 1) for db in (-1, 0, 1) for d
                     if (da, db, dc) < (0, 0, 0)], np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chamfer(lab, sp, out):
     """Chamfer distance (mm, 26 neighbours, two passes) from each voxel of an object to the
     nearest voxel of another ID (0 included); the image border is not a boundary.  A voxel
@@ -83,7 +83,7 @@ def _chamfer(lab, sp, out):
                     out[a, b, c] = d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(parent, i):
     while parent[i] != i:
         parent[i] = parent[parent[i]]
@@ -91,7 +91,7 @@ def _find(parent, i):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
     """The h-dynamics watershed: voxels in decreasing distance; a voxel with no flooded
     neighbour of its ID starts a basin (its root, the deepest voxel); where basins meet, the one
@@ -156,7 +156,7 @@ def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
             size[best] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _is_root(basin, parent):
     out = np.zeros(basin.shape[0], np.bool_)
     for i in range(basin.shape[0]):
@@ -164,14 +164,14 @@ def _is_root(basin, parent):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _relabel(basin, parent, new_id, out):
     """``out[i]`` = the new ID of voxel i's final basin (``new_id`` indexed by root voxel)."""
     for i in range(basin.shape[0]):
         out[i] = 0 if basin[i] < 0 else new_id[_find(parent, basin[i])]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _order(lab, dist, step):
     """Voxel indices of the objects in decreasing distance: a counting sort on bins of
     ``step`` mm (int32, no N-sized int64 temporaries)."""

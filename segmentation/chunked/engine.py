@@ -171,7 +171,8 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     scratch : folder for the scratch stores (must be reachable by every worker; removed by
         the caller).  The labels end up in ``scratch/labels.zarr``.
     task_budget : bytes one task may hold beyond its block (the Fisher chain's raster slabs);
-        default a third of the smallest worker's memory limit, or 1 GiB.
+        default a third of the smallest worker's memory limit (a quarter for workers of two
+        threads: :func:`_task_budget`), or 1 GiB.
 
     Tasks run on the active dask.distributed client, else in this process.
 
@@ -333,15 +334,19 @@ def _minimum(image):
 
 
 def _task_budget() -> int:
-    """A third of the smallest worker's memory limit (1 GiB without a cluster or a limit)."""
+    """Bytes one task may hold: the smallest of the workers' ``memory_limit // (2 + threads)``
+    — a third of the limit for a one-thread worker, a quarter each for two threads, which may
+    run two such tasks at once; the rest is the worker's own (its imports take ~250 MB).  1 GiB
+    without a cluster or a limit."""
     from ._blocks import _client
 
     client = _client()
-    limits = []
+    budgets = []
     if client is not None:
-        limits = [w.get("memory_limit") or 0 for w in client.scheduler_info()["workers"].values()]
-    limits = [v for v in limits if v]
-    return min(limits) // 3 if limits else 1 << 30
+        budgets = [(w.get("memory_limit") or 0) // (2 + max(1, int(w.get("nthreads") or 1)))
+                   for w in client.scheduler_info()["workers"].values()]
+    budgets = [v for v in budgets if v]
+    return min(budgets) if budgets else 1 << 30
 
 
 def _shading_runs(params, image, report) -> bool:
