@@ -56,6 +56,8 @@ def register(sub) -> None:
                    help="worker processes of the LocalCluster (default 2)")
     g.add_argument("--memory-limit", metavar="SIZE", help="memory per LocalCluster worker, "
                    "e.g. 1.5GB (default: the machine's memory shared out)")
+    g.add_argument("--threads-per-worker", type=int, metavar="N", help="task threads per "
+                   "LocalCluster worker (default: the cores shared out among the workers)")
     g.add_argument("--chunks", default="128", metavar="N[,N,N]",
                    help="block edge in voxels (default 128: 2 M voxels a task)")
     g.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",

@@ -69,7 +69,8 @@ def run_dask(args) -> int:
         rpath = check_writable(args.report, force=args.force, what="the --report file")
     parse_memory(args.memory_limit)
     opts = ClusterOptions(scheduler=args.scheduler, workers=args.workers,
-                          memory_limit=args.memory_limit, connect_timeout=args.connect_timeout)
+                          memory_limit=args.memory_limit, connect_timeout=args.connect_timeout,
+                          threads_per_worker=args.threads_per_worker)
     scratch = scratch_beside(out)
     progress = PhaseProgress()
     try:
