@@ -84,6 +84,20 @@ def _mark_dense(ids, brick, lo, hi, n_ids, table):
                             table[base + ids[i, j, k]] = True
 
 
+def pairs_to_own_axes(bv: np.ndarray, iv: np.ndarray, view_grid, perm, grid, n_ids: int):
+    """Sorted ``(brick, id)`` pairs of the volume's own brick ``grid`` from pairs ``(bv, iv)``
+    of the bricks of its axis-permuted view (view axis k = the volume's axis ``perm[k]``, brick
+    grid ``view_grid``): the footprint rule treats the axes alike, so only indices move."""
+    if tuple(perm) == (0, 1, 2):
+        return np.asarray(bv, np.int64), np.asarray(iv, np.int64)
+    per_view = np.unravel_index(bv, view_grid)
+    own = [None] * 3
+    for k, a in enumerate(perm):
+        own[a] = per_view[k]
+    keys = np.sort(np.ravel_multi_index(tuple(own), grid).astype(np.int64) * n_ids + iv)
+    return keys // n_ids, keys % n_ids
+
+
 def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0, 0), bricks_hi=None,
                     n_ids: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Sorted unique ``(brick_flat_index, id)`` pairs for bricks in the box [bricks_lo, bricks_hi).
@@ -104,12 +118,7 @@ def footprint_pairs(ids: np.ndarray, brick: int = DEFAULT_BRICK, bricks_lo=(0, 0
         # axes permuted is anything): the footprint rule treats the axes alike, so work on the
         # view whose axes run slowest-first (no copy) and map its brick indices back
         bv, iv = footprint_pairs(view, brick, [lo[a] for a in perm], [hi[a] for a in perm], n_ids)
-        per_view = np.unravel_index(bv, [grid[a] for a in perm])
-        own = [None] * 3
-        for k, a in enumerate(perm):
-            own[a] = per_view[k]
-        keys = np.sort(np.ravel_multi_index(tuple(own), grid).astype(np.int64) * n_ids + iv)
-        return keys // n_ids, keys % n_ids
+        return pairs_to_own_axes(bv, iv, [grid[a] for a in perm], perm, grid, n_ids)
     per_axis = []
     for a in range(3):
         v0 = max(lo[a] * brick - 1, 0)

@@ -211,11 +211,10 @@ class VolumeRenderer:
             if self._cells is not None:  # else built from the edited labels on the next frame
                 self._cells.update(ids, region)
         else:
-            from tagcast.renderer.occupancy_cache import brick_occupancy
-            from tagcast.renderer.skip_cells import SkipCells
+            from tagcast.renderer.occupancy_cache import occupancy_and_cells
 
-            self._occupancy = brick_occupancy(labels, ids, self.brick_size)   # cached per level
-            self._cells = SkipCells(ids, self.skip_cell, n_ids=labels.n_ids)
+            # one pass over the labels for both (the occupancy is also cached per level)
+            self._occupancy, self._cells = occupancy_and_cells(labels, ids, self.brick_size, self.skip_cell)
         self.labels = labels
         self._last_vis_key = None  # occupancy changed: recompute visibility next frame
         if staged is not None and "normals" in self.textures.staged:

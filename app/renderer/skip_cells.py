@@ -32,6 +32,13 @@ turns these into one uint32 code per cell (:meth:`SkipCells.codes`, numba, the e
 brick codes plus the sub-cell bits: bit 0 visible, bit 1 holds an out-of-focus ID, bits 2..17
 the single focused ID) without touching the labels; a label edit recomputes only the cells its
 region reaches (:meth:`SkipCells.update`).
+
+One pass for both label tables.  With fewer than 64 IDs the several-ID cells' sub-cell sets are
+64-bit ID masks from one scan of each cell's footprint (:func:`_sub_masks`), and with ``brick``
+the same pass also collects the brick occupancy (:class:`~tagcast.renderer.bricks.BrickOccupancy`):
+a brick's footprint is its cells' footprints plus its lower rim planes, so its set is the union of
+its cells' masks and of the IDs on those planes (:func:`_brick_masks`) — the labels of a
+memory-mapped file are read once for both, not twice (1 GB LAS-C labels: 1.1 CPU s, was 2.7).
 """
 
 from __future__ import annotations
@@ -179,6 +186,139 @@ def _sub_keys(ids, cell, grid, flat, offsets, keys, counting):
                 offsets[m + 1] = total
 
 
+#: the several-ID cells' sub-cell sets go through 64-bit ID masks when every ID is below this
+#: (one scan of each cell's footprint instead of two passes of eight sub-cell scans with sorted
+#: insertion; the same keys): the usual few-label case
+MASK_IDS = 64
+
+
+@njit(cache=True, inline="always")
+def _halves(o, h):
+    """Which halves of a cell's footprint voxel offset ``o`` lies in: bit 0 the lower
+    (offsets 0..h), bit 1 the upper (h..2h); a 1-voxel cell (h = 0) has only both."""
+    if h == 0:
+        return 3
+    r = 0
+    if o <= h:
+        r |= 1
+    if o >= h:
+        r |= 2
+    return r
+
+
+@njit(cache=True, parallel=True)
+def _sub_masks(ids, cell, grid, flat, masks, counts):
+    """masks[m, s] = the bit set (bit v: ID v, all IDs < 64) of sub-cell s's exact footprint
+    (see :func:`_scan_sub`) of cell flat[m]: one scan of the cell's footprint, each row's lower
+    and upper half in z ORed into the sub-cells its x and y halves belong to;
+    counts[m + 1] = the number of (sub-cell, ID) pairs (bits) of the cell."""
+    nx, ny, nz = ids.shape
+    h = cell // 2
+    one = np.uint64(1)
+    for m in prange(len(flat)):
+        f = flat[m]
+        cz = f % grid[2]
+        cy = (f // grid[2]) % grid[1]
+        cx = f // (grid[1] * grid[2])
+        x0, y0, z0 = cx * cell, cy * cell, cz * cell
+        x1, y1, z1 = min(x0 + cell, nx - 1), min(y0 + cell, ny - 1), min(z0 + cell, nz - 1)
+        for q in range(8):
+            masks[m, q] = 0
+        for i in range(x0, x1 + 1):
+            hx = _halves(i - x0, h)
+            for j in range(y0, y1 + 1):
+                hy = _halves(j - y0, h)
+                lo = np.uint64(0)
+                hi = np.uint64(0)
+                for k in range(z0, z1 + 1):
+                    b = one << np.uint64(ids[i, j, k])
+                    hz = _halves(k - z0, h)
+                    if hz & 1:
+                        lo |= b
+                    if hz & 2:
+                        hi |= b
+                for sx in range(2):
+                    if (hx >> sx) & 1:
+                        for sy in range(2):
+                            if (hy >> sy) & 1:
+                                masks[m, sx | (sy << 1)] |= lo
+                                masks[m, sx | (sy << 1) | 4] |= hi
+        n = 0
+        for q in range(8):
+            mk = masks[m, q]
+            while mk:
+                mk &= mk - one
+                n += 1
+        counts[m + 1] = n
+
+
+@njit(cache=True)
+def _mask_keys(flat, masks, offsets, keys):
+    """The several-ID cells' keys from their sub-cell masks, as :func:`_sub_keys` writes them:
+    keys[offsets[m]:offsets[m + 1]] = (flat[m] · 8 + s) << 32 | id, s then id ascending."""
+    one = np.uint64(1)
+    for m in range(len(flat)):   # serial: a few ms of writes, less than waking the threads
+        n = offsets[m]
+        for s in range(8):
+            mk = masks[m, s]
+            v = 0
+            while mk:
+                if mk & one:
+                    keys[n] = ((flat[m] * 8 + s) << 32) | v
+                    n += 1
+                mk >>= one
+                v += 1
+
+
+@njit(cache=True, parallel=True)
+def _brick_masks(ids, cell, brick, single, midx, masks, c0, b0, out):
+    """out[b − b0, by, bz] = the ID bit set of brick (b, by, bz)'s footprint — voxels
+    [bB − 1, (b + 1)B] per axis (clamped), :func:`tagcast.renderer.bricks.footprint_pairs`'
+    rule — from the skip cells of this slab (cells c0.. along axis 0): the union of its cells'
+    sets (``single``, or the sub-cell ``masks`` of several-ID cell ``midx``), which cover
+    [bB, (b + 1)B], and the IDs of its lower rim planes bB − 1, read from ``ids``."""
+    nx, ny, nz = ids.shape
+    ncx, gcy, gcz = single.shape
+    nbx, gby, gbz = out.shape
+    r = brick // cell
+    one = np.uint64(1)
+    for t in prange(nbx * gby):
+        bo = t // gby
+        by = t % gby
+        bx = b0 + bo
+        i0, i1 = max(bx * brick - 1, 0), min((bx + 1) * brick, nx - 1)
+        j0, j1 = max(by * brick - 1, 0), min((by + 1) * brick, ny - 1)
+        for bz in range(gbz):
+            k0, k1 = max(bz * brick - 1, 0), min((bz + 1) * brick, nz - 1)
+            acc = np.uint64(0)
+            for cx in range(bx * r - c0, min((bx + 1) * r - c0, ncx)):
+                for cy in range(by * r, min((by + 1) * r, gcy)):
+                    for cz in range(bz * r, min((bz + 1) * r, gcz)):
+                        s = single[cx, cy, cz]
+                        if s != MULTI:
+                            acc |= one << np.uint64(s)
+                        else:
+                            m = midx[cx, cy, cz]
+                            for q in range(8):
+                                acc |= masks[m, q]
+            if bx > 0:
+                i = bx * brick - 1
+                for j in range(j0, j1 + 1):
+                    for k in range(k0, k1 + 1):
+                        acc |= one << np.uint64(ids[i, j, k])
+            if by > 0:
+                j = by * brick - 1
+                for i in range(i0, i1 + 1):
+                    for k in range(k0, k1 + 1):
+                        acc |= one << np.uint64(ids[i, j, k])
+            if bz > 0:
+                k = bz * brick - 1
+                for i in range(i0, i1 + 1):
+                    for j in range(j0, j1 + 1):
+                        acc |= one << np.uint64(ids[i, j, k])
+            out[bo, by, bz] = acc
+
+
 _ALL_SUBS = np.uint32(0xFF << 24)
 
 
@@ -254,7 +394,10 @@ class SkipCells:
     [0, 1]
     """
 
-    def __init__(self, ids: np.ndarray, cell: int, n_ids: int | None = None):
+    def __init__(self, ids: np.ndarray, cell: int, n_ids: int | None = None, brick: int | None = None):
+        """``brick``: also collect the brick occupancy of ``brick``-voxel bricks in the same
+        pass over the labels (:attr:`brick_pairs`; see :meth:`brick_occupancy`) when the cells
+        tile the bricks and every ID is below :data:`MASK_IDS`; else :attr:`brick_pairs` is None."""
         ids = np.asarray(ids)
         if ids.ndim != 3:
             raise TagcastError(f"skip cells need a 3D ID array, got shape {ids.shape}")
@@ -266,12 +409,28 @@ class SkipCells:
         self.n_ids = int(n_ids if n_ids is not None else (int(ids.max()) + 1 if ids.size else 1))
         self.single = np.empty(self.grid, np.uint32)
         self.keys = np.zeros(0, np.int64)
-        self._scan(ids, (0, 0, 0), self.grid)
+        #: sorted (brick, id) pairs of the brick occupancy (own axes), when asked for and fused
+        self.brick_pairs: tuple[np.ndarray, np.ndarray] | None = None
+        self._pairs_brick = None
+        fuse = (brick is not None and int(brick) >= 2 and int(brick) % self.cell == 0
+                and self.n_ids <= MASK_IDS)
+        self._scan(ids, (0, 0, 0), self.grid, brick=int(brick) if fuse else None)
+
+    def brick_occupancy(self, brick: int):
+        """The :class:`~tagcast.renderer.bricks.BrickOccupancy` of ``brick``-voxel bricks from
+        the pairs collected while scanning (equal to one built from the labels), or None."""
+        from tagcast.renderer.bricks import BrickOccupancy
+
+        if self.brick_pairs is None or int(brick) != self._pairs_brick:
+            return None
+        return BrickOccupancy.from_pairs(self.shape, brick, self.n_ids, *self.brick_pairs)
 
     # ---- building -------------------------------------------------------------------------
-    def _scan(self, ids: np.ndarray, lo, hi) -> np.ndarray:
+    def _scan(self, ids: np.ndarray, lo, hi, brick: int | None = None) -> np.ndarray:
         """(Re)compute the cells of box [lo, hi): ``single`` in place; returns the box's keys
-        and stores them (replacing the box's old keys)."""
+        and stores them (replacing the box's old keys).  ``brick`` (a whole-volume scan only,
+        the cells tiling the bricks, IDs below :data:`MASK_IDS`): the brick occupancy's pairs
+        too, per slab while its voxels are read (:attr:`brick_pairs`)."""
         from tagcast.model.volume import file_mapping, release_pages
 
         # scanned on the view whose axes run slowest-in-memory first (a Fortran-ordered NIfTI map
@@ -287,21 +446,35 @@ class SkipCells:
         mapped = file_mapping(arr) is not None
         # a memory-mapped volume is scanned a slab of cells at a time and its pages released
         per_slab = max(1, layout.SLAB_VOXELS // max(1, arr[0].size) // self.cell) if mapped else grid[0]
+        by_mask = self.n_ids <= MASK_IDS
+        r = 1 if brick is None else brick // self.cell
+        per_slab = max(r, per_slab // r * r)       # a brick's cells within one slab
+        bricks = []                                # (view brick flat index, id) per slab
         g = np.array(grid, np.int64)
         keys = []
         for c0 in range(lo[0], hi[0], per_slab):
             c1 = min(c0 + per_slab, hi[0])
             box_lo, box_hi = np.array((c0, lo[1], lo[2]), np.int64), np.array((c1, hi[1], hi[2]), np.int64)
             _singles(arr, self.cell, box_lo, box_hi, org, single)
-            multi = np.argwhere(single[c0 - lo[0]:c1 - lo[0]] == MULTI)
+            slab = single[c0 - lo[0]:c1 - lo[0]]
+            multi = np.argwhere(slab == MULTI)
+            masks = np.zeros((len(multi), 8), np.uint64)
             if len(multi):
                 flat = np.ravel_multi_index(tuple((multi + box_lo).T), grid).astype(np.int64)
                 offsets = np.zeros(len(flat) + 1, np.int64)
-                _sub_keys(arr, self.cell, g, flat, offsets, offsets[:0], True)
+                if by_mask:
+                    _sub_masks(arr, self.cell, g, flat, masks, offsets)
+                else:
+                    _sub_keys(arr, self.cell, g, flat, offsets, offsets[:0], True)
                 offsets = np.cumsum(offsets)
                 k = np.empty(int(offsets[-1]), np.int64)
-                _sub_keys(arr, self.cell, g, flat, offsets, k, False)
+                if by_mask:
+                    _mask_keys(flat, masks, offsets, k)
+                else:
+                    _sub_keys(arr, self.cell, g, flat, offsets, k, False)
                 keys.append(k)
+            if brick is not None:
+                bricks.append(self._slab_bricks(arr, brick, slab, multi, masks, c0))
             if mapped:
                 release_pages(arr, arr[max(0, c0 * self.cell - 1):c1 * self.cell + 1])   # slab + rims
         if mapped:
@@ -318,7 +491,32 @@ class SkipCells:
         else:
             self.single[box] = single
         self._replace_keys(lo, hi, new)
+        if brick is not None:
+            from tagcast.renderer.bricks import brick_grid, pairs_to_own_axes
+
+            bv = np.concatenate([b for b, _ in bricks])
+            iv = np.concatenate([i for _, i in bricks])
+            own = brick_grid(self.shape, brick)
+            self.brick_pairs = pairs_to_own_axes(bv, iv, [own[a] for a in perm], perm, own, self.n_ids)
+            self._pairs_brick = brick
         return new
+
+    def _slab_bricks(self, arr, brick: int, slab, multi, masks, c0: int):
+        """(view brick flat index, id) pairs of the bricks over the slab of cells ``slab``
+        (cells c0.. along the view's axis 0; ``multi``/``masks`` its several-ID cells)."""
+        from tagcast.renderer.bricks import brick_grid
+
+        r = brick // self.cell
+        midx = np.full(slab.shape, -1, np.int64)
+        if len(multi):
+            midx[tuple(multi.T)] = np.arange(len(multi))
+        view_grid = brick_grid(arr.shape, brick)
+        b0, b1 = c0 // r, -(-(c0 + slab.shape[0]) // r)
+        out = np.empty((b1 - b0, view_grid[1], view_grid[2]), np.uint64)
+        _brick_masks(arr, self.cell, brick, slab, midx, masks, c0, b0, out)
+        bits = (out.reshape(-1)[:, None] >> np.arange(self.n_ids, dtype=np.uint64)) & np.uint64(1)
+        rel, ids = np.nonzero(bits)
+        return rel.astype(np.int64) + b0 * view_grid[1] * view_grid[2], ids.astype(np.int64)
 
     def _replace_keys(self, lo, hi, new: np.ndarray) -> None:
         """Replace the keys of the cells in box [lo, hi) by ``new`` (sorted, all in the box).
@@ -353,6 +551,7 @@ class SkipCells:
             # voxel v lies in the footprint of cells ceil(v / C) - 1 .. floor(v / C)
             lo.append(max(start // self.cell - 1, 0))
             hi.append(min((stop - 1) // self.cell + 1, self.grid[a]))
+        self.brick_pairs = None   # the scan's brick pairs are of the labels before the edit
         if all(h > l for l, h in zip(lo, hi)):
             self._scan(ids, lo, hi)
 

@@ -87,10 +87,13 @@ class StagedVolume:
         return self.done
 
     def _build_tables(self) -> None:
-        from tagcast.renderer.occupancy_cache import brick_occupancy
+        from tagcast.renderer.occupancy_cache import brick_occupancy, occupancy_and_cells
         from tagcast.renderer.skip_cells import SkipCells
 
         ids = np.asarray(self.labels.ids)
+        if self.occupancy is None and self.cells is None:   # both in one pass over the labels
+            self.occupancy, self.cells = occupancy_and_cells(self.labels, ids, self.renderer.brick_size,
+                                                             self._cell)
         if self.occupancy is None:
             self.occupancy = brick_occupancy(self.labels, ids, self.renderer.brick_size)
         if self.cells is None:

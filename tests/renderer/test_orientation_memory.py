@@ -129,6 +129,8 @@ def test_start_up_passes_allocate_slabs_not_the_volume(gl_ctx, tmp_path, canonic
         "brick occupancy": (lambda: BrickOccupancy(ids, 16, n_ids=labels.n_ids), 0),
         # its output: per cell a code, and the several-ID cells' (sub-cell, ID) keys
         "skip cells": (lambda: SkipCells(ids, 8, n_ids=labels.n_ids), "keys"),
+        # the same scan collecting the brick occupancy too (the renderer's one pass)
+        "skip cells + occupancy": (lambda: SkipCells(ids, 8, n_ids=labels.n_ids, brick=16), "keys"),
         "intensity ranges": (lambda: intensity_ranges(data, -900, 0), 0),
         # the level itself (1/8 of the voxels) is the pass's output, not scratch
         "pyramid intensity": (lambda: pyramid.downsample_mean(data), "level"),
