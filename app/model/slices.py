@@ -166,6 +166,8 @@ def overlay(grey: np.ndarray, ids: np.ndarray | None, rgba_table: np.ndarray | N
         return out
     table = np.asarray(rgba_table, np.float32).copy()
     table[0] = 0.0
+    if grey.dtype == np.uint8 and len(table) <= BLEND_TABLE_IDS:
+        return _overlay_by_table(out, grey, ids, table, alpha, outline)
     col = table[ids]  # (rows, cols, 4)
     a = col[..., 3] * float(alpha)
     if outline:
@@ -173,6 +175,30 @@ def overlay(grey: np.ndarray, ids: np.ndarray | None, rgba_table: np.ndarray | N
     a = a[..., None]
     rgb = grey[..., None].astype(np.float32) * (1 - a) + col[..., :3] * 255.0 * a
     out[..., :3] = np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
+#: up to this many IDs the overlay blends through a (ID, grey) → RGB table (3 MB at 4096): a
+#: gather per pixel instead of float arithmetic on (rows, cols, 4) arrays — a 1620×1161 picture
+#: (a level-0 plane of the 4 GB CT) took 96 ms, the table 2 ms + the gather
+BLEND_TABLE_IDS = 4096
+
+
+def _overlay_by_table(out, grey, ids, table, alpha: float, outline: bool) -> np.ndarray:
+    """:func:`overlay`'s blend, the same float32 arithmetic done once per (ID, grey level)."""
+    a = table[:, 3] * float(alpha)
+    if outline:
+        ids = np.where(outline_mask(ids), ids, 0)
+        a = np.minimum(1.0, 2.0 * a)
+        a[0] = 0.0
+    levels = np.arange(256, dtype=np.float32)
+    rgb = levels[None, :, None] * (1 - a)[:, None, None] + (table[:, None, :3] * 255.0) * a[:, None, None]
+    blend = np.full((len(table), 256, 4), 255, np.uint8)             # opaque RGBA per (ID, grey)
+    blend[..., :3] = np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
+    # one 4-byte gather per pixel: index (ID << 8) | grey into the packed table
+    index = (ids.astype(np.uint32) << 8) | grey
+    out.reshape(-1, 4).view(np.uint32)[:, 0] = np.take(blend.reshape(-1, 4).view(np.uint32).ravel(),
+                                                      index.ravel())
     return out
 
 

@@ -34,6 +34,7 @@ from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.editor import history, seeds3d, tools
 from tagcast.viewer.editor.mouse import EditMouse
 from tagcast.viewer.refining import Refiner
+from tagcast.viewer.fine_slices import SlicePlanes
 from tagcast.viewer.slice_tools import SliceViews
 
 PANEL_WIDTH = 460.0
@@ -107,6 +108,7 @@ class ViewerFrame:
         self._editing = False            # a held panel widget is changing the picture
         self.edit_mouse = EditMouse()    # left button with an Edit tool: paint, not orbit
         self.slice_views = SliceViews()  # slice zoom/pan/maximise, W/L drag, measuring tools
+        self.slice_planes = SlicePlanes()  # finer levels' planes of a brick-cache scene
         self.slice_buttons: dict[str, Rect] = {}   # each slice view's maximise/restore button
         if panel is None:
             from tagcast.viewer.panel import Panel
@@ -259,12 +261,18 @@ class ViewerFrame:
         return self.refiner.active
 
     @property
+    def slices_pending(self) -> bool:
+        """True while a slice view waits for a finer level's plane (the window keeps drawing)."""
+        return self.slice_planes.pending > 0
+
+    @property
     def refinement(self):
         """The refinement the frame runs (``refiner.refinement``; None when none)."""
         return self.refiner.refinement
 
     def release(self) -> None:
         self.refiner.cancel()
+        self.slice_planes.release()
         if self._fbo is not None:
             from tagcast.renderer.context import release_framebuffer
 
@@ -499,13 +507,21 @@ class ViewerFrame:
         cell_w = strip.w / len(shown)
         fits, self.slice_buttons = {}, {}
         io = imgui.get_io()
+        fine = self.slice_planes.begin_frame(st)   # a brick-cache scene: finer planes on demand
         for n, view in enumerate(shown):
             box = (cell_w - 6, strip.h - 26)
             w, h = slices.fit_size(shape, st.volume.spacing, view, box)
             x0 = strip.x + n * cell_w + (cell_w - w) / 2
             y0 = strip.y + 22 + (strip.h - 24 - h) / 2
+            fits[view] = fit = Rect(x0, y0, w, h)
+            # zoom and pan move the whole picture's (virtual) rectangle, clipped to the cell
+            vx, vy, vw, vh = self.slice_views.image_rect(view, fit)
+            tile = None
+            if fine is not None and w >= 1 and h >= 1 and not tools.takes_mouse(st):
+                tile = self.slice_planes.tile(self.ctx, st, view, (vx, vy, vw, vh), (x0, y0, w, h),
+                                              self.fb_scale)
             imgui.set_cursor_screen_pos(imgui.ImVec2(strip.x + n * cell_w + 4, strip.y + 3))
-            self.slice_headers[view] = slices.plane_label(view, st.cursor, shape)
+            self.slice_headers[view] = self._slice_header(view, fine)
             imgui.text(self.slice_headers[view])
             imgui.same_line()
             if imgui.small_button(("restore" if self.slice_views.maximised else "max") + f"##{view}"):
@@ -514,13 +530,15 @@ class ViewerFrame:
             self.slice_buttons[view] = Rect(a.x, a.y, b.x - a.x, b.y - a.y)
             tex = self.slice_texture(view)
             if tex is None or w < 1 or h < 1:
+                fits.pop(view)
                 continue
-            # zoom and pan move the whole picture's (virtual) rectangle, clipped to the cell
-            fits[view] = fit = Rect(x0, y0, w, h)
-            vx, vy, vw, vh = self.slice_views.image_rect(view, fit)
             imgui.push_clip_rect(imgui.ImVec2(x0, y0), imgui.ImVec2(x0 + w, y0 + h), True)
             imgui.set_cursor_screen_pos(imgui.ImVec2(vx, vy))
             imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(vw, vh))
+            if tile is not None:     # the finer level's part of the plane, over the coarse picture
+                tx, ty, tw, th = tile.rect
+                imgui.get_window_draw_list().add_image(imgui.ImTextureRef(tile.texture.glo),
+                                                       imgui.ImVec2(tx, ty), imgui.ImVec2(tx + tw, ty + th))
             self.slice_rects[view] = Rect(vx, vy, vw, vh)
             if imgui.is_item_hovered():
                 taken = self.slice_views.hovered(imgui, st, view, (vx, vy, vw, vh), fit)
@@ -541,10 +559,25 @@ class ViewerFrame:
                         self.panel.scroll_to = value
             self.slice_views.draw_marks(imgui, imgui.get_window_draw_list(), st, view, (vx, vy, vw, vh))
             imgui.pop_clip_rect()
+        self.slice_planes.end_frame()
         self.edit_mouse.slice_follow(imgui, st, self.slice_rects)
         self.slice_views.follow(imgui, st, {k: (r.x, r.y, r.w, r.h) for k, r in self.slice_rects.items()},
                                 fits)
         imgui.end()
+
+
+    def _slice_header(self, view: str, fine) -> str:
+        """``axial 42/192``; in a brick-cache scene level-0 planes and the level drawn, e.g.
+        ``axial 531/1063 · level 0`` or ``· level 0 pending (level 3 shown)``."""
+        text = slices_actions.plane_header(self.state, view)
+        if fine is None:
+            return text
+        tile = self.slice_planes.shown.get(view)
+        if tile is None:
+            return f"{text} · level {fine.view_level.get(view, fine.level)}"
+        if tile.pending:
+            return f"{text} · level {tile.wanted} pending (level {tile.level} shown)"
+        return f"{text} · level {tile.level}"
 
 
 class FrameClock:

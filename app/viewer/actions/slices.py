@@ -10,6 +10,7 @@ from tagcast.model.state import ViewerState
 from tagcast.viewer.actions.camera import object_anchor
 from tagcast.viewer.actions.checks import finite, floats
 from tagcast.viewer.actions.selection import select
+from tagcast.viewer.fine_levels import fine_levels
 
 
 def set_cursor(state: ViewerState, ijk) -> None:
@@ -25,11 +26,49 @@ def set_cursor(state: ViewerState, ijk) -> None:
 
 
 def scroll_slice(state: ViewerState, view: str, steps: int) -> None:
-    """Mouse wheel over a slice view: move that view's plane by ``steps`` voxels."""
+    """Mouse wheel over a slice view: move that view's plane by ``steps`` voxels (in a
+    brick-cache scene, planes of the level the view draws, :mod:`tagcast.viewer.fine_levels`)."""
     axis = slices.fixed_axis(view)
+    steps = finite("slice steps", steps)
+    fine = fine_levels(state)
+    if fine is not None:
+        ijk = fine.cursor(state).astype(float)
+        ijk[axis] += steps * fine.step(view)
+        fine.set_cursor(state, ijk)
+        return
     ijk = state.cursor.astype(float)
-    ijk[axis] += finite("slice steps", steps)
+    ijk[axis] += steps
     set_cursor(state, ijk)
+
+
+def plane_position(state: ViewerState, view: str) -> tuple[int, int]:
+    """(plane number, planes) of ``view``, 1-based as the slice header and the Slices tab's
+    slider show them — level-0 planes in a brick-cache scene."""
+    fine = fine_levels(state)
+    axis = slices.fixed_axis(view)
+    if fine is not None:
+        return int(fine.cursor(state)[axis]) + 1, int(fine.shape0[axis])
+    return slices.plane_number(view, state.cursor), int(state.volume.data.shape[axis])
+
+
+def set_plane(state: ViewerState, view: str, number: int) -> None:
+    """Show plane ``number`` (1-based, as :func:`plane_position` counts) in ``view``."""
+    axis = slices.fixed_axis(view)
+    fine = fine_levels(state)
+    if fine is not None:
+        ijk = fine.cursor(state)
+        ijk[axis] = int(finite("plane", number)) - 1
+        fine.set_cursor(state, ijk)
+        return
+    ijk = state.cursor.copy()
+    ijk[axis] = int(finite("plane", number)) - 1
+    set_cursor(state, ijk)
+
+
+def plane_header(state: ViewerState, view: str) -> str:
+    """The slice view's header, e.g. ``"axial 42/192"``."""
+    number, count = plane_position(state, view)
+    return f"{view} {number}/{count}"
 
 
 def set_window_level(state: ViewerState, window: float, level: float) -> None:
@@ -53,14 +92,19 @@ def slice_image(state: ViewerState, view: str) -> np.ndarray | None:
     if state.volume is None:
         return None
     ids = state.labels.ids if (state.labels is not None and state.show_overlay) else None
-    table = None
-    if ids is not None:
-        values = state.labels.values
-        table = state.lut.rgba_array(values)
-        table[~state.lut.focus_array(values)] = 0.0
+    table = None if ids is None else overlay_table(state)
     return slices.compose(state.volume.data, ids, table, view, state.cursor, window=state.window,
                           level=state.level, alpha=state.overlay_alpha, outline=state.overlay_outline,
                           crosshair=state.show_crosshair)
+
+
+def overlay_table(state: ViewerState) -> np.ndarray:
+    """(N, 4) RGBA per compact ID of the slice overlay: the LUT's colours, hidden where the LUT
+    has the object out of focus."""
+    values = state.labels.values
+    table = state.lut.rgba_array(values)
+    table[~state.lut.focus_array(values)] = 0.0
+    return table
 
 
 def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool = False):
@@ -68,6 +112,9 @@ def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool =
     object under it (background clears the selection).  Returns the file label value or None."""
     if state.volume is None:
         return None
+    fine = fine_levels(state)
+    if fine is not None:
+        return _pick_fine(state, fine, view, finite("pick u", u), finite("pick v", v), add)
     shape = state.volume.data.shape[:3]
     rc = slices.uv_to_pixel(view, finite("pick u", u), finite("pick v", v), shape)
     if rc is None:
@@ -79,6 +126,39 @@ def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool =
     if state.labels is not None:
         c = int(state.labels.ids[ijk])
         value = int(state.labels.values[c]) if c else None
+    select(state, value, add=add)
+    return value
+
+
+def fine_voxel(fine, view: str, u: float, v: float, index: int):
+    """The level-0 voxel under normalised (u, v) of a brick-cache scene's slice picture (whose
+    extent is the coarse level's, in level-0 voxels); None outside the picture."""
+    if not (0.0 <= u < 1.0 and 0.0 <= v < 1.0):
+        return None
+    a, b = slices.IN_PLANE[view]
+    width, height = (int(fine.coarse_shape[n]) * fine.factor for n in (a, b))
+    ijk = [0, 0, 0]
+    ijk[slices.fixed_axis(view)] = int(index)
+    ijk[a] = width - 1 - int(u * width)
+    ijk[b] = height - 1 - int(v * height)
+    return tuple(int(np.clip(i, 0, n - 1)) for i, n in zip(ijk, fine.shape0))
+
+
+def _pick_fine(state: ViewerState, fine, view: str, u: float, v: float, add: bool):
+    """pick_slice at level 0: the crosshair moves to the level-0 voxel, the object is the
+    label level 0 holds there (a value the coarse level lacks selects nothing, said in the
+    status line)."""
+    index = int(fine.cursor(state)[slices.fixed_axis(view)])
+    ijk = fine_voxel(fine, view, u, v, index)
+    if ijk is None:
+        return None
+    fine.set_cursor(state, ijk)
+    value = fine.voxel(ijk)[1]
+    value = value if value else None
+    if value is not None and value not in state.object_values():
+        state.status = f"label {value} at level 0 is not among the coarse level's objects"
+        select(state, None, add=add)
+        return value
     select(state, value, add=add)
     return value
 
@@ -98,6 +178,9 @@ def cursor_world(state: ViewerState) -> np.ndarray | None:
     """RAS millimetre position of the crosshair voxel (None without a volume)."""
     if state.volume is None:
         return None
+    fine = fine_levels(state)
+    if fine is not None:
+        return fine.world(fine.cursor(state))
     return (np.asarray(state.volume.affine, float) @ np.append(state.cursor.astype(float), 1.0))[:3]
 
 

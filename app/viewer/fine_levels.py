@@ -1,0 +1,160 @@
+"""The finer levels of a multiscale OME-Zarr shown through the brick cache.
+
+When ``tagcast view`` draws a big OME-Zarr through the zoom-following brick cache
+(:class:`tagcast.renderer.zoom_cache.ZoomRefinement`), the state (``state.volume`` /
+``state.labels``) holds one coarse level only — level 3 of a 4 GB CT.  :class:`FineLevels` is
+what the state keeps beside it (``state.multiscale``) so that the slice views, their picking and
+the crosshair readout work at the finest level instead:
+
+* the **fine cursor**: the crosshair as a level-0 voxel.  ``state.cursor`` stays the coarse voxel
+  that holds it (every other user of the state — the editor, the measuring tools, the 3D
+  anchor — keeps working in the coarse grid); whoever moves ``state.cursor`` directly moves the
+  fine cursor to the centre of that coarse voxel, :meth:`FineLevels.set_cursor` moves both;
+* **voxel reads** at level 0 (:meth:`FineLevels.voxel`): one file chunk of the image and of the
+  labels, on the calling thread, cached (the readout asks every frame, the cursor rarely moves);
+* the readers of every level finer than the state's, which :mod:`tagcast.viewer.fine_slices`
+  reads slice planes from in a background thread;
+* :func:`edit_refusal`: the editor edits the state's labels, which here are a coarse level of
+  finer data that would be saved coarse — so it refuses, in one line that says why.
+
+A level ``L`` voxel ``i`` covers level-0 voxels ``[i·2^L, (i+1)·2^L)`` (the ceil-halving pyramid
+``tagcast convert`` writes, which the brick cache checks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+#: decompressed file chunks kept for the voxel readout (on the UI thread): one image chunk and
+#: one label chunk of 128³ are 4 + 2 MB; a few of each cover a scroll across chunk borders
+VOXEL_CHUNK_BYTES = 32 << 20
+
+
+class FineLevels:
+    """Level readers and the level-0 cursor of a brick-cache scene whose state holds ``level``.
+
+    ``image_path``/``labels_path``: the OME-Zarr image and its label image (None: no labels);
+    ``volume``/``labels``: the state's coarse Volume and LabelVolume (their values table is the
+    one the slice overlays compact to)."""
+
+    def __init__(self, image_path, labels_path, volume, labels, level: int, shapes):
+        from tagcast.io.zarr_io import LevelReader, level_shapes_and_affines
+        from tagcast.renderer.zoom_cache import ChunkCache
+
+        self.image_path, self.labels_path = image_path, labels_path
+        self.volume, self.labels = volume, labels
+        self.level = int(level)
+        self.factor = 1 << self.level
+        self.shapes = [np.array(s, int) for s in shapes]     # (x, y, z) per level, finest first
+        self.shape0 = self.shapes[0]
+        self.coarse_shape = self.shapes[self.level]
+        self.affine0 = np.asarray(level_shapes_and_affines(image_path)[0][1], float)
+        self.image = [LevelReader(image_path, level=L) for L in range(self.level)]
+        self.label_readers = (None if labels_path is None else
+                              [LevelReader(labels_path, level=L) for L in range(self.level)])
+        self._chunks = ChunkCache(VOXEL_CHUNK_BYTES)
+        self._cursor = None            # (coarse cursor tuple, level-0 cursor) last made
+        self._voxel = None             # (level-0 voxel, (intensity, label value)) last read
+        #: per slice view, the level it draws (set each frame by fine_slices): a wheel notch
+        #: moves one plane of that level
+        self.view_level: dict[str, int] = {}
+
+    # ---- the cursor ------------------------------------------------------------------------
+    def cursor(self, state) -> np.ndarray:
+        """The crosshair's level-0 voxel (x, y, z): the one last set, or the centre of the coarse
+        voxel ``state.cursor`` when that was moved directly since."""
+        coarse = tuple(int(v) for v in state.cursor)
+        if self._cursor is None or self._cursor[0] != coarse:
+            fine = np.minimum(np.array(coarse) * self.factor + self.factor // 2, self.shape0 - 1)
+            self._cursor = (coarse, fine)
+        return self._cursor[1].copy()
+
+    def set_cursor(self, state, fine) -> None:
+        """Move the crosshair to level-0 voxel ``fine`` (clamped): ``state.cursor`` becomes the
+        coarse voxel holding it."""
+        fine = np.clip(np.asarray(fine, float), 0, self.shape0 - 1).astype(int)
+        coarse = np.minimum(fine // self.factor, self.coarse_shape - 1)
+        state.cursor = coarse
+        self._cursor = (tuple(int(v) for v in coarse), fine)
+
+    def step(self, view: str) -> int:
+        """Level-0 planes one wheel notch moves in ``view``: one plane of the level it draws."""
+        return 1 << int(self.view_level.get(view, self.level))
+
+    # ---- level-0 voxels --------------------------------------------------------------------
+    def voxel(self, ijk) -> tuple[float, int | None]:
+        """(intensity, label value or None without labels) of level-0 voxel ``ijk``, read from
+        the file (one chunk each, cached)."""
+        from tagcast.renderer.zoom_cache import _Blocks
+
+        ijk = tuple(int(v) for v in ijk)
+        if self._voxel is not None and self._voxel[0] == ijk:
+            return self._voxel[1]
+        region = tuple(slice(i, i + 1) for i in ijk)
+        if self.level == 0:
+            value = float(self.volume.data[ijk])
+            label = None if self.labels is None else int(self.labels.values[int(self.labels.ids[ijk])])
+        else:
+            value = float(_Blocks(self.image[0], self._chunks)[region][0, 0, 0])
+            label = (None if self.label_readers is None else
+                     int(_Blocks(self.label_readers[0], self._chunks)[region][0, 0, 0]))
+        self._voxel = (ijk, (value, label))
+        return value, label
+
+    def world(self, ijk) -> np.ndarray:
+        """RAS millimetres of level-0 voxel ``ijk``."""
+        return (self.affine0 @ np.append(np.asarray(ijk, float), 1.0))[:3]
+
+
+def for_opened(opened) -> FineLevels | None:
+    """The :class:`FineLevels` of an :class:`~tagcast.scene_open.OpenedScene` drawn through the
+    brick cache at a level coarser than 0 (None otherwise, or when its levels are not the
+    ceil-halving pyramid)."""
+    from tagcast.renderer.zoom_cache import ZoomRefinement
+
+    ref = getattr(opened, "refinement", None)
+    if not isinstance(ref, ZoomRefinement):
+        return None
+    from tagcast.io.zarr_io import level_shapes_and_affines
+
+    shapes = [tuple(int(n) for n in s) for s, _ in level_shapes_and_affines(ref.image_path)]
+    here = tuple(int(n) for n in opened.volume.data.shape[:3])
+    if here not in shapes or shapes.index(here) == 0:
+        return None
+    level = shapes.index(here)
+    s0 = np.array(shapes[0])
+    for L in range(level + 1):
+        if tuple(-(-s0 // (1 << L))) != shapes[L]:
+            return None
+    return FineLevels(ref.image_path, ref.labels_path, opened.volume, opened.labels, level, shapes)
+
+
+def fine_levels(state) -> FineLevels | None:
+    """The state's :class:`FineLevels` while it still shows the scene they were made for."""
+    fine = getattr(state, "multiscale", None)
+    if fine is None or fine.volume is not state.volume:
+        return None
+    return fine
+
+
+def edit_refusal(state) -> str | None:
+    """Why the editor must not change the labels here (one line), or None where it may: the
+    state holds a coarse level of a bigger OME-Zarr drawn through the brick cache, and an edit
+    there would change (and save) the coarse level, not the data on screen at level 0."""
+    fine = fine_levels(state)
+    if fine is None:
+        return None
+    here = "×".join(str(n) for n in fine.coarse_shape)
+    full = "×".join(str(n) for n in fine.shape0)
+    return (f"editing is off in the brick-cache view: its labels are level {fine.level} ({here}) of "
+            f"a {full} OME-Zarr, so an edit would be coarse; edit a full-resolution label file, or "
+            "view it with --no-brick-cache to edit the finest level that fits the GPU budget")
+
+
+def check_editable(state) -> None:
+    """Raise the :func:`edit_refusal` as a TagcastError (the editor's popup shows it)."""
+    why = edit_refusal(state)
+    if why is not None:
+        raise TagcastError(why)

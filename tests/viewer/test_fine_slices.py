@@ -1,0 +1,176 @@
+"""Slice views of a brick-cache scene at the resolution the screen needs (viewer.fine_slices,
+viewer.fine_levels): a pattern only level 0 holds shows in a zoomed slice view once its plane is
+read (the coarse picture until then, "pending" in the header), picking and the crosshair readout
+give level-0 values, scrolling steps level-0 planes, and the editor refuses to edit the coarse
+labels in one line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.errors import TagcastError  # noqa: E402
+from tagcast.io.zarr_io import write_ome_zarr  # noqa: E402
+from tagcast.model import slices  # noqa: E402
+from tagcast.model.labels import labels_from_array  # noqa: E402
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.model.volume import Volume  # noqa: E402
+from tagcast.scene_open import open_scene  # noqa: E402
+from tagcast.viewer.actions import render_settings  # noqa: E402
+from tagcast.viewer.actions import scene as scene_actions  # noqa: E402
+from tagcast.viewer.actions import slices as slices_actions  # noqa: E402
+from tagcast.viewer.editor import tools  # noqa: E402
+from tagcast.viewer.fine_levels import fine_levels  # noqa: E402
+
+SHAPE = (96, 80, 64)
+BUDGET_MB = 2.0          # level 0 does not fit: the brick cache, the state at level 2
+ROD = (10, 10)           # a one-voxel column of label 7 along z (x, y)
+SIZE = (800, 600)
+
+
+def _write(folder):
+    x, y, z = np.meshgrid(*[np.arange(n) for n in SHAPE], indexing="ij")
+    lab = np.zeros(SHAPE, np.uint8)
+    c = (np.array(SHAPE) - 1) / 2
+    lab[((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) < 20 ** 2] = 3
+    lab[ROD[0], ROD[1], :] = 7
+    # a checkerboard of single voxels in x and y: every coarser level averages it to one grey
+    data = (((x + y) % 2) * 1000).astype(np.int16)
+    aff = np.diag([0.8, 0.8, 1.0, 1.0])
+    vol = Volume(data, (0.8, 0.8, 1.0), aff, path="ct.nii")
+    write_ome_zarr(folder, vol, labels_from_array(lab, affine=aff, spacing=(0.8, 0.8, 1.0)),
+                   chunks=32, n_levels=3)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def zarr_image(tmp_path_factory):
+    return _write(tmp_path_factory.mktemp("fine") / "img.ome.zarr")
+
+
+@pytest.fixture
+def ui(gl_ctx, zarr_image):
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    st = ViewerState()
+    scene_actions.show_opened(st, open_scene(zarr_image, budget_mb=BUDGET_MB, brick_cache=True))
+    render_settings.set_setting(st, shading=False)
+    st.show_crosshair = False
+    st.show_overlay = False
+    st.window, st.level = 1000.0, 500.0            # 0 black, 1000 white
+    ui = HeadlessUI(st, SIZE, ctx=gl_ctx)
+    st.panel_visible = False
+    ui.frame_ui.slice_views.maximised = "axial"     # the whole window: level 0 on screen
+    yield ui
+    ui.release()
+
+
+def _settle(ui):
+    """Frames until no plane read is pending (counted, not timed)."""
+    for _ in range(10):
+        ui.frame()
+        ui.frame_ui.slice_planes.wait()
+        if ui.frame_ui.slice_planes.pending == 0:
+            return ui.frame()
+    raise AssertionError("slice planes still pending")
+
+
+def _pixel(ui, rgb, col, row):
+    """The screen pixel at the centre of level-0 picture pixel (row, col) of the axial view."""
+    fine = fine_levels(ui.state)
+    r = ui.frame_ui.slice_rects["axial"]
+    w = fine.coarse_shape[0] * fine.factor
+    h = fine.coarse_shape[1] * fine.factor
+    return rgb[int(r.y + (row + 0.5) / h * r.h), int(r.x + (col + 0.5) / w * r.w), :3].astype(int)
+
+
+def test_the_state_is_coarse_and_the_slice_view_shows_level_0(ui):
+    st = ui.state
+    fine = fine_levels(st)
+    assert fine is not None and fine.level >= 1
+    assert st.volume.data.shape != SHAPE
+    first = ui.frame()
+    header = ui.frame_ui.slice_headers["axial"]
+    assert "level 0 pending" in header, header       # the coarse picture until the plane arrives
+    coarse = [_pixel(ui, first, c, 40) for c in range(30, 38)]
+    rgb = _settle(ui)
+    assert ui.frame_ui.slice_headers["axial"].endswith("· level 0")
+    fine_px = [_pixel(ui, rgb, c, 40) for c in range(30, 38)]
+    # level 0's checkerboard: neighbouring pixels black and white; the coarse picture one grey
+    assert all(abs(int(a[0]) - int(b[0])) > 200 for a, b in zip(fine_px, fine_px[1:]))
+    assert max(p[0] for p in coarse) - min(p[0] for p in coarse) < 20
+    assert ui.frame_ui.slice_planes.reads >= 1
+
+
+def test_each_view_reads_the_coarsest_level_its_pixels_need_and_no_finer(ui):
+    from tagcast.viewer.fine_slices import wanted_level
+
+    st = ui.state
+    fine = fine_levels(st)
+    planes = ui.frame_ui.slice_planes
+    planes.begin_frame(st)
+    w, h = (fine.coarse_shape[n] * fine.factor for n in (0, 1))   # level-0 voxels of the picture
+    assert [wanted_level(fine, "axial", (0, 0, w / s, h / s)) for s in (1, 2, 4, 8, 64)] == \
+        [0, 1, 2, 2, 2]                               # never coarser than the state's level 2
+    assert wanted_level(fine, "axial", (0, 0, w / 2, h / 2), (2.0, 2.0)) == 0   # HiDPI pixels
+    assert wanted_level(fine, "axial", (0, 0, w / 2, h)) == 0      # the finer need of the two axes
+    reads = planes.reads
+    small = (0, 0, w / 4, h / 4)                      # a level-2 voxel per pixel: the coarse picture
+    assert planes.tile(ui.ctx, st, "axial", small, small) is None
+    assert planes.pending == 0
+    planes.end_frame()
+    assert planes.reads == reads
+
+
+def test_picking_and_the_readout_give_level_0_values(ui):
+    st = ui.state
+    fine = fine_levels(st)
+    _settle(ui)
+    z = int(fine.cursor(st)[2])
+    w, h = (int(fine.coarse_shape[n]) * fine.factor for n in (0, 1))
+    # the rod's voxel and its right neighbour: at the coarse level both are in a rod voxel
+    for x, expect in ((ROD[0], 7), (ROD[0] + 1, None)):
+        col, row = w - 1 - x, h - 1 - ROD[1]
+        r = ui.frame_ui.slice_rects["axial"]
+        ui.click(r.x + (col + 0.5) / w * r.w, r.y + (row + 0.5) / h * r.h)
+        assert tuple(fine.cursor(st)) == (x, ROD[1], z)
+        assert st.selection == ({expect} if expect else set())
+        assert st.labels.values[st.labels.ids[tuple(st.cursor)]] == 7   # the coarse voxel has it
+    from tagcast.viewer.tabs.slices import crosshair_readout
+
+    text = crosshair_readout(st, "")
+    assert text == f"voxel ({ROD[0] + 2}, {ROD[1] + 1}, {z + 1}): 1000, no object", text
+    # the API's pick: (u, v) of the picture
+    value = slices_actions.pick_slice(st, "axial", (w - 1 - ROD[0] + 0.5) / w, (h - 1 - ROD[1] + 0.5) / h)
+    assert value == 7 and crosshair_readout(st, "").endswith("label 7")
+
+
+def test_scrolling_steps_level_0_planes_and_the_header_counts_them(ui):
+    st = ui.state
+    fine = fine_levels(st)
+    _settle(ui)
+    z = int(fine.cursor(st)[2])
+    slices_actions.scroll_slice(st, "axial", 1)       # the view draws level 0: one level-0 plane
+    assert int(fine.cursor(st)[2]) == z + 1
+    assert st.cursor[2] == (z + 1) // fine.factor
+    _settle(ui)
+    assert ui.frame_ui.slice_headers["axial"].startswith(f"axial {z + 2}/{SHAPE[2]}")
+    slices_actions.set_plane(st, "axial", 1)
+    assert int(fine.cursor(st)[2]) == 0 and st.cursor[2] == 0
+
+
+def test_the_brush_refuses_to_edit_the_coarse_labels_in_one_line(ui):
+    st = ui.state
+    before = st.labels.ids.copy()
+    tools.set_tool(st, "paint")
+    with pytest.raises(TagcastError, match="brick-cache view") as err:
+        tools.press(st, (2, 2, 2), plane_axis=2)
+    assert "\n" not in str(err.value) and "--no-brick-cache" in str(err.value)
+    ui.frame()
+    r = ui.frame_ui.slice_rects["axial"]
+    ui.click(r.x + r.w / 2, r.y + r.h / 2)             # a paint click in the slice view
+    assert st.error is not None and "editing is off" in st.error
+    assert np.array_equal(st.labels.ids, before) and st.history.undo_stack == []
