@@ -311,6 +311,7 @@ class ViewerState:
     gpu_budget_mb: float | None = None   # `tagcast view --gpu-budget` (None: the default rule)
     brick_cache: bool = False        # `tagcast view`: big OME-Zarr files through the brick cache
     opened_scene: object = None      # scene_open.OpenedScene handed to the frame (view CLI, File tab)
+    multiscale: object = None        # viewer.fine_levels.FineLevels of a brick-cache scene, or None
     _stats: ObjectStats | None = None
     _stats_key: object = None
     _empty: bool = False

@@ -111,7 +111,8 @@ class ViewerWindow(ViewerHost):
         self.clock.start()
         renders_before = self.frame_ui.renders
         # while dragging or with a job running we redraw continuously; otherwise wait for input
-        busy = st.interacting or self.frame_ui.panel.busy() or self.frame_ui.refining
+        busy = (st.interacting or self.frame_ui.panel.busy() or self.frame_ui.refining
+                or self.frame_ui.slices_pending)
         glfw.poll_events() if busy or self.scripted else glfw.wait_events_timeout(0.1)
         (ww, wh), (fw, fh) = self.sizes()
         if ww == 0 or wh == 0 or fw == 0 or fh == 0:  # minimised: nothing to draw, do not spin

@@ -122,3 +122,6 @@ def show_opened(state: ViewerState, opened, lut: LookupTable | None = None) -> N
     frame's refiner takes its refinement and level indicator from ``state.opened_scene``."""
     load_scene(state, opened.volume, opened.labels, lut)
     state.opened_scene = opened
+    from tagcast.viewer.fine_levels import for_opened
+
+    state.multiscale = for_opened(opened)   # a brick-cache scene's finer levels, for the slices

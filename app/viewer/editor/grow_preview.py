@@ -21,6 +21,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import labels as label_table
 from tagcast.model.label_edits import bbox
 from tagcast.model.labels import LabelVolume
+from tagcast.viewer.fine_levels import check_editable
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.editor.history import RegionSide
@@ -168,6 +169,7 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     ed = editor(state)
     if state.volume is None:
         raise TagcastError("open a volume before growing")
+    check_editable(state)     # a brick-cache scene's labels are a coarse level: no grow into them
     if ed.job is not None and ed.job.running:
         # one grower, one thread: the old run stops at its next cancel check (≤ 1 s) first
         ed.job.cancel()

@@ -25,6 +25,7 @@ from tagcast.model.labels import recompact, set_unused, set_values, unused
 from tagcast.model.lut import LutEntry
 from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.editor.state import editor, ensure_labels, seed_layer, seeds_touched
+from tagcast.viewer.fine_levels import check_editable
 
 
 @dataclass
@@ -84,9 +85,12 @@ def apply_lut(state: ViewerState, entries: dict) -> None:
 class PendingEdit:
     """Collects one undo step: the values/LUT before, the boxes changed, then :meth:`commit`.
 
-    ``layer`` is ``"labels"`` (``state.labels.ids``) or ``"seeds"`` (the editor's seed layer)."""
+    ``layer`` is ``"labels"`` (``state.labels.ids``) or ``"seeds"`` (the editor's seed layer).
+    Every edit starts here, so a brick-cache scene refuses them all here (its labels are a
+    coarse level of finer data: :func:`~tagcast.viewer.fine_levels.edit_refusal`)."""
 
     def __init__(self, state: ViewerState, layer: str = "labels"):
+        check_editable(state)
         self.state = state
         self.layer = layer
         lab = state.labels

@@ -26,6 +26,7 @@ from tagcast.viewer.editor.smoothing import SmoothingEffect
 from tagcast.viewer.editor.state import Tool, editor, scale_radius
 from tagcast.viewer.editor.statistics import StatisticsEffect
 from tagcast.viewer.editor.threshold import ThresholdEffect
+from tagcast.viewer.fine_levels import check_editable
 
 
 class NavigateEffect(Effect):
@@ -97,8 +98,11 @@ def takes_mouse(state: ViewerState) -> bool:
 
 # ---- the mouse, through the active effect ---------------------------------------------------------
 def press(state: ViewerState, ijk, *, plane_axis: int | None) -> None:
-    """Mouse press at voxel ``ijk`` with the active tool (islands: one click; brushes: a stroke)."""
+    """Mouse press at voxel ``ijk`` with the active tool (islands: one click; brushes: a stroke);
+    refused in a brick-cache scene, whose labels are a coarse level (:func:`~tagcast.viewer.
+    fine_levels.edit_refusal`)."""
     if ijk is not None:
+        check_editable(state)
         current(state).press(state, ijk, plane_axis=plane_axis)
 
 

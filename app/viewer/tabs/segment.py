@@ -55,7 +55,7 @@ class SegmentTab(Tab):
         self._rect(imgui, "seg_preview")
         imgui.same_line()
         if imgui.button("Run on the volume"):
-            self._start_job(st)
+            popup.report(st, self._start_job)
         self._rect(imgui, "seg_run")
         imgui.end_disabled()
         # Cancel sits on the Run row, always drawn (disabled when idle): phase bars appearing
@@ -175,8 +175,10 @@ class SegmentTab(Tab):
     def _start_job(self, st: ViewerState) -> None:
         import copy
 
+        from tagcast.viewer.fine_levels import check_editable
         from tagcast.viewer.segment_job import SegmentJob
 
+        check_editable(st)      # its result would replace a brick-cache scene's coarse labels
         # the run gets its own copy: the user may keep editing the parameters while it runs
         params = copy.deepcopy(self._params())
         self.cancel_requested = False

@@ -47,17 +47,15 @@ class SlicesTab(Tab):
         if changed:
             st.show_crosshair = v
         if st.volume is not None:
-            shape = st.volume.data.shape
-            for view, axis in (("axial", 2), ("coronal", 1), ("sagittal", 0)):
-                # 1-based like the slice view's header ("axial 42/192" over plane index 41)
-                number = slices.plane_number(view, st.cursor)
+            for view in ("axial", "coronal", "sagittal"):
+                # 1-based like the slice view's header ("axial 42/192" over plane index 41);
+                # level-0 planes in a brick-cache scene
+                number, count = slices_actions.plane_position(st, view)
                 self.plane_numbers[view] = number
-                changed, i = imgui.slider_int(view, number, 1, shape[axis])
+                changed, i = imgui.slider_int(view, number, 1, count)
                 self._rect(imgui, f"plane:{view}")
                 if changed:
-                    ijk = st.cursor.copy()
-                    ijk[axis] = i - 1
-                    slices_actions.set_cursor(st, ijk)
+                    slices_actions.set_plane(st, view, i)
             if self._units[0] != st.volume_revision:   # looks_like_ct reads the value range
                 from tagcast.viewer.slice_tools import display_units
 
@@ -126,16 +124,19 @@ def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
     """The crosshair line: voxel (1-based, as the plane sliders and slice headers count),
     intensity (with units) and the object there by number and name, e.g. ``voxel (21, 32, 13):
     54 HU, label 18 right kidney`` for the voxel at index (20, 31, 12)."""
-    ijk = tuple(int(x) for x in st.cursor)
-    value = st.volume.data[ijk]
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(st)      # a brick-cache scene: the level-0 voxel, read from the file
+    ijk = tuple(int(x) for x in (st.cursor if fine is None else fine.cursor(st)))
+    value, label = (st.volume.data[ijk], None) if fine is None else fine.voxel(ijk)
     if units is None:
         units = str((st.volume.metadata or {}).get("units", "") or "")
     shown = "(" + ", ".join(str(i + 1) for i in ijk) + ")"
     text = f"voxel {shown}: {float(value):g}{' ' + units if units else ''}"
     if st.labels is not None:
-        c = int(st.labels.ids[ijk])
+        c = int(st.labels.ids[ijk]) if fine is None else int(label or 0)
         if c:
-            v = int(st.labels.values[c])
+            v = int(st.labels.values[c]) if fine is None else c
             entry = st.lut.entries.get(v)
             name = entry.name if entry is not None and entry.name else ""
             text += f", label {v}" + (f" {name}" if name else "")
