@@ -123,12 +123,15 @@ def check_output(args) -> str:
     return kind
 
 
-def check_dims(kind: str, labels, path) -> None:
-    """2D labels go to PNG, 3D labels anywhere but PNG (said before the work starts)."""
-    if labels.ids.ndim == 2 and kind != "png":
-        raise TagcastError("these labels are 2D: they are written as PNG; use a .png name",
-                           path=path)
-    if labels.ids.ndim == 3 and kind == "png":
+def check_dims(kind: str, labels, path, *, is_2d: bool | None = None,
+               what: str = "these labels are 2D") -> None:
+    """2D labels go to PNG, 3D labels anywhere but PNG (said before the work starts).
+    ``is_2d`` (with ``labels`` None): the labels a command is about to make, e.g. from a 2D
+    input; ``what`` names what is 2D."""
+    two_d = labels.ids.ndim == 2 if is_2d is None else bool(is_2d)
+    if two_d and kind != "png":
+        raise TagcastError(f"{what}: they are written as PNG; use a .png name", path=path)
+    if not two_d and kind == "png":
         raise TagcastError("PNG holds 2D labels only; use .nii.gz, .nrrd or .seg.nrrd for 3D "
                            "labels", path=path)
 

@@ -262,10 +262,19 @@ def _check_same_grid(path: Path, shape, affine, like: Volume) -> None:
         grids_match(shape, affine, like_shape, like.affine)
     if not ok:
         ref = like.path or "the volume"
+        # say what differs (an affine shown twice, the same, hid a shape mismatch in noise)
+        same_shape = tuple(shape) == tuple(like_shape)
+        same_affine = np.shape(affine) == np.shape(like.affine) and np.allclose(
+            np.asarray(affine, float), np.asarray(like.affine, float))
+        parts = [] if same_shape else [f"labels shape {_fmt(shape)} vs volume shape {_fmt(like_shape)}"]
+        if not like.is_2d and (same_shape or not same_affine):
+            parts.append(f"labels affine {format_affine(affine)} vs volume affine "
+                         f"{format_affine(like.affine)}")
+        elif not like.is_2d:
+            parts[-1] += " (the same affine)"
         raise TagcastError(
-            f"labels grid does not match {ref}: labels shape {_fmt(shape)} affine "
-            f"{format_affine(affine)} vs volume shape {_fmt(like_shape)} affine "
-            f"{format_affine(like.affine)}; resample the labels onto the volume's grid", path=path)
+            f"labels grid does not match {ref}: {'; '.join(parts)}; give the volume these labels "
+            "were made on, or resample them onto its grid", path=path)
 
 
 def _place_on_grid(path: Path, data: np.ndarray, affine, like: Volume, warnings: list):

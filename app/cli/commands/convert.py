@@ -101,12 +101,15 @@ def run(args) -> int:
     if args.levels is not None and not 1 <= args.levels <= 12:
         raise TagcastError(f"--levels {args.levels}: give 1..12 levels")
     _zarr()  # the clean "pip install 'tagcast[zarr]'" error before loading anything
+    from tagcast.cli.options import refuse_an_image
     from tagcast.io import load_labels, load_volume
 
     vol = load_volume(args.path)
     if vol.is_2d:
         raise TagcastError(f"{args.path}: is a 2D image; convert needs a 3D volume")
     labels = load_labels(args.labels, like=vol) if args.labels else _labels_inside(args.path, vol)
+    if args.labels:
+        refuse_an_image(labels, args.labels, "--labels", "give the scan as IN and the label file with --labels")
     lut = None
     if labels is not None:
         from tagcast.model.lut import LookupTable

@@ -122,7 +122,7 @@ def run(args) -> int:
 
     # OUT is checked before any work: format, folder, permissions, an existing file or folder
     kind, out = check_labels_output(args.output, force=args.force)
-    from tagcast.cli.options import mask_numbering, refuse_an_image
+    from tagcast.cli.options import check_dims, mask_numbering, refuse_an_image
 
     numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
@@ -134,9 +134,7 @@ def run(args) -> int:
     vol = tio.load_volume(args.image)
     if vol.channel_axis is not None:
         raise TagcastError("grow needs a grey image, not colour", path=args.image)
-    if vol.is_2d and kind != "png":
-        raise TagcastError("IMAGE is 2D: its labels are written as PNG; use a .png name",
-                           path=out)
+    check_dims(kind, None, out, is_2d=vol.is_2d, what="IMAGE is 2D, so are its labels")
     seeds_lv = _load_on_grid(tio, args.seeds, vol, "--seeds")
     refuse_an_image(seeds_lv, args.seeds, "--seeds",
                     "paint the seeds on their own layer (a label file) and give the scan as IMAGE")

@@ -44,6 +44,7 @@ def run(args) -> int:
         check_output,
         mask_numbering,
         names_table,
+        refuse_an_image,
         write_result,
     )
     from tagcast.cli import seed_layer
@@ -56,6 +57,7 @@ def run(args) -> int:
     kind = check_output(args)
     numbering = mask_numbering(args, kind)
     labels = tio.load_labels(args.labels)
+    refuse_an_image(labels, args.labels, "LABELS", "give a label file (a segmentation), not the scan")
     check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
     absent = [o for o in mapping if o not in values]

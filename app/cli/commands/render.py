@@ -24,6 +24,7 @@ from tagcast.cli.options import (
     parse_object_modes,
     parse_size,
     parse_values,
+    refuse_an_image,
 )
 from tagcast.errors import TagcastError
 from tagcast.model.scene import VIEWS
@@ -126,6 +127,7 @@ def _load(args, budget: int | None = None):
             from tagcast.io import load_labels
 
             labels = load_labels(args.labels, like=vol, level=level)
+            refuse_an_image(labels, args.labels, "--labels", "give the scan as IN and the label file with --labels")
         elif not args.segment and vol.metadata.get("zarr_labels"):
             from tagcast.io import load_labels
             from tagcast.io.zarr_io import labels_path

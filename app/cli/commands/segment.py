@@ -15,7 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from tagcast.cli.options import PhaseProgress
+from tagcast.cli.options import PhaseProgress, check_dims
 from tagcast.errors import TagcastError
 from tagcast.wording import count
 
@@ -169,9 +169,7 @@ def run(args) -> int:
         params = params.replace(spatial_prior=args.spatial_prior)
 
     vol = tio.load_volume(args.input)
-    if vol.is_2d and not out.name.lower().endswith(".png"):
-        raise TagcastError("the input is a 2D image: its labels are written as PNG; use a .png "
-                           "name", path=out)
+    check_dims(kind, None, out, is_2d=vol.is_2d, what="the input is a 2D image, so are its labels")
     overlay = _overlay_path(out) if vol.is_2d else None
     if overlay is not None:
         check_writable(overlay, force=args.force, what="the overlay beside OUT")

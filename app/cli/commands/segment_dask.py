@@ -64,6 +64,9 @@ def run_dask(args) -> int:
     except Exception as err:  # SegmentationError: a field this engine cannot run
         raise TagcastError(str(err), path=args.params) from None
     kind, out = check_output(args.output, force=args.force)
+    if kind == "png":        # the chunked engine reads 3D volumes only
+        raise TagcastError("PNG holds 2D labels only; --engine dask segments 3D volumes: use "
+                           ".nii.gz, .nrrd or .seg.nrrd", path=out)
     rpath = None
     if args.report:
         rpath = check_writable(args.report, force=args.force, what="the --report file")

@@ -87,7 +87,7 @@ def run(args) -> int:
         raise TagcastError("--labels needs a volume FILE")
     if args.frame_focus and args.focus is None:
         raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
-    from tagcast.cli.options import parse_size
+    from tagcast.cli.options import parse_size, refuse_an_image
 
     size = parse_size(args.size, minimum=64)
     from tagcast.atomic import check_writable
@@ -115,6 +115,8 @@ def run(args) -> int:
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget,
                             brick_cache=args.brick_cache)
         vol = opened.volume
+        if args.labels and opened.labels is not None:
+            refuse_an_image(opened.labels, args.labels, "--labels", "give the scan as IN and the label file with --labels")
         lut = load_lut_arg(args.lut, opened.labels) if args.lut else None
         scene_actions.show_opened(state, opened, lut)   # as the File tab hands a scene over
         state.status = _lut_warning(lut) or opened.note

@@ -1,0 +1,181 @@
+"""A new user's wrong turns through the commands, each one line ``tagcast: error: …`` (what
+file, what is wrong, what to do), exit status 2, no traceback and nothing written:
+
+* a scan given where labels go (arguments swapped) — islands, relabel, render/view/convert
+  ``--labels`` went on and made one "object" per intensity (stats and grow's --seeds refused it);
+* labels on another grid than ``--image`` / IN: the message says what differs (the shape, the
+  affine only when it differs — it printed two identical affines around a shape mismatch);
+* a 3D result named ``.png``: segment and grow said so only after all the work;
+* an output folder without write permission and an unreadable input (as root, through setpriv
+  without CAP_DAC_OVERRIDE — the machine runs as root, so the last sweep could not check them)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from tagcast.cli.main import main
+
+from tests.conftest import REPO
+
+
+def _nifti(path, data, affine=None):
+    import nibabel as nib
+
+    nib.save(nib.Nifti1Image(data, np.eye(4) if affine is None else affine), str(path))
+    return str(path)
+
+
+@pytest.fixture
+def files(tmp_path):
+    rng = np.random.default_rng(0)
+    img = (rng.normal(size=(20, 20, 10)) * 100).astype(np.int16)      # a noisy "scan"
+    lab = np.zeros((20, 20, 10), np.uint8)
+    lab[2:8, 2:8, 2:5] = 1
+    lab[10:15, 10:15, 5:8] = 2
+    seeds = np.zeros(lab.shape, np.uint8)
+    seeds[3, 3, 3], seeds[12, 12, 6] = 1, 2
+    other = np.zeros((18, 20, 10), np.uint8)
+    other[2:5, 2:5, 2:5] = 1
+    d = tmp_path / "in"
+    d.mkdir()
+    return {"img": _nifti(d / "img.nii.gz", img), "lab": _nifti(d / "lab.nii.gz", lab),
+            "seeds": _nifti(d / "seeds.nii.gz", seeds), "other": _nifti(d / "other.nii.gz", other),
+            "out": tmp_path / "out"}
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tagcast: error: ") and "Traceback" not in err, err
+    return lines[0]
+
+
+def _nothing_written(folder):
+    assert not folder.exists() or not any(folder.iterdir()), list(folder.iterdir())
+
+
+SWAPPED = {
+    "islands": ["islands", "{img}", "-o", "{out}/x.nii.gz"],
+    "relabel": ["relabel", "{img}", "-o", "{out}/x.nii.gz", "--map", "1:0"],
+    "render": ["render", "{lab}", "--labels", "{img}", "-o", "{out}/x.png"],
+    "view": ["view", "{lab}", "--labels", "{img}", "--frames", "1", "--screenshot", "{out}/x.png"],
+    "convert": ["convert", "{lab}", "--labels", "{img}", "-o", "{out}/x.ome.zarr"],
+}
+
+
+@pytest.mark.parametrize("command", list(SWAPPED))
+def test_a_scan_given_as_labels_is_refused(files, capsys, command):
+    if command == "convert":
+        pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+    files["out"].mkdir()
+    argv = [a.format(**files) for a in SWAPPED[command]]
+    assert main(argv) == 2
+    line = _one_error_line(capsys)
+    assert files["img"] in line and "looks like an image, not labels" in line
+    assert ("give the scan as IN and the label file with --labels" in line if "--labels" in argv
+            else "give a label file (a segmentation), not the scan" in line)
+    _nothing_written(files["out"])
+
+
+@pytest.mark.parametrize("argv", [
+    ["stats", "{lab}", "--image", "{other}", "--csv", "{out}/s.csv"],
+    ["render", "{img}", "--labels", "{other}", "-o", "{out}/x.png"],
+])
+def test_a_grid_mismatch_says_what_differs(files, capsys, argv):
+    files["out"].mkdir()
+    assert main([a.format(**files) for a in argv]) == 2
+    line = _one_error_line(capsys)
+    assert "labels grid does not match" in line
+    labels, volume = ("20×20×10", "18×20×10") if argv[0] == "stats" else ("18×20×10", "20×20×10")
+    assert f"labels shape {labels} vs volume shape {volume} (the same affine)" in line
+    assert "affine [[" not in line                  # the same affine twice hid the shapes
+    assert line.endswith("give the volume these labels were made on, or resample them onto its grid")
+    _nothing_written(files["out"])
+
+
+def test_an_affine_mismatch_names_both_affines(files, capsys):
+    moved = np.eye(4)
+    moved[0, 3] = 5.0
+    lab = _nifti(files["out"].parent / "moved.nii.gz", np.asarray(
+        __import__("nibabel").load(files["lab"]).dataobj), moved)
+    assert main(["stats", lab, "--image", files["img"]]) == 2
+    line = _one_error_line(capsys)
+    assert "labels affine [[1, 0, 0, 5]" in line and "vs volume affine [[1, 0, 0, 0]" in line
+    assert "shape" not in line
+
+
+@pytest.mark.parametrize("argv", [
+    ["segment", "{img}", "-o", "{out}/x.png"],
+    ["grow", "{img}", "--seeds", "{seeds}", "-o", "{out}/x.png"],
+])
+def test_a_3d_result_named_png_is_refused_before_the_work(files, capsys, argv):
+    files["out"].mkdir()
+    assert main([a.format(**files) for a in argv]) == 2
+    line = _one_error_line(capsys)           # one line: no "segment: preprocess done" before it
+    assert "PNG holds 2D labels only; use .nii.gz, .nrrd or .seg.nrrd for 3D labels" in line
+    _nothing_written(files["out"])
+
+
+# ---- permissions: a non-root process, or root without CAP_DAC_OVERRIDE ----------------------
+def _unprivileged(argv):
+    """``argv`` as a process the file modes apply to."""
+    if os.geteuid() != 0:
+        return argv
+    if shutil.which("setpriv") is None:
+        pytest.skip("running as root and setpriv is not installed: file modes do not apply")
+    drop = "-dac_override,-dac_read_search"
+    return ["setpriv", f"--inh-caps={drop}", f"--bounding-set={drop}", "--", *argv]
+
+
+def _run(argv):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    return subprocess.run(_unprivileged([sys.executable, "-m", "tagcast", *argv]), cwd=REPO,
+                          capture_output=True, text=True, timeout=300, env=env)
+
+
+NO_WRITE = {
+    "render": ["render", "{img}", "-o", "{ro}/x.png"],
+    "segment": ["segment", "{img}", "-o", "{ro}/x.nii.gz"],
+    "grow": ["grow", "{img}", "--seeds", "{seeds}", "-o", "{ro}/x.nii.gz"],
+    "islands": ["islands", "{lab}", "-o", "{ro}/x.seg.nrrd"],
+    "relabel": ["relabel", "{lab}", "-o", "{ro}/x.nii.gz", "--map", "1:3"],
+    "stats --csv": ["stats", "{lab}", "--csv", "{ro}/x.csv"],
+    "view --stats": ["view", "{img}", "--frames", "1", "--stats", "{ro}/x.json"],
+    "mask folder": ["islands", "{lab}", "-o", "{ro}/masks/"],
+}
+
+
+@pytest.mark.parametrize("command", list(NO_WRITE))
+def test_an_output_folder_without_write_permission(files, command):
+    ro = files["out"].parent / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        res = _run([a.format(ro=ro, **files) for a in NO_WRITE[command]])
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+        assert lines[0].startswith(f"tagcast: error: {ro}/")
+        assert "Permission denied" in lines[0] and "choose another folder" in lines[0]
+        assert list(ro.iterdir()) == []
+    finally:
+        ro.chmod(0o755)
+
+
+@pytest.mark.parametrize("argv", [["info", "{src}"], ["render", "{src}", "-o", "{out}/x.png"],
+                                  ["stats", "{lab}", "--image", "{src}"]])
+def test_an_unreadable_input(files, argv):
+    src = files["out"].parent / "unreadable.nii.gz"
+    shutil.copy(files["img"], src)
+    src.chmod(0)
+    files["out"].mkdir()
+    res = _run([a.format(src=src, **files) for a in argv])
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0] == (f"tagcast: error: {src}: cannot read it: permission denied (check its owner "
+                        "and mode, e.g. chmod u+r)")
+    _nothing_written(files["out"])
