@@ -174,3 +174,25 @@ def test_the_brush_refuses_to_edit_the_coarse_labels_in_one_line(ui):
     ui.click(r.x + r.w / 2, r.y + r.h / 2)             # a paint click in the slice view
     assert st.error is not None and "editing is off" in st.error
     assert np.array_equal(st.labels.ids, before) and st.history.undo_stack == []
+
+
+def test_a_big_plane_part_is_read_coarser_first_and_both_are_kept(ui, monkeypatch):
+    from tagcast.viewer import fine_slices
+
+    monkeypatch.setattr(fine_slices, "PREVIEW_PIXELS", 0)      # every part counts as big here
+    monkeypatch.setattr(fine_slices, "PREVIEW_LEVELS", 1)      # level 1: finer than the state's 2
+    _settle(ui)
+    st = ui.state
+    z = int(fine_levels(st).cursor(st)[2])
+    kept = {(k.level, k.index) for k in ui.frame_ui.slice_planes._planes if k.view == "axial"}
+    assert {(0, z), (1, z >> 1)} <= kept
+    assert ui.frame_ui.slice_headers["axial"].endswith("· level 0")
+
+
+def test_values_the_state_table_lacks_are_drawn_as_background():
+    from tagcast.viewer.fine_slices import compact
+
+    values = np.array([0, 3, 7])
+    for dtype in (np.uint8, np.int16, np.int32):
+        raw = np.array([[0, 3, 5], [7, 9, 3]], dtype)
+        assert compact(raw, values).tolist() == [[0, 1, 0], [2, 0, 1]]
