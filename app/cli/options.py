@@ -136,6 +136,13 @@ def check_dims(kind: str, labels, path, *, is_2d: bool | None = None,
                            "labels", path=path)
 
 
+def refuse_no_objects(labels, path, nothing: str) -> None:
+    """Labels with no object (every voxel 0): said, not worked on (``nothing``: "nothing to
+    split", ...) — a copy of an empty map written with no line said nothing at all."""
+    if len(labels.values) < 2:
+        raise TagcastError(f"the labels hold no object (every voxel is 0): {nothing}", path=path)
+
+
 IMAGE_LIKE_VALUES = 256   # more distinct values than this, some negative: a scan, not labels
 
 

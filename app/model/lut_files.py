@@ -38,6 +38,7 @@ from tagcast.atomic import atomic_write_text
 from tagcast.errors import TagcastError
 from tagcast.model.labels import MAX_COMPACT_IDS
 from tagcast.model.lut import LookupTable, LutEntry
+from tagcast.wording import count
 
 FORMATS = ("json", "slicer", "itksnap")
 _EXT_FORMAT = {".json": "json", ".ctbl": "slicer", ".txt": "slicer", ".label": "itksnap",
@@ -133,6 +134,9 @@ def detect_format(text: str, path=None) -> str:
         fields = s.split()
         if '"' in s or (len(fields) >= 7 and all(_is_number(f) for f in fields[:7])):
             return "itksnap"
+        if path is not None and Path(path).suffix.lower() in (".label", ".lbl") \
+                and len(fields) not in (5, 6):
+            return "itksnap"   # neither format's line: the ITK-SNAP name decides what is said
         return "slicer"
     return "slicer"
 
@@ -274,7 +278,7 @@ def _parse_slicer(text: str, path: Path) -> LookupTable:
         fields = s.split()
         if len(fields) < 5:
             raise TagcastError(f"line {n}: expected 'index name R G B A' (Slicer colour table), "
-                               f"got {len(fields)} column(s)", path=path)
+                               f"got {count(len(fields), 'column')}", path=path)
         if len(fields) > 6:
             raise TagcastError(f"line {n}: expected 'index name R G B A', got {len(fields)} columns "
                                "(names must not contain spaces; Slicer writes them as '_')", path=path)
@@ -299,7 +303,7 @@ def _parse_itksnap(text: str, path: Path) -> LookupTable:
         m = _ITK_LINE.match(s)
         if m is None:
             cols = len(s.split())
-            what = "no quoted label name" if '"' not in s else f"{cols} column(s)"
+            what = "no quoted label name" if '"' not in s else count(cols, "column")
             raise TagcastError(f"line {n}: expected 'IDX R G B A VIS MSH \"LABEL\"' (ITK-SNAP label "
                                f"description), {what}", path=path)
         idx, r, g, b, a, vis, msh, name = m.groups()

@@ -179,3 +179,40 @@ def test_an_unreadable_input(files, argv):
     assert lines[0] == (f"tagcast: error: {src}: cannot read it: permission denied (check its owner "
                         "and mode, e.g. chmod u+r)")
     _nothing_written(files["out"])
+
+
+@pytest.mark.parametrize("argv,nothing", [
+    (["islands", "{empty}", "-o", "{out}/x.nii.gz"], "nothing to split"),
+    (["relabel", "{empty}", "-o", "{out}/x.nii.gz", "--map", "1:2"], "nothing to relabel"),
+    (["stats", "{empty}", "--csv", "{out}/x.csv"], "no statistics to give"),
+])
+def test_labels_with_no_object_are_said_not_copied(files, capsys, argv, nothing):
+    """islands wrote a copy of an all-0 map with no line; relabel said '(present: )'."""
+    files["out"].mkdir()
+    empty = _nifti(files["out"].parent / "empty.nii.gz", np.zeros((6, 6, 6), np.uint8))
+    assert main([a.format(empty=empty, **files) for a in argv]) == 2
+    line = _one_error_line(capsys)
+    assert line == f"tagcast: error: {empty}: the labels hold no object (every voxel is 0): {nothing}"
+    _nothing_written(files["out"])
+
+
+@pytest.mark.parametrize("name,text,said", [
+    # an ITK-SNAP name whose line is neither format's: the ITK-SNAP layout is what it asks for
+    ("bad.label", "1 abc def\n", "expected 'IDX R G B A VIS MSH \"LABEL\"' (ITK-SNAP label "
+                                 "description), no quoted label name"),
+    ("bad.txt", "hello world\n", "expected 'index name R G B A' (Slicer colour table), got 2 columns"),
+    ("one.txt", "hello\n", "expected 'index name R G B A' (Slicer colour table), got 1 column"),
+])
+def test_a_garbage_lut_says_which_layout_it_expected(files, capsys, name, text, said):
+    lut = files["out"].parent / name
+    lut.write_text(text)
+    assert main(["stats", files["lab"], "--lut", str(lut)]) == 2
+    assert _one_error_line(capsys) == f"tagcast: error: {lut}: line 1: {said}"
+
+
+def test_a_slicer_table_named_label_still_reads(files, capsys):
+    lut = files["out"].parent / "slicer.label"
+    lut.write_text("1 liver 255 0 0 255\n2 spleen 0 255 0 255\n")
+    assert main(["stats", files["lab"], "--lut", str(lut), "--no-surface"]) == 0
+    out = capsys.readouterr().out
+    assert " liver " in out and " spleen " in out

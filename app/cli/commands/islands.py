@@ -16,7 +16,14 @@ from __future__ import annotations
 
 import sys
 
-from tagcast.cli.options import check_dims, check_output, names_table, refuse_an_image, write_result
+from tagcast.cli.options import (
+    check_dims,
+    check_output,
+    names_table,
+    refuse_an_image,
+    refuse_no_objects,
+    write_result,
+)
 from tagcast.errors import TagcastError
 from tagcast.wording import count
 
@@ -92,6 +99,7 @@ def run(args) -> int:
     kind = check_output(args)
     labels = tio.load_labels(args.labels)
     refuse_an_image(labels, args.labels, "LABELS", "give a label file (a segmentation), not the scan")
+    refuse_no_objects(labels, args.labels, "nothing to split")
     check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
     if args.value is not None and args.value not in values:

@@ -45,6 +45,7 @@ def run(args) -> int:
         mask_numbering,
         names_table,
         refuse_an_image,
+        refuse_no_objects,
         write_result,
     )
     from tagcast.cli import seed_layer
@@ -58,6 +59,7 @@ def run(args) -> int:
     numbering = mask_numbering(args, kind)
     labels = tio.load_labels(args.labels)
     refuse_an_image(labels, args.labels, "LABELS", "give a label file (a segmentation), not the scan")
+    refuse_no_objects(labels, args.labels, "nothing to relabel")
     check_dims(kind, labels, args.output)
     values = [int(v) for v in labels.values[1:]]
     absent = [o for o in mapping if o not in values]

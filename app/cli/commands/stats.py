@@ -80,7 +80,7 @@ def table_text(rows, names, ndim: int = 3) -> str:
 
 def run(args) -> int:
     from tagcast import io as tio
-    from tagcast.cli.options import names_table, refuse_an_image
+    from tagcast.cli.options import names_table, refuse_an_image, refuse_no_objects
     from tagcast.atomic import atomic_write_text
     from tagcast.segmentation import SegmentationError
     from tagcast.segmentation.editing import object_stats, stats_csv
@@ -91,8 +91,7 @@ def run(args) -> int:
     if vol is not None and vol.data.ndim != labels.ids.ndim:
         raise TagcastError(f"--image is {vol.data.ndim}D but the labels are {labels.ids.ndim}D; give "
                            "a grey image on the labels' grid", path=args.image)
-    if len(labels.values) < 2:
-        raise TagcastError("the labels hold no object (every voxel is 0)", path=args.labels)
+    refuse_no_objects(labels, args.labels, "no statistics to give")
     refuse_an_image(labels, args.labels, "LABELS",
                     "give the label file first and the scan with --image")
     lut = names_table(args, labels)
