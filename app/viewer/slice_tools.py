@@ -36,6 +36,15 @@ def display_units(volume) -> str:
     return units or ("HU" if scene.looks_like_ct(volume) else "")
 
 
+def _level_note(st) -> str:
+    """`` (level 3)`` where the measurements are made on a brick-cache scene's coarse level (the
+    state's), which the slice pictures may show finer: said, never passed off as level 0."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(st)
+    return "" if fine is None else f" (level {fine.level})"
+
+
 @dataclass
 class Measurement:
     """A ruler or a drawn region on one slice plane: image positions (row, col) as floats."""
@@ -192,7 +201,7 @@ class SliceViews:
             a = measure.slice_point_to_voxel(m.view, *m.p0, m.index, shape)
             b = measure.slice_point_to_voxel(m.view, *m.p1, m.index, shape)
             m.mm = measure.distance_mm(vol.affine, a, b)
-            m.text = f"{m.mm:.1f} mm"
+            m.text = f"{m.mm:.1f} mm" + _level_note(st)
             return
         image_shape = slices.shape_of(shape, m.view)
         r0, c0 = (int(round(v)) for v in m.p0)
@@ -203,7 +212,7 @@ class SliceViews:
             mask = measure.circle_mask(image_shape, (r0, c0), (r1, c1),
                                        slices.pixel_spacing(vol.spacing, m.view))
         m.stats = measure.slice_region_statistics(vol, m.view, m.index, mask, units=display_units(vol))
-        m.text = m.stats.text()
+        m.text = m.stats.text() + _level_note(st)
 
     # ---- the 3D ruler ------------------------------------------------------------------------
     def click_3d(self, st, value, x: float, y: float, width: float, height: float) -> bool:
