@@ -196,3 +196,14 @@ def test_values_the_state_table_lacks_are_drawn_as_background():
     for dtype in (np.uint8, np.int16, np.int32):
         raw = np.array([[0, 3, 5], [7, 9, 3]], dtype)
         assert compact(raw, values).tolist() == [[0, 1, 0], [2, 0, 1]]
+
+
+def test_measurements_on_the_coarse_level_say_so(ui):
+    from tagcast.viewer.slice_tools import Measurement
+
+    tools_ = ui.frame_ui.slice_views
+    st = ui.state
+    for kind in ("ruler", "box"):
+        m = Measurement(kind, "axial", int(st.cursor[2]), (1.0, 1.0), (5.0, 6.0))
+        tools_._measure(st, m)
+        assert m.text.endswith(f"(level {fine_levels(st).level})"), m.text
