@@ -25,8 +25,8 @@ from ..pipeline import SegmentReport, _Phases
 from . import components, labels as lab
 from . import necks as chunked_necks
 from .centres import som_centres
-from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filtered, gather, stage,
-                       stage_features)
+from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filter_depths,
+                       filter_stores, gather, stage_features, stage_input)
 from ._blocks import Grid, Store, from_zarr, run_tasks
 
 #: What the chunked engine does differently from memory, for the report.
@@ -183,8 +183,7 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     t_start = time.perf_counter()
     params, spacing = _validate(image, k, params, spacing)
     report = SegmentReport(k_requested=None if k is None else int(k))
-    params = _resolve(params, image, spacing, report)
-    check_params(params)
+    check_params(params)  # the fields the caller set, before any work (the rest once resolved)
     chunks = tuple(int(c[0]) for c in image.chunks)
     if any(len(set(c[:-1])) > 1 or c[-1] > c[0] for c in image.chunks):
         raise SegmentationError(f"the dask engine needs regular chunks, got {image.chunks}")
@@ -196,24 +195,29 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     task_budget = int(task_budget) if task_budget is not None else _task_budget()
 
     with ph.phase("preprocess"):
+        # the input read once, into a raw store (its min decides the modality's defaults)
+        raw = Store(scratch / "input_raw.zarr", grid, image.dtype)
+        raw_range = stage_input(image, raw, lambda f: ph.tick(0.2 * f), ph.cancel)
+        _minimum.__dict__["cache"] = {image.name: raw_range[0]}
+        params = _resolve(params, image, spacing, report)
+        check_params(params)
         shading = _shading_runs(params, image, report)
-        filt = Store(scratch / "filtered.zarr", grid,
-                     np.float32 if (params.lowpass != "none" or params.highpass_amount > 0)
-                     else image.dtype)
-        stage(filtered(image, params), filt, lambda f: ph.tick(0.7 * f), ph.cancel)
+        filt = filter_stores(raw, params, scratch, lambda f: ph.tick(0.2 + 0.5 * f), ph.cancel)
         n = grid.n_blocks
         rng = np.random.default_rng(params.seed)
         total = int(np.prod(grid.shape))
         pct_idx = rng.integers(0, total, PERCENTILE_SAMPLE) if total > PERCENTILE_SAMPLE \
             else np.arange(total)
         som_idx = pf._sample(None, total, pf._SOM_SAMPLE, params.seed)
-        pct_vals, som_vals, som_raw = gather(filt, [pct_idx, som_idx], raw=image,
+        pct_vals, som_vals, som_raw = gather(filt, [pct_idx, som_idx], raw=raw,
                                              tick=lambda f: ph.tick(0.7 + 0.3 * f),
                                              cancel=ph.cancel)
-        lo, hi = _percentiles(pct_vals, params, filt, image)
+        lo, hi = _percentiles(pct_vals, params, filt, raw_range)
         report.intensity_range = (lo, hi)
         fmap = FeatureMap(lo=lo, hi=hi, shape=grid.shape, shading=shading)
-        tasks_run += 2 * n
+        if filt is not raw:
+            shutil.rmtree(raw.path, ignore_errors=True)
+        tasks_run += (1 + len(filter_depths(params)) + 1) * n
     with ph.phase("som"):
         data = fmap.scaled(som_vals).reshape(-1, 1)
         centres, k_eff, codebook, hits = som_centres(
@@ -359,7 +363,7 @@ def _shading_runs(params, image, report) -> bool:
     return shading
 
 
-def _percentiles(flat, params, filt, image):
+def _percentiles(flat, params, filt, raw_range):
     """``preprocess.unit_range``'s (lo, hi) from its sample of the filtered volume."""
     plo, phi = params.clip_percentiles
     lo = float(np.percentile(flat, plo)) if plo > 0 else float(flat.min())
@@ -368,10 +372,10 @@ def _percentiles(flat, params, filt, image):
         whole = from_zarr(filt.path)
         lo, hi = (float(v) for v in run_tasks([whole.min(), whole.max()]))
     if not hi > lo:
-        raw_lo, raw_hi = (float(v) for v in run_tasks([image.min(), image.max()]))
+        raw_lo, raw_hi = (float(v) for v in raw_range)
         if raw_hi > raw_lo and (params.lowpass != "none" or params.highpass_amount > 0):
             raise SegmentationError(
-                f"image of shape {image.shape} is constant after the low-pass "
+                f"image of shape {filt.grid.shape} is constant after the low-pass "
                 f"(lowpass={params.lowpass!r}: structures one voxel wide vanish); use "
                 "SegmentParams(lowpass='none')")
         raise SegmentationError(f"image is constant (every value is {lo:g}); segmentation needs "

@@ -71,6 +71,57 @@ def _store_block(store, region, block):
     return None
 
 
+def _raw_block(store, region, block):
+    block = np.asarray(block, store.dtype)
+    store.write(region, block)
+    return block.min(), block.max()
+
+
+def stage_input(image, raw: Store, tick=None, cancel=None) -> tuple:
+    """Copy the input's blocks into the scratch store ``raw`` (its dtype) and return the
+    volume's ``(min, max)``: the input is read once — an OME-Zarr block is decoded and
+    transposed to (x, y, z) on every read, and the filters' halos, the modality's minimum and
+    the SOM's raw sample would each read it again (a halo read through dask decodes the whole
+    neighbour chunk for a one-voxel sliver)."""
+    import dask
+
+    blocks = image.to_delayed()
+    parts = run_tasks([dask.delayed(_raw_block, pure=False)(raw, region, blocks[ijk])
+                       for ijk, region in raw.grid.blocks()], tick, cancel)
+    return min(p[0] for p in parts), max(p[1] for p in parts)
+
+
+def _filter_block(src: Store, out: Store, region, name, depth, params):
+    block, inner = src.read_padded(region, depth, edge=True)
+    fn = _lowpass_block if name == "lowpass" else _highpass_block
+    out.write(region, np.asarray(fn(block, params), np.float32)[inner])
+
+
+def filter_stores(raw: Store, params, folder, tick=None, cancel=None) -> Store:
+    """The in-memory 1.1 filters on the staged input, one pass of block tasks per filter, each
+    block read with a halo as deep as the filter's reach and the image's border repeated (the
+    filters' ``nearest`` mode): every block is what the whole-image filter gives there.
+    Returns the store of the last filter's output (float32), or ``raw`` without filters."""
+    import dask
+
+    from pathlib import Path
+
+    steps = filter_depths(params)
+    src = raw
+    for i, (name, depth) in enumerate(steps):
+        check_depth(raw.grid, depth, f"{name} filter")
+        out = Store(Path(folder) / f"filtered{i}.zarr", raw.grid, np.float32)
+        share = (lambda f, i=i: tick((i + f) / len(steps))) if tick is not None else None
+        run_tasks([dask.delayed(_filter_block, pure=False)(src, out, region, name, depth, params)
+                   for _, region in raw.grid.blocks()], share, cancel)
+        if src is not raw:
+            import shutil
+
+            shutil.rmtree(src.path, ignore_errors=True)
+        src = out
+    return src
+
+
 def stage(array, store: Store, tick=None, cancel=None):
     """Compute a dask array block by block into ``store`` (chunks must match the grid)."""
     import dask
@@ -82,17 +133,20 @@ def stage(array, store: Store, tick=None, cancel=None):
 
 
 def _take(store, region, local_flat, raw_block=None):
-    """Values of ``store`` (and of ``raw_block``) at flat indices inside one block."""
+    """Values of ``store`` (and of ``raw_block``: a block, or a Store read at ``region``) at
+    flat indices inside one block."""
     block = store.read(region)
     vals = block.reshape(-1)[local_flat]
+    if isinstance(raw_block, Store):
+        raw_block = raw_block.read(region)
     raw = None if raw_block is None else np.asarray(raw_block).reshape(-1)[local_flat]
     return vals, raw
 
 
 def gather(store: Store, flat_sets, raw=None, tick=None, cancel=None):
     """The voxels at global flat (C-order) indices from ``store``, one array per index set in
-    ``flat_sets``, in the order given; with ``raw`` (a dask array on the same grid) also
-    ``raw``'s values at the last set.  One task per block that holds any index."""
+    ``flat_sets``, in the order given; with ``raw`` (a dask array or a Store on the same
+    grid) also ``raw``'s values at the last set.  One task per block that holds any index."""
     import dask
 
     grid = store.grid
@@ -104,7 +158,7 @@ def gather(store: Store, flat_sets, raw=None, tick=None, cancel=None):
     block_of = coords // chunks
     block_lin = np.ravel_multi_index(block_of.T, grid.counts)
     order = np.argsort(block_lin, kind="stable")
-    raw_blocks = None if raw is None else raw.to_delayed()
+    raw_blocks = None if raw is None or isinstance(raw, Store) else raw.to_delayed()
     tasks, spans = [], []
     for b in np.unique(block_lin):
         sel = order[np.searchsorted(block_lin[order], b):np.searchsorted(block_lin[order], b,
@@ -114,7 +168,7 @@ def gather(store: Store, flat_sets, raw=None, tick=None, cancel=None):
         local = coords[sel] - chunks * np.array(ijk)
         local_shape = [s.stop - s.start for s in region]
         local_flat = np.ravel_multi_index(local.T, local_shape)
-        rb = None if raw_blocks is None else raw_blocks[ijk]
+        rb = raw if isinstance(raw, Store) else None if raw_blocks is None else raw_blocks[ijk]
         tasks.append(dask.delayed(_take, pure=False)(store, region, local_flat, rb))
         spans.append(sel)
     results = run_tasks(tasks, tick, cancel)
@@ -216,5 +270,5 @@ def check_depth(grid, depth: int, what: str) -> None:
 
 
 __all__ = ["FeatureMap", "StoredFeatures", "filtered", "stage", "gather", "filter_depths",
-           "stage_features",
+           "stage_features", "stage_input", "filter_stores",
            "check_depth", "PERCENTILE_SAMPLE"]
