@@ -23,6 +23,7 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.io.geometry import LPS_TO_RAS
 from tagcast.io.validation import RawImage, wrap_read_errors
+from tagcast.wording import count, noun
 
 _MAX_FILES = 20000
 
@@ -85,7 +86,8 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
                            path=folder)
     warnings = []
     if unreadable:
-        warnings.append(f"{unreadable} DICOM file(s) with a corrupt header were skipped")
+        warnings.append(f"{count(unreadable, 'DICOM file')} with a corrupt header "
+                        f"{noun(unreadable, 'was', 'were')} skipped")
     if series_uid is not None:
         if series_uid not in series:
             raise TagcastError(f"no series with SeriesInstanceUID {series_uid} here; present: "
@@ -286,7 +288,8 @@ def _one_grid(members: list, warnings: list) -> list:
         groups.setdefault(key(ds), []).append((f, ds))
     corrupt = groups.pop((None, -1, -1), [])
     if corrupt:
-        warnings.append(f"{len(corrupt)} DICOM file(s) with a corrupt header were skipped "
+        warnings.append(f"{count(len(corrupt), 'DICOM file')} with a corrupt header "
+                        f"{noun(len(corrupt), 'was', 'were')} skipped "
                         f"({', '.join(Path(f).name for f, _ in corrupt[:3])})")
     if not groups:
         raise TagcastError("every slice of the series has a corrupt header (Rows, Columns or "
@@ -295,7 +298,8 @@ def _one_grid(members: list, warnings: list) -> list:
         return next(iter(groups.values()))
     best = max(groups, key=lambda k: len(groups[k]))
     left = len(members) - len(groups[best])
-    warnings.append(f"{left} slice(s) of this series have another orientation or size than "
+    warnings.append(f"{count(left, 'slice')} of this series {noun(left, 'has', 'have')} another "
+                    "orientation or size than "
                     f"its other {len(groups[best])} ({best[1]}×{best[2]} pixels); left them out "
                     "(a localiser or reformat filed under the same series?)")
     return groups[best]
@@ -338,7 +342,9 @@ def _spacing_warnings(proj: np.ndarray) -> list[str]:
     if gaps:
         n_missing = sum(int(round(s / med)) - 1 for _, s in gaps)
         where = ", ".join(f"{proj[i]:.1f}–{proj[i + 1]:.1f} mm" for i, _ in gaps[:3])
-        out.append(f"about {max(n_missing, 1)} slice(s) appear to be missing (gaps at {where} "
+        n_missing = max(n_missing, 1)
+        out.append(f"about {count(n_missing, 'slice')} {noun(n_missing, 'appears', 'appear')} to "
+                   f"be missing (gaps at {where} "
                    f"along the slice normal; usual step {med:.3g} mm); the volume is not resampled")
     others = [s for s in steps if s <= 1.5 * med]
     if others and (max(others) - min(others)) > 0.01 * med + 1e-3:

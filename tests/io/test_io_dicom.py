@@ -67,7 +67,7 @@ def test_missing_slice_is_reported(tmp_path):
     write_dicom_series(tmp_path / "s", geo, slices=[0, 1, 2, 4, 5, 6, 7])
     vol = load_volume(tmp_path / "s")
     assert vol.data.shape[1] == 7
-    assert any("1 slice(s) appear to be missing" in w for w in vol.metadata["warnings"])
+    assert any("about 1 slice appears to be missing" in w for w in vol.metadata["warnings"])
 
 
 def test_uneven_spacing_is_reported(tmp_path):
