@@ -1,10 +1,10 @@
 """Phase 1.1 chunked: the filters with halos, the samples drawn across chunks, the features.
 
 The in-memory pipeline filters the whole image, scales it to [-1, 1] between two percentiles of
-a random sample, and (1.2b) divides it by a fitted shading field.  Here the filters run per
-block through ``dask.array.map_overlap`` with a halo as deep as the filter's reach and the
-``nearest`` boundary (the filters' own edge mode), so every block is exactly what the whole-image
-filter gives there; the result goes to a scratch store.  The samples use the in-memory
+a random sample, and (1.2b) divides it by a fitted shading field.  Here the input is first
+copied into a raw scratch store (read once), then each filter runs per block on the stores with
+a halo as deep as the filter's reach and the border repeated (the filters' own ``nearest``
+edge mode), so every block is exactly what the whole-image filter gives there.  The samples use the in-memory
 pipeline's own random indices over the flattened volume (same seed, same draws) and gather
 those voxels from the blocks that hold them, so the percentiles and the SOM's training sample
 are the in-memory ones.  The scaling and the field are applied per block when a phase reads
@@ -51,26 +51,6 @@ def _highpass_block(block, params):
     return highpass(block, amount=params.highpass_amount, sigma=params.highpass_sigma)
 
 
-def filtered(image, params):
-    """The lazily filtered image (dask array): the in-memory 1.1 filters, block by block with
-    halos (``map_overlap``, depth = the filter's reach, boundary = edge repeat).  Unfiltered
-    input keeps its dtype, as in memory."""
-    out = image
-    for name, depth in filter_depths(params):
-        fn = _lowpass_block if name == "lowpass" else _highpass_block
-        if any(depth > min(c) for c in out.chunks):
-            raise SegmentationError(f"the {name} filter reaches {depth} voxels, more than the smallest "
-                             "chunk; use larger chunks")
-        out = out.map_overlap(fn, depth=depth, boundary="nearest", dtype=np.float32,
-                              params=params)
-    return out
-
-
-def _store_block(store, region, block):
-    store.write(region, np.asarray(block, store.dtype))
-    return None
-
-
 def _raw_block(store, region, block):
     block = np.asarray(block, store.dtype)
     store.write(region, block)
@@ -92,6 +72,8 @@ def stage_input(image, raw: Store, tick=None, cancel=None) -> tuple:
 
 
 def _filter_block(src: Store, out: Store, region, name, depth, params):
+    """One block of one filter: read with its halo (the border repeated), filtered, the
+    block's part written."""
     block, inner = src.read_padded(region, depth, edge=True)
     fn = _lowpass_block if name == "lowpass" else _highpass_block
     out.write(region, np.asarray(fn(block, params), np.float32)[inner])
@@ -120,16 +102,6 @@ def filter_stores(raw: Store, params, folder, tick=None, cancel=None) -> Store:
             shutil.rmtree(src.path, ignore_errors=True)
         src = out
     return src
-
-
-def stage(array, store: Store, tick=None, cancel=None):
-    """Compute a dask array block by block into ``store`` (chunks must match the grid)."""
-    import dask
-
-    blocks = array.to_delayed()
-    tasks = [dask.delayed(_store_block, pure=False)(store, region, blocks[ijk])
-             for ijk, region in store.grid.blocks()]
-    run_tasks(tasks, tick, cancel)
 
 
 def _take(store, region, local_flat, raw_block=None):
@@ -269,6 +241,6 @@ def check_depth(grid, depth: int, what: str) -> None:
                          f"{min(grid.chunks)}; use larger chunks")
 
 
-__all__ = ["FeatureMap", "StoredFeatures", "filtered", "stage", "gather", "filter_depths",
+__all__ = ["FeatureMap", "StoredFeatures", "gather", "filter_depths",
            "stage_features", "stage_input", "filter_stores",
            "check_depth", "PERCENTILE_SAMPLE"]
