@@ -80,3 +80,11 @@ def test_the_edit_tab_field_and_button(gl_ctx, state, tmp_path, monkeypatch):  #
         assert state.object_values() == [1, 7]
     finally:
         ui.release()
+
+
+def test_a_rename_to_a_free_class_points_at_the_field(ct):  # noqa: F811
+    from tagcast.viewer.actions import lut
+
+    v = objects.create_object(ct, "cyst")
+    lut.rename(ct, v, "liver", merge=False)
+    assert ct.status.endswith("for an object of value 5, type 'liver' beside New object)")

@@ -143,7 +143,7 @@ def name_clash(state: ViewerState, value: int, name: str) -> str | None:
                 "told apart by their values; rename one to keep them distinct")
     return (f"'{name}' is value {others[0]}'s name in the colour table, and this object keeps "
             f"value {int(value)}: two values now carry the name (rename one to keep them "
-            "distinct)")
+            f"distinct; for an object of value {others[0]}, type '{name}' beside New object)")
 
 
 def delete_object(state: ViewerState, value: int) -> None:
