@@ -69,6 +69,56 @@ def _normalise_u16(slab, lo, scale, out):
                 out[i, j, k] = np.uint16(v)
 
 
+#: edge of the square tiles :func:`_normalise_u16_tiled` transposes by: a tile reads TILE rows of TILE voxels of the source and writes TILE rows of the texels, both
+#: within a few KB, whatever the source's strides
+TILE = 32
+
+
+@njit(cache=True, parallel=True)
+def _normalise_u16_tiled(slab, lo, scale, out):
+    """:func:`_normalise_u16` of a (Z, Y, X) view, TILE × TILE (z, x) tiles at a time per y.
+
+    The texels are x-fastest; a C-ordered (X, Y, Z) source is z-fastest, and converting it
+    texel by texel read one voxel per source row, 1 MB apart at 1 GB (0.9 s of the 1 GB LAS-C
+    upload): per tile its rows stay in cache."""
+    nz, ny, nx = slab.shape
+    for j in prange(ny):
+        for z0 in range(0, nz, TILE):
+            z1 = min(z0 + TILE, nz)
+            for x0 in range(0, nx, TILE):
+                x1 = min(x0 + TILE, nx)
+                for i in range(z0, z1):
+                    for k in range(x0, x1):
+                        v = (np.float32(slab[i, j, k]) - lo) * scale + np.float32(0.5)
+                        if v < 0:
+                            v = np.float32(0.0)
+                        elif v > 65535:
+                            v = np.float32(65535.0)
+                        out[i, j, k] = np.uint16(v)
+
+
+@njit(cache=True, parallel=True)
+def _normalise_u16_rows(src, lo, scale, out, rev):
+    """:func:`_normalise_u16` of a C-contiguous (Z, Y, X) ``src`` into ``out`` with the axes
+    ``rev`` marks reversed (out[i', j', k'] from src[i, j, k], i' = nz − 1 − i where rev[0], …):
+    unit-stride rows the compiler vectorises — a flipped x-fastest slab (a NIfTI stored LPS or
+    LAS) went voxel by voxel on negative strides (0.88 → 0.43 CPU s for the 1 GB LAS-F CT)."""
+    nz, ny, nx = src.shape
+    for r in prange(nz * ny):
+        i = r // ny
+        j = r % ny
+        row = src[i, j]
+        orow = out[nz - 1 - i if rev[0] else i, ny - 1 - j if rev[1] else j]
+        if rev[2]:
+            for k in range(nx):
+                v = (np.float32(row[k]) - lo) * scale + np.float32(0.5)
+                orow[nx - 1 - k] = np.uint16(min(max(v, np.float32(0.0)), np.float32(65535.0)))
+        else:
+            for k in range(nx):
+                v = (np.float32(row[k]) - lo) * scale + np.float32(0.5)
+                orow[k] = np.uint16(min(max(v, np.float32(0.0)), np.float32(65535.0)))
+
+
 #: the fewest texels a GL row of an upload box holds: a C-ordered volume is sliced across x,
 #: and a slab of whole x planes a few planes thick made the driver copy rows of 8 texels
 #: (llvmpipe: 1.4 of 3.4 CPU s of a 1 GB intensity upload); boxes 64 planes wide, split in y
@@ -128,7 +178,15 @@ def _intensity_texels(lo: float, hi: float):
 
     def normalise(slab):
         out = np.empty(slab.shape, np.uint16)
-        _normalise_u16(slab, np.float32(lo), np.float32(65535.0 / span), out)
+        lo32, scale = np.float32(lo), np.float32(65535.0 / span)
+        rev = np.array([st < 0 for st in slab.strides], np.bool_)
+        dense = slab[tuple(slice(None, None, -1) if r else slice(None) for r in rev)]
+        if dense.flags.c_contiguous:      # x fastest in the source too: unit-stride rows
+            _normalise_u16_rows(dense, lo32, scale, out, rev)
+        elif abs(slab.strides[2]) == slab.itemsize:
+            _normalise_u16(slab, lo32, scale, out)
+        else:                             # x not the fastest (a C-ordered file): by tiles
+            _normalise_u16_tiled(slab, lo32, scale, out)
         return out
     return normalise
 
