@@ -568,7 +568,8 @@ class ViewerFrame:
 
     def _slice_header(self, view: str, fine) -> str:
         """``axial 42/192``; in a brick-cache scene level-0 planes and the level drawn, e.g.
-        ``axial 531/1063 · level 0`` or ``· level 0 pending (level 3 shown)``."""
+        ``axial 531/1063 · level 0``, or ``· level 0 pending`` while a coarser level is shown
+        (short: the three headers share the strip's width)."""
         text = slices_actions.plane_header(self.state, view)
         if fine is None:
             return text
@@ -576,7 +577,7 @@ class ViewerFrame:
         if tile is None:
             return f"{text} · level {fine.view_level.get(view, fine.level)}"
         if tile.pending:
-            return f"{text} · level {tile.wanted} pending (level {tile.level} shown)"
+            return f"{text} · level {tile.wanted} pending"
         return f"{text} · level {tile.level}"
 
 
