@@ -12,10 +12,11 @@ The components are the epsilon split's (``components._merged_components``; the s
 whole components, so they are the components of the split's output too).  Components inside
 one block are cut by one task per block, on crops of the block; a component that spans blocks
 gets a task of its own that reads its bounding box from the component store.  Such a task holds
-about :data:`BYTES_PER_VOXEL` bytes per voxel of the box (the distance, the flood's four int32
-arrays, the order); a component whose box exceeds the task budget is left whole and the report
-says so (the labels then differ from memory's on it).  Components smaller than
-``split_min_voxels`` are never cut (every basin of theirs is too small to stand alone).
+about :data:`BYTES_PER_VOXEL` bytes per voxel of the box (the distance, the order, the basins;
+the flood's union–find is kept per basin, not per voxel); a component whose box exceeds the
+task budget is left whole and the report says so (the labels then differ from memory's on
+it).  Components smaller than ``split_min_voxels`` are never cut (every basin of theirs is too
+small to stand alone).
 
 Each task returns its pieces (the root voxel's flat index in the whole image, the group's, the
 size) and writes the piece numbers of components cut in two or more into a piece store; the
@@ -30,13 +31,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import necks as _necks
+from . import _basins
 from ._blocks import Grid, Store, run_tasks
 
-#: Bytes a component task holds per voxel of its (padded) box: labels 1, distance 4, the
-#: flood's basin/parent/size/group 16, the order ≤ 4, the piece numbers 4, reading ~1 (the
-#: cut alone peaked at 22.3 B per box voxel under tracemalloc on a 216³ box, a dumbbell of
-#: 1.7 M voxels; this budget is the bound with every array at once).
-BYTES_PER_VOXEL = 30
+#: Bytes a component task holds per voxel of its (padded) box: the box 1, distance 4, the
+#: order ≤ 4, the flood's basins 4 (which become the piece numbers; the union–find is per
+#: basin, :mod:`._basins`), reading ~1.  Measured (peak RSS growth of the task, VmHWM): 9.5 B
+#: per box voxel on the 256³ phantom's 10 M-voxel box, 8.3 on the zoomed example CT's 10.6 M
+#: (the per-voxel union–find before: 20.1 and 22.0); this budget is the bound with every
+#: array full.
+BYTES_PER_VOXEL = 14
 
 
 def _cut(mine, touches_lo, touches_hi, spacing, depth_mm, min_voxels):
@@ -62,33 +66,28 @@ def _padded(shape, touches_lo, touches_hi):
 
 def _cut_padded(lab, inner, spacing, depth_mm, min_voxels):
     """:func:`_cut` on the padded crop ``lab`` (uint8, 1 = the component; ``lab[inner]`` is
-    the crop).  Holds ~25 B per voxel of ``lab`` at its peak (the distance 4, the order ≤ 4,
-    the flood's four int32 arrays 16, ``lab`` 1); the piece numbers reuse the flood's group
-    array."""
+    the crop): ``necks._chamfer``, ``necks._order`` and the flood with per-basin arrays
+    (:func:`._basins.flood`, the same pieces as ``necks._flood``).  Holds ~13 B per voxel of
+    ``lab`` at its peak (``lab`` 1, the distance 4, the order ≤ 4, the basins 4, which then
+    become the piece numbers) plus 16 B per basin."""
     sp = np.array([float(s) for s in spacing])
     dist = np.empty(lab.shape, np.float32)
     _necks._chamfer(lab, sp, dist)
     order = _necks._order(lab, dist, depth_mm / 8.0)
-    n = lab.size
-    basin = np.full(n, -1, np.int32)
-    parent = np.zeros(n, np.int32)
-    size = np.zeros(n, np.int32)
-    group = np.zeros(n, np.int32)
-    _necks._flood(lab, dist, order, float(depth_mm), int(min_voxels), basin, parent, size,
-                  group)
+    basin = np.full(lab.size, -1, np.int32)
+    root_voxel, parent, size, group, n = _basins.flood(lab, dist, order, float(depth_mm),
+                                                       int(min_voxels), basin)
     del order, dist
-    roots = np.flatnonzero(_necks._is_root(basin, parent))
-    grp = np.array([_necks._find(group, int(r)) for r in roots], np.int64)
-    sizes = size[roots].astype(np.int64)
+    roots, root_flat, grp_flat, sizes = _basins.pieces(root_voxel, parent, size, group, n)
     shift = np.array([s.start for s in inner], np.int64)
-    roots_xyz = np.stack(np.unravel_index(roots, lab.shape), 1) - shift
-    grp_xyz = np.stack(np.unravel_index(grp, lab.shape), 1) - shift
+    roots_xyz = np.stack(np.unravel_index(root_flat, lab.shape), 1) - shift
+    grp_xyz = np.stack(np.unravel_index(grp_flat, lab.shape), 1) - shift
     if len(roots) < 2:
         return None, roots_xyz, grp_xyz, sizes
-    size[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)  # root voxel → piece number
-    out = group  # read no more (the groups are in grp): the piece numbers go there
-    _necks._relabel(basin, parent, size, out)
-    return out.reshape(lab.shape)[inner], roots_xyz, grp_xyz, sizes
+    new_id = np.zeros(max(n, 1), np.int32)
+    new_id[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)  # pieces in root order
+    _basins.relabel(basin, parent, new_id)  # the basins become the piece numbers
+    return basin.reshape(lab.shape)[inner], roots_xyz, grp_xyz, sizes
 
 
 def _flat(xyz, offset, shape):

@@ -70,3 +70,53 @@ def test_plane_pairs_equal_brute_force():
         assert {tuple(p) for p in got6.tolist()} == {
             (10_000 + row[y] + col[z] + u[y, z], 20_000 + row[y] + col[z] + v[y, z])
             for y in range(n1) for z in range(n2) if u[y, z] and v[y, z]}
+
+
+def _pieces_by_necks_flood(lab, spacing, depth, min_voxels):
+    """The neck cut as segmentation.necks runs it (per-voxel union–find arrays)."""
+    from tagcast.segmentation import necks
+
+    dist = np.empty(lab.shape, np.float32)
+    necks._chamfer(lab, np.asarray(spacing, float), dist)
+    order = necks._order(lab, dist, depth / 8.0)
+    n = lab.size
+    basin = np.full(n, -1, np.int32)
+    parent, size, group = (np.zeros(n, np.int32) for _ in range(3))
+    necks._flood(lab, dist, order, float(depth), int(min_voxels), basin, parent, size, group)
+    roots = np.flatnonzero(necks._is_root(basin, parent))
+    grp = np.array([necks._find(group, int(r)) for r in roots], np.int64)
+    sizes = size[roots].astype(np.int64)
+    size[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)
+    out = np.empty(n, np.int32)
+    necks._relabel(basin, parent, size, out)
+    return out.reshape(lab.shape), roots, grp, sizes
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_flood_per_basin_gives_necks_flood_pieces(seed):
+    # random unions of balls (some touching through necks, some apart) under random
+    # spacings, depths and minimum sizes: the per-basin flood gives the per-voxel flood's
+    # pieces, roots, groups and sizes exactly
+    from tagcast.segmentation.chunked.necks import _cut_padded
+
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(v) for v in rng.integers(12, 40, 3))
+    g = np.ogrid[tuple(slice(0, n) for n in shape)]
+    lab = np.zeros(shape, np.uint8)
+    for _ in range(int(rng.integers(2, 9))):
+        c = [rng.uniform(0, n) for n in shape]
+        r = rng.uniform(2, 9)
+        lab[sum((gi - ci) ** 2 for gi, ci in zip(g, c)) <= r * r] = 1
+    spacing = tuple(float(v) for v in rng.uniform(0.6, 1.6, 3))
+    depth, min_voxels = float(rng.uniform(0.5, 3.0)), int(rng.integers(1, 60))
+    want, roots, grp, sizes = _pieces_by_necks_flood(lab, spacing, depth, min_voxels)
+    assert len(roots) >= 1
+    cut, r_xyz, g_xyz, s = _cut_padded(lab.copy(), tuple(slice(0, n) for n in shape), spacing,
+                                       depth, min_voxels)
+    assert np.ravel_multi_index(tuple(r_xyz.T), shape).tolist() == roots.tolist()
+    assert np.ravel_multi_index(tuple(g_xyz.T), shape).tolist() == grp.tolist()
+    assert s.tolist() == sizes.tolist()
+    if len(roots) >= 2:
+        np.testing.assert_array_equal(cut, want)
+    else:
+        assert cut is None
