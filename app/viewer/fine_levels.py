@@ -134,8 +134,8 @@ def for_opened(opened) -> FineLevels | None:
 def fine_levels(state) -> FineLevels | None:
     """The state's :class:`FineLevels` while it still shows the scene they were made for."""
     fine = getattr(state, "multiscale", None)
-    if fine is None or fine.volume is not state.volume:
-        return None
+    if fine is not None and fine.volume is not state.volume:
+        state.multiscale = fine = None      # another scene: its readers and chunks go
     return fine
 
 

@@ -161,6 +161,7 @@ class SlicePlanes:
     def __init__(self):
         self._pool = None
         self._fine = None                       # the FineLevels the reads are for
+        self._state = None                      # the state a reading error is reported to
         self._chunks = None
         self._futures: dict[PlaneKey, object] = {}
         self._planes: OrderedDict[PlaneKey, tuple] = OrderedDict()
@@ -192,9 +193,14 @@ class SlicePlanes:
         for key, fut in list(self._futures.items()):
             if fut.done():
                 del self._futures[key]
-                plane = fut.result()           # a reading error is raised here, on the UI thread
+                try:
+                    plane = fut.result()
+                except Exception as err:  # noqa: BLE001 - a corrupt chunk: said once, coarse shown
+                    plane = None
+                    if self._state is not None:
+                        self._state.error = f"cannot read a finer slice plane: {err}"
                 self.reads += 1
-                self._keep(key, plane)
+                self._keep(key, plane)       # None: not read again, the coarse picture stays
             elif wanted is not None and key not in wanted and fut.cancel():
                 del self._futures[key]
 
@@ -229,6 +235,7 @@ class SlicePlanes:
         from tagcast.viewer.fine_levels import fine_levels
 
         fine = fine_levels(state)
+        self._state = state
         if fine is not self._fine:
             self._reset(fine)
         self._wanted: set = set()
@@ -262,6 +269,10 @@ class SlicePlanes:
             if k.view == view and k.index == cursor0[slices.fixed_axis(view)] >> k.level:
                 self._wanted.add(k)
         self._collect()
+        got = self._planes.get(key)
+        if got is not None and got[0] is None:   # nothing of the level there, or unreadable
+            self.shown[view] = Tile(None, (0, 0, 0, 0), level, level)
+            return None
         for L in range(level, fine.level):       # the finest level at hand for this plane
             k = key if L == level else plane_key(fine, view, L, cursor0, rect, clip)
             got = None if k is None else self._planes.get(k)

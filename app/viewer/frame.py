@@ -31,7 +31,7 @@ from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import camera as camera_actions
 from tagcast.viewer.actions import keys as keys_actions
 from tagcast.viewer.actions import slices as slices_actions
-from tagcast.viewer.editor import history, seeds3d, tools
+from tagcast.viewer.editor import history, scissors, seeds3d, threshold, tools
 from tagcast.viewer.editor.mouse import EditMouse
 from tagcast.viewer.refining import Refiner
 from tagcast.viewer.fine_slices import SlicePlanes
@@ -508,6 +508,9 @@ class ViewerFrame:
         fits, self.slice_buttons = {}, {}
         io = imgui.get_io()
         fine = self.slice_planes.begin_frame(st)   # a brick-cache scene: finer planes on demand
+        # the Threshold preview and the Scissors outline are drawn into the coarse pictures (the
+        # editor's grid): no finer picture over them then
+        previews = fine is not None and bool(threshold.overlay_key(st) or scissors.overlay_key(st))
         for n, view in enumerate(shown):
             box = (cell_w - 6, strip.h - 26)
             w, h = slices.fit_size(shape, st.volume.spacing, view, box)
@@ -517,7 +520,7 @@ class ViewerFrame:
             # zoom and pan move the whole picture's (virtual) rectangle, clipped to the cell
             vx, vy, vw, vh = self.slice_views.image_rect(view, fit)
             tile = None
-            if fine is not None and w >= 1 and h >= 1 and not tools.takes_mouse(st):
+            if fine is not None and w >= 1 and h >= 1 and not previews:
                 tile = self.slice_planes.tile(self.ctx, st, view, (vx, vy, vw, vh), (x0, y0, w, h),
                                               self.fb_scale)
             imgui.set_cursor_screen_pos(imgui.ImVec2(strip.x + n * cell_w + 4, strip.y + 3))

@@ -207,3 +207,33 @@ def test_measurements_on_the_coarse_level_say_so(ui):
         m = Measurement(kind, "axial", int(st.cursor[2]), (1.0, 1.0), (5.0, 6.0))
         tools_._measure(st, m)
         assert m.text.endswith(f"(level {fine_levels(st).level})"), m.text
+
+
+def test_a_plane_that_cannot_be_read_is_said_once_and_the_coarse_picture_stays(ui, monkeypatch):
+    from tagcast.viewer import fine_slices
+
+    def broken(*_):
+        raise TagcastError("cannot read level 0 (a chunk is corrupt)")
+
+    monkeypatch.setattr(fine_slices, "read_plane", broken)
+    for _ in range(4):
+        ui.frame()
+        ui.frame_ui.slice_planes.wait()
+    planes = ui.frame_ui.slice_planes
+    assert planes.reads == 1 and planes.pending == 0           # asked once, not every frame
+    assert "cannot read a finer slice plane" in ui.state.error
+    assert not ui.frame_ui.slice_headers["axial"].endswith("pending")   # nothing more coming
+
+
+def test_a_threshold_preview_keeps_the_coarse_pictures_it_is_drawn_into(ui):
+    from tagcast.viewer.editor import threshold
+
+    st = ui.state
+    _settle(ui)
+    assert ui.frame_ui.slice_headers["axial"].endswith("· level 0")
+    tools.set_tool(st, "threshold")
+    threshold.set_threshold(st, low=500, high=2000, preview=True)
+    ui.frame()
+    assert ui.frame_ui.slice_headers["axial"].endswith(f"· level {fine_levels(st).level}")
+    with pytest.raises(TagcastError, match="editing is off"):
+        threshold.apply_threshold(st, 3)
