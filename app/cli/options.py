@@ -8,7 +8,9 @@ imports another command's helpers.
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
 from tagcast.errors import TagcastError
 
@@ -134,6 +136,21 @@ def check_dims(kind: str, labels, path, *, is_2d: bool | None = None,
     if not two_d and kind == "png":
         raise TagcastError("PNG holds 2D labels only; use .nii.gz, .nrrd or .seg.nrrd for 3D "
                            "labels", path=path)
+
+
+def refuse_an_input_as_output(outputs, inputs) -> None:
+    """An output (``(option, path)`` pairs) naming one of the inputs (``(name, path)``), refused
+    before any work: ``--force`` means "replace an earlier output", never the scan itself."""
+    def resolved(p):
+        return Path(os.path.expanduser(str(p))).resolve()
+
+    for opt, out in outputs:
+        if not out:
+            continue
+        for name, given in inputs:
+            if given and os.path.exists(os.path.expanduser(str(given))) and resolved(given) == resolved(out):
+                raise TagcastError(f"{opt} names an input ({name}); give {opt} another "
+                                   "name (--force replaces earlier outputs, never an input)", path=out)
 
 
 def refuse_no_objects(labels, path, nothing: str) -> None:

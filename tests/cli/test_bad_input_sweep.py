@@ -216,3 +216,38 @@ def test_a_slicer_table_named_label_still_reads(files, capsys):
     assert main(["stats", files["lab"], "--lut", str(lut), "--no-surface"]) == 0
     out = capsys.readouterr().out
     assert " liver " in out and " spleen " in out
+
+
+@pytest.mark.parametrize("argv,said", [
+    (["segment", "{img}", "-o", "{img}", "--force"], "OUT names an input (IN)"),
+    (["segment", "{img}", "-o", "{out}/x.nii.gz", "--report", "{img}", "--force"],
+     "--report names an input (IN)"),
+    (["segment", "{img}", "-o", "{lab}", "--mask", "{lab}", "--force"], "OUT names an input (--mask)"),
+    (["view", "{img}", "--frames", "1", "--stats", "{img}", "--force"], "--stats names an input (FILE)"),
+    (["view", "{img}", "--labels", "{lab}", "--frames", "1", "--screenshot", "{lab}", "--force"],
+     "--screenshot names an input (--labels)"),
+])
+def test_force_never_replaces_an_input(files, capsys, argv, said):
+    """`view CT --frames 1 --stats CT --force` replaced the scan with the stats JSON, and
+    `segment CT -o CT --force` (or --report CT) the scan with labels; grow and stats refused."""
+    before = {k: open(files[k], "rb").read() for k in ("img", "lab")}
+    files["out"].mkdir()
+    assert main([a.format(**files) for a in argv]) == 2
+    line = _one_error_line(capsys)
+    assert said in line and line.endswith("(--force replaces earlier outputs, never an input)")
+    assert {k: open(files[k], "rb").read() for k in ("img", "lab")} == before
+    _nothing_written(files["out"])
+
+
+def test_several_maps_add_up(files, capsys, tmp_path):
+    """A second --map replaced the first without a word (argparse keeps the last)."""
+    out = tmp_path / "r.nii.gz"
+    assert main(["relabel", files["lab"], "-o", str(out), "--map", "1:3", "--map", "2:0"]) == 0
+    import nibabel as nib
+
+    assert sorted(np.unique(np.asarray(nib.load(str(out)).dataobj)).tolist()) == [0, 3]
+    text = capsys.readouterr().out
+    assert "1 'label 1' (108 voxels): now 3" in text and "2 'label 2' (75 voxels): deleted" in text
+    assert main(["relabel", files["lab"], "-o", str(tmp_path / "s.nii.gz"), "--map", "1:3",
+                 "--map", "1:0"]) == 2
+    assert "--map maps 1 twice (1:3 and 1:0)" in _one_error_line(capsys)

@@ -25,8 +25,10 @@ def register(sub) -> None:
                        "deletes 4 (0 is the background).")
     p.add_argument("labels", metavar="LABELS", help="label file (NIfTI, NRRD, .seg.nrrd, …)")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="labels to write")
-    p.add_argument("--map", required=True, metavar="OLD:NEW,…",
-                   help="comma-separated OLD:NEW pairs; NEW 0 deletes, a shared NEW merges")
+    # append: a second --map adds its pairs (it silently replaced the first)
+    p.add_argument("--map", required=True, action="append", metavar="OLD:NEW,…",
+                   help="comma-separated OLD:NEW pairs (or several --map); NEW 0 deletes, a "
+                   "shared NEW merges")
     p.add_argument("--lut", metavar="L", default=None,
                    help="names and colours: a LUT file or a preset (demo, totalseg, …)")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
@@ -51,7 +53,7 @@ def run(args) -> int:
     from tagcast.cli import seed_layer
     from tagcast.model import label_edits as le
 
-    mapping = le.parse_map(args.map)
+    mapping = le.parse_map(",".join(args.map))
     if 0 in mapping:
         raise TagcastError(f"--map 0:{mapping[0]}: 0 is the background, not an object; map "
                            "objects only")

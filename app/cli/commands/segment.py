@@ -15,7 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from tagcast.cli.options import PhaseProgress, check_dims
+from tagcast.cli.options import PhaseProgress, check_dims, refuse_an_input_as_output
 from tagcast.errors import TagcastError
 from tagcast.wording import count
 
@@ -136,6 +136,9 @@ def run(args) -> int:
     from tagcast.atomic import check_writable
     from tagcast.io.writers import check_labels_output
 
+    # --force replaces an earlier output, never an input (it replaced the scan itself)
+    refuse_an_input_as_output((("OUT", args.output), ("--report", args.report)),
+                              (("IN", args.input), ("--mask", args.mask), ("--params", args.params)))
     if getattr(args, "engine", "memory") == "dask":   # out-of-core: segment_dask.py
         from tagcast.cli.commands.segment_dask import run_dask
 

@@ -87,7 +87,7 @@ def run(args) -> int:
         raise TagcastError("--labels needs a volume FILE")
     if args.frame_focus and args.focus is None:
         raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
-    from tagcast.cli.options import parse_size, refuse_an_image
+    from tagcast.cli.options import parse_size, refuse_an_image, refuse_an_input_as_output
 
     size = parse_size(args.size, minimum=64)
     from tagcast.atomic import check_writable
@@ -95,6 +95,8 @@ def run(args) -> int:
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:  # an existing file only with --force; a folder or read-only place fails now
             check_writable(path, force=args.force, what=f"the {opt} file")
+    refuse_an_input_as_output((("--screenshot", args.screenshot), ("--stats", args.stats)),
+                              (("FILE", args.file), ("--labels", args.labels), ("--lut", args.lut)))
     if args.screenshot and args.stats and \
             os.path.abspath(os.path.expanduser(args.screenshot)) == os.path.abspath(os.path.expanduser(args.stats)):
         raise TagcastError("--screenshot and --stats name the same file; give two names")
