@@ -2,7 +2,8 @@
 interactive viewer.
 
 With ``--frames N`` it draws N frames and exits (``--screenshot OUT.png`` saves the last one,
-``--stats OUT.json`` writes per-frame wall and CPU milliseconds) — for scripts, CI and the
+``--stats OUT.json`` writes per-frame wall and CPU milliseconds, the level indicator and, when
+a brick cache draws, its state as numbers: ``brick_cache``) — for scripts, CI and the
 benchmark.  With a display that is the real window; without one the same UI, panel included, is
 drawn headless on EGL.  An interactive run without a display says so in one line and exits 2.
 """
@@ -47,7 +48,8 @@ def register(sub) -> None:
     p.add_argument("--size", default="1280x800", metavar="WxH", help="window size (default 1280x800)")
     p.add_argument("--frames", type=int, metavar="N", help="draw N frames and exit")
     p.add_argument("--screenshot", metavar="OUT.png", help="with --frames: save the last frame")
-    p.add_argument("--stats", metavar="OUT.json", help="with --frames: per-frame wall/CPU ms as JSON")
+    p.add_argument("--stats", metavar="OUT.json", help="with --frames: per-frame wall/CPU ms, the level indicator and the brick "
+                   "cache's state (resident/pending bricks, levels, budget bytes) as JSON")
     p.add_argument("--force", action="store_true",
                    help="replace an existing --screenshot or --stats file")
     p.add_argument("--simulate-drag", action="store_true",
