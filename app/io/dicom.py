@@ -80,8 +80,9 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
             continue
         series.setdefault(uid, []).append((f, ds))
     if not series:
-        corrupt = f", {unreadable} of them DICOM files with unreadable headers" if unreadable else ""
-        raise TagcastError(f"no DICOM images found in this folder ({len(files)} files looked at"
+        corrupt = (f", {unreadable} of them {noun(unreadable, 'a DICOM file', 'DICOM files')} with "
+                   f"{noun(unreadable, 'an unreadable header', 'unreadable headers')}") if unreadable else ""
+        raise TagcastError(f"no DICOM images found in this folder ({count(len(files), 'file')} looked at"
                            f"{corrupt}); point to the folder that holds the series' .dcm files",
                            path=folder)
     warnings = []
@@ -227,7 +228,8 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
         proj = np.array([float(f.position @ normal) for f in frames])
         keep = np.concatenate([[True], np.diff(proj) > 1e-3])
         if not keep.all():
-            warnings.append(f"{int((~keep).sum())} slices share a position with another "
+            shared = int((~keep).sum())
+            warnings.append(f"{count(shared, 'slice')} {noun(shared, 'shares', 'share')} a position with another "
                             "(several echoes or phases?); kept the first at each position")
             frames = [f for f, k in zip(frames, keep) if k]
             proj = proj[keep]
@@ -372,7 +374,7 @@ def _candidate_files(folder: Path) -> list[Path]:
 def _describe(uid: str, members) -> str:
     ds = members[0][1]
     desc = str(ds.get("SeriesDescription", "")).strip()
-    return f"{uid} ({len(members)} files{', ' + desc if desc else ''})"
+    return f"{uid} ({count(len(members), 'file')}{', ' + desc if desc else ''})"
 
 
 def _series_list(series: dict) -> str:

@@ -17,6 +17,7 @@ from tagcast.model.volume import Volume
 from tagcast.io.source_grid import grid_of_raw
 from tagcast.io.geometry import format_affine, grids_match, orientation_code, spacing_from_affine, to_canonical
 from tagcast.io.validation import RawImage, check_affine, check_finite, check_path, quiet_libraries, squeeze_to_spatial
+from tagcast.wording import count, noun
 
 SUPPORTED = ("NIfTI (.nii, .nii.gz), OME-Zarr and zarr folders, NRRD (.nrrd, .nhdr), 3D Slicer segmentations (.seg.nrrd), "
              "MetaImage (.mha, .mhd), DICOM (a series folder or a .dcm file), a folder of "
@@ -309,8 +310,9 @@ def _place_on_grid(path: Path, data: np.ndarray, affine, like: Volume, warnings:
                         "background elsewhere")
     left_out = int(np.count_nonzero(data)) - int(np.count_nonzero(inside))
     if left_out:
-        warnings.append(f"{left_out} labelled voxels lie outside the volume (the segmentation's grid "
-                        "reaches beyond it) and are left out")
+        warnings.append(f"{count(left_out, 'labelled voxel')} {noun(left_out, 'lies', 'lie')} "
+                        "outside the volume (the segmentation's grid reaches beyond it) and "
+                        f"{noun(left_out, 'is', 'are')} left out")
     return full, ref.copy()
 
 

@@ -27,6 +27,7 @@ from tagcast.errors import TagcastError
 from tagcast.io.geometry import format_affine, grids_match
 from tagcast.io.validation import RawImage
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
+from tagcast.wording import count as count_of
 
 MASK_SUFFIXES = (".nii.gz", ".nii")
 #: how a written mask's NIfTI ``descrip`` keeps its label value
@@ -209,8 +210,9 @@ def _check_binary(inside: np.ndarray, path: Path) -> None:
 
 def _raise_overlaps(overlaps: dict, name_of: dict, folder: Path) -> None:
     pairs = sorted(((n, name_of[a], name_of[b]) for (a, b), n in overlaps.items()), reverse=True)
-    named = "; ".join(f"{a!r} and {b!r} share {n} voxels" for n, a, b in pairs[:_MAX_OVERLAPS_NAMED])
-    more = f" (and {len(pairs) - _MAX_OVERLAPS_NAMED} more pairs)" if len(pairs) > _MAX_OVERLAPS_NAMED else ""
+    named = "; ".join(f"{a!r} and {b!r} share {count_of(n, 'voxel')}" for n, a, b in pairs[:_MAX_OVERLAPS_NAMED])
+    extra = len(pairs) - _MAX_OVERLAPS_NAMED
+    more = f" (and {count_of(extra, 'more pair', 'more pairs')})" if extra > 0 else ""
     raise TagcastError(f"overlapping masks: {named}{more}; tagcast shows one object per voxel: "
                        "remove the overlap from one of the masks", path=folder)
 

@@ -42,6 +42,7 @@ from tagcast.errors import TagcastError
 from tagcast.io.geometry import LPS_TO_RAS
 from tagcast.io.validation import RawImage, wrap_read_errors
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
+from tagcast.wording import count, noun
 
 _SEGMENT_KEY = re.compile(r"^Segment(\d{1,9})_(\w+)$")   # 1e9 segments: beyond any file
 _ANY_SEGMENT_KEY = re.compile(r"^Segment(\d+)_")
@@ -105,8 +106,9 @@ def read(path: Path) -> RawImage:
     if segments:
         labels, values, dropped = merge_layers(layers, segments, path)
         if dropped:
-            warnings.append(f"{dropped} voxels hold values that no segment names (or lie outside "
-                            "their segment's extent); they are shown as background")
+            warnings.append(f"{count(dropped, 'voxel')} {noun(dropped, 'holds', 'hold')} values "
+                            "that no segment names (or lie outside their segment's extent); shown "
+                            "as background")
     elif layers.shape[0] == 1:  # a plain labelmap saved under a .seg.nrrd name
         labels, values = layers[0], []
     else:
@@ -414,9 +416,10 @@ def _count_overlaps(labels: np.ndarray, out: np.ndarray, overlaps: dict) -> np.n
 def _raise_overlaps(overlaps: dict, total: int, name_of: dict, path) -> None:
     """TagcastError naming the segment pairs that share voxels, and how many."""
     pairs = sorted(((n, name_of[a], name_of[b]) for (a, b), n in overlaps.items()), reverse=True)
-    named = "; ".join(f"{a!r} and {b!r} share {n} voxels" for n, a, b in pairs[:_MAX_OVERLAPS_NAMED])
-    more = f" (and {len(pairs) - _MAX_OVERLAPS_NAMED} more pairs)" if len(pairs) > _MAX_OVERLAPS_NAMED else ""
-    raise TagcastError(f"overlapping segments: {named}{more}, {total} voxels in all; tagcast shows "
+    named = "; ".join(f"{a!r} and {b!r} share {count(n, 'voxel')}" for n, a, b in pairs[:_MAX_OVERLAPS_NAMED])
+    extra = len(pairs) - _MAX_OVERLAPS_NAMED
+    more = f" (and {count(extra, 'more pair', 'more pairs')})" if extra > 0 else ""
+    raise TagcastError(f"overlapping segments: {named}{more}, {count(total, 'voxel')} in all; tagcast shows "
                        "one object per voxel: remove the overlap in Slicer (Segment Editor, "
                        "Logical operators) or export one labelmap", path=path)
 
