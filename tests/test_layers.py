@@ -26,8 +26,10 @@ FORBIDDEN = {
     "tagcast.assets": ("tagcast.renderer", "tagcast.viewer", "tagcast.cli", "moderngl", "glfw",
                        "imgui_bundle"),
 }
-# the bottom layer, beside errors.py: what every layer may use to write files and report progress
-for _base in ("tagcast.errors", "tagcast.atomic", "tagcast.progress", "tagcast.output_claim"):
+# the bottom layer, beside errors.py: what every layer may use to write files, report progress
+# and word counts
+for _base in ("tagcast.errors", "tagcast.atomic", "tagcast.progress", "tagcast.output_claim",
+              "tagcast.wording"):
     FORBIDDEN[_base] = ("tagcast.io", "tagcast.model", "tagcast.scene_open", "tagcast.renderer",
                         "tagcast.viewer", "tagcast.cli", "tagcast.api", "tagcast.segmentation",
                         "moderngl", "glfw", "imgui_bundle", "OpenGL")
