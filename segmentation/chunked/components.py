@@ -33,7 +33,6 @@ import numpy as np
 from .. import _kernels
 from ..errors import SegmentationError
 from ..objects import ObjectInfo
-from ..split import _box_gap_mm
 from . import _ccl, surfaces
 from ._blocks import Store, ordered_sum, run_tasks
 
@@ -108,9 +107,10 @@ def _face_pairs(local_store: Store, axis, p, offsets=_OFFSETS_26):
                             row, col, offsets)
 
 
-def _groups(dense, boxes, sizes, spacing, epsilon_mm):
-    """``epsilon_split``'s grouping of one cluster's dense components (given in label order):
-    union when the bounding-box gap is within epsilon; groups largest first."""
+def _groups(dense, lo, hi, sizes, spacing, epsilon_mm):
+    """``epsilon_split``'s grouping of one cluster's dense components (given in label order)
+    by the box rule: union when the bounding-box gap is within epsilon; groups largest
+    first (ties: the group met first in label order)."""
     root = {i: i for i in dense}
 
     def find(i):
@@ -119,10 +119,10 @@ def _groups(dense, boxes, sizes, spacing, epsilon_mm):
             i = root[i]
         return i
 
-    for ia, a in enumerate(dense):
-        for b in dense[ia + 1:]:
-            if _box_gap_mm(boxes[a], boxes[b], spacing) <= epsilon_mm:
-                root[find(a)] = find(b)
+    idx = np.asarray(dense, np.int64)
+    for a, b in zip(*surfaces.box_pairs(lo[idx], hi[idx], spacing, epsilon_mm,
+                                        centres=False)):
+        root[find(int(idx[a]))] = find(int(idx[b]))
     groups = {}
     for i in dense:
         groups.setdefault(find(i), []).append(i)
@@ -262,9 +262,7 @@ def split(voted, local_store, id_of, id_counts, spacing, params, report, ph, *,
             ordered = surfaces.group(dense, comps, surf, spacing, params.epsilon_mm,
                                      getattr(params, "split_radius_fraction", None))
         else:
-            boxes = {i: tuple(slice(int(x), int(y)) for x, y in zip(lo[i], hi[i]))
-                     for i in dense}
-            ordered = _groups(dense, boxes, size, spacing, params.epsilon_mm)
+            ordered = _groups(dense, lo, hi, size, spacing, params.epsilon_mm)
         if len(ordered) < 2:
             continue
         for g in ordered[1:]:

@@ -97,31 +97,74 @@ def near_pairs(dense, comps, spacing, epsilon_mm):
     """The parts of ``dense`` that have another part of it whose box is within epsilon
     (voxel centre to voxel centre: a lower bound of their voxels' distance, so no part that
     can be joined is left out): only these can be joined."""
-    out = set()
-    for ia, a in enumerate(dense):
-        for b in dense[ia + 1:]:
-            if _centre_gap(comps.lo[a], comps.hi[a], comps.lo[b], comps.hi[b],
-                           spacing) <= epsilon_mm:
-                out.update((a, b))
-    return out
+    idx = np.asarray(dense, np.int64)
+    a, b = box_pairs(comps.lo[idx], comps.hi[idx], spacing, epsilon_mm)
+    return {int(p) for p in np.union1d(idx[a], idx[b])}
 
 
-def _centre_gap(lo1, hi1, lo2, hi2, spacing) -> float:
-    gap = [max(0, int(a2) - (int(b1) - 1), int(a1) - (int(b2) - 1)) * sp
-           for a1, b1, a2, b2, sp in zip(lo1, hi1, lo2, hi2, spacing)]
-    return float(np.sqrt(np.sum(np.square(gap))))
+#: Candidate pairs examined at once by :func:`box_pairs` (bounds its temporaries: ~100 B each).
+_PAIRS_AT_ONCE = 1 << 20
+
+
+def box_pairs(lo, hi, spacing, epsilon_mm, *, centres: bool = True):
+    """Index pairs ``(a, b)`` (arrays, ``a < b``) of the boxes ``lo:hi`` ((n, 3) each, hi
+    exclusive) that lie within ``epsilon_mm``: with ``centres`` the gap between the nearest
+    voxel centres the two boxes can hold (``split._candidate_pairs``' bound), else the gap
+    between their faces (``split._box_gap_mm``) — the same float expression as those, so the
+    same pairs.  A sweep along axis 0 (boxes sorted by their start; each is compared only
+    with the boxes that start within its reach), in rounds of at most ``_PAIRS_AT_ONCE``
+    candidates: no n × n table and no Python loop over pairs."""
+    lo = np.asarray(lo, np.int64).reshape(-1, 3)
+    hi = np.asarray(hi, np.int64).reshape(-1, 3)
+    none = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+    n = len(lo)
+    if n < 2:
+        return none
+    sp = np.asarray(spacing, float)
+    top = hi - 1 if centres else hi  # the last voxel centre, or the face
+    order = np.argsort(lo[:, 0], kind="stable")
+    start0 = lo[order, 0]
+    # a superset of the reach along axis 0 (one voxel of slack against rounding)
+    reach = top[order, 0] + epsilon_mm / sp[0] + 1.0
+    end = np.searchsorted(start0, reach, side="right")
+    count = np.maximum(end - np.arange(n) - 1, 0)  # later-starting boxes within reach
+    out_a, out_b = [], []
+    first = 0
+    while first < n:
+        cum = np.cumsum(count[first:])
+        last = first + max(1, int(np.searchsorted(cum, _PAIRS_AT_ONCE, side="right")))
+        cnt = count[first:last]
+        total = int(cnt.sum())
+        if total:
+            ii = np.repeat(np.arange(first, last), cnt)
+            run_start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+            jj = ii + 1 + (np.arange(total) - run_start)
+            pa, pb = order[ii], order[jj]
+            gap = np.maximum(0, np.maximum(lo[pb] - top[pa], lo[pa] - top[pb])) * sp
+            near = np.sqrt(np.square(gap).sum(-1)) <= epsilon_mm
+            out_a.append(np.minimum(pa, pb)[near])
+            out_b.append(np.maximum(pa, pb)[near])
+        first = last
+    if not out_a:
+        return none
+    return np.concatenate(out_a), np.concatenate(out_b)
 
 
 def group(dense, comps, surf, spacing, epsilon_mm, radius_fraction=None):
     """``split.group_parts_by_voxel_distance`` on the parts ``dense`` (in label order):
     the groups, largest first, equal sizes by their first part (``epsilon_split``'s order);
     ``radius_fraction``: ``epsilon_split``'s relative bound
-    (``SegmentParams.split_radius_fraction``)."""
+    (``SegmentParams.split_radius_fraction``).  Only the parts with surfaces in ``surf`` (those
+    :func:`near_pairs` found near another) go to the grouping — which compares its parts'
+    boxes pairwise, n × n —; every other part is a group of its own, as it would be there."""
     rank = {p: i for i, p in enumerate(dense)}
-    boxes = {p: _box(comps, p) for p in dense}
-    pts = {p: surf.get(p, np.zeros((0, 3))) for p in dense}
+    near = [p for p in dense if p in surf]
+    boxes = {p: _box(comps, p) for p in near}
+    pts = {p: surf[p] for p in near}
     reach = None if radius_fraction is None else _split.reach_of_parts(
-        {p: int(comps.size[p]) for p in dense}, spacing, radius_fraction)
-    groups = _split.group_parts_by_voxel_distance(pts, boxes, spacing, epsilon_mm, reach)
+        {p: int(comps.size[p]) for p in near}, spacing, radius_fraction)
+    groups = _split.group_parts_by_voxel_distance(pts, boxes, spacing, epsilon_mm, reach) \
+        if near else []
+    groups += [[p] for p in dense if p not in surf]
     return sorted(groups, key=lambda g: (-sum(int(comps.size[p]) for p in g),
                                          min(rank[p] for p in g)))

@@ -120,3 +120,82 @@ def test_flood_per_basin_gives_necks_flood_pieces(seed):
         np.testing.assert_array_equal(cut, want)
     else:
         assert cut is None
+
+
+@pytest.mark.parametrize("centres", [True, False])
+def test_box_pairs_equal_the_split_s_gap_rule_pair_by_pair(centres):
+    # the sweep finds exactly the pairs the in-memory rules find one by one (split's
+    # _candidate_pairs bound between voxel centres; _box_gap_mm between faces), including
+    # pairs exactly at epsilon, with anisotropic spacing, and whatever the rounds' size
+    from tagcast.segmentation import split
+    from tagcast.segmentation.chunked import surfaces
+
+    rng = np.random.default_rng(11)
+    spacing = (1.5, 0.7, 1.0)
+    lo = rng.integers(0, 60, (300, 3))
+    hi = lo + rng.integers(1, 8, (300, 3))
+    eps = 4.5  # 3 voxels along axis 0 exactly
+    boxes = [tuple(slice(int(a), int(b)) for a, b in zip(l, h)) for l, h in zip(lo, hi)]
+    if centres:
+        ids = list(range(len(boxes)))
+        want = set(split._candidate_pairs(ids, dict(enumerate(boxes)), np.array(spacing), eps))
+    else:
+        want = {(i, j) for i in range(len(boxes)) for j in range(i + 1, len(boxes))
+                if split._box_gap_mm(boxes[i], boxes[j], spacing) <= eps}
+    assert len(want) > 50
+    for at_once in (1, 7, 1 << 20):
+        old = surfaces._PAIRS_AT_ONCE
+        surfaces._PAIRS_AT_ONCE = at_once
+        try:
+            a, b = surfaces.box_pairs(lo, hi, spacing, eps, centres=centres)
+        finally:
+            surfaces._PAIRS_AT_ONCE = old
+        assert (a < b).all()
+        assert set(zip(a.tolist(), b.tolist())) == want
+
+
+class _Ph:
+    cancel = None
+
+    def tick(self, fraction):
+        pass
+
+
+@pytest.mark.parametrize("radius_fraction", [None, 0.5])
+def test_split_of_hundreds_of_parts_across_blocks_equals_memory(tmp_path, radius_fraction):
+    # ~300 small blobs of two IDs (nuclei-like), some within epsilon of each other, many
+    # across block boundaries: the chunked split's labels and object count are epsilon_split's
+    da = pytest.importorskip("dask.array")
+    from tagcast.segmentation import SegmentParams
+    from tagcast.segmentation.chunked import components
+    from tagcast.segmentation.chunked._blocks import Grid, Store
+    from tagcast.segmentation.pipeline import SegmentReport
+    from tagcast.segmentation.split import epsilon_split
+
+    rng = np.random.default_rng(5)
+    ids = np.zeros((72, 72, 72), np.uint8)
+    for _ in range(300):
+        c = rng.integers(2, 68, 3)
+        r = int(rng.integers(1, 3))
+        ids[tuple(slice(int(x) - r, int(x) + r + 1) for x in c)] = int(rng.integers(1, 3))
+    sp = (1.0, 0.8, 1.2)
+    p = SegmentParams(epsilon_mm=2.5, split_min_voxels=8, split_min_fraction=0.0,
+                      split_radius_fraction=radius_fraction)
+    want, parent, created = epsilon_split(ids, epsilon_mm=p.epsilon_mm, spacing=sp,
+                                          min_fraction=0.0, min_voxels=8,
+                                          radius_fraction=radius_fraction)
+    assert created > 100
+    grid = Grid(ids.shape, (24, 24, 24))
+    voted = Store(tmp_path / "voted.zarr", grid, np.uint8)
+    voted.write(tuple(slice(0, n) for n in ids.shape), ids)
+    local = Store(tmp_path / "local.zarr", grid, np.int32)
+    id_of = np.arange(256, dtype=np.uint8)
+    counts = np.bincount(ids.ravel(), minlength=3)
+    counts[0] = 0
+    rep = SegmentReport()
+    moves, par, n_ids, _ = components.split(voted, local, id_of, counts, sp, p, rep, _Ph())
+    assert rep.split_created == created and par == parent.tolist()
+    out = Store(tmp_path / "out.zarr", grid, np.uint16 if n_ids > 256 else np.uint8)
+    img = da.from_array(np.ones(ids.shape, np.float32), chunks=24)
+    components.final_labels(voted, local, out, img, id_of, moves, n_ids, par, sp, _Ph())
+    np.testing.assert_array_equal(out.read(tuple(slice(0, n) for n in ids.shape)), want)
