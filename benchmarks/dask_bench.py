@@ -138,13 +138,32 @@ def _case_memory(spec) -> dict:
             img = vol.data.compute()
     _warm_memory()
     runs = []
-    for _ in range(spec["repeat"]):
+    for _ in _turns(spec):
         t0, c0 = time.perf_counter(), time.process_time()
         res = segment(img, k=K, spacing=vol.spacing, params=bench_params())
-        runs.append({"wall_s": time.perf_counter() - t0, "client_cpu_s": time.process_time() - c0,
-                     "phases": res.report.phase_seconds})
+        runs.append(_said(spec, {"wall_s": time.perf_counter() - t0,
+                                 "client_cpu_s": time.process_time() - c0,
+                                 "phases": res.report.phase_seconds}))
     np.save(spec["labels"], res.labels)
     return dict(_median_run(runs), client_peak_rss=peak_rss(), objects=len(res.objects))
+
+
+def _turns(spec):
+    """The timed runs of a case: ``spec["repeat"]`` of them; interleaved (``run_interleaved``),
+    each waits for the parent's "go" on stdin after saying "@@ready", so only one case of the
+    bench runs at a time and the cases take turns under the same load."""
+    for i in range(spec.get("repeat", 1)):
+        if spec.get("interleave"):
+            print("@@ready", flush=True)
+            if sys.stdin.readline().strip() != "go":
+                raise SystemExit("dask_bench: the parent went away")
+        yield i
+
+
+def _said(spec, run: dict) -> dict:
+    if spec.get("interleave"):
+        print("@@run " + json.dumps(run), flush=True)
+    return run
 
 
 def _median_run(runs: list) -> dict:
@@ -199,9 +218,9 @@ def _case_dask(spec) -> dict:
             shutil.rmtree(warm, ignore_errors=True)
             shutil.rmtree(scratch, ignore_errors=True)
         runs = []
-        for _ in range(spec.get("repeat", 1)):
+        for _ in _turns(spec):
             res, run = _dask_run(client, spec, spec["input"], spec["chunks"], out, scratch)
-            runs.append(run)
+            runs.append(_said(spec, run))
         stats = client.run(_worker_stats)
         after = set(client.scheduler_info()["workers"])
         if spec.get("labels"):
@@ -227,6 +246,67 @@ def run_case(spec: dict) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def run_interleaved(specs: list, repeat: int) -> dict:
+    """Run the cases side by side, each in its own interpreter (its peak RSS its own), taking
+    turns: every case warms up, then round after round each case makes one timed run while the
+    others wait (the order rotates each round).  On a shared, noisy machine a case's runs then
+    meet the same load as the others' runs of that round, which makes the per-round ratios
+    (:func:`round_ratio`) fair.  Returns ``{name: result}``, each result with its ``runs``."""
+    procs = {}
+    for spec in specs:
+        err = tempfile.TemporaryFile(mode="w+")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "benchmarks.dask_bench", "--case",
+             json.dumps(dict(spec, interleave=True, repeat=repeat))],
+            cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, text=True,
+            env={**os.environ, **spec.get("env", {})})
+        procs[spec["name"]] = (proc, err)
+
+    def expect(name, tag):
+        proc, err = procs[name]
+        for line in proc.stdout:
+            if line.startswith(tag):
+                return line[len(tag):].strip()
+        proc.wait()
+        err.seek(0)
+        raise RuntimeError(f"case {name} failed:\n{err.read()[-3000:]}")
+
+    names = list(procs)
+    try:
+        for name in names:
+            expect(name, "@@ready")  # every warm-up done before the first timed run
+        for r in range(repeat):
+            for name in names[r % len(names):] + names[:r % len(names)]:
+                if r > 0:
+                    expect(name, "@@ready")
+                procs[name][0].stdin.write("go\n")
+                procs[name][0].stdin.flush()
+                expect(name, "@@run")
+        results = {}
+        for name in names:
+            proc, err = procs[name]
+            proc.stdin.close()
+            out = proc.stdout.read()  # (communicate() would miss what the reads above buffered)
+            proc.wait()
+            if proc.returncode != 0:
+                err.seek(0)
+                raise RuntimeError(f"case {name} failed:\n{err.read()[-3000:]}")
+            results[name] = json.loads(out.strip().splitlines()[-1])
+        return results
+    finally:
+        for proc, err in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            err.close()
+
+
+def round_ratio(r, ref) -> float:
+    """The median over rounds of ``wall(r) / wall(ref)`` in the same round."""
+    ratios = sorted(a / b for a, b in zip(r["walls"], ref["walls"]))
+    return ratios[(len(ratios) - 1) // 2] if len(ratios) % 2 else \
+        0.5 * (ratios[len(ratios) // 2 - 1] + ratios[len(ratios) // 2])
+
+
 # ------------------------------------------------------------------------- report
 def _mb(n) -> str:
     return f"{n / 1e6:7.0f} MB"
@@ -238,12 +318,18 @@ def _row(name, r, ref=None, ref1=None) -> str:
         s += f" (segment {r['segment_wall_s']:6.2f} s, cluster start {r['startup_s']:4.1f} s)"
     s += f"  client CPU {r['client_cpu_s']:6.2f} s  client RSS {_mb(r['client_peak_rss'])}"
     if ref is not None:
-        s += f"  ×{r['wall_s'] / ref['wall_s']:.2f} of memory"
+        s += f"  ×{round_ratio(r, ref):.2f} of memory"
     if ref1 is not None:
-        s += f", ×{r['wall_s'] / ref1['wall_s']:.2f} of one thread"
+        s += f", ×{round_ratio(r, ref1):.2f} of one thread"
     if len(r.get("walls", ())) > 1:
-        s += "\n    runs (wall s): " + ", ".join(f"{w:.2f}" for w in r["walls"]) + " (median shown)"
+        s += "\n    runs (wall s, round by round): " + ", ".join(f"{w:.2f}" for w in r["walls"]) \
+            + " (the median run shown; ratios: median of the rounds' ratios)"
     return s
+
+
+def _phases(r) -> str:
+    return "\n    phases (wall s): " + ", ".join(f"{k} {v:.1f}" for k, v in r["phases"].items()
+                                                 if v >= 0.05)
 
 
 def _workers(r) -> str:
@@ -307,27 +393,30 @@ def main(argv=None) -> int:
         warm = tmp / f"warmup{WARM_EDGE}.ome.zarr"
         write_phantom_zarr(warm, WARM_EDGE, chunks=WARM_CHUNKS)
         print(f"every case: one untimed {WARM_EDGE}³ warm-up run in its process (on its "
-              f"cluster), then {args.repeat} timed run(s); the median run is shown")
-        ref = run_case({"name": "memory", "kind": "memory", "input": str(src),
-                        "labels": str(tmp / "mem.npy"), "repeat": args.repeat})
-        print(_row("in memory", ref))
-        # the same on one thread: what one single-threaded worker has
-        ref1 = run_case({"name": "memory1", "kind": "memory", "input": str(src),
-                         "labels": str(tmp / "mem1.npy"), "repeat": args.repeat,
-                         "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
-        print(_row("in memory, one thread", ref1, ref))
+              f"cluster), then {args.repeat} timed run(s), the cases taking turns round by round")
         shapes = [s for s in SHAPES if args.shapes is None or f"{s[0]}x{s[1]}" in args.shapes]
+        specs = [{"name": "memory", "kind": "memory", "input": str(src),
+                  "labels": str(tmp / "mem.npy")},
+                 # the same on one thread: what one single-threaded worker has
+                 {"name": "memory1", "kind": "memory", "input": str(src),
+                  "labels": str(tmp / "mem1.npy"),
+                  "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}}]
         for workers, threads in shapes:
             name = f"dask{workers}x{threads}"
-            r = run_case({"name": name, "kind": "dask", "input": str(src),
-                          "workers": workers, "threads": threads, "chunks": chunks,
-                          "warmup": str(warm), "repeat": args.repeat,
+            specs.append({"name": name, "kind": "dask", "input": str(src), "workers": workers,
+                          "threads": threads, "chunks": chunks, "warmup": str(warm),
                           "output": str(tmp / f"{name}.ome.zarr"),
                           "labels": str(tmp / f"{name}.npy")})
+        res = run_interleaved(specs, args.repeat)
+        ref, ref1 = res["memory"], res["memory1"]
+        print(_row("in memory", ref) + _phases(ref))
+        print(_row("in memory, one thread", ref1, ref) + _phases(ref1))
+        for workers, threads in shapes:
+            name = f"dask{workers}x{threads}"
             label = (f"dask local, {workers} worker{'s' * (workers > 1)} × {threads} "
                      f"thread{'s' * (threads > 1)}")
-            print(_row(label, r, ref, ref1))
-            print(_workers(r))
+            print(_row(label, res[name], ref, ref1))
+            print(_workers(res[name]))
             print(_agreement(tmp / "mem.npy", tmp / f"{name}.npy"))
         if args.big:
             big = tmp / "big.ome.zarr"
