@@ -13,6 +13,7 @@ from tagcast.model.lut_files import preset_lut
 from tagcast.model.state import Edit, RecentFiles, ViewerState
 from tagcast.model.volume import Volume, sample_voxels
 from tagcast.viewer.actions.lut import apply_entries
+from tagcast.wording import count
 
 LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
 
@@ -87,7 +88,7 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
-        name = f"{name}/ ({masks} masks)"
+        name = f"{name}/ ({count(masks, 'mask')})"
     state.status = f"saved {name}"
 
 

@@ -34,6 +34,7 @@ from tagcast.viewer.editor.state import (
     ensure_labels,
     previewing,
 )
+from tagcast.wording import count
 
 
 def active(state: ViewerState) -> bool:
@@ -260,7 +261,7 @@ def _show(state: ViewerState, result: np.ndarray) -> None:
     state.lut.revision += 1
     if rewrite or box is not None:
         state.labels_changed(None if rewrite else box)
-    state.status = f"grow preview: {len(present) - 1} objects: Accept or Discard"
+    state.status = f"grow preview: {count(len(present) - 1, 'object')}: Accept or Discard"
 
 
 def _present_values(result: np.ndarray) -> np.ndarray:

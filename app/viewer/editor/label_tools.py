@@ -27,6 +27,7 @@ from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import add_value, editor, ensure_labels, lut_row, no_preview
 from tagcast.viewer.jobs import ProgressJob
+from tagcast.wording import count
 
 # From 256³ voxels on, an operation runs on a thread: `python3 -m benchmarks.label_tools_bench`
 # (2 loaded cores) puts every tool at 256³ at 0.02-0.71 s CPU (joint smoothing the slowest),
@@ -150,7 +151,7 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
         state.status = f"{description}: nothing changed"
     else:
         n = int((before != lab.ids[box]).sum())
-        state.status = status or f"{description}: {n} voxels changed"
+        state.status = status or f"{description}: {count(n, 'voxel')} changed"
     return edit
 
 

@@ -29,6 +29,7 @@ from tagcast.viewer.editor.state import (
     seed_layer,
     seeds_touched,
 )
+from tagcast.wording import count
 
 
 class SeedsEffect(BrushEffect):
@@ -100,7 +101,7 @@ class SeedsEffect(BrushEffect):
             set_seed_erase(st, erase)
         ui._rect(imgui, "edit:seed_erase")
         n_seeds = ui._seed_count(ed)
-        imgui.text_disabled(f"{n_seeds} seed voxels")
+        imgui.text_disabled(count(n_seeds, "seed voxel"))
         names, default = grow_preview.methods()
         if names:
             cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0

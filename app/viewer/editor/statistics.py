@@ -12,6 +12,7 @@ from tagcast.segmentation.editing import object_stats, stats_csv
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor.state import EditorState, Tool
+from tagcast.wording import count
 
 HEADERS = ("value", "name", "voxels", "mL", "mean", "SD", "min", "max", "surface mm²")
 
@@ -33,7 +34,7 @@ def compute_stats(state: ViewerState) -> list:
     rows = [replace(r, value=int(lab.values[r.value])) for r in rows]
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
     o.rows, o.labels_revision = rows, state.labels_revision
-    state.status = f"statistics of {len(rows)} objects"
+    state.status = f"statistics of {count(len(rows), 'object')}"
     return rows
 
 
@@ -59,7 +60,7 @@ def export_csv(state: ViewerState, path: str, *, force: bool = False):
         compute_stats(state)
     names = {r.value: lt.name(state, r.value) for r in o.rows}
     out = atomic_write_text(path, stats_csv(o.rows, names), force=force)
-    state.status = f"saved the statistics of {len(o.rows)} objects to {out}"
+    state.status = f"saved the statistics of {count(len(o.rows), 'object')} to {out}"
     return out
 
 

@@ -7,6 +7,7 @@ import os
 from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import popup
 from tagcast.viewer.tabs.base import Tab
+from tagcast.wording import count
 
 
 class FileTab(Tab):
@@ -61,7 +62,7 @@ class FileTab(Tab):
             self.cancel_requested = True
             st.status = f"open {os.path.basename(self.job.path)} cancelled"
             if self.dropped:
-                st.status += f" (and {len(self.dropped)} more dropped file(s))"
+                st.status += f" (and {count(len(self.dropped), 'more dropped file')})"
                 self.dropped.clear()
 
     def wait(self, st: ViewerState, timeout: float | None = None) -> bool:

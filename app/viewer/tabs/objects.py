@@ -11,6 +11,7 @@ from tagcast.viewer.actions import files as files_actions
 from tagcast.viewer.actions import lut as lut_actions
 from tagcast.viewer.actions import selection as selection_actions
 from tagcast.viewer.tabs.base import Tab
+from tagcast.wording import count
 
 ALPHA_WIDTH = 64          # px of the opacity cell (was 42: a 14 px drag spanned 0.45 → 0)
 ALPHA_PER_PIXEL = 0.01    # opacity change per pixel of drag
@@ -86,7 +87,7 @@ class ObjectsTab(Tab):
             imgui.end_table()
         imgui.pop_style_var()
         self.panel.scroll_to = None
-        imgui.text(f"{len(rows)} of {len(st.object_values())} objects")
+        imgui.text(f"{len(rows)} of {count(len(st.object_values()), 'object')}")
         self._lut_files(imgui, st)
 
     def _object_row(self, imgui, st: ViewerState, v: int, stats, scroll_here: bool) -> None:
@@ -153,7 +154,7 @@ class ObjectsTab(Tab):
         imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
         self._rect(imgui, f"ml:{v}")
         if c is not None and imgui.is_item_hovered():
-            self._tooltip(imgui, f"{int(stats.counts[c])} voxels, {stats.ml[c]:.2f} mL")
+            self._tooltip(imgui, f"{count(int(stats.counts[c]), 'voxel')}, {stats.ml[c]:.2f} mL")
         imgui.pop_id()
 
     def _tooltip(self, imgui, text: str) -> None:

@@ -8,6 +8,7 @@ import numpy as np
 from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import files, popup, scene
 from tagcast.viewer.tabs.base import Tab
+from tagcast.wording import count
 
 
 class SegmentTab(Tab):
@@ -218,7 +219,7 @@ class SegmentTab(Tab):
             cb = getattr(res, "som_codebook", None)
             if cb is not None:
                 self._set_som(cb)
-            st.status = f"segmentation: {labels.n_ids - 1} objects (Ctrl+Z undoes)"
+            st.status = f"segmentation: {count(labels.n_ids - 1, 'object')} (Ctrl+Z undoes)"
         elif job.error:
             st.error = job.error
 
