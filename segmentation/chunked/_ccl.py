@@ -202,3 +202,16 @@ def plane_pairs(u, v, base_u, base_v, row, col, offsets):
     out = np.empty((m, 2), np.int64)
     _plane_pairs(*args, out)
     return np.unique(out, axis=0)
+
+
+def runs_by_key(keys):
+    """``[(key, indices), ...]`` for each distinct value of the 1D integer array ``keys``, in
+    increasing key order, each ``indices`` increasing: one sort instead of one comparison of
+    the whole array per key (the rows of a component table per block)."""
+    keys = np.asarray(keys)
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    cuts = np.flatnonzero(np.diff(sorted_keys)) + 1
+    starts = np.concatenate([[0], cuts]) if len(keys) else np.zeros(0, np.int64)
+    ends = np.concatenate([cuts, [len(keys)]]) if len(keys) else np.zeros(0, np.int64)
+    return [(sorted_keys[a].item(), order[a:b]) for a, b in zip(starts, ends)]

@@ -180,12 +180,11 @@ def _moves(table, root, new_id, stride):
     """Per block: (local numbers, new values) of the components whose merged component gets
     ``new_id`` > 0."""
     row_new = new_id[root]
-    moved = row_new > 0
-    blocks_of = table[moved, 0] // stride
+    moved = np.flatnonzero(row_new > 0)
     moves = {}
-    for blk in np.unique(blocks_of):
-        sel = blocks_of == blk
-        moves[int(blk)] = (table[moved, 0][sel] % stride, row_new[moved][sel])
+    for blk, idx in _ccl.runs_by_key(table[moved, 0] // stride):
+        rows = moved[idx]
+        moves[int(blk)] = (table[rows, 0] % stride, row_new[rows])
     return moves
 
 

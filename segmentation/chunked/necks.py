@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import necks as _necks
-from . import _basins
+from . import _basins, _ccl
 from ._blocks import Grid, Store, run_tasks
 
 #: Bytes a component task holds per voxel of its (padded) box: the box 1, distance 4, the
@@ -228,8 +228,9 @@ def split(local_store: Store, comps, obj_of, n_ids, scratch, spacing, params, re
     pieces = Store(scratch / "necks.zarr", grid, np.int32)
     block_jobs = []
     n_in_block = 0
-    for blk in np.unique(blocks_of[row_ok]):
-        sel = row_ok & (blocks_of == blk)
+    ok_rows = np.flatnonzero(row_ok)
+    for blk, idx in _ccl.runs_by_key(blocks_of[ok_rows]):
+        sel = ok_rows[idx]  # this block's rows, in table order
         ijk = np.unravel_index(int(blk), grid.counts)
         region = grid.region(ijk)
         off = np.array([s.start for s in region], np.int64)
@@ -294,10 +295,12 @@ def _number(results, block_jobs, spanning, obj_of, n_ids, pieces):
         else:
             new[t] = len(source)
             source.append(int(obj[t]))
+    rows_of = dict(_ccl.runs_by_key(allr[:, 5]))
+
     def lut_of(task):
         """Piece number → new ID (0: keeps its ID) for one task's pieces; None if none moves."""
-        sel = allr[:, 5] == task
-        if not (sel.any() and new[sel].any()):
+        sel = rows_of.get(task)
+        if sel is None or not new[sel].any():
             return None
         lut = np.zeros(int(allr[sel, 4].max()) + 1, np.int64)
         lut[allr[sel, 4]] = new[sel]

@@ -18,6 +18,7 @@ import inspect
 import numpy as np
 
 from .. import split as _split
+from . import _ccl
 from ._blocks import run_tasks
 
 
@@ -70,8 +71,7 @@ def surfaces(voted, local_store, id_of, comps, wanted, spacing, ph, *, stride):
     numbers = comps.table[rows, 0] % stride
     owners = comps.root[rows]
     tasks = []
-    for blk in np.unique(blocks_of):
-        sel = blocks_of == blk
+    for blk, sel in _ccl.runs_by_key(blocks_of):
         order = np.argsort(numbers[sel])
         region = grid.region(np.unravel_index(int(blk), grid.counts))
         tasks.append(dask.delayed(_surface_block, pure=False)(

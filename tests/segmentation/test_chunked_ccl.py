@@ -199,3 +199,10 @@ def test_split_of_hundreds_of_parts_across_blocks_equals_memory(tmp_path, radius
     img = da.from_array(np.ones(ids.shape, np.float32), chunks=24)
     components.final_labels(voted, local, out, img, id_of, moves, n_ids, par, sp, _Ph())
     np.testing.assert_array_equal(out.read(tuple(slice(0, n) for n in ids.shape)), want)
+
+
+def test_runs_by_key_lists_each_keys_rows_in_order():
+    keys = np.array([5, 2, 5, 9, 2, 2, 5])
+    got = [(k, idx.tolist()) for k, idx in _ccl.runs_by_key(keys)]
+    assert got == [(2, [1, 4, 5]), (5, [0, 2, 6]), (9, [3])]
+    assert _ccl.runs_by_key(np.zeros(0, np.int64)) == []
