@@ -69,8 +69,8 @@ def _normalise_u16(slab, lo, scale, out):
                 out[i, j, k] = np.uint16(v)
 
 
-#: edge of the square tiles :func:`_normalise_u16_tiled` transposes by: a tile reads TILE rows of TILE voxels of the source and writes TILE rows of the texels, both
-#: within a few KB, whatever the source's strides
+#: edge of the square tiles :func:`_normalise_u16_tiled` transposes by: a tile reads TILE rows
+#: of TILE voxels of the source and writes TILE rows of the texels, both within a few KB
 TILE = 32
 
 
