@@ -310,11 +310,17 @@ def _mrf_model(cnt, S, Q):
     return mu, 0.5 / var, 0.5 * np.log(var).sum(axis=1)
 
 
-def _stats_block(feats, src, region, k):
+def _stats_block(feats, src, region, k, tail_protect=None):
+    """The block's class statistics (cnt, S, Q) and, with ``tail_protect``, how many of its
+    voxels the tail protection keeps (the labels read with the one-voxel halo it needs)."""
     from ..mrf import _class_stats
 
     X = np.ascontiguousarray(feats.read(region), np.float32)[..., None]
-    return _class_stats(X, np.ascontiguousarray(src.read(region)), _INVALID, k)
+    if tail_protect is None:
+        return _class_stats(X, np.ascontiguousarray(src.read(region)), _INVALID, k), 0
+    lab, inner = src.read_padded(region, 1)
+    protected = int(np.count_nonzero(_compact_members(lab, k - 1, tail_protect)[inner]))
+    return _class_stats(X, np.ascontiguousarray(lab[inner]), _INVALID, k), protected
 
 
 def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_protect):
@@ -342,7 +348,7 @@ def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_
     core = np.ascontiguousarray(lab[inner])
     out.write(region, core)
     stats = _class_stats(np.ascontiguousarray(X[inner]), core, _INVALID, k)
-    return int(np.count_nonzero(core != before)), stats
+    return int(np.count_nonzero(core != before)), stats, np.bincount(core.ravel(), minlength=256)
 
 
 def potts(feats: Store, src: Store, spare: Store, params, report, ph):
@@ -360,13 +366,12 @@ def potts(feats: Store, src: Store, spare: Store, params, report, ph):
     depth = 8 + int(tail)
     check_depth(src.grid, depth, "Potts field")
     blocks = [region for _, region in src.grid.blocks()]
-    parts = run_tasks([dask.delayed(_stats_block, pure=False)(feats, src, r, k) for r in blocks],
-                      None, ph.cancel)
-    model = _mrf_model(*(ordered_sum([p[i] for p in parts]) for i in range(3)))
+    parts = run_tasks([dask.delayed(_stats_block, pure=False)(
+        feats, src, r, k, params.tail_protect if tail else None) for r in blocks],
+        None, ph.cancel)
+    model = _mrf_model(*(ordered_sum([p[0][i] for p in parts]) for i in range(3)))
     if tail:
-        report.tail_protected = int(sum(
-            run_tasks([dask.delayed(_protected_block, pure=False)(src, r, k, params.tail_protect)
-                       for r in blocks], None, ph.cancel)))
+        report.tail_protected = int(sum(p[1] for p in parts))
     # src keeps the labels before the field (the tail protection reads them every pass);
     # the passes alternate between two other stores
     outs = [spare, Store(Path(spare.path).with_name("labels_c.zarr"), src.grid, np.uint8)]
@@ -379,13 +384,9 @@ def potts(feats: Store, src: Store, spare: Store, params, report, ph):
         n = int(sum(p[0] for p in parts))
         changes.append(n)
         model = _mrf_model(*(ordered_sum([p[1][j] for p in parts]) for j in range(3)))
+        counts = ordered_sum([p[2] for p in parts])  # the histogram of what ``out`` holds
         cur = out
         if n == 0:
             break
     report.vote_changes = changes
-    return cur, count_labels(cur)
-
-
-def _protected_block(src, region, k, tail_protect):
-    lab, inner = src.read_padded(region, 1)
-    return int(np.count_nonzero(_compact_members(lab, k - 1, tail_protect)[inner]))
+    return cur, counts
