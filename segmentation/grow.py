@@ -6,8 +6,9 @@ Four methods (:data:`METHODS`), each a competitive shortest-path front on the vo
 ``"adaptive"`` (the default, :data:`DEFAULT_METHOD`)
     The flood on the gradient with per-object intensity/texture models refitted from every seed
     (:mod:`.grow_models`): the cost of a label is how much worse its model explains a voxel than
-    the best-explaining object's, so the models weigh in only where they separate the objects.
-    26-connected by default (:data:`CONNECTIVITY`; 6 and 18 are options).
+    the best-explaining object's, so the models weigh in only where they separate the objects —
+    each pair weighed by how well their models tell the pair's own held-out seeds apart
+    (:func:`.grow_models.pair_reliability`).  26-connected by default (:data:`CONNECTIVITY`; 6 and 18 are options).
 ``"geodesic"``
     A watershed-style flood on the image's gradient magnitude (Gaussian σ = 0.6 voxel) in which
     each object may only claim voxels whose texture looks like its seeds': per object, a band

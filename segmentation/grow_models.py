@@ -63,7 +63,7 @@ def seed_weights(relief_at_seeds):
 
 
 def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight, f):
-    """Object ``f``-feature histograms (normalised, smoothed) from the given seeds."""
+    """Object ``f``-feature histograms from the given seeds, smoothed (not normalised)."""
     n_bins = centres.shape[1]
     width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
     hist = np.zeros((n_labels, n_bins))
