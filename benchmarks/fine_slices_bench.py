@@ -5,7 +5,7 @@ axial view maximised in a headless viewer of ``--size`` (panel hidden, so no 3D 
 
 1. frames until the level the screen needs is on show, unzoomed and at ``--zoom``×;
 2. scrolls ``--planes`` planes one wheel notch at a time, each a frame then frames until its
-   plane is on show;
+   plane is on show — zoomed, then unzoomed (whole level-0 planes);
 
 and reports per phase the frames, the UI thread's CPU per frame (what a frame stalls: median and
 max, ``time.thread_time``), the reader thread's CPU (process less UI thread), planes and file
@@ -120,6 +120,20 @@ def main(argv=None) -> int:
         plain += _plain_read(fine, list(planes._planes)[-1])
     out["scroll"] = {
         "planes": args.planes, "frames": sum(s["frames"] for s in steps),
+        "ui_frame_ms_median": float(np.median([s["ui_frame_ms_median"] for s in steps])),
+        "ui_frame_ms_max": max(s["ui_frame_ms_max"] for s in steps),
+        "reader_cpu_s": sum(s["reader_cpu_s"] for s in steps),
+        "plain_read_cpu_s": plain, "header": steps[-1]["header"]}
+    views.zoom["axial"] = 1.0                    # the whole plane again, scrolled
+    _frames_until_shown(ui)
+    steps, plain = [], 0.0
+    for _ in range(args.planes):
+        slices_actions.scroll_slice(st, "axial", 1)
+        steps.append(_frames_until_shown(ui))
+        plain += _plain_read(fine, list(planes._planes)[-1])
+    out["scroll_unzoomed"] = {
+        "planes": args.planes, "frames": sum(s["frames"] for s in steps),
+        "planes_read": sum(s["planes_read"] for s in steps),
         "ui_frame_ms_median": float(np.median([s["ui_frame_ms_median"] for s in steps])),
         "ui_frame_ms_max": max(s["ui_frame_ms_max"] for s in steps),
         "reader_cpu_s": sum(s["reader_cpu_s"] for s in steps),

@@ -38,6 +38,10 @@ CHUNK_BYTES = 160 << 20
 #: it is read (a whole level-0 axial plane of the 4 GB CT decompresses 130 + 130 chunks)
 PREVIEW_PIXELS = 512 * 512
 PREVIEW_LEVELS = 2
+#: a big part (over PREVIEW_PIXELS) is read with this many planes in the scroll's direction, in
+#: one block: its chunks (too many to keep: a 128³-chunked whole level-0 axial plane of the 4 GB
+#: CT is 780 MB of them) are decompressed once for all of them
+AHEAD = 8
 
 
 @dataclass(frozen=True)
@@ -108,8 +112,16 @@ def plane_key(fine, view: str, level: int, cursor0, rect, clip) -> PlaneKey | No
 def read_plane(fine, key: PlaneKey, chunks):
     """``(rows, cols, intensity, labels)``: the part of ``key``'s plane that lies in the level's
     voxels — its (row, col) origin in the picture and its 2D arrays (labels raw, or None)."""
+    return read_planes(fine, [key], chunks)[0][1]
+
+
+def read_planes(fine, keys: list[PlaneKey], chunks) -> list:
+    """``[(key, plane), …]`` for the same part of consecutive planes (``keys`` in index order,
+    one view, level and part): one block read, so each file chunk is decompressed once for all
+    of them; ``plane`` as :func:`read_plane` gives it."""
     from tagcast.renderer.zoom_cache import _Blocks
 
+    key = keys[0]
     axis = slices.fixed_axis(key.view)
     a, b = slices.IN_PLANE[key.view]
     shape = fine.shapes[key.level]
@@ -118,17 +130,33 @@ def read_plane(fine, key: PlaneKey, chunks):
     a_lo, a_hi = max(0, width - key.cols[1]), min(int(shape[a]), width - key.cols[0])
     b_lo, b_hi = max(0, height - key.rows[1]), min(int(shape[b]), height - key.rows[0])
     if a_hi <= a_lo or b_hi <= b_lo:
-        return None
+        return [(k, None) for k in keys]
     region = [None, None, None]
-    region[axis] = slice(key.index, key.index + 1)
+    region[axis] = slice(key.index, keys[-1].index + 1)
     region[a], region[b] = slice(a_lo, a_hi), slice(b_lo, b_hi)
     origin = (height - b_hi, width - a_hi)
-    image = slices.extract(_Blocks(fine.image[key.level], chunks)[tuple(region)], key.view, 0)
-    labels = None
-    if fine.label_readers is not None:
-        labels = slices.extract(_Blocks(fine.label_readers[key.level], chunks)[tuple(region)], key.view, 0)
-        labels = np.ascontiguousarray(labels)
-    return origin[0], origin[1], np.ascontiguousarray(image), labels
+    image = _Blocks(fine.image[key.level], chunks)[tuple(region)]
+    labels = (None if fine.label_readers is None else
+              _Blocks(fine.label_readers[key.level], chunks)[tuple(region)])
+    out = []
+    for n, k in enumerate(keys):
+        lab = None if labels is None else np.ascontiguousarray(slices.extract(labels, k.view, n))
+        out.append((k, (origin[0], origin[1], np.ascontiguousarray(slices.extract(image, k.view, n)), lab)))
+    return out
+
+
+def ahead_keys(fine, key: PlaneKey, direction: int, count: int) -> list[PlaneKey]:
+    """``key`` and up to ``count - 1`` planes after it in ``direction`` (±1), within its file
+    chunk along the view's axis (the chunks a read decompresses anyway), in index order."""
+    axis = slices.fixed_axis(key.view)
+    n = int(fine.shapes[key.level][axis])
+    chunk = int(fine.image[key.level].chunks[axis])
+    start = key.index // chunk * chunk
+    if direction >= 0:
+        lo, hi = key.index, min(key.index + count, start + chunk, n)
+    else:
+        lo, hi = max(key.index - count + 1, start, 0), key.index + 1
+    return [PlaneKey(key.view, key.level, i, key.rows, key.cols) for i in range(lo, hi)]
 
 
 _TABLES: dict = {}     # (values, raw dtype) -> compaction table of a 1- or 2-byte label dtype
@@ -162,6 +190,8 @@ class SlicePlanes:
         self._pool = None
         self._fine = None                       # the FineLevels the reads are for
         self._state = None                      # the state a reading error is reported to
+        self._last_plane: dict[str, tuple] = {}   # per view, the level-0 plane it last drew
+        self._direction: dict[str, int] = {}      # per view, which way it last scrolled (±1)
         self._chunks = None
         self._futures: dict[PlaneKey, object] = {}
         self._planes: OrderedDict[PlaneKey, tuple] = OrderedDict()
@@ -180,29 +210,43 @@ class SlicePlanes:
         self._planes.clear()
         self._bytes = 0
 
-    def _submit(self, key: PlaneKey) -> None:
+    def _submit(self, key: PlaneKey, direction: int = 1) -> None:
+        """Ask the reader thread for ``key``'s plane part — with the next planes in ``direction``
+        when the part is big (:data:`AHEAD` planes, within the file chunk)."""
         if self._pool is None:
             from concurrent.futures import ThreadPoolExecutor
 
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tagcast-slices")
-        fine, chunks = self._fine, self._chunks
-        self._futures[key] = self._pool.submit(read_plane, fine, key, chunks)
+        big = (key.rows[1] - key.rows[0]) * (key.cols[1] - key.cols[0]) > PREVIEW_PIXELS
+        keys = [k for k in ahead_keys(self._fine, key, direction, AHEAD if big else 1)
+                if k == key or (k not in self._planes and k not in self._futures)]
+        keys = _consecutive(keys, key)         # one block read: consecutive planes only
+        fut = self._pool.submit(read_planes, self._fine, keys, self._chunks)
+        fut.tagcast_keys = keys
+        for k in keys:
+            self._futures[k] = fut
 
     def _collect(self, wanted: set | None = None) -> None:
-        """Keep the planes the thread finished; with ``wanted``, drop the queued reads not in it."""
-        for key, fut in list(self._futures.items()):
+        """Keep the planes the thread finished; with ``wanted``, drop the queued reads of which
+        no plane is wanted."""
+        futures = {id(f): f for f in self._futures.values()}
+        for fut in futures.values():
+            keys = fut.tagcast_keys
             if fut.done():
-                del self._futures[key]
+                for k in keys:
+                    self._futures.pop(k, None)
                 try:
-                    plane = fut.result()
+                    planes = fut.result()
                 except Exception as err:  # noqa: BLE001 - a corrupt chunk: said once, coarse shown
-                    plane = None
+                    planes = [(k, None) for k in keys]
                     if self._state is not None:
                         self._state.error = f"cannot read a finer slice plane: {err}"
                 self.reads += 1
-                self._keep(key, plane)       # None: not read again, the coarse picture stays
-            elif wanted is not None and key not in wanted and fut.cancel():
-                del self._futures[key]
+                for k, plane in planes:
+                    self._keep(k, plane)     # None: not read again, the coarse picture stays
+            elif wanted is not None and not wanted & set(keys) and fut.cancel():
+                for k in keys:
+                    self._futures.pop(k, None)
 
     def _keep(self, key: PlaneKey, plane) -> None:
         size = 0 if plane is None else plane[2].nbytes + (0 if plane[3] is None else plane[3].nbytes)
@@ -215,12 +259,14 @@ class SlicePlanes:
     @property
     def pending(self) -> int:
         """Plane reads asked for and not yet shown."""
-        return len(self._futures)
+        return len({id(f) for f in self._futures.values()})
 
     def wait(self) -> None:
-        """Block until every read asked for is done (tests and benchmarks count, never time)."""
-        for fut in list(self._futures.values()):
-            fut.result()
+        """Block until every read asked for is done (tests and benchmarks count, never time);
+        a read's error is the next frame's to report."""
+        from concurrent.futures import wait
+
+        wait(list(self._futures.values()))
 
     def cancel(self) -> None:
         """Stop the reader thread (queued reads dropped; a read under way finishes)."""
@@ -260,11 +306,16 @@ class SlicePlanes:
         if key is None:
             return None
         self._wanted.add(key)
+        axis = slices.fixed_axis(view)
+        last = self._last_plane.get(view)
+        if last is not None and last[0] != int(cursor0[axis]):
+            self._direction[view] = 1 if int(cursor0[axis]) > last[0] else -1
+        self._last_plane[view] = (int(cursor0[axis]),)
         if key not in self._planes and key not in self._futures:
             preview = self._preview(fine, view, level, cursor0, rect, clip, key)
             if preview is not None:        # read first: a quarter or less of the chunks
                 self._submit(preview)
-            self._submit(key)
+            self._submit(key, self._direction.get(view, 1))
         for k in list(self._futures):      # a preview still on its way stays wanted
             if k.view == view and k.index == cursor0[slices.fixed_axis(view)] >> k.level:
                 self._wanted.add(k)
@@ -355,3 +406,15 @@ def compose_plane(state, fine, key: PlaneKey, plane, cursor0) -> np.ndarray:
         shape[a], shape[b] = cols - c0, rows - r0
         slices.draw_crosshair(rgba, key.view, np.asarray(cursor0) >> key.level, shape)
     return rgba
+
+
+def _consecutive(keys: list[PlaneKey], key: PlaneKey) -> list[PlaneKey]:
+    """The run of consecutive plane indices in ``keys`` that holds ``key`` (planes already at
+    hand split a read-ahead: it stops at them)."""
+    i = keys.index(key)
+    lo = hi = i
+    while lo > 0 and keys[lo - 1].index == keys[lo].index - 1:
+        lo -= 1
+    while hi + 1 < len(keys) and keys[hi + 1].index == keys[hi].index + 1:
+        hi += 1
+    return keys[lo:hi + 1]

@@ -215,7 +215,7 @@ def test_a_plane_that_cannot_be_read_is_said_once_and_the_coarse_picture_stays(u
     def broken(*_):
         raise TagcastError("cannot read level 0 (a chunk is corrupt)")
 
-    monkeypatch.setattr(fine_slices, "read_plane", broken)
+    monkeypatch.setattr(fine_slices, "read_planes", broken)
     for _ in range(4):
         ui.frame()
         ui.frame_ui.slice_planes.wait()
@@ -237,3 +237,26 @@ def test_a_threshold_preview_keeps_the_coarse_pictures_it_is_drawn_into(ui):
     assert ui.frame_ui.slice_headers["axial"].endswith(f"· level {fine_levels(st).level}")
     with pytest.raises(TagcastError, match="editing is off"):
         threshold.apply_threshold(st, 3)
+
+
+def test_a_big_part_reads_the_next_planes_of_the_scroll_in_the_same_block(ui, monkeypatch):
+    from tagcast.viewer import fine_slices
+
+    monkeypatch.setattr(fine_slices, "PREVIEW_PIXELS", 0)      # every part counts as big here
+    monkeypatch.setattr(fine_slices, "AHEAD", 4)
+    st = ui.state
+    fine = fine_levels(st)
+    slices_actions.set_plane(st, "axial", 33)                 # plane index 32: a 32-chunk's first
+    _settle(ui)
+    planes = ui.frame_ui.slice_planes
+    reads = planes.reads
+    for n in range(1, 4):                                      # the three planes read with it
+        slices_actions.scroll_slice(st, "axial", 1)
+        ui.frame()
+        assert planes.pending == 0 and planes.reads == reads, n   # no read: at hand already
+        assert ui.frame_ui.slice_headers["axial"] == f"axial {33 + n}/{SHAPE[2]} · level 0"
+    slices_actions.scroll_slice(st, "axial", 1)               # the fifth: a new read
+    ui.frame()
+    assert planes.pending == 1 or planes.reads == reads + 1
+    _settle(ui)
+    assert int(fine.cursor(st)[2]) == 36
