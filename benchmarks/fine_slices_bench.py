@@ -53,8 +53,13 @@ def _frames_until_shown(ui, limit: int = 400) -> dict:
             "header": ui.frame_ui.slice_headers["axial"]}
 
 
+_SKIP_REFERENCE = False
+
+
 def _plain_read(fine, key) -> float:
     """CPU seconds of zarr reading ``key``'s level region with nothing cached (the reference)."""
+    if _SKIP_REFERENCE:
+        return float("nan")
     from tagcast.io.zarr_io import LevelReader
     from tagcast.model import slices
     from tagcast.viewer.fine_slices import picture_size
@@ -81,7 +86,11 @@ def main(argv=None) -> int:
     p.add_argument("--size", default="1280x800")
     p.add_argument("--zoom", type=float, default=4.0)
     p.add_argument("--planes", type=int, default=24)
+    p.add_argument("--no-reference", action="store_true",
+                   help="skip the plain reads (their zarr buffers count in the peak RSS)")
     args = p.parse_args(argv)
+    global _SKIP_REFERENCE
+    _SKIP_REFERENCE = args.no_reference
     from tagcast.model.state import ViewerState
     from tagcast.scene_open import open_scene
     from tagcast.viewer.actions import scene as scene_actions
