@@ -260,3 +260,29 @@ def test_a_big_part_reads_the_next_planes_of_the_scroll_in_the_same_block(ui, mo
     assert planes.pending == 1 or planes.reads == reads + 1
     _settle(ui)
     assert int(fine.cursor(st)[2]) == 36
+
+
+def test_an_image_without_labels_shows_and_reads_level_0_too(gl_ctx, tmp_path):
+    from tagcast.viewer.headless_ui import HeadlessUI
+    from tagcast.viewer.tabs.slices import crosshair_readout
+
+    x, y, z = np.meshgrid(*[np.arange(n) for n in SHAPE], indexing="ij")
+    vol = Volume((((x + y) % 2) * 1000).astype(np.int16), (0.8, 0.8, 1.0), np.diag([0.8, 0.8, 1.0, 1.0]))
+    write_ome_zarr(tmp_path / "grey.ome.zarr", vol, None, chunks=32, n_levels=3)
+    st = ViewerState()
+    scene_actions.show_opened(st, open_scene(tmp_path / "grey.ome.zarr", budget_mb=0.5, brick_cache=True))
+    fine = fine_levels(st)
+    assert fine is not None and st.labels is None
+    st.show_crosshair, st.window, st.level = False, 1000.0, 500.0
+    ui = HeadlessUI(st, SIZE, ctx=gl_ctx)
+    try:
+        st.panel_visible = False
+        ui.frame_ui.slice_views.maximised = "axial"
+        rgb = _settle(ui)
+        px = [_pixel(ui, rgb, c, 40) for c in range(30, 36)]
+        assert all(abs(int(a[0]) - int(b[0])) > 200 for a, b in zip(px, px[1:]))
+        fine.set_cursor(st, (11, 10, 5))
+        assert crosshair_readout(st, "") == f"voxel (12, 11, 6): {float(((11 + 10) % 2) * 1000):g}"
+        assert slices_actions.pick_slice(st, "axial", 0.5, 0.5) is None
+    finally:
+        ui.release()
