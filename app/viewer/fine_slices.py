@@ -203,7 +203,7 @@ class SlicePlanes:
 
     # ---- the reader thread -----------------------------------------------------------------
     def _reset(self, fine) -> None:
-        self.cancel()
+        self.cancel(wait=False)
         from tagcast.renderer.zoom_cache import ChunkCache
 
         self._fine, self._chunks = fine, ChunkCache(CHUNK_BYTES)
@@ -268,10 +268,11 @@ class SlicePlanes:
 
         wait(list(self._futures.values()))
 
-    def cancel(self) -> None:
-        """Stop the reader thread (queued reads dropped; a read under way finishes)."""
+    def cancel(self, *, wait: bool = True) -> None:
+        """Stop the reader thread (queued reads dropped; a read under way finishes — waited for
+        unless ``wait`` is False: another scene opened, its result is not needed)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.shutdown(wait=wait, cancel_futures=True)
             self._pool = None
         self._futures.clear()
 
