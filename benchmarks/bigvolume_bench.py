@@ -361,6 +361,7 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
     tc = [py, "-m", "tagcast.cli.main"]
     png = folder / "bench_matrix.png"
     out.write(f"\nreal-CT cases at {'×'.join(map(str, shape))} (int16 CT; {PROVENANCE})\n")
+    out.write(f"load average at start {_load()}\n")   # CPU time is fair on a loaded machine, wall is not
     out.write("| case | data MB | plain read wall s / CPU s | render wall s / CPU s | peak RSS MB | "
               "first-picture target (2 × plain + 3) wall s / CPU s | met wall / CPU | RSS target MB | met | "
               "render ÷ plain read wall / CPU |\n"
@@ -422,7 +423,16 @@ def run_matrix(folder: Path, size_gb: float, cases, *, budget: str | None = None
                       f"{fig.get('viewer', '')}\n")
             row["view"] = v
         out.flush()
+    out.write(f"load average at end {_load()}\n")
     return rows
+
+
+def _load() -> str:
+    """The 1, 5 and 15 minute load averages, as ``uptime`` prints them."""
+    try:
+        return ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
 
 
 def _size(path: Path) -> int:
