@@ -524,5 +524,7 @@ def _label_tables(labels, brick: int = 16):
     from tagcast.renderer.skip_cells import SkipCells, skip_cell_size
 
     ids = labels.ids
-    return (BrickOccupancy(ids, brick, n_ids=labels.n_ids),
-            SkipCells(ids, skip_cell_size(ids.shape, brick), n_ids=labels.n_ids))
+    # one pass over the labels for both where the scan can collect the occupancy (< 64 IDs)
+    cells = SkipCells(ids, skip_cell_size(ids.shape, brick), n_ids=labels.n_ids, brick=brick)
+    occ = cells.brick_occupancy(brick)
+    return (occ if occ is not None else BrickOccupancy(ids, brick, n_ids=labels.n_ids)), cells
