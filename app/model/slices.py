@@ -17,6 +17,8 @@ millimetres per row and per column and :func:`fit_size` the on-screen size with 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tagcast.errors import TagcastError
@@ -202,31 +204,49 @@ def _overlay_by_table(out, grey, ids, table, alpha: float, outline: bool) -> np.
     return out
 
 
-def draw_crosshair(rgba: np.ndarray, view: str, cursor, volume_shape) -> np.ndarray:
-    """Draw the two lines through the cursor voxel in place (the other two planes' colours)."""
+def crosshair_thickness(picture_shape, screen_px) -> tuple[int, int]:
+    """Texels (rows of the horizontal line, columns of the vertical one) that keep the crosshair
+    visible when a (rows, cols) picture is drawn into ``screen_px`` (w, h) framebuffer pixels:
+    a NEAREST-sampled picture shown smaller than its texels (a 512-row plane in a 240-pixel view)
+    skips texel rows, and a one-texel line on a skipped row vanishes; ``ceil(texels per pixel)``
+    texels in a row are always sampled once."""
+    rows, cols = picture_shape
+    w, h = screen_px
+
+    def need(texels, px):
+        return max(1, math.ceil(texels / px - 1e-9)) if px > 0 else 1
+
+    return need(rows, h), need(cols, w)
+
+
+def draw_crosshair(rgba: np.ndarray, view: str, cursor, volume_shape, thickness=(1, 1)) -> np.ndarray:
+    """Draw the two lines through the cursor voxel in place (the other two planes' colours),
+    ``thickness`` texels wide (rows of the horizontal line, columns of the vertical one; see
+    :func:`crosshair_thickness`), centred on the cursor's row and column."""
     row, col = voxel_to_slice(view, cursor, volume_shape)
     a, b = IN_PLANE[view]
     # the vertical line (fixed col) is the plane of axis a, the horizontal (fixed row) of axis b
     view_of_axis = {v: k for k, v in FIXED_AXIS.items()}
     vcol, hcol = VIEW_COLOURS[view_of_axis[a]], VIEW_COLOURS[view_of_axis[b]]
     rows, cols = rgba.shape[:2]
+    t_row, t_col = (max(1, int(t)) for t in thickness)
     if 0 <= col < cols:
-        rgba[:, col, :3] = vcol
+        rgba[:, max(0, col - (t_col - 1) // 2):col + t_col // 2 + 1, :3] = vcol
     if 0 <= row < rows:
-        rgba[row, :, :3] = hcol
+        rgba[max(0, row - (t_row - 1) // 2):row + t_row // 2 + 1, :, :3] = hcol
     return rgba
 
 
 def compose(data: np.ndarray, ids: np.ndarray | None, rgba_table: np.ndarray | None, view: str,
             cursor, *, window: float, level: float, alpha: float = 0.45, outline: bool = False,
-            crosshair: bool = True) -> np.ndarray:
+            crosshair: bool = True, thickness=(1, 1)) -> np.ndarray:
     """The full slice picture of ``view`` through ``cursor``: grey + overlay + crosshair (RGBA)."""
     index = int(cursor[fixed_axis(view)])
     grey = window_level(extract(data, view, index), window, level)
     sl_ids = extract(ids, view, index) if ids is not None else None
     img = overlay(grey, sl_ids, rgba_table, alpha, outline)
     if crosshair:
-        draw_crosshair(img, view, cursor, data.shape[:3])
+        draw_crosshair(img, view, cursor, data.shape[:3], thickness)
     return img
 
 

@@ -330,8 +330,10 @@ class SlicePlanes:
             got = None if k is None else self._planes.get(k)
             if got is not None and got[0] is not None:
                 self._planes.move_to_end(k)
-                shown = Tile(self._texture(ctx, state, k, got[0], cursor0), self._rect(fine, k, got[0], rect),
-                             L, level)
+                thickness = slices.crosshair_thickness(   # the line survives a minified picture
+                    picture_size(fine, view, L), (rect[2] * fb_scale[0], rect[3] * fb_scale[1]))
+                shown = Tile(self._texture(ctx, state, k, got[0], cursor0, thickness),
+                             self._rect(fine, k, got[0], rect), L, level)
                 self.shown[view] = shown
                 return shown
         self.shown[view] = Tile(None, (0, 0, 0, 0), fine.level, level)   # pending: coarse drawn
@@ -363,17 +365,19 @@ class SlicePlanes:
         x, y, w, h = rect
         return (x + c0 / cols * w, y + r0 / rows * h, image.shape[1] / cols * w, image.shape[0] / rows * h)
 
-    def _texture(self, ctx, state, key: PlaneKey, plane, cursor0):
-        """The plane's picture as the coarse one is drawn (cached per view until an input changes)."""
+    def _texture(self, ctx, state, key: PlaneKey, plane, cursor0, thickness=(1, 1)):
+        """The plane's picture as the coarse one is drawn (cached per view until an input changes);
+        ``thickness``: the crosshair's texels (``slices.crosshair_thickness``)."""
+        thickness = tuple(int(t) for t in thickness)
         inputs = (key, tuple(int(v) for v in cursor0), state.window, state.level, state.overlay_alpha,
                   state.overlay_outline, state.show_overlay, state.show_crosshair, id(state.lut),
-                  state.lut.revision, state.labels_revision)
+                  state.lut.revision, state.labels_revision, thickness)
         tex = self._tex.get(key.view)
         if tex is not None and self._tex_key.get(key.view) == inputs:
             return tex
         from tagcast.renderer.textures import write_rgba_picture
 
-        img = compose_plane(state, self._fine, key, plane, cursor0)
+        img = compose_plane(state, self._fine, key, plane, cursor0, thickness)
         self._tex[key.view] = write_rgba_picture(ctx, tex, img)
         self._tex_key[key.view] = inputs
         return self._tex[key.view]
@@ -386,9 +390,10 @@ class SlicePlanes:
         self._tex_key.clear()
 
 
-def compose_plane(state, fine, key: PlaneKey, plane, cursor0) -> np.ndarray:
+def compose_plane(state, fine, key: PlaneKey, plane, cursor0, thickness=(1, 1)) -> np.ndarray:
     """The RGBA picture of a read plane: window/level grey, the label overlay in the state's LUT
-    (raw values compacted to the state's table), the crosshair through the level-0 cursor."""
+    (raw values compacted to the state's table), the crosshair through the level-0 cursor
+    (``thickness`` texels wide)."""
     from tagcast.viewer.actions.slices import overlay_table
 
     r0, c0, image, raw = plane
@@ -405,7 +410,7 @@ def compose_plane(state, fine, key: PlaneKey, plane, cursor0) -> np.ndarray:
         a, b = slices.IN_PLANE[key.view]
         shape = [1, 1, 1]
         shape[a], shape[b] = cols - c0, rows - r0
-        slices.draw_crosshair(rgba, key.view, np.asarray(cursor0) >> key.level, shape)
+        slices.draw_crosshair(rgba, key.view, np.asarray(cursor0) >> key.level, shape, thickness)
     return rgba
 
 

@@ -237,18 +237,22 @@ class ViewerFrame:
         w, h = self._tex3d.size
         return np.frombuffer(self._tex3d.read(), np.uint8).reshape(h, w, 4)[::-1]
 
-    def slice_texture(self, view: str):
-        """The moderngl texture of a slice view, refreshed when its inputs changed."""
+    def slice_texture(self, view: str, thickness=(1, 1)):
+        """The moderngl texture of a slice view, refreshed when its inputs changed;
+        ``thickness``: the crosshair's texels (wider when the picture is drawn smaller than its
+        texels, so that its line is not skipped)."""
         st = self.state
         if st.volume is None:
             return None
+        thickness = tuple(int(t) for t in thickness)
         key = (tuple(st.cursor), st.window, st.level, st.overlay_alpha, st.overlay_outline,
                st.show_overlay, st.show_crosshair, id(st.lut), st.lut.revision, st.labels_revision,
-               st.volume_revision, tools.overlay_key(st))
+               st.volume_revision, tools.overlay_key(st), thickness)
         tex = self._slice_tex.get(view)
         if tex is not None and self._slice_key.get(view) == key:
             return tex
-        img = tools.decorate_slice(st, view, np.ascontiguousarray(slices_actions.slice_image(st, view)))
+        img = tools.decorate_slice(st, view, np.ascontiguousarray(
+            slices_actions.slice_image(st, view, thickness)))
         from tagcast.renderer.textures import write_rgba_picture
 
         tex = self._slice_tex[view] = write_rgba_picture(self.ctx, tex, img)
@@ -531,7 +535,8 @@ class ViewerFrame:
                 self.slice_views.toggle_maximised(view)
             a, b = imgui.get_item_rect_min(), imgui.get_item_rect_max()
             self.slice_buttons[view] = Rect(a.x, a.y, b.x - a.x, b.y - a.y)
-            tex = self.slice_texture(view)
+            tex = self.slice_texture(view, slices.crosshair_thickness(
+                slices.shape_of(shape, view), (vw * self.fb_scale[0], vh * self.fb_scale[1])))
             if tex is None or w < 1 or h < 1:
                 fits.pop(view)
                 continue

@@ -87,15 +87,16 @@ def set_overlay(state: ViewerState, *, alpha: float | None = None, outline: bool
         state.show_overlay = bool(show)
 
 
-def slice_image(state: ViewerState, view: str) -> np.ndarray | None:
-    """The RGBA picture of one slice view for the current state (None without a volume)."""
+def slice_image(state: ViewerState, view: str, thickness=(1, 1)) -> np.ndarray | None:
+    """The RGBA picture of one slice view for the current state (None without a volume);
+    ``thickness``: the crosshair's width in texels (``slices.crosshair_thickness``)."""
     if state.volume is None:
         return None
     ids = state.labels.ids if (state.labels is not None and state.show_overlay) else None
     table = None if ids is None else overlay_table(state)
     return slices.compose(state.volume.data, ids, table, view, state.cursor, window=state.window,
                           level=state.level, alpha=state.overlay_alpha, outline=state.overlay_outline,
-                          crosshair=state.show_crosshair)
+                          crosshair=state.show_crosshair, thickness=thickness)
 
 
 def overlay_table(state: ViewerState) -> np.ndarray:
