@@ -244,7 +244,10 @@ class StagedTexture:
             else:
                 data = np.asarray(self._data)
                 _write_box(self.tex, data, box, self._convert)
-                release_pages(self._data)
+                # the slab's pages only: the whole map's page table per slab was quadratic
+                release_pages(data, data[box])
+                if self._next + 1 == len(self._slabs):
+                    release_pages(data)   # once whole: what fault-around mapped beside the slabs
             self._next += 1
             if deadline is not None and clock() >= deadline:
                 break

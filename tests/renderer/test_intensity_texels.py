@@ -47,3 +47,31 @@ def test_every_layout_gives_the_reference_texels(dtype, monkeypatch):
             w, h, d = block.shape
             got[z:z + d, y:y + h, x:x + w] = convert(block.transpose(2, 1, 0))
         assert np.array_equal(got, want), name
+
+
+def test_a_staged_upload_releases_each_slabs_pages_then_the_map_once(gl_ctx, tmp_path, monkeypatch):
+    """Each step of a staged upload releases (and searches for edited pages) only the slab it
+    read — the whole map's page table per slab was quadratic — and the map once at the end."""
+    from tagcast.model import volume as V
+    from tagcast.renderer.textures import VolumeTextures
+
+    path = tmp_path / "v.npy"
+    np.save(path, (np.arange(48 * 40 * 32, dtype=np.int16) % 900).reshape(48, 40, 32))
+    arr = np.load(path, mmap_mode="c").T[::-1]          # x fastest on disk, x flipped: an LAS file
+    spans = []
+    real = V._has_private_pages
+    monkeypatch.setattr(V, "_has_private_pages",
+                        lambda m, start=0, length=None: spans.append(length) or real(m, start, length))
+    monkeypatch.setattr(textures, "STAGE_SLAB_VOXELS", 4096)   # several slabs
+    tex = VolumeTextures(gl_ctx)
+    try:
+        st = tex.stage("intensity", arr, lo=0.0, hi=900.0)
+        n_slabs = st.slabs_left
+        while not st.done:
+            st.step(None)
+        slab_bytes = max(arr[b].size for b in upload_slabs(arr, 4096)) * 2
+        assert n_slabs >= 4 and len(spans) == n_slabs + 1
+        assert all(s <= slab_bytes + 2 * 4096 for s in spans[:-1]), spans
+        assert spans[-1] >= arr.nbytes
+    finally:
+        tex.release()
