@@ -122,6 +122,24 @@ def _write_all(writes) -> None:
             created.append(path)
 
 
+#: the options only the dask engine reads, with their defaults (a value other than the default
+#: was given by the user)
+DASK_ONLY = (("--scheduler", "scheduler", None), ("--workers", "workers", 2),
+             ("--memory-limit", "memory_limit", None), ("--threads-per-worker", "threads_per_worker", None),
+             ("--chunks", "chunks", "128"), ("--connect-timeout", "connect_timeout", 5.0))
+
+
+def refuse_dask_options_without_dask(args) -> None:
+    """One line when a dask-engine option is given without ``--engine dask``: the memory engine
+    ran and ignored it (``--threads-per-worker 2`` segmented in memory, silently)."""
+    given = [flag for flag, dest, default in DASK_ONLY if getattr(args, dest, default) != default]
+    if given:
+        raise TagcastError(f"{', '.join(given)} {'is an option' if len(given) == 1 else 'are options'} "
+                           "of --engine dask (the default engine, memory, runs in this process); "
+                           "add --engine dask, or leave "
+                           f"{'it' if len(given) == 1 else 'them'} out")
+
+
 def run(args) -> int:
     import json
 
@@ -143,6 +161,7 @@ def run(args) -> int:
         from tagcast.cli.commands.segment_dask import run_dask
 
         return run_dask(args)
+    refuse_dask_options_without_dask(args)
     # every output is checked before any work: a bad path fails now, not after segmenting
     kind, out = check_labels_output(args.output, force=args.force)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
