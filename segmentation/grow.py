@@ -230,10 +230,8 @@ class SeedGrower:
         """Smoothed intensity (the path's |ΔI|), its gradient (the flood's ridges) and the
         quantised [smoothed intensity, local std] the object models are fitted on."""
         sig = gf.sigmas(self.spacing, self.relief_sigma[0])
-        smooth = gf.slabwise(lambda a: ndi.gaussian_filter(a, sig), self._img, sig[0],
-                             check=check)
-        relief = gf.slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, sig), self._img,
-                             sig[0], check=check)
+        smooth, relief = gf.slabwise(lambda a: gf.smooth_and_gradient(a, sig), self._img,
+                                     sig[0], check=check, n_out=2)
         tick(0.1)
         check()
         texture = gf.feature_stack(self._img, spacing=self.spacing, check=check)[1]

@@ -36,24 +36,54 @@ _SLAB = 32      # slices per slab of the filters: a cancel check between slabs
 _TRUNCATE = 4.0  # scipy's default Gaussian truncation, in σ
 
 
-def slabwise(fn, image, sigma0, *, check=None, out_dtype=np.float32):
+def slabwise(fn, image, sigma0, *, check=None, out_dtype=np.float32, n_out=None):
     """``fn(image)`` computed in slabs along axis 0, with a halo of the Gaussian's reach.
 
     Exact for separable Gaussian filters with scipy's truncation (the halo covers the kernel
     radius), and ``check`` (a callable that may raise, e.g. on cancel) runs between slabs, so
-    a long filter on a big volume never blocks a cancel for more than one slab.
+    a long filter on a big volume never blocks a cancel for more than one slab.  With
+    ``n_out``, ``fn`` returns that many arrays and so does this (a tuple).
     """
     n = image.shape[0]
+    one = n_out is None
     if n <= 2 * _SLAB or check is None:
-        return fn(image).astype(out_dtype, copy=False)
+        res = (fn(image),) if one else fn(image)
+        res = tuple(r.astype(out_dtype, copy=False) for r in res)
+        return res[0] if one else res
     halo = int(_TRUNCATE * sigma0 + 0.5) + 1
-    out = np.empty(image.shape, out_dtype)
+    outs = tuple(np.empty(image.shape, out_dtype) for _ in range(1 if one else n_out))
     for lo in range(0, n, _SLAB):
         hi = min(lo + _SLAB, n)
         a, b = max(lo - halo, 0), min(hi + halo, n)
-        out[lo:hi] = fn(image[a:b])[lo - a:hi - a]
+        res = fn(image[a:b])
+        for out, r in zip(outs, (res,) if one else res):
+            out[lo:hi] = r[lo - a:hi - a]
         check()
-    return out
+    return outs[0] if one else outs
+
+
+def smooth_and_gradient(image, sig):
+    """``(gaussian_filter(image, sig), gaussian_gradient_magnitude(image, sig))`` of a 3D
+    float32 image, bit for bit as scipy gives them, in 9 one-axis passes instead of 12: the
+    passes the four separable filters share (axis 0 smoothed, then axis 1) are run once."""
+    def g(a, axis, order=0):
+        return ndi.gaussian_filter1d(a, sig[axis], axis, order, output=np.float32,
+                                     truncate=_TRUNCATE)
+    if min(sig) <= 1e-15:  # scipy skips such an axis: leave it to scipy
+        return ndi.gaussian_filter(image, sig), ndi.gaussian_gradient_magnitude(image, sig)
+    s0 = g(image, 0)
+    s01 = g(s0, 1)
+    relief = g(g(g(image, 0, 1), 1), 2)      # d/d axis 0, smoothed along 1 and 2
+    np.multiply(relief, relief, relief)
+    tmp = g(g(s0, 1, 1), 2)                  # d/d axis 1
+    del s0
+    np.multiply(tmp, tmp, tmp)
+    relief += tmp
+    tmp = g(s01, 2, 1)                       # d/d axis 2
+    np.multiply(tmp, tmp, tmp)
+    relief += tmp
+    np.sqrt(relief, relief)
+    return g(s01, 2), relief
 
 
 def feature_stack(image, *, spacing, scale=1.0, check=None):

@@ -289,3 +289,56 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                 label[q] = lp
                 size = heap_push(heap, pos, size, q, dbits[q])
     return heap, size, done
+
+
+@njit(cache=True)
+def smooth_sparse_rows(hist, weights):
+    """Each row of ``hist`` (float64, ``(K, B)``, entries ≥ 0, mostly 0) correlated with the
+    symmetric kernel ``weights[0..r]`` (centre first) and zero outside the row: what
+    ``scipy.ndimage.gaussian_filter1d(hist, σ, axis=1, mode="constant")`` gives, bit for bit —
+    the same products summed in scipy's order (centre, then the pairs ``(h[i-d] + h[i+d])·w[d]``
+    from the farthest ``d`` in), with the zero terms left out (adding 0 to a sum ≥ 0 changes
+    nothing).  A seed histogram holds a few dozen filled bins: the cost follows them, not the
+    kernel's width (a noise step can be hundreds of bins)."""
+    n_rows, n_bins = hist.shape
+    r = weights.shape[0] - 1
+    out = np.zeros_like(hist)
+    nz = np.empty(n_bins, np.int64)
+    for row in range(n_rows):
+        h = hist[row]
+        m = 0
+        for b in range(n_bins):
+            if h[b] != 0.0:
+                nz[m] = b
+                m += 1
+        if m == 0:
+            continue
+        lo = 0  # first filled bin ≥ i - r
+        for i in range(n_bins):
+            while lo < m and nz[lo] < i - r:
+                lo += 1
+            hi = lo  # one past the last filled bin ≤ i + r
+            while hi < m and nz[hi] <= i + r:
+                hi += 1
+            if lo == hi:
+                continue
+            acc = h[i] * weights[0]
+            left = lo          # filled bins left of i, farthest first
+            right = hi - 1     # filled bins right of i, farthest first
+            while True:
+                dl = i - nz[left] if left < m and nz[left] < i else -1
+                dr = nz[right] - i if right >= lo and nz[right] > i else -1
+                if dl < 0 and dr < 0:
+                    break
+                if dl == dr:
+                    acc += (h[i - dl] + h[i + dl]) * weights[dl]
+                    left += 1
+                    right -= 1
+                elif dl > dr:
+                    acc += (h[i - dl] + 0.0) * weights[dl]
+                    left += 1
+                else:
+                    acc += (0.0 + h[i + dr]) * weights[dr]
+                    right -= 1
+            out[row, i] = acc
+    return out

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
+from . import grow_kernels as gk
+
 MODEL_WEIGHT = 1.0          # weight of the intensity margin (noise-step units of the path)
 TEXTURE_WEIGHT = 0.3        # weight of the local-std margin
 MARGIN_CAP = 8.0            # a voxel's margin is clipped here (≈ e^8 likelihood ratio)
@@ -51,6 +53,7 @@ EDGE_SCALE = 10.0
 # the models separate"); 0 switches the weighting off (every pair trusted).
 PAIR_FULL = 0.7
 N_FOLDS = 3
+_PAIR_CHUNK = 1 << 21       # float64 entries of one chunk of the pair-weighted margin (16 MB)
 
 
 def seed_weights(relief_at_seeds):
@@ -66,10 +69,25 @@ def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight
     """Object ``f``-feature histograms from the given seeds, smoothed (not normalised)."""
     n_bins = centres.shape[1]
     width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
-    hist = np.zeros((n_labels, n_bins))
-    np.add.at(hist, (seed_label, bins_at_seeds[f]), 1.0 if seed_weight is None else seed_weight)
+    # bincount adds in the seeds' order, as np.add.at did: the same sums, without its overhead
+    flat = seed_label.astype(np.int64) * n_bins + bins_at_seeds[f]
+    weight = None if seed_weight is None else np.broadcast_to(
+        np.asarray(seed_weight, float), flat.shape)
+    hist = np.bincount(flat, weight, minlength=n_labels * n_bins).astype(float, copy=False)
+    hist = hist.reshape(n_labels, n_bins)
     kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
-    return ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+    # = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant"), bit for bit, at the cost
+    # of the filled bins, not of the kernel's width (up to hundreds of bins): test_grow_fused
+    return gk.smooth_sparse_rows(np.ascontiguousarray(hist, float), _half_kernel(kernel))
+
+
+def _half_kernel(sigma):
+    """scipy's Gaussian weights for σ (default truncation), centre first: the filter's own
+    response to a unit impulse, so they are the very numbers its correlation uses."""
+    radius = int(4.0 * sigma + 0.5)
+    impulse = np.zeros(2 * radius + 1)
+    impulse[radius] = 1.0
+    return ndi.gaussian_filter1d(impulse, sigma, mode="constant")[radius:].copy()
 
 
 def seed_folds(coords, seed_label, n_folds=None):
@@ -77,14 +95,25 @@ def seed_folds(coords, seed_label, n_folds=None):
     runs along the axis on which they spread most (strokes drawn apart fall in different
     folds, so a fold held out is a stroke the others must predict)."""
     n_folds = N_FOLDS if n_folds is None else n_folds
-    coords = np.asarray(coords)
-    folds = np.zeros(seed_label.shape[0], np.int64)
-    for lab in np.unique(seed_label):
-        sel = np.flatnonzero(seed_label == lab)
-        c = coords[:, sel]
-        axis = int(np.argmax(c.max(axis=1) - c.min(axis=1)))
-        order = np.argsort(c[axis], kind="stable")
-        folds[sel[order]] = np.arange(sel.size) * n_folds // max(sel.size, 1)
+    coords = np.asarray(coords, np.int64)
+    n = seed_label.shape[0]
+    folds = np.zeros(n, np.int64)
+    if n == 0:
+        return folds
+    # all objects at once: group the seeds by object, find each object's widest axis, then
+    # sort by (object, coordinate on its axis), ties in the seeds' order (a stable sort)
+    by_label = np.argsort(seed_label, kind="stable")
+    lab_sorted = seed_label[by_label]
+    starts = np.flatnonzero(np.r_[True, lab_sorted[1:] != lab_sorted[:-1]])
+    c = coords[:, by_label]
+    extent = np.maximum.reduceat(c, starts, axis=1) - np.minimum.reduceat(c, starts, axis=1)
+    axis = np.argmax(extent, axis=0)                       # per object group
+    group = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n]))
+    key = c[axis[group], np.arange(n)]
+    order = np.lexsort((key, group))                       # stable: ties keep the seeds' order
+    size = np.diff(np.r_[starts, n])[group]
+    rank = np.arange(n) - starts[group]
+    folds[by_label[order]] = rank * n_folds // size
     return folds
 
 
@@ -159,10 +188,13 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
         nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
         if pair_weight is not None:   # max over the other objects of R[l, k] · (nll_l - nll_k)+
             margin = np.zeros_like(nll)
-            for lab in range(n_labels):   # one label at a time: memory K · B, not K² · B
-                diff = np.maximum(nll[lab] - nll[objects], 0.0)
-                margin[lab] = np.clip((pair_weight[lab, objects, None] * diff).max(axis=0),
-                                      0.0, cap)
+            obj_nll = nll[objects]
+            step = max(1, _PAIR_CHUNK // max(len(objects) * n_bins, 1))
+            for lo in range(0, n_labels, step):   # labels in chunks: memory ≤ _PAIR_CHUNK
+                labs = np.arange(lo, min(lo + step, n_labels))
+                diff = np.maximum(nll[labs, None, :] - obj_nll[None], 0.0)
+                diff *= pair_weight[np.ix_(labs, objects)][..., None]
+                margin[labs] = np.clip(diff.max(axis=1), 0.0, cap)
         else:
             if REFERENCE == "pooled":
                 best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)

@@ -1,0 +1,95 @@
+"""The grow's faster feature and model code gives the same numbers, bit for bit, as the plain
+forms it replaced (scipy's two filters; the per-object loops of the model fit)."""
+
+import numpy as np
+import pytest
+from scipy import ndimage as ndi
+
+from segmentation import grow_features as gf
+from segmentation import grow_models as gm
+
+
+@pytest.mark.parametrize("shape,sig", [((30, 27, 25), (0.6, 0.6, 0.6)),
+                                       ((1, 40, 33), (0.6, 0.6, 0.6)),
+                                       ((20, 24, 26), (0.6, 0.3, 0.2)),
+                                       ((90, 12, 14), (0.6, 0.6, 0.6))])
+def test_smooth_and_gradient_equal_scipy(shape, sig):
+    img = (np.random.default_rng(1).normal(size=shape) * 40 + 100).astype(np.float32)
+    want = ndi.gaussian_filter(img, sig), ndi.gaussian_gradient_magnitude(img, sig)
+    got = gf.smooth_and_gradient(img, sig)
+    slabs = gf.slabwise(lambda a: gf.smooth_and_gradient(a, sig), img, sig[0],
+                        check=lambda: None, n_out=2)
+    for w, g, s in zip(want, got, slabs):
+        assert g.dtype == np.float32
+        assert np.array_equal(w, g) and np.array_equal(w, s)
+
+
+def _folds_loop(coords, seed_label, n_folds):
+    folds = np.zeros(seed_label.shape[0], np.int64)
+    for lab in np.unique(seed_label):
+        sel = np.flatnonzero(seed_label == lab)
+        c = coords[:, sel]
+        axis = int(np.argmax(c.max(axis=1) - c.min(axis=1)))
+        order = np.argsort(c[axis], kind="stable")
+        folds[sel[order]] = np.arange(sel.size) * n_folds // max(sel.size, 1)
+    return folds
+
+
+def test_seed_folds_equal_the_per_object_loop():
+    rng = np.random.default_rng(2)
+    coords = rng.integers(0, 6, size=(3, 400))      # many ties on every axis
+    labels = rng.integers(0, 7, size=400)
+    for n_folds in (2, 3, 5):
+        assert np.array_equal(gm.seed_folds(coords, labels, n_folds),
+                              _folds_loop(coords, labels, n_folds))
+    assert gm.seed_folds(np.zeros((3, 0), int), np.zeros(0, int)).size == 0
+
+
+def test_histograms_equal_add_at():
+    rng = np.random.default_rng(3)
+    bins = rng.integers(0, 256, size=(2, 300)).astype(np.uint8)
+    labels = rng.integers(0, 5, size=300)
+    centres = np.tile(np.arange(256) + 0.5, (2, 1))
+    for weight, noise in ((None, 3.0), (rng.random(300), 3.0), (rng.random(300), 90.0)):
+        for f in (0, 1):
+            hist = np.zeros((5, 256))
+            np.add.at(hist, (labels, bins[f]), 1.0 if weight is None else weight)
+            kernel = max(gm._KERNEL_NOISE[f] * noise, 1.0)   # up to 90 bins: wider than a row
+            want = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant")
+            got = gm._histograms(bins, labels, 5, centres, noise, weight, f)
+            assert np.array_equal(want, got)
+
+
+def test_pair_margin_equals_the_per_label_loop(monkeypatch):
+    rng = np.random.default_rng(4)
+    bins = rng.integers(0, 256, size=(2, 500)).astype(np.uint8)
+    labels = rng.integers(0, 6, size=500)
+    centres = np.tile(np.arange(256) + 0.5, (2, 1))
+    pair = rng.random((6, 6))
+    monkeypatch.setattr(gm, "_PAIR_CHUNK", 256 * 5 * 2)   # chunks of 2 labels, and a rest
+    got = gm.margin_tables(bins, labels, 6, centres, 2.0, free=[1], pair_weight=pair)
+    objects = [0, 2, 3, 4, 5]
+    for f, w in enumerate((gm.MODEL_WEIGHT, gm.TEXTURE_WEIGHT)):
+        hist = gm._histograms(bins, labels, 6, centres, 2.0, None, f)
+        hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
+        nll = -np.log((1.0 - gm._FLOOR) * hist + gm._FLOOR / 256)
+        for lab in range(6):
+            diff = np.maximum(nll[lab] - nll[objects], 0.0)
+            want = np.clip((pair[lab, objects, None] * diff).max(axis=0), 0.0, gm.MARGIN_CAP)
+            if lab == 1:
+                want[:] = 0.0
+            assert np.array_equal(got[lab, f], (-w * want).astype(np.float32))
+
+
+def test_sparse_row_smoothing_equals_scipy():
+    from segmentation import grow_kernels as gk
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        rows, n_bins = int(rng.integers(1, 12)), int(rng.choice([7, 64, 256]))
+        hist = np.zeros((rows, n_bins))
+        for row in hist:
+            filled = rng.integers(0, n_bins, size=int(rng.integers(0, 30)))
+            np.add.at(row, filled, rng.random(filled.size) if trial % 2 else 1.0)
+        sigma = float(rng.choice([1.0, 2.7, 21.0, 150.0]))
+        assert np.array_equal(gk.smooth_sparse_rows(hist, gm._half_kernel(sigma)),
+                              ndi.gaussian_filter1d(hist, sigma, axis=1, mode="constant"))
