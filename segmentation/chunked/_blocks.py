@@ -282,7 +282,8 @@ def run_tasks(tasks, tick=None, cancel=None):
     return results
 
 
-_SLEEP_S = 0.02  # the client's poll of finished tasks
+_SLEEP_S = 0.005  # the client's poll of finished tasks (each phase waits up to this after its
+# last task: ~30 waits a run; a poll costs ~50 µs of client CPU)
 _POLL_S = 1.0  # how often the client looks at the cluster while no task finishes
 
 
