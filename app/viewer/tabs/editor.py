@@ -29,6 +29,7 @@ class EditTab(Tab):
         self.grower_factory = None        # None: tagcast.segmentation.grow.SeedGrower
         self.merge_target = None          # the object "Merge object into this" merges into
         self.new_object_text = ""         # New object's name or value field
+        self.notice: str | None = None    # why editing is off here (shown at the top), or None
         self.state: ViewerState | None = None
 
     def busy(self) -> bool:
@@ -42,12 +43,27 @@ class EditTab(Tab):
             imgui.text_wrapped("Open a volume to edit its labels.")
             return
         ed = editor(st)
+        self._edit_off_notice(imgui, st)
         self._tools(imgui, st, ed)
         self._objects(imgui, st, ed)
         for effect in tools.sections(st):
             if imgui.collapsing_header(effect.section, imgui.TreeNodeFlags_.default_open):
                 effect.draw_options(self, imgui, st, ed)
         self._save(imgui, st)
+
+    def _edit_off_notice(self, imgui, st) -> None:
+        """In a brick-cache scene, the editor's refusal at the top of the tab, so that it is read
+        before a tool is tried (each edit is refused with it in the error popup)."""
+        from tagcast.viewer.fine_levels import edit_refusal
+
+        self.notice = edit_refusal(st)
+        if self.notice is None:
+            return
+        imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(1.0, 0.75, 0.3, 1.0))
+        imgui.text_wrapped(self.notice[0].upper() + self.notice[1:] + ".")
+        imgui.pop_style_color()
+        self._rect(imgui, "edit:off")
+        imgui.separator()
 
     def _tools(self, imgui, st, ed) -> None:
         style = imgui.get_style()

@@ -139,6 +139,8 @@ def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
             v = int(st.labels.values[c]) if fine is None else c
             entry = st.lut.entries.get(v)
             name = entry.name if entry is not None and entry.name else ""
+            if name == f"label {v}":     # an unnamed object's default name: not 'label 1 label 1'
+                name = ""
             text += f", label {v}" + (f" {name}" if name else "")
         else:
             text += ", no object"

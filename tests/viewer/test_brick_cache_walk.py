@@ -1,0 +1,64 @@
+"""What a new user met in the brick-cache view of a big OME-Zarr (WALK, session 3), as the panel
+shows it: the Edit tab said nothing until a stroke was refused in a popup — the refusal now
+stands at the top of the tab; the crosshair readout of an unnamed object read ``label 7 label 7``
+(the value, then the default name that repeats it) — now ``label 7``."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.scene_open import open_scene  # noqa: E402
+from tagcast.viewer.actions import scene as scene_actions  # noqa: E402
+from tagcast.viewer.fine_levels import fine_levels  # noqa: E402
+
+from tests.viewer.test_fine_slices import BUDGET_MB, ROD, zarr_image  # noqa: E402, F401
+
+
+@pytest.fixture
+def ui(gl_ctx, zarr_image, tmp_path, monkeypatch):  # noqa: F811
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    st = ViewerState()
+    scene_actions.show_opened(st, open_scene(zarr_image, budget_mb=BUDGET_MB, brick_cache=True))
+    assert fine_levels(st) is not None
+    ui = HeadlessUI(st, (1100, 720), ctx=gl_ctx)
+    yield ui
+    ui.release()
+
+
+def test_the_edit_tab_says_editing_is_off_before_a_tool_is_tried(ui):
+    ui.frame_ui.panel.tab = "Edit"
+    ui.frame()
+    ui.frame()
+    tab = ui.frame_ui.panel.tabs["Edit"]
+    assert tab.notice is not None and tab.notice.startswith("editing is off in the brick-cache view")
+    notice = ui.frame_ui.panel.rects["edit:off"]
+    tools_row = ui.frame_ui.panel.rects["edit:tool:paint"]
+    assert notice[3] <= tools_row[1]              # above the tool buttons
+
+
+def test_the_edit_tab_has_no_notice_in_an_ordinary_scene(make_ui):
+    ui = make_ui((1100, 720), tab="Edit")
+    ui.frame()
+    assert ui.frame_ui.panel.tabs["Edit"].notice is None
+    assert "edit:off" not in ui.frame_ui.panel.rects
+
+
+def test_the_readout_names_an_unnamed_object_once(ui):
+    from tagcast.viewer.tabs.slices import crosshair_readout
+
+    st = ui.state
+    fine = fine_levels(st)
+    fine.set_cursor(st, (ROD[0], ROD[1], 20))      # the one-voxel rod of label 7 (level 0 only)
+    text = crosshair_readout(st)
+    assert text.endswith(", label 7"), text
+    assert st.lut.entries[7].name == "label 7"     # the default name the readout no longer repeats
