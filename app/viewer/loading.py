@@ -23,6 +23,7 @@ from typing import ClassVar
 from tagcast.progress import READING, Cancelled, current_stage, reporting
 from tagcast.model.state import ViewerState
 from tagcast.viewer.jobs import BackgroundJob
+from tagcast.wording import count
 
 
 @dataclass(kw_only=True)
@@ -186,6 +187,8 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
                 return False
             scene_actions.replace_labels(st, result, description=f"open {name}")
             st.history.mark_saved()   # what a file holds is saved work
+            # said, as a volume's opening is (the status line kept the volume's 'opened …')
+            st.status = f"opened {name}: {count(len(st.object_values()), 'object')}"
         else:   # an OpenedScene: the level to show first, and its refinement if any
             kept = _keep_unsaved_work(st)
             scene_actions.show_opened(st, result)

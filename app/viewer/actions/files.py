@@ -89,7 +89,21 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
         name = f"{name}/ ({count(masks, 'mask')})"
-    state.status = f"saved {name}"
+    state.status = f"saved {name}" + _names_left_out(state, str(written))
+
+
+def _names_left_out(state: ViewerState, path: str) -> str:
+    """The status line's note when the file keeps the label values only (a NIfTI, NRRD or MHA
+    file) but objects carry names of their own: reopened, they read 'label 5' (a .seg.nrrd
+    keeps names and colours, a mask folder the names)."""
+    if path.lower().endswith(".seg.nrrd") or os.path.isdir(path):
+        return ""
+    named = [v for v in state.object_values()
+             if (e := state.lut.entries.get(v)) is not None and e.name and e.name != f"label {v}"]
+    if not named:
+        return ""
+    return (f" (values only: the names of {count(len(named), 'object')} are not in this file; "
+            "save as .seg.nrrd to keep names and colours)")
 
 
 def read_path(current: Volume | None, path) -> tuple[str, object]:
