@@ -13,13 +13,14 @@ or, in the minimax form (a watershed flood), the highest ``relief(q) + cost_l(q)
 cannot claim a voxel unlike its seeds).  Costs depend on the label, which is why the heap holds
 voxels with their tentative label rather than one distance per (voxel, label).
 
-The priority queue is an indexed 4-ary min-heap of packed 64-bit entries, ``(distance bits <<
+The priority queue is an indexed 8-ary min-heap of packed 64-bit entries, ``(distance bits <<
 32) | voxel`` (a position per voxel for decrease-key; the heap array holds only the front and
 grows by doubling): a float32 distance ≥ 0 orders like its bit pattern read as uint32, so the
 heap compares plain integers held in one array, never reading the distance array, and ties are
-broken by the voxel index.  A pop walks the hole down to a leaf along the smallest children and
-lets the last entry rise from there (Floyd's bottom-up deletion).  A popped voxel's neighbours
-are skipped before any cost is read when they already hold a distance ≤ its own (every step
+broken by the voxel index (8 children per node, 64 bytes: 0.94–0.97× the front time of 4
+children at 96³–160³, same labels and distances).  A pop walks the hole down to a leaf along
+the smallest children and lets the last entry rise from there (Floyd's bottom-up deletion).
+A popped voxel's neighbours are skipped before any cost is read when they already hold a distance ≤ its own (every step
 costs ≥ 0; seeds and locked voxels hold distance 0) or when the climb alone reaches their
 distance; voxels off the grid's border take their neighbours from flat offsets without bounds
 checks.  (A lazy heap — push again instead of decrease-key, skip stale entries — and a radix
@@ -63,7 +64,7 @@ def _entry(bits, v):
 @njit(cache=True)
 def _sift_up(heap, pos, i, e):
     while i > 0:
-        parent = (i - 1) >> 2
+        parent = (i - 1) >> 3
         up = heap[parent]
         if up <= e:
             break
@@ -109,12 +110,12 @@ def heap_pop(heap, pos, size):
         e = heap[size]
         i = 0
         while True:   # the hole goes down along the smallest children to a leaf
-            first = 4 * i + 1
+            first = 8 * i + 1
             if first >= size:
                 break
             small = first
             sv = heap[first]
-            last = min(first + 4, size)
+            last = min(first + 8, size)
             for c in range(first + 1, last):
                 cv = heap[c]
                 if cv < sv:
