@@ -20,9 +20,9 @@ heap compares plain integers held in one array, never reading the distance array
 broken by the voxel index (8 children per node, 64 bytes: 0.94–0.97× the front time of 4
 children at 96³–160³, same labels and distances).  A pop walks the hole down to a leaf along
 the smallest children and lets the last entry rise from there (Floyd's bottom-up deletion).
-A popped voxel's neighbours are skipped before any cost is read when they already hold a distance ≤ its own (every step
-costs ≥ 0; seeds and locked voxels hold distance 0) or when the climb alone reaches their
-distance; voxels off the grid's border take their neighbours from flat offsets without bounds
+A popped voxel's neighbours are skipped before any cost is read when they already hold a
+distance ≤ its own (every step costs ≥ 0; seeds and locked voxels hold distance 0) or when the
+climb alone reaches their distance; voxels off the grid's border take their neighbours from flat offsets without bounds
 checks.  (A lazy heap — push again instead of decrease-key, skip stale entries — and a radix
 heap were measured too and lost with 26 neighbours, where a voxel is improved ~3 times:
 docs/grow.md.)
