@@ -106,8 +106,28 @@ def read_labels_for(volume, path):
 
     full, level = _full_resolution(volume)
     if full is None:
-        return load_labels(path, like=volume, level=_shown_level(volume, path))
-    return _labels_at_level(load_labels(path, like=full), full, level)
+        labels = load_labels(path, like=volume, level=_shown_level(volume, path))
+    else:
+        labels = _labels_at_level(load_labels(path, like=full), full, level)
+    _refuse_a_scan(labels, path)
+    return labels
+
+
+#: more distinct values than this, some negative: a scan, not labels (as the commands' --labels
+#: refuse it, tagcast.cli.options.refuse_an_image)
+IMAGE_LIKE_VALUES = 256
+
+
+def _refuse_a_scan(labels, path) -> None:
+    """A scan opened as labels (the CT itself, on its own grid) made one object per intensity —
+    1710 'objects' for the shared CT; label maps, instances included, are non-negative."""
+    from tagcast.errors import TagcastError
+
+    values = labels.values
+    if len(values) > IMAGE_LIKE_VALUES and int(values.min()) < 0:
+        raise TagcastError(f"looks like an image, not labels ({len(values)} distinct values from "
+                           f"{int(values.min())}); open it as the volume, and the labels made on it "
+                           "as labels", path=path)
 
 
 def _full_resolution(volume):

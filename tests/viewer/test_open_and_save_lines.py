@@ -55,3 +55,22 @@ def test_unnamed_objects_save_as_nifti_without_a_note(opened):
     st, tmp = opened
     files.save_labels_file(st, tmp / "plain.nii.gz")
     assert st.status == "saved plain.nii.gz"
+
+
+def test_a_scan_opened_as_labels_is_refused_in_one_line(tmp_path, monkeypatch):
+    """The File tab's labels field given the CT itself: it opened as 1710 'objects' (the
+    commands' --labels refused it already)."""
+    import nibabel as nib
+    from tagcast.errors import TagcastError
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    ct = np.random.default_rng(0).integers(-1000, 1000, size=(20, 18, 12)).astype(np.int16)
+    nib.save(nib.Nifti1Image(ct, np.eye(4)), str(tmp_path / "ct.nii.gz"))
+    st = ViewerState()
+    open_file(st, tmp_path / "ct.nii.gz", "volume")
+    with pytest.raises(TagcastError) as err:
+        open_file(st, tmp_path / "ct.nii.gz", "labels")
+    line = str(err.value)
+    assert "\n" not in line and "looks like an image, not labels" in line and "ct.nii.gz" in line
+    assert "open it as the volume" in line
+    assert st.labels is None                          # the scene stays as it was

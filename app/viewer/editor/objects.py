@@ -10,6 +10,8 @@ from __future__ import annotations
 import re
 from dataclasses import replace
 
+import numpy as np
+
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
@@ -72,6 +74,9 @@ def parse_choice(text: str) -> tuple[int | None, str | None]:
 
 def free_value(state: ViewerState, value) -> int:
     """``value`` checked as a new object's label value: an integer, not 0, no object yet."""
+    if isinstance(value, (int, np.integer)) and value <= 0:   # typed in the field: said plainly
+        raise TagcastError(f"value {int(value)}: an object's value is a whole number of 1 or more "
+                           "(0 is the background)")
     value = label_value(value)
     lab = state.labels
     if lab is not None and has_object(lab, value) and value not in unused(lab):
@@ -139,7 +144,8 @@ def name_clash(state: ViewerState, value: int, name: str) -> str | None:
         return None
     shown = [v for v in others if v in objects]
     if shown:
-        return (f"object {shown[0]} is also named '{name}': two objects share the name, "
+        return (f"object {shown[0]} is also named '{state.lut.entries[shown[0]].name}': two "
+                "objects share the name, "
                 "told apart by their values; rename one to keep them distinct")
     return (f"'{name}' is value {others[0]}'s name in the colour table, and this object keeps "
             f"value {int(value)}: two values now carry the name (rename one to keep them "
