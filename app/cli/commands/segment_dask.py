@@ -100,7 +100,8 @@ def run_dask(args) -> int:
         shutil.rmtree(scratch, ignore_errors=True)
     rep = res.report
     print(f"{out}: {count(len(res.objects), 'object')} from k={rep.k_used} clusters "
-          f"({rep.split_created} added by the epsilon split) in {rep.total_seconds:.2f} s "
+          f"({rep.split_created} added by the epsilon split, {rep.neck_split_created} by the neck "
+          f"split; modality {rep.modality}: {rep.modality_reason}) in {rep.total_seconds:.2f} s "
           f"(dask, {count(len(cluster['workers']), 'worker')}, {count(res.engine['blocks'], 'block')} of "
           f"{'×'.join(map(str, res.engine['chunks']))})")
     for w in rep.warnings:
