@@ -62,3 +62,24 @@ def test_the_readout_names_an_unnamed_object_once(ui):
     text = crosshair_readout(st)
     assert text.endswith(", label 7"), text
     assert st.lut.entries[7].name == "label 7"     # the default name the readout no longer repeats
+
+
+@pytest.mark.parametrize("button", ["edit:keep_largest", "edit:split", "edit:remove_small"])
+def test_an_islands_button_is_refused_before_the_pieces_are_looked_for(ui, button, monkeypatch):
+    """Keep largest said 'finding the pieces of 3...' and searched the coarse labels in the
+    background (as for the 4 GB file's level 3); only its result was refused."""
+    from tagcast.viewer.editor import islands
+    from tagcast.viewer.editor import state as es
+
+    monkeypatch.setattr(islands, "BACKGROUND_VOXELS", 0)     # on a thread, as a big level's
+
+    st = ui.state
+    ui.frame_ui.panel.tab = "Edit"
+    ui.frame()
+    es.set_value(st, 3)
+    ui.frame()
+    before = st.labels.ids.copy()
+    ui.click_widget(button)
+    assert st.error is not None and st.error.startswith("editing is off in the brick-cache view")
+    assert st.editor.islands_job is None and "finding the pieces" not in (st.status or "")
+    assert (st.labels.ids == before).all() and st.history.undo_stack == []

@@ -19,6 +19,7 @@ from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.fine_levels import check_editable
 from tagcast.viewer.editor.state import (
     ISLAND_CLICK,
     EditorState,
@@ -66,6 +67,9 @@ def islands_op(state: ViewerState, op: str, value: int, *, background: bool | No
     result if the labels did not change meanwhile; otherwise it happens here and now."""
     if op not in ISLAND_OPS:
         raise TagcastError(f"unknown islands operation {op!r}; use one of {', '.join(ISLAND_OPS)}")
+    # before the pieces are looked for: in a brick-cache scene the search ran, said 'finding the
+    # pieces of 1...', and only its result was refused
+    check_editable(state)
     value = label_value(value)
     lab, ed = _object_labels(state, value)
     if ed.islands_job is not None and ed.islands_job.running:
@@ -171,6 +175,7 @@ def island_click(state: ViewerState, ijk, *, background: bool | None = None):
     """The islands tool's click: keep (or remove) the piece under voxel ``ijk``.  Returns
     whether it changed the labels, or the job when it runs in the background (volumes of
     ``BACKGROUND_VOXELS`` or more, as the buttons)."""
+    check_editable(state)
     ed = editor(state)
     lab = state.labels
     ijk = tuple(int(v) for v in ijk)
