@@ -83,3 +83,19 @@ def test_an_islands_button_is_refused_before_the_pieces_are_looked_for(ui, butto
     assert st.error is not None and st.error.startswith("editing is off in the brick-cache view")
     assert st.editor.islands_job is None and "finding the pieces" not in (st.status or "")
     assert (st.labels.ids == before).all() and st.history.undo_stack == []
+
+
+def test_the_statistics_say_which_level_their_voxels_are(ui, tmp_path):
+    """The Stats table of the 4 GB file counted level-3 voxels (2 372 605 for the body) under
+    'voxels' with no word of it; the status line now says the level and its voxels' size."""
+    from tagcast.viewer.editor import statistics
+
+    st = ui.state
+    fine = fine_levels(st)
+    rows = statistics.compute_stats(st)
+    f = fine.factor
+    assert st.status == (f"statistics of 2 objects (on level {fine.level}, whose voxels are "
+                         f"{f}×{f}×{f} of the file's)")
+    assert sum(r.voxels for r in rows) == int((st.labels.ids > 0).sum())   # coarse voxels
+    statistics.export_csv(st, str(tmp_path / "s.csv"))
+    assert st.status.endswith(f"(on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's)")

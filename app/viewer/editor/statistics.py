@@ -34,8 +34,20 @@ def compute_stats(state: ViewerState) -> list:
     rows = [replace(r, value=int(lab.values[r.value])) for r in rows]
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
     o.rows, o.labels_revision = rows, state.labels_revision
-    state.status = f"statistics of {count(len(rows), 'object')}"
+    state.status = f"statistics of {count(len(rows), 'object')}{_level_note(state)}"
     return rows
+
+
+def _level_note(state: ViewerState) -> str:
+    """Where the table is made on a brick-cache scene's coarse level (the state's labels), what
+    its voxel counts count — the file's voxels are finer (mL are the same either way)."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(state)
+    if fine is None:
+        return ""
+    f = fine.factor
+    return f" (on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's)"
 
 
 def set_stats_path(state: ViewerState, path: str) -> None:
@@ -60,7 +72,7 @@ def export_csv(state: ViewerState, path: str, *, force: bool = False):
         compute_stats(state)
     names = {r.value: lt.name(state, r.value) for r in o.rows}
     out = atomic_write_text(path, stats_csv(o.rows, names), force=force)
-    state.status = f"saved the statistics of {count(len(o.rows), 'object')} to {out}"
+    state.status = f"saved the statistics of {count(len(o.rows), 'object')} to {out}{_level_note(state)}"
     return out
 
 
