@@ -22,6 +22,7 @@ from tagcast.viewer.actions import files as files_actions
 from tagcast.viewer.actions import popup as popup_actions
 from tagcast.viewer.actions import render_settings
 from tagcast.viewer.actions import undo as undo_actions
+from tagcast.viewer.glyphs import ELLIPSIS, on_screen
 from tagcast.viewer.panel_windows import PanelWindows
 from tagcast.viewer.tabs import TAB_CLASSES
 
@@ -49,17 +50,17 @@ Drop a volume, label or LUT file on the window to open it."""
 
 
 def fit_text(text: str, width: float, measure) -> str:
-    """``text`` cut at the end with '…' so that ``measure(result) <= width`` (whole if it fits)."""
+    """``text`` cut at the end with '...' so that ``measure(result) <= width`` (whole if it fits)."""
     if measure(text) <= width:
         return text
     lo, hi = 0, len(text)
     while lo < hi:  # the longest prefix that fits with the ellipsis
         mid = (lo + hi + 1) // 2
-        if measure(text[:mid] + "…") <= width:
+        if measure(text[:mid] + ELLIPSIS) <= width:
             lo = mid
         else:
             hi = mid - 1
-    return text[:lo] + "…" if lo else ""
+    return text[:lo] + ELLIPSIS if lo else ""
 
 
 class Panel:
@@ -161,9 +162,9 @@ class Panel:
 
     def _status_line(self, imgui, status: str | None) -> None:
         """The status ("undo: …", "screenshot saved: …") on one row that is always there, so a
-        message never pushes the widgets under the mouse down; a long one is cut with '…' and
+        message never pushes the widgets under the mouse down; a long one is cut with '...' and
         shown whole in a tooltip."""
-        text = " ".join(str(status or "").split())
+        text = on_screen(" ".join(str(status or "").split()))
         shown = fit_text(text, imgui.get_content_region_avail().x, lambda t: imgui.calc_text_size(t).x)
         imgui.text_disabled(shown or " ")
         self.rect(imgui, "status")
@@ -190,7 +191,7 @@ class Panel:
         opened, _ = imgui.begin_popup_modal("Error", None, imgui.WindowFlags_.always_auto_resize)
         if opened:
             imgui.push_text_wrap_pos(imgui.get_font_size() * 35)
-            imgui.text_wrapped(st.error or "")
+            imgui.text_wrapped(on_screen(st.error or ""))
             imgui.pop_text_wrap_pos()
             if imgui.button("OK", imgui.ImVec2(120, 0)) or imgui.is_key_pressed(imgui.Key.escape):
                 st.error = None

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from tagcast.viewer.actions import files
 from tagcast.viewer.actions import popup as popup_actions
+from tagcast.viewer.glyphs import on_screen
 
 MAX_SIDE = 8192   # the 3D view alone: at most this many pixels per side
 
@@ -37,7 +38,7 @@ class PanelWindows:
             panel.rect(imgui, "help_window")
             imgui.push_text_wrap_pos(imgui.get_font_size() * 38)
             for line in help_text.split("\n\n"):
-                imgui.text_wrapped(" ".join(line.split()))
+                imgui.text_wrapped(on_screen(" ".join(line.split())))
                 imgui.spacing()
             imgui.pop_text_wrap_pos()
             if imgui.button("Close##help"):

@@ -155,14 +155,14 @@ def test_a_status_message_does_not_push_the_panel_down(ui):
     for name in ("filter", "visible:3", "alpha:7", "tab:Render"):
         assert after[name] == before[name], name
     shown = ui.frame_ui.panel.status_shown
-    assert shown.startswith("undo: opacity of 3") and shown.endswith("…")
+    assert shown.startswith("undo: opacity of 3") and shown.endswith("...")   # the font has no '…'
 
 
 def test_fit_text_cuts_with_an_ellipsis_to_the_width():
     from tagcast.viewer.panel import fit_text
 
     assert fit_text("short", 100, len) == "short"
-    assert fit_text("abcdefghij", 5, len) == "abcd…"
+    assert fit_text("abcdefghij", 5, len) == "ab..."
     assert fit_text("abcdefghij", 0, len) == ""
 
 
