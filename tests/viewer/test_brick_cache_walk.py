@@ -99,3 +99,19 @@ def test_the_statistics_say_which_level_their_voxels_are(ui, tmp_path):
     assert sum(r.voxels for r in rows) == int((st.labels.ids > 0).sum())   # coarse voxels
     statistics.export_csv(st, str(tmp_path / "s.csv"))
     assert st.status.endswith(f"(on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's)")
+
+
+def test_the_objects_table_says_its_ml_are_the_coarse_levels(ui):
+    """The Objects tab's mL are the state's coarse level's (the shared CT's liver 1121 mL at
+    level 1 against 1043 mL in the file), said under the table."""
+    ui.frame_ui.panel.tab = "Objects"
+    ui.frame()
+    ui.frame()
+    fine = fine_levels(ui.state)
+    assert "objects:count" in ui.frame_ui.panel.rects
+    assert ui.frame_ui.panel.tabs["Objects"].count_line == f"2 of 2 objects (mL on level {fine.level})"
+
+
+def test_no_level_note_in_an_ordinary_scene(make_ui):
+    ui = make_ui((800, 500), tab="Objects")
+    assert ui.frame_ui.panel.tabs["Objects"].count_line == "2 of 2 objects"

@@ -24,6 +24,7 @@ class ObjectsTab(Tab):
 
     name = "Objects"
     tooltip = ""              # the last tooltip shown (tests read it)
+    count_line = ""           # "3 of 41 objects" under the table, as last drawn
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
         imgui.set_next_item_width(-1)
@@ -87,7 +88,9 @@ class ObjectsTab(Tab):
             imgui.end_table()
         imgui.pop_style_var()
         self.panel.scroll_to = None
-        imgui.text(f"{len(rows)} of {count(len(st.object_values()), 'object')}")
+        self.count_line = f"{len(rows)} of {count(len(st.object_values()), 'object')}{_level_note(st)}"
+        imgui.text(self.count_line)
+        self._rect(imgui, "objects:count")
         self._lut_files(imgui, st)
 
     def _object_row(self, imgui, st: ViewerState, v: int, stats, scroll_here: bool) -> None:
@@ -154,7 +157,8 @@ class ObjectsTab(Tab):
         imgui.text(f"{stats.ml[c]:.1f}" if c is not None else "-")
         self._rect(imgui, f"ml:{v}")
         if c is not None and imgui.is_item_hovered():
-            self._tooltip(imgui, f"{count(int(stats.counts[c]), 'voxel')}, {stats.ml[c]:.2f} mL")
+            self._tooltip(imgui, f"{count(int(stats.counts[c]), 'voxel')}, {stats.ml[c]:.2f} mL"
+                                 f"{_level_note(st)}")
         imgui.pop_id()
 
     def _tooltip(self, imgui, text: str) -> None:
@@ -227,3 +231,14 @@ class ObjectsTab(Tab):
             if imgui.small_button(f"{name}##lutpreset"):
                 popup.report(st, files_actions.apply_lut_preset, name)
             self._rect(imgui, f"lut_preset:{name}")
+
+
+def _level_note(st: ViewerState) -> str:
+    """`` (mL on level 3)`` in a brick-cache scene: the table measures the state's labels, a
+    coarse level of the file (the 4 GB CT's body 22640 mL at level 3; the shared CT's liver
+    1121 mL at level 1 against 1043 mL in the file)."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(st)
+    return "" if fine is None else f" (mL on level {fine.level})"
+
