@@ -16,7 +16,8 @@ Every case first makes one untimed 64³ run in its own process (on its own clust
 kernels are loaded — or compiled, when a source file changed since the cache was written — and
 the imports done before the clock starts; then ``--repeat`` timed runs (default 3), of which
 the median (by wall time) is printed, every run's wall time beside it.  The workers' CPU is
-that run's alone.  The dask rows give their ratio to both in-memory rows.
+that run's alone.  The dask rows give their ratio to both in-memory rows, and the segmentation
+alone (without writing the OME-Zarr output, which the in-memory rows do not do) to memory.
 
 Printed per case: wall and CPU seconds (the client's, and the workers' summed), the cluster's
 start-up apart, peak RSS of the client and of each worker, bytes the workers spilled to disk,
@@ -170,7 +171,10 @@ def _median_run(runs: list) -> dict:
     """The run of median wall time (the lower middle one of an even count), with every run's
     wall seconds beside it (``walls``)."""
     order = sorted(range(len(runs)), key=lambda i: runs[i]["wall_s"])
-    return dict(runs[order[(len(runs) - 1) // 2]], walls=[r["wall_s"] for r in runs])
+    out = dict(runs[order[(len(runs) - 1) // 2]], walls=[r["wall_s"] for r in runs])
+    if "segment_wall_s" in runs[0]:
+        out["segment_walls"] = [r["segment_wall_s"] for r in runs]
+    return out
 
 
 def _worker_stats(dask_worker=None):
@@ -300,9 +304,10 @@ def run_interleaved(specs: list, repeat: int) -> dict:
             err.close()
 
 
-def round_ratio(r, ref) -> float:
-    """The median over rounds of ``wall(r) / wall(ref)`` in the same round."""
-    ratios = sorted(a / b for a, b in zip(r["walls"], ref["walls"]))
+def round_ratio(r, ref, key="walls") -> float:
+    """The median over rounds of ``wall(r) / wall(ref)`` in the same round (``key``:
+    ``segment_walls`` for the segmentation alone, without the output write)."""
+    ratios = sorted(a / b for a, b in zip(r[key], ref["walls"]))
     return ratios[(len(ratios) - 1) // 2] if len(ratios) % 2 else \
         0.5 * (ratios[len(ratios) // 2 - 1] + ratios[len(ratios) // 2])
 
@@ -321,6 +326,8 @@ def _row(name, r, ref=None, ref1=None) -> str:
         s += f"  ×{round_ratio(r, ref):.2f} of memory"
     if ref1 is not None:
         s += f", ×{round_ratio(r, ref1):.2f} of one thread"
+    if ref is not None and "segment_walls" in r:  # memory's rows write no output
+        s += f" (segment alone ×{round_ratio(r, ref, 'segment_walls'):.2f} of memory)"
     if len(r.get("walls", ())) > 1:
         s += "\n    runs (wall s, round by round): " + ", ".join(f"{w:.2f}" for w in r["walls"]) \
             + " (the median run shown; ratios: median of the rounds' ratios)"
