@@ -4,7 +4,7 @@ autosave left by a crash is offered back when its volume is opened again.
 :class:`NothingLost` belongs to the host (:class:`tagcast.viewer.host.ViewerHost`): every frame
 :meth:`NothingLost.poll` runs the autosave (:mod:`tagcast.viewer.autosave`) and
 :meth:`NothingLost.draw` its two modals; the host asks :meth:`NothingLost.may_close` before it
-lets the window close (the window's close button, Esc/Ctrl+Q through ``state.quit_requested``).
+lets the window close (the window's close button, Ctrl+Q through ``state.quit_requested``).
 """
 
 from __future__ import annotations

@@ -381,7 +381,7 @@ class ViewerFrame:
             imgui.internal.clear_active_id()      # the text field loses the keyboard ...
             io.clear_input_keys()                 # ... and does not get this frame's characters
         names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",
-                 imgui.Key.f2: "f2", imgui.Key.tab: "tab", imgui.Key.c: "c"}
+                 imgui.Key.f2: "f2", imgui.Key.tab: "tab", imgui.Key.c: "c", imgui.Key.q: "q"}
         for ch in "0123456":
             names[getattr(imgui.Key, f"_{ch}")] = ch
         for ch in "aplrsih":

@@ -14,12 +14,15 @@ KEY_VIEWS = {"1": "anterior", "2": "posterior", "3": "left", "4": "right", "5": 
 
 def key(state: ViewerState, name: str, *, ctrl: bool = False, shift: bool = False) -> bool:
     """Keyboard shortcut by key name ('1'…'6', 'a', 'p', 'l', 'r', 's', 'i', 'home', 'f12',
-    'tab', 'z', 'y', 'escape'); returns True when the key did something."""
+    'tab', 'z', 'y', 'q' with Ctrl: quit, 'escape'); returns True when the key did something."""
     name = name.lower()
     if ctrl and name == "z":
         return redo(state) if shift else undo(state)
     if ctrl and name == "y":
         return redo(state)
+    if ctrl and name == "q":     # close the window (the host asks first with unsaved edits)
+        state.quit_requested = True
+        return True
     if ctrl:
         return False
     if name in KEY_VIEWS:
