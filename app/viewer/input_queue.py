@@ -16,7 +16,11 @@ one that defers only what must wait:
 * a modifier change after a key or button event in the same frame waits (the key saw the
   modifiers as they were), and so does everything after it;
 * a deferred press of a non-character key (Enter, Backspace, arrows …) or of a mouse button
-  holds back everything after it, so order-sensitive input keeps its order.
+  holds back everything after it, so order-sensitive input keeps its order;
+* a mouse button pressed after the pointer moved in the same frame waits for the next frame:
+  ImGui's tabs and the Objects table's rows (items that allow overlap) count as hovered only
+  from the frame after the pointer arrived, so a tap at a new place (a touch screen, xdotool's
+  ``mousemove X Y click 1``) pressed a tab that was not hovered yet and the tab did not open.
 
 The viewer's own shortcuts do not wait at all: :attr:`InputQueue.presses` records every key
 press when it is pushed, with the modifiers held then, and the frame handles all of them
@@ -56,6 +60,7 @@ class InputQueue:
         self.events: list[tuple] = []
         self.presses: list[KeyPress] = []
         self._held = {"ctrl": set(), "shift": set()}
+        self._pos = None       # the pointer's last position handed to ImGui
 
     # ---- pushing (what the window's callbacks and the headless UI call) ------------------------
     def key(self, key, down: bool) -> None:
@@ -90,7 +95,7 @@ class InputQueue:
         io.config_input_trickle_event_queue = False
         changed: set = set()      # keys / ("button", b) changed this frame
         waiting: set = set()      # keys / buttons with an event kept for the next frame
-        key_or_button_seen = blocked = False
+        key_or_button_seen = blocked = moved = False
         kept, delivered = [], 0
         for event in self.events:
             kind = event[0]
@@ -100,7 +105,9 @@ class InputQueue:
             if kind in ("key", "button"):
                 ident = event[1] if kind == "key" else ("button", event[1])
                 modifier = kind == "key" and event[1] in self._modifiers
-                if ident in changed or ident in waiting or (modifier and key_or_button_seen):
+                tap_after_move = kind == "button" and event[2] and moved
+                if (ident in changed or ident in waiting or (modifier and key_or_button_seen)
+                        or tap_after_move):
                     kept.append(event)
                     waiting.add(ident)
                     # what came after a held-back modifier, button or non-character key press
@@ -114,6 +121,9 @@ class InputQueue:
                     key_or_button_seen = True
                 self._send(io, event)
             else:
+                if kind == "pos":     # (the same place again, as a press's own event, is no move)
+                    moved = moved or event[1:] != self._pos
+                    self._pos = event[1:]
                 self._send(io, event)
             delivered += 1
         self.events = kept

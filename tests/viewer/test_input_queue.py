@@ -75,13 +75,24 @@ def test_a_modifier_released_in_its_keys_frame_waits():
 
 def test_a_click_takes_two_frames_and_a_later_move_waits_for_the_release():
     q = InputQueue(imgui)
-    q.mouse_pos(10, 10)
     q.mouse_button(0, True)
     q.mouse_button(0, False)
     q.mouse_pos(50, 50)
     first, second = _frames(q)
-    assert first == [("pos", 10, 10), ("button", 0, True)]
+    assert first == [("button", 0, True)]
     assert second == [("button", 0, False), ("pos", 50, 50)]
+
+
+def test_a_press_after_a_move_in_the_same_frame_waits_a_frame():
+    """The pointer arrives in one frame, the press in the next (a tab counts as hovered from the
+    frame after the pointer arrived)."""
+    q = InputQueue(imgui)
+    q.mouse_pos(10, 10)
+    q.mouse_button(0, True)
+    q.mouse_button(0, False)
+    q.mouse_pos(50, 50)
+    assert _frames(q) == [[("pos", 10, 10)], [("button", 0, True)],
+                          [("button", 0, False), ("pos", 50, 50)]]
 
 
 def test_every_press_is_recorded_in_order_with_its_modifiers():
