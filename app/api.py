@@ -84,8 +84,9 @@ def segment(volume_or_array, *, k: int = 5, params=None, spacing=None, progress=
     ``engine="dask"`` runs it chunk by chunk on a dask.distributed cluster (docs/scale.md;
     ``tagcast[dask]``): ``volume_or_array`` may then also be a file path (read chunk by chunk),
     and ``dask_options`` are ``scheduler`` (address; default a LocalCluster), ``workers``,
-    ``threads_per_worker``, ``memory_limit``, ``chunks``, ``output`` (a path to write the labels to, e.g. an
-    ``.ome.zarr``), ``force``, ``scratch``; the result gains ``.engine`` (how it ran)."""
+    ``threads_per_worker``, ``memory_limit``, ``chunks``, ``output`` (a path to write the
+    labels to, e.g. an ``.ome.zarr``), ``force``, ``scratch``; the result gains ``.engine``
+    (how it ran)."""
     if engine == "dask":
         from tagcast.dask_engine import segment_api
 
