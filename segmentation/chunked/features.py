@@ -4,8 +4,9 @@ The in-memory pipeline filters the whole image, scales it to [-1, 1] between two
 a random sample, and (1.2b) divides it by a fitted shading field.  Here the input is first
 copied into a raw scratch store (read once), then each filter runs per block on the stores with
 a halo as deep as the filter's reach and the border repeated (the filters' own ``nearest``
-edge mode), so every block is exactly what the whole-image filter gives there.  The samples use the in-memory
-pipeline's own random indices over the flattened volume (same seed, same draws) and gather
+edge mode), so every block is exactly what the whole-image filter gives there.  The samples
+use the in-memory pipeline's own random indices over the flattened volume (same seed, same
+draws) and gather
 those voxels from the blocks that hold them, so the percentiles and the SOM's training sample
 are the in-memory ones.  The scaling and the field are applied per block when a phase reads
 its features (:class:`FeatureMap`), never stored.
