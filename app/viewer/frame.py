@@ -373,6 +373,10 @@ class ViewerFrame:
         there, no panel under it): then the field lets go and the keys are view keys."""
         io = imgui.get_io()
         presses, self.key_presses = self.key_presses, []
+        if imgui.internal.get_top_most_popup_modal() is not None:
+            # a modal (an error, Restore autosave, Unsaved edits) holds the keyboard: keys typed
+            # while it is up turned the 3D view ('i': inferior) and changed the tool ('e': erase)
+            return
         if io.want_text_input:
             if not (presses or io.mouse_wheel or imgui.is_mouse_clicked(0)) \
                     or imgui.internal.get_top_most_popup_modal() is not None \
