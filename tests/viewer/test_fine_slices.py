@@ -14,7 +14,6 @@ pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed
 
 from tagcast.errors import TagcastError  # noqa: E402
 from tagcast.io.zarr_io import write_ome_zarr  # noqa: E402
-from tagcast.model import slices  # noqa: E402
 from tagcast.model.labels import labels_from_array  # noqa: E402
 from tagcast.model.state import ViewerState  # noqa: E402
 from tagcast.model.volume import Volume  # noqa: E402
