@@ -92,13 +92,33 @@ def _find(parent, i):
 
 
 @njit(cache=True, nogil=True)
-def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
+def _grow(a, n):
+    out = np.empty(max(2 * a.shape[0], n), a.dtype)
+    out[:a.shape[0]] = a
+    return out
+
+
+@njit(cache=True, nogil=True)
+def flood(lab, dist, order, depth, min_voxels, basin):
     """The h-dynamics watershed: voxels in decreasing distance; a voxel with no flooded
     neighbour of its ID starts a basin (its root, the deepest voxel); where basins meet, the one
     whose peak stands less than ``depth`` above the meeting level — or that holds fewer than
-    ``min_voxels`` voxels — joins the other.  ``group`` joins basins that met at all."""
+    ``min_voxels`` voxels — joins the other.  ``group`` joins basins that met at all.
+
+    ``basin`` (int32, one per voxel, -1 = not flooded) receives each voxel's basin number
+    (0.. in the order the basins start); the union–find is kept per basin, not per voxel, so
+    the flood holds 4 B per voxel plus 16 B per basin.  Returns ``(root_voxel, parent, size,
+    group, n)``: per basin its root voxel (flat index), union–find parent (a basin that joined
+    another), size and group; ``n`` basins (the arrays may be longer)."""
     A, B, C = lab.shape
     BC = B * C
+    cap = 64
+    root_voxel = np.empty(cap, np.int32)
+    parent = np.empty(cap, np.int32)
+    size = np.empty(cap, np.int32)
+    group = np.empty(cap, np.int32)
+    n = 0
+    flat_dist = dist.ravel()
     for t in range(order.shape[0]):
         i = order[t]
         a = i // BC
@@ -106,7 +126,7 @@ def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
         c = i % C
         v = lab[a, b, c]
         d = dist[a, b, c]
-        best = -1  # the root of the first basin met (merges go into it)
+        best = -1  # the first basin met (merges go into it)
         steep = -1  # the flooded neighbour of the largest distance: the voxel joins its basin
         steep_d = -1.0
         for da in range(-1, 2):
@@ -136,39 +156,70 @@ def _flood(lab, dist, order, depth, min_voxels, basin, parent, size, group):
                     if r == best:
                         continue
                     # two basins meet at level d: the lower one joins when shallow or small
-                    hi, lo = (best, r) if dist.flat[best] >= dist.flat[r] else (r, best)
+                    if flat_dist[root_voxel[best]] >= flat_dist[root_voxel[r]]:
+                        hi, lo = best, r
+                    else:
+                        hi, lo = r, best
                     ghi, glo = _find(group, hi), _find(group, lo)
                     if ghi != glo:
                         group[glo] = ghi
-                    if dist.flat[lo] - d < depth or size[lo] < min_voxels:
+                    if flat_dist[root_voxel[lo]] - d < depth or size[lo] < min_voxels:
                         parent[lo] = hi
                         size[hi] += size[lo]
                     best = hi
         if best >= 0:
             best = _find(parent, basin[steep])
         if best < 0:
-            basin[i] = i
-            parent[i] = i
-            group[i] = i
-            size[i] = 1
+            if n == root_voxel.shape[0]:
+                root_voxel = _grow(root_voxel, n + 1)
+                parent = _grow(parent, n + 1)
+                size = _grow(size, n + 1)
+                group = _grow(group, n + 1)
+            root_voxel[n] = i
+            parent[n] = n
+            group[n] = n
+            size[n] = 1
+            basin[i] = n
+            n += 1
         else:
             basin[i] = best
             size[best] += 1
+    return root_voxel, parent, size, group, n
 
 
 @njit(cache=True, nogil=True)
-def _is_root(basin, parent):
-    out = np.zeros(basin.shape[0], np.bool_)
-    for i in range(basin.shape[0]):
-        out[i] = basin[i] == i and parent[i] == i
+def _roots(parent, n):
+    """The basins that joined no other, as basin numbers."""
+    m = 0
+    for k in range(n):
+        if parent[k] == k:
+            m += 1
+    out = np.empty(m, np.int64)
+    m = 0
+    for k in range(n):
+        if parent[k] == k:
+            out[m] = k
+            m += 1
     return out
 
 
 @njit(cache=True, nogil=True)
-def _relabel(basin, parent, new_id, out):
-    """``out[i]`` = the new ID of voxel i's final basin (``new_id`` indexed by root voxel)."""
+def relabel(basin, parent, new_id):
+    """In place: ``basin[i]`` becomes ``new_id`` of voxel i's final basin (0 if not
+    flooded)."""
     for i in range(basin.shape[0]):
-        out[i] = 0 if basin[i] < 0 else new_id[_find(parent, basin[i])]
+        k = basin[i]
+        basin[i] = 0 if k < 0 else new_id[_find(parent, k)]
+
+
+def pieces(root_voxel, parent, size, group, n):
+    """The final basins: ``(roots, root voxels, group voxels, sizes)`` in the raster order of
+    the root voxels (``roots``: their basin numbers; a group is named by its root's root
+    voxel)."""
+    roots = _roots(parent, n)
+    roots = roots[np.argsort(root_voxel[roots], kind="stable")]
+    grp = np.array([root_voxel[_find(group, int(k))] for k in roots], np.int64)
+    return roots, root_voxel[roots].astype(np.int64), grp, size[roots].astype(np.int64)
 
 
 @njit(cache=True, nogil=True)
@@ -229,18 +280,14 @@ def split_necks(labels, *, spacing, depth_mm: float = 3.0, min_voxels: int = 20,
     if n >= 2**31:
         raise SegmentationError(f"split_necks: {n} voxels is more than int32 indices hold; "
                                 "segment a crop or set necks=False")
-    basin = np.full(n, -1, np.int32)  # int32 throughout: 16 bytes per voxel for the flood
-    parent = np.zeros(n, np.int32)
-    size = np.zeros(n, np.int32)
-    group = np.zeros(n, np.int32)
-    _flood(lab, dist, order, float(depth_mm), int(min_voxels), basin, parent, size, group)
+    basin = np.full(n, -1, np.int32)
+    root_voxel, parent, size, group, n_basins = flood(lab, dist, order, float(depth_mm),
+                                                      int(min_voxels), basin)
     if cancel is not None and cancel():
         raise Cancelled("segmentation cancelled during the neck split")
     del order, dist
-    roots = np.flatnonzero(_is_root(basin, parent))
-    grp = np.array([_find(group, int(r)) for r in roots], np.int64)
-    obj = lab.ravel()[roots].astype(np.int64)
-    sizes = size[roots].astype(np.int64)
+    roots, root_flat, grp, sizes = pieces(root_voxel, parent, size, group, n_basins)
+    obj = lab.ravel()[root_flat].astype(np.int64)
     # per (object, group of pieces that met) the largest piece keeps the object's ID
     keyed = np.lexsort((-sizes, grp, obj))
     new_ids = np.zeros(len(roots), np.int64)
@@ -254,9 +301,11 @@ def split_necks(labels, *, spacing, depth_mm: float = 3.0, min_voxels: int = 20,
         else:
             new_ids[t] = len(source)
             source.append(int(obj[t]))
-    size[roots] = new_ids  # the size array becomes the root → new ID table
-    out = np.empty(n, np.uint16 if len(source) > 256 else np.uint8)
-    _relabel(basin, parent, size, out)
+    new_id = np.zeros(max(n_basins, 1), np.int32)  # basin number → new ID
+    new_id[roots] = new_ids
+    relabel(basin, parent, new_id)
+    out = basin.astype(np.uint16 if len(source) > 256 else np.uint8)
+    del basin
     return out.reshape(lab_in.shape), np.array(source, np.int64), len(source) - n_ids
 
 

@@ -19,18 +19,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..necks import _find  # the union–find root, with path halving
+
 # the neighbours before a voxel in raster order: 13 of the 26, 3 of the 6
 _BEFORE_26 = np.array([(da, db, dc) for da in (-1, 0, 1) for db in (-1, 0, 1)
                        for dc in (-1, 0, 1) if (da, db, dc) < (0, 0, 0)], np.int64)
 _BEFORE_6 = np.array([(-1, 0, 0), (0, -1, 0), (0, 0, -1)], np.int64)
-
-
-@njit(cache=True, nogil=True)
-def _find(parent, i):
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
 
 
 @njit(cache=True, nogil=True)

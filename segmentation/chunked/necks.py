@@ -31,12 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import necks as _necks
-from . import _basins, _ccl
+from . import _ccl
 from ._blocks import Grid, Store, run_tasks
 
 #: Bytes a component task holds per voxel of its (padded) box: the box 1, distance 4, the
 #: order ≤ 4, the flood's basins 4 (which become the piece numbers; the union–find is per
-#: basin, :mod:`._basins`), reading ~1.  Measured (peak RSS growth of the task, VmHWM): 9.5 B
+#: basin, ``necks.flood``), reading ~1.  Measured (peak RSS growth of the task, VmHWM): 9.5 B
 #: per box voxel on the 256³ phantom's 10 M-voxel box, 8.3 on the zoomed example CT's 10.6 M
 #: (the per-voxel union–find before: 20.1 and 22.0); this budget is the bound with every
 #: array full.
@@ -66,8 +66,8 @@ def _padded(shape, touches_lo, touches_hi):
 
 def _cut_padded(lab, inner, spacing, depth_mm, min_voxels):
     """:func:`_cut` on the padded crop ``lab`` (uint8, 1 = the component; ``lab[inner]`` is
-    the crop): ``necks._chamfer``, ``necks._order`` and the flood with per-basin arrays
-    (:func:`._basins.flood`, the same pieces as ``necks._flood``).  Holds ~13 B per voxel of
+    the crop): the in-memory split's ``necks._chamfer``, ``necks._order`` and
+    ``necks.flood`` (its union–find per basin).  Holds ~13 B per voxel of
     ``lab`` at its peak (``lab`` 1, the distance 4, the order ≤ 4, the basins 4, which then
     become the piece numbers) plus 16 B per basin."""
     sp = np.array([float(s) for s in spacing])
@@ -75,10 +75,10 @@ def _cut_padded(lab, inner, spacing, depth_mm, min_voxels):
     _necks._chamfer(lab, sp, dist)
     order = _necks._order(lab, dist, depth_mm / 8.0)
     basin = np.full(lab.size, -1, np.int32)
-    root_voxel, parent, size, group, n = _basins.flood(lab, dist, order, float(depth_mm),
+    root_voxel, parent, size, group, n = _necks.flood(lab, dist, order, float(depth_mm),
                                                        int(min_voxels), basin)
     del order, dist
-    roots, root_flat, grp_flat, sizes = _basins.pieces(root_voxel, parent, size, group, n)
+    roots, root_flat, grp_flat, sizes = _necks.pieces(root_voxel, parent, size, group, n)
     shift = np.array([s.start for s in inner], np.int64)
     roots_xyz = np.stack(np.unravel_index(root_flat, lab.shape), 1) - shift
     grp_xyz = np.stack(np.unravel_index(grp_flat, lab.shape), 1) - shift
@@ -86,7 +86,7 @@ def _cut_padded(lab, inner, spacing, depth_mm, min_voxels):
         return None, roots_xyz, grp_xyz, sizes
     new_id = np.zeros(max(n, 1), np.int32)
     new_id[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)  # pieces in root order
-    _basins.relabel(basin, parent, new_id)  # the basins become the piece numbers
+    _necks.relabel(basin, parent, new_id)  # the basins become the piece numbers
     return basin.reshape(lab.shape)[inner], roots_xyz, grp_xyz, sizes
 
 

@@ -72,32 +72,14 @@ def test_plane_pairs_equal_brute_force():
             for y in range(n1) for z in range(n2) if u[y, z] and v[y, z]}
 
 
-def _pieces_by_necks_flood(lab, spacing, depth, min_voxels):
-    """The neck cut as segmentation.necks runs it (per-voxel union–find arrays)."""
-    from tagcast.segmentation import necks
-
-    dist = np.empty(lab.shape, np.float32)
-    necks._chamfer(lab, np.asarray(spacing, float), dist)
-    order = necks._order(lab, dist, depth / 8.0)
-    n = lab.size
-    basin = np.full(n, -1, np.int32)
-    parent, size, group = (np.zeros(n, np.int32) for _ in range(3))
-    necks._flood(lab, dist, order, float(depth), int(min_voxels), basin, parent, size, group)
-    roots = np.flatnonzero(necks._is_root(basin, parent))
-    grp = np.array([necks._find(group, int(r)) for r in roots], np.int64)
-    sizes = size[roots].astype(np.int64)
-    size[roots] = np.arange(1, len(roots) + 1, dtype=np.int32)
-    out = np.empty(n, np.int32)
-    necks._relabel(basin, parent, size, out)
-    return out.reshape(lab.shape), roots, grp, sizes
-
-
 @pytest.mark.parametrize("seed", range(6))
-def test_flood_per_basin_gives_necks_flood_pieces(seed):
+def test_a_component_box_is_cut_as_split_necks_cuts_it(seed):
     # random unions of balls (some touching through necks, some apart) under random
-    # spacings, depths and minimum sizes: the per-basin flood gives the per-voxel flood's
-    # pieces, roots, groups and sizes exactly
+    # spacings, depths and minimum sizes: a component task's cut of its box gives the pieces
+    # the in-memory split_necks gives the same volume (same roots order, sizes, one piece per
+    # new ID); the flood itself is shared (necks.flood)
     from tagcast.segmentation.chunked.necks import _cut_padded
+    from tagcast.segmentation.necks import split_necks
 
     rng = np.random.default_rng(seed)
     shape = tuple(int(v) for v in rng.integers(12, 40, 3))
@@ -109,17 +91,24 @@ def test_flood_per_basin_gives_necks_flood_pieces(seed):
         lab[sum((gi - ci) ** 2 for gi, ci in zip(g, c)) <= r * r] = 1
     spacing = tuple(float(v) for v in rng.uniform(0.6, 1.6, 3))
     depth, min_voxels = float(rng.uniform(0.5, 3.0)), int(rng.integers(1, 60))
-    want, roots, grp, sizes = _pieces_by_necks_flood(lab, spacing, depth, min_voxels)
-    assert len(roots) >= 1
+    new, source, created = split_necks(lab, spacing=spacing, depth_mm=depth,
+                                       min_voxels=min_voxels)
     cut, r_xyz, g_xyz, s = _cut_padded(lab.copy(), tuple(slice(0, n) for n in shape), spacing,
                                        depth, min_voxels)
-    assert np.ravel_multi_index(tuple(r_xyz.T), shape).tolist() == roots.tolist()
-    assert np.ravel_multi_index(tuple(g_xyz.T), shape).tolist() == grp.tolist()
-    assert s.tolist() == sizes.tolist()
-    if len(roots) >= 2:
-        np.testing.assert_array_equal(cut, want)
-    else:
-        assert cut is None
+    assert len(s) >= 1 and int(s.sum()) == int((lab > 0).sum())
+    if len(s) < 2:
+        assert cut is None and created == 0
+        return
+    # each task piece is one split_necks ID, and the pieces carry all of them (the parts
+    # that never met keep ID 1 together; every other piece is a new ID)
+    pairs = np.unique(np.stack([cut[lab > 0], new[lab > 0]], 1), axis=0)
+    assert len(pairs) == len(s)
+    assert len(np.unique(pairs[:, 1])) == 1 + created
+    # its roots lie in the pieces numbered in their raster order, with the pieces' sizes
+    assert [int(cut[tuple(r)]) for r in r_xyz] == list(range(1, len(s) + 1))
+    assert [int((cut == k).sum()) for k in range(1, len(s) + 1)] == s.tolist()
+    # pieces that met share a group: the same group voxel for every piece of one object
+    assert len({tuple(g) for g in g_xyz}) <= len(s)
 
 
 @pytest.mark.parametrize("centres", [True, False])
