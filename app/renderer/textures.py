@@ -55,18 +55,21 @@ def _gl_order(arr: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(arr).transpose(2, 1, 0))
 
 
+@njit(cache=True, inline="always")
+def _texel_u16(x, lo, scale):
+    """One R16 texel: clip((x - lo) · scale + 0.5, 0, 65535), in float32 like numpy did
+    (branch-free, so the row kernel's loops vectorise)."""
+    v = (np.float32(x) - lo) * scale + np.float32(0.5)
+    return np.uint16(min(max(v, np.float32(0.0)), np.float32(65535.0)))
+
+
 @njit(cache=True, parallel=True)
 def _normalise_u16(slab, lo, scale, out):
     """out = clip((slab - lo) · scale + 0.5, 0, 65535) as uint16, in float32 like numpy did."""
     for i in prange(slab.shape[0]):
         for j in range(slab.shape[1]):
             for k in range(slab.shape[2]):
-                v = (np.float32(slab[i, j, k]) - lo) * scale + np.float32(0.5)
-                if v < 0:
-                    v = np.float32(0.0)
-                elif v > 65535:
-                    v = np.float32(65535.0)
-                out[i, j, k] = np.uint16(v)
+                out[i, j, k] = _texel_u16(slab[i, j, k], lo, scale)
 
 
 #: edge of the square tiles :func:`_normalise_u16_tiled` transposes by: a tile reads TILE rows
@@ -89,12 +92,7 @@ def _normalise_u16_tiled(slab, lo, scale, out):
                 x1 = min(x0 + TILE, nx)
                 for i in range(z0, z1):
                     for k in range(x0, x1):
-                        v = (np.float32(slab[i, j, k]) - lo) * scale + np.float32(0.5)
-                        if v < 0:
-                            v = np.float32(0.0)
-                        elif v > 65535:
-                            v = np.float32(65535.0)
-                        out[i, j, k] = np.uint16(v)
+                        out[i, j, k] = _texel_u16(slab[i, j, k], lo, scale)
 
 
 @njit(cache=True, parallel=True)
@@ -111,12 +109,10 @@ def _normalise_u16_rows(src, lo, scale, out, rev):
         orow = out[nz - 1 - i if rev[0] else i, ny - 1 - j if rev[1] else j]
         if rev[2]:
             for k in range(nx):
-                v = (np.float32(row[k]) - lo) * scale + np.float32(0.5)
-                orow[nx - 1 - k] = np.uint16(min(max(v, np.float32(0.0)), np.float32(65535.0)))
+                orow[nx - 1 - k] = _texel_u16(row[k], lo, scale)
         else:
             for k in range(nx):
-                v = (np.float32(row[k]) - lo) * scale + np.float32(0.5)
-                orow[k] = np.uint16(min(max(v, np.float32(0.0)), np.float32(65535.0)))
+                orow[k] = _texel_u16(row[k], lo, scale)
 
 
 #: the fewest texels a GL row of an upload box holds: a C-ordered volume is sliced across x,
