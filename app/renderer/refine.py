@@ -35,6 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count, noun
 
 #: the first level shown is the finest with at most this many voxels (8 M: uploaded, occupancy
 #: and normals built in well under a second on llvmpipe)
@@ -471,9 +472,11 @@ class Refinement:
 
     def _done(self) -> None:
         if self._unknown:
-            self.warning = (f"{self._unknown} voxels of level {self.plan.target} hold label values "
-                            "that neither the coarse level nor the image-label metadata lists; "
-                            "they are shown as background")
+            n = self._unknown
+            self.warning = (f"{count(n, 'voxel')} of level {self.plan.target} "
+                            f"{noun(n, 'holds', 'hold')} label values that neither the coarse "
+                            "level nor the image-label metadata lists; "
+                            f"{noun(n, 'it is', 'they are')} shown as background")
         self.done = True
 
     def cancel(self, timeout: float = 5.0) -> None:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tagcast.errors import TagcastError
+from tagcast.wording import count, noun
 from tagcast.renderer.brick_cache import (APRON, BrickGrid, ViewGeometry, atlas_layout, brick_block,
                                           slot_bytes, wanted_bricks, wanted_bricks_bounded)
 
@@ -597,8 +598,9 @@ class ZoomRefinement:
             self._shown = self.cache.loaded
             self.revision += 1
         if self.cache.unknown_voxels and self.warning is None:
-            self.warning = (f"{self.cache.unknown_voxels} voxels hold label values the coarse level "
-                            "does not list: drawn as background")
+            n = self.cache.unknown_voxels
+            self.warning = (f"{count(n, 'voxel')} {noun(n, 'holds', 'hold')} label values the "
+                            "coarse level does not list: drawn as background")
 
     def _fallback_hint(self, camera, size) -> None:
         """The indicator when the cache could not be built: the level drawn and the budget this
