@@ -78,6 +78,19 @@ def test_the_edit_tab_field_and_button(gl_ctx, state, tmp_path, monkeypatch):  #
         ui.frame()
         assert state.error is not None and "value 7 is already object 7 'pancreas'" in state.error
         assert state.object_values() == [1, 7]
+        # the refused "7" stays in the field; a click selects it, so typing replaces it
+        ui.frame()
+        ui.click_widget("error_ok")          # the user dismisses the refusal
+        ui.frame()
+        assert state.error is None
+        ui.click_widget("edit:new_name")
+        ui.frame()
+        ui.type_text("3")
+        ui.frame()
+        ui.click_widget("edit:new")
+        ui.frame()
+        assert state.error is None, state.error
+        assert state.object_values() == [1, 3, 7], state.status
     finally:
         ui.release()
 

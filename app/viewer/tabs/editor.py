@@ -102,8 +102,11 @@ class EditTab(Tab):
         # the new object's class: a colour table's name ("liver": TotalSegmentator's 5) or a
         # value ("5", "5 liver"); empty: the table's next free class
         imgui.set_next_item_width(160)
+        # a click selects the whole field: after a refused value, typing replaces it ("5" then
+        # "lesion" gave "5lesion")
         _, self.new_object_text = imgui.input_text_with_hint(
-            "##newobject", "name or value", self.new_object_text)
+            "##newobject", "name or value", self.new_object_text,
+            imgui.InputTextFlags_.auto_select_all)
         self._rect(imgui, "edit:new_name")
         if imgui.is_item_hovered():
             imgui.set_tooltip("New object takes this: a class name of the colour table (liver), "
