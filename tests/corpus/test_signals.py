@@ -32,9 +32,17 @@ def _env():
     return env
 
 
+def _default_sigint():
+    # a test runner started in the background without job control (``cmd &`` in a script)
+    # runs with SIGINT ignored, and Python then keeps it ignored in its children: the
+    # writer must get SIGINT as a user's Ctrl+C gives it
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(*args, cwd):
     return subprocess.Popen([sys.executable, "-m", "tagcast", *map(str, args)], cwd=cwd,
-                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
 
 
 def _temporaries(folder: Path) -> list[str]:
