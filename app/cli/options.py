@@ -139,8 +139,9 @@ def check_dims(kind: str, labels, path, *, is_2d: bool | None = None,
 
 
 def refuse_an_input_as_output(outputs, inputs) -> None:
-    """An output (``(option, path)`` pairs) naming one of the inputs (``(name, path)``), refused
-    before any work: ``--force`` means "replace an earlier output", never the scan itself."""
+    """An output (``(option, path)`` pairs) naming one of the inputs (``(name, path)``), or a
+    folder holding one (a mask folder or an OME-Zarr OUT is replaced whole), refused before any
+    work: ``--force`` means "replace an earlier output", never the scan itself."""
     def resolved(p):
         return Path(os.path.expanduser(str(p))).resolve()
 
@@ -148,8 +149,14 @@ def refuse_an_input_as_output(outputs, inputs) -> None:
         if not out:
             continue
         for name, given in inputs:
-            if given and os.path.exists(os.path.expanduser(str(given))) and resolved(given) == resolved(out):
+            if not given or not os.path.exists(os.path.expanduser(str(given))):
+                continue
+            src, dst = resolved(given), resolved(out)
+            if src == dst:
                 raise TagcastError(f"{opt} names an input ({name}); give {opt} another "
+                                   "name (--force replaces earlier outputs, never an input)", path=out)
+            if dst in src.parents:
+                raise TagcastError(f"{opt} holds an input ({name}: {given}); give {opt} another "
                                    "name (--force replaces earlier outputs, never an input)", path=out)
 
 

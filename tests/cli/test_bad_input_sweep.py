@@ -226,6 +226,12 @@ def test_a_slicer_table_named_label_still_reads(files, capsys):
     (["view", "{img}", "--frames", "1", "--stats", "{img}", "--force"], "--stats names an input (FILE)"),
     (["view", "{img}", "--labels", "{lab}", "--frames", "1", "--screenshot", "{lab}", "--force"],
      "--screenshot names an input (--labels)"),
+    # islands/relabel rewrote their input in place (the original labels were gone)
+    (["islands", "{lab}", "-o", "{lab}", "--force"], "OUT names an input (LABELS)"),
+    (["relabel", "{lab}", "-o", "{lab}", "--map", "2:0", "--force"], "OUT names an input (LABELS)"),
+    # a mask folder OUT is replaced whole: one holding the input lost it
+    (["relabel", "{lab}", "-o", "{lab}/../", "--map", "2:0", "--force"], "OUT holds an input (LABELS"),
+    (["islands", "{lab}", "-o", "{lab}/../", "--force"], "OUT holds an input (LABELS"),
 ])
 def test_force_never_replaces_an_input(files, capsys, argv, said):
     """`view CT --frames 1 --stats CT --force` replaced the scan with the stats JSON, and
@@ -237,6 +243,25 @@ def test_force_never_replaces_an_input(files, capsys, argv, said):
     assert said in line and line.endswith("(--force replaces earlier outputs, never an input)")
     assert {k: open(files[k], "rb").read() for k in ("img", "lab")} == before
     _nothing_written(files["out"])
+
+
+def test_convert_never_replaces_its_own_store(files, capsys, tmp_path):
+    """`convert X.ome.zarr -o X.ome.zarr --force` rebuilt X from level 0 and dropped its other
+    levels; a store holding the --labels given is refused as well."""
+    store = tmp_path / "x.ome.zarr"
+    assert main(["convert", files["img"], "--labels", files["lab"], "-o", str(store),
+                 "--levels", "2", "--chunks", "8"]) == 0
+    capsys.readouterr()
+    before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
+    assert any("s1" in p.parts for p in before)
+    for argv, said in (([str(store)], "OUT names an input (IN)"),
+                       ([files["img"], "--labels", str(store / "labels" / "labels")],
+                        "OUT holds an input (--labels")):
+        assert main(["convert", *argv, "-o", str(store), "--force"]) == 2
+        line = _one_error_line(capsys)
+        assert line.startswith(f"tagcast: error: {store}: {said}"), line
+        assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before
+    assert sorted(os.listdir(tmp_path)) == ["in", "x.ome.zarr"]    # no temporary left
 
 
 def test_several_maps_add_up(files, capsys, tmp_path):

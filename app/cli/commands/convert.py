@@ -94,7 +94,13 @@ def run(args) -> int:
     """Load IN (+ labels), write OUT atomically; returns 0 (errors are TagcastError)."""
     from tagcast.io.zarr_io import _zarr
 
+    from tagcast.cli.options import refuse_an_input_as_output
+
     out = Path(args.output)
+    # --force replaces an earlier output, never an input: `convert X.ome.zarr -o X.ome.zarr
+    # --force` rebuilt X from its level 0 alone and lost its other levels
+    refuse_an_input_as_output((("OUT", args.output),),
+                              (("IN", args.path), ("--labels", args.labels), ("--lut", args.lut)))
     check_output(out, force=args.force)
     if not 8 <= args.chunks <= 1024:
         raise TagcastError(f"--chunks {args.chunks}: give a chunk edge of 8..1024 voxels")

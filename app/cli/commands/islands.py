@@ -21,6 +21,7 @@ from tagcast.cli.options import (
     check_output,
     names_table,
     refuse_an_image,
+    refuse_an_input_as_output,
     refuse_no_objects,
     write_result,
 )
@@ -96,6 +97,8 @@ def run(args) -> int:
     from tagcast.model import label_edits as le
     from tagcast.model.lut import LookupTable
 
+    # --force replaces an earlier output, never the input (`islands X -o X --force` rewrote X)
+    refuse_an_input_as_output((("OUT", args.output),), (("LABELS", args.labels), ("--lut", args.lut)))
     kind = check_output(args)
     labels = tio.load_labels(args.labels)
     refuse_an_image(labels, args.labels, "LABELS", "give a label file (a segmentation), not the scan")

@@ -47,6 +47,7 @@ def run(args) -> int:
         mask_numbering,
         names_table,
         refuse_an_image,
+        refuse_an_input_as_output,
         refuse_no_objects,
         write_result,
     )
@@ -57,6 +58,8 @@ def run(args) -> int:
     if 0 in mapping:
         raise TagcastError(f"--map 0:{mapping[0]}: 0 is the background, not an object; map "
                            "objects only")
+    # --force replaces an earlier output, never the input (`relabel X -o X --force` rewrote X)
+    refuse_an_input_as_output((("OUT", args.output),), (("LABELS", args.labels), ("--lut", args.lut)))
     kind = check_output(args)
     numbering = mask_numbering(args, kind)
     labels = tio.load_labels(args.labels)
