@@ -264,6 +264,20 @@ def test_convert_never_replaces_its_own_store(files, capsys, tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["in", "x.ome.zarr"]    # no temporary left
 
 
+def test_convert_of_an_ome_zarr_keeps_its_levels(files, capsys, tmp_path):
+    """Converting a 2-level store of a 20×20×10 volume gave 1 level (the default for that
+    size): its pyramid was dropped.  An OME-Zarr IN keeps its own number; --levels still rules."""
+    store, copy, one = (tmp_path / n for n in ("x.ome.zarr", "y.ome.zarr", "z.ome.zarr"))
+    assert main(["convert", files["img"], "--labels", files["lab"], "-o", str(store),
+                 "--levels", "2", "--chunks", "8"]) == 0
+    assert main(["convert", str(store), "-o", str(copy), "--chunks", "8"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        f"wrote {copy}: 2 levels (20×20×10, 10×10×5), labels/labels with 2 label values")
+    assert sorted(os.listdir(copy)) == ["labels", "s0", "s1", "zarr.json"]
+    assert main(["convert", str(store), "-o", str(one), "--levels", "1", "--chunks", "8"]) == 0
+    assert sorted(os.listdir(one)) == ["labels", "s0", "zarr.json"]
+
+
 def test_several_maps_add_up(files, capsys, tmp_path):
     """A second --map replaced the first without a word (argparse keeps the last)."""
     out = tmp_path / "r.nii.gz"

@@ -33,7 +33,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", metavar="OUT.ome.zarr", required=True, help="output folder")
     p.add_argument("--chunks", type=int, default=128, metavar="N", help="chunk edge in voxels (default 128)")
     p.add_argument("--levels", type=int, default=None, metavar="N",
-                   help="number of resolution levels (default: halve until the volume is ~64 voxels)")
+                   help="number of resolution levels (default: an OME-Zarr IN's own number, "
+                   "else halve until the volume is ~64 voxels)")
     p.add_argument("--force", action="store_true", help="replace OUT if it exists")
     p.set_defaults(func=run)
 
@@ -131,8 +132,8 @@ def run(args) -> int:
     for obj in (vol, labels):
         for warning in (getattr(obj, "metadata", None) or {}).get("warnings", []):
             sys.stderr.write(f"tagcast: warning: {warning}\n")
-    write_atomically(out, vol, labels, lut=lut, chunks=args.chunks, n_levels=args.levels,
-                     force=args.force)
+    write_atomically(out, vol, labels, lut=lut, chunks=args.chunks,
+                     n_levels=args.levels or _levels_of_an_ome_zarr(args.path), force=args.force)
     from tagcast.io.zarr_io import level_count
 
     shapes = level_count(out)
@@ -141,6 +142,18 @@ def run(args) -> int:
                      + (f", labels/labels with {count(labels.n_ids - 1, 'label value')}" if labels is not None else "")
                      + "\n")
     return 0
+
+
+def _levels_of_an_ome_zarr(path) -> int | None:
+    """An OME-Zarr IN's own number of levels (rewriting a 3-level 40³ store gave 1 level, the
+    default for its size: its pyramid was dropped), else None (the default for the size)."""
+    from tagcast.io.load import detect_format
+
+    if detect_format(Path(path)) != "zarr":
+        return None
+    from tagcast.io.zarr_io import level_count
+
+    return min(len(level_count(path)), 12)
 
 
 def _labels_inside(path, vol):
