@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
-from segmentation import grow_features as gf
-from segmentation import grow_models as gm
+from tagcast.segmentation import grow_features as gf
+from tagcast.segmentation import grow_models as gm
 
 
 @pytest.mark.parametrize("shape,sig", [((30, 27, 25), (0.6, 0.6, 0.6)),
@@ -82,7 +82,7 @@ def test_pair_margin_equals_the_per_label_loop(monkeypatch):
 
 
 def test_sparse_row_smoothing_equals_scipy():
-    from segmentation import grow_kernels as gk
+    from tagcast.segmentation import grow_kernels as gk
     rng = np.random.default_rng(5)
     for trial in range(60):
         rows, n_bins = int(rng.integers(1, 12)), int(rng.choice([7, 64, 256]))
