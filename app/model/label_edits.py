@@ -322,6 +322,17 @@ def remove_small_islands(labels: np.ndarray, value: int, min_voxels: int, *,
     return _change(labels, box, before)
 
 
+def piece_name(name: str, n: int) -> str:
+    """The name of piece ``n`` (2, 3, …) of the object called ``name`` after a split: "NAME N",
+    or "NAME piece N" when NAME ends in a digit — "label 2" became "label 2 2", "vertebrae_L5"
+    "vertebrae_L5 2", which read as one doubled or longer number.
+
+    >>> piece_name("liver", 2), piece_name("label 2", 2), piece_name("vertebrae_L5", 3)
+    ('liver 2', 'label 2 piece 2', 'vertebrae_L5 piece 3')
+    """
+    return f"{name} piece {n}" if name[-1:].isdigit() else f"{name} {n}"
+
+
 def split_islands(labels: np.ndarray, value: int, new_values, *, min_voxels: int = 0,
                   connectivity: int = DEFAULT_CONNECTIVITY, found=None) -> tuple[LabelChange | None, list[tuple[int, int]]]:
     """Split object ``value`` into its pieces: the largest keeps ``value``, the next ones take

@@ -46,7 +46,7 @@ def test_islands_lines_say_one_piece_and_one_voxel(tmp_path, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert "3 'label 3': 1 piece, largest 1 voxel; 1 piece under 2 voxels removed (1 voxel)" in lines
     assert "5 'label 5': 2 pieces, largest 27 voxels; 1 piece under 2 voxels removed (1 voxel)" in lines
-    assert "7 'label 7': 2 pieces, largest 8 voxels; new: 8 'label 7 2' (8 voxels)" in lines
+    assert "7 'label 7': 2 pieces, largest 8 voxels; new: 8 'label 7 piece 2' (8 voxels)" in lines
     assert not any(WRONG_ONE.search(line) for line in lines), lines
 
 

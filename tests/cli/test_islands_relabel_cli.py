@@ -43,9 +43,9 @@ def test_islands_splits_names_and_drops_small(tmp_path, capsys):
     counts = {int(v): int((data == v).sum()) for v in np.unique(data) if v}
     assert counts == {5: 125, 9: 24, 10: 27}             # 10 = above the file's maximum (9)
     lut = res.metadata["lut"]
-    assert lut.entries[10].name == "label 5 2"
+    assert lut.entries[10].name == "label 5 piece 2"    # not "label 5 2", a doubled number
     text = capsys.readouterr().out
-    assert "new: 10 'label 5 2' (27 voxels)" in text and "2 pieces under 2 voxels removed" in text
+    assert "new: 10 'label 5 piece 2' (27 voxels)" in text and "2 pieces under 2 voxels removed" in text
 
 
 def test_islands_26_connectivity_and_one_value(tmp_path):
@@ -170,7 +170,7 @@ def test_islands_and_relabel_write_a_mask_folder_checked_before_the_work(tmp_pat
     back = _read(f"{out}/")   # file names (spaces as _) and voxels survive, not the values
     names = {e.name: int((back.original() == v).sum())
              for v, e in back.metadata["lut"].entries.items()}
-    assert names == {"label_5": 125, "label_9": 24, "label_5_2": 27}, sorted(
+    assert names == {"label_5": 125, "label_9": 24, "label_5_piece_2": 27}, sorted(
         p.name for p in out.iterdir())
     capsys.readouterr()
     # an existing folder without the trailing / and a folder holding other files are refused

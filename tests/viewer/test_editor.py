@@ -170,6 +170,18 @@ def test_split_islands_names_the_pieces_and_undo_restores(state):
     _undo_redo_exact(state, before, after)
 
 
+def test_split_of_a_name_ending_in_a_digit_says_piece(state):
+    """A piece of "label 3" was named "label 3 2" (in the Objects list and the status line)."""
+    from dataclasses import replace
+
+    _two_piece_scene(state)
+    state.lut.entries[3] = replace(state.lut.entries[3], name="label 3")
+    es.editor(state).min_voxels = 2
+    assert islands.split_islands(state, 3) == [(8, 64)]
+    assert state.entry(8).name == "label 3 piece 2"
+    assert "8 label 3 piece 2 (64)" in state.status
+
+
 def test_keep_largest_remove_small_and_click(state):
     _two_piece_scene(state)
     big = int((_file(state) == 3).sum()) - 65

@@ -2,7 +2,8 @@
 
 ``[--min-voxels N] [--connectivity 6|26] [--value V] [--lut L] [--force]``.  For each object
 (or only ``--value V``) the largest piece keeps its value, each further piece of at least N
-voxels gets a new value above the file's maximum, named "NAME 2", "NAME 3"… (names from
+voxels gets a new value above the file's maximum, named "NAME 2", "NAME 3"… ("NAME piece 2"
+when NAME ends in a digit, as "label 4" does; names from
 ``--lut``, else from the file — a ``.seg.nrrd`` carries them — else "label V"), and pieces
 under N voxels become 0.  OUT is written atomically in any label format ``tagcast.io``
 writes; a ``.seg.nrrd`` keeps the names and colours.  One line per object goes to stdout.
@@ -34,7 +35,8 @@ def register(sub) -> None:
                        description="Split each object of a label file into its connected pieces: "
                        "the largest keeps the value, each further piece of at least --min-voxels "
                        "voxels gets a new value above the file's maximum (named 'NAME 2', "
-                       "'NAME 3', ...), smaller pieces become 0.")
+                       "'NAME 3', ...; 'NAME piece 2' when NAME ends in a digit), smaller "
+                       "pieces become 0.")
     p.add_argument("labels", metavar="LABELS", help="label file (NIfTI, NRRD, .seg.nrrd, …)")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="labels to write")
     p.add_argument("--min-voxels", type=_count, default=0, metavar="N",
@@ -130,7 +132,7 @@ def run(args) -> int:
         _, made = le.split_islands(part, v, news, min_voxels=args.min_voxels,
                                    connectivity=args.connectivity, found=found)
         for n, (nv, _) in enumerate(made, start=2):
-            lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=f"{base.name} {n}")
+            lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=le.piece_name(base.name, n))
         pieces[v] = [nv for nv, _ in made]
         if len(sizes) and sizes[0] < args.min_voxels:     # every piece removed
             gone.add(v)

@@ -148,7 +148,7 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     pending.add(change)
     base = lut_row(state, value)
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
-        pending.lut(v, replace(lut_row(state, v), name=f"{base.name} {n}", mode=base.mode))
+        pending.lut(v, replace(lut_row(state, v), name=le.piece_name(base.name, n), mode=base.mode))
     pending.commit(f"split {value} into islands")
     result = [(v, n) for v, (_, n) in zip(new_values, made)]
     state.status = _split_status(base.name, value, sizes, result, ed.min_voxels)
@@ -163,7 +163,7 @@ def _split_status(name: str, value: int, sizes, made, min_voxels: int) -> str:
     if not made:
         return f"{name}: one piece, nothing split"
     pieces = [f"{value} {name} ({count(int(sizes[0]), 'voxel')})"]
-    pieces += [f"{v} {name} {n} ({voxels})" for n, (v, voxels) in enumerate(made, start=2)]
+    pieces += [f"{v} {le.piece_name(name, n)} ({voxels})" for n, (v, voxels) in enumerate(made, start=2)]
     shown = ", ".join(pieces[:4]) + (f", and {len(pieces) - 4} more" if len(pieces) > 4 else "")
     small = sizes[1:][sizes[1:] < min_voxels]
     dropped = (f"; {count(small.size, 'piece')} under {count(min_voxels, 'voxel')} removed "
