@@ -1,0 +1,43 @@
+"""The line ``tagcast segment`` prints before numba compiles its kernels.
+
+A first run after installing (or upgrading) tagcast compiles the segmentation's numba kernels
+before they run — a 48³ volume on this 2-core machine (loaded): 33-37 s instead of 2.3 s in
+memory, 108 s instead of 10 s with ``--engine dask`` (each worker process compiles its own) —
+and nothing on the terminal said why.  Later runs
+load them from numba's cache (:mod:`tagcast._numba_cache`).  The check reads the cache's index
+files only; it looks at the kernels every run calls, so a run after a first one says nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+#: kernels every segmentation calls (SOM, k-means, Fisher sweep, object table)
+SEGMENT_KERNELS = (("tagcast.segmentation._kernels", "som_train"),
+                   ("tagcast.segmentation._kernels", "_assign_chunk"),
+                   ("tagcast.segmentation._kernels", "fisher_sweep"),
+                   ("tagcast.segmentation._kernels", "object_stats"))
+#: ... and the chunked engine's connected components
+DASK_KERNELS = SEGMENT_KERNELS + (("tagcast.segmentation.chunked._ccl", "_label"),)
+
+
+def say_if_compiling(kernels, *, workers: bool = False, err=None) -> bool:
+    """Write one line to stderr when some of ``kernels`` are not in numba's cache (``workers``:
+    the LocalCluster's worker processes compile them); returns whether it did."""
+    from tagcast import _numba_cache
+
+    missing = _numba_cache.uncached(kernels)
+    if not missing:
+        return False
+    where = os.environ.get("NUMBA_CACHE_DIR") or "numba's cache"
+    home = os.path.expanduser("~")
+    if where.startswith(home + os.sep):
+        where = "~" + where[len(home):]
+    who = "the workers compile" if workers else "compiling"
+    later = ("they are compiled again on each run (no writable cache folder)"
+             if _numba_cache.decision == "uncached" else f"later runs load them from {where}")
+    (err or sys.stderr).write(f"segment: {who} the segmentation's numba kernels first "
+                              f"({len(missing)} of {len(kernels)} not cached for this tagcast): "
+                              f"this run takes up to a few minutes longer; {later}\n")
+    return True
