@@ -146,3 +146,27 @@ def guard_cache_writes(warn=None) -> None:
 
     caching.Cache._guard_against_spurious_io_errors = guarded
     caching.Cache._tagcast_guarded = True
+
+
+def uncached(kernels) -> list[str]:
+    """The names of ``kernels`` (``(module, function)`` pairs of ``@njit(cache=True)`` kernels)
+    that numba's cache holds no compiled entry for, for their current source: those compile on
+    their first call (seconds to a minute each).  Reads the kernels' small index files, compiles
+    nothing.  With caching off every kernel compiles on each run: all are returned; a kernel
+    whose cache cannot be read (numba's internals moved) counts as cached — the check only
+    decides whether to say that a wait is coming."""
+    import importlib
+
+    missing = []
+    for module, name in kernels:
+        if decision == "uncached":
+            missing.append(f"{module.rsplit('.', 1)[-1]}.{name}")
+            continue
+        try:
+            cache = getattr(importlib.import_module(module), name)._cache
+            entries = cache._cache_file._load_index()   # {} when absent or for older source
+        except Exception:  # noqa: BLE001 - a numba without these internals: do not guess
+            continue
+        if not entries:
+            missing.append(f"{module.rsplit('.', 1)[-1]}.{name}")
+    return missing

@@ -203,6 +203,9 @@ def run(args) -> int:
         if not mask.any():
             raise TagcastError("the mask has no non-zero voxels; nothing to segment",
                                path=args.mask)
+    from tagcast.cli.compile_notice import SEGMENT_KERNELS, say_if_compiling
+
+    say_if_compiling(SEGMENT_KERNELS)    # a first run compiles for a minute: say so
     try:
         res = seg.segment(vol.data, k=args.k or None, params=params, spacing=vol.spacing,
                           channel_axis=vol.channel_axis, mask=mask, progress=PhaseProgress())

@@ -76,6 +76,10 @@ def run_dask(args) -> int:
                           threads_per_worker=args.threads_per_worker)
     scratch = scratch_beside(out)
     progress = PhaseProgress()
+    if args.scheduler is None:   # a LocalCluster's workers share this machine's kernel cache
+        from tagcast.cli.compile_notice import DASK_KERNELS, say_if_compiling
+
+        say_if_compiling(DASK_KERNELS, workers=True)
     try:
         with dask_client(opts) as client:
             cluster = describe(client, opts)
