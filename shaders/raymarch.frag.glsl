@@ -151,15 +151,20 @@ void begin_segment(uint id, vec3 p, vec3 view_eye) {
     g_loc = vec4(0.0);
     g_loc_max = 0.0;
     g_loc_done = false;
-#if defined(SHADING) && (defined(HAS_DVR) || defined(HAS_ISO))
-    // dvr and iso shade the whole segment with the normal where the ray entered the object
-    // (its surface); inside a uniform object the membership gradient is zero anyway.
-    if (g_seg_mode == 0 || g_seg_mode == 2) g_seg_normal = eye_normal(object_normal(p, id), view_eye);
-    g_seg_colour = phong(g_seg_rgba.rgb, g_seg_normal, view_eye);
-#else
     g_seg_colour = g_seg_rgba.rgb;
-#endif
 }
+
+#if defined(SHADING) && (defined(HAS_DVR) || defined(HAS_ISO))
+#define SHADED_ENTRY
+// dvr and iso shade the whole segment with the normal where the ray entered the object (its
+// surface); inside a uniform object the membership gradient is zero anyway.
+bool entry_needs_normal() { return g_seg_mode == 0 || g_seg_mode == 2; }
+
+void shade_segment(vec3 p, vec3 view_eye) {
+    if (entry_needs_normal()) g_seg_normal = eye_normal(object_normal(p, g_seg), view_eye);
+    g_seg_colour = phong(g_seg_rgba.rgb, g_seg_normal, view_eye);
+}
+#endif
 
 // Only the object modes some in-focus object uses are compiled in (HAS_DVR, HAS_MIP, HAS_ISO,
 // HAS_CONTOUR, HAS_RAMP): on a CPU rasteriser every branch a SIMD group enters costs all lanes.
@@ -317,32 +322,48 @@ uint sample_id(vec3 p, uint uniform_id) {
 #endif
 }
 
-// MODE_NEAREST / SNAP / MEMBERSHIP: an ID first, then two-level compositing — a change of ID
-// closes the open object segment and opens the next one.
-bool id_step(vec3 p, uint uniform_id, vec3 view_eye) {
-    uint id = sample_id(p, uniform_id);
-    if (id != g_seg) {
-        end_segment();
-        if (id != 0u) begin_segment(id, p, view_eye);
-    }
+// What a step tells the march: go on, stop (early ray termination), or an object was entered
+// whose entry normal is still to be computed (SHADED_ENTRY: the march computes it after its inner
+// loop, see march()).
+const int STEP_ON = 0, STEP_STOP = 1, STEP_ENTERED = 2;
+
+// A sample inside object `id` (or, for id 0, outside every object) after its segment is set up.
+int inside_step(vec3 p, uint id, vec3 view_eye) {
     if (id != 0u) {
         g_n_inside += 1u;
         object_sample(p, view_eye);
-        return g_acc.a + (1.0 - g_acc.a) * g_loc.a >= u_ert;
+        return g_acc.a + (1.0 - g_acc.a) * g_loc.a >= u_ert ? STEP_STOP : STEP_ON;
     }
 #ifdef CONTEXT
     context_sample(p, u_context_opacity, view_eye);
-    return g_acc.a >= u_ert;
+    return g_acc.a >= u_ert ? STEP_STOP : STEP_ON;
 #else
-    return false;
+    return STEP_ON;
 #endif
 }
 
-bool sample_step(vec3 p, uint uniform_id, vec3 view_eye) {
+// MODE_NEAREST / SNAP / MEMBERSHIP: an ID first, then two-level compositing — a change of ID
+// closes the open object segment and opens the next one.
+int id_step(vec3 p, uint uniform_id, vec3 view_eye) {
+    uint id = sample_id(p, uniform_id);
+    if (id != g_seg) {
+        end_segment();
+        if (id != 0u) {
+            begin_segment(id, p, view_eye);
+#ifdef SHADED_ENTRY
+            if (entry_needs_normal()) return STEP_ENTERED;
+            g_seg_colour = phong(g_seg_rgba.rgb, g_seg_normal, view_eye);
+#endif
+        }
+    }
+    return inside_step(p, id, view_eye);
+}
+
+int sample_step(vec3 p, uint uniform_id, vec3 view_eye) {
 #if defined(MODE_BASELINE)
-    return baseline_step(p, view_eye);
+    return baseline_step(p, view_eye) ? STEP_STOP : STEP_ON;
 #elif defined(MODE_RGBA)
-    return rgba_step(p, uniform_id, view_eye);
+    return rgba_step(p, uniform_id, view_eye) ? STEP_STOP : STEP_ON;
 #else
     return id_step(p, uniform_id, view_eye);
 #endif
@@ -399,19 +420,37 @@ int skip_empty_cells(Ray r, vec3 p, int k, int k_last, out uint uniform_id) {
 #endif
 
 // ---- march and write ------------------------------------------------------------------------
-// Samples k_first..k_last of the ray, front to back, until early ray termination.
+// Samples k_first..k_last of the ray, front to back, until early ray termination.  The entry
+// normal of an object (SHADED_ENTRY) is computed outside the sampling loop: on a CPU rasteriser
+// the lanes of a SIMD group reach their entries at different samples, and a normal computed in
+// the loop would run (masked) once for every sample at which any lane enters — here the inner
+// loop runs until every lane has entered an object or finished, then the group computes its
+// normals once together, then goes on marching.
 void march(Ray r, int k_first, int k_last) {
     int k = k_first;
-    while (k <= k_last) {
-        vec3 p = r.o + (float(k) * u_step_mm) * r.d;
-        uint uniform_id = 0u;
+    bool entered = true;
+    while (entered) {
+        entered = false;
+        while (k <= k_last) {
+            vec3 p = r.o + (float(k) * u_step_mm) * r.d;
+            uint uniform_id = 0u;
 #ifdef SKIP
-        int k_next = skip_empty_cells(r, p, k, k_last, uniform_id);
-        if (k_next != k) { k = k_next; continue; }
+            int k_next = skip_empty_cells(r, p, k, k_last, uniform_id);
+            if (k_next != k) { k = k_next; continue; }
 #endif
-        g_n_samples += 1u;
-        if (sample_step(p, uniform_id, r.view_eye)) break;
-        k += 1;
+            g_n_samples += 1u;
+            int s = sample_step(p, uniform_id, r.view_eye);
+            if (s == STEP_STOP) { k = k_last + 1; break; }
+            if (s == STEP_ENTERED) { entered = true; break; }
+            k += 1;
+        }
+#ifdef SHADED_ENTRY
+        if (entered) {
+            vec3 p = r.o + (float(k) * u_step_mm) * r.d;
+            shade_segment(p, r.view_eye);
+            k = inside_step(p, g_seg, r.view_eye) == STEP_STOP ? k_last + 1 : k + 1;
+        }
+#endif
     }
     end_segment();
 }

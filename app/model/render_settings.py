@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 from tagcast.errors import TagcastError
 
 SAMPLING_MODES = ("baseline", "rgba", "nearest", "snap", "membership")
-NORMAL_SOURCES = ("membership", "intensity")
+NORMAL_SOURCES = ("membership", "membership_computed", "intensity")
 
 
 def default_transfer_function() -> list[tuple[float, float, float, float, float]]:
@@ -159,7 +159,10 @@ class RenderSettings:
     resolution_scale
         Below 1 the raymarch runs at reduced resolution and is upscaled (interaction).
     normals_from
-        ``membership`` (smoothed membership of the hit object) or ``intensity`` gradients.
+        ``membership`` (smoothed membership of the hit object, from a 2-byte-per-voxel texture
+        built at start-up), ``membership_computed`` (the same rule computed in the shader where
+        a ray enters an object: exact, no texture, but several times the frame's cost on a CPU
+        rasteriser) or ``intensity`` gradients.
 
     >>> s = RenderSettings(mode="nearest", step=0.5)
     >>> s.mode, s.step

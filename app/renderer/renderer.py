@@ -464,6 +464,7 @@ class VolumeRenderer:
             ("CONTEXT", settings.context and tagged),
             ("COST_VIEW", settings.cost_view),
             ("NORMALS_INTENSITY", settings.normals_from == "intensity"),
+            ("NORMALS_COMPUTED", settings.normals_from == "membership_computed"),
             ("SKIP_CELL", self._skip_unit(tagged)),
         ) + tuple(sorted(self._mode_defines.items()))
         if self.virtual is not None:

@@ -48,9 +48,16 @@ def _render(off, cam, lut, settings):
 
 SETTINGS = [RenderSettings(mode=m, shading=s, background=(0, 0, 0, 1))
             for m in ("nearest", "snap", "membership") for s in (False, True)]
+# membership normals computed in the shader from the IDs the atlas holds (no normals channel read)
+SETTINGS += [RenderSettings(mode=m, shading=True, background=(0, 0, 0, 1), normals_from="membership_computed")
+             for m in ("nearest", "membership")]
 
 
-@pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: f"{s.mode}-{'shaded' if s.shading else 'flat'}")
+def _settings_id(s):
+    return f"{s.mode}-{'shaded' if s.shading else 'flat'}" + ("-computed" if s.normals_from != "membership" else "")
+
+
+@pytest.mark.parametrize("settings", SETTINGS, ids=_settings_id)
 def test_every_brick_at_level_0_draws_the_full_resolution_picture(gl_ctx, scene, settings):
     vol, labels, lut, cam = scene
     levels = _levels(vol, labels, 3)

@@ -14,6 +14,7 @@ frames with the camera turning and prints one JSON line (keys ``mode``, ``size``
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -54,6 +55,9 @@ def register(sub) -> None:
     p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
                    help="per-object mode dvr|mip|iso|contour, e.g. 5=iso (repeatable or comma list)")
     p.add_argument("--shading", choices=("on", "off"), default="on")
+    p.add_argument("--normals", choices=("stored", "computed"), default="stored",
+                   help="membership normals from a 2-byte-per-voxel texture built at start-up "
+                        "(default), or computed in the shader: exact, no texture, slower frames")
     p.add_argument("--view", choices=VIEWS, default=None, help="standard anatomical view")
     p.add_argument("--azimuth", type=float, default=None, metavar="A", help="degrees (0 = anterior)")
     p.add_argument("--elevation", type=float, default=None, metavar="E", help="degrees (90 = from above)")
@@ -157,7 +161,8 @@ def _fit_budget(ctx, vol, labels, settings, budget: int):
     from tagcast.renderer.context import gl_limits
     from tagcast.scene_open import fit_scene
 
-    normals = labels is not None and settings.shading and settings.mode != "baseline"
+    normals = (labels is not None and settings.shading and settings.mode != "baseline"
+               and settings.normals_from == "membership")   # the texture's bytes in the budget
     max_3d = gl_limits(ctx)["max_3d"]
     vol, labels, info = fit_scene(vol, labels, budget, normals=normals, max_3d=max_3d)
     if info["level"] > 0 and info["full_texture_mb"] <= info["gpu_budget_mb"]:
@@ -187,6 +192,8 @@ def _settings_and_camera(args, vol, labels, lut):
         skip=not args.no_skip, context=args.context == "on",
         background=parse_background(args.background), tf=args.tf, cost_view=args.cost_view,
         warn=lambda msg: sys.stderr.write(f"tagcast: warning: {msg}\n"))
+    if args.normals == "computed":
+        settings = dataclasses.replace(settings, normals_from="membership_computed")
     cam = scene.scene_camera(vol, view=args.view, azimuth=args.azimuth, elevation=args.elevation,
                              zoom=args.zoom, prefix="--")
     if args.frame_focus:
