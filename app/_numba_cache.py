@@ -4,9 +4,9 @@ Every numba kernel of tagcast is ``@njit(cache=True)`` (the first call after the
 then cheap).  ``tagcast/__init__.py`` calls :func:`configure` before any kernel module can be
 imported (every one of them lives inside the package, ``tagcast.segmentation`` included).  Unless
 the user set ``NUMBA_CACHE_DIR`` to a writable folder, numba is pointed (``NUMBA_CACHE_DIR``,
-inherited by worker processes) at tagcast's own folder for this release,
-``~/.cache/tagcast/numba-<version>`` — not numba's default ``__pycache__`` beside the sources,
-where kernels cached under an older module layout are loaded again and fail (see
+inherited by worker processes) at tagcast's own folder for this release and numba version,
+``~/.cache/tagcast/numba<numba version>-tagcast<version>`` — not numba's default
+``__pycache__`` beside the sources, where kernels cached under an older module layout are loaded again and fail (see
 :func:`_versioned_cache_dir`), and which a read-only install cannot write.  With no writable home
 (an unprivileged user in a container) it is a private folder under the system temporary
 directory; if even that is not writable caching is turned off — the kernels are then compiled on
@@ -73,8 +73,24 @@ def _disable_caching() -> None:
     Dispatcher.enable_caching = lambda self: None
 
 
+def _numba_version() -> str:
+    """The installed numba's version from its package metadata (numba is not imported)."""
+    try:
+        from importlib.metadata import version
+
+        return version("numba")
+    except Exception:  # noqa: BLE001 - no metadata (a vendored numba): one folder for all
+        return ""
+
+
 def _versioned_cache_dir(version: str) -> Path | None:
-    """``<user cache>/tagcast/numba-<version>``: tagcast's own, one per release.
+    """``<user cache>/tagcast/numba<numba version>-tagcast<version>``: tagcast's own, one per
+    release and numba version.
+
+    Per numba version because an index written by another numba is discarded whole and
+    rewritten: two environments of one checkout (CI's lower-bounds venv with numba 0.59 and the
+    system's 0.68) took turns invalidating each other's kernels, so every other run compiled all
+    of them again (33 s instead of 2.3 s for a 48³ segment).
 
     Kept apart from the ``__pycache__`` beside the sources on purpose: numba's index there is
     keyed by the source file's time stamp only, and a kernel cached under another module name (the
@@ -82,7 +98,7 @@ def _versioned_cache_dir(version: str) -> Path | None:
     unpickled from it and fails with "No module named 'segmentation'" whenever the file itself did
     not change.  A folder per version never holds kernels of another layout."""
     user = _user_cache_dir()
-    return None if user is None else user.parent / "tagcast" / f"numba-{version}"
+    return None if user is None else user.parent / "tagcast" / f"numba{_numba_version()}-tagcast{version}"
 
 
 def _use_folder(folder: Path) -> None:

@@ -90,11 +90,15 @@ def test_a_kernel_cached_under_the_old_module_layout_is_not_loaded(tmp_path):
     # module named 'segmentation'": tagcast's kernels go to a folder of their own per release
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    # ... and per numba version: an index another numba wrote is discarded and rewritten, so two
+    # environments of one checkout took turns recompiling everything
     res = _run("import tagcast, numba; from tagcast import _numba_cache; "
-               "print(_numba_cache.decision, numba.config.CACHE_DIR, tagcast.__version__)", env)
+               "print(_numba_cache.decision, numba.config.CACHE_DIR, tagcast.__version__, "
+               "numba.__version__)", env)
     assert res.returncode == 0, res.stderr[-2000:]
-    decision, folder, version = res.stdout.split()
-    assert decision == "user" and Path(folder) == tmp_path / "cache" / "tagcast" / f"numba-{version}"
+    decision, folder, version, numba_version = res.stdout.split()
+    assert decision == "user" and Path(folder) == \
+        tmp_path / "cache" / "tagcast" / f"numba{numba_version}-tagcast{version}"
     user_set = dict(env, NUMBA_CACHE_DIR=str(tmp_path / "mine"))
     res = _run("import tagcast, numba; print(numba.config.CACHE_DIR)", user_set)
     assert res.stdout.strip() == str(tmp_path / "mine")      # the user's own choice wins
