@@ -123,13 +123,10 @@ def test_a_3d_result_named_png_is_refused_before_the_work(files, capsys, argv):
 
 # ---- permissions: a non-root process, or root without CAP_DAC_OVERRIDE ----------------------
 def _unprivileged(argv):
-    """``argv`` as a process the file modes apply to."""
-    if os.geteuid() != 0:
-        return argv
-    if shutil.which("setpriv") is None:
-        pytest.skip("running as root and setpriv is not installed: file modes do not apply")
-    drop = "-dac_override,-dac_read_search"
-    return ["setpriv", f"--inh-caps={drop}", f"--bounding-set={drop}", "--", *argv]
+    """``argv`` as a process the file modes apply to (tests/unprivileged.py)."""
+    from tests.unprivileged import unprivileged
+
+    return unprivileged(argv)
 
 
 def _run(argv):

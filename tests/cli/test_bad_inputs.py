@@ -29,6 +29,7 @@ from hypothesis import strategies as st
 from tagcast.errors import TagcastError
 from tagcast.io import load_labels, load_volume
 from tests.io.test_io_samples import coronal_geometry, write_dicom_series, write_samples
+from tests.unprivileged import unprivileged
 from tests.waiting import HANG_S
 
 REPO = Path(__file__).resolve().parents[2]
@@ -293,21 +294,25 @@ def test_bad_command_input_gives_one_clean_error_line_and_no_output(name):
         assert not path.exists(), f"{name}: {path} was written"
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders: needs a normal user")
 def test_segment_into_a_read_only_folder_is_refused_before_the_work(tmp_path):
+    """As root too (CI): the command runs without CAP_DAC_OVERRIDE (tests/unprivileged.py), so
+    the folder's mode applies — this test used to skip as root, the suite's only skip."""
     image = tmp_path / "scan.npy"
     np.save(image, np.zeros((8, 8, 8), np.float32))
     folder = tmp_path / "ro"
     folder.mkdir()
     folder.chmod(0o555)
     try:
-        proc = subprocess.run([sys.executable, "-m", "tagcast", "segment", str(image), "-o",
-                               str(folder / "l.nii.gz")], cwd=REPO, capture_output=True, text=True,
-                              timeout=HANG_S)
+        proc = subprocess.run(unprivileged([sys.executable, "-m", "tagcast", "segment", str(image),
+                                            "-o", str(folder / "l.nii.gz")]),
+                              cwd=REPO, capture_output=True, text=True, timeout=HANG_S)
     finally:
         folder.chmod(0o755)
-    assert proc.returncode == 2 and "cannot write in" in proc.stderr
-    assert "segment:" not in proc.stderr  # no phase ran
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tagcast: error: ") and \
+        str(folder) in lines[0] and "cannot write in" in lines[0], proc.stderr
+    assert os.listdir(folder) == []                   # nothing written, no temporary left
 
 
 def _read_only_mount_works(folder: Path) -> bool:
