@@ -116,11 +116,11 @@ def heap_pop(heap, pos, size):
             small = first
             sv = heap[first]
             last = min(first + 8, size)
-            for c in range(first + 1, last):
-                cv = heap[c]
-                if cv < sv:
-                    small = c
-                    sv = cv
+            for c in range(first + 1, last):   # selects, not branches: the smallest child
+                cv = heap[c]                        # is a coin toss for the branch predictor
+                lt = cv < sv
+                small = c if lt else small
+                sv = cv if lt else sv
             heap[i] = sv
             pos[np.int64(sv & _LOW)] = i
             i = small
@@ -343,3 +343,41 @@ def smooth_sparse_rows(hist, weights):
                     right -= 1
             out[row, i] = acc
     return out
+
+
+@njit(cache=True)
+def pair_margin(nll, objects, pair_weight, cap, free):
+    """``margin[l, b] = min(max_k pair_weight[l, k] · max(nll[l, b] - nll[k, b], 0), cap)`` over
+    the labels ``k`` in ``objects``, 0 for the labels where ``free`` is set: the pair-weighted
+    margin of :func:`.grow_models.margin_tables` without its ``(K, K, B)`` temporaries (a
+    maximum does not depend on the order it is taken in: the same numbers, bit for bit)."""
+    n_labels, n_bins = nll.shape
+    out = np.zeros((n_labels, n_bins))
+    for lab in range(n_labels):
+        if free[lab]:
+            continue
+        row = out[lab]
+        for j in range(objects.shape[0]):
+            k = objects[j]
+            w = pair_weight[lab, k]
+            for b in range(n_bins):
+                d = nll[lab, b] - nll[k, b]
+                if d > 0.0:
+                    v = d * w
+                    if v > row[b]:
+                        row[b] = v
+        for b in range(n_bins):
+            if row[b] > cap:
+                row[b] = cap
+    return out
+
+
+@njit(cache=True)
+def add_wins(right, total, lab, weight, wins):
+    """``right[:, lab[s]] += weight[s] · wins[:, s]`` and ``total[lab[s]] += weight[s]`` for
+    every ``s`` in order: what ``np.add.at`` adds, in the same order, without its overhead."""
+    for s in range(lab.shape[0]):
+        col = lab[s]
+        for k in range(right.shape[0]):
+            right[k, col] += weight[s] * wins[k, s]
+        total[col] += weight[s]

@@ -22,6 +22,8 @@ docs/grow.md has the measurements that chose the weights.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import ndimage as ndi
 
@@ -53,7 +55,6 @@ EDGE_SCALE = 10.0
 # the models separate"); 0 switches the weighting off (every pair trusted).
 PAIR_FULL = 0.7
 N_FOLDS = 3
-_PAIR_CHUNK = 1 << 21       # float64 entries of one chunk of the pair-weighted margin (16 MB)
 
 
 def seed_weights(relief_at_seeds):
@@ -81,13 +82,17 @@ def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight
     return gk.smooth_sparse_rows(np.ascontiguousarray(hist, float), _half_kernel(kernel))
 
 
+@functools.lru_cache(maxsize=64)
 def _half_kernel(sigma):
     """scipy's Gaussian weights for σ (default truncation), centre first: the filter's own
-    response to a unit impulse, so they are the very numbers its correlation uses."""
+    response to a unit impulse, so they are the very numbers its correlation uses.  Kept per
+    σ (read-only): a grow's fits ask for the same two kernels eight times."""
     radius = int(4.0 * sigma + 0.5)
     impulse = np.zeros(2 * radius + 1)
     impulse[radius] = 1.0
-    return ndi.gaussian_filter1d(impulse, sigma, mode="constant")[radius:].copy()
+    out = ndi.gaussian_filter1d(impulse, sigma, mode="constant")[radius:].copy()
+    out.setflags(write=False)
+    return out
 
 
 def seed_folds(coords, seed_label, n_folds=None):
@@ -149,8 +154,7 @@ def pair_reliability(bins_at_seeds, seed_label, n_labels, centres, noise, folds,
         lab = seed_label[test]
         own = score[lab, np.arange(test.size)]
         wins = (own[None, :] < score) + 0.5 * (own[None, :] == score)   # (K, S)
-        np.add.at(right.T, lab, (sw[test][:, None] * wins.T))
-        np.add.at(total, lab, sw[test])
+        gk.add_wins(right, total, lab.astype(np.int64), sw[test], wins)
     acc = right / np.maximum(total[:, None], 1e-12)
     seen = total > 0
     pair = np.where(seen[:, None] & seen[None, :], 0.5 * (acc + acc.T), 1.0)
@@ -187,14 +191,9 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
         hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
         nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
         if pair_weight is not None:   # max over the other objects of R[l, k] · (nll_l - nll_k)+
-            margin = np.zeros_like(nll)
-            obj_nll = nll[objects]
-            step = max(1, _PAIR_CHUNK // max(len(objects) * n_bins, 1))
-            for lo in range(0, n_labels, step):   # labels in chunks: memory ≤ _PAIR_CHUNK
-                labs = np.arange(lo, min(lo + step, n_labels))
-                diff = np.maximum(nll[labs, None, :] - obj_nll[None], 0.0)
-                diff *= pair_weight[np.ix_(labs, objects)][..., None]
-                margin[labs] = np.clip(diff.max(axis=1), 0.0, cap)
+            margin = gk.pair_margin(nll, np.asarray(objects, np.int64),
+                                    np.ascontiguousarray(pair_weight, float), float(cap),
+                                    np.isin(np.arange(n_labels), list(free)))
         else:
             if REFERENCE == "pooled":
                 best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)

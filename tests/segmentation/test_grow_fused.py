@@ -60,13 +60,12 @@ def test_histograms_equal_add_at():
             assert np.array_equal(want, got)
 
 
-def test_pair_margin_equals_the_per_label_loop(monkeypatch):
+def test_pair_margin_equals_the_per_label_loop():
     rng = np.random.default_rng(4)
     bins = rng.integers(0, 256, size=(2, 500)).astype(np.uint8)
     labels = rng.integers(0, 6, size=500)
     centres = np.tile(np.arange(256) + 0.5, (2, 1))
     pair = rng.random((6, 6))
-    monkeypatch.setattr(gm, "_PAIR_CHUNK", 256 * 5 * 2)   # chunks of 2 labels, and a rest
     got = gm.margin_tables(bins, labels, 6, centres, 2.0, free=[1], pair_weight=pair)
     objects = [0, 2, 3, 4, 5]
     for f, w in enumerate((gm.MODEL_WEIGHT, gm.TEXTURE_WEIGHT)):
@@ -93,3 +92,17 @@ def test_sparse_row_smoothing_equals_scipy():
         sigma = float(rng.choice([1.0, 2.7, 21.0, 150.0]))
         assert np.array_equal(gk.smooth_sparse_rows(hist, gm._half_kernel(sigma)),
                               ndi.gaussian_filter1d(hist, sigma, axis=1, mode="constant"))
+
+
+def test_add_wins_equals_add_at():
+    from tagcast.segmentation import grow_kernels as gk
+    rng = np.random.default_rng(6)
+    right, total = rng.random((7, 7)), rng.random(7)   # sums into earlier folds' values
+    want_r, want_t = right.copy(), total.copy()
+    lab = rng.integers(0, 7, size=300)
+    weight = rng.random(300)
+    wins = rng.integers(0, 3, size=(7, 300)) * 0.5
+    np.add.at(want_r.T, lab, weight[:, None] * wins.T)
+    np.add.at(want_t, lab, weight)
+    gk.add_wins(right, total, lab.astype(np.int64), weight, wins)
+    assert np.array_equal(right, want_r) and np.array_equal(total, want_t)
