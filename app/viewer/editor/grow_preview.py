@@ -32,6 +32,7 @@ from tagcast.viewer.editor.state import (
     GrowPreview,
     editor,
     ensure_labels,
+    lut_row,
     previewing,
 )
 from tagcast.wording import count
@@ -72,9 +73,14 @@ def grow_inputs(state: ViewerState):
     settled (accepted, untouched) objects are left out: :func:`grow_call` hands them to the
     grower as model-only seeds instead."""
     seeds, background, labels, settled = _inputs(state)
-    if settled:
-        seeds = np.where(np.isin(seeds, settled), 0, seeds).astype(seeds.dtype)
-    return seeds, background, labels
+    return _without(seeds, settled), background, labels
+
+
+def _without(seeds: np.ndarray, settled) -> np.ndarray:
+    """``seeds`` with the seeds of the ``settled`` objects removed."""
+    if len(settled):
+        seeds = np.where(np.isin(seeds, list(settled)), 0, seeds).astype(seeds.dtype)
+    return seeds
 
 
 def grow_call(state: ViewerState):
@@ -179,16 +185,15 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     grower = _grower(state, factory)
     from tagcast.segmentation.grow import SeedGrower
 
-    if isinstance(grower, SeedGrower):   # settled objects' seeds feed the models, not the front
-        seeds, kw = grow_call(state)
-        background, labels = kw.pop("background"), kw.pop("labels")
-    else:                                # a stand-in (tests): the seeds without them
-        seeds, background, labels = grow_inputs(state)
-        kw = {}
+    seeds, kw = grow_call(state)
+    background, labels = kw.pop("background"), kw.pop("labels")
+    alone = _alone(seeds, background)
+    if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
+        seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
     if ed.grow_overwrite:
         kw["overwrite"] = True
 
-    job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact)
+    job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -202,6 +207,26 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     ed.job = job.start()
     state.status = "growing from the seeds..."
     return ed.job
+
+
+def _alone(seeds: np.ndarray, background) -> int | None:
+    """The one object value among the seeds (accepted objects' included) when nothing else is
+    seeded — no background seeds, no other object's — else None.  Such a grow has no rival:
+    its front takes every free voxel of the volume."""
+    if background is not None:
+        return None
+    kinds = np.unique(seeds[seeds != 0])             # seeds are sparse: only they are read
+    return int(kinds[0]) if kinds.size == 1 else None
+
+
+def alone_warning(state: ViewerState) -> str:
+    """What the panel says under a preview grown from one object's seeds alone ('' if not)."""
+    ed = state.editor
+    value = None if ed is None or ed.preview is None else ed.preview.alone
+    if value is None:
+        return ""
+    return (f"{lut_row(state, value).name} took every free voxel: nothing was seeded against "
+            "it. Paint Background seeds around it (seeds for: Background)")
 
 
 def needs_exact_follow_up(state: ViewerState) -> bool:
@@ -235,6 +260,10 @@ def poll(state: ViewerState) -> bool:
         state.status = "grow cancelled"
         return False
     _show(state, np.asarray(job.result))
+    if ed.preview is not None:
+        ed.preview.alone = job.alone
+        if job.alone is not None:
+            state.status = f"grow preview: {alone_warning(state)}"
     return True
 
 

@@ -134,6 +134,15 @@ class SeedsEffect(BrushEffect):
         if job is not None and (running or not job.taken) and ed.preview is None:
             imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0),
                                f"grow {job.fraction * 100:.0f}%")
+        elif ed.preview is not None and ed.preview.alone is not None:
+            # a grow of one object's seeds alone took the whole volume: say so where the
+            # user looks, in the warning colour (the whole sentence in the tooltip)
+            imgui.align_text_to_frame_padding()
+            imgui.text_colored(imgui.ImVec4(1.0, 0.75, 0.2, 1.0),
+                               f"{lut_row(st, ed.preview.alone).name} grew alone: paint Background seeds")
+            ui._rect(imgui, "edit:preview_hint")
+            if imgui.is_item_hovered():
+                imgui.set_tooltip(grow_preview.alone_warning(st))
         elif ed.preview is not None:
             imgui.align_text_to_frame_padding()
             imgui.text_disabled("preview: Accept or Discard it to edit objects")

@@ -60,6 +60,9 @@ class GrowPreview:
     original: LabelVolume
     original_lut: LookupTable
     labels: LabelVolume
+    #: the one object seeded when nothing grew against it (no background seeds, no other
+    #: object's seeds): its front took every free voxel, which the panel says
+    alone: int | None = None
 
 
 @dataclass(kw_only=True)
@@ -71,6 +74,7 @@ class GrowJob(ProgressJob):
     seeds_revision: int = -1
     exact: bool = False          # a full flood (Grow, or the live re-grow's follow-up)
     incremental: bool = False    # the grower continued its last front (a quick live preview)
+    alone: int | None = None     # the one seeded object, when no other seed competed with it
 
 
 @dataclass(kw_only=True)
