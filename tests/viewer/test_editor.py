@@ -212,6 +212,28 @@ def test_merge_selected_and_delete(state):
         objects.merge_objects(state, [3])
 
 
+def test_a_merge_moves_the_seeds_too_and_one_undo_puts_back_both(state):
+    """Merging 3 into 7 left 3's seeds valued 3, which the next Grow ignored (the merged part's
+    seeds were lost to a re-grow); they now grow 7, and one Ctrl+Z puts back voxels and seeds."""
+    _seed(state, 3, (16, 20, 20))
+    _seed(state, 7, (30, 30, 24))
+    ed = es.editor(state)
+    lab0, seeds0, steps = _file(state).copy(), ed.seeds.copy(), len(state.history.undo_stack)
+    objects.merge_objects(state, [3, 7], into=7)
+    lab1, seeds1 = _file(state).copy(), ed.seeds.copy()
+    assert (seeds1[seeds0 == 3] == 7).all() and (seeds1[seeds0 != 3] == seeds0[seeds0 != 3]).all()
+    grow_seeds, _, _ = grow_preview.grow_inputs(state)
+    assert ((grow_seeds == 7) == np.isin(seeds0, [3, 7])).all()   # every seed grows the kept one
+    assert len(state.history.undo_stack) == steps + 1                # one step
+    assert undo_actions.undo(state)
+    assert (_file(state) == lab0).all() and (ed.seeds == seeds0).all()
+    assert state.object_values() == [3, 7]
+    assert undo_actions.redo(state)
+    assert (_file(state) == lab1).all() and (ed.seeds == seeds1).all()
+    assert undo_actions.undo(state) and undo_actions.undo(state)     # the 7 stroke, then the 3 one
+    assert (ed.seeds == np.where(seeds0 == 3, seeds0, 0)).all()
+
+
 def test_undo_all_then_redo_all_across_every_tool(state):
     _two_piece_scene(state)
     snaps = [_snap(state)]

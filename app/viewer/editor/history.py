@@ -44,6 +44,22 @@ class RegionSide:
         return int(self.block.nbytes)
 
 
+@dataclass
+class LayerSides:
+    """One side of a step that changed both layers (a merge moves the merged objects' seeds
+    too): its :class:`RegionSide` per layer, restored together, so one undo puts back both."""
+
+    sides: tuple
+
+    @property
+    def layer(self) -> str:
+        return "+".join(s.layer for s in self.sides)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(s.nbytes for s in self.sides)
+
+
 # ---- the region log (for the uploader) ----------------------------------------------------------
 def regions_since(state: ViewerState, revision) -> list | None:
     """The boxes changed after labels ``revision``, or None when a full upload is needed (a step
@@ -119,6 +135,15 @@ class PendingEdit:
         """Push the step (None when nothing changed).  The before block is rebuilt from the
         current content with each change's old content laid back, newest first, every block
         translated into the value table at the start of the step."""
+        edit = self.edit(description)
+        if edit is not None:
+            self.state.history.push(edit)
+            self.pushed(edit)
+        return edit
+
+    def edit(self, description: str) -> Edit | None:
+        """The step as an :class:`Edit`, not pushed (None when nothing changed); after pushing
+        it, call :meth:`pushed`.  :func:`commit_together` pushes several as one step."""
         st = self.state
         array = self._array()
         labels_layer = self.layer == "labels"
@@ -143,20 +168,43 @@ class PendingEdit:
             before[local] = old
         lut_after = {v: (replace(st.lut.entries[v]) if v in st.lut.entries else None)
                      for v in self.lut_before}
-        edit = Edit("region", description,
+        return Edit("region", description,
                     RegionSide(self.layer, box, before, self.values, dict(self.lut_before),
                                self.unused),
                     RegionSide(self.layer, box, after, values_after, lut_after, unused_after))
-        st.history.push(edit)
-        if (values_changed or slots_changed) and not self.changes:
-            st.labels_changed(box)      # a new or deleted empty object: nothing to upload
-        if labels_layer:
-            st.selection &= set(st.object_values())
-        return edit
+
+    def pushed(self, edit: Edit) -> None:
+        """What follows the push of this step's :meth:`edit`."""
+        st = self.state
+        if self.layer != "labels":
+            return
+        table_changed = (not np.array_equal(edit.before.values, edit.after.values)
+                         or edit.before.unused != edit.after.unused)
+        if table_changed and not self.changes:
+            st.labels_changed(edit.after.box)   # a new or deleted empty object: nothing to upload
+        st.selection &= set(st.object_values())
 
     def _array(self) -> np.ndarray:
         st = self.state
         return st.labels.ids if self.layer == "labels" else st.editor.seeds
+
+
+def commit_together(pendings, description: str) -> Edit | None:
+    """Push the steps of ``pendings`` (one per layer) as ONE undo step; None when none changed
+    anything.  A single changed layer is pushed as its own plain step."""
+    made = [(p, p.edit(description)) for p in pendings]
+    made = [(p, e) for p, e in made if e is not None]
+    if not made:
+        return None
+    if len(made) == 1:
+        edit = made[0][1]
+    else:
+        edit = Edit("region", description, LayerSides(tuple(e.before for _, e in made)),
+                    LayerSides(tuple(e.after for _, e in made)))
+    made[0][0].state.history.push(edit)
+    for p, e in made:
+        p.pushed(e)
+    return edit
 
 
 def restore_region(state: ViewerState, side: RegionSide) -> None:

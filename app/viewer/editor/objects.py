@@ -16,13 +16,15 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
 from tagcast.model.state import ViewerState, label_value
-from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.editor.state import (
     add_value,
     editor,
     ensure_labels,
     lut_row,
     no_preview,
+    seed_layer,
+    seeds_touched,
     set_value,
 )
 
@@ -175,6 +177,27 @@ def delete_object(state: ViewerState, value: int) -> None:
         ed.seed_value = None
 
 
+def _move_seeds(state: ViewerState, values, into: int) -> PendingEdit:
+    """Give the seeds of ``values`` the value ``into`` (the seed layer's part of a merge, the
+    way ``tagcast relabel`` moves a ``.seg.nrrd``'s seeds)."""
+    ed = editor(state)
+    pending = PendingEdit(state, "seeds")
+    if ed.seeds is None or not values:
+        return pending
+    at = np.flatnonzero(ed.seeds)                         # seeds are sparse: only they are read
+    moved = at[np.isin(ed.seeds.ravel()[at], values)]
+    if not moved.size:
+        return pending
+    box = le.bbox(np.isin(ed.seeds, values))
+    layer = seed_layer(state, into)                      # widened if ``into`` needs it
+    before = layer[box].copy()
+    layer.flat[moved] = into
+    pending.add(le.LabelChange(box, before, layer[box].copy()), upload=False)
+    seeds_touched(ed, box)
+    ed.seeds_wiped += 1
+    return pending
+
+
 def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     """Merge objects: every voxel of ``values`` becomes ``into`` (default: the smallest value);
     the merged rows go.  Returns the value kept."""
@@ -195,7 +218,10 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     for v in vals:
         if v != into:
             pending.lut(v, None)
-    pending.commit(f"merge {', '.join(map(str, vals))} into {into}")
+    # their seeds grow the kept object now (they were left with the gone values, which the next
+    # Grow ignores), in the same undo step as the voxels
+    seeds = _move_seeds(state, [v for v in vals if v != into], into)
+    commit_together([pending, seeds], f"merge {', '.join(map(str, vals))} into {into}")
     state.status = f"merged {', '.join(map(str, vals))} into {into}: {lut_row(state, into).name}"
     state.selection = {into}
     ed = editor(state)

@@ -15,7 +15,7 @@ from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor.fill_between import FillBetweenEffect
 from tagcast.viewer.editor.hollow import HollowEffect
-from tagcast.viewer.editor.history import RegionSide, restore_region
+from tagcast.viewer.editor.history import LayerSides, RegionSide, restore_region
 from tagcast.viewer.editor.islands import IslandsEffect
 from tagcast.viewer.editor.logical import LogicalEffect
 from tagcast.viewer.editor.margin import MarginEffect
@@ -163,8 +163,12 @@ def busy(state: ViewerState) -> bool:
                                or ed.islands_job is not None or label_tools.running(state))
 
 
-def restore(state: ViewerState, side: RegionSide) -> None:
+def restore(state: ViewerState, side: RegionSide | LayerSides) -> None:
     """Undo/redo of a region edit: an undo of labels ends a grow preview first."""
+    if isinstance(side, LayerSides):      # a step over both layers: each put back
+        for one in side.sides:
+            restore(state, one)
+        return
     if side.layer != "seeds":
         grow_preview.discard(state, quiet=True)
     restore_region(state, side)
