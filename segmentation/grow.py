@@ -97,9 +97,21 @@ def _validate_spacing(spacing, ndim):
     return np.concatenate([[sp.min()], sp]) if ndim == 2 else sp
 
 
+def _nonzero_values(seeds):
+    """The distinct non-zero values of ``seeds``, ascending: counted (``np.bincount``, half of
+    ``np.unique``'s time on a volume) when they are small non-negative integers."""
+    flat = np.ravel(seeds)
+    if flat.size and (flat.dtype.kind in "bi" or (flat.dtype.kind == "u" and flat.itemsize < 8)):
+        low, high = int(flat.min()), int(flat.max())
+        if low >= 0 and high < 1 << 16:
+            values = np.flatnonzero(np.bincount(flat, minlength=1))
+            return values[values != 0]
+    values = np.unique(flat)
+    return values[values != 0]
+
+
 def _seed_values(seeds, background):
-    values = np.unique(seeds)
-    values = values[values != 0]
+    values = _nonzero_values(seeds)
     if values.size == 0:
         raise SegmentationError("seeds are empty: paint at least one stroke (non-zero value)")
     if background is not None and background not in values:

@@ -145,13 +145,39 @@ def quantise(features, valid=None, *, n_bins=N_BINS):
         sample = flat if valid is None else flat[valid]
         if sample.size > 2_000_000:  # percentiles from a strided sample: same range, less time
             sample = sample[:: sample.size // 1_000_000]
-        lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 1.0)
+        lo, hi = range_percentiles(sample) if sample.size else (0.0, 1.0)
         width = (float(hi - lo) if hi > lo else 1.0) / n_bins
         idx = (flat - lo) / width
         np.clip(idx, 0, n_bins - 1, out=idx)
         bins[f] = idx.astype(np.uint8)
         centres[f] = lo + (np.arange(n_bins) + 0.5) * width
     return bins, centres
+
+
+def range_percentiles(sample):
+    """``np.percentile(sample, [0.5, 99.5])``, bit for bit, without partitioning all of a big
+    sample: only the ``k`` lowest and ``k`` highest values are found (among the values beyond
+    two thresholds read off a strided subsample, then checked), and ``np.percentile`` runs on
+    a sorted stand-in of the sample's length that holds exactly those values at the ranks it
+    reads (``(n - 1) · q`` and the next; ``k`` leaves 3 ranks of margin), so its own
+    interpolation gives the result.  Falls back to ``np.percentile`` itself when a threshold
+    falls short."""
+    sample = np.ravel(sample)
+    n = sample.size
+    k = int(0.005 * n) + 4
+    if n < 8192 or not np.issubdtype(sample.dtype, np.floating):
+        return np.percentile(sample, [0.5, 99.5])
+    sub = np.sort(sample[:: n // 2048])
+    j = min(int(2.0 * k * sub.size / n) + 4, sub.size - 1)
+    low = sample[sample <= sub[j]]
+    high = sample[sample >= sub[sub.size - 1 - j]]
+    if low.size < k or high.size < k or 2 * k > n:
+        return np.percentile(sample, [0.5, 99.5])
+    stand_in = np.empty(n, sample.dtype)
+    stand_in[:k] = np.sort(np.partition(low, k - 1)[:k])
+    stand_in[k:n - k] = stand_in[k - 1]
+    stand_in[n - k:] = np.sort(np.partition(high, high.size - k)[high.size - k:])
+    return np.percentile(stand_in, [0.5, 99.5])
 
 
 def band_tables(features_at_seeds, seed_label, n_labels, centres, noise, *, widths, free=()):
