@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import object_stats, stats_csv
@@ -76,9 +78,19 @@ def export_csv(state: ViewerState, path: str, *, force: bool = False):
     return out
 
 
-def _cell(x) -> str:
-    if isinstance(x, float):
-        return "" if x != x else f"{x:.4g}"
+#: decimals per column (None: text or whole numbers as they are): mL, mean, SD to 0.1, the
+#: surface in whole mm² — never the 4-digit exponent form ("2.61e+05" read as a cut number)
+DECIMALS = (None, None, None, 1, 1, 1, None, None, 0)
+
+
+def _cell(x, decimals=None) -> str:
+    """One table cell: NaN empty, integral numbers whole, the others to ``decimals`` places."""
+    if isinstance(x, (float, np.floating)):
+        if x != x:
+            return ""
+        if decimals is None:
+            return str(int(x)) if float(x).is_integer() else f"{x:.1f}"
+        return f"{x:.{decimals}f}"
     return str(x)
 
 
@@ -118,17 +130,36 @@ class StatisticsEffect(lt.LabelToolEffect):
         imgui.end_disabled()
         imgui.same_line()
         ui.panel.overwrite_checkbox(imgui, "stats")
-        if o.rows and imgui.begin_table("##stats", len(HEADERS), imgui.TableFlags_.borders
-                                        | imgui.TableFlags_.row_bg):
-            for h in HEADERS:
-                imgui.table_setup_column(h)
-            imgui.table_headers_row()
-            for r in o.rows:
-                imgui.table_next_row()
-                cells = (r.value, lt.name(st, r.value), r.voxels, r.volume_ml, r.mean, r.sd,
-                         r.min, r.max, r.surface_mm2)
-                for c in cells:
-                    imgui.table_next_column()
-                    imgui.text(_cell(c))
-            imgui.end_table()
+        if o.rows:
+            self._table(ui, imgui, st, o.rows)
         self.draw_job(ui, imgui, st)
+
+    @staticmethod
+    def _table(ui, imgui, st: ViewerState, rows) -> None:
+        """The table: every column as wide as its widest cell (nothing cut: the panel is 460
+        units and 9 columns of a 41-organ CT did not fit, the surface read "2.61e+"), scrolled
+        sideways and down inside its own box, the header row and the names kept in view."""
+        flags = (imgui.TableFlags_.borders | imgui.TableFlags_.row_bg
+                 | imgui.TableFlags_.sizing_fixed_fit | imgui.TableFlags_.scroll_x
+                 | imgui.TableFlags_.scroll_y)
+        row_h = imgui.get_text_line_height_with_spacing() + 2 * imgui.get_style().cell_padding.y
+        height = row_h * (min(len(rows), 12) + 1) + imgui.get_style().scrollbar_size + 4
+        if not imgui.begin_table("##stats", len(HEADERS), flags, imgui.ImVec2(0, height)):
+            return
+        imgui.table_setup_scroll_freeze(2, 1)
+        for h in HEADERS:
+            imgui.table_setup_column(h)
+        imgui.table_next_row(imgui.TableRowFlags_.headers)
+        for i, h in enumerate(HEADERS):
+            imgui.table_set_column_index(i)
+            imgui.table_header(h)
+            ui._rect(imgui, f"edit:stats_head:{i}")
+        for n, r in enumerate(rows):
+            imgui.table_next_row()
+            cells = (r.value, lt.name(st, r.value), r.voxels, r.volume_ml, r.mean, r.sd,
+                     r.min, r.max, r.surface_mm2)
+            for i, (c, d) in enumerate(zip(cells, DECIMALS)):
+                imgui.table_next_column()
+                imgui.text(_cell(c, d))
+                ui._rect(imgui, f"edit:stats_cell:{n}:{i}")
+        imgui.end_table()
