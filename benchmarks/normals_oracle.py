@@ -1,11 +1,12 @@
-"""How close the stored normals' pictures are to pictures with exact (float) normals.
+"""How close the membership normals' pictures are to pictures with exact (float) normals.
 
 Issue 19 item 3 asks the 2-byte (octahedral RG8) normals for "the same pictures within one code
 step" as the former 3-byte (RGB8) ones.  This renders the scenes of
 ``tests/renderer/test_normals_2byte.py`` four times with the same shader, the normals uploaded
 as float RGB32F texels: the exact unit gradient, the 3-byte encoding dequantised (as its shader
 read it), the 2-byte codes decoded (as ``decode_normal`` does), and plain-rounded octahedral
-codes (no 4-code search); then it compares the pictures pairwise — the share of the objects'
+codes (no 4-code search) — and a fifth time with the normals computed in the shader
+(``normals_from="membership_computed"``: no texture, float32 from the IDs); then it compares the pictures pairwise — the share of the objects'
 pixels within one 8-bit step, how many are further off and by how much — and prints the angular
 error of each encoding against the exact normals over the scenes' boundary voxels.  A check row
 compares the dequantised 3-byte picture with the test's reference PNG (rendered by the 3-byte
@@ -19,6 +20,7 @@ renderer's shader loader is wrapped); nothing on disk changes.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -34,6 +36,8 @@ _FLOAT_DECODE = """vec3 decode_normal(ivec3 v) {
 
 """
 ENCODINGS = ("exact", "rgb8", "oct2", "oct2_plain")
+#: the pictures compared: the stored encodings, and the shader's own computed normals
+PICTURES = ENCODINGS + ("computed",)
 
 
 def _float_gradient_kernel():
@@ -132,7 +136,7 @@ def _install(encoder: Encoder) -> None:
         text = ss.load_shader(name)
         if name == "shading.glsl":
             a = text.index("vec3 decode_normal(ivec3 v) {")
-            b = text.index("// The normal of object `id` at p")
+            b = text.index("// NORMALS_STORED: the normal of object", a)
             text = text[:a] + _FLOAT_DECODE + text[b:]
         return text
 
@@ -175,12 +179,18 @@ def main(argv=None) -> int:
         names = [n for n in names if not n.startswith("organs")]
         print("(no shared TotalSegmentator data beside the checkout: the organs scene is left out)")
     pictures = {}
-    for enc in ENCODINGS:
+    cases = dict(scenes.CASES)
+    for enc in PICTURES:
         encoder.encoding = enc
         for name in names:
+            kind, settings = cases[name]
+            if enc == "computed":
+                settings = dataclasses.replace(settings, normals_from="membership_computed")
+            scenes.CASES[name] = (kind, settings)
             pictures[enc, name] = scenes._render(ctx, name, _Request())
+    scenes.CASES.update(cases)
     pairs = [("rgb8", "reference PNG"), ("rgb8", "exact"), ("oct2", "exact"), ("oct2_plain", "exact"),
-             ("oct2", "rgb8")]
+             ("oct2", "rgb8"), ("computed", "exact"), ("computed", "rgb8")]
     print("| scene | pictures | % of object pixels within 1 step | off by 2-5 | 6-8 | > 8 | max |")
     print("|---|---|---:|---:|---:|---:|---:|")
     rows = []

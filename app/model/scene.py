@@ -114,9 +114,28 @@ def apply_focus(lut: LookupTable, labels: LabelVolume | None, focus=None, object
         lut.update(value, mode=mode)
 
 
+#: A one-picture render computes the membership normals in the shader (no normals texture, no
+#: start-up pass) when the volume has more voxels than this many times the picture's pixels: on
+#: llvmpipe the pass costs ~11 ns a voxel and the shader's computation ~3-4.5 µs a lit pixel
+#: (docs/performance.md, issue 19 item 3), so it pays from ~100-150 voxels a pixel at 30 % lit.
+COMPUTED_NORMALS_VOXELS_PER_PIXEL = 100
+
+
+def normals_for_one_picture(shape, size) -> str:
+    """``normals_from`` for a render that draws one picture of ``size`` (w, h) from a volume of
+    ``shape``: ``membership_computed`` for big volumes (see :data:`COMPUTED_NORMALS_VOXELS_PER_PIXEL`),
+    else ``membership`` (the stored texture)."""
+    voxels = 1
+    for n in shape:
+        voxels *= int(n)
+    pixels = int(size[0]) * int(size[1])
+    return "membership_computed" if voxels > COMPUTED_NORMALS_VOXELS_PER_PIXEL * pixels else "membership"
+
+
 def scene_settings(volume: Volume, labels: LabelVolume | None, *, mode: str = "snap",
                    shading: bool = True, step: float = 1.0, skip: bool = True,
                    context: bool = False, background=None, tf=None, cost_view: bool = False,
+                   normals_from: str = "membership",
                    warn: Callable[[str], None] | None = None) -> RenderSettings:
     """Render settings.  Without labels only ``baseline`` exists (``warn`` is told); ``tf`` is
     points, a preset name or a JSON file; CT in HU defaults to the CT transfer function."""
@@ -136,7 +155,7 @@ def scene_settings(volume: Volume, labels: LabelVolume | None, *, mode: str = "s
     kw = {} if background is None else {"background": tuple(background) + (1.0,) * (4 - len(background))}
     return RenderSettings(mode=mode, step=step, shading=bool(shading), skip=bool(skip),
                           context=bool(context), cost_view=bool(cost_view),
-                          transfer_function=points, **kw)
+                          transfer_function=points, normals_from=normals_from, **kw)
 
 
 def scene_camera(volume: Volume, *, view: str | None = None, azimuth: float | None = None,

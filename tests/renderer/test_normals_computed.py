@@ -105,3 +105,28 @@ def test_through_the_brick_cache_a_coarse_level_lights_with_that_levels_normals(
     within, _, lit = _within_one_step(b, a)
     assert lit > 0.05
     assert within >= 0.95, within
+
+
+def test_one_picture_of_a_big_volume_computes_its_normals(tmp_path):
+    """render's --normals auto: computed beyond 100 voxels a pixel (the normals pass would cost
+    more than the shader's computation), stored below; the same picture as the explicit choice."""
+    import nibabel as nib
+
+    from tagcast.cli.main import main
+    from tagcast.model.scene import normals_for_one_picture
+
+    assert normals_for_one_picture((643, 461, 422), (512, 512)) == COMPUTED
+    assert normals_for_one_picture((122, 101, 30), (512, 512)) == "membership"
+    vol, labels = spheres(64)                       # 262 144 voxels: 113 a pixel at 48 x 48
+    for name, arr in (("v.nii", vol.data.astype(np.int16)), ("l.nii", labels.original().astype(np.uint8))):
+        nib.save(nib.Nifti1Image(arr, np.eye(4)), str(tmp_path / name))
+    base = ["render", str(tmp_path / "v.nii"), "--labels", str(tmp_path / "l.nii"), "--size", "48x48",
+            "--mode", "membership", "--force"]
+    for choice in ("auto", "computed", "stored"):
+        assert main(base + ["-o", str(tmp_path / f"{choice}.png"), "--normals", choice]) == 0
+    auto, computed, stored = (np.asarray(Image.open(tmp_path / f"{c}.png")) for c in ("auto", "computed", "stored"))
+    assert np.array_equal(auto, computed)
+    assert not np.array_equal(computed, stored)   # (the codes show: auto is not the stored path)
+    assert auto[..., :3].any()
+    within, _, _ = _within_one_step(auto, stored)
+    assert within >= 0.95

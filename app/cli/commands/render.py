@@ -55,9 +55,10 @@ def register(sub) -> None:
     p.add_argument("--object-mode", action="append", default=[], metavar="V=MODE",
                    help="per-object mode dvr|mip|iso|contour, e.g. 5=iso (repeatable or comma list)")
     p.add_argument("--shading", choices=("on", "off"), default="on")
-    p.add_argument("--normals", choices=("stored", "computed"), default="stored",
-                   help="membership normals from a 2-byte-per-voxel texture built at start-up "
-                        "(default), or computed in the shader: exact, no texture, slower frames")
+    p.add_argument("--normals", choices=("auto", "stored", "computed"), default="auto",
+                   help="membership normals from a 2-byte-per-voxel texture built at start-up, or "
+                        "computed in the shader (exact, no texture, slower frames); auto: computed "
+                        "for one picture of a volume of > 100 voxels a pixel, else stored")
     p.add_argument("--view", choices=VIEWS, default=None, help="standard anatomical view")
     p.add_argument("--azimuth", type=float, default=None, metavar="A", help="degrees (0 = anterior)")
     p.add_argument("--elevation", type=float, default=None, metavar="E", help="degrees (90 = from above)")
@@ -192,8 +193,11 @@ def _settings_and_camera(args, vol, labels, lut):
         skip=not args.no_skip, context=args.context == "on",
         background=parse_background(args.background), tf=args.tf, cost_view=args.cost_view,
         warn=lambda msg: sys.stderr.write(f"tagcast: warning: {msg}\n"))
-    if args.normals == "computed":
-        settings = dataclasses.replace(settings, normals_from="membership_computed")
+    normals = {"stored": "membership", "computed": "membership_computed"}.get(args.normals)
+    if normals is None:   # auto: a --bench turntable draws many frames, the texture pays there
+        normals = "membership" if args.bench else scene.normals_for_one_picture(
+            vol.data.shape, parse_size(args.size))
+    settings = dataclasses.replace(settings, normals_from=normals)
     cam = scene.scene_camera(vol, view=args.view, azimuth=args.azimuth, elevation=args.elevation,
                              zoom=args.zoom, prefix="--")
     if args.frame_focus:
