@@ -158,7 +158,8 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
     table = scene.scene_lut(lab, lut)
     scene.apply_focus(table, lab, focus, object_modes)
     settings = scene.scene_settings(vol, lab, mode=mode, shading=shading, step=step, skip=skip,
-                                    context=context, background=background, tf=tf)
+                                    context=context, background=background, tf=tf,
+                                    normals_from=scene.normals_for_one_picture(vol.data.shape, size))
     cam = scene.scene_camera(vol, view=view, azimuth=azimuth, elevation=elevation, zoom=zoom)
     ctx = headless_context()
     w, h = (int(v) for v in size)
