@@ -144,6 +144,9 @@ NO_WRITE = {
     "stats --csv": ["stats", "{lab}", "--csv", "{ro}/x.csv"],
     "view --stats": ["view", "{img}", "--frames", "1", "--stats", "{ro}/x.json"],
     "mask folder": ["islands", "{lab}", "-o", "{ro}/masks/"],
+    # convert said "ro: cannot write there (permission denied)": no OUT named, no way out
+    "convert": ["convert", "{img}", "-o", "{ro}/x.ome.zarr"],
+    "view --screenshot": ["view", "{img}", "--frames", "1", "--screenshot", "{ro}/x.png"],
 }
 
 
@@ -213,6 +216,23 @@ def test_a_slicer_table_named_label_still_reads(files, capsys):
     assert main(["stats", files["lab"], "--lut", str(lut), "--no-surface"]) == 0
     out = capsys.readouterr().out
     assert " liver " in out and " spleen " in out
+
+
+def test_a_screenshot_not_named_png_is_refused(files, capsys):
+    """`view --frames 1 --screenshot shot.jpg` wrote PNG bytes into shot.jpg (exit 0)."""
+    files["out"].mkdir()
+    shot = files["out"] / "shot.jpg"
+    assert main(["view", files["img"], "--frames", "1", "--screenshot", str(shot)]) == 2
+    assert _one_error_line(capsys) == (f"tagcast: error: {shot}: --screenshot saves a PNG; give a "
+                                       "name ending in .png")
+    _nothing_written(files["out"])
+
+
+def test_convert_into_a_missing_folder_says_which(files, capsys):
+    out = files["out"] / "deeper" / "x.ome.zarr"
+    assert main(["convert", files["img"], "-o", str(out)]) == 2
+    assert _one_error_line(capsys) == (f"tagcast: error: {out}: the folder {out.parent} does not "
+                                       "exist; create it first")
 
 
 @pytest.mark.parametrize("argv,said", [

@@ -51,9 +51,10 @@ def check_output(out: Path, *, force: bool) -> None:
         _check_replaceable(out)
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
-        raise TagcastError(f"{parent}: the output folder does not exist")
+        raise TagcastError(f"the folder {parent} does not exist; create it first", path=out)
     if not os.access(parent, os.W_OK):
-        raise TagcastError(f"{parent}: cannot write there (permission denied)")
+        raise TagcastError(f"cannot write in {parent}: Permission denied; choose another folder",
+                           path=out)
     from tagcast.atomic import MAX_NAME_BYTES
     from tagcast.output_claim import claim_output
 

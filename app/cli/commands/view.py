@@ -94,11 +94,15 @@ def run(args) -> int:
     size = parse_size(args.size, minimum=64)
     from tagcast.atomic import check_writable
 
+    refuse_an_input_as_output((("--screenshot", args.screenshot), ("--stats", args.stats)),
+                              (("FILE", args.file), ("--labels", args.labels), ("--lut", args.lut)))
+    if args.screenshot and not str(args.screenshot).lower().endswith(".png"):
+        # the frame is saved as PNG whatever the name: x.jpg held PNG bytes
+        raise TagcastError("--screenshot saves a PNG; give a name ending in .png",
+                           path=args.screenshot)
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:  # an existing file only with --force; a folder or read-only place fails now
             check_writable(path, force=args.force, what=f"the {opt} file")
-    refuse_an_input_as_output((("--screenshot", args.screenshot), ("--stats", args.stats)),
-                              (("FILE", args.file), ("--labels", args.labels), ("--lut", args.lut)))
     if args.screenshot and args.stats and \
             os.path.abspath(os.path.expanduser(args.screenshot)) == os.path.abspath(os.path.expanduser(args.stats)):
         raise TagcastError("--screenshot and --stats name the same file; give two names")
