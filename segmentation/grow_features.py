@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
+from ._gauss1d import gauss_axis
+
 N_BINS = 256
 FEATURES = ("smooth", "local_std")
 TEXTURE_BAND = 8.0      # local-std band half-width, robust standard deviations of the seeds
@@ -66,9 +68,8 @@ def smooth_and_gradient(image, sig):
     """``(gaussian_filter(image, sig), gaussian_gradient_magnitude(image, sig))`` of a 3D
     float32 image, bit for bit as scipy gives them, in 9 one-axis passes instead of 12: the
     passes the four separable filters share (axis 0 smoothed, then axis 1) are run once."""
-    def g(a, axis, order=0):
-        return ndi.gaussian_filter1d(a, sig[axis], axis, order, output=np.float32,
-                                     truncate=_TRUNCATE)
+    def g(a, axis, order=0):   # = ndi.gaussian_filter1d(a, sig[axis], axis, order, float32)
+        return gauss_axis(a, sig[axis], axis, order, _TRUNCATE)
     if min(sig) <= 1e-15:  # scipy skips such an axis: leave it to scipy
         return ndi.gaussian_filter(image, sig), ndi.gaussian_gradient_magnitude(image, sig)
     s0 = g(image, 0)
@@ -86,6 +87,17 @@ def smooth_and_gradient(image, sig):
     return g(s01, 2), relief
 
 
+def gaussian(image, sig):
+    """``ndi.gaussian_filter(image, sig)`` of a 3D float32 image, bit for bit (scipy's passes
+    along axes 0, 1, 2 in order, each rounded to float32), by :func:`._gauss1d.gauss_axis`."""
+    if min(sig) <= 1e-15:  # scipy skips such an axis: leave it to scipy
+        return ndi.gaussian_filter(image, sig)
+    out = image
+    for axis in range(3):
+        out = gauss_axis(out, sig[axis], axis, 0, _TRUNCATE)
+    return out
+
+
 def feature_stack(image, *, spacing, scale=1.0, check=None):
     """Float32 ``[smoothed intensity, local std]`` of a 3D ``image`` at σ = ``scale`` voxels.
 
@@ -93,8 +105,8 @@ def feature_stack(image, *, spacing, scale=1.0, check=None):
     """
     img = np.asarray(image, np.float32)
     sig = sigmas(spacing, scale)
-    smooth = slabwise(lambda a: ndi.gaussian_filter(a, sig), img, sig[0], check=check)
-    sq = slabwise(lambda a: ndi.gaussian_filter(a * a, sig), img, sig[0], check=check)
+    smooth = slabwise(lambda a: gaussian(a, sig), img, sig[0], check=check)
+    sq = slabwise(lambda a: gaussian(a * a, sig), img, sig[0], check=check)
     np.subtract(sq, smooth * smooth, out=sq)
     np.maximum(sq, 0.0, out=sq)
     return [smooth, np.sqrt(sq, out=sq)]
