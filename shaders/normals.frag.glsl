@@ -1,6 +1,8 @@
 // normals.frag.glsl — membership normals of compact IDs, one pixel per voxel (GPU start-up pass).
 //
-// The same rule as the CPU kernel (tagcast.renderer.normals._gradient_own_label): for voxel v
+// The same rule as the CPU kernel (tagcast.renderer.normals._gradient_own_label) and as the
+// raymarch's NORMALS_COMPUTED (shading.glsl, which computes it per object entry instead of
+// storing it; one-picture renders of big volumes use that and skip this pass): for voxel v
 // with ID L the normal is the gradient of the indicator "ID == L" smoothed by a Gaussian
 // (sigma = 1 voxel, 5^3 support, derivative-of-Gaussian along one axis, Gaussian along the other
 // two), clamp-to-edge at the volume borders.  Only voxels on an object boundary (some

@@ -116,7 +116,7 @@ def apply_focus(lut: LookupTable, labels: LabelVolume | None, focus=None, object
 
 #: A one-picture render computes the membership normals in the shader (no normals texture, no
 #: start-up pass) when the volume has more voxels than this many times the picture's pixels: on
-#: llvmpipe the pass costs ~11 ns a voxel and the shader's computation ~3-4.5 µs a lit pixel
+#: llvmpipe the pass costs ~12 ns a voxel and the shader's computation ~3-4.5 µs a lit pixel
 #: (docs/performance.md, issue 19 item 3), so it pays from ~100-150 voxels a pixel at 30 % lit.
 COMPUTED_NORMALS_VOXELS_PER_PIXEL = 100
 

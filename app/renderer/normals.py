@@ -21,6 +21,12 @@ the gradient of *the voxel's own* object; at a sample whose nearest voxel belong
 neighbouring object the gradient points the other way, which two-sided lighting absorbs.  It
 depends only on the labels (not on focus), so it is rebuilt only when labels change — for a
 region edit only that region (plus the two-voxel kernel margin).
+
+The alternative is ``normals_from="membership_computed"``: the shader computes the same rule from
+the IDs where a ray enters an object (shaders/shading.glsl, NORMALS_COMPUTED) — exact, no texture
+and no start-up pass, but 2.3-4.8x the shaded frame's CPU on llvmpipe (docs/performance.md,
+issue 19 item 3), so it is what one-picture renders of big volumes use, and the texture stays
+for frames that repeat.
 """
 
 from __future__ import annotations

@@ -16,6 +16,8 @@ name           format                  content
 ``normals``    3D RG8                  per voxel unit normal of its own object's smoothed
                                        membership, octahedral in 2 bytes
                                        (tagcast.renderer.normals); built only for shading
+                                       with normals_from = membership (membership_computed
+                                       computes them in the shader: no texture)
 =============  ======================  ==============================================================
 
 Per-ID tables are N×1 when N ≤ 4096, otherwise wrapped to 4096 columns (compact ID c sits at
