@@ -79,6 +79,10 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
             unreadable += is_dicom_file(f)
             continue
         series.setdefault(uid, []).append((f, ds))
+    if not files:       # "no DICOM images found (0 files looked at)" read as a DICOM problem
+        raise TagcastError("no files in this folder (hidden or empty ones aside): give a scan or "
+                           "label file, a folder of DICOM files, or a folder of .nii/.nii.gz masks",
+                           path=folder)
     if not series:
         corrupt = (f", {unreadable} of them {noun(unreadable, 'a DICOM file', 'DICOM files')} with "
                    f"{noun(unreadable, 'an unreadable header', 'unreadable headers')}") if unreadable else ""

@@ -100,6 +100,8 @@ def test_largest_series_is_chosen_and_said_or_picked_by_uid(tmp_path):
 
 
 def test_folder_without_dicom_is_a_clear_error(tmp_path):
+    with pytest.raises(TagcastError, match=r"no files in this folder \(hidden or empty ones aside\): give a scan or"):
+        load_volume(tmp_path)                          # not "no DICOM images (0 files looked at)"
     (tmp_path / "a.txt").write_text("hello")
     with pytest.raises(TagcastError, match="no DICOM images found"):
         load_volume(tmp_path)
