@@ -52,7 +52,21 @@ class _Parser(argparse.ArgumentParser):
                           + (f"; did you mean {', '.join(hint)}?" if hint else ""))
         if extra:
             self.error(f"unrecognized arguments: {' '.join(extra)}")
+        if command is not None:
+            command.refuse_empty_paths(ns)
         return ns
+
+    #: arguments that name files: an empty one ('-o ""', a shell variable that was not set) read
+    #: as the current folder ("tagcast: error: : is a folder") or, for view, as not given (exit
+    #: 0, no screenshot)
+    PATH_DESTS = ("output", "report", "csv", "screenshot", "stats", "labels", "seeds", "lut",
+                  "mask", "params", "image", "input", "path", "file")
+
+    def refuse_empty_paths(self, ns) -> None:
+        for action in self._actions:
+            if action.dest in self.PATH_DESTS and getattr(ns, action.dest, None) == "":
+                name = "/".join(action.option_strings) or action.metavar or action.dest.upper()
+                self.error(f"{name} is an empty name; give a file name")
 
     def _command(self, name):
         for action in self._actions:

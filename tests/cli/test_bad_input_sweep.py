@@ -228,6 +228,26 @@ def test_a_screenshot_not_named_png_is_refused(files, capsys):
     _nothing_written(files["out"])
 
 
+@pytest.mark.parametrize("argv,said", [
+    (["segment", "{img}", "-o", ""], "-o/--output"),
+    (["render", "{img}", "--labels", "", "-o", "{out}/x.png"], "--labels"),
+    (["view", "{img}", "--frames", "1", "--screenshot", ""], "--screenshot"),   # was exit 0
+    (["view", "{img}", "--frames", "1", "--stats", ""], "--stats"),
+    (["stats", "{lab}", "--csv", ""], "--csv"),
+    (["islands", "", "-o", "{out}/x.nii.gz"], "LABELS"),
+])
+def test_an_empty_file_name_is_said(files, capsys, argv, said):
+    """`-o ""` (an unset shell variable) said "tagcast: error: : is a folder", and view took an
+    empty --screenshot / --stats as not given (exit 0, nothing written)."""
+    files["out"].mkdir()
+    with pytest.raises(SystemExit) as exit_:
+        main([a.format(**files) for a in argv])
+    assert exit_.value.code == 2
+    line = _one_error_line(capsys)
+    assert line.startswith(f"tagcast: error: {said} is an empty name; give a file name (see 'tagcast ")
+    _nothing_written(files["out"])
+
+
 def test_convert_into_a_missing_folder_says_which(files, capsys):
     out = files["out"] / "deeper" / "x.ome.zarr"
     assert main(["convert", files["img"], "-o", str(out)]) == 2
