@@ -83,6 +83,16 @@ def _unreadable(path, what: str, err: BaseException) -> TagcastError:
     reason = " ".join(str(err).split()) or type(err).__name__
     if len(reason) > 200:
         reason = reason[:200] + "…"
+    import zlib
+
+    # a cut-off or damaged .gz: say so as the uncompressed reader does ("truncated: the header
+    # says N bytes ..."), not as a Python exception ("EOFError: Compressed file ended before ...")
+    if isinstance(err, EOFError) and "compressed file ended" in reason.lower():
+        return TagcastError("truncated: the compressed data stops before its end (an interrupted "
+                            "copy or download?); re-export or re-download the file", path=path)
+    if isinstance(err, zlib.error):
+        return TagcastError(f"the compressed data is damaged (zlib: {reason}); re-export or "
+                            "re-download the file", path=path)
     return TagcastError(f"cannot read this as a {what} file ({type(err).__name__}: {reason}); "
                         "the file is corrupt, truncated or not in this format", path=path)
 
