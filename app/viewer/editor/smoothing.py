@@ -4,6 +4,7 @@ Slicer's joint smoothing).  Kernel size in mm.  One undo step."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from tagcast.errors import TagcastError
@@ -35,12 +36,44 @@ def set_smoothing(state: ViewerState, *, method=None, mm=None) -> None:
         o.mm = checked_mm(mm, "kernel size", most=200.0)
 
 
+#: the methods whose kernel is an ellipsoid of voxels (the others' is the Gaussian's sigma)
+ELLIPSOID_METHODS = ("median", "opening", "closing")
+
+
+def kernel_voxels(mm: float, spacing) -> tuple[int, ...]:
+    """Voxels across the median / opening / closing kernel along each axis: the ellipsoid
+    ``mm`` across holds 2 * floor(mm / 2 / spacing) + 1 (so 3 mm on 3 mm voxels is 1 voxel)."""
+    return tuple(2 * int(math.floor(mm / 2.0 / s + 1e-9)) + 1 for s in spacing)
+
+
+def kernel_note(state: ViewerState) -> tuple[str, bool]:
+    """(what the kernel is in voxels on this volume, whether it can change anything)."""
+    o = lt.options(state, Tool.SMOOTHING, SmoothOptions)
+    spacing = state.labels.spacing if state.labels is not None else (
+        state.volume.spacing if state.volume is not None else None)
+    if spacing is None:
+        return "", True
+    if o.method not in ELLIPSOID_METHODS:
+        sig = ", ".join(f"{o.mm / s:.2g}" for s in spacing)
+        return f"sigma {sig} voxels", True
+    across = kernel_voxels(o.mm, spacing)
+    if max(across) > 1:
+        return "kernel " + "x".join(map(str, across)) + " voxels", True
+    least = 2.0 * min(float(s) for s in spacing)
+    return (f"a {o.mm:g} mm kernel is 1 voxel here (under two voxels across): it changes "
+            f"nothing; use {least:g} mm or more"), False
+
+
 def smooth_object(state: ViewerState, value=None):
-    """Smooth object ``value`` with the set method (joint: every object; ``value`` unused)."""
+    """Smooth object ``value`` with the set method (joint: every object; ``value`` unused).
+    A median / opening / closing kernel of one voxel is refused (it would change nothing)."""
     o = lt.options(state, Tool.SMOOTHING, SmoothOptions)
     lab = state.labels
     if lab is None:
         raise TagcastError("no labels to smooth")
+    note, works = kernel_note(state)
+    if not works:
+        raise TagcastError(f"{o.method} smoothing: {note}")
     target = None if o.method == "joint" else lt.object_id(state, value)
     spacing = lab.spacing
     what = (f"joint smoothing ({o.mm:g} mm)" if target is None else
@@ -66,4 +99,12 @@ class SmoothingEffect(lt.LabelToolEffect):
         ready = st.labels is not None and (o.method == "joint" or rows.has_object(st, ed))
         rows.apply_button(ui, imgui, st, "Apply##smooth", "edit:smooth", ready, smooth_object,
                           ed.value)
+        note, works = kernel_note(st)     # what the mm are in voxels (as Slicer shows it)
+        if note and works:
+            imgui.text_disabled(note)
+        elif note:
+            imgui.push_text_wrap_pos(0.0)
+            imgui.text_colored(imgui.ImVec4(1.0, 0.75, 0.2, 1.0), note)
+            imgui.pop_text_wrap_pos()
+        ui._rect(imgui, "edit:smooth_kernel")
         self.draw_job(ui, imgui, st)
