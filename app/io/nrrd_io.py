@@ -38,21 +38,18 @@ def read(path: Path) -> RawImage:
         _check_size(path, header, nrrd.reader)
         hook = current_hook()
         compressed = str(header.get("encoding", "")).lower() in ("gzip", "gz", "bzip2", "bz2")
-        try:
-            if hook is not None and compressed and "data file" not in header and "datafile" not in header:
-                # attached compressed data: decompressed chunk by chunk through a progress reader
-                import io
+        if hook is not None and compressed and "data file" not in header and "datafile" not in header:
+            # attached compressed data: decompressed chunk by chunk through a progress reader
+            import io
 
-                with ProgressReader(open(path, "rb"), path, hook) as raw, io.BufferedReader(raw, 1 << 16) as fh:
-                    header = nrrd.read_header(fh)
-                    data = nrrd.read_data(header, fh, str(path), index_order="F")
-                    raw.finish()
-            else:
-                data = _map_raw(path, header, nrrd.reader)
-                if data is None:
-                    data, header = nrrd.read(str(path), index_order="F")
-        except (ValueError, nrrd.NRRDError) as err:
-            raise (_short_compressed(path, err) if compressed else None) or err
+            with ProgressReader(open(path, "rb"), path, hook) as raw, io.BufferedReader(raw, 1 << 16) as fh:
+                header = nrrd.read_header(fh)
+                data = nrrd.read_data(header, fh, str(path), index_order="F")
+                raw.finish()
+        else:
+            data = _map_raw(path, header, nrrd.reader)
+            if data is None:
+                data, header = nrrd.read(str(path), index_order="F")
     data, directions = _spatial_axes(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, data.ndim)
     if data.ndim == 2:
@@ -60,18 +57,6 @@ def read(path: Path) -> RawImage:
     space = str(header.get("space", "")).lower()
     meta = {"format": "NRRD", "source_dtype": str(data.dtype), "nrrd_space": space or None}
     return RawImage(data=data, affine=affine, metadata=meta, warnings=warnings)
-
-
-def _short_compressed(path: Path, err: Exception) -> TagcastError | None:
-    """A cut-off gzip/bzip2 NRRD: pynrrd inflates what is there, then finds too few bytes
-    ("Size of the data does not equal the product of all the dimensions: 9216-8869=347") or
-    numpy cannot shape them ("buffer size must be a multiple of element size")."""
-    text = str(err)
-    if any(s in text for s in ("does not equal the product", "buffer size must be a multiple",
-                                "cannot reshape")):
-        return TagcastError("truncated: the compressed voxel data holds fewer bytes than the "
-                            "header's sizes say; re-export or re-download the file", path=path)
-    return None
 
 
 def affine_from_header(path: Path, header: dict, directions, ndim: int) -> tuple[np.ndarray, list[str]]:

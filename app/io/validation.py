@@ -93,7 +93,16 @@ def _unreadable(path, what: str, err: BaseException) -> TagcastError:
     if isinstance(err, zlib.error):
         return TagcastError(f"the compressed data is damaged (zlib: {reason}); re-export or "
                             "re-download the file", path=path)
-    return TagcastError(f"cannot read this as a {what} file ({type(err).__name__}: {reason}); "
+    # fewer voxel bytes than the header's sizes: pynrrd ("Size of the data does not equal the
+    # product of all the dimensions: 9216-8869=347"; numpy's "buffer size must be a multiple of
+    # element size" on a cut gzip NRRD), a memory map past the end (.npy, TIFF)
+    if any(s in reason for s in ("does not equal the product of all the dimensions",
+                                 "buffer size must be a multiple of element size",
+                                 "mmap length is greater than file size")):
+        return TagcastError("truncated: the file holds fewer voxel bytes than its header says; "
+                            "re-export or re-download the file", path=path)
+    article = "an" if what[:1].lower() in "aeiou" else "a"
+    return TagcastError(f"cannot read this as {article} {what} file ({type(err).__name__}: {reason}); "
                         "the file is corrupt, truncated or not in this format", path=path)
 
 

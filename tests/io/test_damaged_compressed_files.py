@@ -58,5 +58,28 @@ def test_a_truncated_gzip_nrrd(tmp_path, capsys, cut):
     short.write_bytes(full.read_bytes()[:-cut])
     for command in (["info", str(short)], ["render", str(short), "-o", str(tmp_path / "x.png")]):
         assert _error_line(command, capsys) == (
-            f"tagcast: error: {short}: truncated: the compressed voxel data holds fewer bytes "
-            "than the header's sizes say; re-export or re-download the file")
+            f"tagcast: error: {short}: truncated: the file holds fewer voxel bytes than its "
+            "header says; re-export or re-download the file")
+
+
+def test_a_truncated_seg_nrrd_npy_and_tiff(tmp_path, capsys):
+    import nrrd
+    import tifffile
+
+    files = {"l.seg.nrrd": lambda p: nrrd.write(str(p), (_volume() > 0).astype(np.uint8),
+                                                 {"encoding": "gzip"}),
+             "a.npy": lambda p: np.save(p, _volume()),
+             "a.tif": lambda p: tifffile.imwrite(str(p), _volume())}
+    for name, write in files.items():
+        full, short = tmp_path / name, tmp_path / f"short-{name}"
+        write(full)
+        short.write_bytes(full.read_bytes()[: full.stat().st_size * 2 // 3])
+        assert _error_line(["info", str(short)], capsys) == (
+            f"tagcast: error: {short}: truncated: the file holds fewer voxel bytes than its header "
+            "says; re-export or re-download the file"), name
+
+
+def test_an_unreadable_png_says_an_image_file(tmp_path, capsys):
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(40))
+    assert "cannot read this as an image file (" in _error_line(["info", str(bad)], capsys)
