@@ -11,7 +11,9 @@ def hollow(labels, value, mm, *, spacing=None):
 
     A voxel of the object stays when the Euclidean distance (mm) from its centre to the nearest
     voxel outside the object is at most ``mm``: the object minus its erosion by a ball of radius
-    ``mm`` (the array's edge is not a surface).  The inside becomes 0.
+    ``mm`` (the array's edge is not a surface).  The inside becomes 0.  A shell thinner than
+    the smallest voxel spacing holds no voxel centre — it would remove the whole object — and
+    is refused.
 
     Parameters
     ----------
@@ -40,6 +42,9 @@ def hollow(labels, value, mm, *, spacing=None):
     val = v.check_value(lab, value)
     d = v.check_mm(mm)
     sp = v.check_spacing(spacing, lab.ndim)
+    if d + _EPS < min(sp):
+        raise v.EditingError(f"a {d:g} mm shell is thinner than the voxels ({min(sp):g} mm): "
+                             f"it would remove the whole object; use {min(sp):g} mm or more")
     obj = lab == val
     box = v.bbox(obj, 1)
     dist = inner_distance(obj, box, sp)

@@ -94,3 +94,14 @@ def test_bad_arguments_name_what_is_wrong():
         margin(np.zeros(4, np.uint8), 3, 1.0)
     with pytest.raises(EditingError, match="integer label values"):
         margin(lab.astype(float), 3, 1.0)
+
+
+def test_a_shell_thinner_than_the_voxels_is_refused_not_the_whole_object_removed():
+    """On 3 mm voxels a 2 mm shell holds no voxel centre: it removed the object whole (WALK,
+    the viewer's default 2 mm Hollow on the shared CT)."""
+    lab = np.zeros((12, 12, 12), np.uint8)
+    lab[2:10, 2:10, 2:10] = 4
+    with pytest.raises(EditingError, match="thinner than the voxels.*use 3 mm or more"):
+        hollow(lab, 4, 2.0, spacing=(3.0, 3.0, 3.0))
+    assert (hollow(lab, 4, 3.0, spacing=(3.0, 3.0, 3.0)) == 4).sum() == 8 ** 3 - 6 ** 3
+    assert (hollow(lab, 4, 1.0, spacing=(1.0, 1.0, 3.0)) == 4).sum() > 0   # the finest axis counts
