@@ -164,6 +164,37 @@ def guard_cache_writes(warn=None) -> None:
     caching.Cache._tagcast_guarded = True
 
 
+_load_failed: list[str] = []
+
+
+def guard_cache_loads(warn=None) -> None:
+    """Make a cached kernel that cannot be loaded a cache miss: numba compiles it again and its
+    entry is rewritten.  A script that imports tagcast's sources by their folder's name
+    (``app.renderer.skip_cells``, ``segmentation._kernels``) caches kernels whose environment
+    names that module; every tagcast process then failed on them ("No module named 'app'", in
+    the viewer "this frame failed") until someone deleted the entries by hand."""
+    from numba.core import caching
+
+    if getattr(caching.Cache, "_tagcast_load_guarded", False):
+        return
+    say = warn or (lambda text: sys.stderr.write(f"tagcast: warning: {text}\n"))
+    load = caching.Cache._load_overload
+
+    def load_or_miss(self, sig, target_context):
+        try:
+            return load(self, sig, target_context)
+        except Exception as err:  # noqa: BLE001 - unpickling runs arbitrary imports
+            name = getattr(getattr(self, "_py_func", None), "__qualname__", "a kernel")
+            if name not in _load_failed:
+                _load_failed.append(name)
+                why = " ".join(str(err).split())[:160] or type(err).__name__
+                say(f"numba's cached {name} could not be loaded ({why}); compiling it again")
+            return None
+
+    caching.Cache._load_overload = load_or_miss
+    caching.Cache._tagcast_load_guarded = True
+
+
 def uncached(kernels) -> list[str]:
     """The names of ``kernels`` (``(module, function)`` pairs of ``@njit(cache=True)`` kernels)
     that numba's cache holds no compiled entry for, for their current source: those compile on

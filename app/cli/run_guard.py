@@ -64,9 +64,10 @@ def guarded(func, args, *, debug: bool = False) -> int:
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     logging.getLogger("asyncio").setLevel(logging.CRITICAL)
     try:
-        from tagcast._numba_cache import guard_cache_writes
+        from tagcast._numba_cache import guard_cache_loads, guard_cache_writes
 
         guard_cache_writes()      # a full or read-only kernel cache is a warning, not a failure
+        guard_cache_loads()       # ... and an entry that cannot be loaded a cache miss
     except ImportError:
         pass
     try:
