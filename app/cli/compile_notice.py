@@ -1,4 +1,4 @@
-"""The line ``tagcast segment`` prints before numba compiles its kernels.
+"""The line ``tagcast segment`` (and ``grow``) prints before numba compiles its kernels.
 
 A first run after installing (or upgrading) tagcast compiles the segmentation's numba kernels
 before they run — a 48³ volume on this 2-core machine (loaded): 33-37 s instead of 2.3 s in
@@ -20,11 +20,17 @@ SEGMENT_KERNELS = (("tagcast.segmentation._kernels", "som_train"),
                    ("tagcast.segmentation._kernels", "object_stats"))
 #: ... and the chunked engine's connected components
 DASK_KERNELS = SEGMENT_KERNELS + (("tagcast.segmentation.chunked._ccl", "_label"),)
+#: grow from seeds' front (``tagcast grow``: 21 s instead of 3.2 s for a 24×24×16 volume, cold)
+GROW_KERNELS = (("tagcast.segmentation.grow_kernels", "push_seeds"),
+                ("tagcast.segmentation.grow_kernels", "heap_pop"),
+                ("tagcast.segmentation.grow_kernels", "grow_front_mixed"))
 
 
-def say_if_compiling(kernels, *, workers: bool = False, err=None) -> bool:
+def say_if_compiling(kernels, *, workers: bool = False, err=None, command: str = "segment",
+                     what: str = "the segmentation's") -> bool:
     """Write one line to stderr when some of ``kernels`` are not in numba's cache (``workers``:
-    the LocalCluster's worker processes compile them); returns whether it did."""
+    the LocalCluster's worker processes compile them; ``command``/``what``: the line's prefix
+    and whose kernels); returns whether it did."""
     from tagcast import _numba_cache
 
     missing = _numba_cache.uncached(kernels)
@@ -37,7 +43,7 @@ def say_if_compiling(kernels, *, workers: bool = False, err=None) -> bool:
     who = "the workers compile" if workers else "compiling"
     later = ("they are compiled again on each run (no writable cache folder)"
              if _numba_cache.decision == "uncached" else f"later runs load them from {where}")
-    (err or sys.stderr).write(f"segment: {who} the segmentation's numba kernels first "
+    (err or sys.stderr).write(f"{command}: {who} {what} numba kernels first "
                               f"({len(missing)} of {len(kernels)} not cached for this tagcast): "
                               f"this run takes up to a few minutes longer; {later}\n")
     return True

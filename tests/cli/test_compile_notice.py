@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from tagcast import _numba_cache
 from tagcast.cli import compile_notice
@@ -96,6 +97,25 @@ def test_the_dask_line_comes_before_the_cluster_starts(tmp_path, capsys, monkeyp
     assert main(["segment", str(src), "-o", out, "--engine", "dask", "--scheduler",
                  "tcp://127.0.0.1:1"]) == 2
     assert not any("numba" in line for line in capsys.readouterr().err.splitlines())
+
+
+def test_grow_says_it_too(tmp_path, capsys, monkeypatch):
+    """`tagcast grow`'s first run: 21 s instead of 3.2 s on a 24×24×16 volume, nothing said."""
+    import nibabel as nib
+
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    seeds = np.zeros((24, 24, 24), np.uint8)
+    seeds[8, 8, 8], seeds[18, 18, 18], seeds[1, 22, 1] = 1, 2, 3
+    nib.save(nib.Nifti1Image(seeds, np.diag([2.0, 2.0, 2.0, 1.0])), str(tmp_path / "s.nii.gz"))
+    argv = ["grow", str(src), "--seeds", str(tmp_path / "s.nii.gz"), "--background", "3"]
+    monkeypatch.setattr(_numba_cache, "uncached", lambda kernels: [n for _, n in kernels])
+    assert main(argv + ["-o", str(tmp_path / "a.nii.gz")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("grow: compiling the seed grower's numba kernels first (3 of 3 not "
+                             "cached for this tagcast)"), err
+    monkeypatch.undo()
+    assert _numba_cache.uncached(compile_notice.GROW_KERNELS) == [] or \
+        _numba_cache.decision == "uncached"           # that run cached them: the next says nothing
 
 
 def test_no_writable_cache_says_every_run(monkeypatch):

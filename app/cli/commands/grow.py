@@ -163,6 +163,9 @@ def run(args) -> int:
         check_numbering(numbering, mask_file_names(grown, lut), out)
     for w in vol.metadata.get("warnings", []):
         sys.stderr.write(f"tagcast: warning: {w}\n")
+    from tagcast.cli.compile_notice import GROW_KERNELS, say_if_compiling
+
+    say_if_compiling(GROW_KERNELS, command="grow", what="the seed grower's")   # a first run waits
     try:
         result = seg.grow_from_seeds(
             grow_intensity(vol.data), seeds, background=args.background, mask=mask,
