@@ -114,6 +114,7 @@ class ViewerHost:
         if queue is not None:            # this frame's events, and every key pressed since the last
             queue.deliver(imgui.get_io())
             self.frame_ui.key_presses = queue.take_presses()
+            self.frame_ui.edit_mouse.path = queue.take_path()
         imgui.new_frame()
         recovery = imgui.internal.ErrorRecoveryState()
         imgui.internal.error_recovery_store_state(recovery)

@@ -61,6 +61,7 @@ class InputQueue:
         self.presses: list[KeyPress] = []
         self._held = {"ctrl": set(), "shift": set()}
         self._pos = None       # the pointer's last position handed to ImGui
+        self.path: list[tuple[float, float]] = []   # every position delivered, in order
 
     # ---- pushing (what the window's callbacks and the headless UI call) ------------------------
     def key(self, key, down: bool) -> None:
@@ -88,6 +89,13 @@ class InputQueue:
         """Every key pressed since the last call, in order (the viewer's shortcuts)."""
         presses, self.presses = self.presses, []
         return presses
+
+    def take_path(self) -> list[tuple[float, float]]:
+        """Every pointer position delivered since the last call, in order: ImGui keeps only the
+        last of a frame, and a freehand outline (Scissors) drawn faster than the frames needs
+        the places in between."""
+        path, self.path = self.path, []
+        return path
 
     def deliver(self, io) -> int:
         """Hand this frame's events to ImGui's ``io`` (see the module docstring for what waits);
@@ -124,6 +132,7 @@ class InputQueue:
                 if kind == "pos":     # (the same place again, as a press's own event, is no move)
                     moved = moved or event[1:] != self._pos
                     self._pos = event[1:]
+                    self.path.append(event[1:])
                 self._send(io, event)
             delivered += 1
         self.events = kept

@@ -26,6 +26,9 @@ class EditMouse:
     def __init__(self):
         self.view: str | None = None
         self.dragging = False          # this stroke switched the 3D view to drag quality
+        # the pointer's places since the last frame, in order (the host's InputQueue): an
+        # outline effect (Scissors) gets each of them, not only where the pointer is now
+        self.path: list[tuple[float, float]] = []
 
     def _send(self, st, phase: str, ijk, plane_axis) -> None:
         # a label stroke re-renders the 3D view every frame: drag quality until the button is
@@ -61,6 +64,10 @@ class EditMouse:
             self.view, phase = None, "release"
         outline = getattr(tools.current(st), "screen_outline", None)
         if outline is not None:   # an effect that draws in window pixels (Scissors)
+            if phase != "press":  # the places passed since the last frame, then this one
+                for x, y in self.path:
+                    popup_actions.report(st, outline, "move", (x - rect.x, y - rect.y),
+                                         (rect.w, rect.h))
             popup_actions.report(st, outline, phase, (mx - rect.x, my - rect.y), (rect.w, rect.h))
             tools.current(st).draw_screen_outline(imgui, st, rect)
             return True
@@ -86,6 +93,12 @@ class EditMouse:
         if self.view is None or self.view == "3d":
             return
         view = self.view
+        if view in rects and hasattr(tools.current(st), "screen_outline"):
+            # an outline effect: every place the pointer passed since the last frame
+            rect = rects[view]
+            for x, y in self.path:
+                ijk = slice_voxel(st, view, (x - rect.x) / rect.w, (y - rect.y) / rect.h)
+                self._send(st, "move", ijk, slices.fixed_axis(view))
         if imgui.is_mouse_down(0) and view in rects:
             self._send(st, "move", self._voxel(imgui, st, view, rects[view]), slices.fixed_axis(view))
         else:
