@@ -1,4 +1,5 @@
-"""The line ``tagcast segment`` (and ``grow``) prints before numba compiles its kernels.
+"""The line ``tagcast segment`` (and ``grow``, ``render``, ``view``) prints before numba compiles
+its kernels.
 
 A first run after installing (or upgrading) tagcast compiles the segmentation's numba kernels
 before they run — a 48³ volume on this 2-core machine (loaded): 33-37 s instead of 2.3 s in
@@ -24,6 +25,15 @@ DASK_KERNELS = SEGMENT_KERNELS + (("tagcast.segmentation.chunked._ccl", "_label"
 GROW_KERNELS = (("tagcast.segmentation.grow_kernels", "push_seeds"),
                 ("tagcast.segmentation.grow_kernels", "heap_pop"),
                 ("tagcast.segmentation.grow_kernels", "grow_front_mixed"))
+
+
+def render_kernels(labels: bool) -> tuple:
+    """The renderer's kernels a picture always needs (the intensity texels; with labels the
+    brick distances and skip cells): ``tagcast render`` of a small CT + labels took 26 s instead
+    of 4.3 s with a cold cache."""
+    base = (("tagcast.renderer.textures", "_normalise_u16_rows"),)
+    return base + ((("tagcast.renderer.bricks", "_chessboard_distance"),
+                    ("tagcast.renderer.skip_cells", "_singles")) if labels else ())
 
 
 def say_if_compiling(kernels, *, workers: bool = False, err=None, command: str = "segment",

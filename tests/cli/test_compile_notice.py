@@ -118,6 +118,25 @@ def test_grow_says_it_too(tmp_path, capsys, monkeypatch):
         _numba_cache.decision == "uncached"           # that run cached them: the next says nothing
 
 
+def test_render_says_it_too(tmp_path, capsys, monkeypatch):
+    """`tagcast render` of a small CT + labels: 26 s instead of 4.3 s with a cold cache."""
+    import nibabel as nib
+
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    lab = (_volume() > 500).astype(np.uint8)
+    nib.save(nib.Nifti1Image(lab, np.diag([2.0, 2.0, 2.0, 1.0])), str(tmp_path / "lab.nii.gz"))
+    monkeypatch.setattr(_numba_cache, "uncached", lambda kernels: [n for _, n in kernels])
+    out = tmp_path / "x.png"
+    assert main(["render", str(src), "--labels", str(tmp_path / "lab.nii.gz"), "-o", str(out),
+                 "--size", "64x64"]) == 0 and out.exists()
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("render: compiling the renderer's numba kernels first (3 of 3 not "
+                             "cached for this tagcast)"), err
+    monkeypatch.undo()
+    assert _numba_cache.uncached(compile_notice.render_kernels(True)) == [] or \
+        _numba_cache.decision == "uncached"           # that run cached them: the next says nothing
+
+
 def test_no_writable_cache_says_every_run(monkeypatch):
     monkeypatch.setattr(_numba_cache, "decision", "uncached")
     lines = []

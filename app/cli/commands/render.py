@@ -218,6 +218,10 @@ def run(args) -> int:
 
     ctx = headless_context()
     check_frame_size(ctx, *size)  # before loading: a size the GPU cannot draw fails at once
+    from tagcast.cli.compile_notice import render_kernels, say_if_compiling
+
+    say_if_compiling(render_kernels(bool(args.labels) or bool(args.demo)), command="render",
+                     what="the renderer's")       # a first run waits for numba
     from tagcast.scene_open import gpu_budget, is_zarr
 
     # an OME-Zarr stores its coarser levels: on llvmpipe its default budget is capped (budget.py)
