@@ -181,9 +181,12 @@ def _queued_renderer(base):
             if 0 < char < 0x10000:
                 self.queue.char(char)
 
-        def mouse_callback(self, *args, **kwargs):
+        def mouse_callback(self, window, x, y):
+            # the event's own place: glfw.get_cursor_pos reads where the pointer is *now*, so
+            # every motion of one poll got the last one and a quick Scissors outline lost its
+            # corners (a square came out a triangle under Xvfb)
             if glfw.get_window_attrib(self.window, glfw.FOCUSED):
-                self.queue.mouse_pos(*glfw.get_cursor_pos(self.window))
+                self.queue.mouse_pos(float(x), float(y))
             else:
                 self.queue.mouse_pos(-1, -1)
 
