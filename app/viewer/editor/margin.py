@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import margin as margin_op
 from tagcast.viewer.editor import label_tools as lt
@@ -36,6 +37,10 @@ def grow_margin(state: ViewerState, value, mm: float | None = None):
     c = lt.object_id(state, value)
     spacing = state.labels.spacing
     what = f"{'grow' if d > 0 else 'shrink'} {lt.name(state, value)} by {abs(d):g} mm"
+    finest = min(float(s) for s in spacing)
+    if abs(d) + 1e-6 < finest:   # no voxel centre lies that close: it would change nothing
+        raise TagcastError(f"{what}: {abs(d):g} mm is under one voxel here ({finest:g} mm), so "
+                           f"no voxel would change; use {finest:g} mm or more")
     return lt.apply(state, lambda ids, _: margin_op(ids, c, d, spacing=spacing,
                                                     overwrite=o.overwrite), what)
 
