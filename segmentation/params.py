@@ -310,8 +310,11 @@ class SegmentParams:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
+            # k is segment()'s own argument (the CLI's --k), the commonest wrong key
+            hint = ("; k, the number of clusters, is not a parameter: give it as segment(k=...) "
+                    "or --k") if "k" in unknown else ""
             raise SegmentationError(f"unknown segmentation parameter(s): {', '.join(unknown)} "
-                                    f"(known: {', '.join(sorted(known))})")
+                                    f"(known: {', '.join(sorted(known))}){hint}")
         data = dict(data)
         if "clip_percentiles" in data and isinstance(data["clip_percentiles"], list):
             data["clip_percentiles"] = tuple(data["clip_percentiles"])

@@ -238,7 +238,11 @@ def _parse_json(text: str, path: Path) -> LookupTable:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:
-        raise TagcastError(f"line {err.lineno}: invalid JSON ({err.msg})", path=path) from None
+        # json's messages end in " at" before a position it prints apart ("Invalid control
+        # character at"): the line and column say where
+        what = err.msg[:-3] if err.msg.endswith(" at") else err.msg
+        raise TagcastError(f"line {err.lineno}: invalid JSON at column {err.colno} ({what})",
+                           path=path) from None
     except RecursionError:
         raise TagcastError("line 1: JSON nested too deeply", path=path) from None
     except ValueError:  # json refuses integers of more than 4300 digits with a plain ValueError

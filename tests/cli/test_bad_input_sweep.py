@@ -210,6 +210,28 @@ def test_a_garbage_lut_says_which_layout_it_expected(files, capsys, name, text, 
     assert _one_error_line(capsys) == f"tagcast: error: {lut}: line 1: {said}"
 
 
+def test_a_cut_json_lut_says_where(files, capsys):
+    """A JSON LUT cut inside a string said "invalid JSON (Invalid control character at)"."""
+    lut = files["out"].parent / "cut.json"
+    lut.write_text('{"1": {"name": "liv\n')
+    assert main(["stats", files["lab"], "--lut", str(lut)]) == 2
+    assert _one_error_line(capsys) == (f"tagcast: error: {lut}: line 1: invalid JSON at column 20 "
+                                       "(Invalid control character)")
+
+
+def test_k_in_the_params_file_says_where_k_goes(files, capsys):
+    params = files["out"].parent / "p.json"
+    params.write_text('{"k": 3}')
+    files["out"].mkdir()
+    assert main(["segment", files["img"], "-o", str(files["out"] / "s.nii.gz"), "--params",
+                 str(params)]) == 2
+    line = _one_error_line(capsys)
+    assert line.startswith(f"tagcast: error: {params}: unknown segmentation parameter(s): k (known: ")
+    assert line.endswith("; k, the number of clusters, is not a parameter: give it as "
+                         "segment(k=...) or --k")
+    _nothing_written(files["out"])
+
+
 def test_a_slicer_table_named_label_still_reads(files, capsys):
     lut = files["out"].parent / "slicer.label"
     lut.write_text("1 liver 255 0 0 255\n2 spleen 0 255 0 255\n")
