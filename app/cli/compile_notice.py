@@ -1,12 +1,12 @@
 """The line ``tagcast segment`` (and ``grow``, ``render``, ``view``) prints before numba compiles
 its kernels.
 
-A first run after installing (or upgrading) tagcast compiles the segmentation's numba kernels
-before they run — a 48³ volume on this 2-core machine (loaded): 33-37 s instead of 2.3 s in
-memory, 108 s instead of 10 s with ``--engine dask`` (each worker process compiles its own) —
-and nothing on the terminal said why.  Later runs
-load them from numba's cache (:mod:`tagcast._numba_cache`).  The check reads the cache's index
-files only; it looks at the kernels every run calls, so a run after a first one says nothing.
+A first run after installing (or upgrading) tagcast compiles the numba kernels before they run
+— ``segment`` of a 48³ volume on a loaded 2-core machine: 33-37 s instead of 2.3 s in memory,
+108 s instead of 10 s with ``--engine dask`` (each worker process compiles its own) — and
+nothing on the terminal said why.  Later runs load them from numba's cache
+(:mod:`tagcast._numba_cache`).  The check reads the cache's index files only; it looks at the
+kernels every run of the command calls, so a run after a first one says nothing.
 """
 
 from __future__ import annotations
