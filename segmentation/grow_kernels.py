@@ -116,11 +116,11 @@ def heap_pop(heap, pos, size):
             small = first
             sv = heap[first]
             last = min(first + 8, size)
-            for c in range(first + 1, last):   # selects, not branches: the smallest child
-                cv = heap[c]                        # is a coin toss for the branch predictor
-                lt = cv < sv
-                small = c if lt else small
-                sv = cv if lt else sv
+            for c in range(first + 1, last):   # branches, not selects: at 256³ a mispredicted
+                cv = heap[c]                        # branch still runs ahead to the next level's
+                if cv < sv:                         # loads; selects wait for each compare
+                    small = c                       # (front 1.15x slower there, 0.91-0.98x when
+                    sv = cv                         # the heap fits the caches: docs/grow.md)
             heap[i] = sv
             pos[np.int64(sv & _LOW)] = i
             i = small
