@@ -37,10 +37,16 @@ def render_kernels(labels: bool) -> tuple:
 
 
 def say_if_compiling(kernels, *, workers: bool = False, err=None, command: str = "segment",
-                     what: str = "the segmentation's") -> bool:
+                     what: str = "the segmentation's", terminal_only: bool = False) -> bool:
     """Write one line to stderr when some of ``kernels`` are not in numba's cache (``workers``:
     the LocalCluster's worker processes compile them; ``command``/``what``: the line's prefix
-    and whose kernels); returns whether it did."""
+    and whose kernels); returns whether it did.  ``terminal_only``: only when stderr is a
+    terminal — for commands whose stderr is otherwise empty on success (grow's percentage is
+    terminal-only too; scripts and tests read an empty stderr as "all went well"), whereas
+    ``segment`` writes its phases to stderr always."""
+    stream = err or sys.stderr
+    if terminal_only and not getattr(stream, "isatty", lambda: False)():
+        return False
     from tagcast import _numba_cache
 
     missing = _numba_cache.uncached(kernels)
@@ -53,7 +59,7 @@ def say_if_compiling(kernels, *, workers: bool = False, err=None, command: str =
     who = "the workers compile" if workers else "compiling"
     later = ("they are compiled again on each run (no writable cache folder)"
              if _numba_cache.decision == "uncached" else f"later runs load them from {where}")
-    (err or sys.stderr).write(f"{command}: {who} {what} numba kernels first "
-                              f"({len(missing)} of {len(kernels)} not cached for this tagcast): "
-                              f"this run takes up to a few minutes longer; {later}\n")
+    stream.write(f"{command}: {who} {what} numba kernels first "
+                 f"({len(missing)} of {len(kernels)} not cached for this tagcast): "
+                 f"this run takes up to a few minutes longer; {later}\n")
     return True

@@ -109,10 +109,15 @@ def test_grow_says_it_too(tmp_path, capsys, monkeypatch):
     nib.save(nib.Nifti1Image(seeds, np.diag([2.0, 2.0, 2.0, 1.0])), str(tmp_path / "s.nii.gz"))
     argv = ["grow", str(src), "--seeds", str(tmp_path / "s.nii.gz"), "--background", "3"]
     monkeypatch.setattr(_numba_cache, "uncached", lambda kernels: [n for _, n in kernels])
+    # grow's stderr is empty on success unless it is a terminal (its percentage is terminal-only)
     assert main(argv + ["-o", str(tmp_path / "a.nii.gz")]) == 0
-    err = capsys.readouterr().err.splitlines()
-    assert err[0].startswith("grow: compiling the seed grower's numba kernels first (3 of 3 not "
-                             "cached for this tagcast)"), err
+    assert "numba" not in capsys.readouterr().err
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert main(argv + ["-o", str(tmp_path / "b.nii.gz")]) == 0
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "numba" in ln]
+    assert len(err) == 1 and err[0].startswith(
+        "grow: compiling the seed grower's numba kernels first (3 of 3 not cached for this "
+        "tagcast)"), err
     monkeypatch.undo()
     assert _numba_cache.uncached(compile_notice.GROW_KERNELS) == [] or \
         _numba_cache.decision == "uncached"           # that run cached them: the next says nothing
@@ -126,9 +131,13 @@ def test_render_says_it_too(tmp_path, capsys, monkeypatch):
     lab = (_volume() > 500).astype(np.uint8)
     nib.save(nib.Nifti1Image(lab, np.diag([2.0, 2.0, 2.0, 1.0])), str(tmp_path / "lab.nii.gz"))
     monkeypatch.setattr(_numba_cache, "uncached", lambda kernels: [n for _, n in kernels])
-    out = tmp_path / "x.png"
-    assert main(["render", str(src), "--labels", str(tmp_path / "lab.nii.gz"), "-o", str(out),
-                 "--size", "64x64"]) == 0 and out.exists()
+    argv = ["render", str(src), "--labels", str(tmp_path / "lab.nii.gz"), "--size", "64x64", "-o"]
+    # render's stderr stays empty on success unless it is a terminal (scripts and the viewer
+    # tests read an empty stderr as success)
+    assert main(argv + [str(tmp_path / "x.png")]) == 0
+    assert "numba" not in capsys.readouterr().err
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert main(argv + [str(tmp_path / "y.png")]) == 0 and (tmp_path / "y.png").exists()
     err = capsys.readouterr().err.splitlines()
     assert err[0].startswith("render: compiling the renderer's numba kernels first (3 of 3 not "
                              "cached for this tagcast)"), err

@@ -165,7 +165,8 @@ def run(args) -> int:
         sys.stderr.write(f"tagcast: warning: {w}\n")
     from tagcast.cli.compile_notice import GROW_KERNELS, say_if_compiling
 
-    say_if_compiling(GROW_KERNELS, command="grow", what="the seed grower's")   # a first run waits
+    say_if_compiling(GROW_KERNELS, command="grow", what="the seed grower's",  # a first run waits
+                     terminal_only=True)
     try:
         result = seg.grow_from_seeds(
             grow_intensity(vol.data), seeds, background=args.background, mask=mask,

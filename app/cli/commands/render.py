@@ -221,7 +221,7 @@ def run(args) -> int:
     from tagcast.cli.compile_notice import render_kernels, say_if_compiling
 
     say_if_compiling(render_kernels(bool(args.labels) or bool(args.demo)), command="render",
-                     what="the renderer's")       # a first run waits for numba
+                     what="the renderer's", terminal_only=True)   # a first run waits for numba
     from tagcast.scene_open import gpu_budget, is_zarr
 
     # an OME-Zarr stores its coarser levels: on llvmpipe its default budget is capped (budget.py)

@@ -117,7 +117,7 @@ def run(args) -> int:
     from tagcast.cli.compile_notice import render_kernels, say_if_compiling
 
     say_if_compiling(render_kernels(bool(args.labels) or not args.file), command="view",
-                     what="the renderer's")       # a first run waits for numba
+                     what="the renderer's", terminal_only=True)   # a first run waits for numba
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
     state.brick_cache = args.brick_cache    # and to --no-brick-cache
