@@ -425,6 +425,13 @@ class VolumeRenderer:
             self._target = None
 
     # ---- the frame ---------------------------------------------------------------------------
+    def reads_stored_normals(self, settings: RenderSettings) -> bool:
+        """Whether a frame with ``settings`` shades from the stored membership-normals texture
+        (tagged, shaded or with contour objects as of the last frame, ``normals_from`` =
+        ``membership``) — the frames that ``membership_computed`` would draw exactly."""
+        needs = settings.shading or self._mode_defines.get("HAS_CONTOUR", False)
+        return settings.mode != "baseline" and bool(needs) and settings.normals_from == "membership"
+
     def render(self, fbo, viewport: tuple[int, int, int, int], camera: OrbitCamera, lut: LookupTable,
                settings: RenderSettings) -> FrameStats:
         """Draw one frame into ``fbo`` at ``viewport`` (x, y, w, h; GL bottom-left origin).

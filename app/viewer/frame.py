@@ -14,6 +14,10 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.vi
 5. raymarches the 3D view into an offscreen texture — only when something it depends on changed
    (camera, LUT revision, settings, labels, size), so an idle frame costs almost nothing on
    llvmpipe — and draws it as the ImGui background, with the slice crosshair projected on it.
+   Once the picture has not changed for :attr:`ViewerFrame.settle_s` (the interactive window
+   sets it; off by default and in scripted runs) a picture shaded from the stored 2-byte
+   membership normals is drawn once more with normals computed in the shader
+   (``normals_from="membership_computed"``, exact); any change goes back to the fast frames.
 
 GL objects come from the moderngl context the owner gives; nothing here creates a window.
 ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
@@ -38,6 +42,9 @@ from tagcast.viewer.fine_slices import SlicePlanes
 from tagcast.viewer.slice_tools import SliceViews
 
 PANEL_WIDTH = 460.0
+SETTLE_S = 0.3              # the interactive window's delay before the exact settled frame
+COMPUTED_COST = 5.0         # a computed-normals frame costs up to ~5x a stored one on llvmpipe
+SETTLE_MAX_MS = 1500.0      # no settled frame whose estimated cost would block input longer
 
 
 @dataclass(frozen=True)
@@ -94,6 +101,11 @@ class ViewerFrame:
         self._slice_key: dict[str, tuple] = {}
         self.last_render_stats = None
         self.renders = 0                 # number of 3D raymarches (idle frames do none)
+        self.settle_s: float | None = None   # exact-normals frame after this many idle seconds
+        self.settle_max_ms: float | None = SETTLE_MAX_MS
+        self.clock = time.monotonic      # the settle delay's clock (tests inject their own)
+        self.settled = False             # the 3D texture holds the settled exact-normals frame
+        self._changed_at = 0.0           # clock() when the 3D picture last changed
         self.view3d_rect = Rect(0, 0, 0, 0)
         self.slice_rects: dict[str, Rect] = {}
         self.slice_headers: dict[str, str] = {}   # "axial 42/192" as drawn over each slice view
@@ -162,8 +174,14 @@ class ViewerFrame:
         settings = st.effective_settings()
         key = (st.camera.key(), id(st.lut), st.lut.revision, _settings_key(settings),
                st.labels_revision, st.volume_revision, w, h, refined)
+        now = self.clock()
         if not force and key == self._key3d:
-            return None
+            if not self._settle_due(now, settings):
+                return None
+            settings = settings.replace(normals_from="membership_computed")
+            self.settled = True      # set before drawing: a failed exact frame is not retried
+        else:
+            self._changed_at, self.settled = now, False
         if self._tex3d is None or self._tex3d.size != (w, h):
             from tagcast.renderer.context import release_framebuffer
 
@@ -185,6 +203,18 @@ class ViewerFrame:
             return None
         self.renders += 1
         return self.last_render_stats
+
+    def _settle_due(self, now: float, settings) -> bool:
+        """The unchanged picture is due its one exact-normals frame: settling is on, the picture
+        has rested ``settle_s`` (no drag, no refinement bringing blocks in), it was shaded from
+        the stored membership normals, and the exact frame's estimated cost is not too long."""
+        if self.settle_s is None or self.settled or self.state.interacting or self.refiner.active:
+            return False
+        if now - self._changed_at < self.settle_s or not self.renderer.reads_stored_normals(settings):
+            return False
+        last = self.last_render_stats
+        return (self.settle_max_ms is None or last is None
+                or last.wall_ms * COMPUTED_COST <= self.settle_max_ms)
 
     def save_3d_view(self, path, size: tuple[int, int]) -> str:
         """Render the 3D view alone (this view, LUT and settings, no panel) at ``size`` = (w, h)

@@ -26,7 +26,7 @@ import glfw  # imported before imgui_bundle so the system glfw is the one used
 import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
-from tagcast.viewer.frame import FrameClock, ViewerFrame
+from tagcast.viewer.frame import SETTLE_S, FrameClock, ViewerFrame
 from tagcast.viewer.host import ViewerHost
 
 NO_DISPLAY = ("no display available for the viewer; 'tagcast view … --frames N --screenshot "
@@ -114,6 +114,8 @@ class ViewerWindow(ViewerHost):
         busy = (st.interacting or self.frame_ui.panel.busy() or self.frame_ui.refining
                 or self.frame_ui.slices_pending)
         glfw.poll_events() if busy or self.scripted else glfw.wait_events_timeout(0.1)
+        # the idle wait's 0.1 s ticks bring the settled exact-normals frame (not in scripted runs)
+        self.frame_ui.settle_s = None if self.scripted else SETTLE_S
         (ww, wh), (fw, fh) = self.sizes()
         if ww == 0 or wh == 0 or fw == 0 or fh == 0:  # minimised: nothing to draw, do not spin
             glfw.wait_events_timeout(0.05)
