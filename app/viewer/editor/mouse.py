@@ -74,6 +74,11 @@ class EditMouse:
         ijk = None if phase == "release" else pick_voxel_3d(st, mx - rect.x, my - rect.y,
                                                                        rect.w, rect.h)
         self._send(st, phase, ijk, None)
+        if phase == "press" and ijk is None and not st.error:
+            # a stroke in 3D lands on the first visible object's voxel: on a scan with no
+            # object yet (only the CT shown as context) nothing is under the mouse — say so
+            st.status = ("nothing to paint on under the mouse in 3D: a stroke there lands on "
+                         "the first visible object; paint in a slice view")
         return True
 
     # ---- slice views -----------------------------------------------------------------------
