@@ -472,7 +472,7 @@ class SeedGrower:
         table = vals.astype(dtype)
         if background is not None:
             table[vals == background] = 0
-        out = np.where(label >= 0, table[np.maximum(label, 0)], 0).astype(dtype)
+        out = np.append(table, table.dtype.type(0))[label]   # label -1 (unlabelled) reads the 0
         out = out.reshape(self._grid)
         if existing is not None:
             out[run["locked"]] = existing[run["locked"]]
