@@ -23,14 +23,19 @@ Cases: the *tuning* subset — on which the default's parameters were chosen —
 and MR organs and grow_cases' four synthetic volumes; the *held-out* subset, printed as its own
 table, is the real labelled volumes of :mod:`benchmarks.real_scans` fetched from PyPI packages
 (lung CT lesion, brain MR lesion, 3D nuclei, MNI T1 grey/white) and two volumes of a second,
-differently built generator (:func:`grow_cases.voronoi_case`).  Then a timing row at 256³: first
-grow and re-grow after one stroke, CPU seconds, next to the watershed and FastGrowCut.
+differently built generator (:func:`grow_cases.voronoi_case`).  The *second held-out group*
+(``--cases held-out-2``, its own table) is :data:`real_scans.HELD_OUT_2`: pyradiomics' other
+three test cases (lung1 CT, brain2 MR, breast1 lesions), added once the first held-out group had
+judged three candidate changes, so that the next judgement is on cases nobody has looked at.
+Then a timing row at 256³: first grow and re-grow after one stroke, CPU seconds, next to the
+watershed and FastGrowCut.
 
     python3 -m benchmarks.interactive_bench                 # everything (~25 min CPU here)
     python3 -m benchmarks.interactive_bench --quick         # tiny synthetic cases, 2 rounds
     python3 -m benchmarks.interactive_bench --cases "shared CT organs" --methods adaptive,watershed
     python3 -m benchmarks.interactive_bench --json out.json
     python3 -m benchmarks.interactive_bench --cases tuning --methods adaptive@6,adaptive@26
+    python3 -m benchmarks.interactive_bench --cases held-out-2 --timing 0   # the fresh group
     python3 -m benchmarks.interactive_bench --cases none --timing 256     # the timing row only
     python3 -m benchmarks.interactive_bench --methods adaptive@6,adaptive@26,watershed,FastGrowCut
 
@@ -62,6 +67,8 @@ BG = gc.BACKGROUND
 PEERS = ("watershed", "FastGrowCut", "random walker")
 TUNING_REAL = ("shared CT organs", "shared MR organs")
 HELD_OUT_REAL = ("lung CT lesion", "brain MR lesion", "3D nuclei", "MNI T1 grey/white")
+HELD_OUT_REAL_2 = real_scans.HELD_OUT_2   # the second held-out group (fresh, real only)
+SECOND_TITLE = "Held-out cases, second group"
 DISC_MM = 3.0
 NOC_CAP = 10
 NOC_LEVELS = (0.85, 0.90)
@@ -286,6 +293,33 @@ def cases(quick=False, names=None, report=print):
     return tuning, held, prov
 
 
+def case_names(names):
+    """The case names a ``--cases`` list means: one group name (``tuning``, ``held-out`` — the
+    first held-out group: its four real cases and the two Voronoi volumes —, ``held-out-2``)
+    stands for its cases; None (all) and lists of case names stay as they are."""
+    if names == ["held-out-2"]:
+        return list(HELD_OUT_REAL_2)
+    if names == ["tuning"] or names == ["held-out"]:
+        every_t, every_h, _ = cases(True)
+        synthetic = every_t if names == ["tuning"] else every_h
+        return list(TUNING_REAL if names == ["tuning"] else HELD_OUT_REAL) + list(synthetic)
+    return names
+
+
+def second_held_out_cases(quick=False, names=None, report=print):
+    """The second held-out group: name → (image, truth, spacing, occupied), provenance dict.
+
+    Kept apart from :func:`cases` (whose (tuning, held-out) split the diagnostic scripts use)
+    so that nothing tuned or judged on the first groups reaches these cases by accident.
+    """
+    wanted = [c for c in HELD_OUT_REAL_2 if names is None or c in names]
+    if quick or not wanted:
+        return {}, {}
+    loaded = real_scans.load(wanted, report=report)
+    return ({k: c.as_tuple() for k, c in loaded.items()},
+            {k: c.provenance for k, c in loaded.items()})
+
+
 def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
     results = {}
     for cname, case in case_set.items():
@@ -409,7 +443,8 @@ def main(argv=None) -> int:
                     "32³ timing, no real scans")
     ap.add_argument("--rounds", type=int, default=None, help="R (default 5; --quick 2)")
     ap.add_argument("--noc-cap", type=int, default=NOC_CAP)
-    ap.add_argument("--cases", help="comma-separated case names (default all)")
+    ap.add_argument("--cases", help="comma-separated case names, or one group: tuning, "
+                    "held-out (the first held-out group), held-out-2 (the second) (default all)")
     ap.add_argument("--methods", help="comma-separated methods (default all)")
     ap.add_argument("--rw-max-voxels", type=int, default=400_000)
     ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "
@@ -421,28 +456,35 @@ def main(argv=None) -> int:
     edge = args.timing if args.timing is not None else (32 if args.quick else 256)
     factories = method_factories(args.methods.split(",") if args.methods else None)
     names = [c.strip() for c in args.cases.split(",")] if args.cases else None
-    if names == ["tuning"] or names == ["held-out"]:   # a whole subset by its name
-        every_t, every_h, _ = cases(True)
-        synthetic = every_t if names == ["tuning"] else every_h
-        names = list(TUNING_REAL if names == ["tuning"] else HELD_OUT_REAL) + list(synthetic)
+    names = case_names(names)
     tuning, held, prov = cases(args.quick, names)
+    held2, prov2 = second_held_out_cases(args.quick, names)
+    prov.update(prov2)
     print("Cases and provenance:")
     for k, v in prov.items():
-        if k in tuning or k in held:
-            print(f"- {k} ({'tuning' if k in tuning else 'held out'}): {v}")
+        if k in tuning or k in held or k in held2:
+            group = "tuning" if k in tuning else "held out" if k in held else \
+                "held out, second group"
+            print(f"- {k} ({group}): {v}")
     print("\nRuns (mean Dice after each round):")
     res_t = run_all(tuning, factories, rounds=rounds, noc_cap=noc_cap,
                     rw_max_voxels=args.rw_max_voxels)
     res_h = run_all(held, factories, rounds=rounds, noc_cap=noc_cap,
                     rw_max_voxels=args.rw_max_voxels)
+    res_h2 = run_all(held2, factories, rounds=rounds, noc_cap=noc_cap,
+                     rw_max_voxels=args.rw_max_voxels)
     default = GROW_DEFAULT_METHOD if any(m.partition("@")[0] == GROW_DEFAULT_METHOD
                                          for m in factories) else next(iter(factories))
     print_table("Tuning subset", res_t, rounds)
     print_table("Held-out cases", res_h, rounds)
+    if res_h2:
+        print_table(SECOND_TITLE, res_h2, rounds)
     ours = [m for m in factories if m == default or m.startswith(default + "@")] or [default]
     for m in ours:   # the default, and its neighbourhood variants when asked for
         print_summary("Tuning subset", res_t, rounds, m)
         print_summary("Held-out cases", res_h, rounds, m)
+        if res_h2:
+            print_summary(SECOND_TITLE, res_h2, rounds, m)
     timed = {k: v for k, v in factories.items()   # growcut/blobs: grow_bench
              if k in (default, "geodesic", "watershed", "FastGrowCut") or "@" in k}
     row = timing(edge, timed) if edge else {}
@@ -450,7 +492,8 @@ def main(argv=None) -> int:
         print_timing(edge, row, default)
     if args.json:
         Path(args.json).write_text(json.dumps(
-            {"rounds": rounds, "tuning": res_t, "held_out": res_h, "timing": row,
+            {"rounds": rounds, "tuning": res_t, "held_out": res_h, "held_out_2": res_h2,
+             "timing": row,
              "provenance": prov}, indent=1, default=str))
     return 0
 

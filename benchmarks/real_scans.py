@@ -27,6 +27,20 @@ Cases (:data:`LOADERS`):
   2009a T1 template with its grey- and white-matter probability maps; truth = the tissue whose
   probability is the larger where it is ≥ 0.5; averaged 2× (2 mm voxels, 98×116×94).
 
+The second held-out group (:data:`HELD_OUT_2`, added after the first group had judged three
+candidate changes): pyradiomics 3.0.1's three other test cases (its ``examples/testCases.csv``
+lists all five; the package is BSD-3-Clause, Harvard Medical School; the data's own licence is
+not stated), prepared like lung2 / brain1:
+
+* ``lung1 CT lesion`` — ``data/lung1_image.nrrd`` + ``lung1_label``: a chest CT (512×512×48,
+  0.57×0.57×5 mm) with one lung lesion of 837 voxels; cropped to it ± 30 mm in-plane / ± 3
+  slices and averaged 2× in-plane (1.14 mm).
+* ``brain2 MR lesion`` — ``data/brain2_image.nrrd`` + ``brain2_label``: a brain MR (256×256×23,
+  0.78×0.78×6.5 mm) with one lesion of 453 voxels; cropped to it ± 31 mm / ± 2 slices.
+* ``breast1 lesion`` — ``data/breast1_image.nrrd`` + ``breast1_label``: a breast crop
+  (45×120×21, 0.66×0.66×2.1 mm, intensities 6…248; the sdist does not state the modality)
+  with one lesion of 143 voxels; cropped to it ± 20 mm in-plane / ± 3 slices.
+
     python3 -m benchmarks.real_scans      # which cases load here, their shapes and provenance
 """
 
@@ -235,6 +249,25 @@ def brain_lesion():
                         "brain MR 256×256×25 at 0.78×0.78×6.5 mm with one lesion label")
 
 
+def lung1_lesion():
+    """pyradiomics' lung1: a second chest CT with one lung lesion (cropped, 2× in-plane)."""
+    return _pyradiomics("lung1", 30, 3, 2, "lung1 CT lesion",
+                        "chest CT 512×512×48 at 0.57×0.57×5 mm with one lesion label")
+
+
+def brain2_lesion():
+    """pyradiomics' brain2: a second brain MR with one lesion (cropped)."""
+    return _pyradiomics("brain2", 31, 2, 1, "brain2 MR lesion",
+                        "brain MR 256×256×23 at 0.78×0.78×6.5 mm with one lesion label")
+
+
+def breast1_lesion():
+    """pyradiomics' breast1: a breast crop with one lesion (cropped; modality not stated)."""
+    return _pyradiomics("breast1", 20, 3, 1, "breast1 lesion",
+                        "breast crop 45×120×21 at 0.66×0.66×2.1 mm (modality not stated) with "
+                        "one lesion label")
+
+
 def nuclei_3d():
     """stardist's 3D test image: fluorescence nuclei with instance labels."""
     import tifffile
@@ -268,7 +301,11 @@ def mni_tissue():
 
 LOADERS = {"shared CT organs": shared_ct, "shared MR organs": shared_mr,
            "lung CT lesion": lung_lesion, "brain MR lesion": brain_lesion,
-           "3D nuclei": nuclei_3d, "MNI T1 grey/white": mni_tissue}
+           "3D nuclei": nuclei_3d, "MNI T1 grey/white": mni_tissue,
+           "lung1 CT lesion": lung1_lesion, "brain2 MR lesion": brain2_lesion,
+           "breast1 lesion": breast1_lesion}
+# the second held-out group: real cases nobody looked at while choosing or judging candidates
+HELD_OUT_2 = ("lung1 CT lesion", "brain2 MR lesion", "breast1 lesion")
 
 
 def load(names=None, *, report=print):
