@@ -225,6 +225,11 @@ def main() -> int:
             regrows.append(time.perf_counter() - t4)
     t_fix = time.perf_counter() - t3
     ui.click_widget("edit:accept")
+    while st.editor.preview is not None and st.editor.accept_pending:
+        # Accept waits for the exact grow that follows the last dab's quick re-grow
+        if st.editor.job is not None:
+            st.editor.job.wait(600)
+        ui.frame()
 
     def scores():
         return scores_of(st.labels.original(), organ_of, truth, ts_lut)

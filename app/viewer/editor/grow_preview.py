@@ -255,9 +255,11 @@ def poll(state: ViewerState) -> bool:
     job.taken = True
     if job.error:
         state.error = job.error
+        ed.accept_pending = False
         return False
     if job.stopped or job.result is None:
         state.status = "grow cancelled"
+        ed.accept_pending = False
         return False
     _show(state, np.asarray(job.result))
     if ed.preview is not None:
@@ -322,15 +324,38 @@ def _write_changed(ids: np.ndarray, new: np.ndarray):
     return box
 
 
+def preview_is_current(state: ViewerState) -> bool:
+    """Whether the preview on show is the grow of the seeds as they are now: no grow running
+    and, with "update after each stroke", none due for a stroke since and no exact follow-up
+    of a quick re-grow due."""
+    ed = state.editor
+    job = None if ed is None else ed.job
+    if job is None:
+        return True
+    if job.running or not job.taken:
+        return False
+    if not ed.live:
+        return True
+    # the seeds effect re-grows after a stroke only while there are seeds (see SeedsEffect.poll)
+    regrow_due = (job.seeds_revision != ed.seeds_revision and ed.seeds is not None
+                  and bool(ed.seeds.any()))
+    return not (regrow_due or needs_exact_follow_up(state))
+
+
 def accept(state: ViewerState) -> bool:
     """Keep the preview: one undo step (a region step over the box where the preview differs
-    from the labels before it); the seeds are cleared.  Nothing is uploaded: the views already
-    show it."""
+    from the labels before it); the seeds stay.  Nothing is uploaded: the views already show
+    it.  While the grow of the last strokes is still to come (a correction dab re-growing, the
+    exact grow after a quick one) Accept waits for it — ``accept_pending``, done by the seeds
+    effect's poll — so what is kept is what Grow gives for these seeds, the last dab in it."""
     ed = state.editor
     if ed is None or ed.preview is None:
         return False
-    if ed.job is not None and ed.job.running:
-        ed.job.cancel()
+    if not preview_is_current(state):
+        ed.accept_pending = True
+        state.status = "Accept waits for the grow of the last strokes..."
+        return False
+    ed.accept_pending = False
     p = ed.preview
     ed.preview = None
     lab, orig = p.labels, p.original
@@ -388,6 +413,7 @@ def discard(state: ViewerState, *, quiet: bool = False) -> bool:
     ed = state.editor
     if ed is None:
         return False
+    ed.accept_pending = False
     if ed.job is not None and ed.job.running:
         ed.job.cancel()
     if ed.preview is None:

@@ -83,6 +83,11 @@ class SeedsEffect(BrushEffect):
             popup.report(state, grow_preview.start, factory=grower_factory, exact=False)
         elif ed.live and grow_preview.needs_exact_follow_up(state):
             popup.report(state, grow_preview.start, factory=grower_factory, exact=True)
+        if ed.accept_pending:            # Accept pressed while the last strokes re-grew
+            if ed.preview is None or state.error:   # dropped, or the re-grow could not run
+                ed.accept_pending = False
+            elif grow_preview.preview_is_current(state):
+                popup.report(state, grow_preview.accept)
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         """Seeds for which object, erase, the grow method, Grow/Cancel, Accept/Discard, Clear."""

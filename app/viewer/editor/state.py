@@ -126,6 +126,7 @@ class EditorState:
     seeds_wiped: int = 0              # bumped when seeds may have gone (the 3D view is redrawn)
     seed_boxes: list = field(default_factory=list)  # boxes changed since the 3D points took them
     live: bool = True                 # re-grow after each seed stroke while previewing
+    accept_pending: bool = False      # Accept waits for the grow of the last strokes
     grow_method: str | None = None    # None: the grower's default
     grow_overwrite: bool = False      # grow over the other objects too
     preview: GrowPreview | None = None
