@@ -41,3 +41,23 @@ def make_ui(gl_ctx, tmp_path, monkeypatch):
     yield make
     for ui in made:
         ui.release()
+
+
+@pytest.fixture
+def shared_ct_edit_ui(make_ui, totalseg_dir):
+    """``shared_ct_edit_ui(size=(1280, 900), value=None)``: the shared CT (example_ct_sm, 3 mm
+    voxels) with its organ labels and the totalseg LUT, in the Edit tab, ``value`` the chosen
+    object — the scene the Xvfb walks of the editor tools were made on."""
+    from tagcast.io import load_labels, load_volume
+    from tagcast.model.lut_files import preset_lut
+    from tagcast.viewer.editor import state as es
+
+    def make(size=(1280, 900), *, value: int | None = None):
+        vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
+        labels = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol)
+        ui = make_ui(size, scene=(vol, labels, preset_lut("totalseg")), tab="Edit")
+        if value is not None:
+            es.set_value(ui.state, value)
+        return ui
+
+    return make

@@ -8,20 +8,14 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
-from tagcast.io import load_labels, load_volume
-from tagcast.model.lut_files import preset_lut
 from tagcast.viewer.editor import hollow
-from tagcast.viewer.editor import state as es
 
 LIVER = 5
 
 
-def test_the_default_hollow_on_3_mm_voxels_is_refused_and_the_liver_stays(make_ui, totalseg_dir):
-    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
-    labels = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol)
-    ui = make_ui((1280, 900), scene=(vol, labels, preset_lut("totalseg")), tab="Edit")
+def test_the_default_hollow_on_3_mm_voxels_is_refused_and_the_liver_stays(shared_ct_edit_ui):
+    ui = shared_ct_edit_ui(value=LIVER)
     st = ui.state
-    es.set_value(st, LIVER)
     ui.click_widget("edit:tool:hollow")
     before = st.labels.original().copy()
     ui.click_widget("edit:hollow")                    # the default 2 mm shell
@@ -35,15 +29,12 @@ def test_the_default_hollow_on_3_mm_voxels_is_refused_and_the_liver_stays(make_u
     assert 0 < shell < (before == LIVER).sum()
 
 
-def test_a_margin_under_one_voxel_says_it_would_change_nothing(make_ui, totalseg_dir):
+def test_a_margin_under_one_voxel_says_it_would_change_nothing(shared_ct_edit_ui):
     """1 mm on 3 mm voxels: 'grow liver by 1 mm: nothing changed' with no word why, before."""
     from tagcast.viewer.editor import margin
 
-    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
-    labels = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol)
-    ui = make_ui((1280, 900), scene=(vol, labels, preset_lut("totalseg")), tab="Edit")
+    ui = shared_ct_edit_ui(value=LIVER)
     st = ui.state
-    es.set_value(st, LIVER)
     ui.click_widget("edit:tool:margin")
     margin.set_margin(st, mm=1.0)
     ui.click_widget("edit:margin_grow")

@@ -10,22 +10,16 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
-from tagcast.io import load_labels, load_volume
-from tagcast.model.lut_files import preset_lut
 from tagcast.viewer.editor import smoothing
-from tagcast.viewer.editor import state as es
 
 from tests.viewer.test_grow_alone_says_so import _warning_pixels
 
 LIVER = 5
 
 
-def test_the_kernel_is_shown_in_voxels_and_a_one_voxel_kernel_is_refused(make_ui, totalseg_dir):
-    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
-    labels = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol)
-    ui = make_ui((1280, 900), scene=(vol, labels, preset_lut("totalseg")), tab="Edit")
+def test_the_kernel_is_shown_in_voxels_and_a_one_voxel_kernel_is_refused(shared_ct_edit_ui):
+    ui = shared_ct_edit_ui(value=LIVER)
     st = ui.state
-    es.set_value(st, LIVER)
     ui.click_widget("edit:tool:smoothing")
     img = ui.frame()
     note = ui.frame_ui.panel.rects["edit:smooth_kernel"]

@@ -8,17 +8,13 @@ import os
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
-from tagcast.io import load_labels, load_volume
-from tagcast.model.lut_files import preset_lut
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor.state import Tool
 from tagcast.viewer.editor.statistics import HEADERS, StatsOptions, _cell
 
 
-def test_no_cell_of_the_41_organ_table_is_cut_and_none_is_in_exponent_form(make_ui, totalseg_dir):
-    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
-    labels = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol)
-    ui = make_ui((1280, 800), scene=(vol, labels, preset_lut("totalseg")), tab="Edit")
+def test_no_cell_of_the_41_organ_table_is_cut_and_none_is_in_exponent_form(shared_ct_edit_ui):
+    ui = shared_ct_edit_ui((1280, 800))
     ui.click_widget("edit:tool:statistics")
     ui.click_widget("edit:stats_compute")
     for _ in range(3):                     # fitted column widths settle over a frame or two
