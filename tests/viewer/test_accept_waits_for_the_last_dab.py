@@ -9,19 +9,12 @@ from tagcast.viewer.editor import grow_preview
 from tagcast.viewer.editor import state as es
 from tagcast.viewer.editor.seeds import SeedsEffect
 
-from tests.viewer.test_live_regrow_exact import _fresh_grow, _inside, _settle, _stroke, ct  # noqa: F401
+from tests.viewer.test_live_regrow_exact import _fresh_grow, _grown_organs, _settle, _stroke, ct  # noqa: F401
 
 
 def test_accept_right_after_a_correction_dab_keeps_what_grow_gives(ct):  # noqa: F811
     st, truth = ct
-    organs = [v for v in np.unique(truth) if v and (truth == v).sum() > 3000][:2]
-    for v in organs:
-        for k in (2, 4):
-            _stroke(st, int(v), _inside(truth, v, k))
-    for ijk in ((5, 5, 5), (115, 95, 25), (60, 5, 15), (5, 90, 10)):
-        _stroke(st, es.BACKGROUND_SEED, ijk)
-    grow_preview.start(st)
-    _settle(st)
+    organs = _grown_organs(st, truth, 2)
     shown = st.labels.original()
     # a background dab on a voxel the first organ took, away from its seeds
     taken = np.argwhere((shown == organs[0]) & (truth != organs[0]))

@@ -57,9 +57,10 @@ def _inside(truth, value, k):
     return tuple(int(x) for x in pts[k * len(pts) // 7])
 
 
-def test_the_live_regrow_ends_as_a_full_grow_after_strokes_and_erasing(ct):
-    st, truth = ct
-    organs = [v for v in np.unique(truth) if v and (truth == v).sum() > 3000][:3]
+def _grown_organs(st, truth, count):
+    """Two strokes in each of the first ``count`` organs of > 3000 voxels, four background dots,
+    Grow, settled; the organs' values."""
+    organs = [v for v in np.unique(truth) if v and (truth == v).sum() > 3000][:count]
     for v in organs:
         for k in (2, 4):
             _stroke(st, int(v), _inside(truth, v, k))
@@ -67,6 +68,12 @@ def test_the_live_regrow_ends_as_a_full_grow_after_strokes_and_erasing(ct):
         _stroke(st, es.BACKGROUND_SEED, ijk)
     grow_preview.start(st)
     _settle(st)
+    return organs
+
+
+def test_the_live_regrow_ends_as_a_full_grow_after_strokes_and_erasing(ct):
+    st, truth = ct
+    organs = _grown_organs(st, truth, 3)
     for v in organs:                                    # corrections: live re-grows
         _stroke(st, int(v), _inside(truth, v, 6))
     _settle(st)
