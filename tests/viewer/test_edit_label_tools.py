@@ -290,15 +290,22 @@ def test_scissors_drag_in_the_axial_view_cuts_through_all_slices(tall_ui):
     assert len(set(np.nonzero(cut)[2])) > 20        # not only the drawn slice
 
 
-def test_scissors_outline_in_the_3d_view_cuts_through_the_camera(tall_ui):
-    ui = tall_ui
-    st = ui.state
+def scissors_square_in_3d(ui):
+    """Scissors chosen in ``ui``; the labels before, the 3D view's rect and an 80 x 60 closed
+    square outline around its centre, in window pixels."""
     ui.click_widget("edit:tool:scissors")
     ui.frame()
-    before = _file(st).copy()
+    before = _file(ui.state).copy()
     v = ui.frame_ui.view3d_rect
     cx, cy = v.x + v.w / 2, v.y + v.h / 2
     pts = [(cx - 40, cy - 30), (cx + 40, cy - 30), (cx + 40, cy + 30), (cx - 40, cy + 30), (cx - 40, cy - 29)]
+    return before, v, pts
+
+
+def test_scissors_outline_in_the_3d_view_cuts_through_the_camera(tall_ui):
+    ui = tall_ui
+    st = ui.state
+    before, v, pts = scissors_square_in_3d(ui)
     az = st.camera.azimuth
     ui.mouse(*pts[0])
     ui.frame()

@@ -14,7 +14,7 @@ from tagcast.segmentation import editing
 from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.editor import scissors
 
-from tests.viewer.test_edit_label_tools import tall_ui  # noqa: F401 - the fixture
+from tests.viewer.test_edit_label_tools import scissors_square_in_3d, tall_ui  # noqa: F401 - the fixture
 from tests.viewer.test_editor import _file, _slice_xy
 
 
@@ -49,13 +49,7 @@ def test_a_quick_outline_in_a_slice_cuts_all_it_encloses(tall_ui):  # noqa: F811
 def test_a_quick_outline_in_the_3d_view_cuts_all_it_encloses(tall_ui):  # noqa: F811
     ui = tall_ui
     st = ui.state
-    ui.click_widget("edit:tool:scissors")
-    ui.frame()
-    before = _file(st).copy()
-    v = ui.frame_ui.view3d_rect
-    cx, cy = v.x + v.w / 2, v.y + v.h / 2
-    pts = [(cx - 40, cy - 30), (cx + 40, cy - 30), (cx + 40, cy + 30), (cx - 40, cy + 30),
-           (cx - 40, cy - 29)]
+    before, v, pts = scissors_square_in_3d(ui)
     _quick_outline(ui, pts)
     assert len(st.history.undo_stack) == 1, (st.status, st.error)
     outline = [(x - v.x, y - v.y) for x, y in pts]
