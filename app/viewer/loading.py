@@ -85,6 +85,10 @@ def read_scene_path(current, path, *, budget_mb: float | None = None,
     from tagcast.viewer.actions.files import LUT_SUFFIXES, read_path
 
     p = str(path)
+    from tagcast.scene_file import is_scene_name, open_scene_file
+
+    if is_scene_name(p):       # a saved scene (NAME.tagcast.json): image, labels, seeds, view
+        return "scene", open_scene_file(p, budget_mb=budget_mb, brick_cache=brick_cache)
     if not p.lower().endswith(LUT_SUFFIXES) and is_zarr(p) \
             and not (current is not None and _is_label_image(p)):
         return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels,
@@ -200,6 +204,14 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
     try:
         if job.kind == "path" and kind == "lut":
             files.load_lut_file(st, result)          # a small table: read here (remembered)
+            return True
+        if kind == "scene":                          # (OpenedScene, SceneFile)
+            from tagcast.viewer.actions.scene_file import show_scene
+
+            kept = _keep_unsaved_work(st)
+            show_scene(st, *result)
+            st.status += kept
+            st.recent = RecentFiles().add(job.path)
             return True
         if kind == "labels":
             if st.volume is not job.like:

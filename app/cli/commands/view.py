@@ -35,7 +35,8 @@ def _window(state, size, *, scripted: bool):
 def register(sub) -> None:
     p = sub.add_parser("view", help="the interactive viewer (the demo when no file is given)",
                        description="Open a volume (and its labels) in the interactive viewer.")
-    p.add_argument("file", nargs="?", help="volume: NIfTI, NRRD, DICOM folder, TIFF stack, NumPy")
+    p.add_argument("file", nargs="?", help="volume: NIfTI, NRRD, DICOM folder, TIFF stack, NumPy; "
+                   "or a scene saved by the viewer (NAME.tagcast.json)")
     p.add_argument("--labels", metavar="L", help="label volume on the same grid")
     p.add_argument("--lut", metavar="F", help="lookup table (tagcast JSON, Slicer .ctbl/.txt, "
                    "ITK-SNAP .label) or a preset: demo, figure17, totalseg")
@@ -121,7 +122,23 @@ def run(args) -> int:
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
     state.brick_cache = args.brick_cache    # and to --no-brick-cache
-    if args.file:
+    from tagcast.scene_file import is_scene_name
+
+    if args.file and is_scene_name(args.file):    # a saved scene: image, labels, seeds, LUT, view
+        if args.labels:
+            raise TagcastError("a scene brings its own segmentation; give either the scene or "
+                               "--labels, not both", path=args.file)
+        from tagcast.scene_file import open_scene_file
+        from tagcast.viewer.actions.scene_file import show_scene
+
+        opened, scene = open_scene_file(args.file, budget_mb=args.gpu_budget,
+                                        brick_cache=args.brick_cache)
+        if args.lut:
+            scene.lut = load_lut_arg(args.lut, opened.labels)
+        show_scene(state, opened, scene)
+        vol = opened.volume
+        state.recent = RecentFiles().add(args.file)
+    elif args.file:
         from tagcast.scene_open import open_scene
 
         opened = open_scene(args.file, args.labels, budget_mb=args.gpu_budget,

@@ -14,12 +14,17 @@ KEY_VIEWS = {"1": "anterior", "2": "posterior", "3": "left", "4": "right", "5": 
 
 def key(state: ViewerState, name: str, *, ctrl: bool = False, shift: bool = False) -> bool:
     """Keyboard shortcut by key name ('1'…'6', 'a', 'p', 'l', 'r', 's', 'i', 'home', 'f12',
-    'tab', 'z', 'y', 'q' with Ctrl: quit, 'escape'); returns True when the key did something."""
+    'tab', 'z', 'y', 'q' with Ctrl: quit, 's' with Ctrl: save the scene, 'escape'); returns True when the key did something."""
     name = name.lower()
     if ctrl and name == "z":
         return redo(state) if shift else undo(state)
     if ctrl and name == "y":
         return redo(state)
+    if ctrl and name == "s":     # save the scene again (File tab, Save scene names it first)
+        from tagcast.viewer.actions.scene_file import quick_save
+
+        quick_save(state)
+        return True
     if ctrl and name == "q":     # close the window (the host asks first with unsaved edits)
         state.quit_requested = True
         return True

@@ -47,6 +47,10 @@ class FileTab(Tab):
         if self.busy():
             return
         self._apply_finished(st)   # a read that finished since the last frame goes first
+        from tagcast.scene_file import is_scene_name
+
+        if is_scene_name(path):
+            kind = "path"      # a scene (NAME.tagcast.json) typed as the volume: opened whole
         job = popup.report(st, start_load, kind, zarr_folder_of(path))
         if job is None:
             return
@@ -113,6 +117,7 @@ class FileTab(Tab):
             imgui.end_disabled()
             self._rect(imgui, "open_cancel")
         imgui.text_disabled("empty path: a file dialog; or drop files on the window")
+        self._scene_line(imgui, st, busy)
         if st.volume is not None:
             v = st.volume
             imgui.text_wrapped(f"{os.path.basename(v.path) if v.path else 'demo'}: {v.data.shape} "
@@ -130,6 +135,34 @@ class FileTab(Tab):
             self._rect(imgui, f"recent:{i}")
             if imgui.is_item_hovered():
                 imgui.set_tooltip(p)
+
+
+    def save_scene(self, st: ViewerState) -> None:
+        """Save scene: to the typed name (the overwrite switch allows replacing a file), else
+        again to the scene the volume was opened from or saved as (Ctrl+S does the same)."""
+        from tagcast.viewer.actions import scene_file
+
+        typed = self.panel.paths.get("save_scene", "").strip()
+        if typed:
+            popup.report(st, scene_file.save_scene, typed, force=self.panel.force_overwrite)
+        else:
+            scene_file.quick_save(st)
+
+    def _scene_line(self, imgui, st: ViewerState, busy: bool) -> None:
+        imgui.separator_text("scene (NAME.tagcast.json: image path, labels with seeds, LUT, view)")
+        imgui.set_next_item_width(-190)
+        _, self.panel.paths["save_scene"] = imgui.input_text(
+            "##scenepath", self.panel.paths.get("save_scene", ""))
+        self._rect(imgui, "save_scene_path")
+        imgui.same_line()
+        imgui.begin_disabled(busy or st.volume is None)
+        if imgui.button("Save scene..."):
+            self.save_scene(st)
+        imgui.end_disabled()
+        self._rect(imgui, "save_scene")
+        imgui.same_line()
+        self.panel.overwrite_checkbox(imgui, "scene")
+        imgui.text_disabled("open a scene with Open volume (or drop it); Ctrl+S saves it again")
 
 
 def zarr_folder_of(path) -> str:

@@ -1,0 +1,306 @@
+"""A saved scene, ``NAME.tagcast.json``: what ``Save scene`` in the viewer's File tab writes and
+``tagcast view NAME.tagcast.json`` (or the File tab's Open) opens back.
+
+A scene is two files side by side:
+
+* ``NAME.seg.nrrd`` — the segmentation *with its seed layer* (the Grow seeds, background seeds
+  included, as a second layer of segments: :mod:`tagcast.io.seg_nrrd`), written by
+  :func:`tagcast.io.write_labels` on the image's own grid, so Slicer opens it too;
+* ``NAME.tagcast.json`` — a small versioned manifest (``"format": "tagcast-scene"``,
+  ``"version": 1``) that refers to the image by path (relative to the manifest, plus the
+  absolute path as a fall-back when the manifest was moved without the image), the image's grid
+  (shape, spacing: a different image under the same name is refused), the segmentation's file
+  name, the LUT (names, colours and opacity, visibility, modes — the focus set is the visible
+  objects, also listed as ``"focus"``), and the view: camera, render settings, window/level.
+
+Both files are written atomically (:mod:`tagcast.atomic`), the manifest last: a failed save
+leaves no manifest (or the previous scene's), never one that refers to a half-written
+segmentation.  Reading checks everything before anything is shown; each problem is one
+:class:`~tagcast.errors.TagcastError` line that names the file, says what is wrong and what to do.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+SUFFIX = ".tagcast.json"
+FORMAT = "tagcast-scene"
+VERSION = 1
+
+
+def is_scene_name(path) -> bool:
+    """Whether ``path`` names a scene manifest (``*.tagcast.json``)."""
+    return str(path).lower().endswith(SUFFIX)
+
+
+def scene_path(path) -> Path:
+    """``path`` as a manifest name: ``NAME.tagcast.json`` (the suffix added when missing)."""
+    p = Path(os.path.expanduser(str(path)))
+    return p if is_scene_name(p) else p.with_name(p.name + SUFFIX)
+
+
+def segmentation_path(manifest) -> Path:
+    """The segmentation file stored beside ``manifest``: ``NAME.seg.nrrd``."""
+    m = Path(manifest)
+    return m.with_name(m.name[: -len(SUFFIX)] + ".seg.nrrd")
+
+
+@dataclass
+class SceneFile:
+    """A manifest read and checked by :func:`read_scene`: the files it refers to (found), and
+    what the viewer puts back."""
+
+    path: Path
+    image: Path
+    segmentation: Path | None
+    shape: tuple
+    lut: object = None          # a LookupTable, or None (no labels saved)
+    focus: list | None = None
+    camera: dict | None = None
+    render: dict | None = None
+    window_level: tuple | None = None
+
+
+# ---- writing ----------------------------------------------------------------------------------
+
+def write_scene(path, *, volume, labels=None, lut=None, seeds=None, camera=None, settings=None,
+                window_level=None, force: bool = False) -> Path:
+    """Write a scene (see the module doc) for ``volume`` (read from a file) and its ``labels``,
+    ``lut``, grow ``seeds`` (the labels' grid; 0 none, a label value, -1 background), ``camera``
+    (an OrbitCamera), ``settings`` (RenderSettings) and ``window_level``.  Refuses an existing
+    manifest or segmentation unless ``force``; returns the manifest's path."""
+    from tagcast.atomic import atomic_write_text, check_writable
+    from tagcast.output_claim import release_output
+
+    manifest = scene_path(path)
+    image = _image_file(volume)
+    seg = segmentation_path(manifest)
+    if labels is not None and seg.exists() and not force:
+        raise TagcastError("already exists (the scene's segmentation); tick 'overwrite' or use "
+                           "--force to replace the scene, or choose another name", path=seg)
+    check_writable(manifest, force=force, what="the scene")
+    try:
+        if labels is not None:
+            from tagcast.io import write_labels
+
+            write_labels(labels, str(seg), force=True, lut=lut, like=volume, seeds=seeds)
+        text = json.dumps(_manifest(manifest, image, volume, labels, lut, seg, seeds, camera,
+                                    settings, window_level), indent=1)
+    except BaseException:
+        release_output(manifest)
+        raise
+    return atomic_write_text(manifest, text + "\n", force=force)   # last: the scene exists now
+
+
+def _image_file(volume) -> Path:
+    """The file ``volume`` was read from, at full resolution (a scene refers to its image)."""
+    if volume is None:
+        raise TagcastError("there is no volume to save a scene of; open an image first")
+    if not getattr(volume, "path", None):
+        raise TagcastError("the volume was not read from a file (the demo or an array); a scene "
+                           "refers to its image by path: save or open the image from a file first")
+    meta = getattr(volume, "metadata", {}) or {}
+    if int(meta.get("pyramid_level", 0) or 0) or int(meta.get("zarr_level", 0) or 0):
+        raise TagcastError("the volume is shown at a coarser level of its file (it does not fit "
+                           "the GPU budget); a scene keeps the full-resolution grid: open it with "
+                           "a larger --gpu-budget, or save the labels (.seg.nrrd) instead",
+                           path=volume.path)
+    return Path(os.path.abspath(os.path.expanduser(str(volume.path))))
+
+
+def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds, camera,
+              settings, window_level) -> dict:
+    lut_dict = lut.to_dict() if lut is not None else None
+    focus = None if lut is None or labels is None else \
+        [int(v) for v in labels.values[1:] if (e := lut.entries.get(int(v))) is None or e.visible]
+    view = {}
+    if camera is not None:
+        view["camera"] = {f.name: _plain(getattr(camera, f.name)) for f in fields(camera)}
+    if settings is not None:
+        view["render"] = {k: _plain(v) for k, v in asdict(settings).items()}
+    if window_level is not None:
+        view["window"], view["level"] = float(window_level[0]), float(window_level[1])
+    n_seeds = 0 if seeds is None or labels is None else int(np.count_nonzero(seeds))
+    return {"format": FORMAT, "version": VERSION,
+            "image": os.path.relpath(image, manifest.parent.resolve()),
+            "image_absolute": str(image),
+            "grid": {"shape": [int(n) for n in volume.data.shape[:3]],
+                     "spacing": [float(s) for s in volume.spacing]},
+            "segmentation": seg.name if labels is not None else None,
+            "seed_voxels": n_seeds,
+            "lut": lut_dict, "focus": focus, "view": view}
+
+
+def _plain(v):
+    """A JSON value for a camera or render-settings field (arrays and tuples become lists)."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+# ---- reading ----------------------------------------------------------------------------------
+
+REOPEN = "save the scene again from the viewer (File tab, Save scene)"
+
+
+def read_scene(path) -> SceneFile:
+    """Read and check a manifest: JSON, format and version, the image and segmentation found,
+    the LUT valid.  Each problem is one TagcastError naming the manifest."""
+    from tagcast.model.lut import LookupTable
+
+    manifest = Path(os.path.expanduser(str(path)))
+    info = _read_json(manifest)
+    image = _find_image(manifest, info)
+    shape = _grid_shape(manifest, info)
+    seg = info.get("segmentation")
+    seg_path = None
+    if seg is not None:
+        if not isinstance(seg, str) or not seg:
+            raise TagcastError(f"\"segmentation\" must be a file name, got {seg!r}; {REOPEN}",
+                               path=manifest)
+        seg_path = manifest.parent / seg
+        if not seg_path.is_file():
+            raise TagcastError(f"the scene's segmentation {seg} is not beside the manifest "
+                               f"({seg_path} not found); keep NAME.seg.nrrd next to "
+                               "NAME.tagcast.json when moving a scene", path=manifest)
+    lut = None
+    if info.get("lut") is not None:
+        try:
+            lut = LookupTable.from_dict(info["lut"])
+        except TagcastError as err:
+            raise TagcastError(f"the scene's LUT is damaged ({err}); {REOPEN}", path=manifest) from None
+    view = info.get("view") or {}
+    if not isinstance(view, dict):
+        raise TagcastError(f"\"view\" must be an object; {REOPEN}", path=manifest)
+    wl = (view["window"], view["level"]) if "window" in view and "level" in view else None
+    if wl is not None and not all(isinstance(x, (int, float)) and math.isfinite(x) for x in wl):
+        raise TagcastError(f"the window/level {wl} are not numbers; {REOPEN}", path=manifest)
+    focus = info.get("focus")
+    if focus is not None and not (isinstance(focus, list) and all(isinstance(v, int) for v in focus)):
+        raise TagcastError(f"\"focus\" must be a list of label values, got {focus!r}; {REOPEN}",
+                           path=manifest)
+    return SceneFile(manifest, image, seg_path, shape, lut, focus, view.get("camera"),
+                     view.get("render"), wl)
+
+
+def _read_json(manifest: Path) -> dict:
+    what = f"open a scene saved by tagcast (NAME{SUFFIX})"
+    try:
+        text = manifest.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TagcastError("no such scene file; check the name", path=manifest) from None
+    except IsADirectoryError:
+        raise TagcastError(f"is a folder, not a scene file; {what}", path=manifest) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise TagcastError(f"cannot read the scene ({getattr(err, 'strerror', None) or err}); {what}",
+                           path=manifest) from None
+    try:
+        info = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise TagcastError(f"is not a tagcast scene: not JSON ({err.msg} at line {err.lineno}); "
+                           f"{what}", path=manifest) from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise TagcastError(f"is not a tagcast scene (no \"format\": \"{FORMAT}\"); {what}",
+                           path=manifest)
+    version = info.get("version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise TagcastError(f"the scene has no valid \"version\" (got {version!r}); {REOPEN}",
+                           path=manifest)
+    if version != VERSION:
+        newer = version > VERSION
+        raise TagcastError(f"is a scene of version {version}; this tagcast reads version {VERSION}: "
+                           + ("update tagcast to open it" if newer else REOPEN), path=manifest)
+    return info
+
+
+def _find_image(manifest: Path, info: dict) -> Path:
+    """The image: its path relative to the manifest, else the absolute path it was saved with."""
+    rel, absolute = info.get("image"), info.get("image_absolute")
+    if not isinstance(rel, str) or not rel:
+        raise TagcastError(f"the scene names no image (\"image\" missing); {REOPEN}", path=manifest)
+    tried = [manifest.parent / rel]
+    if isinstance(absolute, str) and absolute:
+        tried.append(Path(absolute))
+    for p in tried:
+        if p.exists():
+            return p
+    raise TagcastError(f"the scene's image {rel} is not found (looked for "
+                       f"{' and '.join(str(p) for p in tried)}); put the image back there, or "
+                       "open it with 'tagcast view IMAGE --labels NAME.seg.nrrd' and save the "
+                       "scene again", path=manifest)
+
+
+def _grid_shape(manifest: Path, info: dict) -> tuple:
+    grid = info.get("grid")
+    try:
+        shape = tuple(int(n) for n in grid["shape"])
+        assert len(shape) == 3 and min(shape) > 0
+    except (TypeError, KeyError, ValueError, AssertionError):
+        raise TagcastError(f"the scene's \"grid\" is missing or damaged ({grid!r}); {REOPEN}",
+                           path=manifest) from None
+    return shape
+
+
+# ---- opening ----------------------------------------------------------------------------------
+
+def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool = False):
+    """Read a scene for the viewer: ``(OpenedScene, SceneFile)`` — the image (within the GPU
+    budget, as ``tagcast view FILE`` opens it) with the segmentation and its seed layer
+    (``labels.metadata["seeds"]``, taken by the viewer as its seed layer).  An image whose grid
+    is not the one the scene was saved on is refused."""
+    from tagcast.io import load_labels, load_volume
+    from tagcast.scene_open import scene_for_volume
+
+    scene = read_scene(path)
+    vol = load_volume(str(scene.image))
+    if tuple(vol.data.shape[:3]) != scene.shape:
+        raise TagcastError(f"the image {scene.image} has the grid {_fmt(vol.data.shape[:3])}, but "
+                           f"the scene was saved on {_fmt(scene.shape)}: it is another image now; "
+                           "put the scene's image back, or open the new one on its own",
+                           path=scene.path)
+    labels = None
+    if scene.segmentation is not None:
+        try:
+            labels = load_labels(str(scene.segmentation), like=vol)
+        except TagcastError as err:
+            raise TagcastError(f"the scene's segmentation does not fit its image ({err}); "
+                               f"{REOPEN}", path=scene.path) from None
+    return scene_for_volume(vol, labels, budget_mb=budget_mb), scene
+
+
+def _fmt(shape) -> str:
+    return "×".join(str(int(n)) for n in shape)
+
+
+def restore_view(scene: SceneFile, camera, settings):
+    """The camera (changed in place) and render settings (a new RenderSettings) the scene saved,
+    over ``camera`` and ``settings``; fields it does not know are left as they are."""
+    if scene.camera:
+        names = {f.name for f in fields(camera)}
+        for k, v in scene.camera.items():
+            if k in names:
+                cur = getattr(camera, k)
+                setattr(camera, k, np.asarray(v, float) if isinstance(cur, np.ndarray) else
+                        type(cur)(v) if isinstance(cur, (int, float, bool)) else v)
+    if scene.render:
+        names = {f.name for f in fields(settings)}
+        changes = {k: (tuple(v) if isinstance(getattr(settings, k), tuple) and isinstance(v, list)
+                       else v) for k, v in scene.render.items() if k in names}
+        try:
+            settings = settings.replace(**changes)
+        except (TagcastError, TypeError, ValueError) as err:
+            raise TagcastError(f"the scene's render settings are damaged ({err}); {REOPEN}",
+                               path=scene.path) from None
+    return settings

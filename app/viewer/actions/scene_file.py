@@ -1,0 +1,85 @@
+"""Saving and opening a scene (``NAME.tagcast.json``, :mod:`tagcast.scene_file`) from the
+viewer: File tab, Save scene / Open, and ``Ctrl+S``. (A section of the panel's actions:
+:mod:`tagcast.viewer.actions`.)"""
+
+from __future__ import annotations
+
+import copy
+import os
+
+from tagcast.model.state import ViewerState
+from tagcast.wording import count
+
+
+def save_scene(state: ViewerState, path, force: bool = False) -> str:
+    """Write the open scene — image path, labels with the seed layer (``.seg.nrrd``), LUT, focus,
+    camera, render settings — as ``path`` (``.tagcast.json`` added when missing); refuses to
+    replace files unless ``force`` (the overwrite switch).  Clears the unsaved-edits state (the
+    close prompt no longer asks); returns the manifest's path."""
+    from tagcast.scene_file import write_scene
+
+    seeds = getattr(state.editor, "seeds", None)
+    written = write_scene(path, volume=state.volume, labels=state.labels, lut=state.lut,
+                          seeds=seeds, camera=state.camera, settings=state.settings,
+                          window_level=(state.window, state.level), force=force)
+    state.history.mark_saved()
+    _remember(state, written)
+    n_seeds = 0 if seeds is None or state.labels is None else int((seeds != 0).sum())
+    what = "no labels" if state.labels is None else \
+        f"{count(len(state.object_values()), 'object')}, {count(n_seeds, 'seed voxel')}"
+    state.status = f"saved scene {os.path.basename(str(written))} ({what})"
+    return str(written)
+
+
+def quick_save(state: ViewerState) -> bool:
+    """``Ctrl+S``: save the scene again where it was opened from or last saved (it replaces that
+    scene); without one, the status line says how to name it.  True when saved."""
+    from tagcast.viewer.actions import popup
+
+    target = current_scene(state)
+    if not target:
+        state.status = ("Ctrl+S saves the scene once it has a name: type one in the File tab "
+                        "next to 'Save scene' (NAME.tagcast.json)")
+        return False
+    return popup.report(state, save_scene, target, True) is not None
+
+
+def show_scene(state: ViewerState, opened, scene) -> None:
+    """Show a scene read by :func:`tagcast.scene_file.open_scene_file`: its image, objects and
+    seeds (the next Grow competes with them all), LUT and focus, then its camera and render
+    settings.  The view is checked before anything changes (a damaged one leaves the open scene
+    as it was)."""
+    from tagcast.scene_file import restore_view
+    from tagcast.viewer.actions import scene as scene_actions
+
+    restore_view(scene, copy.deepcopy(state.camera), state.settings)   # raises before any change
+    scene_actions.show_opened(state, opened, scene.lut.copy() if scene.lut is not None else None)
+    state.settings = restore_view(scene, state.camera, state.settings)
+    if scene.window_level is not None:
+        state.window, state.level = (float(x) for x in scene.window_level)
+    state.camera_revision += 1
+    state.history.mark_saved()
+    _remember(state, scene.path)
+    n = len(state.object_values()) if state.labels is not None else 0
+    seeds = getattr(state.editor, "seeds", None)
+    n_seeds = 0 if seeds is None else int((seeds != 0).sum())
+    state.status = (f"opened scene {os.path.basename(str(scene.path))}: {count(n, 'object')}, "
+                    f"{count(n_seeds, 'seed voxel')}") + (f"; {opened.note}" if opened.note else "")
+
+
+def _remember(state: ViewerState, manifest) -> None:
+    """The scene the open volume was saved as or opened from (Ctrl+S saves it again)."""
+    state.scene_file = (str(manifest), _volume_file(state))
+
+
+def current_scene(state: ViewerState) -> str | None:
+    """The scene file of the open volume, or None (none yet, or another volume opened since)."""
+    saved = getattr(state, "scene_file", None)
+    if not saved or saved[1] is None or saved[1] != _volume_file(state):
+        return None
+    return saved[0]
+
+
+def _volume_file(state: ViewerState) -> str | None:
+    path = getattr(state.volume, "path", None)
+    return os.path.abspath(str(path)) if path else None
