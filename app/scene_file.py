@@ -130,13 +130,22 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
         view["window"], view["level"] = float(window_level[0]), float(window_level[1])
     n_seeds = 0 if seeds is None or labels is None else int(np.count_nonzero(seeds))
     return {"format": FORMAT, "version": VERSION,
-            "image": os.path.relpath(image, manifest.parent.resolve()),
+            "image": _relative(image, manifest),
             "image_absolute": str(image),
             "grid": {"shape": [int(n) for n in volume.data.shape[:3]],
                      "spacing": [float(s) for s in volume.spacing]},
             "segmentation": seg.name if labels is not None else None,
             "seed_voxels": n_seeds,
             "lut": lut_dict, "focus": focus, "view": view}
+
+
+def _relative(image: Path, manifest: Path) -> str:
+    """The image's path relative to the manifest's folder; absolute where there is none (another
+    drive on Windows)."""
+    try:
+        return os.path.relpath(image, manifest.parent.resolve())
+    except ValueError:
+        return str(image)
 
 
 def _plain(v):

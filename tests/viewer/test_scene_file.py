@@ -115,6 +115,15 @@ def test_ctrl_s_saves_the_scene_again_and_another_volume_is_not_saved_over_it(se
     assert keys.key(st, "s", ctrl=True)
     assert st.status.startswith("saved scene x.tagcast.json"), st.status
     assert _reopen(tmp_path / "x.tagcast.json").lut.entries[made[LIVER]].name == "hepar"
+    from dataclasses import replace
+
+    from tagcast.viewer.actions import scene
+
+    written = (tmp_path / "x.tagcast.json").read_bytes()
+    scene.load_scene(st, replace(st.volume, path=str(tmp_path / "other.nii.gz")))
+    assert keys.key(st, "s", ctrl=True)            # another volume: not saved over the scene
+    assert "type one in the File tab" in st.status
+    assert (tmp_path / "x.tagcast.json").read_bytes() == written
 
 
 def test_an_existing_scene_is_replaced_only_with_overwrite(session, tmp_path):
