@@ -43,8 +43,9 @@ read it whole; "show: only" shows just the rows the filter lists.
 Keys: 1-6 or A P L R S I standard views (anterior, posterior, left, right, superior,
 inferior), Home or 0 resets, C centres on the selection, F12 or F2 saves a screenshot of
 the window (the Screenshot button also saves the 3D view alone at any size), F1 this help,
-Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo, Ctrl+Q closes
-the window (asking first when edits are not saved).
+Tab or H hides/shows the panel, Ctrl+Z undo, Ctrl+Y or Ctrl+Shift+Z redo, Ctrl+S saves
+the scene again (File tab, Save scene names it), Ctrl+Q closes the window (asking first
+when edits are not saved).
 Edit tab: B paint, E erase, G seeds, N navigate (left drag orbits again), [ and ] brush
 size; with a tool, left drag paints in a slice view (disc) or the 3D view (sphere).
 Drop a volume, label or LUT file on the window to open it."""
