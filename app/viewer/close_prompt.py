@@ -22,7 +22,12 @@ RESTORE = "Restore autosave"
 
 def default_save_path(st: ViewerState) -> str:
     """Where Save proposes to write: beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
-    segmentation keeps names and colours), with a number added while the name is taken."""
+    segmentation keeps names and colours), with a number added while the name is taken — or the
+    scene the volume was opened from or saved as (``NAME.tagcast.json``: Save saves it again)."""
+    from tagcast.viewer.actions.scene_file import current_scene
+
+    if current_scene(st):
+        return current_scene(st)
     vol = st.volume
     path = getattr(vol, "path", None) if vol is not None else None
     folder = os.path.dirname(os.path.abspath(str(path))) if path else os.getcwd()
@@ -85,8 +90,15 @@ class NothingLost:
     # ---- the user's answers ----------------------------------------------------------------------
     def save(self, st: ViewerState, path: str, force: bool = False) -> bool:
         """Save the labels to ``path``, then close; False (and the reason shown) if it failed."""
+        from tagcast.scene_file import is_scene_name
+        from tagcast.viewer.actions import scene_file
+
         try:
-            files.save_labels_file(st, path, force=force)
+            if is_scene_name(path):   # the whole scene (the open one is saved over: it is the same)
+                same = scene_file.current_scene(st) == os.path.abspath(os.path.expanduser(path))
+                scene_file.save_scene(st, path, force=force or same)
+            else:
+                files.save_labels_file(st, path, force=force)
         except TagcastError as err:
             self.message = str(err)
             return False
