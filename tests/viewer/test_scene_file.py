@@ -191,3 +191,19 @@ def test_bad_scenes_are_one_line_in_the_status_and_leave_the_scene(session, tmp_
         p.write_text(json.dumps(info))
     msg = _bad(tmp_path, session, other_grid)
     assert "saved on 9×9×9" in msg
+
+
+def test_the_close_prompt_saves_the_open_scene(session, tmp_path):
+    from tagcast.viewer.close_prompt import NothingLost
+
+    st, _, made = session
+    scene_actions.save_scene(st, str(tmp_path / "p.tagcast.json"))
+    back = _reopen(tmp_path / "p.tagcast.json")
+    from tagcast.viewer.actions import lut
+
+    lut.rename(back, made[LIVER], "hepar")         # an edit not saved yet
+    prompt = NothingLost()
+    assert not prompt.may_close(back)
+    assert prompt.path == str(tmp_path / "p.tagcast.json")     # Save proposes the open scene
+    assert prompt.save(back, prompt.path), prompt.message
+    assert _reopen(tmp_path / "p.tagcast.json").lut.entries[made[LIVER]].name == "hepar"

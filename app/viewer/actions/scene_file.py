@@ -69,7 +69,7 @@ def show_scene(state: ViewerState, opened, scene) -> None:
 
 def _remember(state: ViewerState, manifest) -> None:
     """The scene the open volume was saved as or opened from (Ctrl+S saves it again)."""
-    state.scene_file = (str(manifest), _volume_file(state))
+    state.scene_file = (os.path.abspath(str(manifest)), _volume_file(state))
 
 
 def current_scene(state: ViewerState) -> str | None:
