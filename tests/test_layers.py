@@ -23,6 +23,8 @@ FORBIDDEN = {
                    "imgui_bundle", "OpenGL"),
     "tagcast.renderer": ("tagcast.viewer", "tagcast.cli", "tagcast.api", "glfw", "imgui_bundle"),
     "tagcast.scene_open": ("tagcast.viewer", "tagcast.cli", "tagcast.api", "glfw", "imgui_bundle"),
+    "tagcast.scene_file": ("tagcast.viewer", "tagcast.cli", "tagcast.api", "tagcast.renderer", "glfw",
+                           "imgui_bundle"),
     "tagcast.assets": ("tagcast.renderer", "tagcast.viewer", "tagcast.cli", "moderngl", "glfw",
                        "imgui_bundle"),
 }
