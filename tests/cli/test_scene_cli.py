@@ -122,3 +122,18 @@ def test_a_scene_without_its_segmentation_is_one_line(scene):
 def test_a_scene_with_labels_is_refused(scene):
     tmp, path, _, _ = scene
     assert "either the scene or --labels" in _refused(path, "--labels", str(tmp / "s.seg.nrrd"))
+
+
+def test_the_focus_set_is_kept_over_another_lut(scene):
+    from tagcast.model.lut import LookupTable
+    from tagcast.model.state import ViewerState
+    from tagcast.scene_file import open_scene_file
+    from tagcast.viewer.actions.scene_file import show_scene
+
+    _, path, _, seeds = scene
+    opened, sf = open_scene_file(path)
+    sf.lut = LookupTable.for_values([3, 7])          # as `--lut` replaces the scene's table
+    st = ViewerState()
+    show_scene(st, opened, sf)
+    assert [st.lut.entry(v).visible for v in (3, 7)] == [False, True]
+    np.testing.assert_array_equal(st.editor.seeds, seeds)

@@ -54,6 +54,11 @@ def show_scene(state: ViewerState, opened, scene) -> None:
 
     restore_view(scene, copy.deepcopy(state.camera), state.settings)   # raises before any change
     scene_actions.show_opened(state, opened, scene.lut.copy() if scene.lut is not None else None)
+    if scene.focus is not None and state.labels is not None:   # also over a --lut given instead
+        keep = set(scene.focus)
+        for v in state.object_values():
+            state.lut.entry(int(v)).visible = int(v) in keep
+        state.lut.revision += 1
     state.settings = restore_view(scene, state.camera, state.settings)
     if scene.window_level is not None:
         state.window, state.level = (float(x) for x in scene.window_level)
