@@ -13,9 +13,10 @@ A scene is two files side by side:
   name, the LUT (names, colours and opacity, visibility, modes — the focus set is the visible
   objects, also listed as ``"focus"``), and the view: camera, render settings, window/level.
 
-Both files are written atomically (:mod:`tagcast.atomic`), the manifest last: a failed save
-leaves no manifest (or the previous scene's), never one that refers to a half-written
-segmentation.  Reading checks everything before anything is shown; each problem is one
+Both files are written atomically (:mod:`tagcast.atomic`: a temporary name, then a rename),
+the segmentation first and the manifest last: neither is ever half-written, and a save that
+fails leaves no new manifest (a scene saved over keeps its old manifest and, when the
+segmentation could not be written, its old segmentation: the old scene, whole).  Reading checks everything before anything is shown; each problem is one
 :class:`~tagcast.errors.TagcastError` line that names the file, says what is wrong and what to do.
 """
 
@@ -143,7 +144,7 @@ def _relative(image: Path, manifest: Path) -> str:
     """The image's path relative to the manifest's folder; absolute where there is none (another
     drive on Windows)."""
     try:
-        return os.path.relpath(image, manifest.parent.resolve())
+        return os.path.relpath(os.path.realpath(image), os.path.realpath(manifest.parent))
     except ValueError:
         return str(image)
 
