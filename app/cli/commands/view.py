@@ -117,13 +117,14 @@ def run(args) -> int:
 
     from tagcast.cli.compile_notice import render_kernels, say_if_compiling
 
-    say_if_compiling(render_kernels(bool(args.labels) or not args.file), command="view",
+    from tagcast.scene_file import is_scene_name
+
+    with_labels = bool(args.labels) or not args.file or is_scene_name(args.file)   # a scene has some
+    say_if_compiling(render_kernels(with_labels), command="view",
                      what="the renderer's", terminal_only=True)   # a first run waits for numba
     state = ViewerState()
     state.gpu_budget_mb = args.gpu_budget   # files opened from the File tab keep to it too
     state.brick_cache = args.brick_cache    # and to --no-brick-cache
-    from tagcast.scene_file import is_scene_name
-
     if args.file and is_scene_name(args.file):    # a saved scene: image, labels, seeds, LUT, view
         if args.labels:
             raise TagcastError("a scene brings its own segmentation; give either the scene or "
