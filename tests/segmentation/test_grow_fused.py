@@ -108,56 +108,6 @@ def test_add_wins_equals_add_at():
     assert np.array_equal(right, want_r) and np.array_equal(total, want_t)
 
 
-def test_add_wins_equals_add_at():
-    from tagcast.segmentation import grow_kernels as gk
-    rng = np.random.default_rng(6)
-    right, total = rng.random((7, 7)), rng.random(7)   # sums into earlier folds' values
-    want_r, want_t = right.copy(), total.copy()
-    lab = rng.integers(0, 7, size=300)
-    weight = rng.random(300)
-    wins = rng.integers(0, 3, size=(7, 300)) * 0.5
-    np.add.at(want_r.T, lab, weight[:, None] * wins.T)
-    np.add.at(want_t, lab, weight)
-    gk.add_wins(right, total, lab.astype(np.int64), weight, wins)
-    assert np.array_equal(right, want_r) and np.array_equal(total, want_t)
-
-
-@pytest.mark.parametrize("n", [100, 8192, 20011, 107787, 600000])
-def test_range_percentiles_equal_numpy(n):
-    rng = np.random.default_rng(n)
-    samples = [rng.normal(size=n), np.round(rng.normal(size=n) * 2), np.full(n, 3.5),
-               np.sort(rng.exponential(size=n)), rng.standard_cauchy(size=n)]
-    for a in samples:
-        for dtype in (np.float32, np.float64):
-            want = np.percentile(a.astype(dtype), [0.5, 99.5])
-            got = gf.range_percentiles(a.astype(dtype))
-            assert got.dtype == want.dtype and np.array_equal(got, want)
-
-
-def test_nonzero_seed_values_equal_unique():
-    from tagcast.segmentation.grow import _nonzero_values
-    rng = np.random.default_rng(7)
-    for dtype, lo, hi in ((bool, 0, 2), (np.uint8, 0, 60), (np.int16, -3, 5), (np.int32, 0, 70000),
-                          (np.uint64, 0, 9), (np.int64, 0, 1 << 40)):
-        a = rng.integers(lo, hi, size=4000).astype(dtype)
-        want = np.unique(a)
-        assert [int(v) for v in _nonzero_values(a)] == [int(v) for v in want[want != 0]]
-
-
-def test_add_wins_equals_add_at():
-    from tagcast.segmentation import grow_kernels as gk
-    rng = np.random.default_rng(6)
-    right, total = rng.random((7, 7)), rng.random(7)   # sums into earlier folds' values
-    want_r, want_t = right.copy(), total.copy()
-    lab = rng.integers(0, 7, size=300)
-    weight = rng.random(300)
-    wins = rng.integers(0, 3, size=(7, 300)) * 0.5
-    np.add.at(want_r.T, lab, weight[:, None] * wins.T)
-    np.add.at(want_t, lab, weight)
-    gk.add_wins(right, total, lab.astype(np.int64), weight, wins)
-    assert np.array_equal(right, want_r) and np.array_equal(total, want_t)
-
-
 @pytest.mark.parametrize("n", [100, 8192, 20011, 107787, 600000])
 def test_range_percentiles_equal_numpy(n):
     rng = np.random.default_rng(n)
