@@ -255,6 +255,10 @@ class Panel:
             popup_actions.report(st, render_settings.save_tf_file, path, force=self.force_overwrite)
         elif purpose == "save_labels":
             popup_actions.report(st, files_actions.save_labels_file, path, force=self.force_overwrite)
+        elif purpose == "save_scene":
+            from tagcast.viewer.actions import scene_file
+
+            popup_actions.report(st, scene_file.save_scene, path, force=self.force_overwrite)
 
     def release(self) -> None:
         for tab in self.tabs.values():

@@ -104,6 +104,7 @@ class FileTab(Tab):
                 else:
                     self.panel.open_dialog(kind, label, ["Volumes", "*.nii *.nii.gz *.nrrd *.nhdr *.mha *.mhd "
                                                     "*.npy *.npz *.tif *.tiff *.dcm zarr.json .zgroup",
+                                                    "Scenes", "*.tagcast.json",
                                                     "All files", "*"])
             imgui.end_disabled()
             self._rect(imgui, f"open_{kind}")
@@ -145,8 +146,10 @@ class FileTab(Tab):
         typed = self.panel.paths.get("save_scene", "").strip()
         if typed:
             popup.report(st, scene_file.save_scene, typed, force=self.panel.force_overwrite)
-        else:
+        elif scene_file.current_scene(st):
             scene_file.quick_save(st)
+        else:
+            self.panel.save_dialog("save_scene", "Save the scene (NAME.tagcast.json)")
 
     def _scene_line(self, imgui, st: ViewerState, busy: bool) -> None:
         imgui.separator_text("scene (NAME.tagcast.json: image path, labels with seeds, LUT, view)")
