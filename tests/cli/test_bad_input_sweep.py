@@ -312,7 +312,7 @@ def test_convert_never_replaces_its_own_store(files, capsys, tmp_path):
                  "--levels", "2", "--chunks", "8"]) == 0
     capsys.readouterr()
     before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
-    assert any("s1" in p.parts for p in before)
+    assert len(_level_folders(store)) == 2
     for argv, said in (([str(store)], "OUT names an input (IN)"),
                        ([files["img"], "--labels", str(store / "labels" / "labels")],
                         "OUT holds an input (--labels")):
@@ -332,9 +332,15 @@ def test_convert_of_an_ome_zarr_keeps_its_levels(files, capsys, tmp_path):
     assert main(["convert", str(store), "-o", str(copy), "--chunks", "8"]) == 0
     assert capsys.readouterr().out.splitlines()[-1] == (
         f"wrote {copy}: 2 levels (20×20×10, 10×10×5), labels/labels with 2 label values")
-    assert sorted(os.listdir(copy)) == ["labels", "s0", "s1", "zarr.json"]
+    assert len(_level_folders(copy)) == 2 and (copy / "labels").is_dir()
     assert main(["convert", str(store), "-o", str(one), "--levels", "1", "--chunks", "8"]) == 0
-    assert sorted(os.listdir(one)) == ["labels", "s0", "zarr.json"]
+    assert len(_level_folders(one)) == 1 and (one / "labels").is_dir()
+
+
+def _level_folders(store):
+    """The image levels' folders of an OME-Zarr store (ome-zarr names them s0, s1, … or 0, 1, …
+    by version)."""
+    return sorted(d.name for d in store.iterdir() if d.is_dir() and d.name != "labels")
 
 
 def test_several_maps_add_up(files, capsys, tmp_path):
