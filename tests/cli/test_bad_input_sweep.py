@@ -291,6 +291,9 @@ def test_convert_into_a_missing_folder_says_which(files, capsys):
     # a mask folder OUT is replaced whole: one holding the input lost it
     (["relabel", "{lab}", "-o", "{lab}/../", "--map", "2:0", "--force"], "OUT holds an input (LABELS"),
     (["islands", "{lab}", "-o", "{lab}/../", "--force"], "OUT holds an input (LABELS"),
+    # grow refused only an OUT equal to an input: a mask folder OUT holding the seeds lost them
+    (["grow", "{img}", "--seeds", "{lab}", "-o", "{lab}", "--force"], "OUT names an input (--seeds)"),
+    (["grow", "{img}", "--seeds", "{lab}", "-o", "{lab}/../", "--force"], "OUT holds an input (IMAGE"),
 ])
 def test_force_never_replaces_an_input(files, capsys, argv, said):
     """`view CT --frames 1 --stats CT --force` replaced the scan with the stats JSON, and

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
 
 from tagcast.errors import TagcastError
 from tagcast.wording import count
@@ -120,17 +119,17 @@ def run(args) -> int:
     from tagcast.io.writers import check_labels_output
     from tagcast.model.labels import labels_from_array
 
-    # OUT is checked before any work: format, folder, permissions, an existing file or folder
-    kind, out = check_labels_output(args.output, force=args.force)
-    from tagcast.cli.options import check_dims, mask_numbering, refuse_an_image
+    from tagcast.cli.options import (check_dims, mask_numbering, refuse_an_image,
+                                     refuse_an_input_as_output)
 
+    # OUT is checked before any work: never an input nor a folder holding one (a mask folder OUT
+    # is replaced whole), then format, folder, permissions, an existing file or folder
+    refuse_an_input_as_output((("OUT", args.output),),
+                              (("IMAGE", args.image), ("--seeds", args.seeds),
+                               ("--labels", args.labels), ("--mask", args.mask), ("--lut", args.lut)))
+    kind, out = check_labels_output(args.output, force=args.force)
     numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder
-    for name in ("image", "seeds", "labels", "mask", "lut"):
-        value = getattr(args, name)
-        if value is not None and Path(value).expanduser().resolve() == out.resolve():
-            raise TagcastError(f"OUT is the --{name} file; write the result to another name",
-                               path=out)
     vol = tio.load_volume(args.image)
     if vol.channel_axis is not None:
         raise TagcastError("grow needs a grey image, not colour", path=args.image)
