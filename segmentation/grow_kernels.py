@@ -300,7 +300,10 @@ def smooth_sparse_rows(hist, weights):
     the same products summed in scipy's order (centre, then the pairs ``(h[i-d] + h[i+d])·w[d]``
     from the farthest ``d`` in), with the zero terms left out (adding 0 to a sum ≥ 0 changes
     nothing).  A seed histogram holds a few dozen filled bins: the cost follows them, not the
-    kernel's width (a noise step can be hundreds of bins)."""
+    kernel's width (a noise step can be hundreds of bins).  The window's ends and the split at
+    ``i`` move forward with ``i`` (not searched again per bin), and once one side of ``i`` is
+    used up the other is added without comparing: half the time of the merge it replaced
+    (``tests/segmentation/test_grow_fused.py`` keeps that form and compares the two)."""
     n_rows, n_bins = hist.shape
     r = weights.shape[0] - 1
     out = np.zeros_like(hist)
@@ -314,23 +317,29 @@ def smooth_sparse_rows(hist, weights):
                 m += 1
         if m == 0:
             continue
-        lo = 0  # first filled bin ≥ i - r
+        lo = 0   # first filled bin ≥ i - r
+        hi = 0   # one past the last filled bin ≤ i + r
+        mid = 0  # first filled bin ≥ i
         for i in range(n_bins):
             while lo < m and nz[lo] < i - r:
                 lo += 1
-            hi = lo  # one past the last filled bin ≤ i + r
+            if hi < lo:
+                hi = lo
             while hi < m and nz[hi] <= i + r:
                 hi += 1
             if lo == hi:
                 continue
+            while mid < m and nz[mid] < i:
+                mid += 1
             acc = h[i] * weights[0]
-            left = lo          # filled bins left of i, farthest first
-            right = hi - 1     # filled bins right of i, farthest first
-            while True:
-                dl = i - nz[left] if left < m and nz[left] < i else -1
-                dr = nz[right] - i if right >= lo and nz[right] > i else -1
-                if dl < 0 and dr < 0:
-                    break
+            left = lo          # filled bins left of i (lo .. mid-1), farthest first
+            right = hi - 1     # filled bins right of i (down to first_right), farthest first
+            first_right = mid + 1 if mid < m and nz[mid] == i else mid
+            if first_right < lo:
+                first_right = lo
+            while left < mid and right >= first_right:
+                dl = i - nz[left]
+                dr = nz[right] - i
                 if dl == dr:
                     acc += (h[i - dl] + h[i + dl]) * weights[dl]
                     left += 1
@@ -341,6 +350,14 @@ def smooth_sparse_rows(hist, weights):
                 else:
                     acc += (0.0 + h[i + dr]) * weights[dr]
                     right -= 1
+            while left < mid:
+                dl = i - nz[left]
+                acc += (h[i - dl] + 0.0) * weights[dl]
+                left += 1
+            while right >= first_right:
+                dr = nz[right] - i
+                acc += (0.0 + h[i + dr]) * weights[dr]
+                right -= 1
             out[row, i] = acc
     return out
 
@@ -381,3 +398,28 @@ def add_wins(right, total, lab, weight, wins):
         for k in range(right.shape[0]):
             right[k, col] += weight[s] * wins[k, s]
         total[col] += weight[s]
+
+
+@njit(cache=True)
+def add_fold_wins(right, total, nll, weights, bins_test, lab, weight):
+    """One held-out fold of :func:`.grow_models.pair_reliability` in one pass: the score of
+    every label at seed ``s`` is ``Σ_f weights[f] · nll[f, k, bins_test[f, s]]`` (summed from
+    0 in the features' order, as the ``(K, S)`` array was), the seed's own label ``lab[s]``
+    wins against ``k`` (1, ½ on a tie, 0), and ``right[k, lab[s]] += weight[s] · win``,
+    ``total[lab[s]] += weight[s]`` in the seeds' order — the same sums as the gathered score
+    arrays and :func:`add_wins`, bit for bit, without the temporaries."""
+    n_feat, n_labels = nll.shape[0], nll.shape[1]
+    score = np.empty(n_labels)
+    for s in range(lab.shape[0]):
+        for k in range(n_labels):
+            acc = 0.0
+            for f in range(n_feat):
+                acc += weights[f] * nll[f, k, bins_test[f, s]]
+            score[k] = acc
+        col = lab[s]
+        own = score[col]
+        w = weight[s]
+        for k in range(n_labels):
+            win = (1.0 if own < score[k] else 0.0) + 0.5 * (1.0 if own == score[k] else 0.0)
+            right[k, col] += w * win
+        total[col] += w

@@ -144,17 +144,16 @@ def pair_reliability(bins_at_seeds, seed_label, n_labels, centres, noise, folds,
     for k in np.unique(folds[is_obj]):
         test = np.flatnonzero(is_obj & (folds == k))
         train = is_obj & (folds != k)
-        score = np.zeros((n_labels, test.size))
+        nll = np.empty((centres.shape[0], n_labels, n_bins))
         for f in range(centres.shape[0]):
             hist = _histograms(bins_at_seeds[:, train], seed_label[train], n_labels, centres,
                                noise, sw[train], f)
             hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
-            nll = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
-            score += weights[f] * nll[:, bins_at_seeds[f, test]]
-        lab = seed_label[test]
-        own = score[lab, np.arange(test.size)]
-        wins = (own[None, :] < score) + 0.5 * (own[None, :] == score)   # (K, S)
-        gk.add_wins(right, total, lab.astype(np.int64), sw[test], wins)
+            nll[f] = -np.log((1.0 - _FLOOR) * hist + _FLOOR / n_bins)
+        # each held-out seed scored by every label's model, and the two-way wins counted
+        gk.add_fold_wins(right, total, nll, np.asarray(weights, float),
+                         np.ascontiguousarray(bins_at_seeds[:, test]),
+                         seed_label[test].astype(np.int64), np.ascontiguousarray(sw[test]))
     acc = right / np.maximum(total[:, None], 1e-12)
     seen = total > 0
     pair = np.where(seen[:, None] & seen[None, :], 0.5 * (acc + acc.T), 1.0)

@@ -94,6 +94,80 @@ def test_sparse_row_smoothing_equals_scipy():
                               ndi.gaussian_filter1d(hist, sigma, axis=1, mode="constant"))
 
 
+def _smooth_rows_merge(hist, weights):
+    """The sparse smoothing as it was before its window moved with the bin: per bin, the
+    window searched again and both sides merged by distance to the end (plain Python)."""
+    n_rows, n_bins = hist.shape
+    r = weights.shape[0] - 1
+    out = np.zeros_like(hist)
+    for row in range(n_rows):
+        h = hist[row]
+        nz = np.flatnonzero(h)
+        m = nz.size
+        for i in range(n_bins):
+            lo = 0
+            while lo < m and nz[lo] < i - r:
+                lo += 1
+            hi = lo
+            while hi < m and nz[hi] <= i + r:
+                hi += 1
+            if lo == hi:
+                continue
+            acc = h[i] * weights[0]
+            left, right = lo, hi - 1
+            while True:
+                dl = i - nz[left] if left < m and nz[left] < i else -1
+                dr = nz[right] - i if right >= lo and nz[right] > i else -1
+                if dl < 0 and dr < 0:
+                    break
+                if dl == dr:
+                    acc += (h[i - dl] + h[i + dl]) * weights[dl]
+                    left, right = left + 1, right - 1
+                elif dl > dr:
+                    acc += (h[i - dl] + 0.0) * weights[dl]
+                    left += 1
+                else:
+                    acc += (0.0 + h[i + dr]) * weights[dr]
+                    right -= 1
+            out[row, i] = acc
+    return out
+
+
+def test_sparse_row_smoothing_equals_the_merge_it_replaced():
+    from tagcast.segmentation import grow_kernels as gk
+    rng = np.random.default_rng(8)
+    for trial in range(40):
+        rows, n_bins = int(rng.integers(1, 6)), int(rng.choice([1, 5, 64, 256]))
+        hist = np.where(rng.random((rows, n_bins)) < rng.choice([0.02, 0.2, 0.9]),
+                        rng.random((rows, n_bins)), 0.0)
+        weights = gm._half_kernel(float(rng.choice([0.4, 1.0, 2.7, 21.0, 150.0])))
+        got = gk.smooth_sparse_rows(hist, weights)
+        assert np.array_equal(got.view(np.uint64), _smooth_rows_merge(hist, weights).view(np.uint64))
+
+
+def test_fold_wins_equal_the_gathered_score_arrays():
+    from tagcast.segmentation import grow_kernels as gk
+    rng = np.random.default_rng(9)
+    for trial in range(20):
+        n_feat, n_labels, n_bins, n_test = 2, int(rng.integers(2, 9)), 256, int(rng.integers(1, 60))
+        nll = -np.log(rng.random((n_feat, n_labels, n_bins)))
+        nll[:, :, :40] = 3.0        # equal scores: the ties count a half
+        bins = rng.integers(0, n_bins, size=(n_feat, n_test)).astype(np.uint8)
+        lab = rng.integers(0, n_labels, size=n_test)
+        weight, weights = rng.random(n_test), (1.0, 0.3)
+        right, total = rng.random((n_labels, n_labels)), rng.random(n_labels)
+        want_right, want_total = right.copy(), total.copy()
+        score = np.zeros((n_labels, n_test))      # the form pair_reliability had
+        for f in range(n_feat):
+            score += weights[f] * nll[f][:, bins[f]]
+        own = score[lab, np.arange(n_test)]
+        wins = (own[None, :] < score) + 0.5 * (own[None, :] == score)
+        np.add.at(want_right.T, lab, weight[:, None] * wins.T)
+        np.add.at(want_total, lab, weight)
+        gk.add_fold_wins(right, total, nll, np.asarray(weights), bins, lab.astype(np.int64), weight)
+        assert np.array_equal(right, want_right) and np.array_equal(total, want_total)
+
+
 def test_add_wins_equals_add_at():
     from tagcast.segmentation import grow_kernels as gk
     rng = np.random.default_rng(6)
