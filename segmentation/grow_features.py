@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
+from . import grow_kernels as gk
 from ._gauss1d import gauss_axis
 
 N_BINS = 256
@@ -159,9 +160,12 @@ def quantise(features, valid=None, *, n_bins=N_BINS):
             sample = sample[:: sample.size // 1_000_000]
         lo, hi = range_percentiles(sample) if sample.size else (0.0, 1.0)
         width = (float(hi - lo) if hi > lo else 1.0) / n_bins
-        idx = (flat - lo) / width
-        np.clip(idx, 0, n_bins - 1, out=idx)
-        bins[f] = idx.astype(np.uint8)
+        # = np.clip((flat - lo) / width, 0, n_bins - 1).astype(np.uint8), in the dtype numpy
+        # computes that expression in, without its three temporaries
+        kind = np.result_type(np.result_type(flat, lo), width).type
+        column = np.empty(flat.size, np.uint8)
+        gk.bin_index(flat, kind(lo), kind(width), n_bins, column)
+        bins[f] = column
         centres[f] = lo + (np.arange(n_bins) + 0.5) * width
     return bins, centres
 
@@ -187,9 +191,11 @@ def range_percentiles(sample):
         return np.percentile(sample, [0.5, 99.5])
     stand_in = np.empty(n, sample.dtype)
     stand_in[:k] = np.sort(np.partition(low, k - 1)[:k])
-    stand_in[k:n - k] = stand_in[k - 1]
     stand_in[n - k:] = np.sort(np.partition(high, high.size - k)[high.size - k:])
-    return np.percentile(stand_in, [0.5, 99.5])
+    # the middle (ranks it never reads) a rising ramp between them, not one repeated value:
+    # the stand-in stays sorted, and numpy's selection runs 0.18 instead of 0.31 ms on it
+    stand_in[k:n - k] = np.linspace(float(stand_in[k - 1]), float(stand_in[n - k]), n - 2 * k)
+    return np.percentile(stand_in, [0.5, 99.5], overwrite_input=True)
 
 
 def band_tables(features_at_seeds, seed_label, n_labels, centres, noise, *, widths, free=()):

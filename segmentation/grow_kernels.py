@@ -423,3 +423,20 @@ def add_fold_wins(right, total, nll, weights, bins_test, lab, weight):
             win = (1.0 if own < score[k] else 0.0) + 0.5 * (1.0 if own == score[k] else 0.0)
             right[k, col] += w * win
         total[col] += w
+
+
+@njit(cache=True)
+def bin_index(flat, lo, width, n_bins, out):
+    """``out[:] = clip((flat - lo) / width, 0, n_bins - 1).astype(uint8)`` in one pass, in the
+    dtype of ``lo`` and ``width`` (the caller passes them as numpy's promotion gives the
+    expression: float64 on numpy 2, float32 for a float32 ``flat`` on numpy 1's value-based
+    casting), so each voxel gets the very bin the array expression gave."""
+    top = n_bins - 1
+    for i in range(flat.shape[0]):
+        v = (flat[i] - lo) / width
+        if v < 0:
+            v = 0
+        elif v > top:
+            v = top
+        out[i] = np.uint8(v)
+

@@ -194,6 +194,24 @@ def test_range_percentiles_equal_numpy(n):
             assert got.dtype == want.dtype and np.array_equal(got, want)
 
 
+def test_quantise_equals_the_array_expression():
+    rng = np.random.default_rng(10)
+    feats = [(rng.normal(size=(13, 17, 19)) * 40 + 100).astype(np.float32),
+             rng.exponential(size=(13, 17, 19)).astype(np.float32),
+             np.full((13, 17, 19), 2.5, np.float32)]
+    valid = rng.random(feats[0].size) < 0.7
+    for mask in (None, valid):
+        bins, centres = gf.quantise(feats, mask)
+        for f, feat in enumerate(feats):   # the form quantise had, per feature
+            flat = feat.ravel()
+            lo, hi = np.percentile(flat if mask is None else flat[mask], [0.5, 99.5])
+            width = (float(hi - lo) if hi > lo else 1.0) / gf.N_BINS
+            idx = (flat - lo) / width
+            np.clip(idx, 0, gf.N_BINS - 1, out=idx)
+            assert np.array_equal(bins[f], idx.astype(np.uint8))
+            assert np.array_equal(centres[f], lo + (np.arange(gf.N_BINS) + 0.5) * width)
+
+
 def test_nonzero_seed_values_equal_unique():
     from tagcast.segmentation.grow import _nonzero_values
     rng = np.random.default_rng(7)
