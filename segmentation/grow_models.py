@@ -72,8 +72,9 @@ def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight
     width = float(centres[f, 1] - centres[f, 0]) if n_bins > 1 else 1.0
     # bincount adds in the seeds' order, as np.add.at did: the same sums, without its overhead
     flat = seed_label.astype(np.int64) * n_bins + bins_at_seeds[f]
-    weight = None if seed_weight is None else np.broadcast_to(
-        np.asarray(seed_weight, float), flat.shape)
+    weight = None if seed_weight is None else np.asarray(seed_weight, float)
+    if weight is not None and weight.shape != flat.shape:
+        weight = np.broadcast_to(weight, flat.shape)
     hist = np.bincount(flat, weight, minlength=n_labels * n_bins).astype(float, copy=False)
     hist = hist.reshape(n_labels, n_bins)
     kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
@@ -137,7 +138,9 @@ def pair_reliability(bins_at_seeds, seed_label, n_labels, centres, noise, folds,
     if objects.size < 2:
         return out
     sw = np.ones(seed_label.shape[0]) if seed_weight is None else np.asarray(seed_weight, float)
-    is_obj = np.isin(seed_label, objects)
+    is_object = np.zeros(n_labels, bool)
+    is_object[objects] = True
+    is_obj = is_object[seed_label]   # = np.isin(seed_label, objects), by a table lookup
     right = np.zeros((n_labels, n_labels))   # right[l, k]: l's held-out seeds l explains better
     total = np.zeros(n_labels)
     n_bins = centres.shape[1]
@@ -181,6 +184,8 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
     objects = [k for k in range(n_labels) if k not in free]
     if not objects:
         return tables
+    is_free = np.zeros(n_labels, bool)
+    is_free[list(free)] = True
     for f in range(n_feat):
         hist = _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight, f)
         pooled = hist[objects].sum(axis=0)
@@ -192,7 +197,7 @@ def margin_tables(bins_at_seeds, seed_label, n_labels, centres, noise, *, free=(
         if pair_weight is not None:   # max over the other objects of R[l, k] · (nll_l - nll_k)+
             margin = gk.pair_margin(nll, np.asarray(objects, np.int64),
                                     np.ascontiguousarray(pair_weight, float), float(cap),
-                                    np.isin(np.arange(n_labels), list(free)))
+                                    is_free)
         else:
             if REFERENCE == "pooled":
                 best = -np.log((1.0 - _FLOOR) * pooled + _FLOOR / n_bins)
