@@ -63,6 +63,7 @@ class SceneFile:
     image: Path
     segmentation: Path | None
     shape: tuple
+    spacing: tuple
     lut: object = None          # a LookupTable, or None (no labels saved)
     focus: list | None = None
     camera: dict | None = None
@@ -173,7 +174,7 @@ def read_scene(path) -> SceneFile:
     manifest = Path(os.path.expanduser(str(path)))
     info = _read_json(manifest)
     image = _find_image(manifest, info)
-    shape = _grid_shape(manifest, info)
+    shape, spacing = _grid_shape(manifest, info)
     seg = info.get("segmentation")
     seg_path = None
     if seg is not None:
@@ -201,7 +202,7 @@ def read_scene(path) -> SceneFile:
     if focus is not None and not (isinstance(focus, list) and all(isinstance(v, int) for v in focus)):
         raise TagcastError(f"\"focus\" must be a list of label values, got {focus!r}; {REOPEN}",
                            path=manifest)
-    return SceneFile(manifest, image, seg_path, shape, lut, focus, view.get("camera"),
+    return SceneFile(manifest, image, seg_path, shape, spacing, lut, focus, view.get("camera"),
                      view.get("render"), wl)
 
 
@@ -256,11 +257,12 @@ def _grid_shape(manifest: Path, info: dict) -> tuple:
     grid = info.get("grid")
     try:
         shape = tuple(int(n) for n in grid["shape"])
-        assert len(shape) == 3 and min(shape) > 0
+        spacing = tuple(float(x) for x in grid["spacing"])
+        assert len(shape) == 3 and min(shape) > 0 and len(spacing) >= 3
     except (TypeError, KeyError, ValueError, AssertionError):
         raise TagcastError(f"the scene's \"grid\" is missing or damaged ({grid!r}); {REOPEN}",
                            path=manifest) from None
-    return shape
+    return shape, spacing[:3]
 
 
 # ---- opening ----------------------------------------------------------------------------------
@@ -275,11 +277,13 @@ def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool =
 
     scene = read_scene(path)
     vol = load_volume(str(scene.image))
-    if tuple(vol.data.shape[:3]) != scene.shape:
-        raise TagcastError(f"the image {scene.image} has the grid {_fmt(vol.data.shape[:3])}, but "
-                           f"the scene was saved on {_fmt(scene.shape)}: it is another image now; "
-                           "put the scene's image back, or open the new one on its own",
-                           path=scene.path)
+    got, saved = tuple(vol.data.shape[:3]), scene.shape
+    spacing = tuple(float(x) for x in vol.spacing[:3])
+    if got != saved or not np.allclose(spacing, scene.spacing, rtol=1e-4, atol=0.0):
+        raise TagcastError(f"the image {scene.image} has the grid {_fmt(got)} at "
+                           f"{_fmt_mm(spacing)}, but the scene was saved on {_fmt(saved)} at "
+                           f"{_fmt_mm(scene.spacing)}: it is another image now; put the scene's "
+                           "image back, or open the new one on its own", path=scene.path)
     labels = None
     if scene.segmentation is not None:
         try:
@@ -292,6 +296,10 @@ def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool =
 
 def _fmt(shape) -> str:
     return "×".join(str(int(n)) for n in shape)
+
+
+def _fmt_mm(spacing) -> str:
+    return "×".join(f"{float(s):g}" for s in spacing) + " mm"
 
 
 def restore_view(scene: SceneFile, camera, settings):

@@ -20,10 +20,10 @@ def _tagcast(*args):
                           text=True, timeout=HANG_S, env=env)
 
 
-def _nifti(path, data):
+def _nifti(path, data, zooms=(1.5, 1.5, 2.0)):
     import nibabel as nib
 
-    nib.save(nib.Nifti1Image(data, np.diag([1.5, 1.5, 2.0, 1.0])), str(path))
+    nib.save(nib.Nifti1Image(data, np.diag([*zooms, 1.0])), str(path))
 
 
 @pytest.fixture
@@ -110,7 +110,15 @@ def test_a_scene_whose_image_is_another_grid_is_one_line(scene):
     tmp, path, _, _ = scene
     _nifti(tmp / "img" / "ct.nii.gz", np.zeros((20, 24, 24), np.int16))
     line = _refused(path)
-    assert "has the grid 20×24×24, but the scene was saved on 24×24×24" in line
+    assert "has the grid 20×24×24 at 1.5×1.5×2 mm, but the scene was saved on 24×24×24" in line
+
+
+def test_a_scene_whose_image_has_another_spacing_is_one_line(scene):
+    """The same shape at 2 mm voxels (saved at 1.5×1.5×2) is another image too (the manifest keeps the spacing)."""
+    tmp, path, _, _ = scene
+    _nifti(tmp / "img" / "ct.nii.gz", np.zeros((24, 24, 24), np.int16), zooms=(2.0, 2.0, 2.0))
+    line = _refused(path)
+    assert "has the grid 24×24×24 at 2×2×2 mm, but the scene was saved on 24×24×24 at 1.5×1.5×2 mm" in line
 
 
 def test_a_scene_without_its_segmentation_is_one_line(scene):
