@@ -404,14 +404,14 @@ class ViewerFrame:
         io = imgui.get_io()
         presses, self.key_presses = self.key_presses, []
         if imgui.internal.get_top_most_popup_modal() is not None:
-            # a modal (an error, Restore autosave, Unsaved edits) holds the keyboard: keys typed
-            # while it is up turned the 3D view ('i': inferior) and changed the tool ('e': erase)
+            # a modal (an error, Restore autosave, Unsaved edits) holds the keyboard, its fields
+            # included (the close prompt's file name): keys typed while it is up turned the 3D
+            # view ('i': inferior) and changed the tool ('e': erase)
             return
         if io.want_text_input:
             if not (presses or io.mouse_wheel or imgui.is_mouse_clicked(0)) \
-                    or imgui.internal.get_top_most_popup_modal() is not None \
                     or not self._pointer_over_views(imgui, io):
-                return     # (a modal's field, e.g. the close prompt's file name, keeps its keys)
+                return
             imgui.internal.clear_active_id()      # the text field loses the keyboard ...
             io.clear_input_keys()                 # ... and does not get this frame's characters
         names = {imgui.Key.z: "z", imgui.Key.y: "y", imgui.Key.home: "home", imgui.Key.f12: "f12",
