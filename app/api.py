@@ -168,8 +168,7 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
     from tagcast.renderer.context import gl_limits
     from tagcast.scene_open import fit_scene, gpu_budget
 
-    normals = (lab is not None and settings.shading and settings.mode != "baseline"
-               and settings.normals_from == "membership")
+    normals = scene.budgets_normals_texture(settings, lab is not None)
     vol, lab, _ = fit_scene(vol, lab, gpu_budget(ctx, None), normals=normals,
                             max_3d=gl_limits(ctx)["max_3d"])
     return render_image(vol, lab, table, cam, settings, (w, h), ctx=ctx)

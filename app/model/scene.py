@@ -121,6 +121,14 @@ def apply_focus(lut: LookupTable, labels: LabelVolume | None, focus=None, object
 COMPUTED_NORMALS_VOXELS_PER_PIXEL = 100
 
 
+def budgets_normals_texture(settings, has_labels: bool) -> bool:
+    """Whether a picture with ``settings`` needs the stored membership-normals texture (so the
+    GPU budget must hold its 2 bytes a voxel): shaded objects with ``normals_from`` =
+    ``membership``; computed normals and unshaded or baseline pictures build none."""
+    return (has_labels and settings.shading and settings.mode != "baseline"
+            and settings.normals_from == "membership")
+
+
 def normals_for_one_picture(shape, size) -> str:
     """``normals_from`` for a render that draws one picture of ``size`` (w, h) from a volume of
     ``shape``: ``membership_computed`` for big volumes (see :data:`COMPUTED_NORMALS_VOXELS_PER_PIXEL`),

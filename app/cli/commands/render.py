@@ -159,11 +159,11 @@ def _load(args, budget: int | None = None):
 def _fit_budget(ctx, vol, labels, settings, budget: int):
     """The finest level that fits ``budget`` (:func:`tagcast.scene_open.fit_scene`, as the viewer
     opens a scene); says so on stderr when it is not full resolution."""
+    from tagcast.model.scene import budgets_normals_texture
     from tagcast.renderer.context import gl_limits
     from tagcast.scene_open import fit_scene
 
-    normals = (labels is not None and settings.shading and settings.mode != "baseline"
-               and settings.normals_from == "membership")   # the texture's bytes in the budget
+    normals = budgets_normals_texture(settings, labels is not None)
     max_3d = gl_limits(ctx)["max_3d"]
     vol, labels, info = fit_scene(vol, labels, budget, normals=normals, max_3d=max_3d)
     if info["level"] > 0 and info["full_texture_mb"] <= info["gpu_budget_mb"]:
