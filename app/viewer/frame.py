@@ -103,7 +103,8 @@ class ViewerFrame:
         self.renders = 0                 # number of 3D raymarches (idle frames do none)
         self.settle_s: float | None = None   # exact-normals frame after this many idle seconds
         self.settle_max_ms: float | None = SETTLE_MAX_MS
-        self.clock = time.monotonic      # the settle delay's clock (tests inject their own)
+        # the clock of the settle delay and of the wheel burst's end (tests inject their own)
+        self.clock = time.monotonic
         self.settled = False             # the 3D texture holds the settled exact-normals frame
         self._changed_at = 0.0           # clock() when the 3D picture last changed
         self.view3d_rect = Rect(0, 0, 0, 0)
@@ -462,7 +463,7 @@ class ViewerFrame:
                 if over and imgui.is_mouse_clicked(button):
                     self._press = [button, mx, my, False]
                     break
-            now = time.monotonic()
+            now = self.clock()      # the injected clock (tests step it), as the settle delay's
             if over and io.mouse_wheel:
                 camera_actions.zoom(st, io.mouse_wheel)
                 # a wheel burst renders at drag quality and refines once the wheel rests
