@@ -10,6 +10,20 @@ REPO = Path(__file__).resolve().parents[1]
 TOTALSEG = REPO.parent / "shared" / "data" / "totalseg"
 
 
+def _guard_the_kernel_cache() -> None:
+    """Tests call tagcast in-process, outside the CLI's run guard: make a numba cache entry that
+    cannot be loaded (one cached under another module name: "No module named 'app'") a cache
+    miss here too — compiled again, one warning — instead of failing every test that reaches
+    the kernel.  The cache folder stays the one every run shares: a per-run folder would compile
+    every kernel on every run (minutes)."""
+    from tagcast._numba_cache import guard_cache_loads
+
+    guard_cache_loads()
+
+
+_guard_the_kernel_cache()   # before any test module imports (and so loads) a kernel
+
+
 @pytest.fixture(scope="session")
 def gl_ctx():
     """A standalone moderngl context on EGL (Mesa llvmpipe here); skips, saying why, if none."""
