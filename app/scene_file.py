@@ -13,15 +13,24 @@ A scene is two files side by side:
   name, the LUT (names, colours and opacity, visibility, modes — the focus set is the visible
   objects, also listed as ``"focus"``), and the view: camera, render settings, window/level.
 
-Both files are written atomically (:mod:`tagcast.atomic`: a temporary name, then a rename),
-the segmentation first and the manifest last: neither is ever half-written, and a save that
-fails leaves no new manifest (a scene saved over keeps its old manifest and, when the
-segmentation could not be written, its old segmentation: the old scene, whole).  Reading checks everything before anything is shown; each problem is one
-:class:`~tagcast.errors.TagcastError` line that names the file, says what is wrong and what to do.
+The two files change as a pair (:func:`write_scene`): the new segmentation is written whole
+under a pending name beside them (``.NAME.pending.seg.nrrd``, itself written atomically by
+:mod:`tagcast.atomic`: a temporary name, then a rename), then the manifest — which records the
+segmentation's SHA-256 (``"segmentation_sha256"``) — replaces the old one atomically: that rename
+is the moment the new scene exists; last the pending file is renamed onto ``NAME.seg.nrrd``.  A
+save that fails or is killed before the manifest's rename leaves the old scene whole (its
+manifest and its segmentation untouched; the pending file is ignored and replaced by the next
+save); after it, the new manifest finds its segmentation under the pending name if the last
+rename did not happen, and :func:`read_scene` finishes that rename.  A segmentation whose hash is
+not the manifest's (replaced by hand or by another program since the save) is refused in one
+line instead of being shown with a LUT and focus saved for other labels.  Reading checks
+everything before anything is shown; each problem is one :class:`~tagcast.errors.TagcastError`
+line that names the file, says what is wrong and what to do.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -52,6 +61,22 @@ def segmentation_path(manifest) -> Path:
     """The segmentation file stored beside ``manifest``: ``NAME.seg.nrrd``."""
     m = Path(manifest)
     return m.with_name(m.name[: -len(SUFFIX)] + ".seg.nrrd")
+
+
+def pending_path(manifest) -> Path:
+    """Where a save writes the new segmentation before its manifest replaces the old one:
+    ``.NAME.pending.seg.nrrd`` beside ``manifest`` (renamed onto ``NAME.seg.nrrd`` after)."""
+    m = Path(manifest)
+    return m.with_name("." + m.name[: -len(SUFFIX)] + ".pending.seg.nrrd")
+
+
+def file_sha256(path) -> str:
+    """The SHA-256 of a file's bytes, in hex (read in 1 MiB pieces)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for piece in iter(lambda: f.read(1 << 20), b""):
+            digest.update(piece)
+    return digest.hexdigest()
 
 
 @dataclass
@@ -89,17 +114,36 @@ def write_scene(path, *, volume, labels=None, lut=None, seeds=None, camera=None,
         raise TagcastError("already exists (the scene's segmentation); tick 'overwrite' or use "
                            "--force to replace the scene, or choose another name", path=seg)
     check_writable(manifest, force=force, what="the scene")
+    pending = pending_path(manifest)
+    digest = None
     try:
         if labels is not None:
             from tagcast.io import write_labels
 
-            write_labels(labels, str(seg), force=True, lut=lut, like=volume, seeds=seeds)
+            # the old scene's files stay as they are until the manifest's rename below
+            write_labels(labels, str(pending), force=True, lut=lut, like=volume, seeds=seeds)
+            digest = file_sha256(pending)
         text = json.dumps(_manifest(manifest, image, volume, labels, lut, seg, seeds, camera,
-                                    settings, window_level), indent=1)
+                                    settings, window_level, digest), indent=1)
+        written = atomic_write_text(manifest, text + "\n", force=force)  # the new scene exists now
     except BaseException:
         release_output(manifest)
+        if labels is not None:
+            _remove_quietly(pending)       # never the old scene's files
         raise
-    return atomic_write_text(manifest, text + "\n", force=force)   # last: the scene exists now
+    if labels is not None:
+        try:
+            os.replace(pending, seg)
+        except OSError:   # the manifest names the pending file's hash: read_scene finishes this
+            pass
+    return written
+
+
+def _remove_quietly(path: Path) -> None:
+    try:
+        path.unlink()
+    except OSError:
+        pass
 
 
 def _image_file(volume) -> Path:
@@ -119,7 +163,7 @@ def _image_file(volume) -> Path:
 
 
 def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds, camera,
-              settings, window_level) -> dict:
+              settings, window_level, digest: str | None = None) -> dict:
     lut_dict = lut.to_dict() if lut is not None else None
     focus = None if lut is None or labels is None else \
         [int(v) for v in labels.values[1:] if (e := lut.entries.get(int(v))) is None or e.visible]
@@ -137,6 +181,7 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
             "grid": {"shape": [int(n) for n in volume.data.shape[:3]],
                      "spacing": [float(s) for s in volume.spacing]},
             "segmentation": seg.name if labels is not None else None,
+            "segmentation_sha256": digest,
             "seed_voxels": n_seeds,
             "lut": lut_dict, "focus": focus, "view": view}
 
@@ -181,11 +226,7 @@ def read_scene(path) -> SceneFile:
         if not isinstance(seg, str) or not seg:
             raise TagcastError(f"\"segmentation\" must be a file name, got {seg!r}; {REOPEN}",
                                path=manifest)
-        seg_path = manifest.parent / seg
-        if not seg_path.is_file():
-            raise TagcastError(f"the scene's segmentation {seg} is not beside the manifest "
-                               f"({seg_path} not found); keep NAME.seg.nrrd next to "
-                               "NAME.tagcast.json when moving a scene", path=manifest)
+        seg_path = _saved_segmentation(manifest, manifest.parent / seg, info)
     lut = None
     if info.get("lut") is not None:
         try:
@@ -204,6 +245,36 @@ def read_scene(path) -> SceneFile:
                            path=manifest)
     return SceneFile(manifest, image, seg_path, shape, spacing, lut, focus, view.get("camera"),
                      view.get("render"), wl)
+
+
+def _saved_segmentation(manifest: Path, seg_path: Path, info: dict) -> Path:
+    """The segmentation file the manifest was saved with: ``seg_path`` when its SHA-256 is the
+    manifest's (or the manifest records none: saved before hashes were), else the pending file
+    of a save whose last rename did not happen — renamed into place here when possible."""
+    seg = seg_path.name
+    want = info.get("segmentation_sha256")
+    if want is not None and not isinstance(want, str):
+        raise TagcastError(f"\"segmentation_sha256\" must be a hex string, got {want!r}; {REOPEN}",
+                           path=manifest)
+    if want is None or (seg_path.is_file() and file_sha256(seg_path) == want):
+        if seg_path.is_file():
+            return seg_path
+    else:
+        pending = pending_path(manifest)
+        if pending.is_file() and file_sha256(pending) == want:
+            try:                          # finish the save that was interrupted before it
+                os.replace(pending, seg_path)
+            except OSError:               # a read-only folder: open the pending file as it is
+                return pending
+            return seg_path
+        if seg_path.is_file():
+            raise TagcastError(f"the scene's segmentation {seg} is not the one this manifest was "
+                               "saved with (its SHA-256 differs: it was replaced after the save); "
+                               f"open it with 'tagcast view IMAGE --labels {seg}' and save the "
+                               "scene again", path=manifest)
+    raise TagcastError(f"the scene's segmentation {seg} is not beside the manifest "
+                       f"({seg_path} not found); keep NAME.seg.nrrd next to "
+                       "NAME.tagcast.json when moving a scene", path=manifest)
 
 
 def _read_json(manifest: Path) -> dict:

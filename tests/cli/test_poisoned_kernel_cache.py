@@ -61,11 +61,51 @@ def test_a_kernel_cached_under_another_module_name_is_compiled_again(tmp_path):
     assert healed.returncode == 0 and healed.stdout.strip() == "[2.0, 2.0, 2.0]", healed.stderr
 
 
-def test_every_command_runs_with_the_guard(tmp_path, capsys):
+def test_every_command_runs_with_the_guard(tmp_path, capsys, monkeypatch):
     import nibabel as nib
     from numba.core import caching
 
+    # tests/conftest.py guards the test process itself: take its mark off, so only main's counts
+    monkeypatch.delattr(caching.Cache, "_tagcast_load_guarded", raising=False)
     path = tmp_path / "x.nii.gz"
     nib.save(nib.Nifti1Image(np.zeros((4, 4, 4), np.uint8), np.eye(4)), str(path))
     assert main(["info", str(path)]) == 0
     assert getattr(caching.Cache, "_tagcast_load_guarded", False)
+
+
+TEST_OF_THE_KERNEL = """import numpy as np
+import tiny
+
+
+def test_the_kernel():
+    assert tiny.scaled(np.ones(3)).tolist() == [2.0, 2.0, 2.0]
+"""
+
+
+def test_a_pytest_run_treats_a_poisoned_entry_as_a_miss(tmp_path):
+    """tests/conftest.py guards the test process too (tests call tagcast in-process, outside the
+    CLI's guard): a pytest run with it passes on the poisoned entry, one without it fails."""
+    from tests.conftest import REPO
+
+    pkg = tmp_path / "pkgx"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "tiny.py").write_text(KERNEL)
+    cache, elsewhere = tmp_path / "cache", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "test_tiny.py").write_text(TEST_OF_THE_KERNEL)
+    first = _python("import numpy as np, pkgx.tiny as t; print(t.scaled(np.ones(3)).tolist())",
+                    cwd=tmp_path, path=tmp_path, cache=cache)
+    assert first.returncode == 0, first.stderr
+
+    def pytest_run(*plugins):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache),
+                   PYTHONPATH=os.pathsep.join([str(pkg), str(REPO)]))
+        return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                               *plugins, "test_tiny.py"], cwd=elsewhere, env=env,
+                              capture_output=True, text=True, timeout=300)
+
+    bare = pytest_run()
+    assert bare.returncode == 1 and "No module named 'pkgx'" in bare.stdout, bare.stdout
+    guarded = pytest_run("-p", "tests.conftest")
+    assert guarded.returncode == 0 and "1 passed" in guarded.stdout, guarded.stdout + guarded.stderr
