@@ -18,7 +18,8 @@ from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
-from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor import seed_follow
+from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.fine_levels import check_editable
 from tagcast.viewer.editor.state import (
     ISLAND_CLICK,
@@ -125,15 +126,18 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     sizes = found[2]
     name = lut_row(state, value).name
     if op == "keep_largest":
-        pending.add(le.keep_largest_island(lab.ids, c, found=found))
-        pending.commit(f"keep the largest piece of {value}")
+        change = le.keep_largest_island(lab.ids, c, found=found)
+        pending.add(change)
+        _commit_with_seeds(state, pending, change, f"keep the largest piece of {value}")
         state.status = (f"{name}: one piece, nothing removed" if len(sizes) < 2 else
                         f"{name}: kept the largest piece, removed {count(len(sizes) - 1, 'piece')} "
                         f"({count(int(sizes[1:].sum()), 'voxel')})")
         return None
     if op == "remove_small":
-        pending.add(le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found))
-        pending.commit(f"remove pieces of {value} under {ed.min_voxels} voxels")
+        change = le.remove_small_islands(lab.ids, c, ed.min_voxels, found=found)
+        pending.add(change)
+        _commit_with_seeds(state, pending, change,
+                           f"remove pieces of {value} under {ed.min_voxels} voxels")
         small = sizes[sizes < ed.min_voxels]
         state.status = (f"{name}: no piece under {count(ed.min_voxels, 'voxel')}" if not small.size else
                         f"{name}: removed {count(small.size, 'piece')} under "
@@ -149,10 +153,22 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     base = lut_row(state, value)
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
         pending.lut(v, replace(lut_row(state, v), name=le.piece_name(base.name, n), mode=base.mode))
-    pending.commit(f"split {value} into islands")
+    _commit_with_seeds(state, pending, change, f"split {value} into islands")
+    if value in ed.accepted:       # a piece of an accepted object is as accepted as the rest
+        for v, _ in zip(new_values, made):
+            ed.accepted.setdefault(v, ed.accepted[value])
     result = [(v, n) for v, (_, n) in zip(new_values, made)]
     state.status = _split_status(base.name, value, sizes, result, ed.min_voxels)
     return result
+
+
+def _commit_with_seeds(state: ViewerState, pending: PendingEdit, change, description: str):
+    """Commit ``pending`` with the seed layer following ``change`` (a piece's seeds become the
+    new object's, a removed piece's go — as ``tagcast islands`` does to a .seg.nrrd's seeds) in
+    the same undo step; returns the Edit or None."""
+    seeds = (seed_follow.follow_voxels(state, change.box, change.before, change.after)
+             if change is not None else None)
+    return commit_together([pending] + ([seeds] if seeds is not None else []), description)
 
 
 def _split_status(name: str, value: int, sizes, made, min_voxels: int) -> str:
@@ -208,10 +224,12 @@ def _apply_click(state: ViewerState, op: str, value: int, ijk, found) -> bool:
     else:
         lab.ids[box][piece] = 0
     pending = PendingEdit(state)
+    change = None
     if not np.array_equal(before, lab.ids[box]):
-        pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
+        change = le.LabelChange(box, before, lab.ids[box].copy())
+        pending.add(change)
     what = op.split("_", 1)[1]
-    changed = pending.commit(f"{what} the piece at {ijk}") is not None
+    changed = _commit_with_seeds(state, pending, change, f"{what} the piece at {ijk}") is not None
     state.status = _click_status(lut_row(state, value).name, op, ijk, int(piece.sum()),
                                  int(((before == c) & ~piece).sum()), changed)
     return changed

@@ -24,7 +24,8 @@ from tagcast.model.state import Edit, ViewerState, label_value
 from tagcast.segmentation.errors import SegmentationError
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
-from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor import seed_follow
+from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.editor.state import add_value, editor, ensure_labels, lut_row, no_preview
 from tagcast.viewer.jobs import ProgressJob
 from tagcast.wording import count
@@ -143,10 +144,14 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
         after = out[box] if ok is None else np.where(ok, out[box], before)
         if np.array_equal(after, before):
             box = None
+    seeds = None
     if box is not None:
         lab.ids[box] = after
         pending.add(le.LabelChange(box, before, lab.ids[box].copy()))
-    edit = pending.commit(description)
+        # the seeds on the voxels an object lost go (or follow the voxel's new object), in
+        # the same undo step: else the next Grow of that object grew them back
+        seeds = seed_follow.follow_voxels(state, box, before)
+    edit = commit_together([pending] + ([seeds] if seeds is not None else []), description)
     if box is None:
         state.status = f"{description}: nothing changed"
     else:

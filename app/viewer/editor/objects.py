@@ -16,6 +16,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
 from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer.editor import seed_follow
 from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.editor.state import (
     add_value,
@@ -23,10 +24,9 @@ from tagcast.viewer.editor.state import (
     ensure_labels,
     lut_row,
     no_preview,
-    seed_layer,
-    seeds_touched,
     set_value,
 )
+from tagcast.wording import count
 
 
 def create_object(state: ViewerState, name: str | None = None, value=None) -> int:
@@ -155,7 +155,8 @@ def name_clash(state: ViewerState, value: int, name: str) -> str | None:
 
 
 def delete_object(state: ViewerState, value: int) -> None:
-    """Delete an object: its voxels become 0 and its row goes."""
+    """Delete an object: its voxels become 0, its row and its grow seeds go — one undo step
+    (Ctrl+Z brings back all three)."""
     value = label_value(value)
     no_preview(state)
     lab = state.labels
@@ -168,34 +169,18 @@ def delete_object(state: ViewerState, value: int) -> None:
     set_unused(lab, unused(lab) | {value})
     name = lut_row(state, value).name
     pending.lut(value, None)
-    pending.commit(f"delete object {value}")
-    state.status = f"deleted {value}: {name} (Ctrl+Z undoes)"
+    # its seeds go with it, in the same undo step: left in the layer they were saved with the
+    # labels, and grew the next object given this value (a new "liver" after deleting the liver)
+    seeds = seed_follow.retarget(state, {value: 0})
+    gone, _ = seed_follow.removed_and_moved(seeds)
+    commit_together([pending, seeds], f"delete object {value}")
+    state.status = (f"deleted {value}: {name}" + (f" and its {count(gone, 'seed voxel')}" if gone
+                                                   else "") + " (Ctrl+Z undoes)")
     ed = editor(state)
     if ed.value == value:
         ed.value = None
-    if ed.seed_value == value:    # its seeds stay in the layer but no longer grow (grow_inputs)
+    if ed.seed_value == value:
         ed.seed_value = None
-
-
-def _move_seeds(state: ViewerState, values, into: int) -> PendingEdit:
-    """Give the seeds of ``values`` the value ``into`` (the seed layer's part of a merge, the
-    way ``tagcast relabel`` moves a ``.seg.nrrd``'s seeds)."""
-    ed = editor(state)
-    pending = PendingEdit(state, "seeds")
-    if ed.seeds is None or not values:
-        return pending
-    at = np.flatnonzero(ed.seeds)                         # seeds are sparse: only they are read
-    moved = at[np.isin(ed.seeds.ravel()[at], values)]
-    if not moved.size:
-        return pending
-    box = le.bbox(np.isin(ed.seeds, values))
-    layer = seed_layer(state, into)                      # widened if ``into`` needs it
-    before = layer[box].copy()
-    layer.flat[moved] = into
-    pending.add(le.LabelChange(box, before, layer[box].copy()), upload=False)
-    seeds_touched(ed, box)
-    ed.seeds_wiped += 1
-    return pending
 
 
 def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
@@ -220,7 +205,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
             pending.lut(v, None)
     # their seeds grow the kept object now (they were left with the gone values, which the next
     # Grow ignores), in the same undo step as the voxels
-    seeds = _move_seeds(state, [v for v in vals if v != into], into)
+    seeds = seed_follow.retarget(state, {v: into for v in vals if v != into})
     commit_together([pending, seeds], f"merge {', '.join(map(str, vals))} into {into}")
     state.status = f"merged {', '.join(map(str, vals))} into {into}: {lut_row(state, into).name}"
     state.selection = {into}
