@@ -21,11 +21,14 @@ RESTORE = "Restore autosave"
 
 
 def default_save_path(st: ViewerState) -> str:
-    """Where Save proposes to write: beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
-    segmentation keeps names and colours), with a number added while the name is taken — or the
-    scene the volume was opened from or saved as (``NAME.tagcast.json``: Save saves it again)."""
+    """Where Save proposes to write: the file the labels were last saved to in this session, or
+    the scene the volume was opened from or saved as (``NAME.tagcast.json``), whichever is the
+    later — Save saves it again; else beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
+    segmentation keeps names and colours), with a number added while the name is taken."""
     from tagcast.viewer.actions.scene_file import current_scene
 
+    if files.last_labels_file(st):
+        return files.last_labels_file(st)
     if current_scene(st):
         return current_scene(st)
     vol = st.volume
@@ -41,6 +44,12 @@ def default_save_path(st: ViewerState) -> str:
     while os.path.lexists(candidate):
         candidate, n = os.path.join(folder, f"{stem}-labels-{n}.seg.nrrd"), n + 1
     return candidate
+
+
+def _absolute(path: str) -> str:
+    """``path`` as :func:`tagcast.viewer.actions.files.last_labels_file` names files."""
+    out = os.path.abspath(os.path.expanduser(path))
+    return out + os.sep if path.endswith(("/", os.sep)) else out
 
 
 class NothingLost:
@@ -97,8 +106,9 @@ class NothingLost:
             if is_scene_name(path):   # the whole scene (the open one is saved over: it is the same)
                 same = scene_file.current_scene(st) == os.path.abspath(os.path.expanduser(path))
                 scene_file.save_scene(st, path, force=force or same)
-            else:
-                files.save_labels_file(st, path, force=force)
+            else:              # the file saved to before is saved over, as the scene is
+                same = files.last_labels_file(st) == _absolute(path)
+                files.save_labels_file(st, path, force=force or same)
         except TagcastError as err:
             self.message = str(err)
             return False

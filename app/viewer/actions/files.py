@@ -85,11 +85,39 @@ def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
     written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # .seg.nrrd: names
                            like=state.volume, seeds=seeds)   # on the image's own grid (issue 23)
     state.history.mark_saved()        # closing no longer asks (tagcast.viewer.close_prompt)
+    remember_labels_file(state, written)
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
         name = f"{name}/ ({count(masks, 'mask')})"
     state.status = f"saved {name}" + _names_left_out(state, str(written))
+
+
+def remember_labels_file(state: ViewerState, written) -> None:
+    """Note the file the labels were last saved to (the close prompt proposes it again), with
+    the volume they belong to and the scene that was current then (a scene saved after it is
+    the newer save)."""
+    path = os.path.abspath(os.path.expanduser(str(written)))
+    if os.path.isdir(path):
+        path += os.sep                 # a mask folder is named with its slash
+    state.labels_file = (path, _volume_key(state), getattr(state, "scene_file", None))
+
+
+def last_labels_file(state: ViewerState) -> str | None:
+    """The file the open volume's labels were last saved to in this session, or None (none yet,
+    another volume opened since, or a scene saved or opened after it)."""
+    saved = getattr(state, "labels_file", None)
+    if not saved or saved[1] != _volume_key(state):
+        return None
+    if getattr(state, "scene_file", None) is not saved[2]:
+        return None                    # the scene was saved (or opened) since: it is the newer
+    return saved[0]
+
+
+def _volume_key(state: ViewerState):
+    vol = state.volume
+    path = getattr(vol, "path", None) if vol is not None else None
+    return os.path.abspath(str(path)) if path else id(vol)
 
 
 def _names_left_out(state: ViewerState, path: str) -> str:
