@@ -15,3 +15,17 @@ ELLIPSIS = "..."
 def on_screen(text) -> str:
     """``text`` with the characters the panel's font lacks replaced by plain ones."""
     return str(text).translate(_PLAIN)
+
+
+def fit_text(text: str, width: float, measure) -> str:
+    """``text`` cut at the end with '...' so that ``measure(result) <= width`` (whole if it fits)."""
+    if measure(text) <= width:
+        return text
+    lo, hi = 0, len(text)
+    while lo < hi:  # the longest prefix that fits with the ellipsis
+        mid = (lo + hi + 1) // 2
+        if measure(text[:mid] + ELLIPSIS) <= width:
+            lo = mid
+        else:
+            hi = mid - 1
+    return text[:lo] + ELLIPSIS if lo else ""

@@ -22,7 +22,7 @@ from tagcast.viewer.actions import files as files_actions
 from tagcast.viewer.actions import popup as popup_actions
 from tagcast.viewer.actions import render_settings
 from tagcast.viewer.actions import undo as undo_actions
-from tagcast.viewer.glyphs import ELLIPSIS, on_screen
+from tagcast.viewer.glyphs import fit_text, on_screen
 from tagcast.viewer.panel_windows import PanelWindows
 from tagcast.viewer.tabs import TAB_CLASSES
 
@@ -51,20 +51,6 @@ size; with a tool, left drag paints in a slice view (disc) or the 3D view (spher
 Drop a volume, label or LUT file on the window to open it."""
 
 
-def fit_text(text: str, width: float, measure) -> str:
-    """``text`` cut at the end with '...' so that ``measure(result) <= width`` (whole if it fits)."""
-    if measure(text) <= width:
-        return text
-    lo, hi = 0, len(text)
-    while lo < hi:  # the longest prefix that fits with the ellipsis
-        mid = (lo + hi + 1) // 2
-        if measure(text[:mid] + ELLIPSIS) <= width:
-            lo = mid
-        else:
-            hi = mid - 1
-    return text[:lo] + ELLIPSIS if lo else ""
-
-
 class Panel:
     """Draws the panel; keeps only UI-side bits (typed paths, pending dialogs, the tabs and their
     own state: the running segmentation job, SOM texture, histogram) — the data lives in the
@@ -77,6 +63,11 @@ class Panel:
         self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": "", "tf": ""}
         self.force_overwrite = False
         self.status_shown = ""                # the status row as last drawn
+        # greyed-out buttons: name -> why (None: usable), the line shown beside one, and the
+        # reason a tooltip showed this frame (tagcast.viewer.disabled)
+        self.disabled: dict[str, str | None] = {}
+        self.disabled_lines: dict[str, str] = {}
+        self.why_shown: str | None = None
         self.open_tab: str | None = None      # the tab drawn in the last frame
         self.windows = PanelWindows()         # Screenshot and Keys-and-mouse windows
         self.frame = None                     # the ViewerFrame that drew the panel last
@@ -119,6 +110,7 @@ class Panel:
                  | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings)
         imgui.begin("tagcast", None, flags)
         self.frame = frame
+        self.why_shown = None
         if imgui.button("Undo"):
             undo_actions.undo(st)
         self._rect(imgui, "undo")

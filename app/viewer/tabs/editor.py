@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from tagcast.model.state import ViewerState
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import files, popup
 from tagcast.viewer.editor import objects, tools
 from tagcast.viewer.editor import state as editor_state
@@ -92,12 +93,13 @@ class EditTab(Tab):
             imgui.same_line()
             imgui.color_button("##objcolour", _vec4(imgui, st.entry(ed.value).rgba))
         previewing = editor_state.previewing(st)   # the preview's labels are not edited
-        imgui.begin_disabled(previewing)
+        why = disabled.PREVIEW if previewing else None
+        disabled.begin(imgui, why)
         if imgui.button("New object"):
             if popup.report(st, objects.create_object_from_text, self.new_object_text) is not None:
                 self.new_object_text = ""     # made: the next New object takes the next class
         self._rect(imgui, "edit:new")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "edit:new")
         imgui.same_line()
         # the new object's class: a colour table's name ("liver": TotalSegmentator's 5) or a
         # value ("5", "5 liver"); empty: the table's next free class
@@ -111,18 +113,23 @@ class EditTab(Tab):
         if imgui.is_item_hovered():
             imgui.set_tooltip("New object takes this: a class name of the colour table (liver), "
                               "a value (5) or both (5 liver); empty: the next free class")
-        imgui.begin_disabled(ed.value not in values or previewing)
+        why = disabled.first(why, disabled.object_missing(st, ed))
+        disabled.begin(imgui, why)
         if imgui.button("Delete object"):
             popup.report(st, objects.delete_object, ed.value)
         self._rect(imgui, "edit:delete")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "edit:delete")
         imgui.same_line()
         selected = sorted(st.selection & set(values))
-        imgui.begin_disabled(len(selected) < 2 or previewing)
+        why = disabled.first(disabled.PREVIEW if previewing else None,
+                             None if len(selected) >= 2 else
+                             "select two or more objects first: Ctrl+click their rows in the "
+                             "Objects tab (or in the views); or use 'Merge into this' below")
+        disabled.begin(imgui, why)
         if imgui.button(f"Merge selected ({len(selected)})"):
             popup.report(st, objects.merge_objects, selected)
         self._rect(imgui, "edit:merge")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "edit:merge")
         self._merge_into(imgui, st, ed, values, previewing)
         # (while a grow preview is shown, the Grow row says to Accept or Discard it first: a
         # line here that came and went moved every button below it)
@@ -140,7 +147,12 @@ class EditTab(Tab):
         if changed and 0 <= i < len(others):
             self.merge_target = others[i]
         imgui.same_line()
-        imgui.begin_disabled(ed.value not in values or self.merge_target is None or previewing)
+        why = disabled.first(disabled.PREVIEW if previewing else None,
+                             disabled.object_missing(st, ed),
+                             None if self.merge_target is not None else
+                             "no other object to merge into" if not others else
+                             "choose the object to merge into in the menu on the left")
+        disabled.begin(imgui, why)
         label = f"Merge {ed.value} into this" if ed.value in values else "Merge into this"
         if imgui.button(f"{label}##mergeinto"):
             popup.report(st, objects.merge_objects, [ed.value, self.merge_target],
@@ -148,7 +160,7 @@ class EditTab(Tab):
             if ed.value not in st.object_values():
                 set_value(st, self.merge_target)   # the brush goes on with the kept one
         self._rect(imgui, "edit:merge_into")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "edit:merge_into")
 
     def _seed_count(self, ed) -> int:
         """Seed voxels, counted once per change of the layer (a whole-volume pass: at 512³
@@ -165,7 +177,10 @@ class EditTab(Tab):
         _, self.panel.paths["save_labels"] = imgui.input_text("##editsave", self.panel.paths["save_labels"])
         self._rect(imgui, "edit:save_path")
         imgui.same_line()
-        imgui.begin_disabled(st.labels is None or editor_state.previewing(st))
+        why = disabled.first(disabled.PREVIEW if editor_state.previewing(st) else None,
+                             None if st.labels is not None else
+                             "no labels to save yet: paint or grow an object first")
+        disabled.begin(imgui, why)
         if imgui.button("Save##edit"):
             if self.panel.paths["save_labels"]:
                 popup.report(st, files.save_labels_file, self.panel.paths["save_labels"],
@@ -173,7 +188,7 @@ class EditTab(Tab):
             else:
                 self.panel.save_dialog("save_labels", "Save the labels")
         self._rect(imgui, "edit:save")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "edit:save")
         imgui.same_line()
         self.panel.overwrite_checkbox(imgui, "edit")
 

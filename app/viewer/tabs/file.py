@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from tagcast.model.state import ViewerState
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.tabs.base import Tab
 from tagcast.wording import count
@@ -97,7 +98,8 @@ class FileTab(Tab):
             _, self.panel.paths[kind] = imgui.input_text(f"##{kind}path", self.panel.paths[kind])
             self._rect(imgui, f"{kind}_path")
             imgui.same_line()
-            imgui.begin_disabled(busy)
+            why = "a file is opening: wait for it, or Cancel it" if busy else None
+            disabled.begin(imgui, why)
             if imgui.button(label, imgui.ImVec2(-1, 0)):
                 if self.panel.paths[kind]:
                     self.open(st, kind, self.panel.paths[kind])
@@ -106,17 +108,18 @@ class FileTab(Tab):
                                                     "*.npy *.npz *.tif *.tiff *.dcm zarr.json .zgroup",
                                                     "Scenes", "*.tagcast.json",
                                                     "All files", "*"])
-            imgui.end_disabled()
             self._rect(imgui, f"open_{kind}")
+            disabled.end(imgui, self.panel, why, f"open_{kind}")
         if self.job is not None and self.busy():
             imgui.progress_bar(self.job.fraction, imgui.ImVec2(-90, 0), self.job.label)
             self._rect(imgui, "open_progress")
             imgui.same_line()
-            imgui.begin_disabled(self.cancel_requested)
+            why = "cancelling: the reader stops at its next check" if self.cancel_requested else None
+            disabled.begin(imgui, why)
             if imgui.button("Cancel##open", imgui.ImVec2(-1, 0)):
                 self.cancel(st)
-            imgui.end_disabled()
             self._rect(imgui, "open_cancel")
+            disabled.end(imgui, self.panel, why, "open_cancel")
         imgui.text_disabled("empty path: a file dialog; or drop files on the window")
         self._scene_line(imgui, st, busy)
         if st.volume is not None:
@@ -158,11 +161,13 @@ class FileTab(Tab):
             "##scenepath", self.panel.paths.get("save_scene", ""))
         self._rect(imgui, "save_scene_path")
         imgui.same_line()
-        imgui.begin_disabled(busy or st.volume is None)
+        why = ("a file is opening: wait for it" if busy else
+               "nothing to save: open a volume first" if st.volume is None else None)
+        disabled.begin(imgui, why)
         if imgui.button("Save scene..."):
             self.save_scene(st)
-        imgui.end_disabled()
         self._rect(imgui, "save_scene")
+        disabled.end(imgui, self.panel, why, "save_scene")
         imgui.same_line()
         self.panel.overwrite_checkbox(imgui, "scene")
         imgui.text_disabled("open a scene with Open volume (or drop it); Ctrl+S saves it again")

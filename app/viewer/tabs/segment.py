@@ -6,6 +6,7 @@ from dataclasses import fields as dc_fields
 
 import numpy as np
 from tagcast.model.state import ViewerState
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import files, popup, scene
 from tagcast.viewer.tabs.base import Tab
 from tagcast.wording import count
@@ -50,23 +51,29 @@ class SegmentTab(Tab):
             self.k = k
         self._param_widgets(imgui, params)
         busy = self.job is not None and self.job.running
-        imgui.begin_disabled(busy or st.volume is None)
+        why = ("a segmentation is running: wait for it, or Cancel it" if busy else
+               "no image to segment: open a volume (File tab)" if st.volume is None else None)
+        disabled.begin(imgui, why)
         if imgui.button("Preview on this slice"):
             self._preview(st)
         self._rect(imgui, "seg_preview")
+        disabled.explain(imgui, self.panel, why, "seg_preview")
         imgui.same_line()
         if imgui.button("Run on the volume"):
             popup.report(st, self._start_job)
         self._rect(imgui, "seg_run")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "seg_run")
         # Cancel sits on the Run row, always drawn (disabled when idle): phase bars appearing
         # under it never move it away from the mouse
         imgui.same_line()
-        imgui.begin_disabled(not busy or self.cancel_requested)
+        why = ("nothing to cancel: no segmentation is running" if not busy else
+               "cancelling: the running phase stops at its next check" if self.cancel_requested
+               else None)
+        disabled.begin(imgui, why)
         if imgui.button("Cancel"):
             self._cancel()
         self._rect(imgui, "seg_cancel")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "seg_cancel")
         if self.job is not None:
             if self.cancel_requested:
                 imgui.text("cancelled" if not busy else
@@ -92,7 +99,8 @@ class SegmentTab(Tab):
         _, self.panel.paths["save_labels"] = imgui.input_text("##savelab", self.panel.paths["save_labels"])
         self._rect(imgui, "save_labels_path")
         imgui.same_line()
-        imgui.begin_disabled(st.labels is None)
+        why = None if st.labels is not None else "no labels to save yet: Run on the volume first"
+        disabled.begin(imgui, why)
         if imgui.button("Save"):
             if self.panel.paths["save_labels"]:
                 popup.report(st, files.save_labels_file, self.panel.paths["save_labels"],
@@ -100,7 +108,7 @@ class SegmentTab(Tab):
             else:
                 self.panel.save_dialog("save_labels", "Save the labels")
         self._rect(imgui, "save_labels")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "save_labels")
         imgui.same_line()
         self.panel.overwrite_checkbox(imgui, "seg")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import scene
 from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.tabs.base import Tab
@@ -109,11 +110,14 @@ class SlicesTab(Tab):
             self._delete_button(imgui, st, tools, "3d")
             imgui.text("3D ruler: " + (f"{tools.ruler_3d_mm:.1f} mm" if tools.ruler_3d_mm is not None
                                        else "click a second surface point"))
-        imgui.begin_disabled(not st.selection or st.labels is None)
+        why = ("no labels: open a label file, or make an object in the Edit tab" if st.labels is None
+               else None if st.selection else
+               "select an object first: click it in a view or its row in the Objects tab")
+        disabled.begin(imgui, why)
         if imgui.button("Statistics of the selected object"):
             tools.measure_object(st, min(st.selection))
         self._rect(imgui, "object_stats")
-        imgui.end_disabled()
+        disabled.end(imgui, self.panel, why, "object_stats", line=True)
         if tools.object_stats is not None:
             v, stats = tools.object_stats
             entry = st.lut.entries.get(v)
