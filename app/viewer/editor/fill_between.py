@@ -10,6 +10,7 @@ from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import fill_between_slices as fill_op
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer import disabled
 from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool
 
@@ -59,7 +60,8 @@ class FillBetweenEffect(lt.LabelToolEffect):
         rows.switch(ui, imgui, st, "every object##fill", o.every_object, "edit:fill_all",
                     set_fill, "every_object")
         imgui.same_line()
-        ready = st.labels is not None and (o.every_object or rows.has_object(st, ed))
-        rows.apply_button(ui, imgui, st, "Fill between slices", "edit:fill", ready, fill_between,
+        why = (None if o.every_object and st.labels is not None else
+               disabled.object_missing(st, ed, or_else="or tick 'every object'"))
+        rows.apply_button(ui, imgui, st, "Fill between slices", "edit:fill", why, fill_between,
                           ed.value)
         self.draw_job(ui, imgui, st)

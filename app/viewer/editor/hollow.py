@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import hollow as hollow_op
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer import disabled
 from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
 
@@ -43,6 +44,6 @@ class HollowEffect(lt.LabelToolEffect):
         rows.millimetres(ui, imgui, st, "shell (mm)", o.mm, "edit:hollow_mm", set_shell, "mm")
         imgui.same_line()
         # "Hollow" alone is the tool radio's ID
-        rows.apply_button(ui, imgui, st, "Hollow##apply", "edit:hollow", rows.has_object(st, ed),
-                          hollow_object, ed.value)
+        rows.apply_button(ui, imgui, st, "Hollow##apply", "edit:hollow",
+                          disabled.object_missing(st, ed), hollow_object, ed.value)
         self.draw_job(ui, imgui, st)

@@ -16,6 +16,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor import seed_follow
@@ -303,20 +304,25 @@ class IslandsEffect(Effect):
         ui._rect(imgui, "edit:min_voxels")
         if changed:
             popup.report(st, set_min_voxels, n)
-        has = st.labels is not None and ed.value in st.object_values()
-        imgui.begin_disabled(not has or previewing(st) or ed.islands_job is not None)
+        why = disabled.first(disabled.PREVIEW if previewing(st) else None,
+                             "finding the pieces: wait for it, or Cancel it"
+                             if ed.islands_job is not None else None,
+                             disabled.object_missing(st, ed))
+        disabled.begin(imgui, why)
         if imgui.button("Split into objects"):
             popup.report(st, split_islands, ed.value)
         ui._rect(imgui, "edit:split")
+        disabled.explain(imgui, ui.panel, why, "edit:split")
         imgui.same_line()
         if imgui.button("Keep largest"):
             popup.report(st, keep_largest, ed.value)
         ui._rect(imgui, "edit:keep_largest")
+        disabled.explain(imgui, ui.panel, why, "edit:keep_largest")
         imgui.same_line()
         if imgui.button("Remove small"):
             popup.report(st, remove_small, ed.value)
         ui._rect(imgui, "edit:remove_small")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why, "edit:remove_small", line=True)
         if ed.islands_job is not None:
             job = ed.islands_job
             imgui.progress_bar(job.fraction, imgui.ImVec2(-90, 0), "finding the pieces")

@@ -10,6 +10,7 @@ from tagcast.model.state import ViewerState, label_value
 from tagcast.segmentation.editing import LOGICAL_OPERATIONS
 from tagcast.segmentation.editing import logical as logical_op
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer import disabled
 from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool, checked_choice
 
@@ -63,7 +64,10 @@ class LogicalEffect(lt.LabelToolEffect):
             rows.choice(ui, imgui, st, "modifier##logical", others, o.modifier,
                         [f"{v}: {st.entry(v).name}" for v in others], "edit:logical_modifier",
                         set_logical, "modifier")
-        ready = ed.value in values and (o.op == "invert" or o.modifier in others)
-        rows.apply_button(ui, imgui, st, "Apply##logical", "edit:logical", ready, apply_logical,
+        why = disabled.object_missing(st, ed)
+        if why is None and o.op != "invert" and o.modifier not in others:
+            why = ("there is no other object to be the modifier: make one with New object"
+                   if not others else "choose the modifier object in the 'modifier' menu above")
+        rows.apply_button(ui, imgui, st, "Apply##logical", "edit:logical", why, apply_logical,
                           ed.value)
         self.draw_job(ui, imgui, st)

@@ -10,6 +10,7 @@ from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import margin as margin_op
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer import disabled
 from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool, checked_mm
 
@@ -58,10 +59,10 @@ class MarginEffect(lt.LabelToolEffect):
         imgui.same_line()
         rows.switch(ui, imgui, st, "over other objects##margin", o.overwrite,
                     "edit:margin_overwrite", set_margin, "overwrite")
-        has = rows.has_object(st, ed)
-        rows.apply_button(ui, imgui, st, "Grow##margin", "edit:margin_grow", has, grow_margin,
-                          ed.value, o.mm)
+        why = disabled.object_missing(st, ed)
+        rows.apply_button(ui, imgui, st, "Grow##margin", "edit:margin_grow", why, grow_margin,
+                          ed.value, o.mm, line=False)
         imgui.same_line()
-        rows.apply_button(ui, imgui, st, "Shrink##margin", "edit:margin_shrink", has,
+        rows.apply_button(ui, imgui, st, "Shrink##margin", "edit:margin_shrink", why,
                           grow_margin, ed.value, -o.mm)
         self.draw_job(ui, imgui, st)

@@ -4,14 +4,16 @@ Each row is a labelled ImGui widget whose rectangle is recorded for the headless
 (``ui._rect(imgui, name)``) and whose change goes through the effect's own setter by
 :func:`tagcast.viewer.actions.popup.report` — the setter validates (a bad value becomes the
 error popup) and the option is named by keyword (``set_margin(state, mm=…)``).  An apply
-button is greyed out until its effect can run and while a grow preview is on show.
+button is greyed out until its effect can run and while a grow preview is on show, and says
+why (:mod:`tagcast.viewer.disabled`).
 """
 
 from __future__ import annotations
 
 from tagcast.model.state import ViewerState
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
-from tagcast.viewer.editor.state import EditorState, previewing
+from tagcast.viewer.editor.state import previewing
 
 
 def millimetres(ui, imgui, st: ViewerState, label: str, value: float, rect: str, setter,
@@ -46,17 +48,14 @@ def switch(ui, imgui, st: ViewerState, label: str, value: bool, rect: str, sette
         popup.report(st, setter, **{option: on})
 
 
-def apply_button(ui, imgui, st: ViewerState, label: str, rect: str, ready: bool, action,
-                 *args) -> None:
-    """A button running ``action(st, *args)``: greyed out unless ``ready``, and while a grow
-    preview is on show (its labels are not the ones edited)."""
-    imgui.begin_disabled(not ready or previewing(st))
+def apply_button(ui, imgui, st: ViewerState, label: str, rect: str, why: str | None, action,
+                 *args, line: bool = True) -> None:
+    """A button running ``action(st, *args)``: greyed out while ``why`` gives a reason (None: it
+    can run), and while a grow preview is on show (its labels are not the ones edited) — the
+    reason shown on hover and, with ``line``, beside the button (:mod:`tagcast.viewer.disabled`)."""
+    why = disabled.first(disabled.PREVIEW if previewing(st) else None, why)
+    disabled.begin(imgui, why)
     if imgui.button(label):
         popup.report(st, action, *args)
     ui._rect(imgui, rect)
-    imgui.end_disabled()
-
-
-def has_object(st: ViewerState, ed: EditorState) -> bool:
-    """Whether the Edit tab's object is one of the labels' objects."""
-    return st.labels is not None and ed.value in st.object_values()
+    disabled.end(imgui, ui.panel, why, rect, line=line)

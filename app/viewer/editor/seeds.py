@@ -16,6 +16,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import slices
 from tagcast.model.state import ViewerState, label_value
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import grow_preview
 from tagcast.viewer.editor.brush import BrushEffect
@@ -121,11 +122,13 @@ class SeedsEffect(BrushEffect):
         ui._rect(imgui, "edit:overwrite_objects")
         job = ed.job
         running = job is not None and job.running
-        imgui.begin_disabled(running)     # a Grow that cannot run says why (the error popup)
+        # a Grow that cannot run for want of seeds says why in the error popup
+        why = "a grow is running: wait for it, or Cancel it" if running else None
+        disabled.begin(imgui, why)
         if imgui.button("Grow"):
             popup.report(st, grow_preview.start, factory=ui.grower_factory)
         ui._rect(imgui, "edit:grow")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why, "edit:grow")
         imgui.same_line()
         changed, live = imgui.checkbox("update after each stroke", ed.live)
         if changed:
@@ -155,26 +158,34 @@ class SeedsEffect(BrushEffect):
         else:
             imgui.dummy(imgui.ImVec2(bar_w, imgui.get_frame_height()))
         imgui.same_line(imgui.get_cursor_start_pos().x + bar_w + imgui.get_style().item_spacing.x)
-        imgui.begin_disabled(not running)
+        why = None if running else "no grow is running"
+        disabled.begin(imgui, why)
         if imgui.button("Cancel") and running:
             job.cancel()
         ui._rect(imgui, "edit:cancel")
-        imgui.end_disabled()
-        imgui.begin_disabled(ed.preview is None)
+        disabled.end(imgui, ui.panel, why, "edit:cancel")
+        why = (None if ed.preview is not None else
+               "a grow still runs: its preview comes next" if running else
+               "no grow preview yet: paint seeds for an object and for Background, then Grow")
+        disabled.begin(imgui, why)
         if imgui.button("Accept"):
             popup.report(st, grow_preview.accept)
         ui._rect(imgui, "edit:accept")
+        disabled.explain(imgui, ui.panel, why, "edit:accept")
         imgui.same_line()
         if imgui.button("Discard"):
             popup.report(st, grow_preview.discard)
         ui._rect(imgui, "edit:discard")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why, "edit:discard")
         imgui.same_line()
-        imgui.begin_disabled(n_seeds == 0)
+        why_clear = None if n_seeds else "no seeds to clear: the Seeds tool (g) paints them"
+        disabled.begin(imgui, why_clear)
         if imgui.button("Clear seeds"):
             popup.report(st, clear_seeds)
         ui._rect(imgui, "edit:clear_seeds")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why_clear, "edit:clear_seeds")
+        if why is not None and not running:     # the row's one line: why Accept is grey
+            disabled.reason_line(imgui, ui.panel, why, "edit:accept")
 
 
 # ---- settings ------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import SMOOTH_METHODS
 from tagcast.segmentation.editing import smooth as smooth_op
 from tagcast.viewer.editor import label_tools as lt
+from tagcast.viewer import disabled
 from tagcast.viewer.editor import rows
 from tagcast.viewer.editor.state import EditorState, Tool, checked_choice, checked_mm
 
@@ -96,8 +97,9 @@ class SmoothingEffect(lt.LabelToolEffect):
                     set_smoothing, "method", width=220)
         rows.millimetres(ui, imgui, st, "kernel (mm)", o.mm, "edit:smooth_mm", set_smoothing, "mm")
         imgui.same_line()
-        ready = st.labels is not None and (o.method == "joint" or rows.has_object(st, ed))
-        rows.apply_button(ui, imgui, st, "Apply##smooth", "edit:smooth", ready, smooth_object,
+        why = (None if o.method == "joint" and st.labels is not None else
+               disabled.object_missing(st, ed, or_else="or choose joint smoothing (every object)"))
+        rows.apply_button(ui, imgui, st, "Apply##smooth", "edit:smooth", why, smooth_object,
                           ed.value)
         note, works = kernel_note(st)     # what the mm are in voxels (as Slicer shows it)
         if note and works:

@@ -11,11 +11,13 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import object_stats, stats_csv
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor.state import EditorState, Tool
 from tagcast.wording import count
 
+NO_LABELS = "no labels yet: open a label file, or make an object with New object"
 HEADERS = ("value", "name", "voxels", "mL", "mean", "SD", "min", "max", "surface mm²")
 
 
@@ -103,11 +105,12 @@ class StatisticsEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, StatsOptions)
-        imgui.begin_disabled(st.labels is None)
+        why = None if st.labels is not None else NO_LABELS
+        disabled.begin(imgui, why)
         if imgui.button("Compute##stats"):
             popup.report(st, compute_stats)
         ui._rect(imgui, "edit:stats_compute")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why, "edit:stats_compute", line=True)
         if o.rows and o.labels_revision != st.labels_revision:
             imgui.same_line()
             imgui.text_disabled("(the labels changed since: Compute again)")
@@ -123,11 +126,11 @@ class StatisticsEffect(lt.LabelToolEffect):
         if changed:
             popup.report(st, set_stats_path, path)
         imgui.same_line()
-        imgui.begin_disabled(st.labels is None)
+        disabled.begin(imgui, why)
         if imgui.button("Export CSV##stats"):
             popup.report(st, export_csv, o.path, force=ui.panel.force_overwrite)
         ui._rect(imgui, "edit:stats_export")
-        imgui.end_disabled()
+        disabled.end(imgui, ui.panel, why, "edit:stats_export")
         imgui.same_line()
         ui.panel.overwrite_checkbox(imgui, "stats")
         if o.rows:

@@ -13,6 +13,7 @@ from tagcast.errors import TagcastError
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 from tagcast.segmentation.editing import threshold as threshold_op
+from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor.state import EditorState, Tool, lut_row, previewing, set_brush
@@ -127,13 +128,17 @@ class ThresholdEffect(lt.LabelToolEffect):
         ui._rect(imgui, "edit:threshold_overwrite")
         if changed:
             popup.report(st, set_threshold, overwrite=v)
-        imgui.begin_disabled(ed.value is None or previewing(st))
-        if imgui.button("Apply to the object##threshold"):
-            popup.report(st, apply_threshold, ed.value)
-        ui._rect(imgui, "edit:threshold_apply")
-        imgui.end_disabled()
-        imgui.same_line()
         if imgui.button("Use as the brush's range"):
             popup.report(st, use_as_brush_range)
         ui._rect(imgui, "edit:threshold_brush")
+        imgui.same_line()
+        # (a new object is made by New object first: the Threshold fills the chosen one)
+        why = disabled.first(disabled.PREVIEW if previewing(st) else None,
+                             None if ed.value is not None else
+                             "choose the object first: the 'object' menu at the top, or New object")
+        disabled.begin(imgui, why)
+        if imgui.button("Apply to the object##threshold"):
+            popup.report(st, apply_threshold, ed.value)
+        ui._rect(imgui, "edit:threshold_apply")
+        disabled.end(imgui, ui.panel, why, "edit:threshold_apply", line=True)
         self.draw_job(ui, imgui, st)
