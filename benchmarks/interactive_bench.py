@@ -89,9 +89,10 @@ NOC_LEVELS = (0.85, 0.90)
 # the methods: each is a factory(image, spacing) -> grow(seeds) -> labels (background → 0)
 
 
-def _tagcast(method, connectivity=None):
+def _tagcast(method, connectivity=None, **options):
     def make(img, spacing):
-        grower = SeedGrower(img, spacing=spacing, method=method, connectivity=connectivity)
+        grower = SeedGrower(img, spacing=spacing, method=method, connectivity=connectivity,
+                            **options)
 
         def grow(seeds):
             return grower.grow(seeds, background=BG if (seeds == BG).any() else None)
@@ -162,12 +163,21 @@ def _seed_values(labels, seeds):
     return table[np.clip(labels, 0, vals.size)]
 
 
+# Candidate variants of "adaptive", run by name only (SeedGrower options): "adaptive:zrelief"
+# floors the relief's Gaussian σ at 0.3 voxel per axis, for thick slices (docs/grow.md "Why the
+# watershed wins on small lesions, measured"); on isotropic volumes it is "adaptive" voxel for
+# voxel.
+VARIANTS = {"adaptive:zrelief": ("adaptive", {"relief_floor": 0.3})}
+
+
 def method_factories(names=None):
     """name → factory; tagcast's methods first (the default first of them), then the peers."""
     ours = [GROW_DEFAULT_METHOD] + [m for m in GROW_METHODS if m != GROW_DEFAULT_METHOD]
     out = {m: _tagcast(m) for m in ours}
     out.update({"watershed": _watershed, "FastGrowCut": _fastgrowcut,
                 "random walker": _random_walker})
+    out.update({name: _tagcast(method, **options)   # candidates (docs/grow.md)
+                for name, (method, options) in VARIANTS.items() if names and name in names})
     for name in names or ():   # "adaptive@26": a tagcast method with another neighbourhood
         method, _, conn = name.partition("@")
         if conn and method in GROW_METHODS and conn in ("6", "18", "26"):

@@ -125,6 +125,21 @@ def _seed_values(seeds, background):
     return [int(v) for v in values]
 
 
+def relief_sigmas(sig, floor):
+    """The per-axis σ (voxels) of the ``"adaptive"`` relief: ``sig`` with every σ below
+    ``floor`` raised to it (``floor`` None: ``sig`` as it is)."""
+    sig = tuple(float(v) for v in sig)
+    return sig if floor is None else tuple(max(v, float(floor)) for v in sig)
+
+
+def _positive_number(value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return False
+    return bool(np.isfinite(v) and v > 0)
+
+
 def _noise_scale(img):
     """Median absolute step between neighbours along the last axis: the intensity unit."""
     step = np.abs(np.diff(img[:: max(1, img.shape[0] // 16)], axis=-1)).ravel()
@@ -157,6 +172,15 @@ class SeedGrower:
     connectivity : {6, 18, 26}, optional
         ``"adaptive"``: the neighbours of a voxel in the front (default :data:`CONNECTIVITY`);
         the other methods are 6-connected.
+    relief_floor : float, optional
+        ``"adaptive"``: the least Gaussian σ, in voxels of each axis, of the relief the flood
+        waits at (None: as before, σ = ``relief_sigma`` voxels of the finest axis on every
+        axis).  On thick slices that σ is a fraction of a slice (0.14 on 5 mm slices of
+        1.14 mm pixels), where a Gaussian derivative is 0 to float precision: the relief then
+        has no edge across slices at all.  A floor gives it one; axes whose σ is already at
+        or above it (every axis of an isotropic volume) are filtered as before, so such
+        volumes grow exactly as without it.  docs/grow.md ("Why the watershed wins on small
+        lesions, measured") has the measurements.
 
     Notes
     -----
@@ -166,7 +190,7 @@ class SeedGrower:
 
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
                  texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
-                 relief_sigma=RELIEF_SIGMA, connectivity=None):
+                 relief_sigma=RELIEF_SIGMA, connectivity=None, relief_floor=None):
         if method not in METHODS:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
@@ -186,6 +210,9 @@ class SeedGrower:
         if scales.ndim != 1 or scales.size == 0 or not np.all(scales > 0):
             raise SegmentationError(f"relief_sigma must be positive (one value or several), got "
                                     f"{relief_sigma!r}")
+        if relief_floor is not None and not _positive_number(relief_floor):
+            raise SegmentationError(f"relief_floor must be a positive number of voxels or None, "
+                                    f"got {relief_floor!r}")
         connectivity = CONNECTIVITY if connectivity is None else connectivity
         if connectivity not in (6, 18, 26):
             raise SegmentationError(f"connectivity must be 6, 18 or 26, got {connectivity!r}")
@@ -195,6 +222,7 @@ class SeedGrower:
         self.method = method
         self.connectivity = int(connectivity)
         self.relief_sigma = tuple(float(v) for v in scales)
+        self.relief_floor = None if relief_floor is None else float(relief_floor)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
@@ -244,6 +272,10 @@ class SeedGrower:
         sig = gf.sigmas(self.spacing, self.relief_sigma[0])
         smooth, relief = gf.slabwise(lambda a: gf.smooth_and_gradient(a, sig), self._img,
                                      sig[0], check=check, n_out=2)
+        floored = relief_sigmas(sig, self.relief_floor)
+        if floored != sig:   # thick slices: the relief at a σ the slices can carry
+            relief = gf.slabwise(lambda a: gf.smooth_and_gradient(a, floored)[1], self._img,
+                                 floored[0], check=check)
         tick(0.1)
         check()
         texture = gf.feature_stack(self._img, spacing=self.spacing, check=check)[1]
