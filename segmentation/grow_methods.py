@@ -6,8 +6,9 @@ pay for the grow code: ``tagcast render`` must not import it (about 0.2 s idle, 
 loaded machine).  :mod:`.grow` re-exports these names.
 """
 
-METHODS = ("adaptive", "geodesic", "growcut", "blobs")
+METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto")
 DEFAULT_METHOD = "adaptive"
+DELEGATED = ("sobel-watershed", "auto")   # grown by their own modules (grow_watershed, grow_auto)
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction (default)",
@@ -16,4 +17,9 @@ METHOD_HELP = {
     "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
     "blobs": "geodesic, with the dim valleys between bright touching blobs as walls (nuclei, "
              "cells)",
+    "sobel-watershed": "scikit-image's marker watershed on the Sobel gradient (small single "
+                       "lesions, touching nuclei after corrections)",
+    "auto": "per grow, the better of adaptive and sobel-watershed by seed cross-validation: "
+            "each value's strokes left out in turn, scored on how many of their voxels each "
+            "method gives back",
 }
