@@ -49,7 +49,7 @@ from . import grow_features as gf
 from . import grow_kernels as gk
 from . import grow_models as gm
 from .errors import Cancelled, SegmentationError
-from .grow_methods import DEFAULT_METHOD, METHOD_HELP, METHODS  # noqa: F401 (re-exported)
+from .grow_methods import DEFAULT_METHOD, DELEGATED, METHOD_HELP, METHODS  # noqa: F401 (re-exported)
 
 VALLEY_WEIGHT = 1.0   # "blobs": weight of the valley depth in the relief (docs/grow.md)
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
@@ -229,6 +229,12 @@ class SeedGrower:
         self._noise = None
         self._image = self._relief = self._ir = self._bins = self._centres = None
         self._last = None
+        self._body = None   # "auto" / "sobel-watershed": grown by their own module, these checks
+        if method in DELEGATED:
+            from .grow_auto import body_for
+            self._img = None
+            self._body = body_for(self, img, spacing=spacing, mask=mask, options={
+                "connectivity": connectivity, "relief_sigma": relief_sigma})
 
     # ----------------------------------------------------------------------------------------
     def _prepare(self, tick, check):
@@ -317,6 +323,10 @@ class SeedGrower:
         -------
         ndarray, the image's shape, of a dtype that holds the seed and label values.
         """
+        if self._body is not None:
+            return self._body.grow(seeds, background=background, labels=labels,
+                                   overwrite=overwrite, progress=progress, cancel=cancel,
+                                   model_only=model_only)
         seeds = _validate_like("seeds", seeds, self.shape, integer=True)
         if background is not None:
             background = int(background)
@@ -349,10 +359,14 @@ class SeedGrower:
         fresh grower gives for the same seeds (a continued front keeps the object models fitted
         before the new strokes, and breaks ties in another order)."""
         self._last = None
+        if self._body is not None:
+            self._body.reset_front()
 
     @property
     def last_was_incremental(self) -> bool:
         """Whether the last :meth:`grow` continued the previous front (added strokes only)."""
+        if self._body is not None:
+            return bool(self._body.last_was_incremental)
         return bool(self._last is not None and self._last["incremental"])
 
     # ----------------------------------------------------------------------------------------
