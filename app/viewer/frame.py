@@ -17,7 +17,9 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.vi
    Once the picture has not changed for :attr:`ViewerFrame.settle_s` (the interactive window
    sets it; off by default and in scripted runs) a picture shaded from the stored 2-byte
    membership normals is drawn once more with normals computed in the shader
-   (``normals_from="membership_computed"``, exact); any change goes back to the fast frames.
+   (``normals_from="membership_computed"``, exact); any change goes back to the fast frames;
+6. works out the line under the mouse (voxel, value, object: :mod:`tagcast.viewer.hover`) from
+   the views as last laid out, before the panel shows it — no upload, no raymarch for it.
 
 GL objects come from the moderngl context the owner gives; nothing here creates a window.
 ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
@@ -37,6 +39,7 @@ from tagcast.viewer.actions import keys as keys_actions
 from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.editor import history, scissors, seeds3d, threshold, tools
 from tagcast.viewer.editor.mouse import EditMouse
+from tagcast.viewer.hover import HoverReadout
 from tagcast.viewer.refining import Refiner
 from tagcast.viewer.fine_slices import SlicePlanes
 from tagcast.viewer.slice_tools import SliceViews
@@ -109,6 +112,8 @@ class ViewerFrame:
         self._changed_at = 0.0           # clock() when the 3D picture last changed
         self.view3d_rect = Rect(0, 0, 0, 0)
         self.slice_rects: dict[str, Rect] = {}
+        self.slice_fits: dict[str, Rect] = {}     # each slice picture's visible part (its cell)
+        self.hover = HoverReadout()      # the voxel, value and object under the mouse
         self.slice_headers: dict[str, str] = {}   # "axial 42/192" as drawn over each slice view
         self.fb_scale = (1.0, 1.0)
         self.crosshair_3d = None         # screen position of the crosshair in the 3D view
@@ -336,6 +341,8 @@ class ViewerFrame:
             rects["slices"] = Rect(v3.x, v3.y, v3.w, v3.h + strip.h)
             rects["view3d"] = Rect(v3.x, v3.y, 0.0, 0.0)
         self.view3d_rect = rects["view3d"]
+        # before the panel draws it: this frame's mouse over the views as last laid out
+        self.hover.update(self, imgui)
         self._handle_keys(imgui)
         self._escape_closes_popups(imgui)
         self.panel.rects = {}
@@ -364,6 +371,8 @@ class ViewerFrame:
             self._draw_3d_crosshair(imgui, dl, v)
         if self.slice_views.ruler_3d and st.volume is not None and v.w >= 1 and v.h >= 1:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
+        if not st.panel_visible and self.hover.text and v.w > 0:   # the panel's line, hidden
+            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFFFFFFFF, self.hover.text)
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
         self.refinement_text = self.refiner.indicator(st)   # the level indicator of a big volume
@@ -603,6 +612,7 @@ class ViewerFrame:
             self.slice_views.draw_marks(imgui, imgui.get_window_draw_list(), st, view, (vx, vy, vw, vh))
             imgui.pop_clip_rect()
         self.slice_planes.end_frame()
+        self.slice_fits = {view: fits[view] for view in self.slice_rects if view in fits}
         self.edit_mouse.slice_follow(imgui, st, self.slice_rects)
         self.slice_views.follow(imgui, st, {k: (r.x, r.y, r.w, r.h) for k, r in self.slice_rects.items()},
                                 fits)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 from tagcast.viewer import disabled
+from tagcast.viewer.hover import voxel_text
 from tagcast.viewer.actions import scene
 from tagcast.viewer.actions import slices as slices_actions
 from tagcast.viewer.tabs.base import Tab
@@ -135,17 +136,11 @@ def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
     value, label = (st.volume.data[ijk], None) if fine is None else fine.voxel(ijk)
     if units is None:
         units = str((st.volume.metadata or {}).get("units", "") or "")
-    shown = "(" + ", ".join(str(i + 1) for i in ijk) + ")"
-    text = f"voxel {shown}: {float(value):g}{' ' + units if units else ''}"
-    if st.labels is not None:
-        c = int(st.labels.ids[ijk]) if fine is None else int(label or 0)
-        if c:
-            v = int(st.labels.values[c]) if fine is None else c
-            entry = st.lut.entries.get(v)
-            name = entry.name if entry is not None and entry.name else ""
-            if name == f"label {v}":     # an unnamed object's default name: not 'label 1 label 1'
-                name = ""
-            text += f", label {v}" + (f" {name}" if name else "")
-        else:
-            text += ", no object"
-    return text
+    if st.labels is None:
+        label = None
+    elif fine is None:
+        c = int(st.labels.ids[ijk])
+        label = int(st.labels.values[c]) if c else 0
+    else:
+        label = int(label or 0)
+    return voxel_text(st, ijk, value, label, units)

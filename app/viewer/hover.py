@@ -1,0 +1,133 @@
+"""What is under the mouse: the voxel index, the image value and the object (value and name) of
+the voxel the mouse points at in a slice view or the 3D view, as napari's and Slicer's status
+bars show it — one line in the panel under the status row (over the 3D view when the panel is
+hidden), e.g. ``axial: voxel (21, 32, 13): 54 HU, label 18 right kidney``.
+
+Cheap by construction: the readout is worked out only when the mouse, the plane, the camera or
+the labels changed since the last frame, nothing is uploaded and nothing raymarched for it.
+
+* A slice view maps the mouse to its voxel as a click does (the picture's rectangle and the
+  crosshair's plane; :func:`tagcast.viewer.editor.mouse.slice_voxel`).
+* The 3D view uses the editor's own 3D picking, :func:`tagcast.viewer.editor.mouse.
+  pick_voxel_3d`: the first voxel of a visible object along the mouse's ray, stepped on the CPU
+  at half a voxel (~2 × the volume's diagonal in samples: measured 0.10 ms CPU per call at
+  256³ and 0.11 ms at 512³, 200 rays through a centred cube, loaded 2-core machine) — the
+  voxel a 3D brush stroke would land on, computed only when the mouse or the view changed.  Where the ray meets no visible object the line says
+  so; the renderer's GPU pick (one pixel read back) is left to clicks, as it stalls the GPU.
+* In a brick-cache scene (a coarse level of a bigger OME-Zarr) the values are the coarse
+  level's and the line names the level; the level-0 value is the crosshair readout's (Slices
+  tab), read from the file on a click.
+"""
+
+from __future__ import annotations
+
+from tagcast.model.state import ViewerState
+
+
+def voxel_text(st: ViewerState, ijk, value, label: int | None, units: str = "") -> str:
+    """``voxel (21, 32, 13): 54 HU, label 18 right kidney`` for voxel index ``ijk`` (shown
+    1-based, as the plane sliders and slice headers count), its image ``value`` and the file
+    label value there (0: ``no object``; None: no labels)."""
+    shown = "(" + ", ".join(str(int(i) + 1) for i in ijk) + ")"
+    text = f"voxel {shown}: {float(value):g}{' ' + units if units else ''}"
+    if label is None:
+        return text
+    if not label:
+        return text + ", no object"
+    entry = st.lut.entries.get(int(label))
+    name = entry.name if entry is not None and entry.name else ""
+    if name == f"label {int(label)}":    # an unnamed object's default name: not 'label 1 label 1'
+        name = ""
+    return text + f", label {int(label)}" + (f" {name}" if name else "")
+
+
+class HoverReadout:
+    """The line under the mouse, updated once a frame by :meth:`update` (``text``: what the
+    panel shows, ``""`` when the mouse is over no view; ``where``: the view, or None)."""
+
+    def __init__(self):
+        self.text = ""
+        self.where: str | None = None
+        self.updates = 0              # readouts worked out (the tests count them)
+        self._key = None
+        self._units = (None, "")
+
+    def update(self, frame, imgui) -> None:
+        """Work out the line for this frame's mouse from the views' rectangles as last drawn."""
+        st = frame.state
+        io = imgui.get_io()
+        x, y = io.mouse_pos.x, io.mouse_pos.y
+        where = self._view_under(frame, imgui, x, y) if st.volume is not None else None
+        key = (where, x, y, tuple(int(c) for c in st.cursor), st.labels_revision,
+               st.volume_revision, id(st.lut), st.lut.revision)
+        if where == "3d":
+            key += (st.camera.key(), st.settings.clip_min, st.settings.clip_max,
+                    frame.view3d_rect)
+        elif where is not None:
+            key += (frame.slice_rects[where],)
+        if key == self._key:
+            return
+        self._key, self.where = key, where
+        self.updates += 1
+        if where is None:
+            self.text = ""
+        elif where == "3d":
+            self.text = self._readout_3d(frame, x, y)
+        else:
+            self.text = self._readout_slice(frame, where, x, y)
+
+    @staticmethod
+    def _view_under(frame, imgui, x: float, y: float) -> str | None:
+        """``"3d"``, a slice view's name, or None: the view the mouse is over with no window
+        (the panel, a popup) in front of it."""
+        hovered = imgui.get_current_context().hovered_window
+        if hovered is None:          # the 3D view is drawn behind every window
+            return "3d" if frame.view3d_rect.contains(x, y) else None
+        if hovered.root_window.name != "##slices":
+            return None
+        for view, rect in frame.slice_rects.items():
+            fit = frame.slice_fits.get(view)
+            if rect.contains(x, y) and (fit is None or fit.contains(x, y)):
+                return view
+        return None
+
+    def _units_of(self, st: ViewerState) -> str:
+        if self._units[0] != st.volume_revision:     # display_units reads the value range
+            from tagcast.viewer.slice_tools import display_units
+
+            self._units = (st.volume_revision, display_units(st.volume))
+        return self._units[1]
+
+    def _line(self, st: ViewerState, ijk, prefix: str) -> str:
+        from tagcast.viewer.fine_levels import fine_levels
+
+        label = None
+        if st.labels is not None:
+            c = int(st.labels.ids[ijk])
+            label = int(st.labels.values[c]) if c else 0
+        text = f"{prefix}: " + voxel_text(st, ijk, st.volume.data[ijk], label, self._units_of(st))
+        fine = fine_levels(st)
+        return text if fine is None else f"{text} (level {fine.level})"
+
+    def _readout_slice(self, frame, view: str, x: float, y: float) -> str:
+        from tagcast.viewer.editor.mouse import slice_voxel
+
+        st = frame.state
+        r = frame.slice_rects[view]
+        ijk = slice_voxel(st, view, (x - r.x) / r.w, (y - r.y) / r.h)
+        if ijk is None:
+            return ""
+        return self._line(st, tuple(int(i) for i in ijk), view)
+
+    def _readout_3d(self, frame, x: float, y: float) -> str:
+        from tagcast.viewer.editor.mouse import pick_voxel_3d
+
+        st = frame.state
+        v = frame.view3d_rect
+        if st.labels is None:
+            return "3D: no objects to point at (open labels, or make an object in the Edit tab)"
+        ijk = pick_voxel_3d(st, x - v.x, y - v.y, v.w, v.h)
+        if ijk is None:
+            return "3D: no visible object under the mouse"
+        return self._line(st, ijk, "3D")
+
