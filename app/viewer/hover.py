@@ -130,4 +130,3 @@ class HoverReadout:
         if ijk is None:
             return "3D: no visible object under the mouse"
         return self._line(st, ijk, "3D")
-
