@@ -338,16 +338,61 @@ def _grid_shape(manifest: Path, info: dict) -> tuple:
 
 # ---- opening ----------------------------------------------------------------------------------
 
-def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool = False):
+def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool = False,
+                    quick_voxels: int | None = None):
     """Read a scene for the viewer: ``(OpenedScene, SceneFile)`` — the image (within the GPU
     budget, as ``tagcast view FILE`` opens it) with the segmentation and its seed layer
     (``labels.metadata["seeds"]``, taken by the viewer as its seed layer).  An image whose grid
-    is not the one the scene was saved on is refused."""
-    from tagcast.io import load_labels, load_volume
-    from tagcast.scene_open import scene_for_volume
+    is not the one the scene was saved on is refused.
+
+    An OME-Zarr image is not read whole: as ``tagcast view IMAGE.ome.zarr`` it opens at its
+    coarse quick level with a refinement to the finest level that fits (without a segmentation
+    exactly that call, ``brick_cache`` included; with one,
+    :func:`tagcast.scene_open.open_zarr_with_labels`)."""
+    from tagcast.io import load_volume
+    from tagcast.scene_open import is_zarr, scene_for_volume
 
     scene = read_scene(path)
+    if is_zarr(scene.image):
+        opened = _open_zarr_scene(scene, budget_mb, brick_cache, quick_voxels)
+        if opened is not None:
+            return opened, scene
     vol = load_volume(str(scene.image))
+    _check_grid(scene, vol)
+    labels = None
+    if scene.segmentation is not None:
+        labels = _scene_labels(scene, vol)
+    return scene_for_volume(vol, labels, budget_mb=budget_mb), scene
+
+
+def _open_zarr_scene(scene: SceneFile, budget_mb, brick_cache: bool, quick_voxels):
+    """The OpenedScene of a scene whose image is an OME-Zarr, none of its levels read whole
+    unless shown whole; None when reading reorients its grid (then it is read as other files)."""
+    from tagcast.scene_open import open_scene, open_zarr_with_labels, zarr_level0_grid
+
+    grid, coarsest = zarr_level0_grid(str(scene.image))
+    if grid is None:
+        return None
+    _check_grid(scene, grid)
+    if scene.segmentation is None:
+        return open_scene(str(scene.image), budget_mb=budget_mb, quick_voxels=quick_voxels,
+                          brick_cache=brick_cache)
+    return open_zarr_with_labels(str(scene.image), _scene_labels(scene, grid), coarsest,
+                                 budget_mb=budget_mb, quick_voxels=quick_voxels)
+
+
+def _scene_labels(scene: SceneFile, like):
+    from tagcast.io import load_labels
+
+    try:
+        return load_labels(str(scene.segmentation), like=like)
+    except TagcastError as err:
+        raise TagcastError(f"the scene's segmentation does not fit its image ({err}); "
+                           f"{REOPEN}", path=scene.path) from None
+
+
+def _check_grid(scene: SceneFile, vol) -> None:
+    """Refuse an image (or its level-0 grid) that is not on the grid the scene was saved on."""
     got, saved = tuple(vol.data.shape[:3]), scene.shape
     spacing = tuple(float(x) for x in vol.spacing[:3])
     if got != saved or not np.allclose(spacing, scene.spacing, rtol=1e-4, atol=0.0):
@@ -355,14 +400,6 @@ def open_scene_file(path, *, budget_mb: float | None = None, brick_cache: bool =
                            f"{_fmt_mm(spacing)}, but the scene was saved on {_fmt(saved)} at "
                            f"{_fmt_mm(scene.spacing)}: it is another image now; put the scene's "
                            "image back, or open the new one on its own", path=scene.path)
-    labels = None
-    if scene.segmentation is not None:
-        try:
-            labels = load_labels(str(scene.segmentation), like=vol)
-        except TagcastError as err:
-            raise TagcastError(f"the scene's segmentation does not fit its image ({err}); "
-                               f"{REOPEN}", path=scene.path) from None
-    return scene_for_volume(vol, labels, budget_mb=budget_mb), scene
 
 
 def _fmt(shape) -> str:

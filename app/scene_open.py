@@ -160,6 +160,88 @@ def _open_zarr(path, labels_path, budget: int, quick_voxels=None, brick_cache: b
     return OpenedScene(vol, labels, None, note, indicator)
 
 
+def zarr_level0_grid(path):
+    """Level 0 of the OME-Zarr ``path`` as a grid without its voxels — a Volume as
+    ``load_volume(path)`` gives it whose ``data`` is a zero-stride view (nothing read) — with
+    the coarsest level, read to find it out; ``(None, None)`` when reading reorients the stored
+    grid (a refinement writes the file's blocks where they lie: the caller reads it whole)."""
+    from dataclasses import replace
+
+    from tagcast.io import load_volume
+    from tagcast.io.zarr_io import level_shapes_and_affines
+
+    levels = level_shapes_and_affines(path)
+    top = len(levels) - 1
+    coarsest = load_volume(path, level=top)
+    if tuple(coarsest.data.shape) != levels[top][0] or not np.allclose(coarsest.affine, levels[top][1]):
+        return None, None
+    shape, affine = levels[0]
+    affine = np.asarray(affine, float)
+    spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
+    grid = replace(coarsest, data=np.broadcast_to(np.zeros((), coarsest.data.dtype), shape),
+                   spacing=spacing, affine=affine, metadata=dict(coarsest.metadata, zarr_level=0))
+    return grid, coarsest
+
+
+def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = None,
+                          quick_voxels: int | None = None) -> OpenedScene:
+    """An OME-Zarr image with labels that exist at its full resolution only, in memory (a saved
+    scene's ``.seg.nrrd``), opened as ``tagcast view IMAGE.ome.zarr`` opens the image: its
+    coarsest quick level first, with a :class:`~tagcast.renderer.refine.Refinement` to the
+    finest level that fits the GPU budget — level 0 is read whole only when it is the level
+    shown first (it fits and is quick).  The labels go to each coarser level by the pyramid's
+    rule (each 2×2×2 block keeps its highest-priority ID); the refinement streams the target
+    level's labels from memory block by block, and its labels carry ``labels.metadata``'s
+    ``seeds`` (full resolution: the viewer takes them when it adopts level 0).  ``coarsest``:
+    the coarsest level as :func:`zarr_level0_grid` read it."""
+    from tagcast.io import load_volume
+    from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.renderer.refine import QUICK_VOXELS, ArrayLevel, Refinement, plan_refinement
+
+    levels = level_shapes_and_affines(path)
+    budget = gpu_budget(None, budget_mb, multiscale=True)
+    quick = QUICK_VOXELS if quick_voxels is None else quick_voxels
+    plan = plan_refinement([sh for sh, _ in levels], budget, ids_dtype=np.asarray(labels.ids).dtype,
+                           quick_voxels=quick)
+    _report_step(path, 0)
+    vol = coarsest if plan.coarse == len(levels) - 1 else load_volume(path, level=plan.coarse)
+    _report_step(path, 2)
+    shown = _labels_at_level(labels, plan.coarse, vol)
+    if plan.refines:
+        target = labels if plan.target == 0 else _labels_at_level(labels, plan.target, None,
+                                                                  levels[plan.target][1])
+        seeds = labels.metadata.get("seeds") if plan.target == 0 else None
+        ref = Refinement(path, None, plan, vol, shown, label_reader=ArrayLevel(target),
+                         label_metadata={} if seeds is None else {"seeds": seeds})
+        return OpenedScene(vol, shown, ref)
+    note = indicator = ""
+    if plan.target > 0:
+        indicator = f"level {plan.target} of 0-{len(levels) - 1} (the finest that fits the GPU budget)"
+        note = f"{indicator}; raise --gpu-budget for more detail"
+    return OpenedScene(vol, shown, None, note, indicator)
+
+
+def _labels_at_level(labels, level: int, like=None, affine=None):
+    """``labels`` (full resolution) at pyramid ``level``, on ``like``'s grid (or ``affine``):
+    the same value table; ``metadata["zarr_level"]`` says the level; no seeds (they are of the
+    full grid)."""
+    from dataclasses import replace
+
+    from tagcast.model.pyramid import downsample_labels, label_priority
+
+    if level == 0:
+        return labels
+    ids = np.asarray(labels.ids)
+    rank = label_priority(labels.counts())
+    for _ in range(level):
+        ids = downsample_labels(ids, rank)
+    affine = np.asarray(like.affine if like is not None else affine, float)
+    spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))
+    meta = {k: v for k, v in labels.metadata.items() if k != "seeds"}
+    meta["zarr_level"] = level
+    return replace(labels, ids=np.ascontiguousarray(ids), affine=affine, spacing=spacing, metadata=meta)
+
+
 #: the share of the budget the renderer's own (coarse-level) textures may take when the brick
 #: cache draws: the rest holds the atlases
 BRICK_CACHE_COARSE_SHARE = 8

@@ -191,6 +191,24 @@ def compact_block(block: np.ndarray, values: np.ndarray, dtype) -> tuple[np.ndar
     return idx.astype(dtype), int(bad.sum())
 
 
+class ArrayLevel:
+    """Labels held in memory, read block by block as a :class:`tagcast.io.zarr_io.LevelReader`
+    reads a stored level: the target level's labels of a refinement whose labels exist at one
+    resolution only (a saved scene's ``.seg.nrrd`` beside an OME-Zarr image).  ``read`` gives
+    file label values; ``image_label`` lists every value (the target level's compaction table)."""
+
+    def __init__(self, labels):
+        self.labels = labels
+        self.shape = tuple(int(n) for n in labels.ids.shape)
+        self.image_label = {"colors": [{"label-value": int(v)} for v in labels.values[1:]]}
+        self.blocks_read = 0
+
+    def read(self, region) -> np.ndarray:
+        """The file label values of the (x, y, z) block at ``region``."""
+        self.blocks_read += 1
+        return np.asarray(self.labels.values)[np.asarray(self.labels.ids[tuple(region)])]
+
+
 # ---- the refinement ---------------------------------------------------------------------------------
 class Refinement:
     """Refines a renderer from the coarse level of ``plan`` to its target level.
@@ -205,7 +223,11 @@ class Refinement:
     """
 
     def __init__(self, image_path, labels_path, plan: RefinePlan, coarse_volume, coarse_labels=None,
-                 *, block=None, apply_ms: float = APPLY_MS, queue_blocks: int = 8):
+                 *, block=None, apply_ms: float = APPLY_MS, queue_blocks: int = 8,
+                 label_reader=None, label_metadata: dict | None = None):
+        """``label_reader``: where the target level's labels come from instead of
+        ``labels_path`` (an :class:`ArrayLevel`: labels held in memory); ``label_metadata``:
+        entries added to the target labels' metadata (a saved scene's full-resolution seeds)."""
         from tagcast.io.zarr_io import LevelReader
 
         if not plan.refines:
@@ -213,7 +235,9 @@ class Refinement:
         self.plan = plan
         self.apply_ms = float(apply_ms)
         self.reader = LevelReader(image_path, level=plan.target)
-        self.label_reader = None if labels_path is None else LevelReader(labels_path, level=plan.target)
+        self.label_reader = label_reader if label_reader is not None else (
+            None if labels_path is None else LevelReader(labels_path, level=plan.target))
+        self.label_metadata = dict(label_metadata or {})
         shape = self.reader.shape
         if self.label_reader is not None and self.label_reader.shape != shape:
             raise TagcastError(f"level {plan.target} of the labels is "
@@ -345,7 +369,8 @@ class Refinement:
             remap = np.searchsorted(values, lab.values).astype(dtype)
             ids = upsample_nearest(remap[np.asarray(lab.ids)], self.factor, self.shape, order="C")
             labels = replace(lab, ids=ids, values=values, affine=target.affine, spacing=spacing,
-                             metadata=dict(lab.metadata, zarr_level=self.plan.target))
+                             metadata=dict(lab.metadata, zarr_level=self.plan.target,
+                                           **self.label_metadata))
             occupancy, cells = _label_tables(labels)
         return target, labels, occupancy, cells
 

@@ -88,7 +88,8 @@ def read_scene_path(current, path, *, budget_mb: float | None = None,
     from tagcast.scene_file import is_scene_name, open_scene_file
 
     if is_scene_name(p):       # a saved scene (NAME.tagcast.json): image, labels, seeds, view
-        return "scene", open_scene_file(p, budget_mb=budget_mb, brick_cache=brick_cache)
+        return "scene", open_scene_file(p, budget_mb=budget_mb, brick_cache=brick_cache,
+                                        quick_voxels=quick_voxels)
     if not p.lower().endswith(LUT_SUFFIXES) and is_zarr(p) \
             and not (current is not None and _is_label_image(p)):
         return "volume", open_scene(p, budget_mb=budget_mb, quick_voxels=quick_voxels,

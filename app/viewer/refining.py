@@ -33,6 +33,9 @@ def adopt(state, refinement) -> None:
             state.lut.revision += 1
     state.volume_revision += 1
     state.labels_changed(None)
+    from tagcast.viewer.actions.scene import take_saved_seeds
+
+    take_saved_seeds(state, state.labels)   # a saved scene's seeds, of the full-resolution grid
 
 
 class Refiner:
