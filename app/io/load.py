@@ -142,6 +142,7 @@ def load_volume(path, *, series_uid: str | None = None, level: int = 0) -> Volum
     source = raw.source_orientation or orientation_code(raw.affine)
     data, affine = to_canonical(data, raw.affine)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
+    meta.pop("seed_layer", None)      # a .seg.nrrd read as a volume: its seeds are not voxels
     meta["source_grid"] = grid_of_raw(raw, data.shape, affine)   # label outputs go back onto it
     return Volume(data=data, spacing=spacing_from_affine(affine), affine=affine,
                   source_orientation=source, path=str(p), metadata=meta)
@@ -184,6 +185,7 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
             data, affine = _place_on_grid(p, data, affine, like, raw.warnings)
         _check_same_grid(p, data.shape, affine, like)
     meta = dict(raw.metadata, warnings=list(raw.warnings))
+    seed_layer = meta.pop("seed_layer", None)   # a .seg.nrrd's seeds, from the same read
     if "label_names" not in meta:   # a NIfTI label table (TotalSegmentator's names; header only)
         from tagcast.io.nifti_labels import label_names
 
@@ -212,7 +214,7 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         from tagcast.io.seg_nrrd import is_seg_nrrd_name, read_seeds
 
         if is_seg_nrrd_name(p):      # grow seeds saved with the segmentation (header only if none)
-            found = read_seeds(p)
+            found = (seed_layer, raw.affine) if seed_layer is not None else read_seeds(p)
             if found is not None:
                 seeds, seed_affine = to_canonical(*found)
                 seeds, seed_affine = _place_on_grid(p, seeds, seed_affine, like, [])

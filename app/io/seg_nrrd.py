@@ -102,6 +102,13 @@ def read(path: Path) -> RawImage:
     layers, directions = _layers_and_directions(path, data, header)
     affine, warnings = affine_from_header(path, header, directions, 3)
     segments = parse_segments(header, path)
+    seed_segments = [s for s in segments if SEEDS_TAG in s.tags]
+    seeds = None   # the seed layer from the same decoded layers (load_labels takes it: no second
+    if seed_segments:   # read); a broken one is read_seeds' error to give, not the labels'
+        try:
+            seeds = _seeds_from_layers(path, layers, seed_segments)
+        except TagcastError:
+            seeds = None
     segments, layers = _without_seeds(segments, layers)
     if segments:
         labels, values, dropped = merge_layers(layers, segments, path)
@@ -127,6 +134,8 @@ def read(path: Path) -> RawImage:
         empty = sorted({int(v) for s, v in zip(segments, values) if _is_empty(s.extent)})
         if empty:
             meta["empty_values"] = empty
+    if seeds is not None:
+        meta["seed_layer"] = seeds      # file axis order, as the labels
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
 
 
@@ -168,7 +177,15 @@ def read_seeds(path):
     header.update(utf8_custom_fields(path))
     layers, directions = _layers_and_directions(path, data, header)
     affine, _ = affine_from_header(path, header, directions, 3)
+    return _seeds_from_layers(path, layers, seed_segments), affine
+
+
+def _seeds_from_layers(path, layers: np.ndarray, seed_segments) -> np.ndarray:
+    """The seed layer (int64, file axis order) of ``seed_segments`` in ``layers``: each layer
+    that holds seeds is searched once for its labelled voxels (seeds are sparse), which then
+    take their segment's target by a lookup — not one whole-layer compare per seed segment."""
     seeds = np.zeros(layers.shape[1:], np.int64)
+    by_layer: dict[int, dict[int, int]] = {}
     for s in seed_segments:
         target = s.tags[SEEDS_TAG]
         value = BACKGROUND_SEED if target == "background" else _int(target, f"Segment{s.index}_Tags "
@@ -180,8 +197,16 @@ def read_seeds(path):
         if s.layer >= layers.shape[0]:
             raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
                                f"{layers.shape[0]}", path=path)
-        seeds[layers[s.layer] == s.label_value] = value
-    return seeds, affine
+        by_layer.setdefault(int(s.layer), {})[int(s.label_value)] = value
+    for layer, targets in by_layer.items():
+        where = np.nonzero(layers[layer])
+        found = np.asarray(layers[layer][where], np.int64)
+        keys = np.array(sorted(targets), np.int64)
+        pos = np.minimum(np.searchsorted(keys, found), len(keys) - 1)
+        hit = keys[pos] == found           # a value no seed segment names stays 0 (as before)
+        mapped = np.array([targets[int(k)] for k in keys], np.int64)[pos]
+        seeds[tuple(w[hit] for w in where)] = mapped[hit]
+    return seeds
 
 
 def _is_empty(extent) -> bool:
