@@ -19,10 +19,12 @@ asks the seeds themselves which one to use, without any truth:
 
 Corrections are strokes too, so the choice learns, round after round, where each method erred.
 The choice is a function of the grow's inputs (seeds, background, labels, overwrite,
-model-only values), cached under their digest: the same seeds give the same choice, and the
-grow is then the chosen method's full grow — what a fresh grower gives.  Every grow with other
-seeds chooses again (a live re-grow after a stroke included: it costs the folds' grows, see
-docs/grow.md for the measured cost).  On volumes over :data:`CV_MAX_VOXELS` the folds grow on a
+model-only values), cached under their digest: the same seeds give the same choice, whatever
+came before.  The grow is then the chosen method's grow on its own grower, which continues its
+last front after added strokes as that method alone does (:attr:`last_was_incremental`); after
+``reset_front()`` it is a full grow — what a fresh grower gives for these seeds, voxel for
+voxel.  Every grow with other seeds chooses again (a live re-grow after a stroke included: it
+costs the folds' grows, see docs/grow.md for the measured cost).  On volumes over :data:`CV_MAX_VOXELS` the folds grow on a
 grid coarsened by a whole factor per axis (block means; a block takes the value of its last
 seed voxel) so that their cost stays bounded.
 """
@@ -41,6 +43,7 @@ DEFAULT_CHOICE = "adaptive"   # the choice when the seeds cannot tell, and the t
 FOLDS = 3                     # folds of left-out strokes (each costs one grow per candidate)
 MARGIN = 0.05                 # a candidate must beat the default's score by more than this (tuning-2)
 EVERY_FOLD = False            # ... and beat it in every fold
+SCORE_BACKGROUND = True       # the background value's left-out strokes count in the score
 CV_MAX_VOXELS = 1 << 21       # above: the folds grow on a coarsened grid (docs/grow.md)
 _CACHE_SIZE = 8
 
@@ -111,9 +114,10 @@ def fold_scores(growers, seeds, folds, *, background, kw, check=lambda: None):
                 check()
         except SegmentationError:   # this fold left an object no seed that may grow: skip it
             continue
+        scored = {v: idx for v, idx in left.items() if SCORE_BACKGROUND or v != background}
         for name, out in outs.items():
             fractions = [np.mean(out[idx] == (0 if v == background else v))
-                         for v, idx in left.items()]
+                         for v, idx in (scored or left).items()]
             per_fold[name].append(float(np.mean(fractions)))
     return per_fold
 
@@ -217,7 +221,8 @@ class AutoGrow:
 
     @property
     def last_was_incremental(self):
-        return False     # every grow is the chosen method's full grow
+        """Whether the last grow continued the chosen method's previous front."""
+        return bool(self._chosen is not None and self._chosen.last_was_incremental)
 
     def reset_front(self):
         for g in self.growers.values():
@@ -288,13 +293,22 @@ class AutoGrow:
                 raise Cancelled("grow cancelled")
 
         check()
-        choice, scores = self.choose(seeds, background=background, labels=labels,
-                                     overwrite=overwrite, model_only=model_only, check=check)
+        # the folds grow on these growers too: their last fronts are put back afterwards, so
+        # that a re-grow after added strokes continues the chosen method's own front (as that
+        # method alone would; reset_front() makes it a full grow)
+        fronts = {m: g._last for m, g in self.growers.items()}
+        try:
+            choice, scores = self.choose(seeds, background=background, labels=labels,
+                                         overwrite=overwrite, model_only=model_only,
+                                         check=check)
+        finally:
+            for m, g in self.growers.items():
+                g._last = fronts[m]
         self.last_choice, self.last_scores = choice, scores
-        grower = self.growers[choice]
-        grower.reset_front()      # the folds' grows left their front: a full grow, as fresh
-        return grower.grow(seeds, background=background, labels=labels, overwrite=overwrite,
-                           progress=progress, cancel=cancel, model_only=model_only)
+        self._chosen = self.growers[choice]
+        return self._chosen.grow(seeds, background=background, labels=labels,
+                                 overwrite=overwrite, progress=progress, cancel=cancel,
+                                 model_only=model_only)
 
 
 def body_for(grower, image, *, spacing, mask, options):

@@ -72,14 +72,36 @@ def test_the_choice_is_a_function_of_the_seeds_not_of_history(monkeypatch):
     used = SeedGrower(img, method="auto")
     used.grow(other, background=9)          # another history first
     used.grow(other[:, ::-1].copy(), background=9)
-    assert np.array_equal(used.grow(seeds, background=9), want)
+    used.grow(seeds, background=9)
     assert used._body.last_choice == fresh._body.last_choice
     assert used._body.last_scores == fresh._body.last_scores
+    used.reset_front()                      # Grow (the viewer's exact grow): as a fresh grower
+    assert np.array_equal(used.grow(seeds, background=9), want)
     # the same inputs again: the cached choice, no fold grown
     calls = []
     monkeypatch.setattr(ga, "fold_scores", lambda *a, **k: calls.append(1) or {})
+    used.reset_front()
     assert np.array_equal(used.grow(seeds, background=9), want)
     assert calls == [] and not used.last_was_incremental
+
+
+def test_a_re_grow_after_added_strokes_continues_the_chosen_front_and_reset_makes_it_exact():
+    """As the chosen method alone: after a stroke is added the re-grow continues its front
+    (the viewer then asks for the exact grow), and after reset_front it is a fresh grow."""
+    img, seeds = _halves(noise=25.0)
+    grower = SeedGrower(img, method="auto")
+    grower.grow(seeds, background=9)
+    more = seeds.copy()
+    more[3, 10, 4:6] = 3
+    grower.grow(more, background=9)
+    alone = SeedGrower(img, method=grower._body.last_choice)
+    alone.grow(seeds, background=9)
+    assert np.array_equal(grower.grow(more, background=9), alone.grow(more, background=9))
+    assert grower.last_was_incremental == alone.last_was_incremental
+    grower.reset_front()
+    assert np.array_equal(grower.grow(more, background=9),
+                          grow_from_seeds(img, more, background=9, method="auto"))
+    assert not grower.last_was_incremental
 
 
 def test_strokes_and_folds():
