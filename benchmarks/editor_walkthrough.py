@@ -130,6 +130,8 @@ def main() -> int:
     ap.add_argument("--out", default=None, help="folder for the three screenshots")
     ap.add_argument("--relief-sigma", type=float, default=None,
                     help="pass this relief_sigma to SeedGrower (default: the grower's own)")
+    ap.add_argument("--method", default=None, help="the Edit tab's grow method (default: the "
+                    "default method), e.g. auto")
     args = ap.parse_args()
     from evaluation.figures import load_real_ct, real_ct_available, save_png
 
@@ -162,6 +164,8 @@ def main() -> int:
 
         panel.tabs["Edit"].grower_factory = functools.partial(SeedGrower,
                                                               relief_sigma=args.relief_sigma)
+    if args.method is not None:
+        seeds.set_grow_method(st, args.method)     # as the Edit tab's method list sets it
     panel.tab = "Edit"
     ui.frame()
     ui.frame()
