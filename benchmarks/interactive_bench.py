@@ -166,8 +166,11 @@ def _seed_values(labels, seeds):
 # Candidate variants of "adaptive", run by name only (SeedGrower options): "adaptive:zrelief"
 # floors the relief's Gaussian σ at 0.3 voxel per axis, for thick slices (docs/grow.md "Why the
 # watershed wins on small lesions, measured"); on isotropic volumes it is "adaptive" voxel for
-# voxel.
-VARIANTS = {"adaptive:zrelief": ("adaptive", {"relief_floor": 0.3})}
+# voxel.  "adaptive:seedridge" counts each seed's own relief as the first ridge its paths cross
+# (a correction dab on an edge does not flood the next basin for free: docs/grow.md "One
+# background dab that shrinks the liver, measured").
+VARIANTS = {"adaptive:zrelief": ("adaptive", {"relief_floor": 0.3}),
+            "adaptive:seedridge": ("adaptive", {"seed_relief": True})}
 
 
 def method_factories(names=None):

@@ -181,6 +181,12 @@ class SeedGrower:
         or above it (every axis of an isotropic volume) are filtered as before, so such
         volumes grow exactly as without it.  docs/grow.md ("Why the watershed wins on small
         lesions, measured") has the measurements.
+    seed_relief : bool
+        ``"adaptive"``: count each seed voxel's own relief as the first ridge its paths cross
+        (default False: a seed starts at ridge 0).  Without it a stroke painted on an edge —
+        a correction dab at an object's boundary — starts beyond the ridge it stands on and
+        floods the neighbouring basin below that object's own ridges; docs/grow.md ("One
+        background dab that shrinks the liver, measured").
 
     Notes
     -----
@@ -190,7 +196,8 @@ class SeedGrower:
 
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
                  texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
-                 relief_sigma=RELIEF_SIGMA, connectivity=None, relief_floor=None):
+                 relief_sigma=RELIEF_SIGMA, connectivity=None, relief_floor=None,
+                 seed_relief=False):
         if method not in METHODS:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
@@ -223,6 +230,7 @@ class SeedGrower:
         self.connectivity = int(connectivity)
         self.relief_sigma = tuple(float(v) for v in scales)
         self.relief_floor = None if relief_floor is None else float(relief_floor)
+        self.seed_relief = bool(seed_relief)
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
@@ -401,7 +409,7 @@ class SeedGrower:
             last["label"][new] = np.searchsorted(vals, flat_seeds[new])
             last["state"][new] = gk.SEED
             if last["ridge"] is not None:
-                last["ridge"][new] = 0.0
+                last["ridge"][new] = self._seed_ridge(new)
             last.update(seed_index=seed_index, seed_vals=seed_vals, push=new, incremental=True)
             return last
         lab_of_seed = np.searchsorted(vals, seed_vals).astype(np.int32)
@@ -437,8 +445,20 @@ class SeedGrower:
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
                 "model_only": model_only,
-                "ridge": np.zeros(n, np.float32) if self.method == "adaptive" else None,
+                "ridge": self._ridge_at_start(n, seed_index) if self.method == "adaptive" else None,
                 "heap": None}
+
+    def _seed_ridge(self, index):
+        """The ridge the adaptive front's paths start at from these seeds: their own relief
+        with ``seed_relief`` (a seed on an edge crosses it only by paying it), else 0."""
+        if self.seed_relief:
+            return self._ir[index, 1]
+        return np.float32(0.0)
+
+    def _ridge_at_start(self, n, seed_index):
+        ridge = np.zeros(n, np.float32)
+        ridge[seed_index] = self._seed_ridge(seed_index)
+        return ridge
 
     def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
         if background != last["background"] or not np.array_equal(vals, last["values"]):

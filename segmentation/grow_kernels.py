@@ -245,8 +245,11 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
     watershed flood (fronts wait at ridges) whose ties inside a basin are broken by the GrowCut
     path over intensity differences and the per-object model cost (``tables`` as in
     :func:`grow_front`, soft costs ≥ 0).  Non-decreasing along a path, so the front is a
-    Dijkstra front like the others.  Returns (heap, new heap size, voxels done); the heap
-    array is a new one when it had to grow.
+    Dijkstra front like the others.  A seed (distance 0) starts its paths at ``ridge[seed]``:
+    0 (its own relief not counted), or its relief where the caller set it so
+    (``SeedGrower(seed_relief=True)``: a seed painted on an edge does not carry its label
+    across that edge for free); every other voxel holds ``dist ≥ ridge``.  Returns (heap, new
+    heap size, voxels done); the heap array is a new one when it had to grow.
     """
     A, B, C = shape[0], shape[1], shape[2]
     flat = _flat_offsets(offsets, B, C)
@@ -260,6 +263,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
         lp = label[p]
         dp = dist[p]
         rp = ridge[p]
+        if dp == 0.0:   # a seed: its path starts at its own ridge (0 unless seed_relief set it)
+            dp = rp
         a = p // (B * C)
         b = (p // C) % B
         c = p % C
