@@ -41,7 +41,7 @@ from .errors import Cancelled, SegmentationError
 CANDIDATES = ("adaptive", "sobel-watershed")
 DEFAULT_CHOICE = "adaptive"   # the choice when the seeds cannot tell, and the tie winner
 FOLDS = 3                     # folds of left-out strokes (each costs one grow per candidate)
-MARGIN = 0.05                 # a candidate must beat the default's score by more than this (tuning-2)
+MARGIN = 0.2                  # a candidate must beat the default's score by more than this (tuning-2)
 EVERY_FOLD = False            # ... and beat it in every fold
 SCORE_BACKGROUND = True       # the background value's left-out strokes count in the score
 CV_MAX_VOXELS = 1 << 21       # above: the folds grow on a coarsened grid (docs/grow.md)
