@@ -66,6 +66,14 @@ def _image_array(image, what: str = "image") -> np.ndarray:
     return np.asarray(image)
 
 
+def _spacing_of_image(image):
+    """The spacing a Volume image carries (None for an array or no image): labels given as a
+    bare array beside it lie on its grid, so their mL and mm² are in its voxels."""
+    from tagcast.model.volume import Volume
+
+    return tuple(float(s) for s in image.spacing) if isinstance(image, Volume) else None
+
+
 def _labels_and_spacing(labels, spacing):
     return _label_array(labels), _spacing_of(labels, spacing, "LabelVolume")
 
@@ -74,7 +82,9 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     """Grow from seeds: every seed value of ``seeds`` grows into the object with that value on
     ``image`` (:func:`tagcast.segmentation.grow_from_seeds`; ``method`` one of
     ``tagcast.segmentation.GROW_METHODS``, None for the default).  ``background`` is the seed
-    value that marks background (it becomes 0).  Returns labels in seed values."""
+    value that marks background (it becomes 0).  ``seeds`` loaded from a segmentation the viewer
+    saved (``.seg.nrrd`` with a seed layer) grows that seed layer, background seeds included,
+    as ``tagcast grow --seeds`` does.  Returns labels in seed values."""
     from tagcast import segmentation
 
     img = _image_array(image)
@@ -82,9 +92,30 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     kw = {} if method is None else {"method": method}
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
+    seed_values, background = _seeds_to_grow(seeds, background)
     with _clean_errors():
-        return segmentation.grow_from_seeds(img, _label_array(seeds, "seeds"), background=background,
+        return segmentation.grow_from_seeds(img, seed_values, background=background,
                                             spacing=sp, **kw)
+
+
+#: the value of background seeds in a viewer segmentation's seed layer (as ``tagcast grow``)
+VIEWER_BACKGROUND_SEED = -1
+
+
+def _seeds_to_grow(seeds, background):
+    """(seed values, background value): a segmentation the viewer saved (a ``.seg.nrrd`` with
+    its seed layer) gives that layer, its background seeds as ``background`` unless one is
+    given — its objects are the last result, not seeds — as ``tagcast grow --seeds`` reads it;
+    anything else is taken as it is."""
+    from tagcast.model.labels import LabelVolume
+
+    layer = seeds.metadata.get("seeds") if isinstance(seeds, LabelVolume) else None
+    if layer is None:
+        return _label_array(seeds, "seeds"), background
+    layer = np.asarray(layer)
+    if background is None and (layer == VIEWER_BACKGROUND_SEED).any():
+        background = VIEWER_BACKGROUND_SEED
+    return layer, background
 
 
 def fill_between_slices(labels, values=None, axis=None, *, overwrite=False) -> np.ndarray:
@@ -104,8 +135,37 @@ def smooth(labels, value=None, method: str = "median", mm: float = 3.0, spacing=
     from tagcast.segmentation.editing import smooth as _smooth
 
     lab, sp = _labels_and_spacing(labels, spacing)
+    _refuse_a_kernel_of_one_voxel(method, mm, sp)
     with _clean_errors():
         return _smooth(lab, value, method=method, mm=mm, spacing=sp)
+
+
+def _finest(spacing) -> float:
+    """The smallest voxel size in mm (1 mm voxels when no spacing is given; a malformed spacing
+    counts as 1 mm here and is refused by the backend, with its reason)."""
+    try:
+        return min(float(s) for s in spacing) if spacing is not None else 1.0
+    except (TypeError, ValueError):
+        return 1.0
+
+
+def _number(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None   # not a number: the backend refuses it, with its reason
+
+
+def _refuse_a_kernel_of_one_voxel(method, mm, spacing) -> None:
+    """A median / opening / closing kernel under two voxels across holds only the centre voxel
+    and would return the labels unchanged: refused (as the Edit tab refuses it)."""
+    d = _number(mm)
+    if method not in ("median", "opening", "closing") or d is None or d <= 0:
+        return
+    least = 2.0 * _finest(spacing)
+    if d + 1e-9 < least:
+        raise TagcastError(f"{method} smoothing: a {d:g} mm kernel is 1 voxel here (under two "
+                           f"voxels across): it changes nothing; use {least:g} mm or more")
 
 
 def margin(labels, value, mm, *, spacing=None, overwrite=False) -> np.ndarray:
@@ -114,6 +174,10 @@ def margin(labels, value, mm, *, spacing=None, overwrite=False) -> np.ndarray:
     from tagcast.segmentation.editing import margin as _margin
 
     lab, sp = _labels_and_spacing(labels, spacing)
+    d, finest = _number(mm), _finest(sp)
+    if d is not None and abs(d) + 1e-6 < finest:   # no voxel centre lies that close
+        raise TagcastError(f"margin {d:g} mm is under one voxel here ({finest:g} mm), so no voxel "
+                           f"would change; use {finest:g} mm or more (negative to shrink)")
     with _clean_errors():
         return _margin(lab, value, mm, spacing=sp, overwrite=overwrite)
 
@@ -159,12 +223,15 @@ def scissors(labels, outline, *, value=None, operation: str = "erase_inside", ax
 
 def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> list:
     """One row per object: value, voxels, volume_ml, mean/sd/min/max of ``image`` (NaN
-    without one), surface_mm2 (marching cubes).  Rows are
+    without one), surface_mm2 (marching cubes).  Bare-array labels take the spacing of a
+    ``Volume`` image (else ``spacing=``, else 1 mm voxels).  Rows are
     :class:`~tagcast.segmentation.editing.ObjectStats`;
     :func:`tagcast.segmentation.editing.stats_csv` turns them into CSV."""
     from tagcast.segmentation.editing import object_stats as _stats
 
     lab, sp = _labels_and_spacing(labels, spacing)
+    if sp is None and isinstance(labels, np.ndarray):
+        sp = _spacing_of_image(image)
     img = None if image is None else _image_array(image)
     with _clean_errors():
         return _stats(lab, img, spacing=sp, surface=surface)

@@ -84,3 +84,66 @@ def test_backend_errors_are_tagcast_errors():
         tagcast.smooth(lab, 1, method="blur")
     with pytest.raises(TagcastError, match=r"b shape \(2, 2\) differs from the labels shape \(4, 4, 4\)"):
         tagcast.logical("add", lab, 1, np.zeros((2, 2), bool))
+
+
+def test_grow_of_a_viewer_segmentation_grows_its_seed_layer(tmp_path):
+    """tagcast.grow(vol, load_labels('organs.seg.nrrd')) on a segmentation the viewer saved took
+    its objects as the seeds (every voxel labelled, no background, the saved seeds ignored),
+    where `tagcast grow --seeds organs.seg.nrrd` grows the seed layer: the same file now gives
+    the same labels through both."""
+    from tagcast.cli.main import main
+    from tagcast.io import write_labels
+    from tagcast.model.labels import labels_from_array
+
+    from tests.cli.test_stats_cli import _nifti
+
+    img = np.zeros((24, 24, 12), np.int16)
+    img[2:10, 2:10, :] = 300
+    img[14:22, 14:22, :] = 600
+    image = _nifti(tmp_path / "img.nii.gz", img, spacing=(1.0, 1.0, 1.0))
+    vol = tagcast.load_volume(image)
+    objects = np.zeros(img.shape, np.uint8)
+    objects[1:23, 1:23, :] = 1                   # an overgrown object 1, as accepted
+    seeds = np.zeros(img.shape, np.int32)
+    seeds[5, 5, 6], seeds[18, 18, 6], seeds[12, 2, 6] = 1, 2, -1   # A, B, background
+    seg = tmp_path / "organs.seg.nrrd"
+    write_labels(labels_from_array(objects, affine=vol.affine, spacing=vol.spacing), seg,
+                 like=vol, seeds=seeds)
+    grown = tagcast.grow(vol, tagcast.load_labels(seg, like=vol))
+    assert grown[5, 5, 6] == 1 and grown[18, 18, 6] == 2 and grown[12, 2, 6] == 0
+    assert (grown[14:22, 14:22, :] == 2).mean() > 0.9
+    out = tmp_path / "cli.nii.gz"
+    assert main(["grow", str(image), "--seeds", str(seg), "-o", str(out)]) == 0
+    assert np.array_equal(grown, tagcast.load_labels(out, like=vol).original())
+
+
+def test_object_stats_of_array_labels_take_the_volume_images_spacing(files):
+    """object_stats(labels_array, volume) counted mL and mm² on 1 mm voxels although the Volume
+    says 2 x 1 x 0.5 mm (the same 512 voxels: 0.512 mL is right only by chance of 1 mm³ voxels;
+    the surface was wrong); now the array takes the Volume's spacing, as the LabelVolume does."""
+    vol = tagcast.load_volume(files / "ct.nii.gz")
+    lab = tagcast.load_labels(files / "seg.nii.gz", like=vol)
+    from_volume = tagcast.object_stats(lab, vol)
+    from_array = tagcast.object_stats(lab.original(), vol)
+    assert [(r.value, r.voxels, r.volume_ml, r.surface_mm2) for r in from_array] == \
+        [(r.value, r.voxels, r.volume_ml, r.surface_mm2) for r in from_volume]
+    explicit = tagcast.object_stats(lab.original(), vol.data, spacing=(1, 1, 1))   # said: 1 mm
+    assert explicit[0].volume_ml == pytest.approx(0.512)
+
+
+def test_a_margin_or_kernel_under_one_voxel_is_refused_not_a_silent_no_op():
+    """margin(lab, v, 1.0) and smooth(lab, v, 'median', 3.0) on 3 mm voxels returned the labels
+    unchanged without a word (the Edit tab refuses both, saying why)."""
+    lab = np.zeros((12, 12, 12), np.uint8)
+    lab[3:9, 3:9, 3:9] = 5
+    lab[6, 6, 9] = 5                                          # a spike a median would remove
+    sp = (3.0, 3.0, 3.0)
+    for mm in (1.0, 0.0, -2.0):
+        with pytest.raises(TagcastError, match="under one voxel here \\(3 mm\\)"):
+            tagcast.margin(lab, 5, mm, spacing=sp)
+    assert (tagcast.margin(lab, 5, 3.0, spacing=sp) == 5).sum() > (lab == 5).sum()
+    for method in ("median", "opening", "closing"):
+        with pytest.raises(TagcastError, match="1 voxel here .* use 6 mm or more"):
+            tagcast.smooth(lab, 5, method=method, mm=3.0, spacing=sp)
+    assert tagcast.smooth(lab, 5, method="median", mm=6.0, spacing=sp)[6, 6, 9] == 0
+    assert tagcast.smooth(lab, 5, method="median", mm=3.0)[6, 6, 9] == 0    # 1 mm voxels: 3 across
