@@ -7,7 +7,8 @@ A label file (integer data, ≤ 65535 distinct values and a name hint such as "s
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
 JSON object on stdout (keys: shape, dtype, spacing, source_orientation, min, max, warnings, and
 for labels ``labels`` {value: voxels}, ``volumes_ml`` {value: mL}; for a ``.seg.nrrd`` holding
-grow seeds ``seeds`` {"voxels": N, "targets": {value or "background": seed voxels}}).
+grow seeds ``seeds`` {"voxels": N, "targets": {value or "background": seed voxels}, and
+"names" {value: name} for targets whose object has no voxels, from the file's segments}).
 """
 
 from __future__ import annotations
@@ -95,7 +96,8 @@ def run(args) -> int:
         named = labels if args.like else None if args.demo else _as_labels(volume, report)
         _name_from_lut(report, args.lut, named)
     if not args.demo:
-        _seed_section(report, args.path)
+        _seed_section(report, args.path,
+                      _file_names((labels if args.like else volume).metadata))
     for warning in report["warnings"]:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     if args.json:
@@ -135,9 +137,12 @@ def _name_from_lut(report: dict, lut_arg: str, labels=None) -> None:
     report["label_names"] = {str(v): names[str(v)] for v in values if str(v) in names}
 
 
-def _seed_section(report: dict, path) -> None:
+def _seed_section(report: dict, path, file_names: dict | None = None) -> None:
     """A ``.seg.nrrd``'s seed layer (the grow seeds the viewer saves, see
-    :mod:`tagcast.io.seg_nrrd`) as ``report["seeds"]``: how many seed voxels, for which objects."""
+    :mod:`tagcast.io.seg_nrrd`) as ``report["seeds"]``: how many seed voxels, for which objects.
+    ``file_names`` (the file's segment names) name targets whose object has no voxels (an empty
+    segment: seeds painted, not grown yet, or the object emptied by an edit), which the
+    labels' own names leave out."""
     from tagcast.cli.seed_layer import seed_counts
     from tagcast.io.seg_nrrd import BACKGROUND_SEED, is_seg_nrrd_name, read_seeds
 
@@ -154,13 +159,18 @@ def _seed_section(report: dict, path) -> None:
     report["seeds"] = {"voxels": sum(counts.values()),
                        "targets": {("background" if t == BACKGROUND_SEED else str(t)): n
                                    for t, n in counts.items()}}
+    absent = {str(t): file_names[t] for t in counts
+              if t != BACKGROUND_SEED and t in (file_names or {})
+              and str(t) not in report.get("label_names", {})}
+    if absent:
+        report["seeds"]["names"] = absent
 
 
 def _seed_lines(report: dict) -> list[str]:
     seeds = report.get("seeds")
     if not seeds:
         return []
-    names = report.get("label_names", {})
+    names = {**seeds.get("names", {}), **report.get("label_names", {})}
     lines = [f"  seeds        {count(seeds['voxels'], 'seed voxel')} (the grow seed layer), for "
              f"{count(len(seeds['targets']), 'target')}",
              f"    {'for':>8} {'voxels':>12}  name"]
