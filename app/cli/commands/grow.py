@@ -105,6 +105,24 @@ def _seed_layer(args, seeds_lv):
     return layer
 
 
+def _seeds_kept(seeds, background):
+    """The seeds as the viewer keeps them beside a ``.seg.nrrd`` (its seed layer: object values,
+    background seeds -1), so the viewer opens OUT with them and a correction re-grows from all of
+    them; None when an object's own seed value is -1 (it would read back as background)."""
+    import numpy as np
+
+    out = np.asarray(seeds).astype(np.int64, copy=True)
+    objects = out != 0
+    if background is not None:
+        objects &= out != background
+        if background != VIEWER_BACKGROUND_SEED and (out[objects] == VIEWER_BACKGROUND_SEED).any():
+            return None
+        out[out == background] = VIEWER_BACKGROUND_SEED
+    elif (out == VIEWER_BACKGROUND_SEED).any():
+        return None
+    return out
+
+
 def _load_on_grid(tio, path, vol, what):
     try:
         return tio.load_labels(path, like=vol)
@@ -153,8 +171,10 @@ def run(args) -> int:
         from tagcast.model.lut_files import load_lut_arg
 
         lut = load_lut_arg(args.lut, np.unique(seeds))
-    elif existing_lv is not None:
+    elif existing_lv is not None and existing_lv.metadata.get("lut") is not None:
         lut = existing_lv.metadata.get("lut")
+    else:   # the seeds' own names (a .seg.nrrd or a mask folder): the objects keep the seed values
+        lut = seeds_lv.metadata.get("lut")
     if numbering == "totalseg":   # the objects' names decide: checked before the work
         from tagcast.io.mask_folder import check_numbering, mask_file_names
 
@@ -177,7 +197,9 @@ def run(args) -> int:
     lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
                            metadata={"source": f"tagcast grow ({args.method})",
                                      "source_grid": vol.metadata.get("source_grid")})
-    written = tio.write_labels(lv, out_name, force=args.force, lut=lut, mask_numbering=numbering)
+    written = tio.write_labels(lv, out_name, force=args.force, lut=lut, mask_numbering=numbering,
+                               seeds=_seeds_kept(seeds, args.background) if kind == "seg-nrrd"
+                               else None)
     values, counts = np.unique(result[result != 0], return_counts=True)
     print(f"{written}: {count(len(values), 'object')} grown from the seeds ({args.method})")
     for v, c in list(zip(values, counts))[:20]:
