@@ -44,7 +44,7 @@ FOLDS = 3                     # folds of left-out strokes (each costs one grow p
 MARGIN = 0.2                  # a candidate must beat the default's score by more than this (tuning-2)
 EVERY_FOLD = False            # ... and beat it in every fold
 SCORE_BACKGROUND = True       # the background value's left-out strokes count in the score
-CV_MAX_VOXELS = 1 << 21       # above: the folds grow on a coarsened grid (docs/grow.md)
+CV_MAX_VOXELS = 1 << 17       # above: the folds grow on a coarsened grid (tuning-2: docs/grow.md)
 _CACHE_SIZE = 8
 
 
