@@ -13,6 +13,7 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 import numpy as np
+import pytest
 from tagcast.viewer.actions import files
 from tagcast.viewer.actions import undo as undo_actions
 from tagcast.viewer.editor import grow_preview, islands, logical, objects
@@ -119,3 +120,93 @@ def test_logical_add_makes_the_modifiers_seeds_the_objects(state):  # noqa: F811
     assert _counts(state) == {3: before[3] + before[7]}     # the ball's voxels, and its seeds
     undo_actions.undo(state)
     assert _counts(state) == before and (_file(state) == 7).any()
+
+
+# ---- edits that give voxels to an object (WALK2's report: painted / thresholded objects lost
+# the voxels that lay under background seeds painted before them, at the next object's Grow) ---
+@pytest.fixture
+def no_labels(tmp_path, monkeypatch):
+    """The synthetic scan alone: no labels loaded, every object made in the editor."""
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene
+
+    from tests.viewer.test_actions import synthetic_scene
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    st = ViewerState()
+    scene.load_scene(st, synthetic_scene()[0])
+    return st
+
+
+def _grow_and_accept(st):
+    job = grow_preview.start(st)
+    assert job.wait(HANG_S) and grow_preview.poll(st), job.error
+    assert grow_preview.accept(st)
+    return _file(st).copy()
+
+
+def _paint(st, value, ijk, mm=6.0):
+    from tagcast.viewer.editor import tools
+
+    tools.set_tool(st, "paint")
+    es.set_value(st, value)
+    es.set_brush(st, radius_mm=mm)
+    tools.paint_stroke(st, [ijk], plane_axis=2)
+
+
+def test_a_painted_object_keeps_its_voxels_under_earlier_background_seeds(no_labels):
+    st = no_labels
+    _seed(st, es.BACKGROUND_SEED, (16, 20, 20))    # background seeds first ...
+    _seed(st, es.BACKGROUND_SEED, (40, 40, 5))
+    box = objects.create_object(st, "box")
+    _paint(st, box, (16, 20, 20))                  # ... then an object painted over one
+    painted = _file(st) == box
+    assert not (st.editor.seeds[painted] == es.BACKGROUND_SEED).any()   # the seed under it went
+    assert (st.editor.seeds == es.BACKGROUND_SEED).any()                # the other one stays
+    undo_actions.undo(st)                          # one Ctrl+Z: the stroke and the seed back
+    assert st.editor.seeds[16, 20, 20] == es.BACKGROUND_SEED and not (_file(st) == box).any()
+    undo_actions.redo(st)
+    assert st.editor.seeds[16, 20, 20] == 0 and (_file(st)[painted] == box).all()
+    ball = objects.create_object(st, "ball")
+    _seed(st, ball, (32, 30, 24))
+    after = _grow_and_accept(st)
+    assert (after[painted] == box).all()           # the next object's Grow left it whole
+
+
+def test_threshold_over_background_seeds_takes_them_away(no_labels):
+    from tagcast.viewer.editor import threshold
+
+    st = no_labels
+    _seed(st, es.BACKGROUND_SEED, (16, 20, 20))    # in the 60 HU box of the scan
+    box = objects.create_object(st, "box")
+    threshold.set_threshold(st, low=55, high=65)
+    threshold.apply_threshold(st, box)
+    made = _file(st) == box
+    assert made[16, 20, 20] and not (st.editor.seeds[made] == es.BACKGROUND_SEED).any()
+
+
+def test_erase_takes_the_erased_objects_seeds_away(state):  # noqa: F811
+    from tagcast.viewer.editor import tools
+
+    _seed(state, 3, (16, 20, 20))
+    n = _counts(state)[3]
+    tools.set_tool(state, "erase")
+    es.set_brush(state, radius_mm=8.0)
+    tools.paint_stroke(state, [(16, 20, 20)], plane_axis=2)
+    assert 3 not in _counts(state) and n > 0
+    undo_actions.undo(state)
+    assert _counts(state)[3] == n
+
+
+def test_an_object_given_seeds_by_an_edit_is_not_regrown_by_the_next_grow(state):  # noqa: F811
+    _seed(state, 7, (32, 30, 24))                  # the ball's seeds (the box has none)
+    _seed(state, es.BACKGROUND_SEED, (40, 40, 5))
+    logical.apply_logical(state, 3, op="add", modifier=7)   # the box takes the ball and its seeds
+    box_now = _file(state) == 3
+    v = objects.create_object(state, "spot")
+    _seed(state, v, (40, 12, 30))
+    job = grow_preview.start(state)
+    assert job.wait(HANG_S) and grow_preview.poll(state), job.error
+    grown = _file(state)
+    assert (grown[box_now] == 3).all() and (grown == 3).sum() == box_now.sum()

@@ -20,7 +20,7 @@ from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor import seed_follow
-from tagcast.viewer.editor.history import PendingEdit, commit_together
+from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.fine_levels import check_editable
 from tagcast.viewer.editor.state import (
     ISLAND_CLICK,
@@ -155,9 +155,6 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
     for n, (v, _) in enumerate(zip(new_values, made), start=2):
         pending.lut(v, replace(lut_row(state, v), name=le.piece_name(base.name, n), mode=base.mode))
     _commit_with_seeds(state, pending, change, f"split {value} into islands")
-    if value in ed.accepted:       # a piece of an accepted object is as accepted as the rest
-        for v, _ in zip(new_values, made):
-            ed.accepted.setdefault(v, ed.accepted[value])
     result = [(v, n) for v, (_, n) in zip(new_values, made)]
     state.status = _split_status(base.name, value, sizes, result, ed.min_voxels)
     return result
@@ -165,11 +162,11 @@ def _apply_islands(state: ViewerState, op: str, value: int, found):
 
 def _commit_with_seeds(state: ViewerState, pending: PendingEdit, change, description: str):
     """Commit ``pending`` with the seed layer following ``change`` (a piece's seeds become the
-    new object's, a removed piece's go — as ``tagcast islands`` does to a .seg.nrrd's seeds) in
-    the same undo step; returns the Edit or None."""
+    new object's — settled as split, not re-grown — a removed piece's go, as ``tagcast islands``
+    does to a .seg.nrrd's seeds) in the same undo step; returns the Edit or None."""
     seeds = (seed_follow.follow_voxels(state, change.box, change.before, change.after)
              if change is not None else None)
-    return commit_together([pending] + ([seeds] if seeds is not None else []), description)
+    return seed_follow.commit(state, [pending, seeds], description)
 
 
 def _split_status(name: str, value: int, sizes, made, min_voxels: int) -> str:

@@ -25,7 +25,7 @@ from tagcast.segmentation.errors import SegmentationError
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor.effect import Effect
 from tagcast.viewer.editor import seed_follow
-from tagcast.viewer.editor.history import PendingEdit, commit_together
+from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import add_value, editor, ensure_labels, lut_row, no_preview
 from tagcast.viewer.jobs import ProgressJob
 from tagcast.wording import count
@@ -151,7 +151,7 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
         # the seeds on the voxels an object lost go (or follow the voxel's new object), in
         # the same undo step: else the next Grow of that object grew them back
         seeds = seed_follow.follow_voxels(state, box, before)
-    edit = commit_together([pending] + ([seeds] if seeds is not None else []), description)
+    edit = seed_follow.commit(state, [pending, seeds], description)
     if box is None:
         state.status = f"{description}: nothing changed"
     else:

@@ -17,7 +17,7 @@ from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object, set_unused, unused
 from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer.editor import seed_follow
-from tagcast.viewer.editor.history import PendingEdit, commit_together
+from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import (
     add_value,
     editor,
@@ -173,7 +173,7 @@ def delete_object(state: ViewerState, value: int) -> None:
     # labels, and grew the next object given this value (a new "liver" after deleting the liver)
     seeds = seed_follow.retarget(state, {value: 0})
     gone, _ = seed_follow.removed_and_moved(seeds)
-    commit_together([pending, seeds], f"delete object {value}")
+    seed_follow.commit(state, [pending, seeds], f"delete object {value}")
     state.status = (f"deleted {value}: {name}" + (f" and its {count(gone, 'seed voxel')}" if gone
                                                    else "") + " (Ctrl+Z undoes)")
     ed = editor(state)
@@ -206,7 +206,7 @@ def merge_objects(state: ViewerState, values, into: int | None = None) -> int:
     # their seeds grow the kept object now (they were left with the gone values, which the next
     # Grow ignores), in the same undo step as the voxels
     seeds = seed_follow.retarget(state, {v: into for v in vals if v != into})
-    commit_together([pending, seeds], f"merge {', '.join(map(str, vals))} into {into}")
+    seed_follow.commit(state, [pending, seeds], f"merge {', '.join(map(str, vals))} into {into}")
     state.status = f"merged {', '.join(map(str, vals))} into {into}: {lut_row(state, into).name}"
     state.selection = {into}
     ed = editor(state)

@@ -13,13 +13,14 @@ from tagcast.model import label_edits as le
 from tagcast.model.labels import has_object
 from tagcast.model.state import ViewerState
 from tagcast.viewer.actions import popup
-from tagcast.viewer.editor import rows
+from tagcast.viewer.editor import rows, seed_follow
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import (
     EditorState,
     Tool,
     add_value,
+    editor,
     ensure_labels,
     lut_row,
     previewing,
@@ -74,6 +75,22 @@ class PaintEffect(BrushEffect):
 
     def brush_value(self, ed: EditorState) -> int | None:
         return ed.value
+
+    def release(self, state: ViewerState):
+        """The stroke becomes one undo step, with the seeds under it following the voxels it
+        changed (:func:`~tagcast.viewer.editor.seed_follow.follow_voxels`: a background seed
+        under a painted object goes, an erased object's seeds go)."""
+        ed = editor(state)
+        if ed.stroke is None:
+            return None
+        pending = ed.stroke.pending
+        ed.stroke = None
+        step = pending.edit(self.tool.value)       # the stroke's box, before and after
+        if step is None:
+            return None
+        seeds = seed_follow.follow_voxels(state, step.after.box, step.before.block,
+                                          step.after.block, before_values=step.before.values)
+        return seed_follow.commit(state, [pending, seeds], self.tool.value)
 
     def draw_options(self, ui, imgui, st, ed) -> None:
         """Radius, editable area (and its object), intensity range."""

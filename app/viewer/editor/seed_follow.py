@@ -1,23 +1,26 @@
 """The seed layer follows the objects: when an edit moves an object's voxels, the grow seeds on
-them move too, in the same undo step (:func:`tagcast.viewer.editor.history.commit_together`).
+them move too, in the same undo step (:func:`commit`).
 
-A seed of object X says "this voxel is X" to every later Grow (a seed voxel never changes
-label).  An edit that takes a voxel from X and leaves its seed there is undone by the next Grow
-that re-grows X — or, when X's value is used again (a new "liver" after deleting the liver),
-the old seeds grow the new object.  So, as ``tagcast relabel`` / ``tagcast islands`` do for a
-``.seg.nrrd``'s seed layer:
+A seed says "this voxel is X" (or "background") to every later Grow (a seed voxel never changes
+label).  An edit that changes a voxel and leaves a seed there that says otherwise is undone by
+the next Grow — or, when a deleted object's value is used again (a new "liver" after deleting
+the liver), its old seeds grow the new object.  So, as ``tagcast relabel`` / ``tagcast
+islands`` do for a ``.seg.nrrd``'s seed layer:
 
 * Delete: the object's seeds go (:func:`retarget` ``{value: 0}``);
 * Merge: the merged objects' seeds grow the kept object (``{value: kept}``);
-* an edit of voxels (Split into objects, Keep largest, Remove small, the islands click, Logical
-  operators, Margin, Hollow, Smoothing, Threshold, Scissors, Fill between): a seed of X on a
-  voxel the edit took from X goes when the voxel became background, and becomes the seed of the
-  object that took the voxel otherwise (a split piece, the object a Logical *add* grew into)
-  (:func:`follow_voxels`).
+* an edit of voxels (paint and erase strokes, Split into objects, Keep largest, Remove small,
+  the islands click, Logical operators, Margin, Hollow, Smoothing, Threshold, Scissors, Fill
+  between) — :func:`follow_voxels`, on the voxels it changed: a seed of the object that lost the
+  voxel goes when the voxel became background, and becomes the seed of the object that took it
+  otherwise (a split piece, the object a Logical *add* grew into); any other seed on a voxel an
+  object took (a background seed under a painted or thresholded object, a third object's) goes.
 
-Background seeds and seeds that did not lie on their own object's voxels stay as painted (a
-correction seed is the user's word on that voxel).  The seed layer is sparse: only its painted
-voxels are read.
+An object given seeds it did not have (a split piece, a painted object over another's seeds) is
+settled as the edit left it, as an accepted one: the next Grow keeps its voxels rather than
+flooding it from the few seeds it inherited.  Background seeds on voxels that became background,
+and seeds of objects that did not own the voxel, stay as painted.  The seed layer is sparse:
+only its painted voxels are read.
 """
 
 from __future__ import annotations
@@ -25,14 +28,14 @@ from __future__ import annotations
 import numpy as np
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState
-from tagcast.viewer.editor.history import PendingEdit
+from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.editor.state import editor, seed_layer, seeds_touched
 
 
 def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
     """Give the seeds of each value of ``mapping`` ``{old value: new value}`` their new value
-    (0: the seeds go).  Returns the seed layer's :class:`PendingEdit` (not committed: the caller
-    commits it together with the labels' step)."""
+    (0: the seeds go).  Returns the seed layer's :class:`PendingEdit` (commit it with the labels'
+    step through :func:`commit`)."""
     mapping = {int(k): int(v) for k, v in mapping.items() if int(k) != int(v)}
     ed = editor(state)
     pending = PendingEdit(state, "seeds")
@@ -49,11 +52,19 @@ def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
 
 
 def follow_voxels(state: ViewerState, box, before_ids: np.ndarray,
-                  after_ids: np.ndarray | None = None) -> PendingEdit:
+                  after_ids: np.ndarray | None = None, *, before_values=None) -> PendingEdit:
     """The seeds inside ``box`` after an edit changed the labels' compact IDs there from
-    ``before_ids`` to ``after_ids`` (default: the labels' IDs in ``box`` now), both in the value
-    table of now: a seed of X on a voxel that was X and is not any more goes (the voxel became
-    0) or becomes the seed of the voxel's new object.  Returns the seed layer's PendingEdit."""
+    ``before_ids`` (in the value table ``before_values``; default: the table of now) to
+    ``after_ids`` (default: the labels' IDs in ``box`` now).  On each voxel the edit changed:
+
+    * it became background: a seed of the object that lost it goes (a background seed agrees;
+      another object's correction seed stays);
+    * it became object Y: a seed of the object that lost it becomes Y's; any other seed that is
+      not Y's (a background seed, a third object's) goes — the edit is the user's newer word on
+      the voxel (a background seed left under a painted or thresholded object made the next
+      Grow carve the voxel out again).
+
+    Returns the seed layer's PendingEdit (commit it through :func:`commit`)."""
     ed = editor(state)
     pending = PendingEdit(state, "seeds")
     if ed.seeds is None or box is None:
@@ -64,24 +75,46 @@ def follow_voxels(state: ViewerState, box, before_ids: np.ndarray,
     local = np.flatnonzero(block)
     if not local.size:
         return pending
+    table = lab.values if before_values is None else np.asarray(before_values)
     targets = block.ravel()[local].astype(np.int64)
-    was = lab.values[before_ids.ravel()[local]]
-    now = lab.values[after_ids.ravel()[local]]
-    moved = (targets > 0) & (was == targets) & (now != targets)
+    was = table[before_ids.ravel()[local]].astype(np.int64)
+    now = lab.values[after_ids.ravel()[local]].astype(np.int64)
+    changed = (was != now) & (targets != now)
+    lost = changed & (now == 0) & (targets == was)          # its own object lost the voxel
+    taken = changed & (now != 0)                            # an object took the voxel
+    moved = lost | taken
     if not moved.any():
         return pending
-    # flat indices of the moved seeds in the whole layer
-    coords = np.unravel_index(local[moved], block.shape)
+    new = np.where(taken & (targets == was), now, 0)[moved]
+    coords = np.unravel_index(local[moved], block.shape)    # in the whole layer:
     flat = np.ravel_multi_index(tuple(c + s.start for c, s in zip(coords, box)), ed.seeds.shape)
-    _write(state, pending, flat, now[moved].astype(np.int64))
+    _write(state, pending, flat, new)
     return pending
 
 
+def commit(state: ViewerState, pendings, description: str):
+    """Push the labels' step and the seed layer's as one undo step
+    (:func:`~tagcast.viewer.editor.history.commit_together`); returns the Edit or None.  Objects
+    that had no seeds and were given some by it are settled as this step left them (as if
+    accepted by it: not re-grown by the next Grow until seeds are painted for them)."""
+    edit = commit_together([p for p in pendings if p is not None], description)
+    if edit is not None:
+        ed = editor(state)
+        for p in pendings:
+            for v in getattr(p, "receivers", ()):
+                ed.accepted[int(v)] = edit
+    return edit
+
+
 def _write(state: ViewerState, pending: PendingEdit, flat: np.ndarray, new: np.ndarray) -> None:
-    """Set seed voxels ``flat`` (flat indices) to ``new`` as one change of ``pending``."""
+    """Set seed voxels ``flat`` (flat indices) to ``new`` as one change of ``pending``; the
+    objects it gives their first seeds (none accepted yet) are noted as ``pending.receivers``."""
     ed = editor(state)
-    shape = ed.seeds.shape
-    coords = np.unravel_index(flat, shape)
+    gaining = {int(v) for v in np.unique(new[new > 0])} - set(ed.accepted)
+    if gaining:            # which of them had no seeds at all: one pass over the sparse layer
+        had = {int(v) for v in np.unique(ed.seeds.ravel()[np.flatnonzero(ed.seeds)])}
+        pending.receivers = gaining - had
+    coords = np.unravel_index(flat, ed.seeds.shape)
     box = tuple(slice(int(c.min()), int(c.max()) + 1) for c in coords)
     layer = seed_layer(state, int(new.max(initial=0)))     # widened if a new value needs it
     before = layer[box].copy()
