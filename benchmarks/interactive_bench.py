@@ -166,11 +166,12 @@ def _seed_values(labels, seeds):
 # Candidate variants of "adaptive", run by name only (SeedGrower options): "adaptive:zrelief"
 # floors the relief's Gaussian σ at 0.3 voxel per axis, for thick slices (docs/grow.md "Why the
 # watershed wins on small lesions, measured"); on isotropic volumes it is "adaptive" voxel for
-# voxel.  "adaptive:seedridge" counts each seed's own relief as the first ridge its paths cross
-# (a correction dab on an edge does not flood the next basin for free: docs/grow.md "One
-# background dab that shrinks the liver, measured").
+# voxel.  "adaptive:seedridge" starts every stroke's paths at its lowest relief, so a correction
+# dab on an edge does not flood the next basin for free ("adaptive:seedridge-voxel": each seed
+# voxel at its own relief; docs/grow.md "One background dab that shrinks the liver, measured").
 VARIANTS = {"adaptive:zrelief": ("adaptive", {"relief_floor": 0.3}),
-            "adaptive:seedridge": ("adaptive", {"seed_relief": True})}
+            "adaptive:seedridge": ("adaptive", {"seed_relief": "stroke"}),
+            "adaptive:seedridge-voxel": ("adaptive", {"seed_relief": "voxel"})}
 
 
 def method_factories(names=None):

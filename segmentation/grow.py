@@ -48,6 +48,7 @@ from scipy import ndimage as ndi
 from . import grow_features as gf
 from . import grow_kernels as gk
 from . import grow_models as gm
+from . import seed_ridge
 from .errors import Cancelled, SegmentationError
 from .grow_methods import DEFAULT_METHOD, DELEGATED, METHOD_HELP, METHODS  # noqa: F401 (re-exported)
 
@@ -181,11 +182,12 @@ class SeedGrower:
         or above it (every axis of an isotropic volume) are filtered as before, so such
         volumes grow exactly as without it.  docs/grow.md ("Why the watershed wins on small
         lesions, measured") has the measurements.
-    seed_relief : bool
-        ``"adaptive"``: count each seed voxel's own relief as the first ridge its paths cross
-        (default False: a seed starts at ridge 0).  Without it a stroke painted on an edge —
-        a correction dab at an object's boundary — starts beyond the ridge it stands on and
-        floods the neighbouring basin below that object's own ridges; docs/grow.md ("One
+    seed_relief : {None, "voxel", "stroke"}
+        ``"adaptive"``: the ridge a seed's paths start at (:mod:`.seed_ridge`).  None (the
+        default): 0, its own relief not counted — a stroke painted on an edge, e.g. a
+        correction dab at an object's boundary, then floods the neighbouring basin below that
+        object's own ridges.  ``"voxel"``: each seed voxel's own relief; ``"stroke"``: the
+        lowest relief of its stroke (its 26-connected seeds of one value).  docs/grow.md ("One
         background dab that shrinks the liver, measured").
 
     Notes
@@ -197,7 +199,7 @@ class SeedGrower:
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
                  texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
                  relief_sigma=RELIEF_SIGMA, connectivity=None, relief_floor=None,
-                 seed_relief=False):
+                 seed_relief=None):
         if method not in METHODS:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
@@ -220,6 +222,9 @@ class SeedGrower:
         if relief_floor is not None and not _positive_number(relief_floor):
             raise SegmentationError(f"relief_floor must be a positive number of voxels or None, "
                                     f"got {relief_floor!r}")
+        if seed_relief not in (None,) + seed_ridge.MODES:
+            raise SegmentationError(f"seed_relief must be None or one of "
+                                    f"{', '.join(seed_ridge.MODES)}, got {seed_relief!r}")
         connectivity = CONNECTIVITY if connectivity is None else connectivity
         if connectivity not in (6, 18, 26):
             raise SegmentationError(f"connectivity must be 6, 18 or 26, got {connectivity!r}")
@@ -230,7 +235,7 @@ class SeedGrower:
         self.connectivity = int(connectivity)
         self.relief_sigma = tuple(float(v) for v in scales)
         self.relief_floor = None if relief_floor is None else float(relief_floor)
-        self.seed_relief = bool(seed_relief)
+        self.seed_relief = seed_relief
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
         self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
@@ -409,7 +414,7 @@ class SeedGrower:
             last["label"][new] = np.searchsorted(vals, flat_seeds[new])
             last["state"][new] = gk.SEED
             if last["ridge"] is not None:
-                last["ridge"][new] = self._seed_ridge(new)
+                new = self._restart_seeds(last["ridge"], seed_index, seed_vals, new)
             last.update(seed_index=seed_index, seed_vals=seed_vals, push=new, incremental=True)
             return last
         lab_of_seed = np.searchsorted(vals, seed_vals).astype(np.int32)
@@ -445,20 +450,31 @@ class SeedGrower:
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
                 "model_only": model_only,
-                "ridge": self._ridge_at_start(n, seed_index) if self.method == "adaptive" else None,
+                "ridge": self._start_ridge(n, seed_index, seed_vals)
+                if self.method == "adaptive" else None,
                 "heap": None}
 
-    def _seed_ridge(self, index):
-        """The ridge the adaptive front's paths start at from these seeds: their own relief
-        with ``seed_relief`` (a seed on an edge crosses it only by paying it), else 0."""
-        if self.seed_relief:
-            return self._ir[index, 1]
-        return np.float32(0.0)
-
-    def _ridge_at_start(self, n, seed_index):
+    def _start_ridge(self, n, seed_index, seed_vals):
+        """The adaptive front's ridge array before a first flood: 0, and at the seeds the
+        ridge their paths start at (``seed_relief``; 0 without it)."""
         ridge = np.zeros(n, np.float32)
-        ridge[seed_index] = self._seed_ridge(seed_index)
+        if self.seed_relief is not None:
+            ridge[seed_index] = seed_ridge.start_ridge(self._ir[:, 1], seed_index, seed_vals,
+                                                       self._grid, self.seed_relief)
         return ridge
+
+    def _restart_seeds(self, ridge, seed_index, seed_vals, new):
+        """A continued front: set the start ridge of the new seeds and of old ones whose
+        stroke now reaches lower (a stroke's lowest relief only falls as it grows); the seeds to
+        push."""
+        if self.seed_relief is None:
+            ridge[new] = 0.0
+            return new
+        start = seed_ridge.start_ridge(self._ir[:, 1], seed_index, seed_vals, self._grid,
+                                       self.seed_relief)
+        moved = seed_index[start != ridge[seed_index]]
+        ridge[seed_index] = start
+        return np.union1d(new, moved)
 
     def _can_continue(self, last, seed_index, seed_vals, vals, background, locked):
         if background != last["background"] or not np.array_equal(vals, last["values"]):
