@@ -19,7 +19,8 @@ Between ``imgui.new_frame()`` and ``imgui.render()`` the owner (:mod:`tagcast.vi
    membership normals is drawn once more with normals computed in the shader
    (``normals_from="membership_computed"``, exact); any change goes back to the fast frames;
 6. works out the line under the mouse (voxel, value, object: :mod:`tagcast.viewer.hover`) from
-   the views as last laid out, before the panel shows it — no upload, no raymarch for it.
+   the views as last laid out and draws it at the top left of the 3D view — no upload, no
+   raymarch for it.
 
 GL objects come from the moderngl context the owner gives; nothing here creates a window.
 ImGui coordinates are window units; the offscreen 3D texture is in framebuffer pixels
@@ -114,6 +115,7 @@ class ViewerFrame:
         self.slice_rects: dict[str, Rect] = {}
         self.slice_fits: dict[str, Rect] = {}     # each slice picture's visible part (its cell)
         self.hover = HoverReadout()      # the voxel, value and object under the mouse
+        self.hover_shown = ""            # its line as drawn over the 3D view
         self.slice_headers: dict[str, str] = {}   # "axial 42/192" as drawn over each slice view
         self.fb_scale = (1.0, 1.0)
         self.crosshair_3d = None         # screen position of the crosshair in the 3D view
@@ -371,8 +373,7 @@ class ViewerFrame:
             self._draw_3d_crosshair(imgui, dl, v)
         if self.slice_views.ruler_3d and st.volume is not None and v.w >= 1 and v.h >= 1:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
-        if not st.panel_visible and self.hover.text and v.w > 0:   # the panel's line, hidden
-            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFFFFFFFF, self.hover.text)
+        self._draw_hover(imgui, dl, v, rects["slices"])
         if self.renderer_error and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
         self.refinement_text = self.refiner.indicator(st)   # the level indicator of a big volume
@@ -381,6 +382,26 @@ class ViewerFrame:
         if st.volume is None and v.w > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + 30), 0xFFFFFFFF,
                         "Open a volume: File tab, drag and drop a file, or 'tagcast view FILE'")
+
+    def _draw_hover(self, imgui, dl, v: Rect, strip: Rect) -> None:
+        """The line under the mouse (:mod:`tagcast.viewer.hover`) at the top left of the 3D view
+        (at the foot of the slice strip while a slice view is maximised over it), dark-rimmed
+        white text readable over any picture; ``hover_shown`` is what was drawn."""
+        text = self.hover.text
+        self.hover_shown = ""
+        if not text:
+            return
+        if v.w >= 1 and v.h >= 1:
+            x, y = v.x + 10, v.y + (30 if self.renderer_error else 10)
+        elif strip.w >= 1 and strip.h >= 1:
+            dl = imgui.get_foreground_draw_list()
+            x, y = strip.x + 6, strip.y + strip.h - 20
+        else:
+            return
+        for dx, dy in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            dl.add_text(imgui.ImVec2(x + dx, y + dy), 0xFF000000, text)
+        dl.add_text(imgui.ImVec2(x, y), 0xFFFFFFFF, text)
+        self.hover_shown = text
 
     def _draw_3d_crosshair(self, imgui, dl, v: Rect) -> None:
         """The slice crosshair in the 3D view: three short lines through the cursor voxel along

@@ -1,7 +1,7 @@
 """What is under the mouse: the voxel index, the image value and the object (value and name) of
 the voxel the mouse points at in a slice view or the 3D view, as napari's and Slicer's status
-bars show it — one line in the panel under the status row (over the 3D view when the panel is
-hidden), e.g. ``axial: voxel (21, 32, 13): 54 HU, label 18 right kidney``.
+bars show it — one line at the top left of the 3D view (the foot of the slice strip while a
+slice view is maximised), e.g. ``axial: voxel (21, 32, 13): 54 HU, label 18 right kidney``.
 
 Cheap by construction: the readout is worked out only when the mouse, the plane, the camera or
 the labels changed since the last frame, nothing is uploaded and nothing raymarched for it.
@@ -43,7 +43,7 @@ def voxel_text(st: ViewerState, ijk, value, label: int | None, units: str = "") 
 
 class HoverReadout:
     """The line under the mouse, updated once a frame by :meth:`update` (``text``: what the
-    panel shows, ``""`` when the mouse is over no view; ``where``: the view, or None)."""
+    frame draws, ``""`` when the mouse is over no view; ``where``: the view, or None)."""
 
     def __init__(self):
         self.text = ""

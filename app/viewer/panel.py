@@ -68,7 +68,6 @@ class Panel:
         self.disabled: dict[str, str | None] = {}
         self.disabled_lines: dict[str, str] = {}
         self.why_shown: str | None = None
-        self.hover_shown = ""                 # the line under the mouse as last drawn
         self.open_tab: str | None = None      # the tab drawn in the last frame
         self.windows = PanelWindows()         # Screenshot and Keys-and-mouse windows
         self.frame = None                     # the ViewerFrame that drew the panel last
@@ -139,7 +138,6 @@ class Panel:
             imgui.same_line()
             imgui.text_disabled(f"3D {stats.cpu_ms:.0f} ms cpu {stats.size[0]}x{stats.size[1]}")
         self._status_line(imgui, st.status)
-        self._hover_line(imgui, frame.hover.text)
         if self.dialog_message:
             st.status, self.dialog_message = self.dialog_message, None
         # taken before the tabs draw: a tab may ask for another one (self.tab) for the next frame
@@ -167,15 +165,6 @@ class Panel:
         self.status_shown = shown
         if shown != text and imgui.is_item_hovered():
             imgui.set_tooltip(text)
-
-    def _hover_line(self, imgui, text: str) -> None:
-        """What is under the mouse in a view (:mod:`tagcast.viewer.hover`), on its own row that
-        is always there (empty when the mouse is over no view), cut to the panel's width."""
-        shown = fit_text(on_screen(text), imgui.get_content_region_avail().x,
-                         lambda t: imgui.calc_text_size(t).x)
-        imgui.text_disabled(shown or " ")
-        self.rect(imgui, "hover")
-        self.hover_shown = shown
 
     def poll(self, st: ViewerState) -> None:
         """Every frame, panel shown or not: a finished file dialog or segmentation run is applied."""

@@ -1,6 +1,7 @@
-"""The line under the mouse: over a slice view or the 3D view the panel shows the voxel index,
-the image value and the object (value and name) the mouse points at, as napari's and Slicer's
-status bars do — with no texture upload and no raymarch for it (counted)."""
+"""The line under the mouse: over a slice view or the 3D view, the top left of the 3D view shows
+the voxel index, the image value and the object (value and name) the mouse points at, as
+napari's and Slicer's status bars do — with no texture upload and no raymarch for it
+(counted)."""
 
 import os
 
@@ -45,13 +46,13 @@ def test_a_slice_view_shows_voxel_value_and_object_under_the_mouse(ui):
     renders = fu.renders
     ui.mouse(*_over_voxel(ui, "axial", (33, 31, 24)))       # in the lesion ball
     ui.frame()
-    assert fu.panel.hover_shown == "axial: voxel (34, 32, 25): 120 HU, label 7 lesion"
+    assert fu.hover_shown == "axial: voxel (34, 32, 25): 120 HU, label 7 lesion"
     ui.mouse(*_over_voxel(ui, "axial", (16, 20, 24)))       # in the liver box
     ui.frame()
-    assert fu.panel.hover_shown == "axial: voxel (17, 21, 25): 60 HU, label 3 liver"
+    assert fu.hover_shown == "axial: voxel (17, 21, 25): 60 HU, label 3 liver"
     ui.mouse(*_over_voxel(ui, "axial", (40, 24, 24)))       # body, no object
     ui.frame()
-    assert fu.panel.hover_shown == "axial: voxel (41, 25, 25): 40 HU, no object"
+    assert fu.hover_shown == "axial: voxel (41, 25, 25): 40 HU, no object"
     assert fu.renders == renders and ui.uploads == 0         # nothing drawn again for it
     assert ui.state.cursor.tolist() == [32, 30, 24]          # hovering moves no crosshair
 
@@ -60,7 +61,7 @@ def test_the_readout_is_worked_out_only_when_the_mouse_moves(ui):
     fu = ui.frame_ui
     ui.mouse(*_over_voxel(ui, "coronal", (33, 30, 25)))
     ui.frame()
-    assert fu.panel.hover_shown.startswith("coronal: voxel (34, 31, 26)")
+    assert fu.hover_shown.startswith("coronal: voxel (34, 31, 26)")
     n = fu.hover.updates
     for _ in range(4):
         ui.frame()
@@ -77,21 +78,33 @@ def test_the_3d_view_shows_the_object_the_editor_would_paint_on(ui):
     renders = fu.renders
     ui.mouse(v.x + px[0], v.y + px[1])
     ui.frame()
-    line = fu.panel.hover_shown
+    line = fu.hover_shown
     assert line.startswith("3D: voxel (") and line.endswith("120 HU, label 7 lesion"), line
     ijk = tuple(int(s) - 1 for s in line[len("3D: voxel ("):line.index(")")].split(", "))
     assert st.labels.values[st.labels.ids[ijk]] == 7        # the voxel it names is the ball's
     assert fu.renders == renders                            # no raymarch for the readout
     ui.mouse(v.x + 3, v.y + 3)                              # a corner: nothing there
     ui.frame()
-    assert fu.panel.hover_shown == "3D: no visible object under the mouse"
+    assert fu.hover_shown == "3D: no visible object under the mouse"
 
 
 def test_over_the_panel_the_line_is_empty(ui):
     ui.mouse(*_over_voxel(ui, "axial", (33, 31, 24)))
     ui.frame()
-    assert ui.frame_ui.panel.hover_shown
-    x0, y0, x1, y1 = ui.frame_ui.panel.rects["status"]
+    assert ui.frame_ui.hover_shown
+    x0, y0, x1, y1 = ui.frame_ui.panel.rects["status"]          # the panel
     ui.mouse(x0 + 5, y0 + 5)
     ui.frame()
-    assert ui.frame_ui.panel.hover_shown == ""
+    assert ui.frame_ui.hover_shown == ""
+
+
+def test_the_line_is_drawn_over_the_3d_view(ui):
+    fu = ui.frame_ui
+    before = ui.frame()
+    ui.mouse(*_over_voxel(ui, "axial", (33, 31, 24)))
+    after = ui.frame()
+    assert fu.hover_shown.startswith("axial: voxel")
+    v = fu.view3d_rect                     # white text appears in its top left corner
+    corner = (slice(int(v.y) + 8, int(v.y) + 24), slice(int(v.x) + 8, int(v.x) + 200))
+    white = lambda img: int((img[corner][..., :3] > 230).all(axis=-1).sum())  # noqa: E731
+    assert white(after) > white(before) + 20
