@@ -138,6 +138,10 @@ def pick(scores, default=DEFAULT_CHOICE, margin=None, per_fold=None):
     return best
 
 
+def _as_3d(a):
+    return a[None] if a.ndim == 2 else a
+
+
 def _digest(*arrays_and_values):
     h = hashlib.blake2b(digest_size=16)
     for a in arrays_and_values:
@@ -198,7 +202,7 @@ class AutoGrow:
     (features computed once each), the folds' choice cached per input digest."""
 
     def __init__(self, grower, image, *, spacing, mask, options):
-        from .grow import SeedGrower
+        SeedGrower = type(grower)     # the grower's own class (this module does not import it)
 
         self.grower = grower
         self._options = dict(options)
@@ -234,8 +238,7 @@ class AutoGrow:
             return self.growers, seeds, existing
         f = self._factor
         if self._coarse is None:
-            from .grow import SeedGrower
-
+            SeedGrower = type(self.grower)
             img = self._image
             small = _block_mean(img[None] if img.ndim == 2 else img, f)
             mask = None if self.grower.mask is None else _coarse_nearest(self.grower.mask, f)
@@ -250,17 +253,15 @@ class AutoGrow:
                check=lambda: None):
         """(choice, scores) for these grow inputs (cached); scores None when nothing could be
         held out."""
-        from . import grow as g
-
-        grid_seeds = g._as_grid(np.asarray(seeds))
-        existing = None if labels is None else g._as_grid(np.asarray(labels))
+        grid_seeds = _as_3d(np.asarray(seeds))
+        existing = None if labels is None else _as_3d(np.asarray(labels))
         key = _digest(grid_seeds, background, existing, bool(overwrite),
                       tuple(sorted(int(v) for v in model_only)))
         if key in self._choices:
             return self._choices[key]
         cv_growers, cv_seeds, cv_labels = self._cv_growers(grid_seeds, existing)
-        values = [int(v) for v in g._nonzero_values(cv_seeds) if int(v) not in
-                  {int(m) for m in model_only}]
+        held = {int(m) for m in model_only}
+        values = [int(v) for v in np.unique(cv_seeds[cv_seeds != 0]) if int(v) not in held]
         folds = folds_of(seed_strokes(cv_seeds, values))
         if not folds:
             found = (DEFAULT_CHOICE, None)
@@ -275,18 +276,11 @@ class AutoGrow:
         self._choices[key] = found
         return found
 
-    def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
-             cancel=None, model_only=()):
-        """Choose (:meth:`choose`), then the chosen method's full grow of all the seeds."""
-        from . import grow as g
-
-        p = self.grower
-        seeds = g._validate_like("seeds", seeds, p.shape, integer=True)
-        if background is not None:
-            background = int(background)
-        g._seed_values(seeds, background)            # the grow's own one-line refusals first
-        if labels is not None:
-            g._validate_like("labels", labels, p.shape, integer=True)
+    def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
+             progress=None, cancel=None, model_only=()):
+        """Choose (:meth:`choose`), then the chosen method's grow of all the seeds (``seeds``,
+        ``values``, ``existing`` as :meth:`.grow.SeedGrower.grow` checked them)."""
+        del values, existing     # the candidates' growers check the inputs again themselves
 
         def check():
             if cancel is not None and cancel():

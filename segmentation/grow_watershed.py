@@ -40,29 +40,21 @@ class WatershedGrow:
     def reset_front(self):
         """Nothing to reset: every grow is a full flood."""
 
-    def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
-             cancel=None, model_only=()):
+    def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
+             progress=None, cancel=None, model_only=()):
         """Flood the seeds on the gradient; labels in the seeds' values (background → 0).
-        The arguments are :meth:`.grow.SeedGrower.grow`'s."""
+        ``seeds``, ``values`` (the seed values) and ``existing`` (the labels on the 3D grid) as
+        :meth:`.grow.SeedGrower.grow` checked them; the other arguments are its own."""
         from skimage.segmentation import watershed
 
-        from . import grow as g
-
         p = self.grower
-        seeds = g._validate_like("seeds", seeds, p.shape, integer=True)
-        if background is not None:
-            background = int(background)
-        values = g._seed_values(seeds, background)
-        existing = None
-        if labels is not None:
-            existing = g._as_grid(g._validate_like("labels", labels, p.shape, integer=True))
         if cancel is not None and cancel():
             raise Cancelled("grow cancelled")
         model_only = tuple(sorted({int(v) for v in model_only} & set(values) - {background}))
         growing = [v for v in values if v not in model_only]
         locked = p._locked(None if overwrite else existing, growing)
         vals = np.asarray(values)
-        grid_seeds = g._as_grid(seeds)
+        grid_seeds = seeds[None] if seeds.ndim == 2 else seeds
         pushed = (grid_seeds != 0) & ~locked
         if model_only:
             pushed &= ~np.isin(grid_seeds, model_only)
