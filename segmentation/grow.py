@@ -336,10 +336,6 @@ class SeedGrower:
         -------
         ndarray, the image's shape, of a dtype that holds the seed and label values.
         """
-        if self._body is not None:
-            return self._body.grow(seeds, background=background, labels=labels,
-                                   overwrite=overwrite, progress=progress, cancel=cancel,
-                                   model_only=model_only)
         seeds = _validate_like("seeds", seeds, self.shape, integer=True)
         if background is not None:
             background = int(background)
@@ -347,6 +343,10 @@ class SeedGrower:
         existing = None
         if labels is not None:
             existing = _as_grid(_validate_like("labels", labels, self.shape, integer=True))
+        if self._body is not None:   # checked as every method is; grown by its own module
+            return self._body.grow(seeds, values, existing, background=background,
+                                   labels=labels, overwrite=overwrite, progress=progress,
+                                   cancel=cancel, model_only=model_only)
         tick = (lambda f: progress(float(min(max(f, 0.0), 1.0)))) if progress else (lambda f: None)
 
         def check():
