@@ -76,9 +76,11 @@ def seed_strokes(seeds, values):
     return out
 
 
-def folds_of(strokes, folds=FOLDS):
+def folds_of(strokes, folds=None):
     """The folds: a list of {value: flat indices left out}; empty when no value has two
-    strokes.  Fold ``k`` leaves out strokes ``k, k + folds, …`` of every value with ≥ 2."""
+    strokes.  Fold ``k`` of ``folds`` (default :data:`FOLDS`) leaves out strokes
+    ``k, k + folds, …`` of every value with ≥ 2."""
+    folds = FOLDS if folds is None else folds
     most = max((len(s) for s in strokes.values()), default=0)
     if most < 2:
         return []
