@@ -148,3 +148,10 @@ def test_the_front_with_seed_start_ridges_equals_a_textbook_dijkstra():
 def test_a_bad_seed_relief_is_refused():
     with pytest.raises(SegmentationError, match="seed_relief"):
         SeedGrower(np.zeros((4, 4, 4)), seed_relief="yes")
+
+
+def test_the_seed_ridge_docstring_example_holds():
+    import doctest
+
+    result = doctest.testmod(seed_ridge)
+    assert result.attempted > 0 and result.failed == 0
