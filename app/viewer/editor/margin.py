@@ -38,12 +38,22 @@ def grow_margin(state: ViewerState, value, mm: float | None = None):
     c = lt.object_id(state, value)
     spacing = state.labels.spacing
     what = f"{'grow' if d > 0 else 'shrink'} {lt.name(state, value)} by {abs(d):g} mm"
-    finest = min(float(s) for s in spacing)
-    if abs(d) + 1e-6 < finest:   # no voxel centre lies that close: it would change nothing
-        raise TagcastError(f"{what}: {abs(d):g} mm is under one voxel here ({finest:g} mm), so "
-                           f"no voxel would change; use {finest:g} mm or more")
+    short = under_a_voxel(state, d)
+    if short:
+        raise TagcastError(f"{what}: {short}")
     return lt.apply(state, lambda ids, _: margin_op(ids, c, d, spacing=spacing,
                                                     overwrite=o.overwrite), what)
+
+
+def under_a_voxel(state: ViewerState, mm: float) -> str | None:
+    """Why a margin of ``mm`` would change no voxel here (under one voxel), or None."""
+    if state.labels is None:
+        return None
+    finest = min(float(s) for s in state.labels.spacing)
+    if abs(mm) + 1e-6 < finest:   # no voxel centre lies that close: it would change nothing
+        return (f"{abs(mm):g} mm is under one voxel here ({finest:g} mm), so no voxel would "
+                f"change; use {finest:g} mm or more")
+    return None
 
 
 class MarginEffect(lt.LabelToolEffect):
@@ -59,7 +69,7 @@ class MarginEffect(lt.LabelToolEffect):
         imgui.same_line()
         rows.switch(ui, imgui, st, "over other objects##margin", o.overwrite,
                     "edit:margin_overwrite", set_margin, "overwrite")
-        why = disabled.object_missing(st, ed)
+        why = disabled.first(under_a_voxel(st, o.mm), disabled.object_missing(st, ed))
         rows.apply_button(ui, imgui, st, "Grow##margin", "edit:margin_grow", why, grow_margin,
                           ed.value, o.mm, line=False)
         imgui.same_line()

@@ -24,7 +24,31 @@ METHOD_LABELS = {"median": "median (spikes and notches)", "opening": "opening (t
 @dataclass
 class SmoothOptions:
     method: str = "median"
-    mm: float = 3.0
+    mm: float | None = None          # None: the grid's default (default_kernel_mm)
+
+
+DEFAULT_MM = 3.0
+
+
+def _spacing(state: ViewerState):
+    return state.labels.spacing if state.labels is not None else (
+        state.volume.spacing if state.volume is not None else None)
+
+
+def default_kernel_mm(state: ViewerState, method: str = "median") -> float:
+    """The kernel a user gets before typing one: 3 mm, or for a median / opening / closing on
+    coarse voxels the least that is two voxels across (6 mm on 3 mm voxels: a 3 mm kernel is one
+    voxel there and changes nothing)."""
+    spacing = _spacing(state)
+    if spacing is None or method not in ELLIPSOID_METHODS:
+        return DEFAULT_MM
+    return max(DEFAULT_MM, 2.0 * min(float(s) for s in spacing))
+
+
+def kernel_mm(state: ViewerState) -> float:
+    """The kernel size in mm the Apply uses: the one set, else the grid's default."""
+    o = lt.options(state, Tool.SMOOTHING, SmoothOptions)
+    return o.mm if o.mm is not None else default_kernel_mm(state, o.method)
 
 
 def set_smoothing(state: ViewerState, *, method=None, mm=None) -> None:
@@ -50,18 +74,18 @@ def kernel_voxels(mm: float, spacing) -> tuple[int, ...]:
 def kernel_note(state: ViewerState) -> tuple[str, bool]:
     """(what the kernel is in voxels on this volume, whether it can change anything)."""
     o = lt.options(state, Tool.SMOOTHING, SmoothOptions)
-    spacing = state.labels.spacing if state.labels is not None else (
-        state.volume.spacing if state.volume is not None else None)
+    spacing = _spacing(state)
     if spacing is None:
         return "", True
+    mm = kernel_mm(state)
     if o.method not in ELLIPSOID_METHODS:
-        sig = ", ".join(f"{o.mm / s:.2g}" for s in spacing)
+        sig = ", ".join(f"{mm / s:.2g}" for s in spacing)
         return f"sigma {sig} voxels", True
-    across = kernel_voxels(o.mm, spacing)
+    across = kernel_voxels(mm, spacing)
     if max(across) > 1:
         return "kernel " + "x".join(map(str, across)) + " voxels", True
     least = 2.0 * min(float(s) for s in spacing)
-    return (f"a {o.mm:g} mm kernel is 1 voxel here (under two voxels across): it changes "
+    return (f"a {mm:g} mm kernel is 1 voxel here (under two voxels across): it changes "
             f"nothing; use {least:g} mm or more"), False
 
 
@@ -77,9 +101,10 @@ def smooth_object(state: ViewerState, value=None):
         raise TagcastError(f"{o.method} smoothing: {note}")
     target = None if o.method == "joint" else lt.object_id(state, value)
     spacing = lab.spacing
-    what = (f"joint smoothing ({o.mm:g} mm)" if target is None else
-            f"{o.method} smoothing of {lt.name(state, value)} ({o.mm:g} mm)")
-    return lt.apply(state, lambda ids, _: smooth_op(ids, target, method=o.method, mm=o.mm,
+    mm = kernel_mm(state)
+    what = (f"joint smoothing ({mm:g} mm)" if target is None else
+            f"{o.method} smoothing of {lt.name(state, value)} ({mm:g} mm)")
+    return lt.apply(state, lambda ids, _: smooth_op(ids, target, method=o.method, mm=mm,
                                                     spacing=spacing), what)
 
 
@@ -95,18 +120,17 @@ class SmoothingEffect(lt.LabelToolEffect):
         rows.choice(ui, imgui, st, "method##smooth", SMOOTH_METHODS, o.method,
                     [METHOD_LABELS[m] for m in SMOOTH_METHODS], "edit:smooth_method",
                     set_smoothing, "method", width=220)
-        rows.millimetres(ui, imgui, st, "kernel (mm)", o.mm, "edit:smooth_mm", set_smoothing, "mm")
+        rows.millimetres(ui, imgui, st, "kernel (mm)", kernel_mm(st), "edit:smooth_mm",
+                         set_smoothing, "mm")
         imgui.same_line()
+        note, works = kernel_note(st)     # what the mm are in voxels (as Slicer shows it)
         why = (None if o.method == "joint" and st.labels is not None else
                disabled.object_missing(st, ed, or_else="or choose joint smoothing (every object)"))
+        # a kernel that would change nothing greys Apply out, saying so beside it (as Margin and
+        # Hollow do for their sizes)
+        why = disabled.first(None if works else note, why)
         rows.apply_button(ui, imgui, st, "Apply##smooth", "edit:smooth", why, smooth_object,
                           ed.value)
-        note, works = kernel_note(st)     # what the mm are in voxels (as Slicer shows it)
-        if note and works:
-            imgui.text_disabled(note)
-        elif note:
-            imgui.push_text_wrap_pos(0.0)
-            imgui.text_colored(imgui.ImVec4(1.0, 0.75, 0.2, 1.0), note)
-            imgui.pop_text_wrap_pos()
+        imgui.text_disabled(note if works and note else " ")
         ui._rect(imgui, "edit:smooth_kernel")
         self.draw_job(ui, imgui, st)
