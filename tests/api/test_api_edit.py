@@ -92,26 +92,13 @@ def test_grow_of_a_viewer_segmentation_grows_its_seed_layer(tmp_path):
     where `tagcast grow --seeds organs.seg.nrrd` grows the seed layer: the same file now gives
     the same labels through both."""
     from tagcast.cli.main import main
-    from tagcast.io import write_labels
-    from tagcast.model.labels import labels_from_array
 
-    from tests.cli.test_stats_cli import _nifti
+    from tests.cli.test_grow_seeds_from_a_viewer_segmentation import (
+        assert_grown_from_the_seed_layer, viewer_segmentation)
 
-    img = np.zeros((24, 24, 12), np.int16)
-    img[2:10, 2:10, :] = 300
-    img[14:22, 14:22, :] = 600
-    image = _nifti(tmp_path / "img.nii.gz", img, spacing=(1.0, 1.0, 1.0))
-    vol = tagcast.load_volume(image)
-    objects = np.zeros(img.shape, np.uint8)
-    objects[1:23, 1:23, :] = 1                   # an overgrown object 1, as accepted
-    seeds = np.zeros(img.shape, np.int32)
-    seeds[5, 5, 6], seeds[18, 18, 6], seeds[12, 2, 6] = 1, 2, -1   # A, B, background
-    seg = tmp_path / "organs.seg.nrrd"
-    write_labels(labels_from_array(objects, affine=vol.affine, spacing=vol.spacing), seg,
-                 like=vol, seeds=seeds)
+    image, vol, seg = viewer_segmentation(tmp_path)
     grown = tagcast.grow(vol, tagcast.load_labels(seg, like=vol))
-    assert grown[5, 5, 6] == 1 and grown[18, 18, 6] == 2 and grown[12, 2, 6] == 0
-    assert (grown[14:22, 14:22, :] == 2).mean() > 0.9
+    assert_grown_from_the_seed_layer(grown)
     out = tmp_path / "cli.nii.gz"
     assert main(["grow", str(image), "--seeds", str(seg), "-o", str(out)]) == 0
     assert np.array_equal(grown, tagcast.load_labels(out, like=vol).original())

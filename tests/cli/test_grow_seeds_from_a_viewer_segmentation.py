@@ -9,8 +9,11 @@ from tagcast.cli.main import main
 from tests.cli.test_stats_cli import _nifti
 
 
-def test_the_seed_layer_of_a_viewer_segmentation_is_grown(tmp_path, capsys):
-    from tagcast.io import load_labels, load_volume, write_labels
+def viewer_segmentation(tmp_path):
+    """(image path, its Volume, organs.seg.nrrd): an overgrown accepted object 1 over two bright
+    squares A (300) and B (600), saved as the viewer saves it, with a seed layer (A, B and one
+    background seed)."""
+    from tagcast.io import load_volume, write_labels
     from tagcast.model.labels import labels_from_array
 
     img = np.zeros((24, 24, 12), np.int16)
@@ -25,9 +28,20 @@ def test_the_seed_layer_of_a_viewer_segmentation_is_grown(tmp_path, capsys):
     seg = tmp_path / "organs.seg.nrrd"
     write_labels(labels_from_array(objects, affine=vol.affine, spacing=vol.spacing), seg,
                  like=vol, seeds=seeds)
-    out = tmp_path / "grown.nii.gz"
-    assert main(["grow", str(image), "--seeds", str(seg), "-o", str(out)]) == 0
-    grown = load_labels(out, like=vol).original()
+    return image, vol, seg
+
+
+def assert_grown_from_the_seed_layer(grown):
+    """What growing :func:`viewer_segmentation`'s seed layer gives: A, B, the background."""
     assert grown[5, 5, 6] == 1 and grown[18, 18, 6] == 2 and grown[12, 2, 6] == 0
     assert (grown[14:22, 14:22, :] == 2).mean() > 0.9
+
+
+def test_the_seed_layer_of_a_viewer_segmentation_is_grown(tmp_path, capsys):
+    from tagcast.io import load_labels
+
+    image, vol, seg = viewer_segmentation(tmp_path)
+    out = tmp_path / "grown.nii.gz"
+    assert main(["grow", str(image), "--seeds", str(seg), "-o", str(out)]) == 0
+    assert_grown_from_the_seed_layer(load_labels(out, like=vol).original())
     assert "seed layer" in capsys.readouterr().err
