@@ -37,7 +37,10 @@ def _python(code, *, cwd, path, cache):
                           text=True, timeout=300)
 
 
-def test_a_kernel_cached_under_another_module_name_is_compiled_again(tmp_path):
+def _poisoned_cache(tmp_path):
+    """(package folder, cache folder, a folder elsewhere): ``tiny``'s kernel cached as module
+    ``pkgx.tiny``, so that loading it as ``tiny`` from elsewhere meets an entry naming a module
+    that is not importable there."""
     pkg = tmp_path / "pkgx"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
@@ -47,6 +50,11 @@ def test_a_kernel_cached_under_another_module_name_is_compiled_again(tmp_path):
     first = _python("import numpy as np, pkgx.tiny as t; print(t.scaled(np.ones(3)).tolist())",
                     cwd=tmp_path, path=tmp_path, cache=cache)
     assert first.returncode == 0 and first.stdout.strip() == "[2.0, 2.0, 2.0]", first.stderr
+    return pkg, cache, elsewhere
+
+
+def test_a_kernel_cached_under_another_module_name_is_compiled_again(tmp_path):
+    pkg, cache, elsewhere = _poisoned_cache(tmp_path)
     # the failure as it was: the cached entry names module pkgx, which is not importable here
     plain = _python(CALL, cwd=elsewhere, path=pkg, cache=cache)
     assert plain.returncode != 0 and "No module named 'pkgx'" in plain.stderr
@@ -87,16 +95,8 @@ def test_a_pytest_run_treats_a_poisoned_entry_as_a_miss(tmp_path):
     CLI's guard): a pytest run with it passes on the poisoned entry, one without it fails."""
     from tests.conftest import REPO
 
-    pkg = tmp_path / "pkgx"
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text("")
-    (pkg / "tiny.py").write_text(KERNEL)
-    cache, elsewhere = tmp_path / "cache", tmp_path / "elsewhere"
-    elsewhere.mkdir()
+    pkg, cache, elsewhere = _poisoned_cache(tmp_path)
     (elsewhere / "test_tiny.py").write_text(TEST_OF_THE_KERNEL)
-    first = _python("import numpy as np, pkgx.tiny as t; print(t.scaled(np.ones(3)).tolist())",
-                    cwd=tmp_path, path=tmp_path, cache=cache)
-    assert first.returncode == 0, first.stderr
 
     def pytest_run(*plugins):
         env = dict(os.environ, NUMBA_CACHE_DIR=str(cache),
