@@ -106,7 +106,8 @@ def read(path: Path) -> RawImage:
     seeds = None   # the seed layer from the same decoded layers (load_labels takes it: no second
     if seed_segments:   # read); a broken one is read_seeds' error to give, not the labels'
         try:
-            seeds = _seeds_from_layers(path, layers, seed_segments)
+            seeds = _seeds_from_layers(path, layers, seed_segments,
+                                       [s for s in segments if SEEDS_TAG not in s.tags])
         except TagcastError:
             seeds = None
     segments, layers = _without_seeds(segments, layers)
@@ -169,7 +170,8 @@ def read_seeds(path):
     with wrap_read_errors(path, "NRRD"):
         header = nrrd.read_header(str(path))
         header.update(utf8_custom_fields(path))
-        seed_segments = [s for s in parse_segments(header, path) if SEEDS_TAG in s.tags]
+        segments = parse_segments(header, path)
+        seed_segments = [s for s in segments if SEEDS_TAG in s.tags]
         if not seed_segments:
             return None
         _check_size(path, header, nrrd.reader)
@@ -177,15 +179,19 @@ def read_seeds(path):
     header.update(utf8_custom_fields(path))
     layers, directions = _layers_and_directions(path, data, header)
     affine, _ = affine_from_header(path, header, directions, 3)
-    return _seeds_from_layers(path, layers, seed_segments), affine
+    objects = [s for s in segments if SEEDS_TAG not in s.tags]
+    return _seeds_from_layers(path, layers, seed_segments, objects), affine
 
 
-def _seeds_from_layers(path, layers: np.ndarray, seed_segments) -> np.ndarray:
+def _seeds_from_layers(path, layers: np.ndarray, seed_segments, objects=()) -> np.ndarray:
     """The seed layer (int64, file axis order) of ``seed_segments`` in ``layers``: each layer
     that holds seeds is searched once for its labelled voxels (seeds are sparse), which then
-    take their segment's target by a lookup — not one whole-layer compare per seed segment."""
+    take their segment's target by a lookup — not one whole-layer compare per seed segment.
+    A seed segment on the voxels of another segment (the same layer and LabelValue as one of
+    ``objects`` or of another seed segment) is refused: its voxels would be seeds twice over."""
     seeds = np.zeros(layers.shape[1:], np.int64)
     by_layer: dict[int, dict[int, int]] = {}
+    objects_at = {(int(o.layer), int(o.label_value)): o.index for o in objects}
     for s in seed_segments:
         target = s.tags[SEEDS_TAG]
         value = BACKGROUND_SEED if target == "background" else _int(target, f"Segment{s.index}_Tags "
@@ -194,10 +200,25 @@ def _seeds_from_layers(path, layers: np.ndarray, seed_segments) -> np.ndarray:
             raise TagcastError(f"Segment{s.index}_Tags {SEEDS_TAG} {value}: a seed segment is for "
                                "an object's label value (1 or more) or 'background'; fix or "
                                "remove the tag", path=path)
+        if value > np.iinfo(np.int64).max:   # (was an OverflowError: 'internal error', exit 1)
+            raise TagcastError(f"Segment{s.index}_Tags {SEEDS_TAG} {value} does not fit a 64-bit "
+                               "integer; the header is corrupt: fix or remove the tag", path=path)
         if s.layer >= layers.shape[0]:
             raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
-                               f"{layers.shape[0]}", path=path)
-        by_layer.setdefault(int(s.layer), {})[int(s.label_value)] = value
+                               f"{layers.shape[0]}; the header is damaged: fix its "
+                               f"Segment{s.index}_Layer or remove the segment", path=path)
+        taken = by_layer.setdefault(int(s.layer), {})
+        if (int(s.layer), int(s.label_value)) in objects_at:
+            other = objects_at[int(s.layer), int(s.label_value)]
+            raise TagcastError(f"seed Segment{s.index} has the label value {s.label_value} of "
+                               f"object Segment{other} in layer {s.layer}: that object's voxels "
+                               "would all be seeds; the header is damaged: give the seed segment "
+                               "its own LabelValue", path=path)
+        if int(s.label_value) in taken:   # two seed segments on the same voxels: one lost its seeds
+            raise TagcastError(f"seed segments share label value {s.label_value} in layer "
+                               f"{s.layer} (Segment{s.index} and an earlier one); the header is "
+                               "damaged: give each segment its own LabelValue", path=path)
+        taken[int(s.label_value)] = value
     for layer, targets in by_layer.items():
         where = np.nonzero(layers[layer])
         found = np.asarray(layers[layer][where], np.int64)

@@ -1,0 +1,64 @@
+"""The bad-input sweep of this session's grow additions (BADIN): a viewer ``.seg.nrrd`` as
+``--seeds`` whose seed layer is damaged, ``--method auto`` / ``sobel-watershed`` on odd input,
+``SeedGrower``'s new options, scene manifests with a malformed hash and ``tagcast stats`` on
+objects without voxels.  Each wrong turn is one line ``tagcast: error: …`` (what file, what is
+wrong, what to do), exit 2, nothing written; each case here failed that before its fix."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from tagcast.cli.main import main
+
+from tests.cli.test_bad_input_sweep import _one_error_line
+from tests.cli.test_grow_seeds_from_a_viewer_segmentation import viewer_segmentation
+
+
+def _damaged(seg, name, header=None, layers=None):
+    """A copy of the viewer segmentation ``seg`` with header fields replaced / its layers
+    changed by ``layers(data)``."""
+    import nrrd
+
+    data, h = nrrd.read(str(seg), index_order="F")
+    h = copy.deepcopy(h)
+    h.update(header or {})
+    if layers is not None:
+        data = layers(data.copy())
+    out = seg.parent / name
+    nrrd.write(str(out), data, h, index_order="F")
+    return out
+
+
+# the viewer segmentation's segments: 0 the object (layer 0, value 1), 1 background seeds,
+# 2 seeds for 1, 3 seeds for 2 (all three in layer 1, values 1, 2, 3)
+DAMAGED_SEED_LAYERS = {
+    # OverflowError -> 'internal error (…); rerun with --debug and report it', exit 1
+    "a target beyond 64 bits": ({"Segment2_Tags": "TagcastSeedsFor:99999999999999999999999|"},
+                                "does not fit a 64-bit integer; the header is corrupt"),
+    # two seed segments on one value: the seeds for 1 silently grew object 2 (exit 0)
+    "two seed segments on one value": ({"Segment3_LabelValue": "2"},
+                                       "seed segments share label value 2 in layer 1"),
+    # a seed segment on the object's own voxels: every object voxel a seed (exit 0)
+    "a seed segment on the object's voxels": ({"Segment2_Layer": "0", "Segment2_LabelValue": "1"},
+                                              "has the label value 1 of object Segment0"),
+    # said what was wrong but not what to do
+    "a seed segment in a missing layer": ({"Segment3_Layer": "5"},
+                                          "fix its Segment3_Layer or remove the segment"),
+}
+
+
+@pytest.mark.parametrize("case", list(DAMAGED_SEED_LAYERS))
+def test_a_damaged_seed_layer_is_refused(tmp_path, capsys, case):
+    header, said = DAMAGED_SEED_LAYERS[case]
+    image, _, seg = viewer_segmentation(tmp_path)
+    bad = _damaged(seg, "bad.seg.nrrd", header)
+    out = tmp_path / "out" / "grown.nii.gz"
+    out.parent.mkdir()
+    assert main(["grow", str(image), "--seeds", str(bad), "-o", str(out)]) == 2
+    line = _one_error_line(capsys)
+    assert str(bad) in line and said in line, line
+    assert not any(out.parent.iterdir())
+    assert main(["info", str(bad)]) == 0          # info still describes the file
+    assert said in capsys.readouterr().err
