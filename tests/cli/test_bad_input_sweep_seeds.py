@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from tagcast.cli.main import main
 
-from tests.cli.test_bad_input_sweep import _one_error_line
+from tests.cli.test_bad_input_sweep import _one_error_line, files  # noqa: F401 (fixture)
 from tests.cli.test_grow_seeds_from_a_viewer_segmentation import viewer_segmentation
 
 
@@ -62,3 +62,54 @@ def test_a_damaged_seed_layer_is_refused(tmp_path, capsys, case):
     assert not any(out.parent.iterdir())
     assert main(["info", str(bad)]) == 0          # info still describes the file
     assert said in capsys.readouterr().err
+
+
+def test_an_empty_seed_layer_says_so(tmp_path, capsys):
+    """A viewer segmentation whose seed layer has no voxel said 'the seeds file has no painted
+    voxels (all 0)' — its objects have thousands — after a note 'growing those seeds' (2 lines)."""
+    image, _, seg = viewer_segmentation(tmp_path)
+
+    def no_seeds(data):
+        data[1] = 0
+        return data
+
+    bad = _damaged(seg, "bad.seg.nrrd", layers=no_seeds)
+    assert main(["grow", str(image), "--seeds", str(bad), "-o", str(tmp_path / "g.nii.gz")]) == 2
+    line = _one_error_line(capsys)
+    assert line == (f"tagcast: error: {bad}: its seed layer (the viewer's grow seeds) is empty: "
+                    "paint seeds in the viewer and save again, or give a label file whose values "
+                    "are the seeds")
+    assert not (tmp_path / "g.nii.gz").exists()
+
+
+def test_a_seed_layer_of_background_seeds_only_is_one_line(tmp_path, capsys):
+    """The note 'growing those seeds' came before the refusal: two lines for one error."""
+    image, _, seg = viewer_segmentation(tmp_path)
+
+    def background_only(data):
+        data[1][data[1] != 1] = 0        # layer value 1: the background seeds' segment
+        return data
+
+    bad = _damaged(seg, "bad.seg.nrrd", layers=background_only)
+    assert main(["grow", str(image), "--seeds", str(bad), "-o", str(tmp_path / "g.nii.gz")]) == 2
+    assert "seeds hold only the background value -1" in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize("method", ["auto", "sobel-watershed", "adaptive"])
+def test_a_mask_that_excludes_every_seed_names_the_mask(files, capsys, method):
+    """Said as 'seeds.nii.gz: no seeds inside the mask (or outside the kept labels)': the mask
+    not named, nothing on what to do."""
+    import nibabel as nib
+
+    mask = np.zeros((20, 20, 10), np.uint8)
+    mask[16:, :, :] = 1                   # the fixture's seeds are at x = 3 and x = 12
+    path = str(files["out"].parent / "in" / "mask.nii.gz")
+    nib.save(nib.Nifti1Image(mask, np.eye(4)), path)
+    files["out"].mkdir()
+    argv = ["grow", files["img"], "--seeds", files["seeds"], "--mask", path,
+            "-o", str(files["out"] / "g.nii.gz"), "--method", method]
+    assert main(argv) == 2
+    assert _one_error_line(capsys) == (
+        f"tagcast: error: {path}: none of the object seeds in {files['seeds']} lies inside this "
+        "mask; give a mask that covers the seeds, or paint seeds inside it")
+    assert not any(files["out"].iterdir())

@@ -97,12 +97,21 @@ def _seed_layer(args, seeds_lv):
     layer = seeds_lv.metadata.get("seeds")
     if layer is None:
         return _file_values(seeds_lv)
+    if not layer.any():   # "the seeds file has no painted voxels" while its objects have some
+        raise TagcastError("its seed layer (the viewer's grow seeds) is empty: paint seeds in the "
+                           "viewer and save again, or give a label file whose values are the "
+                           "seeds", path=args.seeds)
     if args.background is None and (layer == VIEWER_BACKGROUND_SEED).any():
         args.background = VIEWER_BACKGROUND_SEED
-    sys.stderr.write("tagcast: note: --seeds holds the viewer's seed layer: growing those seeds"
+    return layer
+
+
+def _say_seed_layer(args) -> None:
+    """The note that a viewer segmentation's seed layer was grown — said once the grow has run,
+    so a refused one is its one error line."""
+    sys.stderr.write("tagcast: note: --seeds holds the viewer's seed layer: grew those seeds"
                      f"{' (-1: background)' if args.background == VIEWER_BACKGROUND_SEED else ''}"
                      ", not its objects\n")
-    return layer
 
 
 def _seeds_kept(seeds, background):
@@ -166,6 +175,11 @@ def run(args) -> int:
         if not mask.any():
             raise TagcastError("the mask has no non-zero voxels; nothing to grow into",
                                path=args.mask)
+        painted = (seeds != 0) if args.background is None else (seeds != 0) & (seeds != args.background)
+        if painted.any() and not (painted & mask).any():   # said before the work, naming the mask
+            raise TagcastError(f"none of the object seeds in {args.seeds} lies inside this mask; "
+                               "give a mask that covers the seeds, or paint seeds inside it",
+                               path=args.mask)
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
@@ -193,6 +207,8 @@ def run(args) -> int:
             spacing=vol.spacing, method=args.method, progress=_Progress())
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.seeds) from None
+    if seeds_lv.metadata.get("seeds") is not None:
+        _say_seed_layer(args)
 
     lv = labels_from_array(result, affine=vol.affine, spacing=vol.spacing,
                            metadata={"source": f"tagcast grow ({args.method})",
