@@ -73,10 +73,23 @@ def _validate_image(image):
         raise SegmentationError("image is empty")
     if not (np.issubdtype(img.dtype, np.number) or img.dtype == bool):
         raise SegmentationError(f"image must be numeric, got dtype {img.dtype}")
-    img = img.astype(np.float32, copy=False)
+    if np.iscomplexobj(img):   # the cast below would drop the imaginary part without a word
+        raise SegmentationError(f"image must be real, got dtype {img.dtype}; grow on its "
+                                "magnitude (numpy.abs) or its real part")
     if not np.isfinite(img).all():
         raise SegmentationError("image has NaN or infinite values; replace them first")
-    return img
+    with np.errstate(over="ignore"):
+        img32 = img.astype(np.float32, copy=False)
+    if not np.isfinite(img32).all():   # finite float64 beyond float32's range (±3.4e38)
+        raise SegmentationError(f"image values reach {float(np.abs(img).max()):.3g}, beyond the "
+                                "float32 range (±3.4e38) grow works in; rescale the image first")
+    return img32
+
+
+def _widest_sigma(shape) -> float:
+    """The largest relief σ (voxels) accepted: past the image's size a Gaussian has flattened
+    everything (and its kernel, 8σ voxels long, no longer fits in memory for absurd σ)."""
+    return float(max(64, max(shape)))
 
 
 def _validate_like(name, arr, shape, *, integer):
@@ -134,6 +147,8 @@ def relief_sigmas(sig, floor):
 
 
 def _positive_number(value):
+    if isinstance(value, (bool, np.bool_)):   # True would read as 1 voxel
+        return False
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -216,12 +231,21 @@ class SeedGrower:
             if width is not None and not width > 0:
                 raise SegmentationError(f"{name} must be positive or None, got {width!r}")
         scales = np.atleast_1d(np.asarray(relief_sigma, float))
+        widest = _widest_sigma(img.shape)
         if scales.ndim != 1 or scales.size == 0 or not np.all(scales > 0):
             raise SegmentationError(f"relief_sigma must be positive (one value or several), got "
                                     f"{relief_sigma!r}")
+        if not np.all(scales <= widest):   # was a MemoryError allocating the Gaussian kernel
+            raise SegmentationError(f"relief_sigma must be at most {widest:g} voxels (wider, a "
+                                    f"Gaussian has flattened the image), got {relief_sigma!r}; "
+                                    "use a few voxels")
         if relief_floor is not None and not _positive_number(relief_floor):
             raise SegmentationError(f"relief_floor must be a positive number of voxels or None, "
                                     f"got {relief_floor!r}")
+        if relief_floor is not None and float(relief_floor) > widest:
+            raise SegmentationError(f"relief_floor must be at most {widest:g} voxels (wider, a "
+                                    f"Gaussian has flattened the image), got {relief_floor!r}; "
+                                    "use a few voxels (thick slices: about 0.5-1)")
         if seed_relief not in (None,) + seed_ridge.MODES:
             raise SegmentationError(f"seed_relief must be None or one of "
                                     f"{', '.join(seed_ridge.MODES)}, got {seed_relief!r}")
