@@ -133,8 +133,16 @@ def load_volume(path, *, series_uid: str | None = None, level: int = 0) -> Volum
         data = data.astype(np.uint8)
     elif data.dtype.kind == "f" and data.dtype != np.float32:
         check_finite(data, p)
-        with np.errstate(over="ignore"):  # values beyond float32 become inf: caught just below
-            data = data.astype(np.float32)
+        with np.errstate(over="ignore"):  # values beyond float32 become inf: said as such
+            wide, data = data, data.astype(np.float32)
+        try:
+            check_finite(data, p)         # slab by slab, as below
+        except TagcastError:              # (was "the data contains an infinite value")
+            raise TagcastError(f"the values reach {float(np.abs(wide).max()):.3g}, beyond the "
+                               "float32 range tagcast works in (±3.4e38); rescale the data "
+                               "(e.g. divide it by a power of ten) and save again",
+                               path=p) from None
+        del wide
     elif data.dtype.kind not in "iuf":
         raise TagcastError(f"voxel type {data.dtype} is not supported (need integers or floats)", path=p)
     check_finite(data, p)

@@ -113,3 +113,21 @@ def test_a_mask_that_excludes_every_seed_names_the_mask(files, capsys, method):
         f"tagcast: error: {path}: none of the object seeds in {files['seeds']} lies inside this "
         "mask; give a mask that covers the seeds, or paint seeds inside it")
     assert not any(files["out"].iterdir())
+
+
+@pytest.mark.parametrize("command", ["grow", "info"])
+def test_finite_values_beyond_float32_are_not_called_infinite(files, capsys, command):
+    """A float64 scan of finite 1e300-scale values said 'the data contains an infinite value
+    (first found at voxel [0, 0, 0] …)': the file has none; the float32 cast made them."""
+    import nibabel as nib
+
+    path = str(files["out"].parent / "in" / "huge.nii.gz")
+    nib.save(nib.Nifti1Image(np.full((20, 20, 10), 1e300), np.eye(4)), path)
+    files["out"].mkdir()
+    argv = {"grow": ["grow", path, "--seeds", files["seeds"], "-o", str(files["out"] / "g.nii.gz")],
+            "info": ["info", path]}[command]
+    assert main(argv) == 2
+    assert _one_error_line(capsys) == (
+        f"tagcast: error: {path}: the values reach 1e+300, beyond the float32 range tagcast works "
+        "in (±3.4e38); rescale the data (e.g. divide it by a power of ten) and save again")
+    assert not any(files["out"].iterdir())
