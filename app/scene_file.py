@@ -247,15 +247,22 @@ def read_scene(path) -> SceneFile:
                      view.get("render"), wl)
 
 
+def _is_sha256(text) -> bool:
+    """Whether ``text`` is a SHA-256 digest written out: 64 hex digits."""
+    return isinstance(text, str) and len(text) == 64 and all(c in "0123456789abcdefABCDEF"
+                                                             for c in text)
+
+
 def _saved_segmentation(manifest: Path, seg_path: Path, info: dict) -> Path:
     """The segmentation file the manifest was saved with: ``seg_path`` when its SHA-256 is the
     manifest's (or the manifest records none: saved before hashes were), else the pending file
     of a save whose last rename did not happen — renamed into place here when possible."""
     seg = seg_path.name
     want = info.get("segmentation_sha256")
-    if want is not None and not isinstance(want, str):
-        raise TagcastError(f"\"segmentation_sha256\" must be a hex string, got {want!r}; {REOPEN}",
+    if want is not None and not _is_sha256(want):  # ("abc" read as "replaced after the save")
+        raise TagcastError(f"\"segmentation_sha256\" must be 64 hex digits, got {want!r}; {REOPEN}",
                            path=manifest)
+    want = None if want is None else want.lower()   # hex digits in either case
     if want is None or (seg_path.is_file() and file_sha256(seg_path) == want):
         if seg_path.is_file():
             return seg_path

@@ -14,6 +14,7 @@ from tagcast.cli.main import main
 
 from tests.cli.test_bad_input_sweep import _one_error_line, files  # noqa: F401 (fixture)
 from tests.cli.test_grow_seeds_from_a_viewer_segmentation import viewer_segmentation
+from tests.cli.test_scene_pair import saved  # noqa: F401 (fixture)
 
 
 def _damaged(seg, name, header=None, layers=None):
@@ -131,3 +132,40 @@ def test_finite_values_beyond_float32_are_not_called_infinite(files, capsys, com
         f"tagcast: error: {path}: the values reach 1e+300, beyond the float32 range tagcast works "
         "in (±3.4e38); rescale the data (e.g. divide it by a power of ten) and save again")
     assert not any(files["out"].iterdir())
+
+
+def _manifest_hash(folder, value=None):
+    import json
+
+    manifest = folder / "s.tagcast.json"
+    info = json.loads(manifest.read_text())
+    if value is not None:
+        info["segmentation_sha256"] = value(info["segmentation_sha256"])
+        manifest.write_text(json.dumps(info))
+    return manifest
+
+
+@pytest.mark.parametrize("bad", ["abc", "", "g" * 64])
+def test_a_malformed_manifest_hash_is_said_as_such(saved, capsys, bad):
+    """A manifest whose segmentation_sha256 is not a digest at all said 'the scene's
+    segmentation s.seg.nrrd is not the one this manifest was saved with (its SHA-256 differs:
+    it was replaced after the save)' — nothing was replaced."""
+    folder, _ = saved
+    manifest = _manifest_hash(folder, lambda _: bad)
+    assert main(["view", str(manifest), "--frames", "1", "--screenshot",
+                 str(folder / "x.png")]) == 2
+    assert _one_error_line(capsys) == (
+        f"tagcast: error: {manifest}: \"segmentation_sha256\" must be 64 hex digits, got {bad!r}; "
+        "save the scene again from the viewer (File tab, Save scene)")
+    assert not (folder / "x.png").exists()
+
+
+def test_a_manifest_hash_in_capitals_still_opens(saved):
+    """Hex digits are hex digits: an upper-case digest (a manifest edited or written by another
+    tool) was refused as 'replaced after the save'."""
+    from tagcast.scene_file import open_scene_file
+
+    folder, _ = saved
+    manifest = _manifest_hash(folder, str.upper)
+    opened, _ = open_scene_file(manifest)
+    assert sorted(np.unique(opened.labels.original()).tolist()) == [0, 3, 7]
