@@ -169,3 +169,28 @@ def test_a_manifest_hash_in_capitals_still_opens(saved):
     manifest = _manifest_hash(folder, str.upper)
     opened, _ = open_scene_file(manifest)
     assert sorted(np.unique(opened.labels.original()).tolist()) == [0, 3, 7]
+
+
+EMPTY_SEGMENT = {"Segment4_ID": "empty", "Segment4_Name": "empty organ", "Segment4_LabelValue": "5",
+                 "Segment4_Layer": "0", "Segment4_Extent": "0 -1 0 -1 0 -1", "Segment4_Tags": "|",
+                 "Segment4_Color": "1 0 0"}
+
+
+@pytest.mark.parametrize("all_empty", [False, True])
+def test_stats_lists_objects_without_voxels(tmp_path, capsys, all_empty):
+    """An empty segment (Slicer keeps them; tagcast loads them as objects) was left out of the
+    table and the CSV; with every object empty the table was a bare header, exit 0."""
+    image, _, seg = viewer_segmentation(tmp_path)
+    header = dict(EMPTY_SEGMENT, **({"Segment0_Extent": "0 -1 0 -1 0 -1"} if all_empty else {}))
+
+    def objects_gone(data):
+        data[0] = 0
+        return data
+
+    labels = _damaged(seg, "with_empty.seg.nrrd", header, objects_gone if all_empty else None)
+    csv = tmp_path / "s.csv"
+    assert main(["stats", str(labels), "--image", str(image), "--csv", str(csv)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[2].split() == ["5", "empty", "organ", "0", "0", "0"]
+    assert (table[1].split()[3] == "0") == all_empty
+    assert csv.read_text().splitlines()[2] == "5,empty organ,0,0,,,,,0"
