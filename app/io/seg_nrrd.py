@@ -225,9 +225,23 @@ def _seeds_from_layers(path, layers: np.ndarray, seed_segments, objects=()) -> n
         keys = np.array(sorted(targets), np.int64)
         pos = np.minimum(np.searchsorted(keys, found), len(keys) - 1)
         hit = keys[pos] == found           # a value no seed segment names stays 0 (as before)
+        _refuse_unnamed_seeds(path, layer, found[~hit], {v for (la, v) in objects_at if la == layer})
         mapped = np.array([targets[int(k)] for k in keys], np.int64)[pos]
         seeds[tuple(w[hit] for w in where)] = mapped[hit]
     return seeds
+
+
+def _refuse_unnamed_seeds(path, layer: int, missed: np.ndarray, object_values: set) -> None:
+    """TagcastError when a seed layer holds voxel values that no segment names (not a seed
+    segment, not an object sharing the layer): a damaged layer, whose seeds would be dropped
+    without a word — a seed for the liver lost is a different grow."""
+    stray = np.setdiff1d(missed, np.array(sorted(object_values), np.int64))
+    if stray.size:
+        n = int(np.isin(missed, stray).sum())
+        raise TagcastError(f"the seed layer (layer {layer}) has {count(n, 'voxel')} of value"
+                           f"{'s' if stray.size > 1 else ''} {_short_list(stray.tolist())} that no "
+                           "segment names; the file is damaged: save the seeds again from the "
+                           "viewer, or name the value in a segment", path=path)
 
 
 def _is_empty(extent) -> bool:

@@ -194,3 +194,22 @@ def test_stats_lists_objects_without_voxels(tmp_path, capsys, all_empty):
     assert table[2].split() == ["5", "empty", "organ", "0", "0", "0"]
     assert (table[1].split()[3] == "0") == all_empty
     assert csv.read_text().splitlines()[2] == "5,empty organ,0,0,,,,,0"
+
+
+def test_seed_voxels_of_a_value_no_segment_names_are_refused(tmp_path, capsys):
+    """Seed-layer voxels of a value no segment names were dropped without a word: the seeds
+    for object 1 gone, object 2 grown over its square, exit 0."""
+    image, _, seg = viewer_segmentation(tmp_path)
+
+    def renamed(data):
+        data[1][data[1] == 2] = 9          # 2: the 'seeds for 1' segment's value
+        return data
+
+    bad = _damaged(seg, "bad.seg.nrrd", layers=renamed)
+    out = tmp_path / "g.nii.gz"
+    assert main(["grow", str(image), "--seeds", str(bad), "-o", str(out)]) == 2
+    assert _one_error_line(capsys) == (
+        f"tagcast: error: --seeds: {bad}: the seed layer (layer 1) has 1 voxel of value 9 that no "
+        "segment names; the file is damaged: save the seeds again from the viewer, or name the "
+        "value in a segment")
+    assert not out.exists()
