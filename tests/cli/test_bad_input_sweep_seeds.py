@@ -213,3 +213,20 @@ def test_seed_voxels_of_a_value_no_segment_names_are_refused(tmp_path, capsys):
         "segment names; the file is damaged: save the seeds again from the viewer, or name the "
         "value in a segment")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("method", ["auto", "sobel-watershed", "adaptive"])
+def test_a_constant_image_is_refused(files, capsys, method):
+    """On an image of one value the tagcast methods gave one seed 3995 of 4000 voxels and the
+    other 5 (sobel-watershed: a split by distance), exit 0: nothing in the image decides."""
+    import nibabel as nib
+
+    path = str(files["out"].parent / "in" / "flat.nii.gz")
+    nib.save(nib.Nifti1Image(np.full((20, 20, 10), 7, np.int16), np.eye(4)), path)
+    files["out"].mkdir()
+    assert main(["grow", path, "--seeds", files["seeds"], "-o", str(files["out"] / "g.nii.gz"),
+                 "--method", method]) == 2
+    assert _one_error_line(capsys) == (
+        f"tagcast: error: {path}: every voxel is 7: a grow follows the image's edges and this one "
+        "has none; give the scan the seeds were painted on")
+    assert not any(files["out"].iterdir())

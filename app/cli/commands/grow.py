@@ -106,6 +106,15 @@ def _seed_layer(args, seeds_lv):
     return layer
 
 
+def _refuse_a_constant_image(path, data, seeds) -> None:
+    """A grow follows the image's edges: on an image of one value every method split it at
+    random (two symmetric seeds: 3995 voxels to one object, 5 to the other, exit 0)."""
+    lo, hi = data.min(), data.max()
+    if lo == hi and not seeds.all():
+        raise TagcastError(f"every voxel is {lo.item():g}: a grow follows the image's edges and "
+                           "this one has none; give the scan the seeds were painted on", path=path)
+
+
 def _say_seed_layer(args) -> None:
     """The note that a viewer segmentation's seed layer was grown — said once the grow has run,
     so a refused one is its one error line."""
@@ -168,6 +177,7 @@ def run(args) -> int:
     if not seeds.any():
         raise TagcastError("the seeds file has no painted voxels (all 0); paint at least one "
                            "object stroke", path=args.seeds)
+    _refuse_a_constant_image(args.image, vol.data, seeds)
     existing_lv = _load_on_grid(tio, args.labels, vol, "--labels") if args.labels else None
     mask = None
     if args.mask:
