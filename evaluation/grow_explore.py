@@ -98,7 +98,7 @@ def soft_costs(img, truth, spacing, seeds):
 
     def run(weight, level):
         grower._last = None
-        plan = grower._plan(grow_module._as_grid(seeds), values, gc.BACKGROUND, locked)
+        plan = grower._plan(grow_module.gf.as_grid(seeds), values, gc.BACKGROUND, locked)
         vals, labels = plan["values"], plan["label"][plan["seed_index"]]
         at_seeds = centres[grower._bins[0, plan["seed_index"]]]
         bg = int(np.searchsorted(vals, gc.BACKGROUND))

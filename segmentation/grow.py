@@ -61,10 +61,6 @@ CONNECTIVITY = 26     # "adaptive": neighbours of a voxel (6 / 18 / 26; chosen o
 _ADAPTIVE_REFIT = 1.5  # "adaptive": refit the models (full grow) once a seed count grew 1.5×
 
 
-def _as_grid(a):
-    return a[None] if a.ndim == 2 else a
-
-
 def _validate_image(image):
     img = np.asarray(image)
     if img.ndim not in (2, 3):
@@ -226,7 +222,7 @@ class SeedGrower:
             m = _validate_like("mask", mask, img.shape, integer=False).astype(bool)
             if not m.any():
                 raise SegmentationError("mask has no voxels set: nothing to grow into")
-            self.mask = _as_grid(m)
+            self.mask = gf.as_grid(m)
         for name, width in (("texture_band", texture_band), ("intensity_band", intensity_band)):
             if width is not None and not width > 0:
                 raise SegmentationError(f"{name} must be positive or None, got {width!r}")
@@ -261,7 +257,7 @@ class SeedGrower:
         self.relief_floor = None if relief_floor is None else float(relief_floor)
         self.seed_relief = seed_relief
         self.widths = (intensity_band, texture_band)  # the order of gf.FEATURES
-        self._img = _as_grid(img)  # dropped once the features exist (they are all that is used)
+        self._img = gf.as_grid(img)  # dropped once the features exist (they are all that is used)
         self._grid = self._img.shape
         self._noise = None
         self._image = self._relief = self._ir = self._bins = self._centres = None
@@ -366,7 +362,7 @@ class SeedGrower:
         values = _seed_values(seeds, background)
         existing = None
         if labels is not None:
-            existing = _as_grid(_validate_like("labels", labels, self.shape, integer=True))
+            existing = gf.as_grid(_validate_like("labels", labels, self.shape, integer=True))
         if self._body is not None:   # checked as every method is; grown by its own module
             return self._body.grow(seeds, values, existing, background=background,
                                    labels=labels, overwrite=overwrite, progress=progress,
@@ -382,7 +378,7 @@ class SeedGrower:
         model_only = tuple(sorted({int(v) for v in model_only} & set(values) - {background}))
         growing = [v for v in values if v not in model_only]
         locked = self._locked(None if overwrite else existing, growing)
-        run = self._plan(_as_grid(seeds), values, background, locked, model_only)
+        run = self._plan(gf.as_grid(seeds), values, background, locked, model_only)
         check()
         self._last = None  # a cancelled front leaves half-updated arrays: never continue it
         self._run_front(run, run["tables"], run["push"], lambda f: tick(0.25 + 0.7 * f), check)

@@ -34,9 +34,9 @@ from __future__ import annotations
 import hashlib
 
 import numpy as np
-from scipy import ndimage as ndi
-
 from .errors import Cancelled, SegmentationError
+from .grow_features import as_grid
+from .seed_ridge import stroke_ids
 
 CANDIDATES = ("adaptive", "sobel-watershed")
 DEFAULT_CHOICE = "adaptive"   # the choice when the seeds cannot tell, and the tie winner
@@ -50,27 +50,19 @@ _CACHE_SIZE = 8
 
 def seed_strokes(seeds, values):
     """value → list of flat-index arrays, one per 3D-connected stroke of that value (26
-    neighbours), ordered by their first (lowest) flat index.  ``seeds`` is 3D."""
-    out = {}
-    full = np.ones((3, 3, 3), bool)
+    neighbours: :func:`.seed_ridge.stroke_ids`), ordered by their first (lowest) flat index.
+    ``seeds`` is 3D."""
     flat = seeds.ravel()
-    at = np.flatnonzero(flat)
-    coords = np.unravel_index(at, seeds.shape)
+    at = np.flatnonzero(flat)                 # ascending, so each stroke's first is its minimum
+    held = flat[at]
+    ids = stroke_ids(at, held, seeds.shape)
+    out = {}
     for v in values:
-        mine = flat[at] == v
-        if not mine.any():
-            out[v] = []
-            continue
-        pts = [c[mine] for c in coords]
-        lo = [int(c.min()) for c in pts]
-        hi = [int(c.max()) + 1 for c in pts]
-        box = tuple(slice(a, b) for a, b in zip(lo, hi))
-        comps, n = ndi.label(seeds[box] == v, structure=full)
-        local = comps[tuple(c - a for c, a in zip(pts, lo))]
-        index = at[mine]                      # ascending, so each stroke's first is its minimum
+        mine = held == v
+        index, local = at[mine], ids[mine]
         order = np.argsort(local, kind="stable")
-        split = np.flatnonzero(np.diff(local[order])) + 1
-        strokes = np.split(index[order], split)
+        strokes = np.split(index[order], np.flatnonzero(np.diff(local[order])) + 1) \
+            if index.size else []
         strokes.sort(key=lambda s: int(s[0]))
         out[v] = strokes
     return out
@@ -138,10 +130,6 @@ def pick(scores, default=DEFAULT_CHOICE, margin=None, per_fold=None):
         if not all(b > a for a, b in zip(per_fold[default], per_fold[best])):
             return default
     return best
-
-
-def _as_3d(a):
-    return a[None] if a.ndim == 2 else a
 
 
 def _digest(*arrays_and_values):
@@ -242,7 +230,7 @@ class AutoGrow:
         if self._coarse is None:
             SeedGrower = type(self.grower)
             img = self._image
-            small = _block_mean(img[None] if img.ndim == 2 else img, f)
+            small = _block_mean(as_grid(img), f)
             mask = None if self.grower.mask is None else _coarse_nearest(self.grower.mask, f)
             sp = tuple(float(s) * k for s, k in zip(self.grower.spacing, f))
             self._coarse = {m: SeedGrower(small, spacing=sp, mask=mask, method=m,
@@ -255,8 +243,8 @@ class AutoGrow:
                check=lambda: None):
         """(choice, scores) for these grow inputs (cached); scores None when nothing could be
         held out."""
-        grid_seeds = _as_3d(np.asarray(seeds))
-        existing = None if labels is None else _as_3d(np.asarray(labels))
+        grid_seeds = as_grid(np.asarray(seeds))
+        existing = None if labels is None else as_grid(np.asarray(labels))
         key = _digest(grid_seeds, background, existing, bool(overwrite),
                       tuple(sorted(int(v) for v in model_only)))
         if key in self._choices:

@@ -29,6 +29,11 @@ INTENSITY_BAND = None   # smoothed-intensity band: off by default (see above)
 _FLOOR = 0.5      # spread floor, in units of the image's noise step
 
 
+def as_grid(a):
+    """``a`` on the grow's 3D grid: a 2D image or seed array as one slice (a view)."""
+    return a[None] if a.ndim == 2 else a
+
+
 def sigmas(spacing, scale):
     """Gaussian σ per axis: ``scale`` voxels of the finest axis, in physical units."""
     spacing = np.asarray(spacing, float)

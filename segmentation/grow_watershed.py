@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import Cancelled, SegmentationError
+from .grow_features import as_grid
 
 
 class WatershedGrow:
@@ -33,7 +34,7 @@ class WatershedGrow:
             from skimage.filters import sobel
 
             relief = sobel(self._image)
-            self._relief = relief[None] if relief.ndim == 2 else relief
+            self._relief = as_grid(relief)
             self._image = None   # the gradient is all the flood reads from now on
         return self._relief
 
@@ -54,7 +55,7 @@ class WatershedGrow:
         growing = [v for v in values if v not in model_only]
         locked = p._locked(None if overwrite else existing, growing)
         vals = np.asarray(values)
-        grid_seeds = seeds[None] if seeds.ndim == 2 else seeds
+        grid_seeds = as_grid(seeds)
         pushed = (grid_seeds != 0) & ~locked
         if model_only:
             pushed &= ~np.isin(grid_seeds, model_only)
