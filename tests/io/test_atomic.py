@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.waiting import HANG_S
+
 from tagcast.errors import TagcastError
 from tagcast.progress import Cancelled
 from tagcast import atomic
@@ -187,7 +189,8 @@ def test_an_interrupted_write_leaves_no_temporary_even_if_a_thread_writes_on(tmp
     writer = threading.Thread(target=chunk_writer)
     writer.start()
     shutil.rmtree(tmp, ignore_errors=True)          # the writer's own clean-up, too early
-    assert remove_own_temporaries(settle_s=5.0) == []
+    # the bound is only a hang guard: it returns as soon as the folder stays gone
+    assert remove_own_temporaries(settle_s=HANG_S) == []
     writer.join()
     remove_own_temporaries(settle_s=0.0)            # what runs at exit, after the threads
     assert stop.is_set() and not tmp.exists()
