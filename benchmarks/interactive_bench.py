@@ -175,6 +175,33 @@ VARIANTS = {"adaptive:zrelief": ("adaptive", {"relief_floor": 0.3}),
             "adaptive:seedridge-voxel": ("adaptive", {"seed_relief": "voxel"})}
 
 
+# Candidate votes of three tagcast methods (adaptive, sobel-watershed, growcut), run by name only
+# (segmentation/grow_vote.py; docs/grow.md "A consensus of differently-built grows"): "vote-a"
+# the plain majority (ties → adaptive), "vote-b" with the majority's seedless islands given back
+# to adaptive, "vote-c" as vote-b with the two helpers on a coarser grid above 2^20 voxels.
+VOTE_VARIANTS = {"vote-a": {"islands": False}, "vote-b": {"islands": True},
+                 "vote-c": {"islands": True, "coarse_above": 1 << 20}}
+
+
+def _vote(**rule):
+    def make(img, spacing):
+        from tagcast.segmentation.grow_vote import VoteGrow
+
+        body = VoteGrow(SeedGrower, img, spacing=spacing, **rule)
+
+        def grow(seeds):
+            values = [int(v) for v in np.unique(seeds) if v != 0]
+            return body.grow(seeds, values, None,
+                             background=BG if (seeds == BG).any() else None)
+
+        def exact(seeds):
+            body.reset_front()
+            return grow(seeds)
+        grow.exact = exact
+        return grow
+    return make
+
+
 def method_factories(names=None):
     """name → factory; tagcast's methods first (the default first of them), then the peers."""
     ours = [GROW_DEFAULT_METHOD] + [m for m in GROW_METHODS if m != GROW_DEFAULT_METHOD]
@@ -183,6 +210,8 @@ def method_factories(names=None):
                 "random walker": _random_walker})
     out.update({name: _tagcast(method, **options)   # candidates (docs/grow.md)
                 for name, (method, options) in VARIANTS.items() if names and name in names})
+    out.update({name: _vote(**rule) for name, rule in VOTE_VARIANTS.items()
+                if names and name in names})
     for name in names or ():   # "adaptive@26": a tagcast method with another neighbourhood
         method, _, conn = name.partition("@")
         if conn and method in GROW_METHODS and conn in ("6", "18", "26"):
@@ -583,7 +612,8 @@ def main(argv=None) -> int:
         means["all"] = print_means("All cases run", {k: v for _, r in tables
                                                      for k, v in r.items()}, rounds)
     timed = {k: v for k, v in factories.items()   # growcut/blobs: grow_bench
-             if k in (default, "geodesic", "watershed", "FastGrowCut") or "@" in k}
+             if k in (default, "geodesic", "watershed", "FastGrowCut") or "@" in k
+             or k in VOTE_VARIANTS}
     row = timing(edge, timed) if edge else {}
     if row:
         print_timing(edge, row, default)
