@@ -224,11 +224,20 @@ def scissors(labels, outline, *, value=None, operation: str = "erase_inside", ax
 def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> list:
     """One row per object: value, voxels, volume_ml, mean/sd/min/max of ``image`` (NaN
     without one), surface_mm2 (marching cubes).  Bare-array labels take the spacing of a
-    ``Volume`` image (else ``spacing=``, else 1 mm voxels).  Rows are
+    ``Volume`` image (else ``spacing=``, else 1 mm voxels).  A ``LabelVolume``'s objects
+    without voxels (a ``.seg.nrrd``'s empty segments) are rows of 0 voxels with NaN
+    intensities, as in ``tagcast stats`` and the viewer's table.  Rows are
     :class:`~tagcast.segmentation.editing.ObjectStats`;
     :func:`tagcast.segmentation.editing.stats_csv` turns them into CSV."""
+    from tagcast.model.label_stats import label_stats
+    from tagcast.model.labels import LabelVolume
     from tagcast.segmentation.editing import object_stats as _stats
 
+    if isinstance(labels, LabelVolume):
+        _spacing_of(labels, spacing, "LabelVolume")            # refuses spacing= beside its own
+        img = None if image is None else _image_array(image)
+        with _clean_errors():
+            return label_stats(labels, img, surface=surface)
     lab, sp = _labels_and_spacing(labels, spacing)
     if sp is None and isinstance(labels, np.ndarray):
         sp = _spacing_of_image(image)

@@ -82,7 +82,7 @@ def _boxes(lab: np.ndarray, values: np.ndarray) -> list:
     return ndi.find_objects(ranks)
 
 
-def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[ObjectStats]:
+def object_stats(labels, image=None, *, spacing=None, surface=True, values=None) -> list[ObjectStats]:
     """One :class:`ObjectStats` per object of ``labels`` (ascending value).
 
     Parameters
@@ -94,6 +94,10 @@ def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[Obje
         Voxel size in mm (default 1 mm): volume_ml = voxels × voxel volume / 1000.
     surface : bool
         Compute the surface area (the slowest column); NaN when False.
+    values : sequence of int, optional
+        The objects to list even where they have no voxel (a segmentation's value table: an
+        empty segment is still an object): each such value is a row of 0 voxels, 0 mL, 0 mm²
+        and NaN intensities.  Values of ``labels`` outside it are listed as always.
 
     Returns
     -------
@@ -107,16 +111,18 @@ def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[Obje
     >>> s, = object_stats(lab, img, spacing=(2, 2, 2))
     >>> s.value, s.voxels, s.volume_ml, s.min, s.max
     (3, 64, 0.512, 222.0, 555.0)
+    >>> [(r.value, r.voxels, r.mean) for r in object_stats(lab, img, values=[3, 5])]
+    [(3, 64, 388.5), (5, 0, nan)]
     """
     lab = v.check_labels(labels)
     sp = v.check_spacing(spacing, lab.ndim)
     img = None if image is None else v.check_image(image, lab.shape)
-    values = _present(lab)
+    present = _present(lab)
     voxel_ml = math.prod(sp) / 1000.0
     rows = []
     # each object within its bounding box only: one find_objects pass, then per-object work on
     # the box (exact float64 statistics, no whole-volume temporaries)
-    for val, box in zip(values, _boxes(lab, values)):
+    for val, box in zip(present, _boxes(lab, present)):
         if val == 0 or box is None:
             continue
         mask = lab[box] == val
@@ -129,4 +135,14 @@ def object_stats(labels, image=None, *, spacing=None, surface=True) -> list[Obje
         area = surface_area(mask, sp) if surface else math.nan
         rows.append(ObjectStats(int(val), count, float(count * voxel_ml),
                                 *(float(x) for x in stats), area))
-    return rows
+    return _with_empty(rows, values, surface)
+
+
+def _with_empty(rows: list, values, surface: bool) -> list:
+    """``rows`` plus a 0-voxel row for each value of ``values`` (not 0) that has none."""
+    if values is None:
+        return rows
+    present = {r.value for r in rows}
+    empty = [ObjectStats(int(val), 0, 0.0, *(math.nan,) * 4, 0.0 if surface else math.nan)
+             for val in dict.fromkeys(int(x) for x in values) if val != 0 and val not in present]
+    return sorted([*rows, *empty], key=lambda r: r.value) if empty else rows

@@ -78,25 +78,13 @@ def table_text(rows, names, ndim: int = 3) -> str:
     return "\n".join(lines) + "\n"
 
 
-def with_empty_objects(rows, values, surface: bool = True):
-    """``rows`` plus a 0-voxel row for each object of the value table with no voxel (a
-    ``.seg.nrrd``'s empty segment: Slicer keeps them, so do the labels) — they were left out,
-    the table showing fewer objects than the file holds (none at all, exit 0, when every object
-    was empty)."""
-    from tagcast.segmentation.editing import ObjectStats
-
-    present = {r.value for r in rows}
-    empty = [ObjectStats(int(v), 0, 0.0, *(math.nan,) * 4, 0.0 if surface else math.nan)
-             for v in values if int(v) != 0 and int(v) not in present]
-    return sorted([*rows, *empty], key=lambda r: r.value)
-
-
 def run(args) -> int:
     from tagcast import io as tio
     from tagcast.cli.options import names_table, refuse_an_image, refuse_no_objects
     from tagcast.atomic import atomic_write_text
     from tagcast.segmentation import SegmentationError
-    from tagcast.segmentation.editing import object_stats, stats_csv
+    from tagcast.model.label_stats import label_stats
+    from tagcast.segmentation.editing import stats_csv
 
     check_csv(args)
     vol = tio.load_volume(args.image) if args.image is not None else None
@@ -110,11 +98,9 @@ def run(args) -> int:
     lut = names_table(args, labels)
     names = {v: e.name for v, e in lut.entries.items()}
     try:
-        rows = object_stats(labels.original(), None if vol is None else vol.data,
-                            spacing=labels.spacing, surface=not args.no_surface)
+        rows = label_stats(labels, None if vol is None else vol.data, surface=not args.no_surface)
     except SegmentationError as err:
         raise TagcastError(str(err), path=args.labels) from None
-    rows = with_empty_objects(rows, labels.values, surface=not args.no_surface)
     ndim = labels.ids.ndim
     sys.stdout.write(table_text(rows, names, ndim))
     if args.csv is not None:

@@ -4,13 +4,14 @@ exported as CSV (written atomically; an existing file only with the panel's over
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
-from tagcast.segmentation.editing import object_stats, stats_csv
+from tagcast.model.label_stats import label_stats
+from tagcast.segmentation.editing import stats_csv
 from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
@@ -34,8 +35,7 @@ def compute_stats(state: ViewerState) -> list:
     if lab is None or lab.n_ids < 2:
         raise TagcastError("no objects to measure")
     image = state.volume.data if state.volume is not None and state.volume.data.ndim == 3 else None
-    rows = object_stats(lab.ids, image, spacing=lab.spacing)
-    rows = [replace(r, value=int(lab.values[r.value])) for r in rows]
+    rows = label_stats(lab, image)      # empty objects too, as tagcast stats lists them
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
     o.rows, o.labels_revision = rows, state.labels_revision
     state.status = f"statistics of {count(len(rows), 'object')}{_level_note(state)}"
