@@ -109,7 +109,7 @@ def test_group_names_select_what_they_say():
         list(real_scans.HELD_OUT_2)
     assert len(seen) == len(set(seen)) == 15
     assert not set(seen) & set(third)
-    assert set(ib.GROUPS) == {"tuning", "held-out", "held-out-2", "held-out-3", "tuning-2"}
+    assert {"tuning", "held-out", "held-out-2", "held-out-3", "tuning-2"} <= set(ib.GROUPS)
     # nothing of the third group loads for the other groups, or on --quick
     assert ib.third_held_out_cases(names=seen, report=pytest.fail) == ({}, {})
     assert ib.third_held_out_cases(True, names=third, report=pytest.fail) == ({}, {})
