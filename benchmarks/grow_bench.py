@@ -179,7 +179,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     n = 24 if args.quick else 64
     # warm the numba kernels (cached on disk: a user pays this once per machine)
-    grow_from_seeds(np.zeros((4, 4, 4)), np.eye(4, dtype=np.int32)[None].repeat(4, 0))
+    grow_from_seeds(np.arange(64.0).reshape(4, 4, 4), np.eye(4, dtype=np.int32)[None].repeat(4, 0))
     cases = {}
     if not args.quick:
         ct = gc.ct_case()

@@ -82,6 +82,19 @@ def _validate_image(image):
     return img32
 
 
+def no_edges_reason(lo, hi) -> str | None:
+    """Why a grow cannot run on an image whose values span ``lo`` … ``hi`` (None: it can).
+    A grow follows the image's edges; an image of one value has none, and every method split
+    it at random (two symmetric seeds: 3995 of 4000 voxels to one of them, without a word).
+    The one rule for ``tagcast grow``, ``tagcast.grow``, :class:`SeedGrower` and the viewer's
+    Grow button."""
+    if lo != hi:
+        return None
+    value = lo.item() if hasattr(lo, "item") else lo
+    return (f"every voxel is {value:g}: a grow follows the image's edges and this one has none; "
+            "give the scan the seeds were painted on")
+
+
 def _widest_sigma(shape) -> float:
     """The largest relief σ (voxels) accepted: past the image's size a Gaussian has flattened
     everything (and its kernel, 8σ voxels long, no longer fits in memory for absurd σ)."""
@@ -215,6 +228,7 @@ class SeedGrower:
             raise SegmentationError(f"unknown grow method {method!r}; use one of "
                                     f"{', '.join(METHODS)}")
         img = _validate_image(image)
+        self._no_edges = no_edges_reason(img.min(), img.max())   # refused by grow() (seeds known)
         self.shape = img.shape
         self.spacing = _validate_spacing(spacing, img.ndim)
         self.mask = None
@@ -360,6 +374,8 @@ class SeedGrower:
         if background is not None:
             background = int(background)
         values = _seed_values(seeds, background)
+        if self._no_edges is not None and not seeds.all():   # all painted: nothing to split
+            raise SegmentationError(self._no_edges)
         existing = None
         if labels is not None:
             existing = gf.as_grid(_validate_like("labels", labels, self.shape, integer=True))

@@ -47,13 +47,15 @@ def explain(imgui, panel, why: str | None, name: str, *, line: bool = False) -> 
         reason_line(imgui, panel, why, name)
 
 
-def reason_line(imgui, panel, why: str, name: str) -> None:
+def reason_line(imgui, panel, why: str, name: str, *, width: float | None = None) -> None:
     """``why`` as a greyed line after the last widget on the same row, cut to fit with '...'
     (one row whatever its length: nothing below moves when it comes and goes), the whole
-    reason in a tooltip on hover; recorded as ``panel.disabled_lines[name]``."""
-    imgui.same_line()
-    shown = fit_text(on_screen(why), imgui.get_content_region_avail().x,
-                     lambda t: imgui.calc_text_size(t).x)
+    reason in a tooltip on hover; recorded as ``panel.disabled_lines[name]``.  With ``width``
+    it is drawn where the cursor is (a row of its own), cut to that width."""
+    if width is None:
+        imgui.same_line()
+        width = imgui.get_content_region_avail().x
+    shown = fit_text(on_screen(why), width, lambda t: imgui.calc_text_size(t).x)
     imgui.text_disabled(shown or " ")
     lines = getattr(panel, "disabled_lines", None)
     if lines is not None:

@@ -109,10 +109,11 @@ def _seed_layer(args, seeds_lv):
 def _refuse_a_constant_image(path, data, seeds) -> None:
     """A grow follows the image's edges: on an image of one value every method split it at
     random (two symmetric seeds: 3995 voxels to one object, 5 to the other, exit 0)."""
-    lo, hi = data.min(), data.max()
-    if lo == hi and not seeds.all():
-        raise TagcastError(f"every voxel is {lo.item():g}: a grow follows the image's edges and "
-                           "this one has none; give the scan the seeds were painted on", path=path)
+    from tagcast.segmentation.grow import no_edges_reason
+
+    why = no_edges_reason(data.min(), data.max())     # the rule SeedGrower and the viewer use
+    if why is not None and not seeds.all():
+        raise TagcastError(why, path=path)
 
 
 def _say_seed_layer(args) -> None:

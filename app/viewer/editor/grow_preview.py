@@ -165,6 +165,15 @@ def _object_seed_values(seeds: np.ndarray) -> set[int]:
     return {int(v) for v in np.unique(seeds[seeds > 0])}
 
 
+def no_edges(state: ViewerState) -> str | None:
+    """Why no grow can run on the open scan (None: it can) — a scan of one value has no edges
+    to follow: ``tagcast grow``'s rule (:func:`~tagcast.segmentation.grow.no_edges_reason`) on
+    the volume's value range (computed once per volume)."""
+    from tagcast.segmentation.grow import no_edges_reason
+
+    return None if state.volume is None else no_edges_reason(*state.volume.value_range())
+
+
 def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     """Start a grow from the current seeds on a thread (a running one is cancelled first).
 
@@ -176,6 +185,8 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     ed = editor(state)
     if state.volume is None:
         raise TagcastError("open a volume before growing")
+    if no_edges(state) is not None:
+        raise TagcastError(no_edges(state))
     check_editable(state)     # a brick-cache scene's labels are a coarse level: no grow into them
     if ed.job is not None and ed.job.running:
         # one grower, one thread: the old run stops at its next cancel check (≤ 1 s) first

@@ -122,8 +122,10 @@ class SeedsEffect(BrushEffect):
         ui._rect(imgui, "edit:overwrite_objects")
         job = ed.job
         running = job is not None and job.running
-        # a Grow that cannot run for want of seeds says why in the error popup
-        why = "a grow is running: wait for it, or Cancel it" if running else None
+        # a Grow that cannot run for want of seeds says why in the error popup; on a scan of
+        # one value it is grey, the reason on the row below
+        no_edges = grow_preview.no_edges(st)
+        why = "a grow is running: wait for it, or Cancel it" if running else no_edges
         disabled.begin(imgui, why)
         if imgui.button("Grow"):
             popup.report(st, grow_preview.start, factory=ui.grower_factory)
@@ -155,6 +157,9 @@ class SeedsEffect(BrushEffect):
             imgui.align_text_to_frame_padding()
             imgui.text_disabled("preview: Accept or Discard it to edit objects")
             ui._rect(imgui, "edit:preview_hint")
+        elif no_edges is not None:
+            imgui.align_text_to_frame_padding()
+            disabled.reason_line(imgui, ui.panel, no_edges, "edit:grow", width=bar_w)
         else:
             imgui.dummy(imgui.ImVec2(bar_w, imgui.get_frame_height()))
         imgui.same_line(imgui.get_cursor_start_pos().x + bar_w + imgui.get_style().item_spacing.x)
