@@ -23,7 +23,11 @@ the smallest children and lets the last entry rise from there (Floyd's bottom-up
 A popped voxel's neighbours are skipped before any cost is read when they already hold a
 distance ≤ its own (every step costs ≥ 0; seeds and locked voxels hold distance 0) or when the
 climb alone reaches their distance; voxels off the grid's border take their neighbours from flat offsets without bounds
-checks.  (A lazy heap — push again instead of decrease-key, skip stale entries — and a radix
+checks.  In the ``"adaptive"`` front that test is one compare per neighbour whose outcome is
+added to a count (the candidates listed without a branch), and only the listed ones are costed:
+about half of a voxel's 26 neighbours pass it, in no order a branch predictor can learn, and the
+mispredicted branches were ~30 % of the front on a 0.1 M-voxel volume (docs/grow.md, "Fixed
+costs, third pass").  (A lazy heap — push again instead of decrease-key, skip stale entries — and a radix
 heap were measured too and lost with 26 neighbours, where a voxel is improved ~3 times:
 docs/grow.md.)
 
@@ -255,6 +259,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
     flat = _flat_offsets(offsets, B, C)
     done = 0
     n_off = offsets.shape[0]
+    cand = np.empty(n_off, np.int64)   # the neighbours of p that pass the climb test
+    cand_k = np.empty(n_off, np.int64)  # and their offsets
     while size > 0 and done < max_pops:
         if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
             heap = _room(heap, size, n_off, pos.shape[0])
@@ -268,26 +274,27 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
         a = p // (B * C)
         b = (p // C) % B
         c = p % C
-        inside = _interior(a, b, c, A, B, C)
         ip = ir[p, 0]
-        for k in range(n_off):
-            if inside:
+        m = 0
+        if _interior(a, b, c, A, B, C):
+            for k in range(n_off):
                 q = p + flat[k]
-            else:
+                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ir[q, 1], dist[q])
+        else:
+            for k in range(n_off):
                 na = a + offsets[k, 0]
                 nb = b + offsets[k, 1]
                 nc = c + offsets[k, 2]
                 if na < 0 or na >= A or nb < 0 or nb >= B or nc < 0 or nc >= C:
                     continue
                 q = (na * B + nb) * C + nc
+                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ir[q, 1], dist[q])
+        for j in range(m):   # distinct voxels: costing one leaves the others' distances as read
+            q = cand[j]
             dq = dist[q]
-            if dq <= dp:
-                continue  # every step costs ≥ 0: p cannot offer q less
             rq = ir[q, 1]
             climb = rq - rp if rq > rp else 0.0
-            if dp + climb >= dq:
-                continue
-            nd = np.float32(dp + climb + alpha * lengths[k]
+            nd = np.float32(dp + climb + alpha * lengths[cand_k[j]]
                             * (abs(ip - ir[q, 0]) + _label_cost(bins, tables, lp, q)))
             if nd < dq:
                 dist[q] = nd
@@ -295,6 +302,19 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                 label[q] = lp
                 size = heap_push(heap, pos, size, q, dbits[q])
     return heap, size, done
+
+
+@njit(cache=True, inline="always")
+def _list_candidate(cand, cand_k, m, k, q, dp, rp, rq, dq):
+    """List neighbour ``q`` (offset ``k``) at ``cand[m]`` and return ``m + 1`` when the climb
+    alone leaves room below its distance ``dq``, else ``m`` (the entry is then overwritten):
+    written without a branch.  Every step costs ≥ 0, so a neighbour at ``dq ≤ dp`` (seeds and
+    locked voxels hold 0) or ``dp + climb ≥ dq`` cannot be improved by ``p`` — the same test as
+    ``dq <= dp or dp + climb >= dq``, as ``climb ≥ 0``."""
+    climb = rq - rp if rq > rp else 0.0
+    cand[m] = q
+    cand_k[m] = k
+    return m + (dp + climb < dq)
 
 
 @njit(cache=True)
