@@ -34,6 +34,7 @@ from .grow_features import as_grid
 BASE = "adaptive"                            # the member whose label stands unless outvoted
 HELPERS = ("sobel-watershed", "growcut")     # the two that can outvote it together
 MEMBERS = (BASE,) + HELPERS
+COARSE_ABOVE = 1 << 20   # voxels: above, the helpers grow on a coarser grid (the 256³ time target)
 
 
 def majority(base, first, second):
@@ -170,3 +171,11 @@ class VoteGrow:
         if progress is not None:
             progress(1.0)
         return votes.reshape(base.shape)
+
+
+def body_for(grower, image, *, spacing, mask, options):
+    """The ``"vote"`` body of ``grower`` (a :class:`.grow.SeedGrower`): the rule chosen on
+    tuning-3 (``vote-c`` of the benchmark: islands given back, helpers coarse above
+    :data:`COARSE_ABOVE` voxels)."""
+    return VoteGrow(type(grower), image, spacing=spacing, mask=mask, options=options,
+                    islands=True, coarse_above=COARSE_ABOVE)
