@@ -278,7 +278,10 @@ class SeedGrower:
         self._last = None
         self._body = None   # "auto" / "sobel-watershed": grown by their own module, these checks
         if method in DELEGATED:
-            from .grow_auto import body_for
+            if method == "vote":
+                from .grow_vote import body_for
+            else:
+                from .grow_auto import body_for
             self._img = None
             self._body = body_for(self, img, spacing=spacing, mask=mask, options={
                 "connectivity": connectivity, "relief_sigma": relief_sigma})

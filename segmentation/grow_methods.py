@@ -6,9 +6,10 @@ pay for the grow code: ``tagcast render`` must not import it (about 0.2 s idle, 
 loaded machine).  :mod:`.grow` re-exports these names.
 """
 
-METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto")
+METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote")
 DEFAULT_METHOD = "adaptive"
-DELEGATED = ("sobel-watershed", "auto")   # grown by their own modules (grow_watershed, grow_auto)
+DELEGATED = ("sobel-watershed", "auto", "vote")   # grown by their own modules (grow_watershed,
+#                                                   grow_auto, grow_vote)
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction (default)",
@@ -22,4 +23,6 @@ METHOD_HELP = {
     "auto": "per grow, the better of adaptive and sobel-watershed by seed cross-validation: "
             "each value's strokes left out in turn, scored on how many of their voxels each "
             "method gives back",
+    "vote": "per voxel, the majority of adaptive, sobel-watershed and growcut (adaptive where "
+            "all three differ)",
 }
