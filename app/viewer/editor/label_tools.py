@@ -138,10 +138,13 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
             status: str | None) -> Edit | None:
     lab = state.labels
     box = _changed_box(lab.ids, out)
+    held = 0                  # voxels the operation changed that the masking kept as they were
     if box is not None:
         before = lab.ids[box].copy()
         ok = _editable(state, box, before)
         after = out[box] if ok is None else np.where(ok, out[box], before)
+        if ok is not None:
+            held = int(((out[box] != before) & ~ok).sum())
         if np.array_equal(after, before):
             box = None
     seeds = None
@@ -154,10 +157,31 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
     edit = seed_follow.commit(state, [pending, seeds], description)
     if box is None:
         state.status = f"{description}: nothing changed"
+        if held:
+            state.status += f" — {masking_held(state, held)}"
     else:
         n = int((before != lab.ids[box]).sum())
         state.status = status or f"{description}: {count(n, 'voxel')} changed"
+        if held:
+            state.status += f" ({masking_held(state, held)})"
     return edit
+
+
+def masking_held(state: ViewerState, held: int) -> str:
+    """Why ``held`` voxels a tool would change were kept: the brush section's masking (editable
+    area, intensity range), which applies to every tool — named, so that a cut or fill that
+    "changed nothing" is not a mystery."""
+    ed = state.editor
+    why = []
+    if ed.rule == "empty":
+        why.append("editable area 'only where empty'")
+    elif ed.rule == "over":
+        why.append(f"editable area 'only over object {ed.over}'")
+    if ed.intensity_range is not None:
+        lo, hi = ed.intensity_range
+        why.append(f"intensity range {lo:g} … {hi:g}")
+    return (f"{count(held, 'voxel')} kept by the brush's {' and '.join(why)} "
+            "(the brush section's masking applies to every tool)")
 
 
 def running(state: ViewerState) -> bool:
