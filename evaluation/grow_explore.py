@@ -90,7 +90,7 @@ def pixel_classifier(img, truth, seeds):
 
 
 def soft_costs(img, truth, spacing, seeds):
-    grower = grow_module.SeedGrower(img, spacing=spacing, texture_band=None)
+    grower = grow_module.SeedGrower(img, spacing=spacing, texture_band=None, method="geodesic")
     grower._prepare(lambda f: None, lambda: None)
     values = grow_module._seed_values(seeds, gc.BACKGROUND)
     locked = grower._locked(None, values)
@@ -167,7 +167,8 @@ def hessian_relief():
 
 def ensembles(img, truth, spacing, seeds):
     grown = [grow_module.grow_from_seeds(img, seeds, background=gc.BACKGROUND, spacing=spacing,
-                                         relief_sigma=sigma, intensity_band=band)
+                                         relief_sigma=sigma, intensity_band=band,
+                                         method="geodesic")
              for sigma in (0.5, 0.6, 0.7) for band in (None, 5.0, 8.0)]
     stack = np.stack(grown).astype(np.int32)
     values = np.unique(stack)

@@ -51,6 +51,7 @@ from . import grow_models as gm
 from . import seed_ridge
 from .errors import Cancelled, SegmentationError
 from .grow_methods import DEFAULT_METHOD, DELEGATED, METHOD_HELP, METHODS  # noqa: F401 (re-exported)
+from .grow_methods import MULTI_SCALE
 
 VALLEY_WEIGHT = 1.0   # "blobs": weight of the valley depth in the relief (docs/grow.md)
 _SLICE_SECONDS = 0.2  # front work between progress / cancel checks
@@ -93,6 +94,16 @@ def no_edges_reason(lo, hi) -> str | None:
     value = lo.item() if hasattr(lo, "item") else lo
     return (f"every voxel is {value:g}: a grow follows the image's edges and this one has none; "
             "give the scan the seeds were painted on")
+
+
+def _refuse_unread_options(method, given) -> None:
+    """Refuse each option of ``given`` (name → whether it was given, not the default) that
+    ``method`` does not read (:data:`.grow_methods.OPTIONS`): it was silently ignored."""
+    from .grow_methods import OPTIONS, option_refused
+
+    for name, is_given in given.items():
+        if is_given and name not in OPTIONS.get(method, ()):
+            raise SegmentationError(option_refused(method, name))
 
 
 def _widest_sigma(shape) -> float:
@@ -214,6 +225,10 @@ class SeedGrower:
         lowest relief of its stroke (its 26-connected seeds of one value).  docs/grow.md ("One
         background dab that shrinks the liver, measured").
 
+    An option the method does not read (:data:`.grow_methods.OPTIONS`) is refused with one
+    line — e.g. ``relief_floor`` or ``seed_relief`` for ``"growcut"`` or ``"geodesic"`` —
+    instead of being ignored; ``"auto"`` hands the adaptive ones to its adaptive candidate.
+
     Notes
     -----
     Features are computed on the first :meth:`grow` (so that call can be cancelled).  Not
@@ -259,6 +274,16 @@ class SeedGrower:
         if seed_relief not in (None,) + seed_ridge.MODES:
             raise SegmentationError(f"seed_relief must be None or one of "
                                     f"{', '.join(seed_ridge.MODES)}, got {seed_relief!r}")
+        _refuse_unread_options(method, {
+            "texture_band": texture_band != gf.TEXTURE_BAND,
+            "intensity_band": intensity_band != gf.INTENSITY_BAND,
+            "relief_sigma": tuple(scales) != (RELIEF_SIGMA,),
+            "connectivity": connectivity is not None, "relief_floor": relief_floor is not None,
+            "seed_relief": seed_relief is not None})
+        if scales.size > 1 and method not in MULTI_SCALE:   # adaptive used the first, silently
+            raise SegmentationError(f"the {method!r} grow method takes one relief_sigma, got "
+                                    f"{relief_sigma!r}; several scales are for "
+                                    f"{' and '.join(MULTI_SCALE)}")
         connectivity = CONNECTIVITY if connectivity is None else connectivity
         if connectivity not in (6, 18, 26):
             raise SegmentationError(f"connectivity must be 6, 18 or 26, got {connectivity!r}")
@@ -284,7 +309,8 @@ class SeedGrower:
                 from .grow_auto import body_for
             self._img = None
             self._body = body_for(self, img, spacing=spacing, mask=mask, options={
-                "connectivity": connectivity, "relief_sigma": relief_sigma})
+                "connectivity": connectivity, "relief_sigma": relief_sigma,
+                "relief_floor": relief_floor, "seed_relief": seed_relief})
 
     # ----------------------------------------------------------------------------------------
     def _prepare(self, tick, check):
@@ -624,7 +650,9 @@ def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, ov
     progress, cancel : callables, optional
         See :meth:`SeedGrower.grow`.
     **options
-        ``texture_band``, ``intensity_band``, ``relief_sigma`` (:class:`SeedGrower`).
+        ``texture_band``, ``intensity_band``, ``relief_sigma``, ``connectivity``,
+        ``relief_floor``, ``seed_relief`` (:class:`SeedGrower`; each only for the methods that
+        read it, others refuse it).
 
     Returns
     -------

@@ -207,11 +207,12 @@ class AutoGrow:
         self._chosen = None
 
     def _for(self, method):
-        """The grower options that apply to ``method`` (connectivity: adaptive only)."""
-        opts = dict(self._options)
-        if method != "adaptive":
-            opts.pop("connectivity", None)
-        return opts
+        """The grower options that ``method`` reads (:data:`.grow_methods.OPTIONS`: every one
+        for adaptive — relief_floor and seed_relief were not handed on —, none for the
+        watershed)."""
+        from .grow_methods import OPTIONS
+
+        return {k: v for k, v in self._options.items() if k in OPTIONS.get(method, ())}
 
     @property
     def last_was_incremental(self):

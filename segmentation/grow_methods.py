@@ -26,3 +26,22 @@ METHOD_HELP = {
     "vote": "per voxel, the majority of adaptive, sobel-watershed and growcut (adaptive where "
             "all three differ)",
 }
+
+#: the SeedGrower options each method reads; an option given to a method that does not read it
+#: is refused (it was silently ignored: relief_floor / seed_relief on growcut, geodesic, …).
+#: ``"auto"`` and ``"vote"`` hand them to their ``"adaptive"`` member (the watershed and growcut
+#: read none).  Several ``relief_sigma`` scales: only :data:`MULTI_SCALE` flood their sum.
+_ADAPTIVE = ("relief_sigma", "connectivity", "relief_floor", "seed_relief")
+_BANDS = ("texture_band", "intensity_band", "relief_sigma")
+OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut": (),
+           "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE}
+MULTI_SCALE = ("geodesic", "blobs")
+
+
+def option_refused(method: str, option: str) -> str:
+    """The one-line reason ``option`` is refused for ``method`` (which does not read it)."""
+    takes = OPTIONS.get(method, ())
+    readers = [m for m in METHODS if option in OPTIONS.get(m, ())]
+    has = f"it takes {', '.join(takes)}" if takes else "it takes none of these options"
+    return (f"{option} is not an option of the {method!r} grow method ({has}); {option} is read by "
+            f"{', '.join(readers)}: leave it out, or grow with one of those")

@@ -222,10 +222,13 @@ def test_progress_is_monotone_when_rims_are_filled():
 
 def test_relief_at_several_scales_and_a_bad_scale():
     img, seeds = _two_halves(3)
-    out = grow_from_seeds(img, seeds, relief_sigma=(0.5, 1.0))
+    out = grow_from_seeds(img, seeds, relief_sigma=(0.5, 1.0), method="geodesic")
     assert np.mean(out[..., :12] == 7) > 0.97 and np.mean(out[..., 12:] == 2) > 0.97
     with pytest.raises(SegmentationError, match="relief_sigma must be positive"):
         grow_from_seeds(img, seeds, relief_sigma=(0.5, 0.0))
+    # the default (adaptive) floods one scale's relief: it used the first and dropped the rest
+    with pytest.raises(SegmentationError, match="takes one relief_sigma"):
+        grow_from_seeds(img, seeds, relief_sigma=(0.5, 1.0))
 
 
 
