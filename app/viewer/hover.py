@@ -14,12 +14,18 @@ the labels changed since the last frame, nothing is uploaded and nothing raymarc
   256³ and 0.11 ms at 512³, 200 rays through a centred cube, loaded 2-core machine) — the
   voxel a 3D brush stroke would land on, computed only when the mouse or the view changed.  Where the ray meets no visible object the line says
   so; the renderer's GPU pick (one pixel read back) is left to clicks, as it stalls the GPU.
-* In a brick-cache scene (a coarse level of a bigger OME-Zarr) the values are the coarse
-  level's and the line names the level; the level-0 value is the crosshair readout's (Slices
-  tab), read from the file on a click.
+* In a brick-cache scene (the state holds a coarse level of a bigger OME-Zarr) the line reads
+  the finest level, level 0 — the true HU and label of the voxel, what the crosshair readout
+  and a click give (:meth:`tagcast.viewer.fine_levels.FineLevels.voxel`: one file chunk of
+  each, cached) — at level-0 voxel indices.  A slice view maps the mouse to its level-0 voxel
+  as a click does; the 3D view's pick hits a coarse voxel, and the line reads the level-0
+  voxel at its centre, saying so.  (It read the coarse level: a mean of 8^L voxels as the
+  "HU", a coarse label, coarse indices.)
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from tagcast.model.state import ViewerState
 
@@ -99,22 +105,32 @@ class HoverReadout:
         return self._units[1]
 
     def _line(self, st: ViewerState, ijk, prefix: str) -> str:
-        from tagcast.viewer.fine_levels import fine_levels
-
         label = None
         if st.labels is not None:
             c = int(st.labels.ids[ijk])
             label = int(st.labels.values[c]) if c else 0
-        text = f"{prefix}: " + voxel_text(st, ijk, st.volume.data[ijk], label, self._units_of(st))
-        fine = fine_levels(st)
-        return text if fine is None else f"{text} (level {fine.level})"
+        return f"{prefix}: " + voxel_text(st, ijk, st.volume.data[ijk], label, self._units_of(st))
+
+    def _fine_line(self, st: ViewerState, fine, ijk0, prefix: str) -> str:
+        """The line for level-0 voxel ``ijk0`` of a brick-cache scene, read from the file."""
+        value, label = fine.voxel(ijk0)
+        label = None if st.labels is None else int(label or 0)
+        return f"{prefix}: " + voxel_text(st, ijk0, value, label, self._units_of(st))
 
     def _readout_slice(self, frame, view: str, x: float, y: float) -> str:
+        from tagcast.model import slices
+        from tagcast.viewer.actions.slices import fine_voxel
         from tagcast.viewer.editor.mouse import slice_voxel
+        from tagcast.viewer.fine_levels import fine_levels
 
         st = frame.state
         r = frame.slice_rects[view]
-        ijk = slice_voxel(st, view, (x - r.x) / r.w, (y - r.y) / r.h)
+        u, v = (x - r.x) / r.w, (y - r.y) / r.h
+        fine = fine_levels(st)
+        if fine is not None:        # the level-0 voxel a click here would move the crosshair to
+            ijk = fine_voxel(fine, view, u, v, int(fine.cursor(st)[slices.fixed_axis(view)]))
+            return "" if ijk is None else self._fine_line(st, fine, ijk, view)
+        ijk = slice_voxel(st, view, u, v)
         if ijk is None:
             return ""
         return self._line(st, tuple(int(i) for i in ijk), view)
@@ -129,4 +145,11 @@ class HoverReadout:
         ijk = pick_voxel_3d(st, x - v.x, y - v.y, v.w, v.h)
         if ijk is None:
             return "3D: no visible object under the mouse"
-        return self._line(st, ijk, "3D")
+        from tagcast.viewer.fine_levels import fine_levels
+
+        fine = fine_levels(st)
+        if fine is None:
+            return self._line(st, ijk, "3D")
+        centre = np.minimum(np.asarray(ijk) * fine.factor + fine.factor // 2, fine.shape0 - 1)
+        text = self._fine_line(st, fine, tuple(int(i) for i in centre), "3D")
+        return f"{text} (the centre of the level-{fine.level} voxel the 3D view hit)"

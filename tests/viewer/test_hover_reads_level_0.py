@@ -1,0 +1,56 @@
+"""The line under the mouse in a brick-cache scene (a big OME-Zarr whose state holds level 2)
+reads level 0 — the true value and label of the voxel under the mouse, at level-0 indices, as a
+click and the crosshair readout do.  It read the coarse level: over a checkerboard of 0 and 1000
+it said 500 (the mean of 4×4×4 voxels), over the neighbour of a one-voxel rod 'label 7', and
+coarse voxel indices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.viewer.fine_levels import fine_levels  # noqa: E402
+
+from tests.viewer.test_fine_slices import ROD, _settle, ui, zarr_image  # noqa: E402,F401
+
+
+def _over(ui, fine, x, y):
+    """The window point over level-0 voxel (x, y) of the maximised axial view."""
+    w, h = (int(fine.coarse_shape[n]) * fine.factor for n in (0, 1))
+    r = ui.frame_ui.slice_rects["axial"]
+    return r.x + (w - 1 - x + 0.5) / w * r.w, r.y + (h - 1 - y + 0.5) / h * r.h
+
+
+def test_a_slice_view_reads_the_level_0_voxel_under_the_mouse(ui):
+    st = ui.state
+    fine = fine_levels(st)
+    assert fine is not None and fine.level == 2
+    _settle(ui)
+    z = int(fine.cursor(st)[2])
+    for x, value, obj in ((ROD[0], 0, "label 7"), (ROD[0] + 1, 1000, "no object")):
+        ui.mouse(*_over(ui, fine, x, ROD[1]))
+        ui.frame()
+        assert ui.frame_ui.hover_shown == (
+            f"axial: voxel ({x + 1}, {ROD[1] + 1}, {z + 1}): {value}, {obj}")
+    assert st.labels.values[st.labels.ids[ROD[0] // 4, ROD[1] // 4, z // 4]] == 7   # coarse: 7
+
+
+def test_the_3d_view_reads_level_0_at_the_centre_of_the_coarse_voxel_it_hits(ui):
+    st = ui.state
+    fine = fine_levels(st)
+    ui.frame_ui.slice_views.maximised = None
+    ui.frame()
+    v = ui.frame_ui.view3d_rect
+    ui.mouse(v.x + v.w / 2, v.y + v.h / 2)          # the ball (label 3) fills the middle
+    ui.frame()
+    text = ui.frame_ui.hover_shown
+    assert text.startswith("3D: voxel (") and text.endswith(
+        "(the centre of the level-2 voxel the 3D view hit)"), text
+    shown = tuple(int(i) - 1 for i in text[len("3D: voxel ("):text.index(")")].split(", "))
+    value, label = fine.voxel(shown)
+    assert f"): {value:g}, label {label}" in text and label == 3
+    assert all(i % 4 == 2 for i in shown)            # level-0 indices: a coarse voxel's centre
+    assert np.all(np.array(shown) < fine.shape0)
