@@ -5,7 +5,7 @@ members' grows, and the exact follow-up replaces their continued fronts."""
 
 import numpy as np
 from tagcast.segmentation import SeedGrower
-from tagcast.viewer.editor import grow_preview
+from tagcast.viewer.editor import grow_preview, seeds
 from tagcast.viewer.editor import state as es
 from tests.viewer.test_live_regrow_exact import _grown_organs, _inside, _settle, _stroke
 from tests.viewer.test_live_regrow_exact import ct  # noqa: F401 (the fixture)
@@ -20,7 +20,8 @@ def _fresh_vote(st):
 
 def test_the_vote_live_regrow_ends_as_a_full_vote_grow(ct):  # noqa: F811
     st, truth = ct
-    es.editor(st).grow_method = "vote"
+    assert "vote" in grow_preview.methods()[0]          # the Edit tab's method list has it
+    seeds.set_grow_method(st, "vote")                   # as choosing it there does
     organs = _grown_organs(st, truth, 3)
     assert es.editor(st).grower.method == "vote"
     for v in organs:                                    # corrections: live re-grows
