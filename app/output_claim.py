@@ -133,6 +133,18 @@ def claim_output(path) -> Path:
                        path=target)
 
 
+def claimed_by_another(path) -> bool:
+    """Whether another live tagcast process holds the claim on ``path`` (is writing it now)."""
+    target = Path(os.path.expanduser(str(path)).rstrip("/" + os.sep) or "/")
+    claim = claim_path(target)
+    if not claim.exists():
+        return False
+    pid = _holder(claim)
+    if pid is None:
+        return _young(claim)
+    return pid != os.getpid() and process_alive(pid)
+
+
 def release_output(path) -> None:
     """Give up this process's claim on ``path`` (nothing when it holds none)."""
     target = Path(os.path.expanduser(str(path)).rstrip("/" + os.sep) or "/")

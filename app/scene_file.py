@@ -20,8 +20,9 @@ segmentation's SHA-256 (``"segmentation_sha256"``) — replaces the old one atom
 is the moment the new scene exists; last the pending file is renamed onto ``NAME.seg.nrrd``.  A
 save that fails or is killed before the manifest's rename leaves the old scene whole (its
 manifest and its segmentation untouched; the pending file is ignored and replaced by the next
-save); after it, the new manifest finds its segmentation under the pending name if the last
-rename did not happen, and :func:`read_scene` finishes that rename.  A segmentation whose hash is
+save — and removed the next time the scene is opened or saved, the viewer's status line saying
+so); after it, the new manifest finds its segmentation under the pending name if the last
+rename did not happen, and :func:`read_scene` (or the next save) finishes that rename.  A segmentation whose hash is
 not the manifest's (replaced by hand or by another program since the save) is refused in one
 line instead of being shown with a LUT and focus saved for other labels.  Reading checks
 everything before anything is shown; each problem is one :class:`~tagcast.errors.TagcastError`
@@ -94,6 +95,71 @@ class SceneFile:
     camera: dict | None = None
     render: dict | None = None
     window_level: tuple | None = None
+    #: the files a killed save of this scene had left (its pending segmentation, the temporary
+    #: it was writing), removed on reading; empty when there were none
+    removed_leftover: tuple = ()
+
+
+# ---- what an earlier save left -----------------------------------------------------------------
+
+def _leftover_pending(manifest: Path, want: str | None) -> Path | None:
+    """The pending segmentation beside ``manifest`` when it is a killed save's leftover: it
+    exists, no other tagcast process is saving the scene now (its claim on the manifest), and
+    it is not the segmentation the manifest records (``want``, its SHA-256; None: none)."""
+    from tagcast.output_claim import claimed_by_another
+
+    pending = pending_path(manifest)
+    if not pending.is_file() or claimed_by_another(manifest):
+        return None
+    if want is not None and file_sha256(pending) == want:
+        return None                  # the manifest's own: an unfinished last rename, not litter
+    return pending
+
+
+def _remove_leftovers(manifest: Path, want: str | None) -> tuple:
+    """Remove what a killed save of ``manifest`` left (:func:`_leftover_pending`, and the
+    temporaries of the pending file or the manifest whose writer is gone); their names."""
+    from tagcast.atomic import remove_stale_temporaries
+    from tagcast.output_claim import CLAIM_PREFIX
+
+    gone = []
+    pending = _leftover_pending(manifest, want)
+    if pending is not None:
+        _remove_quietly(pending)
+        if not pending.exists():               # (a read-only folder keeps it: nothing said)
+            gone.append(pending.name)
+    ours = (pending_path(manifest).name, manifest.name)
+    for path in remove_stale_temporaries(manifest.parent):   # dead writers' only (tagcast.atomic)
+        if path.name.endswith(ours) and not path.name.startswith(CLAIM_PREFIX):
+            gone.append(path.name)                            # (a dead claim: not worth a word)
+    return tuple(gone)
+
+
+def _recorded_sha256(manifest: Path) -> str | None:
+    """The segmentation SHA-256 an existing manifest records (None: no manifest, none recorded,
+    or not readable — a damaged manifest is :func:`read_scene`'s to report)."""
+    try:
+        want = json.loads(manifest.read_text(encoding="utf-8")).get("segmentation_sha256")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        return None
+    return want.lower() if _is_sha256(want) else None
+
+
+def _settle_previous_save(manifest: Path) -> None:
+    """Before a save (this process holds the manifest's claim): finish the last rename of an
+    earlier save whose manifest names the pending file (so that overwriting it cannot lose that
+    scene's segmentation), else remove the pending file a killed save left."""
+    want = _recorded_sha256(manifest)
+    pending = pending_path(manifest)
+    if not pending.is_file():
+        return
+    if want is not None and file_sha256(pending) == want:
+        try:
+            os.replace(pending, segmentation_path(manifest))
+        except OSError:
+            pass
+        return
+    _remove_quietly(pending)
 
 
 # ---- writing ----------------------------------------------------------------------------------
@@ -108,12 +174,13 @@ def write_scene(path, *, volume, labels=None, lut=None, seeds=None, camera=None,
     from tagcast.output_claim import release_output
 
     manifest = scene_path(path)
-    image = _image_file(volume)
+    image = _image_file(volume, labels)
     seg = segmentation_path(manifest)
     if labels is not None and seg.exists() and not force:
         raise TagcastError("already exists (the scene's segmentation); tick 'overwrite' or use "
                            "--force to replace the scene, or choose another name", path=seg)
     check_writable(manifest, force=force, what="the scene")
+    _settle_previous_save(manifest)          # ours now (the claim): finish or clean the last one
     pending = pending_path(manifest)
     digest = None
     try:
@@ -146,7 +213,7 @@ def _remove_quietly(path: Path) -> None:
         pass
 
 
-def _image_file(volume) -> Path:
+def _image_file(volume, labels=None) -> Path:
     """The file ``volume`` was read from, at full resolution (a scene refers to its image)."""
     if volume is None:
         raise TagcastError("there is no volume to save a scene of; open an image first")
@@ -154,12 +221,29 @@ def _image_file(volume) -> Path:
         raise TagcastError("the volume was not read from a file (the demo or an array); a scene "
                            "refers to its image by path: save or open the image from a file first")
     meta = getattr(volume, "metadata", {}) or {}
-    if int(meta.get("pyramid_level", 0) or 0) or int(meta.get("zarr_level", 0) or 0):
-        raise TagcastError("the volume is shown at a coarser level of its file (it does not fit "
-                           "the GPU budget); a scene keeps the full-resolution grid: open it with "
-                           "a larger --gpu-budget, or save the labels (.seg.nrrd) instead",
-                           path=volume.path)
+    level = int(meta.get("pyramid_level", 0) or 0) + int(meta.get("zarr_level", 0) or 0)
+    if level:
+        raise TagcastError(coarse_level_refusal(volume, labels, level), path=volume.path)
     return Path(os.path.abspath(os.path.expanduser(str(volume.path))))
+
+
+def coarse_level_refusal(volume, labels, level: int) -> str:
+    """Why a view that holds a coarser level of its image cannot be saved as a scene, and what
+    to do — with the budget level 0 needs.  (The advice was also to save the labels instead:
+    they are on the coarse level's grid, which ``tagcast view IMAGE --labels`` refuses.)"""
+    from tagcast.model.pyramid import texture_bytes
+
+    here = tuple(int(n) for n in volume.data.shape[:3])
+    levels = (volume.metadata or {}).get("zarr_levels")
+    full = tuple(int(n) for n in levels[0]) if levels else tuple(n << level for n in here)
+    ids = None if labels is None else labels.ids.dtype
+    need_mb = math.ceil(texture_bytes(full, ids_dtype=ids, normals=labels is not None) / 2 ** 20)
+    about = "" if levels else "about "
+    return (f"this view holds level {level} ({_fmt(here)}) of the {about}{_fmt(full)} image and a "
+            "scene is saved on the full grid: save it when the view has refined to level 0, or, "
+            "where level 0 does not fit the GPU budget, open the image again with --gpu-budget "
+            f"{need_mb} or more (what level 0's textures take) and save it there; labels saved "
+            f"from this view are on level {level}'s grid, which the image does not take back")
 
 
 def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds, camera,
@@ -227,6 +311,8 @@ def read_scene(path) -> SceneFile:
             raise TagcastError(f"\"segmentation\" must be a file name, got {seg!r}; {REOPEN}",
                                path=manifest)
         seg_path = _saved_segmentation(manifest, manifest.parent / seg, info)
+    want = info.get("segmentation_sha256") if seg is not None else None
+    leftover = _remove_leftovers(manifest, want.lower() if _is_sha256(want) else None)
     lut = None
     if info.get("lut") is not None:
         try:
@@ -244,7 +330,7 @@ def read_scene(path) -> SceneFile:
         raise TagcastError(f"\"focus\" must be a list of label values, got {focus!r}; {REOPEN}",
                            path=manifest)
     return SceneFile(manifest, image, seg_path, shape, spacing, lut, focus, view.get("camera"),
-                     view.get("render"), wl)
+                     view.get("render"), wl, leftover)
 
 
 def _is_sha256(text) -> bool:

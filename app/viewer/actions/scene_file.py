@@ -70,6 +70,9 @@ def show_scene(state: ViewerState, opened, scene) -> None:
     n_seeds = 0 if seeds is None else int((seeds != 0).sum())
     state.status = (f"opened scene {os.path.basename(str(scene.path))}: {count(n, 'object')}, "
                     f"{count(n_seeds, 'seed voxel')}") + (f"; {opened.note}" if opened.note else "")
+    if scene.removed_leftover:
+        state.status += (f"; removed {', '.join(scene.removed_leftover)}, left by a save that "
+                         "was interrupted (the scene is as last saved)")
 
 
 def _remember(state: ViewerState, manifest) -> None:
