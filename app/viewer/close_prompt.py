@@ -19,6 +19,15 @@ from tagcast.viewer.actions import files
 UNSAVED = "Unsaved edits"
 RESTORE = "Restore autosave"
 
+#: the modal's field and box colours: the style's frame colour on the modal's near-black
+#: background was 26 on 23 (out of 255) — the overwrite box and the file field could not be
+#: seen (under Xvfb, 1280×800).  This grey, with a light 1-px border, stands out ≥ 3:1 (WCAG's
+#: contrast for a control) against that background; hovered and pressed a step lighter.
+FIELD_BG = (0.42, 0.42, 0.42, 1.0)
+FIELD_HOVERED = (0.50, 0.50, 0.50, 1.0)
+FIELD_ACTIVE = (0.56, 0.56, 0.56, 1.0)
+FIELD_BORDER = (0.80, 0.80, 0.80, 1.0)
+
 
 def default_save_path(st: ViewerState) -> str:
     """Where Save proposes to write: the file the labels were last saved to in this session, or
@@ -164,11 +173,13 @@ class NothingLost:
         if not self._begin_modal(imgui, UNSAVED):
             return
         imgui.text("The labels or seeds have edits that are not saved.")
+        _push_visible_fields(imgui)
         imgui.set_next_item_width(420)
         _, self.path = imgui.input_text("file##unsaved", self.path)
         panel.rect(imgui, "unsaved:path")
         _, self.force = imgui.checkbox("overwrite##unsaved", self.force)
         panel.rect(imgui, "unsaved:overwrite")
+        _pop_visible_fields(imgui)
         if self.message:
             imgui.push_text_wrap_pos(imgui.get_font_size() * 35)
             imgui.text_wrapped(self.message)
@@ -205,3 +216,16 @@ class NothingLost:
             self.drop_offer(st)
             imgui.close_current_popup()
         imgui.end_popup()
+
+
+def _push_visible_fields(imgui) -> None:
+    """The next fields and boxes in :data:`FIELD_BG` with a border (undone by the pop)."""
+    for col, rgba in ((imgui.Col_.frame_bg, FIELD_BG), (imgui.Col_.frame_bg_hovered, FIELD_HOVERED),
+                      (imgui.Col_.frame_bg_active, FIELD_ACTIVE), (imgui.Col_.border, FIELD_BORDER)):
+        imgui.push_style_color(col, imgui.ImVec4(*rgba))
+    imgui.push_style_var(imgui.StyleVar_.frame_border_size, 1.0)
+
+
+def _pop_visible_fields(imgui) -> None:
+    imgui.pop_style_var()
+    imgui.pop_style_color(4)
