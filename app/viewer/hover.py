@@ -65,7 +65,7 @@ class HoverReadout:
         x, y = io.mouse_pos.x, io.mouse_pos.y
         where = self._view_under(frame, imgui, x, y) if st.volume is not None else None
         key = (where, x, y, tuple(int(c) for c in st.cursor), st.labels_revision,
-               st.volume_revision, id(st.lut), st.lut.revision)
+               st.volume_revision, id(st.lut), st.lut.revision, self._fine_cursor(st))
         if where == "3d":
             key += (st.camera.key(), st.settings.clip_min, st.settings.clip_max,
                     frame.view3d_rect)
@@ -81,6 +81,15 @@ class HoverReadout:
             self.text = self._readout_3d(frame, x, y)
         else:
             self.text = self._readout_slice(frame, where, x, y)
+
+    @staticmethod
+    def _fine_cursor(st: ViewerState):
+        """A brick-cache scene's level-0 crosshair (a wheel notch moves it one level-0 plane,
+        often inside the same coarse voxel ``st.cursor``), else None."""
+        from tagcast.viewer.fine_levels import fine_levels
+
+        fine = fine_levels(st) if st.volume is not None else None
+        return None if fine is None else tuple(int(c) for c in fine.cursor(st))
 
     @staticmethod
     def _view_under(frame, imgui, x: float, y: float) -> str | None:

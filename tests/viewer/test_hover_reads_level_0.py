@@ -54,3 +54,20 @@ def test_the_3d_view_reads_level_0_at_the_centre_of_the_coarse_voxel_it_hits(ui)
     assert f"): {value:g}, label {label}" in text and label == 3
     assert all(i % 4 == 2 for i in shown)            # level-0 indices: a coarse voxel's centre
     assert np.all(np.array(shown) < fine.shape0)
+
+
+def test_scrolling_one_level_0_plane_updates_the_line(ui):
+    """A wheel notch moves one level-0 plane, often inside the same coarse voxel: the line must
+    follow the plane, not keep the last one's."""
+    st = ui.state
+    fine = fine_levels(st)
+    _settle(ui)
+    from tagcast.viewer.actions import slices as slices_actions
+
+    ui.mouse(*_over(ui, fine, ROD[0] + 1, ROD[1]))
+    ui.frame()
+    for _ in range(3):
+        z = int(fine.cursor(st)[2])
+        assert f", {z + 1}): " in ui.frame_ui.hover_shown, ui.frame_ui.hover_shown
+        slices_actions.scroll_slice(st, "axial", 1)
+        _settle(ui)
