@@ -47,6 +47,22 @@ def apply_logical(state: ViewerState, value, op: str | None = None, modifier=Non
     return lt.apply(state, lambda ids, _: logical_op(op, ids, a, b), what)
 
 
+def disjoint_reason(state: ViewerState, op: str, value, modifier) -> str | None:
+    """Why subtract / intersect with another object cannot do what a Slicer user means: one
+    label map holds one value per voxel, so two objects never share a voxel — subtract would
+    change nothing and intersect would empty the object, whatever they are (None: other ops)."""
+    if op not in ("subtract", "intersect") or value is None or modifier is None:
+        return None
+    a, b = lt.name(state, value), lt.name(state, modifier)
+    if op == "subtract":
+        return (f"objects never share voxels (one label map): subtracting {b} from {a} "
+                "changes nothing; to cut part of an object away use Scissors, or Erase with the "
+                "brush's editable area")
+    return (f"objects never share voxels (one label map): intersecting {a} with {b} would leave "
+            f"{a} empty; to keep only part of an object use Scissors (erase outside), or Delete "
+            "object to remove it")
+
+
 class LogicalEffect(lt.LabelToolEffect):
     """Logical operators: operation, modifier object, Apply (to the Edit tab's object)."""
 
@@ -68,6 +84,7 @@ class LogicalEffect(lt.LabelToolEffect):
         if why is None and o.op != "invert" and o.modifier not in others:
             why = ("there is no other object to be the modifier: make one with New object"
                    if not others else "choose the modifier object in the 'modifier' menu above")
+        why = why or disjoint_reason(st, o.op, ed.value, o.modifier)
         rows.apply_button(ui, imgui, st, "Apply##logical", "edit:logical", why, apply_logical,
                           ed.value)
         self.draw_job(ui, imgui, st)
