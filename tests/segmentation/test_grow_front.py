@@ -86,6 +86,46 @@ def test_the_front_equals_a_textbook_dijkstra(connectivity, shape, n_seeds):
         assert most > first_capacity   # the heap array grew past its first allocation
 
 
+
+def _run_mixed(shape, offsets, lengths, image, relief, bins, tables, dist, label, seeds, alpha):
+    dist, label = dist.copy(), label.copy()
+    heap, pos = gk.new_heap(dist.size)
+    dbits = dist.view(np.uint32)
+    heap, size = gk.push_seeds(heap, pos, dbits, 0, seeds)
+    ridge = np.zeros(dist.size, np.float32)
+    ir = np.stack([image, relief], axis=1)
+    pops = 0
+    while size > 0:
+        heap, size, done = gk.grow_front_mixed(np.array(shape, np.int64), offsets, lengths,
+                                               ir, bins, tables, dist, dbits, ridge, label,
+                                               heap, pos, size, alpha, 37)
+        pops += done
+    return dist, label, pops
+
+
+@pytest.mark.parametrize("connectivity", [6, 26])
+@pytest.mark.parametrize("shape", [(9, 11, 13), (1, 40, 50), (3, 3, 3)])
+def test_the_front_equals_a_textbook_dijkstra_where_paths_tie(connectivity, shape):
+    """Integer intensities, reliefs and costs on a flat grid: many neighbours sit at exactly
+    the distance the climb alone offers (``dp + climb == dq``) or at the popped voxel's own
+    (``dq == dp``), where the front's candidate test (listed without a branch) must skip them
+    exactly as the reference's ``nd < dist[q]`` does."""
+    image, relief, bins, tables, state, dist, label, seeds = _scene(shape, 5, 4, 3)
+    rng = np.random.default_rng(11)
+    image = rng.integers(0, 3, image.size).astype(np.float32)
+    relief = rng.integers(0, 2, relief.size).astype(np.float32)
+    tables = -rng.integers(0, 2, tables.shape).astype(np.float32)
+    offsets, lengths = gk.neighbour_offsets((1.0, 1.0, 1.0), connectivity)
+    want_dist, want_label = _reference(shape, offsets, lengths, image, relief, bins, tables,
+                                       state, dist, label, seeds, 1.0)
+    got_dist, got_label, pops = _run_mixed(shape, offsets, lengths, image, relief, bins,
+                                           tables, dist, label, seeds, 1.0)
+    np.testing.assert_array_equal(got_label, want_label)
+    np.testing.assert_array_equal(got_dist, want_dist)
+    assert pops == np.count_nonzero(np.isfinite(want_dist) & (state != gk.LOCKED))
+    # the grid holds the ties the test is about
+    assert np.unique(want_dist[np.isfinite(want_dist)]).size < want_dist.size // 2
+
 def test_heap_pops_in_order_after_decrease_keys():
     rng = np.random.default_rng(0)
     n = 3000
