@@ -25,6 +25,7 @@ from tagcast.viewer.editor.state import (
     lut_row,
     previewing,
     set_brush,
+    set_value,
 )
 
 RULE_LABELS = {"everywhere": "everywhere", "empty": "only where empty", "over": "only over object"}
@@ -43,7 +44,8 @@ class PaintEffect(BrushEffect):
         """Paint or erase chosen with no object: the first object becomes the brush's."""
         if ed.value is None and state.labels is not None:
             vals = state.object_values()
-            ed.value = vals[0] if vals else None
+            if vals:                  # through set_value: the seeds' target follows it too
+                set_value(state, vals[0])
 
     def start_stroke(self, state: ViewerState, ed: EditorState) -> PendingEdit:
         if previewing(state):
