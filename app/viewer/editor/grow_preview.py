@@ -199,12 +199,14 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     seeds, kw = grow_call(state)
     background, labels = kw.pop("background"), kw.pop("labels")
     alone = _alone(seeds, background)
+    regrown = _regrown(state, kw["model_only"])
     if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
         seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
     if ed.grow_overwrite:
         kw["overwrite"] = True
 
-    job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone)
+    job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone,
+                  regrown=regrown)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -218,6 +220,31 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     ed.job = job.start()
     state.status = "growing from the seeds..."
     return ed.job
+
+
+def _regrown(state: ViewerState, settled) -> tuple[int, ...]:
+    """The accepted objects (grown and accepted, or opened with their seeds) that this grow
+    re-grows from their seeds rather than keeping: not ``settled`` — their seeds changed, or
+    another object's or the background's seeds lie on their voxels."""
+    ed = editor(state)
+    base = ed.preview.original if ed.preview is not None else state.labels
+    if base is None or not ed.accepted:
+        return ()
+    done = {id(e) for e in state.history.undo_stack}
+    return tuple(int(v) for v, edit in ed.accepted.items()
+                 if (edit is OPENED or id(edit) in done) and v in base.values
+                 and v not in settled)
+
+
+def regrown_note(state: ViewerState, values) -> str:
+    """What the preview line adds when accepted objects are re-grown: a re-grow starts from
+    their seeds, so a cut or paint made on them since their Accept is not kept — Discard keeps
+    them as they were ('' when none)."""
+    if not values:
+        return ""
+    names = ", ".join(lut_row(state, v).name for v in values)
+    return (f" — re-grows {names} from its seeds (seeds changed, or other seeds lie on its "
+            "voxels): cuts and paint on it since its Accept are not kept; Discard keeps it")
 
 
 def _alone(seeds: np.ndarray, background) -> int | None:
@@ -277,6 +304,7 @@ def poll(state: ViewerState) -> bool:
         ed.preview.alone = job.alone
         if job.alone is not None:
             state.status = f"grow preview: {alone_warning(state)}"
+        state.status += regrown_note(state, job.regrown)
     return True
 
 

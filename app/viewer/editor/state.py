@@ -75,6 +75,7 @@ class GrowJob(ProgressJob):
     exact: bool = False          # a full flood (Grow, or the live re-grow's follow-up)
     incremental: bool = False    # the grower continued its last front (a quick live preview)
     alone: int | None = None     # the one seeded object, when no other seed competed with it
+    regrown: tuple = ()          # accepted objects this grow re-grows from their seeds
 
 
 @dataclass(kw_only=True)

@@ -1,0 +1,41 @@
+"""A Grow that re-grows an accepted object from its seeds says so in the preview line: the
+object's edits since its Accept (a Scissors cut, paint) are not kept by that re-grow, and
+Discard keeps it as it was.  CT walk (docs/walk-ct-tools.md): a scene reopened with the liver cut
+back by Scissors (6071 voxels); a new object's strokes touched the liver, and its Grow re-grew
+the liver from its seeds into the cut region (+7487 voxels there) — the line said only
+'grow preview: 6 objects: Accept or Discard'."""
+
+import os
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
+
+from tagcast.viewer.editor import grow_preview, objects
+
+from tests.viewer.test_editor import _seed
+from tests.viewer.test_seeds_on_accepted_objects import _accepted_box_object, state  # noqa: F401
+from tests.waiting import HANG_S
+
+
+def _grow(state):
+    job = grow_preview.start(state)
+    assert job.wait(HANG_S), "grow did not finish"
+    assert grow_preview.poll(state), job.error
+
+
+def test_a_new_objects_stroke_on_an_accepted_object_names_the_regrow(state):  # noqa: F811
+    first, grown = _accepted_box_object(state)
+    second = objects.create_object(state, "part")
+    _seed(state, second, (12, 14, 14))                # on the accepted box's voxels
+    _grow(state)
+    line = state.status
+    assert "re-grows box from its seeds" in line and "Discard" in line
+    assert "since its Accept" in line
+
+
+def test_a_grow_that_keeps_the_accepted_objects_says_nothing_of_it(state):  # noqa: F811
+    first, grown = _accepted_box_object(state)
+    second = objects.create_object(state, "other")
+    _seed(state, second, (36, 36, 12))                # away from the box, on no object
+    assert grown[36, 36, 12] == 0
+    _grow(state)
+    assert "re-grows" not in state.status and state.status.startswith("grow preview")
