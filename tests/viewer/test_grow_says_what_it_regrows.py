@@ -39,3 +39,25 @@ def test_a_grow_that_keeps_the_accepted_objects_says_nothing_of_it(state):  # no
     assert grown[36, 36, 12] == 0
     _grow(state)
     assert "re-grows" not in state.status and state.status.startswith("grow preview")
+
+
+def test_undoing_a_later_accept_keeps_the_earlier_object_accepted(state):  # noqa: F811
+    """The Accept of a second object re-marked the first (kept, not re-grown) as accepted by
+    itself; undoing that Accept then left the first unaccepted, and the next Grow re-grew it
+    from its seeds without a word (CT walk: liver, spleen and kidney_left all changed, 9500
+    voxels, after Ctrl+Z of kidney_right's Accept and a new Grow)."""
+    from tagcast.viewer.actions import undo
+
+    first, grown = _accepted_box_object(state)
+    before = (grown == first)
+    second = objects.create_object(state, "other")
+    _seed(state, second, (36, 36, 12))
+    _grow(state)
+    assert "re-grows" not in state.status
+    assert grow_preview.accept(state)
+    assert undo.undo(state)                            # the second object's Accept undone
+    _grow(state)
+    assert "re-grows" not in state.status
+    assert grow_preview.accept(state)
+    lab = state.labels.original()
+    assert ((lab == first) == before).all()            # the box kept as it was accepted

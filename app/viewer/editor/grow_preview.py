@@ -409,9 +409,18 @@ def accept(state: ViewerState) -> bool:
                            lut_before, label_table.unused(orig)),
                 RegionSide("labels", box, lab.ids[box].copy(), lab.values.copy(),
                            lut_after, label_table.unused(lab)))
+    done_before = {id(e) for e in state.history.undo_stack}
     state.history.push(edit)
     if ed.seeds is not None:       # these objects are now as accepted (until undone or re-seeded)
-        ed.accepted.update({v: edit for v in _object_seed_values(ed.seeds)})
+        # an object this grow kept (settled, not re-grown) keeps the mark it had: undoing this
+        # Accept must not unsettle it, or the next Grow re-grew it from its seeds silently
+        regrown = set(ed.job.regrown) if ed.job is not None else set()
+        for v in _object_seed_values(ed.seeds):
+            old = ed.accepted.get(v)
+            kept = (old is not None and (old is OPENED or id(old) in done_before)
+                    and v not in regrown)
+            if not kept:
+                ed.accepted[v] = edit
     state.selection &= set(state.object_values())
     # the seeds stay, a layer of their own: background seeds keep walling in the next object's
     # grow, and correction strokes later re-grow the object they are for
