@@ -41,8 +41,12 @@ Arrays are flat (C order) over a 3D grid ``(A, B, C)`` of fewer than 2³² voxel
 
 from __future__ import annotations
 
+import llvmlite.binding as _llvm
 import numpy as np
-from numba import njit
+from llvmlite import ir as _ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 LOCKED = np.uint8(0)   # voxel not grown into (outside the mask, or kept from existing labels)
 FREE = np.uint8(1)     # voxel the front may claim
@@ -51,6 +55,28 @@ SEED = np.uint8(2)     # seed voxel: distance 0, label fixed
 MAX_VOXELS = 2**32 - 1  # the voxel index is the low 32 bits of a heap entry
 _LOW = np.uint64(0xFFFFFFFF)
 _SHIFT = np.uint64(32)
+# LLVM's prefetch intrinsic: named for an opaque pointer since LLVM 15, for i8* before (numba
+# 0.59's llvmlite is LLVM 14)
+_PREFETCH = "llvm.prefetch.p0" if _llvm.llvm_version_info[0] >= 15 else "llvm.prefetch.p0i8"
+
+
+@intrinsic
+def _prefetch(typingctx, arr, index):
+    """Ask the CPU to bring ``arr[index]`` (the first element of that row of a C-contiguous
+    array) into the caches, for reading; nothing is read, nothing can fault."""
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        at = [args[1]] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, at, wraparound=False)
+        i8p = _ir.IntType(8).as_pointer()
+        i32 = _ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, _ir.FunctionType(_ir.VoidType(), [i8p, i32, i32, i32]), _PREFETCH)
+        # read (0), keep in all cache levels (3), data cache (1)
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+    return types.void(arr, index), codegen
 
 
 def new_heap(n_voxels):
@@ -266,6 +292,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
             heap = _room(heap, size, n_off, pos.shape[0])
         p, size = heap_pop(heap, pos, size)
         done += 1
+        if size > 0:   # the voxel popped next, most likely: its neighbourhood on its way in
+            _prefetch_neighbourhood(heap, B, C, dist, ir, bins, ridge, label)
         lp = label[p]
         dp = dist[p]
         rp = ridge[p]
@@ -302,6 +330,26 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                 label[q] = lp
                 size = heap_push(heap, pos, size, q, dbits[q])
     return heap, size, done
+
+
+@njit(cache=True, inline="always")
+def _prefetch_neighbourhood(heap, B, C, dist, ir, bins, ridge, label):
+    """Prefetch what the front reads for the voxel now at the heap's top — the next pop unless
+    the current voxel's pushes undercut it: its 9 rows of 3 neighbours in ``dist``, ``ir`` and
+    ``bins``, its own ridge and label.  Only a hint (the results do not depend on it); at 160³
+    the front waits on memory, and this overlaps the next voxel's misses with the current
+    one's work (docs/grow.md, "Fixed costs, third pass")."""
+    nxt = np.int64(heap[0] & _LOW)
+    n = dist.shape[0]
+    for da in (-1, 0, 1):
+        for db in (-1, 0, 1):
+            r = nxt + (da * B + db) * C
+            if 0 <= r < n:
+                _prefetch(dist, r)
+                _prefetch(ir, r)
+                _prefetch(bins, r)
+    _prefetch(ridge, nxt)
+    _prefetch(label, nxt)
 
 
 @njit(cache=True, inline="always")
