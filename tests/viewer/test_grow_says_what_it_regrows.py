@@ -61,3 +61,19 @@ def test_undoing_a_later_accept_keeps_the_earlier_object_accepted(state):  # noq
     assert grow_preview.accept(state)
     lab = state.labels.original()
     assert ((lab == first) == before).all()            # the box kept as it was accepted
+
+
+def test_after_undoing_the_accept_the_regrow_is_still_named(state):  # noqa: F811
+    """Ctrl+Z of the Accept of a grow that re-grew the box, then Grow again: the box is
+    re-grown again (its labels are those from before the undone grow), and the line says so."""
+    from tagcast.viewer.actions import undo
+
+    first, grown = _accepted_box_object(state)
+    second = objects.create_object(state, "part")
+    _seed(state, second, (12, 14, 14))                # on the accepted box's voxels
+    _grow(state)
+    assert "re-grows box" in state.status
+    assert grow_preview.accept(state)
+    assert undo.undo(state)
+    _grow(state)
+    assert "re-grows box" in state.status

@@ -199,14 +199,15 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     seeds, kw = grow_call(state)
     background, labels = kw.pop("background"), kw.pop("labels")
     alone = _alone(seeds, background)
-    regrown = _regrown(state, kw["model_only"])
+    settled = tuple(int(v) for v in kw["model_only"])
+    regrown = _regrown(state, settled)
     if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
         seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
     if ed.grow_overwrite:
         kw["overwrite"] = True
 
     job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone,
-                  regrown=regrown)
+                  regrown=regrown, settled=settled)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -223,17 +224,18 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
 
 
 def _regrown(state: ViewerState, settled) -> tuple[int, ...]:
-    """The accepted objects (grown and accepted, or opened with their seeds) that this grow
-    re-grows from their seeds rather than keeping: not ``settled`` — their seeds changed, or
-    another object's or the background's seeds lie on their voxels."""
+    """The objects ever accepted (grown and accepted, opened with their seeds, or settled by
+    an edit) that this grow re-grows from their seeds rather than keeping: not ``settled`` —
+    their seeds changed, another object's or the background's seeds lie on their voxels, or the
+    Accept that settled them was undone."""
     ed = editor(state)
     base = ed.preview.original if ed.preview is not None else state.labels
     if base is None or not ed.accepted:
         return ()
-    done = {id(e) for e in state.history.undo_stack}
-    return tuple(int(v) for v, edit in ed.accepted.items()
-                 if (edit is OPENED or id(edit) in done) and v in base.values
-                 and v not in settled)
+    # only objects with voxels now have something to lose (one pass over the IDs, at Grow)
+    counts = np.bincount(base.ids.ravel(), minlength=len(base.values))[:len(base.values)]
+    holding = {int(v) for v in base.values[counts > 0]}
+    return tuple(int(v) for v in ed.accepted if v in holding and v not in settled)
 
 
 def regrown_note(state: ViewerState, values) -> str:
@@ -414,11 +416,11 @@ def accept(state: ViewerState) -> bool:
     if ed.seeds is not None:       # these objects are now as accepted (until undone or re-seeded)
         # an object this grow kept (settled, not re-grown) keeps the mark it had: undoing this
         # Accept must not unsettle it, or the next Grow re-grew it from its seeds silently
-        regrown = set(ed.job.regrown) if ed.job is not None else set()
+        settled = set(ed.job.settled) if ed.job is not None else set()
         for v in _object_seed_values(ed.seeds):
             old = ed.accepted.get(v)
             kept = (old is not None and (old is OPENED or id(old) in done_before)
-                    and v not in regrown)
+                    and v in settled)
             if not kept:
                 ed.accepted[v] = edit
     state.selection &= set(state.object_values())

@@ -76,6 +76,7 @@ class GrowJob(ProgressJob):
     incremental: bool = False    # the grower continued its last front (a quick live preview)
     alone: int | None = None     # the one seeded object, when no other seed competed with it
     regrown: tuple = ()          # accepted objects this grow re-grows from their seeds
+    settled: tuple = ()          # accepted objects it keeps as they are (their seeds model-only)
 
 
 @dataclass(kw_only=True)
