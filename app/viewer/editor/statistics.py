@@ -27,6 +27,7 @@ class StatsOptions:
     rows: list = field(default_factory=list)
     labels_revision: int | None = None
     path: str = ""
+    reveal: bool = False    # scroll the panel to the whole table at its next frame (Compute)
 
 
 def compute_stats(state: ViewerState) -> list:
@@ -37,7 +38,7 @@ def compute_stats(state: ViewerState) -> list:
     image = state.volume.data if state.volume is not None and state.volume.data.ndim == 3 else None
     rows = label_stats(lab, image)      # empty objects too, as tagcast stats lists them
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
-    o.rows, o.labels_revision = rows, state.labels_revision
+    o.rows, o.labels_revision, o.reveal = rows, state.labels_revision, True
     state.status = f"statistics of {count(len(rows), 'object')}{_level_note(state)}"
     return rows
 
@@ -135,6 +136,9 @@ class StatisticsEffect(lt.LabelToolEffect):
         ui.panel.overwrite_checkbox(imgui, "stats")
         if o.rows:
             self._table(ui, imgui, st, o.rows)
+            if o.reveal:     # the section sits low in the tab: the table ran off the bottom
+                o.reveal = False
+                imgui.set_scroll_here_y(1.0)
         self.draw_job(ui, imgui, st)
 
     @staticmethod
@@ -166,3 +170,4 @@ class StatisticsEffect(lt.LabelToolEffect):
                 imgui.text(_cell(c, d))
                 ui._rect(imgui, f"edit:stats_cell:{n}:{i}")
         imgui.end_table()
+        ui._rect(imgui, "edit:stats_table")
