@@ -285,8 +285,11 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
     flat = _flat_offsets(offsets, B, C)
     done = 0
     n_off = offsets.shape[0]
-    cand = np.empty(n_off, np.int64)   # the neighbours of p that pass the climb test
+    cand = np.empty(n_off, np.int64)   # the neighbours of p that pass the lower-bound test
     cand_k = np.empty(n_off, np.int64)  # and their offsets
+    steps = np.empty(n_off)            # alpha · length: the cost's own first product
+    for k in range(n_off):
+        steps[k] = alpha * lengths[k]
     while size > 0 and done < max_pops:
         if size + n_off > heap.shape[0]:   # a pop makes at most n_off pushes
             heap = _room(heap, size, n_off, pos.shape[0])
@@ -307,7 +310,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
         if _interior(a, b, c, A, B, C):
             for k in range(n_off):
                 q = p + flat[k]
-                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ir[q, 1], dist[q])
+                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ip, ir[q, 0], ir[q, 1],
+                                    dist[q], steps[k])
         else:
             for k in range(n_off):
                 na = a + offsets[k, 0]
@@ -316,13 +320,14 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                 if na < 0 or na >= A or nb < 0 or nb >= B or nc < 0 or nc >= C:
                     continue
                 q = (na * B + nb) * C + nc
-                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ir[q, 1], dist[q])
+                m = _list_candidate(cand, cand_k, m, k, q, dp, rp, ip, ir[q, 0], ir[q, 1],
+                                    dist[q], steps[k])
         for j in range(m):   # distinct voxels: costing one leaves the others' distances as read
             q = cand[j]
             dq = dist[q]
             rq = ir[q, 1]
             climb = rq - rp if rq > rp else 0.0
-            nd = np.float32(dp + climb + alpha * lengths[cand_k[j]]
+            nd = np.float32(dp + climb + steps[cand_k[j]]
                             * (abs(ip - ir[q, 0]) + _label_cost(bins, tables, lp, q)))
             if nd < dq:
                 dist[q] = nd
@@ -353,16 +358,19 @@ def _prefetch_neighbourhood(heap, B, C, dist, ir, bins, ridge, label):
 
 
 @njit(cache=True, inline="always")
-def _list_candidate(cand, cand_k, m, k, q, dp, rp, rq, dq):
+def _list_candidate(cand, cand_k, m, k, q, dp, rp, ip, iq, rq, dq, step):
     """List neighbour ``q`` (offset ``k``) at ``cand[m]`` and return ``m + 1`` when the climb
-    alone leaves room below its distance ``dq``, else ``m`` (the entry is then overwritten):
-    written without a branch.  Every step costs ≥ 0, so a neighbour at ``dq ≤ dp`` (seeds and
-    locked voxels hold 0) or ``dp + climb ≥ dq`` cannot be improved by ``p`` — the same test as
-    ``dq <= dp or dp + climb >= dq``, as ``climb ≥ 0``."""
+    and the path's intensity term alone leave room below its distance ``dq``, else ``m`` (the
+    entry is then overwritten): written without a branch.  The step's cost is
+    ``dp + climb + step · (|I_p - I_q| + cost_l(q))`` with ``cost_l ≥ 0`` (the same float64
+    products and sums as the front's, each rounding monotone), so a neighbour at or below this
+    bound cannot be improved by ``p``: at ``dq ≤ dp`` (seeds and locked voxels hold 0) or
+    ``dp + climb ≥ dq`` — the tests the front made before — nor where ``|ΔI|`` already reaches
+    ``dq``, which spares the model tables' reads for it."""
     climb = rq - rp if rq > rp else 0.0
     cand[m] = q
     cand_k[m] = k
-    return m + (dp + climb < dq)
+    return m + (dp + climb + step * abs(ip - iq) < dq)
 
 
 @njit(cache=True)
