@@ -211,7 +211,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     says why when no level can take it: the snapshot is left in place)."""
     from tagcast.model.lut_files import load_lut
     from tagcast.viewer.actions.scene import replace_labels
-    from tagcast.viewer.editor.state import editor, mark_opened, seeds_touched
+    from tagcast.viewer.editor.state import choose_listed_object, editor, mark_opened, seeds_touched
 
     if snap.unrestorable:
         raise TagcastError(f"the autosave is not restored: {snap.unrestorable}", path=snap.folder)
@@ -239,6 +239,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
+    choose_listed_object(state)         # the Edit tab's menus name one, as after New object
     state.status = (f"restored {replace(snap, level_to_open=None).describe()}{opened} (Ctrl+Z "
                     "undoes; not saved to a file yet)")
 

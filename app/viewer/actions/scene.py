@@ -53,13 +53,14 @@ def take_saved_seeds(state: ViewerState, labels: LabelVolume | None) -> None:
     seeds = None if labels is None else labels.metadata.pop("seeds", None)
     if seeds is None or tuple(seeds.shape) != tuple(labels.ids.shape):
         return
-    from tagcast.viewer.editor.state import editor, mark_opened, seeds_touched
+    from tagcast.viewer.editor.state import choose_listed_object, editor, mark_opened, seeds_touched
 
     ed = editor(state)
     ed.seeds = seeds.astype(np.int32 if np.abs(seeds).max() < 2**31 else np.int64)
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the objects are as saved: the next Grow keeps them
+    choose_listed_object(state)         # the Edit tab's menus name one, as after New object
 
 
 def complete_lut(state: ViewerState) -> None:

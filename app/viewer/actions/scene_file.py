@@ -64,6 +64,10 @@ def show_scene(state: ViewerState, opened, scene) -> None:
         state.window, state.level = (float(x) for x in scene.window_level)
     state.camera_revision += 1
     state.history.mark_saved()
+    if state.labels is not None:       # the Edit tab's menus name an object, as after New object
+        from tagcast.viewer.editor.state import choose_listed_object
+
+        choose_listed_object(state)
     _remember(state, scene.path)
     n = len(state.object_values()) if state.labels is not None else 0
     seeds = getattr(state.editor, "seeds", None)

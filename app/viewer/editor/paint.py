@@ -20,12 +20,12 @@ from tagcast.viewer.editor.state import (
     EditorState,
     Tool,
     add_value,
+    choose_listed_object,
     editor,
     ensure_labels,
     lut_row,
     previewing,
     set_brush,
-    set_value,
 )
 
 RULE_LABELS = {"everywhere": "everywhere", "empty": "only where empty", "over": "only over object"}
@@ -43,9 +43,7 @@ class PaintEffect(BrushEffect):
     def chosen(self, state: ViewerState, ed: EditorState) -> None:
         """Paint or erase chosen with no object: the first object becomes the brush's."""
         if ed.value is None and state.labels is not None:
-            vals = state.object_values()
-            if vals:                  # through set_value: the seeds' target follows it too
-                set_value(state, vals[0])
+            choose_listed_object(state)   # through set_value: the seeds' target follows it too
 
     def start_stroke(self, state: ViewerState, ed: EditorState) -> PendingEdit:
         if previewing(state):

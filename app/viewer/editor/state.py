@@ -230,6 +230,22 @@ def set_value(state: ViewerState, value: int) -> None:
     ed.value = value
 
 
+def choose_listed_object(state: ViewerState) -> None:
+    """The Edit tab's *object* and *seeds for* choices name objects the labels hold: a choice
+    the labels still hold is kept, else the first object is chosen through :func:`set_value`
+    (the seeds follow it), as Paint's first pick and Slicer's selected segment.  Called where
+    labels come in whole — a scene opened, an autosave restored — which leave no choice of
+    their own (the live path's New object makes one)."""
+    ed = editor(state)
+    values = state.object_values() if state.labels is not None else []
+    if ed.seed_value not in values and ed.seed_value != BACKGROUND_SEED:
+        ed.seed_value = None               # another scene's object: no longer in the menu
+    if ed.value not in values:
+        ed.value = None
+        if values:
+            set_value(state, values[0])
+
+
 def scale_radius(state: ViewerState, factor: float) -> None:
     """``[`` / ``]``: brush radius × factor, kept within 0.5–500 mm."""
     ed = editor(state)
