@@ -1,6 +1,8 @@
 """The Smoothing effect: median, opening, closing, Gaussian on the chosen object (or on each
 object), or joint smoothing of all objects at once (no gaps or overlaps between them, as
-Slicer's joint smoothing).  Kernel size in mm.  One undo step."""
+Slicer's joint smoothing).  The size in mm: the kernel's diameter for median / opening /
+closing, the Gaussian's sigma for Gaussian and joint — the field is labelled by which
+(:func:`size_label`).  One undo step."""
 
 from __future__ import annotations
 
@@ -65,6 +67,17 @@ def set_smoothing(state: ViewerState, *, method=None, mm=None) -> None:
 ELLIPSOID_METHODS = ("median", "opening", "closing")
 
 
+def size_label(method: str) -> str:
+    """The size field's label for ``method``: what its millimetres are (the ImGui ID after
+    ``###`` stays one, so the field keeps focus when the method changes)."""
+    shown = "kernel (mm)" if method in ELLIPSOID_METHODS else "sigma (mm)"
+    return f"{shown}###smooth_mm"
+
+
+SIZE_TIPS = {True: "the kernel's diameter: an ellipsoid this many mm across",
+             False: "the Gaussian's sigma (standard deviation) in mm"}
+
+
 def kernel_voxels(mm: float, spacing) -> tuple[int, ...]:
     """Voxels across the median / opening / closing kernel along each axis: the ellipsoid
     ``mm`` across holds 2 * floor(mm / 2 / spacing) + 1 (so 3 mm on 3 mm voxels is 1 voxel)."""
@@ -120,8 +133,10 @@ class SmoothingEffect(lt.LabelToolEffect):
         rows.choice(ui, imgui, st, "method##smooth", SMOOTH_METHODS, o.method,
                     [METHOD_LABELS[m] for m in SMOOTH_METHODS], "edit:smooth_method",
                     set_smoothing, "method", width=220)
-        rows.millimetres(ui, imgui, st, "kernel (mm)", kernel_mm(st), "edit:smooth_mm",
+        rows.millimetres(ui, imgui, st, size_label(o.method), kernel_mm(st), "edit:smooth_mm",
                          set_smoothing, "mm")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(SIZE_TIPS[o.method in ELLIPSOID_METHODS])
         imgui.same_line()
         note, works = kernel_note(st)     # what the mm are in voxels (as Slicer shows it)
         why = (None if o.method == "joint" and st.labels is not None else
