@@ -53,6 +53,10 @@ class Snapshot:
     #: opening the level it was made at: :attr:`level_to_open`)
     unrestorable: str = ""
     level_to_open: int | None = None
+    #: how the viewer that wrote it left the work: "closed" (it closed without saving them),
+    #: "replaced" (another volume was opened over them), "" (a periodic snapshot: the viewer
+    #: stopped without closing — a crash, a kill), None (a manifest older than this field)
+    ended: str | None = None
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
@@ -64,6 +68,20 @@ class Snapshot:
         elif self.unrestorable:
             text += f": {self.unrestorable}"
         return text
+
+    def how_kept(self) -> str:
+        """The offer's second line: how these edits came to be kept — true for a close without
+        saving and for a crash alike (WALK3's CT walk: after ``kill -9`` it said the viewer had
+        "closed without saving them")."""
+        when = time.strftime("%H:%M", time.localtime(self.saved_at))
+        if self.ended == "closed":
+            return "They were kept when the viewer closed without saving them."
+        if self.ended == "replaced":
+            return "They were kept when another volume was opened in the viewer without saving them."
+        if self.ended == "":
+            return (f"The viewer stopped without closing (a crash, or it was killed): these are the "
+                    f"edits as autosaved at {when}; any made after that were not kept.")
+        return f"They were autosaved at {when} and not saved to a file."
 
 
 def _count(n: int, noun: str) -> str:
@@ -127,8 +145,10 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
             return None
         shape = tuple(int(n) for n in info["shape"])
         level = info.get("zarr_level")
+        ended = str(info["ended"] or "") if "ended" in info else None   # None: an older manifest
         snap = Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
-                        int(info["n_seed_voxels"]), shape, None if level is None else int(level))
+                        int(info["n_seed_voxels"]), shape, None if level is None else int(level),
+                        ended=ended)
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if shape == tuple(volume.data.shape[:3]):
@@ -180,10 +200,13 @@ def _atomic_replace(path: Path, write) -> None:
             tmp.unlink()
 
 
-def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int | None = None) -> None:
+def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int | None = None,
+                   ended: str = "") -> None:
     """Write one snapshot into ``folder`` (the manifest last: a crash mid-way leaves the older
     whole snapshot or none, never a half one that :func:`find` would offer); ``zarr_level``:
-    the OME-Zarr level the work was made at (offered back at it from any level)."""
+    the OME-Zarr level the work was made at (offered back at it from any level); ``ended``:
+    "closed" / "replaced" when the viewer leaves the work unsaved on purpose, "" for the
+    periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`)."""
     from tagcast.model.lut_files import save_lut
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -201,7 +224,7 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
     n_seeds = 0 if seeds is None else int(np.count_nonzero(seeds))
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
             "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds,
-            "zarr_level": zarr_level}
+            "zarr_level": zarr_level, "ended": ended}
     _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
 
 
@@ -317,8 +340,10 @@ class Autosave:
                 return
             self.save_now(state, wait=False)
 
-    def save_now(self, state: ViewerState, *, wait: bool = True) -> None:
-        """Snapshot the work now (copies taken here, written on a thread unless ``wait``)."""
+    def save_now(self, state: ViewerState, *, wait: bool = True, ended: str = "") -> None:
+        """Snapshot the work now (copies taken here, written on a thread unless ``wait``);
+        ``ended``: "closed" when the viewer closes with it unsaved, "replaced" when another
+        volume is opened over it, "" (a periodic snapshot) otherwise."""
         self._last = self.clock()
         self._written_work = work_key(state)
         lab, ed = state.labels, state.editor
@@ -333,7 +358,7 @@ class Autosave:
         level = state.volume.metadata.get("zarr_level")
         args = (root() / key, shape, ids, values,
                 None if seeds is None else seeds.copy(), state.lut.copy(),
-                None if level is None else int(level))
+                None if level is None else int(level), ended)
 
         def run():
             try:

@@ -101,7 +101,7 @@ class NothingLost:
         if st.volume is None:
             return
         if self._unsaved(st) and not self.confirmed:
-            self.autosave.save_now(st)
+            self.autosave.save_now(st, ended="closed")   # the offer says it was a close, not a crash
         elif self.autosave.owns(st.volume):
             autosave.remove(st.volume)
 
@@ -203,8 +203,8 @@ class NothingLost:
             return
         imgui.push_text_wrap_pos(imgui.get_font_size() * 35)   # a reason it cannot be restored is long
         imgui.text_wrapped(f"This volume has {self.autosave.offer.describe()}.")
+        imgui.text_wrapped(self.autosave.offer.how_kept())    # a close or a crash, as it was
         imgui.pop_text_wrap_pos()
-        imgui.text("They were kept when the viewer last closed without saving them.")
         if self._button(imgui, panel, "Restore", "restore:restore"):
             try:
                 self.restore(st)

@@ -245,7 +245,7 @@ def _keep_unsaved_work(st: ViewerState) -> str:
     from tagcast.viewer import autosave
 
     keeper = autosave.Autosave()
-    keeper.save_now(st)                       # here, before the scene changes (a few ms)
+    keeper.save_now(st, ended="replaced")     # here, before the scene changes (a few ms)
     if keeper.error:
         return f"; the unsaved edits of the previous volume are lost ({keeper.error})"
     return "; the previous volume's unsaved edits are kept: they are offered when it is opened again"
