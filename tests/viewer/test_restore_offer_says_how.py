@@ -65,3 +65,21 @@ def test_a_snapshot_from_before_the_field_makes_no_claim(make_ui, monkeypatch):
     manifest.write_text(json.dumps(info))
     lines = _offer_text(make_ui, monkeypatch)
     assert lines[1].startswith("They were autosaved at ") and "not saved to a file" in lines[1]
+
+
+def test_after_another_volume_was_opened_over_them_the_offer_says_so(make_ui, monkeypatch,
+                                                                      tmp_path):
+    import nibabel as nib
+    import numpy as np
+
+    from tests.viewer.opening import open_file
+
+    first = _state()
+    _paint(first)
+    other = tmp_path / "other.nii.gz"
+    nib.save(nib.Nifti1Image(np.zeros((8, 8, 8), np.int16), np.eye(4)), str(other))
+    open_file(first, other, "volume")           # snapshots the unsaved edits first
+    assert "unsaved edits are kept" in first.status, first.status
+    lines = _offer_text(make_ui, monkeypatch)
+    assert lines[1] == ("They were kept when another volume was opened in the viewer without "
+                        "saving them.")
