@@ -210,14 +210,17 @@ def test_a_big_volume_cross_validates_on_a_coarse_grid(monkeypatch):
     assert np.array_equal(out, grow_from_seeds(img, seeds, background=9, method="adaptive"))
 
 
-def test_cli_and_api_take_auto(tmp_path, capsys):
+@pytest.mark.parametrize("method", ["auto", "vote"])
+def test_cli_and_api_take_the_choosing_methods(method, tmp_path, capsys):
+    """``auto`` and ``vote`` (methods built of other methods) through ``tagcast.grow`` and
+    ``tagcast grow --method``: the same labels as ``grow_from_seeds``; bad seeds one line, exit 2."""
     import nibabel as nib
     import tagcast
     from tagcast.cli.main import main
 
     img, seeds = _halves()
-    want = grow_from_seeds(img, seeds, background=9, method="auto")
-    assert np.array_equal(tagcast.grow(img, seeds, background=9, method="auto"), want)
+    want = grow_from_seeds(img, seeds, background=9, method=method)
+    assert np.array_equal(tagcast.grow(img, seeds, background=9, method=method), want)
     paths = {}
     for name, data in (("img", img.transpose(2, 1, 0)), ("seeds", seeds.transpose(2, 1, 0)),
                        ("empty", np.zeros(seeds.shape[::-1], np.int16))):
@@ -225,12 +228,13 @@ def test_cli_and_api_take_auto(tmp_path, capsys):
         nib.save(nib.Nifti1Image(np.ascontiguousarray(data), np.eye(4)), paths[name])
     out = tmp_path / "out.nii.gz"
     assert main(["grow", paths["img"], "--seeds", paths["seeds"], "-o", str(out),
-                 "--background", "9", "--method", "auto"]) == 0
-    assert set(np.unique(np.asarray(nib.load(str(out)).dataobj)).tolist()) == {0, 3}
+                 "--background", "9", "--method", method]) == 0
+    got = np.asarray(nib.load(str(out)).dataobj).transpose(2, 1, 0)
+    assert np.array_equal(got, want) and set(np.unique(got).tolist()) == {0, 3}
     capsys.readouterr()
     bad = tmp_path / "bad.nii.gz"
     assert main(["grow", paths["img"], "--seeds", paths["empty"], "-o", str(bad),
-                 "--method", "auto"]) == 2
+                 "--method", method]) == 2
     err = capsys.readouterr().err
     assert err.startswith("tagcast: error:") and len(err.strip().splitlines()) == 1, err
     assert "Traceback" not in err and not bad.exists()

@@ -4,20 +4,12 @@ import numpy as np
 import pytest
 from tagcast.segmentation import GROW_METHODS, SeedGrower, SegmentationError, grow_from_seeds
 from tagcast.segmentation import grow_vote as gv
+from tests.segmentation.test_grow_auto import _halves as _auto_halves
 
 
 def _halves(n=24, depth=6, noise=20.0):
-    """Dark left, bright right, noisy; object 3 on the left, background 9 on the right."""
-    rng = np.random.default_rng(1)
-    img = np.zeros((depth, n, n), np.float32)
-    img[..., n // 2:] = 100.0
-    img += rng.normal(0, noise, img.shape).astype(np.float32)
-    seeds = np.zeros(img.shape, np.int16)
-    seeds[1, 4:6, 3:5] = 3
-    seeds[4, 18:20, 3:5] = 3
-    seeds[1, 4:6, 19:21] = 9
-    seeds[4, 18:20, 19:21] = 9
-    return img, seeds
+    """test_grow_auto's halves, noisier: object 3 on the dark left, background 9 on the right."""
+    return _auto_halves(n=n, depth=depth, noise=noise)
 
 
 def test_vote_is_listed():
@@ -115,30 +107,3 @@ def test_bad_input_is_refused_like_the_other_methods():
         SeedGrower(img, method="vote", mask=seeds == 0).grow(seeds)
     with pytest.raises(SegmentationError, match="NaN"):
         SeedGrower(np.full(img.shape, np.nan), method="vote")
-
-
-def test_cli_and_api_take_vote(tmp_path, capsys):
-    import nibabel as nib
-    import tagcast
-    from tagcast.cli.main import main
-
-    img, seeds = _halves()
-    want = grow_from_seeds(img, seeds, background=9, method="vote")
-    assert np.array_equal(tagcast.grow(img, seeds, background=9, method="vote"), want)
-    paths = {}
-    for name, data in (("img", img.transpose(2, 1, 0)), ("seeds", seeds.transpose(2, 1, 0)),
-                       ("empty", np.zeros(seeds.shape[::-1], np.int16))):
-        paths[name] = str(tmp_path / f"{name}.nii.gz")
-        nib.save(nib.Nifti1Image(np.ascontiguousarray(data), np.eye(4)), paths[name])
-    out = tmp_path / "out.nii.gz"
-    assert main(["grow", paths["img"], "--seeds", paths["seeds"], "-o", str(out),
-                 "--background", "9", "--method", "vote"]) == 0
-    got = np.asarray(nib.load(str(out)).dataobj).transpose(2, 1, 0)
-    assert np.array_equal(got, want)
-    capsys.readouterr()
-    bad = tmp_path / "bad.nii.gz"
-    assert main(["grow", paths["img"], "--seeds", paths["empty"], "-o", str(bad),
-                 "--method", "vote"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("tagcast: error:") and len(err.strip().splitlines()) == 1, err
-    assert "Traceback" not in err and not bad.exists()

@@ -45,11 +45,22 @@ def _settle(st):
     raise AssertionError("the live re-grow did not settle")
 
 
-def _fresh_grow(st):
+def _fresh_grow(st, method=None):
+    """What a fresh Grow of the editor's seeds gives (``method``: the default's when None)."""
     seeds_in, background, labels = grow_preview.grow_inputs(st)
     vol = st.volume
-    return SeedGrower(vol.data, spacing=tuple(vol.spacing)).grow(seeds_in, background=background,
-                                                                  labels=labels)
+    kw = {} if method is None else {"method": method}
+    grower = SeedGrower(vol.data, spacing=tuple(vol.spacing), **kw)
+    return grower.grow(seeds_in, background=background, labels=labels)
+
+
+def _erase_first_seeds_and_restroke(st, truth, value):
+    """Erase every seed of object ``value``, paint one new stroke inside it, settle."""
+    ed = es.editor(st)
+    ed.seeds[ed.seeds == value] = 0
+    es.seeds_touched(ed, None)
+    _stroke(st, int(value), _inside(truth, value, 3))
+    _settle(st)
 
 
 def _inside(truth, value, k):
@@ -78,9 +89,5 @@ def test_the_live_regrow_ends_as_a_full_grow_after_strokes_and_erasing(ct):
         _stroke(st, int(v), _inside(truth, v, 6))
     _settle(st)
     assert np.array_equal(st.labels.original(), _fresh_grow(st))
-    ed = es.editor(st)                                  # erase one object's first seeds
-    ed.seeds[ed.seeds == organs[0]] = 0
-    es.seeds_touched(ed, None)
-    _stroke(st, int(organs[0]), _inside(truth, organs[0], 3))
-    _settle(st)
+    _erase_first_seeds_and_restroke(st, truth, organs[0])
     assert np.array_equal(st.labels.original(), _fresh_grow(st))

@@ -4,18 +4,11 @@ the same seeds, voxel for voxel, on the shared real CT — the vote is a functio
 members' grows, and the exact follow-up replaces their continued fronts."""
 
 import numpy as np
-from tagcast.segmentation import SeedGrower
 from tagcast.viewer.editor import grow_preview, seeds
 from tagcast.viewer.editor import state as es
-from tests.viewer.test_live_regrow_exact import _grown_organs, _inside, _settle, _stroke
+from tests.viewer.test_live_regrow_exact import (_erase_first_seeds_and_restroke, _fresh_grow,
+                                                  _grown_organs, _inside, _settle, _stroke)
 from tests.viewer.test_live_regrow_exact import ct  # noqa: F401 (the fixture)
-
-
-def _fresh_vote(st):
-    seeds_in, background, labels = grow_preview.grow_inputs(st)
-    vol = st.volume
-    grower = SeedGrower(vol.data, spacing=tuple(vol.spacing), method="vote")
-    return grower.grow(seeds_in, background=background, labels=labels)
 
 
 def test_the_vote_live_regrow_ends_as_a_full_vote_grow(ct):  # noqa: F811
@@ -27,15 +20,8 @@ def test_the_vote_live_regrow_ends_as_a_full_vote_grow(ct):  # noqa: F811
     for v in organs:                                    # corrections: live re-grows
         _stroke(st, int(v), _inside(truth, v, 6))
     _settle(st)
-    want = _fresh_vote(st)
+    want = _fresh_grow(st, "vote")
     assert np.array_equal(st.labels.original(), want)
-    seeds_in, background, labels = grow_preview.grow_inputs(st)
-    adaptive_only = SeedGrower(st.volume.data, spacing=tuple(st.volume.spacing)).grow(
-        seeds_in, background=background, labels=labels)
-    assert not np.array_equal(want, adaptive_only)      # the vote changed something here
-    ed = es.editor(st)                                  # erase one object's first seeds
-    ed.seeds[ed.seeds == organs[0]] = 0
-    es.seeds_touched(ed, None)
-    _stroke(st, int(organs[0]), _inside(truth, organs[0], 3))
-    _settle(st)
-    assert np.array_equal(st.labels.original(), _fresh_vote(st))
+    assert not np.array_equal(want, _fresh_grow(st))    # the vote changed something here
+    _erase_first_seeds_and_restroke(st, truth, organs[0])
+    assert np.array_equal(st.labels.original(), _fresh_grow(st, "vote"))
