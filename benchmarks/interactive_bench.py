@@ -130,22 +130,35 @@ def _watershed(img, spacing):
     return grow
 
 
-def _fastgrowcut(img, spacing):
+# itk-growcut 1.0.1's FastGrowCut never grows a seed that lies on a face of the volume (a seed
+# at x = 0 labels itself only; at x = 1 it spreads — docs/grow.md "Why adaptive starts low on
+# the CHO nuclei").  The protocol puts background dots on slice 0 and corrective discs wherever
+# errors are widest, so unpadded, the peer lost every face seed.  It is run on the volume padded
+# by one voxel per face (edge values, no seeds there) and its labels cropped back:
+# FASTGROWCUT_PAD = 0 gives the unpadded runs of the earlier tables.
+FASTGROWCUT_PAD = 1
+
+
+def _fastgrowcut(img, spacing, pad=None):
     import itk
 
-    image = itk.image_from_array(np.ascontiguousarray(img, np.float32))
+    pad = FASTGROWCUT_PAD if pad is None else pad
+    width = ((pad, pad),) * 3
+    inner = (slice(pad, -pad or None),) * 3
+    image = itk.image_from_array(np.ascontiguousarray(np.pad(img, width, mode="edge"),
+                                                      np.float32))
     image.SetSpacing([float(s) for s in spacing[::-1]])  # itk indexes the array reversed
 
     def grow(seeds):
         kind = itk.UC if seeds.max() < 256 else itk.US
         dtype = np.uint8 if kind is itk.UC else np.uint16
-        seed_img = itk.image_from_array(np.ascontiguousarray(seeds, dtype))
+        seed_img = itk.image_from_array(np.ascontiguousarray(np.pad(seeds, width), dtype))
         seed_img.CopyInformation(image)
         flt = itk.FastGrowCut[itk.Image[itk.F, 3], itk.Image[kind, 3]].New()
         flt.SetInput(image)
         flt.SetSeedImage(seed_img)
         flt.Update()
-        out = itk.array_from_image(flt.GetOutput()).astype(np.int32)
+        out = itk.array_from_image(flt.GetOutput())[inner].astype(np.int32)
         return np.where(out == BG, 0, out)
     return grow
 
@@ -218,6 +231,8 @@ def method_factories(names=None):
     out = {m: _tagcast(m) for m in ours}
     out.update({"watershed": _watershed, "FastGrowCut": _fastgrowcut,
                 "random walker": _random_walker})
+    if names and "FastGrowCut-unpadded" in names:   # the earlier tables' peer (face seeds dead)
+        out["FastGrowCut-unpadded"] = lambda img, spacing: _fastgrowcut(img, spacing, pad=0)
     out.update({name: _tagcast(method, **options)   # candidates (docs/grow.md)
                 for name, (method, options) in VARIANTS.items() if names and name in names})
     out.update({name: _vote(**rule) for name, rule in VOTE_VARIANTS.items()

@@ -89,6 +89,23 @@ def test_random_walker_peer_returns_the_seed_values_not_skimage_indices():
     assert set(np.unique(out)) <= {0, 3, 6} and ib._seed_changes(out, seeds) == 0
 
 
+def test_the_fastgrowcut_peer_grows_seeds_on_the_volume_faces():
+    """itk-growcut's FastGrowCut leaves a seed on a face of the volume to itself; the benchmark
+    pads its input by one voxel so the protocol's face seeds (background dots on slice 0,
+    discs at an error's widest slice) count for the peer as for every other method."""
+    pytest.importorskip("itk")
+    rng = np.random.default_rng(0)
+    img = (10 + rng.normal(0, 1, (16, 16, 16))).astype(np.float32)
+    seeds = np.zeros(img.shape, np.int32)
+    seeds[3, 3, 3], seeds[12, 12, 0] = 1, 2                  # seed 2 on the face x = 0
+    grown = {pad: ib._fastgrowcut(img, (1.0, 1.0, 1.0), pad=pad)(seeds) for pad in (0, 1)}
+    assert (grown[0] == 2).sum() == 1                        # the library's behaviour, unpadded
+    assert grown[1].shape == img.shape and (grown[1] == 2).sum() > img.size // 4
+    assert grown[1][3, 3, 3] == 1 and grown[1][12, 12, 0] == 2
+    assert ib.method_factories(["FastGrowCut"])["FastGrowCut"] is ib._fastgrowcut
+    assert ib.FASTGROWCUT_PAD == 1
+
+
 def test_a_method_with_another_neighbourhood_and_the_exact_regrow():
     img, truth, spacing, occupied = ib.gc.lesion_case(n=20)
     seeds = ib.gc.draw_seeds(truth, occupied=occupied)
