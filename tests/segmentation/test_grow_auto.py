@@ -182,9 +182,11 @@ def test_auto_picks_the_method_that_is_clearly_right(name, right, monkeypatch):
                                                method=right))
 
 
-def test_bad_input_is_one_line():
+@pytest.mark.parametrize("method", ["auto", "sobel-watershed", "vote"])
+def test_bad_input_is_one_line(method):
+    """The methods grown by their own modules refuse bad input as the others do."""
     img, seeds = _halves()
-    grower = SeedGrower(img, method="auto")
+    grower = SeedGrower(img, method=method)
     with pytest.raises(SegmentationError, match="seeds are empty"):
         grower.grow(np.zeros_like(seeds))
     with pytest.raises(SegmentationError, match="background value 4"):
@@ -192,7 +194,9 @@ def test_bad_input_is_one_line():
     with pytest.raises(SegmentationError, match="differs from the image shape"):
         grower.grow(seeds[:2])
     with pytest.raises(SegmentationError, match="no seeds inside the mask"):
-        SeedGrower(img, method="sobel-watershed", mask=seeds == 0).grow(seeds)
+        SeedGrower(img, method=method, mask=seeds == 0).grow(seeds)
+    with pytest.raises(SegmentationError, match="NaN"):
+        SeedGrower(np.full(img.shape, np.nan), method=method)
 
 
 def test_a_big_volume_cross_validates_on_a_coarse_grid(monkeypatch):

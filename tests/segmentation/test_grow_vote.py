@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from tagcast.segmentation import GROW_METHODS, SeedGrower, SegmentationError, grow_from_seeds
+from tagcast.segmentation import GROW_METHODS, SeedGrower, grow_from_seeds
 from tagcast.segmentation import grow_vote as gv
 from tests.segmentation.test_grow_auto import _halves as _auto_halves
 
@@ -92,18 +92,3 @@ def test_a_big_volume_grows_the_helpers_on_a_coarse_grid():
     assert np.all(out[at] == np.where(seeds[at] == 9, 0, seeds[at]))
     # a clean two-region image: the coarse helpers agree with adaptive everywhere that counts
     assert np.array_equal(out, grow_from_seeds(img, seeds, background=9))
-
-
-def test_bad_input_is_refused_like_the_other_methods():
-    img, seeds = _halves()
-    grower = SeedGrower(img, method="vote")
-    with pytest.raises(SegmentationError, match="seeds are empty"):
-        grower.grow(np.zeros_like(seeds))
-    with pytest.raises(SegmentationError, match="background value 4"):
-        grower.grow(seeds, background=4)
-    with pytest.raises(SegmentationError, match="differs from the image shape"):
-        grower.grow(seeds[:2])
-    with pytest.raises(SegmentationError, match="no seeds inside the mask"):
-        SeedGrower(img, method="vote", mask=seeds == 0).grow(seeds)
-    with pytest.raises(SegmentationError, match="NaN"):
-        SeedGrower(np.full(img.shape, np.nan), method="vote")

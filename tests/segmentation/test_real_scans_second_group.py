@@ -72,12 +72,18 @@ def test_case_groups_select_what_they_say():
     assert ib.second_held_out_cases(True, report=pytest.fail) == ({}, {})
 
 
-def test_all_cases_include_the_second_group(monkeypatch):
+def loads_asked(monkeypatch):
+    """The case names ``real_scans.load`` is asked for from now on (it loads nothing)."""
     asked = []
 
     def fake_load(names, report=print):
         asked.extend(names)
         return {}
     monkeypatch.setattr(real_scans, "load", fake_load)
+    return asked
+
+
+def test_all_cases_include_the_second_group(monkeypatch):
+    asked = loads_asked(monkeypatch)
     ib.second_held_out_cases(names=ib.case_names(None))
     assert asked == list(real_scans.HELD_OUT_2)

@@ -19,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from benchmarks import interactive_bench as ib  # noqa: E402
 from benchmarks import real_scans  # noqa: E402
-from tests.segmentation.test_real_scans_second_group import _load_or_skip  # noqa: E402
+from tests.segmentation.test_real_scans_second_group import _load_or_skip, loads_asked  # noqa: E402,E501
 
 # name → (shape after preparation, spacing in mm, {label: voxels}, package spec in provenance)
 EXPECTED = {
@@ -116,23 +116,13 @@ def test_group_names_select_what_they_say():
 
 
 def test_all_cases_include_the_third_group(monkeypatch):
-    asked = []
-
-    def fake_load(names, report=print):
-        asked.extend(names)
-        return {}
-    monkeypatch.setattr(real_scans, "load", fake_load)
+    asked = loads_asked(monkeypatch)
     ib.third_held_out_cases(names=ib.case_names(None))
     assert asked == list(real_scans.HELD_OUT_3)
 
 
 def test_tuning_2_loads_every_earlier_real_case_and_no_third_group_case(monkeypatch):
-    asked = []
-
-    def fake_load(names, report=print):
-        asked.extend(names)
-        return {}
-    monkeypatch.setattr(real_scans, "load", fake_load)
+    asked = loads_asked(monkeypatch)
     names = ib.case_names(["tuning-2"])
     ib.cases(False, names)
     ib.second_held_out_cases(names=names)
