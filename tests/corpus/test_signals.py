@@ -92,11 +92,11 @@ def _interrupt(big, tmp_path, how: str, command: str):
         proc = _start("relabel", big / "lab.nii.gz", "-o", f"{out}/", "--map", "1:1", cwd=work)
     landed = _wait_for_temporary(proc, work)
     if not landed:
-        proc.communicate(timeout=300)
+        proc.communicate(timeout=HANG_S)
         pytest.skip(f"{command} finished before the temporary was seen (machine too fast)")
     proc.send_signal({"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM,
                       "SIGKILL": signal.SIGKILL}[how])
-    _, err = proc.communicate(timeout=300)
+    _, err = proc.communicate(timeout=HANG_S)
     return proc.returncode, err, out, work
 
 
@@ -122,7 +122,7 @@ def test_what_sigkill_leaves_is_removed_by_the_next_write(big, tmp_path, command
     left = _temporaries(work)
     assert left      # the temporary (and the claim) of the killed writer
     again = _start("islands", big / "lab.nii.gz", "-o", work / "later.nii.gz", cwd=work)
-    _, err2 = again.communicate(timeout=300)
+    _, err2 = again.communicate(timeout=HANG_S)
     assert again.returncode == 0, err2
     after = _temporaries(work)
     OUTCOMES.append((f"SIGKILL during {command}, then a later write",
@@ -139,7 +139,7 @@ def test_a_second_writer_of_one_output_is_refused_while_the_first_holds_it(big, 
     try:
         assert holder.stdout.readline().strip() == "held"
         second = _start("islands", big / "lab.nii.gz", "-o", out, cwd=tmp_path)
-        _, err = second.communicate(timeout=300)
+        _, err = second.communicate(timeout=HANG_S)
         lines = err.strip().splitlines()
         ok = second.returncode == 2 and len(lines) == 1 and f"pid {holder.pid}" in lines[0]
         OUTCOMES.append(("a second writer while the first holds the output",
@@ -151,7 +151,7 @@ def test_a_second_writer_of_one_output_is_refused_while_the_first_holds_it(big, 
         holder.kill()
         holder.wait()
     third = _start("islands", big / "lab.nii.gz", "-o", out, cwd=tmp_path)   # holder is gone
-    _, err = third.communicate(timeout=300)
+    _, err = third.communicate(timeout=HANG_S)
     assert third.returncode == 0, err
     assert out.exists() and _temporaries(tmp_path) == []
 
@@ -160,7 +160,7 @@ def test_two_converts_to_one_output_never_both_replace_it(big, tmp_path):
     out = tmp_path / "same.ome.zarr"
     procs = [_start("convert", big / "img.nii.gz", "-o", out, "--chunks", "32", cwd=tmp_path)
              for _ in range(2)]
-    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    results = [(p.wait(timeout=HANG_S), p.stderr.read()) for p in procs]
     codes = sorted(rc for rc, _ in results)
     for rc, err in results:
         if rc == 2:
@@ -189,7 +189,7 @@ def test_two_processes_sharing_the_pyramid_cache_agree(big, tmp_path):
                                "--map", "3:1"], env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for o in outs]
     for p in procs:
-        _, err = p.communicate(timeout=300)
+        _, err = p.communicate(timeout=HANG_S)
         assert p.returncode == 0, err
     a, b = (np.asarray(nib.load(str(o)).dataobj) for o in outs)
     expect = data.astype(np.int64)

@@ -273,7 +273,7 @@ def test_a_file_dropped_on_the_real_window_is_read_by_the_job(xvfb_display, tmp_
     env.pop("WAYLAND_DISPLAY", None)
     env.pop("PYOPENGL_PLATFORM", None)
     res = subprocess.run([sys.executable, "-c", DROP_SCRIPT, str(path)], cwd=REPO, env=env,
-                         capture_output=True, text=True, timeout=300, check=False)
+                         capture_output=True, text=True, timeout=HANG_S, check=False)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out == {"read_on": ["tagcast-open"], "path": str(path), "shape": [40, 36, 30], "error": None}
