@@ -54,6 +54,7 @@ watershed and FastGrowCut.
     python3 -m benchmarks.interactive_bench --cases tuning-2 --timing 0     # all 15 seen before
     python3 -m benchmarks.interactive_bench --cases tuning-3 --timing 0     # all 19 seen before
     python3 -m benchmarks.interactive_bench --cases held-out-4 --timing 0   # the fourth group
+    python3 -m benchmarks.interactive_bench --cases tuning-4 --timing 0     # all 23 seen before
     python3 -m benchmarks.interactive_bench --cases none --timing 256     # the timing row only
     python3 -m benchmarks.interactive_bench --methods adaptive@6,adaptive@26,watershed,FastGrowCut
 
@@ -374,7 +375,7 @@ def cases(quick=False, names=None, report=print):
 
 
 GROUPS = ("tuning", "held-out", "held-out-2", "held-out-3", "tuning-2", "held-out-4",
-          "tuning-3")
+          "tuning-3", "tuning-4")
 
 
 def case_names(names):
@@ -383,7 +384,10 @@ def case_names(names):
     held-out group: its four real cases and the two Voronoi volumes), ``held-out-2``,
     ``held-out-3``, ``tuning-2`` (tuning + held-out + held-out-2: every case seen before the
     third group), ``held-out-4`` and ``tuning-3`` (tuning-2 + held-out-3: every case seen before
-    the fourth group, 19); None (all) and lists of case names stay as they are."""
+    the fourth group, 19) and ``tuning-4`` (tuning-3 + held-out-4: every case seen before the
+    fifth group, 23); None (all) and lists of case names stay as they are."""
+    if names == ["tuning-4"]:
+        return case_names(["tuning-3"]) + list(HELD_OUT_REAL_4)
     if names == ["held-out-4"]:
         return list(HELD_OUT_REAL_4)
     if names == ["tuning-3"]:
@@ -590,7 +594,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", help="comma-separated case names, or one group: tuning, "
                     "held-out (the first held-out group), held-out-2 (the second), held-out-3 "
                     "(the third), tuning-2 (tuning + held-out + held-out-2), held-out-4 (the "
-                    "fourth), tuning-3 (tuning-2 + held-out-3) (default all)")
+                    "fourth), tuning-3 (tuning-2 + held-out-3), tuning-4 (tuning-3 + held-out-4) "
+                    "(default all)")
     ap.add_argument("--methods", help="comma-separated methods (default all)")
     ap.add_argument("--rw-max-voxels", type=int, default=400_000)
     ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "
