@@ -29,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SegmentationError
+# the coarse grid of auto's folds: the same whole factors, block means and nearest copies
+from .grow_auto import _block_mean, _coarse_factor, _coarse_nearest, _coarse_seeds
 from .grow_features import as_grid
 
 BASE = "adaptive"                            # the member whose label stands unless outvoted
@@ -68,13 +70,6 @@ def return_islands(votes, base, taken, seeds, background):
     return out
 
 
-def coarse_factor(shape, limit):
-    """Per-axis whole factors bringing ``shape`` under ``limit`` voxels (all 1 when it is)."""
-    from .grow_auto import _coarse_factor
-
-    return _coarse_factor(shape, limit)
-
-
 class VoteGrow:
     """The ``"vote"`` grow body: three member growers on one image, their labels voted.
 
@@ -90,12 +85,10 @@ class VoteGrow:
         grid = self.base._grid
         self.factor = (1, 1, 1)
         if coarse_above is not None and int(np.prod(grid)) > coarse_above:
-            self.factor = coarse_factor(grid, coarse_above)
+            self.factor = _coarse_factor(grid, coarse_above)
         self._grid = grid
         self._mask = self.base.mask          # on the 3D grid, or None
         if any(k > 1 for k in self.factor):
-            from .grow_auto import _block_mean, _coarse_nearest
-
             small = _block_mean(as_grid(np.asarray(image, np.float32)), self.factor)
             sp = tuple(float(s) * k for s, k in zip(self.base.spacing, self.factor))
             cmask = None if self._mask is None else _coarse_nearest(self._mask, self.factor)
@@ -121,8 +114,6 @@ class VoteGrow:
         if self.factor == (1, 1, 1):
             return [as_grid(g.grow(seeds, background=background, labels=labels, **kw))
                     for g in self.helpers.values()]
-        from .grow_auto import _coarse_nearest, _coarse_seeds
-
         f = self.factor
         small = _coarse_seeds(as_grid(np.asarray(seeds)), f)
         small_labels = None if labels is None else _coarse_nearest(as_grid(np.asarray(labels)), f)
