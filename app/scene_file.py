@@ -11,7 +11,10 @@ A scene is two files side by side:
   absolute path as a fall-back when the manifest was moved without the image), the image's grid
   (shape, spacing: a different image under the same name is refused), the segmentation's file
   name, the LUT (names, colours and opacity, visibility, modes — the focus set is the visible
-  objects, also listed as ``"focus"``), and the view: camera, render settings, window/level.
+  objects, also listed as ``"focus"``), the view: camera, render settings, window/level — and
+  the Edit tab's choices (``"edit"``: ``{"object": V, "seeds_for": V or "background"}``, the
+  object last worked on and the seeds' target, brought back on open; a scene saved before it
+  has none and opens choosing the first object).
 
 The two files change as a pair (:func:`write_scene`): the new segmentation is written whole
 under a pending name beside them (``.NAME.pending.seg.nrrd``, itself written atomically by
@@ -98,6 +101,8 @@ class SceneFile:
     #: the files a killed save of this scene had left (its pending segmentation, the temporary
     #: it was writing), removed on reading; empty when there were none
     removed_leftover: tuple = ()
+    #: the Edit tab's object and seeds target as saved (``"edit"``), None: saved without them
+    edit: dict | None = None
 
 
 # ---- what an earlier save left -----------------------------------------------------------------
@@ -165,11 +170,12 @@ def _settle_previous_save(manifest: Path) -> None:
 # ---- writing ----------------------------------------------------------------------------------
 
 def write_scene(path, *, volume, labels=None, lut=None, seeds=None, camera=None, settings=None,
-                window_level=None, force: bool = False) -> Path:
+                window_level=None, edit=None, force: bool = False) -> Path:
     """Write a scene (see the module doc) for ``volume`` (read from a file) and its ``labels``,
     ``lut``, grow ``seeds`` (the labels' grid; 0 none, a label value, -1 background), ``camera``
-    (an OrbitCamera), ``settings`` (RenderSettings) and ``window_level``.  Refuses an existing
-    manifest or segmentation unless ``force``; returns the manifest's path."""
+    (an OrbitCamera), ``settings`` (RenderSettings), ``window_level`` and ``edit`` (the Edit
+    tab's ``{"object", "seeds_for"}``, :func:`tagcast.viewer.editor.state.edit_choice`).
+    Refuses an existing manifest or segmentation unless ``force``; returns the manifest's path."""
     from tagcast.atomic import atomic_write_text, check_writable
     from tagcast.output_claim import release_output
 
@@ -191,7 +197,7 @@ def write_scene(path, *, volume, labels=None, lut=None, seeds=None, camera=None,
             write_labels(labels, str(pending), force=True, lut=lut, like=volume, seeds=seeds)
             digest = file_sha256(pending)
         text = json.dumps(_manifest(manifest, image, volume, labels, lut, seg, seeds, camera,
-                                    settings, window_level, digest), indent=1)
+                                    settings, window_level, digest, edit), indent=1)
         written = atomic_write_text(manifest, text + "\n", force=force)  # the new scene exists now
     except BaseException:
         release_output(manifest)
@@ -247,7 +253,7 @@ def coarse_level_refusal(volume, labels, level: int) -> str:
 
 
 def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds, camera,
-              settings, window_level, digest: str | None = None) -> dict:
+              settings, window_level, digest: str | None = None, edit=None) -> dict:
     lut_dict = lut.to_dict() if lut is not None else None
     focus = None if lut is None or labels is None else \
         [int(v) for v in labels.values[1:] if (e := lut.entries.get(int(v))) is None or e.visible]
@@ -259,7 +265,7 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
     if window_level is not None:
         view["window"], view["level"] = float(window_level[0]), float(window_level[1])
     n_seeds = 0 if seeds is None or labels is None else int(np.count_nonzero(seeds))
-    return {"format": FORMAT, "version": VERSION,
+    info = {"format": FORMAT, "version": VERSION,
             "image": _relative(image, manifest),
             "image_absolute": str(image),
             "grid": {"shape": [int(n) for n in volume.data.shape[:3]],
@@ -268,6 +274,9 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
             "segmentation_sha256": digest,
             "seed_voxels": n_seeds,
             "lut": lut_dict, "focus": focus, "view": view}
+    if edit is not None and labels is not None:
+        info["edit"] = {k: _plain(edit.get(k)) for k in EDIT_KEYS}
+    return info
 
 
 def _relative(image: Path, manifest: Path) -> str:
@@ -330,7 +339,28 @@ def read_scene(path) -> SceneFile:
         raise TagcastError(f"\"focus\" must be a list of label values, got {focus!r}; {REOPEN}",
                            path=manifest)
     return SceneFile(manifest, image, seg_path, shape, spacing, lut, focus, view.get("camera"),
-                     view.get("render"), wl, leftover)
+                     view.get("render"), wl, leftover, _edit_choice(manifest, info))
+
+
+#: the keys of a manifest's ``"edit"``: the Edit tab's object and the seeds' target
+EDIT_KEYS = ("object", "seeds_for")
+
+
+def _edit_choice(manifest: Path, info: dict) -> dict | None:
+    """The manifest's ``"edit"`` checked: each key a label value, null (or for ``seeds_for``
+    ``"background"``); None when the scene has none (saved before it was recorded)."""
+    edit = info.get("edit")
+    if edit is None:
+        return None
+    ok = isinstance(edit, dict) and all(
+        v is None or (isinstance(v, int) and not isinstance(v, bool) and v != 0)
+        or (k == "seeds_for" and v == "background") for k, v in
+        ((k, edit.get(k)) for k in EDIT_KEYS))
+    if not ok:
+        raise TagcastError(f"\"edit\" must hold \"object\" (a label value or null) and "
+                           f"\"seeds_for\" (a label value, \"background\" or null), got {edit!r}; "
+                           f"{REOPEN}", path=manifest)
+    return {k: edit.get(k) for k in EDIT_KEYS}
 
 
 def _is_sha256(text) -> bool:
