@@ -342,25 +342,31 @@ def read_scene(path) -> SceneFile:
                      view.get("render"), wl, leftover, _edit_choice(manifest, info))
 
 
-#: the keys of a manifest's ``"edit"``: the Edit tab's object and the seeds' target
+#: the keys of a manifest's ``"edit"``: the Edit tab's object and the seeds' target, and how
+#: "seeds for: Background" is written there (an object: its label value)
 EDIT_KEYS = ("object", "seeds_for")
+EDIT_BACKGROUND = "background"
 
 
 def _edit_choice(manifest: Path, info: dict) -> dict | None:
-    """The manifest's ``"edit"`` checked: each key a label value, null (or for ``seeds_for``
-    ``"background"``); None when the scene has none (saved before it was recorded)."""
+    """The manifest's ``"edit"`` checked (:func:`edit_entry_ok`); None when the scene has none
+    (saved before it was recorded)."""
     edit = info.get("edit")
     if edit is None:
         return None
-    ok = isinstance(edit, dict) and all(
-        v is None or (isinstance(v, int) and not isinstance(v, bool) and v != 0)
-        or (k == "seeds_for" and v == "background") for k, v in
-        ((k, edit.get(k)) for k in EDIT_KEYS))
-    if not ok:
+    if not (isinstance(edit, dict) and all(edit_entry_ok(k, edit.get(k)) for k in EDIT_KEYS)):
         raise TagcastError(f"\"edit\" must hold \"object\" (a label value or null) and "
-                           f"\"seeds_for\" (a label value, \"background\" or null), got {edit!r}; "
-                           f"{REOPEN}", path=manifest)
+                           f"\"seeds_for\" (a label value, \"{EDIT_BACKGROUND}\" or null), got "
+                           f"{edit!r}; {REOPEN}", path=manifest)
     return {k: edit.get(k) for k in EDIT_KEYS}
+
+
+def edit_entry_ok(key: str, value) -> bool:
+    """Whether ``value`` can be the ``"edit"`` entry ``key``: null, a nonzero integer label
+    value, or for ``seeds_for`` :data:`EDIT_BACKGROUND`."""
+    if value is None or (key == "seeds_for" and value == EDIT_BACKGROUND):
+        return True
+    return isinstance(value, int) and not isinstance(value, bool) and value != 0
 
 
 def _is_sha256(text) -> bool:

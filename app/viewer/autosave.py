@@ -57,6 +57,9 @@ class Snapshot:
     #: "replaced" (another volume was opened over them), "" (a periodic snapshot: the viewer
     #: stopped without closing — a crash, a kill), None (a manifest older than this field)
     ended: str | None = None
+    #: the Edit tab's object and seeds target when it was written (``{"object", "seeds_for"}``,
+    #: brought back by Restore); None: a manifest older than this field, or a damaged one
+    edit: dict | None = None
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
@@ -148,7 +151,7 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
         ended = str(info["ended"] or "") if "ended" in info else None   # None: an older manifest
         snap = Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
                         int(info["n_seed_voxels"]), shape, None if level is None else int(level),
-                        ended=ended)
+                        ended=ended, edit=_edit_choice(info))
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if shape == tuple(volume.data.shape[:3]):
@@ -167,6 +170,17 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
         f"{_fmt(volume.data.shape[:3])}, which no level of this file matches, so they cannot be "
         f"restored here; open the volume at that resolution (e.g. the same --gpu-budget as "
         f"then) to restore them — they stay in {folder} until then or until Discard"))
+
+
+def _edit_choice(info: dict) -> dict | None:
+    """A manifest's ``"edit"`` (the Edit tab's choices), or None where it has none or a damaged
+    one (Restore then chooses as for an older snapshot: the work itself is still offered)."""
+    from tagcast.scene_file import EDIT_KEYS, edit_entry_ok
+
+    edit = info.get("edit")
+    if not isinstance(edit, dict) or not all(edit_entry_ok(k, edit.get(k)) for k in EDIT_KEYS):
+        return None
+    return {k: edit.get(k) for k in EDIT_KEYS}
 
 
 def _over_budget(shape, n_objects: int, budget_mb: float | None) -> str:
@@ -201,12 +215,13 @@ def _atomic_replace(path: Path, write) -> None:
 
 
 def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int | None = None,
-                   ended: str = "") -> None:
+                   ended: str = "", edit: dict | None = None) -> None:
     """Write one snapshot into ``folder`` (the manifest last: a crash mid-way leaves the older
     whole snapshot or none, never a half one that :func:`find` would offer); ``zarr_level``:
     the OME-Zarr level the work was made at (offered back at it from any level); ``ended``:
     "closed" / "replaced" when the viewer leaves the work unsaved on purpose, "" for the
-    periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`)."""
+    periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`); ``edit``: the Edit
+    tab's object and seeds target (:func:`tagcast.viewer.editor.state.edit_choice`)."""
     from tagcast.model.lut_files import save_lut
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -225,16 +240,24 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
             "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds,
             "zarr_level": zarr_level, "ended": ended}
+    if edit is not None:
+        info["edit"] = {k: v if v is None or isinstance(v, str) else int(v) for k, v in edit.items()}
     _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
 
 
 def restore(state: ViewerState, snap: Snapshot) -> None:
-    """Put a snapshot's labels (one undo step) and seeds back into the open scene — first
-    opening the OME-Zarr level it was made at when the viewer shows another (a TagcastError
-    says why when no level can take it: the snapshot is left in place)."""
+    """Put a snapshot's labels (one undo step), seeds and the Edit tab's object and seeds target
+    back into the open scene — first opening the OME-Zarr level it was made at when the viewer
+    shows another (a TagcastError says why when no level can take it: the snapshot is left in
+    place)."""
     from tagcast.model.lut_files import load_lut
     from tagcast.viewer.actions.scene import replace_labels
-    from tagcast.viewer.editor.state import choose_listed_object, editor, mark_opened, seeds_touched
+    from tagcast.viewer.editor.state import (
+        choose_recorded_objects,
+        editor,
+        mark_opened,
+        seeds_touched,
+    )
 
     if snap.unrestorable:
         raise TagcastError(f"the autosave is not restored: {snap.unrestorable}", path=snap.folder)
@@ -262,7 +285,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
-    choose_listed_object(state)         # the Edit tab's menus name one, as after New object
+    choose_recorded_objects(state, snap.edit)   # the object worked on (older: the first one)
     state.status = (f"restored {replace(snap, level_to_open=None).describe()}{opened} (Ctrl+Z "
                     "undoes; not saved to a file yet)")
 
@@ -346,6 +369,8 @@ class Autosave:
         volume is opened over it, "" (a periodic snapshot) otherwise."""
         self._last = self.clock()
         self._written_work = work_key(state)
+        from tagcast.viewer.editor.state import edit_choice
+
         lab, ed = state.labels, state.editor
         seeds = getattr(ed, "seeds", None)
         if lab is None and seeds is None:
@@ -358,7 +383,7 @@ class Autosave:
         level = state.volume.metadata.get("zarr_level")
         args = (root() / key, shape, ids, values,
                 None if seeds is None else seeds.copy(), state.lut.copy(),
-                None if level is None else int(level), ended)
+                None if level is None else int(level), ended, edit_choice(state))
 
         def run():
             try:

@@ -13,15 +13,18 @@ from tagcast.wording import count
 
 def save_scene(state: ViewerState, path, force: bool = False) -> str:
     """Write the open scene — image path, labels with the seed layer (``.seg.nrrd``), LUT, focus,
-    camera, render settings — as ``path`` (``.tagcast.json`` added when missing); refuses to
-    replace files unless ``force`` (the overwrite switch).  Clears the unsaved-edits state (the
-    close prompt no longer asks); returns the manifest's path."""
+    camera, render settings, the Edit tab's object and seeds target — as ``path``
+    (``.tagcast.json`` added when missing); refuses to replace files unless ``force`` (the
+    overwrite switch).  Clears the unsaved-edits state (the close prompt no longer asks);
+    returns the manifest's path."""
     from tagcast.scene_file import write_scene
+    from tagcast.viewer.editor.state import edit_choice
 
     seeds = getattr(state.editor, "seeds", None)
     written = write_scene(path, volume=state.volume, labels=state.labels, lut=state.lut,
                           seeds=seeds, camera=state.camera, settings=state.settings,
-                          window_level=(state.window, state.level), force=force)
+                          window_level=(state.window, state.level), edit=edit_choice(state),
+                          force=force)
     state.history.mark_saved()
     _remember(state, written)
     n_seeds = 0 if seeds is None or state.labels is None else int((seeds != 0).sum())
@@ -64,10 +67,10 @@ def show_scene(state: ViewerState, opened, scene) -> None:
         state.window, state.level = (float(x) for x in scene.window_level)
     state.camera_revision += 1
     state.history.mark_saved()
-    if state.labels is not None:       # the Edit tab's menus name an object, as after New object
-        from tagcast.viewer.editor.state import choose_listed_object
+    if state.labels is not None:       # the Edit tab's menus: the object last worked on
+        from tagcast.viewer.editor.state import choose_recorded_objects
 
-        choose_listed_object(state)
+        choose_recorded_objects(state, scene.edit)   # (an older scene: the first object)
     _remember(state, scene.path)
     n = len(state.object_values()) if state.labels is not None else 0
     seeds = getattr(state.editor, "seeds", None)

@@ -20,6 +20,7 @@ from tagcast.model import labels as label_table
 from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import ViewerState, label_value
+from tagcast.scene_file import EDIT_BACKGROUND, edit_entry_ok
 from tagcast.viewer.jobs import ProgressJob
 
 if TYPE_CHECKING:
@@ -77,6 +78,7 @@ class GrowJob(ProgressJob):
     alone: int | None = None     # the one seeded object, when no other seed competed with it
     regrown: tuple = ()          # accepted objects this grow re-grows from their seeds
     settled: tuple = ()          # accepted objects it keeps as they are (their seeds model-only)
+    kept_cuts: dict = field(default_factory=dict)  # re-grown object → its cut voxels kept cut
 
 
 @dataclass(kw_only=True)
@@ -244,6 +246,42 @@ def choose_listed_object(state: ViewerState) -> None:
         ed.value = None
         if values:
             set_value(state, values[0])
+
+
+#: how a saved scene and an autosave write "seeds for: Background" (objects: their label value)
+BACKGROUND_CHOICE = EDIT_BACKGROUND
+
+
+def edit_choice(state: ViewerState) -> dict:
+    """The Edit tab's *object* and *seeds for* choices as a saved scene and an autosave record
+    them: ``{"object": value or None, "seeds_for": value, "background" or None}``."""
+    ed = state.editor
+    if ed is None:
+        return {"object": None, "seeds_for": None}
+    target = BACKGROUND_CHOICE if ed.seed_value == BACKGROUND_SEED else ed.seed_value
+    return {"object": ed.value, "seeds_for": target}
+
+
+def choose_recorded_objects(state: ViewerState, choice: dict | None) -> None:
+    """Bring back the *object* and *seeds for* choices a scene or an autosave recorded
+    (:func:`edit_choice`) — the object the user last worked on — where the labels still hold
+    them; the rest (none recorded: a file older than the record; an object gone) as
+    :func:`choose_listed_object` chooses.  A recorded object without a usable seeds target
+    takes the seeds too (as :func:`set_value` makes them follow)."""
+    if choice is None:
+        choose_listed_object(state)
+        return
+    ed = editor(state)
+    values = state.object_values() if state.labels is not None else []
+    obj, target = choice.get("object"), choice.get("seeds_for")
+    ed.value = obj if obj is not None and edit_entry_ok("object", obj) and obj in values else None
+    if target == BACKGROUND_CHOICE:
+        ed.seed_value = BACKGROUND_SEED
+    elif target is not None and edit_entry_ok("seeds_for", target) and target in values:
+        ed.seed_value = target
+    else:
+        ed.seed_value = ed.value
+    choose_listed_object(state)
 
 
 def scale_radius(state: ViewerState, factor: float) -> None:
