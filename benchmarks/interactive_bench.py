@@ -55,6 +55,7 @@ watershed and FastGrowCut.
     python3 -m benchmarks.interactive_bench --cases tuning-3 --timing 0     # all 19 seen before
     python3 -m benchmarks.interactive_bench --cases held-out-4 --timing 0   # the fourth group
     python3 -m benchmarks.interactive_bench --cases tuning-4 --timing 0     # all 23 seen before
+    python3 -m benchmarks.interactive_bench --cases held-out-5 --timing 0   # the fifth group
     python3 -m benchmarks.interactive_bench --cases none --timing 256     # the timing row only
     python3 -m benchmarks.interactive_bench --methods adaptive@6,adaptive@26,watershed,FastGrowCut
 
@@ -92,6 +93,8 @@ HELD_OUT_REAL_3 = real_scans.HELD_OUT_3   # the third held-out group (fresh, rea
 THIRD_TITLE = "Held-out cases, third group"
 HELD_OUT_REAL_4 = real_scans.HELD_OUT_4   # the fourth held-out group (fresh, real only)
 FOURTH_TITLE = "Held-out cases, fourth group"
+HELD_OUT_REAL_5 = real_scans.HELD_OUT_5   # the fifth held-out group (fresh, real only)
+FIFTH_TITLE = "Held-out cases, fifth group"
 DISC_MM = 3.0
 NOC_CAP = 10
 NOC_LEVELS = (0.85, 0.90)
@@ -375,7 +378,7 @@ def cases(quick=False, names=None, report=print):
 
 
 GROUPS = ("tuning", "held-out", "held-out-2", "held-out-3", "tuning-2", "held-out-4",
-          "tuning-3", "tuning-4")
+          "tuning-3", "tuning-4", "held-out-5")
 
 
 def case_names(names):
@@ -385,7 +388,10 @@ def case_names(names):
     ``held-out-3``, ``tuning-2`` (tuning + held-out + held-out-2: every case seen before the
     third group), ``held-out-4`` and ``tuning-3`` (tuning-2 + held-out-3: every case seen before
     the fourth group, 19) and ``tuning-4`` (tuning-3 + held-out-4: every case seen before the
-    fifth group, 23); None (all) and lists of case names stay as they are."""
+    fifth group, 23) and ``held-out-5`` (the fifth group, run by name only until its judging
+    run); None (all) and lists of case names stay as they are."""
+    if names == ["held-out-5"]:
+        return list(HELD_OUT_REAL_5)
     if names == ["tuning-4"]:
         return case_names(["tuning-3"]) + list(HELD_OUT_REAL_4)
     if names == ["held-out-4"]:
@@ -433,6 +439,15 @@ def fourth_held_out_cases(quick=False, names=None, report=print):
     """The fourth held-out group (:data:`real_scans.HELD_OUT_4`), as :func:`second_held_out_cases`
     (in the default all since its one judging run, 18:37 UTC 24 Dec; until then by name only)."""
     return _real_group_cases(HELD_OUT_REAL_4, quick, names, report)
+
+
+def fifth_held_out_cases(quick=False, names=None, report=print):
+    """The fifth held-out group (:data:`real_scans.HELD_OUT_5`), as :func:`second_held_out_cases`,
+    but by name only: the default (all, ``names`` None) leaves it out until its one judging run,
+    so that no grow method meets these cases before it."""
+    if names is None:
+        return {}, {}
+    return _real_group_cases(HELD_OUT_REAL_5, quick, names, report)
 
 
 def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
@@ -594,8 +609,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", help="comma-separated case names, or one group: tuning, "
                     "held-out (the first held-out group), held-out-2 (the second), held-out-3 "
                     "(the third), tuning-2 (tuning + held-out + held-out-2), held-out-4 (the "
-                    "fourth), tuning-3 (tuning-2 + held-out-3), tuning-4 (tuning-3 + held-out-4) "
-                    "(default all)")
+                    "fourth), tuning-3 (tuning-2 + held-out-3), tuning-4 (tuning-3 + held-out-4), "
+                    "held-out-5 (the fifth; by name only) (default all but held-out-5)")
     ap.add_argument("--methods", help="comma-separated methods (default all)")
     ap.add_argument("--rw-max-voxels", type=int, default=400_000)
     ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "
@@ -612,15 +627,18 @@ def main(argv=None) -> int:
     held2, prov2 = second_held_out_cases(args.quick, names)
     held3, prov3 = third_held_out_cases(args.quick, names)
     held4, prov4 = fourth_held_out_cases(args.quick, names)
+    held5, prov5 = fifth_held_out_cases(args.quick, names)
     prov.update(prov2)
     prov.update(prov3)
     prov.update(prov4)
+    prov.update(prov5)
     print("Cases and provenance:")
     for k, v in prov.items():
-        if k in tuning or k in held or k in held2 or k in held3 or k in held4:
+        if k in tuning or k in held or k in held2 or k in held3 or k in held4 or k in held5:
             group = "tuning" if k in tuning else "held out" if k in held else \
                 "held out, second group" if k in held2 else "held out, third group" \
-                if k in held3 else "held out, fourth group"
+                if k in held3 else "held out, fourth group" if k in held4 else \
+                "held out, fifth group"
             print(f"- {k} ({group}): {v}")
     print("\nRuns (mean Dice after each round):")
     res_t = run_all(tuning, factories, rounds=rounds, noc_cap=noc_cap,
@@ -633,7 +651,9 @@ def main(argv=None) -> int:
                      rw_max_voxels=args.rw_max_voxels)
     res_h4 = run_all(held4, factories, rounds=rounds, noc_cap=noc_cap,
                      rw_max_voxels=args.rw_max_voxels)
-    alone = res_h2 or res_h3 or res_h4   # a group run alone prints only its own tables
+    res_h5 = run_all(held5, factories, rounds=rounds, noc_cap=noc_cap,
+                     rw_max_voxels=args.rw_max_voxels)
+    alone = res_h2 or res_h3 or res_h4 or res_h5   # a group run alone prints only its tables
     default = GROW_DEFAULT_METHOD if any(m.partition("@")[0] == GROW_DEFAULT_METHOD
                                          for m in factories) else next(iter(factories))
     if res_t or not alone:
@@ -646,6 +666,8 @@ def main(argv=None) -> int:
         print_table(THIRD_TITLE, res_h3, rounds)
     if res_h4:
         print_table(FOURTH_TITLE, res_h4, rounds)
+    if res_h5:
+        print_table(FIFTH_TITLE, res_h5, rounds)
     ours = [m for m in factories if m == default or m.startswith(default + "@")] or [default]
     for m in ours:   # the default, and its neighbourhood variants when asked for
         if res_t or not alone:
@@ -658,9 +680,11 @@ def main(argv=None) -> int:
             print_summary(THIRD_TITLE, res_h3, rounds, m)
         if res_h4:
             print_summary(FOURTH_TITLE, res_h4, rounds, m)
+        if res_h5:
+            print_summary(FIFTH_TITLE, res_h5, rounds, m)
     tables = [(t, r) for t, r in (("Tuning subset", res_t), ("Held-out cases", res_h),
                                   (SECOND_TITLE, res_h2), (THIRD_TITLE, res_h3),
-                                  (FOURTH_TITLE, res_h4)) if r]
+                                  (FOURTH_TITLE, res_h4), (FIFTH_TITLE, res_h5)) if r]
     means = {t: print_means(t, r, rounds) for t, r in tables}
     if len(tables) > 1:   # e.g. --cases tuning-2: the means over every case run
         means["all"] = print_means("All cases run", {k: v for _, r in tables
@@ -674,7 +698,8 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"rounds": rounds, "tuning": res_t, "held_out": res_h, "held_out_2": res_h2,
-             "held_out_3": res_h3, "held_out_4": res_h4, "means": means, "timing": row,
+             "held_out_3": res_h3, "held_out_4": res_h4, "held_out_5": res_h5,
+             "means": means, "timing": row,
              "provenance": prov}, indent=1, default=str))
     return 0
 
