@@ -93,10 +93,22 @@ VIEWER_BACKGROUND_SEED = -1   # the viewer's seed layer marks background seeds s
 
 def _seed_layer(args, seeds_lv):
     """The seeds to grow: a viewer segmentation (.seg.nrrd with the seed layer it saves) gives
-    its seed layer — its objects are the last result, not seeds — else the file's values."""
+    its seed layer — its objects are the last result, not seeds — else the file's values.
+    The layer's cut markers (voxels cut from an object since its Accept, below the background
+    seed value) are no seeds: they go to ``args.cut_markers`` (flat indices, values), and the
+    grow leaves those voxels out (every object re-grows here, as the viewer keeps the cuts of
+    the objects it re-grows)."""
+    import numpy as np
+
+    args.cut_markers = None
     layer = seeds_lv.metadata.get("seeds")
     if layer is None:
         return _file_values(seeds_lv)
+    at = np.flatnonzero(layer < VIEWER_BACKGROUND_SEED)
+    if at.size:
+        args.cut_markers = (at, layer.reshape(-1)[at].copy())
+        layer = layer.copy()
+        layer.reshape(-1)[at] = 0
     if not layer.any():   # "the seeds file has no painted voxels" while its objects have some
         raise TagcastError("its seed layer (the viewer's grow seeds) is empty: paint seeds in the "
                            "viewer and save again, or give a label file whose values are the "
@@ -140,6 +152,13 @@ def _seeds_kept(seeds, background):
     elif (out == VIEWER_BACKGROUND_SEED).any():
         return None
     return out
+
+
+def _with_cut_markers(kept, markers):
+    """The seed layer written beside OUT with the cut markers it was read with put back."""
+    if kept is not None and markers is not None:
+        kept.reshape(-1)[markers[0]] = markers[1]
+    return kept
 
 
 def _load_on_grid(tio, path, vol, what):
@@ -191,6 +210,9 @@ def run(args) -> int:
             raise TagcastError(f"none of the object seeds in {args.seeds} lies inside this mask; "
                                "give a mask that covers the seeds, or paint seeds inside it",
                                path=args.mask)
+    if args.cut_markers is not None:       # the voxels cut since an Accept stay out of the grow
+        mask = np.ones(seeds.shape, bool) if mask is None else mask.copy()
+        mask.reshape(-1)[args.cut_markers[0]] = False
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
@@ -225,8 +247,9 @@ def run(args) -> int:
                            metadata={"source": f"tagcast grow ({args.method})",
                                      "source_grid": vol.metadata.get("source_grid")})
     written = tio.write_labels(lv, out_name, force=args.force, lut=lut, mask_numbering=numbering,
-                               seeds=_seeds_kept(seeds, args.background) if kind == "seg-nrrd"
-                               else None)
+                               seeds=_with_cut_markers(_seeds_kept(seeds, args.background),
+                                                       args.cut_markers)
+                               if kind == "seg-nrrd" else None)
     values, counts = np.unique(result[result != 0], return_counts=True)
     print(f"{written}: {count(len(values), 'object')} grown from the seeds ({args.method})")
     for v, c in list(zip(values, counts))[:20]:

@@ -24,6 +24,7 @@ from tagcast.model.labels import LabelVolume
 from tagcast.viewer.fine_levels import check_editable
 from tagcast.model.lut import LookupTable
 from tagcast.model.state import Edit, ViewerState
+from tagcast.viewer.editor import cuts
 from tagcast.viewer.editor.history import RegionSide
 from tagcast.viewer.editor.state import (
     BACKGROUND_SEED,
@@ -72,7 +73,7 @@ def grow_inputs(state: ViewerState):
     for the grower — the labels from before the preview, never the preview itself.  The seeds of
     settled (accepted, untouched) objects are left out: :func:`grow_call` hands them to the
     grower as model-only seeds instead."""
-    seeds, background, labels, settled = _inputs(state)
+    seeds, background, labels, settled, _ = _inputs(state)
     return _without(seeds, settled), background, labels
 
 
@@ -87,9 +88,33 @@ def grow_call(state: ViewerState):
     """(seeds, keyword arguments) of ``SeedGrower.grow`` for the current seeds: the settled
     objects keep their voxels (locked as kept labels) while their seeds still count for the
     object models (``model_only``), so a correction after Accept is grown against models that
-    know the accepted objects — as a fresh Grow of every seed would be."""
-    seeds, background, labels, settled = _inputs(state)
-    return seeds, {"background": background, "labels": labels, "model_only": tuple(settled)}
+    know the accepted objects — as a fresh Grow of every seed would be.  ``kw["cuts"]`` is not
+    the grower's: (flat indices, values) of the voxels cut from the objects this grow re-grows,
+    locked in ``labels`` under a value no seed has — :func:`keep_cuts` puts their values back
+    into the result (:mod:`tagcast.viewer.editor.cuts`)."""
+    seeds, background, labels, settled, kept = _inputs(state)
+    return seeds, {"background": background, "labels": labels, "model_only": tuple(settled),
+                   "cuts": kept}
+
+
+def keep_cuts(result: np.ndarray, kept) -> np.ndarray:
+    """``result`` (a grow of :func:`grow_call`'s inputs) with the cut voxels it kept locked
+    holding their values again (in place; also with ``overwrite``, where nothing was locked)."""
+    at, values = kept
+    if at.size:
+        result = np.ascontiguousarray(result)
+        result.reshape(-1)[at] = values
+    return result
+
+
+def full_grow(state: ViewerState, grower) -> np.ndarray:
+    """What Grow gives for the current seeds on ``grower`` (a SeedGrower of the volume): a full
+    flood of :func:`grow_call`'s inputs, cuts kept — the reference the live re-grow equals."""
+    seeds, kw = grow_call(state)
+    kept = kw.pop("cuts")
+    if hasattr(grower, "reset_front"):
+        grower.reset_front()
+    return keep_cuts(grower.grow(seeds, **kw), kept)
 
 
 def _inputs(state: ViewerState):
@@ -103,14 +128,14 @@ def _inputs(state: ViewerState):
         if drop.size:
             seeds = seeds.copy()
             seeds.ravel()[drop] = 0
-    if seeds is None or not np.any((seeds != 0) & (seeds != BACKGROUND_SEED)):
+    if seeds is None or not np.any(seeds > 0):       # cut markers (< BACKGROUND_SEED) are no seeds
         raise TagcastError("nothing to grow: paint seeds for at least one object first (Seeds "
                            "tool, g), and background seeds around it")
     known = [0] if base is None else [int(v) for v in base.values]
     top = max(known + [int(seeds.max()), *state.lut.entries])
     # a copy (background seeds get a real value) in the smallest dtype that holds every value
     dtype = np.int16 if top + 1 < 2**15 else (np.int32 if top + 1 < 2**31 else np.int64)
-    out = seeds.astype(dtype)
+    out = cuts.without_cuts(seeds).astype(dtype)
     # seeds of accepted objects with no new strokes since, all inside the object: it stays as
     # accepted (its voxels are kept labels that wall the front in) instead of being re-grown
     settled = _settled_values(state, seeds, base)
@@ -131,13 +156,37 @@ def _inputs(state: ViewerState):
         # a seed on a kept voxel of another object (one without seeds, which the grower keeps
         # locked) would be dropped: the voxel is the seed's, so it is freed for it
         labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
-    return out, background, labels, settled
+    labels, kept = _lock_cuts(seeds, base, labels, settled, top)
+    return out, background, labels, settled, kept
+
+
+def _lock_cuts(seeds: np.ndarray, base, labels, settled, top: int):
+    """(labels, (flat indices, values)): the voxels cut from the objects this grow re-grows
+    (seeded, not settled) locked in ``labels`` under ``top + 2`` — a value no seed or background
+    has, so the grower keeps them and no object grows into them — and the values they hold now
+    (:func:`keep_cuts` writes them back)."""
+    growing = _object_seed_values(seeds) - set(settled)
+    at = cuts.locked_cuts(seeds, growing)
+    if not at.size:
+        return labels, (at, np.zeros(0, np.int64))
+    now = (np.zeros(at.size, np.int64) if base is None
+           else base.values[base.ids.ravel()[at]].astype(np.int64))
+    from tagcast.model.labels import smallest_int_dtype
+
+    wall = top + 2
+    if labels is None:
+        labels = np.zeros(seeds.shape, smallest_int_dtype(0, wall))
+    elif np.iinfo(labels.dtype).max < wall:
+        labels = labels.astype(smallest_int_dtype(int(labels.min()), wall))
+    labels.reshape(-1)[at] = wall
+    return labels, (at, now)
 
 
 def _seeds_on_others(seeds: np.ndarray, base) -> tuple[np.ndarray, set[int]]:
     """(flat indices of the seed voxels that lie on another object's voxels, those objects'
     values) — corrections painted over an object (seeds are sparse: only they are read)."""
     at = np.flatnonzero(seeds)
+    at = at[seeds.ravel()[at] >= BACKGROUND_SEED]          # cut markers correct nothing
     under = base.values[base.ids.ravel()[at]]
     wrong = (under != 0) & (under != seeds.ravel()[at])
     return at[wrong], {int(v) for v in np.unique(under[wrong])}
@@ -197,17 +246,18 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     from tagcast.segmentation.grow import SeedGrower
 
     seeds, kw = grow_call(state)
-    background, labels = kw.pop("background"), kw.pop("labels")
+    background, labels, kept = kw.pop("background"), kw.pop("labels"), kw.pop("cuts")
     alone = _alone(seeds, background)
     settled = tuple(int(v) for v in kw["model_only"])
     regrown = _regrown(state, settled)
+    kept_cuts = _kept_counts(ed.seeds, kept[0])
     if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
         seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
     if ed.grow_overwrite:
         kw["overwrite"] = True
 
     job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone,
-                  regrown=regrown, settled=settled)
+                  regrown=regrown, settled=settled, kept_cuts=kept_cuts)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -215,7 +265,7 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
         out = grower.grow(seeds, background=background, labels=labels, progress=progress,
                           cancel=cancel, **kw)
         job.incremental = bool(getattr(grower, "last_was_incremental", False))
-        return out
+        return keep_cuts(out, kept)
 
     job.fn = run
     ed.job = job.start()
@@ -238,15 +288,29 @@ def _regrown(state: ViewerState, settled) -> tuple[int, ...]:
     return tuple(int(v) for v in ed.accepted if v in holding and v not in settled)
 
 
-def regrown_note(state: ViewerState, values) -> str:
+def _kept_counts(seeds: np.ndarray, at: np.ndarray) -> dict[int, int]:
+    """``{object: its cut voxels this grow keeps cut}`` of the locked cut voxels ``at``."""
+    if not at.size:
+        return {}
+    objs, n = np.unique(cuts.cut_object(seeds.reshape(-1)[at].astype(np.int64)),
+                        return_counts=True)
+    return {int(v): int(k) for v, k in zip(objs, n)}
+
+
+def regrown_note(state: ViewerState, values, kept_cuts=None) -> str:
     """What the preview line adds when accepted objects are re-grown: a re-grow starts from
-    their seeds, so a cut or paint made on them since their Accept is not kept — Discard keeps
-    them as they were ('' when none)."""
+    their seeds, so paint added to them since their Accept is grown again, while the voxels cut
+    from them since (``kept_cuts``: object → voxels) stay cut — Discard keeps them as they were
+    ('' when none)."""
     if not values:
         return ""
+    kept_cuts = kept_cuts or {}
     names = ", ".join(lut_row(state, v).name for v in values)
+    cut = [f"{count(kept_cuts[v], 'voxel')} cut from {lut_row(state, v).name}"
+           for v in values if kept_cuts.get(v)]
+    kept = f"{', '.join(cut)} since its Accept stay cut; " if cut else ""
     return (f" — re-grows {names} from its seeds (seeds changed, or other seeds lie on its "
-            "voxels): cuts and paint on it since its Accept are not kept; Discard keeps it")
+            f"voxels): {kept}paint added since its Accept is grown again; Discard keeps it")
 
 
 def _alone(seeds: np.ndarray, background) -> int | None:
@@ -306,7 +370,7 @@ def poll(state: ViewerState) -> bool:
         ed.preview.alone = job.alone
         if job.alone is not None:
             state.status = f"grow preview: {alone_warning(state)}"
-        state.status += regrown_note(state, job.regrown)
+        state.status += regrown_note(state, job.regrown, job.kept_cuts)
     return True
 
 

@@ -213,6 +213,7 @@ def restore_region(state: ViewerState, side: RegionSide) -> None:
     if side.layer == "seeds":
         ed = editor(state)
         seed_layer(state, int(side.block.max(initial=0)))
+        seed_layer(state, int(side.block.min(initial=0)))    # a cut marker is below 0
         ed.seeds[side.box] = side.block
         seeds_touched(ed, side.box)
         ed.seeds_wiped += 1

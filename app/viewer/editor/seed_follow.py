@@ -16,6 +16,10 @@ islands`` do for a ``.seg.nrrd``'s seed layer:
   otherwise (a split piece, the object a Logical *add* grew into); any other seed on a voxel an
   object took (a background seed under a painted or thresholded object, a third object's) goes.
 
+A voxel an accepted object lost that holds no seed after the edit is marked "cut from" it in
+the same layer (:mod:`tagcast.viewer.editor.cuts`): a later Grow that re-grows the object keeps
+it as the edit left it.  Delete drops an object's markers, Merge gives them to the kept object.
+
 An object given seeds it did not have (a split piece, a painted object over another's seeds) is
 settled as the edit left it, as an accepted one: the next Grow keeps its voxels rather than
 flooding it from the few seeds it inherited.  Background seeds on voxels that became background,
@@ -28,13 +32,14 @@ from __future__ import annotations
 import numpy as np
 from tagcast.model import label_edits as le
 from tagcast.model.state import ViewerState
+from tagcast.viewer.editor import cuts
 from tagcast.viewer.editor.history import PendingEdit, commit_together
 from tagcast.viewer.editor.state import editor, seed_layer, seeds_touched
 
 
 def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
     """Give the seeds of each value of ``mapping`` ``{old value: new value}`` their new value
-    (0: the seeds go).  Returns the seed layer's :class:`PendingEdit` (commit it with the labels'
+    (0: the seeds go), and its cut markers the new value's (0: they go).  Returns the seed layer's :class:`PendingEdit` (commit it with the labels'
     step through :func:`commit`)."""
     mapping = {int(k): int(v) for k, v in mapping.items() if int(k) != int(v)}
     ed = editor(state)
@@ -42,11 +47,14 @@ def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
     if ed.seeds is None or not mapping:
         return pending
     at = np.flatnonzero(ed.seeds)
-    targets = ed.seeds.ravel()[at]
-    hit = np.isin(targets, list(mapping))
+    targets = ed.seeds.ravel()[at].astype(np.int64)
+    marker = cuts.is_cut(targets)
+    of = np.where(marker, cuts.cut_object(targets), targets)   # a cut marker's object
+    hit = np.isin(of, list(mapping))
     if not hit.any():
         return pending
-    new = np.array([mapping[int(t)] for t in targets[hit]], np.int64)
+    to = np.array([mapping[int(t)] for t in of[hit]], np.int64)
+    new = np.where(marker[hit] & (to != 0), cuts.cut_marker(to), to)   # cuts follow the object
     _write(state, pending, at[hit], new)
     return pending
 
@@ -62,7 +70,10 @@ def follow_voxels(state: ViewerState, box, before_ids: np.ndarray,
     * it became object Y: a seed of the object that lost it becomes Y's; any other seed that is
       not Y's (a background seed, a third object's) goes — the edit is the user's newer word on
       the voxel (a background seed left under a painted or thresholded object made the next
-      Grow carve the voxel out again).
+      Grow carve the voxel out again);
+    * an accepted object lost it and no seed lies on it now: it is marked "cut from" that
+      object, so no later Grow gives it back (:mod:`tagcast.viewer.editor.cuts`); a marker of
+      the object that took the voxel back goes.
 
     Returns the seed layer's PendingEdit (commit it through :func:`commit`)."""
     ed = editor(state)
@@ -71,25 +82,61 @@ def follow_voxels(state: ViewerState, box, before_ids: np.ndarray,
         return pending
     lab = state.labels
     after_ids = lab.ids[box] if after_ids is None else after_ids
+    table = lab.values if before_values is None else np.asarray(before_values)
+    _follow_seeds(state, pending, box, before_ids, after_ids, table)
+    _mark_cuts(state, pending, box, before_ids, after_ids, table)
+    return pending
+
+
+def _follow_seeds(state, pending, box, before_ids, after_ids, table) -> None:
+    """The seeds (and cut markers) on the voxels the edit changed follow them (the rules of
+    :func:`follow_voxels`); the layer is sparse: only its painted voxels are read."""
+    ed = editor(state)
+    lab = state.labels
     block = ed.seeds[box]
     local = np.flatnonzero(block)
     if not local.size:
-        return pending
-    table = lab.values if before_values is None else np.asarray(before_values)
+        return
     targets = block.ravel()[local].astype(np.int64)
     was = table[before_ids.ravel()[local]].astype(np.int64)
     now = lab.values[after_ids.ravel()[local]].astype(np.int64)
-    changed = (was != now) & (targets != now)
+    marker = cuts.is_cut(targets)
+    changed = (was != now) & (targets != now) & ~marker
     lost = changed & (now == 0) & (targets == was)          # its own object lost the voxel
     taken = changed & (now != 0)                            # an object took the voxel
-    moved = lost | taken
+    back = marker & (was != now) & (cuts.cut_object(targets) == now)   # given back by the edit
+    moved = lost | taken | back
     if not moved.any():
-        return pending
+        return
     new = np.where(taken & (targets == was), now, 0)[moved]
-    coords = np.unravel_index(local[moved], block.shape)    # in the whole layer:
-    flat = np.ravel_multi_index(tuple(c + s.start for c, s in zip(coords, box)), ed.seeds.shape)
-    _write(state, pending, flat, new)
-    return pending
+    _write(state, pending, _flat_in_layer(ed, box, block.shape, local[moved]), new)
+
+
+def _mark_cuts(state, pending, box, before_ids, after_ids, table) -> None:
+    """Mark the voxels the edit took from accepted objects (:func:`cuts.to_mark`)."""
+    ed = editor(state)
+    if not ed.accepted:
+        return
+    lab = state.labels
+    if table is lab.values or np.array_equal(table, lab.values):
+        local = np.flatnonzero(before_ids != after_ids)
+    else:
+        local = np.flatnonzero(table[before_ids] != lab.values[after_ids])
+    if not local.size:
+        return
+    was = table[before_ids.ravel()[local]].astype(np.int64)
+    now = lab.values[after_ids.ravel()[local]].astype(np.int64)
+    seeds_at = ed.seeds[box].ravel()[local]
+    mark = cuts.to_mark(was, now, seeds_at, ed.accepted)
+    if mark.any():
+        _write(state, pending, _flat_in_layer(ed, box, before_ids.shape, local[mark]),
+               cuts.cut_marker(was[mark]))
+
+
+def _flat_in_layer(ed, box, shape, local: np.ndarray) -> np.ndarray:
+    """Flat indices in the whole seed layer of the flat indices ``local`` of a ``box`` block."""
+    coords = np.unravel_index(local, shape)
+    return np.ravel_multi_index(tuple(c + s.start for c, s in zip(coords, box)), ed.seeds.shape)
 
 
 def commit(state: ViewerState, pendings, description: str):

@@ -18,7 +18,7 @@ from tagcast.model import slices
 from tagcast.model.state import ViewerState, label_value
 from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
-from tagcast.viewer.editor import grow_preview
+from tagcast.viewer.editor import cuts, grow_preview
 from tagcast.viewer.editor.brush import BrushEffect
 from tagcast.viewer.editor.history import PendingEdit
 from tagcast.viewer.editor.state import (
@@ -52,6 +52,8 @@ class SeedsEffect(BrushEffect):
     def paint_dab(self, state, ed, brush, pending) -> None:
         val = 0 if ed.seed_erase else ed.seed_value
         ok = brush.mask
+        if val == 0:         # erasing seeds leaves the cut markers (they are no seeds)
+            ok = ok & ~cuts.is_cut(ed.seeds[brush.box])
         if ed.intensity_range is not None:
             ok = ok & le.editable(ed.seeds[brush.box], image_block=state.volume.data[brush.box],
                                   intensity_range=ed.intensity_range)
@@ -60,7 +62,7 @@ class SeedsEffect(BrushEffect):
             # the objects whose seeds this dab changed re-grow at the next Grow
             diff = change.before != change.after
             touched = np.unique(np.concatenate([change.before[diff], change.after[diff]]))
-            ed.regrow_values.update(int(v) for v in touched if v not in (0, BACKGROUND_SEED))
+            ed.regrow_values.update(int(v) for v in touched if v > 0)
             pending.add(change, upload=False)
             seeds_touched(ed, change.box)
             ed.seeds_wiped += val == 0       # painting only adds points over the picture
@@ -224,14 +226,18 @@ def set_live(state: ViewerState, live: bool) -> None:
 
 # ---- the layer -----------------------------------------------------------------------------------
 def clear_seeds(state: ViewerState) -> None:
-    """Remove every seed (one undo step)."""
+    """Remove every seed (one undo step); the cut markers stay (they record the user's cuts,
+    :mod:`tagcast.viewer.editor.cuts`)."""
     ed = editor(state)
-    if ed.seeds is None or not ed.seeds.any():
+    if ed.seeds is None:
+        return
+    seeded = cuts.is_seed(ed.seeds)
+    if not seeded.any():
         return
     pending = PendingEdit(state, "seeds")
-    box = le.bbox(ed.seeds != 0)
+    box = le.bbox(seeded)
     before = ed.seeds[box].copy()
-    ed.seeds[box] = 0
+    ed.seeds[box][seeded[box]] = 0
     pending.add(le.LabelChange(box, before, ed.seeds[box].copy()), upload=False)
     pending.commit("clear seeds")
     seeds_touched(ed, box)
@@ -252,9 +258,10 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
         return img
     index = int(state.cursor[slices.fixed_axis(view)])
     sl = slices.extract(ed.seeds, view, index)
-    if not sl.any():
+    painted = cuts.is_seed(sl)                   # cut markers are not drawn
+    if not painted.any():
         return img
-    for v in np.unique(sl[sl != 0]):
+    for v in np.unique(sl[painted]):
         if v == BACKGROUND_SEED:
             rgb = (255, 255, 255)
         else:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 from tagcast.model.state import ViewerState
+from tagcast.viewer.editor.cuts import is_seed
 from tagcast.viewer.editor.state import BACKGROUND_SEED, lut_row
 
 _VERT = """
@@ -74,11 +75,12 @@ def wipe_key(state: ViewerState) -> tuple:
 
 
 def seed_voxels(seeds: np.ndarray, box=None) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3) voxel indices and (N,) values of the seeds in ``box`` (None: everywhere)."""
+    """(N, 3) voxel indices and (N,) values of the seeds in ``box`` (None: everywhere); cut
+    markers (:mod:`tagcast.viewer.editor.cuts`) are not seeds and not drawn."""
     if box is None:
-        ijk = np.argwhere(seeds != 0)
+        ijk = np.argwhere(is_seed(seeds))
     else:
-        ijk = np.argwhere(seeds[box] != 0) + np.array([s.start for s in box])
+        ijk = np.argwhere(is_seed(seeds[box])) + np.array([s.start for s in box])
     return ijk, seeds[tuple(ijk.T)]
 
 

@@ -10,8 +10,8 @@ Rectangles are recorded as ``edit:<name>`` for the headless tests.
 
 from __future__ import annotations
 
-import numpy as np
 from tagcast.model.state import ViewerState
+from tagcast.viewer.editor.cuts import seed_count
 from tagcast.viewer import disabled
 from tagcast.viewer.actions import files, popup
 from tagcast.viewer.editor import objects, tools
@@ -167,7 +167,7 @@ class EditTab(Tab):
         every frame it would cost the UI ~0.1 s)."""
         key = (id(ed.seeds), ed.seeds_revision)
         if getattr(self, "_seeds_counted", (None, 0))[0] != key:
-            n = 0 if ed.seeds is None else int(np.count_nonzero(ed.seeds))
+            n = seed_count(ed.seeds)          # cut markers are not seeds
             self._seeds_counted = (key, n)
         return self._seeds_counted[1]
 
