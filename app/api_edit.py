@@ -84,7 +84,9 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     ``tagcast.segmentation.GROW_METHODS``, None for the default).  ``background`` is the seed
     value that marks background (it becomes 0).  ``seeds`` loaded from a segmentation the viewer
     saved (``.seg.nrrd`` with a seed layer) grows that seed layer, background seeds included,
-    as ``tagcast grow --seeds`` does.  Returns labels in seed values."""
+    as ``tagcast grow --seeds`` does; the voxels it marks as cut from an object since its
+    Accept stay out of the grow (0), as the viewer keeps them when it re-grows that object.
+    Returns labels in seed values."""
     from tagcast import segmentation
 
     img = _image_array(image)
@@ -93,9 +95,19 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
     seed_values, background = _seeds_to_grow(seeds, background)
+    cut = seed_values < VIEWER_BACKGROUND_SEED if _is_seed_layer(seeds) else None
+    if cut is not None and cut.any():       # cut markers: no seeds, and no object grows there
+        seed_values, kw["mask"] = np.where(cut, 0, seed_values), ~cut
     with _clean_errors():
         return segmentation.grow_from_seeds(img, seed_values, background=background,
                                             spacing=sp, **kw)
+
+
+def _is_seed_layer(seeds) -> bool:
+    """Whether ``seeds`` is a segmentation the viewer saved with its seed layer."""
+    from tagcast.model.labels import LabelVolume
+
+    return isinstance(seeds, LabelVolume) and seeds.metadata.get("seeds") is not None
 
 
 #: the value of background seeds in a viewer segmentation's seed layer (as ``tagcast grow``)
