@@ -305,6 +305,8 @@ class SeedGrower:
         if method in DELEGATED:
             if method == "vote":
                 from .grow_vote import body_for
+            elif method == "adaptive-lone":
+                from .grow_lone import body_for
             else:
                 from .grow_auto import body_for
             self._img = None

@@ -6,10 +6,11 @@ pay for the grow code: ``tagcast render`` must not import it (about 0.2 s idle, 
 loaded machine).  :mod:`.grow` re-exports these names.
 """
 
-METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote")
+METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
+           "adaptive-lone")
 DEFAULT_METHOD = "adaptive"
-DELEGATED = ("sobel-watershed", "auto", "vote")   # grown by their own modules (grow_watershed,
-#                                                   grow_auto, grow_vote)
+DELEGATED = ("sobel-watershed", "auto", "vote", "adaptive-lone")   # grown by their own modules
+#                                        (grow_watershed, grow_auto, grow_vote, grow_lone)
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction (default)",
@@ -25,6 +26,8 @@ METHOD_HELP = {
             "method gives back",
     "vote": "per voxel, the majority of adaptive, sobel-watershed and growcut (adaptive where "
             "all three differ)",
+    "adaptive-lone": "adaptive, with a 6-connected front where one object is seeded alone (no "
+                     "model weighs anything there; fewer correction rounds lower the Dice)",
 }
 
 #: the SeedGrower options each method reads; an option given to a method that does not read it
@@ -34,7 +37,8 @@ METHOD_HELP = {
 _ADAPTIVE = ("relief_sigma", "connectivity", "relief_floor", "seed_relief")
 _BANDS = ("texture_band", "intensity_band", "relief_sigma")
 OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut": (),
-           "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE}
+           "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE,
+           "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief")}
 MULTI_SCALE = ("geodesic", "blobs")
 
 
