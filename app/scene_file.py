@@ -116,9 +116,14 @@ def _leftover_pending(manifest: Path, want: str | None) -> Path | None:
     pending = pending_path(manifest)
     if not pending.is_file() or claimed_by_another(manifest):
         return None
-    if want is not None and file_sha256(pending) == want:
+    if _is_recorded(pending, want):
         return None                  # the manifest's own: an unfinished last rename, not litter
     return pending
+
+
+def _is_recorded(pending: Path, want: str | None) -> bool:
+    """Whether ``pending`` is the segmentation a manifest records (``want``: its SHA-256)."""
+    return want is not None and file_sha256(pending) == want
 
 
 def _remove_leftovers(manifest: Path, want: str | None) -> tuple:
@@ -158,7 +163,7 @@ def _settle_previous_save(manifest: Path) -> None:
     pending = pending_path(manifest)
     if not pending.is_file():
         return
-    if want is not None and file_sha256(pending) == want:
+    if _is_recorded(pending, want):
         try:
             os.replace(pending, segmentation_path(manifest))
         except OSError:
