@@ -11,7 +11,13 @@ the crosshair readout work at the finest level instead:
   anchor — keeps working in the coarse grid); whoever moves ``state.cursor`` directly moves the
   fine cursor to the centre of that coarse voxel, :meth:`FineLevels.set_cursor` moves both;
 * **voxel reads** at level 0 (:meth:`FineLevels.voxel`): one file chunk of the image and of the
-  labels, on the calling thread, cached (the readout asks every frame, the cursor rarely moves);
+  labels, on the calling thread, cached (a click, the crosshair readout: the cursor rarely
+  moves) — or, for the line under the mouse, which crosses chunk borders as the mouse moves,
+  :meth:`FineLevels.cached_voxel` (never reads) and :meth:`FineLevels.request_voxel` (the
+  chunks read on a thread; ``arrived`` counts the reads done).  Measured on a real
+  1620×1161×1063 CT (128³ chunks, ``benchmarks.hover_bench``): a crossing read on the UI thread
+  held the hover's update 22 ms (median wall, up to 57 ms; 7.5 ms of CPU, most on zarr's own
+  threads), off it 0.4 ms — the line says ``reading…`` for that voxel until its chunks arrive;
 * the readers of every level finer than the state's, which :mod:`tagcast.viewer.fine_slices`
   reads slice planes from in a background thread;
 * :func:`edit_refusal`: the editor edits the state's labels, which here are a coarse level of
@@ -23,12 +29,15 @@ A level ``L`` voxel ``i`` covers level-0 voxels ``[i·2^L, (i+1)·2^L)`` (the ce
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from tagcast.errors import TagcastError
 
-#: decompressed file chunks kept for the voxel readout (on the UI thread): one image chunk and
-#: one label chunk of 128³ are 4 + 2 MB; a few of each cover a scroll across chunk borders
+#: decompressed file chunks kept for the voxel readouts (the crosshair's, the hover's): one image
+#: chunk and one label chunk of 128³ are 4 + 2 MB; a few of each cover a mouse sweep or a scroll
+#: across chunk borders and back
 VOXEL_CHUNK_BYTES = 32 << 20
 
 
@@ -41,7 +50,6 @@ class FineLevels:
 
     def __init__(self, image_path, labels_path, volume, labels, level: int, shapes):
         from tagcast.io.zarr_io import LevelReader, level_shapes_and_affines
-        from tagcast.renderer.zoom_cache import ChunkCache
 
         self.image_path, self.labels_path = image_path, labels_path
         self.volume, self.labels = volume, labels
@@ -54,7 +62,14 @@ class FineLevels:
         self.image = [LevelReader(image_path, level=L) for L in range(self.level)]
         self.label_readers = (None if labels_path is None else
                               [LevelReader(labels_path, level=L) for L in range(self.level)])
-        self._chunks = ChunkCache(VOXEL_CHUNK_BYTES)
+        self._chunks = _RecentChunks(VOXEL_CHUNK_BYTES)
+        self._lock = threading.Lock()            # the chunk cache: the UI thread and the reader
+        self._wanted = None                      # the voxel the reader reads next (the newest)
+        self._reading = False                    # the reader thread is running
+        self._reads = threading.Condition()
+        #: voxel reads the reader thread finished (the hover's recompute key holds it)
+        self.arrived = 0
+        self._failed = None                      # (voxel, why) of the reader's last failure
         self._cursor = None            # (coarse cursor tuple, level-0 cursor) last made
         self._voxel = None             # (level-0 voxel, (intensity, label value)) last read
         #: per slice view, the level it draws (set each frame by fine_slices): a wheel notch
@@ -97,15 +112,103 @@ class FineLevels:
             value = float(self.volume.data[ijk])
             label = None if self.labels is None else int(self.labels.values[int(self.labels.ids[ijk])])
         else:
-            value = float(_Blocks(self.image[0], self._chunks)[region][0, 0, 0])
-            label = (None if self.label_readers is None else
-                     int(_Blocks(self.label_readers[0], self._chunks)[region][0, 0, 0]))
+            with self._lock:
+                value = float(_Blocks(self.image[0], self._chunks)[region][0, 0, 0])
+                label = (None if self.label_readers is None else
+                         int(_Blocks(self.label_readers[0], self._chunks)[region][0, 0, 0]))
         self._voxel = (ijk, (value, label))
         return value, label
+
+    def _readers(self) -> list:
+        return [self.image[0]] + ([] if self.label_readers is None else [self.label_readers[0]])
+
+    def cached_voxel(self, ijk) -> tuple[float, int | None] | None:
+        """:meth:`voxel` when its chunks are in the cache (no file read), else None — also while
+        the reader thread holds the cache (this never waits for it)."""
+        ijk = tuple(int(v) for v in ijk)
+        if self.level == 0 or (self._voxel is not None and self._voxel[0] == ijk):
+            return self.voxel(ijk)
+        if not self._lock.acquire(blocking=False):
+            return None
+        try:
+            if not all(self._chunks.has(r, _chunk_of(r, ijk)) for r in self._readers()):
+                return None
+        finally:
+            self._lock.release()
+        return self.voxel(ijk)           # every chunk cached: no read
+
+    def request_voxel(self, ijk) -> None:
+        """Read the chunks of level-0 voxel ``ijk`` on the reader thread (started when idle);
+        a request made while it reads replaces any not started yet — the mouse has moved on.
+        ``arrived`` counts up when a read is done."""
+        with self._reads:
+            self._wanted = tuple(int(v) for v in ijk)
+            if not self._reading:
+                self._reading = True
+                threading.Thread(target=self._read_wanted, name="tagcast-voxel-reader",
+                                 daemon=True).start()
+
+    def read_failure(self, ijk) -> str:
+        """Why the reader thread could not read voxel ``ijk`` (its last failure), or ""."""
+        failed = self._failed
+        return failed[1] if failed is not None and failed[0] == tuple(int(v) for v in ijk) else ""
+
+    @property
+    def reading(self) -> bool:
+        """Whether the reader thread has a voxel read out."""
+        return self._reading
+
+    def wait_reads(self, timeout: float | None = None) -> bool:
+        """Until the reader thread has nothing left to read (tests, benchmarks); False on
+        timeout."""
+        with self._reads:
+            return self._reads.wait_for(lambda: not self._reading, timeout)
+
+    def _read_wanted(self) -> None:
+        while True:
+            with self._reads:
+                ijk, self._wanted = self._wanted, None
+                if ijk is None:
+                    self._reading = False
+                    self._reads.notify_all()
+                    return
+            try:
+                with self._lock:
+                    for r in self._readers():
+                        self._chunks.get(r, _chunk_of(r, ijk))
+            except TagcastError as err:        # a corrupt chunk: said for this voxel, not retried
+                self._failed = (ijk, str(err))
+            with self._reads:
+                self.arrived += 1
 
     def world(self, ijk) -> np.ndarray:
         """RAS millimetres of level-0 voxel ``ijk``."""
         return (self.affine0 @ np.append(np.asarray(ijk, float), 1.0))[:3]
+
+
+def _chunk_of(reader, ijk) -> tuple:
+    """The index of the file chunk of ``reader`` that holds voxel ``ijk``."""
+    return tuple(int(i) // int(n) for i, n in zip(ijk, reader.chunks))
+
+
+class _RecentChunks:
+    """The level-0 chunks the voxel reads keep (a :class:`~tagcast.renderer.zoom_cache.
+    ChunkCache`: least recently used out past its bytes), and whether one is held."""
+
+    def __init__(self, max_bytes: int):
+        from tagcast.renderer.zoom_cache import ChunkCache
+
+        self._cache = ChunkCache(max_bytes)
+
+    @property
+    def reads(self) -> int:
+        return self._cache.reads
+
+    def get(self, reader, index) -> np.ndarray:
+        return self._cache.get(reader, index)
+
+    def has(self, reader, index) -> bool:
+        return (id(reader), tuple(index)) in self._cache._chunks
 
 
 def for_opened(opened) -> FineLevels | None:

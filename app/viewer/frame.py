@@ -304,8 +304,9 @@ class ViewerFrame:
 
     @property
     def slices_pending(self) -> bool:
-        """True while a slice view waits for a finer level's plane (the window keeps drawing)."""
-        return self.slice_planes.pending > 0
+        """True while a slice view waits for a finer level's plane, or the line under the mouse
+        for its voxel's file chunks (the window keeps drawing)."""
+        return self.slice_planes.pending > 0 or self.hover.pending
 
     @property
     def refinement(self):

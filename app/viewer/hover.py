@@ -20,7 +20,14 @@ the labels changed since the last frame, nothing is uploaded and nothing raymarc
   each, cached) — at level-0 voxel indices.  A slice view maps the mouse to its level-0 voxel
   as a click does; the 3D view's pick hits a coarse voxel, and the line reads the level-0
   voxel at its centre, saying so.  (It read the coarse level: a mean of 8^L voxels as the
-  "HU", a coarse label, coarse indices.)
+  "HU", a coarse label, coarse indices.)  The file is never read on the UI thread: where the
+  voxel's chunks are not cached (the mouse crossed a chunk border) the line names the voxel and
+  says ``reading…``, the chunks are read on a thread (:meth:`~tagcast.viewer.fine_levels.
+  FineLevels.request_voxel`, the newest voxel only) and the line is worked out again when they
+  arrive — the value of the voxel it names, never another's.  A crossing read on the UI thread
+  held the update 22 ms (median wall, up to 57 ms), off it 0.4 ms, the reader taking 16 ms
+  (real 1620×1161×1063 CT, 128³ chunks, loaded 2-core machine: ``python3 -m
+  benchmarks.hover_bench``).
 """
 
 from __future__ import annotations
@@ -55,6 +62,7 @@ class HoverReadout:
         self.text = ""
         self.where: str | None = None
         self.updates = 0              # readouts worked out (the tests count them)
+        self.pending = False          # the line waits for a file read (brick-cache scenes)
         self._key = None
         self._units = (None, "")
 
@@ -75,6 +83,7 @@ class HoverReadout:
             return
         self._key, self.where = key, where
         self.updates += 1
+        self.pending = False
         if where is None:
             self.text = ""
         elif where == "3d":
@@ -85,11 +94,12 @@ class HoverReadout:
     @staticmethod
     def _fine_cursor(st: ViewerState):
         """A brick-cache scene's level-0 crosshair (a wheel notch moves it one level-0 plane,
-        often inside the same coarse voxel ``st.cursor``), else None."""
+        often inside the same coarse voxel ``st.cursor``) and its reads arrived (the line is
+        worked out again when the chunks it waits for come), else None."""
         from tagcast.viewer.fine_levels import fine_levels
 
         fine = fine_levels(st) if st.volume is not None else None
-        return None if fine is None else tuple(int(c) for c in fine.cursor(st))
+        return None if fine is None else (tuple(int(c) for c in fine.cursor(st)), fine.arrived)
 
     @staticmethod
     def _view_under(frame, imgui, x: float, y: float) -> str | None:
@@ -121,8 +131,17 @@ class HoverReadout:
         return f"{prefix}: " + voxel_text(st, ijk, st.volume.data[ijk], label, self._units_of(st))
 
     def _fine_line(self, st: ViewerState, fine, ijk0, prefix: str) -> str:
-        """The line for level-0 voxel ``ijk0`` of a brick-cache scene, read from the file."""
-        value, label = fine.voxel(ijk0)
+        """The line for level-0 voxel ``ijk0`` of a brick-cache scene: from the cached chunks,
+        else ``reading…`` while the reader thread reads them."""
+        got = fine.cached_voxel(ijk0)
+        if got is None:
+            shown = "(" + ", ".join(str(int(i) + 1) for i in ijk0) + ")"
+            failed = fine.read_failure(ijk0)
+            if not failed:
+                fine.request_voxel(ijk0)
+                self.pending = True
+            return f"{prefix}: voxel {shown}: " + (failed or "reading…")
+        value, label = got
         label = None if st.labels is None else int(label or 0)
         return f"{prefix}: " + voxel_text(st, ijk0, value, label, self._units_of(st))
 
