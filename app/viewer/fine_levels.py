@@ -102,21 +102,27 @@ class FineLevels:
     def voxel(self, ijk) -> tuple[float, int | None]:
         """(intensity, label value or None without labels) of level-0 voxel ``ijk``, read from
         the file (one chunk each, cached)."""
-        from tagcast.renderer.zoom_cache import _Blocks
-
         ijk = tuple(int(v) for v in ijk)
         if self._voxel is not None and self._voxel[0] == ijk:
             return self._voxel[1]
-        region = tuple(slice(i, i + 1) for i in ijk)
         if self.level == 0:
             value = float(self.volume.data[ijk])
             label = None if self.labels is None else int(self.labels.values[int(self.labels.ids[ijk])])
+            got = (value, label)
         else:
             with self._lock:
-                value = float(_Blocks(self.image[0], self._chunks)[region][0, 0, 0])
-                label = (None if self.label_readers is None else
-                         int(_Blocks(self.label_readers[0], self._chunks)[region][0, 0, 0]))
-        self._voxel = (ijk, (value, label))
+                got = self._file_voxel(ijk)
+        self._voxel = (ijk, got)
+        return got
+
+    def _file_voxel(self, ijk) -> tuple[float, int | None]:
+        """:meth:`voxel` from the file's chunks (the cache's lock held)."""
+        from tagcast.renderer.zoom_cache import _Blocks
+
+        region = tuple(slice(i, i + 1) for i in ijk)
+        value = float(_Blocks(self.image[0], self._chunks)[region][0, 0, 0])
+        label = (None if self.label_readers is None else
+                 int(_Blocks(self.label_readers[0], self._chunks)[region][0, 0, 0]))
         return value, label
 
     def _readers(self) -> list:
@@ -133,9 +139,11 @@ class FineLevels:
         try:
             if not all(self._chunks.has(r, _chunk_of(r, ijk)) for r in self._readers()):
                 return None
+            got = self._file_voxel(ijk)          # every chunk cached: no read
         finally:
             self._lock.release()
-        return self.voxel(ijk)           # every chunk cached: no read
+        self._voxel = (ijk, got)
+        return got
 
     def request_voxel(self, ijk) -> None:
         """Read the chunks of level-0 voxel ``ijk`` on the reader thread (started when idle);
