@@ -16,8 +16,9 @@ the crosshair readout work at the finest level instead:
   :meth:`FineLevels.cached_voxel` (never reads) and :meth:`FineLevels.request_voxel` (the
   chunks read on a thread; ``arrived`` counts the reads done).  Measured on a real
   1620×1161×1063 CT (128³ chunks, ``benchmarks.hover_bench``): a crossing read on the UI thread
-  held the hover's update 22 ms (median wall, up to 57 ms; 7.5 ms of CPU, most on zarr's own
-  threads), off it 0.4 ms — the line says ``reading…`` for that voxel until its chunks arrive;
+  held the hover's update 9–22 ms by the machine's load (median wall, up to 57 ms; 7–10 ms of
+  CPU, most on zarr's own threads), off it 0.4–0.6 ms — the line says ``reading…`` for that
+  voxel until its chunks arrive;
 * the readers of every level finer than the state's, which :mod:`tagcast.viewer.fine_slices`
   reads slice planes from in a background thread;
 * :func:`edit_refusal`: the editor edits the state's labels, which here are a coarse level of

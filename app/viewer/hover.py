@@ -25,9 +25,9 @@ the labels changed since the last frame, nothing is uploaded and nothing raymarc
   says ``reading…``, the chunks are read on a thread (:meth:`~tagcast.viewer.fine_levels.
   FineLevels.request_voxel`, the newest voxel only) and the line is worked out again when they
   arrive — the value of the voxel it names, never another's.  A crossing read on the UI thread
-  held the update 22 ms (median wall, up to 57 ms), off it 0.4 ms, the reader taking 16 ms
-  (real 1620×1161×1063 CT, 128³ chunks, loaded 2-core machine: ``python3 -m
-  benchmarks.hover_bench``).
+  held the update 9–22 ms by the load (median wall, up to 57 ms), off it 0.4–0.6 ms, the
+  reader taking 7–16 ms (real 1620×1161×1063 CT, 128³ chunks, loaded 2-core machine:
+  ``python3 -m benchmarks.hover_bench``).
 """
 
 from __future__ import annotations

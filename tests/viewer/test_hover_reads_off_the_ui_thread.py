@@ -2,8 +2,8 @@
 the mouse crosses into a chunk the readout's cache does not hold, the line names the voxel and
 says ``reading…``, the chunks are read on a thread, and the line gives that voxel's value when
 they arrive — never another voxel's value, even when the mouse moved on before the read
-landed.  (It read the chunks inside the frame: 22 ms median wall per crossing, up to 57, on a
-real 1620×1161×1063 CT, benchmarks/hover_bench.py.)  Counted in reads and threads, never timed."""
+landed.  (It read the chunks inside the frame: 9–22 ms median wall per crossing by the load, up
+to 57, on a real 1620×1161×1063 CT, benchmarks/hover_bench.py.)  Counted in reads and threads, never timed."""
 
 from __future__ import annotations
 
