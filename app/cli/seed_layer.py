@@ -55,13 +55,19 @@ def describe(counts: dict[int, int], names: dict | None = None) -> str:
 
     names = names or {}
     parts = []
+    cut = 0
     for target, n in counts.items():
         if target == BACKGROUND_SEED:
             parts.append(f"{n} for background")
+        elif target < BACKGROUND_SEED:       # a cut marker: voxels cut from an object, no seeds
+            obj = BACKGROUND_SEED - target
+            name = names.get(obj)
+            parts.append(f"{count(n, 'voxel')} cut from {obj}" + (f" '{name}'" if name else ""))
+            cut += n
         else:
             name = names.get(target)
             parts.append(f"{n} for {target}" + (f" '{name}'" if name else ""))
-    total = sum(counts.values())
+    total = sum(counts.values()) - cut
     return f"{count(total, 'seed voxel')}: " + ", ".join(parts)
 
 
@@ -76,11 +82,15 @@ def retarget(seeds, mapping: dict[int, int]) -> dict[int, int]:
     targets = seeds[where]
     moved = targets.copy()
     removed = {}
+    from tagcast.io.seg_nrrd import BACKGROUND_SEED
+
     for old, new in mapping.items():
         hit = targets == old
         moved[hit] = new
         if new == 0 and hit.any():
             removed[old] = int(hit.sum())
+        # the voxels marked cut from the object (below BACKGROUND_SEED) follow it, or go with it
+        moved[targets == BACKGROUND_SEED - old] = BACKGROUND_SEED - new if new else 0
     seeds[where] = moved
     return removed
 

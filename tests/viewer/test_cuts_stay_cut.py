@@ -209,3 +209,31 @@ def test_an_autosave_restore_keeps_the_cuts(state):  # noqa: F811
     assert cuts.cut_counts(state.editor.seeds) == {box: int(cut.sum())}
     _, grown = _regrow_box_with_a_new_object(state)
     assert int((grown[cut] == box).sum()) == 0
+
+
+def test_a_saved_and_reopened_scene_keeps_the_cuts(tmp_path, monkeypatch):
+    import nibabel as nib
+    from tagcast.io import load_volume
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene
+    from tagcast.viewer.actions import scene_file as scene_actions
+
+    from tests.viewer.test_actions import synthetic_scene
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    made, _, _ = synthetic_scene()
+    nib.save(nib.Nifti1Image(made.data, made.affine), str(tmp_path / "ct.nii.gz"))
+    st = ViewerState()
+    scene.load_scene(st, load_volume(str(tmp_path / "ct.nii.gz")))
+    box, cut = _cut_box(st)
+    n = int(cut.sum())
+    scene_actions.save_scene(st, str(tmp_path / "cut"))
+    assert f"{n} voxels kept cut" in st.status
+    again = ViewerState()
+    open_file(again, tmp_path / "cut.tagcast.json")
+    assert f"{n} voxels kept cut" in again.status, again.status
+    assert cuts.cut_counts(es.editor(again).seeds) == {box: n}
+    _, grown = _regrow_box_with_a_new_object(again)
+    assert "re-grows box" in again.status
+    assert int((grown[cut] == box).sum()) == 0

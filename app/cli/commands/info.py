@@ -156,9 +156,12 @@ def _seed_section(report: dict, path, file_names: dict | None = None) -> None:
     if found is None:
         return
     counts = seed_counts(found[0])
+    cuts = {t: counts.pop(t) for t in list(counts) if t < BACKGROUND_SEED}   # cut markers
     report["seeds"] = {"voxels": sum(counts.values()),
                        "targets": {("background" if t == BACKGROUND_SEED else str(t)): n
                                    for t, n in counts.items()}}
+    if cuts:        # voxels cut from an object since its Accept: no later Grow gives them back
+        report["seeds"]["cut_from"] = {str(BACKGROUND_SEED - t): n for t, n in sorted(cuts.items())}
     absent = {str(t): file_names[t] for t in counts
               if t != BACKGROUND_SEED and t in (file_names or {})
               and str(t) not in report.get("label_names", {})}
@@ -176,6 +179,9 @@ def _seed_lines(report: dict) -> list[str]:
              f"    {'for':>8} {'voxels':>12}  name"]
     for target, n in seeds["targets"].items():
         lines.append(f"    {target:>8} {n:>12}  {names.get(target, '')}".rstrip())
+    for obj, n in seeds.get("cut_from", {}).items():
+        lines.append(f"  cut from {obj}: {count(n, 'voxel')} (cut since its Accept: a Grow that "
+                     f"re-grows {names.get(obj) or obj} keeps them as they are)")
     return lines
 
 
