@@ -269,7 +269,8 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
         view["render"] = {k: _plain(v) for k, v in asdict(settings).items()}
     if window_level is not None:
         view["window"], view["level"] = float(window_level[0]), float(window_level[1])
-    n_seeds = 0 if seeds is None or labels is None else int(np.count_nonzero(seeds))
+    n_seeds = (0 if seeds is None or labels is None   # cut markers (below -1) are no seeds
+               else int(np.count_nonzero((np.asarray(seeds) != 0) & (np.asarray(seeds) >= -1))))
     info = {"format": FORMAT, "version": VERSION,
             "image": _relative(image, manifest),
             "image_absolute": str(image),

@@ -236,7 +236,7 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
 
     _atomic_replace(folder / "layers.npz", write_npz)
     save_lut(lut, folder / "lut.json", force=True)
-    n_seeds = 0 if seeds is None else int(np.count_nonzero(seeds))
+    n_seeds = 0 if seeds is None else int(np.count_nonzero((seeds != 0) & (seeds >= -1)))  # no cut markers
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
             "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds,
             "zarr_level": zarr_level, "ended": ended}

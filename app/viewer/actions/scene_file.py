@@ -27,9 +27,8 @@ def save_scene(state: ViewerState, path, force: bool = False) -> str:
                           force=force)
     state.history.mark_saved()
     _remember(state, written)
-    n_seeds = 0 if seeds is None or state.labels is None else int((seeds != 0).sum())
     what = "no labels" if state.labels is None else \
-        f"{count(len(state.object_values()), 'object')}, {count(n_seeds, 'seed voxel')}"
+        f"{count(len(state.object_values()), 'object')}, {_seeds_said(seeds)}"
     state.status = f"saved scene {os.path.basename(str(written))} ({what})"
     return str(written)
 
@@ -45,6 +44,16 @@ def quick_save(state: ViewerState) -> bool:
                         "next to 'Save scene' (NAME.tagcast.json)")
         return False
     return popup.report(state, save_scene, target, True) is not None
+
+
+def _seeds_said(seeds) -> str:
+    """"N seed voxels" of a seed layer, and ", M voxels kept cut" for its cut markers (voxels
+    cut from accepted objects, :mod:`tagcast.viewer.editor.cuts`: no seeds)."""
+    from tagcast.viewer.editor.cuts import cut_counts, seed_count
+
+    n_cut = sum(cut_counts(seeds).values())
+    return count(seed_count(seeds), "seed voxel") + (f", {count(n_cut, 'voxel')} kept cut"
+                                                      if n_cut else "")
 
 
 def show_scene(state: ViewerState, opened, scene) -> None:
@@ -74,9 +83,8 @@ def show_scene(state: ViewerState, opened, scene) -> None:
     _remember(state, scene.path)
     n = len(state.object_values()) if state.labels is not None else 0
     seeds = getattr(state.editor, "seeds", None)
-    n_seeds = 0 if seeds is None else int((seeds != 0).sum())
     state.status = (f"opened scene {os.path.basename(str(scene.path))}: {count(n, 'object')}, "
-                    f"{count(n_seeds, 'seed voxel')}") + (f"; {opened.note}" if opened.note else "")
+                    f"{_seeds_said(seeds)}") + (f"; {opened.note}" if opened.note else "")
     if scene.removed_leftover:
         state.status += (f"; removed {', '.join(scene.removed_leftover)}, left by a save that "
                          "was interrupted (the scene is as last saved)")
