@@ -237,3 +237,17 @@ def test_a_saved_and_reopened_scene_keeps_the_cuts(tmp_path, monkeypatch):
     _, grown = _regrow_box_with_a_new_object(again)
     assert "re-grows box" in again.status
     assert int((grown[cut] == box).sum()) == 0
+
+
+def test_merging_gives_the_cuts_to_the_kept_object(state):  # noqa: F811
+    box, cut = _cut_box(state)
+    other = objects.create_object(state, "other")
+    tools.set_tool(state, "paint")
+    es.set_value(state, other)
+    es.set_brush(state, radius_mm=2.0)
+    tools.paint_stroke(state, [(36, 36, 12)], plane_axis=2)      # an object of its own
+    into = objects.merge_objects(state, [box, other], into=other)
+    assert into == other
+    assert cuts.cut_counts(state.editor.seeds) == {other: int(cut.sum())}
+    assert undo.undo(state)
+    assert cuts.cut_counts(state.editor.seeds) == {box: int(cut.sum())}
