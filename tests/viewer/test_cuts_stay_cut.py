@@ -251,3 +251,25 @@ def test_merging_gives_the_cuts_to_the_kept_object(state):  # noqa: F811
     assert cuts.cut_counts(state.editor.seeds) == {other: int(cut.sum())}
     assert undo.undo(state)
     assert cuts.cut_counts(state.editor.seeds) == {box: int(cut.sum())}
+
+
+def test_painting_the_object_back_clears_the_mark_and_another_objects_paint_keeps_it(state):  # noqa: F811
+    box, cut = _cut_box(state)
+    ed = state.editor
+    n = int(cut.sum())
+    tools.set_tool(state, "paint")
+    es.set_value(state, box)
+    es.set_brush(state, radius_mm=2.0)
+    tools.paint_stroke(state, [(20, 24, 20)], plane_axis=2)      # the box painted back there
+    back = cut & (_file(state) == box)
+    assert back.any() and not cuts.is_cut(ed.seeds[back]).any()
+    assert sum(cuts.cut_counts(ed.seeds).values()) == n - int(back.sum())
+    other = objects.create_object(state, "other")
+    es.set_value(state, other)
+    tools.paint_stroke(state, [(14, 20, 20)], plane_axis=2)      # another object over the box
+    taken = (_file(state) == other)
+    marked = ed.seeds[taken] == cuts.cut_marker(box)              # cut from the box, now other
+    assert marked.sum() > 0 and (marked | cuts.is_seed(ed.seeds[taken])).all()
+    _, grown = _regrow_box_with_a_new_object(state)
+    assert "re-grows box" in state.status
+    assert (grown[taken] == other).all()                         # kept, not given to the box

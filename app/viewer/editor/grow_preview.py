@@ -308,9 +308,13 @@ def regrown_note(state: ViewerState, values, kept_cuts=None) -> str:
     names = ", ".join(lut_row(state, v).name for v in values)
     cut = [f"{count(kept_cuts[v], 'voxel')} cut from {lut_row(state, v).name}"
            for v in values if kept_cuts.get(v)]
-    kept = f"{', '.join(cut)} since its Accept stay cut; " if cut else ""
-    return (f" — re-grows {names} from its seeds (seeds changed, or other seeds lie on its "
-            f"voxels): {kept}paint added since its Accept is grown again; Discard keeps it")
+    one = len(values) == 1
+    kept = (f"{', '.join(cut)} since {'its' if one else 'their'} Accept stay cut (no object "
+            "grows into them); " if cut else "")
+    return (f" — re-grows {names} from {'its' if one else 'their'} seeds (seeds changed, or "
+            f"other seeds lie on {'its' if one else 'their'} voxels): {kept}paint added since "
+            f"{'its' if one else 'their'} Accept is grown again; Discard keeps "
+            f"{'it' if one else 'them'}")
 
 
 def _alone(seeds: np.ndarray, background) -> int | None:
