@@ -112,11 +112,14 @@ def follow_pieces(seeds, labels, pieces: dict[int, list[int]], gone: set[int]) -
         if news:
             hit = (targets == value) & np.isin(under, news)
             moved[hit] = under[hit]
+    from tagcast.io.seg_nrrd import BACKGROUND_SEED
+
     removed = {}
     for value in gone:
         hit = targets == value
         if hit.any():
             moved[hit] = 0
             removed[value] = int(hit.sum())
+        moved[targets == BACKGROUND_SEED - value] = 0      # its cut markers go with it
     seeds[where] = moved
     return removed

@@ -57,3 +57,14 @@ def test_relabel_moves_the_marks_with_their_object(tmp_path, capsys):
     assert main(["relabel", str(seg), "--map", "1:5", "-o", str(out)]) == 0
     seeds = np.asarray(load_labels(out, like=vol).metadata["seeds"])
     assert (seeds[cut] == cut_marker(5)).all()
+
+
+def test_islands_drops_the_marks_of_an_object_it_removes(tmp_path, capsys):
+    from tagcast.io import load_labels
+
+    image, vol, seg, cut = _with_a_cut(tmp_path, of=1)
+    out = tmp_path / "islands.seg.nrrd"
+    assert main(["islands", str(seg), "--min-voxels", "100000", "-o", str(out)]) == 0   # 1 goes
+    lv = load_labels(out, like=vol)
+    assert not (lv.original() == 1).any()
+    assert not (np.asarray(lv.metadata["seeds"]) < -1).any()
