@@ -301,12 +301,18 @@ class SeedGrower:
         self._noise = None
         self._image = self._relief = self._ir = self._bins = self._centres = None
         self._last = None
+        # "adaptive": upper bounds of the pair weights, (K, K) or None; set by the
+        # "adaptive-selftrain" body (grow_selftrain) for its second pass.  self._pair: the last
+        # full grow's pair weights
+        self.pair_limit = self._pair = None
         self._body = None   # "auto" / "sobel-watershed": grown by their own module, these checks
         if method in DELEGATED:
             if method == "vote":
                 from .grow_vote import body_for
             elif method == "adaptive-lone":
                 from .grow_lone import body_for
+            elif method == "adaptive-selftrain":
+                from .grow_selftrain import body_for
             else:
                 from .grow_auto import body_for
             self._img = None
@@ -506,6 +512,9 @@ class SeedGrower:
                 folds = gm.seed_folds(np.unravel_index(fit, self._grid), fit_lab)
                 pair = gm.pair_reliability(at_bins, fit_lab, len(vals), self._centres,
                                            self._noise, folds, free=free, seed_weight=weight)
+            if self.pair_limit is not None:   # "adaptive-selftrain"'s second pass
+                pair = self.pair_limit if pair is None else np.minimum(pair, self.pair_limit)
+            self._pair = pair
             tables = gm.margin_tables(at_bins, fit_lab.astype(np.int32), len(vals),
                                       self._centres, self._noise, free=free,
                                       seed_weight=weight, pair_weight=pair)

@@ -7,10 +7,10 @@ loaded machine).  :mod:`.grow` re-exports these names.
 """
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
-           "adaptive-lone")
+           "adaptive-lone", "adaptive-selftrain")
 DEFAULT_METHOD = "adaptive"
-DELEGATED = ("sobel-watershed", "auto", "vote", "adaptive-lone")   # grown by their own modules
-#                                        (grow_watershed, grow_auto, grow_vote, grow_lone)
+DELEGATED = ("sobel-watershed", "auto", "vote", "adaptive-lone", "adaptive-selftrain")
+#   grown by their own modules (grow_watershed, grow_auto, grow_vote, grow_lone, grow_selftrain)
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction (default)",
@@ -28,6 +28,8 @@ METHOD_HELP = {
             "all three differ)",
     "adaptive-lone": "adaptive, with a 6-connected front where one object is seeded alone (no "
                      "model weighs anything there; fewer correction rounds lower the Dice)",
+    "adaptive-selftrain": "adaptive, grown twice: each pair of objects trusted no more than "
+                          "their models tell the first grow's regions apart",
 }
 
 #: the SeedGrower options each method reads; an option given to a method that does not read it
@@ -38,7 +40,8 @@ _ADAPTIVE = ("relief_sigma", "connectivity", "relief_floor", "seed_relief")
 _BANDS = ("texture_band", "intensity_band", "relief_sigma")
 OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut": (),
            "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE,
-           "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief")}
+           "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
+           "adaptive-selftrain": _ADAPTIVE}
 MULTI_SCALE = ("geodesic", "blobs")
 
 
