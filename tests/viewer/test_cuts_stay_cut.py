@@ -21,6 +21,7 @@ from tagcast.viewer.editor.seeds3d import seed_voxels
 
 from tests.viewer.opening import open_file
 from tests.viewer.test_editor import _file, _seed
+from tests.viewer.test_live_regrow_exact import ct  # noqa: F401 (fixture)
 from tests.viewer.test_seeds_on_accepted_objects import _accepted_box_object, state  # noqa: F401
 from tests.waiting import HANG_S
 
@@ -273,3 +274,39 @@ def test_painting_the_object_back_clears_the_mark_and_another_objects_paint_keep
     _, grown = _regrow_box_with_a_new_object(state)
     assert "re-grows box" in state.status
     assert (grown[taken] == other).all()                         # kept, not given to the box
+
+
+def test_on_the_real_ct_a_cut_stays_cut_and_the_live_regrow_equals_grow(ct):  # noqa: F811
+    """The shared CT: three organs grown from strokes and accepted, the first cut back by
+    Scissors through every slice, then a correction stroke for it: the live re-grow settles on
+    what a full Grow of the same seeds gives (cuts kept), voxel for voxel, and the cut stays
+    cut."""
+    from tagcast.viewer.editor import scissors
+
+    from tests.viewer.test_live_regrow_exact import _grown_organs, _inside, _settle, _stroke
+
+    st, truth = ct
+    organs = _grown_organs(st, truth, 3)
+    assert grow_preview.accept(st)
+    first = int(organs[0])
+    before = st.labels.original().copy()
+    pts = np.argwhere(before == first)
+    lo, hi = pts.min(0), pts.max(0)
+    mid = (lo + hi) // 2                                 # the object's half past its middle
+    scissors.set_scissors(st, operation="erase_inside", every_object=False, slice_only=False)
+    es.set_value(st, first)
+    scissors.cut_in_slice(st, [(int(mid[0]), int(lo[1])), (int(hi[0]) + 1, int(lo[1])),
+                               (int(hi[0]) + 1, int(hi[1]) + 1), (int(mid[0]), int(hi[1]) + 1)], 2)
+    cut = (before == first) & (st.labels.original() != first)
+    assert cut.sum() > 200
+    _stroke(st, first, _inside(truth, first, 1))       # a correction: the object re-grows
+    grow_preview.start(st)
+    _settle(st)
+    _stroke(st, es.BACKGROUND_SEED, (5, 50, 15))        # one more dab: a live re-grow
+    _settle(st)
+    assert "stay cut" in st.status, st.status
+    shown = st.labels.original()
+    vol = st.volume
+    assert np.array_equal(shown, grow_preview.full_grow(st, SeedGrower(vol.data,
+                                                                       spacing=tuple(vol.spacing))))
+    assert int((shown[cut] == first).sum()) == 0
