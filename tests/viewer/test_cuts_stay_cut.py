@@ -310,3 +310,25 @@ def test_on_the_real_ct_a_cut_stays_cut_and_the_live_regrow_equals_grow(ct):  # 
     assert np.array_equal(shown, grow_preview.full_grow(st, SeedGrower(vol.data,
                                                                        spacing=tuple(vol.spacing))))
     assert int((shown[cut] == first).sum()) == 0
+
+
+def test_the_seeds_section_counts_the_cut_voxels_apart(make_ui, monkeypatch):
+    from tests.viewer.test_actions import synthetic_scene
+
+    vol, _, _ = synthetic_scene()
+    ui = make_ui((1100, 900), scene=(vol, None, None), tab="Edit")
+    st = ui.state
+    box, cut = _cut_box(st)
+    tools.set_tool(st, "seeds")
+    shown = []
+    real = ui.imgui.text_disabled
+
+    def text_disabled(text, *args, **kwargs):
+        shown.append(text)
+        return real(text, *args, **kwargs)
+
+    monkeypatch.setattr(ui.imgui, "text_disabled", text_disabled)
+    ui.frame()
+    n_seeds = cuts.seed_count(st.editor.seeds)
+    assert f"{n_seeds} seed voxels, {int(cut.sum())} voxels kept cut since Accept" in shown, \
+        [t for t in shown if "seed" in t]

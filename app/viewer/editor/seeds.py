@@ -109,7 +109,9 @@ class SeedsEffect(BrushEffect):
             set_seed_erase(st, erase)
         ui._rect(imgui, "edit:seed_erase")
         n_seeds = ui._seed_count(ed)
-        imgui.text_disabled(count(n_seeds, "seed voxel"))
+        n_cut = ui._cut_count(ed)        # voxels cut from accepted objects: no Grow refills them
+        imgui.text_disabled(count(n_seeds, "seed voxel")
+                            + (f", {count(n_cut, 'voxel')} kept cut since Accept" if n_cut else ""))
         names, default = grow_preview.methods()
         if names:
             cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0
