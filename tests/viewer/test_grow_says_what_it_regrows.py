@@ -1,5 +1,5 @@
-"""A Grow that re-grows an accepted object from its seeds says so in the preview line: the
-object's edits since its Accept (a Scissors cut, paint) are not kept by that re-grow, and
+"""A Grow that re-grows an accepted object from its seeds says so in the preview line: paint
+added to it since its Accept is grown again (its cuts since stay cut: test_cuts_stay_cut.py), and
 Discard keeps it as it was.  CT walk (docs/walk-ct-tools.md): a scene reopened with the liver cut
 back by Scissors (6071 voxels); a new object's strokes touched the liver, and its Grow re-grew
 the liver from its seeds into the cut region (+7487 voxels there) — the line said only
