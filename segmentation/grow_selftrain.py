@@ -14,11 +14,12 @@ reliability is measured again on the *interior* of the objects' first-pass regio
 whose six neighbours carry the same label, seeds left out; at most :data:`SAMPLES` per object,
 every n-th in voxel order), each voxel scored by the models fitted on all seeds (as
 :func:`.grow_models.margin_tables` fits them), with the seeds' balanced-accuracy rescaling
-(:data:`.grow_models.PAIR_FULL`); each pair's weight becomes the lower of the two (a first pass
-can only take trust away, never give a pair more than its seeds showed — the guard against
-drift).  Where no pair's weight falls, or fewer than two objects are seeded (no model weighs
-anything then), the first grow is the answer: ``"adaptive"`` voxel for voxel.  Otherwise the
-second grow, with the lowered weights, is.
+(:data:`.grow_models.PAIR_FULL`).  Where that is at least :data:`TRUST_DROP` below the weight
+the seeds gave, the pair's weight becomes it (a first pass can only take trust away, never give
+a pair more than its seeds showed, and small gaps are left alone — the guards against drift).
+Where no pair's weight falls, or fewer than two objects are seeded (no model weighs anything
+then), the first grow is the answer: ``"adaptive"`` voxel for voxel.  Otherwise the second grow,
+with the lowered weights, is.
 
 Every grow is a function of the seeds alone: a re-grow that continues the last front (strokes
 only added, models as fitted) does so with the last second pass's costs, as ``"adaptive"``
@@ -34,6 +35,12 @@ from . import grow_models as gm
 
 BASE = "adaptive"
 SAMPLES = 3000   # region voxels per object scored (every n-th of its interior, in voxel order)
+# A pair's weight is lowered only where its regions show it at least TRUST_DROP below what its
+# seeds showed: smaller gaps are the noise of a first pass whose regions move with every
+# correction, and lowering on them added correction rounds that lower the Dice (chosen on
+# tuning-4: 0 / 0.1 / 0.2 / 0.3 gave 22 / 22 / 19 / 21 such rounds, the default 19;
+# docs/grow.md "Pair weights learnt from a first pass").
+TRUST_DROP = 0.2
 
 
 def interior(label_grid):
@@ -135,6 +142,18 @@ def first_pass_limit(grower, run):
     return region_reliability(nll, bins, idx, lab, n_labels, free=free)
 
 
+def bounds(limit, pair):
+    """The second pass's pair bounds: ``limit`` where it is at least :data:`TRUST_DROP` below
+    the seeds' ``pair`` weights (None: all 1), else 1 (no bound); None where none is."""
+    if limit is None:
+        return None
+    pair = np.ones_like(limit) if pair is None else np.asarray(pair, float)
+    lowered = limit < pair - TRUST_DROP
+    if not lowered.any():
+        return None
+    return np.where(lowered, limit, 1.0)
+
+
 class SelfTrainGrow:
     """The ``"adaptive-selftrain"`` grow body: one ``"adaptive"`` grower whose full grows are
     run a second time with the pair weights limited by :func:`first_pass_limit`.
@@ -169,10 +188,8 @@ class SelfTrainGrow:
             if progress:
                 progress(1.0)
             return first
-        run = self.base._last
-        limit = first_pass_limit(self.base, run)
-        pair = self.base._pair
-        if limit is None or (pair is not None and np.all(np.minimum(pair, limit) >= pair)):
+        limit = bounds(first_pass_limit(self.base, self.base._last), self.base._pair)
+        if limit is None:
             self.last_limit = None
             if progress:
                 progress(1.0)

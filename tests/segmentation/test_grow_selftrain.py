@@ -78,6 +78,17 @@ def test_region_reliability_is_the_rescaled_balanced_accuracy_of_each_pair():
     assert same[0, 1] == 1.0                     # at or past `full`: fully trusted
 
 
+def test_bounds_lower_only_the_pairs_the_regions_show_clearly_less_trustworthy():
+    pair = np.array([[0.0, 0.9, 0.5], [0.9, 0.0, 1.0], [0.5, 1.0, 0.0]])
+    limit = np.array([[0.0, 0.4, 0.4], [0.4, 0.0, 0.95], [0.4, 0.95, 0.0]])
+    out = st.bounds(limit, pair)
+    assert out[0, 1] == out[1, 0] == 0.4          # 0.5 below the seeds' 0.9: lowered
+    assert out[0, 2] == 1.0 and out[1, 2] == 1.0  # 0.1 and 0.05 below: left alone
+    assert st.bounds(np.minimum(pair + 0.1, 1.0), pair) is None   # nothing lowered: no bound
+    assert st.bounds(None, pair) is None
+    assert st.bounds(limit, None)[1, 2] == 1.0 and st.bounds(limit, None)[0, 1] == 0.4
+
+
 def test_one_object_grows_as_adaptive_and_runs_no_second_pass():
     img, seeds = _ramp_scene()
     seeds[seeds == 2] = 9
@@ -95,7 +106,7 @@ def test_the_second_pass_is_the_adaptive_grow_with_the_first_pass_bounds():
     assert limit is not None and limit[0, 1] < 0.6         # the regions' middles look like neither
     by_hand = SeedGrower(img, method="adaptive")
     first = by_hand.grow(seeds)
-    assert by_hand._pair[0, 1] > limit[0, 1]               # the seeds alone trusted the pair more
+    assert by_hand._pair[0, 1] > limit[0, 1] + st.TRUST_DROP   # the seeds alone trusted it more
     by_hand.pair_limit = limit
     by_hand.reset_front()
     assert np.array_equal(out, by_hand.grow(seeds))
