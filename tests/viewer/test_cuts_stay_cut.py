@@ -15,7 +15,16 @@ import pytest
 from tagcast.segmentation import SeedGrower
 from tagcast.viewer import autosave
 from tagcast.viewer.actions import files, undo
-from tagcast.viewer.editor import cuts, grow_preview, hollow, margin, objects, seeds, tools
+from tagcast.viewer.editor import (
+    cuts,
+    grow_preview,
+    hollow,
+    margin,
+    objects,
+    seeds,
+    smoothing,
+    tools,
+)
 from tagcast.viewer.editor import state as es
 from tagcast.viewer.editor.seeds3d import seed_voxels
 
@@ -69,13 +78,16 @@ def test_an_erased_part_stays_cut_when_a_later_grow_regrows_the_object(state):  
     assert int((_file(state)[cut] == box).sum()) == 0
 
 
-@pytest.mark.parametrize("tool", ["margin", "hollow"])
+@pytest.mark.parametrize("tool", ["margin", "hollow", "smoothing"])
 def test_what_a_label_tool_took_stays_taken(state, tool):  # noqa: F811
     box, grown = _accepted_box_object(state)
     if tool == "margin":
         margin.grow_margin(state, box, -4.0)
-    else:
+    elif tool == "hollow":
         hollow.hollow_object(state, box, 4.0)
+    else:
+        smoothing.set_smoothing(state, method="opening", mm=12.0)
+        smoothing.smooth_object(state, box)
     taken = (grown == box) & (_file(state) != box)
     assert taken.sum() > 100
     part = objects.create_object(state, "part")
