@@ -344,3 +344,11 @@ def test_the_seeds_section_counts_the_cut_voxels_apart(make_ui, monkeypatch):
     n_seeds = cuts.seed_count(st.editor.seeds)
     assert f"{n_seeds} seed voxels, {int(cut.sum())} voxels kept cut since Accept" in shown, \
         [t for t in shown if "seed" in t]
+
+
+def test_a_grow_over_other_objects_keeps_the_cuts_too(state):  # noqa: F811
+    box, cut = _cut_box(state)
+    seeds.set_grow_overwrite(state, True)
+    _, grown = _regrow_box_with_a_new_object(state)
+    assert "stay cut" in state.status
+    assert int((grown[cut] == box).sum()) == 0
