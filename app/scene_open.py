@@ -196,6 +196,7 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     the coarsest level as :func:`zarr_level0_grid` read it."""
     from tagcast.io import load_volume
     from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.model.pyramid import label_priority
     from tagcast.renderer.refine import QUICK_VOXELS, ArrayLevel, Refinement, plan_refinement
 
     levels = level_shapes_and_affines(path)
@@ -206,10 +207,17 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     _report_step(path, 0)
     vol = coarsest if plan.coarse == len(levels) - 1 else load_volume(path, level=plan.coarse)
     _report_step(path, 2)
-    shown = _labels_at_level(labels, plan.coarse, vol)
+    # each level from the finer one already made, the priority counted once: level 0 is walked
+    # once, not once per level asked for (SEGOPEN: 14 → 6 CPU s for a 1 GB CT's labels)
+    rank = label_priority(labels.counts()) if max(plan.coarse, plan.target) > 0 else None
+    target = None
     if plan.refines:
         target = labels if plan.target == 0 else _labels_at_level(labels, plan.target, None,
-                                                                  levels[plan.target][1])
+                                                                  levels[plan.target][1], rank=rank)
+    from_target = target is not None and 0 < plan.target < plan.coarse
+    shown = _labels_at_level(target if from_target else labels, plan.coarse, vol, rank=rank,
+                             start=plan.target if from_target else 0)
+    if plan.refines:
         seeds = labels.metadata.get("seeds") if plan.target == 0 else None
         ref = Refinement(path, None, plan, vol, shown, label_reader=ArrayLevel(target),
                          label_metadata={} if seeds is None else {"seeds": seeds})
@@ -221,19 +229,20 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     return OpenedScene(vol, shown, None, note, indicator)
 
 
-def _labels_at_level(labels, level: int, like=None, affine=None):
-    """``labels`` (full resolution) at pyramid ``level``, on ``like``'s grid (or ``affine``):
-    the same value table; ``metadata["zarr_level"]`` says the level; no seeds (they are of the
-    full grid)."""
+def _labels_at_level(labels, level: int, like=None, affine=None, *, rank=None, start: int = 0):
+    """``labels`` (at pyramid level ``start``, full resolution by default) at pyramid ``level``,
+    on ``like``'s grid (or ``affine``): the same value table; ``metadata["zarr_level"]`` says
+    the level; no seeds (they are of the full grid).  ``rank``: the full-resolution labels'
+    :func:`~tagcast.model.pyramid.label_priority` (counted from ``labels`` when not given)."""
     from dataclasses import replace
 
     from tagcast.model.pyramid import downsample_labels, label_priority
 
-    if level == 0:
+    if level == start:
         return labels
     ids = np.asarray(labels.ids)
-    rank = label_priority(labels.counts())
-    for _ in range(level):
+    rank = label_priority(labels.counts()) if rank is None else rank
+    for _ in range(level - start):
         ids = downsample_labels(ids, rank)
     affine = np.asarray(like.affine if like is not None else affine, float)
     spacing = tuple(float(v) for v in np.sqrt((affine[:3, :3] ** 2).sum(axis=0)))

@@ -210,8 +210,11 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
     # not read at all here (placed on another grid, the values may differ: counted afresh)
     histogram = _label_histogram(p, data) if data is as_read else None
     try:
+        # a .seg.nrrd's voxels are decoded into an array of their own (no file map, no cache):
+        # compact already, they are the IDs — no second copy of the label map (SEGOPEN)
+        owned = raw.metadata.get("format") == "Slicer segmentation"
         labels = labels_from_array(data, affine=affine, spacing=spacing, path=str(p), metadata=meta,
-                                   histogram=histogram)
+                                   histogram=histogram, owned=owned)
     except TagcastError as err:
         raise TagcastError(str(err), path=p) from err
     if "empty_values" in meta:       # a .seg.nrrd's empty segments stay objects

@@ -33,7 +33,6 @@ layer by :func:`read_seeds` (``load_labels`` puts them in ``metadata["seeds"]``)
 
 from __future__ import annotations
 
-import gzip
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +41,7 @@ import numpy as np
 
 from tagcast.errors import TagcastError
 from tagcast.io.geometry import LPS_TO_RAS
+from tagcast.io.nrrd_stream import FileLayers, layer_count
 from tagcast.io.validation import RawImage, wrap_read_errors
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
 from tagcast.wording import count, noun
@@ -103,23 +103,23 @@ def read(path: Path) -> RawImage:
 
     from tagcast.io.nrrd_io import _check_size, affine_from_header
 
-    with wrap_read_errors(path, "NRRD"):
-        header = nrrd.read_header(str(path))
+    with wrap_read_errors(path, "NRRD"), open(path, "rb") as fh:
+        header = nrrd.read_header(fh)
         _check_size(path, header, nrrd.reader)
-        data, header = nrrd.read(str(path), index_order="F")
-    header.update(utf8_custom_fields(path))
-    layers, directions = _layers_and_directions(path, data, header)
+        header.update(utf8_custom_fields(path))
+        segments = parse_segments(header, path)   # the header first: which layers hold objects
+        file_layers, directions = read_voxels(path, header, fh, _object_layers(header, segments),
+                                              seeds_only=True)
     affine, warnings = affine_from_header(path, header, directions, 3)
-    segments = parse_segments(header, path)
     seed_segments = [s for s in segments if SEEDS_TAG in s.tags]
     seeds = None   # the seed layer from the same decoded layers (load_labels takes it: no second
     if seed_segments:   # read); a broken one is read_seeds' error to give, not the labels'
         try:
-            seeds = _seeds_from_layers(path, layers, seed_segments,
+            seeds = _seeds_from_layers(path, file_layers, seed_segments,
                                        [s for s in segments if SEEDS_TAG not in s.tags])
         except TagcastError:
             seeds = None
-    segments, layers = _without_seeds(segments, layers)
+    segments, layers = _without_seeds(segments, file_layers)
     if segments:
         labels, values, dropped = merge_layers(layers, segments, path)
         if dropped:
@@ -149,20 +149,36 @@ def read(path: Path) -> RawImage:
     return RawImage(data=labels, affine=affine, metadata=meta, warnings=warnings)
 
 
-def _without_seeds(segments: list[Segment], layers: np.ndarray):
-    """The object segments and their layers: seed segments (:data:`SEEDS_TAG`) are left out,
-    and so are layers that hold only seeds (their segments' layer numbers follow)."""
+def _object_layers(header: dict, segments: list[Segment]) -> list[int] | None:
+    """The file layers that :func:`read` keeps whole: every layer but those that hold only seed
+    segments (:data:`SEEDS_TAG`; at least layer 0); None (all) when a segment names a layer the
+    file does not have (the error is merge_layers' / read_seeds' to give)."""
+    n = layer_count(header)[0] if len(header.get("sizes", ())) in (3, 4) else 1
+    if any(s.layer >= n for s in segments):
+        return None
     objects = [s for s in segments if SEEDS_TAG not in s.tags]
     if len(objects) == len(segments):
-        return segments, layers
-    keep = sorted({s.layer for s in objects} | (set(range(layers.shape[0]))
+        return list(range(n))
+    keep = sorted({s.layer for s in objects} | (set(range(n)) - {s.layer for s in segments}))
+    return keep or [0]
+
+
+def _without_seeds(segments: list[Segment], layers: FileLayers):
+    """The object segments and their layers (``(k, x, y, z)``): seed segments (:data:`SEEDS_TAG`)
+    are left out, and so are layers that hold only seeds (their segments' layer numbers follow).
+    The kept layers are those :func:`read_voxels` read whole (:func:`_object_layers`)."""
+    objects = [s for s in segments if SEEDS_TAG not in s.tags]
+    if len(objects) == len(segments) or any(s.layer >= layers.count for s in objects):
+        return objects, layers.dense   # (a layer the file lacks: merge_layers says which)
+    keep = sorted({s.layer for s in objects} | (set(range(layers.count))
                                                 - {s.layer for s in segments}))
     if not keep:
         keep = [0]
     new_layer = {old: i for i, old in enumerate(keep)}
     from dataclasses import replace
 
-    return [replace(s, layer=new_layer[s.layer]) for s in objects], layers[keep]
+    dense = layers.dense if layers.kept == keep else layers.dense[[layers.kept.index(k) for k in keep]]
+    return [replace(s, layer=new_layer[s.layer]) for s in objects], dense
 
 
 def read_seeds(path):
@@ -176,29 +192,64 @@ def read_seeds(path):
     from tagcast.io.nrrd_io import _check_size, affine_from_header
 
     path = Path(path)
-    with wrap_read_errors(path, "NRRD"):
-        header = nrrd.read_header(str(path))
+    with wrap_read_errors(path, "NRRD"), open(path, "rb") as fh:
+        header = nrrd.read_header(fh)
         header.update(utf8_custom_fields(path))
         segments = parse_segments(header, path)
         seed_segments = [s for s in segments if SEEDS_TAG in s.tags]
         if not seed_segments:
             return None
         _check_size(path, header, nrrd.reader)
-        data, header = nrrd.read(str(path), index_order="F")
-    header.update(utf8_custom_fields(path))
-    layers, directions = _layers_and_directions(path, data, header)
+        # whole: only the layers where seeds share a layer with objects; other seed layers as
+        # their non-zero voxels, the object-only layers not kept at all
+        shared = {s.layer for s in segments if SEEDS_TAG not in s.tags} & {s.layer for s in seed_segments}
+        layers, directions = read_voxels(path, header, fh, sorted(shared),
+                                         sparse={s.layer for s in seed_segments} - shared)
     affine, _ = affine_from_header(path, header, directions, 3)
     objects = [s for s in segments if SEEDS_TAG not in s.tags]
     return _seeds_from_layers(path, layers, seed_segments, objects), affine
 
 
-def _seeds_from_layers(path, layers: np.ndarray, seed_segments, objects=()) -> np.ndarray:
-    """The seed layer (int64, file axis order) of ``seed_segments`` in ``layers``: each layer
+def read_voxels(path, header: dict, fh, dense, *, sparse=(), seeds_only: bool = False):
+    """``(FileLayers, directions)``: the payload at ``fh``'s position, the layers ``dense`` whole
+    (None: all), ``sparse`` as their non-zero voxels (``seeds_only``: every layer not in
+    ``dense``), streamed (:mod:`tagcast.io.nrrd_stream`: no whole-payload buffer) when the
+    encoding allows, else through pynrrd's ``read_data`` (then sliced as asked)."""
+    import nrrd.reader
+
+    from tagcast.io.nrrd_stream import FileLayers, read_layers, streamable
+
+    dtype = nrrd.reader._determine_datatype(header)
+    n_axes = len(header.get("sizes", ()))
+    n = layer_count(header)[0] if n_axes in (3, 4) else 1
+    dense = list(range(n)) if dense is None else [k for k in dense if k < n]
+    sparse = set(range(n)) - set(dense) if seeds_only else {k for k in sparse if k < n}
+    if streamable(header, dtype):   # axes and directions checked before any voxel is read
+        stand_in = np.empty((n, 1, 1, 1) if n_axes == 4 else (1, 1, 1), dtype)
+        directions = _layers_and_directions(path, stand_in, header)[1]
+        return read_layers(fh, header, dtype, dense, sorted(sparse)), directions
+    data = nrrd.reader.read_data(header, fh, str(path), index_order="F")
+    layers, directions = _layers_and_directions(path, data, header)
+    every = list(range(layers.shape[0]))
+    return FileLayers(len(every), layers.shape[1:], layers if dense == every else layers[dense],
+                      dense, {k: _flat_nonzero(layers[k]) for k in sparse}), directions
+
+
+def _flat_nonzero(layer: np.ndarray):
+    """(flat x-fastest indices, values) of a layer's non-zero voxels."""
+    flat = layer.reshape(-1, order="F")
+    idx = np.flatnonzero(flat)
+    return idx, flat[idx]
+
+
+def _seeds_from_layers(path, layers, seed_segments, objects=()) -> np.ndarray:
+    """The seed layer (int64, file axis order) of ``seed_segments`` in ``layers`` (a
+    :class:`~tagcast.io.nrrd_stream.FileLayers`): each layer
     that holds seeds is searched once for its labelled voxels (seeds are sparse), which then
     take their segment's target by a lookup — not one whole-layer compare per seed segment.
     A seed segment on the voxels of another segment (the same layer and LabelValue as one of
     ``objects`` or of another seed segment) is refused: its voxels would be seeds twice over."""
-    seeds = np.zeros(layers.shape[1:], np.int64)
+    seeds = np.zeros(layers.shape, np.int64)
     by_layer: dict[int, dict[int, int]] = {}
     objects_at = {(int(o.layer), int(o.label_value)): o.index for o in objects}
     for s in seed_segments:
@@ -213,9 +264,9 @@ def _seeds_from_layers(path, layers: np.ndarray, seed_segments, objects=()) -> n
         if value > np.iinfo(np.int64).max:   # (was an OverflowError: 'internal error', exit 1)
             raise TagcastError(f"Segment{s.index}_Tags {SEEDS_TAG} {value} does not fit a 64-bit "
                                "integer; the header is corrupt: fix or remove the tag", path=path)
-        if s.layer >= layers.shape[0]:
+        if s.layer >= layers.count:
             raise TagcastError(f"seed Segment{s.index} is in layer {s.layer}, but the file has "
-                               f"{layers.shape[0]}; the header is damaged: fix its "
+                               f"{layers.count}; the header is damaged: fix its "
                                f"Segment{s.index}_Layer or remove the segment", path=path)
         taken = by_layer.setdefault(int(s.layer), {})
         if (int(s.layer), int(s.label_value)) in objects_at:
@@ -230,8 +281,8 @@ def _seeds_from_layers(path, layers: np.ndarray, seed_segments, objects=()) -> n
                                "damaged: give each segment its own LabelValue", path=path)
         taken[int(s.label_value)] = cut_marker(value) if cut else value
     for layer, targets in by_layer.items():
-        where = np.nonzero(layers[layer])
-        found = np.asarray(layers[layer][where], np.int64)
+        where, found = layers.nonzero(layer)
+        found = np.asarray(found, np.int64)
         keys = np.array(sorted(targets), np.int64)
         pos = np.minimum(np.searchsorted(keys, found), len(keys) - 1)
         hit = keys[pos] == found           # a value no seed segment names stays 0 (as before)
@@ -536,18 +587,25 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable
         A seed layer on the same grid (0 none, a label value, :data:`BACKGROUND_SEED`): written
         as a second layer of seed segments (see the module doc).
     """
+    from tagcast.io.nrrd_stream import write_gzip_layers
+
     arr = np.asarray(data)
     header = segmentation_header(arr, affine, lut=lut, segments=segments, empty_values=empty_values)
+    layers = [arr]
     if seeds is not None and np.any(seeds):
-        arr = _with_seed_layer(arr, np.asarray(seeds), header, lut)
+        layers = _with_seed_layer(arr, np.asarray(seeds), header, lut)
+    # the payload is compressed a few slices at a time: no stacked or tobytes copy of it
+    # (the same bytes as gzip.compress(stack.tobytes(order="F"), 6, mtime=0))
+    shape = ((len(layers),) if len(layers) > 1 else ()) + arr.shape
+    sizes = np.broadcast_to(np.zeros((), layers[-1].dtype), shape)   # (header_bytes: no voxels)
     with open(tmp_path, "wb") as fh:
-        fh.write(header_bytes(arr, header))
-        fh.write(gzip.compress(_le(arr).tobytes(order="F"), 6, mtime=0))
+        fh.write(header_bytes(sizes, header))
+        write_gzip_layers(fh, layers, layers[-1].dtype)
 
 
 def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -> np.ndarray:
-    """(2, x, y, z): the labels and a layer of seed segments 1…K, whose header fields are added
-    after the object segments'."""
+    """[labels, seed layer] (one dtype): the labels and a layer of seed segments 1…K, whose
+    header fields are added after the object segments'."""
     if seeds.shape != labels.shape:
         raise TagcastError(f"the seed layer has shape {seeds.shape}, the labels {labels.shape}")
     where = np.nonzero(seeds)             # seeds are sparse: read the layer once (no ravel, which
@@ -580,7 +638,7 @@ def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -
         })
         n += 1
     header["kinds"] = ["list", "domain", "domain", "domain"]
-    return np.stack([labels.astype(dtype, copy=False), layer])
+    return [labels.astype(dtype, copy=False), layer]
 
 
 _NRRD_TYPES = {"i1": "signed char", "u1": "unsigned char", "i2": "short", "u2": "unsigned short",
@@ -616,10 +674,6 @@ def header_bytes(data: np.ndarray, header: dict) -> bytes:
     standard = {"space", "space directions", "space origin", "kinds", "encoding"}
     lines += [f"{k}:={v}" for k, v in header.items() if k not in standard]
     return ("\n".join(lines) + "\n\n").encode("utf-8")
-
-
-def _le(arr: np.ndarray) -> np.ndarray:
-    return arr.astype(arr.dtype.newbyteorder("<"), copy=False)
 
 
 def segmentation_header(data: np.ndarray, affine: np.ndarray, *, lut: LookupTable | None = None,

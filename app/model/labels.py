@@ -78,13 +78,16 @@ class LabelVolume:
         return hits[:max(self.n_ids, int(np.flatnonzero(hits)[-1]) + 1 if hits.any() else 0)]
 
 
-def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None,
+                   owned: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Map integer labels to compact IDs.
 
     Returns ``(ids, values)`` with ``values[0] == 0`` and ``values[ids] == labels``.
     ``histogram`` (uint8/uint16 labels only): the voxel count of every value 0 … 2^bits − 1, as
     :func:`label_histogram` returns it — known from an earlier read of the same file, it saves
     the pass over the data (a big file that is already compact is then not read at all).
+    ``owned``: nothing else holds ``labels`` (an array just decoded from a compressed file):
+    already compact, it becomes the IDs itself instead of a copy.
 
     >>> ids, values = compact_labels(np.array([[0, 70000], [-3, 70000]]))
     >>> ids.tolist(), values.tolist()
@@ -99,7 +102,7 @@ def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None) -
         else:
             raise TagcastError(f"labels must be integers, got {labels.dtype} with non-integer values")
     if labels.dtype.kind == "u" and labels.dtype.itemsize <= 2 and labels.size:
-        return _compact_small_unsigned(labels, histogram)
+        return _compact_small_unsigned(labels, histogram, owned)
     if labels.dtype == np.uint64 and labels.size and int(labels.max()) > np.iinfo(np.int64).max:
         raise TagcastError(f"label value {int(labels.max())} is above 2^63 - 1, the largest label "
                            "value tagcast keeps exactly; renumber the labels")
@@ -157,7 +160,8 @@ def label_histogram(labels: np.ndarray) -> np.ndarray:
     return hits
 
 
-def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None,
+                            owned: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """uint8/uint16 labels: presence by a chunked bincount (one read of the data), remap by table.
 
     When the values are already compact (0..N with every value present) and the dtype is the
@@ -173,8 +177,10 @@ def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) 
     values = np.concatenate([[0], present[present != 0]]).astype(np.int64)
     dtype = np.uint8 if len(values) <= 256 else np.uint16
     if np.array_equal(values, np.arange(len(values))) and labels.dtype == dtype \
-            and file_mapping(labels) is not None:
-        return labels, values  # a copy-on-write file map: edits never reach the file or a caller
+            and (owned or file_mapping(labels) is not None):
+        # a copy-on-write file map (edits never reach the file or a caller), or an array
+        # nobody else holds (a decoded .seg.nrrd: no second copy of the label map)
+        return labels, values
     table = np.zeros(int(present[-1]) + 1, dtype)
     table[values] = np.arange(len(values))
     # laid out like the labels (the same axes reversed, for a flipped file map), so its flat
@@ -190,13 +196,15 @@ def _compact_small_unsigned(labels: np.ndarray, hits: np.ndarray | None = None) 
 
 
 def labels_from_array(labels: np.ndarray, *, affine: np.ndarray, spacing, path=None,
-                      metadata: dict | None = None, histogram: np.ndarray | None = None) -> LabelVolume:
+                      metadata: dict | None = None, histogram: np.ndarray | None = None,
+                      owned: bool = False) -> LabelVolume:
     """Build a LabelVolume from an integer array already on the canonical grid.
 
-    ``histogram``: see :func:`compact_labels` (a known histogram of uint8/uint16 ``labels``).
+    ``histogram``, ``owned``: see :func:`compact_labels` (a known histogram of uint8/uint16
+    ``labels``; an array nothing else holds, used as the IDs when already compact).
     """
     arr = np.asarray(labels)
-    ids, values = compact_labels(arr, histogram=histogram)
+    ids, values = compact_labels(arr, histogram=histogram, owned=owned)
     meta = dict(metadata or {})
     meta.setdefault("source_dtype", str(arr.dtype) if arr.dtype.kind in "iu" else "int64")
     return LabelVolume(ids=ids, values=values, affine=np.asarray(affine, float),

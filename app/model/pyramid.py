@@ -1,4 +1,4 @@
-"""Multi-resolution levels of a volume and its labels (pure numpy, no GL).
+"""Multi-resolution levels of a volume and its labels (numpy, one numba kernel; no GL).
 
 Level 0 is the data itself; level L+1 halves every axis of level L (ceil: an odd edge repeats its
 last plane).  Intensity is averaged over each 2×2×2 block.  Labels are never averaged (the mean
@@ -139,10 +139,22 @@ def downsample_labels(ids: np.ndarray, rank: np.ndarray, *, progress=None) -> np
     inverse[rank] = np.arange(len(rank), dtype=a.dtype)
 
     def halve(slab):
-        r = np.take(rank, _pad_even(slab, fill=0))
-        return inverse[_blocks(r).max(axis=-1)]
+        if slab.dtype in (np.uint8, np.uint16):
+            from tagcast.model._pyramid_kernels import halve_labels
+
+            out = np.empty(level_shape(slab.shape, 1), a.dtype)
+            halve_labels(slab, rank, inverse, out)   # one pass, no slab-sized scratch arrays
+            return out
+        return _halve_labels_numpy(slab, rank, inverse)
 
     return _by_slabs(a, halve, a.dtype, progress)
+
+
+def _halve_labels_numpy(slab: np.ndarray, rank: np.ndarray, inverse: np.ndarray) -> np.ndarray:
+    """The rule of :func:`downsample_labels` on one slab in numpy (the reference of the
+    compiled :func:`tagcast.model._pyramid_kernels.halve_labels`; used for other dtypes)."""
+    r = np.take(rank, _pad_even(slab, fill=0))
+    return inverse[_blocks(r).max(axis=-1)]
 
 
 def downsample_levels(data: np.ndarray, n_levels: int, *, labels: bool = False, rank=None):
