@@ -15,21 +15,26 @@ from tests.io.test_seg_nrrd_seeds import _scene
 def test_labels_with_seeds_are_read_once_and_the_seeds_are_all_there(tmp_path, monkeypatch):
     import nrrd
 
+    from tagcast.io import nrrd_stream
+
     vol, lab, seeds = _scene(tmp_path)
     seeds[1:3, 1:3, 1:3] = 9                   # strokes, not only dots, of several targets
     seeds[15:17, 10:14, 2] = BACKGROUND_SEED
     seeds[6, 6, 4] = 5
     out = write_labels(lab, str(tmp_path / "w.seg.nrrd"), lut=LookupTable.for_values([5, 9]),
                        like=vol, seeds=seeds)
-    real, reads = nrrd.read, []
+    reads = []
 
-    def counted(*a, **k):
-        reads.append(a[0])
-        return real(*a, **k)
+    def counted(name, real):
+        def call(*a, **k):
+            reads.append(name)
+            return real(*a, **k)
+        return call
 
-    monkeypatch.setattr(nrrd, "read", counted)
+    monkeypatch.setattr(nrrd, "read", counted("nrrd.read", nrrd.read))
+    monkeypatch.setattr(nrrd_stream, "read_layers", counted("streamed", nrrd_stream.read_layers))
     back = load_labels(str(out), like=vol)
-    assert len(reads) == 1                      # the voxels decompressed once
+    assert reads == ["streamed"]                # the voxels decompressed once (streamed: SEGOPEN)
     np.testing.assert_array_equal(back.metadata["seeds"], seeds)
     np.testing.assert_array_equal(back.original(), lab.original())
     assert "seed_layer" not in back.metadata
