@@ -691,7 +691,7 @@ def main(argv=None) -> int:
                                                      for k, v in r.items()}, rounds)
     timed = {k: v for k, v in factories.items()   # growcut/blobs: grow_bench
              if k in (default, "geodesic", "watershed", "FastGrowCut") or "@" in k
-             or k in VOTE_VARIANTS or k in ("vote", "adaptive-lone")}
+             or k in VOTE_VARIANTS or k in ("vote", "adaptive-lone", "adaptive-selftrain")}
     row = timing(edge, timed) if edge else {}
     if row:
         print_timing(edge, row, default)
