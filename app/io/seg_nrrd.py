@@ -33,6 +33,7 @@ layer by :func:`read_seeds` (``load_labels`` puts them in ``metadata["seeds"]``)
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -601,6 +602,8 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, lut: LookupTable
     with open(tmp_path, "wb") as fh:
         fh.write(header_bytes(sizes, header))
         write_gzip_layers(fh, layers, layers[-1].dtype)
+        fh.flush()
+        os.fsync(fh.fileno())   # on disk before the caller's rename makes it the file
 
 
 def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -> np.ndarray:

@@ -119,7 +119,9 @@ def write_labels(labels: LabelVolume, path, *, force: bool = False, lut=None,
         return mask_folder.write(labels, path, force=force, lut=lut, numbering=mask_numbering)
     values = np.asarray(labels.values, dtype=np.int64)
     dtype = smallest_int_dtype(int(values.min()), int(values.max()))
-    data = values.astype(dtype)[labels.ids]
+    # a compact map whose values are its IDs (0, 1, 2, …) is its own file values: no copy of it
+    identity = labels.ids.dtype == dtype and np.array_equal(values, np.arange(len(values)))
+    data = labels.ids if identity else values.astype(dtype)[labels.ids]
     # back on the input's own grid (array order, affine, header codes) when read from one
     data, affine, grid = on_source_grid(data, labels.affine, labels.metadata)
     if labels.ids.ndim == 2:
