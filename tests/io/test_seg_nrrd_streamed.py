@@ -205,3 +205,34 @@ def test_a_cut_short_or_overlong_payload_is_refused(tmp_path):
     longer.write_bytes(head + b"\n\n" + gzip.compress(data + b"\1\1", 6, mtime=0))
     with pytest.raises(TagcastError, match="truncated|fewer voxel bytes|does not equal"):
         read(longer)
+
+
+def test_saving_a_compact_map_copies_no_label_map_and_syncs_before_the_rename(tmp_path,
+                                                                             monkeypatch):
+    """``write_labels`` of labels whose values are their IDs (0…4) writes the IDs as they are:
+    traced allocations stay under 1.6 label maps — the seed layer's zeros (1, pages never
+    touched but where seeds are: no RSS) and pieces — where they were 6 (the values[ids] copy,
+    the seed layer, the stacked payload and its bytes: 2 each); the file is fsynced before it is
+    renamed into place."""
+    import os
+
+    from tagcast import atomic
+
+    vol, lab = _labels((128, 96, 64), values=(0, 1, 2, 3, 4))
+    seeds = _seeds((128, 96, 64))
+    monkeypatch.setattr(nrrd_stream, "CHUNK", 1 << 15)
+    events = []
+    real_fsync, real_replace = os.fsync, atomic.os.replace
+    monkeypatch.setattr(seg_nrrd.os, "fsync", lambda fd: (events.append("fsync"), real_fsync(fd)))
+    monkeypatch.setattr(atomic.os, "replace", lambda a, b: (events.append("rename"), real_replace(a, b)))
+    write_labels(lab, str(tmp_path / "warm.seg.nrrd"), like=vol, seeds=seeds)   # imports, caches
+    events.clear()
+    tracemalloc.start()
+    out = write_labels(lab, str(tmp_path / "w.seg.nrrd"), like=vol, seeds=seeds)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert events == ["fsync", "rename"]
+    assert peak < 1.6 * lab.ids.nbytes, peak
+    back = load_labels(str(out), like=vol)
+    np.testing.assert_array_equal(back.original(), lab.original())
+    np.testing.assert_array_equal(back.metadata["seeds"], seeds)
