@@ -21,6 +21,9 @@ Where no pair's weight falls, or fewer than two objects are seeded (no model wei
 then), the first grow is the answer: ``"adaptive"`` voxel for voxel.  Otherwise the second grow,
 with the lowered weights, is.
 
+Above :data:`COARSE_ABOVE` voxels the first pass grows on a coarser grid (block means; the
+256³ time target), and its bounds go into the one grow of the full grid.
+
 Every grow is a function of the seeds alone: a re-grow that continues the last front (strokes
 only added, models as fitted) does so with the last second pass's costs, as ``"adaptive"``
 does; a full re-grow runs both passes again.  After ``reset_front()`` a grow is what a fresh
@@ -32,6 +35,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import grow_models as gm
+from .errors import SegmentationError
+from .grow_auto import _block_mean, _coarse_factor, _coarse_nearest, _coarse_seeds
+from .grow_features import as_grid
 
 BASE = "adaptive"
 SAMPLES = 3000   # region voxels per object scored (every n-th of its interior, in voxel order)
@@ -41,6 +47,11 @@ SAMPLES = 3000   # region voxels per object scored (every n-th of its interior, 
 # tuning-4: 0 / 0.1 / 0.2 / 0.3 gave 22 / 22 / 19 / 21 such rounds, the default 19;
 # docs/grow.md "Pair weights learnt from a first pass").
 TRUST_DROP = 0.2
+# Above this many voxels the first pass grows on a grid coarsened by a whole factor per axis
+# (block means, seeds and labels as grow_auto's folds take them): two full-resolution fronts
+# took 2.26x the watershed's CPU at 256³ (the target is at most 2x); the coarse pass is always a
+# full grow (a function of the seeds), run before every grow of the full grid.
+COARSE_ABOVE = 1 << 20
 
 
 def interior(label_grid):
@@ -165,6 +176,17 @@ class SelfTrainGrow:
         opts = {k: v for k, v in (options or {}).items() if v is not None}
         self.base = grower_class(image, spacing=spacing, mask=mask, method=BASE, **opts)
         self.last_limit = None     # the (K, K) bounds the last full grow's second pass used
+        grid = self.base._grid
+        self.factor = (1, 1, 1)
+        self.coarse = None         # the first pass's grower on the coarse grid (big volumes)
+        if int(np.prod(grid)) > COARSE_ABOVE:
+            self.factor = _coarse_factor(grid, COARSE_ABOVE)
+        if any(k > 1 for k in self.factor):
+            small = _block_mean(as_grid(np.asarray(image, np.float32)), self.factor)
+            sp = tuple(float(v) * k for v, k in zip(self.base.spacing, self.factor))
+            cmask = None if self.base.mask is None else _coarse_nearest(self.base.mask,
+                                                                         self.factor)
+            self.coarse = grower_class(small, spacing=sp, mask=cmask, method=BASE, **opts)
 
     @property
     def last_was_incremental(self):
@@ -182,6 +204,8 @@ class SelfTrainGrow:
         half = (lambda f: progress(0.5 * f)) if progress else None
         kw = {"background": background, "labels": labels, "overwrite": overwrite,
               "cancel": cancel, "model_only": model_only}
+        if self.coarse is not None:
+            return self._grow_after_coarse(seeds, values, progress, kw)
         self.base.pair_limit = None
         first = self.base.grow(seeds, progress=half, **kw)
         if self.base.last_was_incremental:       # the last second pass's costs, continued
@@ -202,6 +226,45 @@ class SelfTrainGrow:
                                   if progress else None, **kw)
         finally:
             self.base.pair_limit = None
+
+
+    def _coarse_limit(self, seeds, values, kw):
+        """The bounds a full first grow on the coarse grid shows, indexed by the full grid's
+        labels (``values``), or None (nothing lowered, or the seeds cannot grow there: a value
+        whose seeds all fell into another value's blocks)."""
+        small = _coarse_seeds(as_grid(np.asarray(seeds)), self.factor)
+        labels = kw["labels"]
+        small_labels = None if labels is None else _coarse_nearest(as_grid(np.asarray(labels)),
+                                                                   self.factor)
+        self.coarse.reset_front()          # always a full grow: a function of the seeds alone
+        try:
+            self.coarse.grow(small, **dict(kw, labels=small_labels))
+        except SegmentationError:
+            return None
+        run = self.coarse._last
+        limit = bounds(first_pass_limit(self.coarse, run), self.coarse._pair)
+        if limit is None:
+            return None
+        vals = np.asarray(sorted(int(v) for v in values))
+        at = np.searchsorted(vals, run["values"])          # coarse label -> full-grid label
+        ok = (at < vals.size) & (vals[np.minimum(at, vals.size - 1)] == run["values"])
+        out = np.ones((vals.size, vals.size))
+        rows = np.flatnonzero(ok)
+        out[np.ix_(at[rows], at[rows])] = limit[np.ix_(rows, rows)]
+        return out if (out < 1.0).any() else None
+
+    def _grow_after_coarse(self, seeds, values, progress, kw):
+        """Big volumes: the first pass on the coarse grid, then one grow of the full grid with
+        its bounds (a continued front keeps the costs it was fitted with, as adaptive's does)."""
+        limit = self._coarse_limit(seeds, values, kw)
+        self.base.pair_limit = limit
+        try:
+            out = self.base.grow(seeds, progress=progress, **kw)
+        finally:
+            self.base.pair_limit = None
+        if not self.base.last_was_incremental:
+            self.last_limit = limit
+        return out
 
 
 def body_for(grower, image, *, spacing, mask, options):

@@ -135,3 +135,19 @@ def test_a_continued_regrow_and_reset_front_as_adaptive_does():
     again = grower.grow(more)
     assert not grower.last_was_incremental
     assert np.array_equal(again, SeedGrower(img, method="adaptive-selftrain").grow(more))
+
+
+def test_big_volumes_take_the_first_pass_on_a_coarse_grid(monkeypatch):
+    monkeypatch.setattr(st, "COARSE_ABOVE", 2000)       # the ramp scene (15 360 voxels) is big
+    img, seeds = _ramp_scene()
+    grower = SeedGrower(img, method="adaptive-selftrain")
+    body = grower._body
+    assert body.factor == (1, 2, 2) and body.coarse._grid == (6, 20, 32)   # z: 6 // 4 = 1
+    out = grower.grow(seeds)
+    limit = body.last_limit
+    assert limit is not None and limit.shape == (2, 2) and limit[0, 1] < 1.0
+    by_hand = SeedGrower(img, method="adaptive")
+    by_hand.pair_limit = limit                           # one full-grid grow with those bounds
+    assert np.array_equal(out, by_hand.grow(seeds))
+    grower.reset_front()
+    assert np.array_equal(grower.grow(seeds), out)       # a function of the seeds alone
