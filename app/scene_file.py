@@ -269,8 +269,7 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
         view["render"] = {k: _plain(v) for k, v in asdict(settings).items()}
     if window_level is not None:
         view["window"], view["level"] = float(window_level[0]), float(window_level[1])
-    n_seeds = (0 if seeds is None or labels is None   # cut markers (below -1) are no seeds
-               else int(np.count_nonzero((np.asarray(seeds) != 0) & (np.asarray(seeds) >= -1))))
+    n_seeds = 0 if seeds is None or labels is None else seed_voxels(seeds)
     info = {"format": FORMAT, "version": VERSION,
             "image": _relative(image, manifest),
             "image_absolute": str(image),
@@ -283,6 +282,13 @@ def _manifest(manifest: Path, image: Path, volume, labels, lut, seg: Path, seeds
     if edit is not None and labels is not None:
         info["edit"] = {k: _plain(edit.get(k)) for k in EDIT_KEYS}
     return info
+
+
+def seed_voxels(seeds) -> int:
+    """The seed voxels of a seed layer (cut markers, below -1, are none), counted among its
+    non-zero voxels: no full-size masks (three of 0.5 GB for a 1 GB CT's layer)."""
+    seeds = np.asarray(seeds)
+    return int(np.count_nonzero(seeds[np.nonzero(seeds)] >= -1))
 
 
 def _relative(image: Path, manifest: Path) -> str:

@@ -230,8 +230,19 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
                 seeds, seed_affine = to_canonical(*found)
                 seeds, seed_affine = _place_on_grid(p, seeds, seed_affine, like, [])
                 _check_same_grid(p, seeds.shape, seed_affine, like)
-                labels.metadata["seeds"] = np.ascontiguousarray(seeds)
+                labels.metadata["seeds"] = _contiguous_seeds(seeds)
     return labels
+
+
+def _contiguous_seeds(seeds: np.ndarray) -> np.ndarray:
+    """A seed layer in C order, copied (when flipped to RAS) only where seeds are: a whole copy
+    would write every page of a nearly all-zero int64 layer (4 GB for a 1 GB CT)."""
+    if seeds.flags.c_contiguous:
+        return seeds
+    out = np.zeros(seeds.shape, seeds.dtype)
+    where = np.nonzero(seeds)
+    out[where] = seeds[where]
+    return out
 
 
 def _label_histogram(path: Path, data: np.ndarray):

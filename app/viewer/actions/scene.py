@@ -56,11 +56,22 @@ def take_saved_seeds(state: ViewerState, labels: LabelVolume | None) -> None:
     from tagcast.viewer.editor.state import choose_listed_object, editor, mark_opened, seeds_touched
 
     ed = editor(state)
-    ed.seeds = seeds.astype(np.int32 if np.abs(seeds).max() < 2**31 else np.int64)
+    ed.seeds = _seed_layer(seeds)
     seeds_touched(ed, None)
     ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the objects are as saved: the next Grow keeps them
     choose_listed_object(state)         # the Edit tab's menus name one, as after New object
+
+
+def _seed_layer(seeds: np.ndarray) -> np.ndarray:
+    """The editor's copy of a saved seed layer (int32, int64 when its values need it), written
+    only where seeds are: the rest stays untouched zero pages (``np.abs(seeds)`` and ``astype``
+    wrote 4 + 2 GB for a 1 GB CT's int64 layer)."""
+    lo, hi = int(seeds.min(initial=0)), int(seeds.max(initial=0))
+    out = np.zeros(seeds.shape, np.int32 if max(-lo, hi) < 2**31 else np.int64)
+    where = np.nonzero(seeds)
+    out[where] = seeds[where]
+    return out
 
 
 def complete_lut(state: ViewerState) -> None:
@@ -96,13 +107,22 @@ def default_window_level(volume: Volume) -> tuple[float, float]:
     return hi - lo, (hi + lo) / 2
 
 
+_FILE_SEEDS = object()   # replace_labels' default: the seed layer the label file brings, if any
+
+
 def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | None = None,
-                   description: str = "replace labels") -> None:
-    """Replace the label volume (segmentation result, another label file); undoable."""
+                   description: str = "replace labels", *, seeds=_FILE_SEEDS) -> None:
+    """Replace the label volume (segmentation result, another label file); undoable.  The seeds
+    come with it: the file's seed layer (a ``.seg.nrrd``'s, when it has one), or ``seeds`` (an
+    autosave's layer; None: no seeds).  A step that changed the seed layer keeps each side's
+    layer, so undo and redo put the seeds (and the cut markers in them) back with the labels."""
     if state.volume is not None and tuple(labels.ids.shape) != tuple(state.volume.data.shape[:3]):
         raise TagcastError(f"labels have shape {labels.ids.shape} but the volume has "
                            f"{state.volume.data.shape}; open labels made for this volume", path=labels.path)
+    from tagcast.viewer.editor.state import editor
+
     before = (state.labels, state.lut.copy())
+    seeds_before = editor(state).seeds
     new_lut = lut.copy() if lut is not None else LookupTable.for_labels(labels)
     state.labels = labels
     state.lut = new_lut
@@ -110,11 +130,28 @@ def replace_labels(state: ViewerState, labels: LabelVolume, lut: LookupTable | N
     state.lut.revision = max(state.lut.revision, before[1].revision) + 1
     state.selection &= set(state.object_values())
     state.labels_changed(None)
-    take_saved_seeds(state, labels)
+    if seeds is _FILE_SEEDS:
+        take_saved_seeds(state, labels)
+    else:
+        set_seed_layer(state, seeds)
+    after = (labels, state.lut.copy())
+    seeds_after = editor(state).seeds
+    if seeds_after is not seeds_before:
+        before, after = (*before, seeds_before), (*after, seeds_after)
     dropped = state.history.dropped
-    state.history.push(Edit("labels", description, before, (labels, state.lut.copy())))
+    state.history.push(Edit("labels", description, before, after))
     if state.history.dropped != dropped:
         state.status = state.history.drop_note
+
+
+def set_seed_layer(state: ViewerState, seeds: np.ndarray | None) -> None:
+    """Make ``seeds`` the editor's whole seed layer (None: no seeds) — a restore, an undo."""
+    from tagcast.viewer.editor.state import editor, seeds_touched
+
+    ed = editor(state)
+    ed.seeds = seeds
+    seeds_touched(ed, None)
+    ed.seeds_wiped += 1
 
 
 def show_opened(state: ViewerState, opened, lut: LookupTable | None = None) -> None:
