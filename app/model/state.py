@@ -63,7 +63,8 @@ class Edit:
     """One undoable step.
 
     ``kind`` is ``"lut"`` (``before``/``after`` map label value → LutEntry, or None for "absent")
-    or ``"labels"`` (``before``/``after`` are ``(LabelVolume, LookupTable)`` pairs).
+    or ``"labels"`` (``before``/``after`` are ``(LabelVolume, LookupTable)`` pairs, with the
+    editor's seed layer as a third item when the replacement changed it: a Restore, a file's seeds).
     ``merge_key`` lets a slider drag collapse into one step: consecutive edits with the same key
     merge until :meth:`History.seal` is called (the panel seals when a widget is released).
     """
@@ -136,10 +137,14 @@ class History:
                 continue
             if edit.kind != "labels":
                 continue
-            for labels, lut in (edit.before, edit.after):
+            for labels, lut, *seeds in (edit.before, edit.after):
                 if labels is not None and id(labels) not in seen:
                     seen.add(id(labels))
                     total += int(labels.ids.nbytes)
+                for layer in seeds:
+                    if layer is not None and id(layer) not in seen:
+                        seen.add(id(layer))
+                        total += int(layer.nbytes)
                 if id(lut) not in seen:
                     seen.add(id(lut))
                     total += len(lut.entries) * self.LUT_ENTRY_BYTES

@@ -252,12 +252,7 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     place)."""
     from tagcast.model.lut_files import load_lut
     from tagcast.viewer.actions.scene import replace_labels
-    from tagcast.viewer.editor.state import (
-        choose_recorded_objects,
-        editor,
-        mark_opened,
-        seeds_touched,
-    )
+    from tagcast.viewer.editor.state import choose_recorded_objects, editor, mark_opened
 
     if snap.unrestorable:
         raise TagcastError(f"the autosave is not restored: {snap.unrestorable}", path=snap.folder)
@@ -279,11 +274,8 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
                            path=snap.folder)
     labels = LabelVolume(ids=ids, values=values.astype(np.int64), affine=np.asarray(vol.affine, float),
                          spacing=tuple(vol.spacing), metadata={"source": "autosave"})
-    replace_labels(state, labels, lut, description="restore autosaved edits")
+    replace_labels(state, labels, lut, description="restore autosaved edits", seeds=seeds)
     ed = editor(state)
-    ed.seeds = seeds
-    seeds_touched(ed, None)
-    ed.seeds_wiped += 1
     mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
     choose_recorded_objects(state, snap.edit)   # the object worked on (older: the first one)
     state.status = (f"restored {replace(snap, level_to_open=None).describe()}{opened} (Ctrl+Z "

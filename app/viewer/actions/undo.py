@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.actions.lut import apply_entries
+from tagcast.viewer.actions.scene import set_seed_layer
 from tagcast.viewer.editor.tools import restore
 
 
@@ -38,7 +39,7 @@ def _restore(state: ViewerState, edit: Edit, side) -> None:
     elif edit.kind == "region":
         restore(state, side)  # a Segment-editor edit: only its box changes
     else:
-        labels, lut = side
+        labels, lut, *seeds = side     # the seed layer too when the replacement changed it
         old_revision = state.lut.revision
         state.labels = labels
         state.lut = lut.copy()
@@ -46,3 +47,5 @@ def _restore(state: ViewerState, edit: Edit, side) -> None:
         state.lut.revision = max(state.lut.revision, old_revision) + 1
         state.selection &= set(state.object_values())
         state.labels_changed(None)
+        if seeds:
+            set_seed_layer(state, seeds[0])
