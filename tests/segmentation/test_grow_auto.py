@@ -182,7 +182,7 @@ def test_auto_picks_the_method_that_is_clearly_right(name, right, monkeypatch):
                                                method=right))
 
 
-@pytest.mark.parametrize("method", ["auto", "sobel-watershed", "vote"])
+@pytest.mark.parametrize("method", ["auto", "sobel-watershed", "vote", "adaptive-selftrain"])
 def test_bad_input_is_one_line(method):
     """The methods grown by their own modules refuse bad input as the others do."""
     img, seeds = _halves()
@@ -214,7 +214,7 @@ def test_a_big_volume_cross_validates_on_a_coarse_grid(monkeypatch):
     assert np.array_equal(out, grow_from_seeds(img, seeds, background=9, method="adaptive"))
 
 
-@pytest.mark.parametrize("method", ["auto", "vote"])
+@pytest.mark.parametrize("method", ["auto", "vote", "adaptive-selftrain"])
 def test_cli_and_api_take_the_choosing_methods(method, tmp_path, capsys):
     """``auto`` and ``vote`` (methods built of other methods) through ``tagcast.grow`` and
     ``tagcast grow --method``: the same labels as ``grow_from_seeds``; bad seeds one line, exit 2."""
