@@ -460,7 +460,8 @@ def merge_layers(layers: np.ndarray, segments: list[Segment], path=None):
     used = sorted({s.layer for s in segments})
     if len(used) == 1 and n_layers == 1:  # the usual file: one layer, nothing to merge
         out = _layer_labels(layers[0], list(zip(segments, values)), dtype)
-        dropped = int(np.count_nonzero(layers[0])) - int(np.count_nonzero(out))
+        dropped = 0 if out is layers[0] else (   # (the layer as it is: nothing dropped)
+            int(np.count_nonzero(layers[0])) - int(np.count_nonzero(out)))
         return out, values, dropped
     # the layout of pynrrd's arrays (x fastest): mixing layouts makes every pass strided
     labels = np.zeros(layers.shape[1:], dtype, order="F" if layers[0].flags.f_contiguous else "C")
