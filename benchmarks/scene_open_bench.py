@@ -38,6 +38,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from benchmarks.bigvolume_bench import _headless_env, generate, measure
 
 #: stages timed inside the open child: (label, module, attribute); a missing one is skipped
@@ -282,25 +284,28 @@ def main(argv=None) -> int:
 
 
 def _print_summary(runs) -> None:
+    """Per tree the range over rounds (lowest–highest) of each figure, and the ratios of the
+    medians (this tree ÷ before)."""
     by = {}
     for r in runs:
         by.setdefault(r["tree"], []).append(r)
-    print("\nsummary (median over rounds): tree | open without seg: CPU s / peak MB | with seg: CPU s / "
-          "peak MB | seg ÷ noseg CPU | save CPU s / adds MB")
+    keys = [("noseg", "cpu_s"), ("noseg", "peak_rss_mb"), ("seg", "cpu_s"), ("seg", "peak_rss_mb"),
+            ("seg", "first_picture_cpu_s"), ("save", "save_cpu_s"), ("save", "save_adds_mb")]
+    print("\nsummary (lowest–highest over rounds; process CPU s, peak RSS MB):")
     med = {}
     for tree, rs in by.items():
-        def m(key, field):
-            vals = sorted(r[key][field] for r in rs if key in r and field in r[key])
-            return vals[len(vals) // 2] if vals else float("nan")
-        med[tree] = {f"{k}_{f}": m(k, f) for k in ("noseg", "seg") for f in ("cpu_s", "peak_rss_mb")}
-        med[tree].update(save_cpu=m("save", "save_cpu_s"), save_adds=m("save", "save_adds_mb"))
-        v = med[tree]
-        print(f"  {tree:<10} | {v['noseg_cpu_s']:.2f} / {v['noseg_peak_rss_mb']:.0f} | "
-              f"{v['seg_cpu_s']:.2f} / {v['seg_peak_rss_mb']:.0f} | "
-              f"{v['seg_cpu_s'] / v['noseg_cpu_s']:.2f}× | {v['save_cpu']} / {v['save_adds']}")
+        parts, med[tree] = [], {}
+        for key, fld in keys:
+            vals = sorted(r[key][fld] for r in rs if key in r and fld in r[key])
+            if not vals:
+                continue
+            med[tree][f"{key} {fld}"] = float(np.median(vals))
+            parts.append(f"{key} {fld} {vals[0]}–{vals[-1]}")
+        print(f"  {tree}: " + ", ".join(parts))
     if "before" in med:
         a, b = med["this tree"], med["before"]
-        print("  after ÷ before: " + ", ".join(f"{k} {a[k] / b[k]:.2f}" for k in a if b[k]))
+        print("  this tree ÷ before (medians): " + ", ".join(f"{k} {a[k] / b[k]:.2f}" for k in a
+                                                           if b.get(k)))
 
 
 if __name__ == "__main__":
