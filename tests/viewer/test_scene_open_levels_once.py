@@ -13,7 +13,7 @@ pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed
 
 from tagcast.io import load_labels  # noqa: E402
 from tagcast.model import labels as labels_mod, pyramid  # noqa: E402
-from tagcast.model.pyramid import downsample_labels, label_priority  # noqa: E402
+from tagcast.model.pyramid import label_priority  # noqa: E402
 from tagcast.scene_file import open_scene_file  # noqa: E402
 
 from tests.viewer.test_scene_zarr import LEVEL1, scene  # noqa: E402,F401
