@@ -309,8 +309,8 @@ def regrown_note(state: ViewerState, values, kept_cuts=None) -> str:
     cut = [f"{count(kept_cuts[v], 'voxel')} cut from {lut_row(state, v).name}"
            for v in values if kept_cuts.get(v)]
     one = len(values) == 1
-    kept = (f"{', '.join(cut)} since {'its' if one else 'their'} Accept stay cut (no object "
-            "grows into them); " if cut else "")
+    kept = (f"{', '.join(cut)} since {'its' if len(cut) == 1 else 'their'} Accept stay cut "
+            "(no object grows into them); " if cut else "")   # "its": the one object cut
     return (f" — re-grows {names} from {'its' if one else 'their'} seeds (seeds changed, or "
             f"other seeds lie on {'its' if one else 'their'} voxels): {kept}paint added since "
             f"{'its' if one else 'their'} Accept is grown again; Discard keeps "

@@ -1,0 +1,26 @@
+"""The grow preview line's cut clause speaks of the objects it names: two accepted objects
+re-grown, one of them cut — "54 voxels cut from lesion since its Accept stay cut", not "since
+their Accept" (read so in the real window, docs/walk-session7.md)."""
+
+from tagcast.model.state import ViewerState
+from tagcast.viewer.actions import scene
+from tagcast.viewer.editor.grow_preview import regrown_note
+
+from tests.viewer.test_actions import synthetic_scene
+
+
+def _state():
+    st = ViewerState()
+    scene.load_scene(st, *synthetic_scene())       # 3 liver, 7 lesion
+    return st
+
+
+def test_one_cut_object_among_two_regrown_reads_its_accept():
+    line = regrown_note(_state(), [3, 7], {7: 54})
+    assert "re-grows liver, lesion from their seeds" in line
+    assert "54 voxels cut from lesion since its Accept stay cut" in line
+
+
+def test_two_cut_objects_read_their_accept():
+    line = regrown_note(_state(), [3, 7], {3: 5, 7: 54})
+    assert "5 voxels cut from liver, 54 voxels cut from lesion since their Accept stay cut" in line
