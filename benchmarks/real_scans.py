@@ -592,8 +592,7 @@ def rasterise_contours(contours, shape, spacing, origin, z):
 
     Each contour fills the voxels whose centres lie inside its polygon (skimage's
     ``draw.polygon``) on the slice nearest its plane (it must lie within a tenth of a slice);
-    contours on one slice combine by the even-odd rule (an inner contour is a hole), as DICOM RT
-    structure sets are read by plastimatch and dcmrtstruct2nii.
+    contours on one slice combine by the even-odd rule (an inner contour is a hole).
     """
     from skimage.draw import polygon
 
