@@ -325,6 +325,7 @@ def test_on_the_real_ct_a_cut_stays_cut_and_the_live_regrow_equals_grow(ct):  # 
 
 
 def test_the_seeds_section_counts_the_cut_voxels_apart(make_ui, monkeypatch):
+    from tests.viewer.imgui_calls import calls_in_one_frame
     from tests.viewer.test_actions import synthetic_scene
 
     vol, _, _ = synthetic_scene()
@@ -332,15 +333,7 @@ def test_the_seeds_section_counts_the_cut_voxels_apart(make_ui, monkeypatch):
     st = ui.state
     box, cut = _cut_box(st)
     tools.set_tool(st, "seeds")
-    shown = []
-    real = ui.imgui.text_disabled
-
-    def text_disabled(text, *args, **kwargs):
-        shown.append(text)
-        return real(text, *args, **kwargs)
-
-    monkeypatch.setattr(ui.imgui, "text_disabled", text_disabled)
-    ui.frame()
+    shown = [args[0] for args in calls_in_one_frame(ui, monkeypatch, "text_disabled")]
     n_seeds = cuts.seed_count(st.editor.seeds)
     assert f"{n_seeds} seed voxels, {int(cut.sum())} voxels kept cut since Accept" in shown, \
         [t for t in shown if "seed" in t]

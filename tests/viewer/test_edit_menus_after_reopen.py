@@ -17,6 +17,7 @@ from tagcast.viewer.editor import grow_preview, objects, seeds, tools
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.opening import open_file
+from tests.viewer.imgui_calls import calls_in_one_frame
 from tests.viewer.test_scene_file_tab import _scene_on_file
 from tests.waiting import HANG_S
 
@@ -26,16 +27,9 @@ SIZE = (1100, 900)
 def _menus(ui, monkeypatch):
     """What the Edit tab's two menus show in one frame: {label: (shown item, items)}."""
     shown = {}
-    real = ui.imgui.combo
-
-    def combo(label, current, items, *args, **kwargs):
+    for label, current, items, *_ in calls_in_one_frame(ui, monkeypatch, "combo"):
         if label in ("object", "seeds for"):
             shown[label] = (items[current] if 0 <= current < len(items) else "", list(items))
-        return real(label, current, items, *args, **kwargs)
-
-    monkeypatch.setattr(ui.imgui, "combo", combo)
-    ui.frame()
-    monkeypatch.setattr(ui.imgui, "combo", real)
     return shown
 
 

@@ -11,19 +11,12 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyO
 import pytest
 from tagcast.viewer.editor import smoothing
 
+from tests.viewer.imgui_calls import calls_in_one_frame
+
 
 def _size_field_label(ui, monkeypatch):
     """The visible label of the float field drawn at the size field's rectangle."""
-    seen = []
-    real = ui.imgui.input_float
-
-    def input_float(label, *args, **kwargs):
-        seen.append(label)
-        return real(label, *args, **kwargs)
-
-    monkeypatch.setattr(ui.imgui, "input_float", input_float)
-    ui.frame()
-    monkeypatch.setattr(ui.imgui, "input_float", real)
+    seen = [args[0] for args in calls_in_one_frame(ui, monkeypatch, "input_float")]
     shown = [s.split("##")[0] for s in seen if s.endswith("###smooth_mm")]
     assert len(shown) == 1, seen
     return shown[0]
