@@ -187,6 +187,14 @@ def _coarse_nearest(a, f):
     return np.ascontiguousarray(a[tuple(slice(None, None, k) for k in f)])
 
 
+def coarse_grid(image, spacing, mask, factor):
+    """``(image, spacing, mask)`` on the grid coarsened by ``factor``: the image's block means
+    (float32), the spacing times the factor, the mask's first voxel of every block (or None)."""
+    small = _block_mean(as_grid(np.asarray(image)), factor)
+    sp = tuple(float(s) * k for s, k in zip(spacing, factor))
+    return small, sp, None if mask is None else _coarse_nearest(mask, factor)
+
+
 class AutoGrow:
     """The ``"auto"`` body of a :class:`.grow.SeedGrower`: one grower per candidate on the image
     (features computed once each), the folds' choice cached per input digest."""
@@ -230,10 +238,7 @@ class AutoGrow:
         f = self._factor
         if self._coarse is None:
             SeedGrower = type(self.grower)
-            img = self._image
-            small = _block_mean(as_grid(img), f)
-            mask = None if self.grower.mask is None else _coarse_nearest(self.grower.mask, f)
-            sp = tuple(float(s) * k for s, k in zip(self.grower.spacing, f))
+            small, sp, mask = coarse_grid(self._image, self.grower.spacing, self.grower.mask, f)
             self._coarse = {m: SeedGrower(small, spacing=sp, mask=mask, method=m,
                                           **self._for(m)) for m in CANDIDATES}
         small_seeds = _coarse_seeds(seeds, f)

@@ -36,7 +36,7 @@ import numpy as np
 
 from . import grow_models as gm
 from .errors import SegmentationError
-from .grow_auto import _block_mean, _coarse_factor, _coarse_nearest, _coarse_seeds
+from .grow_auto import _coarse_factor, _coarse_nearest, _coarse_seeds, coarse_grid
 from .grow_features import as_grid
 
 BASE = "adaptive"
@@ -182,10 +182,7 @@ class SelfTrainGrow:
         if int(np.prod(grid)) > COARSE_ABOVE:
             self.factor = _coarse_factor(grid, COARSE_ABOVE)
         if any(k > 1 for k in self.factor):
-            small = _block_mean(as_grid(np.asarray(image, np.float32)), self.factor)
-            sp = tuple(float(v) * k for v, k in zip(self.base.spacing, self.factor))
-            cmask = None if self.base.mask is None else _coarse_nearest(self.base.mask,
-                                                                         self.factor)
+            small, sp, cmask = coarse_grid(image, self.base.spacing, self.base.mask, self.factor)
             self.coarse = grower_class(small, spacing=sp, mask=cmask, method=BASE, **opts)
 
     @property

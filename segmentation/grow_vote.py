@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SegmentationError
-# the coarse grid of auto's folds: the same whole factors, block means and nearest copies
-from .grow_auto import _block_mean, _coarse_factor, _coarse_nearest, _coarse_seeds
+# the coarse grid of auto's folds: the same whole factors, block means and first voxels
+from .grow_auto import _coarse_factor, _coarse_nearest, _coarse_seeds, coarse_grid
 from .grow_features import as_grid
 
 BASE = "adaptive"                            # the member whose label stands unless outvoted
@@ -89,9 +89,7 @@ class VoteGrow:
         self._grid = grid
         self._mask = self.base.mask          # on the 3D grid, or None
         if any(k > 1 for k in self.factor):
-            small = _block_mean(as_grid(np.asarray(image, np.float32)), self.factor)
-            sp = tuple(float(s) * k for s, k in zip(self.base.spacing, self.factor))
-            cmask = None if self._mask is None else _coarse_nearest(self._mask, self.factor)
+            small, sp, cmask = coarse_grid(image, self.base.spacing, self._mask, self.factor)
             self.helpers = {m: grower_class(small, spacing=sp, mask=cmask, method=m)
                             for m in HELPERS}
         else:
