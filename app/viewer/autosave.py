@@ -15,7 +15,8 @@ keeps the shape and the level the work was made at; Restore of a snapshot made a
 level of an OME-Zarr opens that level (:func:`restore`), and a snapshot no level of the open
 file can hold is offered with the reason it cannot be restored here, and kept.  A clean end (saved, or the user chose Discard) removes the snapshot this
 viewer made or restored; one left by a crash and not answered yet (a scripted run, a window
-closed while the offer was up) stays to be offered next time.
+closed while the offer was up) stays to be offered next time, and so does one whose Restore was
+undone (its work is in no file: :meth:`Autosave.restore_undone`).
 """
 
 from __future__ import annotations
@@ -81,6 +82,9 @@ class Snapshot:
             return "They were kept when the viewer closed without saving them."
         if self.ended == "replaced":
             return "They were kept when another volume was opened in the viewer without saving them."
+        if self.ended == "undone":
+            return ("They were restored once, the Restore was undone and the viewer closed: they "
+                    "were kept, not saved to a file.")
         if self.ended == "":
             return (f"The viewer stopped without closing (a crash, or it was killed): these are the "
                     f"edits as autosaved at {when}; any made after that were not kept.")
@@ -204,6 +208,18 @@ def remove(volume) -> None:
             shutil.rmtree(root() / key, ignore_errors=True)
 
 
+def mark_kept(volume, ended: str) -> None:
+    """Keep the snapshot of ``volume``'s file as it is, its manifest's ``ended`` now ``ended``
+    (the offer's :meth:`Snapshot.how_kept` says so); nothing when there is none."""
+    folder = root() / volume_key(volume)
+    try:
+        info = json.loads((folder / "manifest.json").read_text())
+        info["ended"] = ended
+        _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
+    except (OSError, ValueError, TypeError):
+        return       # none, or damaged: left as it is (find() does not offer a damaged one)
+
+
 def _atomic_replace(path: Path, write) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
@@ -319,6 +335,7 @@ class Autosave:
         self._volume_revision = None
         self._volume_key = None               # the file of the volume shown (any level)
         self._owned: set[str] = set()         # volume keys of the snapshots this viewer made or restored
+        self._restored = None                 # (the Restore's undo step, History.dropped then)
         self._written_work = None             # work_key() of the last snapshot
         self._thread: threading.Thread | None = None
 
@@ -327,9 +344,27 @@ class Autosave:
         clean end removes only that one, never one left by a crashed viewer and not yet answered."""
         return volume is not None and volume_key(volume) in self._owned
 
-    def adopt(self, volume) -> None:
-        """The snapshot of ``volume`` becomes this viewer's (it was restored)."""
+    def adopt(self, volume, history=None) -> None:
+        """The snapshot of ``volume`` becomes this viewer's (it was restored); ``history``: the
+        undo history whose top step is the Restore (:meth:`restore_undone` watches it)."""
         self._owned.add(volume_key(volume))
+        if history is not None and history.undo_stack:
+            self._restored = (history.undo_stack[-1], history.dropped)
+
+    def restore_undone(self, history) -> bool:
+        """Whether the work the last Restore brought back is out of the history's current line:
+        its step undone (on the redo stack) or replaced by a step recorded after that undo.
+        Then the snapshot is the only copy of that work, and a clean close must keep it."""
+        if self._restored is None:
+            return False
+        step, dropped = self._restored
+        if any(e is step for e in history.undo_stack):
+            return False
+        if any(e is step for e in history.redo_stack):
+            return True
+        # neither: dropped from the bottom under later steps (history full), or undone and then
+        # replaced by a new step; only the first drops steps
+        return history.dropped == dropped
 
     def busy(self) -> bool:
         return self._thread is not None and self._thread.is_alive()

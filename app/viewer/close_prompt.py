@@ -96,12 +96,18 @@ class NothingLost:
         """The viewer closes: a clean end removes this viewer's autosave; unsaved work (a close
         the prompt did not see, e.g. a signal) is snapshotted once more instead.  A snapshot
         left by a crash that was never answered (a scripted run on the same volume, a window
-        closed while the offer was up) is kept for the next opening."""
+        closed while the offer was up) is kept for the next opening, and so is a restored one
+        whose Restore was undone (the work is as opened, but the restored edits are in no file)."""
         self.autosave.join(10.0)
         if st.volume is None:
             return
         if self._unsaved(st) and not self.confirmed:
             self.autosave.save_now(st, ended="closed")   # the offer says it was a close, not a crash
+        elif self.autosave.owns(st.volume) and not self.confirmed \
+                and self.autosave.restore_undone(st.history):
+            # Restore, then Ctrl+Z: the work is as opened, but the restored edits are in no
+            # file — the snapshot is their only copy, offered again next time
+            autosave.mark_kept(st.volume, "undone")
         elif self.autosave.owns(st.volume):
             autosave.remove(st.volume)
 
@@ -140,7 +146,8 @@ class NothingLost:
         snap, self.autosave.offer = self.autosave.offer, None
         if snap is not None:
             autosave.restore(st, snap)
-            self.autosave.adopt(st.volume)     # a clean end after this removes it
+            # a clean end after this removes it, unless the Restore was undone (restore_undone)
+            self.autosave.adopt(st.volume, st.history)
 
     def drop_offer(self, st: ViewerState) -> None:
         self.autosave.offer = None
