@@ -6,6 +6,7 @@ from __future__ import annotations
 from tagcast.model.state import Edit, ViewerState
 from tagcast.viewer.actions.lut import apply_entries
 from tagcast.viewer.actions.scene import set_seed_layer
+from tagcast.viewer.editor.state import choose_listed_object
 from tagcast.viewer.editor.tools import restore
 
 
@@ -27,6 +28,10 @@ def _step(state: ViewerState, verb: str) -> bool:
         return False
     edit = source.pop()
     _restore(state, edit, edit.before if verb == "undo" else edit.after)
+    if state.editor is not None:
+        # the Edit tab's menus name an object the labels hold: an undone New object (or
+        # first Grow) left them empty while other objects remained
+        choose_listed_object(state)
     target.append(edit)
     h.seal()
     state.status = f"{verb}: {edit.description}"

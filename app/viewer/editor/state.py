@@ -237,7 +237,8 @@ def choose_listed_object(state: ViewerState) -> None:
     the labels still hold is kept, else the first object is chosen through :func:`set_value`
     (the seeds follow it), as Paint's first pick and Slicer's selected segment.  Called where
     labels come in whole — a scene opened, an autosave restored — which leave no choice of
-    their own (the live path's New object makes one)."""
+    their own (the live path's New object makes one), and after every undo and redo (an
+    undone New object or first Grow takes the chosen object away)."""
     ed = editor(state)
     values = state.object_values() if state.labels is not None else []
     if ed.seed_value not in values and ed.seed_value != BACKGROUND_SEED:
