@@ -18,7 +18,9 @@ the crosshair readout work at the finest level instead:
   1620×1161×1063 CT (128³ chunks, ``benchmarks.hover_bench``): a crossing read on the UI thread
   held the hover's update 9–22 ms by the machine's load (median wall, up to 57 ms; 7–10 ms of
   CPU, most on zarr's own threads), off it 0.4–0.6 ms — the line says ``reading…`` for that
-  voxel until its chunks arrive;
+  voxel until its chunks arrive; :meth:`FineLevels.cached_block_labels` /
+  :meth:`FineLevels.request_block` do the same for the level-0 block of a coarse voxel (the 3D
+  view's hover names the hit object's voxel in it);
 * the readers of every level finer than the state's, which :mod:`tagcast.viewer.fine_slices`
   reads slice planes from in a background thread;
 * :func:`edit_refusal`: the editor edits the state's labels, which here are a coarse level of
@@ -65,14 +67,15 @@ class FineLevels:
                               [LevelReader(labels_path, level=L) for L in range(self.level)])
         self._chunks = _RecentChunks(VOXEL_CHUNK_BYTES)
         self._lock = threading.Lock()            # the chunk cache: the UI thread and the reader
-        self._wanted = None                      # the voxel the reader reads next (the newest)
+        self._wanted = None                      # (key, chunks) the reader reads next (the newest)
         self._reading = False                    # the reader thread is running
         self._reads = threading.Condition()
         #: voxel reads the reader thread finished (the hover's recompute key holds it)
         self.arrived = 0
-        self._failed = None                      # (voxel, why) of the reader's last failure
+        self._failed = None                      # (key, why) of the reader's last failure
         self._cursor = None            # (coarse cursor tuple, level-0 cursor) last made
         self._voxel = None             # (level-0 voxel, (intensity, label value)) last read
+        self._block = None             # (coarse voxel, its level-0 block's labels) last read
         #: per slice view, the level it draws (set each frame by fine_slices): a wheel notch
         #: moves one plane of that level
         self.view_level: dict[str, int] = {}
@@ -150,17 +153,70 @@ class FineLevels:
         """Read the chunks of level-0 voxel ``ijk`` on the reader thread (started when idle);
         a request made while it reads replaces any not started yet — the mouse has moved on.
         ``arrived`` counts up when a read is done."""
+        ijk = tuple(int(v) for v in ijk)
+        self._request(ijk, [(r, _chunk_of(r, ijk)) for r in self._readers()])
+
+    def read_failure(self, ijk) -> str:
+        """Why the reader thread could not read voxel ``ijk`` (its last failure), or ""."""
+        return self._failure_of(tuple(int(v) for v in ijk))
+
+    # ---- level-0 blocks of coarse voxels ---------------------------------------------------
+    def block_region(self, coarse) -> tuple[slice, ...]:
+        """The level-0 voxels coarse voxel ``coarse`` covers (clipped at the volume's edge)."""
+        lo = np.asarray([int(v) for v in coarse]) * self.factor
+        hi = np.minimum(lo + self.factor, self.shape0)
+        return tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+
+    def cached_block_labels(self, coarse) -> np.ndarray | None:
+        """The level-0 label values of the block coarse voxel ``coarse`` covers when its chunks
+        are cached (no file read), else None — also while the reader thread holds the cache.
+        Needs labels."""
+        coarse = tuple(int(v) for v in coarse)
+        if self._block is not None and self._block[0] == coarse:
+            return self._block[1]
+        region = self.block_region(coarse)
+        if not self._lock.acquire(blocking=False):
+            return None
+        try:
+            if not all(self._chunks.has(r, c) for r, c in self._block_chunks(region)):
+                return None
+            from tagcast.renderer.zoom_cache import _Blocks
+
+            got = _Blocks(self.label_readers[0], self._chunks)[region]     # every chunk cached
+        finally:
+            self._lock.release()
+        self._block = (coarse, got)
+        return got
+
+    def request_block(self, coarse) -> None:
+        """Read the image and label chunks of coarse voxel ``coarse``'s level-0 block on the
+        reader thread (as :meth:`request_voxel`: the newest request only)."""
+        coarse = tuple(int(v) for v in coarse)
+        self._request(("block",) + coarse, self._block_chunks(self.block_region(coarse)))
+
+    def block_failure(self, coarse) -> str:
+        """Why the reader thread could not read coarse voxel ``coarse``'s block, or ""."""
+        return self._failure_of(("block",) + tuple(int(v) for v in coarse))
+
+    def _block_chunks(self, region) -> list:
+        """(reader, chunk index) of every level-0 chunk (image and labels) ``region`` meets."""
+        out = []
+        for r in self._readers():
+            ranges = [range(s.start // int(n), -(-s.stop // int(n))) for s, n in zip(region, r.chunks)]
+            out += [(r, (i, j, k)) for i in ranges[0] for j in ranges[1] for k in ranges[2]]
+        return out
+
+    def _request(self, key, chunks) -> None:
         with self._reads:
-            self._wanted = tuple(int(v) for v in ijk)
+            self._wanted = (key, chunks)
             if not self._reading:
                 self._reading = True
                 threading.Thread(target=self._read_wanted, name="tagcast-voxel-reader",
                                  daemon=True).start()
 
-    def read_failure(self, ijk) -> str:
-        """Why the reader thread could not read voxel ``ijk`` (its last failure), or ""."""
+    def _failure_of(self, key) -> str:
         failed = self._failed
-        return failed[1] if failed is not None and failed[0] == tuple(int(v) for v in ijk) else ""
+        return failed[1] if failed is not None and failed[0] == key else ""
 
     @property
     def reading(self) -> bool:
@@ -176,17 +232,18 @@ class FineLevels:
     def _read_wanted(self) -> None:
         while True:
             with self._reads:
-                ijk, self._wanted = self._wanted, None
-                if ijk is None:
+                wanted, self._wanted = self._wanted, None
+                if wanted is None:
                     self._reading = False
                     self._reads.notify_all()
                     return
+            key, chunks = wanted
             try:
                 with self._lock:
-                    for r in self._readers():
-                        self._chunks.get(r, _chunk_of(r, ijk))
-            except TagcastError as err:        # a corrupt chunk: said for this voxel, not retried
-                self._failed = (ijk, str(err))
+                    for r, index in chunks:
+                        self._chunks.get(r, index)
+            except TagcastError as err:        # a corrupt chunk: said for this read, not retried
+                self._failed = (key, str(err))
             with self._reads:
                 self.arrived += 1
 

@@ -18,13 +18,17 @@ the labels changed since the last frame, nothing is uploaded and nothing raymarc
   the finest level, level 0 — the true HU and label of the voxel, what the crosshair readout
   and a click give (:meth:`tagcast.viewer.fine_levels.FineLevels.voxel`: one file chunk of
   each, cached) — at level-0 voxel indices.  A slice view maps the mouse to its level-0 voxel
-  as a click does; the 3D view's pick hits a coarse voxel, and the line reads the level-0
-  voxel at its centre, saying so.  (It read the coarse level: a mean of 8^L voxels as the
-  "HU", a coarse label, coarse indices.)  The file is never read on the UI thread: where the
-  voxel's chunks are not cached (the mouse crossed a chunk border) the line names the voxel and
-  says ``reading…``, the chunks are read on a thread (:meth:`~tagcast.viewer.fine_levels.
-  FineLevels.request_voxel`, the newest voxel only) and the line is worked out again when they
-  arrive — the value of the voxel it names, never another's.  A crossing read on the UI thread
+  as a click does; the 3D view's pick hits a coarse voxel, which takes an object any of its
+  level-0 voxels holds, so the line reads that voxel's level-0 block and names the voxel of
+  the hit object nearest the block's centre (the centre itself when it is in), with that
+  voxel's own value, saying so.  (It read the coarse level: a mean of 8^L voxels as the
+  "HU", a coarse label, coarse indices; then the block's centre voxel, which at an object's
+  surface is often outside it: "no object" over a visible object.)  The file is never read
+  on the UI thread: where the voxel's chunks are not cached (the mouse crossed a chunk border)
+  the line names the voxel (in the 3D view the coarse voxel hit) and says ``reading…``, the
+  chunks are read on a thread (:meth:`~tagcast.viewer.fine_levels.FineLevels.request_voxel`,
+  :meth:`~tagcast.viewer.fine_levels.FineLevels.request_block`, the newest request only) and
+  the line is worked out again when they arrive — the value of the voxel it names, never another's.  A crossing read on the UI thread
   held the update 9–22 ms by the load (median wall, up to 57 ms), off it 0.4–0.6 ms, the
   reader taking 7–16 ms (real 1620×1161×1063 CT, 128³ chunks, loaded 2-core machine:
   ``python3 -m benchmarks.hover_bench``).
@@ -178,6 +182,37 @@ class HoverReadout:
         fine = fine_levels(st)
         if fine is None:
             return self._line(st, ijk, "3D")
-        centre = np.minimum(np.asarray(ijk) * fine.factor + fine.factor // 2, fine.shape0 - 1)
-        text = self._fine_line(st, fine, tuple(int(i) for i in centre), "3D")
-        return f"{text} (the centre of the level-{fine.level} voxel the 3D view hit)"
+        return self._fine_3d_line(st, fine, tuple(int(i) for i in ijk))
+
+    def _fine_3d_line(self, st: ViewerState, fine, coarse) -> str:
+        """The line for the coarse voxel ``coarse`` the 3D pick hit in a brick-cache scene: the
+        level-0 voxel of its object nearest its centre (its block's labels read off the UI
+        thread first), or its centre voxel where the block does not hold that object."""
+        hit = int(st.labels.values[int(st.labels.ids[coarse])])
+        where = f"the level-{fine.level} voxel the 3D view hit"
+        lo = np.array([s.start for s in fine.block_region(coarse)])
+        block = None if fine.label_readers is None else fine.cached_block_labels(coarse)
+        if block is None and fine.label_readers is not None:
+            shown = "(" + ", ".join(str(i + 1) for i in coarse) + ")"
+            failed = fine.block_failure(coarse)
+            if not failed:
+                fine.request_block(coarse)
+                self.pending = True
+            return f"3D: level-{fine.level} voxel {shown}: " + (failed or "reading level 0…")
+        # the centre as the crosshair counts it (fine.cursor): the voxel said before, when it is in
+        voxel = None if block is None else nearest_voxel_of(block, hit, fine.factor // 2)
+        if voxel is None:      # no level-0 labels, or a pyramid whose block lacks the coarse label
+            centre = np.minimum(lo + fine.factor // 2, fine.shape0 - 1)
+            return self._fine_line(st, fine, tuple(int(i) for i in centre), "3D") + \
+                f" (the centre of {where})"
+        ijk0 = tuple(int(i) for i in lo + voxel)
+        return (self._fine_line(st, fine, ijk0, "3D")
+                + f" (the object's voxel nearest the centre of {where})")
+
+def nearest_voxel_of(block: np.ndarray, value: int, centre: int) -> np.ndarray | None:
+    """The index in ``block`` of its voxel of label ``value`` nearest voxel (``centre``,)*3
+    (the first in C order of those as near), or None when it holds none."""
+    at = np.argwhere(block == value)
+    if not len(at):
+        return None
+    return at[int(np.argmin(((at - centre) ** 2).sum(axis=1)))]

@@ -48,7 +48,7 @@ def test_a_slice_view_reads_the_level_0_voxel_under_the_mouse(ui):
     assert st.labels.values[st.labels.ids[ROD[0] // 4, ROD[1] // 4, z // 4]] == 7   # coarse: 7
 
 
-def test_the_3d_view_reads_level_0_at_the_centre_of_the_coarse_voxel_it_hits(ui):
+def test_the_3d_view_reads_level_0_inside_the_coarse_voxel_it_hits(ui):
     st = ui.state
     fine = fine_levels(st)
     ui.frame_ui.slice_views.maximised = None
@@ -56,11 +56,11 @@ def test_the_3d_view_reads_level_0_at_the_centre_of_the_coarse_voxel_it_hits(ui)
     v = ui.frame_ui.view3d_rect
     text = hover_line(ui, v.x + v.w / 2, v.y + v.h / 2)   # the ball (label 3) fills the middle
     assert text.startswith("3D: voxel (") and text.endswith(
-        "(the centre of the level-2 voxel the 3D view hit)"), text
+        "(the object's voxel nearest the centre of the level-2 voxel the 3D view hit)"), text
     shown = tuple(int(i) - 1 for i in text[len("3D: voxel ("):text.index(")")].split(", "))
     value, label = fine.voxel(shown)
     assert f"): {value:g}, label {label}" in text and label == 3
-    assert all(i % 4 == 2 for i in shown)            # level-0 indices: a coarse voxel's centre
+    assert all(i % 4 == 2 for i in shown)            # level-0 indices: inside the ball, the centre
     assert np.all(np.array(shown) < fine.shape0)
 
 
