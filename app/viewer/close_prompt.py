@@ -30,7 +30,8 @@ FIELD_BORDER = (0.80, 0.80, 0.80, 1.0)
 
 
 def default_save_path(st: ViewerState) -> str:
-    """Where Save proposes to write: the file the labels were last saved to in this session, or
+    """Where Save proposes to write: the file the labels were opened from or last saved to in
+    this session (``--labels work.seg.nrrd``), or
     the scene the volume was opened from or saved as (``NAME.tagcast.json``), whichever is the
     later — Save saves it again; else beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
     segmentation keeps names and colours), with a number added while the name is taken."""

@@ -220,6 +220,7 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
                 return False
             scene_actions.replace_labels(st, result, description=f"open {name}")
             st.history.mark_saved()   # what a file holds is saved work
+            files.remember_opened_labels(st, result)   # saved back to it (the save field)
             # said, as a volume's opening is (the status line kept the volume's 'opened …')
             st.status = f"opened {name}: {count(len(st.object_values()), 'object')}"
         else:   # an OpenedScene: the level to show first, and its refinement if any

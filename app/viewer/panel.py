@@ -62,6 +62,7 @@ class Panel:
         self.tab: str | None = None           # force a tab open (tests, drag-and-drop)
         self.paths = {"volume": "", "labels": "", "lut": "", "save_labels": "", "save_lut": "", "tf": ""}
         self.force_overwrite = False
+        self._labels_file = None              # the labels' file the save field last took
         self.status_shown = ""                # the status row as last drawn
         # greyed-out buttons: name -> why (None: usable), the line shown beside one, and the
         # reason a tooltip showed this frame (tagcast.viewer.disabled)
@@ -91,6 +92,15 @@ class Panel:
         if imgui.is_item_hovered():
             imgui.set_tooltip(f"{files_actions.OVERWRITE_SWITCH}: Save replaces a file of the same name")
 
+    def _follow_labels_file(self, st: ViewerState) -> None:
+        """The save labels field takes the labels' file when it changes — opened with them
+        (``--labels work.seg.nrrd``) or saved to — so Save writes there again; what the user
+        types afterwards stays until the next such change."""
+        current = files_actions.last_labels_file(st)
+        if current and current != self._labels_file:
+            self.paths["save_labels"] = current
+        self._labels_file = current
+
     def busy(self) -> bool:
         """Whether background work (a segmentation run) is going on: the window keeps drawing."""
         job = self.tabs["Segment"].job
@@ -110,6 +120,7 @@ class Panel:
                  | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings)
         imgui.begin("tagcast", None, flags)
         self.frame = frame
+        self._follow_labels_file(st)
         self.why_shown = None
         if imgui.button("Undo"):
             undo_actions.undo(st)

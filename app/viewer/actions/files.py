@@ -103,8 +103,34 @@ def remember_labels_file(state: ViewerState, written) -> None:
     state.labels_file = (path, _volume_key(state), getattr(state, "scene_file", None))
 
 
+def remember_opened_labels(state: ViewerState, labels) -> None:
+    """Labels opened from one file (``tagcast view CT --labels work.seg.nrrd``, the File tab)
+    are saved back to it: the Edit tab's save field holds it (Save replaces it with *overwrite*
+    ticked, as a typed existing scene) and the close prompt proposes it and saves over it, as
+    the open scene.  A folder (masks, an OME-Zarr's label image) is not proposed,
+    nor a file shown at a coarser level than it holds (saving would write that level over it)."""
+    from tagcast.io.writers import write_kind
+
+    path = getattr(labels, "path", None)
+    if not path or os.path.isdir(str(path)):
+        return
+    meta = getattr(labels, "metadata", None) or {}
+    grid = meta.get("source_grid")
+    if meta.get("pyramid_level") or meta.get("zarr_level") or (
+            grid is not None and tuple(getattr(grid, "canonical_shape", labels.ids.shape))[:3]
+            != tuple(labels.ids.shape)[:3]):
+        return
+    try:
+        if write_kind(str(path)) == "mask-folder":
+            return
+    except TagcastError:                 # a format tagcast reads but does not write
+        return
+    remember_labels_file(state, path)
+
+
 def last_labels_file(state: ViewerState) -> str | None:
-    """The file the open volume's labels were last saved to in this session, or None (none yet,
+    """The file the open volume's labels were opened from or last saved to in this session
+    (:func:`remember_opened_labels`, :func:`save_labels_file`), or None (none yet,
     another volume opened since, or a scene saved or opened after it)."""
     saved = getattr(state, "labels_file", None)
     if not saved or saved[1] != _volume_key(state):

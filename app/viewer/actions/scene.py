@@ -160,6 +160,10 @@ def show_opened(state: ViewerState, opened, lut: LookupTable | None = None) -> N
     frame's refiner takes its refinement and level indicator from ``state.opened_scene``."""
     load_scene(state, opened.volume, opened.labels, lut)
     state.opened_scene = opened
+    if opened.labels is not None and opened.refinement is None:   # (not a brick-cache level)
+        from tagcast.viewer.actions.files import remember_opened_labels
+
+        remember_opened_labels(state, opened.labels)    # --labels FILE: saved back to it
     from tagcast.viewer.fine_levels import for_opened
 
     state.multiscale = for_opened(opened)   # a brick-cache scene's finer levels, for the slices
