@@ -40,7 +40,7 @@ def test_undoing_create_object_leaves_the_other_object_named(make_ui, tmp_path, 
     _check(_menus(ui, monkeypatch), names, seed_items)
 
 
-def test_undoing_the_grow_of_an_object_names_the_one_accepted_before(make_ui, tmp_path,
+def test_undoing_a_new_object_after_grow_and_accept_names_a_grown_one(make_ui, tmp_path,
                                                                      monkeypatch):
     ui = _edit_ui(make_ui, tmp_path)
     st = ui.state
