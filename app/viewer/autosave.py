@@ -61,10 +61,15 @@ class Snapshot:
     #: the Edit tab's object and seeds target when it was written (``{"object", "seeds_for"}``,
     #: brought back by Restore); None: a manifest older than this field, or a damaged one
     edit: dict | None = None
+    #: voxels the seed layer marks as cut from accepted objects (:mod:`.editor.cuts`); 0 for
+    #: a manifest older than this field
+    n_cut_voxels: int = 0
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
         seeds = f", {_count(self.n_seed_voxels, 'seed voxel')}" if self.n_seed_voxels else ""
+        if self.n_cut_voxels:
+            seeds += f", {_count(self.n_cut_voxels, 'voxel')} kept cut"
         text = f"unsaved edits from {when} ({_count(self.n_objects, 'object')}{seeds})"
         if self.level_to_open is not None:
             text += (f", made at level {self.level_to_open} ({_fmt(self.shape)}): Restore opens "
@@ -155,7 +160,8 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
         ended = str(info["ended"] or "") if "ended" in info else None   # None: an older manifest
         snap = Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
                         int(info["n_seed_voxels"]), shape, None if level is None else int(level),
-                        ended=ended, edit=_edit_choice(info))
+                        ended=ended, edit=_edit_choice(info),
+                        n_cut_voxels=int(info.get("n_cut_voxels", 0)))
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if shape == tuple(volume.data.shape[:3]):
@@ -239,6 +245,7 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
     periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`); ``edit``: the Edit
     tab's object and seeds target (:func:`tagcast.viewer.editor.state.edit_choice`)."""
     from tagcast.model.lut_files import save_lut
+    from tagcast.viewer.editor.cuts import cut_counts, seed_count
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "manifest.json").unlink(missing_ok=True)
@@ -252,9 +259,9 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
 
     _atomic_replace(folder / "layers.npz", write_npz)
     save_lut(lut, folder / "lut.json", force=True)
-    n_seeds = 0 if seeds is None else int(np.count_nonzero((seeds != 0) & (seeds >= -1)))  # no cut markers
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
-            "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": n_seeds,
+            "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": seed_count(seeds),
+            "n_cut_voxels": sum(cut_counts(seeds).values()),
             "zarr_level": zarr_level, "ended": ended}
     if edit is not None:
         info["edit"] = {k: v if v is None or isinstance(v, str) else int(v) for k, v in edit.items()}

@@ -218,6 +218,7 @@ def test_an_autosave_restore_keeps_the_cuts(state):  # noqa: F811
     autosave.Autosave().save_now(state)
     snap = autosave.find(state.volume)
     assert snap is not None
+    assert f"seed voxels, {int(cut.sum())} voxels kept cut)" in snap.describe()   # the offer says it
     autosave.restore(state, snap)
     assert cuts.cut_counts(state.editor.seeds) == {box: int(cut.sum())}
     _, grown = _regrow_box_with_a_new_object(state)
