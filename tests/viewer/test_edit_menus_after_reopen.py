@@ -33,6 +33,17 @@ def _menus(ui, monkeypatch):
     return shown
 
 
+def grow_two_objects(st):
+    """New object 'left' and 'right', a stroke each and a background one, Grow, Accept."""
+    for name, at in (("left", (8, 8, 8)), ("right", (22, 19, 15))):
+        _seed(st, objects.create_object(st, name), at)
+    _seed(st, es.BACKGROUND_SEED, (2, 26, 2))
+    job = grow_preview.start(st)
+    assert job.wait(HANG_S), "grow did not finish"
+    assert grow_preview.poll(st), job.error
+    assert grow_preview.accept(st)
+
+
 def _seed(st, value, ijk):
     tools.set_tool(st, "seeds")
     seeds.set_seed_value(st, value)
@@ -46,13 +57,7 @@ def live(make_ui, tmp_path):
     vol = _scene_on_file(tmp_path)[0]          # the image only: the objects are grown here
     ui = make_ui(SIZE, scene=(vol, None, None), tab="Edit")
     st = ui.state
-    for name, at in (("left", (8, 8, 8)), ("right", (22, 19, 15))):
-        _seed(st, objects.create_object(st, name), at)
-    _seed(st, es.BACKGROUND_SEED, (2, 26, 2))
-    job = grow_preview.start(st)
-    assert job.wait(HANG_S), "grow did not finish"
-    assert grow_preview.poll(st), job.error
-    assert grow_preview.accept(st)
+    grow_two_objects(st)
     tools.set_tool(st, "navigate")
     scene_actions.save_scene(st, str(tmp_path / "two"))
     return ui

@@ -10,12 +10,11 @@ import os
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # before anything imports PyOpenGL
 
 from tagcast.viewer.actions import undo
-from tagcast.viewer.editor import grow_preview, objects
-from tagcast.viewer.editor import state as es
+from tagcast.viewer.editor import objects
 
-from tests.viewer.test_edit_menus_after_reopen import SIZE, _check, _expected, _menus, _seed
+from tests.viewer.test_edit_menus_after_reopen import (SIZE, _check, _expected, _menus, _seed,
+                                                       grow_two_objects)
 from tests.viewer.test_scene_file_tab import _scene_on_file
-from tests.waiting import HANG_S
 
 
 def _edit_ui(make_ui, tmp_path):
@@ -44,13 +43,7 @@ def test_undoing_a_new_object_after_grow_and_accept_names_a_grown_one(make_ui, t
                                                                      monkeypatch):
     ui = _edit_ui(make_ui, tmp_path)
     st = ui.state
-    for name, at in (("left", (8, 8, 8)), ("right", (22, 19, 15))):
-        _seed(st, objects.create_object(st, name), at)
-    _seed(st, es.BACKGROUND_SEED, (2, 26, 2))
-    job = grow_preview.start(st)
-    assert job.wait(HANG_S), "grow did not finish"
-    assert grow_preview.poll(st), job.error
-    assert grow_preview.accept(st)
+    grow_two_objects(st)
     names_before = _expected(st)[0]
     third = objects.create_object(st, "third")
     assert undo.undo(st)                         # the third object's creation undone
