@@ -40,6 +40,7 @@ the correction benchmark (``benchmarks/interactive_bench.py``) that chose the de
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
@@ -307,14 +308,7 @@ class SeedGrower:
         self.pair_limit = self._pair = None
         self._body = None   # "auto" / "sobel-watershed": grown by their own module, these checks
         if method in DELEGATED:
-            if method == "vote":
-                from .grow_vote import body_for
-            elif method == "adaptive-lone":
-                from .grow_lone import body_for
-            elif method == "adaptive-selftrain":
-                from .grow_selftrain import body_for
-            else:
-                from .grow_auto import body_for
+            body_for = importlib.import_module(f".{DELEGATED[method]}", __package__).body_for
             self._img = None
             self._body = body_for(self, img, spacing=spacing, mask=mask, options={
                 "connectivity": connectivity, "relief_sigma": relief_sigma,

@@ -9,8 +9,10 @@ loaded machine).  :mod:`.grow` re-exports these names.
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
            "adaptive-lone", "adaptive-selftrain")
 DEFAULT_METHOD = "adaptive"
-DELEGATED = ("sobel-watershed", "auto", "vote", "adaptive-lone", "adaptive-selftrain")
-#   grown by their own modules (grow_watershed, grow_auto, grow_vote, grow_lone, grow_selftrain)
+#: the methods grown by a body of their own: method → the module (in this package) whose
+#: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
+DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
+             "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction (default)",
