@@ -56,12 +56,6 @@ def default_save_path(st: ViewerState) -> str:
     return candidate
 
 
-def _absolute(path: str) -> str:
-    """``path`` as :func:`tagcast.viewer.actions.files.last_labels_file` names files."""
-    out = os.path.abspath(os.path.expanduser(path))
-    return out + os.sep if path.endswith(("/", os.sep)) else out
-
-
 class NothingLost:
     """The close prompt and the autosave of one viewer."""
 
@@ -123,7 +117,7 @@ class NothingLost:
                 same = scene_file.current_scene(st) == os.path.abspath(os.path.expanduser(path))
                 scene_file.save_scene(st, path, force=force or same)
             else:              # the file saved to before is saved over, as the scene is
-                same = files.last_labels_file(st) == _absolute(path)
+                same = files.last_labels_file(st) == files.labels_file_name(path)
                 files.save_labels_file(st, path, force=force or same)
         except TagcastError as err:
             self.message = str(err)

@@ -97,10 +97,16 @@ def remember_labels_file(state: ViewerState, written) -> None:
     """Note the file the labels were last saved to (the close prompt proposes it again), with
     the volume they belong to and the scene that was current then (a scene saved after it is
     the newer save)."""
-    path = os.path.abspath(os.path.expanduser(str(written)))
-    if os.path.isdir(path):
-        path += os.sep                 # a mask folder is named with its slash
-    state.labels_file = (path, _volume_key(state), getattr(state, "scene_file", None))
+    state.labels_file = (labels_file_name(written), _volume_key(state),
+                         getattr(state, "scene_file", None))
+
+
+def labels_file_name(path) -> str:
+    """``path`` as the labels' file is remembered and compared: absolute, ``~`` expanded, and a
+    mask folder (an existing folder, or a name typed with its slash) named with its slash."""
+    text = str(path)
+    out = os.path.abspath(os.path.expanduser(text))
+    return out + os.sep if os.path.isdir(out) or text.endswith(("/", os.sep)) else out
 
 
 def remember_opened_labels(state: ViewerState, labels) -> None:
