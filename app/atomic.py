@@ -15,6 +15,14 @@ carries the writer's process id — ``.tagcast-p<pid>-<hex>-NAME`` — and every
 temporaries of its folder whose writer is gone (or that are older than a day).  Commands call
 :func:`check_writable` on every output before they start work, so a bad output path fails in
 a second, not after a long computation.
+
+A rename is atomic but not durable: after a power loss the file system may hold the new name
+with none of its data (an empty or half manifest — ext4 and XFS write the data of a new file
+seconds after the rename's journal entry).  So every write here is synced twice, as SQLite and
+git do it: the temporary's data (each file of a folder or a store, and its folders) with
+``fsync`` *before* the rename — a failing sync fails the write, the old file untouched — and the
+target's folder *after* it, so that the rename itself is on disk when the call returns.  A file
+system that cannot sync (some network and FUSE mounts: ``EINVAL``) is written as before.
 """
 
 from __future__ import annotations
@@ -225,6 +233,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
     try:
         tmp.mkdir()
         write(tmp)
+        fsync_tree(tmp)
         if target.is_dir() and os.listdir(target):
             old = _temp_path(target)
             os.rename(target, old)
@@ -238,6 +247,7 @@ def atomic_write_folder(path, write: Callable[[Path], None], *, force: bool = Fa
         if not _write_failure(err):
             raise
         raise _could_not_write(err, target, "folder") from err
+    fsync_folder(target.parent)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
     release_output(target)
@@ -254,17 +264,66 @@ def atomic_write_store(path, write: Callable[[Path], None], *, force: bool = Fal
     tmp = _temp_path(target)
     try:
         write(tmp)
+        fsync_tree(tmp)
         if target.exists() and force:
             old = _temp_path(target)
             os.replace(target, old)
             os.replace(tmp, target)
+            fsync_folder(target.parent)
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, target)
+            fsync_folder(target.parent)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return target
+
+
+#: errors of ``fsync`` that mean "this file system does not sync", not "the data is lost"
+_NO_SYNC = (errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF, errno.EROFS)
+
+
+def fsync_file(path) -> None:
+    """Flush file ``path``'s data to the disk (``fsync``); an I/O error (``EIO``, ``ENOSPC``)
+    raises, a file system that cannot sync is left as it is."""
+    flags = os.O_RDWR if os.name == "nt" else os.O_RDONLY   # Windows syncs writable handles only
+    fd = os.open(path, flags | getattr(os, "O_BINARY", 0))
+    try:
+        os.fsync(fd)
+    except OSError as err:
+        if err.errno not in _NO_SYNC:
+            raise
+    finally:
+        os.close(fd)
+
+
+def fsync_folder(path) -> None:
+    """Make the entries of folder ``path`` (a rename into it) durable: ``fsync`` on the folder
+    (POSIX; Windows has no folder sync and needs none for ``MoveFileEx``).  Never raises: the
+    data was synced before the rename, which is then on disk at the latest at the next
+    journal commit."""
+    if os.name == "nt":
+        return
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def fsync_tree(path) -> None:
+    """:func:`fsync_file` every file under folder ``path`` and :func:`fsync_folder` each of its
+    folders, deepest first (a mask folder or a zarr store before its rename)."""
+    for folder, _, files in os.walk(path, topdown=False):
+        for name in files:
+            fsync_file(os.path.join(folder, name))
+        fsync_folder(folder)
 
 
 def _could_not_write(err: BaseException, target: Path, what: str) -> TagcastError:
@@ -283,6 +342,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
     tmp = _temp_path(target)
     try:
         write(tmp)
+        fsync_file(tmp)              # the data on disk before the rename names it
         os.replace(tmp, target)
     except BaseException as err:
         try:
@@ -293,6 +353,7 @@ def atomic_write(path, write: Callable[[Path], None], *, force: bool = False) ->
         if not _write_failure(err):
             raise
         raise _could_not_write(err, target, "file") from err
+    fsync_folder(target.parent)      # and the rename itself
     release_output(target)
     return target
 
