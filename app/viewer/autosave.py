@@ -227,10 +227,14 @@ def mark_kept(volume, ended: str) -> None:
 
 
 def _atomic_replace(path: Path, write) -> None:
+    from tagcast.atomic import fsync_file, fsync_folder
+
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         write(tmp)
+        fsync_file(tmp)      # a power loss must not leave a manifest naming empty layers
         os.replace(tmp, path)
+        fsync_folder(path.parent)
     finally:
         if tmp.exists():
             tmp.unlink()

@@ -231,7 +231,8 @@ def test_saving_a_compact_map_copies_no_label_map_and_syncs_before_the_rename(tm
     out = write_labels(lab, str(tmp_path / "w.seg.nrrd"), like=vol, seeds=seeds)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert events == ["fsync", "rename"]
+    # synced before the one rename (tagcast.atomic syncs the file and, after, its folder too)
+    assert events.count("rename") == 1 and events.index("fsync") < events.index("rename")
     assert peak < 1.6 * lab.ids.nbytes, peak
     back = load_labels(str(out), like=vol)
     np.testing.assert_array_equal(back.original(), lab.original())
