@@ -317,6 +317,7 @@ class ViewerState:
     brick_cache: bool = False        # `tagcast view`: big OME-Zarr files through the brick cache
     opened_scene: object = None      # scene_open.OpenedScene handed to the frame (view CLI, File tab)
     multiscale: object = None        # viewer.fine_levels.FineLevels of a brick-cache scene, or None
+    edit_region: object = None       # viewer.editor.region.EditRegion (a box edited at level 0)
     _stats: ObjectStats | None = None
     _stats_key: object = None
     _empty: bool = False
