@@ -209,7 +209,12 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     _report_step(path, 2)
     # each level from the finer one already made, the priority counted once: level 0 is walked
     # once, not once per level asked for (SEGOPEN: 14 → 6 CPU s for a 1 GB CT's labels)
-    rank = label_priority(labels.counts()) if max(plan.coarse, plan.target) > 0 else None
+    rank = None
+    if max(plan.coarse, plan.target) > 0:   # the read's histogram when it came with the labels
+        from tagcast.model.labels import take_read_counts
+
+        counts = take_read_counts(labels)
+        rank = label_priority(labels.counts() if counts is None else counts)
     target = None
     if plan.refines:
         target = labels if plan.target == 0 else _labels_at_level(labels, plan.target, None,

@@ -221,6 +221,12 @@ def load_labels(path, *, like: Volume | None = None, level: int = 0) -> LabelVol
         from tagcast.io.seg_nrrd import with_empty_segments
 
         labels = with_empty_segments(labels)
+    if histogram is not None and int(labels.values.max()) < len(histogram):
+        # the voxels per compact ID are the histogram at the values: the scene open's label
+        # priority takes them instead of a second pass over the map (~1 s for a 1 GB CT)
+        from tagcast.model.labels import remember_read_counts
+
+        remember_read_counts(labels, histogram[labels.values])
     if like is not None and level == 0 and not raw.is_2d:
         from tagcast.io.seg_nrrd import is_seg_nrrd_name, read_seeds
 

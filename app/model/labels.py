@@ -78,6 +78,32 @@ class LabelVolume:
         return hits[:max(self.n_ids, int(np.flatnonzero(hits)[-1]) + 1 if hits.any() else 0)]
 
 
+#: LabelVolume attribute (not a field: ``dataclasses.replace`` drops it) holding the voxel
+#: counts per compact ID known from the read that made the labels, taken once
+_READ_COUNTS = "_read_counts"
+
+
+def remember_read_counts(labels: LabelVolume, counts: np.ndarray) -> None:
+    """Keep ``counts`` (voxels per compact ID, what :meth:`LabelVolume.counts` would return)
+    with ``labels``, made from the file's value histogram during the read, for the one caller
+    that needs them right after (:func:`take_read_counts`)."""
+    import weakref
+
+    # weak: an ID array the labels later let go of (a uint16 copy, an edit) is not kept alive
+    object.__setattr__(labels, _READ_COUNTS, (weakref.ref(labels.ids), weakref.ref(labels.values),
+                                              np.asarray(counts)))
+
+
+def take_read_counts(labels: LabelVolume) -> np.ndarray | None:
+    """The counts :func:`remember_read_counts` kept with ``labels`` — removed as they are
+    taken (an edit after the read would make them stale), and only while ``labels`` still holds
+    the ID array and value table they were counted for; else None (count them)."""
+    kept = labels.__dict__.pop(_READ_COUNTS, None)
+    if kept is None or kept[0]() is not labels.ids or kept[1]() is not labels.values:
+        return None
+    return kept[2]
+
+
 def compact_labels(labels: np.ndarray, *, histogram: np.ndarray | None = None,
                    owned: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Map integer labels to compact IDs.

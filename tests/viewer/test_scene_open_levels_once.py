@@ -48,7 +48,9 @@ def test_the_levels_are_made_each_from_the_finer_one(scene, monkeypatch):  # noq
     assert (plan.coarse, plan.target) == (2, 1)
     full = load_labels(str(path.with_name("s.seg.nrrd")))
     assert halvings == [full.ids.shape, LEVEL1]          # level 0 halved once
-    assert counted == [full.ids.shape]                   # and counted once
+    # and counted at most once (none: the read's histogram gives the counts,
+    # tests/viewer/test_scene_open_counts_once.py)
+    assert counted in ([], [full.ids.shape])
     rank = label_priority(real_counts(full))
     level1 = real_down(full.ids, rank)
     np.testing.assert_array_equal(_target(opened.refinement).ids, level1)
