@@ -64,12 +64,18 @@ class Snapshot:
     #: voxels the seed layer marks as cut from accepted objects (:mod:`.editor.cuts`); 0 for
     #: a manifest older than this field
     n_cut_voxels: int = 0
+    #: voxels it marks as added to accepted objects since their Accept (0: an older manifest)
+    n_kept_voxels: int = 0
+    #: the seed layer's codes (:data:`tagcast.io.seed_codes.CODES`; 1: cuts were -1-V)
+    seed_codes: int = 1
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
         seeds = f", {_count(self.n_seed_voxels, 'seed voxel')}" if self.n_seed_voxels else ""
         if self.n_cut_voxels:
             seeds += f", {_count(self.n_cut_voxels, 'voxel')} kept cut"
+        if self.n_kept_voxels:
+            seeds += f", {_count(self.n_kept_voxels, 'voxel')} kept added"
         text = f"unsaved edits from {when} ({_count(self.n_objects, 'object')}{seeds})"
         if self.level_to_open is not None:
             text += (f", made at level {self.level_to_open} ({_fmt(self.shape)}): Restore opens "
@@ -161,7 +167,9 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
         snap = Snapshot(folder, float(info["saved_at"]), int(info["n_objects"]),
                         int(info["n_seed_voxels"]), shape, None if level is None else int(level),
                         ended=ended, edit=_edit_choice(info),
-                        n_cut_voxels=int(info.get("n_cut_voxels", 0)))
+                        n_cut_voxels=int(info.get("n_cut_voxels", 0)),
+                        n_kept_voxels=int(info.get("n_kept_voxels", 0)),
+                        seed_codes=int(info.get("seed_codes", 1)))
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if shape == tuple(volume.data.shape[:3]):
@@ -248,8 +256,9 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
     "closed" / "replaced" when the viewer leaves the work unsaved on purpose, "" for the
     periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`); ``edit``: the Edit
     tab's object and seeds target (:func:`tagcast.viewer.editor.state.edit_choice`)."""
+    from tagcast.io.seed_codes import CODES
     from tagcast.model.lut_files import save_lut
-    from tagcast.viewer.editor.cuts import cut_counts, seed_count
+    from tagcast.viewer.editor.cuts import cut_counts, kept_counts, seed_count
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "manifest.json").unlink(missing_ok=True)
@@ -266,6 +275,7 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
     info = {"format": FORMAT, "saved_at": time.time(), "shape": list(shape),
             "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": seed_count(seeds),
             "n_cut_voxels": sum(cut_counts(seeds).values()),
+            "n_kept_voxels": sum(kept_counts(seeds).values()), "seed_codes": CODES,
             "zarr_level": zarr_level, "ended": ended}
     if edit is not None:
         info["edit"] = {k: v if v is None or isinstance(v, str) else int(v) for k, v in edit.items()}
@@ -293,6 +303,10 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
             ids, values = z["ids"], z["values"]
             seeds = z["seeds"] if "seeds" in z.files else None
         lut = load_lut(snap.folder / "lut.json")
+        if seeds is not None and snap.seed_codes == 1:   # written before the kept markers
+            from tagcast.io.seed_codes import from_first_codes
+
+            seeds = from_first_codes(seeds)
     except (OSError, ValueError, KeyError) as err:
         raise TagcastError(f"the autosave cannot be read ({err}); it is left in place",
                            path=snap.folder) from None
