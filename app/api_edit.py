@@ -85,7 +85,8 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     value that marks background (it becomes 0).  ``seeds`` loaded from a segmentation the viewer
     saved (``.seg.nrrd`` with a seed layer) grows that seed layer, background seeds included,
     as ``tagcast grow --seeds`` does; the voxels it marks as cut from an object since its
-    Accept stay out of the grow (0), as the viewer keeps them when it re-grows that object.
+    Accept stay out of the grow (0), as the viewer keeps them when it re-grows that object, and
+    the voxels it marks as added to an object since are that object's seeds.
     Returns labels in seed values."""
     from tagcast import segmentation
 
@@ -95,9 +96,13 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
     seed_values, background = _seeds_to_grow(seeds, background)
-    cut = seed_values < VIEWER_BACKGROUND_SEED if _is_seed_layer(seeds) else None
-    if cut is not None and cut.any():       # cut markers: no seeds, and no object grows there
-        seed_values, kw["mask"] = np.where(cut, 0, seed_values), ~cut
+    if _is_seed_layer(seeds):
+        from tagcast.io.seed_codes import grown_seeds, is_cut
+
+        cut = is_cut(seed_values)
+        seed_values = grown_seeds(seed_values)   # voxels added to V since its Accept: V's seeds
+        if cut.any():                       # cut markers: no seeds, and no object grows there
+            kw["mask"] = ~cut
     with _clean_errors():
         return segmentation.grow_from_seeds(img, seed_values, background=background,
                                             spacing=sp, **kw)

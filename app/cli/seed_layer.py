@@ -53,16 +53,19 @@ def describe(counts: dict[int, int], names: dict | None = None) -> str:
     """``"7 seed voxels: 3 for 5 'liver', 4 for background"`` of :func:`seed_counts`."""
     from tagcast.io.seg_nrrd import BACKGROUND_SEED
 
+    from tagcast.io.seed_codes import is_cut, marker_object
+
     names = names or {}
     parts = []
     cut = 0
     for target, n in counts.items():
         if target == BACKGROUND_SEED:
             parts.append(f"{n} for background")
-        elif target < BACKGROUND_SEED:       # a cut marker: voxels cut from an object, no seeds
-            obj = BACKGROUND_SEED - target
+        elif target < BACKGROUND_SEED:       # a marker: voxels cut from / added to an object
+            obj = marker_object(target)
             name = names.get(obj)
-            parts.append(f"{count(n, 'voxel')} cut from {obj}" + (f" '{name}'" if name else ""))
+            how = "cut from" if is_cut(target) else "added to"
+            parts.append(f"{count(n, 'voxel')} {how} {obj}" + (f" '{name}'" if name else ""))
             cut += n
         else:
             name = names.get(target)
@@ -82,15 +85,16 @@ def retarget(seeds, mapping: dict[int, int]) -> dict[int, int]:
     targets = seeds[where]
     moved = targets.copy()
     removed = {}
-    from tagcast.io.seg_nrrd import BACKGROUND_SEED
+    from tagcast.io.seed_codes import cut_marker, kept_marker
 
     for old, new in mapping.items():
         hit = targets == old
         moved[hit] = new
         if new == 0 and hit.any():
             removed[old] = int(hit.sum())
-        # the voxels marked cut from the object (below BACKGROUND_SEED) follow it, or go with it
-        moved[targets == BACKGROUND_SEED - old] = BACKGROUND_SEED - new if new else 0
+        # the voxels marked cut from or added to the object follow it, or go with it
+        moved[targets == cut_marker(old)] = cut_marker(new) if new else 0
+        moved[targets == kept_marker(old)] = kept_marker(new) if new else 0
     seeds[where] = moved
     return removed
 
@@ -108,11 +112,14 @@ def follow_pieces(seeds, labels, pieces: dict[int, list[int]], gone: set[int]) -
     targets = seeds[where]
     moved = targets.copy()
     under = np.asarray(labels)[where]
+    from tagcast.io.seed_codes import cut_marker, kept_marker
+
     for value, news in pieces.items():
         if news:
             hit = (targets == value) & np.isin(under, news)
             moved[hit] = under[hit]
-    from tagcast.io.seg_nrrd import BACKGROUND_SEED
+            added = (targets == kept_marker(value)) & np.isin(under, news)   # added to the piece
+            moved[added] = kept_marker(under[added].astype(np.int64))
 
     removed = {}
     for value in gone:
@@ -120,6 +127,6 @@ def follow_pieces(seeds, labels, pieces: dict[int, list[int]], gone: set[int]) -
         if hit.any():
             moved[hit] = 0
             removed[value] = int(hit.sum())
-        moved[targets == BACKGROUND_SEED - value] = 0      # its cut markers go with it
+        moved[np.isin(targets, [cut_marker(value), kept_marker(value)])] = 0   # its markers too
     seeds[where] = moved
     return removed

@@ -26,7 +26,9 @@ Grow seeds travel in the same file: given a seed layer, :func:`write` adds a sec
 segments ("liver seeds", "background seeds") carry the tag ``TagcastSeedsFor`` = the object's
 label value or ``background`` — and ``cut-from-V`` for a segment of voxels cut from object V
 since its Accept ("liver cuts": the viewer's cut markers, :func:`cut_marker`, which no later
-Grow gives back to V) — ordinary segments to Slicer (whose Grow from seeds takes
+Grow gives back to V), ``kept-for-V`` for one of voxels added to V since ("liver added": its
+kept markers, :func:`kept_marker`, which stay V; :mod:`tagcast.io.seed_codes`) — ordinary
+segments to Slicer (whose Grow from seeds takes
 segments as seeds), left out of the label volume by :func:`read` and read back as the seed
 layer by :func:`read_seeds` (``load_labels`` puts them in ``metadata["seeds"]``).
 """
@@ -43,6 +45,14 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.io.geometry import LPS_TO_RAS
 from tagcast.io.nrrd_stream import FileLayers, layer_count
+from tagcast.io.seed_codes import (  # noqa: F401 (BACKGROUND_SEED: this module's name for it)
+    BACKGROUND_SEED,
+    cut_marker,
+    is_cut,
+    is_marker,
+    kept_marker,
+    marker_object,
+)
 from tagcast.io.validation import RawImage, wrap_read_errors
 from tagcast.model.lut import LookupTable, LutEntry, default_colour
 from tagcast.wording import count, noun
@@ -51,14 +61,8 @@ _SEGMENT_KEY = re.compile(r"^Segment(\d{1,9})_(\w+)$")   # 1e9 segments: beyond 
 _ANY_SEGMENT_KEY = re.compile(r"^Segment(\d+)_")
 _EMPTY_EXTENT = (0, -1, 0, -1, 0, -1)
 SEEDS_TAG = "TagcastSeedsFor"   # a segment of grow seeds: the object's label value, or "background"
-BACKGROUND_SEED = -1            # background seeds in a seed layer (the viewer's convention)
 CUT_FROM = "cut-from-"          # the tag of a segment of voxels cut from an object: cut-from-<value>
-
-
-def cut_marker(value: int) -> int:
-    """The seed layer's value for a voxel cut from object ``value`` since its Accept (below
-    ``BACKGROUND_SEED``; the viewer's :mod:`tagcast.viewer.editor.cuts`)."""
-    return BACKGROUND_SEED - int(value)
+KEPT_FOR = "kept-for-"          # the tag of a segment of voxels added to an object: kept-for-<value>
 _MAX_OVERLAPS_NAMED = 3
 
 
@@ -255,9 +259,9 @@ def _seeds_from_layers(path, layers, seed_segments, objects=()) -> np.ndarray:
     objects_at = {(int(o.layer), int(o.label_value)): o.index for o in objects}
     for s in seed_segments:
         target = s.tags[SEEDS_TAG]
-        cut = target.startswith(CUT_FROM)
+        marker = next((m for m in (CUT_FROM, KEPT_FOR) if target.startswith(m)), None)
         value = BACKGROUND_SEED if target == "background" else _int(
-            target[len(CUT_FROM):] if cut else target, f"Segment{s.index}_Tags {SEEDS_TAG}", path)
+            target[len(marker):] if marker else target, f"Segment{s.index}_Tags {SEEDS_TAG}", path)
         if value != BACKGROUND_SEED and value < 1:   # seeds are for objects (1 or more) or background
             raise TagcastError(f"Segment{s.index}_Tags {SEEDS_TAG} {value}: a seed segment is for "
                                "an object's label value (1 or more) or 'background'; fix or "
@@ -280,7 +284,8 @@ def _seeds_from_layers(path, layers, seed_segments, objects=()) -> np.ndarray:
             raise TagcastError(f"seed segments share label value {s.label_value} in layer "
                                f"{s.layer} (Segment{s.index} and an earlier one); the header is "
                                "damaged: give each segment its own LabelValue", path=path)
-        taken[int(s.label_value)] = cut_marker(value) if cut else value
+        taken[int(s.label_value)] = (cut_marker(value) if marker == CUT_FROM else
+                                     kept_marker(value) if marker == KEPT_FOR else value)
     for layer, targets in by_layer.items():
         where, found = layers.nonzero(layer)
         found = np.asarray(found, np.int64)
@@ -622,18 +627,21 @@ def _with_seed_layer(labels: np.ndarray, seeds: np.ndarray, header: dict, lut) -
         idx = tuple(a[painted == target] for a in where)
         layer[idx] = k
         extent = [int(x) for a in idx for x in (a.min(), a.max())]
-        cut = target < BACKGROUND_SEED             # a cut marker: voxels cut from an object
-        obj = cut_marker(target) if cut else target   # (the marker's own inverse)
+        marker = bool(is_marker(target))          # a record: voxels cut from / added to an object
+        cut = marker and bool(is_cut(target))
+        obj = marker_object(target) if marker else target
         entry = lut.entries.get(obj) if lut is not None and obj > 0 else None
-        kind = "cuts" if cut else "seeds"
+        kind = "cuts" if cut else "added" if marker else "seeds"
         name = "background seeds" if target == BACKGROUND_SEED else \
             f"{entry.name if entry is not None and entry.name else f'label {obj}'} {kind}"
-        rgb = (1.0, 1.0, 1.0) if target == BACKGROUND_SEED else (0.5, 0.5, 0.5) if cut else (
+        rgb = (1.0, 1.0, 1.0) if target == BACKGROUND_SEED else (0.5, 0.5, 0.5) if marker else (
             entry.rgba[:3] if entry is not None else default_colour(target)[:3])
-        tag = "background" if target == BACKGROUND_SEED else f"{CUT_FROM}{obj}" if cut else target
+        tag = ("background" if target == BACKGROUND_SEED else f"{CUT_FROM}{obj}" if cut else
+               f"{KEPT_FOR}{obj}" if marker else target)
         prefix = f"Segment{n}_"
         header.update({
-            prefix + "ID": f"{'Cuts' if cut else 'Seeds'}_{'background' if target == BACKGROUND_SEED else obj}",
+            prefix + "ID": f"{'Cuts' if cut else 'Added' if marker else 'Seeds'}_"
+                           f"{'background' if target == BACKGROUND_SEED else obj}",
             prefix + "Name": _one_line(name), prefix + "NameAutoGenerated": "0",
             prefix + "Color": " ".join(f"{c:.6g}" for c in rgb), prefix + "ColorAutoGenerated": "0",
             prefix + "LabelValue": str(k), prefix + "Layer": "1",

@@ -94,10 +94,11 @@ VIEWER_BACKGROUND_SEED = -1   # the viewer's seed layer marks background seeds s
 def _seed_layer(args, seeds_lv):
     """The seeds to grow: a viewer segmentation (.seg.nrrd with the seed layer it saves) gives
     its seed layer — its objects are the last result, not seeds — else the file's values.
-    The layer's cut markers (voxels cut from an object since its Accept, below the background
-    seed value) are no seeds: they go to ``args.cut_markers`` (flat indices, values), and the
-    grow leaves those voxels out (every object re-grows here, as the viewer keeps the cuts of
-    the objects it re-grows)."""
+    The layer's markers (below the background seed value, :mod:`tagcast.io.seed_codes`) go to
+    ``args.cut_markers`` (flat indices, values: written back beside OUT): the voxels cut from an
+    object since its Accept are no seeds and the grow leaves them out, those added to an object
+    since are its seeds (every object re-grows here, as the viewer keeps the cuts and the
+    additions of the objects it re-grows)."""
     import numpy as np
 
     args.cut_markers = None
@@ -106,9 +107,10 @@ def _seed_layer(args, seeds_lv):
         return _file_values(seeds_lv)
     at = np.flatnonzero(layer < VIEWER_BACKGROUND_SEED)
     if at.size:
+        from tagcast.io.seed_codes import grown_seeds
+
         args.cut_markers = (at, layer.reshape(-1)[at].copy())
-        layer = layer.copy()
-        layer.reshape(-1)[at] = 0
+        layer = grown_seeds(layer)
     if not layer.any():   # "the seeds file has no painted voxels" while its objects have some
         raise TagcastError("its seed layer (the viewer's grow seeds) is empty: paint seeds in the "
                            "viewer and save again, or give a label file whose values are the "
@@ -212,7 +214,9 @@ def run(args) -> int:
                                path=args.mask)
     if args.cut_markers is not None:       # the voxels cut since an Accept stay out of the grow
         mask = np.ones(seeds.shape, bool) if mask is None else mask.copy()
-        mask.reshape(-1)[args.cut_markers[0]] = False
+        from tagcast.io.seed_codes import is_cut
+
+        mask.reshape(-1)[args.cut_markers[0][is_cut(args.cut_markers[1])]] = False
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg

@@ -156,12 +156,17 @@ def _seed_section(report: dict, path, file_names: dict | None = None) -> None:
     if found is None:
         return
     counts = seed_counts(found[0])
-    cuts = {t: counts.pop(t) for t in list(counts) if t < BACKGROUND_SEED}   # cut markers
+    from tagcast.io.seed_codes import is_cut, marker_object
+
+    marks = {t: counts.pop(t) for t in list(counts) if t < BACKGROUND_SEED}   # cut/kept markers
     report["seeds"] = {"voxels": sum(counts.values()),
                        "targets": {("background" if t == BACKGROUND_SEED else str(t)): n
                                    for t, n in counts.items()}}
-    if cuts:        # voxels cut from an object since its Accept: no later Grow gives them back
-        report["seeds"]["cut_from"] = {str(BACKGROUND_SEED - t): n for t, n in sorted(cuts.items())}
+    for key, cut in (("cut_from", True), ("added_to", False)):
+        # voxels cut from / added to an object since its Accept: no later Grow undoes them
+        these = {marker_object(t): n for t, n in marks.items() if bool(is_cut(t)) == cut}
+        if these:
+            report["seeds"][key] = {str(v): n for v, n in sorted(these.items())}
     absent = {str(t): file_names[t] for t in counts
               if t != BACKGROUND_SEED and t in (file_names or {})
               and str(t) not in report.get("label_names", {})}
@@ -182,6 +187,9 @@ def _seed_lines(report: dict) -> list[str]:
     for obj, n in seeds.get("cut_from", {}).items():
         lines.append(f"  cut from {obj}: {count(n, 'voxel')} (cut since its Accept: a Grow that "
                      f"re-grows {names.get(obj) or obj} keeps them as they are)")
+    for obj, n in seeds.get("added_to", {}).items():
+        lines.append(f"  added to {obj}: {count(n, 'voxel')} (added since its Accept: they stay "
+                     f"{names.get(obj) or obj} through later Grows)")
     return lines
 
 

@@ -47,13 +47,15 @@ def quick_save(state: ViewerState) -> bool:
 
 
 def _seeds_said(seeds) -> str:
-    """"N seed voxels" of a seed layer, and ", M voxels kept cut" for its cut markers (voxels
-    cut from accepted objects, :mod:`tagcast.viewer.editor.cuts`: no seeds)."""
-    from tagcast.viewer.editor.cuts import cut_counts, seed_count
+    """"N seed voxels" of a seed layer, and ", M voxels kept cut" / ", K voxels kept added" for
+    its markers (voxels cut from / added to accepted objects, :mod:`tagcast.viewer.editor.cuts`:
+    no seeds)."""
+    from tagcast.viewer.editor.cuts import cut_counts, kept_counts, seed_count
 
-    n_cut = sum(cut_counts(seeds).values())
-    return count(seed_count(seeds), "seed voxel") + (f", {count(n_cut, 'voxel')} kept cut"
-                                                      if n_cut else "")
+    n_cut, n_kept = sum(cut_counts(seeds).values()), sum(kept_counts(seeds).values())
+    return (count(seed_count(seeds), "seed voxel")
+            + (f", {count(n_cut, 'voxel')} kept cut" if n_cut else "")
+            + (f", {count(n_kept, 'voxel')} kept added" if n_kept else ""))
 
 
 def show_scene(state: ViewerState, opened, scene) -> None:

@@ -88,10 +88,12 @@ def grow_call(state: ViewerState):
     """(seeds, keyword arguments) of ``SeedGrower.grow`` for the current seeds: the settled
     objects keep their voxels (locked as kept labels) while their seeds still count for the
     object models (``model_only``), so a correction after Accept is grown against models that
-    know the accepted objects — as a fresh Grow of every seed would be.  ``kw["cuts"]`` is not
-    the grower's: (flat indices, values) of the voxels cut from the objects this grow re-grows,
-    locked in ``labels`` under a value no seed has — :func:`keep_cuts` puts their values back
-    into the result (:mod:`tagcast.viewer.editor.cuts`)."""
+    know the accepted objects — as a fresh Grow of every seed would be.  The voxels added to
+    the objects it re-grows since their Accept are their seeds.  ``kw["cuts"]`` is not the
+    grower's: (flat indices, values) of the voxels it keeps as they are — cut from the objects
+    it re-grows, added to the objects it does not — locked in ``labels`` under a value no seed
+    has; :func:`keep_cuts` puts their values back into the result
+    (:mod:`tagcast.viewer.editor.cuts`)."""
     seeds, background, labels, settled, kept = _inputs(state)
     return seeds, {"background": background, "labels": labels, "model_only": tuple(settled),
                    "cuts": kept}
@@ -135,13 +137,17 @@ def _inputs(state: ViewerState):
     top = max(known + [int(seeds.max()), *state.lut.entries])
     # a copy (background seeds get a real value) in the smallest dtype that holds every value
     dtype = np.int16 if top + 1 < 2**15 else (np.int32 if top + 1 < 2**31 else np.int64)
-    out = cuts.without_cuts(seeds).astype(dtype)
+    out = cuts.without_markers(seeds).astype(dtype)
     # seeds of accepted objects with no new strokes since, all inside the object: it stays as
     # accepted (its voxels are kept labels that wall the front in) instead of being re-grown
     settled = _settled_values(state, seeds, base)
     if not np.any((out != 0) & (seeds != BACKGROUND_SEED) & ~np.isin(seeds, settled)):
         raise TagcastError("nothing new to grow: every seeded object is accepted as it is; paint "
                            "seeds for a new object, or correction seeds for one to re-grow")
+    growing = _object_seed_values(seeds) - set(settled)
+    added_at, added_to = cuts.kept_voxels(seeds)
+    grows = np.isin(added_to, np.asarray(sorted(growing), np.int64))
+    out.reshape(-1)[added_at[grows]] = added_to[grows]     # what was added to V grows V
     background = None
     if np.any(seeds == BACKGROUND_SEED):
         background = top + 1
@@ -156,21 +162,24 @@ def _inputs(state: ViewerState):
         # a seed on a kept voxel of another object (one without seeds, which the grower keeps
         # locked) would be dropped: the voxel is the seed's, so it is freed for it
         labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
-    labels, kept = _lock_cuts(seeds, base, labels, settled, top)
+    labels, kept = _lock_cuts(seeds, base, labels, growing, top, (added_at[~grows], added_to[~grows]))
     return out, background, labels, settled, kept
 
 
-def _lock_cuts(seeds: np.ndarray, base, labels, settled, top: int):
+def _lock_cuts(seeds: np.ndarray, base, labels, growing, top: int, added=None):
     """(labels, (flat indices, values)): the voxels cut from the objects this grow re-grows
-    (seeded, not settled) locked in ``labels`` under ``top + 2`` — a value no seed or background
-    has, so the grower keeps them and no object grows into them — and the values they hold now
-    (:func:`keep_cuts` writes them back)."""
-    growing = _object_seed_values(seeds) - set(settled)
+    (``growing``: seeded, not settled), and ``added`` (flat indices, objects: the voxels added
+    since their Accept to objects it does not re-grow), locked in ``labels`` under ``top + 2``
+    — a value no seed or background has, so the grower keeps them and no object grows into
+    them — and the values they keep (:func:`keep_cuts` writes them back: a cut voxel its value
+    now, an added one its object, also where the grow goes over other objects)."""
     at = cuts.locked_cuts(seeds, growing)
-    if not at.size:
-        return labels, (at, np.zeros(0, np.int64))
     now = (np.zeros(at.size, np.int64) if base is None
            else base.values[base.ids.ravel()[at]].astype(np.int64))
+    if added is not None and added[0].size:
+        at, now = np.concatenate([at, added[0]]), np.concatenate([now, added[1]])
+    if not at.size:
+        return labels, (at, now)
     from tagcast.model.labels import smallest_int_dtype
 
     wall = top + 2
@@ -251,13 +260,14 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     settled = tuple(int(v) for v in kw["model_only"])
     regrown = _regrown(state, settled)
     kept_cuts = _kept_counts(ed.seeds, kept[0])
+    kept_added = {v: n for v, n in cuts.kept_counts(ed.seeds).items() if v in regrown}
     if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
         seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
     if ed.grow_overwrite:
         kw["overwrite"] = True
 
     job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone,
-                  regrown=regrown, settled=settled, kept_cuts=kept_cuts)
+                  regrown=regrown, settled=settled, kept_cuts=kept_cuts, kept_added=kept_added)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -289,31 +299,41 @@ def _regrown(state: ViewerState, settled) -> tuple[int, ...]:
 
 
 def _kept_counts(seeds: np.ndarray, at: np.ndarray) -> dict[int, int]:
-    """``{object: its cut voxels this grow keeps cut}`` of the locked cut voxels ``at``."""
-    if not at.size:
+    """``{object: its cut voxels this grow keeps cut}`` of the locked voxels ``at``."""
+    codes = seeds.reshape(-1)[at].astype(np.int64)
+    codes = codes[cuts.is_cut(codes)]
+    if not codes.size:
         return {}
-    objs, n = np.unique(cuts.cut_object(seeds.reshape(-1)[at].astype(np.int64)),
-                        return_counts=True)
+    objs, n = np.unique(cuts.cut_object(codes), return_counts=True)
     return {int(v): int(k) for v, k in zip(objs, n)}
 
 
-def regrown_note(state: ViewerState, values, kept_cuts=None) -> str:
+def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None) -> str:
     """What the preview line adds when accepted objects are re-grown: a re-grow starts from
-    their seeds, so paint added to them since their Accept is grown again, while the voxels cut
-    from them since (``kept_cuts``: object → voxels) stay cut — Discard keeps them as they were
-    ('' when none)."""
+    their seeds, while the voxels cut from them since their Accept (``kept_cuts``: object →
+    voxels) stay cut and those added to them since (``kept_added``) stay theirs — Discard keeps
+    them as they were ('' when none)."""
     if not values:
         return ""
-    kept_cuts = kept_cuts or {}
-    names = ", ".join(lut_row(state, v).name for v in values)
-    cut = [f"{count(kept_cuts[v], 'voxel')} cut from {lut_row(state, v).name}"
-           for v in values if kept_cuts.get(v)]
+    kept_cuts, kept_added = kept_cuts or {}, kept_added or {}
+    name = {v: lut_row(state, v).name for v in values}
     one = len(values) == 1
-    kept = (f"{', '.join(cut)} since {'its' if len(cut) == 1 else 'their'} Accept stay cut "
-            "(no object grows into them); " if cut else "")   # "its": the one object cut
-    return (f" — re-grows {names} from {'its' if one else 'their'} seeds (seeds changed, or "
-            f"other seeds lie on {'its' if one else 'their'} voxels): {kept}paint added since "
-            f"{'its' if one else 'their'} Accept is grown again; Discard keeps "
+    its = "its" if one else "their"
+    cut = [f"{count(kept_cuts[v], 'voxel')} cut from {name[v]}" for v in values if kept_cuts.get(v)]
+    add = [f"{count(kept_added[v], 'voxel')} added to {name[v]}" for v in values
+           if kept_added.get(v)]
+    said = ""
+    if cut:     # "its": the one object cut
+        said += (f"{', '.join(cut)} since {'its' if len(cut) == 1 else 'their'} Accept stay cut "
+                 "(no object grows into them); ")
+    if add:
+        who = [v for v in values if kept_added.get(v)]
+        said += (f"{', '.join(add)} since {'its' if len(add) == 1 else 'their'} Accept stay "
+                 f"{name[who[0]] if len(add) == 1 else 'theirs'}; ")
+    if not said:
+        said = f"edits made on {'it' if one else 'them'} since {its} Accept are kept; "
+    return (f" — re-grows {', '.join(name[v] for v in values)} from {its} seeds (seeds "
+            f"changed, or other seeds lie on {its} voxels): {said}Discard keeps "
             f"{'it' if one else 'them'}")
 
 
@@ -374,7 +394,7 @@ def poll(state: ViewerState) -> bool:
         ed.preview.alone = job.alone
         if job.alone is not None:
             state.status = f"grow preview: {alone_warning(state)}"
-        state.status += regrown_note(state, job.regrown, job.kept_cuts)
+        state.status += regrown_note(state, job.regrown, job.kept_cuts, job.kept_added)
     return True
 
 

@@ -17,8 +17,9 @@ islands`` do for a ``.seg.nrrd``'s seed layer:
   object took (a background seed under a painted or thresholded object, a third object's) goes.
 
 A voxel an accepted object lost that holds no seed after the edit is marked "cut from" it in
-the same layer (:mod:`tagcast.viewer.editor.cuts`): a later Grow that re-grows the object keeps
-it as the edit left it.  Delete drops an object's markers, Merge gives them to the kept object.
+the same layer, one it gained "kept for" it (:mod:`tagcast.viewer.editor.cuts`): a later Grow
+that re-grows the object keeps both as the edit left them.  Delete drops an object's markers,
+Merge gives them to the kept object.
 
 An object given seeds it did not have (a split piece, a painted object over another's seeds) is
 settled as the edit left it, as an accepted one: the next Grow keeps its voxels rather than
@@ -39,7 +40,7 @@ from tagcast.viewer.editor.state import editor, seed_layer, seeds_touched
 
 def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
     """Give the seeds of each value of ``mapping`` ``{old value: new value}`` their new value
-    (0: the seeds go), and its cut markers the new value's (0: they go).  Returns the seed layer's :class:`PendingEdit` (commit it with the labels'
+    (0: the seeds go), and its markers (cut from it, kept for it) the new value's (0: they go).  Returns the seed layer's :class:`PendingEdit` (commit it with the labels'
     step through :func:`commit`)."""
     mapping = {int(k): int(v) for k, v in mapping.items() if int(k) != int(v)}
     ed = editor(state)
@@ -48,13 +49,14 @@ def retarget(state: ViewerState, mapping: dict) -> PendingEdit:
         return pending
     at = np.flatnonzero(ed.seeds)
     targets = ed.seeds.ravel()[at].astype(np.int64)
-    marker = cuts.is_cut(targets)
-    of = np.where(marker, cuts.cut_object(targets), targets)   # a cut marker's object
+    marker = cuts.is_marker(targets)
+    of = np.where(marker, cuts.marker_object(targets), targets)   # a marker's object
     hit = np.isin(of, list(mapping))
     if not hit.any():
         return pending
     to = np.array([mapping[int(t)] for t in of[hit]], np.int64)
-    new = np.where(marker[hit] & (to != 0), cuts.cut_marker(to), to)   # cuts follow the object
+    code = np.where(cuts.is_kept(targets[hit]), cuts.kept_marker(to), cuts.cut_marker(to))
+    new = np.where(marker[hit] & (to != 0), code, to)   # markers follow the object
     _write(state, pending, at[hit], new)
     return pending
 
@@ -71,9 +73,10 @@ def follow_voxels(state: ViewerState, box, before_ids: np.ndarray,
       not Y's (a background seed, a third object's) goes — the edit is the user's newer word on
       the voxel (a background seed left under a painted or thresholded object made the next
       Grow carve the voxel out again);
-    * an accepted object lost it and no seed lies on it now: it is marked "cut from" that
-      object, so no later Grow gives it back (:mod:`tagcast.viewer.editor.cuts`); a marker of
-      the object that took the voxel back goes.
+    * an accepted object took it and no seed lies on it now: it is marked "kept for" that
+      object, so it stays the object through later Grows; else an accepted object lost it and
+      no seed lies on it now: it is marked "cut from" that object, so no later Grow gives it
+      back (:mod:`tagcast.viewer.editor.cuts`); a marker the edit made untrue goes.
 
     Returns the seed layer's PendingEdit (commit it through :func:`commit`)."""
     ed = editor(state)
@@ -100,12 +103,15 @@ def _follow_seeds(state, pending, box, before_ids, after_ids, table) -> None:
     targets = block.ravel()[local].astype(np.int64)
     was = table[before_ids.ravel()[local]].astype(np.int64)
     now = lab.values[after_ids.ravel()[local]].astype(np.int64)
-    marker = cuts.is_cut(targets)
+    marker = cuts.is_marker(targets)
     changed = (was != now) & (targets != now) & ~marker
     lost = changed & (now == 0) & (targets == was)          # its own object lost the voxel
     taken = changed & (now != 0)                            # an object took the voxel
-    back = marker & (was != now) & (cuts.cut_object(targets) == now)   # given back by the edit
-    moved = lost | taken | back
+    # a marker the edit made untrue: a cut given back to its object, an addition taken from
+    # it (the new marker, if any, is written next: _mark_cuts)
+    of = cuts.marker_object(targets)
+    stale = marker & (was != now) & np.where(cuts.is_cut(targets), of == now, of != now)
+    moved = lost | taken | stale
     if not moved.any():
         return
     new = np.where(taken & (targets == was), now, 0)[moved]
@@ -113,7 +119,7 @@ def _follow_seeds(state, pending, box, before_ids, after_ids, table) -> None:
 
 
 def _mark_cuts(state, pending, box, before_ids, after_ids, table) -> None:
-    """Mark the voxels the edit took from accepted objects (:func:`cuts.to_mark`)."""
+    """Mark the voxels the edit took from or gave to accepted objects (:func:`cuts.markers_for`)."""
     ed = editor(state)
     if not ed.accepted:
         return
@@ -127,10 +133,10 @@ def _mark_cuts(state, pending, box, before_ids, after_ids, table) -> None:
     was = table[before_ids.ravel()[local]].astype(np.int64)
     now = lab.values[after_ids.ravel()[local]].astype(np.int64)
     seeds_at = ed.seeds[box].ravel()[local]
-    mark = cuts.to_mark(was, now, seeds_at, ed.accepted)
+    codes = cuts.markers_for(was, now, seeds_at, ed.accepted)
+    mark = (codes != 0) & (codes != seeds_at)
     if mark.any():
-        _write(state, pending, _flat_in_layer(ed, box, before_ids.shape, local[mark]),
-               cuts.cut_marker(was[mark]))
+        _write(state, pending, _flat_in_layer(ed, box, before_ids.shape, local[mark]), codes[mark])
 
 
 def _flat_in_layer(ed, box, shape, local: np.ndarray) -> np.ndarray:
@@ -163,7 +169,8 @@ def _write(state: ViewerState, pending: PendingEdit, flat: np.ndarray, new: np.n
         pending.receivers = gaining - had
     coords = np.unravel_index(flat, ed.seeds.shape)
     box = tuple(slice(int(c.min()), int(c.max()) + 1) for c in coords)
-    layer = seed_layer(state, int(new.max(initial=0)))     # widened if a new value needs it
+    seed_layer(state, int(new.min(initial=0)))              # widened if a new value needs it
+    layer = seed_layer(state, int(new.max(initial=0)))      # (markers are below every seed)
     before = layer[box].copy()
     layer.flat[flat] = new
     pending.add(le.LabelChange(box, before, layer[box].copy()), upload=False)

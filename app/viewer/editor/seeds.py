@@ -52,8 +52,8 @@ class SeedsEffect(BrushEffect):
     def paint_dab(self, state, ed, brush, pending) -> None:
         val = 0 if ed.seed_erase else ed.seed_value
         ok = brush.mask
-        if val == 0:         # erasing seeds leaves the cut markers (they are no seeds)
-            ok = ok & ~cuts.is_cut(ed.seeds[brush.box])
+        if val == 0:         # erasing seeds leaves the markers (cuts, additions: no seeds)
+            ok = ok & ~cuts.is_marker(ed.seeds[brush.box])
         if ed.intensity_range is not None:
             ok = ok & le.editable(ed.seeds[brush.box], image_block=state.volume.data[brush.box],
                                   intensity_range=ed.intensity_range)
@@ -110,8 +110,11 @@ class SeedsEffect(BrushEffect):
         ui._rect(imgui, "edit:seed_erase")
         n_seeds = ui._seed_count(ed)
         n_cut = ui._cut_count(ed)        # voxels cut from accepted objects: no Grow refills them
+        n_kept = ui._kept_count(ed)      # voxels added to them: every Grow keeps them theirs
+        kept = [f"{count(n, 'voxel')} kept {how}" for n, how in ((n_cut, "cut"), (n_kept, "added"))
+                if n]
         imgui.text_disabled(count(n_seeds, "seed voxel")
-                            + (f", {count(n_cut, 'voxel')} kept cut since Accept" if n_cut else ""))
+                            + (f", {', '.join(kept)} since Accept" if kept else ""))
         names, default = grow_preview.methods()
         if names:
             cur = names.index(ed.grow_method or default) if (ed.grow_method or default) in names else 0

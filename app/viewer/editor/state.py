@@ -79,6 +79,7 @@ class GrowJob(ProgressJob):
     regrown: tuple = ()          # accepted objects this grow re-grows from their seeds
     settled: tuple = ()          # accepted objects it keeps as they are (their seeds model-only)
     kept_cuts: dict = field(default_factory=dict)  # re-grown object → its cut voxels kept cut
+    kept_added: dict = field(default_factory=dict)  # re-grown object → its added voxels kept
 
 
 @dataclass(kw_only=True)

@@ -11,7 +11,7 @@ Rectangles are recorded as ``edit:<name>`` for the headless tests.
 from __future__ import annotations
 
 from tagcast.model.state import ViewerState
-from tagcast.viewer.editor.cuts import cut_counts, seed_count
+from tagcast.viewer.editor.cuts import cut_counts, kept_counts, seed_count
 from tagcast.viewer import disabled
 from tagcast.viewer.actions import files, popup
 from tagcast.viewer.editor import objects, tools
@@ -171,11 +171,16 @@ class EditTab(Tab):
         """Voxels the seed layer marks as cut from accepted objects (kept cut by a re-grow)."""
         return self._layer_counts(ed)[1]
 
-    def _layer_counts(self, ed) -> tuple[int, int]:
+    def _kept_count(self, ed) -> int:
+        """Voxels the seed layer marks as added to accepted objects (kept theirs by every Grow)."""
+        return self._layer_counts(ed)[2]
+
+    def _layer_counts(self, ed) -> tuple[int, int, int]:
         key = (id(ed.seeds), ed.seeds_revision)
-        if getattr(self, "_seeds_counted", (None, (0, 0)))[0] != key:
-            n = seed_count(ed.seeds)          # cut markers are not seeds
-            self._seeds_counted = (key, (n, sum(cut_counts(ed.seeds).values())))
+        if getattr(self, "_seeds_counted", (None, (0, 0, 0)))[0] != key:
+            n = seed_count(ed.seeds)          # cut and kept markers are not seeds
+            self._seeds_counted = (key, (n, sum(cut_counts(ed.seeds).values()),
+                                         sum(kept_counts(ed.seeds).values())))
         return self._seeds_counted[1]
 
     def _save(self, imgui, st) -> None:
