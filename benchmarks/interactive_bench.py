@@ -46,7 +46,12 @@ own table) is :data:`real_scans.HELD_OUT_5`: four lung-cancer chest CTs with the
 candidate; it ran by name only until its one judging run (docs/grow.md "Held-out cases, fifth
 group"); the default (all) includes it since, and ``--cases tuning-4`` is every case seen before
 it (tuning-3 and the fourth group, 23).  ``--cases tuning-5`` is every case seen before the
-sixth group (tuning-4 and the fifth group, 27).  Every table
+sixth group (tuning-4 and the fifth group, 27).  The *sixth held-out group* (``--cases
+held-out-6``, its own table) is :data:`real_scans.HELD_OUT_6`: label atlases drawn on their own
+template images, several objects per scan, from Debian's ``mricron-data``
+(:mod:`benchmarks.atlas_scans`: AAL's deep grey nuclei and cerebellar lobules on the Colin27 T1,
+the NeuroMaps atlas's deep labels on the INIA19 macaque T1); it runs by name only (the default
+all leaves it out) until its one judging run.  Every table
 is followed by the means over its cases per method (Dice at round 0 and R, drops summed).
 Then a timing row at 256³: first grow and re-grow after one stroke, CPU seconds, next to the
 watershed and FastGrowCut.
@@ -64,6 +69,7 @@ watershed and FastGrowCut.
     python3 -m benchmarks.interactive_bench --cases tuning-4 --timing 0     # all 23 seen before
     python3 -m benchmarks.interactive_bench --cases held-out-5 --timing 0   # the fifth group
     python3 -m benchmarks.interactive_bench --cases tuning-5 --timing 0     # all 27 seen before
+    python3 -m benchmarks.interactive_bench --cases held-out-6 --timing 0   # the sixth group
     python3 -m benchmarks.interactive_bench --cases none --timing 256     # the timing row only
     python3 -m benchmarks.interactive_bench --methods adaptive@6,adaptive@26,watershed,FastGrowCut
 
@@ -103,6 +109,8 @@ HELD_OUT_REAL_4 = real_scans.HELD_OUT_4   # the fourth held-out group (fresh, re
 FOURTH_TITLE = "Held-out cases, fourth group"
 HELD_OUT_REAL_5 = real_scans.HELD_OUT_5   # the fifth held-out group (fresh, real only)
 FIFTH_TITLE = "Held-out cases, fifth group"
+HELD_OUT_REAL_6 = real_scans.HELD_OUT_6   # the sixth held-out group (fresh, real only)
+SIXTH_TITLE = "Held-out cases, sixth group"
 DISC_MM = 3.0
 NOC_CAP = 10
 NOC_LEVELS = (0.85, 0.90)
@@ -386,7 +394,7 @@ def cases(quick=False, names=None, report=print):
 
 
 GROUPS = ("tuning", "held-out", "held-out-2", "held-out-3", "tuning-2", "held-out-4",
-          "tuning-3", "tuning-4", "held-out-5", "tuning-5")
+          "tuning-3", "tuning-4", "held-out-5", "tuning-5", "held-out-6")
 
 
 def case_names(names):
@@ -397,8 +405,10 @@ def case_names(names):
     third group), ``held-out-4`` and ``tuning-3`` (tuning-2 + held-out-3: every case seen before
     the fourth group, 19) and ``tuning-4`` (tuning-3 + held-out-4: every case seen before the
     fifth group, 23), ``held-out-5`` (the fifth group) and ``tuning-5`` (tuning-4 + held-out-5:
-    every case seen before the sixth group, 27); None (all) and lists of case names stay as
-    they are."""
+    every case seen before the sixth group, 27) and ``held-out-6`` (the sixth group); None
+    (all) and lists of case names stay as they are."""
+    if names == ["held-out-6"]:
+        return list(HELD_OUT_REAL_6)
     if names == ["tuning-5"]:
         return case_names(["tuning-4"]) + list(HELD_OUT_REAL_5)
     if names == ["held-out-5"]:
@@ -456,6 +466,12 @@ def fifth_held_out_cases(quick=False, names=None, report=print):
     """The fifth held-out group (:data:`real_scans.HELD_OUT_5`), as :func:`second_held_out_cases`
     (in the default all since its one judging run, 21:58 UTC 24 Dec; until then by name only)."""
     return _real_group_cases(HELD_OUT_REAL_5, quick, names, report)
+
+
+def sixth_held_out_cases(quick=False, names=None, report=print):
+    """The sixth held-out group (:data:`real_scans.HELD_OUT_6`), as :func:`second_held_out_cases`,
+    but by name only: the default all (``names`` None) leaves it out until its one judging run."""
+    return _real_group_cases(HELD_OUT_REAL_6, quick, names or (), report)
 
 
 def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
@@ -618,7 +634,8 @@ def main(argv=None) -> int:
                     "held-out (the first held-out group), held-out-2 (the second), held-out-3 "
                     "(the third), tuning-2 (tuning + held-out + held-out-2), held-out-4 (the "
                     "fourth), tuning-3 (tuning-2 + held-out-3), tuning-4 (tuning-3 + held-out-4), "
-                    "held-out-5 (the fifth), tuning-5 (tuning-4 + held-out-5) (default all)")
+                    "held-out-5 (the fifth), tuning-5 (tuning-4 + held-out-5), held-out-6 (the "
+                    "sixth, by name only) (default all)")
     ap.add_argument("--methods", help="comma-separated methods (default all)")
     ap.add_argument("--rw-max-voxels", type=int, default=400_000)
     ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "
@@ -636,17 +653,20 @@ def main(argv=None) -> int:
     held3, prov3 = third_held_out_cases(args.quick, names)
     held4, prov4 = fourth_held_out_cases(args.quick, names)
     held5, prov5 = fifth_held_out_cases(args.quick, names)
+    held6, prov6 = sixth_held_out_cases(args.quick, names)
     prov.update(prov2)
     prov.update(prov3)
     prov.update(prov4)
     prov.update(prov5)
+    prov.update(prov6)
     print("Cases and provenance:")
     for k, v in prov.items():
-        if k in tuning or k in held or k in held2 or k in held3 or k in held4 or k in held5:
+        if k in tuning or k in held or k in held2 or k in held3 or k in held4 or k in held5 \
+                or k in held6:
             group = "tuning" if k in tuning else "held out" if k in held else \
                 "held out, second group" if k in held2 else "held out, third group" \
                 if k in held3 else "held out, fourth group" if k in held4 else \
-                "held out, fifth group"
+                "held out, fifth group" if k in held5 else "held out, sixth group"
             print(f"- {k} ({group}): {v}")
     print("\nRuns (mean Dice after each round):")
     res_t = run_all(tuning, factories, rounds=rounds, noc_cap=noc_cap,
@@ -661,7 +681,9 @@ def main(argv=None) -> int:
                      rw_max_voxels=args.rw_max_voxels)
     res_h5 = run_all(held5, factories, rounds=rounds, noc_cap=noc_cap,
                      rw_max_voxels=args.rw_max_voxels)
-    alone = res_h2 or res_h3 or res_h4 or res_h5   # a group run alone prints only its tables
+    res_h6 = run_all(held6, factories, rounds=rounds, noc_cap=noc_cap,
+                     rw_max_voxels=args.rw_max_voxels)
+    alone = res_h2 or res_h3 or res_h4 or res_h5 or res_h6   # a group alone: only its tables
     default = GROW_DEFAULT_METHOD if any(m.partition("@")[0] == GROW_DEFAULT_METHOD
                                          for m in factories) else next(iter(factories))
     if res_t or not alone:
@@ -676,6 +698,8 @@ def main(argv=None) -> int:
         print_table(FOURTH_TITLE, res_h4, rounds)
     if res_h5:
         print_table(FIFTH_TITLE, res_h5, rounds)
+    if res_h6:
+        print_table(SIXTH_TITLE, res_h6, rounds)
     ours = [m for m in factories if m == default or m.startswith(default + "@")] or [default]
     for m in ours:   # the default, and its neighbourhood variants when asked for
         if res_t or not alone:
@@ -690,9 +714,12 @@ def main(argv=None) -> int:
             print_summary(FOURTH_TITLE, res_h4, rounds, m)
         if res_h5:
             print_summary(FIFTH_TITLE, res_h5, rounds, m)
+        if res_h6:
+            print_summary(SIXTH_TITLE, res_h6, rounds, m)
     tables = [(t, r) for t, r in (("Tuning subset", res_t), ("Held-out cases", res_h),
                                   (SECOND_TITLE, res_h2), (THIRD_TITLE, res_h3),
-                                  (FOURTH_TITLE, res_h4), (FIFTH_TITLE, res_h5)) if r]
+                                  (FOURTH_TITLE, res_h4), (FIFTH_TITLE, res_h5),
+                                  (SIXTH_TITLE, res_h6)) if r]
     means = {t: print_means(t, r, rounds) for t, r in tables}
     if len(tables) > 1:   # e.g. --cases tuning-2: the means over every case run
         means["all"] = print_means("All cases run", {k: v for _, r in tables
@@ -707,6 +734,7 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps(
             {"rounds": rounds, "tuning": res_t, "held_out": res_h, "held_out_2": res_h2,
              "held_out_3": res_h3, "held_out_4": res_h4, "held_out_5": res_h5,
+             "held_out_6": res_h6,
              "means": means, "timing": row,
              "provenance": prov}, indent=1, default=str))
     return 0

@@ -685,6 +685,23 @@ HELD_OUT_4 = ("CHO nuclei t0", "CHO nuclei t19", "MNI152 head brain", "hippocamp
 # the fifth held-out group: a fresh package, added after the fourth group had judged a candidate;
 # nothing was grown on it before its one judging run (docs/grow.md "Held-out cases, fifth group")
 HELD_OUT_5 = ("lung GTV 1", "lung GTV 2", "lung GTV 3", "lung GTV 4")
+# the sixth held-out group: label atlases on their own templates, several objects per scan, from
+# Debian's mricron-data (benchmarks/atlas_scans.py); nothing is grown on it before its one
+# judging run (docs/grow.md "Held-out cases, sixth group")
+HELD_OUT_6 = ("Colin27 deep grey", "Colin27 cerebellum", "INIA19 macaque")
+
+
+def _sixth_group(name):
+    """The loader of sixth-group case ``name``, from :mod:`benchmarks.atlas_scans` (imported on
+    first use: that module builds on this one)."""
+    def load_case():
+        from benchmarks import atlas_scans
+        return atlas_scans.LOADERS[name]()
+    load_case.__name__ = load_case.__qualname__ = f"atlas_scans case {name!r}"
+    return load_case
+
+
+LOADERS.update({name: _sixth_group(name) for name in HELD_OUT_6})
 
 
 def load(names=None, *, report=print):
