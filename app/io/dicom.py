@@ -26,6 +26,8 @@ from tagcast.io.validation import RawImage, wrap_read_errors
 from tagcast.wording import count, noun
 
 _MAX_FILES = 20000
+#: SOP Class UID of a DICOM SEG (Segmentation Storage): labels in frames, not an image
+SEGMENTATION_STORAGE = "1.2.840.10008.5.1.4.1.1.66.4"
 
 
 @dataclass
@@ -146,6 +148,11 @@ def read_file(path: Path) -> RawImage:
 
     with wrap_read_errors(path, "DICOM"):
         ds = pydicom.dcmread(str(path))
+        if str(ds.get("SOPClassUID", "")) == SEGMENTATION_STORAGE:
+            raise TagcastError("this is a DICOM SEG (segmentation) object, not an image, and "
+                               "tagcast does not read DICOM SEG: convert it to a .seg.nrrd or NIfTI "
+                               "label file (dcmqi's segimage2itkimage, highdicom, or 3D Slicer) "
+                               "and give that with --labels", path=path)
         if "PixelData" not in ds:
             raise TagcastError("this DICOM file holds no image (no PixelData)", path=path)
         n = int(ds.get("NumberOfFrames", 1) or 1)
@@ -179,15 +186,53 @@ def read_file(path: Path) -> RawImage:
             warnings.append("this is a single DICOM slice (a one-slice volume); give its folder "
                             "to load the whole series")
         if all(f.position is None for f in frames) and "ImagePositionPatient" in ds and n >= 1:
-            # legacy multi-frame (NM, US): one position + a constant step along the normal
+            # legacy multi-frame (NM, US, RT dose): one position + steps along the normal
             origin = _vec(ds, "ImagePositionPatient")
-            step = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
             normal = _normal(orientation) if orientation is not None else np.array([0, 0, 1.0])
-            for i, f in enumerate(frames):
-                f.position = origin + i * step * normal
+            for f, offset in zip(frames, _frame_offsets(ds, n, warnings)):
+                f.position = origin + offset * normal
+        _dose_scaling(ds, frames)
         raw = _assemble(path, ds, frames, orientation, spacing, warnings)
         raw.metadata["series_uid"] = str(ds.get("SeriesInstanceUID", ""))
     return raw
+
+
+def _frame_offsets(ds, n: int, warnings: list) -> np.ndarray:
+    """Each frame's distance (mm) from the first along the slice normal, for a multi-frame file
+    that gives one ImagePositionPatient: RT dose's GridFrameOffsetVector (relative to the first
+    frame when its first value is 0, else absolute coordinates along the normal: both give the
+    same differences), else SpacingBetweenSlices / SliceThickness steps, else 1 mm (warned)."""
+    offsets = _vec(ds, "GridFrameOffsetVector")
+    if offsets is not None and len(offsets) == n:
+        return offsets - offsets[0]
+    step = next((v for v in (_positive(ds, "SpacingBetweenSlices"), _positive(ds, "SliceThickness"))
+                 if v is not None), None)
+    if step is None:
+        step = 1.0
+        if n > 1:
+            warnings.append("the frames give no spacing (no GridFrameOffsetVector, "
+                            "SpacingBetweenSlices or SliceThickness); assumed 1 mm between frames")
+    return np.arange(n) * step
+
+
+def _dose_scaling(ds, frames: list) -> None:
+    """RT dose stores integers that DoseGridScaling turns into dose (Gy): applied as the frames'
+    rescale slope when the file has no rescale of its own."""
+    if str(ds.get("Modality", "")) != "RTDOSE" or "RescaleSlope" in ds:
+        return
+    scaling = _positive(ds, "DoseGridScaling")
+    if scaling is not None and scaling != 1:
+        for f in frames:
+            f.slope = scaling
+
+
+def _positive(ds, tag: str) -> float | None:
+    """A single positive finite number element, else None."""
+    try:
+        value = float(ds.get(tag))
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) and value > 0 else None
 
 
 def _pixels(ds, path: Path) -> np.ndarray:
@@ -271,6 +316,8 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
         meta["rescale_intercept"] = float(intercepts[0])
     if modality == "CT" and (rescaled or "RescaleIntercept" in ds):
         meta["units"] = "HU"
+    elif modality == "RTDOSE" and rescaled and ds.get("DoseUnits"):
+        meta["units"] = "Gy" if str(ds.get("DoseUnits")).upper() == "GY" else str(ds.get("DoseUnits"))
     for key, tag in (("series_description", "SeriesDescription"), ("patient_id", "PatientID")):
         if tag in ds:
             meta[key] = str(ds.get(tag))
