@@ -1,0 +1,123 @@
+"""DICOM objects as other tools store them (the odd-scans corpus, issue 18's wave): an RT dose
+grid and a DICOM SEG, written small with pydicom in the layouts the real files have
+(pydicom's ``rtdose.dcm``, pydicom-data's ``liver.dcm``; the real files are checked in
+``test_odd_scans_corpus.py`` when the corpus is cached)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tagcast.cli.main import main
+from tagcast.errors import TagcastError
+from tagcast.io import load_volume
+from tests.io.test_io_samples import _image_dataset, save_dicom
+
+RT_DOSE_STORAGE = "1.2.840.10008.5.1.4.1.1.481.2"
+SEGMENTATION_STORAGE = "1.2.840.10008.5.1.4.1.1.66.4"
+
+
+def write_rt_dose(path, offsets=(0.0, 5.0, 10.0, 15.0), scaling="1.0e-3", thickness=None):
+    """A 4-frame RT dose grid as treatment planning systems write it: one ImagePositionPatient,
+    frame k at ``offsets[k]`` mm along the normal (GridFrameOffsetVector), uint32 values that
+    DoseGridScaling turns into Gy, no SliceThickness / SpacingBetweenSlices."""
+    n = len(offsets)
+    ds = _image_dataset(RT_DOSE_STORAGE, 3, 4, series_uid="1.2.826.0.1.3680043.8.498.40",
+                        modality="RTDOSE")
+    ds.BitsAllocated, ds.BitsStored, ds.HighBit, ds.PixelRepresentation = 32, 32, 31, 0
+    ds.NumberOfFrames = n
+    ds.FrameIncrementPointer = 0x3004000C
+    ds.GridFrameOffsetVector = [f"{v:g}" for v in offsets]
+    ds.ImagePositionPatient = ["-20", "-30", "100"]
+    ds.ImageOrientationPatient = ["1", "0", "0", "0", "1", "0"]
+    ds.PixelSpacing = ["2.5", "2.5"]
+    ds.DoseUnits, ds.DoseType, ds.DoseSummationType = "GY", "PHYSICAL", "PLAN"
+    if scaling is not None:
+        ds.DoseGridScaling = scaling
+    if thickness is not None:
+        ds.SliceThickness = thickness
+    stored = (np.arange(n * 12, dtype=np.uint32).reshape(n, 3, 4) + 1) * 1000
+    ds.PixelData = stored.astype("<u4").tobytes()
+    save_dicom(ds, path)
+    return stored
+
+
+def test_rt_dose_frames_are_placed_by_the_grid_frame_offsets_and_scaled_to_gy(tmp_path):
+    path = tmp_path / "dose.dcm"
+    stored = write_rt_dose(path)
+    vol = load_volume(path)
+    assert vol.spacing == pytest.approx((2.5, 2.5, 5.0))     # was 1 mm between frames
+    # frame 3 lies 15 mm above the first along +z (RAS keeps z); the dose there is in Gy
+    assert vol.affine[2, 3] + 3 * vol.affine[2, 2] == pytest.approx(115.0)
+    assert vol.metadata["units"] == "Gy"
+    # voxel (column 1, row 2) of frame 3; canonical x runs to the right = against DICOM's +x
+    x = vol.data.shape[0] - 1 - 1
+    y = vol.data.shape[1] - 1 - 2
+    assert vol.data[x, y, 3] == pytest.approx(stored[3, 2, 1] * 1e-3)
+
+
+def test_rt_dose_with_absolute_offsets_and_uneven_frames(tmp_path):
+    path = tmp_path / "dose.dcm"
+    write_rt_dose(path, offsets=(100.0, 103.0, 106.0, 112.0))   # absolute z, one gap of two
+    vol = load_volume(path)
+    zs = vol.affine[2, 3] + np.arange(4) * vol.affine[2, 2]
+    assert zs[0] == pytest.approx(100.0)
+    assert zs[-1] == pytest.approx(112.0)
+    assert any("missing" in w for w in vol.metadata["warnings"])
+
+
+def test_a_multiframe_file_without_any_spacing_says_it_assumed_1_mm(tmp_path):
+    path = tmp_path / "dose.dcm"
+    write_rt_dose(path, scaling=None)
+    import pydicom
+
+    ds = pydicom.dcmread(str(path))
+    del ds.GridFrameOffsetVector
+    save_dicom(ds, path)
+    vol = load_volume(path)
+    assert vol.spacing[2] == pytest.approx(1.0)
+    assert any("assumed 1 mm between frames" in w for w in vol.metadata["warnings"])
+
+
+def write_dicom_seg(path, frames=3):
+    """A DICOM SEG as highdicom / dcmqi write it: binary frames, one segment each, with
+    per-frame plane positions (the layout of pydicom-data's liver.dcm)."""
+    from pydicom.dataset import Dataset
+    from pydicom.sequence import Sequence
+
+    ds = _image_dataset(SEGMENTATION_STORAGE, 4, 4, series_uid="1.2.826.0.1.3680043.8.498.41",
+                        modality="SEG")
+    ds.BitsAllocated, ds.BitsStored, ds.HighBit, ds.PixelRepresentation = 1, 1, 0, 0
+    ds.SegmentationType = "BINARY"
+    ds.NumberOfFrames = frames
+    per_frame = []
+    for i in range(frames):
+        group, pos, ident = Dataset(), Dataset(), Dataset()
+        pos.ImagePositionPatient = ["0", "0", "0"]          # every segment on the same plane
+        ident.ReferencedSegmentNumber = i + 1
+        group.PlanePositionSequence = Sequence([pos])
+        group.SegmentIdentificationSequence = Sequence([ident])
+        per_frame.append(group)
+    ds.PerFrameFunctionalGroupsSequence = Sequence(per_frame)
+    bits = np.zeros(frames * 16, np.uint8)
+    bits[::3] = 1
+    ds.PixelData = np.packbits(bits, bitorder="little").tobytes()
+    save_dicom(ds, path)
+
+
+@pytest.mark.parametrize("as_labels", [False, True])
+def test_a_dicom_seg_is_refused_in_one_line_not_shown_as_a_scan(tmp_path, capsys, as_labels):
+    seg = tmp_path / "liver_seg.dcm"
+    write_dicom_seg(seg)
+    with pytest.raises(TagcastError, match="DICOM SEG"):
+        load_volume(seg)
+    if as_labels:
+        image = tmp_path / "ct.npy"
+        np.save(image, np.zeros((4, 4, 3), np.int16))
+        argv = ["stats", str(seg), "--image", str(image)]
+    else:
+        argv = ["info", str(seg)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tagcast: error: ")
+    assert "liver_seg.dcm" in err[0] and "DICOM SEG" in err[0] and ".seg.nrrd" in err[0]
