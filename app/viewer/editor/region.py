@@ -1,0 +1,330 @@
+"""The edit region: editing a brick-cache scene at full resolution, one box at a time.
+
+A big OME-Zarr drawn through the brick cache holds a coarse level in the state (level 3 of a
+4 GB CT), so the editor refuses to edit it (:func:`tagcast.viewer.fine_levels.edit_refusal`).
+As 3D Slicer users crop a region of interest (and as Paintera paints into an in-memory canvas
+that it commits to the dataset and its mipmaps), the user picks a box — around the crosshair,
+or around an object with a margin — and :func:`enter_region` reads it at **level 0** from the
+file into an ordinary in-memory scene: every Edit-tab tool (paint, erase, grow and the live
+re-grow, threshold, fill between slices, …) then works on it as on any volume, with undo.
+:func:`leave_region` writes the box's labels back into the OME-Zarr's label image — level 0,
+the coarser levels the 3D view draws rebuilt where the box touches them, new objects' names and
+colours in its ``image-label`` metadata (:mod:`tagcast.io.zarr_edit`) — and shows the
+brick-cache scene again (re-opened from the file, so every level reads the edit), with the
+camera and the level-0 crosshair where they were.  ``write=False`` leaves without writing.
+
+A region must fit: its textures the GPU budget (the region is drawn whole, at level 0) and its
+editing (image, IDs, seed layer, the grower's working arrays: :data:`EDIT_BYTES_PER_VOXEL`) half
+the memory available; a box that does not is refused in one line that names the largest edge
+that would.  A volume without a label image gets an empty one (``IMAGE/labels/labels``) on the
+first write.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tagcast.errors import TagcastError
+
+#: the region's default edge in level-0 voxels (clipped to the volume): 192³ = 7 M voxels reads
+#: a few 128³ chunks and grows in seconds
+REGION_EDGE = 192
+
+#: bytes of memory per region voxel while it is edited: the image as stored (2), IDs (1–2), the
+#: seed layer (int32: 4), the grow preview and undo blocks (~4) and the grower's working arrays
+#: (costs, labels, heap: ~40; measured with benchmarks.edit_region_bench)
+EDIT_BYTES_PER_VOXEL = 56
+
+#: margin around an object's bounding box when the region is made from an object (mm)
+OBJECT_MARGIN_MM = 10.0
+
+
+@dataclass
+class Parent:
+    """What the brick-cache scene needs to come back when the region is left."""
+
+    image_path: Path
+    labels_path: Path | None      # None: no label image yet (made on the first write)
+    budget_mb: float | None
+    camera: object
+    cursor0: np.ndarray           # the level-0 crosshair
+    lut: object
+    level: int                    # the coarse level the state held
+    counts0: dict                 # {file label value: estimated level-0 voxels} (the ranks)
+    shape0: tuple
+
+
+@dataclass
+class EditRegion:
+    """The box being edited (level-0 slices, x, y, z), its labels as read, and its parent."""
+
+    parent: Parent
+    box: tuple
+    before: np.ndarray            # file label values of the box as the file holds them
+    volume: object = None         # the region's Volume (the state shows the region while it is this)
+    written: int = 0              # write-backs done
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(s.stop - s.start for s in self.box)
+
+    def describe(self) -> str:
+        """One line: which box of which file, at which level."""
+        ranges = ", ".join(f"{a} {s.start}–{s.stop - 1}" for a, s in zip("xyz", self.box))
+        return (f"editing region {_fmt(self.shape)} of {_fmt(self.parent.shape0)} at level 0 "
+                f"({ranges}) of {self.parent.image_path.name}")
+
+
+def _fmt(shape) -> str:
+    return "×".join(str(int(n)) for n in shape)
+
+
+def active(state) -> EditRegion | None:
+    """The region the state is editing, or None (also once another scene was opened)."""
+    region = state.edit_region
+    if region is not None and region.volume is not state.volume:
+        state.edit_region = None
+        return None
+    return region
+
+
+# ---- which box ------------------------------------------------------------------------------
+def box_around(center, edge, shape0) -> tuple[slice, ...]:
+    """A box of ``edge`` level-0 voxels a side centred on ``center``, shifted to lie inside a
+    volume of ``shape0`` (clipped where the volume is smaller)."""
+    edges = np.atleast_1d(np.asarray(edge, int))
+    edges = np.broadcast_to(edges, (3,))
+    out = []
+    for c, e, n in zip(center, edges, shape0):
+        e = int(min(max(int(e), 1), int(n)))
+        lo = int(min(max(int(c) - e // 2, 0), int(n) - e))
+        out.append(slice(lo, lo + e))
+    return tuple(out)
+
+
+def object_box(state, value: int, margin_mm: float = OBJECT_MARGIN_MM) -> tuple[slice, ...]:
+    """The level-0 box of object ``value`` (from the coarse level's voxels, each 2^L level-0
+    voxels a side) grown by ``margin_mm`` on every side, clipped to the volume."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(state)
+    lab = state.labels
+    hits = np.flatnonzero(lab.values == int(value)) if lab is not None else []
+    if not len(hits):
+        raise TagcastError(f"object {value} has no voxels in this view; put the crosshair on it "
+                           "and use Edit region here instead")
+    where = np.nonzero(lab.ids == hits[0])
+    spacing0 = np.linalg.norm(fine.affine0[:3, :3], axis=0)
+    margin = np.ceil(float(margin_mm) / spacing0).astype(int)
+    lo = np.array([w.min() for w in where]) * fine.factor - margin
+    hi = (np.array([w.max() for w in where]) + 1) * fine.factor + margin
+    lo, hi = np.maximum(lo, 0), np.minimum(hi, fine.shape0)
+    return tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+
+
+# ---- what fits ------------------------------------------------------------------------------
+def memory_budget() -> int:
+    """Bytes a region may take to edit: half the memory the system has available now."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024 // 2
+    except OSError:
+        pass
+    return 2 << 30
+
+
+def _texture_bytes(shape, n_values: int) -> int:
+    from tagcast.model.pyramid import texture_bytes
+
+    return texture_bytes(shape, ids_dtype=np.uint8 if n_values <= 256 else np.uint16, normals=True)
+
+
+def fit_refusal(state, box) -> str | None:
+    """Why a region of ``box`` cannot be edited here (one line that names the largest edge that
+    would fit), or None."""
+    from tagcast.scene_open import gpu_budget
+
+    shape = tuple(s.stop - s.start for s in box)
+    n_values = 256 if state.labels is None else len(state.labels.values) + 16
+    gpu = gpu_budget(None, state.gpu_budget_mb)
+    memory = memory_budget()
+    voxels = int(np.prod(shape))
+    need_gpu, need_mem = _texture_bytes(shape, n_values), voxels * EDIT_BYTES_PER_VOXEL
+    if need_gpu <= gpu and need_mem <= memory:
+        return None
+    edge = _largest_edge(lambda s: _texture_bytes(s, n_values) <= gpu
+                         and int(np.prod(s)) * EDIT_BYTES_PER_VOXEL <= memory, shape)
+    what = (f"{need_gpu / 2**20:.0f} MB of textures and the GPU budget is {gpu / 2**20:.0f} MB"
+            if need_gpu > gpu else
+            f"about {need_mem / 2**20:.0f} MB to edit ({EDIT_BYTES_PER_VOXEL} B a voxel) and "
+            f"{memory / 2**20:.0f} MB are free for it (half the memory available)")
+    hint = (f"choose a region edge of at most {edge} voxels" if edge else "no region fits")
+    return f"an edit region of {_fmt(shape)} level-0 voxels is too big: it needs {what}; {hint}"
+
+
+def _largest_edge(fits, shape) -> int:
+    lo, hi = 0, int(max(shape))
+    while lo < hi:                       # the largest edge e whose box (clipped to shape) fits
+        mid = (lo + hi + 1) // 2
+        if fits(tuple(min(mid, int(n)) for n in shape)):
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+# ---- entering -------------------------------------------------------------------------------
+def enter_region(state, box=None, *, edge: int | None = None, value: int | None = None,
+                 margin_mm: float = OBJECT_MARGIN_MM) -> EditRegion:
+    """Read a level-0 box of the brick-cache scene into the editor: ``box`` (three level-0
+    slices), else object ``value``'s box + ``margin_mm``, else ``edge`` voxels (default
+    :data:`REGION_EDGE`) around the crosshair.  Refused in one line when the scene is not a
+    brick-cache one, a grow preview is open, or the box does not fit (:func:`fit_refusal`)."""
+    from tagcast.io import zarr_edit
+    from tagcast.io.zarr_io import LevelReader
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.volume import Volume
+    from tagcast.scene_open import OpenedScene
+    from tagcast.viewer.actions.scene import show_opened
+    from tagcast.viewer.editor.state import no_preview
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(state)
+    if fine is None:
+        raise TagcastError("an edit region is for a big OME-Zarr shown through the brick cache; "
+                           "this scene is edited as it is")
+    no_preview(state)
+    if box is None:
+        box = (object_box(state, value, margin_mm) if value is not None else
+               box_around(fine.cursor(state), edge or REGION_EDGE, fine.shape0))
+    box = tuple(slice(int(s.start), int(s.stop)) for s in box)
+    if any(s.start < 0 or s.stop > n or s.stop <= s.start for s, n in zip(box, fine.shape0)):
+        raise TagcastError(f"the edit region {box} is not inside the {_fmt(fine.shape0)} volume")
+    why = fit_refusal(state, box)
+    if why is not None:
+        raise TagcastError(why)
+    image = fine.image[0].read(box) if fine.level > 0 else LevelReader(fine.image_path).read(box)
+    readers = fine.label_readers
+    raw = (readers[0].read(box) if readers else np.zeros(image.shape, np.uint16))
+    origin = np.eye(4)
+    origin[:3, 3] = [s.start for s in box]
+    affine = fine.affine0 @ origin
+    spacing = tuple(float(v) for v in np.linalg.norm(fine.affine0[:3, :3], axis=0))
+    old = state.volume
+    meta = {k: v for k, v in old.metadata.items() if k in ("format", "source_dtype", "units",
+                                                           "modality", "warnings")}
+    meta["edit_region"] = [[s.start, s.stop] for s in box]
+    # one file, many regions: the autosave keys each box apart (a crash while editing a box is
+    # offered back when that box is entered again), as it keys a DICOM folder's series
+    meta["series_uid"] = "edit region " + " ".join(f"{s.start}:{s.stop}" for s in box)
+    vol = Volume(image, spacing, affine, source_orientation=old.source_orientation,
+                 path=str(fine.image_path), metadata=meta)
+    labels = labels_from_array(raw, affine=affine, spacing=spacing,
+                               path=None if fine.labels_path is None else str(fine.labels_path))
+    saved = None if fine.labels_path is None else zarr_edit.read_seeds(fine.labels_path, box)
+    if saved is not None:
+        labels.metadata["seeds"] = saved     # the box's seeds as last written: the editor's layer
+    parent = Parent(Path(fine.image_path), None if fine.labels_path is None else Path(fine.labels_path),
+                    state.gpu_budget_mb, state.camera, fine.cursor(state), state.lut.copy(),
+                    fine.level, _level0_counts(state, fine.level), tuple(int(n) for n in fine.shape0))
+    cursor = np.clip(parent.cursor0 - [s.start for s in box], 0, np.array(image.shape) - 1)
+    show_opened(state, OpenedScene(vol, labels, None), lut=state.lut.copy())
+    state.cursor = cursor.astype(int)
+    region = EditRegion(parent, box, raw, vol)
+    state.edit_region = region
+    state.status = region.describe()
+    return region
+
+
+def _level0_counts(state, level: int) -> dict:
+    """{file label value: level-0 voxels} estimated from the coarse level (8^level each)."""
+    lab = state.labels
+    if lab is None:
+        return {}
+    return {int(v): int(n) << (3 * level) for v, n in zip(lab.values, lab.counts())}
+
+
+def label_image_path(state) -> str:
+    """Where the open region's labels are written: the OME-Zarr's label image (``IMAGE/labels/
+    labels`` when it has none yet)."""
+    p = _need(state).parent
+    return str(p.labels_path if p.labels_path is not None else p.image_path / "labels" / "labels")
+
+
+# ---- leaving --------------------------------------------------------------------------------
+def region_values(state) -> np.ndarray:
+    """The region's labels as file label values (what is written back)."""
+    lab = state.labels
+    return np.asarray(lab.values)[lab.ids]
+
+
+def write_back(state) -> list:
+    """Write the region's labels into the OME-Zarr's label image (level 0 and the coarser levels
+    where the box touches them, names/colours of its objects); the region stays open.
+    Returns the boxes written per level."""
+    from tagcast.io import zarr_edit
+    from tagcast.viewer.editor.state import editor, no_preview
+
+    region = _need(state)
+    no_preview(state)
+    p = region.parent
+    raw = region_values(state)
+    after = zarr_edit.value_counts(raw)
+    if p.labels_path is None:
+        if not any(v for v in after):
+            return []                   # nothing drawn, no label image: nothing to write
+        p.labels_path = zarr_edit.create_label_image(p.image_path, dtype=np.uint16)
+    zarr_edit.check_fits(p.labels_path, list(after))      # before anything is written
+    counts = zarr_edit.priority_counts(p.counts0, zarr_edit.value_counts(region.before), after)
+    written = zarr_edit.write_label_box(p.labels_path, region.box, raw, counts)
+    used = [v for v in after if v and v in state.lut.entries]
+    zarr_edit.add_label_entries(p.labels_path, [state.lut.entries[v] for v in used])
+    zarr_edit.write_seeds(p.labels_path, region.box, editor(state).seeds)
+    p.counts0 = counts
+    region.before = raw
+    region.written += 1
+    state.history.mark_saved()          # the close prompt asks only about edits made since
+    state.status = (f"wrote the region's labels ({_fmt(region.shape)} at level 0, "
+                    f"{len(written) - 1} coarser levels) into {p.labels_path}")
+    return written
+
+
+def leave_region(state, *, write: bool = True) -> None:
+    """Leave the region: with ``write`` its labels are written back first (:func:`write_back`);
+    then the brick-cache scene is opened again from the file, the camera, the LUT (with the
+    region's objects) and the level-0 crosshair as they were."""
+    from tagcast.scene_open import open_scene
+    from tagcast.viewer.actions.scene import show_opened
+    from tagcast.viewer.editor.state import no_preview
+    from tagcast.viewer.fine_levels import fine_levels
+
+    region = _need(state)
+    no_preview(state)
+    if write:
+        write_back(state)
+    p = region.parent
+    lut = state.lut.copy() if write else p.lut
+    cursor0 = np.asarray(p.cursor0)
+    opened = open_scene(str(p.image_path), None if p.labels_path is None else str(p.labels_path),
+                        budget_mb=p.budget_mb, brick_cache=True)
+    state.edit_region = None
+    show_opened(state, opened, lut=lut)
+    state.camera = p.camera
+    state.camera_revision += 1
+    fine = fine_levels(state)
+    if fine is not None:
+        fine.set_cursor(state, cursor0)
+    state.status = ("left the edit region; its labels are in " + str(p.labels_path) if write
+                    else "left the edit region without writing its labels")
+
+
+def _need(state) -> EditRegion:
+    region = active(state)
+    if region is None:
+        raise TagcastError("no edit region is open")
+    return region

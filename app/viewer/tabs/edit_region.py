@@ -1,0 +1,69 @@
+"""The Edit tab's edit-region row (:mod:`tagcast.viewer.editor.region`): in a brick-cache scene,
+*Edit region here* / *around object* with the box's edge; while a region is open, the line that
+says which box of which file is edited and *Write back*, *Accept region* (write back and leave),
+*Leave without writing*.  Rectangles are ``edit:region:<name>`` for the headless tests."""
+
+from __future__ import annotations
+
+from tagcast.viewer import disabled
+from tagcast.viewer.actions import popup
+from tagcast.viewer.editor import region
+from tagcast.viewer.editor import state as editor_state
+
+
+class RegionRow:
+    """The row's own setting (the box edge typed) and its drawing."""
+
+    def __init__(self):
+        self.edge = region.REGION_EDGE
+
+    def draw(self, tab, imgui, st) -> None:
+        from tagcast.viewer.fine_levels import fine_levels
+
+        if region.active(st) is not None:
+            self._open_region(tab, imgui, st)
+        elif fine_levels(st) is not None:
+            self._brick_cache(tab, imgui, st)
+
+    def _brick_cache(self, tab, imgui, st) -> None:
+        if imgui.button("Edit region here"):
+            popup.report(st, region.enter_region, edge=self.edge)
+        tab._rect(imgui, "edit:region:here")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("Edit a box of edge voxels around the crosshair at full resolution "
+                              "(level 0); Accept region writes its labels into the file")
+        imgui.same_line()
+        imgui.set_next_item_width(90)
+        _, self.edge = imgui.input_int("edge##region", int(self.edge), 16, 64)
+        self.edge = max(8, int(self.edge))
+        tab._rect(imgui, "edit:region:edge")
+        imgui.same_line()
+        ed = editor_state.editor(st)
+        why = disabled.object_missing(st, ed)
+        disabled.begin(imgui, why)
+        if imgui.button("Edit region around object"):
+            popup.report(st, region.enter_region, value=ed.value)
+        tab._rect(imgui, "edit:region:object")
+        disabled.end(imgui, tab.panel, why, "edit:region:object")
+
+    def _open_region(self, tab, imgui, st) -> None:
+        r = region.active(st)
+        imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(0.55, 0.85, 1.0, 1.0))
+        imgui.text_wrapped(r.describe()[0].upper() + r.describe()[1:] + ".")
+        imgui.pop_style_color()
+        tab._rect(imgui, "edit:region:line")
+        why = disabled.PREVIEW if editor_state.previewing(st) else None
+        disabled.begin(imgui, why)
+        if imgui.button("Write back"):
+            popup.report(st, region.write_back)
+        tab._rect(imgui, "edit:region:write")
+        imgui.same_line()
+        if imgui.button("Accept region"):
+            popup.report(st, region.leave_region)
+        tab._rect(imgui, "edit:region:accept")
+        imgui.same_line()
+        if imgui.button("Leave without writing"):
+            popup.report(st, region.leave_region, write=False)
+        tab._rect(imgui, "edit:region:leave")
+        disabled.end(imgui, tab.panel, why, "edit:region:leave")
+        imgui.separator()

@@ -1,0 +1,265 @@
+"""Editing a brick-cache scene in an edit region (viewer.editor.region, io.zarr_edit): a level-0
+box of the OME-Zarr is read into the ordinary editor — paint, grow, undo work there — and leaving
+it writes the labels back into the file's label image at level 0 and into the coarser levels the
+3D view draws, with the new objects' names and the seeds; a reopened file shows it all.  A box
+that does not fit is refused in one line naming the edge that would."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zarr", reason="the optional zarr extra is not installed")
+pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed")
+
+from tagcast.errors import TagcastError  # noqa: E402
+from tagcast.io.zarr_io import LevelReader, write_ome_zarr  # noqa: E402
+from tagcast.model.labels import labels_from_array  # noqa: E402
+from tagcast.model.pyramid import downsample_labels  # noqa: E402
+from tagcast.model.state import ViewerState  # noqa: E402
+from tagcast.model.volume import Volume  # noqa: E402
+from tagcast.scene_open import open_scene  # noqa: E402
+from tagcast.viewer.actions import scene as scene_actions  # noqa: E402
+from tagcast.viewer.actions import undo as undo_actions  # noqa: E402
+from tagcast.viewer.editor import grow_preview, objects, region, seeds, tools  # noqa: E402
+from tagcast.viewer.editor import state as es  # noqa: E402
+from tagcast.viewer.fine_levels import fine_levels  # noqa: E402
+
+SHAPE = (96, 80, 64)
+BUDGET_MB = 2.0          # level 0 does not fit: the brick cache, the state at level 2
+CENTRE = (np.array(SHAPE) - 1) / 2
+HANG_S = 120.0
+
+
+def _arrays():
+    x, y, z = np.meshgrid(*[np.arange(n) for n in SHAPE], indexing="ij")
+    lab = np.zeros(SHAPE, np.uint8)
+    lab[((x - CENTRE[0]) ** 2 + (y - CENTRE[1]) ** 2 + (z - CENTRE[2]) ** 2) < 14 ** 2] = 3
+    # a bright ball (the organ) in a dark body; a second, dimmer ball the grow must not take
+    data = np.where(lab > 0, 1000, 0).astype(np.int16)
+    data[((x - 20) ** 2 + (y - 20) ** 2 + (z - 40) ** 2) < 6 ** 2] = 400
+    return data, lab
+
+
+def _write(folder, with_labels=True):
+    data, lab = _arrays()
+    aff = np.diag([0.8, 0.8, 1.0, 1.0])
+    vol = Volume(data, (0.8, 0.8, 1.0), aff, path="ct.nii")
+    labels = labels_from_array(lab, affine=aff, spacing=(0.8, 0.8, 1.0)) if with_labels else None
+    write_ome_zarr(folder, vol, labels, chunks=32, n_levels=3)
+    return folder
+
+
+def _open(folder, budget_mb=BUDGET_MB, level=2):
+    st = ViewerState()
+    st.gpu_budget_mb = budget_mb                  # as `tagcast view --gpu-budget 2` sets it
+    scene_actions.show_opened(st, open_scene(folder, budget_mb=budget_mb, brick_cache=True))
+    assert fine_levels(st) is not None and fine_levels(st).level == (level or fine_levels(st).level)
+    assert fine_levels(st).level >= 1
+    return st
+
+
+def _level(folder, level, name="labels"):
+    r = LevelReader(folder / "labels" / name, level=level)
+    return r.read(tuple(slice(0, n) for n in r.shape))
+
+
+@pytest.fixture
+def zarr_image(tmp_path):
+    return _write(tmp_path / "ct.ome.zarr")
+
+
+def _paint(st, value, points):
+    tools.set_tool(st, "paint")
+    es.set_value(st, value)
+    return tools.paint_stroke(st, points, plane_axis=2)
+
+
+def test_outside_a_region_editing_is_refused_and_inside_it_is_level_0(zarr_image):
+    st = _open(zarr_image)
+    with pytest.raises(TagcastError, match="editing is off in the brick-cache view"):
+        tools.set_tool(st, "paint")
+        tools.press(st, (2, 2, 2), plane_axis=2)
+    r = region.enter_region(st, edge=40)
+    assert st.volume.data.shape == (40, 40, 40)             # level 0 voxels, not level 2's
+    data, lab = _arrays()
+    assert np.array_equal(st.volume.data, data[r.box])
+    assert np.array_equal(st.labels.values[st.labels.ids], lab[r.box])
+    assert st.status.startswith("editing region 40×40×40 of 96×80×64 at level 0")
+    # the region's voxel (0, 0, 0) is the file's box corner: same millimetres
+    assert np.allclose(st.volume.affine[:3, 3], [0.8 * r.box[0].start, 0.8 * r.box[1].start,
+                                                  1.0 * r.box[2].start])
+
+
+def test_paint_written_back_reaches_level_0_and_the_coarser_levels(zarr_image):
+    st = _open(zarr_image)
+    _, lab = _arrays()
+    r = region.enter_region(st, edge=40)
+    value = objects.create_object(st, "lesion")
+    points = [(2 + i, 3, 20) for i in range(12)]
+    _paint(st, value, points)
+    painted = region.region_values(st)
+    assert (painted == value).sum() > 12
+    region.leave_region(st)
+    level0 = _level(zarr_image, 0)
+    assert np.array_equal(level0[r.box], painted)             # the box as edited, voxel for voxel
+    outside = np.ones(SHAPE, bool)
+    outside[r.box] = False
+    assert np.array_equal(level0[outside], lab[outside])      # nothing else changed
+    # each coarser level is the finer one halved by the pyramid's rule (the lesion, rarer,
+    # wins its blocks), everywhere — the untouched blocks as tagcast convert wrote them
+    for L in (1, 2):
+        finer = _level(zarr_image, L - 1)
+        values = np.unique(finer)
+        ids = np.searchsorted(values, finer).astype(np.uint8)
+        rank = np.array([0, 1, 2], np.uint16)                 # 0, ball (common), lesion (rare)
+        assert list(values) == [0, 3, value]
+        assert np.array_equal(_level(zarr_image, L), values[downsample_labels(ids, rank)])
+    # the scene shown again is the brick-cache one, its coarse labels hold the lesion
+    assert fine_levels(st) is not None and region.active(st) is None
+    assert value in st.labels.values
+    assert st.entry(value).name == "lesion"
+
+
+def test_grow_in_a_region_saved_and_reopened_gives_the_same_labels_and_seeds(zarr_image):
+    st = _open(zarr_image)
+    r = region.enter_region(st, box=(slice(0, 48), slice(0, 48), slice(16, 64)))
+    value = objects.create_object(st, "dim ball")
+    tools.set_tool(st, "seeds")
+    seeds.set_seed_value(st, value)
+    tools.paint_stroke(st, [(20, 20, 24)], plane_axis=2)          # inside the dim ball (z 40)
+    seeds.set_seed_value(st, es.BACKGROUND_SEED)
+    tools.paint_stroke(st, [(40, 5, 5), (5, 40, 40)], plane_axis=2)
+    job = grow_preview.start(st)
+    assert job.wait(HANG_S), "grow did not finish"
+    assert grow_preview.poll(st), job.error
+    assert grow_preview.accept(st)
+    grown = region.region_values(st)
+    ball = grown == value
+    x, y, z = np.meshgrid(*[np.arange(s.start, s.stop) for s in r.box], indexing="ij")
+    truth = ((x - 20) ** 2 + (y - 20) ** 2 + (z - 40) ** 2) < 6 ** 2
+    assert ball.sum() > 200 and (ball & truth).sum() > 0.6 * ball.sum()   # it grew in the dim ball
+    layer = es.editor(st).seeds.copy()
+    region.leave_region(st)
+    # a new viewer on the file: the same box comes back grown, with its seeds
+    again = _open(zarr_image)
+    region.enter_region(again, box=r.box)
+    assert np.array_equal(region.region_values(again), grown)
+    assert np.array_equal(es.editor(again).seeds, layer)
+    assert again.entry(value).name == "dim ball"
+    assert _level(zarr_image, 2)[5, 5, 10] == value              # the coarse level shows it
+
+
+def test_undo_in_a_region_and_leaving_without_writing_keep_the_file(zarr_image):
+    st = _open(zarr_image)
+    _, lab = _arrays()
+    region.enter_region(st, edge=40)
+    before = region.region_values(st).copy()
+    _paint(st, 3, [(1, 1, 1), (2, 1, 1), (3, 1, 1)])
+    assert not np.array_equal(region.region_values(st), before)
+    assert undo_actions.undo(st)
+    assert np.array_equal(region.region_values(st), before)
+    assert undo_actions.redo(st)
+    region.leave_region(st, write=False)
+    assert np.array_equal(_level(zarr_image, 0), lab)           # not a voxel written
+    assert st.status == "left the edit region without writing its labels"
+
+
+def test_a_region_too_big_is_refused_in_one_line_naming_the_edge_that_fits(zarr_image, monkeypatch):
+    st = _open(zarr_image)
+    monkeypatch.setattr(region, "memory_budget", lambda: 30 ** 3 * region.EDIT_BYTES_PER_VOXEL)
+    with pytest.raises(TagcastError) as err:
+        region.enter_region(st, edge=64)
+    line = str(err.value)
+    assert "\n" not in line and "64×64×64 level-0 voxels is too big" in line
+    assert line.endswith("choose a region edge of at most 30 voxels"), line
+    assert region.active(st) is None and st.volume.data.shape == (24, 20, 16)   # still the scene
+    region.enter_region(st, edge=30)                               # the named edge fits
+    assert st.volume.data.shape == (30, 30, 30)
+
+
+def test_the_gpu_budget_limits_a_region_too(zarr_image):
+    st = _open(zarr_image)
+    with pytest.raises(TagcastError, match="of textures and the GPU budget is 2 MB"):
+        region.enter_region(st, box=tuple(slice(0, n) for n in SHAPE))
+
+
+def test_an_image_without_labels_gets_a_label_image_on_the_first_write(tmp_path):
+    folder = _write(tmp_path / "bare.ome.zarr", with_labels=False)
+    st = _open(folder, budget_mb=0.5, level=None)
+    r = region.enter_region(st, edge=32)
+    value = objects.create_object(st, "liver")
+    _paint(st, value, [(10, 10, 10), (11, 10, 10)])
+    painted = region.region_values(st)
+    region.leave_region(st)
+    level0 = _level(folder, 0)
+    assert np.array_equal(level0[r.box], painted) and level0.sum() == painted.sum()
+    reopened = _open(folder, budget_mb=0.5, level=None)   # the label image is found as the file's own
+    assert reopened.entry(value).name == "liver"
+    region.enter_region(reopened, box=r.box)
+    assert np.array_equal(region.region_values(reopened), painted)
+
+
+def test_a_value_the_label_image_cannot_hold_is_refused_before_writing(zarr_image):
+    st = _open(zarr_image)
+    _, lab = _arrays()
+    region.enter_region(st, edge=32)
+    objects.create_object(st, "big", value=300)
+    _paint(st, 300, [(4, 4, 4)])
+    with pytest.raises(TagcastError, match="object value 300 does not fit the label image's uint8"):
+        region.leave_region(st)
+    assert region.active(st) is not None                          # still editing: nothing lost
+    assert np.array_equal(_level(zarr_image, 0), lab)
+
+
+def test_the_close_prompt_saves_a_region_by_writing_it_back(zarr_image):
+    from tagcast.viewer.close_prompt import NothingLost, default_save_path
+
+    st = _open(zarr_image)
+    r = region.enter_region(st, edge=32)
+    _paint(st, 3, [(1, 1, 1)])
+    prompt = NothingLost()
+    assert not prompt.may_close(st)                               # unsaved: it asks
+    assert prompt.path == default_save_path(st) == str(zarr_image / "labels" / "labels")
+    assert prompt.save(st, prompt.path)
+    assert _level(zarr_image, 0)[r.box][1, 1, 1] == 3
+
+
+def test_the_edit_tab_opens_a_region_paints_it_and_accepts_it(gl_ctx, zarr_image, tmp_path, monkeypatch):
+    """As a user does it: Edit tab, edge 40, Edit region here, New object, a paint click in the
+    axial view, Accept region — the file holds the stroke and the brick-cache scene is back."""
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    st = _open(zarr_image)
+    ui = HeadlessUI(st, (1100, 720), ctx=gl_ctx)
+    try:
+        ui.frame_ui.panel.tab = "Edit"
+        ui.frame()
+        ui.frame()
+        tab = ui.frame_ui.panel.tabs["Edit"]
+        assert tab.notice.startswith("editing is off in the brick-cache view")
+        assert "'Edit region here' (Edit tab)" in tab.notice
+        tab.region_row.edge = 40
+        ui.click_widget("edit:region:here")
+        assert st.error is None, st.error
+        r = region.active(st)
+        assert r is not None and st.volume.data.shape == (40, 40, 40)
+        ui.frame()
+        assert tab.notice is None and "edit:region:line" in ui.frame_ui.panel.rects
+        value = objects.create_object(st, "lesion")
+        tools.set_tool(st, "paint")
+        ui.frame()
+        rect = ui.frame_ui.slice_rects["axial"]
+        ui.click(rect.x + rect.w / 2, rect.y + rect.h / 2)
+        painted = int((region.region_values(st) == value).sum())
+        assert painted > 0 and st.error is None
+        ui.frame()
+        ui.click_widget("edit:region:accept")
+        assert st.error is None, st.error
+        assert region.active(st) is None and fine_levels(st) is not None
+        assert int((_level(zarr_image, 0) == value).sum()) == painted
+        ui.frame()
+        assert "edit:region:here" in ui.frame_ui.panel.rects    # the brick-cache row again
+    finally:
+        ui.release()
