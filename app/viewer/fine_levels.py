@@ -318,8 +318,9 @@ def edit_refusal(state) -> str | None:
     here = "×".join(str(n) for n in fine.coarse_shape)
     full = "×".join(str(n) for n in fine.shape0)
     return (f"editing is off in the brick-cache view: its labels are level {fine.level} ({here}) of "
-            f"a {full} OME-Zarr, so an edit would be coarse; edit a full-resolution label file, or "
-            "view it with --no-brick-cache to edit the finest level that fits the GPU budget")
+            f"a {full} OME-Zarr, so an edit would be coarse; edit a level-0 box with 'Edit region "
+            "here' (Edit tab), or view it with --no-brick-cache to edit the finest level that "
+            "fits the GPU budget")
 
 
 def check_editable(state) -> None:

@@ -17,6 +17,7 @@ from tagcast.viewer.actions import files, popup
 from tagcast.viewer.editor import objects, tools
 from tagcast.viewer.editor import state as editor_state
 from tagcast.viewer.editor.state import editor, set_value
+from tagcast.viewer.tabs.edit_region import RegionRow
 from tagcast.viewer.tabs.base import Tab
 
 
@@ -31,6 +32,7 @@ class EditTab(Tab):
         self.merge_target = None          # the object "Merge object into this" merges into
         self.new_object_text = ""         # New object's name or value field
         self.notice: str | None = None    # why editing is off here (shown at the top), or None
+        self.region_row = RegionRow()     # Edit region here / Write back / Accept region
         self.state: ViewerState | None = None
 
     def busy(self) -> bool:
@@ -45,6 +47,7 @@ class EditTab(Tab):
             return
         ed = editor(st)
         self._edit_off_notice(imgui, st)
+        self.region_row.draw(self, imgui, st)      # a brick-cache scene: edit a box at level 0
         self._tools(imgui, st, ed)
         self._objects(imgui, st, ed)
         for effect in tools.sections(st):
