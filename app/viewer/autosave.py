@@ -17,6 +17,13 @@ file can hold is offered with the reason it cannot be restored here, and kept.  
 viewer made or restored; one left by a crash and not answered yet (a scripted run, a window
 closed while the offer was up) stays to be offered next time, and so does one whose Restore was
 undone (its work is in no file: :meth:`Autosave.restore_undone`).
+
+A volume has one snapshot folder for the work going on, so after Restore → Ctrl+Z → new edits
+the next snapshot would have replaced the restored work the user had only undone: it is *set
+aside* first (``<key>.undone-<time>``, :func:`set_aside`), kept until the user discards it.
+:func:`find_all` lists a volume's snapshots, the newest work first; the offer shows one at a
+time and says what else waits (Discard shows the next; Restore keeps the rest for the next
+opening).
 """
 
 from __future__ import annotations
@@ -96,6 +103,9 @@ class Snapshot:
         if self.ended == "undone":
             return ("They were restored once, the Restore was undone and the viewer closed: they "
                     "were kept, not saved to a file.")
+        if self.ended == "set aside":
+            return ("They were restored once, then the Restore was undone and other edits were "
+                    "made: they were kept apart from those, not saved to a file.")
         if self.ended == "":
             return (f"The viewer stopped without closing (a crash, or it was killed): these are the "
                     f"edits as autosaved at {when}; any made after that were not kept.")
@@ -144,16 +154,78 @@ def volume_key(volume, *, with_shape: bool = False) -> str:
 
 
 def find(volume, budget_mb: float | None = None) -> Snapshot | None:
-    """The whole snapshot for ``volume``'s file, or None (none, or one with a damaged manifest).
-    One made on another grid of the file says how it can be restored (:class:`Snapshot`);
-    ``budget_mb``: the viewer's GPU budget (``--gpu-budget``), which the level to open must fit."""
+    """The first snapshot to offer for ``volume``'s file (:func:`find_all`), or None."""
+    found = find_all(volume, budget_mb)
+    return found[0] if found else None
+
+
+def find_all(volume, budget_mb: float | None = None) -> list[Snapshot]:
+    """The whole snapshots for ``volume``'s file (damaged ones left out): the work going on
+    first, then those set aside after an undone Restore, newest first.  One made on another
+    grid of the file says how it can be restored (:class:`Snapshot`); ``budget_mb``: the
+    viewer's GPU budget (``--gpu-budget``), which the level to open must fit."""
     if volume is None:
-        return None
+        return []
+    found = []
     for key in dict.fromkeys((volume_key(volume), volume_key(volume, with_shape=True))):
         snap = _read_manifest(root() / key, volume, budget_mb)
         if snap is not None:
-            return snap
+            found.append(snap)
+            break
+    aside = []
+    for key in dict.fromkeys((volume_key(volume), volume_key(volume, with_shape=True))):
+        for folder in root().glob(f"{key}{ASIDE}*"):
+            snap = _read_manifest(folder, volume, budget_mb)
+            if snap is not None:
+                aside.append(snap)
+    return found + sorted(aside, key=lambda s: s.saved_at, reverse=True)
+
+
+#: the folder-name infix of a snapshot set aside (``<key>.undone-<time>``)
+ASIDE = ".undone-"
+
+
+def is_set_aside(snap: Snapshot) -> bool:
+    """Whether ``snap`` is a snapshot set aside after an undone Restore (not the volume's own)."""
+    return ASIDE in snap.folder.name
+
+
+def set_aside(volume) -> Path | None:
+    """Move the snapshot of ``volume``'s file aside (``ended`` "set aside"), so that the next
+    snapshot does not replace it; returns its new folder (None when there is none)."""
+    folder = root() / volume_key(volume)
+    if not (folder / "manifest.json").is_file():
+        return None
+    mark_kept(volume, "set aside")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for n in range(1000):
+        target = folder.with_name(f"{folder.name}{ASIDE}{stamp}-{n}")
+        if not target.exists():
+            os.replace(folder, target)
+            return target
     return None
+
+
+def take_main_slot(volume, snap: Snapshot) -> Snapshot:
+    """``snap`` as the volume's own snapshot before it is restored: one set aside moves back
+    into the volume's folder (after setting aside any work there, never lost), so the work
+    restored from it is autosaved, kept and removed as any restored work is."""
+    if not is_set_aside(snap):
+        return snap
+    folder = root() / volume_key(volume)
+    if folder.exists():
+        if set_aside(volume) is None:
+            shutil.rmtree(folder, ignore_errors=True)    # no manifest there: nothing whole
+    os.replace(snap.folder, folder)
+    return replace(snap, folder=folder)
+
+
+def remove_snapshot(volume, snap: Snapshot) -> None:
+    """Delete one snapshot the user discarded (the volume's own: :func:`remove`)."""
+    if is_set_aside(snap):
+        shutil.rmtree(snap.folder, ignore_errors=True)
+    else:
+        remove(volume)
 
 
 def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snapshot | None:
@@ -354,6 +426,7 @@ class Autosave:
         self.interval_s = float(interval_s)
         self.clock = clock
         self.offer: Snapshot | None = None    # shown by the close prompt's "restore?" modal
+        self.waiting: list[Snapshot] = []      # the volume's other snapshots, offered after it
         self.written = 0                      # snapshots written (tests, the status line)
         self.error: str | None = None
         self._last = clock()
@@ -404,7 +477,8 @@ class Autosave:
             # level a restore opened): its snapshot is this viewer's own, not one to offer.
             # Otherwise an offer still up is found again at the new level, never dropped.
             own = key == self._volume_key and self.owns(state.volume) and state.history.unsaved
-            self.offer = None if own else find(state.volume, state.gpu_budget_mb)
+            found = [] if own else find_all(state.volume, state.gpu_budget_mb)
+            self.offer, self.waiting = (found[0], found[1:]) if found else (None, [])
             self._last = self.clock()
             return
         if not state.history.unsaved or self.offer is not None or self.busy():
@@ -427,6 +501,10 @@ class Autosave:
         seeds = getattr(ed, "seeds", None)
         if lab is None and seeds is None:
             return
+        if self.restore_undone(state.history) and self.owns(state.volume):
+            # the restored work was undone and is in no file: this snapshot must not replace it
+            set_aside(state.volume)
+            self._restored = None
         shape = tuple(state.volume.data.shape[:3])
         ids = np.zeros(shape, np.uint8) if lab is None else lab.ids.copy()
         values = np.zeros(1, np.int64) if lab is None else np.asarray(lab.values).copy()
