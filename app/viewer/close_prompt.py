@@ -144,15 +144,37 @@ class NothingLost:
         self.asking = False
 
     def restore(self, st: ViewerState) -> None:
+        """Restore the snapshot on offer; the volume's other snapshots stay for the next
+        opening (the status line says so)."""
         snap, self.autosave.offer = self.autosave.offer, None
+        waiting, self.autosave.waiting = self.autosave.waiting, []
         if snap is not None:
+            snap = autosave.take_main_slot(st.volume, snap)   # one set aside: the volume's own now
             autosave.restore(st, snap)
             # a clean end after this removes it, unless the Restore was undone (restore_undone)
             self.autosave.adopt(st.volume, st.history)
+            if waiting:
+                st.status += (f"; {_more(len(waiting))} of this volume {'is' if len(waiting) == 1 else 'are'} "
+                              "kept (offered at the next opening)")
 
     def drop_offer(self, st: ViewerState) -> None:
-        self.autosave.offer = None
-        autosave.remove(st.volume)
+        """Discard the snapshot on offer (only it); the next one waiting is offered then."""
+        snap, self.autosave.offer = self.autosave.offer, None
+        if snap is not None:
+            autosave.remove_snapshot(st.volume, snap)
+        if self.autosave.waiting:
+            self.autosave.offer, self.autosave.waiting = (self.autosave.waiting[0],
+                                                          self.autosave.waiting[1:])
+
+    def waiting_line(self) -> str:
+        """What the Restore modal says of the volume's other snapshots ('' when none)."""
+        waiting = self.autosave.waiting
+        if not waiting:
+            return ""
+        held = "; ".join(w.describe() for w in waiting)
+        return (f"{_more(len(waiting))} of this volume {'waits' if len(waiting) == 1 else 'wait'}: "
+                f"{held}. Discard this one to see {'it' if len(waiting) == 1 else 'the next'}; "
+                "Restore keeps {} for the next opening.".format("it" if len(waiting) == 1 else "them"))
 
     # ---- the modals ----------------------------------------------------------------------------
     def draw(self, imgui, st: ViewerState, panel) -> None:
@@ -212,6 +234,8 @@ class NothingLost:
         imgui.push_text_wrap_pos(imgui.get_font_size() * 35)   # a reason it cannot be restored is long
         imgui.text_wrapped(f"This volume has {self.autosave.offer.describe()}.")
         imgui.text_wrapped(self.autosave.offer.how_kept())    # a close or a crash, as it was
+        if self.waiting_line():      # another snapshot: an undone Restore's work, set aside
+            imgui.text_wrapped(self.waiting_line())
         imgui.pop_text_wrap_pos()
         if self._button(imgui, panel, "Restore", "restore:restore"):
             try:
@@ -224,6 +248,11 @@ class NothingLost:
             self.drop_offer(st)
             imgui.close_current_popup()
         imgui.end_popup()
+
+
+def _more(n: int) -> str:
+    """'1 more autosave', '2 more autosaves'."""
+    return f"{n} more autosave{'' if n == 1 else 's'}"
 
 
 def _push_visible_fields(imgui) -> None:
