@@ -97,6 +97,13 @@ until the group's one judging run, 21:58 UTC 24 Dec; in the benchmark's default 
   voxel centres inside each slice's polygon, even-odd for nested contours), cropped to the GTV
   ± 20 mm in-plane / ± 3 slices; a crop over 400 000 voxels (patient 1) is averaged 2× in-plane.
 
+The sixth held-out group (:data:`HELD_OUT_6`, added after the fifth group had judged two
+candidates; several objects per scan; from a Debian package, fetched by ``apt-get download``, its
+loaders in :mod:`benchmarks.atlas_scans`; run by name only, and nothing grown on it, until the
+group's one judging run): ``Colin27 deep grey`` and ``Colin27 cerebellum`` (the AAL atlas's
+nuclei and cerebellar lobules on the Colin27 T1) and ``INIA19 macaque`` (the NeuroMaps atlas's
+deep left-hemisphere labels on the INIA19 macaque T1), all from ``mricron-data``.
+
     python3 -m benchmarks.real_scans      # which cases load here, their shapes and provenance
 """
 
