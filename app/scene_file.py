@@ -232,6 +232,10 @@ def _image_file(volume, labels=None) -> Path:
         raise TagcastError("the volume was not read from a file (the demo or an array); a scene "
                            "refers to its image by path: save or open the image from a file first")
     meta = getattr(volume, "metadata", {}) or {}
+    if meta.get("edit_region"):      # a level-0 box of a big OME-Zarr (viewer.editor.region)
+        raise TagcastError("this view is an edit region of the image and a scene is saved of the "
+                           "whole image: Accept region (Edit tab) writes its labels into the "
+                           "OME-Zarr's label image, which opening the image shows", path=volume.path)
     level = int(meta.get("pyramid_level", 0) or 0) + int(meta.get("zarr_level", 0) or 0)
     if level:
         raise TagcastError(coarse_level_refusal(volume, labels, level), path=volume.path)
