@@ -236,10 +236,6 @@ class SeedGrower:
     thread-safe: one grower per thread (the viewer keeps one per image, used by its job).
     """
 
-    #: ``"adaptive"``: the front's kernel (``"adaptive-tight"``'s body swaps in its own,
-    #: :func:`.grow_tight.grow_front_tight`, with the same arguments)
-    front_kernel = staticmethod(gk.grow_front_mixed)
-
     def __init__(self, image, *, spacing=None, mask=None, method=DEFAULT_METHOD,
                  texture_band=gf.TEXTURE_BAND, intensity_band=gf.INTENSITY_BAND,
                  relief_sigma=RELIEF_SIGMA, connectivity=None, relief_floor=None,
@@ -602,7 +598,7 @@ class SeedGrower:
         while size > 0:
             t0 = time.perf_counter()
             if self.method == "adaptive":
-                heap, size, done = self.front_kernel(
+                heap, size, done = gk.grow_front_mixed(
                     shape, offsets, lengths, self._ir, self._bins.T, tables, run["dist"],
                     dbits, run["ridge"], run["label"], heap, pos, size, PATH_WEIGHT, max_pops)
             else:
