@@ -265,8 +265,10 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
         warnings.append("no PixelSpacing; assumed 1 mm pixels")
     d_row, d_col = (float(v) for v in pixel_spacing)
 
+    resample = False    # uneven steps or missing slices: put on an even grid
     if any(f.position is None for f in frames):
         frames = sorted(frames, key=lambda f: f.instance)
+        proj = None
         step = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
         warnings.append("slices lack ImagePositionPatient; ordered by InstanceNumber with "
                         f"{step:g} mm steps")
@@ -284,8 +286,15 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
             proj = proj[keep]
         origin = frames[0].position
         if len(frames) > 1:
-            warnings.extend(_spacing_warnings(proj))
-            slice_vec = (frames[-1].position - frames[0].position) / (len(frames) - 1)
+            uneven = _spacing_warnings(proj)
+            warnings.extend(uneven)
+            n_even = _even_count(proj) if uneven else len(frames)
+            resample = bool(uneven) and n_even <= 2 * len(frames) + 10
+            if uneven and not resample:   # steps too unlike to share one grid: kept as is
+                warnings.append(f"the steps are too uneven for one grid of {n_even} slices; the "
+                                "volume is not resampled and assumes an even step")
+                n_even = len(frames)
+            slice_vec = (frames[-1].position - frames[0].position) / (n_even - 1)
         else:
             thick = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
             slice_vec = normal * thick
@@ -302,6 +311,14 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
         data, rescaled = _rescale(stack, slopes, intercepts)
     except TagcastError as err:
         raise TagcastError(str(err), path=where) from None
+    n_interpolated = 0
+    if resample:
+        data, n_interpolated = resample_even(data, proj)
+        warnings.append(f"resampled onto an even {np.linalg.norm(slice_vec):.3g} mm step along the "
+                        "slice normal (every voxel at its true position): "
+                        f"{count(n_interpolated, 'slice')} of {data.shape[2]} "
+                        f"{noun(n_interpolated, 'is a linear interpolation', 'are linear interpolations')} "
+                        f"of the acquired slices around {noun(n_interpolated, 'it', 'them')}")
 
     lps = np.eye(4)
     lps[:3, 0] = row_cos * d_col
@@ -310,7 +327,7 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
     lps[:3, 3] = origin
     modality = str(ds.get("Modality", "")) or None
     meta = {"format": "DICOM", "source_dtype": str(stack.dtype), "modality": modality,
-            "n_slices": len(frames)}
+            "n_slices": len(frames), "n_interpolated_slices": n_interpolated}
     if rescaled:
         meta["rescale_slope"] = float(slopes[0])
         meta["rescale_intercept"] = float(intercepts[0])
@@ -398,12 +415,44 @@ def _spacing_warnings(proj: np.ndarray) -> list[str]:
         n_missing = max(n_missing, 1)
         out.append(f"about {count(n_missing, 'slice')} {noun(n_missing, 'appears', 'appear')} to "
                    f"be missing (gaps at {where} "
-                   f"along the slice normal; usual step {med:.3g} mm); the volume is not resampled")
+                   f"along the slice normal; usual step {med:.3g} mm)")
     others = [s for s in steps if s <= 1.5 * med]
     if others and (max(others) - min(others)) > 0.01 * med + 1e-3:
         out.append(f"uneven slice spacing: steps from {min(others):.3g} to {max(others):.3g} mm "
-                   f"(median {med:.3g} mm); the volume assumes an even step")
+                   f"(median {med:.3g} mm)")
     return out
+
+
+def _even_count(proj: np.ndarray) -> int:
+    """Slices of the even grid from the first to the last acquired position whose step is
+    nearest the median acquired step (a missing slice is one more grid slice)."""
+    med = float(np.median(np.diff(proj)))
+    return max(int(round((proj[-1] - proj[0]) / med)) + 1, 2)
+
+
+def resample_even(data: np.ndarray, proj: np.ndarray) -> tuple[np.ndarray, int]:
+    """``data`` (…, slices) acquired at positions ``proj`` (ascending mm along the normal) on
+    the even grid of :func:`_even_count` slices from ``proj[0]`` to ``proj[-1]``: a grid slice
+    within 1 % of a step from an acquired one is that slice unchanged, the others are linear
+    interpolations of the two acquired slices around them (rounded for integer data).  Returns
+    ``(data, number of interpolated slices)``.  A series with a missing slice or uneven steps
+    keeps every acquired slice at its true position instead of shifting the ones after a gap."""
+    n = _even_count(proj)
+    targets = np.linspace(proj[0], proj[-1], n)
+    tol = 0.01 * (targets[1] - targets[0])
+    out = np.empty(data.shape[:2] + (n,), data.dtype)
+    interpolated = 0
+    for k, t in enumerate(targets):
+        hi = int(np.clip(np.searchsorted(proj, t), 1, len(proj) - 1))
+        lo = hi - 1
+        if abs(t - proj[lo]) <= tol or abs(t - proj[hi]) <= tol:
+            out[..., k] = data[..., lo if abs(t - proj[lo]) <= abs(t - proj[hi]) else hi]
+            continue
+        w = (t - proj[lo]) / (proj[hi] - proj[lo])
+        mixed = (1 - w) * data[..., lo].astype(np.float64) + w * data[..., hi]
+        out[..., k] = np.rint(mixed) if np.issubdtype(data.dtype, np.integer) else mixed
+        interpolated += 1
+    return out, interpolated
 
 
 def _candidate_files(folder: Path) -> list[Path]:

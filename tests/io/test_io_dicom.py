@@ -66,7 +66,7 @@ def test_missing_slice_is_reported(tmp_path):
     geo = coronal_geometry(n_slices=8)
     write_dicom_series(tmp_path / "s", geo, slices=[0, 1, 2, 4, 5, 6, 7])
     vol = load_volume(tmp_path / "s")
-    assert vol.data.shape[1] == 7
+    assert vol.data.shape[1] == 8      # the missing slice interpolated (the others in place)
     assert any("about 1 slice appears to be missing" in w for w in vol.metadata["warnings"])
 
 
