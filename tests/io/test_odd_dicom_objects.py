@@ -60,9 +60,8 @@ def test_rt_dose_with_absolute_offsets_and_uneven_frames(tmp_path):
     path = tmp_path / "dose.dcm"
     write_rt_dose(path, offsets=(100.0, 103.0, 106.0, 112.0))   # absolute z, one gap of two
     vol = load_volume(path)
-    zs = vol.affine[2, 3] + np.arange(4) * vol.affine[2, 2]
-    assert zs[0] == pytest.approx(100.0)
-    assert zs[-1] == pytest.approx(112.0)
+    zs = vol.affine[2, 3] + np.arange(vol.data.shape[2]) * vol.affine[2, 2]
+    np.testing.assert_allclose(zs, [100.0, 103.0, 106.0, 109.0, 112.0])   # 109 interpolated
     assert any("missing" in w for w in vol.metadata["warnings"])
 
 
@@ -121,3 +120,56 @@ def test_a_dicom_seg_is_refused_in_one_line_not_shown_as_a_scan(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tagcast: error: ")
     assert "liver_seg.dcm" in err[0] and "DICOM SEG" in err[0] and ".seg.nrrd" in err[0]
+
+
+def _values_at_their_positions(vol) -> np.ndarray:
+    """The test plane's HU at every voxel centre of ``vol`` (RAS affine → LPS)."""
+    from tests.io.test_io_samples import value_at_lps
+
+    idx = np.indices(vol.data.shape).reshape(3, -1)
+    ras = vol.affine @ np.vstack([idx, np.ones(idx.shape[1])])
+    lps = np.diag([-1.0, -1.0, 1.0, 1.0]) @ ras
+    return value_at_lps(lps[:3]).reshape(vol.data.shape)
+
+
+def test_a_series_with_a_missing_slice_keeps_every_slice_at_its_position(tmp_path):
+    """Slices after a gap were shifted by a fraction of a step each (the step averaged over the
+    gap): slice 7 of 8 lay 1.6 × 1/6 mm off.  The values are a plane in LPS, so every voxel,
+    the interpolated slice's too, must hold the plane's value at its own centre."""
+    from tests.io.test_io_samples import coronal_geometry, write_dicom_series
+
+    geo = coronal_geometry(n_slices=8)
+    write_dicom_series(tmp_path / "s", geo, slices=[0, 1, 2, 4, 5, 6, 7])
+    vol = load_volume(tmp_path / "s")
+    assert vol.spacing[1] == pytest.approx(geo["step"])
+    diff = np.abs(vol.data.astype(int) - _values_at_their_positions(vol))
+    assert diff.max() <= 1                           # the interpolated slice: ±1 HU of rounding
+    assert (diff.max(axis=(0, 2)) == 0).sum() == 7   # the 7 acquired slices exactly
+    assert vol.metadata["n_interpolated_slices"] == 1
+    assert any("1 slice of 8 is a linear interpolation" in w for w in vol.metadata["warnings"])
+
+
+def test_a_series_with_uneven_steps_is_put_on_an_even_grid_at_the_true_positions(tmp_path):
+    import pydicom
+
+    from tests.io.test_io_samples import coronal_geometry, write_dicom_series
+
+    from tests.io.test_io_samples import value_at_lps
+
+    geo = coronal_geometry(n_slices=7)
+    paths = write_dicom_series(tmp_path / "s", geo, order=list(range(7)))
+    cols, rows = geo["stored"].shape[:2]
+    c, r = np.meshgrid(np.arange(cols), np.arange(rows), indexing="ij")
+    for p in paths[4:]:            # slices 4..6 acquired 0.8 mm further on (half a step)
+        ds = pydicom.dcmread(str(p))
+        pos = np.array([float(v) for v in ds.ImagePositionPatient]) + geo["normal"] * 0.8
+        ds.ImagePositionPatient = [f"{v:.6f}" for v in pos]
+        at = (pos[:, None, None] + geo["row_cos"][:, None, None] * c * geo["pixel_spacing"][1]
+              + geo["col_cos"][:, None, None] * r * geo["pixel_spacing"][0])
+        ds.PixelData = np.ascontiguousarray((value_at_lps(at) + 1024).T).astype("<i2").tobytes()
+        ds.save_as(str(p))
+    vol = load_volume(tmp_path / "s")
+    # a plane interpolated linearly is the plane (±1 HU of rounding)
+    assert np.abs(vol.data.astype(int) - _values_at_their_positions(vol)).max() <= 1
+    assert any(w.startswith("uneven slice spacing") for w in vol.metadata["warnings"])
+    assert any("resampled onto an even" in w for w in vol.metadata["warnings"])
