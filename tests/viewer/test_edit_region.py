@@ -263,3 +263,65 @@ def test_the_edit_tab_opens_a_region_paints_it_and_accepts_it(gl_ctx, zarr_image
         assert "edit:region:here" in ui.frame_ui.panel.rects    # the brick-cache row again
     finally:
         ui.release()
+
+
+def test_threshold_and_fill_between_slices_in_a_region_reach_the_file(zarr_image):
+    from tagcast.viewer.editor import fill_between, threshold
+
+    st = _open(zarr_image)
+    data, _ = _arrays()
+    r = region.enter_region(st, box=(slice(0, 48), slice(0, 48), slice(16, 64)))
+    dim = objects.create_object(st, "dim ball")
+    threshold.set_threshold(st, low=300, high=500)
+    threshold.apply_threshold(st, dim)
+    assert np.array_equal(region.region_values(st) == dim, data[r.box] == 400)   # exactly the ball
+    # an object drawn on two axial slices, 10 apart: Fill between slices makes the 9 between
+    disc = objects.create_object(st, "disc")
+    tools.set_tool(st, "paint")
+    es.set_value(st, disc)
+    tools.paint_stroke(st, [(8, 40, 4)], plane_axis=2)
+    tools.paint_stroke(st, [(8, 40, 14)], plane_axis=2)
+    drawn = region.region_values(st) == disc
+    assert [int(z) for z in np.unique(np.nonzero(drawn)[2])] == [4, 14]
+    fill_between.fill_between(st, disc)
+    filled = region.region_values(st) == disc
+    assert all(filled[:, :, z].any() for z in range(4, 15))
+    assert undo_actions.undo(st) and np.array_equal(region.region_values(st) == disc, drawn)
+    assert undo_actions.redo(st)
+    region.leave_region(st)
+    level0 = _level(zarr_image, 0)[r.box]
+    assert np.array_equal(level0 == dim, data[r.box] == 400)
+    assert np.array_equal(level0 == disc, filled)
+
+
+def test_a_scene_is_not_saved_from_a_region_and_nothing_is_written(zarr_image, tmp_path):
+    from tagcast.viewer.actions import scene_file
+
+    st = _open(zarr_image)
+    region.enter_region(st, edge=32)
+    with pytest.raises(TagcastError, match="this view is an edit region of the image") as err:
+        scene_file.save_scene(st, str(tmp_path / "crop"))
+    assert "\n" not in str(err.value) and "Accept region" in str(err.value)
+    assert not list(tmp_path.glob("crop*"))
+
+
+def test_a_region_s_autosave_is_offered_when_that_box_is_entered_again(zarr_image):
+    """A crash while editing a box: the snapshot belongs to the box (not to the brick-cache
+    scene, whose grid it is not on) and comes back when the same box is entered again."""
+    from tagcast.viewer import autosave
+
+    st = _open(zarr_image)
+    r = region.enter_region(st, edge=32)
+    _paint(st, 3, [(1, 1, 1)])
+    edited = region.region_values(st).copy()
+    autosave.Autosave().save_now(st)
+    region.leave_region(st, write=False)                  # (the crash: nothing written)
+    assert autosave.find(st.volume) is None               # not offered for the whole scene
+    region.enter_region(st, edge=40)
+    assert autosave.find(st.volume) is None               # nor for another box
+    region.leave_region(st, write=False)
+    region.enter_region(st, box=r.box)
+    snap = autosave.find(st.volume)
+    assert snap is not None and snap.shape == (32, 32, 32)
+    autosave.restore(st, snap)
+    assert np.array_equal(region.region_values(st), edited)
