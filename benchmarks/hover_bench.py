@@ -170,7 +170,7 @@ def main(argv=None) -> int:
     for name, sync in (("warm_up", True), ("on_ui_thread", True), ("off_ui_thread", False),
                        ("on_ui_thread_again", True)):
         fine._chunks = _RecentChunks(VOXEL_CHUNK_BYTES)   # every sweep reads its chunks again
-        fine._voxel = None
+        fine._voxels.clear()
         # on_ui_thread: the readout before it moved off the UI thread (the read in the frame)
         fine.cached_voxel = fine.voxel if sync else off_thread
         out[name] = _summary(_sweep(ui, fine, records, args.step))

@@ -11,10 +11,11 @@ the crosshair readout work at the finest level instead:
   anchor — keeps working in the coarse grid); whoever moves ``state.cursor`` directly moves the
   fine cursor to the centre of that coarse voxel, :meth:`FineLevels.set_cursor` moves both;
 * **voxel reads** at level 0 (:meth:`FineLevels.voxel`): one file chunk of the image and of the
-  labels, on the calling thread, cached (a click, the crosshair readout: the cursor rarely
-  moves) — or, for the line under the mouse, which crosses chunk borders as the mouse moves,
-  :meth:`FineLevels.cached_voxel` (never reads) and :meth:`FineLevels.request_voxel` (the
-  chunks read on a thread; ``arrived`` counts the reads done).  Measured on a real
+  labels, on the calling thread, cached (scripts, tests) — or, for what a frame shows (the line
+  under the mouse, the crosshair readout, a click's object), :meth:`FineLevels.cached_voxel`
+  (never reads) and :meth:`FineLevels.request_voxel` (the chunks read on a thread, the newest
+  request of each ``channel`` — "hover", "crosshair", "pick" — kept; ``arrived`` counts the
+  reads done): no frame waits for the disk.  Measured on a real
   1620×1161×1063 CT (128³ chunks, ``benchmarks.hover_bench``): a crossing read on the UI thread
   held the hover's update 9–22 ms by the machine's load (median wall, up to 57 ms; 7–10 ms of
   CPU, most on zarr's own threads), off it 0.4–0.6 ms — the line says ``reading…`` for that
@@ -42,6 +43,8 @@ from tagcast.errors import TagcastError
 #: chunk and one label chunk of 128³ are 4 + 2 MB; a few of each cover a mouse sweep or a scroll
 #: across chunk borders and back
 VOXEL_CHUNK_BYTES = 32 << 20
+#: voxel values kept besides the chunks (each a few bytes)
+RECENT_VOXELS = 64
 
 
 class FineLevels:
@@ -67,14 +70,19 @@ class FineLevels:
                               [LevelReader(labels_path, level=L) for L in range(self.level)])
         self._chunks = _RecentChunks(VOXEL_CHUNK_BYTES)
         self._lock = threading.Lock()            # the chunk cache: the UI thread and the reader
-        self._wanted = None                      # (key, chunks) the reader reads next (the newest)
+        self._wanted = {}                        # channel -> (key, chunks): the newest of each
         self._reading = False                    # the reader thread is running
         self._reads = threading.Condition()
         #: voxel reads the reader thread finished (the hover's recompute key holds it)
         self.arrived = 0
         self._failed = None                      # (key, why) of the reader's last failure
         self._cursor = None            # (coarse cursor tuple, level-0 cursor) last made
-        self._voxel = None             # (level-0 voxel, (intensity, label value)) last read
+        #: level-0 voxel -> (intensity, label value) of the last few read (the hover, the
+        #: crosshair and a click each keep theirs while the reader thread holds the cache)
+        self._voxels: dict = {}
+        #: a click whose object waits for its voxel's chunks: (level-0 voxel, add) or None
+        #: (:func:`tagcast.viewer.actions.slices.finish_pick` selects it when they arrive)
+        self.pending_pick = None
         self._block = None             # (coarse voxel, its level-0 block's labels) last read
         #: per slice view, the level it draws (set each frame by fine_slices): a wheel notch
         #: moves one plane of that level
@@ -107,8 +115,8 @@ class FineLevels:
         """(intensity, label value or None without labels) of level-0 voxel ``ijk``, read from
         the file (one chunk each, cached)."""
         ijk = tuple(int(v) for v in ijk)
-        if self._voxel is not None and self._voxel[0] == ijk:
-            return self._voxel[1]
+        if ijk in self._voxels:
+            return self._voxels[ijk]
         if self.level == 0:
             value = float(self.volume.data[ijk])
             label = None if self.labels is None else int(self.labels.values[int(self.labels.ids[ijk])])
@@ -116,8 +124,22 @@ class FineLevels:
         else:
             with self._lock:
                 got = self._file_voxel(ijk)
-        self._voxel = (ijk, got)
+        self._keep(ijk, got)
         return got
+
+    def _keep(self, ijk, got) -> None:
+        self._voxels.pop(ijk, None)
+        self._voxels[ijk] = got
+        while len(self._voxels) > RECENT_VOXELS:
+            del self._voxels[next(iter(self._voxels))]     # the oldest out
+
+    def forget_cached(self) -> None:
+        """Drop every chunk, voxel and block kept (the file changed under them: an edit written
+        back into the OME-Zarr)."""
+        with self._lock:
+            self._chunks = _RecentChunks(VOXEL_CHUNK_BYTES)
+            self._voxels.clear()
+            self._block = None
 
     def _file_voxel(self, ijk) -> tuple[float, int | None]:
         """:meth:`voxel` from the file's chunks (the cache's lock held)."""
@@ -136,7 +158,7 @@ class FineLevels:
         """:meth:`voxel` when its chunks are in the cache (no file read), else None — also while
         the reader thread holds the cache (this never waits for it)."""
         ijk = tuple(int(v) for v in ijk)
-        if self.level == 0 or (self._voxel is not None and self._voxel[0] == ijk):
+        if self.level == 0 or ijk in self._voxels:
             return self.voxel(ijk)
         if not self._lock.acquire(blocking=False):
             return None
@@ -146,15 +168,24 @@ class FineLevels:
             got = self._file_voxel(ijk)          # every chunk cached: no read
         finally:
             self._lock.release()
-        self._voxel = (ijk, got)
+        self._keep(ijk, got)
         return got
 
-    def request_voxel(self, ijk) -> None:
+    def request_voxel(self, ijk, channel: str = "hover") -> None:
         """Read the chunks of level-0 voxel ``ijk`` on the reader thread (started when idle);
-        a request made while it reads replaces any not started yet — the mouse has moved on.
+        a request made while it reads replaces the same ``channel``'s not started yet — the
+        mouse has moved on — and leaves the other channels' (the crosshair's, a click's).
         ``arrived`` counts up when a read is done."""
         ijk = tuple(int(v) for v in ijk)
-        self._request(ijk, [(r, _chunk_of(r, ijk)) for r in self._readers()])
+        self._request(ijk, [(r, _chunk_of(r, ijk)) for r in self._readers()], channel)
+
+    def voxel_or_request(self, ijk, channel: str):
+        """:meth:`cached_voxel`, else None after asking the reader thread for its chunks
+        (:meth:`request_voxel`; not again after it failed: :meth:`read_failure` says why)."""
+        got = self.cached_voxel(ijk)
+        if got is None and not self.read_failure(ijk):
+            self.request_voxel(ijk, channel)
+        return got
 
     def read_failure(self, ijk) -> str:
         """Why the reader thread could not read voxel ``ijk`` (its last failure), or ""."""
@@ -188,11 +219,11 @@ class FineLevels:
         self._block = (coarse, got)
         return got
 
-    def request_block(self, coarse) -> None:
+    def request_block(self, coarse, channel: str = "hover") -> None:
         """Read the image and label chunks of coarse voxel ``coarse``'s level-0 block on the
-        reader thread (as :meth:`request_voxel`: the newest request only)."""
+        reader thread (as :meth:`request_voxel`: the newest request of ``channel``)."""
         coarse = tuple(int(v) for v in coarse)
-        self._request(("block",) + coarse, self._block_chunks(self.block_region(coarse)))
+        self._request(("block",) + coarse, self._block_chunks(self.block_region(coarse)), channel)
 
     def block_failure(self, coarse) -> str:
         """Why the reader thread could not read coarse voxel ``coarse``'s block, or ""."""
@@ -206,9 +237,10 @@ class FineLevels:
             out += [(r, (i, j, k)) for i in ranges[0] for j in ranges[1] for k in ranges[2]]
         return out
 
-    def _request(self, key, chunks) -> None:
+    def _request(self, key, chunks, channel: str) -> None:
         with self._reads:
-            self._wanted = (key, chunks)
+            self._wanted.pop(channel, None)          # (re-queued last: the others go first)
+            self._wanted[channel] = (key, chunks)
             if not self._reading:
                 self._reading = True
                 threading.Thread(target=self._read_wanted, name="tagcast-voxel-reader",
@@ -232,7 +264,7 @@ class FineLevels:
     def _read_wanted(self) -> None:
         while True:
             with self._reads:
-                wanted, self._wanted = self._wanted, None
+                wanted = self._wanted.pop(next(iter(self._wanted))) if self._wanted else None
                 if wanted is None:
                     self._reading = False
                     self._reads.notify_all()

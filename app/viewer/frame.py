@@ -304,9 +304,16 @@ class ViewerFrame:
 
     @property
     def slices_pending(self) -> bool:
-        """True while a slice view waits for a finer level's plane, or the line under the mouse
-        for its voxel's file chunks (the window keeps drawing)."""
-        return self.slice_planes.pending > 0 or self.hover.pending
+        """True while a slice view waits for a finer level's plane, or the line under the mouse,
+        the crosshair readout or a click's object for their voxel's file chunks (the window
+        keeps drawing)."""
+        from tagcast.viewer.fine_levels import fine_levels
+
+        fine = fine_levels(self.state) if self.state.volume is not None else None
+        slices_tab = self.panel.tabs.get("Slices")
+        return (self.slice_planes.pending > 0 or self.hover.pending
+                or (fine is not None and fine.pending_pick is not None)
+                or bool(getattr(slices_tab, "readout_pending", False)))
 
     @property
     def refinement(self):
@@ -346,6 +353,9 @@ class ViewerFrame:
         self.view3d_rect = rects["view3d"]
         # before the panel draws it: this frame's mouse over the views as last laid out
         self.hover.update(self, imgui)
+        picked = slices_actions.finish_pick(st)    # a click whose level-0 chunks have arrived
+        if picked is not None:
+            self.panel.scroll_to = picked
         self._handle_keys(imgui)
         self._escape_closes_popups(imgui)
         self.panel.rects = {}
@@ -628,7 +638,7 @@ class ViewerFrame:
                         and not self.edit_mouse.slice_press(imgui, st, view, self.slice_rects[view])):
                     u = (io.mouse_pos.x - vx) / vw
                     v = (io.mouse_pos.y - vy) / vh
-                    value = slices_actions.pick_slice(st, view, u, v, add=io.key_ctrl)
+                    value = slices_actions.pick_slice(st, view, u, v, add=io.key_ctrl, defer=True)
                     if value is not None:
                         self.panel.scroll_to = value
             self.slice_views.draw_marks(imgui, imgui.get_window_draw_list(), st, view, (vx, vy, vw, vh))

@@ -24,6 +24,8 @@ from tagcast.viewer.actions import slices as slices_actions  # noqa: E402
 from tagcast.viewer.editor import tools  # noqa: E402
 from tagcast.viewer.fine_levels import fine_levels  # noqa: E402
 
+from tests.waiting import HANG_S  # noqa: E402
+
 SHAPE = (96, 80, 64)
 BUDGET_MB = 2.0          # level 0 does not fit: the brick cache, the state at level 2
 ROD = (10, 10)           # a one-voxel column of label 7 along z (x, y)
@@ -136,6 +138,8 @@ def test_picking_and_the_readout_give_level_0_values(ui):
         r = ui.frame_ui.slice_rects["axial"]
         ui.click(r.x + (col + 0.5) / w * r.w, r.y + (row + 0.5) / h * r.h)
         assert tuple(fine.cursor(st)) == (x, ROD[1], z)
+        assert fine.wait_reads(HANG_S)       # the click's object comes with its chunks, a frame
+        ui.frame()
         assert st.selection == ({expect} if expect else set())
         assert st.labels.values[st.labels.ids[tuple(st.cursor)]] == 7   # the coarse voxel has it
     from tagcast.viewer.tabs.slices import crosshair_readout

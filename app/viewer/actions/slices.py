@@ -108,14 +108,19 @@ def overlay_table(state: ViewerState) -> np.ndarray:
     return table
 
 
-def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool = False):
+def pick_slice(state: ViewerState, view: str, u: float, v: float, *, add: bool = False,
+               defer: bool = False):
     """Click at normalised (u, v) in a slice image: moves the crosshair there and selects the
-    object under it (background clears the selection).  Returns the file label value or None."""
+    object under it (background clears the selection).  Returns the file label value or None.
+
+    ``defer`` (the viewer's click): in a brick-cache scene whose level-0 voxel there is not
+    cached, the crosshair moves at once and the object is selected by :func:`finish_pick` once
+    the reader thread has its chunks — the frame never reads the file (None is returned)."""
     if state.volume is None:
         return None
     fine = fine_levels(state)
     if fine is not None:
-        return _pick_fine(state, fine, view, finite("pick u", u), finite("pick v", v), add)
+        return _pick_fine(state, fine, view, finite("pick u", u), finite("pick v", v), add, defer)
     shape = state.volume.data.shape[:3]
     rc = slices.uv_to_pixel(view, finite("pick u", u), finite("pick v", v), shape)
     if rc is None:
@@ -145,16 +150,52 @@ def fine_voxel(fine, view: str, u: float, v: float, index: int):
     return tuple(int(np.clip(i, 0, n - 1)) for i, n in zip(ijk, fine.shape0))
 
 
-def _pick_fine(state: ViewerState, fine, view: str, u: float, v: float, add: bool):
+def _pick_fine(state: ViewerState, fine, view: str, u: float, v: float, add: bool,
+               defer: bool = False):
     """pick_slice at level 0: the crosshair moves to the level-0 voxel, the object is the
     label level 0 holds there (a value the coarse level lacks selects nothing, said in the
-    status line)."""
+    status line) — with ``defer``, once its chunks are read (:func:`finish_pick`)."""
     index = int(fine.cursor(state)[slices.fixed_axis(view)])
     ijk = fine_voxel(fine, view, u, v, index)
     if ijk is None:
         return None
     fine.set_cursor(state, ijk)
-    value = fine.voxel(ijk)[1]
+    fine.pending_pick = None                       # a newer click replaces one still waiting
+    if defer:
+        got = fine.voxel_or_request(ijk, "pick")
+        if got is None:
+            fine.pending_pick = (ijk, add)
+            return None
+    else:
+        got = fine.voxel(ijk)
+    return _select_fine(state, got[1], add)
+
+
+def finish_pick(state: ViewerState):
+    """Select the object of a deferred click (:func:`pick_slice` with ``defer``) once its
+    level-0 chunks have arrived — the frame calls it every frame; returns the file label value
+    then selected (None otherwise, and while the read is out).  A read that failed ends the
+    click with its reason in the status line."""
+    fine = fine_levels(state)
+    if fine is None or fine.pending_pick is None:
+        return None
+    ijk, add = fine.pending_pick
+    failed = fine.read_failure(ijk)
+    if failed:
+        fine.pending_pick = None
+        state.status = f"the object at the click is not known: {failed}"
+        return None
+    got = fine.cached_voxel(ijk)
+    if got is None:
+        if not fine.reading:                       # (the chunk left the cache before it was seen)
+            fine.request_voxel(ijk, "pick")
+        return None
+    fine.pending_pick = None
+    return _select_fine(state, got[1], add)
+
+
+def _select_fine(state: ViewerState, value, add: bool):
+    """Select the object of file label ``value`` read at level 0 (0/None: clear)."""
     value = value if value else None
     if value is not None and value not in state.object_values():
         state.status = f"label {value} at level 0 is not among the coarse level's objects"

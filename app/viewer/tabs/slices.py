@@ -20,6 +20,7 @@ class SlicesTab(Tab):
         super().__init__(panel)
         self.plane_numbers: dict[str, int] = {}   # the number each plane slider shows
         self.readout = ""                           # the crosshair line as last drawn
+        self.readout_pending = False                # it waits for a file read (brick cache)
         self._units = (None, "")                    # (volume revision, its intensity unit)
 
     def draw(self, imgui, st: ViewerState, frame) -> None:
@@ -62,7 +63,8 @@ class SlicesTab(Tab):
                 from tagcast.viewer.slice_tools import display_units
 
                 self._units = (st.volume_revision, display_units(st.volume))
-            self.readout = crosshair_readout(st, self._units[1])
+            self.readout = crosshair_readout(st, self._units[1], read=False)
+            self.readout_pending = self.readout.endswith("reading…")
             imgui.text_wrapped(self.readout)
             self._rect(imgui, "readout")
             self._measure(imgui, st, frame)
@@ -125,15 +127,26 @@ class SlicesTab(Tab):
             imgui.text_wrapped(f"{v} {entry.name if entry else ''}: {stats.text()}")
 
 
-def crosshair_readout(st: ViewerState, units: str | None = None) -> str:
+def crosshair_readout(st: ViewerState, units: str | None = None, *, read: bool = True) -> str:
     """The crosshair line: voxel (1-based, as the plane sliders and slice headers count),
     intensity (with units) and the object there by number and name, e.g. ``voxel (21, 32, 13):
-    54 HU, label 18 right kidney`` for the voxel at index (20, 31, 12)."""
+    54 HU, label 18 right kidney`` for the voxel at index (20, 31, 12).
+
+    In a brick-cache scene the level-0 voxel is read from the file: here (``read``: scripts,
+    tests) or, for the Slices tab's frame (``read=False``), on the reader thread — the line
+    says ``voxel (…): reading…`` until its chunks arrive, the frame never waits for the disk."""
     from tagcast.viewer.fine_levels import fine_levels
 
     fine = fine_levels(st)      # a brick-cache scene: the level-0 voxel, read from the file
     ijk = tuple(int(x) for x in (st.cursor if fine is None else fine.cursor(st)))
-    value, label = (st.volume.data[ijk], None) if fine is None else fine.voxel(ijk)
+    if fine is None:
+        value, label = st.volume.data[ijk], None
+    else:
+        got = fine.voxel(ijk) if read else fine.voxel_or_request(ijk, "crosshair")
+        if got is None:
+            shown = "(" + ", ".join(str(i + 1) for i in ijk) + ")"
+            return f"voxel {shown}: " + (fine.read_failure(ijk) or "reading…")
+        value, label = got
     if units is None:
         units = str((st.volume.metadata or {}).get("units", "") or "")
     if st.labels is None:
