@@ -85,8 +85,14 @@ def priority_counts(counts0: dict, before: dict, after: dict) -> dict:
 
 
 def value_counts(raw: np.ndarray) -> dict:
-    """{file label value: voxels} of a block."""
-    vals, n = np.unique(np.asarray(raw), return_counts=True)
+    """{file label value: voxels} of a block (a histogram for 8/16-bit unsigned values: np.unique
+    sorts, 1 s for a 256³ box)."""
+    a = np.asarray(raw)
+    if a.dtype in (np.uint8, np.uint16):
+        hist = np.bincount(a.ravel(), minlength=1)
+        vals = np.flatnonzero(hist)
+        return {int(v): int(hist[v]) for v in vals}
+    vals, n = np.unique(a, return_counts=True)
     return {int(v): int(c) for v, c in zip(vals, n)}
 
 
@@ -103,16 +109,17 @@ def check_fits(labels_path, values) -> None:
                            "(Merge object into this) before accepting the region", path=labels_path)
 
 
-def write_label_box(labels_path, box, raw: np.ndarray, counts: dict) -> list[tuple[slice, ...]]:
+def write_label_box(labels_path, box, raw: np.ndarray, counts: dict,
+                    present=None) -> list[tuple[slice, ...]]:
     """Write the (x, y, z) file label values ``raw`` at level-0 ``box`` of the label image
     ``labels_path`` and rebuild the coarser levels where the box touches them (ranks from
-    ``counts``: estimated level-0 voxels per value, :func:`priority_counts`).  Returns the box
-    written at each level, finest first."""
+    ``counts``: estimated level-0 voxels per value, :func:`priority_counts`; ``present``: the
+    values ``raw`` holds, when known).  Returns the box written at each level, finest first."""
     from tagcast.io.zarr_io import LevelReader, level_count
     from tagcast.model.pyramid import downsample_labels
 
     box = tuple(slice(int(s.start), int(s.stop)) for s in box)
-    check_fits(labels_path, [v for v in value_counts(raw)])
+    check_fits(labels_path, list(value_counts(raw)) if present is None else list(present))
     shapes = level_count(labels_path)
     readers = [LevelReader(labels_path, level=L) for L in range(len(shapes))]
     writable = [_open(Path(labels_path) / _level_path(labels_path, L)) for L in range(len(shapes))]
@@ -123,7 +130,7 @@ def write_label_box(labels_path, box, raw: np.ndarray, counts: dict) -> list[tup
         coarse = level_box(written[-1], shapes[L - 1])
         src = tuple(slice(2 * s.start, min(2 * s.stop, int(n))) for s, n in zip(coarse, shapes[L - 1]))
         finer = readers[L - 1].read(src)
-        values = np.unique(finer)
+        values = np.array(sorted(value_counts(finer)), finer.dtype)
         ids = np.searchsorted(values, finer).astype(np.uint16 if len(values) <= 65536 else np.uint32)
         rank = rank_table(values, counts)
         halved = values[downsample_labels(ids, rank)].astype(readers[L].dtype)

@@ -258,9 +258,14 @@ def label_image_path(state) -> str:
 
 # ---- leaving --------------------------------------------------------------------------------
 def region_values(state) -> np.ndarray:
-    """The region's labels as file label values (what is written back)."""
+    """The region's labels as file label values (what is written back), in the smallest
+    unsigned dtype that holds them (the value table is int64: 8 bytes a voxel otherwise)."""
     lab = state.labels
-    return np.asarray(lab.values)[lab.ids]
+    values = np.asarray(lab.values)
+    top, low = int(values.max(initial=0)), int(values.min(initial=0))
+    dtype = next((d for d in (np.uint8, np.uint16, np.uint32) if low >= 0 and top <= np.iinfo(d).max),
+                 np.int64)
+    return values.astype(dtype)[lab.ids]
 
 
 def write_back(state) -> list:
@@ -281,7 +286,7 @@ def write_back(state) -> list:
         p.labels_path = zarr_edit.create_label_image(p.image_path, dtype=np.uint16)
     zarr_edit.check_fits(p.labels_path, list(after))      # before anything is written
     counts = zarr_edit.priority_counts(p.counts0, zarr_edit.value_counts(region.before), after)
-    written = zarr_edit.write_label_box(p.labels_path, region.box, raw, counts)
+    written = zarr_edit.write_label_box(p.labels_path, region.box, raw, counts, present=after)
     used = [v for v in after if v and v in state.lut.entries]
     zarr_edit.add_label_entries(p.labels_path, [state.lut.entries[v] for v in used])
     zarr_edit.write_seeds(p.labels_path, region.box, editor(state).seeds)
