@@ -65,6 +65,13 @@ def read(path: Path) -> RawImage:
     if qcode == 0 and scode == 0:
         warnings.append("the NIfTI header has no qform/sform orientation; nibabel's fallback "
                         "affine (voxel sizes only, LAS) was used")
+    elif qcode > 0 and scode > 0:
+        apart = _forms_apart(stored["nifti_qform"], stored["nifti_sform"], shape)
+        if apart > 0.01:
+            warnings.append(f"the NIfTI header's qform (code {qcode}) and sform (code {scode}) "
+                            f"place the voxels up to {apart:.3g} mm apart; tagcast uses the sform, "
+                            "as nibabel, FSL and SPM do, but ITK-based tools (3D Slicer, ITK-SNAP, "
+                            "SimpleITK) may show this image where the qform puts it")
     scale = _UNIT_TO_MM.get(space_unit, 1.0)
     if scale != 1.0:
         affine[:3, :] *= scale
@@ -103,6 +110,14 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None,
     if description:
         img.header["descrip"] = description.encode("ascii")[:80]
     nib.save(img, str(tmp_path))
+
+
+def _forms_apart(qform: np.ndarray, sform: np.ndarray, shape) -> float:
+    """The largest distance (file units) between where the two affines put the grid's corner
+    voxels: 0 when they agree."""
+    n = [max(int(s) - 1, 0) for s in tuple(shape)[:3]] + [0] * (3 - len(tuple(shape)[:3]))
+    corners = np.array([[i, j, k, 1.0] for i in (0, n[0]) for j in (0, n[1]) for k in (0, n[2])]).T
+    return float(np.linalg.norm((np.asarray(qform) - np.asarray(sform)) @ corners, axis=0).max())
 
 
 def _open_gzip_with_progress(path: Path, hook):

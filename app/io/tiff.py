@@ -84,6 +84,11 @@ def read(path: Path) -> RawImage:
             raw.spacing_2d = (xy[1], xy[0])
             raw.affine = np.diag([xy[0], xy[1], 1.0, 1.0])
         return raw
+    if len(axes) == 4 and axes[1:] == "YXS" and data.shape[-1] in (3, 4):
+        raise TagcastError(f"a colour ({'RGBA' if data.shape[-1] == 4 else 'RGB'}) stack of "
+                           f"{data.shape[0]} pages of {data.shape[2]}×{data.shape[1]} pixels; tagcast "
+                           "shows grey volumes: save one channel or a grey version as a Z stack "
+                           "(Fiji: Image › Color › Split Channels, or Image › Type › 8-bit)", path=path)
     if len(axes) != 3 or axes[1:] != "YX" or axes[0] not in _PAGE_AXES:
         raise TagcastError(f"TIFF axes {axes!r} (shape {data.shape}) are not a grey 3D stack; "
                            "save one channel/time point as a single Z stack", path=path)
