@@ -325,3 +325,23 @@ def test_a_region_s_autosave_is_offered_when_that_box_is_entered_again(zarr_imag
     assert snap is not None and snap.shape == (32, 32, 32)
     autosave.restore(st, snap)
     assert np.array_equal(region.region_values(st), edited)
+
+
+def test_undo_accept_region_puts_every_level_and_the_seeds_back(zarr_image):
+    st = _open(zarr_image)
+    before = [_level(zarr_image, L) for L in range(3)]
+    assert region.last_accepted(st) is None
+    r = region.enter_region(st, edge=40)
+    value = objects.create_object(st, "lesion")
+    _paint(st, value, [(2 + i, 3, 20) for i in range(12)])
+    tools.set_tool(st, "seeds")
+    seeds.set_seed_value(st, value)
+    tools.paint_stroke(st, [(30, 30, 30)], plane_axis=2)
+    region.leave_region(st)
+    assert not np.array_equal(_level(zarr_image, 0), before[0])
+    assert region.last_accepted(st) is r and region.active(st) is None
+    region.undo_accept(st)
+    assert all(np.array_equal(_level(zarr_image, L), before[L]) for L in range(3))
+    assert region.last_accepted(st) is None and fine_levels(st) is not None
+    again = region.enter_region(st, box=r.box)
+    assert es.editor(st).seeds is None and again.before.max() == 3     # no lesion, no seeds

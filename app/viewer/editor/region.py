@@ -34,9 +34,11 @@ from tagcast.errors import TagcastError
 REGION_EDGE = 192
 
 #: bytes of memory per region voxel while it is edited: the image as stored (2), IDs (1–2), the
-#: seed layer (int32: 4), the grow preview and undo blocks (~4) and the grower's working arrays
-#: (costs, labels, heap: ~40; measured with benchmarks.edit_region_bench)
-EDIT_BYTES_PER_VOXEL = 56
+#: seed layer (int32: 4), the grow preview and undo blocks and the grower's working arrays.
+#: Measured (benchmarks.edit_region_bench, 1 GB CT, a 256³ box, no labels): the process peak
+#: rose 994 MB over the plain read of the box for enter + seeds + grow + Accept + write back =
+#: 59 B a voxel (the grow alone 36)
+EDIT_BYTES_PER_VOXEL = 64
 
 #: margin around an object's bounding box when the region is made from an object (mm)
 OBJECT_MARGIN_MM = 10.0
@@ -66,6 +68,9 @@ class EditRegion:
     before: np.ndarray            # file label values of the box as the file holds them
     volume: object = None         # the region's Volume (the state shows the region while it is this)
     written: int = 0              # write-backs done
+    original: np.ndarray | None = None        # the box's labels when it was entered
+    original_seeds: np.ndarray | None = None  # and its stored seeds (None: none)
+    left: bool = False            # left after a write-back: Undo Accept region may put it back
 
     @property
     def shape(self) -> tuple:
@@ -85,8 +90,23 @@ def _fmt(shape) -> str:
 def active(state) -> EditRegion | None:
     """The region the state is editing, or None (also once another scene was opened)."""
     region = state.edit_region
-    if region is not None and region.volume is not state.volume:
+    if region is None or region.left:
+        return None
+    if region.volume is not state.volume:
         state.edit_region = None
+        return None
+    return region
+
+
+def last_accepted(state) -> EditRegion | None:
+    """The region last accepted into this brick-cache scene (Undo Accept region puts the box's
+    labels and seeds back as they were when it was entered), or None."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    region = state.edit_region
+    fine = fine_levels(state)
+    if region is None or not region.left or fine is None \
+            or Path(fine.image_path) != region.parent.image_path:
         return None
     return region
 
@@ -235,7 +255,7 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
     cursor = np.clip(parent.cursor0 - [s.start for s in box], 0, np.array(image.shape) - 1)
     show_opened(state, OpenedScene(vol, labels, None), lut=state.lut.copy())
     state.cursor = cursor.astype(int)
-    region = EditRegion(parent, box, raw, vol)
+    region = EditRegion(parent, box, raw, vol, original=raw, original_seeds=saved)
     state.edit_region = region
     state.status = region.describe()
     return region
@@ -317,7 +337,8 @@ def leave_region(state, *, write: bool = True) -> None:
     cursor0 = np.asarray(p.cursor0)
     opened = open_scene(str(p.image_path), None if p.labels_path is None else str(p.labels_path),
                         budget_mb=p.budget_mb, brick_cache=True)
-    state.edit_region = None
+    region.volume, region.left = None, bool(region.written)   # kept for Undo Accept region only
+    state.edit_region = region if region.left else None
     show_opened(state, opened, lut=lut)
     state.camera = p.camera
     state.camera_revision += 1
@@ -333,3 +354,33 @@ def _need(state) -> EditRegion:
     if region is None:
         raise TagcastError("no edit region is open")
     return region
+
+
+def undo_accept(state) -> None:
+    """Put the last accepted box back in the file as it was when it was entered — labels at
+    every level and seeds — and show the brick-cache scene again (one step: the region's
+    writes are undone together)."""
+    from tagcast.io import zarr_edit
+    from tagcast.scene_open import open_scene
+    from tagcast.viewer.actions.scene import show_opened
+    from tagcast.viewer.fine_levels import fine_levels
+
+    region = last_accepted(state)
+    if region is None:
+        raise TagcastError("no accepted edit region to undo in this scene")
+    p = region.parent
+    now = zarr_edit.value_counts(region.before)
+    counts = zarr_edit.priority_counts(p.counts0, now, zarr_edit.value_counts(region.original))
+    zarr_edit.write_label_box(p.labels_path, region.box, region.original, counts)
+    zarr_edit.write_seeds(p.labels_path, region.box, region.original_seeds)
+    camera, cursor0 = state.camera, fine_levels(state).cursor(state)
+    opened = open_scene(str(p.image_path), str(p.labels_path), budget_mb=p.budget_mb, brick_cache=True)
+    state.edit_region = None
+    show_opened(state, opened, lut=state.lut.copy())
+    state.camera = camera
+    state.camera_revision += 1
+    fine = fine_levels(state)
+    if fine is not None:
+        fine.set_cursor(state, cursor0)
+    state.status = (f"undid the accepted region {_fmt(region.shape)}: its labels and seeds are "
+                    f"back as they were in {p.labels_path}")

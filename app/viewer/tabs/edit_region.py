@@ -45,6 +45,14 @@ class RegionRow:
             popup.report(st, region.enter_region, value=ed.value)
         tab._rect(imgui, "edit:region:object")
         disabled.end(imgui, tab.panel, why, "edit:region:object")
+        last = region.last_accepted(st)
+        if last is not None:
+            if imgui.button("Undo Accept region"):
+                popup.report(st, region.undo_accept)
+            tab._rect(imgui, "edit:region:undo")
+            if imgui.is_item_hovered():
+                imgui.set_tooltip(f"Put the {'×'.join(map(str, last.shape))} box back in the file "
+                                  "as it was when it was entered (labels and seeds)")
 
     def _open_region(self, tab, imgui, st) -> None:
         r = region.active(st)
