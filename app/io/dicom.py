@@ -295,6 +295,7 @@ def _assemble(where: Path, ds, frames: list[_Frame], orientation, pixel_spacing,
                                 "volume is not resampled and assumes an even step")
                 n_even = len(frames)
             slice_vec = (frames[-1].position - frames[0].position) / (n_even - 1)
+            warnings.extend(_tilt_warning(slice_vec, normal, len(frames)))
         else:
             thick = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1)) or 1)
             slice_vec = normal * thick
@@ -421,6 +422,20 @@ def _spacing_warnings(proj: np.ndarray) -> list[str]:
         out.append(f"uneven slice spacing: steps from {min(others):.3g} to {max(others):.3g} mm "
                    f"(median {med:.3g} mm)")
     return out
+
+
+def _tilt_warning(slice_vec: np.ndarray, normal: np.ndarray, n: int) -> list[str]:
+    """A line when the slices do not stack along their normal (a CT gantry tilt): the affine is
+    sheared to keep every voxel where it was measured, which ITK-based tools do not do."""
+    shift = slice_vec - float(slice_vec @ normal) * normal
+    along = abs(float(slice_vec @ normal))
+    if along <= 0 or np.degrees(np.arctan2(np.linalg.norm(shift), along)) < 0.1:
+        return []
+    tilt = np.degrees(np.arctan2(np.linalg.norm(shift), along))
+    return [f"the slices are sheared (a gantry tilt of {tilt:.3g}°: each slice shifted "
+            f"{np.linalg.norm(shift):.3g} mm in its plane); tagcast keeps every voxel where it was "
+            "measured, but tools that ignore the shear (ITK, SimpleITK) put the last slice "
+            f"{np.linalg.norm(shift) * (n - 1):.3g} mm away"]
 
 
 def _even_count(proj: np.ndarray) -> int:
