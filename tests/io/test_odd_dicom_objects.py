@@ -173,3 +173,30 @@ def test_a_series_with_uneven_steps_is_put_on_an_even_grid_at_the_true_positions
     assert np.abs(vol.data.astype(int) - _values_at_their_positions(vol)).max() <= 1
     assert any(w.startswith("uneven slice spacing") for w in vol.metadata["warnings"])
     assert any("resampled onto an even" in w for w in vol.metadata["warnings"])
+
+
+def test_a_gantry_tilted_series_keeps_its_voxels_in_place_and_says_it_is_sheared(tmp_path):
+    """Slices that step 0.5 mm in y per 2 mm in z (a 14° tilt): tagcast's sheared affine puts
+    every voxel where the scanner measured it (ITK drops the shear); the user is told."""
+    import pydicom
+
+    from tests.io.test_io_samples import value_at_lps, write_dicom_series
+
+    cols, rows, n = 7, 6, 8
+    geo = dict(row_cos=np.array([1.0, 0, 0]), col_cos=np.array([0, 1.0, 0]),
+               normal=np.array([0, 0, 1.0]), pixel_spacing=(0.8, 0.7), step=2.0,
+               origin=np.array([-5.0, 3.0, 10.0]), stored=np.zeros((cols, rows, n), np.int16))
+    paths = write_dicom_series(tmp_path / "s", geo, order=list(range(n)))
+    c, r = np.meshgrid(np.arange(cols), np.arange(rows), indexing="ij")
+    for s, p in enumerate(paths):
+        ds = pydicom.dcmread(str(p))
+        pos = geo["origin"] + np.array([0.0, 0.5 * s, 2.0 * s])
+        ds.ImagePositionPatient = [f"{v:.4f}" for v in pos]
+        at = pos[:, None, None] + geo["row_cos"][:, None, None] * c * 0.7 \
+            + geo["col_cos"][:, None, None] * r * 0.8
+        ds.PixelData = np.ascontiguousarray((value_at_lps(at) + 1024).T).astype("<i2").tobytes()
+        ds.save_as(str(p))
+    vol = load_volume(tmp_path / "s")
+    assert np.abs(vol.data.astype(int) - _values_at_their_positions(vol)).max() <= 1
+    said = [w for w in vol.metadata["warnings"] if "sheared" in w]
+    assert len(said) == 1 and "14" in said[0] and "3.5 mm" in said[0]
