@@ -103,6 +103,9 @@ class SceneFile:
     removed_leftover: tuple = ()
     #: the Edit tab's object and seeds target as saved (``"edit"``), None: saved without them
     edit: dict | None = None
+    #: the segmentation's SHA-256 as the manifest records it (checked against the file), or
+    #: None (saved before hashes were; no segmentation)
+    segmentation_sha256: str | None = None
 
 
 # ---- what an earlier save left -----------------------------------------------------------------
@@ -355,7 +358,8 @@ def read_scene(path) -> SceneFile:
         raise TagcastError(f"\"focus\" must be a list of label values, got {focus!r}; {REOPEN}",
                            path=manifest)
     return SceneFile(manifest, image, seg_path, shape, spacing, lut, focus, view.get("camera"),
-                     view.get("render"), wl, leftover, _edit_choice(manifest, info))
+                     view.get("render"), wl, leftover, _edit_choice(manifest, info),
+                     want.lower() if _is_sha256(want) and seg_path is not None else None)
 
 
 #: the keys of a manifest's ``"edit"``: the Edit tab's object and the seeds' target, and how
@@ -522,8 +526,60 @@ def _open_zarr_scene(scene: SceneFile, budget_mb, brick_cache: bool, quick_voxel
     if scene.segmentation is None:
         return open_scene(str(scene.image), budget_mb=budget_mb, quick_voxels=quick_voxels,
                           brick_cache=brick_cache)
-    return open_zarr_with_labels(str(scene.image), _scene_labels(scene, grid), coarsest,
-                                 budget_mb=budget_mb, quick_voxels=quick_voxels)
+    stored = _open_from_stored_levels(scene, coarsest, budget_mb, quick_voxels)
+    if stored is not None:     # the levels an earlier open made: level 0 is not read at all
+        return stored
+    opened = open_zarr_with_labels(str(scene.image), _scene_labels(scene, grid), coarsest,
+                                   budget_mb=budget_mb, quick_voxels=quick_voxels)
+    _store_levels(scene, opened)
+    return opened
+
+
+def _open_from_stored_levels(scene: SceneFile, coarsest, budget_mb, quick_voxels):
+    """The OpenedScene of an OME-Zarr scene from the label levels an earlier open of the same
+    segmentation stored (:mod:`tagcast.scene_levels`), or None: none stored, or the plan needs
+    level 0 (it fits the budget), or a level is missing or damaged."""
+    from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.scene_levels import cache_key, load_level
+    from tagcast.scene_open import opened_with_levels, plan_with_labels, shown_volume
+
+    levels = level_shapes_and_affines(str(scene.image))
+    cache, key = cache_key(scene, levels)
+    kept = None if key is None else cache.load_arrays(key, 0, "scene")
+    if kept is None or "ids_dtype" not in kept:
+        return None
+    plan, levels = plan_with_labels(str(scene.image), np.dtype(str(kept["ids_dtype"])),
+                                    budget_mb=budget_mb, quick_voxels=quick_voxels)
+    if plan.target == 0 or plan.coarse == 0:
+        return None
+    shown = load_level(cache, key, plan.coarse)
+    target = load_level(cache, key, plan.target) if plan.refines else None
+    if shown is None or (plan.refines and target is None):
+        return None
+    vol = shown_volume(str(scene.image), plan, levels, coarsest)
+    if tuple(shown.ids.shape) != tuple(vol.data.shape[:3]):
+        return None
+    return opened_with_levels(str(scene.image), plan, levels, vol, shown, target)
+
+
+def _store_levels(scene: SceneFile, opened) -> None:
+    """Keep the coarser label levels ``opened`` made (the shown one, the refinement's target)
+    for the next open of the same segmentation (:mod:`tagcast.scene_levels`)."""
+    from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.scene_levels import cache_key, store_level
+
+    made = [opened.labels]
+    reader = getattr(opened.refinement, "label_reader", None)
+    if reader is not None and getattr(reader, "labels", None) is not None:
+        made.append(reader.labels)
+    if any(int(lab.metadata.get("zarr_level", 0) or 0) == 0 for lab in made):
+        return                 # level 0 is shown or refined to: it is read from the file anyway
+    cache, key = cache_key(scene, level_shapes_and_affines(str(scene.image)))
+    if key is None:
+        return
+    if all(store_level(cache, key, int(lab.metadata["zarr_level"]), lab) for lab in made):
+        # written last: an entry without it is never read (a store cut short)
+        cache.store_arrays(key, 0, "scene", {"ids_dtype": np.asarray(str(made[0].ids.dtype))})
 
 
 def _scene_labels(scene: SceneFile, like):

@@ -194,19 +194,11 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     level's labels from memory block by block, and its labels carry ``labels.metadata``'s
     ``seeds`` (full resolution: the viewer takes them when it adopts level 0).  ``coarsest``:
     the coarsest level as :func:`zarr_level0_grid` read it."""
-    from tagcast.io import load_volume
-    from tagcast.io.zarr_io import level_shapes_and_affines
     from tagcast.model.pyramid import label_priority
-    from tagcast.renderer.refine import QUICK_VOXELS, ArrayLevel, Refinement, plan_refinement
 
-    levels = level_shapes_and_affines(path)
-    budget = gpu_budget(None, budget_mb, multiscale=True)
-    quick = QUICK_VOXELS if quick_voxels is None else quick_voxels
-    plan = plan_refinement([sh for sh, _ in levels], budget, ids_dtype=np.asarray(labels.ids).dtype,
-                           quick_voxels=quick)
-    _report_step(path, 0)
-    vol = coarsest if plan.coarse == len(levels) - 1 else load_volume(path, level=plan.coarse)
-    _report_step(path, 2)
+    plan, levels = plan_with_labels(path, np.asarray(labels.ids).dtype, budget_mb=budget_mb,
+                                    quick_voxels=quick_voxels)
+    vol = shown_volume(path, plan, levels, coarsest)
     # each level from the finer one already made, the priority counted once: level 0 is walked
     # once, not once per level asked for (SEGOPEN: 14 → 6 CPU s for a 1 GB CT's labels)
     rank = None
@@ -222,8 +214,42 @@ def open_zarr_with_labels(path, labels, coarsest, *, budget_mb: float | None = N
     from_target = target is not None and 0 < plan.target < plan.coarse
     shown = _labels_at_level(target if from_target else labels, plan.coarse, vol, rank=rank,
                              start=plan.target if from_target else 0)
+    seeds = labels.metadata.get("seeds") if plan.refines and plan.target == 0 else None
+    return opened_with_levels(path, plan, levels, vol, shown, target, seeds)
+
+
+def plan_with_labels(path, ids_dtype, *, budget_mb: float | None = None,
+                     quick_voxels: int | None = None):
+    """``(plan, levels)``: the refinement plan of OME-Zarr ``path`` with labels of compact
+    ``ids_dtype`` in memory, and its levels' (shape, affine)."""
+    from tagcast.io.zarr_io import level_shapes_and_affines
+    from tagcast.renderer.refine import QUICK_VOXELS, plan_refinement
+
+    levels = level_shapes_and_affines(path)
+    budget = gpu_budget(None, budget_mb, multiscale=True)
+    quick = QUICK_VOXELS if quick_voxels is None else quick_voxels
+    plan = plan_refinement([sh for sh, _ in levels], budget, ids_dtype=ids_dtype,
+                           quick_voxels=quick)
+    return plan, levels
+
+
+def shown_volume(path, plan, levels, coarsest):
+    """The image at the plan's coarse level (``coarsest`` when that is the one)."""
+    from tagcast.io import load_volume
+
+    _report_step(path, 0)
+    vol = coarsest if plan.coarse == len(levels) - 1 else load_volume(path, level=plan.coarse)
+    _report_step(path, 2)
+    return vol
+
+
+def opened_with_levels(path, plan, levels, vol, shown, target, seeds=None) -> OpenedScene:
+    """The OpenedScene of :func:`open_zarr_with_labels` from its labels at the plan's levels:
+    ``shown`` at the coarse level, ``target`` at the target level (None: no refinement),
+    ``seeds`` (full resolution) for the refinement's labels when the target is level 0."""
+    from tagcast.renderer.refine import ArrayLevel, Refinement
+
     if plan.refines:
-        seeds = labels.metadata.get("seeds") if plan.target == 0 else None
         ref = Refinement(path, None, plan, vol, shown, label_reader=ArrayLevel(target),
                          label_metadata={} if seeds is None else {"seeds": seeds})
         return OpenedScene(vol, shown, ref)

@@ -19,7 +19,10 @@ level-0 image (the save after a refinement to level 0): CPU, and the RSS the sav
 what the loaded image and labels already hold.
 
 Every row starts with an empty pyramid cache (``TAGCAST_PYRAMID_CACHE``: the label histogram of
-a file is kept there, so a second open would not count it).  Before the rows each tree opens a tiny scene once (numba kernels, shader caches: an exported
+a file is kept there, so a second open would not count it) — but ``--reopen``'s: the
+segmentation scene opened once unmeasured, then again in the cache that open left (what a tree
+keeps for a reopen — the label histogram; the label levels, :mod:`tagcast.scene_levels` — is
+used).  Before the rows each tree opens a tiny scene once (numba kernels, shader caches: an exported
 tree compiles its own).  ``--before-commit C`` (or ``--before DIR``, a tree whose ``tagcast`` package is importable from
 DIR) runs the same rows with that tree too, alternating, and prints the ratios (after / before)
 of the same run.
@@ -55,6 +58,8 @@ STAGES = (
     ("label histogram", "tagcast.io.load", "_label_histogram"),
     ("compaction + value table", "tagcast.io.load", "labels_from_array"),
     ("labels to the pyramid levels", "tagcast.scene_open", "_labels_at_level"),
+    ("stored label levels read", "tagcast.scene_levels", "load_level"),
+    ("label levels kept for the next open", "tagcast.scene_levels", "store_level"),
     ("show_scene (state, LUT, seeds)", "tagcast.viewer.actions.scene_file", "show_scene"),
 )
 
@@ -200,10 +205,17 @@ def _env(tree: str | None) -> dict:
     return env
 
 
-def open_row(scene: Path, tree: str | None) -> dict:
+def open_row(scene: Path, tree: str | None, *, reopen: bool = False) -> dict:
+    """One open of ``scene`` in a child, the pyramid cache cold — or, with ``reopen``, warm
+    from one open of the same scene before it in the same cache (not measured): what the
+    tree keeps there for a reopen (the label histogram; the label levels) is used."""
     cmd = [sys.executable, "-c", _OPEN_CHILD, str(scene), json.dumps(STAGES)]
     with tempfile.TemporaryDirectory() as cache:   # the pyramid cache cold for every row (the
         env = dict(_env(tree), TAGCAST_PYRAMID_CACHE=cache)   # label histogram is kept there)
+        if reopen:
+            first = _result(measure(cmd, env=env))
+            if "failed" in first:
+                return first
         return _result(measure(cmd, env=env))
 
 
@@ -251,6 +263,9 @@ def main(argv=None) -> int:
     ap.add_argument("--before", default=None, metavar="DIR")
     ap.add_argument("--before-commit", default=None, metavar="COMMIT")
     ap.add_argument("--no-save", action="store_true", help="leave out the save row")
+    ap.add_argument("--reopen", action="store_true",
+                    help="add a row: the segmentation scene opened again in the cache its first "
+                         "open left (yesterday's scene reopened)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     tmp = tempfile.TemporaryDirectory() if args.quick else None
@@ -271,6 +286,9 @@ def main(argv=None) -> int:
             for scene in ("noseg", "seg"):
                 rows[scene] = open_row(files[scene], tree)
                 _print_open(f"[{name}, round {k}] open {scene}", rows[scene])
+            if args.reopen:
+                rows["reopen"] = open_row(files["seg"], tree, reopen=True)
+                _print_open(f"[{name}, round {k}] reopen seg (cache warm)", rows["reopen"])
             if not args.no_save:
                 rows["save"] = save_row(files, tree)
                 print(f"[{name}, round {k}] save: {json.dumps(rows['save'])[:600]}")
@@ -290,7 +308,8 @@ def _print_summary(runs) -> None:
     for r in runs:
         by.setdefault(r["tree"], []).append(r)
     keys = [("noseg", "cpu_s"), ("noseg", "peak_rss_mb"), ("seg", "cpu_s"), ("seg", "peak_rss_mb"),
-            ("seg", "first_picture_cpu_s"), ("save", "save_cpu_s"), ("save", "save_adds_mb")]
+            ("seg", "first_picture_cpu_s"), ("reopen", "cpu_s"), ("reopen", "peak_rss_mb"),
+            ("reopen", "first_picture_cpu_s"), ("save", "save_cpu_s"), ("save", "save_adds_mb")]
     print("\nsummary (lowest–highest over rounds; process CPU s, peak RSS MB):")
     med = {}
     for tree, rs in by.items():
