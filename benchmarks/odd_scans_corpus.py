@@ -382,7 +382,7 @@ def run_case(case: Case, work: Path) -> dict:
         return out
     stats = tagcast_cli("stats", seg, "--image", case.path, "--no-surface")
     out["stats"] = _cli_outcome(stats)
-    out["seg"] = seg_outcome(seg, case.path, vol, seeds_for(vol))
+    out["seg"] = seg_outcome(seg, case.path, vol, seeds_for(vol), itk_geometry_ok=case.itk_geometry)
     return out
 
 
@@ -429,9 +429,10 @@ def _screenshot_outcome(png: Path) -> str:
     return "ok" if colours > 16 else f"WRONG: screenshot has {colours} colours"
 
 
-def seg_outcome(seg: Path, image_path: Path, vol, seeds: np.ndarray) -> str:
-    """The saved ``.seg.nrrd`` through slicerio and ITK: the image's geometry, the seed cube
-    at the same physical place."""
+def seg_outcome(seg: Path, image_path: Path, vol, seeds: np.ndarray, *, itk_geometry_ok=True) -> str:
+    """The saved ``.seg.nrrd`` through slicerio and ITK: the image's geometry (ITK's; for a file
+    without geometry, the one tagcast assumed and warned about), the seed cube at the same
+    physical place."""
     import itk
     import slicerio
 
@@ -440,6 +441,10 @@ def seg_outcome(seg: Path, image_path: Path, vol, seeds: np.ndarray) -> str:
     image = itk_image(image_path)
     want = itk_geometry(image)
     size = tuple(image.GetLargestPossibleRegion().GetSize())
+    if not itk_geometry_ok:
+        grid = vol.metadata["source_grid"]
+        want = np.diag([-1.0, -1.0, 1.0, 1.0]) @ grid.affine
+        size = tuple(grid.shape)
     seg_itk = itk.imread(str(seg), itk.D)
     for who, got in (("ITK", itk_geometry(seg_itk)), ("slicerio", ijk_to_lps)):
         if not same_grid(got, want, size):
