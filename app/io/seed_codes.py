@@ -7,7 +7,8 @@ one integer per voxel, shared by the viewer, ``.seg.nrrd`` files, ``tagcast grow
 * ``-2V`` (:func:`cut_marker`): the voxel was cut from accepted object V after its Accept —
   no later Grow gives it back to V;
 * ``-2V - 1`` (:func:`kept_marker`): the voxel was added to accepted object V after its Accept
-  (paint, Threshold, Margin…) — it stays V through later Grows, as a seed of V.
+  (paint, Threshold, Margin…) — it stays V through later Grows (kept as it is: no object grows
+  into it, nor from it).
 
 Both markers are records, not seeds: they are not drawn, counted or cleared as seeds.  One value
 per voxel: a voxel is a seed, a cut or an addition, whichever the user's newest word made it.
@@ -84,14 +85,27 @@ def from_first_codes(seeds: np.ndarray) -> np.ndarray:
     return out
 
 
-def grown_seeds(seeds: np.ndarray) -> np.ndarray:
-    """The seeds a fresh grow of every object takes from a seed layer (``tagcast grow
-    --seeds``, ``tagcast.grow``): each kept marker a seed of its object (what was added to V
-    stays V), cut markers left out (0; the caller keeps those voxels from the grow)."""
+def grow_records(seeds: np.ndarray):
+    """(seeds, keep-out mask or None, (flat indices, values) to write back) for a fresh grow of
+    every object from a seed layer (``tagcast grow --seeds``, ``tagcast.grow``): the markers are
+    no seeds and no object grows into their voxels; afterwards a voxel added to V since its
+    Accept is V again (:func:`put_back`), one cut from V stays 0 — as the viewer keeps both
+    when it re-grows V."""
     at = np.flatnonzero(seeds < BACKGROUND_SEED)
     if not at.size:
-        return seeds
+        return seeds, None, (at, np.zeros(0, np.int64))
+    codes = seeds.reshape(-1)[at].astype(np.int64)
+    kept = codes % 2 != 0
     out = seeds.copy()
-    flat, codes = out.reshape(-1), seeds.reshape(-1)[at]
-    flat[at] = np.where(codes % 2 != 0, marker_object(codes.astype(np.int64)), 0)
-    return out
+    out.reshape(-1)[at] = 0
+    mask = np.ones(seeds.shape, bool)
+    mask.reshape(-1)[at] = False
+    return out, mask, (at[kept], marker_object(codes[kept]))
+
+
+def put_back(result: np.ndarray, back) -> np.ndarray:
+    """``result`` with :func:`grow_records`' added voxels their objects again (in place)."""
+    at, values = back
+    if at.size:
+        result.reshape(-1)[at] = values
+    return result

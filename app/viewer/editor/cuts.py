@@ -23,10 +23,11 @@ of voxels; :func:`locked_cuts` and :func:`kept_voxels` at every Grow):
 * painting a seed on a marked voxel (for V, another object or the background: the seed is the
   user's newer word) removes the marker; erasing seeds and Clear seeds do not;
 * a Grow that re-grows V keeps V's cut voxels as they are (no object grows into them: they are
-  locked, as kept labels are) and grows V from its kept voxels as from its seeds (a seed voxel
-  never changes label); a Grow that keeps V as accepted leaves V's cuts free, for the new
-  object and the background to compete for, and keeps V's added voxels V (locked) — with
-  *grow over other objects* too;
+  locked, as kept labels are); a Grow that keeps V as accepted leaves them free, for the new
+  object and the background to compete for;
+* every Grow keeps V's added voxels V — locked too (no object grows into them, nor does V
+  grow from them: painting is "these voxels are V", seeds are "grow V from here"), also with
+  *grow over other objects*;
 * deleting V drops its markers, merging V into K makes them K's.
 
 A voxel holds one marker: the newest edit's.
