@@ -85,8 +85,8 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     value that marks background (it becomes 0).  ``seeds`` loaded from a segmentation the viewer
     saved (``.seg.nrrd`` with a seed layer) grows that seed layer, background seeds included,
     as ``tagcast grow --seeds`` does; the voxels it marks as cut from an object since its
-    Accept stay out of the grow (0), as the viewer keeps them when it re-grows that object, and
-    the voxels it marks as added to an object since are that object's seeds.
+    Accept stay out of the grow (0), and those it marks as added to an object since stay that
+    object, as the viewer keeps both when it re-grows that object.
     Returns labels in seed values."""
     from tagcast import segmentation
 
@@ -96,16 +96,17 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
     seed_values, background = _seeds_to_grow(seeds, background)
-    if _is_seed_layer(seeds):
-        from tagcast.io.seed_codes import grown_seeds, is_cut
+    back = None
+    if _is_seed_layer(seeds):      # its markers (cut from / added to V): no seeds, kept out
+        from tagcast.io.seed_codes import grow_records, put_back
 
-        cut = is_cut(seed_values)
-        seed_values = grown_seeds(seed_values)   # voxels added to V since its Accept: V's seeds
-        if cut.any():                       # cut markers: no seeds, and no object grows there
-            kw["mask"] = ~cut
+        seed_values, mask, back = grow_records(seed_values)
+        if mask is not None:
+            kw["mask"] = mask
     with _clean_errors():
-        return segmentation.grow_from_seeds(img, seed_values, background=background,
-                                            spacing=sp, **kw)
+        out = segmentation.grow_from_seeds(img, seed_values, background=background,
+                                           spacing=sp, **kw)
+    return out if back is None else put_back(out, back)
 
 
 def _is_seed_layer(seeds) -> bool:

@@ -95,10 +95,10 @@ def _seed_layer(args, seeds_lv):
     """The seeds to grow: a viewer segmentation (.seg.nrrd with the seed layer it saves) gives
     its seed layer — its objects are the last result, not seeds — else the file's values.
     The layer's markers (below the background seed value, :mod:`tagcast.io.seed_codes`) go to
-    ``args.cut_markers`` (flat indices, values: written back beside OUT): the voxels cut from an
-    object since its Accept are no seeds and the grow leaves them out, those added to an object
-    since are its seeds (every object re-grows here, as the viewer keeps the cuts and the
-    additions of the objects it re-grows)."""
+    ``args.cut_markers`` (flat indices, values: written back beside OUT): no seeds, and the grow
+    leaves their voxels out — one cut from an object since its Accept stays 0, one added to an
+    object since is that object in OUT (every object re-grows here, as the viewer keeps the
+    cuts and the additions of the objects it re-grows)."""
     import numpy as np
 
     args.cut_markers = None
@@ -107,10 +107,9 @@ def _seed_layer(args, seeds_lv):
         return _file_values(seeds_lv)
     at = np.flatnonzero(layer < VIEWER_BACKGROUND_SEED)
     if at.size:
-        from tagcast.io.seed_codes import grown_seeds
-
         args.cut_markers = (at, layer.reshape(-1)[at].copy())
-        layer = grown_seeds(layer)
+        layer = layer.copy()
+        layer.reshape(-1)[at] = 0
     if not layer.any():   # "the seeds file has no painted voxels" while its objects have some
         raise TagcastError("its seed layer (the viewer's grow seeds) is empty: paint seeds in the "
                            "viewer and save again, or give a label file whose values are the "
@@ -212,11 +211,9 @@ def run(args) -> int:
             raise TagcastError(f"none of the object seeds in {args.seeds} lies inside this mask; "
                                "give a mask that covers the seeds, or paint seeds inside it",
                                path=args.mask)
-    if args.cut_markers is not None:       # the voxels cut since an Accept stay out of the grow
+    if args.cut_markers is not None:       # voxels cut / added since an Accept: out of the grow
         mask = np.ones(seeds.shape, bool) if mask is None else mask.copy()
-        from tagcast.io.seed_codes import is_cut
-
-        mask.reshape(-1)[args.cut_markers[0][is_cut(args.cut_markers[1])]] = False
+        mask.reshape(-1)[args.cut_markers[0]] = False
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
@@ -244,6 +241,15 @@ def run(args) -> int:
             spacing=vol.spacing, method=args.method, progress=_Progress())
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.seeds) from None
+    if args.cut_markers is not None:       # a voxel added to V since its Accept is V again
+        from tagcast.io.seed_codes import is_kept, marker_object
+
+        at, codes = args.cut_markers
+        kept = is_kept(codes)
+        if kept.any():
+            result = result.astype(np.result_type(result.dtype, np.min_scalar_type(
+                int(marker_object(codes[kept]).max()))), copy=False)
+            result.reshape(-1)[at[kept]] = marker_object(codes[kept])
     if seeds_lv.metadata.get("seeds") is not None:
         _say_seed_layer(args)
 

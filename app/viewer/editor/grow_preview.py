@@ -88,11 +88,10 @@ def grow_call(state: ViewerState):
     """(seeds, keyword arguments) of ``SeedGrower.grow`` for the current seeds: the settled
     objects keep their voxels (locked as kept labels) while their seeds still count for the
     object models (``model_only``), so a correction after Accept is grown against models that
-    know the accepted objects — as a fresh Grow of every seed would be.  The voxels added to
-    the objects it re-grows since their Accept are their seeds.  ``kw["cuts"]`` is not the
-    grower's: (flat indices, values) of the voxels it keeps as they are — cut from the objects
-    it re-grows, added to the objects it does not — locked in ``labels`` under a value no seed
-    has; :func:`keep_cuts` puts their values back into the result
+    know the accepted objects — as a fresh Grow of every seed would be.  ``kw["cuts"]`` is not
+    the grower's: (flat indices, values) of the voxels it keeps as they are — cut from the
+    objects it re-grows, added to accepted objects since their Accept — locked in ``labels``
+    under a value no seed has; :func:`keep_cuts` puts their values back into the result
     (:mod:`tagcast.viewer.editor.cuts`)."""
     seeds, background, labels, settled, kept = _inputs(state)
     return seeds, {"background": background, "labels": labels, "model_only": tuple(settled),
@@ -144,10 +143,6 @@ def _inputs(state: ViewerState):
     if not np.any((out != 0) & (seeds != BACKGROUND_SEED) & ~np.isin(seeds, settled)):
         raise TagcastError("nothing new to grow: every seeded object is accepted as it is; paint "
                            "seeds for a new object, or correction seeds for one to re-grow")
-    growing = _object_seed_values(seeds) - set(settled)
-    added_at, added_to = cuts.kept_voxels(seeds)
-    grows = np.isin(added_to, np.asarray(sorted(growing), np.int64))
-    out.reshape(-1)[added_at[grows]] = added_to[grows]     # what was added to V grows V
     background = None
     if np.any(seeds == BACKGROUND_SEED):
         background = top + 1
@@ -162,17 +157,20 @@ def _inputs(state: ViewerState):
         # a seed on a kept voxel of another object (one without seeds, which the grower keeps
         # locked) would be dropped: the voxel is the seed's, so it is freed for it
         labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
-    labels, kept = _lock_cuts(seeds, base, labels, growing, top, (added_at[~grows], added_to[~grows]))
+    growing = _object_seed_values(seeds) - set(settled)
+    labels, kept = _lock_cuts(seeds, base, labels, growing, top, cuts.kept_voxels(seeds))
     return out, background, labels, settled, kept
 
 
 def _lock_cuts(seeds: np.ndarray, base, labels, growing, top: int, added=None):
     """(labels, (flat indices, values)): the voxels cut from the objects this grow re-grows
     (``growing``: seeded, not settled), and ``added`` (flat indices, objects: the voxels added
-    since their Accept to objects it does not re-grow), locked in ``labels`` under ``top + 2``
-    — a value no seed or background has, so the grower keeps them and no object grows into
-    them — and the values they keep (:func:`keep_cuts` writes them back: a cut voxel its value
-    now, an added one its object, also where the grow goes over other objects)."""
+    to accepted objects since their Accept), locked in ``labels`` under ``top + 2`` — a value
+    no seed or background has, so the grower keeps them and no object grows into them — and
+    the values they keep (:func:`keep_cuts` writes them back: a cut voxel its value now, an
+    added one its object, also where the grow goes over other objects).  Added voxels are not
+    grown from: on the shared CT's liver, 150 voxels painted on after Accept then re-grown as
+    seeds let the liver spread (Dice 0.846 → 0.796); locked, 0.846 (docs/walk-ct-tools.md)."""
     at = cuts.locked_cuts(seeds, growing)
     now = (np.zeros(at.size, np.int64) if base is None
            else base.values[base.ids.ravel()[at]].astype(np.int64))
