@@ -345,3 +345,19 @@ def test_undo_accept_region_puts_every_level_and_the_seeds_back(zarr_image):
     assert region.last_accepted(st) is None and fine_levels(st) is not None
     again = region.enter_region(st, box=r.box)
     assert es.editor(st).seeds is None and again.before.max() == 3     # no lesion, no seeds
+
+
+def test_a_region_around_an_object_holds_all_of_it_at_level_0_with_the_margin(zarr_image):
+    st = _open(zarr_image)
+    _, lab = _arrays()
+    r = region.enter_region(st, value=3, margin_mm=4.0)
+    where = np.nonzero(lab == 3)
+    lo, hi = np.array([w.min() for w in where]), np.array([w.max() + 1 for w in where])
+    start, stop = np.array([s.start for s in r.box]), np.array([s.stop for s in r.box])
+    margin = np.ceil(4.0 / np.array([0.8, 0.8, 1.0]))                  # mm → voxels per axis
+    assert (start <= lo - margin).all() and (stop >= hi + margin).all()  # the object + 4 mm
+    assert (start >= lo - margin - 4).all() and (stop <= hi + margin + 4).all()   # ≤ one level-2 voxel more
+    assert (region.region_values(st) == 3).sum() == (lab == 3).sum()     # every voxel of it
+    region.leave_region(st, write=False)
+    with pytest.raises(TagcastError, match="object 9 has no voxels in this view"):
+        region.enter_region(st, value=9)
