@@ -1,8 +1,9 @@
 """Opening a saved scene of an OME-Zarr with its full-resolution segmentation counts the label
 map once: the read's value histogram (what compaction needs) gives the voxels per object that
 the pyramid's priority needs — it was counted again by ``labels.counts()`` (one more pass over
-the whole map, ~1 s of a 1 GB CT's open).  With the histogram cached from an earlier open the
-map is not counted at all.  The levels shown are voxel for voxel those of the counted rank."""
+the whole map, ~1 s of a 1 GB CT's open).  Opened again, the map is not counted at all (the
+levels the first open kept are shown: tagcast.scene_levels).  The levels shown are voxel for
+voxel those of the counted rank."""
 
 from __future__ import annotations
 
@@ -55,7 +56,7 @@ def test_the_label_map_is_counted_once_then_not_at_all(scene, monkeypatch, tmp_p
     np.testing.assert_array_equal(opened.labels.ids, pyramid.downsample_labels(level1, rank))
     del seen[:]
     again, _ = open_scene_file(path, budget_mb=budget, quick_voxels=20_000)
-    assert sum(seen) == 0                        # the histogram from the cache: no pass at all
+    assert sum(seen) == 0                        # the stored levels: no pass at all
     np.testing.assert_array_equal(again.labels.ids, opened.labels.ids)
 
 
