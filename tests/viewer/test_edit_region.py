@@ -361,3 +361,40 @@ def test_a_region_around_an_object_holds_all_of_it_at_level_0_with_the_margin(za
     region.leave_region(st, write=False)
     with pytest.raises(TagcastError, match="object 9 has no voxels in this view"):
         region.enter_region(st, value=9)
+
+
+def test_after_accept_the_level_0_slice_view_shows_the_stroke(gl_ctx, zarr_image, tmp_path, monkeypatch):
+    """Pixels: the maximised axial view of the brick-cache scene (level 0 read from the file)
+    shows the object painted in a region where it showed the scan before — about as many
+    changed pixels as the stroke's voxels in that plane cover, and none elsewhere."""
+    from tagcast.viewer.headless_ui import HeadlessUI
+
+    from tests.viewer.test_fine_slices import _settle
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    st = _open(zarr_image)
+    st.show_crosshair = False
+    ui = HeadlessUI(st, (800, 600), ctx=gl_ctx)
+    try:
+        st.panel_visible = False
+        ui.frame_ui.slice_views.maximised = "axial"
+        before = _settle(ui).astype(int)
+        assert ui.frame_ui.slice_headers["axial"].endswith("· level 0")
+        z0 = int(fine_levels(st).cursor(st)[2])
+        r = region.enter_region(st, edge=40)
+        value = objects.create_object(st, "lesion")
+        _paint(st, value, [(4 + i, 6, z0 - r.box[2].start) for i in range(0, 20, 2)])
+        in_plane = int((region.region_values(st)[:, :, z0 - r.box[2].start] == value).sum())
+        region.leave_region(st)
+        st.show_crosshair = False
+        ui.frame_ui.slice_views.maximised = "axial"
+        after = _settle(ui).astype(int)
+        assert int(fine_levels(st).cursor(st)[2]) == z0 and st.volume.data.shape == (24, 20, 16)
+        rect = ui.frame_ui.slice_rects["axial"]
+        view = (slice(int(rect.y) + 2, int(rect.y + rect.h) - 2), slice(int(rect.x) + 2, int(rect.x + rect.w) - 2))
+        changed = int((np.abs(after[view] - before[view]).sum(axis=-1) > 30).sum())
+        per_voxel = (rect.w / SHAPE[0]) * (rect.h / SHAPE[1])          # level-0 voxels on screen
+        assert in_plane > 0 and 0.5 * in_plane * per_voxel <= changed <= 1.6 * in_plane * per_voxel, \
+            (changed, in_plane, per_voxel)
+    finally:
+        ui.release()
