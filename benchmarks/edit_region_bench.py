@@ -14,7 +14,8 @@ converted once to a 5-level OME-Zarr of 128³ chunks; two cases, each on a fresh
 
 Each case runs in a child process (``os.wait4``: its own peak RSS); inside, each phase's
 process CPU (``time.process_time``: every thread) and the peak RSS after it
-(``ru_maxrss``).  ``--edge`` defaults to 256 (16.8 M voxels), ``--gpu-budget`` to 512 MB (the
+(``ru_maxrss``), and its wall time (how long the window would wait: the actions run on the UI
+thread, the grow on its own).  ``--edge`` defaults to 256 (16.8 M voxels), ``--gpu-budget`` to 512 MB (the
 CT without labels fits the default budget whole and would not be drawn through the brick cache).
 
     python3 -m benchmarks.edit_region_bench --folder /tmp/brickedit          # the 1 GB CT
@@ -54,12 +55,13 @@ from tagcast.viewer.editor import grow_preview, objects, region, seeds, tools
 from tagcast.viewer.editor import state as es
 from tagcast.viewer.fine_levels import fine_levels
 
-rows, t = {}, time.process_time()
+rows, t, w = {}, time.process_time(), time.perf_counter()
 def phase(name, **more):
-    global t
-    now = time.process_time()
-    rows[name] = dict(cpu_s=round(now - t, 3), peak_rss_mb=round(rss_mb()), rss_mb=round(now_mb()), **more)
-    t = time.process_time()
+    global t, w
+    now, wall = time.process_time(), time.perf_counter()
+    rows[name] = dict(cpu_s=round(now - t, 3), wall_s=round(wall - w, 2), peak_rss_mb=round(rss_mb()),
+                      rss_mb=round(now_mb()), **more)
+    t, w = time.process_time(), time.perf_counter()
 
 st = ViewerState()
 st.gpu_budget_mb = budget                     # as tagcast view --gpu-budget sets it
@@ -165,18 +167,17 @@ def main(argv=None) -> int:
         work = _case_copy(src, folder / f"work_{case}.ome.zarr", labels)
         out[case] = _run(work, case, args.edge, args.gpu_budget)
     print(f"# edit region, {src.name}, edge {args.edge}, load {out['load']:.1f}")
-    print("| case | phase | CPU s | peak RSS MB | RSS now MB | detail |")
-    print("|---|---|---:|---:|---:|---|")
+    print("| case | phase | CPU s | wall s (the UI waits) | peak RSS MB | RSS now MB | detail |")
+    print("|---|---|---:|---:|---:|---:|---|")
     for case in ("nolabels", "labels"):
         for name, row in out[case].items():
             if name in ("child", "check"):
                 continue
-            detail = {k: v for k, v in row.items() if k not in ("cpu_s", "peak_rss_mb", "rss_mb")}
-            print(f"| {case} | {name} | {row['cpu_s']} | {row['peak_rss_mb']} | {row['rss_mb']} | "
+            detail = {k: v for k, v in row.items() if k not in ("cpu_s", "wall_s", "peak_rss_mb", "rss_mb")}
+            print(f"| {case} | {name} | {row['cpu_s']} | {row['wall_s']} | {row['peak_rss_mb']} | {row['rss_mb']} | "
                   f"{json.dumps(detail) if detail else ''} |")
-        print(f"| {case} | whole child | {out[case]['child']['cpu_s']} | "
-              f"{out[case]['child']['peak_rss_mb']} | | wall {out[case]['child']['wall_s']} s, "
-              f"{out[case]['check']} |")
+        print(f"| {case} | whole child | {out[case]['child']['cpu_s']} | {out[case]['child']['wall_s']} | "
+              f"{out[case]['child']['peak_rss_mb']} | | {out[case]['check']} |")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
     return 0
