@@ -398,3 +398,11 @@ def test_after_accept_the_level_0_slice_view_shows_the_stroke(gl_ctx, zarr_image
             (changed, in_plane, per_voxel)
     finally:
         ui.release()
+
+
+def test_the_box_around_the_crosshair_stays_inside_the_volume():
+    shape = (96, 80, 64)
+    assert region.box_around((2, 78, 30), 40, shape) == (slice(0, 40), slice(40, 80), slice(10, 50))
+    assert region.box_around((50, 40, 32), 200, shape) == tuple(slice(0, n) for n in shape)
+    assert region.box_around((50, 40, 32), (10, 20, 30), shape) == (slice(45, 55), slice(30, 50),
+                                                                     slice(17, 47))
