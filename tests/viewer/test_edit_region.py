@@ -180,7 +180,7 @@ def test_a_region_too_big_is_refused_in_one_line_naming_the_edge_that_fits(zarr_
 
 def test_the_gpu_budget_limits_a_region_too(zarr_image):
     st = _open(zarr_image)
-    with pytest.raises(TagcastError, match="of textures and the GPU budget is 2 MB"):
+    with pytest.raises(TagcastError, match="of textures and the GPU budget is 2.0 MB"):
         region.enter_region(st, box=tuple(slice(0, n) for n in SHAPE))
 
 
@@ -406,3 +406,28 @@ def test_the_box_around_the_crosshair_stays_inside_the_volume():
     assert region.box_around((50, 40, 32), 200, shape) == tuple(slice(0, n) for n in shape)
     assert region.box_around((50, 40, 32), (10, 20, 30), shape) == (slice(45, 55), slice(30, 50),
                                                                      slice(17, 47))
+
+
+def test_the_live_regrow_in_a_region_ends_as_a_full_grow_of_its_seeds(tmp_path):
+    """Grow, then correction strokes while the preview is up: the live re-grow settles on what a
+    fresh Grow of the same seeds gives on the region's level-0 voxels, voxel for voxel."""
+    from tests.viewer.test_live_regrow_exact import _fresh_grow, _settle, _stroke
+
+    folder = _write(tmp_path / "ct.ome.zarr", with_labels=False)   # a CT alone: the wave's case
+    st = _open(folder, budget_mb=0.5, level=None)
+    r = region.enter_region(st, box=(slice(0, 40), slice(0, 40), slice(24, 64)))
+    dim = objects.create_object(st, "dim ball")
+    _stroke(st, dim, (20, 20, 16))
+    for ijk in ((36, 5, 5), (5, 36, 36), (38, 38, 2)):
+        _stroke(st, es.BACKGROUND_SEED, ijk)
+    grow_preview.start(st)
+    _settle(st)
+    _stroke(st, dim, (22, 18, 18))                                # corrections: live re-grows
+    _stroke(st, es.BACKGROUND_SEED, (30, 30, 30))
+    _settle(st)
+    assert np.array_equal(st.labels.original(), _fresh_grow(st))
+    assert grow_preview.accept(st)
+    grown = region.region_values(st)
+    assert (grown == dim).sum() > 100
+    region.leave_region(st)
+    assert np.array_equal(_level(folder, 0)[r.box], grown)

@@ -179,12 +179,18 @@ def fit_refusal(state, box) -> str | None:
         return None
     edge = _largest_edge(lambda s: _texture_bytes(s, n_values) <= gpu
                          and int(np.prod(s)) * EDIT_BYTES_PER_VOXEL <= memory, shape)
-    what = (f"{need_gpu / 2**20:.0f} MB of textures and the GPU budget is {gpu / 2**20:.0f} MB"
+    what = (f"{_mb(need_gpu)} MB of textures and the GPU budget is {_mb(gpu)} MB"
             if need_gpu > gpu else
-            f"about {need_mem / 2**20:.0f} MB to edit ({EDIT_BYTES_PER_VOXEL} B a voxel) and "
-            f"{memory / 2**20:.0f} MB are free for it (half the memory available)")
+            f"about {_mb(need_mem)} MB to edit ({EDIT_BYTES_PER_VOXEL} B a voxel) and "
+            f"{_mb(memory)} MB are free for it (half the memory available)")
     hint = (f"choose a region edge of at most {edge} voxels" if edge else "no region fits")
     return f"an edit region of {_fmt(shape)} level-0 voxels is too big: it needs {what}; {hint}"
+
+
+def _mb(n: int) -> str:
+    """Bytes as MB: one decimal under 10 MB (a 0.5 MB budget is not "0 MB")."""
+    mb = n / 2**20
+    return f"{mb:.1f}" if mb < 10 else f"{mb:.0f}"
 
 
 def _largest_edge(fits, shape) -> int:
