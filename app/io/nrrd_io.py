@@ -1,8 +1,11 @@
 """NRRD (.nrrd attached, .nhdr detached) via pynrrd.
 
 Geometry comes from ``space`` + ``space directions`` + ``space origin``; LPS and LAS spaces are
-converted to RAS.  Files without a space fall back to ``spacings`` (else 1 mm, with a warning).
-Written files use space "right-anterior-superior" with gzip encoding.
+converted to RAS.  Files without a space fall back to ``spacings`` (else 1 mm, with a warning);
+their axes, like those of the non-anatomical spaces ``scanner-xyz`` and ``3D-right-handed``, are
+read as left-posterior-superior — as ITK, SimpleITK and 3D Slicer read them, so an image and the
+labels tagcast saves for it line up in those tools.  Written files use space
+"right-anterior-superior" (the input's own space for labels on an NRRD's grid) with gzip encoding.
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ _SPACE_TO_RAS = {
     "left-anterior-superior": (-1, 1, 1), "las": (-1, 1, 1),
     "left-posterior-superior": (-1, -1, 1), "lps": (-1, -1, 1),
 }
-_ASSUMED_RAS = ("scanner-xyz", "3d-right-handed")
+#: spaces without anatomical meaning: read as LPS, as ITK does (its world is LPS)
+_ASSUMED_LPS = ("scanner-xyz", "3d-right-handed")
+_LPS = np.array([-1.0, -1.0, 1.0])
 _LENGTH_TO_MM = {"mm": 1.0, "millimeter": 1.0, "millimeters": 1.0, "cm": 10.0, "m": 1000.0,
                  "um": 1e-3, "µm": 1e-3, "micron": 1e-3, "microns": 1e-3, "nm": 1e-6, "": 1.0}
 
@@ -76,9 +81,10 @@ def affine_from_header(path: Path, header: dict, directions, ndim: int) -> tuple
     if directions is not None and space:
         if space in _SPACE_TO_RAS:
             flip = np.array(_SPACE_TO_RAS[space], float)
-        elif space in _ASSUMED_RAS:
-            flip = np.ones(3)
-            warnings.append(f"NRRD space {space!r} has no anatomical meaning; assumed RAS")
+        elif space in _ASSUMED_LPS:
+            flip = _LPS
+            warnings.append(f"NRRD space {space!r} has no anatomical meaning; read as "
+                            "left-posterior-superior, as ITK and 3D Slicer read it")
         else:
             raise TagcastError(f"unsupported NRRD space {space!r}; use right-anterior-superior "
                                "or left-posterior-superior", path=path)
@@ -93,10 +99,12 @@ def affine_from_header(path: Path, header: dict, directions, ndim: int) -> tuple
     if spacings.size != ndim or not np.all(np.isfinite(spacings)) or np.any(spacings <= 0):
         spacings = np.ones(ndim)
         warnings.append("the NRRD header has no space directions or spacings; assumed 1 mm "
-                        "voxels in RAS order")
+                        "voxels along left-posterior-superior axes, as ITK and 3D Slicer do")
     else:
-        warnings.append("the NRRD header has no space; assumed RAS axes with its spacings")
-    return np.diag(list(spacings * scale) + [1.0] * (4 - ndim)), warnings
+        warnings.append("the NRRD header has no space; its axes read as left-posterior-superior "
+                        "with its spacings, as ITK and 3D Slicer read them")
+    lps = np.diag(list(spacings * scale) + [1.0] * (4 - ndim))   # index → LPS mm, ITK's way
+    return np.diag(np.r_[_LPS, 1.0]) @ lps, warnings
 
 
 def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) -> None:
@@ -109,8 +117,9 @@ def write(data: np.ndarray, affine: np.ndarray, tmp_path: Path, *, grid=None) ->
     space = (grid.header.get("nrrd_space") if grid is not None else None) or ""
     space = {"ras": "right-anterior-superior", "las": "left-anterior-superior",
              "lps": "left-posterior-superior"}.get(space, space)
-    if space not in _SPACE_TO_RAS:
-        space = "right-anterior-superior"
+    if space not in _SPACE_TO_RAS:   # an NRRD read as LPS (no space or scanner-xyz): LPS again
+        space = "left-posterior-superior" if grid is not None and grid.format == "NRRD" \
+            else "right-anterior-superior"
     flip = np.array(_SPACE_TO_RAS[space], float)   # its own inverse: RAS -> that space
     header = {
         "space": space,
