@@ -50,6 +50,12 @@ def _layouts(folder):
         "big-endian raw NRRD, flipped y": _nrrd(folder / "big.nrrd", data, np.diag([0.8, -0.8, 5.0]),
                                                 endian="big", encoding="raw"),
     }
+    import nrrd
+
+    nrrd.write(str(folder / "nospace.nrrd"), data, {"spacings": [0.5, 0.6, 2.0]})   # microscopy, teem
+    files["NRRD without a space (spacings only)"] = folder / "nospace.nrrd"
+    files["NRRD in scanner-xyz space"] = _nrrd(folder / "scanner.nrrd", data, np.diag([1.0, 2.0, 3.0]),
+                                               space="scanner-xyz")
     rng = np.random.default_rng(3)
     for dt in ("int8", "uint8", "int16", "uint16", "int32", "uint32", "float64"):
         if np.dtype(dt).kind in "iu":
@@ -90,7 +96,9 @@ def test_integer_files_keep_their_type_and_float64_becomes_float32(layouts):
 
 
 @pytest.mark.parametrize("name", ["oblique LPS NRRD, 0.7x0.9 mm pixels, 5 mm slices",
-                                  "big-endian NIfTI, LAS, scl_slope/inter"])
+                                  "big-endian NIfTI, LAS, scl_slope/inter",
+                                  "NRRD without a space (spacings only)",
+                                  "NRRD in scanner-xyz space"])
 def test_grow_saves_a_seg_nrrd_in_the_image_physical_space(layouts, tmp_path, name):
     """tagcast grow → .seg.nrrd: slicerio and ITK read it on the image's own grid, and the seed
     cube lands on object 1 at the same physical place."""
