@@ -37,7 +37,7 @@ class EditTab(Tab):
 
     def busy(self) -> bool:
         """Whether a grow or an islands job runs (the window keeps drawing to show progress)."""
-        return self.state is not None and tools.busy(self.state)
+        return self.state is not None and (tools.busy(self.state) or self.region_row.busy())
 
     # ---- drawing ---------------------------------------------------------------------------
     def draw(self, imgui, st: ViewerState, frame) -> None:
