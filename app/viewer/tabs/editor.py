@@ -213,6 +213,7 @@ class EditTab(Tab):
         live re-grow after a seed stroke; an islands result)."""
         self.state = st
         tools.poll(st, grower_factory=self.grower_factory)
+        self.region_row.poll(st)            # an edit region read on a thread: shown when done
 
 
 def _vec4(imgui, rgba):
