@@ -210,13 +210,70 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
     """Read a level-0 box of the brick-cache scene into the editor: ``box`` (three level-0
     slices), else object ``value``'s box + ``margin_mm``, else ``edge`` voxels (default
     :data:`REGION_EDGE`) around the crosshair.  Refused in one line when the scene is not a
-    brick-cache one, a grow preview is open, or the box does not fit (:func:`fit_refusal`)."""
-    from tagcast.io import zarr_edit
-    from tagcast.io.zarr_io import LevelReader
-    from tagcast.model.labels import labels_from_array
-    from tagcast.model.volume import Volume
-    from tagcast.scene_open import OpenedScene
-    from tagcast.viewer.actions.scene import show_opened
+    brick-cache one, a grow preview is open, or the box does not fit (:func:`fit_refusal`).
+    (The Edit tab reads on a thread instead: :func:`start_enter`.)"""
+    fine, box = _box_to_enter(state, box, edge, value, margin_mm)
+    return _show_region(state, fine, box, *_read_box(fine.image_path, fine.labels_path, box))
+
+
+class PendingRead:
+    """A box being read on a thread for :func:`finish_enter` (the window keeps drawing)."""
+
+    def __init__(self, fine, box):
+        import threading
+
+        self.fine, self.box = fine, box
+        self.result = self.error = None
+        self.cancelled = False
+        self._thread = threading.Thread(target=self._run, name="tagcast-region-read", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self.result = _read_box(self.fine.image_path, self.fine.labels_path, self.box)
+        except (TagcastError, OSError) as err:
+            self.error = str(err)
+
+    @property
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Until the read is done (tests); False on timeout."""
+        self._thread.join(timeout)
+        return self.done
+
+    def describe(self) -> str:
+        return f"reading the edit region {_fmt(tuple(s.stop - s.start for s in self.box))} at level 0…"
+
+
+def start_enter(state, box=None, *, edge: int | None = None, value: int | None = None,
+                margin_mm: float = OBJECT_MARGIN_MM) -> PendingRead:
+    """:func:`enter_region` with the file read on a thread: the same checks and refusals now,
+    the region shown by :func:`finish_enter` once the read is done."""
+    fine, box = _box_to_enter(state, box, edge, value, margin_mm)
+    pending = PendingRead(fine, box)
+    state.status = pending.describe()
+    return pending
+
+
+def finish_enter(state, pending: PendingRead) -> EditRegion | None:
+    """Show the region ``pending`` read (None while it reads, when it was cancelled, or when the
+    state shows another scene by now — then nothing happens); a read error is raised."""
+    from tagcast.viewer.fine_levels import fine_levels
+
+    if not pending.done or pending.cancelled:
+        return None
+    if pending.error is not None:
+        raise TagcastError(pending.error)
+    if fine_levels(state) is not pending.fine:
+        return None
+    return _show_region(state, pending.fine, pending.box, *pending.result)
+
+
+def _box_to_enter(state, box, edge, value, margin_mm):
+    """(FineLevels, the level-0 box) to enter, checked: a brick-cache scene, no grow preview,
+    inside the volume, fits (:func:`fit_refusal`)."""
     from tagcast.viewer.editor.state import no_preview
     from tagcast.viewer.fine_levels import fine_levels
 
@@ -234,9 +291,29 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
     why = fit_refusal(state, box)
     if why is not None:
         raise TagcastError(why)
-    image = fine.image[0].read(box) if fine.level > 0 else LevelReader(fine.image_path).read(box)
-    readers = fine.label_readers
-    raw = (readers[0].read(box) if readers else np.zeros(image.shape, np.uint16))
+    return fine, box
+
+
+def _read_box(image_path, labels_path, box):
+    """(image, file label values, stored seeds or None) of level-0 ``box``, through readers of
+    its own (safe on a thread beside the viewer's)."""
+    from tagcast.io import zarr_edit
+    from tagcast.io.zarr_io import LevelReader
+
+    image = LevelReader(image_path).read(box)
+    raw = (LevelReader(labels_path).read(box) if labels_path is not None
+           else np.zeros(image.shape, np.uint16))
+    saved = None if labels_path is None else zarr_edit.read_seeds(labels_path, box)
+    return image, raw, saved
+
+
+def _show_region(state, fine, box, image, raw, saved) -> EditRegion:
+    """Make the read box the state's scene (the brick-cache scene's parts kept to come back)."""
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.volume import Volume
+    from tagcast.scene_open import OpenedScene
+    from tagcast.viewer.actions.scene import show_opened
+
     origin = np.eye(4)
     origin[:3, 3] = [s.start for s in box]
     affine = fine.affine0 @ origin
@@ -252,7 +329,6 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
                  path=str(fine.image_path), metadata=meta)
     labels = labels_from_array(raw, affine=affine, spacing=spacing,
                                path=None if fine.labels_path is None else str(fine.labels_path))
-    saved = None if fine.labels_path is None else zarr_edit.read_seeds(fine.labels_path, box)
     if saved is not None:
         labels.metadata["seeds"] = saved     # the box's seeds as last written: the editor's layer
     parent = Parent(Path(fine.image_path), None if fine.labels_path is None else Path(fine.labels_path),

@@ -12,22 +12,49 @@ from tagcast.viewer.editor import state as editor_state
 
 
 class RegionRow:
-    """The row's own setting (the box edge typed) and its drawing."""
+    """The row's own setting (the box edge typed), the box being read (on a thread: the window
+    keeps drawing, the row says so and offers Cancel) and its drawing."""
 
     def __init__(self):
         self.edge = region.REGION_EDGE
+        self.pending: region.PendingRead | None = None
+
+    def busy(self) -> bool:
+        """Whether a box is being read (the window keeps drawing until it is shown)."""
+        return self.pending is not None
+
+    def poll(self, st) -> None:
+        """Every frame: show the box once its read is done (a read error in the popup)."""
+        if self.pending is not None and self.pending.done:
+            pending, self.pending = self.pending, None
+            popup.report(st, region.finish_enter, pending)
+
+    def _start(self, st, **kw) -> None:
+        got = popup.report(st, region.start_enter, **kw)
+        if got is not None:
+            self.pending = got
 
     def draw(self, tab, imgui, st) -> None:
         from tagcast.viewer.fine_levels import fine_levels
 
-        if region.active(st) is not None:
+        if self.pending is not None:
+            self._reading(tab, imgui, st)
+        elif region.active(st) is not None:
             self._open_region(tab, imgui, st)
         elif fine_levels(st) is not None:
             self._brick_cache(tab, imgui, st)
 
+    def _reading(self, tab, imgui, st) -> None:
+        imgui.text(self.pending.describe()[0].upper() + self.pending.describe()[1:])
+        imgui.same_line()
+        if imgui.button("Cancel##region"):
+            self.pending.cancelled, self.pending = True, None
+            st.status = "edit region cancelled"
+        tab._rect(imgui, "edit:region:cancel")
+
     def _brick_cache(self, tab, imgui, st) -> None:
         if imgui.button("Edit region here"):
-            popup.report(st, region.enter_region, edge=self.edge)
+            self._start(st, edge=self.edge)
         tab._rect(imgui, "edit:region:here")
         if imgui.is_item_hovered():
             imgui.set_tooltip("Edit a box of edge voxels around the crosshair at full resolution "
@@ -42,7 +69,7 @@ class RegionRow:
         why = disabled.object_missing(st, ed)
         disabled.begin(imgui, why)
         if imgui.button("Edit region around object"):
-            popup.report(st, region.enter_region, value=ed.value)
+            self._start(st, value=ed.value)
         tab._rect(imgui, "edit:region:object")
         disabled.end(imgui, tab.panel, why, "edit:region:object")
         last = region.last_accepted(st)
