@@ -382,7 +382,10 @@ def run_case(case: Case, work: Path) -> dict:
         return out
     stats = tagcast_cli("stats", seg, "--image", case.path, "--no-surface")
     out["stats"] = _cli_outcome(stats)
-    out["seg"] = seg_outcome(seg, case.path, vol, seeds_for(vol), itk_geometry_ok=case.itk_geometry)
+    # a series: ITK reads another series of a folder, or an even step over a gap; the grid its
+    # own files give (checked by the api path) is the reference
+    out["seg"] = seg_outcome(seg, case.path, vol, seeds_for(vol),
+                             itk_geometry_ok=case.itk_geometry and not case.path.is_dir())
     return out
 
 
