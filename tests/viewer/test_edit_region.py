@@ -243,6 +243,12 @@ def test_the_edit_tab_opens_a_region_paints_it_and_accepts_it(gl_ctx, zarr_image
         tab.region_row.edge = 40
         ui.click_widget("edit:region:here")
         assert st.error is None, st.error
+        pending = tab.region_row.pending                  # read on a thread: the window draws on
+        assert pending is not None and ui.frame_ui.panel.busy()
+        ui.frame()
+        assert "edit:region:cancel" in ui.frame_ui.panel.rects or pending.done
+        assert pending.wait(HANG_S)
+        ui.frame()                                        # the tab's poll shows it
         r = region.active(st)
         assert r is not None and st.volume.data.shape == (40, 40, 40)
         ui.frame()
@@ -431,3 +437,21 @@ def test_the_live_regrow_in_a_region_ends_as_a_full_grow_of_its_seeds(tmp_path):
     assert (grown == dim).sum() > 100
     region.leave_region(st)
     assert np.array_equal(_level(folder, 0)[r.box], grown)
+
+
+def test_a_box_read_on_a_thread_is_shown_when_done_and_dropped_when_cancelled(zarr_image):
+    st = _open(zarr_image)
+    data, lab = _arrays()
+    pending = region.start_enter(st, edge=40)
+    assert st.status.startswith("reading the edit region 40×40×40 at level 0")
+    assert pending.wait(HANG_S)
+    r = region.finish_enter(st, pending)
+    assert r is not None and region.active(st) is r
+    assert np.array_equal(st.volume.data, data[r.box])
+    region.leave_region(st, write=False)
+    cancelled = region.start_enter(st, edge=40)
+    cancelled.cancelled = True
+    assert cancelled.wait(HANG_S) and region.finish_enter(st, cancelled) is None
+    assert region.active(st) is None and st.volume.data.shape == (24, 20, 16)
+    with pytest.raises(TagcastError, match="too big"):     # refused at the click, not later
+        region.start_enter(st, box=tuple(slice(0, n) for n in SHAPE))
