@@ -77,8 +77,15 @@ box = region.box_around(centre, edge, shape)
 block = LevelReader(str(folder), level=0).read(box)
 phase("plain read of the box's image (reference)", voxels=int(block.size))
 del block
-r = region.enter_region(st, edge=edge)
-phase("enter the region", box=[[s.start, s.stop] for s in r.box], voxels=int(np.prod(r.shape)))
+ui0 = time.thread_time()
+pending = region.start_enter(st, edge=edge)          # as the Edit tab does: the read on a thread
+ui1 = time.thread_time()
+assert pending.wait(1200)
+ui2 = time.thread_time()
+r = region.finish_enter(st, pending)
+ui3 = time.thread_time()
+phase("enter the region", box=[[s.start, s.stop] for s in r.box], voxels=int(np.prod(r.shape)),
+      ui_thread_cpu_s=round((ui1 - ui0) + (ui3 - ui2), 3))
 lo = np.array([s.start for s in r.box])
 def local(p):
     return tuple(int(v) for v in np.clip(np.array(p) - lo, 0, np.array(r.shape) - 1))

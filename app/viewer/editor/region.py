@@ -213,16 +213,16 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
     brick-cache one, a grow preview is open, or the box does not fit (:func:`fit_refusal`).
     (The Edit tab reads on a thread instead: :func:`start_enter`.)"""
     fine, box = _box_to_enter(state, box, edge, value, margin_mm)
-    return _show_region(state, fine, box, *_read_box(fine.image_path, fine.labels_path, box))
+    return _show_region(state, fine, box, _read_box(fine, box, state.volume))
 
 
 class PendingRead:
     """A box being read on a thread for :func:`finish_enter` (the window keeps drawing)."""
 
-    def __init__(self, fine, box):
+    def __init__(self, fine, box, volume):
         import threading
 
-        self.fine, self.box = fine, box
+        self.fine, self.box, self._like = fine, box, volume
         self.result = self.error = None
         self.cancelled = False
         self._thread = threading.Thread(target=self._run, name="tagcast-region-read", daemon=True)
@@ -230,7 +230,7 @@ class PendingRead:
 
     def _run(self) -> None:
         try:
-            self.result = _read_box(self.fine.image_path, self.fine.labels_path, self.box)
+            self.result = _read_box(self.fine, self.box, self._like)
         except (TagcastError, OSError) as err:
             self.error = str(err)
 
@@ -252,7 +252,7 @@ def start_enter(state, box=None, *, edge: int | None = None, value: int | None =
     """:func:`enter_region` with the file read on a thread: the same checks and refusals now,
     the region shown by :func:`finish_enter` once the read is done."""
     fine, box = _box_to_enter(state, box, edge, value, margin_mm)
-    pending = PendingRead(fine, box)
+    pending = PendingRead(fine, box, state.volume)
     state.status = pending.describe()
     return pending
 
@@ -268,7 +268,7 @@ def finish_enter(state, pending: PendingRead) -> EditRegion | None:
         raise TagcastError(pending.error)
     if fine_levels(state) is not pending.fine:
         return None
-    return _show_region(state, pending.fine, pending.box, *pending.result)
+    return _show_region(state, pending.fine, pending.box, pending.result)
 
 
 def _box_to_enter(state, box, edge, value, margin_mm):
@@ -294,50 +294,54 @@ def _box_to_enter(state, box, edge, value, margin_mm):
     return fine, box
 
 
-def _read_box(image_path, labels_path, box):
-    """(image, file label values, stored seeds or None) of level-0 ``box``, through readers of
-    its own (safe on a thread beside the viewer's)."""
+def _read_box(fine, box, like) -> dict:
+    """The region's Volume and LabelVolume (level-0 ``box`` of ``fine``'s files, metadata as
+    ``like``'s), the file label values read and the stored seeds (or None) — everything but
+    showing it, so that it can run on a thread beside the viewer (readers of its own; the
+    image's value range and the label compaction computed here too)."""
     from tagcast.io import zarr_edit
     from tagcast.io.zarr_io import LevelReader
+    from tagcast.model.labels import labels_from_array
+    from tagcast.model.volume import Volume
 
-    image = LevelReader(image_path).read(box)
+    labels_path = fine.labels_path
+    image = LevelReader(fine.image_path).read(box)
     raw = (LevelReader(labels_path).read(box) if labels_path is not None
            else np.zeros(image.shape, np.uint16))
     saved = None if labels_path is None else zarr_edit.read_seeds(labels_path, box)
-    return image, raw, saved
-
-
-def _show_region(state, fine, box, image, raw, saved) -> EditRegion:
-    """Make the read box the state's scene (the brick-cache scene's parts kept to come back)."""
-    from tagcast.model.labels import labels_from_array
-    from tagcast.model.volume import Volume
-    from tagcast.scene_open import OpenedScene
-    from tagcast.viewer.actions.scene import show_opened
-
     origin = np.eye(4)
     origin[:3, 3] = [s.start for s in box]
     affine = fine.affine0 @ origin
     spacing = tuple(float(v) for v in np.linalg.norm(fine.affine0[:3, :3], axis=0))
-    old = state.volume
-    meta = {k: v for k, v in old.metadata.items() if k in ("format", "source_dtype", "units",
-                                                           "modality", "warnings")}
+    meta = {k: v for k, v in like.metadata.items() if k in ("format", "source_dtype", "units",
+                                                            "modality", "warnings")}
     meta["edit_region"] = [[s.start, s.stop] for s in box]
     # one file, many regions: the autosave keys each box apart (a crash while editing a box is
     # offered back when that box is entered again), as it keys a DICOM folder's series
     meta["series_uid"] = "edit region " + " ".join(f"{s.start}:{s.stop}" for s in box)
-    vol = Volume(image, spacing, affine, source_orientation=old.source_orientation,
+    vol = Volume(image, spacing, affine, source_orientation=like.source_orientation,
                  path=str(fine.image_path), metadata=meta)
+    vol.value_range()                        # cached on the volume: not counted on the UI thread
     labels = labels_from_array(raw, affine=affine, spacing=spacing,
-                               path=None if fine.labels_path is None else str(fine.labels_path))
+                               path=None if labels_path is None else str(labels_path))
     if saved is not None:
         labels.metadata["seeds"] = saved     # the box's seeds as last written: the editor's layer
+    return {"volume": vol, "labels": labels, "raw": raw, "seeds": saved}
+
+
+def _show_region(state, fine, box, read: dict) -> EditRegion:
+    """Make the read box the state's scene (the brick-cache scene's parts kept to come back)."""
+    from tagcast.scene_open import OpenedScene
+    from tagcast.viewer.actions.scene import show_opened
+
+    vol, raw = read["volume"], read["raw"]
     parent = Parent(Path(fine.image_path), None if fine.labels_path is None else Path(fine.labels_path),
                     state.gpu_budget_mb, state.camera, fine.cursor(state), state.lut.copy(),
                     fine.level, _level0_counts(state, fine.level), tuple(int(n) for n in fine.shape0))
-    cursor = np.clip(parent.cursor0 - [s.start for s in box], 0, np.array(image.shape) - 1)
-    show_opened(state, OpenedScene(vol, labels, None), lut=state.lut.copy())
+    cursor = np.clip(parent.cursor0 - [s.start for s in box], 0, np.array(vol.data.shape) - 1)
+    show_opened(state, OpenedScene(vol, read["labels"], None), lut=state.lut.copy())
     state.cursor = cursor.astype(int)
-    region = EditRegion(parent, box, raw, vol, original=raw, original_seeds=saved)
+    region = EditRegion(parent, box, raw, vol, original=raw, original_seeds=read["seeds"])
     state.edit_region = region
     state.status = region.describe()
     return region
