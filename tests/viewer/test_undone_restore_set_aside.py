@@ -60,6 +60,7 @@ def test_the_next_opening_offers_the_newest_then_the_set_aside_work():
     line = again.waiting_line()
     assert line.startswith("1 more autosave of this volume waits: unsaved edits from "), line
     assert f"(2 objects, {offer_seeds(again)} seed voxel" in line and "Discard this one to see it" in line
+    assert "restored once and then undone" in line
     again.drop_offer(fresh)                       # B discarded: A is offered now
     offer = again.autosave.offer
     assert offer is not None and again.autosave.waiting == []
