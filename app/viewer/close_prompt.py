@@ -171,7 +171,8 @@ class NothingLost:
         waiting = self.autosave.waiting
         if not waiting:
             return ""
-        held = "; ".join(w.describe() for w in waiting)
+        held = "; ".join(w.describe() + (", restored once and then undone"
+                                          if autosave.is_set_aside(w) else "") for w in waiting)
         return (f"{_more(len(waiting))} of this volume {'waits' if len(waiting) == 1 else 'wait'}: "
                 f"{held}. Discard this one to see {'it' if len(waiting) == 1 else 'the next'}; "
                 "Restore keeps {} for the next opening.".format("it" if len(waiting) == 1 else "them"))
