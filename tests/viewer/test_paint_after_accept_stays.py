@@ -251,3 +251,41 @@ def test_tagcast_info_lists_the_additions(state, tmp_path, capsys):  # noqa: F81
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert f"added to {box}: {int(added.sum())} voxels" in out, out
+
+
+def test_on_the_real_ct_an_addition_stays_and_the_live_regrow_equals_grow(totalseg_dir):
+    """The shared CT: three organs grown from strokes and accepted, the first's largest miss
+    painted in (its truth voxels there), then a correction stroke for it and one more dab: the
+    live re-grow settles on what a full Grow of the same seeds gives, voxel for voxel, and the
+    painted voxels are the organ's."""
+    import scipy.ndimage as ndi
+    from tagcast.io import load_labels, load_volume
+    from tagcast.model.state import ViewerState
+    from tagcast.viewer.actions import scene
+
+    from tests.viewer.test_live_regrow_exact import _grown_organs, _inside, _settle, _stroke
+
+    vol = load_volume(str(totalseg_dir / "example_ct_sm.nii.gz"))
+    truth = load_labels(str(totalseg_dir / "example_seg.nii.gz"), like=vol).original()
+    st = ViewerState()
+    scene.load_scene(st, vol)
+    first = int(_grown_organs(st, truth, 3)[0])
+    assert grow_preview.accept(st)
+    before = st.labels.original().copy()
+    miss, _ = ndi.label((truth == first) & (before != first))
+    biggest = np.argmax(np.bincount(miss.ravel())[1:]) + 1
+    z = int(np.argmax((miss == biggest).sum((0, 1))))
+    pts = [tuple(int(x) for x in p) for p in np.argwhere(miss[:, :, z] == biggest)]
+    _paint(st, first, [(i, j, z) for i, j in pts[::max(1, len(pts) // 8)]], radius_mm=3.0)
+    added = (before != first) & (st.labels.original() == first)
+    assert added.sum() > 20
+    _stroke(st, first, _inside(truth, first, 1))       # a correction: the object re-grows
+    grow_preview.start(st)
+    _settle(st)
+    _stroke(st, es.BACKGROUND_SEED, (5, 50, 15))        # one more dab: a live re-grow
+    _settle(st)
+    assert f"{int(added.sum())} voxels added to" in st.status, st.status
+    shown = st.labels.original()
+    assert np.array_equal(shown, grow_preview.full_grow(st, SeedGrower(vol.data,
+                                                                       spacing=tuple(vol.spacing))))
+    assert (shown[added] == first).all()
