@@ -173,7 +173,8 @@ def add_label_entries(labels_path, entries) -> None:
 
 def create_label_image(image_path, name: str = "labels", dtype=np.uint16) -> Path:
     """``IMAGE/labels/NAME``: an empty label image on the image's levels (same shapes, chunks,
-    transforms and axes), registered in ``labels/``'s list.  No chunk is written."""
+    transforms and axes), registered in ``labels/``'s list, in the image's own NGFF version
+    (0.5 on zarr v3: under ``"ome"``; 0.4 on zarr v2: at the top level).  No chunk is written."""
     from tagcast.io.zarr_io import open_image
 
     image_path = Path(image_path)
@@ -181,23 +182,31 @@ def create_label_image(image_path, name: str = "labels", dtype=np.uint16) -> Pat
     if name in info["labels"]:
         return image_path / "labels" / name
     root = _open(image_path)
+    v3 = getattr(root.metadata, "zarr_format", 3) == 3
     labels_group = root.require_group("labels")
-    ome_labels = dict(labels_group.attrs.get("ome") or {})
-    listed = list(ome_labels.get("labels") or labels_group.attrs.get("labels") or [])
     image_attrs = dict(node.attrs)
-    ms = json.loads(json.dumps((image_attrs.get("ome") or image_attrs)["multiscales"]))
+    ngff = image_attrs["ome"] if isinstance(image_attrs.get("ome"), dict) else image_attrs
+    ms = json.loads(json.dumps(ngff["multiscales"]))
     target = labels_group.require_group(name)
     for lev in info["levels"]:
         arr = node[lev["path"]]
+        extra = {"dimension_names": getattr(arr.metadata, "dimension_names", None)} if v3 else {}
         target.create_array(lev["path"], shape=arr.shape, chunks=arr.chunks, dtype=dtype,
-                            fill_value=0, dimension_names=getattr(arr.metadata, "dimension_names", None))
+                            fill_value=0, **extra)
     ms[0]["name"] = name
-    target.attrs.update({"ome": {"version": "0.5", "multiscales": ms,
-                                 "image-label": {"source": {"image": "../../"}, "colors": [],
-                                                 "properties": [], "version": "0.5"}}})
+    version = "0.5" if v3 else "0.4"
+    label = {"source": {"image": "../../"}, "colors": [], "properties": [], "version": version}
+    old = dict(labels_group.attrs)
+    listed_in = old["ome"] if v3 and isinstance(old.get("ome"), dict) else old
+    listed = list(listed_in.get("labels") or [])
+    if v3:
+        target.attrs.update({"ome": {"version": version, "multiscales": ms, "image-label": label}})
+        labels_group.attrs.update({"ome": dict(old.get("ome") or {}, labels=listed + [name])})
+    else:
+        target.attrs.update({"multiscales": ms, "image-label": label})
+        labels_group.attrs.update({"labels": listed + [name]})
     if "tagcast" in image_attrs:
         target.attrs["tagcast"] = image_attrs["tagcast"]
-    labels_group.attrs.update({"ome": dict(ome_labels, labels=listed + [name])})
     return image_path / "labels" / name
 
 

@@ -108,3 +108,30 @@ def test_seed_rows_of_a_box_are_replaced_and_the_others_kept(tmp_path):
     assert zarr_edit.write_seeds(path, (slice(0, 10),) * 3, c) == 2   # the box's old seeds go
     assert np.array_equal(zarr_edit.read_seeds(path, (slice(0, 10),) * 3), c)
     assert zarr_edit.read_seeds(path, (slice(20, 25),) * 3)[0, 0, 0] == 7
+
+
+def test_a_label_image_is_added_to_an_ngff_04_image_on_zarr_v2_in_its_own_version(tmp_path):
+    import zarr
+
+    from tagcast.io.zarr_io import labels_path, open_image
+
+    folder = tmp_path / "v2.zarr"
+    g = zarr.open_group(str(folder), mode="w", zarr_format=2)
+    for i, n in enumerate((32, 16, 8)):
+        a = g.create_array(str(i), shape=(n, n, n), dtype=np.int16, chunks=(8, 8, 8))
+        a[...] = 100
+    g.attrs["multiscales"] = [{"version": "0.4", "axes": [
+        {"name": n, "type": "space", "unit": "millimeter"} for n in "zyx"], "datasets": [
+        {"path": str(i), "coordinateTransformations": [{"type": "scale", "scale": [2.0 ** i] * 3}]}
+        for i in range(3)]}]
+    path = zarr_edit.create_label_image(folder)
+    assert labels_path(folder) == path
+    group = zarr.open_group(str(folder / "labels"), mode="r")
+    assert group.metadata.zarr_format == 2 and dict(group.attrs).get("labels") == ["labels"]
+    assert "multiscales" in dict(zarr.open_group(str(path), mode="r").attrs)     # 0.4: top level
+    box = (slice(4, 12), slice(0, 8), slice(30, 32))
+    zarr_edit.write_label_box(path, box, np.full((8, 8, 2), 3, np.uint16), {3: 128})
+    got = LevelReader(path, level=0).read((slice(0, 32),) * 3)
+    assert (got[box] == 3).all() and got.sum() == 3 * 128
+    assert LevelReader(path, level=2).read((slice(2, 3), slice(0, 1), slice(7, 8)))[0, 0, 0] == 3
+    assert open_image(path)[1]["levels"][0]["shape"] == (32, 32, 32)
