@@ -455,3 +455,17 @@ def test_a_box_read_on_a_thread_is_shown_when_done_and_dropped_when_cancelled(za
     assert region.active(st) is None and st.volume.data.shape == (24, 20, 16)
     with pytest.raises(TagcastError, match="too big"):     # refused at the click, not later
         region.start_enter(st, box=tuple(slice(0, n) for n in SHAPE))
+
+
+def test_seeds_alone_in_an_image_without_labels_are_kept_for_the_box(tmp_path):
+    folder = _write(tmp_path / "bare.ome.zarr", with_labels=False)
+    st = _open(folder, budget_mb=0.5, level=None)
+    r = region.enter_region(st, edge=32)
+    value = objects.create_object(st, "liver")
+    tools.set_tool(st, "seeds")
+    seeds.set_seed_value(st, value)
+    tools.paint_stroke(st, [(10, 10, 10)], plane_axis=2)
+    layer = es.editor(st).seeds.copy()
+    region.leave_region(st)                         # no voxel labelled yet: the seeds still go
+    region.enter_region(st, box=r.box)
+    assert np.array_equal(es.editor(st).seeds, layer)

@@ -11,7 +11,9 @@ re-grow, threshold, fill between slices, …) then works on it as on any volume,
 the coarser levels the 3D view draws rebuilt where the box touches them, new objects' names and
 colours in its ``image-label`` metadata (:mod:`tagcast.io.zarr_edit`) — and shows the
 brick-cache scene again (re-opened from the file, so every level reads the edit), with the
-camera and the level-0 crosshair where they were.  ``write=False`` leaves without writing.
+camera and the level-0 crosshair where they were.  ``write=False`` leaves without writing;
+:func:`undo_accept` puts the last accepted box back as it was entered.  The Edit tab reads the
+box on a thread (:func:`start_enter` / :func:`finish_enter`: the window draws on meanwhile).
 
 A region must fit: its textures the GPU budget (the region is drawn whole, at level 0) and its
 editing (image, IDs, seed layer, the grower's working arrays: :data:`EDIT_BYTES_PER_VOXEL`) half
@@ -386,16 +388,17 @@ def write_back(state) -> list:
     p = region.parent
     raw = region_values(state)
     after = zarr_edit.value_counts(raw)
+    seeds = editor(state).seeds
     if p.labels_path is None:
-        if not any(v for v in after):
-            return []                   # nothing drawn, no label image: nothing to write
+        if not any(v for v in after) and (seeds is None or not seeds.any()):
+            return []                   # nothing drawn or seeded, no label image: nothing to write
         p.labels_path = zarr_edit.create_label_image(p.image_path, dtype=np.uint16)
     zarr_edit.check_fits(p.labels_path, list(after))      # before anything is written
     counts = zarr_edit.priority_counts(p.counts0, zarr_edit.value_counts(region.before), after)
     written = zarr_edit.write_label_box(p.labels_path, region.box, raw, counts, present=after)
     used = [v for v in after if v and v in state.lut.entries]
     zarr_edit.add_label_entries(p.labels_path, [state.lut.entries[v] for v in used])
-    zarr_edit.write_seeds(p.labels_path, region.box, editor(state).seeds)
+    zarr_edit.write_seeds(p.labels_path, region.box, seeds)
     p.counts0 = counts
     region.before = raw
     region.written += 1
