@@ -169,17 +169,24 @@ def _fastgrowcut(img, spacing, pad=None):
                                                       np.float32))
     image.SetSpacing([float(s) for s in spacing[::-1]])  # itk indexes the array reversed
 
-    def grow(seeds):
-        kind = itk.UC if seeds.max() < 256 else itk.US
-        dtype = np.uint8 if kind is itk.UC else np.uint16
-        seed_img = itk.image_from_array(np.ascontiguousarray(np.pad(seeds, width), dtype))
+    def grow_codes(codes):
+        seed_img = itk.image_from_array(np.ascontiguousarray(np.pad(codes, width), np.uint8))
         seed_img.CopyInformation(image)
-        flt = itk.FastGrowCut[itk.Image[itk.F, 3], itk.Image[kind, 3]].New()
+        flt = itk.FastGrowCut[itk.Image[itk.F, 3], itk.Image[itk.UC, 3]].New()
         flt.SetInput(image)
         flt.SetSeedImage(seed_img)
         flt.Update()
-        out = itk.array_from_image(flt.GetOutput())[inner].astype(np.int32)
-        return np.where(out == BG, 0, out)
+        return itk.array_from_image(flt.GetOutput())[inner].astype(np.int32)
+
+    def grow(seeds):
+        if seeds.max() < 256:
+            out = grow_codes(seeds)
+            return np.where(out == BG, 0, out)
+        # itk-growcut is wrapped for 8-bit labels only (a uint16 seed image is refused): seed
+        # values up to 255 as before; above (the INIA19 macaque's atlas values), codes 1..K
+        if np.unique(seeds).size > 256:
+            raise ValueError("FastGrowCut takes at most 255 seed values")
+        return _seed_values(grow_codes(_consecutive(seeds)), seeds)
     return grow
 
 
