@@ -189,3 +189,21 @@ def test_the_cases_help_names_tuning_5_and_held_out_6(capsys):
         ib.main(["--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "tuning-5 (tuning-4 + held-out-5)" in out and "held-out-6 (the sixth" in out
+
+
+def test_the_fastgrowcut_peer_grows_seed_values_above_255():
+    """The INIA19 macaque's atlas values reach 497; itk-growcut is wrapped for 8-bit seed images
+    only, so the peer grows codes 1..K there and gives the values back (it raised before)."""
+    pytest.importorskip("itk")
+    img = np.zeros((12, 10, 8), np.float32)
+    img[6:] = 100.0
+    seeds = np.zeros(img.shape, np.int32)
+    seeds[2, 5, 4], seeds[9, 5, 4] = 497, 3
+    grown = ib._fastgrowcut(img, (1.0, 1.0, 1.0))(seeds)
+    assert set(np.unique(grown)) == {3, 497}
+    assert (grown[:6] == 497).all() and (grown[6:] == 3).all()
+    small = np.where(seeds == 497, 7, seeds)                  # as before below 256
+    assert np.array_equal(ib._fastgrowcut(img, (1.0, 1.0, 1.0))(small),
+                          np.where(grown == 497, 7, grown))
+    seeds[0, 0, 0] = gc.BACKGROUND                            # background dots grow nothing
+    assert 0 in ib._fastgrowcut(img, (1.0, 1.0, 1.0))(seeds)
