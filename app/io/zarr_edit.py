@@ -252,9 +252,12 @@ def write_seeds(labels_path, box, seeds: np.ndarray | None) -> int:
     if SEEDS_ARRAY in group:
         del group[SEEDS_ARRAY]
     if len(rows):
+        from tagcast.io.seed_codes import CODES
+
         arr = group.create_array(SEEDS_ARRAY, shape=rows.shape, chunks=(min(len(rows), 1 << 16), 4),
                                  dtype=np.int32)
         arr[:] = rows.astype(np.int32)
+        arr.attrs["tagcast"] = {"seed_codes": CODES}      # what the codes below -1 mean
     return len(rows)
 
 
@@ -262,9 +265,20 @@ def _seed_rows(labels_path) -> np.ndarray | None:
     group = _open(labels_path, mode="r")
     if SEEDS_ARRAY not in group:
         return None
-    rows = np.asarray(group[SEEDS_ARRAY][:], np.int64)
+    arr = group[SEEDS_ARRAY]
+    rows = np.asarray(arr[:], np.int64)
     if rows.ndim != 2 or rows.shape[1] != 4:
         raise TagcastError(f"the label image's {SEEDS_ARRAY} array has shape {rows.shape}, not "
                            "(N, 4) seed rows; remove it (the seeds are lost, the labels are not)",
+                           path=labels_path)
+    from tagcast.io.seed_codes import CODES, from_first_codes
+
+    # the array came in with codes 2 (session 8); a store of other codes is converted or refused
+    codes = int((dict(arr.attrs).get("tagcast") or {}).get("seed_codes", CODES))
+    if codes == 1:
+        rows[:, 3] = from_first_codes(rows[:, 3])
+    elif codes != CODES:
+        raise TagcastError(f"the label image's {SEEDS_ARRAY} use seed codes {codes}, which this "
+                           f"tagcast (codes {CODES}) does not know; open it with a newer tagcast",
                            path=labels_path)
     return rows

@@ -135,3 +135,23 @@ def test_a_label_image_is_added_to_an_ngff_04_image_on_zarr_v2_in_its_own_versio
     assert (got[box] == 3).all() and got.sum() == 3 * 128
     assert LevelReader(path, level=2).read((slice(2, 3), slice(0, 1), slice(7, 8)))[0, 0, 0] == 3
     assert open_image(path)[1]["levels"][0]["shape"] == (32, 32, 32)
+
+
+def test_the_seed_rows_record_their_codes_and_first_codes_are_converted(tmp_path):
+    import zarr
+
+    from tagcast.io.seed_codes import CODES, cut_marker
+
+    path = _write(tmp_path / "a.ome.zarr", _labels())
+    a = np.zeros((4, 4, 4), np.int32)
+    a[1, 1, 1], a[2, 2, 2] = 2, int(cut_marker(2))
+    zarr_edit.write_seeds(path, (slice(0, 4),) * 3, a)
+    arr = zarr.open_group(str(path), mode="r+")[zarr_edit.SEEDS_ARRAY]
+    assert dict(arr.attrs)["tagcast"] == {"seed_codes": CODES}
+    assert np.array_equal(zarr_edit.read_seeds(path, (slice(0, 4),) * 3), a)
+    arr[1, 3] = -3                                           # the first codes' "cut from 2"
+    arr.attrs["tagcast"] = {"seed_codes": 1}
+    assert zarr_edit.read_seeds(path, (slice(0, 4),) * 3)[2, 2, 2] == cut_marker(2)
+    arr.attrs["tagcast"] = {"seed_codes": 99}
+    with pytest.raises(TagcastError, match="seed codes 99"):
+        zarr_edit.read_seeds(path, (slice(0, 4),) * 3)
