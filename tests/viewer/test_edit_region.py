@@ -263,6 +263,10 @@ def test_the_edit_tab_opens_a_region_paints_it_and_accepts_it(gl_ctx, zarr_image
         ui.frame()
         ui.click_widget("edit:region:accept")
         assert st.error is None, st.error
+        accepting = tab.region_row.accepting                 # written on a thread
+        assert accepting is not None and ui.frame_ui.panel.busy()
+        assert accepting.wait(HANG_S)
+        ui.frame()                                           # the tab's poll shows the scene
         assert region.active(st) is None and fine_levels(st) is not None
         assert int((_level(zarr_image, 0) == value).sum()) == painted
         ui.frame()
@@ -469,3 +473,22 @@ def test_seeds_alone_in_an_image_without_labels_are_kept_for_the_box(tmp_path):
     region.leave_region(st)                         # no voxel labelled yet: the seeds still go
     region.enter_region(st, box=r.box)
     assert np.array_equal(es.editor(st).seeds, layer)
+
+
+def test_accept_on_a_thread_writes_the_click_s_labels_and_keeps_later_edits_open(zarr_image):
+    st = _open(zarr_image)
+    r = region.enter_region(st, edge=40)
+    value = objects.create_object(st, "lesion")
+    _paint(st, value, [(2, 3, 20), (4, 3, 20)])
+    at_click = region.region_values(st).copy()
+    pending = region.start_accept(st)
+    assert st.status.startswith("writing the edit region 40×40×40 back into the file")
+    _paint(st, value, [(30, 30, 30)])                          # an edit while it writes
+    assert pending.wait(HANG_S)
+    assert region.finish_accept(st, pending) is False          # not left: the new edit is kept
+    assert region.active(st) is r and "Accept region again" in st.status
+    assert np.array_equal(_level(zarr_image, 0)[r.box], at_click)   # the file: as at the click
+    again = region.start_accept(st)
+    assert again.wait(HANG_S) and region.finish_accept(st, again) is True
+    assert region.active(st) is None and fine_levels(st) is not None
+    assert _level(zarr_image, 0)[r.box][30, 30, 30] == value

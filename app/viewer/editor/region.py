@@ -72,6 +72,7 @@ class EditRegion:
     written: int = 0              # write-backs done
     original: np.ndarray | None = None        # the box's labels when it was entered
     original_seeds: np.ndarray | None = None  # and its stored seeds (None: none)
+    accepting: object = None      # the PendingAccept writing it now, or None
     left: bool = False            # left after a write-back: Undo Accept region may put it back
 
     @property
@@ -378,54 +379,100 @@ def region_values(state) -> np.ndarray:
 
 def write_back(state) -> list:
     """Write the region's labels into the OME-Zarr's label image (level 0 and the coarser levels
-    where the box touches them, names/colours of its objects); the region stays open.
-    Returns the boxes written per level."""
+    where the box touches them, names/colours of its objects, the box's seeds); the region stays
+    open.  Returns the boxes written per level."""
+    busy = _need(state).accepting
+    if busy is not None:
+        busy.wait()                     # an Accept region writing: one writer of the files at a time
+    plan = _write_plan(state)
+    written = _write_files(plan)
+    _written(state, plan, written)
+    return written
+
+
+def _write_plan(state) -> dict:
+    """What a write-back writes, taken from the state now (checked: no grow preview, values the
+    label image holds) — the files can then be written on another thread."""
     from tagcast.io import zarr_edit
     from tagcast.viewer.editor.state import editor, no_preview
 
     region = _need(state)
     no_preview(state)
+    ed = editor(state)
+    if ed.job is not None and ed.job.running:
+        raise TagcastError("a grow is running in the region; wait for it (or Discard) first")
     p = region.parent
     raw = region_values(state)
     after = zarr_edit.value_counts(raw)
-    seeds = editor(state).seeds
+    seeds = None if ed.seeds is None else ed.seeds.copy()
+    if p.labels_path is not None:
+        zarr_edit.check_fits(p.labels_path, list(after))      # before anything is written
+    counts = zarr_edit.priority_counts(p.counts0, zarr_edit.value_counts(region.before), after)
+    entries = [state.lut.entries[v] for v in after if v and v in state.lut.entries]
+    return {"region": region, "raw": raw, "after": after, "seeds": seeds, "counts": counts,
+            "entries": entries, "revisions": (state.labels_revision, ed.seeds_revision)}
+
+
+def _write_files(plan) -> list:
+    """Write a :func:`_write_plan` into the files (no state touched: safe on a thread)."""
+    from tagcast.io import zarr_edit
+
+    region, raw, after, seeds = plan["region"], plan["raw"], plan["after"], plan["seeds"]
+    p = region.parent
     if p.labels_path is None:
         if not any(v for v in after) and (seeds is None or not seeds.any()):
             return []                   # nothing drawn or seeded, no label image: nothing to write
         p.labels_path = zarr_edit.create_label_image(p.image_path, dtype=np.uint16)
-    zarr_edit.check_fits(p.labels_path, list(after))      # before anything is written
-    counts = zarr_edit.priority_counts(p.counts0, zarr_edit.value_counts(region.before), after)
-    written = zarr_edit.write_label_box(p.labels_path, region.box, raw, counts, present=after)
-    used = [v for v in after if v and v in state.lut.entries]
-    zarr_edit.add_label_entries(p.labels_path, [state.lut.entries[v] for v in used])
+        zarr_edit.check_fits(p.labels_path, list(after))
+    written = zarr_edit.write_label_box(p.labels_path, region.box, raw, plan["counts"], present=after)
+    zarr_edit.add_label_entries(p.labels_path, plan["entries"])
     zarr_edit.write_seeds(p.labels_path, region.box, seeds)
-    p.counts0 = counts
-    region.before = raw
+    return written
+
+
+def _written(state, plan, written) -> None:
+    """The bookkeeping after the files hold ``plan``: what the file holds now, saved."""
+    region, p = plan["region"], plan["region"].parent
+    if not written:
+        return
+    p.counts0 = plan["counts"]
+    region.before = plan["raw"]
     region.written += 1
-    state.history.mark_saved()          # the close prompt asks only about edits made since
+    if plan["revisions"] == (state.labels_revision, state.editor.seeds_revision):
+        state.history.mark_saved()      # the close prompt asks only about edits made since
     state.status = (f"wrote the region's labels ({_fmt(region.shape)} at level 0, "
                     f"{len(written) - 1} coarser levels) into {p.labels_path}")
-    return written
 
 
 def leave_region(state, *, write: bool = True) -> None:
     """Leave the region: with ``write`` its labels are written back first (:func:`write_back`);
     then the brick-cache scene is opened again from the file, the camera, the LUT (with the
-    region's objects) and the level-0 crosshair as they were."""
-    from tagcast.scene_open import open_scene
-    from tagcast.viewer.actions.scene import show_opened
+    region's objects) and the level-0 crosshair as they were.  (The Edit tab's Accept region
+    does this on a thread: :func:`start_accept`.)"""
     from tagcast.viewer.editor.state import no_preview
-    from tagcast.viewer.fine_levels import fine_levels
 
     region = _need(state)
     no_preview(state)
     if write:
         write_back(state)
+    _show_parent(state, region, _reopen(region.parent), write)
+
+
+def _reopen(p: Parent):
+    """The brick-cache scene opened again from the file (safe on a thread)."""
+    from tagcast.scene_open import open_scene
+
+    return open_scene(str(p.image_path), None if p.labels_path is None else str(p.labels_path),
+                      budget_mb=p.budget_mb, brick_cache=True)
+
+
+def _show_parent(state, region, opened, wrote: bool) -> None:
+    from tagcast.viewer.actions.scene import show_opened
+    from tagcast.viewer.fine_levels import fine_levels
+
     p = region.parent
-    lut = state.lut.copy() if write else p.lut
+    lut = state.lut.copy() if wrote else p.lut
     cursor0 = np.asarray(p.cursor0)
-    opened = open_scene(str(p.image_path), None if p.labels_path is None else str(p.labels_path),
-                        budget_mb=p.budget_mb, brick_cache=True)
     region.volume, region.left = None, bool(region.written)   # kept for Undo Accept region only
     state.edit_region = region if region.left else None
     show_opened(state, opened, lut=lut)
@@ -434,8 +481,73 @@ def leave_region(state, *, write: bool = True) -> None:
     fine = fine_levels(state)
     if fine is not None:
         fine.set_cursor(state, cursor0)
-    state.status = ("left the edit region; its labels are in " + str(p.labels_path) if write
+    state.status = ("left the edit region; its labels are in " + str(p.labels_path) if wrote
                     else "left the edit region without writing its labels")
+
+
+class PendingAccept:
+    """Accept region on a thread: the files written (from a snapshot taken at the click) and the
+    scene reopened, for :func:`finish_accept` (the window keeps drawing)."""
+
+    def __init__(self, state):
+        import threading
+
+        self.plan = _write_plan(state)
+        self.written = self.opened = self.error = None
+        # not a daemon: a window closed meanwhile waits for the chunks being written at exit
+        self._thread = threading.Thread(target=self._run, name="tagcast-region-write", daemon=False)
+        self.plan["region"].accepting = self
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self.written = _write_files(self.plan)
+            self.opened = _reopen(self.plan["region"].parent)
+        except (TagcastError, OSError) as err:
+            self.error = str(err)
+        finally:
+            self.plan["region"].accepting = None
+
+    @property
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Until the write and the reopen are done (tests); False on timeout."""
+        self._thread.join(timeout)
+        return self.done
+
+    def describe(self) -> str:
+        return f"writing the edit region {_fmt(self.plan['region'].shape)} back into the file…"
+
+
+def start_accept(state) -> PendingAccept:
+    """Accept region with the writing on a thread: checked and snapshotted now."""
+    pending = PendingAccept(state)
+    state.status = pending.describe()
+    return pending
+
+
+def finish_accept(state, pending: PendingAccept) -> bool:
+    """Show the brick-cache scene once ``pending`` wrote the region (False while it writes, or
+    when the region was edited meanwhile: then the file holds the labels as they were at the
+    click, the region stays open and the status says to accept again); a write error is raised
+    (the region stays open, nothing lost)."""
+    if not pending.done:
+        return False
+    region = pending.plan["region"]
+    if pending.error is not None:
+        raise TagcastError(pending.error)
+    if pending.written:
+        _written(state, pending.plan, pending.written)
+    if active(state) is not region:
+        return False                    # another scene meanwhile: the file is written, that is all
+    if pending.plan["revisions"] != (state.labels_revision, state.editor.seeds_revision):
+        state.status = ("the region was edited while it was written back: the file holds it as it "
+                        "was at Accept region; Accept region again to write the rest")
+        return False
+    _show_parent(state, region, pending.opened, True)
+    return True
 
 
 def _need(state) -> EditRegion:

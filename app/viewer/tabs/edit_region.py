@@ -18,16 +18,21 @@ class RegionRow:
     def __init__(self):
         self.edge = region.REGION_EDGE
         self.pending: region.PendingRead | None = None
+        self.accepting: region.PendingAccept | None = None
 
     def busy(self) -> bool:
-        """Whether a box is being read (the window keeps drawing until it is shown)."""
-        return self.pending is not None
+        """Whether a box is being read or written (the window keeps drawing until it is done)."""
+        return self.pending is not None or self.accepting is not None
 
     def poll(self, st) -> None:
-        """Every frame: show the box once its read is done (a read error in the popup)."""
+        """Every frame: show the box once its read is done, the scene once the box is written
+        back (an error in the popup)."""
         if self.pending is not None and self.pending.done:
             pending, self.pending = self.pending, None
             popup.report(st, region.finish_enter, pending)
+        if self.accepting is not None and self.accepting.done:
+            accepting, self.accepting = self.accepting, None
+            popup.report(st, region.finish_accept, accepting)
 
     def _start(self, st, **kw) -> None:
         got = popup.report(st, region.start_enter, **kw)
@@ -37,7 +42,10 @@ class RegionRow:
     def draw(self, tab, imgui, st) -> None:
         from tagcast.viewer.fine_levels import fine_levels
 
-        if self.pending is not None:
+        if self.accepting is not None:
+            imgui.text(self.accepting.describe()[0].upper() + self.accepting.describe()[1:])
+            tab._rect(imgui, "edit:region:writing")
+        elif self.pending is not None:
             self._reading(tab, imgui, st)
         elif region.active(st) is not None:
             self._open_region(tab, imgui, st)
@@ -94,7 +102,9 @@ class RegionRow:
         tab._rect(imgui, "edit:region:write")
         imgui.same_line()
         if imgui.button("Accept region"):
-            popup.report(st, region.leave_region)
+            got = popup.report(st, region.start_accept)      # written on a thread
+            if got is not None:
+                self.accepting = got
         tab._rect(imgui, "edit:region:accept")
         imgui.same_line()
         if imgui.button("Leave without writing"):
