@@ -106,7 +106,8 @@ def read_folder(folder: Path, *, series_uid: str | None = None) -> RawImage:
             warnings.append(f"{len(series)} series in this folder; loaded the largest, "
                             f"{_describe(chosen, series[chosen])}; others: "
                             f"{_series_list({u: v for u, v in series.items() if u != chosen})}; "
-                            "choose one with its SeriesInstanceUID")
+                            "to open another, give a folder that holds only its files "
+                            "(`tagcast info FOLDER --series-uid UID` describes one in place)")
     members = _one_grid(series[chosen], warnings)
     steps[1] = len(files) + len(members)
     first = members[0][1]
