@@ -200,3 +200,17 @@ def test_a_gantry_tilted_series_keeps_its_voxels_in_place_and_says_it_is_sheared
     assert np.abs(vol.data.astype(int) - _values_at_their_positions(vol)).max() <= 1
     said = [w for w in vol.metadata["warnings"] if "sheared" in w]
     assert len(said) == 1 and "14" in said[0] and "3.5 mm" in said[0]
+
+
+def test_two_series_in_a_folder_say_how_to_open_the_other_one(tmp_path, capsys):
+    """Only ``tagcast info`` takes ``--series-uid``: the warning must not send a user of
+    ``view``/``grow``/``stats`` to an option their command lacks."""
+    from tests.io.test_io_samples import coronal_geometry, write_dicom_series
+
+    write_dicom_series(tmp_path / "s" / "a", coronal_geometry(n_slices=6), series_uid="1.2.3.100")
+    write_dicom_series(tmp_path / "s" / "b", coronal_geometry(n_slices=3), series_uid="1.2.3.200")
+    said = [w for w in load_volume(tmp_path / "s").metadata["warnings"] if "2 series" in w]
+    assert len(said) == 1 and "1.2.3.200" in said[0]
+    assert "a folder that holds only its files" in said[0] and "--series-uid" in said[0]
+    assert main(["info", str(tmp_path / "s"), "--series-uid", "1.2.3.200"]) == 0
+    assert "1.2.3.200" in capsys.readouterr().out      # the advice it gives works
