@@ -111,10 +111,15 @@ else:
     pts = [local(centre + [d, 0, 0]) for d in range(-edge // 2, edge // 2, 2)]
     tools.paint_stroke(st, pts, plane_axis=2)
     phase("paint stroke", painted=int((region.region_values(st) == value).sum()))
-written = region.write_back(st)
-phase("write back (level 0 + coarser levels)", levels=len(written))
-region.leave_region(st, write=False)
-phase("leave: the brick-cache scene reopened")
+ui0 = time.thread_time()
+accepting = region.start_accept(st)                # as the Edit tab does: written on a thread
+ui1 = time.thread_time()
+assert accepting.wait(1200), "the write-back did not finish"
+ui2 = time.thread_time()
+assert region.finish_accept(st, accepting), st.status
+ui3 = time.thread_time()
+phase("Accept region: write back (level 0 + coarser levels) + the scene reopened",
+      levels=len(accepting.written), ui_thread_cpu_s=round((ui1 - ui0) + (ui3 - ui2), 3))
 check = LevelReader(str(folder / "labels" / "labels"), level=0).read(r.box)
 rows["check"] = {"written_voxels_of_value": int((check == value).sum())}
 print(json.dumps(rows))
