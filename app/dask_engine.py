@@ -97,11 +97,27 @@ def dask_client(opts: ClusterOptions):
             env=_worker_env(threads))
         client = distributed.Client(cluster, set_as_default=True)
     try:
+        from tagcast import dask_workers
+
+        dask_workers.register(client)  # numba's cache as forgiving in the workers as here
         yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def workers_missing_kernels(client, kernels) -> dict:
+    """``{worker address: [kernel names]}`` of the workers whose own numba cache lacks some of
+    ``kernels`` (each worker looks in its own cache: a remote cluster's are not this
+    machine's); {} when every worker has them, or when the workers cannot be asked."""
+    from tagcast import dask_workers
+
+    try:
+        found = client.run(dask_workers.uncached_here, [list(k) for k in kernels])
+    except Exception:  # noqa: BLE001 - the check only decides whether to say a wait comes
+        return {}
+    return {addr: names for addr, names in found.items() if names}
 
 
 def worker_threads(opts: ClusterOptions) -> int:
@@ -188,7 +204,8 @@ def run_chunked(volume, *, k, params, chunks, scratch: Path, progress=None, canc
 
     try:
         return segment_chunked(volume.data, k=k, params=params, spacing=volume.spacing,
-                               scratch=scratch, progress=progress, cancel=cancel)
+                               scratch=scratch, progress=progress, cancel=cancel,
+                               staged=_staged_store(volume))
     except seg.SegmentationError as err:
         raise TagcastError(str(err)) from None
     except Exception as err:  # noqa: BLE001 - distributed raises many types
@@ -196,6 +213,14 @@ def run_chunked(volume, *, k, params, chunks, scratch: Path, progress=None, canc
         if failure is None:
             raise
         raise failure from None
+
+
+def _staged_store(volume):
+    """The scratch store a staged input was copied into (``volume.data`` reads it, perhaps
+    rechunked: the same voxels): the engine's filters then read that copy instead of making
+    a second one.  None for an input read in place (a zarr)."""
+    store = getattr(volume, "store", None) if getattr(volume, "staged", False) else None
+    return None if store is None else Path(store)
 
 
 def write_outputs(result, out: Path, out_name: str, *, kind: str, volume, force: bool,
@@ -302,7 +327,8 @@ def segment_api(source, *, k=5, params=None, spacing=None, progress=None, cancel
                 from tagcast.segmentation.chunked import from_zarr
 
                 vol = ChunkedVolume(data=from_zarr(store), affine=aff,
-                                    spacing=tuple(float(s) for s in sp), staged=True)
+                                    spacing=tuple(float(s) for s in sp), staged=True,
+                                    store=store)
             if spacing is not None:
                 vol.spacing = tuple(float(s) for s in spacing)
             res = run_chunked(vol, k=k, params=params, chunks=shape3, scratch=work,

@@ -118,6 +118,16 @@ def write_big_zarr(path: Path, edge: int = BIG_EDGE, chunks: int = 128) -> None:
                          coordinate_transformations=[[{"type": "scale", "scale": [1.0] * 3}]])
 
 
+def write_phantom_nifti(path: Path, n: int) -> None:
+    """The same phantom as an uncompressed NIfTI (memory-mapped when read): a non-zarr input,
+    which the engine stages into its scratch folder for the workers."""
+    import nibabel as nib
+    from benchmarks.phantoms import make_phantom
+
+    img, _ = make_phantom(n, setting="medium", supersample=1, seed=0)
+    nib.save(nib.Nifti1Image(img, np.eye(4)), str(path))
+
+
 # ------------------------------------------------------------------------- cases
 def _warm_memory() -> None:
     """One small in-memory run first, so the timed runs compare warm engines (numba's kernels
@@ -182,8 +192,20 @@ def _worker_stats(dask_worker=None):
 
     spilled = getattr(getattr(dask_worker, "data", None), "spilled_total", None)
     return {"peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
-            "cpu_s": time.process_time(),
+            "cpu_s": time.process_time(), "write_bytes": written_bytes(),
             "spilled_bytes": int(getattr(spilled, "disk", 0) or 0) if spilled is not None else 0}
+
+
+def written_bytes() -> int:
+    """Bytes this process has sent to storage (``/proc/self/io`` ``write_bytes``, counted
+    when a page is dirtied, less what was cancelled by deleting or truncating it before the
+    write-back: what a run wrote to its scratch stores and output)."""
+    try:
+        with open("/proc/self/io") as f:
+            io = dict(line.split(": ") for line in f.read().splitlines())
+    except OSError:
+        return 0
+    return int(io.get("write_bytes", 0))
 
 
 def _dask_run(client, spec, src, chunks, out, scratch) -> tuple:
@@ -192,16 +214,21 @@ def _dask_run(client, spec, src, chunks, out, scratch) -> tuple:
     from tagcast.dask_engine import run_chunked, write_outputs
     from tagcast.io.chunked import open_chunked
 
-    cpu0 = {a: w["cpu_s"] for a, w in client.run(_worker_stats).items()}
+    before = client.run(_worker_stats)
+    cpu0 = {a: w["cpu_s"] for a, w in before.items()}
+    w0 = written_bytes() + sum(w["write_bytes"] for w in before.values())
     c0, t1 = time.process_time(), time.perf_counter()
     vol = open_chunked(src, chunks=(chunks,) * 3, scratch=scratch)
     res = run_chunked(vol, k=K, params=bench_params(), chunks=None, scratch=scratch)
     t_seg = time.perf_counter() - t1
     write_outputs(res, out, str(out), kind="ome-zarr", volume=vol, force=True)
     wall, cpu = time.perf_counter() - t1, time.process_time() - c0
-    cpus = {a: w["cpu_s"] - cpu0.get(a, 0.0) for a, w in client.run(_worker_stats).items()}
+    after = client.run(_worker_stats)
+    cpus = {a: w["cpu_s"] - cpu0.get(a, 0.0) for a, w in after.items()}
+    wrote = written_bytes() + sum(w["write_bytes"] for w in after.values()) - w0
     return res, {"wall_s": wall, "segment_wall_s": t_seg, "client_cpu_s": cpu,
-                 "worker_cpu_s": list(cpus.values()), "phases": res.report.phase_seconds}
+                 "worker_cpu_s": list(cpus.values()), "phases": res.report.phase_seconds,
+                 "written_bytes": wrote, "input_staged": bool(vol.staged)}
 
 
 def _case_dask(spec) -> dict:
@@ -349,6 +376,9 @@ def _workers(r) -> str:
              for i, (w, t) in enumerate(zip(r["workers"], threads))]
     text = "    " + "; ".join(parts) + f"; killed {r['workers_killed']}; {r['tasks']} tasks, " \
         f"{r['blocks']} blocks; total CPU {_cpu(r):.1f} s\n    phases (wall s): {phases}"
+    if "written_bytes" in r:
+        text += (f"\n    written to disk (client + workers: scratch stores, output): "
+                 f"{_mb(r['written_bytes'])}{' (input staged)' if r.get('input_staged') else ''}")
     necks = r.get("neck_split")
     if necks:
         text += (f"\n    neck split: {necks['block_tasks']} block tasks "
@@ -358,6 +388,17 @@ def _workers(r) -> str:
                  f"held), left whole {necks['left_whole']}")
     for w in r.get("warnings") or []:
         text += f"\n    warning: {w}"
+    return text
+
+
+def _ab(a, b) -> str:
+    """This tree ÷ the before tree, same run: CPU (client + workers), the largest peak RSS
+    (client or a worker), bytes written, wall (median of the rounds' ratios)."""
+    rss = lambda r: max([r["client_peak_rss"]] + [w["peak_rss"] for w in r["workers"]])  # noqa: E731
+    text = (f"    this tree ÷ before: CPU {_cpu(a) / _cpu(b):.2f}, peak RSS (largest process) "
+            f"{rss(a) / rss(b):.2f}, wall {round_ratio(a, b):.2f}")
+    if a.get("written_bytes") and b.get("written_bytes"):
+        text += f", bytes written {a['written_bytes'] / b['written_bytes']:.2f}"
     return text
 
 
@@ -382,6 +423,11 @@ def main(argv=None) -> int:
                     help="timed runs per case after its warm-up (the median is shown)")
     ap.add_argument("--shapes", nargs="*", metavar="WxT",
                     help="only these LocalCluster shapes (workers x threads), e.g. 1x2 2x1")
+    ap.add_argument("--input", choices=("ome-zarr", "nifti"), default="ome-zarr",
+                    help="the 256³ input's format (nifti: a non-zarr input, staged)")
+    ap.add_argument("--before-commit", metavar="COMMIT",
+                    help="also run the dask shapes with COMMIT's tagcast (a git archive on "
+                         "PYTHONPATH), interleaved: a same-run A/B")
     ap.add_argument("--case", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
@@ -393,10 +439,23 @@ def main(argv=None) -> int:
     chunks = 32 if args.quick else 128
     with tempfile.TemporaryDirectory(prefix="dask_bench_") as tmp:
         tmp = Path(tmp)
-        src = tmp / f"phantom{n}.ome.zarr"
-        write_phantom_zarr(src, n, chunks=chunks)
-        print(f"dask_bench: {n}³ phantom (make_phantom medium, float32 {n**3 * 4 / 1e6:.0f} MB), "
-              f"chunks {chunks}³, {os.cpu_count()} cores")
+        if args.input == "nifti":
+            src = tmp / f"phantom{n}.nii"
+            write_phantom_nifti(src, n)
+        else:
+            src = tmp / f"phantom{n}.ome.zarr"
+            write_phantom_zarr(src, n, chunks=chunks)
+        print(f"dask_bench: {n}³ phantom (make_phantom medium, float32 {n**3 * 4 / 1e6:.0f} MB, "
+              f"{args.input}), chunks {chunks}³, {os.cpu_count()} cores")
+        trees = [("", {})]
+        if args.before_commit:
+            from benchmarks.scene_open_bench import export_tree
+
+            tree = export_tree(args.before_commit, tmp / "before_tree")
+            trees.append((" before", {"PYTHONPATH": os.pathsep.join(
+                [tree, str(REPO)] + [p for p in [os.environ.get("PYTHONPATH")] if p])}))
+            print(f"A/B: each dask shape also with {args.before_commit}'s tagcast "
+                  "(rows marked 'before'; it compiles its own kernels in its warm-up)")
         warm = tmp / f"warmup{WARM_EDGE}.ome.zarr"
         write_phantom_zarr(warm, WARM_EDGE, chunks=WARM_CHUNKS)
         print(f"every case: one untimed {WARM_EDGE}³ warm-up run in its process (on its "
@@ -409,22 +468,27 @@ def main(argv=None) -> int:
                   "labels": str(tmp / "mem1.npy"),
                   "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}}]
         for workers, threads in shapes:
-            name = f"dask{workers}x{threads}"
-            specs.append({"name": name, "kind": "dask", "input": str(src), "workers": workers,
-                          "threads": threads, "chunks": chunks, "warmup": str(warm),
-                          "output": str(tmp / f"{name}.ome.zarr"),
-                          "labels": str(tmp / f"{name}.npy")})
+            for tag, env in trees:
+                name = f"dask{workers}x{threads}{tag.replace(' ', '_')}"
+                specs.append({"name": name, "kind": "dask", "input": str(src),
+                              "workers": workers, "threads": threads, "chunks": chunks,
+                              "warmup": str(warm), "output": str(tmp / f"{name}.ome.zarr"),
+                              "labels": str(tmp / f"{name}.npy"), "env": env})
         res = run_interleaved(specs, args.repeat)
         ref, ref1 = res["memory"], res["memory1"]
         print(_row("in memory", ref) + _phases(ref))
         print(_row("in memory, one thread", ref1, ref) + _phases(ref1))
         for workers, threads in shapes:
-            name = f"dask{workers}x{threads}"
-            label = (f"dask local, {workers} worker{'s' * (workers > 1)} × {threads} "
-                     f"thread{'s' * (threads > 1)}")
-            print(_row(label, res[name], ref, ref1))
-            print(_workers(res[name]))
-            print(_agreement(tmp / "mem.npy", tmp / f"{name}.npy"))
+            for tag, _ in trees:
+                name = f"dask{workers}x{threads}{tag.replace(' ', '_')}"
+                label = (f"dask local, {workers} worker{'s' * (workers > 1)} × {threads} "
+                         f"thread{'s' * (threads > 1)}{tag}")
+                print(_row(label, res[name], ref, ref1))
+                print(_workers(res[name]))
+                print(_agreement(tmp / "mem.npy", tmp / f"{name}.npy"))
+            if len(trees) > 1:
+                a, b = res[f"dask{workers}x{threads}"], res[f"dask{workers}x{threads}_before"]
+                print(_ab(a, b))
         if args.big:
             big = tmp / "big.ome.zarr"
             t0 = time.perf_counter()

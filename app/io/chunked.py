@@ -5,7 +5,8 @@ whose blocks every worker reads itself: a zarr / OME-Zarr level through
 :class:`~tagcast.io.zarr_io.LevelReader` (only the chunks a block touches); any other format
 (NIfTI, NRRD, TIFF, NumPy, DICOM, …) is opened with :func:`tagcast.io.load_volume` — memory-
 mapped where the format allows — and copied slab by slab into a scratch zarr store that the
-workers read (a worker on another machine cannot map this machine's file).
+workers read (a worker on another machine cannot map this machine's file); that copy is the
+only one: the engine's filters read it as their raw store.
 
 :func:`write_label_zarr` writes a label store as an OME-Zarr label image: a multiscale pyramid
 (levels by :func:`tagcast.model.pyramid.downsample_labels`, the rarest-present rule, as
@@ -57,6 +58,7 @@ class ChunkedVolume:
     spacing: tuple
     metadata: dict = field(default_factory=dict)
     staged: bool = False  # copied into a scratch store (not read in place)
+    store: Path | None = None  # that store (``data`` reads it), for ``segment_chunked(staged=)``
 
 
 def _canonical(arr, affine):
@@ -114,12 +116,20 @@ def open_chunked(path, *, chunks: tuple, scratch: Path, progress=None) -> Chunke
     store = stage_array(vol.data, scratch / "input.zarr", chunks, progress=progress)
     data = from_zarr(store)
     return ChunkedVolume(data=data, affine=vol.affine, spacing=vol.spacing,
-                         metadata=dict(vol.metadata), staged=True)
+                         metadata=dict(vol.metadata), staged=True, store=store)
+
+
+#: the staged store's attribute with the volume's (min, max), counted while copying (the
+#: chunked engine's ``RANGE_ATTR``; the name is repeated so this module needs no dask)
+RANGE_ATTR = "tagcast_value_range"
 
 
 def stage_array(data, path: Path, chunks: tuple, *, progress=None) -> Path:
     """Copy an (x, y, z) array (memory-mapped or in memory) into a new zarr store, one slab of
-    chunks at a time, releasing a mapped file's pages after each slab."""
+    chunks at a time, releasing a mapped file's pages after each slab.  The store is the one
+    copy the chunked engine makes of such an input (``segment_chunked(staged=)`` reads it as
+    its raw store); the volume's (min, max), counted slab by slab, goes in its attribute
+    :data:`RANGE_ATTR` (left out when not finite)."""
     import zarr
 
     from tagcast.model.volume import release_pages
@@ -128,12 +138,19 @@ def stage_array(data, path: Path, chunks: tuple, *, progress=None) -> Path:
     arr = zarr.create_array(store=str(path), shape=data.shape, chunks=chunks, dtype=data.dtype,
                             fill_value=0, compressors=None, overwrite=True)
     step = chunks[0]
+    lo = hi = None
     for start in range(0, data.shape[0], step):
         sl = slice(start, min(start + step, data.shape[0]))
-        arr[sl] = np.ascontiguousarray(data[sl])
+        slab = np.ascontiguousarray(data[sl])
+        arr[sl] = slab
+        if slab.size:
+            lo = slab.min() if lo is None else np.minimum(lo, slab.min())  # NaN stays NaN
+            hi = slab.max() if hi is None else np.maximum(hi, slab.max())
         release_pages(data)
         if progress is not None:
             progress(sl.stop / data.shape[0])
+    if lo is not None and np.isfinite(lo) and np.isfinite(hi):
+        arr.attrs[RANGE_ATTR] = [lo.item(), hi.item()]
     return Path(path)
 
 

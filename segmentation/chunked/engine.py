@@ -29,6 +29,9 @@ from .features import (PERCENTILE_SAMPLE, FeatureMap, StoredFeatures, filter_dep
                        filter_stores, gather, stage_features, stage_input)
 from ._blocks import Grid, Store, from_zarr, run_tasks
 
+#: the staged store's (min, max) attribute (``tagcast.io.chunked.stage_array`` writes it)
+RANGE_ATTR = "tagcast_value_range"
+
 #: What the chunked engine does differently from memory, for the report.
 DIFFERENCES = ("k-means: per-block float sums added in block order (last bits of the centres); "
                "Fisher: the sweep restarts its running means at task boundaries (last bits), and "
@@ -158,7 +161,7 @@ def _validate(image, k, params, spacing):
 
 def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = None,
                     spacing=None, scratch, progress=None, cancel=None,
-                    task_budget: int | None = None) -> ChunkedResult:
+                    task_budget: int | None = None, staged=None) -> ChunkedResult:
     """Segment a 3D grey dask array as :func:`segmentation.segment` does, chunk by chunk.
 
     Parameters
@@ -173,6 +176,10 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     task_budget : bytes one task may hold beyond its block (the Fisher chain's raster slabs);
         default a third of the smallest worker's memory limit (a quarter for workers of two
         threads: :func:`_task_budget`), or 1 GiB.
+    staged : path of a zarr store that holds exactly ``image`` (its shape and dtype), e.g. the
+        copy :func:`tagcast.io.chunked.stage_array` made of a NIfTI, which ``image`` reads:
+        the filters read it as the raw store instead of copying the input again (the store
+        is left in place; its (min, max) attribute, when there, spares a pass over it).
 
     Tasks run on the active dask.distributed client, else in this process.
 
@@ -195,9 +202,9 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     task_budget = int(task_budget) if task_budget is not None else _task_budget()
 
     with ph.phase("preprocess"):
-        # the input read once, into a raw store (its min decides the modality's defaults)
-        raw = Store(scratch / "input_raw.zarr", grid, image.dtype)
-        raw_range = stage_input(image, raw, lambda f: ph.tick(0.2 * f), ph.cancel)
+        # the input read once, into a raw store (its min decides the modality's defaults) —
+        # unless the caller's own copy of it is that store already (``staged``)
+        raw, raw_range = _raw_store(image, grid, staged, scratch, ph)
         _minimum.__dict__["cache"] = {image.name: raw_range[0]}
         params = _resolve(params, image, spacing, report)
         check_params(params)
@@ -215,9 +222,9 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         lo, hi = _percentiles(pct_vals, params, filt, raw_range)
         report.intensity_range = (lo, hi)
         fmap = FeatureMap(lo=lo, hi=hi, shape=grid.shape, shading=shading)
-        if filt is not raw:
+        if filt is not raw and staged is None:
             shutil.rmtree(raw.path, ignore_errors=True)
-        tasks_run += (1 + len(filter_depths(params)) + 1) * n
+        tasks_run += (int(staged is None) + len(filter_depths(params)) + 1) * n
     with ph.phase("som"):
         data = fmap.scaled(som_vals).reshape(-1, 1)
         centres, k_eff, codebook, hits = som_centres(
@@ -226,7 +233,8 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
         feats = Store(scratch / "features.zarr", grid, np.float32)
         report.bias_field_range = stage_features(filt, feats, fmap, ph.tick, ph.cancel)
         tasks_run += n
-        shutil.rmtree(filt.path, ignore_errors=True)
+        if filt is not raw or staged is None:  # (the caller's store: the input, read later)
+            shutil.rmtree(filt.path, ignore_errors=True)
         filt, fmap = feats, StoredFeatures()
     with ph.phase("kmeans"):
         centres, cen, remap, stats = lab.kmeans(filt, fmap, centres, params, report, ph)
@@ -314,6 +322,28 @@ def segment_chunked(image, *, k: int | None = 5, params: SegmentParams | None = 
     return ChunkedResult(labels=out, objects=objects, report=report, som_codebook=codebook,
                          som_hits=hits, centres=np.asarray(centres, np.float32), params=params,
                          engine=engine)
+
+
+def _raw_store(image, grid, staged, scratch, ph):
+    """``(raw store, (min, max))`` for the filters: the caller's ``staged`` store read as it
+    is, or the input's blocks copied into ``scratch/input_raw.zarr`` (read once)."""
+    if staged is None:
+        raw = Store(scratch / "input_raw.zarr", grid, image.dtype)
+        return raw, stage_input(image, raw, lambda f: ph.tick(0.2 * f), ph.cancel)
+    import zarr
+
+    arr = zarr.open_array(str(staged), mode="r")
+    if tuple(arr.shape) != tuple(grid.shape) or np.dtype(arr.dtype) != np.dtype(image.dtype):
+        raise SegmentationError(f"staged store {staged} holds {arr.shape} {arr.dtype}, not the "
+                                f"image's {grid.shape} {image.dtype}")
+    raw = Store(staged, grid, image.dtype, create=False)
+    attr = arr.attrs.get(RANGE_ATTR)
+    if attr is None:  # a store without the copy's count: one read-only pass
+        lo, hi = (v for v in run_tasks([image.min(), image.max()]))
+    else:
+        lo, hi = (np.dtype(image.dtype).type(v) for v in attr)
+    ph.tick(0.2)
+    return raw, (lo, hi)
 
 
 class _Share:
