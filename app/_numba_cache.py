@@ -193,6 +193,25 @@ def guard_cache_loads(warn=None) -> None:
 
     caching.Cache._load_overload = load_or_miss
     caching.Cache._tagcast_load_guarded = True
+    read_index = caching.IndexDataCacheFile._load_index
+
+    def index_or_empty(self):
+        """A damaged index file (truncated, overwritten: pickle's many errors) reads as an
+        empty one, so the kernel compiles and the save that follows writes a sound index over
+        it — the save read it too, and failed the command after the compile."""
+        try:
+            return read_index(self)
+        except OSError:
+            raise
+        except Exception as err:  # noqa: BLE001 - unpickling garbage raises anything
+            path = getattr(self, "_index_path", "an index")
+            if path not in _load_failed:
+                _load_failed.append(path)
+                say(f"numba's cache index {path} is damaged ({type(err).__name__}); the "
+                    "kernel is compiled again and the index rewritten")
+            return {}
+
+    caching.IndexDataCacheFile._load_index = index_or_empty
 
 
 def uncached(kernels) -> list[str]:
@@ -210,10 +229,15 @@ def uncached(kernels) -> list[str]:
             missing.append(f"{module.rsplit('.', 1)[-1]}.{name}")
             continue
         try:
-            cache = getattr(importlib.import_module(module), name)._cache
-            entries = cache._cache_file._load_index()   # {} when absent or for older source
+            cache_file = getattr(importlib.import_module(module), name)._cache._cache_file
         except Exception:  # noqa: BLE001 - a numba without these internals: do not guess
             continue
+        try:
+            entries = cache_file._load_index()   # {} when absent or for older source
+        except (AttributeError, TypeError):      # numba's internals moved: do not guess
+            continue
+        except Exception:  # noqa: BLE001 - a damaged index (pickle's many errors): numba
+            entries = {}   # cannot load it, so the kernel compiles (guard_cache_loads)
         if not entries:
             missing.append(f"{module.rsplit('.', 1)[-1]}.{name}")
     return missing

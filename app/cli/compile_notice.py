@@ -63,3 +63,19 @@ def say_if_compiling(kernels, *, workers: bool = False, err=None, command: str =
                  f"({len(missing)} of {len(kernels)} not cached for this tagcast): "
                  f"this run takes up to a few minutes longer; {later}\n")
     return True
+
+
+def say_if_workers_compile(missing: dict, kernels, *, n_workers: int, err=None,
+                           command: str = "segment", what: str = "the segmentation's") -> bool:
+    """The line for a remote cluster's workers (``missing``: ``{worker: [kernel names]}`` from
+    ``dask_engine.workers_missing_kernels``, each worker looking in its own cache); returns
+    whether it wrote one."""
+    if not missing:
+        return False
+    stream = err or sys.stderr
+    most = max(len(v) for v in missing.values())
+    stream.write(f"{command}: the workers compile {what} numba kernels first ({most} of "
+                 f"{len(kernels)} not cached on {len(missing)} of {n_workers} worker"
+                 f"{'s' * (n_workers != 1)}): this run takes up to a few minutes longer; later "
+                 "runs load them from the workers' caches\n")
+    return True

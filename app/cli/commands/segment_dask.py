@@ -83,6 +83,12 @@ def run_dask(args) -> int:
     try:
         with dask_client(opts) as client:
             cluster = describe(client, opts)
+            if args.scheduler is not None:  # its workers' caches are their own: ask them
+                from tagcast.cli.compile_notice import DASK_KERNELS, say_if_workers_compile
+                from tagcast.dask_engine import workers_missing_kernels
+
+                say_if_workers_compile(workers_missing_kernels(client, DASK_KERNELS),
+                                       DASK_KERNELS, n_workers=len(cluster["workers"]))
             scratch.mkdir(parents=True, exist_ok=True)
             vol = open_chunked(args.input, chunks=chunks, scratch=scratch,
                                progress=lambda f: progress("read", f))
