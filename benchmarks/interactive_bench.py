@@ -50,8 +50,9 @@ sixth group (tuning-4 and the fifth group, 27).  The *sixth held-out group* (``-
 held-out-6``, its own table) is :data:`real_scans.HELD_OUT_6`: label atlases drawn on their own
 template images, several objects per scan, from Debian's ``mricron-data``
 (:mod:`benchmarks.atlas_scans`: AAL's deep grey nuclei and cerebellar lobules on the Colin27 T1,
-the NeuroMaps atlas's deep labels on the INIA19 macaque T1); it runs by name only (the default
-all leaves it out) until its one judging run.  Every table
+the NeuroMaps atlas's deep labels on the INIA19 macaque T1); it ran by name only until its one
+judging run (docs/grow.md "Held-out cases, sixth group"); the default (all) includes it since.
+Every table
 is followed by the means over its cases per method (Dice at round 0 and R, drops summed).
 Then a timing row at 256³: first grow and re-grow after one stroke, CPU seconds, next to the
 watershed and FastGrowCut.
@@ -476,9 +477,9 @@ def fifth_held_out_cases(quick=False, names=None, report=print):
 
 
 def sixth_held_out_cases(quick=False, names=None, report=print):
-    """The sixth held-out group (:data:`real_scans.HELD_OUT_6`), as :func:`second_held_out_cases`,
-    but by name only: the default all (``names`` None) leaves it out until its one judging run."""
-    return _real_group_cases(HELD_OUT_REAL_6, quick, names or (), report)
+    """The sixth held-out group (:data:`real_scans.HELD_OUT_6`), as :func:`second_held_out_cases`
+    (in the default all since its one judging run, 00:22 UTC 25 Dec; until then by name only)."""
+    return _real_group_cases(HELD_OUT_REAL_6, quick, names, report)
 
 
 def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
@@ -642,7 +643,7 @@ def main(argv=None) -> int:
                     "(the third), tuning-2 (tuning + held-out + held-out-2), held-out-4 (the "
                     "fourth), tuning-3 (tuning-2 + held-out-3), tuning-4 (tuning-3 + held-out-4), "
                     "held-out-5 (the fifth), tuning-5 (tuning-4 + held-out-5), held-out-6 (the "
-                    "sixth, by name only) (default all)")
+                    "sixth) (default all)")
     ap.add_argument("--methods", help="comma-separated methods (default all)")
     ap.add_argument("--rw-max-voxels", type=int, default=400_000)
     ap.add_argument("--timing", type=int, default=None, help="timing volume edge (default 256; "

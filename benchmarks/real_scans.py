@@ -100,7 +100,7 @@ until the group's one judging run, 21:58 UTC 24 Dec; in the benchmark's default 
 The sixth held-out group (:data:`HELD_OUT_6`, added after the fifth group had judged two
 candidates; several objects per scan; from a Debian package, fetched by ``apt-get download``, its
 loaders in :mod:`benchmarks.atlas_scans`; run by name only, and nothing grown on it, until the
-group's one judging run): ``Colin27 deep grey`` and ``Colin27 cerebellum`` (the AAL atlas's
+group's one judging run, 00:22 UTC 25 Dec; in the benchmark's default all since): ``Colin27 deep grey`` and ``Colin27 cerebellum`` (the AAL atlas's
 nuclei and cerebellar lobules on the Colin27 T1) and ``INIA19 macaque`` (the NeuroMaps atlas's
 deep left-hemisphere labels on the INIA19 macaque T1), all from ``mricron-data``.
 
@@ -693,7 +693,7 @@ HELD_OUT_4 = ("CHO nuclei t0", "CHO nuclei t19", "MNI152 head brain", "hippocamp
 # nothing was grown on it before its one judging run (docs/grow.md "Held-out cases, fifth group")
 HELD_OUT_5 = ("lung GTV 1", "lung GTV 2", "lung GTV 3", "lung GTV 4")
 # the sixth held-out group: label atlases on their own templates, several objects per scan, from
-# Debian's mricron-data (benchmarks/atlas_scans.py); nothing is grown on it before its one
+# Debian's mricron-data (benchmarks/atlas_scans.py); nothing was grown on it before its one
 # judging run (docs/grow.md "Held-out cases, sixth group")
 HELD_OUT_6 = ("Colin27 deep grey", "Colin27 cerebellum", "INIA19 macaque")
 
