@@ -2,7 +2,8 @@
 by benchmarks/atlas_scans.py from Debian's mricron-data: AAL's deep grey nuclei and cerebellar
 lobules on the Colin27 T1, the NeuroMaps atlas's deep left-hemisphere labels on the INIA19
 macaque T1): each case loads on its own template's grid with the labels its package ships;
-``--cases held-out-6`` selects it, the default all leaves it out until its one judging run, and
+``--cases held-out-6`` selects it, the default all includes it since its one judging run (until
+then it ran by name only), and
 ``--cases tuning-5`` is every case seen before it (tuning-4's 23 and the fifth group's 4, 27),
 the set candidates are chosen on.
 
@@ -150,16 +151,17 @@ def test_sixth_group_download_failure_is_a_clear_skip(tmp_path, monkeypatch):
         assert "\n" not in m
 
 
-def test_held_out_6_runs_by_name_only(monkeypatch):
+def test_held_out_6_is_its_group_and_in_the_default_all_since_its_judging_run(monkeypatch):
     asked = loads_asked(monkeypatch)
     assert ib.case_names(["held-out-6"]) == list(real_scans.HELD_OUT_6)
     assert "held-out-6" in ib.GROUPS
-    ib.sixth_held_out_cases(names=ib.case_names(None))           # the default all
     ib.sixth_held_out_cases(names=ib.case_names(["tuning-5"]))
-    ib.sixth_held_out_cases(True, names=list(real_scans.HELD_OUT_6))   # --quick
+    ib.sixth_held_out_cases(True, names=list(real_scans.HELD_OUT_6))   # --quick: no real scan
     assert asked == []
     ib.sixth_held_out_cases(names=ib.case_names(["held-out-6"]))
     assert asked == list(real_scans.HELD_OUT_6)
+    ib.sixth_held_out_cases(names=ib.case_names(None))           # the default all
+    assert asked == 2 * list(real_scans.HELD_OUT_6)
     assert not set(real_scans.HELD_OUT_6) & set(ib.case_names(["tuning-5"]))
 
 
