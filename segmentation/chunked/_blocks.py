@@ -100,18 +100,21 @@ class Store:
             return
         self.array[region] = data
 
-    def read_padded(self, region, depth: int, *, edge: bool = False):
-        """The block ``region`` grown by ``depth`` voxels per side, clipped to the array;
-        ``edge=True`` pads the clipped sides by repeating the border (a filter's "nearest"
-        mode).  Returns ``(block, inner)``: ``block[inner]`` is ``region``."""
-        lo = [max(s.start - depth, 0) for s in region]
-        hi = [min(s.stop + depth, n) for s, n in zip(region, self.grid.shape)]
+    def read_padded(self, region, depth, *, edge: bool = False):
+        """The block ``region`` grown by ``depth`` voxels per side (one number, or one per
+        axis), clipped to the array; ``edge=True`` pads the clipped sides by repeating the
+        border (a filter's "nearest" mode).  Returns ``(block, inner)``: ``block[inner]`` is
+        ``region``."""
+        depths = tuple(depth) if isinstance(depth, (tuple, list)) else (depth,) * len(region)
+        lo = [max(s.start - d, 0) for s, d in zip(region, depths)]
+        hi = [min(s.stop + d, n) for s, d, n in zip(region, depths, self.grid.shape)]
         block = self.read(tuple(slice(a, b) for a, b in zip(lo, hi)))
         inner = tuple(slice(s.start - a, s.stop - a) for s, a in zip(region, lo))
         if edge:
-            pad = [(depth - (s.start - a), depth - (b - s.stop)) for s, a, b in zip(region, lo, hi)]
+            pad = [(d - (s.start - a), d - (b - s.stop))
+                   for s, a, b, d in zip(region, lo, hi, depths)]
             block = np.pad(block, pad, mode="edge")
-            inner = tuple(slice(depth, depth + s.stop - s.start) for s in region)
+            inner = tuple(slice(d, d + s.stop - s.start) for s, d in zip(region, depths))
         return block, inner
 
 

@@ -310,41 +310,70 @@ def _mrf_model(cnt, S, Q):
     return mu, 0.5 / var, 0.5 * np.log(var).sum(axis=1)
 
 
-def _stats_block(feats, src, region, k, tail_protect=None):
+def _stats_block(feats, src, region, k, tail_protect=None, prot_out=None):
     """The block's class statistics (cnt, S, Q) and, with ``tail_protect``, how many of its
-    voxels the tail protection keeps (the labels read with the one-voxel halo it needs)."""
+    voxels the tail protection keeps (the labels read with the one-voxel halo it needs); those
+    voxels are written into ``prot_out`` (1 = protected) for the passes to read."""
     from ..mrf import _class_stats
 
     X = np.ascontiguousarray(feats.read(region), np.float32)[..., None]
     if tail_protect is None:
         return _class_stats(X, np.ascontiguousarray(src.read(region)), _INVALID, k), 0
     lab, inner = src.read_padded(region, 1)
-    protected = int(np.count_nonzero(_compact_members(lab, k - 1, tail_protect)[inner]))
-    return _class_stats(X, np.ascontiguousarray(lab[inner]), _INVALID, k), protected
+    keep = _compact_members(lab, k - 1, tail_protect)[inner]
+    prot_out.write(region, keep.astype(np.uint8))
+    return _class_stats(X, np.ascontiguousarray(lab[inner]), _INVALID, k), \
+        int(np.count_nonzero(keep))
 
 
-def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_protect):
+#: Rows (a, b) of the class pair ``m`` (global order (0,0), (0,1), (1,0), (1,1)) that one
+#: ICM pass must update for the block's core to be exact.  The kernel updates whole rows along
+#: axis 2; a pair's two classes differ only in c, so a voxel's neighbours of its own pair lie in
+#: its own row, and a later pair reads an earlier one's rows one step away: pair m reaches the
+#: core's rows through the 3 - m pairs after it.  The rule is tight (a shorter reach gives
+#: other labels: tests/segmentation/test_dask_potts_rows.py).
+PAIR_REACH = (3, 2, 1, 0)
+#: The labels and features a pass reads around the block, per axis: on axes 0 and 1 the rows
+#: a class-pair 0 row 3 away reads (4); along axis 2 a chain of the 8 classes, each moving
+#: c by one (7) plus the last read (8).  Was 8 on every axis (+1 for the tail protection,
+#: now read from the store the statistics pass wrote).
+POTTS_DEPTH = (4, 4, 8)
+
+
+def icm_pass_rows(X, lab, prot, model, beta, lo, inner) -> None:
+    """One ICM pass in place on a padded block whose first voxel is ``lo`` in the volume (its
+    parity) and whose core is ``inner``: the class pairs in memory's global order, each on the
+    rows within its :data:`PAIR_REACH` of the core."""
+    from ..mrf import _icm_classes_rows_locked
+
+    mu, inv2var, logsd = model
+    pcs = np.array([(0 - lo[2]) % 2, (1 - lo[2]) % 2])  # global pc 0 then 1, in local parity
+    for m, (pa, pb) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        r = PAIR_REACH[m]
+        _icm_classes_rows_locked(X, lab, prot, _INVALID, mu, inv2var, logsd, float(beta),
+                                 (pa - lo[0]) % 2, (pb - lo[1]) % 2, pcs,
+                                 max(inner[0].start - r, 0), inner[0].stop + r,
+                                 max(inner[1].start - r, 0), inner[1].stop + r)
+
+
+def _mrf_block(feats, prot_store, src, out, region, k, beta, model):
     """One ICM pass (the 8 parity classes, in memory's order and by global parity) on the block
-    grown by ``depth`` = 8 (+1 for the tail protection): exact in the block.  As
-    ``mrf._icm_pass``, the two classes (pa, pb, 0), (pa, pb, 1) go row by row in one call of
-    ``_icm_classes`` (the same labels as one class after the other, at about half the cost)."""
-    from ..mrf import _class_stats, _icm_classes_locked
+    grown by :data:`POTTS_DEPTH`: exact in the block.  As ``mrf._icm_pass``, the two classes
+    (pa, pb, 0), (pa, pb, 1) go row by row in one call, each pair on the rows within its
+    :data:`PAIR_REACH` of the core only.  ``prot_store``: the tail protection's voxels (the
+    stats pass wrote them), or None."""
+    from ..mrf import _class_stats
 
+    depth = POTTS_DEPTH
     lab, inner = src.read_padded(region, depth)
     lab = np.ascontiguousarray(lab, np.uint8)
     X = np.ascontiguousarray(feats.read_padded(region, depth)[0], np.float32)[..., None]
     prot = np.zeros((0, 0, 0), np.bool_)
-    if tail:  # protected: compact members of the tail cluster before the field, as memory
-        prot = np.ascontiguousarray(_compact_members(base.read_padded(region, depth)[0], k - 1,
-                                                     tail_protect))
-    lo = [max(s.start - depth, 0) for s in region]
+    if prot_store is not None:  # protected: compact members of the tail cluster, as memory
+        prot = np.ascontiguousarray(prot_store.read_padded(region, depth)[0]).view(np.bool_)
+    lo = [max(s.start - d, 0) for s, d in zip(region, depth)]
     before = lab[inner].copy()
-    mu, inv2var, logsd = model
-    pcs = np.array([(0 - lo[2]) % 2, (1 - lo[2]) % 2])  # global pc 0 then 1, in local parity
-    for pa in (0, 1):
-        for pb in (0, 1):
-            _icm_classes_locked(X, lab, prot, _INVALID, mu, inv2var, logsd, float(beta),
-                                (pa - lo[0]) % 2, (pb - lo[1]) % 2, pcs, 2)
+    icm_pass_rows(X, lab, prot, model, beta, lo, inner)
     core = np.ascontiguousarray(lab[inner])
     out.write(region, core)
     stats = _class_stats(np.ascontiguousarray(X[inner]), core, _INVALID, k)
@@ -353,8 +382,9 @@ def _mrf_block(feats, base, src, out, region, depth, k, beta, model, tail, tail_
 
 def potts(feats: Store, src: Store, spare: Store, params, report, ph):
     """``spatial_prior="mrf"`` chunked (``mrf.potts_icm`` as ``phases_labels.recombine`` calls
-    it): each pass one task per block with a halo of 8 (one voxel per parity class), the
-    Gaussian model re-estimated from the blocks' summed statistics.  Returns ``(store,
+    it): each pass one task per block with a halo of :data:`POTTS_DEPTH`, the Gaussian
+    model re-estimated from the blocks' summed statistics; the tail protection's voxels found
+    once, in the first statistics pass (as memory finds them once).  Returns ``(store,
     counts)`` like :func:`vote`."""
     import dask
 
@@ -363,23 +393,23 @@ def potts(feats: Store, src: Store, spare: Store, params, report, ph):
     k = report.k_used
     tail = bool(params.vote_iterations > 0 and report.bright_tail_voxels
                 and params.tail_protect > 0)
-    depth = 8 + int(tail)
-    check_depth(src.grid, depth, "Potts field")
+    check_depth(src.grid, max(POTTS_DEPTH), "Potts field")
     blocks = [region for _, region in src.grid.blocks()]
+    prot = Store(Path(spare.path).with_name("protected.zarr"), src.grid, np.uint8) \
+        if tail else None
     parts = run_tasks([dask.delayed(_stats_block, pure=False)(
-        feats, src, r, k, params.tail_protect if tail else None) for r in blocks],
+        feats, src, r, k, params.tail_protect if tail else None, prot) for r in blocks],
         None, ph.cancel)
     model = _mrf_model(*(ordered_sum([p[0][i] for p in parts]) for i in range(3)))
     if tail:
         report.tail_protected = int(sum(p[1] for p in parts))
-    # src keeps the labels before the field (the tail protection reads them every pass);
-    # the passes alternate between two other stores
+    # the passes alternate between two stores other than src (the labels before the field)
     outs = [spare, Store(Path(spare.path).with_name("labels_c.zarr"), src.grid, np.uint8)]
     cur, changes = src, []
     for i in range(params.mrf_iterations):
         out = outs[i % 2]
         parts = run_tasks([dask.delayed(_mrf_block, pure=False)(
-            feats, src, cur, out, r, depth, k, params.mrf_beta, model, tail, params.tail_protect)
+            feats, prot, cur, out, r, k, params.mrf_beta, model)
             for r in blocks], lambda f, i=i: ph.tick((i + f) / params.mrf_iterations), ph.cancel)
         n = int(sum(p[0] for p in parts))
         changes.append(n)
@@ -388,5 +418,9 @@ def potts(feats: Store, src: Store, spare: Store, params, report, ph):
         cur = out
         if n == 0:
             break
+    if prot is not None:
+        import shutil
+
+        shutil.rmtree(prot.path, ignore_errors=True)
     report.vote_changes = changes
     return cur, counts
