@@ -212,6 +212,39 @@ def _icm_classes(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pcs
     return changed.sum()
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def _icm_classes_rows(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pcs, a0, a1,
+                      b0, b1):
+    """:func:`_icm_classes` (step 2) on the rows (a, b) with a0 <= a < a1, b0 <= b < b1 only
+    (the chunked engine's Potts blocks: a class pair's rows far from the block's core cannot
+    reach it within the pass); every row's neighbours are read in the whole array, so each
+    updated voxel gets what the whole-array call gives it.  Returns changes."""
+    A, B, C = lab.shape
+    k, d = mu.shape
+    a0 += (pa - a0) % 2                    # the first row of the class at or after a0, b0
+    b0 += (pb - b0) % 2
+    rows_a = max(0, (min(a1, A) - a0 + 1) // 2)
+    rows_b = max(0, (min(b1, B) - b0 + 1) // 2)
+    n_rows = rows_a * rows_b
+    n_tasks = min(n_rows, 256)
+    changed = np.zeros(max(n_tasks, 1), np.int64)
+    for task in prange(n_tasks):
+        counts = np.zeros(k, np.int64)
+        cols = np.zeros((min(k, _ROW_MAX_K), C + 2), np.int32)
+        n_nb = np.empty(C, np.int64)
+        best = np.empty(C, np.uint8)
+        best_e = np.empty(C, np.float64)
+        e = np.empty(C, np.float64)
+        for t in range(task * n_rows // n_tasks, (task + 1) * n_rows // n_tasks):
+            a = a0 + 2 * (t // rows_b)
+            b = b0 + 2 * (t % rows_b)
+            for i in range(len(pcs)):
+                changed[task] += _update_row(X, lab, protect, invalid, mu, inv2var, logsd, beta,
+                                             a, b, pcs[i], i > 0, cols, counts, n_nb, best,
+                                             best_e, e)
+    return changed.sum()
+
+
 def _icm_colour(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb, pc, step_a):
     """Update every voxel of one parity class (pa, pb, pc) in place; returns changes."""
     return _icm_classes(X, lab, protect, invalid, mu, inv2var, logsd, beta, pa, pb,
@@ -266,6 +299,7 @@ def _class_stats(X, lab, invalid, k):
 
 _icm_colour_locked = _kernels._serialised(_icm_colour)  # one class (the dask engine's blocks)
 _icm_classes_locked = _kernels._serialised(_icm_classes)
+_icm_classes_rows_locked = _kernels._serialised(_icm_classes_rows)
 
 
 def _icm_pass(X, lab, prot, inv, mu, inv2var, logsd, beta, is2d):
