@@ -226,7 +226,8 @@ def apply_loaded(st: ViewerState, job: LoadJob) -> bool:
         else:   # an OpenedScene: the level to show first, and its refinement if any
             kept = _keep_unsaved_work(st)
             scene_actions.show_opened(st, result)
-            st.status = (result.note or f"opened {name}") + kept
+            said = scene_actions.reader_warnings(result.volume)   # a slice interpolated, …
+            st.status = "; ".join(x for x in (result.note or f"opened {name}", said) if x) + kept
     except TagcastError as err:
         st.error = str(err)
         return False

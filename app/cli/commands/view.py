@@ -149,7 +149,8 @@ def run(args) -> int:
             refuse_an_image(opened.labels, args.labels, "--labels", "give the scan as IN and the label file with --labels")
         lut = load_lut_arg(args.lut, opened.labels) if args.lut else None
         scene_actions.show_opened(state, opened, lut)   # as the File tab hands a scene over
-        state.status = _lut_warning(lut) or opened.note
+        state.status = "; ".join(x for x in (_lut_warning(lut) or opened.note,
+                                              _reader_warnings(vol)) if x)
         state.recent = RecentFiles().add(args.file)
     else:
         from tagcast.assets.demo import load_demo
@@ -180,6 +181,18 @@ def _lut_warning(lut) -> str:
     for warning in warnings:
         sys.stderr.write(f"tagcast: warning: {warning}\n")
     return "; ".join(warnings)
+
+
+def _reader_warnings(vol) -> str:
+    """What the reader noticed about the scan (a slice interpolated over a gap, …): each written
+    to stderr as ``tagcast info`` writes it, and returned for the status line ('' when nothing)."""
+    import sys
+
+    from tagcast.viewer.actions.scene import reader_warnings
+
+    for warning in (vol.metadata or {}).get("warnings") or []:
+        sys.stderr.write(f"tagcast: warning: {warning}\n")
+    return reader_warnings(vol)
 
 
 def _focus(args, state) -> None:

@@ -154,6 +154,14 @@ def set_seed_layer(state: ViewerState, seeds: np.ndarray | None) -> None:
     ed.seeds_wiped += 1
 
 
+def reader_warnings(volume) -> str:
+    """What the reader noticed about the scan (``metadata['warnings']``: slices interpolated over
+    a gap, a sheared series, qform and sform apart, …) as one status line, '' when nothing —
+    said when it is opened, as ``tagcast info`` says it."""
+    warnings = (getattr(volume, "metadata", None) or {}).get("warnings") or []
+    return "; ".join(str(w) for w in warnings)
+
+
 def show_opened(state: ViewerState, opened, lut: LookupTable | None = None) -> None:
     """Show an :class:`~tagcast.scene_open.OpenedScene` — ``tagcast view FILE`` and the File tab
     alike: its first level becomes the scene (checked first: a 2D image is refused), and the
