@@ -492,3 +492,15 @@ def test_accept_on_a_thread_writes_the_click_s_labels_and_keeps_later_edits_open
     assert again.wait(HANG_S) and region.finish_accept(st, again) is True
     assert region.active(st) is None and fine_levels(st) is not None
     assert _level(zarr_image, 0)[r.box][30, 30, 30] == value
+
+
+def test_write_back_on_a_thread_keeps_the_region_open_and_saved(zarr_image):
+    st = _open(zarr_image)
+    r = region.enter_region(st, edge=40)
+    _paint(st, 3, [(2, 3, 20)])
+    assert st.history.unsaved
+    pending = region.start_accept(st, leave=False)
+    assert pending.wait(HANG_S) and region.finish_accept(st, pending) is False
+    assert region.active(st) is r and not st.history.unsaved       # saved: the close prompt is quiet
+    assert np.array_equal(_level(zarr_image, 0)[r.box], region.region_values(st))
+    assert st.status.startswith("wrote the region's labels (40×40×40 at level 0, 2 coarser levels)")

@@ -489,9 +489,10 @@ class PendingAccept:
     """Accept region on a thread: the files written (from a snapshot taken at the click) and the
     scene reopened, for :func:`finish_accept` (the window keeps drawing)."""
 
-    def __init__(self, state):
+    def __init__(self, state, leave: bool = True):
         import threading
 
+        self.leave = leave                  # False: Write back (the region stays open)
         self.plan = _write_plan(state)
         self.written = self.opened = self.error = None
         # not a daemon: a window closed meanwhile waits for the chunks being written at exit
@@ -502,7 +503,8 @@ class PendingAccept:
     def _run(self) -> None:
         try:
             self.written = _write_files(self.plan)
-            self.opened = _reopen(self.plan["region"].parent)
+            if self.leave:
+                self.opened = _reopen(self.plan["region"].parent)
         except (TagcastError, OSError) as err:
             self.error = str(err)
         finally:
@@ -521,9 +523,10 @@ class PendingAccept:
         return f"writing the edit region {_fmt(self.plan['region'].shape)} back into the file…"
 
 
-def start_accept(state) -> PendingAccept:
-    """Accept region with the writing on a thread: checked and snapshotted now."""
-    pending = PendingAccept(state)
+def start_accept(state, *, leave: bool = True) -> PendingAccept:
+    """Accept region (``leave=False``: Write back) with the writing on a thread: checked and
+    snapshotted now."""
+    pending = PendingAccept(state, leave)
     state.status = pending.describe()
     return pending
 
@@ -540,6 +543,8 @@ def finish_accept(state, pending: PendingAccept) -> bool:
         raise TagcastError(pending.error)
     if pending.written:
         _written(state, pending.plan, pending.written)
+    if not pending.leave:
+        return False                    # Write back: the region stays open
     if active(state) is not region:
         return False                    # another scene meanwhile: the file is written, that is all
     if pending.plan["revisions"] != (state.labels_revision, state.editor.seeds_revision):

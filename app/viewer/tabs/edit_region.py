@@ -98,7 +98,9 @@ class RegionRow:
         why = disabled.PREVIEW if editor_state.previewing(st) else None
         disabled.begin(imgui, why)
         if imgui.button("Write back"):
-            popup.report(st, region.write_back)
+            got = popup.report(st, region.start_accept, leave=False)   # written on a thread
+            if got is not None:
+                self.accepting = got
         tab._rect(imgui, "edit:region:write")
         imgui.same_line()
         if imgui.button("Accept region"):
