@@ -345,8 +345,10 @@ def edit_refusal(state) -> str | None:
     state holds a coarse level of a bigger OME-Zarr drawn through the brick cache, and an edit
     there would change (and save) the coarse level, not the data on screen at level 0."""
     fine = fine_levels(state)
-    if fine is None:
-        return None
+    if fine is None:   # a scene's labels file shown at a coarser level, no brick cache: refused too
+        from tagcast.viewer.coarse_labels import refusal
+
+        return refusal(state)
     here = "×".join(str(n) for n in fine.coarse_shape)
     full = "×".join(str(n) for n in fine.shape0)
     return (f"editing is off in the brick-cache view: its labels are level {fine.level} ({here}) of "
