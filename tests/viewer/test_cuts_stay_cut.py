@@ -225,7 +225,10 @@ def test_an_autosave_restore_keeps_the_cuts(state):  # noqa: F811
     assert int((grown[cut] == box).sum()) == 0
 
 
-def test_a_saved_and_reopened_scene_keeps_the_cuts(tmp_path, monkeypatch):
+def saved_and_reopened_scene(tmp_path, monkeypatch, edit, name):
+    """A synthetic CT opened as a scene, ``edit(state)`` -> ``(box, voxels)`` done on it, the
+    scene saved as ``name`` and opened again: ``(status after the save, reopened state, box,
+    voxels)``."""
     import nibabel as nib
     from tagcast.io import load_volume
     from tagcast.model.state import ViewerState
@@ -240,12 +243,18 @@ def test_a_saved_and_reopened_scene_keeps_the_cuts(tmp_path, monkeypatch):
     nib.save(nib.Nifti1Image(made.data, made.affine), str(tmp_path / "ct.nii.gz"))
     st = ViewerState()
     scene.load_scene(st, load_volume(str(tmp_path / "ct.nii.gz")))
-    box, cut = _cut_box(st)
-    n = int(cut.sum())
-    scene_actions.save_scene(st, str(tmp_path / "cut"))
-    assert f"{n} voxels kept cut" in st.status
+    box, voxels = edit(st)
+    scene_actions.save_scene(st, str(tmp_path / name))
+    saved_status = st.status
     again = ViewerState()
-    open_file(again, tmp_path / "cut.tagcast.json")
+    open_file(again, tmp_path / f"{name}.tagcast.json")
+    return saved_status, again, box, voxels
+
+
+def test_a_saved_and_reopened_scene_keeps_the_cuts(tmp_path, monkeypatch):
+    saved, again, box, cut = saved_and_reopened_scene(tmp_path, monkeypatch, _cut_box, "cut")
+    n = int(cut.sum())
+    assert f"{n} voxels kept cut" in saved
     assert f"{n} voxels kept cut" in again.status, again.status
     assert cuts.cut_counts(es.editor(again).seeds) == {box: n}
     _, grown = _regrow_box_with_a_new_object(again)

@@ -20,7 +20,13 @@ from tagcast.viewer.editor import cuts, grow_preview, margin, objects, seeds, to
 from tagcast.viewer.editor import state as es
 
 from tests.viewer.opening import open_file
-from tests.viewer.test_cuts_stay_cut import INSIDE_BOX, _erase, _grow, _regrow_box_with_a_new_object
+from tests.viewer.test_cuts_stay_cut import (
+    INSIDE_BOX,
+    _erase,
+    _grow,
+    _regrow_box_with_a_new_object,
+    saved_and_reopened_scene,
+)
 from tests.viewer.test_editor import _file, _seed
 from tests.viewer.test_seeds_on_accepted_objects import _accepted_box_object, state  # noqa: F401
 
@@ -215,26 +221,9 @@ def test_the_live_regrow_with_additions_equals_a_full_grow(state):  # noqa: F811
 
 
 def test_a_saved_and_reopened_scene_keeps_the_additions(tmp_path, monkeypatch):
-    import nibabel as nib
-    from tagcast.io import load_volume
-    from tagcast.model.state import ViewerState
-    from tagcast.viewer.actions import scene
-    from tagcast.viewer.actions import scene_file as scene_actions
-
-    from tests.viewer.test_actions import synthetic_scene
-
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
-    made, _, _ = synthetic_scene()
-    nib.save(nib.Nifti1Image(made.data, made.affine), str(tmp_path / "ct.nii.gz"))
-    st = ViewerState()
-    scene.load_scene(st, load_volume(str(tmp_path / "ct.nii.gz")))
-    box, added = _added_box(st)
+    saved, again, box, added = saved_and_reopened_scene(tmp_path, monkeypatch, _added_box, "added")
     n = int(added.sum())
-    scene_actions.save_scene(st, str(tmp_path / "added"))
-    assert f"{n} voxels kept added" in st.status
-    again = ViewerState()
-    open_file(again, tmp_path / "added.tagcast.json")
+    assert f"{n} voxels kept added" in saved
     assert f"{n} voxels kept added" in again.status, again.status
     assert cuts.kept_counts(es.editor(again).seeds) == {box: n}
     _, grown = _regrow_box_with_a_new_object(again)
