@@ -171,6 +171,7 @@ def fit_refusal(state, box) -> str | None:
     """Why a region of ``box`` cannot be edited here (one line that names the largest edge that
     would fit), or None."""
     from tagcast.scene_open import gpu_budget
+    from tagcast.viewer.fine_levels import fine_levels
 
     shape = tuple(s.stop - s.start for s in box)
     n_values = 256 if state.labels is None else len(state.labels.values) + 16
@@ -180,8 +181,12 @@ def fit_refusal(state, box) -> str | None:
     need_gpu, need_mem = _texture_bytes(shape, n_values), voxels * EDIT_BYTES_PER_VOXEL
     if need_gpu <= gpu and need_mem <= memory:
         return None
+    # the edge Edit region here can take: a cube of it in the volume, not one clipped to this box
+    # (an object's flat box named an edge whose cube did not fit either)
+    fine = fine_levels(state)
+    within = tuple(int(n) for n in fine.shape0) if fine is not None else shape
     edge = _largest_edge(lambda s: _texture_bytes(s, n_values) <= gpu
-                         and int(np.prod(s)) * EDIT_BYTES_PER_VOXEL <= memory, shape)
+                         and int(np.prod(s)) * EDIT_BYTES_PER_VOXEL <= memory, within)
     what = (f"{_mb(need_gpu)} MB of textures and the GPU budget is {_mb(gpu)} MB"
             if need_gpu > gpu else
             f"about {_mb(need_mem)} MB to edit ({EDIT_BYTES_PER_VOXEL} B a voxel) and "

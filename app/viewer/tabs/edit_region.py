@@ -9,6 +9,7 @@ from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import region
 from tagcast.viewer.editor import state as editor_state
+from tagcast.viewer.glyphs import on_screen
 
 
 class RegionRow:
@@ -18,6 +19,7 @@ class RegionRow:
     def __init__(self):
         self.edge = region.REGION_EDGE
         self.pending: region.PendingRead | None = None
+        self.line_shown = ""             # the region line as last drawn (the headless tests)
         self.accepting: region.PendingAccept | None = None
 
     def busy(self) -> bool:
@@ -43,7 +45,7 @@ class RegionRow:
         from tagcast.viewer.fine_levels import fine_levels
 
         if self.accepting is not None:
-            imgui.text(self.accepting.describe()[0].upper() + self.accepting.describe()[1:])
+            imgui.text(self._shown(self.accepting.describe()))
             tab._rect(imgui, "edit:region:writing")
         elif self.pending is not None:
             self._reading(tab, imgui, st)
@@ -52,8 +54,14 @@ class RegionRow:
         elif fine_levels(st) is not None:
             self._brick_cache(tab, imgui, st)
 
+    def _shown(self, text: str) -> str:
+        """A region line as drawn: capitalised, in characters the panel's font has (it has no
+        en dash: 'x 805–996' read 'x 805?996'); kept in ``line_shown``."""
+        self.line_shown = on_screen(text[:1].upper() + text[1:])
+        return self.line_shown
+
     def _reading(self, tab, imgui, st) -> None:
-        imgui.text(self.pending.describe()[0].upper() + self.pending.describe()[1:])
+        imgui.text(self._shown(self.pending.describe()))
         imgui.same_line()
         if imgui.button("Cancel##region"):
             self.pending.cancelled, self.pending = True, None
@@ -92,7 +100,7 @@ class RegionRow:
     def _open_region(self, tab, imgui, st) -> None:
         r = region.active(st)
         imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(0.55, 0.85, 1.0, 1.0))
-        imgui.text_wrapped(r.describe()[0].upper() + r.describe()[1:] + ".")
+        imgui.text_wrapped(self._shown(r.describe() + "."))
         imgui.pop_style_color()
         tab._rect(imgui, "edit:region:line")
         why = disabled.PREVIEW if editor_state.previewing(st) else None
