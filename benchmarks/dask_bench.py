@@ -31,6 +31,15 @@ dask local at 256³ ≤ 2.5× the in-memory wall time; with ``--big`` a generate
     python3 -m benchmarks.dask_bench --repeat 1 --shapes 1x2   # one shape, one timed run
     python3 -m benchmarks.dask_bench --big       # + the ≥ 1 GiB volume (minutes)
     python3 -m benchmarks.dask_bench --quick     # 64³ (the test suite's smoke run)
+    python3 -m benchmarks.dask_bench --input nifti --shapes 1x2 --before-commit C  # A/B vs C
+    python3 -m benchmarks.dask_bench --potts-rounds 5 --before-commit C   # Potts CPU A/B
+
+``--input nifti`` reads the phantom from an uncompressed NIfTI (a non-zarr input, staged into
+scratch); every dask row says how many bytes the client and workers wrote to disk (scratch
+stores and output: ``/proc/self/io``).  ``--before-commit C`` runs the dask shapes with C's
+tagcast too (a git archive on ``PYTHONPATH``), taking turns, and prints this tree ÷ before
+(CPU, peak RSS, wall, bytes written); with ``--potts-rounds N`` only the Potts phase in
+process, N rounds.
 """
 
 from __future__ import annotations
@@ -267,6 +276,70 @@ def _case_dask(spec) -> dict:
                 warnings=list(res.report.warnings))
 
 
+def _case_potts(spec) -> dict:
+    """The chunked pipeline in this process (block tasks synchronous; run with one numba
+    thread) on the bench phantom: process CPU of the Potts phase (``chunked.labels.potts``)
+    and of the whole run, peak RSS, an md5 of the labels."""
+    import hashlib
+    import resource
+
+    import dask.array as da
+    from benchmarks.phantoms import make_phantom
+    from tagcast.segmentation.chunked import engine, segment_chunked
+
+    img, _ = make_phantom(spec["size"], setting="medium", supersample=1, seed=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        segment_chunked(da.from_array(img[:64, :64, :64].copy(), chunks=32), k=K,
+                        params=bench_params(), scratch=Path(tmp) / "warm")
+        spent, potts = {}, engine.lab.potts
+
+        def timed(*args, **kwargs):
+            c = time.process_time()
+            out = potts(*args, **kwargs)
+            spent["potts"] = time.process_time() - c
+            return out
+
+        engine.lab.potts = timed
+        c0 = time.process_time()
+        res = segment_chunked(da.from_array(img, chunks=spec["chunks"]), k=K,
+                              params=bench_params(), scratch=Path(tmp) / "run")
+        total = time.process_time() - c0
+        labels = res.labels.read(tuple(slice(0, n) for n in res.labels.grid.shape))
+    return {"potts_cpu_s": spent.get("potts", 0.0), "total_cpu_s": total,
+            "peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+            "labels_md5": hashlib.md5(labels.tobytes()).hexdigest(),
+            "vote_changes": list(res.report.vote_changes)}
+
+
+def potts_ab(size: int, chunks: int, rounds: int, before_env: dict) -> None:
+    """``--potts-rounds``: the Potts phase's CPU, this tree against the before tree, each run
+    in its own process (one numba thread), alternating which goes first.  The before tree is
+    a fresh export: its first run compiles its kernels in the warm-up (untimed, but its peak
+    RSS includes the compile)."""
+    rows = {"this tree": [], "before": []}
+    one = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    for r in range(rounds):
+        order = ["this tree", "before"] if r % 2 == 0 else ["before", "this tree"]
+        for name in order:
+            env = dict(one, **(before_env if name == "before" else {}))
+            rows[name].append(run_case({"name": f"potts {name}", "kind": "potts", "size": size,
+                                        "chunks": chunks, "env": env}))
+        a, b = rows["this tree"][-1], rows["before"][-1]
+        print(f"potts round {r + 1}: Potts CPU {a['potts_cpu_s']:.2f} s / before "
+              f"{b['potts_cpu_s']:.2f} s = ×{a['potts_cpu_s'] / b['potts_cpu_s']:.2f}; whole run "
+              f"{a['total_cpu_s']:.2f} / {b['total_cpu_s']:.2f} CPU s; peak RSS "
+              f"{_mb(a['peak_rss'])} / {_mb(b['peak_rss'])}; labels "
+              f"{'identical' if a['labels_md5'] == b['labels_md5'] else 'DIFFER'}", flush=True)
+
+    def med(name, key):
+        v = sorted(x[key] for x in rows[name])
+        return v[(len(v) - 1) // 2]
+
+    print(f"potts medians: Potts CPU {med('this tree', 'potts_cpu_s'):.2f} / "
+          f"{med('before', 'potts_cpu_s'):.2f} s, whole run {med('this tree', 'total_cpu_s'):.2f}"
+          f" / {med('before', 'total_cpu_s'):.2f} CPU s")
+
+
 def run_case(spec: dict) -> dict:
     """Run one case in a fresh interpreter; returns its measurements."""
     proc = subprocess.run([sys.executable, "-m", "benchmarks.dask_bench", "--case",
@@ -428,11 +501,15 @@ def main(argv=None) -> int:
     ap.add_argument("--before-commit", metavar="COMMIT",
                     help="also run the dask shapes with COMMIT's tagcast (a git archive on "
                          "PYTHONPATH), interleaved: a same-run A/B")
+    ap.add_argument("--potts-rounds", type=int, default=0, metavar="N",
+                    help="with --before-commit: only the Potts phase's CPU A/B, in process "
+                         "(N rounds), not the cluster cases")
     ap.add_argument("--case", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
         spec = json.loads(args.case)
-        result = _case_memory(spec) if spec["kind"] == "memory" else _case_dask(spec)
+        result = {"memory": _case_memory, "potts": _case_potts}.get(spec["kind"],
+                                                                     _case_dask)(spec)
         print(json.dumps(result))
         return 0
     n = 64 if args.quick else args.size
@@ -456,6 +533,11 @@ def main(argv=None) -> int:
                 [tree, str(REPO)] + [p for p in [os.environ.get("PYTHONPATH")] if p])}))
             print(f"A/B: each dask shape also with {args.before_commit}'s tagcast "
                   "(rows marked 'before'; it compiles its own kernels in its warm-up)")
+        if args.potts_rounds:
+            if len(trees) < 2:
+                raise SystemExit("dask_bench: --potts-rounds needs --before-commit")
+            potts_ab(n, chunks, args.potts_rounds, trees[1][1])
+            return 0
         warm = tmp / f"warmup{WARM_EDGE}.ome.zarr"
         write_phantom_zarr(warm, WARM_EDGE, chunks=WARM_CHUNKS)
         print(f"every case: one untimed {WARM_EDGE}³ warm-up run in its process (on its "
