@@ -31,12 +31,17 @@ class NumbaCacheGuard(WorkerPlugin):
 
 def register(client) -> None:
     """Register :class:`NumbaCacheGuard` on ``client``'s cluster (every worker, now and
-    later)."""
+    later).  A cluster that refuses it (workers with another tagcast, which cannot unpickle
+    it) runs without it: the guard spares a damaged cache's failures, it is not needed to
+    segment."""
     plugin = NumbaCacheGuard()
-    if hasattr(client, "register_plugin"):   # distributed >= 2023.9.2
-        client.register_plugin(plugin, name=plugin.name)
-    else:
-        client.register_worker_plugin(plugin, name=plugin.name)
+    try:
+        if hasattr(client, "register_plugin"):   # distributed >= 2023.9.2
+            client.register_plugin(plugin, name=plugin.name)
+        else:
+            client.register_worker_plugin(plugin, name=plugin.name)
+    except Exception:  # noqa: BLE001 - any worker-side failure to set it up
+        return
 
 
 def uncached_here(kernels) -> list:
