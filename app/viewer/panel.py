@@ -175,7 +175,13 @@ class Panel:
         self.rect(imgui, "status")
         self.status_shown = shown
         if shown != text and imgui.is_item_hovered():
-            imgui.set_tooltip(text)
+            # wrapped inside the window: one row ran past its edge and cut the end off again
+            imgui.begin_tooltip()
+            imgui.push_text_wrap_pos(min(imgui.get_io().display_size.x * 0.9,
+                                         imgui.get_font_size() * 70))
+            imgui.text_unformatted(text)
+            imgui.pop_text_wrap_pos()
+            imgui.end_tooltip()
 
     def poll(self, st: ViewerState) -> None:
         """Every frame, panel shown or not: a finished file dialog or segmentation run is applied."""
