@@ -17,6 +17,7 @@ from tagcast.viewer import disabled
 from tagcast.viewer.actions import popup
 from tagcast.viewer.editor import label_tools as lt
 from tagcast.viewer.editor.state import EditorState, Tool, lut_row, previewing, set_brush
+from tagcast.wording import count
 
 PREVIEW_RGB = (255, 220, 0)     # the tint when no object is chosen
 PREVIEW_ALPHA = 0.5
@@ -63,9 +64,19 @@ def apply_threshold(state: ViewerState, value):
     if image.ndim != 3:
         raise TagcastError("threshold needs a grey 3D volume")
     lo, hi, over = o.low, o.high, o.overwrite
-    return lt.apply(state, lambda ids, c: threshold_op(image, lo, hi, labels=ids, value=c,
-                                                       overwrite=over),
-                    f"threshold {lo:g} … {hi:g} into {lt.name(state, value)}", new_value=value)
+    kept = [0]        # in-range voxels other objects keep (over other objects off): said
+
+    def operation(ids, c):
+        if not over:
+            kept[0] = int((threshold_op(image, lo, hi) & (ids != 0) & (ids != c)).sum())
+        return threshold_op(image, lo, hi, labels=ids, value=c, overwrite=over)
+
+    edit = lt.apply(state, operation, f"threshold {lo:g} … {hi:g} into {lt.name(state, value)}",
+                    new_value=value)
+    if kept[0]:
+        state.status += (f"; {count(kept[0], 'in-range voxel')} of other objects kept (tick "
+                         "'over other objects' to take them)")
+    return edit
 
 
 def use_as_brush_range(state: ViewerState) -> None:
