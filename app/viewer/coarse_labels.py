@@ -7,8 +7,11 @@ a scene is saved on the full grid (:func:`tagcast.scene_file.coarse_level_refusa
 image does not take level-L labels back, so the work could not be kept.  :func:`refusal` says
 so before the first stroke (the editor's ``check_editable`` and the Edit tab's notice use it
 through :func:`tagcast.viewer.fine_levels.edit_refusal`).  An OME-Zarr's own label image shown
-at level L is not refused here: its levels are stored in the image ('--no-brick-cache' edits
-one on purpose).
+at level L > 0 with ``--no-brick-cache`` is refused the same way: labels saved from there are on
+level L's grid, which the image does not take back at any budget; its level 0 is edited in boxes
+('Edit region here') in the brick-cache view.  Where the labels came from survives an autosave
+Restore: the snapshot's manifest keeps :func:`origin` and Restore puts it back
+(``metadata["labels_from"]``).
 """
 
 from __future__ import annotations
@@ -17,16 +20,22 @@ import math
 import os
 
 
-def coarse_level(labels) -> int:
-    """The OME-Zarr level ``labels`` are shown at when they came from a labels FILE of the
-    finer grid (a scene's ``.seg.nrrd``); 0 otherwise (level 0, new labels, a label image)."""
+def origin(labels) -> str | None:
+    """The labels file or label image ``labels`` were read from (kept through an autosave
+    Restore as ``metadata["labels_from"]``), or None (new labels)."""
     if labels is None:
+        return None
+    meta = getattr(labels, "metadata", None) or {}
+    path = meta.get("labels_from") or getattr(labels, "path", None)
+    return str(path) if path else None
+
+
+def coarse_level(labels) -> int:
+    """The OME-Zarr level ``labels`` are shown at when they came from labels of the finer grid
+    (a scene's ``.seg.nrrd``, the image's own label image); 0 otherwise (level 0, new labels)."""
+    if labels is None or origin(labels) is None:
         return 0
-    level = int((getattr(labels, "metadata", None) or {}).get("zarr_level", 0) or 0)
-    path = getattr(labels, "path", None)
-    if level <= 0 or not path or os.path.isdir(str(path)):
-        return 0
-    return level
+    return max(int((getattr(labels, "metadata", None) or {}).get("zarr_level", 0) or 0), 0)
 
 
 def refusal(state) -> str | None:
@@ -41,8 +50,16 @@ def refusal(state) -> str | None:
     levels = (state.volume.metadata or {}).get("zarr_levels")
     full = tuple(int(n) for n in levels[0]) if levels else tuple(n << level for n in here)
     need_mb = math.ceil(texture_bytes(full, ids_dtype=labels.ids.dtype, normals=True) / 2 ** 20)
-    name = os.path.basename(str(labels.path))
+    source = origin(labels)
     image = os.path.basename(str(getattr(state.volume, "path", None) or "IMAGE.ome.zarr"))
+    if os.path.isdir(source):       # the OME-Zarr's own label image, shown with --no-brick-cache
+        inside = "/".join(source.rstrip("/" + os.sep).replace(os.sep, "/").split("/")[-2:])
+        return (f"editing is off in this view: its labels are level {level} ({_fmt(here)}) of "
+                f"the {_fmt(full)} label image {inside} of {image}, and an edit would stay on "
+                "that coarse grid, which the image does not take back; open it without "
+                "--no-brick-cache and edit level-0 boxes with 'Edit region here' (Edit tab), or "
+                f"open it with --gpu-budget {need_mb} or more to edit level 0 whole")
+    name = os.path.basename(source)
     return (f"editing is off in this view: its labels are level {level} ({_fmt(here)}) of the "
             f"{_fmt(full)} labels file {name}, and an edit would stay on that coarse grid, which "
             "the scene cannot save; wait until the view has refined to level 0, or, where level 0 "
