@@ -75,6 +75,9 @@ class Snapshot:
     n_kept_voxels: int = 0
     #: the seed layer's codes (:data:`tagcast.io.seed_codes.CODES`; 1: cuts were -1-V)
     seed_codes: int = 1
+    #: the labels file or label image the work's labels were read from (None: new labels, or
+    #: an older manifest); Restore keeps it, so coarse labels stay refused (viewer.coarse_labels)
+    labels_from: str | None = None
 
     def describe(self) -> str:
         when = time.strftime("%Y-%m-%d %H:%M", time.localtime(self.saved_at))
@@ -241,7 +244,8 @@ def _read_manifest(folder: Path, volume, budget_mb: float | None = None) -> Snap
                         ended=ended, edit=_edit_choice(info),
                         n_cut_voxels=int(info.get("n_cut_voxels", 0)),
                         n_kept_voxels=int(info.get("n_kept_voxels", 0)),
-                        seed_codes=int(info.get("seed_codes", 1)))
+                        seed_codes=int(info.get("seed_codes", 1)),
+                        labels_from=info.get("labels_from") or None)
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if shape == tuple(volume.data.shape[:3]):
@@ -321,13 +325,14 @@ def _atomic_replace(path: Path, write) -> None:
 
 
 def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int | None = None,
-                   ended: str = "", edit: dict | None = None) -> None:
+                   ended: str = "", edit: dict | None = None, labels_from: str | None = None) -> None:
     """Write one snapshot into ``folder`` (the manifest last: a crash mid-way leaves the older
     whole snapshot or none, never a half one that :func:`find` would offer); ``zarr_level``:
     the OME-Zarr level the work was made at (offered back at it from any level); ``ended``:
     "closed" / "replaced" when the viewer leaves the work unsaved on purpose, "" for the
     periodic snapshot (offered after a crash: :meth:`Snapshot.how_kept`); ``edit``: the Edit
-    tab's object and seeds target (:func:`tagcast.viewer.editor.state.edit_choice`)."""
+    tab's object and seeds target (:func:`tagcast.viewer.editor.state.edit_choice`);
+    ``labels_from``: the file the labels were read from (:func:`tagcast.viewer.coarse_labels.origin`)."""
     from tagcast.io.seed_codes import CODES
     from tagcast.model.lut_files import save_lut
     from tagcast.viewer.editor.cuts import cut_counts, kept_counts, seed_count
@@ -348,7 +353,7 @@ def write_snapshot(folder: Path, shape, ids, values, seeds, lut, zarr_level: int
             "n_objects": int(max(len(values) - 1, 0)), "n_seed_voxels": seed_count(seeds),
             "n_cut_voxels": sum(cut_counts(seeds).values()),
             "n_kept_voxels": sum(kept_counts(seeds).values()), "seed_codes": CODES,
-            "zarr_level": zarr_level, "ended": ended}
+            "zarr_level": zarr_level, "ended": ended, "labels_from": labels_from}
     if edit is not None:
         info["edit"] = {k: v if v is None or isinstance(v, str) else int(v) for k, v in edit.items()}
     _atomic_replace(folder / "manifest.json", lambda tmp: tmp.write_text(json.dumps(info)))
@@ -385,8 +390,11 @@ def restore(state: ViewerState, snap: Snapshot) -> None:
     if tuple(ids.shape) != tuple(vol.data.shape[:3]):
         raise TagcastError(f"the autosave has shape {ids.shape}, the volume {vol.data.shape}",
                            path=snap.folder)
+    meta = {"source": "autosave"}
+    if snap.labels_from:     # at a coarse level, still refused as the labels read then (coarse_labels)
+        meta.update(labels_from=snap.labels_from, zarr_level=vol.metadata.get("zarr_level", 0))
     labels = LabelVolume(ids=ids, values=values.astype(np.int64), affine=np.asarray(vol.affine, float),
-                         spacing=tuple(vol.spacing), metadata={"source": "autosave"})
+                         spacing=tuple(vol.spacing), metadata=meta)
     replace_labels(state, labels, lut, description="restore autosaved edits", seeds=seeds)
     ed = editor(state)
     mark_opened(ed, labels.values)      # the restored objects are as they were: not re-grown
@@ -511,9 +519,11 @@ class Autosave:
         key = volume_key(state.volume)
         self._owned.add(key)
         level = state.volume.metadata.get("zarr_level")
+        from tagcast.viewer.coarse_labels import origin
+
         args = (root() / key, shape, ids, values,
                 None if seeds is None else seeds.copy(), state.lut.copy(),
-                None if level is None else int(level), ended, edit_choice(state))
+                None if level is None else int(level), ended, edit_choice(state), origin(lab))
 
         def run():
             try:
