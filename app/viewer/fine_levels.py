@@ -349,12 +349,17 @@ def edit_refusal(state) -> str | None:
         from tagcast.viewer.coarse_labels import refusal
 
         return refusal(state)
+    from tagcast.model.pyramid import texture_bytes
+
     here = "×".join(str(n) for n in fine.coarse_shape)
     full = "×".join(str(n) for n in fine.shape0)
+    ids = None if state.labels is None else state.labels.ids.dtype
+    # --no-brick-cache edits level 0 only (a coarser level is refused: viewer.coarse_labels)
+    need_mb = -(-texture_bytes(fine.shape0, ids_dtype=ids, normals=True) // 2 ** 20)
     return (f"editing is off in the brick-cache view: its labels are level {fine.level} ({here}) of "
             f"a {full} OME-Zarr, so an edit would be coarse; edit a level-0 box with 'Edit region "
-            "here' (Edit tab), or view it with --no-brick-cache to edit the finest level that "
-            "fits the GPU budget")
+            f"here' (Edit tab), or view it with --no-brick-cache --gpu-budget {need_mb} or more, "
+            "where level 0 fits whole")
 
 
 def check_editable(state) -> None:
