@@ -106,7 +106,11 @@ def test_a_label_image_at_a_coarse_level_without_the_brick_cache_refuses_the_fir
     st = ViewerState()                    # what the line says: without --no-brick-cache ...
     scene_actions.show_opened(st, open_scene(image, budget_mb=1, brick_cache=True))
     assert fine_levels(st) is not None and "'Edit region here'" in edit_refusal(st)
-    budget = float(re.search(r"--gpu-budget (\d+) or more", line).group(1))
+    # that view's own line no longer sends to --no-brick-cache's coarse level: it names the budget
+    need = re.search(r"--gpu-budget (\d+) or more", line).group(1)
+    assert f"--no-brick-cache --gpu-budget {need} or more, where level 0 fits whole" \
+        in edit_refusal(st)
+    budget = float(need)
     st = _label_image_view(image, budget)  # ... or the budget it names: level 0, which paints
     assert st.volume.data.shape == (96, 80, 64)
     _assert_paints(st)
