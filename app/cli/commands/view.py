@@ -71,7 +71,8 @@ def register(sub) -> None:
                    help="a multiscale OME-Zarr whose full resolution does not fit the budget is "
                    "drawn through a GPU brick cache filled from all its levels, so the level "
                    "follows the zoom (the default); --no-brick-cache refines to the one finest "
-                   "level that fits instead (slices, picking and edits then use that level)")
+                   "level that fits instead (slices and picking then use that level; edits only "
+                   "when it is level 0)")
     p.set_defaults(func=run)
 
 
