@@ -34,7 +34,8 @@ def default_save_path(st: ViewerState) -> str:
     this session (``--labels work.seg.nrrd``), or
     the scene the volume was opened from or saved as (``NAME.tagcast.json``), whichever is the
     later — Save saves it again; else beside the volume, ``<stem>-labels.seg.nrrd`` (a Slicer
-    segmentation keeps names and colours), with a number added while the name is taken."""
+    segmentation keeps names and colours), with a number added while the name is taken — in
+    the working folder when the volume's folder is read-only."""
     from tagcast.viewer.actions.scene_file import current_scene
     from tagcast.viewer.editor import region
 
@@ -47,6 +48,8 @@ def default_save_path(st: ViewerState) -> str:
     vol = st.volume
     path = getattr(vol, "path", None) if vol is not None else None
     folder = os.path.dirname(os.path.abspath(str(path))) if path else os.getcwd()
+    if not files.writable(folder):       # a read-only data folder: the working folder instead
+        folder = os.getcwd() if files.writable(os.getcwd()) else os.path.expanduser("~")
     stem = os.path.basename(os.path.normpath(str(path))) if path else "tagcast"
     for ext in (".nii.gz", ".nii", ".nrrd", ".mha", ".mhd", ".npy", ".npz", ".tif", ".tiff",
                 ".ome.zarr", ".zarr"):

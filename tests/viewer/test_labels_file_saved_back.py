@@ -125,3 +125,24 @@ def test_another_existing_file_still_needs_the_overwrite_tick(gl_ctx, tmp_path, 
         assert _save_field(ui, monkeypatch) == str(other)        # what was typed stays
     finally:
         ui.release()
+
+
+def test_a_read_only_labels_file_is_not_proposed(tmp_path, monkeypatch):
+    """WALK5 (docs/walk-session8.md): ``--labels`` of the read-only shared example made the
+    close prompt propose saving over it.  A file or folder marked read-only is not proposed:
+    a new name in the working folder instead (the volume's folder is read-only too)."""
+    volume, labels = _on_disk(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    labels.chmod(0o444)
+    tmp_path.chmod(0o555)
+    try:
+        st = _viewed_with_labels(volume, labels)
+        _paint(st, 9, (2, 2, 2))
+        guard = NothingLost()
+        assert not guard.may_close(st)
+        assert guard.path == str(work / "mr-labels.seg.nrrd")   # was .../work.seg.nrrd
+    finally:
+        tmp_path.chmod(0o755)
+        labels.chmod(0o644)

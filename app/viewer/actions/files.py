@@ -118,8 +118,8 @@ def remember_opened_labels(state: ViewerState, labels) -> None:
     from tagcast.io.writers import write_kind
 
     path = getattr(labels, "path", None)
-    if not path or os.path.isdir(str(path)):
-        return
+    if not path or os.path.isdir(str(path)) or not writable(str(path)):
+        return                  # a read-only file (the shared examples) is never proposed
     meta = getattr(labels, "metadata", None) or {}
     grid = meta.get("source_grid")
     if meta.get("pyramid_level") or meta.get("zarr_level") or (
@@ -132,6 +132,19 @@ def remember_opened_labels(state: ViewerState, labels) -> None:
     except TagcastError:                 # a format tagcast reads but does not write
         return
     remember_labels_file(state, path)
+
+
+def writable(path: str) -> bool:
+    """Whether ``path`` (a file, or a folder to write into) may be written: the process may
+    write it **and** it is not marked read-only — no write bit at all, which root may still
+    write through but which says the file is not to be changed."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return os.access(path, os.W_OK) and bool(mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
 
 
 def last_labels_file(state: ViewerState) -> str | None:
