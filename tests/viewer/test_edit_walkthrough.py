@@ -172,7 +172,10 @@ def test_the_whole_edit_tab_on_the_shared_ct(gl_ctx, totalseg_dir, tmp_path, mon
     names = {s["labelValue"]: s["name"] for s in objects}
     assert names[empty] == "to do" and len(names) == 2
     seed_names = [s["name"] for s in seg["segments"] if s not in objects]   # the seeds came along
-    assert seed_names and all(name.endswith("seeds") for name in seed_names)
+    assert any(name.endswith("seeds") for name in seed_names)
+    # with the record of the correction: the liver painted back after its Accept is kept added
+    assert all(name.endswith(("seeds", "cuts", "added")) for name in seed_names), seed_names
+    assert "object 1 added" in seed_names, seed_names
 
 
 def test_merge_the_object_into_another_from_the_edit_tab(ui):
