@@ -224,32 +224,40 @@ def enter_region(state, box=None, *, edge: int | None = None, value: int | None 
     return _show_region(state, fine, box, _read_box(fine, box, state.volume))
 
 
-class PendingRead:
-    """A box being read on a thread for :func:`finish_enter` (the window keeps drawing)."""
+class _OnAThread:
+    """Work run on its own thread for the Edit tab (the window keeps drawing): ``done`` and a
+    test's ``wait``; the subclass's ``_run`` stores its result or error."""
 
-    def __init__(self, fine, box, volume):
+    def _start(self, name: str, daemon: bool) -> None:
         import threading
 
-        self.fine, self.box, self._like = fine, box, volume
-        self.result = self.error = None
-        self.cancelled = False
-        self._thread = threading.Thread(target=self._run, name="tagcast-region-read", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=daemon)
         self._thread.start()
-
-    def _run(self) -> None:
-        try:
-            self.result = _read_box(self.fine, self.box, self._like)
-        except (TagcastError, OSError) as err:
-            self.error = str(err)
 
     @property
     def done(self) -> bool:
         return not self._thread.is_alive()
 
     def wait(self, timeout: float | None = None) -> bool:
-        """Until the read is done (tests); False on timeout."""
+        """Until the work is done (tests); False on timeout."""
         self._thread.join(timeout)
         return self.done
+
+
+class PendingRead(_OnAThread):
+    """A box being read on a thread for :func:`finish_enter` (the window keeps drawing)."""
+
+    def __init__(self, fine, box, volume):
+        self.fine, self.box, self._like = fine, box, volume
+        self.result = self.error = None
+        self.cancelled = False
+        self._start("tagcast-region-read", daemon=True)
+
+    def _run(self) -> None:
+        try:
+            self.result = _read_box(self.fine, self.box, self._like)
+        except (TagcastError, OSError) as err:
+            self.error = str(err)
 
     def describe(self) -> str:
         return f"reading the edit region {_fmt(tuple(s.stop - s.start for s in self.box))} at level 0…"
@@ -490,20 +498,17 @@ def _show_parent(state, region, opened, wrote: bool) -> None:
                     else "left the edit region without writing its labels")
 
 
-class PendingAccept:
+class PendingAccept(_OnAThread):
     """Accept region on a thread: the files written (from a snapshot taken at the click) and the
     scene reopened, for :func:`finish_accept` (the window keeps drawing)."""
 
     def __init__(self, state, leave: bool = True):
-        import threading
-
         self.leave = leave                  # False: Write back (the region stays open)
         self.plan = _write_plan(state)
         self.written = self.opened = self.error = None
-        # not a daemon: a window closed meanwhile waits for the chunks being written at exit
-        self._thread = threading.Thread(target=self._run, name="tagcast-region-write", daemon=False)
         self.plan["region"].accepting = self
-        self._thread.start()
+        # not a daemon: a window closed meanwhile waits for the chunks being written at exit
+        self._start("tagcast-region-write", daemon=False)
 
     def _run(self) -> None:
         try:
@@ -514,15 +519,6 @@ class PendingAccept:
             self.error = str(err)
         finally:
             self.plan["region"].accepting = None
-
-    @property
-    def done(self) -> bool:
-        return not self._thread.is_alive()
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Until the write and the reopen are done (tests); False on timeout."""
-        self._thread.join(timeout)
-        return self.done
 
     def describe(self) -> str:
         return f"writing the edit region {_fmt(self.plan['region'].shape)} back into the file…"
