@@ -125,3 +125,20 @@ def test_a_newer_click_replaces_one_still_waiting(ui):
     assert fine.pending_pick is None or fine.pending_pick[0][:2] == (90, 75)
     _arrived(ui)
     assert st.selection == set() and fine.pending_pick is None
+
+
+def test_reading_is_drawn_in_characters_the_font_has(ui, monkeypatch):
+    """The panel's font has no '…': the readout drew 'reading?' (WALK5; the line under the
+    mouse too, now drawn through the same glyphs.on_screen).  Read at the ImGui calls: the
+    readout is drawn 'voxel (…): reading...', the tab keeps the line itself."""
+    from tests.viewer.imgui_calls import calls_in_one_frame
+
+    st = ui.state
+    fine = fine_levels(st)
+    _arrived(ui)
+    fine.forget_cached()
+    fine.set_cursor(st, (90, 75, 60))
+    wrapped = calls_in_one_frame(ui, monkeypatch, "text_wrapped")
+    assert "voxel (91, 76, 61): reading..." in [a[0] for a in wrapped]
+    assert not [a[0] for a in wrapped if "…" in str(a[0])]
+    assert ui.frame_ui.panel.tabs["Slices"].readout == "voxel (91, 76, 61): reading…"
