@@ -43,6 +43,7 @@ from tagcast.viewer.editor.mouse import EditMouse
 from tagcast.viewer.hover import HoverReadout
 from tagcast.viewer.refining import Refiner
 from tagcast.viewer.fine_slices import SlicePlanes
+from tagcast.viewer.glyphs import on_screen
 from tagcast.viewer.slice_tools import SliceViews
 
 PANEL_WIDTH = 460.0
@@ -409,10 +410,11 @@ class ViewerFrame:
             x, y = strip.x + 6, strip.y + strip.h - 20
         else:
             return
+        drawn = on_screen(text)          # the font has no '…' ("reading…" showed "reading?")
         for dx, dy in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-            dl.add_text(imgui.ImVec2(x + dx, y + dy), 0xFF000000, text)
-        dl.add_text(imgui.ImVec2(x, y), 0xFFFFFFFF, text)
-        self.hover_shown = text
+            dl.add_text(imgui.ImVec2(x + dx, y + dy), 0xFF000000, drawn)
+        dl.add_text(imgui.ImVec2(x, y), 0xFFFFFFFF, drawn)
+        self.hover_shown = text          # the line itself (its typography; drawn as on_screen spells it)
 
     def _draw_3d_crosshair(self, imgui, dl, v: Rect) -> None:
         """The slice crosshair in the 3D view: three short lines through the cursor voxel along

@@ -5,6 +5,7 @@ from __future__ import annotations
 from tagcast.model import slices
 from tagcast.model.state import ViewerState
 from tagcast.viewer import disabled
+from tagcast.viewer.glyphs import on_screen
 from tagcast.viewer.hover import voxel_text
 from tagcast.viewer.actions import scene
 from tagcast.viewer.actions import slices as slices_actions
@@ -65,7 +66,7 @@ class SlicesTab(Tab):
                 self._units = (st.volume_revision, display_units(st.volume))
             self.readout = crosshair_readout(st, self._units[1], read=False)
             self.readout_pending = self.readout.endswith("reading…")
-            imgui.text_wrapped(self.readout)
+            imgui.text_wrapped(on_screen(self.readout))   # the font has no '…' (reading…)
             self._rect(imgui, "readout")
             self._measure(imgui, st, frame)
         imgui.push_style_color(imgui.Col_.text, imgui.get_style_color_vec4(imgui.Col_.text_disabled))
