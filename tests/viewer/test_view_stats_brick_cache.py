@@ -19,7 +19,7 @@ pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed
 from tests.conftest import REPO  # noqa: E402
 from tests.viewer.test_refine_viewer import _write  # noqa: E402
 from tests.viewer.test_zoom_cache_viewer import ctsm_zarr  # noqa: E402, F401
-from tests.waiting import HANG_S  # noqa: E402
+from tests.waiting import HANG_S, without_progress  # noqa: E402
 
 KEYS = {"fallback", "resident_bricks", "resident_by_level", "pending_bricks", "finest_level_drawn",
         "finest_level_wanted", "budget_bytes_used", "budget_bytes", "over_budget", "budget_note"}
@@ -37,7 +37,7 @@ def _view(path, tmp_path, *extra):
     res = subprocess.run([sys.executable, "-m", "tagcast", "view", str(path), "--frames", "12",
                           "--size", "640x400", "--stats", str(stats), *extra],
                          cwd=REPO, capture_output=True, text=True, timeout=HANG_S, env=env)
-    assert res.returncode == 0 and res.stderr == "", res.stderr
+    assert res.returncode == 0 and without_progress(res.stderr) == "", res.stderr
     return json.loads(stats.read_text())
 
 

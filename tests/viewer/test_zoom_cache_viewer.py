@@ -267,7 +267,7 @@ def test_view_at_a_small_budget_reports_the_level_in_its_stats_and_refuses_an_im
     import sys
 
     from tests.conftest import REPO
-    from tests.waiting import HANG_S
+    from tests.waiting import HANG_S, without_progress
 
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
@@ -280,7 +280,7 @@ def test_view_at_a_small_budget_reports_the_level_in_its_stats_and_refuses_an_im
         return res, (json.loads(stats.read_text()) if stats.exists() else None)
 
     res, d = view("1")
-    assert res.returncode == 0 and res.stderr == "", res.stderr
+    assert res.returncode == 0 and without_progress(res.stderr) == "", res.stderr
     assert d["refinement"].startswith("level 1 of 0-1 (budget full: showing level 1 here; --gpu-budget ")
     # the coarsest level itself over the budget: one line before opening, as the one-level path says
     lines = []
