@@ -387,7 +387,7 @@ class ViewerFrame:
             self.slice_views.draw_3d_marks(imgui, dl, st, v)
         self._draw_hover(imgui, dl, v, rects["slices"])
         if self.renderer_error and v.w > 0:
-            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, self.renderer_error)
+            dl.add_text(imgui.ImVec2(v.x + 10, v.y + 10), 0xFF60A0FF, on_screen(self.renderer_error))
         self.refinement_text = self.refiner.indicator(st)   # the level indicator of a big volume
         if self.refinement_text and v.w > 0 and v.h > 0:
             dl.add_text(imgui.ImVec2(v.x + 10, v.y + v.h - 24), 0xFFFFFFFF, self.refinement_text)

@@ -1,6 +1,6 @@
 """A Grow that re-grows an accepted object from its seeds says so in the preview line: paint
 added to it since its Accept is grown again (its cuts since stay cut: test_cuts_stay_cut.py), and
-Discard keeps it as it was.  CT walk (docs/walk-ct-tools.md): a scene reopened with the liver cut
+Discard leaves it as it was.  CT walk (docs/walk-ct-tools.md): a scene reopened with the liver cut
 back by Scissors (6071 voxels); a new object's strokes touched the liver, and its Grow re-grew
 the liver from its seeds into the cut region (+7487 voxels there) — the line said only
 'grow preview: 6 objects: Accept or Discard'."""
@@ -28,7 +28,9 @@ def test_a_new_objects_stroke_on_an_accepted_object_names_the_regrow(state):  # 
     _seed(state, second, (12, 14, 14))                # on the accepted box's voxels
     _grow(state)
     line = state.status
-    assert "re-grows box from its seeds" in line and "Discard" in line
+    assert "re-grows box from its seeds" in line
+    # what Discard does, unmistakably (WALK5: "Discard keeps them" read as if Discard kept the grow)
+    assert line.endswith("Discard leaves it as it was"), line
     assert "since its Accept" in line
 
 

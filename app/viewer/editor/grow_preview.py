@@ -309,7 +309,7 @@ def _kept_counts(seeds: np.ndarray, at: np.ndarray) -> dict[int, int]:
 def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None) -> str:
     """What the preview line adds when accepted objects are re-grown: a re-grow starts from
     their seeds, while the voxels cut from them since their Accept (``kept_cuts``: object →
-    voxels) stay cut and those added to them since (``kept_added``) stay theirs — Discard keeps
+    voxels) stay cut and those added to them since (``kept_added``) stay theirs — Discard leaves
     them as they were ('' when none)."""
     if not values:
         return ""
@@ -331,8 +331,8 @@ def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None) ->
     if not said:
         said = f"edits made on {'it' if one else 'them'} since {its} Accept are kept; "
     return (f" — re-grows {', '.join(name[v] for v in values)} from {its} seeds (seeds "
-            f"changed, or other seeds lie on {its} voxels): {said}Discard keeps "
-            f"{'it' if one else 'them'}")
+            f"changed, or other seeds lie on {its} voxels): {said}Discard leaves "
+            f"{'it as it was' if one else 'them as they were'}")
 
 
 def _alone(seeds: np.ndarray, background) -> int | None:
