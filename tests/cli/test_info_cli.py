@@ -140,3 +140,22 @@ def test_info_demo_reports_volume_and_labels(capsys):
     assert len(report["labels"]) >= 9
     assert set(report["labels"]) == set(report["volumes_ml"])
     assert all(n > 0 for n in report["labels"].values())
+
+
+def test_stored_integers_scaled_on_reading_say_both_types(tmp_path, capsys):
+    """An RT dose or a NIfTI with a fractional scl_slope stores integers that are scaled on
+    reading: ``dtype`` stays the file's type and the text says the values are scaled (WALK5:
+    'dtype uint32' beside a value range of 0.795 … 1.254 read as a contradiction)."""
+    img = nib.Nifti1Image(np.arange(60, dtype=np.int16).reshape(3, 4, 5), np.eye(4))
+    img.header.set_slope_inter(0.25, 0)
+    path = tmp_path / "scaled.nii.gz"
+    nib.save(img, str(path))
+    report, _ = _info_json(capsys, path)
+    assert report["dtype"] == "int16" and report["values_dtype"] == "float32"
+    assert report["max"] == pytest.approx(59 * 0.25)
+    assert main(["info", str(path)]) == 0
+    assert "dtype        int16 as stored; values scaled to float32" in capsys.readouterr().out
+    plain = tmp_path / "plain.nii.gz"
+    nib.save(nib.Nifti1Image(np.arange(60, dtype=np.int16).reshape(3, 4, 5), np.eye(4)), str(plain))
+    report, _ = _info_json(capsys, plain)
+    assert report["dtype"] == "int16" and "values_dtype" not in report

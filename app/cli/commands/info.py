@@ -5,7 +5,8 @@ or ``tagcast info --demo``; ``info VOLUME --labels LABELS`` is ``info LABELS --l
 A label file (integer data, ≤ 65535 distinct values and a name hint such as "seg", "label" or
 "mask"; or ``--labels``) also lists every label value (the file's own values) with its voxel
 count and volume in mL.  Warnings go to stderr as ``tagcast: warning: …``; ``--json`` prints one
-JSON object on stdout (keys: shape, dtype, spacing, source_orientation, min, max, warnings, and
+JSON object on stdout (keys: shape, dtype (as the file stores it), values_dtype (only where stored
+integers are scaled on reading: the values' type), spacing, source_orientation, min, max, warnings, and
 for labels ``labels`` {value: voxels}, ``volumes_ml`` {value: mL}; for a ``.seg.nrrd`` holding
 grow seeds ``seeds`` {"voxels": N, "targets": {value or "background": seed voxels}, and
 "names" {value: name} for targets whose object has no voxels, from the file's segments}).
@@ -277,6 +278,9 @@ def describe(volume, *, as_labels: bool = False, labels=None, names: dict | None
         "affine": np.round(volume.affine, 6).tolist(),
         "statistics": note or "exact",
     }
+    if report["dtype"] != str(volume.data.dtype) and volume.data.dtype.kind == "f" \
+            and np.dtype(report["dtype"]).kind in "iub":
+        report["values_dtype"] = str(volume.data.dtype)   # stored integers, scaled on reading
     for key in ("modality", "units", "series_uid", "series_description"):
         if meta.get(key):
             report[key] = meta[key]
@@ -347,7 +351,9 @@ def format_text(report: dict) -> str:
     axes = "rows, cols" if report["kind"] == "image" else "x, y, z in RAS+"
     lines = [f"{report['path'] or 'demo phantom'}  ({report['format']}, {report['kind']})",
              f"  shape        {shape}  ({axes})",
-             f"  dtype        {report['dtype']}",
+             f"  dtype        {report['dtype']}" + (
+                 f" as stored; values scaled to {report['values_dtype']}"
+                 if report.get("values_dtype") else ""),
              f"  spacing      {' × '.join(f'{s:g}' for s in report['spacing'])} mm"]
     if report["source_orientation"]:
         lines.append(f"  orientation  {report['source_orientation']} (as stored; data shown in RAS+)")
