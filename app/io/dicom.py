@@ -151,9 +151,9 @@ def read_file(path: Path) -> RawImage:
         ds = pydicom.dcmread(str(path))
         if str(ds.get("SOPClassUID", "")) == SEGMENTATION_STORAGE:
             raise TagcastError("this is a DICOM SEG (segmentation) object, not an image, and "
-                               "tagcast does not read DICOM SEG: convert it to a .seg.nrrd or NIfTI "
-                               "label file (dcmqi's segimage2itkimage, highdicom, or 3D Slicer) "
-                               "and give that with --labels", path=path)
+                               "tagcast does not read DICOM SEG (as an image or as labels): convert it to "
+                               "a .seg.nrrd or NIfTI label file (dcmqi's segimage2itkimage, "
+                               "highdicom, or 3D Slicer), which --labels then opens", path=path)
         if "PixelData" not in ds:
             raise TagcastError("this DICOM file holds no image (no PixelData)", path=path)
         n = int(ds.get("NumberOfFrames", 1) or 1)
