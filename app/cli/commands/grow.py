@@ -211,9 +211,12 @@ def run(args) -> int:
             raise TagcastError(f"none of the object seeds in {args.seeds} lies inside this mask; "
                                "give a mask that covers the seeds, or paint seeds inside it",
                                path=args.mask)
+    back = None
     if args.cut_markers is not None:       # voxels cut / added since an Accept: out of the grow
-        mask = np.ones(seeds.shape, bool) if mask is None else mask.copy()
-        mask.reshape(-1)[args.cut_markers[0]] = False
+        from tagcast.io.seed_codes import grow_records
+
+        _, kept_out, back = grow_records(_with_cut_markers(np.zeros_like(seeds), args.cut_markers))
+        mask = kept_out if mask is None else mask & kept_out
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
@@ -241,15 +244,11 @@ def run(args) -> int:
             spacing=vol.spacing, method=args.method, progress=_Progress())
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.seeds) from None
-    if args.cut_markers is not None:       # a voxel added to V since its Accept is V again
-        from tagcast.io.seed_codes import is_kept, marker_object
+    if back is not None:                   # a voxel added to V since its Accept is V again
+        from tagcast.io.seed_codes import put_back
 
-        at, codes = args.cut_markers
-        kept = is_kept(codes)
-        if kept.any():
-            result = result.astype(np.result_type(result.dtype, np.min_scalar_type(
-                int(marker_object(codes[kept]).max()))), copy=False)
-            result.reshape(-1)[at[kept]] = marker_object(codes[kept])
+        result = put_back(result.astype(np.result_type(result.dtype, seeds.dtype), copy=False),
+                          back)
     if seeds_lv.metadata.get("seeds") is not None:
         _say_seed_layer(args)
 
