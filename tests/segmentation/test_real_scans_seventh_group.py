@@ -194,3 +194,13 @@ def test_the_cases_help_names_tuning_6_and_held_out_7(capsys):
         ib.main(["--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "tuning-6 (tuning-5 + held-out-6)" in out and "held-out-7 (the seventh" in out
+
+
+def test_tuning_7_is_every_case_seen_before_the_eighth_group(capsys):
+    seen = ib.case_names(["tuning-7"])
+    assert seen == ib.case_names(["tuning-6"]) + list(real_scans.HELD_OUT_7)
+    assert len(seen) == len(set(seen)) == 33
+    assert "tuning-7" in ib.GROUPS
+    with pytest.raises(SystemExit):
+        ib.main(["--help"])
+    assert "tuning-7 (tuning-6 + held-out-7)" in " ".join(capsys.readouterr().out.split())
