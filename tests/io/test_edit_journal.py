@@ -21,6 +21,7 @@ pytest.importorskip("ome_zarr", reason="the optional zarr extra is not installed
 
 from tagcast.errors import TagcastError  # noqa: E402
 from tagcast.io import edit_journal, zarr_edit  # noqa: E402
+from tests.io.test_zarr_edit import ngff04_image_on_zarr_v2  # noqa: E402
 from tagcast.io.zarr_io import LevelReader, open_image, write_ome_zarr  # noqa: E402
 from tagcast.model.labels import labels_from_array  # noqa: E402
 from tagcast.model.volume import Volume  # noqa: E402
@@ -336,17 +337,7 @@ def test_a_copy_of_the_label_image_moved_elsewhere_is_not_touched(tmp_path):
 
 
 def test_an_ngff_04_label_image_on_zarr_v2_is_written_and_undone_through_the_journal(tmp_path):
-    import zarr
-
-    folder = tmp_path / "v2.zarr"
-    g = zarr.open_group(str(folder), mode="w", zarr_format=2)
-    for i, n in enumerate((32, 16, 8)):
-        a = g.create_array(str(i), shape=(n, n, n), dtype=np.int16, chunks=(8, 8, 8))
-        a[...] = 100
-    g.attrs["multiscales"] = [{"version": "0.4", "axes": [
-        {"name": n, "type": "space", "unit": "millimeter"} for n in "zyx"], "datasets": [
-        {"path": str(i), "coordinateTransformations": [{"type": "scale", "scale": [2.0 ** i] * 3}]}
-        for i in range(3)]}]
+    folder = ngff04_image_on_zarr_v2(tmp_path / "v2.zarr")
     path = zarr_edit.create_label_image(folder)
     box = (slice(4, 12), slice(0, 8), slice(30, 32))
     zarr_edit.write_box(path, box, np.full((8, 8, 2), 3, np.uint16), {3: 128},

@@ -46,6 +46,22 @@ def _levels(path):
     return out
 
 
+
+def ngff04_image_on_zarr_v2(folder):
+    """An NGFF 0.4 image on zarr v2 at ``folder``: three int16 levels of 32³, 16³, 8³ (all 100),
+    2 mm per level step; returns ``folder``."""
+    import zarr
+
+    g = zarr.open_group(str(folder), mode="w", zarr_format=2)
+    for i, n in enumerate((32, 16, 8)):
+        a = g.create_array(str(i), shape=(n, n, n), dtype=np.int16, chunks=(8, 8, 8))
+        a[...] = 100
+    g.attrs["multiscales"] = [{"version": "0.4", "axes": [
+        {"name": n, "type": "space", "unit": "millimeter"} for n in "zyx"], "datasets": [
+        {"path": str(i), "coordinateTransformations": [{"type": "scale", "scale": [2.0 ** i] * 3}]}
+        for i in range(3)]}]
+    return folder
+
 def test_with_true_counts_the_levels_equal_a_fresh_conversion_of_the_edited_labels(tmp_path):
     lab = _labels()
     path = _write(tmp_path / "a.ome.zarr", lab)
@@ -115,15 +131,7 @@ def test_a_label_image_is_added_to_an_ngff_04_image_on_zarr_v2_in_its_own_versio
 
     from tagcast.io.zarr_io import labels_path, open_image
 
-    folder = tmp_path / "v2.zarr"
-    g = zarr.open_group(str(folder), mode="w", zarr_format=2)
-    for i, n in enumerate((32, 16, 8)):
-        a = g.create_array(str(i), shape=(n, n, n), dtype=np.int16, chunks=(8, 8, 8))
-        a[...] = 100
-    g.attrs["multiscales"] = [{"version": "0.4", "axes": [
-        {"name": n, "type": "space", "unit": "millimeter"} for n in "zyx"], "datasets": [
-        {"path": str(i), "coordinateTransformations": [{"type": "scale", "scale": [2.0 ** i] * 3}]}
-        for i in range(3)]}]
+    folder = ngff04_image_on_zarr_v2(tmp_path / "v2.zarr")
     path = zarr_edit.create_label_image(folder)
     assert labels_path(folder) == path
     group = zarr.open_group(str(folder / "labels"), mode="r")
