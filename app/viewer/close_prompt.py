@@ -10,6 +10,7 @@ lets the window close (the window's close button, Ctrl+Q through ``state.quit_re
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 
 from tagcast.errors import TagcastError
 from tagcast.model.state import ViewerState
@@ -85,7 +86,8 @@ class NothingLost:
 
     @staticmethod
     def _unsaved(st: ViewerState) -> bool:
-        return st.volume is not None and st.history.unsaved
+        # a grow preview on show asks too: closing would drop it without a word
+        return st.volume is not None and (st.history.unsaved or _preview(st) is not None)
 
     def poll(self, st: ViewerState) -> None:
         """Every frame: the autosave (see :mod:`tagcast.viewer.autosave`)."""
@@ -113,21 +115,30 @@ class NothingLost:
             autosave.remove(st.volume)
 
     # ---- the user's answers ----------------------------------------------------------------------
-    def save(self, st: ViewerState, path: str, force: bool = False) -> bool:
-        """Save the labels to ``path``, then close; False (and the reason shown) if it failed."""
+    def save(self, st: ViewerState, path: str, force: bool = False, *,
+             accept: bool = False) -> bool:
+        """Save the labels to ``path``, then close; False (and the reason shown) if it failed.
+
+        With a grow preview on show, Save writes the *accepted* labels and the seeds, not the
+        preview (it is not an edit until Accept: the labels saved are the ones the autosave
+        keeps too); ``accept`` (the prompt's *Accept and save*) accepts it first."""
         from tagcast.scene_file import is_scene_name
         from tagcast.viewer.actions import scene_file
         from tagcast.viewer.editor import region
 
+        if accept and not self._accept(st):
+            return False
         try:
-            if region.active(st) is not None and path == region.label_image_path(st):
-                region.write_back(st)         # the edit region: into the OME-Zarr's label image
-            elif is_scene_name(path):   # the whole scene (the open one is saved over: it is the same)
-                same = scene_file.current_scene(st) == os.path.abspath(os.path.expanduser(path))
-                scene_file.save_scene(st, path, force=force or same)
-            else:              # the file saved to before is saved over, as the scene is
-                same = files.last_labels_file(st) == files.labels_file_name(path)
-                files.save_labels_file(st, path, force=force or same)
+            with _without_preview(st, region_write=region.active(st) is not None
+                                  and path == region.label_image_path(st)):
+                if region.active(st) is not None and path == region.label_image_path(st):
+                    region.write_back(st)     # the edit region: into the OME-Zarr's label image
+                elif is_scene_name(path):   # the whole scene (the open one is saved over: the same)
+                    same = scene_file.current_scene(st) == os.path.abspath(os.path.expanduser(path))
+                    scene_file.save_scene(st, path, force=force or same)
+                else:              # the file saved to before is saved over, as the scene is
+                    same = files.last_labels_file(st) == files.labels_file_name(path)
+                    files.save_labels_file(st, path, force=force or same)
         except TagcastError as err:
             self.message = str(err)
             return False
@@ -136,6 +147,32 @@ class NothingLost:
         self.asking, self.confirmed = False, True
         st.quit_requested = True
         return True
+
+    def _accept(self, st: ViewerState) -> bool:
+        """Accept the grow preview on show (one undo step, as the Edit tab's Accept); False, with
+        the reason shown, while the grow of the last strokes is still to come."""
+        from tagcast.viewer.editor import grow_preview
+
+        if _preview(st) is None:
+            return True
+        if not grow_preview.preview_is_current(st):
+            self.message = ("the grow of the last strokes is still running: wait until it is on "
+                            "show, then press Accept and save again (Save keeps only what is "
+                            "accepted)")
+            return False
+        return grow_preview.accept(st)
+
+    def preview_line(self, st: ViewerState) -> str:
+        """What the prompt says of a grow preview on show ('' when none): which objects it
+        grows, that Save leaves it out, and what Accept and save does."""
+        from tagcast.viewer.editor.grow_preview import pending_values
+
+        if _preview(st) is None:
+            return ""
+        names = ", ".join(st.entry(v).name for v in pending_values(st)) or "the seeded objects"
+        return (f"A grow preview of {names} is on show and not accepted. Save writes the accepted "
+                "objects and the seeds without it (Grow shows it again from the saved seeds); "
+                "Accept and save keeps the preview as accepted first; Discard drops both.")
 
     def discard(self, st: ViewerState) -> None:
         """Close without saving (the autosave goes too: the user chose to drop the work)."""
@@ -206,7 +243,12 @@ class NothingLost:
     def _draw_unsaved(self, imgui, st: ViewerState, panel) -> None:
         if not self._begin_modal(imgui, UNSAVED):
             return
-        imgui.text("The labels or seeds have edits that are not saved.")
+        imgui.push_text_wrap_pos(imgui.get_font_size() * 35)
+        imgui.text_wrapped("The labels or seeds have edits that are not saved."
+                           if st.history.unsaved else "Nothing accepted is unsaved.")
+        if self.preview_line(st):
+            imgui.text_wrapped(self.preview_line(st))
+        imgui.pop_text_wrap_pos()
         _push_visible_fields(imgui)
         imgui.set_next_item_width(420)
         _, self.path = imgui.input_text("file##unsaved", self.path)
@@ -221,6 +263,12 @@ class NothingLost:
         if self._button(imgui, panel, "Save", "unsaved:save"):
             if self.save(st, self.path.strip(), force=self.force):
                 imgui.close_current_popup()
+        if self.preview_line(st):
+            imgui.same_line()
+            if imgui.button("Accept and save", imgui.ImVec2(150, 0)) \
+                    and self.save(st, self.path.strip(), force=self.force, accept=True):
+                imgui.close_current_popup()
+            panel.rect(imgui, "unsaved:accept_save")
         imgui.same_line()
         if self._button(imgui, panel, "Discard", "unsaved:discard"):
             self.discard(st)
@@ -252,6 +300,37 @@ class NothingLost:
             self.drop_offer(st)
             imgui.close_current_popup()
         imgui.end_popup()
+
+
+def _preview(st: ViewerState):
+    """The grow preview on show (:class:`~tagcast.viewer.editor.state.GrowPreview`), or None."""
+    ed = getattr(st, "editor", None)
+    return getattr(ed, "preview", None)
+
+
+@contextmanager
+def _without_preview(st: ViewerState, *, region_write: bool = False):
+    """While the body saves, the state shows the labels and lookup table from before a grow
+    preview (the accepted work); afterwards the preview is on show again.  A write-back of a
+    brick-cache edit region refuses while a preview is on show, and reads more of the state
+    than the labels: there the preview is discarded instead (quietly: the seeds stay, and
+    Grow brings it back)."""
+    p = _preview(st)
+    if p is None or st.labels is not p.labels:      # no preview, or labels opened over it
+        yield
+        return
+    if region_write:
+        from tagcast.viewer.editor import grow_preview
+
+        grow_preview.discard(st, quiet=True)
+        yield
+        return
+    shown, shown_lut = st.labels, st.lut
+    st.labels, st.lut = p.original, p.original_lut
+    try:
+        yield
+    finally:
+        st.labels, st.lut = shown, shown_lut
 
 
 def _more(n: int) -> str:
