@@ -33,10 +33,34 @@ def choice(ui, imgui, st: ViewerState, label: str, choices, current, names, rect
     choices = list(choices)
     imgui.set_next_item_width(width)
     at = choices.index(current) if current in choices else -1
+    menu_below(imgui)
     changed, i = imgui.combo(label, at, list(names))
     ui._rect(imgui, rect)
     if changed and 0 <= i < len(choices):
         popup.report(st, setter, **{option: choices[i]})
+
+
+#: the fewest menu rows a menu shows below its row before it may open upwards instead
+MENU_ROWS_BELOW = 3
+#: at most this many rows at once (ImGui's own default height), then the menu scrolls
+MENU_ROWS = 8
+
+
+def menu_below(imgui) -> None:
+    """Call before a combo: its menu opens downwards, inside the window.  ImGui opens a combo's
+    menu upwards, over the rows above, when its 8 rows do not fit under it — near the panel's
+    bottom (docs/walk-session9.md: the Logical modifier menu); here the menu is made as tall as
+    the room under the row (it scrolls), unless that room holds under
+    :data:`MENU_ROWS_BELOW` rows."""
+    view = imgui.get_main_viewport()
+    pad = imgui.get_style().display_safe_area_padding.y
+    row_bottom = imgui.get_cursor_screen_pos().y + imgui.get_frame_height()
+    room = view.work_pos.y + view.work_size.y - pad - row_bottom
+    per_row = imgui.get_text_line_height_with_spacing()
+    frame = 2 * imgui.get_style().window_padding.y
+    if room >= MENU_ROWS_BELOW * per_row + frame:
+        imgui.set_next_window_size_constraints(
+            imgui.ImVec2(0, 0), imgui.ImVec2(float("inf"), min(room, MENU_ROWS * per_row + frame)))
 
 
 def switch(ui, imgui, st: ViewerState, label: str, value: bool, rect: str, setter,
