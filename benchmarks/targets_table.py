@@ -95,7 +95,7 @@ def _read_one(runs: Runs, path: Path, oracle_only: bool = False) -> None:
             if oracle_only:
                 cases = {c: {m: r for m, r in by.items() if not _is_peer(m)}
                          for c, by in cases.items() if c in runs.results}
-            _merge_group(runs, path, group_label(key), cases)
+            _merge_group(runs, path, group_label(key), cases, keep=oracle_only)
     if data.get("timing") and not oracle_only:
         runs.timing, runs.timing_from = data["timing"], str(path)
 
@@ -104,7 +104,12 @@ def _is_peer(method: str) -> bool:
     return method in PEERS or method.startswith("FastGrowCut")
 
 
-def _merge_group(runs: Runs, path: Path, group: str, cases: dict) -> None:
+def _merge_group(runs: Runs, path: Path, group: str, cases: dict, keep: bool = False) -> None:
+    """Add the file's cases; ``keep`` (an oracle-only file): a method the runs already hold
+    keeps its row — its Dice must agree, but its CPU times stay the main run's, so a case's
+    first grow is compared with the FastGrowCut of the same run (session 9's table took the
+    default's times of 19 cases from the 11-method ceiling run: 3D nuclei 0.082 s and brain2
+    0.075 s there, 0.045 s and 0.041 s in all30, beside all30's FastGrowCut)."""
     for case, by in cases.items():
         if runs.groups.get(case, group) != group:
             raise InputError(f"{path}: case {case!r} is in group {group} here and "
@@ -117,7 +122,8 @@ def _merge_group(runs: Runs, path: Path, group: str, cases: dict) -> None:
             if method in have and have[method]["dice"] != res["dice"]:
                 raise InputError(f"{path}: case {case!r}, method {method!r} differs from an "
                                  "earlier file's run; give only one of them")
-            have[method] = res
+            if not (keep and method in have):
+                have[method] = res
 
 
 def dice_at(res: dict, r: int) -> float:

@@ -226,3 +226,20 @@ def test_reads_what_interactive_bench_writes(tmp_path):
         out.stdout, "issue: a seed voxel never changes label")
     assert _row(out.stdout, "issue: after 2 rounds ≥ best peer + 0.03")
     assert sum(ln.startswith("| tuning | synthetic: ") for ln in out.stdout.splitlines()) == 4
+
+
+def test_an_oracle_run_does_not_replace_the_main_runs_times(tmp_path):
+    """The first-grow target compares the default with the FastGrowCut of the same run: an
+    oracle-only file's rows of a method the main run holds (same Dice) keep the main run's
+    CPU times (session 9's table took 19 cases' default times from the ceiling run)."""
+    a = _bench_json(tmp_path / "a.json", {"tuning": TUNING, "held_out_6": HELD_OUT_6})
+    older = json.loads(json.dumps({"tuning": TUNING}))
+    older["tuning"]["shared CT organs"]["adaptive"]["first_cpu_s"] = 9.0   # > FastGrowCut's 5.0
+    b = _bench_json(tmp_path / "older.json", older)
+    name = "issue: first grow no slower than FastGrowCut (one cold grow per case)"
+    alone, merged = _run(a), _run(a, "--oracle-from", b)
+    assert alone.returncode == 0 and merged.returncode == 0, merged.stderr
+    # slower than FastGrowCut: the lesion (0.05 vs 0.04 s) and atlas A (2.0 vs 1.5 s); the CT's
+    # 0.9 vs 5.0 s stays met (the older file's 9.0 s made it 1 of 4)
+    assert "| **2 of 4** |" in _row(alone.stdout, name)
+    assert _row(merged.stdout, name) == _row(alone.stdout, name)
