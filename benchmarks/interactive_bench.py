@@ -106,6 +106,7 @@ if str(REPO) not in sys.path:
 
 from tagcast.segmentation import GROW_DEFAULT_METHOD, GROW_METHODS, SeedGrower  # noqa: E402
 
+from benchmarks import cpu_settle  # noqa: E402
 from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import real_scans  # noqa: E402
 
@@ -361,6 +362,7 @@ def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
     ids = [int(i) for i in np.unique(truth) if i != 0]
     offsets = _disc_offsets(spacing)
     seeds = gc.draw_seeds(truth, occupied=occupied)
+    cpu_settle.settle()     # the previous method's BLAS threads must not count as this one's
     c0 = time.process_time()
     grow = factory(img, spacing)
     pred = grow(seeds)
@@ -630,6 +632,7 @@ def timing(n, factories):
         if hasattr(factory(img[:8], (1.0, 1.0, 1.0)), "exact"):  # tagcast: compile the kernels
             crop = slice(max(x - 8, 0), x + 8)           # (numba's one-time JIT) before timing
             factory(img[crop], (1.0, 1.0, 1.0))(seeds[crop])
+        cpu_settle.settle()
         c0 = time.process_time()
         grow = factory(img, (1.0, 1.0, 1.0))
         grow(seeds)

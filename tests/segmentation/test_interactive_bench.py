@@ -130,3 +130,20 @@ def test_every_method_named_on_the_command_line_is_timed(tmp_path):
     timed = json.loads((tmp_path / "t.json").read_text())["timing"]
     assert set(timed) == {"growcut", "watershed"}
     assert "| growcut |" in out.stdout.split("First grow and re-grow")[1]
+
+
+def test_every_timed_first_grow_waits_for_the_process_to_go_quiet(monkeypatch):
+    # the random walker's BLAS threads spun on and were charged to the next method's first grow
+    order = []
+    monkeypatch.setattr(ib.cpu_settle, "settle", lambda: order.append("settle"))
+    real = ib.method_factories(["watershed"])["watershed"]
+
+    def factory(img, spacing):
+        order.append("first grow")
+        return real(img, spacing)
+
+    ib.run_protocol(factory, ib.gc.touching_case(n=16), rounds=1, noc_cap=1)
+    assert order == ["settle", "first grow"]
+    order.clear()
+    ib.timing(12, {"watershed": factory})
+    assert order[-2:] == ["settle", "first grow"] and order.count("settle") == 1   # the timed one
