@@ -193,9 +193,7 @@ def names_table(args, labels):
     else:
         lut = labels.metadata.get("lut") or LookupTable()
         lut = lut.copy()
-    for v in values:
-        if v not in lut.entries:
-            lut.entries.update(LookupTable.for_values([v]).entries)
+    lut.add_missing(values)    # beside named rows: the viewer's new-row colours
     return lut
 
 

@@ -71,13 +71,50 @@ def farthest_colour(in_use) -> tuple[float, float, float, float]:
     """The palette colour (opaque RGBA) whose smallest ΔE00 to the sRGB colours ``in_use`` (an
     iterable of 3- or 4-tuples; alpha ignored) is largest; the palette's first when none is in
     use.  Deterministic: ties go to the palette's order."""
+    return _farthest(in_use)[0]
+
+
+def _farthest(in_use) -> tuple[tuple[float, float, float, float], float]:
+    """(:func:`farthest_colour`, its smallest ΔE00 to ``in_use``; inf when none is in use)."""
     used = np.array([tuple(c)[:3] for c in in_use], float).reshape(-1, 3)
     if len(used) == 0:
-        rgb = PALETTE[0]
+        rgb, gap = PALETTE[0], float("inf")
     else:
-        d = delta_e00(srgb_to_lab(PALETTE)[:, None, :], srgb_to_lab(used)[None, :, :])
-        rgb = PALETTE[int(np.argmax(d.min(axis=1)))]    # argmax: the first of equals
-    return (float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0)
+        d = delta_e00(srgb_to_lab(PALETTE)[:, None, :], srgb_to_lab(used)[None, :, :]).min(axis=1)
+        best = int(np.argmax(d))                          # argmax: the first of equals
+        rgb, gap = PALETTE[best], float(d[best])
+    return (float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0), gap
+
+
+#: the palette is used up when its farthest colour is closer than this (ΔE00) to one in use
+#: (the walk's "hard to tell apart" pair was 9.0): a row then takes its value's own
+#: golden-angle colour, so that a twentieth object does not repeat the palette's first
+USED_UP_DE00 = 10.0
+
+
+def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
+    """The colours of the rows ``lut`` lacks among the label ``values`` (0 skipped) — the one
+    rule for every row tagcast adds beside others: the viewer's New object, an island's pieces,
+    a value a LUT file does not name (CLI and viewer), and the colour the views and the Objects
+    tab give a value before an edit stores its row (``ViewerState.entry``,
+    ``LookupTable.rgba_array``).  In value order, each takes :func:`farthest_colour` from the
+    rows of ``values`` in focus, the ``background`` and the rows given before it (its
+    golden-angle colour once the palette is used up: :data:`USED_UP_DE00`).  A whole table for
+    labels from a file without colours is not this rule's: it is
+    :meth:`tagcast.model.lut.LookupTable.for_values` (golden-angle, by value, unlimited in
+    number).  {value: RGBA}."""
+    from tagcast.model.lut import default_colour
+
+    wanted = sorted({int(v) for v in values} - {0})
+    missing = [v for v in wanted if v not in lut.entries]
+    in_use = [lut.entries[v].rgba for v in wanted if v in lut.entries and lut.entries[v].in_focus]
+    in_use.append(tuple(background)[:3])
+    out = {}
+    for v in missing:
+        rgba, gap = _farthest(in_use)
+        out[v] = rgba if gap >= USED_UP_DE00 else default_colour(v)
+        in_use.append(out[v])
+    return out
 
 
 def new_object_colour(lut, values, background=(0.0, 0.0, 0.0)) -> tuple[float, float, float, float]:

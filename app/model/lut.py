@@ -108,9 +108,28 @@ class LookupTable:
         entry for every other label value.  An explicit ``--lut`` replaces this table."""
         own = labels.metadata.get("lut")
         lut = own.copy() if isinstance(own, LookupTable) else cls()
-        missing = [int(v) for v in labels.values[1:] if int(v) not in lut.entries]
-        lut.entries.update(cls.for_values(missing).entries)
+        lut.add_missing(labels.values)
         return lut
+
+    def add_missing(self, values, background=(0.0, 0.0, 0.0)) -> list[int]:
+        """Store a row ('label V') for every value of ``values`` (0 skipped) the table lacks;
+        the values added, in order (the caller bumps :attr:`revision` if the table is shown).
+        Colours: when the table has a row for none of ``values`` (labels from a file without
+        colours), :meth:`for_values`' golden-angle ones; else the new-row rule of
+        :func:`tagcast.model.distinct_colour.new_row_colours` — the same rule as the viewer's
+        New object, so a value a LUT file does not name is told apart from the ones it does."""
+        from tagcast.model.distinct_colour import new_row_colours
+
+        wanted = sorted({int(v) for v in np.asarray(values).ravel().tolist()} - {0})
+        missing = [v for v in wanted if v not in self.entries]
+        if not missing:
+            return []
+        if len(missing) == len(wanted):
+            self.entries.update(LookupTable.for_values(missing).entries)
+        else:
+            for v, rgba in new_row_colours(self, wanted, background).items():
+                self.entries[v] = LutEntry(v, f"label {v}", rgba)
+        return missing
 
     def copy(self) -> "LookupTable":
         return copy.deepcopy(self)
@@ -156,13 +175,20 @@ class LookupTable:
         for v in np.asarray(values).tolist():
             yield self.entries.get(int(v))
 
-    def rgba_array(self, values: np.ndarray) -> np.ndarray:
-        """(N, 4) float32 RGBA per compact ID; row 0 and unknown values are transparent/default."""
+    def rgba_array(self, values: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """(N, 4) float32 RGBA per compact ID; row 0 is transparent, a value without a row has
+        the colour its row will get (:func:`tagcast.model.distinct_colour.new_row_colours`
+        beside the table's other ``values``, as ``ViewerState.entry`` shows it)."""
         out = np.zeros((len(values), 4), np.float32)
+        new = None
         for i, e in enumerate(self._rows(values)):
             if i == 0:
                 continue
-            out[i] = e.rgba if e is not None else default_colour(int(values[i]))
+            if e is None and new is None:
+                from tagcast.model.distinct_colour import new_row_colours
+
+                new = new_row_colours(self, values, background)
+            out[i] = e.rgba if e is not None else new[int(values[i])]
         return out
 
     def focus_array(self, values: np.ndarray) -> np.ndarray:

@@ -66,9 +66,7 @@ def scene_lut(labels: LabelVolume | None, lut=None) -> LookupTable:
         from tagcast.model.lut_files import load_lut_arg
 
         lut = load_lut_arg(str(lut), labels)     # the labels: `totalseg` picks the CT or MR names
-    for v in labels.values[1:]:
-        if int(v) not in lut.entries:
-            lut.entries[int(v)] = LookupTable.for_values([int(v)]).entries[int(v)]
+    lut.add_missing(labels.values)     # beside named rows: the viewer's new-row colours
     return lut
 
 

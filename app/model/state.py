@@ -349,14 +349,19 @@ class ViewerState:
         return [int(v) for v in self.labels.values[1:] if int(v) not in unused]
 
     def entry(self, value) -> LutEntry:
-        """The LUT entry of a label value; a default-coloured one, *not stored*, when the LUT lacks
-        it (an edit stores it through the undo history, so undo removes it again).
+        """The LUT entry of a label value; a new one, *not stored*, when the LUT lacks it (in the
+        colour :func:`tagcast.model.distinct_colour.new_row_colours` gives it, as New object and
+        the views do) (an edit stores it through the undo history, so undo removes it again).
 
         Raises TagcastError for 0 (the anonymous context has no row) and for non-integers."""
         value = label_value(value)
         e = self.lut.entries.get(value)
-        if e is None:
-            e = LookupTable.for_values([value]).entries[value]
+        if e is None:      # the colour its row will get: the new-row rule beside the objects shown
+            from tagcast.model.distinct_colour import new_row_colours
+
+            rgba = new_row_colours(self.lut, [*self.object_values(), value],
+                                   self.settings.background)[value]
+            e = LutEntry(value, f"label {value}", rgba)
         return e
 
     def effective_settings(self) -> RenderSettings:

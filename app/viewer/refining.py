@@ -18,7 +18,6 @@ from tagcast.errors import TagcastError
 def adopt(state, refinement) -> None:
     """Make the refined target level the state's volume and labels (the renderer holds it
     already); the crosshair keeps its place, the LUT gets rows for values new at this level."""
-    from tagcast.model.lut import LookupTable
 
     old = np.array(state.volume.data.shape[:3], float)
     new = np.array(refinement.volume.data.shape[:3])
@@ -27,9 +26,7 @@ def adopt(state, refinement) -> None:
     state.volume = refinement.volume
     state.labels = refinement.labels
     if state.labels is not None:
-        missing = [int(v) for v in state.labels.values[1:] if int(v) not in state.lut.entries]
-        if missing:
-            state.lut.entries.update(LookupTable.for_values(missing).entries)
+        if state.lut.add_missing(state.labels.values, state.settings.background):
             state.lut.revision += 1
     state.volume_revision += 1
     state.labels_changed(None)

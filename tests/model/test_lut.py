@@ -47,7 +47,10 @@ def test_gpu_arrays_follow_compact_ids():
     assert rgba[0].tolist() == [0, 0, 0, 0]                              # anonymous
     assert rgba[2].tolist() == [1, 0, 0, 0.5]                            # value 5
     assert rgba[4].tolist() == [0, 1, 0, 1]                              # value 70000
-    assert np.allclose(rgba[3], default_colour(12))                      # not in the table
+    # not in the table: the colour its row will get (the new-row rule, as ViewerState.entry)
+    from tagcast.model.distinct_colour import new_row_colours
+
+    assert np.allclose(rgba[3], new_row_colours(lut, values)[12])
     assert lut.focus_array(values).tolist() == [False, False, True, True, True]   # -3 has alpha 0
     assert lut.mode_array(values).tolist() == [0, OBJECT_MODES.index("mip"), 0, 0, OBJECT_MODES.index("iso")]
     assert lut.ramp_array(values)[4].tolist() == [100.0, 300.0]

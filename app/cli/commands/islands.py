@@ -97,7 +97,6 @@ def run(args) -> int:
     from tagcast import io as tio
     from tagcast.cli import seed_layer
     from tagcast.model import label_edits as le
-    from tagcast.model.lut import LookupTable
 
     # --force replaces an earlier output, never the input (`islands X -o X --force` rewrote X)
     refuse_an_input_as_output((("OUT", args.output),), (("LABELS", args.labels), ("--lut", args.lut)))
@@ -131,8 +130,9 @@ def run(args) -> int:
         top += n_new
         _, made = le.split_islands(part, v, news, min_voxels=args.min_voxels,
                                    connectivity=args.connectivity, found=found)
-        for n, (nv, _) in enumerate(made, start=2):
-            lut.entries[nv] = replace(LookupTable.for_values([nv]).entries[nv], name=le.piece_name(base.name, n))
+        for n, (nv, _) in enumerate(made, start=2):     # the viewer's new-row colours
+            lut.add_missing([*lut.entries, nv])
+            lut.entries[nv] = replace(lut.entries[nv], name=le.piece_name(base.name, n))
         pieces[v] = [nv for nv, _ in made]
         if len(sizes) and sizes[0] < args.min_voxels:     # every piece removed
             gone.add(v)

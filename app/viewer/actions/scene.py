@@ -78,9 +78,7 @@ def complete_lut(state: ViewerState) -> None:
     """Give every label value a LUT row (default colour) so the table lists all objects."""
     if state.labels is None:
         return
-    missing = [int(v) for v in state.labels.values[1:] if int(v) not in state.lut.entries]
-    if missing:
-        state.lut.entries.update(LookupTable.for_values(missing).entries)
+    if state.lut.add_missing(state.labels.values, state.settings.background):
         state.lut.revision += 1
 
 

@@ -17,7 +17,6 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import labels as label_table
-from tagcast.model.distinct_colour import new_object_colour
 from tagcast.model.labels import LabelVolume
 from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.state import ViewerState, label_value
@@ -332,14 +331,13 @@ def add_value(state: ViewerState, value: int) -> int:
 def lut_row(state: ViewerState, value: int, name: str | None = None) -> LutEntry:
     """The LUT row of ``value``: the table's own, or a new one named ``name`` (not stored: the
     caller stores it as part of its undo step) in the palette colour farthest from the colours
-    of the objects in focus and the background (:mod:`tagcast.model.distinct_colour`:
-    the value's golden-angle colour could all but repeat another object's)."""
+    of the objects in focus and the background (the new-row rule,
+    :func:`tagcast.model.distinct_colour.new_row_colours`: the value's golden-angle colour could
+    all but repeat another object's)."""
     e = state.lut.entries.get(int(value))
-    if e is None:
-        e = LookupTable.for_values([int(value)]).entries[int(value)]
-        e = replace(e, rgba=new_object_colour(state.lut, state.object_values(),
-                                                 state.settings.background),
-                    name=name or e.name)
+    if e is None:      # ViewerState.entry's row: the colour the views already give the value
+        e = state.entry(int(value))
+        e = replace(e, name=name or e.name)
     return e
 
 
