@@ -166,10 +166,16 @@ def _with_cut_markers(kept, markers):
 
 
 def _load_on_grid(tio, path, vol, what):
+    """The labels ``path`` (the option ``what``) on IMAGE's grid, with what their reader noticed
+    (a SEG's overlap rule, a cropped .seg.nrrd) printed as stats, view, render and convert
+    print it, naming the option: three label files can come in."""
     try:
-        return tio.load_labels(path, like=vol)
+        labels = tio.load_labels(path, like=vol)
     except TagcastError as err:
         raise TagcastError(f"{what}: {err}") from None
+    for warning in (labels.metadata or {}).get("warnings") or []:
+        sys.stderr.write(f"tagcast: warning: {what} {path}: {warning}\n")
+    return labels
 
 
 def run(args) -> int:
