@@ -74,11 +74,13 @@ def _validate_image(image):
     if np.iscomplexobj(img):   # the cast below would drop the imaginary part without a word
         raise SegmentationError(f"image must be real, got dtype {img.dtype}; grow on its "
                                 "magnitude (numpy.abs) or its real part")
-    if not np.isfinite(img).all():
+    floating = img.dtype.kind == "f"   # integers and bools are finite, in float32 too
+    if floating and not np.isfinite(img).all():
         raise SegmentationError("image has NaN or infinite values; replace them first")
     with np.errstate(over="ignore"):
         img32 = img.astype(np.float32, copy=False)
-    if not np.isfinite(img32).all():   # finite float64 beyond float32's range (±3.4e38)
+    # finite float64 beyond float32's range (±3.4e38); float16 and float32 cannot overflow
+    if floating and img.dtype.itemsize > 4 and not np.isfinite(img32).all():
         raise SegmentationError(f"image values reach {float(np.abs(img).max()):.3g}, beyond the "
                                 "float32 range (±3.4e38) grow works in; rescale the image first")
     return img32

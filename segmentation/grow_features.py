@@ -40,28 +40,43 @@ def sigmas(spacing, scale):
     return tuple(scale * spacing.min() / spacing)
 
 
-_SLAB = 32      # slices per slab of the filters: a cancel check between slabs
+_SLAB = 32      # slices per slab of the filters, at least: a cancel check between slabs
+_SLAB_VOXELS = 1 << 22   # voxels per slab, at least: a slab of a small crop is not worth its halo
 _TRUNCATE = 4.0  # scipy's default Gaussian truncation, in σ
+
+
+def slab_slices(shape) -> int:
+    """Slices per slab of :func:`slabwise` for a volume of ``shape``: :data:`_SLAB`, or more
+    where the slices are small, so that a slab holds at least :data:`_SLAB_VOXELS` voxels.
+    A slab recomputes a halo of the kernel's reach on both sides (6-10 slices of 32 at the
+    grow's σ) and its filters run once more from Python: a first grow's features took 1.15×
+    the time of one pass over the whole volume on the four cases of 91-127 slices measured
+    (docs/grow.md, "Fixed costs, fourth pass"); a cancel check every 4 M voxels (~0.1-0.3 s of
+    filters on this machine) is often enough."""
+    per_slice = max(int(np.prod(shape[1:], dtype=np.int64)), 1)
+    return max(_SLAB, -(-_SLAB_VOXELS // per_slice))
 
 
 def slabwise(fn, image, sigma0, *, check=None, out_dtype=np.float32, n_out=None):
     """``fn(image)`` computed in slabs along axis 0, with a halo of the Gaussian's reach.
 
-    Exact for separable Gaussian filters with scipy's truncation (the halo covers the kernel
-    radius), and ``check`` (a callable that may raise, e.g. on cancel) runs between slabs, so
-    a long filter on a big volume never blocks a cancel for more than one slab.  With
+    Slabs of :func:`slab_slices` slices.  Exact for separable Gaussian filters with scipy's
+    truncation (the halo covers the kernel radius), and ``check`` (a callable that may raise,
+    e.g. on cancel) runs between slabs, so a long filter on a big volume never blocks a cancel
+    for more than one slab.  With
     ``n_out``, ``fn`` returns that many arrays and so does this (a tuple).
     """
     n = image.shape[0]
     one = n_out is None
-    if n <= 2 * _SLAB or check is None:
+    slab = slab_slices(image.shape)
+    if n <= 2 * slab or check is None:
         res = (fn(image),) if one else fn(image)
         res = tuple(r.astype(out_dtype, copy=False) for r in res)
         return res[0] if one else res
     halo = int(_TRUNCATE * sigma0 + 0.5) + 1
     outs = tuple(np.empty(image.shape, out_dtype) for _ in range(1 if one else n_out))
-    for lo in range(0, n, _SLAB):
-        hi = min(lo + _SLAB, n)
+    for lo in range(0, n, slab):
+        hi = min(lo + slab, n)
         a, b = max(lo - halo, 0), min(hi + halo, n)
         res = fn(image[a:b])
         for out, r in zip(outs, (res,) if one else res):

@@ -185,10 +185,12 @@ def test_overwrite_grows_over_other_objects():
     assert not np.any(out == 40) and np.all(out[labels == 40] == 7)
 
 
-def test_slabwise_filters_equal_the_whole_volume_and_check_between_slabs():
+def test_slabwise_filters_equal_the_whole_volume_and_check_between_slabs(monkeypatch):
     from scipy import ndimage as ndi
+    from tagcast.segmentation import grow_features
     from tagcast.segmentation.grow_features import slabwise
 
+    monkeypatch.setattr(grow_features, "_SLAB_VOXELS", 0)   # slabs of 32 slices however small
     img = np.random.default_rng(2).normal(0, 1, (100, 12, 10)).astype(np.float32)
     calls = []
     got = slabwise(lambda a: ndi.gaussian_gradient_magnitude(a, 0.7), img, 0.7,
@@ -197,7 +199,10 @@ def test_slabwise_filters_equal_the_whole_volume_and_check_between_slabs():
     assert len(calls) == 4  # 100 slices in slabs of 32
 
 
-def test_cancel_during_the_features_of_a_big_volume():
+def test_cancel_during_the_features_of_a_big_volume(monkeypatch):
+    from tagcast.segmentation import grow_features
+
+    monkeypatch.setattr(grow_features, "_SLAB_VOXELS", 0)   # as a big volume: slabs of 32
     img = np.random.default_rng(3).normal(0, 1, (96, 16, 16)).astype(np.float32)
     seeds = np.zeros(img.shape, np.int8)
     seeds[5, 5, 5] = 1
