@@ -87,18 +87,25 @@ def test_an_islands_button_is_refused_before_the_pieces_are_looked_for(ui, butto
 
 def test_the_statistics_say_which_level_their_voxels_are(ui, tmp_path):
     """The Stats table of the 4 GB file counted level-3 voxels (2 372 605 for the body) under
-    'voxels' with no word of it; the status line now says the level and its voxels' size."""
+    'voxels' with no word of it; the status line now says the level and its voxels' size while
+    level 0 is measured (viewer.level0_stats), then that the table is level 0's."""
     from tagcast.viewer.editor import statistics
+
+    from tests.waiting import HANG_S
 
     st = ui.state
     fine = fine_levels(st)
     rows = statistics.compute_stats(st)
     f = fine.factor
     assert st.status == (f"statistics of 2 objects (on level {fine.level}, whose voxels are "
-                         f"{f}×{f}×{f} of the file's)")
+                         f"{f}×{f}×{f} of the file's; measuring full resolution...)")
     assert sum(r.voxels for r in rows) == int((st.labels.ids > 0).sum())   # coarse voxels
+    o = statistics.lt.options(st, statistics.Tool.STATISTICS, statistics.StatsOptions)
+    assert o.level0.wait(HANG_S) and o.level0.error is None
     statistics.export_csv(st, str(tmp_path / "s.csv"))
-    assert st.status.endswith(f"(on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's)")
+    assert st.status.endswith("(measured on level 0, the file's full resolution)")
+    level0 = fine.label_readers[0].read(tuple(slice(0, n) for n in fine.shape0))
+    assert sum(r.voxels for r in o.rows) == int((level0 > 0).sum())        # the file's voxels
 
 
 def test_the_objects_table_says_its_ml_are_the_coarse_levels(ui):

@@ -28,6 +28,9 @@ class StatsOptions:
     labels_revision: int | None = None
     path: str = ""
     reveal: bool = False    # scroll the panel to the whole table at its next frame (Compute)
+    #: a brick-cache scene's full-resolution measurement (viewer.level0_stats), None elsewhere
+    level0: object = None
+    on_level0: bool = False  # the rows are level 0's (the file's full resolution)
 
 
 def compute_stats(state: ViewerState) -> list:
@@ -38,9 +41,45 @@ def compute_stats(state: ViewerState) -> list:
     image = state.volume.data if state.volume is not None and state.volume.data.ndim == 3 else None
     rows = label_stats(lab, image)      # empty objects too, as tagcast stats lists them
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
-    o.rows, o.labels_revision, o.reveal = rows, state.labels_revision, True
+    o.rows, o.labels_revision, o.reveal, o.on_level0 = rows, state.labels_revision, True, False
+    from tagcast.viewer import level0_stats
+
+    o.level0 = level0_stats.start_for(state)   # a brick-cache scene: measured again at level 0
     state.status = f"statistics of {count(len(rows), 'object')}{_level_note(state)}"
     return rows
+
+
+def poll_level0(state: ViewerState) -> bool:
+    """Every frame: once the full-resolution measurement is done, its rows replace the coarse
+    level's (True then).  Rows of labels changed since Compute are not put in."""
+    o = lt.options(state, Tool.STATISTICS, StatsOptions)
+    job = o.level0
+    if job is None or o.on_level0 or job.rows is None:
+        return False
+    if o.labels_revision != state.labels_revision:
+        return False
+    o.rows, o.on_level0 = job.rows, True
+    state.status = f"statistics of {count(len(o.rows), 'object')}{_level_note(state)}"
+    return True
+
+
+def level0_line(state: ViewerState) -> str:
+    """The line under Compute in a brick-cache scene: measuring full resolution (and how far),
+    measured, or why not ('' elsewhere)."""
+    o = lt.options(state, Tool.STATISTICS, StatsOptions)
+    job = o.level0
+    if job is None or not o.rows:
+        return ""
+    if o.on_level0:
+        return "measured on level 0 (the file's full resolution)"
+    from tagcast.viewer.fine_levels import fine_levels
+
+    fine = fine_levels(state)
+    level = f"level {fine.level}" if fine is not None else "the shown level"
+    if job.error:
+        return f"level 0 could not be measured: {job.error}; the table is {level}'s"
+    return (f"measuring full resolution (level 0)... {100 * job.fraction:.0f} %; until then the "
+            f"table is {level}'s, an estimate")
 
 
 def _level_note(state: ViewerState) -> str:
@@ -51,8 +90,12 @@ def _level_note(state: ViewerState) -> str:
     fine = fine_levels(state)
     if fine is None:
         return ""
+    o = lt.options(state, Tool.STATISTICS, StatsOptions)
+    if o.on_level0:
+        return " (measured on level 0, the file's full resolution)"
     f = fine.factor
-    return f" (on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's)"
+    note = f" (on level {fine.level}, whose voxels are {f}×{f}×{f} of the file's"
+    return note + ("; measuring full resolution...)" if o.level0 is not None else ")")
 
 
 def set_stats_path(state: ViewerState, path: str) -> None:
@@ -75,6 +118,12 @@ def export_csv(state: ViewerState, path: str, *, force: bool = False):
     o = lt.options(state, Tool.STATISTICS, StatsOptions)
     if o.labels_revision != state.labels_revision or not o.rows:
         compute_stats(state)
+    poll_level0(state)
+    if o.level0 is not None and not o.on_level0 and o.level0.error is None:
+        # a CSV is read as the file's figures: not the coarse level's estimate
+        raise TagcastError(f"the statistics are being measured at full resolution "
+                           f"({100 * o.level0.fraction:.0f} %); export when the table says "
+                           "'measured on level 0'")
     names = {r.value: lt.name(state, r.value) for r in o.rows}
     out = atomic_write_text(path, stats_csv(o.rows, names), force=force)
     state.status = f"saved the statistics of {count(len(o.rows), 'object')} to {out}{_level_note(state)}"
@@ -106,6 +155,7 @@ class StatisticsEffect(lt.LabelToolEffect):
 
     def draw_options(self, ui, imgui, st: ViewerState, ed: EditorState) -> None:
         o = lt.options(st, self.tool, StatsOptions)
+        poll_level0(st)
         why = None if st.labels is not None else NO_LABELS
         disabled.begin(imgui, why)
         if imgui.button("Compute##stats"):
@@ -115,6 +165,9 @@ class StatisticsEffect(lt.LabelToolEffect):
         if o.rows and o.labels_revision != st.labels_revision:
             imgui.same_line()
             imgui.text_disabled("(the labels changed since: Compute again)")
+        if level0_line(st):
+            imgui.text_wrapped(level0_line(st))
+            ui._rect(imgui, "edit:stats_level0")
         # the export row before the table (41 rows push anything under it off the screen), the
         # path as wide as leaves room for the button and the switch
         style = imgui.get_style()
