@@ -40,21 +40,23 @@ def sigmas(spacing, scale):
     return tuple(scale * spacing.min() / spacing)
 
 
-_SLAB = 32      # slices per slab of the filters, at least: a cancel check between slabs
-_SLAB_VOXELS = 1 << 22   # voxels per slab, at least: a slab of a small crop is not worth its halo
+_SLAB = 32      # slices per slab of the filters: a cancel check between slabs
+_SLAB_VOXELS = 1 << 22   # a volume of at most this many voxels is filtered in one slab
 _TRUNCATE = 4.0  # scipy's default Gaussian truncation, in σ
 
 
 def slab_slices(shape) -> int:
-    """Slices per slab of :func:`slabwise` for a volume of ``shape``: :data:`_SLAB`, or more
-    where the slices are small, so that a slab holds at least :data:`_SLAB_VOXELS` voxels.
-    A slab recomputes a halo of the kernel's reach on both sides (6-10 slices of 32 at the
-    grow's σ) and its filters run once more from Python: a first grow's features took 1.15×
-    the time of one pass over the whole volume on the four cases of 91-127 slices measured
-    (docs/grow.md, "Fixed costs, fourth pass"); a cancel check every 4 M voxels (~0.1-0.3 s of
-    filters on this machine) is often enough."""
-    per_slice = max(int(np.prod(shape[1:], dtype=np.int64)), 1)
-    return max(_SLAB, -(-_SLAB_VOXELS // per_slice))
+    """Slices per slab of :func:`slabwise` for a volume of ``shape``: all of them (one slab)
+    when it holds at most :data:`_SLAB_VOXELS` voxels, else :data:`_SLAB`.  A slab recomputes
+    a halo of the kernel's reach on both sides (3-5 slices at the grow's σ) and its filters run
+    once more from Python: a first grow's features took 1.15× the time of one pass over the
+    whole volume on the four cases of 91-127 slices measured (docs/grow.md, "Fixed costs,
+    fourth pass"), and a pass over 4 M voxels (~0.1-0.3 s of filters on this machine) keeps
+    a cancel prompt.  Bigger volumes keep slabs of 32 slices: at 256³ slabs of 64 or one slab
+    were not faster (their bigger temporaries; same section)."""
+    if int(np.prod(shape, dtype=np.int64)) <= _SLAB_VOXELS:
+        return max(int(shape[0]), 1)
+    return _SLAB
 
 
 def slabwise(fn, image, sigma0, *, check=None, out_dtype=np.float32, n_out=None):

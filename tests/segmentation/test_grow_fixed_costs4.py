@@ -1,5 +1,5 @@
-"""Fixed costs of a first grow, fourth pass (docs/grow.md "Fixed costs, fourth pass"): the
-filters' slabs sized by voxels, not slices, and the image's finite check run once.  Counted
+"""Fixed costs of a first grow, fourth pass (docs/grow.md "Fixed costs, fourth pass"): a
+volume of ≤ 4 M voxels filtered in one slab, and the image's finite check run once.  Counted
 (filter calls, cancel checks, ``np.isfinite`` passes) and compared voxel for voxel; no clock."""
 
 from __future__ import annotations
@@ -26,15 +26,15 @@ def _count_slabs(shape, monkeypatch=None):
 
 def test_a_small_crop_is_filtered_in_one_call():
     # brain2 MR lesion's grid: 91 slices of 95 × 7 were three slabs of 32 slices
-    assert gf.slab_slices((91, 95, 7)) > 91
+    assert gf.slab_slices((91, 95, 7)) == 91
     assert _count_slabs((91, 95, 7)) == (1, 0)
 
 
-def test_big_slices_keep_slabs_of_32_and_small_ones_hold_4m_voxels():
-    assert gf.slab_slices((100, 512, 512)) == 32          # 8.4 M voxels a slab, as before
-    assert gf.slab_slices((256, 256, 256)) == 64          # the timing volume: 4 slabs, was 8
-    assert gf.slab_slices((1100, 64, 128)) == 512
-    assert _count_slabs((1100, 64, 128)) == (3, 3)         # slabs at 0, 512, 1024 (was 35)
+def test_big_volumes_keep_slabs_of_32_slices():
+    assert gf.slab_slices((100, 512, 512)) == 32          # 26 M voxels, as before
+    assert gf.slab_slices((256, 256, 256)) == 32          # the timing volume: 8 slabs, as before
+    assert gf.slab_slices((64, 256, 256)) == 64           # 4 M voxels: one slab
+    assert _count_slabs((1100, 64, 128)) == (35, 35)       # 9 M voxels: 35 slabs, a check each
 
 
 def test_slabbed_features_equal_one_pass(monkeypatch):
