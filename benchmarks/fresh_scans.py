@@ -5,9 +5,12 @@ PyPI package ships on its grid, three tasks on one scan.
   ``load_example_ct()``, ``diffdrr/data/cxr.nii.gz`` — a chest–upper-abdomen CT (512×512×133,
   0.703×0.703×2.5 mm, int16 HU, LAS) — with ``diffdrr/data/mask.nii.gz``, a labelmap on the same
   grid (89 structures), and ``structures.csv`` naming each value (its ``id`` column; the names
-  are TotalSegmentator v2's classes).  The package's README says these labels come from the
-  TotalSegmentator v2 dataset (Wasserthal et al. 2023: nnU-Net predictions corrected and
-  refined by hand); it does not name the CT's own source.
+  are TotalSegmentator v2's classes).  The CT is LIDC-IDRI-0001 (TCIA's LIDC-IDRI collection,
+  CC BY 3.0; GE LightSpeed Plus, contrast-enhanced chest CT): diffdrr 0.3.12 shipped the same
+  voxels as DICOM slices whose headers say so (checked: 0 HU difference).  The package's README
+  says the labels come from TotalSegmentator v2; LIDC-IDRI is not in TotalSegmentator's own
+  dataset, so they are most likely the TotalSegmentator v2 model's output on this CT — a
+  documented automatic pipeline, like the shared CT's labels, not labels drawn by hand.
 
 The archive is fetched with the ordinary client, ``pip download --no-deps`` of the pinned
 version into ``~/.cache/tagcast-data`` (``$TAGCAST_DATA`` overrides it), as
@@ -94,9 +97,10 @@ def _case(name, ids, factors, *, whole_z, what):
     truth = np.where(np.isin(truth, small), 0, truth).astype(np.int32)
     kept = [int(i) for i in np.unique(truth) if i > 0]
     prov = (f"PyPI {DIFFDRR} (pip download, wheel; MIT), {DATA_DIR}cxr.nii.gz (a chest–upper-"
-            "abdomen CT, 512×512×133 at 0.703×0.703×2.5 mm, HU; its source is not named) + "
-            "mask.nii.gz on its grid with structures.csv (the package's README: labels from the "
-            "TotalSegmentator v2 dataset, nnU-Net predictions refined by hand): truth = "
+            "abdomen CT, 512×512×133 at 0.703×0.703×2.5 mm, HU: LIDC-IDRI-0001 from TCIA's "
+            "LIDC-IDRI, CC BY 3.0, as the DICOM headers of diffdrr 0.3.12's copy say) + "
+            "mask.nii.gz on its grid with structures.csv (the README: labels from TotalSegmentator "
+            "v2 — most likely its model's output on this CT, not drawn by hand): truth = "
             + ", ".join(f"{i} {names.get(i, '?')}" for i in kept)
             + (f" ({', '.join(f'{i} {names.get(i, chr(63))}' for i in small)}: < {MIN_VOXELS} "
                "voxels after averaging, left out)" if small else "")

@@ -46,7 +46,7 @@ def test_eighth_group_case_has_the_labels_its_package_ships(name):
     assert case.image.size <= 400_000              # the random walker runs on every one
     assert len(EXPECTED[name][2]) >= 5             # several objects per case
     assert "MIT" in case.provenance and "pip download" in case.provenance
-    assert "TotalSegmentator v2" in case.provenance
+    assert "TotalSegmentator v2" in case.provenance and "LIDC-IDRI-0001" in case.provenance
     # the protocol's first seeds reach every object and leave background dots
     seeds = gc.draw_seeds(case.truth, occupied=case.occupied)
     assert set(np.unique(seeds)) == set(EXPECTED[name][2]) | {0, gc.BACKGROUND}
