@@ -322,6 +322,10 @@ class ViewerState:
     _stats_key: object = None
     _empty: bool = False
     _empty_key: object = None
+    #: the 3D view showed the scan because no object had voxels (see keep_scan_as_context)
+    _scan_alone: bool = False
+    #: the user set "context" (Render tab): the viewer no longer turns it on by itself
+    context_chosen: bool = False
 
     # ---- derived, cached ---------------------------------------------------------------------
     def object_stats(self) -> ObjectStats:
@@ -376,7 +380,24 @@ class ViewerState:
             # no labelled voxel yet (e.g. the editor's first, empty object): the tagged modes
             # would draw nothing at all, so the scan stays visible until an object has voxels
             changes["mode"] = "baseline"
+            self._scan_alone = True
         return self.settings.replace(**changes) if changes else self.settings
+
+    def keep_scan_as_context(self) -> bool:
+        """Before a 3D frame: when the first object gets voxels after the view showed the scan
+        alone (objects made from strokes), turn "context" on — the scan stays, faint, around the
+        objects, instead of the view dropping from the whole scan to one small object on black
+        (docs/walk-session9.md: "after the first Accept the MR was gone from 3D").  Only while
+        the user has not set "context" themselves; said in the status line.  True when turned on."""
+        if not self._scan_alone or self.labels is None or self.labels_empty():
+            return False
+        self._scan_alone = False
+        if self.context_chosen or self.settings.context or self.settings.mode == "baseline":
+            return False
+        self.settings = self.settings.replace(context=True)
+        self.status = ("the scan stays in the 3D view as faint context around the objects "
+                       "(Render tab: untick 'context' to see the objects alone)")
+        return True
 
     def labels_empty(self) -> bool:
         """Whether the labels hold no object voxel (cached per labels revision)."""

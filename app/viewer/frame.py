@@ -180,6 +180,7 @@ class ViewerFrame:
         # new blocks on the GPU change the picture too
         refined, self._uploaded = self.refiner.step(st, self.renderer, self._uploaded,
                                                     self.last_render_stats)
+        st.keep_scan_as_context()       # the first object's voxels: the scan stays as context
         settings = st.effective_settings()
         key = (st.camera.key(), id(st.lut), st.lut.revision, _settings_key(settings),
                st.labels_revision, st.volume_revision, w, h, refined)

@@ -29,6 +29,8 @@ def set_setting(state: ViewerState, **changes) -> None:
 
         changes["transfer_function"] = default_transfer_function_for(state.volume)
     state.settings = state.settings.replace(**changes)
+    if "context" in changes:        # the user's choice: the viewer stops choosing it for them
+        state.context_chosen = True
 
 
 def load_tf_file(state: ViewerState, path) -> None:
