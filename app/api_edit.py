@@ -74,6 +74,56 @@ def _spacing_of_image(image):
     return tuple(float(s) for s in image.spacing) if isinstance(image, Volume) else None
 
 
+def _refuse_another_grid(image, labels, what: str = "labels") -> None:
+    """A loaded scan and a segmentation loaded without ``like=`` meet as two arrays: when their
+    grids differ (voxel size, origin, orientation), voxel i of one is not voxel i of the other
+    and every number would be silently wrong."""
+    from tagcast.io.load import _check_same_grid
+    from tagcast.model.labels import LabelVolume
+    from tagcast.model.volume import Volume
+
+    if not (isinstance(image, Volume) and isinstance(labels, LabelVolume)):
+        return
+    try:
+        _check_same_grid(labels.path or what, labels.ids.shape, labels.affine, image)
+    except TagcastError as err:
+        raise TagcastError(f"{err} (tagcast.load_labels(path, like=volume) says so when loading)") \
+            from None
+
+
+def _grow_spacing(spacing, ndim: int):
+    """``spacing`` as floats (the backend checks the count and sign), or a one-line error."""
+    if spacing is None:
+        return None
+    try:
+        return tuple(float(x) for x in np.asarray(spacing, dtype=object).ravel())
+    except (TypeError, ValueError):
+        raise TagcastError(f"spacing must be {ndim} positive numbers (mm per array axis), got "
+                           f"{spacing!r:.60}") from None
+
+
+def _check_background(background):
+    """A seed value (an integer) or None: 9.5 and "9" were taken as 9 without a word."""
+    if background is None:
+        return None
+    if isinstance(background, (bool, np.bool_)) or not isinstance(background, (int, np.integer)):
+        raise TagcastError(f"background must be a seed value (an integer) or None, got "
+                           f"{background!r:.60}")
+    return int(background)
+
+
+def _check_seed_values(seeds: np.ndarray) -> None:
+    """Seeds the grow can take: values within int64 (a uint64 value of 2**64 - 1 came back as
+    nothing, its object gone) and at least one unpainted voxel (else nothing is left to grow
+    and the "result" would be the seeds)."""
+    if seeds.dtype == np.uint64 and seeds.size and int(seeds.max()) >= 2 ** 63:
+        raise TagcastError(f"seed value {int(seeds.max())} is out of range: label values are "
+                           "64-bit signed integers (below 2**63); renumber the seeds")
+    if seeds.dtype.kind in "biu" and seeds.ndim in (2, 3) and seeds.size and bool(np.all(seeds != 0)):
+        raise TagcastError("every voxel is a seed: nothing is left to grow (the result would be "
+                           "the seeds); leave the voxels to grow unpainted (0)")
+
+
 def _labels_and_spacing(labels, spacing):
     return _label_array(labels), _spacing_of(labels, spacing, "LabelVolume")
 
@@ -91,11 +141,12 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     from tagcast import segmentation
 
     img = _image_array(image)
-    sp = _spacing_of(image, spacing, "Volume")
+    sp = _grow_spacing(_spacing_of(image, spacing, "Volume"), img.ndim)
     kw = {} if method is None else {"method": method}
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
-    seed_values, background = _seeds_to_grow(seeds, background)
+    _refuse_another_grid(image, seeds, "seeds")
+    seed_values, background = _seeds_to_grow(seeds, _check_background(background))
     back = None
     if _is_seed_layer(seeds):      # its markers (cut from / added to V): no seeds, kept out
         from tagcast.io.seed_codes import grow_records, put_back
@@ -103,6 +154,7 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
         seed_values, mask, back = grow_records(seed_values)
         if mask is not None:
             kw["mask"] = mask
+    _check_seed_values(np.asarray(seed_values))
     with _clean_errors():
         out = segmentation.grow_from_seeds(img, seed_values, background=background,
                                            spacing=sp, **kw)
@@ -251,6 +303,9 @@ def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> l
     from tagcast.model.labels import LabelVolume
     from tagcast.segmentation.editing import object_stats as _stats
 
+    if not isinstance(surface, (bool, np.bool_)):   # surface="no" is truthy: it was computed
+        raise TagcastError(f"surface must be True or False, got {surface!r:.60}")
+    _refuse_another_grid(image, labels)
     if isinstance(labels, LabelVolume):
         _spacing_of(labels, spacing, "LabelVolume")            # refuses spacing= beside its own
         img = None if image is None else _image_array(image)

@@ -143,11 +143,22 @@ def _check_file_target(target: Path, force: bool, label: str = "") -> None:
     """TagcastError for a folder, a missing parent folder, or an existing file without force."""
     if target.is_dir():
         raise TagcastError(f"is a folder{label}; give a file name to write", path=target)
-    if not target.parent.is_dir():
-        raise TagcastError(f"the folder {target.parent} does not exist{label}; create it first",
-                           path=target)
+    refuse_a_missing_folder(target, label)
     if target.exists() and not force:
         raise TagcastError(f"already exists{label}; use --force to overwrite it", path=target)
+
+
+def refuse_a_missing_folder(target: Path, label: str = "") -> None:
+    """TagcastError unless ``target``'s folder exists; a file where a folder of the path should
+    be is named as such ("create it first" cannot be done there)."""
+    parent = target.parent
+    if parent.is_dir():
+        return
+    for above in (parent, *parent.parents):
+        if above.exists() and not above.is_dir():
+            raise TagcastError(f"is a file, not a folder, so {target.name} cannot be written "
+                               f"under it{label}; give a path in a folder", path=above)
+    raise TagcastError(f"the folder {parent} does not exist{label}; create it first", path=target)
 
 
 #: longest output name: the file system's 255 bytes less the temporary's ``.tagcast-p<pid>-<hex>-``
@@ -191,9 +202,7 @@ def check_writable_folder(path, *, force: bool = False, what: str = "") -> Path:
     if target.exists() and not target.is_dir():
         raise TagcastError(f"exists and is not a folder{label}; give a folder name for the masks",
                            path=target)
-    if not target.parent.is_dir():
-        raise TagcastError(f"the folder {target.parent} does not exist{label}; create it first",
-                           path=target)
+    refuse_a_missing_folder(target, label)
     if target.is_dir():
         entries = sorted(os.listdir(target))
         others = [n for n in entries if not n.lower().endswith(FOLDER_FILE_SUFFIXES)

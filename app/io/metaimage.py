@@ -259,7 +259,7 @@ def write_detached(data: np.ndarray, affine: np.ndarray, path, *, force: bool = 
     text = header_text(np.asarray(data), affine, data_path.name, compressed_size=len(blob))
     try:
         return atomic_write_text(header_path, text, force=force)
-    except TagcastError:
+    except BaseException:   # a failed or interrupted (Ctrl+C) header: no voxel file without one
         data_path.unlink(missing_ok=True)
         raise
 

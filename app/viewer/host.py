@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import sys
 import time
 import traceback
@@ -170,6 +171,7 @@ class ViewerHost:
         writes ``stats`` JSON (per-frame wall and CPU ms) and returns; else it runs until closed."""
         self.scripted = frames is not None
         first_frame_s = None
+        shot_is_new = bool(screenshot) and not os.path.exists(screenshot)
         try:
             n = 0
             while frames is None or n < frames:
@@ -194,7 +196,12 @@ class ViewerHost:
                 summary.update(window_size=[ww, wh], framebuffer_size=[fw, fh],
                                renderer=self.ctx.info.get("GL_RENDERER", ""),
                                host=type(self).__name__)
-                atomic_write_text(stats, json.dumps(summary, indent=1), force=True)
+                try:
+                    atomic_write_text(stats, json.dumps(summary, indent=1), force=True)
+                except BaseException:   # all outputs or none: not the screenshot alone
+                    if shot_is_new:
+                        Path(screenshot).unlink(missing_ok=True)
+                    raise
         finally:
             self.close()
         return 0

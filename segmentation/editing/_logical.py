@@ -62,6 +62,9 @@ def logical(op, labels, a, b=None, *, overwrite=False):
     av = v.check_value(lab, a, "a", present=oper in ("subtract", "intersect"))
     obj = lab == av
     if oper == "invert":
+        if b is not None:   # it was ignored: a user who gave one meant another operation
+            raise v.EditingError("invert takes no modifier b (a becomes everything that was not "
+                                 "a); leave b=None, or choose copy, add, subtract or intersect")
         target, bv = ~obj, None
     else:
         mod, bv = _modifier(lab, b, oper)

@@ -59,6 +59,18 @@ def _joint(lab: np.ndarray, mm: float, spacing) -> np.ndarray:
     return out
 
 
+def _refuse_a_kernel_wider_than_the_labels(method: str, mm: float, shape, spacing) -> None:
+    """A kernel (or σ) beyond the labels' diagonal covers all of them from every voxel: it is
+    a typo (``mm=3e3``), and its footprint alone would not fit in memory (1e9 mm asked for
+    7 GB before the first voxel)."""
+    diagonal = math.sqrt(sum((n * s) ** 2 for n, s in zip(shape, spacing)))
+    if mm > diagonal:
+        what = "σ" if method in ("gaussian", "joint") else "kernel"
+        raise v.EditingError(f"{method} smoothing: a {mm:g} mm {what} is wider than the labels "
+                             f"({diagonal:.4g} mm across their diagonal); use at most "
+                             f"{diagonal:.4g} mm")
+
+
 def smooth(labels, value=None, *, method="median", mm=3.0, spacing=None):
     """Smooth one object (``value``) or every object of ``labels``.
 
@@ -96,6 +108,7 @@ def smooth(labels, value=None, *, method="median", mm=3.0, spacing=None):
     meth = v.check_choice(method, METHODS, "method")
     d = v.check_mm(mm)
     sp = v.check_spacing(spacing, lab.ndim)
+    _refuse_a_kernel_wider_than_the_labels(meth, d, lab.shape, sp)
     if meth == "joint":
         if value is not None:
             raise v.EditingError("joint smoothing smooths all objects together; leave value=None")

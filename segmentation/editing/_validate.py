@@ -31,6 +31,9 @@ def check_image(image, shape, name: str = "image") -> np.ndarray:
     img = np.asarray(image)
     if img.dtype == object or not (np.issubdtype(img.dtype, np.number) or img.dtype == bool):
         raise EditingError(f"{name} must be numeric, got dtype {img.dtype}")
+    if np.iscomplexobj(img):   # numpy would drop the imaginary part with only a warning
+        raise EditingError(f"{name} must be real, got dtype {img.dtype}; use its magnitude "
+                           "(numpy.abs) or its real part")
     if img.shape != tuple(shape):
         raise EditingError(f"{name} shape {img.shape} differs from the labels shape {tuple(shape)}; "
                            "they must be on the same grid")

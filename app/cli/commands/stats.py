@@ -91,6 +91,10 @@ def run(args) -> int:
     from tagcast.segmentation.editing import stats_csv
 
     check_csv(args)
+    if args.image is not None and _same_file(args.image, args.labels):
+        # the label values' own "intensity" statistics: nothing a user meant (exit 0 before)
+        raise TagcastError("--image names LABELS itself; give the scan the labels were drawn on "
+                           "with --image, or leave --image out", path=args.image)
     vol = tio.load_volume(args.image) if args.image is not None else None
     labels = tio.load_labels(args.labels, like=vol) if vol is not None else tio.load_labels(args.labels)
     if vol is not None and vol.data.ndim != labels.ids.ndim:
