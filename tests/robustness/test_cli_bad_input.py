@@ -27,6 +27,7 @@ from pathlib import Path
 import nibabel as nib
 import numpy as np
 import pytest
+from PIL import Image
 from tagcast.cli.main import main
 
 
@@ -35,7 +36,8 @@ NAMES = {"missing": "missing.nii.gz", "empty": "empty.nii.gz", "trunc": "truncat
          "truncraw": "truncated.nii", "text": "notes.nii.gz", "textnrrd": "junk.nrrd",
          "unknown": "scan.xyz", "emptydir": "emptydir", "other": "other_grid.nii.gz",
          "shifted": "shifted.nii.gz", "floatlab": "float_labels.nii.gz", "lab4d": "lab4d.nii.gz",
-         "img4d": "img4d.nii.gz"}
+         "img4d": "img4d.nii.gz", "flipped": "flipped_x.nii.gz", "lab2d": "labels_2d.png",
+         "textpng": "notes.png"}
 
 
 def _nii(path: Path, data, affine=None) -> Path:
@@ -60,6 +62,9 @@ def make_files(d: Path) -> None:
     _nii(d / "zeros.nii.gz", np.zeros(img.shape, np.uint8))
     _nii(d / NAMES["other"], lab[:-2])                                # another shape
     _nii(d / NAMES["shifted"], lab, np.diag([2.0, 1, 1, 1]))          # the same shape, 2 mm in x
+    _nii(d / NAMES["flipped"], lab, np.diag([-1.0, 1, 1, 1]))         # x runs the other way
+    Image.fromarray(lab[:, :, 3]).save(d / NAMES["lab2d"])             # one slice, as a PNG
+    (d / NAMES["textpng"]).write_text("not a picture\n")
     _nii(d / NAMES["floatlab"], lab.astype(np.float32) + 0.5)
     _nii(d / NAMES["img4d"], np.stack([img, img], -1))
     _nii(d / NAMES["lab4d"], np.stack([lab, lab], -1))
@@ -96,8 +101,9 @@ LABEL_SLOTS = {
     "stats LABELS --image": ["stats", "{X}", "--image", "{img}", "--csv", "{O}/s.csv"],
     "view --labels": ["view", "{img}", "--labels", "{X}", "--frames", "1", "--screenshot", "{O}/v.png"],
 }
-BAD_FILES = ["missing", "empty", "trunc", "truncraw", "text", "textnrrd", "unknown", "emptydir"]
-BAD_LABELS = ["other", "shifted", "floatlab", "lab4d"]
+BAD_FILES = ["missing", "empty", "trunc", "truncraw", "text", "textnrrd", "textpng", "unknown",
+             "emptydir"]
+BAD_LABELS = ["other", "shifted", "flipped", "lab2d", "floatlab", "lab4d"]
 BAD_IMAGES = ["img4d"]
 
 # commands that write; {Y} is the bad output path
