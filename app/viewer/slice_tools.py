@@ -37,8 +37,9 @@ def display_units(volume) -> str:
 
 
 def _level_note(st) -> str:
-    """`` (level 3)`` where the measurements are made on a brick-cache scene's coarse level (the
-    state's), which the slice pictures may show finer: said, never passed off as level 0."""
+    """`` (level 3)`` where a region's statistics are made on a brick-cache scene's coarse level
+    (the state's), which the slice pictures may show finer: said, never passed off as level 0
+    (the ruler needs no note: its mm do not depend on the level)."""
     from tagcast.viewer.fine_levels import fine_levels
 
     fine = fine_levels(st)
@@ -201,7 +202,9 @@ class SliceViews:
             a = measure.slice_point_to_voxel(m.view, *m.p0, m.index, shape)
             b = measure.slice_point_to_voxel(m.view, *m.p1, m.index, shape)
             m.mm = measure.distance_mm(vol.affine, a, b)
-            m.text = f"{m.mm:.1f} mm" + _level_note(st)
+            # no level note: the ends are continuous positions (never rounded to the level's
+            # voxels) and a level's affine is level 0's scaled, so the mm are level 0's
+            m.text = f"{m.mm:.1f} mm"
             return
         image_shape = slices.shape_of(shape, m.view)
         r0, c0 = (int(round(v)) for v in m.p0)

@@ -201,15 +201,29 @@ def test_values_the_state_table_lacks_are_drawn_as_background():
         assert compact(raw, values).tolist() == [[0, 1, 0], [2, 0, 1]]
 
 
-def test_measurements_on_the_coarse_level_say_so(ui):
+def test_region_statistics_on_the_coarse_level_say_so_and_the_ruler_is_level_0s(ui):
+    """A drawn box's statistics are the coarse level's, and say so; the ruler's ends are
+    continuous positions, so its mm are the same measured on level 0's grid: no note."""
+    from tagcast.model import measure
     from tagcast.viewer.slice_tools import Measurement
 
     tools_ = ui.frame_ui.slice_views
     st = ui.state
-    for kind in ("ruler", "box"):
-        m = Measurement(kind, "axial", int(st.cursor[2]), (1.0, 1.0), (5.0, 6.0))
-        tools_._measure(st, m)
-        assert m.text.endswith(f"(level {fine_levels(st).level})"), m.text
+    fine = fine_levels(st)
+    z = int(st.cursor[2])
+    box = Measurement("box", "axial", z, (1.0, 1.0), (5.0, 6.0))
+    tools_._measure(st, box)
+    assert box.text.endswith(f"(level {fine.level})"), box.text
+    ruler = Measurement("ruler", "axial", z, (1.3, 2.0), (17.6, 9.25))
+    tools_._measure(st, ruler)
+    assert "level" not in ruler.text, ruler.text
+    # the same two picture points on level 0's grid: through RAS mm into level-0 voxels
+    shape = st.volume.data.shape[:3]
+    ends = [st.volume.affine @ np.r_[measure.slice_point_to_voxel("axial", *p, z, shape), 1.0]
+            for p in (ruler.p0, ruler.p1)]
+    level0 = [np.linalg.solve(fine.affine0, e)[:3] for e in ends]
+    assert ruler.mm == pytest.approx(measure.distance_mm(fine.affine0, *level0), rel=1e-9)
+    assert ruler.text == f"{ruler.mm:.1f} mm"
 
 
 def test_a_plane_that_cannot_be_read_is_said_once_and_the_coarse_picture_stays(ui, monkeypatch):
