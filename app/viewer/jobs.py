@@ -103,6 +103,7 @@ class ProgressJob(BackgroundJob):
 
     fn: object
     fraction: float = 0.0
+    note: str = ""      # what the bar says after the percentage (e.g. that kernels compile first)
 
     def _progress(self, fraction) -> None:
         self.fraction = float(min(max(float(fraction), 0.0), 1.0))

@@ -286,9 +286,29 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
         return keep_cuts(out, kept)
 
     job.fn = run
+    if isinstance(grower, SeedGrower):
+        job.note = compile_note()
     ed.job = job.start()
-    state.status = "growing from the seeds..."
+    state.status = "growing from the seeds..." + (
+        f" ({job.note}: up to a few minutes, once; later grows load them)" if job.note else "")
     return ed.job
+
+
+def compile_note() -> str:
+    """'first grow: compiling kernels' when numba's cache holds none of the grow's kernels for
+    this tagcast (the first Grow after installing), else ''.  The CT walk (docs/walk-session10.md):
+    in a fresh install the first Grow sat at "grow 25%" for 2.5 minutes with no word why (``tagcast
+    grow`` says so on a terminal; the viewer said nothing).  Reads the cache's index files only."""
+    from tagcast import _numba_cache
+    from tagcast.cli.compile_notice import GROW_KERNELS
+
+    return "first grow: compiling kernels" if _numba_cache.uncached(GROW_KERNELS) else ""
+
+
+def bar_label(job) -> str:
+    """The grow bar's text: ``grow 25%``, with the job's note when it has one."""
+    text = f"grow {job.fraction * 100:.0f}%"
+    return f"{text}: {job.note}" if getattr(job, "note", "") else text
 
 
 def _regrown(state: ViewerState, settled) -> tuple[int, ...]:

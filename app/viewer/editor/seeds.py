@@ -151,8 +151,7 @@ class SeedsEffect(BrushEffect):
         cancel_w = imgui.calc_text_size("Cancel").x + 2 * imgui.get_style().frame_padding.x
         bar_w = imgui.get_content_region_avail().x - cancel_w - imgui.get_style().item_spacing.x
         if job is not None and (running or not job.taken) and ed.preview is None:
-            imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0),
-                               f"grow {job.fraction * 100:.0f}%")
+            imgui.progress_bar(job.fraction, imgui.ImVec2(bar_w, 0), grow_preview.bar_label(job))
         elif ed.preview is not None and ed.preview.alone is not None:
             # a grow of one object's seeds alone took the whole volume: say so where the
             # user looks, in the warning colour (the whole sentence in the tooltip)
