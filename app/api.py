@@ -28,6 +28,7 @@ from tagcast.api_edit import (  # noqa: F401 - re-exported
     logical,
     margin,
     object_stats,
+    refuse_another_grid,
     scissors,
     smooth,
     threshold,
@@ -153,6 +154,7 @@ def render(volume, labels=None, *, lut=None, mode: str = "snap", focus=None, obj
                                spacing=spacing, azimuth=azimuth, elevation=elevation, zoom=zoom,
                                mode=mode, background=background, step=step, labels=labels,
                                lut=lut)
+    refuse_another_grid(volume, labels)       # two loaded files: voxel i must be voxel i
     vol = scene.as_volume(volume, spacing=spacing)
     lab = scene.as_labels(labels, vol)
     table = scene.scene_lut(lab, lut)
@@ -189,6 +191,7 @@ def view(volume=None, labels=None, lut=None, *, spacing=None, size=(1280, 800)) 
         vol, lab, table = load_demo()
         table = scene.scene_lut(lab, lut) if lut is not None else table
     else:
+        refuse_another_grid(volume, labels)
         vol = scene.as_volume(volume, spacing=spacing)
         lab = scene.as_labels(labels, vol)
         table = scene.scene_lut(lab, lut) if lab is not None else None

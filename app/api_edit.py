@@ -74,7 +74,7 @@ def _spacing_of_image(image):
     return tuple(float(s) for s in image.spacing) if isinstance(image, Volume) else None
 
 
-def _refuse_another_grid(image, labels, what: str = "labels") -> None:
+def refuse_another_grid(image, labels, what: str = "labels") -> None:
     """A loaded scan and a segmentation loaded without ``like=`` meet as two arrays: when their
     grids differ (voxel size, origin, orientation), voxel i of one is not voxel i of the other
     and every number would be silently wrong."""
@@ -145,7 +145,7 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     kw = {} if method is None else {"method": method}
     if method is not None and method not in segmentation.GROW_METHODS:
         raise TagcastError(f"method {method!r}: use one of {', '.join(segmentation.GROW_METHODS)}")
-    _refuse_another_grid(image, seeds, "seeds")
+    refuse_another_grid(image, seeds, "seeds")
     seed_values, background = _seeds_to_grow(seeds, _check_background(background))
     back = None
     if _is_seed_layer(seeds):      # its markers (cut from / added to V): no seeds, kept out
@@ -275,6 +275,7 @@ def threshold(image, low=None, high=None, *, labels=None, value=None, overwrite=
     ``value`` new labels where that range (over background) became ``value``."""
     from tagcast.segmentation.editing import threshold as _threshold
 
+    refuse_another_grid(image, labels)
     lab = None if labels is None else _label_array(labels)
     with _clean_errors():
         return _threshold(_image_array(image), low, high, labels=lab, value=value, overwrite=overwrite)
@@ -305,7 +306,7 @@ def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> l
 
     if not isinstance(surface, (bool, np.bool_)):   # surface="no" is truthy: it was computed
         raise TagcastError(f"surface must be True or False, got {surface!r:.60}")
-    _refuse_another_grid(image, labels)
+    refuse_another_grid(image, labels)
     if isinstance(labels, LabelVolume):
         _spacing_of(labels, spacing, "LabelVolume")            # refuses spacing= beside its own
         img = None if image is None else _image_array(image)

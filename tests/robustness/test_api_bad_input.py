@@ -259,28 +259,35 @@ def files(tmp_path_factory):
     return d
 
 
+#: the API calls that pair a loaded scan with a loaded segmentation
+PAIRED = {
+    "grow": lambda vol, seeds: tagcast.grow(vol, seeds),
+    "object_stats": lambda vol, lab: tagcast.object_stats(lab, vol),
+    "threshold": lambda vol, lab: tagcast.threshold(vol, 0, 50, labels=lab, value=4),
+    "render": lambda vol, lab: tagcast.render(vol, lab, size=(32, 32)),
+}
+
+
 @pytest.mark.parametrize("grid", ["2 mm voxels", "shifted"])
-@pytest.mark.parametrize("call", ["grow", "object_stats"])
+@pytest.mark.parametrize("call", list(PAIRED))
 def test_a_loaded_segmentation_on_another_grid_than_the_scan_is_refused(files, grid, call):
     """Loaded without like=, a label file on another grid met the scan as two equal-shaped
-    arrays: the statistics and the grow came out of the wrong voxels, with no word."""
+    arrays: the statistics, the grow, the threshold and the picture came out of the wrong
+    voxels, with no word."""
     vol = tagcast.load_volume(files / "ct.nii.gz")
     kind = "seeds" if call == "grow" else "labels"
     lab = tagcast.load_labels(files / f"{kind} {grid}.nii.gz")
     with pytest.raises(TagcastError, match="grid does not match .*load_labels") as info:
-        getattr(tagcast, call)(vol, lab) if call == "grow" else tagcast.object_stats(lab, vol)
+        PAIRED[call](vol, lab)
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("call", ["grow", "object_stats"])
+@pytest.mark.parametrize("call", list(PAIRED))
 def test_a_loaded_segmentation_on_the_scans_grid_still_works(files, call):
     """The same grid stored another way (x flipped in the file and its affine) is the same grid
     after reading: accepted, and the result equals the one from the plain file."""
     vol = tagcast.load_volume(files / "ct.nii.gz")
     kind = "seeds" if call == "grow" else "labels"
-    same = tagcast.load_labels(files / f"{kind} same.nii.gz")
-    flipped = tagcast.load_labels(files / f"{kind} stored flipped.nii.gz")
-    if call == "grow":
-        assert np.array_equal(tagcast.grow(vol, same), tagcast.grow(vol, flipped))
-    else:
-        assert repr(tagcast.object_stats(same, vol)) == repr(tagcast.object_stats(flipped, vol))
+    same = PAIRED[call](vol, tagcast.load_labels(files / f"{kind} same.nii.gz"))
+    flipped = PAIRED[call](vol, tagcast.load_labels(files / f"{kind} stored flipped.nii.gz"))
+    assert np.array_equal(same, flipped) if isinstance(same, np.ndarray) else repr(same) == repr(flipped)
