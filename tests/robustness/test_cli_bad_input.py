@@ -184,6 +184,9 @@ OPTION_CASES = {
     # the labels given as their own --image gave "intensity" statistics of the label values, exit 0
     "stats --image = LABELS": (["stats", "{lab}", "--image", "{lab}", "--csv", "{O}/s.csv"],
                                "--image names LABELS itself"),
+    "render --demo and --labels": (["render", "--demo", "--labels", "{lab}", "-o", "{O}/r.png"], "--demo"),
+    "render --focus without labels": (["render", "{img}", "--focus", "1", "-o", "{O}/r.png"], "--focus"),
+    "view --stats without --frames": (["view", "{img}", "--stats", "{O}/v.json"], "--frames"),
     "view --screenshot = --stats": (["view", "{img}", "--frames", "1", "--screenshot", "{O}/v.png", "--stats",
                                      "{O}/v.png"], "name the same file"),
 }
