@@ -322,8 +322,9 @@ class ViewerState:
     _stats_key: object = None
     _empty: bool = False
     _empty_key: object = None
-    #: the 3D view showed the scan because no object had voxels (see keep_scan_as_context)
-    _scan_alone: bool = False
+    #: the labels (their id) the 3D view showed the scan alone for, no object having voxels
+    #: (see keep_scan_as_context); None when it did not
+    _scan_alone: object = None
     #: the user set "context" (Render tab): the viewer no longer turns it on by itself
     context_chosen: bool = False
 
@@ -380,7 +381,7 @@ class ViewerState:
             # no labelled voxel yet (e.g. the editor's first, empty object): the tagged modes
             # would draw nothing at all, so the scan stays visible until an object has voxels
             changes["mode"] = "baseline"
-            self._scan_alone = True
+            self._scan_alone = id(self.labels)
         return self.settings.replace(**changes) if changes else self.settings
 
     def keep_scan_as_context(self) -> bool:
@@ -388,10 +389,18 @@ class ViewerState:
         alone (objects made from strokes), turn "context" on — the scan stays, faint, around the
         objects, instead of the view dropping from the whole scan to one small object on black
         (docs/walk-session9.md: "after the first Accept the MR was gone from 3D").  Only while
-        the user has not set "context" themselves; said in the status line.  True when turned on."""
-        if not self._scan_alone or self.labels is None or self.labels_empty():
+        the user has not set "context" themselves, and only for objects drawn into those labels
+        (labels opened or restored over them are the user's own scene: left as they come); said
+        in the status line.  True when turned on."""
+        if self._scan_alone is None or self.labels is None or self.labels_empty():
             return False
-        self._scan_alone = False
+        # edited in place, or the editor's own empty labels made over none (New object, the
+        # first stroke) — not labels opened or restored over them
+        drawn = self._scan_alone == id(self.labels) or (
+            self._scan_alone == id(None) and (self.labels.metadata or {}).get("source") == "editor")
+        self._scan_alone = None
+        if not drawn:
+            return False
         if self.context_chosen or self.settings.context or self.settings.mode == "baseline":
             return False
         self.settings = self.settings.replace(context=True)

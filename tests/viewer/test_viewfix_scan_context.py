@@ -78,3 +78,17 @@ def test_a_scene_opened_with_objects_keeps_them_alone(gl_ctx, tmp_path, monkeypa
         assert not st.settings.context
     finally:
         ui.release()
+
+
+def test_labels_opened_over_the_scan_are_shown_as_they_come(gl_ctx, tmp_path, monkeypatch):
+    """Opening a label file (or a Restore) over the scan shown alone is the user's scene, not
+    an object drawn here: 'context' stays off, and the status line is not taken over."""
+    ui = _ui(gl_ctx, tmp_path, monkeypatch)
+    try:
+        st = ui.state
+        scene.replace_labels(st, synthetic_scene()[1])
+        st.status = "opened labels"
+        ui.frame()
+        assert not st.settings.context and st.status == "opened labels"
+    finally:
+        ui.release()
