@@ -310,27 +310,20 @@ def _preview(st: ViewerState):
 
 @contextmanager
 def _without_preview(st: ViewerState, *, region_write: bool = False):
-    """While the body saves, the state shows the labels and lookup table from before a grow
-    preview (the accepted work); afterwards the preview is on show again.  A write-back of a
-    brick-cache edit region refuses while a preview is on show, and reads more of the state
-    than the labels: there the preview is discarded instead (quietly: the seeds stay, and
-    Grow brings it back)."""
+    """While the body saves, the accepted work is what is saved (the labels and lookup table
+    from before a grow preview: :func:`tagcast.viewer.actions.files.accepted_only`).  A
+    write-back of a brick-cache edit region refuses while a preview is on show, and reads more
+    of the state than the labels: there the preview is discarded instead (quietly: the seeds
+    stay, and Grow brings it back)."""
     p = _preview(st)
-    if p is None or st.labels is not p.labels:      # no preview, or labels opened over it
-        yield
-        return
-    if region_write:
+    if p is not None and st.labels is p.labels and region_write:
         from tagcast.viewer.editor import grow_preview
 
         grow_preview.discard(st, quiet=True)
         yield
         return
-    shown, shown_lut = st.labels, st.lut
-    st.labels, st.lut = p.original, p.original_lut
-    try:
+    with files.accepted_only(st):
         yield
-    finally:
-        st.labels, st.lut = shown, shown_lut
 
 
 def _more(n: int) -> str:

@@ -85,3 +85,20 @@ def test_the_prompts_save_writes_the_accepted_labels_and_leaves_the_preview_on_s
     assert live.nothing_lost.save(st, str(out)), live.nothing_lost.message
     assert np.array_equal(load_labels(str(out), like=st.volume).original(), accepted)
     assert np.array_equal(st.labels.original(), shown)      # still on show until the window goes
+
+
+def test_save_labels_and_save_scene_leave_the_preview_out_and_say_so(live, tmp_path):  # noqa: F811
+    from tagcast.scene_file import segmentation_path
+    from tagcast.viewer.actions import files, scene_file
+
+    st = live.state
+    third, _, accepted, shown = _third_previewed(st)
+    files.save_labels_file(st, str(tmp_path / "tab.seg.nrrd"))          # the Edit/File tab's Save
+    assert "grow preview of third on show is not in it" in st.status, st.status
+    assert np.array_equal(load_labels(str(tmp_path / "tab.seg.nrrd"), like=st.volume).original(),
+                          accepted)
+    manifest = scene_file.save_scene(st, str(tmp_path / "s.tagcast.json"))   # Save scene, Ctrl+S
+    assert "grow preview of third on show is not in it" in st.status, st.status
+    seg = segmentation_path(manifest)
+    assert np.array_equal(load_labels(str(seg), like=st.volume).original(), accepted)
+    assert np.array_equal(st.labels.original(), shown)                  # still on show

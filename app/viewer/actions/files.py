@@ -5,6 +5,7 @@ the overwrite switch), reading a dropped or chosen path. (A section of the panel
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -74,23 +75,47 @@ def save_lut_file(state: ViewerState, path, force: bool = False) -> None:
     state.status = f"saved {os.path.basename(str(path))}"
 
 
+@contextmanager
+def accepted_only(state: ViewerState):
+    """While the body saves, the state holds the labels and lookup table from before a grow
+    preview on show (the accepted work: a preview is not an edit until Accept); afterwards the
+    preview is on show again.  Yields the status line's note about the preview ('' when none)."""
+    ed = getattr(state, "editor", None)
+    p = getattr(ed, "preview", None)
+    if p is None or state.labels is not p.labels:     # no preview, or labels opened over it
+        yield ""
+        return
+    from tagcast.viewer.editor.grow_preview import pending_values
+
+    names = ", ".join(state.entry(v).name for v in pending_values(state)) or "the seeded objects"
+    shown, shown_lut = state.labels, state.lut
+    state.labels, state.lut = p.original, p.original_lut
+    try:
+        yield (f"; the grow preview of {names} on show is not in it (not accepted): "
+               "Accept, then save again to keep it")
+    finally:
+        state.labels, state.lut = shown, shown_lut
+
+
 def save_labels_file(state: ViewerState, path, force: bool = False) -> None:
-    """Write the labels atomically (file values, the volume's grid); refuses to overwrite."""
+    """Write the labels atomically (file values, the volume's grid); refuses to overwrite.  A
+    grow preview on show is not written (:func:`accepted_only`; the status line says so)."""
     if state.labels is None:
         raise TagcastError("there are no labels to save", path=path)
     refuse_overwrite(path, force)
     from tagcast.io import write_labels
 
     seeds = getattr(state.editor, "seeds", None)     # a .seg.nrrd keeps them (a layer of its own)
-    written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # .seg.nrrd: names
-                           like=state.volume, seeds=seeds)   # on the image's own grid (issue 23)
+    with accepted_only(state) as preview_note:
+        written = write_labels(state.labels, str(path), force=force, lut=state.lut,  # names
+                               like=state.volume, seeds=seeds)   # the image's own grid (issue 23)
     state.history.mark_saved()        # closing no longer asks (tagcast.viewer.close_prompt)
     remember_labels_file(state, written)
     name = os.path.basename(os.path.normpath(str(written)))
     if os.path.isdir(written):   # a mask folder (a name ending in /): say what it now holds
         masks = sum(1 for f in os.listdir(written) if f.endswith((".nii.gz", ".nii")))
         name = f"{name}/ ({count(masks, 'mask')})"
-    state.status = f"saved {name}" + _names_left_out(state, str(written))
+    state.status = f"saved {name}" + _names_left_out(state, str(written)) + preview_note
 
 
 def remember_labels_file(state: ViewerState, written) -> None:

@@ -13,23 +13,26 @@ from tagcast.wording import count
 
 def save_scene(state: ViewerState, path, force: bool = False) -> str:
     """Write the open scene — image path, labels with the seed layer (``.seg.nrrd``), LUT, focus,
-    camera, render settings, the Edit tab's object and seeds target — as ``path``
+    camera, render settings, the Edit tab's object and seeds target — as ``path`` (the accepted
+    labels: a grow preview on show is left out, and the status line says so)
     (``.tagcast.json`` added when missing); refuses to replace files unless ``force`` (the
     overwrite switch).  Clears the unsaved-edits state (the close prompt no longer asks);
     returns the manifest's path."""
     from tagcast.scene_file import write_scene
+    from tagcast.viewer.actions.files import accepted_only
     from tagcast.viewer.editor.state import edit_choice
 
     seeds = getattr(state.editor, "seeds", None)
-    written = write_scene(path, volume=state.volume, labels=state.labels, lut=state.lut,
-                          seeds=seeds, camera=state.camera, settings=state.settings,
-                          window_level=(state.window, state.level), edit=edit_choice(state),
-                          force=force)
+    with accepted_only(state) as preview_note:     # a grow preview on show is not saved
+        written = write_scene(path, volume=state.volume, labels=state.labels, lut=state.lut,
+                              seeds=seeds, camera=state.camera, settings=state.settings,
+                              window_level=(state.window, state.level), edit=edit_choice(state),
+                              force=force)
+        what = "no labels" if state.labels is None else \
+            f"{count(len(state.object_values()), 'object')}, {_seeds_said(seeds)}"
     state.history.mark_saved()
     _remember(state, written)
-    what = "no labels" if state.labels is None else \
-        f"{count(len(state.object_values()), 'object')}, {_seeds_said(seeds)}"
-    state.status = f"saved scene {os.path.basename(str(written))} ({what})"
+    state.status = f"saved scene {os.path.basename(str(written))} ({what}){preview_note}"
     return str(written)
 
 
