@@ -117,6 +117,11 @@ def object_stats(labels, image=None, *, spacing=None, surface=True, values=None)
     lab = v.check_labels(labels)
     sp = v.check_spacing(spacing, lab.ndim)
     img = None if image is None else v.check_image(image, lab.shape)
+    if img is not None and img.dtype.kind == "f" and not np.isfinite(img).all():
+        # a NaN or inf voxel made its object's mean and SD NaN with no word (the file readers
+        # and grow refuse such images too)
+        raise v.EditingError("image has NaN or infinite values; replace them first (e.g. "
+                             "numpy.nan_to_num)")
     present = _present(lab)
     voxel_ml = math.prod(sp) / 1000.0
     rows = []

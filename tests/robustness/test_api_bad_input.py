@@ -137,6 +137,9 @@ REFUSED = {
     "stats empty": (lambda: st(np.zeros((0, 3, 3), np.uint8)), "empty"),
     "stats spacing 0": (lambda: st(LAB, spacing=(1, 0, 1)), "spacing must be 3 positive"),
     "stats image a file name": (lambda: st(LAB, "ct.nii.gz"), "expected a Volume"),
+    # the objects holding the voxel got a NaN (or inf) mean and a NaN SD, no word
+    "stats NaN image": (lambda: st(LAB, _with(IMG, (5, 5, 5), np.nan)), "NaN or infinite"),
+    "stats inf image": (lambda: st(LAB, _with(IMG, (5, 5, 5), np.inf)), "NaN or infinite"),
     # the imaginary part was dropped with a ComplexWarning: statistics of half the data
     "stats complex image": (lambda: st(LAB, IMG.astype(complex)), "must be real"),
     # "no" is truthy: the surface was computed
