@@ -404,8 +404,10 @@ class ViewerState:
         if self.context_chosen or self.settings.context or self.settings.mode == "baseline":
             return False
         self.settings = self.settings.replace(context=True)
-        self.status = ("the scan stays in the 3D view as faint context around the objects "
-                       "(Render tab: untick 'context' to see the objects alone)")
+        note = ("the scan stays in the 3D view as faint context around the objects (Render tab: "
+                "untick 'context' to see the objects alone)")
+        # after what the edit said (a grow's warning must not be lost under this line)
+        self.status = f"{self.status}; {note}" if self.status else note
         return True
 
     def labels_empty(self) -> bool:
