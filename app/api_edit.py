@@ -313,8 +313,14 @@ def object_stats(labels, image=None, *, spacing=None, surface: bool = True) -> l
         with _clean_errors():
             return label_stats(labels, img, surface=surface)
     lab, sp = _labels_and_spacing(labels, spacing)
+    carried = _spacing_of_image(image)
+    given = None if sp is None or carried is None else _grow_spacing(sp, lab.ndim)
+    if given is not None and (len(given) != len(carried) or not np.allclose(given, carried)):
+        # the labels lie on the image's grid: another spacing= gave mL and mm² of other voxels
+        raise TagcastError(f"spacing={spacing!r:.40} differs from the Volume image's own spacing "
+                           f"{carried}: the labels lie on its grid; leave spacing= out")
     if sp is None and isinstance(labels, np.ndarray):
-        sp = _spacing_of_image(image)
+        sp = carried
     img = None if image is None else _image_array(image)
     with _clean_errors():
         return _stats(lab, img, spacing=sp, surface=surface)

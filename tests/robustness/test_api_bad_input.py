@@ -271,6 +271,16 @@ PAIRED = {
 }
 
 
+@pytest.mark.parametrize("spacing", [(2, 2, 2), (1, 1)])
+def test_stats_of_array_labels_refuse_a_spacing_other_than_the_volume_images(files, spacing):
+    """Array labels lie on a Volume image's grid; spacing=(2, 2, 2) beside a 1 mm scan counted
+    mL and mm² of other voxels, silently (the image's own spacing is still accepted)."""
+    vol = tagcast.load_volume(files / "ct.nii.gz")
+    with pytest.raises(TagcastError, match="differs from the Volume image's own spacing"):
+        tagcast.object_stats(LAB, vol, spacing=spacing)
+    assert repr(tagcast.object_stats(LAB, vol, spacing=(1, 1, 1))) == repr(tagcast.object_stats(LAB, vol))
+
+
 @pytest.mark.parametrize("grid", ["2 mm voxels", "shifted"])
 @pytest.mark.parametrize("call", list(PAIRED))
 def test_a_loaded_segmentation_on_another_grid_than_the_scan_is_refused(files, grid, call):
