@@ -164,7 +164,25 @@ def _commit(state: ViewerState, pending: PendingEdit, out: np.ndarray, descripti
         state.status = status or f"{description}: {count(n, 'voxel')} changed"
         if held:
             state.status += f" ({masking_held(state, held)})"
+        state.status += seeds_removed_note(seeds)
     return edit
+
+
+def seeds_removed_note(seeds: PendingEdit | None) -> str:
+    """'; N seed voxels under them removed (…)' when the edit's seed-layer step removed seeds,
+    else ''.  The seeds follow the voxels (:mod:`~tagcast.viewer.editor.seed_follow`: a
+    background seed under a thresholded object would undo it at the next Grow), but the line said
+    only "voxels changed": the CT walk (docs/walk-session10.md) saw the seed count fall from 971
+    to 966 at a Threshold with no word why."""
+    if seeds is None:
+        return ""
+    from tagcast.io.seed_codes import is_seed
+
+    gone = sum(int((is_seed(c.before) & ~is_seed(c.after)).sum()) for c, _ in seeds.changes)
+    if not gone:
+        return ""
+    return (f"; {count(gone, 'seed voxel')} under them removed (a seed there would undo "
+            "this at the next Grow)")
 
 
 def masking_held(state: ViewerState, held: int) -> str:
