@@ -67,6 +67,21 @@ def delta_e00(lab1, lab2) -> np.ndarray:
                    + rt * (dcp / sc) * (dhp / sh))
 
 
+def golden_angle_colour(value: int) -> tuple[float, float, float, float]:
+    """A deterministic, well-spread colour for a label value (golden-angle hue walk; 0 is
+    transparent): :func:`tagcast.model.lut.default_colour`, the colour of every row of a file
+    without colours."""
+    if value == 0:
+        return (0.0, 0.0, 0.0, 0.0)
+    h = (value * 0.618033988749895) % 1.0
+    s, v = 0.65, 0.95
+    i = int(h * 6) % 6
+    f = h * 6 - int(h * 6)
+    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
+    r, g, b = [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i]
+    return (r, g, b, 1.0)
+
+
 def farthest_colour(in_use) -> tuple[float, float, float, float]:
     """The palette colour (opaque RGBA) whose smallest ΔE00 to the sRGB colours ``in_use`` (an
     iterable of 3- or 4-tuples; alpha ignored) is largest; the palette's first when none is in
@@ -103,8 +118,6 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
     labels from a file without colours is not this rule's: it is
     :meth:`tagcast.model.lut.LookupTable.for_values` (golden-angle, by value, unlimited in
     number).  {value: RGBA}."""
-    from tagcast.model.lut import default_colour
-
     wanted = sorted({int(v) for v in values} - {0})
     missing = [v for v in wanted if v not in lut.entries]
     in_use = [lut.entries[v].rgba for v in wanted if v in lut.entries and lut.entries[v].in_focus]
@@ -112,7 +125,7 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
     out = {}
     for v in missing:
         rgba, gap = _farthest(in_use)
-        out[v] = rgba if gap >= USED_UP_DE00 else default_colour(v)
+        out[v] = rgba if gap >= USED_UP_DE00 else golden_angle_colour(v)
         in_use.append(out[v])
     return out
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from tagcast.errors import TagcastError
+from tagcast.model.distinct_colour import golden_angle_colour, new_row_colours
 
 OBJECT_MODES = ("dvr", "mip", "iso", "contour")
 MODE_CODES = {m: i for i, m in enumerate(OBJECT_MODES)}
@@ -67,15 +68,7 @@ def _check_rgba(rgba, value) -> tuple[float, float, float, float]:
 
 def default_colour(value: int) -> tuple[float, float, float, float]:
     """A deterministic, well-spread colour for a label value (golden-angle hue walk)."""
-    if value == 0:
-        return (0.0, 0.0, 0.0, 0.0)
-    h = (value * 0.618033988749895) % 1.0
-    s, v = 0.65, 0.95
-    i = int(h * 6) % 6
-    f = h * 6 - int(h * 6)
-    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
-    r, g, b = [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i]
-    return (r, g, b, 1.0)
+    return golden_angle_colour(value)
 
 
 @dataclass
@@ -118,8 +111,6 @@ class LookupTable:
         colours), :meth:`for_values`' golden-angle ones; else the new-row rule of
         :func:`tagcast.model.distinct_colour.new_row_colours` — the same rule as the viewer's
         New object, so a value a LUT file does not name is told apart from the ones it does."""
-        from tagcast.model.distinct_colour import new_row_colours
-
         wanted = sorted({int(v) for v in np.asarray(values).ravel().tolist()} - {0})
         missing = [v for v in wanted if v not in self.entries]
         if not missing:
@@ -185,8 +176,6 @@ class LookupTable:
             if i == 0:
                 continue
             if e is None and new is None:
-                from tagcast.model.distinct_colour import new_row_colours
-
                 new = new_row_colours(self, values, background)
             out[i] = e.rgba if e is not None else new[int(values[i])]
         return out
