@@ -258,14 +258,8 @@ def _one_error_line(err: str) -> str:
     return lines[0]
 
 
-#: known failures, each in a file another engineer holds this session (strict: a fix shows here)
-KNOWN = {
-    "convert -o -> under a file": "convert.check_output says 'the folder … does not exist; create "
-                                  "it first' of a path under a file (app/cli/commands/convert.py)",
-    "grow --seeds = IMAGE": "grow grows the scan from itself as seeds, exit 0 (app/cli/commands/grow.py)",
-    ("segment + report", "s.json"): "segment's _write_all removes OUT after a failed --report, not "
-                                    "after Ctrl+C (app/cli/commands/segment.py)",
-}
+#: known failures, strict: a fix shows here (none left: the three of 917ff2c are fixed)
+KNOWN: dict = {}
 
 
 def _params(names):

@@ -53,9 +53,10 @@ def check_output(out: Path, *, force: bool) -> None:
         raise TagcastError(f"{out} exists and is a file, not a zarr folder; remove it first")
     if out.is_dir() and os.listdir(out):
         _check_replaceable(out)
+    from tagcast.atomic import refuse_a_missing_folder
+
+    refuse_a_missing_folder(out)      # a path under a file is said as such
     parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise TagcastError(f"the folder {parent} does not exist; create it first", path=out)
     if not os.access(parent, os.W_OK):
         raise TagcastError(f"cannot write in {parent}: Permission denied; choose another folder",
                            path=out)

@@ -178,6 +178,13 @@ def _load_on_grid(tio, path, vol, what):
     return labels
 
 
+def _same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(os.path.expanduser(a), os.path.expanduser(b))
+    except OSError:   # one is missing: its reader says so
+        return False
+
+
 def run(args) -> int:
     import numpy as np
     import tagcast.segmentation as seg
@@ -193,6 +200,9 @@ def run(args) -> int:
     refuse_an_input_as_output((("OUT", args.output),),
                               (("IMAGE", args.image), ("--seeds", args.seeds),
                                ("--labels", args.labels), ("--mask", args.mask), ("--lut", args.lut)))
+    if _same_file(args.seeds, args.image):   # the scan grown from itself, one "object" per value
+        raise TagcastError("--seeds names IMAGE itself; paint the seeds on their own layer (a "
+                           "label file) and give the scan as IMAGE", path=args.seeds)
     kind, out = check_labels_output(args.output, force=args.force)
     numbering = mask_numbering(args, kind)
     out_name = os.path.expanduser(args.output)   # keeps the "/" of a mask folder

@@ -110,7 +110,7 @@ def _write_all(writes) -> None:
         existed = path.exists()
         try:
             write()
-        except TagcastError as err:
+        except BaseException as err:   # Ctrl+C too: "no output was written" must hold
             for done in created:
                 try:
                     if done.is_dir():            # a mask folder
@@ -119,6 +119,8 @@ def _write_all(writes) -> None:
                         done.unlink()
                 except OSError:
                     pass
+            if not isinstance(err, TagcastError):
+                raise
             note = f" (removed {', '.join(str(c) for c in created)})" if created else ""
             raise TagcastError(f"{err}{note}") from None
         if not existed:
