@@ -66,6 +66,10 @@ def seed_weights(relief_at_seeds):
     return 1.0 / (1.0 + (r / EDGE_SCALE) ** 2)
 
 
+#: the widest histogram kernel, in histogram lengths (σ; see :func:`_histograms`)
+MAX_KERNEL_BINS = 100
+
+
 def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight, f):
     """Object ``f``-feature histograms from the given seeds, smoothed (not normalised)."""
     n_bins = centres.shape[1]
@@ -78,6 +82,9 @@ def _histograms(bins_at_seeds, seed_label, n_labels, centres, noise, seed_weight
     hist = np.bincount(flat, weight, minlength=n_labels * n_bins).astype(float, copy=False)
     hist = hist.reshape(n_labels, n_bins)
     kernel = max(_KERNEL_NOISE[min(f, len(_KERNEL_NOISE) - 1)] * noise / width, 1.0)
+    # a feature of near-zero range (a 2×2×2 volume) made σ ~1e9 bins and the kernel 16-259 GB;
+    # beyond MAX_KERNEL_BINS·n_bins the smoothed histogram is flat within 1e-4 anyway
+    kernel = min(kernel, MAX_KERNEL_BINS * max(n_bins, 1))
     # = ndi.gaussian_filter1d(hist, kernel, axis=1, mode="constant"), bit for bit, at the cost
     # of the filled bins, not of the kernel's width (up to hundreds of bins): test_grow_fused
     return gk.smooth_sparse_rows(np.ascontiguousarray(hist, float), _half_kernel(kernel))

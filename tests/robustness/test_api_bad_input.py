@@ -173,6 +173,11 @@ ACCEPTED = {
     "grow 2D": (lambda: g(IMG[:, :, 0], SEEDS[:, :, 8]), lambda r: r.shape == (24, 20) and set(np.unique(r)) == {3, 9}),
     "grow bool seeds": (lambda: g(IMG, SEEDS > 0), lambda r: set(np.unique(r)) == {1}),
     "grow negative seed values": (lambda: g(IMG, -SEEDS), lambda r: set(np.unique(r)) == {-9, -3}),
+    # a 2×2×2 ramp and a two-voxel row asked for 16 GB and 259 GB (a histogram kernel of σ ~1e9)
+    "grow a 2×2×2 ramp": (lambda: g(np.arange(8.0).reshape(2, 2, 2), np.eye(1, 8, dtype=np.int16).reshape(2, 2, 2)),
+                          lambda r: r.shape == (2, 2, 2) and set(np.unique(r)) == {1}),
+    "grow two voxels": (lambda: g(np.array([[[0.0, 1.0]]]), np.array([[[1, 0]]], np.int16)),
+                        lambda r: r.tolist() == [[[1, 1]]]),
     "grow three voxels": (lambda: g(np.array([[[0.0, 1.0, 2.0]]]), np.array([[[1, 0, 0]]], np.int16)),
                           lambda r: r.tolist() == [[[1, 1, 1]]]),
     "grow background as np.int64": (lambda: g(IMG, SEEDS, background=np.int64(9)),
