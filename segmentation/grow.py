@@ -3,7 +3,8 @@
 Four methods (:data:`METHODS`), each a competitive shortest-path front on the voxel grid
 (:mod:`.grow_kernels`):
 
-``"adaptive"`` (the default, :data:`DEFAULT_METHOD`)
+``"adaptive"`` (the default until session 10; :data:`DEFAULT_METHOD` is now ``"adaptive-walk"``,
+    this flood then a random walk on its boundary band: :mod:`.grow_walk`)
     The flood on the gradient with per-object intensity/texture models refitted from every seed
     (:mod:`.grow_models`): the cost of a label is how much worse its model explains a voxel than
     the best-explaining object's, so the models weigh in only where they separate the objects —

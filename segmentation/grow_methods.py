@@ -8,7 +8,7 @@ loaded machine).  :mod:`.grow` re-exports these names.
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
            "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "candl")
-DEFAULT_METHOD = "adaptive"
+DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
@@ -16,7 +16,7 @@ DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_
              "adaptive-walk": "grow_walk", "candl": "grow_candl"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
-                "models refitted from every seed and correction (default)",
+                "models refitted from every seed and correction",
     "geodesic": "watershed flood on the gradient, each object kept to the texture band of "
                 "its seeds",
     "growcut": "Slicer-style GrowCut: cheapest path over intensity differences only",
@@ -37,7 +37,7 @@ METHOD_HELP = {
              "draws much as adaptive does (Dice >= the trust level); adaptive elsewhere",
     "adaptive-walk": "adaptive, then a random walk re-deciding the voxels on its label "
                      "boundaries where three or more objects are seeded (small touching "
-                     "objects with no intensity border)",
+                     "objects with no intensity border; default)",
 }
 
 #: the SeedGrower options each method reads; an option given to a method that does not read it

@@ -44,7 +44,7 @@ def test_an_absurd_relief_sigma_is_refused_not_a_memory_error(option):
     img, seeds = _image_and_seeds()
     with pytest.raises(SegmentationError, match=f"{option} must be at most 64 voxels"):
         SeedGrower(img, **{option: 1e9}).grow(seeds)
-    assert SeedGrower(img, **{option: 64}).method == "adaptive"   # the bound itself is taken
+    assert SeedGrower(img, **{option: 64}).method == "adaptive-walk"   # the bound is taken
 
 
 def test_relief_floor_true_is_not_one_voxel():

@@ -1,4 +1,4 @@
-"""The "adaptive" grow (the default): seeds keep their label, it is deterministic, its models
+"""The "adaptive" grow (the default's first stage since session 10): seeds keep their label, it is deterministic, its models
 follow the seeds, and it beats the old default (geodesic) under the correction protocol."""
 
 import sys
@@ -25,8 +25,10 @@ def _noisy_scene(seed=0):
     return img, seeds
 
 
-def test_adaptive_is_the_default():
-    assert GROW_DEFAULT_METHOD == "adaptive"
+def test_the_default_is_adaptive_then_the_walk():
+    # adaptive-walk passed JUDGE8 (session 10): adaptive's flood, then the band walk; adaptive
+    # stays selectable and is the first stage of the default
+    assert GROW_DEFAULT_METHOD == "adaptive-walk"
 
 
 def test_no_seed_voxel_changes_label_even_when_seeds_contradict_the_image():

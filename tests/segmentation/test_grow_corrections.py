@@ -26,7 +26,7 @@ def test_nuclei_rims_go_to_the_background_against_their_own_models():
     rows = gco.analyse(case, rounds=1, log=lambda *a: None)
     assert [r["round"] for r in rows] == [0, 1]
     img, truth, spacing, occupied = case
-    pred = SeedGrower(img, spacing=spacing).grow(gc.draw_seeds(truth, occupied=occupied),
+    pred = SeedGrower(img, spacing=spacing, method="adaptive").grow(gc.draw_seeds(truth, occupied=occupied),
                                                 background=ib.BG)
     assert rows[0]["split"] == gco.error_split(pred, truth)      # round 0 = a fresh grow
     true_cost, won_cost, share = rows[0]["costs"]

@@ -19,7 +19,7 @@ from benchmarks import grow_drops as gd  # noqa: E402
 def test_frozen_tables_of_the_same_seeds_give_the_fresh_grow():
     img, truth, spacing, occupied = gc.touching_case(n=24)
     seeds = gc.draw_seeds(truth, occupied=occupied)
-    grower = SeedGrower(img, spacing=spacing)
+    grower = SeedGrower(img, spacing=spacing, method="adaptive")   # its tables
     fresh = gd._grow(grower, seeds)
     tables = grower._last["tables"].copy()
     np.testing.assert_array_equal(gd._grow(grower, seeds, tables), fresh)

@@ -56,7 +56,7 @@ def test_slabbed_features_equal_one_pass(monkeypatch):
     got = []
     for voxels in (0, 1 << 22):
         monkeypatch.setattr(gf, "_SLAB_VOXELS", voxels)
-        grower = SeedGrower(img)
+        grower = SeedGrower(img, method="adaptive")     # its features
         got.append((grower.grow(seeds, cancel=lambda: False), grower._ir.copy(),
                      grower._bins.copy()))
     for a, b in zip(*got):

@@ -35,7 +35,7 @@ def _adaptive(img, seeds, connectivity, **kw):
 
 def test_listed_and_the_rule_on_values():
     assert "adaptive-lone" in GROW_METHODS
-    assert DEFAULT_METHOD == "adaptive"          # the candidate does not replace the default
+    assert DEFAULT_METHOD == "adaptive-walk"     # this candidate did not replace the default
     assert gl.lone_object([3, BG], BG) and gl.lone_object([3], None)
     assert not gl.lone_object([3, 5, BG], BG) and not gl.lone_object([3, 5], None)
     assert gl.lone_object([BG, 4], BG)

@@ -44,7 +44,7 @@ def test_thick_slices_get_an_edge_across_them():
     above = (20, 20, 1)        # in-plane flat (the disc's centre), the block's face one slice down
     relief = {}
     for floor in (None, 0.3, 0.5):
-        grower = SeedGrower(img, spacing=(1, 1, 5), relief_floor=floor)
+        grower = SeedGrower(img, spacing=(1, 1, 5), relief_floor=floor, method="adaptive")
         grower.grow(seeds, background=2)
         relief[floor] = _relief_at(grower, above, img.shape)
     # without a floor the face is invisible there: what is left is the in-plane noise's gradient
@@ -64,7 +64,7 @@ def test_volumes_with_no_axis_below_the_floor_grow_exactly_as_without_it(spacing
     seeds[9:11, 9:11, 9:11] = 1
     seeds[15:17, 15:17, 14:16] = 2
     seeds[0:2, 0:2, :] = 3
-    plain = SeedGrower(img, spacing=spacing)
+    plain = SeedGrower(img, spacing=spacing, method="adaptive")
     floored = SeedGrower(img, spacing=spacing, relief_floor=0.3)
     for step in range(2):          # a first grow and an incremental re-grow after a stroke
         a = plain.grow(seeds, background=3)

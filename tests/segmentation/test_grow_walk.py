@@ -107,8 +107,8 @@ def _scene(seed=5, k=4):
     return img.astype(np.float32), seeds
 
 
-def test_listed_and_the_default_unchanged():
-    assert "adaptive-walk" in GROW_METHODS and DEFAULT_METHOD == "adaptive"
+def test_listed_and_the_default():
+    assert "adaptive-walk" in GROW_METHODS and DEFAULT_METHOD == "adaptive-walk"
     assert gw.walks([1, 2, 3, BG], BG) and gw.walks([1, 2, 3], None)
     assert not gw.walks([1, 2, BG], BG) and not gw.walks([1, BG], BG)
 
@@ -121,7 +121,7 @@ def test_seed_voxels_never_change_label_and_the_grow_repeats():
     obj = (seeds != 0) & (seeds != BG)
     np.testing.assert_array_equal(first[obj], seeds[obj])
     assert (first[seeds == BG] == 0).all()
-    plain = grow_from_seeds(img, seeds, background=BG)
+    plain = grow_from_seeds(img, seeds, background=BG, method="adaptive")
     changed = first != plain
     assert changed.any()                                 # the walk moved voxels…
     band = gw.boundary_band(plain, gw.WIDTH)
@@ -132,7 +132,7 @@ def test_fewer_than_three_objects_grow_as_adaptive_voxel_for_voxel():
     img, seeds = _scene()
     seeds[(seeds == 3) | (seeds == 4)] = 0
     walk = grow_from_seeds(img, seeds, background=BG, method="adaptive-walk")
-    np.testing.assert_array_equal(walk, grow_from_seeds(img, seeds, background=BG))
+    np.testing.assert_array_equal(walk, grow_from_seeds(img, seeds, background=BG, method="adaptive"))
 
 
 def test_a_continued_front_is_the_continued_flood_walked_and_a_reset_is_a_fresh_grow():

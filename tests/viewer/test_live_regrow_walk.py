@@ -21,6 +21,6 @@ def test_the_walk_live_regrow_ends_as_a_full_grow(ct):  # noqa: F811
     _settle(st)
     want = _fresh_grow(st, "adaptive-walk")
     assert np.array_equal(st.labels.original(), want)
-    assert not np.array_equal(want, _fresh_grow(st))      # three organs: the walk moved voxels
+    assert not np.array_equal(want, _fresh_grow(st, "adaptive"))   # three organs: the walk moved voxels
     _erase_first_seeds_and_restroke(st, truth, organs[1])
     assert np.array_equal(st.labels.original(), _fresh_grow(st, "adaptive-walk"))
