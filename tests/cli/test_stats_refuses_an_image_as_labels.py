@@ -36,5 +36,6 @@ def test_grow_refuses_the_scan_given_as_seeds(tmp_path, capsys):
     out = tmp_path / "grown.nii.gz"
     assert main(["grow", str(path), "--seeds", str(path), "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--seeds looks like an image" in err[0], err
+    # the same file as IMAGE and --seeds is refused as such (52093b5) before it is read
+    assert len(err) == 1 and "--seeds names IMAGE itself" in err[0], err
     assert not out.exists()
