@@ -160,6 +160,15 @@ def refuse_an_input_as_output(outputs, inputs) -> None:
                                    "name (--force replaces earlier outputs, never an input)", path=out)
 
 
+def check_json_name(option: str, path) -> None:
+    """A JSON output (``segment --report``, ``view --stats``) must be named ``.json``, refused
+    before any work: ``x.qqq`` held JSON bytes under a name nothing opens as JSON.  Both hold
+    nested records (per-phase reports, per-frame lists beside the brick cache's state), so a CSV
+    would not hold them and is refused too."""
+    if path and not str(path).lower().endswith(".json"):
+        raise TagcastError(f"{option} writes JSON; give a name ending in .json", path=path)
+
+
 def refuse_no_objects(labels, path, nothing: str) -> None:
     """Labels with no object (every voxel 0): said, not worked on (``nothing``: "nothing to
     split", ...) — a copy of an empty map written with no line said nothing at all."""

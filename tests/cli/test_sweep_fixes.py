@@ -45,14 +45,13 @@ def _labels():
 def test_view_refuses_to_overwrite_stats_or_screenshot_without_force(tmp_path, capsys, option):
     victim = _nii(tmp_path / "labels.nii.gz", _labels())
     before = victim.read_bytes()
-    name = str(victim) if option == "--stats" else str(tmp_path / "shot.png")
-    if option == "--screenshot":
-        Path(name).write_bytes(b"precious")
+    # an earlier stats.json or shot.png, which only --force replaces
+    name = str(tmp_path / ("stats.json" if option == "--stats" else "shot.png"))
+    Path(name).write_bytes(b"precious")
     rc = main(["view", "--demo", "--frames", "1", option, name])
     assert rc == 2 and "--force" in _one_error_line(capsys)
     assert victim.read_bytes() == before
-    if option == "--screenshot":
-        assert Path(name).read_bytes() == b"precious"
+    assert Path(name).read_bytes() == b"precious"
 
 
 def test_uint64_label_values_above_2_53_stay_exact_and_above_2_63_are_refused(tmp_path):

@@ -175,7 +175,7 @@ OPTION_CASES = {
     "segment --workers without dask": (["segment", "{img}", "-o", "{O}/s.nii.gz", "--workers", "3"],
                                        "--workers is an option of --engine dask"),
     "segment -o = --report": (["segment", "{img}", "-o", "{O}/s.nii.gz", "--report", "{O}/s.nii.gz"],
-                              "--report names the labels output"),
+                              "--report writes JSON; give a name ending in .json"),   # never the labels
     "convert --levels 0": (["convert", "{img}", "-o", "{O}/c.ome.zarr", "--levels", "0"], "--levels 0"),
     "convert --chunks 0": (["convert", "{img}", "-o", "{O}/c.ome.zarr", "--chunks", "0"], "--chunks 0"),
     "stats --lut missing": (["stats", "{lab}", "--lut", "{missing}", "--csv", "{O}/s.csv"], "missing.nii.gz"),
@@ -188,7 +188,7 @@ OPTION_CASES = {
     "render --focus without labels": (["render", "{img}", "--focus", "1", "-o", "{O}/r.png"], "--focus"),
     "view --stats without --frames": (["view", "{img}", "--stats", "{O}/v.json"], "--frames"),
     "view --screenshot = --stats": (["view", "{img}", "--frames", "1", "--screenshot", "{O}/v.png", "--stats",
-                                     "{O}/v.png"], "name the same file"),
+                                     "{O}/v.png"], "--stats writes JSON"),   # so never the .png
 }
 
 def _cases() -> dict:
@@ -208,9 +208,9 @@ def _cases() -> dict:
                 continue
             if bad == "the image --force" and "{img}" not in argv:
                 continue
-            if bad == "unknown extension" and slot in JSON_OUTPUTS:
-                continue   # a JSON report is written under the name given (as asked), left so
             must = option if bad == "empty name" else path
+            if bad == "unknown extension" and slot in JSON_OUTPUTS:
+                must = f"{path}: {option} writes JSON; give a name ending in .json"
             if bad == "under a file":
                 must = "{lab}: is a file, not a folder"
             cases[f"{slot} -> {bad}"] = ([a.replace("{Y}", path) for a in argv] + extra, must)

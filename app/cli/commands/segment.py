@@ -15,7 +15,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from tagcast.cli.options import PhaseProgress, check_dims, refuse_an_input_as_output
+from tagcast.cli.options import (PhaseProgress, check_dims, check_json_name,
+                                 refuse_an_input_as_output)
 from tagcast.errors import TagcastError
 from tagcast.wording import count
 
@@ -162,6 +163,7 @@ def run(args) -> int:
     # --force replaces an earlier output, never an input (it replaced the scan itself)
     refuse_an_input_as_output((("OUT", args.output), ("--report", args.report)),
                               (("IN", args.input), ("--mask", args.mask), ("--params", args.params)))
+    check_json_name("--report", args.report)      # both engines: before any work
     if getattr(args, "engine", "memory") == "dask":   # out-of-core: segment_dask.py
         from tagcast.cli.commands.segment_dask import run_dask
 

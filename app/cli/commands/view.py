@@ -95,7 +95,8 @@ def run(args) -> int:
         raise TagcastError("--labels needs a volume FILE")
     if args.frame_focus and args.focus is None:
         raise TagcastError("--frame-focus frames the --focus objects: give --focus too")
-    from tagcast.cli.options import parse_size, refuse_an_image, refuse_an_input_as_output
+    from tagcast.cli.options import (check_json_name, parse_size, refuse_an_image,
+                                     refuse_an_input_as_output)
 
     size = parse_size(args.size, minimum=64)
     from tagcast.atomic import check_writable
@@ -106,6 +107,7 @@ def run(args) -> int:
         # the frame is saved as PNG whatever the name: x.jpg held PNG bytes
         raise TagcastError("--screenshot saves a PNG; give a name ending in .png",
                            path=args.screenshot)
+    check_json_name("--stats", args.stats)
     for opt, path in (("--screenshot", args.screenshot), ("--stats", args.stats)):
         if path:  # an existing file only with --force; a folder or read-only place fails now
             check_writable(path, force=args.force, what=f"the {opt} file")
