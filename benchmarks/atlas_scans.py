@@ -46,7 +46,9 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from benchmarks import real_scans  # noqa: E402
-from benchmarks.real_scans import RealCase, Unavailable  # noqa: E402
+from benchmarks.scan_loaders import (RealCase, Unavailable, block_majority,  # noqa: E402
+                                     block_mean, crop_mm, left_out_note, left_out_small, named,
+                                     nifti_pair)
 
 MRICRON_DATA = "mricron-data=1.2.20211006+dfsg-4"   # Debian's package, name=version
 TEMPLATES = "usr/share/mricron/templates"
@@ -128,12 +130,9 @@ def _pair(image_file: str, label_file: str):
     import nibabel as nib
 
     img, lab = nib.load(template_file(image_file)), nib.load(template_file(label_file))
-    if img.shape != lab.shape or not np.allclose(img.affine, lab.affine, atol=1e-3):
-        raise Unavailable(f"{MRICRON_DATA}: {image_file} and {label_file} are not on one grid")
-    img, lab = nib.as_closest_canonical(img), nib.as_closest_canonical(lab)
-    spacing = tuple(float(v) for v in img.header.get_zooms()[:3])
-    return (np.asarray(img.dataobj, np.float32), np.asarray(lab.dataobj).astype(np.int32),
-            spacing)
+    image, labels, spacing, _ = nifti_pair(img, lab, f"{MRICRON_DATA}: {image_file} and "
+                                           f"{label_file}")
+    return image, labels, spacing
 
 
 def aal_names() -> dict:
@@ -144,36 +143,6 @@ def aal_names() -> dict:
         if len(parts) >= 2 and parts[0].isdigit():
             names[int(parts[0])] = parts[1]
     return names
-
-
-# ---------------------------------------------------------------------------------------------
-# resampling
-
-
-def block_majority(labels, factors):
-    """Labels over blocks of ``factors`` by the majority in each block, ties to the lower id
-    (0 first) — :func:`real_scans.downsample`'s rule, without one array per label (the macaque
-    atlas has 725)."""
-    f = tuple(int(v) for v in factors)
-    shape = tuple(s // k for s, k in zip(labels.shape, f))
-    cut = labels[tuple(slice(0, s * k) for s, k in zip(shape, f))]
-    blocks = cut.reshape(shape[0], f[0], shape[1], f[1], shape[2], f[2])
-    rows = np.sort(blocks.transpose(0, 2, 4, 1, 3, 5).reshape(-1, int(np.prod(f))), axis=1)
-    counts = (rows[:, :, None] == rows[:, None, :]).sum(axis=2)
-    first = np.argmax(counts == counts.max(axis=1, keepdims=True), axis=1)   # lowest id
-    return rows[np.arange(rows.shape[0]), first].reshape(shape).astype(np.int32)
-
-
-def block_mean(image, factors):
-    """``image`` averaged over blocks of ``factors`` (float32)."""
-    f = tuple(int(v) for v in factors)
-    shape = tuple(s // k for s, k in zip(image.shape, f))
-    cut = image[tuple(slice(0, s * k) for s, k in zip(shape, f))].astype(np.float32)
-    return cut.reshape(shape[0], f[0], shape[1], f[1], shape[2], f[2]).mean(axis=(1, 3, 5))
-
-
-def _crop(mask, spacing, margin_mm=MARGIN_MM):
-    return real_scans._crop_around(mask, [int(round(margin_mm / s)) for s in spacing])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -188,20 +157,18 @@ def _colin_aal(ids, name, factor):
     img, lab, spacing = _pair("ch2.nii.gz", "aal.nii.gz")
     names = aal_names()
     truth = np.where(np.isin(lab, ids), lab, 0).astype(np.int32)
-    box = _crop(truth > 0, spacing)
+    box = crop_mm(truth > 0, spacing, MARGIN_MM)
     img, truth = img[box], truth[box]
     if factor > 1:
         img, truth = block_mean(img, (factor,) * 3), block_majority(truth, (factor,) * 3)
         spacing = tuple(factor * s for s in spacing)
-    kept, counts = np.unique(truth[truth > 0], return_counts=True)
-    small = [int(i) for i, c in zip(kept, counts) if c < MIN_VOXELS]
-    occupied = truth > 0 if small else None
-    truth = np.where(np.isin(truth, small), 0, truth).astype(np.int32)
-    listed = ", ".join(f"{i} {names[i]}" for i in ids if i not in small)
+    labelled = truth > 0
+    truth, small = left_out_small(truth, MIN_VOXELS)
+    occupied = labelled if small else None
+    listed = named([i for i in ids if i not in small], names)
     prov = (f"Debian's {MRICRON_DATA} (apt-get download; MRIcron's data, BSD-3-Clause), "
             f"{TEMPLATES}/{COLIN}: truth = AAL {listed}"
-            + (f" ({', '.join(f'{i} {names[i]}' for i in small)}: < {MIN_VOXELS} voxels "
-               "after the averaging, left out, kept off the background dots)" if small else "")
+            + left_out_note(small, MIN_VOXELS, names, after=" after the averaging", kept_off=True)
             + f"; cropped to them ± {MARGIN_MM} mm"
             + (f", averaged {factor}× ({factor} mm)" if factor > 1 else ", 1 mm"))
     return RealCase(name, img, truth, spacing, occupied, prov)
@@ -229,7 +196,7 @@ def inia19_macaque():
     depth = ndi.distance_transform_edt(ndi.binary_fill_holes(lab > 0), sampling=spacing)
     keep = left[np.asarray(ndi.mean(depth, lab, left)) >= MACAQUE_DEPTH_MM]
     truth = np.where(np.isin(lab, keep), lab, 0).astype(np.int32)
-    box = _crop(truth > 0, spacing)
+    box = crop_mm(truth > 0, spacing, MARGIN_MM)
     img, truth, occupied = img[box], truth[box], lab[box] > 0
     prov = (f"Debian's {MRICRON_DATA} (apt-get download; MRIcron's data, BSD-3-Clause), "
             f"{TEMPLATES}/inia19-t1-brain.nii.gz (the INIA19 rhesus macaque T1 template, brain "
