@@ -9,6 +9,13 @@ not the plain Lab distance (ΔE76): ΔE76 overstates differences among saturated
 yellow-green and the green the old golden-angle rule gave two objects are 25.7 apart in ΔE76
 but 9.0 in ΔE00 (docs/walk-session9.md: told apart only by where they lie).
 Ties go to the palette's order, so the same table always gives the same colour.  Pure numpy.
+
+Only the palette's colours that stand out from the background are offered: a WCAG 2.1 contrast
+ratio (relative luminance, SC 1.4.11's 3:1 for graphical objects) of at least
+:data:`MIN_CONTRAST` against it.  On the viewer's black background that leaves out Kelly's
+reddish brown 882D17 (2.43:1), yellowish brown 654522 (2.43:1) and olive green 2B3D26 (1.80:1,
+ΔE00 21 from black, which the farthest rule alone let through: note10 found the olive hard to
+see); the other 16 are 3.03:1 (violet 604E97) to 13.4:1.  On a light background the yellows go.
 """
 
 from __future__ import annotations
@@ -21,6 +28,32 @@ KELLY = ("F3C300", "875692", "F38400", "A1CAF1", "BE0032", "C2B280", "008856", "
          "654522", "E25822", "2B3D26")
 
 PALETTE = np.array([[int(h[i:i + 2], 16) / 255.0 for i in (0, 2, 4)] for h in KELLY])
+
+
+#: the least WCAG contrast ratio against the background a colour of the palette needs to be
+#: offered (WCAG 2.1 SC 1.4.11, non-text contrast of graphical objects)
+MIN_CONTRAST = 3.0
+
+
+def relative_luminance(rgb) -> np.ndarray:
+    """WCAG 2.1 relative luminance of sRGB colours in [0, 1], shape (..., 3) → (...)."""
+    c = np.asarray(rgb, float)[..., :3]
+    c = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return c @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def contrast_ratio(rgb1, rgb2) -> np.ndarray:
+    """WCAG 2.1 contrast ratio (1 … 21) of sRGB colours (broadcast over the leading axes)."""
+    l1, l2 = relative_luminance(rgb1), relative_luminance(rgb2)
+    return (np.maximum(l1, l2) + 0.05) / (np.minimum(l1, l2) + 0.05)
+
+
+def visible_palette(background=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The palette's colours at least :data:`MIN_CONTRAST` against ``background`` (in the
+    palette's order); the whole palette where none is (a mid-grey background: no colour can
+    stand out there, so the farthest rule alone decides)."""
+    keep = contrast_ratio(PALETTE, np.asarray(tuple(background)[:3], float)) >= MIN_CONTRAST
+    return PALETTE[keep] if keep.any() else PALETTE
 
 
 def srgb_to_lab(rgb) -> np.ndarray:
@@ -82,22 +115,24 @@ def golden_angle_colour(value: int) -> tuple[float, float, float, float]:
     return (r, g, b, 1.0)
 
 
-def farthest_colour(in_use) -> tuple[float, float, float, float]:
-    """The palette colour (opaque RGBA) whose smallest ΔE00 to the sRGB colours ``in_use`` (an
-    iterable of 3- or 4-tuples; alpha ignored) is largest; the palette's first when none is in
-    use.  Deterministic: ties go to the palette's order."""
-    return _farthest(in_use)[0]
+def farthest_colour(in_use, background=(0.0, 0.0, 0.0)) -> tuple[float, float, float, float]:
+    """The colour (opaque RGBA) of :func:`visible_palette` on ``background`` whose smallest
+    ΔE00 to the sRGB colours ``in_use`` (an iterable of 3- or 4-tuples; alpha ignored) is
+    largest; that palette's first when none is in use.  Deterministic: ties go to the
+    palette's order."""
+    return _farthest(in_use, visible_palette(background))[0]
 
 
-def _farthest(in_use) -> tuple[tuple[float, float, float, float], float]:
-    """(:func:`farthest_colour`, its smallest ΔE00 to ``in_use``; inf when none is in use)."""
+def _farthest(in_use, palette) -> tuple[tuple[float, float, float, float], float]:
+    """(:func:`farthest_colour` among ``palette``, its smallest ΔE00 to ``in_use``; inf when
+    none is in use)."""
     used = np.array([tuple(c)[:3] for c in in_use], float).reshape(-1, 3)
     if len(used) == 0:
-        rgb, gap = PALETTE[0], float("inf")
+        rgb, gap = palette[0], float("inf")
     else:
-        d = delta_e00(srgb_to_lab(PALETTE)[:, None, :], srgb_to_lab(used)[None, :, :]).min(axis=1)
+        d = delta_e00(srgb_to_lab(palette)[:, None, :], srgb_to_lab(used)[None, :, :]).min(axis=1)
         best = int(np.argmax(d))                          # argmax: the first of equals
-        rgb, gap = PALETTE[best], float(d[best])
+        rgb, gap = palette[best], float(d[best])
     return (float(rgb[0]), float(rgb[1]), float(rgb[2]), 1.0), gap
 
 
@@ -112,7 +147,8 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
     rule for every row tagcast adds beside others: the viewer's New object, an island's pieces,
     a value a LUT file does not name (CLI and viewer), and the colour the views and the Objects
     tab give a value before an edit stores its row (``ViewerState.entry``,
-    ``LookupTable.rgba_array``).  In value order, each takes :func:`farthest_colour` from the
+    ``LookupTable.rgba_array``).  In value order, each takes :func:`farthest_colour` (a colour
+    that stands out from ``background``: :func:`visible_palette`) from the
     rows of ``values`` in focus, the ``background`` and the rows given before it (its
     golden-angle colour once the palette is used up: :data:`USED_UP_DE00`).  A whole table for
     labels from a file without colours is not this rule's: it is
@@ -122,9 +158,10 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
     missing = [v for v in wanted if v not in lut.entries]
     in_use = [lut.entries[v].rgba for v in wanted if v in lut.entries and lut.entries[v].in_focus]
     in_use.append(tuple(background)[:3])
+    palette = visible_palette(background)
     out = {}
     for v in missing:
-        rgba, gap = _farthest(in_use)
+        rgba, gap = _farthest(in_use, palette)
         out[v] = rgba if gap >= USED_UP_DE00 else golden_angle_colour(v)
         in_use.append(out[v])
     return out
@@ -136,4 +173,4 @@ def new_object_colour(lut, values, background=(0.0, 0.0, 0.0)) -> tuple[float, f
     one is not seen) and the ``background``.  Rows of ``values`` the table lacks are skipped."""
     rows = (lut.entries.get(int(v)) for v in values)
     in_use = [e.rgba for e in rows if e is not None and e.in_focus]
-    return farthest_colour(in_use + [tuple(background)[:3]])
+    return farthest_colour(in_use + [tuple(background)[:3]], background)

@@ -92,6 +92,6 @@ def test_the_palette_used_up_falls_back_to_the_values_own_colour():
     values = list(range(1, 40))
     got = new_row_colours(lut, values)
     assert len(got) == 38
-    assert len({got[v] for v in values[1:20]}) == 19           # Kelly's 19, each once
+    assert len({got[v] for v in values[1:17]}) == 16           # Kelly's 16 seen on black, once
     later = [got[v] for v in values[25:]]
     assert all(c == default_colour(v) for c, v in zip(later, values[25:]))   # then by value
