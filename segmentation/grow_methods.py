@@ -7,13 +7,13 @@ loaded machine).  :mod:`.grow` re-exports these names.
 """
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
-           "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "candl")
+           "adaptive-lone", "adaptive-selftrain", "adaptive-walk")
 DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
              "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain",
-             "adaptive-walk": "grow_walk", "candl": "grow_candl"}
+             "adaptive-walk": "grow_walk"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction",
@@ -33,8 +33,6 @@ METHOD_HELP = {
                      "model weighs anything there; fewer correction rounds lower the Dice)",
     "adaptive-selftrain": "adaptive, grown twice: each pair of objects trusted no more than "
                           "their models tell the first grow's regions apart",
-    "candl": "vote, but watershed and growcut may outvote adaptive only on objects each of them "
-             "draws much as adaptive does (Dice >= the trust level); adaptive elsewhere",
     "adaptive-walk": "adaptive, then a random walk re-deciding the voxels on its label "
                      "boundaries where three or more objects are seeded (small touching "
                      "objects with no intensity border; default)",
@@ -49,7 +47,7 @@ _BANDS = ("texture_band", "intensity_band", "relief_sigma")
 OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut": (),
            "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE,
            "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
-           "adaptive-selftrain": _ADAPTIVE, "candl": _ADAPTIVE, "adaptive-walk": _ADAPTIVE}
+           "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE}
 MULTI_SCALE = ("geodesic", "blobs")
 
 

@@ -16,7 +16,6 @@ BANDS = {"relief_sigma", "texture_band", "intensity_band"}
 READS = {"adaptive": ADAPTIVE, "auto": ADAPTIVE, "vote": ADAPTIVE, "geodesic": BANDS,
          "blobs": BANDS, "growcut": set(), "sobel-watershed": set(),
          "adaptive-lone": ADAPTIVE - {"connectivity"}, "adaptive-selftrain": ADAPTIVE}
-READS["candl"] = ADAPTIVE   # handed to its adaptive member, as "vote" does
 READS["adaptive-walk"] = ADAPTIVE   # handed to its adaptive grower
 
 GIVEN = {"relief_floor": 0.3, "seed_relief": "voxel", "connectivity": 6, "relief_sigma": 1.0,
