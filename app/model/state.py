@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -248,6 +249,10 @@ class ObjectStats:
     ml: np.ndarray
 
 
+#: ViewerState._scan_alone's mark for "the scan was shown alone with no labels at all"
+_NO_LABELS = object()
+
+
 def _holds_no_voxel(ids: np.ndarray, slab_voxels: int = 1 << 22) -> bool:
     """Whether ``ids`` are all 0, read slab by slab across the slowest memory axis and stopping
     at the first labelled slab: a labelled scan answers after a few slabs, and a big
@@ -322,8 +327,10 @@ class ViewerState:
     _stats_key: object = None
     _empty: bool = False
     _empty_key: object = None
-    #: the labels (their id) the 3D view showed the scan alone for, no object having voxels
-    #: (see keep_scan_as_context); None when it did not
+    #: what the 3D view last showed the scan alone for, no object having voxels (see
+    #: keep_scan_as_context): a weak reference to those labels (not their id(), which labels
+    #: opened after them can get once they are freed; weak, not to hold freed labels' memory),
+    #: _NO_LABELS when there were none, None when it did not
     _scan_alone: object = None
     #: the user set "context" (Render tab): the viewer no longer turns it on by itself
     context_chosen: bool = False
@@ -381,7 +388,7 @@ class ViewerState:
             # no labelled voxel yet (e.g. the editor's first, empty object): the tagged modes
             # would draw nothing at all, so the scan stays visible until an object has voxels
             changes["mode"] = "baseline"
-            self._scan_alone = id(self.labels)
+            self._scan_alone = _NO_LABELS if self.labels is None else weakref.ref(self.labels)
         return self.settings.replace(**changes) if changes else self.settings
 
     def keep_scan_as_context(self) -> bool:
@@ -396,9 +403,11 @@ class ViewerState:
             return False
         # edited in place, or the editor's own empty labels made over none (New object, the
         # first stroke) — not labels opened or restored over them
-        drawn = self._scan_alone == id(self.labels) or (
-            self._scan_alone == id(None) and (self.labels.metadata or {}).get("source") == "editor")
-        self._scan_alone = None
+        shown_for, self._scan_alone = self._scan_alone, None
+        if shown_for is _NO_LABELS:
+            drawn = (self.labels.metadata or {}).get("source") == "editor"
+        else:
+            drawn = shown_for() is self.labels
         if not drawn:
             return False
         if self.context_chosen or self.settings.context or self.settings.mode == "baseline":
