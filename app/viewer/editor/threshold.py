@@ -1,8 +1,11 @@
 """The Threshold effect: the voxels in an intensity range become the chosen object (over
 background only, unless "over other objects"), or the range becomes the brush's editable area
 (Slicer's Threshold → Use for masking).  While the tool is chosen the slice views preview the
-range: the in-range voxels of each slice are tinted in the object's colour.  Apply is one undo
-step."""
+range: the in-range voxels of each slice are tinted and outlined (:func:`preview_colours`), in
+the object's colour where that stands out from the pixel under it and in black or white (the
+one farther from the object's colour) where it does not — a tint in the object's colour alone
+could not be seen over that object, or over anything drawn in its colour (note10).  Apply is
+one undo step."""
 
 from __future__ import annotations
 
@@ -95,8 +98,41 @@ def overlay_key(state: ViewerState) -> tuple:
     return (o.low, o.high, o.preview, ed.value) if o.preview else ()
 
 
+def counter_colour(rgb) -> np.ndarray:
+    """Black or white (0..255), whichever has the larger WCAG contrast with ``rgb`` (0..255):
+    at least 4.58:1 for any colour."""
+    from tagcast.model.distinct_colour import contrast_ratio
+
+    c = np.asarray(rgb, float)[:3] / 255.0
+    white = contrast_ratio(c, np.ones(3)) >= contrast_ratio(c, np.zeros(3))
+    return np.full(3, 255.0 if white else 0.0)
+
+
+def preview_colours(px: np.ndarray, rgb) -> np.ndarray:
+    """Per pixel under the preview (``px``: (N, 3) 0..255), the colour it is drawn towards: the
+    object's ``rgb``, except where the pixel lies within half the distance (RGB) between that
+    and its :func:`counter_colour` — over the object, or anything drawn in its colour — where
+    it is the counter colour.  Either way the pixel is at least half that distance from the
+    colour it is drawn towards (the triangle inequality), so a tint of alpha moves it by at
+    least alpha / 2 of it, whatever lies under it."""
+    ink, counter = np.asarray(rgb, np.float32)[:3], counter_colour(rgb).astype(np.float32)
+    px = np.asarray(px, np.float32)
+    half = float(np.linalg.norm(ink - counter)) / 2
+    near = np.sqrt(((px - ink) ** 2).sum(-1)) < half
+    return np.where(near[:, None], counter, ink)
+
+
+def _edge(inside: np.ndarray) -> np.ndarray:
+    """The in-range pixels with a 4-neighbour out of range (the slice's own border is not an
+    edge: the range goes on past the picture)."""
+    pad = np.pad(inside, 1, mode="edge")
+    interior = pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
+    return inside & ~interior
+
+
 def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray:
-    """Tint the in-range voxels of this slice (while the Threshold tool is chosen)."""
+    """Tint the in-range voxels of this slice and outline them, each pixel towards the colour
+    of :func:`preview_colours` (while the Threshold tool is chosen)."""
     if not overlay_key(state):
         return img
     o = _options(state)
@@ -108,9 +144,12 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
     ed = state.editor
     rgb = (PREVIEW_RGB if ed.value is None else
            tuple(int(c * 255 + 0.5) for c in lut_row(state, ed.value).rgba[:3]))
+    edge = _edge(inside)
+    outline = preview_colours(img[edge, :3], rgb).astype(np.uint8)   # of what lies under it
     px = img[inside, :3].astype(np.float32)
-    img[inside, :3] = (px * (1 - PREVIEW_ALPHA) + np.asarray(rgb, np.float32) * PREVIEW_ALPHA + 0.5
-                       ).astype(np.uint8)
+    ink = preview_colours(px, rgb)
+    img[inside, :3] = (px * (1 - PREVIEW_ALPHA) + ink * PREVIEW_ALPHA + 0.5).astype(np.uint8)
+    img[edge, :3] = outline      # full strength, so the range's border reads at any tint
     return img
 
 
