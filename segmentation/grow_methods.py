@@ -7,13 +7,13 @@ loaded machine).  :mod:`.grow` re-exports these names.
 """
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
-           "adaptive-lone", "adaptive-selftrain", "adaptive-walk")
+           "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge")
 DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
              "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain",
-             "adaptive-walk": "grow_walk"}
+             "adaptive-walk": "grow_walk", "adaptive-bgedge": "grow_bgedge"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction",
@@ -36,6 +36,9 @@ METHOD_HELP = {
     "adaptive-walk": "adaptive, then a random walk re-deciding the voxels on its label "
                      "boundaries where three or more objects are seeded (small touching "
                      "objects with no intensity border; default)",
+    "adaptive-bgedge": "adaptive-walk, with background strokes of two or more voxels starting "
+                       "at the relief they are painted on (a background correction on an "
+                       "object's edge does not flood the object beyond it)",
 }
 
 #: the SeedGrower options each method reads; an option given to a method that does not read it
@@ -47,7 +50,8 @@ _BANDS = ("texture_band", "intensity_band", "relief_sigma")
 OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut": (),
            "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE,
            "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
-           "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE}
+           "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE,
+           "adaptive-bgedge": ("relief_sigma", "connectivity", "relief_floor")}
 MULTI_SCALE = ("geodesic", "blobs")
 
 
