@@ -25,19 +25,11 @@ Until it is done the table shows the coarse level's figures marked as an estimat
 from __future__ import annotations
 
 import math
-import threading
 from pathlib import Path
 
 import numpy as np
 
-
-def _boxes(shape, chunks):
-    """The chunk boxes of a level (x, y, z slices), in order."""
-    starts = [range(0, n, c) for n, c in zip(shape, chunks)]
-    for x in starts[0]:
-        for y in starts[1]:
-            for z in starts[2]:
-                yield tuple(slice(s, min(s + c, n)) for s, c, n in zip((x, y, z), chunks, shape))
+from tagcast.viewer.level0_job import Level0Job, chunk_boxes
 
 
 class _Acc:
@@ -109,7 +101,7 @@ def measure_level0(labels_path, image_path=None, *, values=(), spacing, progress
     labels = LevelReader(labels_path, level=0)
     image = None if image_path is None else LevelReader(image_path, level=0)
     shape = tuple(int(n) for n in labels.shape)
-    boxes = list(_boxes(shape, labels.chunks))
+    boxes = list(chunk_boxes(shape, labels.chunks))
     acc: dict = {}
     for done, box in enumerate(boxes, start=1):
         ext = tuple(slice(b.start, min(b.stop + 1, n)) for b, n in zip(box, shape))
@@ -136,42 +128,27 @@ def measure_level0(labels_path, image_path=None, *, values=(), spacing, progress
     return rows
 
 
-class Level0Stats:
-    """:func:`measure_level0` on its own thread: ``rows`` once done (None before),
-    ``fraction`` measured so far, ``error`` (a line) when it failed; ``key`` says what it
-    measures (the label image, its level-0 version, the image)."""
+class Level0Stats(Level0Job):
+    """:func:`measure_level0` on its own thread (:class:`~tagcast.viewer.level0_job.Level0Job`):
+    ``rows`` once done (None before), ``fraction``, ``error``; ``key`` says what it measures
+    (the label image, its level-0 version, the image)."""
+
+    thread_name = "tagcast-level0-stats"
 
     def __init__(self, labels_path, image_path, *, values, spacing, key=None):
+        super().__init__()
         self.labels_path = Path(labels_path)
         self.image_path = None if image_path is None else Path(image_path)
         self.values, self.spacing, self.key = tuple(values), tuple(spacing), key
-        self.rows: list | None = None
-        self.fraction = 0.0
-        self.error: str | None = None
-        self._thread = threading.Thread(target=self._run, name="tagcast-level0-stats", daemon=True)
-        self._thread.start()
+        self._start()
 
-    def _run(self) -> None:
-        from tagcast.errors import TagcastError
-
-        try:
-            self.rows = measure_level0(self.labels_path, self.image_path, values=self.values,
-                                       spacing=self.spacing, progress=self._progress)
-            self.fraction = 1.0
-        except (TagcastError, OSError, ValueError) as err:
-            self.error = " ".join(str(err).split())
-
-    def _progress(self, fraction: float) -> None:
-        self.fraction = fraction
+    def measure(self, progress) -> list:
+        return measure_level0(self.labels_path, self.image_path, values=self.values,
+                              spacing=self.spacing, progress=progress)
 
     @property
-    def running(self) -> bool:
-        return self._thread.is_alive()
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Until measured (tests); False on timeout."""
-        self._thread.join(timeout)
-        return not self._thread.is_alive()
+    def rows(self) -> list | None:
+        return self.result
 
 
 def start_for(state):

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tagcast.viewer.level0_job import Level0Job, chunk_boxes
+
 _CACHE: dict = {}            # (real path, version) → {file label value: level-0 voxels}
 _CACHE_LOCK = threading.Lock()
 
@@ -47,57 +49,41 @@ def count_level0(labels_path, progress=None) -> dict:
     from tagcast.io.zarr_io import LevelReader
 
     reader = LevelReader(labels_path, level=0)
-    shape, chunks = reader.shape, reader.chunks
-    starts = [range(0, n, c) for n, c in zip(shape, chunks)]
-    total = int(np.prod([len(r) for r in starts]))
+    boxes = list(chunk_boxes(reader.shape, reader.chunks))
     counts: dict = {}
-    done = 0
-    for x in starts[0]:
-        for y in starts[1]:
-            for z in starts[2]:
-                box = tuple(slice(s, min(s + c, n)) for s, c, n in zip((x, y, z), chunks, shape))
-                for v, k in value_counts(reader.read(box, contiguous=False)).items():
-                    counts[v] = counts.get(v, 0) + k
-                done += 1
-                if progress is not None:
-                    progress(done / total)
+    for done, box in enumerate(boxes, start=1):
+        for v, k in value_counts(reader.read(box, contiguous=False)).items():
+            counts[v] = counts.get(v, 0) + k
+        if progress is not None:
+            progress(done / len(boxes))
     return counts
 
 
-class Level0Count:
-    """A level-0 count of one label image on its own thread: ``counts`` once done (None before),
-    ``fraction`` counted so far, ``error`` (a line) when it failed."""
+class Level0Count(Level0Job):
+    """A level-0 count of one label image on its own thread
+    (:class:`~tagcast.viewer.level0_job.Level0Job`): ``counts`` once done (None before),
+    ``fraction``, ``error``.  A count already made of the same version is taken at once."""
+
+    thread_name = "tagcast-level0-count"
 
     def __init__(self, labels_path):
+        super().__init__()
         self.labels_path = Path(labels_path)
-        self.counts: dict | None = None
-        self.fraction = 0.0
-        self.error: str | None = None
-        self._thread = threading.Thread(target=self._run, name="tagcast-level0-count", daemon=True)
-        self._thread.start()
+        self._start()
 
-    def _run(self) -> None:
-        from tagcast.errors import TagcastError
-
-        try:
-            key = (os.path.realpath(self.labels_path), version(self.labels_path))
+    def measure(self, progress) -> dict:
+        key = (os.path.realpath(self.labels_path), version(self.labels_path))
+        with _CACHE_LOCK:
+            known = _CACHE.get(key)
+        if known is None:
+            known = count_level0(self.labels_path, progress=progress)
             with _CACHE_LOCK:
-                known = _CACHE.get(key)
-            if known is None:
-                known = count_level0(self.labels_path, progress=self._progress)
-                with _CACHE_LOCK:
-                    _CACHE[key] = known
-            self.fraction, self.counts = 1.0, known
-        except (TagcastError, OSError) as err:
-            self.error = " ".join(str(err).split())
+                _CACHE[key] = known
+        return known
 
-    def _progress(self, fraction: float) -> None:
-        self.fraction = fraction
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Until counted (tests); False on timeout."""
-        self._thread.join(timeout)
-        return not self._thread.is_alive()
+    @property
+    def counts(self) -> dict | None:
+        return self.result
 
 
 def count_for(state) -> Level0Count | None:
