@@ -114,7 +114,13 @@ def _compact_members(labels, cluster, least):
 def _background_to_zero(labels, k_used, params):
     """Clusters → object IDs (the background cluster and outside the mask → 0); returns the
     ID map and ``cluster_of`` (ID → cluster; ID 0: the background cluster, or -1)."""
-    counts = np.bincount(labels.ravel(), minlength=256)[:k_used]  # 255 (outside) is dropped
+    return background_ids(np.bincount(labels.ravel(), minlength=256), k_used, params)
+
+
+def background_ids(counts, k_used, params):
+    """:func:`_background_to_zero` from the label histogram ``counts`` (256 bins; the chunked
+    engine sums it block by block): ``(id_of, cluster_of)``."""
+    counts = np.asarray(counts)[:k_used]          # 255 (outside the mask) is dropped
     if params.background == "darkest":
         bg = 0
     elif params.background == "largest":

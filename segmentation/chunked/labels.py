@@ -26,6 +26,8 @@ from .. import _kernels
 from ..fisher import _CHUNK as _FISHER_CHUNK
 from ..fisher import READINGS
 from ..phases_labels import _INVALID, _compact_members
+# phases_labels._background_to_zero from the label histogram the blocks sum: (id_of, cluster_of)
+from ..phases_labels import background_ids as background_to_zero  # noqa: F401 - engine's
 from ..recombine import majority_vote
 from ._blocks import Store, ordered_sum, run_tasks
 
@@ -274,27 +276,6 @@ def count_labels(src: Store, ph=None):
 
     return ordered_sum(run_tasks([dask.delayed(_count_block, pure=False)(src, region)
                                   for _, region in src.grid.blocks()]))
-
-
-def background_to_zero(counts, k_used, params):
-    """``phases_labels._background_to_zero`` from the label histogram: ``(id_of, cluster_of)``."""
-    counts = np.asarray(counts)[:k_used]
-    if params.background == "darkest":
-        bg = 0
-    elif params.background == "largest":
-        bg = int(np.argmax(counts))
-    else:
-        bg = None
-    id_of = np.zeros(256, np.uint8)
-    cluster_of = [bg if bg is not None else -1]
-    nxt = 1
-    for c in range(k_used):
-        if c == bg:
-            continue
-        id_of[c] = nxt
-        cluster_of.append(c)
-        nxt += 1
-    return id_of, cluster_of
 
 
 def _mrf_model(cnt, S, Q):
