@@ -759,6 +759,10 @@ HELD_OUT_7 = ("CAT12 IBSR brain", "ICBM 2009c FreeSurfer deep", "CAT12 thalamic 
 # "Held-out cases, eighth group"); in the default all since
 HELD_OUT_8 = ("DiffDRR lung lobes", "DiffDRR abdominal organs", "DiffDRR vertebrae",
               "LIDC-IDRI-0001 nodule")
+# the ninth held-out group: a microscopy field of nuclei with instance labels and one subject's
+# head MR with its brain mask, from two PyPI packages (benchmarks/ninth_scans.py); run by name
+# only until its one judging run (docs/grow.md "Held-out cases, ninth group")
+HELD_OUT_9 = ("cells3d nuclei", "ROBEX head brain")
 
 
 def _loader_in(module, name):
@@ -774,6 +778,7 @@ def _loader_in(module, name):
 LOADERS.update({name: _loader_in("atlas_scans", name) for name in HELD_OUT_6})
 LOADERS.update({name: _loader_in("template_scans", name) for name in HELD_OUT_7})
 LOADERS.update({name: _loader_in("fresh_scans", name) for name in HELD_OUT_8})
+LOADERS.update({name: _loader_in("ninth_scans", name) for name in HELD_OUT_9})
 
 
 def load(names=None, *, report=print):
