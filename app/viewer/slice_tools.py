@@ -36,14 +36,24 @@ def display_units(volume) -> str:
     return units or ("HU" if scene.looks_like_ct(volume) else "")
 
 
-def _level_note(st) -> str:
-    """`` (level 3)`` where a region's statistics are made on a brick-cache scene's coarse level
-    (the state's), which the slice pictures may show finer: said, never passed off as level 0
-    (the ruler needs no note: its mm do not depend on the level)."""
+def _level_note(st, m=None) -> str:
+    """Where a region's statistics stand in a brick-cache scene (``''`` elsewhere): the coarse
+    level's, said as an estimate, while they are measured again on level 0 on a thread
+    (:mod:`tagcast.viewer.level0_region`) and how far; `` (level 0)`` once they are; why not
+    when that failed (the ruler needs no note: its mm do not depend on the level)."""
     from tagcast.viewer.fine_levels import fine_levels
 
     fine = fine_levels(st)
-    return "" if fine is None else f" (level {fine.level})"
+    if fine is None:
+        return ""
+    job = None if m is None else m.level0
+    if job is None:
+        return f" (level {fine.level}: an estimate)"
+    if job.result is not None:
+        return " (level 0)"
+    if job.error:
+        return f" (level {fine.level}; level 0 could not be measured: {job.error})"
+    return f" (level {fine.level}: an estimate; measuring level 0... {100 * job.fraction:.0f} %)"
 
 
 @dataclass
@@ -58,6 +68,10 @@ class Measurement:
     text: str = ""             # the result: "23.4 mm" or the region statistics line
     stats: measure.RegionStats | None = None
     mm: float | None = None
+    #: a brick-cache scene's box or circle: its level-0 measurement (viewer.level0_region) and
+    #: the level-0 plane it reads
+    level0: object = None
+    level0_plane: int | None = None
 
 
 class SliceViews:
@@ -151,6 +165,8 @@ class SliceViews:
         if which == "ruler":
             self.ruler = None
         elif which == "region":
+            if self.region is not None and self.region.level0 is not None:
+                self.region.level0.cancel()
             self.region = None
         else:
             self.ruler_3d, self.ruler_3d_mm = [], None
@@ -182,8 +198,13 @@ class SliceViews:
             if extra.kind == "ruler":
                 self.ruler = extra
             else:
+                if self.region is not None and self.region is not extra \
+                        and self.region.level0 is not None:
+                    self.region.level0.cancel()
                 self.region = extra
         if not imgui.is_mouse_down(button):
+            if button == 0 and extra is self.region:   # the drag ended: level 0 now, once
+                self.measure_level0(st, extra)
             self._drag = None
 
     @staticmethod
@@ -215,7 +236,31 @@ class SliceViews:
             mask = measure.circle_mask(image_shape, (r0, c0), (r1, c1),
                                        slices.pixel_spacing(vol.spacing, m.view))
         m.stats = measure.slice_region_statistics(vol, m.view, m.index, mask, units=display_units(vol))
-        m.text = m.stats.text() + _level_note(st)
+        m.text = m.stats.text() + _level_note(st, m)
+
+    def measure_level0(self, st, m: Measurement) -> None:
+        """A box or circle drawn in a brick-cache scene: measured again on level 0 on a thread
+        (the coarse figures shown, marked as an estimate, until :meth:`poll_level0` puts the
+        level-0 ones in); nothing elsewhere.  An earlier measurement's reading stops."""
+        from tagcast.viewer import level0_region
+
+        if m.level0 is not None:
+            m.level0.cancel()
+        m.level0 = level0_region.start_for(st, m, display_units(st.volume))
+        if m.level0 is not None:
+            m.text = m.stats.text() + _level_note(st, m)
+
+    def poll_level0(self, st) -> bool:
+        """Every frame the region is shown: its text follows its level-0 measurement (True when
+        that is done and its figures are in)."""
+        m = self.region
+        if m is None or m.level0 is None:
+            return False
+        done = m.level0.result is not None
+        if done:
+            m.stats = m.level0.result
+        m.text = (m.level0.result or m.stats).text() + _level_note(st, m)
+        return done
 
     # ---- the 3D ruler ------------------------------------------------------------------------
     def click_3d(self, st, value, x: float, y: float, width: float, height: float) -> bool:

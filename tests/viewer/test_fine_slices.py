@@ -202,7 +202,8 @@ def test_values_the_state_table_lacks_are_drawn_as_background():
 
 
 def test_region_statistics_on_the_coarse_level_say_so_and_the_ruler_is_level_0s(ui):
-    """A drawn box's statistics are the coarse level's, and say so; the ruler's ends are
+    """A drawn box's statistics are the coarse level's while it is drawn, and say so (level 0's
+    after the drag: test_viewer2_region_level0); the ruler's ends are
     continuous positions, so its mm are the same measured on level 0's grid: no note."""
     from tagcast.model import measure
     from tagcast.viewer.slice_tools import Measurement
@@ -213,7 +214,7 @@ def test_region_statistics_on_the_coarse_level_say_so_and_the_ruler_is_level_0s(
     z = int(st.cursor[2])
     box = Measurement("box", "axial", z, (1.0, 1.0), (5.0, 6.0))
     tools_._measure(st, box)
-    assert box.text.endswith(f"(level {fine.level})"), box.text
+    assert box.text.endswith(f"(level {fine.level}: an estimate)"), box.text   # level 0: after the drag
     ruler = Measurement("ruler", "axial", z, (1.3, 2.0), (17.6, 9.25))
     tools_._measure(st, ruler)
     assert "level" not in ruler.text, ruler.text

@@ -106,6 +106,7 @@ class SlicesTab(Tab):
             if imgui.radio_button(f"{name}##tool", tools.tool == name):
                 tools.set_tool(st, name)
             self._rect(imgui, f"tool:{name}")
+        tools.poll_level0(st)          # a brick-cache scene's box/circle: level 0's once read
         for which, m in (("ruler", tools.ruler), ("region", tools.region)):
             if m is not None and m.text:
                 self._delete_button(imgui, st, tools, which)
