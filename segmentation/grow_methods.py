@@ -7,13 +7,15 @@ loaded machine).  :mod:`.grow` re-exports these names.
 """
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
-           "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge")
+           "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge",
+           "adaptive-agree")
 DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
              "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain",
-             "adaptive-walk": "grow_walk", "adaptive-bgedge": "grow_bgedge"}
+             "adaptive-walk": "grow_walk", "adaptive-bgedge": "grow_bgedge",
+             "adaptive-agree": "grow_agree"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction",
@@ -36,6 +38,8 @@ METHOD_HELP = {
     "adaptive-walk": "adaptive, then a random walk re-deciding the voxels on its label "
                      "boundaries where three or more objects are seeded (small touching "
                      "objects with no intensity border; default)",
+    "adaptive-agree": "adaptive-walk; where one object is seeded alone, it is kept to the "
+                      "voxels the Sobel watershed gives it too, if the two agree (Dice >= 0.5)",
     "adaptive-bgedge": "adaptive-walk, with background strokes of two or more voxels starting "
                        "at the relief they are painted on (a background correction on an "
                        "object's edge does not flood the object beyond it)",
@@ -51,7 +55,8 @@ OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut"
            "sobel-watershed": (), "auto": _ADAPTIVE, "vote": _ADAPTIVE,
            "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
            "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE,
-           "adaptive-bgedge": ("relief_sigma", "connectivity", "relief_floor")}
+           "adaptive-bgedge": ("relief_sigma", "connectivity", "relief_floor"),
+           "adaptive-agree": _ADAPTIVE}
 MULTI_SCALE = ("geodesic", "blobs")
 
 
