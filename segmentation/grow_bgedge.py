@@ -9,15 +9,17 @@ paths at ridge 0 (its own relief is not counted), so the disc's voxels on the ob
 enter the object below the ridges the object's front crossed to get there.  Those rounds are
 not model refits — with one object the margins are 0 everywhere — but the flood.
 
-The rule: a background stroke (26-connected background seed voxels) of at least
+The rule, where fewer than three objects are seeded (where ``"adaptive-walk"`` is
+``"adaptive"``: no walk): a background stroke (26-connected background seed voxels) of at least
 :data:`MIN_VOXELS` voxels starts every voxel at its own relief (:mod:`.seed_ridge`'s
 ``"voxel"`` rule), so it crosses the edge it lies on only by paying it, as a marker does in the
 watershed.  Object strokes and single background voxels (dots) start at 0 as in
 ``"adaptive"``: charging the objects' 3×3 discs, which on small organs lie on edges, and the
 benchmark's sparse background dots, which lie on texture crests, cost round 0 on the CT and the
 lung lesion (docs/grow.md, "One background dab that shrinks the liver, measured").  Everything
-else is ``"adaptive-walk"`` (:mod:`.grow_walk`): the same flood, the same walk where three or
-more objects are seeded.  The start ridges are a function of the seeds alone, so a continued
+else is ``"adaptive-walk"`` (:mod:`.grow_walk`): with three or more objects seeded it is that
+method voxel for voxel (there the rule added drops on tuning-8: the walk re-decides the faces
+anyway).  The start ridges are a function of the seeds alone, so a continued
 front gives the continued flood, and after ``reset_front()`` a grow is what a fresh grower
 gives for the same seeds.  Seeds are fixed: they never change label.
 
@@ -41,6 +43,9 @@ from . import seed_ridge
 # Chosen on tuning-8 only (the 37 seen cases; docs/grow.md "Drops after a correction round,
 # measured on tuning-8"): 2 keeps the benchmark's single-voxel background dots at ridge 0.
 MIN_VOXELS = 2
+# Where the walk runs (>= grow_walk.MIN_OBJECTS objects) the rule is off: there it moved the
+# drops 17 -> 20 (the one-object cases' 28 -> 25) on tuning-8 (docs/grow.md).
+CHARGE_WITH_WALK = False
 
 
 def background_start(relief, index, values, grid, background):
@@ -105,8 +110,11 @@ class BackgroundEdgeGrow(grow_walk.WalkGrow):
                          options=options)
 
     def grow(self, seeds, values, existing, *, background=None, **kwargs):
-        """As :meth:`.grow_walk.WalkGrow.grow`, the background value handed to the front."""
-        self.base.background_value = background
+        """As :meth:`.grow_walk.WalkGrow.grow`, the background value handed to the front where
+        fewer than :data:`.grow_walk.MIN_OBJECTS` objects are seeded (no walk; with the walk the
+        rule is off: ``"adaptive-walk"`` voxel for voxel)."""
+        charged = CHARGE_WITH_WALK or not grow_walk.walks(values, background)
+        self.base.background_value = background if charged else None
         return super().grow(seeds, values, existing, background=background, **kwargs)
 
 

@@ -120,6 +120,16 @@ def test_three_objects_walk_as_the_default_does():
     assert np.array_equal(a, b)                    # no background: every seed starts at 0
 
 
+def test_with_three_objects_and_background_strokes_it_is_adaptive_walk():
+    img, seeds, dab, _ = _scene()
+    three = dab.copy()
+    three[3:5, 5:8, 3:6] = 2                      # two more objects inside the first one
+    three[3:5, 30:33, 3:6] = 3
+    a = grow_from_seeds(img, three, background=BG, method="adaptive-walk")
+    b = grow_from_seeds(img, three, background=BG, method="adaptive-bgedge")
+    assert np.array_equal(a, b)
+
+
 def test_the_api_takes_the_method_and_refuses_seed_relief():
     img, seeds, dab, _ = _scene()
     out = api_grow(img, dab, background=BG, method="adaptive-bgedge")
