@@ -22,6 +22,8 @@ front keeps its neighbourhood), so after ``reset_front()`` it is what a fresh gr
 
 from __future__ import annotations
 
+from .grow_delegate import DelegatingGrow
+
 BASE = "adaptive"
 LONE_CONNECTIVITY = 6     # the neighbours of a lone object's front (measured: docs/grow.md)
 
@@ -32,7 +34,7 @@ def lone_object(values, background) -> bool:
     return len([v for v in values if background is None or int(v) != int(background)]) == 1
 
 
-class LoneGrow:
+class LoneGrow(DelegatingGrow):
     """The ``"adaptive-lone"`` grow body: one ``"adaptive"`` grower on the image whose front's
     neighbourhood follows :func:`lone_object` for each grow.
 
@@ -40,24 +42,17 @@ class LoneGrow:
     :mod:`.grow`); ``options`` are the adaptive options it reads (``relief_sigma``,
     ``relief_floor``, ``seed_relief``; None ones left out)."""
 
-    def __init__(self, grower_class, image, *, spacing=None, mask=None, options=None):
-        opts = {k: v for k, v in (options or {}).items() if v is not None}
-        opts.pop("connectivity", None)   # this method sets it (refused as an option)
-        self.base = grower_class(image, spacing=spacing, mask=mask, method=BASE, **opts)
-        self.many_connectivity = self.base.connectivity
+    base_method = BASE
+    own_options = ("connectivity",)   # this method sets it (refused as an option)
 
-    @property
-    def last_was_incremental(self):
-        """Whether the last grow continued the previous front."""
-        return self.base.last_was_incremental
+    def __init__(self, grower_class, image, *, spacing=None, mask=None, options=None):
+        super().__init__(grower_class, image, spacing=spacing, mask=mask, options=options)
+        self.many_connectivity = self.base.connectivity
 
     @property
     def connectivity(self):
         """The neighbourhood the last (or next) grow's front uses."""
         return self.base.connectivity
-
-    def reset_front(self):
-        self.base.reset_front()
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
              progress=None, cancel=None, model_only=()):

@@ -36,6 +36,7 @@ import numpy as np
 
 from . import grow_models as gm
 from .errors import SegmentationError
+from .grow_delegate import DelegatingGrow
 from .grow_auto import _coarse_factor, _coarse_nearest, _coarse_seeds, coarse_grid
 from .grow_features import as_grid
 
@@ -165,16 +166,18 @@ def bounds(limit, pair):
     return np.where(lowered, limit, 1.0)
 
 
-class SelfTrainGrow:
+class SelfTrainGrow(DelegatingGrow):
     """The ``"adaptive-selftrain"`` grow body: one ``"adaptive"`` grower whose full grows are
     run a second time with the pair weights limited by :func:`first_pass_limit`.
 
     ``grower_class`` is :class:`.grow.SeedGrower` (passed in: this module does not import
     :mod:`.grow`); ``options`` are the adaptive options (None ones left out)."""
 
+    base_method = BASE
+
     def __init__(self, grower_class, image, *, spacing=None, mask=None, options=None):
+        super().__init__(grower_class, image, spacing=spacing, mask=mask, options=options)
         opts = {k: v for k, v in (options or {}).items() if v is not None}
-        self.base = grower_class(image, spacing=spacing, mask=mask, method=BASE, **opts)
         self.last_limit = None     # the (K, K) bounds the last full grow's second pass used
         grid = self.base._grid
         self.factor = (1, 1, 1)
@@ -184,14 +187,6 @@ class SelfTrainGrow:
         if any(k > 1 for k in self.factor):
             small, sp, cmask = coarse_grid(image, self.base.spacing, self.base.mask, self.factor)
             self.coarse = grower_class(small, spacing=sp, mask=cmask, method=BASE, **opts)
-
-    @property
-    def last_was_incremental(self):
-        """Whether the last grow continued the previous front."""
-        return self.base.last_was_incremental
-
-    def reset_front(self):
-        self.base.reset_front()
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
              progress=None, cancel=None, model_only=()):
@@ -223,7 +218,6 @@ class SelfTrainGrow:
                                   if progress else None, **kw)
         finally:
             self.base.pair_limit = None
-
 
     def _coarse_limit(self, seeds, values, kw):
         """The bounds a full first grow on the coarse grid shows, indexed by the full grid's

@@ -13,11 +13,17 @@ The walk (Grady's random walker, solved only on the band): the band is the voxel
 between two different flood labels and those within ``WIDTH`` − 1 voxels of one, less the
 seeds and the locked voxels; the rest of the flood's labels are its Dirichlet boundary; edge
 weights between 6-neighbours are ``exp(-(ΔI / SCALE)²) + 1e-6`` on the flood's own smoothed
-intensity in noise steps.  Each label's system is solved (numba Jacobi-PCG) on the band voxels
-within ``WIDTH + 1`` of it in its bounding box; a band voxel takes the label of highest
-probability.  It is a deterministic function of the flood's labels and the cached features, so
-a continued front gives the continued flood, walked, and a full re-grow what a fresh grower
-gives.  Seeds are fixed: they never change label.
+intensity in noise steps.  Each label's system is solved (numba Jacobi-PCG,
+:mod:`.grow_walk_kernels`) on the band voxels within ``WIDTH + 1`` of it in its bounding box; a
+band voxel takes the label of highest probability.  It is a deterministic function of the
+flood's labels and the cached features, so a continued front gives the continued flood, walked,
+and a full re-grow what a fresh grower gives.  Seeds are fixed: they never change label.
+
+A re-grow solves only the labels whose systems changed (:class:`WalkMemo`,
+:mod:`.grow_walk_plan`): every other label keeps the solution it had, which is what a full walk
+gives it (its system is the same), so the re-grow equals a full grow voxel for voxel.  The walk
+honours ``cancel`` between labels and every few solver iterations, and reports its share of
+``progress``.
 
 >>> import numpy as np
 >>> lab = np.zeros((1, 1, 12), np.int32); lab[..., 4:] = 1          # flood boundary at 4
@@ -30,10 +36,13 @@ gives.  Seeds are fixed: they never change label.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy import ndimage as ndi
 
+from .errors import Cancelled
+from .grow_delegate import DelegatingGrow
 from .grow_kernels import FREE
+from .grow_walk_kernels import STATE, pcg_steps, walk_system, warm
+from .grow_walk_plan import Solved, WalkMemo, boundary_band, grown, plan_walk, within  # noqa: F401
 
 BASE = "adaptive"
 # Chosen on tuning-7 only (the 33 seen cases; adaptive beside each variant in one process,
@@ -47,117 +56,51 @@ BASE = "adaptive"
 MIN_OBJECTS = 3   # object values seeded (background excluded) before the walk runs
 WIDTH = 2         # band half-width in voxels
 SCALE = 1.0       # intensity step (noise steps) at which an edge's weight falls to 1/e
-OBJECT_FACES_ONLY = False   # True: faces touching the background are not walked
+WALK_SHARE = 0.2  # the walk's part of a grow's progress bar (the flood has the rest)
+CANCEL_STEPS = 25  # conjugate-gradient iterations between two cancel checks
 
 
-def boundary_band(labels, width, skip=None):
-    """Voxels within ``width`` voxels (chessboard) of a face between two different labels
-    (faces that touch label ``skip`` left out, if given)."""
-    edge = np.zeros(labels.shape, bool)
-    for axis in range(labels.ndim):
-        lo = [slice(None)] * labels.ndim
-        hi = [slice(None)] * labels.ndim
-        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
-        a, b = labels[tuple(lo)], labels[tuple(hi)]
-        differ = a != b
-        if skip is not None:
-            differ &= (a != skip) & (b != skip)
-        edge[tuple(lo)] |= differ
-        edge[tuple(hi)] |= differ
-    if width > 1:
-        edge = ndi.binary_dilation(edge, np.ones((3,) * labels.ndim, bool),
-                                   iterations=int(width) - 1)
-    return edge
+def _solve_label(labels, band, intensity, value, box, opts, check):
+    """Label ``value``'s system on ``box`` (its band voxels within ``width + 1`` of it), solved
+    with ``check()`` every :data:`CANCEL_STEPS` iterations: a :class:`.grow_walk_plan.Solved`."""
+    shape, pad = labels.shape, int(opts["width"]) + 1
+    wide = grown(box, pad, shape)
+    near = ndi.binary_dilation(labels[wide] == value, np.ones((3,) * labels.ndim, bool),
+                               iterations=pad)[within(box, wide)]
+    inside = band[box] & near
+    if not inside.any():
+        return Solved(box)
+    crop = grown(box, 1, shape)                     # the unknowns' face neighbours
+    inside_crop = np.zeros(tuple(s.stop - s.start for s in crop), bool)
+    inside_crop[within(box, crop)] = inside
+    unknown, nb, wt, deg, rhs, prob = walk_system(
+        np.asarray(inside_crop.shape, np.int64), inside_crop.ravel(),
+        np.ascontiguousarray(labels[crop]).ravel(), np.ascontiguousarray(intensity[crop]).ravel(),
+        value, 1.0 / (opts["scale"] ** 2))
+    work, state = np.empty((4, prob.size)), np.zeros(STATE)
+    while not pcg_steps(nb, wt, deg, rhs, prob, work, state, opts["tol"], opts["maxiter"],
+                        CANCEL_STEPS):
+        check()
+    local = np.unravel_index(unknown, inside_crop.shape)
+    at = np.ravel_multi_index(tuple(c + s.start for c, s in zip(local, crop)), shape)
+    return Solved(box, at, prob)
 
 
-@njit(cache=True)
-def _system(shape, inside, lab, inten, value, inv_scale2):
-    """The walker's system for label ``value`` on the ``inside`` voxels of a box (flat, C
-    order): per unknown its 6 neighbours among the unknowns (-1: none) with their edge weights,
-    its degree, the pull of fixed neighbours of that label, and the flood's indicator."""
-    n = inside.size
-    pos = np.full(n, -1, np.int64)
-    k = 0
-    for i in range(n):
-        if inside[i]:
-            pos[i] = k
-            k += 1
-    nb = np.full((k, 6), -1, np.int64)
-    wt = np.zeros((k, 6))
-    deg = np.zeros(k)
-    rhs = np.zeros(k)
-    start = np.zeros(k)
-    unknown = np.empty(k, np.int64)
-    s1, s2 = shape[1] * shape[2], shape[2]
-    for i in range(n):
-        u = pos[i]
-        if u < 0:
-            continue
-        unknown[u] = i
-        if lab[i] == value:
-            start[u] = 1.0
-        z, rem = divmod(i, s1)
-        y, x = divmod(rem, s2)
-        for d in range(6):
-            axis, step = d // 2, 1 if d % 2 else -1
-            c = (z, y, x)[axis] + step
-            if c < 0 or c >= shape[axis]:
-                continue
-            j = i + step * (s1, s2, 1)[axis]
-            if lab[j] < 0:
-                continue            # unlabelled voxels do not conduct
-            diff = inten[i] - inten[j]
-            w = np.exp(-diff * diff * inv_scale2) + 1e-6
-            deg[u] += w
-            if pos[j] >= 0:
-                nb[u, d] = pos[j]
-                wt[u, d] = w
-            elif lab[j] == value:
-                rhs[u] += w
-    return unknown, nb, wt, deg, rhs, start
-
-
-@njit(cache=True)
-def _apply(nb, wt, deg, x, out):
-    for u in range(x.size):
-        acc = deg[u] * x[u]
-        for d in range(6):
-            v = nb[u, d]
-            if v >= 0:
-                acc -= wt[u, d] * x[v]
-        out[u] = acc
-
-
-@njit(cache=True)
-def _pcg(nb, wt, deg, rhs, x, tol, maxiter):
-    """Conjugate gradients with the Jacobi preconditioner, from ``x`` (in place)."""
-    n = x.size
-    bnorm = np.sqrt(np.sum(rhs * rhs))
-    if bnorm == 0.0:
-        x[:] = 0.0
-        return 0
-    ax = np.empty(n)
-    _apply(nb, wt, deg, x, ax)
-    r = rhs - ax
-    z = r / deg
-    p = z.copy()
-    rz = np.sum(r * z)
-    for it in range(maxiter):
-        if np.sqrt(np.sum(r * r)) <= tol * bnorm:
-            return it
-        _apply(nb, wt, deg, p, ax)
-        alpha = rz / np.sum(p * ax)
-        x += alpha * p
-        r -= alpha * ax
-        z = r / deg
-        rz_new = np.sum(r * z)
-        p = z + (rz_new / rz) * p
-        rz = rz_new
-    return maxiter
+def _combine(labels, band, solved):
+    """Each band voxel's label of highest probability over ``solved`` (label ->
+    :class:`.grow_walk_plan.Solved`; the lowest label on a tie)."""
+    best_p = np.full(labels.size, -1.0)
+    best_l = labels.ravel().copy()
+    for value in sorted(solved):
+        at, prob = solved[value].at, solved[value].prob
+        better = prob > best_p[at]
+        best_p[at[better]] = prob[better]
+        best_l[at[better]] = value
+    return np.where(band, best_l.reshape(labels.shape), labels)
 
 
 def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxiter=300,
-                skip=None):
+                skip=None, memo=None, cancel=None, progress=None):
     """Labels with the band around the boundaries re-decided by a random walker.
 
     Parameters
@@ -176,6 +119,15 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
     skip : int, optional
         A label (the background's index) whose faces are not walked: only faces between two
         other labels make the band.
+    memo : WalkMemo, optional
+        The last call's solutions (updated in place once this call has finished): only the
+        labels whose systems a change reaches are solved again (:mod:`.grow_walk_plan`); the
+        result is the same as without it, voxel for voxel.
+    cancel : callable() -> bool, optional
+        Checked between labels and every :data:`CANCEL_STEPS` solver iterations; True raises
+        :class:`.errors.Cancelled` (``memo`` then stays as the last finished call left it).
+    progress : callable(fraction), optional
+        Called with 0..1 as the labels are solved.
 
     Returns
     -------
@@ -186,35 +138,29 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
     in the systems of the two or three labels around it, not in all of them).  A band voxel
     takes the label of highest probability (the lowest index on a tie).
     """
-    shape = labels.shape
-    band = boundary_band(labels, width, skip) & ~fixed & (labels >= 0)
-    if not band.any():
+    def check():
+        if cancel is not None and cancel():
+            raise Cancelled("grow cancelled")
+
+    labels = np.asarray(labels)
+    fixed = np.asarray(fixed, bool)
+    opts = {"width": width, "scale": scale, "tol": tol, "maxiter": maxiter}
+    key = (labels.shape, width, scale, tol, maxiter, skip)
+    check()
+    band, work, solved = plan_walk(labels, fixed, memo, key, intensity, width, skip)
+    for done, (value, box) in enumerate(sorted(work.items())):
+        check()
+        solved[value] = _solve_label(labels, band, intensity, value, box, opts, check)
+        if progress is not None:
+            progress((done + 1) / len(work))
+    if progress is not None:
+        progress(1.0)
+    if memo is not None:
+        memo.key, memo.intensity, memo.band, memo.solved = key, intensity, band, solved
+        memo.labels, memo.fixed, memo.systems = labels.copy(), fixed.copy(), len(work)
+    if not any(s.at.size for s in solved.values()):
         return labels
-    best_p = np.full(labels.size, -1.0)
-    best_l = labels.ravel().copy()
-    pad = int(width) + 2
-    cube = np.ones((3,) * labels.ndim, bool)
-    flat_index = np.arange(labels.size).reshape(shape)
-    for value, box in enumerate(ndi.find_objects(labels + 1)):
-        if box is None:
-            continue
-        box = tuple(slice(max(s.start - pad, 0), min(s.stop + pad, n))
-                    for s, n in zip(box, shape))
-        sub_lab = labels[box]
-        near = ndi.binary_dilation(sub_lab == value, cube, iterations=int(width) + 1)
-        inside = band[box] & near
-        if not inside.any():
-            continue
-        sub_shape = np.asarray(sub_lab.shape, np.int64)
-        unknown, nb, wt, deg, rhs, prob = _system(
-            sub_shape, inside.ravel(), np.ascontiguousarray(sub_lab).ravel(),
-            np.ascontiguousarray(intensity[box]).ravel(), value, 1.0 / (scale * scale))
-        _pcg(nb, wt, deg, rhs, prob, tol, maxiter)
-        at = flat_index[box].ravel()[unknown]
-        better = prob > best_p[at]
-        best_p[at[better]] = prob[better]
-        best_l[at[better]] = value
-    return np.where(band, best_l.reshape(shape), labels)
+    return _combine(labels, band, solved)
 
 
 def walks(values, background) -> bool:
@@ -224,42 +170,43 @@ def walks(values, background) -> bool:
         >= MIN_OBJECTS
 
 
-class WalkGrow:
+class WalkGrow(DelegatingGrow):
     """The ``"adaptive-walk"`` grow body: one ``"adaptive"`` grower, then :func:`refine_band`
-    on its labels where :func:`walks` says so.
+    on its labels where :func:`walks` says so, re-solving only what changed since the last
+    walk (:class:`WalkMemo`).
 
     ``grower_class`` is :class:`.grow.SeedGrower` (passed in: this module does not import
     :mod:`.grow`); ``options`` are the adaptive options it reads."""
 
+    base_method = BASE
+
     def __init__(self, grower_class, image, *, spacing=None, mask=None, options=None):
-        opts = {k: v for k, v in (options or {}).items() if v is not None}
-        self.base = grower_class(image, spacing=spacing, mask=mask, method=BASE, **opts)
-
-    @property
-    def last_was_incremental(self):
-        """Whether the last grow continued the previous front."""
-        return self.base.last_was_incremental
-
-    def reset_front(self):
-        self.base.reset_front()
+        super().__init__(grower_class, image, spacing=spacing, mask=mask, options=options)
+        self.memo = WalkMemo()
+        self._intensity = None    # the flood's smoothed intensity, one array for the memo
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
              progress=None, cancel=None, model_only=()):
         """The adaptive grow of ``seeds``, its band re-decided when :func:`walks` (``values``
         and ``existing`` as :meth:`.grow.SeedGrower.grow` checked them; the other arguments are
         its own)."""
+        warm()           # the walk's kernels compile with the flood's, whatever the seeds
+        walk = walks(values, background)
+        share = 1.0 - WALK_SHARE if walk else 1.0
+        flood = (lambda f: progress(share * f)) if progress and walk else progress
         out = self.base.grow(seeds, background=background, labels=labels, overwrite=overwrite,
-                             progress=progress, cancel=cancel, model_only=model_only)
-        if not walks(values, background):
+                             progress=flood, cancel=cancel, model_only=model_only)
+        if not walk:
             return out
         base, run = self.base, self.base._last
         grid = base._grid
+        if self._intensity is None:
+            self._intensity = base._ir[:, 0].reshape(grid)
         fixed = (run["state"] != FREE).reshape(grid)
-        skip = None
-        if OBJECT_FACES_ONLY and background is not None:
-            skip = int(np.searchsorted(run["values"], background))
-        label = refine_band(run["label"].reshape(grid), fixed, base._ir[:, 0].reshape(grid),
-                            width=WIDTH, scale=SCALE, skip=skip)
+        label = refine_band(run["label"].reshape(grid), fixed, self._intensity, width=WIDTH,
+                            scale=SCALE, memo=self.memo, cancel=cancel,
+                            progress=(lambda f: progress(share + WALK_SHARE * f))
+                            if progress else None)
         return base._compose(run, label.ravel(), seeds, existing, background)
 
 

@@ -22,9 +22,15 @@ SEGMENT_KERNELS = (("tagcast.segmentation._kernels", "som_train"),
 #: ... and the chunked engine's connected components
 DASK_KERNELS = SEGMENT_KERNELS + (("tagcast.segmentation.chunked._ccl", "_label"),)
 #: grow from seeds' front (``tagcast grow``: 21 s instead of 3.2 s for a 24×24×16 volume, cold)
+#: and the default's band walk, which an ``adaptive-walk`` grower compiles on its first grow
+#: whatever the seeds (``grow_walk_kernels.warm``: else they would compile later, unannounced,
+#: on the first grow with three objects seeded; a fresh cache, 24×24×16: docs/grow.md "The walk,
+#: cancel and local re-grow")
 GROW_KERNELS = (("tagcast.segmentation.grow_kernels", "push_seeds"),
                 ("tagcast.segmentation.grow_kernels", "heap_pop"),
-                ("tagcast.segmentation.grow_kernels", "grow_front_mixed"))
+                ("tagcast.segmentation.grow_kernels", "grow_front_mixed"),
+                ("tagcast.segmentation.grow_walk_kernels", "walk_system"),
+                ("tagcast.segmentation.grow_walk_kernels", "pcg_steps"))
 
 
 def render_kernels(labels: bool) -> tuple:

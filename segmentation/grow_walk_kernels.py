@@ -1,0 +1,149 @@
+"""The numba kernels of the ``"adaptive-walk"`` band walk (:mod:`.grow_walk`): one label's
+random-walker system on a box, and its Jacobi-preconditioned conjugate gradients in steps.
+
+The conjugate-gradient loop is the one session 10's ``_pcg`` ran, with its vector operations
+fused into three passes per iteration and each sum accumulated in the same order (row by row),
+and it can stop after a number of iterations and go on where it stopped (so the caller can ask
+``cancel()`` in between): a system is solved bit for bit as ``_pcg`` solved it
+(``tests/segmentation/test_grow_walk_local.py`` checks it against a copy of ``_pcg``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: the solver's state between steps: [rz, |r|², |b|, iterations run, done]
+STATE = 5
+
+
+@njit(cache=True)
+def walk_system(shape, inside, lab, inten, value, inv_scale2):
+    """The walker's system for label ``value`` on the ``inside`` voxels of a box (flat, C
+    order): per unknown its 6 neighbours among the unknowns (-1: none) with their edge weights,
+    its degree, the pull of fixed neighbours of that label, and the flood's indicator."""
+    n = inside.size
+    pos = np.full(n, -1, np.int64)
+    k = 0
+    for i in range(n):
+        if inside[i]:
+            pos[i] = k
+            k += 1
+    nb = np.full((k, 6), -1, np.int64)
+    wt = np.zeros((k, 6))
+    deg = np.zeros(k)
+    rhs = np.zeros(k)
+    start = np.zeros(k)
+    unknown = np.empty(k, np.int64)
+    s1, s2 = shape[1] * shape[2], shape[2]
+    for i in range(n):
+        u = pos[i]
+        if u < 0:
+            continue
+        unknown[u] = i
+        if lab[i] == value:
+            start[u] = 1.0
+        z, rem = divmod(i, s1)
+        y, x = divmod(rem, s2)
+        for d in range(6):
+            axis, step = d // 2, 1 if d % 2 else -1
+            c = (z, y, x)[axis] + step
+            if c < 0 or c >= shape[axis]:
+                continue
+            j = i + step * (s1, s2, 1)[axis]
+            if lab[j] < 0:
+                continue            # unlabelled voxels do not conduct
+            diff = inten[i] - inten[j]
+            w = np.exp(-diff * diff * inv_scale2) + 1e-6
+            deg[u] += w
+            if pos[j] >= 0:
+                nb[u, d] = pos[j]
+                wt[u, d] = w
+            elif lab[j] == value:
+                rhs[u] += w
+    return unknown, nb, wt, deg, rhs, start
+
+
+@njit(cache=True)
+def _times(nb, wt, deg, x, out, dot):
+    """``out = A x``; returns ``sum(dot * out)`` (row order)."""
+    acc_dot = 0.0
+    for u in range(x.size):
+        acc = deg[u] * x[u]
+        for d in range(6):
+            v = nb[u, d]
+            if v >= 0:
+                acc -= wt[u, d] * x[v]
+        out[u] = acc
+        acc_dot += dot[u] * acc
+    return acc_dot
+
+
+@njit(cache=True)
+def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
+    """Jacobi-PCG on ``x`` (in place; its start on the first call), at most ``steps``
+    iterations this call; ``work`` (4, n) and ``state`` (:data:`STATE`, zeros before the first
+    call) carry it to the next.  Returns whether it has finished (converged or ``maxiter``)."""
+    r, z, p, ax = work[0], work[1], work[2], work[3]
+    n = x.size
+    if state[4] > 0.0:
+        return True
+    if state[3] == 0.0 and state[2] == 0.0:          # the first call: r, z, p from x
+        bb = 0.0
+        for u in range(n):
+            bb += rhs[u] * rhs[u]
+        state[2] = np.sqrt(bb)
+        if state[2] == 0.0:
+            x[:] = 0.0
+            state[4] = 1.0
+            return True
+        _times(nb, wt, deg, x, ax, x)
+        rz, rr = 0.0, 0.0
+        for u in range(n):
+            r[u] = rhs[u] - ax[u]
+            z[u] = r[u] / deg[u]
+            p[u] = z[u]
+            rz += r[u] * z[u]
+            rr += r[u] * r[u]
+        state[0], state[1] = rz, rr
+    rz, rr, bnorm, it = state[0], state[1], state[2], int(state[3])
+    for _ in range(steps):
+        if it >= maxiter or np.sqrt(rr) <= tol * bnorm:
+            state[4] = 1.0
+            break
+        it += 1
+        alpha = rz / _times(nb, wt, deg, p, ax, p)
+        rz_new, rr = 0.0, 0.0
+        for u in range(n):
+            x[u] += alpha * p[u]
+            r[u] -= alpha * ax[u]
+            z[u] = r[u] / deg[u]
+            rz_new += r[u] * z[u]
+            rr += r[u] * r[u]
+        beta = rz_new / rz
+        for u in range(n):
+            p[u] = z[u] + beta * p[u]
+        rz = rz_new
+    else:
+        if it >= maxiter or np.sqrt(rr) <= tol * bnorm:
+            state[4] = 1.0
+    state[0], state[1], state[3] = rz, rr, float(it)
+    return state[4] > 0.0
+
+
+_warm = False
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the kernels for the types a grower's walk passes,
+    on a two-voxel system: a grower calls it on its first grow whatever the seeds, so the first
+    grow's "compiling kernels" note (:data:`tagcast.cli.compile_notice.GROW_KERNELS`, which
+    lists these) is true even where fewer than three objects are seeded and no walk runs."""
+    global _warm
+    if _warm:
+        return
+    unknown, nb, wt, deg, rhs, x = walk_system(
+        np.array([1, 1, 2], np.int64), np.array([True, False]), np.array([0, 0], np.int32),
+        np.zeros(2, np.float32), 0, 1.0)
+    pcg_steps(nb, wt, deg, rhs, x, np.empty((4, x.size)), np.zeros(STATE), 1e-3, 300, 25)
+    _warm = True
