@@ -22,7 +22,8 @@ from benchmarks import fresh_scans, real_scans  # noqa: E402
 from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import interactive_bench as ib  # noqa: E402
 from tests.segmentation.test_real_scans_second_group import _load_or_skip, loads_asked  # noqa: E402,E501
-from tests.segmentation.test_real_scans_third_group import check_as_shipped  # noqa: E402
+from tests.segmentation.test_real_scans_third_group import (  # noqa: E402
+    check_as_shipped, check_download_failure_skips)
 
 LOBES = {10: 25116, 11: 18203, 12: 22373, 13: 5238, 14: 21180}
 ORGANS = {1: 6162, 2: 3675, 3: 3639, 5: 50979, 6: 9686, 7: 2856, 8: 228, 9: 263, 19: 1784}
@@ -77,15 +78,8 @@ def test_vertebrae_are_bone_stacked_from_l3_up_to_c6():
 
 
 def test_eighth_group_download_failure_is_a_clear_skip(tmp_path, monkeypatch):
-    monkeypatch.setattr(real_scans, "CACHE", tmp_path)
-    monkeypatch.setattr(fresh_scans, "DIFFDRR", "no-such-package-tagcast-d==0.0.1")
-    messages = []
-    names = list(real_scans.HELD_OUT_8)
-    assert ib.eighth_held_out_cases(names=names, report=messages.append) == ({}, {})
-    assert len(messages) == len(names)
-    for m, n in zip(messages, names):
-        assert m.startswith(f"(skipped {n}: pip download no-such-package-tagcast-d")
-        assert "\n" not in m
+    check_download_failure_skips(monkeypatch, tmp_path, ("DIFFDRR",), ib.eighth_held_out_cases,
+                                 real_scans.HELD_OUT_8, module=fresh_scans)
 
 
 def test_held_out_8_is_its_group_and_in_the_default_all_since_its_judging_run(monkeypatch):

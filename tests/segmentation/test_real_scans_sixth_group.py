@@ -29,7 +29,8 @@ from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import interactive_bench as ib  # noqa: E402
 from benchmarks import real_scans  # noqa: E402
 from tests.segmentation.test_real_scans_second_group import _load_or_skip, loads_asked  # noqa: E402,E501
-from tests.segmentation.test_real_scans_third_group import check_as_shipped  # noqa: E402
+from tests.segmentation.test_real_scans_third_group import (  # noqa: E402
+    check_as_shipped, check_download_failure_skips)
 
 SPEC = "mricron-data=1.2.20211006+dfsg-4"
 CEREBELLUM = {91: 2610, 92: 2655, 93: 1882, 94: 2077, 95: 133, 96: 196, 97: 1141, 98: 818,
@@ -140,15 +141,9 @@ def test_template_files_come_out_of_the_cached_package(tmp_path, monkeypatch):
 
 
 def test_sixth_group_download_failure_is_a_clear_skip(tmp_path, monkeypatch):
-    monkeypatch.setattr(real_scans, "CACHE", tmp_path)
-    monkeypatch.setattr(atlas_scans, "MRICRON_DATA", "no-such-package-tagcast=0.0.1")
-    messages = []
-    names = list(real_scans.HELD_OUT_6)
-    assert ib.sixth_held_out_cases(names=names, report=messages.append) == ({}, {})
-    assert len(messages) == len(names)
-    for m, n in zip(messages, names):
-        assert m.startswith(f"(skipped {n}: apt-get download no-such-package-tagcast=0.0.1")
-        assert "\n" not in m
+    check_download_failure_skips(monkeypatch, tmp_path, ("MRICRON_DATA",), ib.sixth_held_out_cases,
+                                 real_scans.HELD_OUT_6, module=atlas_scans,
+                                 client="apt-get download")
 
 
 def test_held_out_6_is_its_group_and_in_the_default_all_since_its_judging_run(monkeypatch):
