@@ -183,15 +183,36 @@ def _k_for_input(k_eff, f, arr, idx, report):
     if n_distinct < k_eff:  # rare: then the exact count over the region is worth its cost
         rows = raw.reshape(f.n, f.n_ch)
         n_distinct = len(np.unique(rows if f.valid is None else rows[f.valid], axis=0))
-        if n_distinct < 2:
-            lo = report.intensity_range[0]
-            raise SegmentationError(f"image is constant inside the region (value {lo:g}); "
-                                    "segmentation needs at least two distinct values")
-        if n_distinct < k_eff:
-            report.warnings.append(f"k={k_eff} is more than the {n_distinct} distinct values; "
-                                   f"using k={n_distinct}")
-            k_eff = n_distinct
+        k_eff = k_within_distinct(k_eff, n_distinct, report)
     return k_eff
+
+
+def k_within_distinct(k_eff, n_distinct, report):
+    """``k_eff``, or the input's ``n_distinct`` values when there are fewer (a warning says
+    so); a constant input is refused.  Shared by both engines."""
+    if n_distinct < 2:
+        lo = report.intensity_range[0]
+        raise SegmentationError(f"image is constant inside the region (value {lo:g}); "
+                                "segmentation needs at least two distinct values")
+    if n_distinct < k_eff:
+        report.warnings.append(f"k={k_eff} is more than the {n_distinct} distinct values; "
+                               f"using k={n_distinct}")
+        return n_distinct
+    return k_eff
+
+
+def hu_start(centres, k_eff, report):
+    """``centre_init='hu'``: tissue HU ranges as the starting centres instead of the map's (CT
+    is calibrated); the map's ``centres``, with a warning, where there are none for ``k_eff``.
+    Shared by both engines."""
+    hu = hu_centres(k_eff, *report.intensity_range)
+    if hu is None:
+        report.warnings.append(f"centre_init='hu' has tissue values for k <= 8, not "
+                               f"k={k_eff}: the map's centres are used")
+        return centres
+    report.bright_tail_voxels = 0
+    report.centre_rule = "hu"
+    return hu
 
 
 def som_centres(f: Features, arr, k, params, report):
@@ -230,14 +251,7 @@ def som_centres(f: Features, arr, k, params, report):
         for name, value in info.items():  # bright_tail_voxels, centre_rule, centre_scores
             setattr(report, name, value)
         if params.centre_init == "hu" and n_ch == 1:
-            hu = hu_centres(k_eff, *report.intensity_range)
-            if hu is None:
-                report.warnings.append(f"centre_init='hu' has tissue values for k <= 8, not "
-                                       f"k={k_eff}: the map's centres are used")
-            else:  # tissue HU ranges instead of the map (CT is calibrated)
-                centres = hu
-                report.bright_tail_voxels = 0
-                report.centre_rule = "hu"
+            centres = hu_start(centres, k_eff, report)
     report.som_quantisation_error = qe
     report.som_nodes_with_hits = int(np.count_nonzero(hits))
     del data
@@ -253,8 +267,29 @@ def _correct_shading(features, data, idx, first, k_eff, params, n_ch, report, tr
     ``first`` and the return value are maps as ``(codebook, hits, qe, centres, info)`` (``info``
     from :func:`segmentation.centres.map_centres`); only ``report.bias_*`` is written here.
     """
-    sub_shape = features.shape[:-1]
     X = features.reshape(-1, features.shape[-1])
+    coef, bounds, refit, note = shading_refit(data, idx, features.shape[:-1], first, k_eff,
+                                              params, n_ch, train)
+    kept = first
+    if refit is not None:
+        report.bias_field_range = correct_bias(
+            features, coef, degree=params.bias_degree, reference=-1.0, n_colour=n_ch,
+            bounds=bounds, log_field=params.bias_method == "sharpen")
+        kept = refit
+    else:
+        report.bias_note = note
+    np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
+    return kept
+
+
+def shading_refit(data, idx, sub_shape, first, k_eff, params, n_ch, train):
+    """Phase 1.2b's fit, shared by both engines: the bias field fitted on the SOM sample ``data``
+    (voxels ``idx`` of a grid of ``sub_shape``) and the map retrained on the corrected sample.
+
+    Returns ``(coef, bounds, refit, note)``: ``refit`` the new map as ``(codebook, hits, qe,
+    centres, info)`` when the field is kept, else None with ``note`` saying why it is not (the
+    field raised the Davies–Bouldin index of the sample's clusters by more than the tolerance).
+    """
     coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, sub_shape), sub_shape)]
     centres, info = first[3], first[4]
     db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
@@ -272,18 +307,11 @@ def _correct_shading(features, data, idx, first, k_eff, params, n_ch, report, tr
                                     params, n_ch, clip=False)
     db_after = sample_davies_bouldin(data_c, centres, tail=info["bright_tail_voxels"] > 0,
                                      n_colour=n_ch)[0]
-    kept = first
     if db_after <= db_before * _SHADING_DB_TOLERANCE:
-        report.bias_field_range = correct_bias(
-            features, coef, degree=params.bias_degree, reference=-1.0, n_colour=n_ch,
-            bounds=bounds, log_field=params.bias_method == "sharpen")
-        kept = (codebook, hits, qe, centres, info)
-    else:
-        # the field made the clusters clearly less distinct (Davies–Bouldin index up by more
-        # than the tolerance): it took real contrast for shading — a photo's sky over its
-        # grass — so it is not used
-        report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
-                            f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
-                            f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
-    np.clip(X[:, :n_ch], -1.0, 1.0, out=X[:, :n_ch])
-    return kept
+        return coef, bounds, (codebook, hits, qe, centres, info), None
+    # the field made the clusters clearly less distinct (Davies–Bouldin index up by more than
+    # the tolerance): it took real contrast for shading — a photo's sky over its grass — so it
+    # is not used
+    return coef, bounds, None, (f"rejected: the fitted field (range {bounds[0]:.3f}–"
+                                f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
+                                f"sample's clusters from {db_before:.3f} to {db_after:.3f}")

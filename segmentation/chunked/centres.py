@@ -11,9 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import phases_features as pf
-from ..bias import fit_shading, unit_coords
-from ..centres import map_centres, sample_davies_bouldin
-from ..errors import SegmentationError
+from ..centres import map_centres
 from ..som import propose_k, train_som
 
 
@@ -22,15 +20,7 @@ def _k_for_input(k_eff, raw_sample, count_distinct, report):
     (``count_distinct()``, a pass over the blocks) only when the sample has fewer values."""
     n_distinct = len(np.unique(raw_sample))
     if n_distinct < k_eff:
-        n_distinct = count_distinct()
-        if n_distinct < 2:
-            lo = report.intensity_range[0]
-            raise SegmentationError(f"image is constant inside the region (value {lo:g}); "
-                                    "segmentation needs at least two distinct values")
-        if n_distinct < k_eff:
-            report.warnings.append(f"k={k_eff} is more than the {n_distinct} distinct values; "
-                                   f"using k={n_distinct}")
-            k_eff = n_distinct
+        k_eff = pf.k_within_distinct(k_eff, count_distinct(), report)
     return k_eff
 
 
@@ -63,16 +53,7 @@ def som_centres(data, raw_sample, idx, fmap, k, params, report, count_distinct):
         for name, value in info.items():
             setattr(report, name, value)
         if getattr(params, "centre_init", None) == "hu":
-            from ..modality import hu_centres
-
-            hu = hu_centres(k_eff, *report.intensity_range)
-            if hu is None:
-                report.warnings.append(f"centre_init='hu' has tissue values for k <= 8, not "
-                                       f"k={k_eff}: the map's centres are used")
-            else:
-                centres = hu
-                report.bright_tail_voxels = 0
-                report.centre_rule = "hu"
+            centres = pf.hu_start(centres, k_eff, report)
     report.som_quantisation_error = qe
     report.som_nodes_with_hits = int(np.count_nonzero(hits))
     return centres, k_eff, codebook, hits
@@ -81,30 +62,11 @@ def som_centres(data, raw_sample, idx, fmap, k, params, report, count_distinct):
 def _correct_shading(data, idx, first, k_eff, params, fmap, report, train):
     """``phases_features._correct_shading`` with the field's application deferred: an
     accepted field goes into ``fmap`` (its range is measured over the grid later)."""
-    n_ch = 1
-    shape = fmap.shape
-    coords = [unit_coords(c, s) for c, s in zip(np.unravel_index(idx, shape), shape)]
-    centres, info = first[3], first[4]
-    db_before = sample_davies_bouldin(np.clip(data, -1.0, 1.0), centres,
-                                      tail=info["bright_tail_voxels"] > 0, n_colour=n_ch)[0]
-    rounds = 1 if params.bias_method == "sharpen" else params.bias_iterations
-    for _ in range(rounds):
-        coef, bounds, field_s = fit_shading(
-            data, centres, coords, degree=params.bias_degree, method=params.bias_method,
-            n_colour=n_ch, tail=info["bright_tail_voxels"] > 0)
-        data_c = data.copy()
-        data_c[:, :n_ch] = -1.0 + (data[:, :n_ch] + 1.0) / field_s[:, None]
-        np.clip(data_c[:, :n_ch], -1.0, 1.0, out=data_c[:, :n_ch])
-        codebook, hits, qe = train(data_c)
-        centres, info = map_centres(data_c, codebook, hits, pf._distinct_rows(data_c), k_eff,
-                                    params, n_ch, clip=False)
-    db_after = sample_davies_bouldin(data_c, centres, tail=info["bright_tail_voxels"] > 0,
-                                     n_colour=n_ch)[0]
-    if db_after <= db_before * pf._SHADING_DB_TOLERANCE:
+    coef, bounds, refit, note = pf.shading_refit(data, idx, fmap.shape, first, k_eff, params,
+                                                 1, train)
+    if refit is not None:
         fmap.coef, fmap.bounds = coef, bounds
         fmap.degree, fmap.log_field = params.bias_degree, params.bias_method == "sharpen"
-        return codebook, hits, qe, centres, info
-    report.bias_note = (f"rejected: the fitted field (range {bounds[0]:.3f}–"
-                        f"{bounds[1]:.3f}) raised the Davies–Bouldin index of the "
-                        f"sample's clusters from {db_before:.3f} to {db_after:.3f}")
+        return refit
+    report.bias_note = note
     return first
