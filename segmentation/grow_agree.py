@@ -4,7 +4,7 @@ voxels the Sobel watershed gives it too, where the two grows agree.
 Why (docs/grow.md, "A lone object cut where the watershed disagrees"): on the one-object cases
 of tuning-8 (lesions, GTVs, the hippocampus, the head brain) the default's errors are mostly
 background taken by the object — a front that leaks through a weak rim the relief does not see
-across thick slices (lung1 73 of its 86 error voxels at round 0, brain2 711 of 746, breast1 84
+across thick slices (lung1 73 of its 73 error voxels at round 0, brain2 711 of 746, breast1 84
 of 86) — and the background's correction discs then flood back into the lesion (drops).  The
 plain marker watershed on the Sobel gradient stops at those rims, but on some lesions it fails
 outright (it keeps little more than the seeds: brain MR lesion, lung GTV 2 at round 0, GTV 1
