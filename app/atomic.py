@@ -382,11 +382,6 @@ def atomic_write_text(path, text: str, *, force: bool = False) -> Path:
                         force=force)
 
 
-def atomic_write_bytes(path, data: bytes, *, force: bool = False) -> Path:
-    """Write bytes atomically."""
-    return atomic_write(path, lambda tmp: tmp.write_bytes(data), force=force)
-
-
 def atomic_write_png(path, image, *, force: bool = False) -> Path:
     """Write an (H, W[, 3|4]) uint8 array as PNG atomically (row 0 is the top of the picture)."""
     from PIL import Image

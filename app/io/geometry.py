@@ -60,14 +60,6 @@ def to_canonical(data: np.ndarray, affine: np.ndarray) -> tuple[np.ndarray, np.n
     return keep(out), new_aff
 
 
-def affine_from_axes(origin, axis_vectors) -> np.ndarray:
-    """4×4 affine with ``axis_vectors[n]`` (3-vectors, mm per voxel step) as column ``n``."""
-    aff = np.eye(4)
-    aff[:3, :3] = np.asarray(axis_vectors, float).T
-    aff[:3, 3] = np.asarray(origin, float)
-    return aff
-
-
 def format_affine(affine: np.ndarray) -> str:
     """One-line rendering of the 3×4 part of an affine, for error messages."""
     rows = ["[" + ", ".join(f"{v:.4g}" for v in row) + "]" for row in np.asarray(affine)[:3]]

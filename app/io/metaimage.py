@@ -34,11 +34,6 @@ _WRITE_TYPES = {"u1": "MET_UCHAR", "i1": "MET_CHAR", "u2": "MET_USHORT", "i2": "
 _MAX_HEADER = 1 << 16
 
 
-def is_metaimage_name(path) -> bool:
-    """True for ``.mha`` and ``.mhd`` names."""
-    return Path(path).suffix.lower() in (".mha", ".mhd")
-
-
 # ---- reading ---------------------------------------------------------------------------------
 def read_header(path: Path) -> tuple[dict[str, str], int]:
     """The header fields (keys as written) and the byte offset where the ``LOCAL`` data starts."""

@@ -60,11 +60,6 @@ def plane_number(view: str, cursor) -> int:
     return int(cursor[fixed_axis(view)]) + 1
 
 
-def plane_label(view: str, cursor, volume_shape) -> str:
-    """The slice view's header, e.g. ``"axial 42/192"`` (1-based, as the slider shows it)."""
-    return f"{view} {plane_number(view, cursor)}/{int(volume_shape[fixed_axis(view)])}"
-
-
 def extract(data: np.ndarray, view: str, index: int) -> np.ndarray:
     """The 2D image (rows, cols) of plane ``index`` of a 3D array, radiologically oriented.
 

@@ -577,11 +577,6 @@ class SkipCells:
         _multi_codes(self.keys, f, also, out)
         return out.reshape(self.grid)
 
-    def present_ids(self) -> np.ndarray:
-        """Sorted compact IDs present anywhere in the labels."""
-        s = self.single[self.single != MULTI]
-        return np.union1d(np.unique(s).astype(np.int64), np.unique(self.keys & 0xFFFFFFFF))
-
     def cell_id_set(self, cx: int, cy: int, cz: int, sub: int | None = None) -> set[int]:
         """The compact IDs cell (cx, cy, cz)'s footprint holds, or its sub-cell ``sub``'s (bit 0
         the upper half in x, bit 1 in y, bit 2 in z), for tests and debugging."""

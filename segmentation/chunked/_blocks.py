@@ -118,10 +118,6 @@ class Store:
         return block, inner
 
 
-def _spans_chunks(region, grid) -> bool:
-    return any(s.start // c != (s.stop - 1) // c for s, c in zip(region, grid.chunks))
-
-
 def _raw_layout(path, grid, dtype):
     """``"c/"`` when the zarr array at ``path`` keeps each chunk as raw little-endian C-order
     bytes of the full chunk shape at ``c/i/j/k`` (zarr 3, codecs ``[bytes]``), and its shape,
