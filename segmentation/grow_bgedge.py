@@ -1,10 +1,11 @@
 """``"adaptive-bgedge"``: ``"adaptive-walk"``, with background strokes starting at the relief
 they are painted on.
 
-Why (docs/grow.md, "Drops after a correction round, measured on tuning-8"): of the default's
-correction rounds that lower the mean Dice on the 37 seen cases, most are one-object cases
-(lesions, the hippocampus) where a background correction disc, painted on a false-positive
-component next to the object, floods the object's own voxels beyond it: every seed starts its
+Why (docs/grow.md, "Drops after a correction round, and background strokes that start at their
+edge"): of the default's correction rounds that lower the mean Dice on the 37 seen cases, 28 of
+43 are on one-object cases (lesions, the hippocampus), and in 17 of those a background
+correction disc, painted on a false-positive component next to the object, floods the object's
+own voxels beyond it: every seed starts its
 paths at ridge 0 (its own relief is not counted), so the disc's voxels on the object's slope
 enter the object below the ridges the object's front crossed to get there.  Those rounds are
 not model refits — with one object the margins are 0 everywhere — but the flood.
@@ -40,11 +41,13 @@ import numpy as np
 from . import grow_walk
 from . import seed_ridge
 
-# Chosen on tuning-8 only (the 37 seen cases; docs/grow.md "Drops after a correction round,
-# measured on tuning-8"): 2 keeps the benchmark's single-voxel background dots at ridge 0.
+# Chosen on tuning-8 only (the 37 seen cases; docs/grow.md "Drops after a correction round, and
+# background strokes that start at their edge"): 2 keeps the benchmark's single-voxel background
+# dots at ridge 0.
 MIN_VOXELS = 2
 # Where the walk runs (>= grow_walk.MIN_OBJECTS objects) the rule is off: there it moved the
-# drops 17 -> 20 (the one-object cases' 28 -> 25) on tuning-8 (docs/grow.md).
+# drops 14 -> 22 on tuning-8 while the one-object cases' fell 28 -> 25 (T fails: 48 vs 43;
+# docs/runs/candb_t8_everywhere.json).
 CHARGE_WITH_WALK = False
 
 
