@@ -36,13 +36,12 @@ honours ``cancel`` between labels and every few solver iterations, and reports i
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage as ndi
 
-from .errors import Cancelled
+from .errors import Cancelled, SegmentationError
 from .grow_delegate import DelegatingGrow
 from .grow_kernels import FREE
 from .grow_walk_kernels import STATE, pcg_steps, walk_system, warm
-from .grow_walk_plan import Solved, WalkMemo, boundary_band, grown, plan_walk, within  # noqa: F401
+from .grow_walk_plan import Solved, WalkMemo, boundary_band, dilated, grown, plan_walk, within  # noqa: F401
 
 BASE = "adaptive"
 # Chosen on tuning-7 only (the 33 seen cases; adaptive beside each variant in one process,
@@ -65,11 +64,14 @@ def _solve_label(labels, band, intensity, value, box, opts, check):
     with ``check()`` every :data:`CANCEL_STEPS` iterations: a :class:`.grow_walk_plan.Solved`."""
     shape, pad = labels.shape, int(opts["width"]) + 1
     wide = grown(box, pad, shape)
-    near = ndi.binary_dilation(labels[wide] == value, np.ones((3,) * labels.ndim, bool),
-                               iterations=pad)[within(box, wide)]
+    near = dilated(labels[wide] == value, pad)[within(box, wide)]
     inside = band[box] & near
-    if not inside.any():
+    count = int(np.count_nonzero(inside))
+    if count == 0:
         return Solved(box)
+    if count >= 2**31 - 1:   # the system's neighbour indices are int32
+        raise SegmentationError(f"the walk's system for one object has {count} unknowns; it "
+                                "takes fewer than 2**31: grow a crop, or use method 'adaptive'")
     crop = grown(box, 1, shape)                     # the unknowns' face neighbours
     inside_crop = np.zeros(tuple(s.stop - s.start for s in crop), bool)
     inside_crop[within(box, crop)] = inside
@@ -77,13 +79,13 @@ def _solve_label(labels, band, intensity, value, box, opts, check):
         np.asarray(inside_crop.shape, np.int64), inside_crop.ravel(),
         np.ascontiguousarray(labels[crop]).ravel(), np.ascontiguousarray(intensity[crop]).ravel(),
         value, 1.0 / (opts["scale"] ** 2))
-    work, state = np.empty((4, prob.size)), np.zeros(STATE)
+    work, state = np.zeros((4, prob.size)), np.zeros(STATE)   # prob[-1]: the 0 row
     while not pcg_steps(nb, wt, deg, rhs, prob, work, state, opts["tol"], opts["maxiter"],
                         CANCEL_STEPS):
         check()
     local = np.unravel_index(unknown, inside_crop.shape)
     at = np.ravel_multi_index(tuple(c + s.start for c, s in zip(local, crop)), shape)
-    return Solved(box, at, prob)
+    return Solved(box, at, prob[:-1])
 
 
 def _combine(labels, band, solved):

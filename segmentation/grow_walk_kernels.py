@@ -21,7 +21,10 @@ STATE = 5
 def walk_system(shape, inside, lab, inten, value, inv_scale2):
     """The walker's system for label ``value`` on the ``inside`` voxels of a box (flat, C
     order): per unknown its 6 neighbours among the unknowns (-1: none) with their edge weights,
-    its degree, the pull of fixed neighbours of that label, and the flood's indicator."""
+    its degree, the pull of fixed neighbours of that label, and the flood's indicator.  A
+    missing neighbour is row ``k`` with weight 0: the start has ``k + 1`` entries, the last 0,
+    and every vector the solver multiplies keeps it 0 (``acc - 0 * 0`` is ``acc``: the same sums
+    as with a test per neighbour, without the branch)."""
     n = inside.size
     pos = np.full(n, -1, np.int64)
     k = 0
@@ -29,11 +32,11 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2):
         if inside[i]:
             pos[i] = k
             k += 1
-    nb = np.full((k, 6), -1, np.int64)
+    nb = np.full((k, 6), k, np.int32)      # k: no neighbour (a row whose value stays 0)
     wt = np.zeros((k, 6))
     deg = np.zeros(k)
     rhs = np.zeros(k)
-    start = np.zeros(k)
+    start = np.zeros(k + 1)
     unknown = np.empty(k, np.int64)
     s1, s2 = shape[1] * shape[2], shape[2]
     for i in range(n):
@@ -66,14 +69,13 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2):
 
 @njit(cache=True)
 def _times(nb, wt, deg, x, out, dot):
-    """``out = A x``; returns ``sum(dot * out)`` (row order)."""
+    """``out = A x`` on the ``deg.size`` rows (``x[deg.size]`` is 0); returns
+    ``sum(dot * out)`` (row order)."""
     acc_dot = 0.0
-    for u in range(x.size):
+    for u in range(deg.size):
         acc = deg[u] * x[u]
         for d in range(6):
-            v = nb[u, d]
-            if v >= 0:
-                acc -= wt[u, d] * x[v]
+            acc -= wt[u, d] * x[nb[u, d]]
         out[u] = acc
         acc_dot += dot[u] * acc
     return acc_dot
@@ -81,11 +83,12 @@ def _times(nb, wt, deg, x, out, dot):
 
 @njit(cache=True)
 def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
-    """Jacobi-PCG on ``x`` (in place; its start on the first call), at most ``steps``
-    iterations this call; ``work`` (4, n) and ``state`` (:data:`STATE`, zeros before the first
-    call) carry it to the next.  Returns whether it has finished (converged or ``maxiter``)."""
+    """Jacobi-PCG on ``x[:n]`` (in place; its start on the first call; ``x[n]`` is 0, n =
+    ``deg.size``), at most ``steps`` iterations this call; ``work`` (4, n + 1, zeros) and
+    ``state`` (:data:`STATE`, zeros before the first call) carry it to the next.  Returns
+    whether it has finished (converged or ``maxiter``)."""
     r, z, p, ax = work[0], work[1], work[2], work[3]
-    n = x.size
+    n = deg.size
     if state[4] > 0.0:
         return True
     if state[3] == 0.0 and state[2] == 0.0:          # the first call: r, z, p from x
@@ -145,5 +148,5 @@ def warm() -> None:
     unknown, nb, wt, deg, rhs, x = walk_system(
         np.array([1, 1, 2], np.int64), np.array([True, False]), np.array([0, 0], np.int32),
         np.zeros(2, np.float32), 0, 1.0)
-    pcg_steps(nb, wt, deg, rhs, x, np.empty((4, x.size)), np.zeros(STATE), 1e-3, 300, 25)
+    pcg_steps(nb, wt, deg, rhs, x, np.zeros((4, x.size)), np.zeros(STATE), 1e-3, 300, 25)
     _warm = True

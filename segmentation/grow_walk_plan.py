@@ -17,6 +17,19 @@ import numpy as np
 from scipy import ndimage as ndi
 
 
+def dilated(mask, by):
+    """``mask`` grown by ``by`` voxels (chessboard), nothing beyond its edges: what
+    ``binary_dilation`` with a full 3×3×3 structure and ``iterations=by`` gives, as three 1D
+    running maxima (the cube is separable) — a pass per axis instead of ``by`` passes of 27
+    neighbours (the walk's fixed cost on small crops, docs/grow.md)."""
+    out = np.asarray(mask, bool).view(np.uint8)
+    if by < 1:
+        return out.astype(bool)
+    for axis in range(out.ndim):
+        out = ndi.maximum_filter1d(out, 2 * int(by) + 1, axis=axis, mode="constant", cval=0)
+    return out.view(bool)
+
+
 def boundary_band(labels, width, skip=None):
     """Voxels within ``width`` voxels (chessboard) of a face between two different labels
     (faces that touch label ``skip`` left out, if given)."""
@@ -31,10 +44,7 @@ def boundary_band(labels, width, skip=None):
             differ &= (a != skip) & (b != skip)
         edge[tuple(lo)] |= differ
         edge[tuple(hi)] |= differ
-    if width > 1:
-        edge = ndi.binary_dilation(edge, np.ones((3,) * labels.ndim, bool),
-                                   iterations=int(width) - 1)
-    return edge
+    return dilated(edge, int(width) - 1) if width > 1 else edge
 
 
 def grown(box, by, shape):
@@ -105,8 +115,7 @@ def _zone(labels, fixed, memo, width):
     if box is None:
         return None
     zbox = grown(box, int(width) + 2, labels.shape)
-    zone = ndi.binary_dilation(changed[zbox], np.ones((3,) * labels.ndim, bool),
-                               iterations=int(width) + 2)
+    zone = dilated(changed[zbox], int(width) + 2)
     return box, zbox, zone
 
 

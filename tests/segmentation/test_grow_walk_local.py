@@ -17,6 +17,17 @@ from tests.segmentation.test_grow_walk import BG, _scene, _voronoi
 
 
 @njit
+def _apply_session10(nb, wt, deg, x, out):
+    for u in range(x.size):
+        acc = deg[u] * x[u]
+        for d in range(6):
+            v = nb[u, d]
+            if v >= 0:
+                acc -= wt[u, d] * x[v]
+        out[u] = acc
+
+
+@njit
 def _pcg_session10(nb, wt, deg, rhs, x, tol, maxiter):
     """Session 10's ``grow_walk._pcg``, as it was (the fused kernel must equal it)."""
     n = x.size
@@ -25,7 +36,7 @@ def _pcg_session10(nb, wt, deg, rhs, x, tol, maxiter):
         x[:] = 0.0
         return 0
     ax = np.empty(n)
-    gwk._times(nb, wt, deg, x, ax, x)
+    _apply_session10(nb, wt, deg, x, ax)
     r = rhs - ax
     z = r / deg
     p = z.copy()
@@ -33,7 +44,7 @@ def _pcg_session10(nb, wt, deg, rhs, x, tol, maxiter):
     for it in range(maxiter):
         if np.sqrt(np.sum(r * r)) <= tol * bnorm:
             return it
-        gwk._times(nb, wt, deg, p, ax, p)
+        _apply_session10(nb, wt, deg, p, ax)
         alpha = rz / np.sum(p * ax)
         x += alpha * p
         r -= alpha * ax
@@ -51,14 +62,16 @@ def test_the_solver_in_steps_is_session_10s_pcg_bit_for_bit(seed, steps):
     unknown, nb, wt, deg, rhs, x = gwk.walk_system(
         np.asarray(labels.shape, np.int64), inside.ravel(), labels.ravel(), intensity.ravel(),
         1, 1.0)
-    want = x.copy()
-    its = _pcg_session10(nb, wt, deg, rhs, want, 1e-3, 300)
-    got, work, state = x.copy(), np.empty((4, x.size)), np.zeros(gwk.STATE)
+    assert x[-1] == 0 and x.size == deg.size + 1 and (nb[wt == 0] == deg.size).all()
+    nb_old = np.where(nb == deg.size, -1, nb).astype(np.int64)   # session 10's "no neighbour"
+    want = x[:-1].copy()
+    its = _pcg_session10(nb_old, wt, deg, rhs, want, 1e-3, 300)
+    got, work, state = x.copy(), np.zeros((4, x.size)), np.zeros(gwk.STATE)
     calls = 1
     while not gwk.pcg_steps(nb, wt, deg, rhs, got, work, state, 1e-3, 300, steps):
         calls += 1
     assert its > 3 and state[3] == its and calls == max(1, -(-its // steps))
-    assert np.array_equal(got, want)
+    assert got[-1] == 0 and np.array_equal(got[:-1], want)
 
 
 def _blobs_labels(seed=7):
@@ -232,3 +245,15 @@ def test_the_three_adaptive_bodies_delegate_through_one_base():
         assert grower.last_was_incremental == grower._body.base.last_was_incremental
         grower.reset_front()
         assert grower._body.base._last is None
+
+
+def test_the_separable_dilation_is_scipys_cube_dilation():
+    from scipy import ndimage as ndi
+    from tagcast.segmentation.grow_walk_plan import dilated
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        mask = rng.random(tuple(rng.integers(1, 12, 3))) < 0.05
+        for by in (1, 2, 4):
+            want = ndi.binary_dilation(mask, np.ones((3, 3, 3), bool), iterations=by)
+            got = dilated(mask, by)
+            assert got.dtype == bool and np.array_equal(got, want)
