@@ -32,6 +32,8 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import numpy as np  # noqa: E402
 
+from benchmarks.brick_view import add_scene_arguments, open_view, point_over, settle  # noqa: E402
+
 WATCHED = (("tagcast.viewer.tabs.slices", "crosshair_readout"),
            ("tagcast.viewer.actions.slices", "pick_slice"),
            ("tagcast.viewer.actions.slices", "finish_pick"))
@@ -73,22 +75,6 @@ def _watch(fine) -> list:
     return calls
 
 
-def _settle(ui, limit: int = 400) -> None:
-    planes = ui.frame_ui.slice_planes
-    for _ in range(limit):
-        ui.frame()
-        if planes.pending == 0:
-            return
-        planes.wait()
-
-
-def _over(ui, fine, x, y):
-    """The window point over level-0 voxel (x, y) of the maximised axial view."""
-    w, h = (int(fine.coarse_shape[n]) * fine.factor for n in (0, 1))
-    r = ui.frame_ui.slice_rects["axial"]
-    return r.x + (w - 1 - x + 0.5) / w * r.w, r.y + (h - 1 - y + 0.5) / h * r.h
-
-
 def _action(ui, fine, calls, do) -> dict:
     """Run one user action ``do()`` (its frames), then let its reads arrive: the UI thread's
     time in the watched functions during the action, the chunks read during it (any thread)
@@ -119,10 +105,10 @@ def _sweep(ui, fine, calls, step: int, plane_step: int) -> dict:
     st = ui.state
     start = tuple(int(v) for v in fine.cursor(st))
     cy = start[1]
-    clicks = [_action(ui, fine, calls, lambda x=x: ui.click(*_over(ui, fine, x, cy)))
+    clicks = [_action(ui, fine, calls, lambda x=x: ui.click(*point_over(ui, fine, x, cy)))
               for x in range(step // 2, int(fine.shape0[0]), step)]
     fine.set_cursor(st, start)
-    ui.mouse(*_over(ui, fine, start[0], start[1]))
+    ui.mouse(*point_over(ui, fine, start[0], start[1]))
     ui.frame()
     planes = []
     for z in range(0, int(fine.shape0[2]), plane_step):
@@ -156,29 +142,14 @@ def _summary(rows: list) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--zarr", required=True)
-    p.add_argument("--budget", type=float, default=1024.0, help="--gpu-budget, MB (default 1024)")
-    p.add_argument("--size", default="1280x800")
-    p.add_argument("--step", type=int, default=48, help="level-0 voxels between clicks")
+    add_scene_arguments(p, step=48, step_help="level-0 voxels between clicks")
     p.add_argument("--plane-step", type=int, default=24, help="planes between plane moves")
     args = p.parse_args(argv)
-    from tagcast.model.state import ViewerState
-    from tagcast.scene_open import open_scene
-    from tagcast.viewer.actions import scene as scene_actions
-    from tagcast.viewer.fine_levels import FineLevels, fine_levels
-    from tagcast.viewer.headless_ui import HeadlessUI
+    from tagcast.viewer.fine_levels import FineLevels
 
-    w, h = (int(v) for v in args.size.split("x"))
-    st = ViewerState()
-    scene_actions.show_opened(st, open_scene(args.zarr, budget_mb=args.budget, brick_cache=True))
-    fine = fine_levels(st)
-    if fine is None:
-        raise SystemExit(f"{args.zarr}: not drawn through the brick cache at a coarse level "
-                         "with this --budget (nothing read at level 0)")
-    ui = HeadlessUI(st, (w, h))
+    _, fine, ui = open_view(args.zarr, args.budget, args.size)
     ui.frame_ui.panel.tab = "Slices"
-    ui.frame_ui.slice_views.maximised = "axial"
-    _settle(ui)
+    settle(ui)
     calls = _watch(fine)
     out = {"file": args.zarr, "state_level": fine.level, "level0": fine.shape0.tolist(),
            "chunks": list(fine.image[0].chunks), "size": args.size, "step": args.step,

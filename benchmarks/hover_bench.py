@@ -30,15 +30,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import numpy as np  # noqa: E402
 
-
-def _settle(ui, limit: int = 400) -> int:
-    planes = ui.frame_ui.slice_planes
-    for n in range(1, limit + 1):
-        ui.frame()
-        if planes.pending == 0:
-            return n
-        planes.wait()
-    return limit
+from benchmarks.brick_view import add_scene_arguments, open_view, point_over, settle  # noqa: E402
 
 
 def _timed_hover(ui, fine):
@@ -62,13 +54,6 @@ def _timed_hover(ui, fine):
     return records
 
 
-def _over(ui, fine, x, y):
-    """The window point over level-0 voxel (x, y) of the maximised axial view."""
-    w, h = (int(fine.coarse_shape[n]) * fine.factor for n in (0, 1))
-    r = ui.frame_ui.slice_rects["axial"]
-    return r.x + (w - 1 - x + 0.5) / w * r.w, r.y + (h - 1 - y + 0.5) / h * r.h
-
-
 def _sweep(ui, fine, records, step: int) -> list:
     """Mouse along the crosshair's row, then its column, one frame per position; where the
     line waits for a read (off the UI thread), the wait for it and the frames until it shows."""
@@ -77,7 +62,7 @@ def _sweep(ui, fine, records, step: int) -> list:
              [(cx, y) for y in range(0, int(fine.shape0[1]), step)]
     out = []
     for x, y in points:
-        ui.mouse(*_over(ui, fine, x, y))
+        ui.mouse(*point_over(ui, fine, x, y))
         del records[:]
         ui.frame()
         rec = dict(records[-1]) if records else {"cpu_ms": 0.0, "process_cpu_ms": 0.0,
@@ -142,26 +127,13 @@ def _plain_chunk_reads(fine, n: int = 10) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--zarr", required=True)
-    p.add_argument("--budget", type=float, default=1024.0, help="--gpu-budget, MB (default 1024)")
-    p.add_argument("--size", default="1280x800")
-    p.add_argument("--step", type=int, default=8, help="level-0 voxels between mouse positions")
+    add_scene_arguments(p, step=8, step_help="level-0 voxels between mouse positions")
     args = p.parse_args(argv)
-    from tagcast.model.state import ViewerState
-    from tagcast.scene_open import open_scene
-    from tagcast.viewer.actions import scene as scene_actions
-    from tagcast.viewer.fine_levels import fine_levels
-    from tagcast.viewer.headless_ui import HeadlessUI
     from tagcast.viewer.fine_levels import VOXEL_CHUNK_BYTES, _RecentChunks
 
-    w, h = (int(v) for v in args.size.split("x"))
-    st = ViewerState()
-    scene_actions.show_opened(st, open_scene(args.zarr, budget_mb=args.budget, brick_cache=True))
-    fine = fine_levels(st)
-    ui = HeadlessUI(st, (w, h))
+    st, fine, ui = open_view(args.zarr, args.budget, args.size)
     st.panel_visible = False
-    ui.frame_ui.slice_views.maximised = "axial"
-    _settle(ui)
+    settle(ui)
     records = _timed_hover(ui, fine)
     out = {"file": args.zarr, "state_level": fine.level, "level0": fine.shape0.tolist(),
            "chunks": list(fine.image[0].chunks), "image_dtype": str(fine.image[0].dtype),
