@@ -7,6 +7,7 @@ file's first bytes.  Every failure is a one-line :class:`TagcastError` naming th
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,22 @@ def detect_format(path: Path) -> str:
         return "tiff"
     if head.startswith(b"\x89PNG") or head.startswith(b"\xff\xd8\xff") or head.startswith(b"BM"):
         return "image"
+    if name.endswith(".tagcast.json"):
+        raise TagcastError(_scene_given(path), path=path)
     raise TagcastError(f"unrecognised file type; tagcast reads {SUPPORTED}", path=path)
+
+
+def _scene_given(path: Path) -> str:
+    """The refusal of a viewer scene given where an image or label file goes: which files it names
+    (a user who saved a scene tries ``tagcast info`` / ``stats`` on it — walk-session11.md)."""
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+        image, seg = str(manifest["image"]), str(manifest["segmentation"])
+    except (OSError, ValueError, KeyError, TypeError):
+        image, seg = "its image", path.name[: -len(".tagcast.json")] + ".seg.nrrd"
+    return (f"a scene saved by the viewer, not an image or label file: open it with "
+            f"'tagcast view {path.name}', or give the files it names (the image {image}, "
+            f"the segmentation {seg})")
 
 
 def read_raw(path, *, series_uid: str | None = None, level: int = 0) -> RawImage:
