@@ -40,7 +40,7 @@ import numpy as np
 from .errors import Cancelled, SegmentationError
 from .grow_delegate import DelegatingGrow
 from .grow_kernels import FREE
-from .grow_walk_kernels import STATE, pcg_steps, walk_system, warm
+from .grow_walk_kernels import STATE, pcg_steps, vote, walk_system, warm
 from .grow_walk_plan import Solved, WalkMemo, boundary_band, dilated, grown, plan_walk, within  # noqa: F401
 
 BASE = "adaptive"
@@ -75,30 +75,26 @@ def _solve_label(labels, band, intensity, value, box, opts, check):
     crop = grown(box, 1, shape)                     # the unknowns' face neighbours
     inside_crop = np.zeros(tuple(s.stop - s.start for s in crop), bool)
     inside_crop[within(box, crop)] = inside
-    unknown, nb, wt, deg, rhs, prob = walk_system(
+    at, nb, wt, deg, rhs, prob = walk_system(
         np.asarray(inside_crop.shape, np.int64), inside_crop.ravel(),
         np.ascontiguousarray(labels[crop]).ravel(), np.ascontiguousarray(intensity[crop]).ravel(),
-        value, 1.0 / (opts["scale"] ** 2))
+        value, 1.0 / (opts["scale"] ** 2), np.array([s.start for s in crop], np.int64),
+        np.asarray(shape, np.int64))
     work, state = np.zeros((4, prob.size)), np.zeros(STATE)   # prob[-1]: the 0 row
     while not pcg_steps(nb, wt, deg, rhs, prob, work, state, opts["tol"], opts["maxiter"],
                         CANCEL_STEPS):
         check()
-    local = np.unravel_index(unknown, inside_crop.shape)
-    at = np.ravel_multi_index(tuple(c + s.start for c, s in zip(local, crop)), shape)
     return Solved(box, at, prob[:-1])
 
 
-def _combine(labels, band, solved):
+def _combine(labels, solved):
     """Each band voxel's label of highest probability over ``solved`` (label ->
     :class:`.grow_walk_plan.Solved`; the lowest label on a tie)."""
     best_p = np.full(labels.size, -1.0)
-    best_l = labels.ravel().copy()
+    best_l = np.ascontiguousarray(labels).ravel().copy()
     for value in sorted(solved):
-        at, prob = solved[value].at, solved[value].prob
-        better = prob > best_p[at]
-        best_p[at[better]] = prob[better]
-        best_l[at[better]] = value
-    return np.where(band, best_l.reshape(labels.shape), labels)
+        vote(best_p, best_l, solved[value].at, solved[value].prob, value)
+    return best_l.reshape(labels.shape)     # only band voxels are unknowns: the rest is labels
 
 
 def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxiter=300,
@@ -162,7 +158,7 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
         memo.labels, memo.fixed, memo.systems = labels.copy(), fixed.copy(), len(work)
     if not any(s.at.size for s in solved.values()):
         return labels
-    return _combine(labels, band, solved)
+    return _combine(labels, solved)
 
 
 def walks(values, background) -> bool:

@@ -18,10 +18,11 @@ STATE = 5
 
 
 @njit(cache=True)
-def walk_system(shape, inside, lab, inten, value, inv_scale2):
+def walk_system(shape, inside, lab, inten, value, inv_scale2, origin, full):
     """The walker's system for label ``value`` on the ``inside`` voxels of a box (flat, C
-    order): per unknown its 6 neighbours among the unknowns (-1: none) with their edge weights,
-    its degree, the pull of fixed neighbours of that label, and the flood's indicator.  A
+    order; the box starts at ``origin`` of a volume of shape ``full``): per unknown its flat
+    index in the volume, its 6 neighbours among the unknowns with their edge weights, its
+    degree, the pull of fixed neighbours of that label, and the flood's indicator.  A
     missing neighbour is row ``k`` with weight 0: the start has ``k + 1`` entries, the last 0,
     and every vector the solver multiplies keeps it 0 (``acc - 0 * 0`` is ``acc``: the same sums
     as with a test per neighbour, without the branch)."""
@@ -43,11 +44,11 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2):
         u = pos[i]
         if u < 0:
             continue
-        unknown[u] = i
-        if lab[i] == value:
-            start[u] = 1.0
         z, rem = divmod(i, s1)
         y, x = divmod(rem, s2)
+        unknown[u] = ((z + origin[0]) * full[1] + y + origin[1]) * full[2] + x + origin[2]
+        if lab[i] == value:
+            start[u] = 1.0
         for d in range(6):
             axis, step = d // 2, 1 if d % 2 else -1
             c = (z, y, x)[axis] + step
@@ -134,6 +135,18 @@ def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
     return state[4] > 0.0
 
 
+@njit(cache=True)
+def vote(best_p, best_l, at, prob, value):
+    """Give voxel ``at[i]`` label ``value`` where ``prob[i]`` beats its best so far (``at``
+    distinct): the labels' votes, taken in ascending label order, make the lowest label win a
+    tie."""
+    for i in range(at.size):
+        a = at[i]
+        if prob[i] > best_p[a]:
+            best_p[a] = prob[i]
+            best_l[a] = value
+
+
 _warm = False
 
 
@@ -145,8 +158,10 @@ def warm() -> None:
     global _warm
     if _warm:
         return
+    shape = np.array([1, 1, 2], np.int64)
     unknown, nb, wt, deg, rhs, x = walk_system(
-        np.array([1, 1, 2], np.int64), np.array([True, False]), np.array([0, 0], np.int32),
-        np.zeros(2, np.float32), 0, 1.0)
+        shape, np.array([True, False]), np.array([0, 0], np.int32), np.zeros(2, np.float32), 0,
+        1.0, np.zeros(3, np.int64), shape)
     pcg_steps(nb, wt, deg, rhs, x, np.zeros((4, x.size)), np.zeros(STATE), 1e-3, 300, 25)
+    vote(np.full(2, -1.0), np.zeros(2, np.int32), unknown, x[:-1], 0)
     _warm = True

@@ -30,7 +30,8 @@ GROW_KERNELS = (("tagcast.segmentation.grow_kernels", "push_seeds"),
                 ("tagcast.segmentation.grow_kernels", "heap_pop"),
                 ("tagcast.segmentation.grow_kernels", "grow_front_mixed"),
                 ("tagcast.segmentation.grow_walk_kernels", "walk_system"),
-                ("tagcast.segmentation.grow_walk_kernels", "pcg_steps"))
+                ("tagcast.segmentation.grow_walk_kernels", "pcg_steps"),
+                ("tagcast.segmentation.grow_walk_kernels", "vote"))
 
 
 def render_kernels(labels: bool) -> tuple:

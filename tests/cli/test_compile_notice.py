@@ -116,7 +116,7 @@ def test_grow_says_it_too(tmp_path, capsys, monkeypatch):
     assert main(argv + ["-o", str(tmp_path / "b.nii.gz")]) == 0
     err = [ln for ln in capsys.readouterr().err.splitlines() if "numba" in ln]
     assert len(err) == 1 and err[0].startswith(
-        "grow: compiling the seed grower's numba kernels first (5 of 5 not cached for this "
+        "grow: compiling the seed grower's numba kernels first (6 of 6 not cached for this "
         "tagcast)"), err
     monkeypatch.undo()
     assert _numba_cache.uncached(compile_notice.GROW_KERNELS) == [] or \

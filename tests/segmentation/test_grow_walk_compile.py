@@ -35,5 +35,6 @@ def test_a_two_object_first_grow_compiles_every_kernel_the_note_lists(tmp_path):
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr
     before, after = json.loads(run.stdout.strip().splitlines()[-1])
-    assert {"grow_walk_kernels.walk_system", "grow_walk_kernels.pcg_steps"} <= set(before)
-    assert len(before) == 5 and after == []
+    assert {"grow_walk_kernels.walk_system", "grow_walk_kernels.pcg_steps",
+            "grow_walk_kernels.vote"} <= set(before)
+    assert len(before) == 6 and after == []

@@ -59,9 +59,11 @@ def _pcg_session10(nb, wt, deg, rhs, x, tol, maxiter):
 def test_the_solver_in_steps_is_session_10s_pcg_bit_for_bit(seed, steps):
     labels, fixed, intensity = _voronoi(seed)
     inside = gw.boundary_band(labels, 2) & ~fixed
+    shape = np.asarray(labels.shape, np.int64)
     unknown, nb, wt, deg, rhs, x = gwk.walk_system(
-        np.asarray(labels.shape, np.int64), inside.ravel(), labels.ravel(), intensity.ravel(),
-        1, 1.0)
+        shape, inside.ravel(), labels.ravel(), intensity.ravel(), 1, 1.0, np.zeros(3, np.int64),
+        shape)
+    assert np.array_equal(unknown, np.flatnonzero(inside))
     assert x[-1] == 0 and x.size == deg.size + 1 and (nb[wt == 0] == deg.size).all()
     nb_old = np.where(nb == deg.size, -1, nb).astype(np.int64)   # session 10's "no neighbour"
     want = x[:-1].copy()
