@@ -35,6 +35,7 @@ from tagcast.viewer.editor.state import (
     ensure_labels,
     lut_row,
     previewing,
+    reference,
 )
 from tagcast.wording import count
 
@@ -56,15 +57,19 @@ def methods() -> tuple[tuple[str, ...], str | None]:
 def _grower(state: ViewerState, factory=None):
     """The SeedGrower of the current volume (made once per volume: its features are reused)."""
     ed = editor(state)
-    key = (id(state.volume), id(state.volume.data), factory, ed.grow_method)
-    if ed.grower is None or ed.grower_key != key:
+    data = state.volume.data
+    # The grower's features belong to one image array: it is recognised by a weak reference,
+    # not by id(), which a new scene's array can reuse once the old one is freed.
+    key = (data.shape, tuple(state.volume.spacing), factory, ed.grow_method)
+    made_for = ed.grower_data() if ed.grower_data is not None else None
+    if ed.grower is None or ed.grower_key != key or made_for is not data:
         kw = {}
         if factory is None:
             from tagcast.segmentation.grow import SeedGrower as factory
         if ed.grow_method is not None:
             kw["method"] = ed.grow_method
         ed.grower = factory(state.volume.data, spacing=tuple(state.volume.spacing), **kw)
-        ed.grower_key = key
+        ed.grower_key, ed.grower_data = key, reference(data)
     return ed.grower
 
 

@@ -10,6 +10,7 @@ other editor module reads and writes an :class:`EditorState` (``state.editor``, 
 from __future__ import annotations
 
 import enum
+import weakref
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, ClassVar
 
@@ -138,8 +139,9 @@ class EditorState:
     job: GrowJob | None = None
     grower: SeedGrower | None = None  # the incremental grower of this volume
     grower_key: tuple | None = None
+    grower_data: object = None  # weakref.ref to the image array the grower was made for
     islands_job: IslandsJob | None = None
-    volume_key: int | None = None     # id of the volume the layers belong to
+    volume_ref: object = None         # weakref.ref to the volume the layers belong to
     stroke: Stroke | None = None
     options: dict = field(default_factory=dict)   # the label tools' settings, by Tool (label_tools)
 
@@ -158,12 +160,23 @@ def mark_opened(ed: EditorState, label_values) -> None:
     ed.regrow_values = set()
 
 
+def reference(obj):
+    """A callable returning ``obj``: a weak reference where its type allows one (None and
+    types without weak references are held as they are)."""
+    try:
+        return weakref.ref(obj)
+    except TypeError:
+        return lambda: obj
+
+
 def editor(state: ViewerState) -> EditorState:
     """The state's editor settings (created on first use; a new volume clears its layers)."""
     ed = state.editor
     if ed is None:
         ed = state.editor = EditorState()
-    if ed.volume_key != id(state.volume):
+    # By reference, not id(): a new volume can get a freed volume's id, and would then
+    # inherit its seeds, preview and grower.
+    if ed.volume_ref is None or ed.volume_ref() is not state.volume:
         if ed.job is not None and ed.job.running:
             ed.job.cancel()
         if ed.islands_job is not None:
@@ -171,7 +184,7 @@ def editor(state: ViewerState) -> EditorState:
         ed.seeds, ed.preview, ed.job, ed.grower, ed.stroke = None, None, None, None, None
         ed.regrow_values, ed.accepted = set(), {}
         ed.islands_job = None
-        ed.volume_key = id(state.volume)
+        ed.volume_ref = reference(state.volume)
         ed.seeds_revision += 1
     return ed
 
