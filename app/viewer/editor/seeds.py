@@ -12,6 +12,7 @@ each stroke" — starts the next (incremental) grow after a new stroke during th
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage as ndi
 from tagcast.errors import TagcastError
 from tagcast.model import label_edits as le
 from tagcast.model import slices
@@ -260,9 +261,14 @@ def overlay_key(state: ViewerState) -> tuple:
     return (None,) if ed is None else (ed.seeds_revision, id(ed.seeds))
 
 
+#: The one-pixel ring drawn around the seeds, so that a white background seed shows on bright
+#: skin or fat and an object's seed shows over its own preview (WALK8, docs/walk-session11.md).
+SEED_RIM_RGB = (0, 0, 0)
+
+
 def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray:
     """Draw the seeds of this slice into the slice picture, opaque in their object's colour
-    (background seeds white)."""
+    (background seeds white), with a dark one-pixel rim outside them."""
     ed = state.editor
     if ed is None or ed.seeds is None:
         return img
@@ -271,6 +277,8 @@ def decorate_slice(state: ViewerState, view: str, img: np.ndarray) -> np.ndarray
     painted = cuts.is_seed(sl)                   # cut markers are not drawn
     if not painted.any():
         return img
+    rim = ndi.binary_dilation(painted, np.ones((3, 3), bool)) & ~painted
+    img[rim, :3] = SEED_RIM_RGB
     for v in np.unique(sl[painted]):
         if v == BACKGROUND_SEED:
             rgb = (255, 255, 255)
