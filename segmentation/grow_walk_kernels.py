@@ -68,7 +68,9 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2, origin, full):
     return unknown, nb, wt, deg, rhs, start
 
 
-@njit(cache=True)
+# error_model="numpy": a division by zero gives inf / nan as session 10's array operations did
+# (an unknown with no conducting neighbour has degree 0), instead of raising ZeroDivisionError
+@njit(cache=True, error_model="numpy")
 def _times(nb, wt, deg, x, out, dot):
     """``out = A x`` on the ``deg.size`` rows (``x[deg.size]`` is 0); returns
     ``sum(dot * out)`` (row order)."""
@@ -82,7 +84,7 @@ def _times(nb, wt, deg, x, out, dot):
     return acc_dot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
     """Jacobi-PCG on ``x[:n]`` (in place; its start on the first call; ``x[n]`` is 0, n =
     ``deg.size``), at most ``steps`` iterations this call; ``work`` (4, n + 1, zeros) and

@@ -259,3 +259,16 @@ def test_the_separable_dilation_is_scipys_cube_dilation():
             want = ndi.binary_dilation(mask, np.ones((3, 3, 3), bool), iterations=by)
             got = dilated(mask, by)
             assert got.dtype == bool and np.array_equal(got, want)
+
+
+def test_an_unknown_with_no_conducting_neighbour_does_not_stop_the_walk():
+    """A band voxel whose six neighbours are all unlabelled has degree 0: its system divides by
+    zero, which gives nan as session 10's array operations did (a scene reopened on the CT grew
+    into ZeroDivisionError before error_model="numpy")."""
+    labels, fixed, intensity = _blobs_labels()
+    fixed[:] = False
+    z, y, x = 8, 10, 10 + 5                               # beside ball 1
+    labels[z - 1:z + 2, y - 1:y + 2, x - 1:x + 2] = -1
+    labels[z, y, x] = 1                                   # isolated by unlabelled faces
+    got = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0)
+    assert ((got >= 0) == (labels >= 0)).all() and got[z, y, x] >= 0
