@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .grow_delegate import DelegatingGrow
 from .grow_lone import lone_object
 
 BASE = "adaptive-walk"
@@ -55,27 +56,20 @@ def cut_to_agreement(walked, shed, seeds, value, agree=None):
     return out
 
 
-class AgreeGrow:
-    """The ``"adaptive-agree"`` grow body: an ``"adaptive-walk"`` grower and a
-    ``"sobel-watershed"`` grower on the image; the watershed grows only for a lone object.
+class AgreeGrow(DelegatingGrow):
+    """The ``"adaptive-agree"`` grow body: an ``"adaptive-walk"`` grower (``self.base``, whose
+    front :meth:`reset_front` and ``last_was_incremental`` answer for: the watershed's grow is
+    a full flood every time) and a ``"sobel-watershed"`` grower on the image; the watershed
+    grows only for a lone object.  ``grower_class`` is :class:`.grow.SeedGrower` (passed in:
+    this module does not import :mod:`.grow`); ``options`` are the adaptive options the walk
+    grower reads."""
 
-    ``grower_class`` is :class:`.grow.SeedGrower` (passed in: this module does not import
-    :mod:`.grow`); ``options`` are the adaptive options the walk grower reads."""
+    base_method = BASE
 
     def __init__(self, grower_class, image, *, spacing=None, mask=None, options=None):
-        opts = {k: v for k, v in (options or {}).items() if v is not None}
-        self.base = grower_class(image, spacing=spacing, mask=mask, method=BASE, **opts)
+        super().__init__(grower_class, image, spacing=spacing, mask=mask, options=options)
         self.shed = grower_class(image, spacing=spacing, mask=mask, method="sobel-watershed")
         self.last_agreement = None   # the last lone-object grow's Dice between the two
-
-    @property
-    def last_was_incremental(self):
-        """Whether the last grow continued the walk grower's previous front."""
-        return self.base.last_was_incremental
-
-    def reset_front(self):
-        """Make the next grow a full flood (the watershed's always is)."""
-        self.base.reset_front()
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
              progress=None, cancel=None, model_only=()):

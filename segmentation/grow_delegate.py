@@ -1,5 +1,5 @@
-"""A grow body that wraps one ``"adaptive"`` grower: the ``"adaptive-walk"``,
-``"adaptive-selftrain"`` and ``"adaptive-lone"`` bodies (:mod:`.grow_walk`,
+"""A grow body that wraps one base grower: the ``"adaptive-walk"``, ``"adaptive-agree"``,
+``"adaptive-selftrain"`` and ``"adaptive-lone"`` bodies (:mod:`.grow_walk`, :mod:`.grow_agree`,
 :mod:`.grow_selftrain`, :mod:`.grow_lone`) each grow through ``self.base`` and answer
 :meth:`.grow.SeedGrower.reset_front` and ``last_was_incremental`` with it."""
 
