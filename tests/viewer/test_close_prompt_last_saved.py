@@ -71,3 +71,19 @@ def test_the_prompts_field_shows_the_last_file(gl_ctx, tmp_path, monkeypatch):
         ui.frame()
         assert "unsaved:path" in ui.frame_ui.panel.rects
         assert ui.nothing_lost.path == str(tmp_path / "mine.seg.nrrd")
+
+
+def test_another_volume_with_no_file_forgets_the_last_file_even_where_its_id_is_reused(
+        tmp_path, monkeypatch):
+    # A volume with no file of its own (the demo, a generated scan) was recognised by id(): a
+    # later volume given the freed one's id was proposed the old volume's labels file to save
+    # over.  id() made to collide here, as a reuse looks.
+    monkeypatch.setattr(files, "id", lambda obj: 1, raising=False)
+    st = _state()
+    assert not getattr(st.volume, "path", None)
+    _paint(st)
+    mine = tmp_path / "demo.seg.nrrd"
+    files.save_labels_file(st, str(mine))
+    assert files.last_labels_file(st) == str(mine)
+    st.volume = dataclasses.replace(st.volume, data=st.volume.data + 1)
+    assert files.last_labels_file(st) is None

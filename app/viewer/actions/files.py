@@ -14,6 +14,7 @@ from tagcast.model.lut_files import preset_lut
 from tagcast.model.state import Edit, RecentFiles, ViewerState
 from tagcast.model.volume import Volume, sample_voxels
 from tagcast.viewer.actions.lut import apply_entries
+from tagcast.viewer.editor.state import reference
 from tagcast.wording import count
 
 LUT_SUFFIXES = (".json", ".ctbl", ".txt", ".lut", ".label")
@@ -177,7 +178,7 @@ def last_labels_file(state: ViewerState) -> str | None:
     (:func:`remember_opened_labels`, :func:`save_labels_file`), or None (none yet,
     another volume opened since, or a scene saved or opened after it)."""
     saved = getattr(state, "labels_file", None)
-    if not saved or saved[1] != _volume_key(state):
+    if not saved or not _is_volume(saved[1], state):
         return None
     if getattr(state, "scene_file", None) is not saved[2]:
         return None                    # the scene was saved (or opened) since: it is the newer
@@ -185,9 +186,19 @@ def last_labels_file(state: ViewerState) -> str | None:
 
 
 def _volume_key(state: ViewerState):
+    """The open volume, as :func:`last_labels_file` recognises it: its file (absolute), or for a
+    volume with no file a reference to it — not ``id()``, which a later volume can reuse once
+    this one is freed, and would then be offered this volume's labels file to save over."""
     vol = state.volume
     path = getattr(vol, "path", None) if vol is not None else None
-    return os.path.abspath(str(path)) if path else id(vol)
+    return os.path.abspath(str(path)) if path else reference(vol)
+
+
+def _is_volume(key, state: ViewerState) -> bool:
+    """Whether ``key`` (a :func:`_volume_key`) names the open volume."""
+    if isinstance(key, str):
+        return key == _volume_key(state)
+    return callable(key) and key() is state.volume
 
 
 def _names_left_out(state: ViewerState, path: str) -> str:
