@@ -68,7 +68,7 @@ def test_readme_tables_name_every_script_with_its_command():
     for package, folder in (("benchmarks", REPO / "benchmarks"), ("evaluation", EVALUATION)):
         text = (folder / "README.md").read_text(encoding="utf-8")
         rows = [ln for ln in text.splitlines() if ln.startswith("| `")]
-        commands = set(re.findall(rf"`python3 -m {package}\.([a-z_.]+)", "\n".join(rows)))
+        commands = set(re.findall(rf"`python3 -m {package}\.([a-z0-9_.]+)", "\n".join(rows)))
         missing = set(scripts(folder)) - commands
         assert not missing, f"{package}/README.md has no table row for {sorted(missing)}"
         # and no other spelling of a command anywhere in it
