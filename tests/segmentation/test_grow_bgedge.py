@@ -14,22 +14,13 @@ from tagcast import grow as api_grow
 from tagcast.segmentation import grow_bgedge
 from tagcast.segmentation.grow import SeedGrower, grow_from_seeds
 
-BG = 9
+from tests.segmentation.test_grow_seed_relief import BG, _scene as edge_scene
 
 
 def _scene(dab_x=(29, 32)):
-    rng = np.random.default_rng(7)
-    shape = (8, 40, 40)
-    img = np.full(shape, 200.0)
-    img[:, :, :30] = 100.0          # the object: x < 30, the bright background beyond
-    img[:, :, 15:30] += 8.0         # a faint step inside the object, its front must climb it
-    img += rng.normal(0, 2.0, shape)
-    seeds = np.zeros(shape, np.int16)
-    seeds[3:5, 18:22, 3:6] = 1      # the object's stroke, far from its edge
-    seeds[3:5, 18:22, 36:39] = BG   # a background stroke on the bright side
-    dab = seeds.copy()
-    dab[4, 19:22, slice(*dab_x)] = BG   # one background correction dab across the edge
-    truth = np.zeros(shape, np.int16)
+    # test_grow_seed_relief's scene (the image, the strokes, the dab across the edge) and its truth
+    img, seeds, dab = edge_scene(dab_x)
+    truth = np.zeros(img.shape, np.int16)
     truth[:, :, :29] = 1            # the drawn outline ends a voxel short of the image's edge
     #                                 (partial volume): the dab lies on truth background only
     return img, seeds, dab, truth
