@@ -45,10 +45,6 @@ from . import seed_ridge
 # background strokes that start at their edge"): 2 keeps the benchmark's single-voxel background
 # dots at ridge 0.
 MIN_VOXELS = 2
-# Where the walk runs (>= grow_walk.MIN_OBJECTS objects) the rule is off: there it moved the
-# drops 14 -> 22 on tuning-8 while the one-object cases' fell 28 -> 25 (T fails: 48 vs 43;
-# docs/runs/candb_t8_everywhere.json).
-CHARGE_WITH_WALK = False
 
 
 def background_start(relief, index, values, grid, background):
@@ -116,7 +112,10 @@ class BackgroundEdgeGrow(grow_walk.WalkGrow):
         """As :meth:`.grow_walk.WalkGrow.grow`, the background value handed to the front where
         fewer than :data:`.grow_walk.MIN_OBJECTS` objects are seeded (no walk; with the walk the
         rule is off: ``"adaptive-walk"`` voxel for voxel)."""
-        charged = CHARGE_WITH_WALK or not grow_walk.walks(values, background)
+        # off where the walk runs (>= grow_walk.MIN_OBJECTS objects): there the rule moved the
+        # drops 14 -> 22 on tuning-8 while the one-object cases' fell 28 -> 25 (T fails: 48 vs
+        # 43; docs/runs/candb_t8_everywhere.json)
+        charged = not grow_walk.walks(values, background)
         self.base.background_value = background if charged else None
         return super().grow(seeds, values, existing, background=background, **kwargs)
 
