@@ -115,17 +115,10 @@ def golden_angle_colour(value: int) -> tuple[float, float, float, float]:
     return (r, g, b, 1.0)
 
 
-def farthest_colour(in_use, background=(0.0, 0.0, 0.0)) -> tuple[float, float, float, float]:
-    """The colour (opaque RGBA) of :func:`visible_palette` on ``background`` whose smallest
-    ΔE00 to the sRGB colours ``in_use`` (an iterable of 3- or 4-tuples; alpha ignored) is
-    largest; that palette's first when none is in use.  Deterministic: ties go to the
-    palette's order."""
-    return _farthest(in_use, visible_palette(background))[0]
-
-
 def _farthest(in_use, palette) -> tuple[tuple[float, float, float, float], float]:
-    """(:func:`farthest_colour` among ``palette``, its smallest ΔE00 to ``in_use``; inf when
-    none is in use)."""
+    """(the colour, opaque RGBA, of ``palette`` whose smallest ΔE00 to the sRGB colours ``in_use``
+    (3- or 4-tuples; alpha ignored) is largest — the palette's first when none is in use, ties to
+    the palette's order —, that smallest ΔE00; inf when none is in use)."""
     used = np.array([tuple(c)[:3] for c in in_use], float).reshape(-1, 3)
     if len(used) == 0:
         rgb, gap = palette[0], float("inf")
@@ -147,8 +140,8 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
     rule for every row tagcast adds beside others: the viewer's New object, an island's pieces,
     a value a LUT file does not name (CLI and viewer), and the colour the views and the Objects
     tab give a value before an edit stores its row (``ViewerState.entry``,
-    ``LookupTable.rgba_array``).  In value order, each takes :func:`farthest_colour` (a colour
-    that stands out from ``background``: :func:`visible_palette`) from the
+    ``LookupTable.rgba_array``).  In value order, each takes the colour of :func:`visible_palette`
+    (those that stand out from ``background``) farthest (ΔE00) from the
     rows of ``values`` in focus, the ``background`` and the rows given before it (its
     golden-angle colour once the palette is used up: :data:`USED_UP_DE00`).  A whole table for
     labels from a file without colours is not this rule's: it is
@@ -165,12 +158,3 @@ def new_row_colours(lut, values, background=(0.0, 0.0, 0.0)) -> dict:
         out[v] = rgba if gap >= USED_UP_DE00 else golden_angle_colour(v)
         in_use.append(out[v])
     return out
-
-
-def new_object_colour(lut, values, background=(0.0, 0.0, 0.0)) -> tuple[float, float, float, float]:
-    """The colour of a new object beside the objects ``values`` of the lookup table ``lut``:
-    :func:`farthest_colour` from the colours of those of them in focus (a hidden or transparent
-    one is not seen) and the ``background``.  Rows of ``values`` the table lacks are skipped."""
-    rows = (lut.entries.get(int(v)) for v in values)
-    in_use = [e.rgba for e in rows if e is not None and e.in_focus]
-    return farthest_colour(in_use + [tuple(background)[:3]], background)
