@@ -62,6 +62,10 @@ RELIEF_SIGMA = 0.6    # voxels: the gradient scale of the flood (measured: docs/
 PATH_WEIGHT = 0.05    # "adaptive": weight of the path sum against the highest ridge crossed
 CONNECTIVITY = 26     # "adaptive": neighbours of a voxel (6 / 18 / 26; chosen on the tuning cases: docs/grow.md)
 _ADAPTIVE_REFIT = 1.5  # "adaptive": refit the models (full grow) once a seed count grew 1.5×
+#: the methods that honour ``barrier=`` (an object kept out of its cut voxels); the others
+#: (choices and votes over several growers) refuse a barrier that bars anything
+BARRIER_METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed",
+                   "adaptive-lone")
 
 
 def _validate_image(image):
@@ -377,7 +381,7 @@ class SeedGrower:
         np.divide(relief.ravel(), noise, out=self._ir[:, 1])
 
     def grow(self, seeds, *, background=None, labels=None, overwrite=False, progress=None,
-             cancel=None, model_only=()):
+             cancel=None, model_only=(), barrier=None):
         """Grow the seeds; return labels in the seeds' values (background → 0).
 
         Parameters
@@ -399,6 +403,15 @@ class SeedGrower:
             object models (an accepted object: its voxels in ``labels`` stay locked as they
             are, and the other objects' costs still know what it looks like).  Their seeds are
             never pushed; without ``labels`` their voxels are free for the others.
+        barrier : ndarray of int, the image's shape, optional
+            Per voxel the one seed value barred from it (0: none): that object never takes
+            the voxel nor grows through it, while every other object and the background may
+            (voxels cut from an object V and V re-grown: only V is kept out).  A seed of V
+            on a voxel barred for V stays V (the seed is the newer word).  The walk leaves a
+            barred voxel out of V's system (probability 0 for V); ``"sobel-watershed"`` floods
+            once with one mask for all markers, then hands each voxel that a barred object
+            took to a second flood of the other labels (:mod:`.grow_watershed`).  Methods
+            that cannot honour it refuse it (:data:`BARRIER_METHODS` take it).
 
         Returns
         -------
@@ -413,10 +426,19 @@ class SeedGrower:
         existing = None
         if labels is not None:
             existing = gf.as_grid(_validate_like("labels", labels, self.shape, integer=True))
+        extra = {}
+        if barrier is not None:
+            barrier = _validate_like("barrier", barrier, self.shape, integer=True)
+            if barrier.any():
+                if self.method not in BARRIER_METHODS:
+                    raise SegmentationError(
+                        f"the {self.method!r} grow method cannot keep an object out of its cut "
+                        f"voxels (barrier); grow with one of {', '.join(BARRIER_METHODS)}")
+                extra["barrier"] = barrier
         if self._body is not None:   # checked as every method is; grown by its own module
             return self._body.grow(seeds, values, existing, background=background,
                                    labels=labels, overwrite=overwrite, progress=progress,
-                                   cancel=cancel, model_only=model_only)
+                                   cancel=cancel, model_only=model_only, **extra)
         tick = (lambda f: progress(float(min(max(f, 0.0), 1.0)))) if progress else (lambda f: None)
 
         def check():
@@ -428,7 +450,8 @@ class SeedGrower:
         model_only = tuple(sorted({int(v) for v in model_only} & set(values) - {background}))
         growing = [v for v in values if v not in model_only]
         locked = self._locked(None if overwrite else existing, growing)
-        run = self._plan(gf.as_grid(seeds), values, background, locked, model_only)
+        barred = barred_labels(extra.get("barrier"), values)
+        run = self._plan(gf.as_grid(seeds), values, background, locked, model_only, barred)
         check()
         self._last = None  # a cancelled front leaves half-updated arrays: never continue it
         self._run_front(run, run["tables"], run["push"], lambda f: tick(0.25 + 0.7 * f), check)
@@ -459,8 +482,9 @@ class SeedGrower:
             locked |= (existing != 0) & ~np.isin(existing, values)
         return locked
 
-    def _plan(self, seeds, values, background, locked, model_only=()):
-        """The front's arrays: the last run's, continued, when only seeds were added."""
+    def _plan(self, seeds, values, background, locked, model_only=(), barred=None):
+        """The front's arrays: the last run's, continued, when only seeds were added (and the
+        barrier, ``barred``: :func:`barred_labels`, is the same)."""
         flat_seeds = seeds.ravel()
         painted = flat_seeds != 0
         fit_only = np.zeros(0, np.int64)
@@ -478,6 +502,7 @@ class SeedGrower:
         vals = np.asarray(values)
         last = self._last
         if last is not None and last.get("model_only", ()) == model_only \
+                and _same_barrier(last.get("barred"), barred) \
                 and self._can_continue(last, seed_index, seed_vals, vals, background, locked):
             new = seed_index[~np.isin(seed_index, last["seed_index"], assume_unique=True)]
             last["dist"][new] = 0.0
@@ -522,7 +547,7 @@ class SeedGrower:
                 "dist": dist, "label": label, "tables": tables, "seed_index": seed_index,
                 "seed_vals": seed_vals, "push": seed_index, "incremental": False,
                 "fit_counts": np.bincount(lab_of_seed, minlength=len(vals)),
-                "model_only": model_only,
+                "model_only": model_only, "barred": barred,
                 "ridge": self._start_ridge(n, seed_index, seed_vals)
                 if self.method == "adaptive" else None,
                 "heap": None}
@@ -598,17 +623,20 @@ class SeedGrower:
         total = max(int(np.count_nonzero(run["state"] == gk.FREE)), 1)
         done_total, max_pops = 0, 100_000
         offsets, lengths = gk.neighbour_offsets(self.spacing, self.connectivity)
+        # no barrier: the kernels' own default (None), so their no-barrier code is unchanged
+        barred = () if run.get("barred") is None else (run["barred"],)
         while size > 0:
             t0 = time.perf_counter()
             if self.method == "adaptive":
                 heap, size, done = gk.grow_front_mixed(
                     shape, offsets, lengths, self._ir, self._bins.T, tables, run["dist"],
-                    dbits, run["ridge"], run["label"], heap, pos, size, PATH_WEIGHT, max_pops)
+                    dbits, run["ridge"], run["label"], heap, pos, size, PATH_WEIGHT, max_pops,
+                    *barred)
             else:
                 heap, size, done = gk.grow_front(
                     shape, steps, self._image, self._relief, self._bins.T, tables, run["state"],
                     run["dist"], dbits, run["label"], heap, pos, size, 1.0, 0.0, minimax,
-                    max_pops)
+                    max_pops, *barred)
             run["heap"] = (heap, pos)  # the heap array may have grown
             done_total += done
             elapsed = time.perf_counter() - t0
@@ -634,8 +662,33 @@ class SeedGrower:
         return out.reshape(self.shape)
 
 
+def barred_labels(barrier, values):
+    """The front's barrier: per flat voxel the label index (into the sorted seed ``values``)
+    barred from it, -1 where none — or None when ``barrier`` (seed values per voxel, 0: none)
+    bars no value that is seeded (nothing to keep out)."""
+    if barrier is None:
+        return None
+    flat = gf.as_grid(barrier).ravel()
+    vals = np.asarray(values)
+    at = np.flatnonzero(flat)                     # barriers are sparse: only they are read
+    at = at[np.isin(flat[at], vals)]
+    if not at.size:
+        return None
+    out = np.full(flat.size, -1, np.int32)
+    out[at] = np.searchsorted(vals, flat[at])
+    return out
+
+
+def _same_barrier(a, b) -> bool:
+    """Whether two :func:`barred_labels` results bar the same labels from the same voxels."""
+    if a is None or b is None:
+        return a is b
+    return bool(np.array_equal(a, b))
+
+
 def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, overwrite=False,
-                    spacing=None, method=DEFAULT_METHOD, progress=None, cancel=None, **options):
+                    spacing=None, method=DEFAULT_METHOD, progress=None, cancel=None,
+                    barrier=None, **options):
     """Grow every seed value of ``seeds`` into an object on ``image``; labels in seed values.
 
     Parameters
@@ -657,6 +710,8 @@ def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, ov
         One of :data:`METHODS`.
     progress, cancel : callables, optional
         See :meth:`SeedGrower.grow`.
+    barrier : ndarray of int, optional
+        Per voxel the seed value barred from it (0: none); see :meth:`SeedGrower.grow`.
     **options
         ``texture_band``, ``intensity_band``, ``relief_sigma``, ``connectivity``,
         ``relief_floor``, ``seed_relief`` (:class:`SeedGrower`; each only for the methods that
@@ -676,4 +731,4 @@ def grow_from_seeds(image, seeds, *, background=None, mask=None, labels=None, ov
     """
     grower = SeedGrower(image, spacing=spacing, mask=mask, method=method, **options)
     return grower.grow(seeds, background=background, labels=labels, overwrite=overwrite,
-                       progress=progress, cancel=cancel)
+                       progress=progress, cancel=cancel, barrier=barrier)

@@ -191,7 +191,7 @@ def _flat_offsets(offsets, B, C):
 
 @njit(cache=True)
 def grow_front(shape, steps, image, relief, bins, tables, state, dist, dbits, label, heap,
-               pos, size, w_edge, w_len, minimax, max_pops):
+               pos, size, w_edge, w_len, minimax, max_pops, barred=None):
     """Run the front for at most ``max_pops`` pops; return (heap, new heap size, voxels done).
 
     ``label`` holds label indices (0..K-1, -1 unknown) into ``tables``; ``state`` is LOCKED /
@@ -202,6 +202,10 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, dbits, la
     cost_l(q) + relief[q])``.  ``cost_l(q) = -Σ_f tables[l, f, bins[f, q]]``; an infinite cost
     keeps label ``l`` out of ``q``.  ``relief`` may be a single value (then unused in the sum
     form); ``image`` may be a single value in the minimax form (then never read).
+    ``barred`` (optional, int32 per voxel): the one label index barred from each voxel (-1:
+    none) — a front of that label never claims it nor passes through it (the editor's "cut
+    from V": :func:`.grow.SeedGrower.grow`'s ``barrier``); left out, no voxel is barred and
+    the branch is compiled away.
     """
     A, B, C = shape[0], shape[1], shape[2]
     strides = (B * C, C, 1)
@@ -231,6 +235,8 @@ def grow_front(shape, steps, image, relief, bins, tables, state, dist, dbits, la
                 dq = dist[q]
                 if dq <= dp or state[q] != FREE:
                     continue  # every step costs ≥ 0: p cannot offer q less
+                if barred is not None and barred[q] == lp:
+                    continue  # q was cut from this label: it may not take q back
                 u = _label_cost(bins, tables, lp, q)
                 if minimax:
                     nd = np.float32(max(dp, relief[q] + u) + steps[axis] * w_len)
@@ -262,7 +268,7 @@ def neighbour_offsets(spacing, connectivity=26):
 
 @njit(cache=True)
 def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, ridge, label, heap,
-                     pos, size, alpha, max_pops):
+                     pos, size, alpha, max_pops, barred=None):
     """The ``"adaptive"`` front: path cost = highest relief crossed + ``alpha`` · path sum.
 
     ``ir`` is ``(N, 2)`` float32: per voxel the smoothed intensity ``I`` and the ``relief``
@@ -278,8 +284,9 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
     Dijkstra front like the others.  A seed (distance 0) starts its paths at ``ridge[seed]``:
     0 (its own relief not counted), or its relief where the caller set it so
     (``SeedGrower(seed_relief=True)``: a seed painted on an edge does not carry its label
-    across that edge for free); every other voxel holds ``dist ≥ ridge``.  Returns (heap, new
-    heap size, voxels done); the heap array is a new one when it had to grow.
+    across that edge for free); every other voxel holds ``dist ≥ ridge``.  ``barred`` as in
+    :func:`grow_front`.  Returns (heap, new heap size, voxels done); the heap array is a new
+    one when it had to grow.
     """
     A, B, C = shape[0], shape[1], shape[2]
     flat = _flat_offsets(offsets, B, C)
@@ -324,6 +331,8 @@ def grow_front_mixed(shape, offsets, lengths, ir, bins, tables, dist, dbits, rid
                                     dist[q], steps[k])
         for j in range(m):   # distinct voxels: costing one leaves the others' distances as read
             q = cand[j]
+            if barred is not None and barred[q] == lp:
+                continue   # q was cut from this label: it may not take q back
             dq = dist[q]
             rq = ir[q, 1]
             climb = rq - rp if rq > rp else 0.0

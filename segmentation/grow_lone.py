@@ -55,7 +55,7 @@ class LoneGrow(DelegatingGrow):
         return self.base.connectivity
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
-             progress=None, cancel=None, model_only=()):
+             progress=None, cancel=None, model_only=(), barrier=None):
         """The adaptive grow of ``seeds`` with the neighbourhood of :func:`lone_object`
         (``values`` and ``existing`` as :meth:`.grow.SeedGrower.grow` checked them; the other
         arguments are its own)."""
@@ -64,7 +64,8 @@ class LoneGrow(DelegatingGrow):
             self.base.connectivity = want
             self.base.reset_front()   # a continued front keeps the neighbourhood it began with
         return self.base.grow(seeds, background=background, labels=labels, overwrite=overwrite,
-                              progress=progress, cancel=cancel, model_only=model_only)
+                              progress=progress, cancel=cancel, model_only=model_only,
+                              barrier=barrier)
 
 
 def body_for(grower, image, *, spacing, mask, options):

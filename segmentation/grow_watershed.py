@@ -8,6 +8,15 @@ becomes 0, a mask and kept ``labels`` wall the flood in (they are the watershed'
 grow is a full flood on the gradient computed once per grower.  It is a candidate of the
 ``"auto"`` choice (:mod:`.grow_auto`), which measured where it beats ``"adaptive"``
 (docs/grow.md "A choice by seed cross-validation").
+
+A barrier (``barrier=``: voxels one object may not take) cannot be said to skimage's watershed,
+which has one mask for all markers.  So it floods once without it, then every voxel an object
+took although it is barred for it is flooded again by the other labels alone (a second
+watershed whose mask leaves that object's voxels out, so no path crosses it): it goes to a
+neighbour, the background, or stays 0 where only that object touches it
+(:func:`reflood_barred`).  Unlike the flood's barrier (:mod:`.grow_kernels`) the first pass may
+still have carried the object *through* its barred voxels to the far side; those voxels stay
+its.
 """
 
 from __future__ import annotations
@@ -42,7 +51,7 @@ class WatershedGrow:
         """Nothing to reset: every grow is a full flood."""
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
-             progress=None, cancel=None, model_only=()):
+             progress=None, cancel=None, model_only=(), barrier=None):
         """Flood the seeds on the gradient; labels in the seeds' values (background → 0).
         ``seeds``, ``values`` (the seed values) and ``existing`` (the labels on the 3D grid) as
         :meth:`.grow.SeedGrower.grow` checked them; the other arguments are its own."""
@@ -70,6 +79,11 @@ class WatershedGrow:
         if progress is not None:
             progress(0.25)
         flood = watershed(relief, markers=markers, mask=~locked if locked.any() else None)
+        if barrier is not None:
+            from .grow import barred_labels
+
+            flood = reflood_barred(flood, relief, barred_labels(barrier, values), pushed,
+                                   ~locked)
         if cancel is not None and cancel():
             raise Cancelled("grow cancelled")
         if progress is not None:
@@ -77,3 +91,25 @@ class WatershedGrow:
         run = {"values": vals, "locked": locked}
         # watershed label k is value k - 1; 0 (walled off, unreached) reads the appended 0
         return p._compose(run, flood.ravel().astype(np.int64) - 1, seeds, existing, background)
+
+
+def reflood_barred(flood, relief, barred, seeds, free):
+    """``flood`` (watershed labels, value index + 1; 0 none) with each voxel that a label took
+    although ``barred`` (flat label index per voxel, -1 none; or None) bars it, and that is no
+    seed, flooded again from the other labels' voxels on ``relief`` inside ``free``, never
+    through that label's own voxels; 0 where no other label reaches it."""
+    if barred is None:
+        return flood
+    from skimage.segmentation import watershed
+
+    bar = barred.reshape(flood.shape)
+    flood = flood.copy()
+    for b in np.unique(bar[bar >= 0]):
+        taken = (flood == b + 1) & (bar == b) & ~seeds
+        if not taken.any():
+            continue
+        mask = free & ((flood != b + 1) | taken)
+        markers = np.where(mask & ~taken, flood, 0).astype(np.int32)
+        again = watershed(relief, markers=markers, mask=mask)
+        flood[taken] = again[taken]
+    return flood
