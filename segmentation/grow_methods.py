@@ -8,14 +8,14 @@ loaded machine).  :mod:`.grow` re-exports these names.
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
            "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge",
-           "adaptive-agree")
+           "adaptive-agree", "adaptive-fill")
 DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
              "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain",
              "adaptive-walk": "grow_walk", "adaptive-bgedge": "grow_bgedge",
-             "adaptive-agree": "grow_agree"}
+             "adaptive-agree": "grow_agree", "adaptive-fill": "grow_fill"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction",
@@ -40,6 +40,9 @@ METHOD_HELP = {
                      "objects with no intensity border; default)",
     "adaptive-agree": "adaptive-walk; where one object is seeded alone, it is kept to the "
                       "voxels the Sobel watershed gives it too, if the two agree (Dice >= 0.5)",
+    "adaptive-fill": "adaptive-walk; an object's rim voxels left to the background go to it "
+                     "where growcut gives them to it and they look like its seeds more than "
+                     "the background's",
     "adaptive-bgedge": "adaptive-walk, with background strokes of two or more voxels starting "
                        "at the relief they are painted on (a background correction on an "
                        "object's edge does not flood the object beyond it)",
@@ -56,7 +59,7 @@ OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut"
            "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
            "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE,
            "adaptive-bgedge": ("relief_sigma", "connectivity", "relief_floor"),
-           "adaptive-agree": _ADAPTIVE}
+           "adaptive-agree": _ADAPTIVE, "adaptive-fill": _ADAPTIVE}
 MULTI_SCALE = ("geodesic", "blobs")
 
 
