@@ -88,22 +88,9 @@ def grid_spacing(shape) -> tuple[float, float, float]:
     return tuple(BOX_MM / n for n in shape)
 
 
-def grid_affine(shape) -> np.ndarray:
-    """Voxel index → mm affine of the grid (voxel centres at (i + 0.5)·spacing)."""
-    s = np.array(grid_spacing(shape))
-    a = np.diag([*s, 1.0])
-    a[:3, 3] = 0.5 * s
-    return a
-
-
 def voxel_to_mm(points_voxel, shape) -> np.ndarray:
     """Continuous voxel coordinates (centres at integers) → mm."""
     return (np.asarray(points_voxel, float) + 0.5) * np.array(grid_spacing(shape))
-
-
-def mm_to_voxel(points_mm, shape) -> np.ndarray:
-    """mm → continuous voxel coordinates (centres at integers)."""
-    return np.asarray(points_mm, float) / np.array(grid_spacing(shape)) - 0.5
 
 
 def make_grid(shape, *, supersample: int = 1) -> np.ndarray:
@@ -136,12 +123,6 @@ def make_grid(shape, *, supersample: int = 1) -> np.ndarray:
         np.add.at(counts, (np.repeat(np.arange(lab.shape[0]), k ** 3), lab.ravel()), 1)
         out[i] = counts.argmax(axis=1).reshape(shape[1], shape[2]).astype(np.uint8)
     return out
-
-
-def phantom_intensity(ids: np.ndarray) -> np.ndarray:
-    """A float32 intensity volume for the label grid: per-object level, background 0."""
-    levels = np.array([0.0, 0.55, 0.65, 0.75, 0.9, 0.4, 0.45, 1.0], np.float32)
-    return levels[ids]
 
 
 def random_points(n: int, shape, *, seed: int = 0) -> np.ndarray:
