@@ -135,8 +135,10 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     value that marks background (it becomes 0).  ``seeds`` loaded from a segmentation the viewer
     saved (``.seg.nrrd`` with a seed layer) grows that seed layer, background seeds included,
     as ``tagcast grow --seeds`` does; the voxels it marks as cut from an object since its
-    Accept stay out of the grow (0), and those it marks as added to an object since stay that
-    object, as the viewer keeps both when it re-grows that object.
+    Accept are never that object's again (another object or the background may take them; with
+    a method that cannot bar one object alone, ``auto``/``vote``/``adaptive-selftrain``/
+    ``adaptive-agree``, they stay out of the grow, 0), and those it marks as added to an object
+    since stay that object, as the viewer keeps both when it re-grows that object.
     Returns labels in seed values."""
     from tagcast import segmentation
 
@@ -148,12 +150,18 @@ def grow(image, seeds, *, background=None, method=None, spacing=None) -> np.ndar
     refuse_another_grid(image, seeds, "seeds")
     seed_values, background = _seeds_to_grow(seeds, _check_background(background))
     back = None
-    if _is_seed_layer(seeds):      # its markers (cut from / added to V): no seeds, kept out
-        from tagcast.io.seed_codes import grow_records, put_back
+    if _is_seed_layer(seeds):      # its markers (cut from / added to V): no seeds
+        from tagcast.io.seed_codes import grow_barrier, grow_records, put_back
+        from tagcast.segmentation.grow import BARRIER_METHODS, DEFAULT_METHOD
 
-        seed_values, mask, back = grow_records(seed_values)
+        barred = (method or DEFAULT_METHOD) in BARRIER_METHODS   # else cut voxels kept out
+        layer = seed_values
+        seed_values, mask, back = grow_records(layer, cuts_barred=barred)
         if mask is not None:
             kw["mask"] = mask
+        barrier = grow_barrier(layer) if barred else None
+        if barrier is not None:
+            kw["barrier"] = barrier
     _check_seed_values(np.asarray(seed_values))
     with _clean_errors():
         out = segmentation.grow_from_seeds(img, seed_values, background=background,

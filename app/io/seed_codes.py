@@ -85,12 +85,14 @@ def from_first_codes(seeds: np.ndarray) -> np.ndarray:
     return out
 
 
-def grow_records(seeds: np.ndarray):
+def grow_records(seeds: np.ndarray, *, cuts_barred: bool = False):
     """(seeds, keep-out mask or None, (flat indices, values) to write back) for a fresh grow of
     every object from a seed layer (``tagcast grow --seeds``, ``tagcast.grow``): the markers are
     no seeds and no object grows into their voxels; afterwards a voxel added to V since its
     Accept is V again (:func:`put_back`), one cut from V stays 0 — as the viewer keeps both
-    when it re-grows V."""
+    when it re-grows V.  With ``cuts_barred`` (a grow method that honours a barrier) only the
+    added voxels are kept out: the cut ones are the grower's ``barrier`` (:func:`grow_barrier`),
+    barred for V alone — another object or the background may take them, as in the viewer."""
     at = np.flatnonzero(seeds < BACKGROUND_SEED)
     if not at.size:
         return seeds, None, (at, np.zeros(0, np.int64))
@@ -98,9 +100,26 @@ def grow_records(seeds: np.ndarray):
     kept = codes % 2 != 0
     out = seeds.copy()
     out.reshape(-1)[at] = 0
-    mask = np.ones(seeds.shape, bool)
-    mask.reshape(-1)[at] = False
+    out_of_grow = at[kept] if cuts_barred else at
+    mask = None
+    if out_of_grow.size:
+        mask = np.ones(seeds.shape, bool)
+        mask.reshape(-1)[out_of_grow] = False
     return out, mask, (at[kept], marker_object(codes[kept]))
+
+
+def grow_barrier(seeds: np.ndarray) -> np.ndarray | None:
+    """The grower's ``barrier`` of a seed layer: per voxel the object it is marked cut from
+    since that object's Accept (0 elsewhere), in a dtype that holds it; None without cuts."""
+    at = np.flatnonzero(seeds < BACKGROUND_SEED)
+    codes = seeds.reshape(-1)[at].astype(np.int64)
+    at = at[codes % 2 == 0]
+    if not at.size:
+        return None
+    objects = marker_object(seeds.reshape(-1)[at].astype(np.int64))
+    out = np.zeros(seeds.shape, np.int64 if int(objects.max()) >= 2**31 else np.int32)
+    out.reshape(-1)[at] = objects
+    return out
 
 
 def put_back(result: np.ndarray, back) -> np.ndarray:

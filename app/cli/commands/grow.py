@@ -230,12 +230,19 @@ def run(args) -> int:
             raise TagcastError(f"none of the object seeds in {args.seeds} lies inside this mask; "
                                "give a mask that covers the seeds, or paint seeds inside it",
                                path=args.mask)
-    back = None
-    if args.cut_markers is not None:       # voxels cut / added since an Accept: out of the grow
-        from tagcast.io.seed_codes import grow_records
+    back = barrier = None
+    if args.cut_markers is not None:       # voxels cut / added since an Accept
+        from tagcast.io.seed_codes import grow_barrier, grow_records
+        from tagcast.segmentation.grow import BARRIER_METHODS
 
-        _, kept_out, back = grow_records(_with_cut_markers(np.zeros_like(seeds), args.cut_markers))
-        mask = kept_out if mask is None else mask & kept_out
+        # added voxels stay out of the grow (put back after); cut ones are barred for their
+        # object alone, or kept out too where the method cannot bar one object
+        barred = args.method in BARRIER_METHODS
+        layer = _with_cut_markers(np.zeros_like(seeds), args.cut_markers)
+        _, kept_out, back = grow_records(layer, cuts_barred=barred)
+        barrier = grow_barrier(layer) if barred else None
+        if kept_out is not None:
+            mask = kept_out if mask is None else mask & kept_out
     lut = None
     if args.lut:
         from tagcast.model.lut_files import load_lut_arg
@@ -260,7 +267,7 @@ def run(args) -> int:
         result = seg.grow_from_seeds(
             grow_intensity(vol.data), seeds, background=args.background, mask=mask,
             labels=_file_values(existing_lv) if existing_lv is not None else None,
-            spacing=vol.spacing, method=args.method, progress=_Progress())
+            spacing=vol.spacing, method=args.method, progress=_Progress(), barrier=barrier)
     except seg.SegmentationError as err:
         raise TagcastError(str(err), path=args.seeds) from None
     if back is not None:                   # a voxel added to V since its Accept is V again

@@ -22,9 +22,12 @@ of voxels; :func:`locked_cuts` and :func:`kept_voxels` at every Grow):
   for W", which keeps V out as well);
 * painting a seed on a marked voxel (for V, another object or the background: the seed is the
   user's newer word) removes the marker; erasing seeds and Clear seeds do not;
-* a Grow that re-grows V keeps V's cut voxels as they are (no object grows into them: they are
-  locked, as kept labels are); a Grow that keeps V as accepted leaves them free, for the new
-  object and the background to compete for;
+* a Grow that re-grows V never gives V its cut voxels back: they are *barred for V alone*
+  (:func:`barrier_of`, the grower's ``barrier``: V's front neither takes them nor passes
+  through them), while a new object, a neighbour or the background may take them — with a
+  grow method that cannot honour a barrier (``auto``, ``vote``…) they are locked for every
+  object instead (:func:`locked_cuts`), as kept labels are; a Grow that keeps V as accepted
+  leaves them free, for the new object and the background to compete for;
 * every Grow keeps V's added voxels V — locked too (no object grows into them, nor does V
   grow from them: painting is "these voxels are V", seeds are "grow V from here"), also with
   *grow over other objects*;
@@ -96,6 +99,25 @@ def locked_cuts(seeds: np.ndarray, growing) -> np.ndarray:
     if not len(growing):
         return at[:0]
     return at[~kept & np.isin(objs, np.asarray(list(growing), np.int64))]
+
+
+def barrier_of(seeds: np.ndarray, growing, dtype=None) -> np.ndarray | None:
+    """The grower's ``barrier`` for a Grow that re-grows the objects ``growing``: per voxel
+    the object it was cut from where that object is re-grown (0 elsewhere), in ``dtype``
+    (the seeds'); None when no such cut exists."""
+    at = locked_cuts(seeds, growing)
+    if not at.size:
+        return None
+    out = np.zeros(seeds.shape, dtype or seeds.dtype)
+    out.reshape(-1)[at] = marker_object(seeds.reshape(-1)[at].astype(np.int64))
+    return out
+
+
+def barred_counts(barrier: np.ndarray) -> dict[int, int]:
+    """``{object: its voxels the barrier bars}`` of a :func:`barrier_of` result."""
+    at = np.flatnonzero(barrier)
+    objs, n = np.unique(barrier.reshape(-1)[at], return_counts=True)
+    return {int(v): int(k) for v, k in zip(objs, n)}
 
 
 def kept_voxels(seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

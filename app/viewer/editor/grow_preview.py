@@ -78,7 +78,7 @@ def grow_inputs(state: ViewerState):
     for the grower — the labels from before the preview, never the preview itself.  The seeds of
     settled (accepted, untouched) objects are left out: :func:`grow_call` hands them to the
     grower as model-only seeds instead."""
-    seeds, background, labels, settled, _ = _inputs(state)
+    seeds, background, labels, settled, _, _ = _inputs(state)
     return _without(seeds, settled), background, labels
 
 
@@ -89,7 +89,7 @@ def _without(seeds: np.ndarray, settled) -> np.ndarray:
     return seeds
 
 
-def grow_call(state: ViewerState):
+def grow_call(state: ViewerState, *, barrier: bool = True):
     """(seeds, keyword arguments) of ``SeedGrower.grow`` for the current seeds: the settled
     objects keep their voxels (locked as kept labels) while their seeds still count for the
     object models (``model_only``), so a correction after Accept is grown against models that
@@ -97,10 +97,16 @@ def grow_call(state: ViewerState):
     the grower's: (flat indices, values) of the voxels it keeps as they are — cut from the
     objects it re-grows, added to accepted objects since their Accept — locked in ``labels``
     under a value no seed has; :func:`keep_cuts` puts their values back into the result
-    (:mod:`tagcast.viewer.editor.cuts`)."""
-    seeds, background, labels, settled, kept = _inputs(state)
-    return seeds, {"background": background, "labels": labels, "model_only": tuple(settled),
-                   "cuts": kept}
+    (:mod:`tagcast.viewer.editor.cuts`).  With ``barrier`` and a grow method that honours one
+    (:data:`tagcast.segmentation.grow.BARRIER_METHODS`), the voxels cut from a re-grown object
+    V are not locked but barred for V alone (``kw["barrier"]``): V never takes them back, a new
+    object, a neighbour or the background may."""
+    seeds, background, labels, settled, kept, bar = _inputs(state, barrier=barrier)
+    kw = {"background": background, "labels": labels, "model_only": tuple(settled),
+          "cuts": kept}
+    if bar is not None:
+        kw["barrier"] = bar
+    return seeds, kw
 
 
 def keep_cuts(result: np.ndarray, kept) -> np.ndarray:
@@ -116,14 +122,24 @@ def keep_cuts(result: np.ndarray, kept) -> np.ndarray:
 def full_grow(state: ViewerState, grower) -> np.ndarray:
     """What Grow gives for the current seeds on ``grower`` (a SeedGrower of the volume): a full
     flood of :func:`grow_call`'s inputs, cuts kept — the reference the live re-grow equals."""
-    seeds, kw = grow_call(state)
+    from tagcast.segmentation.grow import SeedGrower
+
+    seeds, kw = grow_call(state, barrier=isinstance(grower, SeedGrower))
     kept = kw.pop("cuts")
     if hasattr(grower, "reset_front"):
         grower.reset_front()
     return keep_cuts(grower.grow(seeds, **kw), kept)
 
 
-def _inputs(state: ViewerState):
+def takes_barrier(method) -> bool:
+    """Whether grow ``method`` (None: the default) keeps one object out of its cut voxels
+    while the others may take them (else the editor locks the cuts for every object)."""
+    from tagcast.segmentation.grow import BARRIER_METHODS, DEFAULT_METHOD
+
+    return (method or DEFAULT_METHOD) in BARRIER_METHODS
+
+
+def _inputs(state: ViewerState, *, barrier: bool = False):
     ed = editor(state)
     seeds = ed.seeds
     base = ed.preview.original if ed.preview is not None else state.labels
@@ -163,8 +179,13 @@ def _inputs(state: ViewerState):
         # locked) would be dropped: the voxel is the seed's, so it is freed for it
         labels.ravel()[_seeds_on_others(seeds, base)[0]] = 0
     growing = _object_seed_values(seeds) - set(settled)
-    labels, kept = _lock_cuts(seeds, base, labels, growing, top, cuts.kept_voxels(seeds))
-    return out, background, labels, settled, kept
+    bar = None
+    if barrier and takes_barrier(ed.grow_method):   # only V is kept out of V's cuts
+        bar, locking = cuts.barrier_of(seeds, growing, out.dtype), ()
+    else:                                           # every object is kept out of them
+        locking = growing
+    labels, kept = _lock_cuts(seeds, base, labels, locking, top, cuts.kept_voxels(seeds))
+    return out, background, labels, settled, kept, bar
 
 
 def _lock_cuts(seeds: np.ndarray, base, labels, growing, top: int, added=None):
@@ -267,12 +288,14 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
     grower = _grower(state, factory)
     from tagcast.segmentation.grow import SeedGrower
 
-    seeds, kw = grow_call(state)
+    seeds, kw = grow_call(state, barrier=isinstance(grower, SeedGrower))
     background, labels, kept = kw.pop("background"), kw.pop("labels"), kw.pop("cuts")
     alone = _alone(seeds, background)
     settled = tuple(int(v) for v in kw["model_only"])
     regrown = _regrown(state, settled)
-    kept_cuts = _kept_counts(ed.seeds, kept[0])
+    barred = "barrier" in kw
+    kept_cuts = (cuts.barred_counts(kw["barrier"]) if barred
+                 else _kept_counts(ed.seeds, kept[0]))
     kept_added = {v: n for v, n in cuts.kept_counts(ed.seeds).items() if v in regrown}
     if not isinstance(grower, SeedGrower):   # a stand-in (tests): the seeds without the settled
         seeds, kw = _without(seeds, kw.pop("model_only")), {}   # objects', no model_only
@@ -280,7 +303,8 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
         kw["overwrite"] = True
 
     job = GrowJob(fn=None, seeds_revision=ed.seeds_revision, exact=exact, alone=alone,
-                  regrown=regrown, settled=settled, kept_cuts=kept_cuts, kept_added=kept_added)
+                  regrown=regrown, settled=settled, kept_cuts=kept_cuts, kept_added=kept_added,
+                  cuts_barred=barred)
 
     def run(progress, cancel):
         if exact and hasattr(grower, "reset_front"):
@@ -341,11 +365,13 @@ def _kept_counts(seeds: np.ndarray, at: np.ndarray) -> dict[int, int]:
     return {int(v): int(k) for v, k in zip(objs, n)}
 
 
-def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None) -> str:
+def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None, *,
+                 barred: bool = False) -> str:
     """What the preview line adds when accepted objects are re-grown: a re-grow starts from
     their seeds, while the voxels cut from them since their Accept (``kept_cuts``: object →
-    voxels) stay cut and those added to them since (``kept_added``) stay theirs — Discard leaves
-    them as they were ('' when none)."""
+    voxels) stay cut — ``barred``: from that object only, others may grow into them; else
+    locked for all — and those added to them since (``kept_added``) stay theirs — Discard
+    leaves them as they were ('' when none)."""
     if not values:
         return ""
     kept_cuts, kept_added = kept_cuts or {}, kept_added or {}
@@ -357,8 +383,11 @@ def regrown_note(state: ViewerState, values, kept_cuts=None, kept_added=None) ->
            if kept_added.get(v)]
     said = ""
     if cut:     # "its": the one object cut
+        who = "it does not grow back into them, other objects may" if len(cut) == 1 and barred \
+            else ("none grows back into its own, other objects may" if barred
+                  else "no object grows into them")
         said += (f"{', '.join(cut)} since {'its' if len(cut) == 1 else 'their'} Accept stay cut "
-                 "(no object grows into them); ")
+                 f"({who}); ")
     if add:
         who = [v for v in values if kept_added.get(v)]
         said += (f"{', '.join(add)} since {'its' if len(add) == 1 else 'their'} Accept stay "
@@ -427,7 +456,8 @@ def poll(state: ViewerState) -> bool:
         ed.preview.alone = job.alone
         if job.alone is not None:
             state.status = f"grow preview: {alone_warning(state)}"
-        state.status += regrown_note(state, job.regrown, job.kept_cuts, job.kept_added)
+        state.status += regrown_note(state, job.regrown, job.kept_cuts, job.kept_added,
+                                     barred=job.cuts_barred)
     return True
 
 

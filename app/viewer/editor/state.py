@@ -80,6 +80,7 @@ class GrowJob(ProgressJob):
     regrown: tuple = ()          # accepted objects this grow re-grows from their seeds
     settled: tuple = ()          # accepted objects it keeps as they are (their seeds model-only)
     kept_cuts: dict = field(default_factory=dict)  # re-grown object → its cut voxels kept cut
+    cuts_barred: bool = False    # the cuts barred only their own object (others may take them)
     kept_added: dict = field(default_factory=dict)  # re-grown object → its added voxels kept
 
 
