@@ -71,6 +71,10 @@ def test_the_objects_are_thin_branching_tubes(cases, name):
         # long: the object spans far more than its thickness along its longest axis
         span = max(np.ptp(ax) for ax in np.nonzero(m)) + 1
         assert span >= 8 * depth.max()
+        # branching, not a slab or a cell: it fills under 3 % of its bounding box (the Voronoi
+        # cells fill 3.4-37 %, the lesion, nuclei and MR tissues 39-55 %)
+        box = tuple(slice(a.min(), a.max() + 1) for a in np.nonzero(m))
+        assert m[box].mean() < 0.03
 
 
 def test_the_ct_duct_tree_is_dark_and_the_vessels_bright(cases):
