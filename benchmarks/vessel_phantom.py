@@ -18,7 +18,7 @@ written down here, as a recipe, before any grow method was run on what it makes:
      branches in random directions;
    * a branch of radius ``r`` runs ``r × U(lengths)`` mm, bent once at its middle by a
      perpendicular offset of up to 15 % of its length (tortuosity); near the host's boundary
-     (relative radius > 0.8) its direction is pulled half-way towards the centre;
+     (relative radius > 0.8) half a unit vector towards the centre is added to its direction;
    * at its end it splits in two (Murray's law): radii ``r₁ = r / (1 + k³)^(1/3)``,
      ``r₂ = k r₁`` with ``k ~ U(0.6, 1)``, turned by ``U(20°, 40°)`` and ``U(30°, 60°)`` to
      opposite sides in a random plane through the parent's direction;
