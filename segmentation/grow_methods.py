@@ -8,14 +8,15 @@ loaded machine).  :mod:`.grow` re-exports these names.
 
 METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
            "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge",
-           "adaptive-agree", "adaptive-fill")
+           "adaptive-agree", "adaptive-fill", "adaptive-basin")
 DEFAULT_METHOD = "adaptive-walk"
 #: the methods grown by a body of their own: method → the module (in this package) whose
 #: ``body_for(grower, image, …)`` makes it (grow_auto's serves the watershed too)
 DELEGATED = {"sobel-watershed": "grow_auto", "auto": "grow_auto", "vote": "grow_vote",
              "adaptive-lone": "grow_lone", "adaptive-selftrain": "grow_selftrain",
              "adaptive-walk": "grow_walk", "adaptive-bgedge": "grow_bgedge",
-             "adaptive-agree": "grow_agree", "adaptive-fill": "grow_fill"}
+             "adaptive-agree": "grow_agree", "adaptive-fill": "grow_fill",
+             "adaptive-basin": "grow_basin"}
 METHOD_HELP = {
     "adaptive": "flood on the gradient, ties broken by the intensity path and per-object "
                 "models refitted from every seed and correction",
@@ -46,6 +47,8 @@ METHOD_HELP = {
     "adaptive-bgedge": "adaptive-walk, with background strokes of two or more voxels starting "
                        "at the relief they are painted on (a background correction on an "
                        "object's edge does not flood the object beyond it)",
+    "adaptive-basin": "adaptive-agree; a background stroke takes a lone object's voxels only "
+                      "where the Sobel watershed's background takes them too",
 }
 
 #: the SeedGrower options each method reads; an option given to a method that does not read it
@@ -59,7 +62,7 @@ OPTIONS = {"adaptive": _ADAPTIVE, "geodesic": _BANDS, "blobs": _BANDS, "growcut"
            "adaptive-lone": ("relief_sigma", "relief_floor", "seed_relief"),
            "adaptive-selftrain": _ADAPTIVE, "adaptive-walk": _ADAPTIVE,
            "adaptive-bgedge": ("relief_sigma", "connectivity", "relief_floor"),
-           "adaptive-agree": _ADAPTIVE, "adaptive-fill": _ADAPTIVE}
+           "adaptive-agree": _ADAPTIVE, "adaptive-fill": _ADAPTIVE, "adaptive-basin": _ADAPTIVE}
 MULTI_SCALE = ("geodesic", "blobs")
 
 

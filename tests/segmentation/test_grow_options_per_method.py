@@ -20,6 +20,7 @@ READS["adaptive-walk"] = ADAPTIVE   # handed to its adaptive grower
 READS["adaptive-bgedge"] = ADAPTIVE - {"seed_relief"}   # it sets the start ridges itself
 READS["adaptive-agree"] = ADAPTIVE   # handed to its adaptive-walk grower
 READS["adaptive-fill"] = ADAPTIVE   # handed to its adaptive-walk grower
+READS["adaptive-basin"] = ADAPTIVE   # handed to its adaptive-walk growers
 
 GIVEN = {"relief_floor": 0.3, "seed_relief": "voxel", "connectivity": 6, "relief_sigma": 1.0,
          "texture_band": 4.0, "intensity_band": 5.0}
