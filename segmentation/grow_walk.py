@@ -59,13 +59,16 @@ WALK_SHARE = 0.2  # the walk's part of a grow's progress bar (the flood has the 
 CANCEL_STEPS = 25  # conjugate-gradient iterations between two cancel checks
 
 
-def _solve_label(labels, band, intensity, value, box, opts, check):
-    """Label ``value``'s system on ``box`` (its band voxels within ``width + 1`` of it), solved
-    with ``check()`` every :data:`CANCEL_STEPS` iterations: a :class:`.grow_walk_plan.Solved`."""
+def _solve_label(labels, band, intensity, value, box, opts, check, barred=None):
+    """Label ``value``'s system on ``box`` (its band voxels within ``width + 1`` of it, less
+    those ``barred`` for it), solved with ``check()`` every :data:`CANCEL_STEPS` iterations: a
+    :class:`.grow_walk_plan.Solved`."""
     shape, pad = labels.shape, int(opts["width"]) + 1
     wide = grown(box, pad, shape)
     near = dilated(labels[wide] == value, pad)[within(box, wide)]
     inside = band[box] & near
+    if barred is not None:   # a voxel barred for this label is its Dirichlet 0: never its vote
+        inside &= barred[box] != value
     count = int(np.count_nonzero(inside))
     if count == 0:
         return Solved(box)
@@ -98,7 +101,7 @@ def _combine(labels, solved):
 
 
 def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxiter=300,
-                skip=None, memo=None, cancel=None, progress=None):
+                skip=None, memo=None, cancel=None, progress=None, barred=None):
     """Labels with the band around the boundaries re-decided by a random walker.
 
     Parameters
@@ -126,6 +129,9 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
         :class:`.errors.Cancelled` (``memo`` then stays as the last finished call left it).
     progress : callable(fraction), optional
         Called with 0..1 as the labels are solved.
+    barred : ndarray of int like ``labels``, optional
+        Per voxel the label index barred from it (-1: none): a barred voxel is left out of that
+        label's unknowns (probability 0 for it), so the walk never gives it that label.
 
     Returns
     -------
@@ -145,10 +151,11 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
     opts = {"width": width, "scale": scale, "tol": tol, "maxiter": maxiter}
     key = (labels.shape, width, scale, tol, maxiter, skip)
     check()
-    band, work, solved = plan_walk(labels, fixed, memo, key, intensity, width, skip)
+    barred = None if barred is None else np.asarray(barred)
+    band, work, solved = plan_walk(labels, fixed, memo, key, intensity, width, skip, barred)
     for done, (value, box) in enumerate(sorted(work.items())):
         check()
-        solved[value] = _solve_label(labels, band, intensity, value, box, opts, check)
+        solved[value] = _solve_label(labels, band, intensity, value, box, opts, check, barred)
         if progress is not None:
             progress((done + 1) / len(work))
     if progress is not None:
@@ -156,6 +163,7 @@ def refine_band(labels, fixed, intensity, *, width=1, scale=2.0, tol=1e-3, maxit
     if memo is not None:
         memo.key, memo.intensity, memo.band, memo.solved = key, intensity, band, solved
         memo.labels, memo.fixed, memo.systems = labels.copy(), fixed.copy(), len(work)
+        memo.barred = None if barred is None else barred.copy()
     if not any(s.at.size for s in solved.values()):
         return labels
     return _combine(labels, solved)
@@ -184,16 +192,18 @@ class WalkGrow(DelegatingGrow):
         self._intensity = None    # the flood's smoothed intensity, one array for the memo
 
     def grow(self, seeds, values, existing, *, background=None, labels=None, overwrite=False,
-             progress=None, cancel=None, model_only=()):
+             progress=None, cancel=None, model_only=(), barrier=None):
         """The adaptive grow of ``seeds``, its band re-decided when :func:`walks` (``values``
         and ``existing`` as :meth:`.grow.SeedGrower.grow` checked them; the other arguments are
-        its own)."""
+        its own; ``barrier``, per voxel an object value barred from it, goes to the flood, and
+        the flood's barred label indices to the walk)."""
         warm()           # the walk's kernels compile with the flood's, whatever the seeds
         walk = walks(values, background)
         share = 1.0 - WALK_SHARE if walk else 1.0
         flood = (lambda f: progress(share * f)) if progress and walk else progress
+        bar = {} if barrier is None else {"barrier": barrier}
         out = self.base.grow(seeds, background=background, labels=labels, overwrite=overwrite,
-                             progress=flood, cancel=cancel, model_only=model_only)
+                             progress=flood, cancel=cancel, model_only=model_only, **bar)
         if not walk:
             return out
         base, run = self.base, self.base._last
@@ -201,8 +211,10 @@ class WalkGrow(DelegatingGrow):
         if self._intensity is None:
             self._intensity = base._ir[:, 0].reshape(grid)
         fixed = (run["state"] != FREE).reshape(grid)
+        barred = run.get("barred")
         label = refine_band(run["label"].reshape(grid), fixed, self._intensity, width=WIDTH,
                             scale=SCALE, memo=self.memo, cancel=cancel,
+                            barred=None if barred is None else barred.reshape(grid),
                             progress=(lambda f: progress(share + WALK_SHARE * f))
                             if progress else None)
         return base._compose(run, label.ravel(), seeds, existing, background)

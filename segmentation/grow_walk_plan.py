@@ -96,7 +96,7 @@ class WalkMemo:
     a call with another shape, other constants or another intensity array starts afresh."""
 
     def __init__(self):
-        self.key = self.intensity = self.labels = self.fixed = self.band = None
+        self.key = self.intensity = self.labels = self.fixed = self.band = self.barred = None
         self.solved = {}
         self.systems = 0     # label systems the last call solved (what a test counts)
 
@@ -105,12 +105,16 @@ class WalkMemo:
         return self.labels is not None and self.key == key and self.intensity is intensity
 
 
-def _zone(labels, fixed, memo, width):
+def _zone(labels, fixed, memo, width, barred=None):
     """Where the last walk may no longer hold: ``(changed box, zone box, zone)`` — the voxels
-    within ``width + 2`` of a changed label or fixed voxel, on the zone's box — or None where
-    nothing changed."""
+    within ``width + 2`` of a changed label, fixed voxel or barred label, on the zone's box — or
+    None where nothing changed.  (A voxel barred for v is in v's box if it is one of v's
+    unknowns at all, so a change of it reaches v's box and v is solved again.)"""
     changed = labels != memo.labels
     changed |= fixed != memo.fixed
+    if barred is not None or memo.barred is not None:
+        changed |= (-1 if barred is None else barred) != (-1 if memo.barred is None
+                                                           else memo.barred)
     box = _bbox(changed)
     if box is None:
         return None
@@ -127,12 +131,13 @@ def _reached(box, zbox, zone):
     return bool(zone[within(meet, zbox)].any())
 
 
-def plan_walk(labels, fixed, memo, key, intensity, width, skip):
+def plan_walk(labels, fixed, memo, key, intensity, width, skip, barred=None):
     """``(band, work, kept)``: the band; the labels to solve (label -> box); and the labels
-    whose last solution still holds (label -> :class:`Solved`) — none on a first walk."""
+    whose last solution still holds (label -> :class:`Solved`) — none on a first walk
+    (``barred``: per voxel the label index barred from it, -1 none, or None)."""
     shape = labels.shape
     fresh = memo is None or not memo.fits(key, intensity)
-    zone = None if fresh else _zone(labels, fixed, memo, width)
+    zone = None if fresh else _zone(labels, fixed, memo, width, barred)
     if fresh:
         band = _band(labels, fixed, width, skip)
     elif zone is None:

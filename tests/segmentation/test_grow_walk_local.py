@@ -272,3 +272,102 @@ def test_an_unknown_with_no_conducting_neighbour_does_not_stop_the_walk():
     labels[z, y, x] = 1                                   # isolated by unlabelled faces
     got = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0)
     assert ((got >= 0) == (labels >= 0)).all() and got[z, y, x] >= 0
+
+
+def test_a_barred_voxel_never_takes_its_barred_label_and_none_barred_changes_nothing():
+    """BARRIER's per-object barrier in the walk: a voxel barred for label v is left out of v's
+    system (its probability for v is 0), so the walk never gives it v; no voxel barred (all -1,
+    or None) is the walk as before, voxel for voxel."""
+    labels, fixed, intensity = _blobs_labels(seed=11)
+    plain = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0)
+    none = np.full(labels.shape, -1, np.int32)
+    assert np.array_equal(plain, gw.refine_band(labels, fixed, intensity, width=2, scale=1.0,
+                                                barred=none))
+    took = (plain != labels) & (plain > 0)             # voxels the walk gave to a ball
+    assert np.count_nonzero(took) > 10
+    barred = none.copy()
+    barred[took] = plain[took]                         # ... now barred for exactly that ball
+    got = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0, barred=barred)
+    assert not np.any(got[took] == plain[took])
+    untouched = ~gw.boundary_band(labels, 2) | fixed
+    assert np.array_equal(got[untouched], labels[untouched])
+
+
+def test_a_rewalk_after_the_barrier_changes_equals_a_walk_without_memo():
+    labels, fixed, intensity = _blobs_labels(seed=12)
+    memo = gw.WalkMemo()
+    plain = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0, memo=memo)
+    barred = np.full(labels.shape, -1, np.int32)
+    took = np.argwhere((plain != labels) & (plain > 0))
+    for k, (z, y, x) in enumerate(took[:3]):           # bar one voxel more each time, then none
+        barred[z, y, x] = plain[z, y, x]
+        got = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0, memo=memo,
+                             barred=barred)
+        assert np.array_equal(got, gw.refine_band(labels, fixed, intensity, width=2, scale=1.0,
+                                                  barred=barred))
+        assert 1 <= memo.systems < 9                   # only the labels the change reaches
+    got = gw.refine_band(labels, fixed, intensity, width=2, scale=1.0, memo=memo)
+    assert np.array_equal(got, plain)
+
+
+@njit
+def _walk_system_session11(shape, inside, lab, inten, value, inv_scale2, origin, full):
+    """Session 11's ``walk_system`` as it was (every edge weighed from both of its sides)."""
+    n = inside.size
+    pos = np.full(n, -1, np.int64)
+    k = 0
+    for i in range(n):
+        if inside[i]:
+            pos[i] = k
+            k += 1
+    nb = np.full((k, 6), k, np.int32)
+    wt = np.zeros((k, 6))
+    deg = np.zeros(k)
+    rhs = np.zeros(k)
+    start = np.zeros(k + 1)
+    unknown = np.empty(k, np.int64)
+    s1, s2 = shape[1] * shape[2], shape[2]
+    for i in range(n):
+        u = pos[i]
+        if u < 0:
+            continue
+        z, rem = divmod(i, s1)
+        y, x = divmod(rem, s2)
+        unknown[u] = ((z + origin[0]) * full[1] + y + origin[1]) * full[2] + x + origin[2]
+        if lab[i] == value:
+            start[u] = 1.0
+        for d in range(6):
+            axis, step = d // 2, 1 if d % 2 else -1
+            c = (z, y, x)[axis] + step
+            if c < 0 or c >= shape[axis]:
+                continue
+            j = i + step * (s1, s2, 1)[axis]
+            if lab[j] < 0:
+                continue
+            diff = inten[i] - inten[j]
+            w = np.exp(-diff * diff * inv_scale2) + 1e-6
+            deg[u] += w
+            if pos[j] >= 0:
+                nb[u, d] = pos[j]
+                wt[u, d] = w
+            elif lab[j] == value:
+                rhs[u] += w
+    return unknown, nb, wt, deg, rhs, start
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_system_weighing_each_edge_once_is_session_11s_bit_for_bit(seed):
+    """An edge between two unknowns is weighed once (session 12): every array of every label's
+    system equals session 11's, bit for bit (float32 and float64 intensity)."""
+    labels, fixed, intensity = _voronoi(seed)
+    labels[np.random.default_rng(seed + 5).random(labels.shape) < 0.03] = -1   # do not conduct
+    band = gw.boundary_band(labels, 2) & ~fixed & (labels >= 0)
+    shape = np.asarray(labels.shape, np.int64)
+    for inten in (intensity.astype(np.float32), intensity.astype(np.float64) * 1.37):
+        for value in np.unique(labels[labels >= 0])[:4]:
+            args = (shape, band.ravel(), labels.ravel().astype(np.int32), inten.ravel(),
+                    int(value), 1.0 / 0.7 ** 2, np.zeros(3, np.int64), shape)
+            want, got = _walk_system_session11(*args), gwk.walk_system(*args)
+            assert got[0].size > 10
+            for a, b in zip(want, got):
+                assert a.dtype == b.dtype and np.array_equal(a.view(np.uint8), b.view(np.uint8))
