@@ -22,7 +22,8 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2, origin, full):
     """The walker's system for label ``value`` on the ``inside`` voxels of a box (flat, C
     order; the box starts at ``origin`` of a volume of shape ``full``): per unknown its flat
     index in the volume, its 6 neighbours among the unknowns with their edge weights, its
-    degree, the pull of fixed neighbours of that label, and the flood's indicator.  A
+    degree, the pull of fixed neighbours of that label, and the flood's indicator.  An edge
+    between two unknowns is weighed once (from its lower voxel; the upper one reads it).  A
     missing neighbour is row ``k`` with weight 0: the start has ``k + 1`` entries, the last 0,
     and every vector the solver multiplies keeps it 0 (``acc - 0 * 0`` is ``acc``: the same sums
     as with a test per neighbour, without the branch)."""
@@ -57,8 +58,11 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2, origin, full):
             j = i + step * (s1, s2, 1)[axis]
             if lab[j] < 0:
                 continue            # unlabelled voxels do not conduct
-            diff = inten[i] - inten[j]
-            w = np.exp(-diff * diff * inv_scale2) + 1e-6
+            if step < 0 and pos[j] >= 0:
+                w = wt[pos[j], d + 1]   # this edge's weight, computed from j's side: the same
+            else:                       # bits, since (a - b)² = (b - a)² exactly
+                diff = inten[i] - inten[j]
+                w = np.exp(-diff * diff * inv_scale2) + 1e-6
             deg[u] += w
             if pos[j] >= 0:
                 nb[u, d] = pos[j]
