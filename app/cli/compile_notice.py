@@ -21,17 +21,46 @@ SEGMENT_KERNELS = (("tagcast.segmentation._kernels", "som_train"),
                    ("tagcast.segmentation._kernels", "object_stats"))
 #: ... and the chunked engine's connected components
 DASK_KERNELS = SEGMENT_KERNELS + (("tagcast.segmentation.chunked._ccl", "_label"),)
-#: grow from seeds' front (``tagcast grow``: 21 s instead of 3.2 s for a 24×24×16 volume, cold)
-#: and the default's band walk, which an ``adaptive-walk`` grower compiles on its first grow
-#: whatever the seeds (``grow_walk_kernels.warm``: else they would compile later, unannounced,
-#: on the first grow with three objects seeded; a fresh cache, 24×24×16: docs/grow.md "The walk,
-#: cancel and local re-grow")
-GROW_KERNELS = (("tagcast.segmentation.grow_kernels", "push_seeds"),
-                ("tagcast.segmentation.grow_kernels", "heap_pop"),
-                ("tagcast.segmentation.grow_kernels", "grow_front_mixed"),
-                ("tagcast.segmentation.grow_walk_kernels", "walk_system"),
+#: grow from seeds' heap flood (``tagcast grow``: 21 s instead of 3.2 s for a 24×24×16 volume,
+#: cold), which every flooding method calls, and the two fronts: ``"adaptive"``'s mixed front
+#: and the plain one of geodesic, blobs and growcut
+_HEAP = (("tagcast.segmentation.grow_kernels", "push_seeds"),
+         ("tagcast.segmentation.grow_kernels", "heap_pop"))
+_MIXED = _HEAP + (("tagcast.segmentation.grow_kernels", "grow_front_mixed"),)
+_PLAIN = _HEAP + (("tagcast.segmentation.grow_kernels", "grow_front"),)
+#: the default's band walk, which an ``adaptive-walk`` grower (and the bodies built on it)
+#: compiles on its first grow whatever the seeds (``grow_walk_kernels.warm``: else they would
+#: compile later, unannounced, on the first grow with three objects seeded; a fresh cache,
+#: 24×24×16: docs/grow.md "The walk, cancel and local re-grow")
+WALK_KERNELS = (("tagcast.segmentation.grow_walk_kernels", "walk_system"),
                 ("tagcast.segmentation.grow_walk_kernels", "pcg_steps"),
                 ("tagcast.segmentation.grow_walk_kernels", "vote"))
+#: per grow method, the kernels (of the lists above) its first grow compiles whatever the
+#: seeds — measured on a fresh cache, one process per method (docs/grow.md, "The default's
+#: first grow against FastGrowCut", session 12): a user of one method is not told of another
+#: method's kernels.  The Sobel watershed is scikit-image's (compiled ahead): none.
+_METHOD_KERNELS = {
+    "adaptive": _MIXED, "geodesic": _PLAIN, "blobs": _PLAIN, "growcut": _PLAIN,
+    "sobel-watershed": (), "auto": _MIXED, "vote": _MIXED + _PLAIN[2:],
+    "adaptive-lone": _MIXED, "adaptive-selftrain": _MIXED,
+    "adaptive-walk": _MIXED + WALK_KERNELS, "adaptive-bgedge": _MIXED + WALK_KERNELS,
+    "adaptive-agree": _MIXED + WALK_KERNELS}
+
+
+def grow_kernels(method: str | None = None) -> tuple:
+    """The numba kernels a first grow of ``method`` (None: the default) compiles, for the
+    "compiling kernels" note of ``tagcast grow`` and the Edit tab's Grow; a method this list
+    does not know gets the union of all (the note may then over-count, never miss a wait)."""
+    from tagcast.segmentation.grow_methods import DEFAULT_METHOD
+
+    known = _METHOD_KERNELS.get(method or DEFAULT_METHOD)
+    if known is not None:
+        return known
+    return tuple(dict.fromkeys(k for ks in _METHOD_KERNELS.values() for k in ks))
+
+
+#: the default method's (``adaptive-walk``): its flood and its walk
+GROW_KERNELS = _METHOD_KERNELS["adaptive-walk"]
 
 
 def render_kernels(labels: bool) -> tuple:

@@ -123,6 +123,59 @@ def test_grow_says_it_too(tmp_path, capsys, monkeypatch):
         _numba_cache.decision == "uncached"           # that run cached them: the next says nothing
 
 
+@pytest.mark.parametrize("method,count", [("adaptive", 3), ("growcut", 3),
+                                          ("adaptive-walk", 6)])
+def test_grows_note_counts_only_its_own_methods_kernels(tmp_path, capsys, monkeypatch, method,
+                                                        count):
+    """An ``--method adaptive`` user's note counts the flood's kernels only, not the walk's
+    (session 12): each method's note lists what that method's first grow compiles."""
+    import nibabel as nib
+
+    src = _nifti(tmp_path / "vol.nii.gz", _volume())
+    seeds = np.zeros((24, 24, 24), np.uint8)
+    seeds[8, 8, 8], seeds[18, 18, 18], seeds[1, 22, 1] = 1, 2, 3
+    nib.save(nib.Nifti1Image(seeds, np.diag([2.0, 2.0, 2.0, 1.0])), str(tmp_path / "s.nii.gz"))
+    asked = []
+    monkeypatch.setattr(_numba_cache, "uncached",
+                        lambda kernels: asked.append(tuple(kernels)) or [n for _, n in kernels])
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert main(["grow", str(src), "--seeds", str(tmp_path / "s.nii.gz"), "--background", "3",
+                 "--method", method, "-o", str(tmp_path / "a.nii.gz")]) == 0
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "numba" in ln]
+    assert len(err) == 1 and f"({count} of {count} not cached" in err[0], err
+    assert asked == [compile_notice.grow_kernels(method)]
+    walk = set(compile_notice.WALK_KERNELS)
+    assert (walk <= set(asked[0])) == (method == "adaptive-walk")
+
+
+def test_each_method_has_its_kernel_list_and_the_default_is_the_walks():
+    from tagcast.segmentation.grow_methods import DEFAULT_METHOD, METHODS
+
+    assert compile_notice.grow_kernels() == compile_notice.GROW_KERNELS == \
+        compile_notice.grow_kernels(DEFAULT_METHOD)
+    # every method of session 11 has its own list (one added since gets the union: its note
+    # may over-count, never miss a wait)
+    assert {"adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
+            "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge",
+            "adaptive-agree"} <= set(compile_notice._METHOD_KERNELS) & set(METHODS)
+    assert compile_notice.grow_kernels("sobel-watershed") == ()   # scikit-image's: nothing
+    union = set(compile_notice.grow_kernels("no such method"))
+    assert union == {k for ks in compile_notice._METHOD_KERNELS.values() for k in ks}
+    assert len(union) == 7
+
+
+def test_the_edit_tabs_note_asks_for_its_methods_kernels(monkeypatch):
+    from tagcast.viewer.editor import grow_preview
+
+    asked = []
+    monkeypatch.setattr(_numba_cache, "uncached",
+                        lambda kernels: asked.append(len(kernels)) or [n for _, n in kernels])
+    assert grow_preview.compile_note("adaptive") == "first grow: compiling kernels"
+    assert grow_preview.compile_note(None) == "first grow: compiling kernels"
+    assert grow_preview.compile_note("sobel-watershed") == ""     # nothing of ours compiles
+    assert asked == [3, 6, 0]
+
+
 def test_render_says_it_too(tmp_path, capsys, monkeypatch):
     """`tagcast render` of a small CT + labels: 26 s instead of 4.3 s with a cold cache."""
     import nibabel as nib

@@ -259,10 +259,10 @@ def run(args) -> int:
         check_numbering(numbering, mask_file_names(grown, lut), out)
     for w in vol.metadata.get("warnings", []):
         sys.stderr.write(f"tagcast: warning: {w}\n")
-    from tagcast.cli.compile_notice import GROW_KERNELS, say_if_compiling
+    from tagcast.cli.compile_notice import grow_kernels, say_if_compiling
 
-    say_if_compiling(GROW_KERNELS, command="grow", what="the seed grower's",  # a first run waits
-                     terminal_only=True)
+    say_if_compiling(grow_kernels(args.method), command="grow",  # a first run waits
+                     what="the seed grower's", terminal_only=True)
     try:
         result = seg.grow_from_seeds(
             grow_intensity(vol.data), seeds, background=args.background, mask=mask,

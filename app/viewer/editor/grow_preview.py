@@ -316,22 +316,23 @@ def start(state: ViewerState, *, factory=None, exact: bool = True) -> GrowJob:
 
     job.fn = run
     if isinstance(grower, SeedGrower):
-        job.note = compile_note()
+        job.note = compile_note(ed.grow_method)
     ed.job = job.start()
     state.status = "growing from the seeds..." + (
         f" ({job.note}: up to a few minutes, once; later grows load them)" if job.note else "")
     return ed.job
 
 
-def compile_note() -> str:
-    """'first grow: compiling kernels' when numba's cache holds none of the grow's kernels for
-    this tagcast (the first Grow after installing), else ''.  The CT walk (docs/walk-session10.md):
-    in a fresh install the first Grow sat at "grow 25%" for 2.5 minutes with no word why (``tagcast
-    grow`` says so on a terminal; the viewer said nothing).  Reads the cache's index files only."""
+def compile_note(method=None) -> str:
+    """'first grow: compiling kernels' when numba's cache lacks some of the kernels a grow of
+    ``method`` (None: the default) compiles for this tagcast (the first Grow after installing),
+    else ''.  The CT walk (docs/walk-session10.md): in a fresh install the first Grow sat at
+    "grow 25%" for 2.5 minutes with no word why (``tagcast grow`` says so on a terminal; the
+    viewer said nothing).  Reads the cache's index files only."""
     from tagcast import _numba_cache
-    from tagcast.cli.compile_notice import GROW_KERNELS
+    from tagcast.cli.compile_notice import grow_kernels
 
-    return "first grow: compiling kernels" if _numba_cache.uncached(GROW_KERNELS) else ""
+    return "first grow: compiling kernels" if _numba_cache.uncached(grow_kernels(method)) else ""
 
 
 def bar_label(job) -> str:
