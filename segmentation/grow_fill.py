@@ -11,9 +11,10 @@ models were right (shared CT organs, the lesions).  So a voxel the walk left unl
 the background, or nothing) goes to object V when all three hold:
 
 1. ``"growcut"``, grown from the same seeds, gives it V;
-2. a face neighbour of it is V in the walk's grow (only the rim: :data:`RING` = 1 step);
-3. its intensity is closer to V's seed voxels than to the background's seed voxels, in each
-   one's own standard deviations (``|I - μ_V| / σ_V < CLOSER · |I - μ_bg| / σ_bg``).
+2. a face neighbour of it is V in the walk's grow (only the rim: one face step);
+3. its intensity is near V's seed voxels, against the background's seed voxels, each measured
+   in its own spread (median and 1.4826 × MAD): ``|I - m_V| / s_V < CLOSER · |I - m_bg| / s_bg``
+   with :data:`CLOSER` = 0.5 (a correction disc moves a median less than a mean).
 
 Seed voxels never change (a background seed stays background); with no background seed there
 is nothing to compare with and the walk's grow stands.  ``model_only`` objects are not filled.
@@ -37,13 +38,14 @@ from .grow_features import as_grid
 
 BASE = "adaptive-walk"
 FILLER = "growcut"
-# Chosen on tuning-9 only, at round 0 (docs/grow.md "Rims the models refuse ..."): mean Dice over
-# the 39 cases, the default 0.6953; CLOSER 0.5 / **1.0** / 2.0 at RING 1: 0.7038 / **0.7075** /
-# 0.7083 (cases lower than the default by > 0.002: 3 / **4** / 5); RING 2: 0.7051 / 0.7097 /
-# 0.7102 (5 / 6 / 8 cases lower); no intensity test (growcut's voxel taken on the rim): 0.7058,
-# 15 cases lower.
-RING = 1
-CLOSER = 1.0
+# Chosen on tuning-9 only (docs/grow.md "Rims the models refuse ..."; interactive_bench's
+# protocol, the default adaptive-walk r0 / r5 / drops 0.6953 / 0.8170 / 48 over the 39 cases):
+# mean/SD, CLOSER 1.0: 0.7075 / 0.8232 / 53; mean/SD 0.5: 0.7038 / 0.8190 / 55; median/MAD 1.0:
+# 0.7071 / 0.8156 / 42; **median/MAD 0.5: 0.7046 / 0.8175 / 47** (the one within T: r5 >= the
+# default's, drops <= its + 1).  At round 0 only (mean/SD 1.0): a rim of 2 face steps 0.7097
+# (6 cases lower than the default, against 4), no intensity test 0.7058 (15 cases lower).
+CLOSER = 0.5
+ROBUST = True    # the seeds' centre and spread as median and 1.4826 × MAD (else mean and SD)
 _TINY = 1e-6   # a spread of one voxel value (one seed voxel, a flat background): no division by 0
 
 
@@ -64,14 +66,18 @@ def _face_neighbour_is(walked, cut):
 
 
 def _spread(values):
+    """(centre, spread) of seed intensities: :data:`ROBUST` picks median/MAD or mean/SD."""
+    if ROBUST:
+        centre = float(np.median(values))
+        return centre, max(1.4826 * float(np.median(np.abs(values - centre))), _TINY)
     return float(values.mean()), max(float(values.std()), _TINY)
 
 
 def fill_rims(walked, cut, image, seeds, *, objects, background, closer=None):
     """``walked`` with the rim voxels of :mod:`this module <.grow_fill>`'s rule given to the
     object ``cut`` gives them: unlabelled (0) in ``walked``, not a seed, next to that object in
-    ``walked`` (a face neighbour), and closer to its seeds' intensities than to the background
-    seeds' (``closer``: :data:`CLOSER` when None).  Only ``objects`` are filled; ``walked``
+    ``walked`` (a face neighbour), and near its seeds' intensities against the background
+    seeds' (rule 3 of the module; ``closer``: :data:`CLOSER` when None).  Only ``objects`` are filled; ``walked``
     itself when no background seed exists.  All arrays share one shape (3D, or 2D)."""
     closer = CLOSER if closer is None else float(closer)
     image, seeds = np.asarray(image), np.asarray(seeds)

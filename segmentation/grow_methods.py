@@ -42,8 +42,8 @@ METHOD_HELP = {
     "adaptive-agree": "adaptive-walk; where one object is seeded alone, it is kept to the "
                       "voxels the Sobel watershed gives it too, if the two agree (Dice >= 0.5)",
     "adaptive-fill": "adaptive-walk; an object's rim voxels left to the background go to it "
-                     "where growcut gives them to it and they look like its seeds more than "
-                     "the background's",
+                     "where growcut gives them to it and they look like its seeds far more "
+                     "than the background's",
     "adaptive-bgedge": "adaptive-walk, with background strokes of two or more voxels starting "
                        "at the relief they are painted on (a background correction on an "
                        "object's edge does not flood the object beyond it)",
