@@ -21,7 +21,3 @@ class TagcastError(ValueError):
         if path is not None:
             message = f"{path}: {message}"
         super().__init__(message)
-
-
-class CancelledError(TagcastError):
-    """A long operation (segmentation, loading) was cancelled by the user."""

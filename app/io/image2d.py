@@ -15,8 +15,6 @@ import numpy as np
 from tagcast.errors import TagcastError
 from tagcast.io.validation import RawImage, wrap_read_errors
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
-
 
 def read(path: Path) -> RawImage:
     """Read a PNG/JPEG/BMP file with Pillow."""

@@ -20,7 +20,6 @@ from tagcast.io.source_grid import SourceGrid, on_source_grid
 from tagcast.model.labels import LabelVolume, smallest_int_dtype  # noqa: F401 - re-exported
 from tagcast.model.volume import Volume
 
-WRITE_SUFFIXES = (".nii.gz", ".nii", ".seg.nrrd", ".nrrd", ".mha", ".mhd", ".png")
 _SUFFIX_KIND = ((".nii.gz", "nifti"), (".nii", "nifti"), (".seg.nrrd", "seg-nrrd"), (".nrrd", "nrrd"),
                 (".mha", "metaimage"), (".mhd", "metaimage"), (".png", "png"))
 

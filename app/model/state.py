@@ -33,7 +33,6 @@ from tagcast.model.lut import LookupTable, LutEntry
 from tagcast.model.render_settings import RenderSettings
 from tagcast.model.volume import Volume
 
-SLICE_AXES = ("axial", "coronal", "sagittal")  # fixed array axis: 2 (z), 1 (y), 0 (x)
 MAX_REGION_LOG = 256          # region log entries kept for the uploader
 
 

@@ -109,16 +109,12 @@ def plane_key(fine, view: str, level: int, cursor0, rect, clip) -> PlaneKey | No
     return PlaneKey(view, level, index, rs, cs)
 
 
-def read_plane(fine, key: PlaneKey, chunks):
-    """``(rows, cols, intensity, labels)``: the part of ``key``'s plane that lies in the level's
-    voxels — its (row, col) origin in the picture and its 2D arrays (labels raw, or None)."""
-    return read_planes(fine, [key], chunks)[0][1]
-
-
 def read_planes(fine, keys: list[PlaneKey], chunks) -> list:
     """``[(key, plane), …]`` for the same part of consecutive planes (``keys`` in index order,
     one view, level and part): one block read, so each file chunk is decompressed once for all
-    of them; ``plane`` as :func:`read_plane` gives it."""
+    of them; ``plane`` is ``(rows, cols, intensity, labels)``: the part of the key's plane that
+    lies in the level's voxels — its (row, col) origin in the picture and its 2D arrays (labels
+    raw, or None)."""
     from tagcast.renderer.zoom_cache import _Blocks
 
     key = keys[0]

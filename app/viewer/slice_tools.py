@@ -19,7 +19,6 @@ from tagcast.model import measure, slices
 from tagcast.viewer.actions import scene
 from tagcast.viewer.actions import slices as slices_actions
 
-TOOLS = ("none", "ruler", "box", "circle")
 MIN_ZOOM, MAX_ZOOM = 1.0, 16.0
 WINDOW_PER_PX = 1 / 150     # right-drag: window × e^(dx/150) (150 px to the right: × 2.7)
 LEVEL_PER_PX = 1 / 300      # right-drag: level + dy · window/300 (drag down: darker)
