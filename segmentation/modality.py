@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 
-MODALITIES = ("ct", "mr", "microscopy", "photo", "generic")
-
 #: The defaults of the modality-dependent fields, chosen on the real-scan table of
 #: ``benchmarks/segment_quality.py`` (docs/segmentation.md, "Real scans").
 DEFAULTS = {
