@@ -64,8 +64,9 @@ def _solve_label(labels, band, intensity, value, box, opts, check, barred=None):
     those ``barred`` for it), solved with ``check()`` every :data:`CANCEL_STEPS` iterations: a
     :class:`.grow_walk_plan.Solved`."""
     shape, pad = labels.shape, int(opts["width"]) + 1
-    wide = grown(box, pad, shape)
-    near = dilated(labels[wide] == value, pad)[within(box, wide)]
+    # ``box`` is the label's bounding box grown by ``pad``: every voxel of the label lies inside
+    # it, so its dilation on ``box`` alone is exact (no wider crop to dilate and cut back)
+    near = dilated(labels[box] == value, pad)
     inside = band[box] & near
     if barred is not None:   # a voxel barred for this label is its Dirichlet 0: never its vote
         inside &= barred[box] != value
