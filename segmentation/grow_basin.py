@@ -16,7 +16,8 @@ The rule, where exactly one object value ``v`` is seeded and the ``"adaptive-wal
 ``W`` and the ``"sobel-watershed"`` object ``S`` agree (Dice ≥ :data:`.grow_agree.AGREE`, as
 ``"adaptive-agree"``): ``B`` is the ``"adaptive-walk"`` object grown (full flood) from the seeds
 less the background *strokes* (26-connected background seeds of at least
-:data:`.grow_bgedge.MIN_VOXELS` voxels; single background dots stay); the object is
+:data:`.grow_bgedge.MIN_VOXELS` voxels; single background dots stay; with no dot left, ``B``
+grows with no background); the object is
 ``(W ∪ B) ∩ S`` and its seeds.  So a background stroke removes a voxel from the object only
 where the watershed gives it to the background too (its reach ends at the watershed's basin
 edge), and the object keeps only what the watershed gives it (agree's cut).  Where the two do
@@ -108,7 +109,10 @@ class BasinGrow(grow_agree.AgreeGrow):
         if self.bare is None:
             self.bare = self._make_bare()
         self.bare.reset_front()   # a full flood: B is a function of the seeds alone
-        bare = self.bare.grow(np.where(strokes, 0, seeds), **kw)
+        bare_seeds = np.where(strokes, 0, seeds)
+        # every background seed in a stroke (no dots): B grows with no background at all
+        bare_kw = kw if (bare_seeds == background).any() else {**kw, "background": None}
+        bare = self.bare.grow(bare_seeds, **bare_kw)
         return bounded_object(walked, bare, shed, seeds, value)
 
 

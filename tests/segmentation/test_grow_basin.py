@@ -120,3 +120,16 @@ def test_the_api_grows_with_it(method):
     out = tagcast.grow(img, seeds, background=BG, method=method, spacing=SPACING)
     assert np.all(out[seeds == 1] == 1)
     assert _dice(out, truth) > 0.5
+
+
+def test_background_strokes_alone_leave_b_without_a_background():
+    img, truth, seeds = _lesion(seed=6)
+    seeds[seeds == BG] = 0
+    seeds[0:3, 0:3, :] = BG                           # one background stroke, no dots
+    seeds[14:17, 9:12, 8] = BG
+    g = SeedGrower(img, spacing=SPACING, method="adaptive-basin")
+    out = g.grow(seeds, background=BG)                # was: "background value 9 is not among…"
+    assert np.all(out[seeds == 1] == 1) and np.all(out[seeds == BG] == 0)
+    assert g._body.last_bounded                       # B is everything: the watershed's object
+    shed = SeedGrower(img, spacing=SPACING, method="sobel-watershed").grow(seeds, background=BG)
+    assert np.array_equal(out == 1, (shed == 1) | (seeds == 1))
