@@ -65,7 +65,7 @@ _ADAPTIVE_REFIT = 1.5  # "adaptive": refit the models (full grow) once a seed co
 #: the methods that honour ``barrier=`` (an object kept out of its cut voxels); the others
 #: (choices and votes over several growers) refuse a barrier that bars anything
 BARRIER_METHODS = ("adaptive", "geodesic", "growcut", "blobs", "sobel-watershed",
-                   "adaptive-lone")
+                   "adaptive-lone", "adaptive-walk", "adaptive-bgedge")
 
 
 def _validate_image(image):
@@ -407,8 +407,9 @@ class SeedGrower:
             Per voxel the one seed value barred from it (0: none): that object never takes
             the voxel nor grows through it, while every other object and the background may
             (voxels cut from an object V and V re-grown: only V is kept out).  A seed of V
-            on a voxel barred for V stays V (the seed is the newer word).  The walk leaves a
-            barred voxel out of V's system (probability 0 for V); ``"sobel-watershed"`` floods
+            on a voxel barred for V stays V (the seed is the newer word).  The walk
+            (:func:`.grow_walk.refine_band`) leaves a barred voxel out of V's system
+            (probability 0 for V); ``"sobel-watershed"`` floods
             once with one mask for all markers, then hands each voxel that a barred object
             took to a second flood of the other labels (:mod:`.grow_watershed`).  Methods
             that cannot honour it refuse it (:data:`BARRIER_METHODS` take it).

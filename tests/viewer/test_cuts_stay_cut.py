@@ -69,11 +69,14 @@ def _regrow_box_with_a_new_object(st):
 def test_an_erased_part_stays_cut_when_a_later_grow_regrows_the_object(state):  # noqa: F811
     box, cut = _cut_box(state)
     assert cuts.cut_counts(state.editor.seeds) == {box: int(cut.sum())}
-    _, grown = _regrow_box_with_a_new_object(state)
+    part, grown = _regrow_box_with_a_new_object(state)
     assert "re-grows box from its seeds" in state.status
     assert int((grown[cut] == box).sum()) == 0          # was: the cut flooded again
-    assert (grown[cut] == 0).all()
-    assert f"{cut.sum()} voxels cut from box since its Accept stay cut" in state.status
+    # barred for the box alone: the new object grown from inside the box may take it (before
+    # the barrier it was locked for every object and stayed 0: test_barrier_cuts.py)
+    assert ((grown[cut] == 0) | (grown[cut] == part)).all()
+    assert (f"{cut.sum()} voxels cut from box since its Accept stay cut (it does not grow back "
+            "into them, other objects may)") in state.status
     assert grow_preview.accept(state)
     assert int((_file(state)[cut] == box).sum()) == 0
 
