@@ -62,6 +62,9 @@ def _private_pyramid_cache(tmp_path_factory):
 
 @pytest.fixture(autouse=True)
 def _private_autosave(tmp_path, monkeypatch):
-    """Each test has its own viewer autosave folder (never the user's, never another test's)."""
+    """Each test has its own viewer autosave folder, edit journal and config folder (never the
+    user's, never another test's)."""
     monkeypatch.setenv("TAGCAST_AUTOSAVE_DIR", str(tmp_path / "autosave"))
     monkeypatch.setenv("TAGCAST_EDIT_JOURNAL_DIR", str(tmp_path / "edit-journal"))   # and journal
+    # and config folder: a file a test opens must not land in the user's recent-files list
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
