@@ -1,7 +1,7 @@
 """Why the default's correction rounds lower the mean Dice: every drop of a method on a case set.
 
-Runs issue 18's correction protocol (:func:`interactive_bench.run_protocol`'s seeds and discs,
-the benchmark's one grower per case, continued fronts and refits as there) and, for every
+Runs issue 18's correction protocol (:func:`interactive_bench.protocol_rounds`: its seeds and
+discs, the benchmark's one grower per case, continued fronts and refits as there) and, for every
 round that lowers a case's mean Dice, prints what the round was and where it lost:
 
 - the objects seeded, whether the grow continued the front or refitted (a full grow), and the
@@ -23,6 +23,7 @@ means beside the first.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -35,7 +36,6 @@ if str(REPO) not in sys.path:
 
 from tagcast.segmentation import SeedGrower  # noqa: E402
 
-from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import interactive_bench as ib  # noqa: E402
 
 BG = ib.BG
@@ -77,34 +77,22 @@ def lost_split(before, after, truth, seeds_before, seeds_after, spacing):
 
 def trace(case, method, *, rounds=5, noc_cap=ib.NOC_CAP):
     """The protocol's rounds for ``method`` on ``case``: Dice per round and one row per drop."""
-    img, truth, spacing, occupied = case
-    ids = [int(i) for i in np.unique(truth) if i != 0]
-    offsets = ib._disc_offsets(spacing)
-    seeds = gc.draw_seeds(truth, occupied=occupied)
+    img, truth, spacing, _ = case
     grower = SeedGrower(img, spacing=spacing, method=method)
-    pred = grower.grow(seeds, background=BG)
-    dice = [float(ib.dice_per_object(pred, truth, ids).mean())]
-    drops = []
-    r = 0
-    while r < rounds or (r < noc_cap and dice[-1] < ib.NOC_LEVELS[-1]):
-        new, added = ib.add_corrections(seeds, pred, truth, ids, spacing, offsets)
-        r += 1
-        if added == 0:
-            dice.append(dice[-1])
-            continue
-        out = grower.grow(new, background=BG)
-        d = float(ib.dice_per_object(out, truth, ids).mean())
-        if d < dice[-1] - 1e-9:
-            fresh = (new != 0) & (seeds == 0)
-            per = ib.dice_per_object(out, truth, ids) - ib.dice_per_object(pred, truth, ids)
-            drops.append({"round": r, "delta": d - dice[-1], "objects": len(ids),
-                          "full": not grower.last_was_incremental,
+    dice, drops = [], []
+    for step in ib.protocol_rounds(lambda *_: functools.partial(grower.grow, background=BG),
+                                   case, rounds=rounds, noc_cap=noc_cap):
+        if step.added and step.dice < dice[-1] - 1e-9:
+            ids = step.ids
+            per = step.per_object - ib.dice_per_object(step.pred_before, truth, ids)
+            drops.append({"round": step.number, "delta": step.dice - dice[-1],
+                          "objects": len(ids), "full": not grower.last_was_incremental,
                           "discs": sorted({"bg" if v == BG else "obj"
-                                           for v in np.unique(new[fresh])}),
+                                           for v in np.unique(step.seeds[step.fresh])}),
                           "loser": (ids[int(np.argmin(per))], float(per.min())),
-                          "lost": lost_split(pred, out, truth, seeds, new, spacing)})
-        dice.append(d)
-        seeds, pred = new, out
+                          "lost": lost_split(step.pred_before, step.pred, truth,
+                                             step.seeds_before, step.seeds, spacing)})
+        dice.append(step.dice)
     return dice, drops
 
 

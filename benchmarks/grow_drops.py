@@ -1,7 +1,7 @@
 """Why a correction round lowers the mean Dice: per drop, which object lost, where, and why.
 
-Runs issue 18's correction protocol (:func:`interactive_bench.run_protocol`'s seeds and discs)
-with one ``adaptive`` :class:`SeedGrower` re-growing as the benchmark does (continued front
+Runs issue 18's correction protocol (:func:`interactive_bench.protocol_rounds`: its seeds and
+discs) with one ``adaptive`` :class:`SeedGrower` re-growing as the benchmark does (continued front
 while the models stay as fitted, a refit and a full flood once a seed count grew 1.5×), and at
 every round also three exact grows on a second grower (same features):
 
@@ -24,6 +24,7 @@ voxels.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -37,7 +38,6 @@ if str(REPO) not in sys.path:
 from tagcast.segmentation import SeedGrower  # noqa: E402
 from tagcast.segmentation import grow_models as gm  # noqa: E402
 
-from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import interactive_bench as ib  # noqa: E402
 
 BG = ib.BG
@@ -75,47 +75,44 @@ def _where_lost(before, after, truth, new_seeds, spacing):
 
 def diagnose(case, *, method="adaptive", connectivity=None, rounds=5, noc_cap=10, log=print):
     """Per round: benchmark Dice, E_prev / E_frozen / E_new, refit or not; drops explained."""
-    img, truth, spacing, occupied = case
-    ids = [int(i) for i in np.unique(truth) if i != 0]
-    offsets = ib._disc_offsets(spacing)
-    seeds = gc.draw_seeds(truth, occupied=occupied)
+    img, truth, spacing, _ = case
     bench = SeedGrower(img, spacing=spacing, method=method, connectivity=connectivity)
     exact = SeedGrower(img, spacing=spacing, method=method, connectivity=connectivity)
-    pred = bench.grow(seeds, background=BG)
-    dice = [_mean_dice(pred, truth, ids)]
-    rows = []
-    r = 0
-    while r < rounds or (r < noc_cap and dice[-1] < ib.NOC_LEVELS[-1]):
-        new, added = ib.add_corrections(seeds, pred, truth, ids, spacing, offsets)
-        r += 1
-        if added == 0:
-            dice.append(dice[-1])
-            continue
-        e_prev = _grow(exact, seeds)
-        old_tables = exact._last["tables"].copy()
-        e_frozen = _grow(exact, new, old_tables)
-        e_new = _grow(exact, new)
-        out = bench.grow(new, background=BG)
-        d = _mean_dice(out, truth, ids)
-        row = {"round": r, "before": dice[-1], "after": d, "refit": not bench.last_was_incremental,
-               "E_prev": _mean_dice(e_prev, truth, ids),
-               "E_frozen": _mean_dice(e_frozen, truth, ids),
-               "E_new": _mean_dice(e_new, truth, ids),
-               "seed_changes": ib._seed_changes(out, new) + ib._seed_changes(e_new, new)}
-        if d < dice[-1] - 1e-9:
-            per = ib.dice_per_object(out, truth, ids) - ib.dice_per_object(pred, truth, ids)
-            losers = [(ids[k], round(float(per[k]), 4)) for k in np.argsort(per)[:3]
-                      if per[k] < 0]
-            fresh_disc = (new != 0) & (seeds == 0)
-            row.update(drop=True, losers=losers,
-                       disc_for=[int(v) for v in np.unique(new[fresh_disc])],
-                       lost_bench=_where_lost(pred, out, truth, fresh_disc, spacing),
-                       lost_seeds=_where_lost(e_prev, e_frozen, truth, fresh_disc, spacing),
-                       lost_refit=_where_lost(e_frozen, e_new, truth, fresh_disc, spacing))
-        rows.append(row)
-        dice.append(d)
-        seeds, pred = new, out
+    rows, before = [], None
+    for step in ib.protocol_rounds(lambda *_: functools.partial(bench.grow, background=BG),
+                                   case, rounds=rounds, noc_cap=noc_cap):
+        if step.added:
+            rows.append(_explain(step, before, exact, not bench.last_was_incremental, truth,
+                                 spacing))
+        before = step.dice
     return rows
+
+
+def _explain(step, before, exact, refit, truth, spacing):
+    """One round's row: the benchmark's Dice before and after, the three exact grows on
+    ``exact`` (a second grower), and for a drop the losers and where the voxels were lost."""
+    ids, seeds, new = step.ids, step.seeds_before, step.seeds
+    pred, out = step.pred_before, step.pred
+    e_prev = _grow(exact, seeds)
+    old_tables = exact._last["tables"].copy()
+    e_frozen = _grow(exact, new, old_tables)
+    e_new = _grow(exact, new)
+    d = step.dice
+    row = {"round": step.number, "before": before, "after": d, "refit": refit,
+           "E_prev": _mean_dice(e_prev, truth, ids),
+           "E_frozen": _mean_dice(e_frozen, truth, ids),
+           "E_new": _mean_dice(e_new, truth, ids),
+           "seed_changes": ib._seed_changes(out, new) + ib._seed_changes(e_new, new)}
+    if d < before - 1e-9:
+        per = step.per_object - ib.dice_per_object(pred, truth, ids)
+        losers = [(ids[k], round(float(per[k]), 4)) for k in np.argsort(per)[:3] if per[k] < 0]
+        fresh_disc = step.fresh
+        row.update(drop=True, losers=losers,
+                   disc_for=[int(v) for v in np.unique(new[fresh_disc])],
+                   lost_bench=_where_lost(pred, out, truth, fresh_disc, spacing),
+                   lost_seeds=_where_lost(e_prev, e_frozen, truth, fresh_disc, spacing),
+                   lost_refit=_where_lost(e_frozen, e_new, truth, fresh_disc, spacing))
+    return row
 
 
 def _fmt(row):

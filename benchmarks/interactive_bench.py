@@ -119,6 +119,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -387,8 +388,47 @@ def _seed_changes(pred, seeds):
     return int(np.count_nonzero(pred[at] != want))
 
 
-def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
-    """Dice per round (round 0 = the initial seeds), NoC, seed changes and CPU times."""
+@dataclass(frozen=True)
+class Round:
+    """One round of the protocol, as :func:`protocol_rounds` yields it.
+
+    ``number`` 0 is the first grow of the initial seeds; ``seeds`` and ``pred`` are the seeds
+    grown and the labels they gave, ``seeds_before`` and ``pred_before`` the round's start (None
+    in round 0).  ``added`` discs were placed (0 in round 0; 0 in a later round: no object had
+    an error, nothing was grown, and the seeds and labels are the start's); ``per_object`` is
+    the Dice of each of ``ids``; ``cpu_s`` the grow's CPU seconds (round 0: the factory's set-up
+    too; None where nothing was grown)."""
+
+    number: int
+    ids: list
+    seeds: np.ndarray
+    pred: np.ndarray
+    seeds_before: np.ndarray | None
+    pred_before: np.ndarray | None
+    added: int
+    per_object: np.ndarray
+    cpu_s: float | None
+
+    @property
+    def dice(self) -> float:
+        """The mean Dice over the objects."""
+        return float(self.per_object.mean())
+
+    @property
+    def fresh(self) -> np.ndarray:
+        """The seed voxels this round added (bool)."""
+        if self.seeds_before is None:
+            return self.seeds != 0
+        return (self.seeds != 0) & (self.seeds_before == 0)
+
+
+def protocol_rounds(factory, case, *, rounds, noc_cap, extend=True):
+    """Issue 18's correction protocol on ``case`` as a sequence of :class:`Round`: round 0 grows
+    the initial seeds (:func:`grow_cases.draw_seeds`) with ``factory(image, spacing)``; each
+    further round adds one corrective disc per object with an error (:func:`add_corrections`)
+    and re-grows with the same grow.  ``rounds`` rounds, then (``extend``) more until the mean
+    Dice reaches the last NoC level or ``noc_cap`` rounds were run.  The one protocol loop of
+    :func:`run_protocol` and the drop studies (``grow_drops``, ``grow_bgedge_study``)."""
     img, truth, spacing, occupied = case
     ids = [int(i) for i in np.unique(truth) if i != 0]
     offsets = _disc_offsets(spacing)
@@ -397,21 +437,35 @@ def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
     c0 = time.process_time()
     grow = factory(img, spacing)
     pred = grow(seeds)
-    first_cpu = time.process_time() - c0
-    dice = [float(dice_per_object(pred, truth, ids).mean())]
-    regrow_cpu, changed = [], _seed_changes(pred, seeds)
+    cpu = time.process_time() - c0
+    per = dice_per_object(pred, truth, ids)
+    yield Round(0, ids, seeds, pred, None, None, 0, per, cpu)
     r = 0
-    while r < rounds or (extend and r < noc_cap and dice[-1] < NOC_LEVELS[-1]):
-        seeds, added = add_corrections(seeds, pred, truth, ids, spacing, offsets)
-        if added == 0:
-            dice.append(dice[-1])
-        else:
-            c0 = time.process_time()
-            pred = grow(seeds)
-            regrow_cpu.append(time.process_time() - c0)
-            dice.append(float(dice_per_object(pred, truth, ids).mean()))
-            changed += _seed_changes(pred, seeds)
+    while r < rounds or (extend and r < noc_cap and float(per.mean()) < NOC_LEVELS[-1]):
         r += 1
+        new, added = add_corrections(seeds, pred, truth, ids, spacing, offsets)
+        if added == 0:
+            yield Round(r, ids, seeds, pred, seeds, pred, 0, per, None)
+            continue
+        c0 = time.process_time()
+        out = grow(new)
+        cpu = time.process_time() - c0
+        per_new = dice_per_object(out, truth, ids)
+        yield Round(r, ids, new, out, seeds, pred, added, per_new, cpu)
+        seeds, pred, per = new, out, per_new
+
+
+def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
+    """Dice per round (round 0 = the initial seeds), NoC, seed changes and CPU times."""
+    dice, regrow_cpu, changed = [], [], 0
+    for step in protocol_rounds(factory, case, rounds=rounds, noc_cap=noc_cap, extend=extend):
+        dice.append(step.dice)
+        if step.number == 0:
+            first_cpu = step.cpu_s
+        elif step.added:
+            regrow_cpu.append(step.cpu_s)
+        if step.number == 0 or step.added:
+            changed += _seed_changes(step.pred, step.seeds)
     noc = {lvl: next((k for k, d in enumerate(dice) if d >= lvl), None) for lvl in NOC_LEVELS}
     noc = {lvl: (v if v is not None and v <= noc_cap else (noc_cap if extend else None))
            for lvl, v in noc.items()}
@@ -419,7 +473,7 @@ def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
     return {"dice": [round(d, 4) for d in dice], "noc": noc, "seed_changes": changed,
             "drops": drops, "first_cpu_s": round(first_cpu, 3),
             "regrow_cpu_s": round(float(np.median(regrow_cpu)), 3) if regrow_cpu else None,
-            "objects": len(ids), "voxels": int(truth.size)}
+            "objects": len(step.ids), "voxels": int(case[1].size)}
 
 
 # ---------------------------------------------------------------------------------------------

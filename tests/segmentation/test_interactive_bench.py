@@ -48,6 +48,39 @@ def test_protocol_counts_rounds_noc_and_never_changed_seeds():
     assert res["noc"][0.9] is not None and res["noc"][0.9] <= 3
 
 
+def test_protocol_rounds_chain_each_round_on_the_last_and_match_run_protocol():
+    case = ib.gc.touching_case(n=20)
+    _, truth, spacing, _ = case
+    factory = ib.method_factories(["watershed"])["watershed"]
+    steps = list(ib.protocol_rounds(factory, case, rounds=3, noc_cap=4, extend=False))
+    assert [s.number for s in steps] == [0, 1, 2, 3] and steps[0].seeds_before is None
+    offsets = ib._disc_offsets(spacing)
+    for a, b in zip(steps, steps[1:]):
+        assert b.seeds_before is a.seeds and b.pred_before is a.pred
+        want, added = ib.add_corrections(a.seeds, a.pred, truth, a.ids, spacing, offsets)
+        assert b.added == added and np.array_equal(b.seeds, want)
+        assert np.count_nonzero(b.fresh) == np.count_nonzero(want != a.seeds)
+        assert np.array_equal(b.per_object, ib.dice_per_object(b.pred, truth, b.ids))
+    res = ib.run_protocol(factory, case, rounds=3, noc_cap=4, extend=False)
+    assert res["dice"] == [round(s.dice, 4) for s in steps]
+
+
+def test_a_round_with_nothing_to_correct_grows_nothing_and_keeps_the_seeds():
+    case = ib.gc.touching_case(n=16)
+    truth = case[1]
+    grown = []
+
+    def factory(img, spacing):
+        def grow(seeds):
+            grown.append(seeds)
+            return truth if len(grown) > 1 else np.zeros_like(truth)   # round 1 gets it right
+        return grow
+
+    steps = list(ib.protocol_rounds(factory, case, rounds=3, noc_cap=10))
+    assert len(grown) == 2 and [s.added > 0 for s in steps] == [False, True, False, False]
+    assert steps[3].seeds is steps[2].seeds and steps[3].cpu_s is None and steps[3].dice == 1.0
+
+
 def test_downsample_keeps_labels_by_majority():
     img = np.arange(4 * 4 * 2, dtype=np.float32).reshape(4, 4, 2)
     lab = np.zeros((4, 4, 2), np.int32)
