@@ -34,7 +34,7 @@ def ct_case(min_voxels=500):
     return img, truth, (3.0, 3.0, 3.0), lab > 0
 
 
-def draw_seeds(truth, *, occupied=None, far=5, step=8, zstep=4, rng_seed=0):
+def draw_seeds(truth, *, occupied=None, far=5, step=8, zstep=4):
     """Seeds: 3 small discs per object, background dots ``far`` voxels away from objects."""
     seeds = np.zeros(truth.shape, np.int32)
     for obj in np.unique(truth[truth > 0]):
