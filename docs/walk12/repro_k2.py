@@ -37,3 +37,16 @@ for method in ('adaptive', 'adaptive-walk'):
     for seeds, tag in ((seeds1, 'K1 (before the dab)'), (seeds2, 'K2 (after it)')):
         print(method, tag, 'spleen + kidney re-grown, liver settled:', counts(method, seeds, lab1, (1,)))
 print('adaptive-walk K2, kidney alone re-grown (liver, spleen settled):', counts('adaptive-walk', seeds2, lab1, (1, 2)))
+
+# Which part of the settled state does it: the liver locked in labels, its seeds model_only.
+seeds = seeds1.copy()
+seeds[seeds1 == -1] = BG
+liver_only = np.where(lab1 == 1, 1, 0).astype(np.int16)
+no_liver_seeds = np.where(seeds == 1, 0, seeds).astype(seeds.dtype)
+for tag, s, kw in (
+        ('liver locked in labels, its seeds model_only (the viewer):', seeds, {'labels': liver_only, 'model_only': (1,)}),
+        ('liver locked in labels, its seeds removed (2 seeded objects):', no_liver_seeds, {'labels': liver_only}),
+        ('no labels, the liver seeds model_only (its voxels free):', seeds, {'model_only': (1,)}),
+        ('no labels, every seed grown afresh:', seeds, {})):
+    out = SeedGrower(img, spacing=vol.spacing).grow(s, background=BG, **kw)
+    print('adaptive-walk K1,', tag, np.bincount(out.ravel().astype(int), minlength=4)[:4])
