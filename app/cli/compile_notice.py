@@ -44,18 +44,23 @@ _METHOD_KERNELS = {
     "sobel-watershed": (), "auto": _MIXED, "vote": _MIXED + _PLAIN[2:],
     "adaptive-lone": _MIXED, "adaptive-selftrain": _MIXED,
     "adaptive-walk": _MIXED + WALK_KERNELS, "adaptive-bgedge": _MIXED + WALK_KERNELS,
-    "adaptive-agree": _MIXED + WALK_KERNELS}
+    "adaptive-agree": _MIXED + WALK_KERNELS, "adaptive-basin": _MIXED + WALK_KERNELS,
+    "adaptive-fill": _MIXED + WALK_KERNELS + _PLAIN[2:]}
 
 
 def grow_kernels(method: str | None = None) -> tuple:
     """The numba kernels a first grow of ``method`` (None: the default) compiles, for the
-    "compiling kernels" note of ``tagcast grow`` and the Edit tab's Grow; a method this list
-    does not know gets the union of all (the note may then over-count, never miss a wait)."""
+    "compiling kernels" note of ``tagcast grow`` and the Edit tab's Grow.  A method this table
+    does not know gets the heap flood's two, which every flooding method compiles: a kernel
+    listed that a method never compiles would stay uncached and bring the note back on every
+    run, so an unknown method's note may under-count, never come back falsely."""
     from tagcast.segmentation.grow_methods import DEFAULT_METHOD
 
-    known = _METHOD_KERNELS.get(method or DEFAULT_METHOD)
-    if known is not None:
-        return known
+    return _METHOD_KERNELS.get(method or DEFAULT_METHOD, _HEAP)
+
+
+def every_grow_kernel() -> tuple:
+    """All the kernels of :func:`grow_kernels`' table, once each (what the tests look at)."""
     return tuple(dict.fromkeys(k for ks in _METHOD_KERNELS.values() for k in ks))
 
 

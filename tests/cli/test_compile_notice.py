@@ -153,15 +153,16 @@ def test_each_method_has_its_kernel_list_and_the_default_is_the_walks():
 
     assert compile_notice.grow_kernels() == compile_notice.GROW_KERNELS == \
         compile_notice.grow_kernels(DEFAULT_METHOD)
-    # every method of session 11 has its own list (one added since gets the union: its note
-    # may over-count, never miss a wait)
+    # every method up to session 12's candidates has its own list (one added later gets the
+    # heap flood's two: its note may under-count, never come back on every run)
     assert {"adaptive", "geodesic", "growcut", "blobs", "sobel-watershed", "auto", "vote",
             "adaptive-lone", "adaptive-selftrain", "adaptive-walk", "adaptive-bgedge",
-            "adaptive-agree"} <= set(compile_notice._METHOD_KERNELS) & set(METHODS)
+            "adaptive-agree", "adaptive-basin", "adaptive-fill"} <= \
+        set(compile_notice._METHOD_KERNELS) & set(METHODS)
     assert compile_notice.grow_kernels("sobel-watershed") == ()   # scikit-image's: nothing
-    union = set(compile_notice.grow_kernels("no such method"))
-    assert union == {k for ks in compile_notice._METHOD_KERNELS.values() for k in ks}
-    assert len(union) == 7
+    assert [n for _, n in compile_notice.grow_kernels("no such method")] == \
+        ["push_seeds", "heap_pop"]
+    assert len(compile_notice.every_grow_kernel()) == 7
 
 
 def test_the_edit_tabs_note_asks_for_its_methods_kernels(monkeypatch):

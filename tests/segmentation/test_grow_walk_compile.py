@@ -44,14 +44,14 @@ PER_METHOD = """
 import json, sys
 import numpy as np
 from tagcast import _numba_cache
-from tagcast.cli.compile_notice import grow_kernels
+from tagcast.cli.compile_notice import every_grow_kernel
 from tagcast.segmentation import SeedGrower
 rng = np.random.default_rng(0)
 img = rng.normal(0, 1, (12, 12, 8)).astype(np.float32)
 img[:, 6:] += 5
 seeds = np.zeros(img.shape, np.uint8)
 seeds[2, 2, 4], seeds[2, 10, 4], seeds[10, 2, 4], seeds[11, 11, 0] = 1, 2, 4, 9   # 3 objects
-every = grow_kernels("no such method")                # all the grow notes' kernels
+every = every_grow_kernel()                           # all the grow notes' kernels
 before = _numba_cache.uncached(every)
 SeedGrower(img, method=sys.argv[1]).grow(seeds, background=9)
 print(json.dumps([before, _numba_cache.uncached(every)]))
