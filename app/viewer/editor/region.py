@@ -70,8 +70,6 @@ class EditRegion:
     before: np.ndarray            # file label values of the box as the file holds them
     volume: object = None         # the region's Volume (the state shows the region while it is this)
     written: int = 0              # write-backs done
-    original: np.ndarray | None = None        # the box's labels when it was entered
-    original_seeds: np.ndarray | None = None  # and its stored seeds (None: none)
     accepting: object = None      # the PendingAccept writing it now, or None
     left: bool = False            # left after a write-back: Undo Accept region may put it back
 
@@ -357,7 +355,7 @@ def _show_region(state, fine, box, read: dict) -> EditRegion:
     cursor = np.clip(parent.cursor0 - [s.start for s in box], 0, np.array(vol.data.shape) - 1)
     show_opened(state, OpenedScene(vol, read["labels"], None), lut=state.lut.copy())
     state.cursor = cursor.astype(int)
-    region = EditRegion(parent, box, raw, vol, original=raw, original_seeds=read["seeds"])
+    region = EditRegion(parent, box, raw, vol)
     state.edit_region = region
     state.status = region.describe()
     return region
