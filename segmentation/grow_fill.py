@@ -23,6 +23,10 @@ It is a deterministic function of the seeds and the cached features: the walk gr
 its front as ``"adaptive-walk"`` does, the growcut grow is a full flood every time, so after
 ``reset_front()`` a grow is what a fresh grower gives.
 
+Tried in session 12 and not posted as a candidate: on tuning-9 it passed T (round 5 0.8175
+against the default's 0.8170, drops 47 against 48) and W, but its first grow at 256³ took 2.68×
+the watershed's CPU (S asks ≤ 2×) — the growcut flood is full on every grow.
+
 >>> walked = np.array([[[0, 1, 0, 0]]]); cut = np.array([[[1, 1, 1, 1]]])
 >>> img = np.array([[[9., 10., 10., 0.]]]); seeds = np.array([[[0, 1, 0, 2]]])
 >>> fill_rims(walked, cut, img, seeds, objects=[1], background=2).tolist()
