@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -305,7 +304,6 @@ class ViewerState:
     drag_scale: float = 0.4
     drag_step: float = 2.0
     drag_shading: bool = False
-    last_interaction: float = 0.0
     history: History = field(default_factory=History)
     recent: list = field(default_factory=list)
     error: str | None = None
@@ -425,9 +423,6 @@ class ViewerState:
             self._empty = self.labels is not None and _holds_no_voxel(self.labels.ids)
             self._empty_key = key
         return self._empty
-
-    def touch_interaction(self, now: float | None = None) -> None:
-        self.last_interaction = time.monotonic() if now is None else now
 
     def labels_changed(self, box=None) -> None:
         """Announce a label edit — the one way to: the labels changed inside ``box`` (a tuple of

@@ -531,7 +531,6 @@ class ViewerFrame:
                     camera_actions.orbit(st, dx, dy)
                 else:
                     camera_actions.pan(st, dx, dy, rect.h)
-                st.touch_interaction()
             return
         # released
         self._press = None

@@ -51,16 +51,14 @@ def zoom(state: ViewerState, wheel_steps: float) -> None:
     state.camera_revision += 1
 
 
-def begin_drag(state: ViewerState, now: float | None = None) -> None:
+def begin_drag(state: ViewerState) -> None:
     """The user started dragging in the 3D view: render at reduced resolution."""
     state.interacting = True
-    state.touch_interaction(now)
 
 
-def end_drag(state: ViewerState, now: float | None = None) -> None:
+def end_drag(state: ViewerState) -> None:
     """Drag over: the next frame refines to full resolution."""
     state.interacting = False
-    state.touch_interaction(now)
 
 
 def object_anchor(state: ViewerState, value: int):
