@@ -43,18 +43,6 @@ DIST_BINS_MM = (5.0, 20.0)
 CUBE = np.ones((3, 3, 3), bool)
 
 
-def load_cases(names):
-    """name → (image, truth, spacing, occupied) for an interactive_bench ``--cases`` list."""
-    names = ib.case_names(names)
-    tuning, held, _ = ib.cases(False, names, report=lambda *a: None)
-    out = {**tuning, **held}
-    for loader in (ib.second_held_out_cases, ib.third_held_out_cases, ib.fourth_held_out_cases,
-                   ib.fifth_held_out_cases, ib.sixth_held_out_cases, ib.seventh_held_out_cases,
-                   ib.eighth_held_out_cases):
-        out.update(loader(False, names, report=lambda *a: None)[0])
-    return {k: out[k] for k in (names or out) if k in out}
-
-
 def lost_split(before, after, truth, seeds_before, seeds_after, spacing):
     """Voxels right before and wrong after: (count, to background, to an object, flooded from a
     new background disc, [≤ 5, 5–20, > 20 mm from the new discs])."""
@@ -109,7 +97,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from tagcast.segmentation import GROW_DEFAULT_METHOD
     methods = [args.method or GROW_DEFAULT_METHOD] + ([args.also] if args.also else [])
-    cases = load_cases([c.strip() for c in args.cases.split(",")])
+    cases = ib.load_cases([c.strip() for c in args.cases.split(",")])
     totals = {m: {"r0": [], "r5": [], "drops": 0} for m in methods}
     split = {}
     for cname, case in cases.items():

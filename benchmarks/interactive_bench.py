@@ -641,6 +641,21 @@ def tenth_held_out_cases(quick=False, names=None, report=print):
             {k: c.provenance for k, c in loaded.items()})
 
 
+def load_cases(names, quick=False, report=lambda *a: None):
+    """name → (image, truth, spacing, occupied) for a ``--cases`` list (group or case names:
+    :func:`case_names`; None: every case the loaders give by default), from :func:`cases` and
+    every held-out group's loader, as :func:`main` loads them; in the list's order.  The one
+    loader of the studies that run the protocol on a ``--cases`` list."""
+    names = case_names(names)
+    tuning, held, _ = cases(quick, names, report=report)
+    out = {**tuning, **held}
+    for loader in (second_held_out_cases, third_held_out_cases, fourth_held_out_cases,
+                   fifth_held_out_cases, sixth_held_out_cases, seventh_held_out_cases,
+                   eighth_held_out_cases, ninth_held_out_cases, tenth_held_out_cases):
+        out.update(loader(quick, names, report=report)[0])
+    return {k: out[k] for k in (names or out) if k in out}
+
+
 def run_all(case_set, factories, *, rounds, noc_cap, rw_max_voxels, log=print):
     results = {}
     for cname, case in case_set.items():

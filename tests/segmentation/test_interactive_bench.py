@@ -81,6 +81,22 @@ def test_a_round_with_nothing_to_correct_grows_nothing_and_keeps_the_seeds():
     assert steps[3].seeds is steps[2].seeds and steps[3].cpu_s is None and steps[3].dice == 1.0
 
 
+def test_load_cases_asks_every_groups_loader_and_keeps_the_lists_order(monkeypatch):
+    # the studies' three copies of this loader had drifted (one stopped at group 8, two at 9)
+    asked = []
+    for name in [n for n in dir(ib) if n.endswith("_held_out_cases")]:
+        monkeypatch.setattr(ib, name, lambda quick, names, report, name=name: (
+            asked.append(name) or ({}, {})))
+    wanted = ["synthetic: MR bias field", "no such case", "synthetic: touching equal mean"]
+    got = ib.load_cases(wanted, quick=True)
+    assert sorted(asked) == sorted(n for n in dir(ib) if n.endswith("_held_out_cases"))
+    assert len(asked) >= 9
+    assert list(got) == ["synthetic: MR bias field", "synthetic: touching equal mean"]
+    tuning, _, _ = ib.cases(True, wanted, report=lambda *a: None)
+    for k, case in got.items():
+        assert all(np.array_equal(a, b) for a, b in zip(case, tuning[k]))
+
+
 def test_downsample_keeps_labels_by_majority():
     img = np.arange(4 * 4 * 2, dtype=np.float32).reshape(4, 4, 2)
     lab = np.zeros((4, 4, 2), np.int32)
