@@ -73,7 +73,6 @@ def run(quick: bool, out_dir: str) -> dict:
         state = ViewerState()
         scene_actions.load_scene(state, vol, lab, lut.copy())  # the viewer edits its LUT in place
         state.camera.azimuth, state.camera.elevation, state.camera.zoom = az, el, zoom
-        state.camera_revision += 1
         img, stats = shoot(state, size, frames, tab)
         path = F.save_png(img[..., :3], f"{out_dir}/{name}.png")
         stats["figure"] = str(path)

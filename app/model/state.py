@@ -310,7 +310,6 @@ class ViewerState:
     status: str = ""
     labels_revision: int = 0
     volume_revision: int = 0
-    camera_revision: int = 0
     screenshot_requests: list = field(default_factory=list)
     quit_requested: bool = False
     editor: object = None            # the Segment editor's EditorState (viewer.editor.state)

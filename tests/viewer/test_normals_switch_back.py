@@ -68,7 +68,6 @@ def _brick_cache_pixels(gl_ctx, zarr_image, first):
         _shaded(frame, st, first)
         zoom._pump(frame)
         st.camera.zoom_by(3.0)                    # finer bricks come in under ``first``
-        st.camera_revision += 1
         zoom._pump(frame)
         render_settings.set_setting(st, normals_from="membership")
         zoom._pump(frame)

@@ -70,7 +70,6 @@ def _fresh_pixels(make_ui, path, level, like_state):
     fresh = make_ui(UI_SIZE, scene=(vol, lab, copy.deepcopy(like_state.lut)))
     fresh.state.settings = like_state.settings
     fresh.state.camera = copy.deepcopy(like_state.camera)
-    fresh.state.camera_revision += 1
     fresh.frame()
     return fresh.frame_ui.view3d_pixels().copy()
 

@@ -221,4 +221,3 @@ def _focus(args, state) -> None:
     if args.frame_focus:
         frame_on_objects(state.camera, state.volume, state.labels,
                          scene.resolve_objects(focus, state.labels, state.lut, "--focus"))
-        state.camera_revision += 1

@@ -17,7 +17,6 @@ MAX_ZOOM_STEPS = 1000.0  # wheel steps per call; 1.1**1000 is far past the zoom 
 def set_view(state: ViewerState, name: str) -> None:
     """A standard anatomical view (anterior, left, posterior, right, superior, inferior)."""
     state.camera.set_view(name)
-    state.camera_revision += 1
 
 
 def reset_view(state: ViewerState) -> None:
@@ -26,14 +25,12 @@ def reset_view(state: ViewerState) -> None:
         state.camera = OrbitCamera.framing(state.volume.affine, state.volume.data.shape)
     else:
         state.camera = OrbitCamera()
-    state.camera_revision += 1
 
 
 def orbit(state: ViewerState, dx_px: float, dy_px: float) -> None:
     """Mouse drag by (dx, dy) screen pixels turns the view (right drag = turn right)."""
     dx_px, dy_px = finite("orbit dx", dx_px), finite("orbit dy", dy_px)
     state.camera.orbit(-dx_px * ORBIT_DEG_PER_PX, dy_px * ORBIT_DEG_PER_PX)
-    state.camera_revision += 1
 
 
 def pan(state: ViewerState, dx_px: float, dy_px: float, view_height_px: float) -> None:
@@ -41,14 +38,12 @@ def pan(state: ViewerState, dx_px: float, dy_px: float, view_height_px: float) -
     dx_px, dy_px = finite("pan dx", dx_px), finite("pan dy", dy_px)
     h = max(finite("view height", view_height_px), 1.0)
     state.camera.pan_by(-dx_px / h, dy_px / h)
-    state.camera_revision += 1
 
 
 def zoom(state: ViewerState, wheel_steps: float) -> None:
     """Mouse wheel: one step = 10 % closer (positive) or further (negative)."""
     steps = min(max(finite("zoom steps", wheel_steps), -MAX_ZOOM_STEPS), MAX_ZOOM_STEPS)
     state.camera.zoom_by(1.1 ** steps)
-    state.camera_revision += 1
 
 
 def begin_drag(state: ViewerState) -> None:
@@ -87,4 +82,3 @@ def centre_on(state: ViewerState, value: int) -> None:
     state.camera.target = world[:3]
     state.camera.pan = np.zeros(2)
     state.cursor = nearest.astype(int)
-    state.camera_revision += 1

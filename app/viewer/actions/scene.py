@@ -43,7 +43,6 @@ def load_scene(state: ViewerState, volume: Volume, labels: LabelVolume | None = 
     state.history.clear()
     state.volume_revision += 1
     state.labels_changed(None)
-    state.camera_revision += 1
     take_saved_seeds(state, labels)
 
 

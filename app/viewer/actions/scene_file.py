@@ -79,7 +79,6 @@ def show_scene(state: ViewerState, opened, scene) -> None:
     state.settings = restore_view(scene, state.camera, state.settings)
     if scene.window_level is not None:
         state.window, state.level = (float(x) for x in scene.window_level)
-    state.camera_revision += 1
     state.history.mark_saved()
     if state.labels is not None:       # the Edit tab's menus: the object last worked on
         from tagcast.viewer.editor.state import choose_recorded_objects

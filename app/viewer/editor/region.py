@@ -488,7 +488,6 @@ def _show_parent(state, region, opened, wrote: bool) -> None:
     state.edit_region = region if region.left else None
     show_opened(state, opened, lut=lut)
     state.camera = p.camera
-    state.camera_revision += 1
     fine = fine_levels(state)
     if fine is not None:
         fine.set_cursor(state, cursor0)
@@ -601,7 +600,6 @@ def undo_accept(state) -> None:
     state.edit_region = None
     show_opened(state, opened, lut=state.lut.copy())
     state.camera = camera
-    state.camera_revision += 1
     fine = fine_levels(state)
     if fine is not None:
         fine.set_cursor(state, cursor0)
