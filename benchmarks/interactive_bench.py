@@ -76,9 +76,9 @@ tuning-9`` is tuning-8 and the ninth group (39).  The *tenth held-out group* (``
 held-out-10``, its own table) is :data:`HELD_OUT_10`: three **synthetic** volumes of branching
 tubular trees from a third generator (:mod:`benchmarks.vessel_phantom`, via
 :mod:`benchmarks.tenth_scans`: vessel trees in a CT-like and an MR-like organ, neurites in a
-microscopy field; no new real labelled volume was found in the registries); it runs by name
-only until its one judging run (docs/grow.md "Held-out cases, tenth group"), and ``--cases
-tuning-10`` is tuning-9 and the tenth group (42).  Every table
+microscopy field; no new real labelled volume was found in the registries); it ran by name
+only until its one judging run (12:57–12:59 UTC 25 Dec, docs/grow.md "Held-out cases, tenth group"); the default
+(all) includes it since, and ``--cases tuning-10`` is tuning-9 and the tenth group (42).  Every table
 is followed by the means over its cases per method (Dice at round 0 and R, drops summed).
 Then a timing row at 256³: first grow and re-grow after one stroke, CPU seconds, next to the
 watershed and FastGrowCut.
@@ -631,9 +631,9 @@ def ninth_held_out_cases(quick=False, names=None, report=print):
 
 def tenth_held_out_cases(quick=False, names=None, report=print):
     """The tenth held-out group (:data:`HELD_OUT_10`, synthetic: :mod:`benchmarks.tenth_scans`),
-    as :func:`second_held_out_cases` — but by name only: the default all (``names`` None) leaves
-    it out until its one judging run."""
-    wanted = [c for c in HELD_OUT_10 if names is not None and c in names]
+    as :func:`second_held_out_cases` (in the default all since its one judging run, 12:57–12:59 UTC 25 Dec;
+    until then by name only)."""
+    wanted = [c for c in HELD_OUT_10 if names is None or c in names]
     if quick or not wanted:
         return {}, {}
     loaded = {k: tenth_scans.LOADERS[k]() for k in wanted}

@@ -2,7 +2,8 @@
 built by benchmarks/tenth_scans.py): three **synthetic** volumes of branching tubular trees from
 the third generator, benchmarks/vessel_phantom.py (no new real labelled volume was found in the
 registries).  Each case is the recipe's, the same arrays every time; ``--cases held-out-10``
-selects it, the default all leaves it out until its one judging run, and ``--cases tuning-10``
+selects it, the default all includes it since its one judging run (until then it ran by name
+only), and ``--cases tuning-10``
 is tuning-9's 39 cases and the group's 3.
 
 No grow method runs on any case here."""
@@ -96,11 +97,12 @@ def test_an_unlabelled_distractor_tree_is_drawn_but_not_an_object():
     assert truth.max() == s.trees                                      # ... and not labelled
 
 
-def test_held_out_10_is_its_group_and_out_of_the_default_all_until_its_judging_run():
+def test_held_out_10_is_its_group_and_in_the_default_all_since_its_judging_run():
     group = list(ib.HELD_OUT_10)
     assert group == list(EXPECTED) and ib.case_names(["held-out-10"]) == group
     assert {"held-out-10", "tuning-10"} <= set(ib.GROUPS)
-    assert ib.tenth_held_out_cases(names=ib.case_names(None)) == ({}, {})   # the default all
+    every, _ = ib.tenth_held_out_cases(names=ib.case_names(None))            # the default all
+    assert list(every) == group
     assert ib.tenth_held_out_cases(names=ib.case_names(["tuning-9"])) == ({}, {})
     assert ib.tenth_held_out_cases(True, names=group) == ({}, {})            # --quick
     held, prov = ib.tenth_held_out_cases(names=["synthetic neurites"])
