@@ -88,7 +88,9 @@ def _solve_label(labels, band, intensity, value, box, opts, check, barred=None):
     while not pcg_steps(nb, wt, deg, rhs, prob, work, state, opts["tol"], opts["maxiter"],
                         CANCEL_STEPS):
         check()
-    return Solved(box, at, prob[:-1])
+    prob = prob[:-1]
+    prob[deg == 0.0] = np.nan      # an unknown with no conducting neighbour: no vote, it keeps its label
+    return Solved(box, at, prob)
 
 
 def _combine(labels, solved):

@@ -72,8 +72,12 @@ def walk_system(shape, inside, lab, inten, value, inv_scale2, origin, full):
     return unknown, nb, wt, deg, rhs, start
 
 
-# error_model="numpy": a division by zero gives inf / nan as session 10's array operations did
-# (an unknown with no conducting neighbour has degree 0), instead of raising ZeroDivisionError
+# An unknown with no conducting neighbour (degree 0: its six neighbours unlabelled, e.g. an
+# accepted object's locked voxels) has no edge and no pull: its row is 0 = 0, decoupled from the
+# rest.  Its preconditioner step is 0, so it cannot turn its label's whole system into nan (it did
+# until session 12: r / 0 poisoned every dot product, and the walk's vote never picks nan, so that
+# label lost every band voxel); _solve_label gives it no vote.  error_model="numpy" stays for any
+# other 0 / 0, which gives nan rather than raising ZeroDivisionError in a live grow.
 @njit(cache=True, error_model="numpy")
 def _times(nb, wt, deg, x, out, dot):
     """``out = A x`` on the ``deg.size`` rows (``x[deg.size]`` is 0); returns
@@ -111,7 +115,7 @@ def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
         rz, rr = 0.0, 0.0
         for u in range(n):
             r[u] = rhs[u] - ax[u]
-            z[u] = r[u] / deg[u]
+            z[u] = r[u] / deg[u] if deg[u] > 0.0 else 0.0
             p[u] = z[u]
             rz += r[u] * z[u]
             rr += r[u] * r[u]
@@ -127,7 +131,7 @@ def pcg_steps(nb, wt, deg, rhs, x, work, state, tol, maxiter, steps):
         for u in range(n):
             x[u] += alpha * p[u]
             r[u] -= alpha * ax[u]
-            z[u] = r[u] / deg[u]
+            z[u] = r[u] / deg[u] if deg[u] > 0.0 else 0.0
             rz_new += r[u] * z[u]
             rr += r[u] * r[u]
         beta = rz_new / rz

@@ -168,3 +168,28 @@ def test_through_the_api_and_the_cli(tmp_path):
     assert main(["grow", str(tmp_path / "img.nii.gz"), "--seeds", str(tmp_path / "seeds.nii.gz"),
                  "-o", str(out), "--background", str(BG), "--method", "adaptive-walk"]) == 0
     np.testing.assert_array_equal(np.asarray(nib.load(str(out)).dataobj), got)
+
+
+def test_an_isolated_unknown_does_not_cost_its_label_the_band():
+    """A band voxel whose six neighbours are all unlabelled (an accepted object's locked voxels
+    around it) has no edge: it must keep its label and leave its label's walk as it is.  Until
+    session 12 its preconditioner step was r / 0, the label's whole system became nan, the vote
+    never picks nan, and the label lost every band voxel — the viewer's re-grown spleen and
+    kidney doubled beside an accepted liver (docs/walk-session12.md, defect 1)."""
+    lab = np.zeros((7, 7, 24), np.int32)
+    lab[..., 12:] = 1                                   # the flood's boundary at 12
+    img = np.zeros(lab.shape, np.float32)
+    img[..., 16:] = 50.0                                # the image's edge at 16
+    fixed = np.zeros(lab.shape, bool)
+    fixed[..., 0] = fixed[..., -1] = True
+    plain = gw.refine_band(lab, fixed, img, width=5, scale=2.0)
+    isolated = lab.copy()
+    for axis in range(3):
+        for step in (-1, 1):
+            at = [3, 3, 6]
+            at[axis] += step
+            isolated[tuple(at)] = -1                    # unlabelled all round (3, 3, 6)
+    out = gw.refine_band(isolated, fixed, img, width=5, scale=2.0)
+    assert plain[0, 0].tolist() == [0] * 16 + [1] * 8   # the walk moves the boundary to the edge
+    assert out[0, 0].tolist() == plain[0, 0].tolist()   # label 0 keeps its band there too
+    assert out[3, 3, 6] == 0                            # the isolated voxel keeps its label
