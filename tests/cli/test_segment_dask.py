@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.waiting import HANG_S
+
 pytest.importorskip("distributed")
 pytest.importorskip("zarr")
 nib = pytest.importorskip("nibabel")
@@ -212,9 +214,13 @@ def test_a_task_that_kills_its_worker_fails_after_the_allowed_retries(tmp_path):
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                           dashboard_address=None, host="127.0.0.1", silence_logs=50) as lc, \
-                Client(lc, set_as_default=True):
+                Client(lc, set_as_default=True) as client:
             with pytest.raises(Exception) as info:
                 run_tasks([dask.delayed(crash, pure=False)(str(attempts))])
+            # the nanny restarts the killed worker; closing the cluster before that process has
+            # started fails inside distributed ("can only join a started process", seen once in
+            # a CI run on a loaded machine): wait for it (a hang guard, not a timing)
+            client.wait_for_workers(1, timeout=HANG_S)
     assert type(info.value).__name__ == "KilledWorker"
     assert attempts.read_text().count("x") == 2  # allowed-failures (1) + 1
     msg = str(_failure(info.value))
