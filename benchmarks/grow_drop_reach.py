@@ -21,6 +21,7 @@ on the same cases for their means and drops beside the first.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -33,24 +34,10 @@ if str(REPO) not in sys.path:
 
 from tagcast.segmentation import SeedGrower  # noqa: E402
 
-from benchmarks import grow_cases as gc  # noqa: E402
 from benchmarks import interactive_bench as ib  # noqa: E402
 
 BG = ib.BG
 CUBE = np.ones((3, 3, 3), bool)
-
-
-def load_cases(names):
-    """name → (image, truth, spacing, occupied) for an interactive_bench ``--cases`` list,
-    groups 1–9."""
-    names = ib.case_names(names)
-    tuning, held, _ = ib.cases(False, names, report=lambda *a: None)
-    out = {**tuning, **held}
-    for loader in (ib.second_held_out_cases, ib.third_held_out_cases, ib.fourth_held_out_cases,
-                   ib.fifth_held_out_cases, ib.sixth_held_out_cases, ib.seventh_held_out_cases,
-                   ib.eighth_held_out_cases, ib.ninth_held_out_cases):
-        out.update(loader(False, names, report=lambda *a: None)[0])
-    return {k: out[k] for k in (names or out) if k in out}
 
 
 def reach(before, after, truth, fresh):
@@ -66,36 +53,24 @@ def reach(before, after, truth, fresh):
 
 
 def trace(case, method, *, rounds=5, noc_cap=ib.NOC_CAP):
-    """Dice per round and one row per drop for ``method`` on ``case`` (the protocol's rounds)."""
-    img, truth, spacing, occupied = case
-    ids = [int(i) for i in np.unique(truth) if i != 0]
-    offsets = ib._disc_offsets(spacing)
-    seeds = gc.draw_seeds(truth, occupied=occupied)
+    """Dice per round and one row per drop for ``method`` on ``case`` (the protocol's rounds:
+    :func:`interactive_bench.protocol_rounds`)."""
+    img, truth, spacing, _ = case
     grower = SeedGrower(img, spacing=spacing, method=method)
-    pred = grower.grow(seeds, background=BG)
-    per = ib.dice_per_object(pred, truth, ids)
-    dice, drops, r = [float(per.mean())], [], 0
-    while r < rounds or (r < noc_cap and dice[-1] < ib.NOC_LEVELS[-1]):
-        new, added = ib.add_corrections(seeds, pred, truth, ids, spacing, offsets)
-        r += 1
-        if added == 0:
-            dice.append(dice[-1])
-            continue
-        out = grower.grow(new, background=BG)
-        per_new = ib.dice_per_object(out, truth, ids)
-        d = float(per_new.mean())
-        if d < dice[-1] - 1e-9:
-            fresh = (new != 0) & (seeds == 0)
-            delta = per_new - per
-            drops.append({"round": r, "delta": d - dice[-1], "objects": len(ids),
-                          "full": not grower.last_was_incremental,
+    dice, drops = [], []
+    for step in ib.protocol_rounds(lambda *_: functools.partial(grower.grow, background=BG),
+                                   case, rounds=rounds, noc_cap=noc_cap):
+        if step.added and step.dice < dice[-1] - 1e-9:
+            ids = step.ids
+            delta = step.per_object - ib.dice_per_object(step.pred_before, truth, ids)
+            drops.append({"round": step.number, "delta": step.dice - dice[-1],
+                          "objects": len(ids), "full": not grower.last_was_incremental,
                           "discs": sorted({"bg" if v == BG else "obj"
-                                           for v in np.unique(new[fresh])}),
+                                           for v in np.unique(step.seeds[step.fresh])}),
                           "losers": [(ids[k], round(float(delta[k]), 4))
                                      for k in np.argsort(delta) if delta[k] < -1e-9][:4],
-                          "reach": reach(pred, out, truth, fresh)})
-        dice.append(d)
-        seeds, pred, per = new, out, per_new
+                          "reach": reach(step.pred_before, step.pred, truth, step.fresh)})
+        dice.append(step.dice)
     return dice, drops
 
 
@@ -112,7 +87,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from tagcast.segmentation import GROW_DEFAULT_METHOD
     methods = [args.method or GROW_DEFAULT_METHOD] + (args.also.split(",") if args.also else [])
-    cases = load_cases([c.strip() for c in args.cases.split(",")])
+    cases = ib.load_cases([c.strip() for c in args.cases.split(",")])
     totals = {m: {"r0": [], "r5": [], "drops": 0, "drops_R": 0} for m in methods}
     split = {}
     for cname, case in cases.items():

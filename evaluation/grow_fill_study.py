@@ -31,19 +31,6 @@ def _variant_factory(closer, robust):
     return make
 
 
-def load_cases(group):
-    """name → case for a ``--cases`` group (as interactive_bench's main loads them)."""
-    names = ib.case_names([group])
-    out = {}
-    tuning, held, _ = ib.cases(False, names)
-    out.update(tuning)
-    out.update(held)
-    for which in ("second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth"):
-        more, _ = getattr(ib, f"{which}_held_out_cases")(False, names)
-        out.update(more)
-    return out
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", default="tuning-9")
@@ -54,7 +41,7 @@ def main(argv=None) -> int:
     for v in args.variants.split(";"):
         closer, stat = v.split(",")
         factories[f"fill {closer} {stat}"] = _variant_factory(float(closer), stat == "median")
-    results = ib.run_all(load_cases(args.cases), factories, rounds=5, noc_cap=ib.NOC_CAP,
+    results = ib.run_all(ib.load_cases([args.cases]), factories, rounds=5, noc_cap=ib.NOC_CAP,
                          rw_max_voxels=0)
     for name in factories:
         rows = [r[name] for r in results.values() if name in r]
