@@ -23,7 +23,6 @@ means beside the first.
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 from pathlib import Path
 
@@ -33,8 +32,6 @@ from scipy import ndimage as ndi
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
-
-from tagcast.segmentation import SeedGrower  # noqa: E402
 
 from benchmarks import interactive_bench as ib  # noqa: E402
 
@@ -64,24 +61,17 @@ def lost_split(before, after, truth, seeds_before, seeds_after, spacing):
 
 
 def trace(case, method, *, rounds=5, noc_cap=ib.NOC_CAP):
-    """The protocol's rounds for ``method`` on ``case``: Dice per round and one row per drop."""
-    img, truth, spacing, _ = case
-    grower = SeedGrower(img, spacing=spacing, method=method)
-    dice, drops = [], []
-    for step in ib.protocol_rounds(lambda *_: functools.partial(grower.grow, background=BG),
-                                   case, rounds=rounds, noc_cap=noc_cap):
-        if step.added and step.dice < dice[-1] - 1e-9:
-            ids = step.ids
-            per = step.per_object - ib.dice_per_object(step.pred_before, truth, ids)
-            drops.append({"round": step.number, "delta": step.dice - dice[-1],
-                          "objects": len(ids), "full": not grower.last_was_incremental,
-                          "discs": sorted({"bg" if v == BG else "obj"
-                                           for v in np.unique(step.seeds[step.fresh])}),
-                          "loser": (ids[int(np.argmin(per))], float(per.min())),
-                          "lost": lost_split(step.pred_before, step.pred, truth,
-                                             step.seeds_before, step.seeds, spacing)})
-        dice.append(step.dice)
-    return dice, drops
+    """The protocol's rounds for ``method`` on ``case``: Dice per round and one row per drop
+    (:func:`interactive_bench.drop_trace`), with the object that lost most and where its lost
+    voxels lie (:func:`lost_split`)."""
+    truth, spacing = case[1], case[2]
+
+    def extra(step, delta):
+        return {"loser": (step.ids[int(np.argmin(delta))], float(delta.min())),
+                "lost": lost_split(step.pred_before, step.pred, truth,
+                                   step.seeds_before, step.seeds, spacing)}
+
+    return ib.drop_trace(case, method, extra, rounds=rounds, noc_cap=noc_cap)
 
 
 def _kind(n):

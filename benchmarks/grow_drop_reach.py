@@ -21,7 +21,6 @@ on the same cases for their means and drops beside the first.
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 from pathlib import Path
 
@@ -31,8 +30,6 @@ from scipy import ndimage as ndi
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
-
-from tagcast.segmentation import SeedGrower  # noqa: E402
 
 from benchmarks import interactive_bench as ib  # noqa: E402
 
@@ -53,25 +50,17 @@ def reach(before, after, truth, fresh):
 
 
 def trace(case, method, *, rounds=5, noc_cap=ib.NOC_CAP):
-    """Dice per round and one row per drop for ``method`` on ``case`` (the protocol's rounds:
-    :func:`interactive_bench.protocol_rounds`)."""
-    img, truth, spacing, _ = case
-    grower = SeedGrower(img, spacing=spacing, method=method)
-    dice, drops = [], []
-    for step in ib.protocol_rounds(lambda *_: functools.partial(grower.grow, background=BG),
-                                   case, rounds=rounds, noc_cap=noc_cap):
-        if step.added and step.dice < dice[-1] - 1e-9:
-            ids = step.ids
-            delta = step.per_object - ib.dice_per_object(step.pred_before, truth, ids)
-            drops.append({"round": step.number, "delta": step.dice - dice[-1],
-                          "objects": len(ids), "full": not grower.last_was_incremental,
-                          "discs": sorted({"bg" if v == BG else "obj"
-                                           for v in np.unique(step.seeds[step.fresh])}),
-                          "losers": [(ids[k], round(float(delta[k]), 4))
-                                     for k in np.argsort(delta) if delta[k] < -1e-9][:4],
-                          "reach": reach(step.pred_before, step.pred, truth, step.fresh)})
-        dice.append(step.dice)
-    return dice, drops
+    """Dice per round and one row per drop for ``method`` on ``case``
+    (:func:`interactive_bench.drop_trace`), with the objects that lost most and where the
+    changed voxels lie (:func:`reach`)."""
+    truth = case[1]
+
+    def extra(step, delta):
+        return {"losers": [(step.ids[k], round(float(delta[k]), 4))
+                           for k in np.argsort(delta) if delta[k] < -1e-9][:4],
+                "reach": reach(step.pred_before, step.pred, truth, step.fresh)}
+
+    return ib.drop_trace(case, method, extra, rounds=rounds, noc_cap=noc_cap)
 
 
 def _kind(n):

@@ -455,6 +455,28 @@ def protocol_rounds(factory, case, *, rounds, noc_cap, extend=True):
         seeds, pred, per = new, out, per_new
 
 
+def drop_trace(case, method, extra, *, rounds=5, noc_cap=NOC_CAP):
+    """Dice per round and one row per drop (a round that lowers the mean Dice) for tagcast
+    ``method`` on ``case``, one grower through :func:`protocol_rounds` — the drop studies' one
+    loop (``grow_bgedge_study``, ``grow_drop_reach``).  A row holds the round, the fall, the
+    object count, whether the grow was a full one, the kinds of disc added, and what
+    ``extra(step, delta)`` adds (``delta``: each object's Dice change in that round)."""
+    img, truth, spacing, _ = case
+    grower = SeedGrower(img, spacing=spacing, method=method)
+    dice, drops = [], []
+    for step in protocol_rounds(lambda *_: lambda seeds: grower.grow(seeds, background=BG),
+                                case, rounds=rounds, noc_cap=noc_cap):
+        if step.added and step.dice < dice[-1] - 1e-9:
+            delta = step.per_object - dice_per_object(step.pred_before, truth, step.ids)
+            drops.append({"round": step.number, "delta": step.dice - dice[-1],
+                          "objects": len(step.ids), "full": not grower.last_was_incremental,
+                          "discs": sorted({"bg" if v == BG else "obj"
+                                           for v in np.unique(step.seeds[step.fresh])}),
+                          **extra(step, delta)})
+        dice.append(step.dice)
+    return dice, drops
+
+
 def run_protocol(factory, case, *, rounds, noc_cap, extend=True):
     """Dice per round (round 0 = the initial seeds), NoC, seed changes and CPU times."""
     dice, regrow_cpu, changed = [], [], 0
